@@ -1,0 +1,1 @@
+"""The ridecomfort application: CLI verbs, report, graph runner, over the library packages."""

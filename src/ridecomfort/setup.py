@@ -1,0 +1,19 @@
+from setuptools import find_packages, setup
+
+package_name = 'ridecomfort'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Ride comfort toolkit maintainers',
+    maintainer_email='ridecomfort@example.com',
+    description='The ridecomfort application: the CLI (one module per verb over library pipelines), the report, the graph runner, the launch file and the installed parameter files.',
+    license='Apache-2.0',
+)
