@@ -17,7 +17,7 @@ demo: $(STAMP)
 	@$(VENV)/bin/python tools/demo.py
 
 test: $(STAMP)
-	@$(VENV)/bin/python -m pytest -q tests
+	@$(VENV)/bin/python -m pytest -q
 
 bench: $(STAMP)
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(VENV)/bin/python $$b || exit 1; done

@@ -19,10 +19,12 @@ REPO = Path(__file__).resolve().parents[1]
 COLCON = Path(sys.executable).with_name('colcon')
 EXECUTABLES = {
     'road_profile': ['road_profile_node'],
-    'halfcar_model': ['halfcar_model_node', 'ridecomfort'],
+    'halfcar_model': ['halfcar_model_node'],
     'comfort_eval': ['comfort_eval_node'],
     'suspension_optimizer': ['suspension_optimizer_node'],
     'ride_bag': ['bag_recorder_node', 'bag_player_node'],
+    'ridecomfort_ros': [],
+    'ridecomfort': ['ridecomfort'],
 }
 
 
@@ -62,18 +64,19 @@ def test_ament_index_finds_every_package_and_executable(install):
         assert Path(info['prefix']) == root / pkg
         assert info['share'], pkg
         assert all(info['exes'].values()), (pkg, info['exes'])
-    assert (root / 'halfcar_model' / 'share' / 'halfcar_model' / 'config' / 'emorv.yaml').is_file()
+    assert (root / 'ridecomfort' / 'share' / 'ridecomfort' / 'config' / 'emorv.yaml').is_file()
+    assert (root / 'ridecomfort' / 'share' / 'ridecomfort' / 'launch' / 'ride.launch.py').is_file()
 
 
 def test_installed_cli_and_node_run(install):
     root, env = install
-    cli = root / 'halfcar_model' / 'lib' / 'halfcar_model' / 'ridecomfort'
+    cli = root / 'ridecomfort' / 'lib' / 'ridecomfort' / 'ridecomfort'
     proc = subprocess.run([str(cli), 'modes', '--json'], env=env, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert len(json.loads(proc.stdout)['modes']) == 5
     node = root / 'halfcar_model' / 'lib' / 'halfcar_model' / 'halfcar_model_node'
     p = subprocess.Popen([str(node), '--ros-args', '--params-file',
-                          str(root / 'halfcar_model' / 'share' / 'halfcar_model' / 'config' / 'emorv.yaml')],
+                          str(root / 'ridecomfort' / 'share' / 'ridecomfort' / 'config' / 'emorv.yaml')],
                          env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         deadline = time.monotonic() + 30

@@ -14,7 +14,7 @@ from halfcar_model.simulate import simulate
 from halfcar_model.vehicle import load_vehicle
 from road_profile.iso8608 import RoadSpectrum
 from road_profile.synthesis import RoadStream
-from suspension_optimizer.drive import Drives, RoadSpec
+from ridecomfort.graph.drives import Drives, RoadSpec
 
 
 def offline(vehicle, road: RoadSpec):
@@ -23,7 +23,7 @@ def offline(vehicle, road: RoadSpec):
     n = int(np.floor(road.length_m / (speed / fs) + 1e-9)) + 1
     q = RoadStream(RoadSpectrum.from_class(road.road_class), speed / fs, seed=road.seed).next(n)
     ride = simulate(vehicle, q, fs, speed)
-    return ride, evaluate(ride.outputs['seat_accel'], fs)
+    return ride, evaluate(ride.outputs['seat_accel'], fs).as_dict()
 
 
 def test_drive_optimise_drive(tmp_path):

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from rostest import ros_graph
+from ridecomfort_ros.testing import ros_graph
 
 BIN = Path(sys.executable).parent
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
@@ -32,7 +32,7 @@ def run_and_stop(procs, sig):
 
     One at a time because a whole graph leaving at once, under load, now and then hangs a
     process inside Fast DDS's participant teardown (``rmw_destroy_node``), a middleware race
-    outside the nodes' code; ``ride_bag.node_main`` bounds it with a watchdog."""
+    outside the nodes' code; ``ridecomfort_ros.runtime`` bounds it with a watchdog."""
     try:
         # up and spinning: every node in the graph, then a moment for spin() to start (a signal
         # inside rclpy's executor constructor is a race of rclpy's own)
@@ -71,14 +71,14 @@ def test_missing_road_file_is_one_clear_line(tmp_path):
     p = start('road_profile_node', ['--ros-args', '-p', 'source:=file', '-p', f'file:={tmp_path / "nope.txt"}'])
     code = p.wait(timeout=30)
     out = p.stdout.read()
-    assert code == 1 and 'Traceback' not in out
+    assert code == 2 and 'Traceback' not in out             # a start-up error of the user's: status 2
     assert 'road_profile_node: error:' in out and 'nope.txt' in out
 
 
 WEDGED_TEARDOWN = '''
 import time
 import rclpy.node
-from ride_bag import node_main
+from ridecomfort_ros import runtime
 
 class Wedged(rclpy.node.Node):
     def __init__(self):
@@ -88,7 +88,7 @@ class Wedged(rclpy.node.Node):
     def destroy_node(self):
         time.sleep(120)                  # a teardown that never returns
 
-node_main.run(Wedged, 'wedged', teardown_timeout_s=1.0)
+runtime.run(Wedged, 'wedged', teardown_timeout_s=1.0)
 '''
 
 

@@ -52,6 +52,6 @@ pkgs=()
 for p in src/*/; do
   [ -f "$p/setup.py" ] && pkgs+=(-e "$p")
 done
-"${PIP[@]}" install --no-deps --no-build-isolation "${pkgs[@]}"
+"${PIP[@]}" install --no-deps --no-build-isolation --force-reinstall "${pkgs[@]}"
 touch "$VENV/.installed"
 echo "setup: ready ($VENV)"

@@ -24,9 +24,5 @@ setup(
         'console_scripts': [
             'comfort_eval_node = comfort_eval.comfort_node:main',
         ],
-        'ridecomfort.commands': [
-            'evaluate = comfort_eval.commands:register',
-            'bag = comfort_eval.commands:register_bag',
-        ],
     },
 )

@@ -8,8 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>road_profile</exec_depend>
-  <exec_depend>comfort_eval</exec_depend>
-  <exec_depend>ride_bag</exec_depend>
+  <exec_depend>ridecomfort_ros</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>nav_msgs</exec_depend>

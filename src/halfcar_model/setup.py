@@ -11,24 +11,17 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        # the workspace's parameter files, so an installed package finds its default vehicle
-        ('share/' + package_name + '/config', glob('../../config/*.yaml')),
         ('share/' + package_name + '/docs', glob('docs/*.md')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='Ride comfort toolkit maintainers',
     maintainer_email='ridecomfort@example.com',
-    description='5-DOF half-car with seat: equations, frequency and time domain, CLI, vehicle node.',
+    description='5-DOF half-car with seat: equations, frequency and time domain, rides, vehicle node.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'ridecomfort = halfcar_model.cli:main',
             'halfcar_model_node = halfcar_model.vehicle_node:main',
-        ],
-        'ridecomfort.commands': [
-            'model = halfcar_model.commands:register',
-            'ride = halfcar_model.ride_command:register',
         ],
     },
 )

@@ -7,6 +7,7 @@
   <maintainer email="ridecomfort@example.com">Ride comfort toolkit maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>ridecomfort_ros</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
@@ -18,6 +19,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+
   <!-- The MCAP container is written with the `mcap` Python package (pip, pinned in
        requirements.txt, with its zstandard and lz4 dependencies); it has no rosdep key
        that this package could name here. -->

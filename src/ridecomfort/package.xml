@@ -7,7 +7,18 @@
   <maintainer email="ridecomfort@example.com">Ride comfort toolkit maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>halfcar_model</exec_depend>
+  <exec_depend>road_profile</exec_depend>
+  <exec_depend>comfort_eval</exec_depend>
+  <exec_depend>suspension_optimizer</exec_depend>
+  <exec_depend>ride_bag</exec_depend>
+  <exec_depend>ridecomfort_ros</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -1,3 +1,5 @@
+from glob import glob
+
 from setuptools import find_packages, setup
 
 package_name = 'ridecomfort'
@@ -9,11 +11,34 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+        # the workspace's parameter files (config/ at the top stays their source of truth)
+        ('share/' + package_name + '/config', glob('../../config/*.yaml')),
+        ('share/' + package_name + '/config/foxglove', glob('../../config/foxglove/*.json')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='Ride comfort toolkit maintainers',
     maintainer_email='ridecomfort@example.com',
-    description='The ridecomfort application: the CLI (one module per verb over library pipelines), the report, the graph runner, the launch file and the installed parameter files.',
+    description='The ridecomfort application: the CLI (one module per verb over library pipelines), the '
+                'report, the graph runner, the launch file and the installed parameter files.',
     license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'ridecomfort = ridecomfort.cli:main',
+        ],
+        'ridecomfort.commands': [
+            'bag = ridecomfort.commands.bag:register',
+            'evaluate = ridecomfort.commands.evaluate:register',
+            'frf = ridecomfort.commands.frf:register',
+            'graph = ridecomfort.commands.graph:register',
+            'modes = ridecomfort.commands.modes:register',
+            'optimize = ridecomfort.commands.optimize:register',
+            'params = ridecomfort.commands.params:register',
+            'report = ridecomfort.commands.report:register',
+            'response = ridecomfort.commands.response:register',
+            'road = ridecomfort.commands.road:register',
+            'simulate = ridecomfort.commands.simulate:register',
+        ],
+    },
 )

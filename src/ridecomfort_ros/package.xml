@@ -3,11 +3,13 @@
 <package format="3">
   <name>ridecomfort_ros</name>
   <version>0.1.0</version>
-  <description>The suite's shared ROS 2 runtime: the node entry point, queued takes, stamp conversion, the loopback DDS transport, and the message contract (topic, joint and frame names, QoS profiles).</description>
+  <description>The shared ROS 2 runtime of the suite: the node entry point, queued takes, stamp conversion, the loopback DDS transport, and the message contract (topic, joint and frame names, QoS profiles).</description>
   <maintainer email="ridecomfort@example.com">Ride comfort toolkit maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

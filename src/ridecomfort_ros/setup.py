@@ -14,6 +14,8 @@ setup(
     zip_safe=True,
     maintainer='Ride comfort toolkit maintainers',
     maintainer_email='ridecomfort@example.com',
-    description='The suite's shared ROS 2 runtime: the node entry point, queued takes, stamp conversion, the loopback DDS transport, and the message contract (topic, joint and frame names, QoS profiles).',
+    description='The shared ROS 2 runtime of the suite: the node entry point, queued takes, stamp '
+                'conversion, the loopback DDS transport, and the message contract (topic, joint and frame '
+                'names, QoS profiles).',
     license='Apache-2.0',
 )

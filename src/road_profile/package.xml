@@ -7,13 +7,12 @@
   <maintainer email="ridecomfort@example.com">Ride comfort toolkit maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <exec_depend>ride_bag</exec_depend>
+  <exec_depend>ridecomfort_ros</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

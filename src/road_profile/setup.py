@@ -24,8 +24,5 @@ setup(
         'console_scripts': [
             'road_profile_node = road_profile.road_node:main',
         ],
-        'ridecomfort.commands': [
-            'road = road_profile.commands:register',
-        ],
     },
 )

@@ -10,12 +10,11 @@
   <exec_depend>halfcar_model</exec_depend>
   <exec_depend>road_profile</exec_depend>
   <exec_depend>comfort_eval</exec_depend>
+  <exec_depend>ridecomfort_ros</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
-  <exec_depend>ride_bag</exec_depend>
-  <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
 

@@ -1,5 +1,3 @@
-from glob import glob
-
 from setuptools import find_packages, setup
 
 package_name = 'suspension_optimizer'
@@ -11,22 +9,16 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='Ride comfort toolkit maintainers',
     maintainer_email='ridecomfort@example.com',
-    description='Constrained suspension optimisation of the half-car, quarter-car comparison, service node.',
+    description='Constrained suspension optimisation of the half-car, quarter-car comparison, optimiser node.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'suspension_optimizer_node = suspension_optimizer.optimizer_node:main',
-        ],
-        'ridecomfort.commands': [
-            'optimize = suspension_optimizer.commands:register',
-            'report = suspension_optimizer.report.commands:register',
-            'graph = suspension_optimizer.commands:register_graph',
         ],
     },
 )

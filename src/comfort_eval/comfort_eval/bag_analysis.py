@@ -15,16 +15,18 @@ import dataclasses
 
 import numpy as np
 from ride_bag import BagReader, TopicNotFoundError
+from ridecomfort_ros import contract
 
 from .metrics import evaluate
-from .safety import ALLOWABLE_TRAVEL, deflection_statistics, rdl_statistics
+from .safety import ALLOWABLE_TRAVEL, deflection_statistics, rdl_from_load, rdl_statistics
 from .stamps import StampFilter, estimate_rate
 
 IMU_TYPE = 'sensor_msgs/msg/Imu'
-DEFAULT_IMU_TOPIC = '/vehicle/seat/imu'
-AXLES_TOPIC = '/vehicle/axles'
-STATIC_LOAD_TOPIC = '/vehicle/static_tire_load'
-AXLES = ('front', 'rear')
+#: The suite's topics as a bag of the default graph (root namespace) holds them.
+DEFAULT_IMU_TOPIC = contract.qualified(contract.SEAT_IMU)
+AXLES_TOPIC = contract.qualified(contract.AXLES)
+STATIC_LOAD_TOPIC = contract.qualified(contract.STATIC_TIRE_LOAD)
+AXLES = contract.AXLE_NAMES
 
 
 @dataclasses.dataclass
@@ -98,17 +100,18 @@ def _add_axles(bag: BagReader, ride: BagRide):
     t = js.stamp_ns.astype(np.int64) * 1e-9 if np.any(js.stamp_ns) else js.log_time_ns * 1e-9
     keep, _, _ = _ordered(t, ride.fs)
     ride.axles_t = t[keep]
-    ride.deflection = {axle: js.column('position', f'{axle}_suspension')[keep] for axle in AXLES
-                       if f'{axle}_suspension' in js.names}
+    suspension, tire = contract.suspension_joint, contract.tire_joint
+    ride.deflection = {axle: js.column('position', suspension(axle))[keep] for axle in AXLES
+                       if suspension(axle) in js.names}
     static = {}
     if STATIC_LOAD_TOPIC in bag.topics:
         for message in bag.messages(STATIC_LOAD_TOPIC):
             if message.msg is not None:
-                static.update({axle: float(message.msg.effort[message.msg.name.index(f'{axle}_tire')])
-                               for axle in AXLES if f'{axle}_tire' in message.msg.name})
+                static.update({axle: float(message.msg.effort[message.msg.name.index(tire(axle))])
+                               for axle in AXLES if tire(axle) in message.msg.name})
     ride.static_loads = static or None
-    ride.rdl = {axle: js.column('effort', f'{axle}_tire')[keep] / static[axle] - 1.0
-                for axle in AXLES if axle in static and f'{axle}_tire' in js.names}
+    ride.rdl = {axle: rdl_from_load(js.column('effort', tire(axle))[keep], static[axle])
+                for axle in AXLES if axle in static and tire(axle) in js.names}
 
 
 def analyze_bag(path, imu_topic: str | None = None, axis: str = 'z', weighting: str | None = None,
@@ -127,12 +130,13 @@ def analyze_bag(path, imu_topic: str | None = None, axis: str = 'z', weighting: 
                    for t in info['topics']],
         'imu_topic': ride.imu_topic, 'axis': axis, 'timing': ride.timing,
     }
-    result.update(evaluate(ride.accel, ride.fs, weighting or ('Wk' if axis == 'z' else 'Wd')))
+    result.update(evaluate(ride.accel, ride.fs, weighting or ('Wk' if axis == 'z' else 'Wd')).as_dict())
     result['stamps'] = {**ride.counts, 'first_s': float(ride.t[0]), 'last_s': float(ride.t[-1])}
     if ride.deflection:
-        result['deflection'] = deflection_statistics(ride.deflection, allowable_travel)
+        result['deflection'] = {axle: s.as_dict() for axle, s in
+                                deflection_statistics(ride.deflection, allowable_travel).items()}
     if ride.rdl:
-        result['rdl'] = rdl_statistics(ride.rdl)
+        result['rdl'] = {axle: s.as_dict() for axle, s in rdl_statistics(ride.rdl).items()}
         result['static_tire_load_n'] = ride.static_loads
     elif ride.axles_t is not None:
         result['warnings'] = result['warnings'] + [f'no static tyre loads in the bag ({STATIC_LOAD_TOPIC}): '

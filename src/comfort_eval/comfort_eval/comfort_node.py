@@ -37,8 +37,9 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from ride_bag.node_main import run
-from ride_bag.queued import take_queued
+from ridecomfort_ros.queued import take_queued
+from ridecomfort_ros.runtime import run
+from ridecomfort_ros.stamps import seconds, set_stamp
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
@@ -51,10 +52,6 @@ AXLES = ('front', 'rear')
 #: Samples used to tell the sample rate when ``sample_rate_hz`` is 0.
 RATE_SAMPLES = 20
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-
-def seconds(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
 
 
 def _text(value) -> str:
@@ -78,12 +75,12 @@ class Evaluation:
         self.first_t = self.last_t = None
 
     def summary(self) -> dict:
-        out = dict(self.seat.values() if self.seat.samples else {})
+        out = self.seat.values().as_dict() if self.seat.samples else {}
         out['stamps'] = {**self.stamps.counts.as_dict(), 'first_s': self.first_t, 'last_s': self.last_t}
         if self.rdl['front'].samples:
-            out['rdl'] = {axle: s.result() for axle, s in self.rdl.items()}
+            out['rdl'] = {axle: s.result().as_dict() for axle, s in self.rdl.items()}
         if self.deflection['front'].samples:
-            out['deflection'] = {axle: s.result() for axle, s in self.deflection.items()}
+            out['deflection'] = {axle: s.result().as_dict() for axle, s in self.deflection.items()}
         return out
 
 
@@ -274,8 +271,7 @@ class ComfortEvalNode(Node):
         if ev is None or ev.values is None:
             return
         msg = DiagnosticArray()
-        msg.header.stamp.sec = int(ev.last_t)
-        msg.header.stamp.nanosec = int(round((ev.last_t - int(ev.last_t)) * 1e9)) % 1_000_000_000
+        set_stamp(msg.header.stamp, ev.last_t)
         msg.status.append(self._seat_status(ev))
         if ev.rdl['front'].samples or ev.deflection['front'].samples:
             msg.status.append(self._safety_status(ev))
@@ -283,7 +279,7 @@ class ComfortEvalNode(Node):
         self.published += 1
 
     def _seat_status(self, ev) -> DiagnosticStatus:
-        v = ev.values
+        v = ev.values.as_dict()
         aw = v['aw']
         level = DiagnosticStatus.OK
         if aw >= self.get_parameter('error_aw').value:
@@ -304,7 +300,7 @@ class ComfortEvalNode(Node):
         level, values, parts = DiagnosticStatus.OK, [], []
         for axle in AXLES:
             if ev.rdl[axle].samples:
-                r = ev.rdl[axle].result()
+                r = ev.rdl[axle].result().as_dict()
                 values += [KeyValue(key=f'{axle}_rdl_{k}', value=_text(x)) for k, x in r.items()]
                 parts.append(f'{axle} RDL rms {r["rms"]:.3f}')
                 if r['lift_off_fraction'] >= self.get_parameter('lift_off_error_fraction').value and r['lift_off']:
@@ -314,7 +310,7 @@ class ComfortEvalNode(Node):
                     level = max(level, DiagnosticStatus.WARN)
                     parts.append(f'{axle} wheel lift-off')
             if ev.deflection[axle].samples:
-                s = ev.deflection[axle].result()
+                s = ev.deflection[axle].result().as_dict()
                 values += [KeyValue(key=f'{axle}_deflection_{k}', value=_text(x)) for k, x in s.items()]
                 if not s['within_travel']:
                     level = max(level, DiagnosticStatus.WARN)

@@ -16,6 +16,7 @@ call, so batch and streaming results come from the same code.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from typing import Mapping
@@ -36,6 +37,10 @@ CREST_FACTOR_LIMIT = 9.0
 SEATED_FACTORS = {'x': 1.4, 'y': 1.4, 'z': 1.0}
 #: Seat-surface translational factors for comfort (ISO 2631-1 clause 8), the alternative.
 COMFORT_FACTORS = {'x': 1.0, 'y': 1.0, 'z': 1.0}
+#: Largest |acceleration| (m/s^2, about 1000 g) an evaluated signal may hold: no vehicle or seat
+#: accelerometer reads more, and squares and fourth powers of larger values overflow or swamp
+#: every sum (a single 1e300 would turn a whole evaluation into inf).
+MAX_ABS_ACCELERATION = 1e4
 #: Weighting of each translational axis of a seated person.
 AXIS_WEIGHTINGS = {'x': 'Wd', 'y': 'Wd', 'z': 'Wk'}
 
@@ -222,16 +227,62 @@ def combined_vdv(vdvs: Mapping[str, float], factors: Mapping[str, float] | None 
     return float(sum((k[axis] * value) ** 4 for axis, value in vdvs.items()) ** 0.25)
 
 
-# -- the result dictionary -------------------------------------------------------------------
+# -- the results -----------------------------------------------------------------------------
 
 def _ratio(num, den):
     return num / den if den > 0 and math.isfinite(num) else math.nan
 
 
+@dataclasses.dataclass(frozen=True)
+class SeatEvaluation:
+    """The ISO 2631-1 evaluation of one acceleration signal (m/s^2; VDV m/s^1.75), with the
+    checks of the basic method (6.2, 6.3) and the Annex C reactions to a_w."""
+
+    weighting: str
+    fs_hz: float
+    duration_s: float
+    samples: int
+    band_hz: tuple[float, float]        # where the digital weighting matches Annex A to 1 %
+    filter_max_error: float
+    aw: float
+    mtvv: float
+    mtvv_exponential: float
+    vdv: float
+    peak: float                         # max |a_w|
+    crest_factor: float
+    mtvv_ratio: float
+    vdv_ratio: float
+    mtvv_ratio_exceeded: bool
+    vdv_ratio_exceeded: bool
+    crest_factor_exceeded: bool
+    basic_method_sufficient: bool
+    comfort: tuple[str, ...]
+    mean: float                         # of the unweighted signal (gravity, if included)
+    unweighted_rms: float               # about the mean
+    unweighted_peak: float              # largest excursion from the mean
+    warnings: tuple[str, ...]
+
+    def as_dict(self) -> dict:
+        """The ``ridecomfort evaluate --json`` keys."""
+        d = dataclasses.asdict(self)
+        d['band_hz'], d['comfort'], d['warnings'] = list(self.band_hz), list(self.comfort), list(self.warnings)
+        return d
+
+
+@dataclasses.dataclass(frozen=True)
+class RunningEvaluation(SeatEvaluation):
+    """A :class:`SeatEvaluation` of the signal so far, plus the running RMS values at its last
+    sample (linear, NaN until the first full second; exponential)."""
+
+    running_rms: float = math.nan
+    running_rms_exponential: float = math.nan
+
+
 def summary(*, weighting: str, fs: float, samples: int, design, sum_a2: float, sum_a4: float, peak: float,
             max_ms: float, max_ems: float, mean: float, var: float, unweighted_peak: float,
-            warnings: list[str]) -> dict:
-    """The evaluation result from the accumulated statistics (:class:`StreamingEvaluator`)."""
+            warnings: list[str], running: tuple[float, float] | None = None) -> SeatEvaluation:
+    """The evaluation from the accumulated statistics (:class:`StreamingEvaluator`); with
+    ``running`` (linear, exponential running RMS) a :class:`RunningEvaluation`."""
     duration = samples / fs
     aw = math.sqrt(sum_a2 / samples) if samples else math.nan
     mtvv_value = math.sqrt(max_ms) if math.isfinite(max_ms) else math.nan
@@ -243,35 +294,54 @@ def summary(*, weighting: str, fs: float, samples: int, design, sum_a2: float, s
     notes = list(warnings)
     if not translational:
         notes.append(f'comfort reactions (Annex C) apply to translational Wk/Wd values, not {weighting}')
-    return {
-        'weighting': weighting,
-        'fs_hz': fs,
-        'duration_s': duration,
-        'samples': samples,
-        'band_hz': list(design.band_hz),
-        'filter_max_error': design.max_error,
-        'aw': aw,
-        'mtvv': mtvv_value,
-        'mtvv_exponential': math.sqrt(max_ems) if samples else math.nan,
-        'vdv': vdv_value,
-        'peak': peak,
-        'crest_factor': cf,
-        'mtvv_ratio': mtvv_ratio,
-        'vdv_ratio': vdv_ratio,
-        'mtvv_ratio_exceeded': bool(mtvv_ratio > MTVV_RATIO_LIMIT),
-        'vdv_ratio_exceeded': bool(vdv_ratio > VDV_RATIO_LIMIT),
-        'crest_factor_exceeded': bool(cf > CREST_FACTOR_LIMIT),
-        'basic_method_sufficient': not (mtvv_ratio > MTVV_RATIO_LIMIT or vdv_ratio > VDV_RATIO_LIMIT
-                                        or cf > CREST_FACTOR_LIMIT),
-        'comfort': comfort_reactions(aw) if translational and math.isfinite(aw) else [],
-        'mean': mean,
-        'unweighted_rms': math.sqrt(max(var, 0.0)),
-        'unweighted_peak': unweighted_peak,
-        'warnings': notes,
-    }
+    fields = dict(
+        weighting=weighting, fs_hz=fs, duration_s=duration, samples=samples, band_hz=tuple(design.band_hz),
+        filter_max_error=design.max_error, aw=aw, mtvv=mtvv_value,
+        mtvv_exponential=math.sqrt(max_ems) if samples else math.nan, vdv=vdv_value, peak=peak,
+        crest_factor=cf, mtvv_ratio=mtvv_ratio, vdv_ratio=vdv_ratio,
+        mtvv_ratio_exceeded=bool(mtvv_ratio > MTVV_RATIO_LIMIT), vdv_ratio_exceeded=bool(vdv_ratio > VDV_RATIO_LIMIT),
+        crest_factor_exceeded=bool(cf > CREST_FACTOR_LIMIT),
+        basic_method_sufficient=not (mtvv_ratio > MTVV_RATIO_LIMIT or vdv_ratio > VDV_RATIO_LIMIT
+                                     or cf > CREST_FACTOR_LIMIT),
+        comfort=tuple(comfort_reactions(aw)) if translational and math.isfinite(aw) else (),
+        mean=mean, unweighted_rms=math.sqrt(max(var, 0.0)), unweighted_peak=unweighted_peak,
+        warnings=tuple(notes))
+    if running is None:
+        return SeatEvaluation(**fields)
+    return RunningEvaluation(**fields, running_rms=running[0], running_rms_exponential=running[1])
 
 
-def evaluate(accel, fs: float, weighting: str = 'Wk') -> dict:
+@dataclasses.dataclass(frozen=True)
+class AxesEvaluation:
+    """Several translational axes of a seated person evaluated together: per-axis
+    :class:`SeatEvaluation` and the combined values with the multiplying factors k."""
+
+    weighting: dict                     # axis -> weighting name
+    axis_factors: dict                  # axis -> k
+    fs_hz: float
+    duration_s: float
+    samples: int
+    band_hz: tuple[float, float]
+    aw: float                           # vibration total value sqrt(sum k^2 a_w^2)
+    mtvv: float                         # largest 1 s running total value
+    vdv: float                          # (sum (k VDV)^4)^(1/4)
+    crest_factor: float                 # largest of the axes'
+    comfort: tuple[str, ...]
+    axes: dict                          # axis -> SeatEvaluation
+    warnings: tuple[str, ...]
+    running_total_value: float | None = None     # running values only (StreamingAxesEvaluator.values)
+
+    def as_dict(self) -> dict:
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        d.update(band_hz=list(self.band_hz), comfort=list(self.comfort), warnings=list(self.warnings),
+                 weighting=dict(self.weighting), axis_factors=dict(self.axis_factors),
+                 axes={a: r.as_dict() for a, r in self.axes.items()})
+        if self.running_total_value is None:
+            d.pop('running_total_value')
+        return d
+
+
+def evaluate(accel, fs: float, weighting: str = 'Wk') -> SeatEvaluation:
     """ISO 2631-1 evaluation of an acceleration record (m/s^2, sampled at fs Hz, may include
     gravity): a_w, MTVV (linear and exponential), VDV, crest factor, the ratio checks, the
     Annex C reactions and the unweighted (mean-removed) statistics. Raises ValueError for a
@@ -282,7 +352,8 @@ def evaluate(accel, fs: float, weighting: str = 'Wk') -> dict:
     return ev.result()
 
 
-def evaluate_axes(axes: Mapping[str, np.ndarray], fs: float, factors: Mapping[str, float] | None = None) -> dict:
+def evaluate_axes(axes: Mapping[str, np.ndarray], fs: float,
+                  factors: Mapping[str, float] | None = None) -> AxesEvaluation:
     """Several translational axes of a seated person ({'x': ..., 'y': ..., 'z': ...}, any subset):
     each weighted by :data:`AXIS_WEIGHTINGS` and evaluated, plus the combined values with the
     multiplying factors (default :data:`SEATED_FACTORS`): ``aw`` the vibration total value,

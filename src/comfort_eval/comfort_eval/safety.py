@@ -12,6 +12,7 @@ the record's mean, which would hide an offset), so the check is conservative.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Mapping
 
@@ -19,6 +20,53 @@ import numpy as np
 
 #: Default allowable suspension travel (one way from static equilibrium), m.
 ALLOWABLE_TRAVEL = 0.03
+
+
+def rdl_from_load(total_load, static_load) -> np.ndarray:
+    """Relative dynamic load of a total vertical tyre load (N) over the static load (N):
+    RDL = total / static - 1 (0 at rest, -1 with the wheel off the ground)."""
+    static = float(static_load)
+    if not (math.isfinite(static) and static > 0):
+        raise ValueError(f'the static tyre load must be > 0 N, got {static_load!r}')
+    return np.asarray(total_load, dtype=float) / static - 1.0
+
+
+@dataclasses.dataclass(frozen=True)
+class RdlSummary:
+    """Relative dynamic load statistics of one axle (see :func:`rdl_statistics`)."""
+
+    rms: float
+    max: float
+    min: float
+    max_abs: float
+    lift_off_fraction: float
+    abs_ge_1_fraction: float
+    lift_off: bool
+    samples: int
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class DeflectionSummary:
+    """Suspension deflection statistics of one axle, m (see :func:`deflection_statistics`)."""
+
+    rms: float
+    max_abs: float
+    three_sigma: float
+    allowable_travel: float
+    utilization: float                  # 3 sigma / allowable travel
+    within_travel: bool
+    max_within_travel: bool
+    exceedance_fraction: float
+    samples: int
+
+    def as_dict(self) -> dict:
+        """The JSON keys (``utilisation``, as the published JSON has always spelt it)."""
+        d = dataclasses.asdict(self)
+        d = {('utilisation' if k == 'utilization' else k): v for k, v in d.items()}
+        return d
 
 
 def _series(values, what: str) -> np.ndarray:
@@ -56,25 +104,18 @@ class RdlStatistics:
             self._abs_ge_1 += int(np.count_nonzero(np.abs(r) >= 1.0))
         return self
 
-    def result(self) -> dict:
+    def result(self) -> RdlSummary:
         if not self.samples:
             raise ValueError('no RDL samples')
         n = self.samples
-        return {
-            'rms': math.sqrt(self._sum2 / n),
-            'max': self._max,
-            'min': self._min,
-            'max_abs': max(self._max, -self._min),
-            'lift_off_fraction': self._lift_off / n,
-            'abs_ge_1_fraction': self._abs_ge_1 / n,
-            'lift_off': self._lift_off > 0,
-            'samples': n,
-        }
+        return RdlSummary(rms=math.sqrt(self._sum2 / n), max=self._max, min=self._min,
+                          max_abs=max(self._max, -self._min), lift_off_fraction=self._lift_off / n,
+                          abs_ge_1_fraction=self._abs_ge_1 / n, lift_off=self._lift_off > 0, samples=n)
 
 
-def rdl_statistics(rdl) -> dict:
+def rdl_statistics(rdl):
     """Statistics of a relative dynamic load series (or a mapping axle -> series, giving a dict
-    per axle): ``rms``, ``max``, ``min``, ``max_abs``, ``lift_off_fraction`` (fraction of
+    per axle) as :class:`RdlSummary`: ``rms``, ``max``, ``min``, ``max_abs``, ``lift_off_fraction`` (fraction of
     samples with RDL <= -1: the real wheel leaves the ground there; the linear model does not),
     ``abs_ge_1_fraction`` (|RDL| >= 1), ``lift_off`` (any sample at or below -1), ``samples``."""
     return _per_axle(lambda r: RdlStatistics().update(_series(r, 'RDL')).result(), rdl)
@@ -100,27 +141,21 @@ class DeflectionStatistics:
             self._exceed += int(np.count_nonzero(np.abs(d) > self.travel))
         return self
 
-    def result(self) -> dict:
+    def result(self) -> DeflectionSummary:
         if not self.samples:
             raise ValueError('no deflection samples')
         rms = math.sqrt(self._sum2 / self.samples)
-        return {
-            'rms': rms,
-            'max_abs': self._max_abs,
-            'three_sigma': 3.0 * rms,
-            'allowable_travel': self.travel,
-            'utilisation': 3.0 * rms / self.travel,
-            'within_travel': bool(3.0 * rms <= self.travel),
-            'max_within_travel': bool(self._max_abs <= self.travel),
-            'exceedance_fraction': self._exceed / self.samples,
-            'samples': self.samples,
-        }
+        return DeflectionSummary(rms=rms, max_abs=self._max_abs, three_sigma=3.0 * rms,
+                                 allowable_travel=self.travel, utilization=3.0 * rms / self.travel,
+                                 within_travel=bool(3.0 * rms <= self.travel),
+                                 max_within_travel=bool(self._max_abs <= self.travel),
+                                 exceedance_fraction=self._exceed / self.samples, samples=self.samples)
 
 
-def deflection_statistics(deflection, allowable_travel: float = ALLOWABLE_TRAVEL) -> dict:
+def deflection_statistics(deflection, allowable_travel: float = ALLOWABLE_TRAVEL):
     """Statistics of a suspension deflection series, m, from static equilibrium (or a mapping
-    axle -> series): ``rms`` (sigma), ``max_abs``, ``three_sigma``, ``allowable_travel``,
-    ``utilisation`` (3 sigma / travel), ``within_travel`` (the pass/fail flag, 3 sigma <=
+    axle -> series) as :class:`DeflectionSummary`: ``rms`` (sigma), ``max_abs``, ``three_sigma``,
+    ``allowable_travel``, ``utilization`` (3 sigma / travel), ``within_travel`` (the pass/fail flag, 3 sigma <=
     travel), ``max_within_travel``, ``exceedance_fraction`` (|deflection| > travel), ``samples``."""
     return _per_axle(lambda d: DeflectionStatistics(allowable_travel).update(_series(d, 'deflection')).result(),
                      deflection)

@@ -32,10 +32,10 @@ def _low_rate_warning(design) -> list[str]:
 class StreamingEvaluator:
     """ISO 2631-1 evaluation of one acceleration signal (m/s^2) arriving in blocks.
 
-    ``update(block)`` returns the running values (the :func:`~comfort_eval.metrics.evaluate`
-    keys for the signal so far, plus ``running_rms`` and ``running_rms_exponential`` at the last
-    sample); ``result()`` the evaluation of everything fed so far, identical in keys and values
-    to ``metrics.evaluate`` on the concatenated signal.
+    ``update(block)`` returns the running values (a :class:`~comfort_eval.metrics.RunningEvaluation`
+    of the signal so far, with ``running_rms`` and ``running_rms_exponential`` at the last
+    sample); ``result()`` the evaluation of everything fed so far, identical in every value to
+    ``metrics.evaluate`` on the concatenated signal.
     """
 
     #: samples per internal chunk: bounds the temporaries whatever the block size
@@ -74,6 +74,11 @@ class StreamingEvaluator:
         if bad.size:
             raise ValueError(f'sample {self.samples + bad[0]} of the {self.weighting} signal is not a finite '
                              f'number ({x[bad[0]]})')
+        bad = np.flatnonzero(np.abs(x) > metrics.MAX_ABS_ACCELERATION)
+        if bad.size:
+            raise ValueError(f'sample {self.samples + bad[0]} of the {self.weighting} signal is {x[bad[0]]:.6g}, '
+                             f'beyond the {metrics.MAX_ABS_ACCELERATION:g} m/s^2 any accelerometer on a vehicle '
+                             'reads (a unit or scaling error?)')
         return x
 
     def _advance(self, x: np.ndarray, keep_ms: bool = False):
@@ -106,32 +111,33 @@ class StreamingEvaluator:
             return np.concatenate(out) if out else np.empty(0)
         return None
 
-    def update(self, block) -> dict:
+    def update(self, block) -> metrics.RunningEvaluation:
         """Feed the next block of samples (m/s^2); returns the running values."""
         self._advance(self._check(block))
         return self.values()
 
-    def _summary(self) -> dict:
+    def _summary(self, running: bool = False) -> metrics.SeatEvaluation:
         n = self.samples
         mean_d = self._s1 / n if n else math.nan
         mean = self._x0 + mean_d if n else math.nan
+        values = None
+        if running:
+            values = (math.sqrt(self._last_ms) if self._last_ms >= 0 else math.nan,
+                      math.sqrt(self._last_ems) if self._last_ems >= 0 else math.nan)
         return metrics.summary(
             weighting=self.weighting, fs=self.fs, samples=n, design=self.filter.design, sum_a2=self._sum_a2,
             sum_a4=self._sum_a4, peak=self._peak if n else math.nan,
             max_ms=self._max_ms if self._max_ms >= 0 else math.nan, max_ems=self._max_ems, mean=mean,
             var=self._s2 / n - mean_d ** 2 if n else math.nan,
             unweighted_peak=max(self._xmax - mean, mean - self._xmin) if n else math.nan,
-            warnings=self._warnings)
+            warnings=self._warnings, running=values)
 
-    def values(self) -> dict:
-        """The running values now: the result keys so far (MTVV NaN until the first full
-        second) plus ``running_rms`` (linear, NaN until then) and ``running_rms_exponential``."""
-        out = self._summary()
-        out['running_rms'] = math.sqrt(self._last_ms) if self._last_ms >= 0 else math.nan
-        out['running_rms_exponential'] = math.sqrt(self._last_ems) if self._last_ems >= 0 else math.nan
-        return out
+    def values(self) -> metrics.RunningEvaluation:
+        """The running values now: the evaluation so far (MTVV NaN until the first full
+        second) with ``running_rms`` (linear, NaN until then) and ``running_rms_exponential``."""
+        return self._summary(running=True)
 
-    def result(self) -> dict:
+    def result(self) -> metrics.SeatEvaluation:
         """The evaluation of everything fed so far (as :func:`comfort_eval.metrics.evaluate`)."""
         if self.samples < self.window:
             if self.samples == 0:
@@ -171,7 +177,7 @@ class StreamingAxesEvaluator:
         self._max_total_ms = -math.inf
         self._last_total_ms = math.nan
 
-    def update(self, blocks: Mapping[str, np.ndarray]) -> dict:
+    def update(self, blocks: Mapping[str, np.ndarray]) -> metrics.AxesEvaluation:
         """Feed one block per axis (equal lengths); returns the running values."""
         if set(blocks) != set(self.axes):
             raise ValueError(f'expected a block for each of the axes {", ".join(self.axes)}, got '
@@ -190,33 +196,32 @@ class StreamingAxesEvaluator:
                 self._max_total_ms = max(self._max_total_ms, float(np.nanmax(total)))
         return self.values()
 
-    def _summary(self, per_axis: dict) -> dict:
-        first = per_axis[self.axes[0]]
-        aw = metrics.vibration_total_value({a: r['aw'] for a, r in per_axis.items()}, self.factors)
+    def _summary(self, per_axis: dict, running: float | None = None) -> metrics.AxesEvaluation:
+        aw = metrics.vibration_total_value({a: r.aw for a, r in per_axis.items()}, self.factors)
         warnings = []
         for a, r in per_axis.items():
-            warnings += [f'{a}: {w}' for w in r['warnings']]
-        bands = [r['band_hz'] for r in per_axis.values()]
-        return {
-            'weighting': {a: r['weighting'] for a, r in per_axis.items()},
-            'axis_factors': dict(self.factors),
-            'fs_hz': self.fs,
-            'duration_s': first['duration_s'],
-            'samples': first['samples'],
-            'band_hz': [max(b[0] for b in bands), min(b[1] for b in bands)],
-            'aw': aw,
-            'mtvv': math.sqrt(self._max_total_ms) if self._max_total_ms >= 0 else math.nan,
-            'vdv': metrics.combined_vdv({a: r['vdv'] for a, r in per_axis.items()}, self.factors),
-            'crest_factor': _nanmax(r['crest_factor'] for r in per_axis.values()),
-            'comfort': comfort_reactions(aw) if math.isfinite(aw) else [],
-            'axes': per_axis,
-            'warnings': warnings,
-        }
+            warnings += [f'{a}: {w}' for w in r.warnings]
+        bands = [r.band_hz for r in per_axis.values()]
+        first = per_axis[self.axes[0]]
+        return metrics.AxesEvaluation(
+            weighting={a: r.weighting for a, r in per_axis.items()},
+            axis_factors=dict(self.factors),
+            fs_hz=self.fs,
+            duration_s=first.duration_s,
+            samples=first.samples,
+            band_hz=(max(b[0] for b in bands), min(b[1] for b in bands)),
+            aw=aw,
+            mtvv=math.sqrt(self._max_total_ms) if self._max_total_ms >= 0 else math.nan,
+            vdv=metrics.combined_vdv({a: r.vdv for a, r in per_axis.items()}, self.factors),
+            crest_factor=_nanmax(r.crest_factor for r in per_axis.values()),
+            comfort=tuple(comfort_reactions(aw)) if math.isfinite(aw) else (),
+            axes=per_axis,
+            warnings=tuple(warnings),
+            running_total_value=running)
 
-    def values(self) -> dict:
-        out = self._summary({a: ev.values() for a, ev in self.evaluators.items()})
-        out['running_total_value'] = math.sqrt(self._last_total_ms) if self._last_total_ms >= 0 else math.nan
-        return out
+    def values(self) -> metrics.AxesEvaluation:
+        running = math.sqrt(self._last_total_ms) if self._last_total_ms >= 0 else math.nan
+        return self._summary({a: ev.values() for a, ev in self.evaluators.items()}, running)
 
-    def result(self) -> dict:
+    def result(self) -> metrics.AxesEvaluation:
         return self._summary({a: ev.result() for a, ev in self.evaluators.items()})

@@ -61,6 +61,38 @@ def _parse(path: str, lines: list[str], first_line: int, names: list[str]) -> np
     raise ValueError(f'{path}: cannot read the data rows')          # not reached in practice
 
 
+#: Largest acceleration record read, bytes (a 10 h, 1 kHz, three-axis CSV is about 1.5 GB).
+MAX_FILE_BYTES = 2 << 30
+
+
+def _lines(path: str) -> list[str]:
+    size = Path(path).stat().st_size
+    if size > MAX_FILE_BYTES:
+        raise ValueError(f'{path}: {size:,} bytes is more than the {MAX_FILE_BYTES:,} an acceleration '
+                         'record may have here (split it)')
+    try:
+        return Path(path).read_text(encoding='utf-8').splitlines()
+    except UnicodeDecodeError as exc:
+        raise ValueError(f'{path}: not a text file ({exc.reason} at byte {exc.start})') from None
+
+
+def _header(lines: list[str], path: str) -> tuple[int, list[str]]:
+    header_at = next((i for i, line in enumerate(lines) if line.strip() and not line.startswith('#')), None)
+    if header_at is None:
+        raise ValueError(f'{path}: no header line (expected e.g. "time_s,accel_m_s2")')
+    return header_at, [n.strip() for n in lines[header_at].split(',')]
+
+
+def header_columns(path) -> list[str]:
+    """The column names of an acceleration CSV's header line."""
+    path = str(path)
+    with open(path, encoding='utf-8', errors='replace') as fh:
+        for line in fh:
+            if line.strip() and not line.startswith('#'):
+                return [n.strip() for n in line.split(',')]
+    raise ValueError(f'{path}: no header line (expected e.g. "time_s,accel_m_s2")')
+
+
 def read_csv(path, columns: list[str] | None = None) -> AccelerationRecord:
     """Read ``columns`` (default: every column but time_s) of a CSV acceleration record.
 
@@ -69,12 +101,8 @@ def read_csv(path, columns: list[str] | None = None) -> AccelerationRecord:
     gaps, and records of fewer than 2 samples; OSError if the file cannot be read.
     """
     path = str(path)
-    text = Path(path).read_text()
-    all_lines = text.splitlines()
-    header_at = next((i for i, line in enumerate(all_lines) if line.strip() and not line.startswith('#')), None)
-    if header_at is None:
-        raise ValueError(f'{path}: no header line (expected e.g. "time_s,accel_m_s2")')
-    names = [n.strip() for n in all_lines[header_at].split(',')]
+    all_lines = _lines(path)
+    header_at, names = _header(all_lines, path)
     if TIME_COLUMN not in names:
         raise ValueError(f'{path}:{header_at + 1}: the header has no {TIME_COLUMN} column '
                          f'(found: {", ".join(names)})')

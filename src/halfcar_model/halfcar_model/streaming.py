@@ -4,7 +4,9 @@ What the vehicle node does with each road block, without ROS: the rear wheel get
 road one wheelbase later (:class:`road_profile.wheel_inputs.TransportDelay`), the state-space
 model steps over the block (:class:`halfcar_model.simulate.HalfCarSimulator`), and a change of
 vehicle parameters takes effect on the next block, continuing from the current physical
-state. Fed the same road, it gives exactly :func:`halfcar_model.simulate.simulate`.
+state. Fed the same road, it gives exactly :func:`halfcar_model.simulate.simulate`. Each block
+also carries the per-axle signals (:mod:`halfcar_model.axles`) with the simulator's
+conventions, so a node only has to put them into messages.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import numpy as np
 
 from road_profile.wheel_inputs import TransportDelay, delay_samples
 
+from .axles import axle_signals, road_rate
 from .matrices import OUTPUT_NAMES
 from .simulate import HalfCarSimulator
 from .vehicle import Vehicle
@@ -29,6 +32,7 @@ class RideBlock:
     q_rear: np.ndarray             # road under the rear wheel, m
     outputs: dict[str, np.ndarray]
     states: np.ndarray             # physical [q, qdot], (N, 10)
+    axles: dict = dataclasses.field(default_factory=dict)   # axle -> signal -> array
 
     def __len__(self):
         return self.t.size
@@ -43,6 +47,7 @@ class StreamingRide:
         self._sim = HalfCarSimulator(vehicle, fs)
         self._t_history = np.empty(0)
         self._last_state = None
+        self._last_input = None          # road under the wheels at the last output sample
 
     @property
     def samples_in(self) -> int:
@@ -71,6 +76,9 @@ class StreamingRide:
         self._t_history = t_all[max(0, t_all.size - lag):] if lag else np.empty(0)
         if n == 0:
             return RideBlock(t_out, q1, q2, {name: np.empty(0) for name in OUTPUT_NAMES}, np.empty((0, 10)))
-        y, x = self._sim.step(np.column_stack([q1, q2]), return_states=True)
-        self._last_state = x[-1]
-        return RideBlock(t_out, q1, q2, {name: y[:, i] for i, name in enumerate(OUTPUT_NAMES)}, x)
+        u = np.column_stack([q1, q2])
+        y, x = self._sim.step(u, return_states=True)
+        outputs = {name: y[:, i] for i, name in enumerate(OUTPUT_NAMES)}
+        axles = axle_signals(self.vehicle, outputs, x, u, road_rate(u, self.fs, self._last_input))
+        self._last_state, self._last_input = x[-1], u[-1]
+        return RideBlock(t_out, q1, q2, outputs, x, axles)

@@ -1,8 +1,15 @@
 """Vehicle parameters of the 5-DOF half-car with seat: the table, validation and the file format.
 
-The parameter file is a ROS 2 parameter file (``/**: ros__parameters: vehicle: {...}``) so that
-the same file feeds the nodes (``--params-file``) and the CLI. Every value is SI; axle values
-are both wheels of the axle together.
+The table :data:`PARAMETERS` is the single source of the parameters: names, units, symbols,
+admissible ranges and the defaults (the representative vehicle of ``config/emorv.yaml``, which
+a test keeps equal to the table). It drives the validation, the vehicle node's ROS parameter
+descriptors, the file writer's comments and the CLI.
+
+The vehicle file is a ROS 2 parameter file (``/**: ros__parameters: vehicle: {...}``) so that
+the same file feeds the nodes (``--params-file``) and the CLI; the CLI reads it exactly as rcl
+does for the node it names (:mod:`halfcar_model.parameter_file`), and a node validates its
+parameters with the same :func:`vehicle_from_mapping`. Every value is SI; axle values are both
+wheels of the axle together.
 """
 
 from __future__ import annotations
@@ -10,12 +17,11 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-from pathlib import Path
-import sys
-from typing import Any, Mapping
+from typing import Any, Iterable, Mapping
 
 import numpy as np
-import yaml
+
+from .parameter_file import ParameterFiles
 
 #: Standard gravity, m/s^2 (ISO 80000-3).
 GRAVITY = 9.80665
@@ -31,32 +37,55 @@ class ParameterSpec:
     description: str
     minimum: float          # admissible lower bound
     strict: bool            # True: value must be > minimum, False: >= minimum
-    default: float | None = None  # None: required
+    default: float          # the representative vehicle (config/emorv.yaml)
+    #: a value beyond this is refused as absurd (a unit slip, e.g. g for kg); the bounds are
+    #: orders of magnitude beyond any road vehicle, not design limits
+    maximum: float = 1e9
 
 
-_POS = dict(minimum=0.0, strict=True)
+#: Smallest admissible masses (kg), inertia (kg m^2), lengths (m) and stiffnesses (N/m): far
+#: below any vehicle, even a small robot, but refusing the 1e-9 kg slip that would put a mode
+#: at a megahertz. Dampings may be 0 one by one; a vehicle without damping is refused as a
+#: whole (:func:`check_damped`).
+_MASS = dict(minimum=0.01, strict=False)
+_INERTIA = dict(minimum=1e-4, strict=False)
+_LENGTH = dict(minimum=0.01, strict=False)
+_STIFF = dict(minimum=1.0, strict=False)
 _NONNEG = dict(minimum=0.0, strict=False)
 
 #: The parameter table, in file order. The single source for validation, the ROS parameter
 #: descriptors of the vehicle node, the file writer's comments and the CLI.
 PARAMETERS: tuple[ParameterSpec, ...] = (
-    ParameterSpec('body_mass', 'kg', 'm_b', 'sprung body mass (without seat and driver)', **_POS),
-    ParameterSpec('pitch_inertia', 'kg m^2', 'I', 'body pitch moment of inertia about the CG', **_POS),
-    ParameterSpec('cg_to_front_axle', 'm', 'a', 'body CG to front axle, horizontal', **_POS),
-    ParameterSpec('cg_to_rear_axle', 'm', 'b', 'body CG to rear axle, horizontal', **_POS),
-    ParameterSpec('seat_position', 'm', 'l_s', 'seat ahead of the body CG (negative = behind)',
-                  minimum=-math.inf, strict=True),
-    ParameterSpec('seat_mass', 'kg', 'm_s', 'seat cushion mass plus driver', **_POS),
-    ParameterSpec('seat_stiffness', 'N/m', 'k_s', 'seat cushion stiffness', **_POS),
-    ParameterSpec('seat_damping', 'N s/m', 'c_s', 'seat cushion damping', **_NONNEG),
-    ParameterSpec('front_unsprung_mass', 'kg', 'm_1', 'front axle unsprung mass', **_POS),
-    ParameterSpec('rear_unsprung_mass', 'kg', 'm_2', 'rear axle unsprung mass', **_POS),
-    ParameterSpec('front_tire_stiffness', 'N/m', 'k_t1', 'front axle tyre vertical stiffness', **_POS),
-    ParameterSpec('rear_tire_stiffness', 'N/m', 'k_t2', 'rear axle tyre vertical stiffness', **_POS),
-    ParameterSpec('front_suspension_stiffness', 'N/m', 'k_1', 'front axle suspension stiffness', **_POS),
-    ParameterSpec('rear_suspension_stiffness', 'N/m', 'k_2', 'rear axle suspension stiffness', **_POS),
-    ParameterSpec('front_suspension_damping', 'N s/m', 'c_1', 'front axle suspension damping', **_NONNEG),
-    ParameterSpec('rear_suspension_damping', 'N s/m', 'c_2', 'rear axle suspension damping', **_NONNEG),
+    ParameterSpec('body_mass', 'kg', 'm_b', 'sprung body mass (without seat and driver)', default=420.0,
+                  maximum=1e5, **_MASS),
+    ParameterSpec('pitch_inertia', 'kg m^2', 'I', 'body pitch moment of inertia about the CG', default=260.0,
+                  maximum=1e6, **_INERTIA),
+    ParameterSpec('cg_to_front_axle', 'm', 'a', 'body CG to front axle, horizontal', default=0.80,
+                  maximum=50.0, **_LENGTH),
+    ParameterSpec('cg_to_rear_axle', 'm', 'b', 'body CG to rear axle, horizontal', default=0.70,
+                  maximum=50.0, **_LENGTH),
+    ParameterSpec('seat_position', 'm', 'l_s', 'seat ahead of the body CG (negative = behind)', default=0.10,
+                  minimum=-50.0, strict=True, maximum=50.0),
+    ParameterSpec('seat_mass', 'kg', 'm_s', 'seat cushion mass plus driver', default=80.0, maximum=1e4,
+                  **_MASS),
+    ParameterSpec('seat_stiffness', 'N/m', 'k_s', 'seat cushion stiffness', default=30000.0, **_STIFF),
+    ParameterSpec('seat_damping', 'N s/m', 'c_s', 'seat cushion damping', default=900.0, **_NONNEG),
+    ParameterSpec('front_unsprung_mass', 'kg', 'm_1', 'front axle unsprung mass', default=60.0,
+                  maximum=1e4, **_MASS),
+    ParameterSpec('rear_unsprung_mass', 'kg', 'm_2', 'rear axle unsprung mass', default=60.0, maximum=1e4,
+                  **_MASS),
+    ParameterSpec('front_tire_stiffness', 'N/m', 'k_t1', 'front axle tyre vertical stiffness',
+                  default=180000.0, **_STIFF),
+    ParameterSpec('rear_tire_stiffness', 'N/m', 'k_t2', 'rear axle tyre vertical stiffness',
+                  default=180000.0, **_STIFF),
+    ParameterSpec('front_suspension_stiffness', 'N/m', 'k_1', 'front axle suspension stiffness',
+                  default=38000.0, **_STIFF),
+    ParameterSpec('rear_suspension_stiffness', 'N/m', 'k_2', 'rear axle suspension stiffness',
+                  default=42000.0, **_STIFF),
+    ParameterSpec('front_suspension_damping', 'N s/m', 'c_1', 'front axle suspension damping',
+                  default=1800.0, **_NONNEG),
+    ParameterSpec('rear_suspension_damping', 'N s/m', 'c_2', 'rear axle suspension damping',
+                  default=2000.0, **_NONNEG),
     ParameterSpec('front_tire_damping', 'N s/m', 'c_t1', 'front axle tyre damping (optional)',
                   default=0.0, **_NONNEG),
     ParameterSpec('rear_tire_damping', 'N s/m', 'c_t2', 'rear axle tyre damping (optional)',
@@ -159,6 +188,20 @@ def _plain(value):
 
 # -- validation and files ---------------------------------------------------------------------
 
+#: The node whose parameters a vehicle file is read for (the vehicle node's name).
+DEFAULT_NODE = 'halfcar_model'
+#: The prefix of the vehicle's parameters on a node and in a parameter file.
+PREFIX = 'vehicle.'
+#: Smallest modal damping ratio of an admissible vehicle: below it a mode rings for ever and
+#: every response RMS is a property of the frequency grid, not of the vehicle.
+MIN_MODAL_DAMPING = 1e-3
+
+
+def default_vehicle() -> Vehicle:
+    """The representative vehicle of the table (the values of ``config/emorv.yaml``)."""
+    return Vehicle(**{p.name: p.default for p in PARAMETERS})
+
+
 def check_value(name: str, value) -> str | None:
     """Why ``value`` is not admissible for parameter ``name``, or None if it is."""
     spec = SPECS[name]
@@ -167,9 +210,11 @@ def check_value(name: str, value) -> str | None:
     if not math.isfinite(value):
         return f'must be finite, got {value!r}'
     if spec.strict and not value > spec.minimum:
-        return f'must be > {spec.minimum:g}, got {value!r}'
+        return f'must be > {spec.minimum:g} {spec.unit}, got {value!r}'
     if not spec.strict and not value >= spec.minimum:
-        return f'must be >= {spec.minimum:g}, got {value!r}'
+        return f'must be >= {spec.minimum:g} {spec.unit}, got {value!r}'
+    if not value <= spec.maximum:
+        return f'must be <= {spec.maximum:g} {spec.unit}, got {value!r}'
     return None
 
 
@@ -182,81 +227,79 @@ def check_geometry(values: Mapping[str, float]) -> str | None:
     return None
 
 
-def vehicle_from_mapping(values: Mapping[str, Any], source: str = 'vehicle') -> Vehicle:
+def check_damped(vehicle: Vehicle) -> str | None:
+    """Why the vehicle is (nearly) undamped, or None: every mode needs a damping ratio of at
+    least :data:`MIN_MODAL_DAMPING`."""
+    from .modal import modes          # here: modal imports this module
+    worst = min(modes(vehicle), key=lambda m: m['damping_ratio'])
+    if not worst['damping_ratio'] >= MIN_MODAL_DAMPING:
+        return (f'the vehicle is undamped: its {worst["dominant_dof"]} mode at '
+                f'{worst["frequency_hz"]:.3g} Hz has damping ratio {worst["damping_ratio"]:.2g} '
+                f'(at least {MIN_MODAL_DAMPING:g} needed; give the suspension or seat some damping)')
+    return None
+
+
+def vehicle_from_mapping(values: Mapping[str, Any], source: str = 'vehicle',
+                         where: Mapping[str, str] | None = None) -> Vehicle:
     """Validate a flat mapping of parameter names to values and build a :class:`Vehicle`.
 
-    Unknown keys are an error (a typo must not silently fall back to a default); integers are
-    refused because a ROS 2 double parameter refuses them too (write ``420.0``).
+    Missing parameters take the table's defaults, as a node's undeclared overrides do. Unknown
+    keys are an error (a typo must not silently fall back to a default); integers are refused
+    because a ROS 2 double parameter refuses them too (write ``420.0``). ``where`` names the
+    place (``file:line``) of each value for the messages; ``source`` is used otherwise.
     """
     if not isinstance(values, Mapping):
         raise VehicleFileError(f'{source}: the vehicle block must be a mapping of parameters')
+    where = where or {}
     for key in values:
         if key not in SPECS:
-            raise VehicleFileError(f'{source}: unknown key vehicle.{key} (known: see config/emorv.yaml)')
+            raise VehicleFileError(f'{where.get(key, source)}: unknown key {PREFIX}{key} '
+                                   f'(known: {", ".join(PARAMETER_NAMES)})')
     checked = {}
     for spec in PARAMETERS:
         if spec.name not in values:
-            if spec.default is None:
-                raise VehicleFileError(f'{source}: missing key vehicle.{spec.name} ({spec.unit}, {spec.description})')
             checked[spec.name] = spec.default
             continue
-        value = values[spec.name]
+        value, at = values[spec.name], where.get(spec.name, source)
         if isinstance(value, int) and not isinstance(value, bool):
             raise VehicleFileError(
-                f'{source}: vehicle.{spec.name}: {value!r} is an integer; write {value}.0 '
+                f'{at}: {PREFIX}{spec.name}: {value!r} is an integer; write {value}.0 '
                 '(ROS 2 double parameters refuse integers)')
         why = check_value(spec.name, value)
         if why:
-            raise VehicleFileError(f'{source}: vehicle.{spec.name}: {why}')
+            raise VehicleFileError(f'{at}: {PREFIX}{spec.name}: {_short(why)}')
         checked[spec.name] = float(value)
     why = check_geometry(checked)
     if why:
-        raise VehicleFileError(f'{source}: vehicle.{why}')
-    return Vehicle(**checked)
+        raise VehicleFileError(f'{where.get("seat_position", source)}: {PREFIX}{why}')
+    vehicle = Vehicle(**checked)
+    why = check_damped(vehicle)
+    if why:
+        raise VehicleFileError(f'{source}: {why}')
+    return vehicle
 
 
-def find_vehicle_block(document: Any, source: str) -> Mapping[str, Any]:
-    """The ``vehicle`` mapping under the first node entry's ``ros__parameters`` that has one."""
-    if not isinstance(document, Mapping):
-        raise VehicleFileError(f'{source}: not a ROS 2 parameter file (expected "/**: ros__parameters: vehicle: ...")')
-    for node_key, node_value in document.items():
-        params = node_value.get('ros__parameters') if isinstance(node_value, Mapping) else None
-        if isinstance(params, Mapping) and 'vehicle' in params:
-            return params['vehicle']
-    raise VehicleFileError(f'{source}: no "<node>: ros__parameters: vehicle:" block found')
+def _short(text: str, limit: int = 200) -> str:
+    """A message cut to ``limit`` characters: a value echoed back must not flood the terminal."""
+    return text if len(text) <= limit else text[:limit - 3] + '...'
 
 
-def load_vehicle(path: str | os.PathLike | None = None) -> Vehicle:
-    """Read and validate a vehicle parameter file (default: the shipped ``emorv.yaml``)."""
-    path = Path(path) if path is not None else default_vehicle_file()
-    try:
-        text = path.read_text(encoding='utf-8')
-    except OSError as exc:
-        raise VehicleFileError(f'{path}: cannot read vehicle file: {exc.strerror or exc}') from None
-    try:
-        document = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, 'problem_mark', None)
-        where = f':{mark.line + 1}' if mark is not None else ''
-        problem = getattr(exc, 'problem', None) or 'invalid YAML'
-        raise VehicleFileError(f'{path}{where}: {problem}') from None
-    return vehicle_from_mapping(find_vehicle_block(document, str(path)), str(path))
-
-
-def default_vehicle_file() -> Path:
-    """The shipped default vehicle, ``config/emorv.yaml``.
-
-    Looked up in the source checkout first, then where colcon or pip installed the package's
-    share directory (``<prefix>/share/halfcar_model/config``).
-    """
-    candidates = [Path(__file__).resolve().parents[3] / 'config' / 'emorv.yaml']
-    prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
-    prefixes.append(sys.prefix)
-    candidates += [Path(p) / 'share' / 'halfcar_model' / 'config' / 'emorv.yaml' for p in prefixes]
-    for candidate in candidates:
-        if candidate.is_file():
-            return candidate
-    raise VehicleFileError('no default vehicle file found (config/emorv.yaml); pass --vehicle FILE')
+def load_vehicle(paths: str | os.PathLike | Iterable | None = None, node: str = DEFAULT_NODE) -> Vehicle:
+    """The vehicle that node ``node`` gets from the parameter file(s) ``paths`` (rcl's rules:
+    ``/**`` and node-specific entries, later files win; see :mod:`halfcar_model.parameter_file`),
+    validated; no file: the table's representative vehicle."""
+    if paths is None:
+        return default_vehicle()
+    files = [paths] if isinstance(paths, (str, os.PathLike)) else list(paths)
+    params = ParameterFiles(files).for_node(node)
+    block = {name[len(PREFIX):]: v for name, v in params.items() if name.startswith(PREFIX)}
+    source = ', '.join(map(str, files))
+    if not block:
+        raise VehicleFileError(f'{source}: no {PREFIX}* parameters for node '
+                               f'{node if node.startswith("/") else "/" + node} '
+                               '(expected "/**: ros__parameters: vehicle: ...")')
+    return vehicle_from_mapping({k: v.value for k, v in block.items()}, source,
+                                {k: v.where for k, v in block.items()})
 
 
 def vehicle_yaml(vehicle: Vehicle, header: str = '') -> str:

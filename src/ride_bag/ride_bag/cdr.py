@@ -15,8 +15,6 @@ primitives adds no padding).
 
 from __future__ import annotations
 
-from rosidl_parser.definition import (AbstractSequence, AbstractString, AbstractWString, Array,
-                                      BasicType, NamespacedType)
 
 ENCAPSULATION_SIZE = 4
 
@@ -45,6 +43,10 @@ def _string_size(offset: int, value, wide: bool) -> int:
 
 
 def _value_size(offset: int, slot, value) -> int:
+    # rosidl_parser is imported here: the format code (and the CLI that reads bags) must not
+    # pay its import (lark grammars) unless a message is really serialised in-process
+    from rosidl_parser.definition import (AbstractSequence, AbstractString, AbstractWString, Array,
+                                          BasicType, NamespacedType)
     if isinstance(slot, BasicType):
         size = _PRIMITIVE_SIZE[slot.typename]
         return _align(offset, size) + size

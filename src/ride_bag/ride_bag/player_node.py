@@ -22,25 +22,22 @@ playback ends (not looping) the node logs a summary and exits with status 0.
 
 from __future__ import annotations
 
-import os
 import threading
 import time
 
-os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange,  # noqa: E402
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange,
                                 ParameterDescriptor)
-from rclpy.node import Node  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
-from rclpy.qos import QoSProfile  # noqa: E402
-from rosgraph_msgs.msg import Clock  # noqa: E402
-from std_srvs.srv import Trigger  # noqa: E402
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock
+from ridecomfort_ros.parameters import string_list
+from ridecomfort_ros.runtime import run
+from std_srvs.srv import Trigger
 
-from . import qos as qos_mod  # noqa: E402
-from .errors import BagError  # noqa: E402
-from .node_main import run  # noqa: E402
-from .node_params import string_list  # noqa: E402
-from .reader import BagReader, message_class  # noqa: E402
+from . import qos as qos_mod
+from .errors import BagError
+from .reader import BagReader, message_class
 
 
 class BagPlayer(Node):

@@ -26,24 +26,23 @@ from __future__ import annotations
 import datetime
 import os
 
-os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-
-import rclpy  # noqa: E402
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange,  # noqa: E402
+import rclpy
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange,
                                 ParameterDescriptor)
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from ridecomfort_ros import contract
+from ridecomfort_ros.parameters import string_list
+from ridecomfort_ros.queued import take_queued
+from ridecomfort_ros.runtime import run
 
-from . import qos as qos_mod  # noqa: E402
-from .errors import BagError  # noqa: E402
-from .node_main import run  # noqa: E402
-from .node_params import string_list  # noqa: E402
-from .queued import take_queued  # noqa: E402
-from .reader import message_class  # noqa: E402
-from .writer import DEFAULT_CHUNK_SIZE, BagWriter  # noqa: E402
+from . import qos as qos_mod
+from .errors import BagError
+from .reader import message_class
+from .writer import DEFAULT_CHUNK_SIZE, BagWriter
 
-DEFAULT_PREFIXES = ['/road/', '/vehicle/', '/comfort/', '/suspension_optimizer/', '/clock']
+DEFAULT_PREFIXES = list(contract.RECORDED_PREFIXES)
 
 
 def default_output() -> str:
@@ -175,7 +174,7 @@ class BagRecorder(Node):
         return callback
 
     def _drain(self, topic: str) -> None:
-        """Take the messages already queued on ``topic`` (see :mod:`ride_bag.queued`)."""
+        """Take the messages already queued on ``topic`` (see :mod:`ridecomfort_ros.queued`)."""
         for data, info in take_queued(self._subscriptions_by_topic[topic]):
             self.on_message(topic, data, info)
 

@@ -31,17 +31,17 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from ridecomfort_ros import contract
+from ridecomfort_ros.runtime import run
+from ridecomfort_ros.stamps import seconds, set_stamp
 from rosgraph_msgs.msg import Clock
-from ride_bag.node_main import run
 from std_srvs.srv import Trigger
 
 from .iso8608 import RoadSpectrum
 from .measured import load_measured_road
 from .synthesis import RoadStream
+from .units import from_kmh
 from .wheel_inputs import front_wheel_input
-
-ROAD_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE)
 #: Fast mode checks for consumer progress this often, s (wall time).
 FAST_TICK = 0.002
 #: Fast mode: with no progress reported for this long (wall time, s), publish one more block.
@@ -49,11 +49,6 @@ STALL_NUDGE_S = 0.5
 #: Wall time (s) between the road's subscribers appearing and its first block: discovery needs
 #: that long to show the consumers' progress topics (pacing would run blind otherwise).
 DISCOVERY_SETTLE_S = 1.0
-
-
-def _stamp(msg_stamp, t: float):
-    ns = int(round(t * 1e9))
-    msg_stamp.sec, msg_stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
 
 
 class RoadSource:
@@ -146,10 +141,10 @@ class RoadProfileNode(Node):
 
         p = {name: self.get_parameter(name).value for name in ('source', 'road_class', 'gd_n0', 'w', 'seed',
                                                                'file', 'speed_kmh', 'sample_rate_hz', 'length_m')}
-        self.road = RoadSource(p['source'], p['speed_kmh'] / 3.6, p['sample_rate_hz'], p['length_m'],
+        self.road = RoadSource(p['source'], from_kmh(p['speed_kmh']), p['sample_rate_hz'], p['length_m'],
                                p['road_class'], p['gd_n0'], p['w'], p['seed'], p['file'])
-        self.road_pub = self.create_publisher(Path, '/road/profile', ROAD_QOS)
-        self.clock_pub = self.create_publisher(Clock, '/clock', 10)
+        self.road_pub = self.create_publisher(Path, contract.ROAD_PROFILE, contract.ROAD_QOS)
+        self.clock_pub = self.create_publisher(Clock, contract.CLOCK, 10)
         self._progress = {}                 # pace topic -> latest stamp seen there, s
         self._subscribe_pace_topics()
         self.create_timer(0.5, self._subscribe_pace_topics)
@@ -182,11 +177,10 @@ class RoadProfileNode(Node):
             msg_type = getattr(importlib.import_module(f'{package}.msg'), name)
             self._progress[topic] = -np.inf
             self.create_subscription(msg_type, topic, lambda msg, topic=topic: self._on_pace(topic, msg),
-                                     QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
+                                     contract.PACE_QOS)
 
     def _on_pace(self, topic: str, msg):
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        self._progress[topic] = max(self._progress[topic], t)
+        self._progress[topic] = max(self._progress[topic], seconds(msg.header.stamp))
 
     def _consumed(self) -> float | None:
         """Ride time the slowest paced consumer has reached (None: nobody to pace on). A pace
@@ -252,12 +246,12 @@ class RoadProfileNode(Node):
         frame = self.get_parameter('frame_id').value
         msg = Path()
         msg.header.frame_id = frame
-        _stamp(msg.header.stamp, float(t[0]))
+        set_stamp(msg.header.stamp, float(t[0]))
         poses = []
         for ti, xi, zi in zip(t.tolist(), x.tolist(), z.tolist()):
             pose = PoseStamped()
             pose.header.frame_id = frame
-            _stamp(pose.header.stamp, ti)
+            set_stamp(pose.header.stamp, ti)
             pose.pose.position.x, pose.pose.position.z = xi, zi
             pose.pose.orientation.w = 1.0
             poses.append(pose)
@@ -265,7 +259,7 @@ class RoadProfileNode(Node):
         self.road_pub.publish(msg)
         if self.get_parameter('publish_clock').value:
             clock = Clock()
-            _stamp(clock.clock, float(t[-1]))
+            set_stamp(clock.clock, float(t[-1]))
             self.clock_pub.publish(clock)
         self.blocks += 1
         self.samples += t.size

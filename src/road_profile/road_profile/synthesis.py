@@ -41,6 +41,7 @@ import numpy as np
 import scipy.fft
 
 from .iso8608 import CLASSIFICATION_BAND, RoadSpectrum
+from .roads import MAX_ROAD_SAMPLES
 
 METHODS = ('spectral', 'harmonic')
 #: Default lower edge of a simulation road's band, cycles/m (ISO 8608's lowest).
@@ -49,6 +50,9 @@ DEFAULT_N_LO = CLASSIFICATION_BAND[0]
 KERNEL_PERIODS = 8
 #: Kaiser window of the FIR kernel.
 KAISER_BETA = 10.0
+#: Most taps of the FIR kernel (its FFT is twice as long): a spacing this fine for the band's
+#: lowest frequency is refused before anything is allocated.
+MAX_KERNEL_TAPS = 1 << 23
 
 
 def simulation_band(dx: float, band=None) -> tuple[float, float]:
@@ -169,7 +173,9 @@ class HarmonicRoad:
     @property
     def warnings(self) -> list[str]:
         lo = self.band[0]
-        if self.n[0] > lo * (1 + 1e-9):
+        # a record at least one longest wave long carries that wave's band with its own lines
+        # (the lowest harmonic sits within a line spacing above the edge); a shorter one cannot
+        if self.period_m * lo < 1.0 - 1e-9:
             return [f'the road is {self.period_m:g} m, shorter than the longest wave of the band '
                     f'(1/{lo:g} = {1 / lo:.4g} m): its lowest harmonic is {self.n[0]:.4g} cycles/m']
         return []
@@ -182,6 +188,10 @@ def fir_kernel(spectrum: RoadSpectrum, dx: float, band=None, envelope_m: float |
     lo, hi = simulation_band(dx, band)
     half = math.ceil(KERNEL_PERIODS / (0.5 * lo * dx) / 2)
     K = 2 * half + 1
+    if K > MAX_KERNEL_TAPS:
+        raise ValueError(f'a spacing of {dx:g} m is too fine for a band from {lo:g} cycles/m: the road filter '
+                         f'would need {K:,} taps (at most {MAX_KERNEL_TAPS:,}); use a coarser spacing, a '
+                         f'higher lower band edge, or method harmonic')
     M = scipy.fft.next_fast_len(4 * half, real=True)        # design grid, finer than the kernel
     n = np.fft.rfftfreq(M, dx)
     G = np.zeros_like(n)
@@ -282,6 +292,9 @@ def generate(spectrum: RoadSpectrum, length_m: float, dx: float, method: str = '
         raise ValueError(f'the road length must be > 0 m, got {length_m!r}')
     band = simulation_band(dx, band)
     samples = int(round(length_m / dx)) + 1
+    if samples > MAX_ROAD_SAMPLES:
+        raise ValueError(f'{length_m:g} m at a spacing of {dx:g} m is {samples:,} samples, more than the '
+                         f'{MAX_ROAD_SAMPLES:,} one road may have (a shorter road or a coarser spacing)')
     if method == 'spectral':
         z, warnings = RoadStream(spectrum, dx, band, seed, envelope_m).next(samples), ()
     elif method == 'harmonic':

@@ -10,22 +10,71 @@ on the half car. Every design is reported as evaluated on the half car.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from typing import Callable
 
 import numpy as np
+
+from halfcar_model.vehicle import SUSPENSION_NAMES
 
 from .evaluation import (
     Assessment, assess_half_car, assess_quarter_car, axle_properties, design_from_axle_properties,
     half_car_metrics, quarter_car_metrics,
 )
 from .problem import AXLES, Problem
-from .search import minimise
+from .search import minimize
 
 Progress = Callable[[float, str], None]
+#: The grid sweep is evaluated in this many slices, so a long one reports progress and an
+#: estimate of the time left.
+SWEEP_SLICES = 10
 
-PARAMETER_KEYS = ('front_suspension_stiffness', 'rear_suspension_stiffness',
-                  'front_suspension_damping', 'rear_suspension_damping')
+
+@dataclasses.dataclass(frozen=True)
+class AxleProperties:
+    """An axle's natural frequency f = sqrt(k/m)/(2 pi) (Hz) and damping ratio c/(2 sqrt(k m))."""
+
+    natural_frequency_hz: float
+    damping_ratio: float
+
+
+@dataclasses.dataclass(frozen=True)
+class DesignMetrics:
+    """A design's frequency-domain results: seat a_w (m/s^2, W_k or the basic method), RMS
+    relative dynamic load and RMS deflection (m) per axle, and the axles' properties."""
+
+    seat_aw: float
+    front_rdl_rms: float
+    rear_rdl_rms: float
+    front_deflection_rms: float
+    rear_deflection_rms: float
+    axles: dict[str, AxleProperties]
+
+    def as_dict(self) -> dict:
+        d = {name: getattr(self, name) for name in ('seat_aw', 'front_rdl_rms', 'rear_rdl_rms',
+                                                    'front_deflection_rms', 'rear_deflection_rms')}
+        d['axles'] = {side: dataclasses.asdict(a) for side, a in self.axles.items()}
+        d.update({f'{side}_{what}_3sigma': 3 * d[f'{side}_{what}_rms'] for side in AXLES
+                  for what in ('deflection', 'rdl')})
+        return d
+
+
+@dataclasses.dataclass(frozen=True)
+class DesignReport:
+    """One design evaluated on the half car: its suspension parameters (SI), objective (the
+    reference design scores 1), feasibility, metrics, and the constraints it binds or violates."""
+
+    parameters: dict[str, float]
+    objective: float
+    feasible: bool
+    metrics: DesignMetrics
+    binding: tuple[str, ...]
+    violated: tuple[str, ...]
+
+    def as_dict(self) -> dict:
+        return {'parameters': dict(self.parameters), 'objective': self.objective, 'feasible': self.feasible,
+                'metrics': self.metrics.as_dict(), 'binding': list(self.binding), 'violated': list(self.violated)}
 
 
 def search_box(problem: Problem, axle: str) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -73,24 +122,21 @@ def _axis_pairs(f_range, z_range, n):
     return np.column_stack([F.ravel(), Z.ravel()])
 
 
-def design_report(problem: Problem, reference: dict, kf, cf, kr, cr) -> dict:
+def design_report(problem: Problem, reference: dict, kf, cf, kr, cr) -> DesignReport:
     """One design as the CLI reports it, evaluated on the half car."""
     metrics, assessment = _assess(problem, reference, kf, cf, kr, cr)
     axles = {}
     for side, k, c in (('front', kf, cf), ('rear', kr, cr)):
         f, zeta = axle_properties(k, c, getattr(problem.vehicle, f'{side}_sprung_mass'))
-        axles[side] = {'natural_frequency_hz': float(f), 'damping_ratio': float(zeta)}
+        axles[side] = AxleProperties(float(f), float(zeta))
     m = {name: float(value) for name, value in metrics.items()}
-    three_sigma = {f'{side}_{what}_3sigma': 3 * m[f'{side}_{what}_rms']
-                   for side in AXLES for what in ('deflection', 'rdl')}
-    return {
-        'parameters': dict(zip(PARAMETER_KEYS, map(float, (kf, kr, cf, cr)))),
-        'objective': float(assessment.objective),
-        'feasible': bool(assessment.feasible),
-        'metrics': {**m, 'axles': axles, **three_sigma},
-        'binding': sorted(name for name, margin in assessment.margins.items() if abs(float(margin)) < 1e-3),
-        'violated': sorted(name for name, margin in assessment.margins.items() if float(margin) < -1e-9),
-    }
+    return DesignReport(
+        parameters=dict(zip(SUSPENSION_NAMES, map(float, (kf, kr, cf, cr)))),
+        objective=float(assessment.objective),
+        feasible=bool(assessment.feasible),
+        metrics=DesignMetrics(**m, axles=axles),
+        binding=tuple(sorted(name for name, margin in assessment.margins.items() if abs(float(margin)) < 1e-3)),
+        violated=tuple(sorted(name for name, margin in assessment.margins.items() if float(margin) < -1e-9)))
 
 
 def reference_metrics(problem: Problem) -> dict:
@@ -100,7 +146,26 @@ def reference_metrics(problem: Problem) -> dict:
     return {name: float(value) for name, value in m.items()}
 
 
-def optimise_half_car(problem: Problem, reference: dict, progress: Progress | None = None):
+def _sweep(problem: Problem, reference: dict, kf, cf, kr, cr, progress: Progress | None):
+    """The grid's metrics and assessment, front pairs (rows) against rear pairs (columns),
+    evaluated slice by slice of front pairs with progress and an estimate of the time left."""
+    rows = kf.shape[0]
+    step = max(1, -(-rows // SWEEP_SLICES))
+    parts, t0 = [], time.perf_counter()
+    for lo in range(0, rows, step):
+        sl = slice(lo, min(rows, lo + step))
+        parts.append(_assess(problem, reference, kf[sl, None], cf[sl, None], kr[None, :], cr[None, :]))
+        if progress:
+            done = sl.stop / rows
+            left = (time.perf_counter() - t0) * (1 - done) / done
+            progress(0.05 + 0.35 * done, f'half car: {sl.stop * kr.shape[0]:,} of {rows * kr.shape[0]:,} '
+                                         f'designs, about {left:.0f} s left')
+    metrics = {name: np.concatenate([m[name] for m, _ in parts]) for name in parts[0][0]}
+    margins = {name: np.concatenate([a.margins[name] for _, a in parts]) for name in parts[0][1].margins}
+    return metrics, Assessment(np.concatenate([a.objective for _, a in parts]), margins)
+
+
+def optimize_half_car(problem: Problem, reference: dict, progress: Progress | None = None):
     """Grid sweep plus refinement on the half car; returns (x, grid metrics, assessment, evaluations)."""
     boxes = [search_box(problem, axle) for axle in AXLES]
     front = _axis_pairs(*boxes[0], problem.grid)
@@ -110,7 +175,7 @@ def optimise_half_car(problem: Problem, reference: dict, progress: Progress | No
     if progress:
         progress(0.05, f'half car: sweeping {front.shape[0] * rear.shape[0]:,} designs')
     # front pairs against rear pairs: each corner is condensed once per pair, not per design
-    metrics, grid_assessment = _assess(problem, reference, kf[:, None], cf[:, None], kr[None, :], cr[None, :])
+    metrics, grid_assessment = _sweep(problem, reference, kf, cf, kr, cr, progress)
     points = np.concatenate([np.repeat(front, rear.shape[0], axis=0), np.tile(rear, (front.shape[0], 1))], axis=1)
     flat = Assessment(grid_assessment.objective.ravel(),
                       {k: v.ravel() for k, v in grid_assessment.margins.items()})
@@ -122,11 +187,11 @@ def optimise_half_car(problem: Problem, reference: dict, progress: Progress | No
     def evaluate(X):
         return _assess(problem, reference, *_to_design(problem, X))[1]
 
-    best, evaluations = minimise(evaluate, points, flat, lows, highs, problem.refine_starts)
+    best, evaluations = minimize(evaluate, points, flat, lows, highs, problem.refine_starts)
     return best, {k: v.ravel() for k, v in metrics.items()}, flat, points.shape[0] + evaluations
 
 
-def optimise_quarter_cars(problem: Problem, progress: Progress | None = None):
+def optimize_quarter_cars(problem: Problem, progress: Progress | None = None):
     """Each axle on its own quarter car; returns ({axle: (k, c)}, evaluations)."""
     designs, evaluations = {}, 0
     v = problem.vehicle
@@ -145,7 +210,7 @@ def optimise_quarter_cars(problem: Problem, progress: Progress | None = None):
             a = assess_quarter_car(problem, axle, quarter_car_metrics(problem, axle, k, c), ref, k, c)
             return _with_bounds(problem, a, {axle: (k, c)})
 
-        best, n_eval = minimise(evaluate, points, evaluate(points), [f_range[0], z_range[0]],
+        best, n_eval = minimize(evaluate, points, evaluate(points), [f_range[0], z_range[0]],
                                 [f_range[1], z_range[1]], problem.refine_starts)
         designs[axle] = design_from_axle_properties(best.x[0], best.x[1], m)
         evaluations += points.shape[0] + n_eval
@@ -179,11 +244,12 @@ def explain_infeasible(problem: Problem, metrics: dict, assessment: Assessment) 
 
 def optimize(problem: Problem, progress: Progress | None = None, sensitivity: bool = False,
              speed_sweep: bool = False) -> dict:
-    """Run the optimisation; the result is the ``ridecomfort optimize --json`` document."""
+    """Run the optimisation; the result is the ``ridecomfort optimize --json`` document (its
+    ``reference``, ``quarter_car`` and ``optimum`` are :class:`DesignReport`)."""
     start = time.perf_counter()
     reference = reference_metrics(problem)
-    best, grid_metrics, grid_assessment, evaluations = optimise_half_car(problem, reference, progress)
-    quarter, q_evals = optimise_quarter_cars(problem, progress)
+    best, grid_metrics, grid_assessment, evaluations = optimize_half_car(problem, reference, progress)
+    quarter, q_evals = optimize_quarter_cars(problem, progress)
     v = problem.vehicle
     kf, cf, kr, cr = (float(x) for x in _to_design(problem, best.x))
     result = {
@@ -202,7 +268,7 @@ def optimize(problem: Problem, progress: Progress | None = None, sensitivity: bo
         'lines': problem.lines,
         'weighting': 'Wk' if problem.weighting == 'exact' else 'paper basic method',
     }
-    if not result['optimum']['feasible']:
+    if not result['optimum'].feasible:
         result['infeasible'] = explain_infeasible(problem, grid_metrics, grid_assessment)
     if sensitivity:
         from .sensitivity import sensitivity_maps
@@ -213,7 +279,7 @@ def optimize(problem: Problem, progress: Progress | None = None, sensitivity: bo
         from .speed_sweep import speed_sweep as sweep
         if progress:
             progress(0.9, 'speed sweep')
-        result['speed_sweep'] = sweep(problem, {name: result[name]['parameters']
+        result['speed_sweep'] = sweep(problem, {name: result[name].parameters
                                                 for name in ('reference', 'quarter_car', 'optimum')})
     if progress:
         progress(1.0, 'done')

@@ -4,51 +4,178 @@ Design variables: front and rear suspension stiffness k_f, k_r (N/m) and damping
 (N s/m); everything else comes from the vehicle file. Defaults are the paper's: ISO 8608
 class C at 30 km/h, alpha = 0.652, axle natural frequency 1.5-2.0 Hz, damping ratio 0.2-0.4,
 3 sigma suspension deflection <= 0.03 m and 3 sigma relative dynamic load <= 1.
+
+:data:`SETTINGS` is the single description of every setting (name, default, unit, meaning,
+admissible range): :func:`problem_from_settings` validates against it, the optimiser node
+declares its ROS parameters from it and the CLI generates its options from it.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
+from comfort_eval.safety import ALLOWABLE_TRAVEL
 from halfcar_model.frequency import DEFAULT_BAND, DEFAULT_LINES
 from halfcar_model.vehicle import Vehicle
-from road_profile.iso8608 import RoadSpectrum
+from road_profile.iso8608 import ROAD_CLASSES, RoadSpectrum
+from road_profile.units import from_kmh
 
-#: Most candidates one sweep may evaluate (grid points ** 4 for the half car).
-MAX_CANDIDATES = 10 ** 7
+#: Most candidates one half-car sweep may evaluate (grid points ** 4): at the sweep's throughput
+#: (see benchmarks/bench_optimizer.py) this is well under a minute; the sweep reports progress
+#: and an estimate of the time left on the way.
+MAX_CANDIDATES = 2_000_000
+#: Most candidate-frequency evaluations of one sweep (candidates x lines).
+MAX_WORK = MAX_CANDIDATES * DEFAULT_LINES
+#: The paper's comfort weight of the objective.
+DEFAULT_ALPHA = 0.652
+#: Fastest operating speed the problem admits, km/h.
+MAX_SPEED_KMH = 400.0
+#: The speeds of the speed sweep (the paper's Table 3 and Figure 15), km/h.
+SWEEP_SPEEDS_KMH = (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0)
 
 AXLES = ('front', 'rear')
 
 
-def _range(name, pair, lower=0.0):
-    lo, hi = (float(x) for x in pair)
+def _range(name, pair, lower=0.0, upper=math.inf):
+    try:
+        lo, hi = (float(x) for x in pair)
+    except (TypeError, ValueError):
+        raise ValueError(f'{name}: expected [low, high], got {pair!r}') from None
     if not (math.isfinite(lo) and math.isfinite(hi)):
         raise ValueError(f'{name}: bounds must be finite numbers, got {list(pair)!r}')
     if not lo < hi:
         raise ValueError(f'{name}: empty or inverted bounds [{lo:g}, {hi:g}] (need low < high)')
     if lo < lower:
         raise ValueError(f'{name}: lower bound {lo:g} is below {lower:g}')
+    if hi > upper:
+        raise ValueError(f'{name}: upper bound {hi:g} is above {upper:g}')
     return lo, hi
+
+
+@dataclasses.dataclass(frozen=True)
+class Setting:
+    """One optimiser setting: default (its type is the setting's), unit, meaning and what a
+    value must satisfy. ``kind``: 'number' (``minimum``..``maximum``, finite), 'integer',
+    'choice' (one of ``choices``), 'pair' ([low, high] within ``minimum``..``maximum``) or
+    'bounds' (a pair, or [] / [0, 0] for none). ``flag`` is its CLI option."""
+
+    name: str
+    default: Any
+    unit: str
+    description: str
+    kind: str = 'number'
+    minimum: float = -math.inf
+    maximum: float = math.inf
+    strict_minimum: bool = False
+    choices: tuple = ()
+    flag: str | None = None
+    metavar: str | None = None
+
+    def why_invalid(self, value) -> str | None:
+        """Why ``value`` is not admissible, or None."""
+        try:
+            self.normalize(value)
+        except ValueError as exc:
+            return str(exc)
+        return None
+
+    def normalize(self, value):
+        """The value checked and in its canonical form (float, int, str, tuple or None)."""
+        name = self.name
+        if self.kind == 'choice':
+            text = str(value).strip()
+            canon = {str(c).upper(): c for c in self.choices}
+            if text.upper() not in canon:
+                raise ValueError(f'{name} must be one of {", ".join(map(str, self.choices))}, got {value!r}')
+            return canon[text.upper()]
+        if self.kind in ('pair', 'bounds'):
+            if self.kind == 'bounds' and value is None:
+                return None
+            values = list(value) if isinstance(value, (list, tuple)) else value
+            if self.kind == 'bounds' and (values == [] or (isinstance(values, list) and len(values) == 2
+                                                           and all(v == 0 for v in values))):
+                return None
+            if not isinstance(values, list) or len(values) != 2:
+                raise ValueError(f'{name} must be [low, high], got {value!r}')
+            return _range(name, values, self.minimum, self.maximum)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f'{name} must be a number, got {value!r}')
+        if self.kind == 'integer':
+            if not (isinstance(value, int) or (math.isfinite(value) and float(value).is_integer())):
+                raise ValueError(f'{name} must be a whole number, got {value!r}')
+            value = int(value)
+        elif not math.isfinite(value):
+            raise ValueError(f'{name} must be a finite number, got {value!r}')
+        unit = f' {self.unit}' if self.unit else ''
+        if self.strict_minimum and not value > self.minimum:
+            raise ValueError(f'{name} must be > {self.minimum:g}{unit}, got {value!r}')
+        if not value >= self.minimum:
+            raise ValueError(f'{name} must be >= {self.minimum:g}{unit}, got {value!r}')
+        if not value <= self.maximum:
+            raise ValueError(f'{name} must be <= {self.maximum:g}{unit}, got {value!r}')
+        return value if self.kind == 'integer' else float(value)
+
+
+#: Every setting of the problem, in the order the CLI lists them.
+SETTINGS: tuple[Setting, ...] = (
+    Setting('speed_kmh', 30.0, 'km/h', 'operating speed', minimum=0.0, strict_minimum=True,
+            maximum=MAX_SPEED_KMH, flag='--speed-kmh', metavar='V'),
+    Setting('road_class', 'C', '', 'ISO 8608 road class A-H', kind='choice', choices=tuple(ROAD_CLASSES)),
+    Setting('road_gd_n0', 0.0, 'm^3', 'explicit road G_d(n0) at n0 = 0.1 cycles/m; > 0 overrides road_class '
+            '(0 = use the class)', minimum=0.0, maximum=1.0, flag='--gd', metavar='M3'),
+    Setting('road_w', 2.0, '', 'road waviness w', minimum=0.0, strict_minimum=True, maximum=10.0,
+            flag='--w', metavar='W'),
+    Setting('alpha', DEFAULT_ALPHA, '', 'comfort weight alpha in F = alpha aw/aw0 + (1 - alpha)/2 '
+            '(RDL_f/RDL_f0 + RDL_r/RDL_r0)', minimum=0.0, maximum=1.0, flag='--alpha', metavar='A'),
+    Setting('grid', 12, '', 'grid points per design variable (grid^4 designs)', kind='integer', minimum=2,
+            maximum=int(MAX_CANDIDATES ** 0.25), flag='--grid', metavar='N'),
+    Setting('frequency_range_hz', (1.5, 2.0), 'Hz', 'axle natural frequency constraint, [low, high]',
+            kind='pair', minimum=1e-3, maximum=100.0, flag='--frequency-range', metavar='LO,HI'),
+    Setting('damping_ratio_range', (0.2, 0.4), '', 'axle damping ratio constraint, [low, high]', kind='pair',
+            minimum=0.0, maximum=2.0, flag='--damping-ratio-range', metavar='LO,HI'),
+    Setting('allowable_travel_m', ALLOWABLE_TRAVEL, 'm', 'allowable suspension travel for 3 sigma deflection',
+            minimum=0.0, strict_minimum=True, maximum=1.0, flag='--travel', metavar='M'),
+    Setting('max_rdl_3sigma', 1.0, '', 'bound on 3 sigma relative dynamic load', minimum=0.0,
+            strict_minimum=True, maximum=10.0, flag='--rdl-3sigma', metavar='R'),
+    Setting('front_stiffness_bounds', None, 'N/m', 'narrow the front stiffness search, [low, high] '
+            '([] or [0, 0] = implied by the frequency range)', kind='bounds', minimum=0.0, maximum=1e9,
+            flag='--kf-bounds', metavar='LO,HI'),
+    Setting('rear_stiffness_bounds', None, 'N/m', 'narrow the rear stiffness search, [low, high] '
+            '([] or [0, 0] = implied by the frequency range)', kind='bounds', minimum=0.0, maximum=1e9,
+            flag='--kr-bounds', metavar='LO,HI'),
+    Setting('front_damping_bounds', None, 'N s/m', 'narrow the front damping search, [low, high] '
+            '([] or [0, 0] = implied by the damping-ratio range)', kind='bounds', minimum=0.0, maximum=1e9,
+            flag='--cf-bounds', metavar='LO,HI'),
+    Setting('rear_damping_bounds', None, 'N s/m', 'narrow the rear damping search, [low, high] '
+            '([] or [0, 0] = implied by the damping-ratio range)', kind='bounds', minimum=0.0, maximum=1e9,
+            flag='--cr-bounds', metavar='LO,HI'),
+    Setting('band_hz', DEFAULT_BAND, 'Hz', 'response band, [low, high]', kind='pair', minimum=1e-3,
+            maximum=1000.0, flag='--band', metavar='LO,HI'),
+    Setting('lines', DEFAULT_LINES, '', 'log-spaced frequency lines', kind='integer', minimum=8, maximum=16384,
+            flag='--lines', metavar='N'),
+    Setting('weighting', 'exact', '', 'seat a_w with the exact W_k or the paper\'s basic method',
+            kind='choice', choices=('exact', 'paper'), flag='--weighting'),
+)
+SETTING_BY_NAME = {s.name: s for s in SETTINGS}
+DEFAULTS = {s.name: s.default for s in SETTINGS}
 
 
 @dataclasses.dataclass(frozen=True)
 class Constraints:
     """Admissible designs (the paper's constraints; every value configurable)."""
 
-    natural_frequency_hz: tuple[float, float] = (1.5, 2.0)   # axle f = sqrt(k/m)/(2 pi)
-    damping_ratio: tuple[float, float] = (0.2, 0.4)          # axle zeta = c/(2 sqrt(k m))
-    allowable_travel_m: float = 0.03                          # bound on 3 sigma deflection
-    max_rdl_3sigma: float = 1.0                               # bound on 3 sigma RDL (contact)
+    natural_frequency_hz: tuple[float, float] = DEFAULTS['frequency_range_hz']   # axle f = sqrt(k/m)/(2 pi)
+    damping_ratio: tuple[float, float] = DEFAULTS['damping_ratio_range']        # axle zeta = c/(2 sqrt(k m))
+    allowable_travel_m: float = DEFAULTS['allowable_travel_m']                  # bound on 3 sigma deflection
+    max_rdl_3sigma: float = DEFAULTS['max_rdl_3sigma']                          # bound on 3 sigma RDL (contact)
 
     def __post_init__(self):
-        object.__setattr__(self, 'natural_frequency_hz',
-                           _range('natural frequency range (Hz)', self.natural_frequency_hz, 1e-6))
-        object.__setattr__(self, 'damping_ratio', _range('damping ratio range', self.damping_ratio, 0.0))
-        for name in ('allowable_travel_m', 'max_rdl_3sigma'):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f'{name} must be > 0, got {value!r}')
+        for attr, setting in (('natural_frequency_hz', 'frequency_range_hz'),
+                              ('damping_ratio', 'damping_ratio_range'), ('allowable_travel_m', 'allowable_travel_m'),
+                              ('max_rdl_3sigma', 'max_rdl_3sigma')):
+            object.__setattr__(self, attr, SETTING_BY_NAME[setting].normalize(getattr(self, attr)))
 
     def describe(self) -> dict:
         return {
@@ -65,35 +192,30 @@ class Problem:
 
     ``stiffness_bounds`` / ``damping_bounds`` (N/m, N s/m) optionally narrow the search per
     axle, ``{'front': (lo, hi), 'rear': (lo, hi)}``; by default the search covers exactly what
-    the frequency and damping-ratio constraints admit.
+    the frequency and damping-ratio constraints admit. Build it with :func:`problem_from_settings`.
     """
 
     vehicle: Vehicle
-    speed_kmh: float = 30.0
-    road: RoadSpectrum = dataclasses.field(default_factory=lambda: RoadSpectrum.from_class('C'))
-    road_label: str = 'C'
-    alpha: float = 0.652
+    speed_kmh: float = DEFAULTS['speed_kmh']
+    road: RoadSpectrum = dataclasses.field(default_factory=lambda: RoadSpectrum.from_class(DEFAULTS['road_class']))
+    road_label: str = DEFAULTS['road_class']
+    alpha: float = DEFAULTS['alpha']
     constraints: Constraints = dataclasses.field(default_factory=Constraints)
-    grid: int = 12
-    band_hz: tuple[float, float] = DEFAULT_BAND
-    lines: int = DEFAULT_LINES
-    weighting: str = 'exact'                  # 'exact' Wk, or 'paper' basic method
+    grid: int = DEFAULTS['grid']
+    band_hz: tuple[float, float] = DEFAULTS['band_hz']
+    lines: int = DEFAULTS['lines']
+    weighting: str = DEFAULTS['weighting']     # 'exact' Wk, or 'paper' basic method
     stiffness_bounds: dict | None = None
     damping_bounds: dict | None = None
     refine_starts: int = 4
 
     def __post_init__(self):
-        if not (math.isfinite(self.speed_kmh) and self.speed_kmh > 0):
-            raise ValueError(f'speed must be > 0 km/h, got {self.speed_kmh!r}')
-        if not (0.0 <= self.alpha <= 1.0):
-            raise ValueError(f'alpha must be in [0, 1], got {self.alpha!r}')
-        if int(self.grid) != self.grid or self.grid < 2:
-            raise ValueError(f'grid must be a whole number >= 2, got {self.grid!r}')
-        if self.grid ** 4 > MAX_CANDIDATES:
-            raise ValueError(f'grid {self.grid} gives {self.grid ** 4:,} candidates, more than the '
-                             f'ceiling of {MAX_CANDIDATES:,} (use grid <= {int(MAX_CANDIDATES ** 0.25)})')
-        if self.weighting not in ('exact', 'paper'):
-            raise ValueError(f'weighting must be "exact" or "paper", got {self.weighting!r}')
+        for name in ('speed_kmh', 'alpha', 'grid', 'band_hz', 'lines', 'weighting'):
+            object.__setattr__(self, name, SETTING_BY_NAME[name].normalize(getattr(self, name)))
+        if self.grid ** 4 * self.lines > MAX_WORK:
+            raise ValueError(f'grid {self.grid} at {self.lines} lines asks for {self.grid ** 4:,} designs x '
+                             f'{self.lines} lines, more than the {MAX_WORK:,} one sweep may evaluate '
+                             f'(use a smaller grid or fewer lines)')
         for field in ('stiffness_bounds', 'damping_bounds'):
             bounds = getattr(self, field)
             if bounds:
@@ -105,7 +227,12 @@ class Problem:
     @property
     def speed(self) -> float:
         """m/s."""
-        return self.speed_kmh / 3.6
+        return from_kmh(self.speed_kmh)
+
+    @property
+    def candidates(self) -> int:
+        """Designs of the half-car grid sweep."""
+        return self.grid ** 4
 
     def with_vehicle(self, vehicle: Vehicle) -> 'Problem':
         return dataclasses.replace(self, vehicle=vehicle)
@@ -117,58 +244,25 @@ class Problem:
         return info
 
 
-#: Settings understood by :func:`problem_from_settings`, with their defaults: the optimiser
-#: node's ROS parameters and the CLI's options both map onto these names.
-SETTINGS = {
-    'speed_kmh': 30.0,
-    'road_class': 'C',
-    'road_gd_n0': 0.0,              # m^3; > 0 overrides road_class
-    'road_w': 2.0,
-    'alpha': 0.652,
-    'grid': 12,
-    'frequency_range_hz': [1.5, 2.0],
-    'damping_ratio_range': [0.2, 0.4],
-    'allowable_travel_m': 0.03,
-    'max_rdl_3sigma': 1.0,
-    'front_stiffness_bounds': [],   # N/m, [] (or [0, 0]) = implied by the frequency range
-    'rear_stiffness_bounds': [],
-    'front_damping_bounds': [],     # N s/m, [] (or [0, 0]) = implied by the damping-ratio range
-    'rear_damping_bounds': [],
-    'band_hz': list(DEFAULT_BAND),
-    'lines': DEFAULT_LINES,
-    'weighting': 'exact',
-}
-
-
 def problem_from_settings(vehicle: Vehicle, settings: dict) -> Problem:
     """Build a :class:`Problem` from a flat mapping of :data:`SETTINGS` names (missing names take
     the defaults); every value is validated with a one-line reason."""
-    unknown = set(settings) - set(SETTINGS)
+    unknown = set(settings) - set(SETTING_BY_NAME)
     if unknown:
         raise ValueError(f'unknown optimiser setting(s): {", ".join(sorted(unknown))}')
-    s = {**SETTINGS, **settings}
-    if s['road_gd_n0'] and s['road_gd_n0'] > 0:
-        road, label = RoadSpectrum(float(s['road_gd_n0']), float(s['road_w'])), ''
+    s = {name: SETTING_BY_NAME[name].normalize(value) for name, value in {**DEFAULTS, **settings}.items()}
+    if s['road_gd_n0'] > 0:
+        road, label = RoadSpectrum(s['road_gd_n0'], s['road_w']), ''
     else:
-        road, label = RoadSpectrum.from_class(s['road_class'], float(s['road_w'])), str(s['road_class']).upper()
-
-    def pair(name):
-        value = list(s[name])
-        if len(value) != 2:
-            raise ValueError(f'{name} must be [low, high], got {value!r}')
-        return tuple(float(x) for x in value)
+        road, label = RoadSpectrum.from_class(s['road_class'], s['road_w']), s['road_class']
 
     def bounds(kind):
-        # [] or [0, 0] (what a typed ROS parameter can hold) mean "no bounds"
-        given = {axle: pair(f'{axle}_{kind}_bounds') for axle in AXLES
-                 if len(s[f'{axle}_{kind}_bounds']) and any(s[f'{axle}_{kind}_bounds'])}
+        given = {axle: s[f'{axle}_{kind}_bounds'] for axle in AXLES if s[f'{axle}_{kind}_bounds']}
         return given or None
 
-    if int(s['grid']) != s['grid']:
-        raise ValueError(f'grid must be a whole number, got {s["grid"]!r}')
     return Problem(
-        vehicle=vehicle, speed_kmh=float(s['speed_kmh']), road=road, road_label=label, alpha=float(s['alpha']),
-        constraints=Constraints(pair('frequency_range_hz'), pair('damping_ratio_range'),
-                                float(s['allowable_travel_m']), float(s['max_rdl_3sigma'])),
-        grid=int(s['grid']), band_hz=_range('band_hz', pair('band_hz'), 1e-9), lines=int(s['lines']),
-        weighting=str(s['weighting']), stiffness_bounds=bounds('stiffness'), damping_bounds=bounds('damping'))
+        vehicle=vehicle, speed_kmh=s['speed_kmh'], road=road, road_label=label, alpha=s['alpha'],
+        constraints=Constraints(s['frequency_range_hz'], s['damping_ratio_range'], s['allowable_travel_m'],
+                                s['max_rdl_3sigma']),
+        grid=s['grid'], band_hz=s['band_hz'], lines=s['lines'], weighting=s['weighting'],
+        stiffness_bounds=bounds('stiffness'), damping_bounds=bounds('damping'))

@@ -84,7 +84,7 @@ def refine(evaluate: Callable[[np.ndarray], Assessment], x0, lows, highs,
     return lows + u * (highs - lows), memo.evaluations
 
 
-def minimise(evaluate: Callable[[np.ndarray], Assessment], grid_points: np.ndarray,
+def minimize(evaluate: Callable[[np.ndarray], Assessment], grid_points: np.ndarray,
              grid_assessment: Assessment, lows, highs, starts: int) -> tuple[Candidate, int]:
     """Refine the best feasible grid points and keep the best feasible result (the grid's best
     if no refinement improves on it)."""

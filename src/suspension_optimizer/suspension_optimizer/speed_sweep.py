@@ -15,15 +15,15 @@ import dataclasses
 import numpy as np
 
 from comfort_eval.metrics import evaluate
-from halfcar_model.simulate import simulate
+from halfcar_model.ride import drive
 from road_profile.measured import load_measured_road
+from road_profile.roads import Road
 from road_profile.synthesis import generate
-from road_profile.wheel_inputs import front_wheel_input
+from road_profile.units import from_kmh
 
 from .evaluation import half_car_metrics
-from .problem import Problem
+from .problem import SWEEP_SPEEDS_KMH as SPEEDS_KMH, Problem
 
-SPEEDS_KMH = (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0)
 #: Time-domain sample rate, Hz: the digital W_k is within 0.01 % of the standard there.
 TD_RATE = 500.0
 SYNTHETIC_SEED = 8608
@@ -32,10 +32,9 @@ SYNTHETIC_SEED = 8608
 SYNTHETIC_DX = 0.02
 
 
-def _ride_aw(vehicle, distance, elevation, speed, fs) -> float:
-    q = front_wheel_input(distance, elevation, speed, fs)
-    ride = simulate(vehicle, q, fs, speed)
-    return float(evaluate(ride.outputs['seat_accel'], fs)['aw'])
+def _ride_aw(vehicle, road: Road, speed, fs) -> float:
+    """Seat a_w of a time-domain ride over the whole ``road`` at ``speed`` (m/s)."""
+    return evaluate(drive(vehicle, road, speed, fs).ride.outputs['seat_accel'], fs).aw
 
 
 def speed_sweep(problem: Problem, designs: dict[str, dict], speeds=SPEEDS_KMH, road_file=None,
@@ -46,6 +45,8 @@ def speed_sweep(problem: Problem, designs: dict[str, dict], speeds=SPEEDS_KMH, r
     road = load_measured_road(road_file)
     length = float(road.distance[-1] - road.distance[0])
     synthetic = generate(problem.road, length, SYNTHETIC_DX, method='spectral', seed=SYNTHETIC_SEED)
+    measured_road = Road(road.distance, road.elevation, {'source': road.source})
+    synthetic_road = Road(synthetic.distance, synthetic.elevation, {'source': 'synthetic'})
     fd, td_measured, td_iso = ({n: [] for n in names} for _ in range(3))
     for kmh in speeds:
         at_speed = dataclasses.replace(problem, speed_kmh=float(kmh))
@@ -54,8 +55,8 @@ def speed_sweep(problem: Problem, designs: dict[str, dict], speeds=SPEEDS_KMH, r
         for i, name in enumerate(names):
             fd[name].append(float(m['seat_aw'][i]))
             vehicle = problem.vehicle.replace(**designs[name])
-            td_measured[name].append(_ride_aw(vehicle, road.distance, road.elevation, kmh / 3.6, fs))
-            td_iso[name].append(_ride_aw(vehicle, synthetic.distance, synthetic.elevation, kmh / 3.6, fs))
+            td_measured[name].append(_ride_aw(vehicle, measured_road, from_kmh(kmh), fs))
+            td_iso[name].append(_ride_aw(vehicle, synthetic_road, from_kmh(kmh), fs))
     return {
         'speeds_kmh': list(map(float, speeds)),
         'designs': names,

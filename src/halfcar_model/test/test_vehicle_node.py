@@ -1,0 +1,124 @@
+"""halfcar_model_node in-process over real DDS: its seat IMU equals the batch simulation."""
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rcl_interfaces.srv import SetParameters
+from sensor_msgs.msg import Imu, JointState
+
+from halfcar_model.simulate import simulate
+from halfcar_model.vehicle import GRAVITY, load_vehicle
+from halfcar_model.vehicle_node import HalfCarModelNode
+from ridecomfort_ros.stamps import set_stamp as stamp
+from ridecomfort_ros.testing import ros_graph
+
+FS, SPEED = 200.0, 30 / 3.6
+RELIABLE = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def road(n, seed=0):
+    return np.cumsum(np.random.default_rng(seed).normal(size=n)) * 2e-4
+
+
+def path_block(t, z):
+    msg = Path()
+    msg.header.frame_id = 'road'
+    stamp(msg.header.stamp, float(t[0]))
+    for ti, zi in zip(t, z):
+        pose = PoseStamped()
+        pose.header.frame_id = 'road'
+        stamp(pose.header.stamp, float(ti))
+        pose.pose.position.x = float(ti * SPEED)
+        pose.pose.position.z = float(zi)
+        pose.pose.orientation.w = 1.0
+        msg.poses.append(pose)
+    return msg
+
+
+class Collector:
+    def __init__(self, graph, topic, msg_type, qos=RELIABLE):
+        self.msgs = []
+        graph.probe.create_subscription(msg_type, topic, self.msgs.append, qos)
+
+
+def drive(graph, q, block=50, publisher=None):
+    pub = publisher or graph.probe.create_publisher(Path, '/road/profile', QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE))
+    graph.spin_until(lambda: pub.get_subscription_count() > 0, 5)
+    t = np.arange(q.size) / FS
+    for lo in range(0, q.size, block):
+        pub.publish(path_block(t[lo:lo + block], q[lo:lo + block]))
+        graph.spin_for(0.005)
+    return pub
+
+
+def seat_accel(msgs):
+    return np.array([m.linear_acceleration.z for m in msgs]) - GRAVITY
+
+
+def test_seat_imu_equals_batch_simulation():
+    q = road(2000)
+    ref = simulate(load_vehicle(), q, FS, SPEED)
+    with ros_graph() as g:
+        node = g.add(HalfCarModelNode(context=g.context))
+        imu = Collector(g, '/vehicle/seat/imu', Imu)
+        axles = Collector(g, '/vehicle/axles', JointState)
+        static = Collector(g, '/vehicle/static_tire_load', JointState,
+                           QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                      durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        drive(g, q, block=37)
+        assert g.spin_until(lambda: len(imu.msgs) == ref.t.size and len(axles.msgs) == ref.t.size, 20)
+        assert node.blocks == int(np.ceil(q.size / 37))
+        np.testing.assert_allclose(seat_accel(imu.msgs), ref.outputs['seat_accel'], rtol=0, atol=1e-9)
+        t = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in imu.msgs])
+        np.testing.assert_allclose(t, ref.t + np.ceil(load_vehicle().wheelbase * FS / SPEED) / FS, atol=1e-9)
+        assert {m.header.frame_id for m in imu.msgs} == {'seat'}
+        assert all(m.orientation_covariance[0] == -1.0 for m in imu.msgs)
+        # axles: deflection and total tyre load; RDL = load / static - 1
+        assert g.spin_until(lambda: static.msgs, 5)
+        G = np.array(static.msgs[-1].effort)
+        v = load_vehicle()
+        np.testing.assert_allclose(G, [v.front_static_load, v.rear_static_load], rtol=1e-12)
+        defl = np.array([m.position[0] for m in axles.msgs])
+        rdl_r = np.array([m.effort[3] for m in axles.msgs]) / G[1] - 1
+        np.testing.assert_allclose(defl, ref.outputs['front_deflection'], atol=1e-12)
+        np.testing.assert_allclose(rdl_r, ref.outputs['rear_rdl'], atol=1e-9)
+
+
+def test_parameter_change_takes_effect_on_next_block_and_bad_values_are_refused():
+    q = road(1200, seed=3)
+    v = load_vehicle()
+    with ros_graph() as g:
+        node = g.add(HalfCarModelNode(context=g.context))
+        client = g.probe.create_client(SetParameters, '/halfcar_model/set_parameters')
+        bad = SetParameters.Request(parameters=[Parameter('vehicle.front_suspension_stiffness', value=-5.0).to_parameter_msg()])
+        result = g.call(client, bad).results[0]
+        assert not result.successful and 'front_suspension_stiffness' in result.reason
+        assert node.get_parameter('vehicle.front_suspension_stiffness').value == v.front_suspension_stiffness
+        geometry = SetParameters.Request(parameters=[Parameter('vehicle.seat_position', value=3.0).to_parameter_msg()])
+        assert 'wheelbase' in g.call(client, geometry).results[0].reason
+
+        imu = Collector(g, '/vehicle/seat/imu', Imu)
+        pub = drive(g, q[:600], block=100)
+        assert g.spin_until(lambda: node.blocks == 6, 10)
+        soft = SetParameters.Request(parameters=[Parameter('vehicle.front_suspension_stiffness', value=25000.0).to_parameter_msg()])
+        assert g.call(client, soft).results[0].successful
+        t = np.arange(q.size) / FS
+        for lo in range(600, 1200, 100):
+            pub.publish(path_block(t[lo:lo + 100], q[lo:lo + 100]))
+            g.spin_for(0.005)
+        k0 = int(np.ceil(v.wheelbase * FS / SPEED))
+        assert g.spin_until(lambda: len(imu.msgs) == q.size - k0, 10)
+        got = seat_accel(imu.msgs)
+        before = simulate(v, q, FS, SPEED).outputs['seat_accel']
+        np.testing.assert_allclose(got[:600 - k0], before[:600 - k0], atol=1e-9)
+        assert np.abs(got[600 - k0 + 50:] - before[600 - k0 + 50:]).max() > 1e-3   # the softer car rides differently
+
+
+def test_waits_without_road():
+    with ros_graph() as g:
+        node = g.add(HalfCarModelNode(context=g.context))
+        g.spin_for(0.3)
+        assert node.blocks == 0 and node.ride is None

@@ -1,0 +1,272 @@
+"""Every argparse type and shared option of the ``ridecomfort`` verbs, written once.
+
+Numbers: every float option refuses NaN and infinity and has an admissible range, so nonsense
+(``--speed-kmh 1e9``, ``--fs 0``, ``--gd nan``) is one line naming the option, not a silently
+wrong or endless run; sizes (samples of a ride or a road) are checked by the library before
+anything is allocated.
+
+Shared options: ``--vehicle FILE`` (a ROS 2 parameter file, repeatable as ``--params-file`` is:
+later files win, read for the node ``--node NAME``, default ``halfcar_model``, exactly as rcl
+reads it), ``--road iso:CLASS|FILE`` (one spelling everywhere; ``--class`` and ``--road-class``
+still work, with a one-line deprecation notice), the profile processing options, ``--json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+from road_profile.iso8608 import RoadSpectrum
+from road_profile.roads import RoadSource, parse_road
+
+EXIT_USAGE = 2
+#: Fastest driving speed the CLI accepts, km/h.
+MAX_SPEED_KMH = 400.0
+#: Sample rates of a simulated or evaluated ride, Hz: below 50 Hz the seat's W_k evaluation
+#: covers less than 20 Hz of its 0.5-80 Hz band; above 1 MHz the ride is all memory.
+MIN_RIDE_FS, MAX_RIDE_FS = 50.0, 1e6
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """Usage errors as one line (with a pointer to --help) instead of the usage block."""
+
+    def error(self, message):
+        self.exit(EXIT_USAGE, f'{self.prog}: error: {message} (see {self.prog} --help)\n')
+
+
+def number(what: str, unit: str = '', *, minimum: float | None = None, maximum: float | None = None,
+           strict: bool = False, integer: bool = False):
+    """An argparse type: a finite number (an integer with ``integer``) of ``unit`` within
+    [minimum, maximum] (``strict``: > minimum)."""
+    of = f' of {unit}' if unit else ''
+    units = f' {unit}' if unit else ''
+
+    def parse(text: str):
+        try:
+            value = int(text) if integer else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'{what} must be {"a whole number" if integer else "a number"}'
+                                             f'{of}, got {text!r}') from None
+        if not integer and not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f'{what} must be a finite number{of}, got {text!r}')
+        if minimum is not None and (value <= minimum if strict else value < minimum):
+            raise argparse.ArgumentTypeError(f'{what} must be {">" if strict else ">="} {minimum:g}{units}, '
+                                             f'got {text!r}')
+        if maximum is not None and value > maximum:
+            raise argparse.ArgumentTypeError(f'{what} must be <= {maximum:g}{units}, got {text!r}')
+        return value
+    return parse
+
+
+def positive(what: str, unit: str, maximum: float | None = None):
+    """An argparse type: a finite number > 0 of ``unit`` (at most ``maximum``)."""
+    return number(what, unit, minimum=0.0, strict=True, maximum=maximum)
+
+
+speed_kmh = number('the speed', 'km/h', minimum=0.0, strict=True, maximum=MAX_SPEED_KMH)
+ride_rate = number('the sample rate', 'Hz', minimum=MIN_RIDE_FS, maximum=MAX_RIDE_FS)
+seed = number('the seed', minimum=0, maximum=2 ** 63 - 1, integer=True)
+
+
+def float_list(text: str) -> list[float]:
+    """``'1,2,5'``: finite numbers, comma-separated (argparse type)."""
+    try:
+        values = [float(x) for x in text.split(',') if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'expected comma-separated numbers, got {text!r}') from None
+    if not values:
+        raise argparse.ArgumentTypeError('expected at least one number')
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f'expected finite numbers, got {text!r}')
+    return values
+
+
+def pair(what: str, unit: str = '', minimum: float = -math.inf, maximum: float = math.inf):
+    """An argparse type: ``'low,high'`` with minimum <= low < high <= maximum."""
+    def parse(text: str) -> tuple[float, float]:
+        values = float_list(text)
+        if len(values) != 2 or not minimum <= values[0] < values[1] <= maximum:
+            limits = f' within {minimum:g}..{maximum:g}{" " + unit if unit else ""}' if \
+                math.isfinite(minimum) or math.isfinite(maximum) else ''
+            raise argparse.ArgumentTypeError(f'{what} is "low,high" with low < high{limits}, got {text!r}')
+        return values[0], values[1]
+    return parse
+
+
+#: A frequency band, Hz.
+band = pair('a band', 'Hz', minimum=1e-3, maximum=1e5)
+
+
+def frequencies(text: str) -> list[float]:
+    """``'1,2,5'``: frequencies in Hz, each > 0 and at most 100 kHz (argparse type)."""
+    values = float_list(text)
+    if not all(0 < f <= 1e5 for f in values):
+        raise argparse.ArgumentTypeError(f'frequencies must be > 0 and <= 100000 Hz, got {text!r}')
+    if len(values) > 100_000:
+        raise argparse.ArgumentTypeError('at most 100000 frequencies')
+    return values
+
+
+def spatial_band(text: str) -> tuple[float, float | None]:
+    """``'low,high'`` in cycles/m; ``'low,'`` or ``'low,nyquist'`` runs to the spacing's limit."""
+    parts = [p.strip() for p in text.split(',')]
+    try:
+        if len(parts) != 2:
+            raise ValueError
+        lo = float(parts[0])
+        hi = None if parts[1].lower() in ('', 'nyquist') else float(parts[1])
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'a band is "low,high" in cycles/m, got {text!r}') from None
+    if not (math.isfinite(lo) and lo > 0 and (hi is None or (math.isfinite(hi) and hi > lo))):
+        raise argparse.ArgumentTypeError(f'a band needs 0 < low < high cycles/m, got {text!r}')
+    return lo, hi
+
+
+# -- shared options ------------------------------------------------------------------------------
+
+def add_json_option(p: argparse.ArgumentParser):
+    p.add_argument('--json', action='store_true', help='print the result as JSON')
+
+
+def add_vehicle_option(p: argparse.ArgumentParser):
+    p.add_argument('--vehicle', metavar='FILE', action='append',
+                   help='vehicle parameter file (a ROS 2 parameter file; repeat it as --params-file: later '
+                        'files win); default: the shipped vehicle (config/emorv.yaml)')
+    p.add_argument('--node', metavar='NAME', default='halfcar_model',
+                   help='the node whose view of the files to take, e.g. /car1/halfcar_model '
+                        '(default halfcar_model)')
+
+
+def vehicle_from_args(args):
+    from halfcar_model.vehicle import load_vehicle
+    return load_vehicle(args.vehicle, args.node)
+
+
+def vehicle_label(args) -> str:
+    return ' + '.join(args.vehicle) if args.vehicle else 'config/emorv.yaml'
+
+
+class _Road(argparse.Action):
+    """``--road iso:CLASS|FILE``."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        try:
+            setattr(namespace, 'road', parse_road(values))
+        except ValueError as exc:
+            parser.error(f'argument {option_string}: {exc}')
+
+
+class _DeprecatedRoadClass(argparse.Action):
+    """``--class C`` / ``--road-class C``: the old spellings of ``--road iso:C``."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        try:
+            source = parse_road(f'iso:{values}')
+        except ValueError as exc:
+            parser.error(f'argument {option_string}: {exc}')
+        print(f'{parser.prog}: warning: {option_string} {values} is deprecated; use --road iso:{source.what}',
+              file=sys.stderr)
+        setattr(namespace, 'road', source)
+
+
+def add_road_option(p: argparse.ArgumentParser, default: str | None = 'iso:C', files: bool = True,
+                    deprecated: tuple[str, ...] = ('--road-class',), required: bool = False):
+    """``--road iso:CLASS|FILE`` (and its deprecated spellings); ``args.road`` is a RoadSource."""
+    what = 'iso:A ... iso:H (synthetic ISO 8608 class)' + (' or a profile FILE' if files else '')
+    p.add_argument('--road', action=_Road, metavar='iso:CLASS|FILE' if files else 'iso:CLASS',
+                   required=required, help=what + (f' (default {default})' if default else ''))
+    for flag in deprecated:
+        p.add_argument(flag, action=_DeprecatedRoadClass, dest='road', metavar='CLASS',
+                       help=f'deprecated: --road iso:CLASS')
+    p.set_defaults(road=parse_road(default) if default else None)
+
+
+def iso_road_only(road: RoadSource, command: str) -> str:
+    if road.kind != 'iso':
+        raise ValueError(f'{command} makes a synthetic road: give --road iso:CLASS, not a file')
+    return road.what
+
+
+def add_spectrum_options(p: argparse.ArgumentParser):
+    """``--gd``/``--w``: an explicit ISO 8608 spectrum instead of the road's."""
+    p.add_argument('--gd', type=number('G_d(n0)', 'm^3', minimum=0.0, strict=True, maximum=1.0), metavar='M3',
+                   help='explicit G_d(n0) in m^3 at n0 = 0.1 cycles/m instead of the road\'s')
+    p.add_argument('--w', type=number('the waviness w', minimum=0.0, strict=True, maximum=10.0),
+                   help='waviness w (default 2)')
+
+
+def spectrum_from_args(args) -> tuple[RoadSpectrum, dict]:
+    """The ISO 8608 spectrum of ``--gd``/``--w``, else of ``--road``: a class's nominal spectrum,
+    or the spectrum fitted to a profile FILE (free w). With its description."""
+    w = 2.0 if args.w is None else args.w
+    if args.gd is not None:
+        spectrum = RoadSpectrum(args.gd, w)
+        return spectrum, {'Gd_n0': spectrum.gd_n0, 'w': spectrum.w, 'n0': spectrum.n0}
+    road = args.road
+    if road.kind == 'iso':
+        spectrum = RoadSpectrum.from_class(road.what, w)
+        return spectrum, {'iso_class': road.what, 'Gd_n0': spectrum.gd_n0, 'w': spectrum.w, 'n0': spectrum.n0}
+    from road_profile.analysis import analyse_road_file
+    fit = analyse_road_file(road.what, force=getattr(args, 'force', False))[1]
+    spectrum = RoadSpectrum(fit['Gd_n0'], fit['w'] if args.w is None else w)
+    return spectrum, {'file': road.what, 'Gd_n0': spectrum.gd_n0, 'w': spectrum.w, 'n0': spectrum.n0,
+                      'fit': 'ISO 8608 band fit of the profile (w free)'}
+
+
+def add_processing_options(p: argparse.ArgumentParser):
+    """Options of reading and processing a profile file."""
+    p.add_argument('--elevation-unit', choices=('m', 'mm'),
+                   help='unit of a headerless file\'s elevations (default m; a header names its own)')
+    p.add_argument('--resample-dx', type=positive('the spacing', 'm', maximum=1000.0), metavar='M',
+                   help='resample the profile to this spacing (default: its own; non-uniform '
+                        'profiles are resampled to their median step)')
+    p.add_argument('--highpass-m', type=positive('the high-pass wavelength', 'm', maximum=1e6), metavar='M',
+                   help='also remove wavelengths longer than this, e.g. 91 (= 1/0.011 cycles/m); '
+                        'default: detrend only')
+    p.add_argument('--force', action='store_true',
+                   help='go on with a profile that looks like mm read as m (a warning instead)')
+
+
+def add_envelope_option(p: argparse.ArgumentParser):
+    p.add_argument('--envelope-m', type=positive('the tyre contact length', 'm', maximum=10.0), metavar='M',
+                   help='tyre enveloping: moving average of the road over this length, e.g. 0.25 (default off)')
+
+
+def add_setting_options(p: argparse.ArgumentParser, settings, skip=()):
+    """The CLI options of a settings table (:data:`suspension_optimizer.problem.SETTINGS`): each
+    row with a ``flag``, parsed and checked by the row itself."""
+    for s in settings:
+        if not s.flag or s.name in skip:
+            continue
+        unit = f' [{s.unit}]' if s.unit else ''
+        default = s.default if s.kind != 'bounds' else None
+        shown = ','.join(f'{v:g}' for v in default) if isinstance(default, tuple) else default
+        kwargs = dict(dest=s.name, metavar=s.metavar, default=argparse.SUPPRESS,
+                      help=f'{s.description}{unit}' + (f' (default {shown})' if shown is not None else ''))
+        if s.kind == 'choice':
+            kwargs['choices'] = s.choices
+        else:
+            kwargs['type'] = _setting_type(s)
+        p.add_argument(s.flag, **kwargs)
+
+
+def _setting_type(setting):
+    def parse(text: str):
+        try:
+            if setting.kind in ('pair', 'bounds'):
+                value = float_list(text)
+            elif setting.kind == 'integer':
+                value = int(text)
+            else:
+                value = float(text)
+            setting.normalize(value)
+        except (ValueError, argparse.ArgumentTypeError) as exc:
+            raise argparse.ArgumentTypeError(str(exc) if str(exc) else f'invalid value {text!r}') from None
+        return value
+    return parse
+
+
+def settings_from_args(args, settings) -> dict:
+    """The settings given on the command line (by name)."""
+    return {s.name: getattr(args, s.name) for s in settings if hasattr(args, s.name)}

@@ -1,0 +1,91 @@
+"""``ridecomfort bag analyze`` and ``bag info``: ISO 2631 results from a recorded seat IMU, and
+what a bag holds."""
+
+from __future__ import annotations
+
+from comfort_eval.safety import ALLOWABLE_TRAVEL
+
+from ..arguments import add_json_option, positive
+
+
+def cmd_bag_analyze(args) -> dict:
+    from comfort_eval.bag_analysis import analyze_bag
+    return analyze_bag(args.path, args.imu_topic, args.axis, args.weighting, args.travel)
+
+
+def render_bag_analysis(r: dict) -> str:
+    """The analysis as a ride engineer reads it: topics, seat results, ride safety."""
+    b = r['bag']
+    lines = [f'bag {b["path"]} ({b["kind"]}{"" if b["complete"] else ", unfinished"}), '
+             f'{b["message_count"]} messages over {b["duration_s"]:.2f} s, ros_distro {b["ros_distro"] or "?"}',
+             f'{"topic":<34}{"type":<38}{"count":>8}{"span [s]":>10}']
+    lines += [f'{t["name"]:<34}{t["type"]:<38}{t["count"]:>8}{t["span_s"]:>10.2f}' for t in r['topics']]
+    st = r['stamps']
+    lines += ['', f'seat {r["imu_topic"]} ({r["axis"]}, {r["weighting"]}, {r["timing"]} stamps): {r["samples"]} samples '
+                  f'at {r["fs_hz"]:g} Hz, {r["duration_s"]:.2f} s; duplicates {st["duplicates"]}, out of order '
+                  f'{st["out_of_order"]}, gaps {st["gaps"]} ({st["gap_time_s"]:.3f} s)',
+              f'  a_w {r["aw"]:.4f} m/s^2 ({" / ".join(r["comfort"])}), MTVV {r["mtvv"]:.4f} m/s^2, '
+              f'VDV {r["vdv"]:.4f} m/s^1.75, crest factor {r["crest_factor"]:.2f}']
+    for axle in ('front', 'rear'):
+        if axle in r.get('rdl', {}):
+            q = r['rdl'][axle]
+            lines.append(f'  {axle} RDL rms {q["rms"]:.4f}, max |RDL| {q["max_abs"]:.4f}, wheel off the ground '
+                         f'{100 * q["lift_off_fraction"]:.2f}% of the time')
+        if axle in r.get('deflection', {}):
+            d = r['deflection'][axle]
+            lines.append(f'  {axle} deflection rms {d["rms"]:.5f} m, max {d["max_abs"]:.5f} m, 3 sigma '
+                         f'{d["three_sigma"]:.5f} m of {d["allowable_travel"]:g} m')
+    for key in ('warnings', 'problems'):
+        lines += [f'{key[:-1]}: {w}' for w in r.get(key, [])]
+    if r.get('unknown_types'):
+        lines.append('unknown types (not analysed): ' + ', '.join(f'{k} on {", ".join(v)}'
+                                                                for k, v in r['unknown_types'].items()))
+    return '\n'.join(lines)
+
+
+def cmd_bag_info(args) -> dict:
+    from ride_bag import BagReader
+    with BagReader(args.path) as bag:
+        return bag.info()
+
+
+def render_bag_info(info: dict) -> str:
+    """What a bag holds, as ``ros2 bag info`` shows it."""
+    lines = [f"Bag:        {info['path']} ({info['kind']}{'' if info['complete'] else ', incomplete'})",
+             f"Files:      {', '.join(info['files'])}",
+             f"Duration:   {info['duration_s']:.3f} s",
+             f"Messages:   {info['message_count']}",
+             f"ROS distro: {info['ros_distro'] or '-'}",
+             'Topics:']
+    for t in info['topics']:
+        qos = '/'.join(t['reliability'] + t['durability']) or 'no QoS offers'
+        lines.append(f"  {t['name']}  {t['type']}  count {t['message_count']}  "
+                     f"span {t['duration_s']:.3f} s  ({qos})")
+    for type_name, topics in info['unknown_types'].items():
+        lines.append(f"Type not installed (not decoded): {type_name} on {', '.join(topics)}")
+    lines += [f'Problem: {p}' for p in info['problems']]
+    return '\n'.join(lines)
+
+
+def register(sub):
+    p = sub.add_parser('bag', help='analyse rosbag2 (MCAP) bags: ISO 2631 results from a recorded seat IMU')
+    bag = p.add_subparsers(dest='bag_command', metavar='SUBCOMMAND', required=True)
+    a = bag.add_parser('analyze', help='ISO 2631-1 evaluation of the seat Imu in a bag, RDL and deflection',
+                       description='Reads a rosbag2 directory or a bare (even unfinished) .mcap: per-topic counts '
+                                   'and spans, the ridecomfort evaluate results of the chosen sensor_msgs/Imu '
+                                   'topic (header stamps for timing, gaps and duplicates reported; gravity in the '
+                                   'signal is fine), and RDL / deflection statistics when /vehicle/axles and '
+                                   '/vehicle/static_tire_load are in the bag.')
+    a.add_argument('path', metavar='PATH', help='bag directory, metadata.yaml or .mcap file')
+    a.add_argument('--imu-topic', metavar='T', help='sensor_msgs/Imu topic (default /vehicle/seat/imu or the only one)')
+    a.add_argument('--axis', choices=('x', 'y', 'z'), default='z', help='linear_acceleration axis (default z)')
+    a.add_argument('--weighting', metavar='NAME', help='weighting (default Wk for z, Wd for x/y)')
+    a.add_argument('--travel', type=positive('the allowable travel', 'm', maximum=1.0), default=ALLOWABLE_TRAVEL,
+                   help=f'allowable suspension travel, m (default {ALLOWABLE_TRAVEL:g})')
+    add_json_option(a)
+    a.set_defaults(func=cmd_bag_analyze, render=render_bag_analysis)
+    i = bag.add_parser('info', help='what a bag holds (like ros2 bag info): files, duration, topics with '
+                                    'counts, spans and QoS, unknown types and damage found')
+    i.add_argument('path', metavar='PATH', help='bag directory, metadata.yaml or .mcap file')
+    add_json_option(i)
+    i.set_defaults(func=cmd_bag_info, render=render_bag_info)

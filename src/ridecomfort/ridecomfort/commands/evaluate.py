@@ -1,0 +1,107 @@
+"""``ridecomfort evaluate``: ISO 2631-1 evaluation of an acceleration CSV.
+
+The numerical modules are imported when the command runs: every ``ridecomfort`` command loads
+this registration, and scipy.signal alone takes most of a second to import.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from ..arguments import add_json_option
+from ..jsonio import fmt, table
+
+#: Column names recognised as the translational axes of a multi-axis record.
+AXIS_COLUMNS = {axis: (axis, f'a{axis}', f'accel_{axis}', f'accel_{axis}_m_s2') for axis in 'xyz'}
+DEFAULT_COLUMN = 'accel_m_s2'
+
+
+def axis_factors(text: str) -> dict[str, float]:
+    """Parse ``'kx,ky,kz'`` (argparse type)."""
+    try:
+        values = [float(v) for v in text.split(',')]
+    except ValueError:
+        values = []
+    if len(values) != 3 or not all(math.isfinite(v) and 0 < v <= 100 for v in values):
+        raise argparse.ArgumentTypeError(f'expected three finite factors 0 < k <= 100, "kx,ky,kz", got {text!r}')
+    return dict(zip('xyz', values))
+
+
+def _header(path: str) -> list[str]:
+    from comfort_eval.timeseries import header_columns
+    return header_columns(path)
+
+
+def _axis_columns(names: list[str]) -> dict[str, str]:
+    found = {}
+    for axis, candidates in AXIS_COLUMNS.items():
+        for name in names:
+            if name.lower() in candidates:
+                found[axis] = name
+                break
+    return found
+
+
+def cmd_evaluate(args) -> dict:
+    from comfort_eval import metrics
+    from comfort_eval.timeseries import read_csv
+    from comfort_eval.weighting import weighting_parameters
+
+    names = _header(args.file)
+    axes = {} if args.column or DEFAULT_COLUMN in names else _axis_columns(names)
+    if axes:
+        if args.weighting:
+            raise ValueError('--weighting applies to one column; x/y/z records use Wd, Wd, Wk')
+        record = read_csv(args.file, list(axes.values()))
+        result = metrics.evaluate_axes({a: record.columns[c] for a, c in axes.items()}, record.fs,
+                                       args.axis_factors or metrics.SEATED_FACTORS).as_dict()
+        result['columns'] = axes
+    else:
+        column = args.column or DEFAULT_COLUMN
+        if column not in names:
+            raise ValueError(f'{args.file}: no column {column} (found: {", ".join(names)}); name one with '
+                             f'--column, or give x/y/z columns')
+        weighting = weighting_parameters(args.weighting or 'Wk').name      # refuse a bad name first
+        record = read_csv(args.file, [column])
+        result = metrics.evaluate(record.columns[column], record.fs, weighting).as_dict()
+        if result['weighting'] == 'Wk':
+            result['aw_paper'] = metrics.aw_paper_from_signal(record.columns[column], record.fs)
+        result['column'] = column
+    result['file'] = args.file
+    result['t0_s'] = record.t0
+    result['warnings'] = record.notes + result['warnings']
+    return result
+
+
+def render_evaluate(r) -> str:
+    rows = [('a_w' + (' (total value)' if 'axes' in r else ''), fmt(r['aw'], '.4f'), 'm/s^2'),
+            ('MTVV', fmt(r['mtvv'], '.4f'), 'm/s^2'), ('VDV', fmt(r['vdv'], '.4f'), 'm/s^1.75'),
+            ('crest factor', fmt(r['crest_factor'], '.2f'), '')]
+    if 'axes' in r:
+        rows += [(f'  {axis}: a_w ({a["weighting"]}, k = {r["axis_factors"][axis]:g})', fmt(a['aw'], '.4f'), 'm/s^2')
+                 for axis, a in r['axes'].items()]
+    else:
+        rows += [('MTVV / a_w', fmt(r['mtvv_ratio'], '.3f'), 'limit 1.5'),
+                 ('VDV / (a_w T^1/4)', fmt(r['vdv_ratio'], '.3f'), 'limit 1.75')]
+        if 'aw_paper' in r:
+            rows.append(("a_w, the paper's basic method", fmt(r['aw_paper'], '.4f'), 'm/s^2'))
+    rows.append(('comfort (Annex C)', ' / '.join(r['comfort']) or '-', ''))
+    what = f'{r.get("column") or ", ".join(r["columns"].values())} of {r["file"]}'
+    head = f'{what}: {r["samples"]} samples at {r["fs_hz"]:g} Hz ({r["duration_s"]:.2f} s)'
+    return '\n'.join([head, table(('ISO 2631-1', 'value', 'unit'), rows, 'lrl')]
+                     + [f'warning: {w}' for w in r['warnings']])
+
+
+def register(sub):
+    p = sub.add_parser('evaluate', help='ISO 2631-1 evaluation of an acceleration time series (CSV)',
+                       description='a_w, MTVV, VDV, crest factor and the Annex C comfort reactions of an '
+                                   'acceleration record: a CSV with header time_s,accel_m_s2 (or --column '
+                                   'NAME), or x/y/z columns for the vibration total value.')
+    p.add_argument('file', metavar='FILE', help='CSV acceleration record, m/s^2 (gravity may be included)')
+    p.add_argument('--column', metavar='NAME', help=f'the acceleration column to evaluate (default {DEFAULT_COLUMN})')
+    p.add_argument('--weighting', metavar='NAME', help='frequency weighting of the column: Wk (default), Wd, We, Wf')
+    p.add_argument('--axis-factors', type=axis_factors, metavar='KX,KY,KZ',
+                   help='multiplying factors of an x/y/z record (default 1.4,1.4,1: seated)')
+    add_json_option(p)
+    p.set_defaults(func=cmd_evaluate, render=render_evaluate)

@@ -1,0 +1,84 @@
+"""``ridecomfort graph``: the ROS graph as processes; drive, optionally optimise and drive again."""
+
+from __future__ import annotations
+
+import datetime
+import sys
+
+from suspension_optimizer.problem import SETTING_BY_NAME
+
+from ..arguments import (add_json_option, add_road_option, add_vehicle_option, number, positive, seed, speed_kmh,
+                         vehicle_from_args, vehicle_label)
+
+#: Output rates the graph runs at, Hz: the seat's W_k needs 50 Hz or more (see arguments.MIN_RIDE_FS);
+#: above 10 kHz one message per sample is more than the nodes are meant for.
+GRAPH_FS = (50.0, 10000.0)
+
+
+def cmd_graph(args) -> dict:
+    from ..graph.drives import Drives, RoadSpec
+    from ..graph.session import ride_table
+    vehicle = vehicle_from_args(args)          # validated here: a bad file fails before any node starts
+    road = RoadSpec.from_source(args.road, seed=args.seed, speed_kmh=args.speed_kmh, sample_rate_hz=args.fs,
+                                length_m=args.length_m, mode=args.mode, rate_factor=args.rate_factor)
+    optimizer = {'speed_kmh': args.speed_kmh, 'grid': args.grid}
+    if road.source == 'iso':
+        optimizer['road_class'] = road.road_class
+    else:
+        from road_profile.analysis import analyse_road_file
+        fit = analyse_road_file(road.file or None)[1]
+        optimizer.update(road_gd_n0=fit['Gd_n0'], road_w=fit['w'])   # the measured road's own spectrum
+    stamp = datetime.datetime.now(datetime.timezone.utc).strftime('%Y%m%dT%H%M%SZ')
+    out = args.out or f'out/graph-{stamp}'
+    log = (lambda s: print(s, file=sys.stderr, flush=True)) if args.json else (lambda s: print(s, flush=True))
+    log(f'ridecomfort graph: {vehicle_label(args)}, {road.describe()}, {args.speed_kmh:g} km/h, '
+        f'{args.fs:g} Hz, {args.mode}; output in {out}/')
+    result = {'out': out, 'road': road.describe(), 'speed_kmh': args.speed_kmh, 'fs_hz': args.fs}
+    with Drives(out, args.record, log, optimizer, args.vehicle) as drives:
+        first = drives.drive('before' if args.optimize else 'drive', road, vehicle)
+        result['drives'] = {first['drive']['label']: first}
+        if args.optimize:
+            result['optimization'] = drives.optimize()
+            result['drives']['after'] = drives.drive('after', road, vehicle)
+            result['table'] = ride_table(result['drives']['before'], result['drives']['after'])
+    return result
+
+
+def render_graph(result) -> str:
+    if 'table' in result:
+        return ('\nRide over the same road, before and after optimisation (comfort_eval_node, time domain):\n'
+                + result['table'])
+    (label, s), = result['drives'].items()
+    return (f'{label}: a_w {s["aw"]:.4f} m/s^2 ({" / ".join(s["comfort"])}), MTVV {s["mtvv"]:.4f} m/s^2, '
+            f'VDV {s["vdv"]:.4f} m/s^1.75 over {s["duration_s"]:.1f} s')
+
+
+def register(sub):
+    p = sub.add_parser('graph', help='run the ROS graph as processes: drive, optionally optimise and drive again',
+                       description='Starts halfcar_model_node, comfort_eval_node, suspension_optimizer_node and a '
+                                   'road_profile_node (and bag_recorder_node with --record) as processes with the '
+                                   'parameter files of config/, drives the road and prints the comfort node\'s '
+                                   'results. --optimize: drive, call /suspension_optimizer/optimize (applied to the '
+                                   'running vehicle node), drive again and compare. An endless road (--length-m 0 '
+                                   'on iso) runs until Ctrl-C.')
+    add_vehicle_option(p)
+    add_road_option(p, 'iso:C', deprecated=())
+    p.add_argument('--speed-kmh', type=speed_kmh, default=30.0, help='km/h (default 30)')
+    p.add_argument('--length-m', type=number('the road length', 'm', minimum=0.0, maximum=1e7), default=500.0,
+                   help='road length, m; 0 = endless (iso) or the whole file (default 500)')
+    p.add_argument('--fs', type=number('the sample rate', 'Hz', minimum=GRAPH_FS[0], maximum=GRAPH_FS[1]),
+                   default=200.0, help='road samples per second = output rate, Hz (default 200)')
+    p.add_argument('--seed', type=seed, default=1, help='seed of a synthetic road (default 1)')
+    p.add_argument('--mode', choices=('fast', 'realtime'), default='fast',
+                   help='fast: as fast as the graph consumes it (default); realtime: ride time = wall time')
+    p.add_argument('--rate-factor', type=positive('the rate factor', '', maximum=1000.0), default=1.0,
+                   help='realtime mode: ride seconds per wall second')
+    grid = SETTING_BY_NAME['grid']
+    p.add_argument('--grid', type=number('the grid', minimum=grid.minimum, maximum=grid.maximum, integer=True),
+                   default=grid.default, help=f'optimiser grid points per variable (default {grid.default})')
+    p.add_argument('--optimize', action='store_true', help='drive, optimise and apply, drive again')
+    p.add_argument('--record', action='store_true', help='record a bag of each drive into the output directory')
+    p.add_argument('--out', metavar='DIR', help='output directory (default out/graph-<UTC time>)')
+    add_json_option(p)
+    p.set_defaults(func=cmd_graph, render=render_graph)
+

@@ -1,0 +1,30 @@
+"""``ridecomfort modes``: the five modes and the axles' natural frequency and damping ratio."""
+
+from __future__ import annotations
+
+from halfcar_model.modal import axles, modes
+
+from ..arguments import add_json_option, add_vehicle_option, vehicle_from_args
+from ..jsonio import table
+
+
+def cmd_modes(args) -> dict:
+    v = vehicle_from_args(args)
+    return {'modes': modes(v), 'axles': axles(v)}
+
+
+def render_modes(result) -> str:
+    rows = [(i, f'{m["frequency_hz"]:.3f}', f'{m["damping_ratio"]:.3f}', f'{m["damped_frequency_hz"]:.3f}',
+             m['dominant_dof']) for i, m in enumerate(result['modes'], 1)]
+    lines = [table(('mode', 'f_n [Hz]', 'zeta', 'f_d [Hz]', 'dominant'), rows, 'rrrrl'), '']
+    rows = [(side, f'{a["natural_frequency_hz"]:.3f}', f'{a["damping_ratio"]:.3f}', f'{a["sprung_mass_kg"]:.2f}')
+            for side, a in result['axles'].items()]
+    lines.append(table(('axle', 'f [Hz]', 'zeta', 'sprung mass [kg]'), rows))
+    return '\n'.join(lines)
+
+
+def register(sub):
+    p = sub.add_parser('modes', help='modal analysis and axle natural frequencies / damping ratios')
+    add_vehicle_option(p)
+    add_json_option(p)
+    p.set_defaults(func=cmd_modes, render=render_modes)

@@ -1,0 +1,27 @@
+"""``ridecomfort params``: the vehicle's parameters as the vehicle node would get them."""
+
+from __future__ import annotations
+
+from halfcar_model.vehicle import PARAMETERS
+
+from ..arguments import add_json_option, add_vehicle_option, vehicle_from_args
+from ..jsonio import fmt, table
+
+
+def cmd_params(args) -> dict:
+    return vehicle_from_args(args).as_dict()
+
+
+def render_params(result) -> str:
+    rows = [(spec.name, spec.symbol, fmt(result[spec.name]), spec.unit, spec.description) for spec in PARAMETERS]
+    return table(('parameter', 'symbol', 'value', 'unit', 'meaning'), rows, 'llrll')
+
+
+def register(sub):
+    p = sub.add_parser('params', help='the vehicle parameters (SI), as the vehicle node reads its files',
+                       description='The 18 vehicle parameters that the node --node (default halfcar_model) '
+                                   'gets from the --vehicle files, read with rcl\'s rules (/** and node-specific '
+                                   'entries, later files win), validated as the node validates them.')
+    add_vehicle_option(p)
+    add_json_option(p)
+    p.set_defaults(func=cmd_params, render=render_params)

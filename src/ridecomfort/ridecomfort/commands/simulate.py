@@ -1,0 +1,123 @@
+"""``ridecomfort simulate``: the time-domain ride of the half-car over a road.
+
+The road is ``--road iso:C`` (any class A-H) or ``--road FILE`` (a profile file, see
+``ridecomfort road fit``):
+
+* ``iso:C``: a synthetic road of the class (w = 2), made with ``--method`` (default spectral)
+  from ``--seed`` (default 0) at spacing v / fs, one road sample per time step, over the default
+  band of :mod:`road_profile.synthesis` (0.011 cycles/m up to what that spacing carries). It is
+  as long as the ride (default 60 s) plus the wheelbase, so both wheels are on it from t = 0;
+* ``FILE``: the profile de-averaged and detrended (resampled, high-passed if asked) as ISO 8608
+  describes, read under the front wheel by linear interpolation; the ride covers the whole road
+  (minus the wheelbase) unless ``--duration-s`` asks for less.
+
+Both are reported under ``road`` with their ISO 8608 fit. RMS and max (= max |x|) are over the
+whole ride from t = 0 (the ride starts at rest in static equilibrium on the road). The work is
+:func:`halfcar_model.ride.drive` and :func:`comfort_eval.assess.assess_ride`.
+
+``--out DIR`` writes ``DIR/ride.csv`` (or ``ride.npz`` with ``--format npz``): time ``t_s``, the
+wheel inputs ``q_front_m``, ``q_rear_m`` and every model output, the unit in the column name
+(``seat_accel_m_s2``, ``front_deflection_m``, ``front_tire_load_N``, ``front_rdl`` relative);
+``DIR/road.csv``, the road driven (``distance_m,elevation_m``); and ``DIR/summary.json``, the
+result printed with ``--json``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from halfcar_model.matrices import OUTPUTS
+from halfcar_model.ride import DEFAULT_ISO_DURATION_S
+from road_profile.roads import DEFAULT_SEED
+
+from ..arguments import (add_envelope_option, add_json_option, add_processing_options, add_road_option,
+                         add_vehicle_option, positive, ride_rate, seed, speed_kmh, vehicle_from_args)
+from ..jsonio import fmt, table, write_json
+from ..pipelines import simulate_ride
+from .road import METHODS, warn
+
+
+def column_name(name: str, unit: str) -> str:
+    suffix = {'1': ''}.get(unit, '_' + unit.replace('/', '_').replace('^', ''))
+    return name + suffix
+
+
+def write_ride(out: Path, drive, fmt_: str, result: dict):
+    """The time series, the road and the summary into directory ``out``."""
+    from road_profile.measured import write_profile
+    ride = drive.ride
+    out.mkdir(parents=True, exist_ok=True)
+    columns = {'t_s': ride.t, 'q_front_m': ride.q_front, 'q_rear_m': ride.q_rear}
+    columns.update({column_name(name, OUTPUTS[name]): ride.outputs[name] for name in OUTPUTS})
+    if fmt_ == 'npz':
+        np.savez(out / 'ride.npz', fs_hz=ride.fs, **columns)
+    else:
+        np.savetxt(out / 'ride.csv', np.column_stack(list(columns.values())), fmt='%.9e', delimiter=',',
+                   header=','.join(columns), comments='')
+    write_profile(out / 'road.csv', drive.road.distance, drive.road.elevation)
+    write_json(out / 'summary.json', result)
+
+
+def cmd_simulate(args) -> dict:
+    processing = {'elevation_unit': args.elevation_unit, 'resample_dx': args.resample_dx,
+                  'highpass_m': args.highpass_m, 'force': args.force}
+    drive, result = simulate_ride(vehicle_from_args(args), args.road, args.speed_kmh, args.fs, args.duration_s,
+                                  args.seed, args.method, args.envelope_m, processing)
+    warn('simulate', drive.road.warnings)
+    if args.out:
+        write_ride(Path(args.out), drive, args.format, result)
+        result['out'] = args.out
+    return result
+
+
+def render_simulate(result) -> str:
+    road = result['road']
+    fitted = f', ISO 8608 fit class {road["iso_class_w2"]}' if 'iso_class_w2' in road else ''
+    rows = [('seat a_w (W_k)', fmt(result['seat_aw'], '.4f'), 'm/s^2'),
+            ('seat MTVV', fmt(result['seat_mtvv'], '.4f'), 'm/s^2'),
+            ('seat VDV', fmt(result['seat_vdv'], '.4f'), 'm/s^1.75'),
+            ('comfort (ISO 2631-1 Annex C)', ' / '.join(result['comfort']) or '-', '')]
+    for axle in ('front', 'rear'):
+        r, d = result['rdl'][axle], result['deflection'][axle]
+        rows += [(f'{axle} RDL rms / max |.|', f'{r["rms"]:.4f} / {r["max_abs"]:.4f}', ''),
+                 (f'{axle} wheel off the ground (RDL <= -1)', f'{100 * r["lift_off_fraction"]:.2f}', '% of the time'),
+                 (f'{axle} deflection 3 sigma / max |.|', f'{d["three_sigma"]:.5f} / {d["max_abs"]:.5f}',
+                  f'm (travel {d["allowable_travel"]:g} m)')]
+    rows += [('body accel rms', fmt(result['body_accel_rms'], '.4f'), 'm/s^2'),
+             ('pitch accel rms', fmt(result['pitch_accel_rms'], '.4f'), 'rad/s^2')]
+    head = (f'{result["duration_s"]:.2f} s at {result["fs_hz"]:g} Hz ({result["samples"]} samples), '
+            f'{result["speed_kmh"]:g} km/h over {road["source"]}{fitted}')
+    lines = [head, table(('', 'value', 'unit'), rows, 'lrl')]
+    lines += [f'warning: {w}' for w in result['seat']['warnings']]
+    if result.get('out'):
+        lines.append(f'written to {result["out"]}/ (ride, road.csv, summary.json)')
+    return '\n'.join(lines)
+
+
+def register(sub):
+    p = sub.add_parser(
+        'simulate', help='time-domain ride of the half-car over an ISO 8608 road or a profile file',
+        description='Time-domain ride of the half-car over iso:CLASS (synthesised from --seed at spacing '
+                    'v/fs, as long as the ride plus the wheelbase) or a profile FILE (de-averaged, detrended; '
+                    'the whole road by default). RMS and max |x| over the whole ride. --out DIR writes '
+                    'ride.csv or ride.npz (t_s, q_front_m, q_rear_m and every model output, its unit in the '
+                    'column name), road.csv (the road driven) and summary.json (the result).')
+    add_vehicle_option(p)
+    add_road_option(p, None, required=True, deprecated=())
+    p.add_argument('--speed-kmh', type=speed_kmh, required=True, help='driving speed, km/h')
+    p.add_argument('--duration-s', type=positive('the duration', 's', maximum=1e7), metavar='S',
+                   help=f'ride length, s (default: the whole road for a file, '
+                        f'{DEFAULT_ISO_DURATION_S:g} s for iso)')
+    p.add_argument('--fs', type=ride_rate, default=1000.0, help='sample rate, Hz (default 1000)')
+    p.add_argument('--seed', type=seed, default=DEFAULT_SEED, help=f'seed of an iso road (default {DEFAULT_SEED})')
+    p.add_argument('--method', choices=METHODS, default='spectral',
+                   help='generator of an iso road (default spectral)')
+    add_envelope_option(p)
+    add_processing_options(p)
+    p.add_argument('--out', metavar='DIR', help='write ride.csv|ride.npz, road.csv and summary.json here')
+    p.add_argument('--format', choices=('csv', 'npz'), default='csv',
+                   help='time-series format for --out (default csv)')
+    add_json_option(p)
+    p.set_defaults(func=cmd_simulate, render=render_simulate)

@@ -1,0 +1,20 @@
+"""Where the suite's parameter files are: ``config/`` of the checkout (the source of truth), or
+where colcon or pip installed this package's share directory (``<prefix>/share/ridecomfort/config``)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+import sys
+
+
+def config_dir() -> Path:
+    """The directory of ``emorv.yaml`` and the nodes' parameter files."""
+    candidates = [Path(__file__).resolve().parents[3] / 'config']
+    prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+    prefixes.append(sys.prefix)
+    candidates += [Path(p) / 'share' / 'ridecomfort' / 'config' for p in prefixes]
+    for candidate in candidates:
+        if (candidate / 'emorv.yaml').is_file():
+            return candidate
+    raise OSError('cannot find the suite\'s parameter files (config/emorv.yaml): is the workspace installed?')

@@ -1,0 +1,153 @@
+"""Drives with the running graph: ``ridecomfort graph`` (and the README's main job).
+
+A drive starts a road node (and, when recording, a bag recorder) next to the long-running
+vehicle, comfort and optimiser nodes, waits until the comfort node has evaluated every seat
+sample of the road, and returns the comfort node's summary. With ``optimize`` the flow is the
+paper's: drive, optimise (the service applies the optimum to the running vehicle node),
+drive the same road again, compare.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from pathlib import Path
+from typing import Callable
+
+from halfcar_model.vehicle import Vehicle
+from road_profile.roads import RoadSource
+from road_profile.units import from_kmh
+
+from .processes import GraphError, RideGraph, wait_for
+from .session import RideSession, ride_samples
+
+
+@dataclasses.dataclass
+class RoadSpec:
+    """The road node's settings for a drive."""
+
+    source: str = 'iso'             # 'iso' or 'file'
+    road_class: str = 'C'
+    file: str = ''                  # '' = the shipped measured road
+    seed: int = 1
+    speed_kmh: float = 30.0
+    sample_rate_hz: float = 200.0
+    length_m: float = 500.0         # 0: endless (iso) / the whole file
+    mode: str = 'fast'
+    rate_factor: float = 1.0
+
+    @classmethod
+    def from_source(cls, road: RoadSource, **settings) -> 'RoadSpec':
+        """The road node's settings for ``--road iso:CLASS|FILE``."""
+        if road.kind == 'iso':
+            return cls(source='iso', road_class=road.what, **settings)
+        return cls(source='file', file=road.what, **settings)
+
+    def parameters(self) -> dict:
+        return {'source': self.source, 'road_class': self.road_class, 'file': self.file, 'seed': self.seed,
+                'speed_kmh': self.speed_kmh, 'sample_rate_hz': self.sample_rate_hz, 'length_m': self.length_m,
+                'mode': self.mode, 'rate_factor': self.rate_factor}
+
+    def road_length_m(self) -> float | None:
+        """Length driven, m (None: endless)."""
+        if self.source == 'file':
+            from road_profile.measured import load_measured_road
+            road = load_measured_road(self.file or None)
+            available = float(road.distance[-1] - road.distance[0])
+            return min(available, self.length_m) if self.length_m > 0 else available
+        return self.length_m if self.length_m > 0 else None
+
+    def describe(self) -> str:
+        what = (f'ISO 8608 class {self.road_class} (seed {self.seed})' if self.source == 'iso'
+                else f'measured road {self.file or "(shipped)"}')
+        length = self.road_length_m()
+        return f'{what}, {length:g} m' if length else f'{what}, endless'
+
+
+class Drives:
+    """The long-running nodes plus one road (and recorder) per drive."""
+
+    def __init__(self, out: Path, record: bool = False, log: Callable[[str], None] = print,
+                 optimizer_parameters: dict | None = None, vehicle_files=None):
+        self.out, self.record, self.log = Path(out), record, log
+        self.graph = RideGraph(self.out / 'logs', vehicle_files=vehicle_files)
+        self.session = RideSession('ridecomfort_graph')
+        self.graph.start('vehicle')
+        self.graph.start('comfort')
+        self.graph.start('optimizer', {'apply_optimum': True, **(optimizer_parameters or {})})
+
+    def close(self):
+        try:
+            self.session.close()
+        finally:
+            self.graph.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def drive(self, label: str, road: RoadSpec, vehicle: Vehicle, timeout: float = 600.0) -> dict:
+        """One drive; returns the comfort summary with the drive's facts (bag, timing)."""
+        bag = self.out / f'bag_{label}'
+        subscribers = 1
+        if self.record:
+            self.graph.start('recorder', {'output': str(bag)}, label=f'recorder_{label}')
+            subscribers = 2                       # the vehicle and the recorder hear the road from its start
+        self.session.call('/comfort_eval/reset')
+        length = road.road_length_m()
+        expected = ride_samples(length, from_kmh(road.speed_kmh), road.sample_rate_hz, vehicle.wheelbase) if length else None
+        # every consumer must hear the vehicle from the first sample: wait until discovery shows
+        # the comfort node (and the recorder) subscribed to its outputs
+        listeners = 2 if self.record else 1
+        node = self.session.node
+        if not wait_for(lambda: all(node.count_subscribers(topic) >= listeners for topic in
+                                    ('/vehicle/seat/imu', '/vehicle/axles')), 30, self.graph, self.session.spin):
+            raise GraphError(f'the graph did not connect within 30 s (logs: {self.graph.log_dir})')
+        t0 = time.monotonic()
+        self.graph.start('road', {**road.parameters(), 'wait_for_subscribers': subscribers}, label=f'road_{label}')
+        if expected is None:
+            self._follow()
+        elif not wait_for(lambda: self.session.comfort_samples() >= expected, timeout, self.graph,
+                          self.session.spin, 0.2):
+            raise GraphError(f'the {label} drive did not finish within {timeout:g} s (logs: {self.graph.log_dir})')
+        wall = time.monotonic() - t0
+        self.graph.stop(f'road_{label}')
+        if self.record:
+            time.sleep(0.5)                       # the last messages reach the recorder
+            self.graph.stop(f'recorder_{label}')
+        summary = self.session.comfort_summary()
+        summary['drive'] = {'label': label, 'road': road.describe(), 'wall_s': wall,
+                            'ride_s': summary['duration_s'], 'real_time_factor': summary['duration_s'] / wall,
+                            'bag': str(bag) if self.record else None}
+        self.log(f'  {label}: {summary["duration_s"]:.1f} s of ride in {wall:.1f} s wall '
+                 f'({summary["duration_s"] / wall:.0f}x real time), a_w {summary["aw"]:.3f} m/s^2'
+                 + (f'; bag {bag}' if self.record else ''))
+        return summary
+
+    def _follow(self):
+        """An endless road: report once per second until Ctrl-C."""
+        try:
+            while True:
+                self.graph.check()
+                wait_for(lambda: False, 1.0, None, self.session.spin, 0.1)
+                s = self.session.comfort_summary()
+                if s:
+                    self.log(f'  t = {s["duration_s"]:7.1f} s  a_w {s["aw"]:.3f}  running RMS {s["running_rms"]:.3f}  '
+                             f'MTVV {s["mtvv"]:.3f}  VDV {s["vdv"]:.3f} m/s^1.75  ({" / ".join(s["comfort"])})')
+        except KeyboardInterrupt:
+            self.log('  stopped')
+
+    def optimize(self) -> dict:
+        self.log('optimising (/suspension_optimizer/optimize, applied to /halfcar_model) ...')
+        result = self.session.optimize()
+        best, applied = result['optimum'], result.get('applied', {})
+        self.log(f'  optimum in {result["elapsed_s"]:.1f} s ({result["evaluations"]:,} evaluations): objective '
+                 f'{best["objective"]:.4f} (quarter-car route {result["quarter_car"]["objective"]:.4f}); '
+                 + ', '.join(f'{k} {v:.0f}' for k, v in best['parameters'].items())
+                 + f'; applied: {applied.get("successful")}')
+        if not applied.get('successful'):
+            raise GraphError(f'the optimum was not applied: {applied.get("reason", "unknown")}')
+        return result
+

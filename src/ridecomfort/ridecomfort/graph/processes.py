@@ -1,0 +1,150 @@
+"""The whole ROS graph as processes, without ``ros2 launch``.
+
+``ridecomfort graph`` (and the README's main job) start the suite's nodes as separate
+processes with the parameter files of ``config/`` (the vehicle file for the vehicle and the
+optimiser), exactly what ``launch/ride.launch.py`` does on a real ROS 2 install. Each node's
+output goes to a log file; stopping sends SIGINT and waits, then kills what is left.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from pathlib import Path
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import yaml
+
+from ..config import config_dir
+
+#: node -> (package, executable, node name, parameter files in config/)
+NODES = {
+    'road': ('road_profile', 'road_profile_node', 'road_profile', ('road_profile.yaml',)),
+    'vehicle': ('halfcar_model', 'halfcar_model_node', 'halfcar_model', ('emorv.yaml', 'halfcar_model.yaml')),
+    'comfort': ('comfort_eval', 'comfort_eval_node', 'comfort_eval', ('comfort_eval.yaml',)),
+    'optimizer': ('suspension_optimizer', 'suspension_optimizer_node', 'suspension_optimizer',
+                  ('emorv.yaml', 'suspension_optimizer.yaml')),
+    'recorder': ('ride_bag', 'bag_recorder_node', 'bag_recorder', ('bag_recorder.yaml',)),
+}
+
+
+def executable(package: str, name: str) -> str:
+    """A node's executable: beside this Python (a venv's console scripts), on PATH, or where
+    ``ros2 run`` looks (``<prefix>/lib/<package>/`` of an ament prefix)."""
+    beside = Path(sys.executable).with_name(name)
+    if beside.is_file():
+        return str(beside)
+    found = shutil.which(name)
+    if found:
+        return found
+    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
+        candidate = Path(prefix) / 'lib' / package / name
+        if prefix and candidate.is_file():
+            return str(candidate)
+    raise OSError(f'cannot find the executable {name} of package {package} (is the workspace installed?)')
+
+
+class GraphError(ValueError):
+    """The graph could not do what was asked (a node refused its parameters or died, a drive did
+    not finish): one line, reported as the CLI reports input errors."""
+
+
+@dataclasses.dataclass
+class NodeProcess:
+    name: str
+    argv: list[str]
+    log: Path
+    process: subprocess.Popen
+
+    def running(self) -> bool:
+        return self.process.poll() is None
+
+
+class RideGraph:
+    """Start and stop the suite's nodes as processes; a context manager that stops them all."""
+
+    def __init__(self, log_dir, config: Path | None = None, vehicle_files=None):
+        self.config = Path(config) if config else config_dir()
+        self.vehicle_files = list(vehicle_files or [])      # replace config/emorv.yaml
+        self.log_dir = Path(log_dir)
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.nodes: dict[str, NodeProcess] = {}
+
+    def command(self, node: str, parameters: dict | None = None, label: str | None = None) -> list[str]:
+        """The node's command line: its parameter files from config/, then ``parameters`` in a
+        parameter file of their own under the node's name (later files win; ``-p`` would lose
+        against the node's entries in config/)."""
+        package, exe, name, files = NODES[node]
+        argv = [executable(package, exe), '--ros-args']
+        for f in files:
+            paths = self.vehicle_files if (f == 'emorv.yaml' and self.vehicle_files) else [self.config / f]
+            for path in paths:
+                argv += ['--params-file', str(path)]
+        if parameters:
+            overrides = self.log_dir / f'{label or node}.params.yaml'
+            overrides.write_text(yaml.safe_dump({name: {'ros__parameters': dict(parameters)}}), encoding='utf-8')
+            argv += ['--params-file', str(overrides)]
+        return argv
+
+    def start(self, node: str, parameters: dict | None = None, label: str | None = None) -> NodeProcess:
+        label = label or node
+        if label in self.nodes and self.nodes[label].running():
+            raise GraphError(f'{label} is already running')
+        argv = self.command(node, parameters, label)
+        log = self.log_dir / f'{label}.log'
+        env = {**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST'),
+               'PYTHONUNBUFFERED': '1'}
+        with open(log, 'ab') as out:
+            process = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, env=env)
+        self.nodes[label] = NodeProcess(label, argv, log, process)
+        return self.nodes[label]
+
+    def stop(self, label: str, timeout: float = 10.0) -> int | None:
+        """SIGINT, wait up to ``timeout`` s, then SIGKILL; returns the exit status."""
+        proc = self.nodes[label].process
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        return proc.returncode
+
+    def check(self):
+        """Raise if a node has died, with the end of its log."""
+        for node in self.nodes.values():
+            if not node.running() and node.process.returncode not in (0, -signal.SIGINT):
+                lines = node.log.read_text(errors='replace').strip().splitlines()
+                said = [line for line in lines if ': error: ' in line][-1:] or lines[-3:]
+                raise GraphError(f'{node.name} exited with status {node.process.returncode}: ' + ' | '.join(said))
+
+    def close(self):
+        for label in list(self.nodes):
+            self.stop(label)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def wait_for(predicate, timeout: float, graph: RideGraph | None = None, spin=None, step: float = 0.05) -> bool:
+    """Wait until ``predicate()``; ``spin(step)`` is called meanwhile (e.g. an executor's
+    spin_once), and the graph's processes are checked for crashes."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        if graph is not None:
+            graph.check()
+        if spin is not None:
+            spin(step)
+        else:
+            time.sleep(step)
+    return bool(predicate())

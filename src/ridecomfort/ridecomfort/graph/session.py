@@ -1,0 +1,110 @@
+"""Driving the running graph from a script: rides, the optimiser service, the comfort summary.
+
+What the README's main job, the end-to-end test and the graph benchmark do with the nodes,
+through their public interfaces only (services and topics).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from std_srvs.srv import Trigger
+
+from road_profile.wheel_inputs import TransportDelay, delay_samples
+
+from .processes import GraphError
+
+
+def ride_samples(length_m: float, speed: float, fs: float, wheelbase: float) -> int:
+    """Seat samples of a ride over ``length_m`` of road: the road's samples at spacing v / fs
+    minus those that only feed the rear wheel."""
+    road = int(math.floor(length_m / (speed / fs) + 1e-9)) + 1
+    return road - TransportDelay(delay_samples(wheelbase, speed, fs)).first_index
+
+
+class RideSession:
+    """A probe node with clients for the graph's services (own context; close() when done)."""
+
+    def __init__(self, name: str = 'ride_session'):
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = Node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._clients = {}
+
+    def spin(self, seconds: float):
+        self.executor.spin_once(timeout_sec=seconds)
+
+    def call(self, service: str, timeout: float = 60.0) -> Trigger.Response:
+        client = self._clients.get(service) or self._clients.setdefault(
+            service, self.node.create_client(Trigger, service))
+        deadline = time.monotonic() + timeout
+        while not client.service_is_ready():
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'{service} is not available')
+            self.spin(0.05)
+        future = client.call_async(Trigger.Request())
+        while not future.done():
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'no answer from {service} within {timeout:g} s')
+            self.spin(0.05)
+        return future.result()
+
+    def comfort_summary(self) -> dict | None:
+        answer = self.call('/comfort_eval/summary')
+        return json.loads(answer.message) if answer.success else None
+
+    def comfort_samples(self) -> int:
+        summary = self.comfort_summary()
+        return summary['samples'] if summary else 0
+
+    def optimize(self, timeout: float = 300.0) -> dict:
+        answer = self.call('/suspension_optimizer/optimize', timeout)
+        if not answer.success:
+            raise GraphError(f'optimisation failed: {answer.message}')
+        return json.loads(answer.message)
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def ride_table(before: dict, after: dict) -> str:
+    """The before/after comparison of two comfort summaries, as a text table."""
+    rows = [
+        ('seat a_w (W_k)', 'm/s^2', lambda s: s['aw']),
+        ('MTVV', 'm/s^2', lambda s: s['mtvv']),
+        ('VDV', 'm/s^1.75', lambda s: s['vdv']),
+        ('crest factor', '', lambda s: s['crest_factor']),
+        ('front RDL rms', '', lambda s: s['rdl']['front']['rms']),
+        ('rear RDL rms', '', lambda s: s['rdl']['rear']['rms']),
+        ('front RDL max |.|', '', lambda s: s['rdl']['front']['max_abs']),
+        ('rear RDL max |.|', '', lambda s: s['rdl']['rear']['max_abs']),
+        ('front deflection rms', 'm', lambda s: s['deflection']['front']['rms']),
+        ('rear deflection rms', 'm', lambda s: s['deflection']['rear']['rms']),
+        ('front deflection 3 sigma', 'm', lambda s: s['deflection']['front']['three_sigma']),
+        ('rear deflection 3 sigma', 'm', lambda s: s['deflection']['rear']['three_sigma']),
+    ]
+    out = [f'{"":<26}{"unit":<10}{"before":>12}{"after":>12}{"change":>10}']
+    for label, unit, get in rows:
+        b, a = get(before), get(after)
+        out.append(f'{label:<26}{unit:<10}{b:12.4f}{a:12.4f}{100 * (a / b - 1):+9.1f}%')
+    for label, s in (('comfort before', before), ('comfort after', after)):
+        out.append(f'{label:<26}{" / ".join(s["comfort"])}')
+    lift = [f'{axle} {100 * s["rdl"][axle]["lift_off_fraction"]:.2f}%' for s in (before, after) for axle in ('front', 'rear')]
+    out.append(f'{"wheel off the ground":<26}before: {lift[0]}, {lift[1]}; after: {lift[2]}, {lift[3]}')
+    return '\n'.join(out)

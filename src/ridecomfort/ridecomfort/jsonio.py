@@ -1,0 +1,69 @@
+"""Printing and writing results: ``--json`` (one JSON helper for every verb) or a short human
+table with units."""
+
+from __future__ import annotations
+
+from pathlib import Path
+import sys
+
+from ridecomfort_ros.jsonable import dumps, to_jsonable
+
+
+def print_result(result, as_json: bool, render=None) -> int:
+    """Print a handler's result as JSON or through ``render`` (the verb's table); 0."""
+    plain = to_jsonable(result)
+    text = dumps(plain, indent=2) if as_json else (render or render_plain)(plain)
+    try:
+        print(text)
+    except BrokenPipeError:          # e.g. piped into head
+        sys.stderr.close()
+    return 0
+
+
+def write_json(path, result) -> Path:
+    """Write a result as indented JSON (non-finite numbers as null)."""
+    path = Path(path)
+    path.write_text(dumps(result, indent=2) + '\n', encoding='utf-8')
+    return path
+
+
+def fmt(value, spec: str = '.6g') -> str:
+    """A number for a table (None: the JSON of a non-finite value, shown as n/a)."""
+    if value is None:
+        return 'n/a'
+    if isinstance(value, bool):
+        return str(value)
+    if isinstance(value, (int, float)):
+        return format(value, spec)
+    return str(value)
+
+
+def table(headers, rows, align: str | None = None) -> str:
+    """A plain text table: ``headers`` and ``rows`` of cells (already formatted or numbers),
+    columns padded to their widest cell; ``align`` per column 'l' or 'r' (default: first left)."""
+    cells = [[fmt(c) for c in headers]] + [[fmt(c) for c in row] for row in rows]
+    widths = [max(len(r[i]) for r in cells) for i in range(len(headers))]
+    align = align or 'l' + 'r' * (len(headers) - 1)
+    lines = []
+    for k, row in enumerate(cells):
+        lines.append('  '.join(c.ljust(w) if a == 'l' else c.rjust(w) for c, w, a in zip(row, widths, align)).rstrip())
+        if k == 0:
+            lines.append('  '.join('-' * w for w in widths))
+    return '\n'.join(lines)
+
+
+def render_plain(result, indent: int = 0) -> str:
+    """A readable key: value listing of a (nested) result, numbers to 6 significant digits."""
+    pad = '  ' * indent
+    lines = []
+    items = result.items() if isinstance(result, dict) else enumerate(result)
+    for key, value in items:
+        if isinstance(value, dict) or (isinstance(value, list) and value and isinstance(value[0], dict)):
+            lines.append(f'{pad}{key}:')
+            lines.append(render_plain(value, indent + 1))
+        elif isinstance(value, list):
+            lines.append(f'{pad}{key}: ' + ', '.join(fmt(v) for v in value))
+        else:
+            lines.append(f'{pad}{key}: {fmt(value)}')
+    return '\n'.join(lines)
+

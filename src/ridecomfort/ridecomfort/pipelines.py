@@ -1,0 +1,93 @@
+"""What the verbs compute, as library calls the CLI and the report share (the report prints the
+commands that reproduce its tables, so both must run exactly this code)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from halfcar_model import frequency
+from halfcar_model.quarter_car import QuarterCar
+from road_profile.roads import DEFAULT_SEED
+from road_profile.units import from_kmh
+
+#: Outputs of ``ridecomfort frf`` and their units per metre of front-wheel road.
+FRF_OUTPUTS = {'seat_accel': '(m/s^2)/m', 'front_deflection': 'm/m', 'rear_deflection': 'm/m',
+               'front_rdl': '1/m', 'rear_rdl': '1/m'}
+#: Outputs reported as RMS and as max |x| in the ``simulate`` result.
+RMS_OUTPUTS = ('seat_accel', 'front_deflection', 'rear_deflection', 'front_rdl', 'rear_rdl',
+               'body_accel', 'pitch_accel', 'front_tire_load', 'rear_tire_load')
+MAX_OUTPUTS = ('seat_accel', 'front_deflection', 'rear_deflection', 'front_rdl', 'rear_rdl')
+
+
+def frf_table(vehicle, freq_hz, speed_kmh: float) -> dict:
+    """|H| of the FRF outputs at ``freq_hz`` (Hz) per metre of front-wheel road at ``speed_kmh``
+    (the rear wheel one wheelbase later): the ``ridecomfort frf`` result."""
+    f = np.asarray(freq_hz, dtype=float)
+    H = frequency.frequency_response(vehicle, f, speed=from_kmh(speed_kmh), outputs=tuple(FRF_OUTPUTS))
+    result = {'freq_hz': f.tolist()}
+    result.update({name: np.abs(H[name]).tolist() for name in FRF_OUTPUTS})
+    result['units'] = dict(FRF_OUTPUTS)
+    return result
+
+
+def response_summary(vehicle, model: str, speed_kmh: float, road, road_info: dict, band, lines: int,
+                     weighting: str) -> dict:
+    """Frequency-domain response RMS (and the seat's or sprung mass's a_w) on an ISO 8608
+    spectrum ``road``: the ``ridecomfort response`` result. ``model`` 'halfcar',
+    'quarter-front' or 'quarter-rear'; ``weighting`` 'exact' (W_k) or 'paper'."""
+    from comfort_eval.metrics import aw_from_psd
+    speed = from_kmh(speed_kmh)
+    f = frequency.frequency_grid(band, lines)
+    result = {'band_hz': list(band)}
+    if model == 'halfcar':
+        psd = frequency.response_psd(vehicle, speed, road, f)
+        result.update({f'{name}_rms': float(np.sqrt(frequency.integrate_psd(f, g))) for name, g in psd.items()})
+        result['seat_aw'] = float(aw_from_psd(f, psd['seat_accel'], method=weighting))
+    else:
+        axle = model.split('-')[1]
+        qc = QuarterCar.of_axle(vehicle, axle)
+        Gq = road.temporal(f, speed)
+        psd = {name: frequency.power(h) * Gq for name, h in qc.frequency_response(f).items()}
+        result['axle'] = axle
+        result.update({f'{name}_rms': float(np.sqrt(frequency.integrate_psd(f, g))) for name, g in psd.items()})
+        result['body_aw'] = float(aw_from_psd(f, psd['body_accel'], method=weighting))
+    result['weighting'] = {'exact': 'Wk', 'paper': 'paper basic method'}[weighting]
+    result['aw_band_hz'] = [0.5, 80.0]
+    result.update({'lines': lines, 'speed_kmh': speed_kmh, 'road': road_info})
+    return result
+
+
+def simulation_summary(drive, assessment, speed_kmh: float) -> dict:
+    """The ``ridecomfort simulate`` result of a drive (:func:`halfcar_model.ride.drive`) and its
+    assessment (:func:`comfort_eval.assess.assess_ride`): RMS and max |x| of the outputs over
+    the whole ride, the seat's ISO 2631-1 evaluation (W_k), the ride-safety statistics, and
+    the road with its ISO 8608 fit."""
+    ride = drive.ride
+    y = ride.outputs
+    result = {'fs_hz': ride.fs, 'duration_s': ride.t.size / ride.fs, 'samples': int(ride.t.size),
+              'speed_kmh': speed_kmh, 'road': drive.road.info}
+    result.update({f'{name}_rms': float(np.sqrt(np.mean(np.square(y[name])))) for name in RMS_OUTPUTS})
+    result.update({f'{name}_max': float(np.max(np.abs(y[name]))) for name in MAX_OUTPUTS})
+    seat = assessment.seat
+    result.update({'seat_aw': seat.aw, 'seat_mtvv': seat.mtvv, 'seat_vdv': seat.vdv, 'comfort': list(seat.comfort),
+                   'seat': seat.as_dict(),
+                   'rdl': {axle: s.as_dict() for axle, s in assessment.rdl.items()},
+                   'deflection': {axle: s.as_dict() for axle, s in assessment.deflection.items()}})
+    return result
+
+
+def simulate_ride(vehicle, road, speed_kmh_value: float, fs: float, duration_s=None,
+                  seed_value: int = DEFAULT_SEED, method: str = 'spectral', envelope_m=None,
+                  processing: dict | None = None):
+    """(drive, the ``simulate`` result): the ride over ``road`` (a RoadSource) and its summary."""
+    from comfort_eval.assess import assess_ride
+    from halfcar_model.ride import drive as drive_over
+    from road_profile.roads import profile_road
+    speed = from_kmh(speed_kmh_value)
+    if road.kind == 'iso':
+        drive = drive_over(vehicle, road, speed, fs, duration_s, seed=seed_value, method=method,
+                           envelope_m=envelope_m)
+    else:
+        profile = profile_road(road.what, envelope_m=envelope_m, **(processing or {}))
+        drive = drive_over(vehicle, profile, speed, fs, duration_s)
+    return drive, simulation_summary(drive, assess_ride(drive.ride.outputs, fs), speed_kmh_value)

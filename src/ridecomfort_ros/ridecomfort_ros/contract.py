@@ -1,0 +1,117 @@
+"""The suite's message contract: topic, joint and frame names and the QoS of every stream.
+
+One place for what the nodes, the bag analysis, the recorder and the graph runner must agree
+on. Topic names are *relative* (``vehicle/seat/imu``), as ROS 2 nodes should declare them, so
+``--ros-args -r __ns:=/car1`` moves a whole vehicle; in the root namespace they resolve to
+``/vehicle/seat/imu`` and so on, which is what a bag of the default graph holds
+(:func:`qualified`). ``/clock``, ``/tf``, ``/tf_static`` and ``/diagnostics`` are global by ROS
+convention.
+
+QoS: the simulated streams are reliable with deep KEEP_LAST queues (a consumer seconds behind
+loses nothing); latched values (static tyre loads, the optimiser's result) are reliable and
+transient local on both sides; inputs from real sensors are subscribed best-effort-compatible.
+The profiles (``STREAM_QOS`` ...) are built on first use, so the names can be imported without
+rclpy (the bag analysis and the CLI do).
+"""
+
+from __future__ import annotations
+
+import functools
+
+# -- topics ---------------------------------------------------------------------------------
+ROAD_PROFILE = 'road/profile'
+SEAT_IMU = 'vehicle/seat/imu'
+BODY_FRONT_IMU = 'vehicle/body/front/imu'
+BODY_REAR_IMU = 'vehicle/body/rear/imu'
+AXLES = 'vehicle/axles'
+STATE = 'vehicle/state'
+STATIC_TIRE_LOAD = 'vehicle/static_tire_load'
+COMFORT_METRICS = 'comfort/metrics'
+COMFORT_SEAT = 'comfort/seat'
+COMFORT_SAFETY = 'comfort/safety'
+CLOCK = '/clock'
+DIAGNOSTICS = '/diagnostics'
+TF = '/tf'
+TF_STATIC = '/tf_static'
+#: Private topics and services of the optimiser node (``~/`` resolves under its name).
+OPTIMIZER_PROGRESS = '~/progress'
+OPTIMIZER_RESULT = '~/result'
+
+#: What a recorder of the suite records by default: every topic under these (root namespace).
+RECORDED_PREFIXES = ('/road/', '/vehicle/', '/comfort/', '/suspension_optimizer/', CLOCK, TF, TF_STATIC,
+                     DIAGNOSTICS)
+
+# -- joints and frames ----------------------------------------------------------------------
+FRONT_SUSPENSION, REAR_SUSPENSION = 'front_suspension', 'rear_suspension'
+FRONT_TIRE, REAR_TIRE = 'front_tire', 'rear_tire'
+#: ``vehicle/axles`` joints: suspension position = dynamic deflection (m), velocity (m/s),
+#: effort = suspension force (N); tyre position = dynamic compression (m), velocity (m/s),
+#: effort = total vertical tyre load, static + dynamic (N).
+AXLE_JOINTS = (FRONT_SUSPENSION, REAR_SUSPENSION, FRONT_TIRE, REAR_TIRE)
+#: ``vehicle/static_tire_load`` joints (effort = static load, N).
+TIRE_JOINTS = (FRONT_TIRE, REAR_TIRE)
+#: ``vehicle/state``: the model's five coordinates (position m or rad, velocity), then the
+#: travel along the road (position = distance s in m, velocity = driving speed v in m/s).
+STATE_JOINTS = ('seat', 'body_bounce', 'body_pitch', 'front_unsprung', 'rear_unsprung')
+TRAVEL_JOINT = 'road_travel'
+AXLE_NAMES = ('front', 'rear')
+
+#: Frames (REP 103/105): the road is the fixed frame of a simulation; base_link the body.
+ROAD_FRAME = 'road'
+BASE_FRAME = 'base_link'
+SEAT_FRAME = 'seat'
+FRONT_AXLE_FRAME = 'front_axle'
+REAR_AXLE_FRAME = 'rear_axle'
+
+
+def suspension_joint(axle: str) -> str:
+    return f'{axle}_suspension'
+
+
+def tire_joint(axle: str) -> str:
+    return f'{axle}_tire'
+
+
+def qualified(topic: str, namespace: str = '/') -> str:
+    """The fully qualified name of a relative ``topic`` in ``namespace`` (global names as
+    they are), e.g. ``qualified(SEAT_IMU) == '/vehicle/seat/imu'``."""
+    if topic.startswith('/'):
+        return topic
+    ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
+    return f'{ns}/{topic}'
+
+
+# -- QoS ------------------------------------------------------------------------------------
+#: name -> (depth, reliability, durability) of the suite's profiles:
+#:   STREAM_QOS  the vehicle's output streams (one message per sample): reliable, deep enough
+#:               that a recorder or evaluator seconds behind loses nothing;
+#:   ROAD_QOS    the road blocks (50 samples each by default);
+#:   LATCHED_QOS latched values: a late subscriber gets the last one (both sides must use it);
+#:   STATUS_QOS  metrics and status, one message per data-second;
+#:   SENSOR_QOS  a subscription that a best-effort sensor driver (SensorDataQoS) can feed;
+#:   PACE_QOS    the progress messages the road node paces on.
+_PROFILES = {
+    'STREAM_QOS': (2000, 'reliable', 'volatile'),
+    'ROAD_QOS': (200, 'reliable', 'volatile'),
+    'LATCHED_QOS': (1, 'reliable', 'transient_local'),
+    'STATUS_QOS': (100, 'reliable', 'volatile'),
+    'SENSOR_QOS': (5000, 'best_effort', 'volatile'),
+    'PACE_QOS': (50, 'reliable', 'volatile'),
+}
+
+
+@functools.cache
+def _profile(name: str):
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    depth, reliability, durability = _PROFILES[name]
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability={'reliable': ReliabilityPolicy.RELIABLE,
+                                   'best_effort': ReliabilityPolicy.BEST_EFFORT}[reliability],
+                      durability={'volatile': DurabilityPolicy.VOLATILE,
+                                  'transient_local': DurabilityPolicy.TRANSIENT_LOCAL}[durability])
+
+
+def __getattr__(name: str):
+    if name in _PROFILES:
+        return _profile(name)
+    raise AttributeError(f'module {__name__!r} has no attribute {name!r}')

@@ -1,0 +1,111 @@
+"""The Jazzy entry-point idiom, written once for every node of the suite.
+
+``rclpy.init``, build the node, spin, end quietly on SIGINT (KeyboardInterrupt) and SIGTERM
+(ExternalShutdownException), always destroy the node and ``try_shutdown``. Two things the plain
+idiom gets wrong under load, both seen in this suite's tests:
+
+- a Ctrl-C that lands while rclpy converts a taken message raises inside its C++ code and
+  surfaces as ``RuntimeError: Unable to convert call argument ...`` instead of
+  KeyboardInterrupt;
+- SIGTERM shuts the context down while a callback or the executor's wait set still uses it:
+  ``RCLError: ... context is not valid``.
+After a shutdown signal any such error is part of shutting down, not a failure. And a
+multi-threaded executor waiting without a timeout now and then misses the wake-up SIGTERM's
+context shutdown sends, and spins on for ever; so the executor here waits at most
+``SPIN_WAKE_S`` at a time and checks the context in between (callbacks still run the moment
+they are ready: the timeout only bounds an idle wait).
+
+Tearing down can itself hang, rarely: Fast DDS's participant destruction (inside
+``destroy_node``) now and then never returns when a whole graph leaves at once under load. A
+watchdog thread of the interpreter's own (``faulthandler``, which needs no GIL) ends such a
+process after ``teardown_timeout_s`` (default ``TEARDOWN_TIMEOUT_S``) with status 1 and the
+Python stacks on stderr, instead of leaving it hanging.
+
+Errors of the user's making at start-up (``errors``: a bad parameter value, type or file) print
+one line ``<name>: error: ...`` and exit with status 2 (:data:`EXIT_USAGE`), as the CLI does.
+"""
+
+from __future__ import annotations
+
+import faulthandler
+import signal
+import sys
+from typing import Callable
+
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+from .transport import configure_transport
+
+SPIN_WAKE_S = 0.5
+TEARDOWN_TIMEOUT_S = 10.0
+#: Exit status of a node refused at start-up (a bad parameter or file), as the CLI's.
+EXIT_USAGE = 2
+#: What counts as the user's error at start-up: rclpy's parameter refusals (wrong type, out of
+#: range, read-only ...) and the suite's own one-line ValueError/OSError messages.
+USER_ERRORS: tuple[type[BaseException], ...] = (ParameterException, ValueError, OSError)
+
+
+def note_sigint() -> list:
+    """Remember a SIGINT, then let it raise KeyboardInterrupt as before.
+
+    Call it before ``rclpy.init``: rclpy's own C handler, installed there, wakes the executors
+    and chains to this one. Installed after, this would replace it, and a multi-threaded
+    executor waiting without a timeout would never notice the Ctrl-C."""
+    seen = []
+    previous = signal.getsignal(signal.SIGINT)
+
+    def handler(signum, frame):
+        seen.append(signum)
+        if callable(previous):
+            previous(signum, frame)
+        else:
+            raise KeyboardInterrupt
+    signal.signal(signal.SIGINT, handler)
+    return seen
+
+
+def one_line(exc: BaseException) -> str:
+    """The first line of an exception's message (rclpy's can be long)."""
+    text = str(exc).strip() or exc.__class__.__name__
+    return text.splitlines()[0]
+
+
+def run(make_node: Callable, name: str, args=None, make_executor: Callable | None = None,
+        errors: tuple[type[BaseException], ...] = USER_ERRORS,
+        done: Callable | None = None, teardown_timeout_s: float = TEARDOWN_TIMEOUT_S) -> None:
+    """Run the node ``make_node()`` builds until a shutdown signal or ``done(node)`` is true
+    (``name`` labels errors). ``make_executor()`` (e.g. a MultiThreadedExecutor; default
+    single-threaded) spins it. Further SIGINT/SIGTERM are ignored while it tears down, so a
+    second Ctrl-C cannot cut a bag's closing short."""
+    configure_transport()
+    interrupted = note_sigint()
+    rclpy.init(args=args)
+    node, code = None, 0
+    try:
+        node = make_node()
+        executor = SingleThreadedExecutor() if make_executor is None else make_executor()
+        executor.add_node(node)
+        while rclpy.ok() and not (done is not None and done(node)):
+            executor.spin_once(timeout_sec=SPIN_WAKE_S)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception as exc:
+        if interrupted or not rclpy.ok():
+            pass                                   # the shutdown signal's own aftermath
+        elif isinstance(exc, errors):
+            print(f'{name}: error: {one_line(exc)}', file=sys.stderr)
+            code = EXIT_USAGE
+        else:
+            raise
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        faulthandler.dump_traceback_later(teardown_timeout_s, exit=True)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        faulthandler.cancel_dump_traceback_later()
+    if code:
+        sys.exit(code)

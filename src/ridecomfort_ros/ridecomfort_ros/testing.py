@@ -1,0 +1,109 @@
+"""Plain-pytest helpers for node tests over real DDS (no launch_testing).
+
+Each test gets a private rclpy Context (no signal handlers, always shut down) and an executor
+that spins the nodes under test together with the test's own probe node. Discovery stays on
+this machine: every test folder's conftest.py calls :func:`configure_test_environment` before
+anything initialises rclpy.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+BIN = Path(sys.executable).parent
+
+
+def configure_test_environment(environ=os.environ) -> None:
+    """DDS on this machine only, and a domain of this test run's own (unless one is set):
+    the loopback transport, the deprecated ROS_LOCALHOST_ONLY removed (it would override the
+    discovery range), and ROS_DOMAIN_ID from the process id, 1-100 (every Fast DDS port of
+    such a domain is valid on Linux), so parallel runs do not see each other."""
+    from .transport import configure_transport
+    environ.pop('ROS_LOCALHOST_ONLY', None)
+    configure_transport(environ)
+    environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
+
+
+class Graph:
+    """Nodes spun together in one executor of a private context."""
+
+    def __init__(self, context: Context):
+        self.context = context
+        self.executor = SingleThreadedExecutor(context=context)
+        self.nodes: list[Node] = []
+        self.probe = self.add(Node('test_probe', context=context))
+
+    def add(self, node: Node) -> Node:
+        self.nodes.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def spin_until(self, predicate, timeout: float = 10.0, step: float = 0.01) -> bool:
+        """Spin until ``predicate()`` is true or ``timeout`` (s) passes; returns the predicate."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            self.executor.spin_once(timeout_sec=step)
+        return bool(predicate())
+
+    def spin_for(self, seconds: float):
+        self.spin_until(lambda: False, timeout=seconds)
+
+    def call(self, client, request, timeout: float = 30.0):
+        """Call a service from the probe and spin until the answer arrives."""
+        assert self.spin_until(client.service_is_ready, timeout), f'service {client.srv_name} not available'
+        future = client.call_async(request)
+        assert self.spin_until(future.done, timeout), f'no answer from {client.srv_name}'
+        return future.result()
+
+    def close(self):
+        for node in self.nodes:
+            self.executor.remove_node(node)
+            node.destroy_node()
+        self.executor.shutdown()
+
+
+@contextlib.contextmanager
+def ros_graph():
+    context = Context()
+    rclpy.init(context=context)
+    graph = Graph(context)
+    try:
+        yield graph
+    finally:
+        graph.close()
+        context.try_shutdown()
+
+
+@contextlib.contextmanager
+def processes(*commands, cwd=None):
+    """Start node processes; on exit SIGINT them, then kill whatever is left."""
+    procs = []
+    try:
+        for cmd in commands:
+            procs.append(subprocess.Popen([str(BIN / cmd[0]), *cmd[1:]], cwd=cwd, env=os.environ.copy(),
+                                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True))
+        yield procs
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + 10
+        for p in procs:
+            try:
+                p.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()

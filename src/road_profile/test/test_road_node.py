@@ -1,0 +1,102 @@
+"""road_profile_node in-process over real DDS: spacing, stamps and statistics of its blocks."""
+
+import time
+
+import numpy as np
+import pytest
+from nav_msgs.msg import Path
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
+
+from road_profile.fit import fit_profile
+from road_profile.iso8608 import ROAD_CLASSES
+from road_profile.measured import load_measured_road
+from road_profile.road_node import RoadProfileNode
+from ridecomfort_ros.testing import ros_graph
+
+
+def node_with(g, **params):
+    overrides = [Parameter(k, value=v) for k, v in params.items()]
+    return g.add(RoadProfileNode(context=g.context, parameter_overrides=overrides))
+
+
+def collect(g):
+    msgs = []
+    g.probe.create_subscription(Path, '/road/profile', msgs.append,
+                                QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    return msgs
+
+
+def samples(msgs):
+    t = np.array([p.header.stamp.sec + 1e-9 * p.header.stamp.nanosec for m in msgs for p in m.poses])
+    x = np.array([p.pose.position.x for m in msgs for p in m.poses])
+    z = np.array([p.pose.position.z for m in msgs for p in m.poses])
+    return t, x, z
+
+
+def test_iso_road_blocks_have_the_right_spacing_stamps_and_spectrum():
+    speed, fs = 30 / 3.6, 100.0
+    with ros_graph() as g:
+        msgs = collect(g)
+        node = node_with(g, source='iso', road_class='C', seed=3, sample_rate_hz=fs, block_size=500,
+                         length_m=3000.0, pace_topics=['/nobody/publishes/this'])
+        assert g.spin_until(lambda: node.road.finished and sum(len(m.poses) for m in msgs) == node.samples, 30)
+        t, x, z = samples(msgs)
+        assert {m.header.frame_id for m in msgs} == {'road'}
+        assert all(len(m.poses) == 500 for m in msgs[:-1])
+        np.testing.assert_allclose(np.diff(x), speed / fs, rtol=1e-9)          # spacing v / fs
+        np.testing.assert_allclose(t, x / speed, atol=1e-9)                     # t = s / v
+        assert x[-1] == pytest.approx(3000.0, abs=1e-9)          # 3000 m is a whole number of samples
+        # statistics: the ISO 8608 fit of the published road recovers class C and w = 2
+        fit = fit_profile(z, speed / fs).fit
+        assert fit.iso_class_w2 == 'C'
+        assert abs(fit.w - 2.0) < 0.15
+        assert ROAD_CLASSES['C'].lower <= fit.gd_n0_w2 < ROAD_CLASSES['C'].upper
+
+
+def test_file_road_is_the_processed_profile_under_the_wheel():
+    speed, fs = 20 / 3.6, 50.0
+    road = load_measured_road()
+    with ros_graph() as g:
+        msgs = collect(g)
+        clock = []
+        g.probe.create_subscription(Clock, '/clock', clock.append, 10)
+        node = node_with(g, source='file', speed_kmh=20.0, sample_rate_hz=fs, block_size=400,
+                         pace_topics=['/nobody/publishes/this'])
+        assert g.spin_until(lambda: node.road.finished and sum(len(m.poses) for m in msgs) == node.samples, 30)
+        t, x, z = samples(msgs)
+        assert x[0] == pytest.approx(road.distance[0])
+        np.testing.assert_allclose(z, np.interp(x, road.distance, road.elevation), atol=1e-12)
+        np.testing.assert_allclose(t, (x - x[0]) / speed, atol=1e-9)
+        assert road.distance[-1] - speed / fs < x[-1] <= road.distance[-1] + 1e-9
+        assert g.spin_until(lambda: clock and clock[-1].clock.sec + 1e-9 * clock[-1].clock.nanosec
+                            == pytest.approx(t[-1], abs=1e-9), 5)
+
+        # ~/restart drives the same road again from t = 0
+        client = g.probe.create_client(Trigger, '/road_profile/restart')
+        assert g.call(client, Trigger.Request()).success
+        n = len(msgs)
+        assert g.spin_until(lambda: node.road.finished and len(msgs) >= 2 * n, 30)
+        t2, _, z2 = samples(msgs[n:])
+        np.testing.assert_array_equal(z2, z)
+        assert t2[0] == 0.0
+
+
+def test_realtime_mode_keeps_the_rate():
+    fs, rate = 200.0, 2.0
+    with ros_graph() as g:
+        msgs = collect(g)
+        node_with(g, source='iso', sample_rate_hz=fs, block_size=20, mode='realtime', rate_factor=rate)
+        assert g.spin_until(lambda: msgs, 10)
+        t0, n0 = time.monotonic(), sum(len(m.poses) for m in msgs)
+        g.spin_for(3.0)
+        elapsed, n = time.monotonic() - t0, sum(len(m.poses) for m in msgs) - n0
+        assert n / elapsed == pytest.approx(fs * rate, rel=0.05)
+
+
+def test_missing_road_file_fails_at_start_up(tmp_path):
+    with ros_graph() as g:
+        with pytest.raises(OSError, match='nope.txt'):
+            node_with(g, source='file', file=str(tmp_path / 'nope.txt'))
