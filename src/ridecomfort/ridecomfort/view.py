@@ -1,0 +1,893 @@
+"""``ridecomfort view``: a Foxglove WebSocket server for a ride, from a bag or from the live graph.
+
+Open Foxglove, "Open connection", Foxglove WebSocket, ``ws://127.0.0.1:8765``, and import the
+layout ``config/foxglove/ride_comfort_layout.json`` (:func:`layout_path`).
+
+* :func:`serve_bag` plays a rosbag2/MCAP bag (read with :class:`ride_bag.BagReader`): one
+  channel per topic (message encoding ``cdr``, the bag's raw CDR bytes unchanged, schema
+  ``pkg/msg/Type`` in ``ros2msg`` or ``ros2idl``: the definition stored in the bag, else the
+  installed one from :func:`ride_bag.definitions.message_definition`), messages at their
+  recorded log times scaled by ``rate``. The server announces the bag's time range and
+  answers Foxglove's playback controls (play, pause, seek, speed), so the app shows the
+  bag's own playback bar; it also broadcasts the playback time (``time`` capability).
+* :func:`serve_graph` forwards a running ROS 2 graph: raw subscriptions (the CDR bytes as
+  received), QoS adapted to the publishers as ``bag_recorder_node`` does (reliable only if
+  every publisher offers it, transient local only if every publisher offers it), topics
+  discovered periodically; each message goes out with its rmw receive time, and the wall
+  time is broadcast as the server time.
+
+Both return a running :class:`ViewServer` (background threads) with :meth:`ViewServer.stop`;
+:func:`run_until_signal` blocks until SIGINT/SIGTERM and then stops it (the CLI's use).
+
+Bounded everywhere: the SDK keeps at most ``backlog`` outgoing messages per client (the
+oldest data message is dropped past that, a slow client is never waited for), the live
+subscriptions keep ``queue_depth`` messages each, and the messages re-sent to late subscribers
+of latched topics (``/tf_static`` and every topic whose publishers all offer transient local)
+are the last ``LATCHED_DEPTH`` per topic. The server binds to 127.0.0.1 unless ``host`` says
+otherwise.
+
+Foxglove SDK notes (foxglove-sdk 0.30.3): the server speaks the WebSocket subprotocol
+``foxglove.sdk.v1`` (the same messages as ``foxglove.websocket.v1``, which it refuses in the
+handshake); a bag's time range given to ``start_server`` turns on the ``playbackControl``
+capability, whose requests arrive in ``ServerListener.on_playback_control_request``.
+"""
+
+from __future__ import annotations
+
+import bisect
+import collections
+import faulthandler
+import logging
+import os
+from pathlib import Path
+import signal
+import threading
+import time
+from typing import Iterable, Sequence
+
+import foxglove
+from foxglove import Channel, Context, Schema
+from foxglove.websocket import (Capability, PlaybackCommand, PlaybackState, PlaybackStatus,
+                                ServerListener)
+
+from ride_bag.definitions import message_definition, normalize_type_name
+
+log = logging.getLogger('ridecomfort.view')
+
+DEFAULT_HOST = '127.0.0.1'
+DEFAULT_PORT = 8765
+#: Outgoing messages the SDK buffers per client (the oldest data message is dropped past it).
+DEFAULT_BACKLOG = 1024
+#: Topics below these are served live besides the recorder's (``ride_bag.recorder_node``).
+EXTRA_PREFIXES = ('/tf', '/tf_static', '/diagnostics')
+#: Topics treated as latched whatever their QoS says.
+LATCHED_TOPICS = ('/tf_static',)
+#: Messages kept per latched topic for clients that subscribe later.
+LATCHED_DEPTH = 64
+#: Largest latched topic of a bag kept in memory for re-sending (more: not treated as latched).
+MAX_LATCHED_BAG_MESSAGES = 10_000
+#: Server time broadcasts at most this often, s.
+TIME_PERIOD_S = 1.0 / 30.0
+MIN_RATE = 0.01
+_SCHEMA_ENCODINGS = ('ros2msg', 'ros2idl')
+
+_REPO = Path(__file__).resolve().parents[3]
+
+
+def layout_path() -> Path:
+    """The Foxglove layout of the suite (import it with Foxglove's "Import from file..."):
+    ``config/foxglove/ride_comfort_layout.json`` of the source tree, else of the installed
+    ``ridecomfort`` package's share directory."""
+    rel = Path('config') / 'foxglove' / 'ride_comfort_layout.json'
+    path = _REPO / rel
+    if not path.is_file():
+        try:
+            from ament_index_python.packages import get_package_share_directory
+            installed = Path(get_package_share_directory('ridecomfort')) / rel
+            if installed.is_file():
+                return installed
+        except Exception:   # PackageNotFoundError, or no ament index at all
+            pass
+    return path
+
+
+def default_prefixes() -> list[str]:
+    """Live topics served by default: the recorder's prefixes plus TF and diagnostics."""
+    from ride_bag.recorder_node import DEFAULT_PREFIXES
+    return list(DEFAULT_PREFIXES) + [p for p in EXTRA_PREFIXES if p not in DEFAULT_PREFIXES]
+
+
+def ros2_schema(type_name: str, encoding: str = '', text: str = '') -> Schema | None:
+    """The Foxglove schema of a ROS 2 type: ``(encoding, text)`` when given (a bag's stored
+    definition), else the installed definition; None if there is none (Foxglove cannot
+    decode CDR without it)."""
+    name = normalize_type_name(type_name)
+    if not text or encoding not in _SCHEMA_ENCODINGS:
+        encoding, text = message_definition(name)
+    if not text or encoding not in _SCHEMA_ENCODINGS:
+        return None
+    return Schema(name=name, encoding=encoding, data=text.encode('utf-8'))
+
+
+class _Listener(ServerListener):
+    """Forwards the SDK's callbacks (called on its threads) to the owning server."""
+
+    def __init__(self, owner: 'ViewServer'):
+        self._owner = owner
+
+    def on_subscribe(self, client, channel) -> None:
+        try:
+            self._owner._on_subscribe(client.id, channel.id)
+        except Exception:   # never let an error escape into the SDK's thread
+            log.exception('on_subscribe failed')
+
+    def on_unsubscribe(self, client, channel) -> None:
+        self._owner._on_unsubscribe(client.id, channel.id)
+
+    def on_playback_control_request(self, playback_control_request):
+        try:
+            return self._owner._on_playback_control(playback_control_request)
+        except Exception:
+            log.exception('playback control request failed')
+            return None
+
+
+class ViewServer:
+    """A running Foxglove WebSocket server (see :func:`serve_bag`, :func:`serve_graph`).
+
+    ``stop()`` is idempotent; the server is also a context manager. ``error`` holds what
+    stopped the worker thread, if anything; ``done`` is true once it has ended.
+    """
+
+    mode = ''
+
+    def __init__(self, *, name: str, host: str, port: int, backlog: int):
+        if backlog < 1:
+            raise ValueError('backlog must be >= 1')
+        self.name = name
+        self.host = host
+        self._requested_port = port
+        self._backlog = backlog
+        self._context = Context()
+        self._channels: dict[str, Channel] = {}
+        self._topic_by_id: dict[int, str] = {}
+        self._subscribers: dict[int, set[int]] = collections.defaultdict(set)
+        self._sub_lock = threading.Lock()
+        self._listener = _Listener(self)
+        self._server = None
+        self._port = 0
+        self._stop = threading.Event()
+        self._stopped = False
+        self._stop_lock = threading.Lock()
+        self._thread: threading.Thread | None = None
+        self._last_time_ns = -1
+        self._last_time_wall = 0.0
+        self.error: BaseException | None = None
+        self.sent: dict[str, int] = collections.Counter()
+
+    # -- set-up ------------------------------------------------------------------------------
+    def _add_channel(self, topic: str, schema: Schema) -> Channel:
+        ch = Channel(topic, schema=schema, message_encoding='cdr', context=self._context)
+        self._channels[topic] = ch
+        self._topic_by_id[ch.id()] = topic
+        return ch
+
+    def _start_server(self, **kwargs) -> None:
+        try:
+            self._server = foxglove.start_server(
+                name=self.name, host=self.host, port=self._requested_port,
+                server_listener=self._listener, context=self._context,
+                message_backlog_size=self._backlog, **kwargs)
+        except RuntimeError as e:      # FoxgloveError: Failed to bind port: ...
+            raise OSError(f'cannot serve on {self.host}:{self._requested_port}: '
+                          f'{str(e).removeprefix("FoxgloveError: ")}') from None
+        self._port = self._server.port
+
+    def _start_thread(self, target, name: str) -> None:
+        def run():
+            try:
+                target()
+            except BaseException as e:   # reported through .error / run_until_signal
+                self.error = e
+                log.exception('%s stopped', name)
+        self._thread = threading.Thread(target=run, name=name, daemon=True)
+        self._thread.start()
+
+    # -- public ------------------------------------------------------------------------------
+    @property
+    def port(self) -> int:
+        """The TCP port served (the one chosen when ``port`` was 0), also after stop()."""
+        return self._port
+
+    @property
+    def url(self) -> str:
+        host = f'[{self.host}]' if ':' in self.host else self.host
+        return f'ws://{host}:{self.port}'
+
+    def app_url(self) -> str | None:
+        """The Foxglove web app's address with this server as data source (from the SDK)."""
+        return self._server.app_url() if self._server is not None else None
+
+    @property
+    def topics(self) -> list[str]:
+        """Topics with a channel (advertised to clients)."""
+        return list(self._channels)
+
+    def channel_id(self, topic: str) -> int:
+        return self._channels[topic].id()
+
+    def subscriber_count(self, topic: str) -> int:
+        """Clients subscribed to ``topic`` now."""
+        ch = self._channels.get(topic)
+        if ch is None:
+            return 0
+        with self._sub_lock:
+            return len(self._subscribers.get(ch.id(), ()))
+
+    @property
+    def done(self) -> bool:
+        return self._thread is not None and not self._thread.is_alive()
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Wait for the worker thread to end (it only ends on stop() or an error)."""
+        if self._thread is not None:
+            self._thread.join(timeout)
+        return self.done
+
+    def stop(self, timeout: float = 10.0) -> None:
+        """Stop serving: end the worker, close the channels and the server. Idempotent."""
+        with self._stop_lock:
+            if self._stopped:
+                return
+            self._stopped = True
+        self._stop.set()
+        self._wake()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout)
+            if self._thread.is_alive():
+                log.warning('%s: worker did not end within %.0f s', self.name, timeout)
+        try:
+            self._teardown()
+        finally:
+            if self._server is not None:
+                self._server.stop()
+            for ch in self._channels.values():
+                ch.close()
+
+    def info(self) -> dict:
+        """A JSON-friendly summary (the CLI prints it at the end)."""
+        return {'mode': self.mode, 'url': self.url if self._server else None,
+                'topics': list(self._channels), 'sent': dict(self.sent),
+                'messages_sent': sum(self.sent.values()),
+                'error': None if self.error is None else str(self.error)}
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.stop()
+
+    # -- hooks -------------------------------------------------------------------------------
+    def _wake(self) -> None:
+        pass
+
+    def _teardown(self) -> None:
+        pass
+
+    def _on_subscribe(self, client_id: int, channel_id: int) -> None:
+        with self._sub_lock:
+            self._subscribers[channel_id].add(client_id)
+
+    def _on_unsubscribe(self, client_id: int, channel_id: int) -> None:
+        with self._sub_lock:
+            self._subscribers[channel_id].discard(client_id)
+
+    def _on_playback_control(self, request):
+        return None
+
+    def _broadcast_time(self, t_ns: int, force: bool = False) -> None:
+        """Broadcast the server time: monotonic between seeks, at most every TIME_PERIOD_S."""
+        now = time.monotonic()
+        if force or (t_ns > self._last_time_ns and now - self._last_time_wall >= TIME_PERIOD_S):
+            self._server.broadcast_time(max(int(t_ns), 0))
+            self._last_time_ns = t_ns
+            self._last_time_wall = now
+
+
+# ---------------------------------------------------------------------------------------------
+# bag playback
+
+
+class BagViewServer(ViewServer):
+    """Plays a bag to Foxglove clients; see :func:`serve_bag`.
+
+    Playback state: ``status`` (Playing / Paused / Ended), the bag time (:meth:`bag_time`),
+    ``rate``; changed by Foxglove's controls or by :meth:`play`, :meth:`pause`,
+    :meth:`seek`, :meth:`set_rate`. ``passes`` counts completed passes through the bag.
+    """
+
+    mode = 'bag'
+
+    def __init__(self, path, *, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
+                 rate: float = 1.0, loop: bool = False, topics: Iterable[str] | None = None,
+                 start_paused: bool = False, wait_for_subscriber: bool = True,
+                 backlog: int = DEFAULT_BACKLOG, name: str | None = None):
+        from ride_bag import BagReader
+        from ride_bag.errors import TopicNotFoundError
+        if not rate > 0:
+            raise ValueError(f'rate must be > 0, got {rate}')
+        super().__init__(name=name or f'ridecomfort view: {path}', host=host, port=port,
+                         backlog=backlog)
+        self.reader = BagReader(path)
+        try:
+            for problem in self.reader.problems:
+                log.warning('%s', problem)
+            wanted = list(self.reader.topics) if topics is None else list(topics)
+            missing = [t for t in wanted if t not in self.reader.topics]
+            if missing:
+                raise TopicNotFoundError(f'not in the bag: {", ".join(missing)} '
+                                         f'(topics: {", ".join(self.reader.topics) or "none"})')
+            self.skipped: dict[str, str] = {}
+            for topic in wanted:
+                info = self.reader.topics[topic]
+                if info.serialization_format not in ('cdr', ''):
+                    self.skipped[topic] = f'serialization format {info.serialization_format}'
+                    continue
+                schema = ros2_schema(info.type, info.schema_encoding, info.definition) \
+                    if info.type else None
+                if schema is None:
+                    self.skipped[topic] = f'no message definition of {info.type or "its type"}'
+                    continue
+                self._add_channel(topic, schema)
+            for topic, why in self.skipped.items():
+                log.warning('not serving %s: %s', topic, why)
+            played = [self.reader.topics[t] for t in self._channels
+                      if self.reader.topics[t].message_count]
+            if not played:
+                raise ValueError(f'{path}: nothing to play (no messages on a topic with a '
+                                 f'message definition)')
+            self.start_ns = min(t.first_ns for t in played)
+            self.end_ns = max(t.last_ns for t in played)
+            self._latched = self._read_latched()
+        except BaseException:
+            self.reader.close()
+            raise
+        self.rate = max(float(rate), MIN_RATE)
+        self.loop = bool(loop)
+        self.passes = 0
+        self.status = PlaybackStatus.Paused
+        self._lock = threading.Lock()
+        self._wake_event = threading.Event()
+        self._cursor = self.start_ns           # bag time at _anchor (or while not playing)
+        self._anchor = 0.0                     # monotonic s when playing started from _cursor
+        self._seek_to: int | None = None       # a seek for the playback thread to carry out
+        self._autoplay = not start_paused and wait_for_subscriber
+        self._start_server(capabilities=[Capability.Time],
+                           playback_time_range=(self.start_ns, self.end_ns))
+        if not start_paused and not wait_for_subscriber:
+            self.play()
+        self._start_thread(self._run, 'ridecomfort-view-bag')
+
+    # -- latched topics ----------------------------------------------------------------------
+    def _read_latched(self) -> dict[str, tuple[list[int], list[bytes]]]:
+        """Log times and bytes of the latched topics' messages, to re-send after a seek and
+        to late subscribers (a bag holds /tf_static once, at its start)."""
+        out = {}
+        for topic in self._channels:
+            info = self.reader.topics[topic]
+            offers = info.offered_qos_profiles
+            latched = topic in LATCHED_TOPICS or (
+                offers and all(o['durability'] == 'transient_local' for o in offers))
+            if not latched or not info.message_count:
+                continue
+            if info.message_count > MAX_LATCHED_BAG_MESSAGES:
+                log.warning('%s: %d messages, too many to re-send as latched', topic,
+                            info.message_count)
+                continue
+            raw = self.reader.read_raw(topic)
+            out[topic] = ([int(t) for t in raw.log_time_ns], [raw[i] for i in range(len(raw))])
+        return out
+
+    def _latched_before(self, topic: str, t_ns: int) -> tuple[int, bytes] | None:
+        """The last message of a latched topic before bag time ``t_ns`` (those at or after
+        the playback position are still to be played)."""
+        times, datas = self._latched[topic]
+        i = bisect.bisect_left(times, t_ns) - 1
+        return (times[i], datas[i]) if i >= 0 else None
+
+    def _send_latched(self, t_ns: int, client_id: int | None = None,
+                      topics: Iterable[str] | None = None) -> None:
+        """Send each latched topic's last message before ``t_ns`` (to one client or all)."""
+        for topic in (self._latched if topics is None else topics):
+            m = self._latched_before(topic, t_ns)
+            if m is not None:
+                self._channels[topic].log(m[1], log_time=m[0], sink_id=client_id)
+
+    # -- playback state (any thread) -----------------------------------------------------------
+    def bag_time(self) -> int:
+        """The playback position, bag log time in ns."""
+        with self._lock:
+            return self._bag_time()
+
+    def _bag_time(self) -> int:
+        if self.status != PlaybackStatus.Playing:
+            return self._cursor
+        return min(self._cursor + int((time.monotonic() - self._anchor) * self.rate * 1e9),
+                   self.end_ns)
+
+    def _state(self, did_seek: bool = False, request_id: str | None = None) -> PlaybackState:
+        return PlaybackState(status=self.status, current_time=self._bag_time(),
+                             playback_speed=self.rate, did_seek=did_seek, request_id=request_id)
+
+    def _play(self) -> bool:
+        """Play (from the start again after the end); True if that is a seek."""
+        if self.status == PlaybackStatus.Playing:
+            return False
+        restart = self.status == PlaybackStatus.Ended
+        if restart:
+            self._cursor = self._seek_to = self.start_ns
+        self.status = PlaybackStatus.Playing
+        self._anchor = time.monotonic()
+        return restart
+
+    def _pause(self) -> None:
+        if self.status == PlaybackStatus.Playing:
+            self._cursor = self._bag_time()
+            self.status = PlaybackStatus.Paused
+
+    def _seek(self, t_ns: int) -> None:
+        self._cursor = self._seek_to = min(max(int(t_ns), self.start_ns), self.end_ns)
+        self._anchor = time.monotonic()
+        if self.status == PlaybackStatus.Ended:
+            self.status = PlaybackStatus.Paused
+
+    def _set_rate(self, rate: float) -> None:
+        if not rate > 0:            # 0, negative or NaN: keep the rate
+            return
+        self._cursor = self._bag_time()
+        self._anchor = time.monotonic()
+        self.rate = max(float(rate), MIN_RATE)
+
+    def _control(self, action, *args, request_id=None) -> PlaybackState:
+        with self._lock:
+            did_seek = bool(action(*args))
+            state = self._state(did_seek=did_seek, request_id=request_id)
+        self._wake()
+        return state
+
+    def play(self) -> None:
+        self._broadcast_state(self._control(self._play))
+
+    def pause(self) -> None:
+        self._broadcast_state(self._control(self._pause))
+
+    def seek(self, t_ns: int) -> None:
+        """Jump to bag time ``t_ns`` (clamped to the bag); the latched topics' last messages
+        before it are sent again."""
+        self._broadcast_state(self._control(lambda: self._seek(t_ns) or True))
+
+    def set_rate(self, rate: float) -> None:
+        self._broadcast_state(self._control(self._set_rate, rate))
+
+    def _broadcast_state(self, state: PlaybackState) -> None:
+        if self._server is not None and not self._stopped:
+            self._server.broadcast_playback_state(state)
+
+    def _on_playback_control(self, request):
+        """Foxglove's play/pause/seek/speed request; the returned state goes to the clients."""
+        def apply():
+            did_seek = False
+            if request.seek_time is not None:
+                self._seek(request.seek_time)
+                did_seek = True
+            if request.playback_speed is not None:
+                self._set_rate(float(request.playback_speed))
+            if request.playback_command == PlaybackCommand.Play:
+                did_seek = self._play() or did_seek
+            elif request.playback_command == PlaybackCommand.Pause:
+                self._pause()
+            return did_seek
+        return self._control(apply, request_id=request.request_id)
+
+    def _on_subscribe(self, client_id: int, channel_id: int) -> None:
+        super()._on_subscribe(client_id, channel_id)
+        topic = self._topic_by_id.get(channel_id)
+        if topic in self._latched:
+            self._send_latched(self.bag_time(), client_id, [topic])
+        start = False
+        with self._lock:
+            if self._autoplay:
+                self._autoplay = False
+                start = True
+        if start:
+            self.play()
+
+    # -- playback thread ---------------------------------------------------------------------
+    def _wake(self) -> None:
+        self._wake_event.set()
+
+    def _sleep(self, seconds: float) -> None:
+        self._wake_event.wait(max(seconds, 0.0))
+        self._wake_event.clear()
+
+    def _end_of_pass(self) -> None:
+        with self._lock:
+            if self._seek_to is not None:
+                return                     # a seek came in meanwhile: carry that out instead
+            self.passes += 1
+            if self.loop:
+                self._seek(self.start_ns)
+                state = self._state(did_seek=True)
+            else:
+                self._cursor = self.end_ns
+                self.status = PlaybackStatus.Ended
+                state = self._state()
+        self._broadcast_state(state)
+
+    def _run(self) -> None:
+        topics = list(self._channels)
+        messages = None
+        pending = None
+        while not self._stop.is_set():
+            with self._lock:
+                seek, self._seek_to = self._seek_to, None
+                status = self.status
+                now = self._bag_time()
+                cursor = self._cursor
+                rate = self.rate
+            if seek is not None:
+                messages = self.reader.messages(topics, decode=False, start_ns=seek)
+                pending = None
+                self._send_latched(seek)
+                self._broadcast_time(seek, force=True)
+            if status != PlaybackStatus.Playing:
+                self._sleep(0.1)
+                continue
+            if messages is None:
+                messages = self.reader.messages(topics, decode=False, start_ns=cursor)
+            if pending is None:
+                pending = next(messages, None)
+                if pending is None:
+                    messages = None
+                    self._end_of_pass()
+                    continue
+            if pending.log_time_ns > now:
+                self._broadcast_time(now)
+                self._sleep(min((pending.log_time_ns - now) / rate / 1e9, TIME_PERIOD_S))
+                continue
+            self._broadcast_time(pending.log_time_ns)
+            self._channels[pending.topic].log(pending.data, log_time=pending.log_time_ns)
+            self.sent[pending.topic] += 1
+            pending = None
+
+    def _teardown(self) -> None:
+        self.reader.close()
+
+    def info(self) -> dict:
+        return super().info() | {'bag': str(self.reader.path), 'start_ns': self.start_ns,
+                                 'end_ns': self.end_ns, 'passes': self.passes,
+                                 'status': self.status.name, 'skipped': dict(self.skipped)}
+
+
+def serve_bag(path, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, rate: float = 1.0,
+              loop: bool = False, topics: Iterable[str] | None = None, *,
+              start_paused: bool = False, wait_for_subscriber: bool = True,
+              backlog: int = DEFAULT_BACKLOG, name: str | None = None) -> BagViewServer:
+    """Serve a bag to Foxglove over WebSocket; returns the running server.
+
+    :param path: bag directory, ``metadata.yaml`` or ``.mcap`` file.
+    :param host: address to bind (default loopback only); ``port`` 0 = any free port.
+    :param rate: playback speed factor (Foxglove's speed control changes it).
+    :param loop: start again at the end (Foxglove sees a seek to the start).
+    :param topics: topics to serve (default all of the bag with a message definition).
+    :param start_paused: wait for Foxglove's play button (or :meth:`BagViewServer.play`).
+    :param wait_for_subscriber: start playing when the first client subscribes to a channel
+        rather than at once, so a viewer connecting a moment later misses nothing.
+    :param backlog: outgoing messages buffered per client.
+    :raises ValueError: a path that is no bag, unknown topics, nothing to play.
+    :raises OSError: the address cannot be bound.
+    """
+    return BagViewServer(path, host=host, port=port, rate=rate, loop=loop, topics=topics,
+                         start_paused=start_paused, wait_for_subscriber=wait_for_subscriber,
+                         backlog=backlog, name=name)
+
+
+# ---------------------------------------------------------------------------------------------
+# live graph
+
+
+class GraphViewServer(ViewServer):
+    """Forwards a running ROS 2 graph to Foxglove clients; see :func:`serve_graph`.
+
+    ``received`` counts the messages taken per topic (all of them are logged to the channel;
+    the SDK drops a client's oldest ones only if that client falls ``backlog`` behind).
+    """
+
+    mode = 'graph'
+
+    def __init__(self, *, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
+                 topics: Sequence[str] | None = None, prefixes: Sequence[str] | None = None,
+                 discovery_period: float = 0.5, queue_depth: int = 1000,
+                 backlog: int = DEFAULT_BACKLOG, name: str | None = None, context=None,
+                 node_name: str = 'ridecomfort_view'):
+        os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        import rclpy
+        from rclpy.context import Context as RosContext
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from rclpy.signals import SignalHandlerOptions
+        if not discovery_period > 0:
+            raise ValueError('discovery_period must be > 0')
+        if queue_depth < 1:
+            raise ValueError('queue_depth must be >= 1')
+        super().__init__(name=name or 'ridecomfort view: live graph', host=host, port=port,
+                         backlog=backlog)
+        self._topics_wanted = list(topics) if topics else []
+        self._prefixes = list(prefixes) if prefixes else default_prefixes()
+        self._depth = int(queue_depth)
+        self.received: dict[str, int] = collections.Counter()
+        self._subscriptions: dict[str, object] = {}
+        self._latched: dict[str, collections.deque] = {}
+        self._latched_lock = threading.Lock()
+        self._warned: set[str] = set()
+        self._start_server(capabilities=[Capability.Time])
+        self._own_context = context is None
+        self._ros_context = RosContext() if context is None else context
+        try:
+            if self._own_context:
+                # a private context: no rclpy signal handlers, the caller owns SIGINT/SIGTERM
+                rclpy.init(context=self._ros_context,
+                           signal_handler_options=SignalHandlerOptions.NO)
+            self.node = Node(node_name, context=self._ros_context)
+            self._executor = SingleThreadedExecutor(context=self._ros_context)
+            self._executor.add_node(self.node)
+            self.node.create_timer(discovery_period, self._discover)
+            self.node.create_timer(TIME_PERIOD_S, self._tick)
+        except BaseException:
+            self._server.stop()
+            if self._own_context:
+                self._ros_context.try_shutdown()
+            raise
+        self._start_thread(self._spin, 'ridecomfort-view-graph')
+
+    def _spin(self) -> None:
+        self._discover()
+        while not self._stop.is_set() and self._ros_context.ok():
+            self._executor.spin_once(timeout_sec=0.1)
+
+    def _tick(self) -> None:
+        self._broadcast_time(time.time_ns())
+
+    def _wanted(self, topic: str) -> bool:
+        from ride_bag.recorder_node import matches
+        return topic in self._topics_wanted if self._topics_wanted else \
+            matches(topic, self._prefixes)
+
+    def _warn_once(self, key: str, text: str) -> None:
+        if key not in self._warned:
+            self._warned.add(key)
+            log.warning('%s', text)
+
+    def _discover(self) -> None:
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+        try:
+            self._discover_topics()
+        except _rclpy.RCLError:
+            if self._ros_context.ok() and not self._stop.is_set():
+                raise
+
+    def _discover_topics(self) -> None:
+        from ride_bag import qos as qos_mod
+        from ride_bag.reader import message_class
+        for topic, types in self.node.get_topic_names_and_types():
+            if topic in self._subscriptions or not self._wanted(topic):
+                continue
+            publishers = self.node.get_publishers_info_by_topic(topic)
+            if not publishers:
+                continue   # only subscribers so far: wait for a publisher and its QoS
+            type_name = types[0]
+            if len(types) > 1:
+                self._warn_once(topic, f'{topic} has several types {types}; serving {type_name}')
+            cls = message_class(type_name)
+            schema = ros2_schema(type_name) if cls is not None else None
+            if schema is None:
+                self._warn_once(topic, f'cannot serve {topic}: type {type_name} is not '
+                                       f'installed')
+                continue
+            offers = [qos_mod.offer_from_profile(p.qos_profile) for p in publishers
+                      if p.topic_type == type_name]
+            qos = qos_mod.adapt_request_to_offers(offers, self._depth)
+            latched = topic in LATCHED_TOPICS or qos.durability.short_key == 'transient_local'
+            channel = self._add_channel(topic, schema)
+            if latched:
+                with self._latched_lock:
+                    self._latched[topic] = collections.deque(maxlen=LATCHED_DEPTH)
+            self._subscriptions[topic] = self.node.create_subscription(
+                cls, topic, self._callback_for(topic, channel, latched), qos, raw=True)
+            log.info('serving %s (%s, %s, %s)', topic, type_name, qos.reliability.short_key,
+                     qos.durability.short_key)
+
+    def _callback_for(self, topic: str, channel: Channel, latched: bool):
+        from ride_bag.queued import take_queued
+
+        def forward(data: bytes, info: dict) -> None:
+            t = info.get('received_timestamp') or time.time_ns()
+            if latched:
+                with self._latched_lock:
+                    self._latched[topic].append((t, data))
+            channel.log(data, log_time=t)
+            self.received[topic] += 1
+            self.sent[topic] += 1
+
+        def callback(data: bytes, info: dict) -> None:
+            forward(data, info)
+            for d, i in take_queued(self._subscriptions[topic]):
+                forward(d, i)
+        return callback
+
+    def _on_subscribe(self, client_id: int, channel_id: int) -> None:
+        super()._on_subscribe(client_id, channel_id)
+        topic = self._topic_by_id.get(channel_id)
+        with self._latched_lock:
+            cached = list(self._latched.get(topic, ()))
+        for t, data in cached:
+            self._channels[topic].log(data, log_time=t, sink_id=client_id)
+
+    def _teardown(self) -> None:
+        self._executor.remove_node(self.node)
+        self.node.destroy_node()
+        self._executor.shutdown(timeout_sec=1.0)
+        if self._own_context:
+            self._ros_context.try_shutdown()
+
+    def info(self) -> dict:
+        return super().info() | {'received': dict(self.received)}
+
+
+def serve_graph(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
+                topics: Sequence[str] | None = None, prefixes: Sequence[str] | None = None, *,
+                discovery_period: float = 0.5, queue_depth: int = 1000,
+                backlog: int = DEFAULT_BACKLOG, name: str | None = None,
+                context=None) -> GraphViewServer:
+    """Serve the topics of a running ROS 2 graph to Foxglove over WebSocket; returns the
+    running server (its rclpy node spins in a thread of its own).
+
+    :param topics: exact topic names to serve; empty/None = every topic discovered under
+        ``prefixes`` (default :func:`default_prefixes`: /road, /vehicle, /comfort,
+        /suspension_optimizer, /clock, /tf, /tf_static, /diagnostics).
+    :param discovery_period: how often new topics are looked for, s.
+    :param queue_depth: history depth of the subscriptions.
+    :param context: an initialised rclpy Context to use (default: a private one, created and
+        shut down by the server, with no signal handlers).
+    """
+    return GraphViewServer(host=host, port=port, topics=topics, prefixes=prefixes,
+                           discovery_period=discovery_period, queue_depth=queue_depth,
+                           backlog=backlog, name=name, context=context)
+
+
+# ---------------------------------------------------------------------------------------------
+# running until a signal; the CLI verb
+
+
+def run_until_signal(server: ViewServer, *, teardown_timeout_s: float | None = 10.0,
+                     announce=None) -> dict:
+    """Block until SIGINT or SIGTERM (or the server's worker fails), then stop the server.
+
+    Signal handlers are installed only in the main thread and restored afterwards; further
+    signals are ignored while stopping. A middleware teardown that never returns ends the
+    process after ``teardown_timeout_s`` with the Python stacks on stderr (as
+    ``ride_bag.node_main`` does for the nodes). Returns :meth:`ViewServer.info`; re-raises
+    what stopped the worker.
+    """
+    stop = threading.Event()
+    sigs = (signal.SIGINT, signal.SIGTERM)
+    previous = {}
+    main = threading.current_thread() is threading.main_thread()
+    if main:
+        for s in sigs:
+            previous[s] = signal.signal(s, lambda signum, frame: stop.set())
+    try:
+        if announce is not None:
+            announce(server)
+        while not stop.is_set() and not server.done:
+            stop.wait(0.2)
+    finally:
+        if main:
+            for s in sigs:
+                signal.signal(s, signal.SIG_IGN)
+        if teardown_timeout_s:
+            faulthandler.dump_traceback_later(teardown_timeout_s, exit=True)
+        try:
+            server.stop()
+        finally:
+            if teardown_timeout_s:
+                faulthandler.cancel_dump_traceback_later()
+            for s, h in previous.items():
+                signal.signal(s, h)
+    if server.error is not None:
+        raise server.error
+    return server.info()
+
+
+def _split_list(text: str) -> list[str]:
+    return [t.strip() for t in text.split(',') if t.strip()]
+
+
+def add_arguments(p) -> None:
+    """The flags of ``ridecomfort view`` (an argparse parser)."""
+    p.add_argument('bag', nargs='?', metavar='BAG',
+                   help='bag directory, metadata.yaml or .mcap to play; without it the live '
+                        'ROS graph is served')
+    p.add_argument('--host', default=DEFAULT_HOST,
+                   help=f'address to bind (default {DEFAULT_HOST}: this machine only)')
+    p.add_argument('--port', type=int, default=DEFAULT_PORT,
+                   help=f'TCP port (default {DEFAULT_PORT}; 0 = any free port)')
+    p.add_argument('--topics', type=_split_list, metavar='T1,T2',
+                   help='only these topics (default: all of the bag / those under --prefixes)')
+    p.add_argument('--prefixes', type=_split_list, metavar='P1,P2',
+                   help='live: namespaces served (default '
+                        '/road,/vehicle,/comfort,/suspension_optimizer,/clock,/tf,/tf_static,'
+                        '/diagnostics)')
+    p.add_argument('--rate', type=float, default=1.0, help='bag: playback speed (default 1)')
+    p.add_argument('--loop', action='store_true', help='bag: play again at the end')
+    p.add_argument('--start-paused', action='store_true',
+                   help="bag: wait for Foxglove's play button")
+    p.add_argument('--backlog', type=int, default=DEFAULT_BACKLOG,
+                   help=f'messages buffered per client (default {DEFAULT_BACKLOG})')
+    p.add_argument('--discovery-period', type=float, default=0.5,
+                   help='live: how often new topics are looked for, s (default 0.5)')
+
+
+def _announce(server: ViewServer) -> None:
+    import sys
+    print(f'ridecomfort view: serving {server.url} ({server.mode}; {len(server.topics)} '
+          f'topics); Ctrl-C stops', file=sys.stderr, flush=True)
+    print(f'ridecomfort view: Foxglove layout: {layout_path()}', file=sys.stderr, flush=True)
+
+
+def cmd_view(args) -> dict:
+    """Handler of ``ridecomfort view``: serve until SIGINT/SIGTERM, return the summary."""
+    if args.bag:
+        server = serve_bag(args.bag, host=args.host, port=args.port, rate=args.rate,
+                           loop=args.loop, topics=args.topics, start_paused=args.start_paused,
+                           backlog=args.backlog)
+    else:
+        server = serve_graph(host=args.host, port=args.port, topics=args.topics,
+                             prefixes=args.prefixes, discovery_period=args.discovery_period,
+                             backlog=args.backlog)
+    return run_until_signal(server, announce=_announce)
+
+
+def register(sub) -> None:
+    """Add ``view`` to the ``ridecomfort`` subcommands (the ``ridecomfort.commands`` hook)."""
+    p = sub.add_parser(
+        'view', help='a Foxglove WebSocket server: a bag, or the live ROS graph',
+        description='Serves a bag (with its time range, play/pause/seek/speed from Foxglove) or '
+                    'the running ROS graph to Foxglove over WebSocket on this machine. In '
+                    'Foxglove: Open connection, Foxglove WebSocket, the printed ws:// address; '
+                    'then Import from file config/foxglove/ride_comfort_layout.json. '
+                    'Ctrl-C stops.')
+    add_arguments(p)
+    p.add_argument('--json', action='store_true', help='print the summary as JSON at the end')
+    p.set_defaults(func=cmd_view)
+
+
+def main(argv=None) -> int:
+    import argparse
+    import json
+    import sys
+    logging.basicConfig(level=logging.INFO, format='%(name)s: %(message)s')
+    parser = argparse.ArgumentParser(prog='ridecomfort-view', description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    args = parser.parse_args(argv)
+    try:
+        result = cmd_view(args)
+    except (ValueError, OSError) as e:
+        print(f'ridecomfort view: error: {e}', file=sys.stderr)
+        return 2
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,505 @@
+"""ridecomfort.view: a bag and a live graph served to a Foxglove WebSocket client.
+
+The client here speaks the Foxglove WebSocket protocol itself (``websockets``): serverInfo,
+advertise, subscribe, binary message data (opcode 1: subscription id, log time, payload) and
+time (opcode 2). Every message is counted: what the bag holds (read independently with
+``BagReader.read_raw``) or what the test published must arrive, byte for byte, in order.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+from pathlib import Path
+import queue
+import signal
+import struct
+import subprocess
+import sys
+import threading
+import time
+
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+os.environ.pop('ROS_LOCALHOST_ONLY', None)
+if 'ROS_DOMAIN_ID' not in os.environ:
+    os.environ['ROS_DOMAIN_ID'] = str(1 + os.getpid() % 100)
+
+import pytest  # noqa: E402
+from websockets.sync.client import connect  # noqa: E402
+
+from ride_bag import BagReader, BagWriter, qos  # noqa: E402
+from ride_bag.definitions import message_definition  # noqa: E402
+from ridecomfort import view  # noqa: E402
+
+SUBPROTOCOL = 'foxglove.sdk.v1'   # what foxglove-sdk 0.30.3 accepts (= foxglove.websocket.v1)
+TIMEOUT = 60.0                    # generous: a loaded 2-core machine
+T0 = 1_700_000_000_000_000_000
+IMU_N, IMU_DT = 120, 5_000_000    # 0.6 s of seat IMU at 200 Hz
+AXLES_EVERY = 4                   # /vehicle/axles at 50 Hz
+IMU, AXLES, STATIC = '/vehicle/seat/imu', '/vehicle/axles', '/vehicle/static_tire_load'
+STATUS = {0: 'Playing', 1: 'Paused', 2: 'Buffering', 3: 'Ended'}
+TYPES = {IMU: 'sensor_msgs/msg/Imu', AXLES: 'sensor_msgs/msg/JointState',
+         STATIC: 'sensor_msgs/msg/JointState'}
+
+
+# -- a Foxglove WebSocket client ----------------------------------------------------------------
+
+class FoxgloveClient:
+    """Synchronous client: ``pump`` reads frames and files them by kind."""
+
+    def __init__(self, url: str):
+        self.ws = connect(url, subprotocols=[SUBPROTOCOL], open_timeout=TIMEOUT, max_size=None,
+                          legacy=True)
+        self.server_info: dict | None = None
+        self.channels: dict[str, dict] = {}          # topic -> advertised channel
+        self.messages: dict[int, list[tuple[int, bytes]]] = {}   # subscription id -> frames
+        self.times: list[int] = []
+        self.states: list[tuple[str, int, float, bool]] = []    # playback state broadcasts
+        self.other: list = []
+        self._next_id = 1
+
+    def close(self):
+        self.ws.close()
+
+    def pump(self, timeout: float) -> bool:
+        try:
+            frame = self.ws.recv(timeout=timeout)
+        except TimeoutError:
+            return False
+        if isinstance(frame, str):
+            msg = json.loads(frame)
+            if msg['op'] == 'serverInfo':
+                self.server_info = msg
+            elif msg['op'] == 'advertise':
+                for ch in msg['channels']:
+                    self.channels[ch['topic']] = ch
+            else:
+                self.other.append(msg)
+        elif frame[0] == 1:
+            sub_id, stamp = struct.unpack_from('<IQ', frame, 1)
+            self.messages.setdefault(sub_id, []).append((stamp, bytes(frame[13:])))
+        elif frame[0] == 2:
+            self.times.append(struct.unpack_from('<Q', frame, 1)[0])
+        elif frame[0] == 5:          # playback state: status, time, speed, did_seek, request id
+            status, stamp, speed, did_seek = struct.unpack_from('<BQfB', frame, 1)
+            self.states.append((STATUS[status], stamp, speed, bool(did_seek)))
+        else:
+            self.other.append(bytes(frame))
+        return True
+
+    def pump_until(self, predicate, timeout: float = TIMEOUT) -> bool:
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return False
+            self.pump(min(left, 0.5))
+        return True
+
+    def subscribe(self, *topics: str) -> list[int]:
+        ids, subs = [], []
+        for topic in topics:
+            ids.append(self._next_id)
+            subs.append({'id': self._next_id, 'channelId': self.channels[topic]['id']})
+            self.messages[self._next_id] = []
+            self._next_id += 1
+        self.ws.send(json.dumps({'op': 'subscribe', 'subscriptions': subs}))
+        return ids
+
+
+@contextlib.contextmanager
+def client_of(server):
+    c = FoxgloveClient(server.url)
+    try:
+        yield c
+    finally:
+        c.close()
+
+
+def wait_until(predicate, timeout: float = TIMEOUT, step: float = 0.01) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        threading.Event().wait(step)
+    return bool(predicate())
+
+
+def listening_addresses(port: int) -> set[str]:
+    """Local addresses of the TCP sockets listening on ``port`` (from /proc/net/tcp, tcp6)."""
+    out = set()
+    for name in ('tcp', 'tcp6'):
+        path = Path('/proc/net') / name
+        if not path.exists():
+            continue
+        for line in path.read_text().splitlines()[1:]:
+            fields = line.split()
+            local, state = fields[1], fields[3]
+            addr, p = local.rsplit(':', 1)
+            if state == '0A' and int(p, 16) == port:          # 0A = LISTEN
+                raw = bytes.fromhex(addr)
+                if len(raw) == 4:
+                    out.add('.'.join(str(b) for b in raw[::-1]))
+                else:
+                    words = [raw[i:i + 4][::-1] for i in range(0, 16, 4)]
+                    out.add(b''.join(words).hex())
+    return out
+
+
+# -- the bag ------------------------------------------------------------------------------------
+
+@pytest.fixture(scope='module')
+def bag(tmp_path_factory):
+    from sensor_msgs.msg import Imu, JointState
+    path = tmp_path_factory.mktemp('view') / 'drive'
+    with BagWriter(path) as w:
+        w.add_topic(IMU, TYPES[IMU], offered_qos=[qos.default_offer()])
+        w.add_topic(AXLES, TYPES[AXLES], offered_qos=[qos.default_offer()])
+        w.add_topic(STATIC, TYPES[STATIC],
+                    offered_qos=[qos.default_offer('reliable', 'transient_local')])
+        w.write_message(STATIC, JointState(name=['front_tire', 'rear_tire'],
+                                           effort=[2000.0, 2500.0]), T0)
+        for i in range(IMU_N):
+            t = T0 + 1_000_000 + i * IMU_DT
+            m = Imu()
+            m.header.frame_id = 'seat'
+            m.header.stamp.sec, m.header.stamp.nanosec = divmod(t, 10**9)
+            m.linear_acceleration.z = 9.81 + 0.01 * i
+            w.write_message(IMU, m, t)
+            if i % AXLES_EVERY == 0:
+                w.write_message(AXLES, JointState(name=['front_suspension', 'rear_suspension'],
+                                                  position=[1e-3 * i, -1e-3 * i]), t + 1)
+    return path
+
+
+def recorded(path, topic) -> list[tuple[int, bytes]]:
+    with BagReader(path) as r:
+        raw = r.read_raw(topic)
+        return [(int(raw.log_time_ns[i]), raw[i]) for i in range(len(raw))]
+
+
+def test_bag_channels_and_every_message_in_order(bag):
+    expected = recorded(bag, IMU)
+    assert len(expected) == IMU_N
+    server = view.serve_bag(bag, port=0, rate=2.0)
+    try:
+        assert server.host == '127.0.0.1'
+        with client_of(server) as c:
+            assert c.pump_until(lambda: c.server_info is not None and len(c.channels) == 3)
+            info = c.server_info
+            assert {'time', 'playbackControl'} <= set(info['capabilities'])
+            end = max(expected[-1][0], recorded(bag, AXLES)[-1][0])
+            assert info['dataStartTime'] == {'sec': T0 // 10**9, 'nsec': T0 % 10**9}
+            assert info['dataEndTime'] == {'sec': end // 10**9, 'nsec': end % 10**9}
+            for topic, type_name in TYPES.items():
+                ch = c.channels[topic]
+                assert ch['encoding'] == 'cdr'
+                assert ch['schemaEncoding'] == 'ros2msg'
+                assert ch['schemaName'] == type_name
+                assert ch['schema'] == message_definition(type_name)[1]
+            sub, = c.subscribe(IMU)
+            assert c.pump_until(lambda: len(c.messages[sub]) >= IMU_N)
+            assert wait_until(lambda: server.status.name == 'Ended')
+            # the server sent exactly the bag's messages, and the client has every one of them
+            assert server.sent[IMU] == IMU_N
+            assert server.sent[AXLES] == -(-IMU_N // AXLES_EVERY)
+            assert c.messages[sub] == expected
+            assert c.pump_until(lambda: c.states and c.states[-1][0] == 'Ended')
+            status, stamp, speed, did_seek = c.states[0]           # on the first subscription
+            assert (status, speed, did_seek) == ('Playing', 2.0, False) and T0 <= stamp <= end
+            assert c.states[-1] == ('Ended', end, 2.0, False)
+            assert c.times, 'no server time broadcast'
+            assert c.times == sorted(c.times)
+            assert T0 <= c.times[0] and c.times[-1] <= end
+    finally:
+        server.stop()
+    server.stop()                                  # idempotent
+
+
+def test_bag_seek_resends_latched_and_plays_from_there(bag):
+    axles = recorded(bag, AXLES)
+    static = recorded(bag, STATIC)
+    assert len(static) == 1 and static[0][0] == T0
+    mid = axles[len(axles) // 2][0]
+    server = view.serve_bag(bag, port=0, rate=4.0, start_paused=True)
+    try:
+        with client_of(server) as c:
+            assert c.pump_until(lambda: len(c.channels) == 3)
+            sub_static, sub_axles = c.subscribe(STATIC, AXLES)
+            assert wait_until(lambda: server.subscriber_count(STATIC) == 1
+                              and server.subscriber_count(AXLES) == 1)
+            assert server.status.name == 'Paused' and server.bag_time() == T0
+            server.seek(mid)
+            assert server.bag_time() == mid
+            # the latched message before the new position comes again, and only it
+            assert c.pump_until(lambda: len(c.messages[sub_static]) == 1)
+            assert c.messages[sub_static] == static
+            server.play()
+            want = [m for m in axles if m[0] >= mid]
+            assert c.pump_until(lambda: len(c.messages[sub_axles]) >= len(want))
+            assert wait_until(lambda: server.status.name == 'Ended')
+            assert server.sent[AXLES] == len(want)
+            assert c.messages[sub_axles] == want
+            assert c.messages[sub_static] == static
+    finally:
+        server.stop()
+
+
+def test_bag_loop_starts_again(bag):
+    expected = recorded(bag, IMU)
+    server = view.serve_bag(bag, port=0, rate=8.0, loop=True, topics=[IMU])
+    try:
+        assert server.topics == [IMU]
+        with client_of(server) as c:
+            assert c.pump_until(lambda: IMU in c.channels)
+            sub, = c.subscribe(IMU)
+            assert c.pump_until(lambda: len(c.messages[sub]) >= IMU_N + 3)
+            assert c.messages[sub][:IMU_N + 3] == expected + expected[:3]
+            assert server.passes >= 1
+    finally:
+        server.stop()
+
+
+def test_playback_control_requests(bag):
+    """Foxglove's play / pause / seek / speed requests, as the SDK hands them to the listener."""
+    from types import SimpleNamespace
+    from foxglove.websocket import PlaybackCommand
+    server = view.serve_bag(bag, port=0, start_paused=True)
+    try:
+        def request(command, speed=1.0, seek=None):
+            return server._listener.on_playback_control_request(SimpleNamespace(
+                playback_command=command, playback_speed=speed, seek_time=seek,
+                request_id='r1'))
+        target = T0 + 300_000_000
+        state = request(PlaybackCommand.Pause, speed=0.5, seek=target)
+        assert state.did_seek and state.current_time == target
+        assert state.status.name == 'Paused' and state.playback_speed == 0.5
+        assert state.request_id == 'r1'
+        state = request(PlaybackCommand.Pause, speed=0.0, seek=T0 - 10**9)     # clamped
+        assert state.current_time == T0 and state.playback_speed == 0.5 and state.did_seek
+        state = request(PlaybackCommand.Play, speed=50.0)
+        assert state.status.name == 'Playing' and not state.did_seek
+        assert wait_until(lambda: server.status.name == 'Ended')
+        state = request(PlaybackCommand.Play, speed=50.0)       # at the end: from the start
+        assert state.did_seek and state.status.name == 'Playing'
+        assert wait_until(lambda: server.passes == 2)
+    finally:
+        server.stop()
+
+
+def test_serves_loopback_only_and_stops(bag):
+    server = view.serve_bag(bag, port=0)
+    port = server.port
+    try:
+        assert listening_addresses(port) == {'127.0.0.1'}
+        assert server.url == f'ws://127.0.0.1:{port}'
+    finally:
+        server.stop()
+    assert wait_until(lambda: not listening_addresses(port))
+    with pytest.raises(OSError):
+        FoxgloveClient(f'ws://127.0.0.1:{port}')
+
+
+def test_bag_errors(bag, tmp_path):
+    with pytest.raises(ValueError, match='not in the bag'):
+        view.serve_bag(bag, port=0, topics=['/nope'])
+    with pytest.raises(ValueError):
+        view.serve_bag(tmp_path, port=0)
+    with pytest.raises(ValueError, match='rate'):
+        view.serve_bag(bag, port=0, rate=0)
+    server = view.serve_bag(bag, port=0)
+    try:
+        with pytest.raises(OSError, match='cannot serve'):
+            view.serve_bag(bag, port=server.port)
+    finally:
+        server.stop()
+
+
+# -- the live graph -----------------------------------------------------------------------------
+
+@contextlib.contextmanager
+def ros_node(name):
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    context = Context()
+    rclpy.init(context=context)
+    node = Node(name, context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    try:
+        yield node, executor
+    finally:
+        executor.remove_node(node)
+        node.destroy_node()
+        executor.shutdown()
+        context.try_shutdown()
+
+
+def spin_until(executor, predicate, timeout: float = TIMEOUT) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        executor.spin_once(timeout_sec=0.01)
+    return bool(predicate())
+
+
+def test_graph_forwards_every_published_message():
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import Imu, JointState
+    from ride_bag.cdr import serialize
+    n = 50
+    with ros_node('view_test_publisher') as (node, executor):
+        imu_pub = node.create_publisher(
+            Imu, IMU, QoSProfile(depth=n, reliability=ReliabilityPolicy.RELIABLE))
+        static_pub = node.create_publisher(
+            JointState, STATIC, QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                           durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        static = serialize(JointState(name=['front_tire', 'rear_tire'], effort=[1.0, 2.0]))
+        static_pub.publish(static)
+        server = view.serve_graph(port=0, discovery_period=0.2)
+        try:
+            assert server.host == '127.0.0.1'
+            assert listening_addresses(server.port) == {'127.0.0.1'}
+            assert wait_until(lambda: IMU in server.topics and STATIC in server.topics)
+            assert spin_until(executor, lambda: imu_pub.get_subscription_count() >= 1)
+            # the latched message reached the server before any client: it is kept for them
+            assert wait_until(lambda: server.received[STATIC] == 1)
+            with client_of(server) as c:
+                assert c.pump_until(lambda: IMU in c.channels and STATIC in c.channels)
+                assert 'time' in c.server_info['capabilities']
+                ch = c.channels[IMU]
+                assert (ch['encoding'], ch['schemaEncoding'], ch['schemaName']) == \
+                    ('cdr', 'ros2msg', TYPES[IMU])
+                assert ch['schema'] == message_definition(TYPES[IMU])[1]
+                sub, sub_static = c.subscribe(IMU, STATIC)
+                assert wait_until(lambda: server.subscriber_count(IMU) == 1)
+                assert c.pump_until(lambda: len(c.messages[sub_static]) == 1)
+                assert c.messages[sub_static][0][1] == static
+                sent = []
+                for i in range(n):
+                    m = Imu()
+                    m.header.frame_id = 'seat'
+                    m.linear_acceleration.z = 9.81 + i
+                    data = serialize(m)
+                    imu_pub.publish(data)
+                    sent.append(data)
+                assert c.pump_until(lambda: len(c.messages[sub]) >= n)
+                assert wait_until(lambda: server.received[IMU] == n)
+                got = c.messages[sub]
+                assert [p for _, p in got] == sent
+                assert [deserialize_message(p, Imu).linear_acceleration.z for _, p in got] == \
+                    [9.81 + i for i in range(n)]
+                stamps = [t for t, _ in got]
+                assert stamps == sorted(stamps) and stamps[0] > 0
+                assert len(c.messages[sub_static]) == 1
+                assert c.pump_until(lambda: len(c.times) >= 2)
+        finally:
+            server.stop()
+        server.stop()
+
+
+# -- the command line, as a process -------------------------------------------------------------
+
+def _start_view(*args):
+    proc = subprocess.Popen([sys.executable, '-m', 'ridecomfort.view', *args, '--port', '0'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=os.environ.copy())
+    lines: queue.Queue = queue.Queue()
+    threading.Thread(target=lambda: [lines.put(x) for x in proc.stderr], daemon=True).start()
+    deadline = time.monotonic() + TIMEOUT
+    seen = []
+    while time.monotonic() < deadline:
+        try:
+            line = lines.get(timeout=0.5)
+        except queue.Empty:
+            if proc.poll() is not None:
+                break
+            continue
+        seen.append(line)
+        if 'serving ws://' in line:
+            return proc, line.split('serving ')[1].split()[0]
+    proc.kill()
+    proc.wait()
+    raise AssertionError('ridecomfort.view did not start:\n' + ''.join(seen))
+
+
+@pytest.mark.parametrize('mode, sig', [('bag', signal.SIGTERM), ('graph', signal.SIGINT)])
+def test_process_stops_cleanly_on_signals(bag, mode, sig):
+    args = [str(bag), '--loop'] if mode == 'bag' else ['--prefixes', '/view_test_nothing']
+    proc, url = _start_view(*args)
+    try:
+        c = FoxgloveClient(url)
+        try:
+            assert c.pump_until(lambda: c.server_info is not None)
+        finally:
+            c.close()
+        proc.send_signal(sig)
+        out, _ = proc.communicate(timeout=TIMEOUT)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0
+    summary = json.loads(out)
+    assert summary['mode'] == mode and summary['error'] is None
+
+
+# -- the layout ---------------------------------------------------------------------------------
+
+def _leaves(node):
+    if isinstance(node, str):
+        return [node]
+    return _leaves(node['first']) + _leaves(node['second'])
+
+
+def test_layout_is_an_importable_foxglove_layout():
+    import dataclasses
+    import foxglove.layouts as fl
+    layout = json.loads(view.layout_path().read_text())
+    # the app's exported-layout form, what "Import from file..." takes
+    assert {'configById', 'layout', 'globalVariables', 'userNodes', 'playbackConfig'} <= \
+        set(layout)
+    panels = layout['configById']
+    leaves = _leaves(layout['layout'])
+    assert sorted(leaves) == sorted(panels) and len(set(leaves)) == len(leaves)
+
+    def keys(cls):
+        return {v for v in cls()._to_dict()} if all(
+            f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
+            for f in dataclasses.fields(cls)) else None
+
+    plot_keys = keys(fl.PlotConfig) | {'foxglovePanelTitle'}
+    series_keys = keys(fl.PlotSeries)
+    plotted = set()
+    for pid, cfg in panels.items():
+        if pid.startswith('Plot!'):
+            assert set(cfg) <= plot_keys, set(cfg) - plot_keys
+            for s in cfg['paths']:
+                assert set(s) <= series_keys, set(s) - series_keys
+                plotted.add(s['value'])
+    assert plotted == {
+        '/comfort/seat.aw', '/comfort/seat.running_rms', '/comfort/seat.mtvv',
+        '/comfort/safety.front.rdl_rms', '/comfort/safety.rear.rdl_rms',
+        '/comfort/safety.front.deflection_rms', '/comfort/safety.rear.deflection_rms',
+        '/vehicle/seat/imu.linear_acceleration.z'}
+
+    three_d = [cfg for pid, cfg in panels.items() if pid.startswith('3D!')]
+    assert len(three_d) == 1
+    cfg = three_d[0]
+    assert set(cfg) <= keys(fl.ThreeDeeConfig) | {'foxglovePanelTitle'}
+    assert cfg['fixedFrame'] == 'road' and cfg['followTf'] == 'base_link'
+    assert cfg['followMode'] in ('follow-pose', 'follow-position', 'follow-heading')
+    assert set(cfg['cameraState']) <= keys(fl.ThreeDeeCameraState)
+    assert set(cfg['scene']) <= keys(fl.BaseRendererSceneSettings)
+    assert set(cfg['scene']['transforms']) <= keys(fl.BaseRendererTransforms)
+    frames = {'base_link', 'seat', 'front_axle', 'rear_axle'}
+    assert {f'frame:{f}' for f in frames} <= set(cfg['transforms'])
+    for settings in cfg['transforms'].values():
+        assert set(settings) <= keys(fl.BaseRendererLayerSettingsTransform)
+    for layer in cfg['layers'].values():
+        assert set(layer) <= keys(fl.BaseRendererGridLayerSettings) | {'layerId'}
