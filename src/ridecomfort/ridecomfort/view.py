@@ -23,8 +23,8 @@ Bounded everywhere: the SDK keeps at most ``backlog`` outgoing messages per clie
 oldest data message is dropped past that, a slow client is never waited for), the live
 subscriptions keep ``queue_depth`` messages each, and the messages re-sent to late subscribers
 of latched topics (``/tf_static`` and every topic whose publishers all offer transient local)
-are the last ``LATCHED_DEPTH`` per topic. The server binds to 127.0.0.1 unless ``host`` says
-otherwise.
+are the last ``LATCHED_DEPTH`` per topic (before the playback position, for a bag). The
+server binds to 127.0.0.1 unless ``host`` says otherwise.
 
 Foxglove SDK notes (foxglove-sdk 0.30.3): the server speaks the WebSocket subprotocol
 ``foxglove.sdk.v1`` (the same messages as ``foxglove.websocket.v1``, which it refuses in the
@@ -109,6 +109,16 @@ def ros2_schema(type_name: str, encoding: str = '', text: str = '') -> Schema | 
     return Schema(name=name, encoding=encoding, data=text.encode('utf-8'))
 
 
+def _is_loopback(host: str) -> bool:
+    import ipaddress
+    if host == 'localhost':
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
 class _Listener(ServerListener):
     """Forwards the SDK's callbacks (called on its threads) to the owning server."""
 
@@ -182,6 +192,9 @@ class ViewServer:
             raise OSError(f'cannot serve on {self.host}:{self._requested_port}: '
                           f'{str(e).removeprefix("FoxgloveError: ")}') from None
         self._port = self._server.port
+        if not _is_loopback(self.host):
+            log.warning('serving on %s: every machine that reaches this address can read the '
+                        'ride (the default, %s, is this machine only)', self.host, DEFAULT_HOST)
 
     def _start_thread(self, target, name: str) -> None:
         def run():
@@ -388,20 +401,20 @@ class BagViewServer(ViewServer):
             out[topic] = ([int(t) for t in raw.log_time_ns], [raw[i] for i in range(len(raw))])
         return out
 
-    def _latched_before(self, topic: str, t_ns: int) -> tuple[int, bytes] | None:
-        """The last message of a latched topic before bag time ``t_ns`` (those at or after
-        the playback position are still to be played)."""
+    def _latched_before(self, topic: str, t_ns: int) -> list[tuple[int, bytes]]:
+        """The last LATCHED_DEPTH messages of a latched topic before bag time ``t_ns`` (those
+        at or after the playback position are still to be played). All of them, not only the
+        last: /tf_static has one message per static broadcaster."""
         times, datas = self._latched[topic]
-        i = bisect.bisect_left(times, t_ns) - 1
-        return (times[i], datas[i]) if i >= 0 else None
+        i = bisect.bisect_left(times, t_ns)
+        return list(zip(times[max(i - LATCHED_DEPTH, 0):i], datas[max(i - LATCHED_DEPTH, 0):i]))
 
     def _send_latched(self, t_ns: int, client_id: int | None = None,
                       topics: Iterable[str] | None = None) -> None:
-        """Send each latched topic's last message before ``t_ns`` (to one client or all)."""
+        """Send the latched topics' messages before ``t_ns`` again (to one client or all)."""
         for topic in (self._latched if topics is None else topics):
-            m = self._latched_before(topic, t_ns)
-            if m is not None:
-                self._channels[topic].log(m[1], log_time=m[0], sink_id=client_id)
+            for t, data in self._latched_before(topic, t_ns):
+                self._channels[topic].log(data, log_time=t, sink_id=client_id)
 
     # -- playback state (any thread) -----------------------------------------------------------
     def bag_time(self) -> int:
@@ -462,8 +475,8 @@ class BagViewServer(ViewServer):
         self._broadcast_state(self._control(self._pause))
 
     def seek(self, t_ns: int) -> None:
-        """Jump to bag time ``t_ns`` (clamped to the bag); the latched topics' last messages
-        before it are sent again."""
+        """Jump to bag time ``t_ns`` (clamped to the bag); the latched topics' messages before
+        it are sent again."""
         self._broadcast_state(self._control(lambda: self._seek(t_ns) or True))
 
     def set_rate(self, rate: float) -> None:

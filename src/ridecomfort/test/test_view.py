@@ -398,6 +398,12 @@ def test_graph_forwards_every_published_message():
                 assert stamps == sorted(stamps) and stamps[0] > 0
                 assert len(c.messages[sub_static]) == 1
                 assert c.pump_until(lambda: len(c.times) >= 2)
+                # a topic that appears later is discovered and advertised to the connected client
+                from diagnostic_msgs.msg import DiagnosticArray
+                node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+                assert c.pump_until(lambda: '/diagnostics' in c.channels)
+                assert c.channels['/diagnostics']['schemaName'] == \
+                    'diagnostic_msgs/msg/DiagnosticArray'
         finally:
             server.stop()
         server.stop()
@@ -447,6 +453,19 @@ def test_process_stops_cleanly_on_signals(bag, mode, sig):
     assert proc.returncode == 0
     summary = json.loads(out)
     assert summary['mode'] == mode and summary['error'] is None
+
+
+def test_cli_flags():
+    import argparse
+    parser = argparse.ArgumentParser(prog='ridecomfort')
+    view.register(parser.add_subparsers(dest='command'))
+    args = parser.parse_args(['view', 'bags/drive1', '--rate', '2', '--loop', '--topics',
+                              '/vehicle/seat/imu, /tf', '--port', '0'])
+    assert args.func is view.cmd_view
+    assert (args.bag, args.rate, args.loop, args.topics, args.port, args.host) == \
+        ('bags/drive1', 2.0, True, ['/vehicle/seat/imu', '/tf'], 0, '127.0.0.1')
+    args = parser.parse_args(['view', '--prefixes', '/vehicle,/comfort'])
+    assert args.bag is None and args.prefixes == ['/vehicle', '/comfort']
 
 
 # -- the layout ---------------------------------------------------------------------------------
