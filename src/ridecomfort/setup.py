@@ -39,6 +39,7 @@ setup(
             'response = ridecomfort.commands.response:register',
             'road = ridecomfort.commands.road:register',
             'simulate = ridecomfort.commands.simulate:register',
+            'view = ridecomfort.commands.view:register',
         ],
     },
 )

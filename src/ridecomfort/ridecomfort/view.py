@@ -93,8 +93,8 @@ def layout_path() -> Path:
 
 def default_prefixes() -> list[str]:
     """Live topics served by default: the recorder's prefixes plus TF and diagnostics."""
-    from ride_bag.recorder_node import DEFAULT_PREFIXES
-    return list(DEFAULT_PREFIXES) + [p for p in EXTRA_PREFIXES if p not in DEFAULT_PREFIXES]
+    from ridecomfort_ros.contract import RECORDED_PREFIXES
+    return list(RECORDED_PREFIXES) + [p for p in EXTRA_PREFIXES if p not in RECORDED_PREFIXES]
 
 
 def ros2_schema(type_name: str, encoding: str = '', text: str = '') -> Schema | None:
@@ -623,7 +623,8 @@ class GraphViewServer(ViewServer):
                  discovery_period: float = 0.5, queue_depth: int = 1000,
                  backlog: int = DEFAULT_BACKLOG, name: str | None = None, context=None,
                  node_name: str = 'ridecomfort_view'):
-        os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        from ridecomfort_ros.transport import configure_transport
+        configure_transport()
         import rclpy
         from rclpy.context import Context as RosContext
         from rclpy.executors import SingleThreadedExecutor
@@ -721,7 +722,7 @@ class GraphViewServer(ViewServer):
                      qos.durability.short_key)
 
     def _callback_for(self, topic: str, channel: Channel, latched: bool):
-        from ride_bag.queued import take_queued
+        from ridecomfort_ros.queued import take_queued
 
         def forward(data: bytes, info: dict) -> None:
             t = info.get('received_timestamp') or time.time_ns()
@@ -820,87 +821,3 @@ def run_until_signal(server: ViewServer, *, teardown_timeout_s: float | None = 1
     if server.error is not None:
         raise server.error
     return server.info()
-
-
-def _split_list(text: str) -> list[str]:
-    return [t.strip() for t in text.split(',') if t.strip()]
-
-
-def add_arguments(p) -> None:
-    """The flags of ``ridecomfort view`` (an argparse parser)."""
-    p.add_argument('bag', nargs='?', metavar='BAG',
-                   help='bag directory, metadata.yaml or .mcap to play; without it the live '
-                        'ROS graph is served')
-    p.add_argument('--host', default=DEFAULT_HOST,
-                   help=f'address to bind (default {DEFAULT_HOST}: this machine only)')
-    p.add_argument('--port', type=int, default=DEFAULT_PORT,
-                   help=f'TCP port (default {DEFAULT_PORT}; 0 = any free port)')
-    p.add_argument('--topics', type=_split_list, metavar='T1,T2',
-                   help='only these topics (default: all of the bag / those under --prefixes)')
-    p.add_argument('--prefixes', type=_split_list, metavar='P1,P2',
-                   help='live: namespaces served (default '
-                        '/road,/vehicle,/comfort,/suspension_optimizer,/clock,/tf,/tf_static,'
-                        '/diagnostics)')
-    p.add_argument('--rate', type=float, default=1.0, help='bag: playback speed (default 1)')
-    p.add_argument('--loop', action='store_true', help='bag: play again at the end')
-    p.add_argument('--start-paused', action='store_true',
-                   help="bag: wait for Foxglove's play button")
-    p.add_argument('--backlog', type=int, default=DEFAULT_BACKLOG,
-                   help=f'messages buffered per client (default {DEFAULT_BACKLOG})')
-    p.add_argument('--discovery-period', type=float, default=0.5,
-                   help='live: how often new topics are looked for, s (default 0.5)')
-
-
-def _announce(server: ViewServer) -> None:
-    import sys
-    print(f'ridecomfort view: serving {server.url} ({server.mode}; {len(server.topics)} '
-          f'topics); Ctrl-C stops', file=sys.stderr, flush=True)
-    print(f'ridecomfort view: Foxglove layout: {layout_path()}', file=sys.stderr, flush=True)
-
-
-def cmd_view(args) -> dict:
-    """Handler of ``ridecomfort view``: serve until SIGINT/SIGTERM, return the summary."""
-    if args.bag:
-        server = serve_bag(args.bag, host=args.host, port=args.port, rate=args.rate,
-                           loop=args.loop, topics=args.topics, start_paused=args.start_paused,
-                           backlog=args.backlog)
-    else:
-        server = serve_graph(host=args.host, port=args.port, topics=args.topics,
-                             prefixes=args.prefixes, discovery_period=args.discovery_period,
-                             backlog=args.backlog)
-    return run_until_signal(server, announce=_announce)
-
-
-def register(sub) -> None:
-    """Add ``view`` to the ``ridecomfort`` subcommands (the ``ridecomfort.commands`` hook)."""
-    p = sub.add_parser(
-        'view', help='a Foxglove WebSocket server: a bag, or the live ROS graph',
-        description='Serves a bag (with its time range, play/pause/seek/speed from Foxglove) or '
-                    'the running ROS graph to Foxglove over WebSocket on this machine. In '
-                    'Foxglove: Open connection, Foxglove WebSocket, the printed ws:// address; '
-                    'then Import from file config/foxglove/ride_comfort_layout.json. '
-                    'Ctrl-C stops.')
-    add_arguments(p)
-    p.add_argument('--json', action='store_true', help='print the summary as JSON at the end')
-    p.set_defaults(func=cmd_view)
-
-
-def main(argv=None) -> int:
-    import argparse
-    import json
-    import sys
-    logging.basicConfig(level=logging.INFO, format='%(name)s: %(message)s')
-    parser = argparse.ArgumentParser(prog='ridecomfort-view', description=__doc__.splitlines()[0])
-    add_arguments(parser)
-    args = parser.parse_args(argv)
-    try:
-        result = cmd_view(args)
-    except (ValueError, OSError) as e:
-        print(f'ridecomfort view: error: {e}', file=sys.stderr)
-        return 2
-    print(json.dumps(result, indent=2))
-    return 0
-
-
-if __name__ == '__main__':
-    raise SystemExit(main())

@@ -20,17 +20,12 @@ import sys
 import threading
 import time
 
-os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-os.environ.pop('ROS_LOCALHOST_ONLY', None)
-if 'ROS_DOMAIN_ID' not in os.environ:
-    os.environ['ROS_DOMAIN_ID'] = str(1 + os.getpid() % 100)
+import pytest
+from websockets.sync.client import connect
 
-import pytest  # noqa: E402
-from websockets.sync.client import connect  # noqa: E402
-
-from ride_bag import BagReader, BagWriter, qos  # noqa: E402
-from ride_bag.definitions import message_definition  # noqa: E402
-from ridecomfort import view  # noqa: E402
+from ride_bag import BagReader, BagWriter, qos
+from ride_bag.definitions import message_definition
+from ridecomfort import view
 
 SUBPROTOCOL = 'foxglove.sdk.v1'   # what foxglove-sdk 0.30.3 accepts (= foxglove.websocket.v1)
 TIMEOUT = 60.0                    # generous: a loaded 2-core machine
@@ -412,7 +407,7 @@ def test_graph_forwards_every_published_message():
 # -- the command line, as a process -------------------------------------------------------------
 
 def _start_view(*args):
-    proc = subprocess.Popen([sys.executable, '-m', 'ridecomfort.view', *args, '--port', '0'],
+    proc = subprocess.Popen([sys.executable, '-m', 'ridecomfort.cli', 'view', *args, '--port', '0', '--json'],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=os.environ.copy())
     lines: queue.Queue = queue.Queue()
@@ -431,7 +426,7 @@ def _start_view(*args):
             return proc, line.split('serving ')[1].split()[0]
     proc.kill()
     proc.wait()
-    raise AssertionError('ridecomfort.view did not start:\n' + ''.join(seen))
+    raise AssertionError('ridecomfort view did not start:\n' + ''.join(seen))
 
 
 @pytest.mark.parametrize('mode, sig', [('bag', signal.SIGTERM), ('graph', signal.SIGINT)])
@@ -457,11 +452,13 @@ def test_process_stops_cleanly_on_signals(bag, mode, sig):
 
 def test_cli_flags():
     import argparse
+
+    from ridecomfort.commands import view as view_command
     parser = argparse.ArgumentParser(prog='ridecomfort')
-    view.register(parser.add_subparsers(dest='command'))
+    view_command.register(parser.add_subparsers(dest='command'))
     args = parser.parse_args(['view', 'bags/drive1', '--rate', '2', '--loop', '--topics',
                               '/vehicle/seat/imu, /tf', '--port', '0'])
-    assert args.func is view.cmd_view
+    assert args.func is view_command.cmd_view
     assert (args.bag, args.rate, args.loop, args.topics, args.port, args.host) == \
         ('bags/drive1', 2.0, True, ['/vehicle/seat/imu', '/tf'], 0, '127.0.0.1')
     args = parser.parse_args(['view', '--prefixes', '/vehicle,/comfort'])
