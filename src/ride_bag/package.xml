@@ -9,6 +9,10 @@
 
   <exec_depend>ridecomfort_ros</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>python3-lz4</exec_depend>
+  <exec_depend>python3-zstandard</exec_depend>
+  <exec_depend>rosidl_parser</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>

@@ -14,6 +14,7 @@
   <exec_depend>ride_bag</exec_depend>
   <exec_depend>ridecomfort_ros</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

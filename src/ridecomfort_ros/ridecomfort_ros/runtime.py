@@ -79,7 +79,11 @@ def run(make_node: Callable, name: str, args=None, make_executor: Callable | Non
     (``name`` labels errors). ``make_executor()`` (e.g. a MultiThreadedExecutor; default
     single-threaded) spins it. Further SIGINT/SIGTERM are ignored while it tears down, so a
     second Ctrl-C cannot cut a bag's closing short."""
-    configure_transport()
+    try:
+        configure_transport()
+    except ValueError as exc:                          # e.g. an unknown RIDECOMFORT_DDS
+        print(f'{name}: error: {exc}', file=sys.stderr)
+        sys.exit(EXIT_USAGE)
     interrupted = note_sigint()
     rclpy.init(args=args)
     node, code = None, 0

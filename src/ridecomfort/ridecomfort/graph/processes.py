@@ -19,6 +19,8 @@ import time
 
 import yaml
 
+from ridecomfort_ros.transport import configure_transport
+
 from ..config import config_dir
 
 #: node -> (package, executable, node name, parameter files in config/)
@@ -96,8 +98,8 @@ class RideGraph:
             raise GraphError(f'{label} is already running')
         argv = self.command(node, parameters, label)
         log = self.log_dir / f'{label}.log'
-        env = {**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST'),
-               'PYTHONUNBUFFERED': '1'}
+        env = {**os.environ, 'PYTHONUNBUFFERED': '1'}
+        configure_transport(env)
         with open(log, 'ab') as out:
             process = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, env=env)
         self.nodes[label] = NodeProcess(label, argv, log, process)
