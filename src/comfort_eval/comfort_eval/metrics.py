@@ -73,9 +73,27 @@ def aw_from_psd(f, psd, weighting: str = 'Wk', band=(0.5, 80.0), method: str = '
     ``a_w^2 = int |W(f)|^2 G(f) df`` over the lines inside ``band``, by the trapezoidal rule in
     ln f (the suite's log-spaced grids). ``method='exact'`` uses Annex A weighting
     ``weighting``; ``'paper'`` the basic vertical weighting
-    (:func:`~comfort_eval.weighting.basic_weighting`). The quadrature weights are cached per
-    frequency grid, so a call is one matrix-vector product.
+    (:func:`~comfort_eval.weighting.basic_weighting`). The quadrature weights
+    (:func:`aw_psd_weights`) are cached per frequency grid, so a call is one matrix-vector product.
     """
+    f, name, (lo, hi) = _checked(f, weighting, band, method)
+    psd = np.asarray(psd, dtype=float)
+    if psd.shape[-1:] != f.shape:
+        raise ValueError(f'the PSD has {psd.shape[-1:]} lines on its last axis, the frequencies {f.size}')
+    c = _psd_weights(np.ascontiguousarray(f).tobytes(), name, (lo, hi), method)
+    return np.sqrt(np.maximum(psd @ c, 0.0))
+
+
+def aw_psd_weights(f, weighting: str = 'Wk', band=(0.5, 80.0), method: str = 'exact'):
+    """The quadrature weights c (Hz, one per line, read-only) of :func:`aw_from_psd`:
+    ``a_w^2 = psd @ c``, i.e. |W(f)|^2 f times the ln-f trapezoid weights inside ``band``, 0
+    outside. For callers that fold the weighting into their own integration loop."""
+    f, name, band = _checked(f, weighting, band, method)
+    return _psd_weights(np.ascontiguousarray(f).tobytes(), name, band, method)
+
+
+def _checked(f, weighting, band, method):
+    """The arguments of :func:`aw_from_psd` validated: (f, weighting name, (low, high))."""
     f = np.asarray(f, dtype=float)
     if f.ndim != 1 or f.size < 2:
         raise ValueError(f'the frequencies must be a 1-D array of at least 2 lines, got shape {f.shape}')
@@ -89,11 +107,7 @@ def aw_from_psd(f, psd, weighting: str = 'Wk', band=(0.5, 80.0), method: str = '
     lo, hi = (float(b) for b in band)
     if not 0 < lo < hi:
         raise ValueError(f'a band is (low, high) with 0 < low < high, got {band!r}')
-    psd = np.asarray(psd, dtype=float)
-    if psd.shape[-1:] != f.shape:
-        raise ValueError(f'the PSD has {psd.shape[-1:]} lines on its last axis, the frequencies {f.size}')
-    c = _psd_weights(np.ascontiguousarray(f).tobytes(), name, (lo, hi), method)
-    return np.sqrt(np.maximum(psd @ c, 0.0))
+    return f, name, (lo, hi)
 
 
 def acceleration_psd(accel, fs: float, resolution: float = 0.125):

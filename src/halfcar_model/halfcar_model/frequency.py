@@ -126,10 +126,21 @@ def power(h) -> np.ndarray:
     return h.real ** 2 + h.imag ** 2
 
 
+def integration_weights(freq_hz) -> np.ndarray:
+    """Quadrature weights c (Hz) of :func:`integrate_psd`, ``int G(f) df = G @ c``: the
+    trapezoidal rule in ln f (the grid is log-spaced), ``c_i = f_i (ln f_{i+1} - ln f_{i-1}) / 2``
+    with one-sided differences at the ends."""
+    f = np.asarray(freq_hz, dtype=float)
+    half_steps = np.diff(np.log(f)) / 2
+    trap = np.zeros(f.shape)
+    trap[:-1] += half_steps
+    trap[1:] += half_steps
+    return f * trap
+
+
 def integrate_psd(freq_hz, psd, axis=-1) -> np.ndarray:
     """Mean square ``int G(f) df`` by the trapezoidal rule in ln f (the grid is log-spaced)."""
-    f = np.asarray(freq_hz, dtype=float)
-    return np.trapezoid(np.asarray(psd) * f, np.log(f), axis=axis)
+    return np.moveaxis(np.asarray(psd), axis, -1) @ integration_weights(freq_hz)
 
 
 def response_psd(v: Vehicle, speed: float, road: RoadSpectrum, freq_hz,

@@ -4,6 +4,10 @@ One call evaluates any number of designs (arrays of k_f, c_f, k_r, c_r that broa
 front pairs (Nf, 1) against rear pairs (1, Nr) for a grid) on all frequency lines at once,
 through the model's frequency response (:func:`halfcar_model.frequency.response_psd`) and the
 comfort package's exact W_k weighting (:func:`comfort_eval.metrics.aw_from_psd`).
+
+For a vehicle with scalar parameters (the optimiser's case) the half car takes the fused path
+(:mod:`._fused_metrics`): the same response, weighting and integration in one compiled pass per
+design, an order of magnitude faster than the broadcast formulas, to rounding error.
 """
 
 from __future__ import annotations
@@ -12,9 +16,12 @@ import dataclasses
 
 import numpy as np
 
-from comfort_eval.metrics import aw_from_psd
-from halfcar_model.frequency import frequency_grid, integrate_psd, response_psd
+from comfort_eval.metrics import aw_from_psd, aw_psd_weights
+from halfcar_model.frequency import (
+    frequency_grid, integrate_psd, integration_weights, response_psd,
+)
 from halfcar_model.quarter_car import QuarterCar
+from halfcar_model.vehicle import PARAMETER_NAMES
 
 from .problem import AXLES, Problem
 
@@ -58,6 +65,25 @@ def _take(x, rows, shape):
 def half_car_metrics(problem: Problem, kf, cf, kr, cr) -> dict[str, np.ndarray]:
     """Seat a_w (m/s^2, W_k over 0.5-80 Hz), RMS relative dynamic load and RMS deflection (m)
     per axle for every design; arrays of the designs' broadcast shape."""
+    v = problem.vehicle
+    if any(np.ndim(getattr(v, name)) for name in PARAMETER_NAMES):
+        return half_car_metrics_broadcast(problem, kf, cf, kr, cr)
+    # here, not at the top: numba takes a few tenths of a second to import
+    from ._fused_metrics import OUTPUTS as FUSED, mean_squares
+    f = frequency_grid(problem.band_hz, problem.lines)
+    Gq = problem.road.temporal(f, problem.speed)
+    seat = aw_psd_weights(f, method=problem.weighting) * Gq
+    line = integration_weights(f) * Gq
+    weights = np.stack([seat if name == 'seat_accel' else line for name in FUSED])
+    ms = mean_squares(v, f, problem.speed, weights, kf, cf, kr, cr)
+    column = {name: j for j, name in enumerate(FUSED)}
+    column['seat_aw'] = column['seat_accel']
+    return {name: np.sqrt(ms[..., column[name.removesuffix('_rms')]]) for name in METRIC_NAMES}
+
+
+def half_car_metrics_broadcast(problem: Problem, kf, cf, kr, cr) -> dict[str, np.ndarray]:
+    """:func:`half_car_metrics` by numpy broadcasting of :func:`response_psd` over designs and
+    lines, chunk by chunk: the route for vehicles with array-valued parameters."""
     shape = np.broadcast_shapes(*(np.shape(x) for x in (kf, cf, kr, cr)))
     f = frequency_grid(problem.band_hz, problem.lines)
     out = {name: np.empty(shape) for name in METRIC_NAMES}
@@ -79,9 +105,18 @@ def quarter_car_metrics(problem: Problem, axle: str, k, c) -> dict[str, np.ndarr
     """The same metrics for one axle's quarter car: sprung-mass a_w, RMS RDL and deflection."""
     f = frequency_grid(problem.band_hz, problem.lines)
     base = QuarterCar.of_axle(problem.vehicle, axle)
+    Gq = problem.road.temporal(f, problem.speed)
+    if not any(np.ndim(x) for x in dataclasses.astuple(base)):
+        from ._fused_metrics import QUARTER_OUTPUTS, quarter_mean_squares
+        body = aw_psd_weights(f, method=problem.weighting) * Gq
+        line = integration_weights(f) * Gq
+        weights = [body if name == 'body_accel' else line for name in QUARTER_OUTPUTS]
+        ms = quarter_mean_squares(base, f, weights, k, c)
+        ms = {name: ms[..., j] for j, name in enumerate(QUARTER_OUTPUTS)}
+        return {'seat_aw': np.sqrt(ms['body_accel']), 'rdl_rms': np.sqrt(ms['rdl']),
+                'deflection_rms': np.sqrt(ms['deflection'])}
     qc = dataclasses.replace(base, stiffness=np.asarray(k, dtype=float)[..., None],
                              damping=np.asarray(c, dtype=float)[..., None])
-    Gq = problem.road.temporal(f, problem.speed)
     H = qc.frequency_response(f)
     power = {name: (h.real ** 2 + h.imag ** 2) * Gq for name, h in H.items()}
     return {
