@@ -4,8 +4,10 @@ The complex amplitudes solve ``(K - w^2 M + j w C) q = (K_u + j w C_u) u`` for t
 :mod:`halfcar_model.matrices`. Because the seat and each unsprung mass connect only to the
 body (and the road), they condense exactly onto the two body coordinates (dynamic
 condensation, ``docs/derivation.md``): a closed-form 2x2 solve per frequency that vectorises
-over frequency lines and over candidate designs at once (the optimiser evaluates tens of
-thousands of designs this way). Tests check it against a direct solve of M, C, K.
+over frequency lines and over candidate designs at once. Tests check it against a direct solve
+of M, C, K. The optimiser, which evaluates tens of thousands of designs, repeats this closed
+form fused with its integrals in compiled real arithmetic (``suspension_optimizer.
+_fused_metrics``), tested against the same direct solve.
 
 Inputs are per unit road displacement at the front wheel; with a speed v the rear wheel gets
 the same road delayed by L/v, ``q_2 = q_1 exp(-j w L / v)`` (the paper's cross-spectral input).

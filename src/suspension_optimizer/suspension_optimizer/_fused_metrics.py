@@ -11,8 +11,14 @@ The response is the closed form of :func:`halfcar_model.frequency.frequency_resp
 condensation of the seat and the two unsprung masses onto the body, Cramer's rule on the 2x2
 body system), written out in real arithmetic per design and line, so that no complex
 temporaries of (designs x lines) are built: the loop over lines of one design compiles
-(numba) to SIMD code, about 10x faster than the numpy broadcast of the same formulas. One
-design's numbers do not depend on the other designs of the call.
+(numba, cached on disk) to SIMD code, 15-80x faster than the numpy broadcast of the same
+formulas (``benchmarks/bench_optimizer.py``). One design's numbers do not depend on the other
+designs of the call. The loop is serial and releases the GIL: numba's ``parallel=True`` gave
+1.0-1.3x on this project's shared 2-core machines, for twice the compile time and a threading
+layer (OpenMP) that is not fork-safe.
+
+Another output is a weight row here (:data:`OUTPUTS`) and its |.|^2 in :func:`_powers`, which
+has the body points above the axles (y_f, y_r) and the body bounce and pitch at hand.
 
 Per corner (k, c, tyre kappa_t = k_t + j w c_t, hop = kappa_t - w^2 m_u, kappa = k + j w c,
 D = kappa + hop) the body sees the dynamic stiffness S = kappa hop / D and the road force
@@ -164,22 +170,30 @@ def _powers(L, i, a, b, ls, front, rear):
             lr_re * lr_re + lr_im * lr_im)
 
 
+@njit(inline='always', **_JIT)
+def _design_mean_squares(kf, cf, kr, cr, L, a, b, ls, Gf_inv, Gr_inv):
+    """The weighted sums over the lines for one design."""
+    m0 = m1 = m2 = m3 = m4 = 0.0
+    for i in range(L.shape[1]):
+        w = L[_W, i]
+        front = _corner(kf, cf, w, L[_KTF_RE, i], L[_KTF_IM, i], L[_HOPF_RE, i], L[_HOPF_IM, i],
+                        1.0, 0.0, Gf_inv)
+        rear = _corner(kr, cr, w, L[_KTR_RE, i], L[_KTR_IM, i], L[_HOPR_RE, i], L[_HOPR_IM, i],
+                       L[_DELAY_RE, i], L[_DELAY_IM, i], Gr_inv)
+        p0, p1, p2, p3, p4 = _powers(L, i, a, b, ls, front, rear)
+        m0 += p0 * L[_WEIGHTS, i]
+        m1 += p1 * L[_WEIGHTS + 1, i]
+        m2 += p2 * L[_WEIGHTS + 2, i]
+        m3 += p3 * L[_WEIGHTS + 3, i]
+        m4 += p4 * L[_WEIGHTS + 4, i]
+    return m0, m1, m2, m3, m4
+
+
 @njit(**_JIT)
 def _mean_squares(kf, cf, kr, cr, L, a, b, ls, Gf_inv, Gr_inv, out):
     for n in range(kf.size):
-        m0 = m1 = m2 = m3 = m4 = 0.0
-        for i in range(L.shape[1]):
-            w = L[_W, i]
-            front = _corner(kf[n], cf[n], w, L[_KTF_RE, i], L[_KTF_IM, i], L[_HOPF_RE, i],
-                            L[_HOPF_IM, i], 1.0, 0.0, Gf_inv)
-            rear = _corner(kr[n], cr[n], w, L[_KTR_RE, i], L[_KTR_IM, i], L[_HOPR_RE, i],
-                           L[_HOPR_IM, i], L[_DELAY_RE, i], L[_DELAY_IM, i], Gr_inv)
-            p0, p1, p2, p3, p4 = _powers(L, i, a, b, ls, front, rear)
-            m0 += p0 * L[_WEIGHTS, i]
-            m1 += p1 * L[_WEIGHTS + 1, i]
-            m2 += p2 * L[_WEIGHTS + 2, i]
-            m3 += p3 * L[_WEIGHTS + 3, i]
-            m4 += p4 * L[_WEIGHTS + 4, i]
+        m0, m1, m2, m3, m4 = _design_mean_squares(kf[n], cf[n], kr[n], cr[n], L, a, b, ls,
+                                                  Gf_inv, Gr_inv)
         out[n, 0] = m0
         out[n, 1] = m1
         out[n, 2] = m2

@@ -13,6 +13,8 @@ design, an order of magnitude faster than the broadcast formulas, to rounding er
 from __future__ import annotations
 
 import dataclasses
+import functools
+import warnings
 
 import numpy as np
 
@@ -62,23 +64,37 @@ def _take(x, rows, shape):
     return x[rows] if x.shape[0] > 1 else x
 
 
+@functools.cache
+def _fused_path():
+    """The compiled fused path (:mod:`._fused_metrics`), imported on first use (numba takes a
+    few tenths of a second to import); None, with a warning, where it cannot load, e.g. an
+    install with no writable directory for numba's cache: the broadcast route then gives the
+    same numbers, slower."""
+    try:
+        from . import _fused_metrics
+    except (ImportError, RuntimeError) as error:
+        warnings.warn(f'compiled design evaluation unavailable ({error}); '
+                      'using numpy broadcasting', RuntimeWarning, stacklevel=3)
+        return None
+    return _fused_metrics
+
+
 def half_car_metrics(problem: Problem, kf, cf, kr, cr) -> dict[str, np.ndarray]:
     """Seat a_w (m/s^2, W_k over 0.5-80 Hz), RMS relative dynamic load and RMS deflection (m)
     per axle for every design; arrays of the designs' broadcast shape."""
     v = problem.vehicle
-    if any(np.ndim(getattr(v, name)) for name in PARAMETER_NAMES):
+    fused = _fused_path()
+    if fused is None or any(np.ndim(getattr(v, name)) for name in PARAMETER_NAMES):
         return half_car_metrics_broadcast(problem, kf, cf, kr, cr)
-    # here, not at the top: numba takes a few tenths of a second to import
-    from ._fused_metrics import OUTPUTS as FUSED, mean_squares
     f = frequency_grid(problem.band_hz, problem.lines)
     Gq = problem.road.temporal(f, problem.speed)
     seat = aw_psd_weights(f, method=problem.weighting) * Gq
     line = integration_weights(f) * Gq
-    weights = np.stack([seat if name == 'seat_accel' else line for name in FUSED])
-    ms = mean_squares(v, f, problem.speed, weights, kf, cf, kr, cr)
-    column = {name: j for j, name in enumerate(FUSED)}
-    column['seat_aw'] = column['seat_accel']
-    return {name: np.sqrt(ms[..., column[name.removesuffix('_rms')]]) for name in METRIC_NAMES}
+    weights = np.stack([seat if name == 'seat_accel' else line for name in fused.OUTPUTS])
+    ms = fused.mean_squares(v, f, problem.speed, weights, kf, cf, kr, cr)
+    ms = dict(zip(fused.OUTPUTS, np.moveaxis(ms, -1, 0)))
+    ms['seat_aw'] = ms['seat_accel']
+    return {name: np.sqrt(ms[name.removesuffix('_rms')]) for name in METRIC_NAMES}
 
 
 def half_car_metrics_broadcast(problem: Problem, kf, cf, kr, cr) -> dict[str, np.ndarray]:
@@ -106,13 +122,13 @@ def quarter_car_metrics(problem: Problem, axle: str, k, c) -> dict[str, np.ndarr
     f = frequency_grid(problem.band_hz, problem.lines)
     base = QuarterCar.of_axle(problem.vehicle, axle)
     Gq = problem.road.temporal(f, problem.speed)
-    if not any(np.ndim(x) for x in dataclasses.astuple(base)):
-        from ._fused_metrics import QUARTER_OUTPUTS, quarter_mean_squares
+    fused = _fused_path()
+    if fused is not None and not any(np.ndim(x) for x in dataclasses.astuple(base)):
         body = aw_psd_weights(f, method=problem.weighting) * Gq
         line = integration_weights(f) * Gq
-        weights = [body if name == 'body_accel' else line for name in QUARTER_OUTPUTS]
-        ms = quarter_mean_squares(base, f, weights, k, c)
-        ms = {name: ms[..., j] for j, name in enumerate(QUARTER_OUTPUTS)}
+        weights = [body if name == 'body_accel' else line for name in fused.QUARTER_OUTPUTS]
+        ms = fused.quarter_mean_squares(base, f, weights, k, c)
+        ms = dict(zip(fused.QUARTER_OUTPUTS, np.moveaxis(ms, -1, 0)))
         return {'seat_aw': np.sqrt(ms['body_accel']), 'rdl_rms': np.sqrt(ms['rdl']),
                 'deflection_rms': np.sqrt(ms['deflection'])}
     qc = dataclasses.replace(base, stiffness=np.asarray(k, dtype=float)[..., None],

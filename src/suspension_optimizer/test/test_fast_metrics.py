@@ -3,6 +3,8 @@ candidate, per frequency a direct solve of the Lagrange system (K - w^2 M + j w 
 (K_u + j w C_u) u, the road PSD from the ISO 8608 formula, the W_k weighting from its Annex A
 transfer function and the trapezoidal rule in ln f."""
 
+import sys
+
 import numpy as np
 import pytest
 
@@ -146,6 +148,29 @@ def test_vehicle_with_array_parameters_takes_the_broadcast_route():
     ref = direct_metrics(problem_from_settings(base, {}), [kf], [cf], [kr], [cr])
     for name, value in ours.items():
         np.testing.assert_allclose(np.ravel(value), ref[name], rtol=RTOL, atol=0, err_msg=name)
+
+
+def test_without_the_compiled_path_the_broadcast_route_gives_the_same_numbers(monkeypatch):
+    """Where numba cannot load (or cache), a warning and the numpy route, same numbers."""
+    import suspension_optimizer
+    from suspension_optimizer import evaluation
+    problem = problem_from_settings(VEHICLES['tyre damping'], {})
+    kf, cf, kr, cr = np.array([26e3, 39e3]), 1400.0, 31e3, np.array([[1100.0], [2100.0]])
+    ref = {name: np.ravel(value)
+           for name, value in evaluation.half_car_metrics(problem, kf, cf, kr, cr).items()}
+    q_ref = quarter_car_metrics(problem, 'rear', kr, cr)
+    monkeypatch.delattr(suspension_optimizer, '_fused_metrics', raising=False)
+    monkeypatch.setitem(sys.modules, 'suspension_optimizer._fused_metrics', None)
+    evaluation._fused_path.cache_clear()
+    try:
+        with pytest.warns(RuntimeWarning, match='numpy broadcasting'):
+            ours = evaluation.half_car_metrics(problem, kf, cf, kr, cr)
+        assert_metrics_close(ours, ref, (2, 2))
+        q_ours = quarter_car_metrics(problem, 'rear', kr, cr)
+        for name, value in q_ours.items():
+            np.testing.assert_allclose(value, q_ref[name], rtol=1e-13, atol=0, err_msg=name)
+    finally:
+        evaluation._fused_path.cache_clear()
 
 
 def direct_quarter_metrics(problem, axle, k, c):
