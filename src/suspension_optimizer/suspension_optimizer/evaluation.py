@@ -5,9 +5,10 @@ front pairs (Nf, 1) against rear pairs (1, Nr) for a grid) on all frequency line
 through the model's frequency response (:func:`halfcar_model.frequency.response_psd`) and the
 comfort package's exact W_k weighting (:func:`comfort_eval.metrics.aw_from_psd`).
 
-For a vehicle with scalar parameters (the optimiser's case) the half car takes the fused path
-(:mod:`._fused_metrics`): the same response, weighting and integration in one compiled pass per
-design, an order of magnitude faster than the broadcast formulas, to rounding error.
+For a vehicle with scalar parameters (the optimiser's case) the half car and the quarter car
+take the fused path (:mod:`._fused_metrics`): the same response, weighting and integration in
+one compiled pass per design, an order of magnitude faster than the broadcast formulas and equal
+to them to rounding error (``src/suspension_optimizer/test/test_fast_metrics.py``).
 """
 
 from __future__ import annotations
