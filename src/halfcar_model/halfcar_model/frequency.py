@@ -4,8 +4,10 @@ The complex amplitudes solve ``(K - w^2 M + j w C) q = (K_u + j w C_u) u`` for t
 :mod:`halfcar_model.matrices`. Because the seat and each unsprung mass connect only to the
 body (and the road), they condense exactly onto the two body coordinates (dynamic
 condensation, ``docs/derivation.md``): a closed-form 2x2 solve per frequency that vectorises
-over frequency lines and over candidate designs at once (the optimiser evaluates tens of
-thousands of designs this way). Tests check it against a direct solve of M, C, K.
+over frequency lines and over candidate designs at once. Tests check it against a direct solve
+of M, C, K. The optimiser, which evaluates tens of thousands of designs, repeats this closed
+form fused with its integrals in compiled real arithmetic (``suspension_optimizer.
+_fused_metrics``), tested against the same direct solve.
 
 Inputs are per unit road displacement at the front wheel; with a speed v the rear wheel gets
 the same road delayed by L/v, ``q_2 = q_1 exp(-j w L / v)`` (the paper's cross-spectral input).
@@ -126,10 +128,21 @@ def power(h) -> np.ndarray:
     return h.real ** 2 + h.imag ** 2
 
 
+def integration_weights(freq_hz) -> np.ndarray:
+    """Quadrature weights c (Hz) of :func:`integrate_psd`, ``int G(f) df = G @ c``: the
+    trapezoidal rule in ln f (the grid is log-spaced), ``c_i = f_i (ln f_{i+1} - ln f_{i-1}) / 2``
+    with one-sided differences at the ends."""
+    f = np.asarray(freq_hz, dtype=float)
+    half_steps = np.diff(np.log(f)) / 2
+    trap = np.zeros(f.shape)
+    trap[:-1] += half_steps
+    trap[1:] += half_steps
+    return f * trap
+
+
 def integrate_psd(freq_hz, psd, axis=-1) -> np.ndarray:
     """Mean square ``int G(f) df`` by the trapezoidal rule in ln f (the grid is log-spaced)."""
-    f = np.asarray(freq_hz, dtype=float)
-    return np.trapezoid(np.asarray(psd) * f, np.log(f), axis=axis)
+    return np.moveaxis(np.asarray(psd), axis, -1) @ integration_weights(freq_hz)
 
 
 def response_psd(v: Vehicle, speed: float, road: RoadSpectrum, freq_hz,
