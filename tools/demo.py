@@ -17,6 +17,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from ridecomfort_ros.transport import configure_transport
+
 BIN = Path(sys.executable).parent
 
 
@@ -26,7 +28,7 @@ def ridecomfort(*args: str) -> None:
 
 
 def main() -> int:
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    configure_transport()          # DDS on this machine only (loopback sockets)
     # a domain of its own unless the user chose one, so other ROS 2 graphs here do not mix in
     os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))      # 1-100: valid DDS ports
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime('%Y%m%dT%H%M%SZ')

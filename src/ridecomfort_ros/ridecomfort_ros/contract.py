@@ -36,6 +36,14 @@ TF_STATIC = '/tf_static'
 #: Private topics and services of the optimiser node (``~/`` resolves under its name).
 OPTIMIZER_PROGRESS = '~/progress'
 OPTIMIZER_RESULT = '~/result'
+#: Every consumer of the ride stream (vehicle, comfort monitor, recorder) reports on its private
+#: ``~/progress`` (std_msgs/Header, PROGRESS_QOS) the ride time up to which it has taken and
+#: processed everything: ``header.stamp`` = that time. The road node in fast mode stays at most
+#: ``max_lead_s`` (and ``max_lead_samples``) of ride ahead of the slowest consumer that reports,
+#: which bounds every queue on the way (see road_profile.road_node).
+PROGRESS = '~/progress'
+#: The consumers' progress topics as the road node names them (relative: in its namespace).
+PACE_TOPICS = ('halfcar_model/progress', 'comfort_eval/progress', 'bag_recorder/progress')
 
 #: What a recorder of the suite records by default: every topic under these (root namespace).
 RECORDED_PREFIXES = ('/road/', '/vehicle/', '/comfort/', '/suspension_optimizer/', CLOCK, TF, TF_STATIC,
@@ -89,7 +97,8 @@ def qualified(topic: str, namespace: str = '/') -> str:
 #:   LATCHED_QOS latched values: a late subscriber gets the last one (both sides must use it);
 #:   STATUS_QOS  metrics and status, one message per data-second;
 #:   SENSOR_QOS  a subscription that a best-effort sensor driver (SensorDataQoS) can feed;
-#:   PACE_QOS    the progress messages the road node paces on.
+#:   PACE_QOS    (old) subscriptions to pace topics of other types;
+#:   PROGRESS_QOS a consumer's ~/progress: the latest value is what counts (latched).
 _PROFILES = {
     'STREAM_QOS': (2000, 'reliable', 'volatile'),
     'ROAD_QOS': (200, 'reliable', 'volatile'),
@@ -97,6 +106,7 @@ _PROFILES = {
     'STATUS_QOS': (100, 'reliable', 'volatile'),
     'SENSOR_QOS': (5000, 'best_effort', 'volatile'),
     'PACE_QOS': (50, 'reliable', 'volatile'),
+    'PROGRESS_QOS': (1, 'reliable', 'transient_local'),
 }
 
 
