@@ -1,0 +1,984 @@
+"""Nonlinear suspension and tyre elements of the half-car, and their time-domain simulation.
+
+The linear model (``matrices``, ``simulate``) lets a tyre pull on the road and a suspension
+travel without limit. The elements here are optional, per axle, each absent by default:
+
+* a tyre that cannot pull (``tire_lift_off``): the total tyre force is never negative, so the
+  wheel leaves the road when its dynamic compression exceeds (in rebound) the static one;
+* bump (compression) and rebound stops: contact at a travel from static equilibrium, a
+  stiffness and optionally a progressive (quadratic) term;
+* a damper force-velocity table (piecewise linear, bound and rebound sides) or separate
+  bound and rebound coefficients;
+* a progressive spring table (dynamic spring force against deflection, piecewise linear).
+
+With every element absent the model is the linear one bit for bit (:func:`simulator_for` then
+returns the linear :class:`~halfcar_model.simulate.HalfCarSimulator`).
+
+Sign conventions (those of the linear model, ``docs/derivation.md``)
+--------------------------------------------------------------------
+* Coordinates are measured from static equilibrium on a flat road, so an element's force is
+  its change from the static preload ("dynamic force"); the static loads carry gravity.
+* Suspension deflection ``delta = body point - unsprung`` (m): positive = extension
+  (rebound), negative = compression (bound). Its rate ``delta_dot`` (m/s) likewise: the
+  damper velocity is positive in rebound.
+* Suspension force ``f`` (N, dynamic): positive = tension, i.e. the force with which the
+  element pulls body and wheel together; the linear element is ``f = k delta + c delta_dot``
+  (the ``/vehicle/axles`` effort). It acts with ``-f`` on the body point and ``+f`` on the
+  wheel. Tables are written in this convention: a damper table is force (N, + in rebound)
+  against deflection rate (m/s, + in rebound); a spring table is the dynamic spring force
+  (N, + in extension) against deflection (m, + in extension). Both pass through (0, 0) and
+  rise, so their bound (compression) side has negative velocities / deflections and forces.
+* Stops: the bump stop touches at ``delta = -bump_stop_travel`` and pushes apart with
+  ``k e + p e^2``, ``e = -delta - travel`` its compression (its ``f`` is negative); the
+  rebound stop touches at ``delta = +rebound_stop_travel`` and pulls together with
+  ``k e + p e^2``, ``e = delta - travel`` (``f`` positive). Travels are one-way, > 0.
+* Dynamic tyre compression ``c = road - unsprung`` (m), rate ``c_dot`` (m/s). Tyre load
+  positive = compression: linear dynamic load ``k_t c + c_t c_dot`` on the static load G
+  (``/vehicle/axles`` tire effort = G + dynamic). With lift-off the total load is
+  ``max(0, G + k_t c + c_t c_dot)`` while the total compression ``G / k_t + c`` is positive,
+  and 0 otherwise (the wheel is off the road); RDL = (total - G) / G >= -1.
+* Beyond a table's end points the end segments continue (linear extrapolation).
+
+Method
+------
+The equations of motion are the linear model's plus correction forces ``g`` (N) of four
+elements: per axle the suspension, ``g_s = f_actual - (k delta + c delta_dot)``, and the tyre,
+``g_t = load_actual - (k_t c + c_t c_dot)``. They enter like inputs,
+``xdot = A x + B u + B_g g``, ``B_g = [0; M^-1 S]``, ``S = [-e_f, e_z1, -e_r, e_z2]``. Over a
+step of length tau the road is a first-order hold (as in the linear simulator) and so is g,
+between its values at the two ends:
+
+    x1 = Phi x0 + Gamma0 u0 + Gamma1 (u1 - u0) + Gamma_g0 g0 + Gamma_g1 (g1 - g0),
+
+exact for the linear part; g1 = g(x1) makes the step implicit, solved by Newton's method on
+the four forces (each depends on one deflection and its rate, so the Jacobian is 4 x 4). This
+is the trapezoidal rule for the correction's convolution only: the local error is
+``O(tau^3 g'')``, second order overall, while the linear dynamics stay exact.
+
+Per road sample: the linear step is taken first; if no element is engaged at either end
+(every correction exactly 0) it is kept, so a ride on which nothing engages equals the linear
+model to rounding. Otherwise the sample is integrated again in ``substeps`` equal sub-steps
+(at most 2 ms, and at most 0.2 rad of the stiffest correction's frequency), and a sub-step
+across which an element changes regime at a stiffness kink (tyre contact, stop contact,
+spring table segment) is redone in ``micro_steps`` (8) micro-steps: the kink's error falls by
+8^2 (event refinement). Damping kinks (damper table segment or direction) are not refined:
+their slope change is small and second order holds anyway. An engagement that starts and
+ends within one sample interval is not seen (at 500 Hz: shorter than 2 ms).
+
+Accuracy against ``solve_ivp`` (Radau, rtol 1e-10, integrated from kink to kink on Newton's
+laws written out independently), a 10 cm drop and an 8 cm bump at 40 km/h with the elements
+of ``config/emorv_nonlinear.yaml``, defaults, 200 / 500 / 1000 Hz: lift-off durations to
+<= 8e-4, peak tyre loads to <= 5e-4, states to <= 2e-3 of their range; halving the sub-step
+quarters the error (``benchmarks/bench_nonlinear.py``). Without the refinement at the kinks
+the lift-off durations would be off by 1 %.
+
+The kernel is one numba function over a block (no Python loop per sample); state carries
+across calls, so any chunking of a ride gives the same samples.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numba
+import numpy as np
+import yaml
+
+from road_profile.wheel_inputs import wheel_input_pair
+
+from .matrices import mass_matrix, output_matrices, rigid_placement
+from .simulate import HalfCarSimulator, Ride, discretize_foh
+from .state_space import state_space
+from .vehicle import (Vehicle, VehicleFileError, default_vehicle_file, find_vehicle_block,
+                      vehicle_from_mapping)
+
+AXLES = ('front', 'rear')
+MODELS = ('linear', 'nonlinear')
+
+
+# -- the parameter table ------------------------------------------------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class ElementSpec:
+    """One nonlinear-element key per axle (``<axle>_<name>``): kind, unit, meaning, range.
+
+    ``kind`` is the ROS 2 parameter type: ``'bool'``, ``'double'`` or ``'double_array'``.
+    ``neutral`` is the value meaning "absent" (a ROS node declares every key with it)."""
+
+    name: str
+    kind: str
+    unit: str
+    description: str
+    neutral: Any
+    minimum: float = 0.0        # doubles: admissible lower bound (>=); tables: see axle_problem
+
+
+#: The per-axle nonlinear elements, in file order (keys ``front_<name>``, ``rear_<name>``). The
+#: single source for validation, the vehicle file, and the ROS parameter descriptors.
+ELEMENT_PARAMETERS: tuple[ElementSpec, ...] = (
+    ElementSpec('tire_lift_off', 'bool', '-',
+                'the tyre cannot pull: total load >= 0, the wheel leaves the road when the '
+                'dynamic compression exceeds the static one in rebound', False),
+    ElementSpec('bump_stop_travel', 'double', 'm',
+                'compression from static equilibrium at which the bump stop touches', 0.0),
+    ElementSpec('bump_stop_stiffness', 'double', 'N/m',
+                'bump stop stiffness (0 = no bump stop)', 0.0),
+    ElementSpec('bump_stop_progression', 'double', 'N/m^2',
+                'bump stop quadratic term: force k e + p e^2 at stop compression e', 0.0),
+    ElementSpec('rebound_stop_travel', 'double', 'm',
+                'extension from static equilibrium at which the rebound stop touches', 0.0),
+    ElementSpec('rebound_stop_stiffness', 'double', 'N/m',
+                'rebound stop stiffness (0 = no rebound stop)', 0.0),
+    ElementSpec('rebound_stop_progression', 'double', 'N/m^2',
+                'rebound stop quadratic term: force k e + p e^2 at stop compression e', 0.0),
+    ElementSpec('damper_velocity', 'double_array', 'm/s',
+                'damper table: deflection rates, + = rebound, increasing, containing 0.0', ()),
+    ElementSpec('damper_force', 'double_array', 'N',
+                'damper table: forces at those rates, + = rebound (tension), non-decreasing, '
+                '0.0 at 0.0', ()),
+    ElementSpec('damper_bound', 'double', 'N s/m',
+                'damper coefficient in bound (compression), 0 = the linear one', 0.0),
+    ElementSpec('damper_rebound', 'double', 'N s/m',
+                'damper coefficient in rebound (extension), 0 = the linear one', 0.0),
+    ElementSpec('spring_deflection', 'double_array', 'm',
+                'spring table: deflections from static equilibrium, + = extension, increasing, '
+                'containing 0.0', ()),
+    ElementSpec('spring_force', 'double_array', 'N',
+                'spring table: dynamic spring force (change from the static preload), '
+                '+ = extension (tension), increasing, 0.0 at 0.0', ()),
+)
+ELEMENT_SPECS = {spec.name: spec for spec in ELEMENT_PARAMETERS}
+#: The model selector key: ``linear`` (default) or ``nonlinear`` (the elements apply).
+MODEL_KEY = 'model'
+#: The spec of every per-axle key, ``front_bump_stop_travel`` -> its ElementSpec.
+KEY_SPECS = {f'{axle}_{spec.name}': spec for axle in AXLES for spec in ELEMENT_PARAMETERS}
+#: Every key this module reads from a vehicle block (``vehicle_from_mapping`` must accept them).
+NONLINEAR_KEYS = (MODEL_KEY,) + tuple(KEY_SPECS)
+
+
+@dataclasses.dataclass(frozen=True)
+class AxleElements:
+    """The nonlinear elements of one axle (SI units, axle values; see the module docstring for
+    the signs). The neutral value of every field means "absent"."""
+
+    tire_lift_off: bool = False
+    bump_stop_travel: float = 0.0
+    bump_stop_stiffness: float = 0.0
+    bump_stop_progression: float = 0.0
+    rebound_stop_travel: float = 0.0
+    rebound_stop_stiffness: float = 0.0
+    rebound_stop_progression: float = 0.0
+    damper_velocity: tuple[float, ...] = ()
+    damper_force: tuple[float, ...] = ()
+    damper_bound: float = 0.0
+    damper_rebound: float = 0.0
+    spring_deflection: tuple[float, ...] = ()
+    spring_force: tuple[float, ...] = ()
+
+    def __post_init__(self):
+        for name in ('damper_velocity', 'damper_force', 'spring_deflection', 'spring_force'):
+            object.__setattr__(self, name, tuple(float(v) for v in getattr(self, name)))
+        problem = axle_problem(self)
+        if problem:
+            raise ValueError(f'{problem[0]}: {problem[1]}')
+
+    @property
+    def has_bump_stop(self) -> bool:
+        return self.bump_stop_stiffness > 0 or self.bump_stop_progression > 0
+
+    @property
+    def has_rebound_stop(self) -> bool:
+        return self.rebound_stop_stiffness > 0 or self.rebound_stop_progression > 0
+
+    @property
+    def has_damper_table(self) -> bool:
+        return bool(self.damper_velocity)
+
+    @property
+    def has_damper_coefficients(self) -> bool:
+        return self.damper_bound > 0 or self.damper_rebound > 0
+
+    @property
+    def has_spring_table(self) -> bool:
+        return bool(self.spring_deflection)
+
+    @property
+    def is_linear(self) -> bool:
+        """No element present: the axle is the linear model's."""
+        return not (self.tire_lift_off or self.has_bump_stop or self.has_rebound_stop
+                    or self.has_damper_table or self.has_damper_coefficients
+                    or self.has_spring_table)
+
+
+@dataclasses.dataclass(frozen=True)
+class NonlinearElements:
+    """The nonlinear elements of both axles."""
+
+    front: AxleElements = dataclasses.field(default_factory=lambda: AxleElements())
+    rear: AxleElements = dataclasses.field(default_factory=lambda: AxleElements())
+
+    @property
+    def is_linear(self) -> bool:
+        return self.front.is_linear and self.rear.is_linear
+
+    def axle(self, which: str) -> AxleElements:
+        if which not in AXLES:
+            raise ValueError(f'axle must be "front" or "rear", got {which!r}')
+        return getattr(self, which)
+
+    def as_mapping(self) -> dict[str, Any]:
+        """The file / ROS parameter keys (``model: nonlinear`` and every ``<axle>_<name>``,
+        arrays as lists): :func:`elements_from_mapping` of it gives these elements back."""
+        out: dict[str, Any] = {MODEL_KEY: 'nonlinear'}
+        for axle in AXLES:
+            e = self.axle(axle)
+            for spec in ELEMENT_PARAMETERS:
+                value = getattr(e, spec.name)
+                out[f'{axle}_{spec.name}'] = list(value) if spec.kind == 'double_array' else value
+        return out
+
+
+def _table_problem(x, f, xname, fname, strict_force):
+    if len(x) != len(f):
+        return xname, f'{len(x)} values but {fname} has {len(f)}; give both tables equally long'
+    if not x:
+        return None
+    if len(x) < 2:
+        return xname, f'a table needs at least 2 points, got {list(x)}'
+    if any(b <= a for a, b in zip(x[:-1], x[1:])):
+        return xname, f'must increase strictly, got {list(x)}'
+    if 0.0 not in x:
+        return xname, f'must contain the point 0.0 (static equilibrium), got {list(x)}'
+    if f[x.index(0.0)] != 0.0:
+        return fname, f'must be 0.0 where {xname} is 0.0 (static equilibrium), got {list(f)}'
+    rising = (lambda a, b: b > a) if strict_force else (lambda a, b: b >= a)
+    if not all(rising(a, b) for a, b in zip(f[:-1], f[1:])):
+        how = 'increase strictly' if strict_force else 'not decrease'
+        return fname, f'must {how} with {xname}, got {list(f)}'
+    return None
+
+
+def axle_problem(e: AxleElements) -> tuple[str, str] | None:
+    """The first inconsistency between the keys of one axle as (key name, reason), or None."""
+    for name in ('bump_stop_travel', 'bump_stop_stiffness', 'bump_stop_progression',
+                 'rebound_stop_travel', 'rebound_stop_stiffness', 'rebound_stop_progression',
+                 'damper_bound', 'damper_rebound'):
+        value = getattr(e, name)
+        if not (math.isfinite(value) and value >= 0):
+            return name, f'must be a finite number >= 0, got {value!r}'
+    for arr in ('damper_velocity', 'damper_force', 'spring_deflection', 'spring_force'):
+        values = getattr(e, arr)
+        if not all(math.isfinite(v) for v in values):
+            return arr, f'must be finite numbers, got {list(values)}'
+    for stop in ('bump', 'rebound'):
+        present = getattr(e, f'has_{stop}_stop')
+        travel = getattr(e, f'{stop}_stop_travel')
+        if present and not travel > 0:
+            return f'{stop}_stop_travel', f'must be > 0 m with a {stop} stop, got {travel!r}'
+        if not present and travel > 0:
+            return (f'{stop}_stop_stiffness', f'is 0 but {stop}_stop_travel is {travel!r}: give a '
+                    'stiffness (or progression) > 0, or remove the travel')
+    problem = (_table_problem(e.damper_velocity, e.damper_force, 'damper_velocity',
+                              'damper_force', False)
+               or _table_problem(e.spring_deflection, e.spring_force, 'spring_deflection',
+                                 'spring_force', True))
+    if problem:
+        return problem
+    if e.has_damper_table and e.has_damper_coefficients:
+        return 'damper_bound', ('give either the damper table (damper_velocity, damper_force) '
+                                'or the coefficients (damper_bound, damper_rebound), not both')
+    return None
+
+
+def _looks_numeric(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _check_key(spec: ElementSpec, key: str, value, source: str):
+    """The value of one key checked for its ROS type; VehicleFileError otherwise."""
+    where = f'{source}: vehicle.{key}'
+    if spec.kind == 'bool':
+        if not isinstance(value, bool):
+            raise VehicleFileError(f'{where}: must be true or false, got {value!r}')
+        return value
+    if spec.kind == 'double':
+        if isinstance(value, str) and _looks_numeric(value):
+            raise VehicleFileError(f'{where}: {value!r} is text (YAML reads 1.5e6 as a string); '
+                                   'write 1500000.0 or 1.5e+6')
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise VehicleFileError(f'{where}: must be a number, got {value!r}')
+        if isinstance(value, int):
+            raise VehicleFileError(f'{where}: {value!r} is an integer; write {value}.0 '
+                                   '(ROS 2 double parameters refuse integers)')
+        if not math.isfinite(value):
+            raise VehicleFileError(f'{where}: must be finite, got {value!r}')
+        if not value >= spec.minimum:
+            raise VehicleFileError(f'{where}: must be >= {spec.minimum:g}, got {value!r}')
+        return float(value)
+    # double_array
+    if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, (Sequence, np.ndarray)) \
+            and not hasattr(value, 'typecode'):
+        raise VehicleFileError(f'{where}: must be a list of numbers, got {value!r}')
+    items = list(value)
+    for item in items:
+        if isinstance(item, bool) or not isinstance(item, (int, float, np.floating)):
+            raise VehicleFileError(f'{where}: must be a list of numbers, got {items!r}')
+        if isinstance(item, (int, np.integer)):
+            raise VehicleFileError(f'{where}: {item!r} in {items!r} is an integer; write {item}.0 '
+                                   '(ROS 2 double arrays refuse integers)')
+        if not math.isfinite(item):
+            raise VehicleFileError(f'{where}: must be finite numbers, got {items!r}')
+    return tuple(float(v) for v in items)
+
+
+def elements_from_mapping(values: Mapping[str, Any],
+                          source: str = 'vehicle') -> NonlinearElements | None:
+    """Validate the nonlinear-element keys of a vehicle block; the elements, or None for
+    ``model: linear`` (the default when the key is absent).
+
+    Reads only :data:`NONLINEAR_KEYS` (the vehicle's own keys are ``vehicle_from_mapping``'s,
+    which owns the unknown-key check). The element keys are validated whatever the model, so a
+    bad value fails even while the model is linear. Types are ROS 2's: bool, double (no
+    integers), double array (empty = absent). Errors are one-line :class:`VehicleFileError`
+    messages naming source, key and value.
+    """
+    if not isinstance(values, Mapping):
+        raise VehicleFileError(f'{source}: the vehicle block must be a mapping of parameters')
+    model = values.get(MODEL_KEY, 'linear')
+    if model not in MODELS:
+        raise VehicleFileError(f'{source}: vehicle.{MODEL_KEY}: must be "linear" or "nonlinear", '
+                               f'got {model!r}')
+    axles = {}
+    for axle in AXLES:
+        checked = {}
+        for spec in ELEMENT_PARAMETERS:
+            key = f'{axle}_{spec.name}'
+            if key in values:
+                checked[spec.name] = _check_key(spec, key, values[key], source)
+        try:
+            axles[axle] = AxleElements(**checked)
+        except ValueError:
+            name, why = axle_problem(_unchecked_axle(checked))
+            key = f'{axle}_{name}'
+            raise VehicleFileError(f'{source}: vehicle.{key}: {why}') from None
+    return NonlinearElements(**axles) if model == 'nonlinear' else None
+
+
+def _unchecked_axle(checked: Mapping[str, Any]) -> AxleElements:
+    """An AxleElements built without its consistency check (to report the problem)."""
+    e = object.__new__(AxleElements)
+    for field in dataclasses.fields(AxleElements):
+        object.__setattr__(e, field.name, checked.get(field.name, field.default))
+    return e
+
+
+def split_vehicle_block(values: Mapping[str, Any]) -> tuple[dict, dict]:
+    """(vehicle keys, nonlinear keys) of a vehicle block; other keys stay with the vehicle's so
+    that ``vehicle_from_mapping`` reports them as unknown."""
+    nonlinear = {k: v for k, v in values.items() if k in NONLINEAR_KEYS}
+    return {k: v for k, v in values.items() if k not in NONLINEAR_KEYS}, nonlinear
+
+
+def load_nonlinear_vehicle(path=None) -> tuple[Vehicle, NonlinearElements | None]:
+    """Read a vehicle file with optional nonlinear elements: (vehicle, elements or None).
+
+    Until ``vehicle_from_mapping`` knows the element keys this is the reader of such files
+    (e.g. ``config/emorv_nonlinear.yaml``)."""
+    path = Path(path) if path is not None else default_vehicle_file()
+    try:
+        document = yaml.safe_load(path.read_text(encoding='utf-8'))
+    except OSError as exc:
+        why = exc.strerror or exc
+        raise VehicleFileError(f'{path}: cannot read vehicle file: {why}') from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, 'problem_mark', None)
+        where = f':{mark.line + 1}' if mark is not None else ''
+        why = getattr(exc, 'problem', None) or 'invalid YAML'
+        raise VehicleFileError(f'{path}{where}: {why}') from None
+    block = find_vehicle_block(document, str(path))
+    if not isinstance(block, Mapping):
+        raise VehicleFileError(f'{path}: the vehicle block must be a mapping of parameters')
+    own, nonlinear = split_vehicle_block(block)
+    return vehicle_from_mapping(own, str(path)), elements_from_mapping(nonlinear, str(path))
+
+
+# -- the kernel (numba) ---------------------------------------------------------------------
+#
+# One function: numba increments and decrements the reference count of every array handed to a
+# helper function at each call, which in a per-sample loop costs more than the arithmetic. So the
+# kernel is a single loop with a small state machine per sample (stages below), and the element
+# laws are written once, at the one place where the forces are evaluated.
+
+# per-axle parameter vector
+(_K, _C, _KT, _CT, _G, _S0, _LIFT, _SB, _KB, _PB, _SR, _KR, _PR, _DMODE, _CB, _CR,
+ _SMODE, _DN, _SN) = range(19)
+_NPAR = 19
+# tables per axle: rows of tab[a]
+_DV, _DF, _SD, _SF = range(4)
+_TOL = 1e-12          # Newton: converged when the force change is below _TOL * static load
+_MAXIT = 30
+# stages of a sample
+_START, _LINEAR_END, _STEP_INIT, _NEWTON = range(4)
+
+
+@numba.njit(cache=True)
+def _ride(u, fs, x, carry, fresh, steps, wmat, n_sub, n_micro, P, Q, R, Cx, Dx, Ex, H,
+          tire_axle, tire_div, shift, tol, par, tab, y, xs, ev, counters):
+    """Advance over the inputs u (N, 2): outputs y (N, n_out), physical states xs (N, nx) or an
+    empty array, events ev (N, 12) or empty.
+
+    x (nx): model state at the last sample; carry = [u_last (2), element coordinates there (8),
+    road slope of the last interval (2)]: both updated in place. steps[level] = [Phi | Gamma0 |
+    Gamma1 | Gamma_g0 - Gamma_g1 | Gamma_g1] and wmat[level] = P Gamma_g1 for level 0 (the
+    sample interval), 1 (sub-step), 2 (micro-step). counters += [active samples, refined
+    sub-steps, Newton iterations, steps whose Newton iteration did not converge].
+    """
+    n, nx, n_out = u.shape[0], x.size, y.shape[1]
+    c_g0, c_g1, c_gd, c_gg = nx, nx + 2, nx + 4, nx + 8
+    want_x, want_ev = xs.shape[0] > 0, ev.shape[0] > 0
+    u_prev = carry[0:2].copy()
+    e = carry[2:10].copy()              # element coordinates at the current state
+    ud_prev = carry[10:12].copy()
+    u1, du, ud = np.empty(2), np.zeros(2), np.zeros(2)
+    w0, dw = np.empty(2), np.empty(2)
+    ee = np.empty(8)                    # where the forces are evaluated
+    ff, d1, d2, cc = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
+    info = np.empty(8)            # per axle: suspension force, stop force, load, dynamic load
+    g = np.zeros(4)                     # corrections at the current state (for the outputs)
+    gi = np.empty(4)                    # Newton iterate
+    rr, J = np.empty(4), np.empty((4, 4))
+    xl, xb, eb = np.empty(nx), np.empty(nx), np.empty(8)
+    g_step, c_step = np.empty(4), np.empty(4)      # corrections and codes at a step's start
+    for k in range(n):
+        u1[0], u1[1] = u[k, 0], u[k, 1]
+        first = fresh and k == 0
+        for i in range(2):
+            du[i] = 0.0 if first else u1[i] - u_prev[i]
+            ud[i] = du[i] * fs
+        if first:
+            # the first sample of a ride is the initial state itself (road slope counted 0)
+            for i in range(8):
+                s = Q[i, 0] * u1[0] + Q[i, 1] * u1[1]
+                for j in range(nx):
+                    s += P[i, j] * x[j]
+                e[i] = s
+        else:
+            # element coordinates at the interval's start, with this interval's road slope
+            for i in range(8):
+                e[i] += R[i, 0] * (ud[0] - ud_prev[0]) + R[i, 1] * (ud[1] - ud_prev[1])
+        for i in range(8):
+            ee[i] = e[i]
+        stage = _START
+        level, j_sub, m_micro, it = 1, 0, 0, 0
+        while True:
+            # ---- the element laws at ee: corrections ff, their derivatives, regime codes ----
+            quiet = True
+            for a in range(2):
+                delta, rate = ee[4 * a], ee[4 * a + 1]
+                k_lin, c_lin = par[a, _K], par[a, _C]
+                if par[a, _SMODE] == 1.0:
+                    nt, jj = int(par[a, _SN]), 0
+                    while jj < nt - 2 and delta >= tab[a, _SD, jj + 1]:
+                        jj += 1
+                    ks = (tab[a, _SF, jj + 1] - tab[a, _SF, jj]) \
+                        / (tab[a, _SD, jj + 1] - tab[a, _SD, jj])
+                    fsp = tab[a, _SF, jj] + ks * (delta - tab[a, _SD, jj])
+                    code = float(jj)
+                else:
+                    ks, fsp, code = k_lin, k_lin * delta, 0.0
+                mode = par[a, _DMODE]
+                if mode == 2.0:
+                    nt, jj = int(par[a, _DN]), 0
+                    while jj < nt - 2 and rate >= tab[a, _DV, jj + 1]:
+                        jj += 1
+                    cd = (tab[a, _DF, jj + 1] - tab[a, _DF, jj]) \
+                        / (tab[a, _DV, jj + 1] - tab[a, _DV, jj])
+                    fd = tab[a, _DF, jj] + cd * (rate - tab[a, _DV, jj])
+                    code += 64.0 * jj
+                elif mode == 1.0:
+                    if rate < 0.0:
+                        cd = par[a, _CB]
+                    else:
+                        cd = par[a, _CR]
+                        code += 64.0
+                    fd = cd * rate
+                else:
+                    cd, fd = c_lin, c_lin * rate
+                stop, kst = 0.0, 0.0
+                pen = -delta - par[a, _SB]
+                if pen > 0.0:
+                    stop -= (par[a, _KB] + par[a, _PB] * pen) * pen
+                    kst += par[a, _KB] + 2.0 * par[a, _PB] * pen
+                    code += 4096.0
+                pen = delta - par[a, _SR]
+                if pen > 0.0:
+                    stop += (par[a, _KR] + par[a, _PR] * pen) * pen
+                    kst += par[a, _KR] + 2.0 * par[a, _PR] * pen
+                    code += 8192.0
+                f_susp = fsp + fd + stop
+                i = 2 * a
+                ff[i] = f_susp - (k_lin * delta + c_lin * rate)
+                d1[i], d2[i], cc[i] = ks + kst - k_lin, cd - c_lin, code
+                info[4 * a], info[4 * a + 1] = f_susp, stop
+                # tyre: comp = road - unsprung, its rate
+                comp, crate = ee[4 * a + 2], ee[4 * a + 3]
+                lin = par[a, _KT] * comp + par[a, _CT] * crate
+                load = par[a, _G] + lin
+                if par[a, _LIFT] == 0.0 or (par[a, _S0] + comp > 0.0 and load > 0.0):
+                    ff[i + 1], d1[i + 1], d2[i + 1], cc[i + 1] = 0.0, 0.0, 0.0, 0.0
+                    info[4 * a + 2], info[4 * a + 3] = load, lin
+                else:
+                    ff[i + 1], d1[i + 1], cc[i + 1] = -load, -par[a, _KT], 1.0
+                    d2[i + 1] = -par[a, _CT]
+                    info[4 * a + 2], info[4 * a + 3] = 0.0, -par[a, _G]
+                quiet = quiet and ff[i] == 0.0 and ff[i + 1] == 0.0
+            # ---- what the evaluation was for ----
+            if stage == _START:
+                if first:
+                    break
+                for i in range(4):
+                    g_step[i], c_step[i] = ff[i], cc[i]
+                if quiet:
+                    # the linear step over the interval, kept if nothing engages at its end either
+                    for i in range(nx):
+                        s = steps[0, i, c_g0] * u_prev[0] + steps[0, i, c_g0 + 1] * u_prev[1] \
+                            + steps[0, i, c_g1] * du[0] + steps[0, i, c_g1 + 1] * du[1]
+                        for j in range(nx):
+                            s += steps[0, i, j] * x[j]
+                        xl[i] = s
+                    for i in range(8):
+                        s = Q[i, 0] * u1[0] + Q[i, 1] * u1[1] + R[i, 0] * ud[0] + R[i, 1] * ud[1]
+                        for j in range(nx):
+                            s += P[i, j] * xl[j]
+                        ee[i] = s
+                    stage = _LINEAR_END
+                    continue
+                stage = _STEP_INIT
+            elif stage == _LINEAR_END:
+                if quiet:
+                    for i in range(nx):
+                        x[i] = xl[i]
+                    for i in range(8):
+                        e[i] = ee[i]
+                    for i in range(4):
+                        g[i] = 0.0
+                    break
+                stage = _STEP_INIT
+            elif stage == _NEWTON:
+                worst = 0.0
+                for i in range(4):
+                    rr[i] = ff[i] - gi[i]
+                    worst = max(worst, abs(rr[i]))
+                if worst > tol and it < _MAXIT:
+                    # Newton on r(g) = F(eb + W g) - g: J = I - dF/de W
+                    it += 1
+                    for i in range(4):
+                        for m in range(4):
+                            J[i, m] = (1.0 if i == m else 0.0) - d1[i] * wmat[level, 2 * i, m] \
+                                - d2[i] * wmat[level, 2 * i + 1, m]
+                    for col in range(4):
+                        piv = col
+                        for row in range(col + 1, 4):
+                            if abs(J[row, col]) > abs(J[piv, col]):
+                                piv = row
+                        if piv != col:
+                            for m in range(4):
+                                J[col, m], J[piv, m] = J[piv, m], J[col, m]
+                            rr[col], rr[piv] = rr[piv], rr[col]
+                        for row in range(col + 1, 4):
+                            factor = J[row, col] / J[col, col]
+                            for m in range(col, 4):
+                                J[row, m] -= factor * J[col, m]
+                            rr[row] -= factor * rr[col]
+                    for col in range(3, -1, -1):
+                        s = rr[col]
+                        for m in range(col + 1, 4):
+                            s -= J[col, m] * rr[m]
+                        rr[col] = s / J[col, col]
+                    for i in range(4):
+                        gi[i] += rr[i]
+                    for i in range(8):
+                        ee[i] = eb[i] + wmat[level, i, 0] * gi[0] + wmat[level, i, 1] * gi[1] \
+                            + wmat[level, i, 2] * gi[2] + wmat[level, i, 3] * gi[3]
+                    continue
+                # the step's end: x = xb + Gamma_g1 g; the forces there are ff (within tol of gi)
+                counters[2] += it
+                if worst > tol:
+                    counters[3] += 1
+                kink = False
+                for i in range(4):
+                    # stiffness kinks: tyre contact, stops, spring table segment (a change of the
+                    # damper segment alone is a damping kink, whose error is small anyway)
+                    if i % 2 == 1:
+                        kink = kink or cc[i] != c_step[i]
+                    else:
+                        kink = kink or (cc[i] - 64.0 * ((cc[i] // 64.0) % 64.0)
+                                        != c_step[i] - 64.0 * ((c_step[i] // 64.0) % 64.0))
+                if level == 1 and kink and n_micro > 1:
+                    # a regime change inside this sub-step: redo it in micro-steps (x, g_step
+                    # and c_step still hold its start)
+                    counters[1] += 1
+                    level, m_micro = 2, 0
+                else:
+                    for i in range(nx):
+                        s = xb[i]
+                        for j in range(4):
+                            s += steps[level, i, c_gg + j] * gi[j]
+                        x[i] = s
+                    for i in range(8):
+                        e[i] = ee[i]
+                    for i in range(4):
+                        g[i] = ff[i]
+                        g_step[i], c_step[i] = ff[i], cc[i]
+                    if level == 2:
+                        m_micro += 1
+                        if m_micro == n_micro:
+                            level, j_sub = 1, j_sub + 1
+                    else:
+                        j_sub += 1
+                    if j_sub == n_sub:
+                        break
+                stage = _STEP_INIT
+            if stage == _STEP_INIT:
+                if level == 1 and j_sub == 0 and m_micro == 0:
+                    counters[0] += 1
+                # the road over this (sub- or micro-) step, and the predictor xb, eb
+                if level == 1:
+                    frac, width = j_sub / n_sub, 1.0 / n_sub
+                else:
+                    frac = (j_sub * n_micro + m_micro) / (n_sub * n_micro)
+                    width = 1.0 / (n_sub * n_micro)
+                for i in range(2):
+                    w0[i], dw[i] = u_prev[i] + du[i] * frac, du[i] * width
+                for i in range(nx):
+                    s = steps[level, i, c_g0] * w0[0] + steps[level, i, c_g0 + 1] * w0[1] \
+                        + steps[level, i, c_g1] * dw[0] + steps[level, i, c_g1 + 1] * dw[1]
+                    for j in range(nx):
+                        s += steps[level, i, j] * x[j]
+                    for j in range(4):
+                        s += steps[level, i, c_gd + j] * g_step[j]
+                    xb[i] = s
+                for i in range(8):
+                    s = Q[i, 0] * (w0[0] + dw[0]) + Q[i, 1] * (w0[1] + dw[1]) + R[i, 0] * ud[0] \
+                        + R[i, 1] * ud[1]
+                    for j in range(nx):
+                        s += P[i, j] * xb[j]
+                    eb[i] = s
+                for i in range(4):
+                    gi[i] = g_step[i]
+                for i in range(8):
+                    ee[i] = eb[i] + wmat[level, i, 0] * gi[0] + wmat[level, i, 1] * gi[1] \
+                        + wmat[level, i, 2] * gi[2] + wmat[level, i, 3] * gi[3]
+                it = 0
+                stage = _NEWTON
+        if first:
+            for i in range(4):
+                g[i] = ff[i]
+        for i in range(2):
+            u_prev[i] = u1[i]
+            ud_prev[i] = ud[i]
+        # ---- outputs: the linear ones plus the corrections; tyre rows from the actual load ----
+        for o in range(n_out):
+            a = tire_axle[o]
+            if a >= 0:
+                y[k, o] = info[4 * a + 3] / tire_div[o]
+                continue
+            s = Dx[o, 0] * u1[0] + Dx[o, 1] * u1[1] + Ex[o, 0] * ud[0] + Ex[o, 1] * ud[1]
+            for j in range(nx):
+                s += Cx[o, j] * x[j]
+            for j in range(4):
+                s += H[o, j] * g[j]
+            y[k, o] = s
+        if want_x:
+            for i in range(nx):
+                xs[k, i] = x[i] + shift[i, 0] * u1[0] + shift[i, 1] * u1[1]
+        if want_ev:
+            for a in range(2):
+                load, stop = info[4 * a + 2], info[4 * a + 1]
+                ev[k, 6 * a] = load
+                ev[k, 6 * a + 1] = stop
+                ev[k, 6 * a + 2] = info[4 * a]
+                ev[k, 6 * a + 3] = 1.0 if load > 0.0 else 0.0
+                ev[k, 6 * a + 4] = 1.0 if stop < 0.0 else 0.0
+                ev[k, 6 * a + 5] = 1.0 if stop > 0.0 else 0.0
+    carry[0:2] = u_prev
+    carry[2:10] = e
+    carry[10:12] = ud_prev
+
+
+# -- the simulator -----------------------------------------------------------------------
+
+#: Per-axle event signals (``<axle>_<name>``), the columns of ``step(..., return_events=True)``.
+EVENT_SIGNALS = {
+    'tire_force': 'N',               # total tyre load, static + dynamic (>= 0 with lift-off)
+    'stop_force': 'N',               # bump (< 0) plus rebound (> 0) stop force, tension convention
+    'suspension_force': 'N',         # dynamic suspension force, spring + damper + stops
+    'tire_contact': '1',             # 1 while the tyre load is > 0
+    'bump_stop_contact': '1',        # 1 while the bump stop is compressed
+    'rebound_stop_contact': '1',     # 1 while the rebound stop is compressed
+}
+EVENT_NAMES = tuple(f'{axle}_{name}' for axle in AXLES for name in EVENT_SIGNALS)
+#: Default longest sub-step while an element is engaged, s ...
+MAX_SUBSTEP = 2e-3
+#: ... and at most this phase (rad) of the stiffest correction's frequency (see
+#: :func:`correction_frequency`): the trapezoidal error grows as (omega tau)^2.
+SUBSTEP_PHASE = 0.2
+#: Micro-steps a sub-step with a stiffness kink (regime change) is cut into.
+MICRO_STEPS = 8
+
+
+def correction_frequency(v: Vehicle, el: NonlinearElements) -> float:
+    """sqrt(k / m_u) (rad/s) of the stiffest correction on either unsprung mass: the tyre
+    stiffness with lift-off (the correction cancels it in flight), a stop's linear stiffness,
+    a spring table's largest slope change from the linear stiffness; 0 if none."""
+    omega = 0.0
+    for axle in AXLES:
+        e, m = el.axle(axle), float(getattr(v, f'{axle}_unsprung_mass'))
+        k = float(getattr(v, f'{axle}_suspension_stiffness'))
+        ks = [float(getattr(v, f'{axle}_tire_stiffness')) if e.tire_lift_off else 0.0,
+              e.bump_stop_stiffness, e.rebound_stop_stiffness]
+        if e.has_spring_table:
+            slopes = np.diff(e.spring_force) / np.diff(e.spring_deflection)
+            ks.append(float(np.abs(slopes - k).max()))
+        omega = max(omega, math.sqrt(max(ks) / m))
+    return omega
+
+
+def _element_vectors(v: Vehicle):
+    """e_f, e_r: the suspension deflections' coordinate vectors on q (5)."""
+    a, b = float(v.cg_to_front_axle), float(v.cg_to_rear_axle)
+    return np.array([0.0, 1.0, a, -1.0, 0.0]), np.array([0.0, 1.0, -b, 0.0, -1.0])
+
+
+def _pack(v: Vehicle, el: NonlinearElements):
+    """The kernel's per-axle parameter vectors (2, _NPAR) and tables (2, 4, width)."""
+    par = np.zeros((2, _NPAR))
+    width = max([2] + [len(el.axle(a).damper_velocity) for a in AXLES]
+                + [len(el.axle(a).spring_deflection) for a in AXLES])
+    tab = np.zeros((2, 4, width))
+    for i, axle in enumerate(AXLES):
+        e, p = el.axle(axle), par[i]
+        p[_K] = float(getattr(v, f'{axle}_suspension_stiffness'))
+        p[_C] = float(getattr(v, f'{axle}_suspension_damping'))
+        p[_KT] = float(getattr(v, f'{axle}_tire_stiffness'))
+        p[_CT] = float(getattr(v, f'{axle}_tire_damping'))
+        p[_G] = float(getattr(v, f'{axle}_static_load'))
+        p[_S0] = p[_G] / p[_KT]
+        p[_LIFT] = float(e.tire_lift_off)
+        p[_SB] = e.bump_stop_travel if e.has_bump_stop else math.inf
+        p[_KB], p[_PB] = e.bump_stop_stiffness, e.bump_stop_progression
+        p[_SR] = e.rebound_stop_travel if e.has_rebound_stop else math.inf
+        p[_KR], p[_PR] = e.rebound_stop_stiffness, e.rebound_stop_progression
+        if e.has_damper_table:
+            p[_DMODE], p[_DN] = 2.0, len(e.damper_velocity)
+            tab[i, _DV, :len(e.damper_velocity)] = e.damper_velocity
+            tab[i, _DF, :len(e.damper_force)] = e.damper_force
+        elif e.has_damper_coefficients:
+            p[_DMODE] = 1.0
+            p[_CB] = e.damper_bound if e.damper_bound > 0 else p[_C]
+            p[_CR] = e.damper_rebound if e.damper_rebound > 0 else p[_C]
+        if e.has_spring_table:
+            p[_SMODE], p[_SN] = 1.0, len(e.spring_deflection)
+            tab[i, _SD, :len(e.spring_deflection)] = e.spring_deflection
+            tab[i, _SF, :len(e.spring_force)] = e.spring_force
+    return par, tab
+
+
+class NonlinearHalfCarSimulator:
+    """Block-wise time-domain simulation of the half-car with nonlinear elements.
+
+    The interface of :class:`~halfcar_model.simulate.Simulator`: ``step(u)`` takes road inputs
+    (N, 2), m, at ``fs`` and returns the outputs (N, n_outputs) in the order of
+    ``output_names`` (``matrices.OUTPUT_NAMES``; tyre loads and RDL are the actual, clipped
+    ones), with ``return_states`` also the physical states [q, qdot] (N, 10), with
+    ``return_events`` also the event signals (N, 12) in the order of :data:`EVENT_NAMES`. The
+    first sample sets the initial state: static equilibrium on the road, at rest.
+
+    ``max_substep`` (s) bounds the sub-steps of a sample interval with an element engaged
+    (default: 2 ms, shorter if the stiffest correction needs it, see :data:`SUBSTEP_PHASE`);
+    ``micro_steps`` is the refinement of a sub-step with a stiffness kink (see the module
+    docstring). ``active_samples``, ``refined_substeps`` and ``unconverged_steps`` count the
+    work done so far.
+    """
+
+    def __init__(self, vehicle: Vehicle, elements: NonlinearElements, fs: float,
+                 max_substep: float | None = None, micro_steps: int = MICRO_STEPS):
+        fs = float(fs)
+        if not (math.isfinite(fs) and fs > 0):
+            raise ValueError(f'sample rate must be > 0 Hz, got {fs!r}')
+        if int(micro_steps) < 1:
+            raise ValueError(f'micro_steps must be >= 1, got {micro_steps!r}')
+        self.vehicle, self.elements, self.fs = vehicle, elements, fs
+        self.ss = ss = state_space(vehicle)
+        self.output_names, self.event_names = ss.output_names, EVENT_NAMES
+        nx = ss.A.shape[0]
+        n = nx // 2
+        M = mass_matrix(vehicle)
+        Minv = np.linalg.inv(M)
+        ef, er = _element_vectors(vehicle)
+        S = np.zeros((n, 4))
+        S[:, 0], S[3, 1], S[:, 2], S[4, 3] = -ef, 1.0, -er, 1.0
+        Bg = np.vstack([np.zeros((n, 4)), Minv @ S])
+        # element coordinates e = P x + Q u + R udot: [delta, delta_dot, c, c_dot] per axle
+        Pphys, Qphys, R = np.zeros((8, nx)), np.zeros((8, 2)), np.zeros((8, 2))
+        for a, (evec, dof) in enumerate(((ef, 3), (er, 4))):
+            Pphys[4 * a, :n] = evec
+            Pphys[4 * a + 1, n:] = evec
+            Pphys[4 * a + 2, dof], Qphys[4 * a + 2, a] = -1.0, 1.0
+            Pphys[4 * a + 3, n + dof], R[4 * a + 3, a] = -1.0, 1.0
+        self._P = Pphys
+        self._Q = Pphys @ ss.input_shift + Qphys
+        self._R = R
+        h = 1.0 / fs
+        if max_substep is None:
+            omega = correction_frequency(vehicle, elements)
+            max_substep = min(MAX_SUBSTEP, SUBSTEP_PHASE / omega) if omega > 0 else MAX_SUBSTEP
+        if not (math.isfinite(max_substep) and max_substep > 0):
+            raise ValueError(f'the longest sub-step must be > 0 s, got {max_substep!r}')
+        self.max_substep = float(max_substep)
+        self.substeps = max(1, int(math.ceil(h / max_substep - 1e-9)))
+        self.micro_steps = int(micro_steps)
+        # step matrices of the sample interval, a sub-step and a micro-step
+        taus = (h, h / self.substeps, h / (self.substeps * self.micro_steps))
+        self._steps = np.stack([self._step_matrices(ss.A, ss.B, Bg, tau) for tau in taus])
+        self._wmat = np.ascontiguousarray(self._P @ self._steps[:, :, nx + 8:])
+        # outputs: the linear ones plus the corrections' accelerations; tyre rows exact
+        _, _, Ca, Du, Dv = output_matrices(vehicle)
+        self._H = Ca @ Minv @ S
+        self._tire_axle = np.full(len(self.output_names), -1, dtype=np.int64)
+        self._tire_div = np.ones(len(self.output_names))
+        static = [float(vehicle.front_static_load), float(vehicle.rear_static_load)]
+        for o, name in enumerate(self.output_names):
+            for a, axle in enumerate(AXLES):
+                if name == f'{axle}_tire_load':
+                    self._tire_axle[o] = a
+                elif name == f'{axle}_rdl':
+                    self._tire_axle[o], self._tire_div[o] = a, static[a]
+            if self._tire_axle[o] < 0 and (np.any(Du[o]) or np.any(Dv[o])):
+                raise NotImplementedError(f'output {name} depends on the tyre forces; its '
+                                          'nonlinear form is not defined here')
+        self._params = _pack(vehicle, elements)
+        self._C, self._D, self._E, self._shift = (np.ascontiguousarray(m, dtype=float)
+                                                  for m in (ss.C, ss.D, ss.E, ss.input_shift))
+        self._H = np.ascontiguousarray(self._H)
+        self._tol = _TOL * max(static)
+        self._x = None
+        self._carry = np.zeros(12)
+        self._fresh = False
+        self._counters = np.zeros(4, dtype=np.int64)
+
+    @staticmethod
+    def _step_matrices(A, B, Bg, tau):
+        """[Phi | Gamma0 | Gamma1 | Gamma_g0 - Gamma_g1 | Gamma_g1] of a step tau (nx, nx + 12):
+        the FOH discretisation with the four corrections as further inputs."""
+        Phi, G0, G1 = discretize_foh(A, np.hstack([B, Bg]), tau)
+        m = B.shape[1]
+        return np.hstack([Phi, G0[:, :m], G1[:, :m], G0[:, m:] - G1[:, m:], G1[:, m:]])
+
+    @property
+    def started(self) -> bool:
+        return self._x is not None
+
+    @property
+    def last_input(self):
+        return None if self._x is None else self._carry[0:2].copy()
+
+    @property
+    def active_samples(self) -> int:
+        """Sample intervals integrated with an element engaged, so far."""
+        return int(self._counters[0])
+
+    @property
+    def refined_substeps(self) -> int:
+        """Sub-steps refined into micro-steps at a regime change, so far."""
+        return int(self._counters[1])
+
+    @property
+    def unconverged_steps(self) -> int:
+        """Steps whose Newton iteration stopped at its limit before converging (0 in every
+        case tested; a non-zero count asks for a shorter ``max_substep``)."""
+        return int(self._counters[3])
+
+    def start(self, u0, x0=None):
+        """Set the state at the first sample: physical ``x0 = [q, qdot]`` if given, else static
+        equilibrium on the road ``u0`` at rest (every element at its static length)."""
+        u0 = np.asarray(u0, dtype=float).reshape(2)
+        if x0 is None:
+            x0 = np.concatenate([rigid_placement(self.vehicle, u0), np.zeros(5)])
+        x0 = np.asarray(x0, dtype=float).reshape(-1)
+        self._x = x0 - self.ss.input_shift @ u0
+        self._carry = np.zeros(12)
+        self._carry[0:2] = u0
+        self._carry[2:10] = self._P @ self._x + self._Q @ u0
+        self._fresh = True
+
+    def resume(self, u_last, x_last):
+        """Continue a ride from its last sample (physical state ``x_last`` on road ``u_last``);
+        the next step starts after it."""
+        self.start(u_last, x_last)
+        self._fresh = False
+
+    def step(self, u, return_states: bool = False, return_events: bool = False):
+        """Advance over a block of inputs u (N, 2): outputs (N, n_out), and with the flags the
+        physical states (N, 10) and the event signals (N, 12), in that order."""
+        u = np.ascontiguousarray(np.asarray(u, dtype=float).reshape(-1, 2))
+        n = u.shape[0]
+        y = np.empty((n, len(self.output_names)))
+        xs = np.empty((n if return_states else 0, self._x.size if self._x is not None else 10))
+        ev = np.empty((n if return_events else 0, len(EVENT_NAMES)))
+        if n:
+            if not self.started:
+                self.start(u[0])
+            par, tab = self._params
+            _ride(u, self.fs, self._x, self._carry, self._fresh, self._steps, self._wmat,
+                  self.substeps, self.micro_steps, self._P, self._Q, self._R, self._C, self._D,
+                  self._E, self._H, self._tire_axle, self._tire_div, self._shift, self._tol,
+                  par, tab, y, xs, ev, self._counters)
+            self._fresh = False
+        out = (y,)
+        if return_states:
+            out += (xs,)
+        if return_events:
+            out += (ev,)
+        return out if len(out) > 1 else y
+
+
+def simulator_for(vehicle: Vehicle, fs: float, elements: NonlinearElements | None = None,
+                  **options):
+    """The simulator of the vehicle's model: the linear :class:`HalfCarSimulator` when there are
+    no elements (or none is present), else :class:`NonlinearHalfCarSimulator`."""
+    if elements is None or elements.is_linear:
+        return HalfCarSimulator(vehicle, fs)
+    return NonlinearHalfCarSimulator(vehicle, elements, fs, **options)
+
+
+@dataclasses.dataclass
+class NonlinearRide(Ride):
+    """A :class:`~halfcar_model.simulate.Ride` with the event signals (:data:`EVENT_NAMES`)."""
+
+    events: dict[str, np.ndarray] = dataclasses.field(default_factory=dict)
+
+
+def simulate_nonlinear(vehicle: Vehicle, elements: NonlinearElements, q_front, fs: float,
+                       speed: float, states: bool = False, **options) -> NonlinearRide:
+    """:func:`halfcar_model.simulate.simulate` with the nonlinear elements: the ride over a road
+    sampled under the front wheel at ``fs`` (Hz) at ``speed`` (m/s), with its event signals."""
+    q1, q2 = wheel_input_pair(q_front, fs, vehicle.wheelbase, speed)
+    if q1.size < 2:
+        raise ValueError('the road is shorter than the wheelbase: no sample has both wheels on it')
+    sim = NonlinearHalfCarSimulator(vehicle, elements, fs, **options)
+    res = sim.step(np.column_stack([q1, q2]), return_states=states, return_events=True)
+    y, x, ev = res if states else (res[0], None, res[1])
+    return NonlinearRide(t=np.arange(q1.size) / fs, q_front=q1, q_rear=q2,
+                         outputs={name: y[:, i] for i, name in enumerate(sim.output_names)},
+                         states=x, fs=fs,
+                         events={name: ev[:, i] for i, name in enumerate(EVENT_NAMES)})
+
+
