@@ -346,12 +346,13 @@ def elements_from_mapping(values: Mapping[str, Any],
     Reads only :data:`NONLINEAR_KEYS` (the vehicle's own keys are ``vehicle_from_mapping``'s,
     which owns the unknown-key check). The element keys are validated whatever the model, so a
     bad value fails even while the model is linear. Types are ROS 2's: bool, double (no
-    integers), double array (empty = absent). Errors are one-line :class:`VehicleFileError`
-    messages naming source, key and value.
+    integers), double array (empty = absent); None (a declared, unset ROS parameter) is absent.
+    Errors are one-line :class:`VehicleFileError` messages naming source, key and value.
     """
     if not isinstance(values, Mapping):
         raise VehicleFileError(f'{source}: the vehicle block must be a mapping of parameters')
-    model = values.get(MODEL_KEY, 'linear')
+    model = values.get(MODEL_KEY)
+    model = 'linear' if model is None else model
     if model not in MODELS:
         raise VehicleFileError(f'{source}: vehicle.{MODEL_KEY}: must be "linear" or "nonlinear", '
                                f'got {model!r}')
@@ -360,7 +361,7 @@ def elements_from_mapping(values: Mapping[str, Any],
         checked = {}
         for spec in ELEMENT_PARAMETERS:
             key = f'{axle}_{spec.name}'
-            if key in values:
+            if values.get(key) is not None:         # None: a declared but unset ROS parameter
                 checked[spec.name] = _check_key(spec, key, values[key], source)
         try:
             axles[axle] = AxleElements(**checked)

@@ -331,6 +331,9 @@ def test_model_selects_and_neutral_values_mean_absent():
                'front_bump_stop_stiffness': 0.0, 'front_damper_velocity': [],
                'front_damper_force': [], 'front_damper_bound': 0.0, 'front_tire_lift_off': False}
     assert elements_from_mapping(neutral, 'f').is_linear
+    unset = {key: None for key in NONLINEAR_KEYS}             # declared, unset ROS parameters
+    assert elements_from_mapping(unset, 'f') is None
+    assert elements_from_mapping({**unset, 'model': 'nonlinear'}, 'f').is_linear
     # the vehicle's own keys are not this function's business
     assert elements_from_mapping({'body_mass': 420.0, 'model': 'nonlinear'}, 'f').is_linear
     # ROS hands double arrays over as array('d')
