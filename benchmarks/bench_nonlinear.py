@@ -25,8 +25,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'src' / 'halfcar_model' / 'test'))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from halfcar_model.nonlinear import (AxleElements, NonlinearElements,  # noqa: E402
-                                     NonlinearHalfCarSimulator, load_nonlinear_vehicle)
+from halfcar_model.elements import AxleElements, NonlinearElements  # noqa: E402
+from halfcar_model.nonlinear import NonlinearHalfCarSimulator  # noqa: E402
+from halfcar_model.vehicle import load_vehicle_model  # noqa: E402
 from halfcar_model.simulate import HalfCarSimulator  # noqa: E402
 from nonlinear_reference import (HalfCarReference, static_loads, step_road,  # noqa: E402
                                  zero_crossings)
@@ -46,7 +47,7 @@ def wheel_inputs(v, road_class, speed_kmh, fs, n, seed=0):
 
 
 def throughput(n=1_000_000, fs=500.0, repeats=5):
-    v, el = load_nonlinear_vehicle(FILE)
+    v, el = load_vehicle_model(FILE).vehicle, load_vehicle_model(FILE).elements
     stops = AxleElements(tire_lift_off=True, bump_stop_travel=0.06, bump_stop_stiffness=50000.0,
                          rebound_stop_travel=0.07, rebound_stop_stiffness=150000.0)
     cases = [('lift-off + stops, class C 30 km/h (quiet)', NonlinearElements(stops, stops),
@@ -92,7 +93,7 @@ def compare(v, el, t, q1, q2, ref, k0, **options):
 
 
 def accuracy():
-    v, el = load_nonlinear_vehicle(FILE)
+    v, el = load_vehicle_model(FILE).vehicle, load_vehicle_model(FILE).elements
     print('\nRelative error against solve_ivp (Radau, rtol 1e-10, kink to kink), 40 km/h, '
           'file elements, defaults:')
     print(f'  {"case":<8} {"fs":>6} {"sub-steps":>9} {"state":>9} {"lift-off duration":>18} '

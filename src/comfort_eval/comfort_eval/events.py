@@ -122,8 +122,8 @@ class AxleEventStatistics:
             'stop_fraction': self._stop / n,
             'stop_events': self._stop_events,
             'max_stop_force_N': self._max_stop,
-            'rdl': self._rdl.result() if self._rdl.samples else None,
-            'linear_rdl': self._linear_rdl.result() if self._linear_rdl.samples else None,
+            'rdl': self._rdl.result().as_dict() if self._rdl.samples else None,
+            'linear_rdl': self._linear_rdl.result().as_dict() if self._linear_rdl.samples else None,
         }
 
 

@@ -106,8 +106,8 @@ def test_rdl_of_the_nonlinear_ride_next_to_the_linear_estimate():
         stats.update({'front_tire_force': load[sl], 'front_rdl': nonlinear[sl]},
                      {'front_rdl': linear[sl]})
     r = stats.result()['front']
-    assert_same(r['rdl'], rdl_statistics(nonlinear))
-    assert_same(r['linear_rdl'], rdl_statistics(linear))
+    assert_same(r['rdl'], rdl_statistics(nonlinear).as_dict())
+    assert_same(r['linear_rdl'], rdl_statistics(linear).as_dict())
     assert r['rdl']['min'] == -1.0 and r['linear_rdl']['min'] < -1.0
     # the nonlinear RDL's "lift-off" (RDL <= -1) is exactly the time without tyre load
     assert r['rdl']['lift_off_fraction'] == r['lift_off_fraction']
@@ -130,7 +130,8 @@ def test_bad_input():
 
 
 def test_on_a_nonlinear_ride():
-    from halfcar_model.nonlinear import AxleElements, NonlinearElements, simulate_nonlinear
+    from halfcar_model.elements import AxleElements, NonlinearElements
+    from halfcar_model.nonlinear import simulate_nonlinear
     from halfcar_model.simulate import simulate
     from halfcar_model.vehicle import load_vehicle
     from road_profile.iso8608 import RoadSpectrum

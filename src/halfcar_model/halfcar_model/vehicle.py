@@ -239,22 +239,38 @@ def check_damped(vehicle: Vehicle) -> str | None:
     return None
 
 
-def vehicle_from_mapping(values: Mapping[str, Any], source: str = 'vehicle',
-                         where: Mapping[str, str] | None = None) -> Vehicle:
-    """Validate a flat mapping of parameter names to values and build a :class:`Vehicle`.
+@dataclasses.dataclass(frozen=True)
+class VehicleModel:
+    """What a vehicle file describes: the linear model's parameters and, when the file says
+    ``model: nonlinear``, the nonlinear elements (:mod:`halfcar_model.elements`; None: the
+    linear model, bit for bit)."""
+
+    vehicle: Vehicle
+    elements: Any = None
+
+    @property
+    def model(self) -> str:
+        return 'linear' if self.elements is None else 'nonlinear'
+
+
+def read_vehicle_block(values: Mapping[str, Any], source: str = 'vehicle',
+                       where: Mapping[str, str] | None = None) -> VehicleModel:
+    """Validate a flat mapping of vehicle parameter names to values (a file's ``vehicle`` block
+    or a node's ``vehicle.*`` parameters): the :class:`VehicleModel`.
 
     Missing parameters take the table's defaults, as a node's undeclared overrides do. Unknown
     keys are an error (a typo must not silently fall back to a default); integers are refused
     because a ROS 2 double parameter refuses them too (write ``420.0``). ``where`` names the
     place (``file:line``) of each value for the messages; ``source`` is used otherwise.
     """
+    from .elements import NONLINEAR_KEYS, elements_from_mapping
     if not isinstance(values, Mapping):
         raise VehicleFileError(f'{source}: the vehicle block must be a mapping of parameters')
     where = where or {}
     for key in values:
-        if key not in SPECS:
+        if key not in SPECS and key not in NONLINEAR_KEYS:
             raise VehicleFileError(f'{where.get(key, source)}: unknown key {PREFIX}{key} '
-                                   f'(known: {", ".join(PARAMETER_NAMES)})')
+                                   f'(known: {", ".join(PARAMETER_NAMES)} and the nonlinear elements)')
     checked = {}
     for spec in PARAMETERS:
         if spec.name not in values:
@@ -276,7 +292,14 @@ def vehicle_from_mapping(values: Mapping[str, Any], source: str = 'vehicle',
     why = check_damped(vehicle)
     if why:
         raise VehicleFileError(f'{source}: {why}')
-    return vehicle
+    elements = elements_from_mapping({k: v for k, v in values.items() if k in NONLINEAR_KEYS}, source)
+    return VehicleModel(vehicle, elements)
+
+
+def vehicle_from_mapping(values: Mapping[str, Any], source: str = 'vehicle',
+                         where: Mapping[str, str] | None = None) -> Vehicle:
+    """The linear vehicle of a validated vehicle block (see :func:`read_vehicle_block`)."""
+    return read_vehicle_block(values, source, where).vehicle
 
 
 def _short(text: str, limit: int = 200) -> str:
@@ -284,12 +307,13 @@ def _short(text: str, limit: int = 200) -> str:
     return text if len(text) <= limit else text[:limit - 3] + '...'
 
 
-def load_vehicle(paths: str | os.PathLike | Iterable | None = None, node: str = DEFAULT_NODE) -> Vehicle:
+def load_vehicle_model(paths: str | os.PathLike | Iterable | None = None,
+                       node: str = DEFAULT_NODE) -> VehicleModel:
     """The vehicle that node ``node`` gets from the parameter file(s) ``paths`` (rcl's rules:
     ``/**`` and node-specific entries, later files win; see :mod:`halfcar_model.parameter_file`),
-    validated; no file: the table's representative vehicle."""
+    validated, with its nonlinear elements; no file: the table's representative vehicle."""
     if paths is None:
-        return default_vehicle()
+        return VehicleModel(default_vehicle())
     files = [paths] if isinstance(paths, (str, os.PathLike)) else list(paths)
     params = ParameterFiles(files).for_node(node)
     block = {name[len(PREFIX):]: v for name, v in params.items() if name.startswith(PREFIX)}
@@ -298,15 +322,30 @@ def load_vehicle(paths: str | os.PathLike | Iterable | None = None, node: str = 
         raise VehicleFileError(f'{source}: no {PREFIX}* parameters for node '
                                f'{node if node.startswith("/") else "/" + node} '
                                '(expected "/**: ros__parameters: vehicle: ...")')
-    return vehicle_from_mapping({k: v.value for k, v in block.items()}, source,
-                                {k: v.where for k, v in block.items()})
+    return read_vehicle_block({k: v.value for k, v in block.items()}, source,
+                              {k: v.where for k, v in block.items()})
 
 
-def vehicle_yaml(vehicle: Vehicle, header: str = '') -> str:
-    """The vehicle as a parameter file in the layout of ``config/emorv.yaml``."""
+def load_vehicle(paths: str | os.PathLike | Iterable | None = None, node: str = DEFAULT_NODE) -> Vehicle:
+    """The (linear) vehicle of :func:`load_vehicle_model`."""
+    return load_vehicle_model(paths, node).vehicle
+
+
+def vehicle_yaml(vehicle: Vehicle, header: str = '', elements=None) -> str:
+    """The vehicle (and its nonlinear elements, if any) as a parameter file in the layout of
+    ``config/emorv.yaml``."""
     lines = [f'# {line}' if line else '#' for line in header.splitlines()]
     lines += ['/**:', '  ros__parameters:', '    vehicle:']
     for spec in PARAMETERS:
         value = repr(float(getattr(vehicle, spec.name)))
         lines.append(f'      {spec.name}: {value:<12} # {spec.unit}, {spec.symbol}: {spec.description}')
+    if elements is not None:
+        from .elements import KEY_SPECS
+        for key, value in elements.as_mapping().items():
+            text = ('[' + ', '.join(repr(float(v)) for v in value) + ']' if isinstance(value, list)
+                    else str(value).lower() if isinstance(value, bool) else repr(value) if isinstance(value, float)
+                    else str(value))
+            spec = KEY_SPECS.get(key)
+            note = f'  # {spec.unit}, {spec.description}' if spec else ''
+            lines.append(f'      {key}: {text}{note}')
     return '\n'.join(lines) + '\n'

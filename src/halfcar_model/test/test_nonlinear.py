@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 from halfcar_model.matrices import OUTPUT_NAMES
-from halfcar_model.nonlinear import (EVENT_NAMES, NONLINEAR_KEYS, AxleElements, NonlinearElements,
-                                     NonlinearHalfCarSimulator, elements_from_mapping,
-                                     load_nonlinear_vehicle, simulate_nonlinear, simulator_for)
+from halfcar_model.elements import NONLINEAR_KEYS, AxleElements, NonlinearElements, elements_from_mapping
+from halfcar_model.nonlinear import (EVENT_NAMES, NonlinearHalfCarSimulator, simulate_nonlinear,
+                                     simulator_for)
 from halfcar_model.simulate import HalfCarSimulator, simulate
-from halfcar_model.vehicle import PARAMETER_NAMES, VehicleFileError, load_vehicle
+from halfcar_model.vehicle import PARAMETER_NAMES, VehicleFileError, load_vehicle, load_vehicle_model
 from road_profile.iso8608 import RoadSpectrum
 from road_profile.synthesis import RoadStream
 from road_profile.wheel_inputs import wheel_input_pair
@@ -46,7 +46,8 @@ def road_inputs(v, road_class, speed_kmh, fs, duration_s, seed=0):
 
 
 def file_elements():
-    return load_nonlinear_vehicle(NONLINEAR_FILE)
+    m = load_vehicle_model(NONLINEAR_FILE)
+    return m.vehicle, m.elements
 
 
 # -- nothing engaged: the linear model ---------------------------------------------------------
