@@ -108,6 +108,10 @@ def frequency_response(v: Vehicle, freq_hz, speed: float | None = None, inputs=N
         result['body_accel'] = -w2 * zb
     if 'pitch_accel' in want:
         result['pitch_accel'] = -w2 * theta
+    if 'front_body_accel' in want:
+        result['front_body_accel'] = -w2 * (zb + a * theta)
+    if 'rear_body_accel' in want:
+        result['rear_body_accel'] = -w2 * (zb - b * theta)
     for side, sign, lever, q, Dinv, G in (('front', 1.0, a, q1, Dinv_f, v.front_static_load),
                                           ('rear', -1.0, b, q2, Dinv_r, v.rear_static_load)):
         if not want & {f'{side}_deflection', f'{side}_tire_load', f'{side}_rdl'}:

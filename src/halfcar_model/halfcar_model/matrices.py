@@ -39,6 +39,8 @@ OUTPUTS = {
     'rear_tire_load': 'N',         # rear dynamic tyre load
     'front_rdl': '1',              # front relative dynamic load = dynamic / static tyre load
     'rear_rdl': '1',               # rear relative dynamic load
+    'front_body_accel': 'm/s^2',   # body vertical acceleration above the front axle (x = +a)
+    'rear_body_accel': 'm/s^2',    # body vertical acceleration above the rear axle (x = -b)
 }
 OUTPUT_NAMES = tuple(OUTPUTS)
 
@@ -114,6 +116,8 @@ def output_matrices(v: Vehicle):
     Ca[row['seat_accel'], 0] = 1.0
     Ca[row['body_accel'], 1] = 1.0
     Ca[row['pitch_accel'], 2] = 1.0
+    Ca[row['front_body_accel']] = [0.0, 1.0, a, 0.0, 0.0]       # body point z_b + x theta, x = +a
+    Ca[row['rear_body_accel']] = [0.0, 1.0, -b, 0.0, 0.0]       # x = -b
     Cq[row['front_deflection']] = [0.0, 1.0, a, -1.0, 0.0]
     Cq[row['rear_deflection']] = [0.0, 1.0, -b, 0.0, -1.0]
     # dynamic tyre load: k_t (q - z) + c_t (qdot - zdot)

@@ -137,3 +137,20 @@ def test_response_psd_units_and_scaling():
     np.testing.assert_allclose(two['seat_accel'], 2 * one['seat_accel'], rtol=1e-14)
     rms = frequency.response_rms(v, speed, RoadSpectrum(1e-4))
     assert rms['seat_accel'] == pytest.approx(np.sqrt(np.trapezoid(one['seat_accel'], f)), rel=5e-3)
+
+
+def test_body_accelerations_above_the_axles_are_the_rigid_body_kinematics():
+    """The body point above each axle accelerates as z_b'' + x theta'' (x = +a, -b): checked in
+    the frequency domain and in the time domain against the body and pitch outputs."""
+    from halfcar_model.simulate import simulate
+    v = load_vehicle()
+    f = np.geomspace(0.2, 60, 50)
+    H = frequency.frequency_response(v, f, speed=30 / 3.6)
+    a, b = v.cg_to_front_axle, v.cg_to_rear_axle
+    np.testing.assert_allclose(H['front_body_accel'], H['body_accel'] + a * H['pitch_accel'], rtol=1e-12)
+    np.testing.assert_allclose(H['rear_body_accel'], H['body_accel'] - b * H['pitch_accel'], rtol=1e-12)
+    road = 0.01 * np.sin(2 * np.pi * np.arange(3000) / 173.0)
+    y = simulate(v, road, 500.0, 30 / 3.6).outputs
+    scale = np.abs(y['front_body_accel']).max()
+    np.testing.assert_allclose(y['front_body_accel'], y['body_accel'] + a * y['pitch_accel'], atol=1e-9 * scale)
+    np.testing.assert_allclose(y['rear_body_accel'], y['body_accel'] - b * y['pitch_accel'], atol=1e-9 * scale)

@@ -15,7 +15,8 @@ FRF_OUTPUTS = {'seat_accel': '(m/s^2)/m', 'front_deflection': 'm/m', 'rear_defle
                'front_rdl': '1/m', 'rear_rdl': '1/m'}
 #: Outputs reported as RMS and as max |x| in the ``simulate`` result.
 RMS_OUTPUTS = ('seat_accel', 'front_deflection', 'rear_deflection', 'front_rdl', 'rear_rdl',
-               'body_accel', 'pitch_accel', 'front_tire_load', 'rear_tire_load')
+               'body_accel', 'pitch_accel', 'front_tire_load', 'rear_tire_load', 'front_body_accel',
+               'rear_body_accel')
 MAX_OUTPUTS = ('seat_accel', 'front_deflection', 'rear_deflection', 'front_rdl', 'rear_rdl')
 
 
