@@ -87,33 +87,54 @@ def decode_batch(buf, positions: np.ndarray, covariances: bool = False) -> dict:
     """
     arr = np.frombuffer(buf, dtype=np.uint8)
     pos = np.asarray(positions, dtype=np.int64)
-    n = pos.size
-    # record header + Message fields + the fixed start of the CDR data, in one gather:
-    # opcode 0, length 1, channel 9, sequence 11, log 15, publish 23, data 31:
-    # encapsulation 31, stamp.sec 35, stamp.nanosec 39, frame_id length 43, chars 47
-    head_len = _MSG_HEAD + 16
-    if n and pos.min() < 0:
+    # record header: opcode 0, length 1, channel 9, sequence 11, log 15, publish 23, data 31
+    if pos.size and pos.min() < 0:
         raise ValueError('a Message record runs past the end of its chunk')
-    if n and pos.max() + head_len > arr.size:   # a tiny last message: pad for the gather
-        arr = np.concatenate((arr, np.zeros(head_len, dtype=np.uint8)))
-    head = rows(arr, pos, head_len)
+    if pos.size and pos.max() + _MSG_HEAD > arr.size:
+        raise ValueError('a Message record runs past the end of its chunk')
+    head = rows(arr, pos, _MSG_HEAD)
     rec_len = field(head, 1, '<u8').astype(np.int64)
-    if n and ((pos + 9 + rec_len).max() > arr.size or rec_len.min() < 22):
+    if pos.size and ((pos + 9 + rec_len).max() > arr.size or rec_len.min() < 22):
         raise ValueError('a Message record runs past the end of its chunk')
-    data_len = rec_len - 22
-    data = pos + _MSG_HEAD
-    out = {'log_time_ns': field(head, 15, '<u8').astype(np.int64),
-           'publish_time_ns': field(head, 23, '<u8').astype(np.int64),
-           'stamp_ns': (field(head, 35, '<i4').astype(np.int64) * 1_000_000_000
-                        + field(head, 39, '<u4').astype(np.int64)),
+    out = decode_cdr(arr, pos + _MSG_HEAD, rec_len - 22, covariances)
+    keep = out.pop('kept')
+    out['log_time_ns'] = field(head, 15, '<u8').astype(np.int64)[keep]
+    out['publish_time_ns'] = field(head, 23, '<u8').astype(np.int64)[keep]
+    return out
+
+
+def decode_messages(messages, covariances: bool = False) -> dict:
+    """Decode a list of Imu CDR byte strings (e.g. what a raw subscription takes): the arrays
+    of :func:`decode_cdr` (``kept`` indexes the messages that decoded)."""
+    lengths = np.fromiter((len(m) for m in messages), dtype=np.int64, count=len(messages))
+    starts = np.concatenate(([0], np.cumsum(lengths)[:-1])) if lengths.size else lengths
+    return decode_cdr(np.frombuffer(b''.join(messages), dtype=np.uint8), starts, lengths, covariances)
+
+
+def decode_cdr(arr: np.ndarray, data: np.ndarray, data_len: np.ndarray, covariances: bool = False) -> dict:
+    """Decode the Imu CDR messages at byte offsets ``data`` (lengths ``data_len``) in ``arr``:
+    ``stamp_ns``, ``orientation``, ``angular_velocity``, ``linear_acceleration`` (and the
+    covariances), ``frame_ids`` (set), ``slow``, ``failed`` and ``kept`` (the indexes of the
+    messages decoded, in order)."""
+    data = np.asarray(data, dtype=np.int64)
+    data_len = np.asarray(data_len, dtype=np.int64)
+    n = data.size
+    # the fixed start of the CDR data, in one gather: encapsulation 0, stamp.sec 4,
+    # stamp.nanosec 8, frame_id length 12, chars 16
+    head_len = 16
+    if n and data.max() + head_len > arr.size:        # a tiny last message: pad for the gather
+        arr = np.concatenate((arr, np.zeros(head_len, dtype=np.uint8)))
+    head = rows(arr, data, head_len)
+    out = {'stamp_ns': (field(head, 4, '<i4').astype(np.int64) * 1_000_000_000
+                        + field(head, 8, '<u4').astype(np.int64)),
            'orientation': np.zeros((n, 4)), 'angular_velocity': np.zeros((n, 3)),
            'linear_acceleration': np.zeros((n, 3))}
     if covariances:
         for name in COVARIANCES:
             out[name] = np.zeros((n, 9))
     frame_ids: set[str] = set()
-    enc = field(head, 31, '<u4')
-    slen = field(head, 43, '<u4').astype(np.int64)
+    enc = field(head, 0, '<u4')
+    slen = field(head, 12, '<u4').astype(np.int64)
     aligned = (12 + slen + 7) // 8 * 8
     ok = (enc == 0x00000100) & (slen >= 1) & (data_len == 4 + aligned + 8 * _N_DOUBLES)
     wanted = ['orientation', 'angular_velocity', 'linear_acceleration']
@@ -157,11 +178,12 @@ def decode_batch(buf, positions: np.ndarray, covariances: bool = False) -> dict:
                 for name in COVARIANCES:
                     out[name][i] = getattr(msg, name)
             frame_ids.add(h.frame_id)
+    keep = np.ones(n, dtype=bool)
+    keep[failed] = False
     if failed:
-        keep = np.ones(n, dtype=bool)
-        keep[failed] = False
         out = {k: v[keep] for k, v in out.items()}
     out['frame_ids'] = frame_ids
     out['slow'] = int(bad.size) - len(failed)
     out['failed'] = len(failed)
+    out['kept'] = np.flatnonzero(keep)
     return out

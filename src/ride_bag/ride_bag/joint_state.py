@@ -100,7 +100,7 @@ def decode_batch(buf, positions: np.ndarray) -> list[tuple]:
     """Decode the JointState Message records at ``positions`` in ``buf``.
 
     Returns a list of groups ``(row indexes, log, pub, stamp, names, {field: (N, n) array})``
-    plus, for messages that needed rclpy, groups of one row each.
+    plus, for messages that needed rclpy, groups of one row each (with a 7th element True).
     """
     arr = np.frombuffer(buf, dtype=np.uint8)
     pos = np.asarray(positions, dtype=np.int64)
@@ -112,10 +112,26 @@ def decode_batch(buf, positions: np.ndarray) -> list[tuple]:
         raise ValueError('a Message record runs past the end of its chunk')
     log = field(head, 15, '<u8').astype(np.int64)
     pub = field(head, 23, '<u8').astype(np.int64)
-    data_off = pos + _MSG_HEAD
-    data_len = rec_len - 22
+    return [(g[0], log[g[0]], pub[g[0]], *g[1:]) for g in decode_cdr(arr, pos + _MSG_HEAD, rec_len - 22)]
+
+
+def decode_messages(messages) -> list[tuple]:
+    """Decode a list of JointState CDR byte strings (what a raw subscription takes): the groups
+    of :func:`decode_cdr`."""
+    lengths = np.fromiter((len(m) for m in messages), dtype=np.int64, count=len(messages))
+    starts = np.concatenate(([0], np.cumsum(lengths)[:-1])) if lengths.size else lengths
+    return decode_cdr(np.frombuffer(b''.join(messages), dtype=np.uint8), starts, lengths)
+
+
+def decode_cdr(arr: np.ndarray, data_off: np.ndarray, data_len: np.ndarray) -> list[tuple]:
+    """Decode the JointState CDR messages at byte offsets ``data_off`` (lengths ``data_len``)
+    in ``arr``: groups ``(row indexes, stamp ns, names, {field: (N, n) array})`` of messages
+    sharing a layout, and groups of one row each (with a 5th element True) for the messages
+    that needed rclpy."""
+    data_off = np.asarray(data_off, dtype=np.int64)
+    data_len = np.asarray(data_len, dtype=np.int64)
     groups = []
-    pending = np.ones(pos.size, dtype=bool)
+    pending = np.ones(data_off.size, dtype=bool)
     for length in np.unique(data_len):
         todo = np.flatnonzero(data_len == length)
         while todo.size:
@@ -131,7 +147,7 @@ def decode_batch(buf, positions: np.ndarray) -> list[tuple]:
             nsec = field(block, 8, '<u4').astype(np.int64)
             values = {f: field(block, off, '<f8', n).reshape(-1, n)
                       for f, (off, n) in fields.items() if n}
-            groups.append((ok, log[ok], pub[ok], sec * 1_000_000_000 + nsec, names, values))
+            groups.append((ok, sec * 1_000_000_000 + nsec, names, values))
             pending[ok] = False
             todo = todo[~same]
     for i in np.flatnonzero(pending):   # other encodings or layouts: decode with rclpy
@@ -142,8 +158,7 @@ def decode_batch(buf, positions: np.ndarray) -> list[tuple]:
         values = {f: np.asarray(getattr(m, f), dtype=float)[None, :]
                   for f in _FIELDS if len(getattr(m, f))}
         stamp = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
-        groups.append((np.array([i]), log[[i]], pub[[i]], np.array([stamp]), list(m.name),
-                       values, True))
+        groups.append((np.array([i]), np.array([stamp]), list(m.name), values, True))
     return groups
 
 
