@@ -1,57 +1,128 @@
 """comfort_eval_node: rolling ISO 2631-1 evaluation of a seat IMU and ride-safety statistics.
 
 Subscribes
-  imu_topic (/vehicle/seat/imu)        sensor_msgs/Imu: any seat IMU (the simulation, a real
-                                       vehicle, a bag being played); ``axis`` of linear_acceleration
-                                       (gravity included is fine: the weighting removes it)
-  axles_topic (/vehicle/axles)         sensor_msgs/JointState, optional: joints front/rear_suspension
+  imu_topic (vehicle/seat/imu)         sensor_msgs/Imu: any seat IMU (the simulation, a real
+                                       vehicle's driver, a bag being played); linear_acceleration is
+                                       the specific force (gravity included), rotated into seat axes
+                                       by ``mounting_rpy`` or the IMU's own orientation
+                                       (``use_orientation``); QoS: ``reliability`` (default auto: as
+                                       the publishers offer, so a best-effort driver is heard) and the
+                                       standard ``qos_overrides.<topic>.subscription.*`` parameters
+  axles_topic (vehicle/axles)          sensor_msgs/JointState, optional: joints front/rear_suspension
                                        (position = deflection, m) and front/rear_tire (effort = tyre
                                        load, static + dynamic, N)
-  static_load_topic (/vehicle/static_tire_load) sensor_msgs/JointState, transient local: effort =
+  static_load_topic (vehicle/static_tire_load) sensor_msgs/JointState, transient local: effort =
                                        static tyre loads (N), for RDL = load / static - 1
-Publishes
-  /comfort/metrics                     diagnostic_msgs/DiagnosticArray every ``publish_period_s`` of
-                                       data time: status "comfort_eval: seat" (running RMS, a_w so far,
-                                       MTVV, VDV, crest factor, comfort reaction, stamp checks) and,
-                                       when the axle topic is there, "comfort_eval: ride safety" (RDL
-                                       and deflection per axle). Level WARN/ERROR when the discomfort
-                                       or wheel-lift-off thresholds are crossed.
+Publishes (every ``publish_period_s`` of data time; stamps in data time)
+  comfort/seat                         ride_comfort_interfaces/ComfortMetrics: running RMS, a_w so far
+                                       (total and per axis), MTVV, VDV, crest factor, comfort reaction,
+                                       sample rate, counts and stamp checks (plot these)
+  comfort/safety                       ride_comfort_interfaces/RideSafety: RDL, deflection and the
+                                       lift-off events per axle
+  comfort/metrics, /diagnostics        diagnostic_msgs/DiagnosticArray: the same as statuses "comfort_eval:
+                                       seat" and "comfort_eval: ride safety", WARN/ERROR past the
+                                       discomfort and lift-off thresholds (for the diagnostics aggregator)
+  ~/progress                           std_msgs/Header, transient local: the data time evaluated so far
+                                       (the road node paces on it)
 Services
   ~/reset    std_srvs/Trigger   start a new evaluation
   ~/summary  std_srvs/Trigger   the evaluation so far as JSON (the ``ridecomfort evaluate`` keys,
-                                plus ``rdl``, ``deflection`` and ``stamps``)
+                                plus ``rdl``, ``deflection``, ``events``, ``stamps`` and ``rate``)
 
-The numbers are the streaming evaluator's (:class:`comfort_eval.streaming.StreamingEvaluator`),
-identical to the batch evaluation of the same samples. Stamps going back by more than
-``restart_threshold_s`` start a new evaluation; duplicated and out-of-order samples are
-dropped, gaps counted (:mod:`comfort_eval.stamps`).
+The evaluation is :class:`comfort_eval.monitor.SeatMonitor` (bad samples counted and skipped,
+the rate from a sliding median of the stamps, restarts, axes and mounting), identical to the
+batch evaluation of the same samples; this node decodes the messages (vectorised, from their
+CDR bytes: :mod:`ride_bag.imu`, :mod:`ride_bag.joint_state`) and publishes.
 """
 
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import QoSOverridingOptions
+from ride_bag import imu as imu_codec, joint_state as js_codec
+from ride_bag.encode import header_messages
+from ride_comfort_interfaces.msg import AxleSafety, ComfortMetrics, RideSafety
+from ridecomfort_ros import contract
+from ridecomfort_ros.jsonable import dumps
+from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters
 from ridecomfort_ros.queued import take_queued
 from ridecomfort_ros.runtime import run
-from ridecomfort_ros.stamps import seconds, set_stamp
+from ridecomfort_ros.stamps import set_stamp, to_nanoseconds
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
-from .safety import DeflectionStatistics, RdlStatistics
-from .stamps import StampFilter, estimate_rate
-from .streaming import StreamingEvaluator
+from .comfort import COMFORT_BANDS
+from .metrics import MAX_ABS_ACCELERATION, SEATED_FACTORS
+from .monitor import AXLES, MonitorSettings, SeatMonitor
+from .weighting import WEIGHTINGS
 
-AXES = ('x', 'y', 'z')
-AXLES = ('front', 'rear')
-#: Samples used to tell the sample rate when ``sample_rate_hz`` is 0.
-RATE_SAMPLES = 20
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+AXES = 'xyz'
+RELIABILITIES = ('auto', 'reliable', 'best_effort')
+
+
+def _finite_list(n):
+    return lambda v: None if len(v) == n and all(math.isfinite(x) for x in v) else f'must be {n} finite numbers'
+
+
+PARAMETERS = (
+    NodeParameter('imu_topic', contract.SEAT_IMU, 'sensor_msgs/Imu topic of the seat', read_only=True),
+    NodeParameter('axes', 'z', 'seat axes evaluated: one of x, y, z, or several (e.g. xyz: the vibration total '
+                  'value with axis_factors)', read_only=True,
+                  check=lambda v: None if v and set(v) <= set(AXES) and len(set(v)) == len(v) else
+                  'must be distinct letters of xyz'),
+    NodeParameter('axis', '', 'deprecated: the single axis evaluated (use axes)', choices=('', 'x', 'y', 'z'),
+                  read_only=True),
+    NodeParameter('weighting', '', 'ISO 2631-1 weighting of a single axis: Wk (vertical), Wd, We, Wf; empty = '
+                  'Wk for z, Wd for x and y', choices=('',) + tuple(WEIGHTINGS), read_only=True),
+    NodeParameter('axis_factors', [SEATED_FACTORS[a] for a in AXES], 'multiplying factors k_x, k_y, k_z of '
+                  'several axes (default seated, ISO 2631-1 clause 7)', read_only=True,
+                  check=lambda v: None if len(v) == 3 and all(math.isfinite(x) and 0 < x <= 100 for x in v)
+                  else 'must be three factors 0 < k <= 100'),
+    NodeParameter('sample_rate_hz', 0.0, 'sample rate of the IMU; 0 = from the stamps (median over rate_window '
+                  'steps, re-estimated on a lasting change)', 'Hz', minimum=0.0, maximum=100000.0, read_only=True),
+    NodeParameter('rate_window', 200, 'stamp steps the rate estimate takes the median of', minimum=4,
+                  maximum=100000, read_only=True),
+    NodeParameter('mounting_rpy', [0.0, 0.0, 0.0], 'roll, pitch, yaw of the IMU frame in the seat frame '
+                  '(f_seat = R f_imu)', 'rad', read_only=True,
+                  check=lambda v: _finite_list(3)(v) or (None if all(abs(x) <= 2 * math.pi for x in v)
+                                                         else 'each angle within +-2 pi')),
+    NodeParameter('use_orientation', False, 'level the specific force with the IMU\'s own orientation (its '
+                  'roll and pitch; the yaw of mounting_rpy still applies)', read_only=True),
+    NodeParameter('reliability', 'auto', 'IMU subscription: auto (as the publishers offer), reliable or '
+                  'best_effort', choices=RELIABILITIES, read_only=True),
+    NodeParameter('reliable', True, 'deprecated: false = reliability best_effort', read_only=True),
+    NodeParameter('max_abs_acceleration', MAX_ABS_ACCELERATION, 'samples beyond this are counted and skipped',
+                  'm/s^2', minimum=1.0, maximum=MAX_ABS_ACCELERATION, read_only=True),
+    NodeParameter('axles_topic', contract.AXLES, 'sensor_msgs/JointState with deflections and tyre loads; empty = '
+                  'none', read_only=True),
+    NodeParameter('static_load_topic', contract.STATIC_TIRE_LOAD, 'latched sensor_msgs/JointState with the static '
+                  'tyre loads', read_only=True),
+    NodeParameter('front_static_load', 0.0, 'static front tyre load; 0 = from the topic', 'N', minimum=0.0,
+                  maximum=1e7),
+    NodeParameter('rear_static_load', 0.0, 'static rear tyre load; 0 = from the topic', 'N', minimum=0.0,
+                  maximum=1e7),
+    NodeParameter('publish_period_s', 1.0, 'data time between metrics messages', 's', minimum=0.0,
+                  strict_minimum=True, maximum=3600.0),
+    NodeParameter('allowable_travel_m', 0.03, 'allowable suspension travel for 3 sigma', 'm', minimum=0.0,
+                  strict_minimum=True, maximum=1.0, read_only=True),
+    NodeParameter('warn_aw', 0.8, 'a_w from which the seat status is WARN (Annex C: uncomfortable)', 'm/s^2',
+                  minimum=0.0, maximum=100.0),
+    NodeParameter('error_aw', 1.25, 'a_w from which it is ERROR (very uncomfortable)', 'm/s^2', minimum=0.0,
+                  strict_minimum=True, maximum=100.0),
+    NodeParameter('lift_off_error_fraction', 0.01, 'fraction of samples with a wheel off the ground (RDL <= -1) '
+                  'from which the ride-safety status is ERROR (any lift-off is WARN)', minimum=0.0, maximum=1.0),
+    NodeParameter('restart_threshold_s', 1.0, 'stamps going back further start a new evaluation', 's',
+                  minimum=0.0, strict_minimum=True, maximum=1e6, read_only=True),
+    NodeParameter('gap_factor', 1.5, 'a step longer than this many sample periods is a gap', minimum=1.0,
+                  strict_minimum=True, maximum=1000.0, read_only=True),
+)
 
 
 def _text(value) -> str:
@@ -62,224 +133,247 @@ def _text(value) -> str:
     return str(value)
 
 
-class Evaluation:
-    """One ride's evaluation state: the seat signal and the axle statistics."""
-
-    def __init__(self, fs: float, weighting: str, gap_factor: float, restart_s: float, travel: float):
-        self.seat = StreamingEvaluator(fs, weighting)
-        self.stamps = StampFilter(fs, gap_factor, restart_s)
-        self.axle_stamps = StampFilter(fs, gap_factor, restart_s)
-        self.rdl = {axle: RdlStatistics() for axle in AXLES}
-        self.deflection = {axle: DeflectionStatistics(travel) for axle in AXLES}
-        self.values = None
-        self.first_t = self.last_t = None
-
-    def summary(self) -> dict:
-        out = self.seat.values().as_dict() if self.seat.samples else {}
-        out['stamps'] = {**self.stamps.counts.as_dict(), 'first_s': self.first_t, 'last_s': self.last_t}
-        if self.rdl['front'].samples:
-            out['rdl'] = {axle: s.result().as_dict() for axle, s in self.rdl.items()}
-        if self.deflection['front'].samples:
-            out['deflection'] = {axle: s.result().as_dict() for axle, s in self.deflection.items()}
-        return out
+def comfort_code(aw: float) -> tuple[int, str]:
+    """The most severe ISO 2631-1 Annex C reaction whose band holds ``aw`` (index 0-5; 255 if a_w
+    is not known yet) and the reactions as text."""
+    if not math.isfinite(aw):
+        return ComfortMetrics.COMFORT_UNKNOWN, ''
+    held = [i for i, band in enumerate(COMFORT_BANDS) if band.holds(aw)]
+    return (held[-1] if held else ComfortMetrics.COMFORT_UNKNOWN), ' / '.join(COMFORT_BANDS[i].reaction for i in held)
 
 
 class ComfortEvalNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('comfort_eval', **kwargs)
-        d = self.declare_parameter
-        d('imu_topic', '/vehicle/seat/imu', ParameterDescriptor(description='sensor_msgs/Imu topic of the seat',
-                                                                read_only=True))
-        d('axis', 'z', ParameterDescriptor(description='linear_acceleration axis evaluated (x, y or z)'))
-        d('weighting', 'Wk', ParameterDescriptor(description='ISO 2631-1 weighting: Wk (vertical), Wd, We, Wf'))
-        d('sample_rate_hz', 0.0, ParameterDescriptor(description='sample rate of the IMU [Hz]; 0 = from the stamps'))
-        d('reliable', True, ParameterDescriptor(description='subscribe reliably (false for best-effort sensors)',
-                                                read_only=True))
-        d('axles_topic', '/vehicle/axles', ParameterDescriptor(description='sensor_msgs/JointState with deflections '
-                                                                           'and tyre loads; empty = none', read_only=True))
-        d('static_load_topic', '/vehicle/static_tire_load', ParameterDescriptor(
-            description='latched sensor_msgs/JointState with the static tyre loads', read_only=True))
-        d('front_static_load', 0.0, ParameterDescriptor(description='static front tyre load [N]; 0 = from the topic'))
-        d('rear_static_load', 0.0, ParameterDescriptor(description='static rear tyre load [N]; 0 = from the topic'))
-        d('publish_period_s', 1.0, ParameterDescriptor(description='data time between /comfort/metrics messages [s]'))
-        d('allowable_travel_m', 0.03, ParameterDescriptor(description='allowable suspension travel for 3 sigma [m]'))
-        d('warn_aw', 0.8, ParameterDescriptor(description='a_w [m/s^2] from which the seat status is WARN '
-                                                          '(Annex C: uncomfortable)'))
-        d('error_aw', 1.25, ParameterDescriptor(description='a_w [m/s^2] from which it is ERROR (very uncomfortable)'))
-        d('lift_off_error_fraction', 0.01, ParameterDescriptor(
-            description='fraction of samples with a wheel off the ground (RDL <= -1) from which the ride-safety '
-                        'status is ERROR (any lift-off is WARN)'))
-        d('restart_threshold_s', 1.0, ParameterDescriptor(description='stamps going back further start a new '
-                                                                      'evaluation [s]'))
-        d('gap_factor', 1.5, ParameterDescriptor(description='a step longer than this many sample periods is a gap'))
+        declare_parameters(self, PARAMETERS)
+        check_startup(self, PARAMETERS)
+        if self.get_parameter('warn_aw').value > self.get_parameter('error_aw').value:
+            raise ValueError('warn_aw must not be above error_aw')
         self.add_on_set_parameters_callback(self._check_parameters)
+        p = self.get_parameter
+        axes = p('axis').value or p('axes').value
+        if p('axis').value:
+            self.get_logger().warning('axis is deprecated: use axes')
+        self.settings = MonitorSettings(
+            axes=axes, weighting=p('weighting').value, factors=tuple(p('axis_factors').value),
+            sample_rate_hz=p('sample_rate_hz').value, rate_window=p('rate_window').value,
+            mounting_rpy=tuple(p('mounting_rpy').value), use_orientation=p('use_orientation').value,
+            gap_factor=p('gap_factor').value, restart_threshold_s=p('restart_threshold_s').value,
+            allowable_travel_m=p('allowable_travel_m').value, max_abs_acceleration=p('max_abs_acceleration').value)
+        self.monitor = SeatMonitor(self.settings, on_restart=self._on_evaluation_end)
 
-        self.metrics_pub = self.create_publisher(DiagnosticArray, '/comfort/metrics', 100)
-        reliability = ReliabilityPolicy.RELIABLE if self.get_parameter('reliable').value else ReliabilityPolicy.BEST_EFFORT
-        data_qos = QoSProfile(depth=5000, reliability=reliability)
-        self.imu_sub = self.create_subscription(Imu, self.get_parameter('imu_topic').value, self._on_imu, data_qos)
-        self.axles_sub = None
-        if self.get_parameter('axles_topic').value:
-            self.axles_sub = self.create_subscription(JointState, self.get_parameter('axles_topic').value,
-                                                      self._on_axles, data_qos)
-            self.create_subscription(JointState, self.get_parameter('static_load_topic').value,
-                                     self._on_static_loads, LATCHED)
+        self.metrics_pub = self.create_publisher(DiagnosticArray, contract.COMFORT_METRICS, contract.STATUS_QOS)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.STATUS_QOS)
+        self.seat_pub = self.create_publisher(ComfortMetrics, contract.COMFORT_SEAT, contract.STATUS_QOS)
+        self.safety_pub = self.create_publisher(RideSafety, contract.COMFORT_SAFETY, contract.STATUS_QOS)
+        self.progress_pub = self.create_publisher(Header, contract.PROGRESS, contract.PROGRESS_QOS)
+        self.imu_sub = self.axles_sub = None
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.05, self._subscribe, clock=self._steady)
+        if p('axles_topic').value:
+            self.create_subscription(JointState, p('static_load_topic').value, self._on_static_loads,
+                                     contract.LATCHED_QOS)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(Trigger, '~/summary', self._on_summary)
-        self.static_loads = {}
         self.published = 0
-        self._reset()
+        self.imu_messages = 0                # seat messages taken (good or bad)
+        self._next_publish = None
+        self._subscribe()
         # design the weighting filter now if the rate is known: its first use would otherwise
         # stall the first data by the better part of a second (scipy's import and the design)
-        if self.get_parameter('sample_rate_hz').value > 0:
-            StreamingEvaluator(self.get_parameter('sample_rate_hz').value, self.get_parameter('weighting').value)
+        if self.settings.sample_rate_hz > 0:
+            from .monitor import Evaluation
+            Evaluation(self.settings, self.settings.sample_rate_hz)
         else:
             import scipy.signal  # noqa: F401
 
-    # -- parameters --------------------------------------------------------------------------
-    #: what each changeable parameter must satisfy
-    VALID = {
-        'axis': lambda v: v in AXES,
-        'weighting': lambda v: v in ('Wk', 'Wd', 'We', 'Wf'),
-        'publish_period_s': lambda v: v > 0,
-        'allowable_travel_m': lambda v: v > 0,
-        'sample_rate_hz': lambda v: v >= 0,
-        'restart_threshold_s': lambda v: v > 0,
-        'gap_factor': lambda v: v > 1,
-        'lift_off_error_fraction': lambda v: 0 <= v <= 1,
-    }
+    # -- QoS and subscriptions ---------------------------------------------------------------
+    def _reliability(self, topic: str):
+        """The reliability to subscribe ``topic`` with, or None while 'auto' has no publisher yet."""
+        choice = self.get_parameter('reliability').value
+        if not self.get_parameter('reliable').value:
+            choice = 'best_effort'
+        if choice == 'reliable':
+            return ReliabilityPolicy.RELIABLE
+        if choice == 'best_effort':
+            return ReliabilityPolicy.BEST_EFFORT
+        offers = self.get_publishers_info_by_topic(self.resolve_topic_name(topic))
+        if not offers:
+            return None
+        # as ros2 bag record: reliable only if every publisher offers reliable
+        reliable = all(o.qos_profile.reliability == ReliabilityPolicy.RELIABLE for o in offers)
+        return ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT
+
+    def _subscribe(self):
+        for attr, topic, callback in (('imu_sub', self.get_parameter('imu_topic').value, self._on_imu),
+                                      ('axles_sub', self.get_parameter('axles_topic').value, self._on_axles)):
+            if getattr(self, attr) is not None or not topic:
+                continue
+            reliability = self._reliability(topic)
+            if reliability is None:
+                continue
+            qos = QoSProfile(depth=contract.SENSOR_QOS.depth, reliability=reliability)
+            msg_type = Imu if attr == 'imu_sub' else JointState
+            setattr(self, attr, self.create_subscription(
+                msg_type, topic, callback, qos, raw=True,
+                qos_overriding_options=QoSOverridingOptions.with_default_policies()))
+            self.get_logger().info(f'evaluating {self.resolve_topic_name(topic)} ({reliability.name.lower()})')
 
     def _check_parameters(self, params):
-        for p in params:
-            valid = self.VALID.get(p.name)
-            if valid is not None and not valid(p.value):
-                return SetParametersResult(successful=False, reason=f'{p.name}: invalid value {p.value!r}')
-        return SetParametersResult(successful=True)
+        result = check_changes(PARAMETERS, params)
+        if result.successful:
+            warn = next((p.value for p in params if p.name == 'warn_aw'), self.get_parameter('warn_aw').value)
+            error = next((p.value for p in params if p.name == 'error_aw'), self.get_parameter('error_aw').value)
+            if warn > error:
+                result.successful, result.reason = False, 'warn_aw must not be above error_aw'
+        return result
 
     # -- state -------------------------------------------------------------------------------
-    def _reset(self):
-        self.evaluation: Evaluation | None = None
-        self._pending_t, self._pending_a = [], []          # until the sample rate is known
-        self._pending_axles = []
-        self._next_publish = None
-
     def _on_reset(self, request, response):
-        self._reset()
+        self.monitor.reset()
+        self._next_publish = None
         response.success, response.message = True, 'evaluation reset'
         return response
 
     def _on_summary(self, request, response):
-        if self.evaluation is None or not self.evaluation.seat.samples:
+        ev = self.monitor.evaluation
+        if ev is None or not ev.samples:
             response.success, response.message = False, 'no samples evaluated yet'
             return response
         response.success = True
-        response.message = json.dumps(_jsonable(self.evaluation.summary()))
+        response.message = dumps(self.monitor.summary())
         return response
 
     def _on_static_loads(self, msg: JointState):
         for axle in AXLES:
-            if f'{axle}_tire' in msg.name and len(msg.effort) == len(msg.name):
-                self.static_loads[axle] = float(msg.effort[msg.name.index(f'{axle}_tire')])
+            name = contract.tire_joint(axle)
+            if name in msg.name and len(msg.effort) == len(msg.name):
+                self.monitor.static_loads[axle] = float(msg.effort[msg.name.index(name)])
+        self._apply_given_static_loads()
 
-    def _static_load(self, axle: str) -> float | None:
-        given = self.get_parameter(f'{axle}_static_load').value
-        return given if given > 0 else self.static_loads.get(axle)
+    def _apply_given_static_loads(self):
+        for axle in AXLES:
+            given = self.get_parameter(f'{axle}_static_load').value
+            if given > 0:
+                self.monitor.static_loads[axle] = given
+
+    def _on_evaluation_end(self, evaluation):
+        self.get_logger().info('the stamps went back or the rate changed: new evaluation')
+        self._publish()
+        self._next_publish = None
 
     # -- data --------------------------------------------------------------------------------
-    def _on_imu(self, msg: Imu):
-        msgs = [msg] + [m for m, _ in take_queued(self.imu_sub)]
-        axis = self.get_parameter('axis').value
-        t = np.fromiter((seconds(m.header.stamp) for m in msgs), float, len(msgs))
-        a = np.fromiter((getattr(m.linear_acceleration, axis) for m in msgs), float, len(msgs))
-        self._feed(t, a)
+    def _on_imu(self, data: bytes):
+        msgs = [data] + [m for m, _ in take_queued(self.imu_sub)]
+        self.imu_messages += len(msgs)
+        d = imu_codec.decode_messages(msgs, covariances=self.settings.use_orientation)
+        cov0 = d['orientation_covariance'][:, 0] if self.settings.use_orientation else None
+        self.monitor.feed(d['stamp_ns'] * 1e-9, d['linear_acceleration'], d['orientation'], cov0)
+        self.monitor.rejected += d['failed']
+        self._after_data()
 
-    def _on_axles(self, msg: JointState):
-        self._pending_axles.append(msg)
-        self._pending_axles.extend(m for m, _ in take_queued(self.axles_sub))
-        if self.evaluation is not None:
-            self._feed_axles()
+    def _on_axles(self, data: bytes):
+        msgs = [data] + [m for m, _ in take_queued(self.axles_sub)]
+        self._apply_given_static_loads()
+        for group in js_codec.decode_messages(msgs):
+            rows, stamp, names, values = group[:4]
+            n = len(rows)
+            defl = np.full((n, 2), np.nan)
+            load = np.full((n, 2), np.nan)
+            for i, axle in enumerate(AXLES):
+                if contract.suspension_joint(axle) in names and 'position' in values:
+                    defl[:, i] = values['position'][:, names.index(contract.suspension_joint(axle))]
+                if contract.tire_joint(axle) in names and 'effort' in values:
+                    load[:, i] = values['effort'][:, names.index(contract.tire_joint(axle))]
+            order = np.argsort(rows, kind='stable')
+            self.monitor.feed_axles(stamp[order] * 1e-9, defl[order], load[order])
+        self._after_data()
 
-    def _feed(self, t, a):
-        if self.evaluation is None:
-            self._pending_t.extend(t.tolist())
-            self._pending_a.extend(a.tolist())
-            fs = self.get_parameter('sample_rate_hz').value
-            if not fs and len(self._pending_t) < RATE_SAMPLES:
-                return
-            t, a = np.array(self._pending_t), np.array(self._pending_a)
-            self._pending_t, self._pending_a = [], []
-            try:
-                fs = fs or estimate_rate(t)
-            except ValueError as exc:
-                self.get_logger().warn(f'{exc}; waiting for more samples')
-                return
-            self._start(fs, t[0])
-        keep, restart = self.evaluation.stamps.push(t)
-        if keep.size:
-            self.evaluation.values = self.evaluation.seat.update(a[keep])
-            if self.evaluation.first_t is None:
-                self.evaluation.first_t = float(t[keep[0]])
-            self.evaluation.last_t = float(t[keep[-1]])
-        self._feed_axles()
-        self._maybe_publish()
-        if restart is not None:
-            self.get_logger().info(f'stamps went back to {t[restart]:.3f} s: new evaluation')
-            self._publish()
-            self._reset()
-            self._feed(t[restart:], a[restart:])
-
-    def _start(self, fs: float, t0: float):
-        self.evaluation = Evaluation(fs, self.get_parameter('weighting').value, self.get_parameter('gap_factor').value,
-                                     self.get_parameter('restart_threshold_s').value,
-                                     self.get_parameter('allowable_travel_m').value)
-        self._next_publish = t0 + self.get_parameter('publish_period_s').value
-        self.get_logger().info(f'evaluating {self.get_parameter("imu_topic").value} '
-                               f'({self.get_parameter("axis").value}, {self.evaluation.seat.weighting}) at {fs:g} Hz')
-
-    def _feed_axles(self):
-        """Axle samples up to the last seat sample (the two topics arrive interleaved)."""
-        ev = self.evaluation
-        if not self._pending_axles or ev is None:
+    def _after_data(self):
+        progress = self.monitor.progress
+        if progress is not None:
+            self.progress_pub.publish(header_messages([to_nanoseconds(max(progress, 0.0))])[0])
+        ev = self.monitor.evaluation
+        if ev is None or ev.last_t is None:
             return
-        G = {axle: self._static_load(axle) for axle in AXLES}
-        msgs, self._pending_axles = self._pending_axles, []
-        t = np.fromiter((seconds(m.header.stamp) for m in msgs), float, len(msgs))
-        keep, restart = ev.axle_stamps.push(t)
-        if restart is not None:
-            keep = keep[keep < restart]
-        for axle in AXLES:
-            names = msgs[0].name
-            if f'{axle}_suspension' in names:
-                i = names.index(f'{axle}_suspension')
-                ev.deflection[axle].update([msgs[k].position[i] for k in keep])
-            if f'{axle}_tire' in names and G[axle]:
-                i = names.index(f'{axle}_tire')
-                ev.rdl[axle].update(np.array([msgs[k].effort[i] for k in keep]) / G[axle] - 1.0)
-
-    def _maybe_publish(self):
-        ev = self.evaluation
-        if ev is None or ev.last_t is None or ev.last_t + 1e-9 < self._next_publish:
+        period = self.get_parameter('publish_period_s').value
+        if self._next_publish is None:
+            self._next_publish = ev.first_t + period
+        if ev.last_t + 1e-9 < self._next_publish:
             return
         self._publish()
-        period = self.get_parameter('publish_period_s').value
         while self._next_publish <= ev.last_t + 1e-9:
             self._next_publish += period
 
     def _publish(self):
-        ev = self.evaluation
+        ev = self.monitor.evaluation
         if ev is None or ev.values is None:
             return
-        msg = DiagnosticArray()
-        set_stamp(msg.header.stamp, ev.last_t)
-        msg.status.append(self._seat_status(ev))
-        if ev.rdl['front'].samples or ev.deflection['front'].samples:
-            msg.status.append(self._safety_status(ev))
-        self.metrics_pub.publish(msg)
+        summary = self.monitor.summary()
+        array = DiagnosticArray()
+        set_stamp(array.header.stamp, ev.last_t)
+        array.status.append(self._seat_status(summary))
+        if 'rdl' in summary or 'deflection' in summary:
+            array.status.append(self._safety_status(summary))
+        self.metrics_pub.publish(array)
+        self.diagnostics_pub.publish(array)
+        self.seat_pub.publish(self._seat_message(summary, array.header.stamp))
+        if 'deflection' in summary:
+            self.safety_pub.publish(self._safety_message(summary, array.header.stamp))
         self.published += 1
 
-    def _seat_status(self, ev) -> DiagnosticStatus:
-        v = ev.values.as_dict()
+    def _seat_message(self, s: dict, stamp) -> ComfortMetrics:
+        m = ComfortMetrics()
+        m.header.stamp = stamp
+        m.imu_topic = self.resolve_topic_name(self.get_parameter('imu_topic').value)
+        m.sample_rate_hz = float(s['fs_hz'])
+        m.samples, m.duration_s = int(s['samples']), float(s['duration_s'])
+        m.aw, m.mtvv, m.vdv, m.crest_factor = (float(s[k]) for k in ('aw', 'mtvv', 'vdv', 'crest_factor'))
+        if 'axes' in s:
+            per_axis = {a: r['aw'] for a, r in s['axes'].items()}
+            m.running_rms = float(s.get('running_total_value', math.nan))
+            m.running_rms_exponential = math.nan
+            m.mtvv_ratio = m.vdv_ratio = math.nan
+        else:
+            per_axis = {self.settings.axes: s['aw']}
+            m.running_rms, m.running_rms_exponential = float(s['running_rms']), float(s['running_rms_exponential'])
+            m.mtvv_ratio, m.vdv_ratio = float(s['mtvv_ratio']), float(s['vdv_ratio'])
+        m.aw_x, m.aw_y, m.aw_z = (float(per_axis.get(a, math.nan)) for a in AXES)
+        m.comfort_code, m.comfort_label = comfort_code(m.aw)
+        st = s['stamps']
+        m.duplicates, m.out_of_order, m.gaps = st['duplicates'], st['out_of_order'], st['gaps']
+        m.rejected, m.gap_time_s = st['rejected'], float(st['gap_time_s'])
+        m.rate_changes = s['rate']['changes']
+        return m
+
+    def _safety_message(self, s: dict, stamp) -> RideSafety:
+        m = RideSafety()
+        m.header.stamp = stamp
+        m.allowable_travel_m = float(self.get_parameter('allowable_travel_m').value)
+        m.model = 'nonlinear' if any(e['lift_off_events'] or e['min_tire_load_N'] <= 0
+                                     for e in s['events'].values()) else 'linear'
+        for axle in AXLES:
+            a = AxleSafety()
+            d, e = s['deflection'][axle], s['events'][axle]
+            a.static_load_n = float(self.monitor.static_loads.get(axle, 0.0))
+            if 'rdl' in s:
+                r = s['rdl'][axle]
+                a.rdl_rms, a.rdl_max_abs, a.rdl_min = float(r['rms']), float(r['max_abs']), float(r['min'])
+                a.lift_off_fraction = float(r['lift_off_fraction'])
+            else:
+                a.rdl_rms = a.rdl_max_abs = a.rdl_min = a.lift_off_fraction = math.nan
+            a.lift_off_events = int(e['lift_off_events'])
+            a.min_tire_load_n = float(e['min_tire_load_N'])
+            a.deflection_rms, a.deflection_3sigma = float(d['rms']), float(d['three_sigma'])
+            a.deflection_max_abs, a.deflection_utilization = float(d['max_abs']), float(d['utilisation'])
+            a.within_travel = bool(d['within_travel'])
+            a.bump_stop_fraction, a.max_stop_force_n = float(e['bump_stop_fraction']), float(e['max_stop_force_N'])
+            a.samples = int(d['samples'])
+            setattr(m, axle, a)
+        return m
+
+    def _seat_status(self, v: dict) -> DiagnosticStatus:
         aw = v['aw']
         level = DiagnosticStatus.OK
         if aw >= self.get_parameter('error_aw').value:
@@ -287,20 +381,22 @@ class ComfortEvalNode(Node):
         elif aw >= self.get_parameter('warn_aw').value:
             level = DiagnosticStatus.WARN
         comfort = ' / '.join(v['comfort'])
-        keys = ['running_rms', 'aw', 'mtvv', 'vdv', 'crest_factor', 'running_rms_exponential', 'duration_s',
-                'samples', 'fs_hz', 'weighting', 'comfort', 'mtvv_ratio', 'vdv_ratio']
+        keys = ['running_rms', 'running_total_value', 'aw', 'mtvv', 'vdv', 'crest_factor', 'running_rms_exponential',
+                'duration_s', 'samples', 'fs_hz', 'weighting', 'comfort', 'mtvv_ratio', 'vdv_ratio']
         values = [KeyValue(key=k, value=_text(v[k])) for k in keys if k in v]
-        values += [KeyValue(key=k, value=_text(x)) for k, x in ev.stamps.counts.as_dict().items()]
+        values += [KeyValue(key=k, value=_text(x)) for k, x in v['stamps'].items() if k not in ('first_s', 'last_s')]
+        values.append(KeyValue(key='rate_changes', value=str(v['rate']['changes'])))
+        running = v.get('running_rms', v.get('running_total_value', math.nan))
         return DiagnosticStatus(
-            level=level, name='comfort_eval: seat', hardware_id=self.get_parameter('imu_topic').value,
-            message=f'a_w {aw:.3f} m/s^2 ({comfort}), running RMS {v["running_rms"]:.3f}, MTVV {v["mtvv"]:.3f}, '
+            level=level, name='comfort_eval: seat', hardware_id=self.resolve_topic_name(self.get_parameter('imu_topic').value),
+            message=f'a_w {aw:.3f} m/s^2 ({comfort}), running RMS {running:.3f}, MTVV {v["mtvv"]:.3f}, '
                     f'VDV {v["vdv"]:.3f} m/s^1.75', values=values)
 
-    def _safety_status(self, ev) -> DiagnosticStatus:
+    def _safety_status(self, s: dict) -> DiagnosticStatus:
         level, values, parts = DiagnosticStatus.OK, [], []
         for axle in AXLES:
-            if ev.rdl[axle].samples:
-                r = ev.rdl[axle].result().as_dict()
+            if axle in s.get('rdl', {}):
+                r = s['rdl'][axle]
                 values += [KeyValue(key=f'{axle}_rdl_{k}', value=_text(x)) for k, x in r.items()]
                 parts.append(f'{axle} RDL rms {r["rms"]:.3f}')
                 if r['lift_off_fraction'] >= self.get_parameter('lift_off_error_fraction').value and r['lift_off']:
@@ -309,29 +405,21 @@ class ComfortEvalNode(Node):
                 elif r['lift_off']:
                     level = max(level, DiagnosticStatus.WARN)
                     parts.append(f'{axle} wheel lift-off')
-            if ev.deflection[axle].samples:
-                s = ev.deflection[axle].result().as_dict()
-                values += [KeyValue(key=f'{axle}_deflection_{k}', value=_text(x)) for k, x in s.items()]
-                if not s['within_travel']:
+            if axle in s.get('events', {}):
+                e = s['events'][axle]
+                values += [KeyValue(key=f'{axle}_{k}', value=_text(e[k])) for k in
+                           ('lift_off_events', 'min_tire_load_N', 'bump_stop_fraction', 'max_stop_force_N')]
+            if axle in s.get('deflection', {}):
+                d = s['deflection'][axle]
+                values += [KeyValue(key=f'{axle}_deflection_{k}', value=_text(x)) for k, x in d.items()]
+                if not d['within_travel']:
                     level = max(level, DiagnosticStatus.WARN)
-                    parts.append(f'{axle} 3 sigma deflection {s["three_sigma"]:.4f} m over the travel')
-        if not any(ev.rdl[axle].samples for axle in AXLES):
+                    parts.append(f'{axle} 3 sigma deflection {d["three_sigma"]:.4f} m over the travel')
+        if 'rdl' not in s:
             parts.append('no static tyre load known: RDL not evaluated')
         return DiagnosticStatus(level=level, name='comfort_eval: ride safety',
-                                hardware_id=self.get_parameter('axles_topic').value,
+                                hardware_id=self.resolve_topic_name(self.get_parameter('axles_topic').value or 'none'),
                                 message=', '.join(parts), values=values)
-
-
-def _jsonable(value):
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
 
 
 def main(args=None):

@@ -12,7 +12,8 @@ import pytest
 from comfort_eval.metrics import evaluate
 from comfort_eval.safety import deflection_statistics, rdl_statistics
 from halfcar_model.simulate import simulate
-from halfcar_model.vehicle import GRAVITY, load_vehicle
+from halfcar_model.vehicle import load_vehicle
+from ridecomfort_ros.contract import GRAVITY
 
 RIDECOMFORT = str(Path(sys.executable).with_name('ridecomfort'))
 FS, SPEED = 200.0, 30 / 3.6

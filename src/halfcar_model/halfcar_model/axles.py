@@ -13,6 +13,10 @@ Per axle (``front``: unsprung DOF z_1, body point x = +a; ``rear``: z_2, x = -b)
   when they pull body and wheel together, i.e. in extension);
 * ``tire_compression`` (m): dynamic tyre compression, road - unsprung mass, and its rate (m/s);
 * ``tire_load`` (N): total vertical tyre load, static plus the model's dynamic tyre load.
+
+With the nonlinear elements (:mod:`halfcar_model.nonlinear`), the suspension force and the tyre
+load are the simulator's actual ones (its event signals: tables, stops, a tyre that cannot
+pull), and ``stop_force`` (N, tension convention) is added.
 """
 
 from __future__ import annotations
@@ -42,10 +46,12 @@ def road_rate(u, fs: float, u_before=None) -> np.ndarray:
     return np.diff(np.concatenate([before, u]), axis=0) * fs
 
 
-def axle_signals(vehicle: Vehicle, outputs: dict, states, u, u_rate) -> dict[str, dict[str, np.ndarray]]:
+def axle_signals(vehicle: Vehicle, outputs: dict, states, u, u_rate, events: dict | None = None
+                 ) -> dict[str, dict[str, np.ndarray]]:
     """``{axle: {signal: array}}`` (see the module docstring) for the samples of a ride:
     ``outputs`` the model outputs by name, ``states`` the physical states (N, 10), ``u`` the road
-    under the wheels (N, 2) m and ``u_rate`` its rate (N, 2) m/s (:func:`road_rate`)."""
+    under the wheels (N, 2) m, ``u_rate`` its rate (N, 2) m/s (:func:`road_rate`) and, for the
+    nonlinear model, ``events`` its event signals by name."""
     x = np.asarray(states, dtype=float)
     n = x.shape[1] // 2
     q, qdot = x[:, :n], x[:, n:]
@@ -66,4 +72,7 @@ def axle_signals(vehicle: Vehicle, outputs: dict, states, u, u_rate) -> dict[str
             'tire_compression_rate': u_rate[:, col] - qdot[:, dof],
             'tire_load': outputs[f'{axle}_tire_load'] + static,
         }
+        if events is not None:
+            out[axle].update(suspension_force=events[f'{axle}_suspension_force'],
+                             tire_load=events[f'{axle}_tire_force'], stop_force=events[f'{axle}_stop_force'])
     return out

@@ -15,7 +15,9 @@ import numpy as np
 from road_profile.iso8608 import RoadSpectrum
 
 from .frequency import DEFAULT_BAND, DEFAULT_LINES, corner, frequency_grid, integrate_psd, power
-from .vehicle import GRAVITY, Vehicle
+from ridecomfort_ros.contract import GRAVITY
+
+from .vehicle import Vehicle
 
 QUARTER_OUTPUTS = {
     'body_accel': 'm/s^2',     # sprung mass acceleration

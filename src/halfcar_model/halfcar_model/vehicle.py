@@ -20,11 +20,10 @@ import os
 from typing import Any, Iterable, Mapping
 
 import numpy as np
+from ridecomfort_ros.contract import GRAVITY
 
 from .parameter_file import ParameterFiles
 
-#: Standard gravity, m/s^2 (ISO 80000-3).
-GRAVITY = 9.80665
 
 
 @dataclasses.dataclass(frozen=True)

@@ -3,11 +3,13 @@
 Subscribes
   road/profile             nav_msgs/Path   road under the front wheel: pose.position.x = distance
                                            along the road (m), .z = elevation (m), stamp t = s/v
-Publishes (one message per road sample that has both wheels on the road)
+Publishes (one message per road sample that has both wheels on the road; stamps in ride time)
   vehicle/seat/imu         sensor_msgs/Imu frame ``seat``: linear_acceleration.z = g + seat
                                            acceleration (specific force, as an accelerometer reads it,
                                            REP 145), angular_velocity.y = pitch rate (REP 103: nose up
                                            is negative about y); no orientation (covariance[0] = -1)
+  vehicle/body/front/imu   sensor_msgs/Imu frames ``front_axle``, ``rear_axle``: the body's vertical
+  vehicle/body/rear/imu                    specific force above each axle (x = +a, -b), as the seat's
   vehicle/axles            sensor_msgs/JointState  joints front_suspension, rear_suspension:
                                            position = dynamic deflection (m, body point - unsprung),
                                            velocity = its rate (m/s), effort = dynamic suspension force (N);
@@ -15,42 +17,82 @@ Publishes (one message per road sample that has both wheels on the road)
                                            compression (m), velocity = its rate (m/s), effort = total
                                            vertical tyre load, static + dynamic (N)
   vehicle/state            sensor_msgs/JointState  the five coordinates, position (m, rad) and
-                                           velocity (m/s, rad/s), at ``state_rate_hz`` and at the end of
+                                           velocity (m/s, rad/s), and ``road_travel`` (position = the
+                                           front wheel's distance along the road, m; velocity = the
+                                           driving speed, m/s), at ``state_rate_hz`` and at the end of
                                            every block
   vehicle/static_tire_load sensor_msgs/JointState transient local: effort = static tyre load (N)
                                            of front_tire and rear_tire (for RDL = load / static - 1)
+  ~/progress               std_msgs/Header transient local: the ride time of the last road sample
+                                           processed (the road node paces on it)
+  /tf, /tf_static          tf2_msgs/TFMessage  road -> base_link (the body: travel, bounce, pitch),
+                                           base_link -> seat, front_wheel, rear_wheel (at
+                                           ``state_rate_hz``); base_link -> front_axle, rear_axle
+                                           (static: the body points of the body IMUs)
 Services
   ~/reset                  std_srvs/Trigger  start a new ride (the next road sample is t = 0 of it)
 
-The physics is :class:`halfcar_model.streaming.StreamingRide`; this node only turns its blocks
-into messages. The sample rate and speed come from the road messages (stamps and distances). A
-road whose stamps go back in time, or whose rate changes, starts a new ride. Changing any
-``vehicle.*`` parameter takes effect on the next block, continuing from the current state.
+The physics is :class:`halfcar_model.streaming.StreamingRide` (the linear model, or the nonlinear
+one with ``vehicle.model: nonlinear``); this node only turns its blocks into messages, whose CDR
+bytes it writes for a whole block at once (:mod:`ride_bag.encode`). The sample rate and speed
+come from the road messages (stamps and distances). A road whose stamps go back in time, or
+whose rate changes, starts a new ride. Changing any ``vehicle.*`` parameter takes effect on the
+next block, continuing from the current state.
+
+Start-up: with ``wait_for_subscribers`` N > 0 the node holds the ride (road blocks queue up,
+nothing is published) until its seat IMU and axle publishers each have N matched subscribers,
+plus a moment for discovery to settle on their side, so every consumer hears the first sample.
 """
 
 from __future__ import annotations
 
+import collections
+import math
+import time
+
 import numpy as np
+from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Path
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from ride_bag.encode import header_messages, imu_messages, joint_state_messages
 from ridecomfort_ros import contract
+from ridecomfort_ros.contract import GRAVITY
 from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters
 from ridecomfort_ros.runtime import run
-from ridecomfort_ros.stamps import seconds, set_stamp
+from ridecomfort_ros.stamps import seconds, set_stamp, to_nanoseconds
 from road_profile.units import to_kmh
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Header
 from std_srvs.srv import Trigger
+from tf2_msgs.msg import TFMessage
 
-from .ros_parameters import check_vehicle_update, declare_vehicle_parameters, vehicle_from_parameters
+from .ros_parameters import check_vehicle_update, declare_vehicle_parameters, vehicle_model_from_parameters
 from .streaming import StreamingRide
-from .vehicle import GRAVITY, PREFIX, SUSPENSION_NAMES
+from .vehicle import PREFIX, SUSPENSION_NAMES
+
+#: Seconds the held ride waits, once every publisher has its subscribers, for discovery to settle
+#: on the subscribers' side (a subscriber matches a writer a moment after the writer matches it).
+SETTLE_S = 0.5
 
 PARAMETERS = (
     NodeParameter('road_topic', contract.ROAD_PROFILE, 'nav_msgs/Path topic with the road under the front '
                   'wheel', read_only=True),
     NodeParameter('frame_id', contract.SEAT_FRAME, 'frame of the seat IMU'),
-    NodeParameter('state_rate_hz', 50.0, 'rate of vehicle/state in ride time (also sent at the end of every '
-                  'block)', 'Hz', minimum=0.0, strict_minimum=True, maximum=1e6),
+    NodeParameter('frame_prefix', '', 'prefix of every TF frame and IMU frame (e.g. car1/ for several '
+                  'vehicles in one TF tree)', read_only=True),
+    NodeParameter('state_rate_hz', 50.0, 'rate of vehicle/state and /tf in ride time (also sent at the end of '
+                  'every block)', 'Hz', minimum=0.0, strict_minimum=True, maximum=1e6),
+    NodeParameter('publish_tf', True, 'publish the vehicle on /tf and /tf_static', read_only=True),
+    NodeParameter('publish_body_imus', True, 'publish the body IMUs above the axles', read_only=True),
+    NodeParameter('wait_for_subscribers', 0, 'hold the ride until the seat IMU and the axles each have this '
+                  'many matched subscribers (e.g. the comfort monitor and a recorder)', minimum=0,
+                  maximum=100, read_only=True),
+    NodeParameter('body_height_m', 0.55, 'TF: height of the body CG above the road at rest', 'm', minimum=0.0,
+                  maximum=10.0),
+    NodeParameter('seat_height_m', 0.35, 'TF: seat above the body CG at rest', 'm', minimum=-10.0, maximum=10.0),
+    NodeParameter('wheel_radius_m', 0.28, 'TF: wheel centre above the road at rest', 'm', minimum=0.0,
+                  maximum=10.0),
 )
 
 
@@ -64,20 +106,43 @@ def road_samples(msg: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return t, x, z
 
 
+def _transform(parent: str, child: str, x: float, z: float, pitch: float = 0.0) -> TransformStamped:
+    tf = TransformStamped()
+    tf.header.frame_id, tf.child_frame_id = parent, child
+    tf.transform.translation.x, tf.transform.translation.z = float(x), float(z)
+    # REP 103 (x forward, y left, z up): the body's nose-up pitch is a negative rotation about y
+    tf.transform.rotation.y, tf.transform.rotation.w = math.sin(-pitch / 2), math.cos(pitch / 2)
+    return tf
+
+
 class HalfCarModelNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('halfcar_model', **kwargs)
-        declare_vehicle_parameters(self)
+        declare_vehicle_parameters(self, nonlinear=True)
         declare_parameters(self, PARAMETERS)
         check_startup(self, PARAMETERS)
-        self.vehicle = vehicle_from_parameters(self)           # refused at start-up as a file would be
+        self.model = vehicle_model_from_parameters(self)   # refused at start-up as a file would be
         self.add_on_set_parameters_callback(self._check_parameters)
+        prefix = self.get_parameter('frame_prefix').value
+        self.frames = {name: prefix + name for name in (contract.ROAD_FRAME, contract.BASE_FRAME, contract.SEAT_FRAME,
+                                                        contract.FRONT_AXLE_FRAME, contract.REAR_AXLE_FRAME,
+                                                        'front_wheel', 'rear_wheel')}
 
-        self.imu_pub = self.create_publisher(Imu, contract.SEAT_IMU, contract.STREAM_QOS)
-        self.axles_pub = self.create_publisher(JointState, contract.AXLES, contract.STREAM_QOS)
-        self.state_pub = self.create_publisher(JointState, contract.STATE, contract.STREAM_QOS)
+        q = contract.STREAM_QOS
+        self.imu_pub = self.create_publisher(Imu, contract.SEAT_IMU, q)
+        self.body_pubs = {}
+        if self.get_parameter('publish_body_imus').value:
+            self.body_pubs = {'front': self.create_publisher(Imu, contract.BODY_FRONT_IMU, q),
+                              'rear': self.create_publisher(Imu, contract.BODY_REAR_IMU, q)}
+        self.axles_pub = self.create_publisher(JointState, contract.AXLES, q)
+        self.state_pub = self.create_publisher(JointState, contract.STATE, q)
         self.static_pub = self.create_publisher(JointState, contract.STATIC_TIRE_LOAD, contract.LATCHED_QOS)
+        self.progress_pub = self.create_publisher(Header, contract.PROGRESS, contract.PROGRESS_QOS)
+        self.tf_pub = self.tf_static_pub = None
+        if self.get_parameter('publish_tf').value:
+            self.tf_pub = self.create_publisher(TFMessage, contract.TF, 100)
+            self.tf_static_pub = self.create_publisher(TFMessage, contract.TF_STATIC, contract.LATCHED_QOS)
         self.create_subscription(Path, self.get_parameter('road_topic').value, self._on_road, contract.ROAD_QOS)
         self.create_service(Trigger, '~/reset', self._on_reset)
 
@@ -86,8 +151,19 @@ class HalfCarModelNode(Node):
         self._next_state_t = 0.0
         self._pending_vehicle = False
         self.blocks = 0
-        self._publish_static_loads()
-        self.get_logger().info(f'waiting for the road on {self.resolve_topic_name(self.get_parameter("road_topic").value)}')
+        self._held: collections.deque = collections.deque()
+        self._wanted = self.get_parameter('wait_for_subscribers').value
+        self._ready_since = None
+        self._released = self._wanted == 0
+        if not self._released:
+            self.create_timer(0.05, self._check_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._publish_static()
+        self.get_logger().info(f'waiting for the road on {self.resolve_topic_name(self.get_parameter("road_topic").value)}'
+                               f' ({self.model.model} model)')
+
+    @property
+    def vehicle(self):
+        return self.model.vehicle
 
     # -- parameters --------------------------------------------------------------------------
     def _check_parameters(self, params):
@@ -100,23 +176,47 @@ class HalfCarModelNode(Node):
 
     def _apply_pending_vehicle(self):
         self._pending_vehicle = False
-        vehicle = vehicle_from_parameters(self)
-        if self.ride is not None and abs(vehicle.wheelbase - self.ride.vehicle.wheelbase) > 1e-12:
+        model = vehicle_model_from_parameters(self)
+        if self.ride is not None and abs(model.vehicle.wheelbase - self.ride.vehicle.wheelbase) > 1e-12:
             self.get_logger().info('wheelbase changed: starting a new ride')
             self.ride = None
         elif self.ride is not None:
-            self.ride.set_vehicle(vehicle)
-        self.vehicle = vehicle
-        self._publish_static_loads()
-        self.get_logger().info('vehicle parameters updated: ' + ', '.join(
-            f'{k}={getattr(vehicle, k):g}' for k in SUSPENSION_NAMES))
+            self.ride.set_vehicle(model.vehicle, model.elements)
+        self.model = model
+        self._publish_static()
+        self.get_logger().info(f'vehicle parameters updated ({model.model} model): ' + ', '.join(
+            f'{k}={getattr(model.vehicle, k):g}' for k in SUSPENSION_NAMES))
 
-    def _publish_static_loads(self):
+    def _ride_time(self) -> float:
+        return float(self._last_t) if math.isfinite(self._last_t) else 0.0
+
+    def _publish_static(self):
         msg = JointState()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        set_stamp(msg.header.stamp, self._ride_time())
         msg.name = list(contract.TIRE_JOINTS)
         msg.effort = [float(self.vehicle.front_static_load), float(self.vehicle.rear_static_load)]
         self.static_pub.publish(msg)
+        if self.tf_static_pub is not None:
+            f, v = self.frames, self.vehicle
+            self.tf_static_pub.publish(TFMessage(transforms=[
+                _transform(f['base_link'], f['front_axle'], v.cg_to_front_axle, 0.0),
+                _transform(f['base_link'], f['rear_axle'], -v.cg_to_rear_axle, 0.0)]))
+
+    # -- start-up: hold until the consumers are there -------------------------------------------
+    def _check_ready(self):
+        if self._released:
+            return
+        pubs = [self.imu_pub, self.axles_pub]
+        if all(p.get_subscription_count() >= self._wanted for p in pubs):
+            now = time.monotonic()
+            self._ready_since = self._ready_since or now
+            if now - self._ready_since >= SETTLE_S:
+                self._released = True
+                self.get_logger().info(f'{self._wanted} subscriber(s) on the ride topics: driving')
+                while self._held:
+                    self._process(self._held.popleft())
+        else:
+            self._ready_since = None
 
     # -- rides -------------------------------------------------------------------------------
     def _on_reset(self, request, response):
@@ -129,15 +229,21 @@ class HalfCarModelNode(Node):
         if t.size < 2 or not np.all(dt > 0):
             raise ValueError('a road block needs at least two samples with increasing stamps')
         fs, speed = 1.0 / float(np.mean(dt)), float((x[-1] - x[0]) / (t[-1] - t[0]))
-        if not speed > 0:
+        if not (math.isfinite(speed) and speed > 0):
             raise ValueError(f'the road does not advance (speed {speed:g} m/s)')
-        self.ride = StreamingRide(self.vehicle, fs, speed)
+        self.ride = StreamingRide(self.vehicle, fs, speed, self.model.elements)
         self._next_state_t = t[0]
-        self.get_logger().info(f'new ride: {fs:g} Hz, {to_kmh(speed):g} km/h, t0 = {t[0]:g} s')
+        self.get_logger().info(f'new ride: {fs:g} Hz, {to_kmh(speed):g} km/h, t0 = {t[0]:g} s ({self.model.model})')
 
     def _on_road(self, msg: Path):
         if not msg.poses:
             return
+        if not self._released:
+            self._held.append(msg)
+            return
+        self._process(msg)
+
+    def _process(self, msg: Path):
         t, x, z = road_samples(msg)
         try:
             if self._pending_vehicle:
@@ -148,54 +254,84 @@ class HalfCarModelNode(Node):
                 starts_over = abs(fs / self.ride.fs - 1) > 1e-6
             if self.ride is None or starts_over:
                 self._new_ride(t, x)
-            block = self.ride.push(t, z)
+            block = self.ride.push(t, z, x)
         except ValueError as exc:
             self.get_logger().error(f'road block ignored: {exc}')
             return
         self._last_t = t[-1]
         self.blocks += 1
         self._publish(block)
+        self.progress_pub.publish(header_messages([to_nanoseconds(t[-1])])[0])
 
     def _publish(self, block):
         if not len(block):
             return
-        frame = self.get_parameter('frame_id').value
-        seat = block.outputs['seat_accel'] + GRAVITY
-        pitch_rate = block.states[:, 7]
+        n = len(block)
+        stamps = np.rint(block.t * 1e9).astype(np.int64)
+        gyro = np.zeros((n, 3))
+        gyro[:, 1] = -block.states[:, 7]                       # REP 103: nose up is negative about y
+        prefix = self.get_parameter('frame_prefix').value
+
+        def specific_force(accel):
+            f = np.zeros((n, 3))
+            f[:, 2] = accel + GRAVITY
+            return f
+        seat = imu_messages(stamps, specific_force(block.outputs['seat_accel']), gyro,
+                            frame_id=prefix + self.get_parameter('frame_id').value)
         a = block.axles
-        position = np.column_stack([a['front']['deflection'], a['rear']['deflection'],
-                                    a['front']['tire_compression'], a['rear']['tire_compression']]).tolist()
-        velocity = np.column_stack([a['front']['deflection_rate'], a['rear']['deflection_rate'],
-                                    a['front']['tire_compression_rate'],
-                                    a['rear']['tire_compression_rate']]).tolist()
-        effort = np.column_stack([a['front']['suspension_force'], a['rear']['suspension_force'],
-                                  a['front']['tire_load'], a['rear']['tire_load']]).tolist()
-        imu, axles = Imu(), JointState()
-        imu.header.frame_id = frame
-        imu.orientation_covariance[0] = -1.0          # no orientation estimate
-        axles.name = list(contract.AXLE_JOINTS)
+        axles = joint_state_messages(
+            stamps, contract.AXLE_JOINTS,
+            position=np.column_stack([a['front']['deflection'], a['rear']['deflection'],
+                                      a['front']['tire_compression'], a['rear']['tire_compression']]),
+            velocity=np.column_stack([a['front']['deflection_rate'], a['rear']['deflection_rate'],
+                                      a['front']['tire_compression_rate'], a['rear']['tire_compression_rate']]),
+            effort=np.column_stack([a['front']['suspension_force'], a['rear']['suspension_force'],
+                                    a['front']['tire_load'], a['rear']['tire_load']]))
+        body = {axle: imu_messages(stamps, specific_force(block.outputs[f'{axle}_body_accel']), gyro,
+                                   frame_id=self.frames[f'{axle}_axle']) for axle in self.body_pubs}
+        for i in range(n):
+            self.imu_pub.publish(seat[i])
+            self.axles_pub.publish(axles[i])
+            for axle, pub in self.body_pubs.items():
+                pub.publish(body[axle][i])
+        self._publish_states(block, stamps)
+
+    def _publish_states(self, block, stamps):
         period = 1.0 / self.get_parameter('state_rate_hz').value
-        last = len(block) - 1
+        due = []
         for i, t in enumerate(block.t.tolist()):
-            set_stamp(imu.header.stamp, t)
-            imu.linear_acceleration.z = float(seat[i])
-            imu.angular_velocity.y = float(-pitch_rate[i])
-            self.imu_pub.publish(imu)
-            axles.header.stamp = imu.header.stamp
-            axles.position, axles.velocity, axles.effort = position[i], velocity[i], effort[i]
-            self.axles_pub.publish(axles)
-            if t + 1e-9 >= self._next_state_t or i == last:
-                self._publish_state(imu.header.stamp, block.states[i])
+            if t + 1e-9 >= self._next_state_t:
+                due.append(i)
                 while self._next_state_t <= t + 1e-9:
                     self._next_state_t += period
+        if not due or due[-1] != len(block) - 1:
+            due.append(len(block) - 1)
+        x = block.states[due]
+        positions = np.column_stack([x[:, :5], block.distance[due]])
+        velocities = np.column_stack([x[:, 5:], np.full(len(due), self.ride.speed)])
+        for data in joint_state_messages(stamps[due], contract.STATE_JOINTS + (contract.TRAVEL_JOINT,),
+                                         position=positions, velocity=velocities):
+            self.state_pub.publish(data)
+        if self.tf_pub is not None:
+            for i in due:
+                self.tf_pub.publish(self._tf(block, i))
 
-    def _publish_state(self, when, x):
-        msg = JointState()
-        msg.header.stamp = when
-        msg.name = list(contract.STATE_JOINTS)
-        msg.position = x[:5].tolist()
-        msg.velocity = x[5:].tolist()
-        self.state_pub.publish(msg)
+    def _tf(self, block, i) -> TFMessage:
+        v, f, x = self.vehicle, self.frames, block.states[i]
+        zs, zb, theta, z1, z2 = x[:5]
+        h = self.get_parameter('body_height_m').value
+        r = self.get_parameter('wheel_radius_m').value
+        transforms = [
+            _transform(f['road'], f['base_link'], block.distance[i] - v.cg_to_front_axle, h + zb, theta),
+            _transform(f['base_link'], f['seat'], v.seat_position,
+                       self.get_parameter('seat_height_m').value + zs - zb - v.seat_position * theta),
+            _transform(f['base_link'], f['front_wheel'], v.cg_to_front_axle,
+                       r - h + z1 - zb - v.cg_to_front_axle * theta),
+            _transform(f['base_link'], f['rear_wheel'], -v.cg_to_rear_axle, r - h + z2 - zb + v.cg_to_rear_axle * theta),
+        ]
+        for tf in transforms:
+            set_stamp(tf.header.stamp, float(block.t[i]))
+        return TFMessage(transforms=transforms)
 
 
 def main(args=None):

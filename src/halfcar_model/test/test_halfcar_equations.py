@@ -8,7 +8,8 @@ import scipy.linalg
 from halfcar_model import matrices
 from halfcar_model.modal import axles, modes
 from halfcar_model.state_space import state_space
-from halfcar_model.vehicle import GRAVITY, load_vehicle
+from halfcar_model.vehicle import load_vehicle
+from ridecomfort_ros.contract import GRAVITY
 
 
 @pytest.fixture

@@ -10,7 +10,8 @@ from rcl_interfaces.srv import SetParameters
 from sensor_msgs.msg import Imu, JointState
 
 from halfcar_model.simulate import simulate
-from halfcar_model.vehicle import GRAVITY, load_vehicle
+from halfcar_model.vehicle import load_vehicle
+from ridecomfort_ros.contract import GRAVITY
 from halfcar_model.vehicle_node import HalfCarModelNode
 from ridecomfort_ros.stamps import set_stamp as stamp
 from ridecomfort_ros.testing import ros_graph

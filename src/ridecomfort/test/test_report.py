@@ -51,7 +51,8 @@ def write_ride_bag(path: Path, seconds: float = 6.0, fs: float = 200.0, speed_km
     (deflections, total tyre loads) and the static tyre loads, from a time-domain ride."""
     from sensor_msgs.msg import Imu, JointState
     from halfcar_model.simulate import simulate
-    from halfcar_model.vehicle import GRAVITY, load_vehicle
+    from halfcar_model.vehicle import load_vehicle
+    from ridecomfort_ros.contract import GRAVITY
     from ride_bag import BagWriter
     from road_profile.iso8608 import RoadSpectrum
     from road_profile.synthesis import generate

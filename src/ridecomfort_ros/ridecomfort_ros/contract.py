@@ -49,6 +49,10 @@ PACE_TOPICS = ('halfcar_model/progress', 'comfort_eval/progress', 'bag_recorder/
 RECORDED_PREFIXES = ('/road/', '/vehicle/', '/comfort/', '/suspension_optimizer/', CLOCK, TF, TF_STATIC,
                      DIAGNOSTICS)
 
+#: Standard gravity, m/s^2 (ISO 80000-3). The IMU streams carry specific force (REP 145): an
+#: accelerometer at rest reads +GRAVITY on its up axis; the model's static loads use it too.
+GRAVITY = 9.80665
+
 # -- joints and frames ----------------------------------------------------------------------
 FRONT_SUSPENSION, REAR_SUSPENSION = 'front_suspension', 'rear_suspension'
 FRONT_TIRE, REAR_TIRE = 'front_tire', 'rear_tire'

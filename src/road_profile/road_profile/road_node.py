@@ -1,7 +1,7 @@
 """road_profile_node: publishes the road under the front wheel, block by block.
 
 Publishes
-  /road/profile   nav_msgs/Path, frame ``road``: one pose per sample, pose.position.x = distance
+  road/profile    nav_msgs/Path, frame ``road``: one pose per sample, pose.position.x = distance
                   along the road (m), .z = elevation (m), each pose with its own stamp
                   t = (x - x_start) / v (ride time, s); the Path's own stamp is its first pose's
   /clock          rosgraph_msgs/Clock, the ride time of the last published sample (with
@@ -14,41 +14,85 @@ Source ``iso``: an endless (or ``length_m`` long) ISO 8608 road of ``road_class`
 v / fs). Source ``file``: a measured profile (default: the shipped one), processed per ISO
 8608 (de-averaged, detrended) and read under the wheel by linear interpolation.
 
-Mode ``fast`` publishes as fast as the graph consumes it: it waits for ``wait_for_subscribers``
-subscribers and stays at most ``max_lead_s`` of ride time ahead of the slowest of the
-``pace_topics`` that have a publisher (the vehicle's /vehicle/state and the evaluator's
-/comfort/metrics: their header stamps say how far each has got), or runs free when none does. Mode ``realtime`` keeps ride
-time = wall time x ``rate_factor``, catching up by whole blocks so the average rate is exact.
+Start: nothing is published until ``road/profile`` has ``wait_for_subscribers`` matched
+subscribers (the vehicle, a recorder) and discovery has had a moment to settle; the vehicle
+node in turn holds the ride until its own consumers are there, so every consumer hears the
+first sample whatever order the nodes start in.
+
+Mode ``fast`` publishes as fast as the graph consumes it. Every consumer reports the ride time
+it has processed on its ``~/progress`` (std_msgs/Header, latched; ``pace_topics`` names them).
+The road stays at most ``max_lead_s`` of ride time, and at most ``max_lead_samples`` samples,
+ahead of the slowest consumer that has reported (a consumer that listens to another stream and
+never reports does not hold the road; with no consumer reporting the road waits at the lead
+from its start). Why that is enough for zero loss: every message a consumer has not yet taken
+lies within the lead, so a queue of each stream that holds more than the lead (plus one block)
+never overflows: the vehicle's publishers keep 2000 samples, the comfort monitor's and the
+recorder's subscriptions 5000 and 10000, the lead is at most 1000 samples. Mode ``realtime``
+keeps ride time = wall time x ``rate_factor``, catching up by whole blocks so the average rate
+is exact.
 """
 
 from __future__ import annotations
 
-import importlib
 import time
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.node import Node
 from ridecomfort_ros import contract
+from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters, string_list
 from ridecomfort_ros.runtime import run
 from ridecomfort_ros.stamps import seconds, set_stamp
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
-from .iso8608 import RoadSpectrum
+from .iso8608 import ROAD_CLASSES, RoadSpectrum
 from .measured import load_measured_road
-from .synthesis import RoadStream
+from .synthesis import RoadStream, check_seed
 from .units import from_kmh
 from .wheel_inputs import front_wheel_input
-#: Fast mode checks for consumer progress this often, s (wall time).
+
+#: Fast mode looks at the consumers' progress this often, s (steady clock).
 FAST_TICK = 0.002
-#: Fast mode: with no progress reported for this long (wall time, s), publish one more block.
-STALL_NUDGE_S = 0.5
-#: Wall time (s) between the road's subscribers appearing and its first block: discovery needs
-#: that long to show the consumers' progress topics (pacing would run blind otherwise).
+#: Most blocks published in one tick (the executor serves the progress topics in between).
+BLOCKS_PER_TICK = 8
+#: Wall time (s) between the road's subscribers appearing and its first block: a subscriber
+#: matches the road's writer a moment after the writer has matched it.
 DISCOVERY_SETTLE_S = 1.0
+
+PARAMETERS = (
+    NodeParameter('source', 'iso', '"iso" (synthetic ISO 8608) or "file" (measured)', choices=('iso', 'file'),
+                  read_only=True),
+    NodeParameter('road_class', 'C', 'ISO 8608 class A-H (source iso)', choices=tuple(ROAD_CLASSES), read_only=True),
+    NodeParameter('gd_n0', 0.0, 'explicit G_d(n0), > 0 overrides road_class (0 = the class)', 'm^3', minimum=0.0,
+                  maximum=1.0, read_only=True),
+    NodeParameter('w', 2.0, 'waviness w (source iso)', minimum=0.0, strict_minimum=True, maximum=10.0, read_only=True),
+    NodeParameter('seed', 0, 'random seed of the synthetic road', minimum=0, read_only=True),
+    NodeParameter('file', '', 'profile file (source file); empty = the shipped measured road', read_only=True),
+    NodeParameter('speed_kmh', 30.0, 'driving speed', 'km/h', minimum=0.1, maximum=400.0, read_only=True),
+    NodeParameter('sample_rate_hz', 200.0, 'road samples per second of ride', 'Hz', minimum=1.0, maximum=100000.0,
+                  read_only=True),
+    NodeParameter('block_size', 50, 'samples per road/profile message', minimum=2, maximum=100000),
+    NodeParameter('length_m', 0.0, 'road length; 0 = endless (iso) or the whole file', 'm', minimum=0.0,
+                  maximum=1e7, read_only=True),
+    NodeParameter('mode', 'fast', '"fast" (as fast as the graph consumes it) or "realtime" (ride time = wall '
+                  'time x rate_factor)', choices=('fast', 'realtime')),
+    NodeParameter('rate_factor', 1.0, 'realtime mode: ride seconds per wall second', minimum=0.01, maximum=1000.0),
+    NodeParameter('pace_topics', list(contract.PACE_TOPICS), 'fast mode: the consumers\' progress topics '
+                  '(std_msgs/Header) the road stays ahead of', read_only=True),
+    NodeParameter('max_lead_s', 2.0, 'fast mode: ride time published ahead of the slowest consumer', 's',
+                  minimum=0.0, strict_minimum=True, maximum=3600.0),
+    NodeParameter('max_lead_samples', 1000, 'fast mode: samples published ahead of the slowest consumer (bounds '
+                  'every queue of the graph)', minimum=1, maximum=1_000_000),
+    NodeParameter('wait_for_subscribers', 1, 'publish only once this many subscribers are matched on road/profile '
+                  '(e.g. the vehicle and a recorder), so nobody misses the start of the road', minimum=0,
+                  maximum=100),
+    NodeParameter('publish_clock', True, 'publish /clock with the ride time'),
+    NodeParameter('frame_id', contract.ROAD_FRAME, 'frame of the road poses'),
+)
 
 
 class RoadSource:
@@ -61,7 +105,7 @@ class RoadSource:
         self.source, self.speed, self.fs, self.dx = source, speed, fs, speed / fs
         if source == 'iso':
             self.spectrum = RoadSpectrum(gd_n0, w) if gd_n0 > 0 else RoadSpectrum.from_class(road_class, w)
-            self.seed = seed
+            self.seed = check_seed(seed)
             self.x0 = 0.0
             self.total = int(np.floor(length_m / self.dx + 1e-9)) + 1 if length_m > 0 else None
             self.description = (f'ISO 8608 {"G_d(n0) = %g m^3" % gd_n0 if gd_n0 > 0 else "class " + road_class}, '
@@ -103,41 +147,9 @@ class RoadProfileNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__('road_profile', **kwargs)
-        d = self.declare_parameter
-        d('source', 'iso', ParameterDescriptor(description='"iso" (synthetic ISO 8608) or "file" (measured)',
-                                               read_only=True))
-        d('road_class', 'C', ParameterDescriptor(description='ISO 8608 class A-H (source iso)', read_only=True))
-        d('gd_n0', 0.0, ParameterDescriptor(description='explicit G_d(n0) [m^3], > 0 overrides road_class',
-                                            read_only=True))
-        d('w', 2.0, ParameterDescriptor(description='waviness w (source iso)', read_only=True))
-        d('seed', 0, ParameterDescriptor(description='random seed of the synthetic road', read_only=True))
-        d('file', '', ParameterDescriptor(description='profile file (source file); empty = the shipped '
-                                                      'measured road', read_only=True))
-        d('speed_kmh', 30.0, ParameterDescriptor(description='driving speed [km/h]', read_only=True,
-                                                 floating_point_range=[FloatingPointRange(from_value=0.1, to_value=400.0)]))
-        d('sample_rate_hz', 200.0, ParameterDescriptor(description='road samples per second of ride [Hz]',
-                                                       read_only=True,
-                                                       floating_point_range=[FloatingPointRange(from_value=1.0, to_value=100000.0)]))
-        d('block_size', 50, ParameterDescriptor(description='samples per /road/profile message',
-                                                integer_range=[IntegerRange(from_value=2, to_value=100000)]))
-        d('length_m', 0.0, ParameterDescriptor(description='road length [m]; 0 = endless (iso) or the whole '
-                                                           'file', read_only=True))
-        d('mode', 'fast', ParameterDescriptor(description='"fast" (as fast as the graph consumes it) or '
-                                                         '"realtime" (ride time = wall time x rate_factor)'))
-        d('rate_factor', 1.0, ParameterDescriptor(description='realtime mode: ride seconds per wall second',
-                                                  floating_point_range=[FloatingPointRange(from_value=0.01, to_value=1000.0)]))
-        d('pace_topics', ['/vehicle/state', '/comfort/metrics'], ParameterDescriptor(
-            description='fast mode: topics (with a std_msgs/Header) whose stamps show how far the graph has got',
-            read_only=True))
-        d('max_lead_s', 2.0, ParameterDescriptor(description='fast mode: ride time published ahead of the '
-                                                             'pace topic [s]'))
-        d('wait_for_subscribers', 1, ParameterDescriptor(
-            description='publish only once this many subscribers are matched on /road/profile (e.g. the '
-                        'vehicle and a recorder), so nobody misses the start of the road',
-            integer_range=[IntegerRange(from_value=0, to_value=100)]))
-        d('publish_clock', True, ParameterDescriptor(description='publish /clock with the ride time'))
-        d('frame_id', 'road', ParameterDescriptor(description='frame of the road poses'))
-        self.add_on_set_parameters_callback(self._check_parameters)
+        declare_parameters(self, PARAMETERS)
+        check_startup(self, PARAMETERS)
+        self.add_on_set_parameters_callback(lambda params: check_changes(PARAMETERS, params))
 
         p = {name: self.get_parameter(name).value for name in ('source', 'road_class', 'gd_n0', 'w', 'seed',
                                                                'file', 'speed_kmh', 'sample_rate_hz', 'length_m')}
@@ -145,52 +157,34 @@ class RoadProfileNode(Node):
                                p['road_class'], p['gd_n0'], p['w'], p['seed'], p['file'])
         self.road_pub = self.create_publisher(Path, contract.ROAD_PROFILE, contract.ROAD_QOS)
         self.clock_pub = self.create_publisher(Clock, contract.CLOCK, 10)
-        self._progress = {}                 # pace topic -> latest stamp seen there, s
-        self._subscribe_pace_topics()
-        self.create_timer(0.5, self._subscribe_pace_topics)
+        self._progress = {}                 # pace topic -> latest stamp reported there, s
+        self._pace_subs = {}
+        for topic in string_list(self, 'pace_topics'):
+            self._progress[topic] = -np.inf
+            self._pace_subs[topic] = self.create_subscription(
+                Header, topic, lambda msg, topic=topic: self._on_progress(topic, msg), contract.PROGRESS_QOS)
         self.create_service(Trigger, '~/restart', self._on_restart)
         self.blocks = 0
         self.samples = 0
         self._start_wall = None             # realtime mode: wall time of ride time 0
-        self._last_publish = 0.0            # wall time of the last block
         self._ready_since = None            # wall time the subscribers were first all there
         self._announced_end = False
-        self.create_timer(FAST_TICK, self._tick)
+        # steady clock: the road is the source of ride time, it never waits for /clock
+        self.create_timer(FAST_TICK, self._tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'{self.road.description} at {p["speed_kmh"]:g} km/h, '
                                f'{p["sample_rate_hz"]:g} Hz, mode {self.get_parameter("mode").value}')
 
-    def _check_parameters(self, params):
-        for param in params:
-            if param.name == 'mode' and param.value not in ('fast', 'realtime'):
-                return SetParametersResult(successful=False, reason='mode must be "fast" or "realtime"')
-            if param.name == 'max_lead_s' and not param.value > 0:
-                return SetParametersResult(successful=False, reason='max_lead_s must be > 0')
-        return SetParametersResult(successful=True)
-
-    def _subscribe_pace_topics(self):
-        """Subscribe to each pace topic once its type is known in the graph."""
-        types = dict(self.get_topic_names_and_types())
-        for topic in self.get_parameter('pace_topics').value:
-            if topic in self._progress or not types.get(topic):
-                continue
-            package, _, name = types[topic][0].partition('/msg/')
-            msg_type = getattr(importlib.import_module(f'{package}.msg'), name)
-            self._progress[topic] = -np.inf
-            self.create_subscription(msg_type, topic, lambda msg, topic=topic: self._on_pace(topic, msg),
-                                     contract.PACE_QOS)
-
-    def _on_pace(self, topic: str, msg):
-        self._progress[topic] = max(self._progress[topic], seconds(msg.header.stamp))
+    def _on_progress(self, topic: str, msg: Header):
+        self._progress[topic] = max(self._progress[topic], seconds(msg.stamp))
 
     def _consumed(self) -> float | None:
-        """Ride time the slowest paced consumer has reached (None: nobody to pace on). A pace
-        topic counts once it has reported: an evaluator that listens to another stream, or has
-        no data yet, must not hold the road back."""
-        live = [topic for topic in self.get_parameter('pace_topics').value if self.count_publishers(topic) > 0]
-        reported = [self._progress[topic] for topic in live if self._progress.get(topic, -np.inf) > -np.inf]
-        if reported:
-            return max(min(reported), 0.0)
-        return 0.0 if live else None
+        """Ride time the slowest reporting consumer has reached (None: no consumer to pace on;
+        -inf: consumers are there but none has reported yet)."""
+        live = [topic for topic, sub in self._pace_subs.items() if sub.get_publisher_count() > 0]
+        if not live:
+            return None
+        reported = [self._progress[topic] for topic in live if self._progress[topic] > -np.inf]
+        return min(reported) if reported else -np.inf
 
     def _on_restart(self, request, response):
         self.road.restart()
@@ -207,26 +201,25 @@ class RoadProfileNode(Node):
         if self._ready_since is None:
             self._ready_since = time.monotonic()
         if self.road.index == 0 and time.monotonic() - self._ready_since < DISCOVERY_SETTLE_S:
-            return 0                               # let discovery find the consumers' topics first
-        block_s = self.get_parameter('block_size').value / self.road.fs
+            return 0                               # let discovery settle on the subscribers' side
+        block = self.get_parameter('block_size').value
         if self.get_parameter('mode').value == 'realtime':
             now = time.monotonic()
             if self._start_wall is None:
                 self._start_wall = now
             ride_t = (now - self._start_wall) * self.get_parameter('rate_factor').value
-            return max(0, int(ride_t // block_s) + 1 - self._block_index())
-        pace = self.get_parameter('pace_topics').value
-        if any(topic not in self._progress and self.count_publishers(topic) for topic in pace):
-            self._subscribe_pace_topics()          # listen to every consumer before driving
-            return 0
+            return max(0, int(ride_t * self.road.fs // block) + 1 - self._block_index())
         consumed = self._consumed()
-        if consumed is not None and self.road.index / self.road.fs > consumed + self.get_parameter('max_lead_s').value:
-            # a progress message lost in discovery must not stall the ride for good: nudge
-            if time.monotonic() - self._last_publish < STALL_NUDGE_S:
-                return 0
-            self.get_logger().debug(f'no progress from the graph for {STALL_NUDGE_S:g} s: one more block',
-                                    throttle_duration_sec=5.0)
-        return 1
+        if consumed is None:
+            return BLOCKS_PER_TICK                 # nobody to pace on: run free
+        lead = min(self.get_parameter('max_lead_s').value,
+                   self.get_parameter('max_lead_samples').value / self.road.fs)
+        position = self.road.index / self.road.fs          # ride time of the next sample
+        reached = max(consumed, 0.0) if consumed > -np.inf else 0.0
+        room = (reached + lead - position) * self.road.fs  # samples that may still go out
+        if room <= 0:
+            return 0
+        return min(BLOCKS_PER_TICK, max(1, int(room // block)))   # the lead, plus at most one block
 
     def _block_index(self) -> int:
         return -(-self.road.index // self.get_parameter('block_size').value)
@@ -263,11 +256,10 @@ class RoadProfileNode(Node):
             self.clock_pub.publish(clock)
         self.blocks += 1
         self.samples += t.size
-        self._last_publish = time.monotonic()
 
 
 def main(args=None):
-    run(RoadProfileNode, 'road_profile_node', args)   # a bad road file or parameter: one line, exit 1
+    run(RoadProfileNode, 'road_profile_node', args)   # a bad road file or parameter: one line, exit 2
 
 
 if __name__ == '__main__':

@@ -1,0 +1,259 @@
+"""The seat monitor: a live seat IMU and the axle signals evaluated as they arrive, without ROS.
+
+What comfort_eval_node does with its messages, so that the node only decodes and publishes:
+
+* bad samples are counted and skipped, never evaluated: a non-finite stamp or acceleration, or
+  one beyond :data:`~comfort_eval.metrics.MAX_ABS_ACCELERATION` (an IMU glitch, a unit slip);
+  a monitor on a real vehicle must not stop on one bad message;
+* the sample rate is the configured one, or estimated from the stamps: the median step over a
+  sliding window (:class:`~comfort_eval.stamps.RateEstimator`), samples held until the first
+  estimate; a lasting change of rate starts a new evaluation at the new rate (counted);
+* duplicated and out-of-order samples are dropped, gaps counted, stamps going back further than
+  the restart threshold start a new evaluation (:class:`~comfort_eval.stamps.StampFilter`);
+* the specific force is rotated into seat axes (a mounting rotation, or the IMU's own
+  orientation: :mod:`comfort_eval.orientation`) and gravity removed per axis;
+* one axis (the old single-axis evaluation and its keys) or several together with the ISO
+  2631-1 weightings and multiplying factors (:class:`~comfort_eval.streaming.StreamingAxesEvaluator`);
+* per axle: RDL from the total tyre load and the static load, suspension deflection, and the
+  events a nonlinear vehicle shows (wheel off the ground: :mod:`comfort_eval.events`).
+
+Every number equals the batch evaluation of the accepted samples (``ridecomfort evaluate``,
+:func:`comfort_eval.safety.rdl_statistics` ...).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from ridecomfort_ros.contract import GRAVITY
+
+from .events import AxleEventStatistics
+from .metrics import AXIS_WEIGHTINGS, MAX_ABS_ACCELERATION, SEATED_FACTORS
+from .orientation import rotation_from_rpy, tilt_rotations, valid_orientations
+from .safety import DeflectionStatistics, RdlStatistics, rdl_from_load
+from .stamps import RateEstimator, StampFilter
+from .streaming import StreamingAxesEvaluator, StreamingEvaluator
+
+AXLES = ('front', 'rear')
+AXES = 'xyz'
+
+
+@dataclasses.dataclass(frozen=True)
+class MonitorSettings:
+    """How the monitor evaluates: ``axes`` a subset of 'xyz' (one axis: that axis's weighting,
+    default W_k for z and W_d for x/y; several: the vibration total value with ``factors``),
+    ``sample_rate_hz`` (0: from the stamps over ``rate_window`` steps), the seat mounting
+    ``mounting_rpy`` (rad) or ``use_orientation`` (the IMU's own tilt), stamp checks and the
+    allowable travel (m)."""
+
+    axes: str = 'z'
+    weighting: str = ''
+    factors: tuple[float, float, float] = (SEATED_FACTORS['x'], SEATED_FACTORS['y'], SEATED_FACTORS['z'])
+    sample_rate_hz: float = 0.0
+    rate_window: int = 200
+    mounting_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    use_orientation: bool = False
+    gap_factor: float = 1.5
+    restart_threshold_s: float = 1.0
+    allowable_travel_m: float = 0.03
+    max_abs_acceleration: float = MAX_ABS_ACCELERATION
+
+    def __post_init__(self):
+        axes = ''.join(a for a in AXES if a in self.axes)
+        if not axes or len(axes) != len(self.axes) or set(self.axes) - set(AXES):
+            raise ValueError(f'axes must be distinct letters of xyz, got {self.axes!r}')
+        object.__setattr__(self, 'axes', axes)
+
+
+class Evaluation:
+    """One ride's evaluation state: the seat signal and the axle statistics."""
+
+    def __init__(self, settings: MonitorSettings, fs: float):
+        s = settings
+        self.fs = fs
+        if len(s.axes) == 1:
+            self.seat = StreamingEvaluator(fs, s.weighting or AXIS_WEIGHTINGS[s.axes])
+        else:
+            self.seat = StreamingAxesEvaluator(fs, tuple(s.axes), dict(zip(AXES, s.factors)))
+        self.stamps = StampFilter(fs, s.gap_factor, s.restart_threshold_s)
+        self.axle_stamps = StampFilter(fs, s.gap_factor, s.restart_threshold_s)
+        self.rdl = {axle: RdlStatistics() for axle in AXLES}
+        self.deflection = {axle: DeflectionStatistics(s.allowable_travel_m) for axle in AXLES}
+        self.events = {axle: AxleEventStatistics(fs) for axle in AXLES}
+        self.values = None
+        self.first_t = self.last_t = self.last_axle_t = None
+
+    @property
+    def samples(self) -> int:
+        return self.seat.samples if isinstance(self.seat, StreamingEvaluator) else \
+            next(iter(self.seat.evaluators.values())).samples
+
+
+class SeatMonitor:
+    """Feed seat samples (:meth:`feed`) and axle samples (:meth:`feed_axles`); read the running
+    evaluation (:meth:`summary`). ``on_restart(evaluation)`` is called with an evaluation that
+    ends (stamps going back, a new rate) before the next one starts."""
+
+    def __init__(self, settings: MonitorSettings, on_restart=None):
+        self.settings = settings
+        self._mount = rotation_from_rpy(*settings.mounting_rpy)
+        self._on_restart = on_restart
+        self.rejected = 0
+        self.rate_changes = 0
+        self.static_loads: dict[str, float] = {}
+        self.reset()
+
+    def reset(self):
+        self.evaluation: Evaluation | None = None
+        self._rate = RateEstimator(self.settings.rate_window)
+        self._pending_t, self._pending_a = [], []          # until the sample rate is known
+        self._pending_axles = []
+
+    @property
+    def fs(self) -> float | None:
+        return self.evaluation.fs if self.evaluation else None
+
+    # -- seat ------------------------------------------------------------------------------
+    def seat_axes(self, acc, orientation=None, covariance0=None) -> np.ndarray:
+        """The specific force (N, 3) in seat axes with gravity removed (m/s^2)."""
+        acc = np.asarray(acc, dtype=float).reshape(-1, 3)
+        if self.settings.use_orientation and orientation is not None:
+            R = tilt_rotations(orientation)
+            ok = valid_orientations(orientation, covariance0 if covariance0 is not None else np.zeros(len(acc)))
+            R[~ok] = np.eye(3)
+            level = np.einsum('nij,nj->ni', R, acc)
+            yaw = rotation_from_rpy(0.0, 0.0, self.settings.mounting_rpy[2])
+            seat = level @ yaw.T
+        else:
+            seat = acc @ self._mount.T
+        seat[:, 2] -= GRAVITY
+        return seat
+
+    def feed(self, t, acc, orientation=None, covariance0=None) -> int:
+        """Seat samples: stamps (N,) s and specific force (N, 3) m/s^2 in the IMU frame (gravity
+        included, as an accelerometer reads it). Returns how many were rejected."""
+        t = np.asarray(t, dtype=float).reshape(-1)
+        acc = np.asarray(acc, dtype=float).reshape(-1, 3)
+        cols = [AXES.index(a) for a in self.settings.axes]
+        good = np.isfinite(t) & np.isfinite(acc).all(axis=1) & \
+            (np.abs(acc) <= self.settings.max_abs_acceleration).all(axis=1)
+        bad = int(np.count_nonzero(~good))
+        self.rejected += bad
+        if bad:
+            t, acc = t[good], acc[good]
+            orientation = None if orientation is None else np.asarray(orientation)[good]
+            covariance0 = None if covariance0 is None else np.asarray(covariance0)[good]
+        if not t.size:
+            return bad
+        seat = self.seat_axes(acc, orientation, covariance0)[:, cols]
+        self._seat(t, seat)
+        return bad
+
+    def _seat(self, t, a):
+        s = self.settings
+        if self.evaluation is None:
+            self._pending_t.append(t)
+            self._pending_a.append(a)
+            if s.sample_rate_hz > 0:
+                fs = s.sample_rate_hz
+            else:
+                self._rate.push(t)
+                if self._rate.fs is None:
+                    return
+                fs = self._rate.fs
+            t, a = np.concatenate(self._pending_t), np.concatenate(self._pending_a)
+            self._pending_t, self._pending_a = [], []
+            self.evaluation = Evaluation(s, fs)
+        elif s.sample_rate_hz <= 0:
+            self._rate.push(t)
+            if self._rate.changed():
+                self.rate_changes += 1
+                self._finish()
+                self.evaluation = Evaluation(s, self._rate.fs)
+        ev = self.evaluation
+        keep, restart = ev.stamps.push(t)
+        if keep.size:
+            block = a[keep]
+            ev.values = ev.seat.update(block[:, 0] if block.shape[1] == 1 else
+                                       {axis: block[:, i] for i, axis in enumerate(s.axes)})
+            if ev.first_t is None:
+                ev.first_t = float(t[keep[0]])
+            ev.last_t = float(t[keep[-1]])
+        self._feed_axles()
+        if restart is not None:
+            self._finish()
+            self.reset()
+            self._seat(t[restart:], a[restart:])
+
+    def _finish(self):
+        if self._on_restart is not None and self.evaluation is not None:
+            self._on_restart(self.evaluation)
+
+    # -- axles -----------------------------------------------------------------------------
+    def feed_axles(self, t, deflection=None, tire_load=None):
+        """Axle samples: stamps (N,) s, deflection (N, 2) m and total tyre load (N, 2) N per axle
+        (front, rear; None or NaN where a message lacks them)."""
+        t = np.asarray(t, dtype=float).reshape(-1)
+        self._pending_axles.append((t, deflection, tire_load))
+        if self.evaluation is not None:
+            self._feed_axles()
+
+    def _feed_axles(self):
+        """Axle samples up to now (the two streams arrive interleaved)."""
+        ev = self.evaluation
+        if not self._pending_axles or ev is None:
+            return
+        pending, self._pending_axles = self._pending_axles, []
+        t = np.concatenate([p[0] for p in pending])
+        defl, load = _stack(pending, 1), _stack(pending, 2)
+        good = np.isfinite(t) & np.isfinite(defl).all(axis=1) & np.isfinite(load).all(axis=1)
+        self.rejected += int(np.count_nonzero(~good & np.isfinite(t)))
+        t, defl, load = t[good], defl[good], load[good]
+        keep, restart = ev.axle_stamps.push(t)
+        if restart is not None:
+            keep = keep[keep < restart]
+        if not keep.size:
+            return
+        ev.last_axle_t = float(t[keep[-1]])
+        for i, axle in enumerate(AXLES):
+            ev.deflection[axle].update(defl[keep, i])
+            G = self.static_loads.get(axle)
+            if G:
+                ev.rdl[axle].update(rdl_from_load(load[keep, i], G))
+            ev.events[axle].update(load[keep, i])
+
+    # -- results ---------------------------------------------------------------------------
+    @property
+    def progress(self) -> float | None:
+        """The ride (sensor) time up to which everything received is evaluated, s."""
+        ev = self.evaluation
+        if ev is None or ev.last_t is None:
+            return None
+        return ev.last_t if ev.last_axle_t is None else min(ev.last_t, ev.last_axle_t)
+
+    def summary(self) -> dict:
+        """The evaluation so far: the ``ridecomfort evaluate`` keys (the running values among
+        them), ``stamps`` (counts, rejected samples, the first and last stamp), ``rate``, and per
+        axle ``rdl``, ``deflection`` and ``events``."""
+        ev = self.evaluation
+        out = ev.values.as_dict() if ev is not None and ev.values is not None else {}
+        stamps = ev.stamps.counts.as_dict() if ev is not None else {}
+        out['stamps'] = {**stamps, 'rejected': self.rejected, 'first_s': ev.first_t if ev else None,
+                         'last_s': ev.last_t if ev else None}
+        out['rate'] = {'fs_hz': ev.fs if ev else None, 'estimated': self.settings.sample_rate_hz <= 0,
+                       'changes': self.rate_changes}
+        if ev is not None and ev.deflection['front'].samples:
+            out['deflection'] = {axle: s.result().as_dict() for axle, s in ev.deflection.items()}
+            out['events'] = {axle: s.result() for axle, s in ev.events.items()}
+        if ev is not None and ev.rdl['front'].samples:
+            out['rdl'] = {axle: s.result().as_dict() for axle, s in ev.rdl.items()}
+        return out
+
+
+def _stack(pending, index) -> np.ndarray:
+    """Column ``index`` of the pending (t, deflection, load) entries as one (N, 2) array (NaN
+    where an entry has none)."""
+    return np.concatenate([np.full((p[0].size, 2), np.nan) if p[index] is None
+                           else np.asarray(p[index], dtype=float).reshape(-1, 2) for p in pending])
+
