@@ -31,7 +31,10 @@ def install(tmp_path_factory):
     if not COLCON.exists():
         pytest.fail('colcon is not installed in the venv (requirements-test.txt)')
     base = tmp_path_factory.mktemp('colcon')
+    # ride_comfort_interfaces (ament_cmake) is built into the venv by tools/build_interfaces.sh
+    # and tested by test_interfaces.py; colcon here builds the Python packages.
     proc = subprocess.run([str(COLCON), '--log-base', str(base / 'log'), 'build', '--base-paths', str(REPO / 'src'),
+                           '--packages-skip', 'ride_comfort_interfaces',
                            '--build-base', str(base / 'build'), '--install-base', str(base / 'install')],
                           cwd=base, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr

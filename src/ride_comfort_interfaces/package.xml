@@ -8,7 +8,7 @@
     metrics of a seat IMU, ride safety (dynamic tyre load, suspension travel) per axle, and
     the suspension design optimisation.
   </description>
-  <maintainer email="ridecomfort@example.com">ridecomfort maintainers</maintainer>
+  <maintainer email="ridecomfort@example.com">Ride comfort toolkit maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <buildtool_depend>ament_cmake</buildtool_depend>
