@@ -10,6 +10,7 @@ against the hash a real Jazzy install announces for tf2_msgs/msg/TFMessage.
 
 from __future__ import annotations
 
+import ctypes
 import json
 import math
 import sys
@@ -147,6 +148,10 @@ def test_field_types_are_as_documented():
         {'transforms': 'sequence<geometry_msgs/TransformStamped>'}
 
 
+def _type_name(cls) -> str:
+    return f'{cls.__module__.split(".")[0]}/msg/{cls.__name__}'
+
+
 def test_every_message_round_trips_over_dds():
     sent = {cls: [filled(cls, seed) for seed in (1, 2, 3)] for cls in MESSAGES}
     nan = ComfortMetrics(aw_x=math.nan, aw_y=math.nan, comfort_code=ComfortMetrics.COMFORT_UNKNOWN)
@@ -165,12 +170,18 @@ def test_every_message_round_trips_over_dds():
                 pubs[cls].publish(msg)
         assert g.spin_until(lambda: all(len(received[c]) == len(sent[c]) for c in MESSAGES), 30), \
             {c.__name__: len(r) for c, r in received.items()}
+        hashes = {cls: str(g.probe.get_publishers_info_by_topic(
+            f'/test_interfaces/{cls.__name__.lower()}')[0].topic_type_hash) for cls in MESSAGES}
     for cls in MESSAGES:
+        assert len(received[cls]) == len(sent[cls])
         for a, b in zip(sent[cls], received[cls]):
             if a is nan:
                 continue
             assert not fields_equal(a, b), (cls.__name__, fields_equal(a, b))
             assert a == b
+    for cls in MESSAGES:      # the hash the endpoints announce in discovery is the installed one
+        assert hashes[cls] == type_hash(_type_name(cls)), cls
+    assert hashes[TFMessage] == REAL_TF_MESSAGE_HASH
     last = received[ComfortMetrics][-1]
     assert math.isnan(last.aw_x) and math.isnan(last.aw_y) and last.comfort_code == 255
     tf = received[TFMessage][0]
@@ -283,3 +294,43 @@ def test_action_type_hash_is_installed():
     digest = type_hash(name)
     assert digest.startswith('RIHS01_') and digest == _rosidl_hash(name)
     assert _installed(name, 'action').is_file()
+
+
+def test_introspection_typesupport_is_found_by_library_name():
+    """The C introspection typesupport (what dynamic readers use) loads by name alone, as
+    rosidl_typesupport_c finds it: through the venv's lib directory on the loader path."""
+
+    class MessageTypeSupport(ctypes.Structure):
+        _fields_ = [('typesupport_identifier', ctypes.c_char_p), ('data', ctypes.c_void_p)]
+
+    class MessageMembers(ctypes.Structure):      # the leading, stable part of the struct
+        _fields_ = [('message_namespace', ctypes.c_char_p), ('message_name', ctypes.c_char_p),
+                    ('member_count', ctypes.c_uint32)]
+
+    for cls in (ComfortMetrics, RideSafety, TFMessage):
+        pkg = cls.__module__.split('.')[0]
+        lib = ctypes.CDLL(f'lib{pkg}__rosidl_typesupport_introspection_c.so')
+        get = getattr(lib, 'rosidl_typesupport_introspection_c__get_message_type_support_handle__'
+                           f'{pkg}__msg__{cls.__name__}')
+        get.restype = ctypes.POINTER(MessageTypeSupport)
+        support = get().contents
+        assert support.typesupport_identifier == b'rosidl_typesupport_introspection_c'
+        members = ctypes.cast(support.data, ctypes.POINTER(MessageMembers)).contents
+        assert members.message_namespace == f'{pkg}__msg'.encode()
+        assert members.message_name == cls.__name__.encode()
+        assert members.member_count == len(cls.get_fields_and_field_types())
+
+
+def test_ament_index_finds_the_packages(monkeypatch):
+    """With the venv as the ament prefix (a pip-installed ROS has no AMENT_PREFIX_PATH; tools
+    that need the index set it to sys.prefix) the packages are where ros2cli looks."""
+    from ament_index_python.packages import get_package_share_directory
+    from ament_index_python.resources import get_resource
+
+    monkeypatch.setenv('AMENT_PREFIX_PATH', sys.prefix)
+    for pkg in ('ride_comfort_interfaces', 'tf2_msgs'):
+        assert Path(get_package_share_directory(pkg)) == Path(sys.prefix) / 'share' / pkg
+    content, prefix = get_resource('rosidl_interfaces', 'ride_comfort_interfaces')
+    assert Path(prefix) == Path(sys.prefix)
+    assert {'msg/ComfortMetrics.msg', 'msg/RideSafety.idl', 'action/Optimize.action'} <= \
+        set(content.split())

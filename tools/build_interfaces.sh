@@ -96,7 +96,7 @@ rm -rf "$STATE"
 mkdir -p "$STATE" "$BUILD_BASE"
 
 to_build=("${PACKAGES[@]}")
-if "$PY" -c 'import tf2_msgs' 2>/dev/null; then
+if env -u PYTHONPATH "$PY" -c 'import tf2_msgs' 2>/dev/null; then   # the venv's own, alone
   log "tf2_msgs is installed; not building the vendored one"
 else
   to_build+=("${VENDORED[@]}")
