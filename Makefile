@@ -4,7 +4,10 @@ SHELL := /bin/bash
 VENV := .venv
 STAMP := $(VENV)/.installed
 SETUP_INPUTS := tools/setup_venv.sh requirements.txt requirements-test.txt constraints.txt \
-	$(wildcard src/*/setup.py src/*/setup.cfg src/*/package.xml)
+	$(wildcard src/*/setup.py src/*/setup.cfg src/*/package.xml) \
+	tools/build_interfaces.sh tools/cmake/venv_wheel_fixups.cmake \
+	$(wildcard src/*/CMakeLists.txt src/*/msg/*.msg src/*/srv/*.srv src/*/action/*.action) \
+	$(wildcard tools/vendor/*/* tools/vendor/*/msg/*)
 
 .PHONY: setup demo test bench build clean
 
@@ -24,7 +27,9 @@ bench: $(STAMP)
 
 # colcon build of the workspace, as on a real ROS 2 Jazzy machine (colcon from pip here).
 build: $(STAMP)
-	@source $(VENV)/bin/activate && colcon build --base-paths src
+	@source $(VENV)/bin/activate && AMENT_PREFIX_PATH=$$VIRTUAL_ENV CMAKE_PREFIX_PATH=$$VIRTUAL_ENV \
+	  colcon build --base-paths src --cmake-args -DCMAKE_PROJECT_INCLUDE=$$PWD/tools/cmake/venv_wheel_fixups.cmake \
+	  -DPython3_EXECUTABLE=$$VIRTUAL_ENV/bin/python -DBUILD_TESTING=OFF
 
 clean:
 	rm -rf $(VENV) build install log

@@ -53,5 +53,7 @@ for p in src/*/; do
   [ -f "$p/setup.py" ] && pkgs+=(-e "$p")
 done
 "${PIP[@]}" install --no-deps --no-build-isolation --force-reinstall "${pkgs[@]}"
+echo "setup: building the interface packages into $VENV"
+VENV="$VENV" bash tools/build_interfaces.sh
 touch "$VENV/.installed"
 echo "setup: ready ($VENV)"
