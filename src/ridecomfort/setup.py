@@ -27,19 +27,5 @@ setup(
         'console_scripts': [
             'ridecomfort = ridecomfort.cli:main',
         ],
-        'ridecomfort.commands': [
-            'bag = ridecomfort.commands.bag:register',
-            'evaluate = ridecomfort.commands.evaluate:register',
-            'frf = ridecomfort.commands.frf:register',
-            'graph = ridecomfort.commands.graph:register',
-            'modes = ridecomfort.commands.modes:register',
-            'optimize = ridecomfort.commands.optimize:register',
-            'params = ridecomfort.commands.params:register',
-            'report = ridecomfort.commands.report:register',
-            'response = ridecomfort.commands.response:register',
-            'road = ridecomfort.commands.road:register',
-            'simulate = ridecomfort.commands.simulate:register',
-            'view = ridecomfort.commands.view:register',
-        ],
     },
 )

@@ -2,8 +2,8 @@
 
 The verbs are modules of :mod:`ridecomfort.commands`, one per verb, each a ``register(subparsers)``
 that adds its parser with defaults ``func`` (the handler, returning a result) and ``render`` (the
-human table); they are found through the ``ridecomfort.commands`` entry-point group, so another
-package can add a verb the same way. The handlers are thin: the work is library calls
+human table). Another package adds a verb the same way through the ``ridecomfort.commands``
+entry-point group (name = verb, value = its ``register``). The handlers are thin: the work is library calls
 (:mod:`halfcar_model.ride`, :mod:`comfort_eval.assess`, :mod:`suspension_optimizer.optimize`, ...).
 
 Errors in the user's input (``ValueError``, ``OSError``) print one line and exit with status 2;
@@ -13,11 +13,14 @@ never reach the terminal beside such a line (they are turned into the one-line e
 
 from __future__ import annotations
 
+from importlib import import_module
 from importlib.metadata import entry_points
 import os
+import pkgutil
 import sys
 import warnings
 
+from . import commands
 from .arguments import EXIT_USAGE, OneLineParser
 from .jsonio import print_result
 
@@ -28,8 +31,12 @@ def build_parser() -> OneLineParser:
         description='Ride comfort of a 5-DOF half-car with seat: model, roads, ISO 2631 evaluation, '
                     'optimisation, bags and reports.')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True, parser_class=OneLineParser)
-    for ep in sorted(entry_points(group='ridecomfort.commands'), key=lambda e: e.name):
-        ep.load()(sub)
+    registers = {name: import_module(f'{commands.__name__}.{name}').register
+                 for _, name, _ in pkgutil.iter_modules(commands.__path__) if not name.startswith('_')}
+    for ep in entry_points(group='ridecomfort.commands'):
+        registers.setdefault(ep.name, ep.load())
+    for name in sorted(registers):
+        registers[name](sub)
     return parser
 
 
