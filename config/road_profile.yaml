@@ -1,5 +1,7 @@
-# road_profile_node: the road under the front wheel on /road/profile (nav_msgs/Path).
-road_profile:
+# road_profile_node: the road under the front wheel on road/profile (nav_msgs/Path).
+# Keyed /**/road_profile: the file applies in any namespace (-r __ns:=/car1); topic names are
+# relative, so a namespace moves the whole vehicle.
+/**/road_profile:
   ros__parameters:
     source: iso              # "iso" (synthetic ISO 8608) or "file" (measured profile)
     road_class: C            # ISO 8608 class A-H (source iso)
@@ -9,12 +11,14 @@ road_profile:
     file: ""                 # profile file (source file); "" = the shipped measured road
     speed_kmh: 30.0          # km/h, driving speed
     sample_rate_hz: 200.0    # Hz, road samples per second of ride (= the vehicle's output rate)
-    block_size: 50           # samples per /road/profile message
+    block_size: 50           # samples per road/profile message
     length_m: 0.0            # m, 0 = endless (iso) or the whole file
     mode: fast               # "fast" (as fast as the graph consumes it) or "realtime"
     rate_factor: 1.0         # realtime mode: ride seconds per wall second
-    pace_topics: [/vehicle/state, /comfort/metrics]   # fast mode: stay ahead of the slowest of these
-    max_lead_s: 2.0          # s, fast mode: ride time published ahead of them
-    wait_for_subscribers: 1  # publish once this many subscribers are there (vehicle, recorder ...)
+    # fast mode: the consumers' ~/progress topics (std_msgs/Header) the road stays ahead of
+    pace_topics: [halfcar_model/progress, comfort_eval/progress, bag_recorder/progress]
+    max_lead_s: 2.0          # s, fast mode: ride time published ahead of the slowest consumer
+    max_lead_samples: 1000   # fast mode: and at most this many samples
+    wait_for_subscribers: 1  # publish once this many subscribers are on road/profile (vehicle, recorder)
     publish_clock: true      # /clock with the ride time
     frame_id: road

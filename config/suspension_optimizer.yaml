@@ -1,6 +1,6 @@
-# suspension_optimizer_node: the problem of /suspension_optimizer/optimize (std_srvs/Trigger).
-# The base vehicle comes from config/emorv.yaml (pass both files).
-suspension_optimizer:
+# suspension_optimizer_node: the problem of ~/optimize (ride_comfort_interfaces/action/Optimize,
+# and std_srvs/Trigger). The base vehicle comes from config/emorv.yaml (pass both files).
+/**/suspension_optimizer:
   ros__parameters:
     speed_kmh: 30.0
     road_class: C
@@ -19,7 +19,7 @@ suspension_optimizer:
     band_hz: [0.1, 80.0]
     lines: 256
     weighting: exact         # exact (W_k) or paper (basic method)
-    apply_optimum: false     # true: set the optimum on target_node
-    target_node: /halfcar_model
+    apply_optimum: true      # a feasible optimum is set on target_node (the running vehicle)
+    target_node: halfcar_model   # relative: the vehicle node of the optimiser's namespace
     sensitivity: false
     speed_sweep: false

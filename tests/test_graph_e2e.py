@@ -7,23 +7,15 @@ road with the same vehicles, nothing is lost, and the recorded bags analyse to t
 
 import numpy as np
 import pytest
+from offline import offline_drive
 
 from comfort_eval.bag_analysis import analyze_bag
-from comfort_eval.metrics import evaluate
-from halfcar_model.simulate import simulate
 from halfcar_model.vehicle import load_vehicle
-from road_profile.iso8608 import RoadSpectrum
-from road_profile.synthesis import RoadStream
 from ridecomfort.graph.drives import Drives, RoadSpec
 
 
 def offline(vehicle, road: RoadSpec):
-    """The same drive without ROS: the road node's road, simulated and evaluated in batch."""
-    speed, fs = road.speed_kmh / 3.6, road.sample_rate_hz
-    n = int(np.floor(road.length_m / (speed / fs) + 1e-9)) + 1
-    q = RoadStream(RoadSpectrum.from_class(road.road_class), speed / fs, seed=road.seed).next(n)
-    ride = simulate(vehicle, q, fs, speed)
-    return ride, evaluate(ride.outputs['seat_accel'], fs).as_dict()
+    return offline_drive(vehicle, road.road_class, road.seed, road.speed_kmh, road.sample_rate_hz, road.length_m)
 
 
 def test_drive_optimise_drive(tmp_path):

@@ -34,7 +34,7 @@ from rosidl_parser.definition import (AbstractNestedType, AbstractString, Array,
                                       NamespacedType)
 
 from ride_bag.definitions import SEPARATOR, message_definition, type_hash
-from rostest import ros_graph
+from ridecomfort_ros.testing import ros_graph
 
 # The hash a real ROS 2 Jazzy graph announces for /tf and /tf_static (type_description of
 # tf2_msgs 0.36 over geometry_msgs 5.3), e.g. in the topic endpoints of `ros2 topic info -v`.

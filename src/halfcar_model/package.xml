@@ -3,7 +3,7 @@
 <package format="3">
   <name>halfcar_model</name>
   <version>0.1.0</version>
-  <description>5-DOF half-car with seat (bounce, pitch, seat, front and rear unsprung masses): Lagrange equations, modal analysis, frequency response and response PSD/RMS, exact time-domain simulation, the ridecomfort CLI and the vehicle node.</description>
+  <description>5-DOF half-car with seat (bounce, pitch, seat, front and rear unsprung masses): Lagrange equations, modal analysis, frequency response and response PSD/RMS, exact time-domain simulation (linear and nonlinear), and the vehicle node (seat and body IMUs, axles, state, TF).</description>
   <maintainer email="ridecomfort@example.com">Ride comfort toolkit maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -14,6 +14,10 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
+  <exec_depend>ride_bag</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -1,50 +1,80 @@
-"""The suite's graph for a real ROS 2 Jazzy install: ``ros2 launch suspension_optimizer ride.launch.py``.
+"""The suite's graph on a real ROS 2 Jazzy install: ``ros2 launch ridecomfort ride.launch.py``.
 
-Starts road_profile_node, halfcar_model_node, comfort_eval_node and suspension_optimizer_node
-with the parameter files installed with the workspace (share/halfcar_model/config), and
-optionally bag_recorder_node (``record:=true``). The same graph runs without ``launch`` as
-``ridecomfort graph`` (processes started by the suite itself).
+The same graph as ``ridecomfort graph`` (one definition: :mod:`ridecomfort.graph.definition`):
+halfcar_model_node, comfort_eval_node, suspension_optimizer_node and road_profile_node with
+the parameter files installed with the workspace (share/ridecomfort/config), and
+bag_recorder_node with ``record:=true``; all in ``namespace`` (relative topic names: a
+namespace moves the whole vehicle), with the start-up handshake of the definition (the road
+waits for the vehicle and the recorder, the vehicle for the comfort monitor and the recorder),
+so every consumer hears the road's first sample in whatever order the processes come up.
 
-Arguments: ``vehicle`` (vehicle parameter file), ``road_class``, ``source`` (iso | file),
-``speed_kmh``, ``mode`` (fast | realtime), ``record``.
+Arguments (typed: ``speed_kmh:=40`` is a double, ``length_m:=500`` too):
+``namespace`` (default none), ``vehicle`` (vehicle parameter file), ``source`` (iso | file),
+``road_class`` (A-H), ``file`` (profile file of source file), ``speed_kmh``, ``length_m``
+(0 = endless / the whole file), ``seed``, ``mode`` (fast | realtime), ``rate_factor``,
+``record`` (true | false), ``output`` (bag directory), ``use_sim_time`` (the recorder and the
+optimiser; the road and vehicle make ride time and never wait for /clock).
 """
 
 import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
-from launch.conditions import IfCondition
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
+
+from ridecomfort.graph.definition import NODES, ROLES, VEHICLE_FILE, frame_prefix, handshake, namespace_of
+
+ARGUMENTS = (
+    ('namespace', '', 'namespace of the whole vehicle, e.g. car1'),
+    ('vehicle', '', 'vehicle parameter file (default: the installed emorv.yaml)'),
+    ('source', 'iso', 'road source: iso or file'),
+    ('road_class', 'C', 'ISO 8608 class A-H (source iso)'),
+    ('file', '', 'profile file (source file; empty = the shipped measured road)'),
+    ('speed_kmh', '30.0', 'driving speed, km/h'),
+    ('length_m', '0.0', 'road length, m (0 = endless / the whole file)'),
+    ('seed', '0', 'seed of the synthetic road'),
+    ('mode', 'realtime', 'fast (as fast as the graph consumes it) or realtime'),
+    ('rate_factor', '1.0', 'realtime mode: ride seconds per wall second'),
+    ('record', 'false', 'record a bag (true / false)'),
+    ('output', '', 'bag directory of the recording (empty = bags/<UTC time>)'),
+    ('use_sim_time', 'false', 'recorder and optimiser on /clock (ride time)'),
+)
+
+#: launch argument -> (road parameter, type): the typed values reach the node as their types
+ROAD_ARGUMENTS = {'source': str, 'road_class': str, 'file': str, 'speed_kmh': float, 'length_m': float,
+                  'seed': int, 'mode': str, 'rate_factor': float}
+
+
+def _nodes(context):
+    config = os.path.join(get_package_share_directory('ridecomfort'), 'config')
+    namespace = namespace_of(LaunchConfiguration('namespace').perform(context))
+    vehicle = LaunchConfiguration('vehicle').perform(context) or os.path.join(config, VEHICLE_FILE)
+    record = LaunchConfiguration('record').perform(context).lower() in ('true', '1', 'yes')
+    sim_time = ParameterValue(LaunchConfiguration('use_sim_time'), value_type=bool)
+    counts = handshake(record)
+    extra = {
+        'road': {name: ParameterValue(LaunchConfiguration(name), value_type=kind)
+                 for name, kind in ROAD_ARGUMENTS.items()} | counts['road'],
+        'vehicle': {'frame_prefix': frame_prefix(namespace)} | counts['vehicle'],
+        'optimizer': {'use_sim_time': sim_time},
+        'recorder': {'output': LaunchConfiguration('output'), 'use_sim_time': sim_time},
+    }
+    nodes = []
+    for role in ROLES:
+        if role == 'recorder' and not record:
+            continue
+        spec = NODES[role]
+        files = [vehicle if f == VEHICLE_FILE else os.path.join(config, f) for f in spec.files]
+        nodes.append(Node(package=spec.package, executable=spec.executable, name=spec.name,
+                          namespace=namespace or None, output='screen',
+                          parameters=files + ([extra[role]] if role in extra else [])))
+    return nodes
 
 
 def generate_launch_description():
-    config = os.path.join(get_package_share_directory('halfcar_model'), 'config')
-    vehicle = LaunchConfiguration('vehicle')
-    road = {
-        'source': LaunchConfiguration('source'),
-        'road_class': LaunchConfiguration('road_class'),
-        'speed_kmh': LaunchConfiguration('speed_kmh'),
-        'mode': LaunchConfiguration('mode'),
-    }
-    return LaunchDescription([
-        DeclareLaunchArgument('vehicle', default_value=os.path.join(config, 'emorv.yaml'),
-                              description='vehicle parameter file'),
-        DeclareLaunchArgument('source', default_value='iso', description='iso or file'),
-        DeclareLaunchArgument('road_class', default_value='C', description='ISO 8608 class A-H'),
-        DeclareLaunchArgument('speed_kmh', default_value='30.0', description='driving speed, km/h'),
-        DeclareLaunchArgument('mode', default_value='realtime', description='fast or realtime'),
-        DeclareLaunchArgument('record', default_value='false', description='record a bag'),
-        Node(package='halfcar_model', executable='halfcar_model_node', name='halfcar_model',
-             parameters=[vehicle, os.path.join(config, 'halfcar_model.yaml')], output='screen'),
-        Node(package='comfort_eval', executable='comfort_eval_node', name='comfort_eval',
-             parameters=[os.path.join(config, 'comfort_eval.yaml')], output='screen'),
-        Node(package='suspension_optimizer', executable='suspension_optimizer_node', name='suspension_optimizer',
-             parameters=[vehicle, os.path.join(config, 'suspension_optimizer.yaml')], output='screen'),
-        Node(package='road_profile', executable='road_profile_node', name='road_profile',
-             parameters=[os.path.join(config, 'road_profile.yaml'), road], output='screen'),
-        Node(package='ride_bag', executable='bag_recorder_node', name='bag_recorder',
-             parameters=[os.path.join(config, 'bag_recorder.yaml')], output='screen',
-             condition=IfCondition(LaunchConfiguration('record'))),
-    ])
+    return LaunchDescription(
+        [DeclareLaunchArgument(name, default_value=default, description=text) for name, default, text in ARGUMENTS]
+        + [OpaqueFunction(function=_nodes)])

@@ -1,5 +1,11 @@
-"""suspension_optimizer_node: the optimiser as a ROS 2 service.
+"""suspension_optimizer_node: the optimiser as a ROS 2 action (and service).
 
+Actions
+  ~/optimize   ride_comfort_interfaces/action/Optimize   the goal may override the problem (zero
+                                  or empty fields: the node's parameters); feedback: the fraction
+                                  done and what is being done; cancellable; result: the reference,
+                                  quarter-car and half-car designs (typed) and the JSON. A goal while
+                                  an optimisation runs is rejected.
 Services
   ~/optimize   std_srvs/Trigger   run the optimisation set by the parameters; ``success`` and
                                   ``message`` carry the JSON of ``ridecomfort optimize --json``.
@@ -14,8 +20,8 @@ Parameters
   ``target_node``: when set, the optimum goes to that node's suspension parameters through
   its parameter service.
 
-The work runs in the service callback on a multi-threaded executor, so parameter changes,
-the progress topic and other requests are served meanwhile.
+The work runs in the service or action callback on a multi-threaded executor, so parameter
+changes, the progress topic, cancel requests and other requests are served meanwhile.
 """
 
 from __future__ import annotations
@@ -26,10 +32,13 @@ import time
 
 from rcl_interfaces.msg import SetParametersResult
 from rcl_interfaces.srv import SetParameters
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from ride_comfort_interfaces.action import Optimize
+from ride_comfort_interfaces.msg import Design
 from ridecomfort_ros import contract
 from ridecomfort_ros.jsonable import dumps
 from ridecomfort_ros.parameters import (NodeParameter, check_changes, check_startup, declare_parameters,
@@ -63,13 +72,29 @@ def _setting_rule(setting):
 #: then the node's own.
 PARAMETERS = tuple(NodeParameter(s.name, _ros_default(s), s.description, s.unit, check=_setting_rule(s))
                    for s in SETTINGS) + (
-    NodeParameter('apply_optimum', False, 'after a feasible optimum, set it on target_node'),
-    NodeParameter('target_node', '/halfcar_model', 'node whose vehicle.* suspension parameters receive the '
-                  'optimum', check=lambda v: None if v.strip('/') else 'must name a node'),
+    NodeParameter('apply_optimum', True, 'after a feasible optimum, set it on target_node'),
+    NodeParameter('target_node', 'halfcar_model', 'node whose vehicle.* suspension parameters receive the '
+                  'optimum (relative: in the optimiser\'s namespace)', check=lambda v: None if v.strip('/') else 'must name a node'),
     NodeParameter('sensitivity', False, 'add sensitivity maps'),
     NodeParameter('speed_sweep', False, 'add the speed sweep'),
 )
 SETTING_NAMES = tuple(s.name for s in SETTINGS)
+#: Optimize goal fields that override the setting of the same name when non-zero / non-empty.
+GOAL_SETTINGS = ('speed_kmh', 'road_class', 'road_gd_n0', 'road_w', 'alpha', 'grid')
+
+
+class Canceled(Exception):
+    """Raised from the progress callback when the action's client cancels the goal."""
+
+
+def design_message(report) -> Design:
+    """A :class:`~suspension_optimizer.optimize.DesignReport` as a Design message."""
+    m = Design(objective=float(report.objective), feasible=bool(report.feasible))
+    for name in SUSPENSION_NAMES:
+        setattr(m, name, float(report.parameters[name]))
+    for name in ('seat_aw', 'front_rdl_rms', 'rear_rdl_rms', 'front_deflection_rms', 'rear_deflection_rms'):
+        setattr(m, name, float(getattr(report.metrics, name)))
+    return m
 
 
 class SuspensionOptimizerNode(Node):
@@ -86,6 +111,8 @@ class SuspensionOptimizerNode(Node):
         self.result_pub = self.create_publisher(String, contract.OPTIMIZER_RESULT, contract.LATCHED_QOS)
         self._work = ReentrantCallbackGroup()
         self.create_service(Trigger, '~/optimize', self._on_optimize, callback_group=self._work)
+        self._action = ActionServer(self, Optimize, '~/optimize', self._execute_goal, callback_group=self._work,
+                                    goal_callback=self._on_goal, cancel_callback=lambda _: CancelResponse.ACCEPT)
         self._apply_group = MutuallyExclusiveCallbackGroup()
         self._lock = threading.Lock()
         self._busy_since: float | None = None
@@ -115,40 +142,104 @@ class SuspensionOptimizerNode(Node):
     def _publish_progress(self, fraction: float, message: str):
         self.progress_pub.publish(String(data=json.dumps({'fraction': round(fraction, 4), 'message': message})))
 
-    def _on_optimize(self, request, response):
+    def _claim(self) -> str | None:
+        """Mark an optimisation as running; the reason it cannot start, if one already runs."""
         with self._lock:
             if self._busy_since is not None:
-                response.success = False
-                response.message = (f'busy: an optimisation is running (started '
-                                    f'{time.monotonic() - self._busy_since:.1f} s ago); try again when it is done')
-                return response
+                return (f'busy: an optimisation is running (started {time.monotonic() - self._busy_since:.1f} s '
+                        f'ago); try again when it is done')
             self._busy_since = time.monotonic()
+        return None
+
+    def _release(self):
+        with self._lock:
+            self._busy_since = None
+
+    def _run(self, settings: dict, progress, sensitivity: bool, speed_sweep: bool) -> dict:
+        """One optimisation with ``settings`` (raises ValueError for a bad problem): the result
+        document, the optimum applied if configured, the result published (latched)."""
+        problem = problem_from_settings(vehicle_from_parameters(self), settings)
+        self.get_logger().info(f'optimising: grid {problem.grid}, {problem.speed_kmh:g} km/h, '
+                               f'road {problem.road_label or problem.road.gd_n0}, alpha {problem.alpha}')
+        result = optimize(problem, progress=progress, sensitivity=sensitivity, speed_sweep=speed_sweep)
+        if self.get_parameter('apply_optimum').value:
+            result['applied'] = self._apply(result)
+        self.result_pub.publish(String(data=dumps(result)))
+        self.runs += 1
+        best = result['optimum']
+        self.get_logger().info(f'done in {result["elapsed_s"]:.2f} s: objective {best.objective:.4f}, '
+                               f'feasible {best.feasible}')
+        return result
+
+    def _on_optimize(self, request, response):
+        busy = self._claim()
+        if busy:
+            response.success, response.message = False, busy
+            return response
         try:
-            problem = problem_from_settings(vehicle_from_parameters(self), self.settings())
-            self.get_logger().info(f'optimising: grid {problem.grid}, {problem.speed_kmh:g} km/h, '
-                                   f'road {problem.road_label or problem.road.gd_n0}, alpha {problem.alpha}')
-            result = optimize(problem, progress=self._publish_progress,
-                              sensitivity=self.get_parameter('sensitivity').value,
-                              speed_sweep=self.get_parameter('speed_sweep').value)
-            if self.get_parameter('apply_optimum').value:
-                result['applied'] = self._apply(result)
-            text = dumps(result)
-            self.result_pub.publish(String(data=text))
-            response.success, response.message = True, text
-            self.runs += 1
-            best = result['optimum']
-            self.get_logger().info(f'done in {result["elapsed_s"]:.2f} s: objective {best.objective:.4f}, '
-                                   f'feasible {best.feasible}')
+            result = self._run(self.settings(), self._publish_progress, self.get_parameter('sensitivity').value,
+                               self.get_parameter('speed_sweep').value)
+            response.success, response.message = True, dumps(result)
         except ValueError as exc:
             response.success, response.message = False, f'error: {exc}'
         finally:
-            with self._lock:
-                self._busy_since = None
+            self._release()
         return response
+
+    # -- the Optimize action -------------------------------------------------------------------
+    def _on_goal(self, goal):
+        busy = self._claim()
+        if busy:
+            self.get_logger().info(f'goal rejected: {busy}')
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    def goal_settings(self, goal) -> dict:
+        """The node's settings with the goal's non-zero / non-empty fields instead."""
+        settings = self.settings()
+        for name in GOAL_SETTINGS:
+            value = getattr(goal, name)
+            if value:
+                settings[name] = value
+        return settings
+
+    def _execute_goal(self, goal_handle):
+        goal = goal_handle.request
+        result = Optimize.Result()
+
+        def progress(fraction: float, message: str):
+            if goal_handle.is_cancel_requested:
+                raise Canceled
+            self._publish_progress(fraction, message)
+            goal_handle.publish_feedback(Optimize.Feedback(fraction=float(fraction), message=message))
+
+        try:
+            out = self._run(self.goal_settings(goal), progress,
+                            goal.sensitivity or self.get_parameter('sensitivity').value,
+                            goal.speed_sweep or self.get_parameter('speed_sweep').value)
+        except Canceled:
+            goal_handle.canceled()
+            result.success, result.message = False, 'canceled'
+            return result
+        except ValueError as exc:
+            goal_handle.abort()
+            result.success, result.message = False, f'error: {exc}'
+            return result
+        finally:
+            self._release()
+        best = out['optimum']
+        result.success = True
+        result.message = (f'objective {best.objective:.4f} (reference 1), feasible {best.feasible}, '
+                          f'{out["evaluations"]} designs in {out["elapsed_s"]:.2f} s')
+        result.reference, result.quarter_car, result.optimum = (
+            design_message(out[k]) for k in ('reference', 'quarter_car', 'optimum'))
+        result.result_json = dumps(out)
+        goal_handle.succeed()
+        return result
 
     def _apply(self, result: dict) -> dict:
         """Send the optimum to the target node's parameter service (waits up to 10 s)."""
-        target = self.get_parameter('target_node').value.rstrip('/')
+        target = self.resolve_service_name(self.get_parameter('target_node').value.rstrip('/'))
         best = result['optimum']
         if not best.feasible:
             return {'node': target, 'successful': False, 'reason': 'the optimum is not feasible; not applied'}

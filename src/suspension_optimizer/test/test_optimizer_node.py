@@ -1,15 +1,19 @@
-"""suspension_optimizer_node in-process over real DDS: the service returns the optimiser's
-result, refuses a concurrent request, follows parameter changes and applies the optimum."""
+"""suspension_optimizer_node in-process over real DDS: the service and the action return the
+optimiser's result, refuse a concurrent request, follow parameter changes, cancel, and apply the
+optimum."""
 
 import contextlib
 import json
 import threading
 
 import pytest
+from action_msgs.msg import GoalStatus
+from rclpy.action import ActionClient
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
+from ride_comfort_interfaces.action import Optimize
 from std_srvs.srv import Trigger
 
 from halfcar_model.vehicle import load_vehicle
@@ -35,7 +39,7 @@ def served(graph, node):
         node.destroy_node()
 
 
-def test_service_returns_the_optimisers_result_and_refuses_a_concurrent_request():
+def test_service_returns_the_optimisers_result_and_follows_parameter_changes():
     with ros_graph() as g:
         node = SuspensionOptimizerNode(context=g.context, parameter_overrides=[Parameter('grid', value=7)])
         with served(g, node):
@@ -48,12 +52,8 @@ def test_service_returns_the_optimisers_result_and_refuses_a_concurrent_request(
             client = g.probe.create_client(Trigger, '/suspension_optimizer/optimize')
             assert g.spin_until(client.service_is_ready, 10)
             first = client.call_async(Trigger.Request())
-            assert g.spin_until(lambda: progress, 20)          # it is working now
-            second = g.call(client, Trigger.Request())
-            assert not second.success and 'busy' in second.message
-            # parameters are served meanwhile
-            assert node.get_parameter('grid').value == 7
-            assert g.spin_until(first.done, 60)
+            assert g.spin_until(first.done, 120)
+            assert g.spin_until(lambda: progress, 30)           # it reported while it worked
             answer = first.result()
             assert answer.success
             got = json.loads(answer.message)
@@ -82,3 +82,60 @@ def test_applies_the_optimum_to_the_vehicle_node():
             assert got['applied']['successful'], got['applied']
             for name, value in got['optimum']['parameters'].items():
                 assert vehicle.get_parameter(f'vehicle.{name}').value == pytest.approx(value)
+
+
+def _send_goal(g, client, goal, feedback):
+    assert g.spin_until(lambda: client.server_is_ready(), 30)
+    sent = client.send_goal_async(goal, feedback_callback=lambda f: feedback.append(f.feedback))
+    assert g.spin_until(sent.done, 30)
+    return sent.result()
+
+
+def test_action_overrides_the_problem_gives_feedback_and_typed_designs():
+    with ros_graph() as g:
+        node = SuspensionOptimizerNode(context=g.context, parameter_overrides=[Parameter('grid', value=9),
+                                                                               Parameter('apply_optimum', value=False)])
+        with served(g, node):
+            client = ActionClient(g.probe, Optimize, '/suspension_optimizer/optimize')
+            feedback = []
+            handle = _send_goal(g, client, Optimize.Goal(speed_kmh=40.0, road_class='D', grid=6), feedback)
+            assert handle.accepted
+            done = handle.get_result_async()
+            assert g.spin_until(done.done, 120)
+            result = done.result().result
+            assert done.result().status == GoalStatus.STATUS_SUCCEEDED and result.success
+            ref = optimize(problem_from_settings(load_vehicle(), {'grid': 6, 'speed_kmh': 40.0, 'road_class': 'D'}))
+            for name, value in ref['optimum'].parameters.items():
+                assert getattr(result.optimum, name) == pytest.approx(value, rel=1e-9)
+            assert result.quarter_car.objective == pytest.approx(ref['quarter_car'].objective, rel=1e-9)
+            assert result.reference.objective == pytest.approx(1.0)      # the reference scores 1 by definition
+            assert result.optimum.seat_aw == pytest.approx(ref['optimum'].metrics.seat_aw, rel=1e-9)
+            assert json.loads(result.result_json)['speed_kmh'] == 40.0
+            assert feedback and all(0.0 <= f.fraction <= 1.0 for f in feedback)
+            assert node.get_parameter('grid').value == 9                 # the goal did not change the node
+
+
+def test_action_cancel_and_a_goal_while_busy_is_rejected():
+    with ros_graph() as g:
+        node = SuspensionOptimizerNode(context=g.context, parameter_overrides=[Parameter('apply_optimum', value=False)])
+        with served(g, node):
+            client = ActionClient(g.probe, Optimize, '/suspension_optimizer/optimize')
+            feedback = []
+            handle = _send_goal(g, client, Optimize.Goal(grid=30), feedback)    # 810 000 designs: a while
+            assert handle.accepted
+            assert g.spin_until(lambda: feedback, 60)                  # it is working
+            second = _send_goal(g, client, Optimize.Goal(grid=4), [])
+            assert not second.accepted
+            trigger = g.call(g.probe.create_client(Trigger, '/suspension_optimizer/optimize'), Trigger.Request())
+            assert not trigger.success and 'busy' in trigger.message
+            cancel = handle.cancel_goal_async()
+            assert g.spin_until(cancel.done, 30)
+            done = handle.get_result_async()
+            assert g.spin_until(done.done, 120)
+            assert done.result().status == GoalStatus.STATUS_CANCELED
+            assert done.result().result.message == 'canceled'
+            # free again
+            third = _send_goal(g, client, Optimize.Goal(grid=4), [])
+            assert third.accepted
+            final = third.get_result_async()
+            assert g.spin_until(final.done, 120) and final.result().result.success

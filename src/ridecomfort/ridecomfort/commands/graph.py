@@ -2,17 +2,26 @@
 
 from __future__ import annotations
 
+import argparse
 import datetime
 import sys
 
 from suspension_optimizer.problem import SETTING_BY_NAME
 
+from ..graph.definition import namespace_of
 from ..arguments import (add_json_option, add_road_option, add_vehicle_option, number, positive, seed, speed_kmh,
                          vehicle_from_args, vehicle_label)
 
 #: Output rates the graph runs at, Hz: the seat's W_k needs 50 Hz or more (see arguments.MIN_RIDE_FS);
 #: above 10 kHz one message per sample is more than the nodes are meant for.
 GRAPH_FS = (50.0, 10000.0)
+
+
+def namespace_argument(text: str) -> str:
+    try:
+        return namespace_of(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def cmd_graph(args) -> dict:
@@ -33,8 +42,9 @@ def cmd_graph(args) -> dict:
     log = (lambda s: print(s, file=sys.stderr, flush=True)) if args.json else (lambda s: print(s, flush=True))
     log(f'ridecomfort graph: {vehicle_label(args)}, {road.describe()}, {args.speed_kmh:g} km/h, '
         f'{args.fs:g} Hz, {args.mode}; output in {out}/')
-    result = {'out': out, 'road': road.describe(), 'speed_kmh': args.speed_kmh, 'fs_hz': args.fs}
-    with Drives(out, args.record, log, optimizer, args.vehicle) as drives:
+    result = {'out': out, 'road': road.describe(), 'speed_kmh': args.speed_kmh, 'fs_hz': args.fs,
+              'namespace': namespace_of(args.namespace)}
+    with Drives(out, args.record, log, optimizer, args.vehicle, args.namespace) as drives:
         first = drives.drive('before' if args.optimize else 'drive', road, vehicle)
         result['drives'] = {first['drive']['label']: first}
         if args.optimize:
@@ -78,6 +88,8 @@ def register(sub):
                    default=grid.default, help=f'optimiser grid points per variable (default {grid.default})')
     p.add_argument('--optimize', action='store_true', help='drive, optimise and apply, drive again')
     p.add_argument('--record', action='store_true', help='record a bag of each drive into the output directory')
+    p.add_argument('--namespace', metavar='NS', type=namespace_argument, default='',
+                   help='run the whole vehicle in this namespace (e.g. car1: /car1/vehicle/seat/imu ...)')
     p.add_argument('--out', metavar='DIR', help='output directory (default out/graph-<UTC time>)')
     add_json_option(p)
     p.set_defaults(func=cmd_graph, render=render_graph)

@@ -18,8 +18,9 @@ from halfcar_model.vehicle import Vehicle
 from road_profile.roads import RoadSource
 from road_profile.units import from_kmh
 
+from .definition import frame_prefix, handshake
 from .processes import GraphError, RideGraph, wait_for
-from .session import RideSession, ride_samples
+from .session import DriveClock, RideSession, ride_samples, road_samples
 
 
 @dataclasses.dataclass
@@ -68,13 +69,17 @@ class Drives:
     """The long-running nodes plus one road (and recorder) per drive."""
 
     def __init__(self, out: Path, record: bool = False, log: Callable[[str], None] = print,
-                 optimizer_parameters: dict | None = None, vehicle_files=None):
+                 optimizer_parameters: dict | None = None, vehicle_files=None, namespace: str = ''):
         self.out, self.record, self.log = Path(out), record, log
-        self.graph = RideGraph(self.out / 'logs', vehicle_files=vehicle_files)
-        self.session = RideSession('ridecomfort_graph')
-        self.graph.start('vehicle')
+        self.started = time.time()          # wall clock: compared with message source stamps
+        self.graph = RideGraph(self.out / 'logs', vehicle_files=vehicle_files, namespace=namespace)
+        self.namespace = self.graph.namespace
+        self.session = RideSession('ridecomfort_graph', self.namespace)
+        counts = handshake(record)
+        self.graph.start('vehicle', {**counts['vehicle'], 'frame_prefix': frame_prefix(self.namespace)})
         self.graph.start('comfort')
         self.graph.start('optimizer', {'apply_optimum': True, **(optimizer_parameters or {})})
+        self._handshake = counts
 
     def close(self):
         try:
@@ -89,40 +94,52 @@ class Drives:
         self.close()
 
     def drive(self, label: str, road: RoadSpec, vehicle: Vehicle, timeout: float = 600.0) -> dict:
-        """One drive; returns the comfort summary with the drive's facts (bag, timing)."""
+        """One drive; returns the comfort summary with the drive's facts: ``wall_s`` and
+        ``real_time_factor`` from the road's first published sample to the comfort node's last
+        evaluated one (source timestamps of the messages that say so), ``startup_s`` before that
+        (processes starting, discovery, the handshake), the bag."""
         bag = self.out / f'bag_{label}'
-        subscribers = 1
+        t_start = time.time() if self.session.drives else self.started
         if self.record:
             self.graph.start('recorder', {'output': str(bag)}, label=f'recorder_{label}')
-            subscribers = 2                       # the vehicle and the recorder hear the road from its start
-        self.session.call('/comfort_eval/reset')
+        self.session.call('comfort_eval/reset')
         length = road.road_length_m()
         expected = ride_samples(length, from_kmh(road.speed_kmh), road.sample_rate_hz, vehicle.wheelbase) if length else None
-        # every consumer must hear the vehicle from the first sample: wait until discovery shows
-        # the comfort node (and the recorder) subscribed to its outputs
-        listeners = 2 if self.record else 1
+        # the vehicle is already riding for a second drive: its hold does not apply again, so
+        # wait here until discovery shows the comfort node (and the recorder) on its outputs
+        listeners = self._handshake['vehicle']['wait_for_subscribers']
         node = self.session.node
-        if not wait_for(lambda: all(node.count_subscribers(topic) >= listeners for topic in
-                                    ('/vehicle/seat/imu', '/vehicle/axles')), 30, self.graph, self.session.spin):
-            raise GraphError(f'the graph did not connect within 30 s (logs: {self.graph.log_dir})')
-        t0 = time.monotonic()
-        self.graph.start('road', {**road.parameters(), 'wait_for_subscribers': subscribers}, label=f'road_{label}')
+        if not wait_for(lambda: all(node.count_subscribers(node.resolve_topic_name(topic)) >= listeners
+                                    for topic in ('vehicle/seat/imu', 'vehicle/axles')),
+                        60, self.graph, self.session.spin):
+            raise GraphError(f'the graph did not connect within 60 s (logs: {self.graph.log_dir})')
+        clock = DriveClock(self.session, last_stamp_s=None if not length else
+                           (road_samples(length, from_kmh(road.speed_kmh), road.sample_rate_hz) - 1)
+                           / road.sample_rate_hz)
+        self.graph.start('road', {**road.parameters(), **self._handshake['road']}, label=f'road_{label}')
         if expected is None:
             self._follow()
         elif not wait_for(lambda: self.session.comfort_samples() >= expected, timeout, self.graph,
                           self.session.spin, 0.2):
             raise GraphError(f'the {label} drive did not finish within {timeout:g} s (logs: {self.graph.log_dir})')
-        wall = time.monotonic() - t0
+        self.session.drives += 1
+        wait_for(lambda: clock.done, 10.0, self.graph, self.session.spin, 0.01)
         self.graph.stop(f'road_{label}')
         if self.record:
-            time.sleep(0.5)                       # the last messages reach the recorder
+            recorder = self.session.recorder_reached
+            wait_for(lambda: recorder(clock.last_stamp_s), 30.0, self.graph, self.session.spin, 0.05)
             self.graph.stop(f'recorder_{label}')
+        clock.close()
         summary = self.session.comfort_summary()
+        wall = clock.wall_s
         summary['drive'] = {'label': label, 'road': road.describe(), 'wall_s': wall,
-                            'ride_s': summary['duration_s'], 'real_time_factor': summary['duration_s'] / wall,
+                            'ride_s': summary['duration_s'],
+                            'real_time_factor': summary['duration_s'] / wall if wall else None,
+                            'startup_s': clock.first_wall - t_start if clock.first_wall else None,
                             'bag': str(bag) if self.record else None}
-        self.log(f'  {label}: {summary["duration_s"]:.1f} s of ride in {wall:.1f} s wall '
-                 f'({summary["duration_s"] / wall:.0f}x real time), a_w {summary["aw"]:.3f} m/s^2'
+        rate = f'{summary["duration_s"] / wall:.0f}x real time' if wall else 'rate not measured'
+        self.log(f'  {label}: {summary["duration_s"]:.1f} s of ride in {wall or 0:.2f} s wall ({rate}; '
+                 f'start-up {summary["drive"]["startup_s"] or 0:.1f} s), a_w {summary["aw"]:.3f} m/s^2'
                  + (f'; bag {bag}' if self.record else ''))
         return summary
 
@@ -140,7 +157,8 @@ class Drives:
             self.log('  stopped')
 
     def optimize(self) -> dict:
-        self.log('optimising (/suspension_optimizer/optimize, applied to /halfcar_model) ...')
+        self.log(f'optimising ({self.namespace}/suspension_optimizer/optimize, applied to '
+                 f'{self.namespace}/halfcar_model) ...')
         result = self.session.optimize()
         best, applied = result['optimum'], result.get('applied', {})
         self.log(f'  optimum in {result["elapsed_s"]:.1f} s ({result["evaluations"]:,} evaluations): objective '

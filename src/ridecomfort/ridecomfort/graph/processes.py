@@ -2,8 +2,9 @@
 
 ``ridecomfort graph`` (and the README's main job) start the suite's nodes as separate
 processes with the parameter files of ``config/`` (the vehicle file for the vehicle and the
-optimiser), exactly what ``launch/ride.launch.py`` does on a real ROS 2 install. Each node's
-output goes to a log file; stopping sends SIGINT and waits, then kills what is left.
+optimiser), in a namespace if given: the graph of :mod:`ridecomfort.graph.definition`, which
+``launch/ride.launch.py`` starts on a real ROS 2 install. Each node's output goes to a log file;
+stopping sends SIGINT and waits, then kills what is left.
 """
 
 from __future__ import annotations
@@ -22,17 +23,7 @@ import yaml
 from ridecomfort_ros.transport import configure_transport
 
 from ..config import config_dir
-
-#: node -> (package, executable, node name, parameter files in config/)
-NODES = {
-    'road': ('road_profile', 'road_profile_node', 'road_profile', ('road_profile.yaml',)),
-    'vehicle': ('halfcar_model', 'halfcar_model_node', 'halfcar_model', ('emorv.yaml', 'halfcar_model.yaml')),
-    'comfort': ('comfort_eval', 'comfort_eval_node', 'comfort_eval', ('comfort_eval.yaml',)),
-    'optimizer': ('suspension_optimizer', 'suspension_optimizer_node', 'suspension_optimizer',
-                  ('emorv.yaml', 'suspension_optimizer.yaml')),
-    'recorder': ('ride_bag', 'bag_recorder_node', 'bag_recorder', ('bag_recorder.yaml',)),
-}
-
+from .definition import NODES, VEHICLE_FILE, namespace_of
 
 def executable(package: str, name: str) -> str:
     """A node's executable: beside this Python (a venv's console scripts), on PATH, or where
@@ -69,26 +60,30 @@ class NodeProcess:
 class RideGraph:
     """Start and stop the suite's nodes as processes; a context manager that stops them all."""
 
-    def __init__(self, log_dir, config: Path | None = None, vehicle_files=None):
+    def __init__(self, log_dir, config: Path | None = None, vehicle_files=None, namespace: str = ''):
         self.config = Path(config) if config else config_dir()
         self.vehicle_files = list(vehicle_files or [])      # replace config/emorv.yaml
+        self.namespace = namespace_of(namespace)
         self.log_dir = Path(log_dir)
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.nodes: dict[str, NodeProcess] = {}
 
     def command(self, node: str, parameters: dict | None = None, label: str | None = None) -> list[str]:
         """The node's command line: its parameter files from config/, then ``parameters`` in a
-        parameter file of their own under the node's name (later files win; ``-p`` would lose
-        against the node's entries in config/)."""
-        package, exe, name, files = NODES[node]
-        argv = [executable(package, exe), '--ros-args']
-        for f in files:
-            paths = self.vehicle_files if (f == 'emorv.yaml' and self.vehicle_files) else [self.config / f]
+        parameter file of their own keyed ``/**/<node>`` (later files win; ``-p`` would lose
+        against the node's entries in config/), and the namespace."""
+        spec = NODES[node]
+        argv = [executable(spec.package, spec.executable), '--ros-args']
+        if self.namespace:
+            argv += ['-r', f'__ns:={self.namespace}']
+        for f in spec.files:
+            paths = self.vehicle_files if (f == VEHICLE_FILE and self.vehicle_files) else [self.config / f]
             for path in paths:
                 argv += ['--params-file', str(path)]
         if parameters:
             overrides = self.log_dir / f'{label or node}.params.yaml'
-            overrides.write_text(yaml.safe_dump({name: {'ros__parameters': dict(parameters)}}), encoding='utf-8')
+            overrides.write_text(yaml.safe_dump({f'/**/{spec.name}': {'ros__parameters': dict(parameters)}}),
+                                 encoding='utf-8')
             argv += ['--params-file', str(overrides)]
         return argv
 

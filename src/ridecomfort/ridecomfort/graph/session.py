@@ -14,6 +14,11 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from ridecomfort_ros import contract
+from ridecomfort_ros.stamps import seconds
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
 from road_profile.wheel_inputs import TransportDelay, delay_samples
@@ -21,23 +26,42 @@ from road_profile.wheel_inputs import TransportDelay, delay_samples
 from .processes import GraphError
 
 
+def road_samples(length_m: float, speed: float, fs: float) -> int:
+    """Road samples over ``length_m`` at spacing v / fs (the first at distance 0)."""
+    return int(math.floor(length_m / (speed / fs) + 1e-9)) + 1
+
+
 def ride_samples(length_m: float, speed: float, fs: float, wheelbase: float) -> int:
     """Seat samples of a ride over ``length_m`` of road: the road's samples at spacing v / fs
     minus those that only feed the rear wheel."""
-    road = int(math.floor(length_m / (speed / fs) + 1e-9)) + 1
-    return road - TransportDelay(delay_samples(wheelbase, speed, fs)).first_index
+    return road_samples(length_m, speed, fs) - TransportDelay(delay_samples(wheelbase, speed, fs)).first_index
 
 
 class RideSession:
-    """A probe node with clients for the graph's services (own context; close() when done)."""
+    """A probe node with clients for the graph's services (own context; close() when done).
+    Service names are relative: ``namespace`` is the graph's."""
 
-    def __init__(self, name: str = 'ride_session'):
+    def __init__(self, name: str = 'ride_session', namespace: str = ''):
         self.context = Context()
         rclpy.init(context=self.context)
-        self.node = Node(name, context=self.context)
+        self.node = Node(name, namespace=namespace or None, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._clients = {}
+        self.drives = 0
+        self._recorder_progress = -math.inf
+        self._recorder_sub = None
+
+    def recorder_reached(self, stamp_s: float | None) -> bool:
+        """True once the recorder's ~/progress says it has written the ride up to ``stamp_s``
+        (or ``stamp_s`` is None); subscribes on first use."""
+        if self._recorder_sub is None:
+            self._recorder_sub = self.node.create_subscription(
+                Header, 'bag_recorder/progress', self._on_recorder, contract.PROGRESS_QOS)
+        return stamp_s is None or self._recorder_progress >= stamp_s - 1e-6
+
+    def _on_recorder(self, msg: Header):
+        self._recorder_progress = max(self._recorder_progress, seconds(msg.stamp))
 
     def spin(self, seconds: float):
         self.executor.spin_once(timeout_sec=seconds)
@@ -58,7 +82,7 @@ class RideSession:
         return future.result()
 
     def comfort_summary(self) -> dict | None:
-        answer = self.call('/comfort_eval/summary')
+        answer = self.call('comfort_eval/summary')
         return json.loads(answer.message) if answer.success else None
 
     def comfort_samples(self) -> int:
@@ -66,7 +90,7 @@ class RideSession:
         return summary['samples'] if summary else 0
 
     def optimize(self, timeout: float = 300.0) -> dict:
-        answer = self.call('/suspension_optimizer/optimize', timeout)
+        answer = self.call('suspension_optimizer/optimize', timeout)
         if not answer.success:
             raise GraphError(f'optimisation failed: {answer.message}')
         return json.loads(answer.message)
@@ -81,6 +105,43 @@ class RideSession:
 
     def __exit__(self, *exc):
         self.close()
+
+
+class DriveClock:
+    """When a drive really ran: the source timestamp (the publisher's wall clock) of the road's
+    first /clock message, i.e. its first published sample, and of the comfort node's
+    ``~/progress`` reaching ``last_stamp_s``, its last evaluated sample. Message source stamps
+    say when the nodes did it, not when this process got round to reading them."""
+
+    def __init__(self, session: RideSession, last_stamp_s: float | None):
+        self.session, self.last_stamp_s = session, last_stamp_s
+        self.first_wall: float | None = None
+        self.last_wall: float | None = None
+        node = session.node
+        self._subs = [
+            node.create_subscription(Clock, contract.CLOCK, self._on_clock,
+                                     QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)),
+            node.create_subscription(Header, 'comfort_eval/progress', self._on_progress, contract.PROGRESS_QOS)]
+
+    def _on_clock(self, msg: Clock, info):
+        if self.first_wall is None:
+            self.first_wall = info['source_timestamp'] * 1e-9
+
+    def _on_progress(self, msg: Header, info):
+        if self.last_stamp_s is not None and self.last_wall is None and seconds(msg.stamp) >= self.last_stamp_s - 1e-6:
+            self.last_wall = info['source_timestamp'] * 1e-9
+
+    @property
+    def done(self) -> bool:
+        return self.first_wall is not None and self.last_wall is not None
+
+    @property
+    def wall_s(self) -> float | None:
+        return self.last_wall - self.first_wall if self.done else None
+
+    def close(self):
+        for sub in self._subs:
+            self.session.node.destroy_subscription(sub)
 
 
 def ride_table(before: dict, after: dict) -> str:

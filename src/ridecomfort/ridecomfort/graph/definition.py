@@ -1,0 +1,73 @@
+"""The suite's graph, defined once: which nodes, their parameter files, and the start-up handshake.
+
+Both ways of starting the graph read this module: ``ridecomfort graph`` (processes started by
+the suite itself, :mod:`ridecomfort.graph.processes`) and ``ros2 launch ridecomfort
+ride.launch.py`` on a real Jazzy install. It imports neither rclpy nor launch.
+
+The handshake makes the start deterministic whatever order the processes come up in: the road
+publishes nothing until ``road/profile`` has its subscribers (the vehicle, and the recorder when
+recording), and the vehicle holds the ride until its outputs have theirs (the comfort monitor,
+and the recorder); so every consumer hears the road's first sample, on sim time or not.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+
+@dataclasses.dataclass(frozen=True)
+class NodeSpec:
+    """One node of the graph: its package, executable, node name and the parameter files of
+    ``config/`` it reads (in order; ``emorv.yaml`` stands for the vehicle file)."""
+
+    package: str
+    executable: str
+    name: str
+    files: tuple[str, ...]
+
+
+#: The vehicle file among NodeSpec.files: replaced by the user's ``--vehicle`` / ``vehicle:=``.
+VEHICLE_FILE = 'emorv.yaml'
+
+#: role -> node
+NODES = {
+    'road': NodeSpec('road_profile', 'road_profile_node', 'road_profile', ('road_profile.yaml',)),
+    'vehicle': NodeSpec('halfcar_model', 'halfcar_model_node', 'halfcar_model', (VEHICLE_FILE, 'halfcar_model.yaml')),
+    'comfort': NodeSpec('comfort_eval', 'comfort_eval_node', 'comfort_eval', ('comfort_eval.yaml',)),
+    'optimizer': NodeSpec('suspension_optimizer', 'suspension_optimizer_node', 'suspension_optimizer',
+                          (VEHICLE_FILE, 'suspension_optimizer.yaml')),
+    'recorder': NodeSpec('ride_bag', 'bag_recorder_node', 'bag_recorder', ('bag_recorder.yaml',)),
+}
+
+#: The roles started for a graph, in the launch file's order (the recorder only when recording).
+ROLES = ('vehicle', 'comfort', 'optimizer', 'road', 'recorder')
+
+
+def handshake(record: bool) -> dict[str, dict]:
+    """The start-up counts per role: the road waits for the vehicle (and the recorder) on
+    ``road/profile``; the vehicle holds the ride until the comfort monitor (and the recorder)
+    subscribe to its seat IMU and axles."""
+    listeners = 1 + int(bool(record))
+    return {'road': {'wait_for_subscribers': listeners}, 'vehicle': {'wait_for_subscribers': listeners}}
+
+
+def namespace_of(namespace: str) -> str:
+    """A namespace as ROS spells it: '' or '/car1' (from 'car1', '/car1/' ...). Raises
+    ValueError for a name ROS would refuse (tokens of letters, digits and underscores, not
+    starting with a digit)."""
+    text = (namespace or '').strip().strip('/')
+    if not text:
+        return ''
+    for token in text.split('/'):
+        if not token or not (token[0].isalpha() or token[0] == '_') or \
+                not all(c.isalnum() or c == '_' for c in token) or not token.isascii():
+            raise ValueError(f'namespace {namespace!r}: each part must be letters, digits and underscores, '
+                             f'not starting with a digit')
+    return '/' + text
+
+
+def frame_prefix(namespace: str) -> str:
+    """The TF frame prefix of a namespaced vehicle ('car1/' for /car1): several vehicles share
+    /tf, so their frames must differ."""
+    ns = namespace_of(namespace)
+    return ns.strip('/').replace('/', '_') + '/' if ns else ''
