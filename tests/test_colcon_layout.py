@@ -14,6 +14,9 @@ import time
 from pathlib import Path
 
 import pytest
+from rcl_interfaces.srv import ListParameters
+
+from ridecomfort_ros.testing import ros_graph
 
 REPO = Path(__file__).resolve().parents[1]
 COLCON = Path(sys.executable).with_name('colcon')
@@ -34,9 +37,10 @@ def install(tmp_path_factory):
         pytest.fail('colcon is not installed in the venv (requirements-test.txt)')
     base = tmp_path_factory.mktemp('colcon')
     # ride_comfort_interfaces (ament_cmake) is built into the venv by tools/build_interfaces.sh
-    # and tested by test_interfaces.py; colcon here builds the Python packages.
+    # and tested by test_interfaces.py; colcon here builds the Python packages over it (ignored
+    # in the workspace, it is an installed dependency, as a binary package would be).
     proc = subprocess.run([str(COLCON), '--log-base', str(base / 'log'), 'build', '--base-paths', str(REPO / 'src'),
-                           '--packages-skip', 'ride_comfort_interfaces',
+                           '--packages-ignore', 'ride_comfort_interfaces',
                            '--build-base', str(base / 'build'), '--install-base', str(base / 'install')],
                           cwd=base, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -71,6 +75,24 @@ def test_ament_index_finds_every_package_and_executable(install):
     assert (root / 'ridecomfort' / 'share' / 'ridecomfort' / 'launch' / 'ride.launch.py').is_file()
 
 
+def test_colcon_test_finds_and_runs_each_packages_tests(install, tmp_path):
+    """`colcon test` runs pytest on a package's test/ folder (one package, a few of its tests:
+    the suite runs them all anyway); `colcon test-result` counts them."""
+    root, env = install
+    base = root.parent
+    proc = subprocess.run([str(COLCON), '--log-base', str(tmp_path / 'log'), 'test', '--base-paths', str(REPO / 'src'),
+                           '--packages-ignore', 'ride_comfort_interfaces', '--packages-select', 'ridecomfort_ros',
+                           '--build-base', str(base / 'build'), '--install-base', str(root),
+                           '--pytest-args', '-k', 'profile'],
+                          cwd=base, env=env, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    result = subprocess.run([str(COLCON), 'test-result', '--test-result-base', str(base / 'build' / 'ridecomfort_ros')],
+                            cwd=base, capture_output=True, text=True, timeout=60)
+    counts = result.stdout.strip().splitlines()[-1]
+    assert result.returncode == 0 and counts.startswith('Summary: ') and ' 0 failures' in counts, result.stdout
+    assert int(counts.split()[1]) >= 3, counts
+
+
 def test_installed_cli_and_node_run(install):
     root, env = install
     cli = root / 'ridecomfort' / 'lib' / 'ridecomfort' / 'ridecomfort'
@@ -87,7 +109,10 @@ def test_installed_cli_and_node_run(install):
         while time.monotonic() < deadline and 'waiting for the road' not in line:
             line = p.stdout.readline()
         assert 'waiting for the road' in line
-        time.sleep(1.0)          # into spin: a SIGINT inside rclpy's executor constructor is rclpy's own race
+        # into spin (it answers a service): a SIGINT inside rclpy's executor constructor is rclpy's own race
+        with ros_graph() as g:
+            client = g.probe.create_client(ListParameters, '/halfcar_model/list_parameters')
+            assert g.call(client, ListParameters.Request(), timeout=60) is not None
         p.send_signal(signal.SIGINT)
         assert p.wait(timeout=15) == 0
         assert 'Traceback' not in p.stdout.read()

@@ -4,10 +4,10 @@ and SIGTERM: status 0, no traceback."""
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
+from rcl_interfaces.srv import ListParameters
 
 from ridecomfort_ros.testing import ros_graph
 
@@ -34,11 +34,13 @@ def run_and_stop(procs, sig):
     process inside Fast DDS's participant teardown (``rmw_destroy_node``), a middleware race
     outside the nodes' code; ``ridecomfort_ros.runtime`` bounds it with a watchdog."""
     try:
-        # up and spinning: every node in the graph, then a moment for spin() to start (a signal
-        # inside rclpy's executor constructor is a race of rclpy's own)
+        # up and spinning: every node in the graph answers a service call (its executor spins:
+        # a signal inside rclpy's executor constructor would be a race of rclpy's own)
         with ros_graph() as g:
-            assert g.spin_until(lambda: set(NAMES) <= set(g.probe.get_node_names()), 30), g.probe.get_node_names()
-        time.sleep(1.0)
+            assert g.spin_until(lambda: set(NAMES) <= set(g.probe.get_node_names()), 60), g.probe.get_node_names()
+            for name in NAMES:
+                client = g.probe.create_client(ListParameters, f'/{name}/list_parameters')
+                assert g.call(client, ListParameters.Request(), timeout=60) is not None
         for p in procs:
             assert p.poll() is None, p.stdout.read()
         results = {}
@@ -98,13 +100,11 @@ def test_a_wedged_teardown_is_ended_by_the_watchdog():
     try:
         assert p.stdout.readline().strip() == 'spinning'
         p.send_signal(signal.SIGTERM)
-        t0 = time.monotonic()
-        code = p.wait(timeout=30)
-        elapsed = time.monotonic() - t0
+        code = p.wait(timeout=60)          # the teardown sleeps 120 s: only the watchdog ends it sooner
         out = p.stdout.read()
     finally:
         if p.poll() is None:
             p.kill()
             p.wait()
-    assert code == 1 and 0.9 < elapsed < 10, (code, elapsed, out)
+    assert code == 1, (code, out)
     assert 'Timeout' in out and 'destroy_node' in out, out

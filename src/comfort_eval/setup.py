@@ -16,6 +16,8 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=False,
+    # `colcon test` runs pytest on test/ (the Jazzy ament_python template's marker)
+    extras_require={'test': ['pytest']},
     maintainer='Ride comfort toolkit maintainers',
     maintainer_email='ridecomfort@example.com',
     description='ISO 2631-1 comfort evaluation (weightings, a_w, MTVV, VDV, Annex C) and ride-safety metrics.',

@@ -15,6 +15,8 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
+    # `colcon test` runs pytest on test/ (the Jazzy ament_python template's marker)
+    extras_require={'test': ['pytest']},
     maintainer='Ride comfort toolkit maintainers',
     maintainer_email='ridecomfort@example.com',
     description='5-DOF half-car with seat: equations, frequency and time domain, rides, vehicle node.',

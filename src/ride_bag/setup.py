@@ -15,6 +15,8 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
+    # `colcon test` runs pytest on test/ (the Jazzy ament_python template's marker)
+    extras_require={'test': ['pytest']},
     maintainer='Ride comfort toolkit maintainers',
     maintainer_email='ridecomfort@example.com',
     description='rosbag2-compatible MCAP bags: writer, reader (fast IMU path), recorder and player nodes.',

@@ -18,6 +18,8 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
+    # `colcon test` runs pytest on test/ (the Jazzy ament_python template's marker)
+    extras_require={'test': ['pytest']},
     maintainer='Ride comfort toolkit maintainers',
     maintainer_email='ridecomfort@example.com',
     description='The ridecomfort application: the CLI (one module per verb over library pipelines), the '

@@ -13,6 +13,8 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=False,
+    # `colcon test` runs pytest on test/ (the Jazzy ament_python template's marker)
+    extras_require={'test': ['pytest']},
     maintainer='Ride comfort toolkit maintainers',
     maintainer_email='ridecomfort@example.com',
     description=("The suite's shared ROS 2 runtime: the node entry point, queued takes, stamp "

@@ -12,6 +12,8 @@ setup(
     ],
     install_requires=['setuptools'],
     zip_safe=True,
+    # `colcon test` runs pytest on test/ (the Jazzy ament_python template's marker)
+    extras_require={'test': ['pytest']},
     maintainer='Ride comfort toolkit maintainers',
     maintainer_email='ridecomfort@example.com',
     description='Constrained suspension optimisation of the half-car, quarter-car comparison, optimiser node.',

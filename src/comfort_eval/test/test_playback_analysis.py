@@ -27,9 +27,9 @@ def test_played_bag_equals_offline_analysis(tmp_path):
         assert g.spin_until(lambda: imu_pub.get_subscription_count() and axles_pub.get_subscription_count()
                             and static_pub.get_subscription_count(), 10)
         assert g.call(g.probe.create_client(Trigger, '/bag_player/resume'), Trigger.Request()).success
-        assert g.spin_until(lambda: player.finished.is_set() and comfort.evaluation is not None
-                            and comfort.evaluation.seat.samples == r.t.size
-                            and comfort.evaluation.rdl['rear'].samples == r.t.size, 30)
+        assert g.spin_until(lambda: player.finished.is_set() and comfort.monitor.evaluation is not None
+                            and comfort.monitor.evaluation.seat.samples == r.t.size
+                            and comfort.monitor.evaluation.rdl['rear'].samples == r.t.size, 30)
         live = json.loads(g.call(g.probe.create_client(Trigger, '/comfort_eval/summary'), Trigger.Request()).message)
     for key in ('aw', 'mtvv', 'vdv', 'crest_factor', 'duration_s', 'fs_hz'):
         assert live[key] == pytest.approx(offline[key], rel=1e-9), key

@@ -1,7 +1,8 @@
 """The Jazzy entry-point idiom, written once for every node of the suite.
 
-``rclpy.init``, build the node, spin, end quietly on SIGINT (KeyboardInterrupt) and SIGTERM
-(ExternalShutdownException), always destroy the node and ``try_shutdown``. Two things the plain
+``rclpy.init``, build the node, spin, end quietly on SIGINT (noted by a handler, seen between
+two spins) and SIGTERM (ExternalShutdownException), always destroy the node and
+``try_shutdown``. Two things the plain
 idiom gets wrong under load, both seen in this suite's tests:
 
 - a Ctrl-C that lands while rclpy converts a taken message raises inside its C++ code and
@@ -48,20 +49,18 @@ USER_ERRORS: tuple[type[BaseException], ...] = (ParameterException, ValueError, 
 
 
 def note_sigint() -> list:
-    """Remember a SIGINT, then let it raise KeyboardInterrupt as before.
+    """Remember a SIGINT instead of raising KeyboardInterrupt at whatever line it lands on.
 
-    Call it before ``rclpy.init``: rclpy's own C handler, installed there, wakes the executors
-    and chains to this one. Installed after, this would replace it, and a multi-threaded
-    executor waiting without a timeout would never notice the Ctrl-C."""
+    A KeyboardInterrupt can land anywhere, even in the first line of the ``finally`` that tears
+    the node down, and then escape with a traceback and status -2 (seen under load). Noted
+    here, the spin loop sees it between two ``spin_once`` calls and ends as for any other
+    shutdown. Call it before ``rclpy.init``: rclpy's own C handler, installed there, wakes the
+    executors (so the loop notices at once) and chains to this one. Installed after, this would
+    replace it, and an executor waiting in its wait set would only notice after ``SPIN_WAKE_S``."""
     seen = []
-    previous = signal.getsignal(signal.SIGINT)
 
     def handler(signum, frame):
         seen.append(signum)
-        if callable(previous):
-            previous(signum, frame)
-        else:
-            raise KeyboardInterrupt
     signal.signal(signal.SIGINT, handler)
     return seen
 
@@ -91,7 +90,7 @@ def run(make_node: Callable, name: str, args=None, make_executor: Callable | Non
         node = make_node()
         executor = SingleThreadedExecutor() if make_executor is None else make_executor()
         executor.add_node(node)
-        while rclpy.ok() and not (done is not None and done(node)):
+        while rclpy.ok() and not interrupted and not (done is not None and done(node)):
             executor.spin_once(timeout_sec=SPIN_WAKE_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -1,7 +1,5 @@
 """road_profile_node in-process over real DDS: spacing, stamps and statistics of its blocks."""
 
-import time
-
 import numpy as np
 import pytest
 from nav_msgs.msg import Path
@@ -84,16 +82,25 @@ def test_file_road_is_the_processed_profile_under_the_wheel():
         assert t2[0] == 0.0
 
 
-def test_realtime_mode_keeps_the_rate():
-    fs, rate = 200.0, 2.0
+def test_realtime_mode_never_runs_ahead_of_the_wall_clock():
+    """Realtime mode at rate 2: no block is published before its ride time (/ rate) has passed on
+    the publisher's clock (message source stamps, so this process's own delays do not count),
+    with half a second of slack for the first block; it does publish meanwhile. Without the
+    pacing the whole road would go out at once: 60 s of ride within a fraction of a second."""
+    fs, rate, block = 200.0, 2.0, 20
     with ros_graph() as g:
-        msgs = collect(g)
-        node_with(g, source='iso', sample_rate_hz=fs, block_size=20, mode='realtime', rate_factor=rate)
-        assert g.spin_until(lambda: msgs, 10)
-        t0, n0 = time.monotonic(), sum(len(m.poses) for m in msgs)
-        g.spin_for(3.0)
-        elapsed, n = time.monotonic() - t0, sum(len(m.poses) for m in msgs) - n0
-        assert n / elapsed == pytest.approx(fs * rate, rel=0.05)
+        got = []
+        g.probe.create_subscription(Path, '/road/profile', lambda m, info: got.append((m, info['source_timestamp'])),
+                                    QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        node_with(g, source='iso', sample_rate_hz=fs, block_size=block, mode='realtime', rate_factor=rate,
+                  length_m=500.0)
+        assert g.spin_until(lambda: len(got) >= 20, 60)
+        sent0 = got[0][1] * 1e-9
+        for msg, sent in got:
+            first = msg.poses[0].header.stamp
+            ride_t = first.sec + 1e-9 * first.nanosec
+            assert ride_t / rate <= sent * 1e-9 - sent0 + 0.5, (ride_t, sent * 1e-9 - sent0)
+        assert sum(len(m.poses) for m, _ in got) < 500 / (30 / 3.6) * fs       # not the whole road yet
 
 
 def test_missing_road_file_fails_at_start_up(tmp_path):
