@@ -27,7 +27,7 @@ SUITE = ('road_profile', 'halfcar_model', 'comfort_eval', 'suspension_optimizer'
 LAYERS = {
     'ridecomfort_ros': set(),
     'ride_bag': {'ridecomfort_ros'},
-    'road_profile': {'ridecomfort_ros'},
+    'road_profile': {'ride_bag', 'ridecomfort_ros'},                    # ride_bag: the CDR encoders
     'halfcar_model': {'road_profile', 'ride_bag', 'ridecomfort_ros'},   # ride_bag: the CDR encoders
     'comfort_eval': {'ride_bag', 'ridecomfort_ros'},
     'suspension_optimizer': {'halfcar_model', 'road_profile', 'comfort_eval', 'ridecomfort_ros'},

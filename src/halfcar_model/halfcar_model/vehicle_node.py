@@ -55,7 +55,8 @@ from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Path
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from ride_bag.encode import header_messages, imu_messages, joint_state_messages
+from ride_bag.encode import header_messages, imu_messages, joint_state_messages, tf_messages
+from ride_bag.path import decode_path
 from ridecomfort_ros import contract
 from ridecomfort_ros.contract import GRAVITY
 from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters
@@ -96,14 +97,10 @@ PARAMETERS = (
 )
 
 
-def road_samples(msg: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(t in s, distance in m, elevation in m) of a road block."""
-    n = len(msg.poses)
-    t, x, z = np.empty(n), np.empty(n), np.empty(n)
-    for i, pose in enumerate(msg.poses):
-        t[i] = seconds(pose.header.stamp)
-        x[i], z[i] = pose.pose.position.x, pose.pose.position.z
-    return t, x, z
+def road_samples(data: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t in s, distance in m, elevation in m) of a road block, from its CDR bytes."""
+    stamps, position = decode_path(data)
+    return stamps * 1e-9, position[:, 0], position[:, 2]
 
 
 def _transform(parent: str, child: str, x: float, z: float, pitch: float = 0.0) -> TransformStamped:
@@ -128,6 +125,9 @@ class HalfCarModelNode(Node):
         self.frames = {name: prefix + name for name in (contract.ROAD_FRAME, contract.BASE_FRAME, contract.SEAT_FRAME,
                                                         contract.FRONT_AXLE_FRAME, contract.REAR_AXLE_FRAME,
                                                         'front_wheel', 'rear_wheel')}
+        f = self.frames
+        self._tf_frames = [(f['road'], f['base_link']), (f['base_link'], f['seat']),
+                           (f['base_link'], f['front_wheel']), (f['base_link'], f['rear_wheel'])]
 
         q = contract.STREAM_QOS
         self.imu_pub = self.create_publisher(Imu, contract.SEAT_IMU, q)
@@ -143,7 +143,8 @@ class HalfCarModelNode(Node):
         if self.get_parameter('publish_tf').value:
             self.tf_pub = self.create_publisher(TFMessage, contract.TF, 100)
             self.tf_static_pub = self.create_publisher(TFMessage, contract.TF_STATIC, contract.LATCHED_QOS)
-        self.create_subscription(Path, self.get_parameter('road_topic').value, self._on_road, contract.ROAD_QOS)
+        self.create_subscription(Path, self.get_parameter('road_topic').value, self._on_road, contract.ROAD_QOS,
+                                 raw=True)
         self.create_service(Trigger, '~/reset', self._on_reset)
 
         self.ride: StreamingRide | None = None
@@ -235,17 +236,17 @@ class HalfCarModelNode(Node):
         self._next_state_t = t[0]
         self.get_logger().info(f'new ride: {fs:g} Hz, {to_kmh(speed):g} km/h, t0 = {t[0]:g} s ({self.model.model})')
 
-    def _on_road(self, msg: Path):
-        if not msg.poses:
-            return
+    def _on_road(self, msg: bytes):
         if not self._released:
             self._held.append(msg)
             return
         self._process(msg)
 
-    def _process(self, msg: Path):
-        t, x, z = road_samples(msg)
+    def _process(self, msg: bytes):
         try:
+            t, x, z = road_samples(msg)
+            if not t.size:
+                return
             if self._pending_vehicle:
                 self._apply_pending_vehicle()
             starts_over = t[0] <= self._last_t
@@ -287,13 +288,15 @@ class HalfCarModelNode(Node):
                                       a['front']['tire_compression_rate'], a['rear']['tire_compression_rate']]),
             effort=np.column_stack([a['front']['suspension_force'], a['rear']['suspension_force'],
                                     a['front']['tire_load'], a['rear']['tire_load']]))
-        body = {axle: imu_messages(stamps, specific_force(block.outputs[f'{axle}_body_accel']), gyro,
-                                   frame_id=self.frames[f'{axle}_axle']) for axle in self.body_pubs}
+        # the body IMUs only when someone listens: they double the messages of a ride
+        body = {axle: (pub, imu_messages(stamps, specific_force(block.outputs[f'{axle}_body_accel']), gyro,
+                                         frame_id=self.frames[f'{axle}_axle']))
+                for axle, pub in self.body_pubs.items() if pub.get_subscription_count()}
         for i in range(n):
             self.imu_pub.publish(seat[i])
             self.axles_pub.publish(axles[i])
-            for axle, pub in self.body_pubs.items():
-                pub.publish(body[axle][i])
+            for pub, data in body.values():
+                pub.publish(data[i])
         self._publish_states(block, stamps)
 
     def _publish_states(self, block, stamps):
@@ -312,26 +315,30 @@ class HalfCarModelNode(Node):
         for data in joint_state_messages(stamps[due], contract.STATE_JOINTS + (contract.TRAVEL_JOINT,),
                                          position=positions, velocity=velocities):
             self.state_pub.publish(data)
-        if self.tf_pub is not None:
-            for i in due:
-                self.tf_pub.publish(self._tf(block, i))
+        if self.tf_pub is not None and self.tf_pub.get_subscription_count():
+            for data in self._tf(block, due, stamps[due]):
+                self.tf_pub.publish(data)
 
-    def _tf(self, block, i) -> TFMessage:
-        v, f, x = self.vehicle, self.frames, block.states[i]
-        zs, zb, theta, z1, z2 = x[:5]
+    def _tf(self, block, due, stamps) -> list[bytes]:
+        """/tf at the samples ``due``: the body under the road frame (travel, heave, pitch), the
+        seat and the wheels under the body (REP 103: x forward, z up; nose-up pitch is a negative
+        rotation about y)."""
+        v, f, x = self.vehicle, self.frames, block.states[due]
+        zs, zb, theta, z1, z2 = x[:, :5].T
         h = self.get_parameter('body_height_m').value
         r = self.get_parameter('wheel_radius_m').value
-        transforms = [
-            _transform(f['road'], f['base_link'], block.distance[i] - v.cg_to_front_axle, h + zb, theta),
-            _transform(f['base_link'], f['seat'], v.seat_position,
-                       self.get_parameter('seat_height_m').value + zs - zb - v.seat_position * theta),
-            _transform(f['base_link'], f['front_wheel'], v.cg_to_front_axle,
-                       r - h + z1 - zb - v.cg_to_front_axle * theta),
-            _transform(f['base_link'], f['rear_wheel'], -v.cg_to_rear_axle, r - h + z2 - zb + v.cg_to_rear_axle * theta),
-        ]
-        for tf in transforms:
-            set_stamp(tf.header.stamp, float(block.t[i]))
-        return TFMessage(transforms=transforms)
+        zero = np.zeros(len(due))
+        translation = np.stack([
+            np.column_stack([block.distance[due] - v.cg_to_front_axle, zero, h + zb]),
+            np.column_stack([zero + v.seat_position, zero,
+                             self.get_parameter('seat_height_m').value + zs - zb - v.seat_position * theta]),
+            np.column_stack([zero + v.cg_to_front_axle, zero, r - h + z1 - zb - v.cg_to_front_axle * theta]),
+            np.column_stack([zero - v.cg_to_rear_axle, zero, r - h + z2 - zb + v.cg_to_rear_axle * theta]),
+        ], axis=1)
+        identity = np.tile([0.0, 0.0, 0.0, 1.0], (len(due), 1))
+        body = np.column_stack([zero, np.sin(-theta / 2), zero, np.cos(theta / 2)])
+        rotation = np.stack([body, identity, identity, identity], axis=1)
+        return tf_messages(stamps, self._tf_frames, translation, rotation)
 
 
 def main(args=None):

@@ -1,4 +1,4 @@
-"""halfcar_model_node in-process over real DDS: its seat IMU equals the batch simulation."""
+"""halfcar_model_node in-process over real DDS: its outputs equal the batch simulation."""
 
 import numpy as np
 import pytest
@@ -8,12 +8,14 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rcl_interfaces.srv import SetParameters
 from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Header
+from tf2_msgs.msg import TFMessage
 
 from halfcar_model.simulate import simulate
 from halfcar_model.vehicle import load_vehicle
 from ridecomfort_ros.contract import GRAVITY
 from halfcar_model.vehicle_node import HalfCarModelNode
-from ridecomfort_ros.stamps import set_stamp as stamp
+from ridecomfort_ros.stamps import seconds, set_stamp as stamp
 from ridecomfort_ros.testing import ros_graph
 
 FS, SPEED = 200.0, 30 / 3.6
@@ -123,3 +125,60 @@ def test_waits_without_road():
         node = g.add(HalfCarModelNode(context=g.context))
         g.spin_for(0.3)
         assert node.blocks == 0 and node.ride is None
+
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def stamps_of(msgs):
+    return np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in msgs])
+
+
+def test_body_imus_tf_static_load_and_progress_in_ride_time():
+    """The body IMUs above the axles are the simulation's body acceleration at x = +a and -b
+    (gravity included, frames front_axle / rear_axle); /tf places the body over the road with
+    the simulated heave and pitch at the state rate; every stamp is ride time, the latched
+    static tyre load and ~/progress included."""
+    q = road(800, seed=3)
+    v = load_vehicle()
+    ref = simulate(v, q, FS, SPEED, states=True)
+    delay = np.ceil(v.wheelbase * FS / SPEED) / FS                  # the seat's first stamp
+    with ros_graph() as g:
+        g.add(HalfCarModelNode(context=g.context, parameter_overrides=[Parameter('state_rate_hz', value=20.0)]))
+        front = Collector(g, '/vehicle/body/front/imu', Imu)
+        rear = Collector(g, '/vehicle/body/rear/imu', Imu)
+        tf = Collector(g, '/tf', TFMessage, QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        tf_static = Collector(g, '/tf_static', TFMessage, LATCHED)
+        static = Collector(g, '/vehicle/static_tire_load', JointState, LATCHED)
+        progress = Collector(g, '/halfcar_model/progress', Header, LATCHED)
+        assert g.spin_until(lambda: tf_static.msgs and static.msgs, 30)
+        drive(g, q)
+        assert g.spin_until(lambda: len(front.msgs) == ref.t.size and len(rear.msgs) == ref.t.size, 30)
+        for msgs, axle in ((front.msgs, 'front'), (rear.msgs, 'rear')):
+            np.testing.assert_allclose(seat_accel(msgs), ref.outputs[f'{axle}_body_accel'], atol=1e-9)
+            assert {m.header.frame_id for m in msgs} == {f'{axle}_axle'}
+            np.testing.assert_allclose(stamps_of(msgs), ref.t + delay, atol=1e-9)
+        # the axle frames sit at x = +a and -b under base_link
+        static_tf = {t.child_frame_id: t for m in tf_static.msgs for t in m.transforms}
+        assert static_tf['front_axle'].transform.translation.x == pytest.approx(v.cg_to_front_axle)
+        assert static_tf['rear_axle'].transform.translation.x == pytest.approx(-v.cg_to_rear_axle)
+        assert static_tf['front_axle'].header.frame_id == 'base_link'
+        # /tf: at least every 1/20 s of ride, the body's heave and pitch as simulated
+        assert g.spin_until(lambda: tf.msgs and stamps_of([m.transforms[0] for m in tf.msgs])[-1]
+                            == pytest.approx(ref.t[-1] + delay), 30)
+        body = [m.transforms[0] for m in tf.msgs]
+        t_tf = stamps_of(body)
+        assert np.all(np.diff(t_tf) > 0) and np.diff(t_tf).max() <= 1 / 20.0 + 1e-9
+        k = np.rint((t_tf - delay) * FS).astype(int)
+        zb, theta = ref.states[k, 1], ref.states[k, 2]
+        assert {(b.header.frame_id, b.child_frame_id) for b in body} == {('road', 'base_link')}
+        np.testing.assert_allclose([b.transform.translation.z for b in body], 0.55 + zb, atol=1e-12)
+        np.testing.assert_allclose([b.transform.rotation.y for b in body], np.sin(-theta / 2), atol=1e-12)
+        np.testing.assert_allclose([b.transform.translation.x for b in body],
+                                   (k + round(delay * FS)) * SPEED / FS - v.cg_to_front_axle, atol=1e-9)
+        assert {t.child_frame_id for m in tf.msgs for t in m.transforms} == {'base_link', 'seat', 'front_wheel',
+                                                                           'rear_wheel'}
+        # ride time everywhere: the static load re-sent after the ride's vehicle change is stamped in it
+        assert static.msgs[-1].header.stamp.sec < 1000                      # not wall time
+        assert g.spin_until(lambda: progress.msgs and seconds(progress.msgs[-1].stamp)
+                            == pytest.approx(ref.t[-1] + delay), 30)

@@ -7,6 +7,8 @@ change), so their CDR bytes are a fixed template with the values written in at f
 which numpy does for a whole block at once. rclpy publishes ``bytes`` as a serialised message
 (``Publisher.publish(bytes)``), the same bytes a message object would have become.
 
+``path_message`` writes a whole nav_msgs/Path (the road's blocks) the same way.
+
 The layout is XCDR1 little endian as rmw_fastrtps writes it (see :mod:`ride_bag.cdr`): a 4-byte
 encapsulation header ``00 01 00 00``, then every field aligned to its size (up to 8) relative
 to the end of that header; strings as uint32 length (with the NUL) and the bytes; sequences as
@@ -133,4 +135,82 @@ def header_messages(stamp_ns, frame_id: str = '') -> list[bytes]:
     head, offset = _header(frame_id)
     block = _rows(ENCAPSULATION + bytes(head), np.asarray(stamp_ns).size)
     _set_stamps(block, stamp_ns)
+    return _split(block)
+
+
+def path_message(stamp_ns, position, frame_id: str = '') -> bytes:
+    """The CDR bytes of one nav_msgs/Path: one PoseStamped per row, stamps (N,) ns, positions
+    (N, 3) m, identity orientations, every pose and the Path in ``frame_id``; the Path's own
+    stamp is its first pose's (0 for an empty path).
+
+    A PoseStamped starts 4-aligned and ends with its doubles, 8-aligned; so every pose after
+    the first starts 8-aligned and they all share one layout (one numpy template), while the
+    first may have its doubles padded differently."""
+    p = np.asarray(position, dtype=float).reshape(-1, 3)
+    ns = np.asarray(stamp_ns, dtype=np.int64).reshape(-1)
+    n = p.shape[0]
+    head, offset = _header(frame_id)
+    block = _rows(ENCAPSULATION + bytes(head), 1)
+    _set_stamps(block, ns[:1] if n else np.zeros(1, dtype=np.int64))
+    count_at = _align(offset, 4)
+    out = [block.tobytes(), bytes(count_at - offset), n.to_bytes(4, 'little')]
+    offset = count_at + 4
+    for rows in (slice(0, 1), slice(1, n)):
+        if len(p[rows]):
+            data, offset = _poses(ns[rows], p[rows], frame_id, offset)
+            out.append(data)
+    return b''.join(out)
+
+
+def _poses(ns, p, frame_id: str, start: int) -> tuple[bytes, int]:
+    """PoseStamped elements from the 4-aligned ``start`` (relative to the encapsulation): one
+    element, or several from an 8-aligned start (then each has the same layout). Returns their
+    bytes and the offset after them."""
+    text, after = _string(start + 8, frame_id)
+    doubles_at = _align(after, 8)
+    template = bytes(8) + text + bytes(doubles_at - after) + bytes(56)
+    size = len(template)
+    if len(p) > 1 and (start % 8 or size % 8):
+        raise ValueError('several PoseStamped of one layout must start 8-aligned')
+    block = _rows(template, len(p))
+    stamps = np.zeros((len(p), 12), dtype=np.uint8)
+    _set_stamps(stamps, ns)                                      # stamp bytes at 4:12 of a row
+    block[:, 0:8] = stamps[:, 4:12]
+    doubles = np.zeros((len(p), 7))
+    doubles[:, :3] = p
+    doubles[:, 6] = 1.0                                          # identity orientation
+    _set_doubles(block, doubles_at - start, doubles)
+    return block.tobytes(), start + size * len(p)
+
+
+def tf_messages(stamp_ns, frames, translation, rotation) -> list[bytes]:
+    """The CDR bytes of one tf2_msgs/TFMessage per row: stamps (N,) ns; ``frames`` the K
+    (parent, child) pairs of its transforms (the same in every message); translations (N, K, 3)
+    m and rotations (N, K, 4) x y z w. The layout is fixed by the frames, so one template
+    serves every message."""
+    frames = list(frames)
+    k = len(frames)
+    tr = np.asarray(translation, dtype=float).reshape(-1, k, 3)
+    rot = np.asarray(rotation, dtype=float).reshape(-1, k, 4)
+    n = tr.shape[0]
+    parts, offset = [k.to_bytes(4, 'little')], 4
+    stamp_at, doubles_at = [], []
+    for parent, child in frames:
+        start = _align(offset, 4)
+        parts.append(bytes(start - offset) + bytes(8))
+        stamp_at.append(4 + start)
+        text, offset = _string(start + 8, parent)
+        parts.append(text)
+        text, offset = _string(offset, child)
+        parts.append(text)
+        first = _align(offset, 8)
+        parts.append(bytes(first - offset) + bytes(56))
+        doubles_at.append(4 + first)
+        offset = first + 56
+    block = _rows(ENCAPSULATION + b''.join(parts), n)
+    stamps = np.zeros((n, 12), dtype=np.uint8)
+    _set_stamps(stamps, stamp_ns)
+    for j in range(k):
+        block[:, stamp_at[j]:stamp_at[j] + 8] = stamps[:, 4:12]
+        _set_doubles(block, doubles_at[j], np.concatenate([tr[:, j], rot[:, j]], axis=1))
     return _split(block)

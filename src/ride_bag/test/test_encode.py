@@ -70,3 +70,67 @@ def test_header_equals_rclpy_and_negative_stamps_are_refused():
     assert_same_message(header_messages([3_000_000_007], 'x')[0], h)
     with pytest.raises(ValueError, match='negative'):
         header_messages([-1])
+
+
+@pytest.mark.parametrize('frame_id', ['', 'road', 'car1/road_frame'])
+@pytest.mark.parametrize('n', [0, 1, 2, 50])
+def test_path_equals_rclpy_and_decodes(frame_id, n):
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Path
+    from ride_bag.encode import path_message
+    from ride_bag.path import decode_path
+    rng = np.random.default_rng(n)
+    stamps = 12_345_678_901 + np.arange(n) * 5_000_000
+    pos = rng.normal(size=(n, 3))
+    ours = path_message(stamps, pos, frame_id)
+    m = Path()
+    m.header.frame_id = frame_id
+    if n:
+        _stamp(m, stamps[0])
+    for i in range(n):
+        pose = PoseStamped()
+        _stamp(pose, stamps[i])
+        pose.header.frame_id = frame_id
+        pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = (float(v) for v in pos[i])
+        pose.pose.orientation.w = 1.0
+        m.poses.append(pose)
+    assert_same_message(ours, m)
+    # the decoder reads rclpy's own bytes (and ours), also with a different frame_id per pose
+    got_t, got_p = decode_path(cdr.serialize(m))
+    np.testing.assert_array_equal(got_t, stamps)
+    np.testing.assert_array_equal(got_p, pos.reshape(-1, 3))
+    if n > 1:
+        m.poses[0].header.frame_id = 'x' * 7
+        got_t, got_p = decode_path(cdr.serialize(m))
+        np.testing.assert_array_equal(got_p, pos)
+
+
+def test_path_decoder_refuses_garbage():
+    from ride_bag.path import decode_path
+    with pytest.raises(ValueError, match='nav_msgs/Path'):
+        decode_path(b'\x00\x01\x00\x00' + b'\xff' * 40)
+    with pytest.raises(ValueError):
+        decode_path(b'\x00\x01')
+
+
+def test_tf_equals_rclpy():
+    from geometry_msgs.msg import TransformStamped
+    from tf2_msgs.msg import TFMessage
+    from ride_bag.encode import tf_messages
+    rng = np.random.default_rng(4)
+    frames = [('road', 'base_link'), ('base_link', 'seat'), ('car1/base_link', 'car1/front_wheel')]
+    n = 6
+    stamps = 3_000_000_007 + np.arange(n) * 20_000_000
+    tr, rot = rng.normal(size=(n, 3, 3)), rng.normal(size=(n, 3, 4))
+    ours = tf_messages(stamps, frames, tr, rot)
+    for i in range(n):
+        m = TFMessage()
+        for j, (parent, child) in enumerate(frames):
+            t = TransformStamped()
+            _stamp(t, stamps[i])
+            t.header.frame_id, t.child_frame_id = parent, child
+            t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = (float(v) for v in tr[i, j])
+            q = t.transform.rotation
+            q.x, q.y, q.z, q.w = (float(v) for v in rot[i, j])
+            m.transforms.append(t)
+        assert_same_message(ours[i], m)

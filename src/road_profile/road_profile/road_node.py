@@ -37,10 +37,10 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.node import Node
+from ride_bag.encode import path_message
 from ridecomfort_ros import contract
 from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters, string_list
 from ridecomfort_ros.runtime import run
@@ -236,20 +236,11 @@ class RoadProfileNode(Node):
             self._publish(*self.road.next_block(self.get_parameter('block_size').value))
 
     def _publish(self, t, x, z):
-        frame = self.get_parameter('frame_id').value
-        msg = Path()
-        msg.header.frame_id = frame
-        set_stamp(msg.header.stamp, float(t[0]))
-        poses = []
-        for ti, xi, zi in zip(t.tolist(), x.tolist(), z.tolist()):
-            pose = PoseStamped()
-            pose.header.frame_id = frame
-            set_stamp(pose.header.stamp, ti)
-            pose.pose.position.x, pose.pose.position.z = xi, zi
-            pose.pose.orientation.w = 1.0
-            poses.append(pose)
-        msg.poses = poses
-        self.road_pub.publish(msg)
+        # the Path's CDR bytes written by numpy for the whole block (a Path of message objects
+        # costs some 300 Python objects per 50 poses, on both sides of the topic)
+        stamps = np.rint(np.asarray(t) * 1e9).astype(np.int64)
+        position = np.column_stack([x, np.zeros_like(x), z])
+        self.road_pub.publish(path_message(stamps, position, self.get_parameter('frame_id').value))
         if self.get_parameter('publish_clock').value:
             clock = Clock()
             set_stamp(clock.clock, float(t[-1]))
