@@ -44,7 +44,7 @@ def cmd_graph(args) -> dict:
         f'{args.fs:g} Hz, {args.mode}; output in {out}/')
     result = {'out': out, 'road': road.describe(), 'speed_kmh': args.speed_kmh, 'fs_hz': args.fs,
               'namespace': namespace_of(args.namespace)}
-    with Drives(out, args.record, log, optimizer, args.vehicle, args.namespace) as drives:
+    with Drives(out, args.record, log, optimizer, args.vehicle, args.namespace, args.single_process) as drives:
         first = drives.drive('before' if args.optimize else 'drive', road, vehicle)
         result['drives'] = {first['drive']['label']: first}
         if args.optimize:
@@ -88,6 +88,9 @@ def register(sub):
                    default=grid.default, help=f'optimiser grid points per variable (default {grid.default})')
     p.add_argument('--optimize', action='store_true', help='drive, optimise and apply, drive again')
     p.add_argument('--record', action='store_true', help='record a bag of each drive into the output directory')
+    p.add_argument('--single-process', action='store_true',
+                   help='run the road, vehicle, comfort (and recorder) nodes in this process, one executor '
+                        '(separate nodes; no process start per drive); the optimiser stays a process')
     p.add_argument('--namespace', metavar='NS', type=namespace_argument, default='',
                    help='run the whole vehicle in this namespace (e.g. car1: /car1/vehicle/seat/imu ...)')
     p.add_argument('--out', metavar='DIR', help='output directory (default out/graph-<UTC time>)')

@@ -17,13 +17,15 @@ import dataclasses
 
 @dataclasses.dataclass(frozen=True)
 class NodeSpec:
-    """One node of the graph: its package, executable, node name and the parameter files of
-    ``config/`` it reads (in order; ``emorv.yaml`` stands for the vehicle file)."""
+    """One node of the graph: its package, executable, node name, the parameter files of
+    ``config/`` it reads (in order; ``emorv.yaml`` stands for the vehicle file) and its Node
+    class (``module:Class``, for several nodes in one process)."""
 
     package: str
     executable: str
     name: str
     files: tuple[str, ...]
+    node_class: str
 
 
 #: The vehicle file among NodeSpec.files: replaced by the user's ``--vehicle`` / ``vehicle:=``.
@@ -31,12 +33,17 @@ VEHICLE_FILE = 'emorv.yaml'
 
 #: role -> node
 NODES = {
-    'road': NodeSpec('road_profile', 'road_profile_node', 'road_profile', ('road_profile.yaml',)),
-    'vehicle': NodeSpec('halfcar_model', 'halfcar_model_node', 'halfcar_model', (VEHICLE_FILE, 'halfcar_model.yaml')),
-    'comfort': NodeSpec('comfort_eval', 'comfort_eval_node', 'comfort_eval', ('comfort_eval.yaml',)),
+    'road': NodeSpec('road_profile', 'road_profile_node', 'road_profile', ('road_profile.yaml',),
+                     'road_profile.road_node:RoadProfileNode'),
+    'vehicle': NodeSpec('halfcar_model', 'halfcar_model_node', 'halfcar_model', (VEHICLE_FILE, 'halfcar_model.yaml'),
+                        'halfcar_model.vehicle_node:HalfCarModelNode'),
+    'comfort': NodeSpec('comfort_eval', 'comfort_eval_node', 'comfort_eval', ('comfort_eval.yaml',),
+                        'comfort_eval.comfort_node:ComfortEvalNode'),
     'optimizer': NodeSpec('suspension_optimizer', 'suspension_optimizer_node', 'suspension_optimizer',
-                          (VEHICLE_FILE, 'suspension_optimizer.yaml')),
-    'recorder': NodeSpec('ride_bag', 'bag_recorder_node', 'bag_recorder', ('bag_recorder.yaml',)),
+                          (VEHICLE_FILE, 'suspension_optimizer.yaml'),
+                          'suspension_optimizer.optimizer_node:SuspensionOptimizerNode'),
+    'recorder': NodeSpec('ride_bag', 'bag_recorder_node', 'bag_recorder', ('bag_recorder.yaml',),
+                         'ride_bag.recorder_node:BagRecorder'),
 }
 
 #: The roles started for a graph, in the launch file's order (the recorder only when recording).

@@ -10,6 +10,7 @@ drive the same road again, compare.
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import time
 from pathlib import Path
 from typing import Callable
@@ -18,7 +19,7 @@ from halfcar_model.vehicle import Vehicle
 from road_profile.roads import RoadSource
 from road_profile.units import from_kmh
 
-from .definition import frame_prefix, handshake
+from .definition import NODES, frame_prefix, handshake
 from .processes import GraphError, RideGraph, wait_for
 from .session import DriveClock, RideSession, ride_samples, road_samples
 
@@ -69,20 +70,55 @@ class Drives:
     """The long-running nodes plus one road (and recorder) per drive."""
 
     def __init__(self, out: Path, record: bool = False, log: Callable[[str], None] = print,
-                 optimizer_parameters: dict | None = None, vehicle_files=None, namespace: str = ''):
+                 optimizer_parameters: dict | None = None, vehicle_files=None, namespace: str = '',
+                 single_process: bool = False):
+        """``single_process``: the road, vehicle, comfort (and recorder) nodes run in this
+        process on the session's executor (separate nodes, one process: no process starts
+        per drive); the optimiser stays a process of its own (its long service call would
+        hold up the nodes of a single-threaded executor)."""
         self.out, self.record, self.log = Path(out), record, log
         self.started = time.time()          # wall clock: compared with message source stamps
         self.graph = RideGraph(self.out / 'logs', vehicle_files=vehicle_files, namespace=namespace)
         self.namespace = self.graph.namespace
         self.session = RideSession('ridecomfort_graph', self.namespace)
+        self.single_process = single_process
+        self.local: dict[str, object] = {}   # label -> Node, in single-process mode
         counts = handshake(record)
-        self.graph.start('vehicle', {**counts['vehicle'], 'frame_prefix': frame_prefix(self.namespace)})
-        self.graph.start('comfort')
-        self.graph.start('optimizer', {'apply_optimum': True, **(optimizer_parameters or {})})
         self._handshake = counts
+        self.graph.start('optimizer', {'apply_optimum': True, **(optimizer_parameters or {})})
+        self._start('vehicle', {**counts['vehicle'], 'frame_prefix': frame_prefix(self.namespace)})
+        self._start('comfort')
+
+    def _start(self, role: str, parameters: dict | None = None, label: str | None = None):
+        label = label or role
+        if not self.single_process:
+            self.graph.start(role, parameters, label)
+            return
+        module, _, name = NODES[role].node_class.partition(':')
+        node_class = getattr(importlib.import_module(module), name)
+        node = node_class(context=self.session.context, cli_args=self.graph.ros_args(role, parameters, label))
+        self.session.executor.add_node(node)
+        self.local[label] = node
+
+    def _stop(self, label: str):
+        if label not in self.local:
+            self.graph.stop(label)
+            return
+        node = self.local.pop(label)
+        self.session.executor.remove_node(node)
+        node.destroy_node()                 # a recorder closes its bag here
+
+    def _samples(self) -> int:
+        """Seat samples the comfort node has evaluated in this drive."""
+        if 'comfort' in self.local:
+            ev = self.local['comfort'].monitor.evaluation
+            return ev.samples if ev is not None else 0
+        return self.session.comfort_samples()
 
     def close(self):
         try:
+            for label in list(self.local):
+                self._stop(label)
             self.session.close()
         finally:
             self.graph.close()
@@ -101,7 +137,7 @@ class Drives:
         bag = self.out / f'bag_{label}'
         t_start = time.time() if self.session.drives else self.started
         if self.record:
-            self.graph.start('recorder', {'output': str(bag)}, label=f'recorder_{label}')
+            self._start('recorder', {'output': str(bag)}, label=f'recorder_{label}')
         self.session.call('comfort_eval/reset')
         length = road.road_length_m()
         expected = ride_samples(length, from_kmh(road.speed_kmh), road.sample_rate_hz, vehicle.wheelbase) if length else None
@@ -116,19 +152,19 @@ class Drives:
         clock = DriveClock(self.session, last_stamp_s=None if not length else
                            (road_samples(length, from_kmh(road.speed_kmh), road.sample_rate_hz) - 1)
                            / road.sample_rate_hz)
-        self.graph.start('road', {**road.parameters(), **self._handshake['road']}, label=f'road_{label}')
+        self._start('road', {**road.parameters(), **self._handshake['road']}, label=f'road_{label}')
         if expected is None:
             self._follow()
-        elif not wait_for(lambda: self.session.comfort_samples() >= expected, timeout, self.graph,
-                          self.session.spin, 0.2):
+        elif not wait_for(lambda: self._samples() >= expected, timeout, self.graph, self.session.spin,
+                          0.01 if self.single_process else 0.2):
             raise GraphError(f'the {label} drive did not finish within {timeout:g} s (logs: {self.graph.log_dir})')
         self.session.drives += 1
         wait_for(lambda: clock.done, 10.0, self.graph, self.session.spin, 0.01)
-        self.graph.stop(f'road_{label}')
+        self._stop(f'road_{label}')
         if self.record:
             recorder = self.session.recorder_reached
-            wait_for(lambda: recorder(clock.last_stamp_s), 30.0, self.graph, self.session.spin, 0.05)
-            self.graph.stop(f'recorder_{label}')
+            wait_for(lambda: recorder(clock.last_stamp_s), 30.0, self.graph, self.session.spin, 0.01)
+            self._stop(f'recorder_{label}')
         clock.close()
         summary = self.session.comfort_summary()
         wall = clock.wall_s

@@ -73,7 +73,12 @@ class RideGraph:
         parameter file of their own keyed ``/**/<node>`` (later files win; ``-p`` would lose
         against the node's entries in config/), and the namespace."""
         spec = NODES[node]
-        argv = [executable(spec.package, spec.executable), '--ros-args']
+        return [executable(spec.package, spec.executable)] + self.ros_args(node, parameters, label)
+
+    def ros_args(self, node: str, parameters: dict | None = None, label: str | None = None) -> list[str]:
+        """The ``--ros-args ...`` of :meth:`command` (also a Node's ``cli_args`` in one process)."""
+        spec = NODES[node]
+        argv = ['--ros-args']
         if self.namespace:
             argv += ['-r', f'__ns:={self.namespace}']
         for f in spec.files:
