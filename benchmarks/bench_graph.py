@@ -1,72 +1,119 @@
-"""The ROS graph as processes: fast-mode throughput (road -> vehicle -> comfort) with zero
-loss, and the published rate in real-time mode.
+"""The ROS graph end to end: real-time factor with zero loss, start-up, the levers side by side.
 
-Fast mode: a 2 km ISO class C road at 30 km/h and the default 200 Hz output rate (240 s of
-ride, 47,965 seat samples); the real-time factor is ride time over wall time from the first
-road block to the comfort node's last sample, and loss is the comfort node's sample count
-against the road's. Also with the bag recorder running. Real time: the seat IMU rate heard by
-a subscriber over 20 s of wall time at rate factor 1 (target: within 1 % of 200 Hz).
+The issue's case: ``ridecomfort graph --road iso:C --length-m 2000 --speed-kmh 30 --record``
+(240 s of ride, 47 965 seat samples at 200 Hz). Per configuration, run round-robin so the
+machine's load hits all alike:
 
-    .venv/bin/python benchmarks/bench_graph.py [--repeats 3]
+- ``processes + recorder``: the contract case (every node its own process, the bag recorded);
+- ``processes``: without the recorder;
+- ``single process``: road, vehicle and comfort nodes in one process on one executor
+  (``--single-process``);
+
+the real-time factor (``drives.<label>.drive.real_time_factor``: ride seconds over the wall
+seconds from the road's first published sample to the comfort node's last evaluated one, taken
+from the messages' source stamps), the start-up before that (``startup_s``: processes,
+discovery, the handshake), and the loss: seat samples short of the road's in the comfort node
+and in the bag (both must be 0). Real time: the seat IMU rate heard over 20 s at rate 1.
+
+    .venv/bin/python benchmarks/bench_graph.py [--repeats 3] [--length-m 2000]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import statistics
+import subprocess
+import sys
 import tempfile
-import time
 from pathlib import Path
 
-os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
 
+from comfort_eval.bag_analysis import analyze_bag  # noqa: E402
 from halfcar_model.vehicle import load_vehicle  # noqa: E402
-from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
-from sensor_msgs.msg import Imu  # noqa: E402
-from suspension_optimizer.drive import Drives, RoadSpec  # noqa: E402
-from suspension_optimizer.session import ride_samples  # noqa: E402
+from ridecomfort.graph.session import ride_samples  # noqa: E402
+from ridecomfort_ros.testing import configure_test_environment  # noqa: E402
+
+TARGET = 100.0
+CONFIGS = {
+    'processes + recorder': ['--record'],
+    'processes': [],
+    'single process': ['--single-process'],
+    'single process + recorder': ['--single-process', '--record'],
+}
 
 
-def fast(record: bool, repeats: int):
-    road = RoadSpec(length_m=2000.0)
-    v = load_vehicle()
-    expected = ride_samples(road.length_m, road.speed_kmh / 3.6, road.sample_rate_hz, v.wheelbase)
-    factors, lost = [], []
-    with tempfile.TemporaryDirectory() as tmp, Drives(Path(tmp), record=record, log=lambda s: None) as drives:
-        for i in range(repeats):
-            s = drives.drive(f'run{i}', road, v)
-            factors.append(s['drive']['real_time_factor'])
-            lost.append(expected - s['samples'])
-    what = 'with bag recorder' if record else 'road -> vehicle -> comfort'
-    print(f'  fast mode, {what:<28} median {statistics.median(factors):5.1f}x real time '
-          f'(runs: {", ".join(f"{f:.1f}" for f in factors)}), lost samples: {lost}')
-
-
-def realtime(seconds: float = 20.0):
-    with tempfile.TemporaryDirectory() as tmp, Drives(Path(tmp), log=lambda s: None) as drives:
-        stamps = []
-        drives.session.node.create_subscription(Imu, '/vehicle/seat/imu', lambda m: stamps.append(time.monotonic()),
-                                                QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
-        drives.graph.start('road', {**RoadSpec(length_m=0.0, mode='realtime').parameters()}, label='road_rt')
-        deadline = time.monotonic() + seconds + 5.0
-        while time.monotonic() < deadline:
-            drives.session.spin(0.05)
-        t = [x for x in stamps if x > stamps[0] + 3.0]          # past the start-up
-        rate = (len(t) - 1) / (t[-1] - t[0])
-        print(f'  realtime mode, rate factor 1: {rate:.2f} Hz heard over {t[-1] - t[0]:.1f} s '
-              f'(target 200 Hz: {100 * (rate / 200 - 1):+.2f} %)')
+def run_graph(extra, length_m: float, out: Path) -> dict:
+    cmd = [sys.executable, '-m', 'ridecomfort.cli', 'graph', '--road', 'iso:C', '--length-m', str(length_m),
+           '--speed-kmh', '30', '--out', str(out), '--json', *extra]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
+    if proc.returncode:
+        raise SystemExit(f'graph failed: {proc.stderr.strip()[-400:]}')
+    return json.loads(proc.stdout)['drives']['drive']
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument('--repeats', type=int, default=3)
-    args = ap.parse_args()
-    print('ROS graph as processes, default 200 Hz output rate:')
-    fast(False, args.repeats)
-    fast(True, args.repeats)
-    realtime()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--repeats', type=int, default=3)
+    parser.add_argument('--length-m', type=float, default=2000.0)
+    args = parser.parse_args()
+    configure_test_environment()
+    expected = ride_samples(args.length_m, 30 / 3.6, 200.0, load_vehicle().wheelbase)
+    runs = {name: [] for name in CONFIGS}
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(args.repeats):
+            for name, extra in CONFIGS.items():
+                out = Path(tmp) / f'{i}-{name.replace(" ", "_").replace("+", "rec")}'
+                d = run_graph(extra, args.length_m, out)
+                lost_bag = None
+                if d['drive']['bag']:
+                    counts = {t['name']: t['count'] for t in analyze_bag(d['drive']['bag'])['topics']}
+                    lost_bag = expected - counts.get('/vehicle/seat/imu', 0)
+                runs[name].append((d['drive']['real_time_factor'], d['drive']['startup_s'], expected - d['samples'],
+                                   lost_bag))
+    print(f'graph, {args.length_m:g} m of ISO class C at 30 km/h, 200 Hz ({expected} seat samples), '
+          f'{args.repeats} runs each; target {TARGET:g}x real time')
+    for name, rows in runs.items():
+        rtf = statistics.median(r[0] for r in rows)
+        startup = statistics.median(r[1] for r in rows)
+        lost = [r[2] for r in rows]
+        bag = [r[3] for r in rows if r[3] is not None]
+        print(f'  {name:<26} median {rtf:6.1f}x real time ({rtf / TARGET:.2f} of the target; runs '
+              f'{", ".join(f"{r[0]:.1f}" for r in rows)}), start-up {startup:5.1f} s, lost in comfort {lost}'
+              + (f', lost in the bag {bag}' if bag else ''))
+    print(realtime())
+
+
+def realtime(seconds: float = 20.0) -> str:
+    """The seat IMU rate of a real-time drive, heard by a subscriber (source stamps)."""
+    script = f'''
+import time, rclpy
+from rclpy.node import Node
+from sensor_msgs.msg import Imu
+rclpy.init()
+n = Node('bench_rate')
+got = []
+n.create_subscription(Imu, '/vehicle/seat/imu', lambda m, info: got.append(info['source_timestamp']), 5000)
+end = time.monotonic() + {seconds + 30}
+while time.monotonic() < end and (len(got) < 2 or (got[-1] - got[0]) * 1e-9 < {seconds}):
+    rclpy.spin_once(n, timeout_sec=0.1)
+print(len(got), (got[-1] - got[0]) * 1e-9 if len(got) > 1 else 0)
+'''
+    with tempfile.TemporaryDirectory() as tmp:
+        graph = subprocess.Popen([sys.executable, '-m', 'ridecomfort.cli', 'graph', '--road', 'iso:C', '--length-m',
+                                  '0', '--mode', 'realtime', '--out', tmp], stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.DEVNULL)
+        try:
+            out = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
+                                 timeout=seconds + 120).stdout.split()
+        finally:
+            graph.send_signal(2)
+            graph.wait(60)
+    n, span = int(out[0]), float(out[1])
+    rate = (n - 1) / span if span else float('nan')
+    return f'  real-time mode: {rate:.1f} Hz heard for 200 Hz ({100 * (rate / 200 - 1):+.2f} %) over {span:.0f} s'
 
 
 if __name__ == '__main__':
