@@ -5,7 +5,9 @@
    C road at 30 km/h, the optimiser service finds and applies the optimum to the running
    vehicle node, the same road is driven again, and the before/after table is printed;
 2. `ridecomfort bag analyze` on both recorded bags;
-3. `ridecomfort report` on the run, with both bags.
+3. `ridecomfort report` on the run, with both bags;
+4. `ridecomfort identify` on a drive of a perturbed vehicle (front stiffness -15 %, rear damping
+   +20 %) over the shipped measured road, recorded with sensor noise: recovered against true.
 Everything goes to out/demo-<UTC time>/.
 """
 
@@ -20,11 +22,76 @@ from pathlib import Path
 from ridecomfort_ros.transport import configure_transport
 
 BIN = Path(sys.executable).parent
+#: The identify step: the perturbed parameters and the drive.
+PERTURBATION = {'front_suspension_stiffness': 0.85, 'rear_suspension_damping': 1.20}
+IDENTIFY_SPEED_KMH, IDENTIFY_FS, IDENTIFY_NOISE = 30.0, 200.0, 0.05
 
 
 def ridecomfort(*args: str) -> None:
     print(f'\n$ ridecomfort {" ".join(args)}', flush=True)
     subprocess.run([str(BIN / 'ridecomfort'), *args], check=True)
+
+
+def record_perturbed_drive(bag: Path) -> dict:
+    """A drive of the perturbed vehicle over the shipped measured road, as the vehicle node and
+    bag_recorder_node store it: seat and body IMUs (specific force, sensor noise added) and the
+    speed on /vehicle/state. Returns the true parameters."""
+    import numpy as np
+    from halfcar_model.ride import drive
+    from halfcar_model.vehicle import default_vehicle
+    from ride_bag import BagWriter
+    from ride_bag.encode import imu_messages, joint_state_messages
+    from ridecomfort_ros import contract
+    from road_profile.roads import profile_road
+    v = default_vehicle()
+    truth = v.replace(**{name: factor * getattr(v, name) for name, factor in PERTURBATION.items()})
+    speed = IDENTIFY_SPEED_KMH / 3.6
+    ride = drive(truth, profile_road(), speed, IDENTIFY_FS).ride
+    rng = np.random.default_rng(14)
+    ns = 1_700_000_000_000_000_000 + np.rint(ride.t * 1e9).astype(np.int64)
+    topics = {contract.SEAT_IMU: ('seat_accel', 'seat'), contract.BODY_FRONT_IMU: ('front_body_accel', 'front_axle'),
+              contract.BODY_REAR_IMU: ('rear_body_accel', 'rear_axle')}
+    with BagWriter(bag) as w:
+        streams = []
+        for topic, (output, frame) in topics.items():
+            force = np.zeros((ns.size, 3))
+            force[:, 2] = ride.outputs[output] + contract.GRAVITY + IDENTIFY_NOISE * rng.standard_normal(ns.size)
+            w.add_topic('/' + topic, 'sensor_msgs/msg/Imu')
+            streams.append(('/' + topic, imu_messages(ns, force, frame_id=frame)))
+        joints = contract.STATE_JOINTS + (contract.TRAVEL_JOINT,)
+        state = joint_state_messages(ns[::4], joints, position=np.zeros((ns[::4].size, 6)),
+                                     velocity=np.column_stack([np.zeros((ns[::4].size, 5)), np.full(ns[::4].size, speed)]))
+        w.add_topic('/' + contract.STATE, 'sensor_msgs/msg/JointState')
+        for i, stamp in enumerate(ns.tolist()):
+            for topic, messages in streams:
+                w.write(topic, messages[i], stamp)
+            if i % 4 == 0:
+                w.write('/' + contract.STATE, state[i // 4], stamp)
+    return {name: float(getattr(truth, name)) for name in PERTURBATION}
+
+
+def identify_step(out: Path) -> None:
+    """Record a drive of a perturbed vehicle, identify it with `ridecomfort identify`, print recovered
+    against true."""
+    import json
+    from road_profile.measured import default_measured_road
+    bag = out / 'bag_perturbed'
+    truth = record_perturbed_drive(bag)
+    args = ['identify', '--bag', str(bag), '--road', str(default_measured_road()),
+            '--write-vehicle', str(out / 'vehicle_identified.yaml')]
+    print(f'\n$ ridecomfort {" ".join(args)} --json   # a drive of a perturbed vehicle, '
+          f'{IDENTIFY_SPEED_KMH:g} km/h, noise {IDENTIFY_NOISE:g} m/s^2', flush=True)
+    result = json.loads(subprocess.run([str(BIN / 'ridecomfort'), *args, '--json'], check=True,
+                                       capture_output=True, text=True).stdout)
+    print(f'{"parameter":<30}{"initial":>10}{"true":>10}{"identified":>12}{"error":>9}   95 % interval')
+    for name in result['parameters']:
+        true = truth.get(name, result['initial'][name])
+        lo, hi = result['interval_95'][name]
+        print(f'{name:<30}{result["initial"][name]:>10.1f}{true:>10.1f}{result["identified"][name]:>12.1f}'
+              f'{100 * (result["identified"][name] / true - 1):>+8.2f}%   {lo:.1f} .. {hi:.1f}')
+    aw = result['seat_aw']
+    print(f'seat a_w: test {aw["test"]:.4f}, identified {aw["identified"]:.4f}, initial {aw["initial"]:.4f} m/s^2; '
+          f'identified in {result["elapsed_s"]:.2f} s; vehicle file {out / "vehicle_identified.yaml"}', flush=True)
 
 
 def main() -> int:
@@ -54,6 +121,7 @@ def main() -> int:
         print('(the report failed; see above)', flush=True)
         return 1
     print(f'\nreport: {out / "report" / "report.md"}  (and report.html)', flush=True)
+    identify_step(out)
     return 0
 
 

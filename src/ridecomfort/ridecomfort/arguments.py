@@ -270,3 +270,48 @@ def _setting_type(setting):
 def settings_from_args(args, settings) -> dict:
     """The settings given on the command line (by name)."""
     return {s.name: getattr(args, s.name) for s in settings if hasattr(args, s.name)}
+
+
+# -- recorded drives (validate, identify) ----------------------------------------------------------
+
+def speeds_kmh(text: str) -> list[float]:
+    """``'20,30,40'``: driving speeds in km/h, each a valid ``--speed-kmh`` (argparse type)."""
+    return [speed_kmh(str(v)) for v in float_list(text)]
+
+
+def add_drive_options(p: argparse.ArgumentParser):
+    """``--bag PATH`` and/or ``--bags PATH ...`` (recorded drives), with ``--speed-kmh`` for one
+    drive or ``--speeds-kmh V1,V2,...`` for all of them in order (default: each bag's speed,
+    the road_travel velocity of /vehicle/state)."""
+    p.add_argument('--bag', metavar='PATH', help='a recorded drive: bag directory, metadata.yaml or .mcap')
+    p.add_argument('--bags', metavar='PATH', nargs='+', help='several drives (at different speeds), after --bag')
+    p.add_argument('--speed-kmh', type=speed_kmh, metavar='V',
+                   help='the speed of the (one) drive, km/h (default: from the bag\'s /vehicle/state)')
+    p.add_argument('--speeds-kmh', type=speeds_kmh, metavar='V1,V2,...',
+                   help='the speeds of the drives in the order given, km/h (default: from the bags)')
+
+
+def drives_from_args(args) -> list[tuple[str, float | None]]:
+    """The drives of :func:`add_drive_options`: (path, speed in km/h or None = from the bag)."""
+    paths = ([args.bag] if args.bag else []) + list(args.bags or [])
+    if not paths:
+        raise ValueError('no drive given: --bag PATH or --bags PATH ...')
+    if args.speed_kmh is not None and args.speeds_kmh is not None:
+        raise ValueError('give --speed-kmh (one drive) or --speeds-kmh (several), not both')
+    if args.speed_kmh is not None:
+        if len(paths) != 1:
+            raise ValueError(f'--speed-kmh is the speed of one drive; for {len(paths)} drives give '
+                             '--speeds-kmh V1,V2,... in their order')
+        return [(paths[0], args.speed_kmh)]
+    if args.speeds_kmh is not None:
+        if len(args.speeds_kmh) != len(paths):
+            raise ValueError(f'--speeds-kmh has {len(args.speeds_kmh)} speeds for {len(paths)} drives')
+        return list(zip(paths, args.speeds_kmh))
+    return [(path, None) for path in paths]
+
+
+def processing_from_args(args) -> dict:
+    """The profile processing options (:func:`add_processing_options`) as keyword arguments of
+    :func:`road_profile.roads.profile_road`."""
+    return {'elevation_unit': args.elevation_unit, 'resample_dx': args.resample_dx,
+            'highpass_m': args.highpass_m, 'force': args.force}

@@ -39,7 +39,8 @@ def canonical_argv(args) -> list[str]:
         argv.append('--force')
     for label, path in args.bags:
         argv += ['--bag', f'{label}={path}']
-    return argv + ['--out', str(args.out)]
+    from .validation import argv as validation_argv
+    return argv + validation_argv(args) + ['--out', str(args.out)]
 
 
 def build_report(args, out: Path) -> dict:

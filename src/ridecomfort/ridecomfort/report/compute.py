@@ -110,6 +110,10 @@ class ReportRun:
         if self.args.bags:              # first: a bag that cannot be read fails before the long part
             self.progress('bags')
             self.bags()
+        if getattr(self.args, 'validate_bags', None):
+            self.progress('validation against recorded drives')
+            from .validation import compute as validation
+            validation(self)
         self.progress('vehicle and modes')
         self.modes()
         self.progress('roads')

@@ -85,6 +85,8 @@ class Figures:
             self.road_vs_seat(zoom=True)
             if self.arrays.get('bags'):
                 self.bag_histories()
+            from .validation import draw as validation
+            validation(self)
         return self.made
 
     # -- section 1: axles against the constraint box --------------------------------------------------
