@@ -37,14 +37,21 @@ TARGET_S = 10.0
 
 def make_bags(root: Path) -> list[Path]:
     import test_validate_identify as t
-    return [t.write_bag(root / f'drive_{v:g}', t.accelerations(t.perturbed(), v, t.NOISE, seed=i,
-                                                                duration=DURATION_S), v)
-            for i, v in enumerate(SPEEDS_KMH)]
+
+    return [
+        t.write_bag(
+            root / f'drive_{v:g}',
+            t.accelerations(t.perturbed(), v, t.NOISE, seed=i, duration=DURATION_S),
+            v,
+        )
+        for i, v in enumerate(SPEEDS_KMH)
+    ]
 
 
 def run_identify(bags):
     from ridecomfort.identification import identify
     from ridecomfort.validation import load_road, read_drive
+
     road = load_road(parse_road(str(default_measured_road())))
     drives = [read_drive(b) for b in bags]
     return identify(default_vehicle(), road, drives)
@@ -54,6 +61,7 @@ def prepared(bags):
     """The identify problem as identify builds it (start search and DriveFits), for the anchors."""
     from ridecomfort import identification as ident
     from ridecomfort.validation import find_start, load_road, read_drive, simulate_over
+
     road = load_road(parse_road(str(default_measured_road())))
     v = default_vehicle()
     drives = [read_drive(b) for b in bags]
@@ -65,8 +73,9 @@ def prepared(bags):
 
 
 def batched_fit(problem):
-    """identify's first round: Levenberg-Marquardt, each Jacobian one batched evaluation per drive."""
+    """identify's first round: Levenberg-Marquardt, a Jacobian one batched evaluation per drive."""
     from ridecomfort import identification as ident
+
     x0 = np.zeros(len(SUSPENSION_NAMES) + len(problem.fits))
     bounds = (np.full(x0.size, -3.0), np.full(x0.size, 3.0))
     return ident.levenberg_marquardt(problem.residuals, problem.jacobian, x0, bounds)[0]
@@ -75,40 +84,58 @@ def batched_fit(problem):
 def scipy_one_at_a_time(problem):
     """The same residuals and start, scipy's trust-region fit: one candidate per evaluation."""
     from scipy.optimize import least_squares
+
     x0 = np.zeros(len(SUSPENSION_NAMES) + len(problem.fits))
-    return least_squares(problem.residuals, x0, method='trf', jac='2-point', diff_step=1e-6, xtol=1e-10,
-                         ftol=1e-12, gtol=1e-12).x
+    return least_squares(
+        problem.residuals,
+        x0,
+        method='trf',
+        jac='2-point',
+        diff_step=1e-6,
+        xtol=1e-10,
+        ftol=1e-12,
+        gtol=1e-12,
+    ).x
 
 
 def time_domain_one_at_a_time(road, drives, fits):
     """Residuals: measured minus simulated time histories (each candidate simulated on its own)."""
     from halfcar_model.simulate import simulate
     from scipy.optimize import least_squares
+
     v0 = default_vehicle()
     cases = []
     for d, fit in zip(drives, fits):
         from ridecomfort.validation import front_input
+
         back = int(np.floor(fit.front_start_m / (d.speed / d.fs) + 1e-9))
         q, k = front_input(road, d.speed, d.fs, fit.front_start_m, fit.n, back)
         skip = k - int(np.ceil(v0.wheelbase * d.fs / d.speed))
-        cases.append((d, q[max(skip, 0):], k - max(skip, 0), fit.n))
+        cases.append((d, q[max(skip, 0) :], k - max(skip, 0), fit.n))
 
     def residuals(x):
-        v = v0.replace(**{n: getattr(v0, n) * np.exp(x[i]) for i, n in enumerate(SUSPENSION_NAMES)})
+        v = v0.replace(
+            **{n: getattr(v0, n) * np.exp(x[i]) for i, n in enumerate(SUSPENSION_NAMES)}
+        )
         out = []
         for d, q, k, n in cases:
             ride = simulate(v, q, d.fs, d.speed)
             start = k - (q.size - ride.t.size)
-            for c, name in (('seat', 'seat_accel'), ('front_body', 'front_body_accel'),
-                            ('rear_body', 'rear_body_accel')):
-                y = ride.outputs[name][start:start + n]
+            for c, name in (
+                ('seat', 'seat_accel'),
+                ('front_body', 'front_body_accel'),
+                ('rear_body', 'rear_body_accel'),
+            ):
+                y = ride.outputs[name][start : start + n]
                 out.append(d.accel[c][:n] - (y - y.mean()))
         return np.concatenate(out)
+
     return least_squares(residuals, np.zeros(4), method='trf', jac='2-point', diff_step=1e-6).x
 
 
 def errors(values: dict) -> dict:
     import test_validate_identify as t
+
     truth = t.perturbed()
     return {n: 100 * (values[n] / getattr(truth, n) - 1) for n in SUSPENSION_NAMES}
 
@@ -116,7 +143,7 @@ def errors(values: dict) -> dict:
 def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         bags = make_bags(Path(tmp))
-        run_identify(bags)                       # warm-up: imports, first calls
+        run_identify(bags)  # warm-up: imports, first calls
         times, result = [], None
         for _ in range(3):
             t0 = time.perf_counter()
@@ -137,23 +164,40 @@ def main() -> int:
         x_td = time_domain_one_at_a_time(road, drives, fits)
         t_td = time.perf_counter() - t0
     v0 = default_vehicle()
-    as_values = (lambda x: {n: getattr(v0, n) * float(np.exp(x[i])) for i, n in enumerate(SUSPENSION_NAMES)})
-    print(f'identify, 3 drives x {DURATION_S:g} s at 200 Hz (20, 25, 30 km/h), end to end: median {ours:.2f} s '
-          f'of {len(times)} ({", ".join(f"{t:.2f}" for t in times)}); target < {TARGET_S:g} s: '
-          f'{"met" if ours < TARGET_S else "NOT met"}')
+
+    def as_values(x):
+        return {n: getattr(v0, n) * float(np.exp(x[i])) for i, n in enumerate(SUSPENSION_NAMES)}
+
+    print(
+        f'identify, 3 drives x {DURATION_S:g} s at 200 Hz (20, 25, 30 km/h), end to end: median '
+        f'{ours:.2f} s '
+        f'of {len(times)} ({", ".join(f"{t:.2f}" for t in times)}); target < {TARGET_S:g} s: '
+        f'{"met" if ours < TARGET_S else "NOT met"}'
+    )
     timing = ', '.join(f'{k} {v:.2f} s' for k, v in result['timing_s'].items())
-    print(f'  {result["iterations"]} iterations in {result["rounds"]} rounds, {result["evaluations"]} candidate '
-          f'evaluations; {timing} (last run)')
-    print(f'one fit on the prepared drives (identify\'s first round), medians of 3:')
+    print(
+        f'  {result["iterations"]} iterations in {result["rounds"]} rounds, '
+        f'{result["evaluations"]} candidate '
+        f'evaluations; {timing} (last run)'
+    )
+    print("one fit on the prepared drives (identify's first round), medians of 3:")
     print(f'  batched Levenberg-Marquardt: {t_batched:.3f} s')
-    print(f'  scipy least_squares, one candidate per call, same residuals: {t_scipy:.3f} s '
-          f'({t_scipy / t_batched:.1f}x the batched fit)')
-    print(f'  time-domain output error, one simulation per candidate (scipy least_squares): {t_td:.2f} s '
-          f'({t_td / t_batched:.1f}x the batched fit)')
+    print(
+        f'  scipy least_squares, one candidate per call, same residuals: {t_scipy:.3f} s '
+        f'({t_scipy / t_batched:.1f}x the batched fit)'
+    )
+    print(
+        '  time-domain output error, one simulation per candidate (scipy least_squares): '
+        f'{t_td:.2f} s '
+        f'({t_td / t_batched:.1f}x the batched fit)'
+    )
     print('errors against the true values [%]:')
-    for label, values in (('identify (all rounds)', result['identified']),
-                          ('batched, first round', as_values(x_batched)),
-                          ('scipy, same residuals', as_values(x_scipy)), ('time domain', as_values(x_td))):
+    for label, values in (
+        ('identify (all rounds)', result['identified']),
+        ('batched, first round', as_values(x_batched)),
+        ('scipy, same residuals', as_values(x_scipy)),
+        ('time domain', as_values(x_td)),
+    ):
         print(f'  {label:<24}' + '  '.join(f'{n} {e:+.2f}' for n, e in errors(values).items()))
     return 0
 

@@ -24,7 +24,7 @@ from ridecomfort_ros.transport import configure_transport
 BIN = Path(sys.executable).parent
 #: The identify step: the perturbed parameters and the drive.
 PERTURBATION = {'front_suspension_stiffness': 0.85, 'rear_suspension_damping': 1.20}
-IDENTIFY_SPEED_KMH, IDENTIFY_FS, IDENTIFY_NOISE = 30.0, 200.0, 0.05
+IDENTIFY_SPEED_KMH, IDENTIFY_FS, IDENTIFY_NOISE, IDENTIFY_S = 30.0, 200.0, 0.05, 40.0
 
 
 def ridecomfort(*args: str) -> None:
@@ -46,21 +46,24 @@ def record_perturbed_drive(bag: Path) -> dict:
     v = default_vehicle()
     truth = v.replace(**{name: factor * getattr(v, name) for name, factor in PERTURBATION.items()})
     speed = IDENTIFY_SPEED_KMH / 3.6
-    ride = drive(truth, profile_road(), speed, IDENTIFY_FS).ride
+    ride = drive(truth, profile_road(), speed, IDENTIFY_FS, IDENTIFY_S).ride
     rng = np.random.default_rng(14)
     ns = 1_700_000_000_000_000_000 + np.rint(ride.t * 1e9).astype(np.int64)
-    topics = {contract.SEAT_IMU: ('seat_accel', 'seat'), contract.BODY_FRONT_IMU: ('front_body_accel', 'front_axle'),
+    topics = {contract.SEAT_IMU: ('seat_accel', 'seat'),
+              contract.BODY_FRONT_IMU: ('front_body_accel', 'front_axle'),
               contract.BODY_REAR_IMU: ('rear_body_accel', 'rear_axle')}
     with BagWriter(bag) as w:
         streams = []
         for topic, (output, frame) in topics.items():
             force = np.zeros((ns.size, 3))
-            force[:, 2] = ride.outputs[output] + contract.GRAVITY + IDENTIFY_NOISE * rng.standard_normal(ns.size)
+            noise = IDENTIFY_NOISE * rng.standard_normal(ns.size)
+            force[:, 2] = ride.outputs[output] + contract.GRAVITY + noise
             w.add_topic('/' + topic, 'sensor_msgs/msg/Imu')
             streams.append(('/' + topic, imu_messages(ns, force, frame_id=frame)))
         joints = contract.STATE_JOINTS + (contract.TRAVEL_JOINT,)
-        state = joint_state_messages(ns[::4], joints, position=np.zeros((ns[::4].size, 6)),
-                                     velocity=np.column_stack([np.zeros((ns[::4].size, 5)), np.full(ns[::4].size, speed)]))
+        m = ns[::4].size
+        velocity = np.column_stack([np.zeros((m, 5)), np.full(m, speed)])
+        state = joint_state_messages(ns[::4], joints, position=np.zeros((m, 6)), velocity=velocity)
         w.add_topic('/' + contract.STATE, 'sensor_msgs/msg/JointState')
         for i, stamp in enumerate(ns.tolist()):
             for topic, messages in streams:
@@ -71,8 +74,8 @@ def record_perturbed_drive(bag: Path) -> dict:
 
 
 def identify_step(out: Path) -> None:
-    """Record a drive of a perturbed vehicle, identify it with `ridecomfort identify`, print recovered
-    against true."""
+    """Record a drive of a perturbed vehicle, identify it with `ridecomfort identify`, print
+    recovered against true."""
     import json
     from road_profile.measured import default_measured_road
     bag = out / 'bag_perturbed'
@@ -80,18 +83,21 @@ def identify_step(out: Path) -> None:
     args = ['identify', '--bag', str(bag), '--road', str(default_measured_road()),
             '--write-vehicle', str(out / 'vehicle_identified.yaml')]
     print(f'\n$ ridecomfort {" ".join(args)} --json   # a drive of a perturbed vehicle, '
-          f'{IDENTIFY_SPEED_KMH:g} km/h, noise {IDENTIFY_NOISE:g} m/s^2', flush=True)
+          f'{IDENTIFY_S:g} s at {IDENTIFY_SPEED_KMH:g} km/h, noise {IDENTIFY_NOISE:g} m/s^2', flush=True)
     result = json.loads(subprocess.run([str(BIN / 'ridecomfort'), *args, '--json'], check=True,
                                        capture_output=True, text=True).stdout)
-    print(f'{"parameter":<30}{"initial":>10}{"true":>10}{"identified":>12}{"error":>9}   95 % interval')
+    print(f'{"parameter":<30}{"initial":>10}{"true":>10}{"identified":>12}{"error":>9}'
+          '   95 % interval')
     for name in result['parameters']:
         true = truth.get(name, result['initial'][name])
         lo, hi = result['interval_95'][name]
-        print(f'{name:<30}{result["initial"][name]:>10.1f}{true:>10.1f}{result["identified"][name]:>12.1f}'
-              f'{100 * (result["identified"][name] / true - 1):>+8.2f}%   {lo:.1f} .. {hi:.1f}')
+        found = result['identified'][name]
+        print(f'{name:<30}{result["initial"][name]:>10.1f}{true:>10.1f}{found:>12.1f}'
+              f'{100 * (found / true - 1):>+8.2f}%   {lo:.1f} .. {hi:.1f}')
     aw = result['seat_aw']
-    print(f'seat a_w: test {aw["test"]:.4f}, identified {aw["identified"]:.4f}, initial {aw["initial"]:.4f} m/s^2; '
-          f'identified in {result["elapsed_s"]:.2f} s; vehicle file {out / "vehicle_identified.yaml"}', flush=True)
+    print(f'seat a_w: test {aw["test"]:.4f}, identified {aw["identified"]:.4f}, initial '
+          f'{aw["initial"]:.4f} m/s^2; identified in {result["elapsed_s"]:.2f} s; vehicle file '
+          f'{out / "vehicle_identified.yaml"}', flush=True)
 
 
 def main() -> int:

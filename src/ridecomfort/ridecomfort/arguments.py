@@ -272,7 +272,7 @@ def settings_from_args(args, settings) -> dict:
     return {s.name: getattr(args, s.name) for s in settings if hasattr(args, s.name)}
 
 
-# -- recorded drives (validate, identify) ----------------------------------------------------------
+# -- recorded drives (validate, identify) --------------------------------------------------------
 
 def speeds_kmh(text: str) -> list[float]:
     """``'20,30,40'``: driving speeds in km/h, each a valid ``--speed-kmh`` (argparse type)."""
@@ -283,12 +283,16 @@ def add_drive_options(p: argparse.ArgumentParser):
     """``--bag PATH`` and/or ``--bags PATH ...`` (recorded drives), with ``--speed-kmh`` for one
     drive or ``--speeds-kmh V1,V2,...`` for all of them in order (default: each bag's speed,
     the road_travel velocity of /vehicle/state)."""
-    p.add_argument('--bag', metavar='PATH', help='a recorded drive: bag directory, metadata.yaml or .mcap')
-    p.add_argument('--bags', metavar='PATH', nargs='+', help='several drives (at different speeds), after --bag')
+    p.add_argument('--bag', metavar='PATH',
+                   help='a recorded drive: bag directory, metadata.yaml or .mcap')
+    p.add_argument('--bags', metavar='PATH', nargs='+',
+                   help='several drives (at different speeds), after --bag')
     p.add_argument('--speed-kmh', type=speed_kmh, metavar='V',
-                   help='the speed of the (one) drive, km/h (default: from the bag\'s /vehicle/state)')
+                   help='the speed of the (one) drive, km/h (default: from the bag\'s '
+                        '/vehicle/state)')
     p.add_argument('--speeds-kmh', type=speeds_kmh, metavar='V1,V2,...',
-                   help='the speeds of the drives in the order given, km/h (default: from the bags)')
+                   help='the speeds of the drives in the order given, km/h (default: from the '
+                        'bags)')
 
 
 def drives_from_args(args) -> list[tuple[str, float | None]]:
@@ -300,12 +304,13 @@ def drives_from_args(args) -> list[tuple[str, float | None]]:
         raise ValueError('give --speed-kmh (one drive) or --speeds-kmh (several), not both')
     if args.speed_kmh is not None:
         if len(paths) != 1:
-            raise ValueError(f'--speed-kmh is the speed of one drive; for {len(paths)} drives give '
-                             '--speeds-kmh V1,V2,... in their order')
+            raise ValueError(f'--speed-kmh is the speed of one drive; for {len(paths)} drives '
+                             'give --speeds-kmh V1,V2,... in their order')
         return [(paths[0], args.speed_kmh)]
     if args.speeds_kmh is not None:
         if len(args.speeds_kmh) != len(paths):
-            raise ValueError(f'--speeds-kmh has {len(args.speeds_kmh)} speeds for {len(paths)} drives')
+            raise ValueError(f'--speeds-kmh has {len(args.speeds_kmh)} speeds for {len(paths)} '
+                             'drives')
         return list(zip(paths, args.speeds_kmh))
     return [(path, None) for path in paths]
 
@@ -315,3 +320,13 @@ def processing_from_args(args) -> dict:
     :func:`road_profile.roads.profile_road`."""
     return {'elevation_unit': args.elevation_unit, 'resample_dx': args.resample_dx,
             'highpass_m': args.highpass_m, 'force': args.force}
+
+
+def linear_vehicle_from_args(args, verb: str):
+    """The vehicle of ``--vehicle`` for a verb that uses the linear model only, and a warning
+    when the file describes a nonlinear one (its elements are left out)."""
+    from halfcar_model.vehicle import load_vehicle_model
+    model = load_vehicle_model(args.vehicle, args.node)
+    notes = [] if model.elements is None else [
+        f'{vehicle_label(args)} is a nonlinear vehicle: {verb} uses its linear parameters only']
+    return model.vehicle, notes

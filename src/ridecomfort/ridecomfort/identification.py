@@ -18,11 +18,14 @@ in the frequency domain:
   Welch H1 estimate with 8 s segments is biased by several per cent at the body modes: the
   rear wheel's delay and the impulse response's length are not short against the segment);
   a drive of the suite's simulation is reproduced to 1e-4;
-* each line is weighted by the noise the H1 estimate leaves unexplained: the Welch coherence
-  gamma^2 of the road input with each channel gives the noise PSD S_yy (1 - gamma^2), so
-  lines where the road does not explain the measurement (sensor noise, road content the
-  profile does not resolve) count less. The H1 estimates (cross-spectrum / input
-  auto-spectrum) and their coherence are part of the result;
+* each line is weighted by its noise: in the first round the noise the H1 estimate leaves
+  unexplained (the Welch coherence gamma^2 of the road input with each channel gives the noise
+  PSD S_yy (1 - gamma^2)), so lines where the road does not explain the measurement (sensor
+  noise, road content the profile does not resolve) count less; from the second round the
+  residual's own power spectrum, averaged over 0.5 Hz (a two-step weighted fit: the Welch
+  coherence of short segments has a bias floor that makes the strongest lines look noisier
+  than they are). The H1 estimates (cross-spectrum / input auto-spectrum) and their coherence
+  are part of the result;
 * Levenberg-Marquardt in the logarithms of the parameters, with a time shift per drive
   (sub-sample alignment of the drive on the profile; the drive's input is re-read at the
   refined start when the shift exceeds 2 % of a sample). The Jacobian is by forward
@@ -50,9 +53,22 @@ import time
 import numpy as np
 
 from halfcar_model.frequency import frequency_response
-from halfcar_model.vehicle import PARAMETER_NAMES, SPECS, SUSPENSION_NAMES, check_damped, check_value
+from halfcar_model.vehicle import (
+    PARAMETER_NAMES,
+    SPECS,
+    SUSPENSION_NAMES,
+    check_damped,
+    check_value,
+)
 
-from .validation import CHANNELS, MeasuredDrive, find_start, front_input, simulate_over, welch_segment
+from .validation import (
+    CHANNELS,
+    MeasuredDrive,
+    find_start,
+    front_input,
+    simulate_over,
+    welch_segment,
+)
 
 #: Default fit band, Hz: the body, seat and wheel modes with margin; above it a real vehicle
 #: has structural modes and the road profile no content.
@@ -72,7 +88,8 @@ MAX_FACTOR = 20.0
 IDENTIFIABLE_UNITS = ('kg', 'kg m^2', 'N/m', 'N s/m')
 #: Time shifts above this (samples) re-read the drive's input at the refined start.
 REALIGN_SAMPLES = 0.02
-#: Rounds of the fit: the images' reference vehicle and the drives' starts are updated between them.
+#: Rounds of the fit: the images' reference vehicle, the weights and the drives' starts are
+#: updated between them.
 MAX_ROUNDS = 6
 #: Bandwidth over which the residual's power is averaged into the noise of a line, Hz.
 REWEIGHT_HZ = 0.5
@@ -81,10 +98,12 @@ ROUND_TOLERANCE = 1e-4
 Z_95 = 1.959963984540054
 
 
-# -- the sampled model -------------------------------------------------------------------------------
+# -- the sampled model ----------------------------------------------------------------------------
 
-def sampled_frequency_response(vehicle, freq_hz, speed: float, fs: float, outputs, images: int = IMAGES,
-                                orders=None) -> dict:
+
+def sampled_frequency_response(
+    vehicle, freq_hz, speed: float, fs: float, outputs, images: int = IMAGES, orders=None
+) -> dict:
     """Frequency response (per metre of front-wheel road *samples*) of the outputs of a ride
     sampled at ``fs`` (Hz), as the suite's simulation computes it: the road piecewise linear
     between samples (first-order hold: the continuous response H(f + m fs) weighted by
@@ -93,16 +112,22 @@ def sampled_frequency_response(vehicle, freq_hz, speed: float, fs: float, output
     interpolated linearly between them. ``vehicle`` may hold arrays (a batch of candidates,
     broadcasting against ``freq_hz``)."""
     from road_profile.wheel_inputs import delay_samples
+
     f = np.asarray(freq_hz, dtype=float)
     D = delay_samples(float(vehicle.wheelbase), speed, fs)
     whole, frac = int(math.floor(D)), D - math.floor(D)
     z = np.exp(-2j * np.pi * f / fs)
-    rear = z ** whole * ((1.0 - frac) + frac * z)
+    rear = z**whole * ((1.0 - frac) + frac * z)
     # all images in one broadcast call: an image axis before the lines, on the vehicle's arrays too
     orders = np.arange(-images, images + 1) if orders is None else np.asarray(orders, dtype=float)
     fm = f[..., None, :] + fs * orders[:, None]
-    batch = vehicle.replace(**{name: np.asarray(value)[..., None]
-                               for name, value in dataclasses.asdict(vehicle).items() if np.ndim(value)})
+    batch = vehicle.replace(
+        **{
+            name: np.asarray(value)[..., None]
+            for name, value in dataclasses.asdict(vehicle).items()
+            if np.ndim(value)
+        }
+    )
     H = frequency_response(batch, fm, inputs=(1.0, rear[..., None, :]), outputs=outputs)
     hold = np.sinc(fm / fs) ** 2
     return {name: np.sum(H[name] * hold, axis=-2) for name in outputs}
@@ -116,26 +141,57 @@ def check_parameters(vehicle, names) -> tuple[str, ...]:
         raise ValueError('no parameter to identify')
     unknown = [n for n in names if n not in SPECS]
     if unknown:
-        raise ValueError(f'{", ".join(unknown)}: not in the vehicle table (parameters: {", ".join(PARAMETER_NAMES)})')
+        raise ValueError(
+            f'{", ".join(unknown)}: not in the vehicle table (parameters: '
+            f'{", ".join(PARAMETER_NAMES)})'
+        )
     for name in names:
         spec = SPECS[name]
         if spec.unit not in IDENTIFIABLE_UNITS:
-            raise ValueError(f'{name} ({spec.unit}) is geometry, which identify does not fit; choose masses, '
-                             'inertia, stiffnesses or dampings')
+            raise ValueError(
+                f'{name} ({spec.unit}) is geometry, which identify does not fit; choose masses, '
+                'inertia, stiffnesses or dampings'
+            )
         if not float(getattr(vehicle, name)) > 0:
-            raise ValueError(f'{name} is {float(getattr(vehicle, name)):g} in the vehicle file: identify needs '
-                             'a positive initial value (it fits logarithms)')
+            raise ValueError(
+                f'{name} is {float(getattr(vehicle, name)):g} in the vehicle file: identify needs '
+                'a positive initial value (it fits logarithms)'
+            )
     return names
+
+
+def scaled_vehicle(vehicle, names, factors):
+    """``vehicle`` with ``names`` multiplied by ``factors`` (p,): scalar parameters."""
+    return vehicle.replace(
+        **{name: float(getattr(vehicle, name)) * float(f) for name, f in zip(names, factors)}
+    )
 
 
 def vehicle_batch(vehicle, names, factors):
     """``vehicle`` with ``names`` multiplied by ``factors`` (B, p): a vehicle of (B, 1) arrays."""
     factors = np.atleast_2d(factors)
-    return vehicle.replace(**{name: (float(getattr(vehicle, name)) * factors[:, i])[:, None]
-                              for i, name in enumerate(names)})
+    return vehicle.replace(
+        **{
+            name: (float(getattr(vehicle, name)) * factors[:, i])[:, None]
+            for i, name in enumerate(names)
+        }
+    )
 
 
-# -- one drive, ready for the output-error fit -------------------------------------------------------
+# -- one drive, ready for the output-error fit ----------------------------------------------------
+
+
+def moving_mean(x, width: int) -> np.ndarray:
+    """Centred moving mean over ``width`` (odd) samples along the last axis, the ends padded
+    with the end values."""
+    half = width // 2
+    padded = np.concatenate(
+        (np.repeat(x[..., :1], half, axis=-1), x, np.repeat(x[..., -1:], half, axis=-1)), axis=-1
+    )
+    c = np.cumsum(padded, axis=-1)
+    c = np.concatenate((np.zeros(c.shape[:-1] + (1,)), c), axis=-1)
+    return (c[..., width:] - c[..., :-width]) / width
+
 
 class DriveFit:
     """A measured drive over a known road, prepared for the output-error fit: the road input's
@@ -163,9 +219,12 @@ class DriveFit:
     until it no longer moves), the central term from each candidate.
     """
 
-    def __init__(self, drive: MeasuredDrive, road, front_start_m: float, band, channels, reference=None):
+    def __init__(
+        self, drive: MeasuredDrive, road, front_start_m: float, band, channels, reference=None
+    ):
         import scipy.fft
         import scipy.signal
+
         self.drive, self.band, self.channels = drive, band, tuple(channels)
         self.outputs = tuple(CHANNELS[c][0] for c in self.channels)
         self.front_start_m = float(front_start_m)
@@ -177,15 +236,19 @@ class DriveFit:
         f = np.fft.rfftfreq(n, 1.0 / fs)
         self.lines = np.flatnonzero((f >= band[0]) & (f <= band[1]))
         if self.lines.size < 8 or self.lines[0] < 1 or self.lines[-1] + 1 >= f.size:
-            raise ValueError(f'{drive.path}: the fit band {band[0]:g}-{band[1]:g} Hz holds too few lines')
+            raise ValueError(
+                f'{drive.path}: the fit band {band[0]:g}-{band[1]:g} Hz holds too few lines'
+            )
         self.f = f[self.lines]
         around = np.concatenate(([self.lines[0] - 1], self.lines, [self.lines[-1] + 1]))
         self.f_around = f[around]
         self.Q = scipy.fft.rfft(q - ramp)[around]
         window = scipy.signal.windows.hann(n, sym=False)
         y = np.stack([drive.accel[c] for c in self.channels])
-        self.Y = scipy.fft.rfft(window * (y - y.mean(axis=1, keepdims=True)), axis=1)[:, self.lines]
-        self._noise(y, welch_segment(drive, band), float(np.sum(window ** 2)))
+        self.Y = scipy.fft.rfft(window * (y - y.mean(axis=1, keepdims=True)), axis=1)[
+            :, self.lines
+        ]
+        self._noise(y, welch_segment(drive, band), float(np.sum(window**2)))
         self.images = None
         if reference is not None:
             self.set_reference(reference)
@@ -193,7 +256,9 @@ class DriveFit:
     def set_reference(self, vehicle):
         """Take the FOH images (orders m != 0) from ``vehicle`` (scalar parameters)."""
         orders = [m for m in range(-IMAGES, IMAGES + 1) if m]
-        H = sampled_frequency_response(vehicle, self.f_around, self.speed, self.fs, self.outputs, orders=orders)
+        H = sampled_frequency_response(
+            vehicle, self.f_around, self.speed, self.fs, self.outputs, orders=orders
+        )
         self.images = np.stack([np.broadcast_to(H[o], self.f_around.shape) for o in self.outputs])
 
     def _noise(self, y, segment, window_power):
@@ -202,10 +267,11 @@ class DriveFit:
         road's steep spectrum), and the noise std per fit line, sqrt(S_yy (1 - gamma^2) fs/2
         sum w^2), the expected |DFT| of the unexplained part."""
         import scipy.signal
+
         kw = dict(fs=self.fs, window='hann', nperseg=segment, detrend='constant')
         dq = np.diff(self.q_window)
         fw, Sqq = scipy.signal.welch(dq, **kw)
-        scale = self.fs / 4 * window_power             # per real component: half the complex line power
+        scale = self.fs / 4 * window_power  # per real component: half the complex line power
         sigma, h1, coherence = [], [], []
         for row in y:
             dy = np.diff(row)
@@ -218,8 +284,12 @@ class DriveFit:
             g2 = np.nan_to_num(g2)
             coherence.append(g2)
             noise = np.maximum(Syy * (1.0 - g2), 1e-30)
-            sigma.append(np.sqrt(np.exp(np.interp(np.log(self.f), np.log(np.maximum(fw, 1e-12)), np.log(noise)))
-                                 * scale))
+            sigma.append(
+                np.sqrt(
+                    np.exp(np.interp(np.log(self.f), np.log(np.maximum(fw, 1e-12)), np.log(noise)))
+                    * scale
+                )
+            )
         self.sigma = np.stack(sigma)
         self.weights = 'coherence'
         inside = (fw >= self.band[0]) & (fw <= self.band[1])
@@ -232,13 +302,35 @@ class DriveFit:
         scalars): (B, channels, lines), m/s^2 per DFT line; ``shifts`` (B,) delays the model by
         that many samples."""
         if self.images is None:
-            scalar = {k: float(np.ravel(x)[0]) for k, x in dataclasses.asdict(vehicle).items() if np.ndim(x)}
+            scalar = {
+                k: float(np.ravel(x)[0])
+                for k, x in dataclasses.asdict(vehicle).items()
+                if np.ndim(x)
+            }
             self.set_reference(vehicle.replace(**scalar) if scalar else vehicle)
-        H = sampled_frequency_response(vehicle, self.f_around, self.speed, self.fs, self.outputs, orders=[0])
-        H = np.stack([np.broadcast_to(H[o], np.broadcast_shapes(np.shape(H[o]), (1, self.f_around.size)))
-                      for o in self.outputs], axis=-2) + self.images          # (B, ch, lines + 2)
+        H = sampled_frequency_response(
+            vehicle, self.f_around, self.speed, self.fs, self.outputs, orders=[0]
+        )
+        H = (
+            np.stack(
+                [
+                    np.broadcast_to(
+                        H[o], np.broadcast_shapes(np.shape(H[o]), (1, self.f_around.size))
+                    )
+                    for o in self.outputs
+                ],
+                axis=-2,
+            )
+            + self.images
+        )  # (B, ch, lines + 2)
         if shifts is not None:
-            H = H * np.exp(-2j * np.pi * np.asarray(shifts, dtype=float)[:, None, None] * self.f_around / self.fs)
+            H = H * np.exp(
+                -2j
+                * np.pi
+                * np.asarray(shifts, dtype=float)[:, None, None]
+                * self.f_around
+                / self.fs
+            )
         HQ = H * self.Q
         return 0.5 * HQ[..., 1:-1] - 0.25 * (HQ[..., :-2] + HQ[..., 2:])
 
@@ -247,11 +339,10 @@ class DriveFit:
         against ``vehicle`` (scalar parameters), averaged over :data:`REWEIGHT_HZ` around each
         line. It replaces the coherence estimate, whose Welch bias floor (its segments are short)
         makes the strongest lines look noisier than they are."""
-        from scipy.ndimage import uniform_filter1d
         E = self.Y - self.spectra(vehicle, [shift])[0]
         width = max(9, 2 * int(round(REWEIGHT_HZ * self.n / self.fs / 2)) + 1)
-        power = uniform_filter1d(np.abs(E) ** 2, width, axis=1, mode='nearest')
-        self.sigma = np.sqrt(np.maximum(power, 1e-30 * np.max(power)) / 2)      # per real component
+        power = moving_mean(np.abs(E) ** 2, width)
+        self.sigma = np.sqrt(np.maximum(power, 1e-30 * np.max(power)) / 2)  # per real component
         self.weights = 'residual'
 
     def residuals(self, vehicle, shifts=None) -> np.ndarray:
@@ -261,9 +352,12 @@ class DriveFit:
         return np.concatenate((r.real, r.imag), axis=1)
 
 
-# -- Levenberg-Marquardt ------------------------------------------------------------------------------
+# -- Levenberg-Marquardt --------------------------------------------------------------------------
 
-def levenberg_marquardt(residuals, jacobian, x0, bounds, max_iterations: int = 60, tolerance: float = 1e-9):
+
+def levenberg_marquardt(
+    residuals, jacobian, x0, bounds, max_iterations: int = 60, tolerance: float = 1e-9
+):
     """Minimise ``|r(x)|^2``: ``residuals(x) -> r``, ``jacobian(x) -> (r, J)``; x clipped to
     ``bounds`` (low, high arrays). Stops when a step is below ``tolerance`` or the linearised
     model promises less than 1e-12 of the cost. Returns (x, r, J, iterations)."""
@@ -292,7 +386,7 @@ def levenberg_marquardt(residuals, jacobian, x0, bounds, max_iterations: int = 6
         if converged or not improved:
             break
         x, lam = x + step, max(lam / 10.0, 1e-12)
-        if np.max(np.abs(step)) < 1e3 * tolerance:        # converged: keep the last Jacobian
+        if np.max(np.abs(step)) < 1e3 * tolerance:  # converged: keep the last Jacobian
             r = r_trial
             break
         r, J = jacobian(x)
@@ -306,7 +400,7 @@ def sandwich_covariance(J, blocks, s2: float) -> np.ndarray:
     A = J.T @ J
     B = A.copy()
     for start, length in blocks:
-        Jb = J[start:start + length]
+        Jb = J[start : start + length]
         for lag, rho in enumerate(HANN_LINE_CORRELATION, start=1):
             if length > lag:
                 cross = Jb[:-lag].T @ Jb[lag:]
@@ -315,10 +409,12 @@ def sandwich_covariance(J, blocks, s2: float) -> np.ndarray:
     return s2 * Ainv @ B @ Ainv
 
 
-# -- identify over the measured road ----------------------------------------------------------------
+# -- identify over the measured road --------------------------------------------------------------
+
 
 def _aw(x, fs) -> float:
     from comfort_eval.metrics import evaluate
+
     return float(evaluate(x, fs, 'Wk').aw)
 
 
@@ -331,13 +427,15 @@ class _OutputError:
         self.evaluations = 0
 
     def _split(self, x):
-        return np.exp(x[:self.p]), x[self.p:]
+        return np.exp(x[: self.p]), x[self.p :]
 
     def residuals(self, x) -> np.ndarray:
         factors, shifts = self._split(x)
         v = vehicle_batch(self.vehicle, self.names, factors[None])
         self.evaluations += 1
-        return np.concatenate([fit.residuals(v, [shifts[j]])[0] for j, fit in enumerate(self.fits)])
+        return np.concatenate(
+            [fit.residuals(v, [shifts[j]])[0] for j, fit in enumerate(self.fits)]
+        )
 
     def jacobian(self, x):
         """Residuals and their forward-difference Jacobian: per drive one batch of the base, the
@@ -353,7 +451,7 @@ class _OutputError:
             shifts[-1] += SHIFT_STEP
             R = fit.residuals(v, shifts)
             Jj = np.zeros((R.shape[1], p + D))
-            Jj[:, :p] = (R[1:p + 1] - R[0]).T / LOG_STEP
+            Jj[:, :p] = (R[1 : p + 1] - R[0]).T / LOG_STEP
             Jj[:, p + j] = (R[-1] - R[0]) / SHIFT_STEP
             rows.append(R[0])
             cols.append(Jj)
@@ -362,17 +460,35 @@ class _OutputError:
     def blocks(self):
         out, start = [], 0
         for fit in self.fits:
-            for _ in range(2):                       # real parts, imaginary parts
+            for _ in range(2):  # real parts, imaginary parts
                 for _ in fit.channels:
                     out.append((start, fit.lines.size))
                     start += fit.lines.size
         return out
 
 
+def refined_start(start, fit: DriveFit, vehicle):
+    """The drive's start after the fit's realignment: lag and fraction of a sample from the
+    front wheel's refined position."""
+    from halfcar_model.ride import first_ride_index
+
+    exact = fit.front_start_m / (fit.speed / fit.fs) - first_ride_index(vehicle, fit.speed, fit.fs)
+    lag = int(round(exact))
+    return dataclasses.replace(
+        start,
+        lag=lag,
+        fraction=float(exact - lag),
+        front_start_m=fit.front_start_m,
+        start_offset_m=fit.front_start_m - float(vehicle.wheelbase),
+    )
+
+
 def _intervals(names, estimate, covariance) -> tuple[dict, dict]:
-    sd = np.sqrt(np.maximum(np.diag(covariance)[:len(names)], 0.0))
-    interval = {n: [float(estimate[n] * math.exp(-Z_95 * s)), float(estimate[n] * math.exp(Z_95 * s))]
-                for n, s in zip(names, sd)}
+    sd = np.sqrt(np.maximum(np.diag(covariance)[: len(names)], 0.0))
+    interval = {
+        n: [float(estimate[n] * math.exp(-Z_95 * s)), float(estimate[n] * math.exp(Z_95 * s))]
+        for n, s in zip(names, sd)
+    }
     return interval, {n: float(s) for n, s in zip(names, sd)}
 
 
@@ -385,8 +501,10 @@ def _correlation_warnings(names, covariance) -> list[str]:
     for i in range(p):
         for j in range(i + 1, p):
             if abs(rho[i, j]) > 0.99:
-                out.append(f'{names[i]} and {names[j]} can hardly be told apart from these channels '
-                           f'(correlation {rho[i, j]:+.3f}): fix one of them')
+                out.append(
+                    f'{names[i]} and {names[j]} can hardly be told apart from these channels '
+                    f'(correlation {rho[i, j]:+.3f}): fix one of them'
+                )
     return out
 
 
@@ -395,7 +513,9 @@ def _checked_vehicle(vehicle, names, factors):
     for n, value in values.items():
         why = check_value(n, value)
         if why:
-            raise ValueError(f'the fit left {n} out of range ({why}): the drives do not determine it')
+            raise ValueError(
+                f'the fit left {n} out of range ({why}): the drives do not determine it'
+            )
     out = vehicle.replace(**values)
     why = check_damped(out)
     if why:
@@ -403,10 +523,13 @@ def _checked_vehicle(vehicle, names, factors):
     return out
 
 
-def identify(vehicle, road, drives: list[MeasuredDrive], parameters=SUSPENSION_NAMES, band=FIT_BAND) -> dict:
+def identify(
+    vehicle, road, drives: list[MeasuredDrive], parameters=SUSPENSION_NAMES, band=FIT_BAND
+) -> dict:
     """Identify ``parameters`` of ``vehicle`` (the initial values) from ``drives`` over the
     processed profile ``road`` (see the module docstring); the ``ridecomfort identify`` result."""
     from .validation import LOW_CORRELATION, checked_band
+
     t0 = time.perf_counter()
     names = check_parameters(vehicle, parameters)
     timing = {}
@@ -417,35 +540,44 @@ def identify(vehicle, road, drives: list[MeasuredDrive], parameters=SUSPENSION_N
         sim = simulate_over(vehicle, road, d)
         start = find_start(d, sim.ride.outputs, vehicle)
         if start.correlation < LOW_CORRELATION:
-            warnings.append(f'{d.path}: the drive matches the road poorly (correlation {start.correlation:.2f}): '
-                            'is it the road driven, and the speed right?')
+            warnings.append(
+                f'{d.path}: the drive matches the road poorly (correlation '
+                f'{start.correlation:.2f}): '
+                'is it the road driven, and the speed right?'
+            )
         starts.append(start)
         initial_seat.append(sim.ride.outputs['seat_accel'])
         fits.append(DriveFit(d, road, start.front_start_m, b, d.channels))
     timing['start_and_input_s'] = time.perf_counter() - t0
     problem = _OutputError(vehicle, names, fits)
     p, D = len(names), len(fits)
-    bounds = (np.concatenate([np.full(p, -math.log(MAX_FACTOR)), np.full(D, -4.0)]),
-              np.concatenate([np.full(p, math.log(MAX_FACTOR)), np.full(D, 4.0)]))
+    bounds = (
+        np.concatenate([np.full(p, -math.log(MAX_FACTOR)), np.full(D, -4.0)]),
+        np.concatenate([np.full(p, math.log(MAX_FACTOR)), np.full(D, 4.0)]),
+    )
     x = np.zeros(p + D)
     iterations = rounds = 0
     for rounds in range(1, MAX_ROUNDS + 1):
-        reference = vehicle_batch(vehicle, names, np.exp(x[:p])[None])
-        reference = reference.replace(**{n: float(np.ravel(getattr(reference, n))[0]) for n in names})
+        reference = scaled_vehicle(vehicle, names, np.exp(x[:p]))
         for fit in fits:
             fit.set_reference(reference)
         before = x.copy()
         x, r, J, its = levenberg_marquardt(problem.residuals, problem.jacobian, x, bounds)
         iterations += its
         moved = [j for j in range(D) if abs(x[p + j]) > REALIGN_SAMPLES]
-        for j in moved:               # read the road again at the refined start
+        for j in moved:  # read the road again at the refined start
             fit = fits[j]
-            fits[j] = DriveFit(fit.drive, road, fit.front_start_m - x[p + j] * fit.speed / fit.fs, fit.band,
-                               fit.channels, reference)
+            fits[j] = DriveFit(
+                fit.drive,
+                road,
+                fit.front_start_m - x[p + j] * fit.speed / fit.fs,
+                fit.band,
+                fit.channels,
+                reference,
+            )
             x[p + j] = 0.0
-        if rounds == 1 or moved:                  # the next round weighs by the residual's spectrum
-            current = vehicle_batch(vehicle, names, np.exp(x[:p])[None])
-            current = current.replace(**{n: float(np.ravel(getattr(current, n))[0]) for n in names})
+        if rounds == 1 or moved:  # the next round weighs by the residual's spectrum
+            current = scaled_vehicle(vehicle, names, np.exp(x[:p]))
             for j, fit in enumerate(fits):
                 if rounds == 1 or j in moved:
                     fit.set_reference(current)
@@ -473,33 +605,58 @@ def identify(vehicle, road, drives: list[MeasuredDrive], parameters=SUSPENSION_N
     for j, (fit, start) in enumerate(zip(fits, starts)):
         shift = [x[p + j]]
         Ym = fit.spectra(v_id, shift)[0]
-        sims = {'identified': simulate_over(identified, road, fit.drive).ride.outputs['seat_accel'],
-                'initial': initial_seat[j]}
+        sims = {
+            'identified': simulate_over(identified, road, fit.drive).ride.outputs['seat_accel'],
+            'initial': initial_seat[j],
+        }
         residual = {}
         for i, c in enumerate(fit.channels):
-            e, m = float(np.sum(np.abs(fit.Y[i] - Ym[i]) ** 2)), float(np.sum(np.abs(fit.Y[i]) ** 2))
+            e, m = (
+                float(np.sum(np.abs(fit.Y[i] - Ym[i]) ** 2)),
+                float(np.sum(np.abs(fit.Y[i]) ** 2)),
+            )
             num[c] += e
             den[c] += m
             residual[c] = math.sqrt(e / m) if m > 0 else math.nan
         Hm = sampled_frequency_response(identified, fit.welch_f, fit.speed, fit.fs, fit.outputs)
-        per_drive.append({
-            **fit.drive.describe(),
-            'start': dataclasses.replace(start, front_start_m=fit.front_start_m,
-                                         start_offset_m=fit.front_start_m - float(vehicle.wheelbase)).as_dict(),
-            'time_shift_s': float(x[p + j] / fit.fs),
-            'fit_lines': int(fit.lines.size),
-            'residual': residual,
-            'seat_aw': {'test': _aw(fit.drive.accel['seat'], fit.fs),
-                        **{key: _aw(x[start.lag:start.lag + fit.drive.samples], fit.fs) for key, x in sims.items()}},
-            'h1': {'freq_hz': fit.welch_f,
-                   **{c: {'abs': np.abs(fit.h1[i]), 'coherence': fit.coherence[i],
-                          'model_abs': np.abs(Hm[fit.outputs[i]])} for i, c in enumerate(fit.channels)}},
-        })
+        per_drive.append(
+            {
+                **fit.drive.describe(),
+                'start': refined_start(start, fit, vehicle).as_dict(),
+                'time_shift_s': float(x[p + j] / fit.fs),
+                'fit_lines': int(fit.lines.size),
+                'residual': residual,
+                'seat_aw': {
+                    'test': _aw(fit.drive.accel['seat'], fit.fs),
+                    **{
+                        key: _aw(x[start.lag : start.lag + fit.drive.samples], fit.fs)
+                        for key, x in sims.items()
+                    },
+                },
+                'h1': {
+                    'freq_hz': fit.welch_f,
+                    **{
+                        c: {
+                            'abs': np.abs(fit.h1[i]),
+                            'coherence': fit.coherence[i],
+                            'model_abs': np.abs(Hm[fit.outputs[i]]),
+                        }
+                        for i, c in enumerate(fit.channels)
+                    },
+                },
+            }
+        )
     one = len(per_drive) == 1
-    seat_aw = {key: (per_drive[0]['seat_aw'][key] if one else [d['seat_aw'][key] for d in per_drive])
-               for key in ('test', 'identified', 'initial')}
+    seat_aw = {
+        key: (per_drive[0]['seat_aw'][key] if one else [d['seat_aw'][key] for d in per_drive])
+        for key in ('test', 'identified', 'initial')
+    }
     return {
-        'method': 'measured road: output-error fit of the time histories (frequency domain, coherence-weighted)',
+        'method': (
+            'measured road: output-error fit of the time histories (frequency domain; lines '
+            'weighted by '
+            'the H1 coherence, then by the residual)'
+        ),
         'less_accurate': False,
         'parameters': list(names),
         'identified': estimate,
@@ -523,7 +680,7 @@ def identify(vehicle, road, drives: list[MeasuredDrive], parameters=SUSPENSION_N
     }
 
 
-# -- identify from the road class only ----------------------------------------------------------------
+# -- identify from the road class only ------------------------------------------------------------
 
 #: Bands per octave of the log-PSD fit.
 CLASS_BANDS_PER_OCTAVE = 6
@@ -536,6 +693,7 @@ class _ClassOnly:
     def __init__(self, vehicle, names, spectrum, drives, band):
         import scipy.signal
         from .validation import welch_segment
+
         self.vehicle, self.names, self.spectrum = vehicle, names, spectrum
         self.p = len(names)
         self.channels = tuple(dict.fromkeys(c for d in drives for c in d.channels))
@@ -548,17 +706,27 @@ class _ClassOnly:
             outputs = tuple(CHANNELS[c][0] for c in d.channels)
             f, G = None, []
             for c in d.channels:
-                f, g = scipy.signal.welch(d.accel[c], fs=d.fs, window='hann', nperseg=segment, detrend='constant')
+                f, g = scipy.signal.welch(
+                    d.accel[c], fs=d.fs, window='hann', nperseg=segment, detrend='constant'
+                )
                 G.append(g)
             inside = (f >= edges[0]) & (f < edges[-1])
             f, G = f[inside], np.stack(G)[:, inside]
             which = np.searchsorted(edges, f, side='right') - 1
             used = np.unique(which)
             measured = np.stack([[np.mean(g[which == k]) for k in used] for g in G])
-            self.items.append({'drive': d, 'f': f, 'which': which, 'used': used, 'outputs': outputs,
-                               'rows': [self.channels.index(c) for c in d.channels],
-                               'measured_db': 10 * np.log10(np.maximum(measured, 1e-300)),
-                               'Gq': spectrum.temporal(f, d.speed)})
+            self.items.append(
+                {
+                    'drive': d,
+                    'f': f,
+                    'which': which,
+                    'used': used,
+                    'outputs': outputs,
+                    'rows': [self.channels.index(c) for c in d.channels],
+                    'measured_db': 10 * np.log10(np.maximum(measured, 1e-300)),
+                    'Gq': spectrum.temporal(f, d.speed),
+                }
+            )
         self.edges = edges
 
     @property
@@ -569,18 +737,21 @@ class _ClassOnly:
         """The initial point: the vehicle as given, the road level matching the mean band PSD,
         each noise floor 30 dB under the channel's quietest band."""
         x = np.zeros(self.size)
-        x[self.p + 1:] = -60.0
+        x[self.p + 1 :] = -60.0
         x[self.p] = -float(np.mean(self.residuals(x))) * math.log(10) / 10
         for i, c in enumerate(self.channels):
-            quietest = min(float(np.min(it['measured_db'][it['rows'].index(i)])) for it in self.items
-                           if i in it['rows'])
+            quietest = min(
+                float(np.min(it['measured_db'][it['rows'].index(i)]))
+                for it in self.items
+                if i in it['rows']
+            )
             x[self.p + 1 + i] = (quietest - 30.0) * math.log(10) / 10
         return x
 
     def model_db(self, X):
         X = np.atleast_2d(X)
-        factors, level = np.exp(X[:, :self.p]), np.exp(X[:, self.p])
-        floors = np.exp(X[:, self.p + 1:])
+        factors, level = np.exp(X[:, : self.p]), np.exp(X[:, self.p])
+        floors = np.exp(X[:, self.p + 1 :])
         v = vehicle_batch(self.vehicle, self.names, factors)
         out = []
         for it in self.items:
@@ -589,14 +760,21 @@ class _ClassOnly:
             rows = []
             for o, row in zip(it['outputs'], it['rows']):
                 g = (np.abs(H[o]) ** 2) * it['Gq'] * level[:, None] + floors[:, row, None]
-                means = np.stack([np.mean(g[:, it['which'] == k], axis=1) for k in it['used']], axis=1)
+                means = np.stack(
+                    [np.mean(g[:, it['which'] == k], axis=1) for k in it['used']], axis=1
+                )
                 rows.append(10 * np.log10(np.maximum(means, 1e-300)))
-            out.append(np.stack(rows, axis=1))              # (B, ch, bands)
+            out.append(np.stack(rows, axis=1))  # (B, ch, bands)
         return out
 
     def residuals_batch(self, X):
-        return np.concatenate([(m - it['measured_db'][None]).reshape(m.shape[0], -1)
-                               for m, it in zip(self.model_db(X), self.items)], axis=1)
+        return np.concatenate(
+            [
+                (m - it['measured_db'][None]).reshape(m.shape[0], -1)
+                for m, it in zip(self.model_db(X), self.items)
+            ],
+            axis=1,
+        )
 
     def residuals(self, x):
         return self.residuals_batch(x[None])[0]
@@ -608,8 +786,13 @@ class _ClassOnly:
         return R[0], (R[1:] - R[0]).T / LOG_STEP
 
 
-def identify_class_only(vehicle, road_class: str, drives: list[MeasuredDrive], parameters=SUSPENSION_NAMES,
-                        band=FIT_BAND) -> dict:
+def identify_class_only(
+    vehicle,
+    road_class: str,
+    drives: list[MeasuredDrive],
+    parameters=SUSPENSION_NAMES,
+    band=FIT_BAND,
+) -> dict:
     """Identify ``parameters`` when only the road's ISO 8608 class is known: a log-PSD fit with
     one free road level (less accurate; see the module docstring)."""
     from comfort_eval.metrics import aw_from_psd
@@ -617,6 +800,7 @@ def identify_class_only(vehicle, road_class: str, drives: list[MeasuredDrive], p
     from road_profile.iso8608 import RoadSpectrum
 
     from .validation import checked_band
+
     t0 = time.perf_counter()
     names = check_parameters(vehicle, parameters)
     warnings = []
@@ -631,8 +815,10 @@ def identify_class_only(vehicle, road_class: str, drives: list[MeasuredDrive], p
     p = len(names)
     x0 = problem.start()
     nc = len(problem.channels)
-    bounds = (np.concatenate([np.full(p, -math.log(MAX_FACTOR)), [-30.0], np.full(nc, -80.0)]),
-              np.concatenate([np.full(p, math.log(MAX_FACTOR)), [30.0], np.full(nc, 10.0)]))
+    bounds = (
+        np.concatenate([np.full(p, -math.log(MAX_FACTOR)), [-30.0], np.full(nc, -80.0)]),
+        np.concatenate([np.full(p, math.log(MAX_FACTOR)), [30.0], np.full(nc, 10.0)]),
+    )
     x, r, J, iterations = levenberg_marquardt(problem.residuals, problem.jacobian, x0, bounds)
     factors, level = np.exp(x[:p]), math.exp(x[p])
     identified = _checked_vehicle(vehicle, names, factors)
@@ -653,24 +839,34 @@ def identify_class_only(vehicle, road_class: str, drives: list[MeasuredDrive], p
         nb = it['used'].size
         per = {}
         for c in d.channels:
-            e = r[offset:offset + nb]
+            e = r[offset : offset + nb]
             offset += nb
             residual_sq.setdefault(c, []).append(e)
-            per[c] = float(np.sqrt(np.mean(e ** 2)))
+            per[c] = float(np.sqrt(np.mean(e**2)))
         aw = {}
         for key, v in (('identified', identified), ('initial', vehicle)):
             H = frequency_response(v, f, speed=d.speed, outputs=('seat_accel',))['seat_accel']
             aw[key] = float(aw_from_psd(f, np.abs(H) ** 2 * fitted.temporal(f, d.speed)))
-        per_drive.append({**d.describe(), 'residual_db': per,
-                          'seat_aw': {'test': _aw(d.accel['seat'], d.fs), **aw}})
+        per_drive.append(
+            {
+                **d.describe(),
+                'residual_db': per,
+                'seat_aw': {'test': _aw(d.accel['seat'], d.fs), **aw},
+            }
+        )
     one = len(per_drive) == 1
-    seat_aw = {key: (per_drive[0]['seat_aw'][key] if one else [q['seat_aw'][key] for q in per_drive])
-               for key in ('test', 'identified', 'initial')}
-    warnings.append('only the road class is known: the parameters come from a fit of response PSD '
-                    'magnitudes with a free road level, less accurate than a fit over the measured road '
-                    '(give --road FILE, the profile driven, when you have it)')
+    seat_aw = {
+        key: (per_drive[0]['seat_aw'][key] if one else [q['seat_aw'][key] for q in per_drive])
+        for key in ('test', 'identified', 'initial')
+    }
+    warnings.append(
+        'only the road class is known: the parameters come from a fit of response PSD '
+        'magnitudes with a free road level, less accurate than a fit over the measured road '
+        '(give --road FILE, the profile driven, when you have it)'
+    )
     return {
-        'method': f'road class only (iso:{road_class}): log-PSD fit with one free road level; less accurate',
+        'method': f'road class only (iso:{road_class}): log-PSD fit with one free road level; '
+        'less accurate',
         'less_accurate': True,
         'parameters': list(names),
         'identified': estimate,
@@ -678,11 +874,17 @@ def identify_class_only(vehicle, road_class: str, drives: list[MeasuredDrive], p
         'initial': {n: float(getattr(vehicle, n)) for n in names},
         'change_percent': {n: 100.0 * (float(fct) - 1.0) for n, fct in zip(names, factors)},
         'log_sd': log_sd,
-        'residual': {c: float(np.sqrt(np.mean(np.concatenate(v) ** 2))) for c, v in residual_sq.items()},
+        'residual': {
+            c: float(np.sqrt(np.mean(np.concatenate(v) ** 2))) for c, v in residual_sq.items()
+        },
         'residual_unit': 'dB (RMS of the band-mean PSD error)',
         'road_level_factor': level,
         'noise_floor_psd': floors,
-        'road': {'iso_class': road_class, 'nominal': spectrum.describe(), 'fitted': fitted.describe()},
+        'road': {
+            'iso_class': road_class,
+            'nominal': spectrum.describe(),
+            'fitted': fitted.describe(),
+        },
         'seat_aw': seat_aw,
         'seat_aw_note': 'identified and initial: frequency domain on the fitted road level',
         'drives': per_drive,

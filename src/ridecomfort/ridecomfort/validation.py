@@ -48,6 +48,8 @@ SEGMENT_PERIODS = 4.0
 MIN_SEGMENTS = 3
 #: A speed in the bag that varies more than this (relative standard deviation) is reported.
 SPEED_SPREAD_WARN = 0.02
+#: Bands where the test's coherence with MR is below this are not judged (noise, unmodelled).
+COHERENT = 0.5
 #: Below this mean normalised cross-correlation the drive hardly matches the road: reported.
 LOW_CORRELATION = 0.5
 
@@ -84,9 +86,15 @@ class MeasuredDrive:
         return self.speed * 3.6
 
     def describe(self) -> dict:
-        return {'bag': self.path, 'speed_kmh': self.speed_kmh, 'speed_source': self.speed_source,
-                'fs_hz': self.fs, 'duration_s': self.duration_s, 'samples': self.samples,
-                'channels': list(self.channels)}
+        return {
+            'bag': self.path,
+            'speed_kmh': self.speed_kmh,
+            'speed_source': self.speed_source,
+            'fs_hz': self.fs,
+            'duration_s': self.duration_s,
+            'samples': self.samples,
+            'channels': list(self.channels),
+        }
 
 
 def _speed_from_state(bag, origin_ns: int, span) -> tuple[float | None, float]:
@@ -99,7 +107,9 @@ def _speed_from_state(bag, origin_ns: int, span) -> tuple[float | None, float]:
     if contract.TRAVEL_JOINT not in js.names:
         return None, 0.0
     v = js.column('velocity', contract.TRAVEL_JOINT)
-    t = ((js.stamp_ns if np.any(js.stamp_ns) else js.log_time_ns).astype(np.int64) - origin_ns) * 1e-9
+    t = (
+        (js.stamp_ns if np.any(js.stamp_ns) else js.log_time_ns).astype(np.int64) - origin_ns
+    ) * 1e-9
     inside = (t >= span[0] - 1e-6) & (t <= span[1] + 1e-6) & np.isfinite(v)
     v = v[inside] if np.any(inside) else v[np.isfinite(v)]
     if v.size == 0 or not np.median(v) > 0:
@@ -130,28 +140,35 @@ def read_drive(path, speed_kmh: float | None = None) -> MeasuredDrive:
     """
     from comfort_eval.stamps import StampFilter, estimate_rate
     from ride_bag import BagReader
+
     path = str(path)
     warnings: list[str] = []
     seat_topic = CHANNELS['seat'][1]
     with BagReader(path) as bag:
         if seat_topic not in bag.topics or not bag.topics[seat_topic].message_count:
-            raise ValueError(f'{path}: no seat IMU ({seat_topic}, sensor_msgs/msg/Imu) in the bag: '
-                             'a drive needs one')
+            raise ValueError(
+                f'{path}: no seat IMU ({seat_topic}, sensor_msgs/msg/Imu) in the bag: '
+                'a drive needs one'
+            )
         ns, z = _imu_z(bag, seat_topic)
         if ns.size < 2:
             raise ValueError(f'{path}: the seat IMU has {ns.size} message(s): not a drive')
         origin = int(ns[0])
         t = (ns - origin) * 1e-9
-        fs = estimate_rate(t[:min(t.size, 1000)])
+        fs = estimate_rate(t[: min(t.size, 1000)])
         stamp_filter = StampFilter(fs)
         keep, restart = stamp_filter.push(t)
         if restart is not None:
             keep = keep[keep < restart]
-            warnings.append(f'{path}: the seat IMU\'s stamps go back (a new ride): the first ride is used')
+            warnings.append(
+                f"{path}: the seat IMU's stamps go back (a new ride): the first ride is used"
+            )
         counts = stamp_filter.counts
         if counts.gaps:
-            warnings.append(f'{path}: the seat IMU has {counts.gaps} gaps ({counts.gap_time_s:.3f} s), read '
-                            'across by linear interpolation')
+            warnings.append(
+                f'{path}: the seat IMU has {counts.gaps} gaps ({counts.gap_time_s:.3f} s), read '
+                'across by linear interpolation'
+            )
         series = {'seat': (t[keep], z[keep])}
         for name in ('front_body', 'rear_body'):
             topic = CHANNELS[name][1]
@@ -165,21 +182,29 @@ def read_drive(path, speed_kmh: float | None = None) -> MeasuredDrive:
     if speed_kmh is not None:
         speed, source = float(speed_kmh) / 3.6, 'given'
         if found is not None and abs(found / speed - 1) > 0.01:
-            warnings.append(f'{path}: the bag says {3.6 * found:.4g} km/h, {speed_kmh:g} km/h given is used')
+            warnings.append(
+                f'{path}: the bag says {3.6 * found:.4g} km/h, {speed_kmh:g} km/h given is used'
+            )
     elif found is not None:
         speed, source = found, 'bag'
         if spread > SPEED_SPREAD_WARN:
-            warnings.append(f'{path}: the speed varies by {100 * spread:.1f} % (standard deviation); '
-                            'the model drives at its median, constant')
+            warnings.append(
+                f'{path}: the speed varies by {100 * spread:.1f} % (standard deviation); '
+                'the model drives at its median, constant'
+            )
     else:
-        raise ValueError(f'{path}: the speed cannot be found (no {contract.TRAVEL_JOINT} velocity on '
-                         f'{STATE_TOPIC}): give it with --speed-kmh (--speeds-kmh for several bags)')
+        raise ValueError(
+            f'{path}: the speed cannot be found (no {contract.TRAVEL_JOINT} velocity on '
+            f'{STATE_TOPIC}): give it with --speed-kmh (--speeds-kmh for several bags)'
+        )
     # the common span of the channels (a body channel covering less than 90 % is left out)
     lo, hi = span
     for name in list(series):
         tb = series[name][0]
         if name != 'seat' and (tb.size < 2 or min(hi, tb[-1]) - max(lo, tb[0]) < 0.9 * (hi - lo)):
-            warnings.append(f'{path}: {CHANNELS[name][1]} covers too little of the drive; left out')
+            warnings.append(
+                f'{path}: {CHANNELS[name][1]} covers too little of the drive; left out'
+            )
             del series[name]
     for name, (tb, _) in series.items():
         lo, hi = max(lo, float(tb[0])), min(hi, float(tb[-1]))
@@ -203,26 +228,35 @@ def welch_segment(drive: MeasuredDrive, band) -> int:
     segment = int(round(SEGMENT_PERIODS / lo * drive.fs))
     needed = (MIN_SEGMENTS + 1) * segment // 2
     if drive.samples < needed:
-        raise ValueError(f'{drive.path}: the drive lasts {drive.duration_s:.3g} s; the band from {lo:g} Hz '
-                         f'needs at least {needed / drive.fs:.3g} s ({MIN_SEGMENTS} Welch segments of '
-                         f'{segment / drive.fs:.3g} s, half overlapping)')
+        raise ValueError(
+            f'{drive.path}: the drive lasts {drive.duration_s:.3g} s; the band from {lo:g} Hz '
+            f'needs at least {needed / drive.fs:.3g} s ({MIN_SEGMENTS} Welch segments of '
+            f'{segment / drive.fs:.3g} s, half overlapping)'
+        )
     return segment
 
 
-def checked_band(drive: MeasuredDrive, band, what: str = 'band') -> tuple[tuple[float, float], list[str]]:
+def checked_band(
+    drive: MeasuredDrive, band, what: str = 'band'
+) -> tuple[tuple[float, float], list[str]]:
     """``band`` (Hz) limited to 0.45 fs, with a warning when it had to be."""
     lo, hi = float(band[0]), float(band[1])
     top = 0.45 * drive.fs
     if lo >= top:
-        raise ValueError(f'{drive.path}: the {what} starts at {lo:g} Hz, above what {drive.fs:g} Hz '
-                         'sampling carries')
+        raise ValueError(
+            f'{drive.path}: the {what} starts at {lo:g} Hz, above what {drive.fs:g} Hz '
+            'sampling carries'
+        )
     if hi > top:
-        return (lo, top), [f'{drive.path}: the {what} ends at {top:.4g} Hz, 0.45 of the {drive.fs:g} Hz '
-                           f'sample rate, not {hi:g} Hz']
+        return (lo, top), [
+            f'{drive.path}: the {what} ends at {top:.4g} Hz, 0.45 of the {drive.fs:g} Hz '
+            f'sample rate, not {hi:g} Hz'
+        ]
     return (lo, hi), []
 
 
-# -- where the drive starts on the profile ----------------------------------------------------------
+# -- where the drive starts on the profile --------------------------------------------------------
+
 
 @dataclasses.dataclass(frozen=True)
 class Start:
@@ -247,12 +281,15 @@ def simulate_over(vehicle, road, drive: MeasuredDrive):
     """The ride of ``vehicle`` over the whole ``road`` (a processed profile) at the drive's speed
     and rate; raises ValueError (one line) when the road is shorter than the drive."""
     from halfcar_model.ride import drive as drive_over
+
     sim = drive_over(vehicle, road, drive.speed, drive.fs)
     if sim.ride.t.size < drive.samples:
-        raise ValueError(f'{road.info.get("source", "the road")}: the road ({road.length_m:g} m, '
-                         f'{sim.ride.t.size / drive.fs:.4g} s at {drive.speed_kmh:.4g} km/h after the '
-                         f'wheelbase) is shorter than the drive {drive.path} ({drive.duration_s:.4g} s, '
-                         f'{drive.duration_s * drive.speed:.4g} m)')
+        raise ValueError(
+            f'{road.info.get("source", "the road")}: the road ({road.length_m:g} m, '
+            f'{sim.ride.t.size / drive.fs:.4g} s at {drive.speed_kmh:.4g} km/h after the '
+            f'wheelbase) is shorter than the drive {drive.path} ({drive.duration_s:.4g} s, '
+            f'{drive.duration_s * drive.speed:.4g} m)'
+        )
     return sim
 
 
@@ -263,6 +300,7 @@ def find_start(drive: MeasuredDrive, simulated: dict, vehicle) -> Start:
     :func:`simulate_over`)."""
     import scipy.signal
     from halfcar_model.ride import first_ride_index
+
     n = drive.samples
     score = 0.0
     for name in drive.channels:
@@ -292,30 +330,42 @@ def front_input(road, speed: float, fs: float, front_start_m: float, samples: in
     ``history`` samples before the drive (as many as the road has, K) and the drive's
     ``samples`` (m, :func:`road_profile.wheel_inputs.front_wheel_input`)."""
     from road_profile.wheel_inputs import front_wheel_input
+
     step = speed / fs
     length = road.length_m
     on_road = int(math.floor((length - front_start_m) / step + 1e-9)) + 1
     if on_road < samples - 2:
-        raise ValueError(f'{road.info.get("source", "the road")}: the drive runs '
-                         f'{front_start_m + (samples - 1) * step - length:.3g} m past the end of the road')
+        raise ValueError(
+            f'{road.info.get("source", "the road")}: the drive runs '
+            f'{front_start_m + (samples - 1) * step - length:.3g} m past the end of the road'
+        )
     back = max(0, min(int(history), int(math.floor(front_start_m / step + 1e-9))))
     x0 = float(road.distance[0])
     inside = min(samples, on_road)
-    q = front_wheel_input(road.distance, road.elevation, speed, fs, n_samples=back + inside,
-                          start_m=x0 + front_start_m - back * step)
-    if inside < samples:                  # a sample or two past the end (a refined start): held
+    q = front_wheel_input(
+        road.distance,
+        road.elevation,
+        speed,
+        fs,
+        n_samples=back + inside,
+        start_m=x0 + front_start_m - back * step,
+    )
+    if inside < samples:  # a sample or two past the end (a refined start): held
         q = np.concatenate((q, np.full(samples - inside, q[-1])))
     return q, back
 
 
-# -- spectra and bands -------------------------------------------------------------------------------
+# -- spectra and bands ----------------------------------------------------------------------------
+
 
 def third_octave_bands(band) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(centre, low, high) of the base-10 third-octave bands (IEC 61260: 10^(k/10) Hz) whose
     centres lie within ``band`` (Hz)."""
-    k = np.arange(math.ceil(10 * math.log10(band[0]) - 1e-9), math.floor(10 * math.log10(band[1]) + 1e-9) + 1)
+    k = np.arange(
+        math.ceil(10 * math.log10(band[0]) - 1e-9), math.floor(10 * math.log10(band[1]) + 1e-9) + 1
+    )
     centre = 10.0 ** (k / 10)
-    return centre, centre * 10 ** -0.05, centre * 10 ** 0.05
+    return centre, centre * 10**-0.05, centre * 10**0.05
 
 
 def band_means(f, psd, low, high) -> np.ndarray:
@@ -340,7 +390,9 @@ def deviating_bands(ratio_db, low, high, tolerance_db: float) -> dict:
                     run = {'lo_hz': float(low[i]), 'hi_hz': float(high[i]), 'worst_db': float(r)}
                 else:
                     run['hi_hz'] = float(high[i])
-                    run['worst_db'] = float(r) if sign * r > sign * run['worst_db'] else run['worst_db']
+                    run['worst_db'] = (
+                        float(r) if sign * r > sign * run['worst_db'] else run['worst_db']
+                    )
             elif run is not None:
                 out[kind].append(run)
                 run = None
@@ -351,6 +403,7 @@ def deviating_bands(ratio_db, low, high, tolerance_db: float) -> dict:
 
 def _metrics(x, fs) -> dict:
     from comfort_eval.metrics import evaluate
+
     return {'aw': float(evaluate(x, fs, 'Wk').aw), 'rms': float(np.std(x))}
 
 
@@ -358,10 +411,16 @@ def _error(model: float, test: float) -> float:
     return model / test - 1.0 if test > 0 else math.nan
 
 
-def compare_channel(test, models: dict, fs: float, band, segment: int, tolerance_db: float) -> dict:
+def compare_channel(
+    test, models: dict, fs: float, band, segment: int, tolerance_db: float
+) -> dict:
     """One channel of :func:`validate_drive`: test against each model signal (``models``: 'mr',
-    'sr' -> array or None)."""
+    'sr' -> array or None). Over- and under-prediction is looked for in the *coherent* bands
+    only: where the test is coherent with MR (band-mean coherence at least :data:`COHERENT`;
+    all bands without MR), i.e. where the test is the road's response and not sensor noise or
+    what the model leaves out."""
     import scipy.signal
+
     kw = dict(fs=fs, window='hann', nperseg=segment, detrend='constant')
     f, g_test = scipy.signal.welch(test, **kw)
     inside = (f >= band[0]) & (f <= band[1])
@@ -370,6 +429,13 @@ def compare_channel(test, models: dict, fs: float, band, segment: int, tolerance
     result = {'test': _metrics(test, fs)}
     psd = {'freq_hz': f[inside], 'test': g_test[inside]}
     bands = {'centre_hz': centre, 'lo_hz': low, 'hi_hz': high, 'test': test_bands}
+    coherent = np.ones(centre.size, dtype=bool)
+    if models.get('mr') is not None:
+        _, coherence = scipy.signal.coherence(test, models['mr'], **kw)
+        psd['coherence_mr'] = coherence[inside]
+        bands['coherence_mr'] = band_means(f, coherence, low, high)
+        coherent = np.nan_to_num(bands['coherence_mr']) >= COHERENT
+    bands['coherent'] = coherent
     over, under = {}, {}
     for key, x in models.items():
         if x is None:
@@ -378,18 +444,20 @@ def compare_channel(test, models: dict, fs: float, band, segment: int, tolerance
             over[key] = under[key] = None
             continue
         m = _metrics(x, fs)
-        m.update(aw_error=_error(m['aw'], result['test']['aw']), rms_error=_error(m['rms'], result['test']['rms']))
+        m.update(
+            aw_error=_error(m['aw'], result['test']['aw']),
+            rms_error=_error(m['rms'], result['test']['rms']),
+        )
         result[key] = m
         _, g = scipy.signal.welch(x, **kw)
         psd[key] = g[inside]
         bands[key] = band_means(f, g, low, high)
         with np.errstate(divide='ignore', invalid='ignore'):
             bands[f'{key}_db'] = 10 * np.log10(bands[key] / test_bands)
-        runs = deviating_bands(bands[f'{key}_db'], low, high, tolerance_db)
+        runs = deviating_bands(
+            np.where(coherent, bands[f'{key}_db'], np.nan), low, high, tolerance_db
+        )
         over[key], under[key] = runs['over'], runs['under']
-        if key == 'mr':
-            _, coherence = scipy.signal.coherence(test, x, **kw)
-            psd['coherence_mr'] = coherence[inside]
     result.update(psd=psd, bands=bands, model_over=over, model_under=under)
     return result
 
@@ -402,12 +470,20 @@ def sr_class(road_source, road) -> str | None:
     return road.info.get('iso_class_w2') or road.info.get('iso_class')
 
 
-def validate_drive(vehicle, road_source, road, drive: MeasuredDrive, seed: int = 0, band=VALIDATION_BAND,
-                   tolerance_db: float = TOLERANCE_DB) -> dict:
+def validate_drive(
+    vehicle,
+    road_source,
+    road,
+    drive: MeasuredDrive,
+    seed: int = 0,
+    band=VALIDATION_BAND,
+    tolerance_db: float = TOLERANCE_DB,
+) -> dict:
     """Test (the measured drive) against the model over the measured road (MR; ``road`` the
     processed profile, None for an ``iso:`` road) and over a synthetic road of its class (SR,
     from ``seed``), per channel (see the module docstring)."""
     from halfcar_model.ride import drive as drive_over
+
     band, warnings = checked_band(drive, band)
     segment = welch_segment(drive, band)
     warnings = list(drive.warnings) + warnings
@@ -417,26 +493,43 @@ def validate_drive(vehicle, road_source, road, drive: MeasuredDrive, seed: int =
         sim = simulate_over(vehicle, road, drive)
         start = find_start(drive, sim.ride.outputs, vehicle)
         if start.correlation < LOW_CORRELATION:
-            warnings.append(f'{drive.path}: the drive matches the road poorly (correlation '
-                            f'{start.correlation:.2f}): is it the road driven, and the speed right?')
-        mr = {name: sim.ride.outputs[CHANNELS[name][0]][start.lag:start.lag + drive.samples]
-              for name in drive.channels}
+            warnings.append(
+                f'{drive.path}: the drive matches the road poorly (correlation '
+                f'{start.correlation:.2f}): is it the road driven, and the speed right?'
+            )
+        mr = {
+            name: sim.ride.outputs[CHANNELS[name][0]][start.lag : start.lag + drive.samples]
+            for name in drive.channels
+        }
         result['start'] = start.as_dict()
     else:
         result['start'] = None
     cls = sr_class(road_source, road)
     sr = None
     if cls is None:
-        warnings.append(f'{road_source.text}: the profile has no ISO 8608 fit: no synthetic road (SR)')
+        warnings.append(
+            f'{road_source.text}: the profile has no ISO 8608 fit: no synthetic road (SR)'
+        )
     else:
         ride = drive_over(vehicle, cls, drive.speed, drive.fs, drive.duration_s, seed=seed).ride
-        sr = {name: ride.outputs[CHANNELS[name][0]][:drive.samples] for name in drive.channels}
-    result['sr_road'] = None if cls is None else {'iso_class': cls, 'seed': seed, 'source': f'iso:{cls}'}
+        sr = {name: ride.outputs[CHANNELS[name][0]][: drive.samples] for name in drive.channels}
+    result['sr_road'] = (
+        None if cls is None else {'iso_class': cls, 'seed': seed, 'source': f'iso:{cls}'}
+    )
     result['channels'] = {
-        name: compare_channel(drive.accel[name], {'mr': None if mr is None else mr[name] - mr[name].mean(),
-                                                  'sr': None if sr is None else sr[name] - sr[name].mean()},
-                              drive.fs, band, segment, tolerance_db)
-        for name in drive.channels}
+        name: compare_channel(
+            drive.accel[name],
+            {
+                'mr': None if mr is None else mr[name] - mr[name].mean(),
+                'sr': None if sr is None else sr[name] - sr[name].mean(),
+            },
+            drive.fs,
+            band,
+            segment,
+            tolerance_db,
+        )
+        for name in drive.channels
+    }
     result['band_hz'] = list(band)
     result['warnings'] = warnings
     return result
@@ -447,10 +540,21 @@ def speed_table(drives: list[dict], channel: str = 'seat') -> dict:
     rows = sorted((d for d in drives if channel in d['channels']), key=lambda d: d['speed_kmh'])
 
     def column(key, field='aw'):
-        return [None if r['channels'][channel][key] is None else r['channels'][channel][key][field] for r in rows]
-    return {'channel': channel, 'speeds_kmh': [r['speed_kmh'] for r in rows], 'bags': [r['bag'] for r in rows],
-            'test': column('test'), 'mr': column('mr'), 'sr': column('sr'),
-            'mr_error': column('mr', 'aw_error'), 'sr_error': column('sr', 'aw_error')}
+        return [
+            None if r['channels'][channel][key] is None else r['channels'][channel][key][field]
+            for r in rows
+        ]
+
+    return {
+        'channel': channel,
+        'speeds_kmh': [r['speed_kmh'] for r in rows],
+        'bags': [r['bag'] for r in rows],
+        'test': column('test'),
+        'mr': column('mr'),
+        'sr': column('sr'),
+        'mr_error': column('mr', 'aw_error'),
+        'sr_error': column('sr', 'aw_error'),
+    }
 
 
 def load_road(road_source, processing: dict | None = None):
@@ -458,23 +562,45 @@ def load_road(road_source, processing: dict | None = None):
     if road_source.kind == 'iso':
         return None
     from road_profile.roads import profile_road
+
     if not Path(road_source.what).is_file():
         raise ValueError(f'--road {road_source.what}: no such file')
     return profile_road(road_source.what, **(processing or {}))
 
 
-def validate(vehicle, road_source, drives: list[MeasuredDrive], road=None, seed: int = 0,
-             band=VALIDATION_BAND, tolerance_db: float = TOLERANCE_DB) -> dict:
+def validate(
+    vehicle,
+    road_source,
+    drives: list[MeasuredDrive],
+    road=None,
+    seed: int = 0,
+    band=VALIDATION_BAND,
+    tolerance_db: float = TOLERANCE_DB,
+) -> dict:
     """:func:`validate_drive` for each drive and the speed table; ``road`` the processed profile
     of a FILE road (read with :func:`load_road` when not given)."""
     if road is None and road_source.kind != 'iso':
         road = load_road(road_source)
-    results = [validate_drive(vehicle, road_source, road, d, seed, band, tolerance_db) for d in drives]
+    results = [
+        validate_drive(vehicle, road_source, road, d, seed, band, tolerance_db) for d in drives
+    ]
     return {
-        'road': {'source': road_source.text, 'mr': None if road is None else {
-            key: road.info.get(key) for key in ('source', 'iso_class', 'iso_class_w2', 'Gd_n0', 'w', 'length_m')
-            if key in road.info}},
-        'band_hz': results[0]['band_hz'] if results else list(band), 'tolerance_db': tolerance_db,
-        'drives': results, 'speed_table': speed_table(results),
+        'road': {
+            'source': road_source.text,
+            'mr': None
+            if road is None
+            else {
+                **{
+                    key: road.info[key]
+                    for key in ('source', 'iso_class', 'iso_class_w2', 'Gd_n0', 'w')
+                    if key in road.info
+                },
+                'length_m': road.length_m,
+            },
+        },
+        'band_hz': results[0]['band_hz'] if results else list(band),
+        'tolerance_db': tolerance_db,
+        'drives': results,
+        'speed_table': speed_table(results),
         'warnings': [w for r in results for w in r['warnings']],
     }

@@ -5,10 +5,11 @@ by the time-domain simulation over the shipped measured road at 20, 30 and 40 km
 and body accelerations written as sensor_msgs/Imu (gravity included) with /vehicle/state
 (the road_travel velocity), once with the project's writer after adding sensor noise
 (0.05 m/s^2 RMS, white) and a 1 % gain error per sensor, once noise-free with rosbags (an
-independent writer and serialiser). The references are the perturbed vehicle's true values:
-identify recovers them within 5 % (stiffness) / 10 % (damping) from the noisy drives and
-0.5 % from the noise-free ones; validate of the unperturbed vehicle over the measured road
-gives MR a_w within 2 % of the test and SR further off.
+independent writer and serialiser); 30 s at 200 Hz (noise-free: 20 s). The references are
+the perturbed vehicle's true values: identify recovers them within 5 % (stiffness) / 10 %
+(damping) from the noisy drives and 0.5 % from the noise-free ones; validate of the
+unperturbed vehicle over the measured road gives MR a_w within 2 % of the test and SR
+further off.
 """
 
 from __future__ import annotations
@@ -28,21 +29,35 @@ from road_profile.roads import Road, profile_road as _profile_road
 FS = 200.0
 SPEEDS_KMH = (20.0, 30.0, 40.0)
 DURATION_S = 30.0
-NOISE = 0.05                     # m/s^2 RMS, white: a MEMS accelerometer at 200 Hz
+CLEAN_S = 20.0  # the noise-free drives: enough for the exact fit
+NOISE = 0.05  # m/s^2 RMS, white: a MEMS accelerometer at 200 Hz
 GAINS = {'seat': 1.01, 'front_body': 0.99, 'rear_body': 1.01}
-T0_NS = 1_750_000_000 * 10 ** 9
-TOPICS = {'seat': '/vehicle/seat/imu', 'front_body': '/vehicle/body/front/imu', 'rear_body': '/vehicle/body/rear/imu'}
+T0_NS = 1_750_000_000 * 10**9
+TOPICS = {
+    'seat': '/vehicle/seat/imu',
+    'front_body': '/vehicle/body/front/imu',
+    'rear_body': '/vehicle/body/rear/imu',
+}
 FRAMES = {'seat': 'seat', 'front_body': 'front_axle', 'rear_body': 'rear_axle'}
 OUTPUTS = {'seat': 'seat_accel', 'front_body': 'front_body_accel', 'rear_body': 'rear_body_accel'}
-STATE_JOINTS = ['seat', 'body_bounce', 'body_pitch', 'front_unsprung', 'rear_unsprung', 'road_travel']
+STATE_JOINTS = [
+    'seat',
+    'body_bounce',
+    'body_pitch',
+    'front_unsprung',
+    'rear_unsprung',
+    'road_travel',
+]
 ROAD = str(default_measured_road())
 profile_road = functools.cache(_profile_road)
 
 
 def perturbed():
     v = default_vehicle()
-    return v.replace(front_suspension_stiffness=0.85 * v.front_suspension_stiffness,
-                     rear_suspension_damping=1.2 * v.rear_suspension_damping)
+    return v.replace(
+        front_suspension_stiffness=0.85 * v.front_suspension_stiffness,
+        rear_suspension_damping=1.2 * v.rear_suspension_damping,
+    )
 
 
 def accelerations(vehicle, speed_kmh, noise=0.0, seed=0, duration=DURATION_S):
@@ -50,8 +65,10 @@ def accelerations(vehicle, speed_kmh, noise=0.0, seed=0, duration=DURATION_S):
     rng = np.random.default_rng(seed)
     if not noise:
         return {name: ride.outputs[out] for name, out in OUTPUTS.items()}
-    return {name: GAINS[name] * ride.outputs[out] + noise * rng.standard_normal(ride.t.size)
-            for name, out in OUTPUTS.items()}
+    return {
+        name: GAINS[name] * ride.outputs[out] + noise * rng.standard_normal(ride.t.size)
+        for name, out in OUTPUTS.items()
+    }
 
 
 def stamps(n, fs=FS):
@@ -59,9 +76,10 @@ def stamps(n, fs=FS):
 
 
 def write_bag(path, accel, speed_kmh, state=True, channels=tuple(TOPICS)):
-    """With the project's writer and CDR encoder, as the vehicle node and recorder store a drive."""
+    """With the project's writer and CDR encoder, as the vehicle node and recorder store it."""
     from ride_bag import BagWriter
     from ride_bag.encode import imu_messages, joint_state_messages
+
     n = accel['seat'].size
     ns = stamps(n)
     messages = {}
@@ -70,9 +88,14 @@ def write_bag(path, accel, speed_kmh, state=True, channels=tuple(TOPICS)):
         force[:, 2] = accel[name] + GRAVITY
         messages[name] = imu_messages(ns, force, frame_id=FRAMES[name])
     every = int(FS / 50)
-    states = joint_state_messages(ns[::every], STATE_JOINTS, position=np.zeros((ns[::every].size, 6)),
-                                  velocity=np.column_stack([np.zeros((ns[::every].size, 5)),
-                                                            np.full(ns[::every].size, speed_kmh / 3.6)]))
+    states = joint_state_messages(
+        ns[::every],
+        STATE_JOINTS,
+        position=np.zeros((ns[::every].size, 6)),
+        velocity=np.column_stack(
+            [np.zeros((ns[::every].size, 5)), np.full(ns[::every].size, speed_kmh / 3.6)]
+        ),
+    )
     with BagWriter(path) as w:
         for name in channels:
             w.add_topic(TOPICS[name], 'sensor_msgs/msg/Imu')
@@ -90,6 +113,7 @@ def write_rosbags_bag(path, accel, speed_kmh):
     """The same drive written and serialised by rosbags (standing in for ros2 bag record)."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
+
     store = get_typestore(Stores.ROS2_JAZZY)
     T = store.types
     Imu, JointState = T['sensor_msgs/msg/Imu'], T['sensor_msgs/msg/JointState']
@@ -99,29 +123,50 @@ def write_rosbags_bag(path, accel, speed_kmh):
     ns = stamps(n)
     z9 = np.zeros(9)
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
-        conns = {name: w.add_connection(TOPICS[name], 'sensor_msgs/msg/Imu', typestore=store) for name in TOPICS}
+        conns = {
+            name: w.add_connection(TOPICS[name], 'sensor_msgs/msg/Imu', typestore=store)
+            for name in TOPICS
+        }
         state = w.add_connection('/vehicle/state', 'sensor_msgs/msg/JointState', typestore=store)
         for i in range(n):
-            stamp = Time(sec=int(ns[i]) // 10 ** 9, nanosec=int(ns[i]) % 10 ** 9)
+            stamp = Time(sec=int(ns[i]) // 10**9, nanosec=int(ns[i]) % 10**9)
             for name in TOPICS:
-                msg = Imu(header=Header(stamp=stamp, frame_id=FRAMES[name]), orientation=Quat(x=0.0, y=0.0, z=0.0, w=1.0),
-                          orientation_covariance=z9, angular_velocity=Vec(x=0.0, y=0.0, z=0.0),
-                          angular_velocity_covariance=z9,
-                          linear_acceleration=Vec(x=0.0, y=0.0, z=float(accel[name][i] + GRAVITY)),
-                          linear_acceleration_covariance=z9)
-                w.write(conns[name], int(ns[i]) + 20_000, store.serialize_cdr(msg, 'sensor_msgs/msg/Imu'))
+                msg = Imu(
+                    header=Header(stamp=stamp, frame_id=FRAMES[name]),
+                    orientation=Quat(x=0.0, y=0.0, z=0.0, w=1.0),
+                    orientation_covariance=z9,
+                    angular_velocity=Vec(x=0.0, y=0.0, z=0.0),
+                    angular_velocity_covariance=z9,
+                    linear_acceleration=Vec(x=0.0, y=0.0, z=float(accel[name][i] + GRAVITY)),
+                    linear_acceleration_covariance=z9,
+                )
+                w.write(
+                    conns[name],
+                    int(ns[i]) + 20_000,
+                    store.serialize_cdr(msg, 'sensor_msgs/msg/Imu'),
+                )
             if i % 4 == 0:
-                js = JointState(header=Header(stamp=stamp, frame_id=''), name=STATE_JOINTS, position=np.zeros(6),
-                                velocity=np.array([0.0] * 5 + [speed_kmh / 3.6]), effort=np.zeros(0))
-                w.write(state, int(ns[i]) + 30_000, store.serialize_cdr(js, 'sensor_msgs/msg/JointState'))
+                js = JointState(
+                    header=Header(stamp=stamp, frame_id=''),
+                    name=STATE_JOINTS,
+                    position=np.zeros(6),
+                    velocity=np.array([0.0] * 5 + [speed_kmh / 3.6]),
+                    effort=np.zeros(0),
+                )
+                w.write(
+                    state,
+                    int(ns[i]) + 30_000,
+                    store.serialize_cdr(js, 'sensor_msgs/msg/JointState'),
+                )
     return path
 
 
 def cli(*args):
-    """``ridecomfort`` in this process (main's error handling included): (status, stdout, stderr)."""
+    """``ridecomfort`` in this process (main's error handling included): status, stdout, stderr."""
     import contextlib
     import io
     from ridecomfort.cli import main
+
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
         status = main([str(a) for a in args])
@@ -150,10 +195,17 @@ def bags(tmp_path_factory):
     noisy drive of the unperturbed one."""
     root = tmp_path_factory.mktemp('drives')
     truth = perturbed()
-    noisy = [write_bag(root / f'noisy_{v:g}', accelerations(truth, v, NOISE, seed=i), v)
-             for i, v in enumerate(SPEEDS_KMH)]
-    clean = [write_rosbags_bag(root / f'clean_{v:g}', accelerations(truth, v), v) for v in SPEEDS_KMH]
-    reference = write_bag(root / 'reference_30', accelerations(default_vehicle(), 30.0, NOISE, seed=7), 30.0)
+    noisy = [
+        write_bag(root / f'noisy_{v:g}', accelerations(truth, v, NOISE, seed=i), v)
+        for i, v in enumerate(SPEEDS_KMH)
+    ]
+    clean = [
+        write_rosbags_bag(root / f'clean_{v:g}', accelerations(truth, v, duration=CLEAN_S), v)
+        for v in SPEEDS_KMH
+    ]
+    reference = write_bag(
+        root / 'reference_30', accelerations(default_vehicle(), 30.0, NOISE, seed=7), 30.0
+    )
     return {'root': root, 'noisy': noisy, 'clean': clean, 'reference': reference, 'truth': truth}
 
 
@@ -175,7 +227,9 @@ def test_identify_recovers_the_perturbed_vehicle_from_noisy_drives(bags):
         assert lo < r['identified'][name] < hi
     assert set(r['residual']) == {'seat', 'front_body', 'rear_body'}
     assert all(0 < x < 0.3 for x in r['residual'].values())
-    assert set(r['seat_aw']) == {'test', 'identified', 'initial'} and len(r['seat_aw']['test']) == 3
+    assert (
+        set(r['seat_aw']) == {'test', 'identified', 'initial'} and len(r['seat_aw']['test']) == 3
+    )
     assert not r['less_accurate'] and [d['speed_source'] for d in r['drives']] == ['bag'] * 3
     # the drives start with the rear wheel on the profile's first point
     assert all(abs(d['start']['start_offset_m']) < 0.01 for d in r['drives'])
@@ -190,7 +244,9 @@ def test_identify_noise_free_rosbags_drives_within_half_a_percent(bags):
     e = errors(r, bags['truth'])
     assert max(abs(x) for x in e.values()) < 0.005, e
     # the identified vehicle reproduces the test's seat a_w, the initial one does not
-    for test, identified, initial in zip(r['seat_aw']['test'], r['seat_aw']['identified'], r['seat_aw']['initial']):
+    for test, identified, initial in zip(
+        r['seat_aw']['test'], r['seat_aw']['identified'], r['seat_aw']['initial']
+    ):
         assert identified == pytest.approx(test, rel=1e-3)
         assert abs(initial / test - 1) > 3e-3
 
@@ -203,11 +259,24 @@ def test_identify_one_drive_with_an_offset_start_and_seat_stiffness(bags, tmp_pa
     road = profile_road()
     cut = Road(road.distance[51:], road.elevation[51:], road.info)
     ride = drive(truth, cut, 40 / 3.6, FS, 40.0).ride
-    later = int(10 * FS)                 # the recording starts 10 s into the drive
-    bag = write_bag(tmp_path / 'offset', {n: ride.outputs[o][later:] for n, o in OUTPUTS.items()}, 40.0,
-                    state=False)
-    r = cli_json('identify', '--bag', bag, '--speed-kmh', 40, '--road', ROAD,
-                 '--parameters', 'front_suspension_stiffness,rear_suspension_damping,seat_stiffness')
+    later = int(10 * FS)  # the recording starts 10 s into the drive
+    bag = write_bag(
+        tmp_path / 'offset',
+        {n: ride.outputs[o][later:] for n, o in OUTPUTS.items()},
+        40.0,
+        state=False,
+    )
+    r = cli_json(
+        'identify',
+        '--bag',
+        bag,
+        '--speed-kmh',
+        40,
+        '--road',
+        ROAD,
+        '--parameters',
+        'front_suspension_stiffness,rear_suspension_damping,seat_stiffness',
+    )
     expected = 51 * 0.25 + later * (40 / 3.6) / FS
     assert r['drives'][0]['start']['start_offset_m'] == pytest.approx(expected, abs=0.002)
     for name in r['parameters']:
@@ -227,7 +296,7 @@ def test_validate_mr_close_to_the_test_sr_further_off(bags):
         assert len(psd['test']) == len(psd['mr']) == len(psd['sr']) == len(psd['freq_hz'])
         low = np.asarray(psd['freq_hz']) < 10.0
         assert np.median(np.asarray(psd['coherence_mr'])[low]) > 0.9
-    assert d['sr_road']['iso_class'] == 'B'          # the class of the measured road's fit
+    assert d['sr_road']['iso_class'] == 'B'  # the class of the measured road's fit
     assert abs(d['start']['start_offset_m']) < 0.01
 
 
@@ -242,6 +311,7 @@ def test_validate_several_bags_give_the_speed_table(bags):
 
 def test_rosbags_and_project_bags_read_alike(bags, tmp_path):
     from ridecomfort.validation import read_drive
+
     accel = accelerations(bags['truth'], 30.0, duration=5.0)
     ours = read_drive(write_bag(tmp_path / 'ours', accel, 30.0))
     theirs = read_drive(write_rosbags_bag(tmp_path / 'theirs', accel, 30.0))
@@ -260,25 +330,50 @@ def test_class_only_identification_says_it_is_less_accurate(bags):
 
 def test_bad_input_is_one_line_and_exit_2(bags, tmp_path):
     noisy = bags['noisy'][0]
-    short = write_bag(tmp_path / 'short', accelerations(default_vehicle(), 30.0, duration=10.0), 30.0)
-    no_seat = write_bag(tmp_path / 'no_seat', accelerations(default_vehicle(), 30.0, duration=2.0), 30.0,
-                        channels=('front_body',))
-    no_speed = write_bag(tmp_path / 'no_speed', accelerations(default_vehicle(), 20.0, duration=20.0), 20.0,
-                         state=False)
+    short = write_bag(
+        tmp_path / 'short', accelerations(default_vehicle(), 30.0, duration=10.0), 30.0
+    )
+    no_seat = write_bag(
+        tmp_path / 'no_seat',
+        accelerations(default_vehicle(), 30.0, duration=2.0),
+        30.0,
+        channels=('front_body',),
+    )
+    no_speed = write_bag(
+        tmp_path / 'no_speed',
+        accelerations(default_vehicle(), 20.0, duration=20.0),
+        20.0,
+        state=False,
+    )
     short_road = tmp_path / 'short_road.csv'
     d, z = profile_road().distance[:400], profile_road().elevation[:400]
-    short_road.write_text('distance_m,elevation_m\n' + ''.join(f'{float(a)!r},{float(b)!r}\n' for a, b in zip(d, z)))
+    short_road.write_text(
+        'distance_m,elevation_m\n' + ''.join(f'{float(a)!r},{float(b)!r}\n' for a, b in zip(d, z))
+    )
     assert_one_line_error(cli('identify', '--bag', no_seat, '--road', ROAD), 'no seat IMU')
     assert_one_line_error(cli('validate', '--bag', short, '--road', ROAD), 'needs at least')
-    assert_one_line_error(cli('identify', '--bag', no_speed, '--road', ROAD), 'speed cannot be found')
-    assert_one_line_error(cli('identify', '--bag', noisy, '--road', short_road), 'shorter than the drive')
-    assert_one_line_error(cli('identify', '--bag', noisy, '--road', ROAD, '--parameters', 'spring_rate'),
-                          'spring_rate', 'not in the vehicle table')
-    assert_one_line_error(cli('identify', '--bag', noisy, '--road', ROAD, '--parameters', 'seat_position'),
-                          'geometry')
-    assert_one_line_error(cli('validate', '--bags', noisy, short, '--speeds-kmh', '20', '--road', ROAD),
-                          '1 speeds for 2 drives')
-    assert_one_line_error(cli('validate', '--bag', tmp_path / 'missing', '--road', ROAD), 'missing')
+    assert_one_line_error(
+        cli('identify', '--bag', no_speed, '--road', ROAD), 'speed cannot be found'
+    )
+    assert_one_line_error(
+        cli('identify', '--bag', noisy, '--road', short_road), 'shorter than the drive'
+    )
+    assert_one_line_error(
+        cli('identify', '--bag', noisy, '--road', ROAD, '--parameters', 'spring_rate'),
+        'spring_rate',
+        'not in the vehicle table',
+    )
+    assert_one_line_error(
+        cli('identify', '--bag', noisy, '--road', ROAD, '--parameters', 'seat_position'),
+        'geometry',
+    )
+    assert_one_line_error(
+        cli('validate', '--bags', noisy, short, '--speeds-kmh', '20', '--road', ROAD),
+        '1 speeds for 2 drives',
+    )
+    assert_one_line_error(
+        cli('validate', '--bag', tmp_path / 'missing', '--road', ROAD), 'missing'
+    )
 
 
 def test_report_section_figures_and_command_line(bags, tmp_path):
@@ -295,16 +390,38 @@ def test_report_section_figures_and_command_line(bags, tmp_path):
     from ridecomfort.report.compute import command_line
     from ridecomfort.report.document import Document
     from ridecomfort.report.figures import STYLE, Figures
-    from road_profile.roads import parse_road
+
     sub = argparse.ArgumentParser().add_subparsers()
     register(sub)
-    args = sub.choices['report'].parse_args(['--road', ROAD, '--validate-bag', str(bags['noisy'][2]),
-                                             '--validate-speeds-kmh', '40', '--out', str(tmp_path)])
+    args = sub.choices['report'].parse_args(
+        [
+            '--road',
+            ROAD,
+            '--validate-bag',
+            str(bags['noisy'][2]),
+            '--validate-speeds-kmh',
+            '40',
+            '--out',
+            str(tmp_path),
+        ]
+    )
     args.bags, args.grid, args.speeds = [], 4, [20.0]
-    assert canonical_argv(args)[-6:] == ['--validate-bag', str(bags['noisy'][2]), '--validate-speeds-kmh', '40',
-                                        '--out', str(tmp_path)]
-    run = types.SimpleNamespace(args=args, kind='file', vehicle=default_vehicle(), data={'commands': {}}, arrays={},
-                                vehicle_argv=lambda design: [])
+    assert canonical_argv(args)[-6:] == [
+        '--validate-bag',
+        str(bags['noisy'][2]),
+        '--validate-speeds-kmh',
+        '40',
+        '--out',
+        str(tmp_path),
+    ]
+    run = types.SimpleNamespace(
+        args=args,
+        kind='file',
+        vehicle=default_vehicle(),
+        data={'commands': {}},
+        arrays={},
+        vehicle_argv=lambda design: [],
+    )
     run.command = lambda key, argv: run.data['commands'].__setitem__(key, command_line(argv))
     section.compute(run)
     got = run.data['validation']

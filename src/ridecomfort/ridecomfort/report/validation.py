@@ -20,23 +20,37 @@ from pathlib import Path
 
 #: The report's figure files of this section (stale ones of an earlier run are removed).
 FIGURE_PREFIX = 'validation_'
-CHANNEL_LABELS = {'seat': 'seat', 'front_body': 'body above the front axle',
-                  'rear_body': 'body above the rear axle'}
+CHANNEL_LABELS = {
+    'seat': 'seat',
+    'front_body': 'body above the front axle',
+    'rear_body': 'body above the rear axle',
+}
 COLOURS = {'test': '#222222', 'mr': '#CC79A7', 'sr': '#009E73'}
 MAX_PANELS = 4
 
 
-# -- command line -------------------------------------------------------------------------------------
+# -- command line ---------------------------------------------------------------------------------
+
 
 def add_options(p):
     """``--validate-bag PATH`` (repeatable) and ``--validate-speeds-kmh V1,...``."""
     from ..arguments import speeds_kmh
-    p.add_argument('--validate-bag', action='append', metavar='PATH', dest='validate_bags',
-                   help='a drive to validate the model against (as ridecomfort validate: test against the '
-                        'measured road MR, the report\'s --road FILE or the shipped road, and an ISO road SR); '
-                        'repeatable; adds a PSD figure per channel and the a_w-against-speed curve')
-    p.add_argument('--validate-speeds-kmh', type=speeds_kmh, metavar='V1,V2,...',
-                   help='the speeds of the --validate-bag drives in order, km/h (default: from the bags)')
+
+    p.add_argument(
+        '--validate-bag',
+        action='append',
+        metavar='PATH',
+        dest='validate_bags',
+        help='a drive to validate the model against (as ridecomfort validate: test against the '
+        "measured road MR, the report's --road FILE or the shipped road, and an ISO road SR); "
+        'repeatable; adds a PSD figure per channel and the a_w-against-speed curve',
+    )
+    p.add_argument(
+        '--validate-speeds-kmh',
+        type=speeds_kmh,
+        metavar='V1,V2,...',
+        help='the speeds of the --validate-bag drives in order, km/h (default: from the bags)',
+    )
 
 
 def check_inputs(args):
@@ -44,10 +58,14 @@ def check_inputs(args):
     bags = getattr(args, 'validate_bags', None) or []
     for path in bags:
         if not os.path.exists(path):
-            raise ValueError(f'--validate-bag {path}: no such bag (directory, metadata.yaml or .mcap)')
+            raise ValueError(
+                f'--validate-bag {path}: no such bag (directory, metadata.yaml or .mcap)'
+            )
     speeds = getattr(args, 'validate_speeds_kmh', None)
     if speeds is not None and len(speeds) != len(bags):
-        raise ValueError(f'--validate-speeds-kmh has {len(speeds)} speeds for {len(bags)} --validate-bag drives')
+        raise ValueError(
+            f'--validate-speeds-kmh has {len(speeds)} speeds for {len(bags)} --validate-bag drives'
+        )
 
 
 def argv(args) -> list[str]:
@@ -60,7 +78,8 @@ def argv(args) -> list[str]:
     return out
 
 
-# -- numbers ------------------------------------------------------------------------------------------
+# -- numbers --------------------------------------------------------------------------------------
+
 
 def compute(run):
     """``run.data['validation']``: the ``ridecomfort validate`` result of the report's drives."""
@@ -69,6 +88,7 @@ def compute(run):
 
     from ..validation import read_drive, validate
     from .compute import num
+
     args = run.args
     bags = list(args.validate_bags)
     speeds = args.validate_speeds_kmh or [None] * len(bags)
@@ -76,11 +96,22 @@ def compute(run):
     road = profile_road(source.what, force=args.force)
     drives = [read_drive(path, speed) for path, speed in zip(bags, speeds)]
     result = validate(run.vehicle, source, drives, road=road, seed=args.seed)
-    result['mr_note'] = ('the report\'s road' if run.kind == 'file'
-                         else 'the shipped measured road (the report\'s road is synthetic)')
+    result['mr_note'] = (
+        "the report's road"
+        if run.kind == 'file'
+        else "the shipped measured road (the report's road is synthetic)"
+    )
     run.data['validation'] = result
-    cmd = ['validate', '--bags', *bags, '--road', source.what, *run.vehicle_argv('reference'),
-           '--seed', str(args.seed)]
+    cmd = [
+        'validate',
+        '--bags',
+        *bags,
+        '--road',
+        source.what,
+        *run.vehicle_argv('reference'),
+        '--seed',
+        str(args.seed),
+    ]
     if args.validate_speeds_kmh:
         cmd += ['--speeds-kmh', ','.join(num(v) for v in args.validate_speeds_kmh)]
     if args.force and run.kind == 'file':
@@ -88,10 +119,12 @@ def compute(run):
     run.command('validate', cmd + ['--json'])
 
 
-# -- figures ------------------------------------------------------------------------------------------
+# -- figures --------------------------------------------------------------------------------------
+
 
 def draw(figures):
-    """The PSD overlay per channel and the speed curve, into ``figures`` (a :class:`.figures.Figures`)."""
+    """The PSD overlay per channel and the speed curve, into ``figures`` (a
+    :class:`.figures.Figures`)."""
     for stale in Path(figures.out).glob(f'{FIGURE_PREFIX}*.png'):
         stale.unlink()
     data = figures.data.get('validation')
@@ -106,14 +139,23 @@ def draw(figures):
         for ax, d in zip(axes, shown):
             c = d['channels'][channel]
             psd = c['psd']
-            for key, style, label in (('test', '-', 'test (measured)'), ('mr', '-', 'model, measured road (MR)'),
-                                      ('sr', '--', 'model, ISO road (SR)')):
+            for key, style, label in (
+                ('test', '-', 'test (measured)'),
+                ('mr', '-', 'model, measured road (MR)'),
+                ('sr', '--', 'model, ISO road (SR)'),
+            ):
                 if psd.get(key) is None:
                     continue
                 aw = c[key]['aw']
                 err = '' if key == 'test' else f', {100 * c[key]["aw_error"]:+.1f} %'
-                ax.plot(psd['freq_hz'], psd[key], style, color=COLOURS[key], linewidth=1.8 if key == 'test' else 1.4,
-                        label=f'{label}: a_w {aw:.3f}{err}')
+                ax.plot(
+                    psd['freq_hz'],
+                    psd[key],
+                    style,
+                    color=COLOURS[key],
+                    linewidth=1.8 if key == 'test' else 1.4,
+                    label=f'{label}: a_w {aw:.3f}{err}',
+                )
             ax.set_xscale('log')
             ax.set_yscale('log')
             ax.set_xlim(data['band_hz'][0], data['band_hz'][1])
@@ -123,32 +165,54 @@ def draw(figures):
             ax.legend(loc='lower left', fontsize=8)
         axes[0].set_ylabel('acceleration PSD [(m/s²)²/Hz]')
         fig.suptitle(f'Validation, {CHANNEL_LABELS[channel]}: test against the model (Welch PSD)')
-        figures.save(fig, f'validation_{channel}', f'{FIGURE_PREFIX}psd_{channel}.png',
-                     f'PSD of the {CHANNEL_LABELS[channel]} acceleration: the recorded drive (test) against the model '
-                     f'over the measured road (MR) and over an ISO 8608 road of its class (SR); a_w (W_k) and its '
-                     f'error in the legend.')
+        figures.save(
+            fig,
+            f'validation_{channel}',
+            f'{FIGURE_PREFIX}psd_{channel}.png',
+            f'PSD of the {CHANNEL_LABELS[channel]} acceleration: the recorded drive (test) '
+            'against the model '
+            'over the measured road (MR) and over an ISO 8608 road of its class (SR); a_w (W_k) '
+            'and its '
+            f'error in the legend.',
+        )
     table = data['speed_table']
     if table['speeds_kmh']:
         fig = figures.new(8.5, 5.0)
         ax = fig.add_subplot()
         v = table['speeds_kmh']
-        for key, style, marker, label in (('test', 'none', 'o', 'test (measured)'),
-                                          ('mr', '-', 's', 'model, measured road (MR)'),
-                                          ('sr', '--', '^', 'model, ISO road (SR)')):
+        for key, style, marker, label in (
+            ('test', 'none', 'o', 'test (measured)'),
+            ('mr', '-', 's', 'model, measured road (MR)'),
+            ('sr', '--', '^', 'model, ISO road (SR)'),
+        ):
             y = [math.nan if x is None else x for x in table[key]]
-            ax.plot(v, y, linestyle=style, marker=marker, color=COLOURS[key], markersize=7, label=label)
+            ax.plot(
+                v, y, linestyle=style, marker=marker, color=COLOURS[key], markersize=7, label=label
+            )
         ax.set_xlabel('speed [km/h]')
         ax.set_ylabel('seat a_w (W_k) [m/s²]')
         ax.set_ylim(bottom=0)
         ax.set_xlim(0, max(v) * 1.1)
         ax.legend(loc='lower right')
         ax.set_title('Seat a_w against speed: test, MR and SR (paper Fig. 15 b)')
-        figures.save(fig, 'validation_speed', f'{FIGURE_PREFIX}speed.png',
-                     'Seat a_w against speed of the recorded drives (test) and of the model over the measured road '
-                     '(MR) and an ISO 8608 road of its class (SR) (paper Fig. 15 b).')
+        figures.save(
+            fig,
+            'validation_speed',
+            f'{FIGURE_PREFIX}speed.png',
+            'Seat a_w against speed of the recorded drives (test) and of the model over the '
+            'measured road '
+            '(MR) and an ISO 8608 road of its class (SR) (paper Fig. 15 b).',
+        )
 
 
-# -- document -----------------------------------------------------------------------------------------
+def _runs(runs) -> str:
+    return ', '.join(
+        f'{r["lo_hz"]:.3g}–{r["hi_hz"]:.3g} Hz ({r["worst_db"]:+.1f} dB)' for r in runs
+    )
+
+
+# -- document -------------------------------------------------------------------------------------
+
 
 def section(d, run, made):
     """The section's blocks in the document ``d`` (a :class:`.document.Document`)."""
@@ -156,29 +220,63 @@ def section(d, run, made):
     if not data:
         return
     from .document import fmt
+
     d.h(2, '8b. Validation against recorded drives (test, MR, SR)')
     mr = data['road']['mr'] or {}
-    d.p(f'Each drive compared by `ridecomfort validate` with the vehicle simulated over the measured road (MR: '
-        f'{data["mr_note"]}, `{Path(str(mr.get("source", ""))).name}`, class {mr.get("iso_class_w2", "?")}) at the '
-        f'drive\'s speed, read where the drive starts on the profile (cross-correlation), and over a synthetic '
+    d.p(
+        'Each drive compared by `ridecomfort validate` with the vehicle simulated over the '
+        'measured road (MR: '
+        f'{data["mr_note"]}, `{Path(str(mr.get("source", ""))).name}`, class '
+        f'{mr.get("iso_class_w2", "?")}) at the '
+        "drive's speed, read where the drive starts on the profile (cross-correlation), and over "
+        'a synthetic '
         f'road of its ISO 8608 class (SR). Errors are model / test − 1; PSDs by Welch over '
-        f'{data["band_hz"][0]:g}–{data["band_hz"][1]:g} Hz; bands beyond ±{data["tolerance_db"]:g} dB are listed.')
+        f'{data["band_hz"][0]:g}–{data["band_hz"][1]:g} Hz; bands beyond '
+        f'±{data["tolerance_db"]:g} dB are listed.'
+    )
     rows = []
     for drive in data['drives']:
         name = Path(os.path.normpath(drive['bag'])).name
         for channel, c in drive['channels'].items():
-            row = [name, f'{drive["speed_kmh"]:.3g}', CHANNEL_LABELS[channel], fmt(c['test']['aw'], '.4f')]
+            row = [
+                name,
+                f'{drive["speed_kmh"]:.3g}',
+                CHANNEL_LABELS[channel],
+                fmt(c['test']['aw'], '.4f'),
+            ]
             for key in ('mr', 'sr'):
                 m = c[key]
-                row += ['–', '–'] if m is None else [fmt(m['aw'], '.4f'), f'{100 * m["aw_error"]:+.1f} %']
+                row += (
+                    ['–', '–']
+                    if m is None
+                    else [fmt(m['aw'], '.4f'), f'{100 * m["aw_error"]:+.1f} %']
+                )
             rows.append(row)
-    d.table('validation', 'a_w (W_k) of the recorded drives against the model', [
-        'drive', 'v [km/h]', 'channel', 'test [m/s²]', 'MR [m/s²]', 'MR error', 'SR [m/s²]', 'SR error'], rows)
+    d.table(
+        'validation',
+        'a_w (W_k) of the recorded drives against the model',
+        [
+            'drive',
+            'v [km/h]',
+            'channel',
+            'test [m/s²]',
+            'MR [m/s²]',
+            'MR error',
+            'SR [m/s²]',
+            'SR error',
+        ],
+        rows,
+    )
     s = data['speed_table']
-    d.table('validation_speed', 'Seat a_w against speed (paper Fig. 15 b)',
-            ['v [km/h]', 'test [m/s²]', 'MR [m/s²]', 'SR [m/s²]'],
-            [[f'{v:.3g}', fmt(t, '.4f'), fmt(m, '.4f'), fmt(r, '.4f')]
-             for v, t, m, r in zip(s['speeds_kmh'], s['test'], s['mr'], s['sr'])])
+    d.table(
+        'validation_speed',
+        'Seat a_w against speed (paper Fig. 15 b)',
+        ['v [km/h]', 'test [m/s²]', 'MR [m/s²]', 'SR [m/s²]'],
+        [
+            [f'{v:.3g}', fmt(t, '.4f'), fmt(m, '.4f'), fmt(r, '.4f')]
+            for v, t, m, r in zip(s['speeds_kmh'], s['test'], s['mr'], s['sr'])
+        ],
+    )
     notes = []
     for drive in data['drives']:
         for channel, c in drive['channels'].items():
@@ -186,17 +284,24 @@ def section(d, run, made):
                 runs = c['model_over'][key], c['model_under'][key]
                 if runs[0] is None:
                     continue
-                text = '; '.join(f'{kind} {", ".join(f"{r_["lo_hz"]:.3g}–{r_["hi_hz"]:.3g} Hz ({r_["worst_db"]:+.1f} dB)" for r_ in rr)}'
-                                 for kind, rr in (('over', runs[0]), ('under', runs[1])) if rr)
+                text = '; '.join(
+                    f'{kind} {_runs(rr)}'
+                    for kind, rr in (('over', runs[0]), ('under', runs[1]))
+                    if rr
+                )
                 if text:
-                    notes.append(f'{Path(os.path.normpath(drive["bag"])).name}, {CHANNEL_LABELS[channel]}, '
-                                 f'{key.upper()} predicts {text}')
+                    notes.append(
+                        f'{Path(os.path.normpath(drive["bag"])).name}, {CHANNEL_LABELS[channel]}, '
+                        f'{key.upper()} predicts {text}'
+                    )
     if notes:
         d.p('Bands where the model over- or under-predicts the test:')
         d.ul(notes)
     for w in data['warnings']:
         d.p(f'Warning: {w}')
-    for key in [k for k in made if k.startswith('validation_') and k != 'validation_speed'] + ['validation_speed']:
+    for key in [k for k in made if k.startswith('validation_') and k != 'validation_speed'] + [
+        'validation_speed'
+    ]:
         d.figure(made, key)
     d.p('Reproduce with:')
     d.code(run.data['commands']['validate'])
