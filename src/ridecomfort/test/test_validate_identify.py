@@ -440,3 +440,26 @@ def test_report_section_figures_and_command_line(bags, tmp_path):
     assert 'Validation against recorded drives' in text and 'validation_speed.png' in text
     assert f'{100 * got["drives"][0]["channels"]["seat"]["mr"]["aw_error"]:+.1f} %' in text
     assert run.data['commands']['validate'].startswith('ridecomfort validate --bags ')
+
+
+def test_the_closed_form_windowed_model_equals_the_time_domain_simulation():
+    """The fit's model spectrum (Hann kernel on H Q, frequency domain) against the windowed DFT
+    of the time-domain simulation of the same drive (exact state-space recursion), a recording
+    of 60 s that starts 10 s into the drive (no start-up transient): 1e-3 (what the closed form
+    leaves out, the circular wrap at the window's ends, falls as 1 / duration^2)."""
+    from ridecomfort.identification import DriveFit
+    from ridecomfort.validation import MeasuredDrive, find_start, simulate_over
+
+    v = perturbed()
+    later = int(10 * FS)
+    accel = {n: a[later:] for n, a in accelerations(v, 20.0, duration=70.0).items()}
+    measured = MeasuredDrive(
+        'sim', FS, 0.0, {n: a - a.mean() for n, a in accel.items()}, 20 / 3.6, 'given'
+    )
+    start = find_start(measured, simulate_over(v, profile_road(), measured).ride.outputs, v)
+    assert start.lag == later
+    fit = DriveFit(measured, profile_road(), start.front_start_m, (0.5, 30.0), tuple(TOPICS), v)
+    model = fit.spectra(v)[0]
+    for i, name in enumerate(fit.channels):
+        error = np.sqrt(np.mean(np.abs(fit.Y[i] - model[i]) ** 2) / np.mean(np.abs(fit.Y[i]) ** 2))
+        assert error < 1e-3, (name, error)
