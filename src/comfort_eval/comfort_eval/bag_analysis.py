@@ -6,7 +6,10 @@ stamp (log time when the stamps are missing) with :class:`comfort_eval.stamps.St
 and evaluates it exactly as the comfort node and ``ridecomfort evaluate`` do. When the
 vehicle's topics are in the bag, the relative dynamic load and suspension deflection
 statistics come from ``/vehicle/axles`` (total tyre load and deflection per axle) and the
-static loads on ``/vehicle/static_tire_load``.
+static loads on ``/vehicle/static_tire_load``, and so do the ride-safety events under
+``safety`` (:func:`comfort_eval.events.axle_safety`: lift-off from the recorded tyre load; stop
+contact from the recorded deflection through the vehicle's stop law when it is given,
+``stop_force``; the bag does not record the stops' travels).
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import numpy as np
 from ride_bag import BagReader, TopicNotFoundError
 from ridecomfort_ros import contract
 
+from .events import axle_safety, event_statistics
 from .metrics import evaluate
 from .safety import ALLOWABLE_TRAVEL, deflection_statistics, rdl_from_load, rdl_statistics
 from .stamps import StampFilter, estimate_rate
@@ -43,6 +47,7 @@ class BagRide:
     rdl: dict | None = None             # axle -> RDL series
     deflection: dict | None = None      # axle -> deflection series, m
     static_loads: dict | None = None    # axle -> N
+    tire_load: dict | None = None       # axle -> total tyre load series, N
 
 
 def imu_topic_of(bag: BagReader, topic: str | None) -> str:
@@ -110,15 +115,36 @@ def _add_axles(bag: BagReader, ride: BagRide):
                 static.update({axle: float(message.msg.effort[message.msg.name.index(tire(axle))])
                                for axle in AXLES if tire(axle) in message.msg.name})
     ride.static_loads = static or None
+    ride.tire_load = {axle: js.column('effort', tire(axle))[keep] for axle in AXLES
+                      if tire(axle) in js.names}
     ride.rdl = {axle: rdl_from_load(js.column('effort', tire(axle))[keep], static[axle])
                 for axle in AXLES if axle in static and tire(axle) in js.names}
 
 
+def ride_safety(ride: BagRide, stop_force=None) -> dict | None:
+    """The ``safety`` block of a bag's ride: per axle with a recorded tyre load, the event
+    statistics; ``stop_force(axle, deflection)`` -> N is the vehicle's stop law (None: stop
+    contact unknown, its keys None). None without axle series."""
+    if not ride.tire_load:
+        return None
+    axles = tuple(ride.tire_load)
+    signals = {f'{axle}_tire_force': load for axle, load in ride.tire_load.items()}
+    signals.update({f'{axle}_rdl': r for axle, r in (ride.rdl or {}).items() if axle in axles})
+    stops = stop_force is not None and all(axle in (ride.deflection or {}) for axle in axles)
+    if stops:
+        signals.update({f'{axle}_stop_force': stop_force(axle, ride.deflection[axle])
+                        for axle in axles})
+    stats = event_statistics(signals, ride.fs, axles=axles)
+    how = 'the vehicle file\'s stops on the recorded deflection' if stops else None
+    return {'stops_from': how, **{axle: axle_safety(r, stops) for axle, r in stats.items()}}
+
+
 def analyze_bag(path, imu_topic: str | None = None, axis: str = 'z', weighting: str | None = None,
-                allowable_travel: float = ALLOWABLE_TRAVEL) -> dict:
+                allowable_travel: float = ALLOWABLE_TRAVEL, stop_force=None) -> dict:
     """The ``ridecomfort bag analyze`` result: the bag's topics, the ISO 2631-1 evaluation of
     the seat Imu (the ``ridecomfort evaluate`` keys) and, if the vehicle topics are there, the
-    RDL and deflection statistics per axle."""
+    RDL and deflection statistics and the ride-safety events per axle (see :func:`ride_safety`
+    for ``stop_force``)."""
     with BagReader(path) as bag:
         ride = read_ride(bag, imu_topic, axis)
         info = bag.info()
@@ -141,6 +167,9 @@ def analyze_bag(path, imu_topic: str | None = None, axis: str = 'z', weighting: 
     elif ride.axles_t is not None:
         result['warnings'] = result['warnings'] + [f'no static tyre loads in the bag ({STATIC_LOAD_TOPIC}): '
                                                    'RDL not evaluated']
+    safety = ride_safety(ride, stop_force)
+    if safety is not None:
+        result['safety'] = safety
     result['unknown_types'] = info['unknown_types']
     result['problems'] = info['problems'] + [f'{t}: {e}' for t, e in info['decode_errors'].items()]
     return result

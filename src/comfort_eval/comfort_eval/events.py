@@ -156,3 +156,27 @@ def event_statistics(signals: Mapping, fs: float, linear: Mapping | None = None,
     """Per-axle event statistics of a whole ride (see the module docstring); ``linear``: the
     linear model's outputs on the same road (for ``linear_rdl``)."""
     return RideEventStatistics(fs, axles).update(signals, linear).result()
+
+
+#: The stop statistics of :meth:`AxleEventStatistics.result`.
+STOP_KEYS = ('bump_stop_fraction', 'rebound_stop_fraction', 'stop_fraction', 'stop_events',
+             'max_stop_force_N')
+
+
+def axle_safety(result: Mapping, stops: bool = True) -> dict:
+    """One axle's :meth:`AxleEventStatistics.result` with the RDL of both models side by side as
+    flat keys (the ``safety.<axle>`` block of ``ridecomfort simulate``, ``evaluate`` and ``bag
+    analyze``): ``rdl_rms``, ``rdl_min``, ``rdl_max_abs`` of the ride's RDL and the same with
+    ``_linear`` of the linear model's, and ``lift_off_fraction_linear``, the linear estimate
+    (fraction of samples with RDL <= -1); None where that RDL was not given. ``stops=False``:
+    the stop force was not known (a record without it), so the :data:`STOP_KEYS` are None."""
+    out = dict(result)
+    if not stops:
+        out.update(dict.fromkeys(STOP_KEYS))
+    for suffix, key in (('', 'rdl'), ('_linear', 'linear_rdl')):
+        r = result.get(key)
+        for name in ('rms', 'min', 'max_abs'):
+            out[f'rdl_{name}{suffix}'] = None if r is None else r[name]
+    r = result.get('linear_rdl')
+    out['lift_off_fraction_linear'] = None if r is None else r['lift_off_fraction']
+    return out

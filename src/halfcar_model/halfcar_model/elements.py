@@ -131,6 +131,16 @@ class AxleElements:
         return bool(self.spring_deflection)
 
     @property
+    def present(self) -> tuple[str, ...]:
+        """The names of the elements present (``tire_lift_off``, ``bump_stop``,
+        ``rebound_stop``, ``damper_table``, ``damper_coefficients``, ``spring_table``)."""
+        return tuple(name for name, on in (
+            ('tire_lift_off', self.tire_lift_off), ('bump_stop', self.has_bump_stop),
+            ('rebound_stop', self.has_rebound_stop), ('damper_table', self.has_damper_table),
+            ('damper_coefficients', self.has_damper_coefficients),
+            ('spring_table', self.has_spring_table)) if on)
+
+    @property
     def is_linear(self) -> bool:
         """No element present: the axle is the linear model's."""
         return not (self.tire_lift_off or self.has_bump_stop or self.has_rebound_stop
@@ -216,6 +226,36 @@ def axle_problem(e: AxleElements) -> tuple[str, str] | None:
         return 'damper_bound', ('give either the damper table (damper_velocity, damper_force) '
                                 'or the coefficients (damper_bound, damper_rebound), not both')
     return None
+
+
+#: The nonlinear model of a vehicle whose file gives no element: tyres that cannot pull (the
+#: one nonlinearity every vehicle has, and the only one that needs no data beyond the linear
+#: model's; stops and tables need their travels and curves).
+TIRE_LIFT_OFF_ONLY = NonlinearElements(AxleElements(tire_lift_off=True),
+                                       AxleElements(tire_lift_off=True))
+
+
+def nonlinear_model_elements(elements: NonlinearElements | None) -> NonlinearElements:
+    """The elements the nonlinear model runs with: ``elements``, or :data:`TIRE_LIFT_OFF_ONLY`
+    when none is present (None, or every element absent)."""
+    return TIRE_LIFT_OFF_ONLY if elements is None or elements.is_linear else elements
+
+
+def stop_force(e: AxleElements, deflection) -> np.ndarray:
+    """The bump plus rebound stop force (N, tension convention: bump < 0, rebound > 0, 0 out of
+    contact) of one axle at suspension deflections ``deflection`` (m from static equilibrium,
+    + = extension): ``-(k e + p e^2)`` at bump stop compression ``e = -delta - travel > 0``,
+    ``+(k e + p e^2)`` at rebound stop compression ``e = delta - travel > 0``. The law the
+    simulation applies (``nonlinear``), for a recorded deflection (``bag analyze``)."""
+    delta = np.asarray(deflection, dtype=float)
+    force = np.zeros_like(delta)
+    if e.has_bump_stop:
+        pen = np.maximum(-delta - e.bump_stop_travel, 0.0)
+        force -= (e.bump_stop_stiffness + e.bump_stop_progression * pen) * pen
+    if e.has_rebound_stop:
+        pen = np.maximum(delta - e.rebound_stop_travel, 0.0)
+        force += (e.rebound_stop_stiffness + e.rebound_stop_progression * pen) * pen
+    return force
 
 
 def _looks_numeric(text: str) -> bool:

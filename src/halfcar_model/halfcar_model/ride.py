@@ -7,6 +7,12 @@ long as the ride needs at spacing v / fs, one road sample per time step, or a pr
 one wheelbase later and simulates the ride (:func:`halfcar_model.simulate.simulate`); the
 ride starts at rest in static equilibrium on the road with both wheels on it (t = 0 is the
 first front-road sample that has a rear partner).
+
+With nonlinear elements (``elements``, :mod:`halfcar_model.elements`) the ride is the nonlinear
+model's (:func:`halfcar_model.nonlinear.simulate_nonlinear`: tyres that lift off, stops, damper
+and spring tables; the ride then also has the event signals), optionally with the linear
+model's ride over the same road beside it (``linear=True``: the estimate a linear study makes).
+Without elements, or with none present, it is the linear model's, bit for bit.
 """
 
 from __future__ import annotations
@@ -38,6 +44,14 @@ class Drive:
     ride: Ride
     road: Road
     speed: float                    # m/s
+    #: the linear model's ride over the same road, when asked for (``drive(..., linear=True)``);
+    #: the ride itself when the model is linear
+    linear_ride: Ride | None = None
+
+    @property
+    def nonlinear(self) -> bool:
+        """Whether the ride is the nonlinear model's (it has ``events``)."""
+        return hasattr(self.ride, 'events')
 
 
 def ride_samples(duration_s: float, fs: float) -> int:
@@ -65,7 +79,7 @@ def first_ride_index(vehicle: Vehicle, speed: float, fs: float) -> int:
 
 def drive(vehicle: Vehicle, road: Road | RoadSource | str, speed: float, fs: float,
           duration_s: float | None = None, *, seed: int = DEFAULT_SEED, method: str = 'spectral',
-          envelope_m: float | None = None) -> Drive:
+          envelope_m: float | None = None, elements=None, linear: bool = False) -> Drive:
     """Ride ``vehicle`` at ``speed`` (m/s) over ``road``, sampled at ``fs`` (Hz).
 
     ``road``: a :class:`~road_profile.roads.Road` (a processed profile: the whole road minus the
@@ -73,7 +87,28 @@ def drive(vehicle: Vehicle, road: Road | RoadSource | str, speed: float, fs: flo
     :class:`~road_profile.roads.RoadSource` of kind 'iso'): synthesised from ``seed`` with
     ``method`` (and tyre enveloping over ``envelope_m``), as long as the ride (default
     :data:`DEFAULT_ISO_DURATION_S`) plus the wheelbase.
+
+    ``elements``: the vehicle's :class:`~halfcar_model.elements.NonlinearElements`; when one is
+    present the ride is the nonlinear model's (a :class:`~halfcar_model.nonlinear.NonlinearRide`).
+    ``linear``: also ride the linear model over the same road (``Drive.linear_ride``).
     """
+    road, q_front = front_road_input(vehicle, road, speed, fs, duration_s, seed=seed,
+                                     method=method, envelope_m=envelope_m)
+    from .simulate import simulate
+    if elements is None or elements.is_linear:
+        ride = simulate(vehicle, q_front, fs, speed)
+        return Drive(ride, road, float(speed), ride if linear else None)
+    from .nonlinear import simulate_nonlinear
+    return Drive(simulate_nonlinear(vehicle, elements, q_front, fs, speed), road, float(speed),
+                 simulate(vehicle, q_front, fs, speed) if linear else None)
+
+
+def front_road_input(vehicle: Vehicle, road: Road | RoadSource | str, speed: float, fs: float,
+                     duration_s: float | None = None, *, seed: int = DEFAULT_SEED,
+                     method: str = 'spectral', envelope_m: float | None = None):
+    """(the road driven, the front wheel's input q_front (m) at ``fs``) of :func:`drive` (same
+    arguments): the samples from the first that only feeds the rear wheel, so that
+    :func:`road_profile.wheel_inputs.wheel_input_pair` gives the ride's wheel inputs."""
     if not (math.isfinite(speed) and speed > 0):
         raise ValueError(f'speed must be > 0 m/s, got {speed!r}')
     if not (math.isfinite(fs) and fs > 0):
@@ -100,6 +135,5 @@ def drive(vehicle: Vehicle, road: Road | RoadSource | str, speed: float, fs: flo
                 raise ValueError(f'{road.info.get("source", "the road")}: the road ({length:g} m) lasts '
                                  f'{available / fs:.4g} s at {to_kmh(speed):g} km/h (after the wheelbase), '
                                  f'less than the {duration_s:g} s asked for')
-    from .simulate import simulate
     q_front = front_wheel_input(road.distance, road.elevation, speed, fs, n_samples=first + n_ride)
-    return Drive(simulate(vehicle, q_front, fs, speed), road, float(speed))
+    return road, q_front

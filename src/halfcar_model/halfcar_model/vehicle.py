@@ -307,11 +307,20 @@ def _short(text: str, limit: int = 200) -> str:
 
 
 def load_vehicle_model(paths: str | os.PathLike | Iterable | None = None,
-                       node: str = DEFAULT_NODE) -> VehicleModel:
+                       node: str = DEFAULT_NODE, model: str | None = None) -> VehicleModel:
     """The vehicle that node ``node`` gets from the parameter file(s) ``paths`` (rcl's rules:
     ``/**`` and node-specific entries, later files win; see :mod:`halfcar_model.parameter_file`),
-    validated, with its nonlinear elements; no file: the table's representative vehicle."""
+    validated, with its nonlinear elements; no file: the table's representative vehicle.
+
+    ``model`` ('linear' or 'nonlinear') overrides the files' ``vehicle.model`` key: 'nonlinear'
+    gives the files' elements even where they say ``model: linear`` (all absent if they have
+    none), 'linear' none."""
+    if model is not None and model not in ('linear', 'nonlinear'):
+        raise ValueError(f'model must be "linear" or "nonlinear", got {model!r}')
     if paths is None:
+        if model == 'nonlinear':
+            from .elements import NonlinearElements
+            return VehicleModel(default_vehicle(), NonlinearElements())
         return VehicleModel(default_vehicle())
     files = [paths] if isinstance(paths, (str, os.PathLike)) else list(paths)
     params = ParameterFiles(files).for_node(node)
@@ -321,8 +330,10 @@ def load_vehicle_model(paths: str | os.PathLike | Iterable | None = None,
         raise VehicleFileError(f'{source}: no {PREFIX}* parameters for node '
                                f'{node if node.startswith("/") else "/" + node} '
                                '(expected "/**: ros__parameters: vehicle: ...")')
-    return read_vehicle_block({k: v.value for k, v in block.items()}, source,
-                              {k: v.where for k, v in block.items()})
+    values = {k: v.value for k, v in block.items()}
+    if model is not None and values.get('model', 'linear') in ('linear', 'nonlinear'):
+        values['model'] = model         # (a bad value in the file is still reported)
+    return read_vehicle_block(values, source, {k: v.where for k, v in block.items()})
 
 
 def load_vehicle(paths: str | os.PathLike | Iterable | None = None, node: str = DEFAULT_NODE) -> Vehicle:

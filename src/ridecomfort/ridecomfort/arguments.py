@@ -143,6 +143,25 @@ def vehicle_from_args(args):
     return load_vehicle(args.vehicle, args.node)
 
 
+#: ``--model`` choices (simulate): the vehicle file's model key decides by default.
+MODELS = ('linear', 'nonlinear')
+
+
+def vehicle_model_from_args(args, model: str | None = None):
+    """The :class:`~halfcar_model.vehicle.VehicleModel` of ``--vehicle``/``--node``: the
+    files' model, or ``model`` ('linear' | 'nonlinear') if given. Asked for the nonlinear model
+    of files that give no element, it is the model with tyres that cannot pull
+    (:data:`halfcar_model.elements.TIRE_LIFT_OFF_ONLY`)."""
+    import dataclasses
+
+    from halfcar_model.elements import nonlinear_model_elements
+    from halfcar_model.vehicle import load_vehicle_model
+    m = load_vehicle_model(args.vehicle, args.node, model)
+    if model == 'nonlinear':
+        m = dataclasses.replace(m, elements=nonlinear_model_elements(m.elements))
+    return m
+
+
 def vehicle_label(args) -> str:
     return ' + '.join(args.vehicle) if args.vehicle else 'config/emorv.yaml'
 

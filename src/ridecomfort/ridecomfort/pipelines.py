@@ -58,11 +58,38 @@ def response_summary(vehicle, model: str, speed_kmh: float, road, road_info: dic
     return result
 
 
-def simulation_summary(drive, assessment, speed_kmh: float) -> dict:
+def ride_safety(drive, vehicle, elements=None) -> dict:
+    """The ``safety`` block of the ``simulate`` result: the model, the elements present per axle
+    and, per axle, :func:`comfort_eval.events.axle_safety` of the ride -- lift-off fraction and
+    events, minimum tyre load, stop contact and peak stop force, and the RDL next to the linear
+    model's on the same road (``Drive.linear_ride``).
+
+    A linear ride counts its own tyre load G + dynamic load, which may pull (min_tire_load_N < 0;
+    lift-off = load <= 0, i.e. RDL <= -1) and has no stops."""
+    from comfort_eval.events import axle_safety, event_statistics
+    ride = drive.ride
+    if drive.nonlinear:
+        signals = {**ride.outputs, **ride.events}
+    else:
+        signals = dict(ride.outputs)
+        for axle in ('front', 'rear'):
+            signals[f'{axle}_tire_force'] = (float(getattr(vehicle, f'{axle}_static_load'))
+                                             + ride.outputs[f'{axle}_tire_load'])
+    linear = drive.linear_ride or (None if drive.nonlinear else ride)
+    linear = None if linear is None else linear.outputs
+    stats = event_statistics(signals, ride.fs, linear)
+    result = {'model': 'nonlinear' if drive.nonlinear else 'linear'}
+    result['elements'] = {axle: list(elements.axle(axle).present) if drive.nonlinear else []
+                          for axle in stats}
+    result.update({axle: axle_safety(s) for axle, s in stats.items()})
+    return result
+
+
+def simulation_summary(drive, assessment, speed_kmh: float, safety: dict | None = None) -> dict:
     """The ``ridecomfort simulate`` result of a drive (:func:`halfcar_model.ride.drive`) and its
     assessment (:func:`comfort_eval.assess.assess_ride`): RMS and max |x| of the outputs over
     the whole ride, the seat's ISO 2631-1 evaluation (W_k), the ride-safety statistics, and
-    the road with its ISO 8608 fit."""
+    the road with its ISO 8608 fit; ``safety`` (:func:`ride_safety`) under its key."""
     ride = drive.ride
     y = ride.outputs
     result = {'fs_hz': ride.fs, 'duration_s': ride.t.size / ride.fs, 'samples': int(ride.t.size),
@@ -74,21 +101,29 @@ def simulation_summary(drive, assessment, speed_kmh: float) -> dict:
                    'seat': seat.as_dict(),
                    'rdl': {axle: s.as_dict() for axle, s in assessment.rdl.items()},
                    'deflection': {axle: s.as_dict() for axle, s in assessment.deflection.items()}})
+    if safety is not None:
+        result['safety'] = safety
     return result
 
 
 def simulate_ride(vehicle, road, speed_kmh_value: float, fs: float, duration_s=None,
                   seed_value: int = DEFAULT_SEED, method: str = 'spectral', envelope_m=None,
-                  processing: dict | None = None):
-    """(drive, the ``simulate`` result): the ride over ``road`` (a RoadSource) and its summary."""
+                  processing: dict | None = None, *, elements=None):
+    """(drive, the ``simulate`` result): the ride over ``road`` (a RoadSource) and its summary.
+
+    ``elements`` (:class:`halfcar_model.elements.NonlinearElements`): ride the nonlinear model
+    when one is present, the linear one over the same road beside it (see :func:`ride_safety`);
+    otherwise the linear model, bit for bit."""
     from comfort_eval.assess import assess_ride
     from halfcar_model.ride import drive as drive_over
     from road_profile.roads import profile_road
     speed = from_kmh(speed_kmh_value)
+    model = {'elements': elements, 'linear': elements is not None and not elements.is_linear}
     if road.kind == 'iso':
         drive = drive_over(vehicle, road, speed, fs, duration_s, seed=seed_value, method=method,
-                           envelope_m=envelope_m)
+                           envelope_m=envelope_m, **model)
     else:
         profile = profile_road(road.what, envelope_m=envelope_m, **(processing or {}))
-        drive = drive_over(vehicle, profile, speed, fs, duration_s)
-    return drive, simulation_summary(drive, assess_ride(drive.ride.outputs, fs), speed_kmh_value)
+        drive = drive_over(vehicle, profile, speed, fs, duration_s, **model)
+    return drive, simulation_summary(drive, assess_ride(drive.ride.outputs, fs), speed_kmh_value,
+                                     ride_safety(drive, vehicle, elements))

@@ -31,6 +31,7 @@ DURATION = 4.0
 ISO_FIGURES = {'axles.png', 'road_profile.png', 'road_psd_synthetic.png', 'road_psd_measured.png',
                'frequency_response.png', 'time_histories.png', 'sensitivity_stiffness.png',
                'sensitivity_damping.png', 'speed_sweep.png', 'road_vs_seat_psd.png', 'road_vs_seat_psd_zoom.png'}
+ISO_FIGURES |= {'nonlinear_tire_load.png'}          # linear against nonlinear model
 
 
 def ridecomfort(*args, check=True) -> subprocess.CompletedProcess:
@@ -362,6 +363,26 @@ def test_commands_printed_are_those_run(report):
     prov = report['json']['provenance']
     for package in ('python', 'numpy', 'scipy', 'matplotlib', 'suspension_optimizer'):
         assert prov['versions'][package]
+
+
+def test_nonlinear_table_equals_simulate_model_nonlinear(report):
+    md, doc = report['md'], report['json']
+    cmd = doc['commands']['simulate_nonlinear']
+    assert '--model nonlinear' in cmd and '--road iso:E' in cmd and '--speed-kmh 40' in cmd
+    r = cli_json('simulate', '--model', 'nonlinear', '--road', 'iso:E', '--speed-kmh', 40,
+                 '--fs', 1000, '--seed', 0, '--duration-s', DURATION)
+    assert doc['nonlinear']['result']['safety'] == r['safety']
+    t = table(md, 'linear against nonlinear model')
+    for i, axle in enumerate(('front', 'rear')):
+        s = r['safety'][axle]
+        agrees(t['wheel off the ground, nonlinear [% of the ride]'][i], s['lift_off_fraction'],
+               100)
+        assert t['lift-off events'][i] == str(s['lift_off_events'])
+        agrees(t['RDL ≤ −1, linear estimate [% of the ride]'][i],
+               s['lift_off_fraction_linear'], 100)
+        agrees(t['RDL rms, nonlinear [–]'][i], s['rdl_rms'])
+        agrees(t['RDL rms, linear [–]'][i], s['rdl_rms_linear'])
+        assert s['lift_off_events'] > 0             # the rough road does lift the wheels off
 
 
 # -- a profile file as the road ----------------------------------------------------------------------

@@ -8,9 +8,21 @@ from comfort_eval.safety import ALLOWABLE_TRAVEL
 from ..arguments import add_json_option, positive
 
 
+def stop_law(args):
+    """The stop force (axle, deflection) -> N of the ``--vehicle`` files' stops (none: 0), or
+    None without ``--vehicle`` (the bag does not record the stops)."""
+    if not args.vehicle:
+        return None
+    from halfcar_model.elements import NonlinearElements, stop_force
+    from halfcar_model.vehicle import load_vehicle_model
+    elements = load_vehicle_model(args.vehicle, args.node).elements or NonlinearElements()
+    return lambda axle, deflection: stop_force(elements.axle(axle), deflection)
+
+
 def cmd_bag_analyze(args) -> dict:
     from comfort_eval.bag_analysis import analyze_bag
-    return analyze_bag(args.path, args.imu_topic, args.axis, args.weighting, args.travel)
+    return analyze_bag(args.path, args.imu_topic, args.axis, args.weighting, args.travel,
+                       stop_force=stop_law(args))
 
 
 def render_bag_analysis(r: dict) -> str:
@@ -35,6 +47,15 @@ def render_bag_analysis(r: dict) -> str:
             d = r['deflection'][axle]
             lines.append(f'  {axle} deflection rms {d["rms"]:.5f} m, max {d["max_abs"]:.5f} m, 3 sigma '
                          f'{d["three_sigma"]:.5f} m of {d["allowable_travel"]:g} m')
+    for axle in ('front', 'rear'):
+        e = r.get('safety', {}).get(axle)
+        if e:
+            stops = ('' if e['max_stop_force_N'] is None else
+                     f', bump stop {100 * e["bump_stop_fraction"]:.2f}% of the time, max stop '
+                     f'force {e["max_stop_force_N"]:.1f} N')
+            lines.append(f'  {axle} lift-off {100 * e["lift_off_fraction"]:.2f}% of the time in '
+                         f'{e["lift_off_events"]} events, min tyre load '
+                         f'{e["min_tire_load_N"]:.1f} N{stops}')
     for key in ('warnings', 'problems'):
         lines += [f'{key[:-1]}: {w}' for w in r.get(key, [])]
     if r.get('unknown_types'):
@@ -75,13 +96,23 @@ def register(sub):
                                    'and spans, the ridecomfort evaluate results of the chosen sensor_msgs/Imu '
                                    'topic (header stamps for timing, gaps and duplicates reported; gravity in the '
                                    'signal is fine), and RDL / deflection statistics when /vehicle/axles and '
-                                   '/vehicle/static_tire_load are in the bag.')
+                                   '/vehicle/static_tire_load are in the bag, with the lift-off '
+                                   'events from the recorded tyre loads; --vehicle FILE (the '
+                                   'recorded vehicle\'s) adds the stop contact and force from the '
+                                   'recorded deflection through its stops (without it they are '
+                                   'unknown, null).')
     a.add_argument('path', metavar='PATH', help='bag directory, metadata.yaml or .mcap file')
     a.add_argument('--imu-topic', metavar='T', help='sensor_msgs/Imu topic (default /vehicle/seat/imu or the only one)')
     a.add_argument('--axis', choices=('x', 'y', 'z'), default='z', help='linear_acceleration axis (default z)')
     a.add_argument('--weighting', metavar='NAME', help='weighting (default Wk for z, Wd for x/y)')
     a.add_argument('--travel', type=positive('the allowable travel', 'm', maximum=1.0), default=ALLOWABLE_TRAVEL,
                    help=f'allowable suspension travel, m (default {ALLOWABLE_TRAVEL:g})')
+    a.add_argument('--vehicle', metavar='FILE', action='append',
+                   help='the recorded vehicle\'s parameter file (repeatable, later files win): '
+                        'its bump and rebound stops give the stop contact and force from the '
+                        'recorded deflection (default: none, stop statistics null)')
+    a.add_argument('--node', metavar='NAME', default='halfcar_model',
+                   help='the node whose view of the files to take (default halfcar_model)')
     add_json_option(a)
     a.set_defaults(func=cmd_bag_analyze, render=render_bag_analysis)
     i = bag.add_parser('info', help='what a bag holds (like ros2 bag info): files, duration, topics with '

@@ -2,6 +2,13 @@
 
 The numerical modules are imported when the command runs: every ``ridecomfort`` command loads
 this registration, and scipy.signal alone takes most of a second to import.
+
+A record with tyre-load columns, ``front_tire_force_N`` / ``rear_tire_force_N`` (the total
+vertical tyre load per axle, N, as the nonlinear ``simulate --out`` writes it or wheel-force
+transducers measure it), optionally ``<axle>_stop_force_N`` (N, bump < 0, rebound > 0) and
+``<axle>_rdl``, also gets the ride-safety events per axle under ``safety``
+(:func:`comfort_eval.events.axle_safety`: lift-off fraction and events, minimum tyre load, stop
+contact, peak stop force, RDL).
 """
 
 from __future__ import annotations
@@ -15,6 +22,25 @@ from ..jsonio import fmt, table
 #: Column names recognised as the translational axes of a multi-axis record.
 AXIS_COLUMNS = {axis: (axis, f'a{axis}', f'accel_{axis}', f'accel_{axis}_m_s2') for axis in 'xyz'}
 DEFAULT_COLUMN = 'accel_m_s2'
+#: Columns of the ride-safety events, per axle: signal name (comfort_eval.events) -> column.
+SAFETY_COLUMNS = {axle: {'tire_force': f'{axle}_tire_force_N',
+                         'stop_force': f'{axle}_stop_force_N', 'rdl': f'{axle}_rdl'}
+                  for axle in ('front', 'rear')}
+
+
+def _safety_columns(names: list[str]) -> dict[str, str]:
+    """signal (``front_tire_force``, ...) -> column, for the axles with a tyre-force column."""
+    return {f'{axle}_{signal}': column for axle, cols in SAFETY_COLUMNS.items()
+            if cols['tire_force'] in names for signal, column in cols.items() if column in names}
+
+
+def _safety(record, columns: dict[str, str]) -> dict:
+    from comfort_eval.events import axle_safety, event_statistics
+    axles = tuple(a for a in SAFETY_COLUMNS if f'{a}_tire_force' in columns)
+    signals = {s: record.columns[c] for s, c in columns.items()}
+    stats = event_statistics(signals, record.fs, axles=axles)
+    return {'columns': dict(columns),
+            **{axle: axle_safety(r, f'{axle}_stop_force' in columns) for axle, r in stats.items()}}
 
 
 def axis_factors(text: str) -> dict[str, float]:
@@ -49,11 +75,12 @@ def cmd_evaluate(args) -> dict:
     from comfort_eval.weighting import weighting_parameters
 
     names = _header(args.file)
+    safety = _safety_columns(names)
     axes = {} if args.column or DEFAULT_COLUMN in names else _axis_columns(names)
     if axes:
         if args.weighting:
             raise ValueError('--weighting applies to one column; x/y/z records use Wd, Wd, Wk')
-        record = read_csv(args.file, list(axes.values()))
+        record = read_csv(args.file, list(dict.fromkeys([*axes.values(), *safety.values()])))
         result = metrics.evaluate_axes({a: record.columns[c] for a, c in axes.items()}, record.fs,
                                        args.axis_factors or metrics.SEATED_FACTORS).as_dict()
         result['columns'] = axes
@@ -63,7 +90,7 @@ def cmd_evaluate(args) -> dict:
             raise ValueError(f'{args.file}: no column {column} (found: {", ".join(names)}); name one with '
                              f'--column, or give x/y/z columns')
         weighting = weighting_parameters(args.weighting or 'Wk').name      # refuse a bad name first
-        record = read_csv(args.file, [column])
+        record = read_csv(args.file, list(dict.fromkeys([column, *safety.values()])))
         result = metrics.evaluate(record.columns[column], record.fs, weighting).as_dict()
         if result['weighting'] == 'Wk':
             result['aw_paper'] = metrics.aw_paper_from_signal(record.columns[column], record.fs)
@@ -71,6 +98,8 @@ def cmd_evaluate(args) -> dict:
     result['file'] = args.file
     result['t0_s'] = record.t0
     result['warnings'] = record.notes + result['warnings']
+    if safety:
+        result['safety'] = _safety(record, safety)
     return result
 
 
@@ -87,6 +116,14 @@ def render_evaluate(r) -> str:
         if 'aw_paper' in r:
             rows.append(("a_w, the paper's basic method", fmt(r['aw_paper'], '.4f'), 'm/s^2'))
     rows.append(('comfort (Annex C)', ' / '.join(r['comfort']) or '-', ''))
+    for axle, e in ((a, r['safety'][a]) for a in SAFETY_COLUMNS if a in r.get('safety', {})):
+        rows += [(f'{axle} lift-off: time / events', f'{100 * e["lift_off_fraction"]:.2f} / '
+                  f'{e["lift_off_events"]}', '% / count'),
+                 (f'{axle} min tyre load', f'{e["min_tire_load_N"]:.1f}', 'N')]
+        if e['max_stop_force_N'] is not None:
+            rows.append((f'{axle} bump stop: time / max stop force',
+                         f'{100 * e["bump_stop_fraction"]:.2f} / {e["max_stop_force_N"]:.1f}',
+                         '% / N'))
     what = f'{r.get("column") or ", ".join(r["columns"].values())} of {r["file"]}'
     head = f'{what}: {r["samples"]} samples at {r["fs_hz"]:g} Hz ({r["duration_s"]:.2f} s)'
     return '\n'.join([head, table(('ISO 2631-1', 'value', 'unit'), rows, 'lrl')]

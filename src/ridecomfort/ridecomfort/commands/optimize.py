@@ -4,16 +4,23 @@ The options are generated from the optimiser's settings table
 (:data:`suspension_optimizer.problem.SETTINGS`), the same table the optimiser node declares its
 parameters from; ``--road iso:CLASS|FILE`` names the design road (a FILE: the spectrum fitted to
 it), ``--road-class`` is its deprecated spelling.
+
+``--check nonlinear`` re-checks the designs in the nonlinear time domain on that road and speed
+(the road itself: ``iso:CLASS`` synthesised from ``--check-seed``, or the profile FILE) and
+reports which lift off or touch a stop; ``--constrain lift-off,stops`` adds "no lift-off" / "no
+stop contact" as constraints (:mod:`suspension_optimizer.nonlinear_check`).
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 
 from suspension_optimizer.problem import MAX_CANDIDATES, SETTINGS
 
 from ..arguments import (add_json_option, add_road_option, add_setting_options, add_vehicle_option,
-                         settings_from_args, vehicle_from_args, vehicle_label)
+                         number, positive, ride_rate, seed, settings_from_args, vehicle_label,
+                         vehicle_model_from_args)
 from ..jsonio import table
 
 DESIGNS = ('reference', 'quarter_car', 'optimum')
@@ -44,21 +51,61 @@ def _progress_printer():
     return show
 
 
+def constraint_list(text: str) -> tuple[str, ...]:
+    """``lift-off,stops`` (argparse type)."""
+    from suspension_optimizer.nonlinear_check import CONSTRAINTS
+    names = tuple(dict.fromkeys(n.strip() for n in text.split(',')))
+    bad = [n for n in names if n not in CONSTRAINTS]
+    if bad or not names:
+        raise argparse.ArgumentTypeError(f'expected some of {",".join(CONSTRAINTS)}, got {text!r}')
+    return names
+
+
+def nonlinear_check(args, model, problem, result, progress) -> None:
+    """``--check nonlinear`` and ``--constrain``: the ``nonlinear_check`` and ``constrained``
+    blocks of the result."""
+    from suspension_optimizer import nonlinear_check as nc
+    checker = nc.DesignChecker(model.vehicle, model.elements,
+                               nc.CheckRide(args.road, problem.speed_kmh, args.check_duration_s,
+                                            args.check_fs, args.check_seed))
+    grid = nc.ranked_grid_designs(problem)
+    constraints = args.constrain or ()
+    result['nonlinear_check'] = nc.check_designs(problem, result, checker, args.check_designs,
+                                                 constraints, progress, grid)
+    if constraints:
+        result['constrained'] = nc.constrained_optimum(problem, result, checker, constraints,
+                                                       args.check_limit, progress, grid)
+    result['nonlinear_check']['rides'] = checker.rides
+
+
 def cmd_optimize(args) -> dict:
     from halfcar_model.vehicle import vehicle_yaml
     from suspension_optimizer.optimize import optimize
     from suspension_optimizer.problem import problem_from_settings
-    vehicle = vehicle_from_args(args)
+    model = vehicle_model_from_args(args)
+    vehicle = model.vehicle
     problem = problem_from_settings(vehicle, problem_settings(args))
-    result = optimize(problem, progress=_progress_printer(), sensitivity=args.sensitivity,
+    progress = _progress_printer()
+    result = optimize(problem, progress=progress, sensitivity=args.sensitivity,
                       speed_sweep=args.speed_sweep)
+    if args.check or args.constrain:
+        nonlinear_check(args, model, problem, result, progress)
     if args.write_vehicle:
-        best = vehicle.replace(**result['optimum'].parameters)
-        header = (f'Optimised by ridecomfort optimize: alpha {problem.alpha}, {problem.speed_kmh:g} km/h, '
-                  f'road {problem.road_label or problem.road.gd_n0}, objective {result["optimum"].objective:.4f} '
-                  f'(reference 1).\nBased on {vehicle_label(args)}; SI units, axle values.')
+        constrained = result.get('constrained', {}).get('design')
+        chosen = constrained or result['optimum'].as_dict()
+        best = vehicle.replace(**chosen['parameters'])
+        elements = model.elements
+        if elements is not None:
+            from suspension_optimizer.nonlinear_check import design_elements
+            elements = design_elements(vehicle, elements, chosen['parameters'])
+        which = (f'constrained (--constrain {",".join(args.constrain)}) objective' if constrained
+                 else 'objective')
+        header = (f'Optimised by ridecomfort optimize: alpha {problem.alpha}, '
+                  f'{problem.speed_kmh:g} km/h, road {problem.road_label or problem.road.gd_n0}, '
+                  f'{which} {chosen["objective"]:.4f} (reference 1).\nBased on '
+                  f'{vehicle_label(args)}; SI units, axle values.')
         with open(args.write_vehicle, 'w', encoding='utf-8') as out:
-            out.write(vehicle_yaml(best, header))
+            out.write(vehicle_yaml(best, header, elements))
         result['vehicle_file'] = args.write_vehicle
     return result
 
@@ -107,10 +154,47 @@ def render_speed_sweep(s: dict) -> list[str]:
                 'TD = time domain over the measured / a synthetic ISO road', table(head, rows)]
 
 
+def render_check(c: dict) -> list[str]:
+    head = ['design', 'objective', 'FD feasible', 'lift-off f/r [%]', 'events f/r', 'stop f/r [%]',
+            'max stop force [N]', 'passes']
+    rows = []
+    for name, d in c['designs'].items():
+        f, r = d['front'], d['rear']
+        rows.append([name, f'{d["objective"]:.4f}', str(d['feasible']),
+                     f'{100 * f["lift_off_fraction"]:.2f} / {100 * r["lift_off_fraction"]:.2f}',
+                     f'{f["lift_off_events"]} / {r["lift_off_events"]}',
+                     f'{100 * (f["bump_stop_fraction"] + f["rebound_stop_fraction"]):.2f} / '
+                     f'{100 * (r["bump_stop_fraction"] + r["rebound_stop_fraction"]):.2f}',
+                     f'{max(f["max_stop_force_N"], r["max_stop_force_N"]):.0f}', str(d['passes'])])
+    els = '; '.join(f'{a}: {", ".join(e) or "none"}' for a, e in c['elements'].items())
+    length = 'the whole road' if c['duration_s'] is None else f'{c["duration_s"]:g} s'
+    return ['', f'Nonlinear time-domain check ({c["road"]}, {c["speed_kmh"]:g} km/h, {length} at '
+                f'{c["fs_hz"]:g} Hz; elements {els}):', table(head, rows),
+            f'lift off: {", ".join(c["lifting_off"]) or "none"}; '
+            f'touch a stop: {", ".join(c["hitting_stops"]) or "none"}']
+
+
+def render_constrained(c: dict) -> list[str]:
+    what = ', '.join(c['constraints'])
+    if c['design'] is None:
+        return [f'CONSTRAINED ({what}): no design found: {c["infeasible"]}']
+    p = c['design']['parameters']
+    return [f'Constrained optimum ({what}), candidate {c["rank"]} of {c["candidates"]} '
+            f'({c["checked"]} rides): objective {c["design"]["objective"]:.4f}, '
+            f'k_f {p["front_suspension_stiffness"]:.1f}, '
+            f'k_r {p["rear_suspension_stiffness"]:.1f} N/m, '
+            f'c_f {p["front_suspension_damping"]:.1f}, '
+            f'c_r {p["rear_suspension_damping"]:.1f} N s/m']
+
+
 def render_optimize(result) -> str:
     lines = [render_designs(result), f'\n{result["evaluations"]:,} evaluations in {result["elapsed_s"]:.2f} s']
     if 'infeasible' in result:
         lines.append('INFEASIBLE: ' + result['infeasible'])
+    if 'nonlinear_check' in result:
+        lines += render_check(result['nonlinear_check'])
+    if 'constrained' in result:
+        lines += render_constrained(result['constrained'])
     if 'sensitivity' in result:
         lines += render_sensitivity(result['sensitivity'])
     if 'speed_sweep' in result:
@@ -131,6 +215,31 @@ def register(sub):
     p.add_argument('--write-vehicle', metavar='OUT.yaml', help='write a vehicle file with the optimum')
     p.add_argument('--sensitivity', action='store_true', help='add the sensitivity maps (Figures 6-7)')
     p.add_argument('--speed-sweep', action='store_true', help='add the 5-40 km/h speed sweep (Table 3, Figure 15)')
+    from suspension_optimizer.nonlinear_check import CHECK_DESIGNS, CHECK_LIMIT, CHECK_RATE, CHECKS
+    c = p.add_argument_group('nonlinear check',
+                             'the designs driven over --road at --speed-kmh with the nonlinear '
+                             'model (the vehicle file\'s elements; tyres that cannot pull if it '
+                             'has none)')
+    c.add_argument('--check', choices=CHECKS,
+                   help='re-check the best designs: which lift off or touch a stop')
+    c.add_argument('--constrain', type=constraint_list, metavar='lift-off,stops',
+                   help='add no lift-off and/or no stop contact as constraints (implies --check '
+                        'nonlinear)')
+    c.add_argument('--check-designs', default=CHECK_DESIGNS, metavar='N',
+                   type=number('the designs to check', minimum=0, maximum=1000, integer=True),
+                   help=f'best feasible grid designs checked beside the three reported '
+                        f'(default {CHECK_DESIGNS})')
+    c.add_argument('--check-limit', default=CHECK_LIMIT, metavar='N',
+                   type=number('the check limit', minimum=1, maximum=100000, integer=True),
+                   help=f'most designs the constrained search drives (default {CHECK_LIMIT})')
+    c.add_argument('--check-duration-s', metavar='S',
+                   type=positive('the check duration', 's', maximum=1e5),
+                   help='length of each check ride, s (default 60 s on iso, the whole road for a '
+                        'file)')
+    c.add_argument('--check-fs', type=ride_rate, default=CHECK_RATE, metavar='HZ',
+                   help=f'sample rate of the check rides, Hz (default {CHECK_RATE:g})')
+    c.add_argument('--check-seed', type=seed, default=0, metavar='N',
+                   help='seed of the synthetic iso road of the check rides (default 0)')
     add_json_option(p)
     p.set_defaults(func=cmd_optimize, render=render_optimize)
 

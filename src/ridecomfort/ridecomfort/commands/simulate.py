@@ -20,6 +20,14 @@ wheel inputs ``q_front_m``, ``q_rear_m`` and every model output, the unit in the
 (``seat_accel_m_s2``, ``front_deflection_m``, ``front_tire_load_N``, ``front_rdl`` relative);
 ``DIR/road.csv``, the road driven (``distance_m,elevation_m``); and ``DIR/summary.json``, the
 result printed with ``--json``.
+
+The model is the vehicle file's (``vehicle.model``) unless ``--model linear|nonlinear`` says;
+the nonlinear model of a file without elements has tyres that cannot pull. ``safety`` reports
+per axle the lift-off fraction and events, the minimum tyre load, stop contact and the peak
+stop force, and the RDL next to the linear model's over the same road
+(:func:`ridecomfort.pipelines.ride_safety`); a nonlinear ride's ``--out`` adds the event
+signals (``front_tire_force_N`` = total tyre load, ``front_stop_force_N``,
+``front_suspension_force_N``, ``front_tire_contact``, ...).
 """
 
 from __future__ import annotations
@@ -32,8 +40,9 @@ from halfcar_model.matrices import OUTPUTS
 from halfcar_model.ride import DEFAULT_ISO_DURATION_S
 from road_profile.roads import DEFAULT_SEED
 
-from ..arguments import (add_envelope_option, add_json_option, add_processing_options, add_road_option,
-                         add_vehicle_option, positive, ride_rate, seed, speed_kmh, vehicle_from_args)
+from ..arguments import (MODELS, add_envelope_option, add_json_option, add_processing_options,
+                         add_road_option, add_vehicle_option, positive, ride_rate, seed, speed_kmh,
+                         vehicle_model_from_args)
 from ..jsonio import fmt, table, write_json
 from ..pipelines import simulate_ride
 from .road import METHODS, warn
@@ -51,6 +60,10 @@ def write_ride(out: Path, drive, fmt_: str, result: dict):
     out.mkdir(parents=True, exist_ok=True)
     columns = {'t_s': ride.t, 'q_front_m': ride.q_front, 'q_rear_m': ride.q_rear}
     columns.update({column_name(name, OUTPUTS[name]): ride.outputs[name] for name in OUTPUTS})
+    if drive.nonlinear:
+        from halfcar_model.nonlinear import EVENT_SIGNALS
+        columns.update({column_name(name, EVENT_SIGNALS[name.split('_', 1)[1]]): signal
+                        for name, signal in ride.events.items()})
     if fmt_ == 'npz':
         np.savez(out / 'ride.npz', fs_hz=ride.fs, **columns)
     else:
@@ -63,8 +76,10 @@ def write_ride(out: Path, drive, fmt_: str, result: dict):
 def cmd_simulate(args) -> dict:
     processing = {'elevation_unit': args.elevation_unit, 'resample_dx': args.resample_dx,
                   'highpass_m': args.highpass_m, 'force': args.force}
-    drive, result = simulate_ride(vehicle_from_args(args), args.road, args.speed_kmh, args.fs, args.duration_s,
-                                  args.seed, args.method, args.envelope_m, processing)
+    model = vehicle_model_from_args(args, args.model)
+    drive, result = simulate_ride(model.vehicle, args.road, args.speed_kmh, args.fs,
+                                  args.duration_s, args.seed, args.method, args.envelope_m,
+                                  processing, elements=model.elements)
     warn('simulate', drive.road.warnings)
     if args.out:
         write_ride(Path(args.out), drive, args.format, result)
@@ -85,10 +100,22 @@ def render_simulate(result) -> str:
                  (f'{axle} wheel off the ground (RDL <= -1)', f'{100 * r["lift_off_fraction"]:.2f}', '% of the time'),
                  (f'{axle} deflection 3 sigma / max |.|', f'{d["three_sigma"]:.5f} / {d["max_abs"]:.5f}',
                   f'm (travel {d["allowable_travel"]:g} m)')]
+    safety = result['safety']
+    if safety['model'] == 'nonlinear':
+        for axle in ('front', 'rear'):
+            e = safety[axle]
+            rows += [(f'{axle} lift-off: time / events',
+                      f'{100 * e["lift_off_fraction"]:.2f} / {e["lift_off_events"]}', '% / count'),
+                     (f'{axle} min tyre load', f'{e["min_tire_load_N"]:.1f}', 'N'),
+                     (f'{axle} bump stop: time / max stop force',
+                      f'{100 * e["bump_stop_fraction"]:.2f} / {e["max_stop_force_N"]:.1f}',
+                      '% / N'),
+                     (f'{axle} RDL rms: nonlinear / linear',
+                      f'{e["rdl_rms"]:.4f} / {e["rdl_rms_linear"]:.4f}', '')]
     rows += [('body accel rms', fmt(result['body_accel_rms'], '.4f'), 'm/s^2'),
              ('pitch accel rms', fmt(result['pitch_accel_rms'], '.4f'), 'rad/s^2')]
     head = (f'{result["duration_s"]:.2f} s at {result["fs_hz"]:g} Hz ({result["samples"]} samples), '
-            f'{result["speed_kmh"]:g} km/h over {road["source"]}{fitted}')
+            f'{result["speed_kmh"]:g} km/h over {road["source"]}{fitted}, {safety["model"]} model')
     lines = [head, table(('', 'value', 'unit'), rows, 'lrl')]
     lines += [f'warning: {w}' for w in result['seat']['warnings']]
     if result.get('out'):
@@ -116,6 +143,10 @@ def register(sub):
                    help='generator of an iso road (default spectral)')
     add_envelope_option(p)
     add_processing_options(p)
+    p.add_argument('--model', choices=MODELS,
+                   help='linear, or nonlinear (lift-off, stops, damper and spring tables of the '
+                        'vehicle file; tyres that cannot pull if it has none); default: the '
+                        'file\'s vehicle.model')
     p.add_argument('--out', metavar='DIR', help='write ride.csv|ride.npz, road.csv and summary.json here')
     p.add_argument('--format', choices=('csv', 'npz'), default='csv',
                    help='time-series format for --out (default csv)')

@@ -15,7 +15,7 @@ from .compute import DESIGNS, ReportRun, command_line, num
 FIGURE_FILES = ('axles.png', 'road_profile.png', 'road_psd_synthetic.png', 'road_psd_measured.png',
                 'frequency_response.png', 'time_histories.png', 'sensitivity_stiffness.png',
                 'sensitivity_damping.png', 'speed_sweep.png', 'road_vs_seat_psd.png', 'road_vs_seat_psd_zoom.png',
-                'bag_time_histories.png')
+                'bag_time_histories.png', 'nonlinear_tire_load.png')
 
 
 def canonical_argv(args) -> list[str]:
@@ -46,6 +46,8 @@ def build_report(args, out: Path) -> dict:
     t0 = time.perf_counter()
     args.argv = canonical_argv(args)
     run = ReportRun(args, out).run()
+    from .nonlinear import compute_nonlinear, draw_nonlinear, section_nonlinear
+    compute_nonlinear(run)
     for name in FIGURE_FILES:
         stale = out / name
         if stale.exists():
@@ -53,9 +55,11 @@ def build_report(args, out: Path) -> dict:
     from .figures import Figures
     t_fig = time.perf_counter()
     made = Figures(run, out).draw_all()
+    made.update(draw_nonlinear(run, out))
     run.data['timing_s']['figures'] = time.perf_counter() - t_fig
     from .document import build_document
     doc = build_document(run, made)
+    section_nonlinear(doc, run, made)
     md_path, html_path, json_path = out / 'report.md', out / 'report.html', out / 'report.json'
     md_path.write_text(doc.markdown(), encoding='utf-8')
     html_path.write_text(doc.html(out, 'Ride comfort report'), encoding='utf-8')

@@ -1,0 +1,207 @@
+"""The nonlinear model through the CLI: ``simulate --model`` and its ``safety`` block, the same
+event statistics in ``evaluate`` (tyre-load columns) and ``bag analyze`` (``/vehicle/axles``).
+
+References: the study's claim (no lift-off on the class C, 30 km/h default case) and a rough
+case that lifts off (class E, 40 km/h); for evaluate and the bag, signals whose lift-off and
+stop-contact times are known in closed form (a sinusoidal tyre load and deflection), counted
+by an arcsine, not by the code under test.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from clitest import assert_one_line_error, run, run_json
+from halfcar_model.vehicle import load_vehicle_model
+
+ROOT = Path(__file__).resolve().parents[3]
+NONLINEAR_FILE = ROOT / 'config' / 'emorv_nonlinear.yaml'
+#: The contract of ``simulate --json``: these keys per axle under safety.front / safety.rear.
+CONTRACT = ('lift_off_fraction', 'lift_off_events', 'min_tire_load_N', 'bump_stop_fraction',
+            'max_stop_force_N', 'rdl_rms', 'rdl_rms_linear')
+
+
+def test_class_c_at_30_kmh_no_lift_off_class_e_at_40_kmh_lifts_off():
+    c = run_json('simulate', '--vehicle', NONLINEAR_FILE, '--road', 'iso:C', '--speed-kmh', 30)
+    e = run_json('simulate', '--vehicle', NONLINEAR_FILE, '--road', 'iso:E', '--speed-kmh', 40)
+    for result in (c, e):
+        s = result['safety']
+        assert s['model'] == 'nonlinear'
+        assert s['elements']['front'] == ['tire_lift_off', 'bump_stop', 'rebound_stop',
+                                          'damper_table']
+        for axle in ('front', 'rear'):
+            assert all(s[axle][key] is not None for key in CONTRACT), s[axle]
+            assert s[axle]['samples'] == result['samples'] == 60000
+    for axle in ('front', 'rear'):
+        quiet, rough = c['safety'][axle], e['safety'][axle]
+        # the study's claim: the default case keeps every wheel on the ground, off every stop
+        assert quiet['lift_off_fraction'] == 0 and quiet['lift_off_events'] == 0
+        assert quiet['min_tire_load_N'] > 0 and quiet['bump_stop_fraction'] == 0
+        assert quiet['max_stop_force_N'] == 0 and quiet['lift_off_fraction_linear'] == 0
+        # the rough case lifts off, often, and meets the bump stops; the tyre never pulls
+        print(f'class E, 40 km/h, {axle}: lift-off {rough["lift_off_fraction"]:.4f} of the time '
+              f'in {rough["lift_off_events"]} events (linear RDL <= -1: '
+              f'{rough["lift_off_fraction_linear"]:.4f}), bump stop '
+              f'{rough["bump_stop_fraction"]:.4f}, max stop force '
+              f'{rough["max_stop_force_N"]:.0f} N')
+        assert 0.05 < rough['lift_off_fraction'] < 0.5 and rough['lift_off_events'] > 50
+        assert rough['min_tire_load_N'] == 0.0 and rough['rdl_min'] == -1.0
+        assert rough['bump_stop_fraction'] > 0 and rough['max_stop_force_N'] > 1000
+        assert rough['rdl_min_linear'] < -1.0            # the linear tyre pulls on the road
+        # the ride's RDL statistics are the nonlinear model's
+        assert e['rdl'][axle]['rms'] == rough['rdl_rms']
+        assert e['rdl'][axle]['lift_off_fraction'] == rough['lift_off_fraction']
+
+
+def test_model_override_and_the_linear_path(tmp_path):
+    args = ('simulate', '--road', 'iso:C', '--speed-kmh', 30, '--duration-s', 5, '--fs', 500)
+    linear = run_json(*args, '--vehicle', NONLINEAR_FILE, '--model', 'linear')
+    default = run_json(*args)           # config/emorv.yaml: the same 18 values, no elements
+    assert linear['safety']['model'] == default['safety']['model'] == 'linear'
+    assert linear == default
+    for axle in ('front', 'rear'):
+        s = default['safety'][axle]
+        assert s['rdl_rms'] == s['rdl_rms_linear'] == default['rdl'][axle]['rms']
+        assert s['bump_stop_fraction'] == 0 and s['max_stop_force_N'] == 0
+    # the nonlinear model of a file without elements: tyres that cannot pull; --out has the events
+    out = tmp_path / 'ride'
+    tires = run_json(*args, '--model', 'nonlinear', '--out', out)
+    assert tires['safety']['model'] == 'nonlinear'
+    assert tires['safety']['elements'] == {'front': ['tire_lift_off'], 'rear': ['tire_lift_off']}
+    header = (out / 'ride.csv').read_text(encoding='utf-8').splitlines()[0].split(',')
+    assert {'front_tire_force_N', 'rear_stop_force_N', 'front_tire_contact'} <= set(header)
+    assert tires['seat_aw'] == pytest.approx(default['seat_aw'], rel=1e-9)   # no lift-off here
+    proc = run(*args, '--model', 'quadratic')
+    assert_one_line_error(proc, '--model')
+
+
+# -- closed-form signals for evaluate and bag analyze ---------------------------------------------
+
+FS, F, PERIODS = 200.0, 0.5, 6            # 400 samples per period
+G = {'front': 2900.0, 'rear': 3300.0}
+#: tyre load G (1 + A sin): off the ground where sin <= -1/A
+AMPLITUDE = {'front': 1.5, 'rear': 2.5}
+#: deflection -D sin, m: past the file's 60 mm bump and 70 mm rebound stops
+DEFLECTION = 0.08
+
+
+def sine_signals():
+    n = int(PERIODS * FS / F)
+    t = np.arange(n) / FS
+    theta = 2 * np.pi * F * t
+    load = {a: np.maximum(0.0, G[a] * (1 + AMPLITUDE[a] * np.sin(theta))) for a in G}
+    deflection = -DEFLECTION * np.sin(theta)
+    return t, theta, load, deflection
+
+
+def time_fraction_beyond(ratio: float) -> float:
+    """Fraction of a period with sin > ratio (0 < ratio < 1)."""
+    return 0.5 - math.asin(ratio) / math.pi
+
+
+def assert_closed_form(s: dict, stops: bool):
+    for axle in ('front', 'rear'):
+        a = s[axle]
+        expected = time_fraction_beyond(1 / AMPLITUDE[axle])
+        assert a['lift_off_fraction'] == pytest.approx(expected, abs=1.5 / (FS / F))
+        assert a['lift_off_events'] == PERIODS
+        assert a['longest_lift_off_s'] == pytest.approx(expected / F, abs=1.5 / FS)
+        assert a['min_tire_load_N'] == 0.0
+        if stops:        # bump stop at 60 mm: 1.6 kN at the 80 mm peak; rebound stop at 70 mm
+            bump, rebound = (time_fraction_beyond(x / DEFLECTION) for x in (0.06, 0.07))
+            assert a['bump_stop_fraction'] == pytest.approx(bump, abs=1.5 / (FS / F))
+            assert a['rebound_stop_fraction'] == pytest.approx(rebound, abs=1.5 / (FS / F))
+            assert a['stop_events'] == 2 * PERIODS
+            assert a['max_stop_force_N'] == pytest.approx(1600.0, rel=1e-9)
+        else:
+            assert a['bump_stop_fraction'] is None and a['max_stop_force_N'] is None
+
+
+def test_evaluate_counts_the_events_of_tyre_load_columns(tmp_path):
+    t, theta, load, deflection = sine_signals()
+    pen = np.maximum(-deflection - 0.06, 0.0)           # the file's bump stop, written out
+    bump = -(50000.0 + 1.5e6 * pen) * pen
+    pen = np.maximum(deflection - 0.07, 0.0)
+    stop = bump + 150000.0 * pen
+    columns = {'time_s': t, 'accel_m_s2': 0.3 * np.sin(2 * np.pi * 4 * t),
+               'front_tire_force_N': load['front'], 'front_stop_force_N': stop,
+               'rear_tire_force_N': load['rear'], 'rear_stop_force_N': stop}
+    path = tmp_path / 'record.csv'
+    np.savetxt(path, np.column_stack(list(columns.values())), delimiter=',',
+               header=','.join(columns), comments='', fmt='%.12g')
+    r = run_json('evaluate', path)
+    assert r['safety']['columns']['front_tire_force'] == 'front_tire_force_N'
+    assert_closed_form(r['safety'], stops=True)
+    assert r['aw'] > 0                       # the ISO 2631-1 part is still there
+
+
+def write_bag(path):
+    from sensor_msgs.msg import Imu, JointState
+    from ride_bag import BagWriter
+    from ridecomfort_ros.contract import GRAVITY
+    t, theta, load, deflection = sine_signals()
+    t0 = 1_800_000_000_000_000_000
+    with BagWriter(path) as w:
+        w.add_topic('/vehicle/seat/imu', 'sensor_msgs/msg/Imu')
+        for topic in ('/vehicle/axles', '/vehicle/static_tire_load'):
+            w.add_topic(topic, 'sensor_msgs/msg/JointState')
+        static = JointState(name=['front_tire', 'rear_tire'], effort=[G['front'], G['rear']])
+        w.write_message('/vehicle/static_tire_load', static, t0)
+        imu, axles = Imu(), JointState()
+        axles.name = ['front_suspension', 'rear_suspension', 'front_tire', 'rear_tire']
+        for i in range(t.size):
+            ns = int(round(t[i] * 1e9))
+            for msg in (imu, axles):
+                msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+            imu.linear_acceleration.z = float(GRAVITY + 0.3 * math.sin(8 * math.pi * t[i]))
+            axles.position = [float(deflection[i]), float(deflection[i]), 0.0, 0.0]
+            axles.effort = [0.0, 0.0, float(load['front'][i]), float(load['rear'][i])]
+            w.write_message('/vehicle/seat/imu', imu, t0 + ns + 1000)
+            w.write_message('/vehicle/axles', axles, t0 + ns + 2000)
+    return path
+
+
+def test_bag_analyze_counts_the_events_of_the_recorded_axles(tmp_path):
+    from comfort_eval.bag_analysis import analyze_bag
+    bag = write_bag(tmp_path / 'drive')
+    r = run_json('bag', 'analyze', bag, '--vehicle', NONLINEAR_FILE)
+    assert_closed_form(r['safety'], stops=True)
+    for axle in ('front', 'rear'):      # RDL from the recorded static loads: -1 off the ground
+        assert r['safety'][axle]['rdl_min'] == -1.0
+        assert r['safety'][axle]['rdl_rms_linear'] is None
+    # without the vehicle file the bag does not say where the stops are
+    assert_closed_form(analyze_bag(bag)['safety'], stops=False)
+
+
+# -- optimize --check nonlinear -------------------------------------------------------------------
+
+def test_optimize_check_nonlinear_cli(tmp_path):
+    out = tmp_path / 'best.yaml'
+    r = run_json('optimize', '--vehicle', NONLINEAR_FILE, '--check', 'nonlinear',
+                 '--road', 'iso:E', '--speed-kmh', 40, '--grid', 4, '--travel', 0.3,
+                 '--rdl-3sigma', 5, '--check-designs', 1, '--check-duration-s', 10,
+                 '--constrain', 'lift-off,stops', '--check-limit', 2, '--write-vehicle', out)
+    c = r['nonlinear_check']
+    assert c['road'] == 'iso:E' and c['speed_kmh'] == 40
+    assert c['elements_from'] == 'the vehicle file'
+    assert set(c['designs']) == {'reference', 'quarter_car', 'optimum', 'grid_1'}
+    for name, d in c['designs'].items():
+        for axle in ('front', 'rear'):
+            assert 0.02 < d[axle]['lift_off_fraction'] < 0.5, (name, axle)
+            assert d[axle]['min_tire_load_N'] == 0.0 and d[axle]['max_stop_force_N'] > 0
+        assert d['lift_off'] and not d['passes']
+    assert c['lifting_off'] == list(c['designs'])
+    k = r['constrained']
+    assert k['design'] is None and k['checked'] == 2
+    assert 'lifts off or touches a stop' in k['infeasible']
+    # the optimum is written with the file's elements (its damper curves scaled to it)
+    written = load_vehicle_model(out)
+    assert written.elements.front.bump_stop_travel == 0.06
+    c_ratio = r['optimum']['parameters']['front_suspension_damping'] / 1800.0
+    assert written.elements.front.damper_force[0] == pytest.approx(-610.0 * c_ratio, rel=1e-12)
+    proc = run('optimize', '--constrain', 'lift-off,bumps')
+    assert_one_line_error(proc, '--constrain')
