@@ -9,6 +9,7 @@ by an arcsine, not by the code under test.
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -20,6 +21,17 @@ from halfcar_model.vehicle import load_vehicle_model
 
 ROOT = Path(__file__).resolve().parents[3]
 NONLINEAR_FILE = ROOT / 'config' / 'emorv_nonlinear.yaml'
+def in_process(*argv) -> tuple[dict, str]:
+    """(the ``--json`` document, the human table) of a verb run in this process: the parser,
+    handler and renderer the console script runs, without starting an interpreter each time
+    (the exit status and one-line errors are the subprocess tests' business)."""
+    from ridecomfort.cli import build_parser
+    from ridecomfort_ros.jsonable import to_jsonable
+    args = build_parser().parse_args([str(a) for a in argv])
+    plain = to_jsonable(args.func(args))
+    return json.loads(json.dumps(plain)), args.render(plain)
+
+
 #: The contract of ``simulate --json``: these keys per axle under safety.front / safety.rear.
 CONTRACT = ('lift_off_fraction', 'lift_off_events', 'min_tire_load_N', 'bump_stop_fraction',
             'max_stop_force_N', 'rdl_rms', 'rdl_rms_linear')
@@ -59,22 +71,46 @@ def test_class_c_at_30_kmh_no_lift_off_class_e_at_40_kmh_lifts_off():
 
 def test_model_override_and_the_linear_path(tmp_path):
     args = ('simulate', '--road', 'iso:C', '--speed-kmh', 30, '--duration-s', 5, '--fs', 500)
-    linear = run_json(*args, '--vehicle', NONLINEAR_FILE, '--model', 'linear')
-    default = run_json(*args)           # config/emorv.yaml: the same 18 values, no elements
-    assert linear['safety']['model'] == default['safety']['model'] == 'linear'
-    assert linear == default
+    # config/emorv_nonlinear.yaml has the 18 values of the default vehicle, and elements
+    default, table = in_process(*args, '--vehicle', NONLINEAR_FILE, '--model', 'linear')
+    assert default['safety']['model'] == 'linear' and 'linear model' in table
     for axle in ('front', 'rear'):
         s = default['safety'][axle]
         assert s['rdl_rms'] == s['rdl_rms_linear'] == default['rdl'][axle]['rms']
         assert s['bump_stop_fraction'] == 0 and s['max_stop_force_N'] == 0
-    # the nonlinear model of a file without elements: tyres that cannot pull; --out has the events
+    # elements present that never engage on this road (tyres that could lift off, stops 0.5 m
+    # away): the linear model to 1e-9; --out has the event signals
+    from halfcar_model.elements import AxleElements, NonlinearElements
+    from halfcar_model.vehicle import load_vehicle, vehicle_yaml
+    far = AxleElements(tire_lift_off=True, bump_stop_travel=0.5, bump_stop_stiffness=50000.0,
+                       rebound_stop_travel=0.5, rebound_stop_stiffness=150000.0)
+    path = tmp_path / 'far.yaml'
+    path.write_text(vehicle_yaml(load_vehicle(), elements=NonlinearElements(far, far)),
+                    encoding='utf-8')
     out = tmp_path / 'ride'
-    tires = run_json(*args, '--model', 'nonlinear', '--out', out)
-    assert tires['safety']['model'] == 'nonlinear'
-    assert tires['safety']['elements'] == {'front': ['tire_lift_off'], 'rear': ['tire_lift_off']}
+    quiet, table = in_process(*args, '--vehicle', path, '--out', out)
+    assert quiet['safety']['model'] == 'nonlinear' and 'front lift-off: time / events' in table
+    assert quiet['safety']['elements']['rear'] == ['tire_lift_off', 'bump_stop', 'rebound_stop']
+    compared = [k for k in default if k.endswith(('_rms', '_max'))]
+    compared += ['seat_aw', 'seat_mtvv', 'seat_vdv']
+    assert len(compared) > 15
+    for key in compared:
+        assert quiet[key] == pytest.approx(default[key], rel=1e-9, abs=1e-300), key
+    for axle in ('front', 'rear'):
+        e = quiet['safety'][axle]
+        assert e['lift_off_events'] == e['stop_events'] == 0
+        assert e['rdl_rms'] == pytest.approx(e['rdl_rms_linear'], rel=1e-9)
     header = (out / 'ride.csv').read_text(encoding='utf-8').splitlines()[0].split(',')
     assert {'front_tire_force_N', 'rear_stop_force_N', 'front_tire_contact'} <= set(header)
-    assert tires['seat_aw'] == pytest.approx(default['seat_aw'], rel=1e-9)   # no lift-off here
+    # --model: linear drops the file's elements; asked for the nonlinear model, a file without
+    # elements gives tyres that cannot pull
+    from argparse import Namespace
+    from ridecomfort.arguments import vehicle_model_from_args
+    files = Namespace(vehicle=[str(NONLINEAR_FILE)], node='halfcar_model')
+    forced = vehicle_model_from_args(files, 'linear')
+    assert forced.elements is None and forced.vehicle == load_vehicle()
+    tires = vehicle_model_from_args(Namespace(vehicle=None, node='halfcar_model'), 'nonlinear')
+    assert tires.elements.front.present == ('tire_lift_off',) == tires.elements.rear.present
     proc = run(*args, '--model', 'quadratic')
     assert_one_line_error(proc, '--model')
 
@@ -133,7 +169,8 @@ def test_evaluate_counts_the_events_of_tyre_load_columns(tmp_path):
     path = tmp_path / 'record.csv'
     np.savetxt(path, np.column_stack(list(columns.values())), delimiter=',',
                header=','.join(columns), comments='', fmt='%.12g')
-    r = run_json('evaluate', path)
+    r, table = in_process('evaluate', path)
+    assert 'rear min tyre load' in table
     assert r['safety']['columns']['front_tire_force'] == 'front_tire_force_N'
     assert_closed_form(r['safety'], stops=True)
     assert r['aw'] > 0                       # the ISO 2631-1 part is still there
@@ -168,7 +205,8 @@ def write_bag(path):
 def test_bag_analyze_counts_the_events_of_the_recorded_axles(tmp_path):
     from comfort_eval.bag_analysis import analyze_bag
     bag = write_bag(tmp_path / 'drive')
-    r = run_json('bag', 'analyze', bag, '--vehicle', NONLINEAR_FILE)
+    r, table = in_process('bag', 'analyze', bag, '--vehicle', NONLINEAR_FILE)
+    assert 'front lift-off' in table and 'max stop force 1600.0 N' in table
     assert_closed_form(r['safety'], stops=True)
     for axle in ('front', 'rear'):      # RDL from the recorded static loads: -1 off the ground
         assert r['safety'][axle]['rdl_min'] == -1.0
@@ -181,10 +219,11 @@ def test_bag_analyze_counts_the_events_of_the_recorded_axles(tmp_path):
 
 def test_optimize_check_nonlinear_cli(tmp_path):
     out = tmp_path / 'best.yaml'
-    r = run_json('optimize', '--vehicle', NONLINEAR_FILE, '--check', 'nonlinear',
+    r, table = in_process('optimize', '--vehicle', NONLINEAR_FILE, '--check', 'nonlinear',
                  '--road', 'iso:E', '--speed-kmh', 40, '--grid', 4, '--travel', 0.3,
                  '--rdl-3sigma', 5, '--check-designs', 1, '--check-duration-s', 10,
                  '--constrain', 'lift-off,stops', '--check-limit', 2, '--write-vehicle', out)
+    assert 'Nonlinear time-domain check' in table and 'CONSTRAINED' in table
     c = r['nonlinear_check']
     assert c['road'] == 'iso:E' and c['speed_kmh'] == 40
     assert c['elements_from'] == 'the vehicle file'
