@@ -68,8 +68,8 @@ def nonlinear_check(args, model, problem, result, progress) -> None:
     checker = nc.DesignChecker(model.vehicle, model.elements,
                                nc.CheckRide(args.road, problem.speed_kmh, args.check_duration_s,
                                             args.check_fs, args.check_seed))
-    grid = nc.ranked_grid_designs(problem)
     constraints = args.constrain or ()
+    grid = nc.ranked_grid_designs(problem) if args.check_designs or constraints else None
     result['nonlinear_check'] = nc.check_designs(problem, result, checker, args.check_designs,
                                                  constraints, progress, grid)
     if constraints:
