@@ -29,7 +29,7 @@ import time
 
 import numpy as np
 
-from halfcar_model.vehicle import load_vehicle, vehicle_yaml
+from halfcar_model.vehicle import load_vehicle_model, vehicle_yaml
 
 DESIGNS = ('reference', 'quarter_car', 'optimum')
 DESIGN_LABELS = {'reference': 'reference (vehicle file)', 'quarter_car': 'quarter-car route',
@@ -90,7 +90,11 @@ class ReportRun:
         self.arrays: dict = {}
         self.progress = Progress()
         self.vehicle_paths = list(args.vehicle or [])
-        self.vehicle = load_vehicle(args.vehicle, args.node)
+        model = load_vehicle_model(args.vehicle, args.node)
+        self.vehicle = model.vehicle
+        # the paper's sections are the linear model's, whatever the file's vehicle.model (the
+        # nonlinear model has its own section, .nonlinear)
+        self.model_argv = [] if model.model == 'linear' else ['--model', 'linear']
         self.vehicle_file = ' + '.join(self.vehicle_paths) if self.vehicle_paths else \
             'the built-in default (config/emorv.yaml)'
         self.designs_vehicles = {'reference': self.vehicle}
@@ -246,8 +250,8 @@ class ReportRun:
 
     def simulate_argv(self, design: str) -> list[str]:
         a = self.args
-        argv = ['simulate', *self.vehicle_argv(design), '--road', self.road_text, '--speed-kmh', num(a.speed_kmh),
-                '--fs', num(a.fs)]
+        argv = ['simulate', *self.vehicle_argv(design), *self.model_argv, '--road', self.road_text,
+                '--speed-kmh', num(a.speed_kmh), '--fs', num(a.fs)]
         if self.kind == 'iso':
             argv += ['--seed', str(a.seed)]
         if a.duration_s is not None:
