@@ -38,8 +38,11 @@ CONTRACT = ('lift_off_fraction', 'lift_off_events', 'min_tire_load_N', 'bump_sto
 
 
 def test_class_c_at_30_kmh_no_lift_off_class_e_at_40_kmh_lifts_off():
-    c = run_json('simulate', '--vehicle', NONLINEAR_FILE, '--road', 'iso:C', '--speed-kmh', 30)
-    e = run_json('simulate', '--vehicle', NONLINEAR_FILE, '--road', 'iso:E', '--speed-kmh', 40)
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(2) as pool:             # two processes, one per core
+        c, e = pool.map(lambda case: run_json('simulate', '--vehicle', NONLINEAR_FILE, '--road',
+                                              case[0], '--speed-kmh', case[1]),
+                        [('iso:C', 30), ('iso:E', 40)])
     for result in (c, e):
         s = result['safety']
         assert s['model'] == 'nonlinear'
