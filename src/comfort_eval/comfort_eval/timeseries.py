@@ -23,6 +23,8 @@ RESAMPLE_LIMIT = 0.25
 #: A time step longer than this many median intervals is a gap (one missing sample makes 2).
 GAP_FACTOR = 1.9
 TIME_COLUMN = 'time_s'
+#: Also taken as the time column: ``t_s``, the time column of ``ridecomfort simulate --out``'s CSV.
+TIME_ALIASES = ('t_s',)
 
 
 @dataclasses.dataclass
@@ -103,10 +105,11 @@ def read_csv(path, columns: list[str] | None = None) -> AccelerationRecord:
     path = str(path)
     all_lines = _lines(path)
     header_at, names = _header(all_lines, path)
-    if TIME_COLUMN not in names:
+    time_column = next((n for n in (TIME_COLUMN,) + TIME_ALIASES if n in names), None)
+    if time_column is None:
         raise ValueError(f'{path}:{header_at + 1}: the header has no {TIME_COLUMN} column '
                          f'(found: {", ".join(names)})')
-    wanted = [n for n in names if n != TIME_COLUMN] if columns is None else list(columns)
+    wanted = [n for n in names if n != time_column] if columns is None else list(columns)
     unknown = [c for c in wanted if c not in names]
     if unknown:
         raise ValueError(f'{path}:{header_at + 1}: no column {", ".join(unknown)} '
@@ -119,12 +122,12 @@ def read_csv(path, columns: list[str] | None = None) -> AccelerationRecord:
     if data.shape[0] < 2:
         raise ValueError(f'{path}: {data.shape[0]} data rows: need at least 2 samples')
     for j, name in enumerate(names):
-        if name == TIME_COLUMN or name in wanted:
+        if name == time_column or name in wanted:
             bad = np.flatnonzero(~np.isfinite(data[:, j]))
             if bad.size:
                 raise ValueError(f'{path}:{first_line + bad[0]}: {name} is not a finite number '
                                  f'({data[bad[0], j]}); fill or cut the record')
-    t = data[:, names.index(TIME_COLUMN)]
+    t = data[:, names.index(time_column)]
     values = {c: np.ascontiguousarray(data[:, names.index(c)]) for c in wanted}
     fs, t0, values, notes = uniform_samples(t, values, path, first_line)
     return AccelerationRecord(path, fs, t0, values, notes)

@@ -108,3 +108,14 @@ def test_bad_road_files(tmp_path):
     bad.write_text('0 0\n0.25 0\n0.25 0.1\n')
     assert_one_line_error(run('simulate', '--road', bad, '--speed-kmh', 30), str(bad), 'line 3', 'duplicate')
     assert_one_line_error(run('simulate', '--road', tmp_path / 'none.txt', '--speed-kmh', 30), 'none.txt')
+
+
+def test_the_ride_csv_evaluates_as_written(tmp_path):
+    """simulate --out's CSV (time column t_s) is an acceleration record for evaluate: its seat
+    column evaluates to the a_w simulate reports (the same samples, read back from text)."""
+    r = simulate_json('--road', 'iso:C', '--speed-kmh', 30, '--duration-s', 20, '--fs', 200, '--out', tmp_path)
+    proc = run('evaluate', tmp_path / 'ride.csv', '--column', 'seat_accel_m_s2', '--json')
+    assert proc.returncode == 0, proc.stderr
+    got = json.loads(proc.stdout)
+    assert got['fs_hz'] == 200 and got['samples'] == r['samples']
+    assert got['aw'] == pytest.approx(r['seat']['aw'], rel=1e-6)
