@@ -11,10 +11,20 @@ sample; ``docs/derivation.md`` gives the measured errors of both against the fre
 domain.)
 
 Vectorisation. A has distinct eigenvalues for any physical vehicle, so in modal coordinates
-``xi = V^-1 x`` the recursion splits into scalar first-order filters
-``xi_i[k] = lambda_i xi_i[k-1] + r_i[k]`` that ``scipy.signal.lfilter`` runs in C; complex
-conjugate modes are run once and doubled. No Python loop runs per sample. The filter state
-carries across calls, so a ride fed block by block equals the same ride in one call.
+``xi = V^-1 x`` the recursion splits into scalar first-order recursions, one per mode
+(complex conjugate modes run once and doubled on output). With the shifted state
+``w = xi - V^-1 Gamma1 u[k]`` a sample needs only the previous input:
+
+    w[k] = lambda w[k-1] + b u[k-1],   y[k] = M' [w[k], u[k], u[k] - u[k-1]],
+
+with ``b = V^-1 (lambda Gamma1 + Gamma0 - Gamma1)`` per mode and
+``M`` collecting C, D, the tyre-damping feedthrough E (road velocity as the backward
+difference) and the shift back. A compiled kernel (numba, ``_kernels``) runs this in blocks of
+:attr:`Simulator.CHUNK` samples that stay in L1 cache: the drive and the outputs are long
+vectorised loops over time, only the recursion (two fused multiply-adds per mode and sample,
+all modes interleaved) is sequential. The state carries across calls, so a ride fed block by
+block equals the same ride in one call. A near-defective A (ill-conditioned V) falls back to
+a kernel of the same structure stepping the dense Phi in physical coordinates.
 
 Run-in. The simulation starts at rest in static equilibrium on the road under both wheels
 (the rigid placement on ``u[0]``, zero velocity): both wheels are on the road from t = 0.
@@ -26,7 +36,6 @@ import dataclasses
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 
 from road_profile.wheel_inputs import wheel_input_pair
 
@@ -59,14 +68,6 @@ def discretize_zoh(A: np.ndarray, B: np.ndarray, dt: float):
     return E[:n, :n], E[:n, n:]
 
 
-def _interleave(Z: np.ndarray) -> np.ndarray:
-    """Real matrix R with ``x @ R == (x_c @ Z).real`` for a complex row vector x_c viewed as
-    interleaved floats ``x = x_c.view(float)``: rows alternate Re(Z) and -Im(Z)."""
-    R = np.empty((2 * Z.shape[0], Z.shape[1]))
-    R[0::2], R[1::2] = Z.real, -Z.imag
-    return R
-
-
 class Simulator:
     """Block-wise time-domain simulation of a state-space model with road inputs.
 
@@ -75,41 +76,51 @@ class Simulator:
     sample of the first block sets the initial state (see :meth:`start`).
     """
 
-    #: samples per internal chunk: keeps the temporaries in cache
-    CHUNK = 16384
+    #: samples per internal chunk: keeps the temporaries (the chunk's z columns) in L1 cache
+    CHUNK = 128
 
     def __init__(self, ss: StateSpace, fs: float, initial_state=None):
         if not fs > 0:
             raise ValueError(f'sample rate must be > 0 Hz, got {fs!r}')
         self.ss, self.fs = ss, float(fs)
         self._initial_state = initial_state          # callable u0 -> physical x0
-        n_in = ss.B.shape[1]
+        n, m = ss.B.shape
         Phi, G0, G1 = discretize_foh(ss.A, ss.B, 1.0 / fs)
-        # x[k] = Phi x[k-1] + G1 u[k] + (G0 - G1) u[k-1]: the drive of sample k is W' [u[k], u[k-1]]
-        W = np.vstack([G1.T, (G0 - G1).T])
         lam, V = np.linalg.eig(ss.A)
         self.modal = bool(np.linalg.cond(V) < MAX_EIGENVECTOR_CONDITION)
+        # recursion on w = x - G1 u:  w[k] = Phi w[k-1] + (Phi G1 + G0 - G1) u[k-1]
         if self.modal:
-            # one of each conjugate pair (doubled on output) plus the real modes; the modal
-            # state is complex, handled as interleaved floats so every product is a real GEMM
+            # one of each conjugate pair (doubled on output) plus the real modes, as real and
+            # imaginary parts; the modal w is Vinv (x - G1 u), x = Re(V w) + G1 u
             keep = lam.imag >= 0
-            weight = np.where(lam[keep].imag > 0, 2.0, 1.0)
             Vinv = np.linalg.inv(V)[keep]
+            pole = np.exp(lam[keep] / fs)
+            drive = pole[:, None] * (Vinv @ G1) + Vinv @ (G0 - G1)
+            Vw = V[:, keep] * np.where(lam[keep].imag > 0, 2.0, 1.0)
+            self._transition = np.vstack([pole.real, pole.imag])
+            self._drive = np.hstack([drive.real.T, drive.imag.T])
             self._to_state = Vinv
-            self._pole = np.exp(lam[keep] / fs)
-            self._drive = np.ascontiguousarray(W @ Vinv.T).view(float)   # (re, im) column pairs
-            self._out = _interleave((ss.C @ V[:, keep] * weight).T)
-            self._phys = _interleave((V[:, keep] * weight).T)
+            state_rows = np.vstack([Vw.real.T, -Vw.imag.T])          # Re(Vw w) = rows' [wr, wi]
         else:
-            self._Phi = Phi
-            self._to_state = np.eye(ss.A.shape[0])
-            self._drive = W
-            self._out, self._phys = ss.C.T, np.eye(ss.A.shape[0])
+            self._transition = Phi
+            self._drive = (Phi @ G1 + G0 - G1).T
+            self._to_state = np.eye(n)
+            state_rows = np.eye(n)
+        # z[k] = [w, u[k], u[k] - u[k-1]] -> outputs and physical states; tyre-damping
+        # feedthrough: road velocity as the backward difference at each sample
+        self._y_map = np.vstack([state_rows @ ss.C.T, (ss.C @ G1 + ss.D).T, ss.E.T * fs])
+        self._x_map = np.vstack([state_rows, (G1 + ss.input_shift).T, np.zeros((m, n))])
+        for name in ('_transition', '_drive', '_y_map', '_x_map'):
+            setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=float))
+        self._G1 = G1
+        from ._kernels import foh_kernel        # numba loads on first use, not on import
+        self._kernel = foh_kernel(self.modal)
+        self._block = np.empty((self._y_map.shape[0], self.CHUNK + 1))    # kernel scratch
         self._input_shift = ss.input_shift
-        self._x = None        # state at the last sample: modal (complex) or physical
+        self._x = None        # w at the last sample: modal [re, im] or physical
         self._u_last = None
         self._fresh = False   # the next sample is the initial sample itself
-        self._n_in = n_in
+        self._n_in = m
 
     @property
     def started(self) -> bool:
@@ -119,11 +130,13 @@ class Simulator:
         """Set the state at the first sample: ``x0`` if given, else the model's initial-state
         rule (for the half-car: static equilibrium on the road, at rest). States are physical,
         ``[q, qdot]``."""
-        u0 = np.asarray(u0, dtype=float).reshape(-1)
+        u0 = np.array(u0, dtype=float).reshape(-1)             # a copy: stepped in place
         if x0 is None:
             x0 = self._initial_state(u0) if self._initial_state else np.zeros(self.ss.A.shape[0])
         x0 = np.asarray(x0, dtype=float) - self._input_shift @ u0     # physical -> model state
-        self._x = self._to_state @ x0
+        w = self._to_state @ (x0 - self._G1 @ u0)
+        self._x = np.ascontiguousarray(np.concatenate([w.real, w.imag]) if self.modal else w,
+                                       dtype=float)
         self._u_last = u0
         self._fresh = True
 
@@ -135,60 +148,24 @@ class Simulator:
 
     @property
     def last_input(self):
-        return self._u_last
+        return None if self._u_last is None else self._u_last.copy()
 
     def step(self, u, return_states: bool = False):
         """Advance over a block of inputs u (N, 2); returns outputs (N, n_out) and, with
-        ``return_states``, the physical states [q, qdot] (N, 10)."""
-        u = np.asarray(u, dtype=float).reshape(-1, self._n_in)
+        ``return_states``, the physical states [q, qdot] (N, 10). Both are column-major
+        (each output's samples contiguous): transposes of (n_out, N) arrays."""
+        u = np.ascontiguousarray(u, dtype=float).reshape(-1, self._n_in)
         n = u.shape[0]
-        y = np.empty((n, self._out.shape[1]))
-        x = np.empty((n, self._phys.shape[1])) if return_states else None
-        if n and not self.started:
-            self.start(u[0])
-        for lo in range(0, n, self.CHUNK):
-            hi = min(n, lo + self.CHUNK)
-            self._chunk(u[lo:hi], y[lo:hi], None if x is None else x[lo:hi])
-        return (y, x) if return_states else y
-
-    def _chunk(self, u, y, x):
-        n, m = u.shape
-        up = np.empty((n, 2 * m))                # [u[k], u[k-1]]
-        up[:, :m] = u
-        up[0, m:] = self._u_last
-        up[1:, m:] = u[:-1]
-        # the very first sample of a ride is the initial state itself (its road slope counts 0)
-        states = self._advance(up, self._fresh)
-        self._fresh = False
-        self._u_last = u[-1].copy()
-        np.matmul(states, self._out, out=y)
-        y += u @ self.ss.D.T
-        if np.any(self.ss.E):
-            # tyre-damping feedthrough: road velocity as the backward difference at each sample
-            y += (up[:, :m] - up[:, m:]) * self.fs @ self.ss.E.T
-        if x is not None:
-            np.matmul(states, self._phys, out=x)
-            x += u @ self._input_shift.T
-
-    def _advance(self, up, fresh):
-        """States (as real rows) at the samples of the chunk; ``fresh``: sample 0 is x0."""
-        drive = up @ self._drive
-        if not self.modal:
-            # fallback for a near-defective A only: stepped in physical coordinates
-            out, state = np.empty_like(drive), self._x
-            for k in range(drive.shape[0]):
-                state = state if (fresh and k == 0) else self._Phi @ state + drive[k]
-                out[k] = state
-            self._x = state
-            return out
-        r = drive.view(complex)
-        if fresh:
-            r[0] = self._x                    # with zero filter state, sample 0 comes out as x0
-        for i, pole in enumerate(self._pole):
-            zi = [0j] if fresh else [pole * self._x[i]]
-            r[:, i] = scipy.signal.lfilter([1.0], [1.0, -pole], r[:, i], zi=zi)[0]
-        self._x = r[-1].copy()
-        return drive
+        yT = np.empty((self._y_map.shape[1], n))
+        xT = np.empty((self._x_map.shape[1] if return_states else 0, n))
+        if n:
+            if not self.started:
+                self.start(u[0])
+            # the very first sample of a ride is the initial state itself (its road slope 0)
+            self._kernel(u, self._u_last, not self._fresh, self._transition, self._drive,
+                         self._x, self._y_map, yT, self._x_map, xT, self._block)
+            self._fresh = False
+        return (yT.T, xT.T) if return_states else yT.T
 
 
 @dataclasses.dataclass

@@ -1,0 +1,156 @@
+"""Compiled inner loops of :class:`halfcar_model.simulate.Simulator` (numba).
+
+Both kernels step the same shifted first-order-hold recursion, block by block:
+
+    w[k] = T w[k-1] + Bw u[k-1],       z[k] = [w[k], u[k], u[k] - u[k-1]],
+    y[k] = My' z[k],                    x[k] = Mx' z[k],
+
+``T`` diagonal in modal coordinates (a pole per mode, the state as real and imaginary parts)
+or the dense ``Phi`` in physical ones. Per block of ``block`` samples the kernel fills the
+block's z columns (inputs, differences, drive ``Bw u[k-1]``), runs the recursion over the
+block (the only sequential part: a few multiply-adds per mode and sample, latency-bound, all
+modes interleaved), then forms the outputs as ``M' Z`` with time innermost, so every loop but
+the recursion is a long unit-stride loop that LLVM vectorises. Outputs are written as
+(n_outputs, N) rows (time contiguous). The block (``z`` and its drive) stays in L1 cache.
+
+Floating point: only multiply-add contraction (FMA) is allowed, no reassociation, so results
+do not depend on the vector width. Compiled once per process for one float64 signature
+(``cache=True``: later processes load the machine code from numba's cache), on first use.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numba
+
+_FASTMATH = {'contract'}           # numba wants a set
+
+_f8_2d = numba.float64[:, ::1]
+_f8_1d = numba.float64[::1]
+#: (u, u_prev, advance_first, transition, drive, state, y_map, yT, x_map, xT, Z)
+SIGNATURE = numba.void(_f8_2d, _f8_1d, numba.boolean, _f8_2d, _f8_2d, _f8_1d,
+                       _f8_2d, _f8_2d, _f8_2d, _f8_2d, _f8_2d)
+
+
+@numba.njit(nogil=True, fastmath=_FASTMATH)
+def _load_inputs(u, k0, n, u_prev, drive, Z):
+    """Columns 1..n of Z from the inputs u[k0:k0+n]: rows ns.. the input, ns+m.. its
+    difference to the previous sample, rows ..ns the drive ``drive' u[k-1]``."""
+    m = u.shape[1]
+    ns = drive.shape[1]
+    for j in range(m):
+        prev = u_prev[j]
+        for t in range(1, n + 1):
+            cur = u[k0 + t - 1, j]
+            Z[ns + j, t] = cur
+            Z[ns + m + j, t] = cur - prev
+            prev = cur
+        u_prev[j] = prev
+    for i in range(ns):
+        c = drive[0, i]
+        for t in range(1, n + 1):
+            Z[i, t] = c * (Z[ns, t] - Z[ns + m, t])
+    for j in range(1, m):
+        for i in range(ns):
+            c = drive[j, i]
+            for t in range(1, n + 1):
+                Z[i, t] += c * (Z[ns + j, t] - Z[ns + m + j, t])
+
+
+@numba.njit(nogil=True, fastmath=_FASTMATH)
+def _map_block(M, Z, n, out, k0):
+    """``out[:, k0:k0+n] = M' Z[:, 1:n+1]``: time innermost, four rows of Z per pass over
+    the output row so it makes few round trips to memory."""
+    nz, p = M.shape
+    for o in range(p):
+        c0, c1 = M[0, o], M[1, o]
+        for t in range(n):
+            out[o, k0 + t] = c0 * Z[0, t + 1] + c1 * Z[1, t + 1]
+        i = 2
+        while i + 4 <= nz:
+            c0, c1, c2, c3 = M[i, o], M[i + 1, o], M[i + 2, o], M[i + 3, o]
+            for t in range(n):
+                out[o, k0 + t] += ((c0 * Z[i, t + 1] + c1 * Z[i + 1, t + 1])
+                                   + (c2 * Z[i + 2, t + 1] + c3 * Z[i + 3, t + 1]))
+            i += 4
+        while i < nz:
+            c0 = M[i, o]
+            for t in range(n):
+                out[o, k0 + t] += c0 * Z[i, t + 1]
+            i += 1
+
+
+def _modal_foh(u, u_prev, advance_first, pole, drive, state, y_map, yT, x_map, xT, Z):
+    """Modal recursion: ``pole`` (2, n_modes) real and imaginary parts of the discrete poles,
+    ``state`` (2 n_modes) real then imaginary parts of w; both updated in place, as is
+    ``u_prev``. ``advance_first=False``: the first sample is the state itself."""
+    n_samples = u.shape[0]
+    ns = state.size
+    nm = ns // 2
+    block = Z.shape[1] - 1
+    for i in range(ns):
+        Z[i, 0] = state[i]                # column 0: the state before the block
+    for k0 in range(0, n_samples, block):
+        n = block if k0 + block <= n_samples else n_samples - k0
+        _load_inputs(u, k0, n, u_prev, drive, Z)
+        t0 = 1
+        if k0 == 0 and not advance_first:
+            for i in range(ns):
+                Z[i, 1] = Z[i, 0]
+            t0 = 2
+        for t in range(t0, n + 1):
+            for i in range(nm):
+                a, b = pole[0, i], pole[1, i]
+                wr, wi = Z[i, t - 1], Z[nm + i, t - 1]
+                # drive first: the chain from the previous state is two FMAs long
+                Z[i, t] = a * wr + (Z[i, t] - b * wi)
+                Z[nm + i, t] = a * wi + (Z[nm + i, t] + b * wr)
+        _map_block(y_map, Z, n, yT, k0)
+        if xT.shape[0]:
+            _map_block(x_map, Z, n, xT, k0)
+        for i in range(ns):
+            Z[i, 0] = Z[i, n]
+    for i in range(ns):
+        state[i] = Z[i, 0]
+
+
+def _physical_foh(u, u_prev, advance_first, Phi, drive, state, y_map, yT, x_map, xT, Z):
+    """The same with a dense transition matrix ``Phi`` (n, n) and a real state (n): the
+    fallback for a near-defective A."""
+    n_samples = u.shape[0]
+    ns = state.size
+    block = Z.shape[1] - 1
+    for i in range(ns):
+        Z[i, 0] = state[i]
+    for k0 in range(0, n_samples, block):
+        n = block if k0 + block <= n_samples else n_samples - k0
+        _load_inputs(u, k0, n, u_prev, drive, Z)
+        t0 = 1
+        if k0 == 0 and not advance_first:
+            for i in range(ns):
+                Z[i, 1] = Z[i, 0]
+            t0 = 2
+        for t in range(t0, n + 1):
+            for i in range(ns):
+                acc = Z[i, t]
+                for j in range(ns):
+                    acc += Phi[i, j] * Z[j, t - 1]
+                Z[i, t] = acc
+        _map_block(y_map, Z, n, yT, k0)
+        if xT.shape[0]:
+            _map_block(x_map, Z, n, xT, k0)
+        for i in range(ns):
+            Z[i, 0] = Z[i, n]
+    for i in range(ns):
+        state[i] = Z[i, 0]
+
+
+@functools.cache
+def foh_kernel(modal: bool):
+    """The compiled kernel (compiled, or loaded from numba's cache, on the first request)."""
+    fn = _modal_foh if modal else _physical_foh
+    try:
+        return numba.njit(SIGNATURE, cache=True, nogil=True, fastmath=_FASTMATH)(fn)
+    except RuntimeError:            # no writable cache location: compile for this process only
+        return numba.njit(SIGNATURE, nogil=True, fastmath=_FASTMATH)(fn)
