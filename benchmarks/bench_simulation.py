@@ -50,6 +50,7 @@ from test_halfcar_time_domain import random_road  # noqa: E402
 from timing import median_time  # noqa: E402
 
 FS, SPEED = 1000.0, 30 / 3.6
+ROUNDS = 7
 
 
 class PreviousSimulator:
@@ -117,31 +118,47 @@ class PreviousSimulator:
             x += u @ self.ss.input_shift.T
 
 
-def c_loop(ss, fs, workdir):
-    """``run(u) -> y`` of the C loop compiled for this model's sizes, or None without gcc."""
-    gcc = shutil.which('gcc')
-    if gcc is None:
-        return None
-    (n, m), p = ss.B.shape, ss.C.shape[0]
-    lib_path = Path(workdir) / 'foh_physical.so'
-    subprocess.run([gcc, '-O3', '-shared', '-fPIC', f'-DNX={n}', f'-DNU={m}', f'-DNY={p}',
-                    str(HERE / 'foh_physical.c'), '-o', str(lib_path)], check=True)
-    lib = ctypes.CDLL(str(lib_path))
-    ptr = ctypes.POINTER(ctypes.c_double)
-    lib.foh_physical.argtypes = [ctypes.c_long, ctypes.c_int] + [ptr] * 6 + [ctypes.c_double] \
-        + [ptr] * 4
-    lib.foh_physical.restype = None
-    Phi, G0, G1 = discretize_foh(ss.A, ss.B, 1.0 / fs)
-    mats = [np.ascontiguousarray(a, dtype=float) for a in (Phi, G0, G1, ss.C, ss.D, ss.E)]
+class CLoop:
+    """The C loop compiled for this model's sizes (``foh_physical.c``, gcc -O3) as a block-wise
+    simulator: ``step(u) -> y`` with the state carried across calls. ``CLoop.build`` gives None
+    without gcc."""
 
-    def run(u, x0):
+    @classmethod
+    def build(cls, ss, fs, workdir):
+        gcc = shutil.which('gcc')
+        if gcc is None:
+            return None
+        (n, m), p = ss.B.shape, ss.C.shape[0]
+        lib_path = Path(workdir) / 'foh_physical.so'
+        subprocess.run([gcc, '-O3', '-shared', '-fPIC', f'-DNX={n}', f'-DNU={m}', f'-DNY={p}',
+                        str(HERE / 'foh_physical.c'), '-o', str(lib_path)], check=True)
+        lib = ctypes.CDLL(str(lib_path))
+        ptr = ctypes.POINTER(ctypes.c_double)
+        lib.foh_physical.argtypes = [ctypes.c_long, ctypes.c_int] + [ptr] * 6 \
+            + [ctypes.c_double] + [ptr] * 4
+        lib.foh_physical.restype = None
+        return lambda x0: cls(lib, ss, fs, x0)
+
+    def __init__(self, lib, ss, fs, x0):
+        """``x0``: the model state (x - input_shift u) at the first sample."""
+        Phi, G0, G1 = discretize_foh(ss.A, ss.B, 1.0 / fs)
+        self._lib, self._fs, self._p = lib, fs, ss.C.shape[0]
+        self._mats = [np.ascontiguousarray(a, dtype=float)
+                      for a in (Phi, G0, G1, ss.C, ss.D, ss.E)]
+        self._x = np.array(x0, dtype=float)
+        self._u_prev = None
+
+    def step(self, u):
         u = np.ascontiguousarray(u, dtype=float)
-        x, u_prev = np.array(x0, dtype=float), u[0].copy()
-        y = np.empty((u.shape[0], p))
-        lib.foh_physical(u.shape[0], 1, *[a.ctypes.data_as(ptr) for a in mats], fs,
-                         *[a.ctypes.data_as(ptr) for a in (u, x, u_prev, y)])
+        fresh = self._u_prev is None
+        if fresh:
+            self._u_prev = u[0].copy()
+        y = np.empty((u.shape[0], self._p))
+        ptr = ctypes.POINTER(ctypes.c_double)
+        arrays = self._mats[:6] + [u, self._x, self._u_prev, y]
+        pointers = [a.ctypes.data_as(ptr) for a in arrays]
+        self._lib.foh_physical(u.shape[0], int(fresh), *pointers[:6], self._fs, *pointers[6:])
         return y
-    return run
 
 
 def road_input(v, n):
@@ -163,9 +180,18 @@ def interleaved_medians(cases, repeats):
     return {name: statistics.median(ts) for name, ts in times.items()}
 
 
+def first_touch(y):
+    out = np.empty(y.shape)
+    out[:] = 0.0
+    return out
+
+
 def streamed(sim, u, block, states=False):
     for lo in range(0, u.shape[0], block):
-        sim.step(u[lo:lo + block], return_states=states)
+        if states:
+            sim.step(u[lo:lo + block], return_states=True)
+        else:
+            sim.step(u[lo:lo + block])
 
 
 def throughput():
@@ -175,11 +201,12 @@ def throughput():
     u = road_input(v, n_ours)
     us = u[:n_scipy]
     x0 = np.concatenate([matrices.rigid_placement(v, u[0]), np.zeros(5)])
+    x0_model = x0 - ss.input_shift @ u[0]
     sys_c = (ss.A, ss.B, ss.C, ss.D)
     dsys = scipy.signal.cont2discrete(sys_c, 1 / FS, method='foh')
     t = np.arange(n_scipy) / FS
     with tempfile.TemporaryDirectory() as tmp:
-        c_run = c_loop(ss, FS, tmp)
+        c_loop = CLoop.build(ss, FS, tmp)
         y_ours = HalfCarSimulator(v, FS).step(u)
         y_prev = PreviousSimulator(v, FS).step(u)
         cases = {
@@ -194,30 +221,37 @@ def throughput():
                 (n_scipy, lambda: scipy.signal.lsim(sys_c, us, t, interp=True)),
             'scipy.signal.dlsim (FOH model)': (n_scipy, lambda: scipy.signal.dlsim(dsys, us)),
         }
-        if c_run is None:
+        # not a simulation: what a fresh (N, n_outputs) result costs before any arithmetic
+        # (first-touch page faults; large on virtual machines), part of every one-call figure
+        cases['(allocate + first touch of the output)'] = (n_ours, lambda: first_touch(y_ours))
+        if c_loop is None:
             print('gcc not found: the C loop anchor is skipped')
         else:
-            y_c = c_run(u, x0)
-            cases['C loop, physical (gcc -O3)'] = (n_ours, lambda: c_run(u, x0))
-        med = interleaved_medians({name: fn for name, (_, fn) in cases.items()}, 5)
+            y_c = c_loop(x0_model).step(u)
+            cases['C loop, physical (gcc -O3)'] = (n_ours, lambda: c_loop(x0_model).step(u))
+            cases['C loop, 16 k blocks'] = (n_ours, lambda: streamed(c_loop(x0_model), u, 16384))
+        med = interleaved_medians({name: fn for name, (_, fn) in cases.items()}, ROUNDS)
     rate = {name: cases[name][0] / med[name] for name in cases}
     ours, lsim = rate['ours, one call'], rate['scipy.signal.lsim (interp=True)']
     print(f'Time-domain simulation, {ss.A.shape[0]} states, {ss.C.shape[0]} outputs, class C road '
-          f'at 30 km/h, fs = 1 kHz, {n_ours:,} samples (lsim, dlsim: {n_scipy:,}); median of 5:')
+          f'at 30 km/h, fs = 1 kHz, {n_ours:,} samples (lsim, dlsim: {n_scipy:,}); median of '
+          f'{ROUNDS}:')
     for name in cases:
         print(f'  {name:<34} {rate[name] / 1e6:8.3f} M samples/s   ours (one call)/this = '
               f'{ours / rate[name]:7.2f}x')
-    print(f'  ratios: ours/lsim = {ours / lsim:.1f}x (target >= 50), '
+    print(f'  ratios: ours/lsim = {ours / lsim:.1f}x (target >= 50; 16 k blocks '
+          f'{rate["ours, 16 k blocks"] / lsim:.1f}x), '
           f'ours/previous = {ours / rate["previous (lfilter), one call"]:.1f}x, '
           f'ours 16 k blocks/previous 16 k blocks = '
           f'{rate["ours, 16 k blocks"] / rate["previous (lfilter), 16 k blocks"]:.1f}x')
-    if c_run is not None:
-        c = rate['C loop, physical (gcc -O3)']
-        print(f'          ours/C = {ours / c:.2f} (target >= 0.40), C/lsim = {c / lsim:.1f}x')
+    if c_loop is not None:
+        c, c16 = rate['C loop, physical (gcc -O3)'], rate['C loop, 16 k blocks']
+        print(f'          ours/C = {ours / c:.2f} (target >= 0.40; 16 k blocks '
+              f'{rate["ours, 16 k blocks"] / c16:.2f}), C/lsim = {c / lsim:.1f}x')
     rms = np.sqrt(np.mean(y_prev ** 2, axis=0))
     print(f'  agreement, max |diff| / RMS over all outputs: ours vs previous '
           f'{(np.abs(y_ours - y_prev).max(axis=0) / rms).max():.1e}'
-          + ('' if c_run is None else
+          + ('' if c_loop is None else
              f', C vs previous {(np.abs(y_c - y_prev).max(axis=0) / rms).max():.1e}'))
 
 
@@ -229,10 +263,10 @@ def block_cost(block=50, calls=2000):
     med = interleaved_medians({
         name + (', with states' if states else ''):
             (lambda cls=cls, states=states: streamed(cls(v, FS), u, block, states))
-        for name, cls in sims.items() for states in (True, False)}, 5)
+        for name, cls in sims.items() for states in (True, False)}, ROUNDS)
     construct = interleaved_medians(
         {name: (lambda cls=cls: cls(v, FS)) for name, cls in sims.items()}, 21)
-    print(f'\nSmall blocks ({block} samples, {calls} calls; median of 5), per call:')
+    print(f'\nSmall blocks ({block} samples, {calls} calls; median of {ROUNDS}), per call:')
     for name, t in med.items():
         print(f'  {name:<30} {1e6 * t / calls:8.1f} us per call')
     ratio = med['previous (lfilter), with states'] / med['ours, with states']

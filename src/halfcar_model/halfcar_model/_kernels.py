@@ -6,12 +6,20 @@ Both kernels step the same shifted first-order-hold recursion, block by block:
     y[k] = My' z[k],                    x[k] = Mx' z[k],
 
 ``T`` diagonal in modal coordinates (a pole per mode, the state as real and imaginary parts)
-or the dense ``Phi`` in physical ones. Per block of ``block`` samples the kernel fills the
-block's z columns (inputs, differences, drive ``Bw u[k-1]``), runs the recursion over the
-block (the only sequential part: a few multiply-adds per mode and sample, latency-bound, all
-modes interleaved), then forms the outputs as ``M' Z`` with time innermost, so every loop but
-the recursion is a long unit-stride loop that LLVM vectorises. Outputs are written as
-(n_outputs, N) rows (time contiguous). The block (``z`` and its drive) stays in L1 cache.
+or the dense ``Phi`` in physical ones. The caller's scratch ``Z`` (rows of z, block + 1) holds
+one block: column 0 the state before it, columns 1.. its samples. Per block the kernel fills
+the z columns (inputs, differences, drive ``Bw u[k-1]``), runs the recursion over them (the
+only sequential part: four multiply-adds per mode and sample, latency-bound, all modes
+interleaved), then forms the outputs as ``M' Z`` with time innermost into the scratch ``acc``
+and stores them row-major. Every loop but the recursion is a unit-stride loop over the block
+that LLVM vectorises, and the block stays in L1 cache.
+
+Why this shape (measured, 10 states, 9 outputs; ``benchmarks/bench_simulation.py``): with sizes
+known only at run time, a per-sample loop (drive, recursion and outputs for one sample at a
+time) ran at about half this speed, its short inner loops neither vectorising nor keeping
+accumulators in registers; accumulating straight into time-contiguous output rows was slower
+than the L1 scratch; a BLAS block-Toeplitz formulation needs ~700 multiply-adds per sample
+and ran 4-6x slower.
 
 Floating point: only multiply-add contraction (FMA) is allowed, no reassociation, so results
 do not depend on the vector width. Compiled once per process for one float64 signature
@@ -28,9 +36,9 @@ _FASTMATH = {'contract'}           # numba wants a set
 
 _f8_2d = numba.float64[:, ::1]
 _f8_1d = numba.float64[::1]
-#: (u, u_prev, advance_first, transition, drive, state, y_map, yT, x_map, xT, Z)
+#: (u, u_prev, advance_first, transition, drive, state, y_map, y, x_map, x, Z, acc)
 SIGNATURE = numba.void(_f8_2d, _f8_1d, numba.boolean, _f8_2d, _f8_2d, _f8_1d,
-                       _f8_2d, _f8_2d, _f8_2d, _f8_2d, _f8_2d)
+                       _f8_2d, _f8_2d, _f8_2d, _f8_2d, _f8_2d, _f8_2d)
 
 
 @numba.njit(nogil=True, fastmath=_FASTMATH)
@@ -59,29 +67,32 @@ def _load_inputs(u, k0, n, u_prev, drive, Z):
 
 
 @numba.njit(nogil=True, fastmath=_FASTMATH)
-def _map_block(M, Z, n, out, k0):
-    """``out[:, k0:k0+n] = M' Z[:, 1:n+1]``: time innermost, four rows of Z per pass over
-    the output row so it makes few round trips to memory."""
+def _map_block(M, Z, n, acc, out, k0):
+    """``out[k0:k0+n] = (M' Z[:, 1:n+1])'``: accumulated in the scratch rows ``acc`` with time
+    innermost (four rows of Z per pass), then stored sample by sample, row-major."""
     nz, p = M.shape
     for o in range(p):
         c0, c1 = M[0, o], M[1, o]
         for t in range(n):
-            out[o, k0 + t] = c0 * Z[0, t + 1] + c1 * Z[1, t + 1]
+            acc[o, t] = c0 * Z[0, t + 1] + c1 * Z[1, t + 1]
         i = 2
         while i + 4 <= nz:
             c0, c1, c2, c3 = M[i, o], M[i + 1, o], M[i + 2, o], M[i + 3, o]
             for t in range(n):
-                out[o, k0 + t] += ((c0 * Z[i, t + 1] + c1 * Z[i + 1, t + 1])
-                                   + (c2 * Z[i + 2, t + 1] + c3 * Z[i + 3, t + 1]))
+                acc[o, t] += ((c0 * Z[i, t + 1] + c1 * Z[i + 1, t + 1])
+                              + (c2 * Z[i + 2, t + 1] + c3 * Z[i + 3, t + 1]))
             i += 4
         while i < nz:
             c0 = M[i, o]
             for t in range(n):
-                out[o, k0 + t] += c0 * Z[i, t + 1]
+                acc[o, t] += c0 * Z[i, t + 1]
             i += 1
+    for t in range(n):
+        for o in range(p):
+            out[k0 + t, o] = acc[o, t]
 
 
-def _modal_foh(u, u_prev, advance_first, pole, drive, state, y_map, yT, x_map, xT, Z):
+def _modal_foh(u, u_prev, advance_first, pole, drive, state, y_map, y, x_map, x, Z, acc):
     """Modal recursion: ``pole`` (2, n_modes) real and imaginary parts of the discrete poles,
     ``state`` (2 n_modes) real then imaginary parts of w; both updated in place, as is
     ``u_prev``. ``advance_first=False``: the first sample is the state itself."""
@@ -106,16 +117,16 @@ def _modal_foh(u, u_prev, advance_first, pole, drive, state, y_map, yT, x_map, x
                 # drive first: the chain from the previous state is two FMAs long
                 Z[i, t] = a * wr + (Z[i, t] - b * wi)
                 Z[nm + i, t] = a * wi + (Z[nm + i, t] + b * wr)
-        _map_block(y_map, Z, n, yT, k0)
-        if xT.shape[0]:
-            _map_block(x_map, Z, n, xT, k0)
+        _map_block(y_map, Z, n, acc, y, k0)
+        if x.shape[1]:
+            _map_block(x_map, Z, n, acc, x, k0)
         for i in range(ns):
             Z[i, 0] = Z[i, n]
     for i in range(ns):
         state[i] = Z[i, 0]
 
 
-def _physical_foh(u, u_prev, advance_first, Phi, drive, state, y_map, yT, x_map, xT, Z):
+def _physical_foh(u, u_prev, advance_first, Phi, drive, state, y_map, y, x_map, x, Z, acc):
     """The same with a dense transition matrix ``Phi`` (n, n) and a real state (n): the
     fallback for a near-defective A."""
     n_samples = u.shape[0]
@@ -133,13 +144,13 @@ def _physical_foh(u, u_prev, advance_first, Phi, drive, state, y_map, yT, x_map,
             t0 = 2
         for t in range(t0, n + 1):
             for i in range(ns):
-                acc = Z[i, t]
+                s = Z[i, t]
                 for j in range(ns):
-                    acc += Phi[i, j] * Z[j, t - 1]
-                Z[i, t] = acc
-        _map_block(y_map, Z, n, yT, k0)
-        if xT.shape[0]:
-            _map_block(x_map, Z, n, xT, k0)
+                    s += Phi[i, j] * Z[j, t - 1]
+                Z[i, t] = s
+        _map_block(y_map, Z, n, acc, y, k0)
+        if x.shape[1]:
+            _map_block(x_map, Z, n, acc, x, k0)
         for i in range(ns):
             Z[i, 0] = Z[i, n]
     for i in range(ns):

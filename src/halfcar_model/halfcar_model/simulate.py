@@ -21,7 +21,7 @@ with ``b = V^-1 (lambda Gamma1 + Gamma0 - Gamma1)`` per mode and
 ``M`` collecting C, D, the tyre-damping feedthrough E (road velocity as the backward
 difference) and the shift back. A compiled kernel (numba, ``_kernels``) runs this in blocks of
 :attr:`Simulator.CHUNK` samples that stay in L1 cache: the drive and the outputs are long
-vectorised loops over time, only the recursion (two fused multiply-adds per mode and sample,
+vectorised loops over time, only the recursion (four fused multiply-adds per mode and sample,
 all modes interleaved) is sequential. The state carries across calls, so a ride fed block by
 block equals the same ride in one call. A near-defective A (ill-conditioned V) falls back to
 a kernel of the same structure stepping the dense Phi in physical coordinates.
@@ -115,7 +115,9 @@ class Simulator:
         self._G1 = G1
         from ._kernels import foh_kernel        # numba loads on first use, not on import
         self._kernel = foh_kernel(self.modal)
-        self._block = np.empty((self._y_map.shape[0], self.CHUNK + 1))    # kernel scratch
+        # kernel scratch: one chunk of z columns, one of outputs or states
+        self._block = np.empty((self._y_map.shape[0], self.CHUNK + 1))
+        self._acc = np.empty((max(self._y_map.shape[1], n), self.CHUNK))
         self._input_shift = ss.input_shift
         self._x = None        # w at the last sample: modal [re, im] or physical
         self._u_last = None
@@ -152,20 +154,19 @@ class Simulator:
 
     def step(self, u, return_states: bool = False):
         """Advance over a block of inputs u (N, 2); returns outputs (N, n_out) and, with
-        ``return_states``, the physical states [q, qdot] (N, 10). Both are column-major
-        (each output's samples contiguous): transposes of (n_out, N) arrays."""
+        ``return_states``, the physical states [q, qdot] (N, 10)."""
         u = np.ascontiguousarray(u, dtype=float).reshape(-1, self._n_in)
         n = u.shape[0]
-        yT = np.empty((self._y_map.shape[1], n))
-        xT = np.empty((self._x_map.shape[1] if return_states else 0, n))
+        y = np.empty((n, self._y_map.shape[1]))
+        x = np.empty((n, self._x_map.shape[1] if return_states else 0))
         if n:
             if not self.started:
                 self.start(u[0])
             # the very first sample of a ride is the initial state itself (its road slope 0)
             self._kernel(u, self._u_last, not self._fresh, self._transition, self._drive,
-                         self._x, self._y_map, yT, self._x_map, xT, self._block)
+                         self._x, self._y_map, y, self._x_map, x, self._block, self._acc)
             self._fresh = False
-        return (yT.T, xT.T) if return_states else yT.T
+        return (y, x) if return_states else y
 
 
 @dataclasses.dataclass
