@@ -6,8 +6,8 @@ Both kernels step the same shifted first-order-hold recursion, block by block:
     y[k] = My' z[k],                    x[k] = Mx' z[k],
 
 ``T`` diagonal in modal coordinates (a pole per mode, the state as real and imaginary parts)
-or the dense ``Phi`` in physical ones. The caller's scratch ``Z`` (rows of z, block + 1) holds
-one block: column 0 the state before it, columns 1.. its samples. Per block the kernel fills
+or the dense ``Phi`` in physical ones. The caller's scratch ``Z`` (rows of z, block) holds the
+z columns of one block, ``acc`` (outputs or states, block) its outputs. Per block it fills
 the z columns (inputs, differences, drive ``Bw u[k-1]``), runs the recursion over them (the
 only sequential part: four multiply-adds per mode and sample, latency-bound, all modes
 interleaved), then forms the outputs as ``M' Z`` with time innermost into the scratch ``acc``
@@ -36,125 +36,134 @@ _FASTMATH = {'contract'}           # numba wants a set
 
 _f8_2d = numba.float64[:, ::1]
 _f8_1d = numba.float64[::1]
-#: (u, u_prev, advance_first, transition, drive, state, y_map, y, x_map, x, Z, acc)
+#: (u, u_prev, advance_first, transition, drive, state, y_map, y, x_map, x, Z, acc, block)
 SIGNATURE = numba.void(_f8_2d, _f8_1d, numba.boolean, _f8_2d, _f8_2d, _f8_1d,
-                       _f8_2d, _f8_2d, _f8_2d, _f8_2d, _f8_2d, _f8_2d)
+                       _f8_2d, _f8_2d, _f8_2d, _f8_2d, _f8_2d, _f8_2d, numba.intp)
+
+
+@numba.njit(nogil=True)
+def _check_shapes(u, drive, y_map, y, x_map, x, Z, acc, block):
+    """The loops index without bounds checks: refuse inconsistent arrays."""
+    n, m = u.shape
+    if (block < 1 or Z.shape[1] < block or acc.shape[1] < block
+            or drive.shape[0] != m or Z.shape[0] != drive.shape[1] + 2 * m
+            or y_map.shape[0] != Z.shape[0] or x_map.shape[0] != Z.shape[0]
+            or y.shape[0] != n or y.shape[1] != y_map.shape[1] or acc.shape[0] < y.shape[1]
+            or (x.shape[1] and (x.shape[0] != n or x.shape[1] != x_map.shape[1]
+                                or acc.shape[0] < x.shape[1]))):
+        raise ValueError('simulation kernel: inconsistent array shapes')
 
 
 @numba.njit(nogil=True, fastmath=_FASTMATH)
 def _load_inputs(u, k0, n, u_prev, drive, Z):
-    """Columns 1..n of Z from the inputs u[k0:k0+n]: rows ns.. the input, ns+m.. its
+    """Columns 0..n-1 of Z from the inputs u[k0:k0+n]: rows ns.. the input, ns+m.. its
     difference to the previous sample, rows ..ns the drive ``drive' u[k-1]``."""
     m = u.shape[1]
     ns = drive.shape[1]
     for j in range(m):
         prev = u_prev[j]
-        for t in range(1, n + 1):
-            cur = u[k0 + t - 1, j]
+        for t in range(n):
+            cur = u[k0 + t, j]
             Z[ns + j, t] = cur
             Z[ns + m + j, t] = cur - prev
             prev = cur
         u_prev[j] = prev
     for i in range(ns):
         c = drive[0, i]
-        for t in range(1, n + 1):
+        for t in range(n):
             Z[i, t] = c * (Z[ns, t] - Z[ns + m, t])
     for j in range(1, m):
         for i in range(ns):
             c = drive[j, i]
-            for t in range(1, n + 1):
+            for t in range(n):
                 Z[i, t] += c * (Z[ns + j, t] - Z[ns + m + j, t])
 
 
 @numba.njit(nogil=True, fastmath=_FASTMATH)
 def _map_block(M, Z, n, acc, out, k0):
-    """``out[k0:k0+n] = (M' Z[:, 1:n+1])'``: accumulated in the scratch rows ``acc`` with time
+    """``out[k0:k0+n] = (M' Z[:, :n])'``: accumulated in the scratch rows ``acc`` with time
     innermost (four rows of Z per pass), then stored sample by sample, row-major."""
     nz, p = M.shape
     for o in range(p):
         c0, c1 = M[0, o], M[1, o]
         for t in range(n):
-            acc[o, t] = c0 * Z[0, t + 1] + c1 * Z[1, t + 1]
+            acc[o, t] = c0 * Z[0, t] + c1 * Z[1, t]
         i = 2
         while i + 4 <= nz:
             c0, c1, c2, c3 = M[i, o], M[i + 1, o], M[i + 2, o], M[i + 3, o]
             for t in range(n):
-                acc[o, t] += ((c0 * Z[i, t + 1] + c1 * Z[i + 1, t + 1])
-                              + (c2 * Z[i + 2, t + 1] + c3 * Z[i + 3, t + 1]))
+                acc[o, t] += ((c0 * Z[i, t] + c1 * Z[i + 1, t])
+                              + (c2 * Z[i + 2, t] + c3 * Z[i + 3, t]))
             i += 4
         while i < nz:
             c0 = M[i, o]
             for t in range(n):
-                acc[o, t] += c0 * Z[i, t + 1]
+                acc[o, t] += c0 * Z[i, t]
             i += 1
     for t in range(n):
         for o in range(p):
             out[k0 + t, o] = acc[o, t]
 
 
-def _modal_foh(u, u_prev, advance_first, pole, drive, state, y_map, y, x_map, x, Z, acc):
+def _modal_foh(u, u_prev, advance_first, pole, drive, state, y_map, y, x_map, x, Z, acc, block):
     """Modal recursion: ``pole`` (2, n_modes) real and imaginary parts of the discrete poles,
     ``state`` (2 n_modes) real then imaginary parts of w; both updated in place, as is
     ``u_prev``. ``advance_first=False``: the first sample is the state itself."""
+    _check_shapes(u, drive, y_map, y, x_map, x, Z, acc, block)
+    if pole.shape[0] != 2 or 2 * pole.shape[1] != state.size or drive.shape[1] != state.size:
+        raise ValueError('simulation kernel: inconsistent array shapes')
     n_samples = u.shape[0]
     ns = state.size
     nm = ns // 2
-    block = Z.shape[1] - 1
-    for i in range(ns):
-        Z[i, 0] = state[i]                # column 0: the state before the block
     for k0 in range(0, n_samples, block):
         n = block if k0 + block <= n_samples else n_samples - k0
         _load_inputs(u, k0, n, u_prev, drive, Z)
-        t0 = 1
+        t0 = 0
         if k0 == 0 and not advance_first:
             for i in range(ns):
-                Z[i, 1] = Z[i, 0]
-            t0 = 2
-        for t in range(t0, n + 1):
+                Z[i, 0] = state[i]
+            t0 = 1
+        for t in range(t0, n):
+            # the chain runs through the compact ``state`` (a column of Z is strided)
             for i in range(nm):
                 a, b = pole[0, i], pole[1, i]
-                wr, wi = Z[i, t - 1], Z[nm + i, t - 1]
+                wr, wi = state[i], state[nm + i]
                 # drive first: the chain from the previous state is two FMAs long
-                Z[i, t] = a * wr + (Z[i, t] - b * wi)
-                Z[nm + i, t] = a * wi + (Z[nm + i, t] + b * wr)
+                wr, wi = a * wr + (Z[i, t] - b * wi), a * wi + (Z[nm + i, t] + b * wr)
+                state[i], state[nm + i] = wr, wi
+                Z[i, t], Z[nm + i, t] = wr, wi
         _map_block(y_map, Z, n, acc, y, k0)
         if x.shape[1]:
             _map_block(x_map, Z, n, acc, x, k0)
-        for i in range(ns):
-            Z[i, 0] = Z[i, n]
-    for i in range(ns):
-        state[i] = Z[i, 0]
 
 
-def _physical_foh(u, u_prev, advance_first, Phi, drive, state, y_map, y, x_map, x, Z, acc):
+def _physical_foh(u, u_prev, advance_first, Phi, drive, state, y_map, y, x_map, x, Z, acc, block):
     """The same with a dense transition matrix ``Phi`` (n, n) and a real state (n): the
     fallback for a near-defective A."""
+    _check_shapes(u, drive, y_map, y, x_map, x, Z, acc, block)
+    if Phi.shape[0] != state.size or Phi.shape[1] != state.size or drive.shape[1] != state.size:
+        raise ValueError('simulation kernel: inconsistent array shapes')
     n_samples = u.shape[0]
     ns = state.size
-    block = Z.shape[1] - 1
-    for i in range(ns):
-        Z[i, 0] = state[i]
     for k0 in range(0, n_samples, block):
         n = block if k0 + block <= n_samples else n_samples - k0
         _load_inputs(u, k0, n, u_prev, drive, Z)
-        t0 = 1
+        t0 = 0
         if k0 == 0 and not advance_first:
             for i in range(ns):
-                Z[i, 1] = Z[i, 0]
-            t0 = 2
-        for t in range(t0, n + 1):
+                Z[i, 0] = state[i]
+            t0 = 1
+        for t in range(t0, n):
             for i in range(ns):
                 s = Z[i, t]
                 for j in range(ns):
-                    s += Phi[i, j] * Z[j, t - 1]
+                    s += Phi[i, j] * state[j]
                 Z[i, t] = s
+            for i in range(ns):
+                state[i] = Z[i, t]
         _map_block(y_map, Z, n, acc, y, k0)
         if x.shape[1]:
             _map_block(x_map, Z, n, acc, x, k0)
-        for i in range(ns):
-            Z[i, 0] = Z[i, n]
-    for i in range(ns):
-        state[i] = Z[i, 0]
 
 
 @functools.cache

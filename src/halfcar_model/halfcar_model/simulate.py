@@ -115,9 +115,11 @@ class Simulator:
         self._G1 = G1
         from ._kernels import foh_kernel        # numba loads on first use, not on import
         self._kernel = foh_kernel(self.modal)
-        # kernel scratch: one chunk of z columns, one of outputs or states
-        self._block = np.empty((self._y_map.shape[0], self.CHUNK + 1))
-        self._acc = np.empty((max(self._y_map.shape[1], n), self.CHUNK))
+        # kernel scratch: one chunk of z columns, one of outputs or states; rows padded off a
+        # multiple of 4 KiB apart (rows loaded right after others are stored would alias)
+        self._chunk = int(self.CHUNK)
+        self._block = np.empty((self._y_map.shape[0], self._chunk + 8))
+        self._acc = np.empty((max(self._y_map.shape[1], n), self._chunk + 8))
         self._input_shift = ss.input_shift
         self._x = None        # w at the last sample: modal [re, im] or physical
         self._u_last = None
@@ -153,8 +155,8 @@ class Simulator:
         return None if self._u_last is None else self._u_last.copy()
 
     def step(self, u, return_states: bool = False):
-        """Advance over a block of inputs u (N, 2); returns outputs (N, n_out) and, with
-        ``return_states``, the physical states [q, qdot] (N, 10)."""
+        """Advance over a block of inputs u (N, n_in); returns outputs (N, n_out) and, with
+        ``return_states``, the physical states [q, qdot] (N, n_states)."""
         u = np.ascontiguousarray(u, dtype=float).reshape(-1, self._n_in)
         n = u.shape[0]
         y = np.empty((n, self._y_map.shape[1]))
@@ -164,7 +166,8 @@ class Simulator:
                 self.start(u[0])
             # the very first sample of a ride is the initial state itself (its road slope 0)
             self._kernel(u, self._u_last, not self._fresh, self._transition, self._drive,
-                         self._x, self._y_map, y, self._x_map, x, self._block, self._acc)
+                         self._x, self._y_map, y, self._x_map, x, self._block, self._acc,
+                         self._chunk)
             self._fresh = False
         return (y, x) if return_states else y
 
