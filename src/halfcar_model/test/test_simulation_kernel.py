@@ -233,3 +233,19 @@ def test_defective_model_takes_the_physical_path():
     y = np.vstack([sim.step(u[a:a + 7]) for a in range(0, 2000, 7)])
     y_ref, _ = reference(ss, FS, u, u[0], np.zeros(2), advance_first=False)
     assert_close_to_rms(y, y_ref)
+
+
+@pytest.mark.parametrize('chunk', [1, 3, 200])
+def test_internal_chunk_sizes(monkeypatch, chunk):
+    """The kernel's L1 chunk is an implementation detail: any size gives the reference, and
+    changing the class attribute later does not affect a simulator already built."""
+    v = vehicles()['tyre damping']
+    u = road(1000, seed=12)
+    monkeypatch.setattr(Simulator, 'CHUNK', chunk)
+    sim = HalfCarSimulator(v, FS)
+    monkeypatch.setattr(Simulator, 'CHUNK', 10_000)
+    y, x = sim.step(u, return_states=True)
+    y_ref, x_ref = reference(state_space(v), FS, u, u[0], equilibrium(v, u[0]),
+                             advance_first=False)
+    assert_close_to_rms(y, y_ref)
+    assert_close_to_rms(x, x_ref)
