@@ -181,7 +181,7 @@ def random_model(n_osc, n_real, m, p, seed, tyre=True):
     for blk in blocks:
         A0[i:i + blk.shape[0], i:i + blk.shape[0]] = blk
         i += blk.shape[0]
-    S = np.eye(n) + 0.3 * rng.normal(size=(n, n))
+    S = np.eye(n) + rng.normal(size=(n, n)) / np.sqrt(4 * n)      # moderately non-normal
     A = S @ A0 @ np.linalg.inv(S)
     B = rng.normal(size=(n, m)) * 10
     C = rng.normal(size=(p, n))
