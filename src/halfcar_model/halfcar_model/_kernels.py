@@ -14,11 +14,13 @@ interleaved), then forms the outputs as ``M' Z`` with time innermost into the sc
 and stores them row-major. Every loop but the recursion is a unit-stride loop over the block
 that LLVM vectorises, and the block stays in L1 cache.
 
-Why this shape (measured, 10 states, 9 outputs; ``benchmarks/bench_simulation.py``): with sizes
-known only at run time, a per-sample loop (drive, recursion and outputs for one sample at a
-time) ran at about half this speed, its short inner loops neither vectorising nor keeping
-accumulators in registers; accumulating straight into time-contiguous output rows was slower
-than the L1 scratch; a BLAS block-Toeplitz formulation needs ~700 multiply-adds per sample
+Why this shape (measured side by side while choosing it, half-car, 10 states, 9 outputs): with
+sizes known only at run time, a per-sample loop (drive, recursion and outputs of one sample at
+a time) ran at half this speed or less, its short inner loops neither vectorising nor keeping
+accumulators in registers; accumulating straight into the output, or into time-contiguous
+output rows, was slower than the L1 scratch; scratch rows exactly 1 KiB apart cost ~30 %
+(4 KiB aliasing between the rows stored and loaded); a BLAS block-Toeplitz formulation (zero-
+state responses of all blocks through the Markov parameters) needs ~700 multiply-adds per sample
 and ran 4-6x slower.
 
 Floating point: only multiply-add contraction (FMA) is allowed, no reassociation, so results
