@@ -223,7 +223,7 @@ def throughput():
         }
         # not a simulation: what a fresh (N, n_outputs) result costs before any arithmetic
         # (first-touch page faults; large on virtual machines), part of every one-call figure
-        cases['(allocate + first touch of the output)'] = (n_ours, lambda: first_touch(y_ours))
+        cases['(new output array, first touch)'] = (n_ours, lambda: first_touch(y_ours))
         if c_loop is None:
             print('gcc not found: the C loop anchor is skipped')
         else:
