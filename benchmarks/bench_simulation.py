@@ -11,7 +11,11 @@ Throughput: the full 10-state half-car (default vehicle) with all outputs on a c
 - scipy.signal.lsim (FOH interpolation, the call a user would write) and scipy.signal.dlsim on
   the FOH-discretised model, on the first 100 k samples (rates per sample);
 - a plain C loop of the same FOH recursion in physical coordinates (``foh_physical.c``, gcc -O3,
-  sizes from the model), called through ctypes; skipped when gcc is missing.
+  sizes from the model), called through ctypes, in one call and in 16 k blocks; skipped when
+  gcc is missing.
+
+A one-call figure includes the first touch of a fresh 2 M-sample result (144 MB; page faults are
+slow on a virtual machine); the 16 k-block figures reuse memory and show the arithmetic.
 
 Small blocks: the vehicle node steps 50 samples at a time with the states; the cost per call,
 ours against the previous kernel. Compile cost: a fresh process constructing a simulator and
@@ -180,12 +184,6 @@ def interleaved_medians(cases, repeats):
     return {name: statistics.median(ts) for name, ts in times.items()}
 
 
-def first_touch(y):
-    out = np.empty(y.shape)
-    out[:] = 0.0
-    return out
-
-
 def streamed(sim, u, block, states=False):
     for lo in range(0, u.shape[0], block):
         if states:
@@ -221,9 +219,6 @@ def throughput():
                 (n_scipy, lambda: scipy.signal.lsim(sys_c, us, t, interp=True)),
             'scipy.signal.dlsim (FOH model)': (n_scipy, lambda: scipy.signal.dlsim(dsys, us)),
         }
-        # not a simulation: what a fresh (N, n_outputs) result costs before any arithmetic
-        # (first-touch page faults; large on virtual machines), part of every one-call figure
-        cases['(new output array, first touch)'] = (n_ours, lambda: first_touch(y_ours))
         if c_loop is None:
             print('gcc not found: the C loop anchor is skipped')
         else:
