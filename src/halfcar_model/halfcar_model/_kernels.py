@@ -18,8 +18,8 @@ Why this shape (measured side by side while choosing it, half-car, 10 states, 9 
 sizes known only at run time, a per-sample loop (drive, recursion and outputs of one sample at
 a time) ran at half this speed or less, its short inner loops neither vectorising nor keeping
 accumulators in registers; accumulating straight into the output, or into time-contiguous
-output rows, was slower than the L1 scratch; scratch rows exactly 1 KiB apart cost ~30 %
-(4 KiB aliasing between the rows stored and loaded); a BLAS block-Toeplitz formulation (zero-
+output rows, was slower than the L1 scratch; scratch rows exactly 1 KiB apart measured slower
+than padded ones (4 KiB aliasing between rows stored and loaded); a BLAS block-Toeplitz (zero-
 state responses of all blocks through the Markov parameters) needs ~700 multiply-adds per sample
 and ran 4-6x slower.
 
