@@ -41,7 +41,7 @@ import numpy as np
 import scipy.signal
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent / 'tests'))
+sys.path.insert(0, str(HERE.parent / 'src' / 'halfcar_model' / 'test'))
 
 from halfcar_model import frequency, matrices  # noqa: E402
 from halfcar_model.simulate import (HalfCarSimulator, MAX_EIGENVECTOR_CONDITION,  # noqa: E402

@@ -9,7 +9,7 @@ import scipy.signal
 
 import halfcar_model.simulate as simulate_module
 from halfcar_model.matrices import rigid_placement
-from halfcar_model.simulate import HalfCarSimulator, Simulator, discretize_foh
+from halfcar_model.simulate import OUTPUT_NAMES, HalfCarSimulator, Simulator, discretize_foh
 from halfcar_model.state_space import StateSpace, state_space
 from halfcar_model.vehicle import load_vehicle
 
@@ -117,7 +117,7 @@ def test_irregular_blocks_and_empty_blocks():
     u = road(4000, seed=4)
     y_ref, _ = reference(ss, FS, u, u[0], equilibrium(v, u[0]), advance_first=False)
     sim = HalfCarSimulator(v, FS)
-    assert sim.step(np.empty((0, 2))).shape == (0, 9) and not sim.started
+    assert sim.step(np.empty((0, 2))).shape == (0, len(OUTPUT_NAMES)) and not sim.started
     edges = [0, 0, 1, 1, 3, 130, 131, 259, 1000, 1000, 3999, 4000]
     y = np.vstack([sim.step(u[a:b]) for a, b in zip(edges[:-1], edges[1:])])
     assert_close_to_rms(y, y_ref)

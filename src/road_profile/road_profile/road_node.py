@@ -166,6 +166,7 @@ class RoadProfileNode(Node):
         self.create_service(Trigger, '~/restart', self._on_restart)
         self.blocks = 0
         self.samples = 0
+        self._published_t = -np.inf         # ride time of the last published sample
         self._start_wall = None             # realtime mode: wall time of ride time 0
         self._ready_since = None            # wall time the subscribers were first all there
         self._announced_end = False
@@ -175,7 +176,12 @@ class RoadProfileNode(Node):
                                f'{p["sample_rate_hz"]:g} Hz, mode {self.get_parameter("mode").value}')
 
     def _on_progress(self, topic: str, msg: Header):
-        self._progress[topic] = max(self._progress[topic], seconds(msg.stamp))
+        t = seconds(msg.stamp)
+        # a consumer cannot be past what this road has published: a report from further on is
+        # from an earlier ride (the latched last value of the drive before) and is ignored, or it
+        # would let this ride run unpaced
+        if t <= self._published_t + 1e-9:
+            self._progress[topic] = max(self._progress[topic], t)
 
     def _consumed(self) -> float | None:
         """Ride time the slowest reporting consumer has reached (None: no consumer to pace on;
@@ -189,6 +195,7 @@ class RoadProfileNode(Node):
     def _on_restart(self, request, response):
         self.road.restart()
         self._progress = {topic: -np.inf for topic in self._progress}
+        self._published_t = -np.inf
         self._start_wall, self._announced_end, self._ready_since = None, False, None
         response.success, response.message = True, f'driving {self.road.description} again from t = 0'
         return response
@@ -247,6 +254,7 @@ class RoadProfileNode(Node):
             self.clock_pub.publish(clock)
         self.blocks += 1
         self.samples += t.size
+        self._published_t = float(t[-1])
 
 
 def main(args=None):

@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 from nav_msgs.msg import Path
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
 from road_profile.fit import fit_profile
@@ -107,3 +108,55 @@ def test_missing_road_file_fails_at_start_up(tmp_path):
     with ros_graph() as g:
         with pytest.raises(OSError, match='nope.txt'):
             node_with(g, source='file', file=str(tmp_path / 'nope.txt'))
+
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def progress_message(t):
+    msg = Header()
+    msg.stamp.sec, msg.stamp.nanosec = divmod(int(round(t * 1e9)), 1_000_000_000)
+    return msg
+
+
+def published(msgs):
+    return sum(len(m.poses) for m in msgs)
+
+
+@pytest.mark.parametrize('lead', [{'max_lead_s': 1.0}, {'max_lead_s': 10.0, 'max_lead_samples': 200}])
+def test_fast_mode_stays_within_the_lead_of_its_consumer_and_ignores_a_stale_report(lead):
+    """A consumer's latched ~/progress from an earlier ride (100 s, more than this road has
+    published) is not a licence to run: the road waits at the lead (1 s of ride at 200 Hz = 200
+    samples, plus at most one block) until the consumer reports progress in this ride, then
+    keeps that lead ahead of it."""
+    fs, block = 200.0, 50
+    with ros_graph() as g:
+        consumer = g.probe.create_publisher(Header, '/halfcar_model/progress', LATCHED)
+        consumer.publish(progress_message(100.0))                    # the drive before
+        msgs = collect(g)
+        node = node_with(g, source='iso', sample_rate_hz=fs, block_size=block, length_m=500.0,
+                         pace_topics=['halfcar_model/progress'], **lead)
+        assert g.spin_until(lambda: published(msgs) >= 200, 60)
+        assert g.spin_until(lambda: node._pace_subs['halfcar_model/progress'].get_publisher_count(), 30)
+        g.spin_for(2.0)                                              # it must not go on
+        assert 200 <= published(msgs) <= 200 + block
+        for reached in (0.5, 1.2):                                   # never past what was published
+            consumer.publish(progress_message(reached))
+            limit = int(reached * fs) + 200
+            assert g.spin_until(lambda: published(msgs) >= limit, 60)
+            g.spin_for(1.0)
+            assert limit <= published(msgs) <= limit + block
+
+
+def test_nothing_is_published_before_the_subscribers_are_there():
+    with ros_graph() as g:
+        node = node_with(g, source='iso', length_m=100.0, wait_for_subscribers=2)
+        msgs = collect(g)                                             # one subscriber of two
+        g.spin_for(2.0)
+        assert node.samples == 0 and not msgs
+        second = []
+        g.probe.create_subscription(Path, '/road/profile', second.append,
+                                    QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        assert g.spin_until(lambda: node.road.finished and published(msgs) == published(second) == node.samples, 60)
+        t, x, _ = samples(msgs)
+        assert t[0] == 0.0 and x[0] == 0.0                            # both heard the first sample
