@@ -21,6 +21,10 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
+  <!-- Studies and fleet analysis (`ridecomfort study`, `bag analyze-many`) run on
+       dask.distributed and write Parquet with pyarrow (pip, pinned in requirements.txt);
+       neither has a rosdep key that this package could name here. -->
+
   <test_depend>python3-pytest</test_depend>
 
   <export>

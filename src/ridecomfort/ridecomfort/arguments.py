@@ -270,3 +270,15 @@ def _setting_type(setting):
 def settings_from_args(args, settings) -> dict:
     """The settings given on the command line (by name)."""
     return {s.name: getattr(args, s.name) for s in settings if hasattr(args, s.name)}
+
+
+def add_cluster_options(p: argparse.ArgumentParser):
+    """``--scheduler ADDRESS|none`` and ``--workers N``: where the tasks run
+    (:mod:`ridecomfort.cluster`)."""
+    p.add_argument('--scheduler', metavar='ADDRESS',
+                   help='a running Dask scheduler, e.g. tcp://10.0.0.5:8786 (the workers must see '
+                        'the same files and run this suite\'s version), or none: serially in this '
+                        'process (default: a local cluster of --workers processes)')
+    p.add_argument('--workers', metavar='N',
+                   type=number('the number of workers', minimum=1, maximum=512, integer=True),
+                   help='worker processes of the local cluster (default: one per CPU)')

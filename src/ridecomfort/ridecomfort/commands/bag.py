@@ -1,11 +1,12 @@
 """``ridecomfort bag analyze`` and ``bag info``: ISO 2631 results from a recorded seat IMU, and
-what a bag holds."""
+what a bag holds; ``bag analyze-many``: a fleet of bags on a Dask cluster
+(:mod:`ridecomfort.fleet`)."""
 
 from __future__ import annotations
 
 from comfort_eval.safety import ALLOWABLE_TRAVEL
 
-from ..arguments import add_json_option, positive
+from ..arguments import add_cluster_options, add_json_option, positive
 
 
 def cmd_bag_analyze(args) -> dict:
@@ -43,6 +44,43 @@ def render_bag_analysis(r: dict) -> str:
     return '\n'.join(lines)
 
 
+def cmd_bag_analyze_many(args) -> dict:
+    import sys
+    from ..fleet import analyze_many
+    return analyze_many(args.paths, args.glob, args.out, args.scheduler, args.workers,
+                        args.imu_topic, args.axis, args.weighting, args.travel,
+                        progress=sys.stderr.isatty())
+
+
+def render_fleet(r: dict) -> str:
+    lines = [f'{r["bags"]} bags on {r["executor"]} in {r["elapsed_s"]:.1f} s: {r["ok"]} analysed, '
+             f'{r["failed"]} failed']
+    if 'seat_aw' in r:
+        a = r['seat_aw']
+        lines.append(f'seat a_w {a["min"]:.4f} / {a["median"]:.4f} / {a["max"]:.4f} m/s^2 '
+                     f'(min / median / max) over {r["drive_hours"]:.2f} h of driving; worst: '
+                     f'{a["worst"][0]["bag"]}')
+        lines += [f'  {n} drives: {c}' for c, n in sorted(r['comfort'].items(), key=lambda kv: -kv[1])]
+        if r['beyond_travel']:
+            lines.append(f'{len(r["beyond_travel"])} drives with 3 sigma deflection beyond the '
+                         'travel')
+    lines += [f'FAILED {f["bag"]}: {f["error"]}' for f in r['failures']]
+    f = r['files']
+    lines.append(f'written to {r["out"]}: {f["parquet"]}, {f["csv"]}, {f["json"]}')
+    return '\n'.join(lines)
+
+
+def _add_analysis_options(p):
+    p.add_argument('--imu-topic', metavar='T',
+                   help='sensor_msgs/Imu topic (default /vehicle/seat/imu or the only one)')
+    p.add_argument('--axis', choices=('x', 'y', 'z'), default='z',
+                   help='linear_acceleration axis (default z)')
+    p.add_argument('--weighting', metavar='NAME', help='weighting (default Wk for z, Wd for x/y)')
+    p.add_argument('--travel', type=positive('the allowable travel', 'm', maximum=1.0),
+                   default=ALLOWABLE_TRAVEL,
+                   help=f'allowable suspension travel, m (default {ALLOWABLE_TRAVEL:g})')
+
+
 def cmd_bag_info(args) -> dict:
     from ride_bag import BagReader
     with BagReader(args.path) as bag:
@@ -77,13 +115,28 @@ def register(sub):
                                    'signal is fine), and RDL / deflection statistics when /vehicle/axles and '
                                    '/vehicle/static_tire_load are in the bag.')
     a.add_argument('path', metavar='PATH', help='bag directory, metadata.yaml or .mcap file')
-    a.add_argument('--imu-topic', metavar='T', help='sensor_msgs/Imu topic (default /vehicle/seat/imu or the only one)')
-    a.add_argument('--axis', choices=('x', 'y', 'z'), default='z', help='linear_acceleration axis (default z)')
-    a.add_argument('--weighting', metavar='NAME', help='weighting (default Wk for z, Wd for x/y)')
-    a.add_argument('--travel', type=positive('the allowable travel', 'm', maximum=1.0), default=ALLOWABLE_TRAVEL,
-                   help=f'allowable suspension travel, m (default {ALLOWABLE_TRAVEL:g})')
+    _add_analysis_options(a)
     add_json_option(a)
     a.set_defaults(func=cmd_bag_analyze, render=render_bag_analysis)
+    m = bag.add_parser('analyze-many', help='bag analyze of a fleet of bags, one Dask task per bag',
+                       description='Runs bag analyze on every bag (PATH ... and/or --glob PATTERN) '
+                                   'as one Dask task each and writes DIR/fleet.parquet, fleet.csv '
+                                   '(one row per drive: ISO 2631-1 results and ride-safety '
+                                   'statistics) and fleet.json. The bags are read by the workers: '
+                                   'with --scheduler ADDRESS their paths (made absolute here) must '
+                                   'name the same files on every worker, and --glob is expanded on '
+                                   'a worker. A bag that cannot be analysed is reported as failed, '
+                                   'with the reason; the rest go on.')
+    m.add_argument('paths', metavar='PATH', nargs='*',
+                   help='bag directories, metadata.yaml or .mcap files')
+    m.add_argument('--glob', metavar='PATTERN',
+                   help="bags by pattern, e.g. 'fleet/**/metadata.yaml' (quote it; ** spans "
+                        "directories)")
+    m.add_argument('--out', metavar='DIR', required=True, help='directory for the fleet table')
+    _add_analysis_options(m)
+    add_cluster_options(m)
+    add_json_option(m)
+    m.set_defaults(func=cmd_bag_analyze_many, render=render_fleet)
     i = bag.add_parser('info', help='what a bag holds (like ros2 bag info): files, duration, topics with '
                                     'counts, spans and QoS, unknown types and damage found')
     i.add_argument('path', metavar='PATH', help='bag directory, metadata.yaml or .mcap file')

@@ -1,0 +1,226 @@
+"""Fleet bag analysis (``ridecomfort bag analyze-many``): every bag one Dask task.
+
+Each task is exactly ``ridecomfort bag analyze`` (:func:`comfort_eval.bag_analysis.analyze_bag`)
+of one bag, run where the workers are: the bags are read there, so their paths must name the
+same files on every worker (a shared or replicated file system). Paths are made absolute on
+the client; a ``--glob`` pattern is expanded on a worker (``**`` spans directories). A bag
+that cannot be analysed (missing, damaged, no Imu topic) is a failed row with the reason; the
+others go on. The table (:data:`FLEET_COLUMNS`, one row per bag in the order given) holds the
+per-drive ISO 2631-1 results and the ride-safety statistics; ``fleet.json`` summarises it.
+"""
+
+from __future__ import annotations
+
+import glob as globbing
+import hashlib
+import os
+from pathlib import Path
+import statistics
+import time
+
+AXLES = ('front', 'rear')
+#: The fleet table's columns and types, in order.
+FLEET_COLUMNS = (
+    ('bag', str), ('name', str), ('status', str), ('error', str),
+    ('kind', str), ('complete', bool), ('bag_duration_s', float), ('message_count', int),
+    ('imu_topic', str), ('timing', str), ('samples', int), ('fs_hz', float),
+    ('duration_s', float), ('seat_aw', float), ('seat_mtvv', float), ('seat_vdv', float),
+    ('crest_factor', float), ('comfort', str),
+    ('stamp_duplicates', int), ('stamp_out_of_order', int), ('stamp_gaps', int),
+    ('stamp_gap_time_s', float),
+    ('front_rdl_rms', float), ('front_rdl_max_abs', float), ('front_lift_off_fraction', float),
+    ('rear_rdl_rms', float), ('rear_rdl_max_abs', float), ('rear_lift_off_fraction', float),
+    ('front_deflection_rms', float), ('front_deflection_max_abs', float),
+    ('front_deflection_3sigma', float), ('front_within_travel', bool),
+    ('rear_deflection_rms', float), ('rear_deflection_max_abs', float),
+    ('rear_deflection_3sigma', float), ('rear_within_travel', bool),
+    ('warnings', str), ('problems', str),
+)
+
+
+def bag_name(path: str) -> str:
+    """A drive's short name: the bag directory's (of a metadata.yaml or a directory), else the
+    file's stem."""
+    p = Path(path)
+    if p.name == 'metadata.yaml':
+        return p.parent.name
+    return p.name if p.is_dir() or not p.suffix else p.stem
+
+
+def expand_glob(pattern: str) -> list[str]:
+    """The paths matching ``pattern`` (``**`` recursive), sorted; run where the bags are."""
+    return sorted(globbing.glob(pattern, recursive=True))
+
+
+def _failed(path: str, reason: str) -> dict:
+    row = {'bag': path, 'name': bag_name(path), 'status': 'failed', 'error': reason}
+    return {name: row.get(name) for name, _ in FLEET_COLUMNS}
+
+
+def analyze_one(path: str, imu_topic: str | None = None, axis: str = 'z',
+                weighting: str | None = None, travel: float | None = None) -> dict:
+    """One bag's row of the fleet table; a bag that cannot be analysed is a 'failed' row
+    naming the reason (the task itself never fails, so one bad bag stops nothing)."""
+    from comfort_eval.bag_analysis import analyze_bag
+    from comfort_eval.safety import ALLOWABLE_TRAVEL
+    from .cluster import error_line
+    try:
+        r = analyze_bag(path, imu_topic, axis, weighting,
+                        ALLOWABLE_TRAVEL if travel is None else travel)
+    except Exception as exc:        # a bag's failure is that bag's result, not the fleet's
+        return _failed(path, error_line(exc))
+    b, st = r['bag'], r['stamps']
+    row = {
+        'bag': path, 'name': bag_name(path), 'status': 'ok', 'error': None, 'kind': b['kind'],
+        'complete': bool(b['complete']), 'bag_duration_s': float(b['duration_s']),
+        'message_count': int(b['message_count']), 'imu_topic': r['imu_topic'],
+        'timing': r['timing'], 'samples': int(r['samples']), 'fs_hz': float(r['fs_hz']),
+        'duration_s': float(r['duration_s']), 'seat_aw': float(r['aw']),
+        'seat_mtvv': float(r['mtvv']), 'seat_vdv': float(r['vdv']),
+        'crest_factor': float(r['crest_factor']), 'comfort': ' / '.join(r['comfort']),
+        'stamp_duplicates': int(st['duplicates']), 'stamp_out_of_order': int(st['out_of_order']),
+        'stamp_gaps': int(st['gaps']), 'stamp_gap_time_s': float(st['gap_time_s']),
+        'warnings': ' | '.join(r.get('warnings', [])),
+        'problems': ' | '.join(r.get('problems', [])),
+    }
+    for axle in AXLES:
+        q = r.get('rdl', {}).get(axle)
+        if q:
+            row[f'{axle}_rdl_rms'] = float(q['rms'])
+            row[f'{axle}_rdl_max_abs'] = float(q['max_abs'])
+            row[f'{axle}_lift_off_fraction'] = float(q['lift_off_fraction'])
+        d = r.get('deflection', {}).get(axle)
+        if d:
+            row[f'{axle}_deflection_rms'] = float(d['rms'])
+            row[f'{axle}_deflection_max_abs'] = float(d['max_abs'])
+            row[f'{axle}_deflection_3sigma'] = float(d['three_sigma'])
+            row[f'{axle}_within_travel'] = bool(d['within_travel'])
+    return {name: row.get(name) for name, _ in FLEET_COLUMNS}
+
+
+def _task_key(index: int, path: str) -> str:
+    return f'bag-{index:06d}-{hashlib.sha256(path.encode()).hexdigest()[:12]}'
+
+
+def analyze_many(paths=(), pattern: str | None = None, out=None, scheduler: str | None = None,
+                 workers: int | None = None, imu_topic: str | None = None, axis: str = 'z',
+                 weighting: str | None = None, travel: float | None = None,
+                 progress: bool = False) -> dict:
+    """Analyse every bag of ``paths`` (and of ``pattern``) as one task each; write
+    ``fleet.parquet``, ``fleet.csv`` and ``fleet.json`` into ``out``; the summary."""
+    from .cluster import error_line, executor
+    from .jsonio import write_json
+    from .study import provenance, write_table
+    if not paths and not pattern:
+        raise ValueError('name the bags: PATH ... or --glob PATTERN')
+    out = Path(out)
+    t0 = time.perf_counter()
+    with executor(scheduler, workers, progress) as ex:
+        bags = [os.path.abspath(p) for p in paths]
+        if pattern:
+            matched = ex.run(expand_glob, os.path.abspath(pattern))
+            if not matched:
+                raise ValueError(f'no file matches --glob {pattern} on the workers')
+            bags += matched
+        bags = list(dict.fromkeys(bags))                # each bag once, in the order given
+        handles = [ex.submit(_task_key(i, p), analyze_one, p, imu_topic, axis, weighting, travel)
+                   for i, p in enumerate(bags)]
+        index = {h.key: i for i, h in enumerate(handles)}
+        rows = [None] * len(bags)
+        for handle, row, error in ex.completed(handles):
+            i = index[handle.key]
+            # an error here is the task's (e.g. a worker that could not run it), not the bag's
+            rows[i] = row if error is None else _failed(bags[i], error_line(error))
+        where, n_workers = ex.description, ex.workers
+    elapsed = time.perf_counter() - t0
+    out.mkdir(parents=True, exist_ok=True)
+    summary = fleet_summary(rows)
+    summary.update({'out': str(out), 'executor': where, 'workers': n_workers, 'elapsed_s': elapsed,
+                    'options': {'imu_topic': imu_topic, 'axis': axis, 'weighting': weighting,
+                                'travel_m': travel},
+                    'provenance': provenance()})
+    files = write_table(rows, dict(FLEET_COLUMNS), out, 'fleet')
+    files['json'] = 'fleet.json'
+    summary['files'] = files
+    write_json(out / 'fleet.json', {**summary, 'rows': rows})
+    return summary
+
+
+def fleet_summary(rows: list[dict]) -> dict:
+    """Counts, the failures with their reasons, and the spread of the drives' results."""
+    ok = [r for r in rows if r['status'] == 'ok']
+    summary = {'bags': len(rows), 'ok': len(ok), 'failed': len(rows) - len(ok),
+               'failures': [{'bag': r['bag'], 'error': r['error']}
+                            for r in rows if r['status'] != 'ok']}
+    if ok:
+        aw = [r['seat_aw'] for r in ok]
+        worst = sorted(ok, key=lambda r: r['seat_aw'], reverse=True)[:5]
+        summary['seat_aw'] = {'min': min(aw), 'median': statistics.median(aw), 'max': max(aw),
+                              'worst': [{'bag': r['bag'], 'seat_aw': r['seat_aw']} for r in worst]}
+        summary['seat_vdv_max'] = max(r['seat_vdv'] for r in ok)
+        summary['drive_hours'] = sum(r['duration_s'] for r in ok) / 3600
+        comfort = {}
+        for r in ok:
+            comfort[r['comfort']] = comfort.get(r['comfort'], 0) + 1
+        summary['comfort'] = comfort
+        summary['beyond_travel'] = [r['bag'] for r in ok if any(
+            r.get(f'{a}_within_travel') is False for a in AXLES)]
+        summary['lift_off'] = [r['bag'] for r in ok if any(
+            (r.get(f'{a}_lift_off_fraction') or 0) > 0 for a in AXLES)]
+    return summary
+
+
+def synthetic_drive_bag(path, duration_s: float = 60.0, fs: float = 200.0, seed: int = 0,
+                        aw_target: float = 0.5, axles: bool = True) -> Path:
+    """Write a synthetic drive as the recorder would (a rosbag2 directory): the seat
+    sensor_msgs/Imu (gravity + band-limited noise scaled so that the unweighted RMS is
+    ``aw_target`` m/s^2), and with ``axles`` the /vehicle/axles JointState (suspension deflection,
+    total tyre load) and the latched static tyre loads. For trying ``analyze-many`` and for the
+    benchmarks; no physics."""
+    import numpy as np
+    from ride_bag import BagWriter, qos
+    from ride_bag.encode import imu_messages, joint_state_messages
+    from ridecomfort_ros import contract
+    from ridecomfort_ros.contract import GRAVITY
+    from comfort_eval.bag_analysis import AXLES_TOPIC, DEFAULT_IMU_TOPIC, STATIC_LOAD_TOPIC
+    rng = np.random.default_rng(seed)
+    n = int(round(duration_s * fs))
+    t0_ns = 1_700_000_000_000_000_000 + seed * 10**12
+    stamps = t0_ns + np.round(np.arange(n) * (1e9 / fs)).astype(np.int64)
+    kernel = np.ones(10) / 10
+
+    def smooth():
+        # noise through a moving average: most of the power below ~fs/20, where W_k is near 1
+        return np.convolve(rng.standard_normal(n + 9), kernel, mode='valid')
+
+    z = smooth()
+    z *= aw_target / np.std(z)
+    acc = np.zeros((n, 3))
+    acc[:, 2] = GRAVITY + z
+    with BagWriter(path) as w:
+        w.add_topic(DEFAULT_IMU_TOPIC, 'sensor_msgs/msg/Imu', offered_qos=[qos.default_offer()])
+        if axles:
+            w.add_topic(AXLES_TOPIC, 'sensor_msgs/msg/JointState',
+                        offered_qos=[qos.default_offer()])
+            w.add_topic(STATIC_LOAD_TOPIC, 'sensor_msgs/msg/JointState',
+                        offered_qos=[qos.default_offer(durability='transient_local')])
+            static = np.array([2800.0, 3000.0])
+            names = [contract.tire_joint(a) for a in AXLES]
+            loads = joint_state_messages([t0_ns], names, effort=static[None, :])
+            w.write(STATIC_LOAD_TOPIC, loads[0], t0_ns)
+        imu = imu_messages(stamps, acc, frame_id=contract.SEAT_FRAME)
+        js = None
+        if axles:
+            deflection = 0.008 * np.column_stack([smooth(), 1.1 * smooth()])
+            load = static * (1 + 0.25 * np.column_stack([smooth(), smooth()]))
+            names = [contract.suspension_joint(a) for a in AXLES] + \
+                [contract.tire_joint(a) for a in AXLES]
+            position = np.column_stack([deflection, np.zeros((n, 2))])
+            effort = np.column_stack([np.zeros((n, 2)), load])
+            js = joint_state_messages(stamps, names, position=position, effort=effort,
+                                      frame_id=contract.BASE_FRAME)
+        for i in range(n):
+            w.write(DEFAULT_IMU_TOPIC, imu[i], int(stamps[i]) + 50_000)
+            if js is not None:
+                w.write(AXLES_TOPIC, js[i], int(stamps[i]) + 60_000)
+    return Path(path)
