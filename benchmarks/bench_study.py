@@ -40,6 +40,8 @@ from ridecomfort.fleet import analyze_many, synthetic_drive_bag
 from ridecomfort.study import parse_spec, run_study
 
 ROOT = Path(__file__).resolve().parents[1]
+#: The scheduler's time per task, s: "about 1 ms" (dask.distributed documentation).
+SCHEDULER_S_PER_TASK = 1e-3
 EMORV = str(ROOT / 'config' / 'emorv.yaml')
 MEASURED = str(ROOT / 'src' / 'road_profile' / 'road_profile' / 'data'
                / 'measured_road_profile_1.txt')
@@ -67,6 +69,27 @@ def spin(_) -> float:
     return time.perf_counter() - t0
 
 
+def process_cpu_s(pid: int) -> float:
+    """User + system CPU time of a process so far, s (Linux /proc)."""
+    with open(f'/proc/{pid}/stat', encoding='ascii') as f:
+        fields = f.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+class Clock:
+    """Wall time of a run and the CPU time its workers spent (the load-independent view: on a
+    shared machine a worker waits for a core, and wall time says little about the program)."""
+
+    def __init__(self, client):
+        self.pids = list(client.run(os.getpid).values())
+
+    def run(self, fn, *args, **kwargs):
+        cpu0, here0 = sum(process_cpu_s(p) for p in self.pids), time.process_time()
+        wall, result = timed(fn, *args, **kwargs)
+        self.here = time.process_time() - here0          # this process: client and scheduler
+        return wall, sum(process_cpu_s(p) for p in self.pids) - cpu0, result
+
+
 def start_cluster(n: int):
     from distributed import Client, LocalCluster
     t0 = time.perf_counter()
@@ -76,7 +99,7 @@ def start_cluster(n: int):
                            silence_logs=logging.CRITICAL)
     client = Client(cluster)
     client.run(warm_up)
-    return cluster, client, time.perf_counter() - t0
+    return cluster, client, Clock(client), time.perf_counter() - t0
 
 
 def timed(fn, *args, **kwargs) -> tuple[float, object]:
@@ -105,8 +128,8 @@ def main() -> int:
         spec = parse_spec(spec_dict, ROOT / 'config', 'bench')
         cells = len(spec.vehicles) * len(spec.roads) * len(spec.speeds_kmh) * len(spec.designs)
         for n in (1, 2):
-            cluster, client, started = start_cluster(n)
-            clusters[n] = (cluster, client)
+            cluster, client, clock, started = start_cluster(n)
+            clusters[n] = (cluster, client, clock)
             print(f'LocalCluster of {n} worker(s) up and warm in {started:.1f} s')
         ceiling = {1: [], 2: []}
         for _ in range(args.repeats):
@@ -117,26 +140,37 @@ def main() -> int:
         machine = statistics.median(ceiling[1]) / statistics.median(ceiling[2])
         print(f'control: 8 busy-loop tasks, runs (s): 1 worker {fmt(ceiling[1])}, 2 workers '
               f'{fmt(ceiling[2])}: the machine gives {machine:.2f}x for 2 processes now')
+        warm_up()                                           # as the workers were
         serial, _ = timed(run_study, spec, tmp / 'serial', scheduler='none', figures=False)
         print(f'study serially in this process (anchor): {serial:.2f} s, '
               f'{cells / serial:.1f} cells/s')
 
         # -- the study, alternating 1 and 2 workers -----------------------------------------
-        times = {1: [], 2: []}
+        times, cpus = {1: [], 2: []}, {1: [], 2: []}
         for r in range(args.repeats):
             for n in (1, 2):
                 out = tmp / f'study_{n}_{r}'
-                elapsed, summary = timed(run_study, spec, out, figures=False,
-                                         scheduler=clusters[n][0].scheduler_address)
+                address = clusters[n][0].scheduler_address
+                elapsed, cpu, summary = clusters[n][2].run(run_study, spec, out, figures=False,
+                                                           scheduler=address)
                 times[n].append(elapsed)
+                cpus[n].append(cpu)
                 shutil.rmtree(out)
         tasks = summary['tasks']['total']
         med = {n: statistics.median(t) for n, t in times.items()}
         print(f'study: {cells} cells, {tasks} tasks; runs (s): 1 worker {fmt(times[1])}, '
               f'2 workers {fmt(times[2])}')
         for n in (1, 2):
+            cpu = statistics.median(cpus[n])
             print(f'  {n} worker(s): median {med[n]:.2f} s, {cells / med[n]:.1f} cells/s, '
-                  f'{tasks / med[n]:.2f} tasks/s')
+                  f'{tasks / med[n]:.2f} tasks/s; workers\' CPU {cpu:.2f} s '
+                  f'({cells / cpu:.1f} cells per CPU-s), CPU/wall {cpu / med[n]:.2f}')
+        print(f'  this process (client, scheduler, tables) in the last run: '
+              f'{clusters[2][2].here:.2f} s of CPU')
+        cpu_efficiency = statistics.median(cpus[1]) / statistics.median(cpus[2])
+        print(f'  CPU per cell, 2 workers against 1: efficiency {cpu_efficiency:.2f} (1.00: no '
+              f'work added by the split; the speed-up on two free cores is about '
+              f'{2 * cpu_efficiency:.2f}x less the wait for the last task)')
         study_speedup = med[1] / med[2]
         print(f'  1 -> 2 workers speed-up: {study_speedup:.2f}x (target 1.8x; best runs '
               f'{min(times[1]) / min(times[2]):.2f}x; the control {machine:.2f}x); 1 worker / '
@@ -152,57 +186,62 @@ def main() -> int:
         print(f'fleet: {args.bags} synthetic {args.bag_seconds:g} s bags ({size:.0f} MB) written '
               f'in {t_write:.1f} s on 2 workers')
         pattern = str(fleet / '**' / 'metadata.yaml')
-        ftimes = {1: [], 2: []}
+        ftimes, fcpus = {1: [], 2: []}, {1: [], 2: []}
         for r in range(args.repeats):
             for n in (1, 2):
-                elapsed, result = timed(analyze_many, (), pattern, tmp / f'fleet_{n}_{r}',
-                                        scheduler=clusters[n][0].scheduler_address)
+                elapsed, cpu, result = clusters[n][2].run(
+                    analyze_many, (), pattern, tmp / f'fleet_{n}_{r}',
+                    scheduler=clusters[n][0].scheduler_address)
                 ftimes[n].append(elapsed)
+                fcpus[n].append(cpu)
                 assert result['ok'] == args.bags, result['failures'][:3]
         fmed = {n: statistics.median(t) for n, t in ftimes.items()}
         hours = args.bags * args.bag_seconds / 3600
         print(f'fleet analysis: runs (s): 1 worker {fmt(ftimes[1])}, 2 workers '
               f'{fmt(ftimes[2])}')
         for n in (1, 2):
+            cpu = statistics.median(fcpus[n])
             print(f'  {n} worker(s): median {fmed[n]:.2f} s, {args.bags / fmed[n]:.1f} bags/s, '
-                  f'{hours / fmed[n] * 3600:.0f} drive-hours per hour')
+                  f'{hours / fmed[n] * 3600:.0f} drive-hours per hour; workers\' CPU {cpu:.2f} s '
+                  f'({1e3 * cpu / args.bags:.0f} ms per bag), CPU/wall {cpu / fmed[n]:.2f}')
+        fleet_cpu_efficiency = statistics.median(fcpus[1]) / statistics.median(fcpus[2])
+        print(f'  CPU per bag, 2 workers against 1: efficiency {fleet_cpu_efficiency:.2f}')
         print(f'  1 -> 2 workers speed-up: {fmed[1] / fmed[2]:.2f}x (best runs '
               f'{min(ftimes[1]) / min(ftimes[2]):.2f}x; the control {machine:.2f}x)')
 
         # -- sizing ------------------------------------------------------------------------------
-        print(sizing(args, med, tasks, fmed, size))
+        print(sizing(args, statistics.median(cpus[1]) / tasks,
+                     statistics.median(fcpus[1]) / args.bags, size))
     finally:
-        for cluster, client in clusters.values():
+        for cluster, client, _ in clusters.values():
             client.close()
             cluster.close()
         shutil.rmtree(tmp, ignore_errors=True)
     return 0
 
 
-def sizing(args, med, tasks, fmed, size_mb) -> str:
-    """The 100-worker estimates: one worker's time per bag and per task, scaled by the measured
-    2-worker efficiency (pessimistic on a quiet cluster), against the scheduler's per-task cost
-    (about 1 ms, dask's documented figure) and the file system's bandwidth."""
+def sizing(args, cpu_per_task: float, cpu_per_bag: float, size_mb: float) -> str:
+    """The 100-worker estimates from one worker's CPU time per bag and per study task (what a
+    worker with a core of its own spends), against the scheduler's per-task cost (about 1 ms,
+    dask's documented figure, overlapped with the work) and the file system's bandwidth."""
     n_bags, workers = 10_000, 100
-    per_bag = fmed[1] / args.bags
-    eff = fmed[1] / fmed[2] / 2
-    compute = n_bags * per_bag / (workers * eff)
+    compute = n_bags * cpu_per_bag / workers
+    scheduler = n_bags * SCHEDULER_S_PER_TASK
     data_gb = n_bags * size_mb / args.bags / 1e3
-    per_task = med[1] / tasks
-    study_eff = med[1] / med[2] / 2
     vehicles, roads = 100, 4
     study_tasks = vehicles + vehicles * (roads - 1) + vehicles * roads
     return '\n'.join([
-        f'sizing, fleet: {n_bags:,} bags of {args.bag_seconds:g} s on {workers} workers: '
-        f'{per_bag * 1e3:.0f} ms per bag on one worker, 2-worker efficiency {eff:.2f}',
-        f'  -> about {compute:.0f} s of analysis ({n_bags * per_bag / workers:.0f} s at perfect '
-        f'scaling); the scheduler\'s ~1 ms per task is {n_bags * 1e-3:.0f} s, overlapped;',
-        f'  the workers read {data_gb:.0f} GB, {data_gb * 1e3 / compute:.0f} MB/s from the shared '
-        'file system: below that bandwidth the file system sets the time',
-        f'sizing, study: {per_task:.2f} s per task on one worker (2-worker efficiency '
-        f'{study_eff:.2f}); a study uses at most one worker per task: {vehicles} vehicles x '
-        f'{roads} roads = {study_tasks} tasks -> about '
-        f'{study_tasks * per_task / (workers * study_eff):.0f} s on {workers} workers'])
+        f'sizing, fleet: {n_bags:,} bags of {args.bag_seconds:g} s on {workers} workers at '
+        f'{cpu_per_bag * 1e3:.0f} ms of CPU per bag: {compute:.0f} s of analysis per worker; the '
+        f'scheduler\'s ~1 ms per task is {scheduler:.0f} s in all (overlapped with the work; '
+        'the bound when it is the larger: then give a task several bags);',
+        f'  the workers read {data_gb:.0f} GB, {data_gb * 1e3 / max(compute, scheduler):.0f} MB/s '
+        'from the shared file system at that pace: below that bandwidth the file system sets the '
+        f'time (at 500 MB/s: {data_gb * 2:.0f} s); estimate max(analysis, scheduler, data / '
+        f'bandwidth) = {max(compute, scheduler):.0f} s on a file system that keeps up',
+        f'sizing, study: {cpu_per_task:.2f} s of CPU per task; a study uses at most one worker '
+        f'per task: {vehicles} vehicles x {roads} roads x 8 speeds x 4 designs = {study_tasks} '
+        f'tasks -> about {study_tasks * cpu_per_task / workers:.0f} s on {workers} workers'])
 
 
 def fmt(values) -> str:

@@ -220,16 +220,18 @@ class DaskExecutor:
 def _start_progress_bar(client, futures) -> threading.Thread:
     """dask's text progress bar of ``futures``, drawn on stderr (stdout carries the result)
     from a thread of its own while the caller persists results as they come."""
+    from distributed.diagnostics.progress import format_time
     from distributed.diagnostics.progressbar import TextProgressBar
 
     class StderrBar(TextProgressBar):
+        """dask's bar, line for line, on stderr."""
+
         def _draw_bar(self, remaining, all, **kwargs):
-            stdout = sys.stdout
-            sys.stdout = sys.stderr
-            try:
-                super()._draw_bar(remaining, all, **kwargs)
-            finally:
-                sys.stdout = stdout
+            frac = (1 - remaining / all) if all else 1.0
+            bar = '#' * int(self.width * frac)
+            sys.stderr.write(f'\r[{bar:<{self.width}}] | {int(100 * frac)}% Completed | '
+                             f'{format_time(self.elapsed)}')
+            sys.stderr.flush()
 
         def _draw_stop(self, **kwargs):
             sys.stderr.write('\33[2K\r')

@@ -565,14 +565,14 @@ def time_cells(vehicle, settings: dict, road_text: str, speed: float, designs, s
 @dataclasses.dataclass
 class Task:
     """One task of the plan: ``fn(*args)`` where an argument that is a :class:`Task` stands for
-    its result. ``vehicle`` and ``road`` index the SPEC (road None: the design point)."""
+    its result. ``uses``: the (vehicle, road) indices of the SPEC whose cells it computes (road
+    None: the design point); more than one when vehicles or roads of the SPEC coincide."""
 
     key: str
     kind: str                           # 'optimize' or 'cells'
     fn: Any
     args: tuple
-    vehicle: int
-    road: int | None = None
+    uses: list = dataclasses.field(default_factory=list)
     speeds: tuple = ()
 
     @property
@@ -590,13 +590,17 @@ def plan_tasks(spec: StudySpec) -> list[Task]:
     """Every task of the study, each after the tasks it depends on (keys are unique)."""
     tasks: dict[str, Task] = {}
 
+    def add(key: str, kind: str, fn, args: tuple, use: tuple, speeds: tuple = ()) -> Task:
+        task = tasks.setdefault(key, Task(key, kind, fn, args, speeds=speeds))
+        if use not in task.uses:
+            task.uses.append(use)
+        return task
+
     def optimization(i: int, road: StudyRoad, road_index) -> Task:
         v = spec.vehicles[i].vehicle
         settings = design_settings(spec, road)
         key = _key('optimize', {'vehicle': v.as_dict(), 'settings': _plain(settings)})
-        if key not in tasks:
-            tasks[key] = Task(key, 'optimize', optimize_task, (v, settings), i, road_index)
-        return tasks[key]
+        return add(key, 'optimize', optimize_task, (v, settings), (i, road_index))
 
     for i, sv in enumerate(spec.vehicles):
         v = sv.vehicle
@@ -613,14 +617,14 @@ def plan_tasks(spec: StudySpec) -> list[Task]:
                 speeds = spec.speeds_kmh
                 key = _key('cells', {**common, 'method': 'frequency', 'speeds': list(speeds)})
                 args = (v, settings, speeds, spec.designs, point, reopt)
-                tasks[key] = Task(key, 'cells', frequency_cells, args, i, j, speeds)
+                add(key, 'cells', frequency_cells, args, (i, j), speeds)
                 continue
             for speed in spec.speeds_kmh:
                 key = _key('cells', {**common, 'method': 'time', 'road': road.source.text,
                                      'speed': speed, 'seeds': list(spec.seeds), 'time': spec.time})
                 args = (v, settings, road.source.text, speed, spec.designs, spec.seeds, spec.time,
                         point, reopt)
-                tasks[key] = Task(key, 'cells', time_cells, args, i, j, (speed,))
+                add(key, 'cells', time_cells, args, (i, j), (speed,))
     return list(tasks.values())
 
 
@@ -724,15 +728,17 @@ def cell_rows(spec: StudySpec, plan: list[Task], done: dict) -> list[dict]:
     for task in plan:
         if task.kind != 'cells':
             continue
-        sv, road = spec.vehicles[task.vehicle], spec.roads[task.road]
-        for cell in done[task.key]:
-            row = {'vehicle': sv.label, **{k: float(getattr(sv.vehicle, k)) for k in spec.varied},
-                   'road': road.label, 'method': spec.method, **cell}
-            d = cell['design']
-            row['designed_for_road'] = {'reference': '', 'reoptimize': road.label}.get(
-                d, spec.design_road.label)
-            row['designed_for_speed_kmh'] = None if d == 'reference' else design_speed
-            rows.append(row)
+        for i, j in task.uses:
+            sv, road = spec.vehicles[i], spec.roads[j]
+            varied = {k: float(getattr(sv.vehicle, k)) for k in spec.varied}
+            for cell in done[task.key]:
+                row = {'vehicle': sv.label, **varied, 'road': road.label, 'method': spec.method,
+                       **cell}
+                d = cell['design']
+                row['designed_for_road'] = {'reference': '', 'reoptimize': road.label}.get(
+                    d, spec.design_road.label)
+                row['designed_for_speed_kmh'] = None if d == 'reference' else design_speed
+                rows.append(row)
     order = {name: k for k, name in enumerate(spec.designs)}
     vehicles = {v.label: k for k, v in enumerate(spec.vehicles)}
     roads = {r.label: k for k, r in enumerate(spec.roads)}
@@ -748,20 +754,21 @@ def columns(spec: StudySpec) -> list[str]:
 
 
 def optimization_summary(spec: StudySpec, plan: list[Task], done: dict) -> list[dict]:
+    """Each optimisation (design point, re-optimisation per road) with its designs."""
     out = []
     for task in plan:
         if task.kind != 'optimize' or task.key not in done:
             continue
         r = done[task.key]
-        road = spec.design_road if task.road is None else spec.roads[task.road]
-        entry = {'vehicle': spec.vehicles[task.vehicle].label, 'road': road.label,
-                 'speed_kmh': spec.design_speed_kmh, 'design_point': task.road is None}
-        for name in ('quarter_car', 'optimum'):
-            entry[name] = {'parameters': r[name]['parameters'], 'objective': r[name]['objective'],
-                           'feasible': r[name]['feasible']}
-        if r.get('infeasible'):
-            entry['infeasible'] = r['infeasible']
-        out.append(entry)
+        for i, j in task.uses:
+            road = spec.design_road if j is None else spec.roads[j]
+            entry = {'vehicle': spec.vehicles[i].label, 'road': road.label,
+                     'speed_kmh': spec.design_speed_kmh, 'design_point': j is None}
+            for name in ('quarter_car', 'optimum'):
+                entry[name] = {k: r[name][k] for k in ('parameters', 'objective', 'feasible')}
+            if r.get('infeasible'):
+                entry['infeasible'] = r['infeasible']
+            out.append(entry)
     return out
 
 

@@ -254,11 +254,42 @@ def test_resume_computes_only_the_missing_tasks(cli, tmp_path):
 
 
 def test_without_resume_everything_is_computed_again(tmp_path):
-    spec = parse_spec({'vehicles': [EMORV], 'roads': ['iso:C'], 'speeds_kmh': [30],
-                       'designs': ['reference']}, tmp_path)
+    # two labels for one vehicle: one task, both vehicles' rows
+    spec = parse_spec({'vehicles': [EMORV, {'base': EMORV, 'label': 'twin'}], 'roads': ['iso:C'],
+                       'speeds_kmh': [30], 'designs': ['reference']}, tmp_path)
     for _ in range(2):
         summary = run_study(spec, tmp_path / 'out', scheduler='none', figures=False)
         assert summary['tasks'] == {'total': 1, 'computed': 1, 'resumed': 0}
+    rows = table(tmp_path / 'out').to_pylist()
+    assert [r['vehicle'] for r in rows] == ['emorv', 'twin']
+    assert rows[0]['seat_aw'] == rows[1]['seat_aw']
+
+
+def test_an_interrupted_study_resumes(tmp_path):
+    """Ctrl-C (SIGINT) in the middle of a serial study: the finished tasks stay in DIR/parts,
+    and --resume computes exactly the others. (A finer grid: a second or more of work left when
+    the first task is done.)"""
+    spec = write_spec(tmp_path / 'spec.yaml', {**SPEC, 'optimizer': {'grid': 10}})
+    env = {k: v for k, v in os.environ.items() if k != 'RIDECOMFORT_DEBUG'}
+    proc = subprocess.Popen([*COMMAND, 'study', str(spec), '--out', str(tmp_path / 'out'),
+                             '--scheduler', 'none', '--no-figures'], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_for(lambda: list((tmp_path / 'out' / 'parts').glob('*.json'))
+                 if (tmp_path / 'out' / 'parts').is_dir() else None, TIMEOUT, 'a finished task')
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=TIMEOUT)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130 and err == '', err
+    kept = len(list((tmp_path / 'out' / 'parts').glob('*.json')))
+    assert 0 < kept < TASKS and not (tmp_path / 'out' / 'study.parquet').exists()
+    summary = run_study(load_spec(spec), tmp_path / 'out', scheduler='none', resume=True,
+                        figures=False)
+    assert summary['tasks'] == {'total': TASKS, 'computed': TASKS - kept, 'resumed': kept}
+    assert table(tmp_path / 'out').num_rows == CELLS
 
 
 # -- on clusters -------------------------------------------------------------------------------
