@@ -9,7 +9,7 @@ SETUP_INPUTS := tools/setup_venv.sh requirements.txt requirements-test.txt const
 	$(wildcard src/*/CMakeLists.txt src/*/msg/*.msg src/*/srv/*.srv src/*/action/*.action) \
 	$(wildcard tools/vendor/*/* tools/vendor/*/msg/*)
 
-.PHONY: setup demo test bench build clean
+.PHONY: setup demo test bench soak build clean
 
 setup: $(STAMP)
 
@@ -24,6 +24,10 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(VENV)/bin/python $$b || exit 1; done
+
+# the graph with the recorder for 30 minutes of ride (benchmarks/soak.py): loss and memory
+soak: $(STAMP)
+	@$(VENV)/bin/python benchmarks/soak.py
 
 # colcon build of the workspace, as on a real ROS 2 Jazzy machine (colcon from pip here).
 build: $(STAMP)

@@ -10,7 +10,8 @@ import pytest
 BENCHMARKS = Path(__file__).resolve().parents[1] / 'benchmarks'
 
 
-@pytest.mark.parametrize('path', sorted(BENCHMARKS.glob('bench_*.py')), ids=lambda p: p.stem)
+@pytest.mark.parametrize('path', sorted(BENCHMARKS.glob('bench_*.py')) + [BENCHMARKS / 'soak.py'],
+                         ids=lambda p: p.stem)
 def test_benchmark_imports(path, monkeypatch):
     monkeypatch.syspath_prepend(str(BENCHMARKS))          # as `python benchmarks/bench_x.py` runs it
     spec = importlib.util.spec_from_file_location(f'_bench_{path.stem}', path)

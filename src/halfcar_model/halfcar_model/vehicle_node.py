@@ -89,6 +89,9 @@ PARAMETERS = (
     NodeParameter('wait_for_subscribers', 0, 'hold the ride until the seat IMU and the axles each have this '
                   'many matched subscribers (e.g. the comfort monitor and a recorder)', minimum=0,
                   maximum=100, read_only=True),
+    NodeParameter('wait_for_body_subscribers', 0, 'also hold it until each body IMU has this many (e.g. a '
+                  'recorder: they are published only while someone listens)', minimum=0, maximum=100,
+                  read_only=True),
     NodeParameter('body_height_m', 0.55, 'TF: height of the body CG above the road at rest', 'm', minimum=0.0,
                   maximum=10.0),
     NodeParameter('seat_height_m', 0.35, 'TF: seat above the body CG at rest', 'm', minimum=-10.0, maximum=10.0),
@@ -154,8 +157,9 @@ class HalfCarModelNode(Node):
         self.blocks = 0
         self._held: collections.deque = collections.deque()
         self._wanted = self.get_parameter('wait_for_subscribers').value
+        self._wanted_body = self.get_parameter('wait_for_body_subscribers').value if self.body_pubs else 0
         self._ready_since = None
-        self._released = self._wanted == 0
+        self._released = self._wanted == 0 and self._wanted_body == 0
         if not self._released:
             self.create_timer(0.05, self._check_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._publish_static()
@@ -207,13 +211,16 @@ class HalfCarModelNode(Node):
     def _check_ready(self):
         if self._released:
             return
-        pubs = [self.imu_pub, self.axles_pub]
-        if all(p.get_subscription_count() >= self._wanted for p in pubs):
+        wanted = [(self.imu_pub, self._wanted), (self.axles_pub, self._wanted)] + \
+            [(pub, self._wanted_body) for pub in self.body_pubs.values()]
+        if all(p.get_subscription_count() >= n for p, n in wanted):
             now = time.monotonic()
             self._ready_since = self._ready_since or now
             if now - self._ready_since >= SETTLE_S:
                 self._released = True
-                self.get_logger().info(f'{self._wanted} subscriber(s) on the ride topics: driving')
+                self.get_logger().info(f'{self._wanted} subscriber(s) on the ride topics'
+                                       + (f', {self._wanted_body} on the body IMUs' if self._wanted_body else '')
+                                       + ': driving')
                 while self._held:
                     self._process(self._held.popleft())
         else:

@@ -53,9 +53,10 @@ ROLES = ('vehicle', 'comfort', 'optimizer', 'road', 'recorder')
 def handshake(record: bool) -> dict[str, dict]:
     """The start-up counts per role: the road waits for the vehicle (and the recorder) on
     ``road/profile``; the vehicle holds the ride until the comfort monitor (and the recorder)
-    subscribe to its seat IMU and axles."""
+    subscribe to its seat IMU and axles, and the recorder to its body IMUs."""
     listeners = 1 + int(bool(record))
-    return {'road': {'wait_for_subscribers': listeners}, 'vehicle': {'wait_for_subscribers': listeners}}
+    return {'road': {'wait_for_subscribers': listeners},
+            'vehicle': {'wait_for_subscribers': listeners, 'wait_for_body_subscribers': int(bool(record))}}
 
 
 def namespace_of(namespace: str) -> str:
