@@ -1,8 +1,15 @@
-"""bag_player_node: a bag played into subscribers, in-process and as a process; every message
-arrives, with the recorded timing (scaled by the rate) and the recorded QoS."""
+"""bag_player_node: a bag played into reliable subscribers, in-process and as a process; every
+message arrives exactly once per pass, in order, with the recorded QoS, also into a subscriber
+slower than the playback (backpressure), across loops and pauses. Nothing here depends on how
+fast the machine is: counts are exact and every wait is for a condition (timing accuracy is
+a benchmark figure, benchmarks/bench_player.py)."""
 
 from __future__ import annotations
 
+import contextlib
+import subprocess
+import sys
+import threading
 import time
 
 import numpy as np
@@ -10,11 +17,13 @@ import pytest
 
 from ride_bag import BagWriter, qos
 from ride_bag.player_node import BagPlayer
+from ridecomfort_ros.queued import take_queued
 
 from test_bag_format import VENV_BIN, process, ros_context, spin_until
 
 T0 = 1_700_000_000_000_000_000
 IMU_HZ, IMU_N = 400, 400          # 1 s of seat IMU
+IMU_TOPIC = '/vehicle/seat/imu'
 
 
 @pytest.fixture(scope='module')
@@ -24,7 +33,7 @@ def bag(tmp_path_factory):
     path = tmp_path_factory.mktemp('play') / 'drive'
     rng = np.random.default_rng(5)
     with BagWriter(path) as w:
-        w.add_topic('/vehicle/seat/imu', 'sensor_msgs/msg/Imu', offered_qos=[qos.default_offer()])
+        w.add_topic(IMU_TOPIC, 'sensor_msgs/msg/Imu', offered_qos=[qos.default_offer()])
         w.add_topic('/vehicle/static_tire_load', 'sensor_msgs/msg/JointState',
                     offered_qos=[qos.default_offer('reliable', 'transient_local')])
         w.add_topic('/suspension_optimizer/progress', 'std_msgs/msg/String',
@@ -37,185 +46,299 @@ def bag(tmp_path_factory):
             # irregular spacing around 2.5 ms, as a real recording has
             t = T0 + 1_000_000 + i * 2_500_000 + int(rng.integers(-400_000, 400_000))
             m.header.stamp.sec, m.header.stamp.nanosec = divmod(t, 10**9)
-            w.write_message('/vehicle/seat/imu', m, t)
+            w.write_message(IMU_TOPIC, m, t)
             if i % 40 == 0:
                 w.write_message('/suspension_optimizer/progress', String(data=f'{i}'), t + 1)
     return path
 
 
-class Listener:
-    """Subscribes to the bag's topics and notes the rmw receive time of every message."""
+def imu_bag(path, n: int, hz: float = 1000.0):
+    """A bag of ``n`` seat IMU messages at ``hz`` (index i in linear_acceleration.x)."""
+    from ride_bag.paced_producer import templates
+    _, template, offset = templates()[IMU_TOPIC]
+    buf = bytearray(template)
+    with BagWriter(path) as w:
+        w.add_topic(IMU_TOPIC, 'sensor_msgs/msg/Imu', offered_qos=[qos.default_offer()])
+        for i in range(n):
+            t = T0 + round(i * 1e9 / hz)
+            buf[4:12] = np.array([t // 10**9, t % 10**9], dtype='<u4').tobytes()
+            buf[offset:offset + 8] = np.float64(i).tobytes()
+            w.write(IMU_TOPIC, bytes(buf), t)
+    return path
 
-    def __init__(self, node, imu_qos_depth=1000):
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+@pytest.fixture(scope='module')
+def imu_1s(tmp_path_factory):
+    return imu_bag(tmp_path_factory.mktemp('play1k') / 'imu_1s', 1000)
+
+
+class Listener:
+    """KEEP_ALL reliable subscriptions to the bag's topics; notes every message's index."""
+
+    def __init__(self, node, delay_s: float = 0.0, drain: int = 0):
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import Imu, JointState
         from std_msgs.msg import String
         self.imu, self.progress, self.load = [], [], []
-        reliable = QoSProfile(depth=imu_qos_depth, reliability=ReliabilityPolicy.RELIABLE)
+        keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1,
+                              reliability=ReliabilityPolicy.RELIABLE)
+
+        def on_imu(m):
+            if delay_s:
+                time.sleep(delay_s)          # a slow subscriber, on purpose
+            self.imu.append(int(m.linear_acceleration.x))
+            for m, _ in take_queued(self.subs[0], drain) if drain else ():
+                self.imu.append(int(m.linear_acceleration.x))
         self.subs = [
-            node.create_subscription(Imu, '/vehicle/seat/imu', lambda m, info: self.imu.append(
-                (info['received_timestamp'], int(m.linear_acceleration.x),
-                 m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)), reliable),
+            node.create_subscription(Imu, IMU_TOPIC, on_imu, keep_all),
             node.create_subscription(String, '/suspension_optimizer/progress',
-                                     lambda m: self.progress.append(m.data), reliable),
+                                     lambda m: self.progress.append(m.data), keep_all),
             node.create_subscription(JointState, '/vehicle/static_tire_load',
                                      lambda m: self.load.append(list(m.effort)),
                                      QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)),
         ]
 
-    def matched(self):
-        return all(s.get_publisher_count() >= 1 for s in self.subs)
+    def matched(self, n=3):
+        return all(s.get_publisher_count() >= 1 for s in self.subs[:n])
 
 
-def _check_timing(received, rate):
-    """Receive times follow the recorded times / rate: constant latency aside, the median
-    error stays within 2 ms, 95 % within 25 ms (a noisy 2-core machine), the span within 2 %."""
-    rx = np.array([r[0] for r in received], dtype=np.int64)
-    bag_t = np.array([r[2] for r in received], dtype=np.int64)
-    expected = (bag_t - bag_t[0]) / rate
-    actual = (rx - rx[0]).astype(float)
-    offset = np.median(actual - expected)          # the first message's own latency
-    err = np.abs(actual - expected - offset)
-    slope = np.polyfit(expected, actual, 1)[0]
-    print(f'rate {rate}: median |timing error| {np.median(err) / 1e6:.2f} ms, '
-          f'p95 {np.percentile(err, 95) / 1e6:.2f} ms, offset {offset / 1e6:.2f} ms, '
-          f'speed {slope:.4f} of requested')
-    assert abs(offset) < 20e6
-    assert np.median(err) < 2e6
-    assert np.percentile(err, 95) < 25e6
-    assert abs(slope - 1) < 0.02
+def _call(ex, node, service, timeout=10.0):
+    from std_srvs.srv import Trigger
+    client = node.create_client(Trigger, service)
+    assert spin_until(ex, client.service_is_ready, timeout), f'{service} not available'
+    future = client.call_async(Trigger.Request())
+    assert spin_until(ex, future.done, timeout), f'no answer from {service}'
+    return future.result()
+
+
+@contextlib.contextmanager
+def in_process_player(*params):
+    """A BagPlayer and a test node in one private context, spun by one executor."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    with ros_context() as ctx:
+        node = Node('test_listener', context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        player = None
+        try:
+            player = BagPlayer(context=ctx, parameter_overrides=[
+                Parameter(k, value=v) for k, v in params])
+            ex.add_node(player)
+            yield ex, node, player
+        finally:
+            if player is not None:
+                player.destroy_node()
+            node.destroy_node()
+            ex.shutdown()
 
 
 @pytest.mark.parametrize('rate', [1.0, 4.0])
 def test_player_in_process(bag, rate):
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.node import Node
-    from rclpy.parameter import Parameter
-    from rclpy.qos import DurabilityPolicy
-    from std_srvs.srv import Trigger
-    with ros_context() as ctx:
-        node = Node('test_listener', context=ctx)
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy
+    with in_process_player(('bag', str(bag)), ('rate', rate), ('start_paused', True)) as \
+            (ex, node, player):
         listener = Listener(node)
-        player = BagPlayer(context=ctx, parameter_overrides=[
-            Parameter('bag', value=str(bag)), Parameter('rate', value=rate),
-            Parameter('start_paused', value=True)])
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
-        ex.add_node(player)
-        try:
-            pubs = player._publishers_by_topic
-            assert pubs['/vehicle/static_tire_load'].qos_profile.durability == \
-                DurabilityPolicy.TRANSIENT_LOCAL
-            assert spin_until(ex, lambda: listener.matched() and all(
-                p.get_subscription_count() >= 1 for p in pubs.values()), 10.0)
-            spin_until(ex, lambda: False, 0.2)
-            assert listener.imu == []                        # start_paused
-            client = node.create_client(Trigger, '/bag_player/resume')
-            assert client.wait_for_service(timeout_sec=5.0)
-            future = client.call_async(Trigger.Request())
-            assert spin_until(ex, future.done, 5.0) and future.result().success
-            t_play = time.monotonic()
-            assert spin_until(ex, player.finished.is_set, 10.0 / rate + 5)
-            wall = time.monotonic() - t_play
-            spin_until(ex, lambda: len(listener.imu) >= IMU_N, 3.0)
-        finally:
-            player.destroy_node()
-            node.destroy_node()
-            ex.shutdown()
+        pubs = player._publishers_by_topic
+        assert pubs['/vehicle/static_tire_load'].qos_profile.durability == \
+            DurabilityPolicy.TRANSIENT_LOCAL
+        assert pubs['/vehicle/static_tire_load'].qos_profile.history == HistoryPolicy.KEEP_LAST
+        assert pubs[IMU_TOPIC].qos_profile.history == HistoryPolicy.KEEP_ALL
+        assert spin_until(ex, lambda: listener.matched() and all(
+            p.get_subscription_count() >= 1 for p in pubs.values()), 10.0)
+        # start_paused: the worker has looked at the pause flag and published nothing
+        checks = player.paused_checks
+        assert spin_until(ex, lambda: player.paused_checks >= checks + 3, 10.0)
+        assert player.played == 0 and listener.imu == [] and listener.progress == []
+        assert _call(ex, node, '/bag_player/resume').message == 'playing after 0 messages'
+        assert spin_until(ex, lambda: player.finished.is_set() and len(listener.imu) == IMU_N
+                          and len(listener.progress) == IMU_N // 40 and listener.load,
+                          60.0 / rate + 30)
     assert player.error is None and player.played == IMU_N + 1 + IMU_N // 40
-    assert [r[1] for r in listener.imu] == list(range(IMU_N))
+    assert player.passes == 1 and 'Played 411 messages on 3 topics' in player.summary
+    assert listener.imu == list(range(IMU_N))
     assert listener.progress == [str(i) for i in range(0, IMU_N, 40)]
     assert listener.load == [[1.0, 2.0]]
-    _check_timing(listener.imu, rate)
-    assert wall < IMU_N * 2.5e-3 / rate + 1.0
 
 
 def test_player_process_exits_with_summary(bag):
-    from rclpy.node import Node
-    from std_srvs.srv import Trigger
-    args = [VENV_BIN / 'bag_player_node', '--ros-args', '-p', f'bag:={bag}', '-p', 'rate:=2.0',
-            '-p', 'start_paused:=true', '-p', 'topics:=[/vehicle/seat/imu]', '-p', 'clock:=50.0']
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
+    args = [VENV_BIN / 'bag_player_node', '--ros-args', '-p', f'bag:={bag}', '-p', 'rate:=2.0',
+            '-p', 'start_paused:=true', '-p', f'topics:=[{IMU_TOPIC}]', '-p', 'clock:=50.0']
     with process(args) as p, ros_context() as ctx:
         node = Node('test_listener', context=ctx)
         listener = Listener(node)
         clocks = []
         node.create_subscription(Clock, '/clock', lambda m: clocks.append(
-            m.clock.sec * 10**9 + m.clock.nanosec), 10)
+            m.clock.sec * 10**9 + m.clock.nanosec),
+            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         try:
-            assert spin_until(ex, lambda: listener.subs[0].get_publisher_count() >= 1, 10.0)
-            client = node.create_client(Trigger, '/bag_player/resume')
-            assert client.wait_for_service(timeout_sec=10.0)
-            spin_until(ex, lambda: False, 0.3)
-            future = client.call_async(Trigger.Request())
-            assert spin_until(ex, future.done, 5.0)
-            assert spin_until(ex, lambda: p.poll() is not None, 15.0)
-            spin_until(ex, lambda: len(listener.imu) >= IMU_N, 2.0)
+            assert spin_until(ex, lambda: listener.subs[0].get_publisher_count() >= 1, 20.0)
+            assert _call(ex, node, '/bag_player/resume', 20.0).success
+            assert spin_until(ex, lambda: p.poll() is not None, 60.0)
+            assert spin_until(ex, lambda: len(listener.imu) >= IMU_N, 10.0)
         finally:
             node.destroy_node()
             ex.shutdown()
         log, _ = p.communicate(timeout=10)
     assert p.returncode == 0, log
     assert f'Played {IMU_N} messages on 1 topics' in log and 'Traceback' not in log
-    assert [r[1] for r in listener.imu] == list(range(IMU_N))
+    assert listener.imu == list(range(IMU_N))
     assert listener.progress == [] and listener.load == []           # topic selection
-    _check_timing(listener.imu, 2.0)
-    assert len(clocks) > 5 and all(np.diff(clocks) >= 0) and clocks[-1] > T0
+    assert len(clocks) > 5 and all(np.diff(clocks) >= 0) and T0 < clocks[-1] <= T0 + 10**9 + 10**7
 
 
 def test_player_bad_bag_is_one_line_error(tmp_path):
     (tmp_path / 'junk.mcap').write_text('junk')
     with process([VENV_BIN / 'bag_player_node', '--ros-args', '-p',
                   f'bag:={tmp_path / "junk.mcap"}']) as p:
-        log, _ = p.communicate(timeout=20)
-    assert p.returncode != 0 and 'not an MCAP file' in log and 'Traceback' not in log
+        log, _ = p.communicate(timeout=60)
+    assert p.returncode == 2 and 'not an MCAP file' in log and 'Traceback' not in log
+    assert len(log.strip().splitlines()) == 1
 
 
-def test_player_loops_and_pauses(bag):
+@pytest.mark.parametrize('param, reason', [
+    ('rate:=0.0', 'rate'), ('rate:=.nan', 'rate out of range'), ('passes:=-1', 'passes'),
+    ('rate:=2', 'rate: 2 is an integer'), ('finish_timeout:=-1.0', 'finish_timeout')])
+def test_player_bad_parameter_is_one_line_error(bag, param, reason):
+    with process([VENV_BIN / 'bag_player_node', '--ros-args', '-p', f'bag:={bag}',
+                  '-p', param]) as p:
+        log, _ = p.communicate(timeout=60)
+    assert p.returncode == 2, log
+    assert reason in log and 'Traceback' not in log and len(log.strip().splitlines()) == 1, log
+
+
+def test_player_parameter_changes_are_checked(bag):
+    from rclpy.parameter import Parameter
+    with in_process_player(('bag', str(bag)), ('start_paused', True)) as (ex, node, player):
+        refused = player.set_parameters([Parameter('rate', value=float('nan'))])[0]
+        assert not refused.successful and 'rate out of range' in refused.reason
+        refused = player.set_parameters([Parameter('rate', value=0.0)])[0]
+        assert not refused.successful
+        assert player.set_parameters([Parameter('rate', value=3.0)])[0].successful
+        assert player._rate == 3.0 and player.get_parameter('rate').value == 3.0
+        assert not player.set_parameters([Parameter('loop', value=True)])[0].successful
+
+
+class FakeClock:
+    """A playback clock the test moves (ns); the player reads it instead of the monotonic one."""
+
+    def __init__(self, start_ns: int = 10**12):
+        self.ns = start_ns
+        self._lock = threading.Lock()
+
+    def __call__(self) -> int:
+        with self._lock:
+            return self.ns
+
+    def advance(self, seconds: float) -> None:
+        with self._lock:
+            self.ns += round(seconds * 1e9)
+
+
+def test_player_loops_and_pauses_mid_pass(imu_1s):
+    """Rate 10, 1 kHz IMU, three passes, on a playback clock the test drives: 50 ms of it play
+    exactly the 501 messages of the first 500 ms of a pass; paused in the second pass, nothing
+    more is published however far the clock moves (the worker sees the flag, the count stays)
+    and everything published arrives; resumed, the three passes complete, in order, once."""
+    n = 1000
+    with in_process_player(('bag', str(imu_1s)), ('rate', 10.0), ('loop', True),
+                           ('passes', 3), ('start_paused', True)) as (ex, node, player):
+        clock = FakeClock()
+        player.now_ns = clock
+        listener = Listener(node)
+        assert spin_until(ex, lambda: listener.matched(1) and
+                          player._publishers_by_topic[IMU_TOPIC].get_subscription_count(), 10.0)
+        assert _call(ex, node, '/bag_player/resume').success
+        assert spin_until(ex, lambda: player.played == 1, 30.0)   # a pass starts at once
+        clock.advance(0.1)                  # 1 s of bag: pass 1 ends, pass 2 starts
+        assert spin_until(ex, lambda: player.played == n + 1, 30.0)
+        clock.advance(0.05)                 # 0.5 s of bag: messages 1..500 of pass 2
+        assert spin_until(ex, lambda: player.played == n + 501, 30.0)
+        answer = _call(ex, node, '/bag_player/pause').message
+        assert answer == f'paused after {n + 501} messages'
+        clock.advance(10.0)                 # paused: the bag clock stands still
+        checks = player.paused_checks
+        assert spin_until(ex, lambda: len(listener.imu) >= n + 501
+                          and player.paused_checks >= checks + 3, 30.0)
+        assert player.played == n + 501 and len(listener.imu) == n + 501
+        assert not player.finished.is_set()
+        assert _call(ex, node, '/bag_player/resume').message == f'playing after {n + 501} messages'
+        assert player.played == n + 501    # resuming does not skip ahead by the paused time
+        assert spin_until(ex, lambda: clock.advance(0.01) or (
+            player.finished.is_set() and len(listener.imu) >= 3 * n), 60.0)
+    assert player.error is None and player.passes == 3 and player.played == 3 * n
+    assert listener.imu == list(range(n)) * 3                 # whole passes, in order, once
+
+
+class _Lines:
+    """Reads a process's output in a thread, so a test can wait for a line."""
+
+    def __init__(self, p: subprocess.Popen):
+        self.lines: list[str] = []
+        self._thread = threading.Thread(target=self._read, args=(p,), daemon=True)
+        self._thread.start()
+
+    def _read(self, p):
+        for line in p.stdout:
+            self.lines.append(line)
+
+    def has(self, text: str) -> bool:
+        return any(text in line for line in self.lines)
+
+    def text(self) -> str:
+        self._thread.join(timeout=10)
+        return ''.join(self.lines)
+
+
+def test_player_backpressure_into_slow_subscriber(tmp_path):
+    """A subscriber that does not take at all, then slowly (a callback that sleeps 1 ms and
+    takes at most 50 messages): the player (another process, rate 10, 1 kHz IMU, 3 passes =
+    12000 messages) is held back once the subscriber's history (5000) and its own (5000 more)
+    are full, and the subscriber gets every message once, in order. (A subscriber taking one
+    message at a time from a full history is lossless too but slow: see the player's notes.)"""
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
-    from rclpy.parameter import Parameter
-    from std_srvs.srv import Trigger
-    with ros_context() as ctx:
-        node = Node('test_listener', context=ctx)
-        listener = Listener(node)
-        player = BagPlayer(context=ctx, parameter_overrides=[
-            Parameter('bag', value=str(bag)), Parameter('rate', value=10.0),
-            Parameter('loop', value=True), Parameter('topics', value=['/vehicle/seat/imu']),
-            Parameter('start_paused', value=True)])
+    n, passes = 4000, 3
+    path = imu_bag(tmp_path / 'imu_4s', n)
+    args = [sys.executable, '-m', 'ride_bag.player_node', '--ros-args', '-p', f'bag:={path}',
+            '-p', 'rate:=10.0', '-p', 'loop:=true', '-p', f'passes:={passes}',
+            '-p', 'start_paused:=true']
+    with process(args) as p, ros_context() as ctx, ros_context() as ctx_control:
+        lines = _Lines(p)
+        slow = Node('slow_listener', context=ctx)
+        listener = Listener(slow, delay_s=0.001, drain=49)
+        control = Node('test_control', context=ctx_control)
         ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(node)
-        ex.add_node(player)
+        ex.add_node(slow)
+        ex_control = SingleThreadedExecutor(context=ctx_control)
+        ex_control.add_node(control)
         try:
-            imu_pub = player._publishers_by_topic['/vehicle/seat/imu']
-            assert spin_until(ex, lambda: listener.subs[0].get_publisher_count() >= 1
-                              and imu_pub.get_subscription_count() >= 1, 10.0)
-            resume = node.create_client(Trigger, '/bag_player/resume')
-            assert resume.wait_for_service(timeout_sec=5.0)
-            future = resume.call_async(Trigger.Request())
-            assert spin_until(ex, future.done, 5.0)
-            assert spin_until(ex, lambda: len(listener.imu) >= 2 * IMU_N + 10, 15.0)
-            pause = node.create_client(Trigger, '/bag_player/pause')
-            assert pause.wait_for_service(timeout_sec=5.0)
-            future = pause.call_async(Trigger.Request())
-            assert spin_until(ex, future.done, 5.0)
-            # let what was in flight arrive (under load that can take a while), then nothing more
-            n = -1
-            for _ in range(50):
-                if len(listener.imu) == n:
-                    break
-                n = len(listener.imu)
-                spin_until(ex, lambda: False, 0.3)
-            spin_until(ex, lambda: False, 0.5)
-            assert len(listener.imu) == n                     # paused
-            assert not player.finished.is_set()
+            assert spin_until(ex, lambda: listener.matched(1), 30.0)
+            assert _call(ex_control, control, '/bag_player/resume', 30.0).success
+            # the listener is not spun: its history fills, then the player's
+            assert spin_until(ex_control, lambda: lines.has('held back by a slow subscriber')
+                              or p.poll() is not None, 120.0)
+            assert p.poll() is None, lines.text()
+            assert listener.imu == []
+            assert spin_until(ex, lambda: len(listener.imu) >= passes * n, 300.0)
+            assert spin_until(ex, lambda: p.poll() is not None, 60.0)
         finally:
-            player.destroy_node()
-            node.destroy_node()
+            slow.destroy_node()
+            control.destroy_node()
             ex.shutdown()
-    idx = [r[1] for r in listener.imu]
-    assert idx[:2 * IMU_N] == list(range(IMU_N)) * 2          # whole passes, in order
+            ex_control.shutdown()
+        p.wait(timeout=10)
+    log = lines.text()
+    assert p.returncode == 0, log
+    assert f'Played {passes * n} messages on 1 topics' in log and 'Traceback' not in log, log
+    held = int(log.split('held back ')[-1].split()[0])
+    assert held >= 1, log
+    assert listener.imu == list(range(n)) * passes

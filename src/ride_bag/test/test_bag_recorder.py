@@ -1,10 +1,16 @@
 """bag_recorder_node: in-process (private Context, the test spins the executor) and as a
 process stopped with SIGINT, SIGTERM and SIGKILL; published messages counted against the
-recorded ones, read back by rosbags (finished bags) and by our reader (killed recorder)."""
+recorded ones, read back by rosbags (finished bags) and by our reader (killed recorder).
+Zero loss against a producer running as fast as it can, paced on the recorder's progress as
+the road node is, with the recorder started before it and joining mid-stream; progress
+reports, sim time and log time modes, parameter checks."""
 
 from __future__ import annotations
 
+import json
 import signal
+import struct
+import sys
 import time
 
 import numpy as np
@@ -12,7 +18,7 @@ import pytest
 import yaml
 
 from ride_bag import BagReader, qos
-from ride_bag.recorder_node import BagRecorder, matches
+from ride_bag.recorder_node import BagRecorder, cdr_stamp_ns, matches, starts_with_stamp
 
 from test_bag_format import (VENV_BIN, assert_same, process, ros_context, rosbags_store,
                              spin_until, stop)
@@ -55,7 +61,8 @@ def test_recorder_in_process_zero_loss(tmp_path):
         load = JointState(name=['front', 'rear'], effort=[4200.0, 3900.0])
         load_pub.publish(load)                       # before the recorder exists
         imu_pub = pub_node.create_publisher(
-            Imu, '/vehicle/seat/imu', QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+            Imu, '/vehicle/seat/imu',
+            QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
         diag_pub = pub_node.create_publisher(DiagnosticArray, '/comfort/metrics',
                                              qos_profile_sensor_data)
         other_pub = pub_node.create_publisher(String, '/other/chatter', 10)
@@ -94,8 +101,9 @@ def test_recorder_in_process_zero_loss(tmp_path):
             assert subs['/vehicle/static_tire_load'].qos_profile.durability == \
                 DurabilityPolicy.TRANSIENT_LOCAL
             assert subs['/vehicle/seat/imu'].qos_profile.reliability == ReliabilityPolicy.RELIABLE
-            assert subs['/vehicle/seat/imu'].qos_profile.depth == 1000
-            assert subs['/comfort/metrics'].qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT
+            assert subs['/vehicle/seat/imu'].qos_profile.depth == 10000   # default
+            assert subs['/comfort/metrics'].qos_profile.reliability == \
+                ReliabilityPolicy.BEST_EFFORT
         finally:
             rec.destroy_node()
             pub_node.destroy_node()
@@ -143,8 +151,9 @@ def _publish_imu(n, rate, until_subscribed=10.0):
     with ros_context() as ctx:
         node = Node('test_imu_publisher', context=ctx)
         try:
-            pub = node.create_publisher(Imu, '/vehicle/seat/imu',
-                                        QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+            pub = node.create_publisher(
+                Imu, '/vehicle/seat/imu',
+                QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
             deadline = time.monotonic() + until_subscribed
             while pub.get_subscription_count() == 0:
                 assert time.monotonic() < deadline, 'the recorder did not subscribe'
@@ -211,9 +220,9 @@ def test_recorder_refuses_existing_output(tmp_path):
     out.mkdir()
     (out / 'precious.txt').write_text('keep me')
     with _recorder(tmp_path, f'output:={out}') as p:
-        log, _ = p.communicate(timeout=20)   # exits by itself
+        log, _ = p.communicate(timeout=60)   # exits by itself
         code = p.returncode
-    assert code != 0
+    assert code == 2
     assert 'already exists' in log and 'Traceback' not in log
     assert [f.name for f in out.iterdir()] == ['precious.txt']
 
@@ -233,3 +242,247 @@ def test_default_qos_offer_shape():
             node.destroy_node()
     assert offer['reliability'] == 'reliable' and offer['durability'] == 'volatile'
     assert offer['deadline'] == qos.INFINITE and offer['liveliness'] == 'automatic'
+
+
+# -- time stamps from CDR bytes -----------------------------------------------------------------
+
+def test_stream_types_and_cdr_stamps():
+    """Types whose CDR starts with a time stamp, and the stamp read from rclpy's own
+    serialisation (the reference) of messages stamped with known times."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Path as PathMsg
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu, JointState
+    from std_msgs.msg import Float64MultiArray, String
+    from tf2_msgs.msg import TFMessage
+    for cls in (Imu, JointState, PathMsg, DiagnosticArray, PoseStamped):
+        assert starts_with_stamp(cls), cls
+        m = cls()
+        m.header.stamp.sec, m.header.stamp.nanosec = 1234, 567_890_123
+        m.header.frame_id = 'some_frame'
+        assert cdr_stamp_ns(serialize_message(m)) == 1234 * 10**9 + 567_890_123
+    assert starts_with_stamp(Clock)
+    c = Clock()
+    c.clock.sec, c.clock.nanosec = 7, 999_999_999
+    assert cdr_stamp_ns(serialize_message(c)) == 7 * 10**9 + 999_999_999
+    for cls in (String, TFMessage, Float64MultiArray):
+        assert not starts_with_stamp(cls), cls
+    big_endian = b'\x00\x00\x00\x00' + struct.pack('>iI', 5, 7)
+    assert cdr_stamp_ns(big_endian) == 5 * 10**9 + 7
+    assert cdr_stamp_ns(b'\x00\x07\x00\x00' + struct.pack('<iI', 5, 7)) is None   # XCDR2
+    assert cdr_stamp_ns(b'\x00\x01\x00\x00' + struct.pack('<iI', -1, 7)) is None
+    assert cdr_stamp_ns(b'\x00\x01\x00\x00') is None
+
+
+# -- progress -----------------------------------------------------------------------------------
+
+def _stamped(cls, t_ns, **fields):
+    m = cls(**fields)
+    m.header.stamp.sec, m.header.stamp.nanosec = divmod(t_ns, 10**9)
+    return m
+
+
+def test_recorder_progress_is_slowest_stream_stamp(tmp_path):
+    """~/progress = the minimum over the stream topics of the last stamp written; latched and
+    unstamped topics do not count, a stream silent for progress_stale_s stops counting."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from ridecomfort_ros import contract
+    from sensor_msgs.msg import Imu, JointState
+    from std_msgs.msg import Header, String
+    topics = ['/vehicle/seat/imu', '/vehicle/axles', '/vehicle/static_tire_load',
+              '/suspension_optimizer/progress']
+    with ros_context() as ctx:
+        node = Node('test_publisher', context=ctx)
+        reports = []
+        node.create_subscription(Header, '/bag_recorder/progress', lambda m: reports.append(
+            m.stamp.sec * 10**9 + m.stamp.nanosec), contract.PROGRESS_QOS)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        load_pub = node.create_publisher(JointState, topics[2], latched)
+        load_pub.publish(_stamped(JointState, 0, name=['front_tire'], effort=[4000.0]))
+        imu_pub = node.create_publisher(Imu, topics[0], contract.STREAM_QOS)
+        axles_pub = node.create_publisher(JointState, topics[1], contract.STREAM_QOS)
+        text_pub = node.create_publisher(String, topics[3], 10)
+        rec = BagRecorder(context=ctx, parameter_overrides=[
+            Parameter('output', value=str(tmp_path / 'progress')),
+            Parameter('discovery_period', value=0.1), Parameter('topics', value=topics),
+            Parameter('progress_stale_s', value=0.0)])
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        ex.add_node(rec)
+        try:
+            assert spin_until(ex, lambda: set(topics) <= set(rec._state) and all(
+                p.get_subscription_count() for p in (imu_pub, axles_pub, text_pub)), 20.0)
+            assert spin_until(ex, lambda: rec.received >= 1, 10.0)    # the latched load
+            assert [s.stream for s in map(rec._state.get, topics)] == [True, True, False, False]
+            text_pub.publish(String(data='not a stream'))
+            for i in range(1, 201):                  # IMU to 2.00 s, axles to 1.50 s
+                imu_pub.publish(_stamped(Imu, i * 10_000_000))
+                if i <= 150:
+                    axles_pub.publish(_stamped(JointState, i * 10_000_000))
+            assert spin_until(ex, lambda: rec.received == 1 + 1 + 200 + 150
+                              and reports and reports[-1] == 1_500_000_000, 20.0), reports
+            for i in range(151, 301):                # axles to 3.00 s: IMU is now the slowest
+                axles_pub.publish(_stamped(JointState, i * 10_000_000))
+            assert spin_until(ex, lambda: reports[-1] == 2_000_000_000, 20.0), reports[-5:]
+            assert rec.progress_ns == 2_000_000_000
+            # IMU silent: once stale it no longer holds progress back
+            assert rec.set_parameters([Parameter('progress_stale_s', value=0.2)])[0].successful
+            assert spin_until(ex, lambda: reports[-1] == 3_000_000_000, 20.0), reports[-5:]
+            assert all(np.diff(reports[:reports.index(2_000_000_000)]) >= 0)
+            refused = rec.set_parameters([Parameter('progress_period', value=0.0)])[0]
+            assert not refused.successful
+        finally:
+            rec.destroy_node()
+            node.destroy_node()
+            ex.shutdown()
+
+
+# -- sim time, log time -------------------------------------------------------------------------
+
+@pytest.mark.parametrize('log_time', ['receive', 'clock', 'header'])
+def test_recorder_sim_time_and_log_time(tmp_path, log_time):
+    """use_sim_time: a topic appearing before any /clock is discovered (steady timers, no
+    deadlock); log times are the sim clock (receive), the latest /clock (clock) or the header
+    stamps (header); without a /clock yet nothing is written unless the stamp gives the time."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from ridecomfort_ros import contract
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu
+    out = tmp_path / f'sim_{log_time}'
+    with ros_context() as ctx:
+        rec = BagRecorder(context=ctx, parameter_overrides=[
+            Parameter('output', value=str(out)), Parameter('use_sim_time', value=True),
+            Parameter('log_time', value=log_time), Parameter('discovery_period', value=0.1),
+            Parameter('topics', value=['/vehicle/seat/imu'])])
+        node = Node('test_publisher', context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        ex.add_node(rec)
+        try:
+            imu_pub = node.create_publisher(Imu, '/vehicle/seat/imu', contract.STREAM_QOS)
+            clock_pub = node.create_publisher(
+                Clock, '/clock', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+            assert spin_until(ex, lambda: imu_pub.get_subscription_count() >= 1, 20.0)
+            stamps = [k * 1_000_000 for k in range(1, 24)]
+            for t in stamps[:3]:
+                imu_pub.publish(_stamped(Imu, t))
+            assert spin_until(ex, lambda: rec.taken == 3, 20.0)
+            assert rec.received == (3 if log_time == 'header' else 0)
+
+            def tick(t_s):
+                msg = Clock()
+                msg.clock.sec = t_s
+                clock_pub.publish(msg)
+                assert spin_until(ex, lambda: rec.get_clock().now().nanoseconds == t_s * 10**9
+                                  and (log_time == 'receive' or rec.latest_clock == t_s * 10**9),
+                                  20.0)
+            tick(5)
+            for t in stamps[3:13]:
+                imu_pub.publish(_stamped(Imu, t))
+            assert spin_until(ex, lambda: rec.taken == 13, 20.0)
+            tick(6)
+            for t in stamps[13:]:
+                imu_pub.publish(_stamped(Imu, t))
+            assert spin_until(ex, lambda: rec.taken == 23, 20.0)
+        finally:
+            rec.destroy_node()
+            node.destroy_node()
+            ex.shutdown()
+    with BagReader(out) as r:
+        s = r.read_imu('/vehicle/seat/imu')
+    if log_time == 'header':
+        assert s.log_time_ns.tolist() == stamps
+    else:
+        assert s.log_time_ns.tolist() == [5 * 10**9] * 10 + [6 * 10**9] * 10
+        assert s.stamp_ns.tolist() == stamps[3:]
+
+
+# -- zero loss against a paced producer running flat out ----------------------------------------
+
+def _producer(*args):
+    return process([sys.executable, '-m', 'ride_bag.paced_producer', '--lead-s', '0.5',
+                    '--lead-samples', '500', '--timeout', '240', *args])
+
+
+def _wait_line(p, text, timeout=60.0):
+    """Read ``p``'s output until a line contains ``text`` (the lines read are returned)."""
+    lines = []
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        line = p.stdout.readline()
+        if not line:
+            break
+        lines.append(line)
+        if text in line:
+            return lines
+    raise AssertionError(f'no line with {text!r} in {lines}')
+
+
+@pytest.mark.parametrize('start', ['recorder_first', 'joins_mid_stream'])
+def test_recorder_zero_loss_paced_producer(tmp_path, start):
+    """A producer publishing Imu and JointState flat out, paced on /bag_recorder/progress:
+    recorder first (and the producer waiting for it): every message; recorder joining while
+    the producer runs: every message from the first recorded one of each topic on."""
+    out = tmp_path / 'paced'
+    topics = 'topics:=[/vehicle/seat/imu,/vehicle/axles]'
+    n = 4000
+    if start == 'recorder_first':
+        with _recorder(tmp_path, f'output:={out}', topics, 'log_time:=header') as rec:
+            with _producer('--samples', str(n), '--wait-for-subscribers') as prod:
+                log, _ = prod.communicate(timeout=300)
+            code, rec_log = stop(rec, signal.SIGINT, timeout=60)
+    else:
+        with _producer('--after-join', str(n), '--free-rate-hz', '500') as prod:
+            head = _wait_line(prod, 'publishing')
+            with _recorder(tmp_path, f'output:={out}', topics) as rec:
+                log, _ = prod.communicate(timeout=300)
+                log = ''.join(head) + log
+                code, rec_log = stop(rec, signal.SIGINT, timeout=60)
+    assert prod.returncode == 0, log
+    result = json.loads(log.strip().splitlines()[-1])
+    assert 'incomplete' not in result, result
+    assert code == 0 and 'Traceback' not in rec_log, rec_log
+    samples = result['samples']
+    with BagReader(out) as r:
+        assert r.complete
+        imu = r.read_imu('/vehicle/seat/imu')
+        axles = r.read_joint_state('/vehicle/axles')
+    for series, index in ((imu, imu.linear_acceleration[:, 0]), (axles, axles.position[:, 0])):
+        first = int(index[0])
+        np.testing.assert_array_equal(index, np.arange(first, samples))   # none lost, in order
+        np.testing.assert_array_equal(series.stamp_ns, np.round(np.arange(first, samples) * 1e6))
+        if start == 'recorder_first':
+            assert first == 0 and samples == n
+            np.testing.assert_array_equal(series.log_time_ns, series.stamp_ns)   # log_time header
+        else:
+            assert 0 < first and samples - first >= n
+    print(f'{start}: {samples} samples published, first recorded '
+          f'{int(imu.linear_acceleration[0, 0])}/{int(axles.position[0, 0])}, '
+          f'lead waits {result["lead_waits"]}, '
+          f'{2 * samples / result["publish_wall_s"]:.0f} msg/s')
+
+
+# -- parameters ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize('param, reason', [
+    ('log_time:=bogus', 'log_time must be one of receive, clock, header'),
+    ('max_bag_size:=10', 'max_bag_size: must be 0 (off) or >= 1024'),
+    ('compression:=gzip', 'compression must be one of'),
+    ('queue_depth:=0', 'queue_depth'),
+    ('flush_period:=1', 'flush_period: 1 is an integer')])
+def test_recorder_bad_parameter_is_one_line_error(tmp_path, param, reason):
+    out = tmp_path / 'never'
+    with _recorder(tmp_path, f'output:={out}', param) as p:
+        log, _ = p.communicate(timeout=60)
+    assert p.returncode == 2, log
+    assert reason in log and 'Traceback' not in log and len(log.strip().splitlines()) == 1, log
+    assert not out.exists()
