@@ -61,10 +61,14 @@ default ``max_samples``) whatever the depth, and a reader with a depth above 500
 *refuses* samples when full instead of dropping the oldest (see the player's docstring for the
 measurements). Measured with both: KEEP_ALL and KEEP_LAST 10000 behave alike (same cap, same
 refusal), so ``queue_depth`` stays (default 10000: a full queue refuses, so a KEEP_ALL publisher
-such as the bag player waits instead of losing; a depth <= 5000 drops the oldest). The
-publishers' own histories need no more than the backlog either: the reader acknowledges a
-sample when it is queued, not when it is written. So with the suite's 1 kHz streams and a lead of
-2 s (2000 samples + one block), the backlog stays below half the queue.
+such as the bag player waits instead of losing; a depth <= 5000 drops the oldest). A
+publisher's own history matters only for repairs: a sample is queued on arrival, whether or not
+the recorder has taken it, so while the queue has room a resend is needed only for what the
+transport dropped, and that comes from the publisher's last ``depth`` samples. So with the
+suite's 1 kHz streams and a lead of 2 s (2000 samples + one block), the backlog stays below half
+the queue. Joining a producer that runs unpaced (nothing reported yet), the backlog is what it
+publishes until it sees the first report, which goes out right after the first message: measured
+flat out (~15000 samples/s) with two busy loops beside, at most ~1500 samples.
 
 Before a topic's first message is taken nothing is promised (the publishers may have run for
 long); from it on, every message is written. With ``log_time: receive`` under ``use_sim_time``

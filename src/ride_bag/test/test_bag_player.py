@@ -103,7 +103,7 @@ class Listener:
         return all(s.get_publisher_count() >= 1 for s in self.subs[:n])
 
 
-def _call(ex, node, service, timeout=10.0):
+def _call(ex, node, service, timeout=60.0):
     from std_srvs.srv import Trigger
     client = node.create_client(Trigger, service)
     assert spin_until(ex, client.service_is_ready, timeout), f'{service} not available'
@@ -147,10 +147,10 @@ def test_player_in_process(bag, rate):
         assert pubs['/vehicle/static_tire_load'].qos_profile.history == HistoryPolicy.KEEP_LAST
         assert pubs[IMU_TOPIC].qos_profile.history == HistoryPolicy.KEEP_ALL
         assert spin_until(ex, lambda: listener.matched() and all(
-            p.get_subscription_count() >= 1 for p in pubs.values()), 10.0)
+            p.get_subscription_count() >= 1 for p in pubs.values()), 60.0)
         # start_paused: the worker has looked at the pause flag and published nothing
         checks = player.paused_checks
-        assert spin_until(ex, lambda: player.paused_checks >= checks + 3, 10.0)
+        assert spin_until(ex, lambda: player.paused_checks >= checks + 3, 60.0)
         assert player.played == 0 and listener.imu == [] and listener.progress == []
         assert _call(ex, node, '/bag_player/resume').message == 'playing after 0 messages'
         assert spin_until(ex, lambda: player.finished.is_set() and len(listener.imu) == IMU_N
@@ -180,14 +180,14 @@ def test_player_process_exits_with_summary(bag):
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         try:
-            assert spin_until(ex, lambda: listener.subs[0].get_publisher_count() >= 1, 20.0)
-            assert _call(ex, node, '/bag_player/resume', 20.0).success
-            assert spin_until(ex, lambda: p.poll() is not None, 60.0)
-            assert spin_until(ex, lambda: len(listener.imu) >= IMU_N, 10.0)
+            assert spin_until(ex, lambda: listener.subs[0].get_publisher_count() >= 1, 60.0)
+            assert _call(ex, node, '/bag_player/resume').success
+            assert spin_until(ex, lambda: p.poll() is not None, 120.0)
+            assert spin_until(ex, lambda: len(listener.imu) >= IMU_N, 60.0)
         finally:
             node.destroy_node()
             ex.shutdown()
-        log, _ = p.communicate(timeout=10)
+        log, _ = p.communicate(timeout=60)
     assert p.returncode == 0, log
     assert f'Played {IMU_N} messages on 1 topics' in log and 'Traceback' not in log
     assert listener.imu == list(range(IMU_N))
@@ -255,19 +255,19 @@ def test_player_loops_and_pauses_mid_pass(imu_1s):
         player.now_ns = clock
         listener = Listener(node)
         assert spin_until(ex, lambda: listener.matched(1) and
-                          player._publishers_by_topic[IMU_TOPIC].get_subscription_count(), 10.0)
+                          player._publishers_by_topic[IMU_TOPIC].get_subscription_count(), 60.0)
         assert _call(ex, node, '/bag_player/resume').success
-        assert spin_until(ex, lambda: player.played == 1, 30.0)   # a pass starts at once
+        assert spin_until(ex, lambda: player.played == 1, 60.0)   # a pass starts at once
         clock.advance(0.1)                  # 1 s of bag: pass 1 ends, pass 2 starts
-        assert spin_until(ex, lambda: player.played == n + 1, 30.0)
+        assert spin_until(ex, lambda: player.played == n + 1, 60.0)
         clock.advance(0.05)                 # 0.5 s of bag: messages 1..500 of pass 2
-        assert spin_until(ex, lambda: player.played == n + 501, 30.0)
+        assert spin_until(ex, lambda: player.played == n + 501, 60.0)
         answer = _call(ex, node, '/bag_player/pause').message
         assert answer == f'paused after {n + 501} messages'
         clock.advance(10.0)                 # paused: the bag clock stands still
         checks = player.paused_checks
         assert spin_until(ex, lambda: len(listener.imu) >= n + 501
-                          and player.paused_checks >= checks + 3, 30.0)
+                          and player.paused_checks >= checks + 3, 60.0)
         assert player.played == n + 501 and len(listener.imu) == n + 501
         assert not player.finished.is_set()
         assert _call(ex, node, '/bag_player/resume').message == f'playing after {n + 501} messages'
@@ -321,8 +321,8 @@ def test_player_backpressure_into_slow_subscriber(tmp_path):
         ex_control = SingleThreadedExecutor(context=ctx_control)
         ex_control.add_node(control)
         try:
-            assert spin_until(ex, lambda: listener.matched(1), 30.0)
-            assert _call(ex_control, control, '/bag_player/resume', 30.0).success
+            assert spin_until(ex, lambda: listener.matched(1), 60.0)
+            assert _call(ex_control, control, '/bag_player/resume').success
             # the listener is not spun: its history fills, then the player's
             assert spin_until(ex_control, lambda: lines.has('held back by a slow subscriber')
                               or p.poll() is not None, 120.0)

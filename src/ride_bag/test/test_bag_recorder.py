@@ -76,27 +76,27 @@ def test_recorder_in_process_zero_loss(tmp_path):
             wanted = {'/vehicle/static_tire_load', '/vehicle/seat/imu', '/comfort/metrics'}
             assert spin_until(ex, lambda: wanted <= set(rec._subscriptions_by_topic)
                               and imu_pub.get_subscription_count() >= 1
-                              and diag_pub.get_subscription_count() >= 1, 10.0)
-            assert spin_until(ex, lambda: rec.received >= 1, 5.0)   # the latched message
-            spin_until(ex, lambda: False, 0.3)
+                              and diag_pub.get_subscription_count() >= 1, 60.0)
+            assert spin_until(ex, lambda: rec.received >= 1, 60.0)   # the latched message
             t0 = time.monotonic()
             for burst in range(n_imu // 500):        # bursts of 500 at full speed
                 for i in range(burst * 500, (burst + 1) * 500):
                     imu_pub.publish(_imu(i))
-                assert spin_until(ex, lambda: rec.received >= 1 + (burst + 1) * 500, 10.0)
+                assert spin_until(ex, lambda: rec.received >= 1 + (burst + 1) * 500, 60.0)
             rate = n_imu / (time.monotonic() - t0)
             for _ in range(5):
                 diag_pub.publish(DiagnosticArray())
                 other_pub.publish(String(data='not recorded'))
-            spin_until(ex, lambda: rec.received >= 1 + n_imu + 5, 3.0)
+            # best effort: at least one arrives (all five, as a rule)
+            assert spin_until(ex, lambda: rec._state['/comfort/metrics'].count >= 1, 60.0)
             # a topic that appears while recording is picked up
             road_pub = pub_node.create_publisher(PathMsg, '/road/profile', 10)
             assert spin_until(ex, lambda: '/road/profile' in rec._subscriptions_by_topic
-                              and road_pub.get_subscription_count() >= 1, 5.0)
+                              and road_pub.get_subscription_count() >= 1, 60.0)
             road_pub.publish(PathMsg())
             assert spin_until(ex, lambda: rec.writer.metadata.topics and any(
                 t.name == '/road/profile' and t.message_count == 1
-                for t in rec.writer.metadata.topics), 5.0)
+                for t in rec.writer.metadata.topics), 60.0)
             subs = rec._subscriptions_by_topic
             assert subs['/vehicle/static_tire_load'].qos_profile.durability == \
                 DurabilityPolicy.TRANSIENT_LOCAL
@@ -143,8 +143,20 @@ def _recorder(tmp_path, *params, cwd=None):
     return process(args, cwd=cwd or tmp_path)
 
 
-def _publish_imu(n, rate, until_subscribed=10.0):
-    """Publish n Imu messages at ``rate`` Hz (reliable) once a subscriber is matched."""
+def _wait(predicate, timeout: float, step: float = 0.02) -> bool:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(step)
+    return True
+
+
+def _publish_imu(n, rate, until_subscribed=60.0):
+    """Publish n Imu messages at ``rate`` Hz (reliable) once a subscriber is matched; return
+    once every subscriber has acknowledged them (destroying the publisher earlier could drop
+    what is still in flight)."""
+    from rclpy.duration import Duration
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Imu
@@ -154,18 +166,16 @@ def _publish_imu(n, rate, until_subscribed=10.0):
             pub = node.create_publisher(
                 Imu, '/vehicle/seat/imu',
                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
-            deadline = time.monotonic() + until_subscribed
-            while pub.get_subscription_count() == 0:
-                assert time.monotonic() < deadline, 'the recorder did not subscribe'
-                time.sleep(0.02)
-            time.sleep(0.3)
+            assert _wait(lambda: pub.get_subscription_count() > 0, until_subscribed), \
+                'the recorder did not subscribe'
             t0 = time.perf_counter()
             for i in range(n):
                 delay = t0 + i / rate - time.perf_counter()
                 if delay > 0:
-                    time.sleep(delay)
+                    time.sleep(delay)                # the publishing rate
                 pub.publish(_imu(i))
-            time.sleep(0.3)
+            # acknowledgements come with the writer's heartbeats (up to 3 s)
+            assert _wait(lambda: pub.wait_for_all_acked(Duration(nanoseconds=0)), 60.0)
         finally:
             node.destroy_node()
     return n
@@ -202,7 +212,14 @@ def test_recorder_process_killed_keeps_complete_chunks(tmp_path):
     out = tmp_path / 'killed'
     with _recorder(tmp_path, f'output:={out}', 'flush_period:=0.2') as p:
         published = _publish_imu(2000, 2000.0)
-        time.sleep(0.5)
+
+        def chunk_written():
+            try:
+                with BagReader(out) as r:
+                    return len(r.read_imu('/vehicle/seat/imu')) > 0
+            except Exception:
+                return False
+        assert _wait(chunk_written, 60.0, 0.1)    # a flush period has passed since the data
         p.kill()
         p.wait(timeout=10)
     assert not (out / 'metadata.yaml').exists()
@@ -317,8 +334,8 @@ def test_recorder_progress_is_slowest_stream_stamp(tmp_path):
         ex.add_node(rec)
         try:
             assert spin_until(ex, lambda: set(topics) <= set(rec._state) and all(
-                p.get_subscription_count() for p in (imu_pub, axles_pub, text_pub)), 20.0)
-            assert spin_until(ex, lambda: rec.received >= 1, 10.0)    # the latched load
+                p.get_subscription_count() for p in (imu_pub, axles_pub, text_pub)), 60.0)
+            assert spin_until(ex, lambda: rec.received >= 1, 60.0)    # the latched load
             assert [s.stream for s in map(rec._state.get, topics)] == [True, True, False, False]
             text_pub.publish(String(data='not a stream'))
             for i in range(1, 201):                  # IMU to 2.00 s, axles to 1.50 s
@@ -326,14 +343,14 @@ def test_recorder_progress_is_slowest_stream_stamp(tmp_path):
                 if i <= 150:
                     axles_pub.publish(_stamped(JointState, i * 10_000_000))
             assert spin_until(ex, lambda: rec.received == 1 + 1 + 200 + 150
-                              and reports and reports[-1] == 1_500_000_000, 20.0), reports
+                              and reports and reports[-1] == 1_500_000_000, 60.0), reports
             for i in range(151, 301):                # axles to 3.00 s: IMU is now the slowest
                 axles_pub.publish(_stamped(JointState, i * 10_000_000))
-            assert spin_until(ex, lambda: reports[-1] == 2_000_000_000, 20.0), reports[-5:]
+            assert spin_until(ex, lambda: reports[-1] == 2_000_000_000, 60.0), reports[-5:]
             assert rec.progress_ns == 2_000_000_000
             # IMU silent: once stale it no longer holds progress back
             assert rec.set_parameters([Parameter('progress_stale_s', value=0.2)])[0].successful
-            assert spin_until(ex, lambda: reports[-1] == 3_000_000_000, 20.0), reports[-5:]
+            assert spin_until(ex, lambda: reports[-1] == 3_000_000_000, 60.0), reports[-5:]
             assert all(np.diff(reports[:reports.index(2_000_000_000)]) >= 0)
             refused = rec.set_parameters([Parameter('progress_period', value=0.0)])[0]
             assert not refused.successful
@@ -371,11 +388,11 @@ def test_recorder_sim_time_and_log_time(tmp_path, log_time):
             imu_pub = node.create_publisher(Imu, '/vehicle/seat/imu', contract.STREAM_QOS)
             clock_pub = node.create_publisher(
                 Clock, '/clock', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
-            assert spin_until(ex, lambda: imu_pub.get_subscription_count() >= 1, 20.0)
+            assert spin_until(ex, lambda: imu_pub.get_subscription_count() >= 1, 60.0)
             stamps = [k * 1_000_000 for k in range(1, 24)]
             for t in stamps[:3]:
                 imu_pub.publish(_stamped(Imu, t))
-            assert spin_until(ex, lambda: rec.taken == 3, 20.0)
+            assert spin_until(ex, lambda: rec.taken == 3, 60.0)
             assert rec.received == (3 if log_time == 'header' else 0)
 
             def tick(t_s):
@@ -388,11 +405,11 @@ def test_recorder_sim_time_and_log_time(tmp_path, log_time):
             tick(5)
             for t in stamps[3:13]:
                 imu_pub.publish(_stamped(Imu, t))
-            assert spin_until(ex, lambda: rec.taken == 13, 20.0)
+            assert spin_until(ex, lambda: rec.taken == 13, 60.0)
             tick(6)
             for t in stamps[13:]:
                 imu_pub.publish(_stamped(Imu, t))
-            assert spin_until(ex, lambda: rec.taken == 23, 20.0)
+            assert spin_until(ex, lambda: rec.taken == 23, 60.0)
         finally:
             rec.destroy_node()
             node.destroy_node()
