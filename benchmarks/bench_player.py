@@ -13,7 +13,14 @@ expected offsets (1.000 = exact). Lost = messages played minus received, checked
 index (in order, each once). Medians over ``--repeats`` runs.
 
     .venv/bin/python benchmarks/bench_player.py [--quick] [--seconds 5] [--repeats 3]
-                                                [--rates 1,4,10]
+                                                [--rates 1,4,10] [--qos-facts]
+
+``--qos-facts`` also re-measures what the player's docstring states about Fast DDS here: a
+KEEP_ALL writer (this process) into a reader of another process that does not take for a while
+(KEEP_ALL, KEEP_LAST 10000, KEEP_LAST 3000): how many samples the writer accepts before
+``publish`` blocks, how long it blocks and what it raises, how many samples the reader holds,
+whether every sample arrives once the reader takes; the same with the reader in this process;
+and how long ``wait_for_all_acked`` takes to turn true after a small burst.
 """
 
 from __future__ import annotations
@@ -112,13 +119,170 @@ def play_once(bag: Path, n: int, rate: float, offset: int, env) -> dict:
             'received': int(got.size)}
 
 
+def qos_reader(kind: str, depth: int, n: int) -> None:
+    """Child process of --qos-facts: subscribe, take nothing until told, then report what the
+    history held and how many samples arrived in all."""
+    import rclpy
+    from rclpy.node import Node
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import Imu
+    rclpy.init()
+    node = Node('qos_facts_reader')
+    sub = node.create_subscription(Imu, '/qos_facts', lambda m: None, QoSProfile(
+        history=HistoryPolicy.KEEP_ALL if kind == 'all' else HistoryPolicy.KEEP_LAST,
+        depth=depth, reliability=ReliabilityPolicy.RELIABLE), raw=True)
+
+    def take_all():
+        k = 0
+        while True:
+            with sub.handle:
+                if sub.handle.take_message(sub.msg_type, True) is None:
+                    return k
+            k += 1
+    print('ready', flush=True)
+    sys.stdin.readline()                           # 'take'
+    held = take_all()
+    total, idle_since = held, time.monotonic()
+    while total < n and time.monotonic() - idle_since < 10:
+        k = take_all()
+        if k:
+            total, idle_since = total + k, time.monotonic()
+        time.sleep(0.001)
+    print(f'{held} {total}', flush=True)
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def qos_facts(env) -> None:
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.duration import Duration
+    from rclpy.node import Node
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import Imu
+    keep_all = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1,
+                          reliability=ReliabilityPolicy.RELIABLE)
+    data = serialize_message(Imu())
+    n = 15000
+    print('Fast DDS facts (KEEP_ALL reliable writer, sensor_msgs/Imu):')
+
+    def fill(pub):
+        """Publish until one fails: (accepted, seconds the failing publish blocked, error)."""
+        for i in range(n):
+            t0 = time.monotonic()
+            try:
+                pub.publish(data)
+            except Exception as e:              # noqa: BLE001 - reported
+                return i, time.monotonic() - t0, str(e).split(',')[0]
+        return n, 0.0, ''
+
+    def finish(pub, start):
+        for _ in range(start, n):
+            while True:
+                try:
+                    pub.publish(data)
+                    break
+                except Exception:               # noqa: BLE001 - writer history full: retry
+                    time.sleep(0.001)
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = Node('qos_facts_writer', context=ctx)
+        for kind, depth in (('all', 1), ('last', 10000), ('last', 3000)):
+            reader = subprocess.Popen([sys.executable, __file__, '--qos-reader', kind, str(depth),
+                                       str(n)], env=env, stdin=subprocess.PIPE,
+                                      stdout=subprocess.PIPE, text=True)
+            assert reader.stdout.readline().strip() == 'ready'
+            pub = node.create_publisher(Imu, '/qos_facts', keep_all)
+            deadline = time.monotonic() + 60
+            while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+                time.sleep(0.01)
+            accepted, blocked, error = fill(pub)
+            if not error:                       # let the last samples arrive before taking
+                t0 = time.monotonic()
+                while not pub.wait_for_all_acked(Duration(nanoseconds=0)) and \
+                        time.monotonic() - t0 < 10:
+                    time.sleep(0.01)
+            reader.stdin.write('take\n')
+            reader.stdin.flush()
+            finish(pub, accepted)
+            held, total = map(int, reader.communicate(timeout=120)[0].split())
+            name = 'KEEP_ALL' if kind == 'all' else f'KEEP_LAST {depth}'
+            print(f'  reader {name:<15} (other process, not taking): writer accepted '
+                  f'{accepted} before a publish failed'
+                  + (f' after blocking {blocked * 1e3:.0f} ms ({error})' if error else
+                     ' (never blocked)')
+                  + f'; the reader held {held}; it received {total} of {n} in all')
+            node.destroy_publisher(pub)
+        # the same within one process
+        reader_node = Node('qos_facts_local_reader', context=ctx)
+        sub = reader_node.create_subscription(Imu, '/qos_facts_local', lambda m: None,
+                                              keep_all, raw=True)
+        pub = node.create_publisher(Imu, '/qos_facts_local', keep_all)
+        while pub.get_subscription_count() == 0:
+            time.sleep(0.01)
+        accepted, _, _ = fill(pub)
+
+        def take_all():
+            k = 0
+            while True:
+                with sub.handle:
+                    if sub.handle.take_message(sub.msg_type, True) is None:
+                        return k
+                k += 1
+        got = take_all()
+        deadline = time.monotonic() + 5
+        while time.monotonic() < deadline:
+            got += take_all()
+            time.sleep(0.01)
+        print(f'  reader KEEP_ALL in this process: writer accepted {accepted}; the reader got '
+              f'{got} of them within 5 s of being drained (refused samples resent: '
+              f'{"yes" if got >= accepted else "no"})')
+        # acknowledgement latency after a small burst (reader of another process, taking)
+        reader = subprocess.Popen([sys.executable, __file__, '--qos-reader', 'all', '1', '4040'],
+                                  env=env, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                  text=True)
+        assert reader.stdout.readline().strip() == 'ready'
+        reader.stdin.write('take\n')
+        reader.stdin.flush()
+        pub = node.create_publisher(Imu, '/qos_facts', keep_all)
+        while pub.get_subscription_count() == 0:
+            time.sleep(0.01)
+        time.sleep(0.5)
+        for burst in (10, 1000):
+            latency = []
+            for _ in range(4):
+                for _ in range(burst):
+                    pub.publish(data)
+                t0 = time.monotonic()
+                while not pub.wait_for_all_acked(Duration(nanoseconds=0)) and \
+                        time.monotonic() - t0 < 10:
+                    time.sleep(0.001)
+                latency.append(time.monotonic() - t0)
+                time.sleep(0.05)
+            print(f'  wait_for_all_acked(0) after bursts of {burst}, 4 times: true after '
+                  + ', '.join(f'{x * 1e3:.0f}' for x in latency) + ' ms')
+        reader.stdin.close()
+        reader.kill()
+        reader.wait()
+    finally:
+        ctx.try_shutdown()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--seconds', type=float, default=5.0, help='bag length at 1 kHz')
     ap.add_argument('--repeats', type=int, default=3)
     ap.add_argument('--rates', default='1,4,10')
     ap.add_argument('--quick', action='store_true', help='2 s bag, 1 run per rate')
+    ap.add_argument('--qos-facts', action='store_true', help='also measure the Fast DDS facts')
+    ap.add_argument('--qos-reader', nargs=3, help=argparse.SUPPRESS)
     a = ap.parse_args()
+    if a.qos_reader:
+        qos_reader(a.qos_reader[0], int(a.qos_reader[1]), int(a.qos_reader[2]))
+        return
     if a.quick:
         a.seconds, a.repeats = 2.0, 1
     from ridecomfort_ros.transport import configure_transport
@@ -153,6 +317,8 @@ def main() -> None:
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     print(f'messages lost in all runs: {total_lost} ({"zero loss" if not total_lost else "LOSS"})')
+    if a.qos_facts:
+        qos_facts(env)
 
 
 if __name__ == '__main__':

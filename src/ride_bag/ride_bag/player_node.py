@@ -43,9 +43,9 @@ last messages arrive before the node exits. A pause takes effect between two mes
 the ``~/pause`` answer (``paused after N messages``) nothing more is published until
 ``~/resume``.
 
-What Fast DDS 2.14 / rmw_fastrtps 8.4 does here (measured with ``sensor_msgs/Imu`` between
-processes over shared memory, and within one process; recorded in ride_bag's tests and
-benchmarks/bench_player.py):
+What Fast DDS 2.14 / rmw_fastrtps 8.4 does here (``sensor_msgs/Imu`` between processes over
+shared memory with the suite's loopback profile, and within one process; re-measured by
+``benchmarks/bench_player.py --qos-facts``):
 
 * a KEEP_ALL writer accepts 5000 unacknowledged samples per reader beyond what the reader holds;
   the next ``publish`` blocks for the reliability ``max_blocking_time`` (100 ms here, Fast DDS's
@@ -55,11 +55,12 @@ benchmarks/bench_player.py):
   thread of the process stops for the whole timeout): while a slow subscriber holds the
   playback back, the services answer up to 100 ms late, and the end waits with zero timeouts;
 * acknowledgements come with the writer's heartbeats (period 3 s, piggy-backed on the data
-  every ~1000 samples or so): ``wait_for_all_acked(0)`` after a burst of 1 to 100 samples stays
-  false for ~2.9 s (after 1000: ~20 ms), whereas the writer's history is freed continuously
-  while data flows (a KEEP_ALL writer never blocks on a subscriber that keeps up);
-* a reader's history holds at most 5000 samples (Fast DDS's default ``max_samples``) whatever
-  the depth: KEEP_ALL, and KEEP_LAST with a depth above 5000, *refuse* samples when full (a
+  every few hundred samples): ``wait_for_all_acked(0)`` after a burst of 10 to 100 samples stays
+  false for 2.6 to 3 s (after a burst of 1000: 2 to 20 ms), whereas the writer's history is
+  freed continuously while data flows (a KEEP_ALL writer never blocks on a subscriber that keeps
+  up);
+* a reader's history holds 5000 samples (Fast DDS's default ``max_samples``) whatever the
+  depth: KEEP_ALL, and KEEP_LAST with a depth above 5000, *refuse* samples when full (a
   KEEP_ALL writer then waits and retransmits on the reader's NACK, nothing lost; a KEEP_LAST
   writer overwrites what is unacknowledged beyond its depth: lost); KEEP_LAST with a depth
   <= 5000 keeps the newest ``depth`` and drops older unread samples, acknowledging everything,
@@ -70,7 +71,7 @@ benchmarks/bench_player.py):
   resend the refused backlog for every freed slot: still lossless, ~5 times slower here (a
   0.2 ms-per-message reader got ~1000/s instead of ~5000/s); consumers that may fall 5000
   behind should drain in batches (``ridecomfort_ros.queued.take_queued``);
-  within one process (intra-process delivery, even between separate contexts), samples a full
+* within one process (intra-process delivery, even between separate contexts), samples a full
   reader refused were never resent (10 s observed): a KEEP_ALL subscriber in the player's own
   process must keep its backlog below 5000 or the playback stalls for good.
 """
