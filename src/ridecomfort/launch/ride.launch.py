@@ -25,7 +25,8 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 
-from ridecomfort.graph.definition import NODES, ROLES, VEHICLE_FILE, frame_prefix, handshake, namespace_of
+from ridecomfort.graph.definition import (NODES, RECORDER_PARAMETERS, ROLES, VEHICLE_FILE, frame_prefix, handshake,
+                                         namespace_of)
 
 ARGUMENTS = (
     ('namespace', '', 'namespace of the whole vehicle, e.g. car1'),
@@ -60,7 +61,7 @@ def _nodes(context):
                  for name, kind in ROAD_ARGUMENTS.items()} | counts['road'],
         'vehicle': {'frame_prefix': frame_prefix(namespace)} | counts['vehicle'],
         'optimizer': {'use_sim_time': sim_time},
-        'recorder': {'output': LaunchConfiguration('output'), 'use_sim_time': sim_time},
+        'recorder': {'output': LaunchConfiguration('output'), 'use_sim_time': sim_time} | RECORDER_PARAMETERS,
     }
     nodes = []
     for role in ROLES:

@@ -93,8 +93,9 @@ def layout_path() -> Path:
 
 def default_prefixes() -> list[str]:
     """Live topics served by default: the recorder's prefixes plus TF and diagnostics."""
-    from ridecomfort_ros.contract import RECORDED_PREFIXES
-    return list(RECORDED_PREFIXES) + [p for p in EXTRA_PREFIXES if p not in RECORDED_PREFIXES]
+    from ridecomfort_ros.contract import RECORDED_PREFIXES, qualified
+    recorded = [qualified(p) for p in RECORDED_PREFIXES]
+    return recorded + [p for p in EXTRA_PREFIXES if p not in recorded]
 
 
 def ros2_schema(type_name: str, encoding: str = '', text: str = '') -> Schema | None:

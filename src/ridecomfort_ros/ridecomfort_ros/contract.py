@@ -45,8 +45,9 @@ PROGRESS = '~/progress'
 #: The consumers' progress topics as the road node names them (relative: in its namespace).
 PACE_TOPICS = ('halfcar_model/progress', 'comfort_eval/progress', 'bag_recorder/progress')
 
-#: What a recorder of the suite records by default: every topic under these (root namespace).
-RECORDED_PREFIXES = ('/road/', '/vehicle/', '/comfort/', '/suspension_optimizer/', CLOCK, TF, TF_STATIC,
+#: What a recorder of the suite records by default: every topic under these; the relative ones
+#: in the recorder's namespace (``/car1/vehicle/...`` for a recorder in ``/car1``).
+RECORDED_PREFIXES = ('road/', 'vehicle/', 'comfort/', 'suspension_optimizer/', CLOCK, TF, TF_STATIC,
                      DIAGNOSTICS)
 
 #: Standard gravity, m/s^2 (ISO 80000-3). The IMU streams carry specific force (REP 145): an

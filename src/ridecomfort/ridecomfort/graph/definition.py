@@ -50,6 +50,11 @@ NODES = {
 ROLES = ('vehicle', 'comfort', 'optimizer', 'road', 'recorder')
 
 
+#: The recorder of a graph logs each message at its header stamp (ride time, as /clock): the bag
+#: of a fast drive lasts as long as the ride, not as long as the wall time it took.
+RECORDER_PARAMETERS = {'log_time': 'header'}
+
+
 def handshake(record: bool) -> dict[str, dict]:
     """The start-up counts per role: the road waits for the vehicle (and the recorder) on
     ``road/profile``; the vehicle holds the ride until the comfort monitor (and the recorder)

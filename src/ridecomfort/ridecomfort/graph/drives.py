@@ -19,7 +19,7 @@ from halfcar_model.vehicle import Vehicle
 from road_profile.roads import RoadSource
 from road_profile.units import from_kmh
 
-from .definition import NODES, frame_prefix, handshake
+from .definition import NODES, RECORDER_PARAMETERS, frame_prefix, handshake
 from .processes import GraphError, RideGraph, wait_for
 from .session import DriveClock, RideSession, ride_samples, road_samples
 
@@ -137,7 +137,7 @@ class Drives:
         bag = self.out / f'bag_{label}'
         t_start = time.time() if self.session.drives else self.started
         if self.record:
-            self._start('recorder', {'output': str(bag)}, label=f'recorder_{label}')
+            self._start('recorder', {'output': str(bag), **RECORDER_PARAMETERS}, label=f'recorder_{label}')
         self.session.call('comfort_eval/reset')
         length = road.road_length_m()
         expected = ride_samples(length, from_kmh(road.speed_kmh), road.sample_rate_hz, vehicle.wheelbase) if length else None
