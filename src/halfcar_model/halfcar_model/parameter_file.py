@@ -16,16 +16,21 @@ qualified name. The rules, reproduced here (rcl_yaml_param_parser ``parse.c``, r
   ``/**`` appeared first;
 * scalars are typed as rcl types them: a plain ``true``/``yes``/``on`` ... is a bool, anything
   ``strtol`` reads whole is an integer (``0x10``, ``010`` octal), anything ``strtod`` reads
-  whole is a double (``1.8e3``, ``.inf``), everything else (``7:00.0``, ``null``, quoted text) a
+  whole is a double (``1.8e3``, ``.inf``), everything else (``7:00.0``, ``null``, quoted or
+  ``!!str`` text, a number strtol/strtod report out of range such as ``1e999`` or ``1e-400``) a
   string; sequences must hold one scalar type; YAML aliases are refused.
 
 Stricter than rcl, because a typo must not pass silently: a key given twice in one mapping is
-an error, and files larger than :data:`MAX_FILE_BYTES` are refused before they are parsed.
+an error, files larger than :data:`MAX_FILE_BYTES` are refused before they are parsed and
+nesting deeper than :data:`MAX_DEPTH` is refused while it is parsed.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from decimal import Decimal
+from fractions import Fraction
+import math
 import os
 from pathlib import Path
 import re
@@ -36,6 +41,12 @@ import yaml
 PARAMS_KEY = 'ros__parameters'
 #: Largest parameter file read, bytes (a vehicle file is a few kB).
 MAX_FILE_BYTES = 4 << 20
+#: Deepest nesting of mappings and sequences read (a vehicle file nests 4 deep): the YAML
+#: composer recurses per level.
+MAX_DEPTH = 64
+#: The tag ``!!str``: rcl reads a scalar so tagged as a string.
+STR_TAG = 'tag:yaml.org,2002:str'
+_WHITESPACE = ' \t\n\v\f\r'
 _NAME = re.compile(r'^(\*\*?|[A-Za-z_][A-Za-z0-9_]*)$')
 _TRUE = {'Y', 'y', 'yes', 'Yes', 'YES', 'true', 'True', 'TRUE', 'on', 'On', 'ON'}
 _FALSE = {'N', 'n', 'no', 'No', 'NO', 'false', 'False', 'FALSE', 'off', 'Off', 'OFF'}
@@ -65,7 +76,8 @@ class Value:
 
 
 def rcl_scalar(text: str, quoted: bool) -> Any:
-    """A YAML scalar typed as rcl types it (bool, int, float or str)."""
+    """A YAML scalar typed as rcl types it (bool, int, float or str); ``quoted``: quoted or
+    tagged ``!!str`` (always a string)."""
     if quoted:
         return text
     if text in _TRUE:
@@ -73,41 +85,99 @@ def rcl_scalar(text: str, quoted: bool) -> Any:
     if text in _FALSE:
         return False
     if _C_INT.match(text):
-        body = text.strip()
-        sign = -1 if body.startswith('-') else 1
-        digits = body.lstrip('+-')
-        if digits[:2] in ('0x', '0X'):
-            number = int(digits[2:], 16)
-        elif len(digits) > 1 and digits[0] == '0':
-            number = int(digits, 8)
-        else:
-            number = int(digits)
-        number *= sign
-        if -2 ** 63 <= number < 2 ** 63:
-            return number                          # else strtol overflows: a double below
+        number = _strtol(text)
+        if number is not None:
+            return number                          # else strtol's ERANGE: strtod's turn
     if text in _SPECIAL_FLOATS:
         return _SPECIAL_FLOATS[text]
     if _C_FLOAT.match(text):
-        body = text.strip().lower()
-        if 'x' in body:
-            return float.fromhex(body)
-        if 'nan' in body:
-            return float('nan')
-        number = float(body)
-        if number not in (float('inf'), float('-inf')) or 'inf' in body:
-            return number                          # strtod's ERANGE (1e999) is a string
-    return text
+        number = _strtod(text)
+        if number is not None:
+            return number
+    return text                                    # strtod's ERANGE (1e999, 1e-400) too
+
+
+def _strtol(text: str) -> int | None:
+    """``strtol(text, &end, 0)`` of a text it reads whole (:data:`_C_INT`); None for ERANGE."""
+    body = text.lstrip(_WHITESPACE)
+    sign = -1 if body.startswith('-') else 1
+    digits = body.lstrip('+-')
+    if digits[:2] in ('0x', '0X'):
+        base, digits = 16, digits[2:]
+    else:
+        base = 8 if len(digits) > 1 and digits[0] == '0' else 10
+    digits = digits.lstrip('0') or '0'
+    if len(digits) > 22:                           # beyond 2^63 in any base: no conversion needed
+        return None
+    number = sign * int(digits, base)
+    return number if -2 ** 63 <= number < 2 ** 63 else None
+
+
+def _strtod(text: str) -> float | None:
+    """``strtod`` of a text it reads whole (:data:`_C_FLOAT`), or None where it sets ERANGE as
+    glibc does: an overflow, or an underflow (a result below the smallest normal double that is
+    not exactly the number written)."""
+    body = text.lstrip(_WHITESPACE).lower()
+    negative = body.startswith('-')
+    if 'nan' in body:
+        return -math.nan if negative else math.nan
+    if 'inf' in body:
+        return -math.inf if negative else math.inf
+    if 'x' in body:
+        try:
+            number = float.fromhex(body)
+        except OverflowError:
+            return None
+        if number == 0:
+            return number if not body.partition('p')[0].strip('+-0x.') else None
+        if abs(number) < _MIN_NORMAL and _hex_value(body) != Fraction(number):
+            return None
+        return number
+    number = float(body)
+    if math.isinf(number):
+        return None
+    if abs(number) < _MIN_NORMAL and Decimal(body) != Decimal(number):
+        return None
+    return number
+
+
+_MIN_NORMAL = 2.2250738585072014e-308
+
+
+def _hex_value(body: str) -> Fraction:
+    """The exact value of a C hex float literal ``[-+]0xH.HpE`` that strtod rounds to a
+    subnormal (so E is bounded by the digits)."""
+    mantissa, _, exponent = body.lstrip('+-')[2:].partition('p')
+    whole, _, fraction = mantissa.partition('.')
+    value = Fraction(int(whole + fraction or '0', 16)) * Fraction(2) ** (int(exponent or '0') - 4 * len(fraction))
+    return -value if body.startswith('-') else value
 
 
 class _Loader(yaml.SafeLoader):
-    """Composes nodes only (scalars keep their text and style) and refuses aliases."""
+    """Composes nodes only (scalars keep their text and style, and whether they are tagged
+    ``!!str``), refuses aliases and nesting deeper than :data:`MAX_DEPTH`."""
+
+    depth = 0
 
     def compose_node(self, parent, index):
-        if self.check_event(yaml.AliasEvent):
-            event = self.peek_event()
+        event = self.peek_event()
+        if isinstance(event, yaml.AliasEvent):
             raise ParameterFileError(f'{self.name}:{event.start_mark.line + 1}: YAML aliases are not '
                                      'supported in ROS 2 parameter files')
-        return super().compose_node(parent, index)
+        if self.depth >= MAX_DEPTH:
+            raise ParameterFileError(f'{self.name}:{event.start_mark.line + 1}: nested more than '
+                                     f'{MAX_DEPTH} levels deep')
+        self.depth += 1
+        try:
+            return super().compose_node(parent, index)
+        finally:
+            self.depth -= 1
+
+    def compose_scalar_node(self, anchor):
+        tagged_str = self.peek_event().tag == STR_TAG
+        node = super().compose_scalar_node(anchor)
+        node.rcl_string = tagged_str
+        return node
 
 
 def _where(source: str, node) -> str:
@@ -119,7 +189,7 @@ def _scalar(node, source: str) -> Any:
         raise ParameterFileError(f'{_where(source, node)}: expected a value')
     if node.style not in ('"', "'") and node.value == '':
         raise ParameterFileError(f'{_where(source, node)}: no value')
-    return rcl_scalar(node.value, node.style in ('"', "'"))
+    return rcl_scalar(node.value, node.style in ('"', "'") or getattr(node, 'rcl_string', False))
 
 
 def _value(node, source: str) -> Any:
@@ -226,7 +296,36 @@ class ParameterFiles:
         fqn = node if node.startswith('/') else '/' + node
         out: dict[str, Value] = {}
         for name, params in self._entries.items():
-            key = name if name.startswith('/') else '/' + name
-            if re.fullmatch(key.replace('/*', '(/[A-Za-z0-9_]+)'), fqn):
+            if names_node(name if name.startswith('/') else '/' + name, fqn):
                 out.update(params)
         return out
+
+
+_SEGMENT = re.compile(r'[A-Za-z0-9_]+')
+
+
+def names_node(entry: str, fqn: str) -> bool:
+    """Whether the entry name ``entry`` (``/``-separated; ``*`` one namespace level, ``**`` any
+    number) names the node ``fqn``: rclpy's wildcard match, level by level, so the time is
+    len(entry) x len(fqn) whatever the wildcards (a regular expression backtracks without end
+    on ``/**/**/...``)."""
+    name = fqn.split('/')[1:]
+    wild = [bool(_SEGMENT.fullmatch(part)) for part in name]
+    states = {0}                      # levels of fqn matched by the entry's parts so far
+    for part in entry.split('/')[1:]:
+        if part == '**':
+            reach, after = False, set()
+            for k in range(len(name) + 1):
+                reach = reach or k in states
+                if reach:
+                    after.add(k)
+                if k < len(name) and not wild[k]:
+                    reach = False
+            states = after
+        elif part == '*':
+            states = {k + 1 for k in states if k < len(name) and wild[k]}
+        else:
+            states = {k + 1 for k in states if k < len(name) and name[k] == part}
+        if not states:
+            return False
+    return len(name) in states

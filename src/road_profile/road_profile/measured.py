@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from .iso8608 import ROAD_CLASSES
+from .roads import MAX_ROAD_SAMPLES
 
 #: Header names: the column they name (their unit is the suffix).
 HEADER_COLUMNS = {'distance_m': 'distance', 'distance_mm': 'distance',
@@ -51,6 +52,9 @@ MAX_PLAUSIBLE_RANGE_M = 1.0
 MAX_PLAUSIBLE_GD_N0 = 2.0 * ROAD_CLASSES['H'].geometric_mean
 
 DEFAULT_ROAD = 'data/measured_road_profile_1.txt'
+#: Largest profile file read, bytes: the text, its lines and the numbers take several times
+#: the file's size in memory (the shipped 544 m road is 30 kB; 256 MiB is some 10 million samples).
+MAX_FILE_BYTES = 256 << 20
 
 
 def default_measured_road() -> Path:
@@ -94,6 +98,10 @@ def read_profile(path, elevation_unit: str | None = None) -> Profile:
     if elevation_unit is not None and elevation_unit not in UNITS:
         raise ValueError(f'the elevation unit must be m or mm, got {elevation_unit!r}')
     try:
+        size = Path(path).stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise ValueError(f'{source}: {size:,} bytes is more than the {MAX_FILE_BYTES:,} a profile file '
+                             'may have here (split it or take every n-th sample)')
         text = Path(path).read_text(encoding='utf-8')
     except UnicodeDecodeError as exc:
         raise ValueError(f'{source}: not a text file ({exc.reason} at byte {exc.start})') from None
@@ -229,7 +237,10 @@ def process_profile(profile: Profile, dx: float | None = None, highpass_m: float
         info['resampled'] = None
     else:
         spacing = float(dx) if dx is not None else median
-        count = int(math.floor((x[-1] - x[0]) / spacing + 1e-9)) + 1
+        count = math.floor((x[-1] - x[0]) / spacing + 1e-9) + 1
+        if count > MAX_ROAD_SAMPLES:
+            raise ValueError(f'{source}: {x[-1] - x[0]:g} m at a spacing of {spacing:g} m is {count:,} samples, '
+                             f'more than the {MAX_ROAD_SAMPLES:,} one road may have (a coarser spacing)')
         if count < 2:
             raise ValueError(f'{source}: {x[-1] - x[0]:g} m of road holds no two samples at {spacing:g} m')
         xu = x[0] + np.arange(count) * spacing
