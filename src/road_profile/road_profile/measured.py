@@ -52,6 +52,11 @@ MAX_PLAUSIBLE_RANGE_M = 1.0
 MAX_PLAUSIBLE_GD_N0 = 2.0 * ROAD_CLASSES['H'].geometric_mean
 
 DEFAULT_ROAD = 'data/measured_road_profile_1.txt'
+#: Largest |distance| (m) and |elevation| (m, after the unit) a profile may hold: far beyond any
+#: road on Earth, so a larger number is a unit or scaling slip (and doubles stay far from
+#: overflow in the differences and the spectra).
+MAX_ABS_DISTANCE_M = 1e9
+MAX_ABS_ELEVATION_M = 1e7
 #: Largest profile file read, bytes: the text, its lines and the numbers take several times
 #: the file's size in memory (the shipped 544 m road is 30 kB; 256 MiB is some 10 million samples).
 MAX_FILE_BYTES = 256 << 20
@@ -190,6 +195,12 @@ def _check_samples(x, z, lines, start, source, units):
         if bad.size:
             raise ValueError(f'{source} line {_line_of_row(lines, start, bad[0])}: {name} is '
                              f'{float(values[bad[0]])!r}, not a finite number')
+    for name, values, limit in (('distance', x, MAX_ABS_DISTANCE_M), ('elevation', z, MAX_ABS_ELEVATION_M)):
+        bad = np.flatnonzero(np.abs(values) * UNITS[units[name]] > limit)
+        if bad.size:
+            raise ValueError(f'{source} line {_line_of_row(lines, start, bad[0])}: {name} '
+                             f'{float(values[bad[0]]):g} {units[name]} is beyond the {limit:g} m any road may have '
+                             '(a unit or scaling error?)')
     if x.size < 2:
         raise ValueError(f'{source}: only {x.size} sample: a profile needs at least 2')
     step = np.diff(x)
