@@ -12,6 +12,7 @@ static loads on ``/vehicle/static_tire_load``.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 from ride_bag import BagReader, TopicNotFoundError
@@ -106,9 +107,13 @@ def _add_axles(bag: BagReader, ride: BagRide):
     static = {}
     if STATIC_LOAD_TOPIC in bag.topics:
         for message in bag.messages(STATIC_LOAD_TOPIC):
-            if message.msg is not None:
-                static.update({axle: float(message.msg.effort[message.msg.name.index(tire(axle))])
-                               for axle in AXLES if tire(axle) in message.msg.name})
+            if message.msg is None:
+                continue
+            names, efforts = list(message.msg.name), list(message.msg.effort)
+            for axle in AXLES:
+                k = names.index(tire(axle)) if tire(axle) in names else len(efforts)
+                if k < len(efforts) and math.isfinite(efforts[k]) and efforts[k] > 0:
+                    static[axle] = float(efforts[k])      # else no usable load: RDL not evaluated
     ride.static_loads = static or None
     ride.rdl = {axle: rdl_from_load(js.column('effort', tire(axle))[keep], static[axle])
                 for axle in AXLES if axle in static and tire(axle) in js.names}

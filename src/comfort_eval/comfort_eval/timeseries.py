@@ -44,7 +44,9 @@ class AccelerationRecord:
 def _parse(path: str, lines: list[str], first_line: int, names: list[str]) -> np.ndarray:
     """Rows of floats; on a bad row, a ValueError naming file, line and column."""
     try:
-        return np.loadtxt(lines, delimiter=',', ndmin=2, dtype=float) if lines else np.empty((0, len(names)))
+        data = np.loadtxt(lines, delimiter=',', ndmin=2, dtype=float) if lines else np.empty((0, len(names)))
+        if data.shape[1] == len(names):
+            return data                           # else every row has other columns than the header
     except ValueError:
         pass
     for i, line in enumerate(lines):

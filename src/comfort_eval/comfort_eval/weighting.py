@@ -268,6 +268,10 @@ def _accuracy(name: str, fs: float, sos: np.ndarray):
     bad = np.flatnonzero(np.abs(err) > TRUST_TOLERANCE)
     n_ok = bad[0] if bad.size else f.size
     if n_ok < f.size // 10:
+        if fs > 100 * hi:          # poles crowd z = 1: the design loses its precision at low frequencies
+            raise ValueError(f'sample rate {fs:g} Hz is too high for weighting {name}: the digital filter '
+                             f'misses Annex A by more than {100 * TRUST_TOLERANCE:g} % from {lo:g} Hz on '
+                             f'(resample the record to a lower rate)')
         raise ValueError(f'sample rate {fs:g} Hz is too low for weighting {name}: the digital filter is '
                          f'within {100 * TRUST_TOLERANCE:g} % of Annex A only up to {f[max(n_ok - 1, 0)]:.3g} Hz')
     f_hi = hi if n_ok == f.size and top >= hi else float(f[n_ok - 1])

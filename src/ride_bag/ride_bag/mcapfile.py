@@ -33,6 +33,9 @@ import numpy as np
 from .errors import CorruptBagError, NotABagError
 
 MAGIC = b'\x89MCAP0\r\n'
+#: Largest decompressed chunk read, bytes (the recorder writes chunks of about 1 MB): a bigger
+#: claim is damage or a decompression bomb, refused before anything is decompressed.
+MAX_CHUNK_BYTES = 1 << 30
 
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE = 0x01, 0x02, 0x03, 0x04, 0x05
 OP_CHUNK, OP_MESSAGE_INDEX, OP_CHUNK_INDEX = 0x06, 0x07, 0x08
@@ -201,6 +204,8 @@ class McapFile:
 
     # -- opening ----------------------------------------------------------------------------
     def _read(self, offset: int, size: int) -> bytes:
+        if offset + size > self.size:        # a claimed length past the end: nothing allocated for it
+            raise ValueError(f'file ends at {self.size}, expected {size} bytes at {offset}')
         self._f.seek(offset)
         data = self._f.read(size)
         if len(data) != size:
@@ -536,15 +541,22 @@ class McapFile:
         except (ValueError, struct.error) as e:
             raise ChunkError(f'{where}: {e}') from None
         comp = ref.compression
+        if comp and not 0 <= ref.uncompressed_size <= MAX_CHUNK_BYTES:
+            raise ChunkError(f'{where}: claims {ref.uncompressed_size:,} bytes of records, more than the '
+                             f'{MAX_CHUNK_BYTES:,} a chunk may have here')
         if comp:
             try:
                 if comp == 'zstd':
                     import zstandard
+                    claimed = zstandard.frame_content_size(data)
+                    if claimed > ref.uncompressed_size:
+                        raise ChunkError(f'{where}: its zstd frame claims {claimed:,} bytes, the chunk '
+                                         f'{ref.uncompressed_size:,}')
                     data = zstandard.ZstdDecompressor().decompress(
                         data, max_output_size=ref.uncompressed_size)
                 elif comp == 'lz4':
                     import lz4.frame
-                    data = lz4.frame.decompress(data)
+                    data = lz4.frame.LZ4FrameDecompressor().decompress(data, max_length=ref.uncompressed_size)
                 else:
                     raise ChunkError(f'{where}: unsupported compression {comp!r}')
             except ChunkError:

@@ -113,6 +113,15 @@ class BagMetadata:
         Optional and version-dependent keys may be missing; QoS may be a string (v4-v8) or a
         list (v9). Raises ValueError on a structurally broken mapping.
         """
+        try:
+            return cls._from_dict(info)
+        except (TypeError, AttributeError, OverflowError, RecursionError) as e:
+            # a key of the wrong shape (a number where a list belongs, a list for a mapping)
+            raise ValueError(f'malformed metadata ({str(e).splitlines()[0] if str(e) else type(e).__name__})'
+                             ) from None
+
+    @classmethod
+    def _from_dict(cls, info: dict) -> 'BagMetadata':
         if not isinstance(info, dict):
             raise ValueError('metadata is not a mapping')
         try:

@@ -422,6 +422,20 @@ class BagReader:
                 plan.append((ref.start_ns, ref.end_ns, i, ref))
         return plan
 
+    def verify(self) -> list[str]:
+        """Read every chunk once (decompress it, check its CRC and its records), so that damage
+        inside a chunk is in :attr:`problems` and the bag is not :attr:`complete`: what ``bag
+        info`` reports (the summary alone cannot tell). Returns the problems."""
+        for _, _, i, ref in self._chunk_plan(self._channels):
+            buf = self._chunk_bytes(i, ref)
+            if buf is not None:
+                try:
+                    for _ in self._files[i].iter_chunk_messages(ref, buf):
+                        pass
+                except ChunkError as e:
+                    self._problem(f'{e}; its messages are skipped')
+        return list(self.problems)
+
     def _chunk_bytes(self, i: int, ref):
         try:
             return self._files[i].chunk_records(ref)

@@ -46,6 +46,7 @@ def render_bag_analysis(r: dict) -> str:
 def cmd_bag_info(args) -> dict:
     from ride_bag import BagReader
     with BagReader(args.path) as bag:
+        bag.verify()                  # damage inside a chunk: listed, and the bag not complete
         return bag.info()
 
 
