@@ -34,6 +34,17 @@ class OneLineParser(argparse.ArgumentParser):
     def error(self, message):
         self.exit(EXIT_USAGE, f'{self.prog}: error: {message} (see {self.prog} --help)\n')
 
+    def _get_values(self, action, arg_strings):
+        if action.nargs is None and arg_strings == ['--']:
+            # argparse drops a value '--' and stores [] unconverted (--fs=--): convert it instead
+            return self._get_value(action, '--')
+        return super()._get_values(action, arg_strings)
+
+
+def shown(text: str, limit: int = 40) -> str:
+    """``repr(text)``, cut to about ``limit`` characters: an echoed value must not flood the line."""
+    return repr(text) if len(text) <= limit else repr(text[:limit]) + f'... ({len(text)} characters)'
+
 
 def number(what: str, unit: str = '', *, minimum: float | None = None, maximum: float | None = None,
            strict: bool = False, integer: bool = False):
@@ -45,16 +56,16 @@ def number(what: str, unit: str = '', *, minimum: float | None = None, maximum: 
     def parse(text: str):
         try:
             value = int(text) if integer else float(text)
-        except ValueError:
+        except ValueError:          # also int()'s limit of 4300 digits
             raise argparse.ArgumentTypeError(f'{what} must be {"a whole number" if integer else "a number"}'
-                                             f'{of}, got {text!r}') from None
+                                             f'{of}, got {shown(text)}') from None
         if not integer and not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f'{what} must be a finite number{of}, got {text!r}')
+            raise argparse.ArgumentTypeError(f'{what} must be a finite number{of}, got {shown(text)}')
         if minimum is not None and (value <= minimum if strict else value < minimum):
             raise argparse.ArgumentTypeError(f'{what} must be {">" if strict else ">="} {minimum:g}{units}, '
-                                             f'got {text!r}')
+                                             f'got {shown(text)}')
         if maximum is not None and value > maximum:
-            raise argparse.ArgumentTypeError(f'{what} must be <= {maximum:g}{units}, got {text!r}')
+            raise argparse.ArgumentTypeError(f'{what} must be <= {maximum:g}{units}, got {shown(text)}')
         return value
     return parse
 
@@ -74,11 +85,11 @@ def float_list(text: str) -> list[float]:
     try:
         values = [float(x) for x in text.split(',') if x.strip()]
     except ValueError:
-        raise argparse.ArgumentTypeError(f'expected comma-separated numbers, got {text!r}') from None
+        raise argparse.ArgumentTypeError(f'expected comma-separated numbers, got {shown(text)}') from None
     if not values:
         raise argparse.ArgumentTypeError('expected at least one number')
     if not all(math.isfinite(v) for v in values):
-        raise argparse.ArgumentTypeError(f'expected finite numbers, got {text!r}')
+        raise argparse.ArgumentTypeError(f'expected finite numbers, got {shown(text)}')
     return values
 
 
@@ -89,7 +100,7 @@ def pair(what: str, unit: str = '', minimum: float = -math.inf, maximum: float =
         if len(values) != 2 or not minimum <= values[0] < values[1] <= maximum:
             limits = f' within {minimum:g}..{maximum:g}{" " + unit if unit else ""}' if \
                 math.isfinite(minimum) or math.isfinite(maximum) else ''
-            raise argparse.ArgumentTypeError(f'{what} is "low,high" with low < high{limits}, got {text!r}')
+            raise argparse.ArgumentTypeError(f'{what} is "low,high" with low < high{limits}, got {shown(text)}')
         return values[0], values[1]
     return parse
 
@@ -102,10 +113,14 @@ def frequencies(text: str) -> list[float]:
     """``'1,2,5'``: frequencies in Hz, each > 0 and at most 100 kHz (argparse type)."""
     values = float_list(text)
     if not all(0 < f <= 1e5 for f in values):
-        raise argparse.ArgumentTypeError(f'frequencies must be > 0 and <= 100000 Hz, got {text!r}')
+        raise argparse.ArgumentTypeError(f'frequencies must be > 0 and <= 100000 Hz, got {shown(text)}')
     if len(values) > 100_000:
         raise argparse.ArgumentTypeError('at most 100000 frequencies')
     return values
+
+
+#: Spatial frequencies a band may span, cycles/m.
+SPATIAL_BAND = (1e-6, 1e6)
 
 
 def spatial_band(text: str) -> tuple[float, float | None]:
@@ -117,9 +132,12 @@ def spatial_band(text: str) -> tuple[float, float | None]:
         lo = float(parts[0])
         hi = None if parts[1].lower() in ('', 'nyquist') else float(parts[1])
     except ValueError:
-        raise argparse.ArgumentTypeError(f'a band is "low,high" in cycles/m, got {text!r}') from None
+        raise argparse.ArgumentTypeError(f'a band is "low,high" in cycles/m, got {shown(text)}') from None
     if not (math.isfinite(lo) and lo > 0 and (hi is None or (math.isfinite(hi) and hi > lo))):
-        raise argparse.ArgumentTypeError(f'a band needs 0 < low < high cycles/m, got {text!r}')
+        raise argparse.ArgumentTypeError(f'a band needs 0 < low < high cycles/m, got {shown(text)}')
+    if not (SPATIAL_BAND[0] <= lo and (hi or lo) <= SPATIAL_BAND[1]):
+        raise argparse.ArgumentTypeError(f'a band lies within {SPATIAL_BAND[0]:g}..{SPATIAL_BAND[1]:g} cycles/m '
+                                         f'(wavelengths of 1 um to 1000 km), got {shown(text)}')
     return lo, hi
 
 
@@ -260,9 +278,17 @@ def _setting_type(setting):
                 value = int(text)
             else:
                 value = float(text)
-            setting.normalize(value)
         except (ValueError, argparse.ArgumentTypeError) as exc:
-            raise argparse.ArgumentTypeError(str(exc) if str(exc) else f'invalid value {text!r}') from None
+            if isinstance(exc, argparse.ArgumentTypeError):
+                raise
+            whole = 'a whole number' if setting.kind == 'integer' else 'a number'
+            raise argparse.ArgumentTypeError(f'{setting.name} must be {whole}, got {shown(text)}') from None
+        try:
+            setting.normalize(value)
+        except ValueError as exc:
+            message = str(exc) or f'invalid value {shown(text)}'
+            raise argparse.ArgumentTypeError(message if len(message) < 200 else
+                                             f'{setting.name}: invalid value {shown(text)}') from None
         return value
     return parse
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from ..arguments import add_json_option
+from ..arguments import add_json_option, shown
 from ..jsonio import fmt, table
 
 #: Column names recognised as the translational axes of a multi-axis record.
@@ -24,7 +24,7 @@ def axis_factors(text: str) -> dict[str, float]:
     except ValueError:
         values = []
     if len(values) != 3 or not all(math.isfinite(v) and 0 < v <= 100 for v in values):
-        raise argparse.ArgumentTypeError(f'expected three finite factors 0 < k <= 100, "kx,ky,kz", got {text!r}')
+        raise argparse.ArgumentTypeError(f'expected three finite factors 0 < k <= 100, "kx,ky,kz", got {shown(text)}')
     return dict(zip('xyz', values))
 
 

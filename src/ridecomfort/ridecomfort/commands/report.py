@@ -18,7 +18,7 @@ from road_profile.roads import DEFAULT_SEED
 from suspension_optimizer.problem import DEFAULT_ALPHA, SETTING_BY_NAME, SWEEP_SPEEDS_KMH
 
 from ..arguments import (add_json_option, add_road_option, add_vehicle_option, float_list, number, positive,
-                         ride_rate, seed, speed_kmh)
+                         ride_rate, seed, shown, speed_kmh)
 
 #: Speeds of the speed sweep (Table 3, Figure 15) when none are given, km/h.
 DEFAULT_SPEEDS_KMH = SWEEP_SPEEDS_KMH
@@ -42,17 +42,23 @@ def bag_spec(text: str) -> tuple[str | None, str]:
     return None, text
 
 
+#: Most speeds of the report's speed sweep (each is a frequency- and two time-domain rides).
+MAX_SPEEDS = 100
+
+
 def speed_list(text: str) -> list[float]:
     values = float_list(text)
+    if len(values) > MAX_SPEEDS:
+        raise argparse.ArgumentTypeError(f'at most {MAX_SPEEDS} speeds, got {len(values)}')
     for v in values:
-        speed_kmh(str(v))
+        speed_kmh(repr(v))
     return values
 
 
 def design_class(text: str) -> str:
     name = text.strip().upper()
     if name not in ROAD_CLASSES:
-        raise argparse.ArgumentTypeError(f'unknown ISO 8608 class {text!r} (use A ... H)')
+        raise argparse.ArgumentTypeError(f'unknown ISO 8608 class {shown(text)} (use A ... H)')
     return name
 
 
