@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
+import warnings
 
 import numpy as np
 import scipy.interpolate
@@ -41,58 +42,84 @@ class AccelerationRecord:
         return next(iter(self.columns.values())).size if self.columns else 0
 
 
-def _parse(path: str, lines: list[str], first_line: int, names: list[str]) -> np.ndarray:
-    """Rows of floats; on a bad row, a ValueError naming file, line and column."""
-    try:
-        data = np.loadtxt(lines, delimiter=',', ndmin=2, dtype=float) if lines else np.empty((0, len(names)))
-        if data.shape[1] == len(names):
-            return data                           # else every row has other columns than the header
-    except ValueError:
-        pass
-    for i, line in enumerate(lines):
-        fields = line.split(',')
-        if len(fields) != len(names):
-            raise ValueError(f'{path}:{first_line + i}: expected {len(names)} comma-separated values '
-                             f'({",".join(names)}), found {len(fields)}')
-        for name, field in zip(names, fields):
-            try:
-                float(field)
-            except ValueError:
-                raise ValueError(f'{path}:{first_line + i}: cannot read {field.strip()!r} in column '
-                                 f'{name} as a number') from None
-    raise ValueError(f'{path}: cannot read the data rows')          # not reached in practice
-
-
 #: Largest acceleration record read, bytes (a 10 h, 1 kHz, three-axis CSV is about 1.5 GB).
 MAX_FILE_BYTES = 2 << 30
+#: Longest header (or comment) line read, characters.
+MAX_HEADER_CHARS = 1 << 16
 
 
-def _lines(path: str) -> list[str]:
+def _check_size(path: str) -> None:
     size = Path(path).stat().st_size
     if size > MAX_FILE_BYTES:
         raise ValueError(f'{path}: {size:,} bytes is more than the {MAX_FILE_BYTES:,} an acceleration '
                          'record may have here (split it)')
+
+
+def _header(path: str) -> tuple[int, list[str]]:
+    """(index of the header line, its column names): the first line that is neither blank nor a
+    ``#`` comment, read without reading the rest of the file."""
+    _check_size(path)
     try:
-        return Path(path).read_text(encoding='utf-8').splitlines()
+        with open(path, encoding='utf-8') as fh:
+            for i, line in enumerate(iter(lambda: fh.readline(MAX_HEADER_CHARS + 1), '')):
+                if len(line) > MAX_HEADER_CHARS:
+                    raise ValueError(f'{path}:{i + 1}: a line of more than {MAX_HEADER_CHARS:,} characters '
+                                     'before the data (expected a header such as "time_s,accel_m_s2")')
+                if line.strip() and not line.startswith('#'):
+                    return i, [n.strip() for n in line.split(',')]
     except UnicodeDecodeError as exc:
         raise ValueError(f'{path}: not a text file ({exc.reason} at byte {exc.start})') from None
-
-
-def _header(lines: list[str], path: str) -> tuple[int, list[str]]:
-    header_at = next((i for i, line in enumerate(lines) if line.strip() and not line.startswith('#')), None)
-    if header_at is None:
-        raise ValueError(f'{path}: no header line (expected e.g. "time_s,accel_m_s2")')
-    return header_at, [n.strip() for n in lines[header_at].split(',')]
+    raise ValueError(f'{path}: no header line (expected e.g. "time_s,accel_m_s2")')
 
 
 def header_columns(path) -> list[str]:
     """The column names of an acceleration CSV's header line."""
-    path = str(path)
-    with open(path, encoding='utf-8', errors='replace') as fh:
-        for line in fh:
-            if line.strip() and not line.startswith('#'):
-                return [n.strip() for n in line.split(',')]
-    raise ValueError(f'{path}: no header line (expected e.g. "time_s,accel_m_s2")')
+    return _header(str(path))[1]
+
+
+def _parse(path: str, header_at: int, names: list[str]) -> np.ndarray:
+    """Rows of floats after the header, read from the file by numpy (no list of lines: a record
+    takes about its numbers' memory); on a bad row, a ValueError naming file, line and column."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore', UserWarning)         # "input contained no data": said below
+            data = np.loadtxt(path, delimiter=',', ndmin=2, dtype=float, skiprows=header_at + 1,
+                              encoding='utf-8')
+        if data.size == 0:
+            return np.empty((0, len(names)))
+        if data.shape[1] == len(names):
+            return data                           # else every row has other columns than the header
+    except UnicodeDecodeError as exc:
+        raise ValueError(f'{path}: not a text file ({exc.reason} at byte {exc.start})') from None
+    except ValueError:
+        pass
+    with open(path, encoding='utf-8') as fh:
+        for no, line in enumerate(fh, 1):
+            if no <= header_at + 1 or not line.split('#', 1)[0].strip():
+                continue
+            fields = line.split('#', 1)[0].split(',')
+            if len(fields) != len(names):
+                raise ValueError(f'{path}:{no}: expected {len(names)} comma-separated values '
+                                 f'({",".join(names)}), found {len(fields)}')
+            for name, field in zip(names, fields):
+                try:
+                    float(field)
+                except ValueError:
+                    raise ValueError(f'{path}:{no}: cannot read {field.strip()[:40]!r} in column '
+                                     f'{name} as a number') from None
+    raise ValueError(f'{path}: cannot read the data rows')          # not reached in practice
+
+
+def _data_line(path: str, header_at: int, row: int) -> int:
+    """File line number (1-based) of data row ``row``."""
+    count = -1
+    with open(path, encoding='utf-8') as fh:
+        for no, line in enumerate(fh, 1):
+            if no > header_at + 1 and line.split('#', 1)[0].strip():
+                count += 1
+                if count == row:
+                    return no
+    return header_at + 2 + row
 
 
 def read_csv(path, columns: list[str] | None = None) -> AccelerationRecord:
@@ -103,8 +130,7 @@ def read_csv(path, columns: list[str] | None = None) -> AccelerationRecord:
     gaps, and records of fewer than 2 samples; OSError if the file cannot be read.
     """
     path = str(path)
-    all_lines = _lines(path)
-    header_at, names = _header(all_lines, path)
+    header_at, names = _header(path)
     if TIME_COLUMN not in names:
         raise ValueError(f'{path}:{header_at + 1}: the header has no {TIME_COLUMN} column '
                          f'(found: {", ".join(names)})')
@@ -113,22 +139,18 @@ def read_csv(path, columns: list[str] | None = None) -> AccelerationRecord:
     if unknown:
         raise ValueError(f'{path}:{header_at + 1}: no column {", ".join(unknown)} '
                          f'(found: {", ".join(names)})')
-    body = all_lines[header_at + 1:]
-    while body and not body[-1].strip():
-        body.pop()
-    first_line = header_at + 2
-    data = _parse(path, body, first_line, names)
+    data = _parse(path, header_at, names)
     if data.shape[0] < 2:
         raise ValueError(f'{path}: {data.shape[0]} data rows: need at least 2 samples')
     for j, name in enumerate(names):
         if name == TIME_COLUMN or name in wanted:
             bad = np.flatnonzero(~np.isfinite(data[:, j]))
             if bad.size:
-                raise ValueError(f'{path}:{first_line + bad[0]}: {name} is not a finite number '
+                raise ValueError(f'{path}:{_data_line(path, header_at, bad[0])}: {name} is not a finite number '
                                  f'({data[bad[0], j]}); fill or cut the record')
     t = data[:, names.index(TIME_COLUMN)]
     values = {c: np.ascontiguousarray(data[:, names.index(c)]) for c in wanted}
-    fs, t0, values, notes = uniform_samples(t, values, path, first_line)
+    fs, t0, values, notes = uniform_samples(t, values, path, header_at + 2)
     return AccelerationRecord(path, fs, t0, values, notes)
 
 

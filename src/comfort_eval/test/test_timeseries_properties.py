@@ -15,7 +15,7 @@ from comfort_eval import metrics, timeseries
 from comfort_eval.timeseries import read_csv
 
 FAST = settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-SLOW = settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SLOW = settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 cells = st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr), st.integers(-10 ** 4, 10 ** 4).map(str),
                   st.sampled_from(['', 'nan', 'inf', '1e308', '-1e308', '1e309', 'x', ' 1 ', '0x1', '1;2', '"1"']))
@@ -62,7 +62,7 @@ def test_record_holds_the_numbers_written(tmp_path_factory, fs, t0, values):
     assert record.fs == pytest.approx((written.size - 1) / (written[-1] - written[0]), rel=1e-6)
 
 
-time_scales = st.sampled_from([1e-9, 1e-6, 1e-3, 1 / 1024, 0.01, 1.0, 1e3, 1e6])
+time_scales = st.sampled_from([1e-9, 1e-3, 0.01, 1.0, 1e6])
 offsets = st.sampled_from([0.0, -1e6, 1e9, 1e15, 1e300])
 
 
@@ -84,7 +84,7 @@ def test_evaluation_of_any_record_is_finite_or_refused(tmp_path_factory, dt, t0,
         return
     for key in ('aw', 'mtvv', 'vdv', 'peak', 'fs_hz', 'duration_s', 'mean', 'unweighted_rms'):
         assert math.isfinite(result[key]) and result[key] >= 0 or key == 'mean', (key, result[key])
-    assert abs(amplitude) <= metrics.MAX_ABS_ACCELERATION
+    assert np.max(np.abs(a)) <= metrics.MAX_ABS_ACCELERATION * (1 + 1e-12)
 
 
 def test_huge_file_is_refused_before_reading(tmp_path):

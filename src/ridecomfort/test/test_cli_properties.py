@@ -195,3 +195,21 @@ def test_vehicle_files_through_every_vehicle_verb(tmp_path):
     good.write_text('/**:\n  ros__parameters:\n    vehicle:\n      body_mass: 1.8e3\n')
     status, out, _ = run(['params', '--vehicle', str(good), '--json'])
     assert status == 0 and json.loads(out)['body_mass'] == 1800.0
+
+
+def test_evaluate_refuses_what_it_would_ignore_or_cannot_read(tmp_path):
+    one = tmp_path / 'one.csv'
+    one.write_text('time_s,accel_m_s2\n' + ''.join(f'{k / 1000!r},{math.sin(k / 10)!r}\n' for k in range(2000)))
+    status, _, err = run(['evaluate', str(one), '--axis-factors', '1,1,1'])
+    assert_one_line_error(status, err, '--axis-factors')
+    for name, text in {'header.csv': 'time_s,accel_m_s2\n', 'columns.csv': 'time_s,accel_m_s2\n0.0\n0.001\n',
+                       'long.csv': 'x' * 100_000 + '\n'}.items():
+        path = tmp_path / name
+        path.write_text(text)
+        status, _, err = run(['evaluate', str(path)])
+        assert_one_line_error(status, err)
+    binary = tmp_path / 'binary.csv'
+    binary.write_bytes(b'\xff\xfe\x00\x01' * 32)
+    status, _, err = run(['evaluate', str(binary)])
+    assert_one_line_error(status, err)
+    assert 'not a text file' in err

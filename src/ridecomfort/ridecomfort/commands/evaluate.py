@@ -58,6 +58,9 @@ def cmd_evaluate(args) -> dict:
                                        args.axis_factors or metrics.SEATED_FACTORS).as_dict()
         result['columns'] = axes
     else:
+        if args.axis_factors:
+            raise ValueError('--axis-factors applies to x/y/z records (the vibration total value), not to '
+                             'one column')
         column = args.column or DEFAULT_COLUMN
         if column not in names:
             raise ValueError(f'{args.file}: no column {column} (found: {", ".join(names)}); name one with '
