@@ -100,7 +100,7 @@ def run_case(case: Case, workdir: Path) -> Outcome:
         return Outcome('warning', next(line for line in lines if re.search(r'\w+Warning\b', line)), seconds)
     if proc.returncode == 2:
         errors = [line for line in lines if 'error:' in line]
-        if len(errors) != 1 or errors[0] != last or not re.match(r'^ridecomfort [\w ]+: error: ', last):
+        if len(errors) != 1 or errors[0] != last or not re.match(r'^ridecomfort( [\w ]+)?: error: ', last):
             return Outcome('traceback', f'not one error line: {err[:200]!r}', seconds)
         outcome = Outcome('clean error', last.split('error: ', 1)[1], seconds)
         if case.expect == 'result':
@@ -190,7 +190,7 @@ def numeric_options():
             if not action.option_strings or action.type is None:
                 continue
             kinds = []
-            for text in ('2', '0.01', '0.5,1', '0.2,0.4', '1,2,3'):
+            for text in ('2', '0.01', '100', '1000', '0.5,1', '0.2,0.4', '1,2,3'):
                 try:
                     value = action.type(text)
                 except Exception:
@@ -312,6 +312,11 @@ def file_cases(f: Files) -> list[Case]:
                                                                   '--json']):
             cases.append(Case('vehicle files', f'{verb[0]} --vehicle {what}', [*verb, '--vehicle', path, *node],
                               expect))
+    for i in (0, 3, 8, 28):                     # refused before any node starts
+        what = list(vehicles)[i]
+        cases.append(Case('vehicle files', f'graph --vehicle {what}',
+                          ['graph', '--vehicle', str(f.root / f'vehicle{i}.yaml'), '--out', f.path('graph_out'),
+                           *(['--node', '/a' * 40 + '/x'] if 'wildcards' in what else [])], 'error'))
     for what, argv in {'binary': ['--vehicle', f.data('bin.yaml', b'\x00\xff\xfe\x80' * 16)],
                        'a sparse 5 MB file': ['--vehicle', f.sparse('huge.yaml', 5 << 20)],
                        'a missing file': ['--vehicle', f.path('missing.yaml')],
@@ -368,6 +373,9 @@ def file_cases(f: Files) -> list[Case]:
             cases.append(Case('road files', f'optimize --road {what}',
                               ['optimize', '--road', path, '--grid', '4', '--json'],
                               'either' if expect == 'result' else expect))
+    for what in ('distances in mm read as m', 'elevations near 1e300', 'binary', 'a missing file'):
+        cases.append(Case('road files', f'graph --road {what}',    # refused before any node starts
+                          ['graph', '--road', roads[what][1], '--out', f.path('graph_out')], 'error'))
     cases.append(Case('road files', 'road fit --resample-dx 1e-9 (544 G samples)',
                       ['road', 'fit', '--resample-dx', '1e-9', '--json'], 'error'))
     cases.append(Case('road files', 'simulate --road <1 km spacing> whole road (3.3 h ride)',
@@ -541,7 +549,6 @@ def option_cases(f: Files, good_bag: str, good_csv: str, xyz_csv: str) -> list[C
                                                               'quarter-front', '--json'],
                 ['road', 'generate', '--out', f.path('generated_ok.csv'), '--json'], ['road', 'fit', '--json'],
                 ['simulate', '--road', 'iso:C', '--speed-kmh', '30', '--duration-s', '5', '--json'],
-                ['simulate', '--road', 'iso:C', '--speed-kmh', '30', '--duration-s', '5', '--fs', '1e6', '--json'],
                 ['optimize', '--grid', '4', '--json'], ['evaluate', good_csv, '--json'],
                 ['bag', 'info', good_bag, '--json'], ['bag', 'analyze', good_bag, '--json']]
     for argv in baseline:
@@ -550,6 +557,11 @@ def option_cases(f: Files, good_bag: str, good_csv: str, xyz_csv: str) -> list[C
             ('simulate --duration-s 1e9', ['simulate', '--road', 'iso:C', '--speed-kmh', '30', '--duration-s', '1e9'],
              'error'),
             ('simulate --fs 1e7', ['simulate', '--road', 'iso:C', '--speed-kmh', '30', '--fs', '1e7'], 'error'),
+            ('simulate --fs 1e6 (the spectral road filter would be too long)',
+             ['simulate', '--road', 'iso:C', '--speed-kmh', '30', '--duration-s', '5', '--fs', '1e6'], 'either'),
+            ('simulate --fs 1e6 --method harmonic', ['simulate', '--road', 'iso:C', '--speed-kmh', '30',
+                                                    '--duration-s', '5', '--fs', '1e6', '--method', 'harmonic'],
+             'either'),
             ('simulate --duration-s 1e7 (20 M samples at most)', ['simulate', '--road', 'iso:C', '--speed-kmh', '30',
                                                                   '--duration-s', '1e7'], 'error'),
             ('road generate --length-m 1e12', ['road', 'generate', '--length-m', '1e12', '--out',

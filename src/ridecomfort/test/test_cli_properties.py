@@ -60,7 +60,7 @@ def numeric_options():
         for action in parser._actions:
             if not action.option_strings or action.type is None:
                 continue
-            samples = [_parse_number(action, t) for t in ('2', '0.5,1', '0.2,0.4', '1,2,3', '0.01')]
+            samples = [_parse_number(action, t) for t in ('2', '0.5,1', '0.2,0.4', '1,2,3', '0.01', '100', '1000')]
             numbers = [s for s in samples if s is not None and not isinstance(s, str)
                        and (isinstance(s, (int, float)) or all(isinstance(v, (int, float)) for v in
                                                                (s.values() if isinstance(s, dict) else s)))]

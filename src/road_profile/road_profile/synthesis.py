@@ -291,10 +291,14 @@ def generate(spectrum: RoadSpectrum, length_m: float, dx: float, method: str = '
     if not (math.isfinite(length_m) and length_m > 0):
         raise ValueError(f'the road length must be > 0 m, got {length_m!r}')
     band = simulation_band(dx, band)
-    samples = int(round(length_m / dx)) + 1
-    if samples > MAX_ROAD_SAMPLES:
-        raise ValueError(f'{length_m:g} m at a spacing of {dx:g} m is {samples:,} samples, more than the '
+    count = length_m / dx + 1.0                   # a float: 1e8 m / 1e-310 m is inf, no int to round
+    if not count < MAX_ROAD_SAMPLES + 0.5:
+        raise ValueError(f'{length_m:g} m at a spacing of {dx:g} m is {count:,.0f} samples, more than the '
                          f'{MAX_ROAD_SAMPLES:,} one road may have (a shorter road or a coarser spacing)')
+    samples = int(round(count))
+    if samples < 2:
+        raise ValueError(f'{length_m:g} m at a spacing of {dx:g} m is one sample: a road needs at least 2 '
+                         '(a longer road or a finer spacing)')
     if method == 'spectral':
         z, warnings = RoadStream(spectrum, dx, band, seed, envelope_m).next(samples), ()
     elif method == 'harmonic':
