@@ -47,6 +47,9 @@ SRC_PATH = os.pathsep.join(str(p) for p in sorted((ROOT / 'src').iterdir()) if p
 #: Address space of one case, bytes: a case past it is a memory blow-up.
 MEMORY_LIMIT = 4 << 30
 TIMEOUT_S = 120.0
+#: Result keys undefined (null) for a signal that is exactly zero: max|a|/a_w and the ratios to a_w
+#: are 0/0 (documented in comfort_eval.metrics); a case lists them where its signal is zero.
+ZERO_SIGNAL = ('crest_factor', 'mtvv_ratio', 'vdv_ratio')
 #: Result keys whose null means "not asked for" (an option left off), never a lost number.
 OPTION_ECHOES = ('highpass_m', 'resampled', 'envelope_m')
 PARSE_ONLY = ('import sys\nfrom ridecomfort.cli import build_parser\n'
@@ -362,9 +365,11 @@ def file_cases(f: Files) -> list[Case]:
         cases.append(Case('road files', f'road fit {what}', ['road', 'fit', path, '--json'],
                           'either' if expect == 'result' and 'irregular' in what else expect))
         sim_expect = 'result' if 'valid' in what or 'irregular' in what else expect
+        flat = what in ('a flat road', 'elevations near 1e-300')    # the seat does not move: 0/0 ratios
         cases.append(Case('road files', f'simulate --road {what}',
                           ['simulate', '--road', path, '--speed-kmh', '30', '--duration-s', '5', '--json'],
-                          'either' if sim_expect == 'result' and 'irregular' in what else sim_expect))
+                          'either' if sim_expect == 'result' and 'irregular' in what else sim_expect,
+                          undefined=ZERO_SIGNAL if flat else ()))
         if what in ('a valid 500 m profile', 'distances in mm read as m', 'elevations near 1e300', 'binary',
                     'a sparse 300 MB file', '1 km spacing (100 samples)'):
             cases.append(Case('road files', f'response --road {what}',
@@ -394,8 +399,7 @@ def file_cases(f: Files) -> list[Case]:
         'a valid 10 s record': ('result', accel('a_ok.csv', t, {'accel_m_s2': sine}), ()),
         'an x/y/z record': ('result', accel('a_xyz.csv', t, {'x': sine, 'y': sine, 'z': sine}), ()),
         'values near 1e308': ('error', accel('a_1e308.csv', t, {'accel_m_s2': sine * 1.7e308}), ()),
-        'a zero signal (crest factor 0/0)': ('either', accel('a_zero.csv', t, {'accel_m_s2': 0 * t}),
-                                             ('crest_factor', 'mtvv_ratio', 'vdv_ratio')),
+        'a zero signal (crest factor 0/0)': ('either', accel('a_zero.csv', t, {'accel_m_s2': 0 * t}), ZERO_SIGNAL),
         'nanosecond stamps (1 GHz)': ('error', accel('a_ns.csv', t * 1e-6, {'accel_m_s2': sine}), ()),
         'stamps 1e6 s apart': ('error', accel('a_slow.csv', t[:20] * 1e9, {'accel_m_s2': sine[:20]}), ()),
         'stamps near 1e300': ('error', accel('a_bigt.csv', t + 1e300, {'accel_m_s2': sine}), ()),
