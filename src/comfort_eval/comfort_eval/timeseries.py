@@ -174,7 +174,8 @@ def uniform_samples(t, values: dict[str, np.ndarray], source: str = 'record', fi
                          f'{TIME_COLUMN} = {t[i]:.9g} (sample interval {T_med:.6g} s): split the record '
                          f'or fill the gap')
     k = np.arange(t.size)
-    T, t0 = np.polyfit(k, t, 1)
+    T, t0 = np.polyfit(k, t - t[0], 1)          # from the first stamp: 1e5 s offsets keep their digits
+    t0 += t[0]
     deviation = float(np.max(np.abs(t - (t0 + k * T)))) / T
     # the fit's last digits are noise: 9 significant digits is finer than any clock here
     fs = float(f'{1.0 / T:.9g}')

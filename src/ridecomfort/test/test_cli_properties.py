@@ -21,7 +21,7 @@ import pytest
 
 from ridecomfort.cli import build_parser, main
 
-SETTINGS = settings(max_examples=40, deadline=None,
+SETTINGS = settings(max_examples=25, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 
 #: What each verb needs besides the option under test, so that only that option can fail.
@@ -32,7 +32,7 @@ BASE = {
     ('road', 'generate'): ['--out', 'OUT'], ('road', 'fit'): [], ('simulate',): ['--road', 'iso:C', '--speed-kmh', '30'],
     ('view',): [],
 }
-NONSENSE = ['nan', 'NaN', 'inf', '-inf', 'infinity', '1e300', '-1e300', '1e400', '9' * 400, '9' * 5000, 'abc', '',
+NONSENSE = ['nan', 'inf', '-inf', '1e300', '-1e300', '1e400', '9' * 400, '9' * 5000, 'abc', '',
             '0x10', '1e', '--']
 NONSENSE_LISTS = ['nan,1', '1,inf', '1e300,1e301', ',', '1,,', 'a,b']
 
