@@ -15,6 +15,7 @@ contact from the recorded deflection through the vehicle's stop law when it is g
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 from ride_bag import BagReader, TopicNotFoundError
@@ -111,9 +112,13 @@ def _add_axles(bag: BagReader, ride: BagRide):
     static = {}
     if STATIC_LOAD_TOPIC in bag.topics:
         for message in bag.messages(STATIC_LOAD_TOPIC):
-            if message.msg is not None:
-                static.update({axle: float(message.msg.effort[message.msg.name.index(tire(axle))])
-                               for axle in AXLES if tire(axle) in message.msg.name})
+            if message.msg is None:
+                continue
+            names, efforts = list(message.msg.name), list(message.msg.effort)
+            for axle in AXLES:
+                k = names.index(tire(axle)) if tire(axle) in names else len(efforts)
+                if k < len(efforts) and math.isfinite(efforts[k]) and efforts[k] > 0:
+                    static[axle] = float(efforts[k])      # else no usable load: RDL not evaluated
     ride.static_loads = static or None
     ride.tire_load = {axle: js.column('effort', tire(axle))[keep] for axle in AXLES
                       if tire(axle) in js.names}

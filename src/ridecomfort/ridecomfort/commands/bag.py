@@ -105,6 +105,7 @@ def _add_analysis_options(p):
 def cmd_bag_info(args) -> dict:
     from ride_bag import BagReader
     with BagReader(args.path) as bag:
+        bag.verify()                  # damage inside a chunk: listed, and the bag not complete
         return bag.info()
 
 

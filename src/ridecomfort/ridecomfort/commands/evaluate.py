@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from ..arguments import add_json_option
+from ..arguments import add_json_option, shown
 from ..jsonio import fmt, table
 
 #: Column names recognised as the translational axes of a multi-axis record.
@@ -50,7 +50,7 @@ def axis_factors(text: str) -> dict[str, float]:
     except ValueError:
         values = []
     if len(values) != 3 or not all(math.isfinite(v) and 0 < v <= 100 for v in values):
-        raise argparse.ArgumentTypeError(f'expected three finite factors 0 < k <= 100, "kx,ky,kz", got {text!r}')
+        raise argparse.ArgumentTypeError(f'expected three finite factors 0 < k <= 100, "kx,ky,kz", got {shown(text)}')
     return dict(zip('xyz', values))
 
 
@@ -85,6 +85,9 @@ def cmd_evaluate(args) -> dict:
                                        args.axis_factors or metrics.SEATED_FACTORS).as_dict()
         result['columns'] = axes
     else:
+        if args.axis_factors:
+            raise ValueError('--axis-factors applies to x/y/z records (the vibration total value), not to '
+                             'one column')
         column = args.column or DEFAULT_COLUMN
         if column not in names:
             raise ValueError(f'{args.file}: no column {column} (found: {", ".join(names)}); name one with '
