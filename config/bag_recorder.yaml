@@ -4,6 +4,7 @@
     output: ""               # bag directory to create; "" = bags/<UTC timestamp>
     topic_prefixes: [road/, vehicle/, comfort/, suspension_optimizer/, /clock, /tf, /tf_static, /diagnostics]
                              # relative ones in the recorder's namespace
+    include_hidden_topics: false   # e.g. an action's _action/status (off, as ros2 bag record)
     max_bag_size: 0          # bytes, split size (0 = off)
     max_bag_duration: 0.0    # s, split duration (0 = off)
     compression: ""          # "" (off), zstd or lz4 chunk compression

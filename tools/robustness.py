@@ -103,7 +103,7 @@ def run_case(case: Case, workdir: Path) -> Outcome:
         return Outcome('warning', next(line for line in lines if re.search(r'\w+Warning\b', line)), seconds)
     if proc.returncode == 2:
         errors = [line for line in lines if 'error:' in line]
-        if len(errors) != 1 or errors[0] != last or not re.match(r'^ridecomfort( [\w ]+)?: error: ', last):
+        if len(errors) != 1 or errors[0] != last or not re.match(r'^ridecomfort( [\w -]+)?: error: ', last):
             return Outcome('traceback', f'not one error line: {err[:200]!r}', seconds)
         outcome = Outcome('clean error', last.split('error: ', 1)[1], seconds)
         if case.expect == 'result':
@@ -526,8 +526,12 @@ def option_cases(f: Files, good_bag: str, good_csv: str, xyz_csv: str) -> list[C
         ('report',): {'--out': f.path('report_out')}, ('response',): {'--speed-kmh': '30'},
         ('road', 'generate'): {'--out': f.path('generated.csv'), '--length-m': '100'},
         ('simulate',): {'--road': 'iso:C', '--speed-kmh': '30', '--duration-s': '5'},
+        ('bag', 'analyze-many'): [good_bag, '--out', f.path('fleet_out')],
+        ('study',): [f.path('study.yaml'), '--out', f.path('study_out')],
+        ('validate',): ['--bag', good_bag, '--road', 'iso:C'], ('identify',): ['--bag', good_bag, '--road', 'iso:C'],
     }
-    parse_only = {('graph',), ('view',), ('report',)}
+    parse_only = {('graph',), ('view',), ('report',), ('bag', 'analyze-many'), ('study',), ('validate',),
+                  ('identify',)}
     cases = []
     for path, option, is_list in numeric_options():
         verb = ' '.join(path)

@@ -226,8 +226,13 @@ class SeatMonitor:
     # -- results ---------------------------------------------------------------------------
     @property
     def progress(self) -> float | None:
-        """The ride (sensor) time up to which everything received is evaluated, s."""
+        """The ride (sensor) time up to which everything received is evaluated (or held for
+        the rate estimate, which needs ``rate_window`` steps first), s."""
         ev = self.evaluation
+        if ev is None and self._pending_t:
+            seat = float(self._pending_t[-1][-1])
+            axles = [float(p[0][-1]) for p in self._pending_axles if p[0].size]
+            return min(seat, max(axles)) if axles else seat
         if ev is None or ev.last_t is None:
             return None
         return ev.last_t if ev.last_axle_t is None else min(ev.last_t, ev.last_axle_t)

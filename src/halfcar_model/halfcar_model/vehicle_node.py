@@ -61,7 +61,7 @@ from ridecomfort_ros import contract
 from ridecomfort_ros.contract import GRAVITY
 from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters
 from ridecomfort_ros.runtime import run
-from ridecomfort_ros.stamps import seconds, set_stamp, to_nanoseconds
+from ridecomfort_ros.stamps import set_stamp, to_nanoseconds
 from road_profile.units import to_kmh
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Header

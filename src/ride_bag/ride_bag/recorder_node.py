@@ -11,6 +11,8 @@ Parameters (table :data:`PARAMETERS`; checked at start-up and on every change):
   ``suspension_optimizer/``, ``/clock``, ``/tf``, ``/tf_static``, ``/diagnostics`` (an entry
   matches that name and names below it; relative entries are resolved in the recorder's
   namespace, so ``__ns:=/car1`` records ``/car1/vehicle/...``, as ``topics`` entries are).
+* ``include_hidden_topics`` - also record hidden topics under the prefixes (names with a part
+  starting with ``_``, such as an action's ``_action/status``); off, as in ``ros2 bag record``.
 * ``max_bag_size`` (bytes), ``max_bag_duration`` (s) - split into ``_1.mcap``, ... (0 = off).
 * ``compression`` - ``''`` (off, as rosbag2), ``'zstd'`` or ``'lz4'`` chunk compression.
 * ``chunk_size`` (bytes), ``flush_period`` (s) - the open chunk is written out when full and
@@ -19,8 +21,10 @@ Parameters (table :data:`PARAMETERS`; checked at start-up and on every change):
 * ``log_time`` - what a message's MCAP ``log_time`` is: ``receive`` (default, rosbag2's: the rmw
   receive time; under ``use_sim_time`` the node clock, nothing written before the first
   /clock), ``clock`` (the latest /clock received; nothing written before the first) or
-  ``header`` (the message's header stamp if its type starts with one, else the latest /clock,
-  else the receive time), so that a fast-mode bag's time is ride time.
+  ``header`` (the message's header stamp if its type starts with one, the first element's for a
+  list of stamped messages such as tf2_msgs/TFMessage, else the latest /clock, else the latest
+  log time written; messages before any of these wait for the first), so that a fast-mode
+  bag's time is ride time throughout.
 * ``drain_limit`` - most messages taken per callback; ``progress_period`` - the throttle of the
   progress reports (s); ``progress_topics`` - the topics progress is computed over (empty = every
   recorded stream topic); ``progress_stale_s`` - a stream topic silent this long (wall time)
@@ -107,6 +111,9 @@ DEFAULT_PREFIXES = list(contract.RECORDED_PREFIXES)
 LOG_TIMES = ('receive', 'clock', 'header')
 NS_PER_S = 1_000_000_000
 _STAMP = {0: struct.Struct('>iI'), 1: struct.Struct('<iI')}   # CDR big / little endian
+_LENGTH = {0: struct.Struct('>I'), 1: struct.Struct('<I')}
+#: header mode: messages kept until the first log time is known (latched ones before any stamp)
+UNTIMED_LIMIT = 10_000
 
 
 def _split_size(value) -> str | None:
@@ -122,6 +129,9 @@ PARAMETERS = (
                   'topics to record; empty = all discovered under topic_prefixes', read_only=True),
     NodeParameter('topic_prefixes', DEFAULT_PREFIXES,
                   'namespaces/topics recorded when topics is empty', read_only=True),
+    NodeParameter('include_hidden_topics', False, 'also record hidden topics (a name part starting '
+                  'with _, e.g. actions\' _action/feedback) found under topic_prefixes, as '
+                  'ros2 bag record --include-hidden-topics', read_only=True),
     NodeParameter('max_bag_size', 0, 'split the bag when a file reaches this size (0 = off)',
                   unit='bytes', minimum=0, read_only=True, check=_split_size),
     NodeParameter('max_bag_duration', 0.0, 'split the bag when a file spans this long (0 = off)',
@@ -166,6 +176,12 @@ def matches(topic: str, prefixes) -> bool:
     return False
 
 
+def is_hidden(topic: str) -> bool:
+    """True for a hidden topic (rcl's rule: a name part starts with ``_``), which
+    ``ros2 bag record`` leaves out unless asked."""
+    return any(part.startswith('_') for part in topic.split('/'))
+
+
 def starts_with_stamp(cls) -> bool:
     """True if a message class's CDR starts with a builtin_interfaces/Time: its first field is a
     Time, or a message (not a sequence) whose first field is, recursively (std_msgs/Header)."""
@@ -183,25 +199,43 @@ def starts_with_stamp(cls) -> bool:
     return False
 
 
-def cdr_stamp_ns(data: bytes) -> int | None:
-    """The time stamp at the start of a CDR message (sec, nanosec after the encapsulation
-    header) in ns, or None if the encoding is not plain CDR or the stamp is negative."""
-    if len(data) < 12 or data[0] != 0 or data[1] not in _STAMP:
+def cdr_stamp_ns(data: bytes, offset: int = 4) -> int | None:
+    """The time stamp (sec, nanosec) at ``offset`` of a CDR message in ns: 4 = just after the
+    encapsulation header (:func:`starts_with_stamp`), 8 = in the first element of a leading
+    sequence (:func:`first_element_stamped`: after its length, which must be > 0). None if the
+    encoding is not plain CDR, the message is too short or the stamp is negative."""
+    if len(data) < offset + 8 or data[0] != 0 or data[1] not in _STAMP:
         return None
-    sec, nanosec = _STAMP[data[1]].unpack_from(data, 4)
+    if offset == 8 and _LENGTH[data[1]].unpack_from(data, 4)[0] == 0:
+        return None
+    sec, nanosec = _STAMP[data[1]].unpack_from(data, offset)
     if sec < 0 or nanosec >= NS_PER_S:
         return None
     return sec * NS_PER_S + nanosec
+
+
+def first_element_stamped(cls) -> bool:
+    """True if a message's first field is a sequence of messages that start with a stamp
+    (tf2_msgs/TFMessage: its transforms' headers), whose first element's stamp then dates it."""
+    from rosidl_parser.definition import AbstractSequence, NamespacedType
+    slots = getattr(cls, 'SLOT_TYPES', ())
+    if not slots or not isinstance(slots[0], AbstractSequence) or \
+            not isinstance(slots[0].value_type, NamespacedType):
+        return False
+    element = message_class('/'.join((*slots[0].value_type.namespaces, slots[0].value_type.name)))
+    return element is not None and starts_with_stamp(element)
 
 
 class _Topic:
     """What the recorder keeps per recorded topic."""
 
     __slots__ = ('name', 'subscription', 'stamped', 'stream', 'count', 'last_data',
-                 'last_stamp', 'last_wall', 'active')
+                 'last_stamp', 'last_wall', 'active', 'stamp_at')
 
-    def __init__(self, name: str, stamped: bool, stream: bool):
+    def __init__(self, name: str, stamped: bool, stream: bool, stamp_at: int | None = None):
         self.name, self.stamped, self.stream = name, stamped, stream
+        #: CDR offset of the stamp that dates a message in header mode (None: none)
+        self.stamp_at = stamp_at if stamp_at is not None else (4 if stamped else None)
         self.subscription = None
         self.count = 0            # messages written
         self.last_data = b''      # the last message written (its stamp is read lazily)
@@ -221,6 +255,7 @@ class BagRecorder(Node):
         p = values(self, PARAMETERS)
         output = p['output'] or default_output()
         self._topics = [self._resolve(t) for t in string_list(self, 'topics') if t]
+        self._hidden = p['include_hidden_topics']
         self._prefixes = [self._resolve(p) for p in string_list(self, 'topic_prefixes') if p]
         self._depth = p['queue_depth']
         self._log_time = p['log_time']
@@ -245,6 +280,9 @@ class BagRecorder(Node):
         self.received = 0
         #: latest /clock seen (ns), for log_time clock/header
         self.latest_clock: int | None = None
+        #: the latest log time written (ns) and, in header mode, messages waiting for a first one
+        self._latest_log: int | None = None
+        self._untimed: list = []
         #: the last progress reported (ns) and when (monotonic s)
         self.progress_ns: int | None = None
         self._progress_sent_at = -math.inf
@@ -287,7 +325,7 @@ class BagRecorder(Node):
             return False
         if self._topics:
             return topic in self._topics
-        return matches(topic, self._prefixes)
+        return matches(topic, self._prefixes) and (self._hidden or not is_hidden(topic))
 
     def _warn_once(self, key: str, text: str) -> None:
         if key not in self._warned:
@@ -328,7 +366,8 @@ class BagRecorder(Node):
             qos = qos_mod.adapt_request_to_offers(offers, self._depth)
             stamped = starts_with_stamp(cls)
             latched = qos.durability.short_key == 'transient_local'
-            new.append((_Topic(topic, stamped, stamped and not latched), cls, qos, type_name))
+            stamp_at = 8 if not stamped and first_element_stamped(cls) else None
+            new.append((_Topic(topic, stamped, stamped and not latched, stamp_at), cls, qos, type_name))
         # the slow part (type support, schemas) is done: subscribe to all at once, so that the
         # first messages are taken (and progress reported) as soon as this callback returns
         for state, cls, qos, _ in new:
@@ -385,20 +424,32 @@ class BagRecorder(Node):
                 t = self.get_clock().now().nanoseconds
                 return t if t > 0 else None    # as rosbag2: nothing before the first /clock
             return info['received_timestamp']
-        if mode == 'header' and state.stamped:
-            t = cdr_stamp_ns(data)
+        if mode == 'header' and state.stamp_at is not None:
+            t = cdr_stamp_ns(data, state.stamp_at)
             if t is not None:
                 return t
         if self.latest_clock is not None:
             return self.latest_clock
-        return None if mode == 'clock' else info['received_timestamp']
+        # header mode, an unstamped message (a latched /tf_static, a String): the bag's time so
+        # far; before anything dated it waits for the first (so no wall time enters the bag)
+        return self._latest_log if mode == 'header' else None
 
     def _record(self, state: _Topic, data: bytes, info: dict, is_clock: bool) -> None:
         self.taken += 1
         log_time = self._log_time_ns(state, data, info, is_clock)
         if log_time is None:
+            if self._log_time == 'header' and len(self._untimed) < UNTIMED_LIMIT:
+                self._untimed.append((state, data, info))
             return
+        if self._untimed:
+            untimed, self._untimed = self._untimed, []
+            for held, held_data, held_info in untimed:
+                self._write(held, held_data, held_info, log_time)
+        self._write(state, data, info, log_time)
+
+    def _write(self, state: _Topic, data: bytes, info: dict, log_time: int) -> None:
         self.writer.write(state.name, data, log_time, info.get('source_timestamp') or log_time)
+        self._latest_log = log_time if self._latest_log is None else max(self._latest_log, log_time)
         state.count += 1
         state.last_data = data
         self.received += 1
@@ -438,6 +489,9 @@ class BagRecorder(Node):
     def close(self) -> None:
         """Close the bag (final metadata record, summary, metadata.yaml). Idempotent."""
         if not self.writer.closed:
+            for state, data, info in self._untimed:     # nothing ever dated them: receive time
+                self._write(state, data, info, info['received_timestamp'])
+            self._untimed = []
             self.writer.close()
             # after SIGINT/SIGTERM the context is gone: log to the console only (no rosout)
             logger = self.get_logger() if self.context.ok() else \

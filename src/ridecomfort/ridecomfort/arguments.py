@@ -215,7 +215,7 @@ def add_road_option(p: argparse.ArgumentParser, default: str | None = 'iso:C', f
                    required=required, help=what + (f' (default {default})' if default else ''))
     for flag in deprecated:
         p.add_argument(flag, action=_DeprecatedRoadClass, dest='road', metavar='CLASS',
-                       help=f'deprecated: --road iso:CLASS')
+                       help='deprecated: --road iso:CLASS')
     p.set_defaults(road=parse_road(default) if default else None)
 
 

@@ -22,9 +22,11 @@ first sample whatever order the nodes start in.
 Mode ``fast`` publishes as fast as the graph consumes it. Every consumer reports the ride time
 it has processed on its ``~/progress`` (std_msgs/Header, latched; ``pace_topics`` names them).
 The road stays at most ``max_lead_s`` of ride time, and at most ``max_lead_samples`` samples,
-ahead of the slowest consumer that has reported (a consumer that listens to another stream and
-never reports does not hold the road; with no consumer reporting the road waits at the lead
-from its start). Why that is enough for zero loss: every message a consumer has not yet taken
+ahead of the slowest consumer: a consumer whose progress topic is there but that has not
+reported in this ride holds the road at the lead from its start (a vehicle still loading its
+kernel, a comfort monitor still estimating the rate), until it reports or ``report_timeout_s``
+of wall time has passed since the first block (a consumer that listens to another stream and
+never reports then no longer holds the road; a warning names it). Why that is enough for zero loss: every message a consumer has not yet taken
 lies within the lead, so a queue of each stream that holds more than the lead (plus one block)
 never overflows: the vehicle's publishers keep 2000 samples, the comfort monitor's and the
 recorder's subscriptions 5000 and 10000, the lead is at most 1000 samples. Mode ``realtime``
@@ -87,6 +89,9 @@ PARAMETERS = (
                   minimum=0.0, strict_minimum=True, maximum=3600.0),
     NodeParameter('max_lead_samples', 1000, 'fast mode: samples published ahead of the slowest consumer (bounds '
                   'every queue of the graph)', minimum=1, maximum=1_000_000),
+    NodeParameter('report_timeout_s', 30.0, 'fast mode: a consumer whose progress topic is there but that has '
+                  'not reported this long (wall time) after the first block no longer holds the road', 's',
+                  minimum=0.0, maximum=3600.0),
     NodeParameter('wait_for_subscribers', 1, 'publish only once this many subscribers are matched on road/profile '
                   '(e.g. the vehicle and a recorder), so nobody misses the start of the road', minimum=0,
                   maximum=100),
@@ -167,6 +172,8 @@ class RoadProfileNode(Node):
         self.blocks = 0
         self.samples = 0
         self._published_t = -np.inf         # ride time of the last published sample
+        self._first_block_wall = None       # monotonic time of this ride's first block
+        self._warned_silent = False
         self._start_wall = None             # realtime mode: wall time of ride time 0
         self._ready_since = None            # wall time the subscribers were first all there
         self._announced_end = False
@@ -184,11 +191,20 @@ class RoadProfileNode(Node):
             self._progress[topic] = max(self._progress[topic], t)
 
     def _consumed(self) -> float | None:
-        """Ride time the slowest reporting consumer has reached (None: no consumer to pace on;
-        -inf: consumers are there but none has reported yet)."""
+        """Ride time the slowest consumer has reached (None: no consumer to pace on; -inf: a
+        consumer is there that has not reported in this ride yet, within report_timeout_s)."""
         live = [topic for topic, sub in self._pace_subs.items() if sub.get_publisher_count() > 0]
         if not live:
             return None
+        silent = [topic for topic in live if self._progress[topic] == -np.inf]
+        if silent:
+            if self._first_block_wall is None or \
+                    time.monotonic() - self._first_block_wall < self.get_parameter('report_timeout_s').value:
+                return -np.inf
+            if not self._warned_silent:
+                self._warned_silent = True
+                self.get_logger().warning(f'no progress from {", ".join(silent)} within report_timeout_s: '
+                                          'pacing on the others')
         reported = [self._progress[topic] for topic in live if self._progress[topic] > -np.inf]
         return min(reported) if reported else -np.inf
 
@@ -196,6 +212,7 @@ class RoadProfileNode(Node):
         self.road.restart()
         self._progress = {topic: -np.inf for topic in self._progress}
         self._published_t = -np.inf
+        self._first_block_wall, self._warned_silent = None, False
         self._start_wall, self._announced_end, self._ready_since = None, False, None
         response.success, response.message = True, f'driving {self.road.description} again from t = 0'
         return response
@@ -255,6 +272,8 @@ class RoadProfileNode(Node):
         self.blocks += 1
         self.samples += t.size
         self._published_t = float(t[-1])
+        if self._first_block_wall is None:
+            self._first_block_wall = time.monotonic()
 
 
 def main(args=None):

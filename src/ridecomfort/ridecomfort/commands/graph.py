@@ -26,6 +26,7 @@ def namespace_argument(text: str) -> str:
 
 def cmd_graph(args) -> dict:
     from ..graph.drives import Drives, RoadSpec
+    from ..graph.processes import terminate_as_interrupt
     from ..graph.session import ride_table
     vehicle = vehicle_from_args(args)          # validated here: a bad file fails before any node starts
     road = RoadSpec.from_source(args.road, seed=args.seed, speed_kmh=args.speed_kmh, sample_rate_hz=args.fs,
@@ -44,7 +45,8 @@ def cmd_graph(args) -> dict:
         f'{args.fs:g} Hz, {args.mode}; output in {out}/')
     result = {'out': out, 'road': road.describe(), 'speed_kmh': args.speed_kmh, 'fs_hz': args.fs,
               'namespace': namespace_of(args.namespace)}
-    with Drives(out, args.record, log, optimizer, args.vehicle, args.namespace, args.single_process) as drives:
+    with terminate_as_interrupt(), \
+            Drives(out, args.record, log, optimizer, args.vehicle, args.namespace, args.single_process) as drives:
         first = drives.drive('before' if args.optimize else 'drive', road, vehicle)
         result['drives'] = {first['drive']['label']: first}
         if args.optimize:

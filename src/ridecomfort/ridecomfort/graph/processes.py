@@ -9,6 +9,7 @@ stopping sends SIGINT and waits, then kills what is left.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
 from pathlib import Path
@@ -134,6 +135,20 @@ class RideGraph:
 
     def __exit__(self, *exc):
         self.close()
+
+
+@contextlib.contextmanager
+def terminate_as_interrupt():
+    """SIGTERM raises KeyboardInterrupt in the main thread while inside (as SIGINT does), so a
+    runner stopped by ``kill`` or a service manager stops its node processes on the way out
+    instead of leaving them running."""
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt(f'signal {signum}')
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def wait_for(predicate, timeout: float, graph: RideGraph | None = None, spin=None, step: float = 0.05) -> bool:

@@ -15,6 +15,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from ridecomfort_ros import contract
 from ridecomfort_ros.stamps import seconds
 from rosgraph_msgs.msg import Clock
@@ -43,7 +44,9 @@ class RideSession:
 
     def __init__(self, name: str = 'ride_session', namespace: str = ''):
         self.context = Context()
-        rclpy.init(context=self.context)
+        # no rclpy signal handlers: SIGINT stays Python's KeyboardInterrupt (and the graph
+        # command makes SIGTERM one), so the runner's finally stops the node processes
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = Node(name, namespace=namespace or None, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)

@@ -530,7 +530,7 @@ def section_method(d: Document, run):
                                               for path, digest in prov['vehicle_sha256'].items())
                                     if prov['vehicle_sha256'] else f'{prov["vehicle_file"]}') + '; the designs: ')
         + ', '.join(f'`{data["design_files"][n]}`' for n in DESIGN_FILES) + ' (exact floats).',
-        f'**Road**: ' + (f'synthetic `iso:{run.road_what}` from seed {run.args.seed} (generator '
+        '**Road**: ' + (f'synthetic `iso:{run.road_what}` from seed {run.args.seed} (generator '
                          f'{data["synthetic_road"]["generator"]["method"]}, spacing v/fs); ' if run.kind == 'iso' else '')
         + f'measured `{m["file"]}` (sha256 `{prov["measured_road_sha256"][:16]}…`), de-averaged and detrended, not '
           f'resampled{"" if m["fit"]["resampled"] is None else " (resampled)"}, no high-pass; ISO 8608 fit by '
