@@ -62,7 +62,8 @@ def test_ament_index_finds_every_package_and_executable(install):
         'out = {}\n'
         'for pkg, exes in wanted.items():\n'
         '    prefix = get_package_prefix(pkg)\n'
-        '    out[pkg] = {"prefix": prefix, "share": os.path.isfile(os.path.join(prefix, "share", pkg, "package.xml")),\n'
+        '    out[pkg] = {"prefix": prefix, '
+        '"share": os.path.isfile(os.path.join(prefix, "share", pkg, "package.xml")),\n'
         '                "exes": {e: os.access(os.path.join(prefix, "lib", pkg, e), os.X_OK) for e in exes}}\n'
         'print(json.dumps(out))\n')
     proc = subprocess.run([sys.executable, '-c', script], env=env, capture_output=True, text=True, timeout=60)

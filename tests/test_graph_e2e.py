@@ -18,7 +18,7 @@ def offline(vehicle, road: RoadSpec):
     return offline_drive(vehicle, road.road_class, road.seed, road.speed_kmh, road.sample_rate_hz, road.length_m)
 
 
-def test_drive_optimise_drive(tmp_path):
+def test_drive_optimize_drive(tmp_path):
     road = RoadSpec(source='iso', road_class='C', seed=4, speed_kmh=30.0, sample_rate_hz=200.0, length_m=150.0)
     vehicle = load_vehicle()
     with Drives(tmp_path, record=True, log=lambda s: None, optimizer_parameters={'grid': 6}) as drives:

@@ -388,7 +388,8 @@ class ComfortEvalNode(Node):
         values.append(KeyValue(key='rate_changes', value=str(v['rate']['changes'])))
         running = v.get('running_rms', v.get('running_total_value', math.nan))
         return DiagnosticStatus(
-            level=level, name='comfort_eval: seat', hardware_id=self.resolve_topic_name(self.get_parameter('imu_topic').value),
+            level=level, name='comfort_eval: seat',
+            hardware_id=self.resolve_topic_name(self.get_parameter('imu_topic').value),
             message=f'a_w {aw:.3f} m/s^2 ({comfort}), running RMS {running:.3f}, MTVV {v["mtvv"]:.3f}, '
                     f'VDV {v["vdv"]:.3f} m/s^1.75', values=values)
 

@@ -48,7 +48,7 @@ def test_analog_weighting_reproduces_table_3(name):
     np.testing.assert_allclose(W, table[name][inside], rtol=0.01)
 
 
-def test_upward_step_normalisation():
+def test_upward_step_normalization():
     """The two values the issue quotes, and the low-frequency plateau (f5/f6)^2 of Wk."""
     assert abs(frequency_response('Wk', 1.0)) == pytest.approx(0.482, rel=0.005)
     assert abs(frequency_response('Wk', 5.0)) == pytest.approx(1.039, rel=0.005)

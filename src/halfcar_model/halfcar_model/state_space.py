@@ -44,9 +44,9 @@ def state_space(v: Vehicle) -> StateSpace:
     C, Cu = damping_matrices(v)
     Minv = np.linalg.inv(M)
     n = M.shape[0]
-    Z, I = np.zeros((n, n)), np.eye(n)
+    Z, eye = np.zeros((n, n)), np.eye(n)
     G = Minv @ Cu                       # velocity-state shift per unit road
-    A = np.block([[Z, I], [-Minv @ K, -Minv @ C]])
+    A = np.block([[Z, eye], [-Minv @ K, -Minv @ C]])
     B = np.vstack([G, Minv @ (Ku - C @ G)])
     # qdot = x2 + G u ;  qddot = Minv (-K x1 - C x2 + (Ku - C G) u + Cu udot)
     Cq, Cv, Ca, Du, Dv = output_matrices(v)

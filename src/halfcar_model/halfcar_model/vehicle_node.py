@@ -61,7 +61,7 @@ from ridecomfort_ros import contract
 from ridecomfort_ros.contract import GRAVITY
 from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters
 from ridecomfort_ros.runtime import run
-from ridecomfort_ros.stamps import seconds, set_stamp, to_nanoseconds
+from ridecomfort_ros.stamps import set_stamp, to_nanoseconds
 from road_profile.units import to_kmh
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Header
@@ -163,8 +163,8 @@ class HalfCarModelNode(Node):
         if not self._released:
             self.create_timer(0.05, self._check_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._publish_static()
-        self.get_logger().info(f'waiting for the road on {self.resolve_topic_name(self.get_parameter("road_topic").value)}'
-                               f' ({self.model.model} model)')
+        road_topic = self.resolve_topic_name(self.get_parameter('road_topic').value)
+        self.get_logger().info(f'waiting for the road on {road_topic} ({self.model.model} model)')
 
     @property
     def vehicle(self):
@@ -330,7 +330,7 @@ class HalfCarModelNode(Node):
         """/tf at the samples ``due``: the body under the road frame (travel, heave, pitch), the
         seat and the wheels under the body (REP 103: x forward, z up; nose-up pitch is a negative
         rotation about y)."""
-        v, f, x = self.vehicle, self.frames, block.states[due]
+        v, x = self.vehicle, block.states[due]
         zs, zb, theta, z1, z2 = x[:, :5].T
         h = self.get_parameter('body_height_m').value
         r = self.get_parameter('wheel_radius_m').value

@@ -64,7 +64,7 @@ def test_lagrange_matrices_match_newtons_equations(vehicle):
         np.testing.assert_allclose(lagrange, newton_forces(vehicle, q, qd, u, ud), rtol=1e-12, atol=1e-9)
 
 
-def test_static_equilibrium_under_gravity_gives_the_static_tyre_loads(vehicle):
+def test_static_equilibrium_under_gravity_gives_the_static_tire_loads(vehicle):
     """K q = gravity forces; the tyre compressions times k_t must equal G_1, G_2 as defined."""
     K, _ = matrices.stiffness_matrices(vehicle)
     weights = -GRAVITY * np.array([vehicle.seat_mass, vehicle.body_mass, 0.0,

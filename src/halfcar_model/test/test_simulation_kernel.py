@@ -166,7 +166,7 @@ def test_the_input_is_not_modified():
     np.testing.assert_array_equal(u, keep)
 
 
-def random_model(n_osc, n_real, m, p, seed, tyre=True):
+def random_model(n_osc, n_real, m, p, seed, tire=True):
     """A stable model of other sizes: n_osc underdamped oscillators and n_real first-order
     lags, mixed by a random similarity transform; a random E feedthrough."""
     rng = np.random.default_rng(seed)
@@ -186,7 +186,7 @@ def random_model(n_osc, n_real, m, p, seed, tyre=True):
     B = rng.normal(size=(n, m)) * 10
     C = rng.normal(size=(p, n))
     D = rng.normal(size=(p, m))
-    E = rng.normal(size=(p, m)) * 1e-3 if tyre else np.zeros((p, m))
+    E = rng.normal(size=(p, m)) * 1e-3 if tire else np.zeros((p, m))
     shift = rng.normal(size=(n, m)) * 0.1
     return StateSpace(A, B, C, D, E, shift, tuple(f'y{k}' for k in range(p)))
 

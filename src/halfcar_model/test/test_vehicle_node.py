@@ -48,7 +48,8 @@ class Collector:
 
 
 def drive(graph, q, block=50, publisher=None):
-    pub = publisher or graph.probe.create_publisher(Path, '/road/profile', QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE))
+    pub = publisher or graph.probe.create_publisher(
+        Path, '/road/profile', QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE))
     graph.spin_until(lambda: pub.get_subscription_count() > 0, 5)
     t = np.arange(q.size) / FS
     for lo in range(0, q.size, block):
@@ -96,7 +97,8 @@ def test_parameter_change_takes_effect_on_next_block_and_bad_values_are_refused(
     with ros_graph() as g:
         node = g.add(HalfCarModelNode(context=g.context))
         client = g.probe.create_client(SetParameters, '/halfcar_model/set_parameters')
-        bad = SetParameters.Request(parameters=[Parameter('vehicle.front_suspension_stiffness', value=-5.0).to_parameter_msg()])
+        bad = SetParameters.Request(
+            parameters=[Parameter('vehicle.front_suspension_stiffness', value=-5.0).to_parameter_msg()])
         result = g.call(client, bad).results[0]
         assert not result.successful and 'front_suspension_stiffness' in result.reason
         assert node.get_parameter('vehicle.front_suspension_stiffness').value == v.front_suspension_stiffness
@@ -106,7 +108,8 @@ def test_parameter_change_takes_effect_on_next_block_and_bad_values_are_refused(
         imu = Collector(g, '/vehicle/seat/imu', Imu)
         pub = drive(g, q[:600], block=100)
         assert g.spin_until(lambda: node.blocks == 6, 10)
-        soft = SetParameters.Request(parameters=[Parameter('vehicle.front_suspension_stiffness', value=25000.0).to_parameter_msg()])
+        soft = SetParameters.Request(
+            parameters=[Parameter('vehicle.front_suspension_stiffness', value=25000.0).to_parameter_msg()])
         assert g.call(client, soft).results[0].successful
         t = np.arange(q.size) / FS
         for lo in range(600, 1200, 100):

@@ -325,7 +325,7 @@ def test_serialized_size_is_exact():
 # -- metadata.yaml ------------------------------------------------------------------------------
 
 def test_metadata_parse_versions():
-    v4 = """rosbag2_bagfile_information:
+    v4 = ("""rosbag2_bagfile_information:
   version: 4
   storage_identifier: sqlite3
   relative_file_paths: [old/old_0.db3]
@@ -337,11 +337,15 @@ def test_metadata_parse_versions():
         name: /a
         type: std_msgs/msg/String
         serialization_format: cdr
-        offered_qos_profiles: "- history: 3\\n  depth: 0\\n  reliability: 1\\n  durability: 2\\n  deadline:\\n    sec: 0\\n    nsec: 0\\n  lifespan:\\n    sec: 0\\n    nsec: 0\\n  liveliness: 1\\n  liveliness_lease_duration:\\n    sec: 0\\n    nsec: 0\\n  avoid_ros_namespace_conventions: false"
-      message_count: 2
+        offered_qos_profiles: """
+          '"- history: 3\\n  depth: 0\\n  reliability: 1\\n  durability: 2\\n'
+          '  deadline:\\n    sec: 0\\n    nsec: 0\\n  lifespan:\\n    sec: 0\\n    nsec: 0\\n'
+          '  liveliness: 1\\n  liveliness_lease_duration:\\n    sec: 0\\n    nsec: 0\\n'
+          '  avoid_ros_namespace_conventions: false"\n'
+          """      message_count: 2
   compression_format: ""
   compression_mode: ""
-"""
+""")
     m = md.BagMetadata.from_yaml(v4)
     assert m.version == 4 and m.message_count == 2 and m.relative_file_paths == ['old/old_0.db3']
     assert m.topics[0].offered_qos_profiles[0]['reliability'] == 'reliable'

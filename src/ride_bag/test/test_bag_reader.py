@@ -36,7 +36,7 @@ def _rosbags_bag(path, version=9, compression=None):
                    for log, msg in items), key=lambda x: x[0])
     w = Writer(path, version=version, storage_plugin=StoragePlugin.MCAP)
     if compression is not None:
-        from rosbags.rosbag2 import CompressionFormat, CompressionMode
+        from rosbags.rosbag2 import CompressionFormat
         w.set_compression(compression, CompressionFormat.ZSTD)
     with w:
         conns = {topic: w.add_connection(topic, type_name, typestore=store,

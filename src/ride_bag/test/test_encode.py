@@ -129,7 +129,8 @@ def test_tf_equals_rclpy():
             t = TransformStamped()
             _stamp(t, stamps[i])
             t.header.frame_id, t.child_frame_id = parent, child
-            t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = (float(v) for v in tr[i, j])
+            translation = t.transform.translation
+            translation.x, translation.y, translation.z = (float(v) for v in tr[i, j])
             q = t.transform.rotation
             q.x, q.y, q.z, q.w = (float(v) for v in rot[i, j])
             m.transforms.append(t)

@@ -215,7 +215,7 @@ def add_road_option(p: argparse.ArgumentParser, default: str | None = 'iso:C', f
                    required=required, help=what + (f' (default {default})' if default else ''))
     for flag in deprecated:
         p.add_argument(flag, action=_DeprecatedRoadClass, dest='road', metavar='CLASS',
-                       help=f'deprecated: --road iso:CLASS')
+                       help='deprecated: --road iso:CLASS')
     p.set_defaults(road=parse_road(default) if default else None)
 
 
@@ -244,8 +244,8 @@ def spectrum_from_args(args) -> tuple[RoadSpectrum, dict]:
     if road.kind == 'iso':
         spectrum = RoadSpectrum.from_class(road.what, w)
         return spectrum, {'iso_class': road.what, 'Gd_n0': spectrum.gd_n0, 'w': spectrum.w, 'n0': spectrum.n0}
-    from road_profile.analysis import analyse_road_file
-    fit = analyse_road_file(road.what, force=getattr(args, 'force', False))[1]
+    from road_profile.analysis import analyze_road_file
+    fit = analyze_road_file(road.what, force=getattr(args, 'force', False))[1]
     spectrum = RoadSpectrum(fit['Gd_n0'], fit['w'] if args.w is None else w)
     return spectrum, {'file': road.what, 'Gd_n0': spectrum.gd_n0, 'w': spectrum.w, 'n0': spectrum.n0,
                       'fit': 'ISO 8608 band fit of the profile (w free)'}

@@ -325,9 +325,9 @@ def _parse_road(entry, base_dir: Path, fail, where) -> StudyRoad:
     path = (base_dir / source.what).resolve()
     if not path.is_file():
         fail(where, f'no such road file {entry!r} (paths are relative to the SPEC\'s directory)')
-    from road_profile.analysis import analyse_road_file
+    from road_profile.analysis import analyze_road_file
     try:
-        fit = analyse_road_file(str(path))[1]
+        fit = analyze_road_file(str(path))[1]
     except ValueError as exc:
         fail(where, str(exc))
     # the design spectrum of a profile file, as ``ridecomfort optimize --road FILE`` takes it

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .report.figures import COLOURS, DPI, STYLE
+from .report.figures import COLORS, DPI, STYLE
 
 #: Design colours: the report's, and one for the per-road re-optimisation.
-DESIGN_COLOURS = {**COLOURS, 'reoptimize': '#D55E00'}
+DESIGN_COLORS = {**COLORS, 'reoptimize': '#D55E00'}
 LINESTYLES = ('-', '--', ':', '-.')
 DESIGN_LABELS = {'reference': 'reference', 'quarter_car': 'quarter-car route',
                  'optimum': 'half-car optimum', 'reoptimize': 'optimum per road'}
@@ -79,7 +79,7 @@ def _aw_vs_speed(Figure, spec, rows, road: str, road_slug: str, out: Path) -> st
                 label = None
             elif not many and len(spec.vehicles) > 1:
                 label = f'{sv.label}: {label}'
-            ax.plot(speeds, aw, color=DESIGN_COLOURS[design], marker='o', markersize=3,
+            ax.plot(speeds, aw, color=DESIGN_COLORS[design], marker='o', markersize=3,
                     linestyle=('--' if design == 'reoptimize' else '-') if many else LINESTYLES[k],
                     alpha=0.45 if many else 1.0,
                     linewidth=1.0 if many else 1.6, label=label)

@@ -364,8 +364,8 @@ def third_octave_bands(band) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     k = np.arange(
         math.ceil(10 * math.log10(band[0]) - 1e-9), math.floor(10 * math.log10(band[1]) + 1e-9) + 1
     )
-    centre = 10.0 ** (k / 10)
-    return centre, centre * 10**-0.05, centre * 10**0.05
+    center = 10.0 ** (k / 10)
+    return center, center * 10**-0.05, center * 10**0.05
 
 
 def band_means(f, psd, low, high) -> np.ndarray:
@@ -424,12 +424,12 @@ def compare_channel(
     kw = dict(fs=fs, window='hann', nperseg=segment, detrend='constant')
     f, g_test = scipy.signal.welch(test, **kw)
     inside = (f >= band[0]) & (f <= band[1])
-    centre, low, high = third_octave_bands(band)
+    center, low, high = third_octave_bands(band)
     test_bands = band_means(f, g_test, low, high)
     result = {'test': _metrics(test, fs)}
     psd = {'freq_hz': f[inside], 'test': g_test[inside]}
-    bands = {'centre_hz': centre, 'lo_hz': low, 'hi_hz': high, 'test': test_bands}
-    coherent = np.ones(centre.size, dtype=bool)
+    bands = {'centre_hz': center, 'lo_hz': low, 'hi_hz': high, 'test': test_bands}
+    coherent = np.ones(center.size, dtype=bool)
     if models.get('mr') is not None:
         _, coherence = scipy.signal.coherence(test, models['mr'], **kw)
         psd['coherence_mr'] = coherence[inside]

@@ -38,7 +38,6 @@ import bisect
 import collections
 import faulthandler
 import logging
-import os
 from pathlib import Path
 import signal
 import threading

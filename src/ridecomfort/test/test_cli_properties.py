@@ -29,7 +29,8 @@ BASE = {
     ('bag', 'analyze'): ['BAG'], ('bag', 'info'): ['BAG'], ('evaluate',): ['FILE'],
     ('frf',): ['--speed-kmh', '30', '--freqs', '1'], ('graph',): [], ('modes',): [], ('optimize',): [],
     ('params',): [], ('report',): ['--out', 'OUT'], ('response',): ['--speed-kmh', '30'],
-    ('road', 'generate'): ['--out', 'OUT'], ('road', 'fit'): [], ('simulate',): ['--road', 'iso:C', '--speed-kmh', '30'],
+    ('road', 'generate'): ['--out', 'OUT'], ('road', 'fit'): [],
+    ('simulate',): ['--road', 'iso:C', '--speed-kmh', '30'],
     ('view',): [], ('bag', 'analyze-many'): ['BAG', '--out', 'OUT'], ('study',): ['SPEC', '--out', 'OUT'],
     ('validate',): ['--bag', 'BAG', '--road', 'iso:C'], ('identify',): ['--bag', 'BAG', '--road', 'iso:C'],
 }

@@ -96,7 +96,8 @@ def test_missing_vehicle_file(tmp_path):
 
 
 def test_a_missing_key_takes_the_default_as_a_node_would(tmp_path):
-    path = edited(tmp_path, '      front_tire_damping: 0.0            # N s/m, c_t1: front tyre damping (optional, default 0)\n', '')
+    path = edited(tmp_path, '      front_tire_damping: 0.0            '
+                            '# N s/m, c_t1: front tyre damping (optional, default 0)\n', '')
     assert run_json('params', '--vehicle', path)['front_tire_damping'] == 0.0
     path = edited(tmp_path, '      seat_mass: 80.0                    # kg, m_s: seat cushion mass plus driver\n', '')
     assert run_json('params', '--vehicle', path)['seat_mass'] == 80.0

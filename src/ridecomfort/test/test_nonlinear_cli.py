@@ -160,7 +160,7 @@ def assert_closed_form(s: dict, stops: bool):
             assert a['bump_stop_fraction'] is None and a['max_stop_force_N'] is None
 
 
-def test_evaluate_counts_the_events_of_tyre_load_columns(tmp_path):
+def test_evaluate_counts_the_events_of_tire_load_columns(tmp_path):
     t, theta, load, deflection = sine_signals()
     pen = np.maximum(-deflection - 0.06, 0.0)           # the file's bump stop, written out
     bump = -(50000.0 + 1.5e6 * pen) * pen

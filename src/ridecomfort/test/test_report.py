@@ -175,8 +175,8 @@ def test_every_figure_is_a_real_png(report):
             rgb = np.asarray(im.convert('RGB'))
         assert rgb.shape == (height, width, 3)
         packed = (rgb[..., 0].astype(np.uint32) << 16) | (rgb[..., 1].astype(np.uint32) << 8) | rgb[..., 2]
-        colours = np.unique(packed).size
-        assert colours > 200, f'{name}: only {colours} colours'
+        colors = np.unique(packed).size
+        assert colors > 200, f'{name}: only {colors} colours'
         ink = np.mean(np.any(rgb < 235, axis=2))
         assert 0.03 < ink < 0.9, f'{name}: {100 * ink:.1f} % of the pixels are not white'
 

@@ -11,7 +11,7 @@ from .iso8608 import CLASSIFICATION_BAND
 from .measured import ProcessedProfile, implausibility, load_measured_road
 
 
-def analyse_road(road: ProcessedProfile, band=CLASSIFICATION_BAND, bands: str = 'third-octave',
+def analyze_road(road: ProcessedProfile, band=CLASSIFICATION_BAND, bands: str = 'third-octave',
                  segment_m: float | None = None, force: bool = False, require_fit: bool = True) -> dict:
     """The ISO 8608 fit of a processed profile with what was done to it (the ``road fit``
     result). An implausible profile (mm read as m) is an error unless ``force``; a profile too
@@ -40,9 +40,15 @@ def analyse_road(road: ProcessedProfile, band=CLASSIFICATION_BAND, bands: str = 
     return result
 
 
-def analyse_road_file(path=None, elevation_unit=None, resample_dx=None, highpass_m=None,
+def analyze_road_file(path=None, elevation_unit=None, resample_dx=None, highpass_m=None,
                       band=CLASSIFICATION_BAND, bands='third-octave', segment_m=None,
                       force=False) -> tuple[ProcessedProfile, dict]:
     """Read, process and fit a profile file: (the processed road, the ``road fit`` result)."""
     road = load_measured_road(path, elevation_unit=elevation_unit, dx=resample_dx, highpass_m=highpass_m)
-    return road, analyse_road(road, band, bands, segment_m, force)
+    return road, analyze_road(road, band, bands, segment_m, force)
+
+
+# deprecated alias (British spelling)
+analyse_road = analyze_road
+# deprecated alias (British spelling)
+analyse_road_file = analyze_road_file

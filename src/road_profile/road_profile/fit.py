@@ -156,7 +156,7 @@ class ProfileFit:
             'band_requested': list(self.band),
             'welch': {'segment_m': self.psd.segment_m, 'segments': self.psd.segments,
                       'window': 'hann', 'overlap': 0.5, 'n_resolved': self.psd.n_resolved},
-            'bands': {'n': self.bands.centre, 'G': self.bands.G, 'bins': self.bands.bins},
+            'bands': {'n': self.bands.center, 'G': self.bands.G, 'bins': self.bands.bins},
             'raw_bins': self.raw.as_dict(),
         }
 

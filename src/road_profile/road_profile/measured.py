@@ -22,7 +22,7 @@ of class H is not a road in metres; it is almost surely a file in millimetres re
 and :func:`implausibility` says so. (The range alone is no test: the shipped 544 m road spans
 1.19 m after detrending, its vertical curve.)
 
-The whole chain, read, process and fit, is :func:`road_profile.analysis.analyse_road_file`.
+The whole chain, read, process and fit, is :func:`road_profile.analysis.analyze_road_file`.
 """
 
 from __future__ import annotations

@@ -100,7 +100,7 @@ class BandPSD:
     narrow-band estimate (which :mod:`road_profile.fit` uses for the bins' effective
     frequency)."""
 
-    centre: np.ndarray
+    center: np.ndarray
     lower: np.ndarray
     upper: np.ndarray
     G: np.ndarray
@@ -112,6 +112,11 @@ class BandPSD:
     def bins(self) -> np.ndarray:
         return self.stop - self.start
 
+    @property
+    def centre(self) -> np.ndarray:
+        # deprecated alias (British spelling)
+        return self.center
+
 
 def fractional_octave_bands(n_lo: float, n_hi: float, bands_per_octave: int = 3):
     """(centre, lower, upper) of the base-2 bands ``2^(k/b)`` lying wholly in [n_lo, n_hi]."""
@@ -120,8 +125,8 @@ def fractional_octave_bands(n_lo: float, n_hi: float, bands_per_octave: int = 3)
     # 1e-9: 0.011 and 2.83 are the rounded edges 2^-6.5 and 2^1.5 of the ISO range
     k = np.arange(math.ceil(b * math.log2(n_lo) + 0.5 - 1e-9),
                   math.floor(b * math.log2(n_hi) - 0.5 + 1e-9) + 1)
-    centre = 2.0 ** (k / b)
-    return centre, centre * 2.0 ** -half, centre * 2.0 ** half
+    center = 2.0 ** (k / b)
+    return center, center * 2.0 ** -half, center * 2.0 ** half
 
 
 def band_average(psd: SpatialPSD, n_lo: float, n_hi: float, bands: str = 'third-octave') -> BandPSD:
@@ -136,16 +141,16 @@ def band_average(psd: SpatialPSD, n_lo: float, n_hi: float, bands: str = 'third-
     if not lo < hi:
         empty = np.empty(0)
         return BandPSD(empty, empty, empty, empty, empty.astype(int), empty.astype(int), b)
-    centre, lower, upper = fractional_octave_bands(lo, hi, b)
+    center, lower, upper = fractional_octave_bands(lo, hi, b)
     start = np.searchsorted(psd.n, lower, side='left')
     stop = np.searchsorted(psd.n, upper, side='left')
     keep = stop > start
-    centre, lower, upper, start, stop = (a[keep] for a in (centre, lower, upper, start, stop))
+    center, lower, upper, start, stop = (a[keep] for a in (center, lower, upper, start, stop))
     if not keep.any():
-        return BandPSD(centre, lower, upper, np.empty(0), start, stop, b)
+        return BandPSD(center, lower, upper, np.empty(0), start, stop, b)
     csum = np.concatenate(([0.0], np.cumsum(psd.G)))
     G = (csum[stop] - csum[start]) / (stop - start)
-    return BandPSD(centre, lower, upper, G, start, stop, b)
+    return BandPSD(center, lower, upper, G, start, stop, b)
 
 
 def spatial_to_temporal(n, G_d, speed: float) -> tuple[np.ndarray, np.ndarray]:

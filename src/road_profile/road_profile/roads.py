@@ -110,12 +110,12 @@ def profile_road(path=None, elevation_unit: str | None = None, resample_dx: floa
                  force: bool = False) -> Road:
     """The processed profile file ``path`` (default: the shipped measured road) with its ISO 8608
     analysis (a profile too short to fit is still driven; ``fit_error`` says why)."""
-    from .analysis import analyse_road
+    from .analysis import analyze_road
     from .measured import load_measured_road
     from .synthesis import envelope
     road = load_measured_road(path, elevation_unit=elevation_unit, dx=resample_dx, highpass_m=highpass_m)
     info = {'source': road.source}
-    info.update(analyse_road(road, force=force, require_fit=False))
+    info.update(analyze_road(road, force=force, require_fit=False))
     z = road.elevation if envelope_m is None else envelope(road.elevation, road.dx, envelope_m)
     info['envelope_m'] = envelope_m
     return Road(road.distance, z, info, tuple(info.get('warnings', ())))

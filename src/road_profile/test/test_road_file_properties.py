@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from road_profile import measured, roads
-from road_profile.analysis import analyse_road
+from road_profile.analysis import analyze_road
 from road_profile.fit import fit_profile
 from road_profile.measured import load_measured_road, process_profile, read_profile
 from road_profile.roads import MAX_ROAD_SAMPLES, profile_road
@@ -102,7 +102,7 @@ def test_processed_and_fitted_profile_is_finite_or_refused(tmp_path_factory, z, 
         if isinstance(value, float):
             assert math.isfinite(value), (key, value)
     try:
-        result = analyse_road(road)
+        result = analyze_road(road)
     except ValueError as exc:
         assert '\n' not in str(exc)
         return
@@ -159,7 +159,7 @@ def test_huge_and_binary_profile_files_are_refused(tmp_path):
         read_profile(tmp_path / 'missing.csv')
 
 
-def test_millimetres_read_as_metres_are_refused_quickly(tmp_path):
+def test_millimeters_read_as_meters_are_refused_quickly(tmp_path):
     """The shipped road's distances in mm under a distance_m header: 544 km at 250 m spacing."""
     shipped = read_profile(measured.default_measured_road())
     path = tmp_path / 'mm.csv'

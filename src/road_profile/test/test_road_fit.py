@@ -55,8 +55,8 @@ def test_classes_follow_the_reference_table():
 
 
 def test_classification_band_is_the_iso_octaves():
-    centre, lower, upper = fractional_octave_bands(0.011, 2.83, 1)
-    np.testing.assert_allclose(centre, [0.015625, 0.03125, 0.0625, 0.125, 0.25, 0.5, 1.0, 2.0])
+    center, lower, upper = fractional_octave_bands(0.011, 2.83, 1)
+    np.testing.assert_allclose(center, [0.015625, 0.03125, 0.0625, 0.125, 0.25, 0.5, 1.0, 2.0])
     assert lower[0] == pytest.approx(0.01105, abs=1e-5) and upper[-1] == pytest.approx(2.828, abs=1e-3)
     assert fractional_octave_bands(0.011, 2.83, 3)[0].size == 24
 

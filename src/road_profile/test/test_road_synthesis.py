@@ -166,9 +166,9 @@ def test_stream_psd_is_right_across_block_joints():
     scale = 2 * dx / np.sum(win ** 2)
     n = np.fft.rfftfreq(W, dx)
     inside = (n >= 0.1) & (n <= 5.0)
-    for centres in (np.arange(1, joints + 1) * stream.block,
+    for centers in (np.arange(1, joints + 1) * stream.block,
                     np.arange(1, joints + 1) * stream.block - stream.block // 2):
-        segs = np.stack([z[c - W // 2: c + W // 2] for c in centres])
+        segs = np.stack([z[c - W // 2: c + W // 2] for c in centers])
         segs = segs - segs.mean(axis=1, keepdims=True)
         G = scale * np.mean(np.abs(np.fft.rfft(segs * win, axis=1)) ** 2, axis=0)
         err = 10 * np.log10(G[inside] / spectrum.spatial(n[inside]))

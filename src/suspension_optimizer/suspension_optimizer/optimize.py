@@ -87,8 +87,9 @@ def search_box(problem: Problem, axle: str) -> tuple[tuple[float, float], tuple[
         f_lo = max(f_lo, float(axle_properties(k_lo, 1.0, m)[0]))
         f_hi = min(f_hi, float(axle_properties(k_hi, 1.0, m)[0]))
         if not f_lo < f_hi:
+            f_band = problem.constraints.natural_frequency_hz
             raise ValueError(f'{axle} stiffness bounds [{k_lo:g}, {k_hi:g}] N/m leave no natural frequency in '
-                             f'{problem.constraints.natural_frequency_hz[0]:g}-{problem.constraints.natural_frequency_hz[1]:g} Hz')
+                             f'{f_band[0]:g}-{f_band[1]:g} Hz')
     return (f_lo, f_hi), problem.constraints.damping_ratio
 
 

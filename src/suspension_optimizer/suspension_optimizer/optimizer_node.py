@@ -74,7 +74,8 @@ PARAMETERS = tuple(NodeParameter(s.name, _ros_default(s), s.description, s.unit,
                    for s in SETTINGS) + (
     NodeParameter('apply_optimum', True, 'after a feasible optimum, set it on target_node'),
     NodeParameter('target_node', 'halfcar_model', 'node whose vehicle.* suspension parameters receive the '
-                  'optimum (relative: in the optimiser\'s namespace)', check=lambda v: None if v.strip('/') else 'must name a node'),
+                  'optimum (relative: in the optimiser\'s namespace)',
+                  check=lambda v: None if v.strip('/') else 'must name a node'),
     NodeParameter('sensitivity', False, 'add sensitivity maps'),
     NodeParameter('speed_sweep', False, 'add the speed sweep'),
 )

@@ -39,7 +39,7 @@ def served(graph, node):
         node.destroy_node()
 
 
-def test_service_returns_the_optimisers_result_and_follows_parameter_changes():
+def test_service_returns_the_optimizers_result_and_follows_parameter_changes():
     with ros_graph() as g:
         node = SuspensionOptimizerNode(context=g.context, parameter_overrides=[Parameter('grid', value=7)])
         with served(g, node):

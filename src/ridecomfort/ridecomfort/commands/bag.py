@@ -34,7 +34,8 @@ def render_bag_analysis(r: dict) -> str:
              f'{"topic":<34}{"type":<38}{"count":>8}{"span [s]":>10}']
     lines += [f'{t["name"]:<34}{t["type"]:<38}{t["count"]:>8}{t["span_s"]:>10.2f}' for t in r['topics']]
     st = r['stamps']
-    lines += ['', f'seat {r["imu_topic"]} ({r["axis"]}, {r["weighting"]}, {r["timing"]} stamps): {r["samples"]} samples '
+    lines += ['', f'seat {r["imu_topic"]} ({r["axis"]}, {r["weighting"]}, {r["timing"]} stamps): '
+                  f'{r["samples"]} samples '
                   f'at {r["fs_hz"]:g} Hz, {r["duration_s"]:.2f} s; duplicates {st["duplicates"]}, out of order '
                   f'{st["out_of_order"]}, gaps {st["gaps"]} ({st["gap_time_s"]:.3f} s)',
               f'  a_w {r["aw"]:.4f} m/s^2 ({" / ".join(r["comfort"])}), MTVV {r["mtvv"]:.4f} m/s^2, '

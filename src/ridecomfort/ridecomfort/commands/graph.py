@@ -34,8 +34,8 @@ def cmd_graph(args) -> dict:
     if road.source == 'iso':
         optimizer['road_class'] = road.road_class
     else:
-        from road_profile.analysis import analyse_road_file
-        fit = analyse_road_file(road.file or None)[1]
+        from road_profile.analysis import analyze_road_file
+        fit = analyze_road_file(road.file or None)[1]
         optimizer.update(road_gd_n0=fit['Gd_n0'], road_w=fit['w'])   # the measured road's own spectrum
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime('%Y%m%dT%H%M%SZ')
     out = args.out or f'out/graph-{stamp}'

@@ -33,8 +33,8 @@ def problem_settings(args) -> dict:
         if args.road.kind == 'iso':
             settings['road_class'] = args.road.what
         else:
-            from road_profile.analysis import analyse_road_file
-            fit = analyse_road_file(args.road.what)[1]
+            from road_profile.analysis import analyze_road_file
+            fit = analyze_road_file(args.road.what)[1]
             settings.update(road_gd_n0=fit['Gd_n0'], road_w=settings.get('road_w', fit['w']))
     return settings
 

@@ -33,7 +33,8 @@ def render_response(result) -> str:
     aw = ('seat_aw', result['seat_aw']) if 'seat_aw' in result else ('body_aw', result['body_aw'])
     rows.append((aw[0], fmt(aw[1]), 'm/s^2'))
     model = f'quarter car ({result["axle"]} axle)' if 'axle' in result else 'half car'
-    return (f'{model} at {result["speed_kmh"]:g} km/h on {where}, {result["band_hz"][0]:g}-{result["band_hz"][1]:g} Hz, '
+    return (f'{model} at {result["speed_kmh"]:g} km/h on {where}, '
+            f'{result["band_hz"][0]:g}-{result["band_hz"][1]:g} Hz, '
             f'{result["lines"]} lines; a_w with {result["weighting"]} over 0.5-80 Hz\n'
             + table(('RMS of', 'value', 'unit'), rows, 'lrl'))
 

@@ -3,7 +3,7 @@ of a profile.
 
 ``road generate`` writes a synthetic road as CSV ``distance_m,elevation_m``; ``road fit`` reads a
 measured (or generated) profile, processes it as ISO 8608 describes and fits the class (default
-file: the shipped measured road), through :func:`road_profile.analysis.analyse_road_file`, the
+file: the shipped measured road), through :func:`road_profile.analysis.analyze_road_file`, the
 chain ``ridecomfort simulate`` uses as well. The numerical modules are imported by the handlers
 (scipy.signal alone would add half a second to every ``ridecomfort`` call).
 """
@@ -65,8 +65,8 @@ def render_generate(result) -> str:
 
 
 def cmd_fit(args) -> dict:
-    from road_profile.analysis import analyse_road_file
-    _, result = analyse_road_file(args.file, args.elevation_unit, args.resample_dx, args.highpass_m,
+    from road_profile.analysis import analyze_road_file
+    _, result = analyze_road_file(args.file, args.elevation_unit, args.resample_dx, args.highpass_m,
                                   args.band, args.bands, args.segment_m, args.force)
     warn('road fit', result['warnings'])
     return result

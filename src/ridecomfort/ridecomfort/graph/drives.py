@@ -140,7 +140,8 @@ class Drives:
             self._start('recorder', {'output': str(bag), **RECORDER_PARAMETERS}, label=f'recorder_{label}')
         self.session.call('comfort_eval/reset')
         length = road.road_length_m()
-        expected = ride_samples(length, from_kmh(road.speed_kmh), road.sample_rate_hz, vehicle.wheelbase) if length else None
+        expected = (ride_samples(length, from_kmh(road.speed_kmh), road.sample_rate_hz, vehicle.wheelbase)
+                    if length else None)
         # the vehicle is already riding for a second drive: its hold does not apply again, so
         # wait here until discovery shows the comfort node (and the recorder) on its outputs
         listeners = self._handshake['vehicle']['wait_for_subscribers']

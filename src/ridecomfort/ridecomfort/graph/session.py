@@ -166,6 +166,7 @@ def ride_table(before: dict, after: dict) -> str:
         out.append(f'{label:<26}{unit:<10}{b:12.4f}{a:12.4f}{100 * (a / b - 1):+9.1f}%')
     for label, s in (('comfort before', before), ('comfort after', after)):
         out.append(f'{label:<26}{" / ".join(s["comfort"])}')
-    lift = [f'{axle} {100 * s["rdl"][axle]["lift_off_fraction"]:.2f}%' for s in (before, after) for axle in ('front', 'rear')]
+    lift = [f'{axle} {100 * s["rdl"][axle]["lift_off_fraction"]:.2f}%'
+            for s in (before, after) for axle in ('front', 'rear')]
     out.append(f'{"wheel off the ground":<26}before: {lift[0]}, {lift[1]}; after: {lift[2]}, {lift[3]}')
     return '\n'.join(out)

@@ -4,7 +4,7 @@ No second implementation: the modes come from :func:`halfcar_model.modal.modes` 
 modes``), the designs, sensitivity maps and speed sweep from one
 :func:`suspension_optimizer.optimize.optimize` run (``ridecomfort optimize``) and
 :func:`~suspension_optimizer.speed_sweep.speed_sweep`, the road fits from
-:func:`road_profile.analysis.analyse_road_file` (``ridecomfort road fit``), the curves from
+:func:`road_profile.analysis.analyze_road_file` (``ridecomfort road fit``), the curves from
 :func:`halfcar_model.frequency.frequency_response` / :func:`~halfcar_model.frequency.response_psd`
 on the optimiser's frequency grid and :func:`ridecomfort.pipelines.frf_table` (``ridecomfort frf``),
 the time histories from :func:`ridecomfort.pipelines.simulate_ride` (``ridecomfort simulate``),
@@ -149,11 +149,11 @@ class ReportRun:
     def roads(self):
         """The measured road (the file, or the shipped road beside an iso road): the ``road fit``
         result and, for the figures, its processed profile and Welch estimate."""
-        from road_profile.analysis import analyse_road_file
+        from road_profile.analysis import analyze_road_file
         from road_profile.fit import fit_profile
         from road_profile.measured import default_measured_road
         path = self.road_what if self.kind == 'file' else None
-        road, fit = analyse_road_file(path, force=self.args.force)
+        road, fit = analyze_road_file(path, force=self.args.force)
         for w in fit['warnings']:
             print(f'ridecomfort report: warning: {w}', file=sys.stderr)
         argv = ['road', 'fit', *([path] if path else []), *(['--force'] if self.args.force else []), '--json']
@@ -161,7 +161,8 @@ class ReportRun:
         profile_fit = fit_profile(road.elevation, road.dx)
         self.data['measured_road'] = {
             'role': 'the road of the report' if path else 'the shipped measured road, for comparison',
-            'file': str(path or default_measured_road()), 'fit': fit, 'length_m': float(road.distance[-1] - road.distance[0])}
+            'file': str(path or default_measured_road()), 'fit': fit,
+            'length_m': float(road.distance[-1] - road.distance[0])}
         self.arrays['measured_road'] = {'distance': road.distance - road.distance[0], 'elevation': road.elevation,
                                         'fit': profile_fit}
         if self.kind == 'file' and not self.args.design_class:
@@ -177,7 +178,8 @@ class ReportRun:
         from suspension_optimizer.problem import problem_from_settings
         a = self.args
         if self.design_road['kind'] == 'class':
-            road, settings = ['--road', f'iso:{self.design_road["iso_class"]}'], {'road_class': self.design_road['iso_class']}
+            road, settings = (['--road', f'iso:{self.design_road["iso_class"]}'],
+                              {'road_class': self.design_road['iso_class']})
         else:
             road = ['--gd', num(self.design_road['Gd_n0']), '--w', num(self.design_road['w'])]
             settings = {'road_gd_n0': self.design_road['Gd_n0'], 'road_w': self.design_road['w']}

@@ -186,7 +186,7 @@ def _inline(text: str) -> str:
 
 def build_document(run, made: dict) -> Document:
     d = Document()
-    data, opt = run.data, run.data['optimize']
+    data = run.data
     prov = data['provenance']
     p = run.problem
     d.h(1, 'Ride comfort report')
@@ -310,7 +310,8 @@ def section_road(d: Document, run, made):
             f'{s["length_m"]:.1f} m (the ride plus the wheelbase). Its fit is the one `simulate --json` reports '
             f'under `road`.')
         fits[f'synthetic class {s["nominal"]["iso_class"]} (seed {gen["seed"]})'] = {**s, 'length_m': s['length_m']}
-    d.p(f'**Measured road** ({m["role"]}): `{m["file"]}`, read, de-averaged (mean {m["fit"]["mean_elevation_m"]:.4f} m) '
+    d.p(f'**Measured road** ({m["role"]}): `{m["file"]}`, read, de-averaged '
+        f'(mean {m["fit"]["mean_elevation_m"]:.4f} m) '
         f'and detrended (grade {m["fit"]["grade_percent"]:.4f} %) as ISO 8608 describes; the fit is '
         f'`{data["commands"]["road_fit"]}`. Method: {m["fit"]["method"]}, over the part of the ISO band '
         f'0.011–2.83 cycles/m the record resolves.')
@@ -346,8 +347,10 @@ def section_frequency(d: Document, run, made):
                        ('c_r, rear damping [N s/m]', 'rear_suspension_damping')):
         rows.append([label] + [fmt(P[n][key], '.1f') for n in DESIGNS])
     for side in ('front', 'rear'):
-        rows.append([f'{side} axle f [Hz]'] + [fmt(M[n]['axles'][side]['natural_frequency_hz'], '.4f') for n in DESIGNS])
-        rows.append([f'{side} axle ζ [–]'] + [fmt(M[n]['axles'][side]['damping_ratio'], '.4f') for n in DESIGNS])
+        rows.append([f'{side} axle f [Hz]']
+                    + [fmt(M[n]['axles'][side]['natural_frequency_hz'], '.4f') for n in DESIGNS])
+        rows.append([f'{side} axle ζ [–]']
+                    + [fmt(M[n]['axles'][side]['damping_ratio'], '.4f') for n in DESIGNS])
     rows.append(['objective F [–]'] + [fmt(opt[n]['objective'], '.4f') for n in DESIGNS])
     rows.append(['seat a_w [m/s²]'] + [fmt(M[n]['seat_aw'], '.4f') for n in DESIGNS])
     for side in ('front', 'rear'):
@@ -383,7 +386,8 @@ def section_time(d: Document, run, made):
     R = td['designs']
     ref = R['reference']
     d.h(2, '4. Time histories before and after optimisation')
-    d.p(f'Time-domain rides of each design over {run.road_text if run.kind == "file" else "the synthetic road of section 2"} '
+    over = run.road_text if run.kind == 'file' else 'the synthetic road of section 2'
+    d.p(f'Time-domain rides of each design over {over} '
         f'at {ref["speed_kmh"]:g} km/h: {ref["duration_s"]:g} s at {ref["fs_hz"]:g} Hz, by the code of '
         f'`ridecomfort simulate` (exact first-order-hold state space, starting at rest in static equilibrium). '
         f'The seat values are ISO 2631-1 with the digital W_k; the running RMS is linear with τ = '
@@ -406,8 +410,8 @@ def section_time(d: Document, run, made):
         ['rear deflection max |x| [mm]'] + [fmt(1e3 * R[n]['rear_deflection_max'], '.3f') for n in DESIGNS],
         ['rear max within travel'] + [yes_no(R[n]['deflection']['rear']['max_within_travel']) for n in DESIGNS],
     ]
-    d.table('time_domain', 'time-domain rides (`ridecomfort simulate`)', ['quantity'] + [DESIGN_LABELS[n] for n in DESIGNS],
-            rows)
+    d.table('time_domain', 'time-domain rides (`ridecomfort simulate`)',
+            ['quantity'] + [DESIGN_LABELS[n] for n in DESIGNS], rows)
     d.figure(made, 'time_histories')
 
 
@@ -425,7 +429,8 @@ def section_sensitivity(d: Document, run, made):
         x, y = m[m['x']], m[m['y']]
         aw = np.asarray(m['seat_aw'])
         i, j = np.unravel_index(np.argmin(aw), aw.shape)
-        rows.append([which, f'{fmt(x[0], spec)}–{fmt(x[-1], spec)} {unit}', f'{fmt(y[0], spec)}–{fmt(y[-1], spec)} {unit}',
+        rows.append([which, f'{fmt(x[0], spec)}–{fmt(x[-1], spec)} {unit}',
+                     f'{fmt(y[0], spec)}–{fmt(y[-1], spec)} {unit}',
                      fmt(float(aw.min()), '.4f'), fmt(float(aw.max()), '.4f'),
                      f'{fmt(x[i], spec)}, {fmt(y[j], spec)}',
                      fmt(float(np.min(m['rear_rdl_rms'])), '.4f'), fmt(float(np.max(m['rear_rdl_rms'])), '.4f'),
@@ -451,7 +456,8 @@ def section_speed(d: Document, run, made):
     for key, title in (('measured_time_domain', 'measured road, time domain'),
                        ('iso_time_domain', 'synthetic road, time domain'),
                        ('iso_frequency_domain', 'design spectrum, frequency domain')):
-        rows = [[fmt(speed, 'g')] + [fmt(sw[key]['seat_aw'][n][i], '.4f') for n in DESIGNS] for i, speed in enumerate(v)]
+        rows = [[fmt(speed, 'g')] + [fmt(sw[key]['seat_aw'][n][i], '.4f') for n in DESIGNS]
+                for i, speed in enumerate(v)]
         d.table(f'speed_{key}', f'seat a_w [m/s²] against speed: {title}',
                 ['speed [km/h]'] + [DESIGN_LABELS[n] for n in DESIGNS], rows)
     d.figure(made, 'speed_sweep')
@@ -530,17 +536,20 @@ def section_method(d: Document, run):
                                               for path, digest in prov['vehicle_sha256'].items())
                                     if prov['vehicle_sha256'] else f'{prov["vehicle_file"]}') + '; the designs: ')
         + ', '.join(f'`{data["design_files"][n]}`' for n in DESIGN_FILES) + ' (exact floats).',
-        f'**Road**: ' + (f'synthetic `iso:{run.road_what}` from seed {run.args.seed} (generator '
-                         f'{data["synthetic_road"]["generator"]["method"]}, spacing v/fs); ' if run.kind == 'iso' else '')
-        + f'measured `{m["file"]}` (sha256 `{prov["measured_road_sha256"][:16]}…`), de-averaged and detrended, not '
+        '**Road**: ' + (f'synthetic `iso:{run.road_what}` from seed {run.args.seed} (generator '
+                        f'{data["synthetic_road"]["generator"]["method"]}, spacing v/fs); '
+                        if run.kind == 'iso' else '')
+        + f'measured `{m["file"]}` (sha256 `{prov["measured_road_sha256"][:16]}…`), '
+          f'de-averaged and detrended, not '
           f'resampled{"" if m["fit"]["resampled"] is None else " (resampled)"}, no high-pass; ISO 8608 fit by '
           f'{m["fit"]["method"]} in {m["fit"]["n_range"][0]:.4g}–{m["fit"]["n_range"][1]:.4g} cycles/m '
           f'(requested 0.011–2.83).',
         f'**Design spectrum**: {run.design_road["label"]}: G_d(n0) = {p.road.gd_n0!r} m³, w = {p.road.w!r}, '
         f'n0 = {p.road.n0:g} cycles/m; rear wheel input delayed by L/v = {run.vehicle.wheelbase / p.speed:.4f} s.',
         f'**Frequency domain**: {p.lines} log-spaced lines over {p.band_hz[0]:g}–{p.band_hz[1]:g} Hz; seat a_w with '
-        f'the exact ISO 2631-1 W_k ({opt["weighting"]}) over 0.5–80 Hz; RMS by the trapezoidal rule in ln f. The curves '
-        f'of the frequency-response and road-against-seat figures are on the same grid (their a_w equals the table\'s: '
+        f'the exact ISO 2631-1 W_k ({opt["weighting"]}) over 0.5–80 Hz; RMS by the trapezoidal rule in ln f. '
+        f'The curves of the frequency-response and road-against-seat figures are on the same grid '
+        f'(their a_w equals the table\'s: '
         + ', '.join(f'{data["frequency_domain"]["checks"][n]["seat_aw_from_curve"]:.6f}' for n in DESIGNS) + ').',
         f'**Optimiser**: grid {opt["grid"]} per variable ({opt["grid"] ** 4:,} half-car candidates in (f, ζ) '
         f'coordinates) plus SLSQP refinement; quarter-car route for comparison; α = {opt["alpha"]:g}; '
@@ -553,7 +562,8 @@ def section_method(d: Document, run):
         f'as the measured road.',
         '**Software**: ' + ', '.join(f'{k} {v}' for k, v in prov['versions'].items() if v)
         + (f'; git {prov["git"]["commit"][:12]}'
-           + (f' with {prov["git"]["modified_files"]} modified tracked file(s)' if prov['git']['modified_files'] else '')
+           + (f' with {prov["git"]["modified_files"]} modified tracked file(s)'
+              if prov['git']['modified_files'] else '')
            if prov.get('git') else '') + f'; {prov["platform"]}.',
         '**Timing**: ' + ', '.join(f'{k} {v:.1f} s' for k, v in data['timing_s'].items()) + '.',
     ]
@@ -561,7 +571,8 @@ def section_method(d: Document, run):
     c = data['commands']
     speed_tables = ('speed_measured_time_domain', 'speed_iso_time_domain', 'speed_iso_frequency_domain')
     lines = [f'# run in {prov["cwd"]}',
-             f'{c["params"]}    # {d.ref("vehicle")}', f'{c["modes"]}    # {d.ref("modes")}, {d.ref("axles")} (reference)',
+             f'{c["params"]}    # {d.ref("vehicle")}',
+             f'{c["modes"]}    # {d.ref("modes")}, {d.ref("axles")} (reference)',
              f'{c["road_fit"]}    # {d.ref("road_fit")}, measured road']
     if run.kind == 'iso':
         lines.append(f'{c["simulate_reference"]}    # {d.ref("road_fit")}, synthetic road (under "road")')
@@ -577,11 +588,14 @@ def section_method(d: Document, run):
     notes = []
     other = [x for x in sw['speeds_kmh'] if x not in sw['cli_speeds_kmh']]
     if other:
-        notes.append(f'`ridecomfort optimize --speed-sweep` computes {", ".join(f"{x:g}" for x in sw["cli_speeds_kmh"])} '
+        notes.append(f'`ridecomfort optimize --speed-sweep` computes '
+                     f'{", ".join(f"{x:g}" for x in sw["cli_speeds_kmh"])} '
                      f'km/h; the speeds {", ".join(f"{x:g}" for x in other)} come from the same '
-                     '`suspension_optimizer.speed_sweep.speed_sweep` at the speeds asked for (each speed is independent).')
+                     '`suspension_optimizer.speed_sweep.speed_sweep` at the speeds asked for '
+                     '(each speed is independent).')
     if not sw['same_as_optimize_cli']:
-        notes.append(f'The measured-road column of the speed sweep drives `{run.road_what}`, which `ridecomfort optimize '
+        notes.append(f'The measured-road column of the speed sweep drives `{run.road_what}`, '
+                     'which `ridecomfort optimize '
                      '--speed-sweep` cannot (it drives the shipped road): it is `speed_sweep(problem, designs, '
                      'road_file=FILE)` of the same problem.')
     notes.append('The report as a whole: the command at the top. Every number it shows is in `report.json`.')

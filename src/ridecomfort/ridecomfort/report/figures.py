@@ -5,7 +5,7 @@ recomputed here except unit conversions (mm, kN/m) and the ISO 8608 class bounda
 are drawn from :data:`road_profile.iso8608.ROAD_CLASSES`.
 
 Conventions: SI units on every axis (mm and kN/m where they read better), log axes for PSDs
-and transfer functions, one colour per design in every figure (:data:`COLOURS`), fonts of
+and transfer functions, one colour per design in every figure (:data:`COLORS`), fonts of
 at least 9 pt, figures about 8-11 in wide at 120 dpi.
 """
 
@@ -20,8 +20,8 @@ import numpy as np
 from .compute import DESIGN_LABELS, DESIGNS, TD_PLOTTED
 
 #: One colour per design in every figure (Okabe-Ito, colour-blind safe).
-COLOURS = {'reference': '#222222', 'quarter_car': '#E69F00', 'optimum': '#0072B2'}
-ROAD_COLOURS = {'synthetic': '#009E73', 'measured': '#CC79A7', 'road_accel': '#8C564B'}
+COLORS = {'reference': '#222222', 'quarter_car': '#E69F00', 'optimum': '#0072B2'}
+ROAD_COLORS = {'synthetic': '#009E73', 'measured': '#CC79A7', 'road_accel': '#8C564B'}
 BAG_PALETTE = ('#009E73', '#CC79A7', '#56B4E9', '#D55E00', '#F0E442', '#999999')
 #: Bag labels drawn in a design's colour (the demo's before/after drives).
 BAG_DESIGN = {'before': 'reference', 'reference': 'reference', 'ref': 'reference', 'after': 'optimum',
@@ -39,11 +39,11 @@ STYLE = {
 }
 
 
-def bag_colours(labels) -> dict:
+def bag_colors(labels) -> dict:
     out, spare = {}, iter(BAG_PALETTE)
     for label in labels:
         design = BAG_DESIGN.get(label.lower())
-        out[label] = COLOURS[design] if design and COLOURS[design] not in out.values() else next(spare, '#777777')
+        out[label] = COLORS[design] if design and COLORS[design] not in out.values() else next(spare, '#777777')
     return out
 
 
@@ -107,9 +107,9 @@ class Figures:
                 fs.append(f)
                 zs.append(z)
                 hollow = name == 'quarter_car'          # open markers: visible on top of the optimum's
-                ax.plot(f, z, marker=marker, markersize=12 if hollow else 9, linestyle='none', color=COLOURS[name],
-                        markerfacecolor='none' if hollow else COLOURS[name],
-                        markeredgecolor=COLOURS[name] if hollow else 'white', markeredgewidth=2.0 if hollow else 0.8,
+                ax.plot(f, z, marker=marker, markersize=12 if hollow else 9, linestyle='none', color=COLORS[name],
+                        markerfacecolor='none' if hollow else COLORS[name],
+                        markeredgecolor=COLORS[name] if hollow else 'white', markeredgewidth=2.0 if hollow else 0.8,
                         zorder=4 if hollow else 3, label=f'{DESIGN_LABELS[name]}, {side} axle ({f:.3f} Hz, ζ {z:.3f})')
         f_pad, z_pad = 0.12 * (max(fs) - min(fs)), 0.12 * (max(zs) - min(zs))
         ax.set_xlim(min(fs) - f_pad, max(fs) + f_pad)
@@ -133,7 +133,7 @@ class Figures:
         fig = self.new(9, 2.9 * len(roads) + 0.6)
         axes = fig.subplots(len(roads), 1, squeeze=False)[:, 0]
         for ax, (kind, road, title) in zip(axes, roads):
-            ax.plot(road['distance'], 1e3 * road['elevation'], color=ROAD_COLOURS[kind], linewidth=0.8)
+            ax.plot(road['distance'], 1e3 * road['elevation'], color=ROAD_COLORS[kind], linewidth=0.8)
             ax.set_title(title, loc='left')
             ax.set_ylabel('elevation [mm]')
             ax.set_xlim(road['distance'][0], road['distance'][-1])
@@ -199,9 +199,9 @@ class Figures:
                 ax.text(*at, cname, ha='center', va='center', fontsize=12, fontweight='bold', color='0.3',
                         zorder=7, bbox=dict(boxstyle='round,pad=0.15', facecolor='white', edgecolor='none',
                                             alpha=0.8))
-        ax.plot(n, G, color=ROAD_COLOURS[kind], linewidth=0.6, alpha=0.55, zorder=3,
+        ax.plot(n, G, color=ROAD_COLORS[kind], linewidth=0.6, alpha=0.55, zorder=3,
                 label=f'Welch PSD ({pf.psd.segments} segments of {pf.psd.segment_m:.0f} m, Hann)')
-        ax.plot(pf.bands.centre, pf.bands.G, 'o', color=ROAD_COLOURS[kind], markeredgecolor='black',
+        ax.plot(pf.bands.center, pf.bands.G, 'o', color=ROAD_COLORS[kind], markeredgecolor='black',
                 markersize=6, zorder=5, label=f'{pf.bands_name} band means (fitted)')
         lo, hi = fit['n_range']
         band = np.geomspace(lo, hi, 50)
@@ -214,7 +214,8 @@ class Figures:
         if kind == 'synthetic':
             nom = fit['nominal']
             ax.plot(grid, nom['Gd_n0'] * (grid / n0) ** -nom['w'], color='0.2', linewidth=1.0, linestyle=':',
-                    zorder=4, label=f'nominal class {nom["iso_class"]}: G_d(n0) = {nom["Gd_n0"]:.3e} m³, w = {nom["w"]:g}')
+                    zorder=4,
+                    label=f'nominal class {nom["iso_class"]}: G_d(n0) = {nom["Gd_n0"]:.3e} m³, w = {nom["w"]:g}')
         for edge in (lo, hi):
             ax.axvline(edge, color='#B8860B', linewidth=0.9, linestyle='-.', zorder=2)
         ax.plot([], [], color='#B8860B', linestyle='-.', linewidth=0.9,
@@ -254,7 +255,7 @@ class Figures:
         ]
         for ax, key, ylabel, title, label in panels:
             for name in DESIGNS:
-                ax.loglog(f, c[name][key], color=COLOURS[name], label=label(name),
+                ax.loglog(f, c[name][key], color=COLORS[name], label=label(name),
                           linestyle='--' if name == 'quarter_car' else '-')
             ax.set_xlim(f[0], f[-1])
             top = max(np.max(c[name][key]) for name in DESIGNS)
@@ -276,7 +277,7 @@ class Figures:
     #: Length of the zoomed window of the time histories, s (around the worst second).
     ZOOM_S = 5.0
 
-    def _history_panels(self, fig, series: dict, colours: dict, labels: dict, stats: dict, travel: float):
+    def _history_panels(self, fig, series: dict, colors: dict, labels: dict, stats: dict, travel: float):
         """Four rows (seat acceleration, running a_w, rear RDL, rear deflection): the whole ride on
         the left, a ZOOM_S window around the first series' MTVV on the right (when the ride is long
         enough). In each panel the trace with the larger RMS is drawn behind."""
@@ -309,10 +310,10 @@ class Figures:
                     s_ = series[k]
                     t = s_['t'] if key in ('seat_accel', 'running_rms') else s_.get('axles_t', s_['t'])
                     if key == 'running_rms':
-                        ax.plot(t, s_[key], color=colours[k], linewidth=1.5)
-                        ax.axhline(stats[k]['aw'], color=colours[k], linewidth=1.0, linestyle=':')
+                        ax.plot(t, s_[key], color=colors[k], linewidth=1.5)
+                        ax.axhline(stats[k]['aw'], color=colors[k], linewidth=1.0, linestyle=':')
                     else:
-                        ax.plot(t, scale * s_[key], color=colours[k], linewidth=0.8 if ax is left[r] else 1.2)
+                        ax.plot(t, scale * s_[key], color=colors[k], linewidth=0.8 if ax is left[r] else 1.2)
                 if key == 'rear_rdl':
                     ax.axhline(-1.0, color='#D55E00', linewidth=1.0, linestyle='--')
                 if key == 'rear_deflection':
@@ -325,7 +326,7 @@ class Figures:
                 continue
             for i, k in enumerate(present):
                 left[r].text(0.008, 0.96 - 0.17 * i, f'{labels[k]}: {text(stats[k])}', transform=left[r].transAxes,
-                             ha='left', va='top', color=colours[k], fontsize=9, fontweight='bold',
+                             ha='left', va='top', color=colors[k], fontsize=9, fontweight='bold',
                              bbox=dict(boxstyle='square,pad=0.15', facecolor='white', edgecolor='none', alpha=0.85))
             lo, hi = left[r].get_ylim()
             if key == 'running_rms':
@@ -339,8 +340,8 @@ class Figures:
             right[0].set_title(f'zoom {window[0]:.1f}–{window[1]:.1f} s: the worst second', fontsize=10, loc='left')
             for ax in left:
                 ax.axvspan(*window, color='#F0E442', alpha=0.25, linewidth=0, zorder=0)
-        handles = [Line2D([], [], color=colours[k], linewidth=2.2, label=labels[k]) for k in order]
-        handles += [Line2D([], [], color=colours[order[0]], linestyle=':', label='overall a_w'),
+        handles = [Line2D([], [], color=colors[k], linewidth=2.2, label=labels[k]) for k in order]
+        handles += [Line2D([], [], color=colors[order[0]], linestyle=':', label='overall a_w'),
                     Line2D([], [], color='#D55E00', linestyle='--',
                            label=f'lift-off (RDL = −1); allowable travel ±{1e3 * travel:g} mm')]
         fig.legend(handles=handles, loc='outside lower center', ncol=len(handles), frameon=False)
@@ -355,7 +356,7 @@ class Figures:
             stats[n] = {'seat_rms': r['seat_accel_rms'], 'aw': r['seat_aw'], 'mtvv': r['seat_mtvv'],
                         'rdl_rms': r['rdl']['rear']['rms'], 'defl_3sigma': r['deflection']['rear']['three_sigma']}
         fig = self.new(12, 9)
-        self._history_panels(fig, series, COLOURS, DESIGN_LABELS, stats, td['allowable_travel_m'])
+        self._history_panels(fig, series, COLORS, DESIGN_LABELS, stats, td['allowable_travel_m'])
         ref = td['designs']['reference']
         road = Path(self.run.road_text).name if self.run.kind == 'file' else (
             f'synthetic class {self.run.road_what} road, seed {ref["road"]["generator"]["seed"]}')
@@ -395,14 +396,14 @@ class Figures:
                 hs.set_edgecolor('white')
                 hs.set_linewidth(0)
                 ax.contour(x, y, bad, levels=[0.5], colors='white', linewidths=1.8)
-            ax.plot(best[xk] * scale, best[yk] * scale, marker='*', markersize=18, color=COLOURS['optimum'],
+            ax.plot(best[xk] * scale, best[yk] * scale, marker='*', markersize=18, color=COLORS['optimum'],
                     markeredgecolor='white', markeredgewidth=1.3, linestyle='none', clip_on=False, zorder=10)
             ax.set_xlabel(f'front {which} {sym}_f [{unit}]')
             ax.set_ylabel(f'rear {which} {sym}_r [{unit}]')
             ax.set_title(label.split(' [')[0], loc='left')
             ax.grid(False)
         cons = self.data['optimize']['constraints']
-        handles = [Line2D([], [], marker='*', markersize=14, linestyle='none', color=COLOURS['optimum'],
+        handles = [Line2D([], [], marker='*', markersize=14, linestyle='none', color=COLORS['optimum'],
                           markeredgecolor='white',
                           label='half-car optimum' if self.data['optimize']['optimum']['feasible']
                           else 'half-car result: least-violating design (none is feasible)')]
@@ -411,7 +412,8 @@ class Figures:
             handles.append(Patch(facecolor='none', edgecolor='none', label=f'whole map feasible ({limits})'))
         else:
             handles.append(Patch(facecolor='0.75', edgecolor='black', hatch='///',
-                                 label=f'infeasible: violates {limits} ({100 * (1 - feasible.mean()):.0f} % of the map)'))
+                                 label=f'infeasible: violates {limits} '
+                                       f'({100 * (1 - feasible.mean()):.0f} % of the map)'))
         fig.legend(handles=handles, loc='outside lower center', ncol=2, frameon=False)
         if which == 'stiffness':
             where = (f'k over f = {cons["natural_frequency_hz"][0]:g}–{cons["natural_frequency_hz"][1]:g} Hz, '
@@ -440,10 +442,10 @@ class Figures:
                   ('iso_frequency_domain', ':', None, 'ISO spectrum, frequency domain'))
         for name in DESIGNS:
             for key, ls, marker, _ in styles:
-                ax.plot(v, sw[key]['seat_aw'][name], color=COLOURS[name], linestyle=ls, marker=marker,
+                ax.plot(v, sw[key]['seat_aw'][name], color=COLORS[name], linestyle=ls, marker=marker,
                         markersize=5, linewidth=1.8 if ls == '-' else 1.4)
         from matplotlib.lines import Line2D
-        design_legend = ax.legend(handles=[Line2D([], [], color=COLOURS[n], linewidth=2.5, label=DESIGN_LABELS[n])
+        design_legend = ax.legend(handles=[Line2D([], [], color=COLORS[n], linewidth=2.5, label=DESIGN_LABELS[n])
                                            for n in DESIGNS], loc='upper left', title='design')
         ax.add_artist(design_legend)
         measured = Path(sw['measured_time_domain']['road']['file']).name
@@ -470,10 +472,10 @@ class Figures:
         f = c['freq_hz']
         fig = self.new(8.5, 5.4)
         ax = fig.add_subplot()
-        ax.plot(f, c['road_accel_psd'], color=ROAD_COLOURS['road_accel'], linewidth=2.2,
+        ax.plot(f, c['road_accel_psd'], color=ROAD_COLORS['road_accel'], linewidth=2.2,
                 label='road (front wheel) vertical acceleration')
         for name in DESIGNS:
-            ax.plot(f, c[name]['seat_accel_psd'], color=COLOURS[name],
+            ax.plot(f, c[name]['seat_accel_psd'], color=COLORS[name],
                     linestyle='--' if name == 'quarter_car' else '-',
                     label=f'seat, {DESIGN_LABELS[name]} (peak {checks[name]["seat_accel_psd_peak_hz"]:.2f} Hz)')
         ax.set_xlabel('frequency f [Hz]')
@@ -508,14 +510,14 @@ class Figures:
     def bag_histories(self):
         bags = self.data['bags']
         series = self.arrays['bags']
-        colours = bag_colours(series)
+        colors = bag_colors(series)
         stats = {}
         for label, r in bags.items():
             stats[label] = {'seat_rms': r['unweighted_rms'], 'aw': r['aw'], 'mtvv': r['mtvv'],
                             'rdl_rms': r.get('rdl', {}).get('rear', {}).get('rms', math.nan),
                             'defl_3sigma': r.get('deflection', {}).get('rear', {}).get('three_sigma', math.nan)}
         fig = self.new(12, 9)
-        axes = self._history_panels(fig, series, colours, {k: k for k in series}, stats,
+        axes = self._history_panels(fig, series, colors, {k: k for k in series}, stats,
                                     self.data['time_domain']['allowable_travel_m'])
         axes[0].set_ylabel('seat accel. − mean [m/s²]')
         axes[-1].set_xlabel('time since the first seat sample [s]')

@@ -32,7 +32,7 @@ DURATION_S = 20.0
 WINDOW_S = 3.0
 FIGURE_FILE = 'nonlinear_tire_load.png'
 AXLES = ('front', 'rear')
-COLOURS = {'nonlinear': '#0072B2', 'linear': '#E69F00', 'lift_off': '#D55E00'}
+COLORS = {'nonlinear': '#0072B2', 'linear': '#E69F00', 'lift_off': '#D55E00'}
 
 
 def compute_nonlinear(run) -> None:
@@ -120,12 +120,12 @@ def _draw(figs, s: dict, info: dict):
         load_ax, defl_ax = axes[2 * k], axes[2 * k + 1]
         for ax in (load_ax, defl_ax):
             for start, end in _intervals(a['lifted'][sel], t[sel]):
-                ax.axvspan(start, end, color=COLOURS['lift_off'], alpha=0.18, linewidth=0,
+                ax.axvspan(start, end, color=COLORS['lift_off'], alpha=0.18, linewidth=0,
                            zorder=0)
         for ax, key, scale in ((load_ax, 'tire_load', 1e-3), (defl_ax, 'deflection', 1e3)):
-            ax.plot(t[sel], scale * a[f'{key}_linear'][sel], color=COLOURS['linear'],
+            ax.plot(t[sel], scale * a[f'{key}_linear'][sel], color=COLORS['linear'],
                     linewidth=1.0)
-            ax.plot(t[sel], scale * a[f'{key}_nonlinear'][sel], color=COLOURS['nonlinear'],
+            ax.plot(t[sel], scale * a[f'{key}_nonlinear'][sel], color=COLORS['nonlinear'],
                     linewidth=1.3)
         load_ax.axhline(0.0, color='0.3', linewidth=0.8)
         load_ax.axhline(1e-3 * a['static_load'], color='0.5', linewidth=0.8, linestyle=':')
@@ -142,9 +142,9 @@ def _draw(figs, s: dict, info: dict):
                           fontsize=10, loc='left')
     axes[-1].set_xlim(lo, hi)
     axes[-1].set_xlabel('time [s]')
-    handles = [Line2D([], [], color=COLOURS['nonlinear'], linewidth=2, label='nonlinear model'),
-               Line2D([], [], color=COLOURS['linear'], linewidth=2, label='linear model'),
-               Patch(color=COLOURS['lift_off'], alpha=0.25,
+    handles = [Line2D([], [], color=COLORS['nonlinear'], linewidth=2, label='nonlinear model'),
+               Line2D([], [], color=COLORS['linear'], linewidth=2, label='linear model'),
+               Patch(color=COLORS['lift_off'], alpha=0.25,
                      label='wheel off the ground (nonlinear)'),
                Line2D([], [], color='0.5', linestyle=':', label='static load')]
     if any(s[axle][f'{kind}_travel'] is not None for axle in AXLES

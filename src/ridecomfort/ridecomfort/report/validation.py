@@ -25,7 +25,7 @@ CHANNEL_LABELS = {
     'front_body': 'body above the front axle',
     'rear_body': 'body above the rear axle',
 }
-COLOURS = {'test': '#222222', 'mr': '#CC79A7', 'sr': '#009E73'}
+COLORS = {'test': '#222222', 'mr': '#CC79A7', 'sr': '#009E73'}
 MAX_PANELS = 4
 
 
@@ -152,7 +152,7 @@ def draw(figures):
                     psd['freq_hz'],
                     psd[key],
                     style,
-                    color=COLOURS[key],
+                    color=COLORS[key],
                     linewidth=1.8 if key == 'test' else 1.4,
                     label=f'{label}: a_w {aw:.3f}{err}',
                 )
@@ -187,7 +187,7 @@ def draw(figures):
         ):
             y = [math.nan if x is None else x for x in table[key]]
             ax.plot(
-                v, y, linestyle=style, marker=marker, color=COLOURS[key], markersize=7, label=label
+                v, y, linestyle=style, marker=marker, color=COLORS[key], markersize=7, label=label
             )
         ax.set_xlabel('speed [km/h]')
         ax.set_ylabel('seat a_w (W_k) [m/s²]')
