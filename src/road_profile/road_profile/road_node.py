@@ -26,10 +26,11 @@ ahead of the slowest consumer: a consumer whose progress topic is there but that
 reported in this ride holds the road at the lead from its start (a vehicle still loading its
 kernel, a comfort monitor still estimating the rate), until it reports or ``report_timeout_s``
 of wall time has passed since the first block (a consumer that listens to another stream and
-never reports then no longer holds the road; a warning names it). Why that is enough for zero loss: every message a consumer has not yet taken
-lies within the lead, so a queue of each stream that holds more than the lead (plus one block)
-never overflows: the vehicle's publishers keep 2000 samples, the comfort monitor's and the
-recorder's subscriptions 5000 and 10000, the lead is at most 1000 samples. Mode ``realtime``
+never reports then no longer holds the road; a warning names it). Why that is enough for zero
+loss: every message a consumer has not yet taken lies within the lead, so a queue of each
+stream that holds more than the lead (plus one block) never overflows: the vehicle's publishers
+keep 2000 samples, the comfort monitor's and the recorder's subscriptions 5000 (Fast DDS's
+cap), the lead is at most 1000 samples. Mode ``realtime``
 keeps ride time = wall time x ``rate_factor``, catching up by whole blocks so the average rate
 is exact.
 """
