@@ -1,9 +1,11 @@
 """Every node starts with no arguments (and with the config files), and exits cleanly on SIGINT
 and SIGTERM: status 0, no traceback."""
 
+import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -108,3 +110,50 @@ def test_a_wedged_teardown_is_ended_by_the_watchdog():
             p.wait()
     assert code == 1, (code, out)
     assert 'Timeout' in out and 'destroy_node' in out, out
+
+
+def _processes_naming(text: str) -> list[int]:
+    """PIDs of live processes whose command line holds ``text``."""
+    found = []
+    for entry in Path('/proc').iterdir():
+        if entry.name.isdigit():
+            try:
+                cmdline = (entry / 'cmdline').read_bytes().replace(b'\0', b' ').decode(errors='replace')
+                state = next((line for line in (entry / 'status').read_text().splitlines()
+                              if line.startswith('State:')), '')
+            except OSError:
+                continue
+            if text in cmdline and 'zombie' not in state:
+                found.append(int(entry.name))
+    return found
+
+
+def test_graph_runner_stopped_by_sigterm_stops_its_nodes(tmp_path):
+    """``kill`` (SIGTERM) of ``ridecomfort graph`` on an endless road acts as Ctrl-C: the drive
+    ends with its summary (status 0) and the runner stops its node processes on the way out
+    (they name their parameter files under its --out directory); none is left running."""
+    out = tmp_path / 'graph'
+    p = subprocess.Popen([str(BIN / 'ridecomfort'), 'graph', '--road', 'iso:C', '--length-m', '0', '--out',
+                          str(out)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        vehicle_log = out / 'logs' / 'vehicle.log'
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and p.poll() is None:
+            if vehicle_log.is_file() and 'new ride' in vehicle_log.read_text(errors='replace'):
+                break
+            time.sleep(0.1)                                   # polling a file, not a timing
+        assert p.poll() is None and 'new ride' in vehicle_log.read_text(errors='replace')
+        assert len(_processes_naming(str(out))) >= 4          # vehicle, comfort, optimizer, road
+        p.send_signal(signal.SIGTERM)
+        assert p.wait(90) == 0
+        assert 'stopped' in p.stdout.read()
+        deadline = time.monotonic() + 30
+        while _processes_naming(str(out)) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not _processes_naming(str(out))
+    finally:
+        if p.poll() is None:
+            p.kill()
+        for pid in _processes_naming(str(out)):
+            os.kill(pid, signal.SIGKILL)
+        p.wait()

@@ -430,6 +430,69 @@ def test_recorder_sim_time_and_log_time(tmp_path, log_time):
         assert s.stamp_ns.tolist() == stamps[3:]
 
 
+def test_recorder_header_time_dates_tf_and_latched_messages_and_leaves_hidden_topics_out(tmp_path):
+    """log_time header: an unstamped message that arrives before anything dated (a latched
+    String) waits for the first date and takes it; a TFMessage (/tf_static, /tf) is dated by its
+    first transform's stamp; nothing in the bag is wall time. A hidden topic (an action's
+    _action/status) under the prefixes is left out, as ros2 bag record does."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from geometry_msgs.msg import TransformStamped
+    from ridecomfort_ros import contract
+    from sensor_msgs.msg import Imu
+    from std_msgs.msg import String
+    from tf2_msgs.msg import TFMessage
+    out = tmp_path / 'header'
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+    def tf(t_ns):
+        x = TransformStamped()
+        x.header.stamp.sec, x.header.stamp.nanosec = divmod(t_ns, 10**9)
+        return TFMessage(transforms=[x])
+    dated = [2_000_000_000 + k * 10_000_000 for k in range(1, 11)]
+    with ros_context() as ctx:
+        node = Node('test_publisher', context=ctx)
+        note_pub = node.create_publisher(String, '/vehicle/note', latched)
+        note_pub.publish(String(data='latched before anything dated'))
+        hidden_pub = node.create_publisher(String, '/vehicle/_action/status', latched)
+        hidden_pub.publish(String(data='hidden'))
+        tf_pub = node.create_publisher(TFMessage, '/tf', 100)
+        imu_pub = node.create_publisher(Imu, '/vehicle/seat/imu', contract.STREAM_QOS)
+        rec = BagRecorder(context=ctx, parameter_overrides=[
+            Parameter('output', value=str(out)), Parameter('log_time', value='header'),
+            Parameter('discovery_period', value=0.1)])
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        ex.add_node(rec)
+        try:
+            assert spin_until(ex, lambda: {'/vehicle/note', '/tf', '/vehicle/seat/imu'} <= set(rec._state)
+                              and imu_pub.get_subscription_count() and tf_pub.get_subscription_count()
+                              and rec.taken == 1, 60.0)
+            assert rec.received == 0                                  # the String waits for a date
+            static_pub = node.create_publisher(TFMessage, '/tf_static', latched)
+            static_pub.publish(tf(1_500_000_000))                     # a static transform, stamped
+            assert spin_until(ex, lambda: rec.received == 2, 60.0), rec.received
+            for t in dated:
+                tf_pub.publish(tf(t))
+                imu_pub.publish(_stamped(Imu, t))
+            assert spin_until(ex, lambda: rec.received == 22, 60.0), rec.received
+            assert '/vehicle/_action/status' not in rec._state
+        finally:
+            rec.destroy_node()
+            node.destroy_node()
+            ex.shutdown()
+    with BagReader(out) as r:
+        info = r.info()
+        times = {t: [m.log_time_ns for m in r.messages(decode=False) if m.topic == t]
+                 for t in ('/tf_static', '/vehicle/note', '/tf', '/vehicle/seat/imu')}
+    assert {t['name'] for t in info['topics']} == {'/tf_static', '/vehicle/note', '/tf', '/vehicle/seat/imu'}
+    assert times['/tf'] == dated and times['/vehicle/seat/imu'] == dated
+    assert times['/tf_static'] == [1_500_000_000] and times['/vehicle/note'] == [1_500_000_000]
+    assert info['start_ns'] == 1_500_000_000 and info['end_ns'] == max(dated)
+
+
 # -- zero loss against a paced producer running flat out ----------------------------------------
 
 def _producer(*args):

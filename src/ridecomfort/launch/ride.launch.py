@@ -20,7 +20,7 @@ import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
@@ -49,16 +49,33 @@ ROAD_ARGUMENTS = {'source': str, 'road_class': str, 'file': str, 'speed_kmh': fl
                   'seed': int, 'mode': str, 'rate_factor': float}
 
 
+def _typed(context, name, kind):
+    """The launch argument ``name`` as ``kind``, checked here, before any process starts: a
+    value refused later, while launch_ros evaluates a Node's parameters, leaves the nodes started
+    before it running after launch has given up (launch 3.4)."""
+    text = LaunchConfiguration(name).perform(context)
+    if kind is str:
+        return ParameterValue(text, value_type=str)
+    if kind is bool:
+        if text.lower() not in ('true', 'false', '1', '0', 'yes', 'no'):
+            raise ValueError(f'launch argument {name}:={text!r}: expected true or false')
+        return text.lower() in ('true', '1', 'yes')
+    try:
+        return kind(text)
+    except ValueError:
+        raise ValueError(f'launch argument {name}:={text!r}: expected '
+                         f'{"a number" if kind is float else "an integer"}') from None
+
+
 def _nodes(context):
     config = os.path.join(get_package_share_directory('ridecomfort'), 'config')
     namespace = namespace_of(LaunchConfiguration('namespace').perform(context))
     vehicle = LaunchConfiguration('vehicle').perform(context) or os.path.join(config, VEHICLE_FILE)
-    record = LaunchConfiguration('record').perform(context).lower() in ('true', '1', 'yes')
-    sim_time = ParameterValue(LaunchConfiguration('use_sim_time'), value_type=bool)
+    record = _typed(context, 'record', bool)
+    sim_time = _typed(context, 'use_sim_time', bool)
     counts = handshake(record)
     extra = {
-        'road': {name: ParameterValue(LaunchConfiguration(name), value_type=kind)
-                 for name, kind in ROAD_ARGUMENTS.items()} | counts['road'],
+        'road': {name: _typed(context, name, kind) for name, kind in ROAD_ARGUMENTS.items()} | counts['road'],
         'vehicle': {'frame_prefix': frame_prefix(namespace)} | counts['vehicle'],
         'optimizer': {'use_sim_time': sim_time},
         'recorder': {'output': LaunchConfiguration('output'), 'use_sim_time': sim_time} | RECORDER_PARAMETERS,
@@ -69,9 +86,11 @@ def _nodes(context):
             continue
         spec = NODES[role]
         files = [vehicle if f == VEHICLE_FILE else os.path.join(config, f) for f in spec.files]
+        # a node that exits (a refused parameter, a crash) ends the whole graph, not just itself
         nodes.append(Node(package=spec.package, executable=spec.executable, name=spec.name,
                           namespace=namespace or None, output='screen',
-                          parameters=files + ([extra[role]] if role in extra else [])))
+                          parameters=files + ([extra[role]] if role in extra else []),
+                          on_exit=Shutdown(reason=f'{spec.name} exited')))
     return nodes
 
 

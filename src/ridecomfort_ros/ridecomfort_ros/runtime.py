@@ -87,8 +87,11 @@ def run(make_node: Callable, name: str, args=None, make_executor: Callable | Non
     rclpy.init(args=args)
     node, code = None, 0
     try:
-        node = make_node()
+        # the executor first: a signal landing while the node is built (launch stopping a graph
+        # whose road was refused) shuts the context down, and an executor built after that
+        # fails half-way (rclpy then prints an AttributeError from its __del__)
         executor = SingleThreadedExecutor() if make_executor is None else make_executor()
+        node = make_node()
         executor.add_node(node)
         while rclpy.ok() and not interrupted and not (done is not None and done(node)):
             executor.spin_once(timeout_sec=SPIN_WAKE_S)
