@@ -52,6 +52,12 @@ TIMEOUT_S = 120.0
 ZERO_SIGNAL = ('crest_factor', 'mtvv_ratio', 'vdv_ratio')
 #: Result keys whose null means "not asked for" (an option left off), never a lost number.
 OPTION_ECHOES = ('highpass_m', 'resampled', 'envelope_m')
+#: Result keys null by design where a record does not say them: a bag analysed without the
+#: vehicle file does not know where the stops are (comfort_eval.events.STOP_KEYS, stops_from);
+#: the linear model's RDL statistics exist for a nonlinear ride only, and an RDL needs a static
+#: load above zero.
+NOT_RECORDED = ('linear_rdl', 'rdl', 'stops_from', 'bump_stop_fraction', 'rebound_stop_fraction',
+                'stop_fraction', 'stop_events', 'max_stop_force_N')
 PARSE_ONLY = ('import sys\nfrom ridecomfort.cli import build_parser\n'
               'build_parser().parse_args(sys.argv[1:])\nprint("{}")\n')
 
@@ -117,7 +123,7 @@ def run_case(case: Case, workdir: Path) -> Outcome:
     if case.expect == 'error':
         outcome.nonsense = 'nonsense accepted'
     else:
-        bad = _non_finite(result, case.undefined + OPTION_ECHOES)
+        bad = _non_finite(result, case.undefined + OPTION_ECHOES + NOT_RECORDED)
         if bad:
             outcome.nonsense = f'null/non-finite number at {bad}'
         elif case.check:
@@ -168,11 +174,14 @@ EITHER = {
     ('report', '--seed', '0'), ('optimize', '--alpha', '0'), ('report', '--alpha', '0'),
     ('graph', '--length-m', '0'), ('view', '--port', '0'),
     ('optimize', '--gd', '0'),                      # documented: 0 = the class's level
+    ('optimize', '--check-seed', '0'), ('validate', '--seed', '0'),
+    ('optimize', '--check-designs', '0'),           # documented: only the three reported designs
 }
 for flag in ('--kf-bounds', '--kr-bounds', '--cf-bounds', '--cr-bounds'):
     EITHER.add(('optimize', flag, '0,0'))           # documented: [0, 0] = implied by the constraints
 RESULT_LISTS = {('frf', '--freqs'): {'0.5,1', '1,2,3'}, ('report', '--speeds'): {'0.5,1', '1,2,3'},
-                ('evaluate', '--axis-factors'): {'1,2,3'}}
+                ('evaluate', '--axis-factors'): {'1,2,3'}, ('validate', '--speeds-kmh'): {'1,2,3'},
+                ('identify', '--speeds-kmh'): {'1,2,3'}, ('report', '--validate-speeds-kmh'): {'1,2,3'}}
 
 
 def _verbs(parser, path=()):
@@ -668,6 +677,8 @@ def main(argv=None) -> int:
     parser.add_argument('--only', help='run the cases whose input contains this text')
     args = parser.parse_args(argv)
     sys.path[:0] = SRC_PATH.split(os.pathsep)
+    from comfort_eval.events import STOP_KEYS
+    assert set(STOP_KEYS) <= set(NOT_RECORDED), 'NOT_RECORDED must list comfort_eval.events.STOP_KEYS'
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     root = Path(tempfile.mkdtemp(prefix='ridecomfort-robustness-'))
     try:

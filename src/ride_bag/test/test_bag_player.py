@@ -102,6 +102,14 @@ class Listener:
     def matched(self, n=3):
         return all(s.get_publisher_count() >= 1 for s in self.subs[:n])
 
+    def poll(self, limit: int) -> int:
+        """Take up to ``limit`` queued IMU messages without waiting for the executor to wake for
+        them (a subscription drained from outside the executor is not always woken for what is
+        left under load); returns how many messages it holds."""
+        for m, _ in take_queued(self.subs[0], limit):
+            self.imu.append(int(m.linear_acceleration.x))
+        return len(self.imu)
+
 
 def _call(ex, node, service, timeout=60.0):
     from std_srvs.srv import Trigger
@@ -328,7 +336,7 @@ def test_player_backpressure_into_slow_subscriber(tmp_path):
                               or p.poll() is not None, 120.0)
             assert p.poll() is None, lines.text()
             assert listener.imu == []
-            assert spin_until(ex, lambda: len(listener.imu) >= passes * n, 300.0)
+            assert spin_until(ex, lambda: listener.poll(49) >= passes * n, 300.0), len(listener.imu)
             assert spin_until(ex, lambda: p.poll() is not None, 60.0)
         finally:
             slow.destroy_node()
