@@ -23,7 +23,8 @@ from comfort_eval.metrics import aw_from_psd, evaluate
 from comfort_eval.streaming import StreamingEvaluator
 from timing import median_time  # noqa: E402
 
-REFERENCE = Path(__file__).resolve().parents[1] / 'tests' / 'reference' / 'iso2631_1_weighting_factors.csv'
+REFERENCE = (Path(__file__).resolve().parents[1] / 'src' / 'comfort_eval' / 'test' / 'reference'
+             / 'iso2631_1_weighting_factors.csv')
 
 
 

@@ -54,10 +54,12 @@ ZERO_SIGNAL = ('crest_factor', 'mtvv_ratio', 'vdv_ratio')
 OPTION_ECHOES = ('highpass_m', 'resampled', 'envelope_m')
 #: Result keys null by design where a record does not say them: a bag analysed without the
 #: vehicle file does not know where the stops are (comfort_eval.events.STOP_KEYS, stops_from);
-#: the linear model's RDL statistics exist for a nonlinear ride only, and an RDL needs a static
-#: load above zero.
-NOT_RECORDED = ('linear_rdl', 'rdl', 'stops_from', 'bump_stop_fraction', 'rebound_stop_fraction',
-                'stop_fraction', 'stop_events', 'max_stop_force_N')
+#: the linear model's RDL statistics exist for a nonlinear ride only.
+NOT_RECORDED = ('stops_from', 'bump_stop_fraction', 'rebound_stop_fraction', 'stop_fraction', 'stop_events',
+                'max_stop_force_N', 'linear_rdl', 'rdl_rms_linear', 'rdl_min_linear', 'rdl_max_abs_linear',
+                'lift_off_fraction_linear')
+#: An RDL is a load over the static load: undefined for a static load of zero.
+ZERO_STATIC_LOAD = ('rdl', 'rdl_rms', 'rdl_min', 'rdl_max_abs', 'rdl_3sigma')
 PARSE_ONLY = ('import sys\nfrom ridecomfort.cli import build_parser\n'
               'build_parser().parse_args(sys.argv[1:])\nprint("{}")\n')
 
@@ -524,7 +526,7 @@ def file_cases(f: Files) -> list[Case]:
     make_bag(static, static=(0.0, 2600.0))
     f.labels[str(static)] = '<bag_static0>'
     cases.append(Case('bags', 'bag analyze with a zero static tyre load', ['bag', 'analyze', str(static), '--json'],
-                      'either'))
+                      'either', undefined=ZERO_STATIC_LOAD))
     return cases
 
 

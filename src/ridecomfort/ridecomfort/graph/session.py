@@ -131,8 +131,12 @@ class DriveClock:
             self.first_wall = info['source_timestamp'] * 1e-9
 
     def _on_progress(self, msg: Header, info):
-        if self.last_stamp_s is not None and self.last_wall is None and seconds(msg.stamp) >= self.last_stamp_s - 1e-6:
-            self.last_wall = info['source_timestamp'] * 1e-9
+        # the latched report of the drive before (the same road ends at the same stamp) was sent
+        # before this drive's first sample: it is not this drive's end
+        wall = info['source_timestamp'] * 1e-9
+        if self.last_stamp_s is not None and self.last_wall is None and self.first_wall is not None \
+                and wall >= self.first_wall and seconds(msg.stamp) >= self.last_stamp_s - 1e-6:
+            self.last_wall = wall
 
     @property
     def done(self) -> bool:
