@@ -54,7 +54,8 @@ its first message is written; later ones at most every ``progress_period`` (and 
 messages stop).
 
 The road node (fast mode) publishes a block of ride time only while it stays at most
-``max_lead_s`` (and ``max_lead_samples``) ahead of the slowest reporting consumer. Every stream
+``max_lead_s`` (and ``max_lead_samples``) ahead of the slowest consumer (one that has not
+reported in this ride holds it at the lead from the start, up to its ``report_timeout_s``). Every stream
 of the graph carries ride-time stamps, and a recorded topic's messages are written in the order
 they were published, so when the recorder has reported progress P, every message of a recorded
 stream not yet written has a stamp in (P, P + lead + one block]: its backlog (published, not yet

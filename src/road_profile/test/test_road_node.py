@@ -162,20 +162,28 @@ def test_nothing_is_published_before_the_subscribers_are_there():
         assert t[0] == 0.0 and x[0] == 0.0                            # both heard the first sample
 
 
+def _two_consumers(g, report_timeout_s):
+    """A road paced on two consumers' progress topics, both there: (fast, silent, msgs, node)."""
+    fast = g.probe.create_publisher(Header, '/bag_recorder/progress', LATCHED)
+    silent = g.probe.create_publisher(Header, '/halfcar_model/progress', LATCHED)
+    msgs = collect(g)
+    node = node_with(g, source='iso', sample_rate_hz=200.0, block_size=50, length_m=500.0, max_lead_s=1.0,
+                     pace_topics=['halfcar_model/progress', 'bag_recorder/progress'],
+                     report_timeout_s=report_timeout_s)
+    assert g.spin_until(lambda: all(s.get_publisher_count() for s in node._pace_subs.values()), 30)
+    assert g.spin_until(lambda: published(msgs) >= 200, 60)
+    return fast, silent, msgs, node
+
+
 def test_a_consumer_that_has_not_reported_holds_the_road_until_it_does_or_times_out():
     """Two consumers: one reports (a recorder that hears the road itself), the other is there
     but silent (a vehicle still loading its kernel). The silent one holds the road at the lead
-    from its start; once it reports, the slower of the two paces. A consumer that never reports
-    stops holding the road after report_timeout_s (wall time), and the other paces alone."""
+    (1 s = 200 samples, plus at most one block of 50) from its start; once it reports, the
+    slower of the two paces. A consumer that never reports stops holding the road after
+    report_timeout_s (wall time), and the other paces alone."""
     fs, block = 200.0, 50
     with ros_graph() as g:
-        fast = g.probe.create_publisher(Header, '/bag_recorder/progress', LATCHED)
-        silent = g.probe.create_publisher(Header, '/halfcar_model/progress', LATCHED)
-        msgs = collect(g)
-        node = node_with(g, source='iso', sample_rate_hz=fs, block_size=block, length_m=500.0, max_lead_s=1.0,
-                         pace_topics=['halfcar_model/progress', 'bag_recorder/progress'], report_timeout_s=600.0)
-        assert g.spin_until(lambda: all(s.get_publisher_count() for s in node._pace_subs.values()), 30)
-        assert g.spin_until(lambda: published(msgs) >= 200, 60)
+        fast, silent, msgs, node = _two_consumers(g, report_timeout_s=600.0)
         fast.publish(progress_message(published(msgs) / fs - 1 / fs))   # everything published so far
         g.spin_for(2.0)                                                  # the silent one holds it
         assert 200 <= published(msgs) <= 200 + block
@@ -184,13 +192,7 @@ def test_a_consumer_that_has_not_reported_holds_the_road_until_it_does_or_times_
         g.spin_for(1.0)
         assert 300 <= published(msgs) <= 300 + block
     with ros_graph() as g:
-        fast = g.probe.create_publisher(Header, '/bag_recorder/progress', LATCHED)
-        silent = g.probe.create_publisher(Header, '/halfcar_model/progress', LATCHED)
-        msgs = collect(g)
-        node = node_with(g, source='iso', sample_rate_hz=fs, block_size=block, length_m=500.0, max_lead_s=1.0,
-                         pace_topics=['halfcar_model/progress', 'bag_recorder/progress'], report_timeout_s=0.5)
-        assert g.spin_until(lambda: all(s.get_publisher_count() for s in node._pace_subs.values()), 30)
-        assert g.spin_until(lambda: published(msgs) >= 200, 60)
+        fast, silent, msgs, node = _two_consumers(g, report_timeout_s=0.5)
         fast.publish(progress_message(0.9))
         assert g.spin_until(lambda: published(msgs) >= 380, 60)          # paced on the reporting one
         g.spin_for(1.0)
