@@ -6,6 +6,7 @@
 # Idempotent: the work is skipped when .venv/.installed is newer than every input, which the
 # Makefile checks before calling this script; calling it directly always re-syncs.
 set -euo pipefail
+setup_start=$SECONDS
 cd "$(dirname "$0")/.."
 
 VENV=.venv
@@ -56,4 +57,4 @@ done
 echo "setup: building the interface packages into $VENV"
 VENV="$VENV" bash tools/build_interfaces.sh
 touch "$VENV/.installed"
-echo "setup: ready ($VENV)"
+echo "setup: ready ($VENV) in $(( SECONDS - setup_start )) s"
