@@ -51,7 +51,7 @@ from ride_comfort_interfaces.msg import AxleSafety, ComfortMetrics, RideSafety
 from ridecomfort_ros import contract
 from ridecomfort_ros.jsonable import dumps
 from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters
-from ridecomfort_ros.queued import create_waiting_sweep, take_queued
+from ridecomfort_ros.queued import take_queued
 from ridecomfort_ros.runtime import run
 from ridecomfort_ros.stamps import set_stamp, to_nanoseconds
 from sensor_msgs.msg import Imu, JointState
@@ -171,8 +171,6 @@ class ComfortEvalNode(Node):
         self.imu_sub = self.axles_sub = None
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self._subscribe, clock=self._steady)
-        # what waits on the streams without a wake-up is taken anyway (the end of a ride)
-        create_waiting_sweep(self, lambda: (self.imu_sub, self.axles_sub))
         if p('axles_topic').value:
             self.create_subscription(JointState, p('static_load_topic').value, self._on_static_loads,
                                      contract.LATCHED_QOS)

@@ -58,7 +58,6 @@ from rclpy.node import Node
 from ride_bag.encode import header_messages, imu_messages, joint_state_messages, tf_messages
 from ride_bag.path import decode_path
 from ridecomfort_ros import contract
-from ridecomfort_ros.queued import create_waiting_sweep
 from ridecomfort_ros.contract import GRAVITY
 from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters
 from ridecomfort_ros.runtime import run
@@ -147,10 +146,8 @@ class HalfCarModelNode(Node):
         if self.get_parameter('publish_tf').value:
             self.tf_pub = self.create_publisher(TFMessage, contract.TF, 100)
             self.tf_static_pub = self.create_publisher(TFMessage, contract.TF_STATIC, contract.LATCHED_QOS)
-        road = self.create_subscription(Path, self.get_parameter('road_topic').value, self._on_road,
-                                        contract.ROAD_QOS, raw=True)
-        # a road block waiting without a wake-up is driven anyway (the end of a road)
-        create_waiting_sweep(self, lambda: (road,))
+        self.create_subscription(Path, self.get_parameter('road_topic').value, self._on_road, contract.ROAD_QOS,
+                                 raw=True)
         self.create_service(Trigger, '~/reset', self._on_reset)
 
         self.ride: StreamingRide | None = None

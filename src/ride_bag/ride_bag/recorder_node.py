@@ -100,7 +100,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from ridecomfort_ros import contract
 from ridecomfort_ros.parameters import (NodeParameter, check_changes, check_startup,
                                         declare_parameters, string_list, values)
-from ridecomfort_ros.queued import create_waiting_sweep, take_queued
+from ridecomfort_ros.queued import take_queued
 from ridecomfort_ros.runtime import run
 from std_msgs.msg import Header
 
@@ -295,8 +295,6 @@ class BagRecorder(Node):
         self.create_timer(p['discovery_period'], self._discover, clock=steady)
         if p['flush_period'] > 0:
             self.create_timer(min(p['flush_period'], 1.0) / 2, self.writer.poll, clock=steady)
-        # what waits on a topic without a wake-up is recorded anyway (the end of a stream)
-        create_waiting_sweep(self, lambda: [state.subscription for state in list(self._state.values())])
         self._progress_timer = self.create_timer(self._progress_period, self._report_progress,
                                                  clock=steady)
 
