@@ -136,6 +136,8 @@ def _strtod(text: str) -> float | None:
     number = float(body)
     if math.isinf(number):
         return None
+    if number == 0:     # exact only if every digit written is 0 (Decimal refuses exponents past 1e18)
+        return number if not body.partition('e')[0].strip('+-0.') else None
     if abs(number) < _MIN_NORMAL and Decimal(body) != Decimal(number):
         return None
     return number
