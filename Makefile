@@ -19,8 +19,9 @@ $(STAMP): $(SETUP_INPUTS)
 demo: $(STAMP)
 	@$(VENV)/bin/python tools/demo.py
 
+# two workers (pytest-xdist), each test file on one of them, each worker on a DDS domain of its own
 test: $(STAMP)
-	@$(VENV)/bin/python -m pytest -q
+	@$(VENV)/bin/python -m pytest -q -n 2 --dist loadfile
 
 bench: $(STAMP)
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(VENV)/bin/python $$b || exit 1; done

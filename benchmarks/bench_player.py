@@ -67,7 +67,8 @@ def play_once(bag: Path, n: int, rate: float, offset: int, env) -> dict:
     from std_srvs.srv import Trigger
     rx, index = [], []
     p = subprocess.Popen([sys.executable, '-m', 'ride_bag.player_node', '--ros-args',
-                          '-p', f'bag:={bag}', '-p', f'rate:={rate}', '-p', 'start_paused:=true'],
+                          '-p', f'bag:={bag}', '-p', f'rate:={rate}', '-p', 'start_paused:=true',
+                          '-p', 'wait_for_subscribers:=1'],
                          env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     ctx = Context()
     rclpy.init(context=ctx)

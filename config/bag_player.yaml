@@ -7,6 +7,7 @@
     start_paused: false      # wait for ~/resume
     clock: 0.0               # Hz, publish /clock with the bag time (0 = off)
     delay: 0.0               # s, wait before playing
+    wait_for_subscribers: 0  # wait until each played topic has this many subscribers (0 = no)
     keep_all: true           # reliable volatile topics KEEP_ALL: a slow reliable subscriber
                              # holds the playback back instead of losing messages
     queue_depth: 1000        # depth of the KEEP_LAST publishers (best effort, transient local)

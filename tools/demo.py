@@ -114,7 +114,8 @@ def main() -> int:
     print(f'\nThe bags are rosbag2 MCAP (ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]} was used):\n'
           f'  on a real ROS 2 Jazzy install: ros2 bag info {bag}   and   ros2 bag play {bag}\n'
           f'  Foxglove or PlotJuggler: open {bag / "bag_after_0.mcap"}\n'
-          f'  here: bag_player_node --ros-args -p bag:={bag}   (played into comfort_eval_node: the same numbers)',
+          f'  here: bag_player_node --ros-args -p bag:={bag} -p wait_for_subscribers:=1\n'
+          f'        (played into comfort_eval_node: the same numbers)',
           flush=True)
     # the report's time histories simulate the demo's own road (seed 1 at 200 Hz): the same ride
     # the bags recorded, so the report also checks simulation against recording

@@ -13,6 +13,13 @@ Parameters (table :data:`PARAMETERS`; checked at start-up and on every change):
 * ``clock`` - publish ``/clock`` (rosgraph_msgs/msg/Clock) with the bag time at this rate in
   Hz (0 = off; the bag's own /clock is then not replayed);
 * ``delay`` - seconds to wait before playing;
+* ``wait_for_subscribers`` - N > 0: before the first message (after ``delay`` and
+  ``start_paused``), wait until every played topic's publisher has matched N subscriptions (as
+  ROS 1's ``rosbag play --wait-for-subscribers``, and as the road and vehicle nodes do).
+  Discovery is not symmetric: a subscriber may see the player's publisher before the player's
+  writer has matched it, and what a volatile writer publishes before the match reaches nobody
+  (a test that resumed the player as soon as its subscriber saw the publisher lost the first
+  ~170 messages, 1 run in 3 on a saturated CPU);
 * ``keep_all`` - reliable volatile topics are published KEEP_ALL with flow control (below);
   false = KEEP_LAST ``queue_depth`` for them too (the old behaviour);
 * ``queue_depth`` - history depth of the KEEP_LAST publishers (best-effort and transient-local
@@ -116,6 +123,9 @@ PARAMETERS = (
                   unit='Hz', minimum=0.0, maximum=10000.0, read_only=True),
     NodeParameter('delay', 0.0, 'wait this long before playing', unit='s', minimum=0.0,
                   maximum=3600.0, read_only=True),
+    NodeParameter('wait_for_subscribers', 0, 'before the first message, wait until every played '
+                  "topic's publisher has matched this many subscriptions (0 = do not wait)",
+                  minimum=0, maximum=100, read_only=True),
     NodeParameter('keep_all', True, 'reliable volatile topics KEEP_ALL with flow control '
                   '(false: KEEP_LAST queue_depth)', read_only=True),
     NodeParameter('queue_depth', 1000, 'history depth of the KEEP_LAST publishers', minimum=1,
@@ -151,6 +161,7 @@ class BagPlayer(Node):
         self._loop = p['loop']
         self._passes = p['passes'] if self._loop else 1
         self._delay = p['delay']
+        self._wait_for_subscribers = p['wait_for_subscribers']
         clock_hz = p['clock']
         self.reader = BagReader(p['bag'])
         for problem in self.reader.problems:
@@ -318,6 +329,24 @@ class BagPlayer(Node):
                 return False
         return not first
 
+    def _wait_subscribed(self) -> bool:
+        """Wait until every publisher has matched ``wait_for_subscribers`` subscriptions (the
+        writer's own match, not the graph: a subscriber that sees the player may not be seen by
+        it yet, and a volatile writer gives what it publishes before the match to nobody);
+        False if stopped."""
+        logged = False
+        while not self._stop.is_set():
+            waiting = [topic for topic, pub in self._publishers_by_topic.items()
+                       if pub.get_subscription_count() < self._wait_for_subscribers]
+            if not waiting:
+                return True
+            if not logged:
+                logged = True
+                self.get_logger().info(f'waiting for {self._wait_for_subscribers} subscriber(s) on '
+                                       f'{", ".join(waiting)}')
+            self._stop.wait(_PAUSED_POLL_S)
+        return False
+
     def _wait_all_acknowledged(self, timeout_s: float) -> bool:
         """Wait until every matched subscriber has acknowledged everything (a subscriber that
         leaves, or whose process died, is unmatched and no longer counts), at most ``timeout_s``
@@ -344,6 +373,8 @@ class BagPlayer(Node):
                 with self._lock:
                     self.paused_checks += 1
                 self._stop.wait(_PAUSED_POLL_S)
+            if self._wait_for_subscribers and not self._wait_subscribed():
+                return
             t0 = time.monotonic()
             while not self._stop.is_set():
                 if not self._play_once():

@@ -177,8 +177,10 @@ def test_player_process_exits_with_summary(bag):
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
+    # no start_paused: the player waits for its writer to match the subscription (discovery is
+    # not symmetric: the listener can see the publisher before the player's writer sees it)
     args = [VENV_BIN / 'bag_player_node', '--ros-args', '-p', f'bag:={bag}', '-p', 'rate:=2.0',
-            '-p', 'start_paused:=true', '-p', f'topics:=[{IMU_TOPIC}]', '-p', 'clock:=50.0']
+            '-p', 'wait_for_subscribers:=1', '-p', f'topics:=[{IMU_TOPIC}]', '-p', 'clock:=50.0']
     with process(args) as p, ros_context() as ctx:
         node = Node('test_listener', context=ctx)
         listener = Listener(node)
@@ -189,8 +191,6 @@ def test_player_process_exits_with_summary(bag):
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         try:
-            assert spin_until(ex, lambda: listener.subs[0].get_publisher_count() >= 1, 60.0)
-            assert _call(ex, node, '/bag_player/resume').success
             assert spin_until(ex, lambda: p.poll() is not None, 120.0)
             assert spin_until(ex, lambda: len(listener.imu) >= IMU_N, 60.0)
         finally:
@@ -314,26 +314,22 @@ def _missing(got: list, n: int, passes: int) -> str:
     return f'{len(short)} indices short' + (f', {short[0]}..{short[-1]}' if short else '')
 
 
-# Open defect (issue 11): with two CPU-bound processes beside the suite, 1 run in 2 lost ~1 %
-# of the messages here (11,894 of 12,000 arrived, the player finished with everything
-# acknowledged); unloaded, and with the robustness catalogue beside it, it passed every time.
-# Not strict, so that the run that passes still reports it; the cause (a Fast DDS KEEP_ALL
-# reader refusing while full, repaired or not) is not found yet.
-@pytest.mark.xfail(strict=False, reason='open: ~1 % loss into a subscriber whose history and the '
-                   "player's are both full, under saturated CPU")
 def test_player_backpressure_into_slow_subscriber(tmp_path):
     """A subscriber that does not take at all, then slowly (a callback that sleeps 1 ms and
     takes at most 50 messages): the player (another process, rate 10, 1 kHz IMU, 3 passes =
     12000 messages) is held back once the subscriber's history (5000) and its own (5000 more)
     are full, and the subscriber gets every message once, in order. (A subscriber taking one
-    message at a time from a full history is lossless too but slow: see the player's notes.)"""
+    message at a time from a full history is lossless too but slow: see the player's notes.)
+    The listener sees the player before it resumes it, and the player waits for its writer to
+    match the listener (``wait_for_subscribers``): without that wait, 1 run in 3 on a saturated
+    CPU lost the first ~170 messages, published before the writer had matched."""
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     n, passes = 4000, 3
     path = imu_bag(tmp_path / 'imu_4s', n)
     args = [sys.executable, '-m', 'ride_bag.player_node', '--ros-args', '-p', f'bag:={path}',
             '-p', 'rate:=10.0', '-p', 'loop:=true', '-p', f'passes:={passes}',
-            '-p', 'start_paused:=true']
+            '-p', 'start_paused:=true', '-p', 'wait_for_subscribers:=1']
     with process(args) as p, ros_context() as ctx, ros_context() as ctx_control:
         lines = _Lines(p)
         slow = Node('slow_listener', context=ctx)

@@ -28,11 +28,20 @@ def configure_test_environment(environ=os.environ) -> None:
     """DDS on this machine only, and a domain of this test run's own (unless one is set):
     the loopback transport, the deprecated ROS_LOCALHOST_ONLY removed (it would override the
     discovery range), and ROS_DOMAIN_ID from the process id, 1-100 (every Fast DDS port of
-    such a domain is valid on Linux), so parallel runs do not see each other."""
+    such a domain is valid on Linux), so parallel runs do not see each other.
+
+    Under ``pytest -n N`` (pytest-xdist) each worker takes the next domain after the run's
+    (worker ``gwK``: the run's domain + K, within 1-100), so the workers' graphs do not mix
+    either; the processes a test starts inherit their worker's domain."""
     from .transport import configure_transport
     environ.pop('ROS_LOCALHOST_ONLY', None)
     configure_transport(environ)
     environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
+    worker = environ.get('PYTEST_XDIST_WORKER', '')
+    if worker.startswith('gw') and environ.get('RIDECOMFORT_TEST_WORKER') != worker:
+        environ['RIDECOMFORT_TEST_WORKER'] = worker      # once per worker, however many conftests
+        run_domain = int(environ['ROS_DOMAIN_ID'])
+        environ['ROS_DOMAIN_ID'] = str(1 + (run_domain - 1 + int(worker[2:])) % 100)
 
 
 class Graph:

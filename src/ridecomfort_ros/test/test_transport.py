@@ -314,3 +314,20 @@ def test_plain_node_binds_the_network_address(plain_node):
         pytest.skip('this machine has no non-loopback IPv4 interface')
     _, binds, _ = plain_node
     assert set(addresses) & {address for _, address, _ in binds}, (addresses, binds)
+
+
+@pytest.mark.parametrize('run_domain, worker, expected', [
+    ('41', None, '41'), ('41', 'gw0', '41'), ('41', 'gw1', '42'), ('100', 'gw1', '1'),
+    ('0', 'gw0', '100')])
+def test_each_pytest_worker_has_a_domain_of_its_own(run_domain, worker, expected):
+    """Under ``pytest -n`` the workers take consecutive domains (within 1-100) after the run's,
+    once, however many conftests call it; without xdist the run's domain stays."""
+    from ridecomfort_ros.testing import configure_test_environment
+    environ = clean_environ(ROS_DOMAIN_ID=run_domain)
+    environ.pop('PYTEST_XDIST_WORKER', None)
+    environ.pop('RIDECOMFORT_TEST_WORKER', None)
+    if worker:
+        environ['PYTEST_XDIST_WORKER'] = worker
+    configure_test_environment(environ)
+    configure_test_environment(environ)          # every test folder's conftest calls it
+    assert environ['ROS_DOMAIN_ID'] == expected
