@@ -267,9 +267,11 @@ def test_without_resume_everything_is_computed_again(tmp_path):
 
 def test_an_interrupted_study_resumes(tmp_path):
     """Ctrl-C (SIGINT) in the middle of a serial study: the finished tasks stay in DIR/parts,
-    and --resume computes exactly the others. (A finer grid: a second or more of work left when
-    the first task is done.)"""
-    spec = write_spec(tmp_path / 'spec.yaml', {**SPEC, 'optimizer': {'grid': 10}})
+    and --resume computes exactly the others. (A finer grid, so that the signal lands while
+    work is left: the first task is done after ~2 s here and ~3.5 s of work follow; with grid
+    10 only 0.6 s followed, and a worker of the loaded suite once sent the signal after the
+    study had finished.)"""
+    spec = write_spec(tmp_path / 'spec.yaml', {**SPEC, 'optimizer': {'grid': 20}})
     env = {k: v for k, v in os.environ.items() if k != 'RIDECOMFORT_DEBUG'}
     proc = subprocess.Popen([*COMMAND, 'study', str(spec), '--out', str(tmp_path / 'out'),
                              '--scheduler', 'none', '--no-figures'], env=env,
