@@ -48,6 +48,10 @@ ALPHA = 0.652               # the paper's comfort weight (the optimiser's defaul
 METRICS = ('seat_aw', 'front_rdl_rms', 'rear_rdl_rms', 'front_deflection_3sigma',
            'rear_deflection_3sigma')
 TIMEOUT = 180.0
+#: ``python -m ridecomfort.cli`` with Ctrl-C raising KeyboardInterrupt, whatever the parent's
+#: SIGINT disposition was.
+INTERRUPTIBLE_CLI = ('import runpy, signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); '
+                     "sys.argv[0] = 'ridecomfort'; runpy.run_module('ridecomfort.cli', run_name='__main__')")
 BLAS_ENV = ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS')
 
 
@@ -268,13 +272,14 @@ def test_without_resume_everything_is_computed_again(tmp_path):
 def test_an_interrupted_study_resumes(tmp_path):
     """Ctrl-C (SIGINT) in the middle of a serial study: the finished tasks stay in DIR/parts,
     and --resume computes exactly the others. (A finer grid, so that the signal lands while
-    work is left: the first task is done after ~2 s here and ~3.5 s of work follow; with grid
-    10 only 0.6 s followed, and a worker of the loaded suite once sent the signal after the
-    study had finished.)"""
+    work is left however loaded the machine: the first task is done after ~2 s here and ~3.5 s
+    of work follow; with grid 10, 0.6 s.)"""
     spec = write_spec(tmp_path / 'spec.yaml', {**SPEC, 'optimizer': {'grid': 20}})
     env = {k: v for k, v in os.environ.items() if k != 'RIDECOMFORT_DEBUG'}
-    proc = subprocess.Popen([*COMMAND, 'study', str(spec), '--out', str(tmp_path / 'out'),
-                             '--scheduler', 'none', '--no-figures'], env=env,
+    # Ctrl-C as in a terminal: a suite started in the background (`make test &` in a script)
+    # runs with SIGINT ignored, which a child inherits, and Python then keeps it ignored
+    proc = subprocess.Popen([sys.executable, '-c', INTERRUPTIBLE_CLI, 'study', str(spec), '--out',
+                             str(tmp_path / 'out'), '--scheduler', 'none', '--no-figures'], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         wait_for(lambda: list((tmp_path / 'out' / 'parts').glob('*.json'))
