@@ -31,13 +31,15 @@ def configure_test_environment(environ=os.environ) -> None:
     such a domain is valid on Linux), so parallel runs do not see each other.
 
     Under ``pytest -n N`` (pytest-xdist) each worker takes the next domain after the run's
-    (worker ``gwK``: the run's domain + K, within 1-100), so the workers' graphs do not mix
+    (worker ``gwK``: the run's domain + K, within 1-100; the run's is the one set, else the
+    one of the pytest process that started the workers), so the workers' graphs do not mix
     either; the processes a test starts inherit their worker's domain."""
     from .transport import configure_transport
     environ.pop('ROS_LOCALHOST_ONLY', None)
     configure_transport(environ)
-    environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
     worker = environ.get('PYTEST_XDIST_WORKER', '')
+    run_pid = os.getppid() if worker.startswith('gw') else os.getpid()
+    environ.setdefault('ROS_DOMAIN_ID', str(1 + run_pid % 100))
     if worker.startswith('gw') and environ.get('RIDECOMFORT_TEST_WORKER') != worker:
         environ['RIDECOMFORT_TEST_WORKER'] = worker      # once per worker, however many conftests
         run_domain = int(environ['ROS_DOMAIN_ID'])

@@ -331,3 +331,16 @@ def test_each_pytest_worker_has_a_domain_of_its_own(run_domain, worker, expected
     configure_test_environment(environ)
     configure_test_environment(environ)          # every test folder's conftest calls it
     assert environ['ROS_DOMAIN_ID'] == expected
+
+
+def test_workers_without_a_set_domain_count_from_the_pytest_process_that_started_them():
+    from ridecomfort_ros.testing import configure_test_environment
+    domains = []
+    for worker in ('gw0', 'gw1'):
+        environ = clean_environ(PYTEST_XDIST_WORKER=worker)
+        for name in ('ROS_DOMAIN_ID', 'RIDECOMFORT_TEST_WORKER'):
+            environ.pop(name, None)
+        configure_test_environment(environ)
+        domains.append(int(environ['ROS_DOMAIN_ID']))
+    assert domains[0] == 1 + os.getppid() % 100
+    assert domains[1] == 1 + domains[0] % 100
