@@ -10,25 +10,45 @@ layout ``config/foxglove/ride_comfort_layout.json`` (:func:`layout_path`).
   recorded log times scaled by ``rate``. The server announces the bag's time range and
   answers Foxglove's playback controls (play, pause, seek, speed), so the app shows the
   bag's own playback bar; it also broadcasts the playback time (``time`` capability).
+  Playback starts (see :class:`BagViewServer`) when a client asks to play, when one client
+  has subscribed to every channel, or ``settle`` seconds after the last subscription, so a
+  client that subscribes channel by channel misses nothing.
 * :func:`serve_graph` forwards a running ROS 2 graph: raw subscriptions (the CDR bytes as
   received), QoS adapted to the publishers as ``bag_recorder_node`` does (reliable only if
   every publisher offers it, transient local only if every publisher offers it), topics
   discovered periodically; each message goes out with its rmw receive time, and the wall
   time is broadcast as the server time.
 
+Joining: a client gets, from the moment its subscription to a channel is registered, every
+message of that channel from the stream's position on (the bag's playback position, the live
+graph's next message), none twice, plus the latched topics' last ``LATCHED_DEPTH`` messages
+(``/tf_static`` and every topic whose publishers all offer transient local); the other clients'
+streams are not touched by a join.
+
 Both return a running :class:`ViewServer` (background threads) with :meth:`ViewServer.stop`;
 :func:`run_until_signal` blocks until SIGINT/SIGTERM and then stops it (the CLI's use).
 
 Bounded everywhere: the SDK keeps at most ``backlog`` outgoing messages per client (the
 oldest data message is dropped past that, a slow client is never waited for), the live
-subscriptions keep ``queue_depth`` messages each, and the messages re-sent to late subscribers
-of latched topics (``/tf_static`` and every topic whose publishers all offer transient local)
-are the last ``LATCHED_DEPTH`` per topic (before the playback position, for a bag). The
-server binds to 127.0.0.1 unless ``host`` says otherwise.
+subscriptions keep ``queue_depth`` messages each, at most ``MAX_CLIENTS`` clients are served
+at once, a handshake must arrive within ``HANDSHAKE_TIMEOUT_S``. The server binds to
+127.0.0.1 unless ``host`` says otherwise.
 
-Foxglove SDK notes (foxglove-sdk 0.30.3): the server speaks the WebSocket subprotocol
-``foxglove.sdk.v1`` (the same messages as ``foxglove.websocket.v1``, which it refuses in the
-handshake); a bag's time range given to ``start_server`` turns on the ``playbackControl``
+WebSocket subprotocols: ``foxglove.sdk.v1`` (what the Foxglove app and foxglove-sdk clients
+offer) and ``foxglove.websocket.v1`` (the same protocol under its older name, the default of
+``@foxglove/ws-protocol`` and of older clients). foxglove-sdk 0.30.3 (the newest release)
+refuses the older name with HTTP 400 and has no option for it, so the server listens itself
+and puts a thin handshake shim in front of the SDK (:class:`ViewServer`): it renames the
+offered subprotocol in the upgrade request and the chosen one in the answer, then relays the
+bytes unchanged. Such a client is served without the playback control (not offered, no
+playback state sent: that message is not in its protocol, ``@foxglove/ws-protocol`` reports
+it as an unknown opcode); a bag plays to it as to the others. A client offering neither name
+(or none) gets the SDK's HTTP 400.
+
+Foxglove SDK notes: each client is served by an SDK server of its own (loopback, a free
+port) over a :class:`foxglove.Context` of its own, the one way with the SDK's Python API to
+send a message to one client only (``Client.id`` is not the sink id that ``Channel.log``
+takes); a bag's time range given to ``start_server`` turns on the ``playbackControl``
 capability, whose requests arrive in ``ServerListener.on_playback_control_request``.
 """
 
@@ -40,9 +60,11 @@ import faulthandler
 import logging
 from pathlib import Path
 import signal
+import socket
 import threading
 import time
 from typing import Iterable, Sequence
+from urllib.parse import quote
 
 import foxglove
 from foxglove import Channel, Context, Schema
@@ -55,8 +77,20 @@ log = logging.getLogger('ridecomfort.view')
 
 DEFAULT_HOST = '127.0.0.1'
 DEFAULT_PORT = 8765
+#: The WebSocket subprotocol of foxglove-sdk's server.
+SUBPROTOCOL = 'foxglove.sdk.v1'
+#: The same protocol's older name, accepted through the handshake shim.
+LEGACY_SUBPROTOCOL = 'foxglove.websocket.v1'
 #: Outgoing messages the SDK buffers per client (the oldest data message is dropped past it).
 DEFAULT_BACKLOG = 1024
+#: Bag: playback starts this long after the last subscription (unless it started earlier), s.
+DEFAULT_SETTLE_S = 1.0
+#: Clients served at once (more get HTTP 503).
+MAX_CLIENTS = 64
+#: The HTTP upgrade request (and the SDK's answer) must arrive within this, s.
+HANDSHAKE_TIMEOUT_S = 10.0
+#: Largest HTTP upgrade request or answer head, bytes.
+MAX_HANDSHAKE_BYTES = 65536
 #: Topics below these are served live besides the recorder's (``ride_bag.recorder_node``).
 EXTRA_PREFIXES = ('/tf', '/tf_static', '/diagnostics')
 #: Topics treated as latched whatever their QoS says.
@@ -69,6 +103,7 @@ MAX_LATCHED_BAG_MESSAGES = 10_000
 TIME_PERIOD_S = 1.0 / 30.0
 MIN_RATE = 0.01
 _SCHEMA_ENCODINGS = ('ros2msg', 'ros2idl')
+_FOXGLOVE_APP = 'https://app.foxglove.dev'
 
 _REPO = Path(__file__).resolve().parents[3]
 
@@ -119,24 +154,117 @@ def _is_loopback(host: str) -> bool:
         return False
 
 
-class _Listener(ServerListener):
-    """Forwards the SDK's callbacks (called on its threads) to the owning server."""
+# ---------------------------------------------------------------------------------------------
+# the handshake shim: both subprotocol names in front of the SDK
 
-    def __init__(self, owner: 'ViewServer'):
+
+def _read_head(sock: socket.socket) -> tuple[bytes, bytes]:
+    """An HTTP head (through its blank line) read from ``sock``, and the bytes after it."""
+    buf = b''
+    while b'\r\n\r\n' not in buf:
+        if len(buf) > MAX_HANDSHAKE_BYTES:
+            raise ValueError(f'HTTP head longer than {MAX_HANDSHAKE_BYTES} bytes')
+        chunk = sock.recv(4096)
+        if not chunk:
+            raise ConnectionError('connection closed during the handshake')
+        buf += chunk
+    end = buf.index(b'\r\n\r\n') + 4
+    return buf[:end], buf[end:]
+
+
+def _protocol_lines(head: bytes) -> tuple[list[bytes], list[str]]:
+    """The head's lines, and the subprotocols offered in its Sec-WebSocket-Protocol headers."""
+    lines = head[:-4].split(b'\r\n')
+    offered = []
+    for line in lines[1:]:
+        name, _, value = line.partition(b':')
+        if name.strip().lower() == b'sec-websocket-protocol':
+            offered += [v.strip() for v in value.decode('latin-1').split(',') if v.strip()]
+    return lines, offered
+
+
+def _with_protocol(lines: list[bytes], protocol: str) -> bytes:
+    """The head with its Sec-WebSocket-Protocol headers replaced by one naming ``protocol``."""
+    kept = [line for line in lines[1:]
+            if line.partition(b':')[0].strip().lower() != b'sec-websocket-protocol']
+    return b'\r\n'.join([lines[0], *kept, b'Sec-WebSocket-Protocol: ' + protocol.encode()]) + \
+        b'\r\n\r\n'
+
+
+def upgrade_request_for_sdk(head: bytes) -> tuple[bytes, bool]:
+    """The upgrade request as the SDK accepts it, and whether it offered only the older name
+    (then the answer must name that one again: :func:`upgrade_answer_for_client`)."""
+    lines, offered = _protocol_lines(head)
+    if SUBPROTOCOL in offered or LEGACY_SUBPROTOCOL not in offered:
+        return head, False          # unchanged: accepted, or refused by the SDK itself
+    return _with_protocol(lines, SUBPROTOCOL), True
+
+
+def upgrade_answer_for_client(head: bytes) -> bytes:
+    """The SDK's answer with the subprotocol it chose renamed to the older name."""
+    lines, offered = _protocol_lines(head)
+    return _with_protocol(lines, LEGACY_SUBPROTOCOL) if offered == [SUBPROTOCOL] else head
+
+
+def _relay(src: socket.socket, dst: socket.socket, *, end_both: bool) -> None:
+    """Copy bytes from ``src`` to ``dst`` until ``src`` ends; then half-close ``dst`` (the
+    client's side: the SDK answers the close), or shut it down (``end_both``: the SDK's side
+    has ended the session)."""
+    try:
+        while True:
+            data = src.recv(65536)
+            if not data:
+                break
+            dst.sendall(data)
+        dst.shutdown(socket.SHUT_RDWR if end_both else socket.SHUT_WR)
+    except OSError:                  # reset, or shut down by stop(): end both directions
+        for s in (src, dst):
+            try:
+                s.shutdown(socket.SHUT_RDWR)
+            except OSError:
+                pass
+
+
+class _Session:
+    """One client connection: an SDK server of its own over a Context of its own, so that
+    what is logged to a session's channels reaches that client only."""
+
+    def __init__(self, number: int):
+        self.number = number
+        self.context = Context()
+        self.channels: dict[str, Channel] = {}
+        self.subscribed: set[str] = set()
+        self.server = None
+        self.legacy = False
+        self.closed = False
+
+    def add_channel(self, topic: str, schema: Schema) -> None:
+        self.channels[topic] = Channel(topic, schema=schema, message_encoding='cdr',
+                                       context=self.context)
+
+    def send(self, topic: str, data: bytes, t_ns: int) -> None:
+        self.channels[topic].log(data, log_time=t_ns)
+
+
+class _Listener(ServerListener):
+    """Forwards one session's SDK callbacks (called on the SDK's threads) to the server."""
+
+    def __init__(self, owner: 'ViewServer', session: _Session):
         self._owner = owner
+        self._session = session
 
     def on_subscribe(self, client, channel) -> None:
         try:
-            self._owner._on_subscribe(client.id, channel.id)
+            self._owner._subscribe(self._session, channel.topic)
         except Exception:   # never let an error escape into the SDK's thread
             log.exception('on_subscribe failed')
 
     def on_unsubscribe(self, client, channel) -> None:
-        self._owner._on_unsubscribe(client.id, channel.id)
+        self._owner._unsubscribe(self._session, channel.topic)
 
     def on_playback_control_request(self, playback_control_request):
         try:
-            return self._owner._on_playback_control(playback_control_request)
+            return self._owner._on_playback_control(playback_control_request, self._session)
         except Exception:
             log.exception('playback control request failed')
             return None
@@ -144,6 +272,12 @@ class _Listener(ServerListener):
 
 class ViewServer:
     """A running Foxglove WebSocket server (see :func:`serve_bag`, :func:`serve_graph`).
+
+    It listens on ``host:port`` itself; each connection's upgrade request goes through the
+    handshake shim (both subprotocol names) to an SDK server of that client's own, and the
+    bytes are relayed both ways. The sources deliver with :meth:`_deliver` (every subscribed
+    client) under the stream lock, which a subscription also takes: what a client gets is
+    exactly the stream from its join on, plus what :meth:`_joined` sends it then.
 
     ``stop()`` is idempotent; the server is also a context manager. ``error`` holds what
     stopped the worker thread, if anything; ``done`` is true once it has ended.
@@ -158,40 +292,59 @@ class ViewServer:
         self.host = host
         self._requested_port = port
         self._backlog = backlog
-        self._context = Context()
-        self._channels: dict[str, Channel] = {}
-        self._topic_by_id: dict[int, str] = {}
-        self._subscribers: dict[int, set[int]] = collections.defaultdict(set)
-        self._sub_lock = threading.Lock()
-        self._listener = _Listener(self)
-        self._server = None
+        self._session_id = f'ridecomfort-{time.time_ns()}'
+        self._sdk_options: dict = {}
+        self._schemas: dict[str, Schema] = {}
+        self._sessions: dict[int, _Session] = {}
+        self._connections: dict[socket.socket, socket.socket | None] = {}   # client: SDK side
+        self._session_count = 0
+        self._stream_lock = threading.RLock()
+        self._listen: socket.socket | None = None
         self._port = 0
         self._stop = threading.Event()
         self._stopped = False
         self._stop_lock = threading.Lock()
         self._thread: threading.Thread | None = None
+        self._front: threading.Thread | None = None
         self._last_time_ns = -1
         self._last_time_wall = 0.0
         self.error: BaseException | None = None
         self.sent: dict[str, int] = collections.Counter()
+        self.clients_served = 0
+        self.legacy_clients = 0
 
     # -- set-up ------------------------------------------------------------------------------
-    def _add_channel(self, topic: str, schema: Schema) -> Channel:
-        ch = Channel(topic, schema=schema, message_encoding='cdr', context=self._context)
-        self._channels[topic] = ch
-        self._topic_by_id[ch.id()] = topic
-        return ch
+    def _add_channel(self, topic: str, schema: Schema) -> None:
+        """A topic to serve: advertised to the connected clients and to every later one."""
+        with self._stream_lock:
+            self._schemas[topic] = schema
+            self.sent[topic] += 0
+            for session in self._sessions.values():
+                session.add_channel(topic, schema)
 
-    def _start_server(self, **kwargs) -> None:
+    def _start_server(self, **sdk_options) -> None:
+        """Listen on host:port (the SDK servers of the clients get ``sdk_options``)."""
+        self._sdk_options = sdk_options
         try:
-            self._server = foxglove.start_server(
-                name=self.name, host=self.host, port=self._requested_port,
-                server_listener=self._listener, context=self._context,
-                message_backlog_size=self._backlog, **kwargs)
-        except RuntimeError as e:      # FoxgloveError: Failed to bind port: ...
+            info = socket.getaddrinfo(self.host, self._requested_port, type=socket.SOCK_STREAM,
+                                      flags=socket.AI_PASSIVE)[0]
+            sock = socket.socket(info[0], socket.SOCK_STREAM)
+            try:
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+                sock.bind(info[4])
+                sock.listen(MAX_CLIENTS)
+            except BaseException:
+                sock.close()
+                raise
+        except OSError as e:
             raise OSError(f'cannot serve on {self.host}:{self._requested_port}: '
-                          f'{str(e).removeprefix("FoxgloveError: ")}') from None
-        self._port = self._server.port
+                          f'{e.strerror or e}') from None
+        sock.settimeout(0.2)         # accept() wakes up to see stop()
+        self._listen = sock
+        self._port = sock.getsockname()[1]
+        self._front = threading.Thread(target=self._accept, name='ridecomfort-view-front',
+                                       daemon=True)
+        self._front.start()
         if not _is_loopback(self.host):
             log.warning('serving on %s: every machine that reaches this address can read the '
                         'ride (the default, %s, is this machine only)', self.host, DEFAULT_HOST)
@@ -206,6 +359,152 @@ class ViewServer:
         self._thread = threading.Thread(target=run, name=name, daemon=True)
         self._thread.start()
 
+    # -- connections -------------------------------------------------------------------------
+    def _accept(self) -> None:
+        while not self._stop.is_set():
+            try:
+                conn, _ = self._listen.accept()
+            except TimeoutError:
+                continue
+            except OSError:
+                return               # closed by stop()
+            with self._stream_lock:
+                full = len(self._connections) >= MAX_CLIENTS or self._stop.is_set()
+                if not full:
+                    self._connections[conn] = None
+            if full:
+                with conn:
+                    try:
+                        conn.sendall(b'HTTP/1.1 503 Service Unavailable\r\n'
+                                     b'Content-Length: 0\r\nConnection: close\r\n\r\n')
+                    except OSError:
+                        pass
+                continue
+            threading.Thread(target=self._serve_connection, args=(conn,), daemon=True,
+                             name='ridecomfort-view-client').start()
+
+    def _serve_connection(self, conn: socket.socket) -> None:
+        """One client: the handshake through the shim to a session of its own, then relay."""
+        session = upstream = None
+        try:
+            conn.settimeout(HANDSHAKE_TIMEOUT_S)
+            head, rest = _read_head(conn)
+            head, legacy = upgrade_request_for_sdk(head)
+            session = self._open_session(legacy)
+            upstream = socket.create_connection(('127.0.0.1', session.server.port),
+                                                timeout=HANDSHAKE_TIMEOUT_S)
+            with self._stream_lock:
+                if self._stop.is_set():
+                    return
+                self._connections[conn] = upstream
+            upstream.sendall(head + rest)
+            answer, rest = _read_head(upstream)
+            if legacy:
+                answer = upgrade_answer_for_client(answer)
+            if answer.startswith(b'HTTP/1.1 101'):
+                with self._stream_lock:
+                    self.clients_served += 1
+                    self.legacy_clients += legacy
+            conn.sendall(answer + rest)
+            for s in (conn, upstream):
+                s.settimeout(None)
+                s.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            back = threading.Thread(target=_relay, args=(upstream, conn), daemon=True,
+                                    kwargs={'end_both': True}, name='ridecomfort-view-relay')
+            back.start()
+            _relay(conn, upstream, end_both=False)
+            back.join()
+        except (OSError, ValueError) as e:
+            log.debug('client connection ended: %s', e)
+        except Exception:            # the SDK's server could not start: this client only
+            log.exception('serving a client failed')
+        finally:
+            with self._stream_lock:
+                self._connections.pop(conn, None)
+            for s in (conn, upstream):
+                if s is not None:
+                    s.close()
+            if session is not None:
+                self._close_session(session)
+
+    def _open_session(self, legacy: bool = False) -> _Session:
+        """A client's own SDK server; for a client of the older subprotocol name without the
+        playback control (its protocol has no playback state message)."""
+        options = {k: v for k, v in self._sdk_options.items()
+                   if not (legacy and k == 'playback_time_range')}
+        with self._stream_lock:
+            if self._stop.is_set():
+                raise ConnectionError('the server is stopping')
+            self._session_count += 1
+            session = _Session(self._session_count)
+            session.legacy = legacy
+            for topic, schema in self._schemas.items():
+                session.add_channel(topic, schema)
+            self._sessions[session.number] = session
+        try:
+            server = foxglove.start_server(
+                name=self.name, host='127.0.0.1', port=0, context=session.context,
+                server_listener=_Listener(self, session), session_id=self._session_id,
+                message_backlog_size=self._backlog, **options)
+        except BaseException:
+            self._close_session(session)
+            raise
+        with self._stream_lock:
+            closed = session.closed          # stop() came meanwhile
+            if not closed:
+                session.server = server
+        if closed:
+            server.stop()
+            raise ConnectionError('the server is stopping')
+        return session
+
+    def _close_session(self, session: _Session) -> None:
+        with self._stream_lock:
+            if session.closed:
+                return
+            session.closed = True
+            self._sessions.pop(session.number, None)
+            session.subscribed.clear()
+        if session.server is not None:
+            session.server.stop()
+        for ch in session.channels.values():
+            ch.close()
+        self._session_closed()
+
+    # -- delivery (the sources call these) -----------------------------------------------------
+    def _deliver(self, topic: str, data: bytes, t_ns: int) -> None:
+        """One message of the stream to every client subscribed to ``topic``."""
+        with self._stream_lock:
+            for session in self._sessions.values():
+                if topic in session.subscribed:
+                    session.send(topic, data, t_ns)
+            self.sent[topic] += 1
+
+    def _subscribe(self, session: _Session, topic: str) -> None:
+        with self._stream_lock:
+            if session.closed or topic not in session.channels or topic in session.subscribed:
+                return
+            session.subscribed.add(topic)
+            self._joined(session, topic)
+        self._after_subscribe(session)
+
+    def _unsubscribe(self, session: _Session, topic: str) -> None:
+        with self._stream_lock:
+            session.subscribed.discard(topic)
+
+    def _each_server(self):
+        with self._stream_lock:
+            return [s.server for s in self._sessions.values() if s.server is not None]
+
+    def _broadcast_time(self, t_ns: int, force: bool = False) -> None:
+        """Broadcast the server time: monotonic between seeks, at most every TIME_PERIOD_S."""
+        now = time.monotonic()
+        if force or (t_ns > self._last_time_ns and now - self._last_time_wall >= TIME_PERIOD_S):
+            for server in self._each_server():
+                server.broadcast_time(max(int(t_ns), 0))
+            self._last_time_ns = t_ns
+            self._last_time_wall = now
+
     # -- public ------------------------------------------------------------------------------
     @property
     def port(self) -> int:
@@ -218,24 +517,26 @@ class ViewServer:
         return f'ws://{host}:{self.port}'
 
     def app_url(self) -> str | None:
-        """The Foxglove web app's address with this server as data source (from the SDK)."""
-        return self._server.app_url() if self._server is not None else None
+        """The Foxglove web app's address with this server as data source."""
+        return f'{_FOXGLOVE_APP}?ds=foxglove-websocket&ds.url={quote(self.url, safe="")}' \
+            if self._listen is not None else None
 
     @property
     def topics(self) -> list[str]:
         """Topics with a channel (advertised to clients)."""
-        return list(self._channels)
+        with self._stream_lock:
+            return list(self._schemas)
 
-    def channel_id(self, topic: str) -> int:
-        return self._channels[topic].id()
+    @property
+    def clients(self) -> int:
+        """Clients connected now."""
+        with self._stream_lock:
+            return len(self._sessions)
 
     def subscriber_count(self, topic: str) -> int:
         """Clients subscribed to ``topic`` now."""
-        ch = self._channels.get(topic)
-        if ch is None:
-            return 0
-        with self._sub_lock:
-            return len(self._subscribers.get(ch.id(), ()))
+        with self._stream_lock:
+            return sum(topic in s.subscribed for s in self._sessions.values())
 
     @property
     def done(self) -> bool:
@@ -248,7 +549,7 @@ class ViewServer:
         return self.done
 
     def stop(self, timeout: float = 10.0) -> None:
-        """Stop serving: end the worker, close the channels and the server. Idempotent."""
+        """Stop serving: end the worker, the connections and their SDK servers. Idempotent."""
         with self._stop_lock:
             if self._stopped:
                 return
@@ -262,15 +563,31 @@ class ViewServer:
         try:
             self._teardown()
         finally:
-            if self._server is not None:
-                self._server.stop()
-            for ch in self._channels.values():
-                ch.close()
+            self._close_listener(timeout)
+            with self._stream_lock:
+                connections = [s for pair in self._connections.items() for s in pair if s]
+                sessions = list(self._sessions.values())
+            for s in connections:
+                try:
+                    s.shutdown(socket.SHUT_RDWR)
+                except OSError:
+                    pass
+            for session in sessions:
+                self._close_session(session)
+
+    def _close_listener(self, timeout: float = 10.0) -> None:
+        self._stop.set()
+        if self._listen is not None:
+            self._listen.close()
+        if self._front is not None and self._front is not threading.current_thread():
+            self._front.join(timeout)
 
     def info(self) -> dict:
         """A JSON-friendly summary (the CLI prints it at the end)."""
-        return {'mode': self.mode, 'url': self.url if self._server else None,
-                'topics': list(self._channels), 'sent': dict(self.sent),
+        return {'mode': self.mode, 'url': self.url if self._listen else None,
+                'subprotocols': [SUBPROTOCOL, LEGACY_SUBPROTOCOL],
+                'clients_served': self.clients_served, 'legacy_clients': self.legacy_clients,
+                'topics': list(self._schemas), 'sent': dict(self.sent),
                 'messages_sent': sum(self.sent.values()),
                 'error': None if self.error is None else str(self.error)}
 
@@ -287,24 +604,18 @@ class ViewServer:
     def _teardown(self) -> None:
         pass
 
-    def _on_subscribe(self, client_id: int, channel_id: int) -> None:
-        with self._sub_lock:
-            self._subscribers[channel_id].add(client_id)
+    def _joined(self, session: _Session, topic: str) -> None:
+        """``session`` subscribed to ``topic`` (called under the stream lock): send it what a
+        late joiner is owed (the latched messages)."""
 
-    def _on_unsubscribe(self, client_id: int, channel_id: int) -> None:
-        with self._sub_lock:
-            self._subscribers[channel_id].discard(client_id)
+    def _after_subscribe(self, session: _Session) -> None:
+        pass
 
-    def _on_playback_control(self, request):
+    def _session_closed(self) -> None:
+        pass
+
+    def _on_playback_control(self, request, session: _Session):
         return None
-
-    def _broadcast_time(self, t_ns: int, force: bool = False) -> None:
-        """Broadcast the server time: monotonic between seeks, at most every TIME_PERIOD_S."""
-        now = time.monotonic()
-        if force or (t_ns > self._last_time_ns and now - self._last_time_wall >= TIME_PERIOD_S):
-            self._server.broadcast_time(max(int(t_ns), 0))
-            self._last_time_ns = t_ns
-            self._last_time_wall = now
 
 
 # ---------------------------------------------------------------------------------------------
@@ -317,6 +628,13 @@ class BagViewServer(ViewServer):
     Playback state: ``status`` (Playing / Paused / Ended), the bag time (:meth:`bag_time`),
     ``rate``; changed by Foxglove's controls or by :meth:`play`, :meth:`pause`,
     :meth:`seek`, :meth:`set_rate`. ``passes`` counts completed passes through the bag.
+
+    When playback starts (unless ``start_paused``): at the first of a client's play request,
+    a client having subscribed to every channel, and ``settle`` seconds after the last
+    subscription (counted from each new one, so a client subscribing channel by channel with
+    pauses shorter than that gets every channel from the bag's first message). A pause or
+    seek request before that leaves the start to the client. When the bag has ended and its
+    last client has left, the server rewinds and waits for the next client in the same way.
     """
 
     mode = 'bag'
@@ -324,11 +642,14 @@ class BagViewServer(ViewServer):
     def __init__(self, path, *, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
                  rate: float = 1.0, loop: bool = False, topics: Iterable[str] | None = None,
                  start_paused: bool = False, wait_for_subscriber: bool = True,
-                 backlog: int = DEFAULT_BACKLOG, name: str | None = None):
+                 settle: float = DEFAULT_SETTLE_S, backlog: int = DEFAULT_BACKLOG,
+                 name: str | None = None):
         from ride_bag import BagReader
         from ride_bag.errors import TopicNotFoundError
         if not rate > 0:
             raise ValueError(f'rate must be > 0, got {rate}')
+        if not settle >= 0:
+            raise ValueError(f'settle must be >= 0 s, got {settle}')
         super().__init__(name=name or f'ridecomfort view: {path}', host=host, port=port,
                          backlog=backlog)
         self.reader = BagReader(path)
@@ -354,7 +675,7 @@ class BagViewServer(ViewServer):
                 self._add_channel(topic, schema)
             for topic, why in self.skipped.items():
                 log.warning('not serving %s: %s', topic, why)
-            played = [self.reader.topics[t] for t in self._channels
+            played = [self.reader.topics[t] for t in self.topics
                       if self.reader.topics[t].message_count]
             if not played:
                 raise ValueError(f'{path}: nothing to play (no messages on a topic with a '
@@ -367,6 +688,7 @@ class BagViewServer(ViewServer):
             raise
         self.rate = max(float(rate), MIN_RATE)
         self.loop = bool(loop)
+        self.settle = float(settle)
         self.passes = 0
         self.status = PlaybackStatus.Paused
         self._lock = threading.Lock()
@@ -374,7 +696,12 @@ class BagViewServer(ViewServer):
         self._cursor = self.start_ns           # bag time at _anchor (or while not playing)
         self._anchor = 0.0                     # monotonic s when playing started from _cursor
         self._seek_to: int | None = None       # a seek for the playback thread to carry out
-        self._autoplay = not start_paused and wait_for_subscriber
+        # latched topic -> index of its next message to play (those before it were played or
+        # sought past); changed under the stream lock only
+        self._latched_next = {topic: 0 for topic in self._latched}
+        self._rearm = not start_paused and wait_for_subscriber
+        self._autoplay = self._rearm           # waiting for the subscriptions to settle
+        self._last_subscribe: float | None = None
         self._start_server(capabilities=[Capability.Time],
                            playback_time_range=(self.start_ns, self.end_ns))
         if not start_paused and not wait_for_subscriber:
@@ -386,7 +713,7 @@ class BagViewServer(ViewServer):
         """Log times and bytes of the latched topics' messages, to re-send after a seek and
         to late subscribers (a bag holds /tf_static once, at its start)."""
         out = {}
-        for topic in self._channels:
+        for topic in self.topics:
             info = self.reader.topics[topic]
             offers = info.offered_qos_profiles
             latched = topic in LATCHED_TOPICS or (
@@ -401,20 +728,21 @@ class BagViewServer(ViewServer):
             out[topic] = ([int(t) for t in raw.log_time_ns], [raw[i] for i in range(len(raw))])
         return out
 
-    def _latched_before(self, topic: str, t_ns: int) -> list[tuple[int, bytes]]:
-        """The last LATCHED_DEPTH messages of a latched topic before bag time ``t_ns`` (those
-        at or after the playback position are still to be played). All of them, not only the
-        last: /tf_static has one message per static broadcaster."""
-        times, datas = self._latched[topic]
-        i = bisect.bisect_left(times, t_ns)
-        return list(zip(times[max(i - LATCHED_DEPTH, 0):i], datas[max(i - LATCHED_DEPTH, 0):i]))
+    def _send_latched(self, sessions, topics: Iterable[str]) -> None:
+        """Send the last LATCHED_DEPTH played messages of latched ``topics`` again to
+        ``sessions`` (under the stream lock). All of them, not only the last: /tf_static has
+        one message per static broadcaster."""
+        for topic in topics:
+            times, datas = self._latched[topic]
+            n = self._latched_next[topic]
+            for i in range(max(n - LATCHED_DEPTH, 0), n):
+                for session in sessions:
+                    if topic in session.subscribed:
+                        session.send(topic, datas[i], times[i])
 
-    def _send_latched(self, t_ns: int, client_id: int | None = None,
-                      topics: Iterable[str] | None = None) -> None:
-        """Send the latched topics' messages before ``t_ns`` again (to one client or all)."""
-        for topic in (self._latched if topics is None else topics):
-            for t, data in self._latched_before(topic, t_ns):
-                self._channels[topic].log(data, log_time=t, sink_id=client_id)
+    def _joined(self, session: _Session, topic: str) -> None:
+        if topic in self._latched:
+            self._send_latched([session], [topic])
 
     # -- playback state (any thread) -----------------------------------------------------------
     def bag_time(self) -> int:
@@ -434,6 +762,7 @@ class BagViewServer(ViewServer):
 
     def _play(self) -> bool:
         """Play (from the start again after the end); True if that is a seek."""
+        self._autoplay = False
         if self.status == PlaybackStatus.Playing:
             return False
         restart = self.status == PlaybackStatus.Ended
@@ -444,6 +773,7 @@ class BagViewServer(ViewServer):
         return restart
 
     def _pause(self) -> None:
+        self._autoplay = False
         if self.status == PlaybackStatus.Playing:
             self._cursor = self._bag_time()
             self.status = PlaybackStatus.Paused
@@ -482,14 +812,21 @@ class BagViewServer(ViewServer):
     def set_rate(self, rate: float) -> None:
         self._broadcast_state(self._control(self._set_rate, rate))
 
-    def _broadcast_state(self, state: PlaybackState) -> None:
-        if self._server is not None and not self._stopped:
-            self._server.broadcast_playback_state(state)
+    def _broadcast_state(self, state: PlaybackState, skip: _Session | None = None) -> None:
+        if self._stopped:
+            return
+        with self._stream_lock:
+            servers = [s.server for s in self._sessions.values()
+                       if s.server is not None and s is not skip and not s.legacy]
+        for server in servers:
+            server.broadcast_playback_state(state)
 
-    def _on_playback_control(self, request):
-        """Foxglove's play/pause/seek/speed request; the returned state goes to the clients."""
+    def _on_playback_control(self, request, session: _Session):
+        """Foxglove's play/pause/seek/speed request; the state returned goes to the client
+        that asked (the SDK sends it), the same state to the others."""
         def apply():
             did_seek = False
+            self._autoplay = False          # the client has taken control of the start
             if request.seek_time is not None:
                 self._seek(request.seek_time)
                 did_seek = True
@@ -500,20 +837,55 @@ class BagViewServer(ViewServer):
             elif request.playback_command == PlaybackCommand.Pause:
                 self._pause()
             return did_seek
-        return self._control(apply, request_id=request.request_id)
+        state = self._control(apply, request_id=request.request_id)
+        self._broadcast_state(state, skip=session)
+        return state
 
-    def _on_subscribe(self, client_id: int, channel_id: int) -> None:
-        super()._on_subscribe(client_id, channel_id)
-        topic = self._topic_by_id.get(channel_id)
-        if topic in self._latched:
-            self._send_latched(self.bag_time(), client_id, [topic])
-        start = False
+    def _after_subscribe(self, session: _Session) -> None:
+        with self._stream_lock:
+            everything = session.subscribed >= set(self._schemas)
         with self._lock:
-            if self._autoplay:
-                self._autoplay = False
-                start = True
-        if start:
-            self.play()
+            if not self._autoplay:
+                return
+            self._last_subscribe = time.monotonic()
+        if everything:
+            self._autostart()
+        else:
+            self._wake()            # the playback thread counts the settle from now
+
+    def _autostart(self) -> None:
+        """Start playing unless a client has taken control of the start meanwhile."""
+        with self._lock:
+            if not self._autoplay:
+                return
+            state = self._state(did_seek=self._play())
+        self._wake()
+        self._broadcast_state(state)
+
+    def _settle_left(self) -> float | None:
+        """Seconds until playback starts by itself (0: now), None if it is not waiting for
+        the subscriptions to settle or no client is subscribed."""
+        with self._lock:
+            if not self._autoplay or self._last_subscribe is None or self._seek_to is not None:
+                return None
+            left = self._last_subscribe + self.settle - time.monotonic()
+        with self._stream_lock:
+            if not any(s.subscribed for s in self._sessions.values()):
+                return None
+        return max(left, 0.0)
+
+    def _session_closed(self) -> None:
+        """The last client left a bag that has ended: rewind for the next one."""
+        with self._stream_lock:
+            if self._sessions:
+                return
+        with self._lock:
+            if not self._rearm or self.status != PlaybackStatus.Ended or self._stopped:
+                return
+            self._seek(self.start_ns)
+            self._autoplay = True
+            self._last_subscribe = None
+        self._wake()
 
     # -- playback thread ---------------------------------------------------------------------
     def _wake(self) -> None:
@@ -538,7 +910,7 @@ class BagViewServer(ViewServer):
         self._broadcast_state(state)
 
     def _run(self) -> None:
-        topics = list(self._channels)
+        topics = self.topics
         messages = None
         pending = None
         while not self._stop.is_set():
@@ -551,10 +923,17 @@ class BagViewServer(ViewServer):
             if seek is not None:
                 messages = self.reader.messages(topics, decode=False, start_ns=seek)
                 pending = None
-                self._send_latched(seek)
+                with self._stream_lock:
+                    for topic, (times, _) in self._latched.items():
+                        self._latched_next[topic] = bisect.bisect_left(times, seek)
+                    self._send_latched(list(self._sessions.values()), self._latched)
                 self._broadcast_time(seek, force=True)
             if status != PlaybackStatus.Playing:
-                self._sleep(0.1)
+                left = self._settle_left()
+                if left == 0.0:
+                    self._autostart()
+                    continue
+                self._sleep(0.1 if left is None else min(left, 0.1))
                 continue
             if messages is None:
                 messages = self.reader.messages(topics, decode=False, start_ns=cursor)
@@ -569,8 +948,10 @@ class BagViewServer(ViewServer):
                 self._sleep(min((pending.log_time_ns - now) / rate / 1e9, TIME_PERIOD_S))
                 continue
             self._broadcast_time(pending.log_time_ns)
-            self._channels[pending.topic].log(pending.data, log_time=pending.log_time_ns)
-            self.sent[pending.topic] += 1
+            with self._stream_lock:
+                self._deliver(pending.topic, pending.data, pending.log_time_ns)
+                if pending.topic in self._latched_next:
+                    self._latched_next[pending.topic] += 1
             pending = None
 
     def _teardown(self) -> None:
@@ -585,7 +966,8 @@ class BagViewServer(ViewServer):
 def serve_bag(path, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, rate: float = 1.0,
               loop: bool = False, topics: Iterable[str] | None = None, *,
               start_paused: bool = False, wait_for_subscriber: bool = True,
-              backlog: int = DEFAULT_BACKLOG, name: str | None = None) -> BagViewServer:
+              settle: float = DEFAULT_SETTLE_S, backlog: int = DEFAULT_BACKLOG,
+              name: str | None = None) -> BagViewServer:
     """Serve a bag to Foxglove over WebSocket; returns the running server.
 
     :param path: bag directory, ``metadata.yaml`` or ``.mcap`` file.
@@ -594,15 +976,16 @@ def serve_bag(path, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, rate: fl
     :param loop: start again at the end (Foxglove sees a seek to the start).
     :param topics: topics to serve (default all of the bag with a message definition).
     :param start_paused: wait for Foxglove's play button (or :meth:`BagViewServer.play`).
-    :param wait_for_subscriber: start playing when the first client subscribes to a channel
-        rather than at once, so a viewer connecting a moment later misses nothing.
+    :param wait_for_subscriber: start playing once the clients' subscriptions have settled
+        (see :class:`BagViewServer`) rather than at once, so a viewer misses nothing.
+    :param settle: seconds after the last subscription that playback starts, s.
     :param backlog: outgoing messages buffered per client.
     :raises ValueError: a path that is no bag, unknown topics, nothing to play.
     :raises OSError: the address cannot be bound.
     """
     return BagViewServer(path, host=host, port=port, rate=rate, loop=loop, topics=topics,
                          start_paused=start_paused, wait_for_subscriber=wait_for_subscriber,
-                         backlog=backlog, name=name)
+                         settle=settle, backlog=backlog, name=name)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -612,8 +995,10 @@ def serve_bag(path, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, rate: fl
 class GraphViewServer(ViewServer):
     """Forwards a running ROS 2 graph to Foxglove clients; see :func:`serve_graph`.
 
-    ``received`` counts the messages taken per topic (all of them are logged to the channel;
-    the SDK drops a client's oldest ones only if that client falls ``backlog`` behind).
+    ``received`` counts the messages taken per topic (all of them go to the subscribed
+    clients; the SDK drops a client's oldest ones only if that client falls ``backlog``
+    behind). A client subscribing to a topic gets every message taken after its subscription
+    is registered, and before them the latched topic's last ``LATCHED_DEPTH``.
     """
 
     mode = 'graph'
@@ -641,8 +1026,7 @@ class GraphViewServer(ViewServer):
         self._depth = int(queue_depth)
         self.received: dict[str, int] = collections.Counter()
         self._subscriptions: dict[str, object] = {}
-        self._latched: dict[str, collections.deque] = {}
-        self._latched_lock = threading.Lock()
+        self._latched: dict[str, collections.deque] = {}     # under the stream lock
         self._warned: set[str] = set()
         self._start_server(capabilities=[Capability.Time])
         self._own_context = context is None
@@ -658,7 +1042,7 @@ class GraphViewServer(ViewServer):
             self.node.create_timer(discovery_period, self._discover)
             self.node.create_timer(TIME_PERIOD_S, self._tick)
         except BaseException:
-            self._server.stop()
+            self._close_listener()
             if self._own_context:
                 self._ros_context.try_shutdown()
             raise
@@ -712,26 +1096,26 @@ class GraphViewServer(ViewServer):
                       if p.topic_type == type_name]
             qos = qos_mod.adapt_request_to_offers(offers, self._depth)
             latched = topic in LATCHED_TOPICS or qos.durability.short_key == 'transient_local'
-            channel = self._add_channel(topic, schema)
-            if latched:
-                with self._latched_lock:
+            with self._stream_lock:
+                if latched:
                     self._latched[topic] = collections.deque(maxlen=LATCHED_DEPTH)
+                self.received[topic] += 0
+                self._add_channel(topic, schema)
             self._subscriptions[topic] = self.node.create_subscription(
-                cls, topic, self._callback_for(topic, channel, latched), qos, raw=True)
+                cls, topic, self._callback_for(topic, latched), qos, raw=True)
             log.info('serving %s (%s, %s, %s)', topic, type_name, qos.reliability.short_key,
                      qos.durability.short_key)
 
-    def _callback_for(self, topic: str, channel: Channel, latched: bool):
+    def _callback_for(self, topic: str, latched: bool):
         from ridecomfort_ros.queued import take_queued
 
         def forward(data: bytes, info: dict) -> None:
             t = info.get('received_timestamp') or time.time_ns()
-            if latched:
-                with self._latched_lock:
+            with self._stream_lock:
+                if latched:
                     self._latched[topic].append((t, data))
-            channel.log(data, log_time=t)
-            self.received[topic] += 1
-            self.sent[topic] += 1
+                self._deliver(topic, data, t)
+                self.received[topic] += 1
 
         def callback(data: bytes, info: dict) -> None:
             forward(data, info)
@@ -739,13 +1123,9 @@ class GraphViewServer(ViewServer):
                 forward(d, i)
         return callback
 
-    def _on_subscribe(self, client_id: int, channel_id: int) -> None:
-        super()._on_subscribe(client_id, channel_id)
-        topic = self._topic_by_id.get(channel_id)
-        with self._latched_lock:
-            cached = list(self._latched.get(topic, ()))
-        for t, data in cached:
-            self._channels[topic].log(data, log_time=t, sink_id=client_id)
+    def _joined(self, session: _Session, topic: str) -> None:
+        for t, data in self._latched.get(topic, ()):
+            session.send(topic, data, t)
 
     def _teardown(self) -> None:
         self._executor.remove_node(self.node)

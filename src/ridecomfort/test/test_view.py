@@ -1,9 +1,11 @@
 """ridecomfort.view: a bag and a live graph served to a Foxglove WebSocket client.
 
 The client here speaks the Foxglove WebSocket protocol itself (``websockets``): serverInfo,
-advertise, subscribe, binary message data (opcode 1: subscription id, log time, payload) and
-time (opcode 2). Every message is counted: what the bag holds (read independently with
-``BagReader.read_raw``) or what the test published must arrive, byte for byte, in order.
+advertise, subscribe (one subscribe op per channel, as ``@foxglove/ws-protocol`` does, or
+several in one), binary message data (opcode 1: subscription id, log time, payload), time
+(opcode 2), playback state (opcode 5). Every message is counted: what the bag holds (read
+independently with rosbags) or what the test published must arrive, byte for byte, in order,
+none twice, for a client there from the start and for one joining while the stream runs.
 """
 
 from __future__ import annotations
@@ -21,16 +23,18 @@ import threading
 import time
 
 import pytest
+from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
-from ride_bag import BagReader, BagWriter, qos
+from ride_bag import BagWriter, qos
 from ride_bag.definitions import message_definition
 from ridecomfort import view
 
-SUBPROTOCOL = 'foxglove.sdk.v1'   # what foxglove-sdk 0.30.3 accepts (= foxglove.websocket.v1)
+SDK, LEGACY = 'foxglove.sdk.v1', 'foxglove.websocket.v1'   # the two names of the protocol
 TIMEOUT = 60.0                    # generous: a loaded 2-core machine
 T0 = 1_700_000_000_000_000_000
 IMU_N, IMU_DT = 120, 5_000_000    # 0.6 s of seat IMU at 200 Hz
+LONG_IMU_N = 800                  # 4 s of it, for joining mid-bag
 AXLES_EVERY = 4                   # /vehicle/axles at 50 Hz
 IMU, AXLES, STATIC = '/vehicle/seat/imu', '/vehicle/axles', '/vehicle/static_tire_load'
 STATUS = {0: 'Playing', 1: 'Paused', 2: 'Buffering', 3: 'Ended'}
@@ -43,14 +47,17 @@ TYPES = {IMU: 'sensor_msgs/msg/Imu', AXLES: 'sensor_msgs/msg/JointState',
 class FoxgloveClient:
     """Synchronous client: ``pump`` reads frames and files them by kind."""
 
-    def __init__(self, url: str):
-        self.ws = connect(url, subprotocols=[SUBPROTOCOL], open_timeout=TIMEOUT, max_size=None,
-                          legacy=True)
+    def __init__(self, url: str, subprotocol: str = SDK):
+        # max_queue=None: frames are read off the socket as they come, never held back by
+        # this client (so the SDK's backlog never drops for the test's sake)
+        self.ws = connect(url, subprotocols=[subprotocol], open_timeout=TIMEOUT, max_size=None,
+                          max_queue=None, legacy=True)
         self.server_info: dict | None = None
         self.channels: dict[str, dict] = {}          # topic -> advertised channel
         self.messages: dict[int, list[tuple[int, bytes]]] = {}   # subscription id -> frames
         self.times: list[int] = []
         self.states: list[tuple[str, int, float, bool]] = []    # playback state broadcasts
+        self.answers: dict[str, tuple[str, int, float, bool]] = {}   # ... by request id
         self.other: list = []
         self._next_id = 1
 
@@ -77,11 +84,19 @@ class FoxgloveClient:
         elif frame[0] == 2:
             self.times.append(struct.unpack_from('<Q', frame, 1)[0])
         elif frame[0] == 5:          # playback state: status, time, speed, did_seek, request id
-            status, stamp, speed, did_seek = struct.unpack_from('<BQfB', frame, 1)
+            status, stamp, speed, did_seek, n = struct.unpack_from('<BQfBI', frame, 1)
             self.states.append((STATUS[status], stamp, speed, bool(did_seek)))
+            if n:
+                self.answers[bytes(frame[19:19 + n]).decode()] = self.states[-1]
         else:
             self.other.append(bytes(frame))
         return True
+
+    def pump_for(self, seconds: float) -> None:
+        """Read what comes for ``seconds`` (a client pausing between its requests)."""
+        deadline = time.monotonic() + seconds
+        while (left := deadline - time.monotonic()) > 0:
+            self.pump(left)
 
     def pump_until(self, predicate, timeout: float = TIMEOUT) -> bool:
         deadline = time.monotonic() + timeout
@@ -91,6 +106,15 @@ class FoxgloveClient:
                 return False
             self.pump(min(left, 0.5))
         return True
+
+    def control(self, command: str, speed: float, seek: int | None, request_id: str) -> tuple:
+        """A playback control request (binary opcode 3: command, speed, had seek, seek time,
+        request id); returns the playback state that answers it."""
+        payload = struct.pack('<BBfBQI', 3, {'Play': 0, 'Pause': 1}[command], speed,
+                              seek is not None, seek or 0, len(request_id))
+        self.ws.send(payload + request_id.encode())
+        assert self.pump_until(lambda: request_id in self.answers)
+        return self.answers[request_id]
 
     def subscribe(self, *topics: str) -> list[int]:
         ids, subs = [], []
@@ -104,8 +128,8 @@ class FoxgloveClient:
 
 
 @contextlib.contextmanager
-def client_of(server):
-    c = FoxgloveClient(server.url)
+def client_of(server, subprotocol: str = SDK):
+    c = FoxgloveClient(server.url, subprotocol)
     try:
         yield c
     finally:
@@ -144,10 +168,9 @@ def listening_addresses(port: int) -> set[str]:
 
 # -- the bag ------------------------------------------------------------------------------------
 
-@pytest.fixture(scope='module')
-def bag(tmp_path_factory):
+def write_bag(path, n_imu: int):
+    """A drive: seat IMU at 200 Hz, axles at 50 Hz, the static tire loads once (latched)."""
     from sensor_msgs.msg import Imu, JointState
-    path = tmp_path_factory.mktemp('view') / 'drive'
     with BagWriter(path) as w:
         w.add_topic(IMU, TYPES[IMU], offered_qos=[qos.default_offer()])
         w.add_topic(AXLES, TYPES[AXLES], offered_qos=[qos.default_offer()])
@@ -155,7 +178,7 @@ def bag(tmp_path_factory):
                     offered_qos=[qos.default_offer('reliable', 'transient_local')])
         w.write_message(STATIC, JointState(name=['front_tire', 'rear_tire'],
                                            effort=[2000.0, 2500.0]), T0)
-        for i in range(IMU_N):
+        for i in range(n_imu):
             t = T0 + 1_000_000 + i * IMU_DT
             m = Imu()
             m.header.frame_id = 'seat'
@@ -168,19 +191,40 @@ def bag(tmp_path_factory):
     return path
 
 
+@pytest.fixture(scope='module')
+def bag(tmp_path_factory):
+    return write_bag(tmp_path_factory.mktemp('view') / 'drive', IMU_N)
+
+
+@pytest.fixture(scope='module')
+def long_bag(tmp_path_factory):
+    return write_bag(tmp_path_factory.mktemp('view') / 'long_drive', LONG_IMU_N)
+
+
 def recorded(path, topic) -> list[tuple[int, bytes]]:
-    with BagReader(path) as r:
-        raw = r.read_raw(topic)
-        return [(int(raw.log_time_ns[i]), raw[i]) for i in range(len(raw))]
+    """(log time, CDR bytes) of every message of ``topic``, read by rosbags."""
+    from rosbags.rosbag2 import Reader
+    with Reader(path) as r:
+        connections = [c for c in r.connections if c.topic == topic]
+        return [(t, bytes(raw)) for _, t, raw in r.messages(connections=connections)]
+
+
+def recorded_counts(path) -> dict[str, int]:
+    from rosbags.rosbag2 import Reader
+    with Reader(path) as r:
+        return {c.topic: c.msgcount for c in r.connections}
 
 
 def test_bag_channels_and_every_message_in_order(bag):
+    """One channel subscribed of three: playback starts ``settle`` after that subscription;
+    after the end, the last client gone, the next one gets the bag from its start again."""
     expected = recorded(bag, IMU)
     assert len(expected) == IMU_N
-    server = view.serve_bag(bag, port=0, rate=2.0)
+    server = view.serve_bag(bag, port=0, rate=2.0, settle=0.3)
     try:
         assert server.host == '127.0.0.1'
         with client_of(server) as c:
+            assert c.ws.subprotocol == SDK
             assert c.pump_until(lambda: c.server_info is not None and len(c.channels) == 3)
             info = c.server_info
             assert {'time', 'playbackControl'} <= set(info['capabilities'])
@@ -201,15 +245,126 @@ def test_bag_channels_and_every_message_in_order(bag):
             assert server.sent[AXLES] == -(-IMU_N // AXLES_EVERY)
             assert c.messages[sub] == expected
             assert c.pump_until(lambda: c.states and c.states[-1][0] == 'Ended')
-            status, stamp, speed, did_seek = c.states[0]           # on the first subscription
+            status, stamp, speed, did_seek = c.states[0]           # after the settle
             assert (status, speed, did_seek) == ('Playing', 2.0, False) and T0 <= stamp <= end
             assert c.states[-1] == ('Ended', end, 2.0, False)
             assert c.times, 'no server time broadcast'
             assert c.times == sorted(c.times)
             assert T0 <= c.times[0] and c.times[-1] <= end
+        assert wait_until(lambda: server.clients == 0 and server.status.name == 'Paused')
+        assert server.bag_time() == T0 and server.passes == 1
+        with client_of(server) as c:
+            assert c.pump_until(lambda: len(c.channels) == 3)
+            sub, = c.subscribe(IMU)
+            assert c.pump_until(lambda: len(c.messages[sub]) >= IMU_N)
+            assert wait_until(lambda: server.status.name == 'Ended')
+            assert c.messages[sub] == expected and server.passes == 2
     finally:
         server.stop()
     server.stop()                                  # idempotent
+
+
+def test_bag_client_subscribing_one_by_one_gets_every_message_from_the_first(bag):
+    """The ws-protocol client's way: a subscribe op per channel, with pauses between; playback
+    waits (``settle`` longer than the test) and starts once every channel is subscribed."""
+    counts = recorded_counts(bag)
+    expected = {t: recorded(bag, t) for t in TYPES}
+    assert {t: len(m) for t, m in expected.items()} == {t: counts[t] for t in TYPES}
+    server = view.serve_bag(bag, port=0, rate=2.0, settle=TIMEOUT)
+    try:
+        with client_of(server) as c:
+            assert c.pump_until(lambda: len(c.channels) == 3)
+            subs = {}
+            for topic in (STATIC, AXLES, IMU):
+                assert server.status.name == 'Paused' and server.bag_time() == T0
+                subs[topic], = c.subscribe(topic)
+                assert wait_until(lambda: server.subscriber_count(topic) == 1)
+                c.pump_for(0.2)
+            assert c.pump_until(lambda: all(len(c.messages[subs[t]]) >= counts[t]
+                                            for t in TYPES))
+            assert wait_until(lambda: server.status.name == 'Ended')
+            assert c.pump_until(lambda: c.states and c.states[-1][0] == 'Ended')
+            for topic in TYPES:
+                assert c.messages[subs[topic]] == expected[topic], topic
+                assert server.sent[topic] == counts[topic]
+            assert c.states[0][0] == 'Playing'
+    finally:
+        server.stop()
+
+
+def test_viewer_joining_mid_bag_gets_every_message_from_its_join_on(long_bag):
+    """A second client (offering only the older subprotocol name) joins while the bag plays:
+    from its join on it gets every message, in order, none twice, and the latched message
+    once; the first client's stream is not touched by the join."""
+    expected = {t: recorded(long_bag, t) for t in TYPES}
+    server = view.serve_bag(long_bag, port=0, rate=2.0, settle=TIMEOUT)
+    try:
+        with client_of(server) as a, client_of(server, LEGACY) as b:
+            assert b.ws.subprotocol == LEGACY
+            assert a.pump_until(lambda: len(a.channels) == 3)
+            assert b.pump_until(lambda: len(b.channels) == 3)
+            subs_a = {t: a.subscribe(t)[0] for t in TYPES}
+            assert a.pump_until(lambda: len(a.messages[subs_a[IMU]]) >= LONG_IMU_N // 4)
+            assert server.status.name == 'Playing'
+            before = dict(server.sent)
+            subs_b = dict(zip((IMU, AXLES, STATIC), b.subscribe(IMU, AXLES, STATIC)))
+            assert wait_until(lambda: all(server.subscriber_count(t) == 2 for t in TYPES))
+            after = dict(server.sent)
+            assert wait_until(lambda: server.status.name == 'Ended')
+            for c, subs in ((a, subs_a), (b, subs_b)):
+                assert c.pump_until(lambda: all(
+                    c.messages[subs[t]][-1:] == expected[t][-1:] for t in (IMU, AXLES)))
+            assert a.pump_until(lambda: a.states and a.states[-1][0] == 'Ended')
+            for topic in TYPES:
+                assert a.messages[subs_a[topic]] == expected[topic], topic
+            for topic in (IMU, AXLES):
+                got = b.messages[subs_b[topic]]
+                k = len(expected[topic]) - len(got)
+                assert before[topic] <= k <= after[topic], topic
+                assert 0 < k < len(expected[topic]), topic                   # mid-bag
+                assert got == expected[topic][k:], topic
+            assert b.messages[subs_b[STATIC]] == expected[STATIC]   # latched: sent at the join
+            assert server.info()['legacy_clients'] == 1
+            # its protocol has no playback control: neither offered nor a state sent to it
+            assert 'playbackControl' not in b.server_info['capabilities']
+            assert b.states == [] and b.other == [] and a.states[-1][0] == 'Ended'
+    finally:
+        server.stop()
+
+
+def test_subprotocols_both_names_accepted_others_refused(bag):
+    server = view.serve_bag(bag, port=0, start_paused=True, topics=[IMU])
+    try:
+        for offered, chosen in (([SDK], SDK), ([LEGACY], LEGACY), ([LEGACY, SDK], SDK),
+                                (['x.v1', LEGACY], LEGACY)):
+            with connect(server.url, subprotocols=offered, open_timeout=TIMEOUT) as ws:
+                assert ws.subprotocol == chosen, offered
+                assert json.loads(ws.recv(timeout=TIMEOUT))['op'] == 'serverInfo'
+        for offered in (None, ['foxglove.websocket.v2']):
+            with pytest.raises(InvalidStatus) as refused:
+                connect(server.url, subprotocols=offered, open_timeout=TIMEOUT)
+            assert refused.value.response.status_code == 400, offered
+        assert wait_until(lambda: server.clients == 0)
+    finally:
+        server.stop()
+
+
+def test_handshake_shim_renames_the_subprotocol_only():
+    request = (b'GET / HTTP/1.1\r\nHost: x\r\nsec-websocket-protocol: a, foxglove.websocket.v1'
+               b'\r\nSec-WebSocket-Key: k\r\nSec-WebSocket-Protocol: b\r\n\r\n')
+    rewritten, legacy = view.upgrade_request_for_sdk(request)
+    assert legacy and rewritten == (b'GET / HTTP/1.1\r\nHost: x\r\nSec-WebSocket-Key: k\r\n'
+                                    b'Sec-WebSocket-Protocol: foxglove.sdk.v1\r\n\r\n')
+    for unchanged in (request.replace(b'a, ', b'foxglove.sdk.v1, '),
+                      b'GET / HTTP/1.1\r\nHost: x\r\n\r\n'):
+        assert view.upgrade_request_for_sdk(unchanged) == (unchanged, False)
+    answer = (b'HTTP/1.1 101 Switching Protocols\r\nSec-WebSocket-Accept: z\r\n'
+              b'sec-websocket-protocol: foxglove.sdk.v1\r\n\r\n')
+    assert view.upgrade_answer_for_client(answer) == (
+        b'HTTP/1.1 101 Switching Protocols\r\nSec-WebSocket-Accept: z\r\n'
+        b'Sec-WebSocket-Protocol: foxglove.websocket.v1\r\n\r\n')
+    refused = b'HTTP/1.1 400 Bad Request\r\ncontent-length: 3\r\n\r\n'
+    assert view.upgrade_answer_for_client(refused) == refused
 
 
 def test_bag_seek_resends_latched_and_plays_from_there(bag):
@@ -257,28 +412,26 @@ def test_bag_loop_starts_again(bag):
 
 
 def test_playback_control_requests(bag):
-    """Foxglove's play / pause / seek / speed requests, as the SDK hands them to the listener."""
-    from types import SimpleNamespace
-    from foxglove.websocket import PlaybackCommand
+    """Foxglove's play / pause / seek / speed requests; the state answering one goes to every
+    client, with the request's id."""
     server = view.serve_bag(bag, port=0, start_paused=True)
     try:
-        def request(command, speed=1.0, seek=None):
-            return server._listener.on_playback_control_request(SimpleNamespace(
-                playback_command=command, playback_speed=speed, seek_time=seek,
-                request_id='r1'))
-        target = T0 + 300_000_000
-        state = request(PlaybackCommand.Pause, speed=0.5, seek=target)
-        assert state.did_seek and state.current_time == target
-        assert state.status.name == 'Paused' and state.playback_speed == 0.5
-        assert state.request_id == 'r1'
-        state = request(PlaybackCommand.Pause, speed=0.0, seek=T0 - 10**9)     # clamped
-        assert state.current_time == T0 and state.playback_speed == 0.5 and state.did_seek
-        state = request(PlaybackCommand.Play, speed=50.0)
-        assert state.status.name == 'Playing' and not state.did_seek
-        assert wait_until(lambda: server.status.name == 'Ended')
-        state = request(PlaybackCommand.Play, speed=50.0)       # at the end: from the start
-        assert state.did_seek and state.status.name == 'Playing'
-        assert wait_until(lambda: server.passes == 2)
+        with client_of(server) as c, client_of(server) as other:
+            assert c.pump_until(lambda: c.server_info is not None)
+            assert other.pump_until(lambda: other.server_info is not None)
+            target = T0 + 300_000_000
+            assert c.control('Pause', 0.5, target, 'r1') == ('Paused', target, 0.5, True)
+            assert server.bag_time() == target and server.rate == 0.5
+            assert other.pump_until(lambda: 'r1' in other.answers)
+            assert other.answers['r1'] == c.answers['r1']
+            # clamped to the bag; a speed of 0 keeps the rate
+            assert c.control('Pause', 0.0, T0 - 10**9, 'r2') == ('Paused', T0, 0.5, True)
+            status, _, speed, did_seek = c.control('Play', 50.0, None, 'r3')
+            assert (status, speed, did_seek) == ('Playing', 50.0, False)
+            assert wait_until(lambda: server.status.name == 'Ended')
+            status, _, _, did_seek = c.control('Play', 50.0, None, 'r4')   # from the start
+            assert status == 'Playing' and did_seek
+            assert wait_until(lambda: server.passes == 2)
     finally:
         server.stop()
 
@@ -343,14 +496,15 @@ def spin_until(executor, predicate, timeout: float = TIMEOUT) -> bool:
 
 
 def test_graph_forwards_every_published_message():
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import Imu, JointState
     from ride_bag.cdr import serialize
     n = 50
     with ros_node('view_test_publisher') as (node, executor):
         imu_pub = node.create_publisher(
-            Imu, IMU, QoSProfile(depth=n, reliability=ReliabilityPolicy.RELIABLE))
+            Imu, IMU, QoSProfile(depth=n, history=HistoryPolicy.KEEP_ALL,
+                                 reliability=ReliabilityPolicy.RELIABLE))
         static_pub = node.create_publisher(
             JointState, STATIC, QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
@@ -393,6 +547,44 @@ def test_graph_forwards_every_published_message():
                 assert stamps == sorted(stamps) and stamps[0] > 0
                 assert len(c.messages[sub_static]) == 1
                 assert c.pump_until(lambda: len(c.times) >= 2)
+                # a second client (the older subprotocol name) joins while the seat streams:
+                # from its join on it gets every message, none twice; the first one all
+                with client_of(server, LEGACY) as late:
+                    assert late.pump_until(lambda: IMU in late.channels)
+                    stop = threading.Event()
+                    streamed = []
+
+                    def stream():
+                        while not stop.is_set():
+                            m = Imu()
+                            m.header.frame_id = 'seat'
+                            m.linear_acceleration.z = float(len(streamed))
+                            streamed.append(serialize(m))
+                            imu_pub.publish(streamed[-1])
+                            stop.wait(0.005)
+                    publisher = threading.Thread(target=stream)
+                    publisher.start()
+                    try:
+                        assert wait_until(lambda: server.received[IMU] >= n + 100)
+                        before = server.received[IMU] - n
+                        late_sub, late_static = late.subscribe(IMU, STATIC)
+                        assert wait_until(lambda: server.subscriber_count(IMU) == 2)
+                        after = server.received[IMU] - n
+                        assert late.pump_until(lambda: len(late.messages[late_sub]) >= 100)
+                    finally:
+                        stop.set()
+                        publisher.join()
+                    total = len(streamed)
+                    assert wait_until(lambda: server.received[IMU] == n + total)
+                    assert c.pump_until(lambda: len(c.messages[sub]) >= n + total)
+                    assert [p for _, p in c.messages[sub]] == sent + streamed
+                    assert late.pump_until(
+                        lambda: [p for _, p in late.messages[late_sub][-1:]] == streamed[-1:])
+                    got = [p for _, p in late.messages[late_sub]]
+                    k = total - len(got)
+                    assert before <= k <= after and got == streamed[k:]
+                    assert [p for _, p in late.messages[late_static]] == [static]
+                    assert len(c.messages[sub_static]) == 1       # not sent again to the first
                 # a topic that appears later is discovered and advertised to the connected client
                 from diagnostic_msgs.msg import DiagnosticArray
                 node.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -461,8 +653,12 @@ def test_cli_flags():
     assert args.func is view_command.cmd_view
     assert (args.bag, args.rate, args.loop, args.topics, args.port, args.host) == \
         ('bags/drive1', 2.0, True, ['/vehicle/seat/imu', '/tf'], 0, '127.0.0.1')
-    args = parser.parse_args(['view', '--prefixes', '/vehicle,/comfort'])
-    assert args.bag is None and args.prefixes == ['/vehicle', '/comfort']
+    assert args.settle == view.DEFAULT_SETTLE_S
+    args = parser.parse_args(['view', '--prefixes', '/vehicle,/comfort', '--settle', '0'])
+    assert args.bag is None and args.prefixes == ['/vehicle', '/comfort'] and args.settle == 0
+    subparsers = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    text = ' '.join(subparsers.choices['view'].format_help().split())
+    assert f'subprotocols accepted: {SDK}' in text and LEGACY in text
 
 
 # -- the layout ---------------------------------------------------------------------------------

@@ -6,7 +6,8 @@ from __future__ import annotations
 import sys
 
 from ..arguments import add_json_option, number, positive
-from ..view import (DEFAULT_BACKLOG, DEFAULT_HOST, DEFAULT_PORT, ViewServer, layout_path, run_until_signal,
+from ..view import (DEFAULT_BACKLOG, DEFAULT_HOST, DEFAULT_PORT, DEFAULT_SETTLE_S,
+                    LEGACY_SUBPROTOCOL, SUBPROTOCOL, ViewServer, layout_path, run_until_signal,
                     serve_bag, serve_graph)
 
 
@@ -34,6 +35,11 @@ def add_arguments(p) -> None:
     p.add_argument('--loop', action='store_true', help='bag: play again at the end')
     p.add_argument('--start-paused', action='store_true',
                    help="bag: wait for Foxglove's play button")
+    p.add_argument('--settle', type=number('the settle time', 's', minimum=0.0, maximum=60.0),
+                   default=DEFAULT_SETTLE_S, metavar='S',
+                   help='bag: playback starts S seconds after the last subscription '
+                        f'(default {DEFAULT_SETTLE_S:g}), or at once when a client has '
+                        "subscribed to every channel or presses Foxglove's play")
     p.add_argument('--backlog', type=number('the backlog', minimum=1, maximum=1_000_000, integer=True),
                    default=DEFAULT_BACKLOG,
                    help=f'messages buffered per client (default {DEFAULT_BACKLOG})')
@@ -53,7 +59,7 @@ def cmd_view(args) -> dict:
     if args.bag:
         server = serve_bag(args.bag, host=args.host, port=args.port, rate=args.rate,
                            loop=args.loop, topics=args.topics, start_paused=args.start_paused,
-                           backlog=args.backlog)
+                           settle=args.settle, backlog=args.backlog)
     else:
         server = serve_graph(host=args.host, port=args.port, topics=args.topics,
                              prefixes=args.prefixes, discovery_period=args.discovery_period,
@@ -69,6 +75,12 @@ def register(sub) -> None:
                     'the running ROS graph to Foxglove over WebSocket on this machine. In '
                     'Foxglove: Open connection, Foxglove WebSocket, the printed ws:// address; '
                     'then Import from file config/foxglove/ride_comfort_layout.json. '
+                    f'WebSocket subprotocols accepted: {SUBPROTOCOL} (the Foxglove app, '
+                    f'foxglove-sdk) and {LEGACY_SUBPROTOCOL} (@foxglove/ws-protocol, older '
+                    'clients); a client offering neither gets HTTP 400. A bag starts playing '
+                    'when a client has subscribed to every channel, presses play, or --settle '
+                    'seconds after its last subscription; a client joining later gets every '
+                    'message from where playback is, and the latched topics\' last messages. '
                     'Ctrl-C stops.')
     add_arguments(p)
     add_json_option(p)
