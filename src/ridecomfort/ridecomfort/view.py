@@ -492,16 +492,33 @@ class ViewServer:
         with self._stream_lock:
             session.subscribed.discard(topic)
 
-    def _each_server(self):
+    def _connected(self) -> list[_Session]:
+        """The sessions now (their ``subscribed`` is only stable under the stream lock)."""
         with self._stream_lock:
-            return [s.server for s in self._sessions.values() if s.server is not None]
+            return list(self._sessions.values())
+
+    def _servers(self, skip: _Session | None = None, legacy: bool = True):
+        """The SDK servers of the sessions (call them under the stream lock: a session's
+        server is stopped only once it is out of ``_sessions``, and pyo3 refuses a call on
+        it while its stop() runs)."""
+        return [s.server for s in self._sessions.values()
+                if s.server is not None and s is not skip and (legacy or not s.legacy)]
+
+    def _broadcast_state(self, state: PlaybackState, skip: _Session | None = None) -> None:
+        """A playback state to every client but ``skip`` (and those of the older name)."""
+        if self._stopped:
+            return
+        with self._stream_lock:
+            for server in self._servers(skip, legacy=False):
+                server.broadcast_playback_state(state)
 
     def _broadcast_time(self, t_ns: int, force: bool = False) -> None:
         """Broadcast the server time: monotonic between seeks, at most every TIME_PERIOD_S."""
         now = time.monotonic()
         if force or (t_ns > self._last_time_ns and now - self._last_time_wall >= TIME_PERIOD_S):
-            for server in self._each_server():
-                server.broadcast_time(max(int(t_ns), 0))
+            with self._stream_lock:
+                for server in self._servers():
+                    server.broadcast_time(max(int(t_ns), 0))
             self._last_time_ns = t_ns
             self._last_time_wall = now
 
@@ -812,15 +829,6 @@ class BagViewServer(ViewServer):
     def set_rate(self, rate: float) -> None:
         self._broadcast_state(self._control(self._set_rate, rate))
 
-    def _broadcast_state(self, state: PlaybackState, skip: _Session | None = None) -> None:
-        if self._stopped:
-            return
-        with self._stream_lock:
-            servers = [s.server for s in self._sessions.values()
-                       if s.server is not None and s is not skip and not s.legacy]
-        for server in servers:
-            server.broadcast_playback_state(state)
-
     def _on_playback_control(self, request, session: _Session):
         """Foxglove's play/pause/seek/speed request; the state returned goes to the client
         that asked (the SDK sends it), the same state to the others."""
@@ -869,16 +877,14 @@ class BagViewServer(ViewServer):
             if not self._autoplay or self._last_subscribe is None or self._seek_to is not None:
                 return None
             left = self._last_subscribe + self.settle - time.monotonic()
-        with self._stream_lock:
-            if not any(s.subscribed for s in self._sessions.values()):
-                return None
+        if not any(self.subscriber_count(t) for t in self.topics):
+            return None
         return max(left, 0.0)
 
     def _session_closed(self) -> None:
         """The last client left a bag that has ended: rewind for the next one."""
-        with self._stream_lock:
-            if self._sessions:
-                return
+        if self.clients:
+            return
         with self._lock:
             if not self._rearm or self.status != PlaybackStatus.Ended or self._stopped:
                 return
@@ -926,7 +932,7 @@ class BagViewServer(ViewServer):
                 with self._stream_lock:
                     for topic, (times, _) in self._latched.items():
                         self._latched_next[topic] = bisect.bisect_left(times, seek)
-                    self._send_latched(list(self._sessions.values()), self._latched)
+                    self._send_latched(self._connected(), self._latched)
                 self._broadcast_time(seek, force=True)
             if status != PlaybackStatus.Playing:
                 left = self._settle_left()
