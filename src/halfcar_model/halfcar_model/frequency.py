@@ -114,7 +114,7 @@ def frequency_response(v: Vehicle, freq_hz, speed: float | None = None, inputs=N
         result['rear_body_accel'] = -w2 * (zb - b * theta)
     for side, sign, lever, q, Dinv, G in (('front', 1.0, a, q1, Dinv_f, v.front_static_load),
                                           ('rear', -1.0, b, q2, Dinv_r, v.rear_static_load)):
-        if not want & {f'{side}_deflection', f'{side}_tire_load', f'{side}_rdl'}:
+        if not want & {f'{side}_deflection', f'{side}_tire_load', f'{side}_rdl', f'{side}_unsprung_accel'}:
             continue
         kt = getattr(v, f'{side}_tire_stiffness') + 1j * omega * getattr(v, f'{side}_tire_damping')
         hop = kt - w2 * getattr(v, f'{side}_unsprung_mass')
@@ -122,7 +122,7 @@ def frequency_response(v: Vehicle, freq_hz, speed: float | None = None, inputs=N
         defl = (hop * y - kt * q) * Dinv
         load = kt * (q - y + defl)                           # kappa_t (q - z_u), z_u = y - defl
         result.update({f'{side}_deflection': defl, f'{side}_tire_load': load,
-                       f'{side}_rdl': load * (1.0 / G)})
+                       f'{side}_rdl': load * (1.0 / G), f'{side}_unsprung_accel': -w2 * (y - defl)})
     shape = np.broadcast(omega, zb).shape
     return {name: np.broadcast_to(result[name], shape) for name in outputs}
 

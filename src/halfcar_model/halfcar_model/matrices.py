@@ -41,6 +41,8 @@ OUTPUTS = {
     'rear_rdl': '1',               # rear relative dynamic load
     'front_body_accel': 'm/s^2',   # body vertical acceleration above the front axle (x = +a)
     'rear_body_accel': 'm/s^2',    # body vertical acceleration above the rear axle (x = -b)
+    'front_unsprung_accel': 'm/s^2',   # front unsprung mass (wheel hub) vertical acceleration
+    'rear_unsprung_accel': 'm/s^2',    # rear unsprung mass vertical acceleration
 }
 OUTPUT_NAMES = tuple(OUTPUTS)
 
@@ -103,7 +105,8 @@ def damping_matrices(v: Vehicle):
 def output_matrices(v: Vehicle):
     """Output equation ``y = Cq q + Cv qdot + Ca qddot + Du u + Dv udot`` for :data:`OUTPUTS`.
 
-    Returns (Cq, Cv, Ca) of shape (9, 5) and (Du, Dv) of shape (9, 2), for a scalar vehicle.
+    Returns (Cq, Cv, Ca) of shape (outputs, 5) and (Du, Dv) of shape (outputs, 2), for a scalar
+    vehicle.
     """
     a, b = float(v.cg_to_front_axle), float(v.cg_to_rear_axle)
     kt1, kt2 = float(v.front_tire_stiffness), float(v.rear_tire_stiffness)
@@ -118,6 +121,8 @@ def output_matrices(v: Vehicle):
     Ca[row['pitch_accel'], 2] = 1.0
     Ca[row['front_body_accel']] = [0.0, 1.0, a, 0.0, 0.0]       # body point z_b + x theta, x = +a
     Ca[row['rear_body_accel']] = [0.0, 1.0, -b, 0.0, 0.0]       # x = -b
+    Ca[row['front_unsprung_accel'], 3] = 1.0
+    Ca[row['rear_unsprung_accel'], 4] = 1.0
     Cq[row['front_deflection']] = [0.0, 1.0, a, -1.0, 0.0]
     Cq[row['rear_deflection']] = [0.0, 1.0, -b, 0.0, -1.0]
     # dynamic tyre load: k_t (q - z) + c_t (qdot - zdot)

@@ -10,6 +10,10 @@ Publishes (one message per road sample that has both wheels on the road; stamps 
                                            is negative about y); no orientation (covariance[0] = -1)
   vehicle/body/front/imu   sensor_msgs/Imu frames ``front_axle``, ``rear_axle``: the body's vertical
   vehicle/body/rear/imu                    specific force above each axle (x = +a, -b), as the seat's
+  vehicle/wheel/front/imu  sensor_msgs/Imu frames ``front_wheel``, ``rear_wheel``: the unsprung masses'
+  vehicle/wheel/rear/imu                   vertical specific force, as a hub accelerometer reads it (no
+                                           rotation: angular_velocity 0); with the body IMUs, what
+                                           road-free identification needs
   vehicle/axles            sensor_msgs/JointState  joints front_suspension, rear_suspension:
                                            position = dynamic deflection (m, body point - unsprung),
                                            velocity = its rate (m/s), effort = dynamic suspension force (N);
@@ -86,11 +90,13 @@ PARAMETERS = (
                   'every block)', 'Hz', minimum=0.0, strict_minimum=True, maximum=1e6),
     NodeParameter('publish_tf', True, 'publish the vehicle on /tf and /tf_static', read_only=True),
     NodeParameter('publish_body_imus', True, 'publish the body IMUs above the axles', read_only=True),
+    NodeParameter('publish_wheel_imus', True, 'publish the hub accelerometers on the unsprung masses',
+                  read_only=True),
     NodeParameter('wait_for_subscribers', 0, 'hold the ride until the seat IMU and the axles each have this '
                   'many matched subscribers (e.g. the comfort monitor and a recorder)', minimum=0,
                   maximum=100, read_only=True),
-    NodeParameter('wait_for_body_subscribers', 0, 'also hold it until each body IMU has this many (e.g. a '
-                  'recorder: they are published only while someone listens)', minimum=0, maximum=100,
+    NodeParameter('wait_for_body_subscribers', 0, 'also hold it until each body and wheel IMU has this many '
+                  '(e.g. a recorder: they are published only while someone listens)', minimum=0, maximum=100,
                   read_only=True),
     NodeParameter('body_height_m', 0.55, 'TF: height of the body CG above the road at rest', 'm', minimum=0.0,
                   maximum=10.0),
@@ -127,7 +133,7 @@ class HalfCarModelNode(Node):
         prefix = self.get_parameter('frame_prefix').value
         self.frames = {name: prefix + name for name in (contract.ROAD_FRAME, contract.BASE_FRAME, contract.SEAT_FRAME,
                                                         contract.FRONT_AXLE_FRAME, contract.REAR_AXLE_FRAME,
-                                                        'front_wheel', 'rear_wheel')}
+                                                        contract.FRONT_WHEEL_FRAME, contract.REAR_WHEEL_FRAME)}
         f = self.frames
         self._tf_frames = [(f['road'], f['base_link']), (f['base_link'], f['seat']),
                            (f['base_link'], f['front_wheel']), (f['base_link'], f['rear_wheel'])]
@@ -138,6 +144,10 @@ class HalfCarModelNode(Node):
         if self.get_parameter('publish_body_imus').value:
             self.body_pubs = {'front': self.create_publisher(Imu, contract.BODY_FRONT_IMU, q),
                               'rear': self.create_publisher(Imu, contract.BODY_REAR_IMU, q)}
+        self.wheel_pubs = {}
+        if self.get_parameter('publish_wheel_imus').value:
+            self.wheel_pubs = {'front': self.create_publisher(Imu, contract.WHEEL_FRONT_IMU, q),
+                               'rear': self.create_publisher(Imu, contract.WHEEL_REAR_IMU, q)}
         self.axles_pub = self.create_publisher(JointState, contract.AXLES, q)
         self.state_pub = self.create_publisher(JointState, contract.STATE, q)
         self.static_pub = self.create_publisher(JointState, contract.STATIC_TIRE_LOAD, contract.LATCHED_QOS)
@@ -157,7 +167,8 @@ class HalfCarModelNode(Node):
         self.blocks = 0
         self._held: collections.deque = collections.deque()
         self._wanted = self.get_parameter('wait_for_subscribers').value
-        self._wanted_body = self.get_parameter('wait_for_body_subscribers').value if self.body_pubs else 0
+        self._wanted_body = self.get_parameter('wait_for_body_subscribers').value \
+            if self.body_pubs or self.wheel_pubs else 0
         self._ready_since = None
         self._released = self._wanted == 0 and self._wanted_body == 0
         if not self._released:
@@ -212,7 +223,7 @@ class HalfCarModelNode(Node):
         if self._released:
             return
         wanted = [(self.imu_pub, self._wanted), (self.axles_pub, self._wanted)] + \
-            [(pub, self._wanted_body) for pub in self.body_pubs.values()]
+            [(pub, self._wanted_body) for pub in (*self.body_pubs.values(), *self.wheel_pubs.values())]
         if all(p.get_subscription_count() >= n for p, n in wanted):
             now = time.monotonic()
             self._ready_since = self._ready_since or now
@@ -299,10 +310,14 @@ class HalfCarModelNode(Node):
         body = {axle: (pub, imu_messages(stamps, specific_force(block.outputs[f'{axle}_body_accel']), gyro,
                                          frame_id=self.frames[f'{axle}_axle']))
                 for axle, pub in self.body_pubs.items() if pub.get_subscription_count()}
+        # the hub accelerometers likewise: the unsprung masses translate only (no gyro signal)
+        wheel = [(pub, imu_messages(stamps, specific_force(block.outputs[f'{axle}_unsprung_accel']),
+                                    frame_id=self.frames[f'{axle}_wheel']))
+                 for axle, pub in self.wheel_pubs.items() if pub.get_subscription_count()]
         for i in range(n):
             self.imu_pub.publish(seat[i])
             self.axles_pub.publish(axles[i])
-            for pub, data in body.values():
+            for pub, data in (*body.values(), *wheel):
                 pub.publish(data[i])
         self._publish_states(block, stamps)
 

@@ -220,9 +220,9 @@ def test_lift_off_on_a_step_road_agrees_with_solve_ivp(shape, fs):
     k0 = np.flatnonzero(q1)[0] - 1                     # at rest until then
     ref_x, _ = HalfCarReference(v, el).ride(t[k0:], q1[k0:], q2[k0:], np.zeros(10))
     ref_loads = HalfCarReference(v, el).loads(t[k0:], ref_x, q1[k0:], q2[k0:])
-    _, xs, ev = NonlinearHalfCarSimulator(v, el, fs).step(np.column_stack([q1, q2]),
+    y, xs, ev = NonlinearHalfCarSimulator(v, el, fs).step(np.column_stack([q1, q2]),
                                                          return_states=True, return_events=True)
-    xs, ev = xs[k0:], ev[k0:]
+    y, xs, ev = y[k0:], xs[k0:], ev[k0:]
     assert_columns_close(xs, ref_x, 3e-3)
     for a, axle in enumerate(('front', 'rear')):
         G, kt = static_loads(v)[a], getattr(v, f'{axle}_tire_stiffness')
@@ -244,6 +244,11 @@ def test_lift_off_on_a_step_road_agrees_with_solve_ivp(shape, fs):
         assert np.abs(stop - ref_stop).max() <= 0.02 * np.abs(ref_stop).max()
         if shape == 'bump':
             assert (stop < 0).any() and (stop > 0).any()                 # both stops touched
+        # the hub's acceleration is Newton's law on the wheel with the actual forces (the tyre
+        # off the road, the stops), as a hub accelerometer reads it
+        wheel = (load - G + ev[:, EV[f'{axle}_suspension_force']]) / getattr(v, f'{axle}_unsprung_mass')
+        accel = y[:, COL[f'{axle}_unsprung_accel']]
+        assert np.abs(accel - wheel).max() <= 1e-6 * np.abs(wheel).max()
 
 
 # -- the default vehicle on ISO roads ------------------------------------------------------

@@ -139,7 +139,8 @@ def stamps_of(msgs):
 
 def test_body_imus_tf_static_load_and_progress_in_ride_time():
     """The body IMUs above the axles are the simulation's body acceleration at x = +a and -b
-    (gravity included, frames front_axle / rear_axle); /tf places the body over the road with
+    (gravity included, frames front_axle / rear_axle), the hub IMUs its unsprung masses'
+    (frames front_wheel / rear_wheel, the frames /tf places); /tf places the body over the road with
     the simulated heave and pitch at the state rate; every stamp is ride time, the latched
     static tyre load and ~/progress included."""
     q = road(800, seed=3)
@@ -150,17 +151,23 @@ def test_body_imus_tf_static_load_and_progress_in_ride_time():
         g.add(HalfCarModelNode(context=g.context, parameter_overrides=[Parameter('state_rate_hz', value=20.0)]))
         front = Collector(g, '/vehicle/body/front/imu', Imu)
         rear = Collector(g, '/vehicle/body/rear/imu', Imu)
+        wheels = {axle: Collector(g, f'/vehicle/wheel/{axle}/imu', Imu) for axle in ('front', 'rear')}
         tf = Collector(g, '/tf', TFMessage, QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
         tf_static = Collector(g, '/tf_static', TFMessage, LATCHED)
         static = Collector(g, '/vehicle/static_tire_load', JointState, LATCHED)
         progress = Collector(g, '/halfcar_model/progress', Header, LATCHED)
         assert g.spin_until(lambda: tf_static.msgs and static.msgs, 30)
         drive(g, q)
-        assert g.spin_until(lambda: len(front.msgs) == ref.t.size and len(rear.msgs) == ref.t.size, 30)
+        assert g.spin_until(lambda: all(len(c.msgs) == ref.t.size for c in (front, rear, *wheels.values())), 30)
         for msgs, axle in ((front.msgs, 'front'), (rear.msgs, 'rear')):
             np.testing.assert_allclose(seat_accel(msgs), ref.outputs[f'{axle}_body_accel'], atol=1e-9)
             assert {m.header.frame_id for m in msgs} == {f'{axle}_axle'}
             np.testing.assert_allclose(stamps_of(msgs), ref.t + delay, atol=1e-9)
+        for axle, wheel in wheels.items():
+            np.testing.assert_allclose(seat_accel(wheel.msgs), ref.outputs[f'{axle}_unsprung_accel'], atol=1e-9)
+            assert {m.header.frame_id for m in wheel.msgs} == {f'{axle}_wheel'}
+            np.testing.assert_allclose(stamps_of(wheel.msgs), ref.t + delay, atol=1e-9)
+            assert all(m.angular_velocity.y == 0.0 for m in wheel.msgs)
         # the axle frames sit at x = +a and -b under base_link
         static_tf = {t.child_frame_id: t for m in tf_static.msgs for t in m.transforms}
         assert static_tf['front_axle'].transform.translation.x == pytest.approx(v.cg_to_front_axle)

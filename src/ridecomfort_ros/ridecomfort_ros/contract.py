@@ -23,6 +23,10 @@ ROAD_PROFILE = 'road/profile'
 SEAT_IMU = 'vehicle/seat/imu'
 BODY_FRONT_IMU = 'vehicle/body/front/imu'
 BODY_REAR_IMU = 'vehicle/body/rear/imu'
+#: Hub accelerometers on the unsprung masses (what road-free identification needs, with the
+#: body IMUs, or the suspension travel on AXLES instead).
+WHEEL_FRONT_IMU = 'vehicle/wheel/front/imu'
+WHEEL_REAR_IMU = 'vehicle/wheel/rear/imu'
 AXLES = 'vehicle/axles'
 STATE = 'vehicle/state'
 STATIC_TIRE_LOAD = 'vehicle/static_tire_load'
@@ -75,6 +79,8 @@ BASE_FRAME = 'base_link'
 SEAT_FRAME = 'seat'
 FRONT_AXLE_FRAME = 'front_axle'
 REAR_AXLE_FRAME = 'rear_axle'
+FRONT_WHEEL_FRAME = 'front_wheel'
+REAR_WHEEL_FRAME = 'rear_wheel'
 
 
 def suspension_joint(axle: str) -> str:
