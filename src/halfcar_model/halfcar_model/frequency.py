@@ -54,6 +54,67 @@ def corner(k, c, kt, ct, mu, omega):
     return kappa_D * hop, kappa_D * kappa_t, D_inv
 
 
+def seat_condensation(v: Vehicle, omega):
+    """The seat condensed onto its body point: ``(T, S)``, its transmissibility z_s / body point
+    and the dynamic stiffness it adds there (N/m)."""
+    kappa_s = v.seat_stiffness + 1j * omega * v.seat_damping
+    transmissibility = kappa_s / (kappa_s - omega ** 2 * v.seat_mass)
+    return transmissibility, kappa_s * (1.0 - transmissibility)
+
+
+#: What a wheel channel of :func:`body_response` measures: ``'imu'`` the unsprung mass's
+#: acceleration (a hub accelerometer, m/s^2), ``'travel'`` the suspension deflection (a damper
+#: potentiometer, body point - unsprung, m).
+WHEEL_SENSORS = ('imu', 'travel')
+#: The body outputs of :func:`body_response`.
+BODY_OUTPUTS = ('seat_accel', 'front_body_accel', 'rear_body_accel')
+
+
+def body_response(v: Vehicle, freq_hz, sensors=('imu', 'imu'), outputs=BODY_OUTPUTS
+                  ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The body's and the seat's response to the measured motion of the two axles, the road and
+    the tyres left out: ``{output: (H_front, H_rear)}``, per unit of the front and the rear wheel
+    channel (m/s^2 per m/s^2 for ``'imu'``, m/s^2 per m for ``'travel'``, see
+    :data:`WHEEL_SENSORS`; one kind per axle in ``sensors``).
+
+    The sprung part (seat, body bounce and pitch) is driven at each axle by the suspension
+    force kappa_i (y_i - z_i), kappa = k + j w c, y_i the body point above the axle and z_i the
+    unsprung mass. With the wheel's motion z_i known (``'imu'``: z_i = -a_i / w^2) the body sees
+    the suspension as a spring-damper to a moving ground: it adds kappa_i at the body point and
+    the force kappa_i z_i. With the deflection d_i = y_i - z_i known (``'travel'``) the force
+    -kappa_i d_i acts on a free body. Seat condensed as in :func:`frequency_response`; body
+    equations in (z_b, theta) by Cramer's rule. Broadcasts like :func:`frequency_response`."""
+    if len(sensors) != 2 or any(s not in WHEEL_SENSORS for s in sensors):
+        raise ValueError(f'sensors: one of {WHEEL_SENSORS} per axle, got {sensors!r}')
+    omega = 2 * np.pi * np.asarray(freq_hz, dtype=float)
+    w2 = omega ** 2
+    a, b, ls = v.cg_to_front_axle, v.cg_to_rear_axle, v.seat_position
+    transmissibility, S_s = seat_condensation(v, omega)
+    kappa = (v.front_suspension_stiffness + 1j * omega * v.front_suspension_damping,
+             v.rear_suspension_stiffness + 1j * omega * v.rear_suspension_damping)
+    lever = (a, -b)
+    Z11 = S_s - w2 * v.body_mass
+    Z12 = ls * S_s
+    Z22 = ls ** 2 * S_s - w2 * v.pitch_inertia
+    for kind, k, x in zip(sensors, kappa, lever):
+        if kind == 'imu':                       # the suspension to the moving wheel
+            Z11, Z12, Z22 = Z11 + k, Z12 + x * k, Z22 + x * x * k
+    det_inv = 1.0 / (Z11 * Z22 - Z12 * Z12)
+    columns = []
+    for kind, k, x in zip(sensors, kappa, lever):
+        # force kappa z_i (per unit wheel displacement) or -kappa d_i, at the body point x
+        F = k if kind == 'imu' else -k
+        zb = (Z22 - Z12 * x) * F * det_inv
+        theta = (Z11 * x - Z12) * F * det_inv
+        # per unit wheel acceleration (= -w^2 z_i) the accelerations are the displacements'
+        scale = 1.0 if kind == 'imu' else -w2
+        columns.append({'seat_accel': scale * transmissibility * (zb + ls * theta),
+                        'front_body_accel': scale * (zb + a * theta),
+                        'rear_body_accel': scale * (zb - b * theta)})
+    shape = np.broadcast_shapes(*(np.shape(c[name]) for c in columns for name in outputs))
+    return {name: tuple(np.broadcast_to(c[name], shape) for c in columns) for name in outputs}
+
+
 def _delay_factor(v: Vehicle, omega, speed):
     if speed is None:
         return None
@@ -82,9 +143,7 @@ def frequency_response(v: Vehicle, freq_hz, speed: float | None = None, inputs=N
     w2 = omega ** 2
     a, b, ls = v.cg_to_front_axle, v.cg_to_rear_axle, v.seat_position
 
-    kappa_s = v.seat_stiffness + 1j * omega * v.seat_damping
-    seat_transmissibility = kappa_s / (kappa_s - w2 * v.seat_mass)   # z_s / body point at l_s
-    S_s = kappa_s * (1.0 - seat_transmissibility)
+    seat_transmissibility, S_s = seat_condensation(v, omega)
     S_f, P_f, Dinv_f = corner(v.front_suspension_stiffness, v.front_suspension_damping,
                               v.front_tire_stiffness, v.front_tire_damping, v.front_unsprung_mass, omega)
     S_r, P_r, Dinv_r = corner(v.rear_suspension_stiffness, v.rear_suspension_damping,

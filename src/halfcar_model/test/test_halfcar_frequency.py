@@ -155,3 +155,27 @@ def test_body_accelerations_above_the_axles_are_the_rigid_body_kinematics():
     scale = np.abs(y['front_body_accel']).max()
     np.testing.assert_allclose(y['front_body_accel'], y['body_accel'] + a * y['pitch_accel'], atol=1e-9 * scale)
     np.testing.assert_allclose(y['rear_body_accel'], y['body_accel'] - b * y['pitch_accel'], atol=1e-9 * scale)
+
+
+@pytest.mark.parametrize('sensors', [('imu', 'imu'), ('travel', 'travel'), ('imu', 'travel')])
+def test_body_response_to_the_wheels_equals_the_whole_vehicle(sensors):
+    """The body's response to the measured axle motion (hub acceleration or suspension travel)
+    against the whole 5-DOF vehicle solved directly (M, C, K): over two independent road inputs
+    the body channels are that response times the wheel channels, whatever the tyres."""
+    v = load_vehicle().replace(front_tire_damping=150.0, rear_tire_damping=90.0)
+    f = np.geomspace(0.3, 60, 41)
+    col = {name: j for j, name in enumerate(matrices.OUTPUT_NAMES)}
+    responses = [direct_response(v, f, np.array(u)) for u in ((1.0, 0.0), (0.0, 1.0))]
+    wheel = {'imu': '{}_unsprung_accel', 'travel': '{}_deflection'}
+    U = np.stack([np.stack([r[:, col[wheel[s].format(axle)]] for r in responses], axis=-1)
+                  for s, axle in zip(sensors, ('front', 'rear'))], axis=1)         # (f, 2, roads)
+    H = frequency.body_response(v, f, sensors)
+    for name in frequency.BODY_OUTPUTS:
+        Y = np.stack([r[:, col[name]] for r in responses], axis=-1)             # (f, roads)
+        expected = np.einsum('fr,frw->fw', Y, np.linalg.inv(U))               # per wheel channel
+        got = np.stack(H[name], axis=-1)
+        np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-12 * np.abs(expected).max())
+    # tyres and unsprung masses drop out
+    other = v.replace(front_tire_stiffness=2 * v.front_tire_stiffness, rear_unsprung_mass=90.0)
+    for name, h in frequency.body_response(other, f, sensors).items():
+        np.testing.assert_array_equal(np.stack(h), np.stack(H[name]))

@@ -25,6 +25,9 @@ Parameters (table :data:`PARAMETERS`; checked at start-up and on every change):
   list of stamped messages such as tf2_msgs/TFMessage, else the latest /clock, else the latest
   log time written; messages before any of these wait for the first), so that a fast-mode
   bag's time is ride time throughout.
+* ``custom_data`` - ``KEY=VALUE`` entries recorded into metadata.yaml ``custom_data`` (e.g.
+  ``vehicle_id=car7``, which ``ridecomfort fleet health`` reads), as ``ros2 bag record
+  --custom-data``.
 * ``drain_limit`` - most messages taken per callback; ``progress_period`` - the throttle of the
   progress reports (s); ``progress_topics`` - the topics progress is computed over (empty = every
   recorded stream topic); ``progress_stale_s`` - a stream topic silent this long (wall time)
@@ -117,6 +120,23 @@ _LENGTH = {0: struct.Struct('>I'), 1: struct.Struct('<I')}
 UNTIMED_LIMIT = 10_000
 
 
+def custom_data(entries) -> dict[str, str]:
+    """``KEY=VALUE`` entries as metadata.yaml ``custom_data`` (later keys win)."""
+    out = {}
+    for entry in entries or ():
+        key, sep, value = str(entry).partition('=')
+        out[key.strip()] = value.strip()
+    return out
+
+
+def _custom_data_entries(entries) -> str | None:
+    for entry in entries or ():
+        key, sep, _ = str(entry).partition('=')
+        if not sep or not key.strip():
+            return f'entries are KEY=VALUE, got {entry!r}'
+    return None
+
+
 def _split_size(value) -> str | None:
     if value and value < MIN_SPLIT_SIZE:
         return f'must be 0 (off) or >= {MIN_SPLIT_SIZE} bytes, got {value}'
@@ -149,6 +169,9 @@ PARAMETERS = (
                   unit='s', minimum=0.05, maximum=60.0, read_only=True),
     NodeParameter('log_time', 'receive', 'MCAP log time of a message', choices=LOG_TIMES,
                   read_only=True),
+    NodeParameter('custom_data', Parameter.Type.STRING_ARRAY,
+                  'KEY=VALUE entries recorded into metadata.yaml custom_data (e.g. vehicle_id=car7)',
+                  read_only=True, check=_custom_data_entries),
     NodeParameter('drain_limit', 500, 'most messages taken per callback', minimum=1,
                   maximum=100_000),
     NodeParameter('progress_period', 0.01, 'report progress on ~/progress at most this often',
@@ -272,7 +295,8 @@ class BagRecorder(Node):
             output, chunk_size=p['chunk_size'], compression=p['compression'],
             max_bag_size=p['max_bag_size'],
             max_bag_duration_ns=int(p['max_bag_duration'] * 1e9),
-            flush_period_s=p['flush_period'])
+            flush_period_s=p['flush_period'],
+            custom_data=custom_data(string_list(self, 'custom_data')) or None)
         self._state: dict[str, _Topic] = {}
         self._subscriptions_by_topic = {}
         self._warned: set[str] = set()

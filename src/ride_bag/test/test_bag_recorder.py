@@ -68,7 +68,8 @@ def test_recorder_in_process_zero_loss(tmp_path):
         other_pub = pub_node.create_publisher(String, '/other/chatter', 10)
         rec = BagRecorder(context=ctx, parameter_overrides=[
             Parameter('output', value=str(out)), Parameter('discovery_period', value=0.1),
-            Parameter('flush_period', value=0.2)])
+            Parameter('flush_period', value=0.2),
+            Parameter('custom_data', value=['vehicle_id=car7', 'site = proving ground'])])
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(pub_node)
         ex.add_node(rec)
@@ -125,6 +126,9 @@ def test_recorder_in_process_zero_loss(tmp_path):
             elif c.topic == '/vehicle/static_tire_load':
                 assert_same(load, store.deserialize_cdr(raw, c.msgtype))
     assert [int(m.linear_acceleration.x) for m in seen] == list(range(n_imu))
+    # the recorder's custom_data in metadata.yaml, as rosbag2 writes it
+    info = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['custom_data'] == {'vehicle_id': 'car7', 'site': 'proving ground'}
     for i in (0, 1234, n_imu - 1):
         assert_same(_imu(i), seen[i])
     assert qos_by_topic['/vehicle/static_tire_load'][0].durability.name == 'TRANSIENT_LOCAL'
@@ -565,7 +569,8 @@ def test_recorder_zero_loss_paced_producer(tmp_path, start):
     ('max_bag_size:=10', 'max_bag_size: must be 0 (off) or >= 1024'),
     ('compression:=gzip', 'compression must be one of'),
     ('queue_depth:=0', 'queue_depth'),
-    ('flush_period:=1', 'flush_period: 1 is an integer')])
+    ('flush_period:=1', 'flush_period: 1 is an integer'),
+    ('custom_data:=[vehicle_id]', 'entries are KEY=VALUE')])
 def test_recorder_bad_parameter_is_one_line_error(tmp_path, param, reason):
     out = tmp_path / 'never'
     with _recorder(tmp_path, f'output:={out}', param) as p:

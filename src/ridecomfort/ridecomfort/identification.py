@@ -652,7 +652,8 @@ def identify(
         for key in ('test', 'identified', 'initial')
     }
     return {
-        'method': (
+        'method': 'road',
+        'method_description': (
             'measured road: output-error fit of the time histories (frequency domain; lines '
             'weighted by '
             'the H1 coherence, then by the residual)'
@@ -865,8 +866,9 @@ def identify_class_only(
         '(give --road FILE, the profile driven, when you have it)'
     )
     return {
-        'method': f'road class only (iso:{road_class}): log-PSD fit with one free road level; '
-        'less accurate',
+        'method': 'road',
+        'method_description': f'road class only (iso:{road_class}): log-PSD fit with one free '
+        'road level; less accurate',
         'less_accurate': True,
         'parameters': list(names),
         'identified': estimate,

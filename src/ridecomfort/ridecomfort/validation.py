@@ -126,7 +126,7 @@ def _imu_z(bag, topic) -> tuple[np.ndarray, np.ndarray]:
     return ns, imu.linear_acceleration[:, 2]
 
 
-def read_drive(path, speed_kmh: float | None = None) -> MeasuredDrive:
+def read_drive(path, speed_kmh: float | None = None, need_speed: bool = True) -> MeasuredDrive:
     """The drive recorded in the bag at ``path`` (see the module docstring).
 
     The seat's stamps (header stamps, else log times; duplicates and samples out of order
@@ -136,7 +136,8 @@ def read_drive(path, speed_kmh: float | None = None) -> MeasuredDrive:
     the samples are taken as they are then). Times are kept in integer nanoseconds until they
     are made relative to the first sample (epoch seconds as floats resolve only 0.2 us).
     ``speed_kmh`` overrides the bag's speed. Raises ValueError (one line) for a bag without a
-    seat IMU and for a speed that cannot be found.
+    seat IMU and, with ``need_speed``, for a speed that cannot be found (without it such a
+    drive's speed is NaN, source ``'none'``: road-free identification does not use it).
     """
     from comfort_eval.stamps import StampFilter, estimate_rate
     from ride_bag import BagReader
@@ -187,11 +188,13 @@ def read_drive(path, speed_kmh: float | None = None) -> MeasuredDrive:
             )
     elif found is not None:
         speed, source = found, 'bag'
-        if spread > SPEED_SPREAD_WARN:
+        if need_speed and spread > SPEED_SPREAD_WARN:
             warnings.append(
                 f'{path}: the speed varies by {100 * spread:.1f} % (standard deviation); '
                 'the model drives at its median, constant'
             )
+    elif not need_speed:
+        speed, source = math.nan, 'none'
     else:
         raise ValueError(
             f'{path}: the speed cannot be found (no {contract.TRAVEL_JOINT} velocity on '

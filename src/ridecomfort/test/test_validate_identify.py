@@ -323,7 +323,8 @@ def test_rosbags_and_project_bags_read_alike(bags, tmp_path):
 
 def test_class_only_identification_says_it_is_less_accurate(bags):
     r = cli_json('identify', '--bag', bags['noisy'][1], '--road', 'iso:B')
-    assert r['less_accurate'] is True and 'less accurate' in r['method']
+    assert r['less_accurate'] is True and 'less accurate' in r['method_description']
+    assert r['method'] == 'road'
     assert any('less accurate' in w for w in r['warnings'])
     assert set(r['identified']) == set(SUSPENSION_NAMES) and 'road_level_factor' in r
 

@@ -1,7 +1,8 @@
 """``ridecomfort identify``: vehicle parameters from recorded drives. Over the measured road the
 drive went over (``--road FILE``) an output-error fit with the road as known input; with only its
-class (``--road iso:C``) a fit of the response PSDs with a free road level, less accurate. The
-work is :mod:`ridecomfort.identification`."""
+class (``--road iso:C``) a fit of the response PSDs with a free road level, less accurate; with no
+road, from the wheels' measured motion (hub accelerometers or suspension travel) and the body's,
+on any road. The work is :mod:`ridecomfort.identification` and :mod:`ridecomfort.roadfree`."""
 
 from __future__ import annotations
 
@@ -33,24 +34,38 @@ def cmd_identify(args) -> dict:
     from ..validation import load_road, read_drive
 
     vehicle, notes = linear_vehicle_from_args(args, 'identify')
-    names = check_parameters(vehicle, args.parameters)
-    road = load_road(args.road, processing_from_args(args))
-    drives = [read_drive(path, speed) for path, speed in drives_from_args(args)]
-    if road is None:
-        result = identify_class_only(vehicle, args.road.what, drives, names, args.band)
+    if args.road is None:  # road-free: the wheels' motion instead of the road
+        from ..roadfree import check_road_free_parameters, identify_road_free, read_wheel_drive
+
+        names = check_road_free_parameters(vehicle, args.parameters)
+        drives = [
+            read_wheel_drive(path, speed, args.wheel_sensors)
+            for path, speed in drives_from_args(args)
+        ]
+        result = identify_road_free(vehicle, drives, names, args.band, not args.no_sensor_gains)
+        over = 'any road (road-free)'
     else:
-        result = identify(vehicle, road, drives, names, args.band)
+        if args.wheel_sensors != 'auto' or args.no_sensor_gains:
+            raise ValueError('--wheel-sensors and --no-sensor-gains are for road-free '
+                             'identification (without --road)')
+        names = check_parameters(vehicle, args.parameters)
+        road = load_road(args.road, processing_from_args(args))
+        drives = [read_drive(path, speed) for path, speed in drives_from_args(args)]
+        if road is None:
+            result = identify_class_only(vehicle, args.road.what, drives, names, args.band)
+        else:
+            result = identify(vehicle, road, drives, names, args.band)
+        over = args.road.text
     identified = result.pop('_vehicle')
     result['vehicle'] = vehicle_label(args)
     result['warnings'] = notes + result['warnings']
-    result['road_source'] = args.road.text
+    result['road_source'] = None if args.road is None else args.road.text
     if args.write_vehicle:
         changes = ', '.join(f'{n} {result["change_percent"][n]:+.2f} %' for n in names)
         header = (
-            f'Identified by ridecomfort identify from {len(drives)} drive(s) over '
-            f'{args.road.text} '
-            f'({result["method"]}):\n{changes}.\nBased on {vehicle_label(args)}; SI units, axle '
-            'values.'
+            f'Identified by ridecomfort identify from {len(drives)} drive(s) over {over} '
+            f'({result["method_description"]}):\n{changes}.\nBased on {vehicle_label(args)}; SI '
+            'units, axle values.'
         )
         with open(args.write_vehicle, 'w', encoding='utf-8') as out:
             out.write(vehicle_yaml(identified, header))
@@ -72,9 +87,19 @@ def render_identify(result) -> str:
             ]
         )
     lines = [
-        result['method'],
+        result.get('method_description', result['method']),
         table(('parameter [SI]', 'initial', 'identified', 'change', '95 % interval'), rows),
     ]
+    gains = result.get('sensor_gain')
+    if gains:
+        lines.append(
+            'sensor gains against the body IMUs: '
+            + ', '.join(
+                f'{name} {fmt(g["value"], ".4f")} ({fmt(g["interval_95"][0], ".4f")} .. '
+                f'{fmt(g["interval_95"][1], ".4f")})'
+                for name, g in gains.items()
+            )
+        )
     unit = result.get('residual_unit', 'relative')
     lines.append(
         'fit residual ('
@@ -116,12 +141,28 @@ def register(sub):
         '(seat, '
         'and the body above each axle when recorded) over the fit band, coherence-weighted, all '
         'drives jointly; with only the road class (--road iso:CLASS) a log-PSD fit with one free '
-        'road level, less accurate. Prints the estimates, approximate 95 % intervals (from the '
-        'Jacobian), the fit residual per channel and the seat a_w of test, identified and initial '
-        'vehicle.',
+        'road level, less accurate. Without --road, road-free: the body and seat channels are '
+        "fitted to the wheels' measured motion (hub accelerometers vehicle/wheel/{front,rear}/imu, "
+        'or the suspension travel on vehicle/axles) through the suspension, on any road and at '
+        'any speed (instrumental variables: unbiased under noise on every sensor). Prints the '
+        'estimates, approximate 95 % intervals, the fit residual per channel and the seat a_w of '
+        'test, identified and initial vehicle.',
     )
     add_drive_options(p)
-    add_road_option(p, None, required=True, deprecated=())
+    add_road_option(p, None, deprecated=())
+    p.add_argument(
+        '--wheel-sensors',
+        choices=('auto', 'imu', 'travel'),
+        default='auto',
+        help='road-free: the wheel channels, hub accelerometers (imu) or suspension travel '
+        '(travel); default auto: the hub IMU where the bag has one, else the travel',
+    )
+    p.add_argument(
+        '--no-sensor-gains',
+        action='store_true',
+        help="road-free: take the hub and seat IMUs' gains as exact (default: fitted against "
+        'the body IMUs)',
+    )
     add_vehicle_option(p)
     p.add_argument(
         '--parameters',
