@@ -12,6 +12,15 @@ noise, written as bags with the project's writer.
 - time domain, one candidate at a time: least_squares on time-history residuals from the
   suite's simulation (:func:`halfcar_model.simulate.simulate`) of each candidate over the same
   road input, the fit a user would write first (band-limited by the same W: none; mean removed).
+
+Road-free (issue 24): the same perturbed vehicle over synthetic roads of classes B, C, D at 20,
+25 and 30 km/h, 60 s each, the body, seat and hub IMUs at 200 Hz (noise on every channel, +-1 %
+gains), written as bags; the road is not given.
+
+- road-free identify: reading the bags and :func:`ridecomfort.roadfree.identify_road_free` end
+  to end, per drive;
+- least squares of the same output error (scipy least_squares, one candidate per call; what an
+  H1 transmissibility fit amounts to): its time, and its bias under the input noise.
 """
 
 from __future__ import annotations
@@ -140,8 +149,73 @@ def errors(values: dict) -> dict:
     return {n: 100 * (values[n] / getattr(truth, n) - 1) for n in SUSPENSION_NAMES}
 
 
+def make_road_free_bags(root: Path) -> list[Path]:
+    import test_roadfree as t
+    import test_validate_identify as v
+    from ridecomfort.drive_bags import simulated_drive, write_drive_bag
+
+    gains = t.gain_errors(3)
+    return [
+        write_drive_bag(root / f'free_{road}{kmh:g}',
+                        simulated_drive(v.perturbed(), road, kmh, 200.0, DURATION_S, seed=i,
+                                        gains=gains))
+        for i, (road, kmh) in enumerate(zip('BCD', SPEEDS_KMH))
+    ]
+
+
+def run_road_free(bags):
+    from ridecomfort.roadfree import identify_road_free, read_wheel_drive
+
+    return identify_road_free(default_vehicle(), [read_wheel_drive(b) for b in bags])
+
+
+def least_squares_road_free(bags):
+    """The plain least-squares fit of the same output error, one candidate per evaluation."""
+    from ridecomfort.roadfree import RoadFreeFit, read_wheel_drive
+    from scipy.optimize import least_squares
+
+    fits = [RoadFreeFit(read_wheel_drive(b), (0.5, 30.0)) for b in bags]
+    v0 = default_vehicle()
+
+    def residual(x):
+        v = v0.replace(**{n: getattr(v0, n) * np.exp(a) for n, a in zip(SUSPENSION_NAMES, x)})
+        e = np.concatenate([(f.errors(v, {})[0] / np.abs(f.Y).std(axis=1, keepdims=True)).ravel()
+                            for f in fits])
+        return np.concatenate((e.real, e.imag))
+
+    x = least_squares(residual, np.zeros(4), method='trf', jac='2-point', diff_step=1e-6).x
+    return {n: getattr(v0, n) * float(np.exp(a)) for n, a in zip(SUSPENSION_NAMES, x)}
+
+
+def road_free_section(tmp: Path) -> None:
+    bags = make_road_free_bags(tmp)
+    run_road_free(bags)  # warm-up
+    times, result = [], None
+    for _ in range(3):
+        t0 = time.perf_counter()
+        result = run_road_free(bags)
+        times.append(time.perf_counter() - t0)
+    ours = statistics.median(times)
+    t0 = time.perf_counter()
+    ls = least_squares_road_free(bags)
+    t_ls = time.perf_counter() - t0
+    fit = result['timing_s']['fit_s'] + result['timing_s']['intervals_s']
+    print(f'road-free identify, {len(bags)} drives x {DURATION_S:g} s at 200 Hz (classes B, C, D '
+          f'at 20, 25, 30 km/h; the road not given), end to end: median {ours:.2f} s of '
+          f'{len(times)} ({", ".join(f"{t:.2f}" for t in times)}): {ours / len(bags):.2f} s per '
+          f'drive ({fit / len(bags):.2f} s fit and intervals, the rest reading the bags); '
+          f'{result["iterations"]} iterations, {result["evaluations"]} candidate evaluations')
+    print(f'  least squares of the same output error, one candidate per call: {t_ls:.2f} s '
+          f'({t_ls / ours:.1f}x road-free end to end)')
+    print('errors against the true values [%]:')
+    for label, values in (('road-free identify', result['identified']),
+                          ('least squares (biased)', ls)):
+        print(f'  {label:<24}' + '  '.join(f'{n} {e:+.2f}' for n, e in errors(values).items()))
+
+
 def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
+        road_free_section(Path(tmp))
         bags = make_bags(Path(tmp))
         run_identify(bags)  # warm-up: imports, first calls
         times, result = [], None

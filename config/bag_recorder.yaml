@@ -11,6 +11,7 @@
     flush_period: 1.0        # s, bounds what a hard kill can lose
     queue_depth: 10000       # subscription depth (Fast DDS holds at most 5000 and refuses beyond)
     log_time: receive        # receive (rosbag2's), clock (latest /clock) or header (the stamp)
+    # custom_data: [vehicle_id=car7]   # KEY=VALUE entries into metadata.yaml (fleet health reads vehicle_id)
     drain_limit: 500         # most messages taken per callback (fairness between topics)
     progress_period: 0.01    # s, throttle of the ~/progress reports the road node paces on
     progress_stale_s: 2.0    # s, a stream silent this long no longer holds progress back

@@ -45,3 +45,13 @@ def test_drive_optimize_drive(tmp_path):
         counts = {t['name']: t['count'] for t in bag['topics']}
         assert counts['/vehicle/seat/imu'] == live['samples']        # recorded without loss
         assert bag['aw'] == pytest.approx(live['aw'], rel=1e-9)
+        for axle in ('front', 'rear'):                                 # the hub IMUs too
+            assert counts[f'/vehicle/wheel/{axle}/imu'] == live['samples']
+    # road-free identify on the graph's bag, from a vehicle 20 % off: the road is not given
+    from ridecomfort.roadfree import identify_road_free, read_wheel_drive
+    names = ('front_suspension_stiffness', 'rear_suspension_stiffness', 'front_suspension_damping',
+             'rear_suspension_damping')
+    start = vehicle.replace(**{n: (1.2 if i % 2 else 0.8) * getattr(vehicle, n) for i, n in enumerate(names)})
+    r = identify_road_free(start, [read_wheel_drive(tmp_path / 'bag_before')])
+    for n in names:   # the hub IMUs sampled without an anti-alias filter: ~1 % (docs/validate.md)
+        assert r['identified'][n] == pytest.approx(getattr(vehicle, n), rel=0.02 if 'stiff' in n else 0.03), n

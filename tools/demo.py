@@ -7,7 +7,10 @@
 2. `ridecomfort bag analyze` on both recorded bags;
 3. `ridecomfort report` on the run, with both bags;
 4. `ridecomfort identify` on a drive of a perturbed vehicle (front stiffness -15 %, rear damping
-   +20 %) over the shipped measured road, recorded with sensor noise: recovered against true.
+   +20 %) over the shipped measured road, recorded with sensor noise: recovered against true;
+5. `ridecomfort identify` without a road (road-free): the same perturbed vehicle over a
+   synthetic class D road that nobody tells it, its body, seat and hub IMUs recorded with noise
+   and 1 % gain errors: recovered against true.
 Everything goes to out/demo-<UTC time>/.
 """
 
@@ -25,6 +28,10 @@ BIN = Path(sys.executable).parent
 #: The identify step: the perturbed parameters and the drive.
 PERTURBATION = {'front_suspension_stiffness': 0.85, 'rear_suspension_damping': 1.20}
 IDENTIFY_SPEED_KMH, IDENTIFY_FS, IDENTIFY_NOISE, IDENTIFY_S = 30.0, 200.0, 0.05, 40.0
+#: The road-free step: a drive over a synthetic road the identification is not told.
+ROAD_FREE_ROAD, ROAD_FREE_SPEED_KMH, ROAD_FREE_S = 'D', 35.0, 40.0
+ROAD_FREE_GAINS = {'seat': 1.01, 'front_body': 0.99, 'rear_body': 1.01, 'front_wheel': 0.99,
+                   'rear_wheel': 1.01}
 
 
 def ridecomfort(*args: str) -> None:
@@ -76,14 +83,36 @@ def record_perturbed_drive(bag: Path) -> dict:
 def identify_step(out: Path) -> None:
     """Record a drive of a perturbed vehicle, identify it with `ridecomfort identify`, print
     recovered against true."""
-    import json
     from road_profile.measured import default_measured_road
     bag = out / 'bag_perturbed'
     truth = record_perturbed_drive(bag)
     args = ['identify', '--bag', str(bag), '--road', str(default_measured_road()),
             '--write-vehicle', str(out / 'vehicle_identified.yaml')]
-    print(f'\n$ ridecomfort {" ".join(args)} --json   # a drive of a perturbed vehicle, '
-          f'{IDENTIFY_S:g} s at {IDENTIFY_SPEED_KMH:g} km/h, noise {IDENTIFY_NOISE:g} m/s^2', flush=True)
+    print_identified(args, truth, f'a drive of a perturbed vehicle, {IDENTIFY_S:g} s at '
+                     f'{IDENTIFY_SPEED_KMH:g} km/h, noise {IDENTIFY_NOISE:g} m/s^2')
+
+
+def road_free_step(out: Path) -> None:
+    """The perturbed vehicle over a synthetic road it is not told, body, seat and hub IMUs
+    recorded with noise and gain errors; `ridecomfort identify` without --road."""
+    from halfcar_model.vehicle import default_vehicle
+    from ridecomfort.drive_bags import simulated_drive, write_drive_bag
+    v = default_vehicle()
+    truth = v.replace(**{name: factor * getattr(v, name) for name, factor in PERTURBATION.items()})
+    bag = out / 'bag_any_road'
+    write_drive_bag(bag, simulated_drive(truth, ROAD_FREE_ROAD, ROAD_FREE_SPEED_KMH, 200.0,
+                                         ROAD_FREE_S, seed=24, gains=ROAD_FREE_GAINS))
+    print_identified(['identify', '--bag', str(bag)],
+                     {name: float(getattr(truth, name)) for name in PERTURBATION},
+                     f'no road given: the perturbed vehicle over a class {ROAD_FREE_ROAD} road, '
+                     f'{ROAD_FREE_S:g} s at {ROAD_FREE_SPEED_KMH:g} km/h, noise on every IMU, '
+                     'gains +-1 %')
+
+
+def print_identified(args, truth: dict, what: str) -> None:
+    """Run `ridecomfort ARGS --json`, print the parameters recovered against true."""
+    import json
+    print(f'\n$ ridecomfort {" ".join(args)} --json   # {what}', flush=True)
     result = json.loads(subprocess.run([str(BIN / 'ridecomfort'), *args, '--json'], check=True,
                                        capture_output=True, text=True).stdout)
     print(f'{"parameter":<30}{"initial":>10}{"true":>10}{"identified":>12}{"error":>9}'
@@ -95,9 +124,10 @@ def identify_step(out: Path) -> None:
         print(f'{name:<30}{result["initial"][name]:>10.1f}{true:>10.1f}{found:>12.1f}'
               f'{100 * (found / true - 1):>+8.2f}%   {lo:.1f} .. {hi:.1f}')
     aw = result['seat_aw']
+    written = f'; vehicle file {result["vehicle_file"]}' if result.get('vehicle_file') else ''
     print(f'seat a_w: test {aw["test"]:.4f}, identified {aw["identified"]:.4f}, initial '
-          f'{aw["initial"]:.4f} m/s^2; identified in {result["elapsed_s"]:.2f} s; vehicle file '
-          f'{out / "vehicle_identified.yaml"}', flush=True)
+          f'{aw["initial"]:.4f} m/s^2; {result["method"]}, identified in '
+          f'{result["elapsed_s"]:.2f} s{written}', flush=True)
 
 
 def main() -> int:
@@ -129,6 +159,7 @@ def main() -> int:
         return 1
     print(f'\nreport: {out / "report" / "report.md"}  (and report.html)', flush=True)
     identify_step(out)
+    road_free_step(out)
     return 0
 
 

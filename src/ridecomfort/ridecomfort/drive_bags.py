@@ -67,19 +67,22 @@ def simulated_drive(
     gains: dict | None = None,
     oversample: int = 5,
     start_ns: int = START_NS,
+    elements=None,
 ) -> SimulatedDrive:
     """``vehicle`` over a synthetic road of ISO 8608 class ``road`` (from ``seed``) at
     ``speed_kmh``, its sensors sampled at ``fs`` for ``duration_s``: each channel through the
     anti-alias filter of an IMU (zero-phase FIR, the same on every channel) from the ride at
     ``oversample`` fs, times its gain (``gains``, default 1), plus white noise of the RMS in
-    ``noise`` (default :data:`NOISE`; 0 for none), from ``seed``."""
+    ``noise`` (default :data:`NOISE`; 0 for none), from ``seed``. ``elements``: the vehicle's
+    nonlinear elements (:mod:`halfcar_model.elements`; None: the linear model)."""
     import scipy.signal
     from halfcar_model.ride import drive
 
     noise = NOISE if noise is None else {**dict.fromkeys(NOISE, 0.0), **noise}
     gains = gains or {}
     n = int(round(duration_s * fs))
-    ride = drive(vehicle, road, speed_kmh / 3.6, fs * oversample, (n + 1) / fs, seed=seed).ride
+    ride = drive(vehicle, road, speed_kmh / 3.6, fs * oversample, (n + 1) / fs, seed=seed,
+                 elements=elements).ride
     outputs = {name: IMU_CHANNELS[name][0] for name in IMU_CHANNELS} | TRAVEL_CHANNELS
     rng = np.random.default_rng(seed + 7919)
     channels = {}

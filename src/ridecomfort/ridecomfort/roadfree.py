@@ -521,7 +521,7 @@ def identify_road_free(
     parameters=SUSPENSION_NAMES,
     band=FIT_BAND,
     fit_gains: bool = True,
-    gain_tolerance: float = GAIN_TOLERANCE,
+    gain_tolerance: float | None = GAIN_TOLERANCE,
 ) -> dict:
     """Identify ``parameters`` of ``vehicle`` (the initial values; its masses and geometry are
     taken as given) from ``drives`` with their wheel channels, no road needed (see the module
@@ -529,6 +529,7 @@ def identify_road_free(
     fit the hub accelerometers' and the seat IMU's gains relative to the body IMUs.
     ``gain_tolerance``: the calibration (95 %, relative) of the gains not fitted, which
     ``interval_95`` includes (``interval_95_statistical`` does not)."""
+    gain_tolerance = GAIN_TOLERANCE if gain_tolerance is None else float(gain_tolerance)
     if not (0.0 <= gain_tolerance < 0.5):
         raise ValueError(f'the gain tolerance must be 0 .. 0.5, got {gain_tolerance!r}')
     t0 = time.perf_counter()

@@ -32,6 +32,7 @@ BASE = {
     ('road', 'generate'): ['--out', 'OUT'], ('road', 'fit'): [],
     ('simulate',): ['--road', 'iso:C', '--speed-kmh', '30'],
     ('view',): [], ('bag', 'analyze-many'): ['BAG', '--out', 'OUT'], ('study',): ['SPEC', '--out', 'OUT'],
+    ('fleet', 'health'): ['BAG', '--out', 'OUT'],
     ('validate',): ['--bag', 'BAG', '--road', 'iso:C'], ('identify',): ['--bag', 'BAG', '--road', 'iso:C'],
 }
 NONSENSE = ['nan', 'inf', '-inf', '1e300', '-1e300', '1e400', '9' * 400, '9' * 5000, 'abc', '',

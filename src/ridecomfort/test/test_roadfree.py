@@ -106,7 +106,7 @@ def test_perturbed_vehicles_on_roads_never_given(sensors, fs, seeds):
 def test_consistent_under_input_noise_where_least_squares_is_not():
     """Ten times the hub accelerometers' noise (2 m/s^2 RMS): the estimate stays within its
     interval of the truth, while fitting the same output error in the least-squares sense (what
-    an H1 transmissibility fit does) is biased low by the input noise."""
+    an H1 transmissibility fit does) is biased by the input noise: springs softer by over 10 %."""
     truth = perturbed(7)
     noise = {'seat': 0.05, 'front_body': 0.05, 'rear_body': 0.05,
              'front_wheel': 2.0, 'rear_wheel': 2.0}
@@ -132,9 +132,10 @@ def test_consistent_under_input_noise_where_least_squares_is_not():
         return np.concatenate((e.real, e.imag))
 
     ls = np.exp(scipy.optimize.least_squares(residual, np.zeros(4)).x)
-    for name, factor in zip(SUSPENSION_NAMES, ls):
-        if 'damping' in name:
-            assert factor * getattr(v0, name) / getattr(truth, name) < 0.9, ls
+    ls_errors = {n: f * getattr(v0, n) / getattr(truth, n) - 1 for n, f in zip(SUSPENSION_NAMES, ls)}
+    # softer: the input noise in the residual, -H N_u, is smaller where |H| is
+    for name in ('front_suspension_stiffness', 'rear_suspension_stiffness'):
+        assert ls_errors[name] < -0.1, ls_errors
 
 
 @pytest.fixture(scope='module')

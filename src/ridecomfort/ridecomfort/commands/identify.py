@@ -9,6 +9,7 @@ from __future__ import annotations
 from halfcar_model.vehicle import SUSPENSION_NAMES
 
 from ..arguments import (
+    number,
     add_drive_options,
     add_json_option,
     add_processing_options,
@@ -42,12 +43,13 @@ def cmd_identify(args) -> dict:
             read_wheel_drive(path, speed, args.wheel_sensors)
             for path, speed in drives_from_args(args)
         ]
-        result = identify_road_free(vehicle, drives, names, args.band, not args.no_sensor_gains)
+        result = identify_road_free(vehicle, drives, names, args.band, not args.no_sensor_gains,
+                                    args.gain_tolerance)
         over = 'any road (road-free)'
     else:
-        if args.wheel_sensors != 'auto' or args.no_sensor_gains:
-            raise ValueError('--wheel-sensors and --no-sensor-gains are for road-free '
-                             'identification (without --road)')
+        if args.wheel_sensors != 'auto' or args.no_sensor_gains or args.gain_tolerance is not None:
+            raise ValueError('--wheel-sensors, --no-sensor-gains and --gain-tolerance are for '
+                             'road-free identification (without --road)')
         names = check_parameters(vehicle, args.parameters)
         road = load_road(args.road, processing_from_args(args))
         drives = [read_drive(path, speed) for path, speed in drives_from_args(args)]
@@ -156,6 +158,13 @@ def register(sub):
         default='auto',
         help='road-free: the wheel channels, hub accelerometers (imu) or suspension travel '
         '(travel); default auto: the hub IMU where the bag has one, else the travel',
+    )
+    p.add_argument(
+        '--gain-tolerance',
+        type=number('the gain tolerance', minimum=0.0, maximum=0.49),
+        metavar='F',
+        help="road-free: the calibration of the sensors' gains that are not fitted (body IMUs, "
+        'travel sensors), +-F (95 %%), part of interval_95 (default 0.01)',
     )
     p.add_argument(
         '--no-sensor-gains',
