@@ -538,11 +538,12 @@ def option_cases(f: Files, good_bag: str, good_csv: str, xyz_csv: str) -> list[C
         ('road', 'generate'): {'--out': f.path('generated.csv'), '--length-m': '100'},
         ('simulate',): {'--road': 'iso:C', '--speed-kmh': '30', '--duration-s': '5'},
         ('bag', 'analyze-many'): [good_bag, '--out', f.path('fleet_out')],
+        ('fleet', 'health'): [good_bag, '--out', f.path('health_out')],
         ('study',): [f.path('study.yaml'), '--out', f.path('study_out')],
         ('validate',): ['--bag', good_bag, '--road', 'iso:C'], ('identify',): ['--bag', good_bag, '--road', 'iso:C'],
     }
-    parse_only = {('graph',), ('view',), ('report',), ('bag', 'analyze-many'), ('study',), ('validate',),
-                  ('identify',)}
+    parse_only = {('graph',), ('view',), ('report',), ('bag', 'analyze-many'), ('fleet', 'health'),
+                  ('study',), ('validate',), ('identify',)}
     cases = []
     for path, option, is_list in numeric_options():
         verb = ' '.join(path)

@@ -102,13 +102,39 @@ def _task_key(index: int, path: str) -> str:
     return f'bag-{index:06d}-{hashlib.sha256(path.encode()).hexdigest()[:12]}'
 
 
+def bag_paths(ex, paths, pattern: str | None) -> list[str]:
+    """The bags of ``paths`` (made absolute here) and of ``pattern`` (expanded where the
+    executor ``ex`` runs its tasks), each once, in the order given."""
+    bags = [os.path.abspath(p) for p in paths]
+    if pattern:
+        matched = ex.run(expand_glob, os.path.abspath(pattern))
+        if not matched:
+            raise ValueError(f'no file matches --glob {pattern} on the workers')
+        bags += matched
+    return list(dict.fromkeys(bags))
+
+
+def per_bag(ex, bags: list[str], failed, fn, *args) -> list:
+    """``fn(bag, *args)`` as one task per bag on ``ex``, the results in the bags' order; a task
+    that could not run (e.g. its worker) is ``failed(bag, reason)``."""
+    from .cluster import error_line
+    handles = [ex.submit(_task_key(i, p), fn, p, *args) for i, p in enumerate(bags)]
+    index = {h.key: i for i, h in enumerate(handles)}
+    results = [None] * len(bags)
+    for handle, result, error in ex.completed(handles):
+        i = index[handle.key]
+        # an error here is the task's (e.g. a worker that could not run it), not the bag's
+        results[i] = result if error is None else failed(bags[i], error_line(error))
+    return results
+
+
 def analyze_many(paths=(), pattern: str | None = None, out=None, scheduler: str | None = None,
                  workers: int | None = None, imu_topic: str | None = None, axis: str = 'z',
                  weighting: str | None = None, travel: float | None = None,
                  progress: bool = False) -> dict:
     """Analyse every bag of ``paths`` (and of ``pattern``) as one task each; write
     ``fleet.parquet``, ``fleet.csv`` and ``fleet.json`` into ``out``; the summary."""
-    from .cluster import error_line, executor
+    from .cluster import executor
     from .jsonio import write_json
     from .study import provenance, write_table
     if not paths and not pattern:
@@ -116,21 +142,8 @@ def analyze_many(paths=(), pattern: str | None = None, out=None, scheduler: str 
     out = Path(out)
     t0 = time.perf_counter()
     with executor(scheduler, workers, progress) as ex:
-        bags = [os.path.abspath(p) for p in paths]
-        if pattern:
-            matched = ex.run(expand_glob, os.path.abspath(pattern))
-            if not matched:
-                raise ValueError(f'no file matches --glob {pattern} on the workers')
-            bags += matched
-        bags = list(dict.fromkeys(bags))                # each bag once, in the order given
-        handles = [ex.submit(_task_key(i, p), analyze_one, p, imu_topic, axis, weighting, travel)
-                   for i, p in enumerate(bags)]
-        index = {h.key: i for i, h in enumerate(handles)}
-        rows = [None] * len(bags)
-        for handle, row, error in ex.completed(handles):
-            i = index[handle.key]
-            # an error here is the task's (e.g. a worker that could not run it), not the bag's
-            rows[i] = row if error is None else _failed(bags[i], error_line(error))
+        bags = bag_paths(ex, paths, pattern)
+        rows = per_bag(ex, bags, _failed, analyze_one, imu_topic, axis, weighting, travel)
         where, n_workers = ex.description, ex.workers
     elapsed = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)

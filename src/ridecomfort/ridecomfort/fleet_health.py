@@ -27,9 +27,9 @@ parameter against date with its intervals, the baseline and the tolerance band) 
 
 from __future__ import annotations
 
+import contextlib
 import datetime
 import math
-import os
 from pathlib import Path
 import re
 import time
@@ -64,18 +64,18 @@ def bag_directory(path) -> Path:
     return p.parent if p.name == 'metadata.yaml' or p.is_file() else p
 
 
-def bag_identity(path) -> tuple[str, int | None]:
+def bag_identity(path, custom_data=None, start_ns=None) -> tuple[str, int | None]:
     """(vehicle id, first message time in ns): metadata.yaml ``custom_data`` ``vehicle_id``, else
-    the folder the bag is in."""
-    from ride_bag import BagReader
+    the folder the bag is in (read from the bag unless ``custom_data`` is given)."""
+    if custom_data is None:
+        from ride_bag import BagReader
 
-    with BagReader(path) as bag:
-        custom = bag.custom_data or {}
-        start = bag.start_ns
-    vehicle = str(custom.get('vehicle_id') or '').strip()
+        with BagReader(path) as bag:
+            custom_data, start_ns = bag.custom_data or {}, bag.start_ns
+    vehicle = str(custom_data.get('vehicle_id') or '').strip()
     if not vehicle:
         vehicle = bag_directory(path).absolute().parent.name or 'unknown'
-    return vehicle, start
+    return vehicle, start_ns
 
 
 def iso_time(ns: int | None) -> str | None:
@@ -86,6 +86,10 @@ def iso_time(ns: int | None) -> str | None:
     return t.replace(microsecond=(ns % 10**9) // 1000).isoformat().replace('+00:00', 'Z')
 
 
+def _failed(path: str, reason: str | None) -> dict:
+    return {'bag': path, 'vehicle_id': None, 'start_ns': None, 'status': 'failed', 'error': reason}
+
+
 def identify_one(path: str, vehicle, parameters, band, sensors: str) -> dict:
     """One bag's task: its vehicle, date and road-free identification. A bag that cannot be
     identified is a failed result naming the reason (the task itself never fails, so one bad
@@ -93,11 +97,19 @@ def identify_one(path: str, vehicle, parameters, band, sensors: str) -> dict:
     from .cluster import error_line
     from .roadfree import identify_road_free, read_wheel_drive
 
-    out = {'bag': path, 'vehicle_id': None, 'start_ns': None, 'status': 'failed', 'error': None}
+    out = _failed(path, None)
+    # a bag's failure is that bag's result, not the fleet's
     try:
-        out['vehicle_id'], out['start_ns'] = bag_identity(path)
-        r = identify_road_free(vehicle, [read_wheel_drive(path, None, sensors)], parameters, band)
-    except Exception as exc:  # a bag's failure is that bag's result, not the fleet's
+        wd = read_wheel_drive(path, None, sensors)
+    except Exception as exc:
+        out['error'] = error_line(exc)
+        with contextlib.suppress(Exception):  # whose bag it was, where that can be read
+            out['vehicle_id'], out['start_ns'] = bag_identity(path)
+        return out
+    out['vehicle_id'], out['start_ns'] = bag_identity(path, wd.custom_data, wd.start_ns)
+    try:
+        r = identify_road_free(vehicle, [wd], parameters, band)
+    except Exception as exc:
         out['error'] = error_line(exc)
         return out
     out.update(
@@ -236,8 +248,8 @@ def fleet_health(paths=(), pattern: str | None = None, out=None, vehicle=None,
     health files into ``out`` (see the module docstring); the summary."""
     from halfcar_model.vehicle import default_vehicle
 
-    from .cluster import error_line, executor
-    from .fleet import _task_key, expand_glob
+    from .cluster import executor
+    from .fleet import bag_paths, per_bag
     from .jsonio import write_json
     from .roadfree import check_road_free_parameters
     from .study import provenance, write_table
@@ -253,22 +265,8 @@ def fleet_health(paths=(), pattern: str | None = None, out=None, vehicle=None,
     out = Path(out)
     t0 = time.perf_counter()
     with executor(scheduler, workers, progress) as ex:
-        bags = [os.path.abspath(p) for p in paths]
-        if pattern:
-            matched = ex.run(expand_glob, os.path.abspath(pattern))
-            if not matched:
-                raise ValueError(f'no file matches --glob {pattern} on the workers')
-            bags += matched
-        bags = list(dict.fromkeys(bags))  # each bag once, in the order given
-        handles = [ex.submit(_task_key(i, p), identify_one, p, vehicle, names, tuple(band), sensors)
-                   for i, p in enumerate(bags)]
-        index = {h.key: i for i, h in enumerate(handles)}
-        results = [None] * len(bags)
-        for handle, result, error in ex.completed(handles):
-            i = index[handle.key]
-            results[i] = result if error is None else {
-                'bag': bags[i], 'vehicle_id': None, 'start_ns': None, 'status': 'failed',
-                'error': error_line(error)}
+        bags = bag_paths(ex, paths, pattern)
+        results = per_bag(ex, bags, _failed, identify_one, vehicle, names, tuple(band), sensors)
         where, n_workers = ex.description, ex.workers
     elapsed = time.perf_counter() - t0
     rows, alerts, notes = health_rows(results, int(baseline_drives), tolerance)

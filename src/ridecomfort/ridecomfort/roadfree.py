@@ -43,9 +43,11 @@ errors-in-variables bias).
   the Jacobian by forward differences with all candidates in one batched evaluation;
 * 95 % intervals: the estimate minimises a sum over (nearly) independent bands, so its
   covariance is the M-estimator sandwich ``A^-1 (sum_b s_b s_b') A^-1`` with A the Hessian of
-  the objective and s_b the bands' gradients (finite differences, one batched evaluation).
-  Statistical only: a body IMU's gain error, a travel sensor's, a wrong mass or sensor
-  position bias beyond it.
+  the objective and s_b the bands' gradients (finite differences, one batched evaluation);
+  ``interval_95`` adds the calibration of the gains that are not fitted (the body IMUs', the
+  travel sensors'; +-``gain_tolerance``) through the estimate's derivatives with respect to
+  them, ``interval_95_statistical`` leaves it out. A wrong mass or sensor position biases
+  beyond both.
 
 The fit statistic (the objective over its degrees of freedom) is about 1 when the linear model
 explains the drives to within the sensor noise; well above it, the result says so.
@@ -145,6 +147,9 @@ class WheelDrive:
     sensors: dict
     topics: dict
     warnings: tuple = ()
+    #: the bag's metadata.yaml custom_data and first message time (ns), when read from a bag
+    custom_data: dict = dataclasses.field(default_factory=dict)
+    start_ns: int | None = None
 
     @property
     def path(self) -> str:
@@ -197,6 +202,28 @@ def _missing(path, sensors: str) -> str:
     )
 
 
+def _timing_notes(path, topic: str, t, fs: float) -> list[str]:
+    """Warnings for a wheel channel (stamps ``t``, s) that is not sampled as the body is: another
+    rate (read at the body's samples by interpolation, without the anti-alias filter the
+    channels must share) or gaps (read across by linear interpolation)."""
+    dt = np.diff(t)
+    rate = 1.0 / float(np.median(dt))
+    notes = []
+    if abs(rate / fs - 1.0) > 0.01:
+        notes.append(
+            f'{path}: {topic} samples at {rate:.4g} Hz, the body IMUs at {fs:.4g} Hz: it is read '
+            "at the body's samples by linear interpolation, not through the anti-alias filter the "
+            'channels must share (resample it as the others are)'
+        )
+    gaps = dt > 1.5 / rate
+    if np.any(gaps):
+        notes.append(
+            f'{path}: {topic} has {int(gaps.sum())} gaps ({float(np.sum(dt[gaps])):.3f} s), read '
+            'across by linear interpolation'
+        )
+    return notes
+
+
 def read_wheel_drive(path, speed_kmh: float | None = None, sensors: str = 'auto') -> WheelDrive:
     """The drive in the bag at ``path`` with its wheel channels: the body channels as
     :func:`~ridecomfort.validation.read_drive` reads them (the speed is not needed), and per
@@ -219,6 +246,7 @@ def read_wheel_drive(path, speed_kmh: float | None = None, sensors: str = 'auto'
             'sensor_msgs/msg/Imu): the bag has neither'
         )
     with BagReader(path) as bag:
+        custom, start_ns = dict(bag.custom_data or {}), bag.start_ns
         imu = {a: _imu_z(bag, t) for a, t in WHEEL_IMU_TOPICS.items() if _has(bag, t)}
         travel = _travel(bag) if sensors == 'travel' or (sensors == 'auto' and len(imu) < 2) else {}
     series, kinds, topics = {}, {}, {}
@@ -239,8 +267,10 @@ def read_wheel_drive(path, speed_kmh: float | None = None, sensors: str = 'auto'
         x = np.asarray(x, dtype=float)[order[first]]
         if ns.size < 2 or not np.all(np.isfinite(x)):
             raise ValueError(f'{path}: {topics[axle]} has no usable samples (fewer than 2, or non-finite)')
-        # seconds after the drive's first sample (epoch floats differ by less than 1 us here)
+        # seconds after the drive's first sample (the difference of two epoch times as floats:
+        # good to 0.2 us)
         t = (ns - ns[0]) * 1e-9 + (ns[0] * 1e-9 - drive.t0)
+        warnings += _timing_notes(path, topics[axle], t, fs)
         lo = max(lo, int(math.ceil(t[0] * fs - 1e-6)))
         hi = min(hi, int(math.floor(t[-1] * fs + 1e-6)))
         grid[axle] = (t, x)
@@ -258,7 +288,7 @@ def read_wheel_drive(path, speed_kmh: float | None = None, sensors: str = 'auto'
         inputs[axle] = u - u.mean()
     accel = {c: x[lo : hi + 1] - x[lo : hi + 1].mean() for c, x in drive.accel.items()}
     cut = dataclasses.replace(drive, t0=drive.t0 + lo / fs, accel=accel, warnings=())
-    return WheelDrive(cut, inputs, kinds, topics, tuple(warnings))
+    return WheelDrive(cut, inputs, kinds, topics, tuple(warnings), custom, start_ns)
 
 
 # -- one drive, ready for the fit ---------------------------------------------------------------
@@ -541,10 +571,9 @@ def identify_road_free(
         b, notes = checked_band(wd.drive, band, 'fit band')
         warnings += list(wd.warnings) + notes
         fits.append(RoadFreeFit(wd, b))
-    gain_names = [
-        f'{a}_wheel' for a in AXLE_NAMES if any(wd.sensors[a] == 'imu' for wd in drives)
-    ] + ['seat']
-    problem = _Problem(vehicle, names, fits, gain_names if fit_gains else ())
+    present = {name for fit in fits for name in fit.sensor_names}
+    gain_names = [g for g in FITTED_GAINS if g in present] if fit_gains else []
+    problem = _Problem(vehicle, names, fits, gain_names)
     p, q = problem.p, problem.size
     g_bound = math.log(MAX_GAIN)
     bounds = (
@@ -565,10 +594,7 @@ def identify_road_free(
         problem.residuals, problem.jacobian, x, bounds, tolerance=TOLERANCE
     )
     timing['fit_s'] = time.perf_counter() - t0 - timing['read_and_prepare_s']
-    unfitted = [
-        name for name in SENSOR_NAMES
-        if name not in problem.gain_names and any(name in fit.sensor_names for fit in fits)
-    ]
+    unfitted = [name for name in SENSOR_NAMES if name in present and name not in gain_names]
     statistical, sensitivity = problem.covariances(x, J, unfitted)
     spread = (gain_tolerance / Z_95) ** 2
     covariance = statistical + spread * sensitivity @ sensitivity.T

@@ -266,8 +266,8 @@ def test_missing_wheel_channels_and_bad_parameters_are_one_line(bags, tmp_path):
 
 def test_a_mixed_axle_set_and_a_partial_wheel_recording(tmp_path):
     """Front hub IMU, rear travel sensor (the rear IMU is missing): 'auto' takes what each axle
-    has. Hub IMUs recorded from 3 s into the drive on: the drive is cut to the common span, and
-    says so."""
+    has. Hub IMUs recorded from 3 s into the drive on, the front one with 10 samples lost: the
+    drive is cut to the common span, the gap read across, and both said."""
     from ride_bag import BagWriter
     from ride_bag.encode import imu_messages
     from ridecomfort.roadfree import read_wheel_drive
@@ -285,18 +285,30 @@ def test_a_mixed_axle_set_and_a_partial_wheel_recording(tmp_path):
     late = 600
     with BagWriter(tmp_path / 'late') as w:
         for name, (_, topic, frame) in IMU_CHANNELS.items():
-            first = late if 'wheel' in name else 0
-            ns = sim.stamps_ns[first:]
+            keep = np.arange(late if 'wheel' in name else 0, sim.stamps_ns.size)
+            if name == 'front_wheel':
+                keep = keep[(keep < 3000) | (keep >= 3010)]
+            ns = sim.stamps_ns[keep]
             force = np.zeros((ns.size, 3))
-            force[:, 2] = sim.channels[name][first:] + GRAVITY
+            force[:, 2] = sim.channels[name][keep] + GRAVITY
             w.add_topic('/' + topic, 'sensor_msgs/msg/Imu')
             for stamp, data in zip(ns.tolist(), imu_messages(ns, force, frame_id=frame)):
                 w.write('/' + topic, data, stamp)
     wd = read_wheel_drive(tmp_path / 'late')
     assert wd.drive.samples == sim.stamps_ns.size - late
     assert any('cover 27 s of the 30 s drive' in w for w in wd.warnings), wd.warnings
+    assert any('/vehicle/wheel/front/imu has 1 gaps (0.055 s)' in w for w in wd.warnings), wd.warnings
+    assert not any('samples at' in w for w in wd.warnings)
     full = read_drive(tmp_path / 'late', 36.0)
     seat = full.accel['seat'][late:]
     np.testing.assert_allclose(wd.drive.accel['seat'], seat - seat.mean(), atol=1e-12)
-    wheel = sim.channels['front_wheel'][late:]
-    np.testing.assert_allclose(wd.inputs['front'], wheel - wheel.mean(), atol=1e-9)
+    wheel = sim.channels['rear_wheel'][late:]
+    np.testing.assert_allclose(wd.inputs['rear'], wheel - wheel.mean(), atol=1e-9)
+
+
+def test_a_wheel_channel_at_another_rate_is_said():
+    from ridecomfort.roadfree import _timing_notes
+
+    notes = _timing_notes('bag', '/vehicle/wheel/rear/imu', np.arange(0, 10, 1 / 500), 200.0)
+    assert len(notes) == 1 and 'samples at 500 Hz, the body IMUs at 200 Hz' in notes[0]
+    assert _timing_notes('bag', 'x', np.arange(0, 10, 1 / 200), 200.0) == []
