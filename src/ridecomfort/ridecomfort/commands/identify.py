@@ -9,7 +9,6 @@ from __future__ import annotations
 from halfcar_model.vehicle import SUSPENSION_NAMES
 
 from ..arguments import (
-    number,
     add_drive_options,
     add_json_option,
     add_processing_options,
@@ -18,6 +17,7 @@ from ..arguments import (
     band,
     drives_from_args,
     linear_vehicle_from_args,
+    number,
     processing_from_args,
     vehicle_label,
 )
