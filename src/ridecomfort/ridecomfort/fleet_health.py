@@ -58,10 +58,13 @@ TOLERANCE = 0.1
 BASELINE_DRIVES = 3
 
 
-def bag_directory(path) -> Path:
-    """The bag's directory: of a metadata.yaml or a file in it, else the path itself."""
-    p = Path(path)
-    return p.parent if p.name == 'metadata.yaml' or p.is_file() else p
+def bag_location(path) -> Path:
+    """Where the bag is: the directory of a metadata.yaml or of a file of a bag directory, else
+    the path itself (a bag directory, or a bare .mcap)."""
+    p = Path(path).absolute()
+    if p.name == 'metadata.yaml' or (p.is_file() and (p.parent / 'metadata.yaml').is_file()):
+        return p.parent
+    return p
 
 
 def bag_identity(path, custom_data=None, start_ns=None) -> tuple[str, int | None]:
@@ -74,7 +77,7 @@ def bag_identity(path, custom_data=None, start_ns=None) -> tuple[str, int | None
             custom_data, start_ns = bag.custom_data or {}, bag.start_ns
     vehicle = str(custom_data.get('vehicle_id') or '').strip()
     if not vehicle:
-        vehicle = bag_directory(path).absolute().parent.name or 'unknown'
+        vehicle = bag_location(path).parent.name or 'unknown'
     return vehicle, start_ns
 
 

@@ -122,6 +122,12 @@ def test_vehicle_from_custom_data_else_the_folder_and_bad_options(fleet, tmp_pat
     assert bag_identity(fleet / 'car_a' / 'drive_01')[0] == 'car_a'     # custom_data
     assert bag_identity(fleet / 'car_a' / 'drive_00' / 'metadata.yaml')[0] == 'car_a'   # folder
     assert bag_identity(fleet / 'car_a' / 'drive_00')[1] == START_NS + 20_000
+    mcap = next((fleet / 'car_b' / 'drive_00').glob('*.mcap'))
+    assert bag_identity(mcap)[0] == 'car_b'                          # a file of the bag
+    bare = tmp_path / 'car_c' / 'drive.mcap'
+    bare.parent.mkdir()
+    bare.write_bytes(mcap.read_bytes())
+    assert bag_identity(bare)[0] == 'car_c'                          # a bare .mcap
     bag = fleet / 'car_b' / 'drive_00'
     assert_one_line_error(cli('fleet', 'health', '--out', tmp_path / 'x'), 'PATH ... or --glob')
     assert_one_line_error(cli('fleet', 'health', bag, '--out', tmp_path / 'x', '--tolerance', '0'),
