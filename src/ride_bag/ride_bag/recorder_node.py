@@ -124,7 +124,7 @@ def custom_data(entries) -> dict[str, str]:
     """``KEY=VALUE`` entries as metadata.yaml ``custom_data`` (later keys win)."""
     out = {}
     for entry in entries or ():
-        key, sep, value = str(entry).partition('=')
+        key, _, value = str(entry).partition('=')
         out[key.strip()] = value.strip()
     return out
 
