@@ -1,10 +1,18 @@
 """ISO 2631-1 and ride-safety analysis of a recorded bag (``ridecomfort bag analyze``).
 
-Reads a rosbag2 directory or a bare (even unfinished) ``.mcap`` with :mod:`ride_bag`, takes
-the seat's sensor_msgs/Imu topic through the vectorised path, orders its samples by header
-stamp (log time when the stamps are missing) with :class:`comfort_eval.stamps.StampFilter`,
-and evaluates it exactly as the comfort node and ``ridecomfort evaluate`` do. When the
-vehicle's topics are in the bag, the relative dynamic load and suspension deflection
+Reads a bag with :mod:`ride_bag` (a rosbag2 directory or a bare, even unfinished, file), takes
+the seat's sensor_msgs/Imu topic through the vectorised path and makes it ready exactly as
+every recording is (:mod:`comfort_eval.recording`): header stamps (log times when there are
+none), rides split where the stamps start over (each ride evaluated, the longest at the top
+level and the others named), samples in stamp order, the rate of the stamps' grid over the
+whole ride, gaps read across, jittered stamps taken at their grid slots, irregular ones
+resampled. The seat axes come from the record's own gravity by default
+(:func:`comfort_eval.orientation.find_vertical`: a y-up or tilted IMU gives the vertical a_w),
+or from a sensor axis, the IMU's orientation or a mounting rotation. All three axes are
+evaluated (W_d, W_d, W_k; k = 1.4, 1.4, 1 seated) with their vibration total value; the
+top-level ``aw``, ``mtvv``, ``vdv`` are the chosen seat axis's (z, the vertical, by default).
+
+When the vehicle's topics are in the bag, the relative dynamic load and suspension deflection
 statistics come from ``/vehicle/axles`` (total tyre load and deflection per axle) and the
 static loads on ``/vehicle/static_tire_load``, and so do the ride-safety events under
 ``safety`` (:func:`comfort_eval.events.axle_safety`: lift-off from the recorded tyre load; stop
@@ -22,9 +30,10 @@ from ride_bag import BagReader, TopicNotFoundError
 from ridecomfort_ros import contract
 
 from .events import axle_safety, event_statistics
-from .metrics import evaluate
+from .metrics import AXIS_WEIGHTINGS, SEATED_FACTORS, evaluate, evaluate_axes
+from .orientation import STANDARD_GRAVITY, Vertical, find_vertical, level_by_orientation
+from .recording import RESTART_THRESHOLD_S, TIMINGS, Record, condition, matching_ride, ride_summaries
 from .safety import ALLOWABLE_TRAVEL, deflection_statistics, rdl_from_load, rdl_statistics
-from .stamps import StampFilter, estimate_rate
 
 IMU_TYPE = 'sensor_msgs/msg/Imu'
 #: The suite's topics as a bag of the default graph (root namespace) holds them.
@@ -34,17 +43,44 @@ STATIC_LOAD_TOPIC = contract.qualified(contract.STATIC_TIRE_LOAD)
 AXLES = contract.AXLE_NAMES
 
 
+@dataclasses.dataclass(frozen=True)
+class SeatOptions:
+    """How a recorded seat IMU is read: which axis is vertical (``vertical``, ``mounting_rpy``
+    rad, :data:`comfort_eval.orientation.VERTICAL_CHOICES`), the accelerations' ``units``
+    ('m/s2' or 'g'), the time base (``timing``: :data:`TIMINGS`), when stamps going back
+    start a new ride and what the reader does with gaps (``gaps``:
+    :data:`comfort_eval.recording.GAP_POLICIES`)."""
+
+    vertical: str = 'auto'
+    mounting_rpy: tuple | None = None
+    units: str = 'm/s2'
+    timing: str = 'auto'
+    restart_threshold_s: float = RESTART_THRESHOLD_S
+    gaps: str = 'read across'
+
+    def __post_init__(self):
+        if self.timing not in TIMINGS:
+            raise ValueError(f'timing must be one of {", ".join(TIMINGS)}, got {self.timing!r}')
+        if self.units not in ('m/s2', 'g'):
+            raise ValueError(f"units must be 'm/s2' or 'g', got {self.units!r}")
+
+
 @dataclasses.dataclass
 class BagRide:
     """The seat signal and axle series of one ride in a bag (SI units, time in s)."""
 
     imu_topic: str
-    t: np.ndarray                       # accepted seat samples, ordered, s
-    accel: np.ndarray                   # linear acceleration on the chosen axis (gravity included), m/s^2
+    t: np.ndarray                       # the uniform samples' times (stamp time base), s
+    accel: np.ndarray                   # the chosen seat axis (gravity included), m/s^2
     fs: float
     timing: str                         # 'header' or 'log_time'
-    counts: dict                        # duplicates, out_of_order, gaps, gap_time_s, rides
+    counts: dict                        # the ride's stamps block
+    seat: np.ndarray | None = None      # (n, 3) seat axes x, y, z (gravity included), m/s^2
+    vertical: Vertical | None = None
+    record: Record | None = None        # every ride of the seat topic
+    warnings: list = dataclasses.field(default_factory=list)
     axles_t: np.ndarray | None = None
+    axles_fs: float | None = None
     rdl: dict | None = None             # axle -> RDL series
     deflection: dict | None = None      # axle -> deflection series, m
     static_loads: dict | None = None    # axle -> N
@@ -71,59 +107,125 @@ def imu_topics(bag: BagReader) -> list[str]:
     return sorted(name for name, info in bag.topics.items() if info.type == IMU_TYPE)
 
 
-def _ordered(stamps_s, fs=None):
-    """Accepted indices of the first ride in a stamp sequence, and the stamp counts."""
-    fs = fs or estimate_rate(stamps_s[:min(stamps_s.size, 1000)])
-    flt = StampFilter(fs)
-    keep, restart = flt.push(stamps_s)
-    counts = flt.counts.as_dict()
-    counts['rides'] = 1 if restart is None else 2      # at least: the analysis covers the first
-    if restart is not None:
-        keep = keep[keep < restart]
-    return keep, fs, counts
+def stamps_of(stamp_ns, log_time_ns, timing: str = 'auto', what: str = 'the topic') -> tuple:
+    """(stamps in ns, int64, in message order; 'header' or 'log_time'; warnings): header
+    stamps unless there are none, or they do not advance (fewer than half distinct), or
+    ``timing`` says otherwise."""
+    stamp_ns, log_time_ns = np.asarray(stamp_ns).astype(np.int64), np.asarray(log_time_ns).astype(np.int64)
+    notes = []
+    if timing == 'log':
+        return log_time_ns, 'log_time', notes
+    if not np.any(stamp_ns):
+        if timing == 'header':
+            raise ValueError(f'{what}: the messages have no header stamps (all zero): use --timing log')
+        return log_time_ns, 'log_time', notes
+    distinct = np.unique(stamp_ns).size
+    if timing == 'auto' and distinct < 0.5 * stamp_ns.size:
+        notes.append(f'{what}: only {distinct} distinct header stamps in {stamp_ns.size} messages: the log '
+                     'times are used (give --timing header to use the stamps)')
+        return log_time_ns, 'log_time', notes
+    return stamp_ns, 'header', notes
 
 
-def read_ride(bag: BagReader, imu_topic: str | None = None, axis: str = 'z') -> BagRide:
-    """The ride recorded in an open bag: the seat signal and, if present, the axle series."""
+def _origin(ns: np.ndarray) -> int:
+    return int(ns.min()) if ns.size else 0
+
+
+def seat_record(bag: BagReader, topic: str, options: SeatOptions = SeatOptions(), what: str | None = None) -> tuple:
+    """An Imu topic's rides in seat axes: (Record of the (n, 3) seat-frame specific force
+    (m/s^2, gravity included), Vertical, timing, stamp origin ns, the log times, warnings)."""
+    orientation = options.vertical == 'orientation'
+    imu = bag.read_imu(topic, covariances=orientation)
+    if len(imu) == 0:
+        raise ValueError(f'{bag.path}: the Imu topic {topic} has no messages that could be read')
+    what = what or topic
+    ns, timing, notes = stamps_of(imu.stamp_ns, imu.log_time_ns, options.timing, what)
+    acc = np.asarray(imu.linear_acceleration, dtype=float)
+    good = np.all(np.isfinite(acc), axis=1)
+    if not np.all(good):
+        notes.append(f'{what}: {int(np.count_nonzero(~good))} messages with a non-finite acceleration: left out')
+    if options.units == 'g':
+        acc = acc * STANDARD_GRAVITY
+    levelled = None
+    if orientation:
+        yaw = (options.mounting_rpy or (0.0, 0.0, 0.0))[2]
+        levelled, invalid = level_by_orientation(acc, imu.orientation, imu.orientation_covariance[:, 0], yaw)
+        if invalid == len(acc):
+            raise ValueError(f'{what}: --use-orientation, but no message carries an orientation (orientation_'
+                             'covariance[0] = -1 or a quaternion not of unit length): use --vertical auto')
+        if invalid:
+            notes.append(f'{what}: {invalid} of {len(acc)} messages carry no valid orientation: left unlevelled')
+    vertical = find_vertical(acc[good], options.vertical, options.mounting_rpy,
+                             None if levelled is None else levelled[good], options.units, what)
+    seat = levelled if orientation else acc @ vertical.rotation.T
+    origin = _origin(ns[good])
+    t = (ns[good] - origin) * 1e-9
+    record = condition(t, seat[good], what=what, restart_threshold_s=options.restart_threshold_s,
+                       gaps=options.gaps)
+    return record, vertical, timing, origin, imu.log_time_ns[good], notes
+
+
+def read_ride(bag: BagReader, imu_topic: str | None = None, axis: str = 'z',
+              options: SeatOptions = SeatOptions()) -> BagRide:
+    """The ride of an open bag its analysis evaluates (the longest): the seat signal and, if
+    present, the axle series."""
     if axis not in ('x', 'y', 'z'):
         raise ValueError(f'axis must be x, y or z, got {axis!r}')
     topic = imu_topic_of(bag, imu_topic)
-    imu = bag.read_imu(topic)
-    if len(imu) == 0:
-        raise ValueError(f'{bag.path}: the Imu topic {topic} has no messages that could be read')
-    timing = 'header' if np.any(imu.stamp_ns) else 'log_time'
-    stamps = (imu.stamp_ns if timing == 'header' else imu.log_time_ns).astype(np.int64) * 1e-9
-    keep, fs, counts = _ordered(stamps)
-    accel = imu.linear_acceleration[keep, 'xyz'.index(axis)]
-    ride = BagRide(topic, stamps[keep], accel, fs, timing, counts)
+    record, vertical, timing, origin, log_ns, notes = seat_record(bag, topic, options)
+    r = record.ride
+    ride = BagRide(topic, origin * 1e-9 + r.times, r.values[:, 'xyz'.index(axis)], r.fs, timing,
+                   _absolute(r.stamps, origin), seat=r.values, vertical=vertical, record=record,
+                   warnings=notes + list(record.warnings) + list(r.warnings) + list(vertical.warnings))
     if AXLES_TOPIC in bag.topics and bag.topics[AXLES_TOPIC].message_count:
-        _add_axles(bag, ride)
+        _add_axles(bag, ride, log_ns[r.source], options)
     return ride
 
 
-def _add_axles(bag: BagReader, ride: BagRide):
+def _absolute(stamps: dict, origin_ns: int) -> dict:
+    out = dict(stamps)
+    out['first_s'] = origin_ns * 1e-9 + stamps['first_s']
+    out['last_s'] = origin_ns * 1e-9 + stamps['last_s']
+    return out
+
+
+def _add_axles(bag: BagReader, ride: BagRide, seat_log_ns: np.ndarray, options: SeatOptions):
     js = bag.read_joint_state(AXLES_TOPIC)
-    t = js.stamp_ns.astype(np.int64) * 1e-9 if np.any(js.stamp_ns) else js.log_time_ns * 1e-9
-    keep, _, _ = _ordered(t, ride.fs)
-    ride.axles_t = t[keep]
+    ns, _, _ = stamps_of(js.stamp_ns, js.log_time_ns, options.timing, AXLES_TOPIC)
     suspension, tire = contract.suspension_joint, contract.tire_joint
-    ride.deflection = {axle: js.column('position', suspension(axle))[keep] for axle in AXLES
-                       if suspension(axle) in js.names}
+    columns = [js.column('position', suspension(a)) if suspension(a) in js.names else np.full(len(ns), np.nan)
+               for a in AXLES]
+    columns += [js.column('effort', tire(a)) if tire(a) in js.names else np.full(len(ns), np.nan) for a in AXLES]
+    origin = _origin(ns)
+    record = condition((ns - origin) * 1e-9, np.column_stack(columns), what=AXLES_TOPIC,
+                       restart_threshold_s=options.restart_threshold_s)
+    # the axle ride recorded over the same log times as the seat's
+    axle = matching_ride(record, js.log_time_ns, int(seat_log_ns.min()), int(seat_log_ns.max()))
+    if axle is None:
+        ride.warnings.append(f'{AXLES_TOPIC}: no axle samples over the seat ride\'s time: RDL and deflection '
+                             'not evaluated')
+        return
+    if len(record.rides) > 1:
+        ride.warnings.append(f'{AXLES_TOPIC}: {len(record.rides)} rides; ride {axle.number} ({axle.duration_s:.3f} s), '
+                             'recorded with the seat ride evaluated, is used')
+    ride.axles_t = origin * 1e-9 + axle.times
+    ride.axles_fs = axle.fs
+    v = axle.values
+    ride.deflection = {a: v[:, i] for i, a in enumerate(AXLES) if suspension(a) in js.names}
     static = {}
     if STATIC_LOAD_TOPIC in bag.topics:
         for message in bag.messages(STATIC_LOAD_TOPIC):
             if message.msg is None:
                 continue
             names, efforts = list(message.msg.name), list(message.msg.effort)
-            for axle in AXLES:
-                k = names.index(tire(axle)) if tire(axle) in names else len(efforts)
+            for a in AXLES:
+                k = names.index(tire(a)) if tire(a) in names else len(efforts)
                 if k < len(efforts) and math.isfinite(efforts[k]) and efforts[k] > 0:
-                    static[axle] = float(efforts[k])      # else no usable load: RDL not evaluated
+                    static[a] = float(efforts[k])      # else no usable load: RDL not evaluated
     ride.static_loads = static or None
-    ride.tire_load = {axle: js.column('effort', tire(axle))[keep] for axle in AXLES
-                      if tire(axle) in js.names}
-    ride.rdl = {axle: rdl_from_load(js.column('effort', tire(axle))[keep], static[axle])
-                for axle in AXLES if axle in static and tire(axle) in js.names}
+    ride.tire_load = {a: v[:, 2 + i] for i, a in enumerate(AXLES) if tire(a) in js.names}
+    ride.rdl = {a: rdl_from_load(v[:, 2 + i], static[a]) for i, a in enumerate(AXLES)
+                if a in static and tire(a) in js.names}
 
 
 def ride_safety(ride: BagRide, stop_force=None) -> dict | None:
@@ -139,30 +241,64 @@ def ride_safety(ride: BagRide, stop_force=None) -> dict | None:
     if stops:
         signals.update({f'{axle}_stop_force': stop_force(axle, ride.deflection[axle])
                         for axle in axles})
-    stats = event_statistics(signals, ride.fs, axles=axles)
+    stats = event_statistics(signals, ride.axles_fs or ride.fs, axles=axles)
     how = 'the vehicle file\'s stops on the recorded deflection' if stops else None
     return {'stops_from': how, **{axle: axle_safety(r, stops) for axle, r in stats.items()}}
 
 
+def seat_results(seat: np.ndarray, fs: float, axis: str = 'z', weighting: str | None = None,
+                 factors: dict | None = None) -> dict:
+    """The ISO 2631-1 keys of seat-frame samples (n, 3): the top level for ``axis`` (its ISO
+    weighting unless ``weighting``), ``axes`` {x, y, z: the evaluation and its ``k``} and the
+    vibration total value (``total_value``, ``total``), as ``ridecomfort evaluate`` gives."""
+    k = dict(SEATED_FACTORS if factors is None else factors)
+    both = evaluate_axes({a: seat[:, i] for i, a in enumerate('xyz')}, fs, k)
+    per_axis = {a: {**r.as_dict(), 'k': k[a]} for a, r in both.axes.items()}
+    name = weighting or AXIS_WEIGHTINGS[axis]
+    from .weighting import weighting_parameters
+    if weighting_parameters(name).name == AXIS_WEIGHTINGS[axis]:
+        top = dict(per_axis[axis])
+        top.pop('k')
+    else:
+        top = evaluate(seat[:, 'xyz'.index(axis)], fs, name).as_dict()
+    top['axes'] = per_axis
+    top['total_value'] = both.aw
+    top['total'] = {'aw': both.aw, 'mtvv': both.mtvv, 'vdv': both.vdv, 'crest_factor': both.crest_factor,
+                    'comfort': list(both.comfort), 'axis_factors': dict(both.axis_factors)}
+    return top
+
+
 def analyze_bag(path, imu_topic: str | None = None, axis: str = 'z', weighting: str | None = None,
-                allowable_travel: float = ALLOWABLE_TRAVEL, stop_force=None) -> dict:
+                allowable_travel: float = ALLOWABLE_TRAVEL, stop_force=None,
+                options: SeatOptions = SeatOptions()) -> dict:
     """The ``ridecomfort bag analyze`` result: the bag's topics, the ISO 2631-1 evaluation of
-    the seat Imu (the ``ridecomfort evaluate`` keys) and, if the vehicle topics are there, the
-    RDL and deflection statistics and the ride-safety events per axle (see :func:`ride_safety`
-    for ``stop_force``)."""
+    the seat Imu (the ``ridecomfort evaluate`` keys for the seat axis ``axis``, all three axes
+    and the total value, ``vertical``, ``timing``, ``stamps``, every ride under ``rides``) and,
+    if the vehicle topics are there, the RDL and deflection statistics and the ride-safety
+    events per axle (see :func:`ride_safety` for ``stop_force``)."""
     with BagReader(path) as bag:
-        ride = read_ride(bag, imu_topic, axis)
+        ride = read_ride(bag, imu_topic, axis, options)
         info = bag.info()
+    record = ride.record
+    origin = int(round((ride.counts['first_s'] - record.ride.stamps['first_s']) * 1e9))
     result = {
         'bag': {key: info[key] for key in ('path', 'kind', 'complete', 'files', 'ros_distro', 'message_count',
                                            'duration_s')},
         'topics': [{'name': t['name'], 'type': t['type'], 'count': t['message_count'],
                     'span_s': t['duration_s'], 'first_ns': t['first_ns'], 'last_ns': t['last_ns']}
                    for t in info['topics']],
-        'imu_topic': ride.imu_topic, 'axis': axis, 'timing': ride.timing,
+        'imu_topic': ride.imu_topic, 'axis': axis, 'timing': ride.timing, 'units': options.units,
     }
-    result.update(evaluate(ride.accel, ride.fs, weighting or ('Wk' if axis == 'z' else 'Wd')).as_dict())
-    result['stamps'] = {**ride.counts, 'first_s': float(ride.t[0]), 'last_s': float(ride.t[-1])}
+    seat = seat_results(ride.seat, ride.fs, axis, weighting)
+    result.update(seat)
+    notes = list(ride.warnings)
+    if axis != 'z' and ride.vertical.method == 'auto' and ride.vertical.axis[-1] == axis:
+        notes.append(f'--axis {axis} is the seat\'s {axis} (horizontal); the sensor\'s {ride.vertical.axis} carries '
+                     'gravity and is the seat\'s z here: the vertical is --axis z (the default)')
+    result['vertical'] = ride.vertical.as_dict()
+    result['stamps'] = ride.counts
+    result['rides'] = ride_summaries(record, lambda r: seat_results(r.values, r.fs, axis, weighting), seat,
+                                     origin * 1e-9)
     if ride.deflection:
         result['deflection'] = {axle: s.as_dict() for axle, s in
                                 deflection_statistics(ride.deflection, allowable_travel).items()}
@@ -170,11 +306,12 @@ def analyze_bag(path, imu_topic: str | None = None, axis: str = 'z', weighting: 
         result['rdl'] = {axle: s.as_dict() for axle, s in rdl_statistics(ride.rdl).items()}
         result['static_tire_load_n'] = ride.static_loads
     elif ride.axles_t is not None:
-        result['warnings'] = result['warnings'] + [f'no static tyre loads in the bag ({STATIC_LOAD_TOPIC}): '
-                                                   'RDL not evaluated']
+        notes.append(f'no static tyre loads in the bag ({STATIC_LOAD_TOPIC}): RDL not evaluated')
+    result['warnings'] = notes + list(seat['warnings'])
     safety = ride_safety(ride, stop_force)
     if safety is not None:
         result['safety'] = safety
     result['unknown_types'] = info['unknown_types']
     result['problems'] = info['problems'] + [f'{t}: {e}' for t, e in info['decode_errors'].items()]
     return result
+

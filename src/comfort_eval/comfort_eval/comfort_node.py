@@ -4,8 +4,10 @@ Subscribes
   imu_topic (vehicle/seat/imu)         sensor_msgs/Imu: any seat IMU (the simulation, a real
                                        vehicle's driver, a bag being played); linear_acceleration is
                                        the specific force (gravity included), rotated into seat axes
-                                       by ``mounting_rpy`` or the IMU's own orientation
-                                       (``use_orientation``); QoS: ``reliability`` (default auto: as
+                                       from its own gravity (``vertical: auto``, the default: a y-up
+                                       or tilted IMU gives the vertical), by ``mounting_rpy`` or the
+                                       IMU's own orientation (``use_orientation``); QoS:
+                                       ``reliability`` (default auto: as
                                        the publishers offer, so a best-effort driver is heard) and the
                                        standard ``qos_overrides.<topic>.subscription.*`` parameters
   axles_topic (vehicle/axles)          sensor_msgs/JointState, optional: joints front/rear_suspension
@@ -30,9 +32,10 @@ Services
                                 plus ``rdl``, ``deflection``, ``events``, ``stamps`` and ``rate``)
 
 The evaluation is :class:`comfort_eval.monitor.SeatMonitor` (bad samples counted and skipped,
-the rate from a sliding median of the stamps, restarts, axes and mounting), identical to the
-batch evaluation of the same samples; this node decodes the messages (vectorised, from their
-CDR bytes: :mod:`ride_bag.imu`, :mod:`ride_bag.joint_state`) and publishes.
+the rate from the grid of the stamps over a window, gaps as a bag's, restarts, axes and
+the vertical), identical to the batch evaluation of the same samples; this node decodes the
+messages (vectorised, from their CDR bytes: :mod:`ride_bag.imu`, :mod:`ride_bag.joint_state`)
+and publishes.
 """
 
 from __future__ import annotations
@@ -85,10 +88,18 @@ PARAMETERS = (
                   'several axes (default seated, ISO 2631-1 clause 7)', read_only=True,
                   check=lambda v: None if len(v) == 3 and all(math.isfinite(x) and 0 < x <= 100 for x in v)
                   else 'must be three factors 0 < k <= 100'),
-    NodeParameter('sample_rate_hz', 0.0, 'sample rate of the IMU; 0 = from the stamps (median over rate_window '
-                  'steps, re-estimated on a lasting change)', 'Hz', minimum=0.0, maximum=100000.0, read_only=True),
-    NodeParameter('rate_window', 200, 'stamp steps the rate estimate takes the median of', minimum=4,
-                  maximum=100000, read_only=True),
+    NodeParameter('sample_rate_hz', 0.0, 'sample rate of the IMU; 0 = from the stamps (the grid they sit on over '
+                  'rate_window steps, re-estimated on a lasting change)', 'Hz', minimum=0.0, maximum=100000.0,
+                  read_only=True),
+    NodeParameter('rate_window', 200, 'stamp steps the rate estimate takes (and, with vertical auto, samples whose '
+                  'mean gravity gives the vertical)', minimum=4, maximum=100000, read_only=True),
+    NodeParameter('vertical', 'auto', 'which way is up: auto (the record\'s gravity: a y-up or tilted IMU is '
+                  'rotated so that it is the seat\'s z), a sensor axis (x, y, z, -x, -y, -z), orientation (as '
+                  'use_orientation) or mounting (mounting_rpy); a non-zero mounting_rpy or use_orientation '
+                  'choose theirs', choices=('auto', 'x', 'y', 'z', '-x', '-y', '-z', 'orientation', 'mounting'),
+                  read_only=True),
+    NodeParameter('units', 'm/s2', 'units of linear_acceleration: m/s2 (REP 145) or g (converted with 9.80665)',
+                  choices=('m/s2', 'g'), read_only=True),
     NodeParameter('mounting_rpy', [0.0, 0.0, 0.0], 'roll, pitch, yaw of the IMU frame in the seat frame '
                   '(f_seat = R f_imu)', 'rad', read_only=True,
                   check=lambda v: _finite_list(3)(v) or (None if all(abs(x) <= 2 * math.pi for x in v)
@@ -120,8 +131,8 @@ PARAMETERS = (
                   'from which the ride-safety status is ERROR (any lift-off is WARN)', minimum=0.0, maximum=1.0),
     NodeParameter('restart_threshold_s', 1.0, 'stamps going back further start a new evaluation', 's',
                   minimum=0.0, strict_minimum=True, maximum=1e6, read_only=True),
-    NodeParameter('gap_factor', 1.5, 'a step longer than this many sample periods is a gap', minimum=1.0,
-                  strict_minimum=True, maximum=1000.0, read_only=True),
+    NodeParameter('gap_factor', 1.5, 'a run of missing grid slots spanning more than this many sample periods is a '
+                  'gap (1.5: one missing sample)', minimum=1.0, strict_minimum=True, maximum=1000.0, read_only=True),
 )
 
 
@@ -160,7 +171,8 @@ class ComfortEvalNode(Node):
             sample_rate_hz=p('sample_rate_hz').value, rate_window=p('rate_window').value,
             mounting_rpy=tuple(p('mounting_rpy').value), use_orientation=p('use_orientation').value,
             gap_factor=p('gap_factor').value, restart_threshold_s=p('restart_threshold_s').value,
-            allowable_travel_m=p('allowable_travel_m').value, max_abs_acceleration=p('max_abs_acceleration').value)
+            allowable_travel_m=p('allowable_travel_m').value, max_abs_acceleration=p('max_abs_acceleration').value,
+            vertical=p('vertical').value, units=p('units').value)
         self.monitor = SeatMonitor(self.settings, on_restart=self._on_evaluation_end)
 
         self.metrics_pub = self.create_publisher(DiagnosticArray, contract.COMFORT_METRICS, contract.STATUS_QOS)
@@ -271,6 +283,8 @@ class ComfortEvalNode(Node):
         cov0 = d['orientation_covariance'][:, 0] if self.settings.use_orientation else None
         self.monitor.feed(d['stamp_ns'] * 1e-9, d['linear_acceleration'], d['orientation'], cov0)
         self.monitor.rejected += d['failed']
+        for note in self.monitor.take_notes():
+            self.get_logger().warning(note)
         self._after_data()
 
     def _on_axles(self, data: bytes):

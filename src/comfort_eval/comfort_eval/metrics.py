@@ -275,6 +275,7 @@ class SeatEvaluation:
     unweighted_rms: float               # about the mean
     unweighted_peak: float              # largest excursion from the mean
     warnings: tuple[str, ...]
+    interpolation: int = 1              # MTVV, VDV, peak on a band-limited x-fold interpolation (low rates)
 
     def as_dict(self) -> dict:
         """The ``ridecomfort evaluate --json`` keys."""
@@ -294,7 +295,8 @@ class RunningEvaluation(SeatEvaluation):
 
 def summary(*, weighting: str, fs: float, samples: int, design, sum_a2: float, sum_a4: float, peak: float,
             max_ms: float, max_ems: float, mean: float, var: float, unweighted_peak: float,
-            warnings: list[str], running: tuple[float, float] | None = None) -> SeatEvaluation:
+            warnings: list[str], running: tuple[float, float] | None = None,
+            interpolation: int = 1) -> SeatEvaluation:
     """The evaluation from the accumulated statistics (:class:`StreamingEvaluator`); with
     ``running`` (linear, exponential running RMS) a :class:`RunningEvaluation`."""
     duration = samples / fs
@@ -319,7 +321,7 @@ def summary(*, weighting: str, fs: float, samples: int, design, sum_a2: float, s
                                      or cf > CREST_FACTOR_LIMIT),
         comfort=tuple(comfort_reactions(aw)) if translational and math.isfinite(aw) else (),
         mean=mean, unweighted_rms=math.sqrt(max(var, 0.0)), unweighted_peak=unweighted_peak,
-        warnings=tuple(notes))
+        warnings=tuple(notes), interpolation=int(interpolation))
     if running is None:
         return SeatEvaluation(**fields)
     return RunningEvaluation(**fields, running_rms=running[0], running_rms_exponential=running[1])
@@ -346,10 +348,13 @@ class AxesEvaluation:
     running_total_value: float | None = None     # running values only (StreamingAxesEvaluator.values)
 
     def as_dict(self) -> dict:
+        """The keys of ``ridecomfort evaluate`` of an x/y/z record: ``aw`` (= ``total_value``, the
+        vibration total value), per axis its evaluation with its factor ``k``."""
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         d.update(band_hz=list(self.band_hz), comfort=list(self.comfort), warnings=list(self.warnings),
                  weighting=dict(self.weighting), axis_factors=dict(self.axis_factors),
-                 axes={a: r.as_dict() for a, r in self.axes.items()})
+                 axes={a: {**r.as_dict(), 'k': self.axis_factors[a]} for a, r in self.axes.items()},
+                 total_value=self.aw)
         if self.running_total_value is None:
             d.pop('running_total_value')
         return d

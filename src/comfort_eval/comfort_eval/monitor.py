@@ -8,10 +8,14 @@ What comfort_eval_node does with its messages, so that the node only decodes and
 * the sample rate is the configured one, or estimated from the stamps: the median step over a
   sliding window (:class:`~comfort_eval.stamps.RateEstimator`), samples held until the first
   estimate; a lasting change of rate starts a new evaluation at the new rate (counted);
-* duplicated and out-of-order samples are dropped, gaps counted, stamps going back further than
-  the restart threshold start a new evaluation (:class:`~comfort_eval.stamps.StampFilter`);
-* the specific force is rotated into seat axes (a mounting rotation, or the IMU's own
-  orientation: :mod:`comfort_eval.orientation`) and gravity removed per axis;
+* duplicated and out-of-order samples are dropped, gaps (runs of missing grid slots, the same
+  policy as a bag's: :mod:`comfort_eval.stamps`) counted and read across, stamps going back
+  further than the restart threshold start a new evaluation
+  (:class:`~comfort_eval.stamps.StampFilter`);
+* the specific force is rotated into seat axes (``vertical``: by default from the record's
+  gravity, the mean of the samples held before the evaluation starts, so that a y-up or
+  tilted IMU gives the vertical; or a sensor axis, a mounting rotation, the IMU's own
+  orientation: :mod:`comfort_eval.orientation`), gravity removed per axis;
 * one axis (the old single-axis evaluation and its keys) or several together with the ISO
   2631-1 weightings and multiplying factors (:class:`~comfort_eval.streaming.StreamingAxesEvaluator`);
 * per axle: RDL from the total tyre load and the static load, suspension deflection, and the
@@ -30,9 +34,9 @@ from ridecomfort_ros.contract import GRAVITY
 
 from .events import AxleEventStatistics
 from .metrics import AXIS_WEIGHTINGS, MAX_ABS_ACCELERATION, SEATED_FACTORS
-from .orientation import rotation_from_rpy, tilt_rotations, valid_orientations
+from .orientation import STANDARD_GRAVITY, UNITS, VERTICAL_CHOICES, find_vertical, level_by_orientation
 from .safety import DeflectionStatistics, RdlStatistics, rdl_from_load
-from .stamps import RateEstimator, StampFilter
+from .stamps import GAP_FACTOR, RateEstimator, StampFilter, fit_grid
 from .streaming import StreamingAxesEvaluator, StreamingEvaluator
 
 AXLES = ('front', 'rear')
@@ -43,9 +47,10 @@ AXES = 'xyz'
 class MonitorSettings:
     """How the monitor evaluates: ``axes`` a subset of 'xyz' (one axis: that axis's weighting,
     default W_k for z and W_d for x/y; several: the vibration total value with ``factors``),
-    ``sample_rate_hz`` (0: from the stamps over ``rate_window`` steps), the seat mounting
-    ``mounting_rpy`` (rad) or ``use_orientation`` (the IMU's own tilt), stamp checks and the
-    allowable travel (m)."""
+    ``sample_rate_hz`` (0: from the stamps over ``rate_window`` steps), which way is up
+    (``vertical``: :data:`~comfort_eval.orientation.VERTICAL_CHOICES`; a non-zero
+    ``mounting_rpy`` (rad) or ``use_orientation`` (the IMU's own tilt) choose theirs), the
+    accelerations' ``units``, stamp checks and the allowable travel (m)."""
 
     axes: str = 'z'
     weighting: str = ''
@@ -54,16 +59,32 @@ class MonitorSettings:
     rate_window: int = 200
     mounting_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
     use_orientation: bool = False
-    gap_factor: float = 1.5
+    gap_factor: float = GAP_FACTOR
     restart_threshold_s: float = 1.0
     allowable_travel_m: float = 0.03
     max_abs_acceleration: float = MAX_ABS_ACCELERATION
+    vertical: str = 'auto'
+    units: str = 'm/s2'
 
     def __post_init__(self):
         axes = ''.join(a for a in AXES if a in self.axes)
         if not axes or len(axes) != len(self.axes) or set(self.axes) - set(AXES):
             raise ValueError(f'axes must be distinct letters of xyz, got {self.axes!r}')
         object.__setattr__(self, 'axes', axes)
+        if self.units not in UNITS:
+            raise ValueError(f'units must be one of {", ".join(UNITS)}, got {self.units!r}')
+        if self.vertical not in VERTICAL_CHOICES:
+            raise ValueError(f'vertical must be one of {", ".join(VERTICAL_CHOICES)}, got {self.vertical!r}')
+        method = self.vertical
+        if self.use_orientation:
+            if method not in ('auto', 'orientation'):
+                raise ValueError(f'use_orientation levels by the IMU\'s orientation: not with vertical {method}')
+            method = 'orientation'
+        elif any(self.mounting_rpy) and method == 'auto':
+            method = 'mounting'
+        elif any(self.mounting_rpy) and method not in ('mounting',):
+            raise ValueError(f'mounting_rpy gives the mounting: not with vertical {method}')
+        object.__setattr__(self, 'vertical', method)
 
 
 class Evaluation:
@@ -97,18 +118,26 @@ class SeatMonitor:
 
     def __init__(self, settings: MonitorSettings, on_restart=None):
         self.settings = settings
-        self._mount = rotation_from_rpy(*settings.mounting_rpy)
         self._on_restart = on_restart
         self.rejected = 0
         self.rate_changes = 0
         self.static_loads: dict[str, float] = {}
+        self.vertical = None                 # comfort_eval.orientation.Vertical, once found
+        self.notes: list[str] = []           # decisions not yet logged (take_notes)
         self.reset()
 
     def reset(self):
         self.evaluation: Evaluation | None = None
         self._rate = RateEstimator(self.settings.rate_window)
-        self._pending_t, self._pending_a = [], []          # until the sample rate is known
+        self._pending_t, self._pending_a = [], []          # until the rate and the vertical are known
         self._pending_axles = []
+        self._stamp_notes: list[str] = []
+        self._grid = None
+
+    def take_notes(self) -> list[str]:
+        """The decisions (which axis is vertical, units, irregular stamps) since the last call."""
+        notes, self.notes = self.notes, []
+        return notes
 
     @property
     def fs(self) -> float | None:
@@ -116,54 +145,68 @@ class SeatMonitor:
 
     # -- seat ------------------------------------------------------------------------------
     def seat_axes(self, acc, orientation=None, covariance0=None) -> np.ndarray:
-        """The specific force (N, 3) in seat axes with gravity removed (m/s^2)."""
+        """The specific force (N, 3, m/s^2, in the units set) in seat axes with gravity removed
+        (m/s^2); the vertical must be known (it is once the evaluation has started)."""
         acc = np.asarray(acc, dtype=float).reshape(-1, 3)
-        if self.settings.use_orientation and orientation is not None:
-            R = tilt_rotations(orientation)
-            ok = valid_orientations(orientation, covariance0 if covariance0 is not None else np.zeros(len(acc)))
-            R[~ok] = np.eye(3)
-            level = np.einsum('nij,nj->ni', R, acc)
-            yaw = rotation_from_rpy(0.0, 0.0, self.settings.mounting_rpy[2])
-            seat = level @ yaw.T
+        if self.settings.units == 'g':
+            acc = acc * STANDARD_GRAVITY
+        if self.vertical.method == 'orientation':
+            seat = level_by_orientation(acc, orientation, covariance0 if covariance0 is not None
+                                        else np.zeros(len(acc)), self.settings.mounting_rpy[2])[0]
         else:
-            seat = acc @ self._mount.T
+            seat = acc @ self.vertical.rotation.T
         seat[:, 2] -= GRAVITY
         return seat
+
+    def _find_vertical(self, acc, orientation, covariance0):
+        """The seat frame from the samples held (their mean specific force, for 'auto')."""
+        s = self.settings
+        scale = STANDARD_GRAVITY if s.units == 'g' else 1.0
+        levelled = None
+        if s.vertical == 'orientation':
+            levelled = level_by_orientation(scale * acc, orientation, covariance0, s.mounting_rpy[2])[0]
+        self.vertical = find_vertical(scale * acc, s.vertical, s.mounting_rpy, levelled, s.units, 'the seat IMU')
+        self.notes += list(self.vertical.warnings)
 
     def feed(self, t, acc, orientation=None, covariance0=None) -> int:
         """Seat samples: stamps (N,) s and specific force (N, 3) m/s^2 in the IMU frame (gravity
         included, as an accelerometer reads it). Returns how many were rejected."""
         t = np.asarray(t, dtype=float).reshape(-1)
         acc = np.asarray(acc, dtype=float).reshape(-1, 3)
-        cols = [AXES.index(a) for a in self.settings.axes]
-        good = np.isfinite(t) & np.isfinite(acc).all(axis=1) & \
-            (np.abs(acc) <= self.settings.max_abs_acceleration).all(axis=1)
+        limit = self.settings.max_abs_acceleration / (STANDARD_GRAVITY if self.settings.units == 'g' else 1.0)
+        good = np.isfinite(t) & np.isfinite(acc).all(axis=1) & (np.abs(acc) <= limit).all(axis=1)
         bad = int(np.count_nonzero(~good))
         self.rejected += bad
+        n = t.size
+        orientation = np.zeros((n, 4)) if orientation is None else np.asarray(orientation, dtype=float).reshape(-1, 4)
+        covariance0 = np.full(n, -1.0) if covariance0 is None else np.asarray(covariance0, dtype=float).reshape(-1)
         if bad:
-            t, acc = t[good], acc[good]
-            orientation = None if orientation is None else np.asarray(orientation)[good]
-            covariance0 = None if covariance0 is None else np.asarray(covariance0)[good]
+            t, acc, orientation, covariance0 = t[good], acc[good], orientation[good], covariance0[good]
         if not t.size:
             return bad
-        seat = self.seat_axes(acc, orientation, covariance0)[:, cols]
-        self._seat(t, seat)
+        self._seat(t, np.column_stack([acc, orientation, covariance0]))
         return bad
 
-    def _seat(self, t, a):
+    def _seat(self, t, raw):
+        """Samples: stamps and the raw columns (acceleration 3, orientation 4, covariance 1)."""
         s = self.settings
         if self.evaluation is None:
             self._pending_t.append(t)
-            self._pending_a.append(a)
+            self._pending_a.append(raw)
+            held = sum(p.size for p in self._pending_t)
             if s.sample_rate_hz > 0:
                 fs = s.sample_rate_hz
+                if s.vertical == 'auto' and held < s.rate_window:
+                    return                          # the vertical needs a window of samples
             else:
                 self._rate.push(t)
                 if self._rate.fs is None:
                     return
                 fs = self._rate.fs
-            t, a = np.concatenate(self._pending_t), np.concatenate(self._pending_a)
+            t, raw = np.concatenate(self._pending_t), np.concatenate(self._pending_a)
             self._pending_t, self._pending_a = [], []
+            self._find_vertical(raw[:, :3], raw[:, 3:7], raw[:, 7])
+            self._time_base(t, fs)
             self.evaluation = Evaluation(s, fs)
         elif s.sample_rate_hz <= 0:
             self._rate.push(t)
@@ -171,10 +214,11 @@ class SeatMonitor:
                 self.rate_changes += 1
                 self._finish()
                 self.evaluation = Evaluation(s, self._rate.fs)
+                self._time_base(self._rate._t, self._rate.fs)
         ev = self.evaluation
         keep, restart = ev.stamps.push(t)
         if keep.size:
-            block = a[keep]
+            block = self.seat_axes(raw[keep, :3], raw[keep, 3:7], raw[keep, 7])[:, [AXES.index(a) for a in s.axes]]
             ev.values = ev.seat.update(block[:, 0] if block.shape[1] == 1 else
                                        {axis: block[:, i] for i, axis in enumerate(s.axes)})
             if ev.first_t is None:
@@ -184,7 +228,23 @@ class SeatMonitor:
         if restart is not None:
             self._finish()
             self.reset()
-            self._seat(t[restart:], a[restart:])
+            self._seat(t[restart:], raw[restart:])
+
+    def _time_base(self, t, fs):
+        """The grid of the first stamps of an evaluation: its jitter, and whether they are a
+        grid at all (a live stream is evaluated in order at ``fs``: irregular stamps are said)."""
+        t = np.asarray(t, dtype=float)
+        t = t[np.concatenate(([True], np.diff(t) > 0))]
+        if t.size < 4:
+            return
+        self._grid = fit_grid(t - t[0], fs)
+        if not self._grid.regular:
+            self.notes.append(f'the seat IMU\'s stamps are not on a uniform grid (they stray {self._grid.wander:.3g} '
+                              f'periods from the best one): evaluated in arrival order at {fs:.6g} Hz; a bag of them '
+                              'is resampled by bag analyze')
+        elif not self._grid.uniform:
+            self.notes.append(f'the seat IMU\'s stamps jitter by {100 * self._grid.jitter:.3g} % of the period r.m.s. '
+                              f'about a {fs:.6g} Hz grid: each sample taken at its slot')
 
     def _finish(self):
         if self._on_restart is not None and self.evaluation is not None:
@@ -244,8 +304,19 @@ class SeatMonitor:
         ev = self.evaluation
         out = ev.values.as_dict() if ev is not None and ev.values is not None else {}
         stamps = ev.stamps.counts.as_dict() if ev is not None else {}
+        grid = self._grid
         out['stamps'] = {**stamps, 'rejected': self.rejected, 'first_s': ev.first_t if ev else None,
-                         'last_s': ev.last_t if ev else None}
+                         'last_s': ev.last_t if ev else None,
+                         'rate_method': 'given' if self.settings.sample_rate_hz > 0 else 'grid fit',
+                         'jitter': grid.jitter if grid else None, 'jitter_max': grid.jitter_max if grid else None,
+                         'resampled': bool(grid is not None and not grid.uniform),
+                         'resample_method': None if grid is None else ('none' if grid.uniform else 'grid')}
+        if ev is not None and ev.first_t is not None:
+            out['stamps']['span_s'] = ev.last_t - ev.first_t + 1.0 / ev.fs
+        if self.vertical is not None:
+            out['vertical'] = self.vertical.as_dict()
+            out['units'] = self.settings.units
+            out['warnings'] = list(self.vertical.warnings) + list(out.get('warnings', []))
         out['rate'] = {'fs_hz': ev.fs if ev else None, 'estimated': self.settings.sample_rate_hz <= 0,
                        'changes': self.rate_changes}
         if ev is not None and ev.deflection['front'].samples:

@@ -10,6 +10,7 @@ signal sits on gravity.
 
 from __future__ import annotations
 
+import copy
 import math
 from typing import Mapping
 
@@ -20,13 +21,110 @@ from .comfort import comfort_reactions
 from .weighting import WeightingFilter, weighting_parameters
 
 
-def _low_rate_warning(design) -> list[str]:
+#: Factor of the band-limited interpolation of the weighted signal (MTVV, VDV, the peak) at
+#: rates where the weighting does not cover its whole band.
+INTERPOLATION_FACTOR = 4
+#: Input samples each side of the interpolation kernel (its delay).
+INTERPOLATION_HALF_LENGTH = 16
+#: Kaiser window of the interpolation kernel: flat within 0.03 % to 0.4 fs, images below 0.03 %.
+INTERPOLATION_BETA = 8.0
+
+
+def _low_rate_warning(design, factor: int) -> list[str]:
     lo, hi = weighting_parameters(design.name).band
     if design.full_band:
         return []
-    return [f'sample rate {design.fs:g} Hz is too low for the {lo:g}-{hi:g} Hz band: the {design.name} '
-            f'filter matches Annex A to 1 % over {lo:g}-{design.band_hz[1]:.3g} Hz only, and the results '
-            f'cover that band']
+    nyquist = design.fs / 2
+    return [f'sample rate {design.fs:g} Hz is too low for the {lo:g}-{hi:g} Hz band: the record holds vibration up '
+            f'to {nyquist:.3g} Hz (fs/2) only; the {design.name} filter matches Annex A to 1 % over '
+            f'{lo:g}-{design.band_hz[1]:.3g} Hz and to {100 * design.error_to_nyquist:.2g} % up to {nyquist:.3g} Hz. '
+            f'The results cover {lo:g}-{nyquist:.3g} Hz (nothing above it is in the record); MTVV, VDV and the peak '
+            f'are taken on a {factor}x band-limited interpolation of the weighted signal (a shift of the sampling '
+            'instants does not move them)']
+
+
+class BandLimitedInterpolator:
+    """``factor`` x band-limited interpolation of a sampled signal, block by block.
+
+    A windowed sinc (Kaiser, :data:`INTERPOLATION_HALF_LENGTH` input samples each side, every
+    phase of unit gain at DC) through ``scipy.signal.lfilter`` with its state, so that any
+    split into blocks gives the same output. The output lags by the half length; the first
+    outputs (before the signal started) are dropped; :meth:`tail` gives the outputs still
+    owed for the last samples, as if the signal continued smoothly (odd reflection about the
+    last sample), without changing the state.
+    """
+
+    def __init__(self, factor: int = INTERPOLATION_FACTOR, half: int = INTERPOLATION_HALF_LENGTH,
+                 beta: float = INTERPOLATION_BETA):
+        self.factor, self.half = int(factor), int(half)
+        k = np.arange(-self.half * self.factor, self.half * self.factor + 1) / self.factor
+        h = np.sinc(k) * np.kaiser(k.size, beta)
+        for p in range(self.factor):
+            h[p::self.factor] /= h[p::self.factor].sum()
+        self.taps = h
+        self._zi = np.zeros(h.size - 1)
+        self._skip = self.half * self.factor          # outputs before the first sample's
+        self._last = np.empty(0)                      # the last half + 1 inputs
+
+    def process(self, x) -> np.ndarray:
+        x = np.asarray(x, dtype=float).reshape(-1)
+        if not x.size:
+            return x.copy()
+        import scipy.signal
+        up = np.zeros(x.size * self.factor)
+        up[::self.factor] = x
+        y, self._zi = scipy.signal.lfilter(self.taps, [1.0], up, zi=self._zi)
+        self._last = np.concatenate((self._last, x))[-(self.half + 1):]
+        if self._skip:
+            cut = min(self._skip, y.size)
+            y, self._skip = y[cut:], self._skip - cut
+        return y
+
+    def tail(self) -> np.ndarray:
+        """The outputs owed for the last inputs (the half length of them), continued by odd
+        reflection; the state is left as it is."""
+        if not self._last.size:
+            return np.empty(0)
+        import scipy.signal
+        last = self._last
+        pad = 2 * last[-1] - last[-2::-1][:self.half]
+        pad = np.concatenate((pad, np.full(self.half - pad.size, pad[-1] if pad.size else last[-1])))
+        up = np.zeros(self.half * self.factor)
+        up[::self.factor] = pad
+        y, _ = scipy.signal.lfilter(self.taps, [1.0], up, zi=self._zi)
+        owed = self.half * self.factor - self._skip
+        return y[:max(owed, 0)]
+
+
+class _FineStream:
+    """The statistics of the weighted signal that depend on its shape between samples (fourth
+    powers, running mean squares, the peak), on the signal at ``fs`` Hz (the samples, or their
+    band-limited interpolation)."""
+
+    def __init__(self, fs: float, tau: float):
+        self.fs = fs
+        self.ms = metrics.MovingMeanSquare(metrics.window_samples(fs, tau))
+        self.ems = metrics.ExponentialMeanSquare(fs, tau)
+        self.sum_a4 = 0.0
+        self.peak = 0.0
+        self.max_ms = -math.inf
+        self.max_ems = 0.0
+        self.last_ms = self.last_ems = math.nan
+
+    def process(self, aw: np.ndarray) -> np.ndarray:
+        """Take weighted samples; returns their linear running mean squares."""
+        if not aw.size:
+            return np.empty(0)
+        a2 = aw * aw
+        self.sum_a4 += float(np.dot(a2, a2))
+        self.peak = max(self.peak, float(np.max(np.abs(aw))))
+        ms = self.ms.process(a2)
+        if not np.all(np.isnan(ms)):
+            self.max_ms = max(self.max_ms, float(np.nanmax(ms)))
+        ems = self.ems.process(a2)
+        self.max_ems = max(self.max_ems, float(np.max(ems)))
+        self.last_ms, self.last_ems = float(ms[-1]), float(ems[-1])
+        return ms
 
 
 class StreamingEvaluator:
@@ -36,27 +134,34 @@ class StreamingEvaluator:
     of the signal so far, with ``running_rms`` and ``running_rms_exponential`` at the last
     sample); ``result()`` the evaluation of everything fed so far, identical in every value to
     ``metrics.evaluate`` on the concatenated signal.
+
+    a_w comes from the weighted samples (exact for a band-limited signal). Where the rate is
+    too low for the weighting's band (below 200 Hz for W_k), MTVV, VDV and the peak come from
+    a band-limited interpolation of the weighted signal (:class:`BandLimitedInterpolator`):
+    the fourth powers of the samples of a signal with content above fs/4 depend on where the
+    samples fall (by several % at 17-30 Hz), those of its interpolation do not. The
+    interpolation lags by its half length; the values and the result count the last samples
+    as if the signal continued smoothly. ``interpolate`` forces it on or off (None: as the
+    rate needs).
     """
 
     #: samples per internal chunk: bounds the temporaries whatever the block size
     CHUNK = 1 << 16
 
-    def __init__(self, fs: float, weighting: str = 'Wk', tau: float = metrics.TAU):
+    def __init__(self, fs: float, weighting: str = 'Wk', tau: float = metrics.TAU, interpolate: bool | None = None):
         fs = float(fs)
         if not (math.isfinite(fs) and fs > 0):
             raise ValueError(f'sample rate must be a positive number of Hz, got {fs!r}')
         self.filter = WeightingFilter(weighting, fs)
         self.weighting, self.fs, self.tau = self.filter.name, fs, float(tau)
         self.window = metrics.window_samples(fs, tau)
-        self._ms = metrics.MovingMeanSquare(self.window)
-        self._ems = metrics.ExponentialMeanSquare(fs, tau)
-        self._warnings = _low_rate_warning(self.filter.design)
+        low = not self.filter.design.full_band if interpolate is None else bool(interpolate)
+        self.interpolator = BandLimitedInterpolator() if low else None
+        self.factor = self.interpolator.factor if low else 1
+        self._fine = _FineStream(fs * self.factor, tau)
+        self._warnings = _low_rate_warning(self.filter.design, self.factor)
         self.samples = 0
-        self._sum_a2 = self._sum_a4 = 0.0
-        self._peak = 0.0
-        self._max_ms = -math.inf
-        self._max_ems = 0.0
-        self._last_ms = self._last_ems = math.nan
+        self._sum_a2 = 0.0
         self._x0 = None
         self._s1 = self._s2 = 0.0
         self._xmax, self._xmin = -math.inf, math.inf
@@ -82,23 +187,17 @@ class StreamingEvaluator:
         return x
 
     def _advance(self, x: np.ndarray, keep_ms: bool = False):
-        """Process checked samples; with ``keep_ms`` return their linear running mean squares."""
+        """Process checked samples; with ``keep_ms`` return the linear running mean squares of
+        the (interpolated) weighted signal they complete."""
         out = [] if keep_ms else None
         if x.size and self._x0 is None:
             self._x0 = float(x[0])
         for lo in range(0, x.size, self.CHUNK):
             chunk = x[lo:lo + self.CHUNK]
             aw = self.filter.process(chunk)
-            a2 = aw * aw
-            self._sum_a2 += float(np.sum(a2))
-            self._sum_a4 += float(np.dot(a2, a2))
-            self._peak = max(self._peak, float(np.max(np.abs(aw))))
-            ms = self._ms.process(a2)
-            if not math.isnan(ms[-1]):
-                self._max_ms = max(self._max_ms, float(np.nanmax(ms)))
-            ems = self._ems.process(a2)
-            self._max_ems = max(self._max_ems, float(np.max(ems)))
-            self._last_ms, self._last_ems = float(ms[-1]), float(ems[-1])
+            self._sum_a2 += float(np.dot(aw, aw))
+            fine = aw if self.interpolator is None else self.interpolator.process(aw)
+            ms = self._fine.process(fine)
             d = chunk - self._x0
             self._s1 += float(np.sum(d))
             self._s2 += float(np.dot(d, d))
@@ -111,26 +210,35 @@ class StreamingEvaluator:
             return np.concatenate(out) if out else np.empty(0)
         return None
 
+    def _flushed(self) -> tuple[_FineStream, np.ndarray]:
+        """The fine-stream statistics with the interpolation's owed outputs counted (a copy),
+        and their running mean squares."""
+        if self.interpolator is None:
+            return self._fine, np.empty(0)
+        fine = copy.deepcopy(self._fine)
+        return fine, fine.process(self.interpolator.tail())
+
     def update(self, block) -> metrics.RunningEvaluation:
         """Feed the next block of samples (m/s^2); returns the running values."""
         self._advance(self._check(block))
         return self.values()
 
-    def _summary(self, running: bool = False) -> metrics.SeatEvaluation:
+    def _summary(self, running: bool = False, fine: _FineStream | None = None) -> metrics.SeatEvaluation:
         n = self.samples
+        fine = fine if fine is not None else self._flushed()[0]
         mean_d = self._s1 / n if n else math.nan
         mean = self._x0 + mean_d if n else math.nan
         values = None
         if running:
-            values = (math.sqrt(self._last_ms) if self._last_ms >= 0 else math.nan,
-                      math.sqrt(self._last_ems) if self._last_ems >= 0 else math.nan)
+            values = (math.sqrt(fine.last_ms) if fine.last_ms >= 0 else math.nan,
+                      math.sqrt(fine.last_ems) if fine.last_ems >= 0 else math.nan)
         return metrics.summary(
             weighting=self.weighting, fs=self.fs, samples=n, design=self.filter.design, sum_a2=self._sum_a2,
-            sum_a4=self._sum_a4, peak=self._peak if n else math.nan,
-            max_ms=self._max_ms if self._max_ms >= 0 else math.nan, max_ems=self._max_ems, mean=mean,
+            sum_a4=fine.sum_a4 / self.factor, peak=fine.peak if n else math.nan,
+            max_ms=fine.max_ms if fine.max_ms >= 0 else math.nan, max_ems=fine.max_ems, mean=mean,
             var=self._s2 / n - mean_d ** 2 if n else math.nan,
             unweighted_peak=max(self._xmax - mean, mean - self._xmin) if n else math.nan,
-            warnings=self._warnings, running=values)
+            warnings=self._warnings, running=values, interpolation=self.factor)
 
     def values(self) -> metrics.RunningEvaluation:
         """The running values now: the evaluation so far (MTVV NaN until the first full
@@ -171,7 +279,10 @@ class StreamingAxesEvaluator:
             raise ValueError(f'no multiplying factor for axis {", ".join(missing)}')
         self.axes = axes
         self.factors = {a: float(k[a]) for a in axes}
-        self.evaluators = {a: StreamingEvaluator(fs, metrics.AXIS_WEIGHTINGS[a]) for a in axes}
+        from .weighting import design_weighting
+        # one interpolation for all axes, so that their running values line up
+        low = any(not design_weighting(metrics.AXIS_WEIGHTINGS[a], float(fs)).full_band for a in axes)
+        self.evaluators = {a: StreamingEvaluator(fs, metrics.AXIS_WEIGHTINGS[a], interpolate=low) for a in axes}
         self.fs = self.evaluators[axes[0]].fs
         self.window = self.evaluators[axes[0]].window
         self._max_total_ms = -math.inf
@@ -196,7 +307,23 @@ class StreamingAxesEvaluator:
                 self._max_total_ms = max(self._max_total_ms, float(np.nanmax(total)))
         return self.values()
 
-    def _summary(self, per_axis: dict, running: float | None = None) -> metrics.AxesEvaluation:
+    def _summary(self, final: bool = False) -> metrics.AxesEvaluation:
+        flushed = {a: ev._flushed() for a, ev in self.evaluators.items()}
+        max_total, last_total = self._max_total_ms, self._last_total_ms
+        tails = [self.factors[a] ** 2 * ms for a, (_, ms) in flushed.items()]
+        if tails[0].size:
+            total = sum(tails)
+            last_total = float(total[-1])
+            if not np.all(np.isnan(total)):
+                max_total = max(max_total, float(np.nanmax(total)))
+        if final:
+            for a, ev in self.evaluators.items():
+                ev.result()                       # refuses a record shorter than the window
+            per_axis = {a: ev._summary(fine=flushed[a][0]) for a, ev in self.evaluators.items()}
+            running = None
+        else:
+            per_axis = {a: ev._summary(running=True, fine=flushed[a][0]) for a, ev in self.evaluators.items()}
+            running = math.sqrt(last_total) if last_total >= 0 else math.nan
         aw = metrics.vibration_total_value({a: r.aw for a, r in per_axis.items()}, self.factors)
         warnings = []
         for a, r in per_axis.items():
@@ -211,7 +338,7 @@ class StreamingAxesEvaluator:
             samples=first.samples,
             band_hz=(max(b[0] for b in bands), min(b[1] for b in bands)),
             aw=aw,
-            mtvv=math.sqrt(self._max_total_ms) if self._max_total_ms >= 0 else math.nan,
+            mtvv=math.sqrt(max_total) if max_total >= 0 else math.nan,
             vdv=metrics.combined_vdv({a: r.vdv for a, r in per_axis.items()}, self.factors),
             crest_factor=_nanmax(r.crest_factor for r in per_axis.values()),
             comfort=tuple(comfort_reactions(aw)) if math.isfinite(aw) else (),
@@ -220,8 +347,7 @@ class StreamingAxesEvaluator:
             running_total_value=running)
 
     def values(self) -> metrics.AxesEvaluation:
-        running = math.sqrt(self._last_total_ms) if self._last_total_ms >= 0 else math.nan
-        return self._summary({a: ev.values() for a, ev in self.evaluators.items()}, running)
+        return self._summary()
 
     def result(self) -> metrics.AxesEvaluation:
-        return self._summary({a: ev.result() for a, ev in self.evaluators.items()})
+        return self._summary(final=True)

@@ -1,43 +1,57 @@
-"""Acceleration records from CSV: header ``time_s,<columns>``, checked time stamps.
+"""Acceleration records from CSV, as loggers and phones write them.
 
-The evaluation needs a uniform sample rate. Time stamps must increase; a step longer than
-:data:`GAP_FACTOR` sample intervals is a gap (refused: interpolating across it would invent
-data). Stamps within :data:`REGULAR_TOLERANCE` of a uniform grid (printing rounds them) are
-taken as uniform; up to :data:`RESAMPLE_LIMIT` the record is resampled onto the uniform grid
-by cubic interpolation and the record says so; beyond that it is refused. NaN or unreadable
-values are refused with their line.
+A header line names the columns (``#`` lines before it are comments); the separator is ``,``,
+``;`` or a tab (``;`` and tab files may use a decimal comma, as phyphox writes them); names may
+be quoted. The time column is ``time_s`` or ``t_s`` (the suite's), or found by name
+(``seconds_elapsed``, ``Time (s)``, ``time``, ``timestamp``, ``time_ms`` ...) or given; its unit
+comes from the name (``_s``, ``(ms)`` ...), else from ``time_unit``, else from the steps (the
+largest of s, ms, us, ns that makes a rate of at least 1 Hz, said in the notes). A column
+that counts samples, or none at all, works with a given ``sample_rate``.
+
+The stamps then go through the one policy of every record (:mod:`comfort_eval.recording`):
+rides, order, the rate of their grid, gaps read across, jittered stamps taken at their slots,
+irregular ones (a phone's) resampled by cubic interpolation; every decision is a note.
+Unreadable or non-finite values are refused with their line.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import io
 from pathlib import Path
+import re
 import warnings
 
 import numpy as np
-import scipy.interpolate
 
-#: Deviation from a uniform grid, as a fraction of the sample interval, taken as uniform.
-REGULAR_TOLERANCE = 0.01
-#: Up to this deviation (fraction of the interval) the record is resampled; beyond, refused.
-RESAMPLE_LIMIT = 0.25
-#: A time step longer than this many median intervals is a gap (one missing sample makes 2).
-GAP_FACTOR = 1.9
+from .recording import RESTART_THRESHOLD_S, condition
+
 TIME_COLUMN = 'time_s'
 #: Also taken as the time column: ``t_s``, the time column of ``ridecomfort simulate --out``'s CSV.
 TIME_ALIASES = ('t_s',)
+#: Names (without their unit) of a time column in other writers' CSVs, most specific first.
+TIME_NAMES = ('seconds_elapsed', 'elapsed', 'time', 'timestamp', 'elapsed_time', 'time_elapsed')
+#: Time units and their length in seconds.
+TIME_UNITS = {'s': 1.0, 'ms': 1e-3, 'us': 1e-6, 'ns': 1e-9}
+#: Lowest rate the step-based unit guess accepts, Hz.
+MIN_GUESSED_RATE = 1.0
 
 
 @dataclasses.dataclass
 class AccelerationRecord:
-    """Uniformly sampled columns (m/s^2) at ``fs`` Hz starting at ``t0`` s, with notes on what
-    was done to the time stamps (e.g. resampling)."""
+    """Uniformly sampled columns at ``fs`` Hz starting at ``t0`` s, with notes on what was done
+    to the time stamps (e.g. resampling), the ``stamps`` block of the ride taken and every
+    ride of the record (:class:`comfort_eval.recording.Record`)."""
 
     source: str
     fs: float
     t0: float
     columns: dict[str, np.ndarray]
     notes: list[str]
+    stamps: dict = dataclasses.field(default_factory=dict)
+    record: object = None
+    time_column: str | None = None
+    time_unit: str | None = None
 
     @property
     def samples(self) -> int:
@@ -57,18 +71,25 @@ def _check_size(path: str) -> None:
                          'record may have here (split it)')
 
 
-def _header(path: str) -> tuple[int, list[str]]:
-    """(index of the header line, its column names): the first line that is neither blank nor a
-    ``#`` comment, read without reading the rest of the file."""
+def _delimiter(line: str) -> str:
+    counts = {d: line.count(d) for d in (',', ';', '\t')}
+    best = max(counts, key=lambda d: (counts[d], d == ','))
+    return best if counts[best] else ','
+
+
+def _header(path: str) -> tuple[int, list[str], str]:
+    """(index of the header line, its column names, the separator): the first line that is
+    neither blank nor a ``#`` comment, read without reading the rest of the file."""
     _check_size(path)
     try:
-        with open(path, encoding='utf-8') as fh:
+        with open(path, encoding='utf-8-sig') as fh:
             for i, line in enumerate(iter(lambda: fh.readline(MAX_HEADER_CHARS + 1), '')):
                 if len(line) > MAX_HEADER_CHARS:
                     raise ValueError(f'{path}:{i + 1}: a line of more than {MAX_HEADER_CHARS:,} characters '
                                      'before the data (expected a header such as "time_s,accel_m_s2")')
                 if line.strip() and not line.startswith('#'):
-                    return i, [n.strip() for n in line.split(',')]
+                    sep = _delimiter(line)
+                    return i, [n.strip().strip('"').strip("'").strip() for n in line.rstrip('\r\n').split(sep)], sep
     except UnicodeDecodeError as exc:
         raise ValueError(f'{path}: not a text file ({exc.reason} at byte {exc.start})') from None
     raise ValueError(f'{path}: no header line (expected e.g. "time_s,accel_m_s2")')
@@ -79,14 +100,82 @@ def header_columns(path) -> list[str]:
     return _header(str(path))[1]
 
 
-def _parse(path: str, header_at: int, names: list[str]) -> np.ndarray:
-    """Rows of floats after the header, read from the file by numpy (no list of lines: a record
-    takes about its numbers' memory); on a bad row, a ValueError naming file, line and column."""
+_UNIT = re.compile(r'^(?P<base>.*?)\s*(?:\((?P<p>[^)]*)\)|\[(?P<b>[^\]]*)\])\s*$')
+
+
+def split_unit(name: str) -> tuple[str, str | None]:
+    """(base name, unit) of a column name: ``'Time (s)'`` -> ('time', 's'),
+    ``'accel_x_m_s2'`` -> ('accel_x', 'm/s2'), ``'time_ms'`` -> ('time', 'ms'); lower case,
+    spaces as underscores."""
+    m = _UNIT.match(name.strip())
+    base, unit = (m.group('base'), m.group('p') or m.group('b')) if m else (name, None)
+    base = re.sub(r'[\s\-]+', '_', base.strip().lower())
+    if unit is None:
+        for suffix, u in (('_m_s2', 'm/s2'), ('_m_s_2', 'm/s2'), ('_ms2', 'm/s2'), ('_g', 'g'), ('_ms', 'ms'),
+                          ('_us', 'us'), ('_ns', 'ns'), ('_s', 's')):
+            if base.endswith(suffix) and len(base) > len(suffix):
+                base, unit = base[:-len(suffix)], u
+                break
+    unit = None if unit is None else unit.strip().lower().replace('µ', 'u').replace('^', '').replace(' ', '')
+    return base, unit
+
+
+def time_column(names: list[str]) -> tuple[str | None, str | None]:
+    """(the time column of a header, its unit or None): ``time_s``/``t_s``, else the first of
+    :data:`TIME_NAMES` by base name, else the one name containing 'time' or 'elapsed'."""
+    for n in (TIME_COLUMN,) + TIME_ALIASES:
+        if n in names:
+            return n, 's'
+    parsed = {n: split_unit(n) for n in names}
+    for wanted in TIME_NAMES:
+        for n, (base, unit) in parsed.items():
+            if base == wanted and (unit is None or unit in TIME_UNITS):
+                return n, unit
+    for n, (base, unit) in parsed.items():
+        if base == 't' and unit in TIME_UNITS:
+            return n, unit
+    loose = [n for n, (base, unit) in parsed.items() if ('time' in base or 'elapsed' in base)
+             and (unit is None or unit in TIME_UNITS)]
+    if len(loose) == 1:
+        return loose[0], parsed[loose[0]][1]
+    return None, None
+
+
+def axis_columns(names: list[str]) -> tuple[dict[str, str], str | None]:
+    """({axis: column} of the x, y, z accelerations a header names, their unit if it says):
+    ``x``, ``ax``, ``a_x``, ``acc_x``, ``accel_x``, ``accel_x_m_s2``, phyphox's
+    ``Acceleration x (m/s^2)`` and ``Linear Acceleration x (m/s^2)``, SensorLog's
+    ``accelerometerAccelerationX(G)``; a unit of g says so."""
+    found, units = {}, set()
+    for axis in 'xyz':
+        bases = {axis, f'a{axis}', f'a_{axis}', f'acc_{axis}', f'acc{axis}', f'accel_{axis}', f'accel{axis}',
+                 f'acceleration_{axis}', f'linear_acceleration_{axis}', f'accelerometeracceleration{axis}',
+                 f'accelerometer_{axis}', f'total_acceleration_{axis}'}
+        for name in names:
+            base, unit = split_unit(name)
+            if base in bases and unit in (None, 'm/s2', 'g', 'ms-2'):
+                found[axis] = name
+                units.add(unit)
+                break
+    unit = 'g' if units == {'g'} else ('m/s2' if units == {'m/s2'} else None)
+    return found, unit
+
+
+def _parse(path: str, header_at: int, names: list[str], sep: str) -> np.ndarray:
+    """Rows of floats after the header, read from the file by numpy (no list of lines unless
+    a decimal comma must be read); on a bad row, a ValueError naming file, line and column."""
+    decimal_comma = sep != ',' and _first_data_line(path, header_at).count(',') > 0
     try:
         with warnings.catch_warnings():
             warnings.simplefilter('ignore', UserWarning)         # "input contained no data": said below
-            data = np.loadtxt(path, delimiter=',', ndmin=2, dtype=float, skiprows=header_at + 1,
-                              encoding='utf-8')
+            if decimal_comma:
+                with open(path, encoding='utf-8-sig') as fh:
+                    text = fh.read().replace(',', '.')
+                source = io.StringIO(text)
+            else:
+                source = path
+            data = np.loadtxt(source, delimiter=sep, ndmin=2, dtype=float, skiprows=header_at + 1,
+                              encoding='utf-8-sig')
         if data.size == 0:
             return np.empty((0, len(names)))
         if data.shape[1] == len(names):
@@ -95,27 +184,39 @@ def _parse(path: str, header_at: int, names: list[str]) -> np.ndarray:
         raise ValueError(f'{path}: not a text file ({exc.reason} at byte {exc.start})') from None
     except ValueError:
         pass
-    with open(path, encoding='utf-8') as fh:
+    with open(path, encoding='utf-8-sig') as fh:
         for no, line in enumerate(fh, 1):
             if no <= header_at + 1 or not line.split('#', 1)[0].strip():
                 continue
-            fields = line.split('#', 1)[0].split(',')
+            fields = line.split('#', 1)[0].split(sep)
             if len(fields) != len(names):
-                raise ValueError(f'{path}:{no}: expected {len(names)} comma-separated values '
-                                 f'({",".join(names)}), found {len(fields)}')
+                raise ValueError(f'{path}:{no}: expected {len(names)} {_sep_name(sep)}-separated values '
+                                 f'({sep.join(names)[:200]}), found {len(fields)}')
             for name, field in zip(names, fields):
                 try:
-                    float(field)
+                    float(field.replace(',', '.') if decimal_comma else field)
                 except ValueError:
                     raise ValueError(f'{path}:{no}: cannot read {field.strip()[:40]!r} in column '
                                      f'{name} as a number') from None
     raise ValueError(f'{path}: cannot read the data rows')          # not reached in practice
 
 
+def _sep_name(sep: str) -> str:
+    return {',': 'comma', ';': 'semicolon', '\t': 'tab'}[sep]
+
+
+def _first_data_line(path: str, header_at: int) -> str:
+    with open(path, encoding='utf-8-sig') as fh:
+        for no, line in enumerate(fh):
+            if no > header_at and line.split('#', 1)[0].strip():
+                return line
+    return ''
+
+
 def _data_line(path: str, header_at: int, row: int) -> int:
     """File line number (1-based) of data row ``row``."""
     count = -1
-    with open(path, encoding='utf-8') as fh:
+    with open(path, encoding='utf-8-sig') as fh:
         for no, line in enumerate(fh, 1):
             if no > header_at + 1 and line.split('#', 1)[0].strip():
                 count += 1
@@ -124,76 +225,94 @@ def _data_line(path: str, header_at: int, row: int) -> int:
     return header_at + 2 + row
 
 
-def read_csv(path, columns: list[str] | None = None) -> AccelerationRecord:
-    """Read ``columns`` (default: every column but time_s) of a CSV acceleration record.
+def guess_time_unit(t: np.ndarray) -> str:
+    """The largest of s, ms, us, ns in which the median step of ``t`` makes a rate of at least
+    :data:`MIN_GUESSED_RATE` (s if none does)."""
+    steps = np.diff(t)
+    steps = steps[steps > 0]
+    if not steps.size:
+        return 's'
+    median = float(np.median(steps))
+    for unit, scale in TIME_UNITS.items():
+        if 1.0 / (median * scale) >= MIN_GUESSED_RATE:
+            return unit
+    return 'ns'
 
-    ``#`` lines before the header are comments. Raises ValueError (file:line: what) for a
-    missing column, unreadable or non-finite values, non-increasing or irregular time stamps,
-    gaps, and records of fewer than 2 samples; OSError if the file cannot be read.
+
+def _column_index(spec: str, names: list[str], path: str, line: int) -> str:
+    if spec in names:
+        return spec
+    if spec.isdigit() and 1 <= int(spec) <= len(names):
+        return names[int(spec) - 1]
+    raise ValueError(f'{path}:{line}: no column {spec} (found: {", ".join(names)})')
+
+
+def read_csv(path, columns: list[str] | None = None, *, time: str | None = None, time_unit: str = 'auto',
+             sample_rate: float | None = None, restart_threshold_s: float = RESTART_THRESHOLD_S
+             ) -> AccelerationRecord:
+    """Read ``columns`` (names or 1-based numbers; default: every column but the time) of a CSV
+    acceleration record (module docstring): ``time`` names the time column (default: found by
+    name), ``time_unit`` its unit ('auto', or one of :data:`TIME_UNITS`), ``sample_rate`` (Hz)
+    makes the time column a sample count, or the row number when there is none.
+
+    Raises ValueError (file:line: what) for a missing column, unreadable or non-finite values
+    and records of fewer than 2 samples; OSError if the file cannot be read.
     """
     path = str(path)
-    header_at, names = _header(path)
-    time_column = next((n for n in (TIME_COLUMN,) + TIME_ALIASES if n in names), None)
-    if time_column is None:
-        raise ValueError(f'{path}:{header_at + 1}: the header has no {TIME_COLUMN} column '
-                         f'(found: {", ".join(names)})')
-    wanted = [n for n in names if n != time_column] if columns is None else list(columns)
-    unknown = [c for c in wanted if c not in names]
-    if unknown:
-        raise ValueError(f'{path}:{header_at + 1}: no column {", ".join(unknown)} '
-                         f'(found: {", ".join(names)})')
-    data = _parse(path, header_at, names)
+    header_at, names, sep = _header(path)
+    line = header_at + 1
+    if time is not None:
+        tcol = _column_index(time, names, path, line)
+        unit = split_unit(tcol)[1]
+        name_unit = 's' if tcol in (TIME_COLUMN,) + TIME_ALIASES else (unit if unit in TIME_UNITS else None)
+    else:
+        tcol, name_unit = time_column(names)
+    if tcol is None and sample_rate is None:
+        raise ValueError(f'{path}:{line}: the header has no {TIME_COLUMN} column or other time column '
+                         f'(found: {", ".join(names)}); name it with --columns TIME,... or give --sample-rate')
+    if time_unit not in ('auto',) + tuple(TIME_UNITS):
+        raise ValueError(f'time unit must be auto or one of {", ".join(TIME_UNITS)}, got {time_unit!r}')
+    wanted = [n for n in names if n != tcol] if columns is None else [_column_index(c, names, path, line)
+                                                                       for c in columns]
+    if not wanted:
+        raise ValueError(f'{path}:{line}: no acceleration column besides the time (found: {", ".join(names)})')
+    data = _parse(path, header_at, names, sep)
     if data.shape[0] < 2:
         raise ValueError(f'{path}: {data.shape[0]} data rows: need at least 2 samples')
     for j, name in enumerate(names):
-        if name == time_column or name in wanted:
+        if name == tcol or name in wanted:
             bad = np.flatnonzero(~np.isfinite(data[:, j]))
             if bad.size:
                 raise ValueError(f'{path}:{_data_line(path, header_at, bad[0])}: {name} is not a finite number '
                                  f'({data[bad[0], j]}); fill or cut the record')
-    t = data[:, names.index(time_column)]
-    values = {c: np.ascontiguousarray(data[:, names.index(c)]) for c in wanted}
-    fs, t0, values, notes = uniform_samples(t, values, path, header_at + 2)
-    return AccelerationRecord(path, fs, t0, values, notes)
-
-
-def uniform_samples(t, values: dict[str, np.ndarray], source: str = 'record', first_line: int = 1):
-    """Check time stamps ``t`` (s) and return ``(fs, t0, values on a uniform grid, notes)``.
-
-    ``first_line`` is the file line of sample 0 (for the messages).
-    """
-    t = np.asarray(t, dtype=float)
-    dt = np.diff(t)
-    bad = np.flatnonzero(dt <= 0)
-    if bad.size:
-        i = bad[0]
-        raise ValueError(f'{source}:{first_line + i + 1}: time stamps must increase '
-                         f'({TIME_COLUMN} = {t[i + 1]:.9g} after {t[i]:.9g})')
-    T_med = float(np.median(dt))
-    gaps = np.flatnonzero(dt > GAP_FACTOR * T_med)
-    if gaps.size:
-        i = gaps[0]
-        raise ValueError(f'{source}:{first_line + i + 1}: gap of {dt[i]:.6g} s in the time stamps after '
-                         f'{TIME_COLUMN} = {t[i]:.9g} (sample interval {T_med:.6g} s): split the record '
-                         f'or fill the gap')
-    k = np.arange(t.size)
-    T, t0 = np.polyfit(k, t - t[0], 1)          # from the first stamp: 1e5 s offsets keep their digits
-    t0 += t[0]
-    deviation = float(np.max(np.abs(t - (t0 + k * T)))) / T
-    # the fit's last digits are noise: 9 significant digits is finer than any clock here
-    fs = float(f'{1.0 / T:.9g}')
-    T = 1.0 / fs
     notes = []
-    if deviation > RESAMPLE_LIMIT:
-        raise ValueError(f'{source}: irregular time stamps: they deviate from a uniform {fs:.6g} Hz grid by up '
-                         f'to {100 * deviation:.3g} % of the sample interval (limit {100 * RESAMPLE_LIMIT:g} %)'
-                         f': resample the record first')
-    if deviation > REGULAR_TOLERANCE:
-        grid = t0 + k * T
-        grid = np.clip(grid, t[0], t[-1])
-        values = {c: scipy.interpolate.make_interp_spline(t, v, k=3)(grid) for c, v in values.items()}
-        notes.append(f'time stamps jitter by up to {100 * deviation:.3g} % of the sample interval: resampled '
-                     f'onto a uniform {fs:.6g} Hz grid (cubic interpolation)')
+    if sample_rate is not None:
+        raw = data[:, names.index(tcol)] if tcol is not None else np.arange(data.shape[0], dtype=float)
+        t, unit = (raw - raw[0]) / float(sample_rate), 'samples'
+        notes.append(f'{path}: {"column " + tcol if tcol else "each row"} counts samples at the given '
+                     f'{float(sample_rate):g} Hz')
     else:
-        t0 = t[0]
-    return fs, float(t0), values, notes
+        raw = data[:, names.index(tcol)]
+        unit = time_unit if time_unit != 'auto' else name_unit
+        if unit is None:
+            unit = guess_time_unit(raw)
+            steps = np.diff(raw)
+            median = float(np.median(steps[steps > 0])) if np.any(steps > 0) else float('nan')
+            notes.append(f'{path}: the time column {tcol} names no unit; its steps (median {median:.6g}) make '
+                         f'{1.0 / (median * TIME_UNITS[unit]):.4g} Hz in {unit}: read as {unit} (--time-unit says)')
+        elif unit not in TIME_UNITS:
+            raise ValueError(f'{path}:{line}: the time column {tcol} is in {unit!r}, not a time unit '
+                             f'({", ".join(TIME_UNITS)}); give --time-unit')
+        t0_raw = raw[0]
+        t = (raw - t0_raw) * TIME_UNITS[unit]
+    values = np.column_stack([data[:, names.index(c)] for c in wanted])
+    origin = float(raw[0] * (TIME_UNITS.get(unit, 1.0) if unit != 'samples' else 1.0 / float(sample_rate)))
+    record = condition(t, values, fs=float(sample_rate) if sample_rate is not None else None, what=path,
+                       restart_threshold_s=restart_threshold_s)
+    ride = record.ride
+    notes += list(record.warnings) + list(ride.warnings)
+    stamps = dict(ride.stamps)
+    stamps['first_s'] += origin
+    stamps['last_s'] += origin
+    cols = {c: np.ascontiguousarray(ride.values[:, i]) for i, c in enumerate(wanted)}
+    return AccelerationRecord(path, ride.fs, origin + ride.t0, cols, notes, stamps, record, tcol, unit)

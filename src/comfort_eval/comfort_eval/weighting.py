@@ -127,7 +127,9 @@ class DigitalWeighting:
     :data:`TRUST_TOLERANCE` of the analog weighting (the whole band at fs >= 200 Hz for
     Wk/Wd/We); ``max_error`` the worst relative magnitude error over ``band_hz``;
     ``delay_samples`` the constant delay (negative: a lead) best fitting the phase difference
-    and ``phase_error_deg`` the worst phase difference left after removing it.
+    and ``phase_error_deg`` the worst phase difference left after removing it;
+    ``error_to_nyquist`` the worst magnitude error over the rest of the band the sampling
+    carries (up to fs/2), where the design is not trusted to 1 %.
     """
 
     name: str
@@ -137,6 +139,7 @@ class DigitalWeighting:
     max_error: float
     delay_samples: float
     phase_error_deg: float
+    error_to_nyquist: float = 0.0       # worst magnitude error from band_hz's top to fs/2 (or the band's)
 
     @property
     def full_band(self) -> bool:
@@ -255,7 +258,8 @@ class _MagnitudeFit:
 
 
 def _accuracy(name: str, fs: float, sos: np.ndarray):
-    """(trusted band, worst magnitude error in it, delay in samples, residual phase in degrees)."""
+    """(trusted band, worst magnitude error in it, delay in samples, residual phase in degrees,
+    worst magnitude error up to fs/2)."""
     lo, hi = weighting_parameters(name).band
     top = min(hi, 0.5 * fs * (1 - 1e-9))
     if top <= lo:
@@ -275,12 +279,13 @@ def _accuracy(name: str, fs: float, sos: np.ndarray):
         raise ValueError(f'sample rate {fs:g} Hz is too low for weighting {name}: the digital filter is '
                          f'within {100 * TRUST_TOLERANCE:g} % of Annex A only up to {f[max(n_ok - 1, 0)]:.3g} Hz')
     f_hi = hi if n_ok == f.size and top >= hi else float(f[n_ok - 1])
+    beyond = float(np.abs(err).max())
     f, ratio, err = f[:n_ok], ratio[:n_ok], err[:n_ok]
     phase = np.unwrap(np.angle(ratio))
     w = 2 * math.pi * f
     delay = -float(np.sum(w * phase) / np.sum(w * w))         # least-squares constant delay, s
     residual = phase + w * delay
-    return (lo, f_hi), float(np.abs(err).max()), delay * fs, float(np.degrees(np.abs(residual).max()))
+    return (lo, f_hi), float(np.abs(err).max()), delay * fs, float(np.degrees(np.abs(residual).max())), beyond
 
 
 @functools.lru_cache(maxsize=64)
@@ -298,8 +303,8 @@ def design_weighting(name: str, fs: float) -> DigitalWeighting:
         raise ValueError(f'sample rate {fs:g} Hz is too low for weighting {name}: its band starts at {lo:g} Hz')
     sos = _MagnitudeFit(name, fs).solve()
     sos.setflags(write=False)
-    band, max_error, delay, phase = _accuracy(name, fs, sos)
-    return DigitalWeighting(name, fs, sos, band, max_error, delay, phase)
+    band, max_error, delay, phase, beyond = _accuracy(name, fs, sos)
+    return DigitalWeighting(name, fs, sos, band, max_error, delay, phase, beyond)
 
 
 def weighting_sos(name: str, fs: float) -> np.ndarray:

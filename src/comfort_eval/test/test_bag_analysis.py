@@ -142,8 +142,9 @@ def test_duplicates_and_disorder_in_the_stamps(tmp_path):
                        outputs={k: v[dup] for k, v in r.outputs.items()}, fs=r.fs)
     got = analyze(rosbags_bag(tmp_path / 'odd', shuffled))
     assert got['stamps']['duplicates'] == 1 and got['stamps']['out_of_order'] == 1
-    keep = np.delete(np.arange(r.t.size), 700)                            # the late one is dropped
-    assert got['aw'] == pytest.approx(evaluate(r.outputs['seat_accel'][keep] + GRAVITY, FS).as_dict()['aw'], rel=1e-9)
+    assert got['stamps']['out_of_order_dropped'] == 0                     # the late one is put in its place
+    assert got['aw'] == pytest.approx(evaluate(r.outputs['seat_accel'] + GRAVITY, FS).as_dict()['aw'], rel=1e-9)
+    assert any('1 samples arrived out of order: 1 put in place' in w for w in got['warnings'])
 
 
 @pytest.mark.parametrize('make, expect', [

@@ -387,3 +387,55 @@ def add_cluster_options(p: argparse.ArgumentParser):
     p.add_argument('--workers', metavar='N',
                    type=number('the number of workers', minimum=1, maximum=512, integer=True),
                    help='worker processes of the local cluster (default: one per CPU)')
+
+
+# -- recorded seat IMUs (bag analyze, analyze-many, evaluate) --------------------------------------
+
+def mounting_rpy(text: str) -> tuple[float, float, float]:
+    """``'R,P,Y'``: roll, pitch, yaw of the IMU frame in the seat frame, rad (argparse type)."""
+    values = float_list(text)
+    if len(values) != 3 or not all(abs(v) <= 2 * math.pi for v in values):
+        raise argparse.ArgumentTypeError(f'a mounting is roll,pitch,yaw in rad, each within +-2 pi, got {shown(text)}')
+    return values[0], values[1], values[2]
+
+
+def add_seat_options(p: argparse.ArgumentParser, bags: bool = True):
+    """Which axis of a recorded IMU is vertical, its units and (bags) its time base: the
+    comfort node's ``vertical``, ``mounting_rpy``, ``use_orientation`` as options."""
+    from comfort_eval.orientation import UNITS, VERTICAL_CHOICES
+    choices = VERTICAL_CHOICES if bags else tuple(c for c in VERTICAL_CHOICES if c != 'orientation')
+    p.add_argument('--vertical', choices=choices, metavar='|'.join(choices),
+                   help='which way is up: auto (default: the record\'s gravity, a tilted sensor levelled), a '
+                        'sensor axis (x, y, z, -x, -y, -z: rotated onto the seat\'s z), '
+                        + ('orientation (the IMU\'s own, as --use-orientation), ' if bags else '')
+                        + 'mounting (--mounting-rpy)')
+    if bags:
+        p.add_argument('--use-orientation', action='store_true',
+                       help='level each sample by the IMU\'s own orientation (its roll and pitch; the yaw of '
+                            '--mounting-rpy still applies): --vertical orientation')
+    p.add_argument('--mounting-rpy', type=mounting_rpy, metavar='R,P,Y',
+                   help='roll, pitch, yaw of the IMU frame in the seat frame, rad (f_seat = R f_imu): --vertical '
+                        'mounting')
+    p.add_argument('--units', choices=UNITS, default=None,
+                   help='units of the accelerations: m/s2 (default; REP 145) or g (converted with 9.80665)')
+    if bags:
+        from comfort_eval.recording import TIMINGS
+        p.add_argument('--timing', choices=TIMINGS, default='auto',
+                       help='time base: header stamps (log times when there are none; default auto), or either')
+
+
+def seat_options_from_args(args) -> dict:
+    """``vertical``, ``mounting_rpy`` and ``units`` of :func:`add_seat_options`, checked:
+    --use-orientation is --vertical orientation, --mounting-rpy alone --vertical mounting."""
+    vertical = args.vertical or 'auto'
+    if getattr(args, 'use_orientation', False):
+        if vertical not in ('auto', 'orientation'):
+            raise ValueError(f'--use-orientation levels by the IMU\'s orientation: not with --vertical {vertical}')
+        vertical = 'orientation'
+    if args.mounting_rpy is not None and vertical not in ('auto', 'mounting', 'orientation'):
+        raise ValueError(f'--mounting-rpy gives the mounting: not with --vertical {vertical}')
+    if args.mounting_rpy is not None and vertical == 'auto':
+        vertical = 'mounting'
+    if vertical == 'mounting' and args.mounting_rpy is None:
+        raise ValueError('--vertical mounting needs --mounting-rpy R,P,Y')
+    return {'vertical': vertical, 'mounting_rpy': args.mounting_rpy, 'units': args.units}

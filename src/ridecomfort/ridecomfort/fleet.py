@@ -28,6 +28,9 @@ FLEET_COLUMNS = (
     ('crest_factor', float), ('comfort', str),
     ('stamp_duplicates', int), ('stamp_out_of_order', int), ('stamp_gaps', int),
     ('stamp_gap_time_s', float),
+    ('rides', int), ('evaluated_s', float), ('left_out_s', float), ('stamp_jitter', float),
+    ('resample_method', str), ('vertical_method', str), ('vertical_axis', str), ('tilt_deg', float),
+    ('total_value', float),
     ('front_rdl_rms', float), ('front_rdl_max_abs', float), ('front_lift_off_fraction', float),
     ('rear_rdl_rms', float), ('rear_rdl_max_abs', float), ('rear_lift_off_fraction', float),
     ('front_deflection_rms', float), ('front_deflection_max_abs', float),
@@ -58,15 +61,17 @@ def _failed(path: str, reason: str) -> dict:
 
 
 def analyze_one(path: str, imu_topic: str | None = None, axis: str = 'z',
-                weighting: str | None = None, travel: float | None = None) -> dict:
-    """One bag's row of the fleet table; a bag that cannot be analysed is a 'failed' row
-    naming the reason (the task itself never fails, so one bad bag stops nothing)."""
-    from comfort_eval.bag_analysis import analyze_bag
+                weighting: str | None = None, travel: float | None = None, options=None) -> dict:
+    """One bag's row of the fleet table (``options``: the seat's
+    :class:`comfort_eval.bag_analysis.SeatOptions`); a bag that cannot be analysed is a
+    'failed' row naming the reason (the task itself never fails, so one bad bag stops
+    nothing)."""
+    from comfort_eval.bag_analysis import SeatOptions, analyze_bag
     from comfort_eval.safety import ALLOWABLE_TRAVEL
     from .cluster import error_line
     try:
         r = analyze_bag(path, imu_topic, axis, weighting,
-                        ALLOWABLE_TRAVEL if travel is None else travel)
+                        ALLOWABLE_TRAVEL if travel is None else travel, options=options or SeatOptions())
     except Exception as exc:        # a bag's failure is that bag's result, not the fleet's
         return _failed(path, error_line(exc))
     b, st = r['bag'], r['stamps']
@@ -80,6 +85,10 @@ def analyze_one(path: str, imu_topic: str | None = None, axis: str = 'z',
         'crest_factor': float(r['crest_factor']), 'comfort': ' / '.join(r['comfort']),
         'stamp_duplicates': int(st['duplicates']), 'stamp_out_of_order': int(st['out_of_order']),
         'stamp_gaps': int(st['gaps']), 'stamp_gap_time_s': float(st['gap_time_s']),
+        'rides': int(st['rides']), 'evaluated_s': float(st['evaluated_s']), 'left_out_s': float(st['left_out_s']),
+        'stamp_jitter': float(st['jitter']), 'resample_method': st['resample_method'],
+        'vertical_method': r['vertical']['method'], 'vertical_axis': r['vertical']['axis'],
+        'tilt_deg': float(r['vertical']['tilt_deg']), 'total_value': float(r['total_value']),
         'warnings': ' | '.join(r.get('warnings', [])),
         'problems': ' | '.join(r.get('problems', [])),
     }
@@ -105,9 +114,13 @@ def _task_key(index: int, path: str) -> str:
 def analyze_many(paths=(), pattern: str | None = None, out=None, scheduler: str | None = None,
                  workers: int | None = None, imu_topic: str | None = None, axis: str = 'z',
                  weighting: str | None = None, travel: float | None = None,
-                 progress: bool = False) -> dict:
-    """Analyse every bag of ``paths`` (and of ``pattern``) as one task each; write
+                 progress: bool = False, options=None) -> dict:
+    """Analyse every bag of ``paths`` (and of ``pattern``) as one task each (``options``: the
+    seat's :class:`comfort_eval.bag_analysis.SeatOptions`, as for ``bag analyze``); write
     ``fleet.parquet``, ``fleet.csv`` and ``fleet.json`` into ``out``; the summary."""
+    import dataclasses
+    from comfort_eval.bag_analysis import SeatOptions
+    options = options or SeatOptions()
     from .cluster import error_line, executor
     from .jsonio import write_json
     from .study import provenance, write_table
@@ -123,7 +136,7 @@ def analyze_many(paths=(), pattern: str | None = None, out=None, scheduler: str 
                 raise ValueError(f'no file matches --glob {pattern} on the workers')
             bags += matched
         bags = list(dict.fromkeys(bags))                # each bag once, in the order given
-        handles = [ex.submit(_task_key(i, p), analyze_one, p, imu_topic, axis, weighting, travel)
+        handles = [ex.submit(_task_key(i, p), analyze_one, p, imu_topic, axis, weighting, travel, options)
                    for i, p in enumerate(bags)]
         index = {h.key: i for i, h in enumerate(handles)}
         rows = [None] * len(bags)
@@ -137,7 +150,7 @@ def analyze_many(paths=(), pattern: str | None = None, out=None, scheduler: str 
     summary = fleet_summary(rows)
     summary.update({'out': str(out), 'executor': where, 'workers': n_workers, 'elapsed_s': elapsed,
                     'options': {'imu_topic': imu_topic, 'axis': axis, 'weighting': weighting,
-                                'travel_m': travel},
+                                'travel_m': travel, **dataclasses.asdict(options)},
                     'provenance': provenance()})
     files = write_table(rows, dict(FLEET_COLUMNS), out, 'fleet')
     files['json'] = 'fleet.json'

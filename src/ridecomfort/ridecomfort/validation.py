@@ -118,31 +118,28 @@ def _speed_from_state(bag, origin_ns: int, span) -> tuple[float | None, float]:
     return median, float(np.std(v) / median)
 
 
-def _imu_z(bag, topic) -> tuple[np.ndarray, np.ndarray]:
-    """Stamps (ns: header stamps, else log times) and linear_acceleration.z of an Imu topic, in
-    log-time order."""
-    imu = bag.read_imu(topic)
-    ns = (imu.stamp_ns if np.any(imu.stamp_ns) else imu.log_time_ns).astype(np.int64)
-    return ns, imu.linear_acceleration[:, 2]
-
-
 def read_drive(path, speed_kmh: float | None = None) -> MeasuredDrive:
     """The drive recorded in the bag at ``path`` (see the module docstring).
 
-    The seat's stamps (header stamps, else log times; duplicates and samples out of order
-    dropped and a restart cut off, as :class:`comfort_eval.stamps.StampFilter` does for the bag
-    analysis) set the rate fs and the grid ``t0 + k / fs``; every channel is read there by
-    linear interpolation of its own stamps (the suite's vehicle node stamps all three alike, so
-    the samples are taken as they are then). Times are kept in integer nanoseconds until they
-    are made relative to the first sample (epoch seconds as floats resolve only 0.2 us).
+    Each channel is read as every recording is (:func:`comfort_eval.bag_analysis.seat_record`:
+    header stamps, else log times; the vertical from the record's gravity, so that a y-up or
+    tilted IMU gives its vertical; rides split where the stamps start over, the longest seat
+    ride taken and the others named with the seconds left out; samples in stamp order; the
+    rate of the stamps' grid), each body channel's ride the one recorded with the seat's. The
+    seat's rate sets the grid ``t0 + k / fs``; every channel is read there by linear
+    interpolation of its own samples, across gaps too (the drive's time runs on: the road
+    position needs it; each gap is a warning). Times stay in integer nanoseconds until they are
+    made relative to the first sample (epoch seconds as floats resolve only 0.2 us).
     ``speed_kmh`` overrides the bag's speed. Raises ValueError (one line) for a bag without a
     seat IMU and for a speed that cannot be found.
     """
-    from comfort_eval.stamps import StampFilter, estimate_rate
+    from comfort_eval.bag_analysis import SeatOptions, seat_record
+    from comfort_eval.recording import matching_ride
     from ride_bag import BagReader
 
     path = str(path)
     warnings: list[str] = []
+    options = SeatOptions(gaps='bridged')
     seat_topic = CHANNELS['seat'][1]
     with BagReader(path) as bag:
         if seat_topic not in bag.topics or not bag.topics[seat_topic].message_count:
@@ -150,35 +147,28 @@ def read_drive(path, speed_kmh: float | None = None) -> MeasuredDrive:
                 f'{path}: no seat IMU ({seat_topic}, sensor_msgs/msg/Imu) in the bag: '
                 'a drive needs one'
             )
-        ns, z = _imu_z(bag, seat_topic)
-        if ns.size < 2:
-            raise ValueError(f'{path}: the seat IMU has {ns.size} message(s): not a drive')
-        origin = int(ns[0])
-        t = (ns - origin) * 1e-9
-        fs = estimate_rate(t[: min(t.size, 1000)])
-        stamp_filter = StampFilter(fs)
-        keep, restart = stamp_filter.push(t)
-        if restart is not None:
-            keep = keep[keep < restart]
-            warnings.append(
-                f"{path}: the seat IMU's stamps go back (a new ride): the first ride is used"
-            )
-        counts = stamp_filter.counts
-        if counts.gaps:
-            warnings.append(
-                f'{path}: the seat IMU has {counts.gaps} gaps ({counts.gap_time_s:.3f} s), read '
-                'across by linear interpolation'
-            )
-        series = {'seat': (t[keep], z[keep])}
+        if bag.topics[seat_topic].message_count < 2:
+            raise ValueError(f'{path}: the seat IMU has {bag.topics[seat_topic].message_count} message(s): '
+                             'not a drive')
+        record, vertical, _, origin, log_ns, notes = seat_record(bag, seat_topic, options, f'{path}: {seat_topic}')
+        ride = record.ride
+        warnings += notes + list(record.warnings) + list(ride.warnings) + list(vertical.warnings)
+        lo_ns, hi_ns = int(log_ns[ride.source].min()), int(log_ns[ride.source].max())
+        series = {'seat': (ride.times, ride.values[:, 2])}
         for name in ('front_body', 'rear_body'):
             topic = CHANNELS[name][1]
-            if topic in bag.topics and bag.topics[topic].message_count:
-                ns_b, z_b = _imu_z(bag, topic)
-                order = np.argsort(ns_b, kind='stable')
-                ns_b, first = np.unique(ns_b[order], return_index=True)
-                series[name] = ((ns_b - origin) * 1e-9, z_b[order[first]])
+            if topic in bag.topics and bag.topics[topic].message_count > 1:
+                body, body_vertical, _, body_origin, body_log, body_notes = seat_record(
+                    bag, topic, options, f'{path}: {topic}')
+                match = matching_ride(body, body_log, lo_ns, hi_ns)
+                if match is None:
+                    warnings.append(f'{path}: {topic} has no samples over the seat ride; left out')
+                    continue
+                warnings += body_notes + list(match.warnings) + list(body_vertical.warnings)
+                series[name] = (match.times + (body_origin - origin) * 1e-9, match.values[:, 2])
         span = (float(series['seat'][0][0]), float(series['seat'][0][-1]))
         found, spread = _speed_from_state(bag, origin, span)
+    fs = ride.fs
     if speed_kmh is not None:
         speed, source = float(speed_kmh) / 3.6, 'given'
         if found is not None and abs(found / speed - 1) > 0.01:

@@ -83,20 +83,34 @@ def test_multi_axis(tmp_path):
     assert_input_error(run(path, '--weighting', 'Wk'), '--weighting applies to one column')
 
 
-def test_non_increasing_time(tmp_path):
+def test_samples_out_of_order_are_put_in_place_and_said(tmp_path):
     t, path = sine_record(tmp_path)
+    reference = json.loads(run(path, '--json').stdout)
     lines = path.read_text().splitlines()
     lines[101], lines[102] = lines[102], lines[101]            # samples 100 and 101 swapped
     path.write_text('\n'.join(lines) + '\n')
-    assert_input_error(run(path), f'{path}:103:', 'time stamps must increase')
+    r = json.loads(run(path, '--json').stdout)
+    assert r['aw'] == pytest.approx(reference['aw'], rel=1e-12) and r['samples'] == t.size
+    assert r['stamps']['out_of_order'] == 1 and r['stamps']['out_of_order_dropped'] == 0
+    assert any('1 samples arrived out of order: 1 put in place' in w for w in r['warnings'])
 
 
-def test_gap(tmp_path):
+def test_a_gap_is_read_across_and_counted(tmp_path):
+    """A 0.5 s gap (100 samples at 200 Hz): read across, nothing filled in; duration_s + the
+    gap time is the span."""
     fs = 200.0
     t = np.arange(int(fs * 30)) / fs
     t[3000:] += 0.5
-    path = write_csv(tmp_path / 'gap.csv', 'time_s,accel_m_s2', t, np.sin(t))
-    assert_input_error(run(path), f'{path}:3002:', 'gap of 0.505 s')
+    path = write_csv(tmp_path / 'gap.csv', 'time_s,accel_m_s2', t, G + np.sin(2 * np.pi * 5 * t))
+    proc = run(path, '--json')
+    assert proc.returncode == 0, proc.stderr
+    r = json.loads(proc.stdout)
+    st = r['stamps']
+    assert r['fs_hz'] == fs and r['samples'] == t.size and r['duration_s'] == pytest.approx(30.0)
+    assert st['gaps'] == 1 and st['gap_time_s'] == pytest.approx(0.5, abs=1e-9)
+    assert r['duration_s'] + st['gap_time_s'] == pytest.approx(t[-1] - t[0] + 1 / fs, abs=1e-9) == st['span_s']
+    assert any('1 gap (0.500 s in all' in w and 'read across' in w for w in r['warnings'])
+    assert r['aw'] == pytest.approx(1.039 / math.sqrt(2), rel=0.01)            # Table 3, 5 Hz
 
 
 def test_nan_and_unreadable_values(tmp_path):
@@ -128,12 +142,19 @@ def test_small_jitter_is_resampled_and_said(tmp_path):
     assert r['aw'] == pytest.approx(1.039 / math.sqrt(2), rel=0.01)
 
 
-def test_large_jitter_is_refused(tmp_path):
+def test_large_jitter_is_resampled_and_said(tmp_path):
     fs = 200.0
     t = np.arange(int(fs * 30)) / fs
     tj = t + np.random.default_rng(0).uniform(-0.4, 0.4, t.size) / fs
-    path = write_csv(tmp_path / 'irregular.csv', 'time_s,accel_m_s2', tj, np.sin(tj))
-    assert_input_error(run(path), 'irregular time stamps')
+    path = write_csv(tmp_path / 'irregular.csv', 'time_s,accel_m_s2', tj, G + np.sin(2 * np.pi * 5 * tj))
+    proc = run(path, '--json')
+    assert proc.returncode == 0, proc.stderr
+    r = json.loads(proc.stdout)
+    assert r['stamps']['resampled'] and r['stamps']['resample_method'] == 'grid'
+    assert r['fs_hz'] == pytest.approx(fs, rel=1e-4) and r['stamps']['gaps'] == 0
+    assert r['stamps']['jitter'] == pytest.approx(0.8 / math.sqrt(12), rel=0.05)     # uniform +-0.4 periods
+    assert any('resampled' in w and 'jitter' in w for w in r['warnings'])
+    assert r['aw'] == pytest.approx(1.039 / math.sqrt(2), rel=0.01)
 
 
 def test_low_sample_rate_computes_the_available_band_and_says_so(tmp_path):

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from comfort_eval.safety import ALLOWABLE_TRAVEL
 
-from ..arguments import add_cluster_options, add_json_option, positive
+from ..arguments import add_cluster_options, add_json_option, add_seat_options, positive, seat_options_from_args
 
 
 def stop_law(args):
@@ -20,10 +20,18 @@ def stop_law(args):
     return lambda axle, deflection: stop_force(elements.axle(axle), deflection)
 
 
+def seat_options(args):
+    """The :class:`comfort_eval.bag_analysis.SeatOptions` of the analysis options."""
+    from comfort_eval.bag_analysis import SeatOptions
+    seat = seat_options_from_args(args)
+    return SeatOptions(vertical=seat['vertical'], mounting_rpy=seat['mounting_rpy'],
+                       units=seat['units'] or 'm/s2', timing=args.timing)
+
+
 def cmd_bag_analyze(args) -> dict:
     from comfort_eval.bag_analysis import analyze_bag
     return analyze_bag(args.path, args.imu_topic, args.axis, args.weighting, args.travel,
-                       stop_force=stop_law(args))
+                       stop_force=stop_law(args), options=seat_options(args))
 
 
 def render_bag_analysis(r: dict) -> str:
@@ -33,13 +41,18 @@ def render_bag_analysis(r: dict) -> str:
              f'{b["message_count"]} messages over {b["duration_s"]:.2f} s, ros_distro {b["ros_distro"] or "?"}',
              f'{"topic":<34}{"type":<38}{"count":>8}{"span [s]":>10}']
     lines += [f'{t["name"]:<34}{t["type"]:<38}{t["count"]:>8}{t["span_s"]:>10.2f}' for t in r['topics']]
-    st = r['stamps']
+    st, v = r['stamps'], r['vertical']
     lines += ['', f'seat {r["imu_topic"]} ({r["axis"]}, {r["weighting"]}, {r["timing"]} stamps): '
                   f'{r["samples"]} samples '
                   f'at {r["fs_hz"]:g} Hz, {r["duration_s"]:.2f} s; duplicates {st["duplicates"]}, out of order '
-                  f'{st["out_of_order"]}, gaps {st["gaps"]} ({st["gap_time_s"]:.3f} s)',
+                  f'{st["out_of_order"]}, gaps {st["gaps"]} ({st["gap_time_s"]:.3f} s), ride {st["ride"]} of '
+                  f'{st["rides"]}',
+              f'  vertical: {v["method"]}, the sensor\'s {v["axis"]} (tilt {v["tilt_deg"]:.2f} deg), gravity '
+              f'{v["gravity_m_s2"]:.4g} m/s^2',
               f'  a_w {r["aw"]:.4f} m/s^2 ({" / ".join(r["comfort"])}), MTVV {r["mtvv"]:.4f} m/s^2, '
-              f'VDV {r["vdv"]:.4f} m/s^1.75, crest factor {r["crest_factor"]:.2f}']
+              f'VDV {r["vdv"]:.4f} m/s^1.75, crest factor {r["crest_factor"]:.2f}',
+              '  ' + ', '.join(f'{a}: a_w {e["aw"]:.4f} ({e["weighting"]}, k {e["k"]:g})' for a, e in r['axes'].items())
+              + f'; total value {r["total_value"]:.4f} m/s^2']
     for axle in ('front', 'rear'):
         if axle in r.get('rdl', {}):
             q = r['rdl'][axle]
@@ -71,7 +84,7 @@ def cmd_bag_analyze_many(args) -> dict:
     from ..fleet import analyze_many
     return analyze_many(args.paths, args.glob, args.out, args.scheduler, args.workers,
                         args.imu_topic, args.axis, args.weighting, args.travel,
-                        progress=sys.stderr.isatty())
+                        progress=sys.stderr.isatty(), options=seat_options(args))
 
 
 def render_fleet(r: dict) -> str:
@@ -96,8 +109,10 @@ def _add_analysis_options(p):
     p.add_argument('--imu-topic', metavar='T',
                    help='sensor_msgs/Imu topic (default /vehicle/seat/imu or the only one)')
     p.add_argument('--axis', choices=('x', 'y', 'z'), default='z',
-                   help='linear_acceleration axis (default z)')
+                   help='the seat axis of the top-level results (default z: the vertical, see --vertical; all '
+                        'three are under axes)')
     p.add_argument('--weighting', metavar='NAME', help='weighting (default Wk for z, Wd for x/y)')
+    add_seat_options(p)
     p.add_argument('--travel', type=positive('the allowable travel', 'm', maximum=1.0),
                    default=ALLOWABLE_TRAVEL,
                    help=f'allowable suspension travel, m (default {ALLOWABLE_TRAVEL:g})')
@@ -134,8 +149,11 @@ def register(sub):
     a = bag.add_parser('analyze', help='ISO 2631-1 evaluation of the seat Imu in a bag, RDL and deflection',
                        description='Reads a rosbag2 directory or a bare (even unfinished) .mcap: per-topic counts '
                                    'and spans, the ridecomfort evaluate results of the chosen sensor_msgs/Imu '
-                                   'topic (header stamps for timing, gaps and duplicates reported; gravity in the '
-                                   'signal is fine), and RDL / deflection statistics when /vehicle/axles and '
+                                   'topic (the vertical found from the record\'s gravity unless --vertical says '
+                                   'otherwise; x, y, z and the total value; header stamps for timing, the rate '
+                                   'from the whole ride, jitter, gaps, duplicates and several rides reported and '
+                                   'handled, every decision a warning: see docs/real_recordings.md), and RDL / '
+                                   'deflection statistics when /vehicle/axles and '
                                    '/vehicle/static_tire_load are in the bag, with the lift-off '
                                    'events from the recorded tyre loads; --vehicle FILE (the '
                                    'recorded vehicle\'s) adds the stop contact and force from the '

@@ -16,11 +16,11 @@ from __future__ import annotations
 import argparse
 import math
 
-from ..arguments import add_json_option, shown
+import numpy as np
+
+from ..arguments import add_json_option, add_seat_options, number, seat_options_from_args, shown
 from ..jsonio import fmt, table
 
-#: Column names recognised as the translational axes of a multi-axis record.
-AXIS_COLUMNS = {axis: (axis, f'a{axis}', f'accel_{axis}', f'accel_{axis}_m_s2') for axis in 'xyz'}
 DEFAULT_COLUMN = 'accel_m_s2'
 #: Columns of the ride-safety events, per axle: signal name (comfort_eval.events) -> column.
 SAFETY_COLUMNS = {axle: {'tire_force': f'{axle}_tire_force_N',
@@ -54,53 +54,91 @@ def axis_factors(text: str) -> dict[str, float]:
     return dict(zip('xyz', values))
 
 
-def _header(path: str) -> list[str]:
-    from comfort_eval.timeseries import header_columns
-    return header_columns(path)
-
-
-def _axis_columns(names: list[str]) -> dict[str, str]:
-    found = {}
-    for axis, candidates in AXIS_COLUMNS.items():
-        for name in names:
-            if name.lower() in candidates:
-                found[axis] = name
-                break
-    return found
+def columns_option(text: str) -> list[str]:
+    """``'TIME,X,Y,Z'`` or ``'TIME,A'``: the time column and the acceleration column(s), by
+    header name or 1-based number (argparse type)."""
+    names = [n.strip() for n in text.split(',')]
+    if len(names) not in (2, 4) or not all(names):
+        raise argparse.ArgumentTypeError(f'expected TIME,X,Y,Z or TIME,COLUMN (names or numbers), got {shown(text)}')
+    return names
 
 
 def cmd_evaluate(args) -> dict:
     from comfort_eval import metrics
-    from comfort_eval.timeseries import read_csv
+    from comfort_eval.orientation import STANDARD_GRAVITY, find_vertical
+    from comfort_eval.recording import ride_summaries
+    from comfort_eval.timeseries import axis_columns, header_columns, read_csv
     from comfort_eval.weighting import weighting_parameters
 
-    names = _header(args.file)
+    names = header_columns(args.file)
     safety = _safety_columns(names)
-    axes = {} if args.column or DEFAULT_COLUMN in names else _axis_columns(names)
+    seat = seat_options_from_args(args)
+    time = None
+    if args.columns:
+        if args.column:
+            raise ValueError('give --column or --columns, not both')
+        time, chosen = args.columns[0], args.columns[1:]
+        chosen = [names[int(c) - 1] if c.isdigit() and 1 <= int(c) <= len(names) else c for c in chosen]
+        axes, unit = (dict(zip('xyz', chosen)), None) if len(chosen) == 3 else ({}, None)
+        column = chosen[0] if len(chosen) == 1 else None
+    else:
+        axes, unit = ({}, None) if args.column or DEFAULT_COLUMN in names else axis_columns(names)
+        column = args.column
+    units = seat['units'] or unit or 'm/s2'
+    read = {'time': time, 'time_unit': args.time_unit, 'sample_rate': args.sample_rate}
+    notes = []
+    if unit == 'g' and not seat['units']:
+        notes.append(f'{args.file}: the header says the accelerations are in g: converted with '
+                     f'{STANDARD_GRAVITY:g} m/s^2 (--units m/s2 to read them as m/s^2)')
+    scale = STANDARD_GRAVITY if units == 'g' else 1.0
     if axes:
         if args.weighting:
             raise ValueError('--weighting applies to one column; x/y/z records use Wd, Wd, Wk')
-        record = read_csv(args.file, list(dict.fromkeys([*axes.values(), *safety.values()])))
-        result = metrics.evaluate_axes({a: record.columns[c] for a, c in axes.items()}, record.fs,
-                                       args.axis_factors or metrics.SEATED_FACTORS).as_dict()
+        record = read_csv(args.file, list(dict.fromkeys([*axes.values(), *safety.values()])), **read)
+        acc = scale * np.column_stack([record.columns[c] for c in axes.values()])
+        vertical = find_vertical(acc, seat['vertical'], seat['mounting_rpy'], units=units, what=args.file)
+        factors = args.axis_factors or metrics.SEATED_FACTORS
+
+        def evaluate_ride(ride):
+            idx = [list(record.columns).index(c) for c in axes.values()]
+            x = scale * ride.values[:, idx] @ vertical.rotation.T
+            return metrics.evaluate_axes({a: x[:, i] for i, a in enumerate('xyz')}, ride.fs, factors).as_dict()
+
+        x = acc @ vertical.rotation.T
+        result = metrics.evaluate_axes({a: x[:, i] for i, a in enumerate('xyz')}, record.fs, factors).as_dict()
         result['columns'] = axes
+        result['vertical'] = vertical.as_dict()
+        notes += list(vertical.warnings)
     else:
         if args.axis_factors:
             raise ValueError('--axis-factors applies to x/y/z records (the vibration total value), not to '
                              'one column')
-        column = args.column or DEFAULT_COLUMN
+        if seat['vertical'] != 'auto':
+            raise ValueError('--vertical and --mounting-rpy apply to x/y/z records, not to one column')
+        column = column or DEFAULT_COLUMN
         if column not in names:
             raise ValueError(f'{args.file}: no column {column} (found: {", ".join(names)}); name one with '
                              f'--column, or give x/y/z columns')
         weighting = weighting_parameters(args.weighting or 'Wk').name      # refuse a bad name first
-        record = read_csv(args.file, list(dict.fromkeys([column, *safety.values()])))
-        result = metrics.evaluate(record.columns[column], record.fs, weighting).as_dict()
+        record = read_csv(args.file, list(dict.fromkeys([column, *safety.values()])), **read)
+        signal = scale * record.columns[column]
+
+        def evaluate_ride(ride):
+            return metrics.evaluate(scale * ride.values[:, list(record.columns).index(column)], ride.fs,
+                                    weighting).as_dict()
+
+        result = metrics.evaluate(signal, record.fs, weighting).as_dict()
         if result['weighting'] == 'Wk':
-            result['aw_paper'] = metrics.aw_paper_from_signal(record.columns[column], record.fs)
+            result['aw_paper'] = metrics.aw_paper_from_signal(signal, record.fs)
         result['column'] = column
     result['file'] = args.file
     result['t0_s'] = record.t0
-    result['warnings'] = record.notes + result['warnings']
+    result['units'] = units
+    result['time_column'], result['time_unit'] = record.time_column, record.time_unit
+    result['stamps'] = record.stamps
+    origin = record.stamps['first_s'] - record.record.ride.stamps['first_s']
+    result['rides'] = ride_summaries(record.record, evaluate_ride, result, origin)
+    result['warnings'] = record.notes + notes + result['warnings']
     if safety:
         result['safety'] = _safety(record, safety)
     return result
@@ -137,11 +175,24 @@ def register(sub):
     p = sub.add_parser('evaluate', help='ISO 2631-1 evaluation of an acceleration time series (CSV)',
                        description='a_w, MTVV, VDV, crest factor and the Annex C comfort reactions of an '
                                    'acceleration record: a CSV with header time_s,accel_m_s2 (or --column '
-                                   'NAME), or x/y/z columns for the vibration total value.')
+                                   'NAME), or x/y/z columns for the vibration total value (the vertical found '
+                                   'from the record\'s gravity). Loggers\' and phones\' CSVs as they come: '
+                                   'their own header and separator, time in s or ms, irregular stamps '
+                                   'resampled (see docs/real_recordings.md).')
     p.add_argument('file', metavar='FILE', help='CSV acceleration record, m/s^2 (gravity may be included)')
     p.add_argument('--column', metavar='NAME', help=f'the acceleration column to evaluate (default {DEFAULT_COLUMN})')
     p.add_argument('--weighting', metavar='NAME', help='frequency weighting of the column: Wk (default), Wd, We, Wf')
     p.add_argument('--axis-factors', type=axis_factors, metavar='KX,KY,KZ',
                    help='multiplying factors of an x/y/z record (default 1.4,1.4,1: seated)')
+    p.add_argument('--columns', type=columns_option, metavar='TIME,X,Y,Z',
+                   help='the time column and the x, y, z (or one) acceleration columns, by header name or '
+                        'number (default: found by name: time_s, seconds_elapsed, "Time (s)", x/ax/accel_x, '
+                        '"Acceleration x (m/s^2)" ...)')
+    p.add_argument('--time-unit', choices=('auto', 's', 'ms', 'us', 'ns'), default='auto',
+                   help='unit of the time column (default: from its name, else from its steps)')
+    p.add_argument('--sample-rate', type=number('the sample rate', 'Hz', minimum=0.0, strict=True, maximum=1e6),
+                   metavar='HZ', help='the time column counts samples at HZ (or, with no time column, each row '
+                                      'is one sample)')
+    add_seat_options(p, bags=False)
     add_json_option(p)
     p.set_defaults(func=cmd_evaluate, render=render_evaluate)
