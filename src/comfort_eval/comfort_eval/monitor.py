@@ -239,9 +239,9 @@ class SeatMonitor:
             return
         self._grid = fit_grid(t - t[0], fs)
         if not self._grid.regular:
-            self.notes.append(f'the seat IMU\'s stamps are not on a uniform grid (they stray {self._grid.wander:.3g} '
-                              f'periods from the best one): evaluated in arrival order at {fs:.6g} Hz; a bag of them '
-                              'is resampled by bag analyze')
+            self.notes.append(f'the seat IMU\'s stamps are not on a uniform grid (their offset from the best one '
+                              f'drifts by {self._grid.wander:.3g} periods): evaluated in arrival order at {fs:.6g} Hz; '
+                              'a bag of them is resampled by bag analyze')
         elif not self._grid.uniform:
             self.notes.append(f'the seat IMU\'s stamps jitter by {100 * self._grid.jitter:.3g} % of the period r.m.s. '
                               f'about a {fs:.6g} Hz grid: each sample taken at its slot')

@@ -18,8 +18,8 @@ drives of ``validate`` and ``identify``); the live node applies the same rate an
 * **Resampling.** Stamps within 1 % of a period of their grid are taken as they are. Stamps
   that jitter about a grid (a sensor sampling on its own clock, stamped on receipt) give each
   sample its slot: the stamps' jitter is not the signal's. Stamps that are no grid at all (a
-  phone's sensor events, steps of 1 to 121 ms) are resampled at their mean rate by cubic
-  interpolation at the stamps, within the runs between gaps.
+  phone's sensor events, steps of 1 to 121 ms) are resampled at their mean rate by a cubic
+  spline through the stamps, within the runs between gaps.
 
 Every decision is a line in the ride's ``warnings`` with its figures.
 """
@@ -30,7 +30,7 @@ import dataclasses
 
 import numpy as np
 
-from .stamps import GAP_FACTOR, Grid, fit_grid
+from .stamps import GAP_FACTOR, WANDER_LAG, Grid, fit_grid
 
 #: Time bases of a recorded topic: header stamps (log times when there are none), or either.
 TIMINGS = ('auto', 'header', 'log')
@@ -147,25 +147,14 @@ def _ordered(t: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, dict]:
     return idx[~dropped], counts
 
 
-def _lagrange_cubic(ts: np.ndarray, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
-    """Cubic Lagrange interpolation of the samples (ts, x (n, k)) at times ``tau`` (within
-    [ts[0], ts[-1]]): the cubic through the 4 stamps around each point (fewer at a short run)."""
-    n = ts.size
-    if n < 4:
-        out = np.empty((tau.size, x.shape[1]))
-        for j in range(x.shape[1]):
-            out[:, j] = np.interp(tau, ts, x[:, j])
-        return out
-    i = np.clip(np.searchsorted(ts, tau, side='right') - 1, 0, n - 2)
-    j0 = np.clip(i - 1, 0, n - 4)
-    nodes = j0[:, None] + np.arange(4)
-    tn = ts[nodes]
-    w = np.ones((tau.size, 4))
-    for a in range(4):
-        for b in range(4):
-            if a != b:
-                w[:, a] *= (tau - tn[:, b]) / (tn[:, a] - tn[:, b])
-    return np.einsum('na,nak->nk', w, x[nodes])
+def _cubic(ts: np.ndarray, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """The cubic spline (not-a-knot) through the samples (ts, x (n, k)) at times ``tau`` (within
+    [ts[0], ts[-1]]); a straight line through fewer than 4. (A phone at 17 Hz with steps up to
+    121 ms keeps 2.5 Hz within 1 % so, a local cubic through 4 stamps loses 2 %.)"""
+    if ts.size < 4:
+        return np.column_stack([np.interp(tau, ts, x[:, j]) for j in range(x.shape[1])])
+    import scipy.interpolate
+    return scipy.interpolate.make_interp_spline(ts, x, k=3, axis=0)(tau)
 
 
 def _resample_irregular(ts: np.ndarray, x: np.ndarray):
@@ -183,7 +172,7 @@ def _resample_irregular(ts: np.ndarray, x: np.ndarray):
         run = ts[lo:hi]
         count = int(np.floor((run[-1] - run[0]) * fs + 1e-9)) + 1
         tau = run[0] + np.arange(count) / fs
-        parts.append(_lagrange_cubic(run, x[lo:hi], tau) if run.size > 1 else x[lo:hi].copy())
+        parts.append(_cubic(run, x[lo:hi], tau) if run.size > 1 else x[lo:hi].copy())
         times.append(tau)
     return fs, np.concatenate(parts), np.concatenate(times), [(int(i), float(dt[i])) for i in gap_steps]
 
@@ -234,9 +223,10 @@ def condition_ride(t, values, number: int = 1, fs: float | None = None, what: st
         method = 'cubic'
         dt = np.diff(t)
         notes.append(f'{what}: the stamps are not on a uniform grid (steps of {_ms(dt.min())} to '
-                     f'{_ms(dt.max())}, median {_ms(float(np.median(dt)))}; they stray {grid.wander:.3g} '
-                     f'periods from the best grid): resampled onto a uniform {rate:.6g} Hz grid (their mean '
-                     'rate between gaps) by cubic interpolation at the stamps')
+                     f'{_ms(dt.max())}, median {_ms(float(np.median(dt)))}; their offset from the best grid '
+                     f'drifts by {grid.wander:.3g} periods over {min(WANDER_LAG, t.size // 4)} samples): '
+                     f'resampled onto a uniform {rate:.6g} Hz grid (their mean '
+                     'rate between gaps) by a cubic spline through the stamps')
     if grid.regular and abs(rate / count_span - 1.0) > 0.005:
         notes.append(f'{what}: {rate:.6g} Hz from the grid of the whole ride; count/span gives '
                      f'{count_span:.6g} Hz: the difference is the {gap_time:.3f} s of gaps')

@@ -12,11 +12,12 @@ its gaps from here, so that they agree:
   nothing, and a dropout moves the offset by whole periods), and a least-squares line through
   (slot, stamp) gives the rate to a few ppm. Clean stamps give the exact rate.
 * **Jitter**: how far the stamps stray from their slots (r.m.s. and 99th percentile, in
-  sample periods). Below :data:`REGULAR_TOLERANCE` the stamps are the grid. Up to
-  :data:`WANDER_LIMIT` of wander of their running median they are a jittered grid (a sensor
-  that samples on its own clock, stamped on receipt): each sample is taken at its slot.
-  Beyond it they are not a grid at all (a phone's sensor events): the samples are
-  interpolated at a uniform grid (:mod:`comfort_eval.recording`).
+  sample periods). Below :data:`REGULAR_TOLERANCE` the stamps are the grid. Stamps whose
+  offset from the grid is stationary (it changes over :data:`WANDER_LAG` samples no more
+  than :data:`WANDER_LIMIT` times its jitter) are a jittered grid (a sensor that samples on its own
+  clock, stamped on receipt): each sample is taken at its slot. Others are not a grid at all
+  (a phone's sensor events, a random walk away from any grid): the samples are interpolated
+  at a uniform grid (:mod:`comfort_eval.recording`).
 * **Gaps** are runs of missing slots (a step spanning more than ``gap_factor`` periods of the
   grid, default :data:`GAP_FACTOR`: one missing sample is a gap). They are read across: the
   samples after a gap follow the ones before it, nothing is invented in it, and its time is
@@ -38,9 +39,14 @@ import numpy as np
 #: Stamps straying from their grid slots by at most this fraction of a period (99th
 #: percentile) are the grid: taken as they are.
 REGULAR_TOLERANCE = 0.01
-#: The running median of the stamps' offset from the grid (in periods) may wander this far
-#: and the stamps are still a jittered grid; beyond, the sampling itself is irregular.
-WANDER_LIMIT = 0.75
+#: The stamps' offset from the grid may change this many times more over :data:`WANDER_LAG`
+#: samples than over a few (its jitter) and they are still a jittered grid (1 to 1.2 for any
+#: latency tried, 8 for a random walk away from the grid); beyond, the sampling is irregular.
+WANDER_LIMIT = 2.5
+#: Lag, in samples, over which the wander is measured.
+WANDER_LAG = 1024
+#: A wander below this (periods) is a grid, whatever its jitter.
+REGULAR_WANDER = 0.05
 #: A gap spans more than this many sample periods from one sample to the next (1.5: one
 #: missing sample is a gap).
 GAP_FACTOR = 1.5
@@ -69,9 +75,9 @@ class Grid:
     ``slots`` (int64, strictly increasing from 0) are the samples' grid positions; the
     missing ones are dropouts. ``jitter`` and ``jitter_max`` are the r.m.s. and the 99th
     percentile of the stamps' deviation from their slots (about the median deviation), and
-    ``wander`` the largest excursion of its running median, all in sample periods;
-    ``regular`` is True when the stamps are a (possibly jittered) grid (wander within
-    :data:`WANDER_LIMIT`); ``coherence`` the phase coherence of the stamps at ``fs`` (1 for a
+    ``wander`` its median change over :data:`WANDER_LAG` samples, all in sample periods;
+    ``regular`` is True when the stamps are a (possibly jittered) grid (a stationary
+    deviation: module docstring); ``coherence`` the phase coherence of the stamps at ``fs`` (1 for a
     clean grid, 0 for no grid); ``method`` how ``fs`` was found ('grid fit' or 'given').
     """
 
@@ -212,10 +218,7 @@ class SlotCounter:
         beta = 1.0 - 1.0 / PHASE_SAMPLES
         u = np.exp(2j * np.pi * level)
         if self._z is None:
-            # start from the mean phase of the first levels (one level alone may be far off it)
-            self._z = complex(np.mean(u[:PHASE_SAMPLES]))
-            start = np.angle(self._z) / (2 * np.pi)
-            self._phase = float(level[0] + (start - level[0]) - np.round(start - level[0]))
+            self._z, self._phase = complex(u[0]), float(level[0])
         z, _ = scipy.signal.lfilter([1.0 - beta], [1.0, -beta], u, zi=[beta * self._z])
         self._z = complex(z[-1])
         angle = np.angle(z) / (2 * np.pi)
@@ -269,25 +272,29 @@ def fit_grid(t, fs: float | None = None) -> Grid:
     t0 = float(t.mean() - T * k.mean())
     e = (t - (t0 + k * T)) / T
     e -= np.median(e)
-    wander = _wander(e)
+    wander, spread = _wander(e)
     jitter_max = float(np.quantile(np.abs(e), 0.99)) if n > 2 else float(np.max(np.abs(e)))
     if not given:
         coherence = float(np.abs(_coherence(t[:min(n, 1 << 16)] - t[0], np.array([1.0 / T])))[0])
     fs_out = float(fs) if given else _rounded(1.0 / T)
+    regular = wander <= max(WANDER_LIMIT * spread, REGULAR_WANDER)
     return Grid(fs=fs_out, t0=t0, slots=k, jitter=float(np.sqrt(np.mean(e * e))), jitter_max=jitter_max,
-                wander=wander, regular=wander <= WANDER_LIMIT, coherence=coherence,
+                wander=wander, regular=regular, coherence=coherence,
                 method='given' if given else 'grid fit')
 
 
-def _wander(e) -> float:
-    """The largest excursion (periods) of the running median of the deviations ``e`` from the
-    grid, whole-period jumps of it (a slot misjudged by one) taken out: small for a jittered
-    grid, large for stamps that random-walk away from any grid (irregular sampling)."""
-    level = _running_median(e, 2 * LEVEL_HALF_WINDOW)
-    steps = np.diff(level)
-    jumps = np.where(np.abs(steps) > 0.5, np.round(steps), 0.0)
-    level = level - np.concatenate(([0.0], np.cumsum(jumps)))
-    return float(np.max(np.abs(level - np.median(level))))
+def _wander(e) -> tuple[float, float]:
+    """(wander, jitter spread), periods: the median change of the deviations ``e`` from the grid
+    over :data:`WANDER_LAG` samples, and over a few. A jittered grid's deviations are stationary
+    (the two agree, whatever the latency: bursts, late stamps, a slot misjudged here and there);
+    stamps that random-walk away from any grid (irregular sampling) wander as the square root
+    of the lag."""
+    n = e.size
+    long = min(WANDER_LAG, n // 4)
+    short = min(16, long // 4)
+    if short < 1:
+        return 0.0, 0.0
+    return (float(np.median(np.abs(e[long:] - e[:-long]))), float(np.median(np.abs(e[short:] - e[:-short]))))
 
 
 def _running_median(x, h: int) -> np.ndarray:
