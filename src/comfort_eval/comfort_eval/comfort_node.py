@@ -64,6 +64,7 @@ from std_srvs.srv import Trigger
 from .comfort import COMFORT_BANDS
 from .metrics import MAX_ABS_ACCELERATION, SEATED_FACTORS
 from .monitor import AXLES, MonitorSettings, SeatMonitor
+from .orientation import UNITS, VERTICAL_CHOICES
 from .weighting import WEIGHTINGS
 
 AXES = 'xyz'
@@ -94,12 +95,11 @@ PARAMETERS = (
     NodeParameter('rate_window', 200, 'stamp steps the rate estimate takes (and, with vertical auto, samples whose '
                   'mean gravity gives the vertical)', minimum=4, maximum=100000, read_only=True),
     NodeParameter('vertical', 'auto', 'which way is up: auto (the record\'s gravity: a y-up or tilted IMU is '
-                  'rotated so that it is the seat\'s z), a sensor axis (x, y, z, -x, -y, -z), orientation (as '
-                  'use_orientation) or mounting (mounting_rpy); a non-zero mounting_rpy or use_orientation '
-                  'choose theirs', choices=('auto', 'x', 'y', 'z', '-x', '-y', '-z', 'orientation', 'mounting'),
-                  read_only=True),
+                  'rotated so that it is the seat\'s z), a sensor axis (+x, +y, +z, -x, -y, -z; a bare y reads as '
+                  'true in YAML), orientation (as use_orientation) or mounting (mounting_rpy); a non-zero '
+                  'mounting_rpy or use_orientation choose theirs', choices=VERTICAL_CHOICES, read_only=True),
     NodeParameter('units', 'm/s2', 'units of linear_acceleration: m/s2 (REP 145) or g (converted with 9.80665)',
-                  choices=('m/s2', 'g'), read_only=True),
+                  choices=UNITS, read_only=True),
     NodeParameter('mounting_rpy', [0.0, 0.0, 0.0], 'roll, pitch, yaw of the IMU frame in the seat frame '
                   '(f_seat = R f_imu)', 'rad', read_only=True,
                   check=lambda v: _finite_list(3)(v) or (None if all(abs(x) <= 2 * math.pi for x in v)

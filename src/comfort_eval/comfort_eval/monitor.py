@@ -205,8 +205,9 @@ class SeatMonitor:
                 fs = self._rate.fs
             t, raw = np.concatenate(self._pending_t), np.concatenate(self._pending_a)
             self._pending_t, self._pending_a = [], []
-            self._find_vertical(raw[:, :3], raw[:, 3:7], raw[:, 7])
-            self._time_base(t, fs)
+            first = slice(0, s.rate_window + 1)      # the same samples whatever blocks they came in
+            self._find_vertical(raw[first, :3], raw[first, 3:7], raw[first, 7])
+            self._time_base(t[first], fs)
             self.evaluation = Evaluation(s, fs)
         elif s.sample_rate_hz <= 0:
             self._rate.push(t)

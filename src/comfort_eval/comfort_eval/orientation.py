@@ -56,7 +56,8 @@ def valid_orientations(q, covariance0) -> np.ndarray:
 
 #: ``--vertical`` / the node's ``vertical``: from the record's gravity, a sensor axis, the IMU's
 #: orientation, or the mounting rotation.
-VERTICAL_CHOICES = ('auto', 'x', 'y', 'z', '-x', '-y', '-z', 'orientation', 'mounting')
+#: (+y is y: in a ROS parameter file or ``-p`` a bare y reads as true, so +y is the way to say it.)
+VERTICAL_CHOICES = ('auto', 'x', 'y', 'z', '+x', '+y', '+z', '-x', '-y', '-z', 'orientation', 'mounting')
 #: Units of a record's accelerations: m/s^2 (REP 145) or g (many loggers, some drivers).
 UNITS = ('m/s2', 'g')
 #: Standard gravity (ISO 80000-3), m/s^2: the factor of --units g.
@@ -206,7 +207,7 @@ def find_vertical(acc, vertical: str = 'auto', mounting_rpy=None, levelled=None,
         return Vertical('mounting', nearest, tilt, residual, gravity, R, True, tuple(notes))
     if vertical != 'auto' or not has_gravity:
         axis = vertical if vertical != 'auto' else 'z'
-        axis = axis if axis.startswith('-') else '+' + axis
+        axis = axis if axis.startswith(('-', '+')) else '+' + axis
         R = rotation_to_z(axis_vector(axis))
         given_tilt = angle_deg(mean, axis_vector(axis)) if has_gravity else 0.0
         if vertical == 'auto':

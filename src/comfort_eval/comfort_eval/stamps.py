@@ -60,6 +60,8 @@ STEP_UP = 0.7
 PHASE_SAMPLES = 256
 #: Samples of the record's start whose phase coherence gives the first estimate of the rate.
 COARSE_SAMPLES = 1024
+#: A live stream's slots are decided this many at a time (at most this many more samples late).
+LIVE_BATCH = 16
 #: Digits the estimated rate is given to (finer than any clock here).
 RATE_DIGITS = 9
 
@@ -170,10 +172,14 @@ class SlotCounter:
     moves it, a dropout, a whole number of periods, does not); the rounded difference,
     never decreasing, is the number of slots missing so far. A sample's slot is decided once
     h later samples are in (:meth:`flush` decides the rest at the end, as the batch does).
+    ``history`` keeps every decided slot (``slots``, ``levels``; a live stream needs only the
+    last); ``batch`` decides that many at a time at least (less work per message, the same
+    slots).
     """
 
-    def __init__(self, fs: float, half_window: int = LEVEL_HALF_WINDOW):
+    def __init__(self, fs: float, half_window: int = LEVEL_HALF_WINDOW, history: bool = True, batch: int = 1):
         self.fs, self.h = float(fs), int(half_window)
+        self.history, self.batch = bool(history), max(int(batch), 1)
         self._t0 = None
         self._r = np.empty(0)            # offsets of the samples not yet decided, with h before
         self._undecided = 0              # how many of them at the end are undecided
@@ -181,6 +187,7 @@ class SlotCounter:
         self._z = None                   # exponential mean of exp(2 pi i level)
         self._phase = None               # unwrapped phase of it, periods
         self._missing = 0                # slots missing so far (never decreasing)
+        self._decided = 0                # samples whose slot is decided
         self.slots = np.empty(0, dtype=np.int64)      # decided slots, in order
         self.levels = np.empty(0)        # the smoothed offset of each decided sample, periods
 
@@ -197,7 +204,8 @@ class SlotCounter:
             r = np.concatenate((np.full(self.h, r[0]), r))          # the start held since -inf
         self._r = np.concatenate((self._r, r))
         self._undecided += t.size
-        return self._decide(self._undecided - self.h)
+        ready = self._undecided - self.h
+        return self._decide(ready if ready >= self.batch else 0)
 
     def flush(self) -> np.ndarray:
         """Decide the last samples (the end held, as the start is)."""
@@ -232,10 +240,12 @@ class SlotCounter:
         missing = np.maximum.accumulate(np.maximum(np.floor(level - phase + 1.0 - STEP_UP).astype(np.int64),
                                                    self._missing))
         self._missing = int(missing[-1])
-        index = np.arange(self.slots.size, self.slots.size + count)
+        index = np.arange(self._decided, self._decided + count)
+        self._decided += count
         slots = index + missing
-        self.slots = np.concatenate((self.slots, slots))
-        self.levels = np.concatenate((self.levels, level))
+        if self.history:
+            self.slots = np.concatenate((self.slots, slots))
+            self.levels = np.concatenate((self.levels, level))
         self._undecided -= count
         self._r = self._r[-(self._undecided + 2 * self.h):]
         return slots
@@ -341,14 +351,14 @@ class StampCounts:
 class StampFilter:
     """Accept samples with increasing stamps at ``fs`` (Hz); count duplicates, samples out of
     order and gaps (runs of missing slots of the grid, :class:`SlotCounter`: decided
-    :data:`LEVEL_HALF_WINDOW` samples later); stamps going back by more than
-    ``restart_threshold_s`` start a new ride."""
+    :data:`LEVEL_HALF_WINDOW` samples later, :data:`LIVE_BATCH` at a time); stamps going back
+    by more than ``restart_threshold_s`` start a new ride."""
 
     def __init__(self, fs: float, gap_factor: float = GAP_FACTOR, restart_threshold_s: float = 1.0):
         self.fs, self.gap_factor, self.restart_threshold_s = float(fs), float(gap_factor), float(restart_threshold_s)
         self.counts = StampCounts()
         self.last_t: float | None = None
-        self._slots = SlotCounter(self.fs)
+        self._slots = SlotCounter(self.fs, history=False, batch=LIVE_BATCH)
         self._last_slot = None
 
     def push(self, t) -> tuple[np.ndarray, int | None]:
@@ -398,8 +408,9 @@ class RateEstimator:
 
     A live IMU's stamps jitter (a driver stamping when it reads, a publisher waking late) and
     arrive in bursts; the first few say little. The estimate is the grid rate
-    (:func:`fit_grid`) of the last ``window`` + 1 stamps once that many are in (``fs`` is None
-    before); :meth:`changed`, checked once a window, says when a full window since the
+    (:func:`fit_grid`) of the first ``window`` + 1 stamps once that many are in, whatever the
+    blocks they came in (``fs`` is None before); :meth:`changed`, checked once a window on the
+    last ``window`` + 1, says when a full window since the
     estimate disagrees with it by more than ``tolerance`` (relative), i.e. the rate really
     changed (a driver reconfigured from 200 to 100 Hz), not one burst or the jitter.
     """
@@ -422,10 +433,14 @@ class RateEstimator:
         t = t[t > np.maximum.accumulate(np.concatenate(([last], t)))[:-1]]
         if not t.size:
             return
-        self._t = np.concatenate((self._t, t))[-(self.window + 1):]
+        self._t = np.concatenate((self._t, t))
         self._since += t.size
         if self.fs is None and self._t.size > self.window:
+            # the first window + 1 stamps, however they arrived in blocks: the same estimate
+            self._t = self._t[:self.window + 1]
             self.fs, self._since = self.current(), 0
+            self._t = np.concatenate((self._t, t))[-(self.window + 1):]
+        self._t = self._t[-(self.window + 1):]
 
     def current(self) -> float:
         """The rate of the last window now, Hz."""
@@ -439,6 +454,9 @@ class RateEstimator:
         if self.fs is None or self._since < self.window:
             return False
         self._since = 0
+        t = self._t
+        if abs((t.size - 1) / float(t[-1] - t[0]) / self.fs - 1.0) <= 0.5 * self.tolerance:
+            return False                  # count/span agrees: no grid fit needed (jitter barely moves it)
         now = self.current()
         if abs(now / self.fs - 1.0) <= self.tolerance:
             return False

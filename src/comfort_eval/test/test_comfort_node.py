@@ -106,9 +106,13 @@ def test_numbers_equal_the_batch_evaluator_with_gravity_duplicates_and_disorder(
         apub = g.probe.create_publisher(JointState, '/vehicle/axles', RELIABLE)
         spub = g.probe.create_publisher(JointState, '/vehicle/static_tire_load', LATCHED)
         spub.publish(JointState(name=['front_tire', 'rear_tire'], effort=static.tolist()))
+        # the node's outputs matched too: a status published before its subscription matched
+        # reaches nobody (volatile), and the count below is exact
         assert g.spin_until(lambda: node.imu_sub is not None and node.axles_sub is not None
                             and pub.get_subscription_count() and apub.get_subscription_count()
-                            and len(node.monitor.static_loads) == 2, TIMEOUT)
+                            and len(node.monitor.static_loads) == 2
+                            and all(p.get_subscription_count() for p in
+                                    (node.metrics_pub, node.seat_pub, node.safety_pub)), TIMEOUT)
         for i in range(n):
             pub.publish(imu(t[i], (0.0, 0.0, a[i] + G)))
             apub.publish(axles(t[i], defl[i], load[i]))
@@ -132,8 +136,11 @@ def test_numbers_equal_the_batch_evaluator_with_gravity_duplicates_and_disorder(
             for key in ('rms', 'max', 'lift_off_fraction'):
                 assert got['rdl'][axle][key] == pytest.approx(getattr(r[axle], key), rel=1e-9, abs=1e-12)
             assert got['deflection'][axle]['rms'] == pytest.approx(d[axle].rms, rel=1e-9)
-        # once per second of data (7 s of it), and the rear wheel's lift-off raises the safety status
-        assert g.spin_until(lambda: len(metrics) >= 7 and len(seats) >= 7 and len(safeties) >= 7, TIMEOUT)
+        # once per second of data at most (a callback that brings several seconds publishes once),
+        # the three together, the last at 7 s of data; the rear wheel's lift-off raises the safety status
+        assert g.spin_until(lambda: all(m and stamp_s(m[-1].header) >= 7.0 for m in (metrics, seats, safeties)),
+                            TIMEOUT)
+        assert len(metrics) == len(seats) == len(safeties) <= 7
         safety = metrics[-1].status[1]
         assert safety.name == 'comfort_eval: ride safety' and safety.level == DiagnosticStatus.ERROR
         assert 'rear wheel off the ground' in safety.message

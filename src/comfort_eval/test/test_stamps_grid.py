@@ -85,7 +85,7 @@ def test_slot_counter_in_blocks_equals_one_call():
 
 def test_live_filter_counts_the_gaps_of_the_batch():
     """The live StampFilter counts the gaps (runs of missing slots) the batch grid finds, in any
-    blocks, decided 12 samples later."""
+    blocks, decided up to 28 samples later."""
     t, k = receipt_stamps(8000, latency='uniform', scale=0.35, drop=0.01, runs=[(4000, 4050)])
     live = StampFilter(FS)
     for block in np.array_split(t, 53):

@@ -406,7 +406,7 @@ def add_seat_options(p: argparse.ArgumentParser, bags: bool = True):
     choices = VERTICAL_CHOICES if bags else tuple(c for c in VERTICAL_CHOICES if c != 'orientation')
     p.add_argument('--vertical', choices=choices, metavar='|'.join(choices),
                    help='which way is up: auto (default: the record\'s gravity, a tilted sensor levelled), a '
-                        'sensor axis (x, y, z, -x, -y, -z: rotated onto the seat\'s z), '
+                        'sensor axis (x, y, z, +x ... -z: rotated onto the seat\'s z), '
                         + ('orientation (the IMU\'s own, as --use-orientation), ' if bags else '')
                         + 'mounting (--mounting-rpy)')
     if bags:
