@@ -52,6 +52,8 @@ TIMEOUT_S = 120.0
 ZERO_SIGNAL = ('crest_factor', 'mtvv_ratio', 'vdv_ratio')
 #: Result keys whose null means "not asked for" (an option left off), never a lost number.
 OPTION_ECHOES = ('highpass_m', 'resampled', 'envelope_m')
+#: A seat IMU that measures z only (the suite's): its x and y are zero signals (paths in a result).
+ZERO_AXES = tuple(f'axes.{a}.{k}' for a in 'xy' for k in ZERO_SIGNAL)
 #: Result keys null by design where a record does not say them: a bag analysed without the
 #: vehicle file does not know where the stops are (comfort_eval.events.STOP_KEYS, stops_from);
 #: the linear model's RDL statistics exist for a nonlinear ride only.
@@ -136,7 +138,7 @@ def run_case(case: Case, workdir: Path) -> Outcome:
 def _non_finite(value, undefined, where='') -> str | None:
     if isinstance(value, dict):
         for k, v in value.items():
-            if k in undefined:
+            if k in undefined or f'{where}.{k}'.lstrip('.') in undefined:
                 continue
             bad = _non_finite(v, undefined, f'{where}.{k}')
             if bad:
@@ -183,7 +185,9 @@ for flag in ('--kf-bounds', '--kr-bounds', '--cf-bounds', '--cr-bounds'):
     EITHER.add(('optimize', flag, '0,0'))           # documented: [0, 0] = implied by the constraints
 RESULT_LISTS = {('frf', '--freqs'): {'0.5,1', '1,2,3'}, ('report', '--speeds'): {'0.5,1', '1,2,3'},
                 ('evaluate', '--axis-factors'): {'1,2,3'}, ('validate', '--speeds-kmh'): {'1,2,3'},
-                ('identify', '--speeds-kmh'): {'1,2,3'}, ('report', '--validate-speeds-kmh'): {'1,2,3'}}
+                ('identify', '--speeds-kmh'): {'1,2,3'}, ('report', '--validate-speeds-kmh'): {'1,2,3'},
+                ('evaluate', '--mounting-rpy'): {'1,2,3'}, ('bag analyze', '--mounting-rpy'): {'1,2,3'},
+                ('bag analyze-many', '--mounting-rpy'): {'1,2,3'}}
 
 
 def _verbs(parser, path=()):
@@ -417,7 +421,13 @@ def file_cases(f: Files) -> list[Case]:
         'a NaN value': ('error', accel('a_nan.csv', t[:10], {'accel_m_s2': np.r_[sine[:5], math.nan, sine[6:10]]}),
                         ()),
         'decreasing stamps': ('error', accel('a_dec.csv', np.r_[t[:5], t[3], t[6:10]], {'accel_m_s2': sine[:10]}), ()),
-        'a gap': ('error', accel('a_gap.csv', np.r_[t[:500], t[600:1100]], {'accel_m_s2': sine[:1000]}), ()),
+        'a gap (read across)': ('result', accel('a_gap.csv', np.r_[t[:500], t[600:1100]],
+                                                {'accel_m_s2': sine[:1000]}), ()),
+        'stamps in ms with their own header': ('result', accel('a_ms.csv', 1000 * t, {'ax': sine, 'ay': sine,
+                                                                                     'az': 9.81 + sine},
+                                                               head='time,ax,ay,az'), ()),
+        'two rides (the stamps start over)': ('result', accel('a_rides.csv', np.r_[t[:3000], t[:4000]],
+                                                              {'accel_m_s2': np.r_[sine[:3000], sine[:4000]]}), ()),
         'jittered stamps (resampled)': ('result', accel('a_jit.csv', t + rng.uniform(-2e-5, 2e-5, t.size),
                                                         {'accel_m_s2': sine}), ()),
         'rows of fewer columns than the header': ('error', f.text('a_cols.csv', 'time_s,accel_m_s2\n0.0\n0.001\n'),
@@ -439,7 +449,18 @@ def file_cases(f: Files) -> list[Case]:
             ('--axis-factors 1,1,1 on x/y/z', [xyz, '--axis-factors', '1,1,1'], 'result'),
             ('--weighting Wx (unknown)', [ok, '--weighting', 'Wx'], 'error'),
             ('--weighting Wf (0.1-0.5 Hz)', [ok, '--weighting', 'Wf'], 'result'),
-            ('--column missing', [ok, '--column', 'nope'], 'error')):
+            ('--column missing', [ok, '--column', 'nope'], 'error'),
+            ('--columns time_s,x,y,z', [xyz, '--columns', 'time_s,x,y,z'], 'result'),
+            ('--columns by number 1,2,3,4', [xyz, '--columns', '1,2,3,4'], 'result'),
+            ('--columns with a missing name', [xyz, '--columns', 'time_s,x,y,w'], 'error'),
+            ('--columns of three', [xyz, '--columns', 'time_s,x,y'], 'error'),
+            ('--time-unit ms on seconds (a 1 MHz record)', [ok, '--time-unit', 'ms'], 'error'),
+            ('--sample-rate 1000 over the time column', [ok, '--sample-rate', '1000'], 'either'),
+            ('--units g on x/y/z', [xyz, '--units', 'g'], 'result'),
+            ('--vertical y on x/y/z', [xyz, '--vertical', 'y'], 'result'),
+            ('--vertical y on one column', [ok, '--vertical', 'y'], 'error'),
+            ('--vertical mounting without --mounting-rpy', [xyz, '--vertical', 'mounting'], 'error'),
+            ('--mounting-rpy 0.1,0.2,0.3 on x/y/z', [xyz, '--mounting-rpy', '0.1,0.2,0.3'], 'result')):
         cases.append(Case('acceleration CSVs', f'evaluate {what}', ['evaluate', *argv, '--json'], expect))
 
     # -- bags: bag info, bag analyze ------------------------------------------------------------------
@@ -521,12 +542,20 @@ def file_cases(f: Files) -> list[Case]:
                 analyze_expect = 'error'            # no message survives
             cases.append(Case('bags', f'bag {verb} {what}', ['bag', verb, str(path), '--json'], analyze_expect,
                               check=check if expect != 'result' else None,
-                              undefined=('start_ns', 'end_ns', 'first_ns', 'last_ns')))
+                              undefined=('start_ns', 'end_ns', 'first_ns', 'last_ns') + ZERO_AXES))
     static = f.root / 'bag_static0'
     make_bag(static, static=(0.0, 2600.0))
     f.labels[str(static)] = '<bag_static0>'
     cases.append(Case('bags', 'bag analyze with a zero static tyre load', ['bag', 'analyze', str(static), '--json'],
-                      'either', undefined=ZERO_STATIC_LOAD))
+                      'either', undefined=ZERO_STATIC_LOAD + ZERO_AXES))
+    for what, argv, expect in (('--vertical -z (upside down)', ['--vertical', '-z'], 'result'),
+                               ('--use-orientation (identity orientations)', ['--use-orientation'], 'result'),
+                               ('--units g', ['--units', 'g'], 'result'),
+                               ('--timing log', ['--timing', 'log'], 'result'),
+                               ('--vertical z with --mounting-rpy', ['--vertical', 'z', '--mounting-rpy', '0,0,1'],
+                                'error')):
+        cases.append(Case('bags', f'bag analyze {what}', ['bag', 'analyze', str(good), *argv, '--json'], expect,
+                          undefined=('start_ns', 'end_ns', 'first_ns', 'last_ns') + ZERO_AXES))
     return cases
 
 
@@ -561,7 +590,8 @@ def option_cases(f: Files, good_bag: str, good_csv: str, xyz_csv: str) -> list[C
                 if path in parse_only else ''
             cases.append(Case(f'options: {verb}', f'{verb} {option} {shown!r}',
                               [*path, *extra, f'{option}={value}', *([] if path in parse_only else ['--json'])],
-                              expect, note=note, parse_only=path in parse_only))
+                              expect, note=note, parse_only=path in parse_only,
+                              undefined=ZERO_AXES if path[0] == 'bag' else ()))
     # the valid baseline of each verb
     baseline = [['params', '--json'], ['modes', '--json'], ['frf', '--speed-kmh', '30', '--freqs', '1,2,5', '--json'],
                 ['response', '--speed-kmh', '30', '--json'], ['response', '--speed-kmh', '30', '--model',
@@ -571,7 +601,8 @@ def option_cases(f: Files, good_bag: str, good_csv: str, xyz_csv: str) -> list[C
                 ['optimize', '--grid', '4', '--json'], ['evaluate', good_csv, '--json'],
                 ['bag', 'info', good_bag, '--json'], ['bag', 'analyze', good_bag, '--json']]
     for argv in baseline:
-        cases.append(Case('valid baselines', ' '.join(a for a in argv if a != '--json'), argv, 'result'))
+        cases.append(Case('valid baselines', ' '.join(a for a in argv if a != '--json'), argv, 'result',
+                          undefined=ZERO_AXES if argv[0] == 'bag' else ()))
     for what, argv, expect in (
             ('simulate --duration-s 1e9', ['simulate', '--road', 'iso:C', '--speed-kmh', '30', '--duration-s', '1e9'],
              'error'),

@@ -5,9 +5,10 @@ What comfort_eval_node does with its messages, so that the node only decodes and
 * bad samples are counted and skipped, never evaluated: a non-finite stamp or acceleration, or
   one beyond :data:`~comfort_eval.metrics.MAX_ABS_ACCELERATION` (an IMU glitch, a unit slip);
   a monitor on a real vehicle must not stop on one bad message;
-* the sample rate is the configured one, or estimated from the stamps: the median step over a
-  sliding window (:class:`~comfort_eval.stamps.RateEstimator`), samples held until the first
-  estimate; a lasting change of rate starts a new evaluation at the new rate (counted);
+* the sample rate is the configured one, or estimated from the stamps: the rate of the grid
+  they sit on over the first window (:class:`~comfort_eval.stamps.RateEstimator`, the estimate
+  of a bag's), samples held until then; a lasting change of rate starts a new evaluation at
+  the new rate (counted);
 * duplicated and out-of-order samples are dropped, gaps (runs of missing grid slots, the same
   policy as a bag's: :mod:`comfort_eval.stamps`) counted and read across, stamps going back
   further than the restart threshold start a new evaluation
@@ -131,7 +132,6 @@ class SeatMonitor:
         self._rate = RateEstimator(self.settings.rate_window)
         self._pending_t, self._pending_a = [], []          # until the rate and the vertical are known
         self._pending_axles = []
-        self._stamp_notes: list[str] = []
         self._grid = None
 
     def take_notes(self) -> list[str]:
@@ -215,7 +215,7 @@ class SeatMonitor:
                 self.rate_changes += 1
                 self._finish()
                 self.evaluation = Evaluation(s, self._rate.fs)
-                self._time_base(self._rate._t, self._rate.fs)
+                self._time_base(self._rate.stamps, self._rate.fs)
         ev = self.evaluation
         keep, restart = ev.stamps.push(t)
         if keep.size:

@@ -120,21 +120,18 @@ def _coarse_rate(t) -> tuple[float, float]:
 
     The coherence is the spectrum of the spike train of the stamps: binned at 1/20 of the
     shortest period searched and transformed, then refined on the exact stamps."""
+    def layout(m):
+        """(stamps from 0, lowest and highest rate searched, bin width, bins) of the first m."""
+        tt = t[:m] - t[0]
+        f_cs = (m - 1) / float(tt[-1])
+        dtau = 1.0 / (20.0 * 2.5 * f_cs)
+        return tt, 0.98 * f_cs, 2.5 * f_cs, dtau, int(float(tt[-1]) / dtau) + 1
+
     m = min(t.size, COARSE_SAMPLES)
-    tt = t[:m] - t[0]
-    span = float(tt[-1])
-    f_cs = (m - 1) / span
-    lo, hi = 0.98 * f_cs, 2.5 * f_cs
-    dtau = 1.0 / (20.0 * hi)
-    bins = int(span / dtau) + 1
+    tt, lo, hi, dtau, bins = layout(m)
     while bins > 1 << 18 and m > 64:          # a long gap early on: fewer stamps
         m //= 2
-        tt = tt[:m]
-        span = float(tt[-1])
-        f_cs = (m - 1) / span
-        lo, hi = 0.98 * f_cs, 2.5 * f_cs
-        dtau = 1.0 / (20.0 * hi)
-        bins = int(span / dtau) + 1
+        tt, lo, hi, dtau, bins = layout(m)
     if m < 16 or bins > 1 << 18:
         return (t.size - 1) / float(t[-1] - t[0]), math.nan
     train = np.bincount(np.minimum((tt / dtau + 0.5).astype(np.int64), bins - 1), minlength=bins)
@@ -441,6 +438,11 @@ class RateEstimator:
             self.fs, self._since = self.current(), 0
             self._t = np.concatenate((self._t, t))[-(self.window + 1):]
         self._t = self._t[-(self.window + 1):]
+
+    @property
+    def stamps(self) -> np.ndarray:
+        """The stamps of the window (s)."""
+        return self._t.copy()
 
     def current(self) -> float:
         """The rate of the last window now, Hz."""

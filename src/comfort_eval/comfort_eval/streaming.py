@@ -38,9 +38,10 @@ def _low_rate_warning(design, factor: int) -> list[str]:
     return [f'sample rate {design.fs:g} Hz is too low for the {lo:g}-{hi:g} Hz band: the record holds vibration up '
             f'to {nyquist:.3g} Hz (fs/2) only; the {design.name} filter matches Annex A to 1 % over '
             f'{lo:g}-{design.band_hz[1]:.3g} Hz and to {100 * design.error_to_nyquist:.2g} % up to {nyquist:.3g} Hz. '
-            f'The results cover {lo:g}-{nyquist:.3g} Hz (nothing above it is in the record); MTVV, VDV and the peak '
-            f'are taken on a {factor}x band-limited interpolation of the weighted signal (a shift of the sampling '
-            'instants does not move them)']
+            f'The results cover {lo:g}-{nyquist:.3g} Hz (nothing above it is in the record)'
+            + ('; MTVV, VDV and the peak are taken on a {factor}x band-limited interpolation of the weighted '
+               'signal (a shift of the sampling instants does not move them)'.format(factor=factor)
+               if factor > 1 else '')]
 
 
 class BandLimitedInterpolator:

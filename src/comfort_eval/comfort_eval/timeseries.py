@@ -5,7 +5,7 @@ A header line names the columns (``#`` lines before it are comments); the separa
 be quoted. The time column is ``time_s`` or ``t_s`` (the suite's), or found by name
 (``seconds_elapsed``, ``Time (s)``, ``time``, ``timestamp``, ``time_ms`` ...) or given; its unit
 comes from the name (``_s``, ``(ms)`` ...), else from ``time_unit``, else from the steps (the
-largest of s, ms, us, ns that makes a rate of at least 1 Hz, said in the notes). A column
+largest of s, ms, us, ns that makes a rate of at least 2.5 Hz, said in the notes). A column
 that counts samples, or none at all, works with a given ``sample_rate``.
 
 The stamps then go through the one policy of every record (:mod:`comfort_eval.recording`):
@@ -33,8 +33,9 @@ TIME_ALIASES = ('t_s',)
 TIME_NAMES = ('seconds_elapsed', 'elapsed', 'time', 'timestamp', 'elapsed_time', 'time_elapsed')
 #: Time units and their length in seconds.
 TIME_UNITS = {'s': 1.0, 'ms': 1e-3, 'us': 1e-6, 'ns': 1e-9}
-#: Lowest rate the step-based unit guess accepts, Hz.
-MIN_GUESSED_RATE = 1.0
+#: Lowest rate the step-based unit guess accepts, Hz: the weightings need more than about 2.2 Hz,
+#: so a guess below it would only be refused (1 ms steps written as 1 read as ms, not 1 Hz).
+MIN_GUESSED_RATE = 2.5
 
 
 @dataclasses.dataclass
