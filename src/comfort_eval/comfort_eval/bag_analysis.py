@@ -78,6 +78,7 @@ class BagRide:
     seat: np.ndarray | None = None      # (n, 3) seat axes x, y, z (gravity included), m/s^2
     vertical: Vertical | None = None
     record: Record | None = None        # every ride of the seat topic
+    origin_ns: int = 0                  # the stamp the record's times count from
     warnings: list = dataclasses.field(default_factory=list)
     axles_t: np.ndarray | None = None
     axles_fs: float | None = None
@@ -175,7 +176,7 @@ def read_ride(bag: BagReader, imu_topic: str | None = None, axis: str = 'z',
     record, vertical, timing, origin, log_ns, notes = seat_record(bag, topic, options)
     r = record.ride
     ride = BagRide(topic, origin * 1e-9 + r.times, r.values[:, 'xyz'.index(axis)], r.fs, timing,
-                   _absolute(r.stamps, origin), seat=r.values, vertical=vertical, record=record,
+                   _absolute(r.stamps, origin), seat=r.values, vertical=vertical, record=record, origin_ns=origin,
                    warnings=notes + list(record.warnings) + list(r.warnings) + list(vertical.warnings))
     if AXLES_TOPIC in bag.topics and bag.topics[AXLES_TOPIC].message_count:
         _add_axles(bag, ride, log_ns[r.source], options)
@@ -280,7 +281,6 @@ def analyze_bag(path, imu_topic: str | None = None, axis: str = 'z', weighting: 
         ride = read_ride(bag, imu_topic, axis, options)
         info = bag.info()
     record = ride.record
-    origin = int(round((ride.counts['first_s'] - record.ride.stamps['first_s']) * 1e9))
     result = {
         'bag': {key: info[key] for key in ('path', 'kind', 'complete', 'files', 'ros_distro', 'message_count',
                                            'duration_s')},
@@ -298,7 +298,7 @@ def analyze_bag(path, imu_topic: str | None = None, axis: str = 'z', weighting: 
     result['vertical'] = ride.vertical.as_dict()
     result['stamps'] = ride.counts
     result['rides'] = ride_summaries(record, lambda r: seat_results(r.values, r.fs, axis, weighting), seat,
-                                     origin * 1e-9)
+                                     ride.origin_ns * 1e-9)
     if ride.deflection:
         result['deflection'] = {axle: s.as_dict() for axle, s in
                                 deflection_statistics(ride.deflection, allowable_travel).items()}
