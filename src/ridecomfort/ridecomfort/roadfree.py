@@ -79,7 +79,7 @@ from .identification import (
     scaled_vehicle,
     vehicle_batch,
 )
-from .validation import CHANNELS, MeasuredDrive, _imu_z, checked_band, read_drive
+from .validation import CHANNELS, MeasuredDrive, checked_band, read_drive, vertical_series
 
 AXLE_NAMES = contract.AXLE_NAMES
 #: Hub accelerometers (sensor_msgs/Imu, linear_acceleration.z) per axle.
@@ -247,18 +247,21 @@ def read_wheel_drive(path, speed_kmh: float | None = None, sensors: str = 'auto'
         )
     with BagReader(path) as bag:
         custom, start_ns = dict(bag.custom_data or {}), bag.start_ns
-        imu = {a: _imu_z(bag, t) for a, t in WHEEL_IMU_TOPICS.items() if _has(bag, t)}
+        imu = {a: vertical_series(bag, t, f'{path}: {t}') for a, t in WHEEL_IMU_TOPICS.items()
+               if _has(bag, t)}
         travel = _travel(bag) if sensors == 'travel' or (sensors == 'auto' and len(imu) < 2) else {}
     series, kinds, topics = {}, {}, {}
+    warnings = list(drive.warnings)
     for axle in AXLE_NAMES:
         if sensors in ('auto', 'imu') and axle in imu:
-            series[axle], kinds[axle], topics[axle] = imu[axle], 'imu', WHEEL_IMU_TOPICS[axle]
+            ns, x, notes = imu[axle]
+            series[axle], kinds[axle], topics[axle] = (ns, x), 'imu', WHEEL_IMU_TOPICS[axle]
+            warnings += notes
         elif sensors in ('auto', 'travel') and axle in travel:
             series[axle], kinds[axle] = travel[axle], 'travel'
             topics[axle] = f'{AXLES_TOPIC} {contract.suspension_joint(axle)}'
     if len(series) < 2:
         raise ValueError(_missing(path, sensors))
-    warnings = list(drive.warnings)
     fs, n = drive.fs, drive.samples
     lo, hi, grid = 0, n - 1, {}
     for axle, (ns, x) in series.items():

@@ -118,12 +118,15 @@ def _speed_from_state(bag, origin_ns: int, span) -> tuple[float | None, float]:
     return median, float(np.std(v) / median)
 
 
-def _imu_z(bag, topic) -> tuple[np.ndarray, np.ndarray]:
-    """Stamps (ns: header stamps, else log times) and linear_acceleration.z of an Imu topic, in
-    log-time order."""
-    imu = bag.read_imu(topic)
-    ns = (imu.stamp_ns if np.any(imu.stamp_ns) else imu.log_time_ns).astype(np.int64)
-    return ns, imu.linear_acceleration[:, 2]
+def vertical_series(bag, topic: str, what: str) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Stamps (ns) and vertical specific force (m/s^2) of an Imu topic read as every recording
+    is (:func:`comfort_eval.bag_analysis.seat_record`: the vertical from the record's gravity,
+    the stamps' grid, gaps read across, the longest ride), with its warnings."""
+    from comfort_eval.bag_analysis import SeatOptions, seat_record
+    record, vertical, _, origin, _, notes = seat_record(bag, topic, SeatOptions(gaps='bridged'), what)
+    ride = record.ride
+    ns = origin + np.rint(ride.times * 1e9).astype(np.int64)
+    return ns, ride.values[:, 2], notes + list(record.warnings) + list(ride.warnings) + list(vertical.warnings)
 
 
 def read_drive(path, speed_kmh: float | None = None, need_speed: bool = True) -> MeasuredDrive:
