@@ -19,7 +19,9 @@
     pace_topics: [halfcar_model/progress, comfort_eval/progress, bag_recorder/progress]
     max_lead_s: 2.0          # s, fast mode: ride time published ahead of the slowest consumer
     max_lead_samples: 1000   # fast mode: and at most this many samples
-    report_timeout_s: 30.0   # s, fast mode: a consumer silent this long after the first block stops holding the road
+    report_timeout_s: 30.0   # s, fast mode: a consumer there at the start, silent this long after the first block, stops holding the road
+    liveliness_timeout_s: 3.0  # s, fast mode: a consumer that reported, then sends nothing this long (killed), stops holding it
     wait_for_subscribers: 1  # publish once this many subscribers are on road/profile (vehicle, recorder)
+    wait_for_reporters: 0    # and once the pace_topics have this many publishers (vehicle, comfort, recorder)
     publish_clock: true      # /clock with the ride time
     frame_id: road

@@ -27,8 +27,7 @@ TIMEOUT = 120.0
 def road_parameters(seed, road_class='C'):
     return [Parameter(name, value=value) for name, value in (
         ('source', 'iso'), ('road_class', road_class), ('seed', seed), ('speed_kmh', SPEED_KMH),
-        ('sample_rate_hz', FS), ('length_m', LENGTH_M), ('mode', 'fast'),
-        ('wait_for_subscribers', handshake(False)['road']['wait_for_subscribers']))]
+        ('sample_rate_hz', FS), ('length_m', LENGTH_M), ('mode', 'fast'), *handshake(False)['road'].items())]
 
 
 def make(role, g, namespace=None, seed=1, road_class='C'):

@@ -23,7 +23,8 @@ Publishes (every ``publish_period_s`` of data time; stamps in data time)
                                        seat" and "comfort_eval: ride safety", WARN/ERROR past the
                                        discomfort and lift-off thresholds (for the diagnostics aggregator)
   ~/progress                           std_msgs/Header, transient local: the data time evaluated so far
-                                       (the road node paces on it)
+                                       (the road node paces on it; frame_id = this node's reporter
+                                       identity, :mod:`ridecomfort_ros.progress`)
 Services
   ~/reset    std_srvs/Trigger   start a new evaluation
   ~/summary  std_srvs/Trigger   the evaluation so far as JSON (the ``ridecomfort evaluate`` keys,
@@ -46,16 +47,15 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from ride_bag import imu as imu_codec, joint_state as js_codec
-from ride_bag.encode import header_messages
 from ride_comfort_interfaces.msg import AxleSafety, ComfortMetrics, RideSafety
 from ridecomfort_ros import contract
 from ridecomfort_ros.jsonable import dumps
 from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters
+from ridecomfort_ros.progress import ProgressReporter
 from ridecomfort_ros.queued import take_queued
 from ridecomfort_ros.runtime import run
 from ridecomfort_ros.stamps import set_stamp, to_nanoseconds
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
 from .comfort import COMFORT_BANDS
@@ -167,7 +167,7 @@ class ComfortEvalNode(Node):
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.STATUS_QOS)
         self.seat_pub = self.create_publisher(ComfortMetrics, contract.COMFORT_SEAT, contract.STATUS_QOS)
         self.safety_pub = self.create_publisher(RideSafety, contract.COMFORT_SAFETY, contract.STATUS_QOS)
-        self.progress_pub = self.create_publisher(Header, contract.PROGRESS, contract.PROGRESS_QOS)
+        self.progress = ProgressReporter(self)
         self.imu_sub = self.axles_sub = None
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self._subscribe, clock=self._steady)
@@ -232,6 +232,7 @@ class ComfortEvalNode(Node):
     # -- state -------------------------------------------------------------------------------
     def _on_reset(self, request, response):
         self.monitor.reset()
+        self.progress.reset()
         self._next_publish = None
         response.success, response.message = True, 'evaluation reset'
         return response
@@ -293,7 +294,7 @@ class ComfortEvalNode(Node):
     def _after_data(self):
         progress = self.monitor.progress
         if progress is not None:
-            self.progress_pub.publish(header_messages([to_nanoseconds(max(progress, 0.0))])[0])
+            self.progress.report(to_nanoseconds(max(progress, 0.0)))
         ev = self.monitor.evaluation
         if ev is None or ev.last_t is None:
             return
@@ -421,6 +422,10 @@ class ComfortEvalNode(Node):
         return DiagnosticStatus(level=level, name='comfort_eval: ride safety',
                                 hardware_id=self.resolve_topic_name(self.get_parameter('axles_topic').value or 'none'),
                                 message=', '.join(parts), values=values)
+
+    def destroy_node(self):
+        self.progress.leave()
+        return super().destroy_node()
 
 
 def main(args=None):

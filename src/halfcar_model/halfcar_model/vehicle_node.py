@@ -24,7 +24,8 @@ Publishes (one message per road sample that has both wheels on the road; stamps 
   vehicle/static_tire_load sensor_msgs/JointState transient local: effort = static tyre load (N)
                                            of front_tire and rear_tire (for RDL = load / static - 1)
   ~/progress               std_msgs/Header transient local: the ride time of the last road sample
-                                           processed (the road node paces on it)
+                                           processed (the road node paces on it; frame_id = this
+                                           node's reporter identity, :mod:`ridecomfort_ros.progress`)
   /tf, /tf_static          tf2_msgs/TFMessage  road -> base_link (the body: travel, bounce, pitch),
                                            base_link -> seat, front_wheel, rear_wheel (at
                                            ``state_rate_hz``); base_link -> front_axle, rear_axle
@@ -35,36 +36,48 @@ Services
 The physics is :class:`halfcar_model.streaming.StreamingRide` (the linear model, or the nonlinear
 one with ``vehicle.model: nonlinear``); this node only turns its blocks into messages, whose CDR
 bytes it writes for a whole block at once (:mod:`ride_bag.encode`). The sample rate and speed
-come from the road messages (stamps and distances). A road whose stamps go back in time, or
-whose rate changes, starts a new ride. Changing any ``vehicle.*`` parameter takes effect on the
-next block, continuing from the current state.
+come from the road messages (stamps and distances). Changing any ``vehicle.*`` parameter takes
+effect on the next block, continuing from the current state.
+
+Rides: the vehicle starts a new ride only when the road starts one, and says so in its log: a
+block that goes back to (or before) the first stamp of the current ride (the road restarted at
+t = 0, a looping bag player went back to its first stamp), a change of the sample rate, a
+change of the wheelbase, or ``~/reset``. A block that goes back in time within the ride, or
+repeats it, is not the ride's next one (most likely a second publisher on ``road/profile``: a
+bag player, another tool's road; the suite's road node waits while another road publishes): it
+is dropped, counted (``dropped_blocks``) and warned about (throttled) with its stamps and the
+number of road publishers. While another publisher is there, a block back at the start or one
+that jumps ahead is dropped too (it is more likely the other road's than a restart). So the
+stamps of every stream this node publishes increase strictly within a ride.
 
 Start-up: with ``wait_for_subscribers`` N > 0 the node holds the ride (road blocks queue up,
-nothing is published) until its seat IMU and axle publishers each have N matched subscribers,
-plus a moment for discovery to settle on their side, so every consumer hears the first sample.
+nothing is published) until its seat IMU and axle publishers each have N matched subscribers.
+No fixed wait follows: a subscriber whose side of the match comes a moment later gets the first
+samples re-sent by the reliable protocol (the streams keep 2000 samples; the road publishes at
+most its lead, 1000 samples, before every consumer there at the start has reported), so every
+consumer hears the first sample.
 """
 
 from __future__ import annotations
 
 import collections
 import math
-import time
 
 import numpy as np
 from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Path
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from ride_bag.encode import header_messages, imu_messages, joint_state_messages, tf_messages
+from ride_bag.encode import imu_messages, joint_state_messages, tf_messages
 from ride_bag.path import decode_path
 from ridecomfort_ros import contract
 from ridecomfort_ros.contract import GRAVITY
 from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters
+from ridecomfort_ros.progress import ProgressReporter
 from ridecomfort_ros.runtime import run
 from ridecomfort_ros.stamps import set_stamp, to_nanoseconds
 from road_profile.units import to_kmh
 from sensor_msgs.msg import Imu, JointState
-from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
 
@@ -72,9 +85,8 @@ from .ros_parameters import check_vehicle_update, declare_vehicle_parameters, ve
 from .streaming import StreamingRide
 from .vehicle import PREFIX, SUSPENSION_NAMES
 
-#: Seconds the held ride waits, once every publisher has its subscribers, for discovery to settle
-#: on the subscribers' side (a subscriber matches a writer a moment after the writer matches it).
-SETTLE_S = 0.5
+#: Wall time (s) between two warnings about dropped road blocks.
+DROP_WARNING_PERIOD_S = 5.0
 
 PARAMETERS = (
     NodeParameter('road_topic', contract.ROAD_PROFILE, 'nav_msgs/Path topic with the road under the front '
@@ -141,7 +153,7 @@ class HalfCarModelNode(Node):
         self.axles_pub = self.create_publisher(JointState, contract.AXLES, q)
         self.state_pub = self.create_publisher(JointState, contract.STATE, q)
         self.static_pub = self.create_publisher(JointState, contract.STATIC_TIRE_LOAD, contract.LATCHED_QOS)
-        self.progress_pub = self.create_publisher(Header, contract.PROGRESS, contract.PROGRESS_QOS)
+        self.progress = ProgressReporter(self)
         self.tf_pub = self.tf_static_pub = None
         if self.get_parameter('publish_tf').value:
             self.tf_pub = self.create_publisher(TFMessage, contract.TF, 100)
@@ -151,6 +163,10 @@ class HalfCarModelNode(Node):
         self.create_service(Trigger, '~/reset', self._on_reset)
 
         self.ride: StreamingRide | None = None
+        self._next_ride = 'first block'      # why the next block starts a ride, while there is none
+        self.rides = 0                       # rides started
+        self.dropped_blocks = 0              # road blocks that were not the ride's next (see above)
+        self._ride_t0 = -np.inf              # the first road stamp of the current ride
         self._last_t = -np.inf
         self._next_state_t = 0.0
         self._pending_vehicle = False
@@ -158,7 +174,6 @@ class HalfCarModelNode(Node):
         self._held: collections.deque = collections.deque()
         self._wanted = self.get_parameter('wait_for_subscribers').value
         self._wanted_body = self.get_parameter('wait_for_body_subscribers').value if self.body_pubs else 0
-        self._ready_since = None
         self._released = self._wanted == 0 and self._wanted_body == 0
         if not self._released:
             self.create_timer(0.05, self._check_ready, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -183,8 +198,7 @@ class HalfCarModelNode(Node):
         self._pending_vehicle = False
         model = vehicle_model_from_parameters(self)
         if self.ride is not None and abs(model.vehicle.wheelbase - self.ride.vehicle.wheelbase) > 1e-12:
-            self.get_logger().info('wheelbase changed: starting a new ride')
-            self.ride = None
+            self.ride, self._next_ride = None, 'the wheelbase changed'
         elif self.ride is not None:
             self.ride.set_vehicle(model.vehicle, model.elements)
         self.model = model
@@ -214,25 +228,21 @@ class HalfCarModelNode(Node):
         wanted = [(self.imu_pub, self._wanted), (self.axles_pub, self._wanted)] + \
             [(pub, self._wanted_body) for pub in self.body_pubs.values()]
         if all(p.get_subscription_count() >= n for p, n in wanted):
-            now = time.monotonic()
-            self._ready_since = self._ready_since or now
-            if now - self._ready_since >= SETTLE_S:
-                self._released = True
-                self.get_logger().info(f'{self._wanted} subscriber(s) on the ride topics'
-                                       + (f', {self._wanted_body} on the body IMUs' if self._wanted_body else '')
-                                       + ': driving')
-                while self._held:
-                    self._process(self._held.popleft())
-        else:
-            self._ready_since = None
+            self._released = True
+            self.get_logger().info(f'{self._wanted} subscriber(s) on the ride topics'
+                                   + (f', {self._wanted_body} on the body IMUs' if self._wanted_body else '')
+                                   + ': driving')
+            while self._held:
+                self._process(self._held.popleft())
 
     # -- rides -------------------------------------------------------------------------------
     def _on_reset(self, request, response):
-        self.ride, self._last_t = None, -np.inf
+        self.ride, self._last_t, self._next_ride = None, -np.inf, '~/reset'
+        self.progress.reset()
         response.success, response.message = True, 'the next road sample starts a new ride'
         return response
 
-    def _new_ride(self, t, x):
+    def _new_ride(self, t, x, why: str):
         dt = np.diff(t)
         if t.size < 2 or not np.all(dt > 0):
             raise ValueError('a road block needs at least two samples with increasing stamps')
@@ -241,7 +251,40 @@ class HalfCarModelNode(Node):
             raise ValueError(f'the road does not advance (speed {speed:g} m/s)')
         self.ride = StreamingRide(self.vehicle, fs, speed, self.model.elements)
         self._next_state_t = t[0]
-        self.get_logger().info(f'new ride: {fs:g} Hz, {to_kmh(speed):g} km/h, t0 = {t[0]:g} s ({self.model.model})')
+        self._ride_t0 = float(t[0])
+        self.rides += 1
+        self.get_logger().info(f'new ride ({why}): {fs:g} Hz, {to_kmh(speed):g} km/h, t0 = {t[0]:g} s '
+                               f'({self.model.model})')
+
+    def _road_publishers(self) -> int:
+        return self.count_publishers(self.resolve_topic_name(self.get_parameter('road_topic').value))
+
+    def _drop(self, t) -> None:
+        """A road block that is not the ride's next one: dropped, counted, warned about."""
+        self.dropped_blocks += 1
+        roads = self._road_publishers()
+        self.get_logger().warning(
+            f'road block t = {t[0]:.3f}..{t[-1]:.3f} s dropped, not the next of the ride (from t = '
+            f'{self._ride_t0:.3f} s, now at {self._last_t:.3f} s); {self.dropped_blocks} dropped so far; '
+            + (f'{roads} publishers on the road topic: another road is running?' if roads > 1 else
+               'the road went back within its ride'), throttle_duration_sec=DROP_WARNING_PERIOD_S)
+
+    def _ride_change(self, t) -> str | None:
+        """Why the block at stamps ``t`` starts a new ride ('' : it continues this one; None: it is
+        not this ride's, to drop)."""
+        if self.ride is None:
+            return self._next_ride
+        if t[0] <= self._last_t:
+            if t[0] > self._ride_t0 + 1e-9 or self._road_publishers() > 1:
+                return None      # back within the ride, or back at its start while another road is there
+            return f'the road went back to t = {t[0]:g} s from {self._last_t:g} s'
+        if t[0] > self._last_t + 1.5 / self.ride.fs and self._road_publishers() > 1:
+            return None          # a jump ahead while another road is there: the other road's block
+        if t.size > 1:
+            fs = 1.0 / float(np.mean(np.diff(t)))
+            if abs(fs / self.ride.fs - 1) > 1e-6:
+                return f'the sample rate changed from {self.ride.fs:g} to {fs:g} Hz'
+        return ''
 
     def _on_road(self, msg: bytes):
         if not self._released:
@@ -256,12 +299,12 @@ class HalfCarModelNode(Node):
                 return
             if self._pending_vehicle:
                 self._apply_pending_vehicle()
-            starts_over = t[0] <= self._last_t
-            if self.ride is not None and not starts_over and t.size > 1:
-                fs = 1.0 / float(np.mean(np.diff(t)))
-                starts_over = abs(fs / self.ride.fs - 1) > 1e-6
-            if self.ride is None or starts_over:
-                self._new_ride(t, x)
+            change = self._ride_change(t)
+            if change is None:
+                self._drop(t)
+                return
+            if change:
+                self._new_ride(t, x, change)
             block = self.ride.push(t, z, x)
         except ValueError as exc:
             self.get_logger().error(f'road block ignored: {exc}')
@@ -269,7 +312,7 @@ class HalfCarModelNode(Node):
         self._last_t = t[-1]
         self.blocks += 1
         self._publish(block)
-        self.progress_pub.publish(header_messages([to_nanoseconds(t[-1])])[0])
+        self.progress.report(to_nanoseconds(t[-1]))
 
     def _publish(self, block):
         if not len(block):
@@ -346,6 +389,10 @@ class HalfCarModelNode(Node):
         body = np.column_stack([zero, np.sin(-theta / 2), zero, np.cos(theta / 2)])
         rotation = np.stack([body, identity, identity, identity], axis=1)
         return tf_messages(stamps, self._tf_frames, translation, rotation)
+
+    def destroy_node(self):
+        self.progress.leave()
+        return super().destroy_node()
 
 
 def main(args=None):

@@ -43,7 +43,8 @@ A raw callback takes its message and then up to ``drain_limit`` more already que
 subscription (:func:`ridecomfort_ros.queued.take_queued`): one executor round trip per burst,
 yet no topic can keep the executor from the others for more than one bounded batch. After each
 batch the recorder reports its *progress* on ``~/progress`` (std_msgs/Header, latched
-``PROGRESS_QOS``, as ``/bag_recorder/progress``; :mod:`ridecomfort_ros.contract`):
+``PROGRESS_QOS``, as ``/bag_recorder/progress``; ``header.frame_id`` = this recorder's identity,
+:mod:`ridecomfort_ros.contract`, :class:`ridecomfort_ros.progress.ProgressReporter`):
 ``header.stamp`` = the minimum, over its *stream* topics that have delivered at least one
 message (and are neither stale nor without publisher), of the header stamp of the last message
 written. A stream topic is a volatile topic whose type starts with a time stamp (first field a
@@ -100,9 +101,9 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from ridecomfort_ros import contract
 from ridecomfort_ros.parameters import (NodeParameter, check_changes, check_startup,
                                         declare_parameters, string_list, values)
+from ridecomfort_ros.progress import ProgressReporter
 from ridecomfort_ros.queued import take_queued
 from ridecomfort_ros.runtime import run
-from std_msgs.msg import Header
 
 from . import qos as qos_mod
 from .reader import message_class
@@ -265,9 +266,8 @@ class BagRecorder(Node):
         self._progress_topics = {self._resolve(t) for t in string_list(self, 'progress_topics') if t}
         self._stale_s = p['progress_stale_s']
         self._sim_time = self.get_parameter('use_sim_time').value
-        self._progress_pub = self.create_publisher(Header, contract.PROGRESS,
-                                                   contract.PROGRESS_QOS)
-        self._own_topics = {self._progress_pub.topic_name}
+        self._progress = ProgressReporter(self, min_period_s=self._progress_period)
+        self._own_topics = {self._progress.publisher.topic_name}
         self.writer = BagWriter(
             output, chunk_size=p['chunk_size'], compression=p['compression'],
             max_bag_size=p['max_bag_size'],
@@ -306,7 +306,7 @@ class BagRecorder(Node):
                 if param.name == 'drain_limit':
                     self._drain_limit = param.value
                 elif param.name == 'progress_period':
-                    self._progress_period = param.value
+                    self._progress_period = self._progress.min_period_s = param.value
                     self._progress_timer.timer_period_ns = int(param.value * NS_PER_S)
                 elif param.name == 'progress_topics':
                     self._progress_topics = {self._resolve(t) for t in (param.value or []) if t}
@@ -472,19 +472,13 @@ class BagRecorder(Node):
         return min(stamps) if stamps else None
 
     def _report_progress(self) -> None:
+        """Report progress (on change, at most every progress_period; the reporter repeats it as
+        a heartbeat and says goodbye when the node is destroyed)."""
         t = self.progress()
-        if t is None or t == self.progress_ns:
-            return
-        msg = Header()
-        msg.stamp.sec, msg.stamp.nanosec = divmod(t, NS_PER_S)
-        try:
-            self._progress_pub.publish(msg)
-        except _rclpy.RCLError:
-            if self.context.ok():
-                raise
-            return
-        self.progress_ns = t
-        self._progress_sent_at = time.monotonic()
+        if t is not None:
+            self._progress.report(t)
+        self._progress.flush()
+        self.progress_ns, self._progress_sent_at = self._progress.sent_ns, self._progress.sent_at
 
     # -- closing ----------------------------------------------------------------------------
     def close(self) -> None:
@@ -502,6 +496,7 @@ class BagRecorder(Node):
                 f'{len(self._state)} topics)')
 
     def destroy_node(self):
+        self._progress.leave()          # the road stops pacing on this recorder before the bag closes
         self.close()
         return super().destroy_node()
 

@@ -41,9 +41,34 @@ OPTIMIZER_RESULT = '~/result'
 #: processed everything: ``header.stamp`` = that time. The road node in fast mode stays at most
 #: ``max_lead_s`` (and ``max_lead_samples``) of ride ahead of the slowest consumer that reports,
 #: which bounds every queue on the way (see road_profile.road_node).
+#:
+#: ``header.frame_id`` says who reports: an identity unique to the node instance (its fully
+#: qualified name, ``#`` and a random tag: ``/bag_recorder#3fa2c91e``), so that two recorders a
+#: user starts by hand, both ``/bag_recorder``, are paced on separately. The suite's reporters
+#: (:class:`ridecomfort_ros.progress.ProgressReporter`) repeat their latest report at least every
+#: ``PROGRESS_HEARTBEAT_S`` (wall time) while they live, and say when they leave: the identity
+#: followed by ``PROGRESS_LEFT``, the stamp the last one reported. An empty frame_id is a report
+#: of a tool without identity, which the road keys by its topic.
 PROGRESS = '~/progress'
 #: The consumers' progress topics as the road node names them (relative: in its namespace).
 PACE_TOPICS = ('halfcar_model/progress', 'comfort_eval/progress', 'bag_recorder/progress')
+#: Longest wall time (s) between two messages of a live reporter (report or heartbeat).
+PROGRESS_HEARTBEAT_S = 0.25
+#: Appended to the reporter's identity in ``header.frame_id`` when it leaves.
+PROGRESS_LEFT = ' left'
+
+
+def progress_frame(identity: str, left: bool = False) -> str:
+    """The ``header.frame_id`` of a progress message of ``identity`` (a leave if ``left``)."""
+    return identity + PROGRESS_LEFT if left else identity
+
+
+def parse_progress_frame(frame_id: str) -> tuple[str, bool]:
+    """(identity, left) of a progress message's ``header.frame_id`` ('' for a tool without one)."""
+    if frame_id.endswith(PROGRESS_LEFT):
+        return frame_id[:-len(PROGRESS_LEFT)], True
+    return frame_id, False
+
 
 #: What a recorder of the suite records by default: every topic under these; the relative ones
 #: in the recorder's namespace (``/car1/vehicle/...`` for a recorder in ``/car1``).
@@ -103,7 +128,9 @@ def qualified(topic: str, namespace: str = '/') -> str:
 #:   STATUS_QOS  metrics and status, one message per data-second;
 #:   SENSOR_QOS  a subscription that a best-effort sensor driver (SensorDataQoS) can feed;
 #:   PACE_QOS    (old) subscriptions to pace topics of other types;
-#:   PROGRESS_QOS a consumer's ~/progress: the latest value is what counts (latched).
+#:   PROGRESS_QOS a consumer's ~/progress: the latest value is what counts (latched);
+#:   PROGRESS_WATCH_QOS the road's subscriptions to them: deep enough that the interleaved
+#:               reports of several reporters on one topic (two recorders) are all taken.
 _PROFILES = {
     'STREAM_QOS': (2000, 'reliable', 'volatile'),
     'ROAD_QOS': (200, 'reliable', 'volatile'),
@@ -112,6 +139,7 @@ _PROFILES = {
     'SENSOR_QOS': (5000, 'best_effort', 'volatile'),
     'PACE_QOS': (50, 'reliable', 'volatile'),
     'PROGRESS_QOS': (1, 'reliable', 'transient_local'),
+    'PROGRESS_WATCH_QOS': (100, 'reliable', 'transient_local'),
 }
 
 

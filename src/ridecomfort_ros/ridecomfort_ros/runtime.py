@@ -1,20 +1,22 @@
 """The Jazzy entry-point idiom, written once for every node of the suite.
 
-``rclpy.init``, build the node, spin, end quietly on SIGINT (noted by a handler, seen between
-two spins) and SIGTERM (ExternalShutdownException), always destroy the node and
-``try_shutdown``. Two things the plain
-idiom gets wrong under load, both seen in this suite's tests:
+``rclpy.init``, build the node, spin, end quietly on SIGINT and SIGTERM, always destroy the node
+and ``try_shutdown``. The signals are the suite's own, not rclpy's: rclpy's handlers shut the
+context down the moment a signal lands, and after that a node can no longer publish, so a
+consumer could not tell the road it is leaving (``ridecomfort_ros.progress``: the road would
+wait for its heartbeat to time out). Here a handler notes the signal and wakes the executor
+(through a wake-up pipe that a small thread watches), the spin loop ends, the node is destroyed
+while the context still works (it says goodbye, a recorder closes its bag), and only then is
+the context shut down. That also avoids what the plain idiom gets wrong under load, both seen in
+this suite's tests:
 
 - a Ctrl-C that lands while rclpy converts a taken message raises inside its C++ code and
   surfaces as ``RuntimeError: Unable to convert call argument ...`` instead of
   KeyboardInterrupt;
 - SIGTERM shuts the context down while a callback or the executor's wait set still uses it:
   ``RCLError: ... context is not valid``.
-After a shutdown signal any such error is part of shutting down, not a failure. And a
-multi-threaded executor waiting without a timeout now and then misses the wake-up SIGTERM's
-context shutdown sends, and spins on for ever; so the executor here waits at most
-``SPIN_WAKE_S`` at a time and checks the context in between (callbacks still run the moment
-they are ready: the timeout only bounds an idle wait).
+The executor waits at most ``SPIN_WAKE_S`` at a time and checks for a signal in between
+(callbacks still run the moment they are ready: the timeout only bounds an idle wait).
 
 Tearing down can itself hang, rarely: Fast DDS's participant destruction (inside
 ``destroy_node``) now and then never returns when a whole graph leaves at once under load. A
@@ -29,13 +31,16 @@ one line ``<name>: error: ...`` and exit with status 2 (:data:`EXIT_USAGE`), as 
 from __future__ import annotations
 
 import faulthandler
+import os
 import signal
 import sys
+import threading
 from typing import Callable
 
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from .transport import configure_transport
 
@@ -48,21 +53,44 @@ EXIT_USAGE = 2
 USER_ERRORS: tuple[type[BaseException], ...] = (ParameterException, ValueError, OSError)
 
 
-def note_sigint() -> list:
-    """Remember a SIGINT instead of raising KeyboardInterrupt at whatever line it lands on.
+def note_signals() -> list:
+    """Remember SIGINT and SIGTERM instead of acting on them at whatever line they land on.
 
     A KeyboardInterrupt can land anywhere, even in the first line of the ``finally`` that tears
     the node down, and then escape with a traceback and status -2 (seen under load). Noted
     here, the spin loop sees it between two ``spin_once`` calls and ends as for any other
-    shutdown. Call it before ``rclpy.init``: rclpy's own C handler, installed there, wakes the
-    executors (so the loop notices at once) and chains to this one. Installed after, this would
-    replace it, and an executor waiting in its wait set would only notice after ``SPIN_WAKE_S``."""
+    shutdown (:func:`wake_on_signals` makes an executor waiting in its wait set notice at once)."""
     seen = []
 
     def handler(signum, frame):
         seen.append(signum)
     signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
     return seen
+
+
+def wake_on_signals(executor) -> Callable[[], None]:
+    """Wake ``executor`` the moment a signal with a Python handler arrives (the interpreter
+    writes its number to a wake-up pipe; a daemon thread reading it triggers the executor's
+    guard condition). Returns the function that stops it."""
+    read_fd, write_fd = os.pipe()
+    os.set_blocking(write_fd, False)
+    previous = signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
+
+    def watch():
+        try:
+            while os.read(read_fd, 1):
+                executor.wake()
+        except OSError:
+            pass
+        finally:
+            os.close(read_fd)
+    threading.Thread(target=watch, name='signal-wake', daemon=True).start()
+
+    def stop():
+        signal.set_wakeup_fd(previous)
+        os.close(write_fd)                 # the thread's read returns empty: it ends
+    return stop
 
 
 def one_line(exc: BaseException) -> str:
@@ -83,14 +111,14 @@ def run(make_node: Callable, name: str, args=None, make_executor: Callable | Non
     except ValueError as exc:                          # e.g. an unknown RIDECOMFORT_DDS
         print(f'{name}: error: {exc}', file=sys.stderr)
         sys.exit(EXIT_USAGE)
-    interrupted = note_sigint()
-    rclpy.init(args=args)
-    node, code = None, 0
+    interrupted = note_signals()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node, code, stop_waking = None, 0, None
     try:
-        # the executor first: a signal landing while the node is built (launch stopping a graph
-        # whose road was refused) shuts the context down, and an executor built after that
-        # fails half-way (rclpy then prints an AttributeError from its __del__)
+        # the executor first: a node whose constructor is refused still leaves a valid executor
+        # to shut down (rclpy otherwise prints an AttributeError from its __del__)
         executor = SingleThreadedExecutor() if make_executor is None else make_executor()
+        stop_waking = wake_on_signals(executor)
         node = make_node()
         executor.add_node(node)
         while rclpy.ok() and not interrupted and not (done is not None and done(node)):
@@ -108,9 +136,11 @@ def run(make_node: Callable, name: str, args=None, make_executor: Callable | Non
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        if stop_waking is not None:
+            stop_waking()
         faulthandler.dump_traceback_later(teardown_timeout_s, exit=True)
         if node is not None:
-            node.destroy_node()
+            node.destroy_node()                    # the context still works: goodbyes go out
         rclpy.try_shutdown()
         faulthandler.cancel_dump_traceback_later()
     if code:

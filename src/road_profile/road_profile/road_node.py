@@ -15,28 +15,47 @@ v / fs). Source ``file``: a measured profile (default: the shipped one), process
 8608 (de-averaged, detrended) and read under the wheel by linear interpolation.
 
 Start: nothing is published until ``road/profile`` has ``wait_for_subscribers`` matched
-subscribers (the vehicle, a recorder) and discovery has had a moment to settle; the vehicle
+subscribers (the vehicle, a recorder), the progress topics have ``wait_for_reporters``
+publishers (the vehicle, the comfort monitor, a recorder: the consumers that will pace the
+road), and every subscriber of ``road/profile`` that is a pacing consumer (its node has one of
+the ``pace_topics``, e.g. ``/halfcar_model`` and ``halfcar_model/progress``) has its progress
+publisher matched here, so pacing never runs blind; and no other publisher is on
+``road/profile`` (another road, such as one left running from an earlier run: this one waits,
+with a warning, rather than interleave a second ride). Conditions, no fixed waits: a subscriber
+whose side of the match comes a moment after the road's gets the first blocks re-sent by the
+reliable protocol (the road keeps 200 blocks, the start publishes at most the lead). The vehicle
 node in turn holds the ride until its own consumers are there, so every consumer hears the
 first sample whatever order the nodes start in.
 
 Mode ``fast`` publishes as fast as the graph consumes it. Every consumer reports the ride time
-it has processed on its ``~/progress`` (std_msgs/Header, latched; ``pace_topics`` names them).
-The road stays at most ``max_lead_s`` of ride time, and at most ``max_lead_samples`` samples,
-ahead of the slowest consumer: a consumer whose progress topic is there but that has not
-reported in this ride holds the road at the lead from its start (a vehicle still loading its
-kernel, a comfort monitor still estimating the rate), until it reports or ``report_timeout_s``
-of wall time has passed since the first block (a consumer that listens to another stream and
-never reports then no longer holds the road; a warning names it). Why that is enough for zero
-loss: every message a consumer has not yet taken lies within the lead, so a queue of each
-stream that holds more than the lead (plus one block) never overflows: the vehicle's publishers
-keep 2000 samples, the comfort monitor's and the recorder's subscriptions 5000 (Fast DDS's
-cap), the lead is at most 1000 samples. Mode ``realtime``
-keeps ride time = wall time x ``rate_factor``, catching up by whole blocks so the average rate
-is exact.
+it has processed on its ``~/progress`` (std_msgs/Header, latched, ``header.frame_id`` = the
+reporter's identity; ``pace_topics`` names the topics). The road stays at most ``max_lead_s`` of
+ride time, and at most ``max_lead_samples`` samples, ahead of the slowest consumer that holds it
+(:mod:`road_profile.pacing`):
+
+* the consumers there when the ride starts (its first block) hold it, each at the lead from the
+  start until it reports in this ride (a vehicle still loading its kernel), for at most
+  ``report_timeout_s`` of wall time (a consumer that listens to another stream and never
+  reports then no longer holds the road; a warning names it);
+* a consumer that appears later (a recorder or a second comfort monitor started by hand)
+  holds it from its first report inside this ride; before that, the ride goes on unchanged;
+* a consumer that leaves cleanly releases it at once; one whose reports and heartbeats stop
+  (killed) after ``liveliness_timeout_s`` of wall time (a warning names it and its last
+  progress). That is the longest the road stalls on a consumer that has gone; DDS alone would
+  keep a killed process's publisher matched for its lease (Fast DDS: some 20 s).
+
+Why that is enough for zero loss: every message a member has not yet taken lies within the
+lead, so a queue of each stream that holds more than the lead (plus one block) never
+overflows: the vehicle's publishers keep 2000 samples, the comfort monitor's and the
+recorder's subscriptions 5000 (Fast DDS's cap), the lead is at most 1000 samples. A late joiner
+gets every message from the moment its subscriptions match: until its first report reaches the
+road, its queue takes what the graph publishes meanwhile. Mode ``realtime`` keeps ride time =
+wall time x ``rate_factor``, catching up by whole blocks so the average rate is exact.
 """
 
 from __future__ import annotations
 
+import collections
 import time
 
 import numpy as np
@@ -46,6 +65,7 @@ from rclpy.node import Node
 from ride_bag.encode import path_message
 from ridecomfort_ros import contract
 from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters, string_list
+from ridecomfort_ros.queued import take_queued
 from ridecomfort_ros.runtime import run
 from ridecomfort_ros.stamps import seconds, set_stamp
 from rosgraph_msgs.msg import Clock
@@ -54,6 +74,7 @@ from std_srvs.srv import Trigger
 
 from .iso8608 import ROAD_CLASSES, RoadSpectrum
 from .measured import load_measured_road
+from .pacing import PaceMembers
 from .synthesis import RoadStream, check_seed
 from .units import from_kmh
 from .wheel_inputs import front_wheel_input
@@ -62,9 +83,8 @@ from .wheel_inputs import front_wheel_input
 FAST_TICK = 0.002
 #: Most blocks published in one tick (the executor serves the progress topics in between).
 BLOCKS_PER_TICK = 8
-#: Wall time (s) between the road's subscribers appearing and its first block: a subscriber
-#: matches the road's writer a moment after the writer has matched it.
-DISCOVERY_SETTLE_S = 1.0
+#: What the ROS graph says of an endpoint whose node it does not know yet.
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
 
 PARAMETERS = (
     NodeParameter('source', 'iso', '"iso" (synthetic ISO 8608) or "file" (measured)', choices=('iso', 'file'),
@@ -90,12 +110,18 @@ PARAMETERS = (
                   minimum=0.0, strict_minimum=True, maximum=3600.0),
     NodeParameter('max_lead_samples', 1000, 'fast mode: samples published ahead of the slowest consumer (bounds '
                   'every queue of the graph)', minimum=1, maximum=1_000_000),
-    NodeParameter('report_timeout_s', 30.0, 'fast mode: a consumer whose progress topic is there but that has '
+    NodeParameter('report_timeout_s', 30.0, 'fast mode: a consumer there at the start of the ride that has '
                   'not reported this long (wall time) after the first block no longer holds the road', 's',
                   minimum=0.0, maximum=3600.0),
+    NodeParameter('liveliness_timeout_s', 3.0, 'fast mode: a consumer that has reported and then sends nothing '
+                  '(no report, no heartbeat) this long (wall time) no longer holds the road: the longest stall on '
+                  'one that was killed', 's', minimum=0.1, maximum=3600.0),
     NodeParameter('wait_for_subscribers', 1, 'publish only once this many subscribers are matched on road/profile '
                   '(e.g. the vehicle and a recorder), so nobody misses the start of the road', minimum=0,
                   maximum=100),
+    NodeParameter('wait_for_reporters', 0, 'publish only once the pace_topics have this many publishers in all '
+                  '(e.g. the vehicle, the comfort monitor and a recorder), so each paces the ride from its start',
+                  minimum=0, maximum=100),
     NodeParameter('publish_clock', True, 'publish /clock with the ride time'),
     NodeParameter('frame_id', contract.ROAD_FRAME, 'frame of the road poses'),
 )
@@ -163,20 +189,25 @@ class RoadProfileNode(Node):
                                p['road_class'], p['gd_n0'], p['w'], p['seed'], p['file'])
         self.road_pub = self.create_publisher(Path, contract.ROAD_PROFILE, contract.ROAD_QOS)
         self.clock_pub = self.create_publisher(Clock, contract.CLOCK, 10)
-        self._progress = {}                 # pace topic -> latest stamp reported there, s
+        self.members = PaceMembers(self.get_parameter('report_timeout_s').value,
+                                   self.get_parameter('liveliness_timeout_s').value,
+                                   info=self.get_logger().info, warn=self.get_logger().warning)
         self._pace_subs = {}
+        self._pace_by_node = {}             # fully qualified node name -> its pace topic
         for topic in string_list(self, 'pace_topics'):
-            self._progress[topic] = -np.inf
             self._pace_subs[topic] = self.create_subscription(
-                Header, topic, lambda msg, topic=topic: self._on_progress(topic, msg), contract.PROGRESS_QOS)
+                Header, topic, lambda msg, topic=topic: self._on_progress(topic, msg), contract.PROGRESS_WATCH_QOS)
+            resolved = self.resolve_topic_name(topic)
+            if resolved.endswith('/progress'):
+                self._pace_by_node[resolved[:-len('/progress')]] = topic
         self.create_service(Trigger, '~/restart', self._on_restart)
         self.blocks = 0
         self.samples = 0
         self._published_t = -np.inf         # ride time of the last published sample
         self._first_block_wall = None       # monotonic time of this ride's first block
-        self._warned_silent = False
         self._start_wall = None             # realtime mode: wall time of ride time 0
-        self._ready_since = None            # wall time the subscribers were first all there
+        self._waiting_since = None          # monotonic time the subscribers were first all there
+        self._warned_start = False
         self._announced_end = False
         # steady clock: the road is the source of ride time, it never waits for /clock
         self.create_timer(FAST_TICK, self._tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
@@ -184,49 +215,79 @@ class RoadProfileNode(Node):
                                f'{p["sample_rate_hz"]:g} Hz, mode {self.get_parameter("mode").value}')
 
     def _on_progress(self, topic: str, msg: Header):
-        t = seconds(msg.stamp)
-        # a consumer cannot be past what this road has published: a report from further on is
-        # from an earlier ride (the latched last value of the drive before) and is ignored, or it
-        # would let this ride run unpaced
-        if t <= self._published_t + 1e-9:
-            self._progress[topic] = max(self._progress[topic], t)
+        self.members.report(topic, msg.frame_id, seconds(msg.stamp), self._published_t, time.monotonic())
+
+    def _take_reports(self):
+        """Take every report already here, so that the road's own delays (a busy executor, a
+        loaded machine) never make a live consumer look silent."""
+        for topic, sub in self._pace_subs.items():
+            for msg, _ in take_queued(sub):
+                self._on_progress(topic, msg)
+
+    def _progress_publishers(self) -> dict[str, int]:
+        """Progress topic -> its publishers matched here."""
+        return {topic: sub.get_publisher_count() for topic, sub in self._pace_subs.items()}
 
     def _consumed(self) -> float | None:
-        """Ride time the slowest consumer has reached (None: no consumer to pace on; -inf: a
-        consumer is there that has not reported in this ride yet, within report_timeout_s)."""
-        live = [topic for topic, sub in self._pace_subs.items() if sub.get_publisher_count() > 0]
-        if not live:
-            return None
-        silent = [topic for topic in live if self._progress[topic] == -np.inf]
-        if silent:
-            if self._first_block_wall is None or \
-                    time.monotonic() - self._first_block_wall < self.get_parameter('report_timeout_s').value:
-                return -np.inf
-            if not self._warned_silent:
-                self._warned_silent = True
-                self.get_logger().warning(f'no progress from {", ".join(silent)} within report_timeout_s: '
-                                          'pacing on the others')
-        reported = [self._progress[topic] for topic in live if self._progress[topic] > -np.inf]
-        return min(reported) if reported else -np.inf
+        """Ride time the slowest consumer holding the road has reached (None: nobody holds it;
+        -inf: one has not reported in this ride yet)."""
+        self.members.report_timeout_s = self.get_parameter('report_timeout_s').value
+        self.members.liveliness_timeout_s = self.get_parameter('liveliness_timeout_s').value
+        self._take_reports()
+        return self.members.reached(time.monotonic(), self._progress_publishers())
 
     def _on_restart(self, request, response):
         self.road.restart()
-        self._progress = {topic: -np.inf for topic in self._progress}
+        self.members.restart()
         self._published_t = -np.inf
-        self._first_block_wall, self._warned_silent = None, False
-        self._start_wall, self._announced_end, self._ready_since = None, False, None
+        self._first_block_wall = None
+        self._start_wall, self._announced_end, self._waiting_since = None, False, None
         response.success, response.message = True, f'driving {self.road.description} again from t = 0'
         return response
+
+    def _blind_spots(self) -> list[str]:
+        """Subscribers of road/profile that pace the road but whose progress publisher is not
+        matched here yet (or whose node the graph does not name yet)."""
+        consumers = collections.Counter()
+        unknown = 0
+        for info in self.get_subscriptions_info_by_topic(self.road_pub.topic_name):
+            if info.node_name == UNKNOWN_NODE:
+                unknown += 1
+                continue
+            node = info.node_namespace.rstrip('/') + '/' + info.node_name
+            if node in self._pace_by_node:
+                consumers[self._pace_by_node[node]] += 1
+        missing = [topic for topic, n in consumers.items() if self._pace_subs[topic].get_publisher_count() < n]
+        return missing + ([f'{unknown} subscriber(s) of a node not known yet'] if unknown else [])
+
+    def _may_start(self) -> bool:
+        """The start conditions of a ride (module docstring), checked before its first block."""
+        now = time.monotonic()
+        self._waiting_since = self._waiting_since or now
+        if sum(self._progress_publishers().values()) < self.get_parameter('wait_for_reporters').value:
+            return False
+        roads = self.count_publishers(self.road_pub.topic_name)
+        if roads > 1:
+            self.get_logger().warning(f'{roads - 1} other publisher(s) on {self.road_pub.topic_name}: another road '
+                                      'is running; waiting for it to stop', throttle_duration_sec=10.0)
+            return False
+        missing = self._blind_spots()
+        if missing:
+            if now - self._waiting_since < self.get_parameter('report_timeout_s').value:
+                return False
+            if not self._warned_start:
+                self._warned_start = True
+                self.get_logger().warning(f'starting without the progress of {", ".join(missing)} '
+                                          '(report_timeout_s passed)')
+        return True
 
     def _blocks_due(self) -> int:
         """How many blocks to publish now."""
         if self.road_pub.get_subscription_count() < max(1, self.get_parameter('wait_for_subscribers').value):
-            self._ready_since = None
+            self._waiting_since = None
             return 0
-        if self._ready_since is None:
-            self._ready_since = time.monotonic()
-        if self.road.index == 0 and time.monotonic() - self._ready_since < DISCOVERY_SETTLE_S:
-            return 0                               # let discovery settle on the subscribers' side
+        if self.road.index == 0 and not self._may_start():
+            return 0
         block = self.get_parameter('block_size').value
         if self.get_parameter('mode').value == 'realtime':
             now = time.monotonic()
@@ -234,6 +295,8 @@ class RoadProfileNode(Node):
                 self._start_wall = now
             ride_t = (now - self._start_wall) * self.get_parameter('rate_factor').value
             return max(0, int(ride_t * self.road.fs // block) + 1 - self._block_index())
+        if self._first_block_wall is None:
+            self._start_ride()
         consumed = self._consumed()
         if consumed is None:
             return BLOCKS_PER_TICK                 # nobody to pace on: run free
@@ -245,6 +308,14 @@ class RoadProfileNode(Node):
         if room <= 0:
             return 0
         return min(BLOCKS_PER_TICK, max(1, int(room // block)))   # the lead, plus at most one block
+
+    def _start_ride(self):
+        self._take_reports()
+        self._first_block_wall = time.monotonic()
+        publishers = self._progress_publishers()
+        self.members.start_ride(self._first_block_wall, publishers)
+        self.get_logger().info(f'driving: {self.road_pub.get_subscription_count()} subscriber(s), pacing on '
+                               f'{sum(publishers.values())} progress publisher(s)')
 
     def _block_index(self) -> int:
         return -(-self.road.index // self.get_parameter('block_size').value)
@@ -273,8 +344,6 @@ class RoadProfileNode(Node):
         self.blocks += 1
         self.samples += t.size
         self._published_t = float(t[-1])
-        if self._first_block_wall is None:
-            self._first_block_wall = time.monotonic()
 
 
 def main(args=None):

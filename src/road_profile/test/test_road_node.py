@@ -197,4 +197,4 @@ def test_a_consumer_that_has_not_reported_holds_the_road_until_it_does_or_times_
         assert g.spin_until(lambda: published(msgs) >= 380, 60)          # paced on the reporting one
         g.spin_for(1.0)
         assert 380 <= published(msgs) <= 380 + block
-        assert node._warned_silent
+        assert ('silent', 'halfcar_model/progress') in node.members.history

@@ -6,8 +6,10 @@ ride.launch.py`` on a real Jazzy install. It imports neither rclpy nor launch.
 
 The handshake makes the start deterministic whatever order the processes come up in: the road
 publishes nothing until ``road/profile`` has its subscribers (the vehicle, and the recorder when
-recording), and the vehicle holds the ride until its outputs have theirs (the comfort monitor,
-and the recorder); so every consumer hears the road's first sample, on sim time or not.
+recording) and it sees the progress topics of every consumer (vehicle, comfort monitor,
+recorder), and the vehicle holds the ride until its outputs have their subscribers (the comfort
+monitor, and the recorder); so every consumer hears the road's first sample and paces the ride
+from its start, on sim time or not.
 """
 
 from __future__ import annotations
@@ -57,10 +59,12 @@ RECORDER_PARAMETERS = {'log_time': 'header'}
 
 def handshake(record: bool) -> dict[str, dict]:
     """The start-up counts per role: the road waits for the vehicle (and the recorder) on
-    ``road/profile``; the vehicle holds the ride until the comfort monitor (and the recorder)
-    subscribe to its seat IMU and axles, and the recorder to its body IMUs."""
+    ``road/profile`` and for the progress topics of the vehicle, the comfort monitor (and the
+    recorder), which then pace the ride from its start; the vehicle holds the ride until the
+    comfort monitor (and the recorder) subscribe to its seat IMU and axles, and the recorder to
+    its body IMUs. Counts only, no waits: see road_profile.road_node."""
     listeners = 1 + int(bool(record))
-    return {'road': {'wait_for_subscribers': listeners},
+    return {'road': {'wait_for_subscribers': listeners, 'wait_for_reporters': 1 + listeners},
             'vehicle': {'wait_for_subscribers': listeners, 'wait_for_body_subscribers': int(bool(record))}}
 
 

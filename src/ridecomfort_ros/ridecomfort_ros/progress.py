@@ -1,0 +1,105 @@
+"""A consumer's ``~/progress``, written once for the vehicle, the comfort monitor and the recorder.
+
+The road node in fast mode paces on these reports (:mod:`ridecomfort_ros.contract`, ``PROGRESS``):
+``header.stamp`` = the ride time up to which the consumer has taken and processed everything,
+``header.frame_id`` = the reporter's identity, unique per node instance. A reporter
+
+* sends a new value at once, or at most every ``min_period_s`` (the rest goes out when due);
+* repeats its latest value every ``PROGRESS_HEARTBEAT_S`` of wall time while it lives (a
+  heartbeat), so the road can tell a consumer that is gone (killed: DDS keeps its publisher
+  matched for its lease, some 20 s) from one with nothing new to say;
+* says nothing before its first value, nor after :meth:`reset` until the next one (a new ride:
+  the old value means nothing in it);
+* says when it leaves (:meth:`leave`, from the node's ``destroy_node``), so the road stops
+  waiting for it at once.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import uuid
+
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from std_msgs.msg import Header
+
+from . import contract
+from .stamps import split_nanoseconds
+
+#: Wall time (s) a leaving reporter waits for the road to acknowledge its goodbye.
+LEAVE_ACK_S = 0.5
+
+
+class ProgressReporter:
+    """``~/progress`` of ``node`` (see the module docstring); ``report()`` the ride time in ns."""
+
+    def __init__(self, node, min_period_s: float = 0.0, heartbeat_s: float = contract.PROGRESS_HEARTBEAT_S,
+                 topic: str = contract.PROGRESS):
+        self.node = node
+        self.publisher = node.create_publisher(Header, topic, contract.PROGRESS_QOS)
+        self.identity = f'{node.get_fully_qualified_name()}#{uuid.uuid4().hex[:8]}'
+        self.min_period_s = float(min_period_s)
+        self.heartbeat_s = float(heartbeat_s)
+        #: the last value sent (ns; None: nothing to repeat) and when (monotonic s)
+        self.sent_ns: int | None = None
+        self.sent_at = -math.inf
+        self._pending: int | None = None
+        self._left = False
+        self._msg = Header()
+        self._msg.frame_id = contract.progress_frame(self.identity)
+        self.timer = node.create_timer(self.heartbeat_s / 2, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def report(self, t_ns: int) -> None:
+        """The consumer has processed everything up to ``t_ns`` (ride time, ns)."""
+        t_ns = int(t_ns)
+        if t_ns == self.sent_ns and self._pending is None:
+            return
+        if time.monotonic() - self.sent_at >= self.min_period_s:
+            self._send(t_ns)
+        else:
+            self._pending = t_ns
+
+    def flush(self) -> None:
+        """Send a value held back by ``min_period_s`` if it is due."""
+        if self._pending is not None and time.monotonic() - self.sent_at >= self.min_period_s:
+            self._send(self._pending)
+
+    def reset(self) -> None:
+        """A new ride: stop repeating the old value (the next report starts again)."""
+        self.sent_ns, self._pending = None, None
+
+    def leave(self) -> None:
+        """Say goodbye (once): the road stops pacing on this reporter at once."""
+        if self._left:
+            return
+        self._left = True
+        self.timer.cancel()
+        msg = Header(frame_id=contract.progress_frame(self.identity, left=True))
+        msg.stamp.sec, msg.stamp.nanosec = split_nanoseconds(self.sent_ns or 0)
+        if self._publish(msg):
+            self.publisher.wait_for_all_acked(Duration(seconds=LEAVE_ACK_S))
+
+    def _tick(self) -> None:
+        self.flush()
+        # ticks every half period, so no two messages are more than a period apart
+        if self.sent_ns is not None and time.monotonic() - self.sent_at >= self.heartbeat_s / 2:
+            self._send(self.sent_ns)
+
+    def _send(self, t_ns: int) -> None:
+        if self._left:
+            return
+        self._msg.stamp.sec, self._msg.stamp.nanosec = split_nanoseconds(t_ns)
+        if self._publish(self._msg):
+            self.sent_ns, self._pending = t_ns, None
+            self.sent_at = time.monotonic()
+
+    def _publish(self, msg: Header) -> bool:
+        try:
+            self.publisher.publish(msg)
+        except _rclpy.RCLError:
+            if self.node.context.ok():
+                raise
+            return False                    # the context is already shut down
+        return True
