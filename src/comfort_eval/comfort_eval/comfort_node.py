@@ -167,7 +167,9 @@ class ComfortEvalNode(Node):
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.STATUS_QOS)
         self.seat_pub = self.create_publisher(ComfortMetrics, contract.COMFORT_SEAT, contract.STATUS_QOS)
         self.safety_pub = self.create_publisher(RideSafety, contract.COMFORT_SAFETY, contract.STATUS_QOS)
-        self.progress = ProgressReporter(self)
+        # ready (for the road's start) once the seat IMU subscription has matched a publisher
+        self.progress = ProgressReporter(
+            self, ready=lambda: self.imu_sub is not None and self.imu_sub.get_publisher_count() > 0)
         self.imu_sub = self.axles_sub = None
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self._subscribe, clock=self._steady)

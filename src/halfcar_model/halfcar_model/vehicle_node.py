@@ -153,13 +153,14 @@ class HalfCarModelNode(Node):
         self.axles_pub = self.create_publisher(JointState, contract.AXLES, q)
         self.state_pub = self.create_publisher(JointState, contract.STATE, q)
         self.static_pub = self.create_publisher(JointState, contract.STATIC_TIRE_LOAD, contract.LATCHED_QOS)
-        self.progress = ProgressReporter(self)
+        # ready (for the road's start) once the road subscription has matched a publisher
+        self.progress = ProgressReporter(self, ready=lambda: self.road_sub.get_publisher_count() > 0)
         self.tf_pub = self.tf_static_pub = None
         if self.get_parameter('publish_tf').value:
             self.tf_pub = self.create_publisher(TFMessage, contract.TF, 100)
             self.tf_static_pub = self.create_publisher(TFMessage, contract.TF_STATIC, contract.LATCHED_QOS)
-        self.create_subscription(Path, self.get_parameter('road_topic').value, self._on_road, contract.ROAD_QOS,
-                                 raw=True)
+        self.road_sub = self.create_subscription(Path, self.get_parameter('road_topic').value, self._on_road,
+                                                 contract.ROAD_QOS, raw=True)
         self.create_service(Trigger, '~/reset', self._on_reset)
 
         self.ride: StreamingRide | None = None

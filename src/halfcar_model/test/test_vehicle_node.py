@@ -185,3 +185,29 @@ def test_body_imus_tf_static_load_and_progress_in_ride_time():
         assert static.msgs[-1].header.stamp.sec < 1000                      # not wall time
         assert g.spin_until(lambda: progress.msgs and seconds(progress.msgs[-1].stamp)
                             == pytest.approx(ref.t[-1] + delay), 30)
+
+
+def test_a_road_going_back_within_the_ride_is_dropped_and_back_to_its_start_starts_a_new_ride():
+    """One road publisher: blocks that go back in time but not to the ride's first stamp (or
+    repeat it) are not the ride's next and are dropped, counted; one back at t = 0 is the road
+    starting again: a second ride, from its first sample, equal to the batch simulation."""
+    q = road(600, seed=4)
+    ref = simulate(load_vehicle(), q, FS, SPEED)
+    delay = np.ceil(load_vehicle().wheelbase * FS / SPEED) / FS
+    with ros_graph() as g:
+        node = g.add(HalfCarModelNode(context=g.context))
+        imu = Collector(g, '/vehicle/seat/imu', Imu)
+        pub = drive(g, q)
+        assert g.spin_until(lambda: len(imu.msgs) == ref.t.size, 20)
+        t = np.arange(q.size) / FS
+        for lo in (300, 550):                                   # back within the ride, a repeat
+            pub.publish(path_block(t[lo:lo + 50], q[lo:lo + 50]))
+        assert g.spin_until(lambda: node.dropped_blocks == 2, 20)
+        assert node.rides == 1 and len(imu.msgs) == ref.t.size
+        drive(g, q, publisher=pub)                              # the road again from t = 0
+        assert g.spin_until(lambda: len(imu.msgs) == 2 * ref.t.size, 20)
+        assert (node.rides, node.dropped_blocks) == (2, 2)
+        stamps = np.array([seconds(m.header.stamp) for m in imu.msgs])
+        for ride in (stamps[:ref.t.size], stamps[ref.t.size:]):
+            np.testing.assert_allclose(ride, ref.t + delay, atol=1e-9)
+        np.testing.assert_allclose(seat_accel(imu.msgs[ref.t.size:]), ref.outputs['seat_accel'], atol=1e-9)

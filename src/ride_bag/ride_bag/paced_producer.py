@@ -97,7 +97,8 @@ def main(argv=None) -> int:
     reports: dict[str, int] = {}
 
     def on_progress(msg, topic=a.progress):
-        reports[topic] = msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
+        if not contract.parse_progress_frame(msg.frame_id)[1]:           # a report (not ready, left)
+            reports[topic] = msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
 
     node.create_subscription(Header, a.progress, on_progress, contract.PROGRESS_QOS)
     streams = []

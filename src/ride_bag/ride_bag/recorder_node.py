@@ -266,7 +266,7 @@ class BagRecorder(Node):
         self._progress_topics = {self._resolve(t) for t in string_list(self, 'progress_topics') if t}
         self._stale_s = p['progress_stale_s']
         self._sim_time = self.get_parameter('use_sim_time').value
-        self._progress = ProgressReporter(self, min_period_s=self._progress_period)
+        self._progress = ProgressReporter(self, ready=self._subscribed, min_period_s=self._progress_period)
         self._own_topics = {self._progress.publisher.topic_name}
         self.writer = BagWriter(
             output, chunk_size=p['chunk_size'], compression=p['compression'],
@@ -470,6 +470,11 @@ class BagRecorder(Node):
                   and (not self._progress_topics or s.name in self._progress_topics)
                   and not (self._stale_s and now - s.last_wall > self._stale_s)]
         return min(stamps) if stamps else None
+
+    def _subscribed(self) -> bool:
+        """Ready to pace a ride: a stream subscription has matched a publisher."""
+        return any(s.stream and s.subscription is not None and s.subscription.get_publisher_count()
+                   for s in self._state.values())
 
     def _report_progress(self) -> None:
         """Report progress (on change, at most every progress_period; the reporter repeats it as

@@ -44,30 +44,32 @@ OPTIMIZER_RESULT = '~/result'
 #:
 #: ``header.frame_id`` says who reports: an identity unique to the node instance (its fully
 #: qualified name, ``#`` and a random tag: ``/bag_recorder#3fa2c91e``), so that two recorders a
-#: user starts by hand, both ``/bag_recorder``, are paced on separately. The suite's reporters
-#: (:class:`ridecomfort_ros.progress.ProgressReporter`) repeat their latest report at least every
-#: ``PROGRESS_HEARTBEAT_S`` (wall time) while they live, and say when they leave: the identity
-#: followed by ``PROGRESS_LEFT``, the stamp the last one reported. An empty frame_id is a report
-#: of a tool without identity, which the road keys by its topic.
+#: user starts by hand, both ``/bag_recorder``, are paced on separately, followed by a state
+#: for a message that is not a report: ``PROGRESS_WAITING`` (its input subscriptions have not
+#: matched yet), ``PROGRESS_READY`` (they have; nothing processed in this ride yet) or
+#: ``PROGRESS_LEFT`` (it leaves, with the stamp it last reported; the others carry 0). The
+#: suite's reporters (:class:`ridecomfort_ros.progress.ProgressReporter`) repeat their latest
+#: message at least every ``PROGRESS_HEARTBEAT_S`` (wall time) while they live. An empty
+#: frame_id is a report of a tool without identity, which the road keys by its topic.
 PROGRESS = '~/progress'
 #: The consumers' progress topics as the road node names them (relative: in its namespace).
 PACE_TOPICS = ('halfcar_model/progress', 'comfort_eval/progress', 'bag_recorder/progress')
 #: Longest wall time (s) between two messages of a live reporter (report or heartbeat).
 PROGRESS_HEARTBEAT_S = 0.25
-#: Appended to the reporter's identity in ``header.frame_id`` when it leaves.
-PROGRESS_LEFT = ' left'
+#: The states of a progress message that is not a report (after the identity and a space).
+PROGRESS_WAITING, PROGRESS_READY, PROGRESS_LEFT = 'waiting', 'ready', 'left'
 
 
-def progress_frame(identity: str, left: bool = False) -> str:
-    """The ``header.frame_id`` of a progress message of ``identity`` (a leave if ``left``)."""
-    return identity + PROGRESS_LEFT if left else identity
+def progress_frame(identity: str, state: str = '') -> str:
+    """The ``header.frame_id`` of a progress message of ``identity`` ('' = a report)."""
+    return f'{identity} {state}' if state else identity
 
 
-def parse_progress_frame(frame_id: str) -> tuple[str, bool]:
-    """(identity, left) of a progress message's ``header.frame_id`` ('' for a tool without one)."""
-    if frame_id.endswith(PROGRESS_LEFT):
-        return frame_id[:-len(PROGRESS_LEFT)], True
-    return frame_id, False
+def parse_progress_frame(frame_id: str) -> tuple[str, str]:
+    """(identity, state) of a progress message's ``header.frame_id``: state '' for a report, else
+    PROGRESS_WAITING, PROGRESS_READY or PROGRESS_LEFT; identity '' for a tool without one."""
+    identity, _, state = frame_id.partition(' ')
+    return identity, state
 
 
 #: What a recorder of the suite records by default: every topic under these; the relative ones

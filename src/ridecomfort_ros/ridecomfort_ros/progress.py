@@ -4,12 +4,18 @@ The road node in fast mode paces on these reports (:mod:`ridecomfort_ros.contrac
 ``header.stamp`` = the ride time up to which the consumer has taken and processed everything,
 ``header.frame_id`` = the reporter's identity, unique per node instance. A reporter
 
+* says from its creation that it is there but *waiting* (``PROGRESS_WAITING``) for its input
+  subscriptions to match, then *ready* (``PROGRESS_READY``) once ``ready()`` is true (they have
+  matched a publisher) while it has nothing to report in this ride yet: the road starts a ride
+  on the ready ones (they hold it from its start; a waiting one would miss the ride's start and
+  joins it with its first report), and waits for them at start-up (``wait_for_reporters``)
+  instead of sleeping;
 * sends a new value at once, or at most every ``min_period_s`` (the rest goes out when due);
-* repeats its latest value every ``PROGRESS_HEARTBEAT_S`` of wall time while it lives (a
+* repeats its latest message every ``PROGRESS_HEARTBEAT_S`` of wall time while it lives (a
   heartbeat), so the road can tell a consumer that is gone (killed: DDS keeps its publisher
   matched for its lease, some 20 s) from one with nothing new to say;
-* says nothing before its first value, nor after :meth:`reset` until the next one (a new ride:
-  the old value means nothing in it);
+* after :meth:`reset` (a new ride: the old value means nothing in it) is ready again until its
+  next value;
 * says when it leaves (:meth:`leave`, from the node's ``destroy_node``), so the road stops
   waiting for it at once.
 """
@@ -19,6 +25,7 @@ from __future__ import annotations
 import math
 import time
 import uuid
+from typing import Callable
 
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
@@ -35,9 +42,9 @@ LEAVE_ACK_S = 0.5
 class ProgressReporter:
     """``~/progress`` of ``node`` (see the module docstring); ``report()`` the ride time in ns."""
 
-    def __init__(self, node, min_period_s: float = 0.0, heartbeat_s: float = contract.PROGRESS_HEARTBEAT_S,
-                 topic: str = contract.PROGRESS):
-        self.node = node
+    def __init__(self, node, ready: Callable[[], bool], min_period_s: float = 0.0,
+                 heartbeat_s: float = contract.PROGRESS_HEARTBEAT_S, topic: str = contract.PROGRESS):
+        self.node, self.ready = node, ready
         self.publisher = node.create_publisher(Header, topic, contract.PROGRESS_QOS)
         self.identity = f'{node.get_fully_qualified_name()}#{uuid.uuid4().hex[:8]}'
         self.min_period_s = float(min_period_s)
@@ -49,7 +56,10 @@ class ProgressReporter:
         self._left = False
         self._msg = Header()
         self._msg.frame_id = contract.progress_frame(self.identity)
+        self._state_msgs = {ready: Header(frame_id=contract.progress_frame(
+            self.identity, contract.PROGRESS_READY if ready else contract.PROGRESS_WAITING)) for ready in (False, True)}
         self.timer = node.create_timer(self.heartbeat_s / 2, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._announce(False)                # there from now on (latched: a later road hears it too)
 
     def report(self, t_ns: int) -> None:
         """The consumer has processed everything up to ``t_ns`` (ride time, ns)."""
@@ -67,7 +77,7 @@ class ProgressReporter:
             self._send(self._pending)
 
     def reset(self) -> None:
-        """A new ride: stop repeating the old value (the next report starts again)."""
+        """A new ride: stop repeating the old value (ready, or waiting, until the next report)."""
         self.sent_ns, self._pending = None, None
 
     def leave(self) -> None:
@@ -76,7 +86,7 @@ class ProgressReporter:
             return
         self._left = True
         self.timer.cancel()
-        msg = Header(frame_id=contract.progress_frame(self.identity, left=True))
+        msg = Header(frame_id=contract.progress_frame(self.identity, contract.PROGRESS_LEFT))
         msg.stamp.sec, msg.stamp.nanosec = split_nanoseconds(self.sent_ns or 0)
         if self._publish(msg):
             self.publisher.wait_for_all_acked(Duration(seconds=LEAVE_ACK_S))
@@ -84,8 +94,16 @@ class ProgressReporter:
     def _tick(self) -> None:
         self.flush()
         # ticks every half period, so no two messages are more than a period apart
-        if self.sent_ns is not None and time.monotonic() - self.sent_at >= self.heartbeat_s / 2:
+        if time.monotonic() - self.sent_at < self.heartbeat_s / 2 or self._left:
+            return
+        if self.sent_ns is not None:
             self._send(self.sent_ns)
+        else:
+            self._announce(self.ready())
+
+    def _announce(self, ready: bool) -> None:
+        if self._publish(self._state_msgs[ready]):
+            self.sent_at = time.monotonic()
 
     def _send(self, t_ns: int) -> None:
         if self._left:

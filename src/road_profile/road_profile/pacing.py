@@ -1,19 +1,21 @@
 """Whom the road paces on: the consumers of a ride, as they come and go.
 
 Fast mode keeps the road at most a lead ahead of the slowest consumer (road_profile.road_node).
-Which consumers count is decided here, from their progress reports (std_msgs/Header on their
-``~/progress``: ``header.stamp`` = ride time processed, ``header.frame_id`` = the reporter's
-identity, :func:`ridecomfort_ros.contract.parse_progress_frame`) and the publisher counts of
-the progress topics:
+Which consumers count is decided here, from the messages on their ``~/progress`` (std_msgs/Header:
+``header.stamp`` = ride time processed, ``header.frame_id`` = the reporter's identity and state,
+:func:`ridecomfort_ros.contract.parse_progress_frame`):
 
-* **at the start of a ride** (its first block), every consumer then known holds the road: the
-  reporters heard so far, and one slot per progress publisher not heard from yet (a vehicle
-  still loading its kernel, a recorder that has not written anything). Each holds the road at
-  the lead from the ride's start until it reports progress in this ride, for at most
-  ``report_timeout_s`` (wall time) after the first block;
-* **a consumer that appears later** (a recorder started by hand, a second comfort monitor) does
-  not hold the road until it declares itself by reporting a progress inside this ride; from
-  then on it does. Its subscriptions take everything from the moment they match, paced or not;
+* **at the start of a ride** (its first block), every consumer then ready holds the road: those
+  that said they are ready (their input subscriptions are matched, so they will hear the ride
+  from its start), those still repeating a report of the ride before, and one slot per progress
+  publisher not heard from yet (a tool without identity). Each holds the road at the lead from
+  the ride's start until it reports progress in this ride (a vehicle still loading its kernel
+  sends nothing meanwhile), for at most ``report_timeout_s`` (wall time) after the first block.
+  One that says it is still *waiting* for its inputs does not: it would miss the ride's start;
+* **a consumer that appears later** (a recorder started by hand, a second comfort monitor, or
+  a waiting one whose subscriptions matched after the start) does not hold the road until it
+  declares itself by reporting a progress inside this ride; from then on it does. Its
+  subscriptions take everything from the moment they match, paced or not;
 * the latest report counts, not the highest: a reporter's progress goes down when a further
   stream starts delivering to it (a late recorder hears the road first, the vehicle a moment
   later). A report beyond what this ride has published is from an earlier ride (a latched
@@ -23,7 +25,7 @@ the progress topics:
   warning (killed: DDS would keep its publisher matched for its whole lease, some 20 s); a
   progress topic without publisher releases all of its reporters. Any of them holds again from
   its next report. Reports without identity (other tools) hold while their topic has a
-  publisher, as they do not send heartbeats.
+  publisher, as they send no heartbeats.
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ import dataclasses
 import math
 from typing import Callable
 
-from ridecomfort_ros.contract import parse_progress_frame
+from ridecomfort_ros.contract import PROGRESS_LEFT, PROGRESS_WAITING, parse_progress_frame
 
 
 @dataclasses.dataclass
@@ -44,7 +46,14 @@ class Reporter:
     topic: str
     identified: bool
     heard: float                # monotonic s of its last message
+    state: str = ''             # of its last message: '' (a report), waiting, ready
+    holds: bool = False         # holds the road in this ride
     reached: float = -math.inf  # its latest progress in this ride, s (-inf: none yet)
+
+    @property
+    def node(self) -> str | None:
+        """The fully qualified name of its node (None without identity)."""
+        return self.key.partition('#')[0] if self.identified else None
 
     @property
     def label(self) -> str:
@@ -58,8 +67,8 @@ class PaceMembers:
                  info: Callable[[str], None] = lambda text: None, warn: Callable[[str], None] = lambda text: None):
         self.report_timeout_s, self.liveliness_timeout_s = report_timeout_s, liveliness_timeout_s
         self.info, self.warn = info, warn
-        self.members: dict[str, Reporter] = {}
-        #: progress topic -> publishers there at the ride's start that have not reported yet
+        self.reporters: dict[str, Reporter] = {}
+        #: progress topic -> publishers there at the ride's start not heard from yet
         self.pending: dict[str, int] = {}
         #: monotonic s of the ride's first block (None: not started)
         self.ride_start: float | None = None
@@ -68,72 +77,77 @@ class PaceMembers:
 
     def report(self, topic: str, frame_id: str, t: float, published_t: float, now: float) -> None:
         """A message on ``topic`` (stamp ``t`` s); the ride has published up to ``published_t``."""
-        identity, left = parse_progress_frame(frame_id)
+        identity, state = parse_progress_frame(frame_id)
         key = identity or topic
-        if left:
-            gone = self.members.pop(key, None)
-            if gone is not None:
-                self._note('left', gone.label, f'{gone.label} left: no longer pacing on it')
+        r = self.reporters.get(key)
+        if state == PROGRESS_LEFT:
+            if r is not None:
+                del self.reporters[key]
+                if r.holds:
+                    self._note('left', r.label, f'{r.label} left: no longer pacing on it')
             return
-        in_ride = t <= published_t + 1e-9
-        member = self.members.get(key)
-        if member is None:
-            member = Reporter(key, topic, bool(identity), now)
-            if self.ride_start is None:
-                pass                                 # known before the ride: holds from its start
-            elif self.pending.get(topic, 0) > 0:
-                self.pending[topic] -= 1             # one of the ride start's consumers
-            elif in_ride:
-                self._note('joined', member.label, f'{member.label} joined the ride at t = {t:.3f} s: pacing on '
-                           'it too')
-            else:
-                return                               # a value of another ride from a non-member
-            self.members[key] = member
-        member.heard = now
-        if in_ride:
-            member.reached = t
+        if r is None:
+            r = self.reporters[key] = Reporter(key, topic, bool(identity), now)
+            if self.ride_start is not None and self.pending.get(topic, 0) > 0:
+                self.pending[topic] -= 1             # one of the ride start's, heard only now
+                r.holds = not state                  # (a report, of this ride or the one before)
+        r.heard, r.state = now, state
+        if not state and t <= published_t + 1e-9:
+            if not r.holds and self.ride_start is not None:
+                self._note('joined', r.label, f'{r.label} joined the ride at t = {t:.3f} s: pacing on it too')
+            r.holds, r.reached = True, t
+
+    def ready(self, now: float) -> list[Reporter]:
+        """The consumers a ride starting now would hold for: heard, alive, not waiting."""
+        return [r for r in self.reporters.values() if r.state != PROGRESS_WAITING
+                and (not r.identified or now - r.heard <= self.liveliness_timeout_s)]
 
     def start_ride(self, now: float, publishers: dict[str, int]) -> None:
         """The ride's first block goes out now; ``publishers``: progress topic -> publishers."""
         self.ride_start = now
-        for key, member in list(self.members.items()):
-            member.reached = -math.inf
-            if member.identified and now - member.heard > self.liveliness_timeout_s:
-                del self.members[key]                 # a leftover of the ride before, gone quiet
-        known = collections.Counter(m.topic for m in self.members.values())
+        holding = {r.key for r in self.ready(now)}
+        for key, r in list(self.reporters.items()):
+            if r.identified and now - r.heard > self.liveliness_timeout_s:
+                del self.reporters[key]               # a leftover of the ride before, gone quiet
+            else:
+                r.holds, r.reached = key in holding, -math.inf
+        known = collections.Counter(r.topic for r in self.reporters.values())
         self.pending = {topic: max(0, n - known[topic]) for topic, n in publishers.items()}
 
     def restart(self) -> None:
         """The road drives again from its start: a new ride, the same reporters."""
         self.ride_start = None
         self.pending = {}
-        for member in self.members.values():
-            member.reached = -math.inf
+        for r in self.reporters.values():
+            r.holds, r.reached = False, -math.inf
 
     def reached(self, now: float, publishers: dict[str, int]) -> float | None:
         """Ride time (s) the slowest holder has reached: -inf if one has not reported in this ride
-        yet (the road stays at the lead from the start), None if nobody holds the road."""
-        started = self.ride_start is not None
-        waited = now - self.ride_start if started else 0.0
-        for key, m in list(self.members.items()):
-            if not publishers.get(m.topic, 0):
-                del self.members[key]
-                self._note('left', m.label, f'{m.label}: no publisher on {m.topic} any more, no longer pacing on it')
-            elif m.reached == -math.inf:
-                if started and waited >= self.report_timeout_s:
-                    del self.members[key]
-                    self._note('silent', m.label, f'no progress from {m.label} within report_timeout_s '
-                               f'({self.report_timeout_s:g} s): pacing on the others', warning=True)
-            elif m.identified and now - m.heard > self.liveliness_timeout_s:
-                del self.members[key]
-                self._note('lost', m.label, f'nothing from {m.label} for {now - m.heard:.1f} s (liveliness_timeout_s '
-                           f'{self.liveliness_timeout_s:g} s), last at t = {m.reached:.3f} s: no longer pacing on '
-                           'it (stopped or killed?)', warning=True)
-        holders = [m.reached for m in self.members.values()]
-        known = collections.Counter(m.topic for m in self.members.values())
+        yet (the road stays at the lead from the start), None if nobody holds the road.
+        ``publishers``: progress topic -> its publishers."""
+        waited = now - self.ride_start if self.ride_start is not None else 0.0
+        for key, r in list(self.reporters.items()):
+            if not publishers.get(r.topic, 0):
+                del self.reporters[key]
+                if r.holds:
+                    self._note('left', r.label, f'{r.label}: no publisher on {r.topic} any more, no longer pacing '
+                               'on it')
+            elif r.identified and now - r.heard > self.liveliness_timeout_s and (r.reached > -math.inf
+                                                                                   or not r.holds):
+                del self.reporters[key]                # gone (a holder that had reported: with a warning)
+                if r.holds:
+                    self._note('lost', r.label, f'nothing from {r.label} for {now - r.heard:.1f} s '
+                               f'(liveliness_timeout_s {self.liveliness_timeout_s:g} s), last at t = {r.reached:.3f} '
+                               's: no longer pacing on it (stopped or killed?)', warning=True)
+            elif r.holds and r.reached == -math.inf and waited >= self.report_timeout_s:
+                r.holds = False                        # it joins again with its first report
+                self._note('silent', r.label, f'no progress from {r.label} within report_timeout_s '
+                           f'({self.report_timeout_s:g} s): pacing on the others', warning=True)
+        holders = [r.reached for r in self.reporters.values() if r.holds]
+        known = collections.Counter(r.topic for r in self.reporters.values())
         for topic, n in self.pending.items():
             n = min(n, max(0, publishers.get(topic, 0) - known[topic]))
-            if n and started and waited >= self.report_timeout_s:
+            if n and waited >= self.report_timeout_s:
                 self._note('silent', topic, f'no progress from {n} publisher(s) of {topic} within report_timeout_s '
                            f'({self.report_timeout_s:g} s): pacing on the others', warning=True)
                 n = 0

@@ -15,15 +15,15 @@ v / fs). Source ``file``: a measured profile (default: the shipped one), process
 8608 (de-averaged, detrended) and read under the wheel by linear interpolation.
 
 Start: nothing is published until ``road/profile`` has ``wait_for_subscribers`` matched
-subscribers (the vehicle, a recorder), the progress topics have ``wait_for_reporters``
-publishers (the vehicle, the comfort monitor, a recorder: the consumers that will pace the
-road), and every subscriber of ``road/profile`` that is a pacing consumer (its node has one of
-the ``pace_topics``, e.g. ``/halfcar_model`` and ``halfcar_model/progress``) has its progress
-publisher matched here, so pacing never runs blind; and no other publisher is on
-``road/profile`` (another road, such as one left running from an earlier run: this one waits,
-with a warning, rather than interleave a second ride). Conditions, no fixed waits: a subscriber
-whose side of the match comes a moment after the road's gets the first blocks re-sent by the
-reliable protocol (the road keeps 200 blocks, the start publishes at most the lead). The vehicle
+subscribers (the vehicle, a recorder), ``wait_for_reporters`` consumers have said on the pace
+topics that they are ready (their input subscriptions are matched: the vehicle, the comfort
+monitor, a recorder), every subscriber of ``road/profile`` that paces the road (its node has one
+of the ``pace_topics``: ``/halfcar_model`` and ``halfcar_model/progress``) is among them, and no
+other publisher is on ``road/profile`` (another road, such as one left running from an earlier
+run: this one waits, with a warning, rather than interleave a second ride). Conditions, no fixed
+waits: a subscriber whose side of a match comes a moment after the publisher's gets the first
+messages re-sent by the reliable protocol (the road keeps 200 blocks, the vehicle 2000 samples;
+the start publishes at most the lead before every consumer there has reported). The vehicle
 node in turn holds the ride until its own consumers are there, so every consumer hears the
 first sample whatever order the nodes start in.
 
@@ -33,12 +33,13 @@ reporter's identity; ``pace_topics`` names the topics). The road stays at most `
 ride time, and at most ``max_lead_samples`` samples, ahead of the slowest consumer that holds it
 (:mod:`road_profile.pacing`):
 
-* the consumers there when the ride starts (its first block) hold it, each at the lead from the
+* the consumers ready when the ride starts (its first block) hold it, each at the lead from the
   start until it reports in this ride (a vehicle still loading its kernel), for at most
   ``report_timeout_s`` of wall time (a consumer that listens to another stream and never
   reports then no longer holds the road; a warning names it);
-* a consumer that appears later (a recorder or a second comfort monitor started by hand)
-  holds it from its first report inside this ride; before that, the ride goes on unchanged;
+* a consumer that appears later (a recorder or a second comfort monitor started by hand, one
+  whose subscriptions matched after the start) holds it from its first report inside this
+  ride; before that, the ride goes on unchanged;
 * a consumer that leaves cleanly releases it at once; one whose reports and heartbeats stop
   (killed) after ``liveliness_timeout_s`` of wall time (a warning names it and its last
   progress). That is the longest the road stalls on a consumer that has gone; DDS alone would
@@ -119,9 +120,9 @@ PARAMETERS = (
     NodeParameter('wait_for_subscribers', 1, 'publish only once this many subscribers are matched on road/profile '
                   '(e.g. the vehicle and a recorder), so nobody misses the start of the road', minimum=0,
                   maximum=100),
-    NodeParameter('wait_for_reporters', 0, 'publish only once the pace_topics have this many publishers in all '
-                  '(e.g. the vehicle, the comfort monitor and a recorder), so each paces the ride from its start',
-                  minimum=0, maximum=100),
+    NodeParameter('wait_for_reporters', 0, 'publish only once this many consumers have said on the pace_topics '
+                  'that they are ready (e.g. the vehicle, the comfort monitor and a recorder), so each paces the '
+                  'ride from its start', minimum=0, maximum=100),
     NodeParameter('publish_clock', True, 'publish /clock with the ride time'),
     NodeParameter('frame_id', contract.ROAD_FRAME, 'frame of the road poses'),
 )
@@ -200,6 +201,7 @@ class RoadProfileNode(Node):
             resolved = self.resolve_topic_name(topic)
             if resolved.endswith('/progress'):
                 self._pace_by_node[resolved[:-len('/progress')]] = topic
+        self._node_of = {topic: node for node, topic in self._pace_by_node.items()}
         self.create_service(Trigger, '~/restart', self._on_restart)
         self.blocks = 0
         self.samples = 0
@@ -245,10 +247,10 @@ class RoadProfileNode(Node):
         response.success, response.message = True, f'driving {self.road.description} again from t = 0'
         return response
 
-    def _blind_spots(self) -> list[str]:
-        """Subscribers of road/profile that pace the road but whose progress publisher is not
-        matched here yet (or whose node the graph does not name yet)."""
-        consumers = collections.Counter()
+    def _blind_spots(self, ready) -> list[str]:
+        """Subscribers of road/profile that pace the road (their node has a pace topic) but have
+        not said they are ready here yet (or whose node the graph does not name yet)."""
+        wanted = collections.Counter()
         unknown = 0
         for info in self.get_subscriptions_info_by_topic(self.road_pub.topic_name):
             if info.node_name == UNKNOWN_NODE:
@@ -256,29 +258,32 @@ class RoadProfileNode(Node):
                 continue
             node = info.node_namespace.rstrip('/') + '/' + info.node_name
             if node in self._pace_by_node:
-                consumers[self._pace_by_node[node]] += 1
-        missing = [topic for topic, n in consumers.items() if self._pace_subs[topic].get_publisher_count() < n]
+                wanted[node] += 1
+        heard = collections.Counter(m.node or self._node_of.get(m.topic) for m in ready)
+        missing = [f'{node} ({self._pace_by_node[node]})' for node, n in wanted.items() if heard[node] < n]
         return missing + ([f'{unknown} subscriber(s) of a node not known yet'] if unknown else [])
 
     def _may_start(self) -> bool:
         """The start conditions of a ride (module docstring), checked before its first block."""
         now = time.monotonic()
         self._waiting_since = self._waiting_since or now
-        if sum(self._progress_publishers().values()) < self.get_parameter('wait_for_reporters').value:
+        self._take_reports()
+        ready = self.members.ready(now)
+        if len(ready) < self.get_parameter('wait_for_reporters').value:
             return False
         roads = self.count_publishers(self.road_pub.topic_name)
         if roads > 1:
             self.get_logger().warning(f'{roads - 1} other publisher(s) on {self.road_pub.topic_name}: another road '
                                       'is running; waiting for it to stop', throttle_duration_sec=10.0)
             return False
-        missing = self._blind_spots()
+        missing = self._blind_spots(ready)
         if missing:
             if now - self._waiting_since < self.get_parameter('report_timeout_s').value:
                 return False
             if not self._warned_start:
                 self._warned_start = True
-                self.get_logger().warning(f'starting without the progress of {", ".join(missing)} '
-                                          '(report_timeout_s passed)')
+                self.get_logger().warning(f'starting without {", ".join(missing)}: not ready within '
+                                          'report_timeout_s')
         return True
 
     def _blocks_due(self) -> int:
@@ -312,10 +317,11 @@ class RoadProfileNode(Node):
     def _start_ride(self):
         self._take_reports()
         self._first_block_wall = time.monotonic()
-        publishers = self._progress_publishers()
-        self.members.start_ride(self._first_block_wall, publishers)
+        self.members.start_ride(self._first_block_wall, self._progress_publishers())
+        holders = [r.label for r in self.members.reporters.values() if r.holds] + \
+            [f'{n} silent publisher(s) of {topic}' for topic, n in self.members.pending.items() if n]
         self.get_logger().info(f'driving: {self.road_pub.get_subscription_count()} subscriber(s), pacing on '
-                               f'{sum(publishers.values())} progress publisher(s)')
+                               + (', '.join(holders) or 'nobody'))
 
     def _block_index(self) -> int:
         return -(-self.road.index // self.get_parameter('block_size').value)

@@ -64,7 +64,8 @@ class RideSession:
         return stamp_s is None or self._recorder_progress >= stamp_s - 1e-6
 
     def _on_recorder(self, msg: Header):
-        self._recorder_progress = max(self._recorder_progress, seconds(msg.stamp))
+        if not contract.parse_progress_frame(msg.frame_id)[1]:           # a report (not ready, left)
+            self._recorder_progress = max(self._recorder_progress, seconds(msg.stamp))
 
     def spin(self, seconds: float):
         self.executor.spin_once(timeout_sec=seconds)
@@ -134,6 +135,8 @@ class DriveClock:
         # the latched report of the drive before (the same road ends at the same stamp) was sent
         # before this drive's first sample: it is not this drive's end
         wall = info['source_timestamp'] * 1e-9
+        if contract.parse_progress_frame(msg.frame_id)[1]:
+            return                                  # ready or left: not a report
         if self.last_stamp_s is not None and self.last_wall is None and self.first_wall is not None \
                 and wall >= self.first_wall and seconds(msg.stamp) >= self.last_stamp_s - 1e-6:
             self.last_wall = wall
