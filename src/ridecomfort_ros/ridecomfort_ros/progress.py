@@ -14,8 +14,8 @@ The road node in fast mode paces on these reports (:mod:`ridecomfort_ros.contrac
 * repeats its latest message every ``PROGRESS_HEARTBEAT_S`` of wall time while it lives (a
   heartbeat), so the road can tell a consumer that is gone (killed: DDS keeps its publisher
   matched for its lease, some 20 s) from one with nothing new to say;
-* after :meth:`reset` (a new ride: the old value means nothing in it) is ready again until its
-  next value;
+* after :meth:`reset` (a new ride: the old value means nothing in it) says ready (or waiting)
+  again until its next value;
 * says when it leaves (:meth:`leave`, from the node's ``destroy_node``), so the road stops
   waiting for it at once.
 """

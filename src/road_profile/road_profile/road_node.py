@@ -29,7 +29,8 @@ first sample whatever order the nodes start in.
 
 Mode ``fast`` publishes as fast as the graph consumes it. Every consumer reports the ride time
 it has processed on its ``~/progress`` (std_msgs/Header, latched, ``header.frame_id`` = the
-reporter's identity; ``pace_topics`` names the topics). The road stays at most ``max_lead_s`` of
+reporter's identity, and before its first report whether it is waiting for its inputs or ready;
+``pace_topics`` names the topics). The road stays at most ``max_lead_s`` of
 ride time, and at most ``max_lead_samples`` samples, ahead of the slowest consumer that holds it
 (:mod:`road_profile.pacing`):
 
@@ -42,8 +43,9 @@ ride time, and at most ``max_lead_samples`` samples, ahead of the slowest consum
   ride; before that, the ride goes on unchanged;
 * a consumer that leaves cleanly releases it at once; one whose reports and heartbeats stop
   (killed) after ``liveliness_timeout_s`` of wall time (a warning names it and its last
-  progress). That is the longest the road stalls on a consumer that has gone; DDS alone would
-  keep a killed process's publisher matched for its lease (Fast DDS: some 20 s).
+  progress). That is the longest the road stalls on a consumer that has gone (one there at the
+  start that never reported: ``report_timeout_s``); DDS alone would keep a killed process's
+  publisher matched for its lease (Fast DDS: some 20 s).
 
 Why that is enough for zero loss: every message a member has not yet taken lies within the
 lead, so a queue of each stream that holds more than the lead (plus one block) never
