@@ -157,7 +157,9 @@ class HalfCarModelNode(Node):
         self.progress = ProgressReporter(self, ready=lambda: self.road_sub.get_publisher_count() > 0)
         self.tf_pub = self.tf_static_pub = None
         if self.get_parameter('publish_tf').value:
-            self.tf_pub = self.create_publisher(TFMessage, contract.TF, 100)
+            # as deep as the streams: a sample a recorder missed in transit is re-sent from the
+            # publisher's history, which must hold the road's lead of /tf (tf2's usual 100 does not)
+            self.tf_pub = self.create_publisher(TFMessage, contract.TF, q)
             self.tf_static_pub = self.create_publisher(TFMessage, contract.TF_STATIC, contract.LATCHED_QOS)
         self.road_sub = self.create_subscription(Path, self.get_parameter('road_topic').value, self._on_road,
                                                  contract.ROAD_QOS, raw=True)

@@ -22,8 +22,11 @@ Which consumers count is decided here, from the messages on their ``~/progress``
   value) and does not count;
 * **leaving**: a reporter that says goodbye stops holding at once; one that has reported and
   then falls silent (no report, no heartbeat) for ``liveliness_timeout_s`` stops holding with a
-  warning (killed: DDS would keep its publisher matched for its whole lease, some 20 s); a
-  progress topic without publisher releases all of its reporters. Any of them holds again from
+  warning (killed: DDS would keep its publisher matched for its whole lease, some 20 s). That
+  silence is counted in the road's own running time (at most ``MAX_STEP_S`` per look), so a
+  road that was itself held up (a busy executor, a starved process) does not take everyone for
+  lost before it has taken what they sent meanwhile. A progress topic without publisher
+  releases all of its reporters. Any of them holds again from
   its next report. Reports without identity (other tools) hold while their topic has a
   publisher, as they send no heartbeats.
 """
@@ -35,7 +38,10 @@ import dataclasses
 import math
 from typing import Callable
 
-from ridecomfort_ros.contract import PROGRESS_LEFT, PROGRESS_WAITING, parse_progress_frame
+from ridecomfort_ros.contract import PROGRESS_HEARTBEAT_S, PROGRESS_LEFT, PROGRESS_WAITING, parse_progress_frame
+
+#: Most of the road's running time (s) one look at the reporters counts for liveliness.
+MAX_STEP_S = PROGRESS_HEARTBEAT_S
 
 
 @dataclasses.dataclass
@@ -45,7 +51,7 @@ class Reporter:
     key: str                    # its identity, or its topic (a report without identity)
     topic: str
     identified: bool
-    heard: float                # monotonic s of its last message
+    heard: float                # the road's running time (s, PaceMembers.awake) of its last message
     state: str = ''             # of its last message: '' (a report), waiting, ready
     holds: bool = False         # holds the road in this ride
     reached: float = -math.inf  # its latest progress in this ride, s (-inf: none yet)
@@ -74,11 +80,21 @@ class PaceMembers:
         self.ride_start: float | None = None
         #: what happened, for the node's tests and status: (event, label) in order
         self.history: list[tuple[str, str]] = []
+        #: the road's running time, s: wall time, at most MAX_STEP_S per call
+        self.awake = 0.0
+        self._last_now: float | None = None
+
+    def _advance(self, now: float) -> float:
+        if self._last_now is not None:
+            self.awake += min(max(now - self._last_now, 0.0), MAX_STEP_S)
+        self._last_now = now
+        return self.awake
 
     def report(self, topic: str, frame_id: str, t: float, published_t: float, now: float) -> None:
         """A message on ``topic`` (stamp ``t`` s); the ride has published up to ``published_t``."""
         identity, state = parse_progress_frame(frame_id)
         key = identity or topic
+        awake = self._advance(now)
         r = self.reporters.get(key)
         if state == PROGRESS_LEFT:
             if r is not None:
@@ -87,11 +103,11 @@ class PaceMembers:
                     self._note('left', r.label, f'{r.label} left: no longer pacing on it')
             return
         if r is None:
-            r = self.reporters[key] = Reporter(key, topic, bool(identity), now)
+            r = self.reporters[key] = Reporter(key, topic, bool(identity), awake)
             if self.ride_start is not None and self.pending.get(topic, 0) > 0:
                 self.pending[topic] -= 1             # one of the ride start's, heard only now
                 r.holds = not state                  # (a report, of this ride or the one before)
-        r.heard, r.state = now, state
+        r.heard, r.state = awake, state
         if not state and t <= published_t + 1e-9:
             if not r.holds and self.ride_start is not None:
                 self._note('joined', r.label, f'{r.label} joined the ride at t = {t:.3f} s: pacing on it too')
@@ -99,15 +115,16 @@ class PaceMembers:
 
     def ready(self, now: float) -> list[Reporter]:
         """The consumers a ride starting now would hold for: heard, alive, not waiting."""
+        awake = self._advance(now)
         return [r for r in self.reporters.values() if r.state != PROGRESS_WAITING
-                and (not r.identified or now - r.heard <= self.liveliness_timeout_s)]
+                and (not r.identified or awake - r.heard <= self.liveliness_timeout_s)]
 
     def start_ride(self, now: float, publishers: dict[str, int]) -> None:
         """The ride's first block goes out now; ``publishers``: progress topic -> publishers."""
         self.ride_start = now
         holding = {r.key for r in self.ready(now)}
         for key, r in list(self.reporters.items()):
-            if r.identified and now - r.heard > self.liveliness_timeout_s:
+            if r.identified and self.awake - r.heard > self.liveliness_timeout_s:
                 del self.reporters[key]               # a leftover of the ride before, gone quiet
             else:
                 r.holds, r.reached = key in holding, -math.inf
@@ -126,17 +143,18 @@ class PaceMembers:
         yet (the road stays at the lead from the start), None if nobody holds the road.
         ``publishers``: progress topic -> its publishers."""
         waited = now - self.ride_start if self.ride_start is not None else 0.0
+        awake = self._advance(now)
         for key, r in list(self.reporters.items()):
             if not publishers.get(r.topic, 0):
                 del self.reporters[key]
                 if r.holds:
                     self._note('left', r.label, f'{r.label}: no publisher on {r.topic} any more, no longer pacing '
                                'on it')
-            elif r.identified and now - r.heard > self.liveliness_timeout_s and (r.reached > -math.inf
-                                                                                   or not r.holds):
+            elif r.identified and awake - r.heard > self.liveliness_timeout_s and (r.reached > -math.inf
+                                                                                     or not r.holds):
                 del self.reporters[key]                # gone (a holder that had reported: with a warning)
                 if r.holds:
-                    self._note('lost', r.label, f'nothing from {r.label} for {now - r.heard:.1f} s '
+                    self._note('lost', r.label, f'nothing from {r.label} for {awake - r.heard:.1f} s '
                                f'(liveliness_timeout_s {self.liveliness_timeout_s:g} s), last at t = {r.reached:.3f} '
                                's: no longer pacing on it (stopped or killed?)', warning=True)
             elif r.holds and r.reached == -math.inf and waited >= self.report_timeout_s:

@@ -191,7 +191,8 @@ class RoadProfileNode(Node):
         self.road = RoadSource(p['source'], from_kmh(p['speed_kmh']), p['sample_rate_hz'], p['length_m'],
                                p['road_class'], p['gd_n0'], p['w'], p['seed'], p['file'])
         self.road_pub = self.create_publisher(Path, contract.ROAD_PROFILE, contract.ROAD_QOS)
-        self.clock_pub = self.create_publisher(Clock, contract.CLOCK, 10)
+        # one per block, as deep as road/profile: a message missed in transit is re-sent from it
+        self.clock_pub = self.create_publisher(Clock, contract.CLOCK, contract.ROAD_QOS)
         self.members = PaceMembers(self.get_parameter('report_timeout_s').value,
                                    self.get_parameter('liveliness_timeout_s').value,
                                    info=self.get_logger().info, warn=self.get_logger().warning)

@@ -50,6 +50,14 @@ def test_the_consumers_ready_at_the_start_hold_it_until_they_report_later_ones_o
     assert m.reached(1.8, {**ALL, COMFORT: 2}) == 1.0
 
 
+def look(m, start, end, publishers=ALL, step=0.05):
+    """The road looking at its consumers every ``step`` s from ``start`` to ``end``: the last
+    answer. (Silence counts in the road's running time, so it has to look.)"""
+    for now in [start + step * i for i in range(round((end - start) / step) + 1)]:
+        reached = m.reached(now, publishers)
+    return reached
+
+
 def test_a_clean_leave_releases_at_once_a_killed_one_after_the_liveliness_timeout():
     m, said = members(liveliness_timeout_s=3.0)
     m.start_ride(0.0, {})
@@ -57,19 +65,25 @@ def test_a_clean_leave_releases_at_once_a_killed_one_after_the_liveliness_timeou
         m.report(VEH, progress_frame(VEHICLE), 5.0, 6.0, now)
         m.report(REC, progress_frame(A), 1.0, 6.0, now)
         m.report(REC, progress_frame(B), 2.0, 6.0, now)
-    assert m.reached(2.0, ALL) == 1.0
-    m.report(REC, progress_frame(A, PROGRESS_LEFT), 1.0, 6.0, 2.1)          # stopped (SIGINT)
-    assert m.reached(2.1, ALL) == 2.0                                      # at once; its publisher lingers
+        assert look(m, now, now + 0.9) == 1.0
+    m.report(REC, progress_frame(A, PROGRESS_LEFT), 1.0, 6.0, 2.95)         # stopped (SIGINT)
+    assert m.reached(2.95, ALL) == 2.0                                     # at once; its publisher lingers
     # b is killed: no more heartbeats, DDS keeps its publisher; the vehicle goes on reporting
-    for now in (3.0, 4.0, 5.0):
+    for now in (3.0, 4.0):
         m.report(VEH, progress_frame(VEHICLE), 5.0, 6.0, now)
-    assert m.reached(5.0, ALL) == 2.0                                      # 3.0 s after its last: still
-    assert m.reached(5.1, ALL) == 5.0                                      # then released, with a warning
+        assert look(m, now, now + 0.95) == 2.0                             # up to 3.0 s after its last
+    assert look(m, 5.0, 5.2) == 5.0                                        # then released, with a warning
     assert [e for e, _ in m.history] == ['joined'] * 3 + ['left', 'lost']
     assert any(text.startswith(f'W nothing from {B}') and 'last at t = 2.000 s' in text for text in said)
     # back again (it was only stuck): it holds from its next report
     m.report(REC, progress_frame(B), 2.5, 6.0, 6.0)
     assert m.reached(6.0, ALL) == 2.5
+    # the road itself held up for 5 s (a starved process): nobody is taken for lost before it has
+    # looked for a while and taken what they sent meanwhile
+    assert m.reached(11.0, ALL) == 2.5
+    m.report(REC, progress_frame(B), 2.5, 6.0, 11.1)
+    m.report(VEH, progress_frame(VEHICLE), 5.0, 6.0, 11.1)
+    assert look(m, 11.1, 13.0) == 2.5 and len(m.history) == 6
 
 
 def test_silent_ones_stop_holding_after_report_timeout_and_reports_without_identity_keep_holding():
