@@ -45,9 +45,36 @@ OPTIMIZER_RESULT = '~/result'
 #: processed everything: ``header.stamp`` = that time. The road node in fast mode stays at most
 #: ``max_lead_s`` (and ``max_lead_samples``) of ride ahead of the slowest consumer that reports,
 #: which bounds every queue on the way (see road_profile.road_node).
+#:
+#: ``header.frame_id`` says who reports: an identity unique to the node instance (its fully
+#: qualified name, ``#`` and a random tag: ``/bag_recorder#3fa2c91e``), so that two recorders a
+#: user starts by hand, both ``/bag_recorder``, are paced on separately, followed by a state
+#: for a message that is not a report: ``PROGRESS_WAITING`` (its input subscriptions have not
+#: matched yet), ``PROGRESS_READY`` (they have; nothing processed in this ride yet) or
+#: ``PROGRESS_LEFT`` (it leaves, with the stamp it last reported; the others carry 0). The
+#: suite's reporters (:class:`ridecomfort_ros.progress.ProgressReporter`) repeat their latest
+#: message at least every ``PROGRESS_HEARTBEAT_S`` (wall time) while they live. An empty
+#: frame_id is a report of a tool without identity, which the road keys by its topic.
 PROGRESS = '~/progress'
 #: The consumers' progress topics as the road node names them (relative: in its namespace).
 PACE_TOPICS = ('halfcar_model/progress', 'comfort_eval/progress', 'bag_recorder/progress')
+#: Longest wall time (s) between two messages of a live reporter (report or heartbeat).
+PROGRESS_HEARTBEAT_S = 0.25
+#: The states of a progress message that is not a report (after the identity and a space).
+PROGRESS_WAITING, PROGRESS_READY, PROGRESS_LEFT = 'waiting', 'ready', 'left'
+
+
+def progress_frame(identity: str, state: str = '') -> str:
+    """The ``header.frame_id`` of a progress message of ``identity`` ('' = a report)."""
+    return f'{identity} {state}' if state else identity
+
+
+def parse_progress_frame(frame_id: str) -> tuple[str, str]:
+    """(identity, state) of a progress message's ``header.frame_id``: state '' for a report, else
+    PROGRESS_WAITING, PROGRESS_READY or PROGRESS_LEFT; identity '' for a tool without one."""
+    identity, _, state = frame_id.partition(' ')
+    return identity, state
+
 
 #: What a recorder of the suite records by default: every topic under these; the relative ones
 #: in the recorder's namespace (``/car1/vehicle/...`` for a recorder in ``/car1``).
@@ -109,7 +136,9 @@ def qualified(topic: str, namespace: str = '/') -> str:
 #:   STATUS_QOS  metrics and status, one message per data-second;
 #:   SENSOR_QOS  a subscription that a best-effort sensor driver (SensorDataQoS) can feed;
 #:   PACE_QOS    (old) subscriptions to pace topics of other types;
-#:   PROGRESS_QOS a consumer's ~/progress: the latest value is what counts (latched).
+#:   PROGRESS_QOS a consumer's ~/progress: the latest value is what counts (latched);
+#:   PROGRESS_WATCH_QOS the road's subscriptions to them: deep enough that the interleaved
+#:               reports of several reporters on one topic (two recorders) are all taken.
 _PROFILES = {
     'STREAM_QOS': (2000, 'reliable', 'volatile'),
     'ROAD_QOS': (200, 'reliable', 'volatile'),
@@ -118,6 +147,7 @@ _PROFILES = {
     'SENSOR_QOS': (5000, 'best_effort', 'volatile'),
     'PACE_QOS': (50, 'reliable', 'volatile'),
     'PROGRESS_QOS': (1, 'reliable', 'transient_local'),
+    'PROGRESS_WATCH_QOS': (100, 'reliable', 'transient_local'),
 }
 
 
