@@ -6,7 +6,8 @@ Laid out as ``ros2 bag record -s mcap`` (Jazzy) writes it (see ``docs/bag_format
   ``_1.mcap``, ... when splitting by size or duration;
 * MCAP header profile ``ros2``; chunked (768 KiB by default), chunk compression off by
   default (``'zstd'``/``'lz4'`` optional); message indexes, chunk indexes, statistics,
-  repeated schemas/channels, metadata index and summary offsets all written;
+  repeated schemas/channels, metadata index and summary offsets all written
+  (:mod:`ride_bag.mcapwrite`);
 * one ``ros2msg`` schema per type holding the concatenated definition, one ``cdr`` channel
   per topic with ``offered_qos_profiles`` (v9 YAML string) and ``topic_type_hash``;
 * messages keep the raw CDR bytes, ``log_time`` = receive time, ``publish_time`` = source
@@ -15,10 +16,14 @@ Laid out as ``ros2 bag record -s mcap`` (Jazzy) writes it (see ``docs/bag_format
   (final state), also at every split; ``metadata.yaml`` written at close via a temporary
   file and a rename.
 
-Crash safety: the open chunk is finished and flushed to the OS every ``flush_period_s``
-(and whenever it reaches ``chunk_size``), so a killed process loses at most the messages of
-the last period; everything before is in complete chunks that :class:`ride_bag.reader.BagReader`
-recovers from the unfinished file.
+Crash safety: a message is in the OS's hands (the page cache, which survives the process)
+at most ``flush_period_s`` of wall time after :meth:`BagWriter.write` took it. The open chunk
+is written out when it reaches ``chunk_size``, when a write finds the period of its oldest
+message over, and by a deadline thread of the writer's own when no write comes (a busy or
+stalled caller cannot hold it back: the thread needs only the GIL, for a few microseconds).
+A killed process therefore loses at most the messages of the last period; everything before
+is in complete chunks that :class:`ride_bag.reader.BagReader` reads from the unfinished file
+and :func:`ride_bag.repair.repair_bag` rewrites as a complete bag.
 """
 
 from __future__ import annotations
@@ -26,27 +31,25 @@ from __future__ import annotations
 import dataclasses
 import os
 from pathlib import Path
+import threading
 import time
 from typing import Iterable
 
-from mcap.writer import CompressionType, IndexType, Writer as McapWriter
-
 from . import definitions, qos as qos_mod
 from .cdr import serialize
-from .errors import BagError, BagExistsError
+from .errors import BagError, BagExistsError, WriteError
+from .mcapwrite import COMPRESSIONS, MESSAGE_HEAD, ChunkWriteError, McapWriter
 from .metadata import INT64_MAX, BagMetadata, FileInformation, TopicMetadata
 
 try:
     from importlib.metadata import version as _pkg_version
-    _LIBRARY = f'ride_bag/0.1.0; mcap-python/{_pkg_version("mcap")}'
+    _LIBRARY = f'ride_bag/{_pkg_version("ride_bag")}'
 except Exception:   # pragma: no cover - metadata missing in odd installs
-    _LIBRARY = 'ride_bag/0.1.0; mcap-python'
+    _LIBRARY = 'ride_bag'
 
 DEFAULT_CHUNK_SIZE = 768 * 1024          # the mcap C++ default rosbag2 uses
 MIN_SPLIT_SIZE = 1024                    # rosbag2's minimum for the mcap storage
-_COMPRESSION = {'': CompressionType.NONE, 'none': CompressionType.NONE,
-                'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4}
-_MESSAGE_RECORD_OVERHEAD = 1 + 8 + 2 + 4 + 8 + 8   # opcode, length, fixed Message fields
+_MESSAGE_RECORD_OVERHEAD = MESSAGE_HEAD.size
 
 
 @dataclasses.dataclass
@@ -57,7 +60,7 @@ class _Topic:
     type_hash: str
     encoding: str
     definition: str
-    count: int = 0
+    count: int = 0                       # messages in the files closed before the open one
     channel_id: int = 0
 
 
@@ -77,18 +80,21 @@ class BagWriter:
         bytes (0 = off; at least 1024).
     :param max_bag_duration_ns: split once a message is more than this after the file's first
         message (0 = off).
-    :param flush_period_s: finish the open chunk and hand it to the OS at least this often
-        (0 = only when a chunk is full).
+    :param flush_period_s: hand every message to the OS at most this long (wall time) after it
+        was written (0 = only when a chunk is full); see the module docstring.
     :param fsync: also ``os.fsync`` at each flush (survives power loss, costs I/O).
     :param custom_data: ``custom_data`` of metadata.yaml (str -> str).
     :param ros_distro: ``ros_distro`` of metadata.yaml.
+
+    Thread-safe: writes, flushes and the deadline thread take one lock.
     """
 
     def __init__(self, output: str | os.PathLike, *, chunk_size: int = DEFAULT_CHUNK_SIZE,
                  compression: str = '', max_bag_size: int = 0, max_bag_duration_ns: int = 0,
                  flush_period_s: float = 1.0, fsync: bool = False,
                  custom_data: dict | None = None, ros_distro: str = 'jazzy'):
-        if compression not in _COMPRESSION:
+        compression = '' if compression == 'none' else compression
+        if compression not in COMPRESSIONS:
             raise ValueError(f"compression must be '', 'zstd' or 'lz4', got {compression!r}")
         if chunk_size <= 0:
             raise ValueError('chunk_size must be > 0')
@@ -96,23 +102,34 @@ class BagWriter:
             raise ValueError(f'max_bag_size must be 0 (off) or >= {MIN_SPLIT_SIZE} bytes')
         if max_bag_duration_ns < 0:
             raise ValueError('max_bag_duration_ns must be >= 0')
+        if flush_period_s < 0:
+            raise ValueError('flush_period_s must be >= 0')
         self.path = Path(output).absolute()
         if os.path.lexists(self.path):
             raise BagExistsError(f'{self.path} already exists; a bag is never overwritten')
         self._chunk_size = int(chunk_size)
-        self._compression = compression if compression != 'none' else ''
+        self._compression = compression
         self._max_size = int(max_bag_size)
         self._max_duration = int(max_bag_duration_ns)
+        self._split = bool(self._max_size or self._max_duration)
         self._flush_period = float(flush_period_s)
         self._fsync = bool(fsync)
         self._topics: dict[str, _Topic] = {}
         self._schema_ids: dict[str, int] = {}
         self._meta = BagMetadata(custom_data=dict(custom_data) if custom_data else None,
                                  ros_distro=ros_distro)
-        self._file = None
+        self._fd = -1
         self._mcap: McapWriter | None = None
-        self._pending = 0
-        self._last_flush = time.monotonic()
+        self._file_first: int | None = None      # smallest log time in the open file
+        self._closed_files: list[FileInformation] = []
+        self._lock = threading.Lock()
+        self._wake = threading.Condition(self._lock)
+        self._deadline: float | None = None       # monotonic s by which the open chunk goes out
+        self._thread: threading.Thread | None = None
+        self._errors: list[WriteError] = []        # the deadline thread's, not raised yet
+        #: messages handed to the OS (in finished chunks), and how many flushes did it
+        self.flushed_count = 0
+        self.flushes = 0
         self._closed = False
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -132,13 +149,28 @@ class BagWriter:
 
     @property
     def message_count(self) -> int:
-        return self._meta.message_count
+        m = self._mcap
+        open_file = m.message_count + m.pending if m is not None else 0
+        return sum(f.message_count for f in self._closed_files) + open_file
 
     @property
     def metadata(self) -> BagMetadata:
         """The bag's metadata as it stands (final after :meth:`close`)."""
-        self._update_topics()
-        return self._meta
+        with self._lock:
+            self._update_meta()
+            return self._meta
+
+    @property
+    def custom_data(self) -> dict:
+        return dict(self._meta.custom_data or {})
+
+    def update_custom_data(self, values: dict) -> None:
+        """Set ``custom_data`` keys (str -> str), keeping the others; they go into the final
+        ``rosbag2`` record and metadata.yaml at close."""
+        with self._lock:
+            data = dict(self._meta.custom_data or {})
+            data.update({str(k): str(v) for k, v in values.items()})
+            self._meta.custom_data = data
 
     def has_topic(self, name: str) -> bool:
         return name in self._topics
@@ -165,8 +197,11 @@ class BagWriter:
             type_hash = definitions.type_hash(type_name)
         topic = _Topic(name=name, type=type_name, offers=[qos_mod.normalize_offer(o) for o in offered_qos],
                        type_hash=type_hash or '', encoding=encoding, definition=text)
-        self._topics[name] = topic
-        self._register(topic)
+        with self._lock:
+            self._topics[name] = topic
+            self._register(topic)
+            if self._flush_period and self._deadline is None:
+                self._arm()      # the channel reaches the file even before a message does
 
     def write(self, topic: str, data: bytes, log_time_ns: int,
               publish_time_ns: int | None = None) -> None:
@@ -177,55 +212,90 @@ class BagWriter:
             raise BagError(f'topic {topic} was not added')
         if log_time_ns < 0:
             raise ValueError('log_time_ns must be >= 0')
-        if not publish_time_ns:
-            publish_time_ns = log_time_ns
-        f = self._meta.files[-1]
-        if (self._max_size and self._file.tell() + self._pending >= self._max_size
-                and f.message_count) or \
-                (self._max_duration and f.message_count
-                 and log_time_ns - f.starting_time_ns > self._max_duration):
-            self._split()
-            t = self._topics[topic]
-            f = self._meta.files[-1]
-        self._mcap.add_message(channel_id=t.channel_id, log_time=log_time_ns, data=data,
-                               publish_time=publish_time_ns, sequence=0)
-        t.count += 1
-        self._count(f, log_time_ns)
-        self._pending += len(data) + _MESSAGE_RECORD_OVERHEAD
-        if self._pending >= self._chunk_size:
-            self.flush()
-        elif self._flush_period and time.monotonic() - self._last_flush >= self._flush_period:
-            self.flush()
+        with self._lock:
+            self._raise_deferred()
+            if self._split:
+                self._maybe_split(log_time_ns)
+            m = self._mcap
+            m.add_message(t.channel_id, log_time_ns, publish_time_ns or log_time_ns, data)
+            self._after_write(m)
+
+    def write_many(self, topic: str, datas, log_times, publish_times) -> None:
+        """Append several messages of one topic (equal-length sequences; a publish time of 0 or
+        None is the log time): :meth:`write` in a loop, at a fraction of its cost."""
+        t = self._topics.get(topic)
+        if t is None or self._closed:
+            self._check_open()
+            raise BagError(f'topic {topic} was not added')
+        if not datas:
+            return
+        if min(log_times) < 0:
+            raise ValueError('log_time_ns must be >= 0')
+        publish_times = [p or lg for p, lg in zip(publish_times, log_times)]
+        with self._lock:
+            self._raise_deferred()
+            if self._split:    # checked before each message, as rosbag2 does
+                for data, log, pub in zip(datas, log_times, publish_times):
+                    self._maybe_split(log)
+                    self._mcap.add_message(t.channel_id, log, pub, data)
+                    self._after_write(self._mcap)
+                return
+            m = self._mcap
+            m.add_messages(t.channel_id, datas, log_times, publish_times)
+            self._after_write(m)
 
     def write_message(self, topic: str, msg, log_time_ns: int,
                       publish_time_ns: int | None = None) -> None:
         """Serialise an rclpy message (cut to its exact CDR length) and :meth:`write` it."""
         self.write(topic, serialize(msg), log_time_ns, publish_time_ns)
 
+    def add_metadata(self, name: str, data: dict) -> None:
+        """An MCAP Metadata record (str -> str) in the data section, between chunks (the open
+        chunk is written out first): state that must survive a crash, such as the recorder's
+        loss counters."""
+        self._check_open()
+        with self._lock:
+            self._raise_deferred()
+            self._flush_locked()         # the open chunk first (its own error, its messages)
+            try:
+                self._mcap.add_metadata(name, {str(k): str(v) for k, v in data.items()})
+            except OSError as e:
+                raise WriteError(f'{self.path.name}: a metadata record could not be written '
+                                 f'({e.strerror or e})', {}) from None
+            self._flushed()
+
     def poll(self) -> None:
-        """Flush if the flush period has elapsed (call from a timer when messages may stop)."""
-        if not self._closed and self._flush_period and self._pending and \
-                time.monotonic() - self._last_flush >= self._flush_period:
-            self.flush()
+        """Flush if the open chunk's deadline has passed (the deadline thread does this too)."""
+        with self._lock:
+            if not self._closed and self._deadline is not None and \
+                    time.monotonic() >= self._deadline:
+                self._flush_locked()
 
     def flush(self) -> None:
         """Finish the open chunk and hand everything written so far to the OS."""
-        if self._closed:
-            return
-        self._mcap.flush()
-        if self._fsync:
-            os.fsync(self._file.fileno())
-        self._pending = 0
-        self._last_flush = time.monotonic()
+        with self._lock:
+            if not self._closed:
+                self._flush_locked()
+                self._raise_deferred()
 
     def close(self) -> None:
         """Finish the file (final metadata record, summary, footer) and write metadata.yaml."""
-        if self._closed:
-            return
-        self._closed = True
-        self._close_file()
-        self._update_topics()
-        self._meta.write(self.path)
+        with self._lock:
+            if self._closed:
+                return
+            self._closed = True
+            self._wake.notify_all()
+            thread = self._thread
+        if thread is not None:
+            thread.join()
+        with self._lock:
+            try:
+                self._flush_locked()
+            finally:
+                self._close_file()
+                self._update_meta()
+                self._meta.write(self.path)
+                self._raise_deferred()
 
     def __enter__(self):
         return self
@@ -233,78 +303,174 @@ class BagWriter:
     def __exit__(self, *exc):
         self.close()
 
-    # -- internals --------------------------------------------------------------------------
+    # -- internals (the lock held) ----------------------------------------------------------
     def _check_open(self):
         if self._closed:
             raise BagError(f'bag {self.path} is closed')
 
-    def _count(self, f: FileInformation, t: int) -> None:
-        m = self._meta
-        if f.message_count == 0:
-            f.starting_time_ns, f.duration_ns = t, 0
-        else:
-            start = min(f.starting_time_ns, t)
-            end = max(f.starting_time_ns + f.duration_ns, t)
-            f.starting_time_ns, f.duration_ns = start, end - start
-        f.message_count += 1
-        if m.message_count == 0:
-            m.starting_time_ns, m.duration_ns = t, 0
-        else:
-            start = min(m.starting_time_ns, t)
-            end = max(m.starting_time_ns + m.duration_ns, t)
-            m.starting_time_ns, m.duration_ns = start, end - start
-        m.message_count += 1
+    def _after_write(self, m: McapWriter) -> None:
+        if m.pending_bytes >= self._chunk_size:
+            self._flush_locked()
+        elif self._flush_period:
+            if self._deadline is None:
+                self._arm()
+            elif time.monotonic() >= self._deadline:
+                self._flush_locked()
 
-    def _update_topics(self) -> None:
-        self._meta.topics = [
+    def _arm(self) -> None:
+        """Start the open chunk's flush period (the deadline thread started on first use)."""
+        self._deadline = time.monotonic() + self._flush_period
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._deadline_loop, daemon=True,
+                                            name=f'flush {self.path.name}')
+            self._thread.start()
+        else:
+            self._wake.notify()
+
+    def _deadline_loop(self) -> None:
+        """The deadline thread: writes the open chunk out when its oldest message is
+        ``flush_period`` old, whether or not more writes come."""
+        with self._lock:
+            while not self._closed:
+                if self._deadline is None:
+                    self._wake.wait()
+                    continue
+                delay = self._deadline - time.monotonic()
+                if delay > 0:
+                    self._wake.wait(delay)
+                else:
+                    self._flush_locked()
+
+    def _flush_locked(self) -> None:
+        try:
+            self._mcap.finish_chunk()
+            if self._fsync:
+                os.fsync(self._fd)
+        except ChunkWriteError as e:
+            self._flushed()
+            by_id = {t.channel_id: t.name for t in self._topics.values()}
+            error = WriteError(f'{self.path.name}: a chunk could not be written ({e}); '
+                               f'{sum(e.lost.values())} messages lost',
+                               {by_id.get(cid, str(cid)): n for cid, n in e.lost.items()})
+            if threading.current_thread() is self._thread:
+                self._errors.append(error)       # raised by the next call of the writer's user
+                return
+            raise error from None
+        self._flushed()
+
+    def _raise_deferred(self) -> None:
+        """A chunk the deadline thread could not write: raised to the writer's user."""
+        if self._errors:
+            errors, self._errors = self._errors, []
+            lost: dict[str, int] = {}
+            for e in errors:
+                for topic, n in e.lost.items():
+                    lost[topic] = lost.get(topic, 0) + n
+            raise WriteError(str(errors[-1]) if len(errors) == 1 else
+                             f'{len(errors)} chunks could not be written, the last: {errors[-1]}',
+                             lost)
+
+    def _flushed(self) -> None:
+        self._deadline = None
+        self.flushed_count = self.message_count
+        self.flushes += 1
+
+    def _maybe_split(self, log_time_ns: int) -> None:
+        m = self._mcap
+        if m.message_count + m.pending:
+            if (self._max_size and m.position + m.pending_bytes >= self._max_size) or \
+                    (self._max_duration and log_time_ns - self._file_first > self._max_duration):
+                self._close_file()
+                self._open_file()
+        if self._max_duration and (self._file_first is None or log_time_ns < self._file_first):
+            self._file_first = log_time_ns
+
+    def _file_information(self) -> FileInformation:
+        """The open file's entry of metadata.yaml, from its chunks and the open one."""
+        m = self._mcap
+        info = FileInformation(path=self._meta.relative_file_paths[-1])
+        lo, hi = m.start_ns, m.end_ns
+        span = m.pending_span()
+        if span is not None:
+            lo = span[0] if lo is None else min(lo, span[0])
+            hi = span[1] if hi is None else max(hi, span[1])
+        info.message_count = m.message_count + m.pending
+        if lo is not None:
+            info.starting_time_ns, info.duration_ns = lo, hi - lo
+        return info
+
+    def _topic_counts(self) -> dict[int, int]:
+        m = self._mcap
+        counts = dict(m.channel_counts)
+        for cid, n in m.pending_counts().items():
+            counts[cid] = counts.get(cid, 0) + n
+        return counts
+
+    def _update_meta(self) -> None:
+        meta = self._meta
+        files = list(self._closed_files)
+        counts = {}
+        if self._mcap is not None:
+            files.append(self._file_information())
+            counts = self._topic_counts()
+        meta.files = files
+        meta.message_count = sum(f.message_count for f in files)
+        timed = [f for f in files if f.message_count]
+        if timed:
+            meta.starting_time_ns = min(f.starting_time_ns for f in timed)
+            meta.duration_ns = max(f.starting_time_ns + f.duration_ns for f in timed) - \
+                meta.starting_time_ns
+        else:
+            meta.starting_time_ns, meta.duration_ns = INT64_MAX, 0
+        meta.topics = [
             TopicMetadata(name=t.name, type=t.type, serialization_format='cdr',
                           offered_qos_profiles=list(t.offers), type_description_hash=t.type_hash,
-                          message_count=t.count)
+                          message_count=t.count + counts.get(t.channel_id, 0))
             for t in self._topics.values()]
 
     def _register(self, t: _Topic) -> None:
         schema_id = self._schema_ids.get(t.type)
         if schema_id is None:
-            schema_id = self._mcap.register_schema(t.type, t.encoding, t.definition.encode('utf-8'))
+            schema_id = self._mcap.add_schema(t.type, t.encoding, t.definition.encode('utf-8'))
             self._schema_ids[t.type] = schema_id
-        t.channel_id = self._mcap.register_channel(
+        t.channel_id = self._mcap.add_channel(
             t.name, 'cdr', schema_id,
             {'offered_qos_profiles': qos_mod.dump_offers(t.offers), 'topic_type_hash': t.type_hash})
 
     def _open_file(self) -> None:
         index = len(self._meta.relative_file_paths)
         name = f'{self.path.name}_{index}.mcap'
-        self._file = open(self.path / name, 'xb')
-        self._mcap = McapWriter(
-            self._file, chunk_size=1 << 62,   # chunks are cut here, see write()
-            compression=_COMPRESSION[self._compression], index_types=IndexType.ALL,
-            repeat_channels=True, repeat_schemas=True, use_chunking=True,
-            use_statistics=True, use_summary_offsets=True, enable_crcs=True)
-        self._mcap.start(profile='ros2', library=_LIBRARY)
+        self._fd = os.open(self.path / name, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        self._mcap = McapWriter(self._fd, profile='ros2', library=_LIBRARY,
+                                compression=self._compression)
         self._meta.relative_file_paths.append(name)
-        self._meta.files.append(FileInformation(path=name, starting_time_ns=INT64_MAX))
-        self._update_topics()
+        self._file_first = None
+        self._update_meta()
         if index == 0:   # rosbag2's initial state: no topics, no messages
-            initial = dataclasses.replace(self._meta, topics=[])
+            initial = dataclasses.replace(self._meta, topics=[], files=[
+                FileInformation(path=name)])
             self._mcap.add_metadata('rosbag2', {'serialized_metadata': initial.serialized()})
         else:
             self._mcap.add_metadata('rosbag2', {'serialized_metadata': self._meta.serialized()})
         self._schema_ids = {}
         for t in self._topics.values():
             self._register(t)
-        self._pending = 0
-        self.flush()
+        self._mcap.finish_chunk()
+        self._flushed()
 
     def _close_file(self) -> None:
-        self._mcap.flush()
-        self._update_topics()
-        self._mcap.add_metadata('rosbag2', {'serialized_metadata': self._meta.serialized()})
-        self._mcap.finish()
-        self._file.flush()
+        m = self._mcap
+        m.finish_chunk()
+        self._update_meta()
+        m.add_metadata('rosbag2', {'serialized_metadata': self._meta.serialized()})
+        m.finish()
         if self._fsync:
-            os.fsync(self._file.fileno())
-        self._file.close()
-
-    def _split(self) -> None:
-        self._close_file()
-        self._open_file()
+            os.fsync(self._fd)
+        os.close(self._fd)
+        self._closed_files.append(self._file_information())
+        counts = self._topic_counts()
+        for t in self._topics.values():
+            t.count += counts.get(t.channel_id, 0)
+        self._mcap = None
+        self._fd = -1
+        self._flushed()
