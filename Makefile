@@ -7,7 +7,7 @@ SETUP_INPUTS := tools/setup_venv.sh requirements.txt requirements-test.txt const
 	$(wildcard src/*/setup.py src/*/setup.cfg src/*/package.xml) \
 	tools/build_interfaces.sh tools/cmake/venv_wheel_fixups.cmake \
 	$(wildcard src/*/CMakeLists.txt src/*/msg/*.msg src/*/srv/*.srv src/*/action/*.action) \
-	$(wildcard tools/vendor/*/* tools/vendor/*/msg/*)
+	$(wildcard tools/vendor/*/* tools/vendor/*/msg/*) $(wildcard src/*/*/*.c)
 
 .PHONY: setup demo test bench soak build clean
 

@@ -84,6 +84,7 @@ recorded message).
 
 from __future__ import annotations
 
+from contextlib import ExitStack
 import datetime
 import math
 import os
@@ -91,22 +92,32 @@ import struct
 import time
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.exceptions import InvalidHandle
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.type_support import check_is_valid_msg_type
+from rclpy.waitable import NumberOfEntities, Waitable
 from rosgraph_msgs.msg import Clock as ClockMsg
 from ridecomfort_ros import contract
 from ridecomfort_ros.parameters import (NodeParameter, check_changes, check_startup,
                                         declare_parameters, string_list, values)
-from ridecomfort_ros.queued import take_queued
 from ridecomfort_ros.runtime import run
 from std_msgs.msg import Header
 
 from . import qos as qos_mod
+from .loss import COUNTERS, LOSSES, RECORD_NAME, TopicLoss, to_custom_data
 from .reader import message_class
-from .writer import DEFAULT_CHUNK_SIZE, MIN_SPLIT_SIZE, BagWriter
+from .writer import DEFAULT_CHUNK_SIZE, MIN_SPLIT_SIZE, BagWriter, WriteError
+
+try:     # the compiled take loop (built by make setup; rclpy's take without it)
+    from ._rcltake import Taker
+except ImportError:
+    Taker = None
 
 DEFAULT_PREFIXES = list(contract.RECORDED_PREFIXES)
 LOG_TIMES = ('receive', 'clock', 'header')
@@ -115,6 +126,8 @@ _STAMP = {0: struct.Struct('>iI'), 1: struct.Struct('<iI')}   # CDR big / little
 _LENGTH = {0: struct.Struct('>I'), 1: struct.Struct('<I')}
 #: header mode: messages kept until the first log time is known (latched ones before any stamp)
 UNTIMED_LIMIT = 10_000
+#: ~/statistics goes out at least this often (s), changed or not
+STATISTICS_HEARTBEAT_S = 1.0
 
 
 def _split_size(value) -> str | None:
@@ -231,18 +244,104 @@ class _Topic:
     """What the recorder keeps per recorded topic."""
 
     __slots__ = ('name', 'subscription', 'stamped', 'stream', 'count', 'last_data',
-                 'last_stamp', 'last_wall', 'active', 'stamp_at')
+                 'last_stamp', 'last_wall', 'active', 'stamp_at', 'received', 'lost', 'gaps',
+                 'dropped', 'taker', 'is_clock')
 
     def __init__(self, name: str, stamped: bool, stream: bool, stamp_at: int | None = None):
         self.name, self.stamped, self.stream = name, stamped, stream
         #: CDR offset of the stamp that dates a message in header mode (None: none)
         self.stamp_at = stamp_at if stamp_at is not None else (4 if stamped else None)
         self.subscription = None
-        self.count = 0            # messages written
+        self.count = 0            # messages handed to the writer
         self.last_data = b''      # the last message written (its stamp is read lazily)
         self.last_stamp: int | None = None
         self.last_wall = 0.0      # monotonic s of the last batch
         self.active = True        # has a publisher
+        self.received = 0         # messages taken from DDS
+        self.lost = 0             # DDS's message-lost total for the subscription
+        self.gaps: int | None = None   # missing publisher sequence numbers (compiled take only)
+        self.dropped = 0          # received, not written (before /clock, untimed limit)
+        self.taker = None         # the compiled take loop of the subscription (None: rclpy's)
+        self.is_clock = False
+
+    def loss(self, refused: int = 0) -> TopicLoss:
+        return TopicLoss(received=self.received, written=self.count - refused, lost=self.lost,
+                         gaps=self.gaps, dropped=self.dropped + refused)
+
+
+class _Subscription:
+    """A recording subscription: the rcl subscription and its event handlers (message lost,
+    incompatible QoS), without rclpy's per-message callback (see :class:`_Recording`)."""
+
+    def __init__(self, node: Node, cls, topic: str, qos: QoSProfile, on_lost):
+        check_is_valid_msg_type(cls)      # loads the type support, as create_subscription does
+        with node.handle:
+            self.handle = _rclpy.Subscription(node.handle, cls, topic, qos.get_c_qos_profile())
+        self.msg_type, self.qos_profile, self.topic = cls, qos, topic
+        self.event_handlers = SubscriptionEventCallbacks(message_lost=on_lost).create_event_handlers(
+            node.default_callback_group, self.handle, topic)
+        for handler in self.event_handlers:
+            node.add_waitable(handler)
+
+    @property
+    def topic_name(self) -> str:
+        with self.handle:
+            return self.handle.get_topic_name()
+
+    def destroy(self, node: Node) -> None:
+        for handler in self.event_handlers:
+            node.remove_waitable(handler)
+            handler.destroy()
+        self.handle.destroy_when_not_in_use()
+
+
+class _Recording(Waitable):
+    """Every recording subscription as one waitable: the executor waits on all of them in its
+    wait set, and one execution takes what waits on each ready one. No per-message callback,
+    no rclpy take of the first message (so the compiled take sees every message's publisher)."""
+
+    def __init__(self, recorder: 'BagRecorder'):
+        super().__init__(recorder.default_callback_group)
+        self._recorder = recorder
+        self.states: list[_Topic] = []
+        self._waited: list[_Topic] = []
+        self._indices: list[int] = []
+        self._ready: list[_Topic] = []
+        self._stack: ExitStack | None = None
+
+    def __enter__(self):
+        stack = ExitStack()
+        try:
+            for state in self.states:
+                stack.enter_context(state.subscription.handle)
+        except BaseException:
+            stack.close()
+            raise
+        self._stack = stack
+
+    def __exit__(self, *exc):
+        if self._stack is not None:
+            self._stack.close()
+            self._stack = None
+
+    def get_num_entities(self):
+        return NumberOfEntities(num_subs=len(self.states))
+
+    def add_to_wait_set(self, wait_set):
+        self._waited = list(self.states)
+        self._indices = [wait_set.add_subscription(s.subscription.handle) for s in self._waited]
+
+    def is_ready(self, wait_set):
+        self._ready = [s for s, i in zip(self._waited, self._indices)
+                       if wait_set.is_ready('subscription', i)]
+        return bool(self._ready)
+
+    def take_data(self):
+        ready, self._ready = self._ready, []
+        return ready
+
+    async def execute(self, ready):
+        self._recorder.take(ready)
 
 
 class BagRecorder(Node):
@@ -267,18 +366,32 @@ class BagRecorder(Node):
         self._sim_time = self.get_parameter('use_sim_time').value
         self._progress_pub = self.create_publisher(Header, contract.PROGRESS,
                                                    contract.PROGRESS_QOS)
-        self._own_topics = {self._progress_pub.topic_name}
+        self._statistics_pub = self.create_publisher(DiagnosticArray, '~/statistics',
+                                                     contract.STATUS_QOS)
+        self._own_topics = {self._progress_pub.topic_name, self._statistics_pub.topic_name}
         self.writer = BagWriter(
             output, chunk_size=p['chunk_size'], compression=p['compression'],
             max_bag_size=p['max_bag_size'],
             max_bag_duration_ns=int(p['max_bag_duration'] * 1e9),
             flush_period_s=p['flush_period'])
         self._state: dict[str, _Topic] = {}
-        self._subscriptions_by_topic = {}
+        self._subscriptions_by_topic: dict[str, _Subscription] = {}
+        self._recording = _Recording(self)
+        self.add_waitable(self._recording)
+        #: 'compiled' (ride_bag._rcltake) or 'rclpy': how messages are taken
+        self.take_loop = 'compiled' if Taker is not None else 'rclpy'
         self._warned: set[str] = set()
-        #: messages taken from the subscriptions, and written (= received)
+        #: messages taken from the subscriptions, and handed to the writer
         self.taken = 0
         self.received = 0
+        #: messages received and not written, by reason; messages the file system refused
+        self.drop_reasons = {'before_clock': 0, 'untimed_limit': 0, 'write_error': 0}
+        self._refused: dict[str, int] = {}
+        self._flush_period = p['flush_period']
+        self._statistics_key = None
+        self._statistics_sent_at = -math.inf
+        self._recorded_losses = None
+        self._losses_written_at = -math.inf
         #: latest /clock seen (ns), for log_time clock/header
         self.latest_clock: int | None = None
         #: the latest log time written (ns) and, in header mode, messages waiting for a first one
@@ -289,14 +402,15 @@ class BagRecorder(Node):
         self._progress_sent_at = -math.inf
         self._clock_sub = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.get_logger().info(f'Recording to {self.writer.path} (log time: {self._log_time})')
+        self.get_logger().info(f'Recording to {self.writer.path} (log time: {self._log_time}, '
+                               f'take loop: {self.take_loop})')
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._discover()
         self.create_timer(p['discovery_period'], self._discover, clock=steady)
-        if p['flush_period'] > 0:
-            self.create_timer(min(p['flush_period'], 1.0) / 2, self.writer.poll, clock=steady)
         self._progress_timer = self.create_timer(self._progress_period, self._report_progress,
                                                  clock=steady)
+        self._statistics_timer = self.create_timer(self._progress_period,
+                                                   self._publish_statistics, clock=steady)
 
     # -- parameters -------------------------------------------------------------------------
     def _on_set_parameters(self, params):
@@ -308,6 +422,7 @@ class BagRecorder(Node):
                 elif param.name == 'progress_period':
                     self._progress_period = param.value
                     self._progress_timer.timer_period_ns = int(param.value * NS_PER_S)
+                    self._statistics_timer.timer_period_ns = int(param.value * NS_PER_S)
                 elif param.name == 'progress_topics':
                     self._progress_topics = {self._resolve(t) for t in (param.value or []) if t}
                 elif param.name == 'progress_stale_s':
@@ -373,9 +488,13 @@ class BagRecorder(Node):
         # first messages are taken (and progress reported) as soon as this callback returns
         for state, cls, qos, _ in new:
             self._state[state.name] = state
-            state.subscription = self.create_subscription(
-                cls, state.name, self._callback_for(state), qos, raw=True)
+            state.is_clock = state.name == contract.CLOCK
+            state.subscription = _Subscription(self, cls, state.name, qos,
+                                               self._on_message_lost(state))
+            if Taker is not None:
+                state.taker = Taker(state.subscription.handle.pointer)
             self._subscriptions_by_topic[state.name] = state.subscription
+            self._recording.states.append(state)
         for state, _, qos, type_name in new:
             self.get_logger().info(
                 f'Subscribed to {state.name} ({type_name}, {qos.reliability.short_key}, '
@@ -393,30 +512,59 @@ class BagRecorder(Node):
         if t is not None:
             self.latest_clock = t
 
-    def _callback_for(self, state: _Topic):
-        is_clock = state.name == contract.CLOCK
-
-        def callback(data: bytes, info: dict) -> None:
-            self._record(state, data, info, is_clock)
-            if state.stream and state.last_stamp is None and state.count:
-                # a stream's first message: report at once (before draining the rest), so that
-                # a producer that ran unpaced until now is held back as early as possible
-                state.last_stamp = cdr_stamp_ns(state.last_data)
-                state.last_wall = time.monotonic()
-                self._report_progress()
-            for data, info in take_queued(state.subscription, self._drain_limit - 1):
-                self._record(state, data, info, is_clock)
+    def take(self, ready: list[_Topic]) -> None:
+        """Take and write what waits on the ready subscriptions (at most drain_limit each, so
+        one busy topic cannot keep the others waiting), then report progress."""
+        for state in ready:
+            try:
+                with state.subscription.handle:
+                    if state.stream and state.last_stamp is None:
+                        self._record_batch(state, *self._take_raw(state, 1))
+                        if state.count:
+                            # a stream's first message: report at once (before draining the
+                            # rest), so that a producer that ran unpaced until now is held
+                            # back as early as possible
+                            state.last_stamp = cdr_stamp_ns(state.last_data)
+                            state.last_wall = time.monotonic()
+                            self._report_progress()
+                    batch = self._take_raw(state, self._drain_limit)
+            except InvalidHandle:        # destroyed while shutting down
+                continue
+            if batch[0]:
+                self._record_batch(state, *batch)
             state.last_wall = time.monotonic()
             if state.count and state.stream:
                 state.last_stamp = cdr_stamp_ns(state.last_data)
-                if state.last_wall - self._progress_sent_at >= self._progress_period:
-                    self._report_progress()
+        if any(s.stream for s in ready) and \
+                time.monotonic() - self._progress_sent_at >= self._progress_period:
+            self._report_progress()
+
+    def _take_raw(self, state: _Topic, limit: int) -> tuple[list, list, list]:
+        """Up to ``limit`` waiting messages: (CDR bytes, receive times, source times)."""
+        if state.taker is not None:
+            datas, received, source = state.taker.take(limit)
+            state.gaps = state.taker.gaps
+            return datas, received, source
+        handle, cls = state.subscription.handle, state.subscription.msg_type
+        datas, received, source = [], [], []
+        for _ in range(limit):
+            taken = handle.take_message(cls, True)
+            if taken is None:
+                break
+            datas.append(taken[0])
+            received.append(taken[1]['received_timestamp'])
+            source.append(taken[1]['source_timestamp'])
+        return datas, received, source
+
+    def _on_message_lost(self, state: _Topic):
+        def callback(info) -> None:
+            state.lost = info.total_count
         return callback
 
-    def _log_time_ns(self, state: _Topic, data: bytes, info: dict, is_clock: bool) -> int | None:
+    def _log_time_ns(self, state: _Topic, data: bytes, received: int) -> int | None:
         """The log time of a message (None: not to be written, no /clock yet)."""
         mode = self._log_time
-        if is_clock:
+        if state.is_clock:
             t = cdr_stamp_ns(data)
             if t is not None:
                 self.latest_clock = t
@@ -424,7 +572,7 @@ class BagRecorder(Node):
             if self._sim_time:
                 t = self.get_clock().now().nanoseconds
                 return t if t > 0 else None    # as rosbag2: nothing before the first /clock
-            return info['received_timestamp']
+            return received
         if mode == 'header' and state.stamp_at is not None:
             t = cdr_stamp_ns(data, state.stamp_at)
             if t is not None:
@@ -435,30 +583,130 @@ class BagRecorder(Node):
         # far; before anything dated it waits for the first (so no wall time enters the bag)
         return self._latest_log if mode == 'header' else None
 
-    def _record(self, state: _Topic, data: bytes, info: dict, is_clock: bool) -> None:
-        self.taken += 1
-        log_time = self._log_time_ns(state, data, info, is_clock)
-        if log_time is None:
-            if self._log_time == 'header' and len(self._untimed) < UNTIMED_LIMIT:
-                self._untimed.append((state, data, info))
+    def _record_batch(self, state: _Topic, datas: list, received: list, source: list) -> None:
+        """Write a batch of messages taken from one subscription, in order."""
+        n = len(datas)
+        state.received += n
+        self.taken += n
+        if self._log_time == 'receive' and not self._sim_time:
+            logs = received
+        else:
+            logs = [self._log_time_ns(state, d, r) for d, r in zip(datas, received)]
+        if self._untimed or None in logs:
+            self._record_one_by_one(state, datas, logs, received, source)
             return
-        if self._untimed:
-            untimed, self._untimed = self._untimed, []
-            for held, held_data, held_info in untimed:
-                self._write(held, held_data, held_info, log_time)
-        self._write(state, data, info, log_time)
+        self._write_many(state, datas, logs, source)
 
-    def _write(self, state: _Topic, data: bytes, info: dict, log_time: int) -> None:
-        self.writer.write(state.name, data, log_time, info.get('source_timestamp') or log_time)
-        self._latest_log = log_time if self._latest_log is None else max(self._latest_log, log_time)
-        state.count += 1
-        state.last_data = data
-        self.received += 1
+    def _record_one_by_one(self, state: _Topic, datas, logs, received, source) -> None:
+        """A batch with undated messages (header mode before the first date, or before the
+        first /clock): those wait for the first date (header mode, up to UNTIMED_LIMIT) or are
+        dropped (counted)."""
+        for data, log_time, t_recv, t_src in zip(datas, logs, received, source):
+            if log_time is None:
+                if self._log_time != 'header':
+                    state.dropped += 1
+                    self.drop_reasons['before_clock'] += 1
+                elif len(self._untimed) < UNTIMED_LIMIT:
+                    self._untimed.append((state, data, t_recv, t_src))
+                else:
+                    state.dropped += 1
+                    self.drop_reasons['untimed_limit'] += 1
+                continue
+            if self._untimed:
+                untimed, self._untimed = self._untimed, []
+                for held, held_data, _, held_src in untimed:
+                    self._write_many(held, [held_data], [log_time], [held_src])
+            self._write_many(state, [data], [log_time], [t_src])
+
+    def _write_many(self, state: _Topic, datas: list, logs: list, pubs: list) -> None:
+        try:
+            self.writer.write_many(state.name, datas, logs, pubs)
+        except WriteError as e:
+            self._write_failed(e)
+        state.count += len(datas)
+        state.last_data = datas[-1]
+        self.received += len(datas)
+        latest = max(logs)
+        if self._latest_log is None or latest > self._latest_log:
+            self._latest_log = latest
+
+    def _write_failed(self, error: WriteError) -> None:
+        """A chunk the file system refused (disk full, I/O error): its messages are counted as
+        dropped and the recording goes on (the file stays valid up to the chunk before)."""
+        for topic, n in error.lost.items():
+            self._refused[topic] = self._refused.get(topic, 0) + n
+            self.drop_reasons['write_error'] += n
+        self._warn_once('write error', f'bag write failed ({error}); its messages are '
+                                       'counted as dropped, recording goes on')
 
     def on_message(self, topic: str, data: bytes, info: dict) -> None:
         """Write one message of a recorded topic (as its subscription's callback does)."""
-        state = self._state[topic]
-        self._record(state, data, info, topic == contract.CLOCK)
+        self._record_batch(self._state[topic], [data], [info['received_timestamp']],
+                           [info.get('source_timestamp') or 0])
+
+    # -- statistics -------------------------------------------------------------------------
+    def loss(self) -> dict[str, TopicLoss]:
+        """The counters of every recorded topic (see :mod:`ride_bag.loss`)."""
+        return {name: state.loss(self._refused.get(name, 0))
+                for name, state in self._state.items()}
+
+    def statistics(self) -> DiagnosticArray:
+        """~/statistics: one status for the bag, one per recorded topic; WARN where something
+        was lost or dropped."""
+        topics = self.loss()
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        total = {c: sum(getattr(t, c) or 0 for t in topics.values()) for c in COUNTERS}
+        lossy = sum(total[c] for c in LOSSES)
+        bag = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if lossy else DiagnosticStatus.OK,
+            name='bag_recorder: bag', hardware_id=str(self.writer.path),
+            message=(f'{total["written"]} messages written on {len(topics)} topics, '
+                     + (f'{total["lost"]} lost, {total["gaps"]} missing, {total["dropped"]} dropped'
+                        if lossy else 'nothing lost')))
+        values = {'path': str(self.writer.path), **{c: total[c] for c in COUNTERS},
+                  'gaps_counted': str(any(t.gaps is not None for t in topics.values())).lower(),
+                  'flushed': self.writer.flushed_count, 'flushes': self.writer.flushes,
+                  **{f'dropped_{k}': v for k, v in self.drop_reasons.items()},
+                  'untimed_waiting': len(self._untimed)}
+        bag.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        array.status.append(bag)
+        for name, t in topics.items():
+            status = DiagnosticStatus(
+                level=DiagnosticStatus.WARN if t.total_loss else DiagnosticStatus.OK,
+                name=f'bag_recorder: {name}', hardware_id=name,
+                message=(f'{t.written} written' + (f', {t.lost} lost, {t.gaps or 0} missing, '
+                                                    f'{t.dropped} dropped' if t.total_loss else '')))
+            status.values = [KeyValue(key=c, value='' if getattr(t, c) is None else
+                                      str(getattr(t, c))) for c in COUNTERS]
+            array.status.append(status)
+        return array
+
+    def _publish_statistics(self) -> None:
+        """~/statistics within one progress_period of a loss counter changing (or of a topic
+        appearing), and every STATISTICS_HEARTBEAT_S with the counts in any case. A loss counter
+        that changed also goes into the bag as a record that survives a crash (at most once
+        per flush period)."""
+        now = time.monotonic()
+        states = self._state.values()
+        losses = (len(self._state), sum(self._refused.values()),
+                  *((s.lost, s.gaps, s.dropped) for s in states))
+        if losses != self._statistics_key or now - self._statistics_sent_at >= STATISTICS_HEARTBEAT_S:
+            try:
+                self._statistics_pub.publish(self.statistics())
+            except _rclpy.RCLError:
+                if self.context.ok():
+                    raise
+                return
+            self._statistics_key, self._statistics_sent_at = losses, now
+        lossy = losses[1] or any(s.lost or s.gaps or s.dropped for s in states)
+        if lossy and losses != self._recorded_losses and \
+                now - self._losses_written_at >= self._flush_period:
+            try:
+                self.writer.add_metadata(RECORD_NAME, to_custom_data(self.loss(), 'record'))
+            except WriteError as e:
+                self._write_failed(e)
+            self._recorded_losses, self._losses_written_at = losses, now
 
     # -- progress ---------------------------------------------------------------------------
     def progress(self) -> int | None:
@@ -490,19 +738,34 @@ class BagRecorder(Node):
     def close(self) -> None:
         """Close the bag (final metadata record, summary, metadata.yaml). Idempotent."""
         if not self.writer.closed:
-            for state, data, info in self._untimed:     # nothing ever dated them: receive time
-                self._write(state, data, info, info['received_timestamp'])
+            for state, data, t_recv, t_src in self._untimed:   # never dated: receive time
+                self._write_many(state, [data], [t_recv], [t_src])
             self._untimed = []
-            self.writer.close()
+            try:
+                self.writer.flush()
+            except WriteError as e:
+                self._write_failed(e)
+            self.writer.update_custom_data(to_custom_data(self.loss()))
+            try:
+                self.writer.close()
+            except WriteError as e:
+                self._write_failed(e)
             # after SIGINT/SIGTERM the context is gone: log to the console only (no rosout)
             logger = self.get_logger() if self.context.ok() else \
                 rclpy.logging.get_logger('bag_recorder.close')
+            topics = self.loss()
+            lost = {c: sum(getattr(t, c) or 0 for t in topics.values()) for c in LOSSES}
             logger.info(
                 f'Bag closed: {self.writer.path} ({self.writer.message_count} messages, '
-                f'{len(self._state)} topics)')
+                f'{len(self._state)} topics; lost {lost["lost"]}, missing {lost["gaps"]}, '
+                f'dropped {lost["dropped"]})')
 
     def destroy_node(self):
         self.close()
+        self.remove_waitable(self._recording)
+        for sub in self._subscriptions_by_topic.values():
+            sub.destroy(self)
+        self._subscriptions_by_topic = {}
         return super().destroy_node()
 
 

@@ -1,0 +1,269 @@
+/* ride_bag._rcltake: take every serialized message waiting on an rcl subscription in one call.
+ *
+ * Why compiled: rclpy's take (Subscription.handle.take_message) costs several microseconds per
+ * message in Python (a guard, the pybind11 call, an info dict), which was most of what the
+ * recorder spent per message. Here one call takes up to `limit` messages with
+ * rcl_take_serialized_message and returns them as three lists (CDR bytes, receive times,
+ * source times). It also sees what rclpy's take leaves out, the publisher of each message
+ * (rmw_message_info_t.publisher_gid), so it counts the messages missing from each publisher's
+ * sequence numbers ("gaps"): lost in transport or overwritten in a full KEEP_LAST queue, which
+ * DDS does not report.
+ *
+ * librcl is not linked: the function is looked up in the librcl.so that rclpy has already
+ * loaded (dlopen RTLD_NOLOAD), so the module builds with the headers alone and always calls the
+ * same library as rclpy. The caller holds the subscription's handle (`with sub.handle:`) while
+ * calling take(). ride_bag.recorder_node falls back to rclpy's take if this module is missing.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include <dlfcn.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <rcl/subscription.h>
+#include <rcl/types.h>
+#include <rmw/types.h>
+
+typedef rcl_ret_t (*take_serialized_fn)(const rcl_subscription_t *, rcl_serialized_message_t *,
+                                        rmw_message_info_t *, rmw_subscription_allocation_t *);
+typedef void (*reset_error_fn)(void);
+
+static take_serialized_fn take_serialized = NULL;
+static reset_error_fn reset_error = NULL;
+
+static void *alloc_fn(size_t size, void *state) { (void)state; return malloc(size); }
+static void dealloc_fn(void *p, void *state) { (void)state; free(p); }
+static void *realloc_fn(void *p, size_t size, void *state) { (void)state; return realloc(p, size); }
+static void *zalloc_fn(size_t n, size_t size, void *state) { (void)state; return calloc(n, size); }
+
+typedef struct {
+  uint8_t gid[RMW_GID_STORAGE_SIZE];
+  uint64_t last;
+} Publisher;
+
+typedef struct {
+  PyObject_HEAD
+  const rcl_subscription_t *subscription;
+  rcl_serialized_message_t message;
+  Publisher *publishers;
+  Py_ssize_t n_publishers;
+  Py_ssize_t capacity;
+  Py_ssize_t last_hit;
+  unsigned long long gaps;
+  int sequence_numbers;          /* 0: the rmw gives none, so gaps are not counted */
+} Taker;
+
+static int Taker_init(Taker *self, PyObject *args, PyObject *kwds)
+{
+  unsigned long long pointer;
+  static char *kwlist[] = {"subscription_pointer", NULL};
+  if (!PyArg_ParseTupleAndKeywords(args, kwds, "K", kwlist, &pointer)) {
+    return -1;
+  }
+  if (pointer == 0) {
+    PyErr_SetString(PyExc_ValueError, "null subscription pointer");
+    return -1;
+  }
+  self->subscription = (const rcl_subscription_t *)(uintptr_t)pointer;
+  memset(&self->message, 0, sizeof(self->message));
+  self->message.allocator.allocate = alloc_fn;
+  self->message.allocator.deallocate = dealloc_fn;
+  self->message.allocator.reallocate = realloc_fn;
+  self->message.allocator.zero_allocate = zalloc_fn;
+  self->message.allocator.state = NULL;
+  self->message.buffer_capacity = 1024;
+  self->message.buffer = malloc(self->message.buffer_capacity);
+  if (self->message.buffer == NULL) {
+    PyErr_NoMemory();
+    return -1;
+  }
+  self->publishers = NULL;
+  self->n_publishers = self->capacity = self->last_hit = 0;
+  self->gaps = 0;
+  self->sequence_numbers = 1;
+  return 0;
+}
+
+static void Taker_dealloc(Taker *self)
+{
+  free(self->message.buffer);
+  free(self->publishers);
+  Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+/* count the messages skipped in this message's publisher's sequence numbers */
+static int count_gap(Taker *self, const rmw_message_info_t *info)
+{
+  uint64_t seq = info->publication_sequence_number;
+  if (seq == RMW_MESSAGE_INFO_SEQUENCE_NUMBER_UNSUPPORTED) {
+    self->sequence_numbers = 0;
+    return 0;
+  }
+  Publisher *p = NULL;
+  if (self->last_hit < self->n_publishers &&
+    memcmp(self->publishers[self->last_hit].gid, info->publisher_gid.data, RMW_GID_STORAGE_SIZE) == 0)
+  {
+    p = &self->publishers[self->last_hit];
+  } else {
+    for (Py_ssize_t i = 0; i < self->n_publishers; i++) {
+      if (memcmp(self->publishers[i].gid, info->publisher_gid.data, RMW_GID_STORAGE_SIZE) == 0) {
+        p = &self->publishers[i];
+        self->last_hit = i;
+        break;
+      }
+    }
+  }
+  if (p == NULL) {                 /* a publisher's first message here: nothing before it counts */
+    if (self->n_publishers == self->capacity) {
+      Py_ssize_t capacity = self->capacity ? 2 * self->capacity : 4;
+      Publisher *grown = realloc(self->publishers, (size_t)capacity * sizeof(Publisher));
+      if (grown == NULL) {
+        PyErr_NoMemory();
+        return -1;
+      }
+      self->publishers = grown;
+      self->capacity = capacity;
+    }
+    p = &self->publishers[self->n_publishers];
+    memcpy(p->gid, info->publisher_gid.data, RMW_GID_STORAGE_SIZE);
+    p->last = seq;
+    self->last_hit = self->n_publishers++;
+    return 0;
+  }
+  if (seq > p->last) {
+    self->gaps += seq - p->last - 1;
+    p->last = seq;
+  }
+  return 0;
+}
+
+static PyObject *Taker_take(Taker *self, PyObject *args)
+{
+  Py_ssize_t limit;
+  if (!PyArg_ParseTuple(args, "n", &limit)) {
+    return NULL;
+  }
+  PyObject *datas = PyList_New(0), *received = PyList_New(0), *source = PyList_New(0);
+  if (datas == NULL || received == NULL || source == NULL) {
+    goto fail;
+  }
+  for (Py_ssize_t i = 0; i < limit; i++) {
+    rmw_message_info_t info;
+    memset(&info, 0, sizeof(info));
+    rcl_ret_t ret = take_serialized(self->subscription, &self->message, &info, NULL);
+    if (ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED) {
+      break;
+    }
+    if (ret != RCL_RET_OK) {
+      if (reset_error != NULL) {
+        reset_error();
+      }
+      PyErr_Format(PyExc_RuntimeError, "rcl_take_serialized_message failed (rcl_ret_t %d)", (int)ret);
+      goto fail;
+    }
+    PyObject *data = PyBytes_FromStringAndSize((const char *)self->message.buffer,
+        (Py_ssize_t)self->message.buffer_length);
+    PyObject *t_recv = PyLong_FromLongLong(info.received_timestamp);
+    PyObject *t_src = PyLong_FromLongLong(info.source_timestamp);
+    int bad = data == NULL || t_recv == NULL || t_src == NULL ||
+      PyList_Append(datas, data) || PyList_Append(received, t_recv) || PyList_Append(source, t_src);
+    Py_XDECREF(data);
+    Py_XDECREF(t_recv);
+    Py_XDECREF(t_src);
+    if (bad || count_gap(self, &info)) {
+      goto fail;
+    }
+  }
+  return Py_BuildValue("(NNN)", datas, received, source);
+fail:
+  Py_XDECREF(datas);
+  Py_XDECREF(received);
+  Py_XDECREF(source);
+  return NULL;
+}
+
+static PyObject *Taker_get_gaps(Taker *self, void *closure)
+{
+  (void)closure;
+  if (!self->sequence_numbers) {
+    Py_RETURN_NONE;
+  }
+  return PyLong_FromUnsignedLongLong(self->gaps);
+}
+
+static PyObject *Taker_get_publishers(Taker *self, void *closure)
+{
+  (void)closure;
+  return PyLong_FromSsize_t(self->n_publishers);
+}
+
+static PyMethodDef Taker_methods[] = {
+  {"take", (PyCFunction)Taker_take, METH_VARARGS,
+    "take(limit) -> (datas, received_ns, source_ns): up to limit messages waiting on the "
+    "subscription, as CDR bytes with their receive and source times"},
+  {NULL, NULL, 0, NULL}
+};
+
+static PyGetSetDef Taker_getset[] = {
+  {"gaps", (getter)Taker_get_gaps, NULL,
+    "messages missing from the publishers' sequence numbers since each one's first message "
+    "taken here (None if the rmw gives no sequence numbers)", NULL},
+  {"publishers", (getter)Taker_get_publishers, NULL, "publishers seen", NULL},
+  {NULL, NULL, NULL, NULL, NULL}
+};
+
+static PyTypeObject TakerType = {
+  PyVarObject_HEAD_INIT(NULL, 0)
+  .tp_name = "ride_bag._rcltake.Taker",
+  .tp_doc = "Taker(subscription_pointer): takes serialized messages from an rcl subscription "
+    "(rclpy's Subscription.handle.pointer) and counts publisher sequence gaps",
+  .tp_basicsize = sizeof(Taker),
+  .tp_flags = Py_TPFLAGS_DEFAULT,
+  .tp_new = PyType_GenericNew,
+  .tp_init = (initproc)Taker_init,
+  .tp_dealloc = (destructor)Taker_dealloc,
+  .tp_methods = Taker_methods,
+  .tp_getset = Taker_getset,
+};
+
+static struct PyModuleDef module = {
+  PyModuleDef_HEAD_INIT, "_rcltake",
+  "Compiled take loop over rcl_take_serialized_message (see ride_bag.recorder_node).", -1,
+  NULL, NULL, NULL, NULL, NULL,
+};
+
+PyMODINIT_FUNC PyInit__rcltake(void)
+{
+  void *rcl = dlopen("librcl.so", RTLD_LAZY | RTLD_NOLOAD);
+  if (rcl != NULL) {
+    take_serialized = (take_serialized_fn)dlsym(rcl, "rcl_take_serialized_message");
+  }
+  if (take_serialized == NULL) {
+    take_serialized = (take_serialized_fn)dlsym(RTLD_DEFAULT, "rcl_take_serialized_message");
+  }
+  if (take_serialized == NULL) {
+    PyErr_SetString(PyExc_ImportError,
+      "rcl_take_serialized_message not found: import rclpy before ride_bag._rcltake");
+    return NULL;
+  }
+  void *rcutils = dlopen("librcutils.so", RTLD_LAZY | RTLD_NOLOAD);
+  if (rcutils != NULL) {
+    reset_error = (reset_error_fn)dlsym(rcutils, "rcutils_reset_error");
+  }
+  if (PyType_Ready(&TakerType) < 0) {
+    return NULL;
+  }
+  PyObject *m = PyModule_Create(&module);
+  if (m == NULL) {
+    return NULL;
+  }
+  Py_INCREF(&TakerType);
+  if (PyModule_AddObject(m, "Taker", (PyObject *)&TakerType) < 0) {
+    Py_DECREF(&TakerType);
+    Py_DECREF(m);
+    return NULL;
+  }
+  return m;
+}
