@@ -21,6 +21,7 @@ from importlib import import_module
 _EXPORTS = {
     'BagError': 'errors', 'BagExistsError': 'errors', 'CorruptBagError': 'errors',
     'NotABagError': 'errors', 'TopicNotFoundError': 'errors', 'UnsupportedBagError': 'errors',
+    'WriteError': 'errors',
     'ImuSeries': 'imu', 'JointStateSeries': 'joint_state',
     'BagMessage': 'reader', 'BagReader': 'reader', 'RawBatch': 'reader', 'RawMessages': 'reader',
     'TopicInfo': 'reader', 'open_bag': 'reader',

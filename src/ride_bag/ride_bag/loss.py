@@ -34,9 +34,15 @@ COUNTERS = ('received', 'written', 'lost', 'gaps', 'dropped')
 LOSSES = ('lost', 'gaps', 'dropped')
 #: name of the MCAP Metadata record holding the counters while recording
 RECORD_NAME = 'ride_bag.statistics'
-#: custom_data key saying where the counters come from (``final``: the recorder closed the bag;
-#: ``last record before the end of the file``: recovered by ``bag repair`` from a killed one)
+#: custom_data key saying where the counters come from: ``final`` (the recorder closed the
+#: bag), ``recording`` (in the initial rosbag2 record: a recording by ride_bag, not closed yet),
+#: ``record`` (a ride_bag.statistics record), or what ``bag repair`` recovered them from
 SOURCE_KEY = PREFIX + 'statistics'
+FINAL = 'final'
+RECORDING = 'recording'
+LAST_RECORD = 'the last ride_bag.statistics record before the end of the file'
+NO_RECORD = ('the recording did not close and recorded no loss before the end of the file; '
+             'losses of its last flush period are not known')
 
 
 @dataclasses.dataclass
@@ -54,7 +60,7 @@ class TopicLoss:
         return self.lost + (self.gaps or 0) + self.dropped
 
 
-def to_custom_data(topics: dict[str, TopicLoss], source: str = 'final') -> dict[str, str]:
+def to_custom_data(topics: dict[str, TopicLoss], source: str = FINAL) -> dict[str, str]:
     """The custom_data keys of the counters (see the module docstring)."""
     out = {SOURCE_KEY: source}
     for counter in COUNTERS:

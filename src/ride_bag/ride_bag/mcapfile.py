@@ -186,6 +186,9 @@ class McapFile:
         self.message_count = 0
         self.start_ns = 0
         self.end_ns = 0
+        #: where an unfinished file is cut: the byte of the incomplete record and what it was
+        #: (None: the file ends on a record boundary, or is finished)
+        self.cut: dict | None = None
         try:
             self._f = open(self.path, 'rb')
         except IsADirectoryError:
@@ -282,9 +285,10 @@ class McapFile:
         self.channel_counts = dict(stats['channel_message_counts'])
         self.message_count = stats['message_count']
         self.start_ns, self.end_ns = stats['message_start_time'], stats['message_end_time']
+        last_of_name = {name: offset for offset, _, name in metadata_index}
         for offset, length, name in metadata_index:
-            if name != 'rosbag2':
-                continue
+            if name != 'rosbag2' and last_of_name[name] != offset:
+                continue     # every rosbag2 record (the last wins), the last of other names
             try:
                 rec = self._read(offset, length)
                 op, ln = _REC.unpack_from(rec, 0)
@@ -385,6 +389,7 @@ class McapFile:
                 break
             if pos + 9 > size:
                 self._problem(f'file ends inside a record header at byte {pos} (truncated)')
+                self.cut = {'offset': pos, 'bytes': size - pos, 'record': 'record header'}
                 break
             f.seek(pos)
             op, length = _REC.unpack(f.read(9))
@@ -393,6 +398,7 @@ class McapFile:
                 what = _NAMES.get(op, f'opcode {op:#x}')
                 self._problem(f'file ends inside a {what} record at byte {pos} '
                               f'(truncated; its content is lost)')
+                self.cut = {'offset': pos, 'bytes': size - pos, 'record': what}
                 if op != OP_MESSAGE_INDEX:
                     last_chunk = None    # the previous chunk's index run was complete
                 break

@@ -37,7 +37,7 @@ from typing import Iterable, Iterator
 
 import numpy as np
 
-from . import imu as imu_mod, joint_state as js_mod, qos as qos_mod
+from . import imu as imu_mod, joint_state as js_mod, loss as loss_mod, qos as qos_mod
 from .columns import field, rows
 from .errors import (BagError, CorruptBagError, NotABagError, TopicNotFoundError,
                      UnsupportedBagError)
@@ -381,6 +381,53 @@ class BagReader:
                         continue
         return None
 
+    @property
+    def cuts(self) -> list[dict]:
+        """Where unfinished files end inside a record: ``{'file', 'offset', 'bytes', 'record'}``
+        (the record a kill cut short, lost)."""
+        return [{'file': mf.path.name, **mf.cut} for mf in self._files if mf.cut]
+
+    @property
+    def chunk_compression(self) -> str:
+        """The chunk compression of the first chunk (``''``, ``'zstd'``, ``'lz4'``)."""
+        return next((ref.compression for mf in self._files for ref in mf.chunks
+                     if not ref.loose), '')
+
+    def loss(self) -> dict | None:
+        """What the recording lost, as the ride_bag recorder counted it (:mod:`ride_bag.loss`):
+        from custom_data (a closed bag), else from the last ``ride_bag.statistics`` record in
+        the files (a killed recording: the counters as of its last flush). None if neither."""
+        counted = loss_mod.from_custom_data(self.custom_data)
+        if counted is not None and counted['source'] != loss_mod.RECORDING:
+            return counted
+        for mf in reversed(self._files):
+            for name, data in reversed(mf.metadata):
+                if name == loss_mod.RECORD_NAME:
+                    record = loss_mod.from_custom_data(data)
+                    if record is not None:
+                        record['source'] = loss_mod.LAST_RECORD
+                        return record
+        if counted is not None:     # a recording that never closed, nothing lost in its records
+            counted['source'] = loss_mod.NO_RECORD
+        return counted
+
+    def file_chunks(self) -> Iterator[tuple[int, list[tuple[str, int, int, memoryview]]]]:
+        """Every readable chunk (and run of unchunked messages) file by file, in file order:
+        ``(file index, [(topic, log_time, publish_time, data), ...])`` in record order. Damaged
+        chunks are skipped and reported in :attr:`problems` (what ``bag repair`` copies)."""
+        for i, (mf, cmap) in enumerate(zip(self._files, self._channels)):
+            for ref in mf.chunks:
+                buf = self._chunk_bytes(i, ref)
+                if buf is None:
+                    continue
+                try:
+                    items = [(cmap[cid], log, pub, data) for log, pub, cid, data
+                             in mf.iter_chunk_messages(ref, buf) if cid in cmap]
+                except ChunkError as e:
+                    self._problem(f'{e}; its messages are skipped')
+                    continue
+                yield i, items
+
     def info(self) -> dict:
         """A JSON-friendly summary (like ``ros2 bag info``)."""
         return {
@@ -397,6 +444,9 @@ class BagReader:
             'unknown_types': {k: list(v) for k, v in self.unknown_types.items()},
             'decode_errors': dict(self.decode_errors),
             'problems': list(self.problems),
+            'cut': self.cuts,
+            'loss': self.loss(),
+            'custom_data': loss_mod.strip(self.custom_data),
         }
 
     # -- iteration --------------------------------------------------------------------------

@@ -110,7 +110,8 @@ from ridecomfort_ros.runtime import run
 from std_msgs.msg import Header
 
 from . import qos as qos_mod
-from .loss import COUNTERS, LOSSES, RECORD_NAME, TopicLoss, to_custom_data
+from .loss import (COUNTERS, LOSSES, RECORD_NAME, RECORDING, SOURCE_KEY, TopicLoss,
+                   to_custom_data)
 from .reader import message_class
 from .writer import DEFAULT_CHUNK_SIZE, MIN_SPLIT_SIZE, BagWriter, WriteError
 
@@ -373,7 +374,8 @@ class BagRecorder(Node):
             output, chunk_size=p['chunk_size'], compression=p['compression'],
             max_bag_size=p['max_bag_size'],
             max_bag_duration_ns=int(p['max_bag_duration'] * 1e9),
-            flush_period_s=p['flush_period'])
+            flush_period_s=p['flush_period'],
+            custom_data={SOURCE_KEY: RECORDING})   # a ride_bag recording, not closed yet
         self._state: dict[str, _Topic] = {}
         self._subscriptions_by_topic: dict[str, _Subscription] = {}
         self._recording = _Recording(self)

@@ -264,6 +264,16 @@ class BagWriter:
                                  f'({e.strerror or e})', {}) from None
             self._flushed()
 
+    def split(self) -> None:
+        """Close the open file and go on in the next one (``_1.mcap``, ...), as a size or
+        duration split does."""
+        self._check_open()
+        with self._lock:
+            self._raise_deferred()
+            self._flush_locked()
+            self._close_file()
+            self._open_file()
+
     def poll(self) -> None:
         """Flush if the open chunk's deadline has passed (the deadline thread does this too)."""
         with self._lock:

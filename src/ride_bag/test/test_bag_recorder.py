@@ -1,6 +1,6 @@
 """bag_recorder_node: in-process (private Context, the test spins the executor) and as a
-process stopped with SIGINT, SIGTERM and SIGKILL; published messages counted against the
-recorded ones, read back by rosbags (finished bags) and by our reader (killed recorder).
+process stopped with SIGINT and SIGTERM (SIGKILL: test_bag_crash.py); published messages counted
+against the recorded ones, read back by rosbags.
 Zero loss against a producer running as fast as it can, paced on the recorder's progress as
 the road node is, with the recorder started before it and joining mid-stream; progress
 reports, sim time and log time modes, parameter checks."""
@@ -206,30 +206,6 @@ def test_recorder_process_stopped_by_signal(tmp_path, sig):
         assert ours.complete
         x = ours.read_imu('/vehicle/seat/imu').linear_acceleration[:, 0]
         np.testing.assert_array_equal(x, np.arange(published))
-
-
-def test_recorder_process_killed_keeps_complete_chunks(tmp_path):
-    out = tmp_path / 'killed'
-    with _recorder(tmp_path, f'output:={out}', 'flush_period:=0.2') as p:
-        published = _publish_imu(2000, 2000.0)
-
-        def chunk_written():
-            try:
-                with BagReader(out) as r:
-                    return len(r.read_imu('/vehicle/seat/imu')) > 0
-            except Exception:
-                return False
-        assert _wait(chunk_written, 60.0, 0.1)    # a flush period has passed since the data
-        p.kill()
-        p.wait(timeout=10)
-    assert not (out / 'metadata.yaml').exists()
-    with BagReader(out) as r:
-        assert not r.complete and r.problems
-        s = r.read_imu('/vehicle/seat/imu')
-        print(f'SIGKILL: recovered {len(s)} of {published}; {r.problems}')
-        assert 0 < len(s) <= published
-        np.testing.assert_array_equal(s.linear_acceleration[:, 0], np.arange(len(s)))
-        assert r.topics['/vehicle/seat/imu'].offered_qos_profiles[0]['reliability'] == 'reliable'
 
 
 def test_recorder_refuses_existing_output(tmp_path):

@@ -125,6 +125,59 @@ def render_bag_info(info: dict) -> str:
     for type_name, topics in info['unknown_types'].items():
         lines.append(f"Type not installed (not decoded): {type_name} on {', '.join(topics)}")
     lines += [f'Problem: {p}' for p in info['problems']]
+    lines += _damage_and_loss_lines(info)
+    return '\n'.join(lines)
+
+
+def _time(ns: int) -> str:
+    """A log time as UTC and as seconds since the epoch, to the nanosecond."""
+    import datetime
+    sec, nsec = divmod(int(ns), 10**9)
+    utc = datetime.datetime.fromtimestamp(sec, datetime.timezone.utc)
+    return f'{utc:%Y-%m-%d %H:%M:%S}.{nsec:09d} UTC ({sec}.{nsec:09d})'
+
+
+def _damage_and_loss_lines(info: dict) -> list[str]:
+    """bag info: the time range, what a kill cut off, what the recording lost."""
+    lines = []
+    if info.get('start_ns') is not None:
+        lines += [f"Start:      {_time(info['start_ns'])}", f"End:        {_time(info['end_ns'])}"]
+    for c in info.get('cut', []):
+        lines.append(f"Cut:        {c['file']}: the last {c['bytes']:,} bytes (a {c['record']} "
+                     f"record from byte {c['offset']:,}, unfinished) are lost; everything before "
+                     f"is above (ridecomfort bag repair writes it as a complete bag)")
+    loss = info.get('loss')
+    if loss and not loss['total']:
+        lines.append(f"Loss:       not counted ({loss['source']})")
+    elif loss:
+        total = loss['total']
+        lines.append(f"Loss:       lost {total.get('lost', 0)}, missing "
+                     f"{total.get('gaps', 'not counted')}, dropped {total.get('dropped', 0)} of "
+                     f"{total.get('received', 0)} received (recorder's count: {loss['source']})")
+        for name, c in loss['topics'].items():
+            if c.get('lost') or c.get('gaps') or c.get('dropped'):
+                lines.append(f"  {name}  received {c.get('received', 0)}, lost {c.get('lost', 0)}, "
+                             f"missing {c.get('gaps', '-')}, dropped {c.get('dropped', 0)}")
+    return lines
+
+
+def cmd_bag_repair(args) -> dict:
+    from ride_bag.repair import repair_bag
+    return repair_bag(args.path, args.out, in_place=args.in_place, force=args.force).as_dict()
+
+
+def render_bag_repair(r: dict) -> str:
+    if not r['repaired']:
+        return (f"{r['path']}: complete ({r['message_count']} messages), nothing to repair "
+                f"(--force rewrites it anyway)")
+    span = '' if r['start_ns'] is None else \
+        f", {(r['end_ns'] - r['start_ns']) / 1e9:.3f} s from {_time(r['start_ns'])}"
+    lines = [f"repaired: {r['out']} ({r['message_count']} messages on {len(r['topics'])} topics"
+             f"{span})", f"original: {r['original']} (unchanged)"]
+    lines += [f"  {name}  {n}" for name, n in r['topics'].items()]
+    lines += [f"cut: {c['file']}: the last {c['bytes']:,} bytes (a {c['record']} record) were "
+              f"unfinished: lost" for c in r['cut']]
+    lines += [f'left out: {p}' for p in r['left_out']]
     return '\n'.join(lines)
 
 
@@ -175,3 +228,26 @@ def register(sub):
     i.add_argument('path', metavar='PATH', help='bag directory, metadata.yaml or .mcap file')
     add_json_option(i)
     i.set_defaults(func=cmd_bag_info, render=render_bag_info)
+    r = bag.add_parser('repair', help='rewrite an unfinished or damaged bag (a killed recording) as '
+                                      'a complete one; the original is kept',
+                       description='Reads every message of every readable chunk of the bag (a '
+                                   'directory with or without metadata.yaml, or a bare .mcap) and '
+                                   'writes them, file by file, as a complete bag: message and '
+                                   'chunk indexes, statistics, summary, the rosbag2 metadata '
+                                   'records and a v9 metadata.yaml (as ros2 bag reindex and mcap '
+                                   'recover together). The record a kill cut short and chunks '
+                                   'that fail their CRC are left out and listed. The original is '
+                                   'never changed: the repaired bag goes to --out DIR (default '
+                                   '<bag>-repaired beside it), or with --in-place takes its '
+                                   'place while the original moves to <bag>.orig. A complete bag '
+                                   'is left alone unless --force.')
+    r.add_argument('path', metavar='PATH', help='bag directory, metadata.yaml or .mcap file')
+    where = r.add_mutually_exclusive_group()
+    where.add_argument('--out', metavar='DIR', help='the repaired bag (a new directory; default '
+                                                    '<bag>-repaired)')
+    where.add_argument('--in-place', action='store_true',
+                       help='replace the bag with the repaired one; the original is moved to '
+                            '<bag>.orig (a bag directory only)')
+    r.add_argument('--force', action='store_true', help='rewrite a complete bag too')
+    add_json_option(r)
+    r.set_defaults(func=cmd_bag_repair, render=render_bag_repair)
