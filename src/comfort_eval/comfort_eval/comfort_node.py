@@ -27,7 +27,9 @@ Publishes (every ``publish_period_s`` of data time; stamps in data time)
 Services
   ~/reset    std_srvs/Trigger   start a new evaluation
   ~/summary  std_srvs/Trigger   the evaluation so far as JSON (the ``ridecomfort evaluate`` keys,
-                                plus ``rdl``, ``deflection``, ``events``, ``stamps`` and ``rate``)
+                                plus ``rdl``, ``deflection``, ``events``, ``stamps``, ``rate`` and
+                                ``lost``: seat samples DDS reported lost to the subscription, also
+                                in comfort/seat ``lost`` and the seat status's key ``lost``)
 
 The evaluation is :class:`comfort_eval.monitor.SeatMonitor` (bad samples counted and skipped,
 the rate from a sliding median of the stamps, restarts, axes and mounting), identical to the
@@ -42,6 +44,7 @@ import math
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
@@ -178,6 +181,7 @@ class ComfortEvalNode(Node):
         self.create_service(Trigger, '~/summary', self._on_summary)
         self.published = 0
         self.imu_messages = 0                # seat messages taken (good or bad)
+        self.lost = 0                        # seat messages DDS reported lost (message-lost event)
         self._next_publish = None
         self._subscribe()
         # design the weighting filter now if the rate is known: its first use would otherwise
@@ -215,8 +219,10 @@ class ComfortEvalNode(Node):
                 continue
             qos = QoSProfile(depth=contract.SENSOR_QOS.depth, reliability=reliability)
             msg_type = Imu if attr == 'imu_sub' else JointState
+            events = SubscriptionEventCallbacks(message_lost=self._on_imu_lost) \
+                if attr == 'imu_sub' else None
             setattr(self, attr, self.create_subscription(
-                msg_type, topic, callback, qos, raw=True,
+                msg_type, topic, callback, qos, raw=True, event_callbacks=events,
                 qos_overriding_options=QoSOverridingOptions.with_default_policies()))
             self.get_logger().info(f'evaluating {self.resolve_topic_name(topic)} ({reliability.name.lower()})')
 
@@ -242,8 +248,12 @@ class ComfortEvalNode(Node):
             response.success, response.message = False, 'no samples evaluated yet'
             return response
         response.success = True
-        response.message = dumps(self.monitor.summary())
+        response.message = dumps({**self.monitor.summary(), 'lost': self.lost})
         return response
+
+    def _on_imu_lost(self, info):
+        """The seat subscription's message-lost event: DDS's total of samples lost to it."""
+        self.lost = info.total_count
 
     def _on_static_loads(self, msg: JointState):
         for axle in AXLES:
@@ -345,6 +355,7 @@ class ComfortEvalNode(Node):
         m.duplicates, m.out_of_order, m.gaps = st['duplicates'], st['out_of_order'], st['gaps']
         m.rejected, m.gap_time_s = st['rejected'], float(st['gap_time_s'])
         m.rate_changes = s['rate']['changes']
+        m.lost = self.lost
         return m
 
     def _safety_message(self, s: dict, stamp) -> RideSafety:
@@ -386,12 +397,14 @@ class ComfortEvalNode(Node):
         values = [KeyValue(key=k, value=_text(v[k])) for k in keys if k in v]
         values += [KeyValue(key=k, value=_text(x)) for k, x in v['stamps'].items() if k not in ('first_s', 'last_s')]
         values.append(KeyValue(key='rate_changes', value=str(v['rate']['changes'])))
+        values.append(KeyValue(key='lost', value=str(self.lost)))
         running = v.get('running_rms', v.get('running_total_value', math.nan))
         return DiagnosticStatus(
             level=level, name='comfort_eval: seat',
             hardware_id=self.resolve_topic_name(self.get_parameter('imu_topic').value),
             message=f'a_w {aw:.3f} m/s^2 ({comfort}), running RMS {running:.3f}, MTVV {v["mtvv"]:.3f}, '
-                    f'VDV {v["vdv"]:.3f} m/s^1.75', values=values)
+                    f'VDV {v["vdv"]:.3f} m/s^1.75' + (f', {self.lost} samples lost' if self.lost else ''),
+            values=values)
 
     def _safety_status(self, s: dict) -> DiagnosticStatus:
         level, values, parts = DiagnosticStatus.OK, [], []

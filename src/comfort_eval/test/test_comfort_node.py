@@ -278,6 +278,43 @@ def test_a_bad_sample_is_counted_and_skipped(bad):
         assert g.spin_until(lambda: seats and seats[-1].rejected == 1, TIMEOUT)
 
 
+def test_lost_seat_samples_are_reported():
+    """A best-effort seat IMU floods a subscription deeper than Fast DDS holds (5000 samples,
+    qos_overrides depth 10000) while the node takes nothing (same participant: delivery is
+    synchronous, the counts exact): the refused samples are reported lost by DDS once a later
+    one arrives, in ~/summary, comfort/seat and the seat status; taken + lost = published."""
+    n, more = 8000, 400
+    t, a = signal(n + 1 + more, seed=12)
+    acc = vertical(a)
+    with ros_graph() as g:
+        node = g.add(ComfortEvalNode(context=g.context, parameter_overrides=[
+            Parameter('axles_topic', value=''), Parameter('sample_rate_hz', value=FS),
+            Parameter('qos_overrides./vehicle/seat/imu.subscription.depth', value=10000)]))
+        seats, metrics = [], []
+        g.probe.create_subscription(ComfortMetrics, '/comfort/seat', seats.append, 100)
+        g.probe.create_subscription(DiagnosticArray, '/comfort/metrics', metrics.append, 100)
+        pub = g.probe.create_publisher(Imu, '/vehicle/seat/imu', qos_profile_sensor_data)
+        wait_subscribed(g, node, pub)
+        assert node.imu_sub.qos_profile.depth == 10000
+        pub.publish(imu(t[0], acc[0]))
+        assert g.spin_until(lambda: node.imu_messages == 1, TIMEOUT)
+        for i in range(1, n):                            # the node takes nothing meanwhile
+            pub.publish(imu(t[i], acc[i]))
+        assert g.spin_until(lambda: node.imu_messages == 1 + 5000, TIMEOUT), node.imu_messages
+        pub.publish(imu(t[n], acc[n]))                   # a later sample: the loss is seen
+        assert g.spin_until(lambda: node.imu_messages + node.lost == n + 1, TIMEOUT), \
+            (node.imu_messages, node.lost)
+        lost = n - 5000 - 1
+        assert node.lost == lost and node.imu_messages == 5002
+        # two more seconds of data, taken as they come: the next statuses carry the count
+        publish_all(g, pub, t[n + 1:], acc[n + 1:], every=20)
+        assert g.spin_until(lambda: node.imu_messages == 5002 + more, TIMEOUT)
+        assert node.lost == lost and summary(g)['lost'] == lost
+        assert g.spin_until(lambda: seats and seats[-1].lost == lost, TIMEOUT)
+        values = {kv.key: kv.value for kv in metrics[-1].status[0].values}
+        assert values['lost'] == str(lost) and f'{lost} samples lost' in metrics[-1].status[0].message
+
+
 def test_comfort_code_follows_annex_c():
     """Annex C's overlapping bands: the code is the most severe band holding a_w."""
     assert comfort_code(0.2)[0] == ComfortMetrics.COMFORT_NOT_UNCOMFORTABLE

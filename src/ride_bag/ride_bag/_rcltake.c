@@ -22,15 +22,19 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <rcl/publisher.h>
 #include <rcl/subscription.h>
 #include <rcl/types.h>
 #include <rmw/types.h>
 
 typedef rcl_ret_t (*take_serialized_fn)(const rcl_subscription_t *, rcl_serialized_message_t *,
                                         rmw_message_info_t *, rmw_subscription_allocation_t *);
+typedef rcl_ret_t (*publish_serialized_fn)(const rcl_publisher_t *, const rcl_serialized_message_t *,
+                                           rmw_publisher_allocation_t *);
 typedef void (*reset_error_fn)(void);
 
 static take_serialized_fn take_serialized = NULL;
+static publish_serialized_fn publish_serialized_impl = NULL;
 static reset_error_fn reset_error = NULL;
 
 static void *alloc_fn(size_t size, void *state) { (void)state; return malloc(size); }
@@ -228,10 +232,73 @@ static PyTypeObject TakerType = {
   .tp_getset = Taker_getset,
 };
 
+/* publish_serialized(publisher_pointer, datas): publish CDR byte strings in one call (the
+ * benchmark's producer: a load that a Python loop of rclpy publishes could not make) */
+static PyObject *publish_serialized(PyObject *self, PyObject *args)
+{
+  (void)self;
+  unsigned long long pointer;
+  PyObject *datas;
+  if (!PyArg_ParseTuple(args, "KO!", &pointer, &PyList_Type, &datas)) {
+    return NULL;
+  }
+  if (pointer == 0 || publish_serialized_impl == NULL) {
+    PyErr_SetString(PyExc_ValueError, "null publisher pointer or rcl_publish_serialized_message missing");
+    return NULL;
+  }
+  Py_ssize_t n = PyList_GET_SIZE(datas);
+  rcl_serialized_message_t *messages = calloc((size_t)(n > 0 ? n : 1), sizeof(rcl_serialized_message_t));
+  if (messages == NULL) {
+    return PyErr_NoMemory();
+  }
+  for (Py_ssize_t i = 0; i < n; i++) {
+    PyObject *item = PyList_GET_ITEM(datas, i);
+    if (!PyBytes_Check(item)) {
+      free(messages);
+      PyErr_SetString(PyExc_TypeError, "publish_serialized: every item must be bytes");
+      return NULL;
+    }
+    messages[i].buffer = (uint8_t *)PyBytes_AS_STRING(item);
+    messages[i].buffer_length = messages[i].buffer_capacity = (size_t)PyBytes_GET_SIZE(item);
+    messages[i].allocator.allocate = alloc_fn;
+    messages[i].allocator.deallocate = dealloc_fn;
+    messages[i].allocator.reallocate = realloc_fn;
+    messages[i].allocator.zero_allocate = zalloc_fn;
+  }
+  const rcl_publisher_t *publisher = (const rcl_publisher_t *)(uintptr_t)pointer;
+  rcl_ret_t ret = RCL_RET_OK;
+  Py_ssize_t done = 0;
+  Py_BEGIN_ALLOW_THREADS
+  for (; done < n; done++) {
+    ret = publish_serialized_impl(publisher, &messages[done], NULL);
+    if (ret != RCL_RET_OK) {
+      break;
+    }
+  }
+  Py_END_ALLOW_THREADS
+  free(messages);
+  if (ret != RCL_RET_OK) {
+    if (reset_error != NULL) {
+      reset_error();
+    }
+    PyErr_Format(PyExc_RuntimeError, "rcl_publish_serialized_message failed (rcl_ret_t %d) after %zd",
+      (int)ret, done);
+    return NULL;
+  }
+  return PyLong_FromSsize_t(done);
+}
+
+static PyMethodDef module_methods[] = {
+  {"publish_serialized", publish_serialized, METH_VARARGS,
+    "publish_serialized(publisher_pointer, datas) -> n: publish a list of CDR byte strings with "
+    "rcl_publish_serialized_message (rclpy's Publisher.handle.pointer; hold the handle)"},
+  {NULL, NULL, 0, NULL}
+};
+
 static struct PyModuleDef module = {
   PyModuleDef_HEAD_INIT, "_rcltake",
   "Compiled take loop over rcl_take_serialized_message (see ride_bag.recorder_node).", -1,
-  NULL, NULL, NULL, NULL, NULL,
+  module_methods, NULL, NULL, NULL, NULL,
 };
 
 PyMODINIT_FUNC PyInit__rcltake(void)
@@ -243,6 +310,8 @@ PyMODINIT_FUNC PyInit__rcltake(void)
   if (take_serialized == NULL) {
     take_serialized = (take_serialized_fn)dlsym(RTLD_DEFAULT, "rcl_take_serialized_message");
   }
+  publish_serialized_impl = (publish_serialized_fn)dlsym(rcl != NULL ? rcl : RTLD_DEFAULT,
+      "rcl_publish_serialized_message");
   if (take_serialized == NULL) {
     PyErr_SetString(PyExc_ImportError,
       "rcl_take_serialized_message not found: import rclpy before ride_bag._rcltake");

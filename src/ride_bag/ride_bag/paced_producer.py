@@ -5,8 +5,9 @@ and benchmark.
 Per ride sample i (ride time i / fs) it publishes a ``sensor_msgs/Imu`` on /vehicle/seat/imu and
 a ``sensor_msgs/JointState`` on /vehicle/axles (``contract.STREAM_QOS``), each stamped with the
 ride time and carrying i (``linear_acceleration.x``, ``position[0]``), as pre-serialised CDR
-bytes (``Publisher.publish(bytes)``; a template whose stamp and value bytes are patched), in
-blocks of ``block`` samples and as fast as it can. Before each block it checks the progress
+bytes (a template whose stamp and value bytes are patched), in blocks of ``block`` samples and
+as fast as it can: each block of a topic in one compiled call (``ride_bag._rcltake``, when built;
+``--publisher rclpy``: ``Publisher.publish(bytes)`` message by message). Before each block it checks the progress
 topics: while any consumer has reported, the block's last sample must stay at most
 ``lead_s`` of ride time and ``lead_samples`` samples ahead of the slowest report (the latest
 report of each consumer counts). Without reports it runs free (at most ``free_rate_hz`` samples
@@ -78,6 +79,9 @@ def main(argv=None) -> int:
     ap.add_argument('--progress', default='/bag_recorder/progress')
     ap.add_argument('--free-rate-hz', type=float, default=0.0)
     ap.add_argument('--wait-for-subscribers', action='store_true')
+    ap.add_argument('--publisher', choices=('compiled', 'rclpy'), default=None,
+                    help='publish each block with one compiled call (ride_bag._rcltake, the '
+                         'default when built) or with rclpy, message by message')
     ap.add_argument('--timeout', type=float, default=120.0, help='give up after this long, s')
     a = ap.parse_args(argv)
 
@@ -90,6 +94,13 @@ def main(argv=None) -> int:
     from ridecomfort_ros import contract
     from std_msgs.msg import Header
 
+    publish_block = None
+    if a.publisher != 'rclpy':
+        try:
+            from ._rcltake import publish_serialized as publish_block
+        except ImportError:
+            if a.publisher == 'compiled':
+                raise
     rclpy.init()
     node = Node('paced_producer')
     executor = SingleThreadedExecutor()
@@ -105,7 +116,8 @@ def main(argv=None) -> int:
         streams.append((node.create_publisher(cls, topic, contract.STREAM_QOS),
                         bytearray(data), offset))
     deadline = time.monotonic() + a.timeout
-    result = {'samples': 0, 'joined_at': None, 'lead_waits': 0, 'topics': [IMU_TOPIC, AXLES_TOPIC]}
+    result = {'samples': 0, 'joined_at': None, 'lead_waits': 0, 'topics': [IMU_TOPIC, AXLES_TOPIC],
+              'publisher': 'compiled' if publish_block else 'rclpy'}
     try:
         if a.wait_for_subscribers:
             while not all(pub.get_subscription_count() for pub, _, _ in streams):
@@ -141,12 +153,23 @@ def main(argv=None) -> int:
                 if delay > 0:
                     executor.spin_once(timeout_sec=delay)
                     continue
-            for k in range(i, end):
-                ns = round(k * fs_ns)
+            if publish_block is not None:
                 for pub, buf, offset in streams:
-                    STAMP.pack_into(buf, 4, ns // 1_000_000_000, ns % 1_000_000_000)
-                    DOUBLE.pack_into(buf, offset, float(k))
-                    pub.publish(bytes(buf))
+                    block = []
+                    for k in range(i, end):
+                        ns = round(k * fs_ns)
+                        STAMP.pack_into(buf, 4, ns // 1_000_000_000, ns % 1_000_000_000)
+                        DOUBLE.pack_into(buf, offset, float(k))
+                        block.append(bytes(buf))
+                    with pub.handle:
+                        publish_block(pub.handle.pointer, block)
+            else:
+                for k in range(i, end):
+                    ns = round(k * fs_ns)
+                    for pub, buf, offset in streams:
+                        STAMP.pack_into(buf, 4, ns // 1_000_000_000, ns % 1_000_000_000)
+                        DOUBLE.pack_into(buf, offset, float(k))
+                        pub.publish(bytes(buf))
             i = end
         result['samples'] = i
         result['publish_wall_s'] = time.monotonic() - t_start

@@ -549,3 +549,96 @@ def test_recorder_bad_parameter_is_one_line_error(tmp_path, param, reason):
     assert p.returncode == 2, log
     assert reason in log and 'Traceback' not in log and len(log.strip().splitlines()) == 1, log
     assert not out.exists()
+
+
+# -- loss you can see ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize('case', ['refused_best_effort', 'overwritten_keep_last'])
+def test_recorder_counts_a_real_loss(tmp_path, case):
+    """A publisher floods the recorder while its executor takes nothing (publisher and recorder
+    share a participant, so Fast DDS delivers synchronously and the counts are exact):
+
+    * best effort into the default queue (Fast DDS holds 5000 samples and refuses the rest):
+      once a later sample arrives, DDS reports the refused ones lost (the message-lost event),
+      and the publisher's sequence numbers show the same gaps: received + lost == published;
+    * reliable into a KEEP_LAST 100 queue: the oldest are overwritten, which DDS does not
+      report (lost stays 0); the sequence numbers show it: received + gaps == published.
+
+    The counters go out on ~/statistics (WARN), into metadata.yaml custom_data and bag info."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from ridecomfort_ros import contract
+    from sensor_msgs.msg import Imu
+    from ride_bag.recorder_node import Taker
+    if Taker is None:
+        pytest.skip('the compiled take loop is not built: gaps are not counted')
+    topic = '/vehicle/flood'
+    out = tmp_path / case
+    n = 8000
+    best_effort = case == 'refused_best_effort'
+    params = [Parameter('output', value=str(out)), Parameter('discovery_period', value=0.1),
+              Parameter('topics', value=[topic])]
+    if not best_effort:
+        params.append(Parameter('queue_depth', value=100))
+    statuses = {}
+    with ros_context() as ctx:
+        node = Node('flood_publisher', context=ctx)
+        node.create_subscription(
+            DiagnosticArray, '/bag_recorder/statistics',
+            lambda m: statuses.update({s.name: s for s in m.status}), contract.STATUS_QOS)
+        pub = node.create_publisher(Imu, topic, QoSProfile(
+            depth=n, reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else
+            ReliabilityPolicy.RELIABLE))
+        rec = BagRecorder(context=ctx, parameter_overrides=params)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        ex.add_node(rec)
+        try:
+            assert spin_until(ex, lambda: topic in rec._state
+                              and pub.get_subscription_count() >= 1, 60.0)
+            pub.publish(_imu(0))                  # the first: every later one is counted
+            state = rec._state[topic]
+            assert spin_until(ex, lambda: state.received == 1, 60.0)
+            for i in range(1, n):                 # the recorder takes nothing meanwhile
+                pub.publish(_imu(i))
+            if best_effort:
+                # the refused samples are reported lost once a later one arrives
+                assert spin_until(ex, lambda: state.received == 1 + 5000, 60.0), state.received
+                pub.publish(_imu(n))
+                n += 1
+                assert spin_until(ex, lambda: state.received + state.lost == n, 60.0), \
+                    (state.received, state.lost, state.gaps)
+                assert state.received == 1 + 5000 + 1 and state.gaps == state.lost
+            else:
+                assert spin_until(ex, lambda: state.received + (state.gaps or 0) == n, 60.0), \
+                    (state.received, state.lost, state.gaps)
+                assert state.received == 1 + 100 and state.lost == 0
+            expected = {'received': state.received, 'written': state.received,
+                        'lost': state.lost, 'gaps': state.gaps, 'dropped': 0}
+            key = f'bag_recorder: {topic}'
+            assert spin_until(ex, lambda: key in statuses and {
+                kv.key: kv.value for kv in statuses[key].values} == {
+                    k: str(v) for k, v in expected.items()}, 60.0), statuses.get(key)
+            assert statuses[key].level == DiagnosticStatus.WARN
+            assert statuses['bag_recorder: bag'].level == DiagnosticStatus.WARN
+        finally:
+            rec.destroy_node()
+            node.destroy_node()
+            ex.shutdown()
+    meta = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    custom = meta['custom_data']
+    assert custom['ride_bag.statistics'] == 'final'
+    for counter, value in expected.items():
+        assert custom[f'ride_bag.{counter}:{topic}'] == str(value)
+        assert custom[f'ride_bag.{counter}'] == str(value)
+    with BagReader(out) as r:
+        info = r.info()
+        assert r.topics[topic].message_count == expected['written']
+    assert info['loss']['topics'][topic] == expected and info['loss']['source'] == 'final'
+    from ridecomfort.commands.bag import render_bag_info
+    text = render_bag_info(info)
+    assert (f"Loss:       lost {expected['lost']}, missing {expected['gaps']}, dropped 0 of "
+            f"{expected['received']} received") in text

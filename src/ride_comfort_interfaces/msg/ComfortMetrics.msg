@@ -62,3 +62,8 @@ uint64 rejected
 float64 gap_time_s
 # Times the sample rate from stamps changed enough to restart the filters (-).
 uint32 rate_changes
+# Seat IMU samples DDS reported lost to this node's subscription (its message-lost event: a
+# best-effort sample that never arrived, or that a full queue deeper than the middleware's limit
+# refused). Samples overwritten in a full KEEP_LAST queue are not reported by DDS: they show as
+# gaps (-).
+uint64 lost
