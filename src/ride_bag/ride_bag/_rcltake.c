@@ -188,6 +188,131 @@ fail:
   return NULL;
 }
 
+/* the CDR time stamp (sec, nanosec) at `offset` (4: after the encapsulation header; 8: in the
+ * first element of a leading sequence, whose length must be > 0), in ns; -1 if none (not plain
+ * CDR, too short, negative): the rules of ride_bag.recorder_node.cdr_stamp_ns */
+static int64_t cdr_stamp(const uint8_t *data, size_t n, Py_ssize_t offset)
+{
+  if (n < (size_t)offset + 8 || data[0] != 0 || data[1] > 1) {
+    return -1;
+  }
+  int little = data[1] == 1;
+  uint32_t words[2];
+  for (int w = 0; w < 2; w++) {
+    const uint8_t *b = data + offset + 4 * w;
+    words[w] = little ? (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24
+                      : (uint32_t)b[3] | (uint32_t)b[2] << 8 | (uint32_t)b[1] << 16 | (uint32_t)b[0] << 24;
+  }
+  if (offset == 8) {
+    const uint8_t *b = data + 4;
+    uint32_t length = little ? (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24
+                             : (uint32_t)b[3] | (uint32_t)b[2] << 8 | (uint32_t)b[1] << 16 | (uint32_t)b[0] << 24;
+    if (length == 0) {
+      return -1;
+    }
+  }
+  int32_t sec = (int32_t)words[0];
+  if (sec < 0 || words[1] >= 1000000000u) {
+    return -1;
+  }
+  return (int64_t)sec * 1000000000 + words[1];
+}
+
+static int append_u64(PyObject *list, unsigned long long v)
+{
+  PyObject *o = PyLong_FromUnsignedLongLong(v);
+  if (o == NULL) {
+    return -1;
+  }
+  int r = PyList_Append(list, o);
+  Py_DECREF(o);
+  return r;
+}
+
+/* take_records(limit, channel_id, records, log_times, offsets, stamp_offset, fallback_ns):
+ * take up to `limit` messages and append each as an MCAP Message record to the bytearray
+ * `records` (its log time and offset to the lists: the chunk's message index), as
+ * ride_bag.mcapwrite.McapWriter.add_message does. Log time: the receive time (stamp_offset < 0)
+ * or the CDR stamp at stamp_offset, else fallback_ns. Publish time: the source time (0: the
+ * log time). Returns (messages, the last one's CDR bytes or None, largest log time or -1). */
+static PyObject *Taker_take_records(Taker *self, PyObject *args)
+{
+  Py_ssize_t limit, stamp_offset;
+  unsigned int channel_id;
+  long long fallback;
+  PyObject *records, *logs, *offsets;
+  if (!PyArg_ParseTuple(args, "nIO!O!O!nL", &limit, &channel_id, &PyByteArray_Type, &records,
+    &PyList_Type, &logs, &PyList_Type, &offsets, &stamp_offset, &fallback))
+  {
+    return NULL;
+  }
+  Py_ssize_t count = 0;
+  long long latest = -1;
+  const uint8_t *last = NULL;
+  size_t last_length = 0;
+  Py_ssize_t last_at = 0;
+  for (; count < limit; count++) {
+    rmw_message_info_t info;
+    memset(&info, 0, sizeof(info));
+    rcl_ret_t ret = take_serialized(self->subscription, &self->message, &info, NULL);
+    if (ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED) {
+      break;
+    }
+    if (ret != RCL_RET_OK) {
+      if (reset_error != NULL) {
+        reset_error();
+      }
+      PyErr_Format(PyExc_RuntimeError, "rcl_take_serialized_message failed (rcl_ret_t %d)", (int)ret);
+      return NULL;
+    }
+    const uint8_t *data = self->message.buffer;
+    size_t n = self->message.buffer_length;
+    long long log_time = info.received_timestamp;
+    if (stamp_offset >= 0) {
+      int64_t stamp = cdr_stamp(data, n, stamp_offset);
+      log_time = stamp >= 0 ? stamp : fallback;
+    }
+    long long publish_time = info.source_timestamp ? info.source_timestamp : log_time;
+    Py_ssize_t at = PyByteArray_GET_SIZE(records);
+    if (PyByteArray_Resize(records, at + 31 + (Py_ssize_t)n) < 0) {
+      return NULL;
+    }
+    uint8_t *out = (uint8_t *)PyByteArray_AS_STRING(records) + at;
+    uint64_t fields[4] = {22 + (uint64_t)n, 0, (uint64_t)log_time, (uint64_t)publish_time};
+    out[0] = 0x05;                                   /* Message: opcode, record length, */
+    memcpy(out + 1, &fields[0], 8);                  /* channel id, sequence 0, log time, */
+    uint16_t cid = (uint16_t)channel_id;             /* publish time (little endian hosts) */
+    memcpy(out + 9, &cid, 2);
+    uint32_t sequence = 0;
+    memcpy(out + 11, &sequence, 4);
+    memcpy(out + 15, &fields[2], 8);
+    memcpy(out + 23, &fields[3], 8);
+    memcpy(out + 31, data, n);
+    if (append_u64(logs, (unsigned long long)log_time) || append_u64(offsets, (unsigned long long)at) ||
+      count_gap(self, &info))
+    {
+      return NULL;
+    }
+    if (log_time > latest) {
+      latest = log_time;
+    }
+    last = out + 31;
+    last_length = n;
+    last_at = at + 31;
+  }
+  PyObject *last_data;
+  if (last == NULL) {
+    last_data = Py_None;
+    Py_INCREF(Py_None);
+  } else {
+    last_data = PyBytes_FromStringAndSize(PyByteArray_AS_STRING(records) + last_at, (Py_ssize_t)last_length);
+    if (last_data == NULL) {
+      return NULL;
+    }
+  }
+  return Py_BuildValue("(nNL)", count, last_data, latest);
+}
+
 static PyObject *Taker_get_gaps(Taker *self, void *closure)
 {
   (void)closure;
@@ -207,6 +332,10 @@ static PyMethodDef Taker_methods[] = {
   {"take", (PyCFunction)Taker_take, METH_VARARGS,
     "take(limit) -> (datas, received_ns, source_ns): up to limit messages waiting on the "
     "subscription, as CDR bytes with their receive and source times"},
+  {"take_records", (PyCFunction)Taker_take_records, METH_VARARGS,
+    "take_records(limit, channel_id, records, log_times, offsets, stamp_offset, fallback_ns) -> "
+    "(n, last CDR bytes or None, largest log time or -1): messages appended as MCAP Message "
+    "records to a chunk's bytearray and its message index lists"},
   {NULL, NULL, 0, NULL}
 };
 
@@ -303,6 +432,10 @@ static struct PyModuleDef module = {
 
 PyMODINIT_FUNC PyInit__rcltake(void)
 {
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ != __ORDER_LITTLE_ENDIAN__
+  PyErr_SetString(PyExc_ImportError, "ride_bag._rcltake writes MCAP records for little-endian hosts only");
+  return NULL;
+#endif
   void *rcl = dlopen("librcl.so", RTLD_LAZY | RTLD_NOLOAD);
   if (rcl != NULL) {
     take_serialized = (take_serialized_fn)dlsym(rcl, "rcl_take_serialized_message");

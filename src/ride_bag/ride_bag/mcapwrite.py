@@ -175,6 +175,18 @@ class McapWriter:
             buf += data
         self.pending += len(datas)
 
+    def extend(self, channel_id: int, fill):
+        """Let ``fill(channel_id, records, log_times, offsets)`` append Message records of one
+        channel to the open chunk's bytearray and its index entries to the two lists (what a
+        compiled take loop does: ``ride_bag._rcltake.Taker.take_records``); it returns a tuple
+        whose first item is the number of messages appended, which this returns whole."""
+        index = self._index.get(channel_id)
+        if index is None:
+            index = self._index[channel_id] = ([], [])
+        result = fill(channel_id, self._buf, index[0], index[1])
+        self.pending += result[0]
+        return result
+
     def pending_span(self) -> tuple[int, int] | None:
         """(first, last) log time of the open chunk's messages, None without messages."""
         lo = hi = None

@@ -130,6 +130,7 @@ def main(argv=None) -> int:
         n_total = a.samples
         i = 0
         t_start = time.monotonic()
+        cpu_start = time.process_time()
         while a.after_join or i < n_total:
             executor.spin_once(timeout_sec=0)
             if reports and result['joined_at'] is None:
@@ -173,6 +174,7 @@ def main(argv=None) -> int:
             i = end
         result['samples'] = i
         result['publish_wall_s'] = time.monotonic() - t_start
+        result['publish_cpu_s'] = time.process_time() - cpu_start
         last_ns = round((i - 1) * fs_ns)
         # done when the consumers report the last stamp (or, without reports, all acknowledged:
         # that can take a writer heartbeat, 3 s)

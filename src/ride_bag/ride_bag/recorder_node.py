@@ -16,7 +16,9 @@ Parameters (table :data:`PARAMETERS`; checked at start-up and on every change):
 * ``max_bag_size`` (bytes), ``max_bag_duration`` (s) - split into ``_1.mcap``, ... (0 = off).
 * ``compression`` - ``''`` (off, as rosbag2), ``'zstd'`` or ``'lz4'`` chunk compression.
 * ``chunk_size`` (bytes), ``flush_period`` (s) - the open chunk is written out when full and
-  at least every ``flush_period``, so SIGKILL loses at most that much.
+  when its oldest message is ``flush_period`` old (wall time; checked on every write and by
+  the writer's deadline thread), so SIGKILL loses at most the messages taken in the last
+  ``flush_period`` (``ridecomfort bag repair`` makes the rest a complete bag).
 * ``queue_depth`` - subscription history depth (default 10000, see below).
 * ``log_time`` - what a message's MCAP ``log_time`` is: ``receive`` (default, rosbag2's: the rmw
   receive time; under ``use_sim_time`` the node clock, nothing written before the first
@@ -25,7 +27,8 @@ Parameters (table :data:`PARAMETERS`; checked at start-up and on every change):
   list of stamped messages such as tf2_msgs/TFMessage, else the latest /clock, else the latest
   log time written; messages before any of these wait for the first), so that a fast-mode
   bag's time is ride time throughout.
-* ``drain_limit`` - most messages taken per callback; ``progress_period`` - the throttle of the
+* ``drain_limit`` - most messages taken from one subscription per execution; ``progress_period``
+  - the throttle of the
   progress reports (s); ``progress_topics`` - the topics progress is computed over (empty = every
   recorded stream topic); ``progress_stale_s`` - a stream topic silent this long (wall time)
   no longer holds progress back (0 = never).
@@ -33,15 +36,27 @@ Parameters (table :data:`PARAMETERS`; checked at start-up and on every change):
 Like ``ros2 bag record``: raw subscriptions (the CDR bytes are stored as received), QoS
 adapted to the publishers' offers (reliable only if all offer reliable, transient local only
 if all offer it), the offers stored as channel QoS metadata, ``publish_time`` = source time.
-SIGINT/SIGTERM close the bag properly. Every timer (discovery, flush, progress) runs on the
+SIGINT/SIGTERM close the bag properly. Every timer (discovery, progress, statistics) runs on the
 steady clock, so under ``use_sim_time`` a recorder waiting for /clock still discovers the topics
 that will bring it.
 
+Loss you can see: per topic the messages taken, written, reported lost by DDS (the
+message-lost event), missing from the publishers' sequence numbers (``gaps``: compiled take
+loop only) and dropped here (before the first /clock, beyond the untimed limit, refused by
+the file system), see :mod:`ride_bag.loss`; live on ``~/statistics``
+(diagnostic_msgs/DiagnosticArray: status ``bag_recorder: bag`` and one ``bag_recorder:
+<topic>`` per topic, WARN where something was lost; within one ``progress_period`` of a loss
+counter changing, else every STATISTICS_HEARTBEAT_S), in the bag (a ``ride_bag.statistics``
+record when a loss counter changes, at most once per ``flush_period``) and in metadata.yaml
+``custom_data`` at close.
+
 Zero loss, and why it holds
 ---------------------------
-A raw callback takes its message and then up to ``drain_limit`` more already queued on the same
-subscription (:func:`ridecomfort_ros.queued.take_queued`): one executor round trip per burst,
-yet no topic can keep the executor from the others for more than one bounded batch. After each
+All recording subscriptions and their events are one rclpy Waitable (:class:`_Recording`): one
+executor round trip per wake-up whatever the number of topics, each ready subscription drained
+of up to ``drain_limit`` messages (the compiled take loop ``ride_bag._rcltake`` writes them as
+MCAP records straight into the open chunk; without it rclpy's take), so no topic can keep the
+executor from the others for more than one bounded batch. After each
 batch the recorder reports its *progress* on ``~/progress`` (std_msgs/Header, latched
 ``PROGRESS_QOS``, as ``/bag_recorder/progress``; :mod:`ridecomfort_ros.contract`):
 ``header.stamp`` = the minimum, over its *stream* topics that have delivered at least one
@@ -94,12 +109,12 @@ import time
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.event_handler import QoSSubscriptionEventType, UnsupportedEventTypeError
 from rclpy.exceptions import InvalidHandle
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_policy_name_from_kind
 from rclpy.type_support import check_is_valid_msg_type
 from rclpy.waitable import NumberOfEntities, Waitable
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -129,6 +144,8 @@ _LENGTH = {0: struct.Struct('>I'), 1: struct.Struct('<I')}
 UNTIMED_LIMIT = 10_000
 #: ~/statistics goes out at least this often (s), changed or not
 STATISTICS_HEARTBEAT_S = 1.0
+#: a stamp offset past any message: the compiled take loop then dates it with the fallback
+NO_STAMP = 1 << 30
 
 
 def _split_size(value) -> str | None:
@@ -163,7 +180,7 @@ PARAMETERS = (
                   unit='s', minimum=0.05, maximum=60.0, read_only=True),
     NodeParameter('log_time', 'receive', 'MCAP log time of a message', choices=LOG_TIMES,
                   read_only=True),
-    NodeParameter('drain_limit', 500, 'most messages taken per callback', minimum=1,
+    NodeParameter('drain_limit', 500, 'most messages taken from one subscription at a time', minimum=1,
                   maximum=100_000),
     NodeParameter('progress_period', 0.01, 'report progress on ~/progress at most this often',
                   unit='s', minimum=0.001, maximum=10.0),
@@ -271,35 +288,43 @@ class _Topic:
 
 
 class _Subscription:
-    """A recording subscription: the rcl subscription and its event handlers (message lost,
-    incompatible QoS), without rclpy's per-message callback (see :class:`_Recording`)."""
+    """A recording subscription: the rcl subscription and its events (message lost,
+    incompatible QoS), without rclpy's per-message callback nor one waitable per event: all are
+    waited on by :class:`_Recording` (each waitable costs every executor round trip, and three
+    per topic cost more than the recording itself)."""
 
-    def __init__(self, node: Node, cls, topic: str, qos: QoSProfile, on_lost):
+    EVENTS = {'lost': QoSSubscriptionEventType.RCL_SUBSCRIPTION_MESSAGE_LOST,
+              'incompatible_qos': QoSSubscriptionEventType.RCL_SUBSCRIPTION_REQUESTED_INCOMPATIBLE_QOS}
+
+    def __init__(self, node: Node, cls, topic: str, qos: QoSProfile):
         check_is_valid_msg_type(cls)      # loads the type support, as create_subscription does
         with node.handle:
             self.handle = _rclpy.Subscription(node.handle, cls, topic, qos.get_c_qos_profile())
         self.msg_type, self.qos_profile, self.topic = cls, qos, topic
-        self.event_handlers = SubscriptionEventCallbacks(message_lost=on_lost).create_event_handlers(
-            node.default_callback_group, self.handle, topic)
-        for handler in self.event_handlers:
-            node.add_waitable(handler)
+        self.events: dict[str, object] = {}
+        for kind, event_type in self.EVENTS.items():
+            try:
+                with self.handle:
+                    self.events[kind] = _rclpy.EventHandle(self.handle, event_type)
+            except UnsupportedEventTypeError:
+                pass                       # this rmw does not report it
 
     @property
     def topic_name(self) -> str:
         with self.handle:
             return self.handle.get_topic_name()
 
-    def destroy(self, node: Node) -> None:
-        for handler in self.event_handlers:
-            node.remove_waitable(handler)
-            handler.destroy()
+    def destroy(self) -> None:
+        for event in self.events.values():
+            event.destroy_when_not_in_use()
         self.handle.destroy_when_not_in_use()
 
 
 class _Recording(Waitable):
-    """Every recording subscription as one waitable: the executor waits on all of them in its
-    wait set, and one execution takes what waits on each ready one. No per-message callback,
-    no rclpy take of the first message (so the compiled take sees every message's publisher)."""
+    """Every recording subscription and its events as one waitable: the executor waits on all of
+    them in its wait set, and one execution takes what waits on each ready subscription and the
+    ready events. No per-message callback, no rclpy take of the first message (so the compiled
+    take sees every message's publisher)."""
 
     def __init__(self, recorder: 'BagRecorder'):
         super().__init__(recorder.default_callback_group)
@@ -307,7 +332,9 @@ class _Recording(Waitable):
         self.states: list[_Topic] = []
         self._waited: list[_Topic] = []
         self._indices: list[int] = []
+        self._events: list[tuple[_Topic, str, object, int]] = []
         self._ready: list[_Topic] = []
+        self._ready_events: list[tuple[_Topic, str, object]] = []
         self._stack: ExitStack | None = None
 
     def __enter__(self):
@@ -315,6 +342,8 @@ class _Recording(Waitable):
         try:
             for state in self.states:
                 stack.enter_context(state.subscription.handle)
+                for event in state.subscription.events.values():
+                    stack.enter_context(event)
         except BaseException:
             stack.close()
             raise
@@ -326,23 +355,38 @@ class _Recording(Waitable):
             self._stack = None
 
     def get_num_entities(self):
-        return NumberOfEntities(num_subs=len(self.states))
+        return NumberOfEntities(num_subs=len(self.states), num_events=sum(
+            len(s.subscription.events) for s in self.states))
 
     def add_to_wait_set(self, wait_set):
         self._waited = list(self.states)
         self._indices = [wait_set.add_subscription(s.subscription.handle) for s in self._waited]
+        self._events = [(s, kind, event, wait_set.add_event(event)) for s in self._waited
+                        for kind, event in s.subscription.events.items()]
 
     def is_ready(self, wait_set):
         self._ready = [s for s, i in zip(self._waited, self._indices)
                        if wait_set.is_ready('subscription', i)]
-        return bool(self._ready)
+        self._ready_events = [(s, kind, event) for s, kind, event, i in self._events
+                              if wait_set.is_ready('event', i)]
+        return bool(self._ready or self._ready_events)
 
     def take_data(self):
-        ready, self._ready = self._ready, []
-        return ready
+        events = []
+        for state, kind, event in self._ready_events:
+            with event:
+                info = event.take_event()
+            if info is not None:
+                events.append((state, kind, info))
+        ready, self._ready, self._ready_events = self._ready, [], []
+        return ready, events
 
-    async def execute(self, ready):
-        self._recorder.take(ready)
+    async def execute(self, taken):
+        ready, events = taken
+        for state, kind, info in events:
+            self._recorder.on_event(state, kind, info)
+        if ready:
+            self._recorder.take(ready)
 
 
 class BagRecorder(Node):
@@ -391,7 +435,7 @@ class BagRecorder(Node):
         self._refused: dict[str, int] = {}
         self._flush_period = p['flush_period']
         self._statistics_key = None
-        self._statistics_sent_at = -math.inf
+        self._statistics_sent_at = self._statistics_checked_at = -math.inf
         self._recorded_losses = None
         self._losses_written_at = -math.inf
         #: latest /clock seen (ns), for log_time clock/header
@@ -411,8 +455,9 @@ class BagRecorder(Node):
         self.create_timer(p['discovery_period'], self._discover, clock=steady)
         self._progress_timer = self.create_timer(self._progress_period, self._report_progress,
                                                  clock=steady)
-        self._statistics_timer = self.create_timer(self._progress_period,
-                                                   self._publish_statistics, clock=steady)
+        # while messages come, take() checks the counters every progress_period; this timer is
+        # the heartbeat (a timer at the progress period would cost an executor round trip each)
+        self.create_timer(STATISTICS_HEARTBEAT_S, self._publish_statistics, clock=steady)
 
     # -- parameters -------------------------------------------------------------------------
     def _on_set_parameters(self, params):
@@ -424,7 +469,6 @@ class BagRecorder(Node):
                 elif param.name == 'progress_period':
                     self._progress_period = param.value
                     self._progress_timer.timer_period_ns = int(param.value * NS_PER_S)
-                    self._statistics_timer.timer_period_ns = int(param.value * NS_PER_S)
                 elif param.name == 'progress_topics':
                     self._progress_topics = {self._resolve(t) for t in (param.value or []) if t}
                 elif param.name == 'progress_stale_s':
@@ -491,8 +535,7 @@ class BagRecorder(Node):
         for state, cls, qos, _ in new:
             self._state[state.name] = state
             state.is_clock = state.name == contract.CLOCK
-            state.subscription = _Subscription(self, cls, state.name, qos,
-                                               self._on_message_lost(state))
+            state.subscription = _Subscription(self, cls, state.name, qos)
             if Taker is not None:
                 state.taker = Taker(state.subscription.handle.pointer)
             self._subscriptions_by_topic[state.name] = state.subscription
@@ -529,7 +572,10 @@ class BagRecorder(Node):
                             state.last_stamp = cdr_stamp_ns(state.last_data)
                             state.last_wall = time.monotonic()
                             self._report_progress()
-                    batch = self._take_raw(state, self._drain_limit)
+                    if self._take_records(state):
+                        batch = ([],)
+                    else:
+                        batch = self._take_raw(state, self._drain_limit)
             except InvalidHandle:        # destroyed while shutting down
                 continue
             if batch[0]:
@@ -537,9 +583,47 @@ class BagRecorder(Node):
             state.last_wall = time.monotonic()
             if state.count and state.stream:
                 state.last_stamp = cdr_stamp_ns(state.last_data)
-        if any(s.stream for s in ready) and \
-                time.monotonic() - self._progress_sent_at >= self._progress_period:
+        now = time.monotonic()
+        if any(s.stream for s in ready) and now - self._progress_sent_at >= self._progress_period:
             self._report_progress()
+        if now - self._statistics_checked_at >= self._progress_period:
+            self._publish_statistics()
+
+    def _take_records(self, state: _Topic) -> bool:
+        """The fast path: the compiled take loop writes the messages as MCAP records straight
+        into the open chunk (log time = receive time, or the header stamp with the bag's latest
+        time for an unstamped one); False where the log time needs the general path (sim time,
+        /clock, log_time clock, undated messages waiting, a split bag)."""
+        taker = state.taker
+        if taker is None or self._untimed or state.is_clock or self.writer.splits:
+            return False
+        if self._log_time == 'receive' and not self._sim_time:
+            stamp_at, fallback = -1, 0
+        elif self._log_time == 'header':
+            fallback = self.latest_clock if self.latest_clock is not None else self._latest_log
+            if fallback is None:
+                return False
+            stamp_at = state.stamp_at if state.stamp_at is not None else NO_STAMP
+        else:
+            return False
+        limit = self._drain_limit
+        try:
+            n, last, latest = self.writer.write_records(
+                state.name, lambda cid, records, logs, offsets: taker.take_records(
+                    limit, cid, records, logs, offsets, stamp_at, fallback))
+        except WriteError as e:      # an earlier chunk's: nothing of this batch was taken
+            self._write_failed(e)
+            return True
+        state.gaps = taker.gaps
+        if n:
+            state.received += n
+            state.count += n
+            self.taken += n
+            self.received += n
+            state.last_data = last
+            if self._latest_log is None or latest > self._latest_log:
+                self._latest_log = latest
+        return True
 
     def _take_raw(self, state: _Topic, limit: int) -> tuple[list, list, list]:
         """Up to ``limit`` waiting messages: (CDR bytes, receive times, source times)."""
@@ -558,10 +642,18 @@ class BagRecorder(Node):
             source.append(taken[1]['source_timestamp'])
         return datas, received, source
 
-    def _on_message_lost(self, state: _Topic):
-        def callback(info) -> None:
+    def on_event(self, state: _Topic, kind: str, info) -> None:
+        """A recording subscription's event: DDS's message-lost total, or a publisher whose QoS
+        cannot match (warned, as rclpy's default callback does)."""
+        if kind == 'lost':
             state.lost = info.total_count
-        return callback
+            if time.monotonic() - self._statistics_checked_at >= self._progress_period:
+                self._publish_statistics()
+        elif kind == 'incompatible_qos':
+            self.get_logger().warning(
+                f'New publisher discovered on topic {state.name}, offering incompatible QoS. No '
+                f'messages will be received from it. Last incompatible policy: '
+                f'{qos_policy_name_from_kind(info.last_policy_kind)}')
 
     def _log_time_ns(self, state: _Topic, data: bytes, received: int) -> int | None:
         """The log time of a message (None: not to be written, no /clock yet)."""
@@ -642,7 +734,7 @@ class BagRecorder(Node):
                                        'counted as dropped, recording goes on')
 
     def on_message(self, topic: str, data: bytes, info: dict) -> None:
-        """Write one message of a recorded topic (as its subscription's callback does)."""
+        """Write one message of a recorded topic (as if its subscription had delivered it)."""
         self._record_batch(self._state[topic], [data], [info['received_timestamp']],
                            [info.get('source_timestamp') or 0])
 
@@ -689,7 +781,7 @@ class BagRecorder(Node):
         appearing), and every STATISTICS_HEARTBEAT_S with the counts in any case. A loss counter
         that changed also goes into the bag as a record that survives a crash (at most once
         per flush period)."""
-        now = time.monotonic()
+        now = self._statistics_checked_at = time.monotonic()
         states = self._state.values()
         losses = (len(self._state), sum(self._refused.values()),
                   *((s.lost, s.gaps, s.dropped) for s in states))
@@ -766,7 +858,7 @@ class BagRecorder(Node):
         self.close()
         self.remove_waitable(self._recording)
         for sub in self._subscriptions_by_topic.values():
-            sub.destroy(self)
+            sub.destroy()
         self._subscriptions_by_topic = {}
         return super().destroy_node()
 

@@ -244,6 +244,32 @@ class BagWriter:
             m.add_messages(t.channel_id, datas, log_times, publish_times)
             self._after_write(m)
 
+    @property
+    def splits(self) -> bool:
+        """True if the bag is split by size or duration (checked before each message)."""
+        return self._split
+
+    def write_records(self, topic: str, fill):
+        """Let ``fill(channel_id, records, log_times, offsets)`` append Message records of
+        ``topic`` straight into the open chunk (see :meth:`McapWriter.extend`; the recorder's
+        compiled take loop); returns what ``fill`` returns. Not for a split bag."""
+        t = self._topics.get(topic)
+        if t is None or self._closed:
+            self._check_open()
+            raise BagError(f'topic {topic} was not added')
+        if self._split:
+            raise BagError('write_records cannot split a bag before each message; use write_many')
+        with self._lock:
+            self._raise_deferred()
+            m = self._mcap
+            result = m.extend(t.channel_id, fill)
+            if result[0]:
+                try:
+                    self._after_write(m)
+                except WriteError as e:      # raised by the next call, as the thread's are
+                    self._errors.append(e)
+            return result
+
     def write_message(self, topic: str, msg, log_time_ns: int,
                       publish_time_ns: int | None = None) -> None:
         """Serialise an rclpy message (cut to its exact CDR length) and :meth:`write` it."""
