@@ -130,9 +130,13 @@ from .loss import (COUNTERS, LOSSES, RECORD_NAME, RECORDING, SOURCE_KEY, TopicLo
 from .reader import message_class
 from .writer import DEFAULT_CHUNK_SIZE, MIN_SPLIT_SIZE, BagWriter, WriteError
 
+#: RIDE_BAG_TAKE_LOOP=rclpy: take with rclpy even where the compiled take loop is built
+TAKE_LOOP_ENV = 'RIDE_BAG_TAKE_LOOP'
 try:     # the compiled take loop (built by make setup; rclpy's take without it)
     from ._rcltake import Taker
 except ImportError:
+    Taker = None
+if os.environ.get(TAKE_LOOP_ENV, '').strip().lower() == 'rclpy':
     Taker = None
 
 DEFAULT_PREFIXES = list(contract.RECORDED_PREFIXES)

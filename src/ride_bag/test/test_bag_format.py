@@ -165,7 +165,8 @@ def spin_until(executor, predicate, timeout: float) -> bool:
 @contextlib.contextmanager
 def process(args, **kwargs):
     """Start a process with this environment; kill it (and reap it) whatever happens."""
-    p = subprocess.Popen([str(a) for a in args], env=os.environ.copy(), stdout=subprocess.PIPE,
+    env = kwargs.pop('env', None) or os.environ.copy()
+    p = subprocess.Popen([str(a) for a in args], env=env, stdout=subprocess.PIPE,
                          stderr=subprocess.STDOUT, text=True, **kwargs)
     try:
         yield p

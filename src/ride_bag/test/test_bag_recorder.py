@@ -8,6 +8,7 @@ reports, sim time and log time modes, parameter checks."""
 from __future__ import annotations
 
 import json
+import os
 import signal
 import struct
 import sys
@@ -136,11 +137,11 @@ def test_recorder_in_process_zero_loss(tmp_path):
     assert imu_entry['topic_metadata']['type_description_hash'].startswith('RIHS01_7d9a00ff')
 
 
-def _recorder(tmp_path, *params, cwd=None):
+def _recorder(tmp_path, *params, cwd=None, env=None):
     args = [VENV_BIN / 'bag_recorder_node', '--ros-args', '-p', 'discovery_period:=0.1']
     for p in params:
         args += ['-p', p]
-    return process(args, cwd=cwd or tmp_path)
+    return process(args, cwd=cwd or tmp_path, **({'env': {**os.environ, **env}} if env else {}))
 
 
 def _wait(predicate, timeout: float, step: float = 0.02) -> bool:
@@ -183,18 +184,24 @@ def _publish_imu(n, rate, until_subscribed=60.0):
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_recorder_process_stopped_by_signal(tmp_path, sig):
+    """SIGINT with the compiled take loop (when built), SIGTERM with rclpy's take (the
+    fallback, RIDE_BAG_TAKE_LOOP=rclpy): every message, the bag closed."""
     from rosbags.rosbag2 import Reader
+    from ride_bag.recorder_node import TAKE_LOOP_ENV, Taker
     if sig == signal.SIGINT:
         out = tmp_path / 'sigint'
         ctx = _recorder(tmp_path, f'output:={out}')
+        loop = 'compiled' if Taker is not None else 'rclpy'
     else:   # default output: bags/<UTC timestamp> under the working directory
         out = None
-        ctx = _recorder(tmp_path)
+        ctx = _recorder(tmp_path, env={TAKE_LOOP_ENV: 'rclpy'})
+        loop = 'rclpy'
     with ctx as p:
         published = _publish_imu(2000, 2000.0)
         code, log = stop(p, sig)
     assert code == 0, log
     assert 'Traceback' not in log and 'Recording to' in log and 'Bag closed' in log
+    assert f'take loop: {loop})' in log
     if out is None:
         (out,) = list((tmp_path / 'bags').iterdir())
         assert str(out) in log
@@ -206,6 +213,9 @@ def test_recorder_process_stopped_by_signal(tmp_path, sig):
         assert ours.complete
         x = ours.read_imu('/vehicle/seat/imu').linear_acceleration[:, 0]
         np.testing.assert_array_equal(x, np.arange(published))
+        counted = ours.loss()['topics']['/vehicle/seat/imu']
+    assert counted == {'received': published, 'written': published, 'lost': 0, 'dropped': 0,
+                       **({'gaps': 0} if loop == 'compiled' else {})}
 
 
 def test_recorder_refuses_existing_output(tmp_path):
