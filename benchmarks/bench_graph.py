@@ -13,7 +13,9 @@ the real-time factor (``drives.<label>.drive.real_time_factor``: ride seconds ov
 seconds from the road's first published sample to the comfort node's last evaluated one, taken
 from the messages' source stamps), the start-up before that (``startup_s``: processes,
 discovery, the handshake), and the loss: seat samples short of the road's in the comfort node
-and in the bag (both must be 0). Real time: the seat IMU rate heard over 20 s at rate 1.
+and in the bag (both must be 0). The recorder's cost: the real-time factor with ``--record``
+over the one without, per round (targets: >= 40x real time recorded, >= 0.8 of the drive
+without the recorder). Real time: the seat IMU rate heard over 20 s at rate 1.
 
     .venv/bin/python benchmarks/bench_graph.py [--repeats 3] [--length-m 2000]
 """
@@ -37,6 +39,9 @@ from ridecomfort.graph.session import ride_samples  # noqa: E402
 from ridecomfort_ros.testing import configure_test_environment  # noqa: E402
 
 TARGET = 100.0
+#: the recorder's targets (issue 26): the recorded drive at >= 40x real time, and >= 0.8 of the
+#: real-time factor of the same drive without the recorder
+RECORD_TARGET, RECORD_RATIO = 40.0, 0.8
 CONFIGS = {
     'processes + recorder': ['--record'],
     'processes': [],
@@ -83,6 +88,12 @@ def main():
         print(f'  {name:<26} median {rtf:6.1f}x real time ({rtf / TARGET:.2f} of the target; runs '
               f'{", ".join(f"{r[0]:.1f}" for r in rows)}), start-up {startup:5.1f} s, lost in comfort {lost}'
               + (f', lost in the bag {bag}' if bag else ''))
+    for recorded, plain in (('processes + recorder', 'processes'),
+                            ('single process + recorder', 'single process')):
+        ratios = [a[0] / b[0] for a, b in zip(runs[recorded], runs[plain])]
+        print(f'  {recorded} / {plain}: real-time factor ratio median '
+              f'{statistics.median(ratios):.2f} (rounds {", ".join(f"{r:.2f}" for r in ratios)}; '
+              f'target >= {RECORD_RATIO:g}, and >= {RECORD_TARGET:g}x real time recorded)')
     print(realtime())
 
 

@@ -38,7 +38,7 @@ from typing import Iterable
 from . import definitions, qos as qos_mod
 from .cdr import serialize
 from .errors import BagError, BagExistsError, WriteError
-from .mcapwrite import COMPRESSIONS, MESSAGE_HEAD, ChunkWriteError, McapWriter
+from .mcapwrite import COMPRESSIONS, MESSAGE_HEAD, McapWriter
 from .metadata import INT64_MAX, BagMetadata, FileInformation, TopicMetadata
 
 try:
@@ -382,12 +382,13 @@ class BagWriter:
             self._mcap.finish_chunk()
             if self._fsync:
                 os.fsync(self._fd)
-        except ChunkWriteError as e:
+        except OSError as e:       # ChunkWriteError: the chunk is cut off; fsync: written, unsynced
             self._flushed()
+            lost = getattr(e, 'lost', {})
             by_id = {t.channel_id: t.name for t in self._topics.values()}
             error = WriteError(f'{self.path.name}: a chunk could not be written ({e}); '
-                               f'{sum(e.lost.values())} messages lost',
-                               {by_id.get(cid, str(cid)): n for cid, n in e.lost.items()})
+                               f'{sum(lost.values())} messages lost',
+                               {by_id.get(cid, str(cid)): n for cid, n in lost.items()})
             if threading.current_thread() is self._thread:
                 self._errors.append(error)       # raised by the next call of the writer's user
                 return

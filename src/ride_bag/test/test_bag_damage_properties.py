@@ -2,7 +2,7 @@
 cut, bit-flipped, stripped of files or given a wrong ``metadata.yaml``. Every such bag is
 read (what survives, with the damage listed and ``complete`` False) or refused with one
 :class:`ride_bag.BagError` line; never another exception, and never a damaged bag called
-complete. Claimed record lengths far beyond the file are refused in bounded memory.
+complete; ``bag repair`` of it is a complete bag holding exactly what was read. Claimed record lengths far beyond the file are refused in bounded memory.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ import pytest
 
 from ride_bag import BagError, BagReader, BagWriter
 from ride_bag.mcapfile import MAGIC
+from ride_bag.repair import repair_bag
 
 SETTINGS = settings(max_examples=40, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
@@ -102,6 +103,25 @@ def check_contract(path, damaged: bool):
     return info
 
 
+def check_repair(path, out: Path) -> None:
+    """``bag repair`` of ``path``: one BagError line, or a complete bag that reads exactly as the
+    damaged one read (every message, in the same order, with the same times and bytes)."""
+    def read(p):
+        with BagReader(p) as bag:
+            return [(m.topic, m.log_time_ns, m.publish_time_ns, m.data)
+                    for m in bag.messages(decode=False)]
+    try:
+        before = read(path)
+        result = repair_bag(path, out, force=True)
+    except BagError as exc:
+        assert '\n' not in str(exc), str(exc)
+        return
+    with BagReader(result.out) as bag:
+        assert bag.verify() == [] and bag.complete and bag.metadata is not None
+    assert read(result.out) == before
+    assert result.message_count == len(before)
+
+
 def test_the_bag_reads_whole(good_bag):
     info = check_contract(good_bag, damaged=False)
     assert info['complete'] and not info['problems'] and info['message_count'] == 2 * N_IMU + 1
@@ -119,6 +139,7 @@ def test_any_cut_of_the_mcap(tmp_path_factory, good_bag, fraction, bare):
     data = mcap.read_bytes()
     mcap.write_bytes(data[:int(fraction * len(data))])
     check_contract(mcap if bare else bag, damaged=True)
+    check_repair(mcap if bare else bag, work / 'repaired')
 
 
 @SETTINGS
@@ -134,6 +155,7 @@ def test_any_byte_flips_of_the_mcap(tmp_path_factory, good_bag, flips, bare):
         data[int(where * len(data))] ^= xor
     mcap.write_bytes(bytes(data))
     check_contract(mcap if bare else bag, damaged=False)
+    check_repair(mcap if bare else bag, work / 'repaired')
 
 
 def test_a_corrupt_chunk_is_not_complete(tmp_path, good_bag):
