@@ -2,7 +2,8 @@
 cut, bit-flipped, stripped of files or given a wrong ``metadata.yaml``. Every such bag is
 read (what survives, with the damage listed and ``complete`` False) or refused with one
 :class:`ride_bag.BagError` line; never another exception, and never a damaged bag called
-complete; ``bag repair`` of it is a complete bag holding exactly what was read. Claimed record lengths far beyond the file are refused in bounded memory.
+complete; ``bag repair`` of it is a complete bag holding exactly what was read. Claimed record
+lengths far beyond the file are refused in bounded memory.
 """
 
 from __future__ import annotations
