@@ -25,6 +25,7 @@
 #include <rcl/publisher.h>
 #include <rcl/subscription.h>
 #include <rcl/types.h>
+#include <rcl/wait.h>
 #include <rmw/types.h>
 
 typedef rcl_ret_t (*take_serialized_fn)(const rcl_subscription_t *, rcl_serialized_message_t *,
@@ -32,9 +33,24 @@ typedef rcl_ret_t (*take_serialized_fn)(const rcl_subscription_t *, rcl_serializ
 typedef rcl_ret_t (*publish_serialized_fn)(const rcl_publisher_t *, const rcl_serialized_message_t *,
                                            rmw_publisher_allocation_t *);
 typedef void (*reset_error_fn)(void);
+typedef rcl_wait_set_t (*zero_wait_set_fn)(void);
+typedef rcl_ret_t (*wait_set_init_fn)(rcl_wait_set_t *, size_t, size_t, size_t, size_t, size_t, size_t,
+                                      rcl_context_t *, rcl_allocator_t);
+typedef rcl_ret_t (*wait_set_fini_fn)(rcl_wait_set_t *);
+typedef rcl_ret_t (*wait_set_clear_fn)(rcl_wait_set_t *);
+typedef rcl_ret_t (*wait_set_add_subscription_fn)(rcl_wait_set_t *, const rcl_subscription_t *, size_t *);
+typedef rcl_ret_t (*wait_set_add_guard_fn)(rcl_wait_set_t *, const rcl_guard_condition_t *, size_t *);
+typedef rcl_ret_t (*wait_fn)(rcl_wait_set_t *, int64_t);
 
 static take_serialized_fn take_serialized = NULL;
 static publish_serialized_fn publish_serialized_impl = NULL;
+static zero_wait_set_fn zero_wait_set = NULL;
+static wait_set_init_fn wait_set_init = NULL;
+static wait_set_fini_fn wait_set_fini = NULL;
+static wait_set_clear_fn wait_set_clear = NULL;
+static wait_set_add_subscription_fn wait_set_add_subscription = NULL;
+static wait_set_add_guard_fn wait_set_add_guard = NULL;
+static wait_fn wait_impl = NULL;
 static reset_error_fn reset_error = NULL;
 
 static void *alloc_fn(size_t size, void *state) { (void)state; return malloc(size); }
@@ -361,6 +377,200 @@ static PyTypeObject TakerType = {
   .tp_getset = Taker_getset,
 };
 
+/* Waiter(context_pointer, guard_condition_pointer): an rcl wait set of its own over the recording
+ * subscriptions and one guard condition (to wake it), waited on with the GIL released: the
+ * recorder's take thread waits here instead of in rclpy's executor, whose round trip (a wait set
+ * rebuilt in Python from every entity of the node) cost far more per wake-up than taking the
+ * messages. The subscriptions must be waited on by nothing else (rmw_fastrtps attaches one wait
+ * set at a time to a subscription). */
+typedef struct {
+  PyObject_HEAD
+  rcl_context_t *context;
+  const rcl_guard_condition_t *guard;
+  rcl_wait_set_t wait_set;
+  int initialized;
+  const rcl_subscription_t **subscriptions;
+  Py_ssize_t n;
+} Waiter;
+
+static rcl_allocator_t own_allocator(void)
+{
+  rcl_allocator_t a;
+  a.allocate = alloc_fn;
+  a.deallocate = dealloc_fn;
+  a.reallocate = realloc_fn;
+  a.zero_allocate = zalloc_fn;
+  a.state = NULL;
+  return a;
+}
+
+static void Waiter_release(Waiter *self)
+{
+  if (self->initialized) {
+    if (wait_set_fini(&self->wait_set) != RCL_RET_OK && reset_error != NULL) {
+      reset_error();
+    }
+    self->initialized = 0;
+  }
+  free(self->subscriptions);
+  self->subscriptions = NULL;
+  self->n = 0;
+}
+
+static int Waiter_init(Waiter *self, PyObject *args, PyObject *kwds)
+{
+  unsigned long long context, guard;
+  static char *kwlist[] = {"context_pointer", "guard_condition_pointer", NULL};
+  if (!PyArg_ParseTupleAndKeywords(args, kwds, "KK", kwlist, &context, &guard)) {
+    return -1;
+  }
+  if (wait_impl == NULL) {
+    PyErr_SetString(PyExc_RuntimeError, "rcl wait set functions not found in librcl");
+    return -1;
+  }
+  self->context = (rcl_context_t *)(uintptr_t)context;
+  self->guard = (const rcl_guard_condition_t *)(uintptr_t)guard;
+  self->wait_set = zero_wait_set();
+  self->initialized = 0;
+  self->subscriptions = NULL;
+  self->n = 0;
+  return 0;
+}
+
+static void Waiter_dealloc(Waiter *self)
+{
+  Waiter_release(self);
+  Py_TYPE(self)->tp_free((PyObject *)self);
+}
+
+static PyObject *rcl_failure(const char *what, rcl_ret_t ret)
+{
+  if (reset_error != NULL) {
+    reset_error();
+  }
+  PyErr_Format(PyExc_RuntimeError, "%s failed (rcl_ret_t %d)", what, (int)ret);
+  return NULL;
+}
+
+/* set_subscriptions(pointers): the subscriptions to wait on (the wait set is rebuilt) */
+static PyObject *Waiter_set_subscriptions(Waiter *self, PyObject *args)
+{
+  PyObject *pointers;
+  if (!PyArg_ParseTuple(args, "O!", &PyList_Type, &pointers)) {
+    return NULL;
+  }
+  Py_ssize_t n = PyList_GET_SIZE(pointers);
+  const rcl_subscription_t **subs = calloc((size_t)(n > 0 ? n : 1), sizeof(*subs));
+  if (subs == NULL) {
+    return PyErr_NoMemory();
+  }
+  for (Py_ssize_t i = 0; i < n; i++) {
+    unsigned long long p = PyLong_AsUnsignedLongLong(PyList_GET_ITEM(pointers, i));
+    if (PyErr_Occurred()) {
+      free(subs);
+      return NULL;
+    }
+    subs[i] = (const rcl_subscription_t *)(uintptr_t)p;
+  }
+  Waiter_release(self);
+  rcl_ret_t ret = wait_set_init(&self->wait_set, (size_t)n, 1, 0, 0, 0, 0, self->context, own_allocator());
+  if (ret != RCL_RET_OK) {
+    free(subs);
+    self->wait_set = zero_wait_set();
+    return rcl_failure("rcl_wait_set_init", ret);
+  }
+  self->initialized = 1;
+  self->subscriptions = subs;
+  self->n = n;
+  Py_RETURN_NONE;
+}
+
+/* wait(timeout_ns) -> indices of the subscriptions with messages waiting (empty: the timeout or
+ * the guard condition); the GIL is released while waiting */
+static PyObject *Waiter_wait(Waiter *self, PyObject *args)
+{
+  long long timeout;
+  if (!PyArg_ParseTuple(args, "L", &timeout)) {
+    return NULL;
+  }
+  if (!self->initialized) {
+    PyErr_SetString(PyExc_RuntimeError, "Waiter.wait before set_subscriptions");
+    return NULL;
+  }
+  rcl_ret_t ret = wait_set_clear(&self->wait_set);
+  if (ret != RCL_RET_OK) {
+    return rcl_failure("rcl_wait_set_clear", ret);
+  }
+  for (Py_ssize_t i = 0; i < self->n; i++) {
+    ret = wait_set_add_subscription(&self->wait_set, self->subscriptions[i], NULL);
+    if (ret != RCL_RET_OK) {
+      return rcl_failure("rcl_wait_set_add_subscription", ret);
+    }
+  }
+  ret = wait_set_add_guard(&self->wait_set, self->guard, NULL);
+  if (ret != RCL_RET_OK) {
+    return rcl_failure("rcl_wait_set_add_guard_condition", ret);
+  }
+  Py_BEGIN_ALLOW_THREADS
+  ret = wait_impl(&self->wait_set, (int64_t)timeout);
+  Py_END_ALLOW_THREADS
+  PyObject *ready = PyList_New(0);
+  if (ready == NULL) {
+    return NULL;
+  }
+  if (ret == RCL_RET_TIMEOUT) {
+    if (reset_error != NULL) {
+      reset_error();
+    }
+    return ready;
+  }
+  if (ret != RCL_RET_OK) {
+    Py_DECREF(ready);
+    return rcl_failure("rcl_wait", ret);
+  }
+  for (Py_ssize_t i = 0; i < self->n && (size_t)i < self->wait_set.size_of_subscriptions; i++) {
+    if (self->wait_set.subscriptions[i] != NULL) {
+      PyObject *index = PyLong_FromSsize_t(i);
+      if (index == NULL || PyList_Append(ready, index) < 0) {
+        Py_XDECREF(index);
+        Py_DECREF(ready);
+        return NULL;
+      }
+      Py_DECREF(index);
+    }
+  }
+  return ready;
+}
+
+static PyObject *Waiter_close(Waiter *self, PyObject *unused)
+{
+  (void)unused;
+  Waiter_release(self);
+  Py_RETURN_NONE;
+}
+
+static PyMethodDef Waiter_methods[] = {
+  {"set_subscriptions", (PyCFunction)Waiter_set_subscriptions, METH_VARARGS,
+    "set_subscriptions(pointers): the rcl subscriptions (rclpy handle pointers) to wait on"},
+  {"wait", (PyCFunction)Waiter_wait, METH_VARARGS,
+    "wait(timeout_ns) -> indices of the ready subscriptions (GIL released while waiting)"},
+  {"close", (PyCFunction)Waiter_close, METH_NOARGS, "finalize the wait set"},
+  {NULL, NULL, 0, NULL}
+};
+
+static PyTypeObject WaiterType = {
+  PyVarObject_HEAD_INIT(NULL, 0)
+  .tp_name = "ride_bag._rcltake.Waiter",
+  .tp_doc = "Waiter(context_pointer, guard_condition_pointer): an rcl wait set over subscriptions "
+    "and one guard condition, waited on without the GIL",
+  .tp_basicsize = sizeof(Waiter),
+  .tp_flags = Py_TPFLAGS_DEFAULT,
+  .tp_new = PyType_GenericNew,
+  .tp_init = (initproc)Waiter_init,
+  .tp_dealloc = (destructor)Waiter_dealloc,
+  .tp_methods = Waiter_methods,
+};
+
 /* publish_serialized(publisher_pointer, datas): publish CDR byte strings in one call (the
  * benchmark's producer: a load that a Python loop of rclpy publishes could not make) */
 static PyObject *publish_serialized(PyObject *self, PyObject *args)
@@ -443,8 +653,20 @@ PyMODINIT_FUNC PyInit__rcltake(void)
   if (take_serialized == NULL) {
     take_serialized = (take_serialized_fn)dlsym(RTLD_DEFAULT, "rcl_take_serialized_message");
   }
-  publish_serialized_impl = (publish_serialized_fn)dlsym(rcl != NULL ? rcl : RTLD_DEFAULT,
-      "rcl_publish_serialized_message");
+  void *lib = rcl != NULL ? rcl : RTLD_DEFAULT;
+  publish_serialized_impl = (publish_serialized_fn)dlsym(lib, "rcl_publish_serialized_message");
+  zero_wait_set = (zero_wait_set_fn)dlsym(lib, "rcl_get_zero_initialized_wait_set");
+  wait_set_init = (wait_set_init_fn)dlsym(lib, "rcl_wait_set_init");
+  wait_set_fini = (wait_set_fini_fn)dlsym(lib, "rcl_wait_set_fini");
+  wait_set_clear = (wait_set_clear_fn)dlsym(lib, "rcl_wait_set_clear");
+  wait_set_add_subscription = (wait_set_add_subscription_fn)dlsym(lib, "rcl_wait_set_add_subscription");
+  wait_set_add_guard = (wait_set_add_guard_fn)dlsym(lib, "rcl_wait_set_add_guard_condition");
+  wait_impl = (wait_fn)dlsym(lib, "rcl_wait");
+  if (!zero_wait_set || !wait_set_init || !wait_set_fini || !wait_set_clear || !wait_set_add_subscription ||
+    !wait_set_add_guard)
+  {
+    wait_impl = NULL;                /* Waiter() then refuses; Taker works without it */
+  }
   if (take_serialized == NULL) {
     PyErr_SetString(PyExc_ImportError,
       "rcl_take_serialized_message not found: import rclpy before ride_bag._rcltake");
@@ -454,7 +676,7 @@ PyMODINIT_FUNC PyInit__rcltake(void)
   if (rcutils != NULL) {
     reset_error = (reset_error_fn)dlsym(rcutils, "rcutils_reset_error");
   }
-  if (PyType_Ready(&TakerType) < 0) {
+  if (PyType_Ready(&TakerType) < 0 || PyType_Ready(&WaiterType) < 0) {
     return NULL;
   }
   PyObject *m = PyModule_Create(&module);
@@ -464,6 +686,12 @@ PyMODINIT_FUNC PyInit__rcltake(void)
   Py_INCREF(&TakerType);
   if (PyModule_AddObject(m, "Taker", (PyObject *)&TakerType) < 0) {
     Py_DECREF(&TakerType);
+    Py_DECREF(m);
+    return NULL;
+  }
+  Py_INCREF(&WaiterType);
+  if (PyModule_AddObject(m, "Waiter", (PyObject *)&WaiterType) < 0) {
+    Py_DECREF(&WaiterType);
     Py_DECREF(m);
     return NULL;
   }

@@ -104,6 +104,7 @@ import datetime
 import math
 import os
 import struct
+import threading
 import time
 
 import rclpy
@@ -133,11 +134,11 @@ from .writer import DEFAULT_CHUNK_SIZE, MIN_SPLIT_SIZE, BagWriter, WriteError
 #: RIDE_BAG_TAKE_LOOP=rclpy: take with rclpy even where the compiled take loop is built
 TAKE_LOOP_ENV = 'RIDE_BAG_TAKE_LOOP'
 try:     # the compiled take loop (built by make setup; rclpy's take without it)
-    from ._rcltake import Taker
+    from ._rcltake import Taker, Waiter
 except ImportError:
-    Taker = None
+    Taker = Waiter = None
 if os.environ.get(TAKE_LOOP_ENV, '').strip().lower() == 'rclpy':
-    Taker = None
+    Taker = Waiter = None
 
 DEFAULT_PREFIXES = list(contract.RECORDED_PREFIXES)
 LOG_TIMES = ('receive', 'clock', 'header')
@@ -150,6 +151,12 @@ UNTIMED_LIMIT = 10_000
 STATISTICS_HEARTBEAT_S = 1.0
 #: a stamp offset past any message: the compiled take loop then dates it with the fallback
 NO_STAMP = 1 << 30
+#: the take thread's longest wait (ns): how soon it notices that it is to stop
+TAKE_WAIT_NS = 100_000_000
+#: after a wake-up, the take thread lets this long of messages gather before taking them (s):
+#: a wake-up per message would cost more than taking it (measured: 15 us per message at 15,000
+#: messages/s without), a millisecond of latency costs the pacing nothing
+TAKE_GATHER_S = 0.001
 
 
 def _split_size(value) -> str | None:
@@ -184,6 +191,10 @@ PARAMETERS = (
                   unit='s', minimum=0.05, maximum=60.0, read_only=True),
     NodeParameter('log_time', 'receive', 'MCAP log time of a message', choices=LOG_TIMES,
                   read_only=True),
+    NodeParameter('take_thread', True, 'take on a thread of its own (an rcl wait set of its own, '
+                  'waited on without the GIL; with the compiled take loop) instead of in the '
+                  'executor (false: only when the node is spun by a caller who decides when it '
+                  'takes)', read_only=True),
     NodeParameter('drain_limit', 500, 'most messages taken from one subscription at a time', minimum=1,
                   maximum=100_000),
     NodeParameter('progress_period', 0.01, 'report progress on ~/progress at most this often',
@@ -293,9 +304,10 @@ class _Topic:
 
 class _Subscription:
     """A recording subscription: the rcl subscription and its events (message lost,
-    incompatible QoS), without rclpy's per-message callback nor one waitable per event: all are
-    waited on by :class:`_Recording` (each waitable costs every executor round trip, and three
-    per topic cost more than the recording itself)."""
+    incompatible QoS), without rclpy's per-message callback. The events are read (polled) every
+    progress period, not waited on: in a wait set, rmw_fastrtps wakes an event's waiter on every
+    message of the subscription, so the executor woke, found no event and went back to waiting
+    for each message (measured: half the recorder's CPU)."""
 
     EVENTS = {'lost': QoSSubscriptionEventType.RCL_SUBSCRIPTION_MESSAGE_LOST,
               'incompatible_qos': QoSSubscriptionEventType.RCL_SUBSCRIPTION_REQUESTED_INCOMPATIBLE_QOS}
@@ -325,10 +337,10 @@ class _Subscription:
 
 
 class _Recording(Waitable):
-    """Every recording subscription and its events as one waitable: the executor waits on all of
-    them in its wait set, and one execution takes what waits on each ready subscription and the
-    ready events. No per-message callback, no rclpy take of the first message (so the compiled
-    take sees every message's publisher)."""
+    """Every recording subscription as one waitable, where the executor takes (take_thread
+    false, or no compiled take loop): one execution takes what waits on each ready subscription.
+    No per-message callback, no rclpy take of the first message (so the compiled take sees every
+    message's publisher)."""
 
     def __init__(self, recorder: 'BagRecorder'):
         super().__init__(recorder.default_callback_group)
@@ -336,9 +348,7 @@ class _Recording(Waitable):
         self.states: list[_Topic] = []
         self._waited: list[_Topic] = []
         self._indices: list[int] = []
-        self._events: list[tuple[_Topic, str, object, int]] = []
         self._ready: list[_Topic] = []
-        self._ready_events: list[tuple[_Topic, str, object]] = []
         self._stack: ExitStack | None = None
 
     def __enter__(self):
@@ -346,8 +356,6 @@ class _Recording(Waitable):
         try:
             for state in self.states:
                 stack.enter_context(state.subscription.handle)
-                for event in state.subscription.events.values():
-                    stack.enter_context(event)
         except BaseException:
             stack.close()
             raise
@@ -359,38 +367,23 @@ class _Recording(Waitable):
             self._stack = None
 
     def get_num_entities(self):
-        return NumberOfEntities(num_subs=len(self.states), num_events=sum(
-            len(s.subscription.events) for s in self.states))
+        return NumberOfEntities(num_subs=len(self.states))
 
     def add_to_wait_set(self, wait_set):
         self._waited = list(self.states)
         self._indices = [wait_set.add_subscription(s.subscription.handle) for s in self._waited]
-        self._events = [(s, kind, event, wait_set.add_event(event)) for s in self._waited
-                        for kind, event in s.subscription.events.items()]
 
     def is_ready(self, wait_set):
         self._ready = [s for s, i in zip(self._waited, self._indices)
                        if wait_set.is_ready('subscription', i)]
-        self._ready_events = [(s, kind, event) for s, kind, event, i in self._events
-                              if wait_set.is_ready('event', i)]
-        return bool(self._ready or self._ready_events)
+        return bool(self._ready)
 
     def take_data(self):
-        events = []
-        for state, kind, event in self._ready_events:
-            with event:
-                info = event.take_event()
-            if info is not None:
-                events.append((state, kind, info))
-        ready, self._ready, self._ready_events = self._ready, [], []
-        return ready, events
+        ready, self._ready = self._ready, []
+        return ready
 
-    async def execute(self, taken):
-        ready, events = taken
-        for state, kind, info in events:
-            self._recorder.on_event(state, kind, info)
-        if ready:
-            self._recorder.take(ready)
+    async def execute(self, ready):
+        self._recorder.take(ready)
 
 
 class BagRecorder(Node):
@@ -426,10 +419,21 @@ class BagRecorder(Node):
             custom_data={SOURCE_KEY: RECORDING})   # a ride_bag recording, not closed yet
         self._state: dict[str, _Topic] = {}
         self._subscriptions_by_topic: dict[str, _Subscription] = {}
-        self._recording = _Recording(self)
-        self.add_waitable(self._recording)
-        #: 'compiled' (ride_bag._rcltake) or 'rclpy': how messages are taken
+        #: 'compiled' (ride_bag._rcltake) or 'rclpy': how messages are taken; the take thread
+        #: (compiled only) or the executor
         self.take_loop = 'compiled' if Taker is not None else 'rclpy'
+        threaded = p['take_thread'] and Waiter is not None
+        self._recording = _Recording(self)         # the states; a waitable without the thread
+        if not threaded:
+            self.add_waitable(self._recording)
+        self._take_thread = self._waiter = self._wake = None
+        self._stop_taking = False
+        self._take_error: BaseException | None = None
+        self._statistics_lock = threading.Lock()
+        if threaded:
+            with self.context.handle:
+                self._wake = _rclpy.GuardCondition(self.context.handle)
+            self._waiter = Waiter(self.context.handle.pointer, self._wake.pointer)
         self._warned: set[str] = set()
         #: messages taken from the subscriptions, and handed to the writer
         self.taken = 0
@@ -453,12 +457,22 @@ class BagRecorder(Node):
         self._clock_sub = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.get_logger().info(f'Recording to {self.writer.path} (log time: {self._log_time}, '
-                               f'take loop: {self.take_loop})')
+                               f'take loop: {self.take_loop}'
+                               f'{", own thread" if self._waiter is not None else ""})')
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._discover()
         self.create_timer(p['discovery_period'], self._discover, clock=steady)
-        self._progress_timer = self.create_timer(self._progress_period, self._report_progress,
-                                                 clock=steady)
+        if self._waiter is None:
+            self._progress_timer = self.create_timer(self._progress_period,
+                                                     self._report_progress, clock=steady)
+        else:
+            # the take thread reports every progress_period itself: an executor round trip
+            # per timer call cost more CPU than the recording (measured: 66 ms/s at 100 Hz)
+            self._progress_timer = None
+        if self._waiter is not None:
+            self._take_thread = threading.Thread(target=self._take_loop, daemon=True,
+                                                 name='bag_recorder take')
+            self._take_thread.start()
         # while messages come, take() checks the counters every progress_period; this timer is
         # the heartbeat (a timer at the progress period would cost an executor round trip each)
         self.create_timer(STATISTICS_HEARTBEAT_S, self._publish_statistics, clock=steady)
@@ -472,7 +486,8 @@ class BagRecorder(Node):
                     self._drain_limit = param.value
                 elif param.name == 'progress_period':
                     self._progress_period = param.value
-                    self._progress_timer.timer_period_ns = int(param.value * NS_PER_S)
+                    if self._progress_timer is not None:
+                        self._progress_timer.timer_period_ns = int(param.value * NS_PER_S)
                 elif param.name == 'progress_topics':
                     self._progress_topics = {self._resolve(t) for t in (param.value or []) if t}
                 elif param.name == 'progress_stale_s':
@@ -543,7 +558,10 @@ class BagRecorder(Node):
             if Taker is not None:
                 state.taker = Taker(state.subscription.handle.pointer)
             self._subscriptions_by_topic[state.name] = state.subscription
-            self._recording.states.append(state)
+            # a new list: the take thread works on the one it has until it is woken
+            self._recording.states = [*self._recording.states, state]
+        if new and self._wake is not None:
+            self._wake.trigger_guard_condition()
         for state, _, qos, type_name in new:
             self.get_logger().info(
                 f'Subscribed to {state.name} ({type_name}, {qos.reliability.short_key}, '
@@ -561,14 +579,54 @@ class BagRecorder(Node):
         if t is not None:
             self.latest_clock = t
 
+    def _take_loop(self) -> None:
+        """The take thread: waits on the recording subscriptions (its own rcl wait set, the GIL
+        released) and takes what is ready; an error ends it, and the next statistics heartbeat
+        raises it in the executor (the node stops, loudly)."""
+        states: list[_Topic] = []
+        reported = time.monotonic()
+        try:
+            while not self._stop_taking:
+                if states is not self._recording.states:
+                    states = self._recording.states
+                    self._waiter.set_subscriptions([s.subscription.handle.pointer for s in states])
+                period = self._progress_period
+                wait = max(0.0, reported + period - time.monotonic())
+                ready = self._waiter.wait(min(TAKE_WAIT_NS, int(wait * NS_PER_S)))
+                if ready and not self._stop_taking:
+                    time.sleep(TAKE_GATHER_S)
+                    self.take([states[i] for i in ready])
+                if time.monotonic() - reported >= period:
+                    self._report_progress()          # what the executor's timer does else
+                    reported = time.monotonic()
+        except BaseException as e:      # handed to the executor thread, with where it happened
+            if not self._stop_taking and self.context.ok():
+                import traceback
+                self._take_error = e
+                self.get_logger().error('the take thread failed:\n' + traceback.format_exc())
+
+    def _stop_take_thread(self) -> None:
+        if self._take_thread is not None:
+            self._stop_taking = True
+            try:
+                self._wake.trigger_guard_condition()
+            except Exception:       # the context is already gone: the wait's timeout ends it
+                pass
+            self._take_thread.join()
+            self._take_thread = None
+
     def take(self, ready: list[_Topic]) -> None:
         """Take and write what waits on the ready subscriptions (at most drain_limit each, so
         one busy topic cannot keep the others waiting), then report progress."""
         for state in ready:
+            received = state.received
             try:
                 with state.subscription.handle:
                     if state.stream and state.last_stamp is None:
-                        self._record_batch(state, *self._take_raw(state, 1))
+                        first = self._take_raw(state, 1)
+                        if not first[0]:
+                            continue         # a wake-up without a message (a spurious one)
+                        self._record_batch(state, *first)
                         if state.count:
                             # a stream's first message: report at once (before draining the
                             # rest), so that a producer that ran unpaced until now is held
@@ -584,9 +642,10 @@ class BagRecorder(Node):
                 continue
             if batch[0]:
                 self._record_batch(state, *batch)
-            state.last_wall = time.monotonic()
-            if state.count and state.stream:
-                state.last_stamp = cdr_stamp_ns(state.last_data)
+            if state.received != received:
+                state.last_wall = time.monotonic()
+                if state.count and state.stream:
+                    state.last_stamp = cdr_stamp_ns(state.last_data)
         now = time.monotonic()
         if any(s.stream for s in ready) and now - self._progress_sent_at >= self._progress_period:
             self._report_progress()
@@ -646,14 +705,24 @@ class BagRecorder(Node):
             source.append(taken[1]['source_timestamp'])
         return datas, received, source
 
+    def _poll_events(self) -> None:
+        """Read every recording subscription's events (the statistics lock held)."""
+        for state in self._recording.states:
+            for kind, event in state.subscription.events.items():
+                try:
+                    with event:
+                        info = event.take_event()
+                except (InvalidHandle, _rclpy.RCLError):
+                    continue                 # destroyed, or the context is going away
+                if info is not None:
+                    self.on_event(state, kind, info)
+
     def on_event(self, state: _Topic, kind: str, info) -> None:
         """A recording subscription's event: DDS's message-lost total, or a publisher whose QoS
         cannot match (warned, as rclpy's default callback does)."""
         if kind == 'lost':
             state.lost = info.total_count
-            if time.monotonic() - self._statistics_checked_at >= self._progress_period:
-                self._publish_statistics()
-        elif kind == 'incompatible_qos':
+        elif kind == 'incompatible_qos' and info.total_count_change:
             self.get_logger().warning(
                 f'New publisher discovered on topic {state.name}, offering incompatible QoS. No '
                 f'messages will be received from it. Last incompatible policy: '
@@ -684,6 +753,8 @@ class BagRecorder(Node):
     def _record_batch(self, state: _Topic, datas: list, received: list, source: list) -> None:
         """Write a batch of messages taken from one subscription, in order."""
         n = len(datas)
+        if not n:
+            return
         state.received += n
         self.taken += n
         if self._log_time == 'receive' and not self._sim_time:
@@ -784,7 +855,15 @@ class BagRecorder(Node):
         """~/statistics within one progress_period of a loss counter changing (or of a topic
         appearing), and every STATISTICS_HEARTBEAT_S with the counts in any case. A loss counter
         that changed also goes into the bag as a record that survives a crash (at most once
-        per flush period)."""
+        per flush period). Also where an error of the take thread surfaces."""
+        if self._take_error is not None:
+            error, self._take_error = self._take_error, None
+            raise RuntimeError(f'the take thread failed: {error}') from error
+        with self._statistics_lock:
+            self._poll_events()
+            self._statistics_locked()
+
+    def _statistics_locked(self) -> None:
         now = self._statistics_checked_at = time.monotonic()
         states = self._state.values()
         losses = (len(self._state), sum(self._refused.values()),
@@ -835,6 +914,7 @@ class BagRecorder(Node):
     # -- closing ----------------------------------------------------------------------------
     def close(self) -> None:
         """Close the bag (final metadata record, summary, metadata.yaml). Idempotent."""
+        self._stop_take_thread()
         if not self.writer.closed:
             for state, data, t_recv, t_src in self._untimed:   # never dated: receive time
                 self._write_many(state, [data], [t_recv], [t_src])
@@ -860,10 +940,15 @@ class BagRecorder(Node):
 
     def destroy_node(self):
         self.close()
-        self.remove_waitable(self._recording)
+        if self._waiter is None:
+            self.remove_waitable(self._recording)
         for sub in self._subscriptions_by_topic.values():
             sub.destroy()
         self._subscriptions_by_topic = {}
+        if self._waiter is not None:
+            self._waiter.close()
+            self._wake.destroy_when_not_in_use()
+            self._waiter = None
         return super().destroy_node()
 
 

@@ -201,7 +201,7 @@ def test_recorder_process_stopped_by_signal(tmp_path, sig):
         code, log = stop(p, sig)
     assert code == 0, log
     assert 'Traceback' not in log and 'Recording to' in log and 'Bag closed' in log
-    assert f'take loop: {loop})' in log
+    assert f'take loop: {loop}' in log and (', own thread)' in log) == (loop == 'compiled')
     if out is None:
         (out,) = list((tmp_path / 'bags').iterdir())
         assert str(out) in log
@@ -529,15 +529,21 @@ def test_recorder_zero_loss_paced_producer(tmp_path, start):
         assert r.complete
         imu = r.read_imu('/vehicle/seat/imu')
         axles = r.read_joint_state('/vehicle/axles')
+    firsts = []
     for series, index in ((imu, imu.linear_acceleration[:, 0]), (axles, axles.position[:, 0])):
         first = int(index[0])
+        firsts.append(first)
         np.testing.assert_array_equal(index, np.arange(first, samples))   # none lost, in order
         np.testing.assert_array_equal(series.stamp_ns, np.round(np.arange(first, samples) * 1e6))
         if start == 'recorder_first':
             assert first == 0 and samples == n
             np.testing.assert_array_equal(series.log_time_ns, series.stamp_ns)   # log_time header
         else:
-            assert 0 < first and samples - first >= n
+            assert 0 < first
+    if start != 'recorder_first':
+        # the producer counts n from the recorder's first report, which follows the first
+        # message of the stream whose subscription matched first (the other may match later)
+        assert samples - min(firsts) >= n
     print(f'{start}: {samples} samples published, first recorded '
           f'{int(imu.linear_acceleration[0, 0])}/{int(axles.position[0, 0])}, '
           f'lead waits {result["lead_waits"]}, '
@@ -565,8 +571,9 @@ def test_recorder_bad_parameter_is_one_line_error(tmp_path, param, reason):
 
 @pytest.mark.parametrize('case', ['refused_best_effort', 'overwritten_keep_last'])
 def test_recorder_counts_a_real_loss(tmp_path, case):
-    """A publisher floods the recorder while its executor takes nothing (publisher and recorder
-    share a participant, so Fast DDS delivers synchronously and the counts are exact):
+    """A publisher floods the recorder while its executor takes nothing (take_thread false: it
+    takes when spun; publisher and recorder share a participant, so Fast DDS delivers
+    synchronously and the counts are exact):
 
     * best effort into the default queue (Fast DDS holds 5000 samples and refuses the rest):
       once a later sample arrives, DDS reports the refused ones lost (the message-lost event),
@@ -590,7 +597,7 @@ def test_recorder_counts_a_real_loss(tmp_path, case):
     n = 8000
     best_effort = case == 'refused_best_effort'
     params = [Parameter('output', value=str(out)), Parameter('discovery_period', value=0.1),
-              Parameter('topics', value=[topic])]
+              Parameter('topics', value=[topic]), Parameter('take_thread', value=False)]
     if not best_effort:
         params.append(Parameter('queue_depth', value=100))
     statuses = {}
