@@ -11,6 +11,7 @@
     flush_period: 1.0        # s, bounds what a hard kill can lose
     queue_depth: 10000       # subscription depth (Fast DDS holds at most 5000 and refuses beyond)
     log_time: receive        # receive (rosbag2's), clock (latest /clock) or header (the stamp)
+    take_thread: true        # take on a thread of its own (compiled take loop); false: in the executor
     drain_limit: 500         # most messages taken from one subscription at a time (fairness)
     progress_period: 0.01    # s, throttle of the ~/progress reports the road node paces on
     progress_stale_s: 2.0    # s, a stream silent this long no longer holds progress back

@@ -27,7 +27,9 @@ Parameters (table :data:`PARAMETERS`; checked at start-up and on every change):
   list of stamped messages such as tf2_msgs/TFMessage, else the latest /clock, else the latest
   log time written; messages before any of these wait for the first), so that a fast-mode
   bag's time is ride time throughout.
-* ``drain_limit`` - most messages taken from one subscription per execution; ``progress_period``
+* ``take_thread`` - take on a thread of the recorder's own (default; the compiled take loop
+  only), or in the executor (false: a caller spinning the node decides when it takes).
+* ``drain_limit`` - most messages taken from one subscription at a time; ``progress_period``
   - the throttle of the
   progress reports (s); ``progress_topics`` - the topics progress is computed over (empty = every
   recorded stream topic); ``progress_stale_s`` - a stream topic silent this long (wall time)
@@ -52,11 +54,13 @@ record when a loss counter changes, at most once per ``flush_period``) and in me
 
 Zero loss, and why it holds
 ---------------------------
-All recording subscriptions and their events are one rclpy Waitable (:class:`_Recording`): one
-executor round trip per wake-up whatever the number of topics, each ready subscription drained
-of up to ``drain_limit`` messages (the compiled take loop ``ride_bag._rcltake`` writes them as
-MCAP records straight into the open chunk; without it rclpy's take), so no topic can keep the
-executor from the others for more than one bounded batch. After each
+With the compiled take loop (``ride_bag._rcltake``) a take thread of the recorder's own waits on
+all recording subscriptions (an rcl wait set, without the GIL), lets ``TAKE_GATHER_S`` of
+messages gather after a wake-up and drains each ready subscription of up to ``drain_limit``
+messages, written as MCAP records straight into the open chunk (``take_thread`` false, or
+without the compiled loop: the subscriptions are one rclpy Waitable, :class:`_Recording`, and
+the executor takes, with rclpy's take if not compiled), so no topic can keep the others waiting
+for more than one bounded batch. After each
 batch the recorder reports its *progress* on ``~/progress`` (std_msgs/Header, latched
 ``PROGRESS_QOS``, as ``/bag_recorder/progress``; :mod:`ridecomfort_ros.contract`):
 ``header.stamp`` = the minimum, over its *stream* topics that have delivered at least one
