@@ -159,6 +159,24 @@ static int count_gap(Taker *self, const rmw_message_info_t *info)
   return 0;
 }
 
+/* take one message into self->message: 1 taken, 0 none waiting, -1 an error (raised) */
+static int take_one(Taker *self, rmw_message_info_t *info)
+{
+  memset(info, 0, sizeof(*info));
+  rcl_ret_t ret = take_serialized(self->subscription, &self->message, info, NULL);
+  if (ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED) {
+    return 0;
+  }
+  if (ret != RCL_RET_OK) {
+    if (reset_error != NULL) {
+      reset_error();
+    }
+    PyErr_Format(PyExc_RuntimeError, "rcl_take_serialized_message failed (rcl_ret_t %d)", (int)ret);
+    return -1;
+  }
+  return 1;
+}
+
 static PyObject *Taker_take(Taker *self, PyObject *args)
 {
   Py_ssize_t limit;
@@ -171,17 +189,12 @@ static PyObject *Taker_take(Taker *self, PyObject *args)
   }
   for (Py_ssize_t i = 0; i < limit; i++) {
     rmw_message_info_t info;
-    memset(&info, 0, sizeof(info));
-    rcl_ret_t ret = take_serialized(self->subscription, &self->message, &info, NULL);
-    if (ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED) {
-      break;
-    }
-    if (ret != RCL_RET_OK) {
-      if (reset_error != NULL) {
-        reset_error();
-      }
-      PyErr_Format(PyExc_RuntimeError, "rcl_take_serialized_message failed (rcl_ret_t %d)", (int)ret);
+    int taken = take_one(self, &info);
+    if (taken < 0) {
       goto fail;
+    }
+    if (taken == 0) {
+      break;
     }
     PyObject *data = PyBytes_FromStringAndSize((const char *)self->message.buffer,
         (Py_ssize_t)self->message.buffer_length);
@@ -269,17 +282,12 @@ static PyObject *Taker_take_records(Taker *self, PyObject *args)
   Py_ssize_t last_at = 0;
   for (; count < limit; count++) {
     rmw_message_info_t info;
-    memset(&info, 0, sizeof(info));
-    rcl_ret_t ret = take_serialized(self->subscription, &self->message, &info, NULL);
-    if (ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED) {
-      break;
-    }
-    if (ret != RCL_RET_OK) {
-      if (reset_error != NULL) {
-        reset_error();
-      }
-      PyErr_Format(PyExc_RuntimeError, "rcl_take_serialized_message failed (rcl_ret_t %d)", (int)ret);
+    int taken = take_one(self, &info);
+    if (taken < 0) {
       return NULL;
+    }
+    if (taken == 0) {
+      break;
     }
     const uint8_t *data = self->message.buffer;
     size_t n = self->message.buffer_length;
