@@ -2,7 +2,7 @@
 
 Written for this package instead of using ``mcap.writer`` because the recorder writes every
 message it takes: mcap-python builds a record object and writes it field by field through a
-``BytesIO`` (about 16 us of CPU per message here), which capped the recorder. Here a message is
+``BytesIO``, which capped the recorder (``docs/bag_format.md``). Here a message is
 one ``struct`` pack and two ``bytearray`` extends, its index entry two list appends; the message
 indexes, chunk statistics and counts are built once per chunk (numpy), and a finished chunk
 goes to the OS in one ``write`` (the file is unbuffered), so what :meth:`McapWriter.finish_chunk`

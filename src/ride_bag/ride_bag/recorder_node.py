@@ -29,9 +29,9 @@ Parameters (table :data:`PARAMETERS`; checked at start-up and on every change):
   bag's time is ride time throughout.
 * ``take_thread`` - take on a thread of the recorder's own (default; the compiled take loop
   only), or in the executor (false: a caller spinning the node decides when it takes).
-* ``drain_limit`` - most messages taken from one subscription at a time; ``progress_period``
-  - the throttle of the
-  progress reports (s); ``progress_topics`` - the topics progress is computed over (empty = every
+* ``drain_limit`` - most messages taken from one subscription at a time; ``progress_period`` -
+  the throttle of the progress reports (s); ``progress_topics`` - the topics progress is
+  computed over (empty = every
   recorded stream topic); ``progress_stale_s`` - a stream topic silent this long (wall time)
   no longer holds progress back (0 = never).
 
@@ -110,6 +110,7 @@ import os
 import struct
 import threading
 import time
+import traceback
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -158,8 +159,8 @@ NO_STAMP = 1 << 30
 #: the take thread's longest wait (ns): how soon it notices that it is to stop
 TAKE_WAIT_NS = 100_000_000
 #: after a wake-up, the take thread lets this long of messages gather before taking them (s):
-#: a wake-up per message would cost more than taking it (measured: 15 us per message at 15,000
-#: messages/s without), a millisecond of latency costs the pacing nothing
+#: a wake-up per message would cost more than taking it, and a millisecond of latency costs the
+#: pacing nothing
 TAKE_GATHER_S = 0.001
 
 
@@ -309,9 +310,9 @@ class _Topic:
 class _Subscription:
     """A recording subscription: the rcl subscription and its events (message lost,
     incompatible QoS), without rclpy's per-message callback. The events are read (polled) every
-    progress period, not waited on: in a wait set, rmw_fastrtps wakes an event's waiter on every
-    message of the subscription, so the executor woke, found no event and went back to waiting
-    for each message (measured: half the recorder's CPU)."""
+    progress period, not waited on: in a wait set they woke their waiter on the subscription's
+    messages, so the executor woke, found no event and went back to waiting for each message
+    (docs/bag_format.md)."""
 
     EVENTS = {'lost': QoSSubscriptionEventType.RCL_SUBSCRIPTION_MESSAGE_LOST,
               'incompatible_qos': QoSSubscriptionEventType.RCL_SUBSCRIPTION_REQUESTED_INCOMPATIBLE_QOS}
@@ -470,8 +471,8 @@ class BagRecorder(Node):
             self._progress_timer = self.create_timer(self._progress_period,
                                                      self._report_progress, clock=steady)
         else:
-            # the take thread reports every progress_period itself: an executor round trip
-            # per timer call cost more CPU than the recording (measured: 66 ms/s at 100 Hz)
+            # the take thread reports every progress_period itself: an executor round trip per
+            # timer call cost more CPU than the recording (docs/bag_format.md)
             self._progress_timer = None
         if self._waiter is not None:
             self._take_thread = threading.Thread(target=self._take_loop, daemon=True,
@@ -605,7 +606,6 @@ class BagRecorder(Node):
                     reported = time.monotonic()
         except BaseException as e:      # handed to the executor thread, with where it happened
             if not self._stop_taking and self.context.ok():
-                import traceback
                 self._take_error = e
                 self.get_logger().error('the take thread failed:\n' + traceback.format_exc())
 
