@@ -1,6 +1,6 @@
 """bag_recorder_node: in-process (private Context, the test spins the executor) and as a
-process stopped with SIGINT, SIGTERM and SIGKILL; published messages counted against the
-recorded ones, read back by rosbags (finished bags) and by our reader (killed recorder).
+process stopped with SIGINT and SIGTERM (SIGKILL: test_bag_crash.py); published messages counted
+against the recorded ones, read back by rosbags.
 Zero loss against a producer running as fast as it can, paced on the recorder's progress as
 the road node is, with the recorder started before it and joining mid-stream; progress
 reports, sim time and log time modes, parameter checks."""
@@ -8,6 +8,7 @@ reports, sim time and log time modes, parameter checks."""
 from __future__ import annotations
 
 import json
+import os
 import signal
 import struct
 import sys
@@ -140,11 +141,11 @@ def test_recorder_in_process_zero_loss(tmp_path):
     assert imu_entry['topic_metadata']['type_description_hash'].startswith('RIHS01_7d9a00ff')
 
 
-def _recorder(tmp_path, *params, cwd=None):
+def _recorder(tmp_path, *params, cwd=None, env=None):
     args = [VENV_BIN / 'bag_recorder_node', '--ros-args', '-p', 'discovery_period:=0.1']
     for p in params:
         args += ['-p', p]
-    return process(args, cwd=cwd or tmp_path)
+    return process(args, cwd=cwd or tmp_path, **({'env': {**os.environ, **env}} if env else {}))
 
 
 def _wait(predicate, timeout: float, step: float = 0.02) -> bool:
@@ -187,18 +188,24 @@ def _publish_imu(n, rate, until_subscribed=60.0):
 
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
 def test_recorder_process_stopped_by_signal(tmp_path, sig):
+    """SIGINT with the compiled take loop (when built), SIGTERM with rclpy's take (the
+    fallback, RIDE_BAG_TAKE_LOOP=rclpy): every message, the bag closed."""
     from rosbags.rosbag2 import Reader
+    from ride_bag.recorder_node import TAKE_LOOP_ENV, Taker
     if sig == signal.SIGINT:
         out = tmp_path / 'sigint'
         ctx = _recorder(tmp_path, f'output:={out}')
+        loop = 'compiled' if Taker is not None else 'rclpy'
     else:   # default output: bags/<UTC timestamp> under the working directory
         out = None
-        ctx = _recorder(tmp_path)
+        ctx = _recorder(tmp_path, env={TAKE_LOOP_ENV: 'rclpy'})
+        loop = 'rclpy'
     with ctx as p:
         published = _publish_imu(2000, 2000.0)
         code, log = stop(p, sig)
     assert code == 0, log
     assert 'Traceback' not in log and 'Recording to' in log and 'Bag closed' in log
+    assert f'take loop: {loop}' in log and (', own thread)' in log) == (loop == 'compiled')
     if out is None:
         (out,) = list((tmp_path / 'bags').iterdir())
         assert str(out) in log
@@ -210,30 +217,9 @@ def test_recorder_process_stopped_by_signal(tmp_path, sig):
         assert ours.complete
         x = ours.read_imu('/vehicle/seat/imu').linear_acceleration[:, 0]
         np.testing.assert_array_equal(x, np.arange(published))
-
-
-def test_recorder_process_killed_keeps_complete_chunks(tmp_path):
-    out = tmp_path / 'killed'
-    with _recorder(tmp_path, f'output:={out}', 'flush_period:=0.2') as p:
-        published = _publish_imu(2000, 2000.0)
-
-        def chunk_written():
-            try:
-                with BagReader(out) as r:
-                    return len(r.read_imu('/vehicle/seat/imu')) > 0
-            except Exception:
-                return False
-        assert _wait(chunk_written, 60.0, 0.1)    # a flush period has passed since the data
-        p.kill()
-        p.wait(timeout=10)
-    assert not (out / 'metadata.yaml').exists()
-    with BagReader(out) as r:
-        assert not r.complete and r.problems
-        s = r.read_imu('/vehicle/seat/imu')
-        print(f'SIGKILL: recovered {len(s)} of {published}; {r.problems}')
-        assert 0 < len(s) <= published
-        np.testing.assert_array_equal(s.linear_acceleration[:, 0], np.arange(len(s)))
-        assert r.topics['/vehicle/seat/imu'].offered_qos_profiles[0]['reliability'] == 'reliable'
+        counted = ours.loss()['topics']['/vehicle/seat/imu']
+    assert counted == {'received': published, 'written': published, 'lost': 0, 'dropped': 0,
+                       **({'gaps': 0} if loop == 'compiled' else {})}
 
 
 def test_recorder_refuses_existing_output(tmp_path):
@@ -547,15 +533,21 @@ def test_recorder_zero_loss_paced_producer(tmp_path, start):
         assert r.complete
         imu = r.read_imu('/vehicle/seat/imu')
         axles = r.read_joint_state('/vehicle/axles')
+    firsts = []
     for series, index in ((imu, imu.linear_acceleration[:, 0]), (axles, axles.position[:, 0])):
         first = int(index[0])
+        firsts.append(first)
         np.testing.assert_array_equal(index, np.arange(first, samples))   # none lost, in order
         np.testing.assert_array_equal(series.stamp_ns, np.round(np.arange(first, samples) * 1e6))
         if start == 'recorder_first':
             assert first == 0 and samples == n
             np.testing.assert_array_equal(series.log_time_ns, series.stamp_ns)   # log_time header
         else:
-            assert 0 < first and samples - first >= n
+            assert 0 < first
+    if start != 'recorder_first':
+        # the producer counts n from the recorder's first report, which follows the first
+        # message of the stream whose subscription matched first (the other may match later)
+        assert samples - min(firsts) >= n
     print(f'{start}: {samples} samples published, first recorded '
           f'{int(imu.linear_acceleration[0, 0])}/{int(axles.position[0, 0])}, '
           f'lead waits {result["lead_waits"]}, '
@@ -578,3 +570,97 @@ def test_recorder_bad_parameter_is_one_line_error(tmp_path, param, reason):
     assert p.returncode == 2, log
     assert reason in log and 'Traceback' not in log and len(log.strip().splitlines()) == 1, log
     assert not out.exists()
+
+
+# -- loss you can see ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize('case', ['refused_best_effort', 'overwritten_keep_last'])
+def test_recorder_counts_a_real_loss(tmp_path, case):
+    """A publisher floods the recorder while its executor takes nothing (take_thread false: it
+    takes when spun; publisher and recorder share a participant, so Fast DDS delivers
+    synchronously and the counts are exact):
+
+    * best effort into the default queue (Fast DDS holds 5000 samples and refuses the rest):
+      once a later sample arrives, DDS reports the refused ones lost (the message-lost event),
+      and the publisher's sequence numbers show the same gaps: received + lost == published;
+    * reliable into a KEEP_LAST 100 queue: the oldest are overwritten, which DDS does not
+      report (lost stays 0); the sequence numbers show it: received + gaps == published.
+
+    The counters go out on ~/statistics (WARN), into metadata.yaml custom_data and bag info."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from ridecomfort_ros import contract
+    from sensor_msgs.msg import Imu
+    from ride_bag.recorder_node import Taker
+    if Taker is None:
+        pytest.skip('the compiled take loop is not built: gaps are not counted')
+    topic = '/vehicle/flood'
+    out = tmp_path / case
+    n = 8000
+    best_effort = case == 'refused_best_effort'
+    params = [Parameter('output', value=str(out)), Parameter('discovery_period', value=0.1),
+              Parameter('topics', value=[topic]), Parameter('take_thread', value=False)]
+    if not best_effort:
+        params.append(Parameter('queue_depth', value=100))
+    statuses = {}
+    with ros_context() as ctx:
+        node = Node('flood_publisher', context=ctx)
+        node.create_subscription(
+            DiagnosticArray, '/bag_recorder/statistics',
+            lambda m: statuses.update({s.name: s for s in m.status}), contract.STATUS_QOS)
+        pub = node.create_publisher(Imu, topic, QoSProfile(
+            depth=n, reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else
+            ReliabilityPolicy.RELIABLE))
+        rec = BagRecorder(context=ctx, parameter_overrides=params)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        ex.add_node(rec)
+        try:
+            assert spin_until(ex, lambda: topic in rec._state
+                              and pub.get_subscription_count() >= 1, 60.0)
+            pub.publish(_imu(0))                  # the first: every later one is counted
+            state = rec._state[topic]
+            assert spin_until(ex, lambda: state.received == 1, 60.0)
+            for i in range(1, n):                 # the recorder takes nothing meanwhile
+                pub.publish(_imu(i))
+            if best_effort:
+                # the refused samples are reported lost once a later one arrives
+                assert spin_until(ex, lambda: state.received == 1 + 5000, 60.0), state.received
+                pub.publish(_imu(n))
+                n += 1
+                assert spin_until(ex, lambda: state.received + state.lost == n, 60.0), \
+                    (state.received, state.lost, state.gaps)
+                assert state.received == 1 + 5000 + 1 and state.gaps == state.lost
+            else:
+                assert spin_until(ex, lambda: state.received + (state.gaps or 0) == n, 60.0), \
+                    (state.received, state.lost, state.gaps)
+                assert state.received == 1 + 100 and state.lost == 0
+            expected = {'received': state.received, 'written': state.received,
+                        'lost': state.lost, 'gaps': state.gaps, 'dropped': 0}
+            key = f'bag_recorder: {topic}'
+            assert spin_until(ex, lambda: key in statuses and {
+                kv.key: kv.value for kv in statuses[key].values} == {
+                    k: str(v) for k, v in expected.items()}, 60.0), statuses.get(key)
+            assert statuses[key].level == DiagnosticStatus.WARN
+            assert statuses['bag_recorder: bag'].level == DiagnosticStatus.WARN
+        finally:
+            rec.destroy_node()
+            node.destroy_node()
+            ex.shutdown()
+    meta = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    custom = meta['custom_data']
+    assert custom['ride_bag.statistics'] == 'final'
+    for counter, value in expected.items():
+        assert custom[f'ride_bag.{counter}:{topic}'] == str(value)
+        assert custom[f'ride_bag.{counter}'] == str(value)
+    with BagReader(out) as r:
+        info = r.info()
+        assert r.topics[topic].message_count == expected['written']
+    assert info['loss']['topics'][topic] == expected and info['loss']['source'] == 'final'
+    from ridecomfort.commands.bag import render_bag_info
+    text = render_bag_info(info)
+    assert (f"Loss:       lost {expected['lost']}, missing {expected['gaps']}, dropped 0 of "
+            f"{expected['received']} received") in text

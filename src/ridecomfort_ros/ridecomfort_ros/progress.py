@@ -18,11 +18,15 @@ The road node in fast mode paces on these reports (:mod:`ridecomfort_ros.contrac
   again until its next value;
 * says when it leaves (:meth:`leave`, from the node's ``destroy_node``), so the road stops
   waiting for it at once.
+
+A reporter may be used from a thread besides the executor's (the recorder's take thread): its
+methods hold a lock of their own.
 """
 
 from __future__ import annotations
 
 import math
+import threading
 import time
 import uuid
 from typing import Callable
@@ -54,6 +58,7 @@ class ProgressReporter:
         self.sent_at = -math.inf
         self._pending: int | None = None
         self._left = False
+        self._lock = threading.RLock()
         self._msg = Header()
         self._msg.frame_id = contract.progress_frame(self.identity)
         self._state_msgs = {ready: Header(frame_id=contract.progress_frame(
@@ -63,43 +68,48 @@ class ProgressReporter:
 
     def report(self, t_ns: int) -> None:
         """The consumer has processed everything up to ``t_ns`` (ride time, ns)."""
-        t_ns = int(t_ns)
-        if t_ns == self.sent_ns and self._pending is None:
-            return
-        if time.monotonic() - self.sent_at >= self.min_period_s:
-            self._send(t_ns)
-        else:
-            self._pending = t_ns
+        with self._lock:
+            t_ns = int(t_ns)
+            if t_ns == self.sent_ns and self._pending is None:
+                return
+            if time.monotonic() - self.sent_at >= self.min_period_s:
+                self._send(t_ns)
+            else:
+                self._pending = t_ns
 
     def flush(self) -> None:
         """Send a value held back by ``min_period_s`` if it is due."""
-        if self._pending is not None and time.monotonic() - self.sent_at >= self.min_period_s:
-            self._send(self._pending)
+        with self._lock:
+            if self._pending is not None and time.monotonic() - self.sent_at >= self.min_period_s:
+                self._send(self._pending)
 
     def reset(self) -> None:
         """A new ride: stop repeating the old value (ready, or waiting, until the next report)."""
-        self.sent_ns, self._pending = None, None
+        with self._lock:
+            self.sent_ns, self._pending = None, None
 
     def leave(self) -> None:
         """Say goodbye (once): the road stops pacing on this reporter at once."""
-        if self._left:
-            return
-        self._left = True
-        self.timer.cancel()
-        msg = Header(frame_id=contract.progress_frame(self.identity, contract.PROGRESS_LEFT))
-        msg.stamp.sec, msg.stamp.nanosec = split_nanoseconds(self.sent_ns or 0)
-        if self._publish(msg):
-            self.publisher.wait_for_all_acked(Duration(seconds=LEAVE_ACK_S))
+        with self._lock:
+            if self._left:
+                return
+            self._left = True
+            self.timer.cancel()
+            msg = Header(frame_id=contract.progress_frame(self.identity, contract.PROGRESS_LEFT))
+            msg.stamp.sec, msg.stamp.nanosec = split_nanoseconds(self.sent_ns or 0)
+            if self._publish(msg):
+                self.publisher.wait_for_all_acked(Duration(seconds=LEAVE_ACK_S))
 
     def _tick(self) -> None:
-        self.flush()
-        # ticks every half period, so no two messages are more than a period apart
-        if time.monotonic() - self.sent_at < self.heartbeat_s / 2 or self._left:
-            return
-        if self.sent_ns is not None:
-            self._send(self.sent_ns)
-        else:
-            self._announce(self.ready())
+        with self._lock:
+            self.flush()
+            # ticks every half period, so no two messages are more than a period apart
+            if time.monotonic() - self.sent_at < self.heartbeat_s / 2 or self._left:
+                return
+            if self.sent_ns is not None:
+                self._send(self.sent_ns)
+            else:
+                self._announce(self.ready())
 
     def _announce(self, ready: bool) -> None:
         if self._publish(self._state_msgs[ready]):
