@@ -3,7 +3,7 @@
 <package format="3">
   <name>ride_bag</name>
   <version>0.1.0</version>
-  <description>rosbag2-compatible MCAP bags without rosbag2: a writer laid out as `ros2 bag record -s mcap` writes (metadata.yaml v9, concatenated message definitions, channel QoS and type hashes), a tolerant reader (rosbag2 directories, bare and unfinished .mcap files) with a vectorised sensor_msgs/Imu path, the bag recorder node and the bag player node.</description>
+  <description>rosbag2-compatible MCAP bags without rosbag2: a writer laid out as `ros2 bag record -s mcap` writes (metadata.yaml v9, concatenated message definitions, channel QoS and type hashes), a tolerant reader (rosbag2 MCAP and sqlite3 bags, bare and unfinished .mcap and .db3 files, ROS 1 bags) with vectorised sensor_msgs/Imu, JointState and nav_msgs/Odometry paths, the bag recorder node and the bag player node.</description>
   <maintainer email="ridecomfort@example.com">Ride comfort toolkit maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -25,8 +25,10 @@
   <exec_depend>python3-yaml</exec_depend>
 
   <!-- The MCAP container is written with the `mcap` Python package (pip, pinned in
-       requirements.txt, with its zstandard and lz4 dependencies); it has no rosdep key
-       that this package could name here. -->
+       requirements.txt, with its zstandard and lz4 dependencies), and the message types of
+       ROS 1 bags are converted with `rosbags` (pip, pinned there too); neither has a rosdep
+       key that this package could name here. rosbag2 sqlite3 bags are read with Python's
+       own sqlite3 module. -->
 
   <test_depend>python3-pytest</test_depend>
 

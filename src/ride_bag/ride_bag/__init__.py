@@ -22,7 +22,8 @@ _EXPORTS = {
     'BagError': 'errors', 'BagExistsError': 'errors', 'CorruptBagError': 'errors',
     'NotABagError': 'errors', 'TopicNotFoundError': 'errors', 'UnsupportedBagError': 'errors',
     'ImuSeries': 'imu', 'JointStateSeries': 'joint_state',
-    'BagMessage': 'reader', 'BagReader': 'reader', 'RawBatch': 'reader', 'RawMessages': 'reader',
+    'OdometrySeries': 'odometry', 'SpeedSeries': 'odometry',
+    'BagMessage': 'reader', 'BagReader': 'reader', 'RawBatch': 'storage', 'RawMessages': 'reader',
     'TopicInfo': 'reader', 'open_bag': 'reader',
     'BagWriter': 'writer',
 }

@@ -30,7 +30,6 @@ import numpy as np
 from .columns import field, rows
 
 IMU_TYPE = 'sensor_msgs/msg/Imu'
-_MSG_HEAD = 31          # offset of the data inside an MCAP Message record
 _N_DOUBLES = 37
 _FIELDS = {             # name -> (first double, count)
     'orientation': (0, 4),
@@ -78,31 +77,6 @@ class ImuSeries:
                    None if cov is None else cov.copy())
 
 
-def decode_batch(buf, positions: np.ndarray, covariances: bool = False) -> dict:
-    """Decode the Imu messages whose MCAP Message records start at ``positions`` in ``buf``.
-
-    Returns a dict of arrays (as :class:`ImuSeries` fields, unsorted) plus ``frame_ids`` (set),
-    ``slow`` (messages decoded with deserialize_message) and ``failed`` (messages that are
-    not valid Imu CDR at all; left out of the arrays).
-    """
-    arr = np.frombuffer(buf, dtype=np.uint8)
-    pos = np.asarray(positions, dtype=np.int64)
-    # record header: opcode 0, length 1, channel 9, sequence 11, log 15, publish 23, data 31
-    if pos.size and pos.min() < 0:
-        raise ValueError('a Message record runs past the end of its chunk')
-    if pos.size and pos.max() + _MSG_HEAD > arr.size:
-        raise ValueError('a Message record runs past the end of its chunk')
-    head = rows(arr, pos, _MSG_HEAD)
-    rec_len = field(head, 1, '<u8').astype(np.int64)
-    if pos.size and ((pos + 9 + rec_len).max() > arr.size or rec_len.min() < 22):
-        raise ValueError('a Message record runs past the end of its chunk')
-    out = decode_cdr(arr, pos + _MSG_HEAD, rec_len - 22, covariances)
-    keep = out.pop('kept')
-    out['log_time_ns'] = field(head, 15, '<u8').astype(np.int64)[keep]
-    out['publish_time_ns'] = field(head, 23, '<u8').astype(np.int64)[keep]
-    return out
-
-
 def decode_messages(messages, covariances: bool = False) -> dict:
     """Decode a list of Imu CDR byte strings (e.g. what a raw subscription takes): the arrays
     of :func:`decode_cdr` (``kept`` indexes the messages that decoded)."""
@@ -116,16 +90,28 @@ def decode_cdr(arr: np.ndarray, data: np.ndarray, data_len: np.ndarray, covarian
     ``stamp_ns``, ``orientation``, ``angular_velocity``, ``linear_acceleration`` (and the
     covariances), ``frame_ids`` (set), ``slow``, ``failed`` and ``kept`` (the indexes of the
     messages decoded, in order)."""
+    return _decode(arr, data, data_len, covariances, ros1=False)
+
+
+def decode_ros1(arr: np.ndarray, data: np.ndarray, data_len: np.ndarray, covariances: bool = False) -> dict:
+    """The same for ROS 1 serialised Imu messages (a ROS 1 bag): ``header.seq`` (uint32), the
+    stamp (uint32 sec, nsec), ``frame_id`` (uint32 length without a NUL, then its bytes), and
+    the 37 float64 packed right after it, without alignment. The layout has no variants, so a
+    message that does not fit it is not an Imu (counted in ``failed``)."""
+    return _decode(arr, data, data_len, covariances, ros1=True)
+
+
+def _decode(arr, data, data_len, covariances: bool, ros1: bool) -> dict:
     data = np.asarray(data, dtype=np.int64)
     data_len = np.asarray(data_len, dtype=np.int64)
     n = data.size
-    # the fixed start of the CDR data, in one gather: encapsulation 0, stamp.sec 4,
+    # the fixed start, in one gather: CDR encapsulation (ROS 1 seq) 0, stamp.sec 4,
     # stamp.nanosec 8, frame_id length 12, chars 16
     head_len = 16
     if n and data.max() + head_len > arr.size:        # a tiny last message: pad for the gather
         arr = np.concatenate((arr, np.zeros(head_len, dtype=np.uint8)))
     head = rows(arr, data, head_len)
-    out = {'stamp_ns': (field(head, 4, '<i4').astype(np.int64) * 1_000_000_000
+    out = {'stamp_ns': (field(head, 4, '<u4' if ros1 else '<i4').astype(np.int64) * 1_000_000_000
                         + field(head, 8, '<u4').astype(np.int64)),
            'orientation': np.zeros((n, 4)), 'angular_velocity': np.zeros((n, 3)),
            'linear_acceleration': np.zeros((n, 3))}
@@ -133,32 +119,38 @@ def decode_cdr(arr: np.ndarray, data: np.ndarray, data_len: np.ndarray, covarian
         for name in COVARIANCES:
             out[name] = np.zeros((n, 9))
     frame_ids: set[str] = set()
-    enc = field(head, 0, '<u4')
     slen = field(head, 12, '<u4').astype(np.int64)
-    aligned = (12 + slen + 7) // 8 * 8
-    ok = (enc == 0x00000100) & (slen >= 1) & (data_len == 4 + aligned + 8 * _N_DOUBLES)
+    if ros1:     # the doubles follow the string; its length has no NUL
+        start = 16 + slen
+        chars = slen
+        ok = data_len == start + 8 * _N_DOUBLES
+    else:        # the doubles are aligned to 8 after the 4-byte encapsulation header
+        start = 4 + (12 + slen + 7) // 8 * 8
+        chars = slen - 1
+        ok = (field(head, 0, '<u4') == 0x00000100) & (slen >= 1) & (data_len == start + 8 * _N_DOUBLES)
     wanted = ['orientation', 'angular_velocity', 'linear_acceleration']
     if covariances:
         wanted += list(COVARIANCES)
     span = 8 * (_N_DOUBLES if covariances else 28)   # doubles up to linear_acceleration
-    for a in np.unique(aligned[ok]):
-        idx = np.flatnonzero(ok & (aligned == a))
-        block = rows(arr, data[idx] + 4 + int(a), span)
+    for a in np.unique(start[ok]):
+        idx = np.flatnonzero(ok & (start == a))
+        block = rows(arr, data[idx] + int(a), span)
         for name in wanted:
             first, count = _FIELDS[name]
             out[name][idx] = field(block, 8 * first, '<f8', count)
         # frame ids: compare every message with the first, decode only the different ones
-        length = int(slen[idx[0]])
-        chars = rows(arr, data[idx] + 16, length - 1) if length > 1 else \
-            np.zeros((idx.size, 0), np.uint8)
-        ref = chars[0]
+        length = int(chars[idx[0]])
+        text = rows(arr, data[idx] + 16, length) if length > 0 else np.zeros((idx.size, 0), np.uint8)
+        ref = text[0]
         frame_ids.add(bytes(ref).decode('utf-8', errors='replace'))
-        differ = np.flatnonzero(~(chars == ref).all(axis=1))
+        differ = np.flatnonzero(~(text == ref).all(axis=1))
         for i in differ:
-            frame_ids.add(bytes(chars[i]).decode('utf-8', errors='replace'))
+            frame_ids.add(bytes(text[i]).decode('utf-8', errors='replace'))
     bad = np.flatnonzero(~ok)
     failed = []
-    if bad.size:
+    if bad.size and ros1:
+        failed = bad.tolist()
+    elif bad.size:
         from rclpy.serialization import deserialize_message
         from sensor_msgs.msg import Imu
         for i in bad:

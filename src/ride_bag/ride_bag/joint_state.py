@@ -20,7 +20,6 @@ import numpy as np
 from .columns import field, rows
 
 JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
-_MSG_HEAD = 31
 _FIELDS = ('position', 'velocity', 'effort')
 
 
@@ -50,43 +49,49 @@ def _align(o: int, a: int) -> int:
     return (o + a - 1) // a * a
 
 
-def parse_layout(data: bytes):
+def parse_layout(data: bytes, ros1: bool = False):
     """Layout of one little-endian JointState: (names, {field: (offset, n)}, structure mask).
 
     Offsets are from the start of ``data``; the mask marks the bytes that must be equal for
     another message to share the layout. Returns None if ``data`` is not such a message.
+    CDR (``ros1=False``): after the 4-byte encapsulation header, strings include their NUL,
+    and values are aligned to their size relative to the end of that header. ROS 1: no
+    encapsulation but ``header.seq`` (4 bytes), strings without the NUL, nothing aligned; the
+    stamp is at the same offsets (4 and 8) in both.
     """
-    if len(data) < 16 or data[:4] != b'\x00\x01\x00\x00':
+    if len(data) < 16 or (not ros1 and data[:4] != b'\x00\x01\x00\x00'):
         return None
     base = 4
+    nul = 0 if ros1 else 1
+    align = (lambda o, a: o) if ros1 else _align
     mask = np.zeros(len(data), dtype=bool)
-    mask[:4] = True
+    mask[:0 if ros1 else 4] = True
     try:
         o = 8   # stamp: 8 bytes, not structure
         (flen,) = struct.unpack_from('<I', data, base + o)
         mask[base + o:base + o + 4 + flen] = True
         o += 4 + flen
-        o = _align(o, 4)
+        o = align(o, 4)
         (count,) = struct.unpack_from('<I', data, base + o)
         mask[base + o:base + o + 4] = True
         o += 4
         names = []
         for _ in range(count):
-            o = _align(o, 4)
+            o = align(o, 4)
             (n,) = struct.unpack_from('<I', data, base + o)
-            if n < 1 or base + o + 4 + n > len(data):
+            if n < nul or base + o + 4 + n > len(data):
                 return None
             mask[base + o:base + o + 4 + n] = True
-            names.append(data[base + o + 4:base + o + 4 + n - 1].decode('utf-8'))
+            names.append(data[base + o + 4:base + o + 4 + n - nul].decode('utf-8'))
             o += 4 + n
         fields = {}
         for f in _FIELDS:
-            o = _align(o, 4)
+            o = align(o, 4)
             (n,) = struct.unpack_from('<I', data, base + o)
             mask[base + o:base + o + 4] = True
             o += 4
             if n:
-                o = _align(o, 8)
+                o = align(o, 8)
             fields[f] = (base + o, n)
             o += 8 * n
         if base + o != len(data):
@@ -94,25 +99,6 @@ def parse_layout(data: bytes):
     except (struct.error, UnicodeDecodeError):
         return None
     return names, fields, mask
-
-
-def decode_batch(buf, positions: np.ndarray) -> list[tuple]:
-    """Decode the JointState Message records at ``positions`` in ``buf``.
-
-    Returns a list of groups ``(row indexes, log, pub, stamp, names, {field: (N, n) array})``
-    plus, for messages that needed rclpy, groups of one row each (with a 7th element True).
-    """
-    arr = np.frombuffer(buf, dtype=np.uint8)
-    pos = np.asarray(positions, dtype=np.int64)
-    if pos.size and (pos.min() < 0 or pos.max() + _MSG_HEAD > arr.size):
-        raise ValueError('a Message record runs past the end of its chunk')
-    head = rows(arr, pos, _MSG_HEAD)
-    rec_len = field(head, 1, '<u8').astype(np.int64)
-    if pos.size and ((pos + 9 + rec_len).max() > arr.size or rec_len.min() < 22):
-        raise ValueError('a Message record runs past the end of its chunk')
-    log = field(head, 15, '<u8').astype(np.int64)
-    pub = field(head, 23, '<u8').astype(np.int64)
-    return [(g[0], log[g[0]], pub[g[0]], *g[1:]) for g in decode_cdr(arr, pos + _MSG_HEAD, rec_len - 22)]
 
 
 def decode_messages(messages) -> list[tuple]:
@@ -123,11 +109,13 @@ def decode_messages(messages) -> list[tuple]:
     return decode_cdr(np.frombuffer(b''.join(messages), dtype=np.uint8), starts, lengths)
 
 
-def decode_cdr(arr: np.ndarray, data_off: np.ndarray, data_len: np.ndarray) -> list[tuple]:
+def decode_cdr(arr: np.ndarray, data_off: np.ndarray, data_len: np.ndarray,
+               ros1: bool = False) -> list[tuple]:
     """Decode the JointState CDR messages at byte offsets ``data_off`` (lengths ``data_len``)
     in ``arr``: groups ``(row indexes, stamp ns, names, {field: (N, n) array})`` of messages
     sharing a layout, and groups of one row each (with a 5th element True) for the messages
-    that needed rclpy."""
+    that needed rclpy. ``ros1``: the messages are ROS 1 serialised (see :func:`parse_layout`);
+    one that does not parse is left out."""
     data_off = np.asarray(data_off, dtype=np.int64)
     data_len = np.asarray(data_len, dtype=np.int64)
     groups = []
@@ -136,8 +124,12 @@ def decode_cdr(arr: np.ndarray, data_off: np.ndarray, data_len: np.ndarray) -> l
         todo = np.flatnonzero(data_len == length)
         while todo.size:
             first = int(data_off[todo[0]])
-            layout = parse_layout(bytes(arr[first:first + int(length)]))
+            layout = parse_layout(bytes(arr[first:first + int(length)]), ros1)
             if layout is None:
+                if ros1:                 # no other encoding to fall back to: left out
+                    pending[todo[0]] = False
+                    todo = todo[1:]
+                    continue
                 break
             names, fields, mask = layout
             block = rows(arr, data_off[todo], int(length))

@@ -3,7 +3,8 @@ nothing.
 
 Parameters (table :data:`PARAMETERS`; checked at start-up and on every change):
 
-* ``bag`` - bag directory, metadata.yaml or .mcap file (required);
+* ``bag`` - bag directory, metadata.yaml or bag file: ``.mcap``, ``.db3`` (rosbag2 sqlite3),
+  ROS 1 ``.bag`` (required; ROS 1 messages are played as CDR under their ROS 2 type names);
 * ``rate`` - playback speed factor (1.0 = recorded timing; may be changed while playing);
 * ``loop`` - start again at the end; ``passes`` - with ``loop``, stop after this many passes
   (0 = for ever);
@@ -109,7 +110,7 @@ _POLL_S = 0.001
 _PAUSED_POLL_S = 0.02
 
 PARAMETERS = (
-    NodeParameter('bag', '', 'bag directory, metadata.yaml or .mcap file to play',
+    NodeParameter('bag', '', 'bag directory, metadata.yaml or bag file (.mcap, .db3, ROS 1 .bag) to play',
                   read_only=True),
     NodeParameter('rate', 1.0, 'playback speed factor (may be changed while playing)',
                   minimum=0.001, maximum=1000.0),
@@ -156,7 +157,7 @@ class BagPlayer(Node):
         check_startup(self, PARAMETERS)
         p = values(self, PARAMETERS)
         if not p['bag']:
-            raise BagError('parameter "bag" is required (a bag directory or .mcap file)')
+            raise BagError('parameter "bag" is required (a bag directory or a .mcap, .db3 or ROS 1 .bag file)')
         self._rate = p['rate']
         self._loop = p['loop']
         self._passes = p['passes'] if self._loop else 1
@@ -176,10 +177,11 @@ class BagPlayer(Node):
                 continue
             if topic == '/clock' and clock_hz > 0:
                 continue   # /clock comes from this player
-            cls = message_class(info.type)
+            cls = message_class(info.type) if info.serialization_format in ('cdr', '') else None
             if cls is None:
-                self.get_logger().warning(
-                    f'not playing {topic}: type {info.type} is not installed')
+                why = (f'type {info.type} is not installed' if info.serialization_format in ('cdr', '')
+                       else f'its messages are {info.serialization_format}, not CDR')
+                self.get_logger().warning(f'not playing {topic}: {why}')
                 continue
             profile = playback_profile(info.offered_qos_profiles, p['queue_depth'], p['keep_all'])
             self._publishers_by_topic[topic] = self.create_publisher(cls, topic, profile)

@@ -1,27 +1,34 @@
-"""BagReader: read rosbag2 MCAP bags - ours, ``ros2 bag record``'s, rosbags', unfinished ones.
+"""BagReader: read the bags a ROS user has - rosbag2 MCAP and sqlite3, ROS 1 - finished or not.
 
-Accepted paths:
+Accepted paths (the format of every file is told by its first bytes, not its name):
 
 * a rosbag2 directory with ``metadata.yaml`` (bag format versions 1 to 9; QoS as a string or
-  a list; optional keys may be missing; files in ``relative_file_paths`` order; rosbag2
-  ``FILE`` compression ``.mcap.zstd`` is decompressed to a temporary file);
-* a directory without ``metadata.yaml`` (a recording that crashed): its ``*.mcap`` files in
-  the numeric order of their ``_N`` suffix;
-* a bare ``.mcap`` file, finished or not (no footer, cut in the middle of a chunk): every
-  message of every complete chunk is kept (see :mod:`ride_bag.mcapfile`).
+  a list; optional keys may be missing; files in ``relative_file_paths`` order), storage
+  ``mcap`` or ``sqlite3``; rosbag2 ``FILE`` compression (``.mcap.zstd``, ``.db3.zstd``) is
+  decompressed to a temporary file, ``MESSAGE`` compression message by message;
+* a directory without ``metadata.yaml`` (a recording that crashed): its ``.mcap``, ``.db3``
+  (or ROS 1 ``.bag``) files in the numeric order of their ``_N`` suffix;
+* a bare ``.mcap`` file, finished or not (no footer, cut in the middle of a chunk: every
+  message of every complete chunk is kept, see :mod:`ride_bag.mcapfile`), a bare ``.db3``
+  (:mod:`ride_bag.sqlite3_storage`), a zstd-compressed one, or a ROS 1 bag (format 2.0,
+  indexed or not, :mod:`ride_bag.ros1_storage`).
 
-Damaged parts (a corrupt chunk, a missing file, an unparsable ``metadata.yaml``) are listed
-in :attr:`BagReader.problems` as one-line messages and skipped; everything else stays
-readable. ``strict=True`` raises :class:`CorruptBagError` instead. A path that is no bag at
-all raises :class:`NotABagError` (a ValueError) with a one-line message.
+Damaged parts (a corrupt chunk, unreadable database pages, a missing file, an unparsable
+``metadata.yaml``, a ``metadata.yaml`` that disagrees with the files) are listed in
+:attr:`BagReader.problems` as one-line messages and skipped; everything else stays readable.
+``strict=True`` raises :class:`CorruptBagError` instead. A path that is no bag at all raises
+:class:`NotABagError` (a ValueError) with one line naming what the file is.
 
-Messages come in log-time order across chunks and files. Decoding uses
-``rclpy.serialization.deserialize_message`` when the type's Python class is importable;
-types that are not are listed in :attr:`BagReader.unknown_types` and their messages still
-come out raw (``msg=None``). For bulk analysis :meth:`BagReader.read_imu` decodes a whole
-sensor_msgs/Imu topic into numpy arrays without per-message Python objects, and
-:meth:`BagReader.read_raw` / :meth:`BagReader.raw_batches` give the raw CDR bytes and times
-of any topic.
+Messages come in log-time order across chunks and files, as CDR: a ROS 1 bag's messages are
+converted (their ROS 2 type names, ``sensor_msgs/msg/Imu``), so that the player and the viewer
+publish them as they are. Decoding uses ``rclpy.serialization.deserialize_message`` when the
+type's Python class is importable; types that are not are listed in
+:attr:`BagReader.unknown_types` and their messages still come out raw (``msg=None``). For bulk
+analysis :meth:`BagReader.read_imu`, :meth:`~BagReader.read_joint_state` and
+:meth:`~BagReader.read_odometry` decode a whole topic into numpy arrays (straight from CDR or
+ROS 1 bytes), :meth:`~BagReader.read_speed` gives a drive's speed, and
+:meth:`~BagReader.read_raw` / :meth:`~BagReader.raw_batches` the CDR bytes and times of any
+topic.
 """
 
 from __future__ import annotations
@@ -37,14 +44,20 @@ from typing import Iterable, Iterator
 
 import numpy as np
 
-from . import imu as imu_mod, joint_state as js_mod, qos as qos_mod
-from .columns import field, rows
-from .errors import (BagError, CorruptBagError, NotABagError, TopicNotFoundError,
-                     UnsupportedBagError)
-from .mcapfile import ChunkError, McapFile
+from . import imu as imu_mod, joint_state as js_mod, odometry as odom_mod
+from .errors import BagError, CorruptBagError, NotABagError, TopicNotFoundError, UnsupportedBagError
 from .metadata import BagMetadata
+from .sniff import Sniffed, not_a_bag, sniff
+from .storage import MAX_DECOMPRESSED_BYTES, RawBatch, Storage, batch_of, first_line
 
-_SUFFIX_N = re.compile(r'_(\d+)\.mcap$')
+__all__ = ['BagMessage', 'BagReader', 'RawBatch', 'RawMessages', 'TopicInfo', 'message_class',
+           'open_bag']
+
+_SUFFIX_N = re.compile(r'_(\d+)\.(?:mcap|db3|bag)(?:\.zstd|\.active)?$')
+#: Names of the files a bag directory without metadata.yaml may hold.
+_BAG_FILE = re.compile(r'\.(?:mcap|db3)(?:\.zstd)?$|\.bag(?:\.active)?$')
+_WHAT = {'.mcap': 'not an MCAP file', '.db3': 'not an sqlite3 bag file', '.bag': 'not a ROS 1 bag'}
+_STORAGE_NAMES = {'mcap': 'mcap', 'sqlite3': 'sqlite3', 'ros1': 'ros1'}
 
 
 @dataclasses.dataclass
@@ -58,7 +71,7 @@ class TopicInfo:
     last_ns: int | None = None
     offered_qos_profiles: list[dict] = dataclasses.field(default_factory=list)
     type_hash: str = ''
-    serialization_format: str = 'cdr'
+    serialization_format: str = 'cdr'    # of the messages as this reader gives them
     schema_encoding: str = ''            # 'ros2msg', 'ros2idl' or '' (no definition)
     definition: str = ''
 
@@ -73,25 +86,8 @@ class BagMessage:
     type: str
     log_time_ns: int
     publish_time_ns: int
-    data: bytes                          # CDR bytes as recorded
+    data: bytes                          # CDR bytes (a ROS 1 message converted)
     msg: object = None                   # decoded message, or None if not decodable
-
-
-@dataclasses.dataclass
-class RawBatch:
-    """The messages of one topic in one chunk, as positions into the chunk's record bytes.
-
-    Message *i* has its CDR bytes at ``buf[data_offset[i]:data_offset[i] + data_length[i]]``
-    (MCAP Message record at ``buf[record_offset[i]]``). Unsorted (file order).
-    """
-
-    topic: str
-    buf: bytes
-    record_offset: np.ndarray
-    data_offset: np.ndarray
-    data_length: np.ndarray
-    log_time_ns: np.ndarray
-    publish_time_ns: np.ndarray
 
 
 @dataclasses.dataclass
@@ -133,12 +129,18 @@ def message_class(type_name: str):
     return cls
 
 
+def _key(f: Path):
+    m = _SUFFIX_N.search(f.name)
+    return (0, int(m.group(1)), f.name) if m else (1, 0, f.name)
+
+
 class BagReader:
     """Open a bag (see the module docstring for what is accepted).
 
-    :param path: bag directory, ``metadata.yaml`` or ``.mcap`` file.
+    :param path: bag directory, ``metadata.yaml``, or a bag file (``.mcap``, ``.db3``,
+        ``.zstd`` of either, ROS 1 ``.bag``).
     :param strict: raise :class:`CorruptBagError` on damage instead of reporting it.
-    :param validate_crc: check chunk and summary CRCs when the file has them.
+    :param validate_crc: check MCAP chunk and summary CRCs when the file has them.
     """
 
     def __init__(self, path: str | os.PathLike, *, strict: bool = False,
@@ -150,7 +152,8 @@ class BagReader:
         self.decode_errors: dict[str, str] = {}
         self.metadata: BagMetadata | None = None
         self.kind = ''
-        self._files: list[McapFile] = []
+        self._storages: list[Storage] = []
+        self._file_compressed = False
         self._tmpdir: tempfile.TemporaryDirectory | None = None
         try:
             self._open(validate_crc)
@@ -178,30 +181,50 @@ class BagReader:
         if p.is_dir():
             paths = self._directory_files(p)
         else:
-            if p.suffix == '.db3':
-                raise UnsupportedBagError(f'{p}: sqlite3 bags are not supported; convert with '
-                                          f'"ros2 bag convert" to mcap')
-            if p.name.endswith('.mcap.zstd'):
-                paths = [self._decompress(p)]
-            else:
-                paths = [p]
+            paths = [p]
             self.kind = 'file'
+        compression_mode = self.metadata.compression_mode if self.metadata is not None else ''
         for f in paths:
             try:
-                mf = McapFile(f, validate_crc=validate_crc)
-            except NotABagError as e:
-                if len(paths) == 1:
+                self._storages.append(self._storage(f, validate_crc, compression_mode))
+            except (NotABagError, UnsupportedBagError, CorruptBagError) as e:
+                if len(paths) == 1 or self.strict:
                     raise
                 self._problem(f'{e}; file skipped')
-                continue
-            if mf.profile != 'ros2':
-                self._problem(f'{f.name}: MCAP profile is {mf.profile!r}, not "ros2"')
-            for text in mf.problems:
-                self._problem(text)
-            self._files.append(mf)
-        if not self._files:
-            raise NotABagError(f'{self.path}: no readable MCAP file in the bag')
+            except OSError as e:
+                if len(paths) == 1:
+                    raise NotABagError(f'{f}: cannot read ({e.strerror or e})') from None
+                self._problem(f'{f}: cannot read ({e.strerror or e}); file skipped')
+        if not self._storages:
+            raise NotABagError(f'{self.path}: no readable file in the bag')
+        formats = {s.format for s in self._storages}
+        if len(formats) > 1:
+            raise NotABagError(f'{self.path}: files of several storages ({", ".join(sorted(formats))}) '
+                               f'in one bag; give one of them')
         self._build_topics()
+        self._check_metadata()
+
+    def _storage(self, f: Path, validate_crc: bool, compression_mode: str) -> Storage:
+        found = sniff(f)
+        if found.kind == 'zstd':
+            inner = self._decompress(f)
+            found = sniff(inner)
+            if not found.is_bag:
+                raise NotABagError(not_a_bag(f, Sniffed(found.kind, f'a zstd-compressed file holding '
+                                                                    f'{found.description}', found.advice)))
+            self._file_compressed = True
+            f = inner
+        if found.kind == 'mcap':
+            from .mcap_storage import McapStorage
+            return McapStorage(f, self._problem, validate_crc=validate_crc)
+        if found.kind == 'sqlite3':
+            from .sqlite3_storage import Sqlite3Storage
+            return Sqlite3Storage(f, self._problem, compression_mode=compression_mode)
+        if found.kind == 'ros1':
+            from .ros1_storage import Ros1Storage
+            return Ros1Storage(f, self._problem)
+        suffix = next((s for s in _WHAT if f.name.endswith(s)), '')
+        raise NotABagError(not_a_bag(f, found, _WHAT.get(suffix, 'not a bag')))
 
     def _directory_files(self, d: Path) -> list[Path]:
         meta_path = d / 'metadata.yaml'
@@ -209,91 +232,87 @@ class BagReader:
             try:
                 self.metadata = BagMetadata.from_yaml(meta_path.read_text(encoding='utf-8'))
             except (ValueError, OSError, UnicodeDecodeError) as e:
-                self._problem(f'{meta_path}: unreadable ({str(e).splitlines()[0]}); '
-                              f'reading the .mcap files directly')
+                self._problem(f'{meta_path}: unreadable ({first_line(e)}); reading the bag files directly')
         if self.metadata is not None:
-            storage = self.metadata.storage_identifier
-            if storage and storage != 'mcap':
-                raise UnsupportedBagError(f'{d}: storage "{storage}" is not supported (only mcap)')
-            if self.metadata.compression_mode.upper() == 'MESSAGE':
-                raise UnsupportedBagError(f'{d}: rosbag2 per-message compression is not supported')
+            meta = self.metadata
+            storage = meta.storage_identifier
+            if storage and storage not in _STORAGE_NAMES:
+                raise UnsupportedBagError(f'{d}: storage "{storage}" is not supported (mcap and sqlite3 are)')
+            mode = meta.compression_mode.upper()
+            if mode not in ('', 'NONE', 'FILE', 'MESSAGE'):
+                self._problem(f'{d}: compression mode {meta.compression_mode!r} unknown; files read as found')
+            fmt = meta.compression_format.lower()
+            if mode in ('FILE', 'MESSAGE') and fmt not in ('', 'zstd'):
+                raise UnsupportedBagError(f'{d}: {fmt} compression is not supported (zstd is)')
             self.kind = 'directory'
             paths = []
-            for rel in self.metadata.relative_file_paths:
-                cand = [d / rel, d / Path(rel).name]
+            for rel in meta.relative_file_paths:
+                cand = [d / rel, d / Path(rel).name, d / (Path(rel).name + '.zstd')]
                 found = next((c for c in cand if c.is_file()), None)
                 if found is None:
                     self._problem(f'{d}: file {rel} listed in metadata.yaml is missing')
                     continue
-                if found.name.endswith('.zstd') or self.metadata.compression_mode.upper() == 'FILE':
-                    found = self._decompress(found)
                 paths.append(found)
             if paths:
                 return paths
-        files = [f for f in d.iterdir() if f.is_file() and f.name.endswith('.mcap')]
+        files = [f for f in d.iterdir() if f.is_file() and _BAG_FILE.search(f.name)]
         if not files:
-            if any(f.suffix == '.db3' for f in d.iterdir()):
-                raise UnsupportedBagError(f'{d}: sqlite3 bags are not supported; convert with '
-                                          f'"ros2 bag convert" to mcap')
-            raise NotABagError(f'{d}: not a bag (no metadata.yaml and no .mcap file)')
-
-        def key(f: Path):
-            m = _SUFFIX_N.search(f.name)
-            return (0, int(m.group(1)), f.name) if m else (1, 0, f.name)
-
+            if self.metadata is not None:
+                listed = ', '.join(self.metadata.relative_file_paths) or 'no file'
+                raise NotABagError(f'{d}: no bag file in the directory (its metadata.yaml lists {listed})')
+            raise NotABagError(f'{d}: not a bag (no metadata.yaml and no .mcap, .db3 or .bag file)')
         if self.metadata is None:
             self.kind = 'directory without metadata.yaml'
-            if not meta_path.is_file():
+            if not meta_path.is_file() and not all(f.name.endswith(('.bag', '.bag.active')) for f in files):
                 self._problem(f'{d}: no metadata.yaml (recording did not finish?); '
-                              f'reading the .mcap files directly')
-        return sorted(files, key=key)
+                              f'reading the bag files directly')
+        return sorted(files, key=_key)
 
     def _decompress(self, path: Path) -> Path:
         import zstandard
         if self._tmpdir is None:
             self._tmpdir = tempfile.TemporaryDirectory(prefix='ride_bag_')
-        out = Path(self._tmpdir.name) / path.name.removesuffix('.zstd')
+        name = path.name.removesuffix('.zstd')
+        out = Path(self._tmpdir.name) / (name if name != path.name else f'{name}.decompressed')
         try:
             with open(path, 'rb') as src, open(out, 'wb') as dst:
-                zstandard.ZstdDecompressor().copy_stream(src, dst)
+                reader = zstandard.ZstdDecompressor().stream_reader(src)
+                total = 0
+                while chunk := reader.read(1 << 22):
+                    total += len(chunk)
+                    if total > 64 * MAX_DECOMPRESSED_BYTES:
+                        raise NotABagError(f'{path}: decompresses to more than '
+                                           f'{64 * MAX_DECOMPRESSED_BYTES:,} bytes; refused')
+                    dst.write(chunk)
         except zstandard.ZstdError as e:
-            raise NotABagError(f'{path}: cannot decompress ({e})') from None
+            if out.stat().st_size == 0:
+                raise NotABagError(f'{path}: a zstd-compressed file that cannot be decompressed '
+                                   f'({first_line(e)})') from None
+            self._problem(f'{path.name}: its zstd data end early ({first_line(e)}); the part '
+                          f'decompressed is read')
         return out
 
     def _build_topics(self) -> None:
         topics: dict[str, TopicInfo] = {}
-        self._channels: list[dict[int, str]] = []     # per file: channel id -> topic
-        for mf in self._files:
-            cmap = {}
-            for cid, ch in mf.channels.items():
-                schema = mf.schemas.get(ch.schema_id)
-                type_name = schema.name if schema else ''
-                t = topics.get(ch.topic)
+        for st in self._storages:
+            for ft in st.topics():
+                t = topics.get(ft.name)
                 if t is None:
-                    offers_text = ch.metadata.get('offered_qos_profiles', '')
-                    try:
-                        offers = qos_mod.parse_offers(offers_text)
-                    except ValueError:
-                        offers = []
-                    t = topics[ch.topic] = TopicInfo(
-                        name=ch.topic, type=type_name,
-                        offered_qos_profiles=offers,
-                        type_hash=ch.metadata.get('topic_type_hash', ''),
-                        serialization_format=ch.message_encoding,
-                        schema_encoding=schema.encoding if schema else '',
-                        definition=schema.data.decode('utf-8', errors='replace') if schema else '')
-                elif type_name and t.type != type_name:
-                    self._problem(f'topic {ch.topic} has two types ({t.type}, {type_name}); '
-                                  f'using {t.type}')
-                if t.type == type_name or not type_name:
-                    cmap[cid] = ch.topic
-                n = mf.channel_counts.get(cid, 0)
-                t.message_count += n
-                span = mf.channel_spans.get(cid)
-                if n and span:
-                    t.first_ns = span[0] if t.first_ns is None else min(t.first_ns, span[0])
-                    t.last_ns = span[1] if t.last_ns is None else max(t.last_ns, span[1])
-            self._channels.append(cmap)
+                    t = topics[ft.name] = TopicInfo(
+                        name=ft.name, type=ft.type, offered_qos_profiles=list(ft.offered_qos_profiles),
+                        type_hash=ft.type_hash, serialization_format=ft.serialization_format,
+                        schema_encoding=ft.schema_encoding, definition=ft.definition)
+                elif ft.type and t.type and ft.type != t.type:
+                    self._problem(f'topic {ft.name} has two types ({t.type}, {ft.type}); using {t.type}')
+                    continue
+                elif not t.type:
+                    t.type = ft.type
+                t.message_count += ft.message_count
+                if ft.message_count and ft.first_ns is not None:
+                    t.first_ns = ft.first_ns if t.first_ns is None else min(t.first_ns, ft.first_ns)
+                    t.last_ns = ft.last_ns if t.last_ns is None else max(t.last_ns, ft.last_ns)
+                if not t.offered_qos_profiles:
+                    t.offered_qos_profiles = list(ft.offered_qos_profiles)
         if self.metadata is not None:
             for tm in self.metadata.topics:
                 t = topics.get(tm.name)
@@ -308,17 +327,34 @@ class BagReader:
                     if not t.type_hash:
                         t.type_hash = tm.type_description_hash
         self.topics: dict[str, TopicInfo] = dict(sorted(topics.items()))
+        self._selection_all = {t.name: t.type for t in self.topics.values()}
         for t in self.topics.values():
+            if t.serialization_format == 'ros1':
+                continue                  # reported by the ROS 1 storage, with the reason
             if t.serialization_format not in ('cdr', ''):
                 self._problem(f'topic {t.name}: serialization format {t.serialization_format!r} '
                               f'is not cdr; not decoded')
             elif t.type and message_class(t.type) is None:
                 self.unknown_types.setdefault(t.type, []).append(t.name)
 
+    def _check_metadata(self) -> None:
+        """metadata.yaml against the files: counts and start (rosbag2 trusts the files too)."""
+        meta = self.metadata
+        if meta is None or not self._storages:
+            return
+        if meta.message_count and meta.message_count != self.message_count:
+            self._problem(f'{self.path}: metadata.yaml says {meta.message_count} messages, the files '
+                          f'hold {self.message_count}')
+        start = self.start_ns
+        if start is not None and meta.message_count and meta.starting_time_ns != start and \
+                meta.starting_time_ns < 2**63 - 1:
+            self._problem(f'{self.path}: metadata.yaml says the bag starts at {meta.starting_time_ns} ns, '
+                          f'its first message is at {start} ns (the files are used)')
+
     def close(self) -> None:
-        for mf in self._files:
-            mf.close()
-        self._files = []
+        for st in self._storages:
+            st.close()
+        self._storages = []
         if self._tmpdir is not None:
             self._tmpdir.cleanup()
             self._tmpdir = None
@@ -332,12 +368,31 @@ class BagReader:
     # -- summary ----------------------------------------------------------------------------
     @property
     def files(self) -> list[Path]:
-        return [mf.path for mf in self._files]
+        return [st.path for st in self._storages]
+
+    @property
+    def storage(self) -> str:
+        """``mcap``, ``sqlite3`` or ``ros1``."""
+        return self._storages[0].format if self._storages else ''
+
+    @property
+    def compression(self) -> dict:
+        """``{'mode': 'none'|'file'|'message'|'chunk', 'format': ''|'zstd'|'lz4'|'bz2'|...}``."""
+        if self._file_compressed or (self.metadata is not None and
+                                     self.metadata.compression_mode.upper() == 'FILE'):
+            return {'mode': 'file', 'format': 'zstd'}
+        if any(getattr(st, 'message_compressed', False) for st in self._storages) or \
+                (self.metadata is not None and self.metadata.compression_mode.upper() == 'MESSAGE'):
+            return {'mode': 'message', 'format': 'zstd'}
+        chunks = sorted(set().union(*(st.chunk_compression for st in self._storages)))
+        if chunks:
+            return {'mode': 'chunk', 'format': '+'.join(chunks)}
+        return {'mode': 'none', 'format': ''}
 
     @property
     def complete(self) -> bool:
-        """True if every file was finished (footer and summary) and nothing was reported."""
-        return all(mf.indexed for mf in self._files) and not self.problems
+        """True if every file was finished (indexed, closed cleanly) and nothing was reported."""
+        return all(st.indexed for st in self._storages) and not self.problems
 
     @property
     def message_count(self) -> int:
@@ -362,7 +417,9 @@ class BagReader:
         if self.metadata is not None and self.metadata.ros_distro:
             return self.metadata.ros_distro
         last = self._last_record()
-        return last.ros_distro if last else ''
+        if last is not None and last.ros_distro:
+            return last.ros_distro
+        return next((st.ros_distro for st in self._storages if st.ros_distro), '')
 
     @property
     def custom_data(self) -> dict | None:
@@ -372,19 +429,20 @@ class BagReader:
         return last.custom_data if last else None
 
     def _last_record(self) -> BagMetadata | None:
-        for mf in reversed(self._files):
-            for name, data in reversed(mf.metadata):
-                if name == 'rosbag2' and 'serialized_metadata' in data:
-                    try:
-                        return BagMetadata.from_yaml(data['serialized_metadata'])
-                    except ValueError:
-                        continue
+        for st in reversed(self._storages):
+            for text in reversed(st.metadata_records()):
+                try:
+                    return BagMetadata.from_yaml(text)
+                except ValueError:
+                    continue
         return None
 
     def info(self) -> dict:
         """A JSON-friendly summary (like ``ros2 bag info``)."""
         return {
             'path': str(self.path), 'kind': self.kind, 'complete': self.complete,
+            'storage': self.storage, 'compression': self.compression,
+            'format': self._storages[0].describe() if self._storages else '',
             'files': [str(f) for f in self.files], 'ros_distro': self.ros_distro,
             'message_count': self.message_count, 'start_ns': self.start_ns,
             'end_ns': self.end_ns, 'duration_s': self.duration_ns / 1e9,
@@ -400,88 +458,45 @@ class BagReader:
         }
 
     # -- iteration --------------------------------------------------------------------------
-    def _select(self, topics) -> list[dict[int, str]]:
-        """Per file: channel id -> topic for the chosen topics (all if None)."""
+    def _select(self, topics) -> dict[str, str]:
+        """Topic -> type of the chosen topics (all if None)."""
         if topics is None:
-            return self._channels
+            return self._selection_all
         if isinstance(topics, str):
             topics = [topics]
-        chosen = set(topics)
-        return [{cid: t for cid, t in cmap.items() if t in chosen} for cmap in self._channels]
-
-    def _chunk_plan(self, selection):
-        """(start_ns, end_ns, file index, ChunkRef) of the chunks that may hold the selection."""
-        plan = []
-        for i, (mf, cmap) in enumerate(zip(self._files, selection)):
-            if not cmap:
-                continue
-            for ref in mf.chunks:
-                if ref.message_index and not ref.loose and \
-                        not any(cid in ref.message_index for cid in cmap):
-                    continue
-                plan.append((ref.start_ns, ref.end_ns, i, ref))
-        return plan
+        return {t: self._selection_all[t] for t in topics if t in self._selection_all}
 
     def verify(self) -> list[str]:
-        """Read every chunk once (decompress it, check its CRC and its records), so that damage
-        inside a chunk is in :attr:`problems` and the bag is not :attr:`complete`: what ``bag
-        info`` reports (the summary alone cannot tell). Returns the problems."""
-        for _, _, i, ref in self._chunk_plan(self._channels):
-            buf = self._chunk_bytes(i, ref)
-            if buf is not None:
-                try:
-                    for _ in self._files[i].iter_chunk_messages(ref, buf):
-                        pass
-                except ChunkError as e:
-                    self._problem(f'{e}; its messages are skipped')
+        """Read every chunk, page or record once (decompress it, check it), so that damage
+        inside is in :attr:`problems` and the bag is not :attr:`complete`: what ``bag info``
+        reports (an index alone cannot tell). Returns the problems."""
+        for st in self._storages:
+            st.verify()
         return list(self.problems)
-
-    def _chunk_bytes(self, i: int, ref):
-        try:
-            return self._files[i].chunk_records(ref)
-        except ChunkError as e:
-            self._problem(f'{e}; its messages are skipped')
-            return None
 
     def messages(self, topics: Iterable[str] | str | None = None, *, decode: bool = True,
                  start_ns: int | None = None, end_ns: int | None = None) -> Iterator[BagMessage]:
-        """Messages of ``topics`` (all if None) in log-time order, decoded if ``decode``.
+        """Messages of ``topics`` (all if None) in log-time order, as CDR, decoded if ``decode``.
 
         Ties keep file order. ``start_ns``/``end_ns`` bound the log time (inclusive).
         """
         selection = self._select(topics)
-        plan = sorted(self._chunk_plan(selection), key=lambda c: (c[0], c[2], c[3].offset))
-        if start_ns is not None:
-            plan = [c for c in plan if c[1] >= start_ns]
-        if end_ns is not None:
-            plan = [c for c in plan if c[0] <= end_ns]
-        heap: list = []
-        seq = 0
-        k = 0
-        while k < len(plan) or heap:
-            while k < len(plan) and (not heap or plan[k][0] <= heap[0][0]):
-                _, _, i, ref = plan[k]
-                k += 1
-                buf = self._chunk_bytes(i, ref)
-                if buf is None:
-                    continue
-                cmap = selection[i]
-                try:
-                    items = list(self._files[i].iter_chunk_messages(ref, buf, cmap))
-                except ChunkError as e:
-                    self._problem(f'{e}; its messages are skipped')
-                    continue
-                for log_time, pub, cid, data in items:
-                    if (start_ns is not None and log_time < start_ns) or \
-                            (end_ns is not None and log_time > end_ns):
-                        continue
-                    heapq.heappush(heap, (log_time, seq, pub, cmap[cid], data))
-                    seq += 1
-            if not heap:
-                continue
-            log_time, _, pub, topic, data = heapq.heappop(heap)
+        streams = [_tagged(st.messages(selection, start_ns, end_ns), i)
+                   for i, st in enumerate(self._storages)]
+        merged = streams[0] if len(streams) == 1 else heapq.merge(*streams, key=lambda x: (x[0], x[1]))
+        failed: dict[str, int] = {}
+        for log_time, i, pub, topic, data in merged:
             info = self.topics[topic]
-            raw = bytes(data)
+            st = self._storages[i]
+            if st.wire != 'cdr' and info.serialization_format == 'cdr':
+                try:
+                    raw = st.to_cdr(topic, data)
+                except ValueError as e:
+                    failed[topic] = failed.get(topic, 0) + 1
+                    self.decode_errors[topic] = f'{failed[topic]} messages left out: {e}'
+                    continue
+            else:
+                raw = bytes(data)
             msg = self.decode(topic, raw) if decode else None
             yield BagMessage(topic, info.type, log_time, pub, raw, msg)
 
@@ -496,48 +511,36 @@ class BagReader:
             return deserialize_message(data, cls)
         except Exception as e:
             if topic not in self.decode_errors:
-                self.decode_errors[topic] = (f'cannot deserialize as {info.type}: '
-                                             f'{str(e).splitlines()[0] if str(e) else type(e).__name__}')
+                self.decode_errors[topic] = f'cannot deserialize as {info.type}: {first_line(e)}'
             return None
 
     # -- fast paths -------------------------------------------------------------------------
-    def _position_batches(self, topics):
-        """Per chunk and topic: ``(topic, chunk record bytes, Message record positions)``."""
+    def _native_batches(self, topics) -> Iterator[tuple[str, RawBatch]]:
+        """``(wire, batch)`` per block of the chosen topics, payloads as the storage holds them."""
         selection = self._select(topics)
-        for _, _, i, ref in self._chunk_plan(selection):          # file order
-            mf, cmap = self._files[i], selection[i]
-            buf = self._chunk_bytes(i, ref)
-            if buf is None:
-                continue
-            try:
-                positions = mf.message_positions(ref, buf, cmap.keys())
-            except ChunkError as e:
-                self._problem(f'{e}; its messages are skipped')
-                continue
-            by_topic: dict[str, list[np.ndarray]] = {}
-            for cid, pos in positions.items():
-                by_topic.setdefault(cmap[cid], []).append(pos)
-            for topic, parts in by_topic.items():
-                pos = np.sort(np.concatenate(parts)) if len(parts) > 1 else parts[0]
-                yield topic, buf, pos
+        for st in self._storages:
+            for b in st.batches(selection):
+                yield st.wire, b
 
     def raw_batches(self, topics: Iterable[str] | str | None = None) -> Iterator[RawBatch]:
-        """Per chunk and topic, the raw messages as arrays (file order, not sorted)."""
-        for topic, buf, pos in self._position_batches(topics):
-            arr = np.frombuffer(buf, dtype=np.uint8)
-            if pos.size and pos.max() + 31 > arr.size:
-                self._problem(f'{topic}: a message runs past its chunk; the chunk is skipped')
-                continue
-            head = rows(arr, pos, 31)
-            rec_len = field(head, 1, '<u8').astype(np.int64)
-            if pos.size and (pos + 9 + rec_len).max() > arr.size:
-                self._problem(f'{topic}: a message runs past its chunk; the chunk is skipped')
-                continue
-            yield RawBatch(
-                topic=topic, buf=buf, record_offset=pos, data_offset=pos + 31,
-                data_length=rec_len - 22,
-                log_time_ns=field(head, 15, '<u8').astype(np.int64),
-                publish_time_ns=field(head, 23, '<u8').astype(np.int64))
+        """Per block (chunk, page run) and topic, the CDR messages as arrays (file order, not
+        sorted). ROS 1 messages are converted one by one."""
+        selection = self._select(topics)
+        for st in self._storages:
+            for b in st.batches(selection):
+                if st.wire == 'cdr':
+                    yield b
+                    continue
+                if self.topics[b.topic].serialization_format != 'cdr':
+                    continue
+                payloads, keep = [], []
+                for i, p in enumerate(b.payloads()):
+                    try:
+                        payloads.append(st.to_cdr(b.topic, p))
+                        keep.append(i)
+                    except ValueError as e:
+                        self.decode_errors.setdefault(b.topic, f'messages left out: {e}')
+                yield batch_of(b.topic, payloads, b.log_time_ns[keep], b.publish_time_ns[keep])
 
     def read_raw(self, topic: str) -> RawMessages:
         """All messages of ``topic`` with raw CDR payloads, sorted by log time."""
@@ -565,39 +568,44 @@ class BagReader:
         return RawMessages(topic, info.type, log[order], pub[order], offset[order],
                            length[order], data)
 
+    def _typed(self, topic: str, type_name: str) -> TopicInfo:
+        info = self._topic(topic)
+        if info.type != type_name:
+            raise BagError(f'topic {topic} is {info.type or "untyped"}, not {type_name}')
+        return info
+
     def read_imu(self, topic: str, *, covariances: bool = False) -> imu_mod.ImuSeries:
         """All messages of a sensor_msgs/msg/Imu topic as arrays, sorted by log time.
 
-        Vectorised over the CDR bytes (see :mod:`ride_bag.imu`); messages that do not fit the
-        fixed layout are decoded with deserialize_message, so the result is identical.
+        Vectorised over the CDR (or ROS 1) bytes, see :mod:`ride_bag.imu`; CDR messages that
+        do not fit the fixed layout are decoded with deserialize_message, so the result is
+        identical.
         """
-        info = self._topic(topic)
-        if info.type != imu_mod.IMU_TYPE:
-            raise BagError(f'topic {topic} is {info.type or "untyped"}, not {imu_mod.IMU_TYPE}')
+        self._typed(topic, imu_mod.IMU_TYPE)
         parts = []
         frame_ids: set[str] = set()
         slow = failed = 0
-        for _, buf, pos in self._position_batches(topic):
+        for wire, b in self._native_batches(topic):
+            decode = imu_mod.decode_ros1 if wire == 'ros1' else imu_mod.decode_cdr
             try:
-                d = imu_mod.decode_batch(buf, pos, covariances)
+                d = decode(np.frombuffer(b.buf, dtype=np.uint8), b.data_offset, b.data_length, covariances)
             except ValueError as e:
                 self._problem(f'{topic}: a chunk could not be decoded ({e}); its messages are skipped')
                 continue
+            kept = d.pop('kept')
+            d['log_time_ns'] = b.log_time_ns[kept]
+            d['publish_time_ns'] = b.publish_time_ns[kept]
             frame_ids |= d.pop('frame_ids')
             slow += d.pop('slow')
             failed += d.pop('failed')
             parts.append(d)
         if failed:
             self.decode_errors.setdefault(
-                topic, f'{failed} messages are not valid {imu_mod.IMU_TYPE} CDR; left out')
+                topic, f'{failed} messages are not valid {imu_mod.IMU_TYPE}; left out')
         if not parts:
             return imu_mod.ImuSeries.empty(topic, covariances)
-        cat = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-        order = np.argsort(cat['log_time_ns'], kind='stable')
-        if not np.all(order[1:] > order[:-1]):
-            cat = {k: v[order] for k, v in cat.items()}
-        return imu_mod.ImuSeries(topic=topic, frame_ids=sorted(frame_ids), slow_path_count=slow,
-                                 **cat)
+        cat = _sorted({k: np.concatenate([p[k] for p in parts]) for k in parts[0]})
+        return imu_mod.ImuSeries(topic=topic, frame_ids=sorted(frame_ids), slow_path_count=slow, **cat)
 
     def read_joint_state(self, topic: str) -> js_mod.JointStateSeries:
         """All messages of a sensor_msgs/msg/JointState topic as arrays, sorted by log time.
@@ -605,19 +613,85 @@ class BagReader:
         Columns follow the joint names; see :mod:`ride_bag.joint_state` (vectorised for the
         usual fixed layout, deserialize_message for the rest).
         """
-        info = self._topic(topic)
-        if info.type != js_mod.JOINT_STATE_TYPE:
-            raise BagError(f'topic {topic} is {info.type or "untyped"}, '
-                           f'not {js_mod.JOINT_STATE_TYPE}')
+        self._typed(topic, js_mod.JOINT_STATE_TYPE)
         groups = []
-        for _, buf, pos in self._position_batches(topic):
+        for wire, b in self._native_batches(topic):
             try:
-                groups.extend(js_mod.decode_batch(buf, pos))
+                found = js_mod.decode_cdr(np.frombuffer(b.buf, dtype=np.uint8), b.data_offset,
+                                          b.data_length, ros1=wire == 'ros1')
             except Exception as e:   # struct/ValueError from the bytes, rclpy's errors
-                self._problem(f'{topic}: a chunk could not be decoded '
-                              f'({str(e).splitlines()[0] if str(e) else type(e).__name__}); '
+                self._problem(f'{topic}: a chunk could not be decoded ({first_line(e)}); '
                               f'its messages are skipped')
+                continue
+            groups.extend((g[0], b.log_time_ns[g[0]], b.publish_time_ns[g[0]], *g[1:]) for g in found)
         return js_mod.assemble(topic, groups)
+
+    def read_odometry(self, topic: str) -> odom_mod.OdometrySeries:
+        """All messages of a nav_msgs/msg/Odometry topic as arrays, sorted by log time
+        (vectorised, see :mod:`ride_bag.odometry`)."""
+        self._typed(topic, odom_mod.ODOMETRY_TYPE)
+        parts = []
+        frames: set[str] = set()
+        children: set[str] = set()
+        slow = failed = 0
+        for wire, b in self._native_batches(topic):
+            d = odom_mod.decode(np.frombuffer(b.buf, dtype=np.uint8), b.data_offset, b.data_length,
+                                ros1=wire == 'ros1')
+            kept = d.pop('kept')
+            d['log_time_ns'] = b.log_time_ns[kept]
+            d['publish_time_ns'] = b.publish_time_ns[kept]
+            frames |= d.pop('frame_ids')
+            children |= d.pop('child_frame_ids')
+            slow += d.pop('slow')
+            failed += d.pop('failed')
+            parts.append(d)
+        if failed:
+            self.decode_errors.setdefault(topic, f'{failed} messages are not valid '
+                                                 f'{odom_mod.ODOMETRY_TYPE}; left out')
+        if not parts:
+            z = np.zeros(0, dtype=np.int64)
+            return odom_mod.OdometrySeries(topic, z, z.copy(), z.copy(), np.zeros((0, 3)),
+                                           np.zeros((0, 4)), np.zeros((0, 3)), np.zeros((0, 3)))
+        cat = _sorted({k: np.concatenate([p[k] for p in parts]) for k in parts[0]})
+        return odom_mod.OdometrySeries(topic=topic, frame_ids=sorted(frames),
+                                       child_frame_ids=sorted(children), slow_path_count=slow, **cat)
+
+    def speed_topics(self) -> list[str]:
+        """Topics a drive's speed can come from: the suite's vehicle state (its road_travel
+        joint velocity) first, then every nav_msgs/msg/Odometry topic, most messages first."""
+        from ridecomfort_ros import contract
+        state = contract.qualified(contract.STATE)
+        out = [state] if self.topics.get(state) and self.topics[state].type == js_mod.JOINT_STATE_TYPE \
+            and self.topics[state].message_count else []
+        odom = [t for t in self.topics.values() if t.type == odom_mod.ODOMETRY_TYPE and t.message_count]
+        return out + [t.name for t in sorted(odom, key=lambda t: (-t.message_count, t.name))]
+
+    def read_speed(self, topic: str | None = None) -> odom_mod.SpeedSeries | None:
+        """The drive's speed over time, m/s: ``twist.twist.linear.x`` of an Odometry topic (the
+        forward speed in the body frame), or the ``road_travel`` joint velocity of the suite's
+        /vehicle/state. ``topic`` None: the first of :meth:`speed_topics`; None if there is
+        none (or the state has no road_travel joint)."""
+        from ridecomfort_ros import contract
+        if topic is None:
+            found = self.speed_topics()
+            if not found:
+                return None
+            topic = found[0]
+        info = self._topic(topic)
+        if info.type == odom_mod.ODOMETRY_TYPE:
+            o = self.read_odometry(topic)
+            t = o.stamp_ns if np.any(o.stamp_ns) else o.log_time_ns
+            return odom_mod.SpeedSeries(topic, f'{odom_mod.ODOMETRY_TYPE} twist.twist.linear.x', t,
+                                        o.linear[:, 0].copy())
+        if info.type == js_mod.JOINT_STATE_TYPE:
+            js = self.read_joint_state(topic)
+            if contract.TRAVEL_JOINT not in js.names:
+                return None
+            t = js.stamp_ns if np.any(js.stamp_ns) else js.log_time_ns
+            return odom_mod.SpeedSeries(topic, f'{js_mod.JOINT_STATE_TYPE} {contract.TRAVEL_JOINT} velocity',
+                                        t, js.column('velocity', contract.TRAVEL_JOINT).copy())
+        raise BagError(f'topic {topic} is {info.type or "untyped"}: no speed in it '
+                       f'(nav_msgs/msg/Odometry or the vehicle state are)')
 
     def _topic(self, topic: str) -> TopicInfo:
         info = self.topics.get(topic)
@@ -625,6 +699,19 @@ class BagReader:
             known = ', '.join(self.topics) or 'none'
             raise TopicNotFoundError(f'topic {topic} is not in the bag (topics: {known})')
         return info
+
+
+def _tagged(stream, i: int):
+    for log_time, pub, topic, data in stream:
+        yield log_time, i, pub, topic, data
+
+
+def _sorted(cat: dict) -> dict:
+    """The arrays of ``cat`` in ``log_time_ns`` order (stable), untouched when already sorted."""
+    order = np.argsort(cat['log_time_ns'], kind='stable')
+    if order.size and not np.all(order[1:] > order[:-1]):
+        cat = {k: v[order] for k, v in cat.items()}
+    return cat
 
 
 def open_bag(path: str | os.PathLike, **kwargs) -> BagReader:

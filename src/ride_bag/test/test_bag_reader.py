@@ -14,7 +14,7 @@ from rclpy.serialization import deserialize_message
 import yaml
 
 from ride_bag import (BagReader, BagWriter, CorruptBagError, NotABagError, TopicNotFoundError,
-                      UnsupportedBagError, cdr, qos)
+                      cdr, qos)
 
 from test_bag_format import rosbags_store, sample_messages, write_samples
 
@@ -336,7 +336,7 @@ def test_corrupt_chunk_is_reported_and_the_rest_read(tmp_path, compression):
 def test_not_a_bag(tmp_path):
     cases = {}
     (tmp_path / 'text.mcap').write_text('hello, this is not a bag\n' * 10)
-    cases['text.mcap'] = 'bad magic'
+    cases['text.mcap'] = 'not an MCAP file: a text file'
     (tmp_path / 'empty.mcap').write_bytes(b'')
     cases['empty.mcap'] = 'not an MCAP file'
     (tmp_path / 'plain_dir').mkdir()
@@ -351,7 +351,7 @@ def test_not_a_bag(tmp_path):
     (tmp_path / 'old' / 'metadata.yaml').write_text(
         'rosbag2_bagfile_information: {version: 5, storage_identifier: sqlite3, '
         'relative_file_paths: [old_0.db3], topics_with_message_count: []}')
-    with pytest.raises(UnsupportedBagError, match='sqlite3'):
+    with pytest.raises(NotABagError, match='lists old_0.db3'):
         BagReader(tmp_path / 'old')
 
 

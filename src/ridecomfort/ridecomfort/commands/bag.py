@@ -110,9 +110,18 @@ def cmd_bag_info(args) -> dict:
         return bag.info()
 
 
+def storage_text(info: dict) -> str:
+    """``sqlite3 (rosbag2 sqlite3, schema 4 ...), zstd per message``: the storage line."""
+    c = info.get('compression') or {}
+    how = {'file': 'zstd per file', 'message': 'zstd per message',
+           'chunk': f'{c.get("format", "")} chunks'}.get(c.get('mode'), 'uncompressed')
+    return f"{info.get('storage', '?')} ({info.get('format', '')}), {how}"
+
+
 def render_bag_info(info: dict) -> str:
     """What a bag holds, as ``ros2 bag info`` shows it."""
     lines = [f"Bag:        {info['path']} ({info['kind']}{'' if info['complete'] else ', incomplete'})",
+             f"Storage:    {storage_text(info)}",
              f"Files:      {', '.join(info['files'])}",
              f"Duration:   {info['duration_s']:.3f} s",
              f"Messages:   {info['message_count']}",
@@ -128,11 +137,16 @@ def render_bag_info(info: dict) -> str:
     return '\n'.join(lines)
 
 
+BAG_PATH_HELP = 'bag directory, metadata.yaml or bag file (.mcap, .db3, .zstd of either, ROS 1 .bag)'
+
+
 def register(sub):
-    p = sub.add_parser('bag', help='analyse rosbag2 (MCAP) bags: ISO 2631 results from a recorded seat IMU')
+    p = sub.add_parser('bag', help='analyse bags (rosbag2 MCAP or sqlite3, ROS 1): ISO 2631 results from a '
+                                   'recorded seat IMU')
     bag = p.add_subparsers(dest='bag_command', metavar='SUBCOMMAND', required=True)
     a = bag.add_parser('analyze', help='ISO 2631-1 evaluation of the seat Imu in a bag, RDL and deflection',
-                       description='Reads a rosbag2 directory or a bare (even unfinished) .mcap: per-topic counts '
+                       description='Reads a rosbag2 directory (MCAP or sqlite3), a bare (even unfinished) .mcap '
+                                   'or .db3, or a ROS 1 .bag: per-topic counts '
                                    'and spans, the ridecomfort evaluate results of the chosen sensor_msgs/Imu '
                                    'topic (header stamps for timing, gaps and duplicates reported; gravity in the '
                                    'signal is fine), and RDL / deflection statistics when /vehicle/axles and '
@@ -141,7 +155,7 @@ def register(sub):
                                    'recorded vehicle\'s) adds the stop contact and force from the '
                                    'recorded deflection through its stops (without it they are '
                                    'unknown, null).')
-    a.add_argument('path', metavar='PATH', help='bag directory, metadata.yaml or .mcap file')
+    a.add_argument('path', metavar='PATH', help=BAG_PATH_HELP)
     _add_analysis_options(a)
     a.add_argument('--vehicle', metavar='FILE', action='append',
                    help='the recorded vehicle\'s parameter file (repeatable, later files win): '
@@ -161,7 +175,7 @@ def register(sub):
                                    'a worker. A bag that cannot be analysed is reported as failed, '
                                    'with the reason; the rest go on.')
     m.add_argument('paths', metavar='PATH', nargs='*',
-                   help='bag directories, metadata.yaml or .mcap files')
+                   help='bag directories, metadata.yaml or bag files (.mcap, .db3, ROS 1 .bag)')
     m.add_argument('--glob', metavar='PATTERN',
                    help="bags by pattern, e.g. 'fleet/**/metadata.yaml' (quote it; ** spans "
                         "directories)")
@@ -170,8 +184,9 @@ def register(sub):
     add_cluster_options(m)
     add_json_option(m)
     m.set_defaults(func=cmd_bag_analyze_many, render=render_fleet)
-    i = bag.add_parser('info', help='what a bag holds (like ros2 bag info): files, duration, topics with '
-                                    'counts, spans and QoS, unknown types and damage found')
-    i.add_argument('path', metavar='PATH', help='bag directory, metadata.yaml or .mcap file')
+    i = bag.add_parser('info', help='what a bag holds (like ros2 bag info): storage and compression, files, '
+                                    'duration, topics with counts, spans and QoS, unknown types and damage '
+                                    'found; a file that is no bag: one line naming what it is')
+    i.add_argument('path', metavar='PATH', help=BAG_PATH_HELP)
     add_json_option(i)
     i.set_defaults(func=cmd_bag_info, render=render_bag_info)

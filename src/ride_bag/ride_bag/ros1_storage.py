@@ -1,0 +1,700 @@
+"""A ROS 1 bag (format 2.0, ``#ROSBAG V2.0``) as a :class:`ride_bag.storage.Storage`.
+
+The record layer is read here rather than with ``rosbags.rosbag1.Reader`` for the same two
+reasons as :mod:`ride_bag.mcapfile`: that reader refuses unindexed bags (a killed ``rosbag
+record`` leaves ``x.bag.active`` without an index) and damaged indexes, and it yields one
+Python object per message, where the vectorised decoders want message positions in a chunk.
+Message *types* are converted with rosbags (:mod:`ride_bag.ros1_types`).
+
+Layout (ros_comm ``rosbag_storage``; ``shared/ROS2_NOTES.md`` 10.2): after the 13-byte magic,
+records ``<u32 header_len><header><u32 data_len><data>``, the header a run of ``<u32
+len>name=value`` fields, little endian. A BAG_HEADER (op 3) gives ``index_pos``; CHUNKs (op 5,
+``compression`` none/bz2/lz4 and the uncompressed ``size``) hold CONNECTION (op 7) and
+MSG_DATA (op 2, ``conn`` and ``time``: sec, nsec) records; after each chunk an INDEX_DATA (op 4)
+per connection lists (time, offset in the uncompressed chunk) of its messages; at
+``index_pos`` every CONNECTION and a CHUNK_INFO (op 6) per chunk.
+
+Opening reads the index (with the INDEX_DATA after each chunk: counts and spans per topic).
+Without one (``index_pos`` 0, past the end, or inconsistent) the file is scanned record by
+record: every complete chunk is read (a damaged one is skipped, and the scan resynchronises
+on the next chunk header), and what is lost is reported. MSG_DATA ``time`` is the time
+``rosbag record`` received the message: the log time (and publish time, which ROS 1 does not
+record).
+"""
+
+from __future__ import annotations
+
+import bz2
+import dataclasses
+import heapq
+import os
+from pathlib import Path
+import struct
+
+import numpy as np
+
+from . import qos as qos_mod
+from .columns import field, rows
+from .errors import CorruptBagError, NotABagError, UnsupportedBagError
+from .ros1_types import Ros1Types, ros2_name
+from .sniff import ROS1_MAGIC, not_a_bag, sniff_bytes
+from .storage import MAX_DECOMPRESSED_BYTES, FileTopic, RawBatch, Storage, first_line
+
+OP_MSG_DATA, OP_BAG_HEADER, OP_INDEX_DATA, OP_CHUNK, OP_CHUNK_INFO, OP_CONNECTION = 2, 3, 4, 5, 6, 7
+_NAMES = {1: 'MSG_DEF', 2: 'MSG_DATA', 3: 'BAG_HEADER', 4: 'INDEX_DATA', 5: 'CHUNK',
+          6: 'CHUNK_INFO', 7: 'CONNECTION'}
+_U32 = struct.Struct('<I')
+_U64 = struct.Struct('<Q')
+#: A record header longer than this is damage (real ones are tens of bytes; connection
+#: definitions are in the data part).
+MAX_HEADER = 1 << 16
+_INDEX_ENTRY = np.dtype([('sec', '<u4'), ('nsec', '<u4'), ('offset', '<u4')])
+_RESYNC_BLOCK = 1 << 20
+
+
+class ChunkError(CorruptBagError):
+    """One chunk cannot be read."""
+
+
+def parse_fields(buf, start: int = 0, end: int | None = None) -> dict[str, bytes]:
+    """The ``name=value`` fields of a record header (ValueError when malformed)."""
+    end = len(buf) if end is None else end
+    out = {}
+    p = start
+    while p < end:
+        if p + 4 > end:
+            raise ValueError('header field length cut')
+        (n,) = _U32.unpack_from(buf, p)
+        p += 4
+        if n > end - p:
+            raise ValueError('header field runs past its header')
+        f = bytes(buf[p:p + n])
+        eq = f.find(b'=')
+        if eq < 0:
+            raise ValueError('header field without "="')
+        out[f[:eq].decode('ascii', errors='replace')] = f[eq + 1:]
+        p += n
+    return out
+
+
+def _int(fields: dict, name: str, size: int) -> int:
+    v = fields.get(name)
+    if v is None or len(v) != size:
+        raise ValueError(f'header field {name} missing or of the wrong size')
+    return int.from_bytes(v, 'little')
+
+
+def _time(fields: dict, name: str) -> int:
+    v = fields.get(name)
+    if v is None or len(v) != 8:
+        raise ValueError(f'header field {name} missing or of the wrong size')
+    sec, nsec = struct.unpack('<II', v)
+    return sec * 1_000_000_000 + nsec
+
+
+def _text(fields: dict, name: str) -> str:
+    return fields.get(name, b'').decode('utf-8', errors='replace')
+
+
+@dataclasses.dataclass
+class Connection:
+    id: int
+    topic: str
+    ros1_type: str
+    type: str                     # the ROS 2 name
+    md5sum: str
+    definition: str
+    callerid: str = ''
+    latching: bool = False
+
+
+@dataclasses.dataclass
+class Chunk:
+    pos: int                      # file offset of the CHUNK record
+    data_pos: int                 # file offset of its (compressed) records
+    data_len: int
+    compression: str
+    size: int                     # uncompressed size
+    start_ns: int = 0
+    end_ns: int = 0
+    #: connection -> (log times ns, offsets of its MSG_DATA records in the uncompressed chunk)
+    index: dict[int, tuple[np.ndarray, np.ndarray]] | None = None
+    #: connection -> message count from the CHUNK_INFO, where the chunk has no usable index
+    counts: dict[int, int] = dataclasses.field(default_factory=dict)
+
+
+class Ros1Storage(Storage):
+    format = 'ros1'
+    wire = 'ros1'
+
+    def __init__(self, path: Path, report):
+        super().__init__(path, report)
+        try:
+            self._f = open(self.path, 'rb')
+        except OSError as e:
+            raise NotABagError(f'{self.path}: cannot open ({e.strerror})') from None
+        self.connections: dict[int, Connection] = {}
+        self.chunks: list[Chunk] = []
+        self.encryptor = ''
+        self._types: Ros1Types | None = None
+        try:
+            self.size = os.fstat(self._f.fileno()).st_size
+            self._open()
+            self._types_of_connections()
+            self.chunk_compression = {c.compression for c in self.chunks if c.compression != 'none'}
+        except BaseException:
+            self._f.close()
+            raise
+
+    # -- records ----------------------------------------------------------------------------
+    def _read(self, offset: int, size: int) -> bytes:
+        if offset < 0 or size < 0 or offset + size > self.size:
+            raise ValueError(f'file ends at {self.size}, expected {size} bytes at {offset}')
+        self._f.seek(offset)
+        data = self._f.read(size)
+        if len(data) != size:
+            raise ValueError(f'file ends at {offset + len(data)}, expected {size} bytes at {offset}')
+        return data
+
+    def _record(self, pos: int, read_data: bool = True):
+        """``(op, fields, data_pos, data_len, data or None, next_pos)`` of the record at ``pos``."""
+        (hl,) = _U32.unpack(self._read(pos, 4))
+        if hl > MAX_HEADER:
+            raise ValueError(f'a record at byte {pos} claims a {hl:,}-byte header')
+        head = self._read(pos + 4, hl + 4)
+        fields = parse_fields(head, 0, hl)
+        (dl,) = _U32.unpack_from(head, hl)
+        data_pos = pos + 8 + hl
+        if data_pos + dl > self.size:
+            raise EOFError(f'a {_NAMES.get(_op(fields), "record")} at byte {pos} runs past the end '
+                           f'of the file')
+        data = self._read(data_pos, dl) if read_data else None
+        return _op(fields), fields, data_pos, dl, data, data_pos + dl
+
+    # -- opening ----------------------------------------------------------------------------
+    def _open(self) -> None:
+        head = self._read(0, min(self.size, 64))
+        if not head.startswith(ROS1_MAGIC):
+            raise NotABagError(not_a_bag(self.path, sniff_bytes(head, self.size)))
+        try:
+            op, fields, _, _, _, nxt = self._record(len(ROS1_MAGIC), read_data=False)
+            if op != OP_BAG_HEADER:
+                raise ValueError('the first record is not the bag header')
+            index_pos = _int(fields, 'index_pos', 8)
+            conn_count = _int(fields, 'conn_count', 4)
+            chunk_count = _int(fields, 'chunk_count', 4)
+        except (ValueError, EOFError, struct.error) as e:
+            raise CorruptBagError(f'{self.path}: ROS 1 bag with a damaged bag header ({first_line(e)})'
+                                  ) from None
+        self.encryptor = _text(fields, 'encryptor')
+        if self.encryptor:
+            raise UnsupportedBagError(f'{self.path}: an encrypted ROS 1 bag ({self.encryptor}): '
+                                      f'decrypt it in ROS 1 first (rosbag decrypt)')
+        self._data_start = nxt
+        if index_pos == 0:
+            self.report(f'{self.path.name}: ROS 1 bag without an index (the recording did not '
+                        f'finish: a .bag.active file?); scanned')
+        elif not nxt <= index_pos < self.size:
+            self.report(f'{self.path.name}: its index position {index_pos:,} is past the end of the '
+                        f'file ({self.size:,} bytes: truncated); scanned')
+        else:
+            try:
+                self._read_index(index_pos, conn_count, chunk_count)
+                return
+            except (ValueError, EOFError, struct.error) as e:
+                self.report(f'{self.path.name}: its index is damaged ({first_line(e)}); scanned')
+                self.connections, self.chunks = {}, []
+        self.indexed = False
+        self._scan()
+
+    def _connection(self, fields: dict, data: bytes) -> Connection:
+        cid = _int(fields, 'conn', 4)
+        c = parse_fields(data)
+        ros1_type = _text(c, 'type')
+        if not ros1_type:
+            raise ValueError(f'connection {cid} has no type')
+        return Connection(id=cid, topic=_text(fields, 'topic') or _text(c, 'topic'),
+                          ros1_type=ros1_type, type=ros2_name(ros1_type), md5sum=_text(c, 'md5sum'),
+                          definition=_text(c, 'message_definition'), callerid=_text(c, 'callerid'),
+                          latching=_text(c, 'latching').strip() == '1')
+
+    def _read_index(self, index_pos: int, conn_count: int, chunk_count: int) -> None:
+        pos = index_pos
+        infos = []
+        while pos < self.size:
+            op, fields, _, _, data, pos = self._record(pos)
+            if op == OP_CONNECTION:
+                c = self._connection(fields, data)
+                self.connections[c.id] = c
+            elif op == OP_CHUNK_INFO:
+                if _int(fields, 'ver', 4) != 1:
+                    raise ValueError('CHUNK_INFO version is not 1')
+                counts = np.frombuffer(data, dtype='<u4', count=2 * _int(fields, 'count', 4)).reshape(-1, 2)
+                infos.append((_int(fields, 'chunk_pos', 8), _time(fields, 'start_time'),
+                              _time(fields, 'end_time'), {int(c): int(n) for c, n in counts}))
+            else:
+                raise ValueError(f'a {_NAMES.get(op, f"op {op}")} record in the index at byte {pos}')
+        if len(self.connections) != conn_count or len(infos) != chunk_count:
+            raise ValueError(f'{len(self.connections)} connections and {len(infos)} chunks where the '
+                             f'header says {conn_count} and {chunk_count}')
+        for chunk_pos, start, end, counts in infos:
+            chunk, nxt = self._chunk_record(chunk_pos)
+            chunk.start_ns, chunk.end_ns = start, end
+            chunk.index = self._index_after(nxt, index_pos)
+            if chunk.index is not None and \
+                    {c: v[0].size for c, v in chunk.index.items()} != {c: n for c, n in counts.items() if n}:
+                self.report(f'{self.path.name}: the chunk at byte {chunk_pos}: its message index and the '
+                            f'chunk info disagree; its records are walked instead')
+                chunk.index = None
+            if chunk.index is None:
+                chunk.counts = counts
+            self.chunks.append(chunk)
+
+    def _chunk_record(self, pos: int) -> tuple[Chunk, int]:
+        op, fields, data_pos, dl, _, nxt = self._record(pos, read_data=False)
+        if op != OP_CHUNK:
+            raise ValueError(f'no chunk at byte {pos}')
+        return Chunk(pos=pos, data_pos=data_pos, data_len=dl,
+                     compression=_text(fields, 'compression') or 'none',
+                     size=_int(fields, 'size', 4)), nxt
+
+    def _index_after(self, pos: int, stop: int) -> dict | None:
+        """The INDEX_DATA records right after a chunk (None if there are none or one is bad)."""
+        out = {}
+        while pos < stop:
+            try:
+                op, fields, _, _, data, nxt = self._record(pos)
+            except (ValueError, EOFError, struct.error):
+                return None
+            if op != OP_INDEX_DATA:
+                break
+            try:
+                if _int(fields, 'ver', 4) != 1:
+                    return None
+                cid, count = _int(fields, 'conn', 4), _int(fields, 'count', 4)
+            except ValueError:
+                return None
+            if len(data) != 12 * count:
+                return None
+            entries = np.frombuffer(data, dtype=_INDEX_ENTRY)
+            times = entries['sec'].astype(np.int64) * 1_000_000_000 + entries['nsec']
+            if cid in out:
+                times = np.concatenate((out[cid][0], times))
+                offsets = np.concatenate((out[cid][1], entries['offset'].astype(np.int64)))
+            else:
+                offsets = entries['offset'].astype(np.int64)
+            out[cid] = (times, offsets)
+            pos = nxt
+        return out or None
+
+    def _scan(self) -> None:
+        """Every complete chunk, record by record (an unindexed or damaged bag)."""
+        pos = self._data_start
+        while pos < self.size:
+            try:
+                op, fields, data_pos, dl, _, nxt = self._record(pos, read_data=False)
+            except EOFError as e:
+                self.report(f'{self.path.name}: {e} (truncated; its messages are lost)')
+                return
+            except (ValueError, struct.error) as e:
+                resync = self._resync(pos + 1)
+                self.report(f'{self.path.name}: a damaged record at byte {pos} ({first_line(e)}); '
+                            + (f'reading goes on at the next chunk, byte {resync}' if resync
+                               else 'nothing after it can be read'))
+                if resync is None:
+                    return
+                pos = resync
+                continue
+            if op == OP_CHUNK:
+                try:
+                    chunk = Chunk(pos=pos, data_pos=data_pos, data_len=dl,
+                                  compression=_text(fields, 'compression') or 'none',
+                                  size=_int(fields, 'size', 4))
+                    self._index_chunk(chunk)
+                    self.chunks.append(chunk)
+                except (ChunkError, ValueError) as e:
+                    self.report(f'{self.path.name}: the chunk at byte {pos} is damaged '
+                                f'({first_line(e)}); its messages are skipped')
+            elif op == OP_CONNECTION:
+                try:
+                    c = self._connection(fields, self._read(data_pos, dl))
+                    self.connections.setdefault(c.id, c)
+                except ValueError as e:
+                    self.report(f'{self.path.name}: a damaged connection record at byte {pos} '
+                                f'({first_line(e)})')
+            pos = nxt
+
+    def _resync(self, pos: int) -> int | None:
+        """The position of the next plausible CHUNK record at or after ``pos``."""
+        needle = b'op=\x05'
+        while pos < self.size:
+            block = self._read(pos, min(_RESYNC_BLOCK + 64, self.size - pos))
+            at = block.find(needle)
+            while at >= 0:
+                for start in range(max(at - 64, 0), at - 3):
+                    cand = pos + start
+                    try:
+                        op, fields, _, _, _, _ = self._record(cand, read_data=False)
+                    except (ValueError, EOFError, struct.error):
+                        continue
+                    if op == OP_CHUNK and 'size' in fields and 'compression' in fields:
+                        return cand
+                at = block.find(needle, at + 1)
+            if len(block) <= 64:
+                return None
+            pos += len(block) - 64
+        return None
+
+    def _index_chunk(self, chunk: Chunk) -> None:
+        """Connections, message times and offsets of a chunk from its records."""
+        buf = self.chunk_bytes(chunk)
+        per: dict[int, tuple[list, list]] = {}
+        for op, p, fields, dpos, dl in _walk(buf, self.path.name, chunk.pos):
+            if op == OP_MSG_DATA:
+                t, o = per.setdefault(_int(fields, 'conn', 4), ([], []))
+                t.append(_time(fields, 'time'))
+                o.append(p)
+            elif op == OP_CONNECTION:
+                c = self._connection(fields, bytes(buf[dpos:dpos + dl]))
+                self.connections.setdefault(c.id, c)
+        chunk.index = {cid: (np.asarray(t, np.int64), np.asarray(o, np.int64)) for cid, (t, o) in per.items()}
+        times = [v[0] for v in chunk.index.values() if v[0].size]
+        if times:
+            chunk.start_ns = int(min(t.min() for t in times))
+            chunk.end_ns = int(max(t.max() for t in times))
+
+    def _types_of_connections(self) -> None:
+        definitions = {}
+        for c in self.connections.values():
+            if c.definition:
+                definitions.setdefault(c.type, c.definition)
+        if not definitions:
+            return
+        self._types = Ros1Types(definitions)
+        for text in self._types.problems:
+            self.report(f'{self.path.name}: {text}')
+
+    # -- what the file holds ----------------------------------------------------------------
+    def type_status(self, type_name: str) -> str:
+        return self._types.status(type_name) if self._types is not None else 'unknown'
+
+    def topics(self) -> list[FileTopic]:
+        out: dict[tuple[str, str], FileTopic] = {}
+        for c in self.connections.values():
+            key = (c.topic, c.type)
+            t = out.get(key)
+            if t is None:
+                status = self.type_status(c.type)
+                t = out[key] = FileTopic(
+                    name=c.topic, type=c.type,
+                    offered_qos_profiles=[qos_mod.default_offer(durability='transient_local')]
+                    if c.latching else [],
+                    serialization_format='ros1' if status in ('differs', 'unknown') else 'cdr',
+                    schema_encoding='ros2msg' if status == 'custom' else '',
+                    definition=self._types.ros2_definition(c.type) if status == 'custom' else '')
+                if status == 'differs':
+                    self.report(f'{self.path.name}: {c.topic}: the bag\'s ROS 1 {c.ros1_type} differs from '
+                                f'ROS 2\'s {c.type}; its messages are given as ROS 1 bytes')
+            elif c.latching and not t.offered_qos_profiles:
+                t.offered_qos_profiles = [qos_mod.default_offer(durability='transient_local')]
+        for chunk in self.chunks:
+            if chunk.index is not None:
+                spans = {cid: (v[0].size, v[0].min(), v[0].max()) for cid, v in chunk.index.items() if v[0].size}
+            else:
+                spans = {cid: (n, chunk.start_ns, chunk.end_ns) for cid, n in chunk.counts.items() if n}
+            for cid, (n, first, last) in spans.items():
+                c = self.connections.get(cid)
+                if c is None:
+                    continue
+                t = out[(c.topic, c.type)]
+                t.message_count += int(n)
+                t.first_ns = int(first) if t.first_ns is None else min(t.first_ns, int(first))
+                t.last_ns = int(last) if t.last_ns is None else max(t.last_ns, int(last))
+        orphans = {cid for chunk in self.chunks for cid in (chunk.index or {}) if cid not in self.connections}
+        if orphans:
+            self.report(f'{self.path.name}: messages of connection(s) {sorted(orphans)} whose connection '
+                        f'record is lost; left out')
+        return list(out.values())
+
+    def describe(self) -> str:
+        comp = sorted({c.compression for c in self.chunks})
+        return (f'ROS 1 bag 2.0, {len(self.chunks)} chunks ({", ".join(comp) or "none"}), '
+                f'{len(self.connections)} connections' + ('' if self.indexed else ', unindexed (scanned)'))
+
+    # -- chunks -----------------------------------------------------------------------------
+    def chunk_bytes(self, chunk: Chunk) -> bytes:
+        """The uncompressed records of a chunk (raises :class:`ChunkError`)."""
+        where = f'{self.path.name}: the chunk at byte {chunk.pos}'
+        if not 0 <= chunk.size <= MAX_DECOMPRESSED_BYTES:
+            raise ChunkError(f'{where} claims {chunk.size:,} bytes')
+        try:
+            data = self._read(chunk.data_pos, chunk.data_len)
+        except ValueError as e:
+            raise ChunkError(f'{where}: {e}') from None
+        comp = chunk.compression
+        try:
+            if comp == 'none':
+                out = data
+            elif comp == 'bz2':
+                out = bz2.BZ2Decompressor().decompress(data, max_length=chunk.size + 1)
+            elif comp == 'lz4':
+                import lz4.frame
+                out = lz4.frame.LZ4FrameDecompressor().decompress(data, max_length=chunk.size + 1)
+            else:
+                raise ChunkError(f'{where}: unknown compression {comp!r}')
+        except ChunkError:
+            raise
+        except Exception as e:       # bz2's OSError, lz4's RuntimeError
+            raise ChunkError(f'{where}: cannot decompress its {comp} data ({first_line(e)})') from None
+        if len(out) != chunk.size:
+            raise ChunkError(f'{where}: {len(out):,} bytes of records where its header says {chunk.size:,}')
+        return out
+
+    def _chunk(self, chunk: Chunk):
+        try:
+            return self.chunk_bytes(chunk)
+        except ChunkError as e:
+            self.report(f'{e}; its messages are skipped')
+            return None
+
+    def _conns(self, selection: dict[str, str]) -> dict[int, str]:
+        return {cid: c.topic for cid, c in self.connections.items() if selection.get(c.topic) == c.type}
+
+    def _plan(self, conns):
+        return [ch for ch in self.chunks if ch.index is None or any(cid in ch.index for cid in conns)]
+
+    def _positions(self, chunk: Chunk, buf: bytes, conns) -> dict[str, np.ndarray]:
+        """Per topic, the MSG_DATA record offsets of the chosen connections in a chunk."""
+        arr = np.frombuffer(buf, dtype=np.uint8)
+        per: dict[int, np.ndarray] = {}
+        if chunk.index is not None:
+            per = {cid: chunk.index[cid][1] for cid in conns if cid in chunk.index}
+            if not all(_points_at(buf, arr, pos, cid) for cid, pos in per.items()):
+                per = {}
+                chunk.index = None       # walk this chunk from now on
+        if chunk.index is None:
+            lists: dict[int, list[int]] = {}
+            for op, p, fields, _, _ in _walk(buf, self.path.name, chunk.pos):
+                if op == OP_MSG_DATA:
+                    cid = _int(fields, 'conn', 4)
+                    if cid in conns:
+                        lists.setdefault(cid, []).append(p)
+            per = {cid: np.asarray(v, np.int64) for cid, v in lists.items()}
+        by_topic: dict[str, list[np.ndarray]] = {}
+        for cid, pos in per.items():
+            by_topic.setdefault(conns[cid], []).append(pos)
+        return {t: np.sort(np.concatenate(v)) if len(v) > 1 else v[0] for t, v in by_topic.items()}
+
+    def batches(self, selection):
+        conns = self._conns(selection)
+        if not conns:
+            return
+        for chunk in self._plan(conns):
+            buf = self._chunk(chunk)
+            if buf is None:
+                continue
+            try:
+                positions = self._positions(chunk, buf, conns)
+            except (ChunkError, ValueError) as e:
+                self.report(f'{self.path.name}: the chunk at byte {chunk.pos}: {first_line(e)}; '
+                            f'its messages are skipped')
+                continue
+            arr = np.frombuffer(buf, dtype=np.uint8)
+            for topic, pos in positions.items():
+                batch = message_records(topic, buf, arr, pos)
+                if len(batch) < pos.size:
+                    self.report(f'{self.path.name}: {topic}: {pos.size - len(batch)} damaged message '
+                                f'records in the chunk at byte {chunk.pos}; left out')
+                if len(batch):
+                    yield batch
+
+    def messages(self, selection, start_ns=None, end_ns=None):
+        conns = self._conns(selection)
+        plan = sorted(self._plan(conns), key=lambda c: (c.start_ns, c.pos))
+        if start_ns is not None:
+            plan = [c for c in plan if c.end_ns >= start_ns or c.index is None]
+        if end_ns is not None:
+            plan = [c for c in plan if c.start_ns <= end_ns or c.index is None]
+        heap: list = []
+        seq = 0
+        k = 0
+        while k < len(plan) or heap:
+            while k < len(plan) and (not heap or plan[k].start_ns <= heap[0][0]):
+                chunk = plan[k]
+                k += 1
+                buf = self._chunk(chunk)
+                if buf is None:
+                    continue
+                try:
+                    positions = self._positions(chunk, buf, conns)
+                except (ChunkError, ValueError) as e:
+                    self.report(f'{self.path.name}: the chunk at byte {chunk.pos}: {first_line(e)}; '
+                                f'its messages are skipped')
+                    continue
+                arr = np.frombuffer(buf, dtype=np.uint8)
+                mv = memoryview(buf)
+                for topic, pos in positions.items():
+                    b = message_records(topic, buf, arr, pos)
+                    for t, o, n in zip(b.log_time_ns.tolist(), b.data_offset.tolist(), b.data_length.tolist()):
+                        if (start_ns is None or t >= start_ns) and (end_ns is None or t <= end_ns):
+                            heapq.heappush(heap, (t, seq, topic, mv[o:o + n]))
+                            seq += 1
+            if heap:
+                t, _, topic, data = heapq.heappop(heap)
+                yield t, t, topic, data
+
+    def verify(self) -> None:
+        for chunk in self.chunks:
+            buf = self._chunk(chunk)
+            if buf is not None:
+                try:
+                    for _ in _walk(buf, self.path.name, chunk.pos):
+                        pass
+                except ChunkError as e:
+                    self.report(f'{e}; its messages are skipped')
+
+    # -- conversion -------------------------------------------------------------------------
+    def _type_of(self, topic: str) -> str:
+        for c in self.connections.values():
+            if c.topic == topic:
+                return c.type
+        return ''
+
+    def cdr_ready(self, topic: str) -> bool:
+        return self.type_status(self._type_of(topic)) in ('ros2', 'custom')
+
+    def to_cdr(self, topic: str, payload) -> bytes:
+        """ROS 1 bytes of ``topic`` as CDR (ValueError if they are not a valid message)."""
+        return self._types.to_cdr(payload, self._type_of(topic))
+
+    def close(self) -> None:
+        self._f.close()
+
+
+def _op(fields: dict) -> int:
+    v = fields.get('op', b'')
+    if len(v) != 1:
+        raise ValueError('record without an op field')
+    return v[0]
+
+
+def _walk(buf, name: str, chunk_pos: int):
+    """``(op, pos, fields, data_pos, data_len)`` of the records inside a chunk's bytes."""
+    pos, end = 0, len(buf)
+    try:
+        while pos < end:
+            if pos + 4 > end:
+                raise ValueError('a record header length cut')
+            (hl,) = _U32.unpack_from(buf, pos)
+            if hl > MAX_HEADER or pos + 8 + hl > end:
+                raise ValueError(f'a record at offset {pos} runs past the chunk')
+            fields = parse_fields(buf, pos + 4, pos + 4 + hl)
+            (dl,) = _U32.unpack_from(buf, pos + 4 + hl)
+            dpos = pos + 8 + hl
+            if dpos + dl > end:
+                raise ValueError(f'a record at offset {pos} runs past the chunk')
+            yield _op(fields), pos, fields, dpos, dl
+            pos = dpos + dl
+    except (ValueError, struct.error) as e:
+        raise ChunkError(f'{name}: the chunk at byte {chunk_pos}: {first_line(e)}') from None
+
+
+def _points_at(buf, arr: np.ndarray, pos: np.ndarray, cid: int) -> bool:
+    """True if every offset starts a plausible MSG_DATA record (header inside the chunk) and
+    the first, middle and last are MSG_DATA records of connection ``cid``."""
+    if not pos.size:
+        return True
+    if pos.min() < 0 or pos.max() + 8 > arr.size:
+        return False
+    hl = field(rows(arr, pos, 4), 0, '<u4').astype(np.int64)
+    if not np.all(pos + 8 + hl <= arr.size):
+        return False
+    for p in {int(pos[0]), int(pos[pos.size // 2]), int(pos[-1])}:
+        try:
+            fields = parse_fields(buf, p + 4, p + 4 + _U32.unpack_from(buf, p)[0])
+            if _op(fields) != OP_MSG_DATA or _int(fields, 'conn', 4) != cid:
+                return False
+        except (ValueError, struct.error):
+            return False
+    return True
+
+
+def message_records(topic: str, buf: bytes, arr: np.ndarray, pos: np.ndarray) -> RawBatch:
+    """The MSG_DATA records at ``pos`` as a :class:`RawBatch` (payloads in ROS 1 wire format).
+
+    Records normally share one header layout (the same fields in the same order: ``conn``,
+    ``op``, ``time`` for ros_comm, ``conn``, ``time``, ``op`` for rosbags), so the layout of the
+    first one is learnt and every record with the same header bytes outside the values is read
+    with numpy; the others are parsed one by one. Damaged records are left out.
+    """
+    pos = np.asarray(pos, dtype=np.int64)
+    n = pos.size
+    log = np.zeros(n, dtype=np.int64)
+    data_off = np.zeros(n, dtype=np.int64)
+    data_len = np.zeros(n, dtype=np.int64)
+    ok = np.zeros(n, dtype=bool)
+    todo = np.flatnonzero((pos >= 0) & (pos + 8 <= arr.size))
+    hl_all = np.zeros(n, dtype=np.int64)
+    if todo.size:
+        hl_all[todo] = field(rows(arr, pos[todo], 4), 0, '<u4').astype(np.int64)
+    while todo.size:
+        first = int(pos[todo[0]])
+        layout = _layout(buf, first)
+        if layout is None:
+            todo = todo[1:]
+            continue
+        hl, mask, time_at = layout
+        same = todo[(hl_all[todo] == hl) & (pos[todo] + 8 + hl <= arr.size)]
+        block = rows(arr, pos[same] + 4, hl + 4)
+        match = (block[:, :hl][:, mask] == block[0, :hl][mask]).all(axis=1)
+        idx = same[match]
+        block = block[match]
+        sec = field(block, time_at, '<u4').astype(np.int64)
+        nsec = field(block, time_at + 4, '<u4').astype(np.int64)
+        dl = field(block, hl, '<u4').astype(np.int64)
+        fits = pos[idx] + 8 + hl + dl <= arr.size
+        idx, sec, nsec, dl = idx[fits], sec[fits], nsec[fits], dl[fits]
+        log[idx] = sec * 1_000_000_000 + nsec
+        data_off[idx] = pos[idx] + 8 + hl
+        data_len[idx] = dl
+        ok[idx] = True
+        done = np.zeros(n, dtype=bool)
+        done[same[match]] = True
+        done[todo[0]] = True         # the first always matches itself, or is damaged
+        todo = todo[~done[todo]]
+    keep = np.flatnonzero(ok)
+    return RawBatch(topic, buf, pos[keep], data_off[keep], data_len[keep], log[keep], log[keep].copy())
+
+
+def _layout(buf, pos: int):
+    """``(header_len, mask of its structural bytes, offset of the time value)`` of the MSG_DATA
+    record at ``pos``, or None if it is not one."""
+    try:
+        (hl,) = _U32.unpack_from(buf, pos)
+        if hl > MAX_HEADER or pos + 8 + hl > len(buf):
+            return None
+        mask = np.zeros(hl, dtype=bool)
+        p = 0
+        time_at = None
+        op = None
+        while p < hl:
+            (n,) = _U32.unpack_from(buf, pos + 4 + p)
+            if n > hl - p - 4:
+                return None
+            f = bytes(buf[pos + 8 + p:pos + 8 + p + n])
+            eq = f.find(b'=')
+            if eq < 0:
+                return None
+            name = f[:eq]
+            mask[p:p + 4 + eq + 1] = True          # the length and "name="
+            if name == b'time' and n - eq - 1 == 8:
+                time_at = p + 4 + eq + 1
+            elif name == b'op' and n - eq - 1 == 1:
+                op = f[eq + 1]
+                mask[p + 4 + eq + 1] = True
+            p += 4 + n
+    except struct.error:
+        return None
+    if op != OP_MSG_DATA or time_at is None:
+        return None
+    return hl, mask, time_at
