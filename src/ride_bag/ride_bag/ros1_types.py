@@ -62,14 +62,31 @@ class Ros1Types:
         converted with the bag's definition), ``differs`` (left as ROS 1) or ``unknown`` (no
         definition in the bag)."""
         if name not in self._status:
-            if name not in self.store.fielddefs:
+            try:
+                if name not in self.store.fielddefs:
+                    s = 'unknown'
+                elif name not in self.ros2.fielddefs:
+                    s = 'custom' if self._complete(name, set()) else 'unknown'
+                else:
+                    s = 'ros2' if self._same_wire(name, name, set()) else 'differs'
+            except (KeyError, IndexError, TypeError, ValueError):   # a definition cut short
                 s = 'unknown'
-            elif name not in self.ros2.fielddefs:
-                s = 'custom'
-            else:
-                s = 'ros2' if self._same_wire(name, name, set()) else 'differs'
             self._status[name] = s
         return self._status[name]
+
+    def _complete(self, name: str, seen: set) -> bool:
+        """True if every type ``name`` refers to has a definition in the bag."""
+        from rosbags.interfaces import Nodetype
+        if name in seen:
+            return True
+        seen.add(name)
+        if name not in self.store.fielddefs:
+            return False
+        for _, desc in self.store.fielddefs[name][1]:
+            sub = desc[1][0] if desc[0] in (Nodetype.ARRAY, Nodetype.SEQUENCE) else desc
+            if sub[0] == Nodetype.NAME and not self._complete(sub[1], seen):
+                return False
+        return True
 
     def _same_wire(self, a: str, b: str, seen: set) -> bool:
         from rosbags.interfaces import Nodetype

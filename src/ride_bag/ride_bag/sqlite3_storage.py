@@ -10,10 +10,12 @@ compressed one by one (rosbag2 ``MESSAGE`` mode, zstd frames) are decompressed o
 ``timestamp`` is the receive time, so log and publish time are the same.
 
 Opening never writes beside the file: read-only (``mode=ro``) when a write-ahead log holds
-rows not yet in the file (else they would be missed), ``immutable=1`` otherwise; a database
-locked by a recording still running is read as it is, with a problem saying so. A damaged
+rows not yet in the file (else they would be missed; a read-only directory gets a temporary
+copy), ``immutable=1`` otherwise, so that a file still being recorded is read as it stands (a
+half-written transaction shows as damage, and is reported as such). A damaged
 table is scanned around its unreadable pages (rows skipped and listed), so that everything
-readable is read.
+readable is read. The connection is not bound to the thread that opened it (the player reads
+in its worker thread), and is used by one thread at a time.
 """
 
 from __future__ import annotations
@@ -28,10 +30,10 @@ import numpy as np
 
 from . import qos as qos_mod
 from .definitions import normalize_type_name
-from .errors import CorruptBagError, NotABagError
+from .errors import BagError, CorruptBagError, NotABagError
 from .storage import Decompressor, FileTopic, Storage, batch_of, first_line
 
-#: Rows fetched at a time on the vectorised path.
+#: Message ids read in one query on the vectorised path (a window of the id range).
 FETCH_ROWS = 1 << 15
 _ERAS = {1: 'Dashing/Eloquent', 2: 'Foxy/Galactic', 3: 'Humble', 4: 'Iron or later'}
 _WAL_HEADER_BYTE = 18          # 1 = rollback journal, 2 = WAL (the file's own property)
@@ -58,6 +60,12 @@ class Sqlite3Storage(Storage):
         except sqlite3.DatabaseError as e:
             self.close()
             raise CorruptBagError(self._damaged(e)) from None
+        except BagError:
+            self.close()
+            raise
+        except (TypeError, ValueError, OverflowError) as e:
+            self.close()
+            raise CorruptBagError(f'{self.path}: damaged rosbag2 tables ({first_line(e)})') from None
         except BaseException:
             self.close()
             raise
@@ -86,7 +94,7 @@ class Sqlite3Storage(Storage):
             wal.is_file() and wal.stat().st_size > 0
         if pending_wal:
             try:
-                db = sqlite3.connect(_uri(p, 'mode=ro'), uri=True, timeout=1.0)
+                db = sqlite3.connect(_uri(p, 'mode=ro'), uri=True, timeout=1.0, check_same_thread=False)
                 db.execute('SELECT count(*) FROM sqlite_master').fetchone()
                 return db
             except sqlite3.OperationalError as e:
@@ -102,11 +110,11 @@ class Sqlite3Storage(Storage):
                     shutil.copyfile(shm, copy.with_name(copy.name + '-shm'))
                 self.report(f'{p.name}: its write-ahead log holds rows not yet in the file and '
                             f'the directory is read-only: read from a temporary copy')
-                return sqlite3.connect(_uri(copy, 'mode=ro'), uri=True, timeout=1.0)
+                return sqlite3.connect(_uri(copy, 'mode=ro'), uri=True, timeout=1.0, check_same_thread=False)
         if journal.is_file() and journal.stat().st_size > 0:
             self.report(f'{p.name}: a journal beside it (the recording stopped inside a '
                         f'transaction): the rows of that transaction may be missing')
-        return sqlite3.connect(_uri(p, 'immutable=1'), uri=True)
+        return sqlite3.connect(_uri(p, 'immutable=1'), uri=True, check_same_thread=False)
 
     def _tables(self) -> set[str]:
         return {r[0] for r in self.db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
@@ -179,6 +187,8 @@ class Sqlite3Storage(Storage):
             if _is_busy(e):
                 raise
             rows = self._count_by_scan()
+        if not all(type(v) is int for row in rows for v in row):
+            rows = self._count_by_scan()         # damaged values: counted from the rows that are sound
         for topic_id, n, first, last in rows:
             t = self._topics.get(topic_id)
             if t is None:
@@ -189,7 +199,8 @@ class Sqlite3Storage(Storage):
 
     def _count_by_scan(self):
         counts: dict[int, list[int]] = {}
-        for _, tids, ts, _ in self._scan('topic_id, timestamp', None):
+        for block in self._scan(None, data=False):
+            tids, ts = block['topic_id'], block['timestamp']
             for tid in np.unique(tids):
                 sel = ts[tids == tid]
                 c = counts.setdefault(int(tid), [0, int(sel.min()), int(sel.max())])
@@ -226,84 +237,90 @@ class Sqlite3Storage(Storage):
     def _ids(self, selection: dict[str, str]) -> dict[int, str]:
         return {tid: t.name for tid, t in self._topics.items() if selection.get(t.name) == t.type}
 
-    def _scan(self, columns: str, topic_ids, fetch: int = FETCH_ROWS):
-        """``(ids, topic_ids, timestamps, values)`` blocks of the messages of ``topic_ids``
-        (all if None) in id order. Rows on unreadable pages are skipped and reported: after a
-        failure the scan goes on row by row up to the failing row, then at the next readable
-        id (found by doubling the step)."""
+    def _scan(self, topic_ids, *, data: bool = True, ids: bool = False):
+        """Blocks ``{'id', 'topic_id', 'timestamp', 'data'}`` (the columns asked for; ``topic_id``
+        when more than one topic may come) of the messages of ``topic_ids`` (all if None), in id
+        order, one id window at a time. A window that fails is read again row by row, so that
+        only the rows on unreadable pages are lost, and those are reported."""
+        cols = (['id'] if ids else []) + (['topic_id'] if topic_ids is None or len(topic_ids) > 1 else []) + \
+            ['timestamp'] + (['data'] if data else [])
         where = '' if topic_ids is None else \
             f' AND topic_id IN ({", ".join(str(int(t)) for t in topic_ids)})'
-        wants_data = columns.endswith('data')
-        sql = f'SELECT id, {columns} FROM messages WHERE id > ?{where} ORDER BY id'
-        last = -(1 << 62)
+        window_sql = f'SELECT {", ".join(cols)} FROM messages WHERE id >= ? AND id < ?{where}'
+        row_sql = f'SELECT {", ".join(cols)} FROM messages WHERE id = ?{where}'
         try:
-            max_id = self.db.execute('SELECT max(id) FROM messages').fetchone()[0]
-        except sqlite3.DatabaseError:
-            max_id = None
-        size, careful = fetch, 0
-        while True:
+            lo, top = self.db.execute('SELECT min(id), max(id) FROM messages').fetchone()
+        except sqlite3.DatabaseError as e:
+            if _is_busy(e):
+                raise
+            lo, top = 0, None
+            self.report(f'{self.path.name}: the messages table is damaged ({first_line(e)}); '
+                        f'read id by id where it can be')
+        if lo is None:
+            return
+        lo = lo if isinstance(lo, int) else 0
+        top = top if isinstance(top, int) else lo + (1 << 24)
+        budget = 1 << 17                 # single-row reads allowed around damage
+        while lo <= top:
+            hi = lo + FETCH_ROWS
             try:
-                cur = self.db.execute(sql, (last,))
-                while True:
-                    rows = cur.fetchmany(size)
-                    if not rows:
-                        return
-                    block = _block(rows, wants_data)
-                    if block is None:
-                        self.report(f'{self.path.name}: rows with damaged values between ids '
-                                    f'{rows[0][0]} and {rows[-1][0]}; left out')
-                        block = _block([r for r in rows if _row_ok(r, wants_data)], wants_data)
-                    last = int(rows[-1][0]) if isinstance(rows[-1][0], int) else last
-                    if block is not None and block[0].size:
-                        yield block
-                    if careful:
-                        careful -= 1
-                        if not careful:
-                            size = fetch
-                            break           # back to whole blocks, from here
+                rows = self.db.execute(window_sql, (lo, hi)).fetchall()
             except sqlite3.DatabaseError as e:
                 if _is_busy(e):
                     self.report(f'{self.path.name}: the database became locked while reading '
                                 f'({first_line(e)}); the rest is not read')
                     return
-                if size > 1:                # again row by row, to stop right at the damage
-                    size, careful = 1, 256
-                    continue
-                resume = self._resume_after(last, max_id)
-                self.report(f'{self.path.name}: messages after id {max(last, 0)} are unreadable '
-                            f'({first_line(e)})' + (f'; skipped up to id {resume}' if resume is not None
-                                                    else '; the rest of the table is lost'))
-                if resume is None:
-                    return
-                last, size, careful = resume, fetch, 0
-
-    def _resume_after(self, last: int, max_id) -> int | None:
-        """The id after which reading works again (doubling steps from ``last``), or None."""
-        step = 1
-        start = max(last, 0)
-        top = max_id if isinstance(max_id, int) else 1 << 62
-        while start + step <= top:
-            try:
-                row = self.db.execute('SELECT id, topic_id, timestamp, length(data) FROM messages '
-                                      'WHERE id > ? ORDER BY id LIMIT 64', (start + step,)).fetchall()
-                if row:
-                    return start + step
-                return None
+                rows, lost, end = [], 0, min(hi, top + 1)
+                if budget <= 0:          # enough single-row reads: the window is given up
+                    lost = end - lo
+                else:
+                    budget -= end - lo
+                    for i in range(lo, end):
+                        try:
+                            rows.extend(self.db.execute(row_sql, (i,)).fetchall())
+                        except sqlite3.DatabaseError:
+                            lost += 1
+                if lost:
+                    self.report(f'{self.path.name}: message ids {lo} to {end - 1}: {lost} could not be '
+                                f'read ({first_line(e)}); their rows are skipped')
+            if rows:
+                block = _block(rows, cols)
+                if block is None:
+                    good = [r for r in rows if _row_ok(r, cols)]
+                    self.report(f'{self.path.name}: {len(rows) - len(good)} message rows with damaged values '
+                                f'between ids {lo} and {hi - 1}; left out')
+                    block = _block(good, cols)
+                if block is not None:
+                    yield block
+                lo = hi
+                continue
+            try:                         # an empty window: on to the next id there is
+                nxt = self.db.execute('SELECT min(id) FROM messages WHERE id >= ?', (hi,)).fetchone()[0]
             except sqlite3.DatabaseError:
-                step *= 2
-        return None
+                nxt = hi
+            if nxt is None:
+                return
+            lo = max(int(nxt), hi)
 
     def batches(self, selection):
         ids = self._ids(selection)
         if not ids or 'messages' not in self.tables:
             return
-        for _, tids, ts, datas in self._scan('topic_id, timestamp, data', ids):
-            groups = [(tid, None)] if (tid := int(tids[0])) == int(tids[-1]) and np.all(tids == tid) \
-                else [(int(t), tids == t) for t in np.unique(tids)]
+        for block in self._scan(ids):
+            datas, ts = block['data'], block['timestamp']
+            tids = block.get('topic_id')
+            groups = [(next(iter(ids)), None)] if tids is None else \
+                [(int(t), tids == t) for t in np.unique(tids)]
             for tid, mask in groups:
                 payloads = datas if mask is None else [d for d, m in zip(datas, mask) if m]
                 times = ts if mask is None else ts[mask]
-                batch = batch_of(ids[tid], payloads, times)
+                try:
+                    batch = batch_of(ids[tid], payloads, times)
+                except TypeError:        # a damaged row whose data is not a blob
+                    good = [k for k, d in enumerate(payloads) if type(d) is bytes]
+                    self.report(f'{self.path.name}: {len(payloads) - len(good)} messages of {ids[tid]} '
+                                f'whose data is not a blob; left out')
+                    batch = batch_of(ids[tid], [payloads[k] for k in good], times[good])
                 if self.message_compressed:
                     try:
                         batch = self._decompress.batch(batch)
@@ -340,7 +357,7 @@ class Sqlite3Storage(Storage):
         done = (-(1 << 63), -(1 << 63))
         try:
             for mid, tid, ts, data in self.db.execute(sql, args):
-                if not isinstance(data, bytes) or not isinstance(ts, int):
+                if type(data) is not bytes or type(ts) is not int or tid not in ids:
                     continue
                 done = (ts, mid)
                 payload = self._payload(ids[tid], data)
@@ -355,10 +372,13 @@ class Sqlite3Storage(Storage):
             self.report(f'{self.path.name}: reading in time order failed ({first_line(e)}); '
                         f'the rest is read in file order and sorted')
         rest = []
-        for mids, tids, ts, datas in self._scan('topic_id, timestamp, data', ids):
-            for mid, tid, t, data in zip(mids.tolist(), tids.tolist(), ts.tolist(), datas):
-                if (t, mid) > done and (start_ns is None or t >= start_ns) and \
-                        (end_ns is None or t <= end_ns):
+        only = next(iter(ids))
+        for block in self._scan(ids, ids=True):
+            tids = block['topic_id'].tolist() if 'topic_id' in block else [only] * len(block['data'])
+            for mid, tid, t, data in zip(block['id'].tolist(), tids, block['timestamp'].tolist(),
+                                         block['data']):
+                if type(data) is bytes and (t, mid) > done and (start_ns is None or t >= start_ns) \
+                        and (end_ns is None or t <= end_ns):
                     rest.append((t, mid, tid, data))
         rest.sort(key=lambda r: (r[0], r[1]))
         for t, _, tid, data in rest:
@@ -385,23 +405,20 @@ class Sqlite3Storage(Storage):
             self._tmp = None
 
 
-def _row_ok(row, wants_data: bool) -> bool:
-    return isinstance(row[1], int) and isinstance(row[2], int) and \
-        (not wants_data or isinstance(row[3], bytes))
+def _row_ok(row, cols: list[str]) -> bool:
+    return all(type(v) is (bytes if c == 'data' else int) for c, v in zip(cols, row))
 
 
-def _block(rows, wants_data: bool):
-    """Arrays of a fetched block, or None when a value has the wrong type (damage)."""
-    if not rows:
-        return None
-    try:
-        cols = list(zip(*rows))
-        ids = np.array(cols[0], dtype=np.int64)
-        tids = np.array(cols[1], dtype=np.int64)
-        ts = np.array(cols[2], dtype=np.int64)
-    except (TypeError, ValueError, OverflowError):
-        return None
-    datas = list(cols[3]) if wants_data else None
-    if wants_data and not all(type(d) is bytes for d in datas):
-        return None
-    return ids, tids, ts, datas
+def _block(rows, cols: list[str]):
+    """The columns of fetched rows as arrays (``data`` a list of bytes), or None when a value
+    has the wrong type (damage)."""
+    out = {}
+    for c, values in zip(cols, zip(*rows)):
+        if c == 'data':          # checked where the payloads are joined
+            out[c] = values
+            continue
+        try:
+            out[c] = np.array(values, dtype=np.int64)
+        except (TypeError, ValueError, OverflowError):
+            return None
+    return out

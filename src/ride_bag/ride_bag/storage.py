@@ -68,7 +68,7 @@ class RawBatch:
 
 def batch_of(topic: str, payloads: list[bytes], log_time_ns, publish_time_ns=None) -> RawBatch:
     """A :class:`RawBatch` holding ``payloads`` back to back."""
-    lengths = np.fromiter((len(p) for p in payloads), dtype=np.int64, count=len(payloads))
+    lengths = np.fromiter(map(len, payloads), dtype=np.int64, count=len(payloads))
     offsets = np.concatenate(([0], np.cumsum(lengths)[:-1])).astype(np.int64) if lengths.size \
         else lengths.copy()
     log = np.asarray(log_time_ns, dtype=np.int64)

@@ -362,3 +362,34 @@ def test_player_backpressure_into_slow_subscriber(tmp_path):
     held = int(log.split('held back ')[-1].split()[0])
     assert held >= 1, log
     assert listener.imu == list(range(n)) * passes
+
+
+def test_player_plays_a_ros1_bag_as_ros2(tmp_path):
+    """A ROS 1 bag (written by rosbags) played as CDR under the ROS 2 type names: every Imu
+    message once, in order, the latched topic transient local; and a rosbag2 sqlite3 bag the
+    same way."""
+    from bag_formats import drive, write_ros1, write_sqlite
+    from rclpy.qos import DurabilityPolicy
+    d = drive(n_imu=200)
+    d.acc[:, 0] = np.arange(200)                     # the Listener notes linear_acceleration.x
+    bags = [write_ros1(tmp_path / 'drive.bag', d, 'lz4', chunk_bytes=4096, latched_static=True),
+            write_sqlite(tmp_path / 'drive_db3', d, 'message')]
+    for path in bags:
+        with in_process_player(('bag', str(path)), ('rate', 8.0), ('start_paused', True)) as \
+                (ex, node, player):
+            listener = Listener(node)
+            pubs = player._publishers_by_topic
+            assert set(pubs) >= {IMU_TOPIC, '/vehicle/axles', '/odom'}
+            static = pubs.get('/vehicle/static_tire_load')
+            if path.suffix == '.bag':
+                assert static.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+            assert spin_until(ex, lambda: listener.subs[0].get_publisher_count() >= 1 and all(
+                p.get_subscription_count() >= 1 for t, p in pubs.items()
+                if t in (IMU_TOPIC, '/vehicle/static_tire_load')), 60.0)
+            assert _call(ex, node, '/bag_player/resume').success
+            assert spin_until(ex, lambda: player.finished.is_set() and len(listener.imu) == 200 and
+                              (static is None or listener.load), 60.0)
+        assert player.error is None and player.played == d.message_count + (static is not None)
+        assert listener.imu == list(range(200))
+        if static is not None:
+            assert listener.load == [[2500.0, 2600.0]]

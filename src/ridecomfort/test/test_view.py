@@ -212,6 +212,48 @@ def test_bag_channels_and_every_message_in_order(bag):
     server.stop()                                  # idempotent
 
 
+def test_a_ros1_bag_is_served_as_ros2(tmp_path):
+    """A ROS 1 bag (written by rosbags, ROS 1 serialisation): channels under the ROS 2 type
+    names with their ROS 2 definitions, and every message as CDR that rclpy decodes to the
+    values written."""
+    import numpy as np
+    from rclpy.serialization import deserialize_message
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_typestore
+    from sensor_msgs.msg import Imu
+    store = get_typestore(Stores.ROS1_NOETIC)
+    T = store.types
+    path = tmp_path / 'drive.bag'
+    with Writer(path) as w:
+        conn = w.add_connection(IMU, TYPES[IMU], typestore=store)
+        for i in range(IMU_N):
+            sec, nsec = divmod(T0 + i * IMU_DT, 10**9)
+            v = T['geometry_msgs/msg/Vector3']
+            m = T['sensor_msgs/msg/Imu'](
+                header=T['std_msgs/msg/Header'](seq=i, stamp=T['builtin_interfaces/msg/Time'](sec=sec, nanosec=nsec),
+                                                frame_id='seat'),
+                orientation=T['geometry_msgs/msg/Quaternion'](0.0, 0.0, 0.0, 1.0),
+                orientation_covariance=np.zeros(9), angular_velocity=v(0.0, 0.0, 0.0),
+                angular_velocity_covariance=np.zeros(9), linear_acceleration=v(0.0, 0.0, 9.81 + 0.01 * i),
+                linear_acceleration_covariance=np.zeros(9))
+            w.write(conn, T0 + i * IMU_DT, store.serialize_ros1(m, TYPES[IMU]))
+    server = view.serve_bag(path, port=0, rate=4.0)
+    try:
+        with client_of(server) as c:
+            assert c.pump_until(lambda: c.server_info is not None and IMU in c.channels)
+            ch = c.channels[IMU]
+            assert (ch['encoding'], ch['schemaEncoding'], ch['schemaName']) == ('cdr', 'ros2msg', TYPES[IMU])
+            assert ch['schema'] == message_definition(TYPES[IMU])[1]
+            sub, = c.subscribe(IMU)
+            assert c.pump_until(lambda: len(c.messages[sub]) >= IMU_N)
+        got = [deserialize_message(data, Imu) for _, data in c.messages[sub]]
+        assert [stamp for stamp, _ in c.messages[sub]] == [T0 + i * IMU_DT for i in range(IMU_N)]
+        assert [m.linear_acceleration.z for m in got] == [9.81 + 0.01 * i for i in range(IMU_N)]
+        assert {m.header.frame_id for m in got} == {'seat'}
+    finally:
+        server.stop()
+
+
 def test_bag_seek_resends_latched_and_plays_from_there(bag):
     axles = recorded(bag, AXLES)
     static = recorded(bag, STATIC)
