@@ -25,12 +25,11 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-import statistics
 import sys
 import tempfile
-import time
 
 import numpy as np
+from timing import median_time
 
 IMU_TOPIC = '/imu/data'
 JS_TOPIC = '/joint_states'
@@ -95,39 +94,36 @@ def _joint_state(store, ros1: bool, t: int) -> bytes:
                  store.serialize_cdr(m, 'sensor_msgs/msg/JointState'))
 
 
+def _write(w, store, ros1: bool, t, acc) -> None:
+    """The Imu topic and a JointState topic at a tenth of its rate, through an open writer."""
+    imu = _payloads(store, ros1, t, acc)
+    ci = w.add_connection(IMU_TOPIC, 'sensor_msgs/msg/Imu', typestore=store)
+    cj = w.add_connection(JS_TOPIC, 'sensor_msgs/msg/JointState', typestore=store)
+    for i in range(t.size):
+        w.write(ci, int(t[i]), imu[i])
+        if i % 10 == 0:
+            w.write(cj, int(t[i]) + 1, _joint_state(store, ros1, t[i]))
+
+
 def write_sqlite(path: Path, t, acc, compression: str | None) -> Path:
     from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
-    store = get_typestore(Stores.ROS2_JAZZY)
-    imu = _payloads(store, False, t, acc)
     w = Writer(path, version=9, storage_plugin=StoragePlugin.SQLITE3)
     if compression:
         w.set_compression(CompressionMode.MESSAGE, CompressionFormat.ZSTD)
     with w:
-        ci = w.add_connection(IMU_TOPIC, 'sensor_msgs/msg/Imu', typestore=store)
-        cj = w.add_connection(JS_TOPIC, 'sensor_msgs/msg/JointState', typestore=store)
-        for i in range(t.size):
-            w.write(ci, int(t[i]), imu[i])
-            if i % 10 == 0:
-                w.write(cj, int(t[i]) + 1, _joint_state(store, False, t[i]))
+        _write(w, get_typestore(Stores.ROS2_JAZZY), False, t, acc)
     return path
 
 
 def write_ros1(path: Path, t, acc, compression: str | None) -> Path:
     from rosbags.rosbag1 import Writer
     from rosbags.typesys import Stores, get_typestore
-    store = get_typestore(Stores.ROS1_NOETIC)
-    imu = _payloads(store, True, t, acc)
     w = Writer(path)
     if compression:
         w.set_compression(getattr(Writer.CompressionFormat, compression.upper()))
     with w:
-        ci = w.add_connection(IMU_TOPIC, 'sensor_msgs/msg/Imu', typestore=store)
-        cj = w.add_connection(JS_TOPIC, 'sensor_msgs/msg/JointState', typestore=store)
-        for i in range(t.size):
-            w.write(ci, int(t[i]), imu[i])
-            if i % 10 == 0:
-                w.write(cj, int(t[i]) + 1, _joint_state(store, True, t[i]))
+        _write(w, get_typestore(Stores.ROS1_NOETIC), True, t, acc)
     return path
 
 
@@ -164,13 +160,10 @@ def rosbags_raw(path: Path) -> int:
         return sum(1 for _ in r.messages(connections=conns))
 
 
-def median_time(fn, repeats: int):
-    times, result = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        result = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), result
+def timed(fn, repeats: int):
+    """Median time of ``repeats`` calls of ``fn`` (s) and its last result."""
+    results = []
+    return median_time(lambda: results.append(fn()), repeats), results[-1]
 
 
 def main() -> int:
@@ -197,12 +190,12 @@ def main() -> int:
               f'{"rosbags raw":>13}{"ratio":>8}{"ride_bag messages()":>21}')
         for name, (path, _) in bags.items():
             size = sum(f.stat().st_size for f in ([path] if path.is_file() else path.iterdir()))
-            t_ours, a = median_time(lambda: ours(path), repeats)
-            t_rb, b = median_time(lambda: rosbags_values(path), repeats)
+            t_ours, a = timed(lambda: ours(path), repeats)
+            t_rb, b = timed(lambda: rosbags_values(path), repeats)
             np.testing.assert_array_equal(a, acc)
             np.testing.assert_array_equal(b, acc)
-            t_raw, k = median_time(lambda: rosbags_raw(path), repeats)
-            t_msg, m = median_time(lambda: ours_messages(path), repeats)
+            t_raw, k = timed(lambda: rosbags_raw(path), repeats)
+            t_msg, m = timed(lambda: ours_messages(path), repeats)
             assert k == n and m == n
             rate = {key: n / v for key, v in (('ours', t_ours), ('rb', t_rb), ('raw', t_raw), ('msg', t_msg))}
             rows.append((name, rate))

@@ -3,9 +3,12 @@
 Format code (no node logic, usable from CLIs and tests):
 
 * :class:`ride_bag.writer.BagWriter` - write a bag laid out as ``ros2 bag record -s mcap``;
-* :class:`ride_bag.reader.BagReader` - read rosbag2 directories and bare or unfinished
-  ``.mcap`` files; :meth:`~ride_bag.reader.BagReader.read_imu` and
-  :meth:`~ride_bag.reader.BagReader.read_joint_state` are the vectorised paths;
+* :class:`ride_bag.reader.BagReader` - read rosbag2 directories (MCAP or sqlite3, compressed
+  per file or per message), bare or unfinished ``.mcap`` and ``.db3`` files and ROS 1 bags,
+  the format told by the magic bytes (:mod:`ride_bag.sniff`), each storage behind
+  :class:`ride_bag.storage.Storage`; :meth:`~ride_bag.reader.BagReader.read_imu`,
+  :meth:`~ride_bag.reader.BagReader.read_joint_state` and
+  :meth:`~ride_bag.reader.BagReader.read_odometry` are the vectorised paths;
 * :mod:`ride_bag.definitions`, :mod:`ride_bag.qos`, :mod:`ride_bag.metadata`,
   :mod:`ride_bag.cdr` - schema texts and type hashes, QoS profiles, metadata.yaml, exact CDR.
 

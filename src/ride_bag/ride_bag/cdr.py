@@ -15,6 +15,9 @@ primitives adds no padding).
 
 from __future__ import annotations
 
+import os
+import sys
+import threading
 
 ENCAPSULATION_SIZE = 4
 
@@ -92,3 +95,29 @@ def serialize(msg) -> bytes:
         raise ValueError(f'{type(msg).__name__}: computed CDR size {n} exceeds the '
                          f'{len(data)} bytes serialize_message returned')
     return data[:n]
+
+
+_STDERR_LOCK = threading.Lock()
+_DEVNULL: list[int] = []
+
+
+def deserialize(data, cls):
+    """``rclpy.serialization.deserialize_message(data, cls)`` without the line that rosidl's C
+    typesupport writes to the process's stderr for every message it fails to read ("sequence
+    size exceeds remaining buffer"): a damaged bag would print one per message beside the
+    reader's own one-line report. The exception still comes, and callers report it."""
+    from rclpy.serialization import deserialize_message
+    with _STDERR_LOCK:
+        try:
+            saved = os.dup(2)
+        except OSError:                  # no stderr to protect
+            return deserialize_message(data, cls)
+        try:
+            if not _DEVNULL:
+                _DEVNULL.append(os.open(os.devnull, os.O_WRONLY))
+            sys.stderr.flush()
+            os.dup2(_DEVNULL[0], 2)
+            return deserialize_message(data, cls)
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)

@@ -19,6 +19,9 @@ offset (from data)    content (CDR little endian, XCDR1, after a 4-byte header)
 so the message length is ``4 + a + 296``. A message that does not fit this (another
 encapsulation, e.g. big endian, or an unexpected length) is decoded with
 ``rclpy.serialization.deserialize_message`` instead, so the result is the same either way.
+A ROS 1 bag's Imu (ROS 1 serialisation) has ``header.seq`` where CDR has the encapsulation, the
+stamp at the same offsets, the frame_id without its NUL and the doubles right after it
+(:func:`decode_ros1`).
 """
 
 from __future__ import annotations
@@ -151,12 +154,12 @@ def _decode(arr, data, data_len, covariances: bool, ros1: bool) -> dict:
     if bad.size and ros1:
         failed = bad.tolist()
     elif bad.size:
-        from rclpy.serialization import deserialize_message
+        from .cdr import deserialize
         from sensor_msgs.msg import Imu
         for i in bad:
             d0 = int(data[i])
             try:
-                msg = deserialize_message(bytes(arr[d0:d0 + int(data_len[i])]), Imu)
+                msg = deserialize(bytes(arr[d0:d0 + int(data_len[i])]), Imu)
             except Exception:   # not an Imu at all: left out, counted
                 failed.append(i)
                 continue

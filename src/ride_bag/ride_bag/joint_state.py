@@ -143,10 +143,10 @@ def decode_cdr(arr: np.ndarray, data_off: np.ndarray, data_len: np.ndarray,
             pending[ok] = False
             todo = todo[~same]
     for i in np.flatnonzero(pending):   # other encodings or layouts: decode with rclpy
-        from rclpy.serialization import deserialize_message
+        from .cdr import deserialize
         from sensor_msgs.msg import JointState
         d0 = int(data_off[i])
-        m = deserialize_message(bytes(arr[d0:d0 + int(data_len[i])]), JointState)
+        m = deserialize(bytes(arr[d0:d0 + int(data_len[i])]), JointState)
         values = {f: np.asarray(getattr(m, f), dtype=float)[None, :]
                   for f in _FIELDS if len(getattr(m, f))}
         stamp = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec

@@ -4,7 +4,6 @@ decoders (from the message indexes, else by walking the chunk's records)."""
 
 from __future__ import annotations
 
-import heapq
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +11,7 @@ import numpy as np
 from . import qos as qos_mod
 from .columns import field, rows
 from .mcapfile import ChunkError, McapFile
-from .storage import FileTopic, RawBatch, Storage
+from .storage import FileTopic, RawBatch, Storage, merge_by_time
 
 
 class McapStorage(Storage):
@@ -110,31 +109,20 @@ class McapStorage(Storage):
             plan = [r for r in plan if r.end_ns >= start_ns]
         if end_ns is not None:
             plan = [r for r in plan if r.start_ns <= end_ns]
-        heap: list = []
-        seq = 0
-        k = 0
-        while k < len(plan) or heap:
-            # open every chunk that may start before the earliest message waiting
-            while k < len(plan) and (not heap or plan[k].start_ns <= heap[0][0]):
-                ref = plan[k]
-                k += 1
-                buf = self._records(ref)
-                if buf is None:
-                    continue
-                try:
-                    items = list(self.file.iter_chunk_messages(ref, buf, cmap))
-                except ChunkError as e:
-                    self.report(f'{e}; its messages are skipped')
-                    continue
-                for log_time, pub, cid, data in items:
-                    if (start_ns is not None and log_time < start_ns) or \
-                            (end_ns is not None and log_time > end_ns):
-                        continue
-                    heapq.heappush(heap, (log_time, seq, pub, cmap[cid], data))
-                    seq += 1
-            if heap:
-                log_time, _, pub, topic, data = heapq.heappop(heap)
-                yield log_time, pub, topic, data
+
+        def items(ref):
+            buf = self._records(ref)
+            if buf is None:
+                return []
+            try:
+                found = list(self.file.iter_chunk_messages(ref, buf, cmap))
+            except ChunkError as e:
+                self.report(f'{e}; its messages are skipped')
+                return []
+            return [(log_time, pub, cmap[cid], data) for log_time, pub, cid, data in found
+                    if (start_ns is None or log_time >= start_ns) and (end_ns is None or log_time <= end_ns)]
+
+        return merge_by_time(plan, lambda r: r.start_ns, items)
 
     def batches(self, selection):
         cmap = self._channels(selection)

@@ -31,11 +31,12 @@ import zlib
 import numpy as np
 
 from .errors import CorruptBagError, NotABagError
+from .storage import MAX_DECOMPRESSED_BYTES, read_at
 
 MAGIC = b'\x89MCAP0\r\n'
 #: Largest decompressed chunk read, bytes (the recorder writes chunks of about 1 MB): a bigger
 #: claim is damage or a decompression bomb, refused before anything is decompressed.
-MAX_CHUNK_BYTES = 1 << 30
+MAX_CHUNK_BYTES = MAX_DECOMPRESSED_BYTES
 
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE = 0x01, 0x02, 0x03, 0x04, 0x05
 OP_CHUNK, OP_MESSAGE_INDEX, OP_CHUNK_INDEX = 0x06, 0x07, 0x08
@@ -204,13 +205,7 @@ class McapFile:
 
     # -- opening ----------------------------------------------------------------------------
     def _read(self, offset: int, size: int) -> bytes:
-        if offset + size > self.size:        # a claimed length past the end: nothing allocated for it
-            raise ValueError(f'file ends at {self.size}, expected {size} bytes at {offset}')
-        self._f.seek(offset)
-        data = self._f.read(size)
-        if len(data) != size:
-            raise ValueError(f'file ends at {offset + len(data)}, expected {size} bytes at {offset}')
-        return data
+        return read_at(self._f, self.size, offset, size)
 
     def _problem(self, text: str) -> None:
         self.problems.append(f'{self.path.name}: {text}')

@@ -119,11 +119,11 @@ def decode(arr: np.ndarray, data: np.ndarray, data_len: np.ndarray, ros1: bool =
     failed = bad.tolist() if ros1 else []
     if bad.size and not ros1:
         from nav_msgs.msg import Odometry
-        from rclpy.serialization import deserialize_message
+        from .cdr import deserialize
         for i in bad:
             d0 = int(data[i])
             try:
-                m = deserialize_message(bytes(arr[d0:d0 + int(data_len[i])]), Odometry)
+                m = deserialize(bytes(arr[d0:d0 + int(data_len[i])]), Odometry)
             except Exception:   # not an Odometry at all: left out, counted
                 failed.append(int(i))
                 continue

@@ -507,8 +507,8 @@ class BagReader:
         if cls is None:
             return None
         try:
-            from rclpy.serialization import deserialize_message
-            return deserialize_message(data, cls)
+            from .cdr import deserialize
+            return deserialize(data, cls)
         except Exception as e:
             if topic not in self.decode_errors:
                 self.decode_errors[topic] = f'cannot deserialize as {info.type}: {first_line(e)}'

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import bz2
 import dataclasses
-import heapq
 import os
 from pathlib import Path
 import struct
@@ -38,7 +37,7 @@ from .columns import field, rows
 from .errors import CorruptBagError, NotABagError, UnsupportedBagError
 from .ros1_types import Ros1Types, ros2_name
 from .sniff import ROS1_MAGIC, not_a_bag, sniff_bytes
-from .storage import MAX_DECOMPRESSED_BYTES, FileTopic, RawBatch, Storage, first_line
+from .storage import MAX_DECOMPRESSED_BYTES, FileTopic, RawBatch, Storage, first_line, merge_by_time, read_at
 
 OP_MSG_DATA, OP_BAG_HEADER, OP_INDEX_DATA, OP_CHUNK, OP_CHUNK_INFO, OP_CONNECTION = 2, 3, 4, 5, 6, 7
 _NAMES = {1: 'MSG_DEF', 2: 'MSG_DATA', 3: 'BAG_HEADER', 4: 'INDEX_DATA', 5: 'CHUNK',
@@ -148,13 +147,7 @@ class Ros1Storage(Storage):
 
     # -- records ----------------------------------------------------------------------------
     def _read(self, offset: int, size: int) -> bytes:
-        if offset < 0 or size < 0 or offset + size > self.size:
-            raise ValueError(f'file ends at {self.size}, expected {size} bytes at {offset}')
-        self._f.seek(offset)
-        data = self._f.read(size)
-        if len(data) != size:
-            raise ValueError(f'file ends at {offset + len(data)}, expected {size} bytes at {offset}')
-        return data
+        return read_at(self._f, self.size, offset, size)
 
     def _record(self, pos: int, read_data: bool = True):
         """``(op, fields, data_pos, data_len, data or None, next_pos)`` of the record at ``pos``."""
@@ -485,28 +478,33 @@ class Ros1Storage(Storage):
             by_topic.setdefault(conns[cid], []).append(pos)
         return {t: np.sort(np.concatenate(v)) if len(v) > 1 else v[0] for t, v in by_topic.items()}
 
+    def _chunk_batches(self, chunk: Chunk, conns) -> list[RawBatch]:
+        """Per topic, the chosen connections' messages of one chunk (damage reported)."""
+        buf = self._chunk(chunk)
+        if buf is None:
+            return []
+        try:
+            positions = self._positions(chunk, buf, conns)
+        except (ChunkError, ValueError) as e:
+            self.report(f'{self.path.name}: the chunk at byte {chunk.pos}: {first_line(e)}; '
+                        f'its messages are skipped')
+            return []
+        arr = np.frombuffer(buf, dtype=np.uint8)
+        out = []
+        for topic, pos in positions.items():
+            batch = message_records(topic, buf, arr, pos)
+            if len(batch) < pos.size:
+                self.report(f'{self.path.name}: {topic}: {pos.size - len(batch)} damaged message '
+                            f'records in the chunk at byte {chunk.pos}; left out')
+            if len(batch):
+                out.append(batch)
+        return out
+
     def batches(self, selection):
         conns = self._conns(selection)
-        if not conns:
-            return
-        for chunk in self._plan(conns):
-            buf = self._chunk(chunk)
-            if buf is None:
-                continue
-            try:
-                positions = self._positions(chunk, buf, conns)
-            except (ChunkError, ValueError) as e:
-                self.report(f'{self.path.name}: the chunk at byte {chunk.pos}: {first_line(e)}; '
-                            f'its messages are skipped')
-                continue
-            arr = np.frombuffer(buf, dtype=np.uint8)
-            for topic, pos in positions.items():
-                batch = message_records(topic, buf, arr, pos)
-                if len(batch) < pos.size:
-                    self.report(f'{self.path.name}: {topic}: {pos.size - len(batch)} damaged message '
-                                f'records in the chunk at byte {chunk.pos}; left out')
-                if len(batch):
-                    yield batch
+        if conns:
+            for chunk in self._plan(conns):
+                yield from self._chunk_batches(chunk, conns)
 
     def messages(self, selection, start_ns=None, end_ns=None):
         conns = self._conns(selection)
@@ -515,33 +513,15 @@ class Ros1Storage(Storage):
             plan = [c for c in plan if c.end_ns >= start_ns or c.index is None]
         if end_ns is not None:
             plan = [c for c in plan if c.start_ns <= end_ns or c.index is None]
-        heap: list = []
-        seq = 0
-        k = 0
-        while k < len(plan) or heap:
-            while k < len(plan) and (not heap or plan[k].start_ns <= heap[0][0]):
-                chunk = plan[k]
-                k += 1
-                buf = self._chunk(chunk)
-                if buf is None:
-                    continue
-                try:
-                    positions = self._positions(chunk, buf, conns)
-                except (ChunkError, ValueError) as e:
-                    self.report(f'{self.path.name}: the chunk at byte {chunk.pos}: {first_line(e)}; '
-                                f'its messages are skipped')
-                    continue
-                arr = np.frombuffer(buf, dtype=np.uint8)
-                mv = memoryview(buf)
-                for topic, pos in positions.items():
-                    b = message_records(topic, buf, arr, pos)
-                    for t, o, n in zip(b.log_time_ns.tolist(), b.data_offset.tolist(), b.data_length.tolist()):
-                        if (start_ns is None or t >= start_ns) and (end_ns is None or t <= end_ns):
-                            heapq.heappush(heap, (t, seq, topic, mv[o:o + n]))
-                            seq += 1
-            if heap:
-                t, _, topic, data = heapq.heappop(heap)
-                yield t, t, topic, data
+
+        def items(chunk):
+            for b in self._chunk_batches(chunk, conns):
+                mv = memoryview(b.buf)
+                for t, o, n in zip(b.log_time_ns.tolist(), b.data_offset.tolist(), b.data_length.tolist()):
+                    if (start_ns is None or t >= start_ns) and (end_ns is None or t <= end_ns):
+                        yield t, t, b.topic, mv[o:o + n]
+
+        return merge_by_time(plan, lambda c: c.start_ns, items)
 
     def verify(self) -> None:
         for chunk in self.chunks:

@@ -12,6 +12,7 @@ callback as one-line texts, and everything still readable stays readable.
 from __future__ import annotations
 
 import dataclasses
+import heapq
 from pathlib import Path
 from typing import Callable, Iterable, Iterator
 
@@ -101,6 +102,38 @@ class Decompressor:
     def batch(self, b: RawBatch) -> RawBatch:
         """``b`` with every payload decompressed (ValueError if one cannot be)."""
         return batch_of(b.topic, [self(p) for p in b.payloads()], b.log_time_ns, b.publish_time_ns)
+
+
+def read_at(f, file_size: int, offset: int, size: int) -> bytes:
+    """``size`` bytes at ``offset`` of the open file ``f`` (ValueError if the file is shorter:
+    nothing is allocated for a claimed length past its end)."""
+    if offset < 0 or size < 0 or offset + size > file_size:
+        raise ValueError(f'file ends at {file_size}, expected {size} bytes at {offset}')
+    f.seek(offset)
+    data = f.read(size)
+    if len(data) != size:
+        raise ValueError(f'file ends at {offset + len(data)}, expected {size} bytes at {offset}')
+    return data
+
+
+def merge_by_time(plan: list, start_of: Callable, items_of: Callable) -> Iterator[tuple]:
+    """The items of a file's chunks in time order: ``plan`` holds the chunks sorted by start
+    time, ``start_of(chunk)`` is its earliest time, ``items_of(chunk)`` yields its ``(time,
+    publish time, topic, payload)`` in any order. A chunk is opened only once every item
+    waiting is not earlier than its start (chunks overlap in time: MCAP and ROS 1 order chunks
+    by writing, not by time), so memory holds only the chunks that overlap. Ties keep chunk
+    order."""
+    heap: list = []
+    seq = k = 0
+    while k < len(plan) or heap:
+        while k < len(plan) and (not heap or start_of(plan[k]) <= heap[0][0]):
+            for t, pub, topic, data in items_of(plan[k]):
+                heapq.heappush(heap, (t, seq, pub, topic, data))
+                seq += 1
+            k += 1
+        if heap:
+            t, _, pub, topic, data = heapq.heappop(heap)
+            yield t, pub, topic, data
 
 
 def first_line(e: BaseException) -> str:

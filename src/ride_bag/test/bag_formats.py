@@ -6,7 +6,9 @@ reader under test."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import io
 from pathlib import Path
 import shutil
 
@@ -251,3 +253,12 @@ def rosbags_counts(path) -> dict[str, tuple[int, int, int]]:
             o[0] += 1
             o[1], o[2] = min(o[1], t), max(o[2], t)
     return {k: tuple(v) for k, v in out.items()}
+
+
+def cli(*args):
+    """``ridecomfort`` in this process (its error handling included): status, stdout, stderr."""
+    from ridecomfort.cli import main
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        status = main([str(a) for a in args])
+    return status, out.getvalue(), err.getvalue()

@@ -7,8 +7,6 @@ bag); and the one-line answer for files that are no bag."""
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 from pathlib import Path
 import shutil
@@ -19,7 +17,7 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message
 
-from bag_formats import IMU_TOPIC, JOINTS, JS_TOPIC, ODOM_TOPIC, drive, rosbags_counts, write_ros1, \
+from bag_formats import IMU_TOPIC, JOINTS, JS_TOPIC, ODOM_TOPIC, cli, drive, rosbags_counts, write_ros1, \
     write_split_sqlite, write_sqlite
 from ride_bag import BagReader, CorruptBagError, NotABagError, UnsupportedBagError
 
@@ -48,15 +46,6 @@ def bags(tmp_path_factory) -> dict[str, Path]:
         out['sqlite3' + suffix] = write_sqlite(d / f'sqlite3{suffix}', D, comp)
         out['split' + suffix] = write_split_sqlite(d / f'split{suffix}', D, comp)
     return out
-
-
-def cli(*args):
-    """``ridecomfort`` in this process (its error handling included): status, stdout, stderr."""
-    from ridecomfort.cli import main
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        status = main([str(a) for a in args])
-    return status, out.getvalue(), err.getvalue()
 
 
 def assert_drive(r: BagReader, d=D, n_imu: int | None = None):

@@ -6,7 +6,6 @@ exit status 2; never a traceback, never a hang (each run is bounded by an alarm)
 from __future__ import annotations
 
 import contextlib
-import io
 import json
 import math
 from pathlib import Path
@@ -18,7 +17,7 @@ import struct
 from hypothesis import HealthCheck, given, settings, strategies as st
 import pytest
 
-from bag_formats import IMU_TOPIC, drive, write_ros1, write_sqlite
+from bag_formats import IMU_TOPIC, cli, drive, write_ros1, write_sqlite
 from ride_bag import BagError, BagReader
 
 SETTINGS = settings(max_examples=12, deadline=None,
@@ -56,18 +55,11 @@ def bounded(seconds: float = HANG_S):
         signal.signal(signal.SIGALRM, previous)
 
 
-def cli(*args):
-    from ridecomfort.cli import main
-    out, err = io.StringIO(), io.StringIO()
-    with bounded(), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        status = main([str(a) for a in args])
-    return status, out.getvalue(), err.getvalue()
-
-
 def check_contract(path: Path, must_report: bool = False):
     """bag info and bag analyze: a result or one line with status 2; ``must_report``: damage the
     reader can see (a cut ROS 1 bag loses its index), so a result must list it."""
-    status, out, err = cli('bag', 'info', path, '--json')
+    with bounded():
+        status, out, err = cli('bag', 'info', path, '--json')
     assert 'Traceback' not in err, err
     if status == 2:
         assert out == '' and err.count('\n') == 1, err
@@ -76,7 +68,8 @@ def check_contract(path: Path, must_report: bool = False):
         info = json.loads(out)
         if must_report:
             assert not info['complete'] and info['problems'], info
-    status, out, err = cli('bag', 'analyze', path, '--json')
+    with bounded():
+        status, out, err = cli('bag', 'analyze', path, '--json')
     assert 'Traceback' not in err, err
     assert status in (0, 2), err
     if status == 2:
