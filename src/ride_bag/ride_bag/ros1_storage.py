@@ -177,8 +177,17 @@ class Ros1Storage(Storage):
             conn_count = _int(fields, 'conn_count', 4)
             chunk_count = _int(fields, 'chunk_count', 4)
         except (ValueError, EOFError, struct.error) as e:
-            raise CorruptBagError(f'{self.path}: ROS 1 bag with a damaged bag header ({first_line(e)})'
-                                  ) from None
+            first = self._resync(len(ROS1_MAGIC))
+            if first is None:
+                raise CorruptBagError(f'{self.path}: a ROS 1 bag (format 2.0) of {self.size:,} bytes whose bag '
+                                      f'header is cut or damaged ({first_line(e)}) and that holds no readable '
+                                      f'chunk') from None
+            self.report(f'{self.path.name}: its bag header is damaged ({first_line(e)}); scanned from the '
+                        f'first chunk, byte {first}')
+            self._data_start = first
+            self.indexed = False
+            self._scan()
+            return
         self.encryptor = _text(fields, 'encryptor')
         if self.encryptor:
             raise UnsupportedBagError(f'{self.path}: an encrypted ROS 1 bag ({self.encryptor}): '

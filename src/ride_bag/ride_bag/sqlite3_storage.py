@@ -80,7 +80,8 @@ class Sqlite3Storage(Storage):
             return (f'{self.path}: the sqlite3 database is locked ({text}): probably still being '
                     f'recorded; stop the recording or copy the file, then read it')
         if 'not a database' in text:
-            return f'{self.path}: not an SQLite database after all ({text})'
+            return (f'{self.path}: an SQLite database whose header is damaged ({text}): nothing in it '
+                    f'can be reached')
         return (f'{self.path}: the sqlite3 database is damaged ({text}): the recording probably '
                 f'crashed; its rows cannot be reached')
 

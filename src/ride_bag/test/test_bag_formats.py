@@ -207,6 +207,37 @@ def test_older_sqlite_schemas_without_metadata_yaml(bags, tmp_path, version):
         assert_drive(r)
 
 
+@pytest.mark.parametrize('version', [1, 2, 3, 4, 5])
+def test_early_metadata_yaml_versions_with_sqlite3(bags, tmp_path, version):
+    """metadata.yaml as Dashing to Humble wrote it (no QoS before 4, no compression keys before
+    3, no files list before 5) beside the matching database."""
+    path = _older_schema(bags['sqlite3'], tmp_path / f'm{version}', 1 if version < 4 else 2)
+    topics = '\n'.join(f"""    - topic_metadata:
+        name: {name}
+        type: {type_name}
+        serialization_format: cdr{chr(10) + '        offered_qos_profiles: ""' if version >= 4 else ''}
+      message_count: {n}""" for name, type_name, n in (
+        (IMU_TOPIC, 'sensor_msgs/msg/Imu', D.imu_log.size), (JS_TOPIC, 'sensor_msgs/msg/JointState', D.js_log.size),
+        (ODOM_TOPIC, 'nav_msgs/msg/Odometry', D.odom_log.size)))
+    (path / 'metadata.yaml').write_text(f"""rosbag2_bagfile_information:
+  version: {version}
+  storage_identifier: sqlite3
+  relative_file_paths:
+    - {path.name}_0.db3
+  duration:
+    nanoseconds: {D.end_ns - D.start_ns}
+  starting_time:
+    nanoseconds_since_epoch: {D.start_ns}
+  message_count: {D.message_count}
+  topics_with_message_count:
+{topics}
+""" + ('  compression_format: ""\n  compression_mode: ""\n' if version >= 3 else ''))
+    with BagReader(path) as r:
+        assert r.kind == 'directory' and r.metadata.version == version
+        assert r.complete and not r.problems, r.problems
+        assert_drive(r)
+
+
 def test_bare_db3_and_compressed_files(bags, tmp_path):
     bare = next(bags['sqlite3'].glob('*.db3'))
     zstd = next(bags['sqlite3_file'].glob('*.zstd'))
