@@ -495,8 +495,9 @@ def file_cases(f: Files) -> list[Case]:
              ('metadata.yaml with a number for the file list',
               variant('bag_meta7', meta='rosbag2_bagfile_information: {version: 9, storage_identifier: mcap, '
                                         'relative_file_paths: 7}')[0], 'either', not_complete),
-             ('metadata.yaml naming sqlite3', variant('bag_metasql', meta='rosbag2_bagfile_information: '
-                                                      '{version: 9, storage_identifier: sqlite3}')[0], 'error', None)]
+             ('metadata.yaml naming sqlite3 beside .mcap files',
+              variant('bag_metasql', meta='rosbag2_bagfile_information: {version: 9, storage_identifier: '
+                                          'sqlite3}')[0], 'either', not_complete)]
     sql = f.root / 'bag_sqlite'
     sql.mkdir()
     (sql / 'bag_0.db3').write_bytes(b'SQLite format 3\0')

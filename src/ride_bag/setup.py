@@ -19,7 +19,8 @@ setup(
     extras_require={'test': ['pytest']},
     maintainer='Ride comfort toolkit maintainers',
     maintainer_email='ridecomfort@example.com',
-    description='rosbag2-compatible MCAP bags: writer, reader (fast IMU path), recorder and player nodes.',
+    description='rosbag2-compatible MCAP bags: writer, recorder and player nodes; a reader of rosbag2 '
+                'MCAP and sqlite3 and of ROS 1 bags (fast Imu, JointState, Odometry paths).',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

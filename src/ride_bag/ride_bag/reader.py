@@ -342,6 +342,9 @@ class BagReader:
         meta = self.metadata
         if meta is None or not self._storages:
             return
+        if meta.storage_identifier and meta.storage_identifier != self.storage:
+            self._problem(f'{self.path}: metadata.yaml says storage {meta.storage_identifier}, the files '
+                          f'are {self.storage} (read as they are)')
         if meta.message_count and meta.message_count != self.message_count:
             self._problem(f'{self.path}: metadata.yaml says {meta.message_count} messages, the files '
                           f'hold {self.message_count}')

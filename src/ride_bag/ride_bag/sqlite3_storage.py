@@ -9,10 +9,11 @@ timestamp, data)`` and ``topics(id, name, type, serialization_format[, offered_q
 compressed one by one (rosbag2 ``MESSAGE`` mode, zstd frames) are decompressed on reading;
 ``timestamp`` is the receive time, so log and publish time are the same.
 
-Opening never writes beside the file: read-only (``mode=ro``) when a write-ahead log holds
-rows not yet in the file (else they would be missed; a read-only directory gets a temporary
-copy), ``immutable=1`` otherwise, so that a file still being recorded is read as it stands (a
-half-written transaction shows as damage, and is reported as such). A damaged
+Opening is ``immutable=1`` (no lock, nothing written beside the file), so that
+a file still being recorded is read as it stands (a half-written transaction shows as damage,
+and is reported as such); only when a write-ahead log holds rows not yet in the file (else they
+would be missed) read-only ``mode=ro``, for which SQLite creates the ``-shm`` index beside a
+WAL file that lacks one (a read-only directory gets a temporary copy instead). A damaged
 table is scanned around its unreadable pages (rows skipped and listed), so that everything
 readable is read. The connection is not bound to the thread that opened it (the player reads
 in its worker thread), and is used by one thread at a time.
