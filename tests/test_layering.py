@@ -38,7 +38,7 @@ ROSDEP = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-y
           'matplotlib': 'python3-matplotlib', 'zstandard': 'python3-zstandard', 'lz4': 'python3-lz4'}
 #: Modules installed from pip (pinned in requirements.txt) that have no rosdep key; the
 #: package.xml says so in a comment.
-PIP_ONLY = {'mcap', 'numba', 'dask', 'distributed', 'pyarrow', 'foxglove', 'launch', 'launch_ros'}
+PIP_ONLY = {'mcap', 'rosbags', 'numba', 'dask', 'distributed', 'pyarrow', 'foxglove', 'launch', 'launch_ros'}
 STDLIB = set(sys.stdlib_module_names)
 #: Modules that are ROS nodes or use rclpy by design.
 ROS_MODULES = ('_node', 'ridecomfort_ros.runtime', 'ridecomfort_ros.queued', 'ridecomfort_ros.testing',
