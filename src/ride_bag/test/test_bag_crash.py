@@ -279,7 +279,7 @@ def test_repair_leaves_out_a_corrupt_chunk_and_keeps_the_rest(tmp_path):
     (f,) = src.glob('*.mcap')
     data = bytearray(f.read_bytes())
     with BagReader(src) as r:
-        second = r._files[0].chunks[1]
+        second = r._storages[0].file.chunks[1]
     data[second.records_offset + 40] ^= 0xFF                  # flips a byte inside chunk 2
     f.write_bytes(bytes(data))
     result = repair_bag(src, tmp_path / 'fixed')
