@@ -1,0 +1,410 @@
+"""Where users wait: node start-up, graph start-up and CLI latency, each beside its reference.
+
+Side by side in one run, round-robin (the machine's load hits both alike), medians:
+
+- **nodes**: each node as the graph starts it (its console script, the parameter files of
+  ``config/``), exec until it is *ready* as seen from outside over DDS: its first output heard
+  by a probe node in this process, which is only possible once its publishers, subscriptions,
+  services or action server exist, its parameters are checked and its first input is handled.
+  The road: the first ``road/profile`` block; the vehicle: the first seat Imu after the probe's
+  road blocks; the comfort monitor and the recorder: the first ``~/progress`` after the probe's
+  seat Imus; the optimiser: its answer to an ``~/optimize`` goal; the player: the first message
+  of a small bag (``wait_for_subscribers: 1``). Against the node's minimal rclpy twin
+  (``benchmarks/minimal_nodes.py``: the same publishers, subscriptions, services and action
+  server, the plain rclpy idiom, no numerics). Also printed: the node module's import alone (a
+  fresh interpreter) and the fixed sleeps of the start-up handshake;
+- **graph**: ``ridecomfort graph --length-m 100 --json``'s ``drive.startup_s`` (processes
+  starting, discovery, the handshake, until the road's first sample) against five minimal
+  rclpy nodes started together until all five are heard;
+- **cli**: ``ridecomfort params --json``, ``modes``, ``frf``, ``bag info``, ``--help`` against
+  ``python -c "import numpy"``; ``ridecomfort optimize --json`` against ``python -c "import
+  scipy.optimize"``; run as from a user's shell (the ROS wheels' bootstrap re-executes every
+  fresh interpreter once, the references' too).
+
+Targets (issue 26): every node and the graph within 1.5x of their references, the light verbs
+under 1.5x numpy's import, ``optimize`` under 1.5x scipy.optimize's.
+
+    .venv/bin/python benchmarks/bench_startup.py [--repeats 5] [--only nodes,graph,cli]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
+
+import numpy as np  # noqa: E402
+import rclpy  # noqa: E402
+from rclpy.action import ActionClient  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.signals import SignalHandlerOptions  # noqa: E402
+from rclpy.subscription import Subscription  # noqa: E402
+from ride_bag.encode import imu_messages, path_message  # noqa: E402
+from ride_comfort_interfaces.action import Optimize  # noqa: E402
+from ridecomfort.graph.definition import NODES  # noqa: E402
+from ridecomfort.graph.processes import RideGraph, executable  # noqa: E402
+from ridecomfort_ros import contract  # noqa: E402
+from ridecomfort_ros.transport import configure_transport  # noqa: E402
+from sensor_msgs.msg import Imu  # noqa: E402
+from std_msgs.msg import Header  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+PYTHON = sys.executable
+BIN = Path(sys.executable).parent
+TARGET = 1.5
+ROLES = ('road', 'vehicle', 'comfort', 'optimizer', 'recorder', 'player')
+READY_TIMEOUT_S = 60.0
+#: The fixed sleeps of the start-up handshake (module, constant), reported where they exist.
+HANDSHAKE_SLEEPS = (('road_profile.road_node', 'DISCOVERY_SETTLE_S'), ('halfcar_model.vehicle_node', 'SETTLE_S'))
+#: The probe's streams: 200 Hz of ride, published at 5x real time in blocks.
+FS_HZ, SPEED = 200.0, 30 / 3.6
+BLOCK, PERIOD_S = 50, 0.05
+
+
+def node_env() -> dict:
+    env = {**os.environ, 'PYTHONUNBUFFERED': '1'}
+    configure_transport(env)
+    return env
+
+
+def shell_env() -> dict:
+    """The environment of a user's shell: without what the ROS wheels' bootstrap set for this
+    interpreter (a fresh ``ridecomfort`` from a shell re-executes itself once to set it)."""
+    env = dict(os.environ)
+    for name in ('_ROS_WHEELS_BOOTSTRAP_COMPLETE', 'LD_LIBRARY_PATH'):
+        env.pop(name, None)
+    return env
+
+
+class Probe:
+    """A node in this process, spun in a thread, that stimulates the node under test and
+    notes when its first answer arrives."""
+
+    def __init__(self):
+        self.context = Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = Node('startup_probe', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self):
+        while self.context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:                # an entity destroyed under the executor's feet
+                if not self.context.ok():
+                    return
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+        self._thread.join(5)
+
+
+class Stimulus:
+    """What the probe does for one role: entities created before the node starts, ``hit()``
+    called on the node's first answer, everything destroyed after."""
+
+    def __init__(self, probe: Probe, role: str):
+        self.node = probe.node
+        self.ready_at: float | None = None
+        self.event = threading.Event()
+        self.entities: list = []
+        self.timers: list = []
+        self.client = None
+        self.k = 0
+        getattr(self, f'_{role}')()
+
+    def hit(self, *_):
+        if self.ready_at is None:
+            self.ready_at = time.perf_counter()
+            self.event.set()
+
+    def _sub(self, cls, topic, qos):
+        self.entities.append(self.node.create_subscription(cls, topic, self.hit, qos, raw=True))
+
+    def _pub(self, cls, topic, qos):
+        pub = self.node.create_publisher(cls, topic, qos)
+        self.entities.append(pub)
+        return pub
+
+    def _every(self, period, fn):
+        self.timers.append(self.node.create_timer(period, fn))
+
+    def _imu_stream(self):
+        pub = self._pub(Imu, '/' + contract.SEAT_IMU, contract.STREAM_QOS)
+
+        def tick():
+            stamps = ((1.0 + (self.k + np.arange(BLOCK)) / FS_HZ) * 1e9).astype(np.int64)
+            self.k += BLOCK
+            for data in imu_messages(stamps, np.tile([0.0, 0.0, contract.GRAVITY], (BLOCK, 1))):
+                pub.publish(data)
+        self._every(PERIOD_S, tick)
+
+    def _road(self):
+        from nav_msgs.msg import Path as PathMsg
+        self._sub(PathMsg, '/' + contract.ROAD_PROFILE, contract.ROAD_QOS)
+
+    def _vehicle(self):
+        from nav_msgs.msg import Path as PathMsg
+        self._sub(Imu, '/' + contract.SEAT_IMU, contract.STREAM_QOS)
+        pub = self._pub(PathMsg, '/' + contract.ROAD_PROFILE, contract.ROAD_QOS)
+        rng = np.random.default_rng(0)
+
+        def tick():
+            k = self.k + np.arange(BLOCK)
+            self.k += BLOCK
+            position = np.column_stack([k * SPEED / FS_HZ, np.zeros(BLOCK), 0.01 * rng.standard_normal(BLOCK)])
+            pub.publish(path_message((k / FS_HZ * 1e9).astype(np.int64), position))
+        self._every(PERIOD_S, tick)
+
+    def _comfort(self):
+        self._sub(Header, '/comfort_eval/progress', contract.PROGRESS_QOS)
+        self._imu_stream()
+
+    def _recorder(self):
+        self._sub(Header, '/bag_recorder/progress', contract.PROGRESS_QOS)
+        self._imu_stream()
+
+    def _player(self):
+        self._sub(Imu, '/' + contract.SEAT_IMU, contract.STREAM_QOS)
+
+    def _optimizer(self):
+        self.client = ActionClient(self.node, Optimize, '/suspension_optimizer/optimize')
+        self.sent = False
+
+        def tick():
+            if not self.sent and self.client.server_is_ready():
+                self.sent = True
+                self.client.send_goal_async(Optimize.Goal()).add_done_callback(self.hit)
+        self._every(0.005, tick)
+
+    def close(self):
+        for timer in self.timers:
+            self.node.destroy_timer(timer)
+        if self.client is not None:
+            self.client.destroy()
+        for entity in self.entities:
+            if isinstance(entity, Subscription):
+                self.node.destroy_subscription(entity)
+            else:
+                self.node.destroy_publisher(entity)
+
+
+def stop(proc: subprocess.Popen):
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def time_ready(probe: Probe, role: str, argv: list[str], log: Path) -> float:
+    """Exec of ``argv`` until the probe hears the node's first answer, s."""
+    stimulus = Stimulus(probe, role)
+    try:
+        with open(log, 'ab') as out:
+            t0 = time.perf_counter()
+            proc = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, env=node_env())
+        try:
+            if not stimulus.event.wait(READY_TIMEOUT_S):
+                raise SystemExit(f'{role}: not ready within {READY_TIMEOUT_S:g} s ({" ".join(argv)}; log {log})')
+        finally:
+            stop(proc)
+        return stimulus.ready_at - t0
+    finally:
+        stimulus.close()
+
+
+def write_bag(path: Path, seconds: float = 5.0):
+    """A small bag of the seat Imu at 200 Hz (the player's input)."""
+    from ride_bag.writer import BagWriter
+    n = int(seconds * FS_HZ)
+    stamps = ((1.0 + np.arange(n) / FS_HZ) * 1e9).astype(np.int64)
+    with BagWriter(path) as writer:
+        writer.add_topic('/' + contract.SEAT_IMU, 'sensor_msgs/msg/Imu')
+        for t, data in zip(stamps, imu_messages(stamps, np.tile([0.0, 0.0, contract.GRAVITY], (n, 1)))):
+            writer.write('/' + contract.SEAT_IMU, data, int(t))
+
+
+def node_commands(tmp: Path, bag: Path, run: int) -> dict[str, list[str]]:
+    graph = RideGraph(tmp / 'params')
+    commands = {role: graph.command(role) for role in ('road', 'vehicle', 'comfort', 'optimizer')}
+    commands['recorder'] = graph.command('recorder', {'output': str(tmp / f'rec{run}')}, label=f'rec{run}')
+    commands['player'] = [executable('ride_bag', 'bag_player_node'), '--ros-args', '-p', f'bag:={bag}',
+                          '-p', 'wait_for_subscribers:=1']
+    return commands
+
+
+def import_time(module: str, repeats: int) -> float:
+    return median_run([PYTHON, '-c', f'import {module}'], repeats, node_env())
+
+
+def median_run(argv, repeats: int, env: dict) -> float:
+    return statistics.median(run_once(argv, env) for _ in range(repeats))
+
+
+def run_once(argv, env: dict) -> float:
+    t0 = time.perf_counter()
+    proc = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env, timeout=600)
+    elapsed = time.perf_counter() - t0
+    if proc.returncode:
+        raise SystemExit(f'{" ".join(map(str, argv))} failed ({proc.returncode}): {proc.stderr.decode()[-400:]}')
+    return elapsed
+
+
+def handshake_sleeps() -> str:
+    import importlib
+    found = []
+    for module, name in HANDSHAKE_SLEEPS:
+        value = getattr(importlib.import_module(module), name, None)
+        if value:
+            found.append(f'{module}.{name} = {value:g} s')
+    return ', '.join(found) or 'none'
+
+
+def bench_nodes(repeats: int, tmp: Path):
+    bag = tmp / 'bag'
+    write_bag(bag)
+    probe = Probe()
+    times = {role: {'ours': [], 'twin': []} for role in ROLES}
+    try:
+        for run in range(repeats):
+            commands = node_commands(tmp, bag, run)
+            for role in ROLES:
+                twin = [PYTHON, str(HERE / 'minimal_nodes.py'), role]
+                pair = [('ours', commands[role]), ('twin', twin)]
+                for which, argv in (pair if run % 2 == 0 else pair[::-1]):
+                    times[role][which].append(time_ready(probe, role, argv, tmp / f'{role}-{which}.log'))
+    finally:
+        probe.close()
+    modules = {role: (NODES[role].node_class.partition(':')[0] if role in NODES else 'ride_bag.player_node')
+               for role in ROLES}
+    print(f'nodes: exec -> ready over DDS, median of {repeats}; target {TARGET:g}x the minimal twin')
+    print(f'  {"node":<28}{"ours s":>8}{"twin s":>8}{"ratio":>8}{"import s":>10}')
+    for role in ROLES:
+        ours, twin = statistics.median(times[role]['ours']), statistics.median(times[role]['twin'])
+        name = NODES[role].executable if role in NODES else 'bag_player_node'
+        print(f'  {name:<28}{ours:8.2f}{twin:8.2f}{ours / twin:7.2f}x{import_time(modules[role], repeats):10.2f}'
+              f'   (ours {" ".join(f"{t:.2f}" for t in times[role]["ours"])})')
+    print(f'  fixed sleeps in the start-up handshake: {handshake_sleeps()}')
+
+
+def bench_graph(repeats: int, tmp: Path):
+    probe = Probe()
+    graph_startup, graph_wall, twin_times = [], [], []
+    try:
+        for run in range(repeats):
+            out = tmp / f'graph{run}'
+            t0 = time.perf_counter()
+            proc = subprocess.run([str(BIN / 'ridecomfort'), 'graph', '--length-m', '100', '--json', '--out', str(out)],
+                                  capture_output=True, text=True, env=node_env(), timeout=600)
+            graph_wall.append(time.perf_counter() - t0)
+            if proc.returncode:
+                raise SystemExit(f'graph failed: {proc.stderr.strip()[-400:]}')
+            graph_startup.append(json.loads(proc.stdout)['drives']['drive']['drive']['startup_s'])
+            twin_times.append(five_twins(probe, tmp, run))
+    finally:
+        probe.close()
+    ours, twin = statistics.median(graph_startup), statistics.median(twin_times)
+    print(f'graph: ridecomfort graph --length-m 100, drive.startup_s, median of {repeats}; target {TARGET:g}x')
+    print(f'  {"ridecomfort graph startup_s":<34}{ours:8.2f} s  (runs {" ".join(f"{t:.2f}" for t in graph_startup)}; '
+          f'whole command {statistics.median(graph_wall):.2f} s)')
+    print(f'  {"five minimal nodes, all heard":<34}{twin:8.2f} s')
+    print(f'  ratio {ours / twin:.2f}x')
+
+
+def five_twins(probe: Probe, tmp: Path, run: int) -> float:
+    heard: dict[str, float] = {}
+    names = [f'twin{i}' for i in range(5)]
+    done = threading.Event()
+    subs = []
+    for name in names:
+        def on_hello(data, name=name):
+            heard.setdefault(name, time.perf_counter())
+            if len(heard) == len(names):
+                done.set()
+        subs.append(probe.node.create_subscription(Header, f'/{name}/hello', on_hello, 10, raw=True))
+    procs = []
+    try:
+        t0 = time.perf_counter()
+        with open(tmp / f'twins{run}.log', 'ab') as out:
+            procs = [subprocess.Popen([PYTHON, str(HERE / 'minimal_nodes.py'), 'hello', name], stdout=out,
+                                      stderr=subprocess.STDOUT, env=node_env()) for name in names]
+        if not done.wait(READY_TIMEOUT_S):
+            raise SystemExit(f'five minimal nodes: not all heard within {READY_TIMEOUT_S:g} s')
+        return max(heard.values()) - t0
+    finally:
+        for proc in procs:
+            stop(proc)
+        for sub in subs:
+            probe.node.destroy_subscription(sub)
+
+
+def bench_cli(repeats: int, tmp: Path):
+    bag = tmp / 'cli-bag'
+    write_bag(bag, 1.0)
+    rc = str(BIN / 'ridecomfort')
+    light = {
+        'ridecomfort params --json': [rc, 'params', '--json'],
+        'ridecomfort modes': [rc, 'modes'],
+        'ridecomfort frf': [rc, 'frf', '--speed-kmh', '30', '--freqs', '1,2,5'],
+        'ridecomfort bag info': [rc, 'bag', 'info', str(bag)],
+        'ridecomfort --help': [rc, '--help'],
+    }
+    heavy = {'ridecomfort optimize --json': [rc, 'optimize', '--json']}
+    numpy_ref, scipy_ref = [PYTHON, '-c', 'import numpy'], [PYTHON, '-c', 'import scipy.optimize']
+    commands = {'numpy': numpy_ref, 'scipy.optimize': scipy_ref, **light, **heavy}
+    env = shell_env()
+    for argv in commands.values():
+        run_once(argv, env)                          # warm the file cache (and numba's, .pyc)
+    times = {name: [] for name in commands}
+    for _ in range(repeats):
+        for name, argv in commands.items():
+            times[name].append(run_once(argv, env))
+    med = {name: statistics.median(t) for name, t in times.items()}
+    print(f'cli: wall time of the command from a shell, median of {repeats}; target under {TARGET:g}x the reference')
+    print(f'  {"python -c \"import numpy\"":<34}{med["numpy"]:7.3f} s')
+    for name in light:
+        print(f'  {name:<34}{med[name]:7.3f} s  {med[name] / med["numpy"]:5.2f}x numpy')
+    print(f'  {"python -c \"import scipy.optimize\"":<34}{med["scipy.optimize"]:7.3f} s')
+    for name in heavy:
+        print(f'  {name:<34}{med[name]:7.3f} s  {med[name] / med["scipy.optimize"]:5.2f}x scipy.optimize')
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--repeats', type=int, default=5)
+    parser.add_argument('--only', default='nodes,graph,cli', help='comma-separated: nodes, graph, cli')
+    args = parser.parse_args()
+    configure_transport()
+    load = os.getloadavg()
+    print(f'load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores; '
+          f'ROS_DOMAIN_ID {os.environ["ROS_DOMAIN_ID"]}')
+    sections = {'nodes': bench_nodes, 'graph': bench_graph, 'cli': bench_cli}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in args.only.split(','):
+            sections[name.strip()](args.repeats, Path(tmp))
+    load = os.getloadavg()
+    print(f'load average at the end {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}')
+
+
+if __name__ == '__main__':
+    main()
