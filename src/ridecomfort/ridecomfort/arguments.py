@@ -16,9 +16,11 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from typing import TYPE_CHECKING
 
-from road_profile.iso8608 import RoadSpectrum
-from road_profile.roads import RoadSource, parse_road
+if TYPE_CHECKING:                        # imported where used: `ridecomfort --help` needs no numpy
+    from road_profile.iso8608 import RoadSpectrum
+    from road_profile.roads import RoadSource
 
 EXIT_USAGE = 2
 #: Fastest driving speed the CLI accepts, km/h.
@@ -184,12 +186,17 @@ def vehicle_label(args) -> str:
     return ' + '.join(args.vehicle) if args.vehicle else 'config/emorv.yaml'
 
 
+def _parse_road(text: str) -> RoadSource:
+    from road_profile.roads import parse_road
+    return parse_road(text)
+
+
 class _Road(argparse.Action):
     """``--road iso:CLASS|FILE``."""
 
     def __call__(self, parser, namespace, values, option_string=None):
         try:
-            setattr(namespace, 'road', parse_road(values))
+            setattr(namespace, 'road', _parse_road(values))
         except ValueError as exc:
             parser.error(f'argument {option_string}: {exc}')
 
@@ -199,7 +206,7 @@ class _DeprecatedRoadClass(argparse.Action):
 
     def __call__(self, parser, namespace, values, option_string=None):
         try:
-            source = parse_road(f'iso:{values}')
+            source = _parse_road(f'iso:{values}')
         except ValueError as exc:
             parser.error(f'argument {option_string}: {exc}')
         print(f'{parser.prog}: warning: {option_string} {values} is deprecated; use --road iso:{source.what}',
@@ -216,7 +223,7 @@ def add_road_option(p: argparse.ArgumentParser, default: str | None = 'iso:C', f
     for flag in deprecated:
         p.add_argument(flag, action=_DeprecatedRoadClass, dest='road', metavar='CLASS',
                        help='deprecated: --road iso:CLASS')
-    p.set_defaults(road=parse_road(default) if default else None)
+    p.set_defaults(road=_parse_road(default) if default else None)
 
 
 def iso_road_only(road: RoadSource, command: str) -> str:
@@ -236,6 +243,7 @@ def add_spectrum_options(p: argparse.ArgumentParser):
 def spectrum_from_args(args) -> tuple[RoadSpectrum, dict]:
     """The ISO 8608 spectrum of ``--gd``/``--w``, else of ``--road``: a class's nominal spectrum,
     or the spectrum fitted to a profile FILE (free w). With its description."""
+    from road_profile.iso8608 import RoadSpectrum
     w = 2.0 if args.w is None else args.w
     if args.gd is not None:
         spectrum = RoadSpectrum(args.gd, w)

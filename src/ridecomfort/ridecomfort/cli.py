@@ -6,6 +6,10 @@ human table). Another package adds a verb the same way through the ``ridecomfort
 entry-point group (name = verb, value = its ``register``). The handlers are thin: the work is library calls
 (:mod:`halfcar_model.ride`, :mod:`comfort_eval.assess`, :mod:`suspension_optimizer.optimize`, ...).
 
+A command imports only its own verb: the built-in verbs are listed with their one-line help in
+:data:`ridecomfort.commands.VERBS`, and the installed packages' entry points are read only for
+a verb that is not built in, or for the list of all verbs (``--help``).
+
 Errors in the user's input (``ValueError``, ``OSError``) print one line and exit with status 2;
 set ``RIDECOMFORT_DEBUG=1`` to see the traceback instead. Warnings of the numerical libraries
 never reach the terminal beside such a line (they are turned into the one-line error or dropped).
@@ -14,34 +18,54 @@ never reach the terminal beside such a line (they are turned into the one-line e
 from __future__ import annotations
 
 from importlib import import_module
-from importlib.metadata import entry_points
 import os
-import pkgutil
 import sys
 import warnings
 
-from . import commands
 from .arguments import EXIT_USAGE, OneLineParser
-from .jsonio import print_result
+from .commands import VERBS
+
+#: The entry-point group through which other packages add verbs.
+ENTRY_POINT_GROUP = 'ridecomfort.commands'
 
 
-def build_parser() -> OneLineParser:
+def _plugin_registers() -> dict:
+    """Other packages' verbs (name -> register), built-in names excepted. Reading the installed
+    distributions' entry points takes a while: only a verb that is not built in, or the whole
+    parser, pays for it."""
+    from importlib.metadata import entry_points
+    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP) if ep.name not in VERBS}
+
+
+def build_parser(only: str | None = None) -> OneLineParser:
+    """The parser of every verb; with ``only`` (a built-in verb), that verb's full parser and a
+    one-line entry for each other built-in verb, so a command imports its own verb's module only."""
     parser = OneLineParser(
         prog='ridecomfort',
         description='Ride comfort of a 5-DOF half-car with seat: model, roads, ISO 2631 evaluation, '
                     'optimisation, bags and reports.')
     sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True, parser_class=OneLineParser)
-    registers = {name: import_module(f'{commands.__name__}.{name}').register
-                 for _, name, _ in pkgutil.iter_modules(commands.__path__) if not name.startswith('_')}
-    for ep in entry_points(group='ridecomfort.commands'):
-        registers.setdefault(ep.name, ep.load())
-    for name in sorted(registers):
-        registers[name](sub)
+    plugins = {} if only in VERBS else _plugin_registers()
+    for name in sorted({*VERBS, *plugins}):
+        if name in plugins:
+            plugins[name].load()(sub)
+        elif only is None or name == only:
+            import_module(f'{__package__}.commands.{name}').register(sub)
+        else:
+            sub.add_parser(name, help=VERBS[name], add_help=False)
     return parser
 
 
+def _verb(argv) -> str | None:
+    """The verb of a command line, if it names a built-in one (the top level has no options
+    but --help)."""
+    first = next((arg for arg in argv if not arg.startswith('-')), None)
+    return first if first in VERBS else None
+
+
 def main(argv=None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(only=_verb(argv) or '')
     args = parser.parse_args(argv)
     debug = bool(os.environ.get('RIDECOMFORT_DEBUG'))
     try:
@@ -63,6 +87,7 @@ def main(argv=None) -> int:
         return 130
     if result is None:
         return 0
+    from .jsonio import print_result      # numpy: not for --help
     return print_result(result, getattr(args, 'json', False), getattr(args, 'render', None))
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from comfort_eval.safety import ALLOWABLE_TRAVEL
 
+from . import VERBS
 from ..arguments import add_cluster_options, add_json_option, positive
 
 
@@ -129,7 +130,7 @@ def render_bag_info(info: dict) -> str:
 
 
 def register(sub):
-    p = sub.add_parser('bag', help='analyse rosbag2 (MCAP) bags: ISO 2631 results from a recorded seat IMU')
+    p = sub.add_parser('bag', help=VERBS['bag'])
     bag = p.add_subparsers(dest='bag_command', metavar='SUBCOMMAND', required=True)
     a = bag.add_parser('analyze', help='ISO 2631-1 evaluation of the seat Imu in a bag, RDL and deflection',
                        description='Reads a rosbag2 directory or a bare (even unfinished) .mcap: per-topic counts '

@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import math
 
+from . import VERBS
 from ..arguments import add_json_option, shown
 from ..jsonio import fmt, table
 
@@ -134,7 +135,7 @@ def render_evaluate(r) -> str:
 
 
 def register(sub):
-    p = sub.add_parser('evaluate', help='ISO 2631-1 evaluation of an acceleration time series (CSV)',
+    p = sub.add_parser('evaluate', help=VERBS['evaluate'],
                        description='a_w, MTVV, VDV, crest factor and the Annex C comfort reactions of an '
                                    'acceleration record: a CSV with header time_s,accel_m_s2 (or --column '
                                    'NAME), or x/y/z columns for the vibration total value.')

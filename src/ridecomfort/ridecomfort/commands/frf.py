@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from . import VERBS
 from ..arguments import add_json_option, add_vehicle_option, frequencies, speed_kmh, vehicle_from_args
 from ..jsonio import table
 from ..pipelines import FRF_OUTPUTS, frf_table
@@ -18,7 +19,7 @@ def render_frf(result) -> str:
 
 
 def register(sub):
-    p = sub.add_parser('frf', help='frequency response magnitudes per metre of front-wheel road')
+    p = sub.add_parser('frf', help=VERBS['frf'])
     add_vehicle_option(p)
     p.add_argument('--speed-kmh', type=speed_kmh, required=True, help='driving speed, km/h (rear-wheel delay)')
     p.add_argument('--freqs', type=frequencies, required=True, help='frequencies in Hz, e.g. 1,2,5')

@@ -8,6 +8,7 @@ import sys
 
 from suspension_optimizer.problem import SETTING_BY_NAME
 
+from . import VERBS
 from ..graph.definition import namespace_of
 from ..arguments import (add_json_option, add_road_option, add_vehicle_option, number, positive, seed, speed_kmh,
                          vehicle_from_args, vehicle_label)
@@ -66,7 +67,7 @@ def render_graph(result) -> str:
 
 
 def register(sub):
-    p = sub.add_parser('graph', help='run the ROS graph as processes: drive, optionally optimise and drive again',
+    p = sub.add_parser('graph', help=VERBS['graph'],
                        description='Starts halfcar_model_node, comfort_eval_node, suspension_optimizer_node and a '
                                    'road_profile_node (and bag_recorder_node with --record) as processes with the '
                                    'parameter files of config/, drives the road and prints the comfort node\'s '

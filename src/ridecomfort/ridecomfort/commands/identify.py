@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from halfcar_model.vehicle import SUSPENSION_NAMES
 
+from . import VERBS
 from ..arguments import (
     add_drive_options,
     add_json_option,
@@ -109,7 +110,7 @@ def render_identify(result) -> str:
 def register(sub):
     p = sub.add_parser(
         'identify',
-        help='estimate vehicle parameters (default: suspension stiffness and damping) from drives',
+        help=VERBS['identify'],
         description='Over the measured road the drives went over (--road FILE): finds where each '
         'drive starts '
         "on the profile, and fits the model's response to that road to the measured channels "

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from halfcar_model.modal import axles, modes
 
+from . import VERBS
 from ..arguments import add_json_option, add_vehicle_option, vehicle_from_args
 from ..jsonio import table
 
@@ -24,7 +25,7 @@ def render_modes(result) -> str:
 
 
 def register(sub):
-    p = sub.add_parser('modes', help='modal analysis and axle natural frequencies / damping ratios')
+    p = sub.add_parser('modes', help=VERBS['modes'])
     add_vehicle_option(p)
     add_json_option(p)
     p.set_defaults(func=cmd_modes, render=render_modes)

@@ -18,6 +18,7 @@ import sys
 
 from suspension_optimizer.problem import MAX_CANDIDATES, SETTINGS
 
+from . import VERBS
 from ..arguments import (add_json_option, add_road_option, add_setting_options, add_vehicle_option,
                          number, positive, ride_rate, seed, settings_from_args, vehicle_label,
                          vehicle_model_from_args)
@@ -205,7 +206,7 @@ def render_optimize(result) -> str:
 
 
 def register(sub):
-    p = sub.add_parser('optimize', help='optimise front/rear suspension stiffness and damping',
+    p = sub.add_parser('optimize', help=VERBS['optimize'],
                        description=f'Grid sweep (grid^4 candidates, at most {MAX_CANDIDATES:,}) plus SLSQP '
                                    'refinement of k_f, k_r, c_f, c_r on the half car; the quarter-car route for '
                                    'comparison. On a terminal it shows progress and the time left.')

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from halfcar_model.vehicle import PARAMETERS
 
+from . import VERBS
 from ..arguments import add_json_option, add_vehicle_option, vehicle_from_args
 from ..jsonio import fmt, table
 
@@ -18,7 +19,7 @@ def render_params(result) -> str:
 
 
 def register(sub):
-    p = sub.add_parser('params', help='the vehicle parameters (SI), as the vehicle node reads its files',
+    p = sub.add_parser('params', help=VERBS['params'],
                        description='The 18 vehicle parameters that the node --node (default halfcar_model) '
                                    'gets from the --vehicle files, read with rcl\'s rules (/** and node-specific '
                                    'entries, later files win), validated as the node validates them.')

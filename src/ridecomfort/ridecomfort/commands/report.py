@@ -17,6 +17,7 @@ from road_profile.iso8608 import ROAD_CLASSES
 from road_profile.roads import DEFAULT_SEED
 from suspension_optimizer.problem import DEFAULT_ALPHA, SETTING_BY_NAME, SWEEP_SPEEDS_KMH
 
+from . import VERBS
 from ..arguments import (add_json_option, add_road_option, add_vehicle_option, float_list, number, positive,
                          ride_rate, seed, shown, speed_kmh)
 from ..report import validation
@@ -136,7 +137,7 @@ def render_report(result) -> str:
 
 def register(sub):
     p = sub.add_parser(
-        'report', help='the paper\'s figures and tables from one command (Markdown, HTML, JSON)',
+        'report', help=VERBS['report'],
         description='Runs the suite once (modes, road fit, optimize with sensitivity maps and speed sweep, '
                     'frequency responses, time-domain rides of the reference and the optimum, recorded bags) '
                     'and writes DIR/report.md (linking the PNG figures in DIR), DIR/report.html (the same, '

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from halfcar_model import frequency
 
+from . import VERBS
 from ..arguments import (add_json_option, add_road_option, add_spectrum_options, add_vehicle_option, band,
                          number, speed_kmh, spectrum_from_args, vehicle_from_args)
 from ..jsonio import fmt, table
@@ -40,7 +41,7 @@ def render_response(result) -> str:
 
 
 def register(sub):
-    p = sub.add_parser('response', help='frequency-domain response RMS on an ISO 8608 road')
+    p = sub.add_parser('response', help=VERBS['response'])
     add_vehicle_option(p)
     p.add_argument('--model', choices=('halfcar', 'quarter-front', 'quarter-rear'), default='halfcar')
     p.add_argument('--speed-kmh', type=speed_kmh, required=True, help='driving speed, km/h')

@@ -14,6 +14,7 @@ import sys
 
 from road_profile.iso8608 import CLASSIFICATION_BAND, RoadSpectrum
 
+from . import VERBS
 from ..arguments import (add_envelope_option, add_json_option, add_processing_options, add_road_option,
                          add_spectrum_options, iso_road_only, positive, seed, spatial_band)
 from ..jsonio import fmt, table
@@ -87,7 +88,7 @@ def render_fit(result) -> str:
 
 
 def register(sub):
-    road = sub.add_parser('road', help='ISO 8608 roads: generate synthetic profiles, fit measured ones')
+    road = sub.add_parser('road', help=VERBS['road'])
     rsub = road.add_subparsers(dest='road_command', metavar='ROAD_COMMAND', required=True,
                                parser_class=type(road))
 

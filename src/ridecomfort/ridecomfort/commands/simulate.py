@@ -40,6 +40,7 @@ from halfcar_model.matrices import OUTPUTS
 from halfcar_model.ride import DEFAULT_ISO_DURATION_S
 from road_profile.roads import DEFAULT_SEED
 
+from . import VERBS
 from ..arguments import (MODELS, add_envelope_option, add_json_option, add_processing_options,
                          add_road_option, add_vehicle_option, positive, ride_rate, seed, speed_kmh,
                          vehicle_model_from_args)
@@ -125,7 +126,7 @@ def render_simulate(result) -> str:
 
 def register(sub):
     p = sub.add_parser(
-        'simulate', help='time-domain ride of the half-car over an ISO 8608 road or a profile file',
+        'simulate', help=VERBS['simulate'],
         description='Time-domain ride of the half-car over iso:CLASS (synthesised from --seed at spacing '
                     'v/fs, as long as the ride plus the wheelbase) or a profile FILE (de-averaged, detrended; '
                     'the whole road by default). RMS and max |x| over the whole ride. --out DIR writes '

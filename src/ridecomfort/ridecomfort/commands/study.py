@@ -7,6 +7,7 @@ from pathlib import Path
 import shlex
 import sys
 
+from . import VERBS
 from ..arguments import add_cluster_options, add_json_option
 from ..jsonio import table
 
@@ -87,7 +88,7 @@ def render_study(r: dict) -> str:
 
 def register(sub):
     p = sub.add_parser(
-        'study', help='a design study: vehicles x roads x speeds x designs on a Dask cluster',
+        'study', help=VERBS['study'],
         description='Runs the cells of SPEC.yaml (vehicles, or a base vehicle with parameter '
                     'variations; roads iso:A..H or profile files; speeds; designs reference, '
                     'quarter_car, optimum, reoptimize; method frequency, or time with seeds; see '

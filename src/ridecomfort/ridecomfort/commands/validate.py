@@ -4,6 +4,7 @@ the bag has those IMUs). The work is :mod:`ridecomfort.validation`."""
 
 from __future__ import annotations
 
+from . import VERBS
 from ..arguments import (
     add_drive_options,
     add_json_option,
@@ -105,7 +106,7 @@ def render_validate(result) -> str:
 def register(sub):
     p = sub.add_parser(
         'validate',
-        help='a recorded drive against the model over the measured (MR) and an ISO (SR) road',
+        help=VERBS['validate'],
         description='Reads the drive (seat IMU, body IMUs when present, the speed from '
         '/vehicle/state or '
         '--speed-kmh), finds where it starts on the measured road by cross-correlation, simulates '

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import sys
 
+from . import VERBS
 from ..arguments import add_json_option, number, positive
 from ..view import (DEFAULT_BACKLOG, DEFAULT_HOST, DEFAULT_PORT, ViewServer, layout_path, run_until_signal,
                     serve_bag, serve_graph)
@@ -64,7 +65,7 @@ def cmd_view(args) -> dict:
 def register(sub) -> None:
     """Add ``view`` to the ``ridecomfort`` subcommands (the ``ridecomfort.commands`` hook)."""
     p = sub.add_parser(
-        'view', help='a Foxglove WebSocket server: a bag, or the live ROS graph',
+        'view', help=VERBS['view'],
         description='Serves a bag (with its time range, play/pause/seek/speed from Foxglove) or '
                     'the running ROS graph to Foxglove over WebSocket on this machine. In '
                     'Foxglove: Open connection, Foxglove WebSocket, the printed ws:// address; '
