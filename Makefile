@@ -7,7 +7,9 @@ SETUP_INPUTS := tools/setup_venv.sh requirements.txt requirements-test.txt const
 	$(wildcard src/*/setup.py src/*/setup.cfg src/*/package.xml) \
 	tools/build_interfaces.sh tools/cmake/venv_wheel_fixups.cmake \
 	$(wildcard src/*/CMakeLists.txt src/*/msg/*.msg src/*/srv/*.srv src/*/action/*.action) \
-	$(wildcard tools/vendor/*/* tools/vendor/*/msg/*)
+	$(wildcard tools/vendor/*/* tools/vendor/*/msg/*) \
+	tools/build_kernels.py src/halfcar_model/halfcar_model/compiled.py \
+	src/halfcar_model/halfcar_model/_kernels.py $(wildcard src/suspension_optimizer/suspension_optimizer/_fused_*.py)
 
 .PHONY: setup demo test bench soak build clean
 
@@ -38,3 +40,4 @@ build: $(STAMP)
 
 clean:
 	rm -rf $(VENV) build install log
+	rm -f src/*/*/*_aot.cpython-*.so

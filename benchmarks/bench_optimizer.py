@@ -109,12 +109,12 @@ def first_call_costs(runs: int = 3) -> dict:
 def parallel_experiment(problem, designs, repeats=7):
     """Serial vs numba prange over designs, same per-design code: (ratio, bit-identical)."""
     import numba
-    from suspension_optimizer import _fused_metrics as fm
+    from suspension_optimizer import _fused_kernels as fk, _fused_metrics as fm
 
     @numba.njit(parallel=True, nogil=True, error_model='numpy', fastmath={'reassoc', 'contract'})
     def parallel_mean_squares(kf, cf, kr, cr, L, a, b, ls, Gf_inv, Gr_inv, out):
         for n in numba.prange(kf.size):
-            m0, m1, m2, m3, m4 = fm._design_mean_squares(kf[n], cf[n], kr[n], cr[n], L, a, b, ls,
+            m0, m1, m2, m3, m4 = fk._design_mean_squares(kf[n], cf[n], kr[n], cr[n], L, a, b, ls,
                                                          Gf_inv, Gr_inv)
             out[n, 0] = m0
             out[n, 1] = m1
@@ -133,7 +133,7 @@ def parallel_experiment(problem, designs, repeats=7):
     compile_s = time.perf_counter() - t0
     t_serial, t_parallel = [], []
     for _ in range(repeats):      # interleaved, so both see the same machine load
-        t_serial.append(median_time(lambda: fm._mean_squares(*args, serial), 1))
+        t_serial.append(median_time(lambda: fk._mean_squares(*args, serial), 1))
         t_parallel.append(median_time(lambda: parallel_mean_squares(*args, parallel), 1))
     return (statistics.median(t_serial) / statistics.median(t_parallel),
             bool(np.array_equal(serial, parallel)), compile_s, numba.threading_layer())

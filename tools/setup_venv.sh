@@ -56,5 +56,9 @@ done
 "${PIP[@]}" install --no-deps --no-build-isolation --force-reinstall "${pkgs[@]}"
 echo "setup: building the interface packages into $VENV"
 VENV="$VENV" bash tools/build_interfaces.sh
+# compiled code before the first run: the kernels ahead of time (no numba import at run time),
+# numba's cache of the nonlinear kernel, the sources' bytecode (tools/build_kernels.py)
+echo "setup: compiling the kernels"
+"$VENV/bin/python" tools/build_kernels.py
 touch "$VENV/.installed"
 echo "setup: ready ($VENV) in $(( SECONDS - setup_start )) s"

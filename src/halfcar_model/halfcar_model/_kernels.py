@@ -24,8 +24,10 @@ state responses of all blocks through the Markov parameters) needs ~700 multiply
 and ran 4-6x slower.
 
 Floating point: only multiply-add contraction (FMA) is allowed, no reassociation, so results
-do not depend on the vector width. Compiled once per process for one float64 signature
-(``cache=True``: later processes load the machine code from numba's cache), on first use.
+do not depend on the vector width. Built ahead of time by the set-up
+(:mod:`halfcar_model.compiled`: no numba at run time); else compiled once per process for one
+float64 signature (``cache=True``: later processes load the machine code from numba's cache),
+on first use.
 """
 
 from __future__ import annotations
@@ -176,3 +178,11 @@ def foh_kernel(modal: bool):
         return numba.njit(SIGNATURE, cache=True, nogil=True, fastmath=_FASTMATH)(fn)
     except RuntimeError:            # no writable cache location: compile for this process only
         return numba.njit(SIGNATURE, nogil=True, fastmath=_FASTMATH)(fn)
+
+
+#: The kernels by name, as :mod:`halfcar_model.compiled` loads them (built ahead of time by the
+#: set-up, or by numba): name -> (the numba dispatcher's maker, signature).
+KERNELS = {
+    'modal_foh': (lambda: foh_kernel(True), SIGNATURE),
+    'physical_foh': (lambda: foh_kernel(False), SIGNATURE),
+}

@@ -19,7 +19,8 @@ Vectorisation. A has distinct eigenvalues for any physical vehicle, so in modal 
 
 with ``b = V^-1 (lambda Gamma1 + Gamma0 - Gamma1)`` per mode and
 ``M`` collecting C, D, the tyre-damping feedthrough E (road velocity as the backward
-difference) and the shift back. A compiled kernel (numba, ``_kernels``) runs this in blocks of
+difference) and the shift back. A compiled kernel (numba, ``_kernels``; built ahead of time by the
+set-up, :mod:`.compiled`) runs this in blocks of
 :attr:`Simulator.CHUNK` samples that stay in L1 cache: the drive and the outputs are long
 vectorised loops over time, only the recursion (four fused multiply-adds per mode and sample,
 all modes interleaved) is sequential. The state carries across calls, so a ride fed block by
@@ -35,7 +36,6 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-import scipy.linalg
 
 from road_profile.wheel_inputs import wheel_input_pair
 
@@ -55,6 +55,7 @@ def discretize_foh(A: np.ndarray, B: np.ndarray, dt: float):
     blk[:n, :n] = A * dt
     blk[:n, n:n + m] = B * dt
     blk[n:n + m, n + m:] = np.eye(m)
+    import scipy.linalg             # here: a node that imports this module needs it only for a ride
     E = scipy.linalg.expm(blk)
     return E[:n, :n], E[:n, n:n + m], E[:n, n + m:]
 
@@ -64,6 +65,7 @@ def discretize_zoh(A: np.ndarray, B: np.ndarray, dt: float):
     n, m = B.shape
     blk = np.zeros((n + m, n + m))
     blk[:n, :n], blk[:n, n:] = A * dt, B * dt
+    import scipy.linalg
     E = scipy.linalg.expm(blk)
     return E[:n, :n], E[:n, n:]
 
@@ -113,8 +115,8 @@ class Simulator:
         for name in ('_transition', '_drive', '_y_map', '_x_map'):
             setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=float))
         self._G1 = G1
-        from ._kernels import foh_kernel        # numba loads on first use, not on import
-        self._kernel = foh_kernel(self.modal)
+        from .compiled import kernel            # built by the set-up, else numba on first use
+        self._kernel = kernel('halfcar_model._kernels', 'modal_foh' if self.modal else 'physical_foh')
         # kernel scratch: one chunk of z columns, one of outputs or states; rows padded off a
         # multiple of 4 KiB apart (rows loaded right after others are stored would alias)
         self._chunk = int(self.CHUNK)

@@ -67,12 +67,13 @@ def _take(x, rows, shape):
 
 @functools.cache
 def _fused_path():
-    """The compiled fused path (:mod:`._fused_metrics`), imported on first use (numba takes a
-    few tenths of a second to import); None, with a warning, where it cannot load, e.g. an
-    install with no writable directory for numba's cache: the broadcast route then gives the
-    same numbers, slower."""
+    """The compiled fused path (:mod:`._fused_metrics`), loaded on first use (built ahead of
+    time by the set-up; else numba, which takes a second to import); None, with a warning,
+    where it cannot load, e.g. an install with no writable directory for numba's cache: the
+    broadcast route then gives the same numbers, slower."""
     try:
         from . import _fused_metrics
+        _fused_metrics.kernels()
     except (ImportError, RuntimeError) as error:
         warnings.warn(f'compiled design evaluation unavailable ({error}); '
                       'using numpy broadcasting', RuntimeWarning, stacklevel=3)
