@@ -149,6 +149,7 @@ class HalfCarModelNode(Node):
         self.create_subscription(Path, self.get_parameter('road_topic').value, self._on_road, contract.ROAD_QOS,
                                  raw=True)
         self.create_service(Trigger, '~/reset', self._on_reset)
+        import scipy.linalg  # noqa: F401  the first block's discretisation: imported while discovery runs
 
         self.ride: StreamingRide | None = None
         self._last_t = -np.inf

@@ -80,7 +80,7 @@ def synthetic_road(name: str, samples: int, dx: float, seed: int = DEFAULT_SEED,
     """``samples`` samples at spacing ``dx`` (m) of a synthetic road of ISO 8608 class ``name``
     (w = 2), generated from ``seed`` by ``method`` ('spectral' or 'harmonic')."""
     from .fit import fit_profile
-    from .synthesis import RoadStream, generate       # scipy.fft: imported on use
+    from .synthesis import RoadStream, generate       # here: synthesis imports this module
     samples = int(samples)
     if not 2 <= samples <= MAX_ROAD_SAMPLES:
         raise ValueError(f'a road of {samples:,} samples: it needs 2 to {MAX_ROAD_SAMPLES:,}')

@@ -38,7 +38,6 @@ import dataclasses
 import math
 
 import numpy as np
-import scipy.fft
 
 from .iso8608 import CLASSIFICATION_BAND, RoadSpectrum
 from .roads import MAX_ROAD_SAMPLES
@@ -159,7 +158,7 @@ class HarmonicRoad:
         """z at x_k = k dx, k = 0..samples-1 (m), by the inverse real FFT."""
         X = np.zeros(self.samples // 2 + 1, dtype=complex)
         X[self.index] = 0.5 * self.samples * self.amplitude * np.exp(1j * self.phase)
-        return scipy.fft.irfft(X, self.samples)
+        return np.fft.irfft(X, self.samples)
 
     def elevation(self, x, block: int = 4096) -> np.ndarray:
         """z at arbitrary positions x (m), by the direct sum of the lines (slow: tests)."""
@@ -181,6 +180,24 @@ class HarmonicRoad:
         return []
 
 
+def fast_length(n: int) -> int:
+    """The smallest 5-smooth length >= n (2^a 3^b 5^c), on which the FFT is fastest: what
+    ``scipy.fft.next_fast_len(n, real=True)`` returns, here so that the road (and the road
+    node) need only numpy's FFT, not scipy.fft's import."""
+    if n <= 6:
+        return max(int(n), 1)
+    best = 1 << (int(n) - 1).bit_length()
+    p5 = 1
+    while p5 < best:
+        p35 = p5
+        while p35 < best:
+            p2 = 1 << max(0, (-(-int(n) // p35) - 1).bit_length())        # 2^a >= n / p35
+            best = min(best, p2 * p35)
+            p35 *= 3
+        p5 *= 5
+    return best
+
+
 def fir_kernel(spectrum: RoadSpectrum, dx: float, band=None, envelope_m: float | None = None) -> np.ndarray:
     """The centred FIR kernel h (odd length K) with 2 dx |H(n)|^2 = G_d(n) T(n) D(n)^2 (T the
     :func:`band_taper`, D the tyre envelope): unit white noise through h has the one-sided PSD
@@ -192,12 +209,12 @@ def fir_kernel(spectrum: RoadSpectrum, dx: float, band=None, envelope_m: float |
         raise ValueError(f'a spacing of {dx:g} m is too fine for a band from {lo:g} cycles/m: the road filter '
                          f'would need {K:,} taps (at most {MAX_KERNEL_TAPS:,}); use a coarser spacing, a '
                          f'higher lower band edge, or method harmonic')
-    M = scipy.fft.next_fast_len(4 * half, real=True)        # design grid, finer than the kernel
+    M = fast_length(4 * half)                               # design grid, finer than the kernel
     n = np.fft.rfftfreq(M, dx)
     G = np.zeros_like(n)
     G[1:] = spectrum.spatial(n[1:]) * band_taper(n[1:], (lo, hi), 0.5 / dx)
     H = np.sqrt(G / (2.0 * dx)) * _envelope_factor(n, dx, envelope_m)
-    h = np.roll(scipy.fft.irfft(H, M), M // 2)[M // 2 - half: M // 2 + half + 1]
+    h = np.roll(np.fft.irfft(H, M), M // 2)[M // 2 - half: M // 2 + half + 1]
     return h * np.kaiser(K, KAISER_BETA)
 
 
@@ -216,9 +233,9 @@ class RoadStream:
         self.spectrum, self.dx, self.seed, self.envelope_m = spectrum, float(dx), check_seed(seed), envelope_m
         self.kernel = fir_kernel(spectrum, dx, self.band, envelope_m)
         K = self.kernel.size
-        self._nfft = scipy.fft.next_fast_len(2 * K - 1, real=True)
+        self._nfft = fast_length(2 * K - 1)
         self.block = self._nfft - K + 1                      # valid outputs per FFT, >= K
-        self._H = scipy.fft.rfft(self.kernel, self._nfft)
+        self._H = np.fft.rfft(self.kernel, self._nfft)
         self._next_block = 0
         self._noise_ahead = self.noise(0)
         self._buffer = np.empty(0)
@@ -233,7 +250,7 @@ class RoadStream:
         K = self.kernel.size
         ahead = self.noise(self._next_block + 1)
         segment = np.concatenate((self._noise_ahead, ahead[:K - 1]))
-        y = scipy.fft.irfft(scipy.fft.rfft(segment, self._nfft) * self._H, self._nfft)
+        y = np.fft.irfft(np.fft.rfft(segment, self._nfft) * self._H, self._nfft)
         self._noise_ahead = ahead
         self._next_block += 1
         return y[K - 1:K - 1 + self.block]

@@ -13,7 +13,6 @@ import dataclasses
 from typing import Callable
 
 import numpy as np
-import scipy.optimize
 
 from .evaluation import Assessment
 
@@ -75,6 +74,7 @@ def refine(evaluate: Callable[[np.ndarray], Assessment], x0, lows, highs,
     lows, highs = np.asarray(lows, dtype=float), np.asarray(highs, dtype=float)
     memo = _Memo(evaluate, lows, highs)
     u0 = np.clip((np.asarray(x0, dtype=float) - lows) / (highs - lows), 0.0, 1.0)
+    import scipy.optimize           # here: the optimiser node starts without its import time
     result = scipy.optimize.minimize(
         lambda u: memo.at(u)[0], u0, jac=lambda u: memo.at(u)[2], method='SLSQP',
         bounds=[(0.0, 1.0)] * u0.size,
