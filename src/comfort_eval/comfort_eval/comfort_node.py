@@ -37,9 +37,7 @@ CDR bytes: :mod:`ride_bag.imu`, :mod:`ride_bag.joint_state`) and publishes.
 
 from __future__ import annotations
 
-import importlib
 import math
-import threading
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -188,10 +186,7 @@ class ComfortEvalNode(Node):
             from .monitor import Evaluation
             Evaluation(self.settings, self.settings.sample_rate_hz)
         else:
-            # the design's imports (scipy.signal, scipy.optimize) in the background: the node
-            # subscribes without waiting for them, the first evaluation waits if need be
-            threading.Thread(target=lambda: [importlib.import_module(m) for m in ('scipy.signal', 'scipy.optimize')],
-                             daemon=True).start()
+            import scipy.signal  # noqa: F401
 
     # -- QoS and subscriptions ---------------------------------------------------------------
     def _reliability(self, topic: str):
