@@ -33,6 +33,7 @@ import argparse
 import json
 import os
 from pathlib import Path
+import resource
 import signal
 import statistics
 import subprocess
@@ -216,19 +217,26 @@ def stop(proc: subprocess.Popen):
             proc.wait()
 
 
-def time_ready(probe: Probe, role: str, argv: list[str], log: Path) -> float:
-    """Exec of ``argv`` until the probe hears the node's first answer, s."""
+def children_cpu() -> float:
+    """CPU time (user + system) of this process's ended children so far, s."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def time_ready(probe: Probe, role: str, argv: list[str], log: Path) -> tuple[float, float]:
+    """Exec of ``argv`` until the probe hears the node's first answer, s; and the CPU time the
+    process used in all (start-up, then stopping at once), s."""
     stimulus = Stimulus(probe, role)
     try:
         with open(log, 'ab') as out:
-            t0 = time.perf_counter()
+            cpu0, t0 = children_cpu(), time.perf_counter()
             proc = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, env=node_env())
         try:
             if not stimulus.event.wait(READY_TIMEOUT_S):
                 raise SystemExit(f'{role}: not ready within {READY_TIMEOUT_S:g} s ({" ".join(argv)}; log {log})')
         finally:
             stop(proc)
-        return stimulus.ready_at - t0
+        return stimulus.ready_at - t0, children_cpu() - cpu0
     finally:
         stimulus.close()
 
@@ -254,20 +262,17 @@ def node_commands(tmp: Path, bag: Path, run: int) -> dict[str, list[str]]:
 
 
 def import_time(module: str, repeats: int) -> float:
-    return median_run([PYTHON, '-c', f'import {module}'], repeats, node_env())
+    return statistics.median(run_once([PYTHON, '-c', f'import {module}'], node_env())[0] for _ in range(repeats))
 
 
-def median_run(argv, repeats: int, env: dict) -> float:
-    return statistics.median(run_once(argv, env) for _ in range(repeats))
-
-
-def run_once(argv, env: dict) -> float:
-    t0 = time.perf_counter()
+def run_once(argv, env: dict) -> tuple[float, float]:
+    """(wall time, CPU time) of a command, s."""
+    cpu0, t0 = children_cpu(), time.perf_counter()
     proc = subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env, timeout=600)
-    elapsed = time.perf_counter() - t0
+    elapsed, cpu = time.perf_counter() - t0, children_cpu() - cpu0
     if proc.returncode:
         raise SystemExit(f'{" ".join(map(str, argv))} failed ({proc.returncode}): {proc.stderr.decode()[-400:]}')
-    return elapsed
+    return elapsed, cpu
 
 
 def handshake_sleeps() -> str:
@@ -297,13 +302,17 @@ def bench_nodes(repeats: int, tmp: Path):
         probe.close()
     modules = {role: (NODES[role].node_class.partition(':')[0] if role in NODES else 'ride_bag.player_node')
                for role in ROLES}
-    print(f'nodes: exec -> ready over DDS, median of {repeats}; target {TARGET:g}x the minimal twin')
-    print(f'  {"node":<28}{"ours s":>8}{"twin s":>8}{"ratio":>8}{"import s":>10}')
+    print(f'nodes: exec -> ready over DDS (wall), and the CPU the process used (start-up, then stopped), '
+          f'median of {repeats}; target {TARGET:g}x the minimal twin')
+    print(f'  {"node":<28}{"ours s":>8}{"twin s":>8}{"ratio":>8}{"cpu s":>8}{"twin":>7}{"ratio":>8}{"import s":>10}')
     for role in ROLES:
-        ours, twin = statistics.median(times[role]['ours']), statistics.median(times[role]['twin'])
+        (ours, ours_cpu), (twin, twin_cpu) = (
+            (statistics.median(t for t, _ in times[role][w]), statistics.median(c for _, c in times[role][w]))
+            for w in ('ours', 'twin'))
         name = NODES[role].executable if role in NODES else 'bag_player_node'
-        print(f'  {name:<28}{ours:8.2f}{twin:8.2f}{ours / twin:7.2f}x{import_time(modules[role], repeats):10.2f}'
-              f'   (ours {" ".join(f"{t:.2f}" for t in times[role]["ours"])})')
+        print(f'  {name:<28}{ours:8.2f}{twin:8.2f}{ours / twin:7.2f}x{ours_cpu:8.2f}{twin_cpu:7.2f}'
+              f'{ours_cpu / twin_cpu:7.2f}x{import_time(modules[role], repeats):10.2f}'
+              f'   (ours {" ".join(f"{t:.2f}" for t, _ in times[role]["ours"])})')
     print(f'  fixed sleeps in the start-up handshake: {handshake_sleeps()}')
 
 
@@ -379,14 +388,16 @@ def bench_cli(repeats: int, tmp: Path):
     for _ in range(repeats):
         for name, argv in commands.items():
             times[name].append(run_once(argv, env))
-    med = {name: statistics.median(t) for name, t in times.items()}
-    print(f'cli: wall time of the command from a shell, median of {repeats}; target under {TARGET:g}x the reference')
-    print(f'  {"python -c \"import numpy\"":<34}{med["numpy"]:7.3f} s')
-    for name in light:
-        print(f'  {name:<34}{med[name]:7.3f} s  {med[name] / med["numpy"]:5.2f}x numpy')
-    print(f'  {"python -c \"import scipy.optimize\"":<34}{med["scipy.optimize"]:7.3f} s')
-    for name in heavy:
-        print(f'  {name:<34}{med[name]:7.3f} s  {med[name] / med["scipy.optimize"]:5.2f}x scipy.optimize')
+    med = {name: statistics.median(t for t, _ in runs) for name, runs in times.items()}
+    cpu = {name: statistics.median(c for _, c in runs) for name, runs in times.items()}
+    print(f'cli: wall and CPU time of the command from a shell, median of {repeats}; target under {TARGET:g}x '
+          f'the reference (wall)')
+    for reference, names in (('numpy', light), ('scipy.optimize', heavy)):
+        label = f'python -c "import {reference}"'
+        print(f'  {label:<34}{med[reference]:7.3f} s{cpu[reference]:7.3f} s cpu')
+        for name in names:
+            print(f'  {name:<34}{med[name]:7.3f} s{cpu[name]:7.3f} s cpu  {med[name] / med[reference]:5.2f}x '
+                  f'({cpu[name] / cpu[reference]:.2f}x cpu) {reference}')
 
 
 def main():
