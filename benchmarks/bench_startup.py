@@ -19,7 +19,10 @@ Side by side in one run, round-robin (the machine's load hits both alike), media
 - **cli**: ``ridecomfort params --json``, ``modes``, ``frf``, ``bag info``, ``--help`` against
   ``python -c "import numpy"``; ``ridecomfort optimize --json`` against ``python -c "import
   scipy.optimize"``; run as from a user's shell (the ROS wheels' bootstrap re-executes every
-  fresh interpreter once, the references' too).
+  fresh interpreter once, the references' too);
+- **first-run**: in a fresh clone of this commit, the first ``ridecomfort graph --length-m 100``
+  after the set-up against the second, without and with the set-up's ``tools/build_kernels.py``
+  (the kernels built ahead of time, numba's cache, the bytecode).
 
 Targets (issue 26): every node and the graph within 1.5x of their references, the light verbs
 under 1.5x numpy's import, ``optimize`` under 1.5x scipy.optimize's.
@@ -316,19 +319,25 @@ def bench_nodes(repeats: int, tmp: Path):
     print(f'  fixed sleeps in the start-up handshake: {handshake_sleeps()}')
 
 
+def run_graph(out: Path, env: dict | None = None) -> tuple[float, float]:
+    """``ridecomfort graph --length-m 100``: (drive.startup_s, the whole command's wall time)."""
+    t0 = time.perf_counter()
+    proc = subprocess.run([str(BIN / 'ridecomfort'), 'graph', '--length-m', '100', '--json', '--out', str(out)],
+                          capture_output=True, text=True, env=env or node_env(), timeout=900)
+    wall = time.perf_counter() - t0
+    if proc.returncode:
+        raise SystemExit(f'graph failed: {proc.stderr.strip()[-400:]}')
+    return json.loads(proc.stdout)['drives']['drive']['drive']['startup_s'], wall
+
+
 def bench_graph(repeats: int, tmp: Path):
     probe = Probe()
     graph_startup, graph_wall, twin_times = [], [], []
     try:
         for run in range(repeats):
-            out = tmp / f'graph{run}'
-            t0 = time.perf_counter()
-            proc = subprocess.run([str(BIN / 'ridecomfort'), 'graph', '--length-m', '100', '--json', '--out', str(out)],
-                                  capture_output=True, text=True, env=node_env(), timeout=600)
-            graph_wall.append(time.perf_counter() - t0)
-            if proc.returncode:
-                raise SystemExit(f'graph failed: {proc.stderr.strip()[-400:]}')
-            graph_startup.append(json.loads(proc.stdout)['drives']['drive']['drive']['startup_s'])
+            startup, wall = run_graph(tmp / f'graph{run}')
+            graph_startup.append(startup)
+            graph_wall.append(wall)
             twin_times.append(five_twins(probe, tmp, run))
     finally:
         probe.close()
@@ -367,6 +376,28 @@ def five_twins(probe: Probe, tmp: Path, run: int) -> float:
             probe.node.destroy_subscription(sub)
 
 
+def bench_first_run(repeats: int, tmp: Path):
+    """The first graph after the set-up against the second, in a fresh clone of this commit (its
+    sources first on PYTHONPATH, this venv), once as the set-up left it before
+    ``tools/build_kernels.py`` existed (no bytecode, no kernels: the first run writes them), once
+    after that step."""
+    clone = tmp / 'clone'
+    subprocess.run(['git', 'clone', '-q', '--no-hardlinks', str(HERE.parent), str(clone)], check=True, timeout=300)
+    env = node_env()
+    env['PYTHONPATH'] = os.pathsep.join(str(p.parent.parent) for p in sorted(clone.glob('src/*/*/__init__.py'))
+                                        if p.parent.name == p.parent.parent.name)
+    rows = {}
+    for state in ('without the build step', 'after tools/build_kernels.py'):
+        if state.startswith('after'):
+            subprocess.run([PYTHON, str(clone / 'tools' / 'build_kernels.py')], env=env, check=True, timeout=1800,
+                           stdout=subprocess.DEVNULL)
+        rows[state] = [run_graph(tmp / f'first-{len(rows)}-{i}', env) for i in range(2)]
+    print('first run after set-up: ridecomfort graph --length-m 100 in a fresh clone, run 1 and run 2')
+    for state, runs in rows.items():
+        print(f'  {state:<32}' + '   '.join(f'run {i + 1}: start-up {s:5.2f} s, command {w:5.2f} s'
+                                            for i, (s, w) in enumerate(runs)))
+
+
 def bench_cli(repeats: int, tmp: Path):
     bag = tmp / 'cli-bag'
     write_bag(bag, 1.0)
@@ -403,13 +434,14 @@ def bench_cli(repeats: int, tmp: Path):
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--repeats', type=int, default=5)
-    parser.add_argument('--only', default='nodes,graph,cli', help='comma-separated: nodes, graph, cli')
+    parser.add_argument('--only', default='nodes,graph,cli,first-run',
+                        help='comma-separated: nodes, graph, cli, first-run')
     args = parser.parse_args()
     configure_transport()
     load = os.getloadavg()
     print(f'load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores; '
           f'ROS_DOMAIN_ID {os.environ["ROS_DOMAIN_ID"]}')
-    sections = {'nodes': bench_nodes, 'graph': bench_graph, 'cli': bench_cli}
+    sections = {'nodes': bench_nodes, 'graph': bench_graph, 'cli': bench_cli, 'first-run': bench_first_run}
     with tempfile.TemporaryDirectory() as tmp:
         for name in args.only.split(','):
             sections[name.strip()](args.repeats, Path(tmp))
