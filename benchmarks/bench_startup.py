@@ -377,24 +377,32 @@ def five_twins(probe: Probe, tmp: Path, run: int) -> float:
 
 
 def bench_first_run(repeats: int, tmp: Path):
-    """The first graph after the set-up against the second, in a fresh clone of this commit (its
-    sources first on PYTHONPATH, this venv), once as the set-up left it before
-    ``tools/build_kernels.py`` existed (no bytecode, no kernels: the first run writes them), once
-    after that step."""
+    """The first graph after the set-up against the second, in a fresh clone (its sources first
+    on PYTHONPATH, this venv): at the last commit before ``tools/build_kernels.py`` (the set-up
+    compiled nothing: the first run wrote the bytecode and numba's cache), and at this commit
+    after that set-up step (the kernels built ahead of time, numba's cache, the bytecode)."""
     clone = tmp / 'clone'
     subprocess.run(['git', 'clone', '-q', '--no-hardlinks', str(HERE.parent), str(clone)], check=True, timeout=300)
+    git = ['git', '-C', str(clone)]
+    head = subprocess.run([*git, 'rev-parse', 'HEAD'], capture_output=True, text=True, check=True).stdout.strip()
+    added = subprocess.run([*git, 'rev-list', '--reverse', 'HEAD', '--', 'tools/build_kernels.py'],
+                           capture_output=True, text=True, check=True).stdout.split()
     env = node_env()
     env['PYTHONPATH'] = os.pathsep.join(str(p.parent.parent) for p in sorted(clone.glob('src/*/*/__init__.py'))
                                         if p.parent.name == p.parent.parent.name)
+    states = ([(f'before the build step ({added[0][:8]}^)', added[0] + '^', False)] if added else []) + \
+        [('this commit, after the build step', head, True)]
     rows = {}
-    for state in ('without the build step', 'after tools/build_kernels.py'):
-        if state.startswith('after'):
+    for label, commit, build in states:
+        subprocess.run([*git, 'checkout', '-q', commit], check=True)
+        subprocess.run([*git, 'clean', '-xdfq'], check=True)              # bytecode, caches, extensions
+        if build:
             subprocess.run([PYTHON, str(clone / 'tools' / 'build_kernels.py')], env=env, check=True, timeout=1800,
                            stdout=subprocess.DEVNULL)
-        rows[state] = [run_graph(tmp / f'first-{len(rows)}-{i}', env) for i in range(2)]
+        rows[label] = [run_graph(tmp / f'first-{len(rows)}-{i}', env) for i in range(2)]
     print('first run after set-up: ridecomfort graph --length-m 100 in a fresh clone, run 1 and run 2')
-    for state, runs in rows.items():
-        print(f'  {state:<32}' + '   '.join(f'run {i + 1}: start-up {s:5.2f} s, command {w:5.2f} s'
+    for label, runs in rows.items():
+        print(f'  {label:<40}' + '   '.join(f'run {i + 1}: start-up {s:5.2f} s, command {w:5.2f} s'
                                             for i, (s, w) in enumerate(runs)))
 
 
