@@ -27,7 +27,10 @@ Side by side in one run, round-robin (the machine's load hits both alike), media
 Targets (issue 26): every node and the graph within 1.5x of their references, the light verbs
 under 1.5x numpy's import, ``optimize`` under 1.5x scipy.optimize's.
 
-    .venv/bin/python benchmarks/bench_startup.py [--repeats 5] [--only nodes,graph,cli]
+With ``--before REV`` each row is also measured with the sources of another commit (a clone
+first on PYTHONPATH, this venv), interleaved: the before and after figures of one run.
+
+    .venv/bin/python benchmarks/bench_startup.py [--repeats 5] [--only nodes,graph,cli,first-run] [--before main]
 """
 
 from __future__ import annotations
@@ -72,24 +75,51 @@ ROLES = ('road', 'vehicle', 'comfort', 'optimizer', 'recorder', 'player')
 READY_TIMEOUT_S = 60.0
 #: The fixed sleeps of the start-up handshake (module, constant), reported where they exist.
 HANDSHAKE_SLEEPS = (('road_profile.road_node', 'DISCOVERY_SETTLE_S'), ('halfcar_model.vehicle_node', 'SETTLE_S'))
+#: The sleep on a node's own start-up path here (the vehicle's holds only with wait_for_subscribers).
+ROLE_SLEEPS = {'road': HANDSHAKE_SLEEPS[0]}
 #: The probe's streams: 200 Hz of ride, published at 5x real time in blocks.
 FS_HZ, SPEED = 200.0, 30 / 3.6
 BLOCK, PERIOD_S = 50, 0.05
 
 
-def node_env() -> dict:
-    env = {**os.environ, 'PYTHONUNBUFFERED': '1'}
+#: With ``--before REV``: the PYTHONPATH that runs that commit's sources (a clone) with this venv.
+BEFORE: dict[str, str] = {}
+
+
+def node_env(before: bool = False) -> dict:
+    env = {**os.environ, 'PYTHONUNBUFFERED': '1', **(BEFORE if before else {})}
     configure_transport(env)
     return env
 
 
-def shell_env() -> dict:
+def shell_env(before: bool = False) -> dict:
     """The environment of a user's shell: without what the ROS wheels' bootstrap set for this
     interpreter (a fresh ``ridecomfort`` from a shell re-executes itself once to set it)."""
-    env = dict(os.environ)
+    env = {**os.environ, **(BEFORE if before else {})}
     for name in ('_ROS_WHEELS_BOOTSTRAP_COMPLETE', 'LD_LIBRARY_PATH'):
         env.pop(name, None)
     return env
+
+
+def source_path(clone: Path) -> str:
+    """PYTHONPATH entries that put a checkout's packages before this venv's editable ones."""
+    return os.pathsep.join(str(p.parent.parent) for p in sorted(clone.glob('src/*/*/__init__.py'))
+                           if p.parent.name == p.parent.parent.name)
+
+
+def clone_at(rev: str, into: Path) -> Path:
+    subprocess.run(['git', 'clone', '-q', '--no-hardlinks', str(HERE.parent), str(into)], check=True, timeout=300)
+    subprocess.run(['git', '-C', str(into), 'checkout', '-q', rev], check=True, timeout=60)
+    return into
+
+
+def prepare_before(rev: str, tmp: Path):
+    """Measure ``rev``'s sources beside this commit's (``--before``): a clone, warmed up by one
+    graph and one optimisation (its bytecode and numba's cache written)."""
+    clone = clone_at(rev, tmp / 'before')
+    BEFORE['PYTHONPATH'] = source_path(clone)
+    run_graph(tmp / 'before-warm', node_env(before=True))
+    run_once([str(BIN / 'ridecomfort'), 'optimize', '--json'], shell_env(before=True))
 
 
 class Probe:
@@ -226,14 +256,14 @@ def children_cpu() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def time_ready(probe: Probe, role: str, argv: list[str], log: Path) -> tuple[float, float]:
+def time_ready(probe: Probe, role: str, argv: list[str], log: Path, env: dict) -> tuple[float, float]:
     """Exec of ``argv`` until the probe hears the node's first answer, s; and the CPU time the
     process used in all (start-up, then stopping at once), s."""
     stimulus = Stimulus(probe, role)
     try:
         with open(log, 'ab') as out:
             cpu0, t0 = children_cpu(), time.perf_counter()
-            proc = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, env=node_env())
+            proc = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, env=env)
         try:
             if not stimulus.event.wait(READY_TIMEOUT_S):
                 raise SystemExit(f'{role}: not ready within {READY_TIMEOUT_S:g} s ({" ".join(argv)}; log {log})')
@@ -255,7 +285,8 @@ def write_bag(path: Path, seconds: float = 5.0):
             writer.write('/' + contract.SEAT_IMU, data, int(t))
 
 
-def node_commands(tmp: Path, bag: Path, run: int) -> dict[str, list[str]]:
+def node_commands(tmp: Path, bag: Path, run) -> dict[str, list[str]]:
+    """Each node's command as the graph starts it (the recorder's output is new for every ``run``)."""
     graph = RideGraph(tmp / 'params')
     commands = {role: graph.command(role) for role in ('road', 'vehicle', 'comfort', 'optimizer')}
     commands['recorder'] = graph.command('recorder', {'output': str(tmp / f'rec{run}')}, label=f'rec{run}')
@@ -278,29 +309,41 @@ def run_once(argv, env: dict) -> tuple[float, float]:
     return elapsed, cpu
 
 
-def handshake_sleeps() -> str:
+def sleep_value(module: str, name: str) -> float:
     import importlib
-    found = []
-    for module, name in HANDSHAKE_SLEEPS:
-        value = getattr(importlib.import_module(module), name, None)
-        if value:
-            found.append(f'{module}.{name} = {value:g} s')
+    return getattr(importlib.import_module(module), name, 0.0) or 0.0
+
+
+def handshake_sleeps() -> str:
+    found = [f'{module}.{name} = {sleep_value(module, name):g} s' for module, name in HANDSHAKE_SLEEPS
+             if sleep_value(module, name)]
     return ', '.join(found) or 'none'
+
+
+def without_sleep(module: str, name: str, argv: list[str]) -> list[str]:
+    """The node's command with its handshake sleep set to 0 (how much of its start-up it is)."""
+    code = f'import sys, {module} as m; m.{name} = 0; sys.exit(m.main())'
+    return [PYTHON, '-c', code, *argv[1:]]
 
 
 def bench_nodes(repeats: int, tmp: Path):
     bag = tmp / 'bag'
     write_bag(bag)
     probe = Probe()
-    times = {role: {'ours': [], 'twin': []} for role in ROLES}
+    sleeps = {role: sleep for role, sleep in ROLE_SLEEPS.items() if sleep_value(*sleep)}
+    times = {role: {'ours': [], 'twin': [], 'no sleep': [], 'before': []} for role in ROLES}
     try:
         for run in range(repeats):
-            commands = node_commands(tmp, bag, run)
             for role in ROLES:
-                twin = [PYTHON, str(HERE / 'minimal_nodes.py'), role]
-                pair = [('ours', commands[role]), ('twin', twin)]
-                for which, argv in (pair if run % 2 == 0 else pair[::-1]):
-                    times[role][which].append(time_ready(probe, role, argv, tmp / f'{role}-{which}.log'))
+                command = {label: node_commands(tmp, bag, f'{run}{label}')[role] for label in ('a', 'b', 'c')}
+                variants = [('ours', command['a'], node_env()),
+                            ('twin', [PYTHON, str(HERE / 'minimal_nodes.py'), role], node_env())]
+                if role in sleeps:
+                    variants.append(('no sleep', without_sleep(*sleeps[role], command['b']), node_env()))
+                if BEFORE:
+                    variants.append(('before', command['c'], node_env(before=True)))
+                for which, argv, env in (variants if run % 2 == 0 else variants[::-1]):
+                    times[role][which].append(time_ready(probe, role, argv, tmp / f'{role}-{which}.log', env))
     finally:
         probe.close()
     modules = {role: (NODES[role].node_class.partition(':')[0] if role in NODES else 'ride_bag.player_node')
@@ -316,6 +359,15 @@ def bench_nodes(repeats: int, tmp: Path):
         print(f'  {name:<28}{ours:8.2f}{twin:8.2f}{ours / twin:7.2f}x{ours_cpu:8.2f}{twin_cpu:7.2f}'
               f'{ours_cpu / twin_cpu:7.2f}x{import_time(modules[role], repeats):10.2f}'
               f'   (ours {" ".join(f"{t:.2f}" for t, _ in times[role]["ours"])})')
+        if times[role]['before']:
+            before, before_cpu = (statistics.median(x[i] for x in times[role]['before']) for i in (0, 1))
+            print(f'  {"  before (--before)":<28}{before:8.2f}{twin:8.2f}{before / twin:7.2f}x{before_cpu:8.2f}'
+                  f'{twin_cpu:7.2f}{before_cpu / twin_cpu:7.2f}x')
+        if times[role]['no sleep']:
+            plain = statistics.median(t for t, _ in times[role]['no sleep'])
+            module, name = sleeps[role]
+            print(f'  {"  with " + name + " = 0":<28}{plain:8.2f}{twin:8.2f}{plain / twin:7.2f}x'
+                  f'   (the sleep is {ours - plain:.2f} s of the {ours:.2f} s)')
     print(f'  fixed sleeps in the start-up handshake: {handshake_sleeps()}')
 
 
@@ -332,21 +384,24 @@ def run_graph(out: Path, env: dict | None = None) -> tuple[float, float]:
 
 def bench_graph(repeats: int, tmp: Path):
     probe = Probe()
-    graph_startup, graph_wall, twin_times = [], [], []
+    runs = {'ours': [], 'before': []}
+    twin_times = []
     try:
         for run in range(repeats):
-            startup, wall = run_graph(tmp / f'graph{run}')
-            graph_startup.append(startup)
-            graph_wall.append(wall)
+            runs['ours'].append(run_graph(tmp / f'graph{run}'))
+            if BEFORE:
+                runs['before'].append(run_graph(tmp / f'graph-before{run}', node_env(before=True)))
             twin_times.append(five_twins(probe, tmp, run))
     finally:
         probe.close()
-    ours, twin = statistics.median(graph_startup), statistics.median(twin_times)
+    twin = statistics.median(twin_times)
     print(f'graph: ridecomfort graph --length-m 100, drive.startup_s, median of {repeats}; target {TARGET:g}x')
-    print(f'  {"ridecomfort graph startup_s":<34}{ours:8.2f} s  (runs {" ".join(f"{t:.2f}" for t in graph_startup)}; '
-          f'whole command {statistics.median(graph_wall):.2f} s)')
+    for label, rows in (('ridecomfort graph startup_s', runs['ours']), ('  before (--before)', runs['before'])):
+        if rows:
+            startup, wall = (statistics.median(x[i] for x in rows) for i in (0, 1))
+            print(f'  {label:<34}{startup:8.2f} s  {startup / twin:5.2f}x  (runs '
+                  f'{" ".join(f"{s:.2f}" for s, _ in rows)}; whole command {wall:.2f} s)')
     print(f'  {"five minimal nodes, all heard":<34}{twin:8.2f} s')
-    print(f'  ratio {ours / twin:.2f}x')
 
 
 def five_twins(probe: Probe, tmp: Path, run: int) -> float:
@@ -381,15 +436,12 @@ def bench_first_run(repeats: int, tmp: Path):
     on PYTHONPATH, this venv): at the last commit before ``tools/build_kernels.py`` (the set-up
     compiled nothing: the first run wrote the bytecode and numba's cache), and at this commit
     after that set-up step (the kernels built ahead of time, numba's cache, the bytecode)."""
-    clone = tmp / 'clone'
-    subprocess.run(['git', 'clone', '-q', '--no-hardlinks', str(HERE.parent), str(clone)], check=True, timeout=300)
+    clone = clone_at('HEAD', tmp / 'clone')
     git = ['git', '-C', str(clone)]
     head = subprocess.run([*git, 'rev-parse', 'HEAD'], capture_output=True, text=True, check=True).stdout.strip()
     added = subprocess.run([*git, 'rev-list', '--reverse', 'HEAD', '--', 'tools/build_kernels.py'],
                            capture_output=True, text=True, check=True).stdout.split()
-    env = node_env()
-    env['PYTHONPATH'] = os.pathsep.join(str(p.parent.parent) for p in sorted(clone.glob('src/*/*/__init__.py'))
-                                        if p.parent.name == p.parent.parent.name)
+    env = {**node_env(), 'PYTHONPATH': source_path(clone)}
     states = ([(f'before the build step ({added[0][:8]}^)', added[0] + '^', False)] if added else []) + \
         [('this commit, after the build step', head, True)]
     rows = {}
@@ -419,14 +471,16 @@ def bench_cli(repeats: int, tmp: Path):
     }
     heavy = {'ridecomfort optimize --json': [rc, 'optimize', '--json']}
     numpy_ref, scipy_ref = [PYTHON, '-c', 'import numpy'], [PYTHON, '-c', 'import scipy.optimize']
-    commands = {'numpy': numpy_ref, 'scipy.optimize': scipy_ref, **light, **heavy}
-    env = shell_env()
-    for argv in commands.values():
-        run_once(argv, env)                          # warm the file cache (and numba's, .pyc)
+    commands = {'numpy': (numpy_ref, False), 'scipy.optimize': (scipy_ref, False),
+                **{name: (argv, False) for name, argv in {**light, **heavy}.items()}}
+    if BEFORE:
+        commands.update({f'{name} (before)': (argv, True) for name, argv in {**light, **heavy}.items()})
+    for argv, before in commands.values():
+        run_once(argv, shell_env(before))            # warm the file cache (and numba's, .pyc)
     times = {name: [] for name in commands}
     for _ in range(repeats):
-        for name, argv in commands.items():
-            times[name].append(run_once(argv, env))
+        for name, (argv, before) in commands.items():
+            times[name].append(run_once(argv, shell_env(before)))
     med = {name: statistics.median(t for t, _ in runs) for name, runs in times.items()}
     cpu = {name: statistics.median(c for _, c in runs) for name, runs in times.items()}
     print(f'cli: wall and CPU time of the command from a shell, median of {repeats}; target under {TARGET:g}x '
@@ -434,7 +488,7 @@ def bench_cli(repeats: int, tmp: Path):
     for reference, names in (('numpy', light), ('scipy.optimize', heavy)):
         label = f'python -c "import {reference}"'
         print(f'  {label:<34}{med[reference]:7.3f} s{cpu[reference]:7.3f} s cpu')
-        for name in names:
+        for name in [n for base in names for n in (base, f'{base} (before)') if n in med]:
             print(f'  {name:<34}{med[name]:7.3f} s{cpu[name]:7.3f} s cpu  {med[name] / med[reference]:5.2f}x '
                   f'({cpu[name] / cpu[reference]:.2f}x cpu) {reference}')
 
@@ -444,6 +498,8 @@ def main():
     parser.add_argument('--repeats', type=int, default=5)
     parser.add_argument('--only', default='nodes,graph,cli,first-run',
                         help='comma-separated: nodes, graph, cli, first-run')
+    parser.add_argument('--before', metavar='REV', help='also measure the sources of git revision REV (e.g. main), '
+                        'side by side: the before figures of a change')
     args = parser.parse_args()
     configure_transport()
     load = os.getloadavg()
@@ -451,6 +507,8 @@ def main():
           f'ROS_DOMAIN_ID {os.environ["ROS_DOMAIN_ID"]}')
     sections = {'nodes': bench_nodes, 'graph': bench_graph, 'cli': bench_cli, 'first-run': bench_first_run}
     with tempfile.TemporaryDirectory() as tmp:
+        if args.before:
+            prepare_before(args.before, Path(tmp))
         for name in args.only.split(','):
             sections[name.strip()](args.repeats, Path(tmp))
     load = os.getloadavg()
