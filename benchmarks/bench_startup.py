@@ -11,11 +11,14 @@ Side by side in one run, round-robin (the machine's load hits both alike), media
   seat Imus; the optimiser: its answer to an ``~/optimize`` goal; the player: the first message
   of a small bag (``wait_for_subscribers: 1``). Against the node's minimal rclpy twin
   (``benchmarks/minimal_nodes.py``: the same publishers, subscriptions, services and action
-  server, the plain rclpy idiom, no numerics). Also printed: the node module's import alone (a
-  fresh interpreter) and the fixed sleeps of the start-up handshake;
+  server, the plain rclpy idiom, no numerics). Also printed: the CPU time of each, the node
+  module's import alone (a fresh interpreter), and the road again with its fixed handshake
+  sleep set to 0 (a sitecustomize patches the constant as the module loads): how much of its
+  start-up the sleep is;
 - **graph**: ``ridecomfort graph --length-m 100 --json``'s ``drive.startup_s`` (processes
   starting, discovery, the handshake, until the road's first sample) against five minimal
-  rclpy nodes started together until all five are heard;
+  rclpy nodes started together until all five are heard; and the graph with the handshake's
+  fixed sleeps set to 0;
 - **cli**: ``ridecomfort params --json``, ``modes``, ``frf``, ``bag info``, ``--help`` against
   ``python -c "import numpy"``; ``ridecomfort optimize --json`` against ``python -c "import
   scipy.optimize"``; run as from a user's shell (the ROS wheels' bootstrap re-executes every
@@ -320,10 +323,40 @@ def handshake_sleeps() -> str:
     return ', '.join(found) or 'none'
 
 
-def without_sleep(module: str, name: str, argv: list[str]) -> list[str]:
-    """The node's command with its handshake sleep set to 0 (how much of its start-up it is)."""
-    code = f'import sys, {module} as m; m.{name} = 0; sys.exit(m.main())'
-    return [PYTHON, '-c', code, *argv[1:]]
+#: A sitecustomize that sets the handshake sleeps to 0 as their modules load (how much of the
+#: start-up they are: the same nodes, started the same way, without them).
+NO_SLEEPS = '''
+import importlib.abc, sys
+PATCH = %r
+
+
+class _NoSleeps(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path, target=None):
+        if name not in PATCH:
+            return None
+        for finder in sys.meta_path:
+            spec = finder.find_spec(name, path, target) if finder is not self else None
+            if spec is not None:
+                run = spec.loader.exec_module
+
+                def exec_module(module, run=run):
+                    run(module)
+                    setattr(module, PATCH[name], 0)
+                spec.loader.exec_module = exec_module
+                return spec
+        return None
+
+
+sys.meta_path.insert(0, _NoSleeps())
+'''
+
+
+def no_sleeps_env(tmp: Path, env: dict) -> dict:
+    """``env`` with the handshake sleeps set to 0 in every Python process it starts."""
+    site = tmp / 'no_sleeps'
+    site.mkdir(exist_ok=True)
+    (site / 'sitecustomize.py').write_text(NO_SLEEPS % dict(HANDSHAKE_SLEEPS))
+    return {**env, 'PYTHONPATH': os.pathsep.join(p for p in (str(site), env.get('PYTHONPATH')) if p)}
 
 
 def bench_nodes(repeats: int, tmp: Path):
@@ -339,7 +372,7 @@ def bench_nodes(repeats: int, tmp: Path):
                 variants = [('ours', command['a'], node_env()),
                             ('twin', [PYTHON, str(HERE / 'minimal_nodes.py'), role], node_env())]
                 if role in sleeps:
-                    variants.append(('no sleep', without_sleep(*sleeps[role], command['b']), node_env()))
+                    variants.append(('no sleep', command['b'], no_sleeps_env(tmp, node_env())))
                 if BEFORE:
                     variants.append(('before', command['c'], node_env(before=True)))
                 for which, argv, env in (variants if run % 2 == 0 else variants[::-1]):
@@ -384,11 +417,14 @@ def run_graph(out: Path, env: dict | None = None) -> tuple[float, float]:
 
 def bench_graph(repeats: int, tmp: Path):
     probe = Probe()
-    runs = {'ours': [], 'before': []}
+    runs = {'ours': [], 'no sleeps': [], 'before': []}
     twin_times = []
+    sleeps = any(sleep_value(*sleep) for sleep in HANDSHAKE_SLEEPS)
     try:
         for run in range(repeats):
             runs['ours'].append(run_graph(tmp / f'graph{run}'))
+            if sleeps:
+                runs['no sleeps'].append(run_graph(tmp / f'graph-nosleep{run}', no_sleeps_env(tmp, node_env())))
             if BEFORE:
                 runs['before'].append(run_graph(tmp / f'graph-before{run}', node_env(before=True)))
             twin_times.append(five_twins(probe, tmp, run))
@@ -396,7 +432,8 @@ def bench_graph(repeats: int, tmp: Path):
         probe.close()
     twin = statistics.median(twin_times)
     print(f'graph: ridecomfort graph --length-m 100, drive.startup_s, median of {repeats}; target {TARGET:g}x')
-    for label, rows in (('ridecomfort graph startup_s', runs['ours']), ('  before (--before)', runs['before'])):
+    for label, rows in (('ridecomfort graph startup_s', runs['ours']),
+                        ('  with the handshake sleeps 0', runs['no sleeps']), ('  before (--before)', runs['before'])):
         if rows:
             startup, wall = (statistics.median(x[i] for x in rows) for i in (0, 1))
             print(f'  {label:<34}{startup:8.2f} s  {startup / twin:5.2f}x  (runs '
