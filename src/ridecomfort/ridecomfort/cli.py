@@ -38,8 +38,9 @@ def _plugin_registers() -> dict:
 
 
 def build_parser(only: str | None = None) -> OneLineParser:
-    """The parser of every verb; with ``only`` (a built-in verb), that verb's full parser and a
-    one-line entry for each other built-in verb, so a command imports its own verb's module only."""
+    """The parser of every verb; with ``only`` a built-in verb, that verb's full parser and a
+    one-line entry for each other one (a command imports its own verb's module only); with
+    ``only=''``, one-line entries for all built-in verbs beside the other packages' verbs."""
     parser = OneLineParser(
         prog='ridecomfort',
         description='Ride comfort of a 5-DOF half-car with seat: model, roads, ISO 2631 evaluation, '
