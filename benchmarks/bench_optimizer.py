@@ -11,7 +11,8 @@ per-candidate loop and against the numpy broadcast route, side by side in one ru
   and the integrals. Same 256 lines, same outputs, same W_k.
 Also: the default `optimize` end to end (median of several runs in this process), and in fresh
 processes the one-off costs of the compiled path: importing numba, the first call with an
-empty cache (compilation) and with a warm cache (numba's start-up and loading the cached code).
+empty cache (compilation) and with a warm cache (numba's start-up and loading the cached code),
+and with the extensions the set-up built ahead of time (no numba).
 
 ``--parallel`` adds an experiment: the same per-design loop compiled with numba's
 ``parallel=True`` (prange over designs; not used by the package), its throughput against the
@@ -67,17 +68,21 @@ def loop_metrics(problem, designs):
     return np.array(out)
 
 
-#: Run in a fresh interpreter: the one-off costs of the compiled path, as JSON.
+#: Run in a fresh interpreter: the one-off costs of the compiled path, as JSON. Argument ``jit``:
+#: numba's compilation and cache (the extensions built by the set-up left aside); ``aot``: those.
 FIRST_CALL = r'''
-import json, time
+import json, sys, time
 t0 = time.perf_counter()
 import scipy.optimize                       # the optimiser imports it anyway
+from halfcar_model import compiled
 from halfcar_model.vehicle import load_vehicle
 from suspension_optimizer.evaluation import half_car_metrics, quarter_car_metrics
 from suspension_optimizer.optimize import optimize
 from suspension_optimizer.problem import problem_from_settings
 t1 = time.perf_counter()
-import numba                                # noqa: F401
+if sys.argv[1] == 'jit':
+    compiled.aot_module = lambda module: None
+    import numba                            # noqa: F401
 t2 = time.perf_counter()
 problem = problem_from_settings(load_vehicle(), {})
 half_car_metrics(problem, 30e3, 1500.0, 30e3, 1500.0)
@@ -87,23 +92,24 @@ t4 = time.perf_counter()
 optimize(problem)
 t5 = time.perf_counter()
 print(json.dumps({'imports': t1 - t0, 'numba_import': t2 - t1, 'first_half_car': t3 - t2,
-                  'first_quarter_car': t4 - t3, 'first_optimize': t5 - t4, 'process': t5 - t0}))
+                  'first_quarter_car': t4 - t3, 'first_optimize': t5 - t4, 'process': t5 - t0,
+                  'numba_loaded': 'numba' in sys.modules}))
 '''
 
 
 def first_call_costs(runs: int = 3) -> dict:
     """Medians over ``runs`` pairs of fresh processes sharing a new, empty numba cache
-    directory: the first process compiles (cold), the second loads the cache (warm)."""
-    cold, warm = [], []
+    directory: the first process compiles (cold), the second loads the cache (warm); and over
+    ``runs`` processes with the set-up's ahead-of-time extensions (aot)."""
+    rows = {'cold': [], 'warm': [], 'aot': []}
     for _ in range(runs):
         with tempfile.TemporaryDirectory() as cache:
             env = {**os.environ, 'NUMBA_CACHE_DIR': cache}
-            for into in (cold, warm):
-                done = subprocess.run([sys.executable, '-c', FIRST_CALL], env=env, check=True,
-                                      capture_output=True, text=True, timeout=600)
-                into.append(json.loads(done.stdout))
-    return {label: {key: statistics.median(r[key] for r in rows) for key in rows[0]}
-            for label, rows in (('cold', cold), ('warm', warm))}
+            for label in ('cold', 'warm', 'aot'):
+                done = subprocess.run([sys.executable, '-c', FIRST_CALL, 'aot' if label == 'aot' else 'jit'],
+                                      env=env, check=True, capture_output=True, text=True, timeout=600)
+                rows[label].append(json.loads(done.stdout))
+    return {label: {key: statistics.median(r[key] for r in runs) for key in runs[0]} for label, runs in rows.items()}
 
 
 def parallel_experiment(problem, designs, repeats=7):
@@ -196,11 +202,13 @@ def main():
     print('\nOne-off costs in a fresh process (median of 3; numba cache in a new directory):')
     print(f'  imports (scipy.optimize, the package)     {costs["warm"]["imports"]:6.2f} s')
     print(f'  import numba                              {costs["warm"]["numba_import"]:6.2f} s')
-    for label in ('cold', 'warm'):
+    for label, what in (('cold', 'numba, cold cache'), ('warm', 'numba, warm cache'),
+                        ('aot', 'built by the set-up')):
         c = costs[label]
-        print(f'  {label} cache: first half-car call {c["first_half_car"]:6.2f} s, first '
+        print(f'  {what:<19}: first half-car call {c["first_half_car"]:6.2f} s, first '
               f'quarter-car call {c["first_quarter_car"]:5.2f} s, then optimize '
-              f'{c["first_optimize"]:5.2f} s, whole process {c["process"]:5.2f} s')
+              f'{c["first_optimize"]:5.2f} s, whole process {c["process"]:5.2f} s'
+              + ('' if label != 'aot' else f' (numba imported: {bool(c["numba_loaded"])})'))
 
     if '--parallel' in sys.argv[1:]:
         ratio, identical, compile_s, layer = parallel_experiment(problem, scattered)
