@@ -6,6 +6,7 @@ its handler is a thin call into the libraries)."""
 VERBS = {
     'bag': 'analyse rosbag2 (MCAP) bags: ISO 2631 results from a recorded seat IMU',
     'evaluate': 'ISO 2631-1 evaluation of an acceleration time series (CSV)',
+    'fleet': 'a fleet of vehicles from the drives they make: suspension health over time',
     'frf': 'frequency response magnitudes per metre of front-wheel road',
     'graph': 'run the ROS graph as processes: drive, optionally optimise and drive again',
     'identify': 'estimate vehicle parameters (default: suspension stiffness and damping) from drives',

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from halfcar_model.vehicle import SUSPENSION_NAMES
 
+from . import VERBS
 from ..arguments import (
     add_cluster_options,
     add_json_option,
@@ -50,8 +51,7 @@ def render_fleet_health(r: dict) -> str:
 
 
 def register(sub):
-    p = sub.add_parser('fleet', help='a fleet of vehicles from the drives they make: suspension '
-                                     'health over time')
+    p = sub.add_parser('fleet', help=VERBS['fleet'])
     fleet = p.add_subparsers(dest='fleet_command', metavar='SUBCOMMAND', required=True)
     h = fleet.add_parser(
         'health', help='the suspension of every vehicle over time, against its own baseline',
