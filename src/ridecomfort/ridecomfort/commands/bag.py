@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from comfort_eval.safety import ALLOWABLE_TRAVEL
 
+from . import VERBS
 from ..arguments import add_cluster_options, add_json_option, add_seat_options, positive, seat_options_from_args
 
 
@@ -209,8 +210,7 @@ BAG_PATH_HELP = 'bag directory, metadata.yaml or bag file (.mcap, .db3, .zstd of
 
 
 def register(sub):
-    p = sub.add_parser('bag', help='analyse bags (rosbag2 MCAP or sqlite3, ROS 1): ISO 2631 results from a '
-                                   'recorded seat IMU')
+    p = sub.add_parser('bag', help=VERBS['bag'])
     bag = p.add_subparsers(dest='bag_command', metavar='SUBCOMMAND', required=True)
     a = bag.add_parser('analyze', help='ISO 2631-1 evaluation of the seat Imu in a bag, RDL and deflection',
                        description='Reads a rosbag2 directory (MCAP or sqlite3), a bare (even unfinished) .mcap '

@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from . import VERBS
 from ..arguments import add_json_option, add_seat_options, number, seat_options_from_args, shown
 from ..jsonio import fmt, table
 
@@ -172,7 +173,7 @@ def render_evaluate(r) -> str:
 
 
 def register(sub):
-    p = sub.add_parser('evaluate', help='ISO 2631-1 evaluation of an acceleration time series (CSV)',
+    p = sub.add_parser('evaluate', help=VERBS['evaluate'],
                        description='a_w, MTVV, VDV, crest factor and the Annex C comfort reactions of an '
                                    'acceleration record: a CSV with header time_s,accel_m_s2 (or --column '
                                    'NAME), or x/y/z columns for the vibration total value (the vertical found '
