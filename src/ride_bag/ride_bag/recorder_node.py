@@ -359,6 +359,10 @@ class _Subscription:
         with self.handle:
             return self.handle.get_topic_name()
 
+    def get_publisher_count(self) -> int:
+        with self.handle:
+            return self.handle.get_publisher_count()
+
     def destroy(self) -> None:
         for event in self.events.values():
             event.destroy_when_not_in_use()

@@ -129,7 +129,10 @@ def test_recorder_in_process_zero_loss(tmp_path):
     assert [int(m.linear_acceleration.x) for m in seen] == list(range(n_imu))
     # the recorder's custom_data in metadata.yaml, as rosbag2 writes it
     info = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
-    assert info['custom_data'] == {'vehicle_id': 'car7', 'site': 'proving ground'}
+    # (beside the recorder's loss counters, ride_bag.loss)
+    from ride_bag.loss import strip
+    assert strip(info['custom_data']) == {'vehicle_id': 'car7', 'site': 'proving ground'}
+    assert info['custom_data']['ride_bag.statistics'] == 'final'
     for i in (0, 1234, n_imu - 1):
         assert_same(_imu(i), seen[i])
     assert qos_by_topic['/vehicle/static_tire_load'][0].durability.name == 'TRANSIENT_LOCAL'
