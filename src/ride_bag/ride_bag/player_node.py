@@ -274,7 +274,9 @@ class BagPlayer(Node):
                 if paused:
                     self.paused_checks += 1
             if self._clock_pub is not None and now >= self._next_clock:
-                self._publish_clock(bag_now)
+                # never past the message about to be played: a late wake-up (a loaded machine)
+                # must not tell a sim-time consumer that its time has passed before it came
+                self._publish_clock(min(bag_now, bag_time))
                 self._next_clock = now + self._clock_period_ns
             if not paused and bag_now >= bag_time:
                 return True
