@@ -68,6 +68,7 @@ from .comfort import COMFORT_BANDS
 from .metrics import MAX_ABS_ACCELERATION, SEATED_FACTORS
 from .monitor import AXLES, MonitorSettings, SeatMonitor
 from .orientation import UNITS, VERTICAL_CHOICES
+from .safety import ALLOWABLE_TRAVEL
 from .weighting import WEIGHTINGS
 
 AXES = 'xyz'
@@ -124,7 +125,7 @@ PARAMETERS = (
                   maximum=1e7),
     NodeParameter('publish_period_s', 1.0, 'data time between metrics messages', 's', minimum=0.0,
                   strict_minimum=True, maximum=3600.0),
-    NodeParameter('allowable_travel_m', 0.03, 'allowable suspension travel for 3 sigma', 'm', minimum=0.0,
+    NodeParameter('allowable_travel_m', ALLOWABLE_TRAVEL, 'allowable suspension travel for 3 sigma', 'm', minimum=0.0,
                   strict_minimum=True, maximum=1.0, read_only=True),
     NodeParameter('warn_aw', 0.8, 'a_w from which the seat status is WARN (Annex C: uncomfortable)', 'm/s^2',
                   minimum=0.0, maximum=100.0),

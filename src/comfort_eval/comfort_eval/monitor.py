@@ -36,7 +36,7 @@ from ridecomfort_ros.contract import GRAVITY
 from .events import AxleEventStatistics
 from .metrics import AXIS_WEIGHTINGS, MAX_ABS_ACCELERATION, SEATED_FACTORS
 from .orientation import STANDARD_GRAVITY, UNITS, VERTICAL_CHOICES, find_vertical, level_by_orientation
-from .safety import DeflectionStatistics, RdlStatistics, rdl_from_load
+from .safety import ALLOWABLE_TRAVEL, DeflectionStatistics, RdlStatistics, rdl_from_load
 from .stamps import GAP_FACTOR, RateEstimator, StampFilter, fit_grid
 from .streaming import StreamingAxesEvaluator, StreamingEvaluator
 
@@ -62,7 +62,7 @@ class MonitorSettings:
     use_orientation: bool = False
     gap_factor: float = GAP_FACTOR
     restart_threshold_s: float = 1.0
-    allowable_travel_m: float = 0.03
+    allowable_travel_m: float = ALLOWABLE_TRAVEL
     max_abs_acceleration: float = MAX_ABS_ACCELERATION
     vertical: str = 'auto'
     units: str = 'm/s2'

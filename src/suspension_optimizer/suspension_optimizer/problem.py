@@ -3,7 +3,8 @@
 Design variables: front and rear suspension stiffness k_f, k_r (N/m) and damping c_f, c_r
 (N s/m); everything else comes from the vehicle file. Defaults are the paper's: ISO 8608
 class C at 30 km/h, alpha = 0.652, axle natural frequency 1.5-2.0 Hz, damping ratio 0.2-0.4,
-3 sigma suspension deflection <= 0.03 m and 3 sigma relative dynamic load <= 1.
+3 sigma suspension deflection <= :data:`comfort_eval.safety.ALLOWABLE_TRAVEL` and 3 sigma relative
+dynamic load <= 1.
 
 :data:`SETTINGS` is the single description of every setting (name, default, unit, meaning,
 admissible range): :func:`problem_from_settings` validates against it, the optimiser node
