@@ -43,7 +43,7 @@ STDLIB = set(sys.stdlib_module_names)
 #: Modules that are ROS nodes or use rclpy by design.
 ROS_MODULES = ('_node', 'ridecomfort_ros.runtime', 'ridecomfort_ros.queued', 'ridecomfort_ros.testing',
                'ridecomfort_ros.progress',
-               'ridecomfort_ros.parameters', 'halfcar_model.ros_parameters', 'ridecomfort.graph',
+               'ridecomfort_ros.parameters', 'ridecomfort.graph',
                'ridecomfort.view', 'ridecomfort.commands.view')
 
 

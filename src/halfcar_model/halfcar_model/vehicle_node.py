@@ -70,13 +70,15 @@ import math
 import numpy as np
 from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Path
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from ride_bag.encode import imu_messages, joint_state_messages, tf_messages
 from ride_bag.path import decode_path
 from ridecomfort_ros import contract
 from ridecomfort_ros.contract import GRAVITY
-from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters
+from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters, value
 from ridecomfort_ros.progress import ProgressReporter
 from ridecomfort_ros.runtime import run
 from ridecomfort_ros.stamps import set_stamp, to_nanoseconds
@@ -85,9 +87,10 @@ from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
 
-from .ros_parameters import check_vehicle_update, declare_vehicle_parameters, vehicle_model_from_parameters
+from . import vehicle as vehicle_table
+from .elements import KEY_SPECS, MODEL_KEY, MODELS, NONLINEAR_KEYS
 from .streaming import StreamingRide
-from .vehicle import PREFIX, SUSPENSION_NAMES
+from .vehicle import PREFIX, SPECS, SUSPENSION_NAMES, Vehicle, VehicleFileError, VehicleModel, read_vehicle_block
 
 #: Wall time (s) between two warnings about dropped road blocks.
 DROP_WARNING_PERIOD_S = 5.0
@@ -116,6 +119,80 @@ PARAMETERS = (
     NodeParameter('wheel_radius_m', 0.28, 'TF: wheel centre above the road at rest', 'm', minimum=0.0,
                   maximum=10.0),
 )
+
+
+# -- the vehicle as ROS 2 parameters: ``vehicle.<name>``, for this node and the optimizer node -----
+# Defaults are the table's (:data:`halfcar_model.vehicle.PARAMETERS`), so a node starts without a
+# file; start-up values and every later change go through the same read_vehicle_block the CLI
+# uses for files. With ``nonlinear=True`` also ``vehicle.model`` and the nonlinear elements (an
+# empty table is an unset DOUBLE_ARRAY parameter).
+
+#: The table as node parameters (names without the ``vehicle.`` prefix).
+VEHICLE_PARAMETERS = tuple(
+    NodeParameter(spec.name, float(spec.default), f'{spec.symbol}: {spec.description}', spec.unit,
+                  minimum=spec.minimum, maximum=spec.maximum, strict_minimum=spec.strict)
+    for spec in vehicle_table.PARAMETERS)
+_ROS_DEFAULT = {'bool': False, 'double': 0.0, 'double_array': Parameter.Type.DOUBLE_ARRAY}
+#: ``vehicle.model`` and the nonlinear elements as node parameters (validated as a whole by
+#: read_vehicle_block: a table's consistency is not a per-parameter rule).
+ELEMENT_NODE_PARAMETERS = (NodeParameter(MODEL_KEY, 'linear', 'vehicle model: linear or nonlinear (the elements '
+                                         'below apply)', choices=MODELS),) + tuple(
+    NodeParameter(key, _ROS_DEFAULT[spec.kind], spec.description, spec.unit)
+    for key, spec in KEY_SPECS.items())
+
+
+def declare_vehicle_parameters(node: Node, nonlinear: bool = False) -> None:
+    """Declare ``vehicle.*`` on ``node`` (defaults: the table's representative vehicle), with
+    ``nonlinear`` also ``vehicle.model`` and the nonlinear elements."""
+    declare_parameters(node, VEHICLE_PARAMETERS, PREFIX)
+    if nonlinear:
+        declare_parameters(node, ELEMENT_NODE_PARAMETERS, PREFIX)
+
+
+def _declared(node: Node) -> list[str]:
+    names = [spec.name for spec in vehicle_table.PARAMETERS]
+    if node.has_parameter(PREFIX + MODEL_KEY):
+        names += list(NONLINEAR_KEYS)
+    return names
+
+
+def vehicle_values(node: Node) -> dict:
+    out = {}
+    for name in _declared(node):
+        v = value(node, PREFIX + name)
+        out[name] = None if v == [] and name in KEY_SPECS and KEY_SPECS[name].kind == 'double_array' else v
+    return out
+
+
+def vehicle_model_from_parameters(node: Node) -> VehicleModel:
+    """The node's vehicle and elements, validated as a vehicle file is (ValueError, one line)."""
+    return read_vehicle_block(vehicle_values(node), 'parameters')
+
+
+def vehicle_from_parameters(node: Node) -> Vehicle:
+    return vehicle_model_from_parameters(node).vehicle
+
+
+def check_vehicle_update(node: Node, params: list[Parameter]) -> SetParametersResult:
+    """Parameter callback body: accept a change of ``vehicle.*`` only if the resulting vehicle
+    is valid (the node keeps its old values otherwise, and the reason goes back to the caller)."""
+    values = vehicle_values(node)
+    changed = False
+    for p in params:
+        if not p.name.startswith(PREFIX):
+            continue
+        name = p.name[len(PREFIX):]
+        if name not in SPECS and name not in values:
+            return SetParametersResult(successful=False, reason=f'unknown vehicle parameter {p.name}')
+        values[name] = list(p.value) if isinstance(p.value, (list, tuple)) or type(p.value).__name__ == 'array' \
+            else p.value
+        changed = True
+    if changed:
+        try:
+            read_vehicle_block(values, 'parameters')
+        except VehicleFileError as exc:
+            return SetParametersResult(successful=False, reason=str(exc).removeprefix('parameters: '))
+    return SetParametersResult(successful=True)
 
 
 def road_samples(data: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -138,6 +138,7 @@ from . import qos as qos_mod
 from .loss import (COUNTERS, LOSSES, RECORD_NAME, RECORDING, SOURCE_KEY, TopicLoss,
                    to_custom_data)
 from .reader import message_class
+from .topics import is_hidden, matches
 from .writer import DEFAULT_CHUNK_SIZE, MIN_SPLIT_SIZE, BagWriter, WriteError
 
 #: RIDE_BAG_TAKE_LOOP=rclpy: take with rclpy even where the compiled take loop is built
@@ -239,23 +240,6 @@ PARAMETERS = (
 def default_output() -> str:
     return os.path.join('bags', datetime.datetime.now(datetime.timezone.utc)
                         .strftime('%Y_%m_%d-%H_%M_%S'))
-
-
-def matches(topic: str, prefixes) -> bool:
-    """True if ``topic`` is one of ``prefixes`` or below one (``/a/``, ``/a`` match ``/a/b``)."""
-    for p in prefixes:
-        if not p:
-            continue
-        base = p.rstrip('/')
-        if topic == base or topic.startswith(base + '/'):
-            return True
-    return False
-
-
-def is_hidden(topic: str) -> bool:
-    """True for a hidden topic (rcl's rule: a name part starts with ``_``), which
-    ``ros2 bag record`` leaves out unless asked."""
-    return any(part.startswith('_') for part in topic.split('/'))
 
 
 def starts_with_stamp(cls) -> bool:

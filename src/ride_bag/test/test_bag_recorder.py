@@ -19,7 +19,8 @@ import pytest
 import yaml
 
 from ride_bag import BagReader, qos
-from ride_bag.recorder_node import BagRecorder, cdr_stamp_ns, matches, starts_with_stamp
+from ride_bag.recorder_node import BagRecorder, cdr_stamp_ns, starts_with_stamp
+from ride_bag.topics import matches
 
 from test_bag_format import (VENV_BIN, assert_same, process, ros_context, rosbags_store,
                              spin_until, stop)

@@ -1063,7 +1063,7 @@ class GraphViewServer(ViewServer):
         self._broadcast_time(time.time_ns())
 
     def _wanted(self, topic: str) -> bool:
-        from ride_bag.recorder_node import matches
+        from ride_bag.topics import matches
         return topic in self._topics_wanted if self._topics_wanted else \
             matches(topic, self._prefixes)
 

@@ -47,7 +47,7 @@ from ridecomfort_ros.runtime import run
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from halfcar_model.ros_parameters import check_vehicle_update, declare_vehicle_parameters, vehicle_from_parameters
+from halfcar_model.vehicle_node import check_vehicle_update, declare_vehicle_parameters, vehicle_from_parameters
 from halfcar_model.vehicle import PREFIX, SUSPENSION_NAMES
 
 from .optimize import optimize
