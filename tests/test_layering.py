@@ -6,7 +6,7 @@ numerical core.
   ridecomfort on top. No package imports the application.
 * every import of a package's modules is declared in its package.xml (exec_depend), so a real
   ROS 2 install resolves it with rosdep (pip-only modules are named here with the reason);
-* every module that is not a node (or the node runtime, or the application's graph and view)
+* every module that is not a node (or the node runtime's ROS side, or the graph runner's session)
   imports without loading rclpy.
 """
 
@@ -40,11 +40,11 @@ ROSDEP = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-y
 #: package.xml says so in a comment.
 PIP_ONLY = {'mcap', 'rosbags', 'numba', 'dask', 'distributed', 'pyarrow', 'foxglove', 'launch', 'launch_ros'}
 STDLIB = set(sys.stdlib_module_names)
-#: Modules that are ROS nodes or use rclpy by design.
-ROS_MODULES = ('_node', 'ridecomfort_ros.runtime', 'ridecomfort_ros.queued', 'ridecomfort_ros.testing',
-               'ridecomfort_ros.progress',
-               'ridecomfort_ros.parameters', 'ridecomfort.graph',
-               'ridecomfort.view', 'ridecomfort.commands.view')
+#: Modules that load rclpy when imported, by design: the nodes, the runtime's ROS side, and the
+#: graph runner's session and drives (its probe node). The live view imports rclpy only when
+#: it serves a graph, so importing it must not load it.
+ROS_MODULES = ('_node', 'ridecomfort_ros.runtime', 'ridecomfort_ros.testing', 'ridecomfort_ros.progress',
+               'ridecomfort_ros.parameters', 'ridecomfort.graph.session', 'ridecomfort.graph.drives')
 
 
 def modules(package: str):
