@@ -101,7 +101,8 @@ def _given_type_error(node, spec: NodeParameter) -> str | None:
         return f'{spec.name}: {value!r} is an integer; write {value}.0 (a double parameter)'
     expected = Parameter.Type.from_parameter_value(spec.default)
     if given.type_ != expected:
-        return f'{spec.name}: expected a {expected.name.lower()} value, got {value!r}'
+        kind = expected.name.lower()
+        return f'{spec.name}: expected {"an" if kind[0] in "aeiou" else "a"} {kind} value, got {value!r}'
     return None
 
 
