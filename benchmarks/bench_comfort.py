@@ -19,7 +19,8 @@ import numpy as np
 import scipy.signal
 
 from comfort_eval import weighting
-from comfort_eval.metrics import aw_from_psd, evaluate
+from comfort_eval.metrics import aw_from_psd
+from comfort_eval.streaming import evaluate
 from comfort_eval.streaming import StreamingEvaluator
 from timing import median_time  # noqa: E402
 

@@ -11,7 +11,8 @@ from __future__ import annotations
 import dataclasses
 from typing import Mapping
 
-from .metrics import SeatEvaluation, evaluate
+from .metrics import SeatEvaluation
+from .streaming import evaluate
 from .safety import ALLOWABLE_TRAVEL, DeflectionSummary, RdlSummary, deflection_statistics, rdl_statistics
 
 AXLES = ('front', 'rear')

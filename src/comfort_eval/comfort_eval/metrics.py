@@ -10,8 +10,9 @@
 The basic method (a_w alone) may underestimate shocks when MTVV/a_w > 1.5 or
 VDV/(a_w T^(1/4)) > 1.75 (ISO 2631-1 6.3); it is normally sufficient for a crest factor <= 9 (6.2).
 
-Time-domain evaluation (:func:`evaluate`) runs the streaming evaluator over the signal in one
-call, so batch and streaming results come from the same code.
+The evaluation of a record (:func:`comfort_eval.streaming.evaluate`) is the streaming
+evaluator fed in one call, so batch and streaming results come from the same code; this module
+holds the quantities and the result types both use.
 """
 
 from __future__ import annotations
@@ -359,26 +360,3 @@ class AxesEvaluation:
             d.pop('running_total_value')
         return d
 
-
-def evaluate(accel, fs: float, weighting: str = 'Wk') -> SeatEvaluation:
-    """ISO 2631-1 evaluation of an acceleration record (m/s^2, sampled at fs Hz, may include
-    gravity): a_w, MTVV (linear and exponential), VDV, crest factor, the ratio checks, the
-    Annex C reactions and the unweighted (mean-removed) statistics. Raises ValueError for a
-    record shorter than the 1 s running window or with non-finite samples."""
-    from .streaming import StreamingEvaluator
-    ev = StreamingEvaluator(fs, weighting)
-    ev.update(accel)
-    return ev.result()
-
-
-def evaluate_axes(axes: Mapping[str, np.ndarray], fs: float,
-                  factors: Mapping[str, float] | None = None) -> AxesEvaluation:
-    """Several translational axes of a seated person ({'x': ..., 'y': ..., 'z': ...}, any subset):
-    each weighted by :data:`AXIS_WEIGHTINGS` and evaluated, plus the combined values with the
-    multiplying factors (default :data:`SEATED_FACTORS`): ``aw`` the vibration total value,
-    ``mtvv`` the largest 1 s running total value, ``vdv`` the combined VDV, ``crest_factor``
-    the largest of the axes', ``comfort`` the Annex C reactions to the total value."""
-    from .streaming import StreamingAxesEvaluator
-    ev = StreamingAxesEvaluator(fs, tuple(axes), factors)
-    ev.update({axis: np.asarray(a, dtype=float) for axis, a in axes.items()})
-    return ev.result()

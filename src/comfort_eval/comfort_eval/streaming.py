@@ -1,5 +1,5 @@
-"""Streaming ISO 2631-1 evaluation: feed blocks of any size, read the running values, and get
-the same result as the batch evaluation (which is this evaluator fed in one call).
+"""ISO 2631-1 evaluation, streaming and batch: feed blocks of any size, read the running values,
+and get the same result as the batch evaluation (:func:`evaluate`: this evaluator fed in one call).
 
 State is bounded for any ride length: the weighting filter's state, the last second of squared
 weighted samples (the linear running-RMS window), the exponential running mean square and a
@@ -134,7 +134,7 @@ class StreamingEvaluator:
     ``update(block)`` returns the running values (a :class:`~comfort_eval.metrics.RunningEvaluation`
     of the signal so far, with ``running_rms`` and ``running_rms_exponential`` at the last
     sample); ``result()`` the evaluation of everything fed so far, identical in every value to
-    ``metrics.evaluate`` on the concatenated signal.
+    :func:`evaluate` on the concatenated signal.
 
     a_w comes from the weighted samples (exact for a band-limited signal). Where the rate is
     too low for the weighting's band (below 200 Hz for W_k), MTVV, VDV and the peak come from
@@ -247,7 +247,7 @@ class StreamingEvaluator:
         return self._summary(running=True)
 
     def result(self) -> metrics.SeatEvaluation:
-        """The evaluation of everything fed so far (as :func:`comfort_eval.metrics.evaluate`)."""
+        """The evaluation of everything fed so far (as :func:`evaluate`)."""
         if self.samples < self.window:
             if self.samples == 0:
                 raise ValueError('no samples to evaluate')
@@ -352,3 +352,26 @@ class StreamingAxesEvaluator:
 
     def result(self) -> metrics.AxesEvaluation:
         return self._summary(final=True)
+
+
+def evaluate(accel, fs: float, weighting: str = 'Wk') -> metrics.SeatEvaluation:
+    """ISO 2631-1 evaluation of an acceleration record (m/s^2, sampled at fs Hz, may include
+    gravity): a_w, MTVV (linear and exponential), VDV, crest factor, the ratio checks, the
+    Annex C reactions and the unweighted (mean-removed) statistics. Raises ValueError for a
+    record shorter than the 1 s running window or with non-finite samples."""
+    ev = StreamingEvaluator(fs, weighting)
+    ev.update(accel)
+    return ev.result()
+
+
+def evaluate_axes(axes: Mapping[str, np.ndarray], fs: float,
+                  factors: Mapping[str, float] | None = None) -> metrics.AxesEvaluation:
+    """Several translational axes of a seated person ({'x': ..., 'y': ..., 'z': ...}, any subset):
+    each weighted by :data:`~comfort_eval.metrics.AXIS_WEIGHTINGS` and evaluated, plus the
+    combined values with the multiplying factors (default
+    :data:`~comfort_eval.metrics.SEATED_FACTORS`): ``aw`` the vibration total value, ``mtvv``
+    the largest 1 s running total value, ``vdv`` the combined VDV, ``crest_factor`` the largest
+    of the axes', ``comfort`` the Annex C reactions to the total value."""
+    ev = StreamingAxesEvaluator(fs, tuple(axes), factors)
+    ev.update({axis: np.asarray(a, dtype=float) for axis, a in axes.items()})
+    return ev.result()

@@ -19,7 +19,7 @@ from std_srvs.srv import Trigger
 
 from comfort_eval.comfort import COMFORT_BANDS
 from comfort_eval.comfort_node import ComfortEvalNode, comfort_code
-from comfort_eval.metrics import evaluate, evaluate_axes
+from comfort_eval.streaming import evaluate, evaluate_axes
 from comfort_eval.orientation import rotation_from_rpy
 from comfort_eval.safety import deflection_statistics, rdl_statistics
 from ridecomfort_ros.stamps import set_stamp as stamp

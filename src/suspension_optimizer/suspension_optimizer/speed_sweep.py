@@ -14,7 +14,7 @@ import dataclasses
 
 import numpy as np
 
-from comfort_eval.metrics import evaluate
+from comfort_eval.streaming import evaluate
 from halfcar_model.ride import drive
 from road_profile.measured import load_measured_road
 from road_profile.roads import Road

@@ -65,7 +65,7 @@ def columns_option(text: str) -> list[str]:
 
 
 def cmd_evaluate(args) -> dict:
-    from comfort_eval import metrics
+    from comfort_eval import metrics, streaming
     from comfort_eval.orientation import STANDARD_GRAVITY, find_vertical
     from comfort_eval.recording import ride_summaries
     from comfort_eval.timeseries import axis_columns, header_columns, read_csv
@@ -103,10 +103,10 @@ def cmd_evaluate(args) -> dict:
         def evaluate_ride(ride):
             idx = [list(record.columns).index(c) for c in axes.values()]
             x = scale * ride.values[:, idx] @ vertical.rotation.T
-            return metrics.evaluate_axes({a: x[:, i] for i, a in enumerate('xyz')}, ride.fs, factors).as_dict()
+            return streaming.evaluate_axes({a: x[:, i] for i, a in enumerate('xyz')}, ride.fs, factors).as_dict()
 
         x = acc @ vertical.rotation.T
-        result = metrics.evaluate_axes({a: x[:, i] for i, a in enumerate('xyz')}, record.fs, factors).as_dict()
+        result = streaming.evaluate_axes({a: x[:, i] for i, a in enumerate('xyz')}, record.fs, factors).as_dict()
         result['columns'] = axes
         result['vertical'] = vertical.as_dict()
         notes += list(vertical.warnings)
@@ -125,10 +125,10 @@ def cmd_evaluate(args) -> dict:
         signal = scale * record.columns[column]
 
         def evaluate_ride(ride):
-            return metrics.evaluate(scale * ride.values[:, list(record.columns).index(column)], ride.fs,
+            return streaming.evaluate(scale * ride.values[:, list(record.columns).index(column)], ride.fs,
                                     weighting).as_dict()
 
-        result = metrics.evaluate(signal, record.fs, weighting).as_dict()
+        result = streaming.evaluate(signal, record.fs, weighting).as_dict()
         if result['weighting'] == 'Wk':
             result['aw_paper'] = metrics.aw_paper_from_signal(signal, record.fs)
         result['column'] = column
