@@ -18,7 +18,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from .vehicle import VehicleFileError
+from .errors import VehicleFileError
 
 AXLES = ('front', 'rear')
 MODELS = ('linear', 'nonlinear')

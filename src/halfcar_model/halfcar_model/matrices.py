@@ -21,9 +21,13 @@ valued vehicle parameters (leading batch dimensions).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from .vehicle import Vehicle
+if TYPE_CHECKING:            # annotations only: vehicle.py imports the model
+    from .vehicle import Vehicle
+
 
 DOF_NAMES = ('seat', 'body_bounce', 'body_pitch', 'front_unsprung', 'rear_unsprung')
 DOF_UNITS = ('m', 'm', 'rad', 'm', 'm')

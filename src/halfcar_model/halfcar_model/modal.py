@@ -8,11 +8,15 @@ ratio ``zeta = -Re(lambda) / |lambda|``. An overdamped mode has two real eigenva
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .matrices import DOF_NAMES, mass_matrix
 from .state_space import state_space
-from .vehicle import Vehicle
+
+if TYPE_CHECKING:            # annotations only: vehicle.py imports the model
+    from .vehicle import Vehicle
 
 
 def modes(v: Vehicle) -> list[dict]:

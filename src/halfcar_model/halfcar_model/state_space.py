@@ -10,11 +10,14 @@ tyre-load outputs (zero without tyre damping).
 from __future__ import annotations
 
 import dataclasses
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .matrices import OUTPUT_NAMES, damping_matrices, mass_matrix, output_matrices, stiffness_matrices
-from .vehicle import Vehicle
+
+if TYPE_CHECKING:            # annotations only: vehicle.py imports the model
+    from .vehicle import Vehicle
 
 
 @dataclasses.dataclass(frozen=True)

@@ -22,6 +22,9 @@ from typing import Any, Iterable, Mapping
 import numpy as np
 from ridecomfort_ros.contract import GRAVITY
 
+from .elements import KEY_SPECS, NONLINEAR_KEYS, NonlinearElements, elements_from_mapping
+from .errors import VehicleFileError
+from .modal import modes
 from .parameter_file import ParameterFiles
 
 
@@ -96,10 +99,6 @@ SPECS = {p.name: p for p in PARAMETERS}
 #: The suspension design variables (what the optimiser changes and the nodes may retune).
 SUSPENSION_NAMES = ('front_suspension_stiffness', 'rear_suspension_stiffness',
                     'front_suspension_damping', 'rear_suspension_damping')
-
-
-class VehicleFileError(ValueError):
-    """A vehicle file or parameter set that cannot be used; the message is one line."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -229,7 +228,6 @@ def check_geometry(values: Mapping[str, float]) -> str | None:
 def check_damped(vehicle: Vehicle) -> str | None:
     """Why the vehicle is (nearly) undamped, or None: every mode needs a damping ratio of at
     least :data:`MIN_MODAL_DAMPING`."""
-    from .modal import modes          # here: modal imports this module
     worst = min(modes(vehicle), key=lambda m: m['damping_ratio'])
     if not worst['damping_ratio'] >= MIN_MODAL_DAMPING:
         return (f'the vehicle is undamped: its {worst["dominant_dof"]} mode at '
@@ -262,7 +260,6 @@ def read_vehicle_block(values: Mapping[str, Any], source: str = 'vehicle',
     because a ROS 2 double parameter refuses them too (write ``420.0``). ``where`` names the
     place (``file:line``) of each value for the messages; ``source`` is used otherwise.
     """
-    from .elements import NONLINEAR_KEYS, elements_from_mapping
     if not isinstance(values, Mapping):
         raise VehicleFileError(f'{source}: the vehicle block must be a mapping of parameters')
     where = where or {}
@@ -319,7 +316,6 @@ def load_vehicle_model(paths: str | os.PathLike | Iterable | None = None,
         raise ValueError(f'model must be "linear" or "nonlinear", got {model!r}')
     if paths is None:
         if model == 'nonlinear':
-            from .elements import NonlinearElements
             return VehicleModel(default_vehicle(), NonlinearElements())
         return VehicleModel(default_vehicle())
     files = [paths] if isinstance(paths, (str, os.PathLike)) else list(paths)
@@ -350,7 +346,6 @@ def vehicle_yaml(vehicle: Vehicle, header: str = '', elements=None) -> str:
         value = repr(float(getattr(vehicle, spec.name)))
         lines.append(f'      {spec.name}: {value:<12} # {spec.unit}, {spec.symbol}: {spec.description}')
     if elements is not None:
-        from .elements import KEY_SPECS
         for key, value in elements.as_mapping().items():
             text = ('[' + ', '.join(repr(float(v)) for v in value) + ']' if isinstance(value, list)
                     else str(value).lower() if isinstance(value, bool) else repr(value) if isinstance(value, float)

@@ -12,7 +12,8 @@ from halfcar_model.elements import (AxleElements, NonlinearElements, TIRE_LIFT_O
 from halfcar_model.matrices import OUTPUT_NAMES
 from halfcar_model.ride import drive, front_road_input
 from halfcar_model.simulate import simulate
-from halfcar_model.vehicle import VehicleFileError, load_vehicle, load_vehicle_model
+from halfcar_model.errors import VehicleFileError
+from halfcar_model.vehicle import load_vehicle, load_vehicle_model
 from road_profile.wheel_inputs import wheel_input_pair
 
 ROOT = Path(__file__).resolve().parents[3]

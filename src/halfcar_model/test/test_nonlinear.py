@@ -15,7 +15,8 @@ from halfcar_model.elements import NONLINEAR_KEYS, AxleElements, NonlinearElemen
 from halfcar_model.nonlinear import (EVENT_NAMES, NonlinearHalfCarSimulator, simulate_nonlinear,
                                      simulator_for)
 from halfcar_model.simulate import HalfCarSimulator, simulate
-from halfcar_model.vehicle import PARAMETER_NAMES, VehicleFileError, load_vehicle, load_vehicle_model
+from halfcar_model.vehicle import PARAMETER_NAMES, load_vehicle, load_vehicle_model
+from halfcar_model.errors import VehicleFileError
 from road_profile.iso8608 import RoadSpectrum
 from road_profile.synthesis import RoadStream
 from road_profile.wheel_inputs import wheel_input_pair
