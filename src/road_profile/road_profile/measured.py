@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from .iso8608 import ROAD_CLASSES
-from .roads import MAX_ROAD_SAMPLES
+from .limits import MAX_ROAD_SAMPLES
 
 #: Header names: the column they name (their unit is the suffix).
 HEADER_COLUMNS = {'distance_m': 'distance', 'distance_mm': 'distance',

@@ -20,12 +20,10 @@ import math
 import numpy as np
 
 from .iso8608 import ROAD_CLASSES, RoadSpectrum
+from .limits import MAX_ROAD_SAMPLES
 
 #: Seed of an ``iso:`` road when none is given.
 DEFAULT_SEED = 0
-#: Most samples of one road (8 bytes each, a few copies while it is made): refused before
-#: anything is allocated.
-MAX_ROAD_SAMPLES = 200_000_000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -80,7 +78,7 @@ def synthetic_road(name: str, samples: int, dx: float, seed: int = DEFAULT_SEED,
     """``samples`` samples at spacing ``dx`` (m) of a synthetic road of ISO 8608 class ``name``
     (w = 2), generated from ``seed`` by ``method`` ('spectral' or 'harmonic')."""
     from .fit import fit_profile
-    from .synthesis import RoadStream, generate       # here: synthesis imports this module
+    from .synthesis import RoadStream, generate
     samples = int(samples)
     if not 2 <= samples <= MAX_ROAD_SAMPLES:
         raise ValueError(f'a road of {samples:,} samples: it needs 2 to {MAX_ROAD_SAMPLES:,}')

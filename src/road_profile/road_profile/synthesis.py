@@ -40,7 +40,7 @@ import math
 import numpy as np
 
 from .iso8608 import CLASSIFICATION_BAND, RoadSpectrum
-from .roads import MAX_ROAD_SAMPLES
+from .limits import MAX_ROAD_SAMPLES
 
 METHODS = ('spectral', 'harmonic')
 #: Default lower edge of a simulation road's band, cycles/m (ISO 8608's lowest).
