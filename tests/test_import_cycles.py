@@ -143,7 +143,7 @@ def test_the_rule_sees_a_deferred_circle_and_skips_type_checking(tmp_path):
 
 
 #: Circles being broken (issue 23, one commit each); strict, so a fixed one must leave the list.
-OPEN = {'suspension_optimizer', 'ridecomfort'}
+OPEN = {'ridecomfort'}
 
 
 @pytest.mark.parametrize('package', [pytest.param(p, marks=pytest.mark.xfail(strict=True, reason='issue 23'))

@@ -181,7 +181,8 @@ def ranked_grid_designs(problem: Problem, progress: Progress | None = None):
     first: (parameters dicts, objectives). The sweep is the optimiser's (``optimize._sweep``
     over the same grid), made again here because the optimiser keeps only its best points."""
     from .evaluation import design_from_axle_properties
-    from .optimize import _axis_pairs, _sweep, reference_metrics, search_box
+    from .design_space import search_box
+    from .optimize import _axis_pairs, _sweep, reference_metrics
     reference = reference_metrics(problem)
     pairs = []
     for axle in AXLES:

@@ -18,6 +18,7 @@ import numpy as np
 
 from halfcar_model.vehicle import SUSPENSION_NAMES
 
+from .design_space import search_box
 from .evaluation import (
     Assessment, assess_half_car, assess_quarter_car, axle_properties, design_from_axle_properties,
     half_car_metrics, quarter_car_metrics,
@@ -75,22 +76,6 @@ class DesignReport:
     def as_dict(self) -> dict:
         return {'parameters': dict(self.parameters), 'objective': self.objective, 'feasible': self.feasible,
                 'metrics': self.metrics.as_dict(), 'binding': list(self.binding), 'violated': list(self.violated)}
-
-
-def search_box(problem: Problem, axle: str) -> tuple[tuple[float, float], tuple[float, float]]:
-    """(natural frequency range, damping ratio range) searched for one axle: the constraint
-    bands, narrowed by the axle's stiffness bounds if given (f is monotonic in k)."""
-    f_lo, f_hi = problem.constraints.natural_frequency_hz
-    if problem.stiffness_bounds and axle in problem.stiffness_bounds:
-        m = getattr(problem.vehicle, f'{axle}_sprung_mass')
-        k_lo, k_hi = problem.stiffness_bounds[axle]
-        f_lo = max(f_lo, float(axle_properties(k_lo, 1.0, m)[0]))
-        f_hi = min(f_hi, float(axle_properties(k_hi, 1.0, m)[0]))
-        if not f_lo < f_hi:
-            f_band = problem.constraints.natural_frequency_hz
-            raise ValueError(f'{axle} stiffness bounds [{k_lo:g}, {k_hi:g}] N/m leave no natural frequency in '
-                             f'{f_band[0]:g}-{f_band[1]:g} Hz')
-    return (f_lo, f_hi), problem.constraints.damping_ratio
 
 
 def _to_design(problem: Problem, X):

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .design_space import search_box
 from .evaluation import design_from_axle_properties, half_car_metrics
-from .optimize import search_box
 from .problem import Problem
 
 MAP_POINTS = 25
