@@ -142,12 +142,7 @@ def test_the_rule_sees_a_deferred_circle_and_skips_type_checking(tmp_path):
     assert circles(edges) == [['pkg.a', 'pkg.b']]
 
 
-#: Circles being broken (issue 23, one commit each); strict, so a fixed one must leave the list.
-OPEN = {'ridecomfort'}
-
-
-@pytest.mark.parametrize('package', [pytest.param(p, marks=pytest.mark.xfail(strict=True, reason='issue 23'))
-                                     if p in OPEN else p for p in packages(ROOT / 'src')])
+@pytest.mark.parametrize('package', packages(ROOT / 'src'))
 def test_no_import_circle(package):
     found = describe(package, ROOT / 'src')
     assert not found, 'import circles:\n' + '\n'.join(found)

@@ -9,7 +9,9 @@ import time
 
 from ridecomfort_ros.jsonable import to_jsonable
 
-from .compute import DESIGNS, ReportRun, command_line, num
+from .compute import ReportRun, command_line
+from .designs import DESIGNS
+from .formatting import num
 
 #: Figure files this command writes; stale ones from an earlier run into the same DIR are removed.
 FIGURE_FILES = ('axles.png', 'road_profile.png', 'road_psd_synthetic.png', 'road_psd_measured.png',

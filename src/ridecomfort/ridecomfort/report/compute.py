@@ -31,24 +31,11 @@ import numpy as np
 
 from halfcar_model.vehicle import load_vehicle_model, vehicle_yaml
 
-DESIGNS = ('reference', 'quarter_car', 'optimum')
-DESIGN_LABELS = {'reference': 'reference (vehicle file)', 'quarter_car': 'quarter-car route',
-                 'optimum': 'half-car optimum'}
-#: Time histories (Figure 10): the designs simulated (all three, for the table) and plotted.
-TD_DESIGNS = DESIGNS
-TD_PLOTTED = ('reference', 'optimum')
-#: Frequencies of the |H| table (``ridecomfort frf --freqs``), Hz.
-FRF_TABLE_HZ = (1.0, 2.0, 5.0, 10.0)
-#: The design vehicle files written next to the report.
-DESIGN_FILES = {'quarter_car': 'vehicle_quarter_car.yaml', 'optimum': 'vehicle_optimum.yaml'}
+from .designs import DESIGN_FILES, DESIGN_LABELS, DESIGNS, FRF_TABLE_HZ, TD_DESIGNS, TD_PLOTTED
+from .formatting import num
+
 SUITE_PACKAGES = ('halfcar_model', 'road_profile', 'comfort_eval', 'suspension_optimizer', 'ride_bag',
                   'ridecomfort_ros', 'ridecomfort')
-
-
-def num(x) -> str:
-    """A float for a command line that parses back to the same float."""
-    x = float(x)
-    return f'{x:.0f}' if x.is_integer() and abs(x) < 1e15 else repr(x)
 
 
 def command_line(argv) -> str:

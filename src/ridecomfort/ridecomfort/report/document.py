@@ -10,37 +10,11 @@ from __future__ import annotations
 
 import base64
 import html
-import math
 from pathlib import Path
 import re
 
-from .compute import DESIGN_FILES, DESIGN_LABELS, DESIGNS, FRF_TABLE_HZ, TD_PLOTTED
-
-DASH = '–'
-
-
-# -- formatting -----------------------------------------------------------------------------------
-
-def fmt(value, spec: str = '.4f') -> str:
-    """A number as shown in a table; None/NaN as a dash."""
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return DASH
-    if isinstance(value, bool):
-        return 'yes' if value else 'no'
-    return format(value, spec)
-
-
-def yes_no(value) -> str:
-    return DASH if value is None else ('yes' if value else 'no')
-
-
-def within(x, band) -> str:
-    return yes_no(band[0] - 1e-9 <= x <= band[1] + 1e-9)
-
-
-def pct_change(new, old) -> str:
-    return f'{100.0 * (new / old - 1.0):+.1f} %'
-
+from .designs import DESIGN_FILES, DESIGN_LABELS, DESIGNS, FRF_TABLE_HZ, TD_PLOTTED
+from .formatting import DASH, fmt, pct_change, within, yes_no
 
 class Document:
     def __init__(self):

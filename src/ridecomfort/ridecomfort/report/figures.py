@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .compute import DESIGN_LABELS, DESIGNS, TD_PLOTTED
+from .designs import DESIGN_LABELS, DESIGNS, TD_PLOTTED
 
 #: One colour per design in every figure (Okabe-Ito, colour-blind safe).
 COLORS = {'reference': '#222222', 'quarter_car': '#E69F00', 'optimum': '#0072B2'}

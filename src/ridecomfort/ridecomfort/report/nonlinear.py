@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from .compute import num
+from .formatting import fmt, num
 
 #: The rough road and speed of the comparison (the issue's "class E at 40 km/h").
 ROUGH_CLASS = 'E'
@@ -166,7 +166,6 @@ def section_nonlinear(d, run, made) -> None:
     """The section, placed before the document's last section (its method section)."""
     if 'nonlinear' not in run.data:
         return
-    from .document import fmt
     start = len(d.blocks)
     info = run.data['nonlinear']
     r = info['result']

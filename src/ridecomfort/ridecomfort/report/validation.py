@@ -18,6 +18,8 @@ import math
 import os
 from pathlib import Path
 
+from .formatting import fmt, num
+
 #: The report's figure files of this section (stale ones of an earlier run are removed).
 FIGURE_PREFIX = 'validation_'
 CHANNEL_LABELS = {
@@ -87,7 +89,6 @@ def compute(run):
     from road_profile.roads import parse_road, profile_road
 
     from ..validation import read_drive, validate
-    from .compute import num
 
     args = run.args
     bags = list(args.validate_bags)
@@ -219,7 +220,6 @@ def section(d, run, made):
     data = run.data.get('validation')
     if not data:
         return
-    from .document import fmt
 
     d.h(2, '8b. Validation against recorded drives (test, MR, SR)')
     mr = data['road']['mr'] or {}
