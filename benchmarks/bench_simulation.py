@@ -38,6 +38,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import scipy.linalg
 import scipy.signal
 
 HERE = Path(__file__).resolve().parent
@@ -45,7 +46,7 @@ sys.path.insert(0, str(HERE.parent / 'src' / 'halfcar_model' / 'test'))
 
 from halfcar_model import frequency, matrices  # noqa: E402
 from halfcar_model.simulate import (HalfCarSimulator, MAX_EIGENVECTOR_CONDITION,  # noqa: E402
-                                    discretize_foh, discretize_zoh, simulate)
+                                    discretize_foh, simulate)
 from halfcar_model.state_space import state_space  # noqa: E402
 from halfcar_model.vehicle import load_vehicle  # noqa: E402
 from road_profile.iso8608 import RoadSpectrum  # noqa: E402
@@ -299,6 +300,16 @@ def compile_cost():
             imp, construct, first, second = map(float, out)
             print(f'  {label:<20} import {imp:6.2f} s   first simulator {construct:6.2f} s   '
                   f'first step {1e3 * first:6.2f} ms   second {1e6 * second:7.1f} us')
+
+
+def discretize_zoh(A: np.ndarray, B: np.ndarray, dt: float):
+    """(Phi, Gamma) of the zero-order-hold discretisation: the hold the simulator does not use,
+    measured here beside its first-order hold."""
+    n, m = B.shape
+    blk = np.zeros((n + m, n + m))
+    blk[:n, :n], blk[:n, n:] = A * dt, B * dt
+    E = scipy.linalg.expm(blk)
+    return E[:n, :n], E[:n, n:]
 
 
 def zoh_outputs(v, q1, q2, fs):

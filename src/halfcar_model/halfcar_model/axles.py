@@ -26,14 +26,6 @@ import numpy as np
 from .matrices import DOF_NAMES, OUTPUT_NAMES, output_matrices
 from .vehicle import Vehicle
 
-AXLE_SIGNALS = {
-    'deflection': 'm',
-    'deflection_rate': 'm/s',
-    'suspension_force': 'N',
-    'tire_compression': 'm',
-    'tire_compression_rate': 'm/s',
-    'tire_load': 'N',
-}
 #: axle -> (its unsprung DOF, its road input column)
 AXLE_DOFS = {'front': (DOF_NAMES.index('front_unsprung'), 0), 'rear': (DOF_NAMES.index('rear_unsprung'), 1)}
 

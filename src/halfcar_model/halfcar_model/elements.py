@@ -75,7 +75,6 @@ ELEMENT_PARAMETERS: tuple[ElementSpec, ...] = (
                 'spring table: dynamic spring force (change from the static preload), '
                 '+ = extension (tension), increasing, 0.0 at 0.0', ()),
 )
-ELEMENT_SPECS = {spec.name: spec for spec in ELEMENT_PARAMETERS}
 #: The model selector key: ``linear`` (default) or ``nonlinear`` (the elements apply).
 MODEL_KEY = 'model'
 #: The spec of every per-axle key, ``front_bump_stop_travel`` -> its ElementSpec.
@@ -343,10 +342,3 @@ def _unchecked_axle(checked: Mapping[str, Any]) -> AxleElements:
     for field in dataclasses.fields(AxleElements):
         object.__setattr__(e, field.name, checked.get(field.name, field.default))
     return e
-
-
-def split_vehicle_block(values: Mapping[str, Any]) -> tuple[dict, dict]:
-    """(vehicle keys, nonlinear keys) of a vehicle block; other keys stay with the vehicle's so
-    that ``vehicle_from_mapping`` reports them as unknown."""
-    nonlinear = {k: v for k, v in values.items() if k in NONLINEAR_KEYS}
-    return {k: v for k, v in values.items() if k not in NONLINEAR_KEYS}, nonlinear

@@ -30,7 +30,6 @@ if TYPE_CHECKING:            # annotations only: vehicle.py imports the model
 
 
 DOF_NAMES = ('seat', 'body_bounce', 'body_pitch', 'front_unsprung', 'rear_unsprung')
-DOF_UNITS = ('m', 'm', 'rad', 'm', 'm')
 
 #: Outputs of the model with their units; the order of the rows of the output matrices.
 OUTPUTS = {

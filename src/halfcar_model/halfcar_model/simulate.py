@@ -60,16 +60,6 @@ def discretize_foh(A: np.ndarray, B: np.ndarray, dt: float):
     return E[:n, :n], E[:n, n:n + m], E[:n, n + m:]
 
 
-def discretize_zoh(A: np.ndarray, B: np.ndarray, dt: float):
-    """(Phi, Gamma) of the zero-order-hold discretisation (kept to document its error)."""
-    n, m = B.shape
-    blk = np.zeros((n + m, n + m))
-    blk[:n, :n], blk[:n, n:] = A * dt, B * dt
-    import scipy.linalg
-    E = scipy.linalg.expm(blk)
-    return E[:n, :n], E[:n, n:]
-
-
 class Simulator:
     """Block-wise time-domain simulation of a state-space model with road inputs.
 

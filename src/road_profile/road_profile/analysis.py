@@ -46,9 +46,3 @@ def analyze_road_file(path=None, elevation_unit=None, resample_dx=None, highpass
     """Read, process and fit a profile file: (the processed road, the ``road fit`` result)."""
     road = load_measured_road(path, elevation_unit=elevation_unit, dx=resample_dx, highpass_m=highpass_m)
     return road, analyze_road(road, band, bands, segment_m, force)
-
-
-# deprecated alias (British spelling)
-analyse_road = analyze_road
-# deprecated alias (British spelling)
-analyse_road_file = analyze_road_file

@@ -112,11 +112,6 @@ class BandPSD:
     def bins(self) -> np.ndarray:
         return self.stop - self.start
 
-    @property
-    def centre(self) -> np.ndarray:
-        # deprecated alias (British spelling)
-        return self.center
-
 
 def fractional_octave_bands(n_lo: float, n_hi: float, bands_per_octave: int = 3):
     """(centre, lower, upper) of the base-2 bands ``2^(k/b)`` lying wholly in [n_lo, n_hi]."""
