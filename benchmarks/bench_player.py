@@ -38,13 +38,17 @@ import time
 
 import numpy as np
 
+#: ride_bag's test helpers (the paced producer) are not installed: imported and run from here.
+RIDE_BAG_TEST = Path(__file__).resolve().parents[1] / 'src' / 'ride_bag' / 'test'
+sys.path.insert(0, str(RIDE_BAG_TEST))
+
 IMU_TOPIC = '/vehicle/seat/imu'
 T0 = 1_700_000_000_000_000_000
 
 
 def write_bag(path: Path, n: int, hz: float = 1000.0) -> None:
     from ride_bag import BagWriter, qos
-    from ride_bag.paced_producer import templates
+    from paced_producer import templates
     _, template, offset = templates()[IMU_TOPIC]
     buf = bytearray(template)
     with BagWriter(path) as w:
@@ -292,7 +296,7 @@ def main() -> None:
     env.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
     configure_transport(env)
     os.environ.update(env)
-    from ride_bag.paced_producer import templates
+    from paced_producer import templates
     offset = templates()[IMU_TOPIC][2]
     n = int(a.seconds * 1000)
     tmp = Path(tempfile.mkdtemp(prefix='bench_player_'))

@@ -4,7 +4,7 @@ the same messages written to a bag without DDS by ride_bag's writer and by rosba
 pure-Python peer), side by side.
 
 Each run starts ``bag_recorder_node`` (``python -m ride_bag.recorder_node``, recording
-/vehicle/seat/imu and /vehicle/axles) and ``ride_bag.paced_producer`` (sensor_msgs/Imu and
+/vehicle/seat/imu and /vehicle/axles) and ``src/ride_bag/test/paced_producer.py`` (sensor_msgs/Imu and
 sensor_msgs/JointState per ride sample, pre-serialised bytes, ``contract.STREAM_QOS``, as fast
 as it can while staying at most ``--lead-s`` of ride time and ``--lead-samples`` samples ahead
 of ``/bag_recorder/progress``) as two processes:
@@ -44,6 +44,10 @@ import tempfile
 import time
 
 import numpy as np
+
+#: ride_bag's test helpers (the paced producer) are not installed: imported and run from here.
+RIDE_BAG_TEST = Path(__file__).resolve().parents[1] / 'src' / 'ride_bag' / 'test'
+sys.path.insert(0, str(RIDE_BAG_TEST))
 
 TOPICS = ('/vehicle/seat/imu', '/vehicle/axles')
 
@@ -87,7 +91,7 @@ def run_once(mode: str, samples: int, lead_s: float, lead_samples: int, tmp: Pat
     recorder_cmd = [sys.executable, '-m', 'ride_bag.recorder_node', '--ros-args',
                     '-p', f'output:={out}', '-p', 'discovery_period:=0.1',
                     '-p', f'topics:=[{",".join(TOPICS)}]']
-    producer_cmd = [sys.executable, '-m', 'ride_bag.paced_producer', '--lead-s', str(lead_s),
+    producer_cmd = [sys.executable, str(RIDE_BAG_TEST / 'paced_producer.py'), '--lead-s', str(lead_s),
                     '--lead-samples', str(lead_samples), '--timeout', '600']
     if mode == 'recorder first':
         producer_cmd += ['--samples', str(samples), '--wait-for-subscribers']
@@ -160,7 +164,7 @@ def writers(n: int, repeats: int, tmp: Path) -> dict[str, float]:
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
     from ride_bag import BagReader, BagWriter
-    from ride_bag.paced_producer import DOUBLE, STAMP, templates
+    from paced_producer import DOUBLE, STAMP, templates
     blocks = []
     for topic, (cls, template, offset) in templates().items():
         buf = bytearray(template)

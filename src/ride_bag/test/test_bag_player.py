@@ -55,7 +55,7 @@ def bag(tmp_path_factory):
 
 def imu_bag(path, n: int, hz: float = 1000.0):
     """A bag of ``n`` seat IMU messages at ``hz`` (index i in linear_acceleration.x)."""
-    from ride_bag.paced_producer import templates
+    from paced_producer import templates
     _, template, offset = templates()[IMU_TOPIC]
     buf = bytearray(template)
     with BagWriter(path) as w:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 import signal
 import struct
 import sys
@@ -485,8 +486,12 @@ def test_recorder_header_time_dates_tf_and_latched_messages_and_leaves_hidden_to
 
 # -- zero loss against a paced producer running flat out ----------------------------------------
 
+#: The producer, a test helper beside this file, run by path.
+PACED_PRODUCER = Path(__file__).with_name('paced_producer.py')
+
+
 def _producer(*args):
-    return process([sys.executable, '-m', 'ride_bag.paced_producer', '--lead-s', '0.5',
+    return process([sys.executable, str(PACED_PRODUCER), '--lead-s', '0.5',
                     '--lead-samples', '500', '--timeout', '240', *args])
 
 

@@ -1,6 +1,6 @@
 """A producer of the suite's sample streams that paces itself on a consumer's ``~/progress``
 exactly as the road node does (``ridecomfort_ros.contract``): for the recorder's zero-loss test
-and benchmark.
+and benchmark, and the player's test bags (a test helper, not installed with ride_bag).
 
 Per ride sample i (ride time i / fs) it publishes a ``sensor_msgs/Imu`` on /vehicle/seat/imu and
 a ``sensor_msgs/JointState`` on /vehicle/axles (``contract.STREAM_QOS``), each stamped with the
@@ -18,7 +18,7 @@ stamp (without reports: until everything is acknowledged), and prints one JSON l
 published, the sample index at which the first report arrived (and when), the lead waits and
 the wall times.
 
-    python -m ride_bag.paced_producer --samples 5000 --wait-for-subscribers
+    python src/ride_bag/test/paced_producer.py --samples 5000 --wait-for-subscribers
 """
 
 from __future__ import annotations
@@ -97,7 +97,7 @@ def main(argv=None) -> int:
     publish_block = None
     if a.publisher != 'rclpy':
         try:
-            from ._rcltake import publish_serialized as publish_block
+            from ride_bag._rcltake import publish_serialized as publish_block
         except ImportError:
             if a.publisher == 'compiled':
                 raise
