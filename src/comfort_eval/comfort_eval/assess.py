@@ -12,8 +12,8 @@ import dataclasses
 from typing import Mapping
 
 from .metrics import SeatEvaluation
-from .streaming import evaluate
 from .safety import ALLOWABLE_TRAVEL, DeflectionSummary, RdlSummary, deflection_statistics, rdl_statistics
+from .streaming import evaluate
 
 AXLES = ('front', 'rear')
 

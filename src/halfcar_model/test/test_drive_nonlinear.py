@@ -9,10 +9,10 @@ import pytest
 
 from halfcar_model.elements import (AxleElements, NonlinearElements, TIRE_LIFT_OFF_ONLY,
                                     nonlinear_model_elements, stop_force)
+from halfcar_model.errors import VehicleFileError
 from halfcar_model.matrices import OUTPUT_NAMES
 from halfcar_model.ride import drive, front_road_input
 from halfcar_model.simulate import simulate
-from halfcar_model.errors import VehicleFileError
 from halfcar_model.vehicle import load_vehicle, load_vehicle_model
 from road_profile.wheel_inputs import wheel_input_pair
 

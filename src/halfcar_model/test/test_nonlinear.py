@@ -10,13 +10,13 @@ import sys
 import numpy as np
 import pytest
 
+from halfcar_model.errors import VehicleFileError
 from halfcar_model.matrices import OUTPUT_NAMES
 from halfcar_model.elements import NONLINEAR_KEYS, AxleElements, NonlinearElements, elements_from_mapping
 from halfcar_model.nonlinear import (EVENT_NAMES, NonlinearHalfCarSimulator, simulate_nonlinear,
                                      simulator_for)
 from halfcar_model.simulate import HalfCarSimulator, simulate
 from halfcar_model.vehicle import PARAMETER_NAMES, load_vehicle, load_vehicle_model
-from halfcar_model.errors import VehicleFileError
 from road_profile.iso8608 import RoadSpectrum
 from road_profile.synthesis import RoadStream
 from road_profile.wheel_inputs import wheel_input_pair

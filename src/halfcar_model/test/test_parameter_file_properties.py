@@ -25,9 +25,9 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 import pytest
 
 from halfcar_model import parameter_file
+from halfcar_model.errors import VehicleFileError
 from halfcar_model.parameter_file import ParameterFileError, names_node, rcl_scalar, read_entries
 from halfcar_model.vehicle import PARAMETERS, SPECS, check_value, load_vehicle
-from halfcar_model.errors import VehicleFileError
 
 _LIBC = ctypes.CDLL(ctypes.util.find_library('c'), use_errno=True)
 _LIBC.strtol.restype = ctypes.c_long

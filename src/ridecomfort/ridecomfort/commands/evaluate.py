@@ -126,7 +126,7 @@ def cmd_evaluate(args) -> dict:
 
         def evaluate_ride(ride):
             return streaming.evaluate(scale * ride.values[:, list(record.columns).index(column)], ride.fs,
-                                    weighting).as_dict()
+                                      weighting).as_dict()
 
         result = streaming.evaluate(signal, record.fs, weighting).as_dict()
         if result['weighting'] == 'Wk':
