@@ -11,8 +11,9 @@ from __future__ import annotations
 import dataclasses
 from typing import Mapping
 
-from .metrics import SeatEvaluation, evaluate
+from .metrics import SeatEvaluation
 from .safety import ALLOWABLE_TRAVEL, DeflectionSummary, RdlSummary, deflection_statistics, rdl_statistics
+from .streaming import evaluate
 
 AXLES = ('front', 'rear')
 
