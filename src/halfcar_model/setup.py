@@ -1,29 +1,3 @@
-from glob import glob
+from setuptools import setup
 
-from setuptools import find_packages, setup
-
-package_name = 'halfcar_model'
-
-setup(
-    name=package_name,
-    version='0.1.0',
-    packages=find_packages(exclude=['test']),
-    data_files=[
-        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
-        ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/docs', glob('docs/*.md')),
-    ],
-    install_requires=['setuptools'],
-    zip_safe=True,
-    # `colcon test` runs pytest on test/ (the Jazzy ament_python template's marker)
-    extras_require={'test': ['pytest']},
-    maintainer='Ride comfort toolkit maintainers',
-    maintainer_email='ridecomfort@example.com',
-    description='5-DOF half-car with seat: equations, frequency and time domain, rides, vehicle node.',
-    license='Apache-2.0',
-    entry_points={
-        'console_scripts': [
-            'halfcar_model_node = halfcar_model.vehicle_node:main',
-        ],
-    },
-)
+setup()
