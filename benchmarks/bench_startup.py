@@ -62,6 +62,7 @@ from rclpy.node import Node  # noqa: E402
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from rclpy.subscription import Subscription  # noqa: E402
 from ride_bag.encode import imu_messages, path_message  # noqa: E402
+from ride_common.constants import GRAVITY  # noqa: E402
 from ride_comfort_interfaces.action import Optimize  # noqa: E402
 from ridecomfort.graph.definition import NODES  # noqa: E402
 from ridecomfort.graph.processes import RideGraph, executable  # noqa: E402
@@ -189,7 +190,7 @@ class Stimulus:
         def tick():
             stamps = ((1.0 + (self.k + np.arange(BLOCK)) / FS_HZ) * 1e9).astype(np.int64)
             self.k += BLOCK
-            for data in imu_messages(stamps, np.tile([0.0, 0.0, contract.GRAVITY], (BLOCK, 1))):
+            for data in imu_messages(stamps, np.tile([0.0, 0.0, GRAVITY], (BLOCK, 1))):
                 pub.publish(data)
         self._every(PERIOD_S, tick)
 
@@ -284,7 +285,7 @@ def write_bag(path: Path, seconds: float = 5.0):
     stamps = ((1.0 + np.arange(n) / FS_HZ) * 1e9).astype(np.int64)
     with BagWriter(path) as writer:
         writer.add_topic('/' + contract.SEAT_IMU, 'sensor_msgs/msg/Imu')
-        for t, data in zip(stamps, imu_messages(stamps, np.tile([0.0, 0.0, contract.GRAVITY], (n, 1)))):
+        for t, data in zip(stamps, imu_messages(stamps, np.tile([0.0, 0.0, GRAVITY], (n, 1)))):
             writer.write('/' + contract.SEAT_IMU, data, int(t))
 
 

@@ -21,6 +21,7 @@ from ridecomfort_ros.testing import ros_graph
 REPO = Path(__file__).resolve().parents[1]
 COLCON = Path(sys.executable).with_name('colcon')
 EXECUTABLES = {
+    'ride_common': [],
     'road_profile': ['road_profile_node'],
     'halfcar_model': ['halfcar_model_node'],
     'comfort_eval': ['comfort_eval_node'],

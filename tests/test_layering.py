@@ -1,7 +1,8 @@
 """The packages depend on each other one way, declare what they import, and keep ROS out of the
 numerical core.
 
-* the layering: road_profile <- halfcar_model; comfort_eval; suspension_optimizer over them;
+* the layering: ride_common (constants and conversions) at the bottom, under every package;
+  road_profile <- halfcar_model; comfort_eval; suspension_optimizer over them;
   ride_bag (format) and ridecomfort_ros (node runtime, contract) beside them; the application
   ridecomfort on top. No package imports the application.
 * every import of a package's modules is declared in its package.xml (exec_depend), so a real
@@ -21,16 +22,17 @@ import xml.etree.ElementTree as ET
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / 'src'
-SUITE = ('road_profile', 'halfcar_model', 'comfort_eval', 'suspension_optimizer', 'ride_bag', 'ridecomfort_ros',
-         'ridecomfort')
+SUITE = ('ride_common', 'road_profile', 'halfcar_model', 'comfort_eval', 'suspension_optimizer', 'ride_bag',
+         'ridecomfort_ros', 'ridecomfort')
 #: The suite packages each package may depend on (the layering).
 LAYERS = {
-    'ridecomfort_ros': set(),
-    'ride_bag': {'ridecomfort_ros'},
-    'road_profile': {'ride_bag', 'ridecomfort_ros'},                    # ride_bag: the CDR encoders
-    'halfcar_model': {'road_profile', 'ride_bag', 'ridecomfort_ros'},   # ride_bag: the CDR encoders
-    'comfort_eval': {'ride_bag', 'ridecomfort_ros'},
-    'suspension_optimizer': {'halfcar_model', 'road_profile', 'comfort_eval', 'ridecomfort_ros'},
+    'ride_common': set(),                                               # the bottom: every package may use it
+    'ridecomfort_ros': {'ride_common'},
+    'ride_bag': {'ride_common', 'ridecomfort_ros'},
+    'road_profile': {'ride_common', 'ride_bag', 'ridecomfort_ros'},     # ride_bag: the CDR encoders
+    'halfcar_model': {'ride_common', 'road_profile', 'ride_bag', 'ridecomfort_ros'},   # ride_bag: the CDR encoders
+    'comfort_eval': {'ride_common', 'ride_bag', 'ridecomfort_ros'},
+    'suspension_optimizer': {'ride_common', 'halfcar_model', 'road_profile', 'comfort_eval', 'ridecomfort_ros'},
     'ridecomfort': set(SUITE) - {'ridecomfort'},
 }
 #: Python modules -> the package.xml key that provides them.

@@ -48,6 +48,8 @@ def record_perturbed_drive(bag: Path) -> dict:
     from halfcar_model.vehicle import default_vehicle
     from ride_bag import BagWriter
     from ride_bag.encode import imu_messages, joint_state_messages
+    from ride_common.constants import GRAVITY
+    from ride_common.timestamps import to_nanoseconds
     from ridecomfort_ros import contract
     from road_profile.roads import profile_road
     v = default_vehicle()
@@ -55,7 +57,7 @@ def record_perturbed_drive(bag: Path) -> dict:
     speed = IDENTIFY_SPEED_KMH / 3.6
     ride = drive(truth, profile_road(), speed, IDENTIFY_FS, IDENTIFY_S).ride
     rng = np.random.default_rng(14)
-    ns = 1_700_000_000_000_000_000 + np.rint(ride.t * 1e9).astype(np.int64)
+    ns = 1_700_000_000_000_000_000 + to_nanoseconds(ride.t)
     topics = {contract.SEAT_IMU: ('seat_accel', 'seat'),
               contract.BODY_FRONT_IMU: ('front_body_accel', 'front_axle'),
               contract.BODY_REAR_IMU: ('rear_body_accel', 'rear_axle')}
@@ -64,7 +66,7 @@ def record_perturbed_drive(bag: Path) -> dict:
         for topic, (output, frame) in topics.items():
             force = np.zeros((ns.size, 3))
             noise = IDENTIFY_NOISE * rng.standard_normal(ns.size)
-            force[:, 2] = ride.outputs[output] + contract.GRAVITY + noise
+            force[:, 2] = ride.outputs[output] + GRAVITY + noise
             w.add_topic('/' + topic, 'sensor_msgs/msg/Imu')
             streams.append(('/' + topic, imu_messages(ns, force, frame_id=frame)))
         joints = contract.STATE_JOINTS + (contract.TRAVEL_JOINT,)

@@ -260,6 +260,7 @@ def vehicle(body: str) -> str:
 def make_bag(path: Path, n: int = 600, static=(2500.0, 2600.0)):
     from sensor_msgs.msg import Imu, JointState
     from ride_bag import BagWriter
+    from ride_common.timestamps import split_nanoseconds
     t0 = 1_700_000_000_000_000_000
     with BagWriter(path, chunk_size=4096) as w:
         w.add_topic('/vehicle/seat/imu', 'sensor_msgs/msg/Imu')
@@ -270,7 +271,7 @@ def make_bag(path: Path, n: int = 600, static=(2500.0, 2600.0)):
         for i in range(n):
             t = t0 + i * 5_000_000
             m = Imu()
-            m.header.stamp.sec, m.header.stamp.nanosec = t // 10 ** 9, t % 10 ** 9
+            m.header.stamp.sec, m.header.stamp.nanosec = split_nanoseconds(t)
             m.linear_acceleration.z = 9.80665 + 0.5 * math.sin(2 * math.pi * 4.0 * i / 200)
             w.write_message('/vehicle/seat/imu', m, t)
             js = JointState(name=['front_suspension', 'rear_suspension', 'front_tire', 'rear_tire'],

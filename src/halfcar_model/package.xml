@@ -7,6 +7,7 @@
   <maintainer email="ridecomfort@example.com">Ride comfort toolkit maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>ride_common</exec_depend>
   <exec_depend>road_profile</exec_depend>
   <exec_depend>ridecomfort_ros</exec_depend>
   <exec_depend>rclpy</exec_depend>

@@ -7,6 +7,7 @@
   <maintainer email="ridecomfort@example.com">Ride comfort toolkit maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>ride_common</exec_depend>
   <exec_depend>halfcar_model</exec_depend>
   <exec_depend>road_profile</exec_depend>
   <exec_depend>comfort_eval</exec_depend>

@@ -11,10 +11,11 @@ from __future__ import annotations
 import dataclasses
 from typing import Mapping
 
+from ride_common.constants import AXLES
+
 from .metrics import SeatEvaluation, evaluate
 from .safety import ALLOWABLE_TRAVEL, DeflectionSummary, RdlSummary, deflection_statistics, rdl_statistics
 
-AXLES = ('front', 'rear')
 
 
 @dataclasses.dataclass(frozen=True)

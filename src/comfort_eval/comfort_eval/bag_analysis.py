@@ -27,11 +27,12 @@ import math
 
 import numpy as np
 from ride_bag import BagReader, TopicNotFoundError
+from ride_common.constants import AXLES, GRAVITY
 from ridecomfort_ros import contract
 
 from .events import axle_safety, event_statistics
 from .metrics import AXIS_WEIGHTINGS, SEATED_FACTORS, evaluate, evaluate_axes
-from .orientation import STANDARD_GRAVITY, Vertical, find_vertical, level_by_orientation
+from .orientation import Vertical, find_vertical, level_by_orientation
 from .recording import RESTART_THRESHOLD_S, TIMINGS, Record, condition, matching_ride, ride_summaries
 from .safety import ALLOWABLE_TRAVEL, deflection_statistics, rdl_from_load, rdl_statistics
 
@@ -40,7 +41,6 @@ IMU_TYPE = 'sensor_msgs/msg/Imu'
 DEFAULT_IMU_TOPIC = contract.qualified(contract.SEAT_IMU)
 AXLES_TOPIC = contract.qualified(contract.AXLES)
 STATIC_LOAD_TOPIC = contract.qualified(contract.STATIC_TIRE_LOAD)
-AXLES = contract.AXLE_NAMES
 
 
 @dataclasses.dataclass(frozen=True)
@@ -146,7 +146,7 @@ def seat_record(bag: BagReader, topic: str, options: SeatOptions = SeatOptions()
     if not np.all(good):
         notes.append(f'{what}: {int(np.count_nonzero(~good))} messages with a non-finite acceleration: left out')
     if options.units == 'g':
-        acc = acc * STANDARD_GRAVITY
+        acc = acc * GRAVITY
     levelled = None
     if orientation:
         yaw = (options.mounting_rpy or (0.0, 0.0, 0.0))[2]

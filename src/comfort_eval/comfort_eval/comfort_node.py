@@ -53,20 +53,22 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from ride_bag import imu as imu_codec, joint_state as js_codec
+from ride_common.constants import AXLES
+from ride_common.jsonable import dumps
 from ride_comfort_interfaces.msg import AxleSafety, ComfortMetrics, RideSafety
 from ridecomfort_ros import contract
-from ridecomfort_ros.jsonable import dumps
 from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters
 from ridecomfort_ros.progress import ProgressReporter
 from ridecomfort_ros.queued import take_queued
 from ridecomfort_ros.runtime import run
-from ridecomfort_ros.stamps import set_stamp, to_nanoseconds
+from ridecomfort_ros.stamps import set_stamp
+from ride_common.timestamps import to_nanoseconds
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 
 from .comfort import COMFORT_BANDS
 from .metrics import MAX_ABS_ACCELERATION, SEATED_FACTORS
-from .monitor import AXLES, MonitorSettings, SeatMonitor
+from .monitor import MonitorSettings, SeatMonitor
 from .orientation import UNITS, VERTICAL_CHOICES
 from .weighting import WEIGHTINGS
 

@@ -28,9 +28,10 @@ from typing import Mapping
 
 import numpy as np
 
+from ride_common.constants import AXLES
+
 from .safety import RdlStatistics
 
-AXLES = ('front', 'rear')
 
 
 def _series(values, what: str) -> np.ndarray:

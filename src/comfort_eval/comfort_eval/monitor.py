@@ -31,16 +31,16 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from ridecomfort_ros.contract import GRAVITY
+
+from ride_common.constants import AXLES, GRAVITY
 
 from .events import AxleEventStatistics
 from .metrics import AXIS_WEIGHTINGS, MAX_ABS_ACCELERATION, SEATED_FACTORS
-from .orientation import STANDARD_GRAVITY, UNITS, VERTICAL_CHOICES, find_vertical, level_by_orientation
+from .orientation import UNITS, VERTICAL_CHOICES, find_vertical, level_by_orientation
 from .safety import DeflectionStatistics, RdlStatistics, rdl_from_load
 from .stamps import GAP_FACTOR, RateEstimator, StampFilter, fit_grid
 from .streaming import StreamingAxesEvaluator, StreamingEvaluator
 
-AXLES = ('front', 'rear')
 AXES = 'xyz'
 
 
@@ -149,7 +149,7 @@ class SeatMonitor:
         (m/s^2); the vertical must be known (it is once the evaluation has started)."""
         acc = np.asarray(acc, dtype=float).reshape(-1, 3)
         if self.settings.units == 'g':
-            acc = acc * STANDARD_GRAVITY
+            acc = acc * GRAVITY
         if self.vertical.method == 'orientation':
             seat = level_by_orientation(acc, orientation, covariance0 if covariance0 is not None
                                         else np.zeros(len(acc)), self.settings.mounting_rpy[2])[0]
@@ -161,7 +161,7 @@ class SeatMonitor:
     def _find_vertical(self, acc, orientation, covariance0):
         """The seat frame from the samples held (their mean specific force, for 'auto')."""
         s = self.settings
-        scale = STANDARD_GRAVITY if s.units == 'g' else 1.0
+        scale = GRAVITY if s.units == 'g' else 1.0
         levelled = None
         if s.vertical == 'orientation':
             levelled = level_by_orientation(scale * acc, orientation, covariance0, s.mounting_rpy[2])[0]
@@ -173,7 +173,7 @@ class SeatMonitor:
         included, as an accelerometer reads it). Returns how many were rejected."""
         t = np.asarray(t, dtype=float).reshape(-1)
         acc = np.asarray(acc, dtype=float).reshape(-1, 3)
-        limit = self.settings.max_abs_acceleration / (STANDARD_GRAVITY if self.settings.units == 'g' else 1.0)
+        limit = self.settings.max_abs_acceleration / (GRAVITY if self.settings.units == 'g' else 1.0)
         good = np.isfinite(t) & np.isfinite(acc).all(axis=1) & (np.abs(acc) <= limit).all(axis=1)
         bad = int(np.count_nonzero(~good))
         self.rejected += bad

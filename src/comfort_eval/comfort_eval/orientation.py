@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from ride_common.constants import GRAVITY
 
 
 def rotation_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -60,8 +61,6 @@ def valid_orientations(q, covariance0) -> np.ndarray:
 VERTICAL_CHOICES = ('auto', 'x', 'y', 'z', '+x', '+y', '+z', '-x', '-y', '-z', 'orientation', 'mounting')
 #: Units of a record's accelerations: m/s^2 (REP 145) or g (many loggers, some drivers).
 UNITS = ('m/s2', 'g')
-#: Standard gravity (ISO 80000-3), m/s^2: the factor of --units g.
-STANDARD_GRAVITY = 9.80665
 #: A record's gravity within this angle of a sensor axis is taken as that axis (the tilt
 #: changes a_w by less than 0.01 %).
 AXIS_SNAP_DEG = 0.5
@@ -151,16 +150,16 @@ def _gravity_notes(acc: np.ndarray, units: str, what: str) -> tuple[list[str], b
     notes = []
     if units == 'm/s2' and 0.8 < magnitude < 1.25:
         notes.append(f'{what}: the specific force is {magnitude:.3g} m/s^2 (median magnitude), about 1: the '
-                     f'record looks like it is in g, not m/s^2 (evaluated as m/s^2: {STANDARD_GRAVITY:.4g} times '
+                     f'record looks like it is in g, not m/s^2 (evaluated as m/s^2: {GRAVITY:.4g} times '
                      'too low); give --units g (node: units g)')
         return notes, True
-    if magnitude < 0.3 * STANDARD_GRAVITY:
+    if magnitude < 0.3 * GRAVITY:
         notes.append(f'{what}: no gravity in the record (median |specific force| {magnitude:.3g} m/s^2): linear '
                      'acceleration with gravity removed? The vertical cannot be found from it')
         return notes, False
-    if abs(magnitude / STANDARD_GRAVITY - 1.0) > GRAVITY_TOLERANCE:
+    if abs(magnitude / GRAVITY - 1.0) > GRAVITY_TOLERANCE:
         notes.append(f'{what}: gravity reads {magnitude:.4g} m/s^2 (median |specific force|), '
-                     f'{100 * (magnitude / STANDARD_GRAVITY - 1):+.1f} % off {STANDARD_GRAVITY:.4g}: a scale or '
+                     f'{100 * (magnitude / GRAVITY - 1):+.1f} % off {GRAVITY:.4g}: a scale or '
                      'unit error? (evaluated as recorded)')
     if mean < STEADY_FRACTION * magnitude:
         notes.append(f'{what}: the mean specific force ({mean:.3g} m/s^2) is well below its typical magnitude '

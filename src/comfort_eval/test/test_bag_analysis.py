@@ -13,7 +13,7 @@ from comfort_eval.metrics import evaluate
 from comfort_eval.safety import deflection_statistics, rdl_statistics
 from halfcar_model.simulate import simulate
 from halfcar_model.vehicle import load_vehicle
-from ridecomfort_ros.contract import GRAVITY
+from ride_common.constants import GRAVITY
 
 RIDECOMFORT = str(Path(sys.executable).with_name('ridecomfort'))
 FS, SPEED = 200.0, 30 / 3.6

@@ -18,9 +18,10 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from ride_common.constants import AXLES
+
 from .vehicle import VehicleFileError
 
-AXLES = ('front', 'rear')
 MODELS = ('linear', 'nonlinear')
 
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ride_common.constants import AXLES
+
 from .matrices import DOF_NAMES, mass_matrix
 from .state_space import state_space
 from .vehicle import Vehicle
@@ -50,4 +52,4 @@ def modes(v: Vehicle) -> list[dict]:
 
 def axles(v: Vehicle) -> dict:
     """Axle natural frequency, damping ratio and static sprung mass, front and rear."""
-    return {side: {key: float(val) for key, val in v.axle(side).items()} for side in ('front', 'rear')}
+    return {side: {key: float(val) for key, val in v.axle(side).items()} for side in AXLES}

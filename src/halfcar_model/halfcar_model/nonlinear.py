@@ -84,9 +84,10 @@ import math
 import numba
 import numpy as np
 
+from ride_common.constants import AXLES
 from road_profile.wheel_inputs import wheel_input_pair
 
-from .elements import AXLES, NonlinearElements
+from .elements import NonlinearElements
 from .matrices import mass_matrix, output_matrices, rigid_placement
 from .simulate import HalfCarSimulator, Ride, discretize_foh
 from .state_space import state_space

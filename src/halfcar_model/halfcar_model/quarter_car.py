@@ -12,11 +12,10 @@ from typing import Any
 
 import numpy as np
 
+from ride_common.constants import AXLES, GRAVITY
 from road_profile.iso8608 import RoadSpectrum
 
 from .frequency import DEFAULT_BAND, DEFAULT_LINES, corner, frequency_grid, integrate_psd, power
-from ridecomfort_ros.contract import GRAVITY
-
 from .vehicle import Vehicle
 
 QUARTER_OUTPUTS = {
@@ -41,7 +40,7 @@ class QuarterCar:
     @classmethod
     def of_axle(cls, v: Vehicle, axle: str) -> 'QuarterCar':
         """The quarter car of the ``'front'`` or ``'rear'`` axle of a half-car."""
-        if axle not in ('front', 'rear'):
+        if axle not in AXLES:
             raise ValueError(f'axle must be "front" or "rear", got {axle!r}')
         return cls(
             sprung_mass=v.front_sprung_mass if axle == 'front' else v.rear_sprung_mass,

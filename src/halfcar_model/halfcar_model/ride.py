@@ -21,8 +21,8 @@ import dataclasses
 import math
 from typing import TYPE_CHECKING
 
+from ride_common.units import to_kmh
 from road_profile.roads import DEFAULT_SEED, Road, RoadSource, synthetic_road
-from road_profile.units import to_kmh
 from road_profile.wheel_inputs import TransportDelay, delay_samples, front_wheel_input
 
 from .vehicle import Vehicle

@@ -20,7 +20,8 @@ import os
 from typing import Any, Iterable, Mapping
 
 import numpy as np
-from ridecomfort_ros.contract import GRAVITY
+
+from ride_common.constants import GRAVITY
 
 from .parameter_file import ParameterFiles
 

@@ -9,7 +9,7 @@ from halfcar_model import matrices
 from halfcar_model.modal import axles, modes
 from halfcar_model.state_space import state_space
 from halfcar_model.vehicle import load_vehicle
-from ridecomfort_ros.contract import GRAVITY
+from ride_common.constants import GRAVITY
 
 
 @pytest.fixture

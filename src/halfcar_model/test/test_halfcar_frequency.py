@@ -9,7 +9,7 @@ from halfcar_model import frequency, matrices
 from halfcar_model.quarter_car import QuarterCar
 from halfcar_model.state_space import state_space
 from halfcar_model.vehicle import load_vehicle
-from ridecomfort_ros.contract import GRAVITY
+from ride_common.constants import GRAVITY
 from road_profile.iso8608 import RoadSpectrum
 
 

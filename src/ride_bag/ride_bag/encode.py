@@ -20,9 +20,9 @@ tests check both directions against ``rclpy.serialization``.
 from __future__ import annotations
 
 import numpy as np
+from ride_common.timestamps import split_nanoseconds
 
 ENCAPSULATION = b'\x00\x01\x00\x00'
-NS_PER_S = 1_000_000_000
 #: The Imu's 37 float64 after the header, in order: orientation x y z w, orientation
 #: covariance (9), angular velocity x y z, its covariance (9), linear acceleration x y z, its
 #: covariance (9).
@@ -52,11 +52,9 @@ def _rows(template: bytes, n: int) -> np.ndarray:
 
 
 def _set_stamps(block: np.ndarray, stamp_ns) -> None:
-    ns = np.asarray(stamp_ns, dtype=np.int64).reshape(-1)
-    if ns.size and ns.min() < 0:
-        raise ValueError('a ROS time stamp cannot be negative')
-    block[:, 4:8] = (ns // NS_PER_S).astype('<i4').view(np.uint8).reshape(-1, 4)
-    block[:, 8:12] = (ns % NS_PER_S).astype('<u4').view(np.uint8).reshape(-1, 4)
+    sec, nanosec = split_nanoseconds(np.asarray(stamp_ns, dtype=np.int64).reshape(-1))
+    block[:, 4:8] = sec.astype('<i4').view(np.uint8).reshape(-1, 4)
+    block[:, 8:12] = nanosec.astype('<u4').view(np.uint8).reshape(-1, 4)
 
 
 def _set_doubles(block: np.ndarray, offset: int, values) -> None:

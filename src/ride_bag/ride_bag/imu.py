@@ -29,6 +29,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from ride_common.timestamps import join_nanoseconds
 
 from .columns import field, rows
 
@@ -114,8 +115,7 @@ def _decode(arr, data, data_len, covariances: bool, ros1: bool) -> dict:
     if n and data.max() + head_len > arr.size:        # a tiny last message: pad for the gather
         arr = np.concatenate((arr, np.zeros(head_len, dtype=np.uint8)))
     head = rows(arr, data, head_len)
-    out = {'stamp_ns': (field(head, 4, '<u4' if ros1 else '<i4').astype(np.int64) * 1_000_000_000
-                        + field(head, 8, '<u4').astype(np.int64)),
+    out = {'stamp_ns': join_nanoseconds(field(head, 4, '<u4' if ros1 else '<i4'), field(head, 8, '<u4')),
            'orientation': np.zeros((n, 4)), 'angular_velocity': np.zeros((n, 3)),
            'linear_acceleration': np.zeros((n, 3))}
     if covariances:
@@ -164,7 +164,7 @@ def _decode(arr, data, data_len, covariances: bool, ros1: bool) -> dict:
                 failed.append(i)
                 continue
             h = msg.header
-            out['stamp_ns'][i] = h.stamp.sec * 1_000_000_000 + h.stamp.nanosec
+            out['stamp_ns'][i] = join_nanoseconds(h.stamp.sec, h.stamp.nanosec)
             q, w, acc = msg.orientation, msg.angular_velocity, msg.linear_acceleration
             out['orientation'][i] = (q.x, q.y, q.z, q.w)
             out['angular_velocity'][i] = (w.x, w.y, w.z)

@@ -16,6 +16,7 @@ import dataclasses
 import struct
 
 import numpy as np
+from ride_common.timestamps import join_nanoseconds
 
 from .columns import field, rows
 
@@ -135,11 +136,11 @@ def decode_cdr(arr: np.ndarray, data_off: np.ndarray, data_len: np.ndarray,
             block = rows(arr, data_off[todo], int(length))
             same = (block[:, mask] == block[0, mask]).all(axis=1)
             ok, block = todo[same], block[same]
-            sec = field(block, 4, '<i4').astype(np.int64)
-            nsec = field(block, 8, '<u4').astype(np.int64)
+            sec = field(block, 4, '<i4')
+            nsec = field(block, 8, '<u4')
             values = {f: field(block, off, '<f8', n).reshape(-1, n)
                       for f, (off, n) in fields.items() if n}
-            groups.append((ok, sec * 1_000_000_000 + nsec, names, values))
+            groups.append((ok, join_nanoseconds(sec, nsec), names, values))
             pending[ok] = False
             todo = todo[~same]
     for i in np.flatnonzero(pending):   # other encodings or layouts: decode with rclpy
@@ -149,7 +150,7 @@ def decode_cdr(arr: np.ndarray, data_off: np.ndarray, data_len: np.ndarray,
         m = deserialize(bytes(arr[d0:d0 + int(data_len[i])]), JointState)
         values = {f: np.asarray(getattr(m, f), dtype=float)[None, :]
                   for f in _FIELDS if len(getattr(m, f))}
-        stamp = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+        stamp = join_nanoseconds(m.header.stamp.sec, m.header.stamp.nanosec)
         groups.append((np.array([i]), np.array([stamp]), list(m.name), values, True))
     return groups
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from ride_common.timestamps import join_nanoseconds
 
 from .columns import field, rows
 
@@ -96,8 +97,7 @@ def decode(arr: np.ndarray, data: np.ndarray, data_len: np.ndarray, ros1: bool =
            'linear': np.zeros((n, 3)), 'angular': np.zeros((n, 3))}
     ok = (data >= 0) & (data + 16 <= arr.size - pad.size) & (data_len >= 20)
     head = rows(arr, np.where(ok, data, 0), 16)
-    out['stamp_ns'] = (field(head, 4, '<u4' if ros1 else '<i4').astype(np.int64) * 1_000_000_000
-                       + field(head, 8, '<u4').astype(np.int64))
+    out['stamp_ns'] = join_nanoseconds(field(head, 4, '<u4' if ros1 else '<i4'), field(head, 8, '<u4'))
     flen = field(head, 12, '<u4').astype(np.int64)
     nul = 0 if ros1 else 1
     child_at = 16 + flen if ros1 else 4 + (12 + flen + 3) // 4 * 4
@@ -129,7 +129,7 @@ def decode(arr: np.ndarray, data: np.ndarray, data_len: np.ndarray, ros1: bool =
                 continue
             p, q = m.pose.pose.position, m.pose.pose.orientation
             lin, ang = m.twist.twist.linear, m.twist.twist.angular
-            out['stamp_ns'][i] = m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+            out['stamp_ns'][i] = join_nanoseconds(m.header.stamp.sec, m.header.stamp.nanosec)
             out['position'][i] = (p.x, p.y, p.z)
             out['orientation'][i] = (q.x, q.y, q.z, q.w)
             out['linear'][i] = (lin.x, lin.y, lin.z)

@@ -29,6 +29,8 @@ import struct
 import sys
 import time
 
+from ride_common.timestamps import join_nanoseconds, split_nanoseconds
+
 STAMP = struct.Struct('<iI')
 DOUBLE = struct.Struct('<d')
 IMU_TOPIC = '/vehicle/seat/imu'
@@ -109,7 +111,7 @@ def main(argv=None) -> int:
 
     def on_progress(msg, topic=a.progress):
         if not contract.parse_progress_frame(msg.frame_id)[1]:           # a report (not ready, left)
-            reports[topic] = msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
+            reports[topic] = join_nanoseconds(msg.stamp.sec, msg.stamp.nanosec)
 
     node.create_subscription(Header, a.progress, on_progress, contract.PROGRESS_QOS)
     streams = []
@@ -160,7 +162,7 @@ def main(argv=None) -> int:
                     block = []
                     for k in range(i, end):
                         ns = round(k * fs_ns)
-                        STAMP.pack_into(buf, 4, ns // 1_000_000_000, ns % 1_000_000_000)
+                        STAMP.pack_into(buf, 4, *split_nanoseconds(ns))
                         DOUBLE.pack_into(buf, offset, float(k))
                         block.append(bytes(buf))
                     with pub.handle:
@@ -169,7 +171,7 @@ def main(argv=None) -> int:
                 for k in range(i, end):
                     ns = round(k * fs_ns)
                     for pub, buf, offset in streams:
-                        STAMP.pack_into(buf, 4, ns // 1_000_000_000, ns % 1_000_000_000)
+                        STAMP.pack_into(buf, 4, *split_nanoseconds(ns))
                         DOUBLE.pack_into(buf, offset, float(k))
                         pub.publish(bytes(buf))
             i = end

@@ -13,6 +13,7 @@ from __future__ import annotations
 import struct
 
 import numpy as np
+from ride_common.timestamps import join_nanoseconds
 
 _STAMP_LEN = struct.Struct('<iIi')           # sec, nanosec, frame_id length
 _UINT32 = struct.Struct('<I')
@@ -44,7 +45,7 @@ def decode_path(data) -> tuple[np.ndarray, np.ndarray]:
             sec, nanosec, frame_len = _STAMP_LEN.unpack_from(buf, 4 + at)
             if frame_len < 0 or frame_len > body:
                 raise struct.error('frame_id length out of range')
-            stamps[i] = sec * 1_000_000_000 + nanosec
+            stamps[i] = join_nanoseconds(sec, nanosec)
             at = _align(at + 12 + frame_len, 8)
             position[i] = _POSITION.unpack_from(buf, 4 + at)
             at += 56

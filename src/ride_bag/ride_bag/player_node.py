@@ -95,6 +95,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
+from ride_common.timestamps import split_nanoseconds
 from ridecomfort_ros.parameters import (NodeParameter, check_changes, check_startup,
                                         declare_parameters, string_list, values)
 from ridecomfort_ros.runtime import run
@@ -288,7 +289,7 @@ class BagPlayer(Node):
 
     def _publish_clock(self, bag_ns: int) -> None:
         msg = Clock()
-        msg.clock.sec, msg.clock.nanosec = divmod(max(bag_ns, 0), 1_000_000_000)
+        msg.clock.sec, msg.clock.nanosec = split_nanoseconds(max(bag_ns, 0))
         self._clock_pub.publish(msg)
 
     def _publish(self, topic: str, data: bytes) -> bool:

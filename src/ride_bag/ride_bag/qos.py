@@ -19,11 +19,20 @@ from __future__ import annotations
 
 from typing import Iterable, Sequence
 
+from ride_common.timestamps import join_nanoseconds, split_nanoseconds
 import yaml
 
 #: rmw's RMW_DURATION_INFINITE (INT64_MAX ns) as rosbag2 writes it.
 INFINITE_NS = 2**63 - 1
-INFINITE = {'sec': INFINITE_NS // 1_000_000_000, 'nsec': INFINITE_NS % 1_000_000_000}
+
+
+def _duration_of_ns(ns: int) -> dict:
+    """``ns`` nanoseconds as rosbag2 writes a duration, ``{'sec': s, 'nsec': ns}``."""
+    sec, nsec = split_nanoseconds(ns)
+    return {'sec': sec, 'nsec': nsec}
+
+
+INFINITE = _duration_of_ns(INFINITE_NS)
 
 KEYS = ('history', 'depth', 'reliability', 'durability', 'deadline', 'lifespan', 'liveliness',
         'liveliness_lease_duration', 'avoid_ros_namespace_conventions')
@@ -131,7 +140,7 @@ def dump_offers(offers: Iterable[dict]) -> str:
 # -- rclpy conversions ----------------------------------------------------------------------
 
 def _duration_ns(d: dict) -> int:
-    return int(d['sec']) * 1_000_000_000 + int(d['nsec'])
+    return join_nanoseconds(int(d['sec']), int(d['nsec']))
 
 
 def offer_from_profile(profile) -> dict:
@@ -139,7 +148,7 @@ def offer_from_profile(profile) -> dict:
     def dur(d):
         ns = int(d.nanoseconds)
         ns = min(max(ns, 0), INFINITE_NS)
-        return {'sec': ns // 1_000_000_000, 'nsec': ns % 1_000_000_000}
+        return _duration_of_ns(ns)
 
     return {
         'history': profile.history.short_key,

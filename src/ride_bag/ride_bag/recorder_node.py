@@ -128,6 +128,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_policy_name_from_kind
 from rclpy.type_support import check_is_valid_msg_type
 from rclpy.waitable import NumberOfEntities, Waitable
 from rosgraph_msgs.msg import Clock as ClockMsg
+from ride_common.constants import NS_PER_S
+from ride_common.timestamps import join_nanoseconds, to_nanoseconds
 from ridecomfort_ros import contract
 from ridecomfort_ros.parameters import (NodeParameter, check_changes, check_startup,
                                         declare_parameters, string_list, values)
@@ -151,7 +153,6 @@ if os.environ.get(TAKE_LOOP_ENV, '').strip().lower() == 'rclpy':
 
 DEFAULT_PREFIXES = list(contract.RECORDED_PREFIXES)
 LOG_TIMES = ('receive', 'clock', 'header')
-NS_PER_S = 1_000_000_000
 _STAMP = {0: struct.Struct('>iI'), 1: struct.Struct('<iI')}   # CDR big / little endian
 _LENGTH = {0: struct.Struct('>I'), 1: struct.Struct('<I')}
 #: header mode: messages kept until the first log time is known (latched ones before any stamp)
@@ -287,7 +288,7 @@ def cdr_stamp_ns(data: bytes, offset: int = 4) -> int | None:
     sec, nanosec = _STAMP[data[1]].unpack_from(data, offset)
     if sec < 0 or nanosec >= NS_PER_S:
         return None
-    return sec * NS_PER_S + nanosec
+    return join_nanoseconds(sec, nanosec)
 
 
 def first_element_stamped(cls) -> bool:
@@ -446,7 +447,7 @@ class BagRecorder(Node):
         self.writer = BagWriter(
             output, chunk_size=p['chunk_size'], compression=p['compression'],
             max_bag_size=p['max_bag_size'],
-            max_bag_duration_ns=int(p['max_bag_duration'] * 1e9),
+            max_bag_duration_ns=to_nanoseconds(p['max_bag_duration']),
             flush_period_s=p['flush_period'],
             # a ride_bag recording, not closed yet; the user's entries beside it
             custom_data={**custom_data(string_list(self, 'custom_data')), SOURCE_KEY: RECORDING})
@@ -520,7 +521,7 @@ class BagRecorder(Node):
                 elif param.name == 'progress_period':
                     self._progress_period = self._progress.min_period_s = param.value
                     if self._progress_timer is not None:
-                        self._progress_timer.timer_period_ns = int(param.value * NS_PER_S)
+                        self._progress_timer.timer_period_ns = to_nanoseconds(param.value)
                 elif param.name == 'progress_topics':
                     self._progress_topics = {self._resolve(t) for t in (param.value or []) if t}
                 elif param.name == 'progress_stale_s':
@@ -625,7 +626,7 @@ class BagRecorder(Node):
                     self._waiter.set_subscriptions([s.subscription.handle.pointer for s in states])
                 period = self._progress_period
                 wait = max(0.0, reported + period - time.monotonic())
-                ready = self._waiter.wait(min(TAKE_WAIT_NS, int(wait * NS_PER_S)))
+                ready = self._waiter.wait(min(TAKE_WAIT_NS, to_nanoseconds(wait)))
                 if ready and not self._stop_taking:
                     time.sleep(TAKE_GATHER_S)
                     self.take([states[i] for i in ready])

@@ -31,6 +31,7 @@ from pathlib import Path
 import struct
 
 import numpy as np
+from ride_common.timestamps import join_nanoseconds
 
 from . import qos as qos_mod
 from .columns import field, rows
@@ -87,8 +88,7 @@ def _time(fields: dict, name: str) -> int:
     v = fields.get(name)
     if v is None or len(v) != 8:
         raise ValueError(f'header field {name} missing or of the wrong size')
-    sec, nsec = struct.unpack('<II', v)
-    return sec * 1_000_000_000 + nsec
+    return join_nanoseconds(*struct.unpack('<II', v))
 
 
 def _text(fields: dict, name: str) -> str:
@@ -279,7 +279,7 @@ class Ros1Storage(Storage):
             if len(data) != 12 * count:
                 return None
             entries = np.frombuffer(data, dtype=_INDEX_ENTRY)
-            times = entries['sec'].astype(np.int64) * 1_000_000_000 + entries['nsec']
+            times = join_nanoseconds(entries['sec'], entries['nsec'])
             if cid in out:
                 times = np.concatenate((out[cid][0], times))
                 offsets = np.concatenate((out[cid][1], entries['offset'].astype(np.int64)))
@@ -643,7 +643,7 @@ def message_records(topic: str, buf: bytes, arr: np.ndarray, pos: np.ndarray) ->
         dl = field(block, hl, '<u4').astype(np.int64)
         fits = pos[idx] + 8 + hl + dl <= arr.size
         idx, sec, nsec, dl = idx[fits], sec[fits], nsec[fits], dl[fits]
-        log[idx] = sec * 1_000_000_000 + nsec
+        log[idx] = join_nanoseconds(sec, nsec)
         data_off[idx] = pos[idx] + 8 + hl
         data_len[idx] = dl
         ok[idx] = True

@@ -21,6 +21,8 @@ import numpy as np
 
 from ridecomfort_ros import contract
 
+from ride_common.constants import AXLES, GRAVITY, NS_PER_S
+
 #: Sensor noise, RMS over the sample rate's band: MEMS IMUs on the body and seat (m/s^2),
 #: higher-range hub accelerometers (m/s^2), potentiometer travel sensors (m).
 NOISE = {
@@ -42,7 +44,7 @@ IMU_CHANNELS = {
 }
 TRAVEL_CHANNELS = {'front_travel': 'front_deflection', 'rear_travel': 'rear_deflection'}
 #: The first stamp of a drive unless given (2023-11-14 22:13:20 UTC).
-START_NS = 1_700_000_000 * 10**9
+START_NS = 1_700_000_000 * NS_PER_S
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,7 +117,7 @@ def write_drive_bag(
         if name in IMU_CHANNELS:
             _, topic, frame = IMU_CHANNELS[name]
             force = np.zeros((n, 3))
-            force[:, 2] = sim.channels[name] + contract.GRAVITY
+            force[:, 2] = sim.channels[name] + GRAVITY
             streams.append(('/' + topic, 'sensor_msgs/msg/Imu', imu_messages(ns, force, frame_id=frame), 1))
     travel = [name for name in channels if name in TRAVEL_CHANNELS]
     if travel:
@@ -154,6 +156,6 @@ def as_wheel_drive(sim: SimulatedDrive, sensors: str = 'imu', name: str = 'simul
     t0 = sim.stamps_ns[0] * 1e-9
     drive = MeasuredDrive(name, sim.fs, t0, body, sim.speed, 'given')
     key = '{}_wheel' if sensors == 'imu' else '{}_travel'
-    axles = contract.AXLE_NAMES
+    axles = AXLES
     inputs = {a: centred(sim.channels[key.format(a)]) for a in axles}
     return WheelDrive(drive, inputs, dict.fromkeys(axles, sensors), dict.fromkeys(axles, name))

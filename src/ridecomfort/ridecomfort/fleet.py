@@ -18,7 +18,8 @@ from pathlib import Path
 import statistics
 import time
 
-AXLES = ('front', 'rear')
+from ride_common.constants import AXLES, GRAVITY
+
 #: The fleet table's columns and types, in order.
 FLEET_COLUMNS = (
     ('bag', str), ('name', str), ('status', str), ('error', str),
@@ -207,7 +208,6 @@ def synthetic_drive_bag(path, duration_s: float = 60.0, fs: float = 200.0, seed:
     from ride_bag import BagWriter, qos
     from ride_bag.encode import imu_messages, joint_state_messages
     from ridecomfort_ros import contract
-    from ridecomfort_ros.contract import GRAVITY
     from comfort_eval.bag_analysis import AXLES_TOPIC, DEFAULT_IMU_TOPIC, STATIC_LOAD_TOPIC
     rng = np.random.default_rng(seed)
     n = int(round(duration_s * fs))

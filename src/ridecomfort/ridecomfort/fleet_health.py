@@ -37,6 +37,7 @@ import time
 import numpy as np
 
 from halfcar_model.vehicle import SUSPENSION_NAMES
+from ride_common.constants import NS_PER_S
 
 from .identification import FIT_BAND, Z_95
 
@@ -85,8 +86,8 @@ def iso_time(ns: int | None) -> str | None:
     """UTC ISO 8601 of an epoch time in ns (None for None)."""
     if ns is None:
         return None
-    t = datetime.datetime.fromtimestamp(ns // 10**9, tz=datetime.timezone.utc)
-    return t.replace(microsecond=(ns % 10**9) // 1000).isoformat().replace('+00:00', 'Z')
+    t = datetime.datetime.fromtimestamp(ns // NS_PER_S, tz=datetime.timezone.utc)
+    return t.replace(microsecond=(ns % NS_PER_S) // 1000).isoformat().replace('+00:00', 'Z')
 
 
 def _failed(path: str, reason: str | None) -> dict:

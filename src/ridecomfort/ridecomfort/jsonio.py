@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 import sys
 
-from ridecomfort_ros.jsonable import dumps, to_jsonable
+from ride_common.jsonable import dumps, to_jsonable
 
 
 def print_result(result, as_json: bool, render=None) -> int:

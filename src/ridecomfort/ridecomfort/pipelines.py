@@ -7,8 +7,9 @@ import numpy as np
 
 from halfcar_model import frequency
 from halfcar_model.quarter_car import QuarterCar
+from ride_common.constants import AXLES
+from ride_common.units import from_kmh
 from road_profile.roads import DEFAULT_SEED
-from road_profile.units import from_kmh
 
 #: Outputs of ``ridecomfort frf`` and their units per metre of front-wheel road.
 FRF_OUTPUTS = {'seat_accel': '(m/s^2)/m', 'front_deflection': 'm/m', 'rear_deflection': 'm/m',
@@ -72,7 +73,7 @@ def ride_safety(drive, vehicle, elements=None) -> dict:
         signals = {**ride.outputs, **ride.events}
     else:
         signals = dict(ride.outputs)
-        for axle in ('front', 'rear'):
+        for axle in AXLES:
             signals[f'{axle}_tire_force'] = (float(getattr(vehicle, f'{axle}_static_load'))
                                              + ride.outputs[f'{axle}_tire_load'])
     linear = drive.linear_ride or (None if drive.nonlinear else ride)

@@ -63,6 +63,7 @@ import numpy as np
 
 from halfcar_model.frequency import WHEEL_SENSORS, body_response
 from halfcar_model.vehicle import SUSPENSION_NAMES
+from ride_common.constants import AXLES
 from ridecomfort_ros import contract
 
 from .identification import (
@@ -81,7 +82,6 @@ from .identification import (
 )
 from .validation import CHANNELS, MeasuredDrive, checked_band, read_drive, vertical_series
 
-AXLE_NAMES = contract.AXLE_NAMES
 #: Hub accelerometers (sensor_msgs/Imu, linear_acceleration.z) per axle.
 WHEEL_IMU_TOPICS = {
     'front': contract.qualified(contract.WHEEL_FRONT_IMU),
@@ -160,7 +160,7 @@ class WheelDrive:
             **self.drive.describe(),
             'wheel_sensors': {
                 axle: {'sensor': self.sensors[axle], 'topic': self.topics[axle]}
-                for axle in AXLE_NAMES
+                for axle in AXLES
             },
         }
 
@@ -176,7 +176,7 @@ def _travel(bag) -> dict:
     js = bag.read_joint_state(AXLES_TOPIC)
     ns = (js.stamp_ns if np.any(js.stamp_ns) else js.log_time_ns).astype(np.int64)
     out = {}
-    for axle in AXLE_NAMES:
+    for axle in AXLES:
         joint = contract.suspension_joint(axle)
         if joint in js.names:
             x = js.column('position', joint)
@@ -189,7 +189,7 @@ def _missing(path, sensors: str) -> str:
     imu = ', '.join(WHEEL_IMU_TOPICS.values())
     travel = (
         f'{AXLES_TOPIC} (sensor_msgs/msg/JointState, position of '
-        f'{", ".join(contract.suspension_joint(a) for a in AXLE_NAMES)})'
+        f'{", ".join(contract.suspension_joint(a) for a in AXLES)})'
     )
     wanted = {
         'imu': f'the hub accelerometers {imu} (sensor_msgs/msg/Imu)',
@@ -252,7 +252,7 @@ def read_wheel_drive(path, speed_kmh: float | None = None, sensors: str = 'auto'
         travel = _travel(bag) if sensors == 'travel' or (sensors == 'auto' and len(imu) < 2) else {}
     series, kinds, topics = {}, {}, {}
     warnings = list(drive.warnings)
-    for axle in AXLE_NAMES:
+    for axle in AXLES:
         if sensors in ('auto', 'imu') and axle in imu:
             ns, x, notes = imu[axle]
             series[axle], kinds[axle], topics[axle] = (ns, x), 'imu', WHEEL_IMU_TOPICS[axle]
@@ -319,9 +319,9 @@ class RoadFreeFit:
         self.wd, self.band, self.fs, self.n = wd, tuple(band), fs, n
         self.channels = d.channels
         self.outputs = tuple(CHANNELS[c][0] for c in self.channels)
-        self.sensors = tuple(wd.sensors[a] for a in AXLE_NAMES)
+        self.sensors = tuple(wd.sensors[a] for a in AXLES)
         self.sensor_names = self.channels + tuple(
-            f'{a}_wheel' if kind == 'imu' else f'{a}_travel' for a, kind in zip(AXLE_NAMES, self.sensors)
+            f'{a}_wheel' if kind == 'imu' else f'{a}_travel' for a, kind in zip(AXLES, self.sensors)
         )
         f = np.fft.rfftfreq(n, 1.0 / fs)
         lines = np.flatnonzero((f >= band[0]) & (f <= band[1]))
@@ -342,7 +342,7 @@ class RoadFreeFit:
         window = scipy.signal.windows.hann(n, sym=False)
         y = np.stack([d.accel[c] for c in self.channels])
         self.Y = scipy.fft.rfft(window * y, axis=1)[:, lines]
-        u = np.stack([wd.inputs[a] for a in AXLE_NAMES])
+        u = np.stack([wd.inputs[a] for a in AXLES])
         self.U_all = scipy.fft.rfft(u, axis=1)
         self.U = self.U_all[:, lines[0] - 1 : lines[-1] + 2]
         c = len(self.channels)
@@ -365,7 +365,7 @@ class RoadFreeFit:
         """(B, 2): the wheel channels' gains (``<axle>_wheel`` of a hub IMU, ``<axle>_travel``
         of a travel sensor; absent = 1)."""
         out = np.ones((batch, 2))
-        for a, (axle, kind) in enumerate(zip(AXLE_NAMES, self.sensors)):
+        for a, (axle, kind) in enumerate(zip(AXLES, self.sensors)):
             name = f'{axle}_wheel' if kind == 'imu' else f'{axle}_travel'
             if name in gains:
                 out[:, a] = gains[name]
@@ -693,7 +693,7 @@ def identify_road_free(
             for i, n in enumerate(names)
         },
         'wheel_sensors': {
-            axle: sorted({wd.sensors[axle] for wd in drives}) for axle in AXLE_NAMES
+            axle: sorted({wd.sensors[axle] for wd in drives}) for axle in AXLES
         },
         'sensor_gain': sensor_gain,
         'residual': {c: math.sqrt(num[c] / den[c]) if den[c] > 0 else math.nan for c in channels},

@@ -50,6 +50,8 @@ import shutil
 import time
 from typing import Any
 
+from ride_common.constants import AXLES
+
 #: Keys of a SPEC.
 SPEC_KEYS = ('vehicles', 'roads', 'speeds_kmh', 'designs', 'method', 'seeds', 'optimizer', 'time',
              'name')
@@ -66,7 +68,6 @@ TIME_DEFAULTS = {'fs_hz': 1000.0, 'duration_s': None, 'synthesis': 'spectral', '
 #: Bumped when a saved task's content changes meaning: old parts are then recomputed.
 PART_FORMAT = 1
 PARTS_DIR = 'parts'
-AXLES = ('front', 'rear')
 #: The cell table's columns and types, in order (the varied parameters follow ``vehicle``).
 CELL_COLUMNS = (
     ('vehicle', str), ('road', str), ('speed_kmh', float), ('design', str), ('method', str),

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ride_common.timestamps import to_nanoseconds
 from ridecomfort_ros import contract
 
 #: Measured channels: name -> (model output, Imu topic). The seat is required, the body optional.
@@ -125,7 +126,7 @@ def vertical_series(bag, topic: str, what: str) -> tuple[np.ndarray, np.ndarray,
     from comfort_eval.bag_analysis import SeatOptions, seat_record
     record, vertical, _, origin, _, notes = seat_record(bag, topic, SeatOptions(gaps='bridged'), what)
     ride = record.ride
-    ns = origin + np.rint(ride.times * 1e9).astype(np.int64)
+    ns = origin + to_nanoseconds(ride.times)
     return ns, ride.values[:, 2], notes + list(record.warnings) + list(ride.warnings) + list(vertical.warnings)
 
 

@@ -26,7 +26,7 @@ def in_process(*argv) -> tuple[dict, str]:
     handler and renderer the console script runs, without starting an interpreter each time
     (the exit status and one-line errors are the subprocess tests' business)."""
     from ridecomfort.cli import build_parser
-    from ridecomfort_ros.jsonable import to_jsonable
+    from ride_common.jsonable import to_jsonable
     args = build_parser().parse_args([str(a) for a in argv])
     plain = to_jsonable(args.func(args))
     return json.loads(json.dumps(plain)), args.render(plain)
@@ -182,7 +182,7 @@ def test_evaluate_counts_the_events_of_tire_load_columns(tmp_path):
 def write_bag(path):
     from sensor_msgs.msg import Imu, JointState
     from ride_bag import BagWriter
-    from ridecomfort_ros.contract import GRAVITY
+    from ride_common.constants import GRAVITY
     t, theta, load, deflection = sine_signals()
     t0 = 1_800_000_000_000_000_000
     with BagWriter(path) as w:

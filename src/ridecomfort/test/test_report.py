@@ -53,7 +53,7 @@ def write_ride_bag(path: Path, seconds: float = 6.0, fs: float = 200.0, speed_km
     from sensor_msgs.msg import Imu, JointState
     from halfcar_model.simulate import simulate
     from halfcar_model.vehicle import load_vehicle
-    from ridecomfort_ros.contract import GRAVITY
+    from ride_common.constants import GRAVITY
     from ride_bag import BagWriter
     from road_profile.iso8608 import RoadSpectrum
     from road_profile.synthesis import generate

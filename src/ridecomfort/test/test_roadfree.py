@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from halfcar_model.vehicle import SUSPENSION_NAMES, default_vehicle, load_vehicle
+from ride_common.constants import GRAVITY
 from ridecomfort.drive_bags import (
     IMU_CHANNELS,
     TRAVEL_CHANNELS,
@@ -21,7 +22,6 @@ from ridecomfort.drive_bags import (
     write_drive_bag,
 )
 from ridecomfort.roadfree import identify_road_free
-from ridecomfort_ros.contract import GRAVITY
 
 from test_validate_identify import assert_one_line_error, cli, cli_json
 

@@ -22,7 +22,7 @@ import pytest
 
 from halfcar_model.ride import drive
 from halfcar_model.vehicle import SUSPENSION_NAMES, default_vehicle, load_vehicle
-from ridecomfort_ros.contract import GRAVITY
+from ride_common.constants import GRAVITY
 from road_profile.measured import default_measured_road
 from road_profile.roads import Road, profile_road as _profile_road
 

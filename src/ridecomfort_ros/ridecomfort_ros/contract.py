@@ -18,6 +18,9 @@ from __future__ import annotations
 
 import functools
 
+# Re-exported for node code and users' scripts; ride_common.constants owns them.
+from ride_common.constants import AXLES as AXLE_NAMES, GRAVITY  # noqa: F401
+
 # -- topics ---------------------------------------------------------------------------------
 ROAD_PROFILE = 'road/profile'
 SEAT_IMU = 'vehicle/seat/imu'
@@ -81,10 +84,6 @@ def parse_progress_frame(frame_id: str) -> tuple[str, str]:
 RECORDED_PREFIXES = ('road/', 'vehicle/', 'comfort/', 'suspension_optimizer/', CLOCK, TF, TF_STATIC,
                      DIAGNOSTICS)
 
-#: Standard gravity, m/s^2 (ISO 80000-3). The IMU streams carry specific force (REP 145): an
-#: accelerometer at rest reads +GRAVITY on its up axis; the model's static loads use it too.
-GRAVITY = 9.80665
-
 # -- joints and frames ----------------------------------------------------------------------
 FRONT_SUSPENSION, REAR_SUSPENSION = 'front_suspension', 'rear_suspension'
 FRONT_TIRE, REAR_TIRE = 'front_tire', 'rear_tire'
@@ -98,7 +97,6 @@ TIRE_JOINTS = (FRONT_TIRE, REAR_TIRE)
 #: travel along the road (position = distance s in m, velocity = driving speed v in m/s).
 STATE_JOINTS = ('seat', 'body_bounce', 'body_pitch', 'front_unsprung', 'rear_unsprung')
 TRAVEL_JOINT = 'road_travel'
-AXLE_NAMES = ('front', 'rear')
 
 #: Frames (REP 103/105): the road is the fixed frame of a simulation; base_link the body.
 ROAD_FRAME = 'road'
@@ -135,7 +133,6 @@ def qualified(topic: str, namespace: str = '/') -> str:
 #:   LATCHED_QOS latched values: a late subscriber gets the last one (both sides must use it);
 #:   STATUS_QOS  metrics and status, one message per data-second;
 #:   SENSOR_QOS  a subscription that a best-effort sensor driver (SensorDataQoS) can feed;
-#:   PACE_QOS    (old) subscriptions to pace topics of other types;
 #:   PROGRESS_QOS a consumer's ~/progress: the latest value is what counts (latched);
 #:   PROGRESS_WATCH_QOS the road's subscriptions to them: deep enough that the interleaved
 #:               reports of several reporters on one topic (two recorders) are all taken.
@@ -145,7 +142,6 @@ _PROFILES = {
     'LATCHED_QOS': (1, 'reliable', 'transient_local'),
     'STATUS_QOS': (100, 'reliable', 'volatile'),
     'SENSOR_QOS': (5000, 'best_effort', 'volatile'),
-    'PACE_QOS': (50, 'reliable', 'volatile'),
     'PROGRESS_QOS': (1, 'reliable', 'transient_local'),
     'PROGRESS_WATCH_QOS': (100, 'reliable', 'transient_local'),
 }

@@ -37,7 +37,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from std_msgs.msg import Header
 
 from . import contract
-from .stamps import split_nanoseconds
+from ride_common.timestamps import split_nanoseconds
 
 #: Wall time (s) a leaving reporter waits for the road to acknowledge its goodbye.
 LEAVE_ACK_S = 0.5

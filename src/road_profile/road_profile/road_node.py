@@ -66,6 +66,8 @@ from nav_msgs.msg import Path
 from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.node import Node
 from ride_bag.encode import path_message
+from ride_common.timestamps import to_nanoseconds
+from ride_common.units import from_kmh
 from ridecomfort_ros import contract
 from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters, string_list
 from ridecomfort_ros.queued import take_queued
@@ -79,7 +81,6 @@ from .iso8608 import ROAD_CLASSES, RoadSpectrum
 from .measured import load_measured_road
 from .pacing import PaceMembers
 from .synthesis import RoadStream, check_seed
-from .units import from_kmh
 from .wheel_inputs import front_wheel_input
 
 #: Fast mode looks at the consumers' progress this often, s (steady clock).
@@ -343,7 +344,7 @@ class RoadProfileNode(Node):
     def _publish(self, t, x, z):
         # the Path's CDR bytes written by numpy for the whole block (a Path of message objects
         # costs some 300 Python objects per 50 poses, on both sides of the topic)
-        stamps = np.rint(np.asarray(t) * 1e9).astype(np.int64)
+        stamps = to_nanoseconds(np.asarray(t))
         position = np.column_stack([x, np.zeros_like(x), z])
         self.road_pub.publish(path_message(stamps, position, self.get_parameter('frame_id').value))
         if self.get_parameter('publish_clock').value:

@@ -25,8 +25,9 @@ from halfcar_model.frequency import (
 )
 from halfcar_model.quarter_car import QuarterCar
 from halfcar_model.vehicle import PARAMETER_NAMES
+from ride_common.constants import AXLES
 
-from .problem import AXLES, Problem
+from .problem import Problem
 
 #: Outputs the objective and constraints need.
 OUTPUTS = ('seat_accel', 'front_deflection', 'rear_deflection', 'front_rdl', 'rear_rdl')

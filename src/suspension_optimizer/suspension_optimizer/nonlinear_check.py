@@ -39,11 +39,12 @@ from typing import Callable
 import numpy as np
 
 from comfort_eval.events import RideEventStatistics, axle_safety
-from halfcar_model.elements import AXLES, NonlinearElements, nonlinear_model_elements
+from halfcar_model.elements import NonlinearElements, nonlinear_model_elements
 from halfcar_model.ride import DEFAULT_ISO_DURATION_S, front_road_input
 from halfcar_model.vehicle import Vehicle
+from ride_common.constants import AXLES
+from ride_common.units import from_kmh
 from road_profile.roads import DEFAULT_SEED, RoadSource, profile_road
-from road_profile.units import from_kmh
 from road_profile.wheel_inputs import wheel_input_pair
 
 from .problem import Problem

@@ -17,12 +17,13 @@ from typing import Callable
 import numpy as np
 
 from halfcar_model.vehicle import SUSPENSION_NAMES
+from ride_common.constants import AXLES
 
 from .evaluation import (
     Assessment, assess_half_car, assess_quarter_car, axle_properties, design_from_axle_properties,
     half_car_metrics, quarter_car_metrics,
 )
-from .problem import AXLES, Problem
+from .problem import Problem
 from .search import minimize
 
 Progress = Callable[[float, str], None]

@@ -40,7 +40,6 @@ from rclpy.parameter import Parameter
 from ride_comfort_interfaces.action import Optimize
 from ride_comfort_interfaces.msg import Design
 from ridecomfort_ros import contract
-from ridecomfort_ros.jsonable import dumps
 from ridecomfort_ros.parameters import (NodeParameter, check_changes, check_startup, declare_parameters,
                                         values)
 from ridecomfort_ros.runtime import run
@@ -49,6 +48,7 @@ from std_srvs.srv import Trigger
 
 from halfcar_model.ros_parameters import check_vehicle_update, declare_vehicle_parameters, vehicle_from_parameters
 from halfcar_model.vehicle import PREFIX, SUSPENSION_NAMES
+from ride_common.jsonable import dumps
 
 from .optimize import optimize
 from .problem import SETTINGS, problem_from_settings

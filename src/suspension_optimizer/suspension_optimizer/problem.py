@@ -19,8 +19,9 @@ from typing import Any
 from comfort_eval.safety import ALLOWABLE_TRAVEL
 from halfcar_model.frequency import DEFAULT_BAND, DEFAULT_LINES
 from halfcar_model.vehicle import Vehicle
+from ride_common.constants import AXLES
+from ride_common.units import from_kmh
 from road_profile.iso8608 import ROAD_CLASSES, RoadSpectrum
-from road_profile.units import from_kmh
 
 #: Most candidates one half-car sweep may evaluate (grid points ** 4): at the sweep's throughput
 #: (see benchmarks/bench_optimizer.py) this is well under a minute; the sweep reports progress
@@ -34,8 +35,6 @@ DEFAULT_ALPHA = 0.652
 MAX_SPEED_KMH = 400.0
 #: The speeds of the speed sweep (the paper's Table 3 and Figure 15), km/h.
 SWEEP_SPEEDS_KMH = (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0)
-
-AXLES = ('front', 'rear')
 
 
 def _range(name, pair, lower=0.0, upper=math.inf):

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ride_common.constants import AXLES
+
 from .evaluation import design_from_axle_properties, half_car_metrics
 from .optimize import search_box
 from .problem import Problem
@@ -16,7 +18,7 @@ def _map(problem: Problem, kf, cf, kr, cr, x_name, y_name, x, y) -> dict:
     metrics = half_car_metrics(problem, kf, cf, kr, cr)
     cons = problem.constraints
     feasible = np.ones(np.shape(metrics['seat_aw']), dtype=bool)
-    for side in ('front', 'rear'):
+    for side in AXLES:
         feasible &= 3 * metrics[f'{side}_deflection_rms'] <= cons.allowable_travel_m
         feasible &= 3 * metrics[f'{side}_rdl_rms'] <= cons.max_rdl_3sigma
     # rows follow the front value (x), columns the rear value (y)

@@ -16,10 +16,10 @@ import numpy as np
 
 from comfort_eval.metrics import evaluate
 from halfcar_model.ride import drive
+from ride_common.units import from_kmh
 from road_profile.measured import load_measured_road
 from road_profile.roads import Road
 from road_profile.synthesis import generate
-from road_profile.units import from_kmh
 
 from .evaluation import half_car_metrics
 from .problem import SWEEP_SPEEDS_KMH as SPEEDS_KMH, Problem

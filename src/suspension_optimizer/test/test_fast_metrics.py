@@ -12,7 +12,7 @@ from comfort_eval.weighting import basic_weighting, frequency_response
 from halfcar_model import matrices
 from halfcar_model.frequency import frequency_grid
 from halfcar_model.vehicle import load_vehicle
-from ridecomfort_ros.contract import GRAVITY
+from ride_common.constants import GRAVITY
 from suspension_optimizer.evaluation import half_car_metrics, quarter_car_metrics
 from suspension_optimizer.problem import problem_from_settings
 

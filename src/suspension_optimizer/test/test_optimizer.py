@@ -9,9 +9,9 @@ from halfcar_model import frequency
 from halfcar_model.modal import axles
 from halfcar_model.state_space import state_space
 from halfcar_model.vehicle import load_vehicle
+from ride_common.jsonable import to_jsonable
 from suspension_optimizer.evaluation import half_car_metrics
 from suspension_optimizer.optimize import optimize, reference_metrics
-from ridecomfort_ros.jsonable import to_jsonable
 from suspension_optimizer.problem import problem_from_settings
 
 @pytest.fixture(scope='module')

@@ -5,6 +5,7 @@ what a bag holds; ``bag analyze-many``: a fleet of bags on a Dask cluster
 from __future__ import annotations
 
 from comfort_eval.safety import ALLOWABLE_TRAVEL
+from ride_common.constants import AXLES, NS_PER_S
 
 from . import VERBS
 from ..arguments import add_cluster_options, add_json_option, add_seat_options, positive, seat_options_from_args
@@ -54,7 +55,7 @@ def render_bag_analysis(r: dict) -> str:
               f'VDV {r["vdv"]:.4f} m/s^1.75, crest factor {r["crest_factor"]:.2f}',
               '  ' + ', '.join(f'{a}: a_w {e["aw"]:.4f} ({e["weighting"]}, k {e["k"]:g})' for a, e in r['axes'].items())
               + f'; total value {r["total_value"]:.4f} m/s^2']
-    for axle in ('front', 'rear'):
+    for axle in AXLES:
         if axle in r.get('rdl', {}):
             q = r['rdl'][axle]
             lines.append(f'  {axle} RDL rms {q["rms"]:.4f}, max |RDL| {q["max_abs"]:.4f}, wheel off the ground '
@@ -63,7 +64,7 @@ def render_bag_analysis(r: dict) -> str:
             d = r['deflection'][axle]
             lines.append(f'  {axle} deflection rms {d["rms"]:.5f} m, max {d["max_abs"]:.5f} m, 3 sigma '
                          f'{d["three_sigma"]:.5f} m of {d["allowable_travel"]:g} m')
-    for axle in ('front', 'rear'):
+    for axle in AXLES:
         e = r.get('safety', {}).get(axle)
         if e:
             stops = ('' if e['max_stop_force_N'] is None else
@@ -157,7 +158,7 @@ def render_bag_info(info: dict) -> str:
 def _time(ns: int) -> str:
     """A log time as UTC and as seconds since the epoch, to the nanosecond."""
     import datetime
-    sec, nsec = divmod(int(ns), 10**9)
+    sec, nsec = divmod(int(ns), NS_PER_S)
     utc = datetime.datetime.fromtimestamp(sec, datetime.timezone.utc)
     return f'{utc:%Y-%m-%d %H:%M:%S}.{nsec:09d} UTC ({sec}.{nsec:09d})'
 

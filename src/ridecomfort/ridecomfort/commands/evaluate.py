@@ -18,6 +18,8 @@ import math
 
 import numpy as np
 
+from ride_common.constants import AXLES, GRAVITY
+
 from . import VERBS
 from ..arguments import add_json_option, add_seat_options, number, seat_options_from_args, shown
 from ..jsonio import fmt, table
@@ -26,7 +28,7 @@ DEFAULT_COLUMN = 'accel_m_s2'
 #: Columns of the ride-safety events, per axle: signal name (comfort_eval.events) -> column.
 SAFETY_COLUMNS = {axle: {'tire_force': f'{axle}_tire_force_N',
                          'stop_force': f'{axle}_stop_force_N', 'rdl': f'{axle}_rdl'}
-                  for axle in ('front', 'rear')}
+                  for axle in AXLES}
 
 
 def _safety_columns(names: list[str]) -> dict[str, str]:
@@ -66,7 +68,7 @@ def columns_option(text: str) -> list[str]:
 
 def cmd_evaluate(args) -> dict:
     from comfort_eval import metrics
-    from comfort_eval.orientation import STANDARD_GRAVITY, find_vertical
+    from comfort_eval.orientation import find_vertical
     from comfort_eval.recording import ride_summaries
     from comfort_eval.timeseries import axis_columns, header_columns, read_csv
     from comfort_eval.weighting import weighting_parameters
@@ -90,8 +92,8 @@ def cmd_evaluate(args) -> dict:
     notes = []
     if unit == 'g' and not seat['units']:
         notes.append(f'{args.file}: the header says the accelerations are in g: converted with '
-                     f'{STANDARD_GRAVITY:g} m/s^2 (--units m/s2 to read them as m/s^2)')
-    scale = STANDARD_GRAVITY if units == 'g' else 1.0
+                     f'{GRAVITY:g} m/s^2 (--units m/s2 to read them as m/s^2)')
+    scale = GRAVITY if units == 'g' else 1.0
     if axes:
         if args.weighting:
             raise ValueError('--weighting applies to one column; x/y/z records use Wd, Wd, Wk')

@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ride_common.constants import AXLES
 from suspension_optimizer.problem import MAX_CANDIDATES, SETTINGS
 
 from . import VERBS
@@ -122,7 +123,7 @@ def render_designs(result) -> str:
                        ('rear_rdl_rms', 'rear RDL rms'), ('front_deflection_rms', 'front deflection rms [m]'),
                        ('rear_deflection_rms', 'rear deflection rms [m]')):
         rows.append([label] + [f'{result[n]["metrics"][key]:.4f}' for n in DESIGNS])
-    for side in ('front', 'rear'):
+    for side in AXLES:
         rows.append([f'{side} f [Hz] / zeta'] + [
             f'{result[n]["metrics"]["axles"][side]["natural_frequency_hz"]:.3f} / '
             f'{result[n]["metrics"]["axles"][side]["damping_ratio"]:.3f}' for n in DESIGNS])

@@ -38,6 +38,7 @@ import numpy as np
 
 from halfcar_model.matrices import OUTPUTS
 from halfcar_model.ride import DEFAULT_ISO_DURATION_S
+from ride_common.constants import AXLES
 from road_profile.roads import DEFAULT_SEED
 
 from . import VERBS
@@ -95,7 +96,7 @@ def render_simulate(result) -> str:
             ('seat MTVV', fmt(result['seat_mtvv'], '.4f'), 'm/s^2'),
             ('seat VDV', fmt(result['seat_vdv'], '.4f'), 'm/s^1.75'),
             ('comfort (ISO 2631-1 Annex C)', ' / '.join(result['comfort']) or '-', '')]
-    for axle in ('front', 'rear'):
+    for axle in AXLES:
         r, d = result['rdl'][axle], result['deflection'][axle]
         rows += [(f'{axle} RDL rms / max |.|', f'{r["rms"]:.4f} / {r["max_abs"]:.4f}', ''),
                  (f'{axle} wheel off the ground (RDL <= -1)', f'{100 * r["lift_off_fraction"]:.2f}', '% of the time'),
@@ -103,7 +104,7 @@ def render_simulate(result) -> str:
                   f'm (travel {d["allowable_travel"]:g} m)')]
     safety = result['safety']
     if safety['model'] == 'nonlinear':
-        for axle in ('front', 'rear'):
+        for axle in AXLES:
             e = safety[axle]
             rows += [(f'{axle} lift-off: time / events',
                       f'{100 * e["lift_off_fraction"]:.2f} / {e["lift_off_events"]}', '% / count'),

@@ -16,8 +16,8 @@ from pathlib import Path
 from typing import Callable
 
 from halfcar_model.vehicle import Vehicle
+from ride_common.units import from_kmh
 from road_profile.roads import RoadSource
-from road_profile.units import from_kmh
 
 from .definition import NODES, RECORDER_PARAMETERS, frame_prefix, handshake
 from .processes import GraphError, RideGraph, wait_for

@@ -22,6 +22,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
+from ride_common.constants import AXLES
 from road_profile.wheel_inputs import TransportDelay, delay_samples
 
 from .processes import GraphError
@@ -177,6 +178,6 @@ def ride_table(before: dict, after: dict) -> str:
     for label, s in (('comfort before', before), ('comfort after', after)):
         out.append(f'{label:<26}{" / ".join(s["comfort"])}')
     lift = [f'{axle} {100 * s["rdl"][axle]["lift_off_fraction"]:.2f}%'
-            for s in (before, after) for axle in ('front', 'rear')]
+            for s in (before, after) for axle in AXLES]
     out.append(f'{"wheel off the ground":<26}before: {lift[0]}, {lift[1]}; after: {lift[2]}, {lift[3]}')
     return '\n'.join(out)

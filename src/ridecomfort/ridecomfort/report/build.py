@@ -7,7 +7,7 @@ import os
 from pathlib import Path
 import time
 
-from ridecomfort_ros.jsonable import to_jsonable
+from ride_common.jsonable import to_jsonable
 
 from .compute import DESIGNS, ReportRun, command_line, num
 

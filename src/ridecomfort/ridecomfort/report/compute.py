@@ -42,7 +42,7 @@ FRF_TABLE_HZ = (1.0, 2.0, 5.0, 10.0)
 #: The design vehicle files written next to the report.
 DESIGN_FILES = {'quarter_car': 'vehicle_quarter_car.yaml', 'optimum': 'vehicle_optimum.yaml'}
 SUITE_PACKAGES = ('halfcar_model', 'road_profile', 'comfort_eval', 'suspension_optimizer', 'ride_bag',
-                  'ridecomfort_ros', 'ridecomfort')
+                  'ridecomfort_ros', 'ridecomfort', 'ride_common')
 
 
 def num(x) -> str:

@@ -14,6 +14,8 @@ import math
 from pathlib import Path
 import re
 
+from ride_common.constants import AXLES
+
 from .compute import DESIGN_FILES, DESIGN_LABELS, DESIGNS, FRF_TABLE_HZ, TD_PLOTTED
 
 DASH = '–'
@@ -259,7 +261,7 @@ def section_vehicle(d: Document, run, made):
     fb, zb = cons['natural_frequency_hz'], cons['damping_ratio']
     rows = []
     for name in DESIGNS:
-        for side in ('front', 'rear'):
+        for side in AXLES:
             a = data['optimize'][name]['metrics']['axles'][side]
             rows.append([f'{DESIGN_LABELS[name]}, {side}', fmt(a['natural_frequency_hz'], '.3f'),
                          within(a['natural_frequency_hz'], fb), fmt(a['damping_ratio'], '.3f'),
@@ -346,18 +348,18 @@ def section_frequency(d: Document, run, made):
                        ('c_f, front damping [N s/m]', 'front_suspension_damping'),
                        ('c_r, rear damping [N s/m]', 'rear_suspension_damping')):
         rows.append([label] + [fmt(P[n][key], '.1f') for n in DESIGNS])
-    for side in ('front', 'rear'):
+    for side in AXLES:
         rows.append([f'{side} axle f [Hz]']
                     + [fmt(M[n]['axles'][side]['natural_frequency_hz'], '.4f') for n in DESIGNS])
         rows.append([f'{side} axle ζ [–]']
                     + [fmt(M[n]['axles'][side]['damping_ratio'], '.4f') for n in DESIGNS])
     rows.append(['objective F [–]'] + [fmt(opt[n]['objective'], '.4f') for n in DESIGNS])
     rows.append(['seat a_w [m/s²]'] + [fmt(M[n]['seat_aw'], '.4f') for n in DESIGNS])
-    for side in ('front', 'rear'):
+    for side in AXLES:
         rows.append([f'{side} RDL rms [–]'] + [fmt(M[n][f'{side}_rdl_rms'], '.4f') for n in DESIGNS])
-    for side in ('front', 'rear'):
+    for side in AXLES:
         rows.append([f'{side} RDL 3σ [–]'] + [fmt(M[n][f'{side}_rdl_3sigma'], '.4f') for n in DESIGNS])
-    for side in ('front', 'rear'):
+    for side in AXLES:
         rows.append([f'{side} deflection 3σ [mm]'] + [fmt(1e3 * M[n][f'{side}_deflection_3sigma'], '.3f')
                                                       for n in DESIGNS])
     rows.append(['feasible'] + [yes_no(opt[n]['feasible']) for n in DESIGNS])

@@ -21,6 +21,8 @@ import time
 
 import numpy as np
 
+from ride_common.constants import AXLES
+
 from .compute import num
 
 #: The rough road and speed of the comparison (the issue's "class E at 40 km/h").
@@ -31,7 +33,6 @@ DURATION_S = 20.0
 #: Length of the window the figure shows, s.
 WINDOW_S = 3.0
 FIGURE_FILE = 'nonlinear_tire_load.png'
-AXLES = ('front', 'rear')
 COLORS = {'nonlinear': '#0072B2', 'linear': '#E69F00', 'lift_off': '#D55E00'}
 
 
