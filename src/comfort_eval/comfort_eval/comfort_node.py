@@ -55,6 +55,7 @@ from rclpy.qos_overriding_options import QoSOverridingOptions
 from ride_bag import imu as imu_codec, joint_state as js_codec
 from ride_common.constants import AXLES
 from ride_common.jsonable import dumps
+from ride_common.timestamps import to_nanoseconds
 from ride_comfort_interfaces.msg import AxleSafety, ComfortMetrics, RideSafety
 from ridecomfort_ros import contract
 from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters
@@ -62,7 +63,6 @@ from ridecomfort_ros.progress import ProgressReporter
 from ridecomfort_ros.queued import take_queued
 from ridecomfort_ros.runtime import run
 from ridecomfort_ros.stamps import set_stamp
-from ride_common.timestamps import to_nanoseconds
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 

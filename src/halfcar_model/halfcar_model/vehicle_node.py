@@ -75,13 +75,13 @@ from rclpy.node import Node
 from ride_bag.encode import imu_messages, joint_state_messages, tf_messages
 from ride_bag.path import decode_path
 from ride_common.constants import GRAVITY
+from ride_common.timestamps import to_nanoseconds
 from ride_common.units import to_kmh
 from ridecomfort_ros import contract
 from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters
 from ridecomfort_ros.progress import ProgressReporter
 from ridecomfort_ros.runtime import run
 from ridecomfort_ros.stamps import set_stamp
-from ride_common.timestamps import to_nanoseconds
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage

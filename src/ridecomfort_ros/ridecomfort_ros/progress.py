@@ -34,10 +34,10 @@ from typing import Callable
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from ride_common.timestamps import split_nanoseconds
 from std_msgs.msg import Header
 
 from . import contract
-from ride_common.timestamps import split_nanoseconds
 
 #: Wall time (s) a leaving reporter waits for the road to acknowledge its goodbye.
 LEAVE_ACK_S = 0.5
