@@ -20,7 +20,8 @@ import os
 from typing import Any, Iterable, Mapping
 
 import numpy as np
-from ridecomfort_ros.contract import GRAVITY
+
+from ride_common.constants import GRAVITY
 
 from .elements import KEY_SPECS, NONLINEAR_KEYS, NonlinearElements, elements_from_mapping
 from .errors import VehicleFileError

@@ -35,7 +35,7 @@ from .designs import DESIGN_FILES, DESIGN_LABELS, DESIGNS, FRF_TABLE_HZ, TD_DESI
 from .formatting import num
 
 SUITE_PACKAGES = ('halfcar_model', 'road_profile', 'comfort_eval', 'suspension_optimizer', 'ride_bag',
-                  'ridecomfort_ros', 'ridecomfort')
+                  'ridecomfort_ros', 'ridecomfort', 'ride_common')
 
 
 def command_line(argv) -> str:
