@@ -7,7 +7,9 @@ after ``make setup`` starts as fast as the second.
 - numba's on-disk cache of the kernels still compiled on use (the nonlinear model's), filled by
   a short nonlinear ride;
 - the bytecode of the workspace's sources (``compileall``), which a first import would
-  otherwise write while the nodes start.
+  otherwise write while the nodes start;
+- the ISO 2631-1 weighting designs at the common sample rates in their on-disk cache
+  (:mod:`comfort_eval.design_cache`), so that the comfort monitor needs no scipy to start.
 
 A step that fails prints one line and the others go on: the kernels are then compiled on first
 use, as without this step. ``--check`` only reports which extensions are current.
@@ -86,10 +88,17 @@ def _bytecode():
         raise RuntimeError('some files did not compile')
 
 
+def _weighting_designs():
+    from comfort_eval.design_cache import fill
+    for line in fill():
+        print(f'kernels: {line}', flush=True)
+
+
 #: The steps, each in a process of its own (two at a time: the set-up has the machine).
 STEPS = {**{f'{m} ahead of time': (build, m) for m in KERNEL_MODULES},
          'the nonlinear kernel in numba\'s cache': (warm_jit_cache,),
-         'bytecode of src/': (_bytecode,)}
+         'bytecode of src/': (_bytecode,),
+         'the weighting designs in their cache': (_weighting_designs,)}
 
 
 def _run(what: str) -> str:

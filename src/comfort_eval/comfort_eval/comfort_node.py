@@ -198,13 +198,11 @@ class ComfortEvalNode(Node):
         self.lost = 0                        # seat messages DDS reported lost (message-lost event)
         self._next_publish = None
         self._subscribe()
-        # design the weighting filter now if the rate is known: its first use would otherwise
-        # stall the first data by the better part of a second (scipy's import and the design)
+        # ready the weighting filter now if the rate is known (its design comes from the
+        # set-up's cache, numpy only; a rate designed for the first time needs scipy)
         if self.settings.sample_rate_hz > 0:
             from .monitor import Evaluation
             Evaluation(self.settings, self.settings.sample_rate_hz)
-        else:
-            import scipy.signal  # noqa: F401
 
     # -- QoS and subscriptions ---------------------------------------------------------------
     def _reliability(self, topic: str):

@@ -25,6 +25,7 @@ import numpy as np
 
 from . import weighting as _w
 from .comfort import comfort_reactions
+from .iir import first_order
 
 #: Running-RMS integration time tau, s (ISO 2631-1 6.3: eq. 4 and its exponential form).
 TAU = 1.0
@@ -182,8 +183,7 @@ class ExponentialMeanSquare:
     def process(self, a2: np.ndarray) -> np.ndarray:
         if a2.size == 0:
             return a2.copy()
-        import scipy.signal
-        y, _ = scipy.signal.lfilter([1.0 - self.beta], [1.0, -self.beta], a2, zi=[self.beta * self._y])
+        y, _ = first_order(1.0 - self.beta, self.beta, a2, self.beta * self._y)
         self._y = float(y[-1])
         return y
 

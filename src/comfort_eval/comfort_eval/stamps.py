@@ -36,6 +36,8 @@ import math
 
 import numpy as np
 
+from .iir import first_order
+
 #: Stamps straying from their grid slots by at most this fraction of a period (99th
 #: percentile) are the grid: taken as they are.
 REGULAR_TOLERANCE = 0.01
@@ -219,12 +221,11 @@ class SlotCounter:
         first = self._r.size - self._undecided - self.h        # window start of the first undecided
         windows = np.lib.stride_tricks.sliding_window_view(self._r[first:first + count + w - 1], w)
         level = np.median(windows, axis=1)
-        import scipy.signal
         beta = 1.0 - 1.0 / PHASE_SAMPLES
         u = np.exp(2j * np.pi * level)
         if self._z is None:
             self._z, self._phase = complex(u[0]), float(level[0])
-        z, _ = scipy.signal.lfilter([1.0 - beta], [1.0, -beta], u, zi=[beta * self._z])
+        z, _ = first_order(1.0 - beta, beta, u, beta * self._z)
         self._z = complex(z[-1])
         angle = np.angle(z) / (2 * np.pi)
         # unwrap against the last phase: steps of the wrapped angle are below half a period

@@ -18,6 +18,7 @@ import numpy as np
 
 from . import metrics
 from .comfort import comfort_reactions
+from .iir import fir_filter
 from .weighting import WeightingFilter, weighting_parameters
 
 
@@ -48,7 +49,7 @@ class BandLimitedInterpolator:
     """``factor`` x band-limited interpolation of a sampled signal, block by block.
 
     A windowed sinc (Kaiser, :data:`INTERPOLATION_HALF_LENGTH` input samples each side, every
-    phase of unit gain at DC) through ``scipy.signal.lfilter`` with its state, so that any
+    phase of unit gain at DC) as an FIR with its state (:func:`comfort_eval.iir.fir_filter`), so that any
     split into blocks gives the same output. The output lags by the half length; the first
     outputs (before the signal started) are dropped; :meth:`tail` gives the outputs still
     owed for the last samples, as if the signal continued smoothly (odd reflection about the
@@ -71,10 +72,9 @@ class BandLimitedInterpolator:
         x = np.asarray(x, dtype=float).reshape(-1)
         if not x.size:
             return x.copy()
-        import scipy.signal
         up = np.zeros(x.size * self.factor)
         up[::self.factor] = x
-        y, self._zi = scipy.signal.lfilter(self.taps, [1.0], up, zi=self._zi)
+        y, self._zi = fir_filter(self.taps, up, self._zi)
         self._last = np.concatenate((self._last, x))[-(self.half + 1):]
         if self._skip:
             cut = min(self._skip, y.size)
@@ -86,13 +86,12 @@ class BandLimitedInterpolator:
         reflection; the state is left as it is."""
         if not self._last.size:
             return np.empty(0)
-        import scipy.signal
         last = self._last
         pad = 2 * last[-1] - last[-2::-1][:self.half]
         pad = np.concatenate((pad, np.full(self.half - pad.size, pad[-1] if pad.size else last[-1])))
         up = np.zeros(self.half * self.factor)
         up[::self.factor] = pad
-        y, _ = scipy.signal.lfilter(self.taps, [1.0], up, zi=self._zi)
+        y, _ = fir_filter(self.taps, up, self._zi)
         owed = self.half * self.factor - self._skip
         return y[:max(owed, 0)]
 

@@ -31,9 +31,14 @@ import math
 
 import numpy as np
 
-# scipy.signal and scipy.optimize are imported where the digital filters are designed and run:
-# the frequency-domain functions here need numpy only, and scipy.signal takes most of a second
-# to import (every `ridecomfort` call and the optimiser would pay for it)
+from . import design_cache
+from .iir import SosFilter
+
+# scipy.signal and scipy.optimize are imported where the digital filters are designed: the
+# frequency-domain functions and the filter itself (comfort_eval.iir) need numpy only, and
+# scipy.signal takes more than a second of CPU to import (every node and `ridecomfort` call would
+# pay for it); the designs come from an on-disk cache where they were made before
+# (comfort_eval.design_cache)
 
 #: Quality factor of the band-limiting Butterworth sections.
 Q_BAND = 1.0 / math.sqrt(2.0)
@@ -292,7 +297,9 @@ def _accuracy(name: str, fs: float, sos: np.ndarray):
 def design_weighting(name: str, fs: float) -> DigitalWeighting:
     """The digital weighting ``name`` at sample rate ``fs`` (Hz) with its measured accuracy.
 
-    Cached per (name, fs): the design is a small least-squares fit (tens of ms).
+    Cached per (name, fs) in the process and on disk (:mod:`comfort_eval.design_cache`): the
+    design is a least-squares fit with scipy (a tenth of a second, and scipy's import), a cached
+    one reads with numpy alone.
     """
     name = weighting_parameters(name).name
     fs = float(fs)
@@ -301,9 +308,16 @@ def design_weighting(name: str, fs: float) -> DigitalWeighting:
     lo, hi = weighting_parameters(name).band
     if 0.45 * fs < 2 * lo:
         raise ValueError(f'sample rate {fs:g} Hz is too low for weighting {name}: its band starts at {lo:g} Hz')
+    cached = design_cache.load(name, fs)
+    if cached is not None:
+        sos = cached.pop('sos')
+        sos.setflags(write=False)
+        return DigitalWeighting(name, fs, sos, **cached)
     sos = _MagnitudeFit(name, fs).solve()
     sos.setflags(write=False)
     band, max_error, delay, phase, beyond = _accuracy(name, fs, sos)
+    design_cache.store(name, fs, sos, band_hz=band, max_error=max_error, delay_samples=delay,
+                       phase_error_deg=phase, error_to_nyquist=beyond)
     return DigitalWeighting(name, fs, sos, band, max_error, delay, phase, beyond)
 
 
@@ -325,10 +339,9 @@ class WeightingFilter:
     def __init__(self, name: str, fs: float):
         self.design = design_weighting(weighting_parameters(name).name, float(fs))
         self.name, self.fs = self.design.name, self.design.fs
-        self.sos = np.array(self.design.sos)           # sosfilt wants a writable buffer
-        import scipy.signal
-        self._zi_unit = scipy.signal.sosfilt_zi(self.sos)
-        self._zi = None
+        self.sos = np.array(self.design.sos)
+        self._filter = SosFilter(self.sos)            # numpy only: no scipy on the live path
+        self._started = False
 
     @property
     def band_hz(self) -> tuple[float, float]:
@@ -336,19 +349,18 @@ class WeightingFilter:
 
     @property
     def started(self) -> bool:
-        return self._zi is not None
+        return self._started
 
     def reset(self):
         """Forget the state: the next sample starts a new signal."""
-        self._zi = None
+        self._started = False
 
     def process(self, block) -> np.ndarray:
         """The weighted signal for ``block`` (1-D, same unit as the input)."""
         x = np.asarray(block, dtype=float).reshape(-1)
         if x.size == 0:
             return x.copy()
-        if self._zi is None:
-            self._zi = self._zi_unit * x[0]
-        import scipy.signal
-        y, self._zi = scipy.signal.sosfilt(self.sos, x, zi=self._zi)
-        return y
+        if not self._started:
+            self._filter.start(x[0])
+            self._started = True
+        return self._filter.process(x)
