@@ -69,3 +69,40 @@ def test_a_light_command_loads_no_heavy_package(argv, bag):
     (loaded,) = loaded_after([f'from ridecomfort.cli import main; main({args!r})'])
     assert not set(LIGHT[argv]) & set(loaded), sorted(set(LIGHT[argv]) & set(loaded))
     assert Path(bag).exists()
+
+
+def test_the_comfort_monitor_evaluates_without_scipy_at_a_cached_rate(tmp_path):
+    """The comfort node constructed, its rate found from the stamps, its first blocks evaluated
+    through its own IMU callback (the first ~/progress published): no scipy, when the set-up's
+    cache holds the weighting's design for the rate (200 Hz: the simulation's)."""
+    import os
+    env = {**os.environ, 'RIDECOMFORT_CACHE_DIR': str(tmp_path)}
+    subprocess.run([sys.executable, '-c', 'from comfort_eval.design_cache import fill; fill(rates=(200.0,))'],
+                   env=env, check=True, timeout=300)
+    code = textwrap.dedent('''
+        import json, sys
+        import numpy as np
+        import rclpy
+        from rclpy.parameter import Parameter
+        from ride_bag.encode import imu_messages
+        from comfort_eval.comfort_node import ComfortEvalNode
+        rclpy.init()
+        node = ComfortEvalNode(parameter_overrides=[Parameter('reliability', value='reliable')])
+        constructed = sorted(m for m in sys.modules if m.split('.')[0] == 'scipy')
+        fs, n = 200.0, 600
+        t = np.arange(n) / fs
+        acc = np.column_stack([np.zeros(n), np.zeros(n), 9.80665 + 0.5 * np.sin(2 * np.pi * 5 * t)])
+        msgs = imu_messages((1_000_000_000 + t * 1e9).astype(np.int64), acc)
+        for data in msgs:
+            node._on_imu(data)
+        out = {'constructed': constructed, 'fs': node.monitor.fs, 'progress': node.monitor.progress,
+               'evaluated': sorted(m for m in sys.modules if m.split('.')[0] == 'scipy')}
+        node.destroy_node()
+        rclpy.shutdown()
+        print(json.dumps(out))
+        ''')
+    done = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    out = json.loads(done.stdout.strip().splitlines()[-1])
+    assert out['fs'] == 200.0 and out['progress'] > 1.0
+    assert out['constructed'] == [] and out['evaluated'] == []
