@@ -26,7 +26,7 @@ import numpy as np
 #: sub-block (the state recursion).
 SUB_BLOCK = 64
 #: Sub-blocks per group (the products of a group stay single-threaded in BLAS).
-GROUP = 32
+GROUP = 64
 
 
 class BlockStateSpace:
@@ -51,30 +51,34 @@ class BlockStateSpace:
             powers[k + 1] = A @ powers[k]
         self.order, self.L, self.G = n, L, G
         self._A, self._B = A, B
-        self._powers = powers
-        self._O = np.einsum('j,kji->ki', C, powers[:L])          # row i: C A^i
+        obs = np.einsum('j,kji->ki', C, powers[:L])                # row i: C A^i
         AkB = powers[:L] @ B                                       # A^k B, k = 0..L-1
         h = np.concatenate(([float(D)], AkB[:L - 1] @ C))          # impulse response h[0..L-1]
         i = np.arange(L)
         lag = i[:, None] - i[None, :]
-        self._T = np.where(lag >= 0, h[np.clip(lag, 0, None)], 0.0)
-        self._K = AkB[::-1].T.copy()                               # column j: A^(L-1-j) B
-        self._T_t = np.ascontiguousarray(self._T.T)
-        self._O_t = np.ascontiguousarray(self._O.T)
-        self._K_t = np.ascontiguousarray(self._K.T)
+        T = np.where(lag >= 0, h[np.clip(lag, 0, None)], 0.0)
+        K = AkB[::-1].T                                            # column j: A^(L-1-j) B
+        # merged, so that a step is few numpy calls: [O T] [x; u] and [A^r K_r] [x; u]
+        self._OT = np.hstack((obs, T))                               # (L, n + L)
+        self._AK = np.zeros((L + 1, n, n + L))                     # row r: [A^r, A^(r-1-j) B, 0...]
+        for r in range(L + 1):
+            self._AK[r, :, :n] = powers[r]
+            self._AK[r, :, n:n + r] = K[:, L - r:]
+        self._OT_t = np.ascontiguousarray(np.vstack((obs.T, T.T)))   # [X U] [O^T; T^T]
+        self._K_t = np.ascontiguousarray(K.T)
         # the group level: P^m (m = 0..G-1) and the block-Toeplitz map of the pushes W_j
         P = powers[L]
         Pm = np.empty((G, n, n))
         Pm[0] = np.eye(n)
         for m in range(1, G):
             Pm[m] = P @ Pm[m - 1]
-        self._P, self._Pm = P, Pm
+        self._P = P
         T2 = np.zeros((G, n, G, n))
         for m in range(1, G):
             for j in range(m):
                 T2[m, :, j, :] = Pm[m - 1 - j]
-        self._T2 = T2.reshape(G * n, G * n)
-        self._Pm_flat = Pm.reshape(G * n, n)
+        # the start states of a group's sub-blocks: [P^m | T2] [x; W]
+        self._PT2 = np.hstack((Pm.reshape(G * n, n), T2.reshape(G * n, G * n)))
 
     def steady_state(self) -> np.ndarray:
         """The state of a unit input held since t = -inf: (I - A)^-1 B."""
@@ -91,14 +95,14 @@ class BlockStateSpace:
             Gm = min(G, M - g0)
             U = u[g0 * L:(g0 + Gm) * L].reshape(Gm, L)
             W = U @ self._K_t                                       # (Gm, n): each sub-block's push
-            X = (self._Pm_flat[:Gm * n] @ x + self._T2[:Gm * n, :Gm * n] @ W.reshape(-1)).reshape(Gm, n)
-            y[g0 * L:(g0 + Gm) * L] = (X @ self._O_t + U @ self._T_t).reshape(-1)
+            X = (self._PT2[:Gm * n, :(Gm + 1) * n] @ np.concatenate((x, W.reshape(-1)))).reshape(Gm, n)
+            y[g0 * L:(g0 + Gm) * L] = (np.hstack((X, U)) @ self._OT_t).reshape(-1)
             x = self._P @ X[-1] + W[-1]
         r = N - M * L
         if r:
-            ur = u[M * L:]
-            y[M * L:] = self._O[:r] @ x + self._T[:r, :r] @ ur
-            x = self._powers[r] @ x + self._K[:, L - r:] @ ur
+            v = np.concatenate((x, u[M * L:]))
+            y[M * L:] = self._OT[:r, :n + r] @ v
+            x = self._AK[r, :, :n + r] @ v
         return y, x
 
 
