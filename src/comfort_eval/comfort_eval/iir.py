@@ -6,14 +6,19 @@ are small (a cascade of biquads, a first-order running mean square, an FIR inter
 kernel) and run on blocks of tens to thousands of samples, so they are computed here:
 
 - :class:`BlockStateSpace`: a recursive filter as a state space (A, B, C, D), a block of N
-  samples as sub-blocks of at most L: with the state x_m at the start of each,
+  samples as sub-blocks of L: with the state x_m at the start of each,
   Y_m = O x_m + T U_m and x_(m+1) = A^L x_m + K U_m (O = [C A^i], T the lower-triangular
-  Toeplitz matrix of the impulse response, K = [A^(L-1-j) B], all cached). Matrix products
-  instead of a loop per sample; exact up to rounding (the tests hold it to scipy.signal
-  within 1e-12 of the output's scale over random blocks, splits and state carries).
-- :func:`sosfilt` / :func:`sosfilt_zi` / :func:`lfilter` with scipy.signal's signatures and
-  state layout (transposed direct form II), over :class:`BlockStateSpace`; :func:`fir_filter`
-  an FIR through ``numpy.convolve``.
+  Toeplitz matrix of the impulse response, K = [A^(L-1-j) B], all cached), the sub-blocks'
+  start states a group at a time. Matrix products instead of a loop per sample; exact up to
+  rounding.
+- :class:`SosFilter`: a cascade of biquads section by section, each in the coupled form (its
+  powers stay bounded where the poles crowd z = 1); :func:`sosfilt` / :func:`sosfilt_zi` with
+  scipy.signal's signatures and state layout; :func:`first_order` (lfilter of one pole) and
+  :func:`fir_filter` (an FIR through ``numpy.convolve``) with lfilter's state.
+
+The tests (``test_iir.py``) hold them to scipy.signal within 1e-12 of the output's scale over
+random blocks, splits and state carries; where scipy's own rounding is about that large (1 kHz,
+Wf's narrow band), to the exact recursion (extended precision) within 3x scipy's error of it.
 """
 
 from __future__ import annotations
@@ -50,7 +55,6 @@ class BlockStateSpace:
         for k in range(L):
             powers[k + 1] = A @ powers[k]
         self.order, self.L, self.G = n, L, G
-        self._A, self._B = A, B
         obs = np.einsum('j,kji->ki', C, powers[:L])                # row i: C A^i
         AkB = powers[:L] @ B                                       # A^k B, k = 0..L-1
         h = np.concatenate(([float(D)], AkB[:L - 1] @ C))          # impulse response h[0..L-1]
@@ -79,10 +83,6 @@ class BlockStateSpace:
                 T2[m, :, j, :] = Pm[m - 1 - j]
         # the start states of a group's sub-blocks: [P^m | T2] [x; W]
         self._PT2 = np.hstack((Pm.reshape(G * n, n), T2.reshape(G * n, G * n)))
-
-    def steady_state(self) -> np.ndarray:
-        """The state of a unit input held since t = -inf: (I - A)^-1 B."""
-        return np.linalg.solve(np.eye(self.order) - self._A, self._B)
 
     def run(self, u: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The output for the block ``u`` (1-D) from state ``x0``, and the state after it."""
