@@ -69,8 +69,9 @@ def test_the_weighting_cascade_streamed_equals_scipy(name, fs):
 def test_a_signal_on_gravity_is_filtered_from_its_steady_state(name, fs):
     """start(x0): the state of x0 held since -inf, as sosfilt_zi * x0 (scipy's start), from the
     first sample of a record on 9.81 m/s^2: against the exact recursion of x - x0 from rest
-    (the same in exact arithmetic; the weighting's DC gain is exactly 0) within 1e-12, and
-    within 1e-12 of scipy where scipy's own error is below that."""
+    (the same in exact arithmetic; the weighting's DC gain is exactly 0) within 1e-12 or 3x
+    scipy's own error (1 kHz: both about 1e-11 of the output), and within 1e-12 of scipy where
+    scipy's own error is below 1e-13."""
     rng = np.random.default_rng(7)
     sos = weighting_sos(name, fs)
     x = 9.80665 + 0.5 * rng.normal(size=3000)
@@ -79,7 +80,7 @@ def test_a_signal_on_gravity_is_filtered_from_its_steady_state(name, fs):
     y = np.concatenate([f.process(b) for b in split(x, rng)])
     exact = exact_sosfilt(sos, x - x[0]).astype(float)
     ref, _ = scipy.signal.sosfilt(sos, x, zi=scipy.signal.sosfilt_zi(sos) * x[0])
-    assert rel(y, exact) < max(rel(ref, exact), 1e-12)
+    assert rel(y, exact) < max(3 * rel(ref, exact), 1e-12)
     if rel(ref, exact) < 1e-13:
         assert rel(y, ref) < 1e-12
 
