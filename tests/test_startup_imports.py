@@ -77,7 +77,8 @@ def test_the_comfort_monitor_evaluates_without_scipy_at_a_cached_rate(tmp_path):
     cache holds the weighting's design for the rate (200 Hz: the simulation's)."""
     import os
     env = {**os.environ, 'RIDECOMFORT_CACHE_DIR': str(tmp_path)}
-    subprocess.run([sys.executable, '-c', 'from comfort_eval.design_cache import fill; fill(rates=(200.0,))'],
+    fill = 'from comfort_eval.weighting import fill_design_cache; fill_design_cache(rates=(200.0,))'
+    subprocess.run([sys.executable, '-c', fill],
                    env=env, check=True, timeout=300)
     code = textwrap.dedent('''
         import json, sys

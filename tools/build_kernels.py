@@ -89,8 +89,8 @@ def _bytecode():
 
 
 def _weighting_designs():
-    from comfort_eval.design_cache import fill
-    for line in fill():
+    from comfort_eval.weighting import fill_design_cache
+    for line in fill_design_cache():
         print(f'kernels: {line}', flush=True)
 
 

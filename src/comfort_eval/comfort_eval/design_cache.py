@@ -64,9 +64,8 @@ def _version_file(package: str) -> bytes:
 def design_digest() -> str:
     """What a design depends on besides (weighting, rate): the source of the module that designs
     it, numpy's version and scipy's (read from its version file: scipy is not imported)."""
-    from . import weighting
     h = hashlib.sha256(f'{FORMAT}|{np.__version__}|'.encode())
-    h.update(Path(weighting.__file__).read_bytes() + b'\0' + _version_file('scipy'))
+    h.update(Path(__file__).with_name('weighting.py').read_bytes() + b'\0' + _version_file('scipy'))
     return h.hexdigest()[:20]
 
 
@@ -125,16 +124,3 @@ def store(name: str, fs: float, sos: np.ndarray, **fields) -> Path | None:
         return None
     return path
 
-
-def fill(rates=COMMON_RATES_HZ) -> list[str]:
-    """Design every weighting at ``rates`` (the set-up's step); returns what it did, a line each
-    (a rate a weighting cannot be designed at is said, not an error)."""
-    from .weighting import WEIGHTINGS, design_weighting
-    lines = []
-    for name in WEIGHTINGS:
-        for fs in rates:
-            try:
-                design_weighting(name, float(fs))
-            except ValueError as exc:
-                lines.append(f'{name} at {fs:g} Hz: not designed ({exc})')
-    return lines

@@ -364,3 +364,17 @@ class WeightingFilter:
             self._filter.start(x[0])
             self._started = True
         return self._filter.process(x)
+
+
+def fill_design_cache(rates=design_cache.COMMON_RATES_HZ) -> list[str]:
+    """Design every weighting at ``rates`` into :mod:`comfort_eval.design_cache` (the set-up's
+    step); returns what it did, a line each (a rate a weighting cannot be designed at is said,
+    not an error)."""
+    lines = []
+    for name in WEIGHTINGS:
+        for fs in rates:
+            try:
+                design_weighting(name, float(fs))
+            except ValueError as exc:
+                lines.append(f'{name} at {fs:g} Hz: not designed ({exc})')
+    return lines

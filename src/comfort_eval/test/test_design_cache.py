@@ -109,8 +109,8 @@ def test_an_unwritable_cache_only_costs_the_design(tmp_path, monkeypatch):
 
 def test_the_setup_step_fills_the_common_rates_and_a_reader_needs_no_scipy(tmp_path):
     env = {**os.environ, design_cache.CACHE_ENV: str(tmp_path)}
-    subprocess.run([sys.executable, '-c', 'from comfort_eval.design_cache import fill; fill()'], env=env,
-                   check=True, timeout=300)
+    fill = 'from comfort_eval.weighting import fill_design_cache; fill_design_cache()'
+    subprocess.run([sys.executable, '-c', fill], env=env, check=True, timeout=300)
     names = {p.name.split('-')[0] + '@' + p.name.split('-')[1] for p in (tmp_path / 'weighting-designs').glob('*.json')}
     for fs in design_cache.COMMON_RATES_HZ:
         assert {f'Wk@{fs!r}', f'Wd@{fs!r}', f'We@{fs!r}'} <= names
