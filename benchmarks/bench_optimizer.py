@@ -196,7 +196,7 @@ def main():
         t_opt.append(time.perf_counter() - t0)
     print(f'\nDefault optimize (grid 12, class C, 30 km/h), median of {len(t_opt)}: '
           f'{statistics.median(t_opt):.3f} s (min {min(t_opt):.3f}, max {max(t_opt):.3f}), '
-          f'{result["evaluations"]:,} evaluations, objective {result["optimum"].objective:.4f}')
+          f'{result.evaluations:,} evaluations, objective {result.optimum.objective:.4f}')
 
     costs = first_call_costs()
     print('\nOne-off costs in a fresh process (median of 3; numba cache in a new directory):')

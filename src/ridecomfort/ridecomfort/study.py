@@ -442,9 +442,8 @@ def optimize_task(vehicle, settings: dict) -> dict:
     from suspension_optimizer.optimize import optimize
     from suspension_optimizer.problem import problem_from_settings
     result = optimize(problem_from_settings(vehicle, settings))
-    out = {name: result[name].as_dict() for name in ('reference', 'quarter_car', 'optimum')}
-    return {**out, 'infeasible': result.get('infeasible'),
-            'evaluations': int(result['evaluations'])}
+    out = {name: design.as_dict() for name, design in result.designs.items()}
+    return {**out, 'infeasible': result.infeasible, 'evaluations': result.evaluations}
 
 
 def _design_parameters(vehicle, point: dict | None, reoptimized: dict | None, designs) -> dict:

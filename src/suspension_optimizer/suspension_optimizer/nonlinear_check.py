@@ -201,20 +201,18 @@ def ranked_grid_designs(problem: Problem, progress: Progress | None = None):
     return designs, objective[order]
 
 
-def check_designs(problem: Problem, result: dict, checker: DesignChecker,
+def check_designs(problem: Problem, result, checker: DesignChecker,
                   n_best: int = CHECK_DESIGNS, constraints=(), progress: Progress | None = None,
                   grid=None) -> dict:
-    """Check the optimiser's three designs (``result``: the :func:`~.optimize.optimize` result,
-    DesignReports or their dicts) and the ``n_best`` best feasible grid designs (``grid``: the
+    """Check the optimiser's three designs (``result``: the
+    :class:`~.optimize.OptimizationResult`) and the ``n_best`` best feasible grid designs (``grid``: the
     :func:`ranked_grid_designs`, made if not given): the ``nonlinear_check`` block of
     ``ridecomfort optimize --check nonlinear``. ``passes``: no event of ``constraints``
     (default both)."""
     designs = {}
-    for name in ('reference', 'quarter_car', 'optimum'):
-        report = result[name]
-        report = report if isinstance(report, dict) else report.as_dict()
-        designs[name] = {'parameters': report['parameters'], 'objective': report['objective'],
-                         'feasible': report['feasible']}
+    for name, report in result.designs.items():
+        designs[name] = {'parameters': dict(report.parameters), 'objective': report.objective,
+                         'feasible': report.feasible}
     if n_best > 0:
         params_list, objectives = grid or ranked_grid_designs(problem)
         for rank, (params, objective) in enumerate(zip(params_list[:n_best], objectives), 1):
@@ -231,7 +229,7 @@ def check_designs(problem: Problem, result: dict, checker: DesignChecker,
             'constraints': list(constraints or CONSTRAINTS)}
 
 
-def constrained_optimum(problem: Problem, result: dict, checker: DesignChecker, constraints,
+def constrained_optimum(problem: Problem, result, checker: DesignChecker, constraints,
                         limit: int = CHECK_LIMIT, progress: Progress | None = None,
                         grid=None) -> dict:
     """The best design that satisfies the frequency-domain constraints and ``constraints``
@@ -250,9 +248,8 @@ def constrained_optimum(problem: Problem, result: dict, checker: DesignChecker, 
                          f'got {list(constraints)}')
     if int(limit) < 1:
         raise ValueError(f'the check limit must be >= 1 design, got {limit!r}')
-    optimum = result['optimum']
-    optimum = optimum if isinstance(optimum, dict) else optimum.as_dict()
-    candidates = [optimum['parameters']] if optimum['feasible'] else []
+    optimum = result.optimum
+    candidates = [dict(optimum.parameters)] if optimum.feasible else []
     candidates += (grid or ranked_grid_designs(problem))[0]
     reference = reference_metrics(problem)
     out = {'constraints': list(constraints), 'limit': int(limit), 'candidates': len(candidates)}
@@ -279,3 +276,20 @@ def constrained_optimum(problem: Problem, result: dict, checker: DesignChecker, 
                 'candidates)')
     return {**out, 'checked': checked, 'rank': None, 'design': None, 'check': None,
             'infeasible': why}
+
+
+def check_and_constrain(problem: Problem, result, elements: NonlinearElements | None, ride: CheckRide,
+                        n_best: int = CHECK_DESIGNS, constraints=(), limit: int = CHECK_LIMIT,
+                        progress: Progress | None = None):
+    """``result`` (the :class:`~.optimize.OptimizationResult` of ``problem``) with its designs
+    checked on ``ride`` with the vehicle's nonlinear ``elements`` (:func:`check_designs`, the
+    ``nonlinear_check`` block) and, with ``constraints``, the :func:`constrained_optimum` (the
+    ``constrained`` block); the grid is ranked once for both."""
+    checker = DesignChecker(problem.vehicle, elements, ride)
+    constraints = tuple(constraints or ())
+    grid = ranked_grid_designs(problem) if n_best or constraints else None
+    check = check_designs(problem, result, checker, n_best, constraints, progress, grid)
+    constrained = (constrained_optimum(problem, result, checker, constraints, limit, progress, grid)
+                   if constraints else None)
+    check['rides'] = checker.rides
+    return dataclasses.replace(result, nonlinear_check=check, constrained=constrained)

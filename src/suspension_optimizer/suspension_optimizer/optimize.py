@@ -77,6 +77,94 @@ class DesignReport:
                 'metrics': self.metrics.as_dict(), 'binding': list(self.binding), 'violated': list(self.violated)}
 
 
+#: The result blocks present only when asked for (or, ``infeasible``, when no design is
+#: feasible): left out of :meth:`OptimizationResult.as_dict` when None.
+OPTIONAL_BLOCKS = ('infeasible', 'sensitivity', 'speed_sweep', 'nonlinear_check', 'constrained')
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class OptimizationResult:
+    """The result of :func:`optimize`; :meth:`as_dict` is the ``ridecomfort optimize --json``
+    document (the optimiser node's ``~/result``), keys in the order of the fields.
+
+    Attributes
+    ----------
+    alpha : float
+        Weight of comfort against safety in the objective.
+    speed_kmh : float
+        Design speed, km/h.
+    road : dict
+        The design road: ``iso_class`` (a class road), ``Gd_n0`` (m^3), ``w``, ``n0`` (cycles/m).
+    constraints : dict
+        The frequency-domain constraints (natural frequency band Hz, damping ratio band,
+        3 sigma deflection limit m, 3 sigma RDL limit).
+    reference, quarter_car, optimum : DesignReport
+        The vehicle's own design, the quarter-car route's and the half-car optimum, each
+        evaluated on the half car.
+    evaluations : int
+        Designs evaluated (grid, refinement and quarter cars).
+    grid : int
+        Grid points per design variable.
+    band_hz : tuple of float
+        Frequency band of the evaluation, Hz.
+    lines : int
+        Frequency lines of the evaluation.
+    weighting : str
+        ``'Wk'`` (ISO 2631-1) or ``'paper basic method'``.
+    infeasible : str or None
+        Why no design is feasible, when the optimum is not.
+    sensitivity : dict or None
+        The sensitivity maps (:func:`~.sensitivity.sensitivity_maps`), when asked for.
+    speed_sweep : dict or None
+        Seat a_w of the three designs against speed (:func:`~.speed_sweep.speed_sweep`).
+    elapsed_s : float
+        Wall time of the optimisation, s.
+    nonlinear_check : dict or None
+        The designs re-checked in the nonlinear time domain
+        (:func:`~.nonlinear_check.check_designs`).
+    constrained : dict or None
+        The best design with no lift-off / stop contact
+        (:func:`~.nonlinear_check.constrained_optimum`).
+    """
+
+    alpha: float
+    speed_kmh: float
+    road: dict
+    constraints: dict
+    reference: DesignReport
+    quarter_car: DesignReport
+    optimum: DesignReport
+    evaluations: int
+    grid: int
+    band_hz: tuple[float, float]
+    lines: int
+    weighting: str
+    infeasible: str | None = None
+    sensitivity: dict | None = None
+    speed_sweep: dict | None = None
+    elapsed_s: float
+    nonlinear_check: dict | None = None
+    constrained: dict | None = None
+
+    @property
+    def designs(self) -> dict[str, DesignReport]:
+        """The three designs by name (``reference``, ``quarter_car``, ``optimum``)."""
+        return {'reference': self.reference, 'quarter_car': self.quarter_car, 'optimum': self.optimum}
+
+    def as_dict(self) -> dict:
+        out = {}
+        for field in dataclasses.fields(self):
+            value = getattr(self, field.name)
+            if value is None and field.name in OPTIONAL_BLOCKS:
+                continue
+            if isinstance(value, DesignReport):
+                value = value.as_dict()
+            elif field.name == 'band_hz':
+                value = list(value)
+            out[field.name] = value
+        return out
+
+
 def search_box(problem: Problem, axle: str) -> tuple[tuple[float, float], tuple[float, float]]:
     """(natural frequency range, damping ratio range) searched for one axle: the constraint
     bands, narrowed by the axle's stiffness bounds if given (f is monotonic in k)."""
@@ -244,45 +332,76 @@ def explain_infeasible(problem: Problem, metrics: dict, assessment: Assessment) 
 
 
 def optimize(problem: Problem, progress: Progress | None = None, sensitivity: bool = False,
-             speed_sweep: bool = False) -> dict:
-    """Run the optimisation; the result is the ``ridecomfort optimize --json`` document (its
-    ``reference``, ``quarter_car`` and ``optimum`` are :class:`DesignReport`)."""
+             speed_sweep: bool = False) -> OptimizationResult:
+    """Run the optimisation: the reference, quarter-car and half-car designs of ``problem``,
+    with the sensitivity maps and the speed sweep when asked for."""
     start = time.perf_counter()
     reference = reference_metrics(problem)
     best, grid_metrics, grid_assessment, evaluations = optimize_half_car(problem, reference, progress)
     quarter, q_evals = optimize_quarter_cars(problem, progress)
     v = problem.vehicle
     kf, cf, kr, cr = (float(x) for x in _to_design(problem, best.x))
-    result = {
-        'alpha': problem.alpha,
-        'speed_kmh': problem.speed_kmh,
-        'road': problem.describe_road(),
-        'constraints': problem.constraints.describe(),
+    designs = {
         'reference': design_report(problem, reference, v.front_suspension_stiffness, v.front_suspension_damping,
                                    v.rear_suspension_stiffness, v.rear_suspension_damping),
         'quarter_car': design_report(problem, reference, quarter['front'][0], quarter['front'][1],
                                      quarter['rear'][0], quarter['rear'][1]),
         'optimum': design_report(problem, reference, kf, cf, kr, cr),
-        'evaluations': int(evaluations + q_evals),
-        'grid': problem.grid,
-        'band_hz': list(problem.band_hz),
-        'lines': problem.lines,
-        'weighting': 'Wk' if problem.weighting == 'exact' else 'paper basic method',
     }
-    if not result['optimum'].feasible:
-        result['infeasible'] = explain_infeasible(problem, grid_metrics, grid_assessment)
+    infeasible = (None if designs['optimum'].feasible
+                  else explain_infeasible(problem, grid_metrics, grid_assessment))
+    maps = sweep = None
     if sensitivity:
         from .sensitivity import sensitivity_maps
         if progress:
             progress(0.8, 'sensitivity maps')
-        result['sensitivity'] = sensitivity_maps(problem, kf, cf, kr, cr)
+        maps = sensitivity_maps(problem, kf, cf, kr, cr)
     if speed_sweep:
-        from .speed_sweep import speed_sweep as sweep
+        from .speed_sweep import speed_sweep as sweep_speeds
         if progress:
             progress(0.9, 'speed sweep')
-        result['speed_sweep'] = sweep(problem, {name: result[name].parameters
-                                                for name in ('reference', 'quarter_car', 'optimum')})
+        sweep = sweep_speeds(problem, {name: d.parameters for name, d in designs.items()})
     if progress:
         progress(1.0, 'done')
-    result['elapsed_s'] = time.perf_counter() - start
-    return result
+    return OptimizationResult(
+        alpha=problem.alpha, speed_kmh=problem.speed_kmh, road=problem.describe_road(),
+        constraints=problem.constraints.describe(), **designs, evaluations=int(evaluations + q_evals),
+        grid=problem.grid, band_hz=tuple(problem.band_hz), lines=problem.lines,
+        weighting='Wk' if problem.weighting == 'exact' else 'paper basic method',
+        infeasible=infeasible, sensitivity=maps, speed_sweep=sweep,
+        elapsed_s=time.perf_counter() - start)
+
+
+def chosen_design(result: OptimizationResult) -> dict:
+    """The design to build: the constrained optimum (``--constrain``) if one was found, else
+    the half-car optimum; as the JSON has it (``parameters``, ``objective``, ...)."""
+    constrained = (result.constrained or {}).get('design')
+    return constrained or result.optimum.as_dict()
+
+
+def write_optimized_vehicle(path, problem: Problem, result: OptimizationResult, elements=None,
+                            based_on: str = '', made_by: str = 'ridecomfort optimize',
+                            constrained_by: str | None = None) -> str:
+    """Write the :func:`chosen_design` of ``result`` (the optimisation of ``problem``) as a
+    vehicle file at ``path``: the problem's vehicle with the design's suspension, its nonlinear
+    ``elements`` scaled to the design (:func:`~.nonlinear_check.design_elements`), and a header
+    that says how it was made (``made_by``; ``based_on`` names the base vehicle file;
+    ``constrained_by`` how the header names the constraints, default their names)."""
+    from halfcar_model.vehicle import vehicle_yaml
+    chosen = chosen_design(result)
+    vehicle = problem.vehicle
+    if elements is not None:
+        from .nonlinear_check import design_elements
+        elements = design_elements(vehicle, elements, chosen['parameters'])
+    constrained = (result.constrained or {}).get('design') is not None
+    if constrained:
+        by = constrained_by or ','.join(result.constrained['constraints'])
+        which = f'constrained ({by}) objective'
+    else:
+        which = 'objective'
+    header = (f'Optimised by {made_by}: alpha {problem.alpha}, {problem.speed_kmh:g} km/h, road '
+              f'{problem.road_label or problem.road.gd_n0}, {which} {chosen["objective"]:.4f} '
+              f'(reference 1).\nBased on {based_on}; SI units, axle values.')
+    with open(path, 'w', encoding='utf-8') as out:
+        out.write(vehicle_yaml(vehicle.replace(**chosen['parameters']), header, elements))
+    return str(path)

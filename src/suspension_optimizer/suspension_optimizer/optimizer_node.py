@@ -156,21 +156,23 @@ class SuspensionOptimizerNode(Node):
         with self._lock:
             self._busy_since = None
 
-    def _run(self, settings: dict, progress, sensitivity: bool, speed_sweep: bool) -> dict:
+    def _run(self, settings: dict, progress, sensitivity: bool, speed_sweep: bool):
         """One optimisation with ``settings`` (raises ValueError for a bad problem): the result
-        document, the optimum applied if configured, the result published (latched)."""
+        and its document (with ``applied`` when the optimum was applied as configured), the
+        document published (latched)."""
         problem = problem_from_settings(vehicle_from_parameters(self), settings)
         self.get_logger().info(f'optimising: grid {problem.grid}, {problem.speed_kmh:g} km/h, '
                                f'road {problem.road_label or problem.road.gd_n0}, alpha {problem.alpha}')
         result = optimize(problem, progress=progress, sensitivity=sensitivity, speed_sweep=speed_sweep)
+        document = result.as_dict()
         if self.get_parameter('apply_optimum').value:
-            result['applied'] = self._apply(result)
-        self.result_pub.publish(String(data=dumps(result)))
+            document['applied'] = self._apply(result.optimum)
+        self.result_pub.publish(String(data=dumps(document)))
         self.runs += 1
-        best = result['optimum']
-        self.get_logger().info(f'done in {result["elapsed_s"]:.2f} s: objective {best.objective:.4f}, '
+        best = result.optimum
+        self.get_logger().info(f'done in {result.elapsed_s:.2f} s: objective {best.objective:.4f}, '
                                f'feasible {best.feasible}')
-        return result
+        return result, document
 
     def _on_optimize(self, request, response):
         busy = self._claim()
@@ -178,9 +180,10 @@ class SuspensionOptimizerNode(Node):
             response.success, response.message = False, busy
             return response
         try:
-            result = self._run(self.settings(), self._publish_progress, self.get_parameter('sensitivity').value,
-                               self.get_parameter('speed_sweep').value)
-            response.success, response.message = True, dumps(result)
+            _, document = self._run(self.settings(), self._publish_progress,
+                                    self.get_parameter('sensitivity').value,
+                                    self.get_parameter('speed_sweep').value)
+            response.success, response.message = True, dumps(document)
         except ValueError as exc:
             response.success, response.message = False, f'error: {exc}'
         finally:
@@ -215,9 +218,9 @@ class SuspensionOptimizerNode(Node):
             goal_handle.publish_feedback(Optimize.Feedback(fraction=float(fraction), message=message))
 
         try:
-            out = self._run(self.goal_settings(goal), progress,
-                            goal.sensitivity or self.get_parameter('sensitivity').value,
-                            goal.speed_sweep or self.get_parameter('speed_sweep').value)
+            out, document = self._run(self.goal_settings(goal), progress,
+                                      goal.sensitivity or self.get_parameter('sensitivity').value,
+                                      goal.speed_sweep or self.get_parameter('speed_sweep').value)
         except Canceled:
             goal_handle.canceled()
             result.success, result.message = False, 'canceled'
@@ -228,20 +231,20 @@ class SuspensionOptimizerNode(Node):
             return result
         finally:
             self._release()
-        best = out['optimum']
+        best = out.optimum
         result.success = True
         result.message = (f'objective {best.objective:.4f} (reference 1), feasible {best.feasible}, '
-                          f'{out["evaluations"]} designs in {out["elapsed_s"]:.2f} s')
+                          f'{out.evaluations} designs in {out.elapsed_s:.2f} s')
         result.reference, result.quarter_car, result.optimum = (
-            design_message(out[k]) for k in ('reference', 'quarter_car', 'optimum'))
-        result.result_json = dumps(out)
+            design_message(d) for d in (out.reference, out.quarter_car, out.optimum))
+        result.result_json = dumps(document)
         goal_handle.succeed()
         return result
 
-    def _apply(self, result: dict) -> dict:
-        """Send the optimum to the target node's parameter service (waits up to 10 s)."""
+    def _apply(self, best) -> dict:
+        """Send the optimum (a :class:`~.optimize.DesignReport`) to the target node's parameter
+        service (waits up to 10 s)."""
         target = self.resolve_service_name(self.get_parameter('target_node').value.rstrip('/'))
-        best = result['optimum']
         if not best.feasible:
             return {'node': target, 'successful': False, 'reason': 'the optimum is not feasible; not applied'}
         client = self.create_client(SetParameters, f'{target}/set_parameters', callback_group=self._apply_group)

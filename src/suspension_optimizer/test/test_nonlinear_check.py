@@ -7,6 +7,7 @@ ride, events counted here from the contact and stop signals) and showing that ea
 or touches a stop while the one found does neither.
 """
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +18,8 @@ from halfcar_model.ride import drive
 from halfcar_model.vehicle import load_vehicle, load_vehicle_model
 from road_profile.roads import parse_road
 from suspension_optimizer import nonlinear_check as nc
-from suspension_optimizer.optimize import design_report, optimize, reference_metrics
+from suspension_optimizer.optimize import (chosen_design, design_report, optimize, reference_metrics,
+                                           write_optimized_vehicle)
 from suspension_optimizer.problem import problem_from_settings
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -60,13 +62,13 @@ def full_ride_events(vehicle, elements, design, road, speed_kmh, duration, fs=nc
             bool(any((ev[f'{a}_stop_force'] != 0).any() for a in ('front', 'rear'))))
 
 
-def test_the_constrained_optimum_is_the_first_candidate_without_events():
+def test_the_constrained_optimum_is_the_first_candidate_without_events(tmp_path):
     model = load_vehicle_model(NONLINEAR_FILE)
     road, speed, duration = 'D', 12.0, 20.0
     problem = problem_from_settings(model.vehicle,
                                     {'road_class': road, 'speed_kmh': speed, 'grid': 6})
     result = optimize(problem)
-    assert result['optimum'].feasible
+    assert result.optimum.feasible
     ride = nc.CheckRide(parse_road(f'iso:{road}'), speed, duration)
     checker = nc.DesignChecker(model.vehicle, model.elements, ride)
     grid = nc.ranked_grid_designs(problem)
@@ -75,13 +77,13 @@ def test_the_constrained_optimum_is_the_first_candidate_without_events():
     rank = found['rank']
     print(f'class {road}, {speed:g} km/h: the constrained optimum is candidate {rank} of '
           f'{found["candidates"]}, objective {found["design"]["objective"]:.4f} '
-          f'(unconstrained {result["optimum"].objective:.4f})')
+          f'(unconstrained {result.optimum.objective:.4f})')
     assert rank is not None and rank > 1 and found['checked'] == rank == checker.rides
     assert found['design']['feasible'] and found['check']['ridden_s'] == pytest.approx(duration)
     # the candidates in order: the refined optimum, then the feasible grid, objective rising
     params, objectives = grid
     assert np.all(np.diff(objectives) >= 0) and found['candidates'] == 1 + len(params)
-    candidates = [result['optimum'].parameters] + params
+    candidates = [result.optimum.parameters] + params
     reference = reference_metrics(problem)
     for design in candidates[:rank]:
         k = [design[n] for n in ('front_suspension_stiffness', 'front_suspension_damping',
@@ -99,6 +101,20 @@ def test_the_constrained_optimum_is_the_first_candidate_without_events():
     for axle in ('front', 'rear'):
         assert whole[axle] == pytest.approx(found['check'][axle], rel=1e-12)
     assert whole['ridden_s'] == found['check']['ridden_s']
+    # the vehicle file gets the constrained design (the candidate found by the full rides
+    # above), not the unconstrained optimum; its damper curves scaled to the design
+    constrained = dataclasses.replace(result, constrained=found)
+    assert chosen_design(constrained) == found['design'] and chosen_design(result) == result.optimum.as_dict()
+    path = write_optimized_vehicle(tmp_path / 'constrained.yaml', problem, constrained, model.elements,
+                                   'the test vehicle')
+    written = load_vehicle_model(path)
+    for name, value in candidates[rank - 1].items():
+        assert getattr(written.vehicle, name) == pytest.approx(value, rel=1e-12)
+    assert candidates[rank - 1] != result.optimum.parameters
+    c_ratio = candidates[rank - 1]['front_suspension_damping'] / model.vehicle.front_suspension_damping
+    assert written.elements.front.damper_force[0] == pytest.approx(c_ratio * model.elements.front.damper_force[0],
+                                                                   rel=1e-12)
+    assert 'constrained (lift-off,stops) objective' in Path(path).read_text()
 
 
 def test_check_ride_validation():

@@ -39,11 +39,11 @@ def independent_metrics(vehicle, problem, lines=2048):
 
 
 def test_reference_objective_is_one(result):
-    assert result['reference'].objective == pytest.approx(1.0, abs=1e-12)
+    assert result.reference.objective == pytest.approx(1.0, abs=1e-12)
 
 
 def test_optimum_satisfies_every_constraint_when_reevaluated_independently(problem, result):
-    best = result['optimum']
+    best = result.optimum
     assert best.feasible
     v = problem.vehicle.replace(**best.parameters)
     m = independent_metrics(v, problem)
@@ -64,7 +64,7 @@ def test_optimum_satisfies_every_constraint_when_reevaluated_independently(probl
 
 
 def test_no_point_of_a_finer_grid_around_the_optimum_beats_it(problem, result):
-    best = result['optimum'].parameters
+    best = result.optimum.parameters
     ref = reference_metrics(problem)
     k = {name: best[name] * np.linspace(0.9, 1.1, 9) for name in best}
     m = half_car_metrics(problem, k['front_suspension_stiffness'][:, None, None, None],
@@ -87,14 +87,14 @@ def test_no_point_of_a_finer_grid_around_the_optimum_beats_it(problem, result):
         ok &= 3 * m[f'{side}_deflection_rms'] <= cons.allowable_travel_m
         ok &= 3 * m[f'{side}_rdl_rms'] <= cons.max_rdl_3sigma
     assert ok.sum() > 10
-    assert F[ok].min() >= result['optimum'].objective * (1 - 1e-3)
+    assert F[ok].min() >= result.optimum.objective * (1 - 1e-3)
 
 
 def test_half_car_optimum_beats_the_quarter_car_route(result):
-    assert result['quarter_car'].feasible
-    assert result['optimum'].objective <= result['quarter_car'].objective + 1e-12
-    assert result['optimum'].objective < 1.0
-    assert result['optimum'].metrics.seat_aw < result['reference'].metrics.seat_aw
+    assert result.quarter_car.feasible
+    assert result.optimum.objective <= result.quarter_car.objective + 1e-12
+    assert result.optimum.objective < 1.0
+    assert result.optimum.metrics.seat_aw < result.reference.metrics.seat_aw
 
 
 def test_result_layout(result):
@@ -113,22 +113,22 @@ def test_result_layout(result):
 
 def test_deterministic(problem, result):
     again = optimize(problem)
-    assert again['optimum'].parameters == result['optimum'].parameters
+    assert again.optimum.parameters == result.optimum.parameters
 
 
 def test_infeasible_problem_says_which_constraint_binds():
     problem = problem_from_settings(load_vehicle(), {'grid': 6, 'road_class': 'E', 'speed_kmh': 60.0,
                                                      'allowable_travel_m': 0.02})
     result = optimize(problem)
-    assert not result['optimum'].feasible
-    assert 'no design with 1.5-2 Hz' in result['infeasible']
-    assert 'deflection under 0.02 m' in result['infeasible']
-    assert '60 km/h on class E' in result['infeasible']
+    assert not result.optimum.feasible
+    assert 'no design with 1.5-2 Hz' in result.infeasible
+    assert 'deflection under 0.02 m' in result.infeasible
+    assert '60 km/h on class E' in result.infeasible
 
 
 def test_sensitivity_maps_mark_the_optimum(problem, result):
     from suspension_optimizer.sensitivity import sensitivity_maps
-    p = result['optimum'].parameters
+    p = result.optimum.parameters
     maps = sensitivity_maps(problem, p['front_suspension_stiffness'], p['front_suspension_damping'],
                             p['rear_suspension_stiffness'], p['rear_suspension_damping'], points=9)
     aw = np.array(maps['stiffness']['seat_aw'])

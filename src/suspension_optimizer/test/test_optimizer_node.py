@@ -58,8 +58,8 @@ def test_service_returns_the_optimizers_result_and_follows_parameter_changes():
             assert answer.success
             got = json.loads(answer.message)
             ref = optimize(problem_from_settings(load_vehicle(), {'grid': 7}))
-            assert got['optimum']['parameters'] == pytest.approx(ref['optimum'].parameters, rel=1e-9)
-            assert got['quarter_car']['objective'] == pytest.approx(ref['quarter_car'].objective, rel=1e-9)
+            assert got['optimum']['parameters'] == pytest.approx(ref.optimum.parameters, rel=1e-9)
+            assert got['quarter_car']['objective'] == pytest.approx(ref.quarter_car.objective, rel=1e-9)
             assert g.spin_until(lambda: latched, 5)
             assert json.loads(latched[-1].data)['optimum'] == got['optimum']
 
@@ -105,11 +105,11 @@ def test_action_overrides_the_problem_gives_feedback_and_typed_designs():
             result = done.result().result
             assert done.result().status == GoalStatus.STATUS_SUCCEEDED and result.success
             ref = optimize(problem_from_settings(load_vehicle(), {'grid': 6, 'speed_kmh': 40.0, 'road_class': 'D'}))
-            for name, value in ref['optimum'].parameters.items():
+            for name, value in ref.optimum.parameters.items():
                 assert getattr(result.optimum, name) == pytest.approx(value, rel=1e-9)
-            assert result.quarter_car.objective == pytest.approx(ref['quarter_car'].objective, rel=1e-9)
+            assert result.quarter_car.objective == pytest.approx(ref.quarter_car.objective, rel=1e-9)
             assert result.reference.objective == pytest.approx(1.0)      # the reference scores 1 by definition
-            assert result.optimum.seat_aw == pytest.approx(ref['optimum'].metrics.seat_aw, rel=1e-9)
+            assert result.optimum.seat_aw == pytest.approx(ref.optimum.metrics.seat_aw, rel=1e-9)
             assert json.loads(result.result_json)['speed_kmh'] == 40.0
             assert feedback and all(0.0 <= f.fraction <= 1.0 for f in feedback)
             assert node.get_parameter('grid').value == 9                 # the goal did not change the node

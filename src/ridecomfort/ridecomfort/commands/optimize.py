@@ -62,53 +62,25 @@ def constraint_list(text: str) -> tuple[str, ...]:
     return names
 
 
-def nonlinear_check(args, model, problem, result, progress) -> None:
-    """``--check nonlinear`` and ``--constrain``: the ``nonlinear_check`` and ``constrained``
-    blocks of the result."""
-    from suspension_optimizer import nonlinear_check as nc
-    checker = nc.DesignChecker(model.vehicle, model.elements,
-                               nc.CheckRide(args.road, problem.speed_kmh, args.check_duration_s,
-                                            args.check_fs, args.check_seed))
-    constraints = args.constrain or ()
-    grid = nc.ranked_grid_designs(problem) if args.check_designs or constraints else None
-    result['nonlinear_check'] = nc.check_designs(problem, result, checker, args.check_designs,
-                                                 constraints, progress, grid)
-    if constraints:
-        result['constrained'] = nc.constrained_optimum(problem, result, checker, constraints,
-                                                       args.check_limit, progress, grid)
-    result['nonlinear_check']['rides'] = checker.rides
-
-
-def cmd_optimize(args) -> dict:
-    from halfcar_model.vehicle import vehicle_yaml
-    from suspension_optimizer.optimize import optimize
+def cmd_optimize(args):
+    from suspension_optimizer.nonlinear_check import CheckRide, check_and_constrain
+    from suspension_optimizer.optimize import optimize, write_optimized_vehicle
     from suspension_optimizer.problem import problem_from_settings
     model = vehicle_model_from_args(args)
-    vehicle = model.vehicle
-    problem = problem_from_settings(vehicle, problem_settings(args))
+    problem = problem_from_settings(model.vehicle, problem_settings(args))
     progress = _progress_printer()
     result = optimize(problem, progress=progress, sensitivity=args.sensitivity,
                       speed_sweep=args.speed_sweep)
     if args.check or args.constrain:
-        nonlinear_check(args, model, problem, result, progress)
-    if args.write_vehicle:
-        constrained = result.get('constrained', {}).get('design')
-        chosen = constrained or result['optimum'].as_dict()
-        best = vehicle.replace(**chosen['parameters'])
-        elements = model.elements
-        if elements is not None:
-            from suspension_optimizer.nonlinear_check import design_elements
-            elements = design_elements(vehicle, elements, chosen['parameters'])
-        which = (f'constrained (--constrain {",".join(args.constrain)}) objective' if constrained
-                 else 'objective')
-        header = (f'Optimised by ridecomfort optimize: alpha {problem.alpha}, '
-                  f'{problem.speed_kmh:g} km/h, road {problem.road_label or problem.road.gd_n0}, '
-                  f'{which} {chosen["objective"]:.4f} (reference 1).\nBased on '
-                  f'{vehicle_label(args)}; SI units, axle values.')
-        with open(args.write_vehicle, 'w', encoding='utf-8') as out:
-            out.write(vehicle_yaml(best, header, elements))
-        result['vehicle_file'] = args.write_vehicle
-    return result
+        ride = CheckRide(args.road, problem.speed_kmh, args.check_duration_s, args.check_fs, args.check_seed)
+        result = check_and_constrain(problem, result, model.elements, ride, args.check_designs,
+                                     args.constrain, args.check_limit, progress)
+    if not args.write_vehicle:
+        return result
+    constrained_by = f'--constrain {",".join(args.constrain)}' if args.constrain else None
+    written = write_optimized_vehicle(args.write_vehicle, problem, result, model.elements,
+                                      vehicle_label(args), constrained_by=constrained_by)
+    return {**result.as_dict(), 'vehicle_file': written}
 
 
 def render_designs(result) -> str:

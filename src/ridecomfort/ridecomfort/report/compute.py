@@ -192,7 +192,7 @@ class ReportRun:
         # the speed sweep runs below with the report's speeds and road
         result = optimize(self.problem, sensitivity=True)
         # the document reads the designs as the JSON has them
-        self.data['optimize'] = {key: value.as_dict() if key in DESIGNS else value for key, value in result.items()}
+        self.data['optimize'] = result.as_dict()
         self.designs = {name: self.data['optimize'][name]['parameters'] for name in DESIGNS}
         self.designs_vehicles.update({name: self.vehicle.replace(**self.designs[name]) for name in DESIGNS})
 
