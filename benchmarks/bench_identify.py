@@ -199,16 +199,16 @@ def road_free_section(tmp: Path) -> None:
     t0 = time.perf_counter()
     ls = least_squares_road_free(bags)
     t_ls = time.perf_counter() - t0
-    fit = result['timing_s']['fit_s'] + result['timing_s']['intervals_s']
+    fit = result.timing_s['fit_s'] + result.timing_s['intervals_s']
     print(f'road-free identify, {len(bags)} drives x {DURATION_S:g} s at 200 Hz (classes B, C, D '
           f'at 20, 25, 30 km/h; the road not given), end to end: median {ours:.2f} s of '
           f'{len(times)} ({", ".join(f"{t:.2f}" for t in times)}): {ours / len(bags):.2f} s per '
           f'drive ({fit / len(bags):.2f} s fit and intervals, the rest reading the bags); '
-          f'{result["iterations"]} iterations, {result["evaluations"]} candidate evaluations')
+          f'{result.iterations} iterations, {result.evaluations} candidate evaluations')
     print(f'  least squares of the same output error, one candidate per call: {t_ls:.2f} s '
           f'({t_ls / ours:.1f}x road-free end to end)')
     print('errors against the true values [%]:')
-    for label, values in (('road-free identify', result['identified']),
+    for label, values in (('road-free identify', result.identified),
                           ('least squares (biased)', ls)):
         print(f'  {label:<24}' + '  '.join(f'{n} {e:+.2f}' for n, e in errors(values).items()))
 
@@ -248,10 +248,10 @@ def main() -> int:
         f'of {len(times)} ({", ".join(f"{t:.2f}" for t in times)}); target < {TARGET_S:g} s: '
         f'{"met" if ours < TARGET_S else "NOT met"}'
     )
-    timing = ', '.join(f'{k} {v:.2f} s' for k, v in result['timing_s'].items())
+    timing = ', '.join(f'{k} {v:.2f} s' for k, v in result.timing_s.items())
     print(
-        f'  {result["iterations"]} iterations in {result["rounds"]} rounds, '
-        f'{result["evaluations"]} candidate '
+        f'  {result.iterations} iterations in {result.rounds} rounds, '
+        f'{result.evaluations} candidate '
         f'evaluations; {timing} (last run)'
     )
     print("one fit on the prepared drives (identify's first round), medians of 3:")
@@ -267,7 +267,7 @@ def main() -> int:
     )
     print('errors against the true values [%]:')
     for label, values in (
-        ('identify (all rounds)', result['identified']),
+        ('identify (all rounds)', result.identified),
         ('batched, first round', as_values(x_batched)),
         ('scipy, same residuals', as_values(x_scipy)),
         ('time domain', as_values(x_td)),

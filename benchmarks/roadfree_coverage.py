@@ -53,8 +53,8 @@ def run(scenario: str, seeds: int, first: int = 100) -> dict:
         r = identify_road_free(default_vehicle(), drives)
         times.append((time.perf_counter() - t0) / len(drives))
         true = np.array([getattr(truth, n) for n in SUSPENSION_NAMES])
-        found = np.array([r['identified'][n] for n in SUSPENSION_NAMES])
-        lo, hi = np.array([r['interval_95'][n] for n in SUSPENSION_NAMES]).T
+        found = np.array([r.identified[n] for n in SUSPENSION_NAMES])
+        lo, hi = np.array([r.interval_95[n] for n in SUSPENSION_NAMES]).T
         errors.append(found / true - 1)
         halves.append((hi - lo) / 2 / found)
         hits.append((lo <= true) & (true <= hi))

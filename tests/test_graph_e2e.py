@@ -54,4 +54,5 @@ def test_drive_optimize_drive(tmp_path):
     start = vehicle.replace(**{n: (1.2 if i % 2 else 0.8) * getattr(vehicle, n) for i, n in enumerate(names)})
     r = identify_road_free(start, [read_wheel_drive(tmp_path / 'bag_before')])
     for n in names:   # the hub IMUs sampled without an anti-alias filter: ~1 % (docs/validate.md)
-        assert r['identified'][n] == pytest.approx(getattr(vehicle, n), rel=0.02 if 'stiff' in n else 0.03), n
+        found = getattr(r.identified_vehicle, n)
+        assert found == pytest.approx(getattr(vehicle, n), rel=0.02 if 'stiff' in n else 0.03), n

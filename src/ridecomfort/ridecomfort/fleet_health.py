@@ -117,13 +117,13 @@ def identify_one(path: str, vehicle, parameters, band, sensors: str) -> dict:
         return out
     out.update(
         status='ok',
-        parameters=r['parameters'],
-        value=r['identified'],
-        interval=r['interval_95_statistical'],
-        log_sd=r['log_sd_statistical'],
-        fit_statistic=r['fit_statistic'],
-        sensor_gain={k: g['value'] for k, g in r['sensor_gain'].items()},
-        warnings=r['warnings'],
+        parameters=r.parameters,
+        value=r.identified,
+        interval=r.interval_95_statistical,
+        log_sd=r.log_sd_statistical,
+        fit_statistic=r.fit_statistic,
+        sensor_gain={k: g['value'] for k, g in r.sensor_gain.items()},
+        warnings=r.warnings,
     )
     return out
 

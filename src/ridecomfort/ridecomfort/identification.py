@@ -49,6 +49,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -60,6 +61,9 @@ from halfcar_model.vehicle import (
     check_damped,
     check_value,
 )
+
+if TYPE_CHECKING:
+    from halfcar_model.vehicle import Vehicle
 
 from .validation import (
     CHANNELS,
@@ -99,6 +103,143 @@ Z_95 = 1.959963984540054
 
 
 # -- the sampled model ----------------------------------------------------------------------------
+
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class Identification:
+    """What every identification method finds; :meth:`as_dict` is the ``ridecomfort identify
+    --json`` document (before the verb's own keys), keys in the order of the fields, the
+    method's fields after these.
+
+    Attributes
+    ----------
+    method : str
+        ``'road'`` (over the measured road or its class) or ``'road-free'``.
+    method_description : str
+        The method in a sentence.
+    less_accurate : bool
+        True when only the road class was known.
+    parameters : list of str
+        The vehicle parameters identified (:data:`halfcar_model.vehicle.PARAMETER_NAMES`).
+    identified, initial : dict
+        Parameter name -> identified / initial value (SI: N/m, N s/m, kg, kg m^2).
+    interval_95 : dict
+        Parameter name -> [low, high], the 95 % interval (SI).
+    change_percent : dict
+        Parameter name -> identified / initial - 1, %.
+    log_sd : dict
+        Parameter name -> standard deviation of the natural logarithm of the estimate.
+    identified_vehicle : Vehicle
+        The initial vehicle with the identified values (not in :meth:`as_dict`).
+    """
+
+    method: str
+    method_description: str
+    less_accurate: bool
+    parameters: list[str]
+    identified: dict[str, float]
+    interval_95: dict[str, list[float]]
+    initial: dict[str, float]
+    change_percent: dict[str, float]
+    log_sd: dict[str, float]
+    identified_vehicle: Vehicle = dataclasses.field(repr=False, metadata={'json': False})
+
+    def as_dict(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.metadata.get('json', True)}
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class RoadIdentification(Identification):
+    """The output-error fit over the measured road (:func:`identify`).
+
+    Attributes
+    ----------
+    residual : dict
+        Channel -> relative RMS spectral residual (|test - model| / |test|), over all drives.
+    seat_aw : dict
+        ``test``, ``identified``, ``initial``: seat a_w, m/s^2 (a list per drive if several).
+    drives : list of dict
+        Per drive: the drive, its start on the road, time shift s, fit lines, residual, seat
+        a_w, and the H1 estimates (``freq_hz``; per channel ``abs``, ``coherence``, ``model_abs``).
+    band_hz : list of float
+        The fit band, Hz.
+    chi2_per_line : float
+        Weighted residual sum of squares per degree of freedom.
+    weights : dict
+        The first drive's line weights.
+    iterations, rounds, evaluations : int
+        Levenberg-Marquardt iterations, weighting rounds, model evaluations.
+    elapsed_s : float
+        Wall time, s.
+    timing_s : dict
+        ``start_and_input_s``, ``fit_s``: wall time of the parts, s.
+    warnings : list of str
+        What the user should know about the inputs and the fit.
+    """
+
+    residual: dict[str, float]
+    seat_aw: dict
+    drives: list[dict]
+    band_hz: list[float]
+    chi2_per_line: float
+    weights: dict
+    iterations: int
+    rounds: int
+    evaluations: int
+    elapsed_s: float
+    timing_s: dict[str, float]
+    warnings: list[str]
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class ClassIdentification(Identification):
+    """The fit of response PSDs with one free road level when only the road class is known
+    (:func:`identify_class_only`).
+
+    Attributes
+    ----------
+    residual : dict
+        Channel -> RMS of the band-mean PSD error, dB (``residual_unit``).
+    residual_unit : str
+        The unit of ``residual``.
+    road_level_factor : float
+        The fitted road level over the class's nominal one.
+    noise_floor_psd : dict
+        Channel -> fitted white noise floor, (m/s^2)^2/Hz.
+    road : dict
+        ``iso_class``, the ``nominal`` and the ``fitted`` spectrum.
+    seat_aw : dict
+        ``test``, ``identified``, ``initial`` seat a_w, m/s^2 (a list per drive if several).
+    seat_aw_note : str
+        How ``identified`` and ``initial`` are computed.
+    drives : list of dict
+        Per drive: the drive, ``residual_db``, ``seat_aw``.
+    band_hz : list of float
+        The fit band, Hz.
+    chi2_per_band : float
+        Residual sum of squares per degree of freedom, dB^2.
+    iterations : int
+        Levenberg-Marquardt iterations.
+    elapsed_s : float
+        Wall time, s.
+    warnings : list of str
+        What the user should know about the inputs and the fit.
+    """
+
+    residual: dict[str, float]
+    residual_unit: str
+    road_level_factor: float
+    noise_floor_psd: dict[str, float]
+    road: dict
+    seat_aw: dict
+    seat_aw_note: str
+    drives: list[dict]
+    band_hz: list[float]
+    chi2_per_band: float
+    iterations: int
+    elapsed_s: float
+    warnings: list[str]
 
 
 def sampled_frequency_response(
@@ -525,9 +666,9 @@ def _checked_vehicle(vehicle, names, factors):
 
 def identify(
     vehicle, road, drives: list[MeasuredDrive], parameters=SUSPENSION_NAMES, band=FIT_BAND
-) -> dict:
+) -> RoadIdentification:
     """Identify ``parameters`` of ``vehicle`` (the initial values) from ``drives`` over the
-    processed profile ``road`` (see the module docstring); the ``ridecomfort identify`` result."""
+    processed profile ``road`` (see the module docstring)."""
     from .validation import LOW_CORRELATION, checked_band
 
     t0 = time.perf_counter()
@@ -651,34 +792,34 @@ def identify(
         key: (per_drive[0]['seat_aw'][key] if one else [d['seat_aw'][key] for d in per_drive])
         for key in ('test', 'identified', 'initial')
     }
-    return {
-        'method': 'road',
-        'method_description': (
+    return RoadIdentification(
+        method='road',
+        method_description=(
             'measured road: output-error fit of the time histories (frequency domain; lines '
             'weighted by '
             'the H1 coherence, then by the residual)'
         ),
-        'less_accurate': False,
-        'parameters': list(names),
-        'identified': estimate,
-        'interval_95': interval,
-        'initial': {n: float(getattr(vehicle, n)) for n in names},
-        'change_percent': {n: 100.0 * (float(f) - 1.0) for n, f in zip(names, factors)},
-        'log_sd': log_sd,
-        'residual': {c: math.sqrt(num[c] / den[c]) if den[c] > 0 else math.nan for c in channels},
-        'seat_aw': seat_aw,
-        'drives': per_drive,
-        'band_hz': list(fits[0].band),
-        'chi2_per_line': s2,
-        'weights': fits[0].weights,
-        'iterations': iterations,
-        'rounds': rounds,
-        'evaluations': problem.evaluations,
-        'elapsed_s': time.perf_counter() - t0,
-        'timing_s': timing,
-        'warnings': warnings,
-        '_vehicle': identified,
-    }
+        less_accurate=False,
+        parameters=list(names),
+        identified=estimate,
+        interval_95=interval,
+        initial={n: float(getattr(vehicle, n)) for n in names},
+        change_percent={n: 100.0 * (float(f) - 1.0) for n, f in zip(names, factors)},
+        log_sd=log_sd,
+        residual={c: math.sqrt(num[c] / den[c]) if den[c] > 0 else math.nan for c in channels},
+        seat_aw=seat_aw,
+        drives=per_drive,
+        band_hz=list(fits[0].band),
+        chi2_per_line=s2,
+        weights=fits[0].weights,
+        iterations=iterations,
+        rounds=rounds,
+        evaluations=problem.evaluations,
+        elapsed_s=time.perf_counter() - t0,
+        timing_s=timing,
+        warnings=warnings,
+        identified_vehicle=identified,
+    )
 
 
 # -- identify from the road class only ------------------------------------------------------------
@@ -793,7 +934,7 @@ def identify_class_only(
     drives: list[MeasuredDrive],
     parameters=SUSPENSION_NAMES,
     band=FIT_BAND,
-) -> dict:
+) -> ClassIdentification:
     """Identify ``parameters`` when only the road's ISO 8608 class is known: a log-PSD fit with
     one free road level (less accurate; see the module docstring)."""
     from comfort_eval.metrics import aw_from_psd
@@ -865,35 +1006,35 @@ def identify_class_only(
         'magnitudes with a free road level, less accurate than a fit over the measured road '
         '(give --road FILE, the profile driven, when you have it)'
     )
-    return {
-        'method': 'road',
-        'method_description': f'road class only (iso:{road_class}): log-PSD fit with one free '
+    return ClassIdentification(
+        method='road',
+        method_description=f'road class only (iso:{road_class}): log-PSD fit with one free '
         'road level; less accurate',
-        'less_accurate': True,
-        'parameters': list(names),
-        'identified': estimate,
-        'interval_95': interval,
-        'initial': {n: float(getattr(vehicle, n)) for n in names},
-        'change_percent': {n: 100.0 * (float(fct) - 1.0) for n, fct in zip(names, factors)},
-        'log_sd': log_sd,
-        'residual': {
+        less_accurate=True,
+        parameters=list(names),
+        identified=estimate,
+        interval_95=interval,
+        initial={n: float(getattr(vehicle, n)) for n in names},
+        change_percent={n: 100.0 * (float(fct) - 1.0) for n, fct in zip(names, factors)},
+        log_sd=log_sd,
+        residual={
             c: float(np.sqrt(np.mean(np.concatenate(v) ** 2))) for c, v in residual_sq.items()
         },
-        'residual_unit': 'dB (RMS of the band-mean PSD error)',
-        'road_level_factor': level,
-        'noise_floor_psd': floors,
-        'road': {
+        residual_unit='dB (RMS of the band-mean PSD error)',
+        road_level_factor=level,
+        noise_floor_psd=floors,
+        road={
             'iso_class': road_class,
             'nominal': spectrum.describe(),
             'fitted': fitted.describe(),
         },
-        'seat_aw': seat_aw,
-        'seat_aw_note': 'identified and initial: frequency domain on the fitted road level',
-        'drives': per_drive,
-        'band_hz': list(band),
-        'chi2_per_band': s2,
-        'iterations': iterations,
-        'elapsed_s': time.perf_counter() - t0,
-        'warnings': warnings,
-        '_vehicle': identified,
-    }
+        seat_aw=seat_aw,
+        seat_aw_note='identified and initial: frequency domain on the fitted road level',
+        drives=per_drive,
+        band_hz=list(band),
+        chi2_per_band=s2,
+        iterations=iterations,
+        elapsed_s=time.perf_counter() - t0,
+        warnings=warnings,
+        identified_vehicle=identified,
+    )

@@ -68,6 +68,7 @@ from ridecomfort_ros import contract
 from .identification import (
     FIT_BAND,
     LOG_STEP,
+    Identification,
     MAX_FACTOR,
     Z_95,
     _aw,
@@ -548,6 +549,68 @@ def check_road_free_parameters(vehicle, names) -> tuple[str, ...]:
     return names
 
 
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class RoadFreeIdentification(Identification):
+    """The road-free fit (:func:`identify_road_free`).
+
+    Attributes
+    ----------
+    interval_95_statistical, log_sd_statistical : dict
+        The 95 % interval and log standard deviation from the sensor noise alone (without the
+        calibration of the gains not fitted).
+    gain_tolerance : float
+        The calibration (95 %, relative) of the sensor gains not fitted.
+    gain_sensitivity : dict
+        Parameter -> sensor -> d log(parameter) / d log(sensor gain).
+    wheel_sensors : dict
+        Axle -> the wheel sensors of the drives (``imu``, ``travel``).
+    sensor_gain : dict
+        Sensor -> fitted gain against the body IMUs (``value``, ``interval_95``).
+    residual : dict
+        Channel -> relative RMS spectral residual over all drives.
+    fit_statistic : float
+        Weighted residual sum of squares per degree of freedom (1: within the sensor noise).
+    seat_aw : dict
+        ``test``, ``identified``, ``initial`` seat a_w, m/s^2 (a list per drive if several).
+    seat_aw_note : str
+        How ``identified`` and ``initial`` are computed.
+    drives : list of dict
+        Per drive: the drive and its wheel sensors, fit lines, bands, fit statistic, residual,
+        seat a_w.
+    band_hz : list of float
+        The fit band, Hz.
+    band_width_hz : float
+        The width of one averaging band, Hz.
+    iterations, evaluations : int
+        Levenberg-Marquardt iterations (start and estimate), model evaluations.
+    elapsed_s : float
+        Wall time, s.
+    timing_s : dict
+        Wall time of the parts, s.
+    warnings : list of str
+        What the user should know about the inputs and the fit.
+    """
+
+    interval_95_statistical: dict[str, list[float]]
+    log_sd_statistical: dict[str, float]
+    gain_tolerance: float
+    gain_sensitivity: dict[str, dict[str, float]]
+    wheel_sensors: dict[str, list[str]]
+    sensor_gain: dict[str, dict]
+    residual: dict[str, float]
+    fit_statistic: float
+    seat_aw: dict
+    seat_aw_note: str
+    drives: list[dict]
+    band_hz: list[float]
+    band_width_hz: float
+    iterations: int
+    evaluations: int
+    elapsed_s: float
+    timing_s: dict[str, float]
+    warnings: list[str]
+
+
 def identify_road_free(
     vehicle,
     drives: list[WheelDrive],
@@ -555,10 +618,10 @@ def identify_road_free(
     band=FIT_BAND,
     fit_gains: bool = True,
     gain_tolerance: float | None = GAIN_TOLERANCE,
-) -> dict:
+) -> RoadFreeIdentification:
     """Identify ``parameters`` of ``vehicle`` (the initial values; its masses and geometry are
     taken as given) from ``drives`` with their wheel channels, no road needed (see the module
-    docstring); the ``ridecomfort identify`` result, ``method`` 'road-free'. ``fit_gains``:
+    docstring); ``method`` 'road-free'. ``fit_gains``:
     fit the hub accelerometers' and the seat IMU's gains relative to the body IMUs.
     ``gain_tolerance``: the calibration (95 %, relative) of the gains not fitted, which
     ``interval_95`` includes (``interval_95_statistical`` does not)."""
@@ -670,43 +733,43 @@ def identify_road_free(
         key: (per_drive[0]['seat_aw'][key] if one else [d['seat_aw'][key] for d in per_drive])
         for key in ('test', 'identified', 'initial')
     }
-    return {
-        'method': 'road-free',
-        'method_description': (
+    return RoadFreeIdentification(
+        method='road-free',
+        method_description=(
             'road-free: the body and seat channels fitted to the measured wheel motion through '
             'the suspension (frequency-domain instrumental variables, continuously updated '
             'weights; consistent under noise on every channel)'
         ),
-        'less_accurate': False,
-        'parameters': list(names),
-        'identified': estimate,
-        'interval_95': interval,
-        'initial': {n: float(getattr(vehicle, n)) for n in names},
-        'change_percent': {n: 100.0 * (float(f) - 1.0) for n, f in zip(names, factors)},
-        'log_sd': log_sd,
-        'interval_95_statistical': interval_statistical,
-        'log_sd_statistical': log_sd_statistical,
-        'gain_tolerance': gain_tolerance,
+        less_accurate=False,
+        parameters=list(names),
+        identified=estimate,
+        interval_95=interval,
+        initial={n: float(getattr(vehicle, n)) for n in names},
+        change_percent={n: 100.0 * (float(f) - 1.0) for n, f in zip(names, factors)},
+        log_sd=log_sd,
+        interval_95_statistical=interval_statistical,
+        log_sd_statistical=log_sd_statistical,
+        gain_tolerance=gain_tolerance,
         # the sensors read g times the truth; the fit divided by g: the effect is the opposite
-        'gain_sensitivity': {
+        gain_sensitivity={
             n: {c: -float(sensitivity[i, k]) for k, c in enumerate(unfitted)}
             for i, n in enumerate(names)
         },
-        'wheel_sensors': {
+        wheel_sensors={
             axle: sorted({wd.sensors[axle] for wd in drives}) for axle in AXLE_NAMES
         },
-        'sensor_gain': sensor_gain,
-        'residual': {c: math.sqrt(num[c] / den[c]) if den[c] > 0 else math.nan for c in channels},
-        'fit_statistic': statistic,
-        'seat_aw': seat_aw,
-        'seat_aw_note': 'identified and initial: the seat the model gives on the measured wheel motion',
-        'drives': per_drive,
-        'band_hz': list(fits[0].band),
-        'band_width_hz': float(fits[0].sizes[0] * fits[0].fs / fits[0].n),
-        'iterations': start_iterations + iterations,
-        'evaluations': problem.evaluations,
-        'elapsed_s': time.perf_counter() - t0,
-        'timing_s': timing,
-        'warnings': warnings,
-        '_vehicle': identified,
-    }
+        sensor_gain=sensor_gain,
+        residual={c: math.sqrt(num[c] / den[c]) if den[c] > 0 else math.nan for c in channels},
+        fit_statistic=statistic,
+        seat_aw=seat_aw,
+        seat_aw_note='identified and initial: the seat the model gives on the measured wheel motion',
+        drives=per_drive,
+        band_hz=list(fits[0].band),
+        band_width_hz=float(fits[0].sizes[0] * fits[0].fs / fits[0].n),
+        iterations=start_iterations + iterations,
+        evaluations=problem.evaluations,
+        elapsed_s=time.perf_counter() - t0,
+        timing_s=timing,
+        warnings=warnings,
+        identified_vehicle=identified,
+    )

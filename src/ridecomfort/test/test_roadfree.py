@@ -60,11 +60,17 @@ def trial(seed: int, sensors: str, fs: float, duration: float = 30.0, drives=DRI
 
 
 def errors(result, truth) -> dict:
-    return {n: result['identified'][n] / getattr(truth, n) - 1.0 for n in result['parameters']}
+    """Relative errors of the identified values: of the ``identify --json`` document, or of
+    the identified vehicle of a library result (which must hold its ``identified`` values)."""
+    if isinstance(result, dict):
+        return {n: result['identified'][n] / getattr(truth, n) - 1.0 for n in result['parameters']}
+    found = {n: getattr(result.identified_vehicle, n) for n in result.parameters}
+    assert found == result.identified
+    return {n: value / getattr(truth, n) - 1.0 for n, value in found.items()}
 
 
 def covered(result, truth) -> list[bool]:
-    return [lo <= getattr(truth, n) <= hi for n, (lo, hi) in result['interval_95'].items()]
+    return [lo <= getattr(truth, n) <= hi for n, (lo, hi) in result.interval_95.items()]
 
 
 def assert_accurate(result, truth):
@@ -84,22 +90,22 @@ def test_perturbed_vehicles_on_roads_never_given(sensors, fs, seeds):
     hits = []
     for seed in seeds:
         truth, r = trial(seed, sensors, fs)
-        assert r['method'] == 'road-free' and r['parameters'] == list(SUSPENSION_NAMES)
+        assert r.method == 'road-free' and r.parameters == list(SUSPENSION_NAMES)
         assert_accurate(r, truth)
         hits += covered(r, truth)
         # the hub IMUs' and the seat's gains against the body IMUs are found
         gains = gain_errors(seed)
         body = np.sqrt(gains['front_body'] * gains['rear_body'])
-        seat = r['sensor_gain']['seat']['value']
+        seat = r.sensor_gain['seat']['value']
         assert seat == pytest.approx(gains['seat'] / body, abs=0.006)
         if sensors == 'imu':
             for axle in ('front', 'rear'):
-                g = r['sensor_gain'][f'{axle}_wheel']['value']
+                g = r.sensor_gain[f'{axle}_wheel']['value']
                 assert g == pytest.approx(gains[f'{axle}_wheel'] / gains[f'{axle}_body'], abs=0.006)
         else:
-            assert set(r['sensor_gain']) == {'seat'}      # a travel sensor's is not fitted
-        assert 0.7 < r['fit_statistic'] < 1.5              # the model explains the drives
-        assert not r['warnings']
+            assert set(r.sensor_gain) == {'seat'}      # a travel sensor's is not fitted
+        assert 0.7 < r.fit_statistic < 1.5              # the model explains the drives
+        assert not r.warnings
     assert np.mean(hits) >= 0.6, hits
 
 
@@ -115,7 +121,7 @@ def test_consistent_under_input_noise_where_least_squares_is_not():
         for i, (road, kmh) in enumerate(DRIVES)
     ]
     r = identify_road_free(default_vehicle(), drives, fit_gains=False)
-    for name, (lo, hi) in r['interval_95'].items():
+    for name, (lo, hi) in r.interval_95.items():
         assert lo <= getattr(truth, name) <= hi, (name, lo, hi, getattr(truth, name))
     assert_accurate(r, truth)
     # least squares of the same output error, each channel scaled by its power

@@ -24,7 +24,7 @@ from halfcar_model.ride import drive
 from halfcar_model.vehicle import SUSPENSION_NAMES, default_vehicle, load_vehicle
 from ridecomfort_ros.contract import GRAVITY
 from road_profile.measured import default_measured_road
-from road_profile.roads import Road, profile_road as _profile_road
+from road_profile.roads import Road, parse_road, profile_road as _profile_road
 
 FS = 200.0
 SPEEDS_KMH = (20.0, 30.0, 40.0)
@@ -240,12 +240,22 @@ def test_identify_recovers_the_perturbed_vehicle_from_noisy_drives(bags):
 
 
 def test_identify_noise_free_rosbags_drives_within_half_a_percent(bags):
-    r = cli_json('identify', '--bags', *bags['clean'], '--road', ROAD)
-    e = errors(r, bags['truth'])
+    """The library call the verb makes: a typed result whose identified vehicle is the
+    perturbed one (and holds the reported values); the vehicle is not in the document."""
+    from ridecomfort.identification import RoadIdentification
+    from ridecomfort.identify_drives import identify_drives
+
+    r = identify_drives(default_vehicle(), [(b, None) for b in bags['clean']], parse_road(ROAD))
+    assert isinstance(r, RoadIdentification) and r.method == 'road' and not r.less_accurate
+    found = {n: getattr(r.identified_vehicle, n) for n in SUSPENSION_NAMES}
+    assert found == r.identified
+    e = {n: found[n] / getattr(bags['truth'], n) - 1.0 for n in SUSPENSION_NAMES}
     assert max(abs(x) for x in e.values()) < 0.005, e
+    assert r.identified_vehicle.body_mass == default_vehicle().body_mass
+    assert 'identified_vehicle' not in r.as_dict() and list(r.as_dict())[-1] == 'warnings'
     # the identified vehicle reproduces the test's seat a_w, the initial one does not
     for test, identified, initial in zip(
-        r['seat_aw']['test'], r['seat_aw']['identified'], r['seat_aw']['initial']
+        r.seat_aw['test'], r.seat_aw['identified'], r.seat_aw['initial']
     ):
         assert identified == pytest.approx(test, rel=1e-3)
         assert abs(initial / test - 1) > 3e-3

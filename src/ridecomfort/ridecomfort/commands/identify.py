@@ -2,7 +2,7 @@
 drive went over (``--road FILE``) an output-error fit with the road as known input; with only its
 class (``--road iso:C``) a fit of the response PSDs with a free road level, less accurate; with no
 road, from the wheels' measured motion (hub accelerometers or suspension travel) and the body's,
-on any road. The work is :mod:`ridecomfort.identification` and :mod:`ridecomfort.roadfree`."""
+on any road. The work is :mod:`ridecomfort.identify_drives`."""
 
 from __future__ import annotations
 
@@ -30,50 +30,23 @@ def parameter_list(text: str) -> list[str]:
 
 
 def cmd_identify(args) -> dict:
-    from halfcar_model.vehicle import vehicle_yaml
-
-    from ..identification import check_parameters, identify, identify_class_only
-    from ..validation import load_road, read_drive
+    from ..identify_drives import identify_drives, write_identified_vehicle
 
     vehicle, notes = linear_vehicle_from_args(args, 'identify')
-    if args.road is None:  # road-free: the wheels' motion instead of the road
-        from ..roadfree import check_road_free_parameters, identify_road_free, read_wheel_drive
-
-        names = check_road_free_parameters(vehicle, args.parameters)
-        drives = [
-            read_wheel_drive(path, speed, args.wheel_sensors)
-            for path, speed in drives_from_args(args)
-        ]
-        result = identify_road_free(vehicle, drives, names, args.band, not args.no_sensor_gains,
-                                    args.gain_tolerance)
-        over = 'any road (road-free)'
-    else:
-        if args.wheel_sensors != 'auto' or args.no_sensor_gains or args.gain_tolerance is not None:
-            raise ValueError('--wheel-sensors, --no-sensor-gains and --gain-tolerance are for '
-                             'road-free identification (without --road)')
-        names = check_parameters(vehicle, args.parameters)
-        road = load_road(args.road, processing_from_args(args))
-        drives = [read_drive(path, speed) for path, speed in drives_from_args(args)]
-        if road is None:
-            result = identify_class_only(vehicle, args.road.what, drives, names, args.band)
-        else:
-            result = identify(vehicle, road, drives, names, args.band)
-        over = args.road.text
-    identified = result.pop('_vehicle')
-    result['vehicle'] = vehicle_label(args)
-    result['warnings'] = notes + result['warnings']
-    result['road_source'] = None if args.road is None else args.road.text
+    if args.road is not None and (args.wheel_sensors != 'auto' or args.no_sensor_gains
+                                  or args.gain_tolerance is not None):
+        raise ValueError('--wheel-sensors, --no-sensor-gains and --gain-tolerance are for '
+                         'road-free identification (without --road)')
+    result = identify_drives(vehicle, drives_from_args(args), args.road, args.parameters, args.band,
+                             processing_from_args(args), args.wheel_sensors, not args.no_sensor_gains,
+                             args.gain_tolerance)
+    road_source = None if args.road is None else args.road.text
+    doc = {**result.as_dict(), 'warnings': notes + result.warnings, 'vehicle': vehicle_label(args),
+           'road_source': road_source}
     if args.write_vehicle:
-        changes = ', '.join(f'{n} {result["change_percent"][n]:+.2f} %' for n in names)
-        header = (
-            f'Identified by ridecomfort identify from {len(drives)} drive(s) over {over} '
-            f'({result["method_description"]}):\n{changes}.\nBased on {vehicle_label(args)}; SI '
-            'units, axle values.'
-        )
-        with open(args.write_vehicle, 'w', encoding='utf-8') as out:
-            out.write(vehicle_yaml(identified, header))
-        result['vehicle_file'] = args.write_vehicle
-    return result
+        doc['vehicle_file'] = write_identified_vehicle(args.write_vehicle, result, road_source,
+                                                       vehicle_label(args))
+    return doc
 
 
 def render_identify(result) -> str:
