@@ -54,6 +54,15 @@ class Drive:
         return hasattr(self.ride, 'events')
 
 
+class RideArgumentError(ValueError):
+    """A ride its arguments cannot make. ``arguments``: the names of the arguments the message
+    names (``duration_s``); a command line shows its own flags for them instead."""
+
+    def __init__(self, message: str, arguments=()):
+        super().__init__(message)
+        self.arguments = tuple(arguments)
+
+
 def ride_samples(duration_s: float, fs: float) -> int:
     """Samples of a ride of ``duration_s`` at ``fs``; at least 2, at most MAX_RIDE_SAMPLES."""
     if not (math.isfinite(duration_s) and duration_s > 0):
@@ -65,10 +74,11 @@ def ride_samples(duration_s: float, fs: float) -> int:
     return n
 
 
-def _check_size(n: int, fs: float, hint: str = '') -> None:
+def _check_size(n: int, fs: float, hint: str = '', arguments=()) -> None:
     if n > MAX_RIDE_SAMPLES:
-        raise ValueError(f'a ride of {n:,} samples ({n / fs:.4g} s at {fs:g} Hz) is more than the '
-                         f'{MAX_RIDE_SAMPLES:,} one run holds; ride a shorter time or at a lower rate{hint}')
+        raise RideArgumentError(f'a ride of {n:,} samples ({n / fs:.4g} s at {fs:g} Hz) is more than the '
+                                f'{MAX_RIDE_SAMPLES:,} one run holds; ride a shorter time or at a lower '
+                                f'rate{hint}', arguments)
 
 
 def first_ride_index(vehicle: Vehicle, speed: float, fs: float) -> int:
@@ -127,7 +137,8 @@ def front_road_input(vehicle: Vehicle, road: Road | RoadSource | str, speed: flo
             raise ValueError(f'{road.info.get("source", "the road")}: the road ({length:g} m) is not longer '
                              f'than the wheelbase ({vehicle.wheelbase:g} m): no sample has both wheels on it')
         if duration_s is None:
-            _check_size(available, fs, ' (--duration-s; are the distances in mm? name the column distance_mm)')
+            _check_size(available, fs, ' (duration_s; are the distances in mm? name the column distance_mm)',
+                        ('duration_s',))
             n_ride = available
         else:
             n_ride = ride_samples(duration_s, fs)

@@ -31,7 +31,36 @@ MIN_RIDE_FS, MAX_RIDE_FS = 50.0, 1e6
 
 
 class OneLineParser(argparse.ArgumentParser):
-    """Usage errors as one line (with a pointer to --help) instead of the usage block."""
+    """Usage errors as one line (with a pointer to --help) instead of the usage block. It
+    records the flag of each destination (``duration_s`` -> ``--duration-s``, in groups too)
+    in the parsed namespace as ``argument_flags``: the flags of the parser that parsed the
+    command (the verb's), with which the CLI names the library arguments an error names."""
+
+    def __init__(self, *args, **kwargs):
+        self.argument_flags: dict[str, str] = {}
+        super().__init__(*args, **kwargs)
+        self.set_defaults(argument_flags=self.argument_flags)
+
+    def _recorded(self, add):
+        def add_argument(*args, **kwargs):
+            action = add(*args, **kwargs)
+            if action.option_strings:
+                self.argument_flags.setdefault(action.dest, action.option_strings[0])
+            return action
+        return add_argument
+
+    def add_argument(self, *args, **kwargs):
+        return self._recorded(super().add_argument)(*args, **kwargs)
+
+    def add_argument_group(self, *args, **kwargs):
+        group = super().add_argument_group(*args, **kwargs)
+        group.add_argument = self._recorded(group.add_argument)
+        return group
+
+    def add_mutually_exclusive_group(self, **kwargs):
+        group = super().add_mutually_exclusive_group(**kwargs)
+        group.add_argument = self._recorded(group.add_argument)
+        return group
 
     def error(self, message):
         self.exit(EXIT_USAGE, f'{self.prog}: error: {message} (see {self.prog} --help)\n')

@@ -11,6 +11,8 @@ A command imports only its own verb: the built-in verbs are listed with their on
 a verb that is not built in, or for the list of all verbs (``--help``).
 
 Errors in the user's input (``ValueError``, ``OSError``) print one line and exit with status 2;
+where a library error names its own arguments (an ``arguments`` attribute, e.g.
+:class:`halfcar_model.ride.RideArgumentError`), the line names the verb's flags for them instead;
 set ``RIDECOMFORT_DEBUG=1`` to see the traceback instead. Warnings of the numerical libraries
 never reach the terminal beside such a line (they are turned into the one-line error or dropped).
 """
@@ -64,6 +66,16 @@ def _verb(argv) -> str | None:
     return first if first in VERBS else None
 
 
+def with_flags(message: str, arguments, flags: dict) -> str:
+    """``message`` with each of the library ``arguments`` it names as the verb's flag for it
+    (``flags``: destination -> flag; an argument the verb has no flag for stays as it is)."""
+    import re
+    for name in arguments:
+        if name in flags:
+            message = re.sub(rf'\b{re.escape(name)}\b', flags[name], message)
+    return message
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(only=_verb(argv) or '')
@@ -80,6 +92,7 @@ def main(argv=None) -> int:
         if debug:
             raise
         message = str(exc).strip().splitlines()[0] if str(exc).strip() else exc.__class__.__name__
+        message = with_flags(message, getattr(exc, 'arguments', ()), getattr(args, 'argument_flags', {}))
         if isinstance(exc, MemoryError):
             message = 'not enough memory for this input (make it smaller)'
         print(f'ridecomfort {args.command}: error: {message}', file=sys.stderr)

@@ -97,6 +97,23 @@ def test_bad_arguments(args, fragment):
     assert_one_line_error(run('simulate', *args), fragment)
 
 
+def test_a_too_long_ride_names_the_argument_in_the_library_and_the_flag_on_the_cli(tmp_path):
+    """A 40 km profile (distances in mm read as m, say) at 10 km/h and 2 kHz: more samples
+    than one run holds. The library names its argument, the command line its flag."""
+    from halfcar_model.ride import RideArgumentError, drive
+    from road_profile.roads import profile_road
+    long = tmp_path / 'long.txt'
+    long.write_text(''.join(f'{100.0 * k} {0.001 * (k % 3)}\n' for k in range(401)))
+    with pytest.raises(RideArgumentError) as error:
+        drive(load_vehicle(), profile_road(str(long)), 10 / 3.6, 2000.0)
+    assert error.value.arguments == ('duration_s',)
+    assert '(duration_s; are the distances in mm?' in str(error.value)
+    assert '--' not in str(error.value)
+    assert_one_line_error(run('simulate', '--road', long, '--speed-kmh', 10, '--fs', 2000),
+                          'more than the 20,000,000 one run holds',
+                          '(--duration-s; are the distances in mm? name the column distance_mm)')
+
+
 def test_bad_road_files(tmp_path):
     short = tmp_path / 'short.txt'
     short.write_text(''.join(f'{0.25 * k} 0.001\n' for k in range(5)))
