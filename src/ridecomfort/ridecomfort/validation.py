@@ -572,6 +572,40 @@ def load_road(road_source, processing: dict | None = None):
     return profile_road(road_source.what, **(processing or {}))
 
 
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class ValidationResult:
+    """The result of :func:`validate`; :meth:`as_dict` is the ``ridecomfort validate --json``
+    document (before the verb's ``vehicle``), keys in the order of the fields.
+
+    Attributes
+    ----------
+    road : dict
+        ``source`` (the ``--road`` text) and ``mr``: the measured road (``source``, ISO 8608
+        ``iso_class``, ``iso_class_w2``, ``Gd_n0`` m^3, ``w``, ``length_m``), None for iso.
+    band_hz : list of float
+        The comparison band, Hz.
+    tolerance_db : float
+        The band deviation that counts as a model over or under the test, dB.
+    drives : list of dict
+        :func:`validate_drive` per drive: test against MR and SR per channel (a_w and RMS
+        m/s^2 and their errors, PSDs, third-octave bands), the start on the road, warnings.
+    speed_table : dict
+        Seat a_w of test, MR and SR against the drives' speeds (km/h).
+    warnings : list of str
+        The drives' warnings.
+    """
+
+    road: dict
+    band_hz: list[float]
+    tolerance_db: float
+    drives: list[dict]
+    speed_table: dict
+    warnings: list[str]
+
+    def as_dict(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
 def validate(
     vehicle,
     road_source,
@@ -580,7 +614,7 @@ def validate(
     seed: int = 0,
     band=VALIDATION_BAND,
     tolerance_db: float = TOLERANCE_DB,
-) -> dict:
+) -> ValidationResult:
     """:func:`validate_drive` for each drive and the speed table; ``road`` the processed profile
     of a FILE road (read with :func:`load_road` when not given)."""
     if road is None and road_source.kind != 'iso':
@@ -588,8 +622,8 @@ def validate(
     results = [
         validate_drive(vehicle, road_source, road, d, seed, band, tolerance_db) for d in drives
     ]
-    return {
-        'road': {
+    return ValidationResult(
+        road={
             'source': road_source.text,
             'mr': None
             if road is None
@@ -602,9 +636,9 @@ def validate(
                 'length_m': road.length_m,
             },
         },
-        'band_hz': results[0]['band_hz'] if results else list(band),
-        'tolerance_db': tolerance_db,
-        'drives': results,
-        'speed_table': speed_table(results),
-        'warnings': [w for r in results for w in r['warnings']],
-    }
+        band_hz=results[0]['band_hz'] if results else list(band),
+        tolerance_db=tolerance_db,
+        drives=results,
+        speed_table=speed_table(results),
+        warnings=[w for r in results for w in r['warnings']],
+    )

@@ -319,6 +319,21 @@ def test_validate_several_bags_give_the_speed_table(bags):
     assert all(abs(x) > 0.005 for x in table['mr_error'])
 
 
+def test_validate_the_vehicle_that_made_the_drives_reproduces_them(bags):
+    """The library call of the verb, with the vehicle that made the noise-free drives: over
+    the measured road (MR) its model gives the drives' own a_w and RMS on every channel."""
+    from ridecomfort.validation import ValidationResult, read_drive, validate
+
+    r = validate(bags['truth'], parse_road(ROAD), [read_drive(b) for b in bags['clean']])
+    assert isinstance(r, ValidationResult) and r.road['source'] == ROAD
+    assert r.speed_table['speeds_kmh'] == pytest.approx(list(SPEEDS_KMH))
+    for d in r.drives:
+        for name, c in d['channels'].items():
+            assert abs(c['mr']['aw_error']) < 2e-3 and abs(c['mr']['rms_error']) < 2e-3, (name, c['mr'])
+    assert r.as_dict()['warnings'] is r.warnings and list(r.as_dict()) == [
+        'road', 'band_hz', 'tolerance_db', 'drives', 'speed_table', 'warnings']
+
+
 def test_rosbags_and_project_bags_read_alike(bags, tmp_path):
     from ridecomfort.validation import read_drive
 

@@ -37,9 +37,7 @@ def cmd_validate(args) -> dict:
         band=args.band,
         tolerance_db=args.tolerance_db,
     )
-    result['vehicle'] = vehicle_label(args)
-    result['warnings'] = notes + result['warnings']
-    return result
+    return {**result.as_dict(), 'warnings': notes + result.warnings, 'vehicle': vehicle_label(args)}
 
 
 def _pct(x) -> str:

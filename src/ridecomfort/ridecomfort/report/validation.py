@@ -95,7 +95,7 @@ def compute(run):
     source = args.road if run.kind == 'file' else parse_road(str(default_measured_road()))
     road = profile_road(source.what, force=args.force)
     drives = [read_drive(path, speed) for path, speed in zip(bags, speeds)]
-    result = validate(run.vehicle, source, drives, road=road, seed=args.seed)
+    result = validate(run.vehicle, source, drives, road=road, seed=args.seed).as_dict()
     result['mr_note'] = (
         "the report's road"
         if run.kind == 'file'
