@@ -3,12 +3,19 @@ commands that reproduce its tables, so both must run exactly this code)."""
 
 from __future__ import annotations
 
+import dataclasses
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 
 from halfcar_model import frequency
 from halfcar_model.quarter_car import QuarterCar
 from road_profile.roads import DEFAULT_SEED
 from road_profile.units import from_kmh
+
+if TYPE_CHECKING:
+    from comfort_eval.metrics import SeatEvaluation
+    from comfort_eval.safety import DeflectionSummary, RdlSummary
 
 #: Outputs of ``ridecomfort frf`` and their units per metre of front-wheel road.
 FRF_OUTPUTS = {'seat_accel': '(m/s^2)/m', 'front_deflection': 'm/m', 'rear_deflection': 'm/m',
@@ -85,31 +92,87 @@ def ride_safety(drive, vehicle, elements=None) -> dict:
     return result
 
 
-def simulation_summary(drive, assessment, speed_kmh: float, safety: dict | None = None) -> dict:
-    """The ``ridecomfort simulate`` result of a drive (:func:`halfcar_model.ride.drive`) and its
-    assessment (:func:`comfort_eval.assess.assess_ride`): RMS and max |x| of the outputs over
-    the whole ride, the seat's ISO 2631-1 evaluation (W_k), the ride-safety statistics, and
-    the road with its ISO 8608 fit; ``safety`` (:func:`ride_safety`) under its key."""
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class SimulationResult:
+    """A time-domain ride and its evaluation (:func:`simulate_ride`); :meth:`as_dict` is the
+    ``ridecomfort simulate --json`` document (and its ``--out`` ``summary.json``).
+
+    Attributes
+    ----------
+    fs_hz : float
+        Sample rate, Hz.
+    duration_s : float
+        Length of the ride, s.
+    samples : int
+        Samples of the ride.
+    speed_kmh : float
+        Speed, km/h.
+    road : dict
+        The road driven (:attr:`road_profile.roads.Road.info`, with its ISO 8608 fit).
+    rms, max_abs : dict
+        Output name -> RMS and max |x| over the whole ride, in the unit of
+        :data:`halfcar_model.matrices.OUTPUTS` (JSON: ``<name>_rms``, ``<name>_max``), for
+        :data:`RMS_OUTPUTS` and :data:`MAX_OUTPUTS`.
+    seat : SeatEvaluation
+        The seat's ISO 2631-1 evaluation (W_k; a_w, MTVV m/s^2, VDV m/s^1.75, comfort).
+    rdl : dict
+        Axle -> :class:`comfort_eval.safety.RdlSummary` (relative dynamic load).
+    deflection : dict
+        Axle -> :class:`comfort_eval.safety.DeflectionSummary` (suspension deflection, m).
+    safety : dict or None
+        :func:`ride_safety`: the model, its elements and per axle lift-off and stop statistics.
+    drive : Drive or None
+        The ride itself (:func:`halfcar_model.ride.drive`; not in :meth:`as_dict`).
+    """
+
+    fs_hz: float
+    duration_s: float
+    samples: int
+    speed_kmh: float
+    road: dict
+    rms: dict[str, float]
+    max_abs: dict[str, float]
+    seat: SeatEvaluation
+    rdl: dict[str, RdlSummary]
+    deflection: dict[str, DeflectionSummary]
+    safety: dict | None = None
+    drive: Any = dataclasses.field(default=None, repr=False, compare=False)
+
+    def as_dict(self) -> dict:
+        seat = self.seat
+        out = {'fs_hz': self.fs_hz, 'duration_s': self.duration_s, 'samples': self.samples,
+               'speed_kmh': self.speed_kmh, 'road': self.road}
+        out.update({f'{name}_rms': value for name, value in self.rms.items()})
+        out.update({f'{name}_max': value for name, value in self.max_abs.items()})
+        out.update({'seat_aw': seat.aw, 'seat_mtvv': seat.mtvv, 'seat_vdv': seat.vdv,
+                    'comfort': list(seat.comfort), 'seat': seat.as_dict(),
+                    'rdl': {axle: s.as_dict() for axle, s in self.rdl.items()},
+                    'deflection': {axle: s.as_dict() for axle, s in self.deflection.items()}})
+        if self.safety is not None:
+            out['safety'] = self.safety
+        return out
+
+
+def simulation_summary(drive, assessment, speed_kmh: float, safety: dict | None = None) -> SimulationResult:
+    """The result of a drive (:func:`halfcar_model.ride.drive`) and its assessment
+    (:func:`comfort_eval.assess.assess_ride`): RMS and max |x| of the outputs over the whole
+    ride, the seat's ISO 2631-1 evaluation (W_k), the ride-safety statistics (``safety``,
+    :func:`ride_safety`), and the road with its ISO 8608 fit."""
     ride = drive.ride
     y = ride.outputs
-    result = {'fs_hz': ride.fs, 'duration_s': ride.t.size / ride.fs, 'samples': int(ride.t.size),
-              'speed_kmh': speed_kmh, 'road': drive.road.info}
-    result.update({f'{name}_rms': float(np.sqrt(np.mean(np.square(y[name])))) for name in RMS_OUTPUTS})
-    result.update({f'{name}_max': float(np.max(np.abs(y[name]))) for name in MAX_OUTPUTS})
-    seat = assessment.seat
-    result.update({'seat_aw': seat.aw, 'seat_mtvv': seat.mtvv, 'seat_vdv': seat.vdv, 'comfort': list(seat.comfort),
-                   'seat': seat.as_dict(),
-                   'rdl': {axle: s.as_dict() for axle, s in assessment.rdl.items()},
-                   'deflection': {axle: s.as_dict() for axle, s in assessment.deflection.items()}})
-    if safety is not None:
-        result['safety'] = safety
-    return result
+    return SimulationResult(
+        fs_hz=ride.fs, duration_s=ride.t.size / ride.fs, samples=int(ride.t.size), speed_kmh=speed_kmh,
+        road=drive.road.info,
+        rms={name: float(np.sqrt(np.mean(np.square(y[name])))) for name in RMS_OUTPUTS},
+        max_abs={name: float(np.max(np.abs(y[name]))) for name in MAX_OUTPUTS},
+        seat=assessment.seat, rdl=dict(assessment.rdl), deflection=dict(assessment.deflection),
+        safety=safety, drive=drive)
 
 
 def simulate_ride(vehicle, road, speed_kmh_value: float, fs: float, duration_s=None,
                   seed_value: int = DEFAULT_SEED, method: str = 'spectral', envelope_m=None,
-                  processing: dict | None = None, *, elements=None):
-    """(drive, the ``simulate`` result): the ride over ``road`` (a RoadSource) and its summary.
+                  processing: dict | None = None, *, elements=None) -> SimulationResult:
+    """The ride over ``road`` (a RoadSource) and its evaluation (the drive is its ``drive``).
 
     ``elements`` (:class:`halfcar_model.elements.NonlinearElements`): ride the nonlinear model
     when one is present, the linear one over the same road beside it (see :func:`ride_safety`);
@@ -125,5 +188,5 @@ def simulate_ride(vehicle, road, speed_kmh_value: float, fs: float, duration_s=N
     else:
         profile = profile_road(road.what, envelope_m=envelope_m, **(processing or {}))
         drive = drive_over(vehicle, profile, speed, fs, duration_s, **model)
-    return drive, simulation_summary(drive, assess_ride(drive.ride.outputs, fs), speed_kmh_value,
-                                     ride_safety(drive, vehicle, elements))
+    return simulation_summary(drive, assess_ride(drive.ride.outputs, fs), speed_kmh_value,
+                              ride_safety(drive, vehicle, elements))

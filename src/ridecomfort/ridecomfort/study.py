@@ -529,13 +529,13 @@ def time_cells(vehicle, settings: dict, road_text: str, speed: float, designs, s
     rows = []
     for seed in (seeds if road.kind == 'iso' else [None]):
         def ride(p):
-            _, result = simulate_ride(vehicle.replace(**p), road, speed, timecfg['fs_hz'],
-                                      timecfg['duration_s'], 0 if seed is None else seed,
-                                      timecfg['synthesis'], timecfg['envelope_m'])
-            metrics = {'seat_aw': result['seat_aw']}
+            result = simulate_ride(vehicle.replace(**p), road, speed, timecfg['fs_hz'],
+                                   timecfg['duration_s'], 0 if seed is None else seed,
+                                   timecfg['synthesis'], timecfg['envelope_m'])
+            metrics = {'seat_aw': result.seat.aw}
             for side in AXLES:
-                metrics[f'{side}_rdl_rms'] = result['rdl'][side]['rms']
-                metrics[f'{side}_deflection_rms'] = result['deflection'][side]['rms']
+                metrics[f'{side}_rdl_rms'] = result.rdl[side].rms
+                metrics[f'{side}_deflection_rms'] = result.deflection[side].rms
             return result, metrics
         reference = ride(reference_params)[1]
         for name, p in params.items():
@@ -544,15 +544,15 @@ def time_cells(vehicle, settings: dict, road_text: str, speed: float, designs, s
             kr, cr = p['rear_suspension_stiffness'], p['rear_suspension_damping']
             a = _with_bounds(problem, assess_half_car(problem, m, reference, kf, cf, kr, cr),
                              {'front': (kf, cf), 'rear': (kr, cr)})
-            row = {'speed_kmh': float(speed), 'seed': seed, 'seat_aw': float(result['seat_aw']),
-                   'seat_mtvv': float(result['seat_mtvv']), 'seat_vdv': float(result['seat_vdv'])}
+            row = {'speed_kmh': float(speed), 'seed': seed, 'seat_aw': float(result.seat.aw),
+                   'seat_mtvv': float(result.seat.mtvv), 'seat_vdv': float(result.seat.vdv)}
             for side in AXLES:
-                rdl, defl = result['rdl'][side], result['deflection'][side]
-                row[f'{side}_rdl_rms'] = float(rdl['rms'])
-                row[f'{side}_rdl_3sigma'] = 3 * float(rdl['rms'])
-                row[f'{side}_lift_off_fraction'] = float(rdl['lift_off_fraction'])
-                row[f'{side}_deflection_rms'] = float(defl['rms'])
-                row[f'{side}_deflection_3sigma'] = float(defl['three_sigma'])
+                rdl, defl = result.rdl[side], result.deflection[side]
+                row[f'{side}_rdl_rms'] = float(rdl.rms)
+                row[f'{side}_rdl_3sigma'] = 3 * float(rdl.rms)
+                row[f'{side}_lift_off_fraction'] = float(rdl.lift_off_fraction)
+                row[f'{side}_deflection_rms'] = float(defl.rms)
+                row[f'{side}_deflection_3sigma'] = float(defl.three_sigma)
             row.update(_design_row(name, p, vehicle, _violated(a.margins), a.objective,
                                    a.feasible))
             rows.append(row)

@@ -78,6 +78,27 @@ def test_own_road_file_against_the_frequency_response(tmp_path):
         assert np.hypot(coef[0], coef[1]) == pytest.approx(A * abs(H[name][0]), rel=2e-3), name
 
 
+def test_the_typed_result_of_a_sine_road_against_the_frequency_response(tmp_path):
+    """The library call of the verb on a sinusoidal road: the result's RMS of each output is
+    the steady-state amplitude |H(f)| A over sqrt(2) (the start-up transient is a fraction of
+    a per cent of a 100 s ride), and its document is the verb's JSON without the drive."""
+    from ridecomfort.pipelines import SimulationResult, simulate_ride
+    from road_profile.roads import parse_road
+    A, wavelength, speed = 0.01, 8.0, 40 / 3.6
+    x = np.arange(0, 1200.0 + 1e-9, 0.05)
+    p = tmp_path / 'sine.csv'
+    p.write_text('distance_m,elevation_m\n' + ''.join(f'{a:.2f},{A * np.sin(2 * np.pi * a / wavelength):.12f}\n'
+                                                         for a in x))
+    r = simulate_ride(load_vehicle(), parse_road(str(p)), 40.0, 1000.0)
+    assert isinstance(r, SimulationResult) and r.drive.ride.t.size == r.samples
+    H = frequency.frequency_response(load_vehicle(), np.array([speed / wavelength]), speed=speed)
+    for name in ('seat_accel', 'front_deflection', 'rear_rdl'):
+        assert r.rms[name] == pytest.approx(A * abs(H[name][0]) / np.sqrt(2), rel=5e-3), name
+    assert r.seat.aw < r.rms['seat_accel'] and r.deflection['front'].rms == pytest.approx(r.rms['front_deflection'])
+    doc = r.as_dict()
+    assert 'drive' not in doc and doc['seat_accel_rms'] == r.rms['seat_accel'] and doc['seat_aw'] == r.seat.aw
+
+
 def test_npz_output(tmp_path):
     simulate_json('--road', 'iso:A', '--speed-kmh', 50, '--duration-s', 2, '--out', tmp_path, '--format', 'npz')
     data = np.load(tmp_path / 'ride.npz')

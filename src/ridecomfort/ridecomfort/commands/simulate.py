@@ -54,7 +54,7 @@ def column_name(name: str, unit: str) -> str:
     return name + suffix
 
 
-def write_ride(out: Path, drive, fmt_: str, result: dict):
+def write_ride(out: Path, drive, fmt_: str, result):
     """The time series, the road and the summary into directory ``out``."""
     from road_profile.measured import write_profile
     ride = drive.ride
@@ -78,14 +78,13 @@ def cmd_simulate(args) -> dict:
     processing = {'elevation_unit': args.elevation_unit, 'resample_dx': args.resample_dx,
                   'highpass_m': args.highpass_m, 'force': args.force}
     model = vehicle_model_from_args(args, args.model)
-    drive, result = simulate_ride(model.vehicle, args.road, args.speed_kmh, args.fs,
-                                  args.duration_s, args.seed, args.method, args.envelope_m,
-                                  processing, elements=model.elements)
-    warn('simulate', drive.road.warnings)
-    if args.out:
-        write_ride(Path(args.out), drive, args.format, result)
-        result['out'] = args.out
-    return result
+    result = simulate_ride(model.vehicle, args.road, args.speed_kmh, args.fs, args.duration_s, args.seed,
+                           args.method, args.envelope_m, processing, elements=model.elements)
+    warn('simulate', result.drive.road.warnings)
+    if not args.out:
+        return result
+    write_ride(Path(args.out), result.drive, args.format, result)
+    return {**result.as_dict(), 'out': args.out}
 
 
 def render_simulate(result) -> str:

@@ -275,8 +275,9 @@ class ReportRun:
         results, series = {}, {}
         for name in TD_DESIGNS:
             argv = self.simulate_argv(name)
-            drive, result = simulate_ride(self.designs_vehicles[name], a.road, a.speed_kmh, a.fs, a.duration_s,
-                                          a.seed, processing={'force': a.force})
+            simulated = simulate_ride(self.designs_vehicles[name], a.road, a.speed_kmh, a.fs, a.duration_s,
+                                      a.seed, processing={'force': a.force})
+            drive, result = simulated.drive, simulated.as_dict()
             self.command(f'simulate_{name}', argv)
             if name == 'reference' and self.kind == 'iso':
                 self.synthetic_road(result['road'], drive.road)

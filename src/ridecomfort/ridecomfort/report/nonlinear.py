@@ -49,8 +49,9 @@ def compute_nonlinear(run) -> None:
     elements = nonlinear_model_elements(model.elements)
     duration = a.duration_s or DURATION_S
     road = parse_road(f'iso:{ROUGH_CLASS}')
-    drive, result = simulate_ride(model.vehicle, road, ROUGH_SPEED_KMH, a.fs, duration, a.seed,
-                                  elements=elements)
+    simulated = simulate_ride(model.vehicle, road, ROUGH_SPEED_KMH, a.fs, duration, a.seed,
+                              elements=elements)
+    drive, result = simulated.drive, simulated.as_dict()
     argv = ['simulate', *run.vehicle_argv('reference'), '--model', 'nonlinear',
             '--road', road.text, '--speed-kmh', num(ROUGH_SPEED_KMH), '--fs', num(a.fs),
             '--seed', str(a.seed), '--duration-s', num(duration), '--json']
