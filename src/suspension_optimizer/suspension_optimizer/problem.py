@@ -266,3 +266,15 @@ def problem_from_settings(vehicle: Vehicle, settings: dict) -> Problem:
                                 s['max_rdl_3sigma']),
         grid=s['grid'], band_hz=s['band_hz'], lines=s['lines'], weighting=s['weighting'],
         stiffness_bounds=bounds('stiffness'), damping_bounds=bounds('damping'))
+
+
+def road_settings(kind: str, what: str | None, road_w: float | None = None) -> dict:
+    """The design-road settings of a road: ``road_class`` of an ISO 8608 class (``kind``
+    'iso', ``what`` the class), else ``road_gd_n0`` and ``road_w`` of the spectrum fitted to
+    the profile file ``what`` (None: the shipped measured road); ``road_w`` given: that
+    waviness instead of the fit's."""
+    if kind == 'iso':
+        return {'road_class': what}
+    from road_profile.analysis import analyze_road_file
+    fit = analyze_road_file(what)[1]
+    return {'road_gd_n0': fit['Gd_n0'], 'road_w': fit['w'] if road_w is None else road_w}

@@ -136,3 +136,17 @@ def test_sensitivity_maps_mark_the_optimum(problem, result):
     # softer springs ride better: a_w grows with stiffness along both axes at the optimum's damping
     assert aw[-1, -1] > aw[0, 0]
     assert maps['optimum']['front_suspension_stiffness'] == p['front_suspension_stiffness']
+
+
+def test_road_settings_of_a_class_and_of_a_profile_file():
+    from road_profile.analysis import analyze_road_file
+    from road_profile.measured import default_measured_road
+    from suspension_optimizer.problem import road_settings
+    assert road_settings('iso', 'D') == {'road_class': 'D'}
+    fit = analyze_road_file(default_measured_road())[1]
+    shipped = road_settings('file', None)
+    assert shipped == road_settings('file', str(default_measured_road()))
+    assert shipped == {'road_gd_n0': fit['Gd_n0'], 'road_w': fit['w']}
+    assert road_settings('file', None, road_w=2.5) == {'road_gd_n0': fit['Gd_n0'], 'road_w': 2.5}
+    problem = problem_from_settings(load_vehicle(), shipped)
+    assert problem.road.gd_n0 == fit['Gd_n0'] and problem.road_label == ''

@@ -32,13 +32,10 @@ def cmd_graph(args) -> dict:
     vehicle = vehicle_from_args(args)          # validated here: a bad file fails before any node starts
     road = RoadSpec.from_source(args.road, seed=args.seed, speed_kmh=args.speed_kmh, sample_rate_hz=args.fs,
                                 length_m=args.length_m, mode=args.mode, rate_factor=args.rate_factor)
-    optimizer = {'speed_kmh': args.speed_kmh, 'grid': args.grid}
-    if road.source == 'iso':
-        optimizer['road_class'] = road.road_class
-    else:
-        from road_profile.analysis import analyze_road_file
-        fit = analyze_road_file(road.file or None)[1]
-        optimizer.update(road_gd_n0=fit['Gd_n0'], road_w=fit['w'])   # the measured road's own spectrum
+    from suspension_optimizer.problem import road_settings
+    # the design road: the class, or the measured road's own spectrum
+    optimizer = {'speed_kmh': args.speed_kmh, 'grid': args.grid,
+                 **road_settings(road.source, road.road_class if road.source == 'iso' else road.file or None)}
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime('%Y%m%dT%H%M%SZ')
     out = args.out or f'out/graph-{stamp}'
     log = (lambda s: print(s, file=sys.stderr, flush=True)) if args.json else (lambda s: print(s, flush=True))

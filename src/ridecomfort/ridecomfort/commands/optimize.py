@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from suspension_optimizer.problem import MAX_CANDIDATES, SETTINGS
+from suspension_optimizer.problem import MAX_CANDIDATES, SETTINGS, road_settings
 
 from . import VERBS
 from ..arguments import (add_json_option, add_road_option, add_setting_options, add_vehicle_option,
@@ -31,12 +31,7 @@ def problem_settings(args) -> dict:
     """The optimiser settings of the command line: the table's options, and the design road."""
     settings = settings_from_args(args, SETTINGS)
     if 'road_gd_n0' not in settings:
-        if args.road.kind == 'iso':
-            settings['road_class'] = args.road.what
-        else:
-            from road_profile.analysis import analyze_road_file
-            fit = analyze_road_file(args.road.what)[1]
-            settings.update(road_gd_n0=fit['Gd_n0'], road_w=settings.get('road_w', fit['w']))
+        settings.update(road_settings(args.road.kind, args.road.what, settings.get('road_w')))
     return settings
 
 
