@@ -202,7 +202,7 @@ def bench_reading(seconds, repeats, tmp):
     from comfort_eval.bag_analysis import analyze_bag
     t_an, res = median_time(lambda: analyze_bag(path), 1)
     print(f'  ridecomfort bag analyze (read_imu + stamp checks + ISO 2631-1 evaluation): {t_an:.2f} s, '
-          f'a_w {res["aw"]:.4f} m/s^2 over {res["duration_s"]:.0f} s')
+          f'a_w {res.seat["aw"]:.4f} m/s^2 over {res.seat["duration_s"]:.0f} s')
     # the same data as an unfinished recording: no summary, no footer, no metadata.yaml
     cut = tmp / 'unfinished.mcap'
     with open(f, 'rb') as src, open(cut, 'wb') as dst:

@@ -74,7 +74,7 @@ def main():
                 d = run_graph(extra, args.length_m, out)
                 lost_bag = None
                 if d['drive']['bag']:
-                    counts = {t['name']: t['count'] for t in analyze_bag(d['drive']['bag'])['topics']}
+                    counts = {t['name']: t['count'] for t in analyze_bag(d['drive']['bag']).topics}
                     lost_bag = expected - counts.get('/vehicle/seat/imu', 0)
                 runs[name].append((d['drive']['real_time_factor'], d['drive']['startup_s'], expected - d['samples'],
                                    lost_bag))

@@ -93,7 +93,7 @@ def main():
             summary = drives.drive('soak', road, vehicle, timeout=args.timeout_s)
             sampler.stop.set()
             sampler.join()
-        counts = {t['name']: t['count'] for t in analyze_bag(summary['drive']['bag'])['topics']}
+        counts = {t['name']: t['count'] for t in analyze_bag(summary['drive']['bag']).topics}
     published = {'/road/profile': math.ceil(road_n / 50), '/vehicle/seat/imu': seat, '/vehicle/axles': seat,
                  '/vehicle/body/front/imu': seat, '/vehicle/body/rear/imu': seat}
     print(f'soak: {args.ride_min:g} min of ride ({seat} seat samples) in {summary["drive"]["wall_s"]:.0f} s '

@@ -42,9 +42,9 @@ def test_drive_optimize_drive(tmp_path):
         # None when the runner's best-effort /clock probe missed the road's first sample
         assert live['drive']['wall_s'] is None or live['drive']['wall_s'] > 0, live['drive']
         bag = analyze_bag(tmp_path / f'bag_{label}')
-        counts = {t['name']: t['count'] for t in bag['topics']}
+        counts = {t['name']: t['count'] for t in bag.topics}
         assert counts['/vehicle/seat/imu'] == live['samples']        # recorded without loss
-        assert bag['aw'] == pytest.approx(live['aw'], rel=1e-9)
+        assert bag.seat['aw'] == pytest.approx(live['aw'], rel=1e-9)
         for axle in ('front', 'rear'):                                 # the hub IMUs too
             assert counts[f'/vehicle/wheel/{axle}/imu'] == live['samples']
     # road-free identify on the graph's bag, from a vehicle 20 % off: the road is not given

@@ -269,49 +269,124 @@ def seat_results(seat: np.ndarray, fs: float, axis: str = 'z', weighting: str | 
     return top
 
 
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class BagAnalysis:
+    """The result of :func:`analyze_bag`; :meth:`as_dict` is the ``ridecomfort bag analyze
+    --json`` document (the seat's evaluation flattened into its top level, as ``ridecomfort
+    evaluate`` gives it; optional blocks left out when None).
+
+    Attributes
+    ----------
+    bag : dict
+        The bag: ``path``, ``kind``, ``complete``, ``files``, ``ros_distro``, ``message_count``,
+        ``duration_s`` (s).
+    topics : list of dict
+        Per topic: ``name``, ``type``, ``count``, ``span_s`` (s), ``first_ns``, ``last_ns``.
+    imu_topic : str
+        The seat Imu topic evaluated.
+    axis : str
+        The seat axis of the top-level evaluation (``x``, ``y``, ``z``).
+    timing : str
+        Which time the samples were taken at (header stamps or log times).
+    units : str
+        The unit the IMU's accelerations were read in.
+    seat : dict
+        The ISO 2631-1 evaluation of the seat (:func:`seat_results`: ``aw``, ``mtvv``, ``vdv``
+        m/s^2 and m/s^1.75, ..., ``axes``, ``total_value``, ``total``); its ``warnings`` are in
+        :attr:`warnings`.
+    vertical : dict
+        How the seat's vertical was found (:class:`comfort_eval.orientation.Vertical`).
+    stamps : dict
+        The time base: duplicates, out-of-order and gap counts, rides, evaluated time (s).
+    rides : list of dict
+        Every ride of the recording (a restart of the stamps starts a new one).
+    deflection : dict or None
+        Axle -> suspension deflection statistics (m), when the bag has the travel.
+    rdl : dict or None
+        Axle -> relative dynamic load statistics, when the bag has the tyre loads.
+    static_tire_load_n : dict or None
+        Axle -> static tyre load (N) the RDL is relative to (with ``rdl``).
+    warnings : list of str
+        The reading's and the seat evaluation's warnings.
+    safety : dict or None
+        The ride-safety events per axle (:func:`ride_safety`).
+    unknown_types : list of str
+        Message types in the bag the reader has no definition of.
+    problems : list of str
+        What is damaged or could not be decoded.
+    """
+
+    bag: dict
+    topics: list[dict]
+    imu_topic: str
+    axis: str
+    timing: str
+    units: str
+    seat: dict
+    vertical: dict
+    stamps: dict
+    rides: list[dict]
+    deflection: dict | None = None
+    rdl: dict | None = None
+    static_tire_load_n: dict | None = None
+    warnings: list[str]
+    safety: dict | None = None
+    unknown_types: list[str]
+    problems: list[str]
+
+    def as_dict(self) -> dict:
+        out = {'bag': self.bag, 'topics': self.topics, 'imu_topic': self.imu_topic, 'axis': self.axis,
+               'timing': self.timing, 'units': self.units, **self.seat, 'warnings': self.warnings,
+               'vertical': self.vertical, 'stamps': self.stamps, 'rides': self.rides}
+        if self.deflection is not None:
+            out['deflection'] = self.deflection
+        if self.rdl is not None:
+            out['rdl'] = self.rdl
+            out['static_tire_load_n'] = self.static_tire_load_n
+        if self.safety is not None:
+            out['safety'] = self.safety
+        out['unknown_types'] = self.unknown_types
+        out['problems'] = self.problems
+        return out
+
+
 def analyze_bag(path, imu_topic: str | None = None, axis: str = 'z', weighting: str | None = None,
                 allowable_travel: float = ALLOWABLE_TRAVEL, stop_force=None,
-                options: SeatOptions = SeatOptions()) -> dict:
-    """The ``ridecomfort bag analyze`` result: the bag's topics, the ISO 2631-1 evaluation of
-    the seat Imu (the ``ridecomfort evaluate`` keys for the seat axis ``axis``, all three axes
-    and the total value, ``vertical``, ``timing``, ``stamps``, every ride under ``rides``) and,
-    if the vehicle topics are there, the RDL and deflection statistics and the ride-safety
-    events per axle (see :func:`ride_safety` for ``stop_force``)."""
+                options: SeatOptions = SeatOptions()) -> BagAnalysis:
+    """Analyse a recorded drive: the bag's topics, the ISO 2631-1 evaluation of the seat Imu
+    (the ``ridecomfort evaluate`` keys for the seat axis ``axis``, all three axes and the total
+    value, ``vertical``, ``timing``, ``stamps``, every ride under ``rides``) and, if the vehicle
+    topics are there, the RDL and deflection statistics and the ride-safety events per axle
+    (see :func:`ride_safety` for ``stop_force``)."""
     with BagReader(path) as bag:
         ride = read_ride(bag, imu_topic, axis, options)
         info = bag.info()
     record = ride.record
-    result = {
-        'bag': {key: info[key] for key in ('path', 'kind', 'complete', 'files', 'ros_distro', 'message_count',
-                                           'duration_s')},
-        'topics': [{'name': t['name'], 'type': t['type'], 'count': t['message_count'],
-                    'span_s': t['duration_s'], 'first_ns': t['first_ns'], 'last_ns': t['last_ns']}
-                   for t in info['topics']],
-        'imu_topic': ride.imu_topic, 'axis': axis, 'timing': ride.timing, 'units': options.units,
-    }
     seat = seat_results(ride.seat, ride.fs, axis, weighting)
-    result.update(seat)
     notes = list(ride.warnings)
     if axis != 'z' and ride.vertical.method == 'auto' and ride.vertical.axis[-1] == axis:
         notes.append(f'--axis {axis} is the seat\'s {axis} (horizontal); the sensor\'s {ride.vertical.axis} carries '
                      'gravity and is the seat\'s z here: the vertical is --axis z (the default)')
-    result['vertical'] = ride.vertical.as_dict()
-    result['stamps'] = ride.counts
-    result['rides'] = ride_summaries(record, lambda r: seat_results(r.values, r.fs, axis, weighting), seat,
-                                     ride.origin_ns * 1e-9)
+    deflection = rdl = static = None
     if ride.deflection:
-        result['deflection'] = {axle: s.as_dict() for axle, s in
-                                deflection_statistics(ride.deflection, allowable_travel).items()}
+        deflection = {axle: s.as_dict() for axle, s in
+                      deflection_statistics(ride.deflection, allowable_travel).items()}
     if ride.rdl:
-        result['rdl'] = {axle: s.as_dict() for axle, s in rdl_statistics(ride.rdl).items()}
-        result['static_tire_load_n'] = ride.static_loads
+        rdl = {axle: s.as_dict() for axle, s in rdl_statistics(ride.rdl).items()}
+        static = ride.static_loads
     elif ride.axles_t is not None:
         notes.append(f'no static tyre loads in the bag ({STATIC_LOAD_TOPIC}): RDL not evaluated')
-    result['warnings'] = notes + list(seat['warnings'])
-    safety = ride_safety(ride, stop_force)
-    if safety is not None:
-        result['safety'] = safety
-    result['unknown_types'] = info['unknown_types']
-    result['problems'] = info['problems'] + [f'{t}: {e}' for t, e in info['decode_errors'].items()]
-    return result
-
+    return BagAnalysis(
+        bag={key: info[key] for key in ('path', 'kind', 'complete', 'files', 'ros_distro', 'message_count',
+                                        'duration_s')},
+        topics=[{'name': t['name'], 'type': t['type'], 'count': t['message_count'],
+                 'span_s': t['duration_s'], 'first_ns': t['first_ns'], 'last_ns': t['last_ns']}
+                for t in info['topics']],
+        imu_topic=ride.imu_topic, axis=axis, timing=ride.timing, units=options.units, seat=seat,
+        vertical=ride.vertical.as_dict(), stamps=ride.counts,
+        rides=ride_summaries(record, lambda r: seat_results(r.values, r.fs, axis, weighting), seat,
+                             ride.origin_ns * 1e-9),
+        deflection=deflection, rdl=rdl, static_tire_load_n=static,
+        warnings=notes + list(seat['warnings']), safety=ride_safety(ride, stop_force),
+        unknown_types=info['unknown_types'],
+        problems=info['problems'] + [f'{t}: {e}' for t, e in info['decode_errors'].items()])

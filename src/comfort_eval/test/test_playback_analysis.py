@@ -32,7 +32,7 @@ def test_played_bag_equals_offline_analysis(tmp_path):
                             and comfort.monitor.evaluation.rdl['rear'].samples == r.t.size, 30)
         live = json.loads(g.call(g.probe.create_client(Trigger, '/comfort_eval/summary'), Trigger.Request()).message)
     for key in ('aw', 'mtvv', 'vdv', 'crest_factor', 'duration_s', 'fs_hz'):
-        assert live[key] == pytest.approx(offline[key], rel=1e-9), key
+        assert live[key] == pytest.approx(offline.seat[key], rel=1e-9), key
     for axle in ('front', 'rear'):
-        assert live['rdl'][axle]['rms'] == pytest.approx(offline['rdl'][axle]['rms'], rel=1e-9)
-        assert live['deflection'][axle]['rms'] == pytest.approx(offline['deflection'][axle]['rms'], rel=1e-9)
+        assert live['rdl'][axle]['rms'] == pytest.approx(offline.rdl[axle]['rms'], rel=1e-9)
+        assert live['deflection'][axle]['rms'] == pytest.approx(offline.deflection[axle]['rms'], rel=1e-9)

@@ -79,7 +79,7 @@ def _mcap(bag: Path) -> Path:
 
 def _analyze(path):
     from comfort_eval.bag_analysis import analyze_bag
-    return analyze_bag(path)
+    return analyze_bag(path).as_dict()
 
 
 def check_contract(path, damaged: bool):

@@ -70,8 +70,9 @@ def analyze_one(path: str, imu_topic: str | None = None, axis: str = 'z',
     from comfort_eval.safety import ALLOWABLE_TRAVEL
     from .cluster import error_line
     try:
+        # the row holds what `bag analyze --json` says of the bag
         r = analyze_bag(path, imu_topic, axis, weighting,
-                        ALLOWABLE_TRAVEL if travel is None else travel, options=options or SeatOptions())
+                        ALLOWABLE_TRAVEL if travel is None else travel, options=options or SeatOptions()).as_dict()
     except Exception as exc:        # a bag's failure is that bag's result, not the fleet's
         return _failed(path, error_line(exc))
     b, st = r['bag'], r['stamps']

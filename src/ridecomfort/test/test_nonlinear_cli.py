@@ -215,7 +215,7 @@ def test_bag_analyze_counts_the_events_of_the_recorded_axles(tmp_path):
         assert r['safety'][axle]['rdl_min'] == -1.0
         assert r['safety'][axle]['rdl_rms_linear'] is None
     # without the vehicle file the bag does not say where the stops are
-    assert_closed_form(analyze_bag(bag)['safety'], stops=False)
+    assert_closed_form(analyze_bag(bag).safety, stops=False)
 
 
 # -- optimize --check nonlinear -------------------------------------------------------------------

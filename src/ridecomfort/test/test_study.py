@@ -393,9 +393,9 @@ def test_a_fleet_with_a_broken_bag(cluster, tmp_path):
     # each task is exactly what `ridecomfort bag analyze` reports of its bag
     want, got = analyze_bag(str(fleet / 'drive2')), rows[4]
     assert (got['seat_aw'], got['seat_mtvv'], got['seat_vdv'], got['samples']) == \
-        (want['aw'], want['mtvv'], want['vdv'], want['samples'])
-    assert got['front_rdl_rms'] == want['rdl']['front']['rms']
-    assert got['rear_deflection_3sigma'] == want['deflection']['rear']['three_sigma']
+        (want.seat['aw'], want.seat['mtvv'], want.seat['vdv'], want.seat['samples'])
+    assert got['front_rdl_rms'] == want.rdl['front']['rms']
+    assert got['rear_deflection_3sigma'] == want.deflection['rear']['three_sigma']
     # and the same table serially, from the command line
     proc = run('bag', 'analyze-many', fleet / 'cut.mcap', '--glob', pattern, '--scheduler', 'none',
                '--out', tmp_path / 'serial', check=True)

@@ -311,7 +311,7 @@ class ReportRun:
         from ride_bag import BagReader
         results, series = {}, {}
         for label, path in self.args.bags:
-            result = analyze_bag(path, allowable_travel=self.args.travel)
+            result = analyze_bag(path, allowable_travel=self.args.travel).as_dict()
             with BagReader(path) as bag:
                 ride = read_ride(bag)
             aw = WeightingFilter(result['weighting'], ride.fs).process(ride.accel)
