@@ -633,6 +633,19 @@ def _intervals(names, estimate, covariance) -> tuple[dict, dict]:
     return interval, {n: float(s) for n, s in zip(names, sd)}
 
 
+def _head(vehicle, names, factors, estimate, interval, log_sd) -> dict:
+    """The fields every method's :class:`Identification` has, from the fit's log factors'
+    exponentials ``factors`` of the ``vehicle``'s initial values."""
+    return {
+        'parameters': list(names),
+        'identified': estimate,
+        'interval_95': interval,
+        'initial': {n: float(getattr(vehicle, n)) for n in names},
+        'change_percent': {n: 100.0 * (float(f) - 1.0) for n, f in zip(names, factors)},
+        'log_sd': log_sd,
+    }
+
+
 def _correlation_warnings(names, covariance) -> list[str]:
     p = len(names)
     c = covariance[:p, :p]
@@ -800,12 +813,7 @@ def identify(
             'the H1 coherence, then by the residual)'
         ),
         less_accurate=False,
-        parameters=list(names),
-        identified=estimate,
-        interval_95=interval,
-        initial={n: float(getattr(vehicle, n)) for n in names},
-        change_percent={n: 100.0 * (float(f) - 1.0) for n, f in zip(names, factors)},
-        log_sd=log_sd,
+        **_head(vehicle, names, factors, estimate, interval, log_sd),
         residual={c: math.sqrt(num[c] / den[c]) if den[c] > 0 else math.nan for c in channels},
         seat_aw=seat_aw,
         drives=per_drive,
@@ -1011,12 +1019,7 @@ def identify_class_only(
         method_description=f'road class only (iso:{road_class}): log-PSD fit with one free '
         'road level; less accurate',
         less_accurate=True,
-        parameters=list(names),
-        identified=estimate,
-        interval_95=interval,
-        initial={n: float(getattr(vehicle, n)) for n in names},
-        change_percent={n: 100.0 * (float(fct) - 1.0) for n, fct in zip(names, factors)},
-        log_sd=log_sd,
+        **_head(vehicle, names, factors, estimate, interval, log_sd),
         residual={
             c: float(np.sqrt(np.mean(np.concatenate(v) ** 2))) for c, v in residual_sq.items()
         },
