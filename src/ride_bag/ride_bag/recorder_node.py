@@ -138,6 +138,7 @@ from . import qos as qos_mod
 from .loss import (COUNTERS, LOSSES, RECORD_NAME, RECORDING, SOURCE_KEY, TopicLoss,
                    to_custom_data)
 from .reader import message_class
+from .topics import is_hidden, matches
 from .writer import DEFAULT_CHUNK_SIZE, MIN_SPLIT_SIZE, BagWriter, WriteError
 
 #: RIDE_BAG_TAKE_LOOP=rclpy: take with rclpy even where the compiled take loop is built
@@ -241,23 +242,6 @@ def default_output() -> str:
                         .strftime('%Y_%m_%d-%H_%M_%S'))
 
 
-def matches(topic: str, prefixes) -> bool:
-    """True if ``topic`` is one of ``prefixes`` or below one (``/a/``, ``/a`` match ``/a/b``)."""
-    for p in prefixes:
-        if not p:
-            continue
-        base = p.rstrip('/')
-        if topic == base or topic.startswith(base + '/'):
-            return True
-    return False
-
-
-def is_hidden(topic: str) -> bool:
-    """True for a hidden topic (rcl's rule: a name part starts with ``_``), which
-    ``ros2 bag record`` leaves out unless asked."""
-    return any(part.startswith('_') for part in topic.split('/'))
-
-
 def starts_with_stamp(cls) -> bool:
     """True if a message class's CDR starts with a builtin_interfaces/Time: its first field is a
     Time, or a message (not a sequence) whose first field is, recursively (std_msgs/Header)."""
@@ -358,6 +342,10 @@ class _Subscription:
     def topic_name(self) -> str:
         with self.handle:
             return self.handle.get_topic_name()
+
+    def get_publisher_count(self) -> int:
+        with self.handle:
+            return self.handle.get_publisher_count()
 
     def destroy(self) -> None:
         for event in self.events.values():

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 import signal
 import struct
 import sys
@@ -19,7 +20,8 @@ import pytest
 import yaml
 
 from ride_bag import BagReader, qos
-from ride_bag.recorder_node import BagRecorder, cdr_stamp_ns, matches, starts_with_stamp
+from ride_bag.recorder_node import BagRecorder, cdr_stamp_ns, starts_with_stamp
+from ride_bag.topics import matches
 
 from test_bag_format import (VENV_BIN, assert_same, process, ros_context, rosbags_store,
                              spin_until, stop)
@@ -129,7 +131,10 @@ def test_recorder_in_process_zero_loss(tmp_path):
     assert [int(m.linear_acceleration.x) for m in seen] == list(range(n_imu))
     # the recorder's custom_data in metadata.yaml, as rosbag2 writes it
     info = yaml.safe_load((out / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
-    assert info['custom_data'] == {'vehicle_id': 'car7', 'site': 'proving ground'}
+    # (beside the recorder's loss counters, ride_bag.loss)
+    from ride_bag.loss import strip
+    assert strip(info['custom_data']) == {'vehicle_id': 'car7', 'site': 'proving ground'}
+    assert info['custom_data']['ride_bag.statistics'] == 'final'
     for i in (0, 1234, n_imu - 1):
         assert_same(_imu(i), seen[i])
     assert qos_by_topic['/vehicle/static_tire_load'][0].durability.name == 'TRANSIENT_LOCAL'
@@ -485,8 +490,12 @@ def test_recorder_header_time_dates_tf_and_latched_messages_and_leaves_hidden_to
 
 # -- zero loss against a paced producer running flat out ----------------------------------------
 
+#: The producer, a test helper beside this file, run by path.
+PACED_PRODUCER = Path(__file__).with_name('paced_producer.py')
+
+
 def _producer(*args):
-    return process([sys.executable, '-m', 'ride_bag.paced_producer', '--lead-s', '0.5',
+    return process([sys.executable, str(PACED_PRODUCER), '--lead-s', '0.5',
                     '--lead-samples', '500', '--timeout', '240', *args])
 
 
