@@ -18,8 +18,8 @@ from halfcar_model.ride import drive
 from halfcar_model.vehicle import load_vehicle, load_vehicle_model
 from road_profile.roads import parse_road
 from suspension_optimizer import nonlinear_check as nc
-from suspension_optimizer.optimize import (chosen_design, design_report, optimize, reference_metrics,
-                                           write_optimized_vehicle)
+from suspension_optimizer.design_file import write_optimized_vehicle
+from suspension_optimizer.optimize import chosen_design, design_report, optimize, reference_metrics
 from suspension_optimizer.problem import problem_from_settings
 
 ROOT = Path(__file__).resolve().parents[3]

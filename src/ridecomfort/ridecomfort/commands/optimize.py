@@ -59,7 +59,8 @@ def constraint_list(text: str) -> tuple[str, ...]:
 
 def cmd_optimize(args):
     from suspension_optimizer.nonlinear_check import CheckRide, check_and_constrain
-    from suspension_optimizer.optimize import optimize, write_optimized_vehicle
+    from suspension_optimizer.design_file import write_optimized_vehicle
+    from suspension_optimizer.optimize import optimize
     from suspension_optimizer.problem import problem_from_settings
     model = vehicle_model_from_args(args)
     problem = problem_from_settings(model.vehicle, problem_settings(args))
