@@ -12,6 +12,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ride_common.constants import AXLES
+
 from .matrices import DOF_NAMES, mass_matrix
 from .state_space import state_space
 
@@ -54,4 +56,4 @@ def modes(v: Vehicle) -> list[dict]:
 
 def axles(v: Vehicle) -> dict:
     """Axle natural frequency, damping ratio and static sprung mass, front and rear."""
-    return {side: {key: float(val) for key, val in v.axle(side).items()} for side in ('front', 'rear')}
+    return {side: {key: float(val) for key, val in v.axle(side).items()} for side in AXLES}
