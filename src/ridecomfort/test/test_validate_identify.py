@@ -24,7 +24,7 @@ from halfcar_model.ride import drive
 from halfcar_model.vehicle import SUSPENSION_NAMES, default_vehicle, load_vehicle
 from ride_common.constants import GRAVITY
 from road_profile.measured import default_measured_road
-from road_profile.roads import Road, profile_road as _profile_road
+from road_profile.roads import Road, parse_road, profile_road as _profile_road
 
 FS = 200.0
 SPEEDS_KMH = (20.0, 30.0, 40.0)
@@ -240,12 +240,22 @@ def test_identify_recovers_the_perturbed_vehicle_from_noisy_drives(bags):
 
 
 def test_identify_noise_free_rosbags_drives_within_half_a_percent(bags):
-    r = cli_json('identify', '--bags', *bags['clean'], '--road', ROAD)
-    e = errors(r, bags['truth'])
+    """The library call the verb makes: a typed result whose identified vehicle is the
+    perturbed one (and holds the reported values); the vehicle is not in the document."""
+    from ridecomfort.identification import RoadIdentification
+    from ridecomfort.identify_drives import identify_drives
+
+    r = identify_drives(default_vehicle(), [(b, None) for b in bags['clean']], parse_road(ROAD))
+    assert isinstance(r, RoadIdentification) and r.method == 'road' and not r.less_accurate
+    found = {n: getattr(r.identified_vehicle, n) for n in SUSPENSION_NAMES}
+    assert found == r.identified
+    e = {n: found[n] / getattr(bags['truth'], n) - 1.0 for n in SUSPENSION_NAMES}
     assert max(abs(x) for x in e.values()) < 0.005, e
+    assert r.identified_vehicle.body_mass == default_vehicle().body_mass
+    assert 'identified_vehicle' not in r.as_dict() and list(r.as_dict())[-1] == 'warnings'
     # the identified vehicle reproduces the test's seat a_w, the initial one does not
     for test, identified, initial in zip(
-        r['seat_aw']['test'], r['seat_aw']['identified'], r['seat_aw']['initial']
+        r.seat_aw['test'], r.seat_aw['identified'], r.seat_aw['initial']
     ):
         assert identified == pytest.approx(test, rel=1e-3)
         assert abs(initial / test - 1) > 3e-3
@@ -307,6 +317,21 @@ def test_validate_several_bags_give_the_speed_table(bags):
     assert len(table['test']) == len(table['mr']) == len(table['sr']) == 3
     # the perturbed vehicle's drives against the unperturbed model: the seat a_w differs
     assert all(abs(x) > 0.005 for x in table['mr_error'])
+
+
+def test_validate_the_vehicle_that_made_the_drives_reproduces_them(bags):
+    """The library call of the verb, with the vehicle that made the noise-free drives: over
+    the measured road (MR) its model gives the drives' own a_w and RMS on every channel."""
+    from ridecomfort.validation import ValidationResult, read_drive, validate
+
+    r = validate(bags['truth'], parse_road(ROAD), [read_drive(b) for b in bags['clean']])
+    assert isinstance(r, ValidationResult) and r.road['source'] == ROAD
+    assert r.speed_table['speeds_kmh'] == pytest.approx(list(SPEEDS_KMH))
+    for d in r.drives:
+        for name, c in d['channels'].items():
+            assert abs(c['mr']['aw_error']) < 2e-3 and abs(c['mr']['rms_error']) < 2e-3, (name, c['mr'])
+    assert r.as_dict()['warnings'] is r.warnings and list(r.as_dict()) == [
+        'road', 'band_hz', 'tolerance_db', 'drives', 'speed_table', 'warnings']
 
 
 def test_rosbags_and_project_bags_read_alike(bags, tmp_path):

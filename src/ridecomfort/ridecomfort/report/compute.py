@@ -179,7 +179,7 @@ class ReportRun:
         # the speed sweep runs below with the report's speeds and road
         result = optimize(self.problem, sensitivity=True)
         # the document reads the designs as the JSON has them
-        self.data['optimize'] = {key: value.as_dict() if key in DESIGNS else value for key, value in result.items()}
+        self.data['optimize'] = result.as_dict()
         self.designs = {name: self.data['optimize'][name]['parameters'] for name in DESIGNS}
         self.designs_vehicles.update({name: self.vehicle.replace(**self.designs[name]) for name in DESIGNS})
 
@@ -262,8 +262,9 @@ class ReportRun:
         results, series = {}, {}
         for name in TD_DESIGNS:
             argv = self.simulate_argv(name)
-            drive, result = simulate_ride(self.designs_vehicles[name], a.road, a.speed_kmh, a.fs, a.duration_s,
-                                          a.seed, processing={'force': a.force})
+            simulated = simulate_ride(self.designs_vehicles[name], a.road, a.speed_kmh, a.fs, a.duration_s,
+                                      a.seed, processing={'force': a.force})
+            drive, result = simulated.drive, simulated.as_dict()
             self.command(f'simulate_{name}', argv)
             if name == 'reference' and self.kind == 'iso':
                 self.synthetic_road(result['road'], drive.road)
@@ -297,7 +298,7 @@ class ReportRun:
         from ride_bag import BagReader
         results, series = {}, {}
         for label, path in self.args.bags:
-            result = analyze_bag(path, allowable_travel=self.args.travel)
+            result = analyze_bag(path, allowable_travel=self.args.travel).as_dict()
             with BagReader(path) as bag:
                 ride = read_ride(bag)
             aw = WeightingFilter(result['weighting'], ride.fs).process(ride.accel)
