@@ -361,6 +361,16 @@ def speeds_kmh(text: str) -> list[float]:
     return [speed_kmh(str(v)) for v in float_list(text)]
 
 
+def add_fleet_options(p: argparse.ArgumentParser, out_help: str):
+    """The bags of a fleet verb (``PATH ...`` and/or ``--glob``) and its output directory."""
+    p.add_argument('paths', metavar='PATH', nargs='*',
+                   help='bag directories, metadata.yaml or bag files (.mcap, .db3, ROS 1 .bag)')
+    p.add_argument('--glob', metavar='PATTERN',
+                   help="bags by pattern, e.g. 'fleet/**/metadata.yaml' (quote it; ** spans "
+                        'directories)')
+    p.add_argument('--out', metavar='DIR', required=True, help=out_help)
+
+
 def add_drive_options(p: argparse.ArgumentParser):
     """``--bag PATH`` and/or ``--bags PATH ...`` (recorded drives), with ``--speed-kmh`` for one
     drive or ``--speeds-kmh V1,V2,...`` for all of them in order (default: each bag's speed,

@@ -8,7 +8,8 @@ from comfort_eval.safety import ALLOWABLE_TRAVEL
 from ride_common.constants import AXLES, NS_PER_S
 
 from . import VERBS
-from ..arguments import add_cluster_options, add_json_option, add_seat_options, positive, seat_options_from_args
+from ..arguments import (add_cluster_options, add_fleet_options, add_json_option, add_seat_options, positive,
+                         seat_options_from_args)
 
 
 def stop_law(args):
@@ -246,12 +247,7 @@ def register(sub):
                                    'name the same files on every worker, and --glob is expanded on '
                                    'a worker. A bag that cannot be analysed is reported as failed, '
                                    'with the reason; the rest go on.')
-    m.add_argument('paths', metavar='PATH', nargs='*',
-                   help='bag directories, metadata.yaml or bag files (.mcap, .db3, ROS 1 .bag)')
-    m.add_argument('--glob', metavar='PATTERN',
-                   help="bags by pattern, e.g. 'fleet/**/metadata.yaml' (quote it; ** spans "
-                        "directories)")
-    m.add_argument('--out', metavar='DIR', required=True, help='directory for the fleet table')
+    add_fleet_options(m, 'directory for the fleet table')
     _add_analysis_options(m)
     add_cluster_options(m)
     add_json_option(m)

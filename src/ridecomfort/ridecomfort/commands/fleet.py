@@ -8,6 +8,7 @@ from halfcar_model.vehicle import SUSPENSION_NAMES
 from . import VERBS
 from ..arguments import (
     add_cluster_options,
+    add_fleet_options,
     add_json_option,
     add_vehicle_option,
     band,
@@ -65,12 +66,7 @@ def register(sub):
                     'beyond the tolerance with its whole 95 % interval), a figure per vehicle and '
                     'health.json. The bags are read by the workers: with --scheduler ADDRESS their '
                     'paths must name the same files on every worker.')
-    h.add_argument('paths', metavar='PATH', nargs='*',
-                   help='bag directories, metadata.yaml or .mcap files')
-    h.add_argument('--glob', metavar='PATTERN',
-                   help="bags by pattern, e.g. 'fleet/**/metadata.yaml' (quote it; ** spans "
-                        'directories)')
-    h.add_argument('--out', metavar='DIR', required=True, help='directory for the health files')
+    add_fleet_options(h, 'directory for the health files')
     h.add_argument('--baseline-drives', metavar='N', default=3,
                    type=number('the baseline drives', minimum=1, maximum=10**6, integer=True),
                    help="each vehicle's first N drives are its baseline (default 3)")
