@@ -11,6 +11,7 @@ reference's messages from its first stamp to its last (no gap, duplicate or step
 reference's own sample streams must be the road's grid (k / 200 Hz, no sample missing).
 """
 
+import os
 import signal
 import subprocess
 
@@ -97,10 +98,11 @@ class Joiners:
         self.procs = {}
         self.road = None
 
-    def recorder(self, name):
+    def recorder(self, name, env=None):
         log = open(self.tmp_path / f'{name}.log', 'w')
         self.procs[name] = subprocess.Popen([str(BIN / 'bag_recorder_node'), '--ros-args', '-p',
-                                             f'output:={self.tmp_path / name}'], stdout=log, stderr=subprocess.STDOUT)
+                                             f'output:={self.tmp_path / name}'], stdout=log, stderr=subprocess.STDOUT,
+                                            env=env)
         log.close()
 
     def events(self, event, prefix):
@@ -150,7 +152,9 @@ def test_recorders_a_comfort_monitor_and_a_subscriber_join_and_leave_a_running_r
             # recorders started by hand in the middle of the ride, all /bag_recorder on
             # /bag_recorder/progress, two of them at once: each holds the road once it reports
             for name in ('late', 'pair_a', 'pair_b'):
-                j.recorder(name)
+                # the one to be SIGKILLed without shared memory: with it, Fast DDS 2.14 can hang
+                # a publisher of the dead process's topics for good (ridecomfort_ros.transport)
+                j.recorder(name, {**os.environ, 'RIDECOMFORT_DDS': 'loopback-udp'} if name == 'pair_a' else None)
             recorders = j.wait_for_events('joined', '/bag_recorder#', 3, 'the recorders')
             assert len(set(recorders)) == 3
             j.rides_on()

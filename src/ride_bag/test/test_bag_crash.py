@@ -90,7 +90,9 @@ def test_killed_recorder_loses_at_most_the_open_chunk_and_repairs(tmp_path):
         stats.update(written=int(bag['written']), flushed=int(bag['flushed']),
                      received=int(bag['received']))
 
-    with ros_context() as ctx, process(args) as rec:
+    # killed: without shared memory, which can hang this test's publishers for good when its
+    # subscriber process dies (Fast DDS 2.14, ridecomfort_ros.transport)
+    with ros_context() as ctx, process(args, env={**os.environ, 'RIDECOMFORT_DDS': 'loopback-udp'}) as rec:
         node = Node('crash_test_publisher', context=ctx)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)

@@ -29,6 +29,12 @@ Choosing (environment variables, read by ``configure_transport``):
   range is kept; LOCALHOST, SUBNET, SYSTEM_DEFAULT or none become SYSTEM_DEFAULT (with the
   profile, nothing leaves this host whatever the range says); ``ROS_LOCALHOST_ONLY=1``
   (deprecated, it would force LOCALHOST) is removed.
+- ``RIDECOMFORT_DDS=loopback-udp``: the same without shared memory
+  (``data/fastdds_loopback_udp.xml``), for a process that may be killed: with Fast DDS 2.14's
+  shared memory, a subscriber process that dies (SIGKILL) can leave a publisher of its topics
+  hung for good (Fast-DDS issue 6485; seen here with a SIGKILLed recorder); over UDP a dead
+  peer costs only its lease. Give it to that process alone: its peers keep shared memory
+  among themselves.
 - ``RIDECOMFORT_DDS=network``, for a robot whose nodes run on several machines: Fast DDS's
   own defaults (shared memory + UDPv4 on every interface, multicast discovery), discovery
   range SUBNET unless ``ROS_AUTOMATIC_DISCOVERY_RANGE`` is set (``ROS_STATIC_PEERS`` works
@@ -51,41 +57,46 @@ from pathlib import Path
 
 PACKAGE = 'ridecomfort_ros'
 PROFILE_NAME = 'fastdds_loopback.xml'
+#: the same without shared memory (RIDECOMFORT_DDS=loopback-udp)
+UDP_PROFILE_NAME = 'fastdds_loopback_udp.xml'
 # Fast DDS 2.x reads the first, 3.x (ROS 2 Kilted on) the second; both are set.
 PROFILE_ENV_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
 SWITCH_ENV_VAR = 'RIDECOMFORT_DDS'
-LOOPBACK, NETWORK = 'loopback', 'network'
-MODES = (LOOPBACK, NETWORK)
+LOOPBACK, LOOPBACK_UDP, NETWORK = 'loopback', 'loopback-udp', 'network'
+MODES = (LOOPBACK, LOOPBACK_UDP, NETWORK)
+PROFILES = {LOOPBACK: PROFILE_NAME, LOOPBACK_UDP: UDP_PROFILE_NAME}
 RANGE_ENV_VAR = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 # The ranges under which rmw_fastrtps leaves the profile's transports alone.
 KEPT_RANGES = ('OFF', 'SYSTEM_DEFAULT')
 
 
-def loopback_profile_path() -> Path:
-    """The loopback profile: the package's data file, else the installed ament share copy."""
-    packaged = Path(__file__).resolve().parent / 'data' / PROFILE_NAME
+def loopback_profile_path(name: str = PROFILE_NAME) -> Path:
+    """A loopback profile (``name``: the default one, or :data:`UDP_PROFILE_NAME`): the
+    package's data file, else the installed ament share copy."""
+    packaged = Path(__file__).resolve().parent / 'data' / name
     if packaged.is_file():
         return packaged
     from ament_index_python.packages import get_package_share_directory
-    return Path(get_package_share_directory(PACKAGE)) / PROFILE_NAME
+    return Path(get_package_share_directory(PACKAGE)) / name
 
 
 def _is_loopback_profile(path: str) -> bool:
-    """True for this package's profile (a child inheriting a parent's configuration)."""
-    if Path(path).name != PROFILE_NAME:
+    """True for one of this package's profiles (a child inheriting a parent's configuration)."""
+    name = Path(path).name
+    if name not in PROFILES.values():
         return False
     try:
-        return Path(path).resolve() == loopback_profile_path().resolve() or \
-            Path(path).read_bytes() == loopback_profile_path().read_bytes()
+        return Path(path).resolve() == loopback_profile_path(name).resolve() or \
+            Path(path).read_bytes() == loopback_profile_path(name).read_bytes()
     except OSError:
         return False
 
 
 def transport_mode(environ: MutableMapping[str, str] = os.environ) -> str:
-    """``loopback`` or ``network``, from ``RIDECOMFORT_DDS`` (default loopback)."""
+    """``loopback``, ``loopback-udp`` or ``network``, from ``RIDECOMFORT_DDS`` (default loopback)."""
     mode = environ.get(SWITCH_ENV_VAR, '').strip().lower() or LOOPBACK
     if mode not in MODES:
-        raise ValueError(f'{SWITCH_ENV_VAR} must be {" or ".join(MODES)}, '
+        raise ValueError(f'{SWITCH_ENV_VAR} must be {", ".join(MODES[:-1])} or {MODES[-1]}, '
                          f'not {environ[SWITCH_ENV_VAR]!r}')
     return mode
 
@@ -114,7 +125,7 @@ def configure_transport(environ: MutableMapping[str, str] = os.environ) -> str |
     if user_profile is not None and not ours:
         environ.setdefault(RANGE_ENV_VAR, 'LOCALHOST')
         return user_profile
-    profile = str(loopback_profile_path())
+    profile = str(loopback_profile_path(PROFILES[mode]))
     for key in PROFILE_ENV_VARS:
         environ[key] = profile
     if environ.get(RANGE_ENV_VAR, '').strip().upper() not in KEPT_RANGES:

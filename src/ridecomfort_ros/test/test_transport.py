@@ -111,7 +111,7 @@ def test_another_rmw_gets_localhost_discovery_only():
 
 
 def test_an_unknown_switch_value_is_an_error():
-    with pytest.raises(ValueError, match='RIDECOMFORT_DDS must be loopback or network'):
+    with pytest.raises(ValueError, match='RIDECOMFORT_DDS must be loopback, loopback-udp or network'):
         configure_transport({SWITCH_ENV_VAR: 'lan'})
 
 
@@ -133,6 +133,27 @@ def test_the_profile_says_loopback_shm_and_no_builtin_transports():
     for name in ('metatrafficUnicastLocatorList', 'initialPeersList'):
         assert [a.text for a in builtin.find(f'{ns}{name}').iter(f'{ns}address')] == [LOOPBACK]
     assert builtin.find(f'{ns}metatrafficMulticastLocatorList') is None
+
+
+def test_loopback_udp_is_the_same_profile_without_shared_memory():
+    """RIDECOMFORT_DDS=loopback-udp (a process that may be killed): UDPv4 on 127.0.0.1 only, no
+    SHM descriptor, no built-in transports, the same unicast discovery; a child inheriting it
+    keeps it."""
+    env = {'RIDECOMFORT_DDS': 'loopback-udp'}
+    chosen = configure_transport(env)
+    assert Path(chosen).name == 'fastdds_loopback_udp.xml' and Path(chosen).is_file()
+    assert env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SYSTEM_DEFAULT'
+    assert configure_transport(dict(env)) == chosen
+    ns = FASTDDS_NS
+    root = ET.parse(chosen).getroot()
+    descriptors = list(root.iter(f'{ns}transport_descriptor'))
+    assert [d.findtext(f'{ns}type') for d in descriptors] == ['UDPv4']
+    assert [i.get('name') for i in descriptors[0].iter(f'{ns}interface')] == [LOOPBACK]
+    rtps = root.find(f'.//{ns}participant/{ns}rtps')
+    assert rtps.findtext(f'{ns}useBuiltinTransports') == 'false'
+    assert [t.text for t in rtps.find(f'{ns}userTransports')] == [descriptors[0].findtext(f'{ns}transport_id')]
+    for name in ('metatrafficUnicastLocatorList', 'initialPeersList'):
+        assert [a.text for a in rtps.find(f'{ns}builtin/{ns}{name}').iter(f'{ns}address')] == [LOOPBACK]
 
 
 # ---------------------------------------------------------------- sockets of a running node
