@@ -151,7 +151,8 @@ def test_an_error_in_a_callback_is_not_swallowed(children):
 @pytest.mark.parametrize('case, line', [
     ('refuse', 'runtime_child: error: the road file is empty'),
     ('wrong_type', 'runtime_child: error: gain: 40 is an integer; write 40.0 (a double parameter)'),
-    ('unknown_dds', "runtime_child: error: RIDECOMFORT_DDS must be loopback, loopback-udp or network, not 'carrier-pigeon'"),
+    ('unknown_dds', 'runtime_child: error: RIDECOMFORT_DDS must be loopback, loopback-udp or network, '
+                    "not 'carrier-pigeon'"),
 ])
 def test_a_users_error_at_start_up_is_one_line_and_status_2(children, case, line):
     child = children[case]
