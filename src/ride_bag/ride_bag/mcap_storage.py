@@ -124,6 +124,21 @@ class McapStorage(Storage):
 
         return merge_by_time(plan, lambda r: r.start_ns, items)
 
+    def chunks_in_file_order(self, selection):
+        """Every readable chunk of the selected topics in file order, as a list of
+        ``(topic, log_time, publish_time, data)`` in record order (damaged ones reported and
+        skipped): what ``bag repair`` copies, file by file."""
+        cmap = self._channels(selection)
+        for ref in self.file.chunks:
+            buf = self._records(ref)
+            if buf is None:
+                continue
+            try:
+                yield [(cmap[cid], log, pub, data) for log, pub, cid, data
+                       in self.file.iter_chunk_messages(ref, buf) if cid in cmap]
+            except ChunkError as e:
+                self.report(f'{e}; its messages are skipped')
+
     def batches(self, selection):
         cmap = self._channels(selection)
         for ref in self._plan(cmap):

@@ -47,7 +47,6 @@ import numpy as np
 from . import imu as imu_mod, joint_state as js_mod, loss as loss_mod, odometry as odom_mod
 from .errors import BagError, CorruptBagError, NotABagError, TopicNotFoundError, UnsupportedBagError
 from .mcap_storage import McapStorage
-from .mcapfile import ChunkError
 from .metadata import BagMetadata
 from .sniff import Sniffed, not_a_bag, sniff
 from .storage import MAX_DECOMPRESSED_BYTES, RawBatch, Storage, batch_of, first_line
@@ -486,17 +485,7 @@ class BagReader:
                 f'{self.path}: bag repair rewrites MCAP recordings; this bag is {", ".join(other)}, '
                 f'which every command here reads as it is (damage included)')
         for i, st in enumerate(self._storages):
-            cmap = st._channels(self._selection_all)
-            for ref in st.file.chunks:
-                buf = st._records(ref)
-                if buf is None:
-                    continue
-                try:
-                    items = [(cmap[cid], log, pub, data) for log, pub, cid, data
-                             in st.file.iter_chunk_messages(ref, buf) if cid in cmap]
-                except ChunkError as e:
-                    self._problem(f'{e}; its messages are skipped')
-                    continue
+            for items in st.chunks_in_file_order(self._selection_all):
                 yield i, items
 
     def info(self) -> dict:
