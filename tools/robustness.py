@@ -59,7 +59,8 @@ ZERO_AXES = tuple(f'axes.{a}.{k}' for a in 'xy' for k in ZERO_SIGNAL)
 #: the linear model's RDL statistics exist for a nonlinear ride only.
 NOT_RECORDED = ('stops_from', 'bump_stop_fraction', 'rebound_stop_fraction', 'stop_fraction', 'stop_events',
                 'max_stop_force_N', 'linear_rdl', 'rdl_rms_linear', 'rdl_min_linear', 'rdl_max_abs_linear',
-                'lift_off_fraction_linear')
+                'lift_off_fraction_linear',
+                'loss')     # bag info: null = not counted (a bag that the ride_bag recorder did not write)
 #: An RDL is a load over the static load: undefined for a static load of zero.
 ZERO_STATIC_LOAD = ('rdl', 'rdl_rms', 'rdl_min', 'rdl_max_abs', 'rdl_3sigma')
 PARSE_ONLY = ('import sys\nfrom ridecomfort.cli import build_parser\n'
@@ -180,6 +181,8 @@ EITHER = {
     ('optimize', '--gd', '0'),                      # documented: 0 = the class's level
     ('optimize', '--check-seed', '0'), ('validate', '--seed', '0'),
     ('optimize', '--check-designs', '0'),           # documented: only the three reported designs
+    ('identify', '--gain-tolerance', '0'),          # an exact calibration of the sensor gains
+    ('view', '--settle', '0'),                      # serve at once, without waiting for the clients
 }
 for flag in ('--kf-bounds', '--kr-bounds', '--cf-bounds', '--cr-bounds'):
     EITHER.add(('optimize', flag, '0,0'))           # documented: [0, 0] = implied by the constraints
