@@ -43,10 +43,11 @@ ROSDEP = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'yaml': 'python3-y
 PIP_ONLY = {'mcap', 'rosbags', 'numba', 'dask', 'distributed', 'pyarrow', 'foxglove', 'launch', 'launch_ros'}
 STDLIB = set(sys.stdlib_module_names)
 #: Modules that load rclpy when imported, by design: the nodes, the runtime's ROS side, and the
-#: graph runner's session and drives (its probe node). The live view imports rclpy only when
-#: it serves a graph, so importing it must not load it.
+#: graph runner's session and drives (its probe node), the live view's ROS source (the view
+#: imports it only when it serves a graph, so importing the view must not load rclpy).
 ROS_MODULES = ('_node', 'ridecomfort_ros.runtime', 'ridecomfort_ros.testing', 'ridecomfort_ros.progress',
-               'ridecomfort_ros.parameters', 'ridecomfort.graph.session', 'ridecomfort.graph.drives')
+               'ridecomfort_ros.parameters', 'ridecomfort.graph.session', 'ridecomfort.graph.drives',
+               'ridecomfort.view.ros_source')
 
 
 def modules(package: str):

@@ -1,5 +1,6 @@
 """``ridecomfort view``: a bag, or the running ROS graph, served to Foxglove over WebSocket on
-this machine (the library is :mod:`ridecomfort.view`)."""
+this machine (the library is :mod:`ridecomfort.view`; its ROS source, which loads rclpy, only
+when the graph is served)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from . import VERBS
 from ..arguments import add_json_option, number, positive
 from ..view import (DEFAULT_BACKLOG, DEFAULT_HOST, DEFAULT_PORT, DEFAULT_SETTLE_S,
                     LEGACY_SUBPROTOCOL, SUBPROTOCOL, ViewServer, layout_path, run_until_signal,
-                    serve_bag, serve_graph)
+                    serve_bag)
 
 
 def _split_list(text: str) -> list[str]:
@@ -62,6 +63,7 @@ def cmd_view(args) -> dict:
                            loop=args.loop, topics=args.topics, start_paused=args.start_paused,
                            settle=args.settle, backlog=args.backlog)
     else:
+        from ..view.ros_source import serve_graph
         server = serve_graph(host=args.host, port=args.port, topics=args.topics,
                              prefixes=args.prefixes, discovery_period=args.discovery_period,
                              backlog=args.backlog)
