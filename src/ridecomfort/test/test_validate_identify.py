@@ -411,7 +411,7 @@ def test_report_section_figures_and_command_line(bags, tmp_path):
     import types
 
     from ridecomfort.commands.report import register
-    from ridecomfort.report import validation as section
+    from ridecomfort.report import drive_validation as section
     from ridecomfort.report.build import canonical_argv
     from ridecomfort.report.compute import command_line
     from ridecomfort.report.document import Document

@@ -20,7 +20,7 @@ from suspension_optimizer.problem import DEFAULT_ALPHA, SETTING_BY_NAME, SWEEP_S
 from . import VERBS
 from ..arguments import (add_json_option, add_road_option, add_vehicle_option, float_list, number, positive,
                          ride_rate, seed, shown, speed_kmh)
-from ..report import validation
+from ..report import drive_validation
 
 #: Speeds of the speed sweep (Table 3, Figure 15) when none are given, km/h.
 DEFAULT_SPEEDS_KMH = SWEEP_SPEEDS_KMH
@@ -86,7 +86,7 @@ def check_inputs(args) -> Path:
     for label, path in args.bags:
         if not os.path.exists(path):
             raise ValueError(f'--bag {path}: no such bag (directory, metadata.yaml or .mcap)')
-    validation.check_inputs(args)
+    drive_validation.check_inputs(args)
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise ValueError(f'--out {out}: exists and is not a directory')
@@ -149,7 +149,7 @@ def register(sub):
     p.add_argument('--bag', action='append', type=bag_spec, metavar='[LABEL=]PATH',
                    help='a recorded drive to add (bag directory, metadata.yaml or .mcap); may be repeated, '
                         'e.g. --bag before=DIR1 --bag after=DIR2')
-    validation.add_options(p)
+    drive_validation.add_options(p)
     p.add_argument('--out', required=True, metavar='DIR', help='output directory (created)')
     grid = SETTING_BY_NAME['grid']
     p.add_argument('--grid', type=number('the grid', minimum=grid.minimum, maximum=grid.maximum, integer=True),

@@ -14,5 +14,7 @@ library functions behind ``ridecomfort modes``, ``road fit``, ``optimize --sensi
 Modules: :mod:`.commands` (the parser and handler; imports nothing heavy), :mod:`.compute`
 (calls the suite, collects the numbers), :mod:`.figures` (matplotlib, imported on use) and
 :mod:`.document` (Markdown and HTML from one list of blocks), beneath them :mod:`.designs` (the
-designs compared, their labels and files) and :mod:`.formatting` (how a number is written).
+designs compared, their labels and files) and :mod:`.formatting` (how a number is written);
+two optional sections with their own hooks: :mod:`.drive_validation` (recorded drives against
+the model) and :mod:`.beyond_linear` (the linear and the nonlinear model on a rough road).
 """

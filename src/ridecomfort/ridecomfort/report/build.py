@@ -41,7 +41,7 @@ def canonical_argv(args) -> list[str]:
         argv.append('--force')
     for label, path in args.bags:
         argv += ['--bag', f'{label}={path}']
-    from .validation import argv as validation_argv
+    from .drive_validation import argv as validation_argv
     return argv + validation_argv(args) + ['--out', str(args.out)]
 
 
@@ -49,7 +49,7 @@ def build_report(args, out: Path) -> dict:
     t0 = time.perf_counter()
     args.argv = canonical_argv(args)
     run = ReportRun(args, out).run()
-    from .nonlinear import compute_nonlinear, draw_nonlinear, section_nonlinear
+    from .beyond_linear import compute_nonlinear, draw_nonlinear, section_nonlinear
     compute_nonlinear(run)
     for name in FIGURE_FILES:
         stale = out / name

@@ -80,7 +80,7 @@ class ReportRun:
         model = load_vehicle_model(args.vehicle, args.node)
         self.vehicle = model.vehicle
         # the paper's sections are the linear model's, whatever the file's vehicle.model (the
-        # nonlinear model has its own section, .nonlinear)
+        # nonlinear model has its own section, .beyond_linear)
         self.model_argv = [] if model.model == 'linear' else ['--model', 'linear']
         self.vehicle_file = ' + '.join(self.vehicle_paths) if self.vehicle_paths else \
             'the built-in default (config/emorv.yaml)'
@@ -103,7 +103,7 @@ class ReportRun:
             self.bags()
         if getattr(self.args, 'validate_bags', None):
             self.progress('validation against recorded drives')
-            from .validation import compute as validation
+            from .drive_validation import compute as validation
             validation(self)
         self.progress('vehicle and modes')
         self.modes()

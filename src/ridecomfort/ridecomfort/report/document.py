@@ -181,7 +181,7 @@ def build_document(run, made: dict) -> Document:
     section_speed(d, run, made)
     section_road_vs_seat(d, run, made)
     section_bags(d, run, made)
-    from .validation import section as section_validation
+    from .drive_validation import section as section_validation
     section_validation(d, run, made)
     section_method(d, run)
     return d

@@ -85,7 +85,7 @@ class Figures:
             self.road_vs_seat(zoom=True)
             if self.arrays.get('bags'):
                 self.bag_histories()
-            from .validation import draw as validation
+            from .drive_validation import draw as validation
             validation(self)
         return self.made
 

@@ -132,78 +132,86 @@ def draw(figures):
     if not data:
         return
     drives = data['drives']
-    channels = [c for c in CHANNEL_LABELS if any(c in d['channels'] for d in drives)]
-    for channel in channels:
-        shown = [d for d in drives if channel in d['channels']][:MAX_PANELS]
-        fig = figures.new(4.2 * len(shown) + 1.0, 4.6)
-        axes = fig.subplots(1, len(shown), squeeze=False)[0]
-        for ax, d in zip(axes, shown):
-            c = d['channels'][channel]
-            psd = c['psd']
-            for key, style, label in (
-                ('test', '-', 'test (measured)'),
-                ('mr', '-', 'model, measured road (MR)'),
-                ('sr', '--', 'model, ISO road (SR)'),
-            ):
-                if psd.get(key) is None:
-                    continue
-                aw = c[key]['aw']
-                err = '' if key == 'test' else f', {100 * c[key]["aw_error"]:+.1f} %'
-                ax.plot(
-                    psd['freq_hz'],
-                    psd[key],
-                    style,
-                    color=COLORS[key],
-                    linewidth=1.8 if key == 'test' else 1.4,
-                    label=f'{label}: a_w {aw:.3f}{err}',
-                )
-            ax.set_xscale('log')
-            ax.set_yscale('log')
-            ax.set_xlim(data['band_hz'][0], data['band_hz'][1])
-            ax.grid(True, which='minor', alpha=0.12)
-            ax.set_xlabel('frequency f [Hz]')
-            ax.set_title(f'{Path(os.path.normpath(d["bag"])).name}, {d["speed_kmh"]:.3g} km/h')
-            ax.legend(loc='lower left', fontsize=8)
-        axes[0].set_ylabel('acceleration PSD [(m/s²)²/Hz]')
-        fig.suptitle(f'Validation, {CHANNEL_LABELS[channel]}: test against the model (Welch PSD)')
-        figures.save(
-            fig,
-            f'validation_{channel}',
-            f'{FIGURE_PREFIX}psd_{channel}.png',
-            f'PSD of the {CHANNEL_LABELS[channel]} acceleration: the recorded drive (test) '
-            'against the model '
-            'over the measured road (MR) and over an ISO 8608 road of its class (SR); a_w (W_k) '
-            'and its '
-            f'error in the legend.',
-        )
-    table = data['speed_table']
-    if table['speeds_kmh']:
-        fig = figures.new(8.5, 5.0)
-        ax = fig.add_subplot()
-        v = table['speeds_kmh']
-        for key, style, marker, label in (
-            ('test', 'none', 'o', 'test (measured)'),
-            ('mr', '-', 's', 'model, measured road (MR)'),
-            ('sr', '--', '^', 'model, ISO road (SR)'),
+    for channel in [c for c in CHANNEL_LABELS if any(c in d['channels'] for d in drives)]:
+        _draw_psd(figures, data, channel)
+    if data['speed_table']['speeds_kmh']:
+        _draw_speed(figures, data['speed_table'])
+
+
+def _draw_psd(figures, data, channel: str) -> None:
+    """The PSD overlay of one channel: test, MR and SR, a panel per drive."""
+    shown = [d for d in data['drives'] if channel in d['channels']][:MAX_PANELS]
+    fig = figures.new(4.2 * len(shown) + 1.0, 4.6)
+    axes = fig.subplots(1, len(shown), squeeze=False)[0]
+    for ax, d in zip(axes, shown):
+        c = d['channels'][channel]
+        psd = c['psd']
+        for key, style, label in (
+            ('test', '-', 'test (measured)'),
+            ('mr', '-', 'model, measured road (MR)'),
+            ('sr', '--', 'model, ISO road (SR)'),
         ):
-            y = [math.nan if x is None else x for x in table[key]]
+            if psd.get(key) is None:
+                continue
+            aw = c[key]['aw']
+            err = '' if key == 'test' else f', {100 * c[key]["aw_error"]:+.1f} %'
             ax.plot(
-                v, y, linestyle=style, marker=marker, color=COLORS[key], markersize=7, label=label
+                psd['freq_hz'],
+                psd[key],
+                style,
+                color=COLORS[key],
+                linewidth=1.8 if key == 'test' else 1.4,
+                label=f'{label}: a_w {aw:.3f}{err}',
             )
-        ax.set_xlabel('speed [km/h]')
-        ax.set_ylabel('seat a_w (W_k) [m/s²]')
-        ax.set_ylim(bottom=0)
-        ax.set_xlim(0, max(v) * 1.1)
-        ax.legend(loc='lower right')
-        ax.set_title('Seat a_w against speed: test, MR and SR (paper Fig. 15 b)')
-        figures.save(
-            fig,
-            'validation_speed',
-            f'{FIGURE_PREFIX}speed.png',
-            'Seat a_w against speed of the recorded drives (test) and of the model over the '
-            'measured road '
-            '(MR) and an ISO 8608 road of its class (SR) (paper Fig. 15 b).',
+        ax.set_xscale('log')
+        ax.set_yscale('log')
+        ax.set_xlim(data['band_hz'][0], data['band_hz'][1])
+        ax.grid(True, which='minor', alpha=0.12)
+        ax.set_xlabel('frequency f [Hz]')
+        ax.set_title(f'{Path(os.path.normpath(d["bag"])).name}, {d["speed_kmh"]:.3g} km/h')
+        ax.legend(loc='lower left', fontsize=8)
+    axes[0].set_ylabel('acceleration PSD [(m/s²)²/Hz]')
+    fig.suptitle(f'Validation, {CHANNEL_LABELS[channel]}: test against the model (Welch PSD)')
+    figures.save(
+        fig,
+        f'validation_{channel}',
+        f'{FIGURE_PREFIX}psd_{channel}.png',
+        f'PSD of the {CHANNEL_LABELS[channel]} acceleration: the recorded drive (test) '
+        'against the model '
+        'over the measured road (MR) and over an ISO 8608 road of its class (SR); a_w (W_k) '
+        'and its '
+        f'error in the legend.',
+    )
+
+
+def _draw_speed(figures, table) -> None:
+    """Seat a_w against speed: test, MR and SR (the paper's Figure 15 b)."""
+    fig = figures.new(8.5, 5.0)
+    ax = fig.add_subplot()
+    v = table['speeds_kmh']
+    for key, style, marker, label in (
+        ('test', 'none', 'o', 'test (measured)'),
+        ('mr', '-', 's', 'model, measured road (MR)'),
+        ('sr', '--', '^', 'model, ISO road (SR)'),
+    ):
+        y = [math.nan if x is None else x for x in table[key]]
+        ax.plot(
+            v, y, linestyle=style, marker=marker, color=COLORS[key], markersize=7, label=label
         )
+    ax.set_xlabel('speed [km/h]')
+    ax.set_ylabel('seat a_w (W_k) [m/s²]')
+    ax.set_ylim(bottom=0)
+    ax.set_xlim(0, max(v) * 1.1)
+    ax.legend(loc='lower right')
+    ax.set_title('Seat a_w against speed: test, MR and SR (paper Fig. 15 b)')
+    figures.save(
+        fig,
+        'validation_speed',
+        f'{FIGURE_PREFIX}speed.png',
+        'Seat a_w against speed of the recorded drives (test) and of the model over the '
+        'measured road '
+        '(MR) and an ISO 8608 road of its class (SR) (paper Fig. 15 b).',
+    )
 
 
 def _runs(runs) -> str:
@@ -234,24 +242,7 @@ def section(d, run, made):
         f'{data["band_hz"][0]:g}–{data["band_hz"][1]:g} Hz; bands beyond '
         f'±{data["tolerance_db"]:g} dB are listed.'
     )
-    rows = []
-    for drive in data['drives']:
-        name = Path(os.path.normpath(drive['bag'])).name
-        for channel, c in drive['channels'].items():
-            row = [
-                name,
-                f'{drive["speed_kmh"]:.3g}',
-                CHANNEL_LABELS[channel],
-                fmt(c['test']['aw'], '.4f'),
-            ]
-            for key in ('mr', 'sr'):
-                m = c[key]
-                row += (
-                    ['–', '–']
-                    if m is None
-                    else [fmt(m['aw'], '.4f'), f'{100 * m["aw_error"]:+.1f} %']
-                )
-            rows.append(row)
+    rows = _aw_rows(data)
     d.table(
         'validation',
         'a_w (W_k) of the recorded drives against the model',
@@ -277,6 +268,45 @@ def section(d, run, made):
             for v, t, m, r in zip(s['speeds_kmh'], s['test'], s['mr'], s['sr'])
         ],
     )
+    notes = _band_notes(data)
+    if notes:
+        d.p('Bands where the model over- or under-predicts the test:')
+        d.ul(notes)
+    for w in data['warnings']:
+        d.p(f'Warning: {w}')
+    for key in [k for k in made if k.startswith('validation_') and k != 'validation_speed'] + [
+        'validation_speed'
+    ]:
+        d.figure(made, key)
+    d.p('Reproduce with:')
+    d.code(run.data['commands']['validate'])
+
+
+def _aw_rows(data) -> list[list[str]]:
+    """The a_w table: a row per drive and channel (test, MR and SR with their errors)."""
+    rows = []
+    for drive in data['drives']:
+        name = Path(os.path.normpath(drive['bag'])).name
+        for channel, c in drive['channels'].items():
+            row = [
+                name,
+                f'{drive["speed_kmh"]:.3g}',
+                CHANNEL_LABELS[channel],
+                fmt(c['test']['aw'], '.4f'),
+            ]
+            for key in ('mr', 'sr'):
+                m = c[key]
+                row += (
+                    ['–', '–']
+                    if m is None
+                    else [fmt(m['aw'], '.4f'), f'{100 * m["aw_error"]:+.1f} %']
+                )
+            rows.append(row)
+    return rows
+
+
+def _band_notes(data) -> list[str]:
+    """Per drive, channel and road: the bands where the model over- or under-predicts."""
     notes = []
     for drive in data['drives']:
         for channel, c in drive['channels'].items():
@@ -294,14 +324,4 @@ def section(d, run, made):
                         f'{Path(os.path.normpath(drive["bag"])).name}, {CHANNEL_LABELS[channel]}, '
                         f'{key.upper()} predicts {text}'
                     )
-    if notes:
-        d.p('Bands where the model over- or under-predicts the test:')
-        d.ul(notes)
-    for w in data['warnings']:
-        d.p(f'Warning: {w}')
-    for key in [k for k in made if k.startswith('validation_') and k != 'validation_speed'] + [
-        'validation_speed'
-    ]:
-        d.figure(made, key)
-    d.p('Reproduce with:')
-    d.code(run.data['commands']['validate'])
+    return notes
