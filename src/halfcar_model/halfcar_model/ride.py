@@ -21,6 +21,7 @@ import dataclasses
 import math
 from typing import TYPE_CHECKING
 
+from ride_common.argument_error import ArgumentError
 from ride_common.units import to_kmh
 from road_profile.roads import DEFAULT_SEED, Road, RoadSource, synthetic_road
 from road_profile.wheel_inputs import TransportDelay, delay_samples, front_wheel_input
@@ -54,13 +55,9 @@ class Drive:
         return hasattr(self.ride, 'events')
 
 
-class RideArgumentError(ValueError):
+class RideArgumentError(ArgumentError):
     """A ride its arguments cannot make. ``arguments``: the names of the arguments the message
     names (``duration_s``); a command line shows its own flags for them instead."""
-
-    def __init__(self, message: str, arguments=()):
-        super().__init__(message)
-        self.arguments = tuple(arguments)
 
 
 def ride_samples(duration_s: float, fs: float) -> int:

@@ -12,7 +12,7 @@ a verb that is not built in, or for the list of all verbs (``--help``).
 
 Errors in the user's input (``ValueError``, ``OSError``) print one line and exit with status 2;
 where a library error names its own arguments (an ``arguments`` attribute, e.g.
-:class:`halfcar_model.ride.RideArgumentError`), the line names the verb's flags for them instead;
+:class:`ride_common.argument_error.ArgumentError`), the line names the verb's flags for them instead;
 set ``RIDECOMFORT_DEBUG=1`` to see the traceback instead. Warnings of the numerical libraries
 never reach the terminal beside such a line (they are turned into the one-line error or dropped).
 """
@@ -71,8 +71,8 @@ def with_flags(message: str, arguments, flags: dict) -> str:
     (``flags``: destination -> flag; an argument the verb has no flag for stays as it is)."""
     import re
     for name in arguments:
-        if name in flags:
-            message = re.sub(rf'\b{re.escape(name)}\b', flags[name], message)
+        if name in flags:      # the word itself, not part of a path, a file name or a flag
+            message = re.sub(rf'(?<![\w/.-]){re.escape(name)}(?![\w/-])', flags[name], message)
     return message
 
 

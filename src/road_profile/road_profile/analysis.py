@@ -6,6 +6,8 @@ is the ``road fit`` JSON.
 
 from __future__ import annotations
 
+from ride_common.argument_error import ArgumentError
+
 from .fit import fit_profile
 from .iso8608 import CLASSIFICATION_BAND
 from .measured import ProcessedProfile, implausibility, load_measured_road
@@ -26,7 +28,7 @@ def analyze_road(road: ProcessedProfile, band=CLASSIFICATION_BAND, bands: str = 
     why = implausibility(road, fit.fit.gd_n0_w2 if fit else None)
     if why:
         if not force:
-            raise ValueError(why + '; --force to go on')
+            raise ArgumentError(why + '; force to go on', ('force',))
         warnings.append(why)
     if fit:
         result = fit.as_dict()
