@@ -27,6 +27,7 @@ import math
 
 import numpy as np
 from ride_bag import BagReader, TopicNotFoundError
+from ride_common.argument_error import ArgumentError
 from ride_common.constants import AXLES, GRAVITY
 from ridecomfort_ros import contract
 
@@ -89,6 +90,10 @@ class BagRide:
     tire_load: dict | None = None       # axle -> total tyre load series, N
 
 
+class _ImuTopicNotFoundError(TopicNotFoundError, ArgumentError):
+    """No Imu topic given and none to take by default; names the ``imu_topic`` argument."""
+
+
 def imu_topic_of(bag: BagReader, topic: str | None) -> str:
     """The Imu topic to evaluate: the given one, else the suite's, else the only Imu topic."""
     if topic:
@@ -101,8 +106,9 @@ def imu_topic_of(bag: BagReader, topic: str | None) -> str:
     found = imu_topics(bag)
     if len(found) == 1:
         return found[0]
-    raise TopicNotFoundError(f'the bag has {len(found) or "no"} sensor_msgs/msg/Imu topics'
-                             + (f' ({", ".join(found)}): choose one with --imu-topic' if found else ''))
+    raise _ImuTopicNotFoundError(f'the bag has {len(found) or "no"} sensor_msgs/msg/Imu topics'
+                                 + (f' ({", ".join(found)}): choose one with imu_topic' if found else ''),
+                                 ('imu_topic',))
 
 
 def imu_topics(bag: BagReader) -> list[str]:
@@ -119,7 +125,8 @@ def stamps_of(stamp_ns, log_time_ns, timing: str = 'auto', what: str = 'the topi
         return log_time_ns, 'log_time', notes
     if not np.any(stamp_ns):
         if timing == 'header':
-            raise ValueError(f'{what}: the messages have no header stamps (all zero): use --timing log')
+            raise ArgumentError(f'{what}: the messages have no header stamps (all zero): use timing log',
+                                ('timing',))
         return log_time_ns, 'log_time', notes
     distinct = np.unique(stamp_ns).size
     if timing == 'auto' and distinct < 0.5 * stamp_ns.size:
@@ -153,8 +160,9 @@ def seat_record(bag: BagReader, topic: str, options: SeatOptions = SeatOptions()
         yaw = (options.mounting_rpy or (0.0, 0.0, 0.0))[2]
         levelled, invalid = level_by_orientation(acc, imu.orientation, imu.orientation_covariance[:, 0], yaw)
         if invalid == len(acc):
-            raise ValueError(f'{what}: --use-orientation, but no message carries an orientation (orientation_'
-                             'covariance[0] = -1 or a quaternion not of unit length): use --vertical auto')
+            raise ArgumentError(f'{what}: use_orientation, but no message carries an orientation (orientation_'
+                                'covariance[0] = -1 or a quaternion not of unit length): use vertical auto',
+                                ('use_orientation', 'vertical'))
         if invalid:
             notes.append(f'{what}: {invalid} of {len(acc)} messages carry no valid orientation: left unlevelled')
     vertical = find_vertical(acc[good], options.vertical, options.mounting_rpy,

@@ -24,6 +24,8 @@ import warnings
 
 import numpy as np
 
+from ride_common.argument_error import ArgumentError
+
 from .recording import RESTART_THRESHOLD_S, condition
 
 TIME_COLUMN = 'time_s'
@@ -302,8 +304,8 @@ def read_csv(path, columns: list[str] | None = None, *, time: str | None = None,
             notes.append(f'{path}: the time column {tcol} names no unit; its steps (median {median:.6g}) make '
                          f'{1.0 / (median * TIME_UNITS[unit]):.4g} Hz in {unit}: read as {unit} (--time-unit says)')
         elif unit not in TIME_UNITS:
-            raise ValueError(f'{path}:{line}: the time column {tcol} is in {unit!r}, not a time unit '
-                             f'({", ".join(TIME_UNITS)}); give --time-unit')
+            raise ArgumentError(f'{path}:{line}: the time column {tcol} is in {unit!r}, not a time unit '
+                                f'({", ".join(TIME_UNITS)}); give time_unit', ('time_unit',))
         t0_raw = raw[0]
         t = (raw - t0_raw) * TIME_UNITS[unit]
     values = np.column_stack([data[:, names.index(c)] for c in wanted])

@@ -307,22 +307,36 @@ def add_envelope_option(p: argparse.ArgumentParser):
                    help='tyre enveloping: moving average of the road over this length, e.g. 0.25 (default off)')
 
 
+#: The optimiser settings' options (:data:`suspension_optimizer.problem.SETTINGS`): setting name
+#: -> (flag, metavar). ``road_class`` has none: ``--road iso:CLASS`` gives it.
+SETTING_OPTIONS = {
+    'speed_kmh': ('--speed-kmh', 'V'), 'road_gd_n0': ('--gd', 'M3'), 'road_w': ('--w', 'W'),
+    'alpha': ('--alpha', 'A'), 'grid': ('--grid', 'N'), 'frequency_range_hz': ('--frequency-range', 'LO,HI'),
+    'damping_ratio_range': ('--damping-ratio-range', 'LO,HI'), 'allowable_travel_m': ('--travel', 'M'),
+    'max_rdl_3sigma': ('--rdl-3sigma', 'R'), 'front_stiffness_bounds': ('--kf-bounds', 'LO,HI'),
+    'rear_stiffness_bounds': ('--kr-bounds', 'LO,HI'), 'front_damping_bounds': ('--cf-bounds', 'LO,HI'),
+    'rear_damping_bounds': ('--cr-bounds', 'LO,HI'), 'band_hz': ('--band', 'LO,HI'), 'lines': ('--lines', 'N'),
+    'weighting': ('--weighting', None),
+}
+
+
 def add_setting_options(p: argparse.ArgumentParser, settings, skip=()):
     """The CLI options of a settings table (:data:`suspension_optimizer.problem.SETTINGS`): each
-    row with a ``flag``, parsed and checked by the row itself."""
+    row with an entry in :data:`SETTING_OPTIONS`, parsed and checked by the row itself."""
     for s in settings:
-        if not s.flag or s.name in skip:
+        if s.name not in SETTING_OPTIONS or s.name in skip:
             continue
+        flag, metavar = SETTING_OPTIONS[s.name]
         unit = f' [{s.unit}]' if s.unit else ''
         default = s.default if s.kind != 'bounds' else None
         shown = ','.join(f'{v:g}' for v in default) if isinstance(default, tuple) else default
-        kwargs = dict(dest=s.name, metavar=s.metavar, default=argparse.SUPPRESS,
+        kwargs = dict(dest=s.name, metavar=metavar, default=argparse.SUPPRESS,
                       help=f'{s.description}{unit}' + (f' (default {shown})' if shown is not None else ''))
         if s.kind == 'choice':
             kwargs['choices'] = s.choices
         else:
             kwargs['type'] = _setting_type(s)
-        p.add_argument(s.flag, **kwargs)
+        p.add_argument(flag, **kwargs)
 
 
 def _setting_type(setting):

@@ -72,7 +72,7 @@ def with_flags(message: str, arguments, flags: dict) -> str:
     import re
     for name in arguments:
         if name in flags:      # the word itself, not part of a path, a file name or a flag
-            message = re.sub(rf'(?<![\w/.-]){re.escape(name)}(?![\w/-])', flags[name], message)
+            message = re.sub(rf'(?<![\w/.-]){re.escape(name)}(?![\w/-]|\.\w)', flags[name], message)
     return message
 
 

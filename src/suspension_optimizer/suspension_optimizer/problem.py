@@ -59,7 +59,7 @@ class Setting:
     """One optimiser setting: default (its type is the setting's), unit, meaning and what a
     value must satisfy. ``kind``: 'number' (``minimum``..``maximum``, finite), 'integer',
     'choice' (one of ``choices``), 'pair' ([low, high] within ``minimum``..``maximum``) or
-    'bounds' (a pair, or [] / [0, 0] for none). ``flag`` is its CLI option."""
+    'bounds' (a pair, or [] / [0, 0] for none)."""
 
     name: str
     default: Any
@@ -70,8 +70,6 @@ class Setting:
     maximum: float = math.inf
     strict_minimum: bool = False
     choices: tuple = ()
-    flag: str | None = None
-    metavar: str | None = None
 
     def why_invalid(self, value) -> str | None:
         """Why ``value`` is not admissible, or None."""
@@ -121,42 +119,36 @@ class Setting:
 #: Every setting of the problem, in the order the CLI lists them.
 SETTINGS: tuple[Setting, ...] = (
     Setting('speed_kmh', 30.0, 'km/h', 'operating speed', minimum=0.0, strict_minimum=True,
-            maximum=MAX_SPEED_KMH, flag='--speed-kmh', metavar='V'),
+            maximum=MAX_SPEED_KMH),
     Setting('road_class', 'C', '', 'ISO 8608 road class A-H', kind='choice', choices=tuple(ROAD_CLASSES)),
     Setting('road_gd_n0', 0.0, 'm^3', 'explicit road G_d(n0) at n0 = 0.1 cycles/m; > 0 overrides road_class '
-            '(0 = use the class)', minimum=0.0, maximum=1.0, flag='--gd', metavar='M3'),
-    Setting('road_w', 2.0, '', 'road waviness w', minimum=0.0, strict_minimum=True, maximum=10.0,
-            flag='--w', metavar='W'),
+            '(0 = use the class)', minimum=0.0, maximum=1.0),
+    Setting('road_w', 2.0, '', 'road waviness w', minimum=0.0, strict_minimum=True, maximum=10.0),
     Setting('alpha', DEFAULT_ALPHA, '', 'comfort weight alpha in F = alpha aw/aw0 + (1 - alpha)/2 '
-            '(RDL_f/RDL_f0 + RDL_r/RDL_r0)', minimum=0.0, maximum=1.0, flag='--alpha', metavar='A'),
+            '(RDL_f/RDL_f0 + RDL_r/RDL_r0)', minimum=0.0, maximum=1.0),
     Setting('grid', 12, '', 'grid points per design variable (grid^4 designs)', kind='integer', minimum=2,
-            maximum=int(MAX_CANDIDATES ** 0.25), flag='--grid', metavar='N'),
+            maximum=int(MAX_CANDIDATES ** 0.25)),
     Setting('frequency_range_hz', (1.5, 2.0), 'Hz', 'axle natural frequency constraint, [low, high]',
-            kind='pair', minimum=1e-3, maximum=100.0, flag='--frequency-range', metavar='LO,HI'),
+            kind='pair', minimum=1e-3, maximum=100.0),
     Setting('damping_ratio_range', (0.2, 0.4), '', 'axle damping ratio constraint, [low, high]', kind='pair',
-            minimum=0.0, maximum=2.0, flag='--damping-ratio-range', metavar='LO,HI'),
+            minimum=0.0, maximum=2.0),
     Setting('allowable_travel_m', ALLOWABLE_TRAVEL, 'm', 'allowable suspension travel for 3 sigma deflection',
-            minimum=0.0, strict_minimum=True, maximum=1.0, flag='--travel', metavar='M'),
+            minimum=0.0, strict_minimum=True, maximum=1.0),
     Setting('max_rdl_3sigma', 1.0, '', 'bound on 3 sigma relative dynamic load', minimum=0.0,
-            strict_minimum=True, maximum=10.0, flag='--rdl-3sigma', metavar='R'),
+            strict_minimum=True, maximum=10.0),
     Setting('front_stiffness_bounds', None, 'N/m', 'narrow the front stiffness search, [low, high] '
-            '([] or [0, 0] = implied by the frequency range)', kind='bounds', minimum=0.0, maximum=1e9,
-            flag='--kf-bounds', metavar='LO,HI'),
+            '([] or [0, 0] = implied by the frequency range)', kind='bounds', minimum=0.0, maximum=1e9),
     Setting('rear_stiffness_bounds', None, 'N/m', 'narrow the rear stiffness search, [low, high] '
-            '([] or [0, 0] = implied by the frequency range)', kind='bounds', minimum=0.0, maximum=1e9,
-            flag='--kr-bounds', metavar='LO,HI'),
+            '([] or [0, 0] = implied by the frequency range)', kind='bounds', minimum=0.0, maximum=1e9),
     Setting('front_damping_bounds', None, 'N s/m', 'narrow the front damping search, [low, high] '
-            '([] or [0, 0] = implied by the damping-ratio range)', kind='bounds', minimum=0.0, maximum=1e9,
-            flag='--cf-bounds', metavar='LO,HI'),
+            '([] or [0, 0] = implied by the damping-ratio range)', kind='bounds', minimum=0.0, maximum=1e9),
     Setting('rear_damping_bounds', None, 'N s/m', 'narrow the rear damping search, [low, high] '
-            '([] or [0, 0] = implied by the damping-ratio range)', kind='bounds', minimum=0.0, maximum=1e9,
-            flag='--cr-bounds', metavar='LO,HI'),
+            '([] or [0, 0] = implied by the damping-ratio range)', kind='bounds', minimum=0.0, maximum=1e9),
     Setting('band_hz', DEFAULT_BAND, 'Hz', 'response band, [low, high]', kind='pair', minimum=1e-3,
-            maximum=1000.0, flag='--band', metavar='LO,HI'),
-    Setting('lines', DEFAULT_LINES, '', 'log-spaced frequency lines', kind='integer', minimum=8, maximum=16384,
-            flag='--lines', metavar='N'),
+            maximum=1000.0),
+    Setting('lines', DEFAULT_LINES, '', 'log-spaced frequency lines', kind='integer', minimum=8, maximum=16384),
     Setting('weighting', 'exact', '', 'seat a_w with the exact W_k or the paper\'s basic method',
-            kind='choice', choices=('exact', 'paper'), flag='--weighting'),
+            kind='choice', choices=('exact', 'paper')),
 )
 SETTING_BY_NAME = {s.name: s for s in SETTINGS}
 DEFAULTS = {s.name: s.default for s in SETTINGS}
