@@ -258,6 +258,13 @@ def stop_force(e: AxleElements, deflection) -> np.ndarray:
     return force
 
 
+def stop_law(elements: NonlinearElements | None):
+    """The stop force of ``elements`` as ``(axle, deflection) -> N`` (:func:`stop_force`; no
+    elements: no stops, 0 N), for the stop contact of a recorded deflection."""
+    elements = elements or NonlinearElements()
+    return lambda axle, deflection: stop_force(elements.axle(axle), deflection)
+
+
 def _looks_numeric(text: str) -> bool:
     try:
         float(text)

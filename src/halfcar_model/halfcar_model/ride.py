@@ -145,3 +145,38 @@ def front_road_input(vehicle: Vehicle, road: Road | RoadSource | str, speed: flo
                                  f'less than the {duration_s:g} s asked for')
     q_front = front_wheel_input(road.distance, road.elevation, speed, fs, n_samples=first + n_ride)
     return road, q_front
+
+
+def column_name(name: str, unit: str) -> str:
+    """A signal's column in a ride file: its name and unit (``seat_accel_m_s2``; relative: bare)."""
+    suffix = {'1': ''}.get(unit, '_' + unit.replace('/', '_').replace('^', ''))
+    return name + suffix
+
+
+def write_drive(out, drive: Drive, file_format: str = 'csv') -> None:
+    """The ride's time series and the road driven into directory ``out`` (the file layout of
+    ``ridecomfort simulate --out``): ``ride.csv`` (or ``ride.npz`` with ``file_format`` 'npz'):
+    time ``t_s``, the wheel inputs ``q_front_m``, ``q_rear_m``, every model output and a nonlinear
+    ride's event signals, the unit in the column name; ``road.csv`` (``distance_m,elevation_m``)."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from road_profile.measured import write_profile
+
+    from .matrices import OUTPUTS
+    out = Path(out)
+    ride = drive.ride
+    out.mkdir(parents=True, exist_ok=True)
+    columns = {'t_s': ride.t, 'q_front_m': ride.q_front, 'q_rear_m': ride.q_rear}
+    columns.update({column_name(name, OUTPUTS[name]): ride.outputs[name] for name in OUTPUTS})
+    if drive.nonlinear:
+        from .nonlinear import EVENT_SIGNALS
+        columns.update({column_name(name, EVENT_SIGNALS[name.split('_', 1)[1]]): signal
+                        for name, signal in ride.events.items()})
+    if file_format == 'npz':
+        np.savez(out / 'ride.npz', fs_hz=ride.fs, **columns)
+    else:
+        np.savetxt(out / 'ride.csv', np.column_stack(list(columns.values())), fmt='%.9e', delimiter=',',
+                   header=','.join(columns), comments='')
+    write_profile(out / 'road.csv', drive.road.distance, drive.road.elevation)

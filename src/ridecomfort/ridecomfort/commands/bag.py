@@ -12,15 +12,14 @@ from ..arguments import (add_cluster_options, add_fleet_options, add_json_option
                          seat_options_from_args)
 
 
-def stop_law(args):
+def stop_law_of(args):
     """The stop force (axle, deflection) -> N of the ``--vehicle`` files' stops (none: 0), or
     None without ``--vehicle`` (the bag does not record the stops)."""
     if not args.vehicle:
         return None
-    from halfcar_model.elements import NonlinearElements, stop_force
+    from halfcar_model.elements import stop_law
     from halfcar_model.vehicle import load_vehicle_model
-    elements = load_vehicle_model(args.vehicle, args.node).elements or NonlinearElements()
-    return lambda axle, deflection: stop_force(elements.axle(axle), deflection)
+    return stop_law(load_vehicle_model(args.vehicle, args.node).elements)
 
 
 def seat_options(args):
@@ -34,7 +33,7 @@ def seat_options(args):
 def cmd_bag_analyze(args) -> dict:
     from comfort_eval.bag_analysis import analyze_bag
     return analyze_bag(args.path, args.imu_topic, args.axis, args.weighting, args.travel,
-                       stop_force=stop_law(args), options=seat_options(args))
+                       stop_force=stop_law_of(args), options=seat_options(args))
 
 
 def render_bag_analysis(r: dict) -> str:

@@ -34,10 +34,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
-from halfcar_model.matrices import OUTPUTS
-from halfcar_model.ride import DEFAULT_ISO_DURATION_S
+from halfcar_model.ride import DEFAULT_ISO_DURATION_S, write_drive
 from ride_common.constants import AXLES
 from road_profile.roads import DEFAULT_SEED
 
@@ -50,31 +47,6 @@ from ..pipelines import simulate_ride
 from .road import METHODS, warn
 
 
-def column_name(name: str, unit: str) -> str:
-    suffix = {'1': ''}.get(unit, '_' + unit.replace('/', '_').replace('^', ''))
-    return name + suffix
-
-
-def write_ride(out: Path, drive, fmt_: str, result):
-    """The time series, the road and the summary into directory ``out``."""
-    from road_profile.measured import write_profile
-    ride = drive.ride
-    out.mkdir(parents=True, exist_ok=True)
-    columns = {'t_s': ride.t, 'q_front_m': ride.q_front, 'q_rear_m': ride.q_rear}
-    columns.update({column_name(name, OUTPUTS[name]): ride.outputs[name] for name in OUTPUTS})
-    if drive.nonlinear:
-        from halfcar_model.nonlinear import EVENT_SIGNALS
-        columns.update({column_name(name, EVENT_SIGNALS[name.split('_', 1)[1]]): signal
-                        for name, signal in ride.events.items()})
-    if fmt_ == 'npz':
-        np.savez(out / 'ride.npz', fs_hz=ride.fs, **columns)
-    else:
-        np.savetxt(out / 'ride.csv', np.column_stack(list(columns.values())), fmt='%.9e', delimiter=',',
-                   header=','.join(columns), comments='')
-    write_profile(out / 'road.csv', drive.road.distance, drive.road.elevation)
-    write_json(out / 'summary.json', result)
-
-
 def cmd_simulate(args) -> dict:
     processing = {'elevation_unit': args.elevation_unit, 'resample_dx': args.resample_dx,
                   'highpass_m': args.highpass_m, 'force': args.force}
@@ -84,7 +56,8 @@ def cmd_simulate(args) -> dict:
     warn('simulate', result.drive.road.warnings)
     if not args.out:
         return result
-    write_ride(Path(args.out), result.drive, args.format, result)
+    write_drive(args.out, result.drive, args.format)
+    write_json(Path(args.out) / 'summary.json', result)
     return {**result.as_dict(), 'out': args.out}
 
 
