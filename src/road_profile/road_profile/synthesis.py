@@ -300,6 +300,13 @@ class SyntheticRoad:
                 'envelope_m': self.envelope_m, 'nominal': self.spectrum.describe(),
                 'warnings': list(self.warnings)}
 
+    def summary(self, iso_class: str | None = None) -> dict:
+        """The ``ridecomfort road generate --json`` keys (but ``out``): the class it was made of
+        (if given), the spectrum, :meth:`describe` and the elevation's RMS ``rms_m``, m."""
+        head = {} if iso_class is None else {'iso_class': iso_class}
+        return {**head, 'Gd_n0': self.spectrum.gd_n0, 'w': self.spectrum.w, 'n0': self.spectrum.n0,
+                **self.describe(), 'rms_m': float(np.std(self.elevation))}
+
 
 def generate(spectrum: RoadSpectrum, length_m: float, dx: float, method: str = 'spectral', band=None,
              seed: int = 0, envelope_m: float | None = None) -> SyntheticRoad:

@@ -30,7 +30,6 @@ def warn(command: str, warnings):
 
 
 def cmd_generate(args) -> dict:
-    import numpy as np
     from road_profile.measured import write_profile
     from road_profile.synthesis import generate
     w = 2.0 if args.w is None else args.w
@@ -46,13 +45,7 @@ def cmd_generate(args) -> dict:
                     envelope_m=args.envelope_m)
     write_profile(args.out, road.distance, road.elevation)
     warn('road generate', road.warnings)
-    result = {'out': args.out}
-    if name is not None:
-        result['iso_class'] = name
-    result.update({'Gd_n0': spectrum.gd_n0, 'w': spectrum.w, 'n0': spectrum.n0})
-    result.update(road.describe())
-    result['rms_m'] = float(np.std(road.elevation))
-    return result
+    return {'out': args.out, **road.summary(name)}
 
 
 def render_generate(result) -> str:
