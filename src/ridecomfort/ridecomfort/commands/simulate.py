@@ -1,33 +1,12 @@
 """``ridecomfort simulate``: the time-domain ride of the half-car over a road.
 
-The road is ``--road iso:C`` (any class A-H) or ``--road FILE`` (a profile file, see
-``ridecomfort road fit``):
-
-* ``iso:C``: a synthetic road of the class (w = 2), made with ``--method`` (default spectral)
-  from ``--seed`` (default 0) at spacing v / fs, one road sample per time step, over the default
-  band of :mod:`road_profile.synthesis` (0.011 cycles/m up to what that spacing carries). It is
-  as long as the ride (default 60 s) plus the wheelbase, so both wheels are on it from t = 0;
-* ``FILE``: the profile de-averaged and detrended (resampled, high-passed if asked) as ISO 8608
-  describes, read under the front wheel by linear interpolation; the ride covers the whole road
-  (minus the wheelbase) unless ``--duration-s`` asks for less.
-
-Both are reported under ``road`` with their ISO 8608 fit. RMS and max (= max |x|) are over the
-whole ride from t = 0 (the ride starts at rest in static equilibrium on the road). The work is
-:func:`halfcar_model.ride.drive` and :func:`comfort_eval.assess.assess_ride`.
-
-``--out DIR`` writes ``DIR/ride.csv`` (or ``ride.npz`` with ``--format npz``): time ``t_s``, the
-wheel inputs ``q_front_m``, ``q_rear_m`` and every model output, the unit in the column name
-(``seat_accel_m_s2``, ``front_deflection_m``, ``front_tire_load_N``, ``front_rdl`` relative);
-``DIR/road.csv``, the road driven (``distance_m,elevation_m``); and ``DIR/summary.json``, the
-result printed with ``--json``.
-
-The model is the vehicle file's (``vehicle.model``) unless ``--model linear|nonlinear`` says;
-the nonlinear model of a file without elements has tyres that cannot pull. ``safety`` reports
-per axle the lift-off fraction and events, the minimum tyre load, stop contact and the peak
-stop force, and the RDL next to the linear model's over the same road
-(:func:`ridecomfort.pipelines.ride_safety`); a nonlinear ride's ``--out`` adds the event
-signals (``front_tire_force_N`` = total tyre load, ``front_stop_force_N``,
-``front_suspension_force_N``, ``front_tire_contact``, ...).
+``--road iso:C`` is a synthetic road of the class (w = 2) from ``--seed`` at spacing v / fs, as
+long as the ride plus the wheelbase; ``--road FILE`` a profile processed as ISO 8608 describes,
+ridden whole unless ``--duration-s`` asks for less. RMS and max |x| are over the whole ride from
+rest in static equilibrium. The model is the vehicle file's unless ``--model`` says. The work is
+:func:`ridecomfort.pipelines.simulate_ride` (:func:`halfcar_model.ride.drive`, the seat's and
+the axles' evaluation, the ride safety); ``--out DIR`` is :func:`halfcar_model.ride.write_drive`
+plus ``DIR/summary.json``, the result printed with ``--json``.
 """
 
 from __future__ import annotations
