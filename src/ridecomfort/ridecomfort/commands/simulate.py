@@ -1,43 +1,19 @@
 """``ridecomfort simulate``: the time-domain ride of the half-car over a road.
 
-The road is ``--road iso:C`` (any class A-H) or ``--road FILE`` (a profile file, see
-``ridecomfort road fit``):
-
-* ``iso:C``: a synthetic road of the class (w = 2), made with ``--method`` (default spectral)
-  from ``--seed`` (default 0) at spacing v / fs, one road sample per time step, over the default
-  band of :mod:`road_profile.synthesis` (0.011 cycles/m up to what that spacing carries). It is
-  as long as the ride (default 60 s) plus the wheelbase, so both wheels are on it from t = 0;
-* ``FILE``: the profile de-averaged and detrended (resampled, high-passed if asked) as ISO 8608
-  describes, read under the front wheel by linear interpolation; the ride covers the whole road
-  (minus the wheelbase) unless ``--duration-s`` asks for less.
-
-Both are reported under ``road`` with their ISO 8608 fit. RMS and max (= max |x|) are over the
-whole ride from t = 0 (the ride starts at rest in static equilibrium on the road). The work is
-:func:`halfcar_model.ride.drive` and :func:`comfort_eval.assess.assess_ride`.
-
-``--out DIR`` writes ``DIR/ride.csv`` (or ``ride.npz`` with ``--format npz``): time ``t_s``, the
-wheel inputs ``q_front_m``, ``q_rear_m`` and every model output, the unit in the column name
-(``seat_accel_m_s2``, ``front_deflection_m``, ``front_tire_load_N``, ``front_rdl`` relative);
-``DIR/road.csv``, the road driven (``distance_m,elevation_m``); and ``DIR/summary.json``, the
-result printed with ``--json``.
-
-The model is the vehicle file's (``vehicle.model``) unless ``--model linear|nonlinear`` says;
-the nonlinear model of a file without elements has tyres that cannot pull. ``safety`` reports
-per axle the lift-off fraction and events, the minimum tyre load, stop contact and the peak
-stop force, and the RDL next to the linear model's over the same road
-(:func:`ridecomfort.pipelines.ride_safety`); a nonlinear ride's ``--out`` adds the event
-signals (``front_tire_force_N`` = total tyre load, ``front_stop_force_N``,
-``front_suspension_force_N``, ``front_tire_contact``, ...).
+``--road iso:C`` is a synthetic road of the class (w = 2) from ``--seed`` at spacing v / fs, as
+long as the ride plus the wheelbase; ``--road FILE`` a profile processed as ISO 8608 describes,
+ridden whole unless ``--duration-s`` asks for less. RMS and max |x| are over the whole ride from
+rest in static equilibrium. The model is the vehicle file's unless ``--model`` says. The work is
+:func:`ridecomfort.pipelines.simulate_ride` (:func:`halfcar_model.ride.drive`, the seat's and
+the axles' evaluation, the ride safety); ``--out DIR`` is :func:`halfcar_model.ride.write_drive`
+plus ``DIR/summary.json``, the result printed with ``--json``.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
-from halfcar_model.matrices import OUTPUTS
-from halfcar_model.ride import DEFAULT_ISO_DURATION_S
+from halfcar_model.ride import DEFAULT_ISO_DURATION_S, write_drive
 from ride_common.constants import AXLES
 from road_profile.roads import DEFAULT_SEED
 
@@ -50,31 +26,6 @@ from ..pipelines import simulate_ride
 from .road import METHODS, warn
 
 
-def column_name(name: str, unit: str) -> str:
-    suffix = {'1': ''}.get(unit, '_' + unit.replace('/', '_').replace('^', ''))
-    return name + suffix
-
-
-def write_ride(out: Path, drive, fmt_: str, result):
-    """The time series, the road and the summary into directory ``out``."""
-    from road_profile.measured import write_profile
-    ride = drive.ride
-    out.mkdir(parents=True, exist_ok=True)
-    columns = {'t_s': ride.t, 'q_front_m': ride.q_front, 'q_rear_m': ride.q_rear}
-    columns.update({column_name(name, OUTPUTS[name]): ride.outputs[name] for name in OUTPUTS})
-    if drive.nonlinear:
-        from halfcar_model.nonlinear import EVENT_SIGNALS
-        columns.update({column_name(name, EVENT_SIGNALS[name.split('_', 1)[1]]): signal
-                        for name, signal in ride.events.items()})
-    if fmt_ == 'npz':
-        np.savez(out / 'ride.npz', fs_hz=ride.fs, **columns)
-    else:
-        np.savetxt(out / 'ride.csv', np.column_stack(list(columns.values())), fmt='%.9e', delimiter=',',
-                   header=','.join(columns), comments='')
-    write_profile(out / 'road.csv', drive.road.distance, drive.road.elevation)
-    write_json(out / 'summary.json', result)
-
-
 def cmd_simulate(args) -> dict:
     processing = {'elevation_unit': args.elevation_unit, 'resample_dx': args.resample_dx,
                   'highpass_m': args.highpass_m, 'force': args.force}
@@ -84,7 +35,8 @@ def cmd_simulate(args) -> dict:
     warn('simulate', result.drive.road.warnings)
     if not args.out:
         return result
-    write_ride(Path(args.out), result.drive, args.format, result)
+    write_drive(args.out, result.drive, args.format)
+    write_json(Path(args.out) / 'summary.json', result)
     return {**result.as_dict(), 'out': args.out}
 
 
