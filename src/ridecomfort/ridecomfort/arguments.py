@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import sys
 from typing import TYPE_CHECKING
 
@@ -64,6 +65,16 @@ class OneLineParser(argparse.ArgumentParser):
 
     def error(self, message):
         self.exit(EXIT_USAGE, f'{self.prog}: error: {message} (see {self.prog} --help)\n')
+
+    #: A value that begins with a minus sign: a negative axis (``--vertical -z``) or a list that
+    #: starts with a negative number (``--mounting-rpy -1,1``). argparse takes either for an
+    #: unknown option and says "expected one argument"; no option of this CLI is spelled so.
+    _SIGNED_VALUE = re.compile(r'-(?:[xyz]|\d|\.\d)')
+
+    def _parse_optional(self, arg_string):
+        if self._SIGNED_VALUE.match(arg_string):
+            return None
+        return super()._parse_optional(arg_string)
 
     def _get_values(self, action, arg_strings):
         if action.nargs is None and arg_strings == ['--']:

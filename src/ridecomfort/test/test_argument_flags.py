@@ -109,3 +109,26 @@ def test_every_optimizer_setting_but_the_road_class_has_an_option():
     assert set(SETTING_OPTIONS) == set(SETTING_BY_NAME) - {'road_class'}
     flags = [flag for flag, _ in SETTING_OPTIONS.values()]
     assert len(set(flags)) == len(flags) and all(f.startswith('--') for f in flags)
+
+
+@pytest.mark.parametrize('argv, dest, value', [
+    (['--vertical', '-z'], 'vertical', '-z'),
+    (['--vertical', '-y'], 'vertical', '-y'),
+    (['--mounting-rpy', '-1,0.5,0'], 'mounting_rpy', (-1.0, 0.5, 0.0)),
+    (['--mounting-rpy', '-.5,0,0'], 'mounting_rpy', (-0.5, 0.0, 0.0)),
+])
+def test_a_value_that_begins_with_a_minus_sign_is_a_value(argv, dest, value):
+    """``--vertical -z`` is the value -z, as ``--vertical=-z`` is (argparse alone refuses it)."""
+    from ridecomfort.cli import build_parser
+    parser = build_parser(only='bag')
+    spaced = vars(parser.parse_args(['bag', 'analyze', 'some_bag', *argv]))[dest]
+    joined = vars(parser.parse_args(['bag', 'analyze', 'some_bag', f'{argv[0]}={argv[1]}']))[dest]
+    assert spaced == joined
+    assert (tuple(spaced) if isinstance(value, tuple) else spaced) == value
+
+
+def test_an_unknown_option_is_still_refused(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(['bag', 'analyze', 'some_bag', '--vertcal', 'z'])
+    assert exc.value.code == 2
+    assert 'unrecognized arguments: --vertcal' in capsys.readouterr().err
