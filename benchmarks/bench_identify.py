@@ -58,8 +58,8 @@ def make_bags(root: Path) -> list[Path]:
 
 
 def run_identify(bags):
-    from ridecomfort.identification import identify
-    from ridecomfort.validation import load_road, read_drive
+    from ride_analysis.identification import identify
+    from ride_analysis.validation import load_road, read_drive
 
     road = load_road(parse_road(str(default_measured_road())))
     drives = [read_drive(b) for b in bags]
@@ -68,8 +68,8 @@ def run_identify(bags):
 
 def prepared(bags):
     """The identify problem as identify builds it (start search and DriveFits), for the anchors."""
-    from ridecomfort import identification as ident
-    from ridecomfort.validation import find_start, load_road, read_drive, simulate_over
+    from ride_analysis import identification as ident
+    from ride_analysis.validation import find_start, load_road, read_drive, simulate_over
 
     road = load_road(parse_road(str(default_measured_road())))
     v = default_vehicle()
@@ -83,7 +83,7 @@ def prepared(bags):
 
 def batched_fit(problem):
     """identify's first round: Levenberg-Marquardt, a Jacobian one batched evaluation per drive."""
-    from ridecomfort import identification as ident
+    from ride_analysis import identification as ident
 
     x0 = np.zeros(len(SUSPENSION_NAMES) + len(problem.fits))
     bounds = (np.full(x0.size, -3.0), np.full(x0.size, 3.0))
@@ -115,7 +115,7 @@ def time_domain_one_at_a_time(road, drives, fits):
     v0 = default_vehicle()
     cases = []
     for d, fit in zip(drives, fits):
-        from ridecomfort.validation import front_input
+        from ride_analysis.validation import front_input
 
         back = int(np.floor(fit.front_start_m / (d.speed / d.fs) + 1e-9))
         q, k = front_input(road, d.speed, d.fs, fit.front_start_m, fit.n, back)
@@ -152,7 +152,7 @@ def errors(values: dict) -> dict:
 def make_road_free_bags(root: Path) -> list[Path]:
     import test_roadfree as t
     import test_validate_identify as v
-    from ridecomfort.drive_bags import simulated_drive, write_drive_bag
+    from ride_analysis.drive_bags import simulated_drive, write_drive_bag
 
     gains = t.gain_errors(3)
     return [
@@ -164,14 +164,14 @@ def make_road_free_bags(root: Path) -> list[Path]:
 
 
 def run_road_free(bags):
-    from ridecomfort.roadfree import identify_road_free, read_wheel_drive
+    from ride_analysis.roadfree import identify_road_free, read_wheel_drive
 
     return identify_road_free(default_vehicle(), [read_wheel_drive(b) for b in bags])
 
 
 def least_squares_road_free(bags):
     """The plain least-squares fit of the same output error, one candidate per evaluation."""
-    from ridecomfort.roadfree import RoadFreeFit, read_wheel_drive
+    from ride_analysis.roadfree import RoadFreeFit, read_wheel_drive
     from scipy.optimize import least_squares
 
     fits = [RoadFreeFit(read_wheel_drive(b), (0.5, 30.0)) for b in bags]

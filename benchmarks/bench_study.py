@@ -36,8 +36,8 @@ import sys
 import tempfile
 import time
 
-from ridecomfort.fleet import analyze_many, synthetic_drive_bag
-from ridecomfort.study import parse_spec, run_study
+from ride_analysis.fleet import analyze_many, synthetic_drive_bag
+from ride_analysis.study import parse_spec, run_study
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The scheduler's time per task, s: "about 1 ms" (dask.distributed documentation).
@@ -54,7 +54,7 @@ SPEC = {'vehicles': [EMORV, {'base': EMORV, 'vary': {'body_mass': [380.0, 500.0]
 def warm_up():
     """On a worker: import the suite and load the compiled evaluation (numba's cache)."""
     from halfcar_model.vehicle import default_vehicle
-    from ridecomfort.fleet import analyze_one  # noqa: F401
+    from ride_analysis.fleet import analyze_one  # noqa: F401
     from suspension_optimizer.optimize import optimize
     from suspension_optimizer.problem import problem_from_settings
     optimize(problem_from_settings(default_vehicle(), {'grid': 2}))

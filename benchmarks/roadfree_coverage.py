@@ -35,8 +35,8 @@ SCENARIOS = {
 
 def run(scenario: str, seeds: int, first: int = 100) -> dict:
     from halfcar_model.vehicle import SUSPENSION_NAMES, default_vehicle
-    from ridecomfort.drive_bags import as_wheel_drive, simulated_drive
-    from ridecomfort.roadfree import identify_road_free
+    from ride_analysis.drive_bags import as_wheel_drive, simulated_drive
+    from ride_analysis.roadfree import identify_road_free
     from test_roadfree import DRIVES, gain_errors, perturbed
 
     sensors, fs, with_gains = SCENARIOS[scenario]

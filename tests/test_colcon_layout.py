@@ -28,6 +28,7 @@ EXECUTABLES = {
     'suspension_optimizer': ['suspension_optimizer_node'],
     'ride_bag': ['bag_recorder_node', 'bag_player_node'],
     'ridecomfort_ros': [],
+    'ride_analysis': [],
     'ridecomfort': ['ridecomfort'],
 }
 

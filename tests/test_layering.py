@@ -23,7 +23,7 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / 'src'
 SUITE = ('ride_common', 'road_profile', 'halfcar_model', 'comfort_eval', 'suspension_optimizer', 'ride_bag',
-         'ridecomfort_ros', 'ridecomfort')
+         'ridecomfort_ros', 'ride_analysis', 'ridecomfort')
 #: The suite packages each package may depend on (the layering).
 LAYERS = {
     'ride_common': set(),                                               # the bottom: every package may use it
@@ -33,6 +33,9 @@ LAYERS = {
     'halfcar_model': {'ride_common', 'road_profile', 'ride_bag', 'ridecomfort_ros'},   # ride_bag: the CDR encoders
     'comfort_eval': {'ride_common', 'ride_bag', 'ridecomfort_ros'},
     'suspension_optimizer': {'ride_common', 'halfcar_model', 'road_profile', 'comfort_eval', 'ridecomfort_ros'},
+    # ridecomfort_ros: the graph's topic and joint names (contract), no rclpy
+    'ride_analysis': {'ride_common', 'road_profile', 'halfcar_model', 'comfort_eval', 'suspension_optimizer',
+                      'ride_bag', 'ridecomfort_ros'},
     'ridecomfort': set(SUITE) - {'ridecomfort'},
 }
 #: Python modules -> the package.xml key that provides them.

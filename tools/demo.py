@@ -98,7 +98,7 @@ def road_free_step(out: Path) -> None:
     """The perturbed vehicle over a synthetic road it is not told, body, seat and hub IMUs
     recorded with noise and gain errors; `ridecomfort identify` without --road."""
     from halfcar_model.vehicle import default_vehicle
-    from ridecomfort.drive_bags import simulated_drive, write_drive_bag
+    from ride_analysis.drive_bags import simulated_drive, write_drive_bag
     v = default_vehicle()
     truth = v.replace(**{name: factor * getattr(v, name) for name, factor in PERTURBATION.items()})
     bag = out / 'bag_any_road'

@@ -13,6 +13,7 @@
   <exec_depend>comfort_eval</exec_depend>
   <exec_depend>suspension_optimizer</exec_depend>
   <exec_depend>ride_bag</exec_depend>
+  <exec_depend>ride_analysis</exec_depend>
   <exec_depend>ridecomfort_ros</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
@@ -23,10 +24,6 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-
-  <!-- Studies and fleet analysis (`ridecomfort study`, `bag analyze-many`) run on
-       dask.distributed and write Parquet with pyarrow (pip, pinned in requirements.txt);
-       neither has a rosdep key that this package could name here. -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -9,3 +9,7 @@ NS_PER_S = 1_000_000_000
 
 #: The half-car's axles, front first: the order of every per-axle array, key and joint name.
 AXLES = ('front', 'rear')
+
+#: Sample rates of a simulated or evaluated ride, Hz: below 50 Hz the seat's W_k evaluation
+#: covers less than 20 Hz of its 0.5-80 Hz band; above 1 MHz the ride is all memory.
+MIN_RIDE_FS, MAX_RIDE_FS = 50.0, 1e6

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -33,3 +34,10 @@ def to_jsonable(value):
 def dumps(value, indent: int | None = None) -> str:
     """The JSON text of a result (see :func:`to_jsonable`)."""
     return json.dumps(to_jsonable(value), indent=indent, allow_nan=False)
+
+
+def write_json(path, result) -> Path:
+    """Write a result as indented JSON (non-finite numbers as null)."""
+    path = Path(path)
+    path.write_text(dumps(result, indent=2) + '\n', encoding='utf-8')
+    return path

@@ -18,6 +18,8 @@ import math
 import sys
 from typing import TYPE_CHECKING
 
+from ride_common.constants import MAX_RIDE_FS, MIN_RIDE_FS
+
 if TYPE_CHECKING:                        # imported where used: `ridecomfort --help` needs no numpy
     from road_profile.iso8608 import RoadSpectrum
     from road_profile.roads import RoadSource
@@ -25,9 +27,6 @@ if TYPE_CHECKING:                        # imported where used: `ridecomfort --h
 EXIT_USAGE = 2
 #: Fastest driving speed the CLI accepts, km/h.
 MAX_SPEED_KMH = 400.0
-#: Sample rates of a simulated or evaluated ride, Hz: below 50 Hz the seat's W_k evaluation
-#: covers less than 20 Hz of its 0.5-80 Hz band; above 1 MHz the ride is all memory.
-MIN_RIDE_FS, MAX_RIDE_FS = 50.0, 1e6
 
 
 class OneLineParser(argparse.ArgumentParser):

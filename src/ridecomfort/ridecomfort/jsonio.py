@@ -3,10 +3,9 @@ table with units."""
 
 from __future__ import annotations
 
-from pathlib import Path
 import sys
 
-from ride_common.jsonable import dumps, to_jsonable
+from ride_common.jsonable import dumps, to_jsonable, write_json  # noqa: F401 (the verbs write with it)
 
 
 def print_result(result, as_json: bool, render=None) -> int:
@@ -18,13 +17,6 @@ def print_result(result, as_json: bool, render=None) -> int:
     except BrokenPipeError:          # e.g. piped into head
         sys.stderr.close()
     return 0
-
-
-def write_json(path, result) -> Path:
-    """Write a result as indented JSON (non-finite numbers as null)."""
-    path = Path(path)
-    path.write_text(dumps(result, indent=2) + '\n', encoding='utf-8')
-    return path
 
 
 def fmt(value, spec: str = '.6g') -> str:

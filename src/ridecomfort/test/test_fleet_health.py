@@ -11,8 +11,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from halfcar_model.vehicle import default_vehicle
-from ridecomfort.drive_bags import START_NS, simulated_drive, write_drive_bag
-from ridecomfort.fleet_health import HEALTH_COLUMNS, bag_identity
+from ride_analysis.drive_bags import START_NS, simulated_drive, write_drive_bag
+from ride_analysis.fleet_health import HEALTH_COLUMNS, bag_identity
 
 from test_validate_identify import assert_one_line_error
 

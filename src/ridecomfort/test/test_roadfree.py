@@ -14,14 +14,14 @@ import pytest
 
 from halfcar_model.vehicle import SUSPENSION_NAMES, default_vehicle, load_vehicle
 from ride_common.constants import GRAVITY
-from ridecomfort.drive_bags import (
+from ride_analysis.drive_bags import (
     IMU_CHANNELS,
     TRAVEL_CHANNELS,
     as_wheel_drive,
     simulated_drive,
     write_drive_bag,
 )
-from ridecomfort.roadfree import identify_road_free
+from ride_analysis.roadfree import identify_road_free
 
 from test_validate_identify import assert_one_line_error, cli, cli_json
 
@@ -126,7 +126,7 @@ def test_consistent_under_input_noise_where_least_squares_is_not():
     assert_accurate(r, truth)
     # least squares of the same output error, each channel scaled by its power
     import scipy.optimize
-    from ridecomfort.roadfree import RoadFreeFit
+    from ride_analysis.roadfree import RoadFreeFit
 
     fits = [RoadFreeFit(d, (0.5, 30.0)) for d in drives]
     v0 = default_vehicle()
@@ -276,8 +276,8 @@ def test_a_mixed_axle_set_and_a_partial_wheel_recording(tmp_path):
     drive is cut to the common span, the gap read across, and both said."""
     from ride_bag import BagWriter
     from ride_bag.encode import imu_messages
-    from ridecomfort.roadfree import read_wheel_drive
-    from ridecomfort.validation import read_drive
+    from ride_analysis.roadfree import read_wheel_drive
+    from ride_analysis.validation import read_drive
 
     v = perturbed(9)
     sim = simulated_drive(v, 'C', 36.0, 200.0, 30.0, seed=9, gains=gain_errors(9))
@@ -313,7 +313,7 @@ def test_a_mixed_axle_set_and_a_partial_wheel_recording(tmp_path):
 
 
 def test_a_wheel_channel_at_another_rate_is_said():
-    from ridecomfort.roadfree import _timing_notes
+    from ride_analysis.roadfree import _timing_notes
 
     notes = _timing_notes('bag', '/vehicle/wheel/rear/imu', np.arange(0, 10, 1 / 500), 200.0)
     assert len(notes) == 1 and 'samples at 500 Hz, the body IMUs at 200 Hz' in notes[0]

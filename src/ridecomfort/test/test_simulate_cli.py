@@ -82,7 +82,7 @@ def test_the_typed_result_of_a_sine_road_against_the_frequency_response(tmp_path
     """The library call of the verb on a sinusoidal road: the result's RMS of each output is
     the steady-state amplitude |H(f)| A over sqrt(2) (the start-up transient is a fraction of
     a per cent of a 100 s ride), and its document is the verb's JSON without the drive."""
-    from ridecomfort.pipelines import SimulationResult, simulate_ride
+    from ride_analysis.summaries import SimulationResult, simulate_ride
     from road_profile.roads import parse_road
     A, wavelength, speed = 0.01, 8.0, 40 / 3.6
     x = np.arange(0, 1200.0 + 1e-9, 0.05)

@@ -32,9 +32,9 @@ import yaml
 from clitest import COMMAND, assert_one_line_error, run
 from comfort_eval.bag_analysis import analyze_bag
 from halfcar_model.vehicle import default_vehicle, vehicle_yaml
-from ridecomfort.cluster import executor
-from ridecomfort.fleet import analyze_many, synthetic_drive_bag
-from ridecomfort.study import SpecError, load_spec, parse_spec, run_study
+from ride_analysis.cluster import executor
+from ride_analysis.fleet import analyze_many, synthetic_drive_bag
+from ride_analysis.study import SpecError, load_spec, parse_spec, run_study
 
 EMORV = str(Path(__file__).resolve().parents[3] / 'config' / 'emorv.yaml')
 LIGHT = 'emorv body_mass=380'

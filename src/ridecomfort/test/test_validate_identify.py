@@ -242,8 +242,8 @@ def test_identify_recovers_the_perturbed_vehicle_from_noisy_drives(bags):
 def test_identify_noise_free_rosbags_drives_within_half_a_percent(bags):
     """The library call the verb makes: a typed result whose identified vehicle is the
     perturbed one (and holds the reported values); the vehicle is not in the document."""
-    from ridecomfort.identification import RoadIdentification
-    from ridecomfort.identify_drives import identify_drives
+    from ride_analysis.identification import RoadIdentification
+    from ride_analysis.identify_drives import identify_drives
 
     r = identify_drives(default_vehicle(), [(b, None) for b in bags['clean']], parse_road(ROAD))
     assert isinstance(r, RoadIdentification) and r.method == 'road' and not r.less_accurate
@@ -322,7 +322,7 @@ def test_validate_several_bags_give_the_speed_table(bags):
 def test_validate_the_vehicle_that_made_the_drives_reproduces_them(bags):
     """The library call of the verb, with the vehicle that made the noise-free drives: over
     the measured road (MR) its model gives the drives' own a_w and RMS on every channel."""
-    from ridecomfort.validation import ValidationResult, read_drive, validate
+    from ride_analysis.validation import ValidationResult, read_drive, validate
 
     r = validate(bags['truth'], parse_road(ROAD), [read_drive(b) for b in bags['clean']])
     assert isinstance(r, ValidationResult) and r.road['source'] == ROAD
@@ -335,7 +335,7 @@ def test_validate_the_vehicle_that_made_the_drives_reproduces_them(bags):
 
 
 def test_rosbags_and_project_bags_read_alike(bags, tmp_path):
-    from ridecomfort.validation import read_drive
+    from ride_analysis.validation import read_drive
 
     accel = accelerations(bags['truth'], 30.0, duration=5.0)
     ours = read_drive(write_bag(tmp_path / 'ours', accel, 30.0))
@@ -473,8 +473,8 @@ def test_the_closed_form_windowed_model_equals_the_time_domain_simulation():
     of the time-domain simulation of the same drive (exact state-space recursion), a recording
     of 60 s that starts 10 s into the drive (no start-up transient): 1e-3 (what the closed form
     leaves out, the circular wrap at the window's ends, falls as 1 / duration^2)."""
-    from ridecomfort.identification import DriveFit
-    from ridecomfort.validation import MeasuredDrive, find_start, simulate_over
+    from ride_analysis.identification import DriveFit
+    from ride_analysis.validation import MeasuredDrive, find_start, simulate_over
 
     v = perturbed()
     later = int(10 * FS)

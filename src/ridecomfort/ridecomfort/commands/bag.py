@@ -84,7 +84,7 @@ def render_bag_analysis(r: dict) -> str:
 
 def cmd_bag_analyze_many(args) -> dict:
     import sys
-    from ..fleet import analyze_many
+    from ride_analysis.fleet import analyze_many
     return analyze_many(args.paths, args.glob, args.out, args.scheduler, args.workers,
                         args.imu_topic, args.axis, args.weighting, args.travel,
                         progress=sys.stderr.isatty(), options=seat_options(args))

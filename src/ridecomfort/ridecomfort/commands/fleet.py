@@ -21,7 +21,7 @@ from .identify import parameter_list
 def cmd_fleet_health(args) -> dict:
     import sys
 
-    from ..fleet_health import fleet_health
+    from ride_analysis.fleet_health import fleet_health
 
     vehicle, notes = linear_vehicle_from_args(args, 'fleet health')
     summary = fleet_health(args.paths, args.glob, args.out, vehicle, args.parameters, args.band,

@@ -5,7 +5,7 @@ from __future__ import annotations
 from . import VERBS
 from ..arguments import add_json_option, add_vehicle_option, frequencies, speed_kmh, vehicle_from_args
 from ..jsonio import table
-from ..pipelines import FRF_OUTPUTS, frf_table
+from ride_analysis.summaries import FRF_OUTPUTS, frf_table
 
 
 def cmd_frf(args) -> dict:

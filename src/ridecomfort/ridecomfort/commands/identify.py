@@ -30,7 +30,7 @@ def parameter_list(text: str) -> list[str]:
 
 
 def cmd_identify(args) -> dict:
-    from ..identify_drives import identify_drives, write_identified_vehicle
+    from ride_analysis.identify_drives import identify_drives, write_identified_vehicle
 
     vehicle, notes = linear_vehicle_from_args(args, 'identify')
     if args.road is not None and (args.wheel_sensors != 'auto' or args.no_sensor_gains

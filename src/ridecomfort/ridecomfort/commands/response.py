@@ -8,7 +8,7 @@ from . import VERBS
 from ..arguments import (add_json_option, add_road_option, add_spectrum_options, add_vehicle_option, band,
                          number, speed_kmh, spectrum_from_args, vehicle_from_args)
 from ..jsonio import fmt, table
-from ..pipelines import response_summary
+from ride_analysis.summaries import response_summary
 
 UNITS = {'accel': 'm/s^2', 'deflection': 'm', 'tire_load': 'N', 'rdl': '1'}
 

@@ -46,7 +46,7 @@ from ..arguments import (MODELS, add_envelope_option, add_json_option, add_proce
                          add_road_option, add_vehicle_option, positive, ride_rate, seed, speed_kmh,
                          vehicle_model_from_args)
 from ..jsonio import fmt, table, write_json
-from ..pipelines import simulate_ride
+from ride_analysis.summaries import simulate_ride
 from .road import METHODS, warn
 
 

@@ -23,19 +23,16 @@ import os
 from pathlib import Path
 import platform
 import shlex
-import subprocess
 import sys
 import time
 
 import numpy as np
 
 from halfcar_model.vehicle import load_vehicle_model, vehicle_yaml
+from ride_analysis.provenance import SUITE_PACKAGES, git_revision
 
 from .designs import DESIGN_FILES, DESIGN_LABELS, DESIGNS, FRF_TABLE_HZ, TD_DESIGNS, TD_PLOTTED
 from .formatting import num
-
-SUITE_PACKAGES = ('halfcar_model', 'road_profile', 'comfort_eval', 'suspension_optimizer', 'ride_bag',
-                  'ridecomfort_ros', 'ridecomfort', 'ride_common')
 
 
 def command_line(argv) -> str:
@@ -205,7 +202,7 @@ class ReportRun:
         from comfort_eval.metrics import aw_from_psd
         from halfcar_model.frequency import frequency_grid, frequency_response, integrate_psd, response_psd
 
-        from ..pipelines import frf_table
+        from ride_analysis.summaries import frf_table
         p = self.problem
         f = frequency_grid(p.band_hz, p.lines)
         road_psd = p.road.temporal(f, p.speed)
@@ -257,7 +254,7 @@ class ReportRun:
         from comfort_eval.metrics import TAU, running_rms
         from comfort_eval.weighting import WeightingFilter
 
-        from ..pipelines import simulate_ride
+        from ride_analysis.summaries import simulate_ride
         a = self.args
         results, series = {}, {}
         for name in TD_DESIGNS:
@@ -342,20 +339,3 @@ class ReportRun:
             'git': git_revision(Path(__file__).resolve().parent),
             'platform': platform.platform(),
         }
-
-
-def git_revision(where: Path) -> dict | None:
-    """The checkout's commit and whether tracked files differ from it (read-only git calls;
-    GIT_OPTIONAL_LOCKS=0 keeps ``git status`` from touching the index). None outside git."""
-    env = {**os.environ, 'GIT_OPTIONAL_LOCKS': '0'}
-    try:
-        head = subprocess.run(['git', 'rev-parse', 'HEAD'], cwd=where, env=env, capture_output=True, text=True,
-                              timeout=10)
-        if head.returncode:
-            return None
-        status = subprocess.run(['git', 'status', '--porcelain', '--untracked-files=no'], cwd=where, env=env,
-                                capture_output=True, text=True, timeout=10)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return {'commit': head.stdout.strip(), 'modified_files': len(status.stdout.splitlines())
-            if status.returncode == 0 else None}

@@ -17,26 +17,16 @@ from pathlib import Path
 
 import numpy as np
 
+from ride_analysis.figure_style import COLORS, DPI, STYLE
+
 from .designs import DESIGN_LABELS, DESIGNS, TD_PLOTTED
 
-#: One colour per design in every figure (Okabe-Ito, colour-blind safe).
-COLORS = {'reference': '#222222', 'quarter_car': '#E69F00', 'optimum': '#0072B2'}
 ROAD_COLORS = {'synthetic': '#009E73', 'measured': '#CC79A7', 'road_accel': '#8C564B'}
 BAG_PALETTE = ('#009E73', '#CC79A7', '#56B4E9', '#D55E00', '#F0E442', '#999999')
 #: Bag labels drawn in a design's colour (the demo's before/after drives).
 BAG_DESIGN = {'before': 'reference', 'reference': 'reference', 'ref': 'reference', 'after': 'optimum',
               'optimum': 'optimum', 'optimised': 'optimum', 'optimized': 'optimum',
               'quarter_car': 'quarter_car', 'quarter-car': 'quarter_car'}
-DPI = 120
-STYLE = {
-    'font.size': 10, 'axes.titlesize': 11, 'axes.labelsize': 10, 'legend.fontsize': 9,
-    'xtick.labelsize': 9, 'ytick.labelsize': 9, 'figure.titlesize': 12,
-    'axes.grid': True, 'grid.alpha': 0.35, 'grid.linewidth': 0.6, 'axes.axisbelow': True,
-    'axes.spines.top': False, 'axes.spines.right': False,
-    'lines.linewidth': 1.6, 'legend.framealpha': 0.92, 'legend.edgecolor': '0.8',
-    'savefig.dpi': DPI, 'figure.dpi': DPI, 'path.simplify': True, 'path.simplify_threshold': 0.5,
-    'agg.path.chunksize': 20000, 'hatch.linewidth': 0.8, 'font.family': 'DejaVu Sans',
-}
 
 
 def bag_colors(labels) -> dict:

@@ -43,7 +43,7 @@ def compute_nonlinear(run) -> None:
     from halfcar_model.vehicle import load_vehicle_model
     from road_profile.roads import parse_road
 
-    from ..pipelines import simulate_ride
+    from ride_analysis.summaries import simulate_ride
     t0 = time.perf_counter()
     a = run.args
     model = load_vehicle_model(a.vehicle, a.node, 'nonlinear')

@@ -88,7 +88,7 @@ def compute(run):
     from road_profile.measured import default_measured_road
     from road_profile.roads import parse_road, profile_road
 
-    from ..validation import read_drive, validate
+    from ride_analysis.validation import read_drive, validate
 
     args = run.args
     bags = list(args.validate_bags)

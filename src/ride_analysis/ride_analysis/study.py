@@ -391,7 +391,7 @@ def _parse_optimizer(value, base_dir: Path, fail):
 
 def _parse_time(value, fail) -> dict:
     from halfcar_model.ride import MAX_RIDE_SAMPLES
-    from .arguments import MAX_RIDE_FS, MIN_RIDE_FS
+    from ride_common.constants import MAX_RIDE_FS, MIN_RIDE_FS
     if not isinstance(value, dict):
         fail('time', f'expected a mapping of {", ".join(TIME_KEYS)}, got {value!r}')
     out = dict(TIME_DEFAULTS)
@@ -522,7 +522,7 @@ def time_cells(vehicle, settings: dict, road_text: str, speed: float, designs, s
     from suspension_optimizer.evaluation import assess_half_car
     from suspension_optimizer.optimize import _with_bounds
     from suspension_optimizer.problem import problem_from_settings
-    from .pipelines import simulate_ride
+    from .summaries import simulate_ride
     road = parse_road(road_text)
     params = _design_parameters(vehicle, point, reoptimized, designs)
     reference_params = _design_parameters(vehicle, None, None, ['reference'])['reference']
@@ -792,7 +792,7 @@ def provenance(command: str | None = None) -> dict:
     """Software versions and the checkout, to reproduce the study."""
     import platform
     from importlib.metadata import PackageNotFoundError, version
-    from .report.compute import SUITE_PACKAGES, git_revision
+    from .provenance import SUITE_PACKAGES, git_revision
     versions = {'python': platform.python_version()}
     for name in ('numpy', 'scipy', 'numba', 'dask', 'distributed', 'pyarrow', 'matplotlib',
                  'PyYAML', *SUITE_PACKAGES):
@@ -830,7 +830,7 @@ def write_table(rows: list[dict], types: dict, out: Path, stem: str) -> dict:
 
 def write_outputs(spec: StudySpec, rows: list[dict], summary: dict, out: Path,
                   figures: bool = True) -> dict:
-    from .jsonio import write_json
+    from ride_common.jsonable import write_json
     from .study_figures import study_figures
     types = dict(CELL_COLUMNS)
     types = {name: types.get(name, float) for name in columns(spec)}

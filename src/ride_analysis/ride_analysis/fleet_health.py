@@ -200,7 +200,7 @@ def health_figures(rows: list[dict], alerts: list[dict], tolerance: float, out: 
     import matplotlib
     from matplotlib.figure import Figure
 
-    from .report.figures import COLORS, DPI, STYLE
+    from .figure_style import COLORS, DPI, STYLE
 
     alerted = {(a['bag'], a['parameter']) for a in alerts}
     made = []
@@ -254,7 +254,7 @@ def fleet_health(paths=(), pattern: str | None = None, out=None, vehicle=None,
 
     from .cluster import executor
     from .fleet import bag_paths, per_bag
-    from .jsonio import write_json
+    from ride_common.jsonable import write_json
     from .roadfree import check_road_free_parameters
     from .study import provenance, write_table
 

@@ -150,7 +150,7 @@ def analyze_many(paths=(), pattern: str | None = None, out=None, scheduler: str 
     from comfort_eval.bag_analysis import SeatOptions
     options = options or SeatOptions()
     from .cluster import executor
-    from .jsonio import write_json
+    from ride_common.jsonable import write_json
     from .study import provenance, write_table
     if not paths and not pattern:
         raise ValueError('name the bags: PATH ... or --glob PATTERN')
