@@ -6,7 +6,7 @@ measured road at 20, 25 and 30 km/h for 60 s each, seat and body IMUs at 200 Hz 
 noise, written as bags with the project's writer.
 
 - identify (the anchor of the target): reading the three bags, the start search, and the
-  batched output-error fit of :func:`ridecomfort.identification.identify`, end to end;
+  batched output-error fit of :func:`ride_analysis.output_error.identify`, end to end;
 - scipy, one candidate at a time: :func:`scipy.optimize.least_squares` (trf, 2-point Jacobian)
   on the same residuals, each evaluation one vehicle (what the batched Jacobian does in one call);
 - time domain, one candidate at a time: least_squares on time-history residuals from the
@@ -17,7 +17,7 @@ Road-free (issue 24): the same perturbed vehicle over synthetic roads of classes
 25 and 30 km/h, 60 s each, the body, seat and hub IMUs at 200 Hz (noise on every channel, +-1 %
 gains), written as bags; the road is not given.
 
-- road-free identify: reading the bags and :func:`ridecomfort.roadfree.identify_road_free` end
+- road-free identify: reading the bags and :func:`ride_analysis.roadfree.identify_road_free` end
   to end, per drive;
 - least squares of the same output error (scipy least_squares, one candidate per call; what an
   H1 transmissibility fit amounts to): its time, and its bias under the input noise.
@@ -58,8 +58,8 @@ def make_bags(root: Path) -> list[Path]:
 
 
 def run_identify(bags):
-    from ride_analysis.identification import identify
-    from ride_analysis.validation import load_road, read_drive
+    from ride_analysis.measured_drive import load_road, read_drive
+    from ride_analysis.output_error import identify
 
     road = load_road(parse_road(str(default_measured_road())))
     drives = [read_drive(b) for b in bags]
@@ -68,8 +68,9 @@ def run_identify(bags):
 
 def prepared(bags):
     """The identify problem as identify builds it (start search and DriveFits), for the anchors."""
-    from ride_analysis import identification as ident
-    from ride_analysis.validation import find_start, load_road, read_drive, simulate_over
+    from ride_analysis import output_error as ident
+    from ride_analysis.drive_start import find_start, simulate_over
+    from ride_analysis.measured_drive import load_road, read_drive
 
     road = load_road(parse_road(str(default_measured_road())))
     v = default_vehicle()
@@ -83,7 +84,7 @@ def prepared(bags):
 
 def batched_fit(problem):
     """identify's first round: Levenberg-Marquardt, a Jacobian one batched evaluation per drive."""
-    from ride_analysis import identification as ident
+    from ride_analysis import least_squares as ident
 
     x0 = np.zeros(len(SUSPENSION_NAMES) + len(problem.fits))
     bounds = (np.full(x0.size, -3.0), np.full(x0.size, 3.0))
@@ -115,7 +116,7 @@ def time_domain_one_at_a_time(road, drives, fits):
     v0 = default_vehicle()
     cases = []
     for d, fit in zip(drives, fits):
-        from ride_analysis.validation import front_input
+        from ride_analysis.drive_start import front_input
 
         back = int(np.floor(fit.front_start_m / (d.speed / d.fs) + 1e-9))
         q, k = front_input(road, d.speed, d.fs, fit.front_start_m, fit.n, back)
@@ -164,14 +165,16 @@ def make_road_free_bags(root: Path) -> list[Path]:
 
 
 def run_road_free(bags):
-    from ride_analysis.roadfree import identify_road_free, read_wheel_drive
+    from ride_analysis.roadfree import identify_road_free
+    from ride_analysis.wheel_drive import read_wheel_drive
 
     return identify_road_free(default_vehicle(), [read_wheel_drive(b) for b in bags])
 
 
 def least_squares_road_free(bags):
     """The plain least-squares fit of the same output error, one candidate per evaluation."""
-    from ride_analysis.roadfree import RoadFreeFit, read_wheel_drive
+    from ride_analysis.roadfree import RoadFreeFit
+    from ride_analysis.wheel_drive import read_wheel_drive
     from scipy.optimize import least_squares
 
     fits = [RoadFreeFit(read_wheel_drive(b), (0.5, 30.0)) for b in bags]

@@ -37,7 +37,8 @@ import tempfile
 import time
 
 from ride_analysis.fleet import analyze_many, synthetic_drive_bag
-from ride_analysis.study import parse_spec, run_study
+from ride_analysis.study.spec import parse_spec
+from ride_analysis.study.run import run_study
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The scheduler's time per task, s: "about 1 ms" (dask.distributed documentation).
@@ -156,7 +157,7 @@ def main() -> int:
                 times[n].append(elapsed)
                 cpus[n].append(cpu)
                 shutil.rmtree(out)
-        tasks = summary['tasks']['total']
+        tasks = summary.tasks['total']
         med = {n: statistics.median(t) for n, t in times.items()}
         print(f'study: {cells} cells, {tasks} tasks; runs (s): 1 worker {fmt(times[1])}, '
               f'2 workers {fmt(times[2])}')

@@ -48,7 +48,8 @@ def test_drive_optimize_drive(tmp_path):
         for axle in ('front', 'rear'):                                 # the hub IMUs too
             assert counts[f'/vehicle/wheel/{axle}/imu'] == live['samples']
     # road-free identify on the graph's bag, from a vehicle 20 % off: the road is not given
-    from ride_analysis.roadfree import identify_road_free, read_wheel_drive
+    from ride_analysis.roadfree import identify_road_free
+    from ride_analysis.wheel_drive import read_wheel_drive
     names = ('front_suspension_stiffness', 'rear_suspension_stiffness', 'front_suspension_damping',
              'rear_suspension_damping')
     start = vehicle.replace(**{n: (1.2 if i % 2 else 0.8) * getattr(vehicle, n) for i, n in enumerate(names)})

@@ -297,7 +297,7 @@ def test_stamps_going_back_again_and_again(tmp_path):
 
 
 def test_validate_reads_the_longest_ride_and_says_so(tmp_path):
-    from ride_analysis.validation import read_drive
+    from ride_analysis.measured_drive import read_drive
     path, values = rides_bag(tmp_path / 'drive', jumps=[0.6], seconds=[3.0, 12.0])
     drive = read_drive(path, speed_kmh=30.0)
     assert drive.samples == values[1].shape[0]

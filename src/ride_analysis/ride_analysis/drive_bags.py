@@ -144,10 +144,10 @@ def write_drive_bag(
 
 
 def as_wheel_drive(sim: SimulatedDrive, sensors: str = 'imu', name: str = 'simulated'):
-    """``sim`` as :func:`ridecomfort.roadfree.read_wheel_drive` reads its bag (without writing
+    """``sim`` as :func:`ride_analysis.wheel_drive.read_wheel_drive` reads its bag (without writing
     one): the body channels and per axle the hub IMU (``sensors`` 'imu') or the travel."""
-    from .roadfree import WheelDrive
-    from .validation import MeasuredDrive
+    from .wheel_drive import WheelDrive
+    from .measured_drive import MeasuredDrive
 
     def centred(x):
         return x - x.mean()

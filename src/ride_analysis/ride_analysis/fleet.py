@@ -151,7 +151,8 @@ def analyze_many(paths=(), pattern: str | None = None, out=None, scheduler: str 
     options = options or SeatOptions()
     from .cluster import executor
     from ride_common.jsonable import write_json
-    from .study import provenance, write_table
+    from .provenance import provenance
+    from .tables import write_table
     if not paths and not pattern:
         raise ValueError('name the bags: PATH ... or --glob PATTERN')
     out = Path(out)

@@ -1,8 +1,8 @@
 """Suspension health across a fleet (``ridecomfort fleet health``): every drive identified road-free,
 each vehicle against its own baseline.
 
-Each bag is one Dask task (:mod:`ridecomfort.cluster`, as ``bag analyze-many``): road-free
-identification of that drive alone (:func:`ridecomfort.roadfree.identify_road_free`; the bag
+Each bag is one Dask task (:mod:`ride_analysis.cluster`, as ``bag analyze-many``): road-free
+identification of that drive alone (:func:`ride_analysis.roadfree.identify_road_free`; the bag
 needs the body IMUs and the hub IMUs or the suspension travel), run where the workers are. The
 vehicle is the bag's ``vehicle_id`` in metadata.yaml ``custom_data`` (the recorder's
 ``custom_data`` parameter writes it), else the name of the folder the bag is in; the date is the
@@ -39,7 +39,8 @@ import numpy as np
 from halfcar_model.vehicle import SUSPENSION_NAMES
 from ride_common.constants import NS_PER_S
 
-from .identification import FIT_BAND, Z_95
+from .identification import FIT_BAND
+from .least_squares import Z_95
 
 #: The health table's columns and types, in order (the issue's contract).
 HEALTH_COLUMNS = (
@@ -99,7 +100,8 @@ def identify_one(path: str, vehicle, parameters, band, sensors: str) -> dict:
     identified is a failed result naming the reason (the task itself never fails, so one bad
     bag stops nothing)."""
     from .cluster import error_line
-    from .roadfree import identify_road_free, read_wheel_drive
+    from .roadfree import identify_road_free
+    from .wheel_drive import read_wheel_drive
 
     out = _failed(path, None)
     # a bag's failure is that bag's result, not the fleet's
@@ -256,7 +258,8 @@ def fleet_health(paths=(), pattern: str | None = None, out=None, vehicle=None,
     from .fleet import bag_paths, per_bag
     from ride_common.jsonable import write_json
     from .roadfree import check_road_free_parameters
-    from .study import provenance, write_table
+    from .provenance import provenance
+    from .tables import write_table
 
     if not paths and not pattern:
         raise ValueError('name the bags: PATH ... or --glob PATTERN')

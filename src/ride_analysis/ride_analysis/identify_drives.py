@@ -2,8 +2,8 @@
 what is known of the road (its profile, its class, or nothing: road-free), and the vehicle file
 of the identified values.
 
-The methods are :mod:`ridecomfort.identification` (over the road, or its class) and
-:mod:`ridecomfort.roadfree`; this module only picks one and reads the drives it needs.
+The methods are :mod:`ride_analysis.identification` (over the road, or its class) and
+:mod:`ride_analysis.roadfree`; this module only picks one and reads the drives it needs.
 """
 
 from __future__ import annotations
@@ -25,15 +25,18 @@ def identify_drives(vehicle, drives, road=None, parameters=SUSPENSION_NAMES, ban
     :func:`road_profile.roads.profile_road`) gives the output-error fit over it, ``iso:CLASS`` the
     less accurate fit with a free road level, None the road-free fit from the wheels' sensors
     (``wheel_sensors``, ``fit_gains``, ``gain_tolerance`` of
-    :func:`~ridecomfort.roadfree.identify_road_free`); ``band``: the fit band, Hz."""
+    :func:`~ride_analysis.roadfree.identify_road_free`); ``band``: the fit band, Hz."""
     if road is None:
-        from .roadfree import check_road_free_parameters, identify_road_free, read_wheel_drive
+        from .roadfree import check_road_free_parameters, identify_road_free
+        from .wheel_drive import read_wheel_drive
 
         names = check_road_free_parameters(vehicle, parameters)
         wheel = [read_wheel_drive(path, speed, wheel_sensors) for path, speed in drives]
         return identify_road_free(vehicle, wheel, names, band, fit_gains, gain_tolerance)
-    from .identification import check_parameters, identify, identify_class_only
-    from .validation import load_road, read_drive
+    from .class_fit import identify_class_only
+    from .measured_drive import load_road, read_drive
+    from .model_response import check_parameters
+    from .output_error import identify
 
     names = check_parameters(vehicle, parameters)
     profile = load_road(road, processing)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 import subprocess
+import time
 
 SUITE_PACKAGES = ('halfcar_model', 'road_profile', 'comfort_eval', 'suspension_optimizer', 'ride_bag',
                   'ridecomfort_ros', 'ridecomfort', 'ride_common')
@@ -26,3 +27,20 @@ def git_revision(where: Path) -> dict | None:
         return None
     return {'commit': head.stdout.strip(), 'modified_files': len(status.stdout.splitlines())
             if status.returncode == 0 else None}
+
+
+def provenance(command: str | None = None) -> dict:
+    """Software versions and the checkout, to reproduce the study."""
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+    versions = {'python': platform.python_version()}
+    for name in ('numpy', 'scipy', 'numba', 'dask', 'distributed', 'pyarrow', 'matplotlib',
+                 'PyYAML', *SUITE_PACKAGES):
+        try:
+            versions[name] = version(name)
+        except PackageNotFoundError:
+            versions[name] = None
+    return {'created_utc': time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()), 'command': command,
+            'cwd': os.getcwd(), 'versions': versions,
+            'git': git_revision(Path(__file__).resolve().parent),
+            'platform': platform.platform()}

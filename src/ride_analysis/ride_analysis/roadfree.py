@@ -20,7 +20,7 @@ errors-in-variables bias).
 
 * output error per drive, body channel i and DFT line k of the fit band: ``e_ik = Y_ik - (H U)_ik``
   (one Hann window over the whole drive; the model's windowed spectrum from the unwindowed
-  input DFT by the Hann kernel, as the road method's :class:`~ridecomfort.identification.DriveFit`);
+  input DFT by the Hann kernel, as the road method's :class:`~ride_analysis.output_error.DriveFit`);
 * instruments: the *other* body channels j != i. Their sensor noise is independent of channel
   i's and of the wheel sensors', so ``E[e_ik conj(Y_jk)] = 0`` at the true parameters, whatever
   the noise on inputs and outputs: the moments ``M_bij = sum over the lines k of band b of
@@ -39,7 +39,7 @@ errors-in-variables bias).
   stiffness by 1.4 %. A travel sensor's gain cannot be told from its axle's stiffness and
   damping (the body's response to it is proportional to k + j w c): the ratio of the body
   IMU's gain to the travel sensor's goes into both, one to one;
-* Levenberg-Marquardt in the logarithms (:func:`~ridecomfort.identification.levenberg_marquardt`),
+* Levenberg-Marquardt in the logarithms (:func:`~ride_analysis.least_squares.levenberg_marquardt`),
   the Jacobian by forward differences with all candidates in one batched evaluation;
 * 95 % intervals: the estimate minimises a sum over (nearly) independent bands, so its
   covariance is the M-estimator sandwich ``A^-1 (sum_b s_b s_b') A^-1`` with A the Hessian of
@@ -55,44 +55,29 @@ explains the drives to within the sensor noise; well above it, the result says s
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 
 import numpy as np
 
-from halfcar_model.frequency import WHEEL_SENSORS, body_response
+from halfcar_model.frequency import body_response
 from halfcar_model.vehicle import SUSPENSION_NAMES
 from ride_common.constants import AXLES
-from ridecomfort_ros import contract
 
-from .identification import (
-    FIT_BAND,
-    LOG_STEP,
-    Identification,
+from .identification import FIT_BAND, RoadFreeIdentification, result_head, seat_aw_summary
+from .least_squares import LOG_STEP, Z_95, correlation_warnings, intervals, levenberg_marquardt
+from .model_response import (
     MAX_FACTOR,
-    Z_95,
-    _aw,
-    _checked_vehicle,
-    _correlation_warnings,
-    _head,
-    _intervals,
+    aw_wk,
+    checked_vehicle,
     check_parameters,
-    levenberg_marquardt,
     scaled_vehicle,
     vehicle_batch,
 )
-from .validation import CHANNELS, MeasuredDrive, checked_band, read_drive, vertical_series
+from .measured_drive import CHANNELS
+from .spectra import checked_band
+from .wheel_drive import WheelDrive
 
-#: Hub accelerometers (sensor_msgs/Imu, linear_acceleration.z) per axle.
-WHEEL_IMU_TOPICS = {
-    'front': contract.qualified(contract.WHEEL_FRONT_IMU),
-    'rear': contract.qualified(contract.WHEEL_REAR_IMU),
-}
-#: Suspension travel: sensor_msgs/JointState, position of the axle's suspension joint.
-AXLES_TOPIC = contract.qualified(contract.AXLES)
-#: ``sensors`` of :func:`read_wheel_drive`: per axle the hub IMU when there is one, else travel.
-SENSOR_CHOICES = ('auto',) + WHEEL_SENSORS
 #: What the road-free model holds: the suspension, the seat and the sprung masses (the tyres
 #: and the unsprung masses drop out with the road).
 ROAD_FREE_PARAMETERS = SUSPENSION_NAMES + (
@@ -132,168 +117,6 @@ TOLERANCE = 1e-7
 HESSIAN_SCALE = 0.5
 #: Above this fit statistic (1 expected) the result warns that the model does not explain the drives.
 FIT_STATISTIC_WARN = 2.0
-
-
-# -- a drive with its wheel channels ----------------------------------------------------------
-
-
-@dataclasses.dataclass(frozen=True)
-class WheelDrive:
-    """A recorded drive with the motion of both axles: ``drive`` the body channels on their grid
-    (:func:`ridecomfort.validation.read_drive`), ``inputs`` axle -> the wheel channel on the same
-    grid (mean removed; m/s^2 from a hub IMU, m of suspension travel), ``sensors`` axle -> its
-    kind (:data:`~halfcar_model.frequency.WHEEL_SENSORS`), ``topics`` axle -> where it came from."""
-
-    drive: MeasuredDrive
-    inputs: dict
-    sensors: dict
-    topics: dict
-    warnings: tuple = ()
-    #: the bag's metadata.yaml custom_data and first message time (ns), when read from a bag
-    custom_data: dict = dataclasses.field(default_factory=dict)
-    start_ns: int | None = None
-
-    @property
-    def path(self) -> str:
-        return self.drive.path
-
-    def describe(self) -> dict:
-        return {
-            **self.drive.describe(),
-            'wheel_sensors': {
-                axle: {'sensor': self.sensors[axle], 'topic': self.topics[axle]}
-                for axle in AXLES
-            },
-        }
-
-
-def _has(bag, topic: str) -> bool:
-    return topic in bag.topics and bool(bag.topics[topic].message_count)
-
-
-def _travel(bag) -> dict:
-    """axle -> (stamps ns, deflection m) from the suspension joints of vehicle/axles."""
-    if not _has(bag, AXLES_TOPIC):
-        return {}
-    js = bag.read_joint_state(AXLES_TOPIC)
-    ns = (js.stamp_ns if np.any(js.stamp_ns) else js.log_time_ns).astype(np.int64)
-    out = {}
-    for axle in AXLES:
-        joint = contract.suspension_joint(axle)
-        if joint in js.names:
-            x = js.column('position', joint)
-            if np.any(np.isfinite(x)):
-                out[axle] = (ns, x)
-    return out
-
-
-def _missing(path, sensors: str) -> str:
-    imu = ', '.join(WHEEL_IMU_TOPICS.values())
-    travel = (
-        f'{AXLES_TOPIC} (sensor_msgs/msg/JointState, position of '
-        f'{", ".join(contract.suspension_joint(a) for a in AXLES)})'
-    )
-    wanted = {
-        'imu': f'the hub accelerometers {imu} (sensor_msgs/msg/Imu)',
-        'travel': f'the suspension travel {travel}',
-        'auto': f'hub accelerometers ({imu}, sensor_msgs/msg/Imu) or suspension travel ({travel})',
-    }[sensors]
-    return (
-        f'{path}: road-free identification needs the motion of both axles: {wanted}; the bag '
-        'has not got them (or give the road the drive went over)'
-    )
-
-
-def _timing_notes(path, topic: str, t, fs: float) -> list[str]:
-    """Warnings for a wheel channel (stamps ``t``, s) that is not sampled as the body is: another
-    rate (read at the body's samples by interpolation, without the anti-alias filter the
-    channels must share) or gaps (read across by linear interpolation)."""
-    dt = np.diff(t)
-    rate = 1.0 / float(np.median(dt))
-    notes = []
-    if abs(rate / fs - 1.0) > 0.01:
-        notes.append(
-            f'{path}: {topic} samples at {rate:.4g} Hz, the body IMUs at {fs:.4g} Hz: it is read '
-            "at the body's samples by linear interpolation, not through the anti-alias filter the "
-            'channels must share (resample it as the others are)'
-        )
-    gaps = dt > 1.5 / rate
-    if np.any(gaps):
-        notes.append(
-            f'{path}: {topic} has {int(gaps.sum())} gaps ({float(np.sum(dt[gaps])):.3f} s), read '
-            'across by linear interpolation'
-        )
-    return notes
-
-
-def read_wheel_drive(path, speed_kmh: float | None = None, sensors: str = 'auto') -> WheelDrive:
-    """The drive in the bag at ``path`` with its wheel channels: the body channels as
-    :func:`~ridecomfort.validation.read_drive` reads them (the speed is not needed), and per
-    axle the hub accelerometer (:data:`WHEEL_IMU_TOPICS`) or the suspension travel
-    (:data:`AXLES_TOPIC`), as ``sensors`` asks ('auto': the hub IMU where there is one), read
-    onto the body's grid by linear interpolation of its own stamps (header stamps, else log
-    times). The drive is cut to the span all channels cover. Raises ValueError (one line)
-    naming the missing topics for a bag without what the method needs."""
-    from ride_bag import BagReader
-
-    if sensors not in SENSOR_CHOICES:
-        raise ValueError(f'wheel sensors: one of {", ".join(SENSOR_CHOICES)}, got {sensors!r}')
-    drive = read_drive(path, speed_kmh, need_speed=False)
-    path = drive.path
-    body = [c for c in drive.channels if c != 'seat']
-    if not body:
-        topics = ', '.join(CHANNELS[c][1] for c in ('front_body', 'rear_body'))
-        raise ValueError(
-            f'{path}: road-free identification needs a body IMU besides the seat ({topics}, '
-            'sensor_msgs/msg/Imu): the bag has neither'
-        )
-    with BagReader(path) as bag:
-        custom, start_ns = dict(bag.custom_data or {}), bag.start_ns
-        imu = {a: vertical_series(bag, t, f'{path}: {t}') for a, t in WHEEL_IMU_TOPICS.items()
-               if _has(bag, t)}
-        travel = _travel(bag) if sensors == 'travel' or (sensors == 'auto' and len(imu) < 2) else {}
-    series, kinds, topics = {}, {}, {}
-    warnings = list(drive.warnings)
-    for axle in AXLES:
-        if sensors in ('auto', 'imu') and axle in imu:
-            ns, x, notes = imu[axle]
-            series[axle], kinds[axle], topics[axle] = (ns, x), 'imu', WHEEL_IMU_TOPICS[axle]
-            warnings += notes
-        elif sensors in ('auto', 'travel') and axle in travel:
-            series[axle], kinds[axle] = travel[axle], 'travel'
-            topics[axle] = f'{AXLES_TOPIC} {contract.suspension_joint(axle)}'
-    if len(series) < 2:
-        raise ValueError(_missing(path, sensors))
-    fs, n = drive.fs, drive.samples
-    lo, hi, grid = 0, n - 1, {}
-    for axle, (ns, x) in series.items():
-        order = np.argsort(ns, kind='stable')
-        ns, first = np.unique(ns[order], return_index=True)
-        x = np.asarray(x, dtype=float)[order[first]]
-        if ns.size < 2 or not np.all(np.isfinite(x)):
-            raise ValueError(f'{path}: {topics[axle]} has no usable samples (fewer than 2, or non-finite)')
-        # seconds after the drive's first sample (the difference of two epoch times as floats:
-        # good to 0.2 us)
-        t = (ns - ns[0]) * 1e-9 + (ns[0] * 1e-9 - drive.t0)
-        warnings += _timing_notes(path, topics[axle], t, fs)
-        lo = max(lo, int(math.ceil(t[0] * fs - 1e-6)))
-        hi = min(hi, int(math.floor(t[-1] * fs + 1e-6)))
-        grid[axle] = (t, x)
-    if hi - lo + 1 < 2:
-        raise ValueError(f'{path}: the wheel channels do not overlap the body channels in time')
-    if hi - lo + 1 < n:
-        warnings.append(
-            f'{path}: the wheel channels cover {(hi - lo + 1) / fs:.4g} s of the '
-            f'{n / fs:.4g} s drive: the common span is used'
-        )
-    k = np.arange(lo, hi + 1)
-    inputs = {}
-    for axle, (t, x) in grid.items():
-        u = np.interp(k / fs, t, x)
-        inputs[axle] = u - u.mean()
-    accel = {c: x[lo : hi + 1] - x[lo : hi + 1].mean() for c, x in drive.accel.items()}
-    cut = dataclasses.replace(drive, t0=drive.t0 + lo / fs, accel=accel, warnings=())
-    return WheelDrive(cut, inputs, kinds, topics, tuple(warnings), custom, start_ns)
 
 
 # -- one drive, ready for the fit ---------------------------------------------------------------
@@ -538,7 +361,7 @@ class _Problem:
 
 
 def check_road_free_parameters(vehicle, names) -> tuple[str, ...]:
-    """:func:`~ridecomfort.identification.check_parameters`, and in the road-free model."""
+    """:func:`~ride_analysis.model_response.check_parameters`, and in the road-free model."""
     names = check_parameters(vehicle, names)
     outside = [n for n in names if n not in ROAD_FREE_PARAMETERS]
     if outside:
@@ -550,89 +373,17 @@ def check_road_free_parameters(vehicle, names) -> tuple[str, ...]:
     return names
 
 
-@dataclasses.dataclass(frozen=True, kw_only=True)
-class RoadFreeIdentification(Identification):
-    """The road-free fit (:func:`identify_road_free`).
-
-    Attributes
-    ----------
-    interval_95_statistical, log_sd_statistical : dict
-        The 95 % interval and log standard deviation from the sensor noise alone (without the
-        calibration of the gains not fitted).
-    gain_tolerance : float
-        The calibration (95 %, relative) of the sensor gains not fitted.
-    gain_sensitivity : dict
-        Parameter -> sensor -> d log(parameter) / d log(sensor gain).
-    wheel_sensors : dict
-        Axle -> the wheel sensors of the drives (``imu``, ``travel``).
-    sensor_gain : dict
-        Sensor -> fitted gain against the body IMUs (``value``, ``interval_95``).
-    residual : dict
-        Channel -> relative RMS spectral residual over all drives.
-    fit_statistic : float
-        Weighted residual sum of squares per degree of freedom (1: within the sensor noise).
-    seat_aw : dict
-        ``test``, ``identified``, ``initial`` seat a_w, m/s^2 (a list per drive if several).
-    seat_aw_note : str
-        How ``identified`` and ``initial`` are computed.
-    drives : list of dict
-        Per drive: the drive and its wheel sensors, fit lines, bands, fit statistic, residual,
-        seat a_w.
-    band_hz : list of float
-        The fit band, Hz.
-    band_width_hz : float
-        The width of one averaging band, Hz.
-    iterations, evaluations : int
-        Levenberg-Marquardt iterations (start and estimate), model evaluations.
-    elapsed_s : float
-        Wall time, s.
-    timing_s : dict
-        Wall time of the parts, s.
-    warnings : list of str
-        What the user should know about the inputs and the fit.
-    """
-
-    interval_95_statistical: dict[str, list[float]]
-    log_sd_statistical: dict[str, float]
-    gain_tolerance: float
-    gain_sensitivity: dict[str, dict[str, float]]
-    wheel_sensors: dict[str, list[str]]
-    sensor_gain: dict[str, dict]
-    residual: dict[str, float]
-    fit_statistic: float
-    seat_aw: dict
-    seat_aw_note: str
-    drives: list[dict]
-    band_hz: list[float]
-    band_width_hz: float
-    iterations: int
-    evaluations: int
-    elapsed_s: float
-    timing_s: dict[str, float]
-    warnings: list[str]
-
-
-def identify_road_free(
-    vehicle,
-    drives: list[WheelDrive],
-    parameters=SUSPENSION_NAMES,
-    band=FIT_BAND,
-    fit_gains: bool = True,
-    gain_tolerance: float | None = GAIN_TOLERANCE,
-) -> RoadFreeIdentification:
-    """Identify ``parameters`` of ``vehicle`` (the initial values; its masses and geometry are
-    taken as given) from ``drives`` with their wheel channels, no road needed (see the module
-    docstring); ``method`` 'road-free'. ``fit_gains``:
-    fit the hub accelerometers' and the seat IMU's gains relative to the body IMUs.
-    ``gain_tolerance``: the calibration (95 %, relative) of the gains not fitted, which
-    ``interval_95`` includes (``interval_95_statistical`` does not)."""
+def _checked_gain_tolerance(gain_tolerance: float | None) -> float:
+    """The calibration of the gains not fitted (default :data:`GAIN_TOLERANCE`), 0 .. 0.5."""
     gain_tolerance = GAIN_TOLERANCE if gain_tolerance is None else float(gain_tolerance)
     if not (0.0 <= gain_tolerance < 0.5):
         raise ValueError(f'the gain tolerance must be 0 .. 0.5, got {gain_tolerance!r}')
-    t0 = time.perf_counter()
-    names = check_road_free_parameters(vehicle, parameters)
-    if not drives:
-        raise ValueError('no drive to identify from')
+    return gain_tolerance
+
+
+def _prepare(vehicle, names, drives, band, fit_gains: bool) -> tuple[_Problem, set, list[str]]:
+    """The joint problem over the drives (each prepared as a :class:`RoadFreeFit` over the band
+    its rate carries), the sensors present and the drives' warnings."""
     warnings, fits = [], []
     for wd in drives:
         b, notes = checked_band(wd.drive, band, 'fit band')
@@ -640,41 +391,36 @@ def identify_road_free(
         fits.append(RoadFreeFit(wd, b))
     present = {name for fit in fits for name in fit.sensor_names}
     gain_names = [g for g in FITTED_GAINS if g in present] if fit_gains else []
-    problem = _Problem(vehicle, names, fits, gain_names)
+    return _Problem(vehicle, names, fits, gain_names), present, warnings
+
+
+def _fit(problem: _Problem):
+    """The start (weights frozen at the outputs' own band powers), then the estimate
+    (continuously updated weights), within the bounds of the factors and the gains:
+    (x, residuals, Jacobian, iterations of both)."""
     p, q = problem.p, problem.size
     g_bound = math.log(MAX_GAIN)
     bounds = (
         np.concatenate([np.full(p, -math.log(MAX_FACTOR)), np.full(q - p, -g_bound)]),
         np.concatenate([np.full(p, math.log(MAX_FACTOR)), np.full(q - p, g_bound)]),
     )
-    timing = {'read_and_prepare_s': time.perf_counter() - t0}
-    # the start: weights frozen at the outputs' own band powers
-    for fit in fits:
+    for fit in problem.fits:
         fit.freeze_weights()
     problem.fixed = True
     x, _, _, start_iterations = levenberg_marquardt(
-        problem.residuals, problem.jacobian, np.zeros(q), bounds, START_ITERATIONS, TOLERANCE
+        problem.residuals, problem.jacobian, np.zeros(problem.size), bounds, START_ITERATIONS, TOLERANCE
     )
-    # the estimate: continuously updated weights
     problem.fixed = False
     x, r, J, iterations = levenberg_marquardt(
         problem.residuals, problem.jacobian, x, bounds, tolerance=TOLERANCE
     )
-    timing['fit_s'] = time.perf_counter() - t0 - timing['read_and_prepare_s']
-    unfitted = [name for name in SENSOR_NAMES if name in present and name not in gain_names]
-    statistical, sensitivity = problem.covariances(x, J, unfitted)
-    spread = (gain_tolerance / Z_95) ** 2
-    covariance = statistical + spread * sensitivity @ sensitivity.T
-    timing['intervals_s'] = time.perf_counter() - t0 - sum(timing.values())
+    return x, r, J, start_iterations + iterations
 
-    factors = np.exp(x[:p])
-    identified = _checked_vehicle(vehicle, names, factors)
-    estimate = {n: float(getattr(identified, n)) for n in names}
-    interval, log_sd = _intervals(names, estimate, covariance)
-    interval_statistical, log_sd_statistical = _intervals(names, estimate, statistical)
-    warnings += _correlation_warnings(names, statistical)
-    dof = max(r.size - q, 1)
-    statistic = float(r @ r) / dof
+
+def _fit_statistic(r, unknowns: int, warnings: list) -> float:
+    """The weighted residual sum of squares per degree of freedom; a warning above
+    :data:`FIT_STATISTIC_WARN`."""
+    statistic = float(r @ r) / max(r.size - unknowns, 1)
     if statistic > FIT_STATISTIC_WARN:
         warnings.append(
             f'the fit statistic is {statistic:.3g} (1 when the model explains the drives to '
@@ -682,6 +428,13 @@ def identify_road_free(
             'a tyre off the road, wrong masses or sensor positions, body modes of the frame) '
             'biases the estimate beyond its interval'
         )
+    return statistic
+
+
+def _sensor_gains(problem: _Problem, x, statistical, warnings: list) -> tuple[dict, dict]:
+    """The fitted sensor gains with their 95 % intervals, and the gains alone; a warning for
+    each sensor more than 5 % off the body IMUs."""
+    p = problem.p
     sensor_gain, gains = {}, {}
     for k, name in enumerate(problem.gain_names):
         g, sd = math.exp(x[p + k]), math.sqrt(max(statistical[p + k, p + k], 0.0))
@@ -696,9 +449,12 @@ def identify_road_free(
                 f'the {what} reads {100 * (g - 1):+.1f} % against the body IMUs: check its '
                 'calibration and mounting'
             )
+    return sensor_gain, gains
 
-    # per channel residual, per drive the seat a_w of test, identified and initial vehicle
-    v_id = scaled_vehicle(vehicle, names, factors)
+
+def _drive_reports(fits, r, vehicle, v_id, gains) -> tuple[dict, list[dict]]:
+    """The relative residual per channel over all drives, and per drive its lines, bands, fit
+    statistic, residual and the seat a_w of test, identified (``v_id``) and initial vehicle."""
     channels = tuple(dict.fromkeys(c for fit in fits for c in fit.channels))
     num = dict.fromkeys(channels, 0.0)
     den = dict.fromkeys(channels, 0.0)
@@ -723,17 +479,59 @@ def identify_road_free(
                 'fit_statistic': float(share @ share) / max(size, 1),
                 'residual': residual,
                 'seat_aw': {
-                    'test': _aw(fit.wd.drive.accel['seat'], fit.fs),
-                    'identified': _aw(fit.predicted_seat(v_id, gains), fit.fs),
-                    'initial': _aw(fit.predicted_seat(vehicle, {}), fit.fs),
+                    'test': aw_wk(fit.wd.drive.accel['seat'], fit.fs),
+                    'identified': aw_wk(fit.predicted_seat(v_id, gains), fit.fs),
+                    'initial': aw_wk(fit.predicted_seat(vehicle, {}), fit.fs),
                 },
             }
         )
-    one = len(per_drive) == 1
-    seat_aw = {
-        key: (per_drive[0]['seat_aw'][key] if one else [d['seat_aw'][key] for d in per_drive])
-        for key in ('test', 'identified', 'initial')
-    }
+    return {c: math.sqrt(num[c] / den[c]) if den[c] > 0 else math.nan for c in channels}, per_drive
+
+
+def identify_road_free(
+    vehicle,
+    drives: list[WheelDrive],
+    parameters=SUSPENSION_NAMES,
+    band=FIT_BAND,
+    fit_gains: bool = True,
+    gain_tolerance: float | None = GAIN_TOLERANCE,
+) -> RoadFreeIdentification:
+    """Identify ``parameters`` of ``vehicle`` (the initial values; its masses and geometry are
+    taken as given) from ``drives`` with their wheel channels, no road needed (see the module
+    docstring); ``method`` 'road-free'. ``fit_gains``:
+    fit the hub accelerometers' and the seat IMU's gains relative to the body IMUs.
+    ``gain_tolerance``: the calibration (95 %, relative) of the gains not fitted, which
+    ``interval_95`` includes (``interval_95_statistical`` does not)."""
+    gain_tolerance = _checked_gain_tolerance(gain_tolerance)
+    t0 = time.perf_counter()
+    names = check_road_free_parameters(vehicle, parameters)
+    if not drives:
+        raise ValueError('no drive to identify from')
+    problem, present, warnings = _prepare(vehicle, names, drives, band, fit_gains)
+    fits, gain_names = problem.fits, problem.gain_names
+    p, q = problem.p, problem.size
+    timing = {'read_and_prepare_s': time.perf_counter() - t0}
+    x, r, J, iterations = _fit(problem)
+    timing['fit_s'] = time.perf_counter() - t0 - timing['read_and_prepare_s']
+    unfitted = [name for name in SENSOR_NAMES if name in present and name not in gain_names]
+    statistical, sensitivity = problem.covariances(x, J, unfitted)
+    spread = (gain_tolerance / Z_95) ** 2
+    covariance = statistical + spread * sensitivity @ sensitivity.T
+    timing['intervals_s'] = time.perf_counter() - t0 - sum(timing.values())
+
+    factors = np.exp(x[:p])
+    identified = checked_vehicle(vehicle, names, factors)
+    estimate = {n: float(getattr(identified, n)) for n in names}
+    interval, log_sd = intervals(names, estimate, covariance)
+    interval_statistical, log_sd_statistical = intervals(names, estimate, statistical)
+    warnings += correlation_warnings(names, statistical)
+    statistic = _fit_statistic(r, q, warnings)
+    sensor_gain, gains = _sensor_gains(problem, x, statistical, warnings)
+
+    # per channel residual, per drive the seat a_w of test, identified and initial vehicle
+    v_id = scaled_vehicle(vehicle, names, factors)
+    residual, per_drive = _drive_reports(fits, r, vehicle, v_id, gains)
+    seat_aw = seat_aw_summary(per_drive)
     return RoadFreeIdentification(
         method='road-free',
         method_description=(
@@ -742,7 +540,7 @@ def identify_road_free(
             'weights; consistent under noise on every channel)'
         ),
         less_accurate=False,
-        **_head(vehicle, names, factors, estimate, interval, log_sd),
+        **result_head(vehicle, names, factors, estimate, interval, log_sd),
         interval_95_statistical=interval_statistical,
         log_sd_statistical=log_sd_statistical,
         gain_tolerance=gain_tolerance,
@@ -755,14 +553,14 @@ def identify_road_free(
             axle: sorted({wd.sensors[axle] for wd in drives}) for axle in AXLES
         },
         sensor_gain=sensor_gain,
-        residual={c: math.sqrt(num[c] / den[c]) if den[c] > 0 else math.nan for c in channels},
+        residual=residual,
         fit_statistic=statistic,
         seat_aw=seat_aw,
         seat_aw_note='identified and initial: the seat the model gives on the measured wheel motion',
         drives=per_drive,
         band_hz=list(fits[0].band),
         band_width_hz=float(fits[0].sizes[0] * fits[0].fs / fits[0].n),
-        iterations=start_iterations + iterations,
+        iterations=iterations,
         evaluations=problem.evaluations,
         elapsed_s=time.perf_counter() - t0,
         timing_s=timing,

@@ -276,8 +276,8 @@ def test_a_mixed_axle_set_and_a_partial_wheel_recording(tmp_path):
     drive is cut to the common span, the gap read across, and both said."""
     from ride_bag import BagWriter
     from ride_bag.encode import imu_messages
-    from ride_analysis.roadfree import read_wheel_drive
-    from ride_analysis.validation import read_drive
+    from ride_analysis.wheel_drive import read_wheel_drive
+    from ride_analysis.measured_drive import read_drive
 
     v = perturbed(9)
     sim = simulated_drive(v, 'C', 36.0, 200.0, 30.0, seed=9, gains=gain_errors(9))
@@ -313,7 +313,7 @@ def test_a_mixed_axle_set_and_a_partial_wheel_recording(tmp_path):
 
 
 def test_a_wheel_channel_at_another_rate_is_said():
-    from ride_analysis.roadfree import _timing_notes
+    from ride_analysis.wheel_drive import _timing_notes
 
     notes = _timing_notes('bag', '/vehicle/wheel/rear/imu', np.arange(0, 10, 1 / 500), 200.0)
     assert len(notes) == 1 and 'samples at 500 Hz, the body IMUs at 200 Hz' in notes[0]

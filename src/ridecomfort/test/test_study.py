@@ -34,7 +34,8 @@ from comfort_eval.bag_analysis import analyze_bag
 from halfcar_model.vehicle import default_vehicle, vehicle_yaml
 from ride_analysis.cluster import executor
 from ride_analysis.fleet import analyze_many, synthetic_drive_bag
-from ride_analysis.study import SpecError, load_spec, parse_spec, run_study
+from ride_analysis.study.spec import SpecError, load_spec, parse_spec
+from ride_analysis.study.run import run_study
 
 EMORV = str(Path(__file__).resolve().parents[3] / 'config' / 'emorv.yaml')
 LIGHT = 'emorv body_mass=380'
@@ -224,7 +225,7 @@ def test_time_domain_cells_equal_the_simulate_cli(cli, tmp_path):
                       tmp_path)
     summary = run_study(spec, tmp_path / 'out', scheduler='none', figures=False)
     rows = table(tmp_path / 'out').to_pylist()
-    assert summary['cells'] == 2 and [r['seed'] for r in rows] == [3, 3]
+    assert summary.cells == 2 and [r['seed'] for r in rows] == [3, 3]
     got, ref = cli['simulate'], rows[0]
     assert ref['design'] == 'reference' and ref['objective'] == pytest.approx(1.0, rel=1e-12)
     assert (ref['seat_aw'], ref['seat_mtvv'], ref['seat_vdv']) == \
@@ -248,12 +249,12 @@ def test_resume_computes_only_the_missing_tasks(cli, tmp_path):
     cells[1].write_text('{"key": "cel', encoding='utf-8')          # a part cut short by a kill
     summary = run_study(load_spec(cli['out'] / 'spec.yaml'), again, scheduler='none', resume=True,
                         figures=False)
-    assert summary['tasks'] == {'total': TASKS, 'computed': 2, 'resumed': TASKS - 2}
-    assert summary['cells_computed'] == 2 * 2 * 4
+    assert summary.tasks == {'total': TASKS, 'computed': 2, 'resumed': TASKS - 2}
+    assert summary.cells_computed == 2 * 2 * 4
     assert table(again).to_pylist() == cli['rows']
     # resumed with nothing left: no cluster is started
     summary = run_study(load_spec(cli['out'] / 'spec.yaml'), again, resume=True, figures=False)
-    assert summary['tasks']['computed'] == 0 and summary['workers'] == 0
+    assert summary.tasks['computed'] == 0 and summary.workers == 0
     assert table(again).to_pylist() == cli['rows']
 
 
@@ -263,7 +264,7 @@ def test_without_resume_everything_is_computed_again(tmp_path):
                        'speeds_kmh': [30], 'designs': ['reference']}, tmp_path)
     for _ in range(2):
         summary = run_study(spec, tmp_path / 'out', scheduler='none', figures=False)
-        assert summary['tasks'] == {'total': 1, 'computed': 1, 'resumed': 0}
+        assert summary.tasks == {'total': 1, 'computed': 1, 'resumed': 0}
     rows = table(tmp_path / 'out').to_pylist()
     assert [r['vehicle'] for r in rows] == ['emorv', 'twin']
     assert rows[0]['seat_aw'] == rows[1]['seat_aw']
@@ -295,7 +296,7 @@ def test_an_interrupted_study_resumes(tmp_path):
     assert 0 < kept < TASKS and not (tmp_path / 'out' / 'study.parquet').exists()
     summary = run_study(load_spec(spec), tmp_path / 'out', scheduler='none', resume=True,
                         figures=False)
-    assert summary['tasks'] == {'total': TASKS, 'computed': TASKS - kept, 'resumed': kept}
+    assert summary.tasks == {'total': TASKS, 'computed': TASKS - kept, 'resumed': kept}
     assert table(tmp_path / 'out').num_rows == CELLS
 
 
@@ -364,7 +365,7 @@ def test_the_same_numbers_serially_locally_and_on_a_cluster(cli, cluster, tmp_pa
     spec = parse_spec(SPEC, tmp_path)
     local = run_study(spec, tmp_path / 'local', workers=2, figures=False)
     remote = run_study(spec, tmp_path / 'remote', scheduler=address, figures=False)
-    assert local['workers'] == remote['workers'] == 2 and 'LocalCluster' in local['executor']
+    assert local.workers == remote.workers == 2 and 'LocalCluster' in local.executor
     serial = cli['out']
     assert table(serial).num_rows == CELLS
     for out in (tmp_path / 'local', tmp_path / 'remote'):
@@ -446,6 +447,6 @@ def test_a_worker_killed_mid_study(cli, cluster, tmp_path):
         alive[victim].wait(timeout=30)
         thread.join(TIMEOUT)
     assert not thread.is_alive() and not failure, failure
-    tasks = result['summary']['tasks']
+    tasks = result['summary'].tasks
     assert finished_before < tasks['total'] and tasks['computed'] == tasks['total']
     assert table(out).equals(table(cli['out']))

@@ -26,7 +26,8 @@ def command_line(args) -> str:
 
 
 def cmd_study(args) -> dict:
-    from ride_analysis.study import load_spec, run_study
+    from ride_analysis.study.spec import load_spec
+    from ride_analysis.study.run import run_study
     spec = load_spec(args.spec)
     try:
         return run_study(spec, args.out, args.scheduler, args.workers, args.resume,

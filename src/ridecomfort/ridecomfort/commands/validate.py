@@ -23,7 +23,8 @@ from ..jsonio import fmt, table
 
 
 def cmd_validate(args) -> dict:
-    from ride_analysis.validation import load_road, read_drive, validate
+    from ride_analysis.measured_drive import load_road, read_drive
+    from ride_analysis.validation import validate
 
     vehicle, notes = linear_vehicle_from_args(args, 'validate')
     road = load_road(args.road, processing_from_args(args))

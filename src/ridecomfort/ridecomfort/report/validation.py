@@ -88,7 +88,8 @@ def compute(run):
     from road_profile.measured import default_measured_road
     from road_profile.roads import parse_road, profile_road
 
-    from ride_analysis.validation import read_drive, validate
+    from ride_analysis.measured_drive import read_drive
+    from ride_analysis.validation import validate
 
     args = run.args
     bags = list(args.validate_bags)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .figure_style import COLORS, DPI, STYLE
+from ..figure_style import COLORS, DPI, STYLE
 
 #: Design colours: the report's, and one for the per-road re-optimisation.
 DESIGN_COLORS = {**COLORS, 'reoptimize': '#D55E00'}
