@@ -193,9 +193,12 @@ def _drive_speed(path: str, found, spread: float, speed_kmh, need_speed: bool, w
     elif not need_speed:
         speed, source = math.nan, 'none'
     else:
-        raise ValueError(
+        from halfcar_model.ride import RideArgumentError
+
+        raise RideArgumentError(
             f'{path}: the speed cannot be found (no {contract.TRAVEL_JOINT} velocity on '
-            f'{STATE_TOPIC}): give it with --speed-kmh (--speeds-kmh for several bags)'
+            f'{STATE_TOPIC}): give it with speed_kmh (speeds_kmh for several bags)',
+            ('speed_kmh', 'speeds_kmh'),
         )
     return speed, source
 

@@ -322,7 +322,8 @@ def test_validate_several_bags_give_the_speed_table(bags):
 def test_validate_the_vehicle_that_made_the_drives_reproduces_them(bags):
     """The library call of the verb, with the vehicle that made the noise-free drives: over
     the measured road (MR) its model gives the drives' own a_w and RMS on every channel."""
-    from ride_analysis.validation import ValidationResult, read_drive, validate
+    from ride_analysis.validation import ValidationResult, validate
+    from ride_analysis.measured_drive import read_drive
 
     r = validate(bags['truth'], parse_road(ROAD), [read_drive(b) for b in bags['clean']])
     assert isinstance(r, ValidationResult) and r.road['source'] == ROAD
@@ -335,7 +336,7 @@ def test_validate_the_vehicle_that_made_the_drives_reproduces_them(bags):
 
 
 def test_rosbags_and_project_bags_read_alike(bags, tmp_path):
-    from ride_analysis.validation import read_drive
+    from ride_analysis.measured_drive import read_drive
 
     accel = accelerations(bags['truth'], 30.0, duration=5.0)
     ours = read_drive(write_bag(tmp_path / 'ours', accel, 30.0))
@@ -379,8 +380,14 @@ def test_bad_input_is_one_line_and_exit_2(bags, tmp_path):
     assert_one_line_error(cli('identify', '--bag', no_seat, '--road', ROAD), 'no seat IMU')
     assert_one_line_error(cli('validate', '--bag', short, '--road', ROAD), 'needs at least')
     assert_one_line_error(
-        cli('identify', '--bag', no_speed, '--road', ROAD), 'speed cannot be found'
+        cli('identify', '--bag', no_speed, '--road', ROAD), 'speed cannot be found',
+        'give it with --speed-kmh (--speeds-kmh for several bags)'
     )
+    from halfcar_model.ride import RideArgumentError
+    from ride_analysis.measured_drive import read_drive
+    with pytest.raises(RideArgumentError, match=r'give it with speed_kmh \(speeds_kmh ') as error:
+        read_drive(no_speed)      # the library names its arguments, the command line its flags
+    assert error.value.arguments == ('speed_kmh', 'speeds_kmh')
     assert_one_line_error(
         cli('identify', '--bag', noisy, '--road', short_road), 'shorter than the drive'
     )
@@ -473,8 +480,9 @@ def test_the_closed_form_windowed_model_equals_the_time_domain_simulation():
     of the time-domain simulation of the same drive (exact state-space recursion), a recording
     of 60 s that starts 10 s into the drive (no start-up transient): 1e-3 (what the closed form
     leaves out, the circular wrap at the window's ends, falls as 1 / duration^2)."""
-    from ride_analysis.identification import DriveFit
-    from ride_analysis.validation import MeasuredDrive, find_start, simulate_over
+    from ride_analysis.output_error import DriveFit
+    from ride_analysis.measured_drive import MeasuredDrive
+    from ride_analysis.drive_start import find_start, simulate_over
 
     v = perturbed()
     later = int(10 * FS)
