@@ -24,6 +24,8 @@ from .model_response import (
     vehicle_batch,
 )
 from .spectra import checked_band, welch_segment
+
+
 #: Bands per octave of the log-PSD fit.
 CLASS_BANDS_PER_OCTAVE = 6
 

@@ -266,9 +266,11 @@ def _quiet_logs(debug: bool) -> contextlib.AbstractContextManager:
 
 def check_scheduler_option(scheduler: str | None, workers: int | None) -> None:
     if workers is not None and scheduler not in (None, LOCAL):
-        raise ValueError('--workers sizes the local cluster; an existing cluster '
-                         '(--scheduler ADDRESS) has its own workers, and --scheduler none runs '
-                         'serially')
+        from halfcar_model.ride import RideArgumentError
+
+        raise RideArgumentError('workers sizes the local cluster; an existing cluster '
+                                '(scheduler ADDRESS) has its own worker processes, and scheduler '
+                                'none runs serially', ('workers', 'scheduler'))
 
 
 @contextlib.contextmanager
@@ -285,7 +287,9 @@ def executor(scheduler: str | None = None, workers: int | None = None, progress:
             from distributed import LocalCluster
             n = default_workers() if workers is None else int(workers)
             if not 1 <= n <= MAX_LOCAL_WORKERS:
-                raise ValueError(f'--workers must be 1..{MAX_LOCAL_WORKERS}, got {workers!r}')
+                from halfcar_model.ride import RideArgumentError
+
+                raise RideArgumentError(f'workers must be 1..{MAX_LOCAL_WORKERS}, got {workers!r}', ('workers',))
             # no dashboard; the scheduler's HTTP routes on a free loopback port
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                    host='127.0.0.1', dashboard_address=None,

@@ -120,7 +120,9 @@ def bag_paths(ex, paths, pattern: str | None) -> list[str]:
     if pattern:
         matched = ex.run(expand_glob, os.path.abspath(pattern))
         if not matched:
-            raise ValueError(f'no file matches --glob {pattern} on the workers')
+            from halfcar_model.ride import RideArgumentError
+
+            raise RideArgumentError(f'no file matches glob {pattern} on the workers', ('glob',))
         bags += matched
     return list(dict.fromkeys(bags))
 
@@ -154,7 +156,9 @@ def analyze_many(paths=(), pattern: str | None = None, out=None, scheduler: str 
     from .provenance import provenance
     from .tables import write_table
     if not paths and not pattern:
-        raise ValueError('name the bags: PATH ... or --glob PATTERN')
+        from halfcar_model.ride import RideArgumentError
+
+        raise RideArgumentError('name the bags: PATH ... or glob PATTERN', ('glob',))
     out = Path(out)
     t0 = time.perf_counter()
     with executor(scheduler, workers, progress) as ex:

@@ -262,7 +262,9 @@ def fleet_health(paths=(), pattern: str | None = None, out=None, vehicle=None,
     from .tables import write_table
 
     if not paths and not pattern:
-        raise ValueError('name the bags: PATH ... or --glob PATTERN')
+        from halfcar_model.ride import RideArgumentError
+
+        raise RideArgumentError('name the bags: PATH ... or glob PATTERN', ('glob',))
     if int(baseline_drives) < 1:
         raise ValueError(f'the baseline needs at least 1 drive, got {baseline_drives!r}')
     if not (0.0 < tolerance < 1.0):

@@ -8,14 +8,14 @@ input. For each drive, where it starts on the profile is found by cross-correlat
 the profile at the drive's samples. The fit is an output-error fit of the time histories, done
 in the frequency domain:
 
-* the model is the *sampled* half-car, :func:`sampled_frequency_response`: the batched
+* the model is the *sampled* half-car, :func:`~.model_response.sampled_frequency_response`: the batched
   frequency response of :func:`halfcar_model.frequency.frequency_response` (the closed form
   the optimiser evaluates, here over a batch of candidate vehicles at once) with the rear
   wheel's input delayed by L/v, as the suite's simulation samples it (road held piecewise
   linear between samples: each line sums the FOH images, sinc^2 weighted; the rear delay
   interpolated linearly between samples);
 * measured and modelled channels are windowed alike (one Hann window over the whole drive; the
-  model's windowed spectrum in closed form, :class:`DriveFit`) and compared line by line over
+  model's windowed spectrum in closed form, :class:`~.output_error.DriveFit`) and compared line by line over
   the fit band (default 0.5-30 Hz). Windowing both the same way leaves no leakage bias (a
   Welch H1 estimate with 8 s segments is biased by several per cent at the body modes: the
   rear wheel's delay and the impulse response's length are not short against the segment);
@@ -104,7 +104,7 @@ class Identification:
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class RoadIdentification(Identification):
-    """The output-error fit over the measured road (:func:`identify`).
+    """The output-error fit over the measured road (:func:`~.output_error.identify`).
 
     Attributes
     ----------
@@ -148,7 +148,7 @@ class RoadIdentification(Identification):
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class ClassIdentification(Identification):
     """The fit of response PSDs with one free road level when only the road class is known
-    (:func:`identify_class_only`).
+    (:func:`~.class_fit.identify_class_only`).
 
     Attributes
     ----------

@@ -2,7 +2,7 @@
 what is known of the road (its profile, its class, or nothing: road-free), and the vehicle file
 of the identified values.
 
-The methods are :mod:`ride_analysis.identification` (over the road, or its class) and
+The methods are :mod:`.output_error` (over the road), :mod:`.class_fit` (its class only) and
 :mod:`ride_analysis.roadfree`; this module only picks one and reads the drives it needs.
 """
 

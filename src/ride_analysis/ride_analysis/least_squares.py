@@ -9,10 +9,11 @@ import math
 import numpy as np
 
 
-#: Forward-difference steps: log parameter, and time shift (samples).
+#: Forward-difference step of a log parameter.
 LOG_STEP = 1e-6
 #: Correlation of adjacent (1, 2 apart) lines of a Hann-windowed DFT of white noise.
 HANN_LINE_CORRELATION = (-2.0 / 3.0, 1.0 / 6.0)
+#: The two-sided 95 % quantile of the standard normal distribution.
 Z_95 = 1.959963984540054
 
 

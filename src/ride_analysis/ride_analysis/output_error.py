@@ -26,8 +26,8 @@ from .measured_drive import CHANNELS, MeasuredDrive
 from .model_response import (
     IMAGES,
     MAX_FACTOR,
-    check_parameters,
     aw_wk,
+    check_parameters,
     checked_vehicle,
     moving_mean,
     sampled_frequency_response,
@@ -39,6 +39,7 @@ from .spectra import checked_band, welch_segment
 
 #: Coherence is capped here so that a noise-free drive still has finite weights.
 COHERENCE_CAP = 1.0 - 1e-6
+#: Forward-difference step of a drive's time shift, samples.
 SHIFT_STEP = 1e-3
 #: Time shifts above this (samples) re-read the drive's input at the refined start.
 REALIGN_SAMPLES = 0.02
@@ -71,7 +72,7 @@ class DriveFit:
     evaluation of a candidate is then the frequency response on the fit lines and three
     products: a batch of candidates is one broadcast call.
 
-    The FOH images of the model (:func:`sampled_frequency_response`, the orders m != 0) matter
+    The FOH images of the model (:func:`~.model_response.sampled_frequency_response`, the orders m != 0) matter
     only near and above the fit band's top and change little with the parameters: they are
     taken from a reference vehicle (:meth:`set_reference`, the fit's current estimate, updated
     until it no longer moves), the central term from each candidate.

@@ -222,7 +222,7 @@ def validate(
     tolerance_db: float = TOLERANCE_DB,
 ) -> ValidationResult:
     """:func:`validate_drive` for each drive and the speed table; ``road`` the processed profile
-    of a FILE road (read with :func:`load_road` when not given)."""
+    of a FILE road (read with :func:`~.measured_drive.load_road` when not given)."""
     if road is None and road_source.kind != 'iso':
         road = load_road(road_source)
     results = [

@@ -135,4 +135,4 @@ def test_vehicle_from_custom_data_else_the_folder_and_bad_options(fleet, tmp_pat
     assert_one_line_error(cli('fleet', 'health', bag, '--out', tmp_path / 'x', '--parameters',
                               'front_tire_stiffness'), 'not in the road-free model')
     assert_one_line_error(cli('fleet', 'health', '--glob', str(tmp_path / 'none' / '*.yaml'),
-                              '--out', tmp_path / 'x', '--scheduler', 'none'), 'no file matches')
+                              '--out', tmp_path / 'x', '--scheduler', 'none'), 'no file matches --glob')

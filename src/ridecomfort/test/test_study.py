@@ -411,9 +411,13 @@ def test_an_unreachable_scheduler_is_one_line(tmp_path):
     nobody = f'tcp://127.0.0.1:{free_port()}'
     assert_one_line_error(run('study', spec, '--out', tmp_path / 'out', '--scheduler', nobody),
                           'cannot reach the Dask scheduler', 'within 5 s')
-    with pytest.raises(ValueError, match='--workers sizes the local cluster'):
-        with executor('none', 2):
+    with pytest.raises(ValueError, match='^workers sizes the local cluster') as error:
+        with executor('none', 2):          # the library names its arguments, the CLI its flags
             pass
+    assert error.value.arguments == ('workers', 'scheduler')
+    assert_one_line_error(run('study', spec, '--out', tmp_path / 'out', '--scheduler', 'none', '--workers', '2'),
+                          '--workers sizes the local cluster; an existing cluster (--scheduler ADDRESS)',
+                          '--scheduler none runs serially')
 
 
 def test_a_worker_killed_mid_study(cli, cluster, tmp_path):

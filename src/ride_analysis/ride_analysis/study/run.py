@@ -16,6 +16,8 @@ from ..tables import write_table
 from .spec import StudySpec
 from .tasks import Task, plan_tasks
 
+
+#: The folder of the finished tasks, inside the study's directory.
 PARTS_DIR = 'parts'
 #: The cell table's columns and types, in order (the varied parameters follow ``vehicle``).
 CELL_COLUMNS = (
@@ -34,8 +36,6 @@ CELL_COLUMNS = (
     ('designed_for_road', str), ('designed_for_speed_kmh', float),
 )
 
-
-# -- running it ----------------------------------------------------------------------------------
 
 def _save_part(parts: Path, key: str, result) -> None:
     """Write one task's result atomically (a run killed mid-write leaves no half file)."""
@@ -252,9 +252,6 @@ def design_summary(spec: StudySpec, rows: list[dict]) -> list[dict]:
                     'objective_mean': sum(r['objective'] for r in rs) / len(rs),
                     'feasible': sum(bool(r['feasible']) for r in rs)})
     return out
-
-
-# -- outputs ------------------------------------------------------------------------------------
 
 
 def write_outputs(spec: StudySpec, rows: list[dict], summary: dict, out: Path,

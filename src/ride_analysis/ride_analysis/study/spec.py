@@ -8,6 +8,8 @@ import itertools
 import math
 from pathlib import Path
 from typing import Any
+
+
 #: Keys of a SPEC.
 SPEC_KEYS = ('vehicles', 'roads', 'speeds_kmh', 'designs', 'method', 'seeds', 'optimizer', 'time',
              'name')

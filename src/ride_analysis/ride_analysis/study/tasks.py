@@ -12,6 +12,8 @@ from typing import Any
 from ride_common.constants import AXLES
 
 from .spec import StudyRoad, StudySpec, _plain, design_settings
+
+
 #: Bumped when a saved task's content changes meaning: old parts are then recomputed.
 PART_FORMAT = 1
 
