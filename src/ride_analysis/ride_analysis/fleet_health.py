@@ -1,8 +1,8 @@
 """Suspension health across a fleet (``ridecomfort fleet health``): every drive identified road-free,
 each vehicle against its own baseline.
 
-Each bag is one Dask task (:mod:`ridecomfort.cluster`, as ``bag analyze-many``): road-free
-identification of that drive alone (:func:`ridecomfort.roadfree.identify_road_free`; the bag
+Each bag is one Dask task (:mod:`ride_analysis.cluster`, as ``bag analyze-many``): road-free
+identification of that drive alone (:func:`ride_analysis.roadfree.identify_road_free`; the bag
 needs the body IMUs and the hub IMUs or the suspension travel), run where the workers are. The
 vehicle is the bag's ``vehicle_id`` in metadata.yaml ``custom_data`` (the recorder's
 ``custom_data`` parameter writes it), else the name of the folder the bag is in; the date is the
@@ -39,7 +39,8 @@ import numpy as np
 from halfcar_model.vehicle import SUSPENSION_NAMES
 from ride_common.constants import NS_PER_S
 
-from .identification import FIT_BAND, Z_95
+from .identification import FIT_BAND
+from .least_squares import Z_95
 
 #: The health table's columns and types, in order (the issue's contract).
 HEALTH_COLUMNS = (
@@ -99,7 +100,8 @@ def identify_one(path: str, vehicle, parameters, band, sensors: str) -> dict:
     identified is a failed result naming the reason (the task itself never fails, so one bad
     bag stops nothing)."""
     from .cluster import error_line
-    from .roadfree import identify_road_free, read_wheel_drive
+    from .roadfree import identify_road_free
+    from .wheel_drive import read_wheel_drive
 
     out = _failed(path, None)
     # a bag's failure is that bag's result, not the fleet's
@@ -200,7 +202,7 @@ def health_figures(rows: list[dict], alerts: list[dict], tolerance: float, out: 
     import matplotlib
     from matplotlib.figure import Figure
 
-    from .report.figures import COLORS, DPI, STYLE
+    from .figure_style import COLORS, DPI, STYLE
 
     alerted = {(a['bag'], a['parameter']) for a in alerts}
     made = []
@@ -254,12 +256,15 @@ def fleet_health(paths=(), pattern: str | None = None, out=None, vehicle=None,
 
     from .cluster import executor
     from .fleet import bag_paths, per_bag
-    from .jsonio import write_json
+    from ride_common.jsonable import write_json
     from .roadfree import check_road_free_parameters
-    from .study import provenance, write_table
+    from .provenance import provenance
+    from .tables import write_table
 
     if not paths and not pattern:
-        raise ValueError('name the bags: PATH ... or --glob PATTERN')
+        from halfcar_model.ride import RideArgumentError
+
+        raise RideArgumentError('name the bags: PATH ... or glob PATTERN', ('glob',))
     if int(baseline_drives) < 1:
         raise ValueError(f'the baseline needs at least 1 drive, got {baseline_drives!r}')
     if not (0.0 < tolerance < 1.0):
