@@ -450,7 +450,7 @@ def linear_vehicle_from_args(args, verb: str):
 
 def add_cluster_options(p: argparse.ArgumentParser):
     """``--scheduler ADDRESS|none`` and ``--workers N``: where the tasks run
-    (:mod:`ridecomfort.cluster`)."""
+    (:mod:`ride_analysis.cluster`)."""
     p.add_argument('--scheduler', metavar='ADDRESS',
                    help='a running Dask scheduler, e.g. tcp://10.0.0.5:8786 (the workers must see '
                         'the same files and run this suite\'s version), or none: serially in this '

@@ -7,7 +7,7 @@ nothing but time; an unreachable scheduler is one line; a broken bag among good 
 failed row.
 
 The CLI runs here with single-threaded BLAS (as the study's tasks run, see
-:mod:`ridecomfort.cluster`): the optimiser's SLSQP step goes through LAPACK, whose sums differ
+:mod:`ride_analysis.cluster`): the optimiser's SLSQP step goes through LAPACK, whose sums differ
 in the last digits with the thread count, so only then are the refined designs bit for bit the
 same."""
 

@@ -1,6 +1,6 @@
 """``ridecomfort bag analyze`` and ``bag info``: ISO 2631 results from a recorded seat IMU, and
 what a bag holds; ``bag analyze-many``: a fleet of bags on a Dask cluster
-(:mod:`ridecomfort.fleet`)."""
+(:mod:`ride_analysis.fleet`)."""
 
 from __future__ import annotations
 

@@ -4,7 +4,7 @@
 long as the ride plus the wheelbase; ``--road FILE`` a profile processed as ISO 8608 describes,
 ridden whole unless ``--duration-s`` asks for less. RMS and max |x| are over the whole ride from
 rest in static equilibrium. The model is the vehicle file's unless ``--model`` says. The work is
-:func:`ridecomfort.pipelines.simulate_ride` (:func:`halfcar_model.ride.drive`, the seat's and
+:func:`ride_analysis.summaries.simulate_ride` (:func:`halfcar_model.ride.drive`, the seat's and
 the axles' evaluation, the ride safety); ``--out DIR`` is :func:`halfcar_model.ride.write_drive`
 plus ``DIR/summary.json``, the result printed with ``--json``.
 """

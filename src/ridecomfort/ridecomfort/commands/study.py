@@ -1,5 +1,5 @@
 """``ridecomfort study SPEC.yaml --out DIR``: a design study (vehicles x roads x speeds x
-designs) as Dask tasks on a local or an existing cluster (:mod:`ridecomfort.study`)."""
+designs) as Dask tasks on a local or an existing cluster (:mod:`ride_analysis.study`)."""
 
 from __future__ import annotations
 

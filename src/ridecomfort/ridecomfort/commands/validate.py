@@ -1,6 +1,6 @@
 """``ridecomfort validate``: a recorded drive against the model over the measured road (MR) and
 over an ISO 8608 road of its class (SR), per channel (seat, and the body above each axle when
-the bag has those IMUs). The work is :mod:`ridecomfort.validation`."""
+the bag has those IMUs). The work is :mod:`ride_analysis.validation`."""
 
 from __future__ import annotations
 

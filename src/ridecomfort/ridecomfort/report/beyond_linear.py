@@ -4,7 +4,7 @@ The reference design (the vehicle file) rides a rough road -- ISO 8608 class
 :data:`ROUGH_CLASS` at :data:`ROUGH_SPEED_KMH`, where the wheels do leave the ground -- once
 with the nonlinear model (the file's elements; tyres that cannot pull if it has none) and once
 with the linear model, on the same samples: the code of ``ridecomfort simulate --model
-nonlinear`` (:func:`ridecomfort.pipelines.simulate_ride`), whose command line the section
+nonlinear`` (:func:`ride_analysis.summaries.simulate_ride`), whose command line the section
 prints. The figure shows the total tyre load and the suspension deflection of both models per
 axle over the window with the most lift-off, lift-off intervals shaded; the table the event
 statistics (:func:`comfort_eval.events.axle_safety`) and the RDL of both models.

@@ -6,8 +6,8 @@ modes``), the designs, sensitivity maps and speed sweep from one
 :func:`~suspension_optimizer.speed_sweep.speed_sweep`, the road fits from
 :func:`road_profile.analysis.analyze_road_file` (``ridecomfort road fit``), the curves from
 :func:`halfcar_model.frequency.frequency_response` / :func:`~halfcar_model.frequency.response_psd`
-on the optimiser's frequency grid and :func:`ridecomfort.pipelines.frf_table` (``ridecomfort frf``),
-the time histories from :func:`ridecomfort.pipelines.simulate_ride` (``ridecomfort simulate``),
+on the optimiser's frequency grid and :func:`ride_analysis.summaries.frf_table` (``ridecomfort frf``),
+the time histories from :func:`ride_analysis.summaries.simulate_ride` (``ridecomfort simulate``),
 and the bags from :func:`comfort_eval.bag_analysis.analyze_bag` and
 :func:`~comfort_eval.bag_analysis.read_ride`.
 

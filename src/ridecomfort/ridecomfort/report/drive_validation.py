@@ -1,6 +1,6 @@
 """The report's validation section (``ridecomfort report --validate-bag PATH ...``).
 
-Each recorded drive is compared with the model by :func:`ridecomfort.validation.validate` (what
+Each recorded drive is compared with the model by :func:`ride_analysis.validation.validate` (what
 ``ridecomfort validate`` prints): the measured road (MR) is the report's ``--road FILE``, or the
 shipped measured road beside an ``iso:`` road; the synthetic road (SR) is of the MR's ISO 8608
 class. The section adds a table per drive (a_w and RMS of test, MR, SR per channel), the a_w
