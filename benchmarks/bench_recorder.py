@@ -5,7 +5,7 @@ pure-Python peer), side by side.
 
 Each run starts ``bag_recorder_node`` (``python -m ride_bag.recorder_node``, recording
 /vehicle/seat/imu and /vehicle/axles) and ``src/ride_bag/test/paced_producer.py`` (sensor_msgs/Imu and
-sensor_msgs/JointState per ride sample, pre-serialised bytes, ``contract.STREAM_QOS``, as fast
+sensor_msgs/JointState per ride sample, pre-serialised bytes, ``profiles.STREAM_QOS``, as fast
 as it can while staying at most ``--lead-s`` of ride time and ``--lead-samples`` samples ahead
 of ``/bag_recorder/progress``) as two processes:
 

@@ -66,7 +66,8 @@ from ride_common.constants import GRAVITY  # noqa: E402
 from ride_comfort_interfaces.action import Optimize  # noqa: E402
 from ridecomfort.graph.definition import NODES  # noqa: E402
 from ridecomfort.graph.processes import RideGraph, executable  # noqa: E402
-from ridecomfort_ros import contract  # noqa: E402
+from ride_common.names import ROAD_PROFILE, SEAT_IMU  # noqa: E402
+from ridecomfort_ros import profiles  # noqa: E402
 from ridecomfort_ros.transport import configure_transport  # noqa: E402
 from sensor_msgs.msg import Imu  # noqa: E402
 from std_msgs.msg import Header  # noqa: E402
@@ -185,7 +186,7 @@ class Stimulus:
         self.timers.append(self.node.create_timer(period, fn))
 
     def _imu_stream(self):
-        pub = self._pub(Imu, '/' + contract.SEAT_IMU, contract.STREAM_QOS)
+        pub = self._pub(Imu, '/' + SEAT_IMU, profiles.STREAM_QOS)
 
         def tick():
             stamps = ((1.0 + (self.k + np.arange(BLOCK)) / FS_HZ) * 1e9).astype(np.int64)
@@ -196,12 +197,12 @@ class Stimulus:
 
     def _road(self):
         from nav_msgs.msg import Path as PathMsg
-        self._sub(PathMsg, '/' + contract.ROAD_PROFILE, contract.ROAD_QOS)
+        self._sub(PathMsg, '/' + ROAD_PROFILE, profiles.ROAD_QOS)
 
     def _vehicle(self):
         from nav_msgs.msg import Path as PathMsg
-        self._sub(Imu, '/' + contract.SEAT_IMU, contract.STREAM_QOS)
-        pub = self._pub(PathMsg, '/' + contract.ROAD_PROFILE, contract.ROAD_QOS)
+        self._sub(Imu, '/' + SEAT_IMU, profiles.STREAM_QOS)
+        pub = self._pub(PathMsg, '/' + ROAD_PROFILE, profiles.ROAD_QOS)
         rng = np.random.default_rng(0)
 
         def tick():
@@ -212,15 +213,15 @@ class Stimulus:
         self._every(PERIOD_S, tick)
 
     def _comfort(self):
-        self._sub(Header, '/comfort_eval/progress', contract.PROGRESS_QOS)
+        self._sub(Header, '/comfort_eval/progress', profiles.PROGRESS_QOS)
         self._imu_stream()
 
     def _recorder(self):
-        self._sub(Header, '/bag_recorder/progress', contract.PROGRESS_QOS)
+        self._sub(Header, '/bag_recorder/progress', profiles.PROGRESS_QOS)
         self._imu_stream()
 
     def _player(self):
-        self._sub(Imu, '/' + contract.SEAT_IMU, contract.STREAM_QOS)
+        self._sub(Imu, '/' + SEAT_IMU, profiles.STREAM_QOS)
 
     def _optimizer(self):
         self.client = ActionClient(self.node, Optimize, '/suspension_optimizer/optimize')
@@ -284,9 +285,9 @@ def write_bag(path: Path, seconds: float = 5.0):
     n = int(seconds * FS_HZ)
     stamps = ((1.0 + np.arange(n) / FS_HZ) * 1e9).astype(np.int64)
     with BagWriter(path) as writer:
-        writer.add_topic('/' + contract.SEAT_IMU, 'sensor_msgs/msg/Imu')
+        writer.add_topic('/' + SEAT_IMU, 'sensor_msgs/msg/Imu')
         for t, data in zip(stamps, imu_messages(stamps, np.tile([0.0, 0.0, GRAVITY], (n, 1)))):
-            writer.write('/' + contract.SEAT_IMU, data, int(t))
+            writer.write('/' + SEAT_IMU, data, int(t))
 
 
 def node_commands(tmp: Path, bag: Path, run) -> dict[str, list[str]]:

@@ -2,7 +2,7 @@
 
 Each twin is the plain rclpy idiom (``rclpy.init``, one ``Node``, ``rclpy.spin``) with the
 same node name, publishers, subscriptions, services and action server as the node it stands
-for (same message types, topic names and QoS from :mod:`ridecomfort_ros.contract`), and the
+for (same message types, topic names and QoS from :mod:`ride_common.names`), and the
 least behaviour that shows it is ready from outside: the road twin publishes a Path once
 ``road/profile`` has a subscriber, the vehicle twin answers a road block with a seat Imu, the
 comfort and recorder twins answer a seat Imu with ``~/progress``, the optimiser twin accepts a
@@ -20,7 +20,8 @@ import sys
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from ridecomfort_ros import contract
+from ride_common import names
+from ridecomfort_ros import profiles
 from ridecomfort_ros.transport import configure_transport
 
 #: The player twin's topic (the bag ``bench_startup`` writes for the player holds it).
@@ -33,10 +34,10 @@ def road(node: Node):
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Header
     from std_srvs.srv import Trigger
-    pub = node.create_publisher(Path, contract.ROAD_PROFILE, contract.ROAD_QOS)
-    node.create_publisher(Clock, contract.CLOCK, 10)
-    for topic in contract.PACE_TOPICS:
-        node.create_subscription(Header, topic, lambda msg: None, contract.PROGRESS_QOS)
+    pub = node.create_publisher(Path, names.ROAD_PROFILE, profiles.ROAD_QOS)
+    node.create_publisher(Clock, names.CLOCK, 10)
+    for topic in names.PACE_TOPICS:
+        node.create_subscription(Header, topic, lambda msg: None, profiles.PROGRESS_QOS)
     node.create_service(Trigger, '~/restart', lambda request, response: response)
 
     def tick():
@@ -51,21 +52,21 @@ def vehicle(node: Node):
     from std_msgs.msg import Header
     from std_srvs.srv import Trigger
     from tf2_msgs.msg import TFMessage
-    seat = node.create_publisher(Imu, contract.SEAT_IMU, contract.STREAM_QOS)
-    node.create_publisher(Imu, contract.BODY_FRONT_IMU, contract.STREAM_QOS)
-    node.create_publisher(Imu, contract.BODY_REAR_IMU, contract.STREAM_QOS)
-    node.create_publisher(JointState, contract.AXLES, contract.STREAM_QOS)
-    node.create_publisher(JointState, contract.STATE, contract.STREAM_QOS)
-    node.create_publisher(JointState, contract.STATIC_TIRE_LOAD, contract.LATCHED_QOS)
-    progress = node.create_publisher(Header, contract.PROGRESS, contract.PROGRESS_QOS)
-    node.create_publisher(TFMessage, contract.TF, 100)
-    node.create_publisher(TFMessage, contract.TF_STATIC, contract.LATCHED_QOS)
+    seat = node.create_publisher(Imu, names.SEAT_IMU, profiles.STREAM_QOS)
+    node.create_publisher(Imu, names.BODY_FRONT_IMU, profiles.STREAM_QOS)
+    node.create_publisher(Imu, names.BODY_REAR_IMU, profiles.STREAM_QOS)
+    node.create_publisher(JointState, names.AXLES, profiles.STREAM_QOS)
+    node.create_publisher(JointState, names.STATE, profiles.STREAM_QOS)
+    node.create_publisher(JointState, names.STATIC_TIRE_LOAD, profiles.LATCHED_QOS)
+    progress = node.create_publisher(Header, names.PROGRESS, profiles.PROGRESS_QOS)
+    node.create_publisher(TFMessage, names.TF, 100)
+    node.create_publisher(TFMessage, names.TF_STATIC, profiles.LATCHED_QOS)
     node.create_service(Trigger, '~/reset', lambda request, response: response)
 
     def on_road(msg):
         seat.publish(Imu())
         progress.publish(Header())
-    node.create_subscription(Path, contract.ROAD_PROFILE, on_road, contract.ROAD_QOS)
+    node.create_subscription(Path, names.ROAD_PROFILE, on_road, profiles.ROAD_QOS)
 
 
 def comfort(node: Node):
@@ -74,14 +75,14 @@ def comfort(node: Node):
     from sensor_msgs.msg import Imu, JointState
     from std_msgs.msg import Header
     from std_srvs.srv import Trigger
-    node.create_publisher(DiagnosticArray, contract.COMFORT_METRICS, contract.STATUS_QOS)
-    node.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.STATUS_QOS)
-    node.create_publisher(ComfortMetrics, contract.COMFORT_SEAT, contract.STATUS_QOS)
-    node.create_publisher(RideSafety, contract.COMFORT_SAFETY, contract.STATUS_QOS)
-    progress = node.create_publisher(Header, contract.PROGRESS, contract.PROGRESS_QOS)
-    node.create_subscription(Imu, contract.SEAT_IMU, lambda msg: progress.publish(Header()), contract.STREAM_QOS)
-    node.create_subscription(JointState, contract.AXLES, lambda msg: None, contract.STREAM_QOS)
-    node.create_subscription(JointState, contract.STATIC_TIRE_LOAD, lambda msg: None, contract.LATCHED_QOS)
+    node.create_publisher(DiagnosticArray, names.COMFORT_METRICS, profiles.STATUS_QOS)
+    node.create_publisher(DiagnosticArray, names.DIAGNOSTICS, profiles.STATUS_QOS)
+    node.create_publisher(ComfortMetrics, names.COMFORT_SEAT, profiles.STATUS_QOS)
+    node.create_publisher(RideSafety, names.COMFORT_SAFETY, profiles.STATUS_QOS)
+    progress = node.create_publisher(Header, names.PROGRESS, profiles.PROGRESS_QOS)
+    node.create_subscription(Imu, names.SEAT_IMU, lambda msg: progress.publish(Header()), profiles.STREAM_QOS)
+    node.create_subscription(JointState, names.AXLES, lambda msg: None, profiles.STREAM_QOS)
+    node.create_subscription(JointState, names.STATIC_TIRE_LOAD, lambda msg: None, profiles.LATCHED_QOS)
     node.create_service(Trigger, '~/reset', lambda request, response: response)
     node.create_service(Trigger, '~/summary', lambda request, response: response)
 
@@ -91,8 +92,8 @@ def optimizer(node: Node):
     from ride_comfort_interfaces.action import Optimize
     from std_msgs.msg import String
     from std_srvs.srv import Trigger
-    node.create_publisher(String, contract.OPTIMIZER_PROGRESS, 10)
-    node.create_publisher(String, contract.OPTIMIZER_RESULT, contract.LATCHED_QOS)
+    node.create_publisher(String, names.OPTIMIZER_PROGRESS, 10)
+    node.create_publisher(String, names.OPTIMIZER_RESULT, profiles.LATCHED_QOS)
     node.create_service(Trigger, '~/optimize', lambda request, response: response)
 
     def execute(goal):
@@ -104,15 +105,15 @@ def optimizer(node: Node):
 def recorder(node: Node):
     from sensor_msgs.msg import Imu
     from std_msgs.msg import Header
-    progress = node.create_publisher(Header, contract.PROGRESS, contract.PROGRESS_QOS)
-    node.create_subscription(Imu, contract.SEAT_IMU, lambda data: progress.publish(Header()), contract.STREAM_QOS,
+    progress = node.create_publisher(Header, names.PROGRESS, profiles.PROGRESS_QOS)
+    node.create_subscription(Imu, names.SEAT_IMU, lambda data: progress.publish(Header()), profiles.STREAM_QOS,
                              raw=True)
 
 
 def player(node: Node):
     from sensor_msgs.msg import Imu
     from std_srvs.srv import Trigger
-    pub = node.create_publisher(Imu, PLAYED_TOPIC, contract.STREAM_QOS)
+    pub = node.create_publisher(Imu, PLAYED_TOPIC, profiles.STREAM_QOS)
     node.create_service(Trigger, '~/pause', lambda request, response: response)
     node.create_service(Trigger, '~/resume', lambda request, response: response)
 

@@ -50,7 +50,7 @@ def record_perturbed_drive(bag: Path) -> dict:
     from ride_bag.encode import imu_messages, joint_state_messages
     from ride_common.constants import GRAVITY
     from ride_common.timestamps import to_nanoseconds
-    from ridecomfort_ros import contract
+    from ride_common import names
     from road_profile.roads import profile_road
     v = default_vehicle()
     truth = v.replace(**{name: factor * getattr(v, name) for name, factor in PERTURBATION.items()})
@@ -58,9 +58,9 @@ def record_perturbed_drive(bag: Path) -> dict:
     ride = drive(truth, profile_road(), speed, IDENTIFY_FS, IDENTIFY_S).ride
     rng = np.random.default_rng(14)
     ns = 1_700_000_000_000_000_000 + to_nanoseconds(ride.t)
-    topics = {contract.SEAT_IMU: ('seat_accel', 'seat'),
-              contract.BODY_FRONT_IMU: ('front_body_accel', 'front_axle'),
-              contract.BODY_REAR_IMU: ('rear_body_accel', 'rear_axle')}
+    topics = {names.SEAT_IMU: ('seat_accel', 'seat'),
+              names.BODY_FRONT_IMU: ('front_body_accel', 'front_axle'),
+              names.BODY_REAR_IMU: ('rear_body_accel', 'rear_axle')}
     with BagWriter(bag) as w:
         streams = []
         for topic, (output, frame) in topics.items():
@@ -69,16 +69,16 @@ def record_perturbed_drive(bag: Path) -> dict:
             force[:, 2] = ride.outputs[output] + GRAVITY + noise
             w.add_topic('/' + topic, 'sensor_msgs/msg/Imu')
             streams.append(('/' + topic, imu_messages(ns, force, frame_id=frame)))
-        joints = contract.STATE_JOINTS + (contract.TRAVEL_JOINT,)
+        joints = names.STATE_JOINTS + (names.TRAVEL_JOINT,)
         m = ns[::4].size
         velocity = np.column_stack([np.zeros((m, 5)), np.full(m, speed)])
         state = joint_state_messages(ns[::4], joints, position=np.zeros((m, 6)), velocity=velocity)
-        w.add_topic('/' + contract.STATE, 'sensor_msgs/msg/JointState')
+        w.add_topic('/' + names.STATE, 'sensor_msgs/msg/JointState')
         for i, stamp in enumerate(ns.tolist()):
             for topic, messages in streams:
                 w.write(topic, messages[i], stamp)
             if i % 4 == 0:
-                w.write('/' + contract.STATE, state[i // 4], stamp)
+                w.write('/' + names.STATE, state[i // 4], stamp)
     return {name: float(getattr(truth, name)) for name in PERTURBATION}
 
 

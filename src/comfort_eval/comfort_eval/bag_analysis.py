@@ -28,7 +28,8 @@ import math
 import numpy as np
 from ride_bag import BagReader, TopicNotFoundError
 from ride_common.constants import AXLES, GRAVITY
-from ridecomfort_ros import contract
+from ride_common import names
+from ride_common.names import suspension_joint, tire_joint
 
 from .events import axle_safety, event_statistics
 from .metrics import AXIS_WEIGHTINGS, SEATED_FACTORS
@@ -39,9 +40,9 @@ from .streaming import evaluate, evaluate_axes
 
 IMU_TYPE = 'sensor_msgs/msg/Imu'
 #: The suite's topics as a bag of the default graph (root namespace) holds them.
-DEFAULT_IMU_TOPIC = contract.qualified(contract.SEAT_IMU)
-AXLES_TOPIC = contract.qualified(contract.AXLES)
-STATIC_LOAD_TOPIC = contract.qualified(contract.STATIC_TIRE_LOAD)
+DEFAULT_IMU_TOPIC = names.qualified(names.SEAT_IMU)
+AXLES_TOPIC = names.qualified(names.AXLES)
+STATIC_LOAD_TOPIC = names.qualified(names.STATIC_TIRE_LOAD)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -194,7 +195,7 @@ def _absolute(stamps: dict, origin_ns: int) -> dict:
 def _add_axles(bag: BagReader, ride: BagRide, seat_log_ns: np.ndarray, options: SeatOptions):
     js = bag.read_joint_state(AXLES_TOPIC)
     ns, _, _ = stamps_of(js.stamp_ns, js.log_time_ns, options.timing, AXLES_TOPIC)
-    suspension, tire = contract.suspension_joint, contract.tire_joint
+    suspension, tire = suspension_joint, tire_joint
     columns = [js.column('position', suspension(a)) if suspension(a) in js.names else np.full(len(ns), np.nan)
                for a in AXLES]
     columns += [js.column('effort', tire(a)) if tire(a) in js.names else np.full(len(ns), np.nan) for a in AXLES]

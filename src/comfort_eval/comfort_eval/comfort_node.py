@@ -57,7 +57,9 @@ from ride_common.constants import AXLES
 from ride_common.jsonable import dumps
 from ride_common.timestamps import to_nanoseconds
 from ride_comfort_interfaces.msg import AxleSafety, ComfortMetrics, RideSafety
-from ridecomfort_ros import contract
+from ride_common import names
+from ride_common.names import suspension_joint, tire_joint
+from ridecomfort_ros import profiles
 from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters
 from ridecomfort_ros.progress import ProgressReporter
 from ridecomfort_ros.queued import take_queued
@@ -82,7 +84,7 @@ def _finite_list(n):
 
 
 PARAMETERS = (
-    NodeParameter('imu_topic', contract.SEAT_IMU, 'sensor_msgs/Imu topic of the seat', read_only=True),
+    NodeParameter('imu_topic', names.SEAT_IMU, 'sensor_msgs/Imu topic of the seat', read_only=True),
     NodeParameter('axes', 'z', 'seat axes evaluated: one of x, y, z, or several (e.g. xyz: the vibration total '
                   'value with axis_factors)', read_only=True,
                   check=lambda v: None if v and set(v) <= set(AXES) and len(set(v)) == len(v) else
@@ -117,9 +119,9 @@ PARAMETERS = (
     NodeParameter('reliable', True, 'deprecated: false = reliability best_effort', read_only=True),
     NodeParameter('max_abs_acceleration', MAX_ABS_ACCELERATION, 'samples beyond this are counted and skipped',
                   'm/s^2', minimum=1.0, maximum=MAX_ABS_ACCELERATION, read_only=True),
-    NodeParameter('axles_topic', contract.AXLES, 'sensor_msgs/JointState with deflections and tyre loads; empty = '
+    NodeParameter('axles_topic', names.AXLES, 'sensor_msgs/JointState with deflections and tyre loads; empty = '
                   'none', read_only=True),
-    NodeParameter('static_load_topic', contract.STATIC_TIRE_LOAD, 'latched sensor_msgs/JointState with the static '
+    NodeParameter('static_load_topic', names.STATIC_TIRE_LOAD, 'latched sensor_msgs/JointState with the static '
                   'tyre loads', read_only=True),
     NodeParameter('front_static_load', 0.0, 'static front tyre load; 0 = from the topic', 'N', minimum=0.0,
                   maximum=1e7),
@@ -181,10 +183,10 @@ class ComfortEvalNode(Node):
             vertical=p('vertical').value, units=p('units').value)
         self.monitor = SeatMonitor(self.settings, on_restart=self._on_evaluation_end)
 
-        self.metrics_pub = self.create_publisher(DiagnosticArray, contract.COMFORT_METRICS, contract.STATUS_QOS)
-        self.diagnostics_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.STATUS_QOS)
-        self.seat_pub = self.create_publisher(ComfortMetrics, contract.COMFORT_SEAT, contract.STATUS_QOS)
-        self.safety_pub = self.create_publisher(RideSafety, contract.COMFORT_SAFETY, contract.STATUS_QOS)
+        self.metrics_pub = self.create_publisher(DiagnosticArray, names.COMFORT_METRICS, profiles.STATUS_QOS)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS, profiles.STATUS_QOS)
+        self.seat_pub = self.create_publisher(ComfortMetrics, names.COMFORT_SEAT, profiles.STATUS_QOS)
+        self.safety_pub = self.create_publisher(RideSafety, names.COMFORT_SAFETY, profiles.STATUS_QOS)
         # ready (for the road's start) once the seat IMU subscription has matched a publisher
         self.progress = ProgressReporter(
             self, ready=lambda: self.imu_sub is not None and self.imu_sub.get_publisher_count() > 0)
@@ -193,7 +195,7 @@ class ComfortEvalNode(Node):
         self.create_timer(0.05, self._subscribe, clock=self._steady)
         if p('axles_topic').value:
             self.create_subscription(JointState, p('static_load_topic').value, self._on_static_loads,
-                                     contract.LATCHED_QOS)
+                                     profiles.LATCHED_QOS)
         self.create_service(Trigger, '~/reset', self._on_reset)
         self.create_service(Trigger, '~/summary', self._on_summary)
         self.published = 0
@@ -232,7 +234,7 @@ class ComfortEvalNode(Node):
             reliability = self._reliability(topic)
             if reliability is None:
                 continue
-            qos = QoSProfile(depth=contract.SENSOR_QOS.depth, reliability=reliability)
+            qos = QoSProfile(depth=profiles.SENSOR_QOS.depth, reliability=reliability)
             msg_type = Imu if attr == 'imu_sub' else JointState
             events = SubscriptionEventCallbacks(message_lost=self._on_imu_lost) \
                 if attr == 'imu_sub' else None
@@ -273,7 +275,7 @@ class ComfortEvalNode(Node):
 
     def _on_static_loads(self, msg: JointState):
         for axle in AXLES:
-            name = contract.tire_joint(axle)
+            name = names.tire_joint(axle)
             if name in msg.name and len(msg.effort) == len(msg.name):
                 self.monitor.static_loads[axle] = float(msg.effort[msg.name.index(name)])
         self._apply_given_static_loads()
@@ -310,10 +312,10 @@ class ComfortEvalNode(Node):
             defl = np.full((n, 2), np.nan)
             load = np.full((n, 2), np.nan)
             for i, axle in enumerate(AXLES):
-                if contract.suspension_joint(axle) in names and 'position' in values:
-                    defl[:, i] = values['position'][:, names.index(contract.suspension_joint(axle))]
-                if contract.tire_joint(axle) in names and 'effort' in values:
-                    load[:, i] = values['effort'][:, names.index(contract.tire_joint(axle))]
+                if suspension_joint(axle) in names and 'position' in values:
+                    defl[:, i] = values['position'][:, names.index(suspension_joint(axle))]
+                if tire_joint(axle) in names and 'effort' in values:
+                    load[:, i] = values['effort'][:, names.index(tire_joint(axle))]
             order = np.argsort(rows, kind='stable')
             self.monitor.feed_axles(stamp[order] * 1e-9, defl[order], load[order])
         self._after_data()

@@ -79,7 +79,8 @@ from ride_bag.path import decode_path
 from ride_common.constants import GRAVITY
 from ride_common.timestamps import to_nanoseconds
 from ride_common.units import to_kmh
-from ridecomfort_ros import contract
+from ride_common import names
+from ridecomfort_ros import profiles
 from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters, value
 from ridecomfort_ros.progress import ProgressReporter
 from ridecomfort_ros.runtime import run
@@ -97,9 +98,9 @@ from .vehicle import PREFIX, SPECS, SUSPENSION_NAMES, Vehicle, VehicleFileError,
 DROP_WARNING_PERIOD_S = 5.0
 
 PARAMETERS = (
-    NodeParameter('road_topic', contract.ROAD_PROFILE, 'nav_msgs/Path topic with the road under the front '
+    NodeParameter('road_topic', names.ROAD_PROFILE, 'nav_msgs/Path topic with the road under the front '
                   'wheel', read_only=True),
-    NodeParameter('frame_id', contract.SEAT_FRAME, 'frame of the seat IMU'),
+    NodeParameter('frame_id', names.SEAT_FRAME, 'frame of the seat IMU'),
     NodeParameter('frame_prefix', '', 'prefix of every TF frame and IMU frame (e.g. car1/ for several '
                   'vehicles in one TF tree)', read_only=True),
     NodeParameter('state_rate_hz', 50.0, 'rate of vehicle/state and /tf in ride time (also sent at the end of '
@@ -221,36 +222,36 @@ class HalfCarModelNode(Node):
         self.model = vehicle_model_from_parameters(self)   # refused at start-up as a file would be
         self.add_on_set_parameters_callback(self._check_parameters)
         prefix = self.get_parameter('frame_prefix').value
-        self.frames = {name: prefix + name for name in (contract.ROAD_FRAME, contract.BASE_FRAME, contract.SEAT_FRAME,
-                                                        contract.FRONT_AXLE_FRAME, contract.REAR_AXLE_FRAME,
-                                                        contract.FRONT_WHEEL_FRAME, contract.REAR_WHEEL_FRAME)}
+        self.frames = {name: prefix + name for name in (names.ROAD_FRAME, names.BASE_FRAME, names.SEAT_FRAME,
+                                                        names.FRONT_AXLE_FRAME, names.REAR_AXLE_FRAME,
+                                                        names.FRONT_WHEEL_FRAME, names.REAR_WHEEL_FRAME)}
         f = self.frames
         self._tf_frames = [(f['road'], f['base_link']), (f['base_link'], f['seat']),
                            (f['base_link'], f['front_wheel']), (f['base_link'], f['rear_wheel'])]
 
-        q = contract.STREAM_QOS
-        self.imu_pub = self.create_publisher(Imu, contract.SEAT_IMU, q)
+        q = profiles.STREAM_QOS
+        self.imu_pub = self.create_publisher(Imu, names.SEAT_IMU, q)
         self.body_pubs = {}
         if self.get_parameter('publish_body_imus').value:
-            self.body_pubs = {'front': self.create_publisher(Imu, contract.BODY_FRONT_IMU, q),
-                              'rear': self.create_publisher(Imu, contract.BODY_REAR_IMU, q)}
+            self.body_pubs = {'front': self.create_publisher(Imu, names.BODY_FRONT_IMU, q),
+                              'rear': self.create_publisher(Imu, names.BODY_REAR_IMU, q)}
         self.wheel_pubs = {}
         if self.get_parameter('publish_wheel_imus').value:
-            self.wheel_pubs = {'front': self.create_publisher(Imu, contract.WHEEL_FRONT_IMU, q),
-                               'rear': self.create_publisher(Imu, contract.WHEEL_REAR_IMU, q)}
-        self.axles_pub = self.create_publisher(JointState, contract.AXLES, q)
-        self.state_pub = self.create_publisher(JointState, contract.STATE, q)
-        self.static_pub = self.create_publisher(JointState, contract.STATIC_TIRE_LOAD, contract.LATCHED_QOS)
+            self.wheel_pubs = {'front': self.create_publisher(Imu, names.WHEEL_FRONT_IMU, q),
+                               'rear': self.create_publisher(Imu, names.WHEEL_REAR_IMU, q)}
+        self.axles_pub = self.create_publisher(JointState, names.AXLES, q)
+        self.state_pub = self.create_publisher(JointState, names.STATE, q)
+        self.static_pub = self.create_publisher(JointState, names.STATIC_TIRE_LOAD, profiles.LATCHED_QOS)
         # ready (for the road's start) once the road subscription has matched a publisher
         self.progress = ProgressReporter(self, ready=lambda: self.road_sub.get_publisher_count() > 0)
         self.tf_pub = self.tf_static_pub = None
         if self.get_parameter('publish_tf').value:
             # as deep as the streams: a sample a recorder missed in transit is re-sent from the
             # publisher's history, which must hold the road's lead of /tf (tf2's usual 100 does not)
-            self.tf_pub = self.create_publisher(TFMessage, contract.TF, q)
-            self.tf_static_pub = self.create_publisher(TFMessage, contract.TF_STATIC, contract.LATCHED_QOS)
+            self.tf_pub = self.create_publisher(TFMessage, names.TF, q)
+            self.tf_static_pub = self.create_publisher(TFMessage, names.TF_STATIC, profiles.LATCHED_QOS)
         self.road_sub = self.create_subscription(Path, self.get_parameter('road_topic').value, self._on_road,
-                                                 contract.ROAD_QOS, raw=True)
+                                                 profiles.ROAD_QOS, raw=True)
         self.create_service(Trigger, '~/reset', self._on_reset)
         import scipy.linalg  # noqa: F401  the first block's discretisation: imported while discovery runs
 
@@ -305,7 +306,7 @@ class HalfCarModelNode(Node):
     def _publish_static(self):
         msg = JointState()
         set_stamp(msg.header.stamp, self._ride_time())
-        msg.name = list(contract.TIRE_JOINTS)
+        msg.name = list(names.TIRE_JOINTS)
         msg.effort = [float(self.vehicle.front_static_load), float(self.vehicle.rear_static_load)]
         self.static_pub.publish(msg)
         if self.tf_static_pub is not None:
@@ -424,7 +425,7 @@ class HalfCarModelNode(Node):
                             frame_id=prefix + self.get_parameter('frame_id').value)
         a = block.axles
         axles = joint_state_messages(
-            stamps, contract.AXLE_JOINTS,
+            stamps, names.AXLE_JOINTS,
             position=np.column_stack([a['front']['deflection'], a['rear']['deflection'],
                                       a['front']['tire_compression'], a['rear']['tire_compression']]),
             velocity=np.column_stack([a['front']['deflection_rate'], a['rear']['deflection_rate'],
@@ -459,7 +460,7 @@ class HalfCarModelNode(Node):
         x = block.states[due]
         positions = np.column_stack([x[:, :5], block.distance[due]])
         velocities = np.column_stack([x[:, 5:], np.full(len(due), self.ride.speed)])
-        for data in joint_state_messages(stamps[due], contract.STATE_JOINTS + (contract.TRAVEL_JOINT,),
+        for data in joint_state_messages(stamps[due], names.STATE_JOINTS + (names.TRAVEL_JOINT,),
                                          position=positions, velocity=velocities):
             self.state_pub.publish(data)
         if self.tf_pub is not None and self.tf_pub.get_subscription_count():

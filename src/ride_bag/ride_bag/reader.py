@@ -713,8 +713,8 @@ class BagReader:
     def speed_topics(self) -> list[str]:
         """Topics a drive's speed can come from: the suite's vehicle state (its road_travel
         joint velocity) first, then every nav_msgs/msg/Odometry topic, most messages first."""
-        from ridecomfort_ros import contract
-        state = contract.qualified(contract.STATE)
+        from ride_common import names
+        state = names.qualified(names.STATE)
         out = [state] if self.topics.get(state) and self.topics[state].type == js_mod.JOINT_STATE_TYPE \
             and self.topics[state].message_count else []
         odom = [t for t in self.topics.values() if t.type == odom_mod.ODOMETRY_TYPE and t.message_count]
@@ -725,7 +725,7 @@ class BagReader:
         forward speed in the body frame), or the ``road_travel`` joint velocity of the suite's
         /vehicle/state. ``topic`` None: the first of :meth:`speed_topics`; None if there is
         none (or the state has no road_travel joint)."""
-        from ridecomfort_ros import contract
+        from ride_common import names
         if topic is None:
             found = self.speed_topics()
             if not found:
@@ -739,11 +739,11 @@ class BagReader:
                                         o.linear[:, 0].copy())
         if info.type == js_mod.JOINT_STATE_TYPE:
             js = self.read_joint_state(topic)
-            if contract.TRAVEL_JOINT not in js.names:
+            if names.TRAVEL_JOINT not in js.names:
                 return None
             t = js.stamp_ns if np.any(js.stamp_ns) else js.log_time_ns
-            return odom_mod.SpeedSeries(topic, f'{js_mod.JOINT_STATE_TYPE} {contract.TRAVEL_JOINT} velocity',
-                                        t, js.column('velocity', contract.TRAVEL_JOINT).copy())
+            return odom_mod.SpeedSeries(topic, f'{js_mod.JOINT_STATE_TYPE} {names.TRAVEL_JOINT} velocity',
+                                        t, js.column('velocity', names.TRAVEL_JOINT).copy())
         raise BagError(f'topic {topic} is {info.type or "untyped"}: no speed in it '
                        f'(nav_msgs/msg/Odometry or the vehicle state are)')
 

@@ -66,7 +66,7 @@ the executor takes, with rclpy's take if not compiled), so no topic can keep the
 for more than one bounded batch. After each
 batch the recorder reports its *progress* on ``~/progress`` (std_msgs/Header, latched
 ``PROGRESS_QOS``, as ``/bag_recorder/progress``; ``header.frame_id`` = this recorder's identity,
-:mod:`ridecomfort_ros.contract`, :class:`ridecomfort_ros.progress.ProgressReporter`):
+:mod:`ride_common.names`, :class:`ridecomfort_ros.progress.ProgressReporter`):
 ``header.stamp`` = the minimum, over its *stream* topics that have delivered at least one
 message (and are neither stale nor without publisher), of the header stamp of the last message
 written. A stream topic is a volatile topic whose type starts with a time stamp (first field a
@@ -130,7 +130,8 @@ from rclpy.waitable import NumberOfEntities, Waitable
 from rosgraph_msgs.msg import Clock as ClockMsg
 from ride_common.constants import NS_PER_S
 from ride_common.timestamps import join_nanoseconds, to_nanoseconds
-from ridecomfort_ros import contract
+from ride_common import names
+from ridecomfort_ros import profiles
 from ridecomfort_ros.parameters import (NodeParameter, check_changes, check_startup,
                                         declare_parameters, string_list, values)
 from ridecomfort_ros.progress import ProgressReporter
@@ -140,7 +141,7 @@ from . import qos as qos_mod
 from .loss import (COUNTERS, LOSSES, RECORD_NAME, RECORDING, SOURCE_KEY, TopicLoss,
                    to_custom_data)
 from .reader import message_class
-from .topics import is_hidden, matches
+from ride_common.names import is_hidden, matches
 from .writer import DEFAULT_CHUNK_SIZE, MIN_SPLIT_SIZE, BagWriter, WriteError
 
 #: RIDE_BAG_TAKE_LOOP=rclpy: take with rclpy even where the compiled take loop is built
@@ -152,7 +153,7 @@ except ImportError:
 if os.environ.get(TAKE_LOOP_ENV, '').strip().lower() == 'rclpy':
     Taker = Waiter = None
 
-DEFAULT_PREFIXES = list(contract.RECORDED_PREFIXES)
+DEFAULT_PREFIXES = list(names.RECORDED_PREFIXES)
 LOG_TIMES = ('receive', 'clock', 'header')
 _STAMP = {0: struct.Struct('>iI'), 1: struct.Struct('<iI')}   # CDR big / little endian
 _LENGTH = {0: struct.Struct('>I'), 1: struct.Struct('<I')}
@@ -426,7 +427,7 @@ class BagRecorder(Node):
         self._sim_time = self.get_parameter('use_sim_time').value
         self._progress = ProgressReporter(self, ready=self._subscribed, min_period_s=self._progress_period)
         self._statistics_pub = self.create_publisher(DiagnosticArray, '~/statistics',
-                                                     contract.STATUS_QOS)
+                                                     profiles.STATUS_QOS)
         self._own_topics = {self._progress.publisher.topic_name, self._statistics_pub.topic_name}
         self.writer = BagWriter(
             output, chunk_size=p['chunk_size'], compression=p['compression'],
@@ -571,7 +572,7 @@ class BagRecorder(Node):
         # first messages are taken (and progress reported) as soon as this callback returns
         for state, cls, qos, _ in new:
             self._state[state.name] = state
-            state.is_clock = state.name == contract.CLOCK
+            state.is_clock = state.name == names.CLOCK
             state.subscription = _Subscription(self, cls, state.name, qos)
             if Taker is not None:
                 state.taker = Taker(state.subscription.handle.pointer)
@@ -585,10 +586,10 @@ class BagRecorder(Node):
                 f'Subscribed to {state.name} ({type_name}, {qos.reliability.short_key}, '
                 f'{qos.durability.short_key}{", stream" if state.stream else ""})')
         if self._log_time != 'receive' and self._clock_sub is None and \
-                contract.CLOCK not in self._state:
+                names.CLOCK not in self._state:
             # /clock is needed for the log time but not recorded: follow it anyway
             self._clock_sub = self.create_subscription(
-                ClockMsg, contract.CLOCK, self._on_clock,
+                ClockMsg, names.CLOCK, self._on_clock,
                 QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT), raw=True)
 
     # -- recording --------------------------------------------------------------------------

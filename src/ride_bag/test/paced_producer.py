@@ -1,9 +1,9 @@
 """A producer of the suite's sample streams that paces itself on a consumer's ``~/progress``
-exactly as the road node does (``ridecomfort_ros.contract``): for the recorder's zero-loss test
+exactly as the road node does (``ride_common.names``): for the recorder's zero-loss test
 and benchmark, and the player's test bags (a test helper, not installed with ride_bag).
 
 Per ride sample i (ride time i / fs) it publishes a ``sensor_msgs/Imu`` on /vehicle/seat/imu and
-a ``sensor_msgs/JointState`` on /vehicle/axles (``contract.STREAM_QOS``), each stamped with the
+a ``sensor_msgs/JointState`` on /vehicle/axles (``profiles.STREAM_QOS``), each stamped with the
 ride time and carrying i (``linear_acceleration.x``, ``position[0]``), as pre-serialised CDR
 bytes (a template whose stamp and value bytes are patched), in blocks of ``block`` samples and
 as fast as it can: each block of a topic in one compiled call (``ride_bag._rcltake``, when built;
@@ -93,7 +93,8 @@ def main(argv=None) -> int:
     from rclpy.duration import Duration
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
-    from ridecomfort_ros import contract
+    from ride_common import names
+    from ridecomfort_ros import profiles
     from std_msgs.msg import Header
 
     publish_block = None
@@ -110,13 +111,13 @@ def main(argv=None) -> int:
     reports: dict[str, int] = {}
 
     def on_progress(msg, topic=a.progress):
-        if not contract.parse_progress_frame(msg.frame_id)[1]:           # a report (not ready, left)
+        if not names.parse_progress_frame(msg.frame_id)[1]:           # a report (not ready, left)
             reports[topic] = join_nanoseconds(msg.stamp.sec, msg.stamp.nanosec)
 
-    node.create_subscription(Header, a.progress, on_progress, contract.PROGRESS_QOS)
+    node.create_subscription(Header, a.progress, on_progress, profiles.PROGRESS_QOS)
     streams = []
     for topic, (cls, data, offset) in templates().items():
-        streams.append((node.create_publisher(cls, topic, contract.STREAM_QOS),
+        streams.append((node.create_publisher(cls, topic, profiles.STREAM_QOS),
                         bytearray(data), offset))
     deadline = time.monotonic() + a.timeout
     result = {'samples': 0, 'joined_at': None, 'lead_waits': 0, 'topics': [IMU_TOPIC, AXLES_TOPIC],

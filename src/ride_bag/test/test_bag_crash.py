@@ -76,7 +76,7 @@ def test_killed_recorder_loses_at_most_the_open_chunk_and_repairs(tmp_path):
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from diagnostic_msgs.msg import DiagnosticArray
-    from ridecomfort_ros import contract
+    from ridecomfort_ros import profiles
     from sensor_msgs.msg import Imu, JointState
     out = tmp_path / 'killed'
     n1, n2 = 1500, 1500
@@ -98,9 +98,9 @@ def test_killed_recorder_loses_at_most_the_open_chunk_and_repairs(tmp_path):
         ex.add_node(node)
         try:
             node.create_subscription(DiagnosticArray, '/bag_recorder/statistics', on_statistics,
-                                     contract.STATUS_QOS)
-            imu_pub = node.create_publisher(Imu, IMU, contract.STREAM_QOS)
-            axles_pub = node.create_publisher(JointState, AXLES, contract.STREAM_QOS)
+                                     profiles.STATUS_QOS)
+            imu_pub = node.create_publisher(Imu, IMU, profiles.STREAM_QOS)
+            axles_pub = node.create_publisher(JointState, AXLES, profiles.STREAM_QOS)
             assert spin_until(ex, lambda: imu_pub.get_subscription_count() and
                               axles_pub.get_subscription_count(), 90.0), 'recorder not subscribed'
             for i in range(n1):

@@ -21,7 +21,7 @@ import yaml
 
 from ride_bag import BagReader, qos
 from ride_bag.recorder_node import BagRecorder, cdr_stamp_ns, starts_with_stamp
-from ride_bag.topics import matches
+from ride_common.names import matches
 
 from test_bag_format import (VENV_BIN, assert_same, process, ros_context, rosbags_store,
                              spin_until, stop)
@@ -303,7 +303,7 @@ def test_recorder_progress_is_slowest_stream_stamp(tmp_path):
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    from ridecomfort_ros import contract
+    from ridecomfort_ros import profiles
     from sensor_msgs.msg import Imu, JointState
     from std_msgs.msg import Header, String
     topics = ['/vehicle/seat/imu', '/vehicle/axles', '/vehicle/static_tire_load',
@@ -312,13 +312,13 @@ def test_recorder_progress_is_slowest_stream_stamp(tmp_path):
         node = Node('test_publisher', context=ctx)
         reports = []
         node.create_subscription(Header, '/bag_recorder/progress', lambda m: reports.append(
-            m.stamp.sec * 10**9 + m.stamp.nanosec), contract.PROGRESS_QOS)
+            m.stamp.sec * 10**9 + m.stamp.nanosec), profiles.PROGRESS_QOS)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         load_pub = node.create_publisher(JointState, topics[2], latched)
         load_pub.publish(_stamped(JointState, 0, name=['front_tire'], effort=[4000.0]))
-        imu_pub = node.create_publisher(Imu, topics[0], contract.STREAM_QOS)
-        axles_pub = node.create_publisher(JointState, topics[1], contract.STREAM_QOS)
+        imu_pub = node.create_publisher(Imu, topics[0], profiles.STREAM_QOS)
+        axles_pub = node.create_publisher(JointState, topics[1], profiles.STREAM_QOS)
         text_pub = node.create_publisher(String, topics[3], 10)
         rec = BagRecorder(context=ctx, parameter_overrides=[
             Parameter('output', value=str(tmp_path / 'progress')),
@@ -373,7 +373,7 @@ def test_recorder_sim_time_and_log_time(tmp_path, log_time):
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from ridecomfort_ros import contract
+    from ridecomfort_ros import profiles
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import Imu
     out = tmp_path / f'sim_{log_time}'
@@ -387,7 +387,7 @@ def test_recorder_sim_time_and_log_time(tmp_path, log_time):
         ex.add_node(node)
         ex.add_node(rec)
         try:
-            imu_pub = node.create_publisher(Imu, '/vehicle/seat/imu', contract.STREAM_QOS)
+            imu_pub = node.create_publisher(Imu, '/vehicle/seat/imu', profiles.STREAM_QOS)
             clock_pub = node.create_publisher(
                 Clock, '/clock', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
             assert spin_until(ex, lambda: imu_pub.get_subscription_count() >= 1, 60.0)
@@ -435,7 +435,7 @@ def test_recorder_header_time_dates_tf_and_latched_messages_and_leaves_hidden_to
     from rclpy.parameter import Parameter
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from geometry_msgs.msg import TransformStamped
-    from ridecomfort_ros import contract
+    from ridecomfort_ros import profiles
     from sensor_msgs.msg import Imu
     from std_msgs.msg import String
     from tf2_msgs.msg import TFMessage
@@ -454,7 +454,7 @@ def test_recorder_header_time_dates_tf_and_latched_messages_and_leaves_hidden_to
         hidden_pub = node.create_publisher(String, '/vehicle/_action/status', latched)
         hidden_pub.publish(String(data='hidden'))
         tf_pub = node.create_publisher(TFMessage, '/tf', 100)
-        imu_pub = node.create_publisher(Imu, '/vehicle/seat/imu', contract.STREAM_QOS)
+        imu_pub = node.create_publisher(Imu, '/vehicle/seat/imu', profiles.STREAM_QOS)
         rec = BagRecorder(context=ctx, parameter_overrides=[
             Parameter('output', value=str(out)), Parameter('log_time', value='header'),
             Parameter('discovery_period', value=0.1)])
@@ -601,7 +601,7 @@ def test_recorder_counts_a_real_loss(tmp_path, case):
     from rclpy.parameter import Parameter
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from ridecomfort_ros import contract
+    from ridecomfort_ros import profiles
     from sensor_msgs.msg import Imu
     from ride_bag.recorder_node import Taker
     if Taker is None:
@@ -619,7 +619,7 @@ def test_recorder_counts_a_real_loss(tmp_path, case):
         node = Node('flood_publisher', context=ctx)
         node.create_subscription(
             DiagnosticArray, '/bag_recorder/statistics',
-            lambda m: statuses.update({s.name: s for s in m.status}), contract.STATUS_QOS)
+            lambda m: statuses.update({s.name: s for s in m.status}), profiles.STATUS_QOS)
         pub = node.create_publisher(Imu, topic, QoSProfile(
             depth=n, reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else
             ReliabilityPolicy.RELIABLE))

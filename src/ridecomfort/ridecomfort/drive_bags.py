@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ridecomfort_ros import contract
+from ride_common import names
 
 from ride_common.constants import AXLES, GRAVITY, NS_PER_S
 
@@ -36,11 +36,11 @@ NOISE = {
 }
 #: channel -> (model output, topic, frame); the travel channels are vehicle/axles joints.
 IMU_CHANNELS = {
-    'seat': ('seat_accel', contract.SEAT_IMU, contract.SEAT_FRAME),
-    'front_body': ('front_body_accel', contract.BODY_FRONT_IMU, contract.FRONT_AXLE_FRAME),
-    'rear_body': ('rear_body_accel', contract.BODY_REAR_IMU, contract.REAR_AXLE_FRAME),
-    'front_wheel': ('front_unsprung_accel', contract.WHEEL_FRONT_IMU, contract.FRONT_WHEEL_FRAME),
-    'rear_wheel': ('rear_unsprung_accel', contract.WHEEL_REAR_IMU, contract.REAR_WHEEL_FRAME),
+    'seat': ('seat_accel', names.SEAT_IMU, names.SEAT_FRAME),
+    'front_body': ('front_body_accel', names.BODY_FRONT_IMU, names.FRONT_AXLE_FRAME),
+    'rear_body': ('rear_body_accel', names.BODY_REAR_IMU, names.REAR_AXLE_FRAME),
+    'front_wheel': ('front_unsprung_accel', names.WHEEL_FRONT_IMU, names.FRONT_WHEEL_FRAME),
+    'rear_wheel': ('rear_unsprung_accel', names.WHEEL_REAR_IMU, names.REAR_WHEEL_FRAME),
 }
 TRAVEL_CHANNELS = {'front_travel': 'front_deflection', 'rear_travel': 'rear_deflection'}
 #: The first stamp of a drive unless given (2023-11-14 22:13:20 UTC).
@@ -121,17 +121,17 @@ def write_drive_bag(
             streams.append(('/' + topic, 'sensor_msgs/msg/Imu', imu_messages(ns, force, frame_id=frame), 1))
     travel = [name for name in channels if name in TRAVEL_CHANNELS]
     if travel:
-        joints = [contract.suspension_joint(name.split('_')[0]) for name in travel]
+        joints = [names.suspension_joint(name.split('_')[0]) for name in travel]
         position = np.column_stack([sim.channels[name] for name in travel])
-        streams.append(('/' + contract.AXLES, 'sensor_msgs/msg/JointState',
+        streams.append(('/' + names.AXLES, 'sensor_msgs/msg/JointState',
                         joint_state_messages(ns, joints, position=position,
-                                             frame_id=contract.BASE_FRAME), 1))
+                                             frame_id=names.BASE_FRAME), 1))
     every = max(1, int(round(sim.fs / 50)))
-    joints = contract.STATE_JOINTS + (contract.TRAVEL_JOINT,)
+    joints = names.STATE_JOINTS + (names.TRAVEL_JOINT,)
     m = ns[::every].size
     velocity = np.column_stack([np.zeros((m, 5)), np.full(m, sim.speed)])
     state = joint_state_messages(ns[::every], joints, position=np.zeros((m, 6)), velocity=velocity)
-    streams.append(('/' + contract.STATE, 'sensor_msgs/msg/JointState', state, every))
+    streams.append(('/' + names.STATE, 'sensor_msgs/msg/JointState', state, every))
     custom = {'vehicle_id': str(vehicle_id)} if vehicle_id is not None else None
     with BagWriter(path, custom_data=custom) as w:
         for topic, kind, _, _ in streams:

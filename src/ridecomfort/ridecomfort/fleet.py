@@ -208,7 +208,7 @@ def synthetic_drive_bag(path, duration_s: float = 60.0, fs: float = 200.0, seed:
     import numpy as np
     from ride_bag import BagWriter, qos
     from ride_bag.encode import imu_messages, joint_state_messages
-    from ridecomfort_ros import contract
+    from ride_common.names import BASE_FRAME, SEAT_FRAME, suspension_joint, tire_joint
     from comfort_eval.bag_analysis import AXLES_TOPIC, DEFAULT_IMU_TOPIC, STATIC_LOAD_TOPIC
     rng = np.random.default_rng(seed)
     n = int(round(duration_s * fs))
@@ -232,20 +232,20 @@ def synthetic_drive_bag(path, duration_s: float = 60.0, fs: float = 200.0, seed:
             w.add_topic(STATIC_LOAD_TOPIC, 'sensor_msgs/msg/JointState',
                         offered_qos=[qos.default_offer(durability='transient_local')])
             static = np.array([2800.0, 3000.0])
-            names = [contract.tire_joint(a) for a in AXLES]
+            names = [tire_joint(a) for a in AXLES]
             loads = joint_state_messages([t0_ns], names, effort=static[None, :])
             w.write(STATIC_LOAD_TOPIC, loads[0], t0_ns)
-        imu = imu_messages(stamps, acc, frame_id=contract.SEAT_FRAME)
+        imu = imu_messages(stamps, acc, frame_id=SEAT_FRAME)
         js = None
         if axles:
             deflection = 0.008 * np.column_stack([smooth(), 1.1 * smooth()])
             load = static * (1 + 0.25 * np.column_stack([smooth(), smooth()]))
-            names = [contract.suspension_joint(a) for a in AXLES] + \
-                [contract.tire_joint(a) for a in AXLES]
+            names = [suspension_joint(a) for a in AXLES] + \
+                [tire_joint(a) for a in AXLES]
             position = np.column_stack([deflection, np.zeros((n, 2))])
             effort = np.column_stack([np.zeros((n, 2)), load])
             js = joint_state_messages(stamps, names, position=position, effort=effort,
-                                      frame_id=contract.BASE_FRAME)
+                                      frame_id=BASE_FRAME)
         for i in range(n):
             w.write(DEFAULT_IMU_TOPIC, imu[i], int(stamps[i]) + 50_000)
             if js is not None:

@@ -64,7 +64,7 @@ import numpy as np
 from halfcar_model.frequency import WHEEL_SENSORS, body_response
 from halfcar_model.vehicle import SUSPENSION_NAMES
 from ride_common.constants import AXLES
-from ridecomfort_ros import contract
+from ride_common import names
 
 from .identification import (
     FIT_BAND,
@@ -86,11 +86,11 @@ from .validation import CHANNELS, MeasuredDrive, checked_band, read_drive, verti
 
 #: Hub accelerometers (sensor_msgs/Imu, linear_acceleration.z) per axle.
 WHEEL_IMU_TOPICS = {
-    'front': contract.qualified(contract.WHEEL_FRONT_IMU),
-    'rear': contract.qualified(contract.WHEEL_REAR_IMU),
+    'front': names.qualified(names.WHEEL_FRONT_IMU),
+    'rear': names.qualified(names.WHEEL_REAR_IMU),
 }
 #: Suspension travel: sensor_msgs/JointState, position of the axle's suspension joint.
-AXLES_TOPIC = contract.qualified(contract.AXLES)
+AXLES_TOPIC = names.qualified(names.AXLES)
 #: ``sensors`` of :func:`read_wheel_drive`: per axle the hub IMU when there is one, else travel.
 SENSOR_CHOICES = ('auto',) + WHEEL_SENSORS
 #: What the road-free model holds: the suspension, the seat and the sprung masses (the tyres
@@ -179,7 +179,7 @@ def _travel(bag) -> dict:
     ns = (js.stamp_ns if np.any(js.stamp_ns) else js.log_time_ns).astype(np.int64)
     out = {}
     for axle in AXLES:
-        joint = contract.suspension_joint(axle)
+        joint = names.suspension_joint(axle)
         if joint in js.names:
             x = js.column('position', joint)
             if np.any(np.isfinite(x)):
@@ -191,7 +191,7 @@ def _missing(path, sensors: str) -> str:
     imu = ', '.join(WHEEL_IMU_TOPICS.values())
     travel = (
         f'{AXLES_TOPIC} (sensor_msgs/msg/JointState, position of '
-        f'{", ".join(contract.suspension_joint(a) for a in AXLES)})'
+        f'{", ".join(names.suspension_joint(a) for a in AXLES)})'
     )
     wanted = {
         'imu': f'the hub accelerometers {imu} (sensor_msgs/msg/Imu)',
@@ -261,7 +261,7 @@ def read_wheel_drive(path, speed_kmh: float | None = None, sensors: str = 'auto'
             warnings += notes
         elif sensors in ('auto', 'travel') and axle in travel:
             series[axle], kinds[axle] = travel[axle], 'travel'
-            topics[axle] = f'{AXLES_TOPIC} {contract.suspension_joint(axle)}'
+            topics[axle] = f'{AXLES_TOPIC} {names.suspension_joint(axle)}'
     if len(series) < 2:
         raise ValueError(_missing(path, sensors))
     fs, n = drive.fs, drive.samples

@@ -29,15 +29,15 @@ from pathlib import Path
 import numpy as np
 
 from ride_common.timestamps import to_nanoseconds
-from ridecomfort_ros import contract
+from ride_common import names
 
 #: Measured channels: name -> (model output, Imu topic). The seat is required, the body optional.
 CHANNELS = {
-    'seat': ('seat_accel', contract.qualified(contract.SEAT_IMU)),
-    'front_body': ('front_body_accel', contract.qualified(contract.BODY_FRONT_IMU)),
-    'rear_body': ('rear_body_accel', contract.qualified(contract.BODY_REAR_IMU)),
+    'seat': ('seat_accel', names.qualified(names.SEAT_IMU)),
+    'front_body': ('front_body_accel', names.qualified(names.BODY_FRONT_IMU)),
+    'rear_body': ('rear_body_accel', names.qualified(names.BODY_REAR_IMU)),
 }
-STATE_TOPIC = contract.qualified(contract.STATE)
+STATE_TOPIC = names.qualified(names.STATE)
 #: The PSD band of the comparison (the W_k band of ISO 2631-1), Hz.
 VALIDATION_BAND = (0.5, 80.0)
 #: Bands where the model is off by more than this are reported as over/under-predicted, dB.
@@ -105,9 +105,9 @@ def _speed_from_state(bag, origin_ns: int, span) -> tuple[float | None, float]:
     if STATE_TOPIC not in bag.topics or not bag.topics[STATE_TOPIC].message_count:
         return None, 0.0
     js = bag.read_joint_state(STATE_TOPIC)
-    if contract.TRAVEL_JOINT not in js.names:
+    if names.TRAVEL_JOINT not in js.names:
         return None, 0.0
-    v = js.column('velocity', contract.TRAVEL_JOINT)
+    v = js.column('velocity', names.TRAVEL_JOINT)
     t = (
         (js.stamp_ns if np.any(js.stamp_ns) else js.log_time_ns).astype(np.int64) - origin_ns
     ) * 1e-9
@@ -199,7 +199,7 @@ def read_drive(path, speed_kmh: float | None = None, need_speed: bool = True) ->
         speed, source = math.nan, 'none'
     else:
         raise ValueError(
-            f'{path}: the speed cannot be found (no {contract.TRAVEL_JOINT} velocity on '
+            f'{path}: the speed cannot be found (no {names.TRAVEL_JOINT} velocity on '
             f'{STATE_TOPIC}): give it with --speed-kmh (--speeds-kmh for several bags)'
         )
     # the common span of the channels (a body channel covering less than 90 % is left out)

@@ -127,7 +127,7 @@ def layout_path() -> Path:
 
 def default_prefixes() -> list[str]:
     """Live topics served by default: the recorder's prefixes plus TF and diagnostics."""
-    from ridecomfort_ros.contract import RECORDED_PREFIXES, qualified
+    from ride_common.names import RECORDED_PREFIXES, qualified
     recorded = [qualified(p) for p in RECORDED_PREFIXES]
     return recorded + [p for p in EXTRA_PREFIXES if p not in recorded]
 
@@ -1063,7 +1063,7 @@ class GraphViewServer(ViewServer):
         self._broadcast_time(time.time_ns())
 
     def _wanted(self, topic: str) -> bool:
-        from ride_bag.topics import matches
+        from ride_common.names import matches
         return topic in self._topics_wanted if self._topics_wanted else \
             matches(topic, self._prefixes)
 

@@ -1,6 +1,6 @@
 """A consumer's ``~/progress``, written once for the vehicle, the comfort monitor and the recorder.
 
-The road node in fast mode paces on these reports (:mod:`ridecomfort_ros.contract`, ``PROGRESS``):
+The road node in fast mode paces on these reports (:mod:`ride_common.names`, ``PROGRESS``):
 ``header.stamp`` = the ride time up to which the consumer has taken and processed everything,
 ``header.frame_id`` = the reporter's identity, unique per node instance. A reporter
 
@@ -37,7 +37,8 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from ride_common.timestamps import split_nanoseconds
 from std_msgs.msg import Header
 
-from . import contract
+from ride_common import names
+from . import profiles
 
 #: Wall time (s) a leaving reporter waits for the road to acknowledge its goodbye.
 LEAVE_ACK_S = 0.5
@@ -47,9 +48,9 @@ class ProgressReporter:
     """``~/progress`` of ``node`` (see the module docstring); ``report()`` the ride time in ns."""
 
     def __init__(self, node, ready: Callable[[], bool], min_period_s: float = 0.0,
-                 heartbeat_s: float = contract.PROGRESS_HEARTBEAT_S, topic: str = contract.PROGRESS):
+                 heartbeat_s: float = names.PROGRESS_HEARTBEAT_S, topic: str = names.PROGRESS):
         self.node, self.ready = node, ready
-        self.publisher = node.create_publisher(Header, topic, contract.PROGRESS_QOS)
+        self.publisher = node.create_publisher(Header, topic, profiles.PROGRESS_QOS)
         self.identity = f'{node.get_fully_qualified_name()}#{uuid.uuid4().hex[:8]}'
         self.min_period_s = float(min_period_s)
         self.heartbeat_s = float(heartbeat_s)
@@ -60,9 +61,9 @@ class ProgressReporter:
         self._left = False
         self._lock = threading.RLock()
         self._msg = Header()
-        self._msg.frame_id = contract.progress_frame(self.identity)
-        self._state_msgs = {ready: Header(frame_id=contract.progress_frame(
-            self.identity, contract.PROGRESS_READY if ready else contract.PROGRESS_WAITING)) for ready in (False, True)}
+        self._msg.frame_id = names.progress_frame(self.identity)
+        self._state_msgs = {ready: Header(frame_id=names.progress_frame(
+            self.identity, names.PROGRESS_READY if ready else names.PROGRESS_WAITING)) for ready in (False, True)}
         self.timer = node.create_timer(self.heartbeat_s / 2, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._announce(False)                # there from now on (latched: a later road hears it too)
 
@@ -95,7 +96,7 @@ class ProgressReporter:
                 return
             self._left = True
             self.timer.cancel()
-            msg = Header(frame_id=contract.progress_frame(self.identity, contract.PROGRESS_LEFT))
+            msg = Header(frame_id=names.progress_frame(self.identity, names.PROGRESS_LEFT))
             msg.stamp.sec, msg.stamp.nanosec = split_nanoseconds(self.sent_ns or 0)
             if self._publish(msg):
                 self.publisher.wait_for_all_acked(Duration(seconds=LEAVE_ACK_S))

@@ -3,7 +3,7 @@
 Fast mode keeps the road at most a lead ahead of the slowest consumer (road_profile.road_node).
 Which consumers count is decided here, from the messages on their ``~/progress`` (std_msgs/Header:
 ``header.stamp`` = ride time processed, ``header.frame_id`` = the reporter's identity and state,
-:func:`ridecomfort_ros.contract.parse_progress_frame`):
+:func:`ride_common.names.parse_progress_frame`):
 
 * **at the start of a ride** (its first block), every consumer then ready holds the road: those
   that said they are ready (their input subscriptions are matched, so they will hear the ride
@@ -38,7 +38,7 @@ import dataclasses
 import math
 from typing import Callable
 
-from ridecomfort_ros.contract import PROGRESS_HEARTBEAT_S, PROGRESS_LEFT, PROGRESS_WAITING, parse_progress_frame
+from ride_common.names import PROGRESS_HEARTBEAT_S, PROGRESS_LEFT, PROGRESS_WAITING, parse_progress_frame
 
 #: Most of the road's running time (s) one look at the reporters counts for liveliness.
 MAX_STEP_S = PROGRESS_HEARTBEAT_S

@@ -68,7 +68,8 @@ from rclpy.node import Node
 from ride_bag.encode import path_message
 from ride_common.timestamps import to_nanoseconds
 from ride_common.units import from_kmh
-from ridecomfort_ros import contract
+from ride_common import names
+from ridecomfort_ros import profiles
 from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters, string_list
 from ridecomfort_ros.queued import take_queued
 from ridecomfort_ros.runtime import run
@@ -108,7 +109,7 @@ PARAMETERS = (
     NodeParameter('mode', 'fast', '"fast" (as fast as the graph consumes it) or "realtime" (ride time = wall '
                   'time x rate_factor)', choices=('fast', 'realtime')),
     NodeParameter('rate_factor', 1.0, 'realtime mode: ride seconds per wall second', minimum=0.01, maximum=1000.0),
-    NodeParameter('pace_topics', list(contract.PACE_TOPICS), 'fast mode: the consumers\' progress topics '
+    NodeParameter('pace_topics', list(names.PACE_TOPICS), 'fast mode: the consumers\' progress topics '
                   '(std_msgs/Header) the road stays ahead of', read_only=True),
     NodeParameter('max_lead_s', 2.0, 'fast mode: ride time published ahead of the slowest consumer', 's',
                   minimum=0.0, strict_minimum=True, maximum=3600.0),
@@ -127,7 +128,7 @@ PARAMETERS = (
                   'that they are ready (e.g. the vehicle, the comfort monitor and a recorder), so each paces the '
                   'ride from its start', minimum=0, maximum=100),
     NodeParameter('publish_clock', True, 'publish /clock with the ride time'),
-    NodeParameter('frame_id', contract.ROAD_FRAME, 'frame of the road poses'),
+    NodeParameter('frame_id', names.ROAD_FRAME, 'frame of the road poses'),
 )
 
 
@@ -191,9 +192,9 @@ class RoadProfileNode(Node):
                                                                'file', 'speed_kmh', 'sample_rate_hz', 'length_m')}
         self.road = RoadSource(p['source'], from_kmh(p['speed_kmh']), p['sample_rate_hz'], p['length_m'],
                                p['road_class'], p['gd_n0'], p['w'], p['seed'], p['file'])
-        self.road_pub = self.create_publisher(Path, contract.ROAD_PROFILE, contract.ROAD_QOS)
+        self.road_pub = self.create_publisher(Path, names.ROAD_PROFILE, profiles.ROAD_QOS)
         # one per block, as deep as road/profile: a message missed in transit is re-sent from it
-        self.clock_pub = self.create_publisher(Clock, contract.CLOCK, contract.ROAD_QOS)
+        self.clock_pub = self.create_publisher(Clock, names.CLOCK, profiles.ROAD_QOS)
         self.members = PaceMembers(self.get_parameter('report_timeout_s').value,
                                    self.get_parameter('liveliness_timeout_s').value,
                                    info=self.get_logger().info, warn=self.get_logger().warning)
@@ -201,7 +202,7 @@ class RoadProfileNode(Node):
         self._pace_by_node = {}             # fully qualified node name -> its pace topic
         for topic in string_list(self, 'pace_topics'):
             self._pace_subs[topic] = self.create_subscription(
-                Header, topic, lambda msg, topic=topic: self._on_progress(topic, msg), contract.PROGRESS_WATCH_QOS)
+                Header, topic, lambda msg, topic=topic: self._on_progress(topic, msg), profiles.PROGRESS_WATCH_QOS)
             resolved = self.resolve_topic_name(topic)
             if resolved.endswith('/progress'):
                 self._pace_by_node[resolved[:-len('/progress')]] = topic

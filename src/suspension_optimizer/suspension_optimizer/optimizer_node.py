@@ -39,7 +39,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from ride_comfort_interfaces.action import Optimize
 from ride_comfort_interfaces.msg import Design
-from ridecomfort_ros import contract
+from ride_common import names
+from ridecomfort_ros import profiles
 from ridecomfort_ros.parameters import (NodeParameter, check_changes, check_startup, declare_parameters,
                                         values)
 from ridecomfort_ros.runtime import run
@@ -108,8 +109,8 @@ class SuspensionOptimizerNode(Node):
         problem_from_settings(vehicle_from_parameters(self), self.settings())   # refused at start-up
         self.add_on_set_parameters_callback(self._check_parameters)
 
-        self.progress_pub = self.create_publisher(String, contract.OPTIMIZER_PROGRESS, 10)
-        self.result_pub = self.create_publisher(String, contract.OPTIMIZER_RESULT, contract.LATCHED_QOS)
+        self.progress_pub = self.create_publisher(String, names.OPTIMIZER_PROGRESS, 10)
+        self.result_pub = self.create_publisher(String, names.OPTIMIZER_RESULT, profiles.LATCHED_QOS)
         self._work = ReentrantCallbackGroup()
         self.create_service(Trigger, '~/optimize', self._on_optimize, callback_group=self._work)
         self._action = ActionServer(self, Optimize, '~/optimize', self._execute_goal, callback_group=self._work,

@@ -16,7 +16,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from ridecomfort_ros import contract
+from ride_common import names
+from ridecomfort_ros import profiles
 from ridecomfort_ros.stamps import seconds
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
@@ -61,11 +62,11 @@ class RideSession:
         (or ``stamp_s`` is None); subscribes on first use."""
         if self._recorder_sub is None:
             self._recorder_sub = self.node.create_subscription(
-                Header, 'bag_recorder/progress', self._on_recorder, contract.PROGRESS_QOS)
+                Header, 'bag_recorder/progress', self._on_recorder, profiles.PROGRESS_QOS)
         return stamp_s is None or self._recorder_progress >= stamp_s - 1e-6
 
     def _on_recorder(self, msg: Header):
-        if not contract.parse_progress_frame(msg.frame_id)[1]:           # a report (not ready, left)
+        if not names.parse_progress_frame(msg.frame_id)[1]:           # a report (not ready, left)
             self._recorder_progress = max(self._recorder_progress, seconds(msg.stamp))
 
     def spin(self, seconds: float):
@@ -124,9 +125,9 @@ class DriveClock:
         self.last_wall: float | None = None
         node = session.node
         self._subs = [
-            node.create_subscription(Clock, contract.CLOCK, self._on_clock,
+            node.create_subscription(Clock, names.CLOCK, self._on_clock,
                                      QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)),
-            node.create_subscription(Header, 'comfort_eval/progress', self._on_progress, contract.PROGRESS_QOS)]
+            node.create_subscription(Header, 'comfort_eval/progress', self._on_progress, profiles.PROGRESS_QOS)]
 
     def _on_clock(self, msg: Clock, info):
         if self.first_wall is None:
@@ -136,7 +137,7 @@ class DriveClock:
         # the latched report of the drive before (the same road ends at the same stamp) was sent
         # before this drive's first sample: it is not this drive's end
         wall = info['source_timestamp'] * 1e-9
-        if contract.parse_progress_frame(msg.frame_id)[1]:
+        if names.parse_progress_frame(msg.frame_id)[1]:
             return                                  # ready or left: not a report
         if self.last_stamp_s is not None and self.last_wall is None and self.first_wall is not None \
                 and wall >= self.first_wall and seconds(msg.stamp) >= self.last_stamp_s - 1e-6:

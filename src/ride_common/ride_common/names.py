@@ -1,25 +1,14 @@
-"""The suite's message contract: topic, joint and frame names and the QoS of every stream.
+"""The graph's names: topics, joints, frames, and the rules that select topics by name.
 
 One place for what the nodes, the bag analysis, the recorder and the graph runner must agree
 on. Topic names are *relative* (``vehicle/seat/imu``), as ROS 2 nodes should declare them, so
 ``--ros-args -r __ns:=/car1`` moves a whole vehicle; in the root namespace they resolve to
 ``/vehicle/seat/imu`` and so on, which is what a bag of the default graph holds
 (:func:`qualified`). ``/clock``, ``/tf``, ``/tf_static`` and ``/diagnostics`` are global by ROS
-convention.
-
-QoS: the simulated streams are reliable with deep KEEP_LAST queues (a consumer seconds behind
-loses nothing); latched values (static tyre loads, the optimiser's result) are reliable and
-transient local on both sides; inputs from real sensors are subscribed best-effort-compatible.
-The profiles (``STREAM_QOS`` ...) are built on first use, so the names can be imported without
-rclpy (the bag analysis and the CLI do).
+convention. Pure Python: the QoS of the streams are in ``ridecomfort_ros.profiles``.
 """
 
 from __future__ import annotations
-
-import functools
-
-# Re-exported for node code and users' scripts; ride_common.constants owns them.
-from ride_common.constants import AXLES as AXLE_NAMES, GRAVITY  # noqa: F401
 
 # -- topics ---------------------------------------------------------------------------------
 ROAD_PROFILE = 'road/profile'
@@ -125,40 +114,19 @@ def qualified(topic: str, namespace: str = '/') -> str:
     return f'{ns}/{topic}'
 
 
-# -- QoS ------------------------------------------------------------------------------------
-#: name -> (depth, reliability, durability) of the suite's profiles:
-#:   STREAM_QOS  the vehicle's output streams (one message per sample): reliable, deep enough
-#:               that a recorder or evaluator seconds behind loses nothing;
-#:   ROAD_QOS    the road blocks (50 samples each by default);
-#:   LATCHED_QOS latched values: a late subscriber gets the last one (both sides must use it);
-#:   STATUS_QOS  metrics and status, one message per data-second;
-#:   SENSOR_QOS  a subscription that a best-effort sensor driver (SensorDataQoS) can feed;
-#:   PROGRESS_QOS a consumer's ~/progress: the latest value is what counts (latched);
-#:   PROGRESS_WATCH_QOS the road's subscriptions to them: deep enough that the interleaved
-#:               reports of several reporters on one topic (two recorders) are all taken.
-_PROFILES = {
-    'STREAM_QOS': (2000, 'reliable', 'volatile'),
-    'ROAD_QOS': (200, 'reliable', 'volatile'),
-    'LATCHED_QOS': (1, 'reliable', 'transient_local'),
-    'STATUS_QOS': (100, 'reliable', 'volatile'),
-    'SENSOR_QOS': (5000, 'best_effort', 'volatile'),
-    'PROGRESS_QOS': (1, 'reliable', 'transient_local'),
-    'PROGRESS_WATCH_QOS': (100, 'reliable', 'transient_local'),
-}
+# -- selecting topics by name (``ros2 bag record`` semantics) ------------------------------
+def matches(topic: str, prefixes) -> bool:
+    """True if ``topic`` is one of ``prefixes`` or below one (``/a/``, ``/a`` match ``/a/b``)."""
+    for p in prefixes:
+        if not p:
+            continue
+        base = p.rstrip('/')
+        if topic == base or topic.startswith(base + '/'):
+            return True
+    return False
 
 
-@functools.cache
-def _profile(name: str):
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-    depth, reliability, durability = _PROFILES[name]
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                      reliability={'reliable': ReliabilityPolicy.RELIABLE,
-                                   'best_effort': ReliabilityPolicy.BEST_EFFORT}[reliability],
-                      durability={'volatile': DurabilityPolicy.VOLATILE,
-                                  'transient_local': DurabilityPolicy.TRANSIENT_LOCAL}[durability])
-
-
-def __getattr__(name: str):
-    if name in _PROFILES:
-        return _profile(name)
-    raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
+def is_hidden(topic: str) -> bool:
+    """True for a hidden topic (rcl's rule: a name part starts with ``_``), which
+    ``ros2 bag record`` leaves out unless asked."""
+    return any(part.startswith('_') for part in topic.split('/'))
