@@ -118,7 +118,7 @@ def write_hour_bag(path: Path, seconds: int, imu_hz: int = 1000) -> np.ndarray:
     """The seat-IMU bag; returns the written linear_acceleration.z values."""
     from sensor_msgs.msg import Imu, JointState
     from ride_bag import BagWriter
-    from ride_bag.cdr import serialize
+    from ridecomfort_ros.messages import serialize
     m = Imu()
     m.header.frame_id = 'seat_imu_link'
     template = np.frombuffer(serialize(m), dtype=np.uint8)
@@ -162,6 +162,7 @@ def median_time(fn, repeats):
 
 def bench_reading(seconds, repeats, tmp):
     from ride_bag import BagReader
+    from ridecomfort_ros.messages import decoder
     path = tmp / 'hour'
     t0 = time.perf_counter()
     values = write_hour_bag(path, seconds)
@@ -194,7 +195,7 @@ def bench_reading(seconds, repeats, tmp):
         t_open, _ = median_time(lambda: BagReader(path).close(), repeats)
         print(f'  open (summary + per-topic spans): median {t_open * 1e3:.0f} ms')
         minute = r.start_ns + 60 * 10**9
-        tg, n = median_time(lambda: sum(1 for m in r.messages(IMU_TOPIC, end_ns=minute)
+        tg, n = median_time(lambda: sum(1 for m in r.messages(IMU_TOPIC, end_ns=minute, decode=decoder)
                                         if m.msg is not None), 1)
         print(f'  generic messages() + deserialize_message: {n / tg:.0f} msg/s '
               f'(-> {values.size / (n / tg):.0f} s for the hour)')

@@ -61,7 +61,7 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from rclpy.subscription import Subscription  # noqa: E402
-from ride_bag.encode import imu_messages, path_message  # noqa: E402
+from ride_bag.cdr.encode import imu_messages, path_message  # noqa: E402
 from ride_common.constants import GRAVITY  # noqa: E402
 from ride_comfort_interfaces.action import Optimize  # noqa: E402
 from ridecomfort.graph.definition import NODES  # noqa: E402

@@ -23,7 +23,7 @@ from sensor_msgs.msg import Imu
 
 from comfort_eval.comfort_node import ComfortEvalNode
 from halfcar_model.vehicle_node import HalfCarModelNode
-from ride_bag.encode import path_message
+from ride_bag.cdr.encode import path_message
 from ride_bag.reader import BagReader
 from ride_bag.recorder_node import BagRecorder, cdr_stamp_ns
 from ridecomfort.graph.definition import handshake

@@ -52,7 +52,7 @@ def test_the_node_modules_load_no_heavy_package():
 @pytest.fixture(scope='module')
 def bag(tmp_path_factory):
     import numpy as np
-    from ride_bag.encode import imu_messages
+    from ride_bag.cdr.encode import imu_messages
     from ride_bag.writer import BagWriter
     path = tmp_path_factory.mktemp('bag') / 'drive'
     stamps = np.arange(1, 11, dtype=np.int64) * 5_000_000
@@ -85,7 +85,7 @@ def test_the_comfort_monitor_evaluates_without_scipy_at_a_cached_rate(tmp_path):
         import numpy as np
         import rclpy
         from rclpy.parameter import Parameter
-        from ride_bag.encode import imu_messages
+        from ride_bag.cdr.encode import imu_messages
         from comfort_eval.comfort_node import ComfortEvalNode
         rclpy.init()
         node = ComfortEvalNode(parameter_overrides=[Parameter('reliability', value='reliable')])

@@ -47,7 +47,7 @@ def record_perturbed_drive(bag: Path) -> dict:
     from halfcar_model.ride import drive
     from halfcar_model.vehicle import default_vehicle
     from ride_bag import BagWriter
-    from ride_bag.encode import imu_messages, joint_state_messages
+    from ride_bag.cdr.encode import imu_messages, joint_state_messages
     from ride_common.constants import GRAVITY
     from ride_common.timestamps import to_nanoseconds
     from ride_common import names

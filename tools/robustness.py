@@ -259,6 +259,7 @@ def vehicle(body: str) -> str:
 
 def make_bag(path: Path, n: int = 600, static=(2500.0, 2600.0)):
     from sensor_msgs.msg import Imu, JointState
+    from ridecomfort_ros.messages import write_message
     from ride_bag import BagWriter
     from ride_common.timestamps import split_nanoseconds
     t0 = 1_700_000_000_000_000_000
@@ -266,19 +267,19 @@ def make_bag(path: Path, n: int = 600, static=(2500.0, 2600.0)):
         w.add_topic('/vehicle/seat/imu', 'sensor_msgs/msg/Imu')
         w.add_topic('/vehicle/axles', 'sensor_msgs/msg/JointState')
         w.add_topic('/vehicle/static_tire_load', 'sensor_msgs/msg/JointState')
-        w.write_message('/vehicle/static_tire_load', JointState(name=['front_tire', 'rear_tire'],
+        write_message(w, '/vehicle/static_tire_load', JointState(name=['front_tire', 'rear_tire'],
                                                                 effort=list(static)), t0)
         for i in range(n):
             t = t0 + i * 5_000_000
             m = Imu()
             m.header.stamp.sec, m.header.stamp.nanosec = split_nanoseconds(t)
             m.linear_acceleration.z = 9.80665 + 0.5 * math.sin(2 * math.pi * 4.0 * i / 200)
-            w.write_message('/vehicle/seat/imu', m, t)
+            write_message(w, '/vehicle/seat/imu', m, t)
             js = JointState(name=['front_suspension', 'rear_suspension', 'front_tire', 'rear_tire'],
                             position=[0.01 * math.sin(i / 10), 0.01, 0.001, 0.001], velocity=[0.0] * 4,
                             effort=[100.0, 100.0, 2500.0 + 100 * math.sin(i / 7), 2600.0])
             js.header.stamp = m.header.stamp
-            w.write_message('/vehicle/axles', js, t)
+            write_message(w, '/vehicle/axles', js, t)
 
 
 def file_cases(f: Files) -> list[Case]:

@@ -23,10 +23,9 @@ contact from the recorded deflection through the vehicle's stop law when it is g
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
-from ride_bag import BagReader, TopicNotFoundError
+from ride_bag import BagError, BagReader, TopicNotFoundError
 from ride_common.constants import AXLES, GRAVITY
 from ride_common import names
 from ride_common.names import suspension_joint, tire_joint
@@ -216,15 +215,17 @@ def _add_axles(bag: BagReader, ride: BagRide, seat_log_ns: np.ndarray, options: 
     v = axle.values
     ride.deflection = {a: v[:, i] for i, a in enumerate(AXLES) if suspension(a) in js.names}
     static = {}
-    if STATIC_LOAD_TOPIC in bag.topics:
-        for message in bag.messages(STATIC_LOAD_TOPIC):
-            if message.msg is None:
-                continue
-            names, efforts = list(message.msg.name), list(message.msg.effort)
-            for a in AXLES:
-                k = names.index(tire(a)) if tire(a) in names else len(efforts)
-                if k < len(efforts) and math.isfinite(efforts[k]) and efforts[k] > 0:
-                    static[a] = float(efforts[k])      # else no usable load: RDL not evaluated
+    try:
+        loads = bag.read_joint_state(STATIC_LOAD_TOPIC) if STATIC_LOAD_TOPIC in bag.topics else None
+    except BagError:                          # not a JointState: no static loads
+        loads = None
+    if loads is not None:
+        for a in AXLES:
+            if tire(a) in loads.names:           # the latest usable load; else RDL not evaluated
+                effort = loads.column('effort', tire(a))
+                usable = effort[np.isfinite(effort) & (effort > 0)]
+                if usable.size:
+                    static[a] = float(usable[-1])
     ride.static_loads = static or None
     ride.tire_load = {a: v[:, 2 + i] for i, a in enumerate(AXLES) if tire(a) in js.names}
     ride.rdl = {a: rdl_from_load(v[:, 2 + i], static[a]) for i, a in enumerate(AXLES)

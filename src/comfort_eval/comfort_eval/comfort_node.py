@@ -37,7 +37,7 @@ Services
 The evaluation is :class:`comfort_eval.monitor.SeatMonitor` (bad samples counted and skipped,
 the rate from the grid of the stamps over a window, gaps as a bag's, restarts, axes and
 the vertical), identical to the batch evaluation of the same samples; this node decodes the
-messages (vectorised, from their CDR bytes: :mod:`ride_bag.imu`, :mod:`ride_bag.joint_state`)
+messages (vectorised, from their CDR bytes: :mod:`ride_bag.cdr.imu`, :mod:`ride_bag.cdr.joint_state`)
 and publishes.
 """
 
@@ -52,7 +52,7 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
-from ride_bag import imu as imu_codec, joint_state as js_codec
+from ride_bag.cdr import imu as imu_codec, joint_state as js_codec
 from ride_common.constants import AXLES
 from ride_common.jsonable import dumps
 from ride_common.timestamps import to_nanoseconds

@@ -39,7 +39,7 @@ Services
 
 The physics is :class:`halfcar_model.streaming.StreamingRide` (the linear model, or the nonlinear
 one with ``vehicle.model: nonlinear``); this node only turns its blocks into messages, whose CDR
-bytes it writes for a whole block at once (:mod:`ride_bag.encode`). The sample rate and speed
+bytes it writes for a whole block at once (:mod:`ride_bag.cdr.encode`). The sample rate and speed
 come from the road messages (stamps and distances). Changing any ``vehicle.*`` parameter takes
 effect on the next block, continuing from the current state.
 
@@ -74,8 +74,8 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from ride_bag.encode import imu_messages, joint_state_messages, tf_messages
-from ride_bag.path import decode_path
+from ride_bag.cdr.encode import imu_messages, joint_state_messages, tf_messages
+from ride_bag.cdr.path import decode_path
 from ride_common.constants import GRAVITY
 from ride_common.timestamps import to_nanoseconds
 from ride_common.units import to_kmh

@@ -20,13 +20,13 @@ from importlib import import_module
 
 #: What the package exports, by the submodule that owns it. Loaded on first use (PEP 562), so
 #: that importing a light submodule (``ride_bag.definitions``, ``ride_bag.qos``) does not load
-#: the MCAP reader and writer: every ``ridecomfort`` command starts ~0.07 s faster.
+#: the MCAP reader and writer, which every ``ridecomfort`` command would pay for at start.
 _EXPORTS = {
     'BagError': 'errors', 'BagExistsError': 'errors', 'CorruptBagError': 'errors',
     'NotABagError': 'errors', 'TopicNotFoundError': 'errors', 'UnsupportedBagError': 'errors',
     'WriteError': 'errors',
-    'ImuSeries': 'imu', 'JointStateSeries': 'joint_state',
-    'OdometrySeries': 'odometry', 'SpeedSeries': 'odometry',
+    'ImuSeries': 'cdr.imu', 'JointStateSeries': 'cdr.joint_state',
+    'OdometrySeries': 'cdr.odometry', 'SpeedSeries': 'cdr.odometry',
     'BagMessage': 'reader', 'BagReader': 'reader', 'RawBatch': 'storage', 'RawMessages': 'reader',
     'TopicInfo': 'reader', 'open_bag': 'reader',
     'BagWriter': 'writer',

@@ -25,3 +25,4 @@ def field(block: np.ndarray, start: int, dtype: str, count: int = 1) -> np.ndarr
     size = np.dtype(dtype).itemsize
     out = np.ascontiguousarray(block[:, start:start + count * size]).view(dtype)
     return out[:, 0] if count == 1 else out
+

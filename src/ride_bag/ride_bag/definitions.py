@@ -175,3 +175,14 @@ def _type_hash(type_name: str, share_dirs: tuple[Path, ...]) -> str:
 def type_hash(type_name: str) -> str:
     """The REP-2011 ``RIHS01_<hex>`` hash rosidl installed for ``type_name``, or ``''``."""
     return _type_hash(type_name, tuple(share_directories()))
+
+
+@functools.lru_cache(maxsize=None)
+def is_installed(type_name: str) -> bool:
+    """True if the interface file (``.msg`` or ``.idl``) of ``type_name`` is installed under a
+    share directory: the type can be decoded by an installed ROS 2 (found without importing it)."""
+    try:
+        pkg, ns, name = split_type_name(type_name)
+    except ValueError:
+        return False
+    return any(find_interface_file(pkg, ns, name, ext) is not None for ext in ('msg', 'idl'))

@@ -98,12 +98,14 @@ from rosgraph_msgs.msg import Clock
 from ride_common.timestamps import split_nanoseconds
 from ridecomfort_ros.parameters import (NodeParameter, check_changes, check_startup,
                                         declare_parameters, string_list, values)
+from ridecomfort_ros import profiles
+from ridecomfort_ros.messages import message_class
 from ridecomfort_ros.runtime import run
 from std_srvs.srv import Trigger
 
 from . import qos as qos_mod
 from .errors import BagError
-from .reader import BagReader, message_class
+from .reader import BagReader
 
 _ZERO = Duration(nanoseconds=0)
 #: How long the worker sleeps between checks while it is held back or paused, s.
@@ -142,7 +144,7 @@ def playback_profile(offers, depth: int, keep_all: bool) -> QoSProfile:
     """The publisher profile of a recorded topic: rosbag2's adaptation to the recorded offers,
     KEEP_ALL when ``keep_all`` and the topic is reliable and volatile (a transient-local KEEP_ALL
     writer would keep every sample for late joiners)."""
-    profile = qos_mod.adapt_offer_to_recorded_offers(offers, depth)
+    profile = profiles.profile_from_offer(qos_mod.adapted_offer(offers, depth))
     if keep_all and profile.reliability == ReliabilityPolicy.RELIABLE and \
             profile.durability == DurabilityPolicy.VOLATILE:
         profile.history = HistoryPolicy.KEEP_ALL

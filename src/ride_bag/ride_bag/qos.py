@@ -11,8 +11,9 @@ policies (versions 4 to 8). Here an offer is a plain dict in the version 9 form:
      'avoid_ros_namespace_conventions': False}
 
 (the keys and policy strings of rosbag2's ``qos.cpp`` / rmw's ``qos_string_conversions.c``).
-The conversions to and from ``rclpy.qos.QoSProfile`` import rclpy lazily, so the format code
-works without a ROS environment.
+rosbag2's adaptation rules give offers too (partial: only the policies the rule fixes, the
+rest left to the rmw default); ``ridecomfort_ros.profiles`` turns them into and out of
+``rclpy.qos.QoSProfile``. No rclpy here.
 """
 
 from __future__ import annotations
@@ -137,82 +138,54 @@ def dump_offers(offers: Iterable[dict]) -> str:
     return yaml.safe_dump(items, sort_keys=False, default_flow_style=False).rstrip('\n')
 
 
-# -- rclpy conversions ----------------------------------------------------------------------
+# -- rosbag2's adaptation rules ---------------------------------------------------------------
 
 def _duration_ns(d: dict) -> int:
     return join_nanoseconds(int(d['sec']), int(d['nsec']))
 
 
-def offer_from_profile(profile) -> dict:
-    """The offer of an ``rclpy.qos.QoSProfile`` (e.g. ``TopicEndpointInfo.qos_profile``)."""
-    def dur(d):
-        ns = int(d.nanoseconds)
-        ns = min(max(ns, 0), INFINITE_NS)
-        return _duration_of_ns(ns)
-
-    return {
-        'history': profile.history.short_key,
-        'depth': int(profile.depth),
-        'reliability': profile.reliability.short_key,
-        'durability': profile.durability.short_key,
-        'deadline': dur(profile.deadline),
-        'lifespan': dur(profile.lifespan),
-        'liveliness': profile.liveliness.short_key,
-        'liveliness_lease_duration': dur(profile.liveliness_lease_duration),
-        'avoid_ros_namespace_conventions': bool(profile.avoid_ros_namespace_conventions),
-    }
-
-
-def adapt_request_to_offers(offers: Sequence[dict], depth: int):
+def adapted_request(offers: Sequence[dict], depth: int) -> dict:
     """rosbag2's subscription profile for a set of offers (``adapt_request_to_offers``).
 
     Reliable only if every publisher offers reliable, transient local only if every publisher
     offers it; otherwise best effort / volatile. History and depth do not affect matching:
-    keep-last with ``depth``. Deadline, lifespan and liveliness are left unspecified.
+    keep-last with ``depth``. Deadline, lifespan and liveliness are left unspecified (not in
+    the partial offer returned).
     """
-    from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSProfile,
-                           QoSReliabilityPolicy)
     offers = [normalize_offer(o) for o in offers]
     reliable = bool(offers) and all(o['reliability'] == 'reliable' for o in offers)
     latched = bool(offers) and all(o['durability'] == 'transient_local' for o in offers)
     if not offers:   # rosbag2's default request: reliable, volatile
         reliable = True
-    return QoSProfile(
-        history=QoSHistoryPolicy.KEEP_LAST, depth=depth,
-        reliability=QoSReliabilityPolicy.RELIABLE if reliable else QoSReliabilityPolicy.BEST_EFFORT,
-        durability=(QoSDurabilityPolicy.TRANSIENT_LOCAL if latched
-                    else QoSDurabilityPolicy.VOLATILE))
+    return {'history': 'keep_last', 'depth': depth,
+            'reliability': 'reliable' if reliable else 'best_effort',
+            'durability': 'transient_local' if latched else 'volatile'}
 
 
-def adapt_offer_to_recorded_offers(offers: Sequence[dict], depth: int):
+def adapted_offer(offers: Sequence[dict], depth: int) -> dict:
     """The publisher profile for playing a topic back (rosbag2's ``adapt_offer_to_recorded_offers``).
 
     If all recorded offers agree on reliability and durability those are used, else rosbag2's
     default (reliable, volatile). Finite deadline/lifespan/liveliness lease are kept when all
     offers agree. History is keep-last with ``depth`` (offers seen through the graph report
-    history "unknown", depth 0).
+    history "unknown", depth 0). A partial offer: what is not in it stays the rmw default.
     """
-    from rclpy.duration import Duration
-    from rclpy.qos import (QoSDurabilityPolicy, QoSHistoryPolicy, QoSLivelinessPolicy,
-                           QoSProfile, QoSReliabilityPolicy)
     offers = [normalize_offer(o) for o in offers]
-    profile = QoSProfile(history=QoSHistoryPolicy.KEEP_LAST, depth=depth,
-                         reliability=QoSReliabilityPolicy.RELIABLE,
-                         durability=QoSDurabilityPolicy.VOLATILE)
+    profile = {'history': 'keep_last', 'depth': depth, 'reliability': 'reliable', 'durability': 'volatile'}
     if not offers:
         return profile
     if len({o['reliability'] for o in offers}) == 1 and len({o['durability'] for o in offers}) == 1:
         rel, dur = offers[0]['reliability'], offers[0]['durability']
         if rel in ('reliable', 'best_effort'):
-            profile.reliability = QoSReliabilityPolicy[rel.upper()]
+            profile['reliability'] = rel
         if dur in ('transient_local', 'volatile'):
-            profile.durability = QoSDurabilityPolicy[dur.upper()]
+            profile['durability'] = dur
     for key in DURATION_KEYS:
         values = {_duration_ns(o[key]) for o in offers}
         if len(values) == 1:
             ns = values.pop()
             if 0 < ns < INFINITE_NS:
-                setattr(profile, key, Duration(nanoseconds=ns))
+                profile[key] = _duration_of_ns(ns)
     if len({o['liveliness'] for o in offers}) == 1 and offers[0]['liveliness'] == 'manual_by_topic':
-        profile.liveliness = QoSLivelinessPolicy.MANUAL_BY_TOPIC
+        profile['liveliness'] = 'manual_by_topic'
     return profile

@@ -21,9 +21,10 @@ Damaged parts (a corrupt chunk, unreadable database pages, a missing file, an un
 
 Messages come in log-time order across chunks and files, as CDR: a ROS 1 bag's messages are
 converted (their ROS 2 type names, ``sensor_msgs/msg/Imu``), so that the player and the viewer
-publish them as they are. Decoding uses ``rclpy.serialization.deserialize_message`` when the
-type's Python class is importable; types that are not are listed in
-:attr:`BagReader.unknown_types` and their messages still come out raw (``msg=None``). For bulk
+publish them as they are. :meth:`BagReader.messages` decodes with the decoder it is given
+(``ridecomfort_ros.messages.decoder``: rclpy's, outside this package); types whose interface
+files are not installed are listed in :attr:`BagReader.unknown_types` and their messages come
+out raw (``msg=None``). For bulk
 analysis :meth:`BagReader.read_imu`, :meth:`~BagReader.read_joint_state` and
 :meth:`~BagReader.read_odometry` decode a whole topic into numpy arrays (straight from CDR or
 ROS 1 bytes), :meth:`~BagReader.read_speed` gives a drive's speed, and
@@ -35,24 +36,24 @@ from __future__ import annotations
 
 import dataclasses
 import heapq
-import importlib
 import os
 from pathlib import Path
 import re
 import tempfile
-from typing import Iterable, Iterator
+from typing import Callable, Iterable, Iterator
 
 import numpy as np
 
-from . import imu as imu_mod, joint_state as js_mod, loss as loss_mod, odometry as odom_mod
+from . import loss as loss_mod
+from .cdr import imu as imu_mod, joint_state as js_mod, odometry as odom_mod
+from .definitions import is_installed
 from .errors import BagError, CorruptBagError, NotABagError, TopicNotFoundError, UnsupportedBagError
 from .mcap_storage import McapStorage
 from .metadata import BagMetadata
 from .sniff import Sniffed, not_a_bag, sniff
 from .storage import MAX_DECOMPRESSED_BYTES, RawBatch, Storage, batch_of, first_line
 
-__all__ = ['BagMessage', 'BagReader', 'RawBatch', 'RawMessages', 'TopicInfo', 'message_class',
-           'open_bag']
+__all__ = ['BagMessage', 'BagReader', 'RawBatch', 'RawMessages', 'TopicInfo', 'open_bag']
 
 _SUFFIX_N = re.compile(r'_(\d+)\.(?:mcap|db3|bag)(?:\.zstd|\.active)?$')
 #: Names of the files a bag directory without metadata.yaml may hold.
@@ -109,25 +110,6 @@ class RawMessages:
     def __getitem__(self, i: int) -> bytes:
         o = int(self.offset[i])
         return self.data[o:o + int(self.length[i])].tobytes()
-
-
-_CLASS_CACHE: dict[str, object] = {}
-
-
-def message_class(type_name: str):
-    """The rclpy message class of ``pkg/msg/Type`` (or ``pkg/Type``), or None if not installed."""
-    if type_name in _CLASS_CACHE:
-        return _CLASS_CACHE[type_name]
-    cls = None
-    parts = type_name.split('/')
-    if len(parts) in (2, 3) and all(parts):
-        pkg, ns, name = (parts[0], 'msg', parts[1]) if len(parts) == 2 else parts
-        try:
-            cls = getattr(importlib.import_module(f'{pkg}.{ns}'), name, None)
-        except Exception:   # ImportError, or a broken package raising anything on import
-            cls = None
-    _CLASS_CACHE[type_name] = cls
-    return cls
 
 
 def _key(f: Path):
@@ -335,7 +317,7 @@ class BagReader:
             if t.serialization_format not in ('cdr', ''):
                 self._problem(f'topic {t.name}: serialization format {t.serialization_format!r} '
                               f'is not cdr; not decoded')
-            elif t.type and message_class(t.type) is None:
+            elif t.type and not is_installed(t.type):
                 self.unknown_types.setdefault(t.type, []).append(t.name)
 
     def _check_metadata(self) -> None:
@@ -528,17 +510,25 @@ class BagReader:
             st.verify()
         return list(self.problems)
 
-    def messages(self, topics: Iterable[str] | str | None = None, *, decode: bool = True,
+    def messages(self, topics: Iterable[str] | str | None = None, *,
+                 decode: Callable[[str], Callable[[bytes], object] | None] | None = None,
                  start_ns: int | None = None, end_ns: int | None = None) -> Iterator[BagMessage]:
-        """Messages of ``topics`` (all if None) in log-time order, as CDR, decoded if ``decode``.
+        """Messages of ``topics`` (all if None) in log-time order, as CDR.
 
-        Ties keep file order. ``start_ns``/``end_ns`` bound the log time (inclusive).
+        ``decode``: a function of a type name giving that type's deserialiser, or None if it
+        cannot decode it (``ridecomfort_ros.messages.decoder``); each message's ``msg`` is
+        then the decoded message (None where it cannot be, the first failure of a topic in
+        :attr:`decode_errors`). Without it, ``msg`` is None. Ties keep file order.
+        ``start_ns``/``end_ns`` bound the log time (inclusive).
         """
+        if decode is True:
+            raise TypeError('decode takes a decoder (ridecomfort_ros.messages.decoder), not True')
         selection = self._select(topics)
         streams = [_tagged(st.messages(selection, start_ns, end_ns), i)
                    for i, st in enumerate(self._storages)]
         merged = streams[0] if len(streams) == 1 else heapq.merge(*streams, key=lambda x: (x[0], x[1]))
         failed: dict[str, int] = {}
+        decoders: dict[str, Callable[[bytes], object] | None] = {}
         for log_time, i, pub, topic, data in merged:
             info = self.topics[topic]
             st = self._storages[i]
@@ -551,21 +541,22 @@ class BagReader:
                     continue
             else:
                 raw = bytes(data)
-            msg = self.decode(topic, raw) if decode else None
+            msg = None
+            if decode:
+                if topic not in decoders:
+                    decoders[topic] = decode(info.type) if info.serialization_format in ('cdr', '') else None
+                msg = self._decoded(topic, decoders[topic], raw)
             yield BagMessage(topic, info.type, log_time, pub, raw, msg)
 
-    def decode(self, topic: str, data: bytes):
-        """Deserialize one message of ``topic``; None (and a report) if it cannot be."""
-        info = self.topics[topic]
-        cls = message_class(info.type) if info.serialization_format in ('cdr', '') else None
-        if cls is None:
+    def _decoded(self, topic: str, deserialize: Callable[[bytes], object] | None, data: bytes):
+        """``deserialize(data)``; None (and a report) if it cannot be."""
+        if deserialize is None:
             return None
         try:
-            from .cdr import deserialize
-            return deserialize(data, cls)
+            return deserialize(data)
         except Exception as e:
             if topic not in self.decode_errors:
-                self.decode_errors[topic] = f'cannot deserialize as {info.type}: {first_line(e)}'
+                self.decode_errors[topic] = f'cannot deserialize as {self.topics[topic].type}: {first_line(e)}'
             return None
 
     # -- fast paths -------------------------------------------------------------------------
@@ -631,7 +622,7 @@ class BagReader:
     def read_imu(self, topic: str, *, covariances: bool = False) -> imu_mod.ImuSeries:
         """All messages of a sensor_msgs/msg/Imu topic as arrays, sorted by log time.
 
-        Vectorised over the CDR (or ROS 1) bytes, see :mod:`ride_bag.imu`; CDR messages that
+        Vectorised over the CDR (or ROS 1) bytes, see :mod:`ride_bag.cdr.imu`; CDR messages that
         do not fit the fixed layout are decoded with deserialize_message, so the result is
         identical.
         """
@@ -664,25 +655,31 @@ class BagReader:
     def read_joint_state(self, topic: str) -> js_mod.JointStateSeries:
         """All messages of a sensor_msgs/msg/JointState topic as arrays, sorted by log time.
 
-        Columns follow the joint names; see :mod:`ride_bag.joint_state` (vectorised for the
-        usual fixed layout, deserialize_message for the rest).
+        Columns follow the joint names; see :mod:`ride_bag.cdr.joint_state` (vectorised, one
+        layout at a time); messages that are no JointState are left out and counted in
+        :attr:`decode_errors`.
         """
         self._typed(topic, js_mod.JOINT_STATE_TYPE)
         groups = []
+        failed = 0
         for wire, b in self._native_batches(topic):
             try:
                 found = js_mod.decode_cdr(np.frombuffer(b.buf, dtype=np.uint8), b.data_offset,
                                           b.data_length, ros1=wire == 'ros1')
-            except Exception as e:   # struct/ValueError from the bytes, rclpy's errors
+            except ValueError as e:   # from the bytes
                 self._problem(f'{topic}: a chunk could not be decoded ({first_line(e)}); '
                               f'its messages are skipped')
                 continue
+            failed += found.failed
             groups.extend((g[0], b.log_time_ns[g[0]], b.publish_time_ns[g[0]], *g[1:]) for g in found)
+        if failed:
+            self.decode_errors.setdefault(
+                topic, f'{failed} messages are not valid {js_mod.JOINT_STATE_TYPE}; left out')
         return js_mod.assemble(topic, groups)
 
     def read_odometry(self, topic: str) -> odom_mod.OdometrySeries:
         """All messages of a nav_msgs/msg/Odometry topic as arrays, sorted by log time
-        (vectorised, see :mod:`ride_bag.odometry`)."""
+        (vectorised, see :mod:`ride_bag.cdr.odometry`)."""
         self._typed(topic, odom_mod.ODOMETRY_TYPE)
         parts = []
         frames: set[str] = set()

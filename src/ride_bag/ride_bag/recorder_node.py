@@ -140,7 +140,7 @@ from ridecomfort_ros.runtime import run
 from . import qos as qos_mod
 from .loss import (COUNTERS, LOSSES, RECORD_NAME, RECORDING, SOURCE_KEY, TopicLoss,
                    to_custom_data)
-from .reader import message_class
+from ridecomfort_ros.messages import message_class
 from ride_common.names import is_hidden, matches
 from .writer import DEFAULT_CHUNK_SIZE, MIN_SPLIT_SIZE, BagWriter, WriteError
 
@@ -557,13 +557,13 @@ class BagRecorder(Node):
             if cls is None:
                 self._warn_once(topic, f'cannot record {topic}: type {type_name} is not installed')
                 continue
-            offers = [qos_mod.offer_from_profile(p.qos_profile) for p in publishers
+            offers = [profiles.offer_from_profile(p.qos_profile) for p in publishers
                       if p.topic_type == type_name]
             hashes = {str(p.topic_type_hash) for p in publishers if p.topic_type == type_name}
             hashes.discard('INVALID')
             self.writer.add_topic(topic, type_name, offered_qos=offers,
                                   type_hash=hashes.pop() if len(hashes) == 1 else None)
-            qos = qos_mod.adapt_request_to_offers(offers, self._depth)
+            qos = profiles.profile_from_offer(qos_mod.adapted_request(offers, self._depth))
             stamped = starts_with_stamp(cls)
             latched = qos.durability.short_key == 'transient_local'
             stamp_at = 8 if not stamped and first_element_stamped(cls) else None

@@ -36,7 +36,6 @@ import time
 from typing import Iterable
 
 from . import definitions, qos as qos_mod
-from .cdr import serialize
 from .errors import BagError, BagExistsError, WriteError
 from .mcapwrite import COMPRESSIONS, MESSAGE_HEAD, McapWriter
 from .metadata import INT64_MAX, BagMetadata, FileInformation, TopicMetadata
@@ -269,11 +268,6 @@ class BagWriter:
                 except WriteError as e:      # raised by the next call, as the thread's are
                     self._errors.append(e)
             return result
-
-    def write_message(self, topic: str, msg, log_time_ns: int,
-                      publish_time_ns: int | None = None) -> None:
-        """Serialise an rclpy message (cut to its exact CDR length) and :meth:`write` it."""
-        self.write(topic, serialize(msg), log_time_ns, publish_time_ns)
 
     def add_metadata(self, name: str, data: dict) -> None:
         """An MCAP Metadata record (str -> str) in the data section, between chunks (the open

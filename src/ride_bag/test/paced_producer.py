@@ -49,7 +49,7 @@ def _value_offset(make, serialize) -> int:
 def templates():
     """{topic: (type, template bytes, offset of the index value)}: stamp at bytes 4..12."""
     from sensor_msgs.msg import Imu, JointState
-    from ride_bag.cdr import serialize
+    from ridecomfort_ros.messages import serialize
 
     def imu(v):
         m = Imu()

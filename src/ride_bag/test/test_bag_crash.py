@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import yaml
 
+from ridecomfort_ros.messages import write_message
 from ride_bag import BagReader, BagWriter, WriteError, loss
 from ride_bag.repair import repair_bag
 
@@ -189,9 +190,9 @@ def _write(path, n, **kwargs):
         w.add_topic(AXLES, 'sensor_msgs/msg/JointState')
         w.add_topic('/never/published', 'std_msgs/msg/String')
         for i in range(n):
-            w.write_message(IMU, _imu(i), 10**9 + i * 10**6)
+            write_message(w, IMU, _imu(i), 10**9 + i * 10**6)
             if i % 2 == 0:
-                w.write_message(AXLES, _axles(i), 10**9 + i * 10**6 + 1)
+                write_message(w, AXLES, _axles(i), 10**9 + i * 10**6 + 1)
     return path
 
 
@@ -206,7 +207,7 @@ def test_deadline_thread_flushes_without_further_writes(tmp_path):
     import time
     w = BagWriter(tmp_path / 'idle', flush_period_s=0.2)
     w.add_topic(IMU, 'sensor_msgs/msg/Imu')
-    w.write_message(IMU, _imu(7), 10**9)
+    write_message(w, IMU, _imu(7), 10**9)
     deadline = time.monotonic() + 60
     while w.flushed_count < 1 and time.monotonic() < deadline:
         time.sleep(0.01)
@@ -237,7 +238,7 @@ def test_refused_chunk_is_cut_off_and_counted(tmp_path, monkeypatch):
     lost = 0
     for i in range(100):
         try:
-            w.write_message(IMU, _imu(i), 10**9 + i)
+            write_message(w, IMU, _imu(i), 10**9 + i)
         except WriteError as e:
             assert set(e.lost) == {IMU} and 'No space left' in str(e)
             lost += e.lost[IMU]
@@ -331,7 +332,7 @@ def test_repair_of_a_split_bag_file_by_file_with_custom_data_and_loss(tmp_path):
                    custom_data={'vehicle': 'emorv', loss.SOURCE_KEY: loss.RECORDING}) as w:
         w.add_topic(IMU, 'sensor_msgs/msg/Imu')
         for i in range(600):
-            w.write_message(IMU, _imu(i), 10**9 + i * 10**6)
+            write_message(w, IMU, _imu(i), 10**9 + i * 10**6)
             if i == 300:
                 w.add_metadata(loss.RECORD_NAME, loss.to_custom_data(counted, 'record'))
         files = w.files

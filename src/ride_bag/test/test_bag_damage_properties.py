@@ -21,6 +21,7 @@ import sys
 from hypothesis import HealthCheck, given, settings, strategies as st
 import pytest
 
+from ridecomfort_ros.messages import write_message
 from ride_bag import BagError, BagReader, BagWriter
 from ride_bag.mcapfile import MAGIC
 from ride_bag.repair import repair_bag
@@ -60,11 +61,11 @@ def write_bag(path: Path, compression: str = '') -> Path:
         w.add_topic('/vehicle/axles', 'sensor_msgs/msg/JointState')
         w.add_topic('/vehicle/static_tire_load', 'sensor_msgs/msg/JointState')
         static = JointState(name=['front_tire', 'rear_tire'], effort=[2500.0, 2600.0])
-        w.write_message('/vehicle/static_tire_load', static, T0)
+        write_message(w, '/vehicle/static_tire_load', static, T0)
         for i in range(N_IMU):
             m, t = _imu(i)
-            w.write_message('/vehicle/seat/imu', m, t)
-            w.write_message('/vehicle/axles', _axles(t, i), t)
+            write_message(w, '/vehicle/seat/imu', m, t)
+            write_message(w, '/vehicle/axles', _axles(t, i), t)
     return path
 
 
@@ -231,12 +232,12 @@ def test_static_loads_without_efforts_or_zero(tmp_path):
             w.add_topic('/vehicle/seat/imu', 'sensor_msgs/msg/Imu')
             w.add_topic('/vehicle/axles', 'sensor_msgs/msg/JointState')
             w.add_topic('/vehicle/static_tire_load', 'sensor_msgs/msg/JointState')
-            w.write_message('/vehicle/static_tire_load', JointState(name=['front_tire', 'rear_tire'],
+            write_message(w, '/vehicle/static_tire_load', JointState(name=['front_tire', 'rear_tire'],
                                                                     effort=efforts), T0)
             for i in range(N_IMU):
                 m, t = _imu(i)
-                w.write_message('/vehicle/seat/imu', m, t)
-                w.write_message('/vehicle/axles', _axles(t, i), t)
+                write_message(w, '/vehicle/seat/imu', m, t)
+                write_message(w, '/vehicle/axles', _axles(t, i), t)
         try:
             result = _analyze(path)
         except ValueError as exc:

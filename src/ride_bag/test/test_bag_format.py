@@ -22,7 +22,9 @@ import numpy as np
 import pytest
 import yaml
 
-from ride_bag import cdr, definitions, metadata as md, qos
+from ridecomfort_ros.messages import write_message
+from ride_bag import definitions, metadata as md, qos
+from ridecomfort_ros import messages, profiles
 
 VENV_BIN = Path(sys.executable).parent
 
@@ -115,7 +117,7 @@ def write_samples(writer, samples, offers=None):
     flat = sorted(((log, topic, msg) for topic, (_, items) in samples.items()
                    for log, msg in items), key=lambda x: x[0])
     for log, topic, msg in flat:
-        writer.write_message(topic, msg, log, log - 50_000)
+        write_message(writer, topic, msg, log, log - 50_000)
     return flat
 
 
@@ -288,20 +290,20 @@ def test_qos_from_rclpy_and_adaptation_rules():
                            qos_profile_sensor_data)
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    o = qos.offer_from_profile(latched)
+    o = profiles.offer_from_profile(latched)
     assert (o['history'], o['depth'], o['reliability'], o['durability']) == \
         ('keep_last', 1, 'reliable', 'transient_local')
-    sensor = qos.offer_from_profile(qos_profile_sensor_data)
-    req = qos.adapt_request_to_offers([o, o], 1000)
+    sensor = profiles.offer_from_profile(qos_profile_sensor_data)
+    req = profiles.profile_from_offer(qos.adapted_request([o, o], 1000))
     assert req.reliability == ReliabilityPolicy.RELIABLE
     assert req.durability == DurabilityPolicy.TRANSIENT_LOCAL and req.depth == 1000
-    mixed = qos.adapt_request_to_offers([o, sensor], 1000)
+    mixed = profiles.profile_from_offer(qos.adapted_request([o, sensor], 1000))
     assert mixed.reliability == ReliabilityPolicy.BEST_EFFORT
     assert mixed.durability == DurabilityPolicy.VOLATILE
-    play = qos.adapt_offer_to_recorded_offers([o], 10)
+    play = profiles.profile_from_offer(qos.adapted_offer([o], 10))
     assert play.reliability == ReliabilityPolicy.RELIABLE
     assert play.durability == DurabilityPolicy.TRANSIENT_LOCAL
-    assert qos.adapt_offer_to_recorded_offers([sensor], 10).reliability == \
+    assert profiles.profile_from_offer(qos.adapted_offer([sensor], 10)).reliability == \
         ReliabilityPolicy.BEST_EFFORT
 
 
@@ -313,14 +315,14 @@ def test_serialized_size_is_exact():
     store = rosbags_store()
     for topic, (type_name, items) in sample_messages(n_imu=3).items():
         for _, msg in items:
-            data = cdr.serialize(msg)
+            data = messages.serialize(msg)
             theirs = store.deserialize_cdr(data, type_name)
             assert len(store.serialize_cdr(theirs, type_name)) == len(data), topic
             assert deserialize_message(data, type(msg)) == msg
             assert len(serialize_message(msg)) >= len(data)
     from sensor_msgs.msg import JointState
     js = JointState(name=['a'], position=[1.0])
-    assert len(serialize_message(js)) > cdr.serialized_size(js)   # the rmw estimate pitfall
+    assert len(serialize_message(js)) > messages.serialized_size(js)   # the rmw estimate pitfall
 
 
 # -- metadata.yaml ------------------------------------------------------------------------------

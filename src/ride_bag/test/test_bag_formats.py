@@ -20,6 +20,7 @@ from rclpy.serialization import deserialize_message
 from bag_formats import IMU_TOPIC, JOINTS, JS_TOPIC, ODOM_TOPIC, cli, drive, rosbags_counts, write_ros1, \
     write_split_sqlite, write_sqlite
 from ride_bag import BagReader, CorruptBagError, NotABagError, UnsupportedBagError
+from ridecomfort_ros.messages import decoder
 
 FIXTURES = Path(__file__).parent / 'fixtures'
 WBAG = FIXTURES / 'rosbag2_wbag'
@@ -96,14 +97,14 @@ def test_reads_exactly_what_rosbags_wrote(bags, name):
             IMU_TOPIC: 'sensor_msgs/msg/Imu', JS_TOPIC: 'sensor_msgs/msg/JointState',
             ODOM_TOPIC: 'nav_msgs/msg/Odometry'}
         # the generic path: CDR in log-time order across files, decoded by rclpy
-        msgs = list(r.messages())
+        msgs = list(r.messages(decode=decoder))
         assert [m.log_time_ns for m in msgs] == sorted(m.log_time_ns for m in msgs)
         assert len(msgs) == D.message_count and all(m.msg is not None for m in msgs)
         imu = [m.msg for m in msgs if m.topic == IMU_TOPIC]
         np.testing.assert_array_equal([[m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z]
                                        for m in imu], D.acc)
         assert [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in imu] == D.imu_stamp.tolist()
-        window = list(r.messages(JS_TOPIC, start_ns=int(D.js_log[5]), end_ns=int(D.js_log[9])))
+        window = list(r.messages(JS_TOPIC, start_ns=int(D.js_log[5]), end_ns=int(D.js_log[9]), decode=decoder))
         assert [m.log_time_ns for m in window] == D.js_log[5:10].tolist()
         raw = r.read_raw(ODOM_TOPIC)
         assert len(raw) == D.odom_log.size
@@ -165,7 +166,7 @@ def test_ros1_connections_latching_and_type_names(tmp_path):
         assert t.type == 'sensor_msgs/msg/JointState'
         assert [o['durability'] for o in t.offered_qos_profiles] == ['transient_local']
         assert r.topics[IMU_TOPIC].offered_qos_profiles == []
-        (m,) = list(r.messages('/vehicle/static_tire_load'))
+        (m,) = list(r.messages('/vehicle/static_tire_load', decode=decoder))
         assert list(m.msg.effort) == [2500.0, 2600.0] and list(m.msg.name) == ['front_tire', 'rear_tire']
         assert r.speed_topics() == [ODOM_TOPIC]
 
@@ -284,7 +285,7 @@ def test_real_rosbag2_split_bag():
         assert r.message_count == 6074 == sum(v[0] for v in theirs.values())
         assert r.problems == [f'{WBAG}: metadata.yaml says the bag starts at 2623 ns, its first message '
                               f'is at 1000 ns (the files are used)']
-        ours = [(m.topic, m.log_time_ns, m.msg.data) for m in r.messages()]
+        ours = [(m.topic, m.log_time_ns, m.msg.data) for m in r.messages(decode=decoder)]
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
     with AnyReader([WBAG], default_typestore=get_typestore(Stores.ROS2_FOXY)) as rb:

@@ -19,6 +19,7 @@ import pytest
 
 from bag_formats import IMU_TOPIC, cli, drive, write_ros1, write_sqlite
 from ride_bag import BagError, BagReader
+from ridecomfort_ros.messages import decoder
 
 SETTINGS = settings(max_examples=12, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
@@ -81,7 +82,7 @@ def check_contract(path: Path, must_report: bool = False):
     # the library too: every topic through the generic and the vectorised path
     try:
         with bounded(), BagReader(path) as r:
-            list(r.messages(decode=True))
+            list(r.messages(decode=decoder))
             if IMU_TOPIC in r.topics:
                 r.read_imu(IMU_TOPIC)
     except BagError as e:

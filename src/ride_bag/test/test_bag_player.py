@@ -16,6 +16,7 @@ import time
 import numpy as np
 import pytest
 
+from ridecomfort_ros.messages import write_message
 from ride_bag import BagWriter, qos
 from ride_bag.player_node import BagPlayer
 from ridecomfort_ros.queued import take_queued
@@ -39,7 +40,7 @@ def bag(tmp_path_factory):
                     offered_qos=[qos.default_offer('reliable', 'transient_local')])
         w.add_topic('/suspension_optimizer/progress', 'std_msgs/msg/String',
                     offered_qos=[qos.default_offer()])
-        w.write_message('/vehicle/static_tire_load',
+        write_message(w, '/vehicle/static_tire_load',
                         JointState(name=['front', 'rear'], effort=[1.0, 2.0]), T0)
         for i in range(IMU_N):
             m = Imu()
@@ -47,9 +48,9 @@ def bag(tmp_path_factory):
             # irregular spacing around 2.5 ms, as a real recording has
             t = T0 + 1_000_000 + i * 2_500_000 + int(rng.integers(-400_000, 400_000))
             m.header.stamp.sec, m.header.stamp.nanosec = divmod(t, 10**9)
-            w.write_message(IMU_TOPIC, m, t)
+            write_message(w, IMU_TOPIC, m, t)
             if i % 40 == 0:
-                w.write_message('/suspension_optimizer/progress', String(data=f'{i}'), t + 1)
+                write_message(w, '/suspension_optimizer/progress', String(data=f'{i}'), t + 1)
     return path
 
 

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import shutil
 import struct
+import subprocess
+import sys
 
 from mcap.reader import make_reader
 import numpy as np
@@ -13,8 +15,9 @@ import pytest
 from rclpy.serialization import deserialize_message
 import yaml
 
-from ride_bag import (BagReader, BagWriter, CorruptBagError, NotABagError, TopicNotFoundError,
-                      cdr, qos)
+from ride_bag import BagReader, BagWriter, CorruptBagError, NotABagError, TopicNotFoundError, qos
+from ridecomfort_ros import messages
+from ridecomfort_ros.messages import decoder, write_message
 
 from test_bag_format import rosbags_store, sample_messages, write_samples
 
@@ -43,7 +46,7 @@ def _rosbags_bag(path, version=9, compression=None):
                                          offered_qos_profiles=[offer])
                  for topic, (type_name, _) in samples.items()}
         for log, topic, msg in flat:
-            w.write(conns[topic], log, cdr.serialize(msg))
+            w.write(conns[topic], log, messages.serialize(msg))
     return samples, flat
 
 
@@ -61,7 +64,7 @@ def test_reads_rosbags_written_bag(tmp_path, version):
             imu = r.topics['/vehicle/seat/imu']
             assert imu.offered_qos_profiles == [qos.default_offer()]
             assert imu.first_ns == samples['/vehicle/seat/imu'][1][0][0]
-            got = list(r.messages())
+            got = list(r.messages(decode=decoder))
             assert len(got) == len(flat)
             for m, (log, topic, msg) in zip(got, flat):
                 assert (m.topic, m.log_time_ns) == (topic, log)
@@ -78,7 +81,7 @@ def test_reads_rosbags_zstd_storage_compression(tmp_path):
     with open(path / 'rbz.mcap', 'rb') as f:
         assert {c.compression for c in make_reader(f).get_summary().chunk_indexes} == {'zstd'}
     with BagReader(path) as r:
-        assert [m.msg for m in r.messages()] == [x[2] for x in flat]
+        assert [m.msg for m in r.messages(decode=decoder)] == [x[2] for x in flat]
 
 
 def test_reads_rosbag2_file_compression(tmp_path):
@@ -116,9 +119,9 @@ def _imu_bag(path, n=400, chunk_size=8192, frames=('seat_imu', '', 'a', 'abcdefg
                       'linear_acceleration_covariance'):
                 setattr(m, f, rng.normal(size=9).tolist())
             msgs.append(m)
-            w.write_message('/vehicle/seat/imu', m, T0 + i * 1_000_000, T0 + i * 1_000_000 - 7)
+            write_message(w, '/vehicle/seat/imu', m, T0 + i * 1_000_000, T0 + i * 1_000_000 - 7)
             if i % 10 == 0:
-                w.write_message('/vehicle/state', JointState(name=['a'], position=[1.0 * i]),
+                write_message(w, '/vehicle/state', JointState(name=['a'], position=[1.0 * i]),
                                 T0 + i * 1_000_000 + 1)
     return msgs
 
@@ -128,7 +131,7 @@ def test_read_imu_equals_deserialize_message(tmp_path):
     msgs = _imu_bag(path)
     with BagReader(path) as r:
         s = r.read_imu('/vehicle/seat/imu', covariances=True)
-        ref = [m.msg for m in r.messages('/vehicle/seat/imu')]
+        ref = [m.msg for m in r.messages('/vehicle/seat/imu', decode=decoder)]
         raw = r.read_raw('/vehicle/seat/imu')
     assert len(s) == len(msgs) == len(ref) == len(raw) and s.slow_path_count == 0
     assert ref == msgs
@@ -148,14 +151,14 @@ def test_read_imu_equals_deserialize_message(tmp_path):
 
 
 def test_read_imu_slow_path_for_big_endian_cdr(tmp_path):
-    """A message that does not fit the little-endian layout is decoded by rclpy instead."""
+    """A big-endian message (rosbags writes it) decodes on the vectorised path as well."""
     from sensor_msgs.msg import Imu
     store = rosbags_store()
     m = Imu()
     m.header.frame_id = 'be'
     m.linear_acceleration.z = 9.81
     m.header.stamp.sec = 5
-    le = cdr.serialize(m)
+    le = messages.serialize(m)
     be = bytes(store.serialize_cdr(store.deserialize_cdr(le, 'sensor_msgs/msg/Imu'),
                                    'sensor_msgs/msg/Imu', little_endian=False))
     assert be[:2] == b'\x00\x00'
@@ -182,12 +185,12 @@ def test_log_time_order_across_chunks_and_files(tmp_path):
         w.add_topic('/a', 'std_msgs/msg/String')
         w.add_topic('/b', 'std_msgs/msg/String')
         for i, t in enumerate(times):
-            w.write_message('/a' if i % 3 else '/b', String(data=str(int(t))), int(t))
+            write_message(w, '/a' if i % 3 else '/b', String(data=str(int(t))), int(t))
     with BagReader(path) as r:
         assert len(r.files) > 3
         got = [m.log_time_ns for m in r.messages()]
         assert got == sorted(times.tolist())
-        assert all(int(m.msg.data) == m.log_time_ns for m in r.messages('/b'))
+        assert all(int(m.msg.data) == m.log_time_ns for m in r.messages('/b', decode=decoder))
         assert r.topics['/b'].message_count == 1000
         assert [m.log_time_ns for m in r.messages(['/a'], start_ns=T0 + 10_000, end_ns=T0 + 20_000)] \
             == [t for t in range(T0 + 10_000, T0 + 20_001, 1000) if (t - T0) // 1000 in
@@ -230,7 +233,7 @@ def test_crashed_directory_without_metadata(tmp_path):
     with BagReader(crashed) as r:
         assert r.kind == 'directory without metadata.yaml' and not r.complete
         assert 'no metadata.yaml' in r.problems[0]
-        assert [m.msg for m in r.messages()] == [x[2] for x in flat]
+        assert [m.msg for m in r.messages(decode=decoder)] == [x[2] for x in flat]
         assert r.ros_distro == 'jazzy'    # from the last rosbag2 record in the file
 
 
@@ -250,7 +253,7 @@ def test_truncated_file_keeps_every_complete_chunk(tmp_path):
         with BagReader(part) as r:
             assert not r.complete and r.problems, cut
             assert all('\n' not in p for p in r.problems)
-            got = list(r.messages())
+            got = list(r.messages(decode=decoder))
             imu = [m for m in got if m.topic == '/vehicle/seat/imu']
             assert len(got) == r.message_count, cut
             if cut < len(data) - 100:   # the cut at the very end only loses the summary
@@ -283,7 +286,7 @@ def test_unknown_type_is_reported_and_others_read(tmp_path):
     with BagReader(path) as r:
         assert r.unknown_types == {'ride_private_msgs/msg/Tuning': ['/vehicle/custom']}
         assert r.topics['/vehicle/custom'].definition == custom_def
-        got = list(r.messages())
+        got = list(r.messages(decode=decoder))
         custom = [m for m in got if m.topic == '/vehicle/custom']
         assert len(custom) == 5 and all(m.msg is None and m.data == payload for m in custom)
         assert [m.msg for m in got if m.topic != '/vehicle/custom'] == [x[2] for x in flat]
@@ -297,10 +300,10 @@ def test_decode_failure_is_reported_per_topic(tmp_path):
         w.add_topic('/vehicle/state', 'sensor_msgs/msg/JointState')
         w.add_topic('/suspension_optimizer/progress', 'std_msgs/msg/String')
         w.write('/vehicle/state', b'\x00\x01\x00\x00\xff\xff', T0)
-        w.write_message('/suspension_optimizer/progress',
+        write_message(w, '/suspension_optimizer/progress',
                         __import__('std_msgs.msg').msg.String(data='ok'), T0 + 1)
     with BagReader(path) as r:
-        got = list(r.messages())
+        got = list(r.messages(decode=decoder))
         assert got[0].msg is None and got[1].msg.data == 'ok'
         assert list(r.decode_errors) == ['/vehicle/state']
         assert '\n' not in r.decode_errors['/vehicle/state']
@@ -321,7 +324,7 @@ def test_corrupt_chunk_is_reported_and_the_rest_read(tmp_path, compression):
     data[mid + 1] ^= 0xFF
     f.write_bytes(bytes(data))
     with BagReader(path) as r:
-        got = [m.msg for m in r.messages('/vehicle/seat/imu')]
+        got = [m.msg for m in r.messages('/vehicle/seat/imu', decode=decoder)]
         assert len(r.problems) == 1 and ('CRC' in r.problems[0] or 'decompress' in r.problems[0])
         assert '\n' not in r.problems[0]
         lost = len(msgs) - len(got)
@@ -330,7 +333,7 @@ def test_corrupt_chunk_is_reported_and_the_rest_read(tmp_path, compression):
         assert len(r.read_imu('/vehicle/seat/imu')) == len(got)
     with pytest.raises(CorruptBagError):
         with BagReader(path, strict=True) as r:
-            list(r.messages())
+            list(r.messages(decode=decoder))
 
 
 def test_not_a_bag(tmp_path):
@@ -411,17 +414,17 @@ def test_other_mcap_layouts(tmp_path, layout):
                 schema_ids[type_name] = w.register_schema(type_name, enc, text.encode())
             channel_ids[topic] = w.register_channel(topic, 'cdr', schema_ids[type_name], {})
         for log, topic, msg in flat:
-            w.add_message(channel_ids[topic], log, cdr.serialize(msg), log)
+            w.add_message(channel_ids[topic], log, messages.serialize(msg), log)
         w.finish()
     with BagReader(path) as r:
         assert not r.problems and r.message_count == len(flat)
-        assert [m.msg for m in r.messages()] == [x[2] for x in flat]
+        assert [m.msg for m in r.messages(decode=decoder)] == [x[2] for x in flat]
         assert len(r.read_imu('/vehicle/seat/imu')) == 200
     data = path.read_bytes()
     cut = tmp_path / f'{layout}_cut.mcap'
     cut.write_bytes(data[:len(data) * 2 // 3])
     with BagReader(cut) as r:
-        got = [m.msg for m in r.messages()]
+        got = [m.msg for m in r.messages(decode=decoder)]
         assert r.problems and 0 < len(got) < len(flat)
         if layout == 'unchunked':   # every complete record up to the cut
             assert got == [x[2] for x in flat][:len(got)]
@@ -455,8 +458,8 @@ def test_read_joint_state_equals_deserialize_message(tmp_path):
     with BagWriter(path, chunk_size=4096) as w:
         w.add_topic('/vehicle/state', 'sensor_msgs/msg/JointState')
         for i, m in enumerate(msgs):
-            data = cdr.serialize(m)
-            if i == 150:   # big-endian CDR: decoded through rclpy
+            data = messages.serialize(m)
+            if i == 150:   # big-endian CDR: a layout of its own
                 data = bytes(store.serialize_cdr(store.deserialize_cdr(data, JOINT_STATE),
                                                  JOINT_STATE, little_endian=False))
             w.write('/vehicle/state', data, T0 + i * 5_000_000)
@@ -483,9 +486,70 @@ def test_read_imu_leaves_out_invalid_messages(tmp_path):
     with BagWriter(path) as w:
         w.add_topic('/imu', 'sensor_msgs/msg/Imu')
         for i in range(3):
-            w.write_message('/imu', Imu(), T0 + i)
+            write_message(w, '/imu', Imu(), T0 + i)
         w.write('/imu', b'\x00\x01\x00\x00\x01', T0 + 3)      # not an Imu, last in its chunk
     with BagReader(path) as r:
         s = r.read_imu('/imu')
         assert len(s) == 3 and list(s.log_time_ns) == [T0, T0 + 1, T0 + 2]
         assert '1 messages are not valid' in r.decode_errors['/imu']
+
+
+def test_trailing_padding_big_endian_and_other_encodings_without_rclpy(tmp_path):
+    """What the rclpy fallback served, on the vectorised path: rmw's over-long buffers (trailing
+    alignment padding, ``serialize_message`` of a positions-only JointState) and big-endian CDR
+    (rosbags writes it) decode to rosbags' values; XCDR2 (``00 07``) and garbage are counted as
+    failed and left out. Checked in a process that never loads rclpy."""
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import Imu, JointState
+    store = rosbags_store()
+    js = JointState(name=['front_suspension', 'rear_suspension'], position=[0.01, -0.02])
+    js.header.stamp.sec, js.header.frame_id = 7, 'base_link'
+    padded_js = bytes(serialize_message(js))
+    exact_js = messages.serialize(js)
+    assert len(padded_js) > len(exact_js)
+    imu = Imu()
+    imu.header.stamp.sec, imu.header.frame_id = 8, 'seat'
+    imu.linear_acceleration.z = 9.5
+    odom = Odometry()
+    odom.header.stamp.nanosec, odom.header.frame_id, odom.child_frame_id = 9, 'odom', 'base_link'
+    odom.twist.twist.linear.x = 4.25
+
+    def big(data, type_name):
+        return bytes(store.serialize_cdr(store.deserialize_cdr(data, type_name), type_name, little_endian=False))
+
+    def xcdr2(data):
+        return b'\x00\x07' + data[2:]
+
+    path = tmp_path / 'variants'
+    topics = {'/js': (JOINT_STATE, exact_js), '/imu': ('sensor_msgs/msg/Imu', messages.serialize(imu)),
+              '/odom': ('nav_msgs/msg/Odometry', messages.serialize(odom))}
+    with BagWriter(path) as w:
+        for topic, (type_name, data) in topics.items():
+            w.add_topic(topic, type_name)
+            variants = [data, data + b'\x00' * 8, big(data, type_name), xcdr2(data), b'\x00\x01\x00\x00\x05']
+            if topic == '/js':
+                variants[1] = padded_js
+            for i, v in enumerate(variants):
+                w.write(topic, v, T0 + i)
+    code = f'''
+import sys, numpy as np
+from ride_bag import BagReader
+with BagReader({str(path)!r}) as r:
+    js, imu, odom = r.read_joint_state('/js'), r.read_imu('/imu'), r.read_odometry('/odom')
+    errors = r.decode_errors
+assert 'rclpy' not in sys.modules
+print(len(js), js.slow_path_count, js.column('position', 'rear_suspension').tolist(), js.stamp_ns.tolist())
+print(len(imu), imu.slow_path_count, imu.linear_acceleration[:, 2].tolist(), imu.stamp_ns.tolist(), imu.frame_ids)
+print(len(odom), odom.slow_path_count, odom.linear[:, 0].tolist(), odom.stamp_ns.tolist(), odom.child_frame_ids)
+print(sorted(errors.items()))
+'''
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert lines[0] == f'3 2 {[-0.02] * 3} {[7 * 10**9] * 3}'
+    assert lines[1] == f"3 2 {[9.5] * 3} {[8 * 10**9] * 3} ['seat']"
+    assert lines[2] == f"3 2 {[4.25] * 3} {[9] * 3} ['base_link']"
+    assert lines[3] == str(sorted({'/js': f'2 messages are not valid {JOINT_STATE}; left out',
+                                   '/imu': '2 messages are not valid sensor_msgs/msg/Imu; left out',
+                                   '/odom': '2 messages are not valid nav_msgs/msg/Odometry; left out'}.items()))

@@ -22,6 +22,7 @@ import yaml
 from ride_bag import BagReader, qos
 from ride_bag.recorder_node import BagRecorder, cdr_stamp_ns, starts_with_stamp
 from ride_common.names import matches
+from ridecomfort_ros import profiles
 
 from test_bag_format import (VENV_BIN, assert_same, process, ros_context, rosbags_store,
                              spin_until, stop)
@@ -248,7 +249,7 @@ def test_default_qos_offer_shape():
         try:
             node.create_publisher(String, '/probe', 10)
             infos = node.get_publishers_info_by_topic('/probe')
-            offer = qos.offer_from_profile(infos[0].qos_profile)
+            offer = profiles.offer_from_profile(infos[0].qos_profile)
             assert str(infos[0].topic_type_hash).startswith('RIHS01_')
         finally:
             node.destroy_node()

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import yaml
 
+from ridecomfort_ros.messages import decoder, write_message
 from ride_bag import BagExistsError, BagReader, BagWriter, qos
 from ride_bag.metadata import INT64_MAX
 
@@ -176,7 +177,7 @@ def test_split_files(tmp_path, split):
         for i in range(600):   # 324 B messages at 1 kHz: 0.6 s, about 210 kB
             m = Imu()
             m.header.stamp.nanosec = i
-            w.write_message('/vehicle/seat/imu', m, t0 + i * 1_000_000)
+            write_message(w, '/vehicle/seat/imu', m, t0 + i * 1_000_000)
     info = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     names = info['relative_file_paths']
     assert names == [f'split_{i}.mcap' for i in range(len(names))] and len(names) >= 2
@@ -231,4 +232,4 @@ def test_unflushed_state_and_raw_bytes(tmp_path):
         raw = r.read_raw('/suspension_optimizer/progress')
         assert [raw[i] for i in range(len(raw))] == payloads
         np.testing.assert_array_equal(raw.publish_time_ns, raw.log_time_ns)   # unknown -> log
-        assert [m.msg.data for m in r.messages()] == ['ab'] * 5
+        assert [m.msg.data for m in r.messages(decode=decoder)] == ['ab'] * 5

@@ -6,8 +6,8 @@ unwritten, so rclpy's bytes there are whatever the buffer held)."""
 import numpy as np
 import pytest
 
-from ride_bag import cdr
-from ride_bag.encode import header_messages, imu_messages, joint_state_messages
+from ridecomfort_ros import messages
+from ride_bag.cdr.encode import header_messages, imu_messages, joint_state_messages
 
 
 def _stamp(msg, ns):
@@ -16,7 +16,7 @@ def _stamp(msg, ns):
 
 def assert_same_message(ours: bytes, msg):
     from rclpy.serialization import deserialize_message
-    theirs = cdr.serialize(msg)
+    theirs = messages.serialize(msg)
     assert len(ours) == len(theirs)
     back = deserialize_message(ours, type(msg))
     assert back == msg
@@ -77,8 +77,8 @@ def test_header_equals_rclpy_and_negative_stamps_are_refused():
 def test_path_equals_rclpy_and_decodes(frame_id, n):
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Path
-    from ride_bag.encode import path_message
-    from ride_bag.path import decode_path
+    from ride_bag.cdr.encode import path_message
+    from ride_bag.cdr.path import decode_path
     rng = np.random.default_rng(n)
     stamps = 12_345_678_901 + np.arange(n) * 5_000_000
     pos = rng.normal(size=(n, 3))
@@ -96,17 +96,17 @@ def test_path_equals_rclpy_and_decodes(frame_id, n):
         m.poses.append(pose)
     assert_same_message(ours, m)
     # the decoder reads rclpy's own bytes (and ours), also with a different frame_id per pose
-    got_t, got_p = decode_path(cdr.serialize(m))
+    got_t, got_p = decode_path(messages.serialize(m))
     np.testing.assert_array_equal(got_t, stamps)
     np.testing.assert_array_equal(got_p, pos.reshape(-1, 3))
     if n > 1:
         m.poses[0].header.frame_id = 'x' * 7
-        got_t, got_p = decode_path(cdr.serialize(m))
+        got_t, got_p = decode_path(messages.serialize(m))
         np.testing.assert_array_equal(got_p, pos)
 
 
 def test_path_decoder_refuses_garbage():
-    from ride_bag.path import decode_path
+    from ride_bag.cdr.path import decode_path
     with pytest.raises(ValueError, match='nav_msgs/Path'):
         decode_path(b'\x00\x01\x00\x00' + b'\xff' * 40)
     with pytest.raises(ValueError):
@@ -116,7 +116,7 @@ def test_path_decoder_refuses_garbage():
 def test_tf_equals_rclpy():
     from geometry_msgs.msg import TransformStamped
     from tf2_msgs.msg import TFMessage
-    from ride_bag.encode import tf_messages
+    from ride_bag.cdr.encode import tf_messages
     rng = np.random.default_rng(4)
     frames = [('road', 'base_link'), ('base_link', 'seat'), ('car1/base_link', 'car1/front_wheel')]
     n = 6

@@ -108,7 +108,7 @@ def write_drive_bag(
     vehicle/axles, vehicle/state with the driving speed at 50 Hz; ``vehicle_id`` into
     metadata.yaml custom_data."""
     from ride_bag import BagWriter
-    from ride_bag.encode import imu_messages, joint_state_messages
+    from ride_bag.cdr.encode import imu_messages, joint_state_messages
 
     ns = sim.stamps_ns
     n = ns.size

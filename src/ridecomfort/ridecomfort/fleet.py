@@ -207,7 +207,7 @@ def synthetic_drive_bag(path, duration_s: float = 60.0, fs: float = 200.0, seed:
     benchmarks; no physics."""
     import numpy as np
     from ride_bag import BagWriter, qos
-    from ride_bag.encode import imu_messages, joint_state_messages
+    from ride_bag.cdr.encode import imu_messages, joint_state_messages
     from ride_common.names import BASE_FRAME, SEAT_FRAME, suspension_joint, tire_joint
     from comfort_eval.bag_analysis import AXLES_TOPIC, DEFAULT_IMU_TOPIC, STATIC_LOAD_TOPIC
     rng = np.random.default_rng(seed)

@@ -1082,7 +1082,8 @@ class GraphViewServer(ViewServer):
 
     def _discover_topics(self) -> None:
         from ride_bag import qos as qos_mod
-        from ride_bag.reader import message_class
+        from ridecomfort_ros import profiles
+        from ridecomfort_ros.messages import message_class
         for topic, types in self.node.get_topic_names_and_types():
             if topic in self._subscriptions or not self._wanted(topic):
                 continue
@@ -1098,9 +1099,9 @@ class GraphViewServer(ViewServer):
                 self._warn_once(topic, f'cannot serve {topic}: type {type_name} is not '
                                        f'installed')
                 continue
-            offers = [qos_mod.offer_from_profile(p.qos_profile) for p in publishers
+            offers = [profiles.offer_from_profile(p.qos_profile) for p in publishers
                       if p.topic_type == type_name]
-            qos = qos_mod.adapt_request_to_offers(offers, self._depth)
+            qos = profiles.profile_from_offer(qos_mod.adapted_request(offers, self._depth))
             latched = topic in LATCHED_TOPICS or qos.durability.short_key == 'transient_local'
             with self._stream_lock:
                 if latched:

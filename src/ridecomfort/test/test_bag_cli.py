@@ -2,6 +2,7 @@
 one line with exit status 2."""
 
 from clitest import assert_one_line_error, run, run_json
+from ridecomfort_ros.messages import write_message
 from ride_bag import BagWriter, qos
 
 
@@ -12,7 +13,7 @@ def write_imu_bag(path, n=5):
         for i in range(n):
             m = Imu()
             m.header.stamp.sec, m.header.stamp.nanosec = 1, i * 5_000_000
-            w.write_message('/vehicle/seat/imu', m, 1_000_000_000 + i * 5_000_000)
+            write_message(w, '/vehicle/seat/imu', m, 1_000_000_000 + i * 5_000_000)
 
 
 def test_info(tmp_path):

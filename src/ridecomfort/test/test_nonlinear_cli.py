@@ -181,6 +181,7 @@ def test_evaluate_counts_the_events_of_tire_load_columns(tmp_path):
 
 def write_bag(path):
     from sensor_msgs.msg import Imu, JointState
+    from ridecomfort_ros.messages import write_message
     from ride_bag import BagWriter
     from ride_common.constants import GRAVITY
     t, theta, load, deflection = sine_signals()
@@ -190,7 +191,7 @@ def write_bag(path):
         for topic in ('/vehicle/axles', '/vehicle/static_tire_load'):
             w.add_topic(topic, 'sensor_msgs/msg/JointState')
         static = JointState(name=['front_tire', 'rear_tire'], effort=[G['front'], G['rear']])
-        w.write_message('/vehicle/static_tire_load', static, t0)
+        write_message(w, '/vehicle/static_tire_load', static, t0)
         imu, axles = Imu(), JointState()
         axles.name = ['front_suspension', 'rear_suspension', 'front_tire', 'rear_tire']
         for i in range(t.size):
@@ -200,8 +201,8 @@ def write_bag(path):
             imu.linear_acceleration.z = float(GRAVITY + 0.3 * math.sin(8 * math.pi * t[i]))
             axles.position = [float(deflection[i]), float(deflection[i]), 0.0, 0.0]
             axles.effort = [0.0, 0.0, float(load['front'][i]), float(load['rear'][i])]
-            w.write_message('/vehicle/seat/imu', imu, t0 + ns + 1000)
-            w.write_message('/vehicle/axles', axles, t0 + ns + 2000)
+            write_message(w, '/vehicle/seat/imu', imu, t0 + ns + 1000)
+            write_message(w, '/vehicle/axles', axles, t0 + ns + 2000)
     return path
 
 

@@ -54,6 +54,7 @@ def write_ride_bag(path: Path, seconds: float = 6.0, fs: float = 200.0, speed_km
     from halfcar_model.simulate import simulate
     from halfcar_model.vehicle import load_vehicle
     from ride_common.constants import GRAVITY
+    from ridecomfort_ros.messages import write_message
     from ride_bag import BagWriter
     from road_profile.iso8608 import RoadSpectrum
     from road_profile.synthesis import generate
@@ -71,7 +72,7 @@ def write_ride_bag(path: Path, seconds: float = 6.0, fs: float = 200.0, speed_km
         w.add_topic('/vehicle/static_tire_load', 'sensor_msgs/msg/JointState')
         static = JointState(name=['front_tire', 'rear_tire'],
                             effort=[float(v.front_static_load), float(v.rear_static_load)])
-        w.write_message('/vehicle/static_tire_load', static, t0)
+        write_message(w, '/vehicle/static_tire_load', static, t0)
         imu, axles = Imu(), JointState()
         axles.name = ['front_suspension', 'rear_suspension', 'front_tire', 'rear_tire']
         for i in range(n):
@@ -82,8 +83,8 @@ def write_ride_bag(path: Path, seconds: float = 6.0, fs: float = 200.0, speed_km
             axles.position = [float(y['front_deflection'][i]), float(y['rear_deflection'][i]), 0.0, 0.0]
             axles.effort = [0.0, 0.0, float(y['front_tire_load'][i] + v.front_static_load),
                             float(y['rear_tire_load'][i] + v.rear_static_load)]
-            w.write_message('/vehicle/seat/imu', imu, t0 + ns + 1000)
-            w.write_message('/vehicle/axles', axles, t0 + ns + 2000)
+            write_message(w, '/vehicle/seat/imu', imu, t0 + ns + 1000)
+            write_message(w, '/vehicle/axles', axles, t0 + ns + 2000)
     return path
 
 

@@ -275,7 +275,7 @@ def test_a_mixed_axle_set_and_a_partial_wheel_recording(tmp_path):
     has. Hub IMUs recorded from 3 s into the drive on, the front one with 10 samples lost: the
     drive is cut to the common span, the gap read across, and both said."""
     from ride_bag import BagWriter
-    from ride_bag.encode import imu_messages
+    from ride_bag.cdr.encode import imu_messages
     from ridecomfort.roadfree import read_wheel_drive
     from ridecomfort.validation import read_drive
 

@@ -78,7 +78,7 @@ def stamps(n, fs=FS):
 def write_bag(path, accel, speed_kmh, state=True, channels=tuple(TOPICS)):
     """With the project's writer and CDR encoder, as the vehicle node and recorder store it."""
     from ride_bag import BagWriter
-    from ride_bag.encode import imu_messages, joint_state_messages
+    from ride_bag.cdr.encode import imu_messages, joint_state_messages
 
     n = accel['seat'].size
     ns = stamps(n)

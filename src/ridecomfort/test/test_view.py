@@ -26,6 +26,7 @@ import pytest
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
+from ridecomfort_ros.messages import write_message
 from ride_bag import BagWriter, qos
 from ride_bag.definitions import message_definition
 from ridecomfort import view
@@ -176,7 +177,7 @@ def write_bag(path, n_imu: int):
         w.add_topic(AXLES, TYPES[AXLES], offered_qos=[qos.default_offer()])
         w.add_topic(STATIC, TYPES[STATIC],
                     offered_qos=[qos.default_offer('reliable', 'transient_local')])
-        w.write_message(STATIC, JointState(name=['front_tire', 'rear_tire'],
+        write_message(w, STATIC, JointState(name=['front_tire', 'rear_tire'],
                                            effort=[2000.0, 2500.0]), T0)
         for i in range(n_imu):
             t = T0 + 1_000_000 + i * IMU_DT
@@ -184,9 +185,9 @@ def write_bag(path, n_imu: int):
             m.header.frame_id = 'seat'
             m.header.stamp.sec, m.header.stamp.nanosec = divmod(t, 10**9)
             m.linear_acceleration.z = 9.81 + 0.01 * i
-            w.write_message(IMU, m, t)
+            write_message(w, IMU, m, t)
             if i % AXLES_EVERY == 0:
-                w.write_message(AXLES, JointState(name=['front_suspension', 'rear_suspension'],
+                write_message(w, AXLES, JointState(name=['front_suspension', 'rear_suspension'],
                                                   position=[1e-3 * i, -1e-3 * i]), t + 1)
     return path
 
@@ -541,7 +542,7 @@ def test_graph_forwards_every_published_message():
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import Imu, JointState
-    from ride_bag.cdr import serialize
+    from ridecomfort_ros.messages import serialize
     n = 50
     with ros_node('view_test_publisher') as (node, executor):
         imu_pub = node.create_publisher(

@@ -4,12 +4,15 @@ The simulated streams are reliable with deep KEEP_LAST queues (a consumer second
 loses nothing); latched values (static tyre loads, the optimiser's result) are reliable and
 transient local on both sides; inputs from real sensors are subscribed best-effort-compatible.
 The profiles (``STREAM_QOS`` ...) are built on first use, so that importing this module does not
-load rclpy. The topic names are in ``ride_common.names``.
+load rclpy. The topic names are in ``ride_common.names``. Also the conversions between
+``rclpy.qos.QoSProfile`` and the offers of ``ride_bag.qos`` (rosbag2's dicts).
 """
 
 from __future__ import annotations
 
 import functools
+
+from ride_common.timestamps import join_nanoseconds, split_nanoseconds
 
 # -- QoS ------------------------------------------------------------------------------------
 #: name -> (depth, reliability, durability) of the suite's profiles:
@@ -48,3 +51,41 @@ def __getattr__(name: str):
     if name in _PROFILES:
         return _profile(name)
     raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
+
+
+# -- rclpy <-> rosbag2 offers ------------------------------------------------------------------
+def offer_from_profile(profile) -> dict:
+    """The offer of an ``rclpy.qos.QoSProfile`` (e.g. ``TopicEndpointInfo.qos_profile``)."""
+    def dur(d):           # an rclpy Duration (int64 ns, at most rmw's infinite) as rosbag2 writes it
+        sec, nsec = split_nanoseconds(max(int(d.nanoseconds), 0))
+        return {'sec': sec, 'nsec': nsec}
+
+    return {
+        'history': profile.history.short_key,
+        'depth': int(profile.depth),
+        'reliability': profile.reliability.short_key,
+        'durability': profile.durability.short_key,
+        'deadline': dur(profile.deadline),
+        'lifespan': dur(profile.lifespan),
+        'liveliness': profile.liveliness.short_key,
+        'liveliness_lease_duration': dur(profile.liveliness_lease_duration),
+        'avoid_ros_namespace_conventions': bool(profile.avoid_ros_namespace_conventions),
+    }
+
+
+def profile_from_offer(offer: dict):
+    """The ``rclpy.qos.QoSProfile`` of a (partial) offer, e.g. ``ride_bag.qos.adapted_request``'s:
+    the policies it names set, the others left at the rmw default."""
+    from rclpy.duration import Duration
+    from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
+                           ReliabilityPolicy)
+    profile = QoSProfile(history=HistoryPolicy[offer['history'].upper()], depth=int(offer['depth']))
+    for key, policy in (('reliability', ReliabilityPolicy), ('durability', DurabilityPolicy),
+                        ('liveliness', LivelinessPolicy)):
+        if key in offer:
+            setattr(profile, key, policy[offer[key].upper()])
+    for key in ('deadline', 'lifespan', 'liveliness_lease_duration'):
+        if key in offer:
+            ns = join_nanoseconds(int(offer[key]['sec']), int(offer[key]['nsec']))
+            setattr(profile, key, Duration(nanoseconds=ns))
+    return profile

@@ -65,7 +65,7 @@ import numpy as np
 from nav_msgs.msg import Path
 from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.node import Node
-from ride_bag.encode import path_message
+from ride_bag.cdr.encode import path_message
 from ride_common.timestamps import to_nanoseconds
 from ride_common.units import from_kmh
 from ride_common import names

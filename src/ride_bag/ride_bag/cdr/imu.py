@@ -16,9 +16,10 @@ offset (from data)    content (CDR little endian, XCDR1, after a 4-byte header)
                       linear_acceleration_covariance[9]
 ====================  ===========================================================
 
-so the message length is ``4 + a + 296``. A message that does not fit this (another
-encapsulation, e.g. big endian, or an unexpected length) is decoded with
-``rclpy.serialization.deserialize_message`` instead, so the result is the same either way.
+so the message length is ``4 + a + 296``. Big-endian CDR (encapsulation ``00 00``) has the same
+offsets, and trailing bytes after the doubles (alignment padding some writers count) are
+ignored; both are counted in ``slow``. A message that fits neither (another encapsulation, a
+shorter length) is left out and counted in ``failed``.
 A ROS 1 bag's Imu (ROS 1 serialisation) has ``header.seq`` where CDR has the encapsulation, the
 stamp at the same offsets, the frame_id without its NUL and the doubles right after it
 (:func:`decode_ros1`).
@@ -31,7 +32,8 @@ import dataclasses
 import numpy as np
 from ride_common.timestamps import join_nanoseconds
 
-from .columns import field, rows
+from ..columns import field, rows
+from .encapsulation import byte_orders
 
 IMU_TYPE = 'sensor_msgs/msg/Imu'
 _N_DOUBLES = 37
@@ -67,7 +69,7 @@ class ImuSeries:
     angular_velocity_covariance: np.ndarray | None = None
     linear_acceleration_covariance: np.ndarray | None = None
     frame_ids: list[str] = dataclasses.field(default_factory=list)
-    slow_path_count: int = 0     # messages decoded with deserialize_message
+    slow_path_count: int = 0     # messages off the usual layout (big endian, trailing bytes)
 
     def __len__(self) -> int:
         return int(self.log_time_ns.size)
@@ -115,70 +117,58 @@ def _decode(arr, data, data_len, covariances: bool, ros1: bool) -> dict:
     if n and data.max() + head_len > arr.size:        # a tiny last message: pad for the gather
         arr = np.concatenate((arr, np.zeros(head_len, dtype=np.uint8)))
     head = rows(arr, data, head_len)
-    out = {'stamp_ns': join_nanoseconds(field(head, 4, '<u4' if ros1 else '<i4'), field(head, 8, '<u4')),
-           'orientation': np.zeros((n, 4)), 'angular_velocity': np.zeros((n, 3)),
-           'linear_acceleration': np.zeros((n, 3))}
+    out = {'stamp_ns': np.zeros(n, dtype=np.int64), 'orientation': np.zeros((n, 4)),
+           'angular_velocity': np.zeros((n, 3)), 'linear_acceleration': np.zeros((n, 3))}
     if covariances:
         for name in COVARIANCES:
             out[name] = np.zeros((n, 9))
     frame_ids: set[str] = set()
-    slen = field(head, 12, '<u4').astype(np.int64)
-    if ros1:     # the doubles follow the string; its length has no NUL
-        start = 16 + slen
-        chars = slen
-        ok = data_len == start + 8 * _N_DOUBLES
-    else:        # the doubles are aligned to 8 after the 4-byte encapsulation header
-        start = 4 + (12 + slen + 7) // 8 * 8
-        chars = slen - 1
-        ok = (field(head, 0, '<u4') == 0x00000100) & (slen >= 1) & (data_len == start + 8 * _N_DOUBLES)
+    ok = np.zeros(n, dtype=bool)
+    usual = np.zeros(n, dtype=bool)        # little endian, no trailing bytes
+    for order, chosen in byte_orders(head, ros1):
+        sec = field(head, 4, order + ('u4' if ros1 else 'i4'))
+        out['stamp_ns'][chosen] = join_nanoseconds(sec, field(head, 8, order + 'u4'))[chosen]
+        slen = field(head, 12, order + 'u4').astype(np.int64)
+        if ros1:     # the doubles follow the string; its length has no NUL
+            start = 16 + slen
+            chars = slen
+            fits = chosen & (data_len == start + 8 * _N_DOUBLES)
+        else:        # the doubles are aligned to 8 after the 4-byte encapsulation header
+            start = 4 + (12 + slen + 7) // 8 * 8
+            chars = slen - 1
+            fits = chosen & (slen >= 1) & (data_len >= start + 8 * _N_DOUBLES)
+        ok |= fits
+        usual |= fits & (data_len == start + 8 * _N_DOUBLES) & (order == '<')
+        frame_ids |= _gather(arr, data, start, chars, fits, order, covariances, out)
+    failed = np.flatnonzero(~ok)
+    if failed.size:
+        out = {k: v[ok] for k, v in out.items()}
+    out['frame_ids'] = frame_ids
+    out['slow'] = int(np.count_nonzero(ok & ~usual))
+    out['failed'] = int(failed.size)
+    out['kept'] = np.flatnonzero(ok)
+    return out
+
+
+def _gather(arr, data, start, chars, fits, order: str, covariances: bool, out: dict) -> set[str]:
+    """Fill ``out``'s rows of the messages ``fits`` (their doubles at ``data + start``, byte
+    ``order``); returns their frame ids (each message compared with the first of its group,
+    only the different ones decoded)."""
     wanted = ['orientation', 'angular_velocity', 'linear_acceleration']
     if covariances:
         wanted += list(COVARIANCES)
     span = 8 * (_N_DOUBLES if covariances else 28)   # doubles up to linear_acceleration
-    for a in np.unique(start[ok]):
-        idx = np.flatnonzero(ok & (start == a))
+    frame_ids: set[str] = set()
+    for a in np.unique(start[fits]):
+        idx = np.flatnonzero(fits & (start == a))
         block = rows(arr, data[idx] + int(a), span)
         for name in wanted:
             first, count = _FIELDS[name]
-            out[name][idx] = field(block, 8 * first, '<f8', count)
-        # frame ids: compare every message with the first, decode only the different ones
+            out[name][idx] = field(block, 8 * first, order + 'f8', count)
         length = int(chars[idx[0]])
         text = rows(arr, data[idx] + 16, length) if length > 0 else np.zeros((idx.size, 0), np.uint8)
         ref = text[0]
         frame_ids.add(bytes(ref).decode('utf-8', errors='replace'))
-        differ = np.flatnonzero(~(text == ref).all(axis=1))
-        for i in differ:
+        for i in np.flatnonzero(~(text == ref).all(axis=1)):
             frame_ids.add(bytes(text[i]).decode('utf-8', errors='replace'))
-    bad = np.flatnonzero(~ok)
-    failed = []
-    if bad.size and ros1:
-        failed = bad.tolist()
-    elif bad.size:
-        from .cdr import deserialize
-        from sensor_msgs.msg import Imu
-        for i in bad:
-            d0 = int(data[i])
-            try:
-                msg = deserialize(bytes(arr[d0:d0 + int(data_len[i])]), Imu)
-            except Exception:   # not an Imu at all: left out, counted
-                failed.append(i)
-                continue
-            h = msg.header
-            out['stamp_ns'][i] = join_nanoseconds(h.stamp.sec, h.stamp.nanosec)
-            q, w, acc = msg.orientation, msg.angular_velocity, msg.linear_acceleration
-            out['orientation'][i] = (q.x, q.y, q.z, q.w)
-            out['angular_velocity'][i] = (w.x, w.y, w.z)
-            out['linear_acceleration'][i] = (acc.x, acc.y, acc.z)
-            if covariances:
-                for name in COVARIANCES:
-                    out[name][i] = getattr(msg, name)
-            frame_ids.add(h.frame_id)
-    keep = np.ones(n, dtype=bool)
-    keep[failed] = False
-    if failed:
-        out = {k: v[keep] for k, v in out.items()}
-    out['frame_ids'] = frame_ids
-    out['slow'] = int(bad.size) - len(failed)
-    out['failed'] = len(failed)
-    out['kept'] = np.flatnonzero(keep)
-    return out
+    return frame_ids

@@ -13,7 +13,7 @@ The layout is XCDR1 little endian as rmw_fastrtps writes it (see :mod:`ride_bag.
 encapsulation header ``00 01 00 00``, then every field aligned to its size (up to 8) relative
 to the end of that header; strings as uint32 length (with the NUL) and the bytes; sequences as
 uint32 count and the elements (no padding before an empty sequence of primitives). The
-decoders of the same layouts are :mod:`ride_bag.imu` and :mod:`ride_bag.joint_state`; the
+decoders of the same layouts are :mod:`ride_bag.cdr.imu` and :mod:`ride_bag.cdr.joint_state`; the
 tests check both directions against ``rclpy.serialization``.
 """
 

@@ -15,8 +15,8 @@ ROS 1       header.seq (4), stamp (8), frame_id (uint32 length without NUL, byte
             child_frame_id right after, the doubles right after (no alignment)
 ==========  =========================================================================
 
-A CDR message that does not fit (big endian) is decoded with rclpy; one that is no Odometry
-at all is left out and counted.
+Big-endian CDR has the same offsets, and trailing bytes after the doubles are ignored (both
+counted in ``slow``); a message that is no Odometry at all is left out and counted.
 """
 
 from __future__ import annotations
@@ -26,7 +26,8 @@ import dataclasses
 import numpy as np
 from ride_common.timestamps import join_nanoseconds
 
-from .columns import field, rows
+from ..columns import field, rows
+from .encapsulation import byte_orders
 
 ODOMETRY_TYPE = 'nav_msgs/msg/Odometry'
 _N_DOUBLES = 85
@@ -87,59 +88,46 @@ def _strings(arr: np.ndarray, starts: np.ndarray, lengths: np.ndarray) -> set[st
 def decode(arr: np.ndarray, data: np.ndarray, data_len: np.ndarray, ros1: bool = False) -> dict:
     """Decode Odometry messages at byte offsets ``data`` (lengths ``data_len``) in ``arr``:
     ``stamp_ns``, ``position``, ``orientation``, ``linear``, ``angular``, ``frame_ids``,
-    ``child_frame_ids`` (sets), ``slow``, ``failed`` and ``kept`` (indexes decoded)."""
+    ``child_frame_ids`` (sets), ``slow`` (big endian or trailing bytes), ``failed`` and
+    ``kept`` (indexes decoded)."""
     data = np.asarray(data, dtype=np.int64)
     data_len = np.asarray(data_len, dtype=np.int64)
     n = data.size
     pad = np.zeros(16, dtype=np.uint8)
     arr = np.concatenate((arr, pad))            # room for the fixed gathers of a short message
-    out = {'position': np.zeros((n, 3)), 'orientation': np.zeros((n, 4)),
-           'linear': np.zeros((n, 3)), 'angular': np.zeros((n, 3))}
-    ok = (data >= 0) & (data + 16 <= arr.size - pad.size) & (data_len >= 20)
-    head = rows(arr, np.where(ok, data, 0), 16)
-    out['stamp_ns'] = join_nanoseconds(field(head, 4, '<u4' if ros1 else '<i4'), field(head, 8, '<u4'))
-    flen = field(head, 12, '<u4').astype(np.int64)
+    out = {'stamp_ns': np.zeros(n, dtype=np.int64), 'position': np.zeros((n, 3)),
+           'orientation': np.zeros((n, 4)), 'linear': np.zeros((n, 3)), 'angular': np.zeros((n, 3))}
+    inside = (data >= 0) & (data + 16 <= arr.size - pad.size) & (data_len >= 20)
+    head = rows(arr, np.where(inside, data, 0), 16)
     nul = 0 if ros1 else 1
-    child_at = 16 + flen if ros1 else 4 + (12 + flen + 3) // 4 * 4
-    ok &= (flen >= nul) & (child_at + 4 <= data_len)
-    clen = field(rows(arr, np.where(ok, data + child_at, 0), 4), 0, '<u4').astype(np.int64)
-    doubles = child_at + 4 + clen if ros1 else 4 + (child_at - 4 + 4 + clen + 7) // 8 * 8
-    ok &= (clen >= nul) & (data_len == doubles + 8 * _N_DOUBLES)
-    if not ros1:
-        ok &= field(head, 0, '<u4') == 0x00000100
-    for a in np.unique(doubles[ok]):
-        idx = np.flatnonzero(ok & (doubles == a))
-        block = rows(arr, data[idx] + int(a), 8 * 49)
-        for name, (first, count) in _FIELDS.items():
-            out[name][idx] = field(block, 8 * first, '<f8', count)
-    good = np.flatnonzero(ok)
-    frames = _strings(arr, data[good] + 16, flen[good] - nul)
-    children = _strings(arr, data[good] + child_at[good] + 4, clen[good] - nul)
-    bad = np.flatnonzero(~ok)
-    failed = bad.tolist() if ros1 else []
-    if bad.size and not ros1:
-        from nav_msgs.msg import Odometry
-        from .cdr import deserialize
-        for i in bad:
-            d0 = int(data[i])
-            try:
-                m = deserialize(bytes(arr[d0:d0 + int(data_len[i])]), Odometry)
-            except Exception:   # not an Odometry at all: left out, counted
-                failed.append(int(i))
-                continue
-            p, q = m.pose.pose.position, m.pose.pose.orientation
-            lin, ang = m.twist.twist.linear, m.twist.twist.angular
-            out['stamp_ns'][i] = join_nanoseconds(m.header.stamp.sec, m.header.stamp.nanosec)
-            out['position'][i] = (p.x, p.y, p.z)
-            out['orientation'][i] = (q.x, q.y, q.z, q.w)
-            out['linear'][i] = (lin.x, lin.y, lin.z)
-            out['angular'][i] = (ang.x, ang.y, ang.z)
-            frames.add(m.header.frame_id)
-            children.add(m.child_frame_id)
-    keep = np.ones(n, dtype=bool)
-    keep[failed] = False
+    ok = np.zeros(n, dtype=bool)
+    usual = np.zeros(n, dtype=bool)           # little endian, no trailing bytes
+    frames: set[str] = set()
+    children: set[str] = set()
+    for order, chosen in byte_orders(head, ros1):
+        chosen = chosen & inside
+        sec = field(head, 4, order + ('u4' if ros1 else 'i4'))
+        out['stamp_ns'][chosen] = join_nanoseconds(sec, field(head, 8, order + 'u4'))[chosen]
+        flen = field(head, 12, order + 'u4').astype(np.int64)
+        child_at = 16 + flen if ros1 else 4 + (12 + flen + 3) // 4 * 4
+        chosen &= (flen >= nul) & (child_at + 4 <= data_len)
+        clen = field(rows(arr, np.where(chosen, data + child_at, 0), 4), 0, order + 'u4').astype(np.int64)
+        doubles = child_at + 4 + clen if ros1 else 4 + (child_at - 4 + 4 + clen + 7) // 8 * 8
+        end = doubles + 8 * _N_DOUBLES
+        fits = chosen & (clen >= nul) & ((data_len == end) if ros1 else (data_len >= end))
+        ok |= fits
+        usual |= fits & (data_len == end) & (order == '<')
+        for a in np.unique(doubles[fits]):
+            idx = np.flatnonzero(fits & (doubles == a))
+            block = rows(arr, data[idx] + int(a), 8 * 49)
+            for name, (first, count) in _FIELDS.items():
+                out[name][idx] = field(block, 8 * first, order + 'f8', count)
+        good = np.flatnonzero(fits)
+        frames |= _strings(arr, data[good] + 16, flen[good] - nul)
+        children |= _strings(arr, data[good] + child_at[good] + 4, clen[good] - nul)
+    failed = int(np.count_nonzero(~ok))
     if failed:
-        out = {k: v[keep] for k, v in out.items()}
-    out.update(frame_ids=frames, child_frame_ids=children, slow=int(bad.size) - len(failed),
-               failed=len(failed), kept=np.flatnonzero(keep))
+        out = {k: v[ok] for k, v in out.items()}
+    out.update(frame_ids=frames, child_frame_ids=children, slow=int(np.count_nonzero(ok & ~usual)),
+               failed=failed, kept=np.flatnonzero(ok))
     return out

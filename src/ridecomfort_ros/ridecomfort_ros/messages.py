@@ -1,9 +1,13 @@
-"""Exact CDR serialisation of rclpy messages for bags.
+"""rclpy messages and their bytes: exact CDR serialisation, deserialisation, message classes.
+
+The ROS side of ``ride_bag``, whose format core and ``ride_bag.cdr`` codecs need no rclpy:
+:func:`serialize` for writing in-process messages to a bag (:func:`write_message`),
+:func:`decoder` for ``BagReader.messages(decode=...)``, :func:`message_class` for a type name.
 
 ``rclpy.serialization.serialize_message`` can return a buffer *longer* than the CDR data:
 its size is rmw's estimate, which counts alignment padding that Fast CDR never writes
-(before an empty sequence of 8-byte elements, e.g. a JointState with only positions: 92 B
-instead of 84 B). rosbags refuses such messages ("CDR message size mismatch"), Foxglove
+(before an empty sequence of 8-byte elements, e.g. a JointState with only positions).
+rosbags refuses such messages ("CDR message size mismatch"), Foxglove
 flags the trailing bytes, and a ``raw=True`` subscription would never deliver them. So a bag
 written from in-process messages must be cut to the real CDR length, which
 :func:`serialized_size` computes by walking the message with its type introspection
@@ -15,9 +19,11 @@ primitives adds no padding).
 
 from __future__ import annotations
 
+import importlib
 import os
 import sys
 import threading
+from typing import Callable
 
 ENCAPSULATION_SIZE = 4
 
@@ -121,3 +127,36 @@ def deserialize(data, cls):
         finally:
             os.dup2(saved, 2)
             os.close(saved)
+
+
+_CLASS_CACHE: dict[str, object] = {}
+
+
+def message_class(type_name: str):
+    """The rclpy message class of ``pkg/msg/Type`` (or ``pkg/Type``), or None if not installed."""
+    if type_name in _CLASS_CACHE:
+        return _CLASS_CACHE[type_name]
+    cls = None
+    parts = type_name.split('/')
+    if len(parts) in (2, 3) and all(parts):
+        pkg, ns, name = (parts[0], 'msg', parts[1]) if len(parts) == 2 else parts
+        try:
+            cls = getattr(importlib.import_module(f'{pkg}.{ns}'), name, None)
+        except Exception:   # ImportError, or a broken package raising anything on import
+            cls = None
+    _CLASS_CACHE[type_name] = cls
+    return cls
+
+
+def decoder(type_name: str) -> Callable[[bytes], object] | None:
+    """The deserialiser of ``type_name``'s CDR bytes into its rclpy message, or None if the
+    type is not installed: what ``BagReader.messages(decode=decoder)`` takes."""
+    cls = message_class(type_name)
+    if cls is None:
+        return None
+    return lambda data: deserialize(data, cls)
+
+
+def write_message(writer, topic: str, msg, log_time_ns: int, publish_time_ns: int | None = None) -> None:
+    """Serialise an rclpy message (cut to its exact CDR length) and write it to a ``BagWriter``."""
+    writer.write(topic, serialize(msg), log_time_ns, publish_time_ns)

@@ -5,9 +5,10 @@ lengths, only the stamp and the float64 values change. So the first message of e
 is parsed in Python (its *layout*: where the stamp and the value arrays are), every other
 message of that length is checked against it on the bytes that define the layout (string
 lengths and contents, sequence counts; not the values, nor the alignment padding, which
-Fast CDR does not zero), and the matching ones are decoded with numpy gathers. Messages that
-differ are decoded with ``rclpy.serialization.deserialize_message``. Columns follow the
-joint names (in order of first appearance); NaN where a message has no value.
+Fast CDR does not zero), and the matching ones are decoded with numpy gathers; the others
+start a layout of their own. Little- and big-endian CDR both decode; a message that is no
+JointState is left out and counted. Columns follow the joint names (in order of first
+appearance); NaN where a message has no value.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import struct
 import numpy as np
 from ride_common.timestamps import join_nanoseconds
 
-from .columns import field, rows
+from ..columns import field, rows
 
 JOINT_STATE_TYPE = 'sensor_msgs/msg/JointState'
 _FIELDS = ('position', 'velocity', 'effort')
@@ -50,18 +51,29 @@ def _align(o: int, a: int) -> int:
     return (o + a - 1) // a * a
 
 
+class Groups(list):
+    """The groups of :func:`decode_cdr` (a list), and ``failed``: how many messages are not a
+    JointState in any layout (left out)."""
+
+    failed: int = 0
+
+
 def parse_layout(data: bytes, ros1: bool = False):
-    """Layout of one little-endian JointState: (names, {field: (offset, n)}, structure mask).
+    """Layout of one JointState: (names, {field: (offset, n)}, structure mask, byte order).
 
     Offsets are from the start of ``data``; the mask marks the bytes that must be equal for
-    another message to share the layout. Returns None if ``data`` is not such a message.
-    CDR (``ros1=False``): after the 4-byte encapsulation header, strings include their NUL,
-    and values are aligned to their size relative to the end of that header. ROS 1: no
-    encapsulation but ``header.seq`` (4 bytes), strings without the NUL, nothing aligned; the
-    stamp is at the same offsets (4 and 8) in both.
+    another message to share the layout; the byte order is numpy's prefix (``'<'``, ``'>'``).
+    Returns None if ``data`` is not such a message. CDR (``ros1=False``): after the 4-byte
+    encapsulation header (``00 01`` little endian, ``00 00`` big endian), strings include their
+    NUL, values are aligned to their size relative to the end of that header, and trailing
+    bytes after the last sequence (alignment padding some writers count) are allowed. ROS 1:
+    little endian, no encapsulation but ``header.seq`` (4 bytes), strings without the NUL,
+    nothing aligned, no trailing bytes; the stamp is at the same offsets (4 and 8) in both.
     """
-    if len(data) < 16 or (not ros1 and data[:4] != b'\x00\x01\x00\x00'):
+    if len(data) < 16 or (not ros1 and data[:2] not in (b'\x00\x01', b'\x00\x00')):
         return None
+    order = '>' if not ros1 and data[1] == 0 else '<'
+    u32 = struct.Struct(order + 'I')
     base = 4
     nul = 0 if ros1 else 1
     align = (lambda o, a: o) if ros1 else _align
@@ -69,17 +81,17 @@ def parse_layout(data: bytes, ros1: bool = False):
     mask[:0 if ros1 else 4] = True
     try:
         o = 8   # stamp: 8 bytes, not structure
-        (flen,) = struct.unpack_from('<I', data, base + o)
+        (flen,) = u32.unpack_from(data, base + o)
         mask[base + o:base + o + 4 + flen] = True
         o += 4 + flen
         o = align(o, 4)
-        (count,) = struct.unpack_from('<I', data, base + o)
+        (count,) = u32.unpack_from(data, base + o)
         mask[base + o:base + o + 4] = True
         o += 4
         names = []
         for _ in range(count):
             o = align(o, 4)
-            (n,) = struct.unpack_from('<I', data, base + o)
+            (n,) = u32.unpack_from(data, base + o)
             if n < nul or base + o + 4 + n > len(data):
                 return None
             mask[base + o:base + o + 4 + n] = True
@@ -88,21 +100,21 @@ def parse_layout(data: bytes, ros1: bool = False):
         fields = {}
         for f in _FIELDS:
             o = align(o, 4)
-            (n,) = struct.unpack_from('<I', data, base + o)
+            (n,) = u32.unpack_from(data, base + o)
             mask[base + o:base + o + 4] = True
             o += 4
             if n:
                 o = align(o, 8)
             fields[f] = (base + o, n)
             o += 8 * n
-        if base + o != len(data):
+        if base + o > len(data) or (ros1 and base + o != len(data)):
             return None
     except (struct.error, UnicodeDecodeError):
         return None
-    return names, fields, mask
+    return names, fields, mask, order
 
 
-def decode_messages(messages) -> list[tuple]:
+def decode_messages(messages) -> Groups:
     """Decode a list of JointState CDR byte strings (what a raw subscription takes): the groups
     of :func:`decode_cdr`."""
     lengths = np.fromiter((len(m) for m in messages), dtype=np.int64, count=len(messages))
@@ -111,47 +123,36 @@ def decode_messages(messages) -> list[tuple]:
 
 
 def decode_cdr(arr: np.ndarray, data_off: np.ndarray, data_len: np.ndarray,
-               ros1: bool = False) -> list[tuple]:
-    """Decode the JointState CDR messages at byte offsets ``data_off`` (lengths ``data_len``)
-    in ``arr``: groups ``(row indexes, stamp ns, names, {field: (N, n) array})`` of messages
-    sharing a layout, and groups of one row each (with a 5th element True) for the messages
-    that needed rclpy. ``ros1``: the messages are ROS 1 serialised (see :func:`parse_layout`);
-    one that does not parse is left out."""
+               ros1: bool = False) -> Groups:
+    """Decode the JointState messages at byte offsets ``data_off`` (lengths ``data_len``) in
+    ``arr``: groups ``(row indexes, stamp ns, names, {field: (N, n) array}, slow)`` of messages
+    sharing a layout (``slow``: big endian or with trailing bytes). ``ros1``: the messages are
+    ROS 1 serialised (see :func:`parse_layout`). A message that does not parse is left out and
+    counted in the result's ``failed``."""
     data_off = np.asarray(data_off, dtype=np.int64)
     data_len = np.asarray(data_len, dtype=np.int64)
-    groups = []
-    pending = np.ones(data_off.size, dtype=bool)
+    groups = Groups()
     for length in np.unique(data_len):
         todo = np.flatnonzero(data_len == length)
         while todo.size:
             first = int(data_off[todo[0]])
             layout = parse_layout(bytes(arr[first:first + int(length)]), ros1)
-            if layout is None:
-                if ros1:                 # no other encoding to fall back to: left out
-                    pending[todo[0]] = False
-                    todo = todo[1:]
-                    continue
-                break
-            names, fields, mask = layout
+            if layout is None:           # not a JointState: left out, counted
+                groups.failed += 1
+                todo = todo[1:]
+                continue
+            names, fields, mask, order = layout
             block = rows(arr, data_off[todo], int(length))
             same = (block[:, mask] == block[0, mask]).all(axis=1)
             ok, block = todo[same], block[same]
-            sec = field(block, 4, '<i4')
-            nsec = field(block, 8, '<u4')
-            values = {f: field(block, off, '<f8', n).reshape(-1, n)
+            sec = field(block, 4, order + 'i4')
+            nsec = field(block, 8, order + 'u4')
+            values = {f: field(block, off, order + 'f8', n).reshape(-1, n)
                       for f, (off, n) in fields.items() if n}
-            groups.append((ok, join_nanoseconds(sec, nsec), names, values))
-            pending[ok] = False
+            end = max(off + 8 * n for off, n in fields.values())
+            slow = order != '<' or end != int(length)
+            groups.append((ok, join_nanoseconds(sec, nsec), names, values, slow))
             todo = todo[~same]
-    for i in np.flatnonzero(pending):   # other encodings or layouts: decode with rclpy
-        from .cdr import deserialize
-        from sensor_msgs.msg import JointState
-        d0 = int(data_off[i])
-        m = deserialize(bytes(arr[d0:d0 + int(data_len[i])]), JointState)
-        values = {f: np.asarray(getattr(m, f), dtype=float)[None, :]
-                  for f in _FIELDS if len(getattr(m, f))}
-        stamp = join_nanoseconds(m.header.stamp.sec, m.header.stamp.nanosec)
-        groups.append((np.array([i]), np.array([stamp]), list(m.name), values, True))
     return groups
 
 
@@ -178,7 +179,7 @@ def assemble(topic: str, groups: list[tuple]) -> JointStateSeries:
         for f, v in g[5].items():
             width = min(v.shape[1], len(cols))
             out[f][k:k + m, cols[:width]] = v[:, :width]
-        slow += 1 if len(g) > 6 else 0
+        slow += m if len(g) > 6 and g[6] else 0
         k += m
     order = np.argsort(log, kind='stable')
     return JointStateSeries(topic, log[order], pub[order], stamp[order], names,
