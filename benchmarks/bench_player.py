@@ -2,7 +2,7 @@
 IMU bag, and messages lost (must be 0).
 
 Each run plays a bag of ``--seconds`` of sensor_msgs/Imu at 1 kHz (regular stamps; sample index
-in ``linear_acceleration.x``) with ``python -m ride_bag.player_node`` (its own process, started
+in ``linear_acceleration.x``) with ``python -m ride_bag.bag_player_node`` (its own process, started
 paused, resumed by service once the listener is matched) into a KEEP_ALL reliable raw
 subscription of this process. Timing uses the rmw receive time of every message (taken by the
 middleware on arrival, not by the Python callback): expected offsets are (log time - first log
@@ -70,7 +70,7 @@ def play_once(bag: Path, n: int, rate: float, offset: int, env) -> dict:
     from sensor_msgs.msg import Imu
     from std_srvs.srv import Trigger
     rx, index = [], []
-    p = subprocess.Popen([sys.executable, '-m', 'ride_bag.player_node', '--ros-args',
+    p = subprocess.Popen([sys.executable, '-m', 'ride_bag.bag_player_node', '--ros-args',
                           '-p', f'bag:={bag}', '-p', f'rate:={rate}', '-p', 'start_paused:=true',
                           '-p', 'wait_for_subscribers:=1'],
                          env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)

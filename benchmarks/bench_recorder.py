@@ -3,7 +3,7 @@ progress as the road node is; throughput, the recorder's CPU per message and pea
 the same messages written to a bag without DDS by ride_bag's writer and by rosbags' (a
 pure-Python peer), side by side.
 
-Each run starts ``bag_recorder_node`` (``python -m ride_bag.recorder_node``, recording
+Each run starts ``bag_recorder_node`` (``python -m ride_bag.bag_recorder_node``, recording
 /vehicle/seat/imu and /vehicle/axles) and ``src/ride_bag/test/paced_producer.py`` (sensor_msgs/Imu and
 sensor_msgs/JointState per ride sample, pre-serialised bytes, ``profiles.STREAM_QOS``, as fast
 as it can while staying at most ``--lead-s`` of ride time and ``--lead-samples`` samples ahead
@@ -88,7 +88,7 @@ def _peak_rss_mb(pid: int) -> float:
 def run_once(mode: str, samples: int, lead_s: float, lead_samples: int, tmp: Path, env) -> dict:
     from ride_bag import BagReader
     out = tmp / f'{mode}_{time.monotonic_ns()}'
-    recorder_cmd = [sys.executable, '-m', 'ride_bag.recorder_node', '--ros-args',
+    recorder_cmd = [sys.executable, '-m', 'ride_bag.bag_recorder_node', '--ros-args',
                     '-p', f'output:={out}', '-p', 'discovery_period:=0.1',
                     '-p', f'topics:=[{",".join(TOPICS)}]']
     producer_cmd = [sys.executable, str(RIDE_BAG_TEST / 'paced_producer.py'), '--lead-s', str(lead_s),

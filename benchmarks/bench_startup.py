@@ -381,7 +381,7 @@ def bench_nodes(repeats: int, tmp: Path):
                     times[role][which].append(time_ready(probe, role, argv, tmp / f'{role}-{which}.log', env))
     finally:
         probe.close()
-    modules = {role: (NODES[role].node_class.partition(':')[0] if role in NODES else 'ride_bag.player_node')
+    modules = {role: (NODES[role].node_class.partition(':')[0] if role in NODES else 'ride_bag.bag_player_node')
                for role in ROLES}
     print(f'nodes: exec -> ready over DDS (wall), and the CPU the process used (start-up, then stopped), '
           f'median of {repeats}; target {TARGET:g}x the minimal twin')

@@ -25,7 +25,7 @@ from comfort_eval.comfort_node import ComfortEvalNode
 from halfcar_model.vehicle_node import HalfCarModelNode
 from ride_bag.cdr.encode import path_message
 from ride_bag.reader import BagReader
-from ride_bag.recorder_node import BagRecorder, cdr_stamp_ns
+from ride_bag.bag_recorder_node import BagRecorderNode, cdr_stamp_ns
 from ridecomfort.graph.definition import handshake
 from ridecomfort_ros.queued import take_queued
 from ridecomfort_ros.testing import BIN, ros_graph
@@ -143,7 +143,7 @@ def test_recorders_a_comfort_monitor_and_a_subscriber_join_and_leave_a_running_r
             j.road = g.add(road(g, max_lead_s=LEAD_S, **handshake(True)['road']))
             car = g.add(vehicle(g, record=True))
             comfort = g.add(ComfortEvalNode(context=g.context))
-            g.add(BagRecorder(context=g.context, parameter_overrides=[
+            g.add(BagRecorderNode(context=g.context, parameter_overrides=[
                 Parameter('output', value=str(tmp_path / 'reference')), Parameter('discovery_period', value=0.1)]))
             assert g.spin_until(lambda: comfort.monitor.evaluation is not None
                                 and comfort.monitor.evaluation.samples > 200, TIMEOUT)

@@ -15,7 +15,7 @@ import pytest
 #: Loaded by none of the node modules nor by the light verbs.
 HEAVY = ('scipy', 'numba', 'llvmlite', 'matplotlib', 'dask', 'distributed', 'pandas', 'pyarrow', 'foxglove')
 NODE_MODULES = ('road_profile.road_node', 'halfcar_model.vehicle_node', 'comfort_eval.comfort_node',
-                'suspension_optimizer.optimizer_node', 'ride_bag.recorder_node', 'ride_bag.player_node')
+                'suspension_optimizer.optimizer_node', 'ride_bag.bag_recorder_node', 'ride_bag.bag_player_node')
 #: The verbs the issue calls light, and what each may not load.
 LIGHT = {
     ('params', '--json'): HEAVY,

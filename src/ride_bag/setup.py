@@ -21,7 +21,7 @@ def ros_include_dirs() -> list[str]:
 
 
 # The recorder's compiled take loop; optional: without a compiler or the rcl headers the build
-# goes on and the recorder uses rclpy's take (ride_bag.recorder_node says which it uses).
+# goes on and the recorder uses rclpy's take (ride_bag.bag_recorder_node says which it uses).
 rcltake = Extension('ride_bag._rcltake', sources=['ride_bag/_rcltake.c'],
                     include_dirs=ros_include_dirs(), libraries=['dl'],
                     extra_compile_args=['-O2'], optional=True)

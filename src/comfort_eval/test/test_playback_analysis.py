@@ -8,7 +8,7 @@ from std_srvs.srv import Trigger
 
 from comfort_eval.bag_analysis import analyze_bag
 from comfort_eval.comfort_node import ComfortEvalNode
-from ride_bag.player_node import BagPlayer
+from ride_bag.bag_player_node import BagPlayerNode
 from ridecomfort_ros.testing import ros_graph
 from test_bag_analysis import ride, rosbags_bag
 
@@ -19,7 +19,7 @@ def test_played_bag_equals_offline_analysis(tmp_path):
     offline = analyze_bag(path)
     with ros_graph() as g:
         comfort = g.add(ComfortEvalNode(context=g.context))
-        player = g.add(BagPlayer(context=g.context, parameter_overrides=[
+        player = g.add(BagPlayerNode(context=g.context, parameter_overrides=[
             Parameter('bag', value=str(path)), Parameter('rate', value=10.0), Parameter('start_paused', value=True)]))
         imu_pub = player._publishers_by_topic['/vehicle/seat/imu']
         axles_pub = player._publishers_by_topic['/vehicle/axles']

@@ -12,8 +12,8 @@ Format code (no node logic, usable from CLIs and tests):
 * :mod:`ride_bag.definitions`, :mod:`ride_bag.qos`, :mod:`ride_bag.metadata`,
   :mod:`ride_bag.cdr` - schema texts and type hashes, QoS profiles, metadata.yaml, exact CDR.
 
-Nodes (thin adapters): :mod:`ride_bag.recorder_node` (``bag_recorder_node``) and
-:mod:`ride_bag.player_node` (``bag_player_node``). ``docs/bag_format.md`` explains the format.
+Nodes (thin adapters): :mod:`ride_bag.bag_recorder_node` (``bag_recorder_node``) and
+:mod:`ride_bag.bag_player_node` (``bag_player_node``). ``docs/bag_format.md`` explains the format.
 """
 
 from importlib import import_module

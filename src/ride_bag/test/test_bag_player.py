@@ -18,7 +18,7 @@ import pytest
 
 from ridecomfort_ros.messages import write_message
 from ride_bag import BagWriter, qos
-from ride_bag.player_node import BagPlayer
+from ride_bag.bag_player_node import BagPlayerNode
 from ridecomfort_ros.queued import take_queued
 
 from test_bag_format import VENV_BIN, process, ros_context, spin_until
@@ -124,7 +124,7 @@ def _call(ex, node, service, timeout=60.0):
 
 @contextlib.contextmanager
 def in_process_player(*params):
-    """A BagPlayer and a test node in one private context, spun by one executor."""
+    """A BagPlayerNode and a test node in one private context, spun by one executor."""
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.parameter import Parameter
@@ -134,7 +134,7 @@ def in_process_player(*params):
         ex.add_node(node)
         player = None
         try:
-            player = BagPlayer(context=ctx, parameter_overrides=[
+            player = BagPlayerNode(context=ctx, parameter_overrides=[
                 Parameter(k, value=v) for k, v in params])
             ex.add_node(player)
             yield ex, node, player
@@ -328,7 +328,7 @@ def test_player_backpressure_into_slow_subscriber(tmp_path):
     from rclpy.node import Node
     n, passes = 4000, 3
     path = imu_bag(tmp_path / 'imu_4s', n)
-    args = [sys.executable, '-m', 'ride_bag.player_node', '--ros-args', '-p', f'bag:={path}',
+    args = [sys.executable, '-m', 'ride_bag.bag_player_node', '--ros-args', '-p', f'bag:={path}',
             '-p', 'rate:=10.0', '-p', 'loop:=true', '-p', f'passes:={passes}',
             '-p', 'start_paused:=true', '-p', 'wait_for_subscribers:=1']
     with process(args) as p, ros_context() as ctx, ros_context() as ctx_control:

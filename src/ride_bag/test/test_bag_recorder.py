@@ -20,7 +20,7 @@ import pytest
 import yaml
 
 from ride_bag import BagReader, qos
-from ride_bag.recorder_node import BagRecorder, cdr_stamp_ns, starts_with_stamp
+from ride_bag.bag_recorder_node import BagRecorderNode, cdr_stamp_ns, starts_with_stamp
 from ride_common.names import matches
 from ridecomfort_ros import profiles
 
@@ -70,7 +70,7 @@ def test_recorder_in_process_zero_loss(tmp_path):
         diag_pub = pub_node.create_publisher(DiagnosticArray, '/comfort/metrics',
                                              qos_profile_sensor_data)
         other_pub = pub_node.create_publisher(String, '/other/chatter', 10)
-        rec = BagRecorder(context=ctx, parameter_overrides=[
+        rec = BagRecorderNode(context=ctx, parameter_overrides=[
             Parameter('output', value=str(out)), Parameter('discovery_period', value=0.1),
             Parameter('flush_period', value=0.2),
             Parameter('custom_data', value=['vehicle_id=car7', 'site = proving ground'])])
@@ -197,7 +197,7 @@ def test_recorder_process_stopped_by_signal(tmp_path, sig):
     """SIGINT with the compiled take loop (when built), SIGTERM with rclpy's take (the
     fallback, RIDE_BAG_TAKE_LOOP=rclpy): every message, the bag closed."""
     from rosbags.rosbag2 import Reader
-    from ride_bag.recorder_node import TAKE_LOOP_ENV, Taker
+    from ride_bag.bag_recorder_node import TAKE_LOOP_ENV, Taker
     if sig == signal.SIGINT:
         out = tmp_path / 'sigint'
         ctx = _recorder(tmp_path, f'output:={out}')
@@ -321,7 +321,7 @@ def test_recorder_progress_is_slowest_stream_stamp(tmp_path):
         imu_pub = node.create_publisher(Imu, topics[0], profiles.STREAM_QOS)
         axles_pub = node.create_publisher(JointState, topics[1], profiles.STREAM_QOS)
         text_pub = node.create_publisher(String, topics[3], 10)
-        rec = BagRecorder(context=ctx, parameter_overrides=[
+        rec = BagRecorderNode(context=ctx, parameter_overrides=[
             Parameter('output', value=str(tmp_path / 'progress')),
             Parameter('discovery_period', value=0.1), Parameter('topics', value=topics),
             Parameter('progress_stale_s', value=0.0)])
@@ -379,7 +379,7 @@ def test_recorder_sim_time_and_log_time(tmp_path, log_time):
     from sensor_msgs.msg import Imu
     out = tmp_path / f'sim_{log_time}'
     with ros_context() as ctx:
-        rec = BagRecorder(context=ctx, parameter_overrides=[
+        rec = BagRecorderNode(context=ctx, parameter_overrides=[
             Parameter('output', value=str(out)), Parameter('use_sim_time', value=True),
             Parameter('log_time', value=log_time), Parameter('discovery_period', value=0.1),
             Parameter('topics', value=['/vehicle/seat/imu'])])
@@ -456,7 +456,7 @@ def test_recorder_header_time_dates_tf_and_latched_messages_and_leaves_hidden_to
         hidden_pub.publish(String(data='hidden'))
         tf_pub = node.create_publisher(TFMessage, '/tf', 100)
         imu_pub = node.create_publisher(Imu, '/vehicle/seat/imu', profiles.STREAM_QOS)
-        rec = BagRecorder(context=ctx, parameter_overrides=[
+        rec = BagRecorderNode(context=ctx, parameter_overrides=[
             Parameter('output', value=str(out)), Parameter('log_time', value='header'),
             Parameter('discovery_period', value=0.1)])
         ex = SingleThreadedExecutor(context=ctx)
@@ -604,7 +604,7 @@ def test_recorder_counts_a_real_loss(tmp_path, case):
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from ridecomfort_ros import profiles
     from sensor_msgs.msg import Imu
-    from ride_bag.recorder_node import Taker
+    from ride_bag.bag_recorder_node import Taker
     if Taker is None:
         pytest.skip('the compiled take loop is not built: gaps are not counted')
     topic = '/vehicle/flood'
@@ -624,7 +624,7 @@ def test_recorder_counts_a_real_loss(tmp_path, case):
         pub = node.create_publisher(Imu, topic, QoSProfile(
             depth=n, reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else
             ReliabilityPolicy.RELIABLE))
-        rec = BagRecorder(context=ctx, parameter_overrides=params)
+        rec = BagRecorderNode(context=ctx, parameter_overrides=params)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         ex.add_node(rec)

@@ -91,7 +91,7 @@ MAX_CLIENTS = 64
 HANDSHAKE_TIMEOUT_S = 10.0
 #: Largest HTTP upgrade request or answer head, bytes.
 MAX_HANDSHAKE_BYTES = 65536
-#: Topics below these are served live besides the recorder's (``ride_bag.recorder_node``).
+#: Topics below these are served live besides the recorder's (``ride_bag.bag_recorder_node``).
 EXTRA_PREFIXES = ('/tf', '/tf_static', '/diagnostics')
 #: Topics treated as latched whatever their QoS says.
 LATCHED_TOPICS = ('/tf_static',)

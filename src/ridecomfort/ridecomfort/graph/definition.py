@@ -45,7 +45,7 @@ NODES = {
                           (VEHICLE_FILE, 'suspension_optimizer.yaml'),
                           'suspension_optimizer.optimizer_node:SuspensionOptimizerNode'),
     'recorder': NodeSpec('ride_bag', 'bag_recorder_node', 'bag_recorder', ('bag_recorder.yaml',),
-                         'ride_bag.recorder_node:BagRecorder'),
+                         'ride_bag.bag_recorder_node:BagRecorderNode'),
 }
 
 #: The roles started for a graph, in the launch file's order (the recorder only when recording).

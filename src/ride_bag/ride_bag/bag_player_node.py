@@ -151,7 +151,7 @@ def playback_profile(offers, depth: int, keep_all: bool) -> QoSProfile:
     return profile
 
 
-class BagPlayer(Node):
+class BagPlayerNode(Node):
     """Publishes the messages of a bag at their recorded times (scaled by ``rate``)."""
 
     def __init__(self, **kwargs):
@@ -424,7 +424,7 @@ class BagPlayer(Node):
 
 
 def main(args=None):
-    run(BagPlayer, 'bag_player', args, done=BagPlayer.done)
+    run(BagPlayerNode, 'bag_player', args, done=BagPlayerNode.done)
 
 
 if __name__ == '__main__':

@@ -361,7 +361,7 @@ class _Recording(Waitable):
     No per-message callback, no rclpy take of the first message (so the compiled take sees every
     message's publisher)."""
 
-    def __init__(self, recorder: 'BagRecorder'):
+    def __init__(self, recorder: 'BagRecorderNode'):
         super().__init__(recorder.default_callback_group)
         self._recorder = recorder
         self.states: list[_Topic] = []
@@ -405,7 +405,7 @@ class _Recording(Waitable):
         self._recorder.take(ready)
 
 
-class BagRecorder(Node):
+class BagRecorderNode(Node):
     """Subscribes (raw) to the chosen topics, writes every message to a BagWriter and reports
     its progress for the pacing of the graph."""
 
@@ -972,7 +972,7 @@ class BagRecorder(Node):
 
 def main(args=None):
     # the bag is closed before the node's DDS teardown; the watchdog leaves its closing room
-    run(BagRecorder, 'bag_recorder', args, teardown_timeout_s=60.0)
+    run(BagRecorderNode, 'bag_recorder', args, teardown_timeout_s=60.0)
 
 
 if __name__ == '__main__':
