@@ -25,7 +25,8 @@ from comfort_eval.comfort_node import ComfortEvalNode
 from halfcar_model.vehicle_node import HalfCarModelNode
 from ride_bag.cdr.encode import path_message
 from ride_bag.reader import BagReader
-from ride_bag.bag_recorder_node import BagRecorderNode, cdr_stamp_ns
+from ride_bag.bag_recorder_node import BagRecorderNode
+from ride_bag.bag_recording import cdr_stamp_ns
 from ridecomfort.graph.definition import handshake
 from ridecomfort_ros.queued import take_queued
 from ridecomfort_ros.testing import BIN, ros_graph

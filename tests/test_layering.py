@@ -46,6 +46,7 @@ STDLIB = set(sys.stdlib_module_names)
 #: graph runner's session and drives (its probe node). The live view imports rclpy only when
 #: it serves a graph, so importing it must not load it.
 ROS_MODULES = ('_node', 'ridecomfort_ros.runtime', 'ridecomfort_ros.testing', 'ridecomfort_ros.progress',
+               'ridecomfort_ros.raw_subscriptions',
                'ridecomfort_ros.parameters', 'ridecomfort.graph.session', 'ridecomfort.graph.drives')
 
 

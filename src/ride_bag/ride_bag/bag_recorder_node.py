@@ -1,117 +1,18 @@
 """bag_recorder_node: record the suite's topics to a rosbag2-compatible MCAP bag, losing nothing
 once a topic has delivered its first message.
 
-Parameters (table :data:`PARAMETERS`; checked at start-up and on every change):
-
-* ``output`` - bag directory to create (default ``bags/<UTC timestamp>`` under the working
-  directory). An existing path is refused: one line, exit status 2.
-* ``topics`` - topic names to record; empty = every topic it discovers whose name is under
-  one of ``topic_prefixes``, re-checked every ``discovery_period`` s while recording.
-* ``topic_prefixes`` - default ``road/``, ``vehicle/``, ``comfort/``,
-  ``suspension_optimizer/``, ``/clock``, ``/tf``, ``/tf_static``, ``/diagnostics`` (an entry
-  matches that name and names below it; relative entries are resolved in the recorder's
-  namespace, so ``__ns:=/car1`` records ``/car1/vehicle/...``, as ``topics`` entries are).
-* ``include_hidden_topics`` - also record hidden topics under the prefixes (names with a part
-  starting with ``_``, such as an action's ``_action/status``); off, as in ``ros2 bag record``.
-* ``max_bag_size`` (bytes), ``max_bag_duration`` (s) - split into ``_1.mcap``, ... (0 = off).
-* ``compression`` - ``''`` (off, as rosbag2), ``'zstd'`` or ``'lz4'`` chunk compression.
-* ``chunk_size`` (bytes), ``flush_period`` (s) - the open chunk is written out when full and
-  when its oldest message is ``flush_period`` old (wall time; checked on every write and by
-  the writer's deadline thread), so SIGKILL loses at most the messages taken in the last
-  ``flush_period`` (``ridecomfort bag repair`` makes the rest a complete bag).
-* ``queue_depth`` - subscription history depth (default 10000, see below).
-* ``log_time`` - what a message's MCAP ``log_time`` is: ``receive`` (default, rosbag2's: the rmw
-  receive time; under ``use_sim_time`` the node clock, nothing written before the first
-  /clock), ``clock`` (the latest /clock received; nothing written before the first) or
-  ``header`` (the message's header stamp if its type starts with one, the first element's for a
-  list of stamped messages such as tf2_msgs/TFMessage, else the latest /clock, else the latest
-  log time written; messages before any of these wait for the first), so that a fast-mode
-  bag's time is ride time throughout.
-* ``custom_data`` - ``KEY=VALUE`` entries recorded into metadata.yaml ``custom_data`` (e.g.
-  ``vehicle_id=car7``, which ``ridecomfort fleet health`` reads), as ``ros2 bag record
-  --custom-data``.
-* ``take_thread`` - take on a thread of the recorder's own (default; the compiled take loop
-  only), or in the executor (false: a caller spinning the node decides when it takes).
-* ``drain_limit`` - most messages taken from one subscription at a time; ``progress_period`` -
-  the throttle of the progress reports (s); ``progress_topics`` - the topics progress is
-  computed over (empty = every
-  recorded stream topic); ``progress_stale_s`` - a stream topic silent this long (wall time)
-  no longer holds progress back (0 = never).
-
-Like ``ros2 bag record``: raw subscriptions (the CDR bytes are stored as received), QoS
-adapted to the publishers' offers (reliable only if all offer reliable, transient local only
-if all offer it), the offers stored as channel QoS metadata, ``publish_time`` = source time.
-SIGINT/SIGTERM close the bag properly. Every timer (discovery, progress, statistics) runs on the
-steady clock, so under ``use_sim_time`` a recorder waiting for /clock still discovers the topics
-that will bring it.
-
-Loss you can see: per topic the messages taken, written, reported lost by DDS (the
-message-lost event), missing from the publishers' sequence numbers (``gaps``: compiled take
-loop only) and dropped here (before the first /clock, beyond the untimed limit, refused by
-the file system), see :mod:`ride_bag.loss`; live on ``~/statistics``
-(diagnostic_msgs/DiagnosticArray: status ``bag_recorder: bag`` and one ``bag_recorder:
-<topic>`` per topic, WARN where something was lost; within one ``progress_period`` of a loss
-counter changing, else every STATISTICS_HEARTBEAT_S), in the bag (a ``ride_bag.statistics``
-record when a loss counter changes, at most once per ``flush_period``) and in metadata.yaml
-``custom_data`` at close.
-
-Zero loss, and why it holds
----------------------------
-With the compiled take loop (``ride_bag._rcltake``) a take thread of the recorder's own waits on
-all recording subscriptions (an rcl wait set, without the GIL), lets ``TAKE_GATHER_S`` of
-messages gather after a wake-up and drains each ready subscription of up to ``drain_limit``
-messages, written as MCAP records straight into the open chunk (``take_thread`` false, or
-without the compiled loop: the subscriptions are one rclpy Waitable, :class:`_Recording`, and
-the executor takes, with rclpy's take if not compiled), so no topic can keep the others waiting
-for more than one bounded batch. After each
-batch the recorder reports its *progress* on ``~/progress`` (std_msgs/Header, latched
-``PROGRESS_QOS``, as ``/bag_recorder/progress``; ``header.frame_id`` = this recorder's identity,
-:mod:`ride_common.names`, :class:`ridecomfort_ros.progress.ProgressReporter`):
-``header.stamp`` = the minimum, over its *stream* topics that have delivered at least one
-message (and are neither stale nor without publisher), of the header stamp of the last message
-written. A stream topic is a volatile topic whose type starts with a time stamp (first field a
-``std_msgs/Header`` or a ``builtin_interfaces/Time``, e.g. Imu, JointState, Path,
-DiagnosticArray, Clock); the stamp is read straight from the CDR bytes (sec, nanosec at bytes
-4..12, after the 4-byte encapsulation header). A stream's first report goes out right after
-its first message is written; later ones at most every ``progress_period`` (and by a timer when
-messages stop).
-
-The road node (fast mode) publishes a block of ride time only while it stays at most
-``max_lead_s`` (and ``max_lead_samples``) ahead of the slowest consumer (one that has not
-reported in this ride holds it at the lead from the start, up to its ``report_timeout_s``). Every stream
-of the graph carries ride-time stamps, and a recorded topic's messages are written in the order
-they were published, so when the recorder has reported progress P, every message of a recorded
-stream not yet written has a stamp in (P, P + lead + one block]: its backlog (published, not yet
-written) is at most ``rate x (max_lead_s + block)`` messages, and at most
-``max_lead_samples + block_size`` samples per sample stream - whatever the speed of the producer
-or of this machine. That backlog must fit the subscription queue, which is
-``min(queue_depth, 5000)`` here: Fast DDS 2.14 caps a reader's history at 5000 samples (its
-default ``max_samples``) whatever the depth, and a reader with a depth above 5000 (like KEEP_ALL)
-*refuses* samples when full instead of dropping the oldest (see the player's docstring for the
-measurements). Measured with both: KEEP_ALL and KEEP_LAST 10000 behave alike (same cap, same
-refusal), so ``queue_depth`` stays (default 10000: a full queue refuses, so a KEEP_ALL publisher
-such as the bag player waits instead of losing; a depth <= 5000 drops the oldest). A
-publisher's own history matters only for repairs: a sample is queued on arrival, whether or not
-the recorder has taken it, so while the queue has room a resend is needed only for what the
-transport dropped, and that comes from the publisher's last ``depth`` samples. So with the
-suite's 1 kHz streams and a lead of 2 s (2000 samples + one block), the backlog stays below half
-the queue. Joining a producer that runs unpaced (nothing reported yet), the backlog is what it
-publishes until it sees the first report, which goes out right after the first message: measured
-flat out (~15000 samples/s) with two busy loops beside, at most ~1500 samples.
-
-Before a topic's first message is taken nothing is promised (the publishers may have run for
-long); from it on, every message is written. With ``log_time: receive`` under ``use_sim_time``
-(or ``clock``) messages before the first /clock are not written (they precede the first
-recorded message).
+The parameters are the table :data:`PARAMETERS` (checked at start-up and on every change).
+Like ``ros2 bag record``: raw subscriptions, QoS adapted to the publishers' offers, the offers
+stored as channel QoS metadata, ``publish_time`` = source time; SIGINT/SIGTERM close the bag.
+It reports its progress on ``~/progress`` for the pacing of the graph and its losses on
+``~/statistics``. The writer side (log times, counters) is :mod:`ride_bag.bag_recording`;
+``docs/bag_format.md`` explains the parameters, the log times and why nothing is lost.
 """
 
 from __future__ import annotations
 
-from contextlib import ExitStack
-import datetime
 import math
 import os
-import struct
 import threading
 import time
 import traceback
@@ -119,30 +20,28 @@ import traceback
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import QoSSubscriptionEventType, UnsupportedEventTypeError
 from rclpy.exceptions import InvalidHandle
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_policy_name_from_kind
-from rclpy.type_support import check_is_valid_msg_type
-from rclpy.waitable import NumberOfEntities, Waitable
 from rosgraph_msgs.msg import Clock as ClockMsg
-from ride_common.constants import NS_PER_S
-from ride_common.timestamps import join_nanoseconds, to_nanoseconds
+from ride_common.timestamps import to_nanoseconds
 from ride_common import names
 from ridecomfort_ros import profiles
 from ridecomfort_ros.parameters import (NodeParameter, check_changes, check_startup,
                                         declare_parameters, string_list, values)
 from ridecomfort_ros.progress import ProgressReporter
+from ridecomfort_ros.raw_subscriptions import RawSubscription, RawSubscriptions
 from ridecomfort_ros.runtime import run
 
 from . import qos as qos_mod
-from .loss import (COUNTERS, LOSSES, RECORD_NAME, RECORDING, SOURCE_KEY, TopicLoss,
-                   to_custom_data)
-from ridecomfort_ros.messages import message_class
+from .loss import (COUNTERS, LOSSES, RECORD_NAME, RECORDING, SOURCE_KEY, to_custom_data)
+from ridecomfort_ros.messages import first_element_stamped, message_class, starts_with_stamp
 from ride_common.names import is_hidden, matches
-from .writer import DEFAULT_CHUNK_SIZE, MIN_SPLIT_SIZE, BagWriter, WriteError
+from .bag_recording import (LOG_TIMES, RecordingWriter, TopicState, cdr_stamp_ns, custom_data, custom_data_problem,
+                        default_output, split_size_problem)
+from .writer import DEFAULT_CHUNK_SIZE, BagWriter, WriteError
 
 #: RIDE_BAG_TAKE_LOOP=rclpy: take with rclpy even where the compiled take loop is built
 TAKE_LOOP_ENV = 'RIDE_BAG_TAKE_LOOP'
@@ -154,44 +53,14 @@ if os.environ.get(TAKE_LOOP_ENV, '').strip().lower() == 'rclpy':
     Taker = Waiter = None
 
 DEFAULT_PREFIXES = list(names.RECORDED_PREFIXES)
-LOG_TIMES = ('receive', 'clock', 'header')
-_STAMP = {0: struct.Struct('>iI'), 1: struct.Struct('<iI')}   # CDR big / little endian
-_LENGTH = {0: struct.Struct('>I'), 1: struct.Struct('<I')}
-#: header mode: messages kept until the first log time is known (latched ones before any stamp)
-UNTIMED_LIMIT = 10_000
 #: ~/statistics goes out at least this often (s), changed or not
 STATISTICS_HEARTBEAT_S = 1.0
-#: a stamp offset past any message: the compiled take loop then dates it with the fallback
-NO_STAMP = 1 << 30
 #: the take thread's longest wait (ns): how soon it notices that it is to stop
 TAKE_WAIT_NS = 100_000_000
 #: after a wake-up, the take thread lets this long of messages gather before taking them (s):
 #: a wake-up per message would cost more than taking it, and a millisecond of latency costs the
 #: pacing nothing
 TAKE_GATHER_S = 0.001
-
-
-def custom_data(entries) -> dict[str, str]:
-    """``KEY=VALUE`` entries as metadata.yaml ``custom_data`` (later keys win)."""
-    out = {}
-    for entry in entries or ():
-        key, _, value = str(entry).partition('=')
-        out[key.strip()] = value.strip()
-    return out
-
-
-def _custom_data_entries(entries) -> str | None:
-    for entry in entries or ():
-        key, sep, _ = str(entry).partition('=')
-        if not sep or not key.strip():
-            return f'entries are KEY=VALUE, got {entry!r}'
-    return None
-
-
-def _split_size(value) -> str | None:
-    if value and value < MIN_SPLIT_SIZE:
-        return f'must be 0 (off) or >= {MIN_SPLIT_SIZE} bytes, got {value}'
-    return None
 
 
 PARAMETERS = (
@@ -205,7 +74,7 @@ PARAMETERS = (
                   'with _, e.g. actions\' _action/feedback) found under topic_prefixes, as '
                   'ros2 bag record --include-hidden-topics', read_only=True),
     NodeParameter('max_bag_size', 0, 'split the bag when a file reaches this size (0 = off)',
-                  unit='bytes', minimum=0, read_only=True, check=_split_size),
+                  unit='bytes', minimum=0, read_only=True, check=split_size_problem),
     NodeParameter('max_bag_duration', 0.0, 'split the bag when a file spans this long (0 = off)',
                   unit='s', minimum=0.0, maximum=1e9, read_only=True),
     NodeParameter('compression', '', 'chunk compression', choices=('', 'zstd', 'lz4', 'none'),
@@ -222,7 +91,7 @@ PARAMETERS = (
                   read_only=True),
     NodeParameter('custom_data', Parameter.Type.STRING_ARRAY,
                   'KEY=VALUE entries recorded into metadata.yaml custom_data (e.g. vehicle_id=car7)',
-                  read_only=True, check=_custom_data_entries),
+                  read_only=True, check=custom_data_problem),
     NodeParameter('take_thread', True, 'take on a thread of its own (an rcl wait set of its own, '
                   'waited on without the GIL; with the compiled take loop) instead of in the '
                   'executor (false: only when the node is spun by a caller who decides when it '
@@ -239,173 +108,7 @@ PARAMETERS = (
 )
 
 
-def default_output() -> str:
-    return os.path.join('bags', datetime.datetime.now(datetime.timezone.utc)
-                        .strftime('%Y_%m_%d-%H_%M_%S'))
-
-
-def starts_with_stamp(cls) -> bool:
-    """True if a message class's CDR starts with a builtin_interfaces/Time: its first field is a
-    Time, or a message (not a sequence) whose first field is, recursively (std_msgs/Header)."""
-    from rosidl_parser.definition import NamespacedType
-    for _ in range(8):
-        slots = getattr(cls, 'SLOT_TYPES', ())
-        if not slots or not isinstance(slots[0], NamespacedType):
-            return False
-        first = slots[0]
-        if tuple(first.namespaces) == ('builtin_interfaces', 'msg') and first.name == 'Time':
-            return True
-        cls = message_class('/'.join((*first.namespaces, first.name)))
-        if cls is None:
-            return False
-    return False
-
-
-def cdr_stamp_ns(data: bytes, offset: int = 4) -> int | None:
-    """The time stamp (sec, nanosec) at ``offset`` of a CDR message in ns: 4 = just after the
-    encapsulation header (:func:`starts_with_stamp`), 8 = in the first element of a leading
-    sequence (:func:`first_element_stamped`: after its length, which must be > 0). None if the
-    encoding is not plain CDR, the message is too short or the stamp is negative."""
-    if len(data) < offset + 8 or data[0] != 0 or data[1] not in _STAMP:
-        return None
-    if offset == 8 and _LENGTH[data[1]].unpack_from(data, 4)[0] == 0:
-        return None
-    sec, nanosec = _STAMP[data[1]].unpack_from(data, offset)
-    if sec < 0 or nanosec >= NS_PER_S:
-        return None
-    return join_nanoseconds(sec, nanosec)
-
-
-def first_element_stamped(cls) -> bool:
-    """True if a message's first field is a sequence of messages that start with a stamp
-    (tf2_msgs/TFMessage: its transforms' headers), whose first element's stamp then dates it."""
-    from rosidl_parser.definition import AbstractSequence, NamespacedType
-    slots = getattr(cls, 'SLOT_TYPES', ())
-    if not slots or not isinstance(slots[0], AbstractSequence) or \
-            not isinstance(slots[0].value_type, NamespacedType):
-        return False
-    element = message_class('/'.join((*slots[0].value_type.namespaces, slots[0].value_type.name)))
-    return element is not None and starts_with_stamp(element)
-
-
-class _Topic:
-    """What the recorder keeps per recorded topic."""
-
-    __slots__ = ('name', 'subscription', 'stamped', 'stream', 'count', 'last_data',
-                 'last_stamp', 'last_wall', 'active', 'stamp_at', 'received', 'lost', 'gaps',
-                 'dropped', 'taker', 'is_clock')
-
-    def __init__(self, name: str, stamped: bool, stream: bool, stamp_at: int | None = None):
-        self.name, self.stamped, self.stream = name, stamped, stream
-        #: CDR offset of the stamp that dates a message in header mode (None: none)
-        self.stamp_at = stamp_at if stamp_at is not None else (4 if stamped else None)
-        self.subscription = None
-        self.count = 0            # messages handed to the writer
-        self.last_data = b''      # the last message written (its stamp is read lazily)
-        self.last_stamp: int | None = None
-        self.last_wall = 0.0      # monotonic s of the last batch
-        self.active = True        # has a publisher
-        self.received = 0         # messages taken from DDS
-        self.lost = 0             # DDS's message-lost total for the subscription
-        self.gaps: int | None = None   # missing publisher sequence numbers (compiled take only)
-        self.dropped = 0          # received, not written (before /clock, untimed limit)
-        self.taker = None         # the compiled take loop of the subscription (None: rclpy's)
-        self.is_clock = False
-
-    def loss(self, refused: int = 0) -> TopicLoss:
-        return TopicLoss(received=self.received, written=self.count - refused, lost=self.lost,
-                         gaps=self.gaps, dropped=self.dropped + refused)
-
-
-class _Subscription:
-    """A recording subscription: the rcl subscription and its events (message lost,
-    incompatible QoS), without rclpy's per-message callback. The events are read (polled) every
-    progress period, not waited on: in a wait set they woke their waiter on the subscription's
-    messages, so the executor woke, found no event and went back to waiting for each message
-    (docs/bag_format.md)."""
-
-    EVENTS = {'lost': QoSSubscriptionEventType.RCL_SUBSCRIPTION_MESSAGE_LOST,
-              'incompatible_qos': QoSSubscriptionEventType.RCL_SUBSCRIPTION_REQUESTED_INCOMPATIBLE_QOS}
-
-    def __init__(self, node: Node, cls, topic: str, qos: QoSProfile):
-        check_is_valid_msg_type(cls)      # loads the type support, as create_subscription does
-        with node.handle:
-            self.handle = _rclpy.Subscription(node.handle, cls, topic, qos.get_c_qos_profile())
-        self.msg_type, self.qos_profile, self.topic = cls, qos, topic
-        self.events: dict[str, object] = {}
-        for kind, event_type in self.EVENTS.items():
-            try:
-                with self.handle:
-                    self.events[kind] = _rclpy.EventHandle(self.handle, event_type)
-            except UnsupportedEventTypeError:
-                pass                       # this rmw does not report it
-
-    @property
-    def topic_name(self) -> str:
-        with self.handle:
-            return self.handle.get_topic_name()
-
-    def get_publisher_count(self) -> int:
-        with self.handle:
-            return self.handle.get_publisher_count()
-
-    def destroy(self) -> None:
-        for event in self.events.values():
-            event.destroy_when_not_in_use()
-        self.handle.destroy_when_not_in_use()
-
-
-class _Recording(Waitable):
-    """Every recording subscription as one waitable, where the executor takes (take_thread
-    false, or no compiled take loop): one execution takes what waits on each ready subscription.
-    No per-message callback, no rclpy take of the first message (so the compiled take sees every
-    message's publisher)."""
-
-    def __init__(self, recorder: 'BagRecorderNode'):
-        super().__init__(recorder.default_callback_group)
-        self._recorder = recorder
-        self.states: list[_Topic] = []
-        self._waited: list[_Topic] = []
-        self._indices: list[int] = []
-        self._ready: list[_Topic] = []
-        self._stack: ExitStack | None = None
-
-    def __enter__(self):
-        stack = ExitStack()
-        try:
-            for state in self.states:
-                stack.enter_context(state.subscription.handle)
-        except BaseException:
-            stack.close()
-            raise
-        self._stack = stack
-
-    def __exit__(self, *exc):
-        if self._stack is not None:
-            self._stack.close()
-            self._stack = None
-
-    def get_num_entities(self):
-        return NumberOfEntities(num_subs=len(self.states))
-
-    def add_to_wait_set(self, wait_set):
-        self._waited = list(self.states)
-        self._indices = [wait_set.add_subscription(s.subscription.handle) for s in self._waited]
-
-    def is_ready(self, wait_set):
-        self._ready = [s for s, i in zip(self._waited, self._indices)
-                       if wait_set.is_ready('subscription', i)]
-        return bool(self._ready)
-
-    def take_data(self):
-        ready, self._ready = self._ready, []
-        return ready
-
-    async def execute(self, ready):
-        self._recorder.take(ready)
-
-
-class BagRecorderNode(Node):
+class BagRecorderNode(RecordingWriter, Node):
     """Subscribes (raw) to the chosen topics, writes every message to a BagWriter and reports
     its progress for the pacing of the graph."""
 
@@ -436,13 +139,13 @@ class BagRecorderNode(Node):
             flush_period_s=p['flush_period'],
             # a ride_bag recording, not closed yet; the user's entries beside it
             custom_data={**custom_data(string_list(self, 'custom_data')), SOURCE_KEY: RECORDING})
-        self._state: dict[str, _Topic] = {}
-        self._subscriptions_by_topic: dict[str, _Subscription] = {}
+        self._state: dict[str, TopicState] = {}
+        self._subscriptions_by_topic: dict[str, RawSubscription] = {}
         #: 'compiled' (ride_bag._rcltake) or 'rclpy': how messages are taken; the take thread
         #: (compiled only) or the executor
         self.take_loop = 'compiled' if Taker is not None else 'rclpy'
         threaded = p['take_thread'] and Waiter is not None
-        self._recording = _Recording(self)         # the states; a waitable without the thread
+        self._recording = RawSubscriptions(self, self.take)         # the states; a waitable without the thread
         if not threaded:
             self.add_waitable(self._recording)
         self._take_thread = self._waiter = self._wake = None
@@ -454,22 +157,12 @@ class BagRecorderNode(Node):
                 self._wake = _rclpy.GuardCondition(self.context.handle)
             self._waiter = Waiter(self.context.handle.pointer, self._wake.pointer)
         self._warned: set[str] = set()
-        #: messages taken from the subscriptions, and handed to the writer
-        self.taken = 0
-        self.received = 0
-        #: messages received and not written, by reason; messages the file system refused
-        self.drop_reasons = {'before_clock': 0, 'untimed_limit': 0, 'write_error': 0}
-        self._refused: dict[str, int] = {}
+        self._init_writing()
         self._flush_period = p['flush_period']
         self._statistics_key = None
         self._statistics_sent_at = self._statistics_checked_at = -math.inf
         self._recorded_losses = None
         self._losses_written_at = -math.inf
-        #: latest /clock seen (ns), for log_time clock/header
-        self.latest_clock: int | None = None
-        #: the latest log time written (ns) and, in header mode, messages waiting for a first one
-        self._latest_log: int | None = None
-        self._untimed: list = []
         #: the last progress reported (ns) and when (monotonic s)
         self.progress_ns: int | None = None
         self._progress_sent_at = -math.inf
@@ -567,13 +260,13 @@ class BagRecorderNode(Node):
             stamped = starts_with_stamp(cls)
             latched = qos.durability.short_key == 'transient_local'
             stamp_at = 8 if not stamped and first_element_stamped(cls) else None
-            new.append((_Topic(topic, stamped, stamped and not latched, stamp_at), cls, qos, type_name))
+            new.append((TopicState(topic, stamped, stamped and not latched, stamp_at), cls, qos, type_name))
         # the slow part (type support, schemas) is done: subscribe to all at once, so that the
         # first messages are taken (and progress reported) as soon as this callback returns
         for state, cls, qos, _ in new:
             self._state[state.name] = state
             state.is_clock = state.name == names.CLOCK
-            state.subscription = _Subscription(self, cls, state.name, qos)
+            state.subscription = RawSubscription(self, cls, state.name, qos)
             if Taker is not None:
                 state.taker = Taker(state.subscription.handle.pointer)
             self._subscriptions_by_topic[state.name] = state.subscription
@@ -602,7 +295,7 @@ class BagRecorderNode(Node):
         """The take thread: waits on the recording subscriptions (its own rcl wait set, the GIL
         released) and takes what is ready; an error ends it, and the next statistics heartbeat
         raises it in the executor (the node stops, loudly)."""
-        states: list[_Topic] = []
+        states: list[TopicState] = []
         reported = time.monotonic()
         try:
             while not self._stop_taking:
@@ -633,7 +326,7 @@ class BagRecorderNode(Node):
             self._take_thread.join()
             self._take_thread = None
 
-    def take(self, ready: list[_Topic]) -> None:
+    def take(self, ready: list[TopicState]) -> None:
         """Take and write what waits on the ready subscriptions (at most drain_limit each, so
         one busy topic cannot keep the others waiting), then report progress."""
         for state in ready:
@@ -670,43 +363,7 @@ class BagRecorderNode(Node):
         if now - self._statistics_checked_at >= self._progress_period:
             self._publish_statistics()
 
-    def _take_records(self, state: _Topic) -> bool:
-        """The fast path: the compiled take loop writes the messages as MCAP records straight
-        into the open chunk (log time = receive time, or the header stamp with the bag's latest
-        time for an unstamped one); False where the log time needs the general path (sim time,
-        /clock, log_time clock, undated messages waiting, a split bag)."""
-        taker = state.taker
-        if taker is None or self._untimed or state.is_clock or self.writer.splits:
-            return False
-        if self._log_time == 'receive' and not self._sim_time:
-            stamp_at, fallback = -1, 0
-        elif self._log_time == 'header':
-            fallback = self.latest_clock if self.latest_clock is not None else self._latest_log
-            if fallback is None:
-                return False
-            stamp_at = state.stamp_at if state.stamp_at is not None else NO_STAMP
-        else:
-            return False
-        limit = self._drain_limit
-        try:
-            n, last, latest = self.writer.write_records(
-                state.name, lambda cid, records, logs, offsets: taker.take_records(
-                    limit, cid, records, logs, offsets, stamp_at, fallback))
-        except WriteError as e:      # an earlier chunk's: nothing of this batch was taken
-            self._write_failed(e)
-            return True
-        state.gaps = taker.gaps
-        if n:
-            state.received += n
-            state.count += n
-            self.taken += n
-            self.received += n
-            state.last_data = last
-            if self._latest_log is None or latest > self._latest_log:
-                self._latest_log = latest
-        return True
-
-    def _take_raw(self, state: _Topic, limit: int) -> tuple[list, list, list]:
+    def _take_raw(self, state: TopicState, limit: int) -> tuple[list, list, list]:
         """Up to ``limit`` waiting messages: (CDR bytes, receive times, source times)."""
         if state.taker is not None:
             datas, received, source = state.taker.take(limit)
@@ -735,7 +392,7 @@ class BagRecorderNode(Node):
                 if info is not None:
                     self.on_event(state, kind, info)
 
-    def on_event(self, state: _Topic, kind: str, info) -> None:
+    def on_event(self, state: TopicState, kind: str, info) -> None:
         """A recording subscription's event: DDS's message-lost total, or a publisher whose QoS
         cannot match (warned, as rclpy's default callback does)."""
         if kind == 'lost':
@@ -746,97 +403,7 @@ class BagRecorderNode(Node):
                 f'messages will be received from it. Last incompatible policy: '
                 f'{qos_policy_name_from_kind(info.last_policy_kind)}')
 
-    def _log_time_ns(self, state: _Topic, data: bytes, received: int) -> int | None:
-        """The log time of a message (None: not to be written, no /clock yet)."""
-        mode = self._log_time
-        if state.is_clock:
-            t = cdr_stamp_ns(data)
-            if t is not None:
-                self.latest_clock = t
-        if mode == 'receive':
-            if self._sim_time:
-                t = self.get_clock().now().nanoseconds
-                return t if t > 0 else None    # as rosbag2: nothing before the first /clock
-            return received
-        if mode == 'header' and state.stamp_at is not None:
-            t = cdr_stamp_ns(data, state.stamp_at)
-            if t is not None:
-                return t
-        if self.latest_clock is not None:
-            return self.latest_clock
-        # header mode, an unstamped message (a latched /tf_static, a String): the bag's time so
-        # far; before anything dated it waits for the first (so no wall time enters the bag)
-        return self._latest_log if mode == 'header' else None
-
-    def _record_batch(self, state: _Topic, datas: list, received: list, source: list) -> None:
-        """Write a batch of messages taken from one subscription, in order."""
-        n = len(datas)
-        if not n:
-            return
-        state.received += n
-        self.taken += n
-        if self._log_time == 'receive' and not self._sim_time:
-            logs = received
-        else:
-            logs = [self._log_time_ns(state, d, r) for d, r in zip(datas, received)]
-        if self._untimed or None in logs:
-            self._record_one_by_one(state, datas, logs, received, source)
-            return
-        self._write_many(state, datas, logs, source)
-
-    def _record_one_by_one(self, state: _Topic, datas, logs, received, source) -> None:
-        """A batch with undated messages (header mode before the first date, or before the
-        first /clock): those wait for the first date (header mode, up to UNTIMED_LIMIT) or are
-        dropped (counted)."""
-        for data, log_time, t_recv, t_src in zip(datas, logs, received, source):
-            if log_time is None:
-                if self._log_time != 'header':
-                    state.dropped += 1
-                    self.drop_reasons['before_clock'] += 1
-                elif len(self._untimed) < UNTIMED_LIMIT:
-                    self._untimed.append((state, data, t_recv, t_src))
-                else:
-                    state.dropped += 1
-                    self.drop_reasons['untimed_limit'] += 1
-                continue
-            if self._untimed:
-                untimed, self._untimed = self._untimed, []
-                for held, held_data, _, held_src in untimed:
-                    self._write_many(held, [held_data], [log_time], [held_src])
-            self._write_many(state, [data], [log_time], [t_src])
-
-    def _write_many(self, state: _Topic, datas: list, logs: list, pubs: list) -> None:
-        try:
-            self.writer.write_many(state.name, datas, logs, pubs)
-        except WriteError as e:
-            self._write_failed(e)
-        state.count += len(datas)
-        state.last_data = datas[-1]
-        self.received += len(datas)
-        latest = max(logs)
-        if self._latest_log is None or latest > self._latest_log:
-            self._latest_log = latest
-
-    def _write_failed(self, error: WriteError) -> None:
-        """A chunk the file system refused (disk full, I/O error): its messages are counted as
-        dropped and the recording goes on (the file stays valid up to the chunk before)."""
-        for topic, n in error.lost.items():
-            self._refused[topic] = self._refused.get(topic, 0) + n
-            self.drop_reasons['write_error'] += n
-        self._warn_once('write error', f'bag write failed ({error}); its messages are '
-                                       'counted as dropped, recording goes on')
-
-    def on_message(self, topic: str, data: bytes, info: dict) -> None:
-        """Write one message of a recorded topic (as if its subscription had delivered it)."""
-        self._record_batch(self._state[topic], [data], [info['received_timestamp']],
-                           [info.get('source_timestamp') or 0])
-
     # -- statistics -------------------------------------------------------------------------
-    def loss(self) -> dict[str, TopicLoss]:
-        """The counters of every recorded topic (see :mod:`ride_bag.loss`)."""
-        return {name: state.loss(self._refused.get(name, 0))
-                for name, state in self._state.items()}
-
     def statistics(self) -> DiagnosticArray:
         """~/statistics: one status for the bag, one per recorded topic; WARN where something
         was lost or dropped."""
@@ -933,9 +500,7 @@ class BagRecorderNode(Node):
         """Close the bag (final metadata record, summary, metadata.yaml). Idempotent."""
         self._stop_take_thread()
         if not self.writer.closed:
-            for state, data, t_recv, t_src in self._untimed:   # never dated: receive time
-                self._write_many(state, [data], [t_recv], [t_src])
-            self._untimed = []
+            self._write_untimed()
             try:
                 self.writer.flush()
             except WriteError as e:

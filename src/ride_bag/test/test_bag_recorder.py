@@ -20,7 +20,9 @@ import pytest
 import yaml
 
 from ride_bag import BagReader, qos
-from ride_bag.bag_recorder_node import BagRecorderNode, cdr_stamp_ns, starts_with_stamp
+from ride_bag.bag_recorder_node import BagRecorderNode
+from ride_bag.bag_recording import cdr_stamp_ns
+from ridecomfort_ros.messages import starts_with_stamp
 from ride_common.names import matches
 from ridecomfort_ros import profiles
 

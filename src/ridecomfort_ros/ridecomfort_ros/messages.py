@@ -160,3 +160,32 @@ def decoder(type_name: str) -> Callable[[bytes], object] | None:
 def write_message(writer, topic: str, msg, log_time_ns: int, publish_time_ns: int | None = None) -> None:
     """Serialise an rclpy message (cut to its exact CDR length) and write it to a ``BagWriter``."""
     writer.write(topic, serialize(msg), log_time_ns, publish_time_ns)
+
+
+def starts_with_stamp(cls) -> bool:
+    """True if a message class's CDR starts with a builtin_interfaces/Time: its first field is a
+    Time, or a message (not a sequence) whose first field is, recursively (std_msgs/Header)."""
+    from rosidl_parser.definition import NamespacedType
+    for _ in range(8):
+        slots = getattr(cls, 'SLOT_TYPES', ())
+        if not slots or not isinstance(slots[0], NamespacedType):
+            return False
+        first = slots[0]
+        if tuple(first.namespaces) == ('builtin_interfaces', 'msg') and first.name == 'Time':
+            return True
+        cls = message_class('/'.join((*first.namespaces, first.name)))
+        if cls is None:
+            return False
+    return False
+
+
+def first_element_stamped(cls) -> bool:
+    """True if a message's first field is a sequence of messages that start with a stamp
+    (tf2_msgs/TFMessage: its transforms' headers), whose first element's stamp then dates it."""
+    from rosidl_parser.definition import AbstractSequence, NamespacedType
+    slots = getattr(cls, 'SLOT_TYPES', ())
+    if not slots or not isinstance(slots[0], AbstractSequence) or \
+            not isinstance(slots[0].value_type, NamespacedType):
+        return False
+    element = message_class('/'.join((*slots[0].value_type.namespaces, slots[0].value_type.name)))
+    return element is not None and starts_with_stamp(element)
