@@ -38,28 +38,21 @@ import dataclasses
 import heapq
 import os
 from pathlib import Path
-import re
-import tempfile
 from typing import Callable, Iterable, Iterator
 
 import numpy as np
 
 from . import loss as loss_mod
-from .cdr import imu as imu_mod, joint_state as js_mod, odometry as odom_mod
 from .definitions import is_installed
-from .errors import BagError, CorruptBagError, NotABagError, TopicNotFoundError, UnsupportedBagError
+from .directory import BagFiles
+from .series import SeriesReader
+from .errors import CorruptBagError, NotABagError, TopicNotFoundError, UnsupportedBagError
 from .mcap_storage import McapStorage
 from .metadata import BagMetadata
-from .sniff import Sniffed, not_a_bag, sniff
-from .storage import MAX_DECOMPRESSED_BYTES, RawBatch, Storage, batch_of, first_line
+from .storage import RawBatch, Storage, batch_of, first_line
 
 __all__ = ['BagMessage', 'BagReader', 'RawBatch', 'RawMessages', 'TopicInfo', 'open_bag']
 
-_SUFFIX_N = re.compile(r'_(\d+)\.(?:mcap|db3|bag)(?:\.zstd|\.active)?$')
-#: Names of the files a bag directory without metadata.yaml may hold.
-_BAG_FILE = re.compile(r'\.(?:mcap|db3)(?:\.zstd)?$|\.bag(?:\.active)?$')
-_WHAT = {'.mcap': 'not an MCAP file', '.db3': 'not an sqlite3 bag file', '.bag': 'not a ROS 1 bag'}
-_STORAGE_NAMES = {'mcap': 'mcap', 'sqlite3': 'sqlite3', 'ros1': 'ros1'}
 
 
 @dataclasses.dataclass
@@ -112,12 +105,7 @@ class RawMessages:
         return self.data[o:o + int(self.length[i])].tobytes()
 
 
-def _key(f: Path):
-    m = _SUFFIX_N.search(f.name)
-    return (0, int(m.group(1)), f.name) if m else (1, 0, f.name)
-
-
-class BagReader:
+class BagReader(SeriesReader):
     """Open a bag (see the module docstring for what is accepted).
 
     :param path: bag directory, ``metadata.yaml``, or a bag file (``.mcap``, ``.db3``,
@@ -136,8 +124,7 @@ class BagReader:
         self.metadata: BagMetadata | None = None
         self.kind = ''
         self._storages: list[Storage] = []
-        self._file_compressed = False
-        self._tmpdir: tempfile.TemporaryDirectory | None = None
+        self._files = BagFiles(self._problem)
         try:
             self._open(validate_crc)
         except BaseException:
@@ -161,15 +148,12 @@ class BagReader:
             raise NotABagError(f'{p}: no such file or directory')
         if p.is_file() and p.name == 'metadata.yaml':
             p = self.path = p.parent
-        if p.is_dir():
-            paths = self._directory_files(p)
-        else:
-            paths = [p]
-            self.kind = 'file'
+        paths = self._files.paths(p)
+        self.metadata, self.kind = self._files.metadata, self._files.kind
         compression_mode = self.metadata.compression_mode if self.metadata is not None else ''
         for f in paths:
             try:
-                self._storages.append(self._storage(f, validate_crc, compression_mode))
+                self._storages.append(self._files.storage(f, validate_crc, compression_mode))
             except (NotABagError, UnsupportedBagError, CorruptBagError) as e:
                 if len(paths) == 1 or self.strict:
                     raise
@@ -186,94 +170,6 @@ class BagReader:
                                f'in one bag; give one of them')
         self._build_topics()
         self._check_metadata()
-
-    def _storage(self, f: Path, validate_crc: bool, compression_mode: str) -> Storage:
-        found = sniff(f)
-        if found.kind == 'zstd':
-            inner = self._decompress(f)
-            found = sniff(inner)
-            if not found.is_bag:
-                raise NotABagError(not_a_bag(f, Sniffed(found.kind, f'a zstd-compressed file holding '
-                                                                    f'{found.description}', found.advice)))
-            self._file_compressed = True
-            f = inner
-        if found.kind == 'mcap':
-            from .mcap_storage import McapStorage
-            return McapStorage(f, self._problem, validate_crc=validate_crc)
-        if found.kind == 'sqlite3':
-            from .sqlite3_storage import Sqlite3Storage
-            return Sqlite3Storage(f, self._problem, compression_mode=compression_mode)
-        if found.kind == 'ros1':
-            from .ros1_storage import Ros1Storage
-            return Ros1Storage(f, self._problem)
-        suffix = next((s for s in _WHAT if f.name.endswith(s)), '')
-        raise NotABagError(not_a_bag(f, found, _WHAT.get(suffix, 'not a bag')))
-
-    def _directory_files(self, d: Path) -> list[Path]:
-        meta_path = d / 'metadata.yaml'
-        if meta_path.is_file():
-            try:
-                self.metadata = BagMetadata.from_yaml(meta_path.read_text(encoding='utf-8'))
-            except (ValueError, OSError, UnicodeDecodeError) as e:
-                self._problem(f'{meta_path}: unreadable ({first_line(e)}); reading the bag files directly')
-        if self.metadata is not None:
-            meta = self.metadata
-            storage = meta.storage_identifier
-            if storage and storage not in _STORAGE_NAMES:
-                raise UnsupportedBagError(f'{d}: storage "{storage}" is not supported (mcap and sqlite3 are)')
-            mode = meta.compression_mode.upper()
-            if mode not in ('', 'NONE', 'FILE', 'MESSAGE'):
-                self._problem(f'{d}: compression mode {meta.compression_mode!r} unknown; files read as found')
-            fmt = meta.compression_format.lower()
-            if mode in ('FILE', 'MESSAGE') and fmt not in ('', 'zstd'):
-                raise UnsupportedBagError(f'{d}: {fmt} compression is not supported (zstd is)')
-            self.kind = 'directory'
-            paths = []
-            for rel in meta.relative_file_paths:
-                cand = [d / rel, d / Path(rel).name, d / (Path(rel).name + '.zstd')]
-                found = next((c for c in cand if c.is_file()), None)
-                if found is None:
-                    self._problem(f'{d}: file {rel} listed in metadata.yaml is missing')
-                    continue
-                paths.append(found)
-            if paths:
-                return paths
-        files = [f for f in d.iterdir() if f.is_file() and _BAG_FILE.search(f.name)]
-        if not files:
-            if self.metadata is not None:
-                listed = ', '.join(self.metadata.relative_file_paths) or 'no file'
-                raise NotABagError(f'{d}: no bag file in the directory (its metadata.yaml lists {listed})')
-            raise NotABagError(f'{d}: not a bag (no metadata.yaml and no .mcap, .db3 or .bag file)')
-        if self.metadata is None:
-            self.kind = 'directory without metadata.yaml'
-            if not meta_path.is_file() and not all(f.name.endswith(('.bag', '.bag.active')) for f in files):
-                self._problem(f'{d}: no metadata.yaml (recording did not finish?); '
-                              f'reading the bag files directly')
-        return sorted(files, key=_key)
-
-    def _decompress(self, path: Path) -> Path:
-        import zstandard
-        if self._tmpdir is None:
-            self._tmpdir = tempfile.TemporaryDirectory(prefix='ride_bag_')
-        name = path.name.removesuffix('.zstd')
-        out = Path(self._tmpdir.name) / (name if name != path.name else f'{name}.decompressed')
-        try:
-            with open(path, 'rb') as src, open(out, 'wb') as dst:
-                reader = zstandard.ZstdDecompressor().stream_reader(src)
-                total = 0
-                while chunk := reader.read(1 << 22):
-                    total += len(chunk)
-                    if total > 64 * MAX_DECOMPRESSED_BYTES:
-                        raise NotABagError(f'{path}: decompresses to more than '
-                                           f'{64 * MAX_DECOMPRESSED_BYTES:,} bytes; refused')
-                    dst.write(chunk)
-        except zstandard.ZstdError as e:
-            if out.stat().st_size == 0:
-                raise NotABagError(f'{path}: a zstd-compressed file that cannot be decompressed '
-                                   f'({first_line(e)})') from None
-            self._problem(f'{path.name}: its zstd data end early ({first_line(e)}); the part '
-                          f'decompressed is read')
-        return out
 
     def _build_topics(self) -> None:
         topics: dict[str, TopicInfo] = {}
@@ -341,9 +237,7 @@ class BagReader:
         for st in self._storages:
             st.close()
         self._storages = []
-        if self._tmpdir is not None:
-            self._tmpdir.cleanup()
-            self._tmpdir = None
+        self._files.close()
 
     def __enter__(self):
         return self
@@ -364,7 +258,7 @@ class BagReader:
     @property
     def compression(self) -> dict:
         """``{'mode': 'none'|'file'|'message'|'chunk', 'format': ''|'zstd'|'lz4'|'bz2'|...}``."""
-        if self._file_compressed or (self.metadata is not None and
+        if self._files.file_compressed or (self.metadata is not None and
                                      self.metadata.compression_mode.upper() == 'FILE'):
             return {'mode': 'file', 'format': 'zstd'}
         if any(getattr(st, 'message_compressed', False) for st in self._storages) or \
@@ -613,137 +507,6 @@ class BagReader:
         return RawMessages(topic, info.type, log[order], pub[order], offset[order],
                            length[order], data)
 
-    def _typed(self, topic: str, type_name: str) -> TopicInfo:
-        info = self._topic(topic)
-        if info.type != type_name:
-            raise BagError(f'topic {topic} is {info.type or "untyped"}, not {type_name}')
-        return info
-
-    def read_imu(self, topic: str, *, covariances: bool = False) -> imu_mod.ImuSeries:
-        """All messages of a sensor_msgs/msg/Imu topic as arrays, sorted by log time.
-
-        Vectorised over the CDR (or ROS 1) bytes, see :mod:`ride_bag.cdr.imu`; CDR messages that
-        do not fit the fixed layout are decoded with deserialize_message, so the result is
-        identical.
-        """
-        self._typed(topic, imu_mod.IMU_TYPE)
-        parts = []
-        frame_ids: set[str] = set()
-        slow = failed = 0
-        for wire, b in self._native_batches(topic):
-            decode = imu_mod.decode_ros1 if wire == 'ros1' else imu_mod.decode_cdr
-            try:
-                d = decode(np.frombuffer(b.buf, dtype=np.uint8), b.data_offset, b.data_length, covariances)
-            except ValueError as e:
-                self._problem(f'{topic}: a chunk could not be decoded ({e}); its messages are skipped')
-                continue
-            kept = d.pop('kept')
-            d['log_time_ns'] = b.log_time_ns[kept]
-            d['publish_time_ns'] = b.publish_time_ns[kept]
-            frame_ids |= d.pop('frame_ids')
-            slow += d.pop('slow')
-            failed += d.pop('failed')
-            parts.append(d)
-        if failed:
-            self.decode_errors.setdefault(
-                topic, f'{failed} messages are not valid {imu_mod.IMU_TYPE}; left out')
-        if not parts:
-            return imu_mod.ImuSeries.empty(topic, covariances)
-        cat = _sorted({k: np.concatenate([p[k] for p in parts]) for k in parts[0]})
-        return imu_mod.ImuSeries(topic=topic, frame_ids=sorted(frame_ids), slow_path_count=slow, **cat)
-
-    def read_joint_state(self, topic: str) -> js_mod.JointStateSeries:
-        """All messages of a sensor_msgs/msg/JointState topic as arrays, sorted by log time.
-
-        Columns follow the joint names; see :mod:`ride_bag.cdr.joint_state` (vectorised, one
-        layout at a time); messages that are no JointState are left out and counted in
-        :attr:`decode_errors`.
-        """
-        self._typed(topic, js_mod.JOINT_STATE_TYPE)
-        groups = []
-        failed = 0
-        for wire, b in self._native_batches(topic):
-            try:
-                found = js_mod.decode_cdr(np.frombuffer(b.buf, dtype=np.uint8), b.data_offset,
-                                          b.data_length, ros1=wire == 'ros1')
-            except ValueError as e:   # from the bytes
-                self._problem(f'{topic}: a chunk could not be decoded ({first_line(e)}); '
-                              f'its messages are skipped')
-                continue
-            failed += found.failed
-            groups.extend((g[0], b.log_time_ns[g[0]], b.publish_time_ns[g[0]], *g[1:]) for g in found)
-        if failed:
-            self.decode_errors.setdefault(
-                topic, f'{failed} messages are not valid {js_mod.JOINT_STATE_TYPE}; left out')
-        return js_mod.assemble(topic, groups)
-
-    def read_odometry(self, topic: str) -> odom_mod.OdometrySeries:
-        """All messages of a nav_msgs/msg/Odometry topic as arrays, sorted by log time
-        (vectorised, see :mod:`ride_bag.cdr.odometry`)."""
-        self._typed(topic, odom_mod.ODOMETRY_TYPE)
-        parts = []
-        frames: set[str] = set()
-        children: set[str] = set()
-        slow = failed = 0
-        for wire, b in self._native_batches(topic):
-            d = odom_mod.decode(np.frombuffer(b.buf, dtype=np.uint8), b.data_offset, b.data_length,
-                                ros1=wire == 'ros1')
-            kept = d.pop('kept')
-            d['log_time_ns'] = b.log_time_ns[kept]
-            d['publish_time_ns'] = b.publish_time_ns[kept]
-            frames |= d.pop('frame_ids')
-            children |= d.pop('child_frame_ids')
-            slow += d.pop('slow')
-            failed += d.pop('failed')
-            parts.append(d)
-        if failed:
-            self.decode_errors.setdefault(topic, f'{failed} messages are not valid '
-                                                 f'{odom_mod.ODOMETRY_TYPE}; left out')
-        if not parts:
-            z = np.zeros(0, dtype=np.int64)
-            return odom_mod.OdometrySeries(topic, z, z.copy(), z.copy(), np.zeros((0, 3)),
-                                           np.zeros((0, 4)), np.zeros((0, 3)), np.zeros((0, 3)))
-        cat = _sorted({k: np.concatenate([p[k] for p in parts]) for k in parts[0]})
-        return odom_mod.OdometrySeries(topic=topic, frame_ids=sorted(frames),
-                                       child_frame_ids=sorted(children), slow_path_count=slow, **cat)
-
-    def speed_topics(self) -> list[str]:
-        """Topics a drive's speed can come from: the suite's vehicle state (its road_travel
-        joint velocity) first, then every nav_msgs/msg/Odometry topic, most messages first."""
-        from ride_common import names
-        state = names.qualified(names.STATE)
-        out = [state] if self.topics.get(state) and self.topics[state].type == js_mod.JOINT_STATE_TYPE \
-            and self.topics[state].message_count else []
-        odom = [t for t in self.topics.values() if t.type == odom_mod.ODOMETRY_TYPE and t.message_count]
-        return out + [t.name for t in sorted(odom, key=lambda t: (-t.message_count, t.name))]
-
-    def read_speed(self, topic: str | None = None) -> odom_mod.SpeedSeries | None:
-        """The drive's speed over time, m/s: ``twist.twist.linear.x`` of an Odometry topic (the
-        forward speed in the body frame), or the ``road_travel`` joint velocity of the suite's
-        /vehicle/state. ``topic`` None: the first of :meth:`speed_topics`; None if there is
-        none (or the state has no road_travel joint)."""
-        from ride_common import names
-        if topic is None:
-            found = self.speed_topics()
-            if not found:
-                return None
-            topic = found[0]
-        info = self._topic(topic)
-        if info.type == odom_mod.ODOMETRY_TYPE:
-            o = self.read_odometry(topic)
-            t = o.stamp_ns if np.any(o.stamp_ns) else o.log_time_ns
-            return odom_mod.SpeedSeries(topic, f'{odom_mod.ODOMETRY_TYPE} twist.twist.linear.x', t,
-                                        o.linear[:, 0].copy())
-        if info.type == js_mod.JOINT_STATE_TYPE:
-            js = self.read_joint_state(topic)
-            if names.TRAVEL_JOINT not in js.names:
-                return None
-            t = js.stamp_ns if np.any(js.stamp_ns) else js.log_time_ns
-            return odom_mod.SpeedSeries(topic, f'{js_mod.JOINT_STATE_TYPE} {names.TRAVEL_JOINT} velocity',
-                                        t, js.column('velocity', names.TRAVEL_JOINT).copy())
-        raise BagError(f'topic {topic} is {info.type or "untyped"}: no speed in it '
-                       f'(nav_msgs/msg/Odometry or the vehicle state are)')
-
     def _topic(self, topic: str) -> TopicInfo:
         info = self.topics.get(topic)
         if info is None:
@@ -755,14 +518,6 @@ class BagReader:
 def _tagged(stream, i: int):
     for log_time, pub, topic, data in stream:
         yield log_time, i, pub, topic, data
-
-
-def _sorted(cat: dict) -> dict:
-    """The arrays of ``cat`` in ``log_time_ns`` order (stable), untouched when already sorted."""
-    order = np.argsort(cat['log_time_ns'], kind='stable')
-    if order.size and not np.all(order[1:] > order[:-1]):
-        cat = {k: v[order] for k, v in cat.items()}
-    return cat
 
 
 def open_bag(path: str | os.PathLike, **kwargs) -> BagReader:
