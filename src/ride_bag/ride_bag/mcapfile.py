@@ -22,7 +22,6 @@ MCAP records: opcode (uint8), length (uint64), content; little endian throughout
 
 from __future__ import annotations
 
-import dataclasses
 import os
 from pathlib import Path
 import struct
@@ -30,141 +29,15 @@ import zlib
 
 import numpy as np
 
-from .errors import CorruptBagError, NotABagError
-from .storage import MAX_DECOMPRESSED_BYTES, read_at
+from .errors import NotABagError
+from .mcap_records import (MAGIC, MAX_CHUNK_BYTES, MESSAGE_FIXED, MESSAGE_HEAD, OP_CHANNEL, OP_CHUNK, OP_CHUNK_INDEX,
+                           OP_DATA_END, OP_FOOTER, OP_HEADER, OP_MESSAGE, OP_MESSAGE_INDEX, OP_METADATA,
+                           OP_METADATA_INDEX, OP_SCHEMA, OP_STATISTICS, RECORD_HEAD, RECORD_NAMES, U16, U32, Channel,
+                           ChunkError, ChunkRef, Cursor, Schema, first_line_of, parse_channel, parse_chunk_index,
+                           parse_schema, parse_statistics, walk_records)
+from .storage import read_at
 
-MAGIC = b'\x89MCAP0\r\n'
-#: Largest decompressed chunk read, bytes (the recorder writes chunks of about 1 MB): a bigger
-#: claim is damage or a decompression bomb, refused before anything is decompressed.
-MAX_CHUNK_BYTES = MAX_DECOMPRESSED_BYTES
-
-OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE = 0x01, 0x02, 0x03, 0x04, 0x05
-OP_CHUNK, OP_MESSAGE_INDEX, OP_CHUNK_INDEX = 0x06, 0x07, 0x08
-OP_STATISTICS, OP_METADATA, OP_METADATA_INDEX, OP_DATA_END = 0x0B, 0x0C, 0x0D, 0x0F
-_NAMES = {1: 'Header', 2: 'Footer', 3: 'Schema', 4: 'Channel', 5: 'Message', 6: 'Chunk',
-          7: 'MessageIndex', 8: 'ChunkIndex', 9: 'Attachment', 10: 'AttachmentIndex',
-          11: 'Statistics', 12: 'Metadata', 13: 'MetadataIndex', 14: 'SummaryOffset', 15: 'DataEnd'}
-
-_REC = struct.Struct('<BQ')
-_U16, _U32, _U64 = struct.Struct('<H'), struct.Struct('<I'), struct.Struct('<Q')
-_MSG_FIXED = struct.Struct('<HIQQ')        # channel_id, sequence, log_time, publish_time
-_MSG_HEAD = 9 + _MSG_FIXED.size            # 31: offset of the data in a Message record
 _LOOSE_SEGMENT = 4 << 20                   # split runs of unchunked records at ~4 MiB
-
-
-class ChunkError(CorruptBagError):
-    """One chunk (or unchunked segment) cannot be decoded."""
-
-
-@dataclasses.dataclass
-class Schema:
-    id: int
-    name: str
-    encoding: str
-    data: bytes
-
-
-@dataclasses.dataclass
-class Channel:
-    id: int
-    schema_id: int
-    topic: str
-    message_encoding: str
-    metadata: dict
-
-
-@dataclasses.dataclass
-class ChunkRef:
-    """Where a chunk's records are (or a run of unchunked records, ``loose=True``)."""
-
-    offset: int                  # file offset of the Chunk record (or first loose record)
-    start_ns: int
-    end_ns: int
-    compression: str
-    records_offset: int          # file offset of the (compressed) records
-    records_size: int            # stored size of the records
-    uncompressed_size: int
-    uncompressed_crc: int
-    loose: bool = False
-    message_index: dict[int, tuple[int, int]] | None = None   # channel -> (offset, length)
-
-
-class _Cursor:
-    """Sequential parsing of one record's content."""
-
-    __slots__ = ('buf', 'pos', 'end')
-
-    def __init__(self, buf, pos: int = 0, end: int | None = None):
-        self.buf, self.pos, self.end = buf, pos, len(buf) if end is None else end
-
-    def _take(self, n: int) -> int:
-        p = self.pos
-        if p + n > self.end:
-            raise ValueError('record content ends early')
-        self.pos = p + n
-        return p
-
-    def u8(self):
-        return self.buf[self._take(1)]
-
-    def u16(self):
-        return _U16.unpack_from(self.buf, self._take(2))[0]
-
-    def u32(self):
-        return _U32.unpack_from(self.buf, self._take(4))[0]
-
-    def u64(self):
-        return _U64.unpack_from(self.buf, self._take(8))[0]
-
-    def raw(self, n: int) -> bytes:
-        p = self._take(n)
-        return bytes(self.buf[p:p + n])
-
-    def string(self) -> str:
-        return self.raw(self.u32()).decode('utf-8', errors='replace')
-
-    def bytes32(self) -> bytes:
-        return self.raw(self.u32())
-
-    def string_map(self) -> dict:
-        end = self.pos + self.u32()
-        out = {}
-        while self.pos < end:
-            k = self.string()
-            out[k] = self.string()
-        return out
-
-
-def _parse_schema(c: _Cursor) -> Schema:
-    return Schema(id=c.u16(), name=c.string(), encoding=c.string(), data=c.bytes32())
-
-
-def _parse_channel(c: _Cursor) -> Channel:
-    return Channel(id=c.u16(), schema_id=c.u16(), topic=c.string(), message_encoding=c.string(),
-                   metadata=c.string_map())
-
-
-def _first_line(e: BaseException) -> str:
-    text = str(e).strip()
-    return text.splitlines()[0] if text else type(e).__name__
-
-
-def walk_records(buf, start: int = 0, end: int | None = None):
-    """Yield ``(opcode, position, length)`` of the records in ``buf[start:end]``.
-
-    Raises ValueError if a record runs past the end.
-    """
-    end = len(buf) if end is None else end
-    pos = start
-    unpack = _REC.unpack_from
-    while pos < end:
-        if pos + 9 > end:
-            raise ValueError(f'record header cut at {pos}')
-        op, length = unpack(buf, pos)
-        if pos + 9 + length > end:
-            raise ValueError(f'{_NAMES.get(op, hex(op))} record at {pos} runs past the end')
-        yield op, pos, length
-        pos += 9 + length
 
 
 class McapFile:
@@ -219,11 +92,11 @@ class McapFile:
         head = self._read(0, min(self.size, 4096))
         if head[:8] != MAGIC:
             raise NotABagError(f'{self.path}: not an MCAP file (bad magic)')
-        op, length = _REC.unpack_from(head, 8)
+        op, length = RECORD_HEAD.unpack_from(head, 8)
         if op != OP_HEADER:
             raise NotABagError(f'{self.path}: MCAP file without a header record')
         try:
-            c = _Cursor(self._read(17, length))
+            c = Cursor(self._read(17, length))
             self.profile, self.library = c.string(), c.string()
         except ValueError:
             raise NotABagError(f'{self.path}: MCAP header record is cut short') from None
@@ -238,11 +111,11 @@ class McapFile:
         tail = self._read(self.size - 37, 37)
         if tail[29:] != MAGIC:
             return False
-        op, length = _REC.unpack_from(tail, 0)
+        op, length = RECORD_HEAD.unpack_from(tail, 0)
         if op != OP_FOOTER or length != 20:
             return False
         summary_start, summary_offset_start = struct.unpack_from('<QQ', tail, 9)
-        summary_crc = _U32.unpack_from(tail, 25)[0]
+        summary_crc = U32.unpack_from(tail, 25)[0]
         self.finished = True
         footer_pos = self.size - 37
         if summary_start == 0 or not self._data_start <= summary_start <= footer_pos:
@@ -256,19 +129,19 @@ class McapFile:
         schemas, channels, chunk_index, metadata_index, stats = {}, {}, [], [], None
         try:
             for op, pos, length in walk_records(summary):
-                c = _Cursor(summary, pos + 9, pos + 9 + length)
+                c = Cursor(summary, pos + 9, pos + 9 + length)
                 if op == OP_SCHEMA:
-                    s = _parse_schema(c)
+                    s = parse_schema(c)
                     schemas[s.id] = s
                 elif op == OP_CHANNEL:
-                    ch = _parse_channel(c)
+                    ch = parse_channel(c)
                     channels[ch.id] = ch
                 elif op == OP_CHUNK_INDEX:
-                    chunk_index.append(self._parse_chunk_index(c))
+                    chunk_index.append(parse_chunk_index(c))
                 elif op == OP_METADATA_INDEX:
                     metadata_index.append((c.u64(), c.u64(), c.string()))
                 elif op == OP_STATISTICS:
-                    stats = self._parse_statistics(c)
+                    stats = parse_statistics(c)
         except ValueError as e:
             self._problem(f'damaged summary ({e}); scanning the data section instead')
             return False
@@ -286,9 +159,9 @@ class McapFile:
                 continue     # every rosbag2 record (the last wins), the last of other names
             try:
                 rec = self._read(offset, length)
-                op, ln = _REC.unpack_from(rec, 0)
+                op, ln = RECORD_HEAD.unpack_from(rec, 0)
                 if op == OP_METADATA:
-                    c = _Cursor(rec, 9, 9 + ln)
+                    c = Cursor(rec, 9, 9 + ln)
                     self.metadata.append((c.string(), c.string_map()))
             except (ValueError, struct.error):
                 self._problem(f'unreadable metadata record at {offset}')
@@ -311,7 +184,7 @@ class McapFile:
                 p = off - start
                 if p + 15 > len(block) or block[p] != OP_MESSAGE_INDEX:
                     continue
-                n_bytes = _U32.unpack_from(block, p + 11)[0]
+                n_bytes = U32.unpack_from(block, p + 11)[0]
                 if p + 15 + n_bytes > len(block) or n_bytes < 16:
                     continue
                 times = np.frombuffer(block, dtype='<u8', count=n_bytes // 8, offset=p + 15)[0::2]
@@ -319,45 +192,6 @@ class McapFile:
         for cid, count in self.channel_counts.items():   # no message index: file bounds
             if count and cid not in self.channel_spans:
                 self.channel_spans[cid] = (self.start_ns, self.end_ns)
-
-    @staticmethod
-    def _parse_chunk_index(c: _Cursor) -> ChunkRef:
-        start, end, offset, length = c.u64(), c.u64(), c.u64(), c.u64()
-        mi_end = c.pos + c.u32()
-        offsets = {}
-        while c.pos < mi_end:
-            cid = c.u16()
-            offsets[cid] = c.u64()
-        mi_length = c.u64()
-        compression = c.string()
-        compressed, uncompressed = c.u64(), c.u64()
-        # the Chunk record: 9 + 8*3 + 4 + (4 + len(compression)) + 8 bytes before its records
-        records_offset = offset + 9 + 28 + 4 + len(compression.encode()) + 8
-        index = None
-        if offsets:
-            # MessageIndex records follow the chunk back to back; lengths from the offsets
-            ordered = sorted(offsets.items(), key=lambda kv: kv[1])
-            mi_stop = offset + length + mi_length
-            index = {}
-            for i, (cid, off) in enumerate(ordered):
-                stop = ordered[i + 1][1] if i + 1 < len(ordered) else mi_stop
-                index[cid] = (off, stop - off)
-        return ChunkRef(offset=offset, start_ns=start, end_ns=end, compression=compression,
-                        records_offset=records_offset, records_size=compressed,
-                        uncompressed_size=uncompressed, uncompressed_crc=0, message_index=index)
-
-    @staticmethod
-    def _parse_statistics(c: _Cursor) -> dict:
-        s = {'message_count': c.u64(), 'schema_count': c.u16(), 'channel_count': c.u32(),
-             'attachment_count': c.u32(), 'metadata_count': c.u32(), 'chunk_count': c.u32(),
-             'message_start_time': c.u64(), 'message_end_time': c.u64()}
-        end = c.pos + c.u32()
-        counts = {}
-        while c.pos < end:
-            cid = c.u16()
-            counts[cid] = c.u64()
-        s['channel_message_counts'] = counts
-        return s
 
     def _scan(self) -> None:
         """Read the data section record by record (unfinished or unindexed file)."""
@@ -368,16 +202,6 @@ class McapFile:
         last_chunk: ChunkRef | None = None       # chunk whose MessageIndex run may follow
         clean_end = False
         f = self._f
-
-        def close_loose():
-            nonlocal loose
-            if loose is not None:
-                self.chunks.append(ChunkRef(
-                    offset=loose[0], start_ns=loose[2], end_ns=loose[3], compression='',
-                    records_offset=loose[0], records_size=loose[1] - loose[0],
-                    uncompressed_size=loose[1] - loose[0], uncompressed_crc=0, loose=True))
-                loose = None
-
         while True:
             if pos == size:
                 self._problem('file ends without a footer (unfinished recording?)')
@@ -387,10 +211,10 @@ class McapFile:
                 self.cut = {'offset': pos, 'bytes': size - pos, 'record': 'record header'}
                 break
             f.seek(pos)
-            op, length = _REC.unpack(f.read(9))
+            op, length = RECORD_HEAD.unpack(f.read(9))
             end = pos + 9 + length
             if end > size:
-                what = _NAMES.get(op, f'opcode {op:#x}')
+                what = RECORD_NAMES.get(op, f'opcode {op:#x}')
                 self._problem(f'file ends inside a {what} record at byte {pos} '
                               f'(truncated; its content is lost)')
                 self.cut = {'offset': pos, 'bytes': size - pos, 'record': what}
@@ -399,40 +223,19 @@ class McapFile:
                 break
             if op == OP_MESSAGE_INDEX:
                 if last_chunk is not None:
-                    cid = _U16.unpack(self._read(pos + 9, 2))[0]
+                    cid = U16.unpack(self._read(pos + 9, 2))[0]
                     last_chunk.message_index[cid] = (pos, 9 + length)
                 pos = end
                 continue
             last_chunk = None
             if op == OP_CHUNK:
-                close_loose()
+                loose = self._close_loose(loose)
                 last_chunk = self._scan_chunk(pos, length)
             elif op in (OP_MESSAGE, OP_SCHEMA, OP_CHANNEL):
-                content = self._read(pos + 9, length)
-                try:
-                    if op == OP_SCHEMA:
-                        s = _parse_schema(_Cursor(content))
-                        self.schemas[s.id] = s
-                    elif op == OP_CHANNEL:
-                        ch = _parse_channel(_Cursor(content))
-                        self.channels[ch.id] = ch
-                    else:
-                        cid, _, log_time, _ = _MSG_FIXED.unpack_from(content, 0)
-                        self.channel_counts[cid] = self.channel_counts.get(cid, 0) + 1
-                        self._span(cid, log_time, log_time)
-                        self._seen(log_time, log_time, 1)
-                        if loose is None:
-                            loose = [pos, end, log_time, log_time]
-                        else:
-                            loose[1] = end
-                            loose[2], loose[3] = min(loose[2], log_time), max(loose[3], log_time)
-                        if loose[1] - loose[0] >= _LOOSE_SEGMENT:
-                            close_loose()
-                except (ValueError, struct.error):
-                    self._problem(f'damaged {_NAMES[op]} record at byte {pos} skipped')
+                loose = self._scan_small_record(op, pos, end, loose)
             elif op == OP_METADATA:
                 try:
-                    c = _Cursor(self._read(pos + 9, length))
+                    c = Cursor(self._read(pos + 9, length))
                     self.metadata.append((c.string(), c.string_map()))
                 except ValueError:
                     self._problem(f'damaged Metadata record at byte {pos} skipped')
@@ -442,13 +245,49 @@ class McapFile:
                     self._problem('footer missing or damaged (truncated file?); '
                                   'the data section was read in full')
                 break
-            if loose is not None and op not in (OP_MESSAGE, OP_SCHEMA, OP_CHANNEL):
-                close_loose()
+            if op not in (OP_MESSAGE, OP_SCHEMA, OP_CHANNEL):
+                loose = self._close_loose(loose)
             pos = end
-        close_loose()
+        self._close_loose(loose)
         if last_chunk is not None and not clean_end:
             # the file ends right after this chunk's MessageIndex run: it may be incomplete
             last_chunk.message_index = None
+
+    def _scan_small_record(self, op: int, pos: int, end: int, loose: list[int] | None) -> list[int] | None:
+        """A Schema, Channel or unchunked Message record met by the scan (``pos`` to ``end``);
+        returns the open run of unchunked messages, ``[start, end, t0, t1]`` (None: none)."""
+        content = self._read(pos + 9, end - pos - 9)
+        try:
+            if op == OP_SCHEMA:
+                s = parse_schema(Cursor(content))
+                self.schemas[s.id] = s
+            elif op == OP_CHANNEL:
+                ch = parse_channel(Cursor(content))
+                self.channels[ch.id] = ch
+            else:
+                cid, _, log_time, _ = MESSAGE_FIXED.unpack_from(content, 0)
+                self.channel_counts[cid] = self.channel_counts.get(cid, 0) + 1
+                self._span(cid, log_time, log_time)
+                self._seen(log_time, log_time, 1)
+                if loose is None:
+                    loose = [pos, end, log_time, log_time]
+                else:
+                    loose[1] = end
+                    loose[2], loose[3] = min(loose[2], log_time), max(loose[3], log_time)
+                if loose[1] - loose[0] >= _LOOSE_SEGMENT:
+                    loose = self._close_loose(loose)
+        except (ValueError, struct.error):
+            self._problem(f'damaged {RECORD_NAMES[op]} record at byte {pos} skipped')
+        return loose
+
+    def _close_loose(self, loose: list[int] | None) -> None:
+        """End a run of unchunked messages: it becomes a (loose) chunk of its own."""
+        if loose is not None:
+            self.chunks.append(ChunkRef(
+                offset=loose[0], start_ns=loose[2], end_ns=loose[3], compression='',
+                records_offset=loose[0], records_size=loose[1] - loose[0],
+                uncompressed_size=loose[1] - loose[0], uncompressed_crc=0, loose=True))
+        return None
 
     def _span(self, cid: int, t0: int, t1: int) -> None:
         sp = self.channel_spans.get(cid)
@@ -467,7 +306,7 @@ class McapFile:
     def _scan_chunk(self, pos: int, length: int) -> ChunkRef | None:
         head = self._read(pos + 9, min(length, 28 + 4 + 256 + 8))
         try:
-            c = _Cursor(head)
+            c = Cursor(head)
             start, end, usize, crc = c.u64(), c.u64(), c.u64(), c.u32()
             compression = c.string()
             rsize = c.u64()
@@ -488,7 +327,7 @@ class McapFile:
             buf = self.chunk_records(ref)
             for op, p, ln in walk_records(buf):
                 if op == OP_MESSAGE:
-                    cid, _, t, _ = _MSG_FIXED.unpack_from(buf, p + 9)
+                    cid, _, t, _ = MESSAGE_FIXED.unpack_from(buf, p + 9)
                     counts[cid] = counts.get(cid, 0) + 1
                     sp = spans.get(cid)
                     if sp is None:
@@ -503,13 +342,13 @@ class McapFile:
                     if t > t1:
                         t1 = t
                 elif op == OP_SCHEMA:
-                    s = _parse_schema(_Cursor(buf, p + 9, p + 9 + ln))
+                    s = parse_schema(Cursor(buf, p + 9, p + 9 + ln))
                     schemas[s.id] = s
                 elif op == OP_CHANNEL:
-                    ch = _parse_channel(_Cursor(buf, p + 9, p + 9 + ln))
+                    ch = parse_channel(Cursor(buf, p + 9, p + 9 + ln))
                     channels[ch.id] = ch
         except (ValueError, struct.error, ChunkError) as e:
-            self._problem(f'chunk at byte {pos} is corrupt ({_first_line(e)}); '
+            self._problem(f'chunk at byte {pos} is corrupt ({first_line_of(e)}); '
                           f'its messages are skipped')
             return None
         self.schemas.update(schemas)
@@ -537,7 +376,7 @@ class McapFile:
                 # the Chunk header carries the CRC (the chunk index does not)
                 head = ref.records_offset - (ref.offset + 9)
                 raw = self._read(ref.offset + 9, head + ref.records_size)
-                crc = _U32.unpack_from(raw, 24)[0]
+                crc = U32.unpack_from(raw, 24)[0]
                 data = raw[head:] if head else raw
         except (ValueError, struct.error) as e:
             raise ChunkError(f'{where}: {e}') from None
@@ -563,7 +402,7 @@ class McapFile:
             except ChunkError:
                 raise
             except Exception as e:   # zstd/lz4 raise their own error types
-                raise ChunkError(f'{where}: cannot decompress {comp} data ({_first_line(e)})'
+                raise ChunkError(f'{where}: cannot decompress {comp} data ({first_line_of(e)})'
                                  ) from None
         if not ref.loose and len(data) != ref.uncompressed_size:
             raise ChunkError(f'{where}: {len(data)} bytes of records, expected '
@@ -575,14 +414,14 @@ class McapFile:
     def iter_chunk_messages(self, ref: ChunkRef, buf: bytes, channel_ids=None):
         """Yield ``(log_time, publish_time, channel_id, data memoryview)`` in record order."""
         mv = memoryview(buf)
-        unpack = _MSG_FIXED.unpack_from
+        unpack = MESSAGE_FIXED.unpack_from
         try:
             for op, p, ln in walk_records(buf):
                 if op != OP_MESSAGE:
                     continue
                 cid, _, log_time, pub_time = unpack(buf, p + 9)
                 if channel_ids is None or cid in channel_ids:
-                    yield log_time, pub_time, cid, mv[p + _MSG_HEAD:p + 9 + ln]
+                    yield log_time, pub_time, cid, mv[p + MESSAGE_HEAD:p + 9 + ln]
         except (ValueError, struct.error) as e:
             raise ChunkError(f'{self.path.name}: chunk at byte {ref.offset}: {e}') from None
 
@@ -601,14 +440,14 @@ class McapFile:
                         continue
                     off, length = ref.message_index[cid]
                     rec = self._read(off, length)
-                    op, ln = _REC.unpack_from(rec, 0)
-                    n_bytes = _U32.unpack_from(rec, 11)[0]
-                    if op != OP_MESSAGE_INDEX or _U16.unpack_from(rec, 9)[0] != cid or \
+                    op, ln = RECORD_HEAD.unpack_from(rec, 0)
+                    n_bytes = U32.unpack_from(rec, 11)[0]
+                    if op != OP_MESSAGE_INDEX or U16.unpack_from(rec, 9)[0] != cid or \
                             15 + n_bytes > len(rec):
                         raise ValueError('bad message index')
                     pairs = np.frombuffer(rec, dtype='<u8', count=n_bytes // 8, offset=15)
                     pos = pairs[1::2].astype(np.int64)
-                    if pos.size and (pos.max() + _MSG_HEAD > len(buf) or pos.min() < 0):
+                    if pos.size and (pos.max() + MESSAGE_HEAD > len(buf) or pos.min() < 0):
                         raise ValueError('message index points outside the chunk')
                     if pos.size and not (np.all(arr[pos] == OP_MESSAGE) and np.all(
                             (arr[pos + 9].astype(np.uint16) | (arr[pos + 10].astype(np.uint16) << 8))
@@ -622,7 +461,7 @@ class McapFile:
         try:
             for op, p, ln in walk_records(buf):
                 if op == OP_MESSAGE:
-                    lst = lists.get(_U16.unpack_from(buf, p + 9)[0])
+                    lst = lists.get(U16.unpack_from(buf, p + 9)[0])
                     if lst is not None:
                         lst.append(p)
         except (ValueError, struct.error) as e:

@@ -25,9 +25,9 @@ import zlib
 
 import numpy as np
 
-from .mcapfile import (MAGIC, OP_CHANNEL, OP_CHUNK, OP_CHUNK_INDEX, OP_DATA_END, OP_FOOTER,
-                       OP_HEADER, OP_MESSAGE, OP_MESSAGE_INDEX, OP_METADATA, OP_METADATA_INDEX,
-                       OP_SCHEMA, OP_STATISTICS)
+from .mcap_records import (MAGIC, OP_CHANNEL, OP_CHUNK, OP_CHUNK_INDEX, OP_DATA_END, OP_FOOTER,
+                           OP_HEADER, OP_MESSAGE, OP_MESSAGE_INDEX, OP_METADATA, OP_METADATA_INDEX,
+                           OP_SCHEMA, OP_STATISTICS)
 
 OP_SUMMARY_OFFSET = 0x0E
 COMPRESSIONS = ('', 'zstd', 'lz4')
