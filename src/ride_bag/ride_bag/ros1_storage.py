@@ -25,7 +25,6 @@ record).
 from __future__ import annotations
 
 import bz2
-import dataclasses
 import os
 from pathlib import Path
 import struct
@@ -34,92 +33,15 @@ import numpy as np
 from ride_common.timestamps import join_nanoseconds
 
 from . import qos as qos_mod
-from .columns import field, rows
 from .errors import CorruptBagError, NotABagError, UnsupportedBagError
+from .ros1_records import (INDEX_ENTRY, MAX_HEADER, OP_BAG_HEADER, OP_CHUNK, OP_CHUNK_INFO, OP_CONNECTION,
+                           OP_INDEX_DATA, OP_MSG_DATA, RECORD_NAMES, U32, Chunk, ChunkError, Connection, int_field,
+                           message_records, op_of, parse_fields, points_at, text_field, time_field, walk_chunk)
 from .ros1_types import Ros1Types, ros2_name
 from .sniff import ROS1_MAGIC, not_a_bag, sniff_bytes
 from .storage import MAX_DECOMPRESSED_BYTES, FileTopic, RawBatch, Storage, first_line, merge_by_time, read_at
 
-OP_MSG_DATA, OP_BAG_HEADER, OP_INDEX_DATA, OP_CHUNK, OP_CHUNK_INFO, OP_CONNECTION = 2, 3, 4, 5, 6, 7
-_NAMES = {1: 'MSG_DEF', 2: 'MSG_DATA', 3: 'BAG_HEADER', 4: 'INDEX_DATA', 5: 'CHUNK',
-          6: 'CHUNK_INFO', 7: 'CONNECTION'}
-_U32 = struct.Struct('<I')
-_U64 = struct.Struct('<Q')
-#: A record header longer than this is damage (real ones are tens of bytes; connection
-#: definitions are in the data part).
-MAX_HEADER = 1 << 16
-_INDEX_ENTRY = np.dtype([('sec', '<u4'), ('nsec', '<u4'), ('offset', '<u4')])
 _RESYNC_BLOCK = 1 << 20
-
-
-class ChunkError(CorruptBagError):
-    """One chunk cannot be read."""
-
-
-def parse_fields(buf, start: int = 0, end: int | None = None) -> dict[str, bytes]:
-    """The ``name=value`` fields of a record header (ValueError when malformed)."""
-    end = len(buf) if end is None else end
-    out = {}
-    p = start
-    while p < end:
-        if p + 4 > end:
-            raise ValueError('header field length cut')
-        (n,) = _U32.unpack_from(buf, p)
-        p += 4
-        if n > end - p:
-            raise ValueError('header field runs past its header')
-        f = bytes(buf[p:p + n])
-        eq = f.find(b'=')
-        if eq < 0:
-            raise ValueError('header field without "="')
-        out[f[:eq].decode('ascii', errors='replace')] = f[eq + 1:]
-        p += n
-    return out
-
-
-def _int(fields: dict, name: str, size: int) -> int:
-    v = fields.get(name)
-    if v is None or len(v) != size:
-        raise ValueError(f'header field {name} missing or of the wrong size')
-    return int.from_bytes(v, 'little')
-
-
-def _time(fields: dict, name: str) -> int:
-    v = fields.get(name)
-    if v is None or len(v) != 8:
-        raise ValueError(f'header field {name} missing or of the wrong size')
-    return join_nanoseconds(*struct.unpack('<II', v))
-
-
-def _text(fields: dict, name: str) -> str:
-    return fields.get(name, b'').decode('utf-8', errors='replace')
-
-
-@dataclasses.dataclass
-class Connection:
-    id: int
-    topic: str
-    ros1_type: str
-    type: str                     # the ROS 2 name
-    md5sum: str
-    definition: str
-    callerid: str = ''
-    latching: bool = False
-
-
-@dataclasses.dataclass
-class Chunk:
-    pos: int                      # file offset of the CHUNK record
-    data_pos: int                 # file offset of its (compressed) records
-    data_len: int
-    compression: str
-    size: int                     # uncompressed size
-    start_ns: int = 0
-    end_ns: int = 0
-    #: connection -> (log times ns, offsets of its MSG_DATA records in the uncompressed chunk)
-    index: dict[int, tuple[np.ndarray, np.ndarray]] | None = None
-    #: connection -> message count from the CHUNK_INFO, where the chunk has no usable index
-    counts: dict[int, int] = dataclasses.field(default_factory=dict)
 
 
 class Ros1Storage(Storage):
@@ -151,18 +73,18 @@ class Ros1Storage(Storage):
 
     def _record(self, pos: int, read_data: bool = True):
         """``(op, fields, data_pos, data_len, data or None, next_pos)`` of the record at ``pos``."""
-        (hl,) = _U32.unpack(self._read(pos, 4))
+        (hl,) = U32.unpack(self._read(pos, 4))
         if hl > MAX_HEADER:
             raise ValueError(f'a record at byte {pos} claims a {hl:,}-byte header')
         head = self._read(pos + 4, hl + 4)
         fields = parse_fields(head, 0, hl)
-        (dl,) = _U32.unpack_from(head, hl)
+        (dl,) = U32.unpack_from(head, hl)
         data_pos = pos + 8 + hl
         if data_pos + dl > self.size:
-            raise EOFError(f'a {_NAMES.get(_op(fields), "record")} at byte {pos} runs past the end '
+            raise EOFError(f'a {RECORD_NAMES.get(op_of(fields), "record")} at byte {pos} runs past the end '
                            f'of the file')
         data = self._read(data_pos, dl) if read_data else None
-        return _op(fields), fields, data_pos, dl, data, data_pos + dl
+        return op_of(fields), fields, data_pos, dl, data, data_pos + dl
 
     # -- opening ----------------------------------------------------------------------------
     def _open(self) -> None:
@@ -173,9 +95,9 @@ class Ros1Storage(Storage):
             op, fields, _, _, _, nxt = self._record(len(ROS1_MAGIC), read_data=False)
             if op != OP_BAG_HEADER:
                 raise ValueError('the first record is not the bag header')
-            index_pos = _int(fields, 'index_pos', 8)
-            conn_count = _int(fields, 'conn_count', 4)
-            chunk_count = _int(fields, 'chunk_count', 4)
+            index_pos = int_field(fields, 'index_pos', 8)
+            conn_count = int_field(fields, 'conn_count', 4)
+            chunk_count = int_field(fields, 'chunk_count', 4)
         except (ValueError, EOFError, struct.error) as e:
             first = self._resync(len(ROS1_MAGIC))
             if first is None:
@@ -188,7 +110,7 @@ class Ros1Storage(Storage):
             self.indexed = False
             self._scan()
             return
-        self.encryptor = _text(fields, 'encryptor')
+        self.encryptor = text_field(fields, 'encryptor')
         if self.encryptor:
             raise UnsupportedBagError(f'{self.path}: an encrypted ROS 1 bag ({self.encryptor}): '
                                       f'decrypt it in ROS 1 first (rosbag decrypt)')
@@ -210,15 +132,15 @@ class Ros1Storage(Storage):
         self._scan()
 
     def _connection(self, fields: dict, data: bytes) -> Connection:
-        cid = _int(fields, 'conn', 4)
+        cid = int_field(fields, 'conn', 4)
         c = parse_fields(data)
-        ros1_type = _text(c, 'type')
+        ros1_type = text_field(c, 'type')
         if not ros1_type:
             raise ValueError(f'connection {cid} has no type')
-        return Connection(id=cid, topic=_text(fields, 'topic') or _text(c, 'topic'),
-                          ros1_type=ros1_type, type=ros2_name(ros1_type), md5sum=_text(c, 'md5sum'),
-                          definition=_text(c, 'message_definition'), callerid=_text(c, 'callerid'),
-                          latching=_text(c, 'latching').strip() == '1')
+        return Connection(id=cid, topic=text_field(fields, 'topic') or text_field(c, 'topic'),
+                          ros1_type=ros1_type, type=ros2_name(ros1_type), md5sum=text_field(c, 'md5sum'),
+                          definition=text_field(c, 'message_definition'), callerid=text_field(c, 'callerid'),
+                          latching=text_field(c, 'latching').strip() == '1')
 
     def _read_index(self, index_pos: int, conn_count: int, chunk_count: int) -> None:
         pos = index_pos
@@ -229,13 +151,13 @@ class Ros1Storage(Storage):
                 c = self._connection(fields, data)
                 self.connections[c.id] = c
             elif op == OP_CHUNK_INFO:
-                if _int(fields, 'ver', 4) != 1:
+                if int_field(fields, 'ver', 4) != 1:
                     raise ValueError('CHUNK_INFO version is not 1')
-                counts = np.frombuffer(data, dtype='<u4', count=2 * _int(fields, 'count', 4)).reshape(-1, 2)
-                infos.append((_int(fields, 'chunk_pos', 8), _time(fields, 'start_time'),
-                              _time(fields, 'end_time'), {int(c): int(n) for c, n in counts}))
+                counts = np.frombuffer(data, dtype='<u4', count=2 * int_field(fields, 'count', 4)).reshape(-1, 2)
+                infos.append((int_field(fields, 'chunk_pos', 8), time_field(fields, 'start_time'),
+                              time_field(fields, 'end_time'), {int(c): int(n) for c, n in counts}))
             else:
-                raise ValueError(f'a {_NAMES.get(op, f"op {op}")} record in the index at byte {pos}')
+                raise ValueError(f'a {RECORD_NAMES.get(op, f"op {op}")} record in the index at byte {pos}')
         if len(self.connections) != conn_count or len(infos) != chunk_count:
             raise ValueError(f'{len(self.connections)} connections and {len(infos)} chunks where the '
                              f'header says {conn_count} and {chunk_count}')
@@ -257,8 +179,8 @@ class Ros1Storage(Storage):
         if op != OP_CHUNK:
             raise ValueError(f'no chunk at byte {pos}')
         return Chunk(pos=pos, data_pos=data_pos, data_len=dl,
-                     compression=_text(fields, 'compression') or 'none',
-                     size=_int(fields, 'size', 4)), nxt
+                     compression=text_field(fields, 'compression') or 'none',
+                     size=int_field(fields, 'size', 4)), nxt
 
     def _index_after(self, pos: int, stop: int) -> dict | None:
         """The INDEX_DATA records right after a chunk (None if there are none or one is bad)."""
@@ -271,14 +193,14 @@ class Ros1Storage(Storage):
             if op != OP_INDEX_DATA:
                 break
             try:
-                if _int(fields, 'ver', 4) != 1:
+                if int_field(fields, 'ver', 4) != 1:
                     return None
-                cid, count = _int(fields, 'conn', 4), _int(fields, 'count', 4)
+                cid, count = int_field(fields, 'conn', 4), int_field(fields, 'count', 4)
             except ValueError:
                 return None
             if len(data) != 12 * count:
                 return None
-            entries = np.frombuffer(data, dtype=_INDEX_ENTRY)
+            entries = np.frombuffer(data, dtype=INDEX_ENTRY)
             times = join_nanoseconds(entries['sec'], entries['nsec'])
             if cid in out:
                 times = np.concatenate((out[cid][0], times))
@@ -310,8 +232,8 @@ class Ros1Storage(Storage):
             if op == OP_CHUNK:
                 try:
                     chunk = Chunk(pos=pos, data_pos=data_pos, data_len=dl,
-                                  compression=_text(fields, 'compression') or 'none',
-                                  size=_int(fields, 'size', 4))
+                                  compression=text_field(fields, 'compression') or 'none',
+                                  size=int_field(fields, 'size', 4))
                     self._index_chunk(chunk)
                     self.chunks.append(chunk)
                 except (ChunkError, ValueError) as e:
@@ -351,10 +273,10 @@ class Ros1Storage(Storage):
         """Connections, message times and offsets of a chunk from its records."""
         buf = self.chunk_bytes(chunk)
         per: dict[int, tuple[list, list]] = {}
-        for op, p, fields, dpos, dl in _walk(buf, self.path.name, chunk.pos):
+        for op, p, fields, dpos, dl in walk_chunk(buf, self.path.name, chunk.pos):
             if op == OP_MSG_DATA:
-                t, o = per.setdefault(_int(fields, 'conn', 4), ([], []))
-                t.append(_time(fields, 'time'))
+                t, o = per.setdefault(int_field(fields, 'conn', 4), ([], []))
+                t.append(time_field(fields, 'time'))
                 o.append(p)
             elif op == OP_CONNECTION:
                 c = self._connection(fields, bytes(buf[dpos:dpos + dl]))
@@ -471,14 +393,14 @@ class Ros1Storage(Storage):
         per: dict[int, np.ndarray] = {}
         if chunk.index is not None:
             per = {cid: chunk.index[cid][1] for cid in conns if cid in chunk.index}
-            if not all(_points_at(buf, arr, pos, cid) for cid, pos in per.items()):
+            if not all(points_at(buf, arr, pos, cid) for cid, pos in per.items()):
                 per = {}
                 chunk.index = None       # walk this chunk from now on
         if chunk.index is None:
             lists: dict[int, list[int]] = {}
-            for op, p, fields, _, _ in _walk(buf, self.path.name, chunk.pos):
+            for op, p, fields, _, _ in walk_chunk(buf, self.path.name, chunk.pos):
                 if op == OP_MSG_DATA:
-                    cid = _int(fields, 'conn', 4)
+                    cid = int_field(fields, 'conn', 4)
                     if cid in conns:
                         lists.setdefault(cid, []).append(p)
             per = {cid: np.asarray(v, np.int64) for cid, v in lists.items()}
@@ -537,7 +459,7 @@ class Ros1Storage(Storage):
             buf = self._chunk(chunk)
             if buf is not None:
                 try:
-                    for _ in _walk(buf, self.path.name, chunk.pos):
+                    for _ in walk_chunk(buf, self.path.name, chunk.pos):
                         pass
                 except ChunkError as e:
                     self.report(f'{e}; its messages are skipped')
@@ -560,130 +482,3 @@ class Ros1Storage(Storage):
         self._f.close()
 
 
-def _op(fields: dict) -> int:
-    v = fields.get('op', b'')
-    if len(v) != 1:
-        raise ValueError('record without an op field')
-    return v[0]
-
-
-def _walk(buf, name: str, chunk_pos: int):
-    """``(op, pos, fields, data_pos, data_len)`` of the records inside a chunk's bytes."""
-    pos, end = 0, len(buf)
-    try:
-        while pos < end:
-            if pos + 4 > end:
-                raise ValueError('a record header length cut')
-            (hl,) = _U32.unpack_from(buf, pos)
-            if hl > MAX_HEADER or pos + 8 + hl > end:
-                raise ValueError(f'a record at offset {pos} runs past the chunk')
-            fields = parse_fields(buf, pos + 4, pos + 4 + hl)
-            (dl,) = _U32.unpack_from(buf, pos + 4 + hl)
-            dpos = pos + 8 + hl
-            if dpos + dl > end:
-                raise ValueError(f'a record at offset {pos} runs past the chunk')
-            yield _op(fields), pos, fields, dpos, dl
-            pos = dpos + dl
-    except (ValueError, struct.error) as e:
-        raise ChunkError(f'{name}: the chunk at byte {chunk_pos}: {first_line(e)}') from None
-
-
-def _points_at(buf, arr: np.ndarray, pos: np.ndarray, cid: int) -> bool:
-    """True if every offset starts a plausible MSG_DATA record (header inside the chunk) and
-    the first, middle and last are MSG_DATA records of connection ``cid``."""
-    if not pos.size:
-        return True
-    if pos.min() < 0 or pos.max() + 8 > arr.size:
-        return False
-    hl = field(rows(arr, pos, 4), 0, '<u4').astype(np.int64)
-    if not np.all(pos + 8 + hl <= arr.size):
-        return False
-    for p in {int(pos[0]), int(pos[pos.size // 2]), int(pos[-1])}:
-        try:
-            fields = parse_fields(buf, p + 4, p + 4 + _U32.unpack_from(buf, p)[0])
-            if _op(fields) != OP_MSG_DATA or _int(fields, 'conn', 4) != cid:
-                return False
-        except (ValueError, struct.error):
-            return False
-    return True
-
-
-def message_records(topic: str, buf: bytes, arr: np.ndarray, pos: np.ndarray) -> RawBatch:
-    """The MSG_DATA records at ``pos`` as a :class:`RawBatch` (payloads in ROS 1 wire format).
-
-    Records normally share one header layout (the same fields in the same order: ``conn``,
-    ``op``, ``time`` for ros_comm, ``conn``, ``time``, ``op`` for rosbags), so the layout of the
-    first one is learnt and every record with the same header bytes outside the values is read
-    with numpy; the others are parsed one by one. Damaged records are left out.
-    """
-    pos = np.asarray(pos, dtype=np.int64)
-    n = pos.size
-    log = np.zeros(n, dtype=np.int64)
-    data_off = np.zeros(n, dtype=np.int64)
-    data_len = np.zeros(n, dtype=np.int64)
-    ok = np.zeros(n, dtype=bool)
-    todo = np.flatnonzero((pos >= 0) & (pos + 8 <= arr.size))
-    hl_all = np.zeros(n, dtype=np.int64)
-    if todo.size:
-        hl_all[todo] = field(rows(arr, pos[todo], 4), 0, '<u4').astype(np.int64)
-    while todo.size:
-        first = int(pos[todo[0]])
-        layout = _layout(buf, first)
-        if layout is None:
-            todo = todo[1:]
-            continue
-        hl, mask, time_at = layout
-        same = todo[(hl_all[todo] == hl) & (pos[todo] + 8 + hl <= arr.size)]
-        block = rows(arr, pos[same] + 4, hl + 4)
-        match = (block[:, :hl][:, mask] == block[0, :hl][mask]).all(axis=1)
-        idx = same[match]
-        block = block[match]
-        sec = field(block, time_at, '<u4').astype(np.int64)
-        nsec = field(block, time_at + 4, '<u4').astype(np.int64)
-        dl = field(block, hl, '<u4').astype(np.int64)
-        fits = pos[idx] + 8 + hl + dl <= arr.size
-        idx, sec, nsec, dl = idx[fits], sec[fits], nsec[fits], dl[fits]
-        log[idx] = join_nanoseconds(sec, nsec)
-        data_off[idx] = pos[idx] + 8 + hl
-        data_len[idx] = dl
-        ok[idx] = True
-        done = np.zeros(n, dtype=bool)
-        done[same[match]] = True
-        done[todo[0]] = True         # the first always matches itself, or is damaged
-        todo = todo[~done[todo]]
-    keep = np.flatnonzero(ok)
-    return RawBatch(topic, buf, pos[keep], data_off[keep], data_len[keep], log[keep], log[keep].copy())
-
-
-def _layout(buf, pos: int):
-    """``(header_len, mask of its structural bytes, offset of the time value)`` of the MSG_DATA
-    record at ``pos``, or None if it is not one."""
-    try:
-        (hl,) = _U32.unpack_from(buf, pos)
-        if hl > MAX_HEADER or pos + 8 + hl > len(buf):
-            return None
-        mask = np.zeros(hl, dtype=bool)
-        p = 0
-        time_at = None
-        op = None
-        while p < hl:
-            (n,) = _U32.unpack_from(buf, pos + 4 + p)
-            if n > hl - p - 4:
-                return None
-            f = bytes(buf[pos + 8 + p:pos + 8 + p + n])
-            eq = f.find(b'=')
-            if eq < 0:
-                return None
-            name = f[:eq]
-            mask[p:p + 4 + eq + 1] = True          # the length and "name="
-            if name == b'time' and n - eq - 1 == 8:
-                time_at = p + 4 + eq + 1
-            elif name == b'op' and n - eq - 1 == 1:
-                op = f[eq + 1]
-                mask[p + 4 + eq + 1] = True
-            p += 4 + n
-    except struct.error:
-        return None
-    if op != OP_MSG_DATA or time_at is None:
-        return None
-    return hl, mask, time_at
