@@ -8,7 +8,11 @@ numerical core.
 * every import of a package's modules is declared in its package.xml (exec_depend), so a real
   ROS 2 install resolves it with rosdep (pip-only modules are named here with the reason);
 * every module that is not a node (or the node runtime's ROS side, or the graph runner's session)
-  imports without loading rclpy.
+  imports without loading rclpy;
+* the bag format core (ride_bag but its ``*_node.py``) uses no ROS at all, not even lazily: no
+  rclpy, rosidl or message package, no suite package but ride_common (as ``mcap`` beside
+  ``mcap_ros2``); the numerical libraries take only ride_bag's public names (``from ride_bag
+  import BagReader``), and their nodes also its codecs (``ride_bag.cdr``).
 """
 
 from __future__ import annotations
@@ -29,8 +33,8 @@ LAYERS = {
     'ride_common': set(),                                               # the bottom: every package may use it
     'ridecomfort_ros': {'ride_common'},
     'ride_bag': {'ride_common', 'ridecomfort_ros'},
-    'road_profile': {'ride_common', 'ride_bag', 'ridecomfort_ros'},     # ride_bag: the CDR encoders
-    'halfcar_model': {'ride_common', 'road_profile', 'ride_bag', 'ridecomfort_ros'},   # ride_bag: the CDR encoders
+    'road_profile': {'ride_common', 'ride_bag', 'ridecomfort_ros'},     # ride_bag.cdr: the node's codecs
+    'halfcar_model': {'ride_common', 'road_profile', 'ride_bag', 'ridecomfort_ros'},   # ride_bag.cdr: the node's codecs
     'comfort_eval': {'ride_common', 'ride_bag', 'ridecomfort_ros'},
     'suspension_optimizer': {'ride_common', 'halfcar_model', 'road_profile', 'comfort_eval', 'ridecomfort_ros'},
     'ridecomfort': set(SUITE) - {'ridecomfort'},
@@ -110,3 +114,43 @@ def test_the_numerical_core_and_the_cli_do_not_load_rclpy():
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == '', f'importing {out.stdout.strip()} loads rclpy'
+
+
+def full_imports(path: Path) -> set[str]:
+    """Every module ``path`` imports, dotted, wherever the import is (functions included)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
+        if isinstance(node, ast.Import):
+            found |= {alias.name for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            found.add(node.module)
+    return found
+
+
+def is_ros(module: str) -> bool:
+    top = module.split('.')[0]
+    return (top in ('rclpy', 'launch', 'launch_ros', 'builtin_interfaces', 'rcl_interfaces', 'rosgraph_msgs',
+                    'ament_index_python')
+            or top.startswith('rosidl') or top.endswith(('_msgs', '_srvs', '_interfaces')))
+
+
+def test_the_bag_format_core_uses_no_ros():
+    def wrong(module: str) -> bool:
+        top = module.split('.')[0]
+        return is_ros(module) or (top in SUITE and top not in ('ride_bag', 'ride_common'))
+
+    offending = {name: sorted(m for m in full_imports(path) if wrong(m))
+                 for name, path in modules('ride_bag') if not name.endswith('_node')}
+    assert not {k: v for k, v in offending.items() if v}, 'ride_bag format modules import ROS'
+
+
+LIBRARIES = ('road_profile', 'halfcar_model', 'comfort_eval', 'suspension_optimizer')
+
+
+def test_libraries_take_only_ride_bags_public_names_and_codecs():
+    for package in LIBRARIES:
+        for name, path in modules(package):
+            allowed = ('ride_bag', 'ride_bag.cdr') if name.endswith('_node') else ('ride_bag',)
+            inner = sorted(m for m in full_imports(path) if m.split('.')[0] == 'ride_bag'
+                           and not any(m == a or (a != 'ride_bag' and m.startswith(a + '.')) for a in allowed))
+            assert not inner, f'{name} imports ride_bag internals {inner}'
