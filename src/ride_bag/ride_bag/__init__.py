@@ -9,8 +9,12 @@ Format code (no node logic, usable from CLIs and tests):
   :class:`ride_bag.storage.Storage`; :meth:`~ride_bag.reader.BagReader.read_imu`,
   :meth:`~ride_bag.reader.BagReader.read_joint_state` and
   :meth:`~ride_bag.reader.BagReader.read_odometry` are the vectorised paths;
-* :mod:`ride_bag.definitions`, :mod:`ride_bag.qos`, :mod:`ride_bag.metadata`,
-  :mod:`ride_bag.cdr` - schema texts and type hashes, QoS profiles, metadata.yaml, exact CDR.
+* :mod:`ride_bag.definitions`, :mod:`ride_bag.qos`, :mod:`ride_bag.metadata` - schema texts
+  and type hashes, offered QoS and rosbag2's rules, metadata.yaml;
+* :mod:`ride_bag.cdr` - the XCDR1 codecs of the suite's streams (numpy, no rclpy).
+
+No module here but the nodes imports ROS; the rclpy side (message classes, exact serialisation,
+QoS profiles) is ``ridecomfort_ros.messages`` and ``ridecomfort_ros.profiles``.
 
 Nodes (thin adapters): :mod:`ride_bag.bag_recorder_node` (``bag_recorder_node``) and
 :mod:`ride_bag.bag_player_node` (``bag_player_node``). ``docs/bag_format.md`` explains the format.

@@ -33,9 +33,9 @@ class SeriesReader:
     def read_imu(self, topic: str, *, covariances: bool = False) -> imu_mod.ImuSeries:
         """All messages of a sensor_msgs/msg/Imu topic as arrays, sorted by log time.
 
-        Vectorised over the CDR (or ROS 1) bytes, see :mod:`ride_bag.cdr.imu`; CDR messages that
-        do not fit the fixed layout are decoded with deserialize_message, so the result is
-        identical.
+        Vectorised over the CDR (little or big endian) or ROS 1 bytes, see
+        :mod:`ride_bag.cdr.imu`; messages that are no Imu are left out and counted in
+        ``decode_errors``.
         """
         self._typed(topic, imu_mod.IMU_TYPE)
         parts = []
