@@ -306,7 +306,9 @@ class ComfortEvalNode(Node):
     def _on_axles(self, data: bytes):
         msgs = [data] + [m for m, _ in take_queued(self.axles_sub)]
         self._apply_given_static_loads()
-        for group in js_codec.decode_messages(msgs):
+        groups = js_codec.decode_messages(msgs)
+        self.monitor.rejected += groups.failed       # not a JointState: left out, counted
+        for group in groups:
             rows, stamp, names, values = group[:4]
             n = len(rows)
             defl = np.full((n, 2), np.nan)
