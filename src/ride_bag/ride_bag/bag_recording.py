@@ -58,8 +58,9 @@ def default_output() -> str:
 
 def cdr_stamp_ns(data: bytes, offset: int = 4) -> int | None:
     """The time stamp (sec, nanosec) at ``offset`` of a CDR message in ns: 4 = just after the
-    encapsulation header (:func:`starts_with_stamp`), 8 = in the first element of a leading
-    sequence (:func:`first_element_stamped`: after its length, which must be > 0). None if the
+    encapsulation header (a type that starts with one, ``ridecomfort_ros.messages.starts_with_stamp``),
+    8 = in the first element of a leading sequence (``first_element_stamped``: after its length,
+    which must be > 0). None if the
     encoding is not plain CDR, the message is too short or the stamp is negative."""
     if len(data) < offset + 8 or data[0] != 0 or data[1] not in _STAMP:
         return None
