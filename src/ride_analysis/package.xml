@@ -13,8 +13,6 @@
   <exec_depend>comfort_eval</exec_depend>
   <exec_depend>suspension_optimizer</exec_depend>
   <exec_depend>ride_bag</exec_depend>
-  <!-- ridecomfort_ros: the graph's topic, joint and frame names (contract; no rclpy) -->
-  <exec_depend>ridecomfort_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -23,13 +23,13 @@ contact from the recorded deflection through the vehicle's stop law when it is g
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
-from ride_bag import BagReader, TopicNotFoundError
+from ride_bag import BagError, BagReader, TopicNotFoundError
 from ride_common.argument_error import ArgumentError
 from ride_common.constants import AXLES, GRAVITY
-from ridecomfort_ros import contract
+from ride_common import names
+from ride_common.names import suspension_joint, tire_joint
 
 from .events import axle_safety, event_statistics
 from .metrics import AXIS_WEIGHTINGS, SEATED_FACTORS
@@ -40,9 +40,9 @@ from .streaming import evaluate, evaluate_axes
 
 IMU_TYPE = 'sensor_msgs/msg/Imu'
 #: The suite's topics as a bag of the default graph (root namespace) holds them.
-DEFAULT_IMU_TOPIC = contract.qualified(contract.SEAT_IMU)
-AXLES_TOPIC = contract.qualified(contract.AXLES)
-STATIC_LOAD_TOPIC = contract.qualified(contract.STATIC_TIRE_LOAD)
+DEFAULT_IMU_TOPIC = names.qualified(names.SEAT_IMU)
+AXLES_TOPIC = names.qualified(names.AXLES)
+STATIC_LOAD_TOPIC = names.qualified(names.STATIC_TIRE_LOAD)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -202,7 +202,7 @@ def _absolute(stamps: dict, origin_ns: int) -> dict:
 def _add_axles(bag: BagReader, ride: BagRide, seat_log_ns: np.ndarray, options: SeatOptions):
     js = bag.read_joint_state(AXLES_TOPIC)
     ns, _, _ = stamps_of(js.stamp_ns, js.log_time_ns, options.timing, AXLES_TOPIC)
-    suspension, tire = contract.suspension_joint, contract.tire_joint
+    suspension, tire = suspension_joint, tire_joint
     columns = [js.column('position', suspension(a)) if suspension(a) in js.names else np.full(len(ns), np.nan)
                for a in AXLES]
     columns += [js.column('effort', tire(a)) if tire(a) in js.names else np.full(len(ns), np.nan) for a in AXLES]
@@ -223,15 +223,17 @@ def _add_axles(bag: BagReader, ride: BagRide, seat_log_ns: np.ndarray, options: 
     v = axle.values
     ride.deflection = {a: v[:, i] for i, a in enumerate(AXLES) if suspension(a) in js.names}
     static = {}
-    if STATIC_LOAD_TOPIC in bag.topics:
-        for message in bag.messages(STATIC_LOAD_TOPIC):
-            if message.msg is None:
-                continue
-            names, efforts = list(message.msg.name), list(message.msg.effort)
-            for a in AXLES:
-                k = names.index(tire(a)) if tire(a) in names else len(efforts)
-                if k < len(efforts) and math.isfinite(efforts[k]) and efforts[k] > 0:
-                    static[a] = float(efforts[k])      # else no usable load: RDL not evaluated
+    try:
+        loads = bag.read_joint_state(STATIC_LOAD_TOPIC) if STATIC_LOAD_TOPIC in bag.topics else None
+    except BagError:                          # not a JointState: no static loads
+        loads = None
+    if loads is not None:
+        for a in AXLES:
+            if tire(a) in loads.names:           # the latest usable load; else RDL not evaluated
+                effort = loads.column('effort', tire(a))
+                usable = effort[np.isfinite(effort) & (effort > 0)]
+                if usable.size:
+                    static[a] = float(usable[-1])
     ride.static_loads = static or None
     ride.tire_load = {a: v[:, 2 + i] for i, a in enumerate(AXLES) if tire(a) in js.names}
     ride.rdl = {a: rdl_from_load(v[:, 2 + i], static[a]) for i, a in enumerate(AXLES)

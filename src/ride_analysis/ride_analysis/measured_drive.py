@@ -13,16 +13,16 @@ from pathlib import Path
 import numpy as np
 
 from ride_common.timestamps import to_nanoseconds
-from ridecomfort_ros import contract
+from ride_common import names
 
 
 #: Measured channels: name -> (model output, Imu topic). The seat is required, the body optional.
 CHANNELS = {
-    'seat': ('seat_accel', contract.qualified(contract.SEAT_IMU)),
-    'front_body': ('front_body_accel', contract.qualified(contract.BODY_FRONT_IMU)),
-    'rear_body': ('rear_body_accel', contract.qualified(contract.BODY_REAR_IMU)),
+    'seat': ('seat_accel', names.qualified(names.SEAT_IMU)),
+    'front_body': ('front_body_accel', names.qualified(names.BODY_FRONT_IMU)),
+    'rear_body': ('rear_body_accel', names.qualified(names.BODY_REAR_IMU)),
 }
-STATE_TOPIC = contract.qualified(contract.STATE)
+STATE_TOPIC = names.qualified(names.STATE)
 #: A speed in the bag that varies more than this (relative standard deviation) is reported.
 SPEED_SPREAD_WARN = 0.02
 
@@ -77,9 +77,9 @@ def _speed_from_state(bag, origin_ns: int, span) -> tuple[float | None, float]:
     if STATE_TOPIC not in bag.topics or not bag.topics[STATE_TOPIC].message_count:
         return None, 0.0
     js = bag.read_joint_state(STATE_TOPIC)
-    if contract.TRAVEL_JOINT not in js.names:
+    if names.TRAVEL_JOINT not in js.names:
         return None, 0.0
-    v = js.column('velocity', contract.TRAVEL_JOINT)
+    v = js.column('velocity', names.TRAVEL_JOINT)
     t = (
         (js.stamp_ns if np.any(js.stamp_ns) else js.log_time_ns).astype(np.int64) - origin_ns
     ) * 1e-9
@@ -196,7 +196,7 @@ def _drive_speed(path: str, found, spread: float, speed_kmh, need_speed: bool, w
         from halfcar_model.ride import RideArgumentError
 
         raise RideArgumentError(
-            f'{path}: the speed cannot be found (no {contract.TRAVEL_JOINT} velocity on '
+            f'{path}: the speed cannot be found (no {names.TRAVEL_JOINT} velocity on '
             f'{STATE_TOPIC}): give it with speed_kmh (speeds_kmh for several bags)',
             ('speed_kmh', 'speeds_kmh'),
         )

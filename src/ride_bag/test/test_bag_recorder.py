@@ -20,8 +20,11 @@ import pytest
 import yaml
 
 from ride_bag import BagReader, qos
-from ride_bag.recorder_node import BagRecorder, cdr_stamp_ns, starts_with_stamp
-from ride_bag.topics import matches
+from ride_bag.bag_recorder_node import BagRecorderNode
+from ride_bag.bag_recording import cdr_stamp_ns
+from ridecomfort_ros.messages import starts_with_stamp
+from ride_common.names import matches
+from ridecomfort_ros import profiles
 
 from test_bag_format import (VENV_BIN, assert_same, process, ros_context, rosbags_store,
                              spin_until, stop)
@@ -69,7 +72,7 @@ def test_recorder_in_process_zero_loss(tmp_path):
         diag_pub = pub_node.create_publisher(DiagnosticArray, '/comfort/metrics',
                                              qos_profile_sensor_data)
         other_pub = pub_node.create_publisher(String, '/other/chatter', 10)
-        rec = BagRecorder(context=ctx, parameter_overrides=[
+        rec = BagRecorderNode(context=ctx, parameter_overrides=[
             Parameter('output', value=str(out)), Parameter('discovery_period', value=0.1),
             Parameter('flush_period', value=0.2),
             Parameter('custom_data', value=['vehicle_id=car7', 'site = proving ground'])])
@@ -196,7 +199,7 @@ def test_recorder_process_stopped_by_signal(tmp_path, sig):
     """SIGINT with the compiled take loop (when built), SIGTERM with rclpy's take (the
     fallback, RIDE_BAG_TAKE_LOOP=rclpy): every message, the bag closed."""
     from rosbags.rosbag2 import Reader
-    from ride_bag.recorder_node import TAKE_LOOP_ENV, Taker
+    from ride_bag.bag_recorder_node import TAKE_LOOP_ENV, Taker
     if sig == signal.SIGINT:
         out = tmp_path / 'sigint'
         ctx = _recorder(tmp_path, f'output:={out}')
@@ -248,7 +251,7 @@ def test_default_qos_offer_shape():
         try:
             node.create_publisher(String, '/probe', 10)
             infos = node.get_publishers_info_by_topic('/probe')
-            offer = qos.offer_from_profile(infos[0].qos_profile)
+            offer = profiles.offer_from_profile(infos[0].qos_profile)
             assert str(infos[0].topic_type_hash).startswith('RIHS01_')
         finally:
             node.destroy_node()
@@ -303,7 +306,7 @@ def test_recorder_progress_is_slowest_stream_stamp(tmp_path):
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    from ridecomfort_ros import contract
+    from ridecomfort_ros import profiles
     from sensor_msgs.msg import Imu, JointState
     from std_msgs.msg import Header, String
     topics = ['/vehicle/seat/imu', '/vehicle/axles', '/vehicle/static_tire_load',
@@ -312,15 +315,15 @@ def test_recorder_progress_is_slowest_stream_stamp(tmp_path):
         node = Node('test_publisher', context=ctx)
         reports = []
         node.create_subscription(Header, '/bag_recorder/progress', lambda m: reports.append(
-            m.stamp.sec * 10**9 + m.stamp.nanosec), contract.PROGRESS_QOS)
+            m.stamp.sec * 10**9 + m.stamp.nanosec), profiles.PROGRESS_QOS)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         load_pub = node.create_publisher(JointState, topics[2], latched)
         load_pub.publish(_stamped(JointState, 0, name=['front_tire'], effort=[4000.0]))
-        imu_pub = node.create_publisher(Imu, topics[0], contract.STREAM_QOS)
-        axles_pub = node.create_publisher(JointState, topics[1], contract.STREAM_QOS)
+        imu_pub = node.create_publisher(Imu, topics[0], profiles.STREAM_QOS)
+        axles_pub = node.create_publisher(JointState, topics[1], profiles.STREAM_QOS)
         text_pub = node.create_publisher(String, topics[3], 10)
-        rec = BagRecorder(context=ctx, parameter_overrides=[
+        rec = BagRecorderNode(context=ctx, parameter_overrides=[
             Parameter('output', value=str(tmp_path / 'progress')),
             Parameter('discovery_period', value=0.1), Parameter('topics', value=topics),
             Parameter('progress_stale_s', value=0.0)])
@@ -373,12 +376,12 @@ def test_recorder_sim_time_and_log_time(tmp_path, log_time):
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from ridecomfort_ros import contract
+    from ridecomfort_ros import profiles
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import Imu
     out = tmp_path / f'sim_{log_time}'
     with ros_context() as ctx:
-        rec = BagRecorder(context=ctx, parameter_overrides=[
+        rec = BagRecorderNode(context=ctx, parameter_overrides=[
             Parameter('output', value=str(out)), Parameter('use_sim_time', value=True),
             Parameter('log_time', value=log_time), Parameter('discovery_period', value=0.1),
             Parameter('topics', value=['/vehicle/seat/imu'])])
@@ -387,7 +390,7 @@ def test_recorder_sim_time_and_log_time(tmp_path, log_time):
         ex.add_node(node)
         ex.add_node(rec)
         try:
-            imu_pub = node.create_publisher(Imu, '/vehicle/seat/imu', contract.STREAM_QOS)
+            imu_pub = node.create_publisher(Imu, '/vehicle/seat/imu', profiles.STREAM_QOS)
             clock_pub = node.create_publisher(
                 Clock, '/clock', QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
             assert spin_until(ex, lambda: imu_pub.get_subscription_count() >= 1, 60.0)
@@ -435,7 +438,7 @@ def test_recorder_header_time_dates_tf_and_latched_messages_and_leaves_hidden_to
     from rclpy.parameter import Parameter
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from geometry_msgs.msg import TransformStamped
-    from ridecomfort_ros import contract
+    from ridecomfort_ros import profiles
     from sensor_msgs.msg import Imu
     from std_msgs.msg import String
     from tf2_msgs.msg import TFMessage
@@ -454,8 +457,8 @@ def test_recorder_header_time_dates_tf_and_latched_messages_and_leaves_hidden_to
         hidden_pub = node.create_publisher(String, '/vehicle/_action/status', latched)
         hidden_pub.publish(String(data='hidden'))
         tf_pub = node.create_publisher(TFMessage, '/tf', 100)
-        imu_pub = node.create_publisher(Imu, '/vehicle/seat/imu', contract.STREAM_QOS)
-        rec = BagRecorder(context=ctx, parameter_overrides=[
+        imu_pub = node.create_publisher(Imu, '/vehicle/seat/imu', profiles.STREAM_QOS)
+        rec = BagRecorderNode(context=ctx, parameter_overrides=[
             Parameter('output', value=str(out)), Parameter('log_time', value='header'),
             Parameter('discovery_period', value=0.1)])
         ex = SingleThreadedExecutor(context=ctx)
@@ -601,9 +604,9 @@ def test_recorder_counts_a_real_loss(tmp_path, case):
     from rclpy.parameter import Parameter
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from ridecomfort_ros import contract
+    from ridecomfort_ros import profiles
     from sensor_msgs.msg import Imu
-    from ride_bag.recorder_node import Taker
+    from ride_bag.bag_recorder_node import Taker
     if Taker is None:
         pytest.skip('the compiled take loop is not built: gaps are not counted')
     topic = '/vehicle/flood'
@@ -619,11 +622,11 @@ def test_recorder_counts_a_real_loss(tmp_path, case):
         node = Node('flood_publisher', context=ctx)
         node.create_subscription(
             DiagnosticArray, '/bag_recorder/statistics',
-            lambda m: statuses.update({s.name: s for s in m.status}), contract.STATUS_QOS)
+            lambda m: statuses.update({s.name: s for s in m.status}), profiles.STATUS_QOS)
         pub = node.create_publisher(Imu, topic, QoSProfile(
             depth=n, reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else
             ReliabilityPolicy.RELIABLE))
-        rec = BagRecorder(context=ctx, parameter_overrides=params)
+        rec = BagRecorderNode(context=ctx, parameter_overrides=params)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
         ex.add_node(rec)

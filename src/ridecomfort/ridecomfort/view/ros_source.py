@@ -23,9 +23,9 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from ride_bag import qos as qos_mod
-from ride_bag.reader import message_class
-from ride_bag.topics import matches
-from ridecomfort_ros.contract import RECORDED_PREFIXES, qualified
+from ride_common.names import RECORDED_PREFIXES, matches, qualified
+from ridecomfort_ros import profiles
+from ridecomfort_ros.messages import message_class
 from ridecomfort_ros.queued import take_queued
 from ridecomfort_ros.transport import configure_transport
 
@@ -34,7 +34,7 @@ from .server import (DEFAULT_BACKLOG, DEFAULT_HOST, DEFAULT_PORT, LATCHED_DEPTH,
 
 log = logging.getLogger('ridecomfort.view')
 
-#: Topics below these are served live besides the recorder's (``ride_bag.recorder_node``).
+#: Topics below these are served live besides the recorder's (``ride_bag.bag_recorder_node``).
 EXTRA_PREFIXES = ('/tf', '/tf_static', '/diagnostics')
 
 
@@ -134,9 +134,9 @@ class GraphViewServer(ViewServer):
                 self._warn_once(topic, f'cannot serve {topic}: type {type_name} is not '
                                        f'installed')
                 continue
-            offers = [qos_mod.offer_from_profile(p.qos_profile) for p in publishers
+            offers = [profiles.offer_from_profile(p.qos_profile) for p in publishers
                       if p.topic_type == type_name]
-            qos = qos_mod.adapt_request_to_offers(offers, self._depth)
+            qos = profiles.profile_from_offer(qos_mod.adapted_request(offers, self._depth))
             latched = topic in LATCHED_TOPICS or qos.durability.short_key == 'transient_local'
             with self._stream_lock:
                 if latched:
