@@ -20,8 +20,8 @@ import scipy.signal
 
 from comfort_eval import weighting
 from comfort_eval.metrics import aw_from_psd
-from comfort_eval.streaming import evaluate
-from comfort_eval.streaming import StreamingEvaluator
+from comfort_eval.evaluator import evaluate
+from comfort_eval.evaluator import StreamingEvaluator
 from timing import median_time  # noqa: E402
 
 REFERENCE = (Path(__file__).resolve().parents[1] / 'src' / 'comfort_eval' / 'test' / 'reference'

@@ -78,7 +78,8 @@ TARGET = 1.5
 ROLES = ('road', 'vehicle', 'comfort', 'optimizer', 'recorder', 'player')
 READY_TIMEOUT_S = 60.0
 #: The fixed sleeps of the start-up handshake (module, constant), reported where they exist.
-HANDSHAKE_SLEEPS = (('road_profile.road_node', 'DISCOVERY_SETTLE_S'), ('halfcar_model.vehicle_node', 'SETTLE_S'))
+HANDSHAKE_SLEEPS = (('road_profile.road_profile_node', 'DISCOVERY_SETTLE_S'),
+                    ('halfcar_model.halfcar_model_node', 'SETTLE_S'))
 #: The sleep on a node's own start-up path here (the vehicle's holds only with wait_for_subscribers).
 ROLE_SLEEPS = {'road': HANDSHAKE_SLEEPS[0]}
 #: The probe's streams: 200 Hz of ride, published at 5x real time in blocks.

@@ -3,7 +3,7 @@ node's road synthesised directly, simulated and evaluated in batch."""
 
 import numpy as np
 
-from comfort_eval.streaming import evaluate
+from comfort_eval.evaluator import evaluate
 from halfcar_model.simulate import simulate
 from road_profile.iso8608 import RoadSpectrum
 from road_profile.synthesis import RoadStream

@@ -21,15 +21,15 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
 
-from comfort_eval.comfort_node import ComfortEvalNode
-from halfcar_model.vehicle_node import HalfCarModelNode
+from comfort_eval.comfort_eval_node import ComfortEvalNode
+from halfcar_model.halfcar_model_node import HalfCarModelNode
 from ride_bag.encode import path_message
 from ride_bag.reader import BagReader
 from ride_bag.recorder_node import BagRecorder, cdr_stamp_ns
 from ridecomfort.graph.definition import handshake
 from ridecomfort_ros.queued import take_queued
 from ridecomfort_ros.testing import BIN, ros_graph
-from road_profile.road_node import RoadProfileNode
+from road_profile.road_profile_node import RoadProfileNode
 from std_srvs.srv import Trigger
 
 FS = 200.0

@@ -12,10 +12,10 @@ from rclpy.parameter import Parameter
 from ride_comfort_interfaces.msg import ComfortMetrics
 from tf2_msgs.msg import TFMessage
 
-from comfort_eval.comfort_node import ComfortEvalNode
+from comfort_eval.comfort_eval_node import ComfortEvalNode
 from halfcar_model.vehicle import load_vehicle
-from halfcar_model.vehicle_node import HalfCarModelNode
-from road_profile.road_node import RoadProfileNode
+from halfcar_model.halfcar_model_node import HalfCarModelNode
+from road_profile.road_profile_node import RoadProfileNode
 from road_profile.wheel_inputs import TransportDelay, delay_samples
 from ridecomfort.graph.definition import frame_prefix, handshake
 from ridecomfort_ros.testing import ros_graph

@@ -14,8 +14,8 @@ import pytest
 
 #: Loaded by none of the node modules nor by the light verbs.
 HEAVY = ('scipy', 'numba', 'llvmlite', 'matplotlib', 'dask', 'distributed', 'pandas', 'pyarrow', 'foxglove')
-NODE_MODULES = ('road_profile.road_node', 'halfcar_model.vehicle_node', 'comfort_eval.comfort_node',
-                'suspension_optimizer.optimizer_node', 'ride_bag.recorder_node', 'ride_bag.player_node')
+NODE_MODULES = ('road_profile.road_profile_node', 'halfcar_model.halfcar_model_node', 'comfort_eval.comfort_eval_node',
+                'suspension_optimizer.suspension_optimizer_node', 'ride_bag.recorder_node', 'ride_bag.player_node')
 #: The verbs the issue calls light, and what each may not load.
 LIGHT = {
     ('params', '--json'): HEAVY,
@@ -86,7 +86,7 @@ def test_the_comfort_monitor_evaluates_without_scipy_at_a_cached_rate(tmp_path):
         import rclpy
         from rclpy.parameter import Parameter
         from ride_bag.encode import imu_messages
-        from comfort_eval.comfort_node import ComfortEvalNode
+        from comfort_eval.comfort_eval_node import ComfortEvalNode
         rclpy.init()
         node = ComfortEvalNode(parameter_overrides=[Parameter('reliability', value='reliable')])
         constructed = sorted(m for m in sys.modules if m.split('.')[0] == 'scipy')

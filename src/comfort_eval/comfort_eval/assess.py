@@ -15,7 +15,7 @@ from ride_common.constants import AXLES
 
 from .metrics import SeatEvaluation
 from .safety import ALLOWABLE_TRAVEL, DeflectionSummary, RdlSummary, deflection_statistics, rdl_statistics
-from .streaming import evaluate
+from .evaluator import evaluate
 
 
 

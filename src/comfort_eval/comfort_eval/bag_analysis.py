@@ -35,7 +35,7 @@ from .metrics import AXIS_WEIGHTINGS, SEATED_FACTORS
 from .orientation import Vertical, find_vertical, level_by_orientation
 from .recording import RESTART_THRESHOLD_S, TIMINGS, Record, condition, matching_ride, ride_summaries
 from .safety import ALLOWABLE_TRAVEL, deflection_statistics, rdl_from_load, rdl_statistics
-from .streaming import evaluate, evaluate_axes
+from .evaluator import evaluate, evaluate_axes
 
 IMU_TYPE = 'sensor_msgs/msg/Imu'
 #: The suite's topics as a bag of the default graph (root namespace) holds them.

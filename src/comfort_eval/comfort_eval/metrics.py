@@ -10,7 +10,7 @@
 The basic method (a_w alone) may underestimate shocks when MTVV/a_w > 1.5 or
 VDV/(a_w T^(1/4)) > 1.75 (ISO 2631-1 6.3); it is normally sufficient for a crest factor <= 9 (6.2).
 
-The evaluation of a record (:func:`comfort_eval.streaming.evaluate`) is the streaming
+The evaluation of a record (:func:`comfort_eval.evaluator.evaluate`) is the streaming
 evaluator fed in one call, so batch and streaming results come from the same code; this module
 holds the quantities and the result types both use.
 """

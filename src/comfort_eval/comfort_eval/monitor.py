@@ -6,19 +6,19 @@ What comfort_eval_node does with its messages, so that the node only decodes and
   one beyond :data:`~comfort_eval.metrics.MAX_ABS_ACCELERATION` (an IMU glitch, a unit slip);
   a monitor on a real vehicle must not stop on one bad message;
 * the sample rate is the configured one, or estimated from the stamps: the rate of the grid
-  they sit on over the first window (:class:`~comfort_eval.stamps.RateEstimator`, the estimate
+  they sit on over the first window (:class:`~comfort_eval.timebase.RateEstimator`, the estimate
   of a bag's), samples held until then; a lasting change of rate starts a new evaluation at
   the new rate (counted);
 * duplicated and out-of-order samples are dropped, gaps (runs of missing grid slots, the same
-  policy as a bag's: :mod:`comfort_eval.stamps`) counted and read across, stamps going back
+  policy as a bag's: :mod:`comfort_eval.timebase`) counted and read across, stamps going back
   further than the restart threshold start a new evaluation
-  (:class:`~comfort_eval.stamps.StampFilter`);
+  (:class:`~comfort_eval.timebase.StampFilter`);
 * the specific force is rotated into seat axes (``vertical``: by default from the record's
   gravity, the mean of the samples held before the evaluation starts, so that a y-up or
   tilted IMU gives the vertical; or a sensor axis, a mounting rotation, the IMU's own
   orientation: :mod:`comfort_eval.orientation`), gravity removed per axis;
 * one axis (the old single-axis evaluation and its keys) or several together with the ISO
-  2631-1 weightings and multiplying factors (:class:`~comfort_eval.streaming.StreamingAxesEvaluator`);
+  2631-1 weightings and multiplying factors (:class:`~comfort_eval.evaluator.StreamingAxesEvaluator`);
 * per axle: RDL from the total tyre load and the static load, suspension deflection, and the
   events a nonlinear vehicle shows (wheel off the ground: :mod:`comfort_eval.events`).
 
@@ -38,8 +38,8 @@ from .events import AxleEventStatistics
 from .metrics import AXIS_WEIGHTINGS, MAX_ABS_ACCELERATION, SEATED_FACTORS
 from .orientation import UNITS, VERTICAL_CHOICES, find_vertical, level_by_orientation
 from .safety import ALLOWABLE_TRAVEL, DeflectionStatistics, RdlStatistics, rdl_from_load
-from .stamps import GAP_FACTOR, RateEstimator, StampFilter, fit_grid
-from .streaming import StreamingAxesEvaluator, StreamingEvaluator
+from .timebase import GAP_FACTOR, RateEstimator, StampFilter, fit_grid
+from .evaluator import StreamingAxesEvaluator, StreamingEvaluator
 
 AXES = 'xyz'
 

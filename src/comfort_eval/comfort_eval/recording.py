@@ -2,7 +2,7 @@
 
 The one policy for every record read from a file (a bag's Imu topic, an acceleration CSV, the
 drives of ``validate`` and ``identify``); the live node applies the same rate and gap policy
-(:mod:`comfort_eval.stamps`) to a stream.
+(:mod:`comfort_eval.timebase`) to a stream.
 
 * **Rides.** Stamps that jump back by more than ``restart_threshold_s``, or that go back and
   stay back over time the ride already covered (a road or a vehicle restarted, a bag that
@@ -12,7 +12,7 @@ drives of ``validate`` and ``identify``); the live node applies the same rate an
 * **Order.** Within a ride, samples are taken in stamp order: a sample that arrived late is
   put in its place, unless another sample already holds its slot (then it is dropped);
   samples with a stamp already seen are dropped. Both are counted.
-* **Rate and gaps** (:func:`comfort_eval.stamps.fit_grid`): the rate of the stamps' uniform
+* **Rate and gaps** (:func:`comfort_eval.timebase.fit_grid`): the rate of the stamps' uniform
   grid over the whole ride; gaps are runs of missing slots, read across (nothing is filled
   in); ``duration_s + gap_time_s`` is the span of the stamps plus one period.
 * **Resampling.** Stamps within 1 % of a period of their grid are taken as they are. Stamps
@@ -30,7 +30,7 @@ import dataclasses
 
 import numpy as np
 
-from .stamps import GAP_FACTOR, WANDER_LAG, Grid, fit_grid
+from .timebase import GAP_FACTOR, WANDER_LAG, Grid, fit_grid
 
 #: Time bases of a recorded topic: header stamps (log times when there are none), or either.
 TIMINGS = ('auto', 'header', 'log')

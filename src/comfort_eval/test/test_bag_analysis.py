@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from comfort_eval.streaming import evaluate
+from comfort_eval.evaluator import evaluate
 from comfort_eval.safety import deflection_statistics, rdl_statistics
 from halfcar_model.simulate import simulate
 from halfcar_model.vehicle import load_vehicle

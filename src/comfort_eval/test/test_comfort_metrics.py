@@ -11,7 +11,7 @@ import pytest
 
 from comfort_eval import metrics
 from comfort_eval.metrics import aw_from_psd, running_rms
-from comfort_eval.streaming import evaluate, evaluate_axes
+from comfort_eval.evaluator import evaluate, evaluate_axes
 
 REFERENCE = Path(__file__).resolve().parent / 'reference'
 G = 9.80665

@@ -18,8 +18,8 @@ from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
 from comfort_eval.comfort import COMFORT_BANDS
-from comfort_eval.comfort_node import ComfortEvalNode, comfort_code
-from comfort_eval.streaming import evaluate, evaluate_axes
+from comfort_eval.comfort_eval_node import ComfortEvalNode, comfort_code
+from comfort_eval.evaluator import evaluate, evaluate_axes
 from comfort_eval.orientation import rotation_from_rpy
 from comfort_eval.safety import deflection_statistics, rdl_statistics
 from ridecomfort_ros.stamps import set_stamp as stamp

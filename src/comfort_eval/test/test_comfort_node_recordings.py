@@ -13,8 +13,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
 from std_srvs.srv import Trigger
 
-from comfort_eval.comfort_node import ComfortEvalNode
-from comfort_eval.streaming import evaluate
+from comfort_eval.comfort_eval_node import ComfortEvalNode
+from comfort_eval.evaluator import evaluate
 from comfort_eval.orientation import rotation_from_rpy
 from ridecomfort_ros.stamps import set_stamp
 from ridecomfort_ros.testing import ros_graph

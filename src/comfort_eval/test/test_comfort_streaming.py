@@ -8,8 +8,8 @@ import pytest
 
 from comfort_eval import metrics
 from comfort_eval.metrics import running_rms
-from comfort_eval.streaming import evaluate, evaluate_axes
-from comfort_eval.streaming import StreamingAxesEvaluator, StreamingEvaluator
+from comfort_eval.evaluator import evaluate, evaluate_axes
+from comfort_eval.evaluator import StreamingAxesEvaluator, StreamingEvaluator
 from comfort_eval.weighting import WeightingFilter
 
 G = 9.80665

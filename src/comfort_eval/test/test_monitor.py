@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from comfort_eval.streaming import evaluate, evaluate_axes
+from comfort_eval.evaluator import evaluate, evaluate_axes
 from comfort_eval.monitor import MonitorSettings, SeatMonitor
 from comfort_eval.orientation import rotation_from_rpy, tilt_rotations, valid_orientations
-from comfort_eval.stamps import RateEstimator, estimate_rate, rate_from_steps
+from comfort_eval.timebase import RateEstimator, estimate_rate, rate_from_steps
 
 G = 9.80665
 

@@ -7,7 +7,7 @@ from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
 from comfort_eval.bag_analysis import analyze_bag
-from comfort_eval.comfort_node import ComfortEvalNode
+from comfort_eval.comfort_eval_node import ComfortEvalNode
 from ride_bag.player_node import BagPlayer
 from ridecomfort_ros.testing import ros_graph
 from test_bag_analysis import ride, rosbags_bag

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from comfort_eval.streaming import evaluate, evaluate_axes
+from comfort_eval.evaluator import evaluate, evaluate_axes
 from comfort_eval.orientation import rotation_from_rpy
 
 RIDECOMFORT = str(Path(sys.executable).with_name('ridecomfort'))

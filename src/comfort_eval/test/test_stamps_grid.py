@@ -1,4 +1,4 @@
-"""The one rate estimate and gap policy (comfort_eval.stamps, comfort_eval.recording) against
+"""The one rate estimate and gap policy (comfort_eval.timebase, comfort_eval.recording) against
 stamps generated with a known grid: the rate, the missing slots, the jitter and whether the
 stamps are a grid at all; rides and order; streaming equal to batch."""
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from comfort_eval.recording import condition, split_rides
-from comfort_eval.stamps import SlotCounter, StampFilter, estimate_rate, fit_grid
+from comfort_eval.timebase import SlotCounter, StampFilter, estimate_rate, fit_grid
 
 FS = 183.0
 

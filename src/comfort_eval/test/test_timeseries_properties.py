@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, assume, given, settings, strategies as st
 import numpy as np
 import pytest
 
-from comfort_eval import metrics, streaming, timeseries
+from comfort_eval import evaluator, metrics, timeseries
 from comfort_eval.timeseries import read_csv
 
 FAST = settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -76,7 +76,7 @@ def test_evaluation_of_any_record_is_finite_or_refused(tmp_path_factory, dt, t0,
                                                                      for x, v in zip(t, a)))
     try:
         record = read_csv(path)
-        result = streaming.evaluate(record.columns['accel_m_s2'], record.fs, weighting).as_dict()
+        result = evaluator.evaluate(record.columns['accel_m_s2'], record.fs, weighting).as_dict()
     except ValueError as exc:
         assert '\n' not in str(exc)
         if 'too high' in str(exc) or 'too low' in str(exc):
@@ -100,6 +100,6 @@ def test_values_near_the_largest_double_are_refused(tmp_path):
     path.write_text('time_s,accel_m_s2\n' + ''.join(f'{k / 1000!r},{(-1) ** k * 1.7e308!r}\n' for k in range(3000)))
     record = read_csv(path)
     with pytest.raises(ValueError, match='beyond'):
-        streaming.evaluate(record.columns['accel_m_s2'], record.fs)
+        evaluator.evaluate(record.columns['accel_m_s2'], record.fs)
     with pytest.raises(ValueError, match='beyond'):
-        streaming.evaluate_axes({'z': record.columns['accel_m_s2']}, record.fs)
+        evaluator.evaluate_axes({'z': record.columns['accel_m_s2']}, record.fs)

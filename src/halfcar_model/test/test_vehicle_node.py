@@ -13,7 +13,7 @@ from tf2_msgs.msg import TFMessage
 
 from halfcar_model.simulate import simulate
 from halfcar_model.vehicle import load_vehicle
-from halfcar_model.vehicle_node import HalfCarModelNode
+from halfcar_model.halfcar_model_node import HalfCarModelNode
 from ride_common.constants import GRAVITY
 from ridecomfort_ros.stamps import seconds, set_stamp as stamp
 from ridecomfort_ros.testing import ros_graph

@@ -554,7 +554,7 @@ def sandwich_covariance(J, blocks, s2: float) -> np.ndarray:
 
 
 def _aw(x, fs) -> float:
-    from comfort_eval.streaming import evaluate
+    from comfort_eval.evaluator import evaluate
 
     return float(evaluate(x, fs, 'Wk').aw)
 

@@ -407,7 +407,7 @@ def deviating_bands(ratio_db, low, high, tolerance_db: float) -> dict:
 
 
 def _metrics(x, fs) -> dict:
-    from comfort_eval.streaming import evaluate
+    from comfort_eval.evaluator import evaluate
 
     return {'aw': float(evaluate(x, fs, 'Wk').aw), 'rms': float(np.std(x))}
 

@@ -1,6 +1,6 @@
 """Whom the road paces on: the consumers of a ride, as they come and go.
 
-Fast mode keeps the road at most a lead ahead of the slowest consumer (road_profile.road_node).
+Fast mode keeps the road at most a lead ahead of the slowest consumer (road_profile.road_profile_node).
 Which consumers count is decided here, from the messages on their ``~/progress`` (std_msgs/Header:
 ``header.stamp`` = ride time processed, ``header.frame_id`` = the reporter's identity and state,
 :func:`ridecomfort_ros.contract.parse_progress_frame`):

@@ -12,7 +12,7 @@ from std_srvs.srv import Trigger
 from road_profile.fit import fit_profile
 from road_profile.iso8608 import ROAD_CLASSES
 from road_profile.measured import load_measured_road
-from road_profile.road_node import RoadProfileNode
+from road_profile.road_profile_node import RoadProfileNode
 from ridecomfort_ros.testing import ros_graph
 
 

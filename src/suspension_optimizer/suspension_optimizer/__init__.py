@@ -1,4 +1,4 @@
 """Suspension optimisation of the half-car: vectorised sweep, refinement, quarter-car route.
 
-Pure numerical code; the ROS 2 service node is :mod:`suspension_optimizer.optimizer_node`.
+Pure numerical code; the ROS 2 service node is :mod:`suspension_optimizer.suspension_optimizer_node`.
 """

@@ -14,7 +14,7 @@ import dataclasses
 
 import numpy as np
 
-from comfort_eval.streaming import evaluate
+from comfort_eval.evaluator import evaluate
 from halfcar_model.ride import drive
 from ride_common.units import from_kmh
 from road_profile.measured import load_measured_road

@@ -17,10 +17,10 @@ from ride_comfort_interfaces.action import Optimize
 from std_srvs.srv import Trigger
 
 from halfcar_model.vehicle import load_vehicle
-from halfcar_model.vehicle_node import HalfCarModelNode
+from halfcar_model.halfcar_model_node import HalfCarModelNode
 from ridecomfort_ros.testing import ros_graph
 from suspension_optimizer.optimize import optimize
-from suspension_optimizer.optimizer_node import SuspensionOptimizerNode
+from suspension_optimizer.suspension_optimizer_node import SuspensionOptimizerNode
 from suspension_optimizer.problem import problem_from_settings
 
 

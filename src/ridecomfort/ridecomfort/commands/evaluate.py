@@ -67,7 +67,7 @@ def columns_option(text: str) -> list[str]:
 
 
 def cmd_evaluate(args) -> dict:
-    from comfort_eval import metrics, streaming
+    from comfort_eval import evaluator as streaming, metrics
     from comfort_eval.orientation import find_vertical
     from comfort_eval.recording import ride_summaries
     from comfort_eval.timeseries import axis_columns, header_columns, read_csv

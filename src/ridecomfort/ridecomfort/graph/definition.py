@@ -36,14 +36,14 @@ VEHICLE_FILE = 'emorv.yaml'
 #: role -> node
 NODES = {
     'road': NodeSpec('road_profile', 'road_profile_node', 'road_profile', ('road_profile.yaml',),
-                     'road_profile.road_node:RoadProfileNode'),
+                     'road_profile.road_profile_node:RoadProfileNode'),
     'vehicle': NodeSpec('halfcar_model', 'halfcar_model_node', 'halfcar_model', (VEHICLE_FILE, 'halfcar_model.yaml'),
-                        'halfcar_model.vehicle_node:HalfCarModelNode'),
+                        'halfcar_model.halfcar_model_node:HalfCarModelNode'),
     'comfort': NodeSpec('comfort_eval', 'comfort_eval_node', 'comfort_eval', ('comfort_eval.yaml',),
-                        'comfort_eval.comfort_node:ComfortEvalNode'),
+                        'comfort_eval.comfort_eval_node:ComfortEvalNode'),
     'optimizer': NodeSpec('suspension_optimizer', 'suspension_optimizer_node', 'suspension_optimizer',
                           (VEHICLE_FILE, 'suspension_optimizer.yaml'),
-                          'suspension_optimizer.optimizer_node:SuspensionOptimizerNode'),
+                          'suspension_optimizer.suspension_optimizer_node:SuspensionOptimizerNode'),
     'recorder': NodeSpec('ride_bag', 'bag_recorder_node', 'bag_recorder', ('bag_recorder.yaml',),
                          'ride_bag.recorder_node:BagRecorder'),
 }

@@ -46,7 +46,11 @@ from ridecomfort_ros.runtime import run
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from halfcar_model.vehicle_node import check_vehicle_update, declare_vehicle_parameters, vehicle_from_parameters
+from halfcar_model.halfcar_model_node import (
+    check_vehicle_update,
+    declare_vehicle_parameters,
+    vehicle_from_parameters,
+)
 from halfcar_model.vehicle import PREFIX, SUSPENSION_NAMES
 from ride_common.jsonable import dumps
 
