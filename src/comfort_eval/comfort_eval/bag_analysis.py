@@ -114,7 +114,7 @@ def stamps_of(stamp_ns, log_time_ns, timing: str = 'auto', what: str = 'the topi
     stamps unless there are none, or they do not advance (fewer than half distinct), or
     ``timing`` says otherwise."""
     stamp_ns, log_time_ns = np.asarray(stamp_ns).astype(np.int64), np.asarray(log_time_ns).astype(np.int64)
-    notes = []
+    notes: list[str] = []
     if timing == 'log':
         return log_time_ns, 'log_time', notes
     if not np.any(stamp_ns):
@@ -159,7 +159,11 @@ def seat_record(bag: BagReader, topic: str, options: SeatOptions = SeatOptions()
             notes.append(f'{what}: {invalid} of {len(acc)} messages carry no valid orientation: left unlevelled')
     vertical = find_vertical(acc[good], options.vertical, options.mounting_rpy,
                              None if levelled is None else levelled[good], options.units, what)
-    seat = levelled if orientation else acc @ vertical.rotation.T
+    if levelled is not None:                      # orientation: levelled sample by sample
+        seat = levelled
+    else:
+        assert vertical.rotation is not None, 'every method but orientation gives a rotation'
+        seat = acc @ vertical.rotation.T
     origin = _origin(ns[good])
     t = (ns[good] - origin) * 1e-9
     record = condition(t, seat[good], what=what, restart_threshold_s=options.restart_threshold_s,
@@ -239,9 +243,10 @@ def ride_safety(ride: BagRide, stop_force=None) -> dict | None:
     axles = tuple(ride.tire_load)
     signals = {f'{axle}_tire_force': load for axle, load in ride.tire_load.items()}
     signals.update({f'{axle}_rdl': r for axle, r in (ride.rdl or {}).items() if axle in axles})
-    stops = stop_force is not None and all(axle in (ride.deflection or {}) for axle in axles)
+    deflections = ride.deflection or {}
+    stops = stop_force is not None and all(axle in deflections for axle in axles)
     if stops:
-        signals.update({f'{axle}_stop_force': stop_force(axle, ride.deflection[axle])
+        signals.update({f'{axle}_stop_force': stop_force(axle, deflections[axle])
                         for axle in axles})
     stats = event_statistics(signals, ride.axles_fs or ride.fs, axles=axles)
     how = 'the vehicle file\'s stops on the recorded deflection' if stops else None
@@ -362,11 +367,12 @@ def analyze_bag(path, imu_topic: str | None = None, axis: str = 'z', weighting: 
     with BagReader(path) as bag:
         ride = read_ride(bag, imu_topic, axis, options)
         info = bag.info()
-    record = ride.record
-    seat = seat_results(ride.seat, ride.fs, axis, weighting)
+    record, vertical, seat_axes = ride.record, ride.vertical, ride.seat
+    assert record is not None and vertical is not None and seat_axes is not None, 'read_ride sets them'
+    seat = seat_results(seat_axes, ride.fs, axis, weighting)
     notes = list(ride.warnings)
-    if axis != 'z' and ride.vertical.method == 'auto' and ride.vertical.axis[-1] == axis:
-        notes.append(f'--axis {axis} is the seat\'s {axis} (horizontal); the sensor\'s {ride.vertical.axis} carries '
+    if axis != 'z' and vertical.method == 'auto' and vertical.axis[-1] == axis:
+        notes.append(f'--axis {axis} is the seat\'s {axis} (horizontal); the sensor\'s {vertical.axis} carries '
                      'gravity and is the seat\'s z here: the vertical is --axis z (the default)')
     deflection = rdl = static = None
     if ride.deflection:
@@ -384,7 +390,7 @@ def analyze_bag(path, imu_topic: str | None = None, axis: str = 'z', weighting: 
                  'span_s': t['duration_s'], 'first_ns': t['first_ns'], 'last_ns': t['last_ns']}
                 for t in info['topics']],
         imu_topic=ride.imu_topic, axis=axis, timing=ride.timing, units=options.units, seat=seat,
-        vertical=ride.vertical.as_dict(), stamps=ride.counts,
+        vertical=vertical.as_dict(), stamps=ride.counts,
         rides=ride_summaries(record, lambda r: seat_results(r.values, r.fs, axis, weighting), seat,
                              ride.origin_ns * 1e-9),
         deflection=deflection, rdl=rdl, static_tire_load_n=static,

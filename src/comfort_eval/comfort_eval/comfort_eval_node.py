@@ -336,7 +336,7 @@ class ComfortEvalNode(Node):
 
     def _publish(self):
         ev = self.monitor.evaluation
-        if ev is None or ev.values is None:
+        if ev is None or ev.values is None or ev.last_t is None:
             return
         summary = self.monitor.summary()
         array = DiagnosticArray()

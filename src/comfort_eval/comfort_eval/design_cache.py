@@ -97,12 +97,11 @@ def load(name: str, fs: float) -> dict | None:
         sos = np.array(payload['sos'], dtype=float)
         if sos.ndim != 2 or sos.shape[1] != 6 or not sos.size or not np.all(np.isfinite(sos)) or not _stable(sos):
             return None
-        out = {'sos': sos, 'band_hz': (float(payload['band_hz'][0]), float(payload['band_hz'][1]))}
-        for key in FIELDS[1:]:
-            out[key] = float(payload[key])
-        if not all(math.isfinite(v) for v in (*out['band_hz'], *(out[k] for k in FIELDS[1:]))):
+        band_hz = (float(payload['band_hz'][0]), float(payload['band_hz'][1]))
+        fields = {key: float(payload[key]) for key in FIELDS[1:]}
+        if not all(math.isfinite(v) for v in (*band_hz, *fields.values())):
             return None
-        return out
+        return {'sos': sos, 'band_hz': band_hz, **fields}
     except (OSError, ValueError, KeyError, TypeError, IndexError):
         return None
 

@@ -11,8 +11,10 @@ signal sits on gravity.
 from __future__ import annotations
 
 import copy
+import functools
 import math
-from typing import Mapping
+import operator
+from typing import Mapping, cast
 
 import numpy as np
 
@@ -157,12 +159,12 @@ class StreamingEvaluator:
         self.window = metrics.window_samples(fs, tau)
         low = not self.filter.design.full_band if interpolate is None else bool(interpolate)
         self.interpolator = BandLimitedInterpolator() if low else None
-        self.factor = self.interpolator.factor if low else 1
+        self.factor = self.interpolator.factor if self.interpolator is not None else 1
         self._fine = _FineStream(fs * self.factor, tau)
         self._warnings = _low_rate_warning(self.filter.design, self.factor)
         self.samples = 0
         self._sum_a2 = 0.0
-        self._x0 = None
+        self._x0: float | None = None
         self._s1 = self._s2 = 0.0
         self._xmax, self._xmin = -math.inf, math.inf
 
@@ -189,7 +191,7 @@ class StreamingEvaluator:
     def _advance(self, x: np.ndarray, keep_ms: bool = False):
         """Process checked samples; with ``keep_ms`` return the linear running mean squares of
         the (interpolated) weighted signal they complete."""
-        out = [] if keep_ms else None
+        out: list[np.ndarray] = []
         if x.size and self._x0 is None:
             self._x0 = float(x[0])
         for lo in range(0, x.size, self.CHUNK):
@@ -227,7 +229,7 @@ class StreamingEvaluator:
         n = self.samples
         fine = fine if fine is not None else self._flushed()[0]
         mean_d = self._s1 / n if n else math.nan
-        mean = self._x0 + mean_d if n else math.nan
+        mean = self._x0 + mean_d if n and self._x0 is not None else math.nan      # n > 0: _x0 is set
         values = None
         if running:
             values = (math.sqrt(fine.last_ms) if fine.last_ms >= 0 else math.nan,
@@ -243,7 +245,7 @@ class StreamingEvaluator:
     def values(self) -> metrics.RunningEvaluation:
         """The running values now: the evaluation so far (MTVV NaN until the first full
         second) with ``running_rms`` (linear, NaN until then) and ``running_rms_exponential``."""
-        return self._summary(running=True)
+        return cast(metrics.RunningEvaluation, self._summary(running=True))      # running: a RunningEvaluation
 
     def result(self) -> metrics.SeatEvaluation:
         """The evaluation of everything fed so far (as :func:`evaluate`)."""
@@ -297,11 +299,11 @@ class StreamingAxesEvaluator:
         sizes = {x.size for x in checked.values()}
         if len(sizes) != 1:
             raise ValueError(f'the axes\' blocks differ in length: {sorted(sizes)}')
-        total = None
+        total: np.ndarray | None = None
         for a in self.axes:
             ms = self.evaluators[a]._advance(checked[a], keep_ms=True)
             total = self.factors[a] ** 2 * ms if total is None else total + self.factors[a] ** 2 * ms
-        if total.size:
+        if total is not None and total.size:
             self._last_total_ms = float(total[-1])
             if not math.isnan(total[-1]):
                 self._max_total_ms = max(self._max_total_ms, float(np.nanmax(total)))
@@ -312,7 +314,7 @@ class StreamingAxesEvaluator:
         max_total, last_total = self._max_total_ms, self._last_total_ms
         tails = [self.factors[a] ** 2 * ms for a, (_, ms) in flushed.items()]
         if tails[0].size:
-            total = sum(tails)
+            total = functools.reduce(operator.add, tails)
             last_total = float(total[-1])
             if not np.all(np.isnan(total)):
                 max_total = max(max_total, float(np.nanmax(total)))

@@ -35,8 +35,8 @@ import numpy as np
 from ride_common.constants import AXLES, GRAVITY
 
 from .events import AxleEventStatistics
-from .metrics import AXIS_WEIGHTINGS, MAX_ABS_ACCELERATION, SEATED_FACTORS
-from .orientation import UNITS, VERTICAL_CHOICES, find_vertical, level_by_orientation
+from .metrics import AXIS_WEIGHTINGS, MAX_ABS_ACCELERATION, SEATED_FACTORS, AxesEvaluation, RunningEvaluation
+from .orientation import UNITS, VERTICAL_CHOICES, Vertical, find_vertical, level_by_orientation
 from .safety import ALLOWABLE_TRAVEL, DeflectionStatistics, RdlStatistics, rdl_from_load
 from .timebase import GAP_FACTOR, RateEstimator, StampFilter, fit_grid
 from .evaluator import StreamingAxesEvaluator, StreamingEvaluator
@@ -94,6 +94,7 @@ class Evaluation:
     def __init__(self, settings: MonitorSettings, fs: float):
         s = settings
         self.fs = fs
+        self.seat: StreamingEvaluator | StreamingAxesEvaluator
         if len(s.axes) == 1:
             self.seat = StreamingEvaluator(fs, s.weighting or AXIS_WEIGHTINGS[s.axes])
         else:
@@ -103,8 +104,10 @@ class Evaluation:
         self.rdl = {axle: RdlStatistics() for axle in AXLES}
         self.deflection = {axle: DeflectionStatistics(s.allowable_travel_m) for axle in AXLES}
         self.events = {axle: AxleEventStatistics(fs) for axle in AXLES}
-        self.values = None
-        self.first_t = self.last_t = self.last_axle_t = None
+        self.values: RunningEvaluation | AxesEvaluation | None = None
+        self.first_t: float | None = None
+        self.last_t: float | None = None
+        self.last_axle_t: float | None = None
 
     @property
     def samples(self) -> int:
@@ -123,7 +126,7 @@ class SeatMonitor:
         self.rejected = 0
         self.rate_changes = 0
         self.static_loads: dict[str, float] = {}
-        self.vertical = None                 # comfort_eval.orientation.Vertical, once found
+        self.vertical: Vertical | None = None    # once found
         self.notes: list[str] = []           # decisions not yet logged (take_notes)
         self.reset()
 
@@ -150,11 +153,14 @@ class SeatMonitor:
         acc = np.asarray(acc, dtype=float).reshape(-1, 3)
         if self.settings.units == 'g':
             acc = acc * GRAVITY
-        if self.vertical.method == 'orientation':
+        vertical = self.vertical
+        if vertical is None:
+            raise RuntimeError('the vertical is not known yet: the evaluation has not started')
+        if vertical.method == 'orientation' or vertical.rotation is None:     # None only for 'orientation'
             seat = level_by_orientation(acc, orientation, covariance0 if covariance0 is not None
                                         else np.zeros(len(acc)), self.settings.mounting_rpy[2])[0]
         else:
-            seat = acc @ self.vertical.rotation.T
+            seat = acc @ vertical.rotation.T
         seat[:, 2] -= GRAVITY
         return seat
 
@@ -165,8 +171,9 @@ class SeatMonitor:
         levelled = None
         if s.vertical == 'orientation':
             levelled = level_by_orientation(scale * acc, orientation, covariance0, s.mounting_rpy[2])[0]
-        self.vertical = find_vertical(scale * acc, s.vertical, s.mounting_rpy, levelled, s.units, 'the seat IMU')
-        self.notes += list(self.vertical.warnings)
+        self.vertical = vertical = find_vertical(scale * acc, s.vertical, s.mounting_rpy, levelled, s.units,
+                                                 'the seat IMU')
+        self.notes += list(vertical.warnings)
 
     def feed(self, t, acc, orientation=None, covariance0=None) -> int:
         """Seat samples: stamps (N,) s and specific force (N, 3) m/s^2 in the IMU frame (gravity
@@ -211,7 +218,7 @@ class SeatMonitor:
             self.evaluation = Evaluation(s, fs)
         elif s.sample_rate_hz <= 0:
             self._rate.push(t)
-            if self._rate.changed():
+            if self._rate.changed() and self._rate.fs is not None:        # changed: fs is the new rate
                 self.rate_changes += 1
                 self._finish()
                 self.evaluation = Evaluation(s, self._rate.fs)
@@ -220,8 +227,10 @@ class SeatMonitor:
         keep, restart = ev.stamps.push(t)
         if keep.size:
             block = self.seat_axes(raw[keep, :3], raw[keep, 3:7], raw[keep, 7])[:, [AXES.index(a) for a in s.axes]]
-            ev.values = ev.seat.update(block[:, 0] if block.shape[1] == 1 else
-                                       {axis: block[:, i] for i, axis in enumerate(s.axes)})
+            if isinstance(ev.seat, StreamingEvaluator):                         # one axis
+                ev.values = ev.seat.update(block[:, 0])
+            else:
+                ev.values = ev.seat.update({axis: block[:, i] for i, axis in enumerate(s.axes)})
             if ev.first_t is None:
                 ev.first_t = float(t[keep[0]])
             ev.last_t = float(t[keep[-1]])
@@ -312,7 +321,7 @@ class SeatMonitor:
                          'jitter': grid.jitter if grid else None, 'jitter_max': grid.jitter_max if grid else None,
                          'resampled': bool(grid is not None and not grid.uniform),
                          'resample_method': None if grid is None else ('none' if grid.uniform else 'grid')}
-        if ev is not None and ev.first_t is not None:
+        if ev is not None and ev.first_t is not None and ev.last_t is not None:
             out['stamps']['span_s'] = ev.last_t - ev.first_t + 1.0 / ev.fs
         if self.vertical is not None:
             out['vertical'] = self.vertical.as_dict()

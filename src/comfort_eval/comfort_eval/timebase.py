@@ -179,12 +179,12 @@ class SlotCounter:
     def __init__(self, fs: float, half_window: int = LEVEL_HALF_WINDOW, history: bool = True, batch: int = 1):
         self.fs, self.h = float(fs), int(half_window)
         self.history, self.batch = bool(history), max(int(batch), 1)
-        self._t0 = None
+        self._t0: float | None = None
         self._r = np.empty(0)            # offsets of the samples not yet decided, with h before
         self._undecided = 0              # how many of them at the end are undecided
         self._n = 0                      # samples pushed
-        self._z = None                   # exponential mean of exp(2 pi i level)
-        self._phase = None               # unwrapped phase of it, periods
+        self._z: complex | None = None   # exponential mean of exp(2 pi i level)
+        self._phase: float | None = None  # unwrapped phase of it, periods
         self._missing = 0                # slots missing so far (never decreasing)
         self._decided = 0                # samples whose slot is decided
         self.slots = np.empty(0, dtype=np.int64)      # decided slots, in order
@@ -223,7 +223,7 @@ class SlotCounter:
         level = np.median(windows, axis=1)
         beta = 1.0 - 1.0 / PHASE_SAMPLES
         u = np.exp(2j * np.pi * level)
-        if self._z is None:
+        if self._z is None or self._phase is None:        # both set together, on the first push
             self._z, self._phase = complex(u[0]), float(level[0])
         z, _ = first_order(1.0 - beta, beta, u, beta * self._z)
         self._z = complex(z[-1])
@@ -257,7 +257,7 @@ def fit_grid(t, fs: float | None = None) -> Grid:
         raise ValueError('a grid needs at least 2 strictly increasing stamps')
     n = t.size
     given = fs is not None
-    if given:
+    if fs is not None:
         f0, coherence = float(fs), math.nan
     elif n < 16:
         f0, coherence = (n - 1) / float(t[-1] - t[0]), math.nan
@@ -284,7 +284,7 @@ def fit_grid(t, fs: float | None = None) -> Grid:
     jitter_max = float(np.quantile(np.abs(e), 0.99)) if n > 2 else float(np.max(np.abs(e)))
     if not given:
         coherence = float(np.abs(_coherence(t[:min(n, 1 << 16)] - t[0], np.array([1.0 / T])))[0])
-    fs_out = float(fs) if given else _rounded(1.0 / T)
+    fs_out = float(fs) if fs is not None else _rounded(1.0 / T)
     regular = wander <= max(WANDER_LIMIT * spread, REGULAR_WANDER)
     return Grid(fs=fs_out, t0=t0, slots=k, jitter=float(np.sqrt(np.mean(e * e))), jitter_max=jitter_max,
                 wander=wander, regular=regular, coherence=coherence,
@@ -357,7 +357,7 @@ class StampFilter:
         self.counts = StampCounts()
         self.last_t: float | None = None
         self._slots = SlotCounter(self.fs, history=False, batch=LIVE_BATCH)
-        self._last_slot = None
+        self._last_slot: int | None = None
 
     def push(self, t) -> tuple[np.ndarray, int | None]:
         """Indices of the accepted samples of ``t`` (s), and the index where a new ride starts
@@ -371,7 +371,8 @@ class StampFilter:
             self.last_t = float(t[-1])
             self._count(self._slots.push(t))
             return np.arange(t.size), None
-        keep, restart = [], None
+        kept: list[int] = []
+        restart: int | None = None
         for i, ti in enumerate(t.tolist()):
             if self.last_t is not None and ti <= self.last_t:
                 if self.last_t - ti > self.restart_threshold_s:
@@ -382,9 +383,9 @@ class StampFilter:
                 else:
                     self.counts.out_of_order += 1
                 continue
-            keep.append(i)
+            kept.append(i)
             self.last_t = ti
-        keep = np.asarray(keep, dtype=int)
+        keep = np.asarray(kept, dtype=int)
         self._count(self._slots.push(t[keep]))
         return keep, restart
 

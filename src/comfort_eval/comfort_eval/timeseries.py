@@ -166,6 +166,7 @@ def _parse(path: str, header_at: int, names: list[str], sep: str) -> np.ndarray:
     """Rows of floats after the header, read from the file by numpy (no list of lines unless
     a decimal comma must be read); on a bad row, a ValueError naming file, line and column."""
     decimal_comma = sep != ',' and _first_data_line(path, header_at).count(',') > 0
+    source: io.StringIO | str
     try:
         with warnings.catch_warnings():
             warnings.simplefilter('ignore', UserWarning)         # "input contained no data": said below
@@ -262,6 +263,7 @@ def read_csv(path, columns: list[str] | None = None, *, time: str | None = None,
     path = str(path)
     header_at, names, sep = _header(path)
     line = header_at + 1
+    tcol: str | None
     if time is not None:
         tcol = _column_index(time, names, path, line)
         unit = split_unit(tcol)[1]
@@ -293,6 +295,7 @@ def read_csv(path, columns: list[str] | None = None, *, time: str | None = None,
         notes.append(f'{path}: {"column " + tcol if tcol else "each row"} counts samples at the given '
                      f'{float(sample_rate):g} Hz')
     else:
+        assert tcol is not None, 'a record without a time column has a sample rate (checked above)'
         raw = data[:, names.index(tcol)]
         unit = time_unit if time_unit != 'auto' else name_unit
         if unit is None:
@@ -307,7 +310,8 @@ def read_csv(path, columns: list[str] | None = None, *, time: str | None = None,
         t0_raw = raw[0]
         t = (raw - t0_raw) * TIME_UNITS[unit]
     values = np.column_stack([data[:, names.index(c)] for c in wanted])
-    origin = float(raw[0] * (TIME_UNITS.get(unit, 1.0) if unit != 'samples' else 1.0 / float(sample_rate)))
+    origin = float(raw[0] * (1.0 / float(sample_rate) if unit == 'samples' and sample_rate is not None
+                             else TIME_UNITS.get(unit, 1.0)))
     record = condition(t, values, fs=float(sample_rate) if sample_rate is not None else None, what=path,
                        restart_threshold_s=restart_threshold_s)
     ride = record.ride

@@ -99,6 +99,7 @@ def analog_sections(name: str) -> list[tuple[np.ndarray, np.ndarray]]:
          [1.0 / w4 ** 2, 1.0 / (p.Q4 * w4), 1.0]),
     ]
     if p.f5 is not None:
+        assert p.f6 is not None and p.Q5 is not None and p.Q6 is not None, 'the step comes whole'
         w5, w6 = 2 * math.pi * p.f5, 2 * math.pi * p.f6
         sections.append(([1.0, w5 / p.Q5, w5 ** 2], [1.0, w6 / p.Q6, w6 ** 2]))
     return [(np.array(b), np.array(a)) for b, a in sections]
@@ -206,11 +207,11 @@ class _MagnitudeFit:
             self.fixed = self.fixed - np.log(np.abs(1.0 + d[1] * self.Z1 + d[2] * self.Z2))
         p = np.roots(self.dens[1])
         r = min(abs(p[0]), 0.999)
-        x0 = [0.0]
+        start = [0.0]
         for nb in nums[1:]:
-            x0 += [nb[1], nb[2]]
-        x0 += [math.log(r / (1.0 - r)), abs(np.angle(p[0]))]
-        x0 = np.array(x0)
+            start += [nb[1], nb[2]]
+        start += [math.log(r / (1.0 - r)), abs(np.angle(p[0]))]
+        x0 = np.array(start)
         x0[0] = np.median(-self.residual(x0, np.ones_like(self.f)))
         self.x0 = x0
 

@@ -43,7 +43,7 @@ def cpu_identity() -> str | None:
         text = Path('/proc/cpuinfo').read_text(errors='replace')
     except OSError:
         return None
-    fields = {}
+    fields: dict[str, str] = {}
     for line in text.split('\n\n', 1)[0].splitlines():          # the first processor
         key, _, value = line.partition(':')
         fields.setdefault(key.strip(), value.strip())

@@ -331,7 +331,9 @@ def elements_from_mapping(values: Mapping[str, Any],
         try:
             axles[axle] = AxleElements(**checked)
         except ValueError:
-            name, why = axle_problem(_unchecked_axle(checked))
+            problem = axle_problem(_unchecked_axle(checked))
+            assert problem is not None, 'AxleElements refuses only what axle_problem names'
+            name, why = problem
             key = f'{axle}_{name}'
             raise VehicleFileError(f'{source}: vehicle.{key}: {why}') from None
     return NonlinearElements(**axles) if model == 'nonlinear' else None

@@ -112,7 +112,8 @@ def body_response(v: Vehicle, freq_hz, sensors=('imu', 'imu'), outputs=BODY_OUTP
                         'front_body_accel': scale * (zb + a * theta),
                         'rear_body_accel': scale * (zb - b * theta)})
     shape = np.broadcast_shapes(*(np.shape(c[name]) for c in columns for name in outputs))
-    return {name: tuple(np.broadcast_to(c[name], shape) for c in columns) for name in outputs}
+    front, rear = columns
+    return {name: (np.broadcast_to(front[name], shape), np.broadcast_to(rear[name], shape)) for name in outputs}
 
 
 def _delay_factor(v: Vehicle, omega, speed):

@@ -398,7 +398,9 @@ class HalfCarModelNode(Node):
                 return
             if change:
                 self._new_ride(t, x, change)
-            block = self.ride.push(t, z, x)
+            ride = self.ride
+            assert ride is not None, 'a block with no ride starts one (_ride_change)'
+            block = ride.push(t, z, x)
         except ValueError as exc:
             self.get_logger().error(f'road block ignored: {exc}')
             return
@@ -458,6 +460,7 @@ class HalfCarModelNode(Node):
             due.append(len(block) - 1)
         x = block.states[due]
         positions = np.column_stack([x[:, :5], block.distance[due]])
+        assert self.ride is not None, 'states are published from a ride'
         velocities = np.column_stack([x[:, 5:], np.full(len(due), self.ride.speed)])
         for data in joint_state_messages(stamps[due], contract.STATE_JOINTS + (contract.TRAVEL_JOINT,),
                                          position=positions, velocity=velocities):

@@ -554,7 +554,7 @@ class NonlinearHalfCarSimulator:
                                                   for m in (ss.C, ss.D, ss.E, ss.input_shift))
         self._H = np.ascontiguousarray(self._H)
         self._tol = _TOL * max(static)
-        self._x = None
+        self._x: np.ndarray | None = None
         self._carry = np.zeros(12)
         self._fresh = False
         self._counters = np.zeros(4, dtype=np.int64)
@@ -627,7 +627,7 @@ class NonlinearHalfCarSimulator:
                   self._E, self._H, self._tire_axle, self._tire_div, self._shift, self._tol,
                   par, tab, y, xs, ev, self._counters)
             self._fresh = False
-        out = (y,)
+        out: tuple[np.ndarray, ...] = (y,)
         if return_states:
             out += (xs,)
         if return_events:

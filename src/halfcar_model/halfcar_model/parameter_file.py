@@ -91,9 +91,9 @@ def rcl_scalar(text: str, quoted: bool) -> Any:
     if text in _SPECIAL_FLOATS:
         return _SPECIAL_FLOATS[text]
     if _C_FLOAT.match(text):
-        number = _strtod(text)
-        if number is not None:
-            return number
+        real = _strtod(text)
+        if real is not None:
+            return real
     return text                                    # strtod's ERANGE (1e999, 1e-400) too
 
 
@@ -163,11 +163,12 @@ class _Loader(yaml.SafeLoader):
 
     def compose_node(self, parent, index):
         event = self.peek_event()
+        line = event.start_mark.line + 1 if event.start_mark is not None else 0   # the parser sets it
         if isinstance(event, yaml.AliasEvent):
-            raise ParameterFileError(f'{self.name}:{event.start_mark.line + 1}: YAML aliases are not '
+            raise ParameterFileError(f'{self.name}:{line}: YAML aliases are not '
                                      'supported in ROS 2 parameter files')
         if self.depth >= MAX_DEPTH:
-            raise ParameterFileError(f'{self.name}:{event.start_mark.line + 1}: nested more than '
+            raise ParameterFileError(f'{self.name}:{line}: nested more than '
                                      f'{MAX_DEPTH} levels deep')
         self.depth += 1
         try:
@@ -178,7 +179,7 @@ class _Loader(yaml.SafeLoader):
     def compose_scalar_node(self, anchor):
         tagged_str = self.peek_event().tag == STR_TAG
         node = super().compose_scalar_node(anchor)
-        node.rcl_string = tagged_str
+        node.rcl_string = tagged_str    # type: ignore[attr-defined]  # a flag on PyYAML's node, read back with getattr
         return node
 
 

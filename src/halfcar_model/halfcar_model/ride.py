@@ -28,6 +28,8 @@ from road_profile.wheel_inputs import TransportDelay, delay_samples, front_wheel
 from .vehicle import Vehicle
 
 if TYPE_CHECKING:                  # the simulation (scipy.signal) is imported when a ride is driven
+    import numpy as np
+
     from .simulate import Ride
 
 #: Ride length on a synthetic road when none is given, s.
@@ -115,7 +117,7 @@ def drive(vehicle: Vehicle, road: Road | RoadSource | str, speed: float, fs: flo
 
 def front_road_input(vehicle: Vehicle, road: Road | RoadSource | str, speed: float, fs: float,
                      duration_s: float | None = None, *, seed: int = DEFAULT_SEED,
-                     method: str = 'spectral', envelope_m: float | None = None):
+                     method: str = 'spectral', envelope_m: float | None = None) -> tuple[Road, np.ndarray]:
     """(the road driven, the front wheel's input q_front (m) at ``fs``) of :func:`drive` (same
     arguments): the samples from the first that only feeds the rear wheel, so that
     :func:`road_profile.wheel_inputs.wheel_input_pair` gives the ride's wheel inputs."""

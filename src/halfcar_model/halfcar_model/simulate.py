@@ -113,7 +113,7 @@ class Simulator:
         self._block = np.empty((self._y_map.shape[0], self._chunk + 8))
         self._acc = np.empty((max(self._y_map.shape[1], n), self._chunk + 8))
         self._input_shift = ss.input_shift
-        self._x = None        # w at the last sample: modal [re, im] or physical
+        self._x: np.ndarray | None = None        # w at the last sample: modal [re, im] or physical
         self._u_last = None
         self._fresh = False   # the next sample is the initial sample itself
         self._n_in = m

@@ -17,7 +17,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-from typing import Any, Iterable, Mapping
+from typing import Any, Iterable, Mapping, TypedDict
 
 import numpy as np
 
@@ -50,11 +50,16 @@ class ParameterSpec:
 #: below any vehicle, even a small robot, but refusing the 1e-9 kg slip that would put a mode
 #: at a megahertz. Dampings may be 0 one by one; a vehicle without damping is refused as a
 #: whole (:func:`check_damped`).
-_MASS = dict(minimum=0.01, strict=False)
-_INERTIA = dict(minimum=1e-4, strict=False)
-_LENGTH = dict(minimum=0.01, strict=False)
-_STIFF = dict(minimum=1.0, strict=False)
-_NONNEG = dict(minimum=0.0, strict=False)
+class _Bound(TypedDict):
+    minimum: float
+    strict: bool
+
+
+_MASS: _Bound = dict(minimum=0.01, strict=False)
+_INERTIA: _Bound = dict(minimum=1e-4, strict=False)
+_LENGTH: _Bound = dict(minimum=0.01, strict=False)
+_STIFF: _Bound = dict(minimum=1.0, strict=False)
+_NONNEG: _Bound = dict(minimum=0.0, strict=False)
 
 #: The parameter table, in file order. The single source for validation, the ROS parameter
 #: descriptors of the vehicle node, the file writer's comments and the CLI.
@@ -351,7 +356,7 @@ def vehicle_yaml(vehicle: Vehicle, header: str = '', elements=None) -> str:
             text = ('[' + ', '.join(repr(float(v)) for v in value) + ']' if isinstance(value, list)
                     else str(value).lower() if isinstance(value, bool) else repr(value) if isinstance(value, float)
                     else str(value))
-            spec = KEY_SPECS.get(key)
-            note = f'  # {spec.unit}, {spec.description}' if spec else ''
+            key_spec = KEY_SPECS.get(key)
+            note = f'  # {key_spec.unit}, {key_spec.description}' if key_spec else ''
             lines.append(f'      {key}: {text}{note}')
     return '\n'.join(lines) + '\n'

@@ -6,6 +6,8 @@ is the ``road fit`` JSON.
 
 from __future__ import annotations
 
+from typing import Any
+
 from .fit import fit_profile
 from .iso8608 import CLASSIFICATION_BAND
 from .measured import ProcessedProfile, implausibility, load_measured_road
@@ -16,7 +18,8 @@ def analyze_road(road: ProcessedProfile, band=CLASSIFICATION_BAND, bands: str = 
     """The ISO 8608 fit of a processed profile with what was done to it (the ``road fit``
     result). An implausible profile (mm read as m) is an error unless ``force``; a profile too
     short to fit is an error unless not ``require_fit`` (then ``fit_error`` says why)."""
-    warnings = []
+    warnings: list[str] = []
+    result: dict[str, Any]
     try:
         fit = fit_profile(road.elevation, road.dx, band=band, bands=bands, segment_m=segment_m)
     except ValueError as exc:

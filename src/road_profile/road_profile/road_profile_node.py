@@ -59,6 +59,7 @@ wall time x ``rate_factor``, catching up by whole blocks so the average rate is 
 from __future__ import annotations
 
 import collections
+import functools
 import time
 
 import numpy as np
@@ -201,7 +202,7 @@ class RoadProfileNode(Node):
         self._pace_by_node = {}             # fully qualified node name -> its pace topic
         for topic in string_list(self, 'pace_topics'):
             self._pace_subs[topic] = self.create_subscription(
-                Header, topic, lambda msg, topic=topic: self._on_progress(topic, msg), contract.PROGRESS_WATCH_QOS)
+                Header, topic, functools.partial(self._on_progress, topic), contract.PROGRESS_WATCH_QOS)
             resolved = self.resolve_topic_name(topic)
             if resolved.endswith('/progress'):
                 self._pace_by_node[resolved[:-len('/progress')]] = topic
@@ -254,7 +255,7 @@ class RoadProfileNode(Node):
     def _blind_spots(self, ready) -> list[str]:
         """Subscribers of road/profile that pace the road (their node has a pace topic) but have
         not said they are ready here yet (or whose node the graph does not name yet)."""
-        wanted = collections.Counter()
+        wanted: collections.Counter[str] = collections.Counter()
         unknown = 0
         for info in self.get_subscriptions_info_by_topic(self.road_pub.topic_name):
             if info.node_name == UNKNOWN_NODE:

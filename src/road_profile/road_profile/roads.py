@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 
@@ -85,6 +86,7 @@ def synthetic_road(name: str, samples: int, dx: float, seed: int = DEFAULT_SEED,
     if not (math.isfinite(dx) and dx > 0):
         raise ValueError(f'the spacing must be > 0 m, got {dx!r}')
     spectrum = RoadSpectrum.from_class(name)
+    warnings: tuple[str, ...]
     if method == 'spectral':
         stream = RoadStream(spectrum, dx, seed=seed, envelope_m=envelope_m)
         z, band, warnings = stream.next(samples), stream.band, ()
@@ -112,7 +114,7 @@ def profile_road(path=None, elevation_unit: str | None = None, resample_dx: floa
     from .measured import load_measured_road
     from .synthesis import envelope
     road = load_measured_road(path, elevation_unit=elevation_unit, dx=resample_dx, highpass_m=highpass_m)
-    info = {'source': road.source}
+    info: dict[str, Any] = {'source': road.source}
     info.update(analyze_road(road, force=force, require_fit=False))
     z = road.elevation if envelope_m is None else envelope(road.elevation, road.dx, envelope_m)
     info['envelope_m'] = envelope_m

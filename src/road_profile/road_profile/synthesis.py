@@ -316,6 +316,7 @@ def generate(spectrum: RoadSpectrum, length_m: float, dx: float, method: str = '
     if samples < 2:
         raise ValueError(f'{length_m:g} m at a spacing of {dx:g} m is one sample: a road needs at least 2 '
                          '(a longer road or a finer spacing)')
+    warnings: tuple[str, ...]
     if method == 'spectral':
         z, warnings = RoadStream(spectrum, dx, band, seed, envelope_m).next(samples), ()
     elif method == 'harmonic':

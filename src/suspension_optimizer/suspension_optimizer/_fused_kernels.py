@@ -9,6 +9,8 @@ numba compiles them on first use (cached on disk).
 
 from __future__ import annotations
 
+from typing import Literal, TypedDict
+
 from numba import njit
 
 from ._fused_metrics import (  # the layout of the per-line constants
@@ -20,7 +22,14 @@ from ._fused_metrics import (  # the layout of the per-line constants
 # reassoc: the sums over lines vectorise; contract: fused multiply-add. error_model='numpy':
 # no ZeroDivisionError check, which would keep the divisions (and the loop) scalar. The helpers
 # are inlined by numba (inline='always'): as calls, their tuple results keep the loop scalar.
-_JIT = dict(cache=True, nogil=True, error_model='numpy', fastmath={'reassoc', 'contract'})
+class _JitOptions(TypedDict):
+    cache: bool
+    nogil: bool
+    error_model: Literal['python', 'numpy']
+    fastmath: set[str]
+
+
+_JIT: _JitOptions = dict(cache=True, nogil=True, error_model='numpy', fastmath={'reassoc', 'contract'})
 
 
 @njit(inline='always', **_JIT)

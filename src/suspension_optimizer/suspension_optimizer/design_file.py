@@ -22,9 +22,9 @@ def write_optimized_vehicle(path, problem: Problem, result: OptimizationResult, 
     vehicle = problem.vehicle
     if elements is not None:
         elements = design_elements(vehicle, elements, chosen['parameters'])
-    constrained = (result.constrained or {}).get('design') is not None
-    if constrained:
-        by = constrained_by or ','.join(result.constrained['constraints'])
+    constrained = result.constrained or {}
+    if constrained.get('design') is not None:
+        by = constrained_by or ','.join(constrained['constraints'])
         which = f'constrained ({by}) objective'
     else:
         which = 'objective'

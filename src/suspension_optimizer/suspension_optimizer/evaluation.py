@@ -157,8 +157,8 @@ class Assessment:
         return np.logical_and.reduce([m >= -1e-9 for m in self.margins.values()])
 
     @property
-    def violation(self) -> np.ndarray:
-        """Sum of normalised constraint violations (0 when feasible)."""
+    def violation(self) -> np.ndarray | float:
+        """Sum of normalised constraint violations (0 when feasible; 0 without constraints)."""
         return sum(np.maximum(0.0, -m) for m in self.margins.values())
 
 

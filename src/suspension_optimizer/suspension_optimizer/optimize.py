@@ -193,7 +193,7 @@ def _with_bounds(problem: Problem, assessment: Assessment, designs: dict) -> Ass
 
 
 def _axis_pairs(f_range, z_range, n):
-    F, Z = np.meshgrid(np.linspace(*f_range, n), np.linspace(*z_range, n), indexing='ij')
+    F, Z = np.meshgrid(np.linspace(f_range[0], f_range[1], n), np.linspace(z_range[0], z_range[1], n), indexing='ij')
     return np.column_stack([F.ravel(), Z.ravel()])
 
 
@@ -351,8 +351,9 @@ def optimize(problem: Problem, progress: Progress | None = None, sensitivity: bo
         progress(1.0, 'done')
     return OptimizationResult(
         alpha=problem.alpha, speed_kmh=problem.speed_kmh, road=problem.describe_road(),
-        constraints=problem.constraints.describe(), **designs, evaluations=int(evaluations + q_evals),
-        grid=problem.grid, band_hz=tuple(problem.band_hz), lines=problem.lines,
+        constraints=problem.constraints.describe(), reference=designs['reference'],
+        quarter_car=designs['quarter_car'], optimum=designs['optimum'], evaluations=int(evaluations + q_evals),
+        grid=problem.grid, band_hz=(problem.band_hz[0], problem.band_hz[1]), lines=problem.lines,
         weighting='Wk' if problem.weighting == 'exact' else 'paper basic method',
         infeasible=infeasible, sensitivity=maps, speed_sweep=sweep,
         elapsed_s=time.perf_counter() - start)

@@ -238,7 +238,7 @@ class Problem:
         return dataclasses.replace(self, vehicle=vehicle)
 
     def describe_road(self) -> dict:
-        info = {'Gd_n0': self.road.gd_n0, 'w': self.road.w, 'n0': self.road.n0}
+        info: dict[str, float | str] = {'Gd_n0': self.road.gd_n0, 'w': self.road.w, 'n0': self.road.n0}
         if self.road_label:
             info = {'iso_class': self.road_label, **info}
         return info

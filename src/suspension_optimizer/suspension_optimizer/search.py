@@ -51,7 +51,8 @@ class _Memo:
 
     def __init__(self, evaluate: Callable[[np.ndarray], Assessment], lows, highs):
         self.evaluate, self.lows, self.span = evaluate, np.asarray(lows), np.asarray(highs) - np.asarray(lows)
-        self._key, self._value = None, None
+        self._key: bytes | None = None
+        self._value: tuple | None = None
         self.evaluations = 0
 
     def at(self, u):
@@ -75,7 +76,7 @@ def refine(evaluate: Callable[[np.ndarray], Assessment], x0, lows, highs,
     memo = _Memo(evaluate, lows, highs)
     u0 = np.clip((np.asarray(x0, dtype=float) - lows) / (highs - lows), 0.0, 1.0)
     import scipy.optimize           # here: the optimiser node starts without its import time
-    result = scipy.optimize.minimize(
+    result = scipy.optimize.minimize(   # type: ignore[call-overload]  # the stubs take scalar constraints only
         lambda u: memo.at(u)[0], u0, jac=lambda u: memo.at(u)[2], method='SLSQP',
         bounds=[(0.0, 1.0)] * u0.size,
         constraints=[{'type': 'ineq', 'fun': lambda u: memo.at(u)[1], 'jac': lambda u: memo.at(u)[3]}],

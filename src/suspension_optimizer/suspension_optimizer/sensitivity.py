@@ -41,7 +41,7 @@ def sensitivity_maps(problem: Problem, kf, cf, kr, cr, points: int = MAP_POINTS)
         f_range, z_range = search_box(problem, side)
         k_range = design_from_axle_properties(np.array(f_range), 0.0, m)[0]
         c_range = design_from_axle_properties(np.sqrt(k / m) / (2 * np.pi), np.array(z_range), m)[1]
-        ranges[side] = (np.linspace(*k_range, points), np.linspace(*c_range, points))
+        ranges[side] = (np.linspace(k_range[0], k_range[1], points), np.linspace(c_range[0], c_range[1], points))
     (kf_axis, cf_axis), (kr_axis, cr_axis) = ranges['front'], ranges['rear']
     return {
         'stiffness': _map(problem, kf_axis[:, None], cf, kr_axis[None, :], cr,

@@ -47,7 +47,9 @@ def speed_sweep(problem: Problem, designs: dict[str, dict], speeds=SPEEDS_KMH, r
     synthetic = generate(problem.road, length, SYNTHETIC_DX, method='spectral', seed=SYNTHETIC_SEED)
     measured_road = Road(road.distance, road.elevation, {'source': road.source})
     synthetic_road = Road(synthetic.distance, synthetic.elevation, {'source': 'synthetic'})
-    fd, td_measured, td_iso = ({n: [] for n in names} for _ in range(3))
+    fd: dict[str, list] = {n: [] for n in names}
+    td_measured: dict[str, list] = {n: [] for n in names}
+    td_iso: dict[str, list] = {n: [] for n in names}
     for kmh in speeds:
         at_speed = dataclasses.replace(problem, speed_kmh=float(kmh))
         m = half_car_metrics(at_speed, params['front_suspension_stiffness'], params['front_suspension_damping'],
