@@ -13,10 +13,9 @@ from typing import Mapping
 
 from ride_common.constants import AXLES
 
+from .evaluator import evaluate
 from .metrics import SeatEvaluation
 from .safety import ALLOWABLE_TRAVEL, DeflectionSummary, RdlSummary, deflection_statistics, rdl_statistics
-from .evaluator import evaluate
-
 
 
 @dataclasses.dataclass(frozen=True)
@@ -28,6 +27,7 @@ class RideAssessment:
     deflection: dict[str, DeflectionSummary]
 
     def as_dict(self) -> dict:
+        """Return the seat, RDL and deflection results as JSON keys."""
         return {'seat': self.seat.as_dict(), 'rdl': {a: r.as_dict() for a, r in self.rdl.items()},
                 'deflection': {a: d.as_dict() for a, d in self.deflection.items()}}
 

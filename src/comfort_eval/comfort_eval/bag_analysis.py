@@ -26,16 +26,17 @@ import dataclasses
 import math
 
 import numpy as np
+
 from ride_bag import BagReader, TopicNotFoundError
 from ride_common.constants import AXLES, GRAVITY
 from ridecomfort_ros import contract
 
+from .evaluator import evaluate, evaluate_axes
 from .events import axle_safety, event_statistics
 from .metrics import AXIS_WEIGHTINGS, SEATED_FACTORS
 from .orientation import Vertical, find_vertical, level_by_orientation
 from .recording import RESTART_THRESHOLD_S, TIMINGS, Record, condition, matching_ride, ride_summaries
 from .safety import ALLOWABLE_TRAVEL, deflection_statistics, rdl_from_load, rdl_statistics
-from .evaluator import evaluate, evaluate_axes
 
 IMU_TYPE = 'sensor_msgs/msg/Imu'
 #: The suite's topics as a bag of the default graph (root namespace) holds them.
@@ -46,11 +47,13 @@ STATIC_LOAD_TOPIC = contract.qualified(contract.STATIC_TIRE_LOAD)
 
 @dataclasses.dataclass(frozen=True)
 class SeatOptions:
-    """How a recorded seat IMU is read: which axis is vertical (``vertical``, ``mounting_rpy``
-    rad, :data:`comfort_eval.orientation.VERTICAL_CHOICES`), the accelerations' ``units``
-    ('m/s2' or 'g'), the time base (``timing``: :data:`TIMINGS`), when stamps going back
-    start a new ride and what the reader does with gaps (``gaps``:
-    :data:`comfort_eval.recording.GAP_POLICIES`)."""
+    """How a recorded seat IMU is read.
+
+    Which axis is vertical (``vertical``, ``mounting_rpy`` rad,
+    :data:`comfort_eval.orientation.VERTICAL_CHOICES`), the accelerations' ``units`` ('m/s2' or 'g'),
+    the time base (``timing``: :data:`TIMINGS`), when stamps going back start a new ride and what the
+    reader does with gaps (``gaps``: :data:`comfort_eval.recording.GAP_POLICIES`).
+    """
 
     vertical: str = 'auto'
     mounting_rpy: tuple | None = None
@@ -90,7 +93,7 @@ class BagRide:
 
 
 def imu_topic_of(bag: BagReader, topic: str | None) -> str:
-    """The Imu topic to evaluate: the given one, else the suite's, else the only Imu topic."""
+    """Return the Imu topic to evaluate: the given one, else the suite's, else the only Imu topic."""
     if topic:
         if topic not in bag.topics:
             raise TopicNotFoundError(f'topic {topic} is not in the bag (Imu topics: '
@@ -106,13 +109,16 @@ def imu_topic_of(bag: BagReader, topic: str | None) -> str:
 
 
 def imu_topics(bag: BagReader) -> list[str]:
+    """Return the names of the Imu topics of a bag, sorted."""
     return sorted(name for name, info in bag.topics.items() if info.type == IMU_TYPE)
 
 
 def stamps_of(stamp_ns, log_time_ns, timing: str = 'auto', what: str = 'the topic') -> tuple:
-    """(stamps in ns, int64, in message order; 'header' or 'log_time'; warnings): header
-    stamps unless there are none, or they do not advance (fewer than half distinct), or
-    ``timing`` says otherwise."""
+    """(stamps in ns, int64, in message order; 'header' or 'log_time'; warnings).
+
+    Header stamps unless there are none, or they do not advance (fewer than half distinct), or
+    ``timing`` says otherwise.
+    """
     stamp_ns, log_time_ns = np.asarray(stamp_ns).astype(np.int64), np.asarray(log_time_ns).astype(np.int64)
     notes: list[str] = []
     if timing == 'log':
@@ -134,8 +140,11 @@ def _origin(ns: np.ndarray) -> int:
 
 
 def seat_record(bag: BagReader, topic: str, options: SeatOptions = SeatOptions(), what: str | None = None) -> tuple:
-    """An Imu topic's rides in seat axes: (Record of the (n, 3) seat-frame specific force
-    (m/s^2, gravity included), Vertical, timing, stamp origin ns, the log times, warnings)."""
+    """Return an Imu topic's rides in seat axes.
+
+    (Record of the (n, 3) seat-frame specific force (m/s^2, gravity included), Vertical, timing, stamp
+    origin ns, the log times, warnings).
+    """
     orientation = options.vertical == 'orientation'
     imu = bag.read_imu(topic, covariances=orientation)
     if len(imu) == 0:
@@ -173,8 +182,10 @@ def seat_record(bag: BagReader, topic: str, options: SeatOptions = SeatOptions()
 
 def read_ride(bag: BagReader, imu_topic: str | None = None, axis: str = 'z',
               options: SeatOptions = SeatOptions()) -> BagRide:
-    """The ride of an open bag its analysis evaluates (the longest): the seat signal and, if
-    present, the axle series."""
+    """Return the ride of an open bag its analysis evaluates (the longest).
+
+    The seat signal and, if present, the axle series.
+    """
     if axis not in ('x', 'y', 'z'):
         raise ValueError(f'axis must be x, y or z, got {axis!r}')
     topic = imu_topic_of(bag, imu_topic)
@@ -235,9 +246,11 @@ def _add_axles(bag: BagReader, ride: BagRide, seat_log_ns: np.ndarray, options: 
 
 
 def ride_safety(ride: BagRide, stop_force=None) -> dict | None:
-    """The ``safety`` block of a bag's ride: per axle with a recorded tyre load, the event
-    statistics; ``stop_force(axle, deflection)`` -> N is the vehicle's stop law (None: stop
-    contact unknown, its keys None). None without axle series."""
+    """Return the ``safety`` block of a bag's ride.
+
+    Per axle with a recorded tyre load, the event statistics; ``stop_force(axle, deflection)`` -> N is
+    the vehicle's stop law (None: stop contact unknown, its keys None). None without axle series.
+    """
     if not ride.tire_load:
         return None
     axles = tuple(ride.tire_load)
@@ -255,9 +268,12 @@ def ride_safety(ride: BagRide, stop_force=None) -> dict | None:
 
 def seat_results(seat: np.ndarray, fs: float, axis: str = 'z', weighting: str | None = None,
                  factors: dict | None = None) -> dict:
-    """The ISO 2631-1 keys of seat-frame samples (n, 3): the top level for ``axis`` (its ISO
-    weighting unless ``weighting``), ``axes`` {x, y, z: the evaluation and its ``k``} and the
-    vibration total value (``total_value``, ``total``), as ``ridecomfort evaluate`` gives."""
+    """Return the ISO 2631-1 keys of seat-frame samples (n, 3).
+
+    The top level for ``axis`` (its ISO weighting unless ``weighting``), ``axes`` {x, y, z: the
+    evaluation and its ``k``} and the vibration total value (``total_value``, ``total``), as
+    ``ridecomfort evaluate`` gives.
+    """
     k = dict(SEATED_FACTORS if factors is None else factors)
     both = evaluate_axes({a: seat[:, i] for i, a in enumerate('xyz')}, fs, k)
     per_axis = {a: {**r.as_dict(), 'k': k[a]} for a, r in both.axes.items()}
@@ -277,7 +293,9 @@ def seat_results(seat: np.ndarray, fs: float, axis: str = 'z', weighting: str | 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class BagAnalysis:
-    """The result of :func:`analyze_bag`; :meth:`as_dict` is the ``ridecomfort bag analyze
+    """The result of :func:`analyze_bag`.
+
+    The result of :func:`analyze_bag`; :meth:`as_dict` is the ``ridecomfort bag analyze
     --json`` document (the seat's evaluation flattened into its top level, as ``ridecomfort
     evaluate`` gives it; optional blocks left out when None).
 
@@ -341,6 +359,7 @@ class BagAnalysis:
     problems: list[str]
 
     def as_dict(self) -> dict:
+        """Return the ``ridecomfort bag analyze --json`` document."""
         out = {'bag': self.bag, 'topics': self.topics, 'imu_topic': self.imu_topic, 'axis': self.axis,
                'timing': self.timing, 'units': self.units, **self.seat, 'warnings': self.warnings,
                'vertical': self.vertical, 'stamps': self.stamps, 'rides': self.rides}
@@ -359,11 +378,13 @@ class BagAnalysis:
 def analyze_bag(path, imu_topic: str | None = None, axis: str = 'z', weighting: str | None = None,
                 allowable_travel: float = ALLOWABLE_TRAVEL, stop_force=None,
                 options: SeatOptions = SeatOptions()) -> BagAnalysis:
-    """Analyse a recorded drive: the bag's topics, the ISO 2631-1 evaluation of the seat Imu
-    (the ``ridecomfort evaluate`` keys for the seat axis ``axis``, all three axes and the total
-    value, ``vertical``, ``timing``, ``stamps``, every ride under ``rides``) and, if the vehicle
-    topics are there, the RDL and deflection statistics and the ride-safety events per axle
-    (see :func:`ride_safety` for ``stop_force``)."""
+    """Analyse a recorded drive.
+
+    The bag's topics, the ISO 2631-1 evaluation of the seat Imu (the ``ridecomfort evaluate`` keys for
+    the seat axis ``axis``, all three axes and the total value, ``vertical``, ``timing``, ``stamps``,
+    every ride under ``rides``) and, if the vehicle topics are there, the RDL and deflection statistics
+    and the ride-safety events per axle (see :func:`ride_safety` for ``stop_force``).
+    """
     with BagReader(path) as bag:
         ride = read_ride(bag, imu_topic, axis, options)
         info = bag.info()

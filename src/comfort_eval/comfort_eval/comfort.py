@@ -22,6 +22,7 @@ class ComfortBand:
     reaction: str
 
     def holds(self, aw: float) -> bool:
+        """Whether the band holds ``aw`` (m/s^2), with ISO 2631-1 Annex C's "less than" and "greater than"."""
         if self.high is None:
             return aw > self.low                      # "greater than"
         if self.low == 0.0:

@@ -45,26 +45,28 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
-from ride_bag import imu as imu_codec, joint_state as js_codec
+from sensor_msgs.msg import Imu, JointState
+from std_srvs.srv import Trigger
+
+from ride_bag import imu as imu_codec
+from ride_bag import joint_state as js_codec
+from ride_comfort_interfaces.msg import AxleSafety, ComfortMetrics, RideSafety
 from ride_common.constants import AXLES
 from ride_common.jsonable import dumps
 from ride_common.timestamps import to_nanoseconds
-from ride_comfort_interfaces.msg import AxleSafety, ComfortMetrics, RideSafety
 from ridecomfort_ros import contract
 from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters
 from ridecomfort_ros.progress import ProgressReporter
 from ridecomfort_ros.queued import take_queued
 from ridecomfort_ros.runtime import run
 from ridecomfort_ros.stamps import set_stamp
-from sensor_msgs.msg import Imu, JointState
-from std_srvs.srv import Trigger
 
 from .comfort import COMFORT_BANDS
 from .metrics import MAX_ABS_ACCELERATION, SEATED_FACTORS
@@ -151,8 +153,11 @@ def _text(value) -> str:
 
 
 def comfort_code(aw: float) -> tuple[int, str]:
-    """The most severe ISO 2631-1 Annex C reaction whose band holds ``aw`` (index 0-5; 255 if a_w
-    is not known yet) and the reactions as text."""
+    """Return the code and text of the ISO 2631-1 Annex C reaction to ``aw``.
+
+    The most severe ISO 2631-1 Annex C reaction whose band holds ``aw`` (index 0-5; 255 if a_w
+    is not known yet) and the reactions as text.
+    """
     if not math.isfinite(aw):
         return ComfortMetrics.COMFORT_UNKNOWN, ''
     held = [i for i, band in enumerate(COMFORT_BANDS) if band.holds(aw)]
@@ -160,6 +165,7 @@ def comfort_code(aw: float) -> tuple[int, str]:
 
 
 class ComfortEvalNode(Node):
+    """The comfort_eval node: evaluates the seat IMU and the axles live (ISO 2631-1, ride safety)."""
 
     def __init__(self, **kwargs):
         super().__init__('comfort_eval', **kwargs)
@@ -209,7 +215,7 @@ class ComfortEvalNode(Node):
 
     # -- QoS and subscriptions ---------------------------------------------------------------
     def _reliability(self, topic: str):
-        """The reliability to subscribe ``topic`` with, or None while 'auto' has no publisher yet."""
+        """Return the reliability to subscribe ``topic`` with, or None while 'auto' has no publisher yet."""
         choice = self.get_parameter('reliability').value
         if not self.get_parameter('reliable').value:
             choice = 'best_effort'
@@ -268,7 +274,7 @@ class ComfortEvalNode(Node):
         return response
 
     def _on_imu_lost(self, info):
-        """The seat subscription's message-lost event: DDS's total of samples lost to it."""
+        """Keep DDS's total of seat samples lost to the subscription (its message-lost event)."""
         self.lost = info.total_count
 
     def _on_static_loads(self, msg: JointState):
@@ -454,11 +460,13 @@ class ComfortEvalNode(Node):
                                 message=', '.join(parts), values=values)
 
     def destroy_node(self):
+        """Leave the pacing (a last progress report), then destroy the node."""
         self.progress.leave()
         return super().destroy_node()
 
 
 def main(args=None):
+    """Run the comfort_eval node (the ``comfort_eval_node`` executable)."""
     run(ComfortEvalNode, 'comfort_eval_node', args)
 
 

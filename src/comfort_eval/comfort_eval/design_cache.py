@@ -41,6 +41,7 @@ FIELDS = ('band_hz', 'max_error', 'delay_samples', 'phase_error_deg', 'error_to_
 
 
 def cache_dir() -> Path:
+    """Return the directory of the cached designs (the environment variable, else the user cache)."""
     root = os.environ.get(CACHE_ENV)
     if not root:
         base = os.environ.get('XDG_CACHE_HOME') or os.path.join(os.path.expanduser('~'), '.cache')
@@ -49,7 +50,7 @@ def cache_dir() -> Path:
 
 
 def _version_file(package: str) -> bytes:
-    """The bytes of ``package``'s version module, found without importing the package."""
+    """Return the bytes of ``package``'s version module, found without importing the package."""
     spec = find_spec(package)
     if spec is None or not spec.origin:
         return b''
@@ -62,8 +63,11 @@ def _version_file(package: str) -> bytes:
 
 @functools.cache
 def design_digest() -> str:
-    """What a design depends on besides (weighting, rate): the source of the module that designs
-    it, numpy's version and scipy's (read from its version file: scipy is not imported)."""
+    """Return a digest of what a design depends on besides (weighting, rate).
+
+    The source of the module that designs it, numpy's version and scipy's (read from its version file:
+    scipy is not imported).
+    """
     h = hashlib.sha256(f'{FORMAT}|{np.__version__}|'.encode())
     h.update(Path(__file__).with_name('weighting.py').read_bytes() + b'\0' + _version_file('scipy'))
     return h.hexdigest()[:20]
@@ -84,8 +88,11 @@ def _stable(sos: np.ndarray) -> bool:
 
 
 def load(name: str, fs: float) -> dict | None:
-    """The cached design of weighting ``name`` at ``fs`` Hz: {'sos': (n, 6) array, and
-    :data:`FIELDS`}; None where there is none made by this code or it is not sound."""
+    """Return the cached design of weighting ``name`` at ``fs`` Hz.
+
+    {'sos': (n, 6) array, and :data:`FIELDS`}; None where there is none made by this code or it is not
+    sound.
+    """
     try:
         entry = json.loads(_path(name, fs).read_text())
         payload = entry['payload']
@@ -107,8 +114,10 @@ def load(name: str, fs: float) -> dict | None:
 
 
 def store(name: str, fs: float, sos: np.ndarray, **fields) -> Path | None:
-    """Keep a design (atomically: a reader never sees half a file); the path, or None where the
-    cache cannot be written."""
+    """Keep a design (atomically: a reader never sees half a file).
+
+    The path, or None where the cache cannot be written.
+    """
     payload = {'format': FORMAT, 'name': name, 'fs': fs, 'digest': design_digest(),
                'sos': np.asarray(sos, dtype=float).tolist(),
                'band_hz': [float(v) for v in fields['band_hz']],

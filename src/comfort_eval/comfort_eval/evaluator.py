@@ -1,5 +1,7 @@
-"""ISO 2631-1 evaluation, streaming and batch: feed blocks of any size, read the running values,
-and get the same result as the batch evaluation (:func:`evaluate`: this evaluator fed in one call).
+"""ISO 2631-1 evaluation, streaming and batch.
+
+Feed blocks of any size, read the running values, and get the same result as the batch evaluation
+(:func:`evaluate`: this evaluator fed in one call).
 
 State is bounded for any ride length: the weighting filter's state, the last second of squared
 weighted samples (the linear running-RMS window), the exponential running mean square and a
@@ -22,7 +24,6 @@ from . import metrics
 from .comfort import comfort_reactions
 from .iir import fir_filter
 from .weighting import WeightingFilter, weighting_parameters
-
 
 #: Factor of the band-limited interpolation of the weighted signal (MTVV, VDV, the peak) at
 #: rates where the weighting does not cover its whole band.
@@ -71,6 +72,7 @@ class BandLimitedInterpolator:
         self._last = np.empty(0)                      # the last half + 1 inputs
 
     def process(self, x) -> np.ndarray:
+        """Interpolate a block, returning the outputs its inputs complete."""
         x = np.asarray(x, dtype=float).reshape(-1)
         if not x.size:
             return x.copy()
@@ -84,8 +86,10 @@ class BandLimitedInterpolator:
         return y
 
     def tail(self) -> np.ndarray:
-        """The outputs owed for the last inputs (the half length of them), continued by odd
-        reflection; the state is left as it is."""
+        """Return the outputs owed for the last inputs (the half length of them), continued by odd reflection.
+
+        The state is left as it is.
+        """
         if not self._last.size:
             return np.empty(0)
         last = self._last
@@ -99,9 +103,12 @@ class BandLimitedInterpolator:
 
 
 class _FineStream:
-    """The statistics of the weighted signal that depend on its shape between samples (fourth
+    """The weighted signal's statistics that depend on its shape between samples.
+
+    The statistics of the weighted signal that depend on its shape between samples (fourth
     powers, running mean squares, the peak), on the signal at ``fs`` Hz (the samples, or their
-    band-limited interpolation)."""
+    band-limited interpolation).
+    """
 
     def __init__(self, fs: float, tau: float):
         self.fs = fs
@@ -170,6 +177,7 @@ class StreamingEvaluator:
 
     @property
     def duration(self) -> float:
+        """Duration of the samples fed so far, s."""
         return self.samples / self.fs
 
     def _check(self, block) -> np.ndarray:
@@ -189,8 +197,11 @@ class StreamingEvaluator:
         return x
 
     def _advance(self, x: np.ndarray, keep_ms: bool = False):
-        """Process checked samples; with ``keep_ms`` return the linear running mean squares of
-        the (interpolated) weighted signal they complete."""
+        """Process checked samples.
+
+        With ``keep_ms`` return the linear running mean squares of the (interpolated) weighted signal
+        they complete.
+        """
         out: list[np.ndarray] = []
         if x.size and self._x0 is None:
             self._x0 = float(x[0])
@@ -213,8 +224,11 @@ class StreamingEvaluator:
         return None
 
     def _flushed(self) -> tuple[_FineStream, np.ndarray]:
-        """The fine-stream statistics with the interpolation's owed outputs counted (a copy),
-        and their running mean squares."""
+        """Return the fine-stream statistics as if the stream ended here.
+
+        The fine-stream statistics with the interpolation's owed outputs counted (a copy),
+        and their running mean squares.
+        """
         if self.interpolator is None:
             return self._fine, np.empty(0)
         fine = copy.deepcopy(self._fine)
@@ -243,12 +257,15 @@ class StreamingEvaluator:
             warnings=self._warnings, running=values, interpolation=self.factor)
 
     def values(self) -> metrics.RunningEvaluation:
-        """The running values now: the evaluation so far (MTVV NaN until the first full
-        second) with ``running_rms`` (linear, NaN until then) and ``running_rms_exponential``."""
+        """Return the running values now.
+
+        The evaluation so far (MTVV NaN until the first full second) with ``running_rms`` (linear, NaN
+        until then) and ``running_rms_exponential``.
+        """
         return cast(metrics.RunningEvaluation, self._summary(running=True))      # running: a RunningEvaluation
 
     def result(self) -> metrics.SeatEvaluation:
-        """The evaluation of everything fed so far (as :func:`evaluate`)."""
+        """Return the evaluation of everything fed so far (as :func:`evaluate`)."""
         if self.samples < self.window:
             if self.samples == 0:
                 raise ValueError('no samples to evaluate')
@@ -349,17 +366,21 @@ class StreamingAxesEvaluator:
             running_total_value=running)
 
     def values(self) -> metrics.AxesEvaluation:
+        """Return the running values now (every axis and the total)."""
         return self._summary()
 
     def result(self) -> metrics.AxesEvaluation:
+        """Return the evaluation of everything fed so far (as :func:`evaluate_axes`)."""
         return self._summary(final=True)
 
 
 def evaluate(accel, fs: float, weighting: str = 'Wk') -> metrics.SeatEvaluation:
-    """ISO 2631-1 evaluation of an acceleration record (m/s^2, sampled at fs Hz, may include
-    gravity): a_w, MTVV (linear and exponential), VDV, crest factor, the ratio checks, the
-    Annex C reactions and the unweighted (mean-removed) statistics. Raises ValueError for a
-    record shorter than the 1 s running window or with non-finite samples."""
+    """ISO 2631-1 evaluation of an acceleration record (m/s^2, sampled at fs Hz, may include gravity).
+
+    a_w, MTVV (linear and exponential), VDV, crest factor, the ratio checks, the Annex C reactions and
+    the unweighted (mean-removed) statistics. Raises ValueError for a record shorter than the 1 s
+    running window or with non-finite samples.
+    """
     ev = StreamingEvaluator(fs, weighting)
     ev.update(accel)
     return ev.result()
@@ -367,12 +388,13 @@ def evaluate(accel, fs: float, weighting: str = 'Wk') -> metrics.SeatEvaluation:
 
 def evaluate_axes(axes: Mapping[str, np.ndarray], fs: float,
                   factors: Mapping[str, float] | None = None) -> metrics.AxesEvaluation:
-    """Several translational axes of a seated person ({'x': ..., 'y': ..., 'z': ...}, any subset):
-    each weighted by :data:`~comfort_eval.metrics.AXIS_WEIGHTINGS` and evaluated, plus the
-    combined values with the multiplying factors (default
-    :data:`~comfort_eval.metrics.SEATED_FACTORS`): ``aw`` the vibration total value, ``mtvv``
-    the largest 1 s running total value, ``vdv`` the combined VDV, ``crest_factor`` the largest
-    of the axes', ``comfort`` the Annex C reactions to the total value."""
+    """Several translational axes of a seated person ({'x': ..., 'y': ..., 'z': ...}, any subset).
+
+    Each weighted by :data:`~comfort_eval.metrics.AXIS_WEIGHTINGS` and evaluated, plus the combined
+    values with the multiplying factors (default :data:`~comfort_eval.metrics.SEATED_FACTORS`): ``aw``
+    the vibration total value, ``mtvv`` the largest 1 s running total value, ``vdv`` the combined VDV,
+    ``crest_factor`` the largest of the axes', ``comfort`` the Annex C reactions to the total value.
+    """
     ev = StreamingAxesEvaluator(fs, tuple(axes), factors)
     ev.update({axis: np.asarray(a, dtype=float) for axis, a in axes.items()})
     return ev.result()

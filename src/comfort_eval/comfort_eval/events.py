@@ -33,7 +33,6 @@ from ride_common.constants import AXLES
 from .safety import RdlStatistics
 
 
-
 def _series(values, what: str) -> np.ndarray:
     x = np.asarray(values, dtype=float).reshape(-1)
     bad = np.flatnonzero(~np.isfinite(x))
@@ -43,8 +42,11 @@ def _series(values, what: str) -> np.ndarray:
 
 
 def _runs(active: np.ndarray) -> np.ndarray:
-    """Lengths of the runs of True in a boolean block, in order (a run still open at the end
-    counts up to the block's end)."""
+    """Return the lengths of the runs of True in a boolean block.
+
+    Lengths of the runs of True in a boolean block, in order (a run still open at the end
+    counts up to the block's end).
+    """
     edges = np.diff(np.concatenate(([0], active.astype(np.int8), [0])))
     return np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)
 
@@ -69,8 +71,11 @@ class AxleEventStatistics:
 
     def update(self, tire_force, stop_force=None, rdl=None,
                linear_rdl=None) -> 'AxleEventStatistics':
-        """Feed a block: total tyre load (N), optionally the stop force (N, bump < 0, rebound
-        > 0), the nonlinear RDL and the linear model's RDL of the same samples."""
+        """Feed a block of one axle's signals.
+
+        Feed a block: total tyre load (N), optionally the stop force (N, bump < 0, rebound
+        > 0), the nonlinear RDL and the linear model's RDL of the same samples.
+        """
         load = _series(tire_force, 'tyre force')
         n = load.size
         stop = np.zeros(n) if stop_force is None else _series(stop_force, 'stop force')
@@ -108,6 +113,7 @@ class AxleEventStatistics:
         return self
 
     def result(self) -> dict:
+        """Return the axle's event statistics of the samples fed so far."""
         if not self.samples:
             raise ValueError('no tyre force samples')
         n = self.samples
@@ -129,16 +135,19 @@ class AxleEventStatistics:
 
 
 class RideEventStatistics:
-    """:class:`AxleEventStatistics` of each axle, fed with named signals: ``<axle>_tire_force``
-    (required), ``<axle>_stop_force`` and ``<axle>_rdl`` (optional) -- e.g. the merged
-    ``events`` and ``outputs`` of ``halfcar_model.nonlinear.simulate_nonlinear`` -- and
-    optionally the linear ride's signals for ``linear_rdl``."""
+    """:class:`AxleEventStatistics` of each axle, fed with named signals.
+
+    ``<axle>_tire_force`` (required), ``<axle>_stop_force`` and ``<axle>_rdl`` (optional) -- e.g. the
+    merged ``events`` and ``outputs`` of ``halfcar_model.nonlinear.simulate_nonlinear`` -- and
+    optionally the linear ride's signals for ``linear_rdl``.
+    """
 
     def __init__(self, fs: float, axles=AXLES):
         self.axles = tuple(axles)
         self.stats = {axle: AxleEventStatistics(fs) for axle in self.axles}
 
     def update(self, signals: Mapping, linear: Mapping | None = None) -> 'RideEventStatistics':
+        """Feed a block of every axle's signals (``<axle>_tire_force`` and the optional ones)."""
         for axle in self.axles:
             key = f'{axle}_tire_force'
             if key not in signals:
@@ -149,13 +158,16 @@ class RideEventStatistics:
         return self
 
     def result(self) -> dict:
+        """Return the event statistics per axle."""
         return {axle: s.result() for axle, s in self.stats.items()}
 
 
 def event_statistics(signals: Mapping, fs: float, linear: Mapping | None = None,
                      axles=AXLES) -> dict:
-    """Per-axle event statistics of a whole ride (see the module docstring); ``linear``: the
-    linear model's outputs on the same road (for ``linear_rdl``)."""
+    """Per-axle event statistics of a whole ride (see the module docstring).
+
+    ``linear``: the linear model's outputs on the same road (for ``linear_rdl``).
+    """
     return RideEventStatistics(fs, axles).update(signals, linear).result()
 
 
@@ -165,12 +177,15 @@ STOP_KEYS = ('bump_stop_fraction', 'rebound_stop_fraction', 'stop_fraction', 'st
 
 
 def axle_safety(result: Mapping, stops: bool = True) -> dict:
-    """One axle's :meth:`AxleEventStatistics.result` with the RDL of both models side by side as
+    """Return one axle's ``safety`` block, both models side by side.
+
+    One axle's :meth:`AxleEventStatistics.result` with the RDL of both models side by side as
     flat keys (the ``safety.<axle>`` block of ``ridecomfort simulate``, ``evaluate`` and ``bag
     analyze``): ``rdl_rms``, ``rdl_min``, ``rdl_max_abs`` of the ride's RDL and the same with
     ``_linear`` of the linear model's, and ``lift_off_fraction_linear``, the linear estimate
     (fraction of samples with RDL <= -1); None where that RDL was not given. ``stops=False``:
-    the stop force was not known (a record without it), so the :data:`STOP_KEYS` are None."""
+    the stop force was not known (a record without it), so the :data:`STOP_KEYS` are None.
+    """
     out = dict(result)
     if not stops:
         out.update(dict.fromkeys(STOP_KEYS))

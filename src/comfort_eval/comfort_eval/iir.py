@@ -35,7 +35,9 @@ GROUP = 64
 
 
 class BlockStateSpace:
-    """x[n+1] = A x[n] + B u[n], y[n] = C x[n] + D u[n] (a single input and output), applied to
+    """A single-input single-output state space applied to blocks.
+
+    x[n+1] = A x[n] + B u[n], y[n] = C x[n] + D u[n] (a single input and output), applied to
     blocks from a given state (real or complex input).
 
     A block is cut into sub-blocks of L samples (Y_m = O x_m + T U_m), and the sub-blocks into
@@ -85,7 +87,7 @@ class BlockStateSpace:
         self._PT2 = np.hstack((Pm.reshape(G * n, n), T2.reshape(G * n, G * n)))
 
     def run(self, u: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The output for the block ``u`` (1-D) from state ``x0``, and the state after it."""
+        """Return the output for the block ``u`` (1-D) from state ``x0``, and the state after it."""
         L, G, n = self.L, self.G, self.order
         N = u.size
         M = N // L
@@ -107,11 +109,14 @@ class BlockStateSpace:
 
 
 def _biquad_matrices(section: np.ndarray):
-    """A well-conditioned state space (A, B, C, D) of one section [b0 b1 b2 a0 a1 a2] and the
+    """Return a well-conditioned state space of one second-order section.
+
+    A well-conditioned state space (A, B, C, D) of one section [b0 b1 b2 a0 a1 a2] and the
     matrix S taking its state to the section's transposed-direct-form-II state (scipy's zi):
     complex poles r e^(+-j theta) in the coupled form A = r [[cos, -sin], [sin, cos]], whose
     powers stay bounded by r^k (the direct form's grow with k where the poles crowd z = 1, and
-    the block products would lose digits to them); real poles in the direct form."""
+    the block products would lose digits to them); real poles in the direct form.
+    """
     b0, b1, b2, a0, a1, a2 = (float(v) for v in section)
     b0, b1, b2, a1, a2 = b0 / a0, b1 / a0, b2 / a0, a1 / a0, a2 / a0
     beta1, beta2 = b1 - a1 * b0, b2 - a2 * b0          # (beta1 z + beta2) / (z^2 + a1 z + a2)
@@ -142,7 +147,9 @@ def _sections(sos_key: bytes, n: int) -> tuple[tuple[BlockStateSpace, np.ndarray
 
 
 class SosFilter:
-    """A cascade of second-order sections (scipy's layout, [b0 b1 b2 a0 a1 a2] rows) filtering
+    """A cascade of second-order sections filtering consecutive blocks of one signal.
+
+    A cascade of second-order sections (scipy's layout, [b0 b1 b2 a0 a1 a2] rows) filtering
     consecutive blocks of one signal: section by section over the whole block (as
     scipy.signal.sosfilt), each in the coordinates of :func:`_biquad_matrices`, its state kept
     there (converting to the direct form's zi at every block would cost digits where the poles
@@ -170,10 +177,12 @@ class SosFilter:
         self._dc_gain = float(np.prod(b / a))
 
     def start(self, x0: float):
+        """Start at rest at the level ``x0`` (the state of a signal constant at x0 before)."""
         self._states = [np.zeros(2) for _ in range(self.n_sections)]
         self._offset = float(x0)
 
     def set_zi(self, zi):
+        """Set the state from scipy's ``zi`` (n_sections, 2)."""
         zi = np.asarray(zi, dtype=float)
         if zi.shape != (self.n_sections, 2):
             raise ValueError(f'the state of {self.n_sections} sections has shape ({self.n_sections}, 2), '
@@ -183,10 +192,12 @@ class SosFilter:
 
     @property
     def zi(self) -> np.ndarray:
+        """The state as scipy's ``zi`` (n_sections, 2)."""
         z = np.array([to_zi @ w for (_, to_zi, _), w in zip(_sections(*self._key), self._states)])
         return z + sosfilt_zi(self.sos) * self._offset if self._offset else z
 
     def process(self, x) -> np.ndarray:
+        """Filter the next block, carrying the state on."""
         y = np.asarray(x, dtype=float).reshape(-1)
         if self._offset:
             y = y - self._offset
@@ -198,8 +209,11 @@ class SosFilter:
 
 
 def sosfilt(sos, x, zi) -> tuple[np.ndarray, np.ndarray]:
-    """As ``scipy.signal.sosfilt(sos, x, zi=zi)`` for a 1-D ``x``: the output and the final
-    state, ``zi`` of shape (n_sections, 2)."""
+    """Filter like ``scipy.signal.sosfilt`` with ``zi`` for a 1-D signal.
+
+    As ``scipy.signal.sosfilt(sos, x, zi=zi)`` for a 1-D ``x``: the output and the final
+    state, ``zi`` of shape (n_sections, 2).
+    """
     f = SosFilter(sos)
     f.set_zi(zi)
     return f.process(x), f.zi
@@ -238,17 +252,22 @@ def _first_order(beta: float, gain: float) -> BlockStateSpace:
 
 
 def first_order(gain: float, beta: float, x, zi):
-    """As ``scipy.signal.lfilter([gain], [1, -beta], x, zi=[zi])``: y[n] = gain x[n] + beta y[n-1]
-    with z = beta y[-1]; returns (y, the final state)."""
+    """Filter like ``scipy.signal.lfilter`` with a first-order low-pass.
+
+    As ``scipy.signal.lfilter([gain], [1, -beta], x, zi=[zi])``: y[n] = gain x[n] + beta y[n-1]
+    with z = beta y[-1]; returns (y, the final state).
+    """
     x = np.asarray(x).reshape(-1)
     y, z = _first_order(float(beta), float(gain)).run(x, np.asarray(zi).reshape(1))
     return y, z
 
 
 def fir_filter(taps: np.ndarray, x: np.ndarray, zi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """As ``scipy.signal.lfilter(taps, [1.0], x, zi=zi)`` (1-D; ``zi`` of len(taps) - 1): the
-    full convolution with the state added to its first outputs; the outputs past the block are
-    the state after it."""
+    """As ``scipy.signal.lfilter(taps, [1.0], x, zi=zi)`` (1-D; ``zi`` of len(taps) - 1).
+
+    The full convolution with the state added to its first outputs; the outputs past the block are the
+    state after it.
+    """
     n = x.size
     if not n:
         return np.empty(0), zi.copy()

@@ -92,15 +92,18 @@ def aw_from_psd(f, psd, weighting: str = 'Wk', band=(0.5, 80.0), method: str = '
 
 
 def aw_psd_weights(f, weighting: str = 'Wk', band=(0.5, 80.0), method: str = 'exact'):
-    """The quadrature weights c (Hz, one per line, read-only) of :func:`aw_from_psd`:
+    """Return the quadrature weights of :func:`aw_from_psd`.
+
+    The quadrature weights c (Hz, one per line, read-only) of :func:`aw_from_psd`:
     ``a_w^2 = psd @ c``, i.e. |W(f)|^2 f times the ln-f trapezoid weights inside ``band``, 0
-    outside. For callers that fold the weighting into their own integration loop."""
+    outside. For callers that fold the weighting into their own integration loop.
+    """
     f, name, band = _checked(f, weighting, band, method)
     return _psd_weights(np.ascontiguousarray(f).tobytes(), name, band, method)
 
 
 def _checked(f, weighting, band, method):
-    """The arguments of :func:`aw_from_psd` validated: (f, weighting name, (low, high))."""
+    """Return the arguments of :func:`aw_from_psd` validated: (f, weighting name, (low, high))."""
     f = np.asarray(f, dtype=float)
     if f.ndim != 1 or f.size < 2:
         raise ValueError(f'the frequencies must be a 1-D array of at least 2 lines, got shape {f.shape}')
@@ -125,14 +128,17 @@ def acceleration_psd(accel, fs: float, resolution: float = 0.125):
     """
     x = np.asarray(accel, dtype=float).reshape(-1)
     nperseg = min(x.size, 1 << max(int(math.ceil(math.log2(fs / resolution))), 4))
-    import scipy.signal   # here, not at the top: it takes most of a second to import
+    import scipy.signal  # here, not at the top: it takes most of a second to import
     f, G = scipy.signal.welch(x, fs, window='hann', nperseg=nperseg, detrend='constant')
     return f[1:], G[1:]
 
 
 def aw_paper_from_signal(accel, fs: float) -> float:
-    """a_w, m/s^2, the paper's way: the basic vertical weighting applied to the Welch PSD of the
-    (unweighted) acceleration over 0.5-80 Hz (or up to the Nyquist frequency)."""
+    """a_w, m/s^2, the paper's way.
+
+    The basic vertical weighting applied to the Welch PSD of the (unweighted) acceleration over 0.5-80
+    Hz (or up to the Nyquist frequency).
+    """
     f, G = acceleration_psd(accel, fs)
     hi = min(_w.BASIC_BAND[1], f[-1])
     return float(aw_from_psd(f, G, 'Wk', (_w.BASIC_BAND[0], hi), method='paper'))
@@ -141,7 +147,7 @@ def aw_paper_from_signal(accel, fs: float) -> float:
 # -- time domain -----------------------------------------------------------------------------
 
 def window_samples(fs: float, tau: float = TAU) -> int:
-    """Samples in the linear running-RMS window of tau seconds at fs."""
+    """Return the samples in the linear running-RMS window of tau seconds at fs."""
     return max(int(round(tau * fs)), 1)
 
 
@@ -156,6 +162,7 @@ class MovingMeanSquare:
         self._tail = np.empty(0)
 
     def process(self, a2: np.ndarray) -> np.ndarray:
+        """Return the window means of the next block of squares (NaN until the window is full)."""
         x = np.concatenate([self._tail, a2]) if self._tail.size else a2
         c = np.empty(x.size + 1)
         c[0] = 0.0
@@ -173,15 +180,18 @@ class MovingMeanSquare:
 
 
 class ExponentialMeanSquare:
-    """The exponential running mean square of ISO 2631-1 6.3, discretised:
-    y[k] = beta y[k-1] + (1 - beta) a^2[k], beta = exp(-T/tau), from y = 0 before the first
-    sample (the integral from -inf of a signal that starts at 0)."""
+    """The exponential running mean square of ISO 2631-1 6.3, discretised.
+
+    y[k] = beta y[k-1] + (1 - beta) a^2[k], beta = exp(-T/tau), from y = 0 before the first sample (the
+    integral from -inf of a signal that starts at 0).
+    """
 
     def __init__(self, fs: float, tau: float = TAU):
         self.beta = math.exp(-1.0 / (tau * fs))
         self._y = 0.0
 
     def process(self, a2: np.ndarray) -> np.ndarray:
+        """Return the exponential running means of the next block of squares."""
         if a2.size == 0:
             return a2.copy()
         y, _ = first_order(1.0 - self.beta, self.beta, a2, self.beta * self._y)
@@ -190,7 +200,7 @@ class ExponentialMeanSquare:
 
 
 def running_rms(aw, fs: float, tau: float = TAU, method: str = 'linear') -> np.ndarray:
-    """Running RMS of a weighted signal, m/s^2, at every sample.
+    """Return the running RMS of a weighted signal, m/s^2, at every sample.
 
     ``'linear'``: ISO 2631-1 eq. 4 over the last round(tau fs) samples, NaN until the first
     window is full; ``'exponential'``: the exponential form with time constant tau.
@@ -224,7 +234,7 @@ def weighted_rms(aw) -> float:
 
 
 def crest_factor(aw) -> float:
-    """max |a_w| / a_w (NaN for a zero signal)."""
+    """Max |a_w| / a_w (NaN for a zero signal)."""
     a = np.asarray(aw, dtype=float)
     rms = weighted_rms(a)
     return float(np.max(np.abs(a)) / rms) if rms > 0 else math.nan
@@ -250,8 +260,11 @@ def _ratio(num, den):
 
 @dataclasses.dataclass(frozen=True)
 class SeatEvaluation:
-    """The ISO 2631-1 evaluation of one acceleration signal (m/s^2; VDV m/s^1.75), with the
-    checks of the basic method (6.2, 6.3) and the Annex C reactions to a_w."""
+    """The ISO 2631-1 evaluation of one acceleration signal.
+
+    The ISO 2631-1 evaluation of one acceleration signal (m/s^2; VDV m/s^1.75), with the
+    checks of the basic method (6.2, 6.3) and the Annex C reactions to a_w.
+    """
 
     weighting: str
     fs_hz: float
@@ -279,7 +292,7 @@ class SeatEvaluation:
     interpolation: int = 1              # MTVV, VDV, peak on a band-limited x-fold interpolation (low rates)
 
     def as_dict(self) -> dict:
-        """The ``ridecomfort evaluate --json`` keys."""
+        """Return the ``ridecomfort evaluate --json`` keys."""
         d = dataclasses.asdict(self)
         d['band_hz'], d['comfort'], d['warnings'] = list(self.band_hz), list(self.comfort), list(self.warnings)
         return d
@@ -287,8 +300,11 @@ class SeatEvaluation:
 
 @dataclasses.dataclass(frozen=True)
 class RunningEvaluation(SeatEvaluation):
-    """A :class:`SeatEvaluation` of the signal so far, plus the running RMS values at its last
-    sample (linear, NaN until the first full second; exponential)."""
+    """A :class:`SeatEvaluation` of the signal so far, with its running RMS values.
+
+    A :class:`SeatEvaluation` of the signal so far, plus the running RMS values at its last
+    sample (linear, NaN until the first full second; exponential).
+    """
 
     running_rms: float = math.nan
     running_rms_exponential: float = math.nan
@@ -298,8 +314,10 @@ def summary(*, weighting: str, fs: float, samples: int, design, sum_a2: float, s
             max_ms: float, max_ems: float, mean: float, var: float, unweighted_peak: float,
             warnings: list[str], running: tuple[float, float] | None = None,
             interpolation: int = 1) -> SeatEvaluation:
-    """The evaluation from the accumulated statistics (:class:`StreamingEvaluator`); with
-    ``running`` (linear, exponential running RMS) a :class:`RunningEvaluation`."""
+    """Return the evaluation from the accumulated statistics (:class:`StreamingEvaluator`).
+
+    With ``running`` (linear, exponential running RMS) a :class:`RunningEvaluation`.
+    """
     duration = samples / fs
     aw = math.sqrt(sum_a2 / samples) if samples else math.nan
     mtvv_value = math.sqrt(max_ms) if math.isfinite(max_ms) else math.nan
@@ -330,8 +348,10 @@ def summary(*, weighting: str, fs: float, samples: int, design, sum_a2: float, s
 
 @dataclasses.dataclass(frozen=True)
 class AxesEvaluation:
-    """Several translational axes of a seated person evaluated together: per-axis
-    :class:`SeatEvaluation` and the combined values with the multiplying factors k."""
+    """Several translational axes of a seated person evaluated together.
+
+    per-axis :class:`SeatEvaluation` and the combined values with the multiplying factors k.
+    """
 
     weighting: dict                     # axis -> weighting name
     axis_factors: dict                  # axis -> k
@@ -349,8 +369,11 @@ class AxesEvaluation:
     running_total_value: float | None = None     # running values only (StreamingAxesEvaluator.values)
 
     def as_dict(self) -> dict:
-        """The keys of ``ridecomfort evaluate`` of an x/y/z record: ``aw`` (= ``total_value``, the
-        vibration total value), per axis its evaluation with its factor ``k``."""
+        """Return the keys of ``ridecomfort evaluate`` of an x/y/z record.
+
+        ``aw`` (= ``total_value``, the vibration total value), per axis its evaluation with its factor
+        ``k``.
+        """
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         d.update(band_hz=list(self.band_hz), comfort=list(self.comfort), warnings=list(self.warnings),
                  weighting=dict(self.weighting), axis_factors=dict(self.axis_factors),

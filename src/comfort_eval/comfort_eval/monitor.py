@@ -34,24 +34,27 @@ import numpy as np
 
 from ride_common.constants import AXLES, GRAVITY
 
+from .evaluator import StreamingAxesEvaluator, StreamingEvaluator
 from .events import AxleEventStatistics
 from .metrics import AXIS_WEIGHTINGS, MAX_ABS_ACCELERATION, SEATED_FACTORS, AxesEvaluation, RunningEvaluation
 from .orientation import UNITS, VERTICAL_CHOICES, Vertical, find_vertical, level_by_orientation
 from .safety import ALLOWABLE_TRAVEL, DeflectionStatistics, RdlStatistics, rdl_from_load
 from .timebase import GAP_FACTOR, RateEstimator, StampFilter, fit_grid
-from .evaluator import StreamingAxesEvaluator, StreamingEvaluator
 
 AXES = 'xyz'
 
 
 @dataclasses.dataclass(frozen=True)
 class MonitorSettings:
-    """How the monitor evaluates: ``axes`` a subset of 'xyz' (one axis: that axis's weighting,
-    default W_k for z and W_d for x/y; several: the vibration total value with ``factors``),
-    ``sample_rate_hz`` (0: from the stamps over ``rate_window`` steps), which way is up
-    (``vertical``: :data:`~comfort_eval.orientation.VERTICAL_CHOICES`; a non-zero
-    ``mounting_rpy`` (rad) or ``use_orientation`` (the IMU's own tilt) choose theirs), the
-    accelerations' ``units``, stamp checks and the allowable travel (m)."""
+    """How the monitor evaluates.
+
+    ``axes`` a subset of 'xyz' (one axis: that axis's weighting, default W_k for z and W_d for x/y;
+    several: the vibration total value with ``factors``), ``sample_rate_hz`` (0: from the stamps over
+    ``rate_window`` steps), which way is up (``vertical``:
+    :data:`~comfort_eval.orientation.VERTICAL_CHOICES`; a non-zero ``mounting_rpy`` (rad) or
+    ``use_orientation`` (the IMU's own tilt) choose theirs), the accelerations' ``units``, stamp checks
+    and the allowable travel (m).
+    """
 
     axes: str = 'z'
     weighting: str = ''
@@ -111,14 +114,17 @@ class Evaluation:
 
     @property
     def samples(self) -> int:
+        """Seat samples evaluated so far."""
         return self.seat.samples if isinstance(self.seat, StreamingEvaluator) else \
             next(iter(self.seat.evaluators.values())).samples
 
 
 class SeatMonitor:
-    """Feed seat samples (:meth:`feed`) and axle samples (:meth:`feed_axles`); read the running
-    evaluation (:meth:`summary`). ``on_restart(evaluation)`` is called with an evaluation that
-    ends (stamps going back, a new rate) before the next one starts."""
+    """Feed seat samples (:meth:`feed`) and axle samples (:meth:`feed_axles`).
+
+    Read the running evaluation (:meth:`summary`). ``on_restart(evaluation)`` is called with an
+    evaluation that ends (stamps going back, a new rate) before the next one starts.
+    """
 
     def __init__(self, settings: MonitorSettings, on_restart=None):
         self.settings = settings
@@ -131,6 +137,7 @@ class SeatMonitor:
         self.reset()
 
     def reset(self):
+        """Forget the evaluation and what is held for the rate estimate (a new ride)."""
         self.evaluation: Evaluation | None = None
         self._rate = RateEstimator(self.settings.rate_window)
         self._pending_t, self._pending_a = [], []          # until the rate and the vertical are known
@@ -138,18 +145,21 @@ class SeatMonitor:
         self._grid = None
 
     def take_notes(self) -> list[str]:
-        """The decisions (which axis is vertical, units, irregular stamps) since the last call."""
+        """Return the decisions (which axis is vertical, units, irregular stamps) since the last call."""
         notes, self.notes = self.notes, []
         return notes
 
     @property
     def fs(self) -> float | None:
+        """The sample rate of the evaluation, Hz (None until it has started)."""
         return self.evaluation.fs if self.evaluation else None
 
     # -- seat ------------------------------------------------------------------------------
     def seat_axes(self, acc, orientation=None, covariance0=None) -> np.ndarray:
-        """The specific force (N, 3, m/s^2, in the units set) in seat axes with gravity removed
-        (m/s^2); the vertical must be known (it is once the evaluation has started)."""
+        """Return the specific force (N, 3, m/s^2, in the units set) in seat axes with gravity removed (m/s^2).
+
+        The vertical must be known (it is once the evaluation has started).
+        """
         acc = np.asarray(acc, dtype=float).reshape(-1, 3)
         if self.settings.units == 'g':
             acc = acc * GRAVITY
@@ -165,7 +175,7 @@ class SeatMonitor:
         return seat
 
     def _find_vertical(self, acc, orientation, covariance0):
-        """The seat frame from the samples held (their mean specific force, for 'auto')."""
+        """Find the seat frame from the samples held (their mean specific force, for 'auto')."""
         s = self.settings
         scale = GRAVITY if s.units == 'g' else 1.0
         levelled = None
@@ -176,8 +186,11 @@ class SeatMonitor:
         self.notes += list(vertical.warnings)
 
     def feed(self, t, acc, orientation=None, covariance0=None) -> int:
-        """Seat samples: stamps (N,) s and specific force (N, 3) m/s^2 in the IMU frame (gravity
-        included, as an accelerometer reads it). Returns how many were rejected."""
+        """Feed seat samples; return how many were rejected.
+
+        Seat samples: stamps (N,) s and specific force (N, 3) m/s^2 in the IMU frame (gravity
+        included, as an accelerometer reads it). Returns how many were rejected.
+        """
         t = np.asarray(t, dtype=float).reshape(-1)
         acc = np.asarray(acc, dtype=float).reshape(-1, 3)
         limit = self.settings.max_abs_acceleration / (GRAVITY if self.settings.units == 'g' else 1.0)
@@ -195,7 +208,7 @@ class SeatMonitor:
         return bad
 
     def _seat(self, t, raw):
-        """Samples: stamps and the raw columns (acceleration 3, orientation 4, covariance 1)."""
+        """Take seat samples: stamps and the raw columns (acceleration 3, orientation 4, covariance 1)."""
         s = self.settings
         if self.evaluation is None:
             self._pending_t.append(t)
@@ -241,8 +254,11 @@ class SeatMonitor:
             self._seat(t[restart:], raw[restart:])
 
     def _time_base(self, t, fs):
-        """The grid of the first stamps of an evaluation: its jitter, and whether they are a
-        grid at all (a live stream is evaluated in order at ``fs``: irregular stamps are said)."""
+        """Fit the grid of the first stamps of an evaluation.
+
+        Its jitter, and whether they are a grid at all (a live stream is evaluated in order at ``fs``:
+        irregular stamps are said).
+        """
         t = np.asarray(t, dtype=float)
         t = t[np.concatenate(([True], np.diff(t) > 0))]
         if t.size < 4:
@@ -262,8 +278,11 @@ class SeatMonitor:
 
     # -- axles -----------------------------------------------------------------------------
     def feed_axles(self, t, deflection=None, tire_load=None):
-        """Axle samples: stamps (N,) s, deflection (N, 2) m and total tyre load (N, 2) N per axle
-        (front, rear; None or NaN where a message lacks them)."""
+        """Feed axle samples.
+
+        Axle samples: stamps (N,) s, deflection (N, 2) m and total tyre load (N, 2) N per axle
+        (front, rear; None or NaN where a message lacks them).
+        """
         t = np.asarray(t, dtype=float).reshape(-1)
         self._pending_axles.append((t, deflection, tire_load))
         if self.evaluation is not None:
@@ -296,8 +315,11 @@ class SeatMonitor:
     # -- results ---------------------------------------------------------------------------
     @property
     def progress(self) -> float | None:
-        """The ride (sensor) time up to which everything received is evaluated (or held for
-        the rate estimate, which needs ``rate_window`` steps first), s."""
+        """The ride time up to which everything received is evaluated, s.
+
+        The ride (sensor) time up to which everything received is evaluated (or held for
+        the rate estimate, which needs ``rate_window`` steps first), s.
+        """
         ev = self.evaluation
         if ev is None and self._pending_t:
             seat = float(self._pending_t[-1][-1])
@@ -308,9 +330,12 @@ class SeatMonitor:
         return ev.last_t if ev.last_axle_t is None else min(ev.last_t, ev.last_axle_t)
 
     def summary(self) -> dict:
-        """The evaluation so far: the ``ridecomfort evaluate`` keys (the running values among
-        them), ``stamps`` (counts, rejected samples, the first and last stamp), ``rate``, and per
-        axle ``rdl``, ``deflection`` and ``events``."""
+        """Return the evaluation so far.
+
+        The ``ridecomfort evaluate`` keys (the running values among them), ``stamps`` (counts, rejected
+        samples, the first and last stamp), ``rate``, and per axle ``rdl``, ``deflection`` and
+        ``events``.
+        """
         ev = self.evaluation
         out = ev.values.as_dict() if ev is not None and ev.values is not None else {}
         stamps = ev.stamps.counts.as_dict() if ev is not None else {}
@@ -338,8 +363,11 @@ class SeatMonitor:
 
 
 def _stack(pending, index) -> np.ndarray:
-    """Column ``index`` of the pending (t, deflection, load) entries as one (N, 2) array (NaN
-    where an entry has none)."""
+    """Return one column of the pending axle entries as an (N, 2) array.
+
+    Column ``index`` of the pending (t, deflection, load) entries as one (N, 2) array (NaN
+    where an entry has none).
+    """
     return np.concatenate([np.full((p[0].size, 2), np.nan) if p[index] is None
                            else np.asarray(p[index], dtype=float).reshape(-1, 2) for p in pending])
 

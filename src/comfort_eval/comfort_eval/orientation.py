@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+
 from ride_common.constants import GRAVITY
 
 
@@ -29,9 +30,11 @@ def rotation_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
 
 
 def tilt_rotations(q) -> np.ndarray:
-    """The tilt (roll and pitch, heading removed) of orientation quaternions ``q`` (N, 4), x y z w:
-    rotations (N, 3, 3) that take a vector from the sensor frame to the level frame with the
-    sensor's heading."""
+    """Return the tilt (roll and pitch, heading removed) of orientation quaternions ``q`` (N, 4), x y z w.
+
+    Rotations (N, 3, 3) that take a vector from the sensor frame to the level frame with the sensor's
+    heading.
+    """
     q = np.asarray(q, dtype=float).reshape(-1, 4)
     q = q / np.linalg.norm(q, axis=1, keepdims=True)
     x, y, z, w = q.T
@@ -46,8 +49,10 @@ def tilt_rotations(q) -> np.ndarray:
 
 
 def valid_orientations(q, covariance0) -> np.ndarray:
-    """Which samples carry an orientation: orientation_covariance[0] != -1 (REP 145) and a
-    quaternion of unit length (within 1 %)."""
+    """Which samples carry an orientation.
+
+    orientation_covariance[0] != -1 (REP 145) and a quaternion of unit length (within 1 %).
+    """
     q = np.asarray(q, dtype=float).reshape(-1, 4)
     norm = np.linalg.norm(q, axis=1)
     return (np.asarray(covariance0) != -1.0) & (np.abs(norm - 1.0) < 0.01)
@@ -73,7 +78,7 @@ STEADY_FRACTION = 0.9
 
 
 def axis_vector(name: str) -> np.ndarray:
-    """The unit vector of a signed sensor axis: 'x', '+y', '-z' ..."""
+    """Return the unit vector of a signed sensor axis: 'x', '+y', '-z' ..."""
     sign = -1.0 if name.startswith('-') else 1.0
     v = np.zeros(3)
     v['xyz'.index(name.lstrip('+-'))] = sign
@@ -81,23 +86,25 @@ def axis_vector(name: str) -> np.ndarray:
 
 
 def nearest_axis(v) -> str:
-    """The signed sensor axis ('+x' ... '-z') nearest to the direction of ``v``."""
+    """Return the signed sensor axis ('+x' ... '-z') nearest to the direction of ``v``."""
     v = np.asarray(v, dtype=float)
     i = int(np.argmax(np.abs(v)))
     return ('+' if v[i] >= 0 else '-') + 'xyz'[i]
 
 
 def angle_deg(a, b) -> float:
-    """The angle between two vectors, degrees."""
+    """Return the angle between two vectors, degrees."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     c = float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)))
     return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
 
 
 def rotation_to_z(v) -> np.ndarray:
-    """The smallest rotation R (3, 3) with R v/|v| = +z (Rodrigues): the level frame that keeps
-    the sensor's x as close as it can (the heading is not known from gravity). For -z, a half
-    turn about x."""
+    """Return the smallest rotation R (3, 3) with R v/|v| = +z (Rodrigues).
+
+    The level frame that keeps the sensor's x as close as it can (the heading is not known from
+    gravity). For -z, a half turn about x.
+    """
     u = np.asarray(v, dtype=float) / np.linalg.norm(v)
     z = np.array([0.0, 0.0, 1.0])
     c = float(u @ z)
@@ -123,7 +130,8 @@ class Vertical:
     (or is nearest to) the vertical; ``tilt_deg`` the angle between the record's gravity and
     that axis; ``residual_tilt_deg`` the angle between gravity and the seat's z after the
     rotation; ``gravity_m_s2`` the magnitude of the mean specific force; ``rotation`` R with
-    f_seat = R f_sensor (None for ``orientation``: per sample)."""
+    f_seat = R f_sensor (None for ``orientation``: per sample).
+    """
 
     method: str
     axis: str
@@ -135,6 +143,7 @@ class Vertical:
     warnings: tuple = ()
 
     def as_dict(self) -> dict:
+        """Return the vertical as the ``vertical`` JSON block."""
         d = {'method': self.method, 'axis': self.axis, 'tilt_deg': self.tilt_deg,
              'residual_tilt_deg': self.residual_tilt_deg, 'gravity_m_s2': self.gravity_m_s2,
              'tilt_compensated': self.tilt_compensated}
@@ -171,7 +180,7 @@ def _gravity_notes(acc: np.ndarray, units: str, what: str) -> tuple[list[str], b
 
 def find_vertical(acc, vertical: str = 'auto', mounting_rpy=None, levelled=None, units: str = 'm/s2',
                   what: str = 'the IMU') -> Vertical:
-    """The seat frame of a record's specific force ``acc`` (N, 3), m/s^2 (gravity included).
+    """Return the seat frame of a record's specific force ``acc`` (N, 3), m/s^2 (gravity included).
 
     ``vertical``: 'auto' (the mean specific force is the vertical: the sensor is rotated so
     that it is +z, unless it is within :data:`AXIS_SNAP_DEG` of a sensor axis, then that
@@ -179,7 +188,8 @@ def find_vertical(acc, vertical: str = 'auto', mounting_rpy=None, levelled=None,
     (``mounting_rpy``, rad: f_seat = R(rpy) f_imu) or 'orientation' (``levelled``: the samples
     already levelled by the IMU's own orientation). Warnings (with figures) for units that
     look like g, no gravity, gravity off 9.81, a changing attitude, a given axis or mounting
-    far from the record's gravity, and every rotation applied."""
+    far from the record's gravity, and every rotation applied.
+    """
     if vertical not in VERTICAL_CHOICES:
         raise ValueError(f'vertical must be one of {", ".join(VERTICAL_CHOICES)}, got {vertical!r}')
     acc = np.asarray(acc, dtype=float).reshape(-1, 3)
@@ -230,9 +240,12 @@ def find_vertical(acc, vertical: str = 'auto', mounting_rpy=None, levelled=None,
 
 
 def level_by_orientation(acc, orientation, covariance0, yaw: float = 0.0) -> tuple[np.ndarray, int]:
-    """The specific force (N, 3) levelled sample by sample by the IMU's orientation (its roll and
+    """Level the specific force sample by sample by the IMU's orientation.
+
+    The specific force (N, 3) levelled sample by sample by the IMU's orientation (its roll and
     pitch; then ``yaw`` about the vertical), and how many samples had no valid orientation
-    (those left as measured)."""
+    (those left as measured).
+    """
     acc = np.asarray(acc, dtype=float).reshape(-1, 3)
     R = tilt_rotations(orientation)
     ok = valid_orientations(orientation, covariance0 if covariance0 is not None else np.zeros(len(acc)))

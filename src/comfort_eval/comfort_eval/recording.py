@@ -47,12 +47,14 @@ SAME_SLOT = 0.25
 
 @dataclasses.dataclass
 class RideSeries:
-    """One ride of a record on a uniform grid: ``values`` (n, k) at ``fs`` Hz, sample i at
-    ``times[i]`` (s; the grid jumps at gaps).
+    """One ride of a record on a uniform grid.
+
+    ``values`` (n, k) at ``fs`` Hz, sample i at ``times[i]`` (s; the grid jumps at gaps).
 
     ``source`` are the input indices of the samples taken (in stamp order), ``t`` their
     stamps; ``stamps`` the counts and decisions (the ``stamps`` JSON block), ``warnings``
-    their lines."""
+    their lines.
+    """
 
     number: int
     source: np.ndarray
@@ -67,10 +69,12 @@ class RideSeries:
 
     @property
     def samples(self) -> int:
+        """Samples of the ride on its grid."""
         return int(self.values.shape[0])
 
     @property
     def duration_s(self) -> float:
+        """Duration of the ride on its grid, s."""
         return self.samples / self.fs
 
 
@@ -84,13 +88,16 @@ class Record:
 
     @property
     def ride(self) -> RideSeries:
+        """The ride evaluated (the longest)."""
         return self.rides[self.chosen]
 
 
 def _rewinds(seg: np.ndarray, b: int, latest: float, threshold: float) -> bool:
-    """Whether the step back at ``seg[b]`` (below the ride's ``latest`` stamp) starts a new
-    ride: it goes back more than ``threshold``, or it stays back for :data:`REWIND_RUN`
-    samples over time the ride already covered (a restart, not a late sample filling a hole)."""
+    """Whether the step back at ``seg[b]`` (below the ride's ``latest`` stamp) starts a new ride.
+
+    It goes back more than ``threshold``, or it stays back for :data:`REWIND_RUN` samples over time the
+    ride already covered (a restart, not a late sample filling a hole).
+    """
     tb = float(seg[b])
     if latest - tb > threshold:
         return True
@@ -110,8 +117,11 @@ def _rewinds(seg: np.ndarray, b: int, latest: float, threshold: float) -> bool:
 
 
 def split_rides(t, restart_threshold_s: float = RESTART_THRESHOLD_S) -> list[np.ndarray]:
-    """The rides of stamps ``t`` (s, in arrival order): index arrays (arrival order) of
-    consecutive samples, split where the stamps start over (:func:`_rewinds`)."""
+    """Return the rides of stamps ``t`` (s, in arrival order).
+
+    Index arrays (arrival order) of consecutive samples, split where the stamps start over
+    (:func:`_rewinds`).
+    """
     t = np.asarray(t, dtype=float).reshape(-1)
     rides, start = [], 0
     while start < t.size:
@@ -128,8 +138,11 @@ def split_rides(t, restart_threshold_s: float = RESTART_THRESHOLD_S) -> list[np.
 
 
 def _ordered(t: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, dict]:
-    """The samples ``idx`` of one ride in stamp order, duplicates and late samples that find
-    their slot taken dropped; with the counts."""
+    """Return one ride's samples in stamp order, with the counts of those dropped.
+
+    The samples ``idx`` of one ride in stamp order, duplicates and late samples that find
+    their slot taken dropped; with the counts.
+    """
     ts = t[idx]
     late = np.concatenate(([False], ts[1:] < np.maximum.accumulate(ts)[:-1]))
     order = np.argsort(ts, kind='stable')
@@ -148,9 +161,12 @@ def _ordered(t: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, dict]:
 
 
 def _cubic(ts: np.ndarray, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
-    """The cubic spline (not-a-knot) through the samples (ts, x (n, k)) at times ``tau`` (within
+    """Return the cubic spline through the samples at other times.
+
+    The cubic spline (not-a-knot) through the samples (ts, x (n, k)) at times ``tau`` (within
     [ts[0], ts[-1]]); a straight line through fewer than 4. (A phone at 17 Hz with steps up to
-    121 ms keeps 2.5 Hz within 1 % so, a local cubic through 4 stamps loses 2 %.)"""
+    121 ms keeps 2.5 Hz within 1 % so, a local cubic through 4 stamps loses 2 %.)
+    """
     if ts.size < 4:
         return np.column_stack([np.interp(tau, ts, x[:, j]) for j in range(x.shape[1])])
     import scipy.interpolate
@@ -158,9 +174,11 @@ def _cubic(ts: np.ndarray, x: np.ndarray, tau: np.ndarray) -> np.ndarray:
 
 
 def _resample_irregular(ts: np.ndarray, x: np.ndarray):
-    """(fs, values, their times, gap steps (index, length s)) of irregular samples: gaps are steps
-    beyond :data:`IRREGULAR_GAP_FACTOR` median steps; the rate is the mean rate of the runs
-    between them; each run is interpolated on its own grid, the runs concatenated."""
+    """(fs, values, their times, gap steps (index, length s)) of irregular samples.
+
+    Gaps are steps beyond :data:`IRREGULAR_GAP_FACTOR` median steps; the rate is the mean rate of the
+    runs between them; each run is interpolated on its own grid, the runs concatenated.
+    """
     dt = np.diff(ts)
     median = float(np.median(dt))
     gap_steps = np.flatnonzero(dt > IRREGULAR_GAP_FACTOR * median)
@@ -191,9 +209,12 @@ GAP_POLICIES = {'read across': 'read across (the samples after a gap follow thos
 
 def condition_ride(t, values, number: int = 1, fs: float | None = None, what: str = 'the record',
                    source=None, counts: dict | None = None, gaps: str = 'read across') -> RideSeries:
-    """One ride's samples (stamps ``t`` s, increasing; ``values`` (n, k)) on a uniform grid,
+    """Condition one ride's samples onto a uniform grid.
+
+    One ride's samples (stamps ``t`` s, increasing; ``values`` (n, k)) on a uniform grid,
     with the ``stamps`` block and the warnings (module docstring; ``gaps``: the
-    :data:`GAP_POLICIES` line the reader applies)."""
+    :data:`GAP_POLICIES` line the reader applies).
+    """
     t = np.asarray(t, dtype=float).reshape(-1)
     x = np.asarray(values, dtype=float).reshape(t.size, -1)
     source = np.arange(t.size) if source is None else np.asarray(source)
@@ -256,9 +277,12 @@ def condition_ride(t, values, number: int = 1, fs: float | None = None, what: st
 def condition(t, values, fs: float | None = None, what: str = 'the record',
               restart_threshold_s: float = RESTART_THRESHOLD_S, min_samples: int = 2,
               gaps: str = 'read across') -> Record:
-    """Every ride of a record (stamps ``t`` s in arrival order, ``values`` (n, k)) on a uniform
+    """Condition every ride of a record onto a uniform grid.
+
+    Every ride of a record (stamps ``t`` s in arrival order, ``values`` (n, k)) on a uniform
     grid (:func:`condition_ride`), the longest chosen; rides of fewer than ``min_samples``
-    samples after ordering are named but not conditioned."""
+    samples after ordering are named but not conditioned.
+    """
     t = np.asarray(t, dtype=float).reshape(-1)
     x = np.asarray(values, dtype=float).reshape(t.size, -1)
     rides, short = [], []
@@ -294,8 +318,11 @@ def condition(t, values, fs: float | None = None, what: str = 'the record',
 
 
 def matching_ride(record: Record, log_ns, lo_ns: int, hi_ns: int) -> RideSeries | None:
-    """The ride of a companion topic (log times ``log_ns`` of its samples) recorded over the
-    log times ``lo_ns``-``hi_ns`` of another topic's ride (the most overlap), or None."""
+    """Return the ride of a companion topic recorded over another topic's ride.
+
+    The ride of a companion topic (log times ``log_ns`` of its samples) recorded over the
+    log times ``lo_ns``-``hi_ns`` of another topic's ride (the most overlap), or None.
+    """
     log_ns = np.asarray(log_ns)
 
     def overlap(r):
@@ -306,9 +333,12 @@ def matching_ride(record: Record, log_ns, lo_ns: int, hi_ns: int) -> RideSeries 
 
 
 def ride_summaries(record: Record, results_of, chosen: dict, origin_s: float = 0.0) -> list[dict]:
-    """The ``rides`` block: per ride its span and counts, whether it is the one evaluated at the
+    """Return the ``rides`` block of a record.
+
+    The ``rides`` block: per ride its span and counts, whether it is the one evaluated at the
     top level (``chosen``: its results), and its own results (``results_of(ride)`` -> the
-    evaluation's keys; a ride too short to evaluate says why under ``error``)."""
+    evaluation's keys; a ride too short to evaluate says why under ``error``).
+    """
     out = []
     for r in record.rides:
         entry = {'ride': r.number, 'first_s': origin_s + r.stamps['first_s'], 'last_s': origin_s + r.stamps['last_s'],

@@ -23,8 +23,10 @@ ALLOWABLE_TRAVEL = 0.03
 
 
 def rdl_from_load(total_load, static_load) -> np.ndarray:
-    """Relative dynamic load of a total vertical tyre load (N) over the static load (N):
-    RDL = total / static - 1 (0 at rest, -1 with the wheel off the ground)."""
+    """Relative dynamic load of a total vertical tyre load (N) over the static load (N).
+
+    RDL = total / static - 1 (0 at rest, -1 with the wheel off the ground).
+    """
     static = float(static_load)
     if not (math.isfinite(static) and static > 0):
         raise ValueError(f'the static tyre load must be > 0 N, got {static_load!r}')
@@ -45,6 +47,7 @@ class RdlSummary:
     samples: int
 
     def as_dict(self) -> dict:
+        """Return the summary as JSON keys."""
         return dataclasses.asdict(self)
 
 
@@ -63,7 +66,7 @@ class DeflectionSummary:
     samples: int
 
     def as_dict(self) -> dict:
-        """The JSON keys (``utilisation``, as the published JSON has always spelt it)."""
+        """Return the JSON keys (``utilisation``, as the published JSON has always spelt it)."""
         d = dataclasses.asdict(self)
         d = {('utilisation' if k == 'utilization' else k): v for k, v in d.items()}
         return d
@@ -86,8 +89,10 @@ def _per_axle(fn, values, **kwargs):
 
 
 class RdlStatistics:
-    """Relative dynamic load statistics of one axle, fed in blocks of any size (bounded state);
-    :func:`rdl_statistics` is this fed in one call."""
+    """Relative dynamic load statistics of one axle, fed in blocks of any size (bounded state).
+
+    :func:`rdl_statistics` is this fed in one call.
+    """
 
     def __init__(self):
         self.samples, self._sum2 = 0, 0.0
@@ -95,6 +100,7 @@ class RdlStatistics:
         self._lift_off = self._abs_ge_1 = 0
 
     def update(self, rdl) -> 'RdlStatistics':
+        """Feed the next block of RDL samples."""
         r = _series(rdl, 'RDL') if np.size(rdl) else np.empty(0)
         if r.size:
             self.samples += r.size
@@ -105,6 +111,7 @@ class RdlStatistics:
         return self
 
     def result(self) -> RdlSummary:
+        """Return the summary of the RDL samples fed so far."""
         if not self.samples:
             raise ValueError('no RDL samples')
         n = self.samples
@@ -114,16 +121,21 @@ class RdlStatistics:
 
 
 def rdl_statistics(rdl):
-    """Statistics of a relative dynamic load series (or a mapping axle -> series, giving a dict
+    """Return the statistics of a relative dynamic load series.
+
+    Statistics of a relative dynamic load series (or a mapping axle -> series, giving a dict
     per axle) as :class:`RdlSummary`: ``rms``, ``max``, ``min``, ``max_abs``, ``lift_off_fraction`` (fraction of
     samples with RDL <= -1: the real wheel leaves the ground there; the linear model does not),
-    ``abs_ge_1_fraction`` (|RDL| >= 1), ``lift_off`` (any sample at or below -1), ``samples``."""
+    ``abs_ge_1_fraction`` (|RDL| >= 1), ``lift_off`` (any sample at or below -1), ``samples``.
+    """
     return _per_axle(lambda r: RdlStatistics().update(_series(r, 'RDL')).result(), rdl)
 
 
 class DeflectionStatistics:
-    """Suspension deflection statistics of one axle, fed in blocks (bounded state);
-    :func:`deflection_statistics` is this fed in one call."""
+    """Suspension deflection statistics of one axle, fed in blocks (bounded state).
+
+    :func:`deflection_statistics` is this fed in one call.
+    """
 
     def __init__(self, allowable_travel: float = ALLOWABLE_TRAVEL):
         travel = float(allowable_travel)
@@ -133,6 +145,7 @@ class DeflectionStatistics:
         self.samples, self._sum2, self._max_abs, self._exceed = 0, 0.0, 0.0, 0
 
     def update(self, deflection) -> 'DeflectionStatistics':
+        """Feed the next block of deflection samples, m."""
         d = _series(deflection, 'deflection') if np.size(deflection) else np.empty(0)
         if d.size:
             self.samples += d.size
@@ -142,6 +155,7 @@ class DeflectionStatistics:
         return self
 
     def result(self) -> DeflectionSummary:
+        """Return the summary of the deflection samples fed so far."""
         if not self.samples:
             raise ValueError('no deflection samples')
         rms = math.sqrt(self._sum2 / self.samples)
@@ -153,17 +167,23 @@ class DeflectionStatistics:
 
 
 def deflection_statistics(deflection, allowable_travel: float = ALLOWABLE_TRAVEL):
-    """Statistics of a suspension deflection series, m, from static equilibrium (or a mapping
+    """Return the statistics of a suspension deflection series.
+
+    Statistics of a suspension deflection series, m, from static equilibrium (or a mapping
     axle -> series) as :class:`DeflectionSummary`: ``rms`` (sigma), ``max_abs``, ``three_sigma``,
     ``allowable_travel``, ``utilization`` (3 sigma / travel), ``within_travel`` (the pass/fail flag, 3 sigma <=
-    travel), ``max_within_travel``, ``exceedance_fraction`` (|deflection| > travel), ``samples``."""
+    travel), ``max_within_travel``, ``exceedance_fraction`` (|deflection| > travel), ``samples``.
+    """
     return _per_axle(lambda d: DeflectionStatistics(allowable_travel).update(_series(d, 'deflection')).result(),
                      deflection)
 
 
 def gaussian_lift_off_fraction(rdl_rms) -> np.ndarray:
-    """P(RDL <= -1) = Phi(-1 / sigma) for a zero-mean Gaussian RDL of RMS sigma (the frequency
-    domain's counterpart of ``lift_off_fraction``; broadcasts)."""
+    """Return the lift-off fraction of a Gaussian RDL of a given RMS.
+
+    P(RDL <= -1) = Phi(-1 / sigma) for a zero-mean Gaussian RDL of RMS sigma (the frequency
+    domain's counterpart of ``lift_off_fraction``; broadcasts).
+    """
     import scipy.special
     sigma = np.asarray(rdl_rms, dtype=float)
     with np.errstate(divide='ignore'):

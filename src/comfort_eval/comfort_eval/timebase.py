@@ -116,12 +116,14 @@ def _coherence(t, f) -> np.ndarray:
 
 
 def _coarse_rate(t) -> tuple[float, float]:
-    """(rate, coherence) from the first :data:`COARSE_SAMPLES` stamps (s, increasing): the
-    lowest peak of their phase coherence within 0.5 of the highest, above 0.98 count/span
-    (dropouts only raise the rate above it) and below 2.5 count/span.
+    """(rate, coherence) from the first :data:`COARSE_SAMPLES` stamps (s, increasing).
+
+    The lowest peak of their phase coherence within 0.5 of the highest, above 0.98 count/span (dropouts
+    only raise the rate above it) and below 2.5 count/span.
 
     The coherence is the spectrum of the spike train of the stamps: binned at 1/20 of the
-    shortest period searched and transformed, then refined on the exact stamps."""
+    shortest period searched and transformed, then refined on the exact stamps.
+    """
     def layout(m):
         """(stamps from 0, lowest and highest rate searched, bin width, bins) of the first m."""
         tt = t[:m] - t[0]
@@ -250,8 +252,10 @@ class SlotCounter:
 
 
 def fit_grid(t, fs: float | None = None) -> Grid:
-    """The uniform grid of stamps ``t`` (s, strictly increasing, at least 2): the rate (given,
-    or from the whole record: see the module docstring), the slots and the jitter."""
+    """Return the uniform grid of stamps ``t`` (s, strictly increasing, at least 2).
+
+    The rate (given, or from the whole record: see the module docstring), the slots and the jitter.
+    """
     t = np.asarray(t, dtype=float).reshape(-1)
     if t.size < 2 or not np.all(np.diff(t) > 0):
         raise ValueError('a grid needs at least 2 strictly increasing stamps')
@@ -292,11 +296,13 @@ def fit_grid(t, fs: float | None = None) -> Grid:
 
 
 def _wander(e) -> tuple[float, float]:
-    """(wander, jitter spread), periods: the median change of the deviations ``e`` from the grid
-    over :data:`WANDER_LAG` samples, and over a few. A jittered grid's deviations are stationary
-    (the two agree, whatever the latency: bursts, late stamps, a slot misjudged here and there);
-    stamps that random-walk away from any grid (irregular sampling) wander as the square root
-    of the lag."""
+    """(wander, jitter spread), periods.
+
+    The median change of the deviations ``e`` from the grid over :data:`WANDER_LAG` samples, and over a
+    few. A jittered grid's deviations are stationary (the two agree, whatever the latency: bursts, late
+    stamps, a slot misjudged here and there); stamps that random-walk away from any grid (irregular
+    sampling) wander as the square root of the lag.
+    """
     n = e.size
     long = min(WANDER_LAG, n // 4)
     short = min(16, long // 4)
@@ -313,8 +319,10 @@ def _running_median(x, h: int) -> np.ndarray:
 
 
 def estimate_rate(t) -> float:
-    """Sample rate (Hz, :data:`RATE_DIGITS` significant digits) of stamps ``t`` (s): the rate
-    of their grid (:func:`fit_grid`); steps that do not advance are ignored."""
+    """Sample rate (Hz, :data:`RATE_DIGITS` significant digits) of stamps ``t`` (s).
+
+    The rate of their grid (:func:`fit_grid`); steps that do not advance are ignored.
+    """
     t = np.asarray(t, dtype=float).reshape(-1)
     t = t[np.concatenate(([True], np.diff(t) > 0))] if t.size else t
     t = t[np.concatenate(([True], t[1:] > np.maximum.accumulate(t)[:-1]))] if t.size else t
@@ -336,6 +344,8 @@ def rate_from_steps(dt) -> float:
 
 @dataclasses.dataclass
 class StampCounts:
+    """What a stamp filter dropped and found: the counts of the ``stamps`` block."""
+
     duplicates: int = 0          # same stamp as the sample before, dropped
     out_of_order: int = 0        # stamp before the sample before (within the restart threshold), dropped
     gaps: int = 0                # runs of missing grid slots (GAP_FACTOR)
@@ -343,14 +353,17 @@ class StampCounts:
     longest_gap_s: float = 0.0   # the longest of them
 
     def as_dict(self) -> dict:
+        """Return the counts as JSON keys."""
         return dataclasses.asdict(self)
 
 
 class StampFilter:
-    """Accept samples with increasing stamps at ``fs`` (Hz); count duplicates, samples out of
-    order and gaps (runs of missing slots of the grid, :class:`SlotCounter`: decided
-    :data:`LEVEL_HALF_WINDOW` samples later, :data:`LIVE_BATCH` at a time); stamps going back
-    by more than ``restart_threshold_s`` start a new ride."""
+    """Accept samples with increasing stamps at ``fs`` (Hz).
+
+    Count duplicates, samples out of order and gaps (runs of missing slots of the grid,
+    :class:`SlotCounter`: decided :data:`LEVEL_HALF_WINDOW` samples later, :data:`LIVE_BATCH` at a
+    time); stamps going back by more than ``restart_threshold_s`` start a new ride.
+    """
 
     def __init__(self, fs: float, gap_factor: float = GAP_FACTOR, restart_threshold_s: float = 1.0):
         self.fs, self.gap_factor, self.restart_threshold_s = float(fs), float(gap_factor), float(restart_threshold_s)
@@ -360,8 +373,11 @@ class StampFilter:
         self._last_slot: int | None = None
 
     def push(self, t) -> tuple[np.ndarray, int | None]:
-        """Indices of the accepted samples of ``t`` (s), and the index where a new ride starts
-        (None if none does; the samples before it belong to the old ride)."""
+        """Filter a block of stamps.
+
+        Indices of the accepted samples of ``t`` (s), and the index where a new ride starts
+        (None if none does; the samples before it belong to the old ride).
+        """
         t = np.asarray(t, dtype=float)
         if t.size == 0:
             return np.empty(0, dtype=int), None
@@ -447,14 +463,17 @@ class RateEstimator:
         return self._t.copy()
 
     def current(self) -> float:
-        """The rate of the last window now, Hz."""
+        """Return the rate of the last window now, Hz."""
         self.grid = fit_grid(self._t)
         return self.grid.fs
 
     def changed(self) -> bool:
-        """True once a whole window since the estimate gives a rate off by more than the
+        """Tell whether the rate has changed.
+
+        True once a whole window since the estimate gives a rate off by more than the
         tolerance, and the window's later half agrees with it (the window is past the change,
-        not straddling it); then ``fs`` takes the new rate."""
+        not straddling it); then ``fs`` takes the new rate.
+        """
         if self.fs is None or self._since < self.window:
             return False
         self._since = 0

@@ -40,9 +40,12 @@ MIN_GUESSED_RATE = 2.5
 
 @dataclasses.dataclass
 class AccelerationRecord:
-    """Uniformly sampled columns at ``fs`` Hz starting at ``t0`` s, with notes on what was done
+    """A CSV acceleration record on a uniform grid.
+
+    Uniformly sampled columns at ``fs`` Hz starting at ``t0`` s, with notes on what was done
     to the time stamps (e.g. resampling), the ``stamps`` block of the ride taken and every
-    ride of the record (:class:`comfort_eval.recording.Record`)."""
+    ride of the record (:class:`comfort_eval.recording.Record`).
+    """
 
     source: str
     fs: float
@@ -56,6 +59,7 @@ class AccelerationRecord:
 
     @property
     def samples(self) -> int:
+        """Samples per column."""
         return next(iter(self.columns.values())).size if self.columns else 0
 
 
@@ -79,8 +83,10 @@ def _delimiter(line: str) -> str:
 
 
 def _header(path: str) -> tuple[int, list[str], str]:
-    """(index of the header line, its column names, the separator): the first line that is
-    neither blank nor a ``#`` comment, read without reading the rest of the file."""
+    """(index of the header line, its column names, the separator).
+
+    The first line that is neither blank nor a ``#`` comment, read without reading the rest of the file.
+    """
     _check_size(path)
     try:
         with open(path, encoding='utf-8-sig') as fh:
@@ -97,7 +103,7 @@ def _header(path: str) -> tuple[int, list[str], str]:
 
 
 def header_columns(path) -> list[str]:
-    """The column names of an acceleration CSV's header line."""
+    """Return the column names of an acceleration CSV's header line."""
     return _header(str(path))[1]
 
 
@@ -105,9 +111,11 @@ _UNIT = re.compile(r'^(?P<base>.*?)\s*(?:\((?P<p>[^)]*)\)|\[(?P<b>[^\]]*)\])\s*$
 
 
 def split_unit(name: str) -> tuple[str, str | None]:
-    """(base name, unit) of a column name: ``'Time (s)'`` -> ('time', 's'),
-    ``'accel_x_m_s2'`` -> ('accel_x', 'm/s2'), ``'time_ms'`` -> ('time', 'ms'); lower case,
-    spaces as underscores."""
+    """Split a column name into (base name, unit).
+
+    ``'Time (s)'`` -> ('time', 's'), ``'accel_x_m_s2'`` -> ('accel_x', 'm/s2'), ``'time_ms'`` ->
+    ('time', 'ms'); lower case, spaces as underscores.
+    """
     m = _UNIT.match(name.strip())
     base, unit = (m.group('base'), m.group('p') or m.group('b')) if m else (name, None)
     base = re.sub(r'[\s\-]+', '_', base.strip().lower())
@@ -122,8 +130,11 @@ def split_unit(name: str) -> tuple[str, str | None]:
 
 
 def time_column(names: list[str]) -> tuple[str | None, str | None]:
-    """(the time column of a header, its unit or None): ``time_s``/``t_s``, else the first of
-    :data:`TIME_NAMES` by base name, else the one name containing 'time' or 'elapsed'."""
+    """Find the time column of a header and its unit (or None).
+
+    ``time_s``/``t_s``, else the first of :data:`TIME_NAMES` by base name, else the one name containing
+    'time' or 'elapsed'.
+    """
     for n in (TIME_COLUMN,) + TIME_ALIASES:
         if n in names:
             return n, 's'
@@ -143,10 +154,12 @@ def time_column(names: list[str]) -> tuple[str | None, str | None]:
 
 
 def axis_columns(names: list[str]) -> tuple[dict[str, str], str | None]:
-    """({axis: column} of the x, y, z accelerations a header names, their unit if it says):
-    ``x``, ``ax``, ``a_x``, ``acc_x``, ``accel_x``, ``accel_x_m_s2``, phyphox's
-    ``Acceleration x (m/s^2)`` and ``Linear Acceleration x (m/s^2)``, SensorLog's
-    ``accelerometerAccelerationX(G)``; a unit of g says so."""
+    """({axis: column} of the x, y, z accelerations a header names, their unit if it says).
+
+    ``x``, ``ax``, ``a_x``, ``acc_x``, ``accel_x``, ``accel_x_m_s2``, phyphox's ``Acceleration x
+    (m/s^2)`` and ``Linear Acceleration x (m/s^2)``, SensorLog's ``accelerometerAccelerationX(G)``; a
+    unit of g says so.
+    """
     found, units = {}, set()
     for axis in 'xyz':
         bases = {axis, f'a{axis}', f'a_{axis}', f'acc_{axis}', f'acc{axis}', f'accel_{axis}', f'accel{axis}',
@@ -163,8 +176,11 @@ def axis_columns(names: list[str]) -> tuple[dict[str, str], str | None]:
 
 
 def _parse(path: str, header_at: int, names: list[str], sep: str) -> np.ndarray:
-    """Rows of floats after the header, read from the file by numpy (no list of lines unless
-    a decimal comma must be read); on a bad row, a ValueError naming file, line and column."""
+    """Read the rows of floats after the header.
+
+    Rows of floats after the header, read from the file by numpy (no list of lines unless
+    a decimal comma must be read); on a bad row, a ValueError naming file, line and column.
+    """
     decimal_comma = sep != ',' and _first_data_line(path, header_at).count(',') > 0
     source: io.StringIO | str
     try:
@@ -228,8 +244,11 @@ def _data_line(path: str, header_at: int, row: int) -> int:
 
 
 def guess_time_unit(t: np.ndarray) -> str:
-    """The largest of s, ms, us, ns in which the median step of ``t`` makes a rate of at least
-    :data:`MIN_GUESSED_RATE` (s if none does)."""
+    """Guess the unit of a time column from its steps.
+
+    The largest of s, ms, us, ns in which the median step of ``t`` makes a rate of at least
+    :data:`MIN_GUESSED_RATE` (s if none does).
+    """
     steps = np.diff(t)
     steps = steps[steps > 0]
     if not steps.size:
@@ -252,7 +271,9 @@ def _column_index(spec: str, names: list[str], path: str, line: int) -> str:
 def read_csv(path, columns: list[str] | None = None, *, time: str | None = None, time_unit: str = 'auto',
              sample_rate: float | None = None, restart_threshold_s: float = RESTART_THRESHOLD_S
              ) -> AccelerationRecord:
-    """Read ``columns`` (names or 1-based numbers; default: every column but the time) of a CSV
+    """Read a CSV acceleration record.
+
+    Read ``columns`` (names or 1-based numbers; default: every column but the time) of a CSV
     acceleration record (module docstring): ``time`` names the time column (default: found by
     name), ``time_unit`` its unit ('auto', or one of :data:`TIME_UNITS`), ``sample_rate`` (Hz)
     makes the time column a sample count, or the row number when there is none.

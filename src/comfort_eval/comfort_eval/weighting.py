@@ -81,7 +81,7 @@ BASIC_BAND = (0.5, 80.0)
 
 
 def weighting_parameters(name: str) -> AnnexA:
-    """The Annex A parameters of weighting ``name`` ('Wk', 'Wd', 'We', 'Wf'; case-insensitive)."""
+    """Return the Annex A parameters of weighting ``name`` ('Wk', 'Wd', 'We', 'Wf'; case-insensitive)."""
     key = str(name).strip().capitalize()
     if key not in WEIGHTINGS:
         raise ValueError(f'unknown frequency weighting {name!r} (use one of {", ".join(WEIGHTINGS)})')
@@ -89,7 +89,7 @@ def weighting_parameters(name: str) -> AnnexA:
 
 
 def analog_sections(name: str) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The biquads ``(b, a)`` in s (descending powers, length 3) of H_h, H_l, H_t and H_s."""
+    """Return the biquads ``(b, a)`` in s (descending powers, length 3) of H_h, H_l, H_t and H_s."""
     p = weighting_parameters(name)
     w1, w2, w4 = (2 * math.pi * f for f in (p.f1, p.f2, p.f4))
     sections = [
@@ -115,8 +115,10 @@ def frequency_response(name: str, f) -> np.ndarray:
 
 
 def basic_weighting(f) -> np.ndarray:
-    """The paper's basic-evaluation vertical weighting (real): 0.5 for 0.5-2 Hz, f/4 for 2-4 Hz,
-    1 for 4-12.5 Hz, 12.5/f for 12.5-80 Hz and 0 outside 0.5-80 Hz."""
+    """Return the paper's basic-evaluation vertical weighting (real).
+
+    0.5 for 0.5-2 Hz, f/4 for 2-4 Hz, 1 for 4-12.5 Hz, 12.5/f for 12.5-80 Hz and 0 outside 0.5-80 Hz.
+    """
     f = np.asarray(f, dtype=float)
     w = np.select([f < BASIC_BAND[0], f < 2.0, f < 4.0, f <= 12.5, f <= BASIC_BAND[1]],
                   [0.0, 0.5, f / 4.0, 1.0, 12.5 / np.where(f > 0, f, 1.0)], 0.0)
@@ -149,6 +151,7 @@ class DigitalWeighting:
 
     @property
     def full_band(self) -> bool:
+        """Whether the design holds the weighting's whole band (the rate is high enough)."""
         return self.band_hz[1] >= weighting_parameters(self.name).band[1]
 
     def response(self, f) -> np.ndarray:
@@ -264,8 +267,11 @@ class _MagnitudeFit:
 
 
 def _accuracy(name: str, fs: float, sos: np.ndarray):
-    """(trusted band, worst magnitude error in it, delay in samples, residual phase in degrees,
-    worst magnitude error up to fs/2)."""
+    """Return the accuracy of a design against the analog weighting.
+
+    (trusted band, worst magnitude error in it, delay in samples, residual phase in degrees,
+    worst magnitude error up to fs/2).
+    """
     lo, hi = weighting_parameters(name).band
     top = min(hi, 0.5 * fs * (1 - 1e-9))
     if top <= lo:
@@ -296,7 +302,7 @@ def _accuracy(name: str, fs: float, sos: np.ndarray):
 
 @functools.lru_cache(maxsize=64)
 def design_weighting(name: str, fs: float) -> DigitalWeighting:
-    """The digital weighting ``name`` at sample rate ``fs`` (Hz) with its measured accuracy.
+    """Return the digital weighting ``name`` at sample rate ``fs`` (Hz) with its measured accuracy.
 
     Cached per (name, fs) in the process and on disk (:mod:`comfort_eval.design_cache`): the
     design is a least-squares fit with scipy (a tenth of a second, and scipy's import), a cached
@@ -346,10 +352,12 @@ class WeightingFilter:
 
     @property
     def band_hz(self) -> tuple[float, float]:
+        """The design's trusted band, Hz."""
         return self.design.band_hz
 
     @property
     def started(self) -> bool:
+        """Whether the filter has seen a sample (its state is set)."""
         return self._started
 
     def reset(self):
@@ -357,7 +365,7 @@ class WeightingFilter:
         self._started = False
 
     def process(self, block) -> np.ndarray:
-        """The weighted signal for ``block`` (1-D, same unit as the input)."""
+        """Return the weighted signal for ``block`` (1-D, same unit as the input)."""
         x = np.asarray(block, dtype=float).reshape(-1)
         if x.size == 0:
             return x.copy()
@@ -368,9 +376,10 @@ class WeightingFilter:
 
 
 def fill_design_cache(rates=design_cache.COMMON_RATES_HZ) -> list[str]:
-    """Design every weighting at ``rates`` into :mod:`comfort_eval.design_cache` (the set-up's
-    step); returns what it did, a line each (a rate a weighting cannot be designed at is said,
-    not an error)."""
+    """Design every weighting at ``rates`` into :mod:`comfort_eval.design_cache` (the set-up's step).
+
+    Returns what it did, a line each (a rate a weighting cannot be designed at is said, not an error).
+    """
     lines = []
     for name in WEIGHTINGS:
         for fs in rates:

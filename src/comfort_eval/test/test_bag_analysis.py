@@ -2,9 +2,9 @@
 for `ros2 bag record`): the ISO 2631 and ride-safety numbers equal the batch evaluators'."""
 
 import json
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest

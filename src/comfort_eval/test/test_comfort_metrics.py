@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from comfort_eval import metrics
-from comfort_eval.metrics import aw_from_psd, running_rms
 from comfort_eval.evaluator import evaluate, evaluate_axes
+from comfort_eval.metrics import aw_from_psd, running_rms
 
 REFERENCE = Path(__file__).resolve().parent / 'reference'
 G = 9.80665

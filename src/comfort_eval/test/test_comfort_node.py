@@ -7,12 +7,11 @@ encoders), as a real IMU driver's would be; the node subscribes raw and decodes 
 import json
 import math
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from ride_comfort_interfaces.msg import ComfortMetrics, RideSafety
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
@@ -22,6 +21,7 @@ from comfort_eval.comfort_eval_node import ComfortEvalNode, comfort_code
 from comfort_eval.evaluator import evaluate, evaluate_axes
 from comfort_eval.orientation import rotation_from_rpy
 from comfort_eval.safety import deflection_statistics, rdl_statistics
+from ride_comfort_interfaces.msg import ComfortMetrics, RideSafety
 from ridecomfort_ros.stamps import set_stamp as stamp
 from ridecomfort_ros.testing import ros_graph
 

@@ -7,9 +7,8 @@ import numpy as np
 import pytest
 
 from comfort_eval import metrics
+from comfort_eval.evaluator import StreamingAxesEvaluator, StreamingEvaluator, evaluate, evaluate_axes
 from comfort_eval.metrics import running_rms
-from comfort_eval.evaluator import evaluate, evaluate_axes
-from comfort_eval.evaluator import StreamingAxesEvaluator, StreamingEvaluator
 from comfort_eval.weighting import WeightingFilter
 
 G = 9.80665

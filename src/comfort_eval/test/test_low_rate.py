@@ -9,8 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from comfort_eval.evaluator import evaluate, evaluate_axes
-from comfort_eval.evaluator import StreamingAxesEvaluator, StreamingEvaluator
+from comfort_eval.evaluator import StreamingAxesEvaluator, StreamingEvaluator, evaluate, evaluate_axes
 from comfort_eval.weighting import design_weighting, frequency_response
 
 SECONDS = 60.0

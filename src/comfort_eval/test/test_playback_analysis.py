@@ -5,12 +5,12 @@ import json
 import pytest
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
+from test_bag_analysis import ride, rosbags_bag
 
 from comfort_eval.bag_analysis import analyze_bag
 from comfort_eval.comfort_eval_node import ComfortEvalNode
 from ride_bag.player_node import BagPlayer
 from ridecomfort_ros.testing import ros_graph
-from test_bag_analysis import ride, rosbags_bag
 
 
 def test_played_bag_equals_offline_analysis(tmp_path):

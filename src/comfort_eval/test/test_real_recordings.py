@@ -9,9 +9,9 @@ import contextlib
 import io
 import json
 import math
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import math
 
-from hypothesis import HealthCheck, assume, given, settings, strategies as st
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 import numpy as np
 import pytest
 

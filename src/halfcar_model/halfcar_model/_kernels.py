@@ -47,7 +47,7 @@ SIGNATURE = numba.void(_f8_2d, _f8_1d, numba.boolean, _f8_2d, _f8_2d, _f8_1d,
 
 @numba.njit(nogil=True)
 def _check_shapes(u, drive, y_map, y, x_map, x, Z, acc, block):
-    """The loops index without bounds checks: refuse inconsistent arrays."""
+    """Refuse inconsistent arrays (the loops index without bounds checks)."""
     n, m = u.shape
     if (block < 1 or Z.shape[1] < block or acc.shape[1] < block
             or drive.shape[0] != m or Z.shape[0] != drive.shape[1] + 2 * m
@@ -60,8 +60,11 @@ def _check_shapes(u, drive, y_map, y, x_map, x, Z, acc, block):
 
 @numba.njit(nogil=True, fastmath=_FASTMATH)
 def _load_inputs(u, k0, n, u_prev, drive, Z):
-    """Columns 0..n-1 of Z from the inputs u[k0:k0+n]: rows ns.. the input, ns+m.. its
-    difference to the previous sample, rows ..ns the drive ``drive' u[k-1]``."""
+    """Columns 0..n-1 of Z from the inputs u[k0:k0+n].
+
+    Rows ns.. the input, ns+m.. its difference to the previous sample, rows ..ns the drive ``drive'
+    u[k-1]``.
+    """
     m = u.shape[1]
     ns = drive.shape[1]
     for j in range(m):
@@ -85,8 +88,11 @@ def _load_inputs(u, k0, n, u_prev, drive, Z):
 
 @numba.njit(nogil=True, fastmath=_FASTMATH)
 def _map_block(M, Z, n, acc, out, k0):
-    """``out[k0:k0+n] = (M' Z[:, :n])'``: accumulated in the scratch rows ``acc`` with time
-    innermost (four rows of Z per pass), then stored sample by sample, row-major."""
+    """Map a block of z columns to outputs or states.
+
+    ``out[k0:k0+n] = (M' Z[:, :n])'``: accumulated in the scratch rows ``acc`` with time
+    innermost (four rows of Z per pass), then stored sample by sample, row-major.
+    """
     nz, p = M.shape
     for o in range(p):
         c0, c1 = M[0, o], M[1, o]
@@ -110,9 +116,12 @@ def _map_block(M, Z, n, acc, out, k0):
 
 
 def _modal_foh(u, u_prev, advance_first, pole, drive, state, y_map, y, x_map, x, Z, acc, block):
-    """Modal recursion: ``pole`` (2, n_modes) real and imaginary parts of the discrete poles,
+    """Run the first-order-hold recursion in modal coordinates over a block.
+
+    Modal recursion: ``pole`` (2, n_modes) real and imaginary parts of the discrete poles,
     ``state`` (2 n_modes) real then imaginary parts of w; both updated in place, as is
-    ``u_prev``. ``advance_first=False``: the first sample is the state itself."""
+    ``u_prev``. ``advance_first=False``: the first sample is the state itself.
+    """
     _check_shapes(u, drive, y_map, y, x_map, x, Z, acc, block)
     if pole.shape[0] != 2 or 2 * pole.shape[1] != state.size or drive.shape[1] != state.size:
         raise ValueError('simulation kernel: inconsistent array shapes')
@@ -142,8 +151,10 @@ def _modal_foh(u, u_prev, advance_first, pole, drive, state, y_map, y, x_map, x,
 
 
 def _physical_foh(u, u_prev, advance_first, Phi, drive, state, y_map, y, x_map, x, Z, acc, block):
-    """The same with a dense transition matrix ``Phi`` (n, n) and a real state (n): the
-    fallback for a near-defective A."""
+    """Run the same recursion with a dense transition matrix ``Phi`` (n, n) and a real state (n).
+
+    The fallback for a near-defective A.
+    """
     _check_shapes(u, drive, y_map, y, x_map, x, Z, acc, block)
     if Phi.shape[0] != state.size or Phi.shape[1] != state.size or drive.shape[1] != state.size:
         raise ValueError('simulation kernel: inconsistent array shapes')
@@ -172,7 +183,7 @@ def _physical_foh(u, u_prev, advance_first, Phi, drive, state, y_map, y, x_map, 
 
 @functools.cache
 def foh_kernel(modal: bool):
-    """The compiled kernel (compiled, or loaded from numba's cache, on the first request)."""
+    """Return the compiled kernel (compiled, or loaded from numba's cache, on the first request)."""
     fn = _modal_foh if modal else _physical_foh
     try:
         return numba.njit(SIGNATURE, cache=True, nogil=True, fastmath=_FASTMATH)(fn)

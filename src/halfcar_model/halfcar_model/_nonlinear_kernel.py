@@ -28,8 +28,9 @@ _START, _LINEAR_END, _STEP_INIT, _NEWTON = range(4)
 @numba.njit(cache=True)
 def _ride(u, fs, x, carry, fresh, steps, wmat, n_sub, n_micro, P, Q, R, Cx, Dx, Ex, H,
           tire_axle, tire_div, shift, tol, par, tab, y, xs, ev, counters):
-    """Advance over the inputs u (N, 2): outputs y (N, n_out), physical states xs (N, nx) or an
-    empty array, events ev (N, 12) or empty.
+    """Advance over the inputs u (N, 2).
+
+    Outputs y (N, n_out), physical states xs (N, nx) or an empty array, events ev (N, 12) or empty.
 
     x (nx): model state at the last sample; carry = [u_last (2), element coordinates there (8),
     road slope of the last interval (2)]: both updated in place. steps[level] = [Phi | Gamma0 |

@@ -31,8 +31,10 @@ AXLE_DOFS = {'front': (DOF_NAMES.index('front_unsprung'), 0), 'rear': (DOF_NAMES
 
 
 def road_rate(u, fs: float, u_before=None) -> np.ndarray:
-    """Backward-difference rate of the road inputs ``u`` (N, 2) m at ``fs`` Hz, m/s; the first
-    row uses ``u_before`` (the sample before the block), or is zero at a ride's start."""
+    """Backward-difference rate of the road inputs ``u`` (N, 2) m at ``fs`` Hz, m/s.
+
+    The first row uses ``u_before`` (the sample before the block), or is zero at a ride's start.
+    """
     u = np.asarray(u, dtype=float)
     before = u[:1] if u_before is None else np.asarray(u_before, dtype=float).reshape(1, -1)
     return np.diff(np.concatenate([before, u]), axis=0) * fs
@@ -40,10 +42,12 @@ def road_rate(u, fs: float, u_before=None) -> np.ndarray:
 
 def axle_signals(vehicle: Vehicle, outputs: dict, states, u, u_rate, events: dict | None = None
                  ) -> dict[str, dict[str, np.ndarray]]:
-    """``{axle: {signal: array}}`` (see the module docstring) for the samples of a ride:
-    ``outputs`` the model outputs by name, ``states`` the physical states (N, 10), ``u`` the road
-    under the wheels (N, 2) m, ``u_rate`` its rate (N, 2) m/s (:func:`road_rate`) and, for the
-    nonlinear model, ``events`` its event signals by name."""
+    """``{axle: {signal: array}}`` (see the module docstring) for the samples of a ride.
+
+    ``outputs`` the model outputs by name, ``states`` the physical states (N, 10), ``u`` the road under
+    the wheels (N, 2) m, ``u_rate`` its rate (N, 2) m/s (:func:`road_rate`) and, for the nonlinear
+    model, ``events`` its event signals by name.
+    """
     x = np.asarray(states, dtype=float)
     n = x.shape[1] // 2
     q, qdot = x[:, :n], x[:, n:]

@@ -37,8 +37,10 @@ FORMAT = 1
 
 
 def cpu_identity() -> str | None:
-    """This CPU's architecture, model and feature flags (the extensions are compiled for
-    exactly these); None where unknown (no extension is used then)."""
+    """Return the CPU's architecture, model and feature flags (the extensions are compiled for exactly these).
+
+    None where unknown (no extension is used then).
+    """
     try:
         text = Path('/proc/cpuinfo').read_text(errors='replace')
     except OSError:
@@ -54,8 +56,11 @@ def cpu_identity() -> str | None:
 
 
 def source_files(module: str) -> list[Path]:
-    """The kernel module's file and the files of the modules it imports from its own package
-    (relative imports), found without importing any of them."""
+    """Return the source files an ahead-of-time extension is built from.
+
+    The kernel module's file and the files of the modules it imports from its own package
+    (relative imports), found without importing any of them.
+    """
     spec = find_spec(module)
     if spec is None or not spec.origin:
         raise ImportError(f'no module {module}')
@@ -73,8 +78,10 @@ def source_files(module: str) -> list[Path]:
 
 
 def digest(module: str) -> int | None:
-    """The digest an extension of ``module`` built now would carry (a positive int64); None
-    where this CPU is unknown."""
+    """Return the digest an extension of ``module`` built now would carry (a positive int64).
+
+    None where this CPU is unknown.
+    """
     cpu = cpu_identity()
     if cpu is None:
         return None
@@ -86,8 +93,11 @@ def digest(module: str) -> int | None:
 
 @functools.cache
 def aot_module(module: str):
-    """The ahead-of-time extension of ``module`` if it was built from its current sources for
-    this CPU, else None."""
+    """Return the current ahead-of-time extension of a kernel module, or None.
+
+    The ahead-of-time extension of ``module`` if it was built from its current sources for
+    this CPU, else None.
+    """
     try:
         ext = import_module(module + AOT_SUFFIX)
         return ext if getattr(ext, DIGEST_EXPORT)() == digest(module) else None
@@ -96,8 +106,11 @@ def aot_module(module: str):
 
 
 def kernel(module: str, name: str):
-    """Kernel ``name`` of ``module``: from its ahead-of-time extension when that is current,
-    else numba's (``module.KERNELS[name]``, compiled or loaded from numba's cache)."""
+    """Return a kernel, ahead-of-time compiled where current, else numba's.
+
+    Kernel ``name`` of ``module``: from its ahead-of-time extension when that is current,
+    else numba's (``module.KERNELS[name]``, compiled or loaded from numba's cache).
+    """
     ext = aot_module(module)
     if ext is not None:
         return getattr(ext, name)

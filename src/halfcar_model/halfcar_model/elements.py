@@ -32,7 +32,8 @@ class ElementSpec:
     """One nonlinear-element key per axle (``<axle>_<name>``): kind, unit, meaning, range.
 
     ``kind`` is the ROS 2 parameter type: ``'bool'``, ``'double'`` or ``'double_array'``.
-    ``neutral`` is the value meaning "absent" (a ROS node declares every key with it)."""
+    ``neutral`` is the value meaning "absent" (a ROS node declares every key with it).
+    """
 
     name: str
     kind: str
@@ -86,8 +87,10 @@ NONLINEAR_KEYS = (MODEL_KEY,) + tuple(KEY_SPECS)
 
 @dataclasses.dataclass(frozen=True)
 class AxleElements:
-    """The nonlinear elements of one axle (SI units, axle values; see the module docstring for
-    the signs). The neutral value of every field means "absent"."""
+    """The nonlinear elements of one axle (SI units, axle values; see the module docstring for the signs).
+
+    The neutral value of every field means "absent".
+    """
 
     tire_lift_off: bool = False
     bump_stop_travel: float = 0.0
@@ -112,28 +115,36 @@ class AxleElements:
 
     @property
     def has_bump_stop(self) -> bool:
+        """Whether the bump stop is present (a stiffness or a progression)."""
         return self.bump_stop_stiffness > 0 or self.bump_stop_progression > 0
 
     @property
     def has_rebound_stop(self) -> bool:
+        """Whether the rebound stop is present (a stiffness or a progression)."""
         return self.rebound_stop_stiffness > 0 or self.rebound_stop_progression > 0
 
     @property
     def has_damper_table(self) -> bool:
+        """Whether the damper is given as a force-velocity table."""
         return bool(self.damper_velocity)
 
     @property
     def has_damper_coefficients(self) -> bool:
+        """Whether the damper is given as bound and rebound coefficients."""
         return self.damper_bound > 0 or self.damper_rebound > 0
 
     @property
     def has_spring_table(self) -> bool:
+        """Whether the spring is given as a force-deflection table."""
         return bool(self.spring_deflection)
 
     @property
     def present(self) -> tuple[str, ...]:
-        """The names of the elements present (``tire_lift_off``, ``bump_stop``,
-        ``rebound_stop``, ``damper_table``, ``damper_coefficients``, ``spring_table``)."""
+        """Return the names of the elements present.
+
+        The names of the elements present (``tire_lift_off``, ``bump_stop``,
+        ``rebound_stop``, ``damper_table``, ``damper_coefficients``, ``spring_table``).
+        """
         return tuple(name for name, on in (
             ('tire_lift_off', self.tire_lift_off), ('bump_stop', self.has_bump_stop),
             ('rebound_stop', self.has_rebound_stop), ('damper_table', self.has_damper_table),
@@ -157,16 +168,20 @@ class NonlinearElements:
 
     @property
     def is_linear(self) -> bool:
+        """Whether both axles are linear (every element absent)."""
         return self.front.is_linear and self.rear.is_linear
 
     def axle(self, which: str) -> AxleElements:
+        """Return the ``'front'`` or ``'rear'`` axle's elements."""
         if which not in AXLES:
             raise ValueError(f'axle must be "front" or "rear", got {which!r}')
         return getattr(self, which)
 
     def as_mapping(self) -> dict[str, Any]:
-        """The file / ROS parameter keys (``model: nonlinear`` and every ``<axle>_<name>``,
-        arrays as lists): :func:`elements_from_mapping` of it gives these elements back."""
+        """Return the file / ROS parameter keys (``model: nonlinear`` and every ``<axle>_<name>``, arrays as lists).
+
+        :func:`elements_from_mapping` of it gives these elements back.
+        """
         out: dict[str, Any] = {MODEL_KEY: 'nonlinear'}
         for axle in AXLES:
             e = self.axle(axle)
@@ -197,7 +212,7 @@ def _table_problem(x, f, xname, fname, strict_force):
 
 
 def axle_problem(e: AxleElements) -> tuple[str, str] | None:
-    """The first inconsistency between the keys of one axle as (key name, reason), or None."""
+    """Return the first inconsistency between the keys of one axle as (key name, reason), or None."""
     for name in ('bump_stop_travel', 'bump_stop_stiffness', 'bump_stop_progression',
                  'rebound_stop_travel', 'rebound_stop_stiffness', 'rebound_stop_progression',
                  'damper_bound', 'damper_rebound'):
@@ -236,17 +251,22 @@ TIRE_LIFT_OFF_ONLY = NonlinearElements(AxleElements(tire_lift_off=True),
 
 
 def nonlinear_model_elements(elements: NonlinearElements | None) -> NonlinearElements:
-    """The elements the nonlinear model runs with: ``elements``, or :data:`TIRE_LIFT_OFF_ONLY`
-    when none is present (None, or every element absent)."""
+    """Return the elements the nonlinear model runs with.
+
+    ``elements``, or :data:`TIRE_LIFT_OFF_ONLY` when none is present (None, or every element absent).
+    """
     return TIRE_LIFT_OFF_ONLY if elements is None or elements.is_linear else elements
 
 
 def stop_force(e: AxleElements, deflection) -> np.ndarray:
-    """The bump plus rebound stop force (N, tension convention: bump < 0, rebound > 0, 0 out of
+    """Return one axle's bump plus rebound stop force at given deflections.
+
+    The bump plus rebound stop force (N, tension convention: bump < 0, rebound > 0, 0 out of
     contact) of one axle at suspension deflections ``deflection`` (m from static equilibrium,
     + = extension): ``-(k e + p e^2)`` at bump stop compression ``e = -delta - travel > 0``,
     ``+(k e + p e^2)`` at rebound stop compression ``e = delta - travel > 0``. The law the
-    simulation applies (``nonlinear``), for a recorded deflection (``bag analyze``)."""
+    simulation applies (``nonlinear``), for a recorded deflection (``bag analyze``).
+    """
     delta = np.asarray(deflection, dtype=float)
     force = np.zeros_like(delta)
     if e.has_bump_stop:
@@ -267,7 +287,7 @@ def _looks_numeric(text: str) -> bool:
 
 
 def _check_key(spec: ElementSpec, key: str, value, source: str):
-    """The value of one key checked for its ROS type; VehicleFileError otherwise."""
+    """Return the value of one key checked for its ROS type; VehicleFileError otherwise."""
     where = f'{source}: vehicle.{key}'
     if spec.kind == 'bool':
         if not isinstance(value, bool):
@@ -305,8 +325,9 @@ def _check_key(spec: ElementSpec, key: str, value, source: str):
 
 def elements_from_mapping(values: Mapping[str, Any],
                           source: str = 'vehicle') -> NonlinearElements | None:
-    """Validate the nonlinear-element keys of a vehicle block; the elements, or None for
-    ``model: linear`` (the default when the key is absent).
+    """Validate the nonlinear-element keys of a vehicle block.
+
+    The elements, or None for ``model: linear`` (the default when the key is absent).
 
     Reads only :data:`NONLINEAR_KEYS` (the vehicle's own keys are ``vehicle_from_mapping``'s,
     which owns the unknown-key check). The element keys are validated whatever the model, so a
@@ -340,7 +361,7 @@ def elements_from_mapping(values: Mapping[str, Any],
 
 
 def _unchecked_axle(checked: Mapping[str, Any]) -> AxleElements:
-    """An AxleElements built without its consistency check (to report the problem)."""
+    """Return an AxleElements built without its consistency check (to report the problem)."""
     e = object.__new__(AxleElements)
     for field in dataclasses.fields(AxleElements):
         object.__setattr__(e, field.name, checked.get(field.name, field.default))

@@ -55,8 +55,10 @@ def corner(k, c, kt, ct, mu, omega):
 
 
 def seat_condensation(v: Vehicle, omega):
-    """The seat condensed onto its body point: ``(T, S)``, its transmissibility z_s / body point
-    and the dynamic stiffness it adds there (N/m)."""
+    """Return the seat condensed onto its body point.
+
+    ``(T, S)``, its transmissibility z_s / body point and the dynamic stiffness it adds there (N/m).
+    """
     kappa_s = v.seat_stiffness + 1j * omega * v.seat_damping
     transmissibility = kappa_s / (kappa_s - omega ** 2 * v.seat_mass)
     return transmissibility, kappa_s * (1.0 - transmissibility)
@@ -72,7 +74,9 @@ BODY_OUTPUTS = ('seat_accel', 'front_body_accel', 'rear_body_accel')
 
 def body_response(v: Vehicle, freq_hz, sensors=('imu', 'imu'), outputs=BODY_OUTPUTS
                   ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """The body's and the seat's response to the measured motion of the two axles, the road and
+    """Return the body's and the seat's response to the measured motion of the axles.
+
+    The body's and the seat's response to the measured motion of the two axles, the road and
     the tyres left out: ``{output: (H_front, H_rear)}``, per unit of the front and the rear wheel
     channel (m/s^2 per m/s^2 for ``'imu'``, m/s^2 per m for ``'travel'``, see
     :data:`WHEEL_SENSORS`; one kind per axle in ``sensors``).
@@ -83,7 +87,8 @@ def body_response(v: Vehicle, freq_hz, sensors=('imu', 'imu'), outputs=BODY_OUTP
     the suspension as a spring-damper to a moving ground: it adds kappa_i at the body point and
     the force kappa_i z_i. With the deflection d_i = y_i - z_i known (``'travel'``) the force
     -kappa_i d_i acts on a free body. Seat condensed as in :func:`frequency_response`; body
-    equations in (z_b, theta) by Cramer's rule. Broadcasts like :func:`frequency_response`."""
+    equations in (z_b, theta) by Cramer's rule. Broadcasts like :func:`frequency_response`.
+    """
     if len(sensors) != 2 or any(s not in WHEEL_SENSORS for s in sensors):
         raise ValueError(f'sensors: one of {WHEEL_SENSORS} per axle, got {sensors!r}')
     omega = 2 * np.pi * np.asarray(freq_hz, dtype=float)
@@ -193,9 +198,12 @@ def power(h) -> np.ndarray:
 
 
 def integration_weights(freq_hz) -> np.ndarray:
-    """Quadrature weights c (Hz) of :func:`integrate_psd`, ``int G(f) df = G @ c``: the
+    """Return the quadrature weights of :func:`integrate_psd` on a log-spaced grid.
+
+    Quadrature weights c (Hz) of :func:`integrate_psd`, ``int G(f) df = G @ c``: the
     trapezoidal rule in ln f (the grid is log-spaced), ``c_i = f_i (ln f_{i+1} - ln f_{i-1}) / 2``
-    with one-sided differences at the ends."""
+    with one-sided differences at the ends.
+    """
     f = np.asarray(freq_hz, dtype=float)
     half_steps = np.diff(np.log(f)) / 2
     trap = np.zeros(f.shape)

@@ -67,13 +67,17 @@ from __future__ import annotations
 import collections
 import math
 
-import numpy as np
 from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Path
+import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from sensor_msgs.msg import Imu, JointState
+from std_srvs.srv import Trigger
+from tf2_msgs.msg import TFMessage
+
 from ride_bag.encode import imu_messages, joint_state_messages, tf_messages
 from ride_bag.path import decode_path
 from ride_common.constants import GRAVITY
@@ -84,9 +88,6 @@ from ridecomfort_ros.parameters import NodeParameter, check_changes, check_start
 from ridecomfort_ros.progress import ProgressReporter
 from ridecomfort_ros.runtime import run
 from ridecomfort_ros.stamps import set_stamp
-from sensor_msgs.msg import Imu, JointState
-from std_srvs.srv import Trigger
-from tf2_msgs.msg import TFMessage
 
 from . import vehicle as vehicle_table
 from .elements import KEY_SPECS, MODEL_KEY, MODELS, NONLINEAR_KEYS
@@ -143,8 +144,11 @@ ELEMENT_NODE_PARAMETERS = (NodeParameter(MODEL_KEY, 'linear', 'vehicle model: li
 
 
 def declare_vehicle_parameters(node: Node, nonlinear: bool = False) -> None:
-    """Declare ``vehicle.*`` on ``node`` (defaults: the table's representative vehicle), with
-    ``nonlinear`` also ``vehicle.model`` and the nonlinear elements."""
+    """Declare the vehicle parameters on a node.
+
+    Declare ``vehicle.*`` on ``node`` (defaults: the table's representative vehicle), with
+    ``nonlinear`` also ``vehicle.model`` and the nonlinear elements.
+    """
     declare_parameters(node, VEHICLE_PARAMETERS, PREFIX)
     if nonlinear:
         declare_parameters(node, ELEMENT_NODE_PARAMETERS, PREFIX)
@@ -158,6 +162,7 @@ def _declared(node: Node) -> list[str]:
 
 
 def vehicle_values(node: Node) -> dict:
+    """Return the node's declared ``vehicle.*`` values that are set, by parameter name."""
     out = {}
     for name in _declared(node):
         v = value(node, PREFIX + name)
@@ -166,17 +171,21 @@ def vehicle_values(node: Node) -> dict:
 
 
 def vehicle_model_from_parameters(node: Node) -> VehicleModel:
-    """The node's vehicle and elements, validated as a vehicle file is (ValueError, one line)."""
+    """Return the node's vehicle and elements, validated as a vehicle file is (ValueError, one line)."""
     return read_vehicle_block(vehicle_values(node), 'parameters')
 
 
 def vehicle_from_parameters(node: Node) -> Vehicle:
+    """Return the linear vehicle of the node's ``vehicle.*`` parameters."""
     return vehicle_model_from_parameters(node).vehicle
 
 
 def check_vehicle_update(node: Node, params: list[Parameter]) -> SetParametersResult:
-    """Parameter callback body: accept a change of ``vehicle.*`` only if the resulting vehicle
-    is valid (the node keeps its old values otherwise, and the reason goes back to the caller)."""
+    """Parameter callback body.
+
+    Accept a change of ``vehicle.*`` only if the resulting vehicle is valid (the node keeps its old
+    values otherwise, and the reason goes back to the caller).
+    """
     values = vehicle_values(node)
     changed = False
     for p in params:
@@ -212,6 +221,7 @@ def _transform(parent: str, child: str, x: float, z: float, pitch: float = 0.0) 
 
 
 class HalfCarModelNode(Node):
+    """The halfcar_model node: drives the vehicle over the road it receives and publishes the ride."""
 
     def __init__(self, **kwargs):
         super().__init__('halfcar_model', **kwargs)
@@ -276,6 +286,7 @@ class HalfCarModelNode(Node):
 
     @property
     def vehicle(self):
+        """The vehicle the node drives (its model's linear parameters)."""
         return self.model.vehicle
 
     # -- parameters --------------------------------------------------------------------------
@@ -353,7 +364,7 @@ class HalfCarModelNode(Node):
         return self.count_publishers(self.resolve_topic_name(self.get_parameter('road_topic').value))
 
     def _drop(self, t) -> None:
-        """A road block that is not the ride's next one: dropped, counted, warned about."""
+        """Drop a road block that is not the ride's next one, counted and warned about."""
         self.dropped_blocks += 1
         roads = self._road_publishers()
         self.get_logger().warning(
@@ -363,8 +374,11 @@ class HalfCarModelNode(Node):
                'the road went back within its ride'), throttle_duration_sec=DROP_WARNING_PERIOD_S)
 
     def _ride_change(self, t) -> str | None:
-        """Why the block at stamps ``t`` starts a new ride ('' : it continues this one; None: it is
-        not this ride's, to drop)."""
+        """Tell why the block at stamps ``t`` starts a new ride.
+
+        Why the block at stamps ``t`` starts a new ride ('' : it continues this one; None: it is
+        not this ride's, to drop).
+        """
         if self.ride is None:
             return self._next_ride
         if t[0] <= self._last_t:
@@ -470,9 +484,12 @@ class HalfCarModelNode(Node):
                 self.tf_pub.publish(data)
 
     def _tf(self, block, due, stamps) -> list[bytes]:
-        """/tf at the samples ``due``: the body under the road frame (travel, heave, pitch), the
+        """Return the /tf messages of the body, the seat and the wheels at the samples ``due``.
+
+        /tf at the samples ``due``: the body under the road frame (travel, heave, pitch), the
         seat and the wheels under the body (REP 103: x forward, z up; nose-up pitch is a negative
-        rotation about y)."""
+        rotation about y).
+        """
         v, x = self.vehicle, block.states[due]
         zs, zb, theta, z1, z2 = x[:, :5].T
         h = self.get_parameter('body_height_m').value
@@ -491,11 +508,13 @@ class HalfCarModelNode(Node):
         return tf_messages(stamps, self._tf_frames, translation, rotation)
 
     def destroy_node(self):
+        """Leave the pacing (a last progress report), then destroy the node."""
         self.progress.leave()
         return super().destroy_node()
 
 
 def main(args=None):
+    """Run the halfcar_model node (the ``halfcar_model_node`` executable)."""
     run(HalfCarModelNode, 'halfcar_model_node', args)
 
 

@@ -56,8 +56,11 @@ def _stack(*components):
 
 
 def elements(v: Vehicle):
-    """The spring-damper elements as ``(k, c, e, r)``: stiffness, damping, the coordinate
-    vector e (..., 5) and the road vector r (..., 2) of the element's relative coordinate."""
+    """Return the spring-damper elements of the half-car.
+
+    The spring-damper elements as ``(k, c, e, r)``: stiffness, damping, the coordinate
+    vector e (..., 5) and the road vector r (..., 2) of the element's relative coordinate.
+    """
     zero, one = np.zeros_like(np.asarray(v.seat_position, dtype=float)), 1.0
     a, b, ls = v.cg_to_front_axle, v.cg_to_rear_axle, v.seat_position
     return (
@@ -94,14 +97,20 @@ def _assemble(v: Vehicle, which: int):
 
 
 def stiffness_matrices(v: Vehicle):
-    """(K, K_u): stiffness matrix (..., 5, 5) in N/m (N m/rad on pitch) and road stiffness
-    input matrix (..., 5, 2), from the Hessians of the potential energy."""
+    """Return the stiffness matrix and the road stiffness input matrix.
+
+    (K, K_u): stiffness matrix (..., 5, 5) in N/m (N m/rad on pitch) and road stiffness
+    input matrix (..., 5, 2), from the Hessians of the potential energy.
+    """
     return _assemble(v, 0)
 
 
 def damping_matrices(v: Vehicle):
-    """(C, C_u): damping matrix (..., 5, 5) in N s/m and road damping input matrix (..., 5, 2),
-    from the Hessians of Rayleigh's dissipation function."""
+    """Return the damping matrix and the road damping input matrix.
+
+    (C, C_u): damping matrix (..., 5, 5) in N s/m and road damping input matrix (..., 5, 2),
+    from the Hessians of Rayleigh's dissipation function.
+    """
     return _assemble(v, 1)
 
 
@@ -138,7 +147,7 @@ def output_matrices(v: Vehicle):
 
 
 def rigid_placement(v: Vehicle, u) -> np.ndarray:
-    """The static equilibrium q (..., 5) on road heights u = [q_1, q_2] (..., 2) m.
+    """Return the static equilibrium q (..., 5) on road heights u = [q_1, q_2] (..., 2) m.
 
     With linear elements the vehicle simply follows the two road points as a rigid body: every
     spring is at its static length, so this is the run-in state of a time-domain simulation.

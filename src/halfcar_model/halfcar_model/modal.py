@@ -22,9 +22,12 @@ if TYPE_CHECKING:            # annotations only: vehicle.py imports the model
 
 
 def modes(v: Vehicle) -> list[dict]:
-    """The modes sorted by natural frequency, each ``{frequency_hz, damping_ratio,
+    """Return the modes of the vehicle, sorted by natural frequency.
+
+    The modes sorted by natural frequency, each ``{frequency_hz, damping_ratio,
     damped_frequency_hz, dominant_dof, energy_share}``; ``energy_share`` is each coordinate's
-    share of the mode's kinetic energy (names in :data:`~halfcar_model.matrices.DOF_NAMES`)."""
+    share of the mode's kinetic energy (names in :data:`~halfcar_model.matrices.DOF_NAMES`).
+    """
     A = state_space(v).A
     lam, vec = np.linalg.eig(A)
     masses = np.diag(mass_matrix(v))

@@ -87,14 +87,39 @@ import numpy as np
 from ride_common.constants import AXLES
 from road_profile.wheel_inputs import wheel_input_pair
 
-from ._nonlinear_kernel import (_C, _CB, _CR, _CT, _DF, _DMODE, _DN, _DV, _G, _K, _KB, _KR, _KT, _LIFT, _NPAR, _PB, _PR,
-                                _S0, _SB, _SD, _SF, _SMODE, _SN, _SR, _TOL, _ride)
+from ._nonlinear_kernel import (
+    _C,
+    _CB,
+    _CR,
+    _CT,
+    _DF,
+    _DMODE,
+    _DN,
+    _DV,
+    _G,
+    _K,
+    _KB,
+    _KR,
+    _KT,
+    _LIFT,
+    _NPAR,
+    _PB,
+    _PR,
+    _S0,
+    _SB,
+    _SD,
+    _SF,
+    _SMODE,
+    _SN,
+    _SR,
+    _TOL,
+    _ride,
+)
 from .elements import NonlinearElements
 from .matrices import mass_matrix, output_matrices, rigid_placement
 from .simulate import HalfCarSimulator, Ride, discretize_foh
 from .state_space import state_space
 from .vehicle import Vehicle
-
 
 # -- the simulator -----------------------------------------------------------------------
 
@@ -118,9 +143,11 @@ MICRO_STEPS = 8
 
 
 def correction_frequency(v: Vehicle, el: NonlinearElements) -> float:
-    """sqrt(k / m_u) (rad/s) of the stiffest correction on either unsprung mass: the tyre
-    stiffness with lift-off (the correction cancels it in flight), a stop's linear stiffness,
-    a spring table's largest slope change from the linear stiffness; 0 if none."""
+    """sqrt(k / m_u) (rad/s) of the stiffest correction on either unsprung mass.
+
+    The tyre stiffness with lift-off (the correction cancels it in flight), a stop's linear stiffness, a
+    spring table's largest slope change from the linear stiffness; 0 if none.
+    """
     omega = 0.0
     for axle in AXLES:
         e, m = el.axle(axle), float(getattr(v, f'{axle}_unsprung_mass'))
@@ -141,7 +168,7 @@ def _element_vectors(v: Vehicle):
 
 
 def _pack(v: Vehicle, el: NonlinearElements):
-    """The kernel's per-axle parameter vectors (2, _NPAR) and tables (2, 4, width)."""
+    """Return the kernel's per-axle parameter vectors (2, _NPAR) and tables (2, 4, width)."""
     par = np.zeros((2, _NPAR))
     width = max([2] + [len(el.axle(a).damper_velocity) for a in AXLES]
                 + [len(el.axle(a).spring_deflection) for a in AXLES])
@@ -259,18 +286,22 @@ class NonlinearHalfCarSimulator:
 
     @staticmethod
     def _step_matrices(A, B, Bg, tau):
-        """[Phi | Gamma0 | Gamma1 | Gamma_g0 - Gamma_g1 | Gamma_g1] of a step tau (nx, nx + 12):
-        the FOH discretisation with the four corrections as further inputs."""
+        """[Phi | Gamma0 | Gamma1 | Gamma_g0 - Gamma_g1 | Gamma_g1] of a step tau (nx, nx + 12).
+
+        The FOH discretisation with the four corrections as further inputs.
+        """
         Phi, G0, G1 = discretize_foh(A, np.hstack([B, Bg]), tau)
         m = B.shape[1]
         return np.hstack([Phi, G0[:, :m], G1[:, :m], G0[:, m:] - G1[:, m:], G1[:, m:]])
 
     @property
     def started(self) -> bool:
+        """Whether the simulation has a state (started or resumed)."""
         return self._x is not None
 
     @property
     def last_input(self):
+        """The road input (front, rear, m) of the last sample, or None before the start."""
         return None if self._x is None else self._carry[0:2].copy()
 
     @property
@@ -285,13 +316,19 @@ class NonlinearHalfCarSimulator:
 
     @property
     def unconverged_steps(self) -> int:
-        """Steps whose Newton iteration stopped at its limit before converging (0 in every
-        case tested; a non-zero count asks for a shorter ``max_substep``)."""
+        """Steps whose Newton iteration stopped at its limit before converging.
+
+        Steps whose Newton iteration stopped at its limit before converging (0 in every
+        case tested; a non-zero count asks for a shorter ``max_substep``).
+        """
         return int(self._counters[3])
 
     def start(self, u0, x0=None):
-        """Set the state at the first sample: physical ``x0 = [q, qdot]`` if given, else static
-        equilibrium on the road ``u0`` at rest (every element at its static length)."""
+        """Set the state at the first sample.
+
+        Physical ``x0 = [q, qdot]`` if given, else static equilibrium on the road ``u0`` at rest (every
+        element at its static length).
+        """
         u0 = np.asarray(u0, dtype=float).reshape(2)
         if x0 is None:
             x0 = np.concatenate([rigid_placement(self.vehicle, u0), np.zeros(5)])
@@ -303,14 +340,19 @@ class NonlinearHalfCarSimulator:
         self._fresh = True
 
     def resume(self, u_last, x_last):
-        """Continue a ride from its last sample (physical state ``x_last`` on road ``u_last``);
-        the next step starts after it."""
+        """Continue a ride from its last sample (physical state ``x_last`` on road ``u_last``).
+
+        The next step starts after it.
+        """
         self.start(u_last, x_last)
         self._fresh = False
 
     def step(self, u, return_states: bool = False, return_events: bool = False):
-        """Advance over a block of inputs u (N, 2): outputs (N, n_out), and with the flags the
-        physical states (N, 10) and the event signals (N, 12), in that order."""
+        """Advance over a block of inputs u (N, 2).
+
+        Outputs (N, n_out), and with the flags the physical states (N, 10) and the event signals (N,
+        12), in that order.
+        """
         u = np.ascontiguousarray(np.asarray(u, dtype=float).reshape(-1, 2))
         n = u.shape[0]
         y = np.empty((n, len(self.output_names)))
@@ -335,8 +377,11 @@ class NonlinearHalfCarSimulator:
 
 def simulator_for(vehicle: Vehicle, fs: float, elements: NonlinearElements | None = None,
                   **options):
-    """The simulator of the vehicle's model: the linear :class:`HalfCarSimulator` when there are
-    no elements (or none is present), else :class:`NonlinearHalfCarSimulator`."""
+    """Return the simulator of the vehicle's model.
+
+    The linear :class:`HalfCarSimulator` when there are no elements (or none is present), else
+    :class:`NonlinearHalfCarSimulator`.
+    """
     if elements is None or elements.is_linear:
         return HalfCarSimulator(vehicle, fs)
     return NonlinearHalfCarSimulator(vehicle, elements, fs, **options)
@@ -351,8 +396,11 @@ class NonlinearRide(Ride):
 
 def simulate_nonlinear(vehicle: Vehicle, elements: NonlinearElements, q_front, fs: float,
                        speed: float, states: bool = False, **options) -> NonlinearRide:
-    """:func:`halfcar_model.simulate.simulate` with the nonlinear elements: the ride over a road
-    sampled under the front wheel at ``fs`` (Hz) at ``speed`` (m/s), with its event signals."""
+    """:func:`halfcar_model.simulate.simulate` with the nonlinear elements.
+
+    The ride over a road sampled under the front wheel at ``fs`` (Hz) at ``speed`` (m/s), with its event
+    signals.
+    """
     q1, q2 = wheel_input_pair(q_front, fs, vehicle.wheelbase, speed)
     if q1.size < 2:
         raise ValueError('the road is shorter than the wheelbase: no sample has both wheels on it')

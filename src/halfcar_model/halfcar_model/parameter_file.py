@@ -76,8 +76,10 @@ class Value:
 
 
 def rcl_scalar(text: str, quoted: bool) -> Any:
-    """A YAML scalar typed as rcl types it (bool, int, float or str); ``quoted``: quoted or
-    tagged ``!!str`` (always a string)."""
+    """Return a YAML scalar typed as rcl types it (bool, int, float or str).
+
+    ``quoted``: quoted or tagged ``!!str`` (always a string).
+    """
     if quoted:
         return text
     if text in _TRUE:
@@ -114,9 +116,11 @@ def _strtol(text: str) -> int | None:
 
 
 def _strtod(text: str) -> float | None:
-    """``strtod`` of a text it reads whole (:data:`_C_FLOAT`), or None where it sets ERANGE as
-    glibc does: an overflow, or an underflow (a result below the smallest normal double that is
-    not exactly the number written)."""
+    """``strtod`` of a text it reads whole (:data:`_C_FLOAT`), or None where it sets ERANGE as glibc does.
+
+    An overflow, or an underflow (a result below the smallest normal double that is not exactly the
+    number written).
+    """
     body = text.lstrip(_WHITESPACE).lower()
     negative = body.startswith('-')
     if 'nan' in body:
@@ -147,8 +151,11 @@ _MIN_NORMAL = 2.2250738585072014e-308
 
 
 def _hex_value(body: str) -> Fraction:
-    """The exact value of a C hex float literal ``[-+]0xH.HpE`` that strtod rounds to a
-    subnormal (so E is bounded by the digits)."""
+    """Return the exact value of a C hex float literal that strtod rounds to a subnormal.
+
+    The exact value of a C hex float literal ``[-+]0xH.HpE`` that strtod rounds to a
+    subnormal (so E is bounded by the digits).
+    """
     mantissa, _, exponent = body.lstrip('+-')[2:].partition('p')
     whole, _, fraction = mantissa.partition('.')
     value = Fraction(int(whole + fraction or '0', 16)) * Fraction(2) ** (int(exponent or '0') - 4 * len(fraction))
@@ -156,8 +163,11 @@ def _hex_value(body: str) -> Fraction:
 
 
 class _Loader(yaml.SafeLoader):
-    """Composes nodes only (scalars keep their text and style, and whether they are tagged
-    ``!!str``), refuses aliases and nesting deeper than :data:`MAX_DEPTH`."""
+    """A YAML loader that composes rcl parameter files, nothing more.
+
+    Composes nodes only (scalars keep their text and style, and whether they are tagged
+    ``!!str``), refuses aliases and nesting deeper than :data:`MAX_DEPTH`.
+    """
 
     depth = 0
 
@@ -249,7 +259,7 @@ def _entries(node, path: list[str], out: list, source: str):
 
 
 def read_entries(path) -> list[tuple[str, dict[str, Value]]]:
-    """The node entries of one parameter file, in file order: (name as written, parameters)."""
+    """Return the node entries of one parameter file, in file order: (name as written, parameters)."""
     source = os.fspath(path)
     p = Path(path)
     try:
@@ -291,11 +301,15 @@ class ParameterFiles:
 
     @property
     def entry_names(self) -> list[str]:
+        """Return the entry names of the files, in order."""
         return list(self._entries)
 
     def for_node(self, node: str) -> dict[str, Value]:
-        """The parameters of the node ``node`` (a fully qualified name such as ``/car1/halfcar_model``
-        or a bare name, taken as in the root namespace)."""
+        """Return the parameters the files give a node.
+
+        The parameters of the node ``node`` (a fully qualified name such as ``/car1/halfcar_model``
+        or a bare name, taken as in the root namespace).
+        """
         fqn = node if node.startswith('/') else '/' + node
         out: dict[str, Value] = {}
         for name, params in self._entries.items():
@@ -308,10 +322,13 @@ _SEGMENT = re.compile(r'[A-Za-z0-9_]+')
 
 
 def names_node(entry: str, fqn: str) -> bool:
-    """Whether the entry name ``entry`` (``/``-separated; ``*`` one namespace level, ``**`` any
+    """Tell whether a parameter file entry names a node, as rclpy matches them.
+
+    Whether the entry name ``entry`` (``/``-separated; ``*`` one namespace level, ``**`` any
     number) names the node ``fqn``: rclpy's wildcard match, level by level, so the time is
     len(entry) x len(fqn) whatever the wildcards (a regular expression backtracks without end
-    on ``/**/**/...``)."""
+    on ``/**/**/...``).
+    """
     name = fqn.split('/')[1:]
     wild = [bool(_SEGMENT.fullmatch(part)) for part in name]
     states = {0}                      # levels of fqn matched by the entry's parts so far

@@ -39,7 +39,7 @@ class QuarterCar:
 
     @classmethod
     def of_axle(cls, v: Vehicle, axle: str) -> 'QuarterCar':
-        """The quarter car of the ``'front'`` or ``'rear'`` axle of a half-car."""
+        """Return the quarter car of the ``'front'`` or ``'rear'`` axle of a half-car."""
         if axle not in AXLES:
             raise ValueError(f'axle must be "front" or "rear", got {axle!r}')
         return cls(
@@ -53,7 +53,7 @@ class QuarterCar:
 
     @property
     def static_load(self):
-        """g (m + m_u), N."""
+        """G (m + m_u), N."""
         return GRAVITY * (self.sprung_mass + self.unsprung_mass)
 
     def frequency_response(self, freq_hz) -> dict[str, np.ndarray]:

@@ -1,5 +1,6 @@
-"""Driving a vehicle over a road: the time-domain pipeline the CLI, the report, the speed sweep
-and the studies share.
+"""Driving a vehicle over a road.
+
+The time-domain pipeline the CLI, the report, the speed sweep and the studies share.
 
 :func:`drive` takes the road as the user names it (a synthetic ISO 8608 class, synthesised as
 long as the ride needs at spacing v / fs, one road sample per time step, or a processed profile
@@ -57,8 +58,11 @@ class Drive:
 
 
 class RideArgumentError(ValueError):
-    """A ride its arguments cannot make. ``arguments``: the names of the arguments the message
-    names (``duration_s``); a command line shows its own flags for them instead."""
+    """A ride its arguments cannot make.
+
+    ``arguments``: the names of the arguments the message names (``duration_s``); a command line shows
+    its own flags for them instead.
+    """
 
     def __init__(self, message: str, arguments=()):
         super().__init__(message)
@@ -66,7 +70,7 @@ class RideArgumentError(ValueError):
 
 
 def ride_samples(duration_s: float, fs: float) -> int:
-    """Samples of a ride of ``duration_s`` at ``fs``; at least 2, at most MAX_RIDE_SAMPLES."""
+    """Return the samples of a ride of ``duration_s`` at ``fs``; at least 2, at most MAX_RIDE_SAMPLES."""
     if not (math.isfinite(duration_s) and duration_s > 0):
         raise ValueError(f'the ride duration must be > 0 s, got {duration_s!r}')
     n = int(round(duration_s * fs))
@@ -84,8 +88,7 @@ def _check_size(n: int, fs: float, hint: str = '', arguments=()) -> None:
 
 
 def first_ride_index(vehicle: Vehicle, speed: float, fs: float) -> int:
-    """Index of the first front-road sample with a rear partner (the road before it only feeds
-    the rear wheel)."""
+    """Index of the first front-road sample with a rear partner (the road before it only feeds the rear wheel)."""
     return TransportDelay(delay_samples(vehicle.wheelbase, speed, fs)).first_index
 
 
@@ -118,9 +121,11 @@ def drive(vehicle: Vehicle, road: Road | RoadSource | str, speed: float, fs: flo
 def front_road_input(vehicle: Vehicle, road: Road | RoadSource | str, speed: float, fs: float,
                      duration_s: float | None = None, *, seed: int = DEFAULT_SEED,
                      method: str = 'spectral', envelope_m: float | None = None) -> tuple[Road, np.ndarray]:
-    """(the road driven, the front wheel's input q_front (m) at ``fs``) of :func:`drive` (same
-    arguments): the samples from the first that only feeds the rear wheel, so that
-    :func:`road_profile.wheel_inputs.wheel_input_pair` gives the ride's wheel inputs."""
+    """Return (the road driven, the front wheel's input q_front (m) at ``fs``) of :func:`drive` (same arguments).
+
+    The samples from the first that only feeds the rear wheel, so that
+    :func:`road_profile.wheel_inputs.wheel_input_pair` gives the ride's wheel inputs.
+    """
     if not (math.isfinite(speed) and speed > 0):
         raise ValueError(f'speed must be > 0 m/s, got {speed!r}')
     if not (math.isfinite(fs) and fs > 0):

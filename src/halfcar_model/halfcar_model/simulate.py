@@ -55,7 +55,7 @@ def discretize_foh(A: np.ndarray, B: np.ndarray, dt: float):
     blk[:n, :n] = A * dt
     blk[:n, n:n + m] = B * dt
     blk[n:n + m, n + m:] = np.eye(m)
-    import scipy.linalg             # here: a node that imports this module needs it only for a ride
+    import scipy.linalg  # here: a node that imports this module needs it only for a ride
     E = scipy.linalg.expm(blk)
     return E[:n, :n], E[:n, n:n + m], E[:n, n + m:]
 
@@ -105,7 +105,7 @@ class Simulator:
         for name in ('_transition', '_drive', '_y_map', '_x_map'):
             setattr(self, name, np.ascontiguousarray(getattr(self, name), dtype=float))
         self._G1 = G1
-        from .compiled import kernel            # built by the set-up, else numba on first use
+        from .compiled import kernel  # built by the set-up, else numba on first use
         self._kernel = kernel('halfcar_model._kernels', 'modal_foh' if self.modal else 'physical_foh')
         # kernel scratch: one chunk of z columns, one of outputs or states; rows padded off a
         # multiple of 4 KiB apart (rows loaded right after others are stored would alias)
@@ -120,12 +120,15 @@ class Simulator:
 
     @property
     def started(self) -> bool:
+        """Whether the simulation has a state (started or resumed)."""
         return self._u_last is not None
 
     def start(self, u0, x0=None):
-        """Set the state at the first sample: ``x0`` if given, else the model's initial-state
-        rule (for the half-car: static equilibrium on the road, at rest). States are physical,
-        ``[q, qdot]``."""
+        """Set the state at the first sample.
+
+        ``x0`` if given, else the model's initial-state rule (for the half-car: static equilibrium on
+        the road, at rest). States are physical, ``[q, qdot]``.
+        """
         u0 = np.array(u0, dtype=float).reshape(-1)             # a copy: stepped in place
         if x0 is None:
             x0 = self._initial_state(u0) if self._initial_state else np.zeros(self.ss.A.shape[0])
@@ -137,18 +140,25 @@ class Simulator:
         self._fresh = True
 
     def resume(self, u_last, x_last):
-        """Continue a ride from its last sample, e.g. after a parameter change: ``x_last`` is the
-        physical state there and ``u_last`` the road input; the next step starts after it."""
+        """Continue a ride from its last sample, e.g. after a parameter change.
+
+        ``x_last`` is the physical state there and ``u_last`` the road input; the next step starts after
+        it.
+        """
         self.start(u_last, x_last)
         self._fresh = False
 
     @property
     def last_input(self):
+        """The road input (front, rear, m) of the last sample, or None before the start."""
         return None if self._u_last is None else self._u_last.copy()
 
     def step(self, u, return_states: bool = False):
-        """Advance over a block of inputs u (N, n_in); returns outputs (N, n_out) and, with
-        ``return_states``, the physical states [q, qdot] (N, n_states)."""
+        """Advance over a block of inputs u (N, n_in).
+
+        Returns outputs (N, n_out) and, with ``return_states``, the physical states [q, qdot] (N,
+        n_states).
+        """
         u = np.ascontiguousarray(u, dtype=float).reshape(-1, self._n_in)
         n = u.shape[0]
         y = np.empty((n, self._y_map.shape[1]))
@@ -177,8 +187,11 @@ class Ride:
 
 
 class HalfCarSimulator(Simulator):
-    """The half-car's :class:`Simulator`: outputs :data:`~halfcar_model.matrices.OUTPUT_NAMES`,
-    starting in static equilibrium on the road under both wheels."""
+    """The half-car's :class:`Simulator`.
+
+    The half-car's :class:`Simulator`: outputs :data:`~halfcar_model.matrices.OUTPUT_NAMES`,
+    starting in static equilibrium on the road under both wheels.
+    """
 
     def __init__(self, vehicle: Vehicle, fs: float):
         self.vehicle = vehicle
@@ -189,9 +202,11 @@ class HalfCarSimulator(Simulator):
 
 
 def simulate(vehicle: Vehicle, q_front, fs: float, speed: float, states: bool = False) -> Ride:
-    """Ride over a road sampled under the front wheel at ``fs`` (Hz) while driving at ``speed``
-    (m/s): the rear wheel gets the same road L/v later; time 0 is the first front sample with
-    a rear partner (:func:`road_profile.wheel_inputs.wheel_input_pair`)."""
+    """Ride over a road sampled under the front wheel at ``fs`` (Hz) while driving at ``speed`` (m/s).
+
+    The rear wheel gets the same road L/v later; time 0 is the first front sample with a rear partner
+    (:func:`road_profile.wheel_inputs.wheel_input_pair`).
+    """
     q1, q2 = wheel_input_pair(q_front, fs, vehicle.wheelbase, speed)
     if q1.size < 2:
         raise ValueError('the road is shorter than the wheelbase: no sample has both wheels on it')

@@ -41,7 +41,7 @@ class StateSpace:
 
 
 def state_space(v: Vehicle) -> StateSpace:
-    """The half-car's state-space model for a (scalar-parameter) vehicle."""
+    """Return the half-car's state-space model for a (scalar-parameter) vehicle."""
     M = mass_matrix(v)
     K, Ku = stiffness_matrices(v)
     C, Cu = damping_matrices(v)

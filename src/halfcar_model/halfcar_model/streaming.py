@@ -43,13 +43,15 @@ class RideBlock:
 def _simulator(vehicle: Vehicle, fs: float, elements):
     if elements is None or elements.is_linear:
         return HalfCarSimulator(vehicle, fs)
-    from .nonlinear import NonlinearHalfCarSimulator     # numba: imported when it is needed
+    from .nonlinear import NonlinearHalfCarSimulator  # numba: imported when it is needed
     return NonlinearHalfCarSimulator(vehicle, elements, fs)
 
 
 class StreamingRide:
-    """One ride at a fixed sample rate ``fs`` (Hz) and ``speed`` (m/s); ``elements``: the
-    vehicle's nonlinear elements (None: the linear model)."""
+    """One ride at a fixed sample rate ``fs`` (Hz) and ``speed`` (m/s).
+
+    ``elements``: the vehicle's nonlinear elements (None: the linear model).
+    """
 
     def __init__(self, vehicle: Vehicle, fs: float, speed: float, elements=None):
         self.vehicle, self.fs, self.speed, self.elements = vehicle, float(fs), float(speed), elements
@@ -61,15 +63,19 @@ class StreamingRide:
 
     @property
     def samples_in(self) -> int:
+        """Front road samples taken in so far (the transport delay counts them)."""
         return self._delay.samples_in
 
     @property
     def nonlinear(self) -> bool:
+        """Whether the ride runs the nonlinear model."""
         return not isinstance(self._sim, HalfCarSimulator)
 
     def set_vehicle(self, vehicle: Vehicle, elements=None) -> None:
-        """New parameters (and elements) from the next block on; the physical state carries
-        over. The wheelbase is part of the road geometry and cannot change within a ride."""
+        """Take new parameters (and elements) from the next block on; the physical state carries over.
+
+        The wheelbase is part of the road geometry and cannot change within a ride.
+        """
         if abs(vehicle.wheelbase - self.vehicle.wheelbase) > 1e-12:
             raise ValueError('the wheelbase cannot change during a ride (reset the ride)')
         previous = self._sim
@@ -79,8 +85,10 @@ class StreamingRide:
             self._sim.resume(previous.last_input, self._last_state)
 
     def push(self, t, q_front, distance=None) -> RideBlock:
-        """Feed front-wheel samples (stamps t in s, elevation in m, optionally the road distance
-        in m); get the outputs for the samples that now have a rear partner."""
+        """Feed front-wheel samples (stamps t in s, elevation in m, optionally the road distance in m).
+
+        Get the outputs for the samples that now have a rear partner.
+        """
         t = np.asarray(t, dtype=float).ravel()
         d = t * self.speed if distance is None else np.asarray(distance, dtype=float).ravel()
         q1, q2 = self._delay.push(q_front)

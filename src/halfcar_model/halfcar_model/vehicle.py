@@ -29,7 +29,6 @@ from .modal import modes
 from .parameter_file import ParameterFiles
 
 
-
 @dataclasses.dataclass(frozen=True)
 class ParameterSpec:
     """One vehicle parameter: unit, symbol, meaning and the admissible range."""
@@ -165,8 +164,11 @@ class Vehicle:
         return GRAVITY * (self.rear_unsprung_mass + self.rear_sprung_mass)
 
     def axle(self, which: str) -> dict:
-        """Axle natural frequency f = sqrt(k/m)/(2 pi) (Hz), damping ratio c/(2 sqrt(k m)),
-        and the static sprung mass m (kg) of the ``'front'`` or ``'rear'`` axle."""
+        """Return an axle's natural frequency, damping ratio and static sprung mass.
+
+        Axle natural frequency f = sqrt(k/m)/(2 pi) (Hz), damping ratio c/(2 sqrt(k m)),
+        and the static sprung mass m (kg) of the ``'front'`` or ``'rear'`` axle.
+        """
         m = self.front_sprung_mass if which == 'front' else self.rear_sprung_mass
         k = getattr(self, f'{which}_suspension_stiffness')
         c = getattr(self, f'{which}_suspension_damping')
@@ -177,9 +179,11 @@ class Vehicle:
         }
 
     def as_dict(self) -> dict[str, float]:
+        """Return the parameters as plain floats, in table order."""
         return {name: _plain(getattr(self, name)) for name in PARAMETER_NAMES}
 
     def replace(self, **changes) -> 'Vehicle':
+        """Return a copy with some parameters changed (names from the table, values checked)."""
         unknown = set(changes) - set(PARAMETER_NAMES)
         if unknown:
             raise VehicleFileError(f'unknown vehicle parameter(s): {", ".join(sorted(unknown))}')
@@ -202,7 +206,7 @@ MIN_MODAL_DAMPING = 1e-3
 
 
 def default_vehicle() -> Vehicle:
-    """The representative vehicle of the table (the values of ``config/emorv.yaml``)."""
+    """Return the representative vehicle of the table (the values of ``config/emorv.yaml``)."""
     return Vehicle(**{p.name: p.default for p in PARAMETERS})
 
 
@@ -232,8 +236,10 @@ def check_geometry(values: Mapping[str, float]) -> str | None:
 
 
 def check_damped(vehicle: Vehicle) -> str | None:
-    """Why the vehicle is (nearly) undamped, or None: every mode needs a damping ratio of at
-    least :data:`MIN_MODAL_DAMPING`."""
+    """Why the vehicle is (nearly) undamped, or None.
+
+    Every mode needs a damping ratio of at least :data:`MIN_MODAL_DAMPING`.
+    """
     worst = min(modes(vehicle), key=lambda m: m['damping_ratio'])
     if not worst['damping_ratio'] >= MIN_MODAL_DAMPING:
         return (f'the vehicle is undamped: its {worst["dominant_dof"]} mode at '
@@ -244,21 +250,26 @@ def check_damped(vehicle: Vehicle) -> str | None:
 
 @dataclasses.dataclass(frozen=True)
 class VehicleModel:
-    """What a vehicle file describes: the linear model's parameters and, when the file says
-    ``model: nonlinear``, the nonlinear elements (:mod:`halfcar_model.elements`; None: the
-    linear model, bit for bit)."""
+    """What a vehicle file describes.
+
+    The linear model's parameters and, when the file says ``model: nonlinear``, the nonlinear elements
+    (:mod:`halfcar_model.elements`; None: the linear model, bit for bit).
+    """
 
     vehicle: Vehicle
     elements: Any = None
 
     @property
     def model(self) -> str:
+        """The model the vehicle runs: ``'linear'`` or ``'nonlinear'``."""
         return 'linear' if self.elements is None else 'nonlinear'
 
 
 def read_vehicle_block(values: Mapping[str, Any], source: str = 'vehicle',
                        where: Mapping[str, str] | None = None) -> VehicleModel:
-    """Validate a flat mapping of vehicle parameter names to values (a file's ``vehicle`` block
+    """Validate a flat mapping of vehicle parameters.
+
+    Validate a flat mapping of vehicle parameter names to values (a file's ``vehicle`` block
     or a node's ``vehicle.*`` parameters): the :class:`VehicleModel`.
 
     Missing parameters take the table's defaults, as a node's undeclared overrides do. Unknown
@@ -300,24 +311,27 @@ def read_vehicle_block(values: Mapping[str, Any], source: str = 'vehicle',
 
 def vehicle_from_mapping(values: Mapping[str, Any], source: str = 'vehicle',
                          where: Mapping[str, str] | None = None) -> Vehicle:
-    """The linear vehicle of a validated vehicle block (see :func:`read_vehicle_block`)."""
+    """Return the linear vehicle of a validated vehicle block (see :func:`read_vehicle_block`)."""
     return read_vehicle_block(values, source, where).vehicle
 
 
 def _short(text: str, limit: int = 200) -> str:
-    """A message cut to ``limit`` characters: a value echoed back must not flood the terminal."""
+    """Return a message cut to ``limit`` characters: a value echoed back must not flood the terminal."""
     return text if len(text) <= limit else text[:limit - 3] + '...'
 
 
 def load_vehicle_model(paths: str | os.PathLike | Iterable | None = None,
                        node: str = DEFAULT_NODE, model: str | None = None) -> VehicleModel:
-    """The vehicle that node ``node`` gets from the parameter file(s) ``paths`` (rcl's rules:
+    """Return the vehicle model a node gets from parameter files.
+
+    The vehicle that node ``node`` gets from the parameter file(s) ``paths`` (rcl's rules:
     ``/**`` and node-specific entries, later files win; see :mod:`halfcar_model.parameter_file`),
     validated, with its nonlinear elements; no file: the table's representative vehicle.
 
     ``model`` ('linear' or 'nonlinear') overrides the files' ``vehicle.model`` key: 'nonlinear'
     gives the files' elements even where they say ``model: linear`` (all absent if they have
-    none), 'linear' none."""
+    none), 'linear' none.
+    """
     if model is not None and model not in ('linear', 'nonlinear'):
         raise ValueError(f'model must be "linear" or "nonlinear", got {model!r}')
     if paths is None:
@@ -339,13 +353,16 @@ def load_vehicle_model(paths: str | os.PathLike | Iterable | None = None,
 
 
 def load_vehicle(paths: str | os.PathLike | Iterable | None = None, node: str = DEFAULT_NODE) -> Vehicle:
-    """The (linear) vehicle of :func:`load_vehicle_model`."""
+    """Return the (linear) vehicle of :func:`load_vehicle_model`."""
     return load_vehicle_model(paths, node).vehicle
 
 
 def vehicle_yaml(vehicle: Vehicle, header: str = '', elements=None) -> str:
-    """The vehicle (and its nonlinear elements, if any) as a parameter file in the layout of
-    ``config/emorv.yaml``."""
+    """Write the vehicle as a parameter file.
+
+    The vehicle (and its nonlinear elements, if any) as a parameter file in the layout of
+    ``config/emorv.yaml``.
+    """
     lines = [f'# {line}' if line else '#' for line in header.splitlines()]
     lines += ['/**:', '  ros__parameters:', '    vehicle:']
     for spec in PARAMETERS:

@@ -7,8 +7,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from halfcar_model.elements import (AxleElements, NonlinearElements, TIRE_LIFT_OFF_ONLY,
-                                    nonlinear_model_elements, stop_force)
+from halfcar_model.elements import (
+    TIRE_LIFT_OFF_ONLY,
+    AxleElements,
+    NonlinearElements,
+    nonlinear_model_elements,
+    stop_force,
+)
 from halfcar_model.errors import VehicleFileError
 from halfcar_model.matrices import OUTPUT_NAMES
 from halfcar_model.ride import drive, front_road_input

@@ -10,11 +10,10 @@ import sys
 import numpy as np
 import pytest
 
+from halfcar_model.elements import NONLINEAR_KEYS, AxleElements, NonlinearElements, elements_from_mapping
 from halfcar_model.errors import VehicleFileError
 from halfcar_model.matrices import OUTPUT_NAMES
-from halfcar_model.elements import NONLINEAR_KEYS, AxleElements, NonlinearElements, elements_from_mapping
-from halfcar_model.nonlinear import (EVENT_NAMES, NonlinearHalfCarSimulator, simulate_nonlinear,
-                                     simulator_for)
+from halfcar_model.nonlinear import EVENT_NAMES, NonlinearHalfCarSimulator, simulate_nonlinear, simulator_for
 from halfcar_model.simulate import HalfCarSimulator, simulate
 from halfcar_model.vehicle import PARAMETER_NAMES, load_vehicle, load_vehicle_model
 from road_profile.iso8608 import RoadSpectrum
@@ -22,8 +21,7 @@ from road_profile.synthesis import RoadStream
 from road_profile.wheel_inputs import wheel_input_pair
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from nonlinear_reference import (G_STD, Axle, HalfCarReference, static_loads,  # noqa: E402
-                                 step_road, zero_crossings)
+from nonlinear_reference import G_STD, Axle, HalfCarReference, static_loads, step_road, zero_crossings  # noqa: E402
 
 NONLINEAR_FILE = Path(__file__).resolve().parents[3] / 'config' / 'emorv_nonlinear.yaml'
 COL = {name: i for i, name in enumerate(OUTPUT_NAMES)}

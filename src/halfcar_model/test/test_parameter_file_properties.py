@@ -15,13 +15,14 @@ import ctypes
 import ctypes.util
 import math
 import os
+import re
 import resource
 import subprocess
 import sys
-import re
 import textwrap
 
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 import pytest
 
 from halfcar_model import parameter_file

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import scipy.signal
 
-import halfcar_model.simulate as simulate_module
 from halfcar_model.matrices import rigid_placement
+import halfcar_model.simulate as simulate_module
 from halfcar_model.simulate import OUTPUT_NAMES, HalfCarSimulator, Simulator, discretize_foh
 from halfcar_model.state_space import StateSpace, state_space
 from halfcar_model.vehicle import load_vehicle

@@ -1,21 +1,22 @@
 """halfcar_model_node in-process over real DDS: its outputs equal the batch simulation."""
 
-import numpy as np
-import pytest
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
+import numpy as np
+import pytest
+from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from rcl_interfaces.srv import SetParameters
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Header
 from tf2_msgs.msg import TFMessage
 
+from halfcar_model.halfcar_model_node import HalfCarModelNode
 from halfcar_model.simulate import simulate
 from halfcar_model.vehicle import load_vehicle
-from halfcar_model.halfcar_model_node import HalfCarModelNode
 from ride_common.constants import GRAVITY
-from ridecomfort_ros.stamps import seconds, set_stamp as stamp
+from ridecomfort_ros.stamps import seconds
+from ridecomfort_ros.stamps import set_stamp as stamp
 from ridecomfort_ros.testing import ros_graph
 
 FS, SPEED = 200.0, 30 / 3.6

@@ -1,5 +1,4 @@
-"""Results as JSON: the one conversion the CLI's ``--json``, the nodes' JSON services and the
-report share.
+"""Results as JSON: the one conversion the CLI's ``--json``, the nodes' JSON services and the report share.
 
 Typed results (anything with ``as_dict()``), numpy scalars and arrays become plain Python;
 non-finite floats become ``null`` (JSON has no NaN or infinity).
@@ -31,5 +30,5 @@ def to_jsonable(value):
 
 
 def dumps(value, indent: int | None = None) -> str:
-    """The JSON text of a result (see :func:`to_jsonable`)."""
+    """Return the JSON text of a result (see :func:`to_jsonable`)."""
     return json.dumps(to_jsonable(value), indent=indent, allow_nan=False)

@@ -12,7 +12,6 @@ import numpy as np
 
 from .constants import NS_PER_S
 
-
 _SCALARS = (int, float, np.number)
 _INTEGERS = (int, np.integer)
 

@@ -1,5 +1,4 @@
-"""Units the suite converts between: driving speed in km/h (what users give) and m/s (what the
-physics uses)."""
+"""Units the suite converts between: driving speed in km/h (what users give) and m/s (what the physics uses)."""
 
 #: m/s per km/h.
 MS_PER_KMH = 1.0 / 3.6

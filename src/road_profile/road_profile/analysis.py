@@ -15,9 +15,11 @@ from .measured import ProcessedProfile, implausibility, load_measured_road
 
 def analyze_road(road: ProcessedProfile, band=CLASSIFICATION_BAND, bands: str = 'third-octave',
                  segment_m: float | None = None, force: bool = False, require_fit: bool = True) -> dict:
-    """The ISO 8608 fit of a processed profile with what was done to it (the ``road fit``
-    result). An implausible profile (mm read as m) is an error unless ``force``; a profile too
-    short to fit is an error unless not ``require_fit`` (then ``fit_error`` says why)."""
+    """Return the ISO 8608 fit of a processed profile with what was done to it (the ``road fit`` result).
+
+    An implausible profile (mm read as m) is an error unless ``force``; a profile too short to fit is an
+    error unless not ``require_fit`` (then ``fit_error`` says why).
+    """
     warnings: list[str] = []
     result: dict[str, Any]
     try:

@@ -31,8 +31,16 @@ import math
 import numpy as np
 
 from .iso8608 import CLASSIFICATION_BAND, N0, classify
-from .psd import (BANDS_PER_OCTAVE, MIN_BINS, MIN_SEGMENTS, BandPSD, SpatialPSD, band_average,
-                  fractional_octave_bands, welch_psd)
+from .psd import (
+    BANDS_PER_OCTAVE,
+    MIN_BINS,
+    MIN_SEGMENTS,
+    BandPSD,
+    SpatialPSD,
+    band_average,
+    fractional_octave_bands,
+    welch_psd,
+)
 
 #: Fewest bands (or bins) a fit is made from: two parameters and one degree of freedom.
 MIN_POINTS = 3
@@ -40,8 +48,11 @@ MIN_POINTS = 3
 
 @dataclasses.dataclass(frozen=True)
 class LineFit:
-    """G_d(n0) (m^3) and w of the free fit with its R^2 (log-log), the level of the w = 2 fit
-    with its R^2, the number of points (bands or bins) and the band they span (cycles/m)."""
+    """The levels and slopes of one line fit to a PSD, with their goodness.
+
+    G_d(n0) (m^3) and w of the free fit with its R^2 (log-log), the level of the w = 2 fit
+    with its R^2, the number of points (bands or bins) and the band they span (cycles/m).
+    """
 
     gd_n0: float
     w: float
@@ -63,6 +74,7 @@ class LineFit:
         return classify(self.gd_n0_w2)
 
     def as_dict(self) -> dict:
+        """Return the fit as the JSON keys of ``road fit``."""
         return {'Gd_n0': self.gd_n0, 'w': self.w, 'iso_class': self.iso_class,
                 'Gd_n0_w2': self.gd_n0_w2, 'iso_class_w2': self.iso_class_w2,
                 'r2': self.r2, 'r2_w2': self.r2_w2, 'points': self.points,
@@ -94,8 +106,10 @@ def _line(x, y, x_w2, n0, n_range) -> LineFit:
 
 
 def effective_frequency(psd: SpatialPSD, bands: BandPSD, w: float) -> np.ndarray:
-    """n_eff = (mean over a band's bins of n^-w)^(-1/w): where the line's value equals its
-    band mean (the geometric mean of the bins for w = 0)."""
+    """n_eff = (mean over a band's bins of n^-w)^(-1/w).
+
+    Where the line's value equals its band mean (the geometric mean of the bins for w = 0).
+    """
     n = psd.n[np.concatenate([np.arange(a, b) for a, b in zip(bands.start, bands.stop)])]
     offsets = np.concatenate(([0], np.cumsum(bands.bins)[:-1]))
     if abs(w) < 1e-9:
@@ -104,7 +118,7 @@ def effective_frequency(psd: SpatialPSD, bands: BandPSD, w: float) -> np.ndarray
 
 
 def fit_bands(psd: SpatialPSD, bands: BandPSD, n0: float = N0) -> LineFit:
-    """The ISO 8608 line through the band means (each band at its effective frequency)."""
+    """Return the ISO 8608 line through the band means (each band at its effective frequency)."""
     if bands.G.size < MIN_POINTS:
         raise ValueError(f'a fit needs at least {MIN_POINTS} bands, got {bands.G.size}')
     if not np.all(bands.G > 0):
@@ -122,7 +136,7 @@ def fit_bands(psd: SpatialPSD, bands: BandPSD, n0: float = N0) -> LineFit:
 
 
 def fit_bins(psd: SpatialPSD, n_lo: float, n_hi: float, n0: float = N0) -> LineFit:
-    """The same line through the raw Welch bins in [n_lo, n_hi) (for comparison only)."""
+    """Return the same line through the raw Welch bins in [n_lo, n_hi) (for comparison only)."""
     inside = (psd.n >= n_lo) & (psd.n < n_hi)
     if inside.sum() < MIN_POINTS:
         raise ValueError(f'a fit needs at least {MIN_POINTS} bins, got {int(inside.sum())}')
@@ -132,8 +146,10 @@ def fit_bins(psd: SpatialPSD, n_lo: float, n_hi: float, n0: float = N0) -> LineF
 
 @dataclasses.dataclass(frozen=True)
 class ProfileFit:
-    """The ISO 8608 analysis of a profile: the band fit (the result), the raw-bin fit beside
-    it, the Welch estimate and its band means."""
+    """The ISO 8608 analysis of a profile.
+
+    The band fit (the result), the raw-bin fit beside it, the Welch estimate and its band means.
+    """
 
     fit: LineFit
     raw: LineFit
@@ -145,7 +161,7 @@ class ProfileFit:
     bands_name: str
 
     def as_dict(self) -> dict:
-        """The ``road fit`` JSON: G_d in m^3, n in cycles/m."""
+        """Return the ``road fit`` JSON: G_d in m^3, n in cycles/m."""
         f = self.fit
         return {
             'Gd_n0': f.gd_n0, 'w': f.w, 'iso_class': f.iso_class,
@@ -164,9 +180,12 @@ class ProfileFit:
 def fit_profile(z, dx: float, band: tuple[float, float] = CLASSIFICATION_BAND,
                 bands: str = 'third-octave', segment_m: float | None = None,
                 n0: float = N0) -> ProfileFit:
-    """ISO 8608 analysis of a uniformly sampled, de-averaged and detrended profile ``z`` (m)
+    """Fit a processed profile to ISO 8608.
+
+    ISO 8608 analysis of a uniformly sampled, de-averaged and detrended profile ``z`` (m)
     with spacing ``dx`` (m): Welch PSD, band means over the part of ``band`` (cycles/m) the
-    record resolves, the band fit and the raw-bin fit."""
+    record resolves, the band fit and the raw-bin fit.
+    """
     z = np.asarray(z, dtype=float)
     requested = _check_band(band)
     if not dx > 0:
@@ -191,7 +210,7 @@ def fit_profile(z, dx: float, band: tuple[float, float] = CLASSIFICATION_BAND,
 
 
 def required(dx: float, band=CLASSIFICATION_BAND, bands: str = 'third-octave') -> str:
-    """What a profile sampled every ``dx`` m needs for a fit in ``band``, as text."""
+    """Describe what a profile sampled every ``dx`` m needs for a fit in ``band``, as text."""
     n_lo, n_hi = _check_band(band)
     nyquist = 0.5 / dx
     _, lower, upper = fractional_octave_bands(n_lo, n_hi if math.isfinite(n_hi) else nyquist,

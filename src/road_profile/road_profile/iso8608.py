@@ -47,7 +47,7 @@ ROAD_CLASSES: dict[str, RoadClass] = _load_classes()
 
 
 def road_class(name: str) -> RoadClass:
-    """The ISO 8608 class ``name`` (A-H, case-insensitive)."""
+    """Return the ISO 8608 class ``name`` (A-H, case-insensitive)."""
     key = str(name).strip().upper()
     if key not in ROAD_CLASSES:
         raise ValueError(f'unknown ISO 8608 road class {name!r} (use one of {", ".join(ROAD_CLASSES)})')
@@ -55,7 +55,7 @@ def road_class(name: str) -> RoadClass:
 
 
 def classify(gd_n0: float) -> str:
-    """The ISO 8608 class whose [lower, upper) range holds G_d(n0) (m^3, from a w = 2 fit)."""
+    """Return the ISO 8608 class whose [lower, upper) range holds G_d(n0) (m^3, from a w = 2 fit)."""
     for cls in ROAD_CLASSES.values():
         if cls.lower <= gd_n0 < cls.upper:
             return cls.name
@@ -72,7 +72,7 @@ class RoadSpectrum:
 
     @classmethod
     def from_class(cls, name: str, w: float = 2.0) -> 'RoadSpectrum':
-        """A class's geometric-mean level, e.g. class C: G_d(n0) = 256e-6 m^3."""
+        """Return a class's geometric-mean level, e.g. class C: G_d(n0) = 256e-6 m^3."""
         return cls(road_class(name).geometric_mean, w)
 
     def __post_init__(self):
@@ -93,4 +93,5 @@ class RoadSpectrum:
         return self.gd_n0 * self.n0 ** self.w * speed ** (self.w - 1.0) * f ** (-self.w)
 
     def describe(self) -> dict:
+        """Return the spectrum as its JSON keys (``Gd_n0``, ``w``, ``n0``)."""
         return {'Gd_n0': self.gd_n0, 'w': self.w, 'n0': self.n0}

@@ -63,8 +63,10 @@ MAX_FILE_BYTES = 256 << 20
 
 
 def default_measured_road() -> Path:
-    """The shipped measured road: a profilometer record, 544 m at 0.25 m (attribution in
-    ``data/measured_road_profile_1.README.md``)."""
+    """Return the shipped measured road.
+
+    A profilometer record, 544 m at 0.25 m (attribution in ``data/measured_road_profile_1.README.md``).
+    """
     return Path(str(resources.files(__package__).joinpath(DEFAULT_ROAD)))
 
 
@@ -97,8 +99,11 @@ def _is_number(token: str) -> bool:
 
 
 def read_profile(path, elevation_unit: str | None = None) -> Profile:
-    """Read a profile file (see the module docstring); ``elevation_unit`` ('m' or 'mm') is the
-    unit of a headerless file's elevations (a header names its own)."""
+    """Read a profile file (see the module docstring).
+
+    ``elevation_unit`` ('m' or 'mm') is the unit of a headerless file's elevations (a header names its
+    own).
+    """
     source = os.fspath(path)
     if elevation_unit is not None and elevation_unit not in UNITS:
         raise ValueError(f'the elevation unit must be m or mm, got {elevation_unit!r}')
@@ -152,9 +157,12 @@ def _header_columns(names, source, line_no, text) -> dict:
 
 
 def _parse(lines, start, delimiter, columns, exact, source) -> tuple[np.ndarray, np.ndarray]:
-    """(distance, elevation) of the data rows: numpy's parser, and on any failure a line-by-line
-    scan that names the first bad line. ``exact``: every row has exactly the two columns
-    (headerless); else the rows need the header's distance and elevation columns only."""
+    """(distance, elevation) of the data rows.
+
+    numpy's parser, and on any failure a line-by-line scan that names the first bad line. ``exact``:
+    every row has exactly the two columns (headerless); else the rows need the header's distance and
+    elevation columns only.
+    """
     used = (columns['distance'], columns['elevation'])
     try:
         data = np.loadtxt(lines[start:], delimiter=delimiter, comments='#', ndmin=2, dtype=float,
@@ -217,9 +225,12 @@ def _check_samples(x, z, lines, start, source, units):
 
 @dataclasses.dataclass(frozen=True)
 class ProcessedProfile:
-    """A profile ready for ISO 8608 analysis and the simulation: uniform ``distance`` (m, from
-    the first measured distance), de-averaged and detrended ``elevation`` (m), spacing ``dx``
-    (m) and ``info``: what was done (samples read and kept, resampling, grade, high-pass)."""
+    """A profile ready for ISO 8608 analysis and the simulation.
+
+    Uniform ``distance`` (m, from the first measured distance), de-averaged and detrended ``elevation``
+    (m), spacing ``dx`` (m) and ``info``: what was done (samples read and kept, resampling, grade,
+    high-pass).
+    """
 
     distance: np.ndarray
     elevation: np.ndarray
@@ -229,12 +240,16 @@ class ProcessedProfile:
 
     @property
     def range_m(self) -> float:
+        """Elevation range (peak to peak) of the processed profile, m."""
         return float(np.ptp(self.elevation))
 
 
 def process_profile(profile: Profile, dx: float | None = None, highpass_m: float | None = None) -> ProcessedProfile:
-    """Uniform spacing (resampled if need be), de-averaged, detrended, optionally high-passed
-    (see the module docstring)."""
+    """Process a profile for its ISO 8608 analysis.
+
+    Uniform spacing (resampled if need be), de-averaged, detrended, optionally high-passed
+    (see the module docstring).
+    """
     x, z, source = profile.distance, profile.elevation, profile.source
     if dx is not None and not (math.isfinite(dx) and dx > 0):
         raise ValueError(f'the spacing must be > 0 m, got {dx!r}')
@@ -271,7 +286,7 @@ def process_profile(profile: Profile, dx: float | None = None, highpass_m: float
         if not (math.isfinite(highpass_m) and highpass_m > 2 * spacing):
             raise ValueError(f'the high-pass wavelength must be > 2 x the spacing ({2 * spacing:g} m), '
                              f'got {highpass_m!r}')
-        import scipy.signal      # here: reading and writing profiles need none of its import time
+        import scipy.signal  # here: reading and writing profiles need none of its import time
         sos = scipy.signal.butter(2, 1.0 / highpass_m, 'highpass', fs=1.0 / spacing, output='sos')
         if zd.size <= 3 * (2 * len(sos) + 1):
             raise ValueError(f'{source}: {zd.size} samples are too few to high-pass')
@@ -289,7 +304,9 @@ def load_measured_road(path=None, elevation_unit: str | None = None, dx: float |
 
 def implausibility(road: ProcessedProfile, gd_n0_w2: float | None) -> str | None:
     """Why ``road`` is not plausibly a road profile in metres (a file in mm read as m), or None.
-    ``gd_n0_w2``: its fitted w = 2 level (m^3), None if it could not be fitted."""
+
+    ``gd_n0_w2``: its fitted w = 2 level (m^3), None if it could not be fitted.
+    """
     if road.range_m <= MAX_PLAUSIBLE_RANGE_M:
         return None
     if gd_n0_w2 is not None and gd_n0_w2 < MAX_PLAUSIBLE_GD_N0:

@@ -63,6 +63,7 @@ class Reporter:
 
     @property
     def label(self) -> str:
+        """How logs name the reporter: its identity and topic, or the topic alone."""
         return f'{self.key} (on {self.topic})' if self.identified else self.topic
 
 
@@ -91,7 +92,7 @@ class PaceMembers:
         return self.awake
 
     def report(self, topic: str, frame_id: str, t: float, published_t: float, now: float) -> None:
-        """A message on ``topic`` (stamp ``t`` s); the ride has published up to ``published_t``."""
+        """Count a progress message on ``topic`` (stamp ``t`` s); the ride has published up to ``published_t``."""
         identity, state = parse_progress_frame(frame_id)
         key = identity or topic
         awake = self._advance(now)
@@ -114,13 +115,13 @@ class PaceMembers:
             r.holds, r.reached = True, t
 
     def ready(self, now: float) -> list[Reporter]:
-        """The consumers a ride starting now would hold for: heard, alive, not waiting."""
+        """Return the consumers a ride starting now would hold for: heard, alive, not waiting."""
         awake = self._advance(now)
         return [r for r in self.reporters.values() if r.state != PROGRESS_WAITING
                 and (not r.identified or awake - r.heard <= self.liveliness_timeout_s)]
 
     def start_ride(self, now: float, publishers: dict[str, int]) -> None:
-        """The ride's first block goes out now; ``publishers``: progress topic -> publishers."""
+        """Note that the ride's first block goes out now; ``publishers``: progress topic -> publishers."""
         self.ride_start = now
         holding = {r.key for r in self.ready(now)}
         for key, r in list(self.reporters.items()):
@@ -132,16 +133,18 @@ class PaceMembers:
         self.pending = {topic: max(0, n - known[topic]) for topic, n in publishers.items()}
 
     def restart(self) -> None:
-        """The road drives again from its start: a new ride, the same reporters."""
+        """Start again from the road's start: a new ride, the same reporters."""
         self.ride_start = None
         self.pending = {}
         for r in self.reporters.values():
             r.holds, r.reached = False, -math.inf
 
     def reached(self, now: float, publishers: dict[str, int]) -> float | None:
-        """Ride time (s) the slowest holder has reached: -inf if one has not reported in this ride
-        yet (the road stays at the lead from the start), None if nobody holds the road.
-        ``publishers``: progress topic -> its publishers."""
+        """Ride time (s) the slowest holder has reached.
+
+        -inf if one has not reported in this ride yet (the road stays at the lead from the start), None
+        if nobody holds the road. ``publishers``: progress topic -> its publishers.
+        """
         waited = now - self.ride_start if self.ride_start is not None else 0.0
         awake = self._advance(now)
         for key, r in list(self.reporters.items()):

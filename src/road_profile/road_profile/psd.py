@@ -1,5 +1,6 @@
-"""Spatial displacement PSD of a road profile: Welch estimate, ISO 8608 band averaging, and
-the conversion to the temporal PSD seen at a speed.
+"""Spatial displacement PSD of a road profile.
+
+Welch estimate, ISO 8608 band averaging, and the conversion to the temporal PSD seen at a speed.
 
     G_d(n)   one-sided displacement PSD, m^3, n in cycles/m
     G_q(f) = G_d(f / v) / v,  f = n v             one-sided temporal PSD, m^2/Hz
@@ -36,8 +37,11 @@ BANDS_PER_OCTAVE = {'octave': 1, 'third-octave': 3}
 
 @dataclasses.dataclass(frozen=True)
 class SpatialPSD:
-    """A Welch estimate: bins ``n`` (cycles/m), ``G`` (m^3), from ``segments`` averages of
-    segments ``segment_m`` long on a profile sampled every ``dx`` metres."""
+    """A Welch estimate of a profile's spatial PSD.
+
+    A Welch estimate: bins ``n`` (cycles/m), ``G`` (m^3), from ``segments`` averages of
+    segments ``segment_m`` long on a profile sampled every ``dx`` metres.
+    """
 
     n: np.ndarray
     G: np.ndarray
@@ -52,24 +56,30 @@ class SpatialPSD:
 
     @property
     def n_nyquist(self) -> float:
+        """Nyquist spatial frequency of the sampling, cycles/m."""
         return 0.5 / self.dx
 
 
 def welch_segment(samples: int, dx: float, n_lo: float) -> int:
-    """Samples per Welch segment: as many 50 %-overlapped segments of at least
-    ``MIN_BINS / n_lo`` metres as tile the record, but never fewer than ``MIN_SEGMENTS`` (a
-    shorter record gets shorter segments and resolves only n >= MIN_BINS / L_s)."""
+    """Return the samples per Welch segment.
+
+    As many 50 %-overlapped segments of at least ``MIN_BINS / n_lo`` metres as tile the record, but
+    never fewer than ``MIN_SEGMENTS`` (a shorter record gets shorter segments and resolves only n >=
+    MIN_BINS / L_s).
+    """
     need = math.ceil(MIN_BINS / (n_lo * dx))
     segments = max(MIN_SEGMENTS, 2 * samples // need - 1)   # K segments at 50 % span (K+1) L_s / 2
     return max(1, int(2 * samples // (segments + 1)))
 
 
 def welch_psd(z, dx: float, n_lo: float = 0.011, segment_m: float | None = None) -> SpatialPSD:
-    """One-sided displacement PSD of a uniformly sampled profile ``z`` (m, spacing ``dx`` m):
+    """One-sided displacement PSD of a uniformly sampled profile ``z`` (m, spacing ``dx`` m).
+
     Welch, periodic Hann window, 50 % overlap, each segment de-averaged (the estimate of
-    ``scipy.signal.welch`` with its defaults, in numpy: the CLI is spared scipy.signal's import
-    time). ``segment_m`` overrides the segment length chosen by :func:`welch_segment` for
-    resolving ``n_lo`` (cycles/m)."""
+    ``scipy.signal.welch`` with its defaults, in numpy: the CLI is spared scipy.signal's import time).
+    ``segment_m`` overrides the segment length chosen by :func:`welch_segment` for resolving ``n_lo``
+    (cycles/m).
+    """
     z = np.asarray(z, dtype=float)
     if not dx > 0:
         raise ValueError(f'the spacing must be > 0 m, got {dx!r}')
@@ -95,10 +105,12 @@ def welch_psd(z, dx: float, n_lo: float = 0.011, segment_m: float | None = None)
 
 @dataclasses.dataclass(frozen=True)
 class BandPSD:
-    """A PSD averaged in fractional-octave bands: centre, lower and upper edge (cycles/m), the
-    mean ``G`` of the bins in each band (m^3) and the bins' index range ``[start, stop)`` in the
-    narrow-band estimate (which :mod:`road_profile.fit` uses for the bins' effective
-    frequency)."""
+    """A PSD averaged in fractional-octave bands.
+
+    Centre, lower and upper edge (cycles/m), the mean ``G`` of the bins in each band (m^3) and the bins'
+    index range ``[start, stop)`` in the narrow-band estimate (which :mod:`road_profile.fit` uses for
+    the bins' effective frequency).
+    """
 
     center: np.ndarray
     lower: np.ndarray
@@ -110,6 +122,7 @@ class BandPSD:
 
     @property
     def bins(self) -> np.ndarray:
+        """Number of Welch bins in each band."""
         return self.stop - self.start
 
 
@@ -125,9 +138,12 @@ def fractional_octave_bands(n_lo: float, n_hi: float, bands_per_octave: int = 3)
 
 
 def band_average(psd: SpatialPSD, n_lo: float, n_hi: float, bands: str = 'third-octave') -> BandPSD:
-    """The Welch bins averaged in the octave or one-third-octave bands of [n_lo, n_hi] that the
+    """Average the Welch bins in octave or one-third-octave bands.
+
+    The Welch bins averaged in the octave or one-third-octave bands of [n_lo, n_hi] that the
     estimate resolves (lower edge >= ``psd.n_resolved``, upper edge <= Nyquist) and that hold
-    at least one bin; a bin belongs to the band with ``lower <= n < upper``."""
+    at least one bin; a bin belongs to the band with ``lower <= n < upper``.
+    """
     if bands not in BANDS_PER_OCTAVE:
         raise ValueError(f'bands must be one of {", ".join(BANDS_PER_OCTAVE)}, got {bands!r}')
     b = BANDS_PER_OCTAVE[bands]
@@ -149,9 +165,11 @@ def band_average(psd: SpatialPSD, n_lo: float, n_hi: float, bands: str = 'third-
 
 
 def spatial_to_temporal(n, G_d, speed: float) -> tuple[np.ndarray, np.ndarray]:
-    """(f, G_q): a spatial PSD (cycles/m, m^3) as the temporal PSD at ``speed`` (m/s):
-    f = n v (Hz), G_q = G_d / v (m^2/Hz). Same law as :meth:`RoadSpectrum.temporal`, for
-    measured spectra."""
+    """(f, G_q): a spatial PSD (cycles/m, m^3) as the temporal PSD at ``speed`` (m/s).
+
+    F = n v (Hz), G_q = G_d / v (m^2/Hz). Same law as :meth:`RoadSpectrum.temporal`, for measured
+    spectra.
+    """
     if not (math.isfinite(speed) and speed > 0):
         raise ValueError(f'speed must be > 0 m/s, got {speed!r}')
     return np.asarray(n, dtype=float) * speed, np.asarray(G_d, dtype=float) / speed

@@ -62,10 +62,15 @@ import collections
 import functools
 import time
 
-import numpy as np
 from nav_msgs.msg import Path
-from rclpy.clock import Clock as RosClock, ClockType
+import numpy as np
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Header
+from std_srvs.srv import Trigger
+
 from ride_bag.encode import path_message
 from ride_common.timestamps import to_nanoseconds
 from ride_common.units import from_kmh
@@ -74,9 +79,6 @@ from ridecomfort_ros.parameters import NodeParameter, check_changes, check_start
 from ridecomfort_ros.queued import take_queued
 from ridecomfort_ros.runtime import run
 from ridecomfort_ros.stamps import seconds, set_stamp
-from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Header
-from std_srvs.srv import Trigger
 
 from .iso8608 import ROAD_CLASSES, RoadSpectrum
 from .measured import load_measured_road
@@ -158,12 +160,14 @@ class RoadSource:
         self.restart()
 
     def restart(self):
+        """Go back to the road's start (an ISO road: the same seed again)."""
         self.index = 0
         if self.source == 'iso':
             self._stream = RoadStream(self.spectrum, self.dx, seed=self.seed)
 
     @property
     def finished(self) -> bool:
+        """Whether a finite road has been published to its end."""
         return self.total is not None and self.index >= self.total
 
     def next_block(self, n: int):
@@ -181,6 +185,7 @@ class RoadSource:
 
 
 class RoadProfileNode(Node):
+    """The road_profile node: publishes the road under the front wheel, paced by its consumers."""
 
     def __init__(self, **kwargs):
         super().__init__('road_profile', **kwargs)
@@ -225,8 +230,11 @@ class RoadProfileNode(Node):
         self.members.report(topic, msg.frame_id, seconds(msg.stamp), self._published_t, time.monotonic())
 
     def _take_reports(self):
-        """Take every report already here, so that the road's own delays (a busy executor, a
-        loaded machine) never make a live consumer look silent."""
+        """Take every progress report already received.
+
+        Take every report already here, so that the road's own delays (a busy executor, a
+        loaded machine) never make a live consumer look silent.
+        """
         for topic, sub in self._pace_subs.items():
             for msg, _ in take_queued(sub):
                 self._on_progress(topic, msg)
@@ -236,8 +244,11 @@ class RoadProfileNode(Node):
         return {topic: sub.get_publisher_count() for topic, sub in self._pace_subs.items()}
 
     def _consumed(self) -> float | None:
-        """Ride time the slowest consumer holding the road has reached (None: nobody holds it;
-        -inf: one has not reported in this ride yet)."""
+        """Return the ride time the slowest consumer holding the road has reached.
+
+        Ride time the slowest consumer holding the road has reached (None: nobody holds it;
+        -inf: one has not reported in this ride yet).
+        """
         self.members.report_timeout_s = self.get_parameter('report_timeout_s').value
         self.members.liveliness_timeout_s = self.get_parameter('liveliness_timeout_s').value
         self._take_reports()
@@ -253,8 +264,11 @@ class RoadProfileNode(Node):
         return response
 
     def _blind_spots(self, ready) -> list[str]:
-        """Subscribers of road/profile that pace the road (their node has a pace topic) but have
-        not said they are ready here yet (or whose node the graph does not name yet)."""
+        """Name the pacing subscribers of the road that are not ready yet.
+
+        Subscribers of road/profile that pace the road (their node has a pace topic) but have
+        not said they are ready here yet (or whose node the graph does not name yet).
+        """
         wanted: collections.Counter[str] = collections.Counter()
         unknown = 0
         for info in self.get_subscriptions_info_by_topic(self.road_pub.topic_name):
@@ -269,7 +283,7 @@ class RoadProfileNode(Node):
         return missing + ([f'{unknown} subscriber(s) of a node not known yet'] if unknown else [])
 
     def _may_start(self) -> bool:
-        """The start conditions of a ride (module docstring), checked before its first block."""
+        """Return the start conditions of a ride (module docstring), checked before its first block."""
         now = time.monotonic()
         self._waiting_since = self._waiting_since or now
         self._take_reports()
@@ -358,6 +372,7 @@ class RoadProfileNode(Node):
 
 
 def main(args=None):
+    """Run the road_profile node (the ``road_profile_node`` executable)."""
     run(RoadProfileNode, 'road_profile_node', args)   # a bad road file or parameter: one line, exit 2
 
 

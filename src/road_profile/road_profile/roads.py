@@ -36,6 +36,7 @@ class RoadSource:
 
     @property
     def text(self) -> str:
+        """The source as the user writes it (``iso:CLASS`` or the file)."""
         return f'iso:{self.what}' if self.kind == 'iso' else self.what
 
     @property
@@ -61,8 +62,11 @@ def parse_road(text: str) -> RoadSource:
 
 @dataclasses.dataclass(frozen=True)
 class Road:
-    """A road ready to drive: ``distance`` (m, increasing) and ``elevation`` (m), with ``info``
-    (its source, generator or processing, and its ISO 8608 fit) and ``warnings``."""
+    """A road ready to drive.
+
+    ``distance`` (m, increasing) and ``elevation`` (m), with ``info`` (its source, generator or
+    processing, and its ISO 8608 fit) and ``warnings``.
+    """
 
     distance: np.ndarray
     elevation: np.ndarray
@@ -71,13 +75,17 @@ class Road:
 
     @property
     def length_m(self) -> float:
+        """Length of the road, m."""
         return float(self.distance[-1] - self.distance[0])
 
 
 def synthetic_road(name: str, samples: int, dx: float, seed: int = DEFAULT_SEED,
                    method: str = 'spectral', envelope_m: float | None = None) -> Road:
-    """``samples`` samples at spacing ``dx`` (m) of a synthetic road of ISO 8608 class ``name``
-    (w = 2), generated from ``seed`` by ``method`` ('spectral' or 'harmonic')."""
+    """Synthesise a road of an ISO 8608 class.
+
+    ``samples`` samples at spacing ``dx`` (m) of a synthetic road of ISO 8608 class ``name``
+    (w = 2), generated from ``seed`` by ``method`` ('spectral' or 'harmonic').
+    """
     from .fit import fit_profile
     from .synthesis import RoadStream, generate
     samples = int(samples)
@@ -108,8 +116,11 @@ def synthetic_road(name: str, samples: int, dx: float, seed: int = DEFAULT_SEED,
 def profile_road(path=None, elevation_unit: str | None = None, resample_dx: float | None = None,
                  highpass_m: float | None = None, envelope_m: float | None = None,
                  force: bool = False) -> Road:
-    """The processed profile file ``path`` (default: the shipped measured road) with its ISO 8608
-    analysis (a profile too short to fit is still driven; ``fit_error`` says why)."""
+    """Read and analyse a measured profile file as a road to drive.
+
+    The processed profile file ``path`` (default: the shipped measured road) with its ISO 8608
+    analysis (a profile too short to fit is still driven; ``fit_error`` says why).
+    """
     from .analysis import analyze_road
     from .measured import load_measured_road
     from .synthesis import envelope

@@ -55,8 +55,11 @@ MAX_KERNEL_TAPS = 1 << 23
 
 
 def simulation_band(dx: float, band=None) -> tuple[float, float]:
-    """The band (cycles/m) of a road sampled every ``dx`` m: ``band`` checked against the
-    spacing, default (0.011, Nyquist = 1 / (2 dx)); an upper edge of None means Nyquist."""
+    """Return the band (cycles/m) of a road sampled every ``dx`` m.
+
+    ``band`` checked against the spacing, default (0.011, Nyquist = 1 / (2 dx)); an upper edge of None
+    means Nyquist.
+    """
     if not (math.isfinite(dx) and dx > 0):
         raise ValueError(f'the spacing must be > 0 m, got {dx!r}')
     nyquist = 0.5 / dx
@@ -72,15 +75,18 @@ def simulation_band(dx: float, band=None) -> tuple[float, float]:
 
 
 def check_seed(seed) -> int:
-    """A seed for numpy's SeedSequence: an integer >= 0."""
+    """Return a seed for numpy's SeedSequence: an integer >= 0."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f'the seed must be an integer >= 0, got {seed!r}')
     return int(seed)
 
 
 def band_taper(n, band, nyquist: float) -> np.ndarray:
-    """1 inside ``band``, falling to 0 over one octave outside it as sin^2 of the log-frequency
-    distance (below the band always; above it only when the band ends below ``nyquist``)."""
+    """Return the band taper of a synthetic road's spectrum.
+
+    1 inside ``band``, falling to 0 over one octave outside it as sin^2 of the log-frequency
+    distance (below the band always; above it only when the band ends below ``nyquist``).
+    """
     n = np.asarray(n, dtype=float)
     lo, hi = band
     t = ((n >= lo) & (n <= hi)).astype(float)
@@ -94,7 +100,7 @@ def band_taper(n, band, nyquist: float) -> np.ndarray:
 
 
 def envelope_samples(length_m: float, dx: float) -> int:
-    """The odd number of samples nearest ``length_m / dx`` (at least 1): a centred average."""
+    """Return the odd number of samples nearest ``length_m / dx`` (at least 1): a centred average."""
     if not (math.isfinite(length_m) and length_m > 0):
         raise ValueError(f'the tyre contact length must be > 0 m, got {length_m!r}')
     return 2 * int(round((length_m / dx - 1) / 2)) + 1 if length_m > dx else 1
@@ -112,8 +118,11 @@ def moving_average_response(n, m: int, dx: float) -> np.ndarray:
 
 
 def envelope(z, dx: float, length_m: float) -> np.ndarray:
-    """Tyre enveloping of a finite profile: the centred moving average over ``length_m``; the
-    ends repeat the end samples (the profile keeps its length)."""
+    """Tyre enveloping of a finite profile.
+
+    The centred moving average over ``length_m``; the ends repeat the end samples (the profile keeps its
+    length).
+    """
     m = envelope_samples(length_m, dx)
     z = np.asarray(z, dtype=float)
     if m == 1:
@@ -155,13 +164,13 @@ class HarmonicRoad:
         self.phase = np.random.default_rng(np.random.SeedSequence(self.seed)).uniform(0.0, 2 * np.pi, i.size)
 
     def elevation_samples(self) -> np.ndarray:
-        """z at x_k = k dx, k = 0..samples-1 (m), by the inverse real FFT."""
+        """Z at x_k = k dx, k = 0..samples-1 (m), by the inverse real FFT."""
         X = np.zeros(self.samples // 2 + 1, dtype=complex)
         X[self.index] = 0.5 * self.samples * self.amplitude * np.exp(1j * self.phase)
         return np.fft.irfft(X, self.samples)
 
     def elevation(self, x, block: int = 4096) -> np.ndarray:
-        """z at arbitrary positions x (m), by the direct sum of the lines (slow: tests)."""
+        """Z at arbitrary positions x (m), by the direct sum of the lines (slow: tests)."""
         x = np.asarray(x, dtype=float).ravel()
         out = np.empty_like(x)
         for a in range(0, x.size, block):
@@ -171,6 +180,7 @@ class HarmonicRoad:
 
     @property
     def warnings(self) -> list[str]:
+        """What the record cannot carry of its band (too short for its longest waves)."""
         lo = self.band[0]
         # a record at least one longest wave long carries that wave's band with its own lines
         # (the lowest harmonic sits within a line spacing above the edge); a shorter one cannot
@@ -181,9 +191,11 @@ class HarmonicRoad:
 
 
 def fast_length(n: int) -> int:
-    """The smallest 5-smooth length >= n (2^a 3^b 5^c), on which the FFT is fastest: what
-    ``scipy.fft.next_fast_len(n, real=True)`` returns, here so that the road (and the road
-    node) need only numpy's FFT, not scipy.fft's import."""
+    """Return the smallest 5-smooth length >= n (2^a 3^b 5^c), on which the FFT is fastest.
+
+    What ``scipy.fft.next_fast_len(n, real=True)`` returns, here so that the road (and the road node)
+    need only numpy's FFT, not scipy.fft's import.
+    """
     if n <= 6:
         return max(int(n), 1)
     best = 1 << (int(n) - 1).bit_length()
@@ -199,9 +211,12 @@ def fast_length(n: int) -> int:
 
 
 def fir_kernel(spectrum: RoadSpectrum, dx: float, band=None, envelope_m: float | None = None) -> np.ndarray:
-    """The centred FIR kernel h (odd length K) with 2 dx |H(n)|^2 = G_d(n) T(n) D(n)^2 (T the
+    """Return the FIR kernel that shapes white noise into the road's PSD.
+
+    The centred FIR kernel h (odd length K) with 2 dx |H(n)|^2 = G_d(n) T(n) D(n)^2 (T the
     :func:`band_taper`, D the tyre envelope): unit white noise through h has the one-sided PSD
-    G_d(n) over the band (m^3)."""
+    G_d(n) over the band (m^3).
+    """
     lo, hi = simulation_band(dx, band)
     half = math.ceil(KERNEL_PERIODS / (0.5 * lo * dx) / 2)
     K = 2 * half + 1
@@ -219,8 +234,10 @@ def fir_kernel(spectrum: RoadSpectrum, dx: float, band=None, envelope_m: float |
 
 
 class RoadStream:
-    """An endless ISO 8608 road in consecutive chunks: ``next(n)`` returns the next n elevations
-    (m) at spacing ``dx``; chunks concatenated equal one long call, for any chunk sizes.
+    """An endless ISO 8608 road in consecutive chunks.
+
+    ``next(n)`` returns the next n elevations (m) at spacing ``dx``; chunks concatenated equal one long
+    call, for any chunk sizes.
 
     Seeded white noise (block b of the noise from ``SeedSequence(seed, spawn_key=(b,))``)
     through the FIR kernel of :func:`fir_kernel`, overlap-save in fixed internal blocks, so
@@ -256,7 +273,7 @@ class RoadStream:
         return y[K - 1:K - 1 + self.block]
 
     def next(self, n: int) -> np.ndarray:
-        """The next ``n`` elevations of the road (m)."""
+        """Return the next ``n`` elevations of the road (m)."""
         n = int(n)
         if n < 0:
             raise ValueError(f'the number of samples must be >= 0, got {n}')
@@ -295,6 +312,7 @@ class SyntheticRoad:
     warnings: tuple[str, ...] = ()
 
     def describe(self) -> dict:
+        """Return how the road was made, as JSON keys."""
         return {'method': self.method, 'seed': self.seed, 'samples': int(self.elevation.size),
                 'length_m': float(self.distance[-1]), 'spacing_m': self.dx, 'band': list(self.band),
                 'envelope_m': self.envelope_m, 'nominal': self.spectrum.describe(),
@@ -303,8 +321,10 @@ class SyntheticRoad:
 
 def generate(spectrum: RoadSpectrum, length_m: float, dx: float, method: str = 'spectral', band=None,
              seed: int = 0, envelope_m: float | None = None) -> SyntheticRoad:
-    """A road ``length_m`` long at spacing ``dx`` (samples at 0, dx, ... length): the first
-    chunk of :class:`RoadStream` (``'spectral'``) or a :class:`HarmonicRoad` (``'harmonic'``)."""
+    """Return a road ``length_m`` long at spacing ``dx`` (samples at 0, dx, ... length).
+
+    The first chunk of :class:`RoadStream` (``'spectral'``) or a :class:`HarmonicRoad` (``'harmonic'``).
+    """
     if not (math.isfinite(length_m) and length_m > 0):
         raise ValueError(f'the road length must be > 0 m, got {length_m!r}')
     band = simulation_band(dx, band)

@@ -3,8 +3,8 @@ of a ride, joiners, leavers, the killed, and the latest report rather than the h
 
 import math
 
-from road_profile.pacing import PaceMembers
 from ridecomfort_ros.contract import PROGRESS_LEFT, PROGRESS_READY, PROGRESS_WAITING, progress_frame
+from road_profile.pacing import PaceMembers
 
 REC, VEH, COMFORT = 'bag_recorder/progress', 'halfcar_model/progress', 'comfort_eval/progress'
 VEHICLE, A, B = '/halfcar_model#1', '/bag_recorder#a', '/bag_recorder#b'

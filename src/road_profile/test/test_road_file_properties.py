@@ -8,15 +8,16 @@ from __future__ import annotations
 import math
 import warnings
 
-from hypothesis import HealthCheck, assume, given, settings, strategies as st
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
 import numpy as np
 import pytest
 
 from road_profile import measured, roads
 from road_profile.analysis import analyze_road
 from road_profile.fit import fit_profile
-from road_profile.measured import load_measured_road, process_profile, read_profile
 from road_profile.limits import MAX_ROAD_SAMPLES
+from road_profile.measured import load_measured_road, process_profile, read_profile
 from road_profile.roads import profile_road
 
 FAST = settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow,

@@ -4,13 +4,19 @@ against a second, numpy-only implementation of the whole analysis on the shipped
 import numpy as np
 import pytest
 import scipy.signal
-
 from test_road_synthesis import CLASSES
+
 from road_profile.fit import fit_bands, fit_line, fit_profile
 from road_profile.iso8608 import RoadSpectrum, classify
 from road_profile.measured import load_measured_road
-from road_profile.psd import (SpatialPSD, band_average, fractional_octave_bands, spatial_to_temporal,
-                              welch_psd, welch_segment)
+from road_profile.psd import (
+    SpatialPSD,
+    band_average,
+    fractional_octave_bands,
+    spatial_to_temporal,
+    welch_psd,
+    welch_segment,
+)
 
 
 @pytest.mark.parametrize('gd, w', [(256e-6, 2.0), (3.3e-5, 2.7), (1e-3, 1.4)])

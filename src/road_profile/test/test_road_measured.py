@@ -6,8 +6,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from road_profile.measured import (Profile, default_measured_road, implausibility, load_measured_road,
-                                   process_profile, read_profile, write_profile)
+from road_profile.measured import (
+    Profile,
+    default_measured_road,
+    implausibility,
+    load_measured_road,
+    process_profile,
+    read_profile,
+    write_profile,
+)
 from road_profile.wheel_inputs import front_wheel_input
 
 SHARED = Path('/work/shared/data')

@@ -1,19 +1,19 @@
 """road_profile_node in-process over real DDS: spacing, stamps and statistics of its blocks."""
 
+from nav_msgs.msg import Path
 import numpy as np
 import pytest
-from nav_msgs.msg import Path
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
+from ridecomfort_ros.testing import ros_graph
 from road_profile.fit import fit_profile
 from road_profile.iso8608 import ROAD_CLASSES
 from road_profile.measured import load_measured_road
 from road_profile.road_profile_node import RoadProfileNode
-from ridecomfort_ros.testing import ros_graph
 
 
 def node_with(g, **params):

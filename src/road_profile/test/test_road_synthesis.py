@@ -11,9 +11,15 @@ import scipy.signal
 
 from road_profile.fit import fit_profile
 from road_profile.iso8608 import RoadSpectrum
-from road_profile.synthesis import (METHODS, HarmonicRoad, RoadStream, fir_kernel, generate,
-                                    moving_average_response, simulation_band)
-
+from road_profile.synthesis import (
+    METHODS,
+    HarmonicRoad,
+    RoadStream,
+    fir_kernel,
+    generate,
+    moving_average_response,
+    simulation_band,
+)
 
 REFERENCE = Path(__file__).resolve().parent / 'reference'
 
@@ -230,6 +236,7 @@ def test_stream_envelope_is_the_moving_average_of_the_plain_road():
 def test_fast_length_is_scipys_next_fast_len():
     """The FFT lengths of the road filter (numpy's FFT here) are the ones scipy.fft chose."""
     import scipy.fft
+
     from road_profile.synthesis import fast_length
     lengths = [*range(1, 5000), *range(999_000, 1_001_000, 7), 2 ** 31 - 1, 3 ** 19 + 1, 10 ** 12 + 39]
     assert [fast_length(n) for n in lengths] == [scipy.fft.next_fast_len(n, real=True) for n in lengths]

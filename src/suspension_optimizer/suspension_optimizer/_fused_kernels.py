@@ -1,5 +1,7 @@
-"""The compiled loops of :mod:`._fused_metrics` (numba): one design's weighted mean squares
-over the frequency lines, per design of a call, for the half car and the quarter car.
+"""The compiled loops of :mod:`._fused_metrics` (numba).
+
+One design's weighted mean squares over the frequency lines, per design of a call, for the half car and
+the quarter car.
 
 The formulas and the layout of the per-line constants ``L`` are :mod:`._fused_metrics`'s; this
 module holds only what numba compiles. :data:`KERNELS` lists the loops for
@@ -14,10 +16,35 @@ from typing import Literal, TypedDict
 from numba import njit
 
 from ._fused_metrics import (  # the layout of the per-line constants
-    _C11_IM, _C11_RE, _C12_IM, _C12_RE, _C22_IM, _C22_RE, _DELAY_IM, _DELAY_RE, _HOPF_IM,
-    _HOPF_RE, _HOPR_IM, _HOPR_RE, _KTF_IM, _KTF_RE, _KTR_IM, _KTR_RE, _Q_HOP_IM, _Q_HOP_RE,
-    _Q_KT_IM, _Q_KT_RE, _Q_W, _Q_W2M, _Q_WEIGHTS, _SEAT_IM, _SEAT_RE, _W, _WEIGHTS,
+    _C11_IM,
+    _C11_RE,
+    _C12_IM,
+    _C12_RE,
+    _C22_IM,
+    _C22_RE,
+    _DELAY_IM,
+    _DELAY_RE,
+    _HOPF_IM,
+    _HOPF_RE,
+    _HOPR_IM,
+    _HOPR_RE,
+    _KTF_IM,
+    _KTF_RE,
+    _KTR_IM,
+    _KTR_RE,
+    _Q_HOP_IM,
+    _Q_HOP_RE,
+    _Q_KT_IM,
+    _Q_KT_RE,
+    _Q_W,
+    _Q_W2M,
+    _Q_WEIGHTS,
+    _SEAT_IM,
+    _SEAT_RE,
+    _W,
+    _WEIGHTS,
 )
+
 
 # reassoc: the sums over lines vectorise; contract: fused multiply-add. error_model='numpy':
 # no ZeroDivisionError check, which would keep the divisions (and the loop) scalar. The helpers
@@ -34,8 +61,11 @@ _JIT: _JitOptions = dict(cache=True, nogil=True, error_model='numpy', fastmath={
 
 @njit(inline='always', **_JIT)
 def _corner(k, c, w, kt_re, kt_im, hop_re, hop_im, q_re, q_im, G_inv):
-    """One corner at one line: S, the road force F = P q, and the coefficients of deflection
-    = A_d y + B_d and relative load = A_l y + B_l in the body point motion y (real pairs)."""
+    """One corner at one line.
+
+    S, the road force F = P q, and the coefficients of deflection = A_d y + B_d and relative load = A_l
+    y + B_l in the body point motion y (real pairs).
+    """
     kap_im = w * c
     d_re = k + hop_re
     d_im = kap_im + hop_im
@@ -115,7 +145,7 @@ def _powers(L, i, a, b, ls, front, rear):
 
 @njit(inline='always', **_JIT)
 def _design_mean_squares(kf, cf, kr, cr, L, a, b, ls, Gf_inv, Gr_inv):
-    """The weighted sums over the lines for one design."""
+    """Return the weighted sums over the lines for one design."""
     m0 = m1 = m2 = m3 = m4 = 0.0
     for i in range(L.shape[1]):
         w = L[_W, i]

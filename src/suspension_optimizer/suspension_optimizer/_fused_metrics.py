@@ -59,9 +59,11 @@ KERNEL_MODULE = 'suspension_optimizer._fused_kernels'
 
 @functools.cache
 def kernels() -> SimpleNamespace:
-    """The compiled loops (``mean_squares``, ``quarter_mean_squares``): from the set-up's
-    ahead-of-time build, no numba import, or else numba's (which may raise ImportError or
-    RuntimeError where it cannot load)."""
+    """Return the compiled loops (``mean_squares``, ``quarter_mean_squares``).
+
+    From the set-up's ahead-of-time build, no numba import, or else numba's (which may raise ImportError
+    or RuntimeError where it cannot load).
+    """
     from halfcar_model.compiled import kernel
     return SimpleNamespace(**{name: kernel(KERNEL_MODULE, name) for name in ('mean_squares', 'quarter_mean_squares')})
 
@@ -99,9 +101,12 @@ def line_constants(v: Vehicle, freq_hz, speed: float, weights) -> np.ndarray:
 
 
 def mean_squares(v: Vehicle, freq_hz, speed: float, weights, kf, cf, kr, cr) -> np.ndarray:
-    """Weighted mean squares (designs..., len(OUTPUTS)) of the outputs for the designs
+    """Return the half-car's weighted mean squares for many designs, fused over the lines.
+
+    Weighted mean squares (designs..., len(OUTPUTS)) of the outputs for the designs
     (kf, cf, kr, cr: arrays that broadcast; N/m and N s/m), vehicle ``v`` otherwise, at
-    ``speed`` (m/s); ``weights`` (len(OUTPUTS), lines) as in :func:`line_constants`."""
+    ``speed`` (m/s); ``weights`` (len(OUTPUTS), lines) as in :func:`line_constants`.
+    """
     L = line_constants(v, freq_hz, speed, weights)
     designs = _flat_designs(kf, cf, kr, cr)
     out = np.empty((designs[0].size, len(OUTPUTS)))
@@ -116,13 +121,13 @@ def mean_squares(v: Vehicle, freq_hz, speed: float, weights, kf, cf, kr, cr) -> 
 
 
 def _flat_designs(*params):
-    """The design variables broadcast against each other, as contiguous 1-D float arrays."""
+    """Return the design variables broadcast against each other, as contiguous 1-D float arrays."""
     return [np.ascontiguousarray(x, dtype=float).ravel()
             for x in np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in params))]
 
 
 def quarter_line_constants(qc: QuarterCar, freq_hz, weights) -> np.ndarray:
-    """The quarter car's per-line constants; ``weights`` (len(QUARTER_OUTPUTS), lines)."""
+    """Return the quarter car's per-line constants; ``weights`` (len(QUARTER_OUTPUTS), lines)."""
     w = 2 * np.pi * np.asarray(freq_hz, dtype=float)
     kt = qc.tire_stiffness + 1j * w * qc.tire_damping
     hop = kt - w * w * qc.unsprung_mass
@@ -131,9 +136,12 @@ def quarter_line_constants(qc: QuarterCar, freq_hz, weights) -> np.ndarray:
 
 
 def quarter_mean_squares(qc: QuarterCar, freq_hz, weights, k, c) -> np.ndarray:
-    """Weighted mean squares (designs..., len(QUARTER_OUTPUTS)) of the quarter car ``qc`` with
+    """Return the quarter car's weighted mean squares for many designs.
+
+    Weighted mean squares (designs..., len(QUARTER_OUTPUTS)) of the quarter car ``qc`` with
     suspension stiffness k (N/m) and damping c (N s/m) (arrays that broadcast) in place of
-    its own; ``weights`` (len(QUARTER_OUTPUTS), lines) as for :func:`mean_squares`."""
+    its own; ``weights`` (len(QUARTER_OUTPUTS), lines) as for :func:`mean_squares`.
+    """
     L = quarter_line_constants(qc, freq_hz, weights)
     designs = _flat_designs(k, c)
     out = np.empty((designs[0].size, len(QUARTER_OUTPUTS)))

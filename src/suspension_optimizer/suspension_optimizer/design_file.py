@@ -1,5 +1,8 @@
-"""The vehicle file of an optimisation: the design it chose (the constrained optimum if there is
-one), with the vehicle's nonlinear elements scaled to it, and a header that says how it was made."""
+"""The vehicle file of an optimisation.
+
+The design it chose (the constrained optimum if there is one), with the vehicle's nonlinear elements
+scaled to it, and a header that says how it was made.
+"""
 
 from __future__ import annotations
 
@@ -13,11 +16,14 @@ from .problem import Problem
 def write_optimized_vehicle(path, problem: Problem, result: OptimizationResult, elements=None,
                             based_on: str = '', made_by: str = 'ridecomfort optimize',
                             constrained_by: str | None = None) -> str:
-    """Write the :func:`chosen_design` of ``result`` (the optimisation of ``problem``) as a
+    """Write the chosen design of an optimisation as a vehicle file.
+
+    Write the :func:`chosen_design` of ``result`` (the optimisation of ``problem``) as a
     vehicle file at ``path``: the problem's vehicle with the design's suspension, its nonlinear
     ``elements`` scaled to the design (:func:`~.nonlinear_check.design_elements`), and a header
     that says how it was made (``made_by``; ``based_on`` names the base vehicle file;
-    ``constrained_by`` how the header names the constraints, default their names)."""
+    ``constrained_by`` how the header names the constraints, default their names).
+    """
     chosen = chosen_design(result)
     vehicle = problem.vehicle
     if elements is not None:

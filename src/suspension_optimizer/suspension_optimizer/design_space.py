@@ -1,5 +1,7 @@
-"""The design space the optimiser searches: per axle a box in (natural frequency, damping ratio),
-the constraint bands narrowed by the problem's stiffness bounds.
+"""The design space the optimiser searches.
+
+Per axle a box in (natural frequency, damping ratio), the constraint bands narrowed by the problem's
+stiffness bounds.
 
 Its own module because the optimiser and the sensitivity maps (which the optimiser calls) both
 span their grids over it.
@@ -12,8 +14,10 @@ from .problem import Problem
 
 
 def search_box(problem: Problem, axle: str) -> tuple[tuple[float, float], tuple[float, float]]:
-    """(natural frequency range, damping ratio range) searched for one axle: the constraint
-    bands, narrowed by the axle's stiffness bounds if given (f is monotonic in k)."""
+    """(natural frequency range, damping ratio range) searched for one axle.
+
+    The constraint bands, narrowed by the axle's stiffness bounds if given (f is monotonic in k).
+    """
     f_lo, f_hi = problem.constraints.natural_frequency_hz
     if problem.stiffness_bounds and axle in problem.stiffness_bounds:
         m = getattr(problem.vehicle, f'{axle}_sprung_mass')

@@ -21,7 +21,10 @@ import numpy as np
 
 from comfort_eval.metrics import aw_from_psd, aw_psd_weights
 from halfcar_model.frequency import (
-    frequency_grid, integrate_psd, integration_weights, response_psd,
+    frequency_grid,
+    integrate_psd,
+    integration_weights,
+    response_psd,
 )
 from halfcar_model.quarter_car import QuarterCar
 from halfcar_model.vehicle import PARAMETER_NAMES
@@ -68,10 +71,13 @@ def _take(x, rows, shape):
 
 @functools.cache
 def _fused_path():
-    """The compiled fused path (:mod:`._fused_metrics`), loaded on first use (built ahead of
+    """Return the compiled fused path, loaded on first use, or None where it cannot load.
+
+    The compiled fused path (:mod:`._fused_metrics`), loaded on first use (built ahead of
     time by the set-up; else numba, which takes a second to import); None, with a warning,
     where it cannot load, e.g. an install with no writable directory for numba's cache: the
-    broadcast route then gives the same numbers, slower."""
+    broadcast route then gives the same numbers, slower.
+    """
     try:
         from . import _fused_metrics
         _fused_metrics.kernels()
@@ -83,8 +89,11 @@ def _fused_path():
 
 
 def half_car_metrics(problem: Problem, kf, cf, kr, cr) -> dict[str, np.ndarray]:
-    """Seat a_w (m/s^2, W_k over 0.5-80 Hz), RMS relative dynamic load and RMS deflection (m)
-    per axle for every design; arrays of the designs' broadcast shape."""
+    """Return every design's seat a_w, RMS relative dynamic loads and RMS deflections.
+
+    Seat a_w (m/s^2, W_k over 0.5-80 Hz), RMS relative dynamic load and RMS deflection (m)
+    per axle for every design; arrays of the designs' broadcast shape.
+    """
     v = problem.vehicle
     fused = _fused_path()
     if fused is None or any(np.ndim(getattr(v, name)) for name in PARAMETER_NAMES):
@@ -101,8 +110,11 @@ def half_car_metrics(problem: Problem, kf, cf, kr, cr) -> dict[str, np.ndarray]:
 
 
 def half_car_metrics_broadcast(problem: Problem, kf, cf, kr, cr) -> dict[str, np.ndarray]:
-    """:func:`half_car_metrics` by numpy broadcasting of :func:`response_psd` over designs and
-    lines, chunk by chunk: the route for vehicles with array-valued parameters."""
+    """Return :func:`half_car_metrics` by numpy broadcasting.
+
+    :func:`half_car_metrics` by numpy broadcasting of :func:`response_psd` over designs and
+    lines, chunk by chunk: the route for vehicles with array-valued parameters.
+    """
     shape = np.broadcast_shapes(*(np.shape(x) for x in (kf, cf, kr, cr)))
     f = frequency_grid(problem.band_hz, problem.lines)
     out = {name: np.empty(shape) for name in METRIC_NAMES}
@@ -121,7 +133,7 @@ def half_car_metrics_broadcast(problem: Problem, kf, cf, kr, cr) -> dict[str, np
 
 
 def quarter_car_metrics(problem: Problem, axle: str, k, c) -> dict[str, np.ndarray]:
-    """The same metrics for one axle's quarter car: sprung-mass a_w, RMS RDL and deflection."""
+    """Return the same metrics for one axle's quarter car: sprung-mass a_w, RMS RDL and deflection."""
     f = frequency_grid(problem.band_hz, problem.lines)
     base = QuarterCar.of_axle(problem.vehicle, axle)
     Gq = problem.road.temporal(f, problem.speed)
@@ -154,6 +166,7 @@ class Assessment:
 
     @property
     def feasible(self) -> np.ndarray:
+        """Whether each design meets every constraint (margins >= 0, to rounding)."""
         return np.logical_and.reduce([m >= -1e-9 for m in self.margins.values()])
 
     @property
@@ -192,7 +205,7 @@ def _margins(problem: Problem, side, k, c, m, deflection_rms, rdl_rms) -> dict:
 
 
 def assess_quarter_car(problem: Problem, axle: str, metrics: dict, reference: dict, k, c) -> Assessment:
-    """The quarter-car route's objective for one axle, same form: alpha aw/aw_0 + (1 - alpha) RDL/RDL_0."""
+    """Return the quarter-car route's objective for one axle, same form: alpha aw/aw_0 + (1 - alpha) RDL/RDL_0."""
     a = problem.alpha
     F = a * metrics['seat_aw'] / reference['seat_aw'] + (1 - a) * metrics['rdl_rms'] / reference['rdl_rms']
     m = getattr(problem.vehicle, f'{axle}_sprung_mass')

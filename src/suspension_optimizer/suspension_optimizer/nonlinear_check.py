@@ -70,9 +70,11 @@ Progress = Callable[[float, str], None]
 
 @dataclasses.dataclass(frozen=True)
 class CheckRide:
-    """The time-domain ride a design is checked on: the road (``iso:CLASS``, synthesised from
-    ``seed``, or a profile file) at ``speed_kmh``, ``duration_s`` (None: 60 s on iso, the whole
-    profile of a file) at ``fs``."""
+    """The time-domain ride a design is checked on.
+
+    The road (``iso:CLASS``, synthesised from ``seed``, or a profile file) at ``speed_kmh``,
+    ``duration_s`` (None: 60 s on iso, the whole profile of a file) at ``fs``.
+    """
 
     road: RoadSource
     speed_kmh: float
@@ -87,6 +89,7 @@ class CheckRide:
             raise ValueError(f'the check sample rate must be > 0 Hz, got {self.fs!r}')
 
     def describe(self) -> dict:
+        """Return the ride as the ``ride`` JSON block."""
         duration = self.duration_s
         if duration is None and self.road.kind == 'iso':
             duration = DEFAULT_ISO_DURATION_S
@@ -96,9 +99,11 @@ class CheckRide:
 
 def design_elements(vehicle: Vehicle, elements: NonlinearElements,
                     parameters: dict[str, float]) -> NonlinearElements:
-    """The vehicle's elements for a design (suspension ``parameters`` as the optimiser reports
-    them): damper curves scaled by the design's c / the vehicle's, spring tables by k / the
-    vehicle's; tyres and stops unchanged (see the module docstring)."""
+    """Return the vehicle's elements for a design (suspension ``parameters`` as the optimiser reports them).
+
+    Damper curves scaled by the design's c / the vehicle's, spring tables by k / the vehicle's; tyres
+    and stops unchanged (see the module docstring).
+    """
     axles = {}
     for axle in AXLES:
         e = elements.axle(axle)
@@ -113,10 +118,13 @@ def design_elements(vehicle: Vehicle, elements: NonlinearElements,
 
 
 class DesignChecker:
-    """Drives designs of one vehicle over one :class:`CheckRide` with the nonlinear model
+    """Drive designs of one vehicle over one ride with the nonlinear model.
+
+    Drives designs of one vehicle over one :class:`CheckRide` with the nonlinear model
     (``elements``; none present: tyres that cannot pull) and reports their events. The road
     and the wheel inputs are made once (:func:`halfcar_model.ride.front_road_input`, the
-    road of :func:`halfcar_model.ride.drive`), every design rides the same samples."""
+    road of :func:`halfcar_model.ride.drive`), every design rides the same samples.
+    """
 
     #: Block length of a ride that may stop at its first event, s.
     BLOCK_S = 1.0
@@ -133,17 +141,21 @@ class DesignChecker:
         self.rides = 0
 
     def describe(self) -> dict:
+        """Return the checker's ride, model and elements as the JSON keys of the check."""
         return {**self.ride.describe(), 'samples': int(self.inputs.shape[0]), 'model': 'nonlinear',
                 'elements': {axle: list(self.elements.axle(axle).present) for axle in AXLES},
                 'elements_from': 'the vehicle file' if self.given else
                 'tyres that cannot pull (the vehicle file gives no nonlinear element)'}
 
     def check(self, parameters: dict[str, float], stop_at=()) -> dict:
-        """One design's events: per axle the :data:`AXLE_KEYS`, and ``lift_off`` / ``stop_contact``
+        """Drive one design and return its events.
+
+        One design's events: per axle the :data:`AXLE_KEYS`, and ``lift_off`` / ``stop_contact``
         (any event on either axle). ``stop_at`` (names of :data:`CONSTRAINTS`): end the ride at
         the end of the first block (:attr:`BLOCK_S`) with such an event; ``ridden_s`` says how
-        far it went (the numbers are of that part)."""
-        from halfcar_model.nonlinear import NonlinearHalfCarSimulator      # numba: on use
+        far it went (the numbers are of that part).
+        """
+        from halfcar_model.nonlinear import NonlinearHalfCarSimulator  # numba: on use
         fs = self.ride.fs
         design = self.vehicle.replace(**parameters)
         elements = design_elements(self.vehicle, self.elements, parameters)
@@ -178,11 +190,13 @@ def passes(check: dict, constraints) -> bool:
 
 
 def ranked_grid_designs(problem: Problem, progress: Progress | None = None):
-    """The grid sweep's designs that satisfy the frequency-domain constraints, best objective
-    first: (parameters dicts, objectives). The sweep is the optimiser's (``optimize._sweep``
-    over the same grid), made again here because the optimiser keeps only its best points."""
-    from .evaluation import design_from_axle_properties
+    """Return the grid sweep's designs that satisfy the frequency-domain constraints, best objective first.
+
+    (parameters dicts, objectives). The sweep is the optimiser's (``optimize._sweep`` over the same
+    grid), made again here because the optimiser keeps only its best points.
+    """
     from .design_space import search_box
+    from .evaluation import design_from_axle_properties
     from .optimize import _axis_pairs, _sweep, reference_metrics
     reference = reference_metrics(problem)
     pairs = []
@@ -206,11 +220,14 @@ def ranked_grid_designs(problem: Problem, progress: Progress | None = None):
 def check_designs(problem: Problem, result, checker: DesignChecker,
                   n_best: int = CHECK_DESIGNS, constraints=(), progress: Progress | None = None,
                   grid=None) -> dict:
-    """Check the optimiser's three designs (``result``: the
+    """Check the optimiser's designs and the best grid designs with the nonlinear model.
+
+    Check the optimiser's three designs (``result``: the
     :class:`~.optimize.OptimizationResult`) and the ``n_best`` best feasible grid designs (``grid``: the
     :func:`ranked_grid_designs`, made if not given): the ``nonlinear_check`` block of
     ``ridecomfort optimize --check nonlinear``. ``passes``: no event of ``constraints``
-    (default both)."""
+    (default both).
+    """
     designs = {}
     for name, report in result.designs.items():
         designs[name] = {'parameters': dict(report.parameters), 'objective': report.objective,
@@ -234,14 +251,17 @@ def check_designs(problem: Problem, result, checker: DesignChecker,
 def constrained_optimum(problem: Problem, result, checker: DesignChecker, constraints,
                         limit: int = CHECK_LIMIT, progress: Progress | None = None,
                         grid=None) -> dict:
-    """The best design that satisfies the frequency-domain constraints and ``constraints``
+    """Return the best design that passes the nonlinear constraints on the ride.
+
+    The best design that satisfies the frequency-domain constraints and ``constraints``
     (:data:`CONSTRAINTS`) on the checker's ride: the refined optimum if it passes, else the
     first passing design of the feasible grid in order of objective (``grid``: the
     :func:`ranked_grid_designs`, made if not given; see the module docstring). The
     ``constrained`` block of ``ridecomfort optimize --constrain``: ``design`` (a DesignReport
     dict, or None with ``infeasible`` saying why), its ``check``, its ``rank`` among the
     candidates (the refined optimum first when it is feasible, then the grid's) and the number
-    of designs ``checked``."""
+    of designs ``checked``.
+    """
     from .optimize import design_report, reference_metrics
     constraints = tuple(constraints)
     unknown = set(constraints) - set(CONSTRAINTS)
@@ -283,10 +303,13 @@ def constrained_optimum(problem: Problem, result, checker: DesignChecker, constr
 def check_and_constrain(problem: Problem, result, elements: NonlinearElements | None, ride: CheckRide,
                         n_best: int = CHECK_DESIGNS, constraints=(), limit: int = CHECK_LIMIT,
                         progress: Progress | None = None):
-    """``result`` (the :class:`~.optimize.OptimizationResult` of ``problem``) with its designs
+    """Return an optimisation result with its designs checked by the nonlinear model.
+
+    ``result`` (the :class:`~.optimize.OptimizationResult` of ``problem``) with its designs
     checked on ``ride`` with the vehicle's nonlinear ``elements`` (:func:`check_designs`, the
     ``nonlinear_check`` block) and, with ``constraints``, the :func:`constrained_optimum` (the
-    ``constrained`` block); the grid is ranked once for both."""
+    ``constrained`` block); the grid is ranked once for both.
+    """
     checker = DesignChecker(problem.vehicle, elements, ride)
     constraints = tuple(constraints or ())
     grid = ranked_grid_designs(problem) if n_best or constraints else None

@@ -21,8 +21,13 @@ from ride_common.constants import AXLES
 
 from .design_space import search_box
 from .evaluation import (
-    Assessment, assess_half_car, assess_quarter_car, axle_properties, design_from_axle_properties,
-    half_car_metrics, quarter_car_metrics,
+    Assessment,
+    assess_half_car,
+    assess_quarter_car,
+    axle_properties,
+    design_from_axle_properties,
+    half_car_metrics,
+    quarter_car_metrics,
 )
 from .problem import Problem
 from .search import minimize
@@ -43,8 +48,11 @@ class AxleProperties:
 
 @dataclasses.dataclass(frozen=True)
 class DesignMetrics:
-    """A design's frequency-domain results: seat a_w (m/s^2, W_k or the basic method), RMS
-    relative dynamic load and RMS deflection (m) per axle, and the axles' properties."""
+    """A design's frequency-domain results.
+
+    Seat a_w (m/s^2, W_k or the basic method), RMS relative dynamic load and RMS deflection (m) per
+    axle, and the axles' properties.
+    """
 
     seat_aw: float
     front_rdl_rms: float
@@ -54,6 +62,7 @@ class DesignMetrics:
     axles: dict[str, AxleProperties]
 
     def as_dict(self) -> dict:
+        """Return the metrics as JSON keys."""
         d = {name: getattr(self, name) for name in ('seat_aw', 'front_rdl_rms', 'rear_rdl_rms',
                                                     'front_deflection_rms', 'rear_deflection_rms')}
         d['axles'] = {side: dataclasses.asdict(a) for side, a in self.axles.items()}
@@ -64,8 +73,11 @@ class DesignMetrics:
 
 @dataclasses.dataclass(frozen=True)
 class DesignReport:
-    """One design evaluated on the half car: its suspension parameters (SI), objective (the
-    reference design scores 1), feasibility, metrics, and the constraints it binds or violates."""
+    """One design evaluated on the half car.
+
+    Its suspension parameters (SI), objective (the reference design scores 1), feasibility, metrics, and
+    the constraints it binds or violates.
+    """
 
     parameters: dict[str, float]
     objective: float
@@ -75,6 +87,7 @@ class DesignReport:
     violated: tuple[str, ...]
 
     def as_dict(self) -> dict:
+        """Return the design as JSON keys."""
         return {'parameters': dict(self.parameters), 'objective': self.objective, 'feasible': self.feasible,
                 'metrics': self.metrics.as_dict(), 'binding': list(self.binding), 'violated': list(self.violated)}
 
@@ -86,7 +99,9 @@ OPTIONAL_BLOCKS = ('infeasible', 'sensitivity', 'speed_sweep', 'nonlinear_check'
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class OptimizationResult:
-    """The result of :func:`optimize`; :meth:`as_dict` is the ``ridecomfort optimize --json``
+    """The result of :func:`optimize`.
+
+    The result of :func:`optimize`; :meth:`as_dict` is the ``ridecomfort optimize --json``
     document (the optimiser node's ``~/result``), keys in the order of the fields.
 
     Attributes
@@ -154,6 +169,7 @@ class OptimizationResult:
         return {'reference': self.reference, 'quarter_car': self.quarter_car, 'optimum': self.optimum}
 
     def as_dict(self) -> dict:
+        """Return the ``ridecomfort optimize --json`` document, keys in the order of the fields."""
         out = {}
         for field in dataclasses.fields(self):
             value = getattr(self, field.name)
@@ -215,6 +231,7 @@ def design_report(problem: Problem, reference: dict, kf, cf, kr, cr) -> DesignRe
 
 
 def reference_metrics(problem: Problem) -> dict:
+    """Return the reference vehicle's metrics (the objective's normalisation)."""
     v = problem.vehicle
     m = half_car_metrics(problem, v.front_suspension_stiffness, v.front_suspension_damping,
                          v.rear_suspension_stiffness, v.rear_suspension_damping)
@@ -222,8 +239,11 @@ def reference_metrics(problem: Problem) -> dict:
 
 
 def _sweep(problem: Problem, reference: dict, kf, cf, kr, cr, progress: Progress | None):
-    """The grid's metrics and assessment, front pairs (rows) against rear pairs (columns),
-    evaluated slice by slice of front pairs with progress and an estimate of the time left."""
+    """Return the grid's metrics and assessment, with progress.
+
+    The grid's metrics and assessment, front pairs (rows) against rear pairs (columns),
+    evaluated slice by slice of front pairs with progress and an estimate of the time left.
+    """
     rows = kf.shape[0]
     step = max(1, -(-rows // SWEEP_SLICES))
     parts, t0 = [], time.perf_counter()
@@ -319,8 +339,11 @@ def explain_infeasible(problem: Problem, metrics: dict, assessment: Assessment) 
 
 def optimize(problem: Problem, progress: Progress | None = None, sensitivity: bool = False,
              speed_sweep: bool = False) -> OptimizationResult:
-    """Run the optimisation: the reference, quarter-car and half-car designs of ``problem``,
-    with the sensitivity maps and the speed sweep when asked for."""
+    """Run the optimisation.
+
+    Run the optimisation: the reference, quarter-car and half-car designs of ``problem``,
+    with the sensitivity maps and the speed sweep when asked for.
+    """
     start = time.perf_counter()
     reference = reference_metrics(problem)
     best, grid_metrics, grid_assessment, evaluations = optimize_half_car(problem, reference, progress)
@@ -360,8 +383,11 @@ def optimize(problem: Problem, progress: Progress | None = None, sensitivity: bo
 
 
 def chosen_design(result: OptimizationResult) -> dict:
-    """The design to build: the constrained optimum (``--constrain``) if one was found, else
-    the half-car optimum; as the JSON has it (``parameters``, ``objective``, ...)."""
+    """Return the design to build.
+
+    The design to build: the constrained optimum (``--constrain``) if one was found, else
+    the half-car optimum; as the JSON has it (``parameters``, ``objective``, ...).
+    """
     constrained = (result.constrained or {}).get('design')
     return constrained or result.optimum.as_dict()
 

@@ -56,10 +56,12 @@ def _range(name, pair, lower=0.0, upper=math.inf):
 
 @dataclasses.dataclass(frozen=True)
 class Setting:
-    """One optimiser setting: default (its type is the setting's), unit, meaning and what a
-    value must satisfy. ``kind``: 'number' (``minimum``..``maximum``, finite), 'integer',
-    'choice' (one of ``choices``), 'pair' ([low, high] within ``minimum``..``maximum``) or
-    'bounds' (a pair, or [] / [0, 0] for none). ``flag`` is its CLI option."""
+    """One optimiser setting: default (its type is the setting's), unit, meaning and what a value must satisfy.
+
+    ``kind``: 'number' (``minimum``..``maximum``, finite), 'integer', 'choice' (one of ``choices``),
+    'pair' ([low, high] within ``minimum``..``maximum``) or 'bounds' (a pair, or [] / [0, 0] for none).
+    ``flag`` is its CLI option.
+    """
 
     name: str
     default: Any
@@ -82,7 +84,7 @@ class Setting:
         return None
 
     def normalize(self, value):
-        """The value checked and in its canonical form (float, int, str, tuple or None)."""
+        """Return the value checked and in its canonical form (float, int, str, tuple or None)."""
         name = self.name
         if self.kind == 'choice':
             text = str(value).strip()
@@ -178,6 +180,7 @@ class Constraints:
             object.__setattr__(self, attr, SETTING_BY_NAME[setting].normalize(getattr(self, attr)))
 
     def describe(self) -> dict:
+        """Return the constraints as JSON keys."""
         return {
             'natural_frequency_hz': list(self.natural_frequency_hz),
             'damping_ratio': list(self.damping_ratio),
@@ -235,9 +238,11 @@ class Problem:
         return self.grid ** 4
 
     def with_vehicle(self, vehicle: Vehicle) -> 'Problem':
+        """Return the problem for another vehicle."""
         return dataclasses.replace(self, vehicle=vehicle)
 
     def describe_road(self) -> dict:
+        """Return the design road as JSON keys (``iso_class`` for a class road)."""
         info: dict[str, float | str] = {'Gd_n0': self.road.gd_n0, 'w': self.road.w, 'n0': self.road.n0}
         if self.road_label:
             info = {'iso_class': self.road_label, **info}
@@ -245,8 +250,10 @@ class Problem:
 
 
 def problem_from_settings(vehicle: Vehicle, settings: dict) -> Problem:
-    """Build a :class:`Problem` from a flat mapping of :data:`SETTINGS` names (missing names take
-    the defaults); every value is validated with a one-line reason."""
+    """Build a :class:`Problem` from a flat mapping of :data:`SETTINGS` names (missing names take the defaults).
+
+    Every value is validated with a one-line reason.
+    """
     unknown = set(settings) - set(SETTING_BY_NAME)
     if unknown:
         raise ValueError(f'unknown optimiser setting(s): {", ".join(sorted(unknown))}')
@@ -269,10 +276,12 @@ def problem_from_settings(vehicle: Vehicle, settings: dict) -> Problem:
 
 
 def road_settings(kind: str, what: str | None, road_w: float | None = None) -> dict:
-    """The design-road settings of a road: ``road_class`` of an ISO 8608 class (``kind``
-    'iso', ``what`` the class), else ``road_gd_n0`` and ``road_w`` of the spectrum fitted to
-    the profile file ``what`` (None: the shipped measured road); ``road_w`` given: that
-    waviness instead of the fit's."""
+    """Return the design-road settings of a road.
+
+    ``road_class`` of an ISO 8608 class (``kind`` 'iso', ``what`` the class), else ``road_gd_n0`` and
+    ``road_w`` of the spectrum fitted to the profile file ``what`` (None: the shipped measured road);
+    ``road_w`` given: that waviness instead of the fit's.
+    """
     if kind == 'iso':
         return {'road_class': what}
     from road_profile.analysis import analyze_road_file

@@ -22,6 +22,8 @@ FD_STEP = 1e-6
 
 @dataclasses.dataclass
 class Candidate:
+    """One point of the search: its coordinates, objective, feasibility and constraint violation."""
+
     x: np.ndarray            # search coordinates
     objective: float
     feasible: bool
@@ -29,7 +31,7 @@ class Candidate:
 
 
 def best_index(assessment: Assessment) -> int:
-    """The feasible design with the lowest objective, else the least-violating one."""
+    """Return the index of the feasible design with the lowest objective, else of the least-violating one."""
     F = np.asarray(assessment.objective).ravel()
     feasible = np.asarray(assessment.feasible).ravel()
     if feasible.any():
@@ -46,8 +48,11 @@ def best_starts(assessment: Assessment, points: np.ndarray, count: int) -> np.nd
 
 
 class _Memo:
-    """Objective, margins and their forward-difference Jacobians at one point, computed once
-    per point for both SLSQP's objective and constraint callbacks."""
+    """SLSQP's objective and constraints at one point, computed once.
+
+    Objective, margins and their forward-difference Jacobians at one point, computed once
+    per point for both SLSQP's objective and constraint callbacks.
+    """
 
     def __init__(self, evaluate: Callable[[np.ndarray], Assessment], lows, highs):
         self.evaluate, self.lows, self.span = evaluate, np.asarray(lows), np.asarray(highs) - np.asarray(lows)
@@ -75,7 +80,7 @@ def refine(evaluate: Callable[[np.ndarray], Assessment], x0, lows, highs,
     lows, highs = np.asarray(lows, dtype=float), np.asarray(highs, dtype=float)
     memo = _Memo(evaluate, lows, highs)
     u0 = np.clip((np.asarray(x0, dtype=float) - lows) / (highs - lows), 0.0, 1.0)
-    import scipy.optimize           # here: the optimiser node starts without its import time
+    import scipy.optimize  # here: the optimiser node starts without its import time
     result = scipy.optimize.minimize(   # type: ignore[call-overload]  # the stubs take scalar constraints only
         lambda u: memo.at(u)[0], u0, jac=lambda u: memo.at(u)[2], method='SLSQP',
         bounds=[(0.0, 1.0)] * u0.size,
@@ -87,8 +92,11 @@ def refine(evaluate: Callable[[np.ndarray], Assessment], x0, lows, highs,
 
 def minimize(evaluate: Callable[[np.ndarray], Assessment], grid_points: np.ndarray,
              grid_assessment: Assessment, lows, highs, starts: int) -> tuple[Candidate, int]:
-    """Refine the best feasible grid points and keep the best feasible result (the grid's best
-    if no refinement improves on it)."""
+    """Refine the best feasible grid points; keep the best feasible result.
+
+    Refine the best feasible grid points and keep the best feasible result (the grid's best
+    if no refinement improves on it).
+    """
     best = best_index(grid_assessment)
     F = np.asarray(grid_assessment.objective).ravel()
     candidates = [Candidate(grid_points[best], float(F[best]), bool(np.asarray(grid_assessment.feasible).ravel()[best]),

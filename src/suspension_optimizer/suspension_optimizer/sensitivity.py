@@ -1,5 +1,8 @@
-"""Sensitivity maps like the paper's Figures 6-7: seat a_w and RMS relative dynamic load over
-(k_f, k_r) at the optimum's damping, and over (c_f, c_r) at the optimum's stiffness."""
+"""Sensitivity maps like the paper's Figures 6-7.
+
+Seat a_w and RMS relative dynamic load over (k_f, k_r) at the optimum's damping, and over (c_f, c_r) at
+the optimum's stiffness.
+"""
 
 from __future__ import annotations
 
@@ -30,10 +33,12 @@ def _map(problem: Problem, kf, cf, kr, cr, x_name, y_name, x, y) -> dict:
 
 
 def sensitivity_maps(problem: Problem, kf, cf, kr, cr, points: int = MAP_POINTS) -> dict:
-    """Maps over the constraint-implied ranges: stiffness for 1.5-2.0 Hz (default), damping for
-    damping ratio 0.2-0.4 at the optimum's stiffness. Each map holds seat_aw, RMS RDL and RMS
-    deflection per axle on a points x points grid (rows: front, columns: rear) and whether the
-    deflection and dynamic-load constraints hold there."""
+    """Return the sensitivity maps over the constraint-implied ranges.
+
+    Stiffness for 1.5-2.0 Hz (default), damping for damping ratio 0.2-0.4 at the optimum's stiffness.
+    Each map holds seat_aw, RMS RDL and RMS deflection per axle on a points x points grid (rows: front,
+    columns: rear) and whether the deflection and dynamic-load constraints hold there.
+    """
     v = problem.vehicle
     ranges = {}
     for side, k in (('front', kf), ('rear', kr)):

@@ -22,7 +22,8 @@ from road_profile.roads import Road
 from road_profile.synthesis import generate
 
 from .evaluation import half_car_metrics
-from .problem import SWEEP_SPEEDS_KMH as SPEEDS_KMH, Problem
+from .problem import SWEEP_SPEEDS_KMH as SPEEDS_KMH
+from .problem import Problem
 
 #: Time-domain sample rate, Hz: the digital W_k is within 0.01 % of the standard there.
 TD_RATE = 500.0

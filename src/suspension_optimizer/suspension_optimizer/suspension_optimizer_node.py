@@ -13,7 +13,9 @@ Services
 Publishes
   ~/progress   std_msgs/String    JSON ``{"fraction", "message"}`` while it works
   ~/result     std_msgs/String    the latest result JSON, transient local (late joiners get it)
+
 Parameters
+----------
   the problem (``speed_kmh``, ``road_class``, ``alpha``, ``grid``, constraints, bounds, band ...,
   see :data:`suspension_optimizer.problem.SETTINGS`), the base vehicle ``vehicle.*`` (the same
   ``--params-file config/emorv.yaml`` as the vehicle node), ``apply_optimum`` and
@@ -37,12 +39,6 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallb
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from ride_comfort_interfaces.action import Optimize
-from ride_comfort_interfaces.msg import Design
-from ridecomfort_ros import contract
-from ridecomfort_ros.parameters import (NodeParameter, check_changes, check_startup, declare_parameters,
-                                        values)
-from ridecomfort_ros.runtime import run
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
@@ -52,15 +48,22 @@ from halfcar_model.halfcar_model_node import (
     vehicle_from_parameters,
 )
 from halfcar_model.vehicle import PREFIX, SUSPENSION_NAMES
+from ride_comfort_interfaces.action import Optimize
+from ride_comfort_interfaces.msg import Design
 from ride_common.jsonable import dumps
+from ridecomfort_ros import contract
+from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters, values
+from ridecomfort_ros.runtime import run
 
 from .optimize import optimize
 from .problem import SETTINGS, problem_from_settings
 
 
 def _ros_default(setting):
-    """A setting's default as a typed ROS parameter value: "no bounds" is [0.0, 0.0] (a typed
-    double array cannot be empty), pairs are lists of doubles."""
+    """Return a setting's default as a typed ROS parameter value.
+
+    "no bounds" is [0.0, 0.0] (a typed double array cannot be empty), pairs are lists of doubles.
+    """
     if setting.kind == 'bounds':
         return [0.0, 0.0]
     if setting.kind == 'pair':
@@ -93,7 +96,7 @@ class Canceled(Exception):
 
 
 def design_message(report) -> Design:
-    """A :class:`~suspension_optimizer.optimize.DesignReport` as a Design message."""
+    """Return a :class:`~suspension_optimizer.optimize.DesignReport` as a Design message."""
     m = Design(objective=float(report.objective), feasible=bool(report.feasible))
     for name in SUSPENSION_NAMES:
         setattr(m, name, float(report.parameters[name]))
@@ -103,6 +106,7 @@ def design_message(report) -> Design:
 
 
 class SuspensionOptimizerNode(Node):
+    """The suspension_optimizer node: optimises the suspension on request (service and action)."""
 
     def __init__(self, **kwargs):
         super().__init__('suspension_optimizer', **kwargs)
@@ -124,6 +128,7 @@ class SuspensionOptimizerNode(Node):
         self.runs = 0
 
     def settings(self) -> dict:
+        """Return the problem's settings from the node's parameters now."""
         current = values(self, PARAMETERS)
         return {name: current[name] for name in SETTING_NAMES}
 
@@ -161,9 +166,11 @@ class SuspensionOptimizerNode(Node):
             self._busy_since = None
 
     def _run(self, settings: dict, progress, sensitivity: bool, speed_sweep: bool):
-        """One optimisation with ``settings`` (raises ValueError for a bad problem): the result
-        and its document (with ``applied`` when the optimum was applied as configured), the
-        document published (latched)."""
+        """One optimisation with ``settings`` (raises ValueError for a bad problem).
+
+        The result and its document (with ``applied`` when the optimum was applied as configured), the
+        document published (latched).
+        """
         problem = problem_from_settings(vehicle_from_parameters(self), settings)
         self.get_logger().info(f'optimising: grid {problem.grid}, {problem.speed_kmh:g} km/h, '
                                f'road {problem.road_label or problem.road.gd_n0}, alpha {problem.alpha}')
@@ -203,7 +210,7 @@ class SuspensionOptimizerNode(Node):
         return GoalResponse.ACCEPT
 
     def goal_settings(self, goal) -> dict:
-        """The node's settings with the goal's non-zero / non-empty fields instead."""
+        """Return the node's settings with the goal's non-zero / non-empty fields instead."""
         settings = self.settings()
         for name in GOAL_SETTINGS:
             value = getattr(goal, name)
@@ -246,8 +253,11 @@ class SuspensionOptimizerNode(Node):
         return result
 
     def _apply(self, best) -> dict:
-        """Send the optimum (a :class:`~.optimize.DesignReport`) to the target node's parameter
-        service (waits up to 10 s)."""
+        """Send the optimum to the target node's parameter service.
+
+        Send the optimum (a :class:`~.optimize.DesignReport`) to the target node's parameter
+        service (waits up to 10 s).
+        """
         target = self.resolve_service_name(self.get_parameter('target_node').value.rstrip('/'))
         if not best.feasible:
             return {'node': target, 'successful': False, 'reason': 'the optimum is not feasible; not applied'}
@@ -272,6 +282,7 @@ class SuspensionOptimizerNode(Node):
 
 def main(args=None):
     # multi-threaded: the service works while parameters, progress and other requests are served
+    """Run the suspension_optimizer node (the ``suspension_optimizer_node`` executable)."""
     run(SuspensionOptimizerNode, 'suspension_optimizer_node', args, lambda: MultiThreadedExecutor(num_threads=4))
 
 

@@ -14,6 +14,7 @@ from suspension_optimizer.evaluation import half_car_metrics
 from suspension_optimizer.optimize import optimize, reference_metrics
 from suspension_optimizer.problem import problem_from_settings
 
+
 @pytest.fixture(scope='module')
 def problem():
     return problem_from_settings(load_vehicle(), {'grid': 8})

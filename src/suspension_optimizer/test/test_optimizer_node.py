@@ -6,22 +6,22 @@ import contextlib
 import json
 import threading
 
-import pytest
 from action_msgs.msg import GoalStatus
+import pytest
 from rclpy.action import ActionClient
 from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
-from ride_comfort_interfaces.action import Optimize
 from std_srvs.srv import Trigger
 
-from halfcar_model.vehicle import load_vehicle
 from halfcar_model.halfcar_model_node import HalfCarModelNode
+from halfcar_model.vehicle import load_vehicle
+from ride_comfort_interfaces.action import Optimize
 from ridecomfort_ros.testing import ros_graph
 from suspension_optimizer.optimize import optimize
-from suspension_optimizer.suspension_optimizer_node import SuspensionOptimizerNode
 from suspension_optimizer.problem import problem_from_settings
+from suspension_optimizer.suspension_optimizer_node import SuspensionOptimizerNode
 
 
 @contextlib.contextmanager
