@@ -117,6 +117,7 @@ def bench_recording(rates, repeats, seconds, tmp):
 def write_hour_bag(path: Path, seconds: int, imu_hz: int = 1000) -> np.ndarray:
     """The seat-IMU bag; returns the written linear_acceleration.z values."""
     from sensor_msgs.msg import Imu, JointState
+
     from ride_bag import BagWriter
     from ridecomfort_ros.messages import serialize
     m = Imu()

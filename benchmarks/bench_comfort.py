@@ -12,17 +12,16 @@ aw_from_psd for 20,000 candidate designs x 256 lines; the filter design itself.
 from __future__ import annotations
 
 import csv
-import time
 from pathlib import Path
+import time
 
 import numpy as np
 import scipy.signal
+from timing import median_time  # noqa: E402
 
 from comfort_eval import weighting
+from comfort_eval.evaluator import StreamingEvaluator, evaluate
 from comfort_eval.metrics import aw_from_psd
-from comfort_eval.streaming import evaluate
-from comfort_eval.streaming import StreamingEvaluator
-from timing import median_time  # noqa: E402
 
 REFERENCE = (Path(__file__).resolve().parents[1] / 'src' / 'comfort_eval' / 'test' / 'reference'
              / 'iso2631_1_weighting_factors.csv')

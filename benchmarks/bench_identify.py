@@ -25,11 +25,11 @@ gains), written as bags; the road is not given.
 
 from __future__ import annotations
 
+from pathlib import Path
 import statistics
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -110,8 +110,9 @@ def scipy_one_at_a_time(problem):
 
 def time_domain_one_at_a_time(road, drives, fits):
     """Residuals: measured minus simulated time histories (each candidate simulated on its own)."""
-    from halfcar_model.simulate import simulate
     from scipy.optimize import least_squares
+
+    from halfcar_model.simulate import simulate
 
     v0 = default_vehicle()
     cases = []
@@ -153,6 +154,7 @@ def errors(values: dict) -> dict:
 def make_road_free_bags(root: Path) -> list[Path]:
     import test_roadfree as t
     import test_validate_identify as v
+
     from ride_analysis.drive_bags import simulated_drive, write_drive_bag
 
     gains = t.gain_errors(3)
@@ -173,9 +175,10 @@ def run_road_free(bags):
 
 def least_squares_road_free(bags):
     """The plain least-squares fit of the same output error, one candidate per evaluation."""
+    from scipy.optimize import least_squares
+
     from ride_analysis.roadfree import RoadFreeFit
     from ride_analysis.wheel_drive import read_wheel_drive
-    from scipy.optimize import least_squares
 
     fits = [RoadFreeFit(read_wheel_drive(b), (0.5, 30.0)) for b in bags]
     v0 = default_vehicle()

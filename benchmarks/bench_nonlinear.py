@@ -16,8 +16,8 @@ sub-step length.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
+import sys
 
 import numpy as np
 
@@ -25,16 +25,16 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'src' / 'halfcar_model' / 'test'))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from nonlinear_reference import HalfCarReference, static_loads, step_road, zero_crossings  # noqa: E402
+from timing import median_time  # noqa: E402
+
 from halfcar_model.elements import AxleElements, NonlinearElements  # noqa: E402
 from halfcar_model.nonlinear import NonlinearHalfCarSimulator  # noqa: E402
-from halfcar_model.vehicle import load_vehicle_model  # noqa: E402
 from halfcar_model.simulate import HalfCarSimulator  # noqa: E402
-from nonlinear_reference import (HalfCarReference, static_loads, step_road,  # noqa: E402
-                                 zero_crossings)
+from halfcar_model.vehicle import load_vehicle_model  # noqa: E402
 from road_profile.iso8608 import RoadSpectrum  # noqa: E402
 from road_profile.synthesis import RoadStream  # noqa: E402
 from road_profile.wheel_inputs import wheel_input_pair  # noqa: E402
-from timing import median_time  # noqa: E402
 
 FILE = ROOT / 'config' / 'emorv_nonlinear.yaml'
 

@@ -30,17 +30,19 @@ import tempfile
 import time
 
 import numpy as np
+from timing import median_time  # noqa: E402
 
 from comfort_eval.metrics import aw_from_psd
 from halfcar_model import matrices
 from halfcar_model.frequency import frequency_grid, integrate_psd
 from halfcar_model.vehicle import load_vehicle
 from suspension_optimizer.evaluation import (
-    METRIC_NAMES, half_car_metrics, half_car_metrics_broadcast,
+    METRIC_NAMES,
+    half_car_metrics,
+    half_car_metrics_broadcast,
 )
 from suspension_optimizer.optimize import optimize
 from suspension_optimizer.problem import problem_from_settings
-from timing import median_time  # noqa: E402
 
 
 def loop_metrics(problem, designs):
@@ -115,7 +117,9 @@ def first_call_costs(runs: int = 3) -> dict:
 def parallel_experiment(problem, designs, repeats=7):
     """Serial vs numba prange over designs, same per-design code: (ratio, bit-identical)."""
     import numba
-    from suspension_optimizer import _fused_kernels as fk, _fused_metrics as fm
+
+    from suspension_optimizer import _fused_kernels as fk
+    from suspension_optimizer import _fused_metrics as fm
 
     @numba.njit(parallel=True, nogil=True, error_model='numpy', fastmath={'reassoc', 'contract'})
     def parallel_mean_squares(kf, cf, kr, cr, L, a, b, ls, Gf_inv, Gr_inv, out):

@@ -47,8 +47,9 @@ T0 = 1_700_000_000_000_000_000
 
 
 def write_bag(path: Path, n: int, hz: float = 1000.0) -> None:
-    from ride_bag import BagWriter, qos
     from paced_producer import templates
+
+    from ride_bag import BagWriter, qos
     _, template, offset = templates()[IMU_TOPIC]
     buf = bytearray(template)
     with BagWriter(path) as w:
@@ -61,14 +62,15 @@ def write_bag(path: Path, n: int, hz: float = 1000.0) -> None:
 
 
 def play_once(bag: Path, n: int, rate: float, offset: int, env) -> dict:
+    import rclpy
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-    import rclpy
-    from ridecomfort_ros.queued import take_queued
     from sensor_msgs.msg import Imu
     from std_srvs.srv import Trigger
+
+    from ridecomfort_ros.queued import take_queued
     rx, index = [], []
     p = subprocess.Popen([sys.executable, '-m', 'ride_bag.bag_player_node', '--ros-args',
                           '-p', f'bag:={bag}', '-p', f'rate:={rate}', '-p', 'start_paused:=true',

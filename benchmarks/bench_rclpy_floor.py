@@ -52,8 +52,9 @@ def measure(messages: int, repeats: int, events: bool = False) -> dict:
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rclpy.serialization import serialize_message
-    from ridecomfort_ros.queued import take_queued
     from sensor_msgs.msg import Imu
+
+    from ridecomfort_ros.queued import take_queued
     ctx = Context()
     rclpy.init(context=ctx)
     try:

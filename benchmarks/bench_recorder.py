@@ -161,10 +161,11 @@ def run_once(mode: str, samples: int, lead_s: float, lead_samples: int, tmp: Pat
 def writers(n: int, repeats: int, tmp: Path) -> dict[str, float]:
     """CPU us per message writing ``n`` Imu + ``n`` JointState pre-serialised messages (in
     blocks of 50 samples per topic, as the recorder gets them), per writer; medians."""
+    from paced_producer import DOUBLE, STAMP, templates
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
+
     from ride_bag import BagReader, BagWriter
-    from paced_producer import DOUBLE, STAMP, templates
     blocks = []
     for topic, (cls, template, offset) in templates().items():
         buf = bytearray(template)

@@ -11,20 +11,20 @@ against raw bins.
 
 from __future__ import annotations
 
+from pathlib import Path
 import statistics
 import subprocess
 import sys
 import tempfile
-from pathlib import Path
 
 import numpy as np
 import scipy.signal
+from timing import median_time  # noqa: E402
 
 from road_profile.fit import fit_profile
 from road_profile.iso8608 import RoadSpectrum
 from road_profile.measured import load_measured_road
 from road_profile.synthesis import METHODS, RoadStream, generate
-from timing import median_time  # noqa: E402
 
 RIDECOMFORT = str(Path(sys.executable).with_name('ridecomfort'))
 

@@ -29,13 +29,13 @@ from __future__ import annotations
 
 import ctypes
 import os
+from pathlib import Path
 import shutil
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 import scipy.linalg
@@ -44,15 +44,15 @@ import scipy.signal
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / 'src' / 'halfcar_model' / 'test'))
 
+from test_halfcar_time_domain import random_road  # noqa: E402
+from timing import median_time  # noqa: E402
+
 from halfcar_model import frequency, matrices  # noqa: E402
-from halfcar_model.simulate import (HalfCarSimulator, MAX_EIGENVECTOR_CONDITION,  # noqa: E402
-                                    discretize_foh, simulate)
+from halfcar_model.simulate import MAX_EIGENVECTOR_CONDITION, HalfCarSimulator, discretize_foh, simulate  # noqa: E402
 from halfcar_model.state_space import state_space  # noqa: E402
 from halfcar_model.vehicle import load_vehicle  # noqa: E402
 from road_profile.iso8608 import RoadSpectrum  # noqa: E402
 from road_profile.wheel_inputs import wheel_input_pair  # noqa: E402
-from test_halfcar_time_domain import random_road  # noqa: E402
-from timing import median_time  # noqa: E402
 
 FS, SPEED = 1000.0, 30 / 3.6
 ROUNDS = 7

@@ -61,16 +61,17 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from rclpy.subscription import Subscription  # noqa: E402
-from ride_bag.cdr.encode import imu_messages, path_message  # noqa: E402
-from ride_common.constants import GRAVITY  # noqa: E402
-from ride_comfort_interfaces.action import Optimize  # noqa: E402
-from ridecomfort.graph.definition import NODES  # noqa: E402
-from ridecomfort.graph.processes import RideGraph, executable  # noqa: E402
-from ride_common.names import ROAD_PROFILE, SEAT_IMU  # noqa: E402
-from ridecomfort_ros import profiles  # noqa: E402
-from ridecomfort_ros.transport import configure_transport  # noqa: E402
 from sensor_msgs.msg import Imu  # noqa: E402
 from std_msgs.msg import Header  # noqa: E402
+
+from ride_bag.cdr.encode import imu_messages, path_message  # noqa: E402
+from ride_comfort_interfaces.action import Optimize  # noqa: E402
+from ride_common.constants import GRAVITY  # noqa: E402
+from ride_common.names import ROAD_PROFILE, SEAT_IMU  # noqa: E402
+from ridecomfort.graph.definition import NODES  # noqa: E402
+from ridecomfort.graph.processes import RideGraph, executable  # noqa: E402
+from ridecomfort_ros import profiles  # noqa: E402
+from ridecomfort_ros.transport import configure_transport  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 PYTHON = sys.executable
@@ -79,7 +80,8 @@ TARGET = 1.5
 ROLES = ('road', 'vehicle', 'comfort', 'optimizer', 'recorder', 'player')
 READY_TIMEOUT_S = 60.0
 #: The fixed sleeps of the start-up handshake (module, constant), reported where they exist.
-HANDSHAKE_SLEEPS = (('road_profile.road_node', 'DISCOVERY_SETTLE_S'), ('halfcar_model.vehicle_node', 'SETTLE_S'))
+HANDSHAKE_SLEEPS = (('road_profile.road_profile_node', 'DISCOVERY_SETTLE_S'),
+                    ('halfcar_model.halfcar_model_node', 'SETTLE_S'))
 #: The sleep on a node's own start-up path here (the vehicle's holds only with wait_for_subscribers).
 ROLE_SLEEPS = {'road': HANDSHAKE_SLEEPS[0]}
 #: The probe's streams: 200 Hz of ride, published at 5x real time in blocks.

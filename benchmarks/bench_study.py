@@ -37,8 +37,8 @@ import tempfile
 import time
 
 from ride_analysis.fleet import analyze_many, synthetic_drive_bag
-from ride_analysis.study.spec import parse_spec
 from ride_analysis.study.run import run_study
+from ride_analysis.study.spec import parse_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The scheduler's time per task, s: "about 1 ms" (dask.distributed documentation).
@@ -117,7 +117,7 @@ def main() -> int:
     ap.add_argument('--bag-seconds', type=float, default=60.0)
     ap.add_argument('--quick', action='store_true', help='1 repeat, 40 bags of 20 s, grid 8')
     args = ap.parse_args()
-    import distributed                      # noqa: F401  (it sets its loggers up on import)
+    import distributed  # noqa: F401  (it sets its loggers up on import)
     logging.getLogger('distributed').setLevel(logging.ERROR)
     spec_dict = dict(SPEC)
     if args.quick:

@@ -27,17 +27,16 @@ from __future__ import annotations
 import argparse
 import json
 import os
+from pathlib import Path
 import statistics
 import subprocess
 import sys
 import tempfile
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
 
-from ridecomfort_ros.transport import (  # noqa: E402
-    PROFILE_ENV_VARS, SWITCH_ENV_VAR, configure_transport, loopback_profile_path)
+from ridecomfort_ros.transport import PROFILE_ENV_VARS, SWITCH_ENV_VAR, configure_transport, loopback_profile_path  # noqa: E402
 
 IMU_DEPTH = 2000
 BURST = 50                # messages per burst when paced: the road block (block_size 50)

@@ -20,6 +20,7 @@ import sys
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+
 from ride_common import names
 from ridecomfort_ros import profiles
 from ridecomfort_ros.transport import configure_transport
@@ -29,8 +30,8 @@ PLAYED_TOPIC = '/vehicle/seat/imu'
 
 
 def road(node: Node):
-    from nav_msgs.msg import Path
     from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Path
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import Header
     from std_srvs.srv import Trigger
@@ -71,10 +72,11 @@ def vehicle(node: Node):
 
 def comfort(node: Node):
     from diagnostic_msgs.msg import DiagnosticArray
-    from ride_comfort_interfaces.msg import ComfortMetrics, RideSafety
     from sensor_msgs.msg import Imu, JointState
     from std_msgs.msg import Header
     from std_srvs.srv import Trigger
+
+    from ride_comfort_interfaces.msg import ComfortMetrics, RideSafety
     node.create_publisher(DiagnosticArray, names.COMFORT_METRICS, profiles.STATUS_QOS)
     node.create_publisher(DiagnosticArray, names.DIAGNOSTICS, profiles.STATUS_QOS)
     node.create_publisher(ComfortMetrics, names.COMFORT_SEAT, profiles.STATUS_QOS)
@@ -89,9 +91,10 @@ def comfort(node: Node):
 
 def optimizer(node: Node):
     from rclpy.action import ActionServer
-    from ride_comfort_interfaces.action import Optimize
     from std_msgs.msg import String
     from std_srvs.srv import Trigger
+
+    from ride_comfort_interfaces.action import Optimize
     node.create_publisher(String, names.OPTIMIZER_PROGRESS, 10)
     node.create_publisher(String, names.OPTIMIZER_RESULT, profiles.LATCHED_QOS)
     node.create_service(Trigger, '~/optimize', lambda request, response: response)

@@ -15,9 +15,9 @@ half-width and the share of trials whose interval covers the truth.
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -34,10 +34,11 @@ SCENARIOS = {
 
 
 def run(scenario: str, seeds: int, first: int = 100) -> dict:
+    from test_roadfree import DRIVES, gain_errors, perturbed
+
     from halfcar_model.vehicle import SUSPENSION_NAMES, default_vehicle
     from ride_analysis.drive_bags import as_wheel_drive, simulated_drive
     from ride_analysis.roadfree import identify_road_free
-    from test_roadfree import DRIVES, gain_errors, perturbed
 
     sensors, fs, with_gains = SCENARIOS[scenario]
     errors, halves, hits, times = [], [], [], []

@@ -16,10 +16,10 @@ from __future__ import annotations
 import argparse
 import math
 import os
+from pathlib import Path
 import tempfile
 import threading
 import time
-from pathlib import Path
 
 os.environ.setdefault('ROS_DOMAIN_ID', str(1 + os.getpid() % 100))
 

@@ -2,8 +2,8 @@
 benchmarks themselves are not run here: they measure time, which tests never assert)."""
 
 import importlib.util
-import sys
 from pathlib import Path
+import sys
 
 import pytest
 

@@ -6,12 +6,12 @@ Builds the workspace into a temporary install space and checks it through the am
 
 import json
 import os
+from pathlib import Path
 import shutil
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 from rcl_interfaces.srv import ListParameters

@@ -6,8 +6,8 @@ road with the same vehicles, nothing is lost, and the recorded bags analyse to t
 """
 
 import numpy as np
-import pytest
 from offline import offline_drive
+import pytest
 
 from comfort_eval.bag_analysis import analyze_bag
 from halfcar_model.vehicle import load_vehicle

@@ -15,23 +15,23 @@ import os
 import signal
 import subprocess
 
-import numpy as np
 from nav_msgs.msg import Path
+import numpy as np
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
+from std_srvs.srv import Trigger
 
-from comfort_eval.comfort_node import ComfortEvalNode
-from halfcar_model.vehicle_node import HalfCarModelNode
-from ride_bag.cdr.encode import path_message
-from ride_bag.reader import BagReader
+from comfort_eval.comfort_eval_node import ComfortEvalNode
+from halfcar_model.halfcar_model_node import HalfCarModelNode
 from ride_bag.bag_recorder_node import BagRecorderNode
 from ride_bag.bag_recording import cdr_stamp_ns
+from ride_bag.cdr.encode import path_message
+from ride_bag.reader import BagReader
 from ridecomfort.graph.definition import handshake
 from ridecomfort_ros.queued import take_queued
 from ridecomfort_ros.testing import BIN, ros_graph
-from road_profile.road_node import RoadProfileNode
-from std_srvs.srv import Trigger
+from road_profile.road_profile_node import RoadProfileNode
 
 FS = 200.0
 STEP_NS = 5_000_000                   # one sample at 200 Hz

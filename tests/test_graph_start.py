@@ -6,19 +6,19 @@ each with the start-up handshake of :mod:`ridecomfort.graph.definition`.
 
 import itertools
 
-import pytest
 from offline import offline_drive
+import pytest
 from rclpy.parameter import Parameter
-from ride_comfort_interfaces.msg import ComfortMetrics
 from tf2_msgs.msg import TFMessage
 
-from comfort_eval.comfort_node import ComfortEvalNode
+from comfort_eval.comfort_eval_node import ComfortEvalNode
+from halfcar_model.halfcar_model_node import HalfCarModelNode
 from halfcar_model.vehicle import load_vehicle
-from halfcar_model.vehicle_node import HalfCarModelNode
-from road_profile.road_node import RoadProfileNode
-from road_profile.wheel_inputs import TransportDelay, delay_samples
+from ride_comfort_interfaces.msg import ComfortMetrics
 from ridecomfort.graph.definition import frame_prefix, handshake
 from ridecomfort_ros.testing import ros_graph
+from road_profile.road_profile_node import RoadProfileNode
+from road_profile.wheel_inputs import TransportDelay, delay_samples
 
 FS, SPEED_KMH, LENGTH_M = 200.0, 30.0, 50.0
 TIMEOUT = 120.0

@@ -13,15 +13,16 @@ from __future__ import annotations
 import ctypes
 import json
 import math
-import sys
 from pathlib import Path
+import sys
 
 import pytest
 
 try:
+    from tf2_msgs.msg import TFMessage
+
     from ride_comfort_interfaces.action import Optimize
     from ride_comfort_interfaces.msg import AxleSafety, ComfortMetrics, Design, RideSafety
-    from tf2_msgs.msg import TFMessage
 except ImportError as exc:          # a clear failure, not a skip: the suite needs them
     pytest.fail(f'interface packages not built into {sys.prefix} ({exc}): '
                 'run tools/build_interfaces.sh', pytrace=False)
@@ -30,8 +31,7 @@ from rclpy.action import ActionClient, ActionServer
 from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-from rosidl_parser.definition import (AbstractNestedType, AbstractString, Array, BasicType,
-                                      NamespacedType)
+from rosidl_parser.definition import AbstractNestedType, AbstractString, Array, BasicType, NamespacedType
 
 from ride_bag.definitions import SEPARATOR, message_definition, type_hash
 from ridecomfort_ros.testing import ros_graph

@@ -2,11 +2,11 @@
 and SIGTERM: status 0, no traceback."""
 
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 from rcl_interfaces.srv import ListParameters

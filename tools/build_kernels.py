@@ -53,6 +53,7 @@ def _constant(value: int):
 def build(module: str) -> Path:
     """Compile ``module``'s kernels into its ahead-of-time extension; returns its path."""
     from numba.core import sigutils
+
     from halfcar_model.compiled import AOT_SUFFIX, DIGEST_EXPORT, digest
     with warnings.catch_warnings():
         warnings.simplefilter('ignore')                 # numba.pycc's pending deprecation
@@ -74,10 +75,11 @@ def build(module: str) -> Path:
 
 def warm_jit_cache():
     """A short nonlinear ride: numba compiles its kernel once and caches it on disk."""
+    import numpy as np
+
     from halfcar_model.elements import NonlinearElements
     from halfcar_model.nonlinear import simulate_nonlinear
     from halfcar_model.vehicle import load_vehicle
-    import numpy as np
     fs = 200.0
     q = 0.01 * np.sin(2 * np.pi * 1.5 * np.arange(400) / fs)
     simulate_nonlinear(load_vehicle(), NonlinearElements(), q, fs, speed=30 / 3.6)

@@ -21,6 +21,7 @@ def main() -> int:
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.signals import SignalHandlerOptions
+
     from ride_comfort_interfaces.msg import ComfortMetrics
 
     context = Context()

@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import datetime
 import os
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
 from ridecomfort_ros.transport import configure_transport
 
@@ -44,13 +44,14 @@ def record_perturbed_drive(bag: Path) -> dict:
     bag_recorder_node store it: seat and body IMUs (specific force, sensor noise added) and the
     speed on /vehicle/state. Returns the true parameters."""
     import numpy as np
+
     from halfcar_model.ride import drive
     from halfcar_model.vehicle import default_vehicle
     from ride_bag import BagWriter
     from ride_bag.cdr.encode import imu_messages, joint_state_messages
+    from ride_common import names
     from ride_common.constants import GRAVITY
     from ride_common.timestamps import to_nanoseconds
-    from ride_common import names
     from road_profile.roads import profile_road
     v = default_vehicle()
     truth = v.replace(**{name: factor * getattr(v, name) for name, factor in PERTURBATION.items()})

@@ -262,9 +262,10 @@ def vehicle(body: str) -> str:
 
 def make_bag(path: Path, n: int = 600, static=(2500.0, 2600.0)):
     from sensor_msgs.msg import Imu, JointState
-    from ridecomfort_ros.messages import write_message
+
     from ride_bag import BagWriter
     from ride_common.timestamps import split_nanoseconds
+    from ridecomfort_ros.messages import write_message
     t0 = 1_700_000_000_000_000_000
     with BagWriter(path, chunk_size=4096) as w:
         w.add_topic('/vehicle/seat/imu', 'sensor_msgs/msg/Imu')

@@ -25,18 +25,19 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+
 from ride_bag import BagError, BagReader, TopicNotFoundError
+from ride_common import names
 from ride_common.argument_error import ArgumentError
 from ride_common.constants import AXLES, GRAVITY
-from ride_common import names
 from ride_common.names import suspension_joint, tire_joint
 
+from .evaluator import evaluate, evaluate_axes
 from .events import axle_safety, event_statistics
 from .metrics import AXIS_WEIGHTINGS, SEATED_FACTORS
 from .orientation import Vertical, find_vertical, level_by_orientation
 from .recording import RESTART_THRESHOLD_S, TIMINGS, Record, condition, matching_ride, ride_summaries
 from .safety import ALLOWABLE_TRAVEL, deflection_statistics, rdl_from_load, rdl_statistics
-from .streaming import evaluate, evaluate_axes
 
 IMU_TYPE = 'sensor_msgs/msg/Imu'
 #: The suite's topics as a bag of the default graph (root namespace) holds them.
@@ -47,11 +48,13 @@ STATIC_LOAD_TOPIC = names.qualified(names.STATIC_TIRE_LOAD)
 
 @dataclasses.dataclass(frozen=True)
 class SeatOptions:
-    """How a recorded seat IMU is read: which axis is vertical (``vertical``, ``mounting_rpy``
-    rad, :data:`comfort_eval.orientation.VERTICAL_CHOICES`), the accelerations' ``units``
-    ('m/s2' or 'g'), the time base (``timing``: :data:`TIMINGS`), when stamps going back
-    start a new ride and what the reader does with gaps (``gaps``:
-    :data:`comfort_eval.recording.GAP_POLICIES`)."""
+    """How a recorded seat IMU is read.
+
+    Which axis is vertical (``vertical``, ``mounting_rpy`` rad,
+    :data:`comfort_eval.orientation.VERTICAL_CHOICES`), the accelerations' ``units`` ('m/s2' or 'g'),
+    the time base (``timing``: :data:`TIMINGS`), when stamps going back start a new ride and what the
+    reader does with gaps (``gaps``: :data:`comfort_eval.recording.GAP_POLICIES`).
+    """
 
     vertical: str = 'auto'
     mounting_rpy: tuple | None = None
@@ -95,7 +98,7 @@ class _ImuTopicNotFoundError(TopicNotFoundError, ArgumentError):
 
 
 def imu_topic_of(bag: BagReader, topic: str | None) -> str:
-    """The Imu topic to evaluate: the given one, else the suite's, else the only Imu topic."""
+    """Return the Imu topic to evaluate: the given one, else the suite's, else the only Imu topic."""
     if topic:
         if topic not in bag.topics:
             raise TopicNotFoundError(f'topic {topic} is not in the bag (Imu topics: '
@@ -112,15 +115,18 @@ def imu_topic_of(bag: BagReader, topic: str | None) -> str:
 
 
 def imu_topics(bag: BagReader) -> list[str]:
+    """Return the names of the Imu topics of a bag, sorted."""
     return sorted(name for name, info in bag.topics.items() if info.type == IMU_TYPE)
 
 
 def stamps_of(stamp_ns, log_time_ns, timing: str = 'auto', what: str = 'the topic') -> tuple:
-    """(stamps in ns, int64, in message order; 'header' or 'log_time'; warnings): header
-    stamps unless there are none, or they do not advance (fewer than half distinct), or
-    ``timing`` says otherwise."""
+    """(stamps in ns, int64, in message order; 'header' or 'log_time'; warnings).
+
+    Header stamps unless there are none, or they do not advance (fewer than half distinct), or
+    ``timing`` says otherwise.
+    """
     stamp_ns, log_time_ns = np.asarray(stamp_ns).astype(np.int64), np.asarray(log_time_ns).astype(np.int64)
-    notes = []
+    notes: list[str] = []
     if timing == 'log':
         return log_time_ns, 'log_time', notes
     if not np.any(stamp_ns):
@@ -141,8 +147,11 @@ def _origin(ns: np.ndarray) -> int:
 
 
 def seat_record(bag: BagReader, topic: str, options: SeatOptions = SeatOptions(), what: str | None = None) -> tuple:
-    """An Imu topic's rides in seat axes: (Record of the (n, 3) seat-frame specific force
-    (m/s^2, gravity included), Vertical, timing, stamp origin ns, the log times, warnings)."""
+    """Return an Imu topic's rides in seat axes.
+
+    (Record of the (n, 3) seat-frame specific force (m/s^2, gravity included), Vertical, timing, stamp
+    origin ns, the log times, warnings).
+    """
     orientation = options.vertical == 'orientation'
     imu = bag.read_imu(topic, covariances=orientation)
     if len(imu) == 0:
@@ -167,7 +176,11 @@ def seat_record(bag: BagReader, topic: str, options: SeatOptions = SeatOptions()
             notes.append(f'{what}: {invalid} of {len(acc)} messages carry no valid orientation: left unlevelled')
     vertical = find_vertical(acc[good], options.vertical, options.mounting_rpy,
                              None if levelled is None else levelled[good], options.units, what)
-    seat = levelled if orientation else acc @ vertical.rotation.T
+    if levelled is not None:                      # orientation: levelled sample by sample
+        seat = levelled
+    else:
+        assert vertical.rotation is not None, 'every method but orientation gives a rotation'
+        seat = acc @ vertical.rotation.T
     origin = _origin(ns[good])
     t = (ns[good] - origin) * 1e-9
     record = condition(t, seat[good], what=what, restart_threshold_s=options.restart_threshold_s,
@@ -177,8 +190,10 @@ def seat_record(bag: BagReader, topic: str, options: SeatOptions = SeatOptions()
 
 def read_ride(bag: BagReader, imu_topic: str | None = None, axis: str = 'z',
               options: SeatOptions = SeatOptions()) -> BagRide:
-    """The ride of an open bag its analysis evaluates (the longest): the seat signal and, if
-    present, the axle series."""
+    """Return the ride of an open bag its analysis evaluates (the longest).
+
+    The seat signal and, if present, the axle series.
+    """
     if axis not in ('x', 'y', 'z'):
         raise ValueError(f'axis must be x, y or z, got {axis!r}')
     topic = imu_topic_of(bag, imu_topic)
@@ -241,17 +256,20 @@ def _add_axles(bag: BagReader, ride: BagRide, seat_log_ns: np.ndarray, options: 
 
 
 def ride_safety(ride: BagRide, stop_force=None) -> dict | None:
-    """The ``safety`` block of a bag's ride: per axle with a recorded tyre load, the event
-    statistics; ``stop_force(axle, deflection)`` -> N is the vehicle's stop law (None: stop
-    contact unknown, its keys None). None without axle series."""
+    """Return the ``safety`` block of a bag's ride.
+
+    Per axle with a recorded tyre load, the event statistics; ``stop_force(axle, deflection)`` -> N is
+    the vehicle's stop law (None: stop contact unknown, its keys None). None without axle series.
+    """
     if not ride.tire_load:
         return None
     axles = tuple(ride.tire_load)
     signals = {f'{axle}_tire_force': load for axle, load in ride.tire_load.items()}
     signals.update({f'{axle}_rdl': r for axle, r in (ride.rdl or {}).items() if axle in axles})
-    stops = stop_force is not None and all(axle in (ride.deflection or {}) for axle in axles)
+    deflections = ride.deflection or {}
+    stops = stop_force is not None and all(axle in deflections for axle in axles)
     if stops:
-        signals.update({f'{axle}_stop_force': stop_force(axle, ride.deflection[axle])
+        signals.update({f'{axle}_stop_force': stop_force(axle, deflections[axle])
                         for axle in axles})
     stats = event_statistics(signals, ride.axles_fs or ride.fs, axles=axles)
     how = 'the vehicle file\'s stops on the recorded deflection' if stops else None
@@ -260,9 +278,12 @@ def ride_safety(ride: BagRide, stop_force=None) -> dict | None:
 
 def seat_results(seat: np.ndarray, fs: float, axis: str = 'z', weighting: str | None = None,
                  factors: dict | None = None) -> dict:
-    """The ISO 2631-1 keys of seat-frame samples (n, 3): the top level for ``axis`` (its ISO
-    weighting unless ``weighting``), ``axes`` {x, y, z: the evaluation and its ``k``} and the
-    vibration total value (``total_value``, ``total``), as ``ridecomfort evaluate`` gives."""
+    """Return the ISO 2631-1 keys of seat-frame samples (n, 3).
+
+    The top level for ``axis`` (its ISO weighting unless ``weighting``), ``axes`` {x, y, z: the
+    evaluation and its ``k``} and the vibration total value (``total_value``, ``total``), as
+    ``ridecomfort evaluate`` gives.
+    """
     k = dict(SEATED_FACTORS if factors is None else factors)
     both = evaluate_axes({a: seat[:, i] for i, a in enumerate('xyz')}, fs, k)
     per_axis = {a: {**r.as_dict(), 'k': k[a]} for a, r in both.axes.items()}
@@ -282,7 +303,9 @@ def seat_results(seat: np.ndarray, fs: float, axis: str = 'z', weighting: str | 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class BagAnalysis:
-    """The result of :func:`analyze_bag`; :meth:`as_dict` is the ``ridecomfort bag analyze
+    """The result of :func:`analyze_bag`.
+
+    The result of :func:`analyze_bag`; :meth:`as_dict` is the ``ridecomfort bag analyze
     --json`` document (the seat's evaluation flattened into its top level, as ``ridecomfort
     evaluate`` gives it; optional blocks left out when None).
 
@@ -346,6 +369,7 @@ class BagAnalysis:
     problems: list[str]
 
     def as_dict(self) -> dict:
+        """Return the ``ridecomfort bag analyze --json`` document."""
         out = {'bag': self.bag, 'topics': self.topics, 'imu_topic': self.imu_topic, 'axis': self.axis,
                'timing': self.timing, 'units': self.units, **self.seat, 'warnings': self.warnings,
                'vertical': self.vertical, 'stamps': self.stamps, 'rides': self.rides}
@@ -364,19 +388,22 @@ class BagAnalysis:
 def analyze_bag(path, imu_topic: str | None = None, axis: str = 'z', weighting: str | None = None,
                 allowable_travel: float = ALLOWABLE_TRAVEL, stop_force=None,
                 options: SeatOptions = SeatOptions()) -> BagAnalysis:
-    """Analyse a recorded drive: the bag's topics, the ISO 2631-1 evaluation of the seat Imu
-    (the ``ridecomfort evaluate`` keys for the seat axis ``axis``, all three axes and the total
-    value, ``vertical``, ``timing``, ``stamps``, every ride under ``rides``) and, if the vehicle
-    topics are there, the RDL and deflection statistics and the ride-safety events per axle
-    (see :func:`ride_safety` for ``stop_force``)."""
+    """Analyse a recorded drive.
+
+    The bag's topics, the ISO 2631-1 evaluation of the seat Imu (the ``ridecomfort evaluate`` keys for
+    the seat axis ``axis``, all three axes and the total value, ``vertical``, ``timing``, ``stamps``,
+    every ride under ``rides``) and, if the vehicle topics are there, the RDL and deflection statistics
+    and the ride-safety events per axle (see :func:`ride_safety` for ``stop_force``).
+    """
     with BagReader(path) as bag:
         ride = read_ride(bag, imu_topic, axis, options)
         info = bag.info()
-    record = ride.record
-    seat = seat_results(ride.seat, ride.fs, axis, weighting)
+    record, vertical, seat_axes = ride.record, ride.vertical, ride.seat
+    assert record is not None and vertical is not None and seat_axes is not None, 'read_ride sets them'
+    seat = seat_results(seat_axes, ride.fs, axis, weighting)
     notes = list(ride.warnings)
-    if axis != 'z' and ride.vertical.method == 'auto' and ride.vertical.axis[-1] == axis:
-        notes.append(f'--axis {axis} is the seat\'s {axis} (horizontal); the sensor\'s {ride.vertical.axis} carries '
+    if axis != 'z' and vertical.method == 'auto' and vertical.axis[-1] == axis:
+        notes.append(f'--axis {axis} is the seat\'s {axis} (horizontal); the sensor\'s {vertical.axis} carries '
                      'gravity and is the seat\'s z here: the vertical is --axis z (the default)')
     deflection = rdl = static = None
     if ride.deflection:
@@ -394,7 +421,7 @@ def analyze_bag(path, imu_topic: str | None = None, axis: str = 'z', weighting: 
                  'span_s': t['duration_s'], 'first_ns': t['first_ns'], 'last_ns': t['last_ns']}
                 for t in info['topics']],
         imu_topic=ride.imu_topic, axis=axis, timing=ride.timing, units=options.units, seat=seat,
-        vertical=ride.vertical.as_dict(), stamps=ride.counts,
+        vertical=vertical.as_dict(), stamps=ride.counts,
         rides=ride_summaries(record, lambda r: seat_results(r.values, r.fs, axis, weighting), seat,
                              ride.origin_ns * 1e-9),
         deflection=deflection, rdl=rdl, static_tire_load_n=static,

@@ -24,7 +24,7 @@ SAFETY_COLUMNS = {axle: {'tire_force': f'{axle}_tire_force_N',
 
 
 def _safety_columns(names: list[str]) -> dict[str, str]:
-    """signal (``front_tire_force``, ...) -> column, for the axles with a tyre-force column."""
+    """Map each safety signal (``front_tire_force``, ...) to its column, for the axles with a tyre-force column."""
     return {f'{axle}_{signal}': column for axle, cols in SAFETY_COLUMNS.items()
             if cols['tire_force'] in names for signal, column in cols.items() if column in names}
 
@@ -58,7 +58,7 @@ def _chosen_columns(names: list[str], accel_column, columns):
 def evaluate_csv(path, accel_column: str | None = None, columns=None, weighting: str | None = None,
                  axis_factors: dict[str, float] | None = None, vertical: str = 'auto', mounting_rpy=None,
                  units: str | None = None, time_unit: str = 'auto', sample_rate: float | None = None) -> dict:
-    """The ISO 2631-1 evaluation of the CSV record ``path`` (the ``ridecomfort evaluate --json`` keys).
+    """Evaluate the CSV record ``path`` to ISO 2631-1 (the ``ridecomfort evaluate --json`` keys).
 
     ``accel_column``: the column to evaluate (default :data:`DEFAULT_COLUMN`, else x/y/z
     columns found by name); ``columns``: ``[TIME, X, Y, Z]`` or ``[TIME, A]`` by header name or
@@ -67,11 +67,8 @@ def evaluate_csv(path, accel_column: str | None = None, columns=None, weighting:
     ``units`` 'm/s2' or 'g' (default: the header's, else m/s^2); ``time_unit``, ``sample_rate``
     (Hz) as :func:`comfort_eval.timeseries.read_csv`.
     """
-    from . import metrics, streaming
-    from .orientation import find_vertical
     from .recording import ride_summaries
-    from .timeseries import header_columns, read_csv
-    from .weighting import weighting_parameters
+    from .timeseries import header_columns
 
     names = header_columns(path)
     safety = _safety_columns(names)
@@ -86,21 +83,9 @@ def evaluate_csv(path, accel_column: str | None = None, columns=None, weighting:
     if axes:
         if weighting:
             raise ArgumentError('weighting applies to one column; x/y/z records use Wd, Wd, Wk', ('weighting',))
-        record = read_csv(path, list(dict.fromkeys([*axes.values(), *safety.values()])), **read)
-        acc = scale * np.column_stack([record.columns[c] for c in axes.values()])
-        found = find_vertical(acc, vertical, mounting_rpy, units=units, what=path)
-        factors = axis_factors or metrics.SEATED_FACTORS
-
-        def evaluate_ride(ride):
-            idx = [list(record.columns).index(c) for c in axes.values()]
-            x = scale * ride.values[:, idx] @ found.rotation.T
-            return streaming.evaluate_axes({a: x[:, i] for i, a in enumerate('xyz')}, ride.fs, factors).as_dict()
-
-        x = acc @ found.rotation.T
-        result = streaming.evaluate_axes({a: x[:, i] for i, a in enumerate('xyz')}, record.fs, factors).as_dict()
-        result['columns'] = axes
-        result['vertical'] = found.as_dict()
-        notes += list(found.warnings)
+        record, result, evaluate_ride, found_notes = _evaluate_axes(
+            path, axes, safety, read, scale, vertical, mounting_rpy, units, axis_factors)
+        notes += found_notes
     else:
         if axis_factors:
             raise ArgumentError('axis_factors applies to x/y/z records (the vibration total value), not to '
@@ -108,30 +93,78 @@ def evaluate_csv(path, accel_column: str | None = None, columns=None, weighting:
         if vertical != 'auto':
             raise ArgumentError('vertical and mounting_rpy apply to x/y/z records, not to one column',
                                 ('vertical', 'mounting_rpy'))
-        column = column or DEFAULT_COLUMN
-        if column not in names:
-            raise ArgumentError(f'{path}: no column {column} (found: {", ".join(names)}); name one with '
-                                f'accel_column, or give x/y/z columns', ('accel_column',))
-        weighting = weighting_parameters(weighting or 'Wk').name      # refuse a bad name first
-        record = read_csv(path, list(dict.fromkeys([column, *safety.values()])), **read)
-        signal = scale * record.columns[column]
-
-        def evaluate_ride(ride):
-            return streaming.evaluate(scale * ride.values[:, list(record.columns).index(column)], ride.fs,
-                                      weighting).as_dict()
-
-        result = streaming.evaluate(signal, record.fs, weighting).as_dict()
-        if result['weighting'] == 'Wk':
-            result['aw_paper'] = metrics.aw_paper_from_signal(signal, record.fs)
-        result['column'] = column
+        record, result, evaluate_ride = _evaluate_column(path, names, column or DEFAULT_COLUMN, safety, read,
+                                                         scale, weighting)
     result['file'] = path
     result['t0_s'] = record.t0
     result['units'] = units
     result['time_column'], result['time_unit'] = record.time_column, record.time_unit
     result['stamps'] = record.stamps
-    origin = record.stamps['first_s'] - record.record.ride.stamps['first_s']
-    result['rides'] = ride_summaries(record.record, evaluate_ride, result, origin)
+    whole = record.record
+    assert whole is not None, 'read_csv keeps the whole record'
+    origin = record.stamps['first_s'] - whole.ride.stamps['first_s']
+    result['rides'] = ride_summaries(whole, evaluate_ride, result, origin)
     result['warnings'] = record.notes + notes + result['warnings']
     if safety:
         result['safety'] = _safety(record, safety)
     return result
+
+
+def _evaluate_axes(path, axes: dict, safety: dict, read: dict, scale: float, vertical: str, mounting_rpy,
+                   units: str, axis_factors):
+    """Evaluate the x/y/z columns ``axes`` turned to the seat's axes (the vibration total value).
+
+    Return the record, the result, the evaluation of one ride (for the record's rides) and the
+    notes of finding the vertical.
+    """
+    from . import evaluator, metrics
+    from .orientation import find_vertical
+    from .timeseries import read_csv
+
+    if vertical == 'orientation':
+        raise ArgumentError('vertical orientation needs an orientation: a CSV record has none', ('vertical',))
+    record = read_csv(path, list(dict.fromkeys([*axes.values(), *safety.values()])), **read)
+    acc = scale * np.column_stack([record.columns[c] for c in axes.values()])
+    found = find_vertical(acc, vertical, mounting_rpy, units=units, what=path)
+    rotation = found.rotation
+    assert rotation is not None, 'only the orientation method leaves the rotation out'
+    factors = axis_factors or metrics.SEATED_FACTORS
+
+    def evaluate_ride(ride):
+        idx = [list(record.columns).index(c) for c in axes.values()]
+        x = scale * ride.values[:, idx] @ rotation.T
+        return evaluator.evaluate_axes({a: x[:, i] for i, a in enumerate('xyz')}, ride.fs, factors).as_dict()
+
+    x = acc @ rotation.T
+    result = evaluator.evaluate_axes({a: x[:, i] for i, a in enumerate('xyz')}, record.fs, factors).as_dict()
+    result['columns'] = axes
+    result['vertical'] = found.as_dict()
+    return record, result, evaluate_ride, list(found.warnings)
+
+
+def _evaluate_column(path, names: list[str], column: str, safety: dict, read: dict, scale: float,
+                     weighting: str | None):
+    """Evaluate one acceleration ``column`` with its frequency ``weighting`` (default W_k).
+
+    Return the record, the result and the evaluation of one ride (for the record's rides).
+    """
+    from . import evaluator, metrics
+    from .timeseries import read_csv
+    from .weighting import weighting_parameters
+
+    if column not in names:
+        raise ArgumentError(f'{path}: no column {column} (found: {", ".join(names)}); name one with '
+                            f'accel_column, or give x/y/z columns', ('accel_column',))
+    weighting = weighting_parameters(weighting or 'Wk').name      # refuse a bad name first
+    record = read_csv(path, list(dict.fromkeys([column, *safety.values()])), **read)
+    signal = scale * record.columns[column]
+
+    def evaluate_ride(ride):
+        return evaluator.evaluate(scale * ride.values[:, list(record.columns).index(column)], ride.fs,
+                                  weighting).as_dict()
+
+    result = evaluator.evaluate(signal, record.fs, weighting).as_dict()
+    if result['weighting'] == 'Wk':
+        result['aw_paper'] = metrics.aw_paper_from_signal(signal, record.fs)
+    result['column'] = column
+    return record, result, evaluate_ride

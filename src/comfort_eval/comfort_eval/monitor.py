@@ -6,19 +6,19 @@ What comfort_eval_node does with its messages, so that the node only decodes and
   one beyond :data:`~comfort_eval.metrics.MAX_ABS_ACCELERATION` (an IMU glitch, a unit slip);
   a monitor on a real vehicle must not stop on one bad message;
 * the sample rate is the configured one, or estimated from the stamps: the rate of the grid
-  they sit on over the first window (:class:`~comfort_eval.stamps.RateEstimator`, the estimate
+  they sit on over the first window (:class:`~comfort_eval.timebase.RateEstimator`, the estimate
   of a bag's), samples held until then; a lasting change of rate starts a new evaluation at
   the new rate (counted);
 * duplicated and out-of-order samples are dropped, gaps (runs of missing grid slots, the same
-  policy as a bag's: :mod:`comfort_eval.stamps`) counted and read across, stamps going back
+  policy as a bag's: :mod:`comfort_eval.timebase`) counted and read across, stamps going back
   further than the restart threshold start a new evaluation
-  (:class:`~comfort_eval.stamps.StampFilter`);
+  (:class:`~comfort_eval.timebase.StampFilter`);
 * the specific force is rotated into seat axes (``vertical``: by default from the record's
   gravity, the mean of the samples held before the evaluation starts, so that a y-up or
   tilted IMU gives the vertical; or a sensor axis, a mounting rotation, the IMU's own
   orientation: :mod:`comfort_eval.orientation`), gravity removed per axis;
 * one axis (the old single-axis evaluation and its keys) or several together with the ISO
-  2631-1 weightings and multiplying factors (:class:`~comfort_eval.streaming.StreamingAxesEvaluator`);
+  2631-1 weightings and multiplying factors (:class:`~comfort_eval.evaluator.StreamingAxesEvaluator`);
 * per axle: RDL from the total tyre load and the static load, suspension deflection, and the
   events a nonlinear vehicle shows (wheel off the ground: :mod:`comfort_eval.events`).
 
@@ -34,24 +34,27 @@ import numpy as np
 
 from ride_common.constants import AXLES, GRAVITY
 
+from .evaluator import StreamingAxesEvaluator, StreamingEvaluator
 from .events import AxleEventStatistics
-from .metrics import AXIS_WEIGHTINGS, MAX_ABS_ACCELERATION, SEATED_FACTORS
-from .orientation import UNITS, VERTICAL_CHOICES, find_vertical, level_by_orientation
+from .metrics import AXIS_WEIGHTINGS, MAX_ABS_ACCELERATION, SEATED_FACTORS, AxesEvaluation, RunningEvaluation
+from .orientation import UNITS, VERTICAL_CHOICES, Vertical, find_vertical, level_by_orientation
 from .safety import ALLOWABLE_TRAVEL, DeflectionStatistics, RdlStatistics, rdl_from_load
-from .stamps import GAP_FACTOR, RateEstimator, StampFilter, fit_grid
-from .streaming import StreamingAxesEvaluator, StreamingEvaluator
+from .timebase import GAP_FACTOR, RateEstimator, StampFilter, fit_grid
 
 AXES = 'xyz'
 
 
 @dataclasses.dataclass(frozen=True)
 class MonitorSettings:
-    """How the monitor evaluates: ``axes`` a subset of 'xyz' (one axis: that axis's weighting,
-    default W_k for z and W_d for x/y; several: the vibration total value with ``factors``),
-    ``sample_rate_hz`` (0: from the stamps over ``rate_window`` steps), which way is up
-    (``vertical``: :data:`~comfort_eval.orientation.VERTICAL_CHOICES`; a non-zero
-    ``mounting_rpy`` (rad) or ``use_orientation`` (the IMU's own tilt) choose theirs), the
-    accelerations' ``units``, stamp checks and the allowable travel (m)."""
+    """How the monitor evaluates.
+
+    ``axes`` a subset of 'xyz' (one axis: that axis's weighting, default W_k for z and W_d for x/y;
+    several: the vibration total value with ``factors``), ``sample_rate_hz`` (0: from the stamps over
+    ``rate_window`` steps), which way is up (``vertical``:
+    :data:`~comfort_eval.orientation.VERTICAL_CHOICES`; a non-zero ``mounting_rpy`` (rad) or
+    ``use_orientation`` (the IMU's own tilt) choose theirs), the accelerations' ``units``, stamp checks
+    and the allowable travel (m).
+    """
 
     axes: str = 'z'
     weighting: str = ''
@@ -94,6 +97,7 @@ class Evaluation:
     def __init__(self, settings: MonitorSettings, fs: float):
         s = settings
         self.fs = fs
+        self.seat: StreamingEvaluator | StreamingAxesEvaluator
         if len(s.axes) == 1:
             self.seat = StreamingEvaluator(fs, s.weighting or AXIS_WEIGHTINGS[s.axes])
         else:
@@ -103,19 +107,24 @@ class Evaluation:
         self.rdl = {axle: RdlStatistics() for axle in AXLES}
         self.deflection = {axle: DeflectionStatistics(s.allowable_travel_m) for axle in AXLES}
         self.events = {axle: AxleEventStatistics(fs) for axle in AXLES}
-        self.values = None
-        self.first_t = self.last_t = self.last_axle_t = None
+        self.values: RunningEvaluation | AxesEvaluation | None = None
+        self.first_t: float | None = None
+        self.last_t: float | None = None
+        self.last_axle_t: float | None = None
 
     @property
     def samples(self) -> int:
+        """Seat samples evaluated so far."""
         return self.seat.samples if isinstance(self.seat, StreamingEvaluator) else \
             next(iter(self.seat.evaluators.values())).samples
 
 
 class SeatMonitor:
-    """Feed seat samples (:meth:`feed`) and axle samples (:meth:`feed_axles`); read the running
-    evaluation (:meth:`summary`). ``on_restart(evaluation)`` is called with an evaluation that
-    ends (stamps going back, a new rate) before the next one starts."""
+    """Feed seat samples (:meth:`feed`) and axle samples (:meth:`feed_axles`).
+
+    Read the running evaluation (:meth:`summary`). ``on_restart(evaluation)`` is called with an
+    evaluation that ends (stamps going back, a new rate) before the next one starts.
+    """
 
     def __init__(self, settings: MonitorSettings, on_restart=None):
         self.settings = settings
@@ -123,11 +132,12 @@ class SeatMonitor:
         self.rejected = 0
         self.rate_changes = 0
         self.static_loads: dict[str, float] = {}
-        self.vertical = None                 # comfort_eval.orientation.Vertical, once found
+        self.vertical: Vertical | None = None    # once found
         self.notes: list[str] = []           # decisions not yet logged (take_notes)
         self.reset()
 
     def reset(self):
+        """Forget the evaluation and what is held for the rate estimate (a new ride)."""
         self.evaluation: Evaluation | None = None
         self._rate = RateEstimator(self.settings.rate_window)
         self._pending_t, self._pending_a = [], []          # until the rate and the vertical are known
@@ -135,42 +145,52 @@ class SeatMonitor:
         self._grid = None
 
     def take_notes(self) -> list[str]:
-        """The decisions (which axis is vertical, units, irregular stamps) since the last call."""
+        """Return the decisions (which axis is vertical, units, irregular stamps) since the last call."""
         notes, self.notes = self.notes, []
         return notes
 
     @property
     def fs(self) -> float | None:
+        """The sample rate of the evaluation, Hz (None until it has started)."""
         return self.evaluation.fs if self.evaluation else None
 
     # -- seat ------------------------------------------------------------------------------
     def seat_axes(self, acc, orientation=None, covariance0=None) -> np.ndarray:
-        """The specific force (N, 3, m/s^2, in the units set) in seat axes with gravity removed
-        (m/s^2); the vertical must be known (it is once the evaluation has started)."""
+        """Return the specific force (N, 3, m/s^2, in the units set) in seat axes with gravity removed (m/s^2).
+
+        The vertical must be known (it is once the evaluation has started).
+        """
         acc = np.asarray(acc, dtype=float).reshape(-1, 3)
         if self.settings.units == 'g':
             acc = acc * GRAVITY
-        if self.vertical.method == 'orientation':
+        vertical = self.vertical
+        if vertical is None:
+            raise RuntimeError('the vertical is not known yet: the evaluation has not started')
+        if vertical.method == 'orientation' or vertical.rotation is None:     # None only for 'orientation'
             seat = level_by_orientation(acc, orientation, covariance0 if covariance0 is not None
                                         else np.zeros(len(acc)), self.settings.mounting_rpy[2])[0]
         else:
-            seat = acc @ self.vertical.rotation.T
+            seat = acc @ vertical.rotation.T
         seat[:, 2] -= GRAVITY
         return seat
 
     def _find_vertical(self, acc, orientation, covariance0):
-        """The seat frame from the samples held (their mean specific force, for 'auto')."""
+        """Find the seat frame from the samples held (their mean specific force, for 'auto')."""
         s = self.settings
         scale = GRAVITY if s.units == 'g' else 1.0
         levelled = None
         if s.vertical == 'orientation':
             levelled = level_by_orientation(scale * acc, orientation, covariance0, s.mounting_rpy[2])[0]
-        self.vertical = find_vertical(scale * acc, s.vertical, s.mounting_rpy, levelled, s.units, 'the seat IMU')
-        self.notes += list(self.vertical.warnings)
+        self.vertical = vertical = find_vertical(scale * acc, s.vertical, s.mounting_rpy, levelled, s.units,
+                                                 'the seat IMU')
+        self.notes += list(vertical.warnings)
 
     def feed(self, t, acc, orientation=None, covariance0=None) -> int:
-        """Seat samples: stamps (N,) s and specific force (N, 3) m/s^2 in the IMU frame (gravity
-        included, as an accelerometer reads it). Returns how many were rejected."""
+        """Feed seat samples; return how many were rejected.
+
+        Seat samples: stamps (N,) s and specific force (N, 3) m/s^2 in the IMU frame (gravity
+        included, as an accelerometer reads it). Returns how many were rejected.
+        """
         t = np.asarray(t, dtype=float).reshape(-1)
         acc = np.asarray(acc, dtype=float).reshape(-1, 3)
         limit = self.settings.max_abs_acceleration / (GRAVITY if self.settings.units == 'g' else 1.0)
@@ -188,7 +208,7 @@ class SeatMonitor:
         return bad
 
     def _seat(self, t, raw):
-        """Samples: stamps and the raw columns (acceleration 3, orientation 4, covariance 1)."""
+        """Take seat samples: stamps and the raw columns (acceleration 3, orientation 4, covariance 1)."""
         s = self.settings
         if self.evaluation is None:
             self._pending_t.append(t)
@@ -211,7 +231,7 @@ class SeatMonitor:
             self.evaluation = Evaluation(s, fs)
         elif s.sample_rate_hz <= 0:
             self._rate.push(t)
-            if self._rate.changed():
+            if self._rate.changed() and self._rate.fs is not None:        # changed: fs is the new rate
                 self.rate_changes += 1
                 self._finish()
                 self.evaluation = Evaluation(s, self._rate.fs)
@@ -220,8 +240,10 @@ class SeatMonitor:
         keep, restart = ev.stamps.push(t)
         if keep.size:
             block = self.seat_axes(raw[keep, :3], raw[keep, 3:7], raw[keep, 7])[:, [AXES.index(a) for a in s.axes]]
-            ev.values = ev.seat.update(block[:, 0] if block.shape[1] == 1 else
-                                       {axis: block[:, i] for i, axis in enumerate(s.axes)})
+            if isinstance(ev.seat, StreamingEvaluator):                         # one axis
+                ev.values = ev.seat.update(block[:, 0])
+            else:
+                ev.values = ev.seat.update({axis: block[:, i] for i, axis in enumerate(s.axes)})
             if ev.first_t is None:
                 ev.first_t = float(t[keep[0]])
             ev.last_t = float(t[keep[-1]])
@@ -232,8 +254,11 @@ class SeatMonitor:
             self._seat(t[restart:], raw[restart:])
 
     def _time_base(self, t, fs):
-        """The grid of the first stamps of an evaluation: its jitter, and whether they are a
-        grid at all (a live stream is evaluated in order at ``fs``: irregular stamps are said)."""
+        """Fit the grid of the first stamps of an evaluation.
+
+        Its jitter, and whether they are a grid at all (a live stream is evaluated in order at ``fs``:
+        irregular stamps are said).
+        """
         t = np.asarray(t, dtype=float)
         t = t[np.concatenate(([True], np.diff(t) > 0))]
         if t.size < 4:
@@ -253,8 +278,11 @@ class SeatMonitor:
 
     # -- axles -----------------------------------------------------------------------------
     def feed_axles(self, t, deflection=None, tire_load=None):
-        """Axle samples: stamps (N,) s, deflection (N, 2) m and total tyre load (N, 2) N per axle
-        (front, rear; None or NaN where a message lacks them)."""
+        """Feed axle samples.
+
+        Axle samples: stamps (N,) s, deflection (N, 2) m and total tyre load (N, 2) N per axle
+        (front, rear; None or NaN where a message lacks them).
+        """
         t = np.asarray(t, dtype=float).reshape(-1)
         self._pending_axles.append((t, deflection, tire_load))
         if self.evaluation is not None:
@@ -287,8 +315,11 @@ class SeatMonitor:
     # -- results ---------------------------------------------------------------------------
     @property
     def progress(self) -> float | None:
-        """The ride (sensor) time up to which everything received is evaluated (or held for
-        the rate estimate, which needs ``rate_window`` steps first), s."""
+        """The ride time up to which everything received is evaluated, s.
+
+        The ride (sensor) time up to which everything received is evaluated (or held for
+        the rate estimate, which needs ``rate_window`` steps first), s.
+        """
         ev = self.evaluation
         if ev is None and self._pending_t:
             seat = float(self._pending_t[-1][-1])
@@ -299,9 +330,12 @@ class SeatMonitor:
         return ev.last_t if ev.last_axle_t is None else min(ev.last_t, ev.last_axle_t)
 
     def summary(self) -> dict:
-        """The evaluation so far: the ``ridecomfort evaluate`` keys (the running values among
-        them), ``stamps`` (counts, rejected samples, the first and last stamp), ``rate``, and per
-        axle ``rdl``, ``deflection`` and ``events``."""
+        """Return the evaluation so far.
+
+        The ``ridecomfort evaluate`` keys (the running values among them), ``stamps`` (counts, rejected
+        samples, the first and last stamp), ``rate``, and per axle ``rdl``, ``deflection`` and
+        ``events``.
+        """
         ev = self.evaluation
         out = ev.values.as_dict() if ev is not None and ev.values is not None else {}
         stamps = ev.stamps.counts.as_dict() if ev is not None else {}
@@ -312,7 +346,7 @@ class SeatMonitor:
                          'jitter': grid.jitter if grid else None, 'jitter_max': grid.jitter_max if grid else None,
                          'resampled': bool(grid is not None and not grid.uniform),
                          'resample_method': None if grid is None else ('none' if grid.uniform else 'grid')}
-        if ev is not None and ev.first_t is not None:
+        if ev is not None and ev.first_t is not None and ev.last_t is not None:
             out['stamps']['span_s'] = ev.last_t - ev.first_t + 1.0 / ev.fs
         if self.vertical is not None:
             out['vertical'] = self.vertical.as_dict()
@@ -329,8 +363,11 @@ class SeatMonitor:
 
 
 def _stack(pending, index) -> np.ndarray:
-    """Column ``index`` of the pending (t, deflection, load) entries as one (N, 2) array (NaN
-    where an entry has none)."""
+    """Return one column of the pending axle entries as an (N, 2) array.
+
+    Column ``index`` of the pending (t, deflection, load) entries as one (N, 2) array (NaN
+    where an entry has none).
+    """
     return np.concatenate([np.full((p[0].size, 2), np.nan) if p[index] is None
                            else np.asarray(p[index], dtype=float).reshape(-1, 2) for p in pending])
 

@@ -26,7 +26,7 @@ import numpy as np
 
 from ride_common.argument_error import ArgumentError
 
-from .recording import RESTART_THRESHOLD_S, condition
+from .recording import RESTART_THRESHOLD_S, Record, condition
 
 TIME_COLUMN = 'time_s'
 #: Also taken as the time column: ``t_s``, the time column of ``ridecomfort simulate --out``'s CSV.
@@ -42,9 +42,12 @@ MIN_GUESSED_RATE = 2.5
 
 @dataclasses.dataclass
 class AccelerationRecord:
-    """Uniformly sampled columns at ``fs`` Hz starting at ``t0`` s, with notes on what was done
+    """A CSV acceleration record on a uniform grid.
+
+    Uniformly sampled columns at ``fs`` Hz starting at ``t0`` s, with notes on what was done
     to the time stamps (e.g. resampling), the ``stamps`` block of the ride taken and every
-    ride of the record (:class:`comfort_eval.recording.Record`)."""
+    ride of the record (:class:`comfort_eval.recording.Record`).
+    """
 
     source: str
     fs: float
@@ -52,12 +55,13 @@ class AccelerationRecord:
     columns: dict[str, np.ndarray]
     notes: list[str]
     stamps: dict = dataclasses.field(default_factory=dict)
-    record: object = None
+    record: Record | None = None
     time_column: str | None = None
     time_unit: str | None = None
 
     @property
     def samples(self) -> int:
+        """Samples per column."""
         return next(iter(self.columns.values())).size if self.columns else 0
 
 
@@ -81,8 +85,10 @@ def _delimiter(line: str) -> str:
 
 
 def _header(path: str) -> tuple[int, list[str], str]:
-    """(index of the header line, its column names, the separator): the first line that is
-    neither blank nor a ``#`` comment, read without reading the rest of the file."""
+    """(index of the header line, its column names, the separator).
+
+    The first line that is neither blank nor a ``#`` comment, read without reading the rest of the file.
+    """
     _check_size(path)
     try:
         with open(path, encoding='utf-8-sig') as fh:
@@ -99,7 +105,7 @@ def _header(path: str) -> tuple[int, list[str], str]:
 
 
 def header_columns(path) -> list[str]:
-    """The column names of an acceleration CSV's header line."""
+    """Return the column names of an acceleration CSV's header line."""
     return _header(str(path))[1]
 
 
@@ -107,9 +113,11 @@ _UNIT = re.compile(r'^(?P<base>.*?)\s*(?:\((?P<p>[^)]*)\)|\[(?P<b>[^\]]*)\])\s*$
 
 
 def split_unit(name: str) -> tuple[str, str | None]:
-    """(base name, unit) of a column name: ``'Time (s)'`` -> ('time', 's'),
-    ``'accel_x_m_s2'`` -> ('accel_x', 'm/s2'), ``'time_ms'`` -> ('time', 'ms'); lower case,
-    spaces as underscores."""
+    """Split a column name into (base name, unit).
+
+    ``'Time (s)'`` -> ('time', 's'), ``'accel_x_m_s2'`` -> ('accel_x', 'm/s2'), ``'time_ms'`` ->
+    ('time', 'ms'); lower case, spaces as underscores.
+    """
     m = _UNIT.match(name.strip())
     base, unit = (m.group('base'), m.group('p') or m.group('b')) if m else (name, None)
     base = re.sub(r'[\s\-]+', '_', base.strip().lower())
@@ -124,8 +132,11 @@ def split_unit(name: str) -> tuple[str, str | None]:
 
 
 def time_column(names: list[str]) -> tuple[str | None, str | None]:
-    """(the time column of a header, its unit or None): ``time_s``/``t_s``, else the first of
-    :data:`TIME_NAMES` by base name, else the one name containing 'time' or 'elapsed'."""
+    """Find the time column of a header and its unit (or None).
+
+    ``time_s``/``t_s``, else the first of :data:`TIME_NAMES` by base name, else the one name containing
+    'time' or 'elapsed'.
+    """
     for n in (TIME_COLUMN,) + TIME_ALIASES:
         if n in names:
             return n, 's'
@@ -145,10 +156,12 @@ def time_column(names: list[str]) -> tuple[str | None, str | None]:
 
 
 def axis_columns(names: list[str]) -> tuple[dict[str, str], str | None]:
-    """({axis: column} of the x, y, z accelerations a header names, their unit if it says):
-    ``x``, ``ax``, ``a_x``, ``acc_x``, ``accel_x``, ``accel_x_m_s2``, phyphox's
-    ``Acceleration x (m/s^2)`` and ``Linear Acceleration x (m/s^2)``, SensorLog's
-    ``accelerometerAccelerationX(G)``; a unit of g says so."""
+    """({axis: column} of the x, y, z accelerations a header names, their unit if it says).
+
+    ``x``, ``ax``, ``a_x``, ``acc_x``, ``accel_x``, ``accel_x_m_s2``, phyphox's ``Acceleration x
+    (m/s^2)`` and ``Linear Acceleration x (m/s^2)``, SensorLog's ``accelerometerAccelerationX(G)``; a
+    unit of g says so.
+    """
     found, units = {}, set()
     for axis in 'xyz':
         bases = {axis, f'a{axis}', f'a_{axis}', f'acc_{axis}', f'acc{axis}', f'accel_{axis}', f'accel{axis}',
@@ -165,9 +178,13 @@ def axis_columns(names: list[str]) -> tuple[dict[str, str], str | None]:
 
 
 def _parse(path: str, header_at: int, names: list[str], sep: str) -> np.ndarray:
-    """Rows of floats after the header, read from the file by numpy (no list of lines unless
-    a decimal comma must be read); on a bad row, a ValueError naming file, line and column."""
+    """Read the rows of floats after the header.
+
+    Rows of floats after the header, read from the file by numpy (no list of lines unless
+    a decimal comma must be read); on a bad row, a ValueError naming file, line and column.
+    """
     decimal_comma = sep != ',' and _first_data_line(path, header_at).count(',') > 0
+    source: io.StringIO | str
     try:
         with warnings.catch_warnings():
             warnings.simplefilter('ignore', UserWarning)         # "input contained no data": said below
@@ -229,8 +246,11 @@ def _data_line(path: str, header_at: int, row: int) -> int:
 
 
 def guess_time_unit(t: np.ndarray) -> str:
-    """The largest of s, ms, us, ns in which the median step of ``t`` makes a rate of at least
-    :data:`MIN_GUESSED_RATE` (s if none does)."""
+    """Guess the unit of a time column from its steps.
+
+    The largest of s, ms, us, ns in which the median step of ``t`` makes a rate of at least
+    :data:`MIN_GUESSED_RATE` (s if none does).
+    """
     steps = np.diff(t)
     steps = steps[steps > 0]
     if not steps.size:
@@ -253,7 +273,9 @@ def _column_index(spec: str, names: list[str], path: str, line: int) -> str:
 def read_csv(path, columns: list[str] | None = None, *, time: str | None = None, time_unit: str = 'auto',
              sample_rate: float | None = None, restart_threshold_s: float = RESTART_THRESHOLD_S
              ) -> AccelerationRecord:
-    """Read ``columns`` (names or 1-based numbers; default: every column but the time) of a CSV
+    """Read a CSV acceleration record.
+
+    Read ``columns`` (names or 1-based numbers; default: every column but the time) of a CSV
     acceleration record (module docstring): ``time`` names the time column (default: found by
     name), ``time_unit`` its unit ('auto', or one of :data:`TIME_UNITS`), ``sample_rate`` (Hz)
     makes the time column a sample count, or the row number when there is none.
@@ -264,6 +286,7 @@ def read_csv(path, columns: list[str] | None = None, *, time: str | None = None,
     path = str(path)
     header_at, names, sep = _header(path)
     line = header_at + 1
+    tcol: str | None
     if time is not None:
         tcol = _column_index(time, names, path, line)
         unit = split_unit(tcol)[1]
@@ -295,6 +318,7 @@ def read_csv(path, columns: list[str] | None = None, *, time: str | None = None,
         notes.append(f'{path}: {"column " + tcol if tcol else "each row"} counts samples at the given '
                      f'{float(sample_rate):g} Hz')
     else:
+        assert tcol is not None, 'a record without a time column has a sample rate (checked above)'
         raw = data[:, names.index(tcol)]
         unit = time_unit if time_unit != 'auto' else name_unit
         if unit is None:
@@ -309,7 +333,8 @@ def read_csv(path, columns: list[str] | None = None, *, time: str | None = None,
         t0_raw = raw[0]
         t = (raw - t0_raw) * TIME_UNITS[unit]
     values = np.column_stack([data[:, names.index(c)] for c in wanted])
-    origin = float(raw[0] * (TIME_UNITS.get(unit, 1.0) if unit != 'samples' else 1.0 / float(sample_rate)))
+    origin = float(raw[0] * (1.0 / float(sample_rate) if unit == 'samples' and sample_rate is not None
+                             else TIME_UNITS.get(unit, 1.0)))
     record = condition(t, values, fs=float(sample_rate) if sample_rate is not None else None, what=path,
                        restart_threshold_s=restart_threshold_s)
     ride = record.ride

@@ -9,14 +9,14 @@ import contextlib
 import io
 import json
 import math
+from pathlib import Path
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from comfort_eval.streaming import evaluate, evaluate_axes
+from comfort_eval.evaluator import evaluate, evaluate_axes
 from comfort_eval.orientation import rotation_from_rpy
 
 RIDECOMFORT = str(Path(sys.executable).with_name('ridecomfort'))

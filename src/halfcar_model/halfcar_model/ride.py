@@ -1,5 +1,6 @@
-"""Driving a vehicle over a road: the time-domain pipeline the CLI, the report, the speed sweep
-and the studies share.
+"""Driving a vehicle over a road.
+
+The time-domain pipeline the CLI, the report, the speed sweep and the studies share.
 
 :func:`drive` takes the road as the user names it (a synthetic ISO 8608 class, synthesised as
 long as the ride needs at spacing v / fs, one road sample per time step, or a processed profile
@@ -19,7 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ride_common.argument_error import ArgumentError
 from ride_common.units import to_kmh
@@ -29,6 +30,8 @@ from road_profile.wheel_inputs import TransportDelay, delay_samples, front_wheel
 from .vehicle import Vehicle
 
 if TYPE_CHECKING:                  # the simulation (scipy.signal) is imported when a ride is driven
+    import numpy as np
+
     from .simulate import Ride
 
 #: Ride length on a synthetic road when none is given, s.
@@ -56,12 +59,15 @@ class Drive:
 
 
 class RideArgumentError(ArgumentError):
-    """A ride its arguments cannot make. ``arguments``: the names of the arguments the message
-    names (``duration_s``); a command line shows its own flags for them instead."""
+    """A ride its arguments cannot make.
+
+    ``arguments``: the names of the arguments the message names (``duration_s``); a command line shows
+    its own flags for them instead.
+    """
 
 
 def ride_samples(duration_s: float, fs: float) -> int:
-    """Samples of a ride of ``duration_s`` at ``fs``; at least 2, at most MAX_RIDE_SAMPLES."""
+    """Return the samples of a ride of ``duration_s`` at ``fs``; at least 2, at most MAX_RIDE_SAMPLES."""
     if not (math.isfinite(duration_s) and duration_s > 0):
         raise ValueError(f'the ride duration must be > 0 s, got {duration_s!r}')
     n = int(round(duration_s * fs))
@@ -79,8 +85,7 @@ def _check_size(n: int, fs: float, hint: str = '', arguments=()) -> None:
 
 
 def first_ride_index(vehicle: Vehicle, speed: float, fs: float) -> int:
-    """Index of the first front-road sample with a rear partner (the road before it only feeds
-    the rear wheel)."""
+    """Index of the first front-road sample with a rear partner (the road before it only feeds the rear wheel)."""
     return TransportDelay(delay_samples(vehicle.wheelbase, speed, fs)).first_index
 
 
@@ -112,10 +117,12 @@ def drive(vehicle: Vehicle, road: Road | RoadSource | str, speed: float, fs: flo
 
 def front_road_input(vehicle: Vehicle, road: Road | RoadSource | str, speed: float, fs: float,
                      duration_s: float | None = None, *, seed: int = DEFAULT_SEED,
-                     method: str = 'spectral', envelope_m: float | None = None):
-    """(the road driven, the front wheel's input q_front (m) at ``fs``) of :func:`drive` (same
-    arguments): the samples from the first that only feeds the rear wheel, so that
-    :func:`road_profile.wheel_inputs.wheel_input_pair` gives the ride's wheel inputs."""
+                     method: str = 'spectral', envelope_m: float | None = None) -> tuple[Road, np.ndarray]:
+    """Return (the road driven, the front wheel's input q_front (m) at ``fs``) of :func:`drive` (same arguments).
+
+    The samples from the first that only feeds the rear wheel, so that
+    :func:`road_profile.wheel_inputs.wheel_input_pair` gives the ride's wheel inputs.
+    """
     if not (math.isfinite(speed) and speed > 0):
         raise ValueError(f'speed must be > 0 m/s, got {speed!r}')
     if not (math.isfinite(fs) and fs > 0):
@@ -148,16 +155,19 @@ def front_road_input(vehicle: Vehicle, road: Road | RoadSource | str, speed: flo
 
 
 def column_name(name: str, unit: str) -> str:
-    """A signal's column in a ride file: its name and unit (``seat_accel_m_s2``; relative: bare)."""
+    """Return a signal's column in a ride file: its name and unit (``seat_accel_m_s2``; relative: bare)."""
     suffix = {'1': ''}.get(unit, '_' + unit.replace('/', '_').replace('^', ''))
     return name + suffix
 
 
 def write_drive(out, drive: Drive, file_format: str = 'csv') -> None:
-    """The ride's time series and the road driven into directory ``out`` (the file layout of
-    ``ridecomfort simulate --out``): ``ride.csv`` (or ``ride.npz`` with ``file_format`` 'npz'):
-    time ``t_s``, the wheel inputs ``q_front_m``, ``q_rear_m``, every model output and a nonlinear
-    ride's event signals, the unit in the column name; ``road.csv`` (``distance_m,elevation_m``)."""
+    """Write the ride's time series and the road driven into directory ``out``.
+
+    This is the file layout of ``ridecomfort simulate --out``: ``ride.csv`` (or ``ride.npz`` with
+    ``file_format`` 'npz'): time ``t_s``, the wheel inputs ``q_front_m``, ``q_rear_m``, every model
+    output and a nonlinear ride's event signals, the unit in the column name; ``road.csv``
+    (``distance_m,elevation_m``).
+    """
     from pathlib import Path
 
     import numpy as np
@@ -170,12 +180,14 @@ def write_drive(out, drive: Drive, file_format: str = 'csv') -> None:
     out.mkdir(parents=True, exist_ok=True)
     columns = {'t_s': ride.t, 'q_front_m': ride.q_front, 'q_rear_m': ride.q_rear}
     columns.update({column_name(name, OUTPUTS[name]): ride.outputs[name] for name in OUTPUTS})
-    if drive.nonlinear:
+    events: dict[str, np.ndarray] = getattr(ride, 'events', {})     # a nonlinear ride's (Drive.nonlinear)
+    if events:
         from .nonlinear import EVENT_SIGNALS
         columns.update({column_name(name, EVENT_SIGNALS[name.split('_', 1)[1]]): signal
-                        for name, signal in ride.events.items()})
+                        for name, signal in events.items()})
     if file_format == 'npz':
-        np.savez(out / 'ride.npz', fs_hz=ride.fs, **columns)
+        arrays: dict[str, Any] = {'fs_hz': ride.fs, **columns}
+        np.savez(out / 'ride.npz', **arrays)
     else:
         np.savetxt(out / 'ride.csv', np.column_stack(list(columns.values())), fmt='%.9e', delimiter=',',
                    header=','.join(columns), comments='')

@@ -25,7 +25,6 @@ from .model_response import (
 )
 from .spectra import checked_band, welch_segment
 
-
 #: Bands per octave of the log-PSD fit.
 CLASS_BANDS_PER_OCTAVE = 6
 

@@ -85,8 +85,8 @@ def blas_threads(n: int = 1):
     then restore the counts: the same arithmetic here, in a nanny's worker (which sets
     OMP_NUM_THREADS=1) and in a bare ``dask worker``."""
     # load the libraries before looking for them
-    import numpy                            # noqa: F401
-    import scipy.linalg                     # noqa: F401
+    import numpy  # noqa: F401
+    import scipy.linalg  # noqa: F401
     libs = _openblas_libraries()
     before = [get() if get is not None else None for _, get in libs]
     for set_threads, _ in libs:

@@ -20,7 +20,6 @@ from pathlib import Path
 import numpy as np
 
 from ride_common import names
-
 from ride_common.constants import AXLES, GRAVITY, NS_PER_S
 
 #: Sensor noise, RMS over the sample rate's band: MEMS IMUs on the body and seat (m/s^2),
@@ -78,6 +77,7 @@ def simulated_drive(
     ``noise`` (default :data:`NOISE`; 0 for none), from ``seed``. ``elements``: the vehicle's
     nonlinear elements (:mod:`halfcar_model.elements`; None: the linear model)."""
     import scipy.signal
+
     from halfcar_model.ride import drive
 
     noise = NOISE if noise is None else {**dict.fromkeys(NOISE, 0.0), **noise}
@@ -146,8 +146,8 @@ def write_drive_bag(
 def as_wheel_drive(sim: SimulatedDrive, sensors: str = 'imu', name: str = 'simulated'):
     """``sim`` as :func:`ride_analysis.wheel_drive.read_wheel_drive` reads its bag (without writing
     one): the body channels and per axle the hub IMU (``sensors`` 'imu') or the travel."""
-    from .wheel_drive import WheelDrive
     from .measured_drive import MeasuredDrive
+    from .wheel_drive import WheelDrive
 
     def centred(x):
         return x - x.mean()

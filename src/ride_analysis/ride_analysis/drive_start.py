@@ -11,7 +11,6 @@ import numpy as np
 
 from .measured_drive import CHANNELS, MeasuredDrive
 
-
 #: Below this mean normalised cross-correlation the drive hardly matches the road: reported.
 LOW_CORRELATION = 0.5
 

@@ -69,6 +69,7 @@ def analyze_one(path: str, imu_topic: str | None = None, axis: str = 'z',
     nothing)."""
     from comfort_eval.bag_analysis import SeatOptions, analyze_bag
     from comfort_eval.safety import ALLOWABLE_TRAVEL
+
     from .cluster import error_line
     try:
         # the row holds what `bag analyze --json` says of the bag
@@ -149,10 +150,12 @@ def analyze_many(paths=(), pattern: str | None = None, out=None, scheduler: str 
     seat's :class:`comfort_eval.bag_analysis.SeatOptions`, as for ``bag analyze``); write
     ``fleet.parquet``, ``fleet.csv`` and ``fleet.json`` into ``out``; the summary."""
     import dataclasses
+
     from comfort_eval.bag_analysis import SeatOptions
     options = options or SeatOptions()
-    from .cluster import executor
     from ride_common.jsonable import write_json
+
+    from .cluster import executor
     from .provenance import provenance
     from .tables import write_table
     if not paths and not pattern:
@@ -211,10 +214,11 @@ def synthetic_drive_bag(path, duration_s: float = 60.0, fs: float = 200.0, seed:
     total tyre load) and the latched static tyre loads. For trying ``analyze-many`` and for the
     benchmarks; no physics."""
     import numpy as np
+
+    from comfort_eval.bag_analysis import AXLES_TOPIC, DEFAULT_IMU_TOPIC, STATIC_LOAD_TOPIC
     from ride_bag import BagWriter, qos
     from ride_bag.cdr.encode import imu_messages, joint_state_messages
     from ride_common.names import BASE_FRAME, SEAT_FRAME, suspension_joint, tire_joint
-    from comfort_eval.bag_analysis import AXLES_TOPIC, DEFAULT_IMU_TOPIC, STATIC_LOAD_TOPIC
     rng = np.random.default_rng(seed)
     n = int(round(duration_s * fs))
     t0_ns = 1_700_000_000_000_000_000 + seed * 10**12

@@ -253,12 +253,12 @@ def fleet_health(paths=(), pattern: str | None = None, out=None, vehicle=None,
     """Identify every bag of ``paths`` (and of ``pattern``) as one task each and write the
     health files into ``out`` (see the module docstring); the summary."""
     from halfcar_model.vehicle import default_vehicle
+    from ride_common.jsonable import write_json
 
     from .cluster import executor
     from .fleet import bag_paths, per_bag
-    from ride_common.jsonable import write_json
-    from .roadfree import check_road_free_parameters
     from .provenance import provenance
+    from .roadfree import check_road_free_parameters
     from .tables import write_table
 
     if not paths and not pattern:

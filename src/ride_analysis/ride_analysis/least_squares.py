@@ -8,7 +8,6 @@ import math
 
 import numpy as np
 
-
 #: Forward-difference step of a log parameter.
 LOG_STEP = 1e-6
 #: Correlation of adjacent (1, 2 apart) lines of a Hann-windowed DFT of white noise.

@@ -12,9 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ride_common.timestamps import to_nanoseconds
 from ride_common import names
-
+from ride_common.timestamps import to_nanoseconds
 
 #: Measured channels: name -> (model output, Imu topic). The seat is required, the body optional.
 CHANNELS = {

@@ -12,7 +12,6 @@ import numpy as np
 from halfcar_model.frequency import frequency_response
 from halfcar_model.vehicle import PARAMETER_NAMES, SPECS, check_damped, check_value
 
-
 #: FOH images summed on each side of a line (3: the fit of a simulated drive is exact to 1e-4).
 IMAGES = 3
 #: A parameter may move by at most this factor from its initial value.
@@ -111,7 +110,7 @@ def moving_mean(x, width: int) -> np.ndarray:
 
 
 def aw_wk(x, fs) -> float:
-    from comfort_eval.streaming import evaluate
+    from comfort_eval.evaluator import evaluate
 
     return float(evaluate(x, fs, 'Wk').aw)
 

@@ -36,7 +36,6 @@ from .model_response import (
 )
 from .spectra import checked_band, welch_segment
 
-
 #: Coherence is capped here so that a noise-free drive still has finite weights.
 COHERENCE_CAP = 1.0 - 1e-6
 #: Forward-difference step of a drive's time shift, samples.

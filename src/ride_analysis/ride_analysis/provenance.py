@@ -31,8 +31,8 @@ def git_revision(where: Path) -> dict | None:
 
 def provenance(command: str | None = None) -> dict:
     """Software versions and the checkout, to reproduce the study."""
-    import platform
     from importlib.metadata import PackageNotFoundError, version
+    import platform
     versions = {'python': platform.python_version()}
     for name in ('numpy', 'scipy', 'numba', 'dask', 'distributed', 'pyarrow', 'matplotlib',
                  'PyYAML', *SUITE_PACKAGES):

@@ -66,15 +66,15 @@ from ride_common.constants import AXLES
 
 from .identification import FIT_BAND, RoadFreeIdentification, result_head, seat_aw_summary
 from .least_squares import LOG_STEP, Z_95, correlation_warnings, intervals, levenberg_marquardt
+from .measured_drive import CHANNELS
 from .model_response import (
     MAX_FACTOR,
     aw_wk,
-    checked_vehicle,
     check_parameters,
+    checked_vehicle,
     scaled_vehicle,
     vehicle_batch,
 )
-from .measured_drive import CHANNELS
 from .spectra import checked_band
 from .wheel_drive import WheelDrive
 

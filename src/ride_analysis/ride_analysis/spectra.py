@@ -9,7 +9,6 @@ import numpy as np
 
 from .measured_drive import MeasuredDrive
 
-
 #: Welch segments span this many periods of the lowest frequency of the band (4 at 0.5 Hz: 8 s,
 #: 0.125 Hz lines) ...
 SEGMENT_PERIODS = 4.0

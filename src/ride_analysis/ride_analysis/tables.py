@@ -10,6 +10,7 @@ def write_table(rows: list[dict], types: dict, out: Path, stem: str) -> dict:
     """``stem.parquet`` (typed columns, nulls where a value does not apply) and ``stem.csv``
     (numbers as Python's shortest round-trip repr, empty for null). Returns the file names."""
     import csv
+
     import pyarrow as pa
     import pyarrow.parquet as pq
     arrow = {str: pa.string(), float: pa.float64(), int: pa.int64(), bool: pa.bool_()}

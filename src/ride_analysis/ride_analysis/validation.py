@@ -28,7 +28,7 @@ COHERENT = 0.5
 
 
 def _metrics(x, fs) -> dict:
-    from comfort_eval.streaming import evaluate
+    from comfort_eval.evaluator import evaluate
 
     return {'aw': float(evaluate(x, fs, 'Wk').aw), 'rms': float(np.std(x))}
 

@@ -10,11 +10,10 @@ import math
 import numpy as np
 
 from halfcar_model.frequency import WHEEL_SENSORS
-from ride_common.constants import AXLES
 from ride_common import names
+from ride_common.constants import AXLES
 
 from .measured_drive import CHANNELS, MeasuredDrive, read_drive, vertical_series
-
 
 #: Hub accelerometers (sensor_msgs/Imu, linear_acceleration.z) per axle.
 WHEEL_IMU_TOPICS = {

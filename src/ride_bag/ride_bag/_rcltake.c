@@ -12,7 +12,7 @@
  * librcl is not linked: the function is looked up in the librcl.so that rclpy has already
  * loaded (dlopen RTLD_NOLOAD), so the module builds with the headers alone and always calls the
  * same library as rclpy. The caller holds the subscription's handle (`with sub.handle:`) while
- * calling take(). ride_bag.recorder_node falls back to rclpy's take if this module is missing.
+ * calling take(). ride_bag.bag_recorder_node falls back to rclpy's take if this module is missing.
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -219,7 +219,7 @@ fail:
 
 /* the CDR time stamp (sec, nanosec) at `offset` (4: after the encapsulation header; 8: in the
  * first element of a leading sequence, whose length must be > 0), in ns; -1 if none (not plain
- * CDR, too short, negative): the rules of ride_bag.recorder_node.cdr_stamp_ns */
+ * CDR, too short, negative): the rules of ride_bag.bag_recording.cdr_stamp_ns */
 static int64_t cdr_stamp(const uint8_t *data, size_t n, Py_ssize_t offset)
 {
   if (n < (size_t)offset + 8 || data[0] != 0 || data[1] > 1) {
@@ -644,7 +644,7 @@ static PyMethodDef module_methods[] = {
 
 static struct PyModuleDef module = {
   PyModuleDef_HEAD_INIT, "_rcltake",
-  "Compiled take loop over rcl_take_serialized_message (see ride_bag.recorder_node).", -1,
+  "Compiled take loop over rcl_take_serialized_message (see ride_bag.bag_recorder_node).", -1,
   module_methods, NULL, NULL, NULL, NULL,
 };
 

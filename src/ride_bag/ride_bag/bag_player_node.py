@@ -95,13 +95,20 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
+
 from ride_common.timestamps import split_nanoseconds
-from ridecomfort_ros.parameters import (NodeParameter, check_changes, check_startup,
-                                        declare_parameters, string_list, values)
 from ridecomfort_ros import profiles
 from ridecomfort_ros.messages import message_class
+from ridecomfort_ros.parameters import (
+    NodeParameter,
+    check_changes,
+    check_startup,
+    declare_parameters,
+    string_list,
+    values,
+)
 from ridecomfort_ros.runtime import run
-from std_srvs.srv import Trigger
 
 from . import qos as qos_mod
 from .errors import BagError

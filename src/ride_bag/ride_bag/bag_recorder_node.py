@@ -17,8 +17,8 @@ import threading
 import time
 import traceback
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidHandle
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -26,21 +26,36 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_policy_name_from_kind
 from rosgraph_msgs.msg import Clock as ClockMsg
-from ride_common.timestamps import to_nanoseconds
+
 from ride_common import names
+from ride_common.names import is_hidden, matches
+from ride_common.timestamps import to_nanoseconds
 from ridecomfort_ros import profiles
-from ridecomfort_ros.parameters import (NodeParameter, check_changes, check_startup,
-                                        declare_parameters, string_list, values)
+from ridecomfort_ros.messages import first_element_stamped, message_class, starts_with_stamp
+from ridecomfort_ros.parameters import (
+    NodeParameter,
+    check_changes,
+    check_startup,
+    declare_parameters,
+    string_list,
+    values,
+)
 from ridecomfort_ros.progress import ProgressReporter
 from ridecomfort_ros.raw_subscriptions import RawSubscription, RawSubscriptions
 from ridecomfort_ros.runtime import run
 
 from . import qos as qos_mod
-from .loss import (COUNTERS, LOSSES, RECORD_NAME, RECORDING, SOURCE_KEY, to_custom_data)
-from ridecomfort_ros.messages import first_element_stamped, message_class, starts_with_stamp
-from ride_common.names import is_hidden, matches
-from .bag_recording import (LOG_TIMES, RecordingWriter, TopicState, cdr_stamp_ns, custom_data, custom_data_problem,
-                        default_output, split_size_problem)
+from .bag_recording import (
+    LOG_TIMES,
+    RecordingWriter,
+    TopicState,
+    cdr_stamp_ns,
+    custom_data,
+    custom_data_problem,
+    default_output,
+    split_size_problem,
+)
+from .loss import COUNTERS, LOSSES, RECORD_NAME, RECORDING, SOURCE_KEY, to_custom_data
 from .writer import DEFAULT_CHUNK_SIZE, BagWriter, WriteError
 
 #: RIDE_BAG_TAKE_LOOP=rclpy: take with rclpy even where the compiled take loop is built

@@ -30,11 +30,39 @@ import zlib
 import numpy as np
 
 from .errors import NotABagError
-from .mcap_records import (MAGIC, MAX_CHUNK_BYTES, MESSAGE_FIXED, MESSAGE_HEAD, OP_CHANNEL, OP_CHUNK, OP_CHUNK_INDEX,
-                           OP_DATA_END, OP_FOOTER, OP_HEADER, OP_MESSAGE, OP_MESSAGE_INDEX, OP_METADATA,
-                           OP_METADATA_INDEX, OP_SCHEMA, OP_STATISTICS, RECORD_HEAD, RECORD_NAMES, U16, U32, Channel,
-                           ChunkError, ChunkRef, Cursor, Schema, first_line_of, parse_channel, parse_chunk_index,
-                           parse_schema, parse_statistics, walk_records)
+from .mcap_records import (
+    MAGIC,
+    MAX_CHUNK_BYTES,
+    MESSAGE_FIXED,
+    MESSAGE_HEAD,
+    OP_CHANNEL,
+    OP_CHUNK,
+    OP_CHUNK_INDEX,
+    OP_DATA_END,
+    OP_FOOTER,
+    OP_HEADER,
+    OP_MESSAGE,
+    OP_MESSAGE_INDEX,
+    OP_METADATA,
+    OP_METADATA_INDEX,
+    OP_SCHEMA,
+    OP_STATISTICS,
+    RECORD_HEAD,
+    RECORD_NAMES,
+    U16,
+    U32,
+    Channel,
+    ChunkError,
+    ChunkRef,
+    Cursor,
+    Schema,
+    first_line_of,
+    parse_channel,
+    parse_chunk_index,
+    parse_schema,
+    parse_statistics,
+    walk_records,
+)
 from .storage import read_at
 
 _LOOSE_SEGMENT = 4 << 20                   # split runs of unchunked records at ~4 MiB

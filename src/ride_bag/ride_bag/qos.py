@@ -20,8 +20,9 @@ from __future__ import annotations
 
 from typing import Iterable, Sequence
 
-from ride_common.timestamps import join_nanoseconds, split_nanoseconds
 import yaml
+
+from ride_common.timestamps import join_nanoseconds, split_nanoseconds
 
 #: rmw's RMW_DURATION_INFINITE (INT64_MAX ns) as rosbag2 writes it.
 INFINITE_NS = 2**63 - 1

@@ -45,10 +45,10 @@ import numpy as np
 from . import loss as loss_mod
 from .definitions import is_installed
 from .directory import BagFiles
-from .series import SeriesReader
 from .errors import CorruptBagError, NotABagError, TopicNotFoundError, UnsupportedBagError
 from .mcap_storage import McapStorage
 from .metadata import BagMetadata
+from .series import SeriesReader
 from .storage import RawBatch, Storage, batch_of, first_line
 
 __all__ = ['BagMessage', 'BagReader', 'RawBatch', 'RawMessages', 'TopicInfo', 'open_bag']

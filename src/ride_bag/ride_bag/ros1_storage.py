@@ -30,13 +30,34 @@ from pathlib import Path
 import struct
 
 import numpy as np
+
 from ride_common.timestamps import join_nanoseconds
 
 from . import qos as qos_mod
 from .errors import CorruptBagError, NotABagError, UnsupportedBagError
-from .ros1_records import (INDEX_ENTRY, MAX_HEADER, OP_BAG_HEADER, OP_CHUNK, OP_CHUNK_INFO, OP_CONNECTION,
-                           OP_INDEX_DATA, OP_MSG_DATA, RECORD_NAMES, U32, Chunk, ChunkError, Connection, int_field,
-                           message_records, op_of, parse_fields, points_at, text_field, time_field, walk_chunk)
+from .ros1_records import (
+    INDEX_ENTRY,
+    MAX_HEADER,
+    OP_BAG_HEADER,
+    OP_CHUNK,
+    OP_CHUNK_INFO,
+    OP_CONNECTION,
+    OP_INDEX_DATA,
+    OP_MSG_DATA,
+    RECORD_NAMES,
+    U32,
+    Chunk,
+    ChunkError,
+    Connection,
+    int_field,
+    message_records,
+    op_of,
+    parse_fields,
+    points_at,
+    text_field,
+    time_field,
+    walk_chunk,
+)
 from .ros1_types import Ros1Types, ros2_name
 from .sniff import ROS1_MAGIC, not_a_bag, sniff_bytes
 from .storage import MAX_DECOMPRESSED_BYTES, FileTopic, RawBatch, Storage, first_line, merge_by_time, read_at

@@ -36,7 +36,7 @@ class Ros1Types:
     """The types of a bag's connections: ``definitions`` is ROS 2 type name -> ROS 1 text."""
 
     def __init__(self, definitions: dict[str, str]):
-        from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+        from rosbags.typesys import Stores, get_types_from_msg, get_typestore
         self.ros2 = get_typestore(Stores.ROS2_JAZZY)
         self.store = get_typestore(Stores.EMPTY)
         self.problems: list[str] = []

@@ -12,7 +12,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .cdr import imu as imu_mod, joint_state as js_mod, odometry as odom_mod
+from .cdr import imu as imu_mod
+from .cdr import joint_state as js_mod
+from .cdr import odometry as odom_mod
 from .errors import BagError
 from .storage import first_line
 

@@ -21,10 +21,10 @@ in its worker thread), and is used by one thread at a time.
 
 from __future__ import annotations
 
+from pathlib import Path
 import shutil
 import sqlite3
 import tempfile
-from pathlib import Path
 import urllib.parse
 
 import numpy as np

@@ -35,7 +35,8 @@ import threading
 import time
 from typing import Iterable
 
-from . import definitions, qos as qos_mod
+from . import definitions
+from . import qos as qos_mod
 from .errors import BagError, BagExistsError, WriteError
 from .mcapwrite import COMPRESSIONS, MESSAGE_HEAD, McapWriter
 from .metadata import INT64_MAX, BagMetadata, FileInformation, TopicMetadata

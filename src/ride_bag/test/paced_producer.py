@@ -49,6 +49,7 @@ def _value_offset(make, serialize) -> int:
 def templates():
     """{topic: (type, template bytes, offset of the index value)}: stamp at bytes 4..12."""
     from sensor_msgs.msg import Imu, JointState
+
     from ridecomfort_ros.messages import serialize
 
     def imu(v):
@@ -93,9 +94,10 @@ def main(argv=None) -> int:
     from rclpy.duration import Duration
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
+    from std_msgs.msg import Header
+
     from ride_common import names
     from ridecomfort_ros import profiles
-    from std_msgs.msg import Header
 
     publish_block = None
     if a.publisher != 'rclpy':

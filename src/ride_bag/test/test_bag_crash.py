@@ -14,13 +14,12 @@ import signal
 
 import numpy as np
 import pytest
+from test_bag_format import VENV_BIN, process, ros_context, rosbags_store, spin_until
 import yaml
 
-from ridecomfort_ros.messages import write_message
 from ride_bag import BagReader, BagWriter, WriteError, loss
 from ride_bag.repair import repair_bag
-
-from test_bag_format import VENV_BIN, process, ros_context, rosbags_store, spin_until
+from ridecomfort_ros.messages import write_message
 
 IMU = '/vehicle/seat/imu'
 AXLES = '/vehicle/axles'
@@ -74,11 +73,12 @@ def test_killed_recorder_loses_at_most_the_open_chunk_and_repairs(tmp_path):
     unbroken prefix of every topic, at least everything reported flushed, at most what was
     published; bag info says so; bag repair makes a complete bag that rosbags and the mcap
     reader read whole, with the same counts."""
+    from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
-    from diagnostic_msgs.msg import DiagnosticArray
-    from ridecomfort_ros import profiles
     from sensor_msgs.msg import Imu, JointState
+
+    from ridecomfort_ros import profiles
     out = tmp_path / 'killed'
     n1, n2 = 1500, 1500
     args = [VENV_BIN / 'bag_recorder_node', '--ros-args', '-p', f'output:={out}',

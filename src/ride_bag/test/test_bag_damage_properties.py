@@ -18,13 +18,14 @@ import struct
 import subprocess
 import sys
 
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 import pytest
 
-from ridecomfort_ros.messages import write_message
 from ride_bag import BagError, BagReader, BagWriter
 from ride_bag.mcapfile import MAGIC
 from ride_bag.repair import repair_bag
+from ridecomfort_ros.messages import write_message
 
 SETTINGS = settings(max_examples=40, deadline=None,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])

@@ -12,19 +12,20 @@ import array
 import contextlib
 import math
 import os
+from pathlib import Path
 import signal
 import subprocess
-import time
-from pathlib import Path
 import sys
+import time
 
 import numpy as np
 import pytest
 import yaml
 
-from ridecomfort_ros.messages import write_message
-from ride_bag import definitions, metadata as md, qos
+from ride_bag import definitions, qos
+from ride_bag import metadata as md
 from ridecomfort_ros import messages, profiles
+from ridecomfort_ros.messages import write_message
 
 VENV_BIN = Path(sys.executable).parent
 
@@ -273,8 +274,8 @@ def test_offers_yaml_round_trip_and_v8_integers():
         ('unknown', 'best_effort', 'transient_local', 'automatic')
     assert o['deadline'] == qos.INFINITE            # Foxy-era "infinite" normalised
     # rosbags parses our channel string to the same profiles as our list form
-    from rosbags.rosbag2.storage_mcap import get_qos
     from rosbags.rosbag2.metadata import parse_qos
+    from rosbags.rosbag2.storage_mcap import get_qos
     theirs = get_qos(_channel_metadata_bytes(text))
     assert theirs == parse_qos(qos.offers_to_yaml_list(offers))
 
@@ -286,8 +287,7 @@ def _channel_metadata_bytes(qos_text):
 
 
 def test_qos_from_rclpy_and_adaptation_rules():
-    from rclpy.qos import (DurabilityPolicy, QoSProfile, ReliabilityPolicy,
-                           qos_profile_sensor_data)
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
     o = profiles.offer_from_profile(latched)

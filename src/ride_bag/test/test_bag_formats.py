@@ -13,12 +13,22 @@ import shutil
 import sqlite3
 import struct
 
+from bag_formats import (
+    IMU_TOPIC,
+    JOINTS,
+    JS_TOPIC,
+    ODOM_TOPIC,
+    cli,
+    drive,
+    rosbags_counts,
+    write_ros1,
+    write_split_sqlite,
+    write_sqlite,
+)
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message
 
-from bag_formats import IMU_TOPIC, JOINTS, JS_TOPIC, ODOM_TOPIC, cli, drive, rosbags_counts, write_ros1, \
-    write_split_sqlite, write_sqlite
 from ride_bag import BagReader, CorruptBagError, NotABagError, UnsupportedBagError
 from ridecomfort_ros.messages import decoder
 

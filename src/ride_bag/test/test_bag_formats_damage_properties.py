@@ -14,10 +14,11 @@ import signal
 import sqlite3
 import struct
 
-from hypothesis import HealthCheck, given, settings, strategies as st
+from bag_formats import IMU_TOPIC, cli, drive, write_ros1, write_sqlite
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 import pytest
 
-from bag_formats import IMU_TOPIC, cli, drive, write_ros1, write_sqlite
 from ride_bag import BagError, BagReader
 from ridecomfort_ros.messages import decoder
 

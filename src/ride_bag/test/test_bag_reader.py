@@ -13,13 +13,12 @@ from mcap.reader import make_reader
 import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message
+from test_bag_format import rosbags_store, sample_messages, write_samples
 import yaml
 
 from ride_bag import BagReader, BagWriter, CorruptBagError, NotABagError, TopicNotFoundError, qos
 from ridecomfort_ros import messages
 from ridecomfort_ros.messages import decoder, write_message
-
-from test_bag_format import rosbags_store, sample_messages, write_samples
 
 T0 = 1_700_000_000_000_000_000
 
@@ -397,6 +396,7 @@ def test_other_mcap_layouts(tmp_path, layout):
     """rosbag2's ``fastwrite`` preset (no chunks, no message index) and a chunked file without
     message indexes: messages are found by walking the records; also when cut short."""
     from mcap.writer import CompressionType, IndexType, Writer
+
     from ride_bag import definitions
     samples = sample_messages(n_imu=200)
     flat = sorted(((log, topic, msg) for topic, (_, items) in samples.items()

@@ -17,17 +17,15 @@ import time
 
 import numpy as np
 import pytest
+from test_bag_format import VENV_BIN, assert_same, process, ros_context, rosbags_store, spin_until, stop
 import yaml
 
 from ride_bag import BagReader, qos
 from ride_bag.bag_recorder_node import BagRecorderNode
 from ride_bag.bag_recording import cdr_stamp_ns
-from ridecomfort_ros.messages import starts_with_stamp
 from ride_common.names import matches
 from ridecomfort_ros import profiles
-
-from test_bag_format import (VENV_BIN, assert_same, process, ros_context, rosbags_store,
-                             spin_until, stop)
+from ridecomfort_ros.messages import starts_with_stamp
 
 
 def _imu(i):
@@ -48,13 +46,12 @@ def test_topic_matching():
 
 
 def test_recorder_in_process_zero_loss(tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from nav_msgs.msg import Path as PathMsg
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.parameter import Parameter
-    from rclpy.qos import (DurabilityPolicy, QoSProfile, ReliabilityPolicy,
-                           qos_profile_sensor_data)
-    from diagnostic_msgs.msg import DiagnosticArray
-    from nav_msgs.msg import Path as PathMsg
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
     from sensor_msgs.msg import Imu, JointState
     from std_msgs.msg import String
     out = tmp_path / 'inproc'
@@ -199,6 +196,7 @@ def test_recorder_process_stopped_by_signal(tmp_path, sig):
     """SIGINT with the compiled take loop (when built), SIGTERM with rclpy's take (the
     fallback, RIDE_BAG_TAKE_LOOP=rclpy): every message, the bag closed."""
     from rosbags.rosbag2 import Reader
+
     from ride_bag.bag_recorder_node import TAKE_LOOP_ENV, Taker
     if sig == signal.SIGINT:
         out = tmp_path / 'sigint'
@@ -306,9 +304,10 @@ def test_recorder_progress_is_slowest_stream_stamp(tmp_path):
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    from ridecomfort_ros import profiles
     from sensor_msgs.msg import Imu, JointState
     from std_msgs.msg import Header, String
+
+    from ridecomfort_ros import profiles
     topics = ['/vehicle/seat/imu', '/vehicle/axles', '/vehicle/static_tire_load',
               '/suspension_optimizer/progress']
     with ros_context() as ctx:
@@ -376,9 +375,10 @@ def test_recorder_sim_time_and_log_time(tmp_path, log_time):
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from ridecomfort_ros import profiles
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import Imu
+
+    from ridecomfort_ros import profiles
     out = tmp_path / f'sim_{log_time}'
     with ros_context() as ctx:
         rec = BagRecorderNode(context=ctx, parameter_overrides=[
@@ -433,15 +433,16 @@ def test_recorder_header_time_dates_tf_and_latched_messages_and_leaves_hidden_to
     String) waits for the first date and takes it; a TFMessage (/tf_static, /tf) is dated by its
     first transform's stamp; nothing in the bag is wall time. A hidden topic (an action's
     _action/status) under the prefixes is left out, as ros2 bag record does."""
+    from geometry_msgs.msg import TransformStamped
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-    from geometry_msgs.msg import TransformStamped
-    from ridecomfort_ros import profiles
     from sensor_msgs.msg import Imu
     from std_msgs.msg import String
     from tf2_msgs.msg import TFMessage
+
+    from ridecomfort_ros import profiles
     out = tmp_path / 'header'
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -599,14 +600,15 @@ def test_recorder_counts_a_real_loss(tmp_path, case):
       report (lost stays 0); the sequence numbers show it: received + gaps == published.
 
     The counters go out on ~/statistics (WARN), into metadata.yaml custom_data and bag info."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.parameter import Parameter
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from ridecomfort_ros import profiles
     from sensor_msgs.msg import Imu
+
     from ride_bag.bag_recorder_node import Taker
+    from ridecomfort_ros import profiles
     if Taker is None:
         pytest.skip('the compiled take loop is not built: gaps are not counted')
     topic = '/vehicle/flood'

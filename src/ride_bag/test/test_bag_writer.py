@@ -9,13 +9,12 @@ import struct
 from mcap.reader import make_reader
 import numpy as np
 import pytest
+from test_bag_format import assert_same, rosbags_store, sample_messages, write_samples
 import yaml
 
-from ridecomfort_ros.messages import decoder, write_message
 from ride_bag import BagExistsError, BagReader, BagWriter, qos
 from ride_bag.metadata import INT64_MAX
-
-from test_bag_format import assert_same, rosbags_store, sample_messages, write_samples
+from ridecomfort_ros.messages import decoder, write_message
 
 LATCHED = qos.default_offer('reliable', 'transient_local')
 SENSOR = {**qos.default_offer('best_effort'), 'history': 'keep_last', 'depth': 5}
@@ -97,7 +96,7 @@ def test_mcap_layout_as_rosbag2(bag):
     for (_, channel, m), (log, topic, _) in zip(msgs, flat):
         assert (channel.topic, m.log_time, m.publish_time, m.sequence) == (topic, log, log - 50_000, 0)
     # data section: Header, rosbag2 record (initial), chunks..., rosbag2 record (final), DataEnd
-    from mcap.records import Chunk, DataEnd, Metadata, MessageIndex
+    from mcap.records import Chunk, DataEnd, MessageIndex, Metadata
     from mcap.stream_reader import StreamReader
     with open(f, 'rb') as stream:
         kinds = []

@@ -6,8 +6,8 @@ unwritten, so rclpy's bytes there are whatever the buffer held)."""
 import numpy as np
 import pytest
 
-from ridecomfort_ros import messages
 from ride_bag.cdr.encode import header_messages, imu_messages, joint_state_messages
+from ridecomfort_ros import messages
 
 
 def _stamp(msg, ns):
@@ -77,6 +77,7 @@ def test_header_equals_rclpy_and_negative_stamps_are_refused():
 def test_path_equals_rclpy_and_decodes(frame_id, n):
     from geometry_msgs.msg import PoseStamped
     from nav_msgs.msg import Path
+
     from ride_bag.cdr.encode import path_message
     from ride_bag.cdr.path import decode_path
     rng = np.random.default_rng(n)
@@ -116,6 +117,7 @@ def test_path_decoder_refuses_garbage():
 def test_tf_equals_rclpy():
     from geometry_msgs.msg import TransformStamped
     from tf2_msgs.msg import TFMessage
+
     from ride_bag.cdr.encode import tf_messages
     rng = np.random.default_rng(4)
     frames = [('road', 'base_link'), ('base_link', 'seat'), ('car1/base_link', 'car1/front_wheel')]

@@ -36,7 +36,7 @@ OPTIMIZER_RESULT = '~/result'
 #: ``~/progress`` (std_msgs/Header, PROGRESS_QOS) the ride time up to which it has taken and
 #: processed everything: ``header.stamp`` = that time. The road node in fast mode stays at most
 #: ``max_lead_s`` (and ``max_lead_samples``) of ride ahead of the slowest consumer that reports,
-#: which bounds every queue on the way (see road_profile.road_node).
+#: which bounds every queue on the way (see road_profile.road_profile_node).
 #:
 #: ``header.frame_id`` says who reports: an identity unique to the node instance (its fully
 #: qualified name, ``#`` and a random tag: ``/bag_recorder#3fa2c91e``), so that two recorders a
@@ -57,13 +57,16 @@ PROGRESS_WAITING, PROGRESS_READY, PROGRESS_LEFT = 'waiting', 'ready', 'left'
 
 
 def progress_frame(identity: str, state: str = '') -> str:
-    """The ``header.frame_id`` of a progress message of ``identity`` ('' = a report)."""
+    """Return the ``header.frame_id`` of a progress message of ``identity`` ('' = a report)."""
     return f'{identity} {state}' if state else identity
 
 
 def parse_progress_frame(frame_id: str) -> tuple[str, str]:
-    """(identity, state) of a progress message's ``header.frame_id``: state '' for a report, else
-    PROGRESS_WAITING, PROGRESS_READY or PROGRESS_LEFT; identity '' for a tool without one."""
+    """Split a progress message's ``header.frame_id`` into (identity, state).
+
+    State is '' for a report, else PROGRESS_WAITING, PROGRESS_READY or PROGRESS_LEFT; identity is
+    '' for a tool without one.
+    """
     identity, _, state = frame_id.partition(' ')
     return identity, state
 
@@ -98,16 +101,20 @@ REAR_WHEEL_FRAME = 'rear_wheel'
 
 
 def suspension_joint(axle: str) -> str:
+    """Return the suspension joint of ``axle`` in vehicle/axles (``front_suspension``)."""
     return f'{axle}_suspension'
 
 
 def tire_joint(axle: str) -> str:
+    """Return the tyre joint of ``axle`` in vehicle/axles (``front_tire``)."""
     return f'{axle}_tire'
 
 
 def qualified(topic: str, namespace: str = '/') -> str:
-    """The fully qualified name of a relative ``topic`` in ``namespace`` (global names as
-    they are), e.g. ``qualified(SEAT_IMU) == '/vehicle/seat/imu'``."""
+    """Return the fully qualified name of a relative ``topic`` in ``namespace``.
+
+    Global names stay as they are, e.g. ``qualified(SEAT_IMU) == '/vehicle/seat/imu'``.
+    """
     if topic.startswith('/'):
         return topic
     ns = '/' + namespace.strip('/') if namespace.strip('/') else ''
@@ -116,7 +123,7 @@ def qualified(topic: str, namespace: str = '/') -> str:
 
 # -- selecting topics by name (``ros2 bag record`` semantics) ------------------------------
 def matches(topic: str, prefixes) -> bool:
-    """True if ``topic`` is one of ``prefixes`` or below one (``/a/``, ``/a`` match ``/a/b``)."""
+    """Tell whether ``topic`` is one of ``prefixes`` or below one (``/a/``, ``/a`` match ``/a/b``)."""
     for p in prefixes:
         if not p:
             continue
@@ -127,6 +134,8 @@ def matches(topic: str, prefixes) -> bool:
 
 
 def is_hidden(topic: str) -> bool:
-    """True for a hidden topic (rcl's rule: a name part starts with ``_``), which
-    ``ros2 bag record`` leaves out unless asked."""
+    """Tell whether ``topic`` is hidden (rcl's rule: a name part starts with ``_``).
+
+    ``ros2 bag record`` leaves hidden topics out unless asked.
+    """
     return any(part.startswith('_') for part in topic.split('/'))

@@ -25,8 +25,15 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 
-from ridecomfort.graph.definition import (NODES, RECORDER_PARAMETERS, ROLES, VEHICLE_FILE, frame_prefix, handshake,
-                                         namespace_of)
+from ridecomfort.graph.definition import (
+    NODES,
+    RECORDER_PARAMETERS,
+    ROLES,
+    VEHICLE_FILE,
+    frame_prefix,
+    handshake,
+    namespace_of,
+)
 
 ARGUMENTS = (
     ('namespace', '', 'namespace of the whole vehicle, e.g. car1'),

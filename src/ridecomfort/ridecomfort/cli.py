@@ -101,7 +101,7 @@ def main(argv=None) -> int:
         return 130
     if result is None:
         return 0
-    from .jsonio import print_result      # numpy: not for --help
+    from .jsonio import print_result  # numpy: not for --help
     return print_result(result, getattr(args, 'json', False), getattr(args, 'render', None))
 
 

@@ -2,8 +2,9 @@
 one line with exit status 2."""
 
 from clitest import assert_one_line_error, run, run_json
-from ridecomfort_ros.messages import write_message
+
 from ride_bag import BagWriter, qos
+from ridecomfort_ros.messages import write_message
 
 
 def write_imu_bag(path, n=5):

@@ -4,10 +4,9 @@ every kind of bad input as one line on stderr with exit status 2, never a traceb
 import json
 import math
 
+import clitest
 import numpy as np
 import pytest
-
-import clitest
 
 G = 9.80665
 CONTRACT = {'fs_hz', 'duration_s', 'aw', 'mtvv', 'vdv', 'crest_factor', 'comfort', 'weighting'}

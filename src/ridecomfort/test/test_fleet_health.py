@@ -9,12 +9,11 @@ import csv
 
 import pyarrow.parquet as pq
 import pytest
+from test_validate_identify import assert_one_line_error
 
 from halfcar_model.vehicle import default_vehicle
 from ride_analysis.drive_bags import START_NS, simulated_drive, write_drive_bag
 from ride_analysis.fleet_health import HEALTH_COLUMNS, bag_identity
-
-from test_validate_identify import assert_one_line_error
 
 DAY_NS = 86_400 * 10**9
 ROADS = (('B', 20.0), ('C', 30.0), ('D', 40.0), ('C', 25.0), ('B', 35.0))

@@ -3,9 +3,9 @@
 import math
 from pathlib import Path
 
+from clitest import run, run_json
 import pytest
 
-from clitest import run, run_json
 from halfcar_model.vehicle import PARAMETER_NAMES
 
 

@@ -13,10 +13,10 @@ import json
 import math
 from pathlib import Path
 
+from clitest import assert_one_line_error, run, run_json
 import numpy as np
 import pytest
 
-from clitest import assert_one_line_error, run, run_json
 from halfcar_model.vehicle import load_vehicle_model
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -25,8 +25,8 @@ def in_process(*argv) -> tuple[dict, str]:
     """(the ``--json`` document, the human table) of a verb run in this process: the parser,
     handler and renderer the console script runs, without starting an interpreter each time
     (the exit status and one-line errors are the subprocess tests' business)."""
-    from ridecomfort.cli import build_parser
     from ride_common.jsonable import to_jsonable
+    from ridecomfort.cli import build_parser
     args = build_parser().parse_args([str(a) for a in argv])
     plain = to_jsonable(args.func(args))
     return json.loads(json.dumps(plain)), args.render(plain)
@@ -108,6 +108,7 @@ def test_model_override_and_the_linear_path(tmp_path):
     # --model: linear drops the file's elements; asked for the nonlinear model, a file without
     # elements gives tyres that cannot pull
     from argparse import Namespace
+
     from ridecomfort.arguments import vehicle_model_from_args
     files = Namespace(vehicle=[str(NONLINEAR_FILE)], node='halfcar_model')
     forced = vehicle_model_from_args(files, 'linear')
@@ -181,9 +182,10 @@ def test_evaluate_counts_the_events_of_tire_load_columns(tmp_path):
 
 def write_bag(path):
     from sensor_msgs.msg import Imu, JointState
-    from ridecomfort_ros.messages import write_message
+
     from ride_bag import BagWriter
     from ride_common.constants import GRAVITY
+    from ridecomfort_ros.messages import write_message
     t, theta, load, deflection = sine_signals()
     t0 = 1_800_000_000_000_000_000
     with BagWriter(path) as w:

@@ -3,9 +3,9 @@ input is one line with exit status 2."""
 
 import json
 
+from clitest import assert_one_line_error, run
 import pytest
 
-from clitest import assert_one_line_error, run
 from halfcar_model.vehicle import load_vehicle
 
 

@@ -18,10 +18,9 @@ import subprocess
 import sys
 import zlib
 
+import clitest
 import numpy as np
 import pytest
-
-import clitest
 
 DESIGNS = ('reference', 'quarter_car', 'optimum')
 SPEEDS = (20.0, 40.0)
@@ -51,11 +50,12 @@ def write_ride_bag(path: Path, seconds: float = 6.0, fs: float = 200.0, speed_km
     """A bag as the vehicle node records it: seat Imu (g + seat acceleration), /vehicle/axles
     (deflections, total tyre loads) and the static tyre loads, from a time-domain ride."""
     from sensor_msgs.msg import Imu, JointState
+
     from halfcar_model.simulate import simulate
     from halfcar_model.vehicle import load_vehicle
+    from ride_bag import BagWriter
     from ride_common.constants import GRAVITY
     from ridecomfort_ros.messages import write_message
-    from ride_bag import BagWriter
     from road_profile.iso8608 import RoadSpectrum
     from road_profile.synthesis import generate
     from road_profile.wheel_inputs import front_wheel_input

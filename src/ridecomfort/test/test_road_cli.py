@@ -5,10 +5,10 @@ import csv
 import json
 from pathlib import Path
 
+from clitest import assert_one_line_error, run
 import numpy as np
 import pytest
 
-from clitest import assert_one_line_error, run
 from road_profile.measured import default_measured_road
 
 #: ISO 8608 G_d(n0) geometric means (m^3, w = 2) of the reference table of the road tests.

@@ -8,12 +8,11 @@ accelerometers too; bags of the project's writer and of rosbags (an independent 
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
+from test_validate_identify import assert_one_line_error, cli, cli_json
 
 from halfcar_model.vehicle import SUSPENSION_NAMES, default_vehicle, load_vehicle
-from ride_common.constants import GRAVITY
 from ride_analysis.drive_bags import (
     IMU_CHANNELS,
     TRAVEL_CHANNELS,
@@ -22,8 +21,7 @@ from ride_analysis.drive_bags import (
     write_drive_bag,
 )
 from ride_analysis.roadfree import identify_road_free
-
-from test_validate_identify import assert_one_line_error, cli, cli_json
+from ride_common.constants import GRAVITY
 
 #: Each trial: three drives, class, speed (km/h); 30 s each.
 DRIVES = (('B', 20.0), ('C', 30.0), ('D', 40.0))
@@ -126,6 +124,7 @@ def test_consistent_under_input_noise_where_least_squares_is_not():
     assert_accurate(r, truth)
     # least squares of the same output error, each channel scaled by its power
     import scipy.optimize
+
     from ride_analysis.roadfree import RoadFreeFit
 
     fits = [RoadFreeFit(d, (0.5, 30.0)) for d in drives]
@@ -274,10 +273,10 @@ def test_a_mixed_axle_set_and_a_partial_wheel_recording(tmp_path):
     """Front hub IMU, rear travel sensor (the rear IMU is missing): 'auto' takes what each axle
     has. Hub IMUs recorded from 3 s into the drive on, the front one with 10 samples lost: the
     drive is cut to the common span, the gap read across, and both said."""
+    from ride_analysis.measured_drive import read_drive
+    from ride_analysis.wheel_drive import read_wheel_drive
     from ride_bag import BagWriter
     from ride_bag.cdr.encode import imu_messages
-    from ride_analysis.wheel_drive import read_wheel_drive
-    from ride_analysis.measured_drive import read_drive
 
     v = perturbed(9)
     sim = simulated_drive(v, 'C', 36.0, 200.0, 30.0, seed=9, gains=gain_errors(9))

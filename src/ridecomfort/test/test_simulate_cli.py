@@ -4,13 +4,13 @@ method), the time-series files, and bad input."""
 
 import json
 
+from clitest import assert_one_line_error, run
 import numpy as np
 import pytest
 
 from halfcar_model import frequency
 from halfcar_model.vehicle import load_vehicle
 from road_profile.measured import default_measured_road
-from clitest import assert_one_line_error, run
 
 SHIPPED = default_measured_road()
 

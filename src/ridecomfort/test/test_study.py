@@ -25,17 +25,17 @@ import sys
 import threading
 import time
 
+from clitest import COMMAND, assert_one_line_error, run
 import pyarrow.parquet as pq
 import pytest
 import yaml
 
-from clitest import COMMAND, assert_one_line_error, run
 from comfort_eval.bag_analysis import analyze_bag
 from halfcar_model.vehicle import default_vehicle, vehicle_yaml
 from ride_analysis.cluster import executor
 from ride_analysis.fleet import analyze_many, synthetic_drive_bag
-from ride_analysis.study.spec import SpecError, load_spec, parse_spec
 from ride_analysis.study.run import run_study
+from ride_analysis.study.spec import SpecError, load_spec, parse_spec
 
 EMORV = str(Path(__file__).resolve().parents[3] / 'config' / 'emorv.yaml')
 LIGHT = 'emorv body_mass=380'

@@ -24,7 +24,8 @@ from halfcar_model.ride import drive
 from halfcar_model.vehicle import SUSPENSION_NAMES, default_vehicle, load_vehicle
 from ride_common.constants import GRAVITY
 from road_profile.measured import default_measured_road
-from road_profile.roads import Road, parse_road, profile_road as _profile_road
+from road_profile.roads import Road, parse_road
+from road_profile.roads import profile_road as _profile_road
 
 FS = 200.0
 SPEEDS_KMH = (20.0, 30.0, 40.0)
@@ -165,6 +166,7 @@ def cli(*args):
     """``ridecomfort`` in this process (main's error handling included): status, stdout, stderr."""
     import contextlib
     import io
+
     from ridecomfort.cli import main
 
     out, err = io.StringIO(), io.StringIO()
@@ -322,8 +324,8 @@ def test_validate_several_bags_give_the_speed_table(bags):
 def test_validate_the_vehicle_that_made_the_drives_reproduces_them(bags):
     """The library call of the verb, with the vehicle that made the noise-free drives: over
     the measured road (MR) its model gives the drives' own a_w and RMS on every channel."""
-    from ride_analysis.validation import ValidationResult, validate
     from ride_analysis.measured_drive import read_drive
+    from ride_analysis.validation import ValidationResult, validate
 
     r = validate(bags['truth'], parse_road(ROAD), [read_drive(b) for b in bags['clean']])
     assert isinstance(r, ValidationResult) and r.road['source'] == ROAD
@@ -480,9 +482,9 @@ def test_the_closed_form_windowed_model_equals_the_time_domain_simulation():
     of the time-domain simulation of the same drive (exact state-space recursion), a recording
     of 60 s that starts 10 s into the drive (no start-up transient): 1e-3 (what the closed form
     leaves out, the circular wrap at the window's ends, falls as 1 / duration^2)."""
-    from ride_analysis.output_error import DriveFit
-    from ride_analysis.measured_drive import MeasuredDrive
     from ride_analysis.drive_start import find_start, simulate_over
+    from ride_analysis.measured_drive import MeasuredDrive
+    from ride_analysis.output_error import DriveFit
 
     v = perturbed()
     later = int(10 * FS)

@@ -26,10 +26,10 @@ import pytest
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
-from ridecomfort_ros.messages import write_message
 from ride_bag import BagWriter, qos
 from ride_bag.definitions import message_definition
 from ridecomfort import view
+from ridecomfort_ros.messages import write_message
 
 SDK, LEGACY = 'foxglove.sdk.v1', 'foxglove.websocket.v1'   # the two names of the protocol
 TIMEOUT = 60.0                    # generous: a loaded 2-core machine
@@ -542,6 +542,7 @@ def test_graph_forwards_every_published_message():
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import Imu, JointState
+
     from ridecomfort_ros.messages import serialize
     n = 50
     with ros_node('view_test_publisher') as (node, executor):
@@ -714,6 +715,7 @@ def _leaves(node):
 
 def test_layout_is_an_importable_foxglove_layout():
     import dataclasses
+
     import foxglove.layouts as fl
     layout = json.loads(view.layout_path().read_text())
     # the app's exported-layout form, what "Import from file..." takes

@@ -77,8 +77,7 @@ def profile_from_offer(offer: dict):
     """The ``rclpy.qos.QoSProfile`` of a (partial) offer, e.g. ``ride_bag.qos.adapted_request``'s:
     the policies it names set, the others left at the rmw default."""
     from rclpy.duration import Duration
-    from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
-                           ReliabilityPolicy)
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
     profile = QoSProfile(history=HistoryPolicy[offer['history'].upper()], depth=int(offer['depth']))
     for key, policy in (('reliability', ReliabilityPolicy), ('durability', DurabilityPolicy),
                         ('liveliness', LivelinessPolicy)):

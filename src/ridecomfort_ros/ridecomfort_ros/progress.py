@@ -28,16 +28,17 @@ from __future__ import annotations
 import math
 import threading
 import time
-import uuid
 from typing import Callable
+import uuid
 
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-from ride_common.timestamps import split_nanoseconds
 from std_msgs.msg import Header
 
 from ride_common import names
+from ride_common.timestamps import split_nanoseconds
+
 from . import profiles
 
 #: Wall time (s) a leaving reporter waits for the road to acknowledge its goodbye.

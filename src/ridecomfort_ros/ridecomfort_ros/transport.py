@@ -51,8 +51,8 @@ Pure Python, no rclpy: importing this module starts no middleware.
 
 from __future__ import annotations
 
-import os
 from collections.abc import MutableMapping
+import os
 from pathlib import Path
 
 PACKAGE = 'ridecomfort_ros'

@@ -13,6 +13,7 @@ import sys
 import threading
 
 from rclpy.node import Node
+
 from ridecomfort_ros.parameters import NodeParameter, check_startup, declare_parameters
 from ridecomfort_ros.runtime import run
 

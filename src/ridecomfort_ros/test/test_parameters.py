@@ -16,6 +16,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+
 from ridecomfort_ros.parameters import (
     NodeParameter,
     check_changes,

@@ -24,6 +24,7 @@ import sys
 import threading
 
 import pytest
+
 from ridecomfort_ros.runtime import EXIT_USAGE, one_line
 
 CHILD = Path(__file__).with_name('runtime_child.py')

@@ -12,15 +12,16 @@ from __future__ import annotations
 
 import fcntl
 import os
+from pathlib import Path
 import socket
 import struct
 import subprocess
 import sys
 import time
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import pytest
+
 from ridecomfort_ros.transport import (
     PROFILE_ENV_VARS,
     SWITCH_ENV_VAR,

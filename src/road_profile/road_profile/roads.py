@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 
@@ -35,6 +36,7 @@ class RoadSource:
 
     @property
     def text(self) -> str:
+        """The source as the user writes it (``iso:CLASS`` or the file)."""
         return f'iso:{self.what}' if self.kind == 'iso' else self.what
 
     @property
@@ -60,8 +62,11 @@ def parse_road(text: str) -> RoadSource:
 
 @dataclasses.dataclass(frozen=True)
 class Road:
-    """A road ready to drive: ``distance`` (m, increasing) and ``elevation`` (m), with ``info``
-    (its source, generator or processing, and its ISO 8608 fit) and ``warnings``."""
+    """A road ready to drive.
+
+    ``distance`` (m, increasing) and ``elevation`` (m), with ``info`` (its source, generator or
+    processing, and its ISO 8608 fit) and ``warnings``.
+    """
 
     distance: np.ndarray
     elevation: np.ndarray
@@ -70,13 +75,17 @@ class Road:
 
     @property
     def length_m(self) -> float:
+        """Length of the road, m."""
         return float(self.distance[-1] - self.distance[0])
 
 
 def synthetic_road(name: str, samples: int, dx: float, seed: int = DEFAULT_SEED,
                    method: str = 'spectral', envelope_m: float | None = None) -> Road:
-    """``samples`` samples at spacing ``dx`` (m) of a synthetic road of ISO 8608 class ``name``
-    (w = 2), generated from ``seed`` by ``method`` ('spectral' or 'harmonic')."""
+    """Synthesise a road of an ISO 8608 class.
+
+    ``samples`` samples at spacing ``dx`` (m) of a synthetic road of ISO 8608 class ``name``
+    (w = 2), generated from ``seed`` by ``method`` ('spectral' or 'harmonic').
+    """
     from .fit import fit_profile
     from .synthesis import RoadStream, generate
     samples = int(samples)
@@ -85,6 +94,7 @@ def synthetic_road(name: str, samples: int, dx: float, seed: int = DEFAULT_SEED,
     if not (math.isfinite(dx) and dx > 0):
         raise ValueError(f'the spacing must be > 0 m, got {dx!r}')
     spectrum = RoadSpectrum.from_class(name)
+    warnings: tuple[str, ...]
     if method == 'spectral':
         stream = RoadStream(spectrum, dx, seed=seed, envelope_m=envelope_m)
         z, band, warnings = stream.next(samples), stream.band, ()
@@ -106,13 +116,16 @@ def synthetic_road(name: str, samples: int, dx: float, seed: int = DEFAULT_SEED,
 def profile_road(path=None, elevation_unit: str | None = None, resample_dx: float | None = None,
                  highpass_m: float | None = None, envelope_m: float | None = None,
                  force: bool = False) -> Road:
-    """The processed profile file ``path`` (default: the shipped measured road) with its ISO 8608
-    analysis (a profile too short to fit is still driven; ``fit_error`` says why)."""
+    """Read and analyse a measured profile file as a road to drive.
+
+    The processed profile file ``path`` (default: the shipped measured road) with its ISO 8608
+    analysis (a profile too short to fit is still driven; ``fit_error`` says why).
+    """
     from .analysis import analyze_road
     from .measured import load_measured_road
     from .synthesis import envelope
     road = load_measured_road(path, elevation_unit=elevation_unit, dx=resample_dx, highpass_m=highpass_m)
-    info = {'source': road.source}
+    info: dict[str, Any] = {'source': road.source}
     info.update(analyze_road(road, force=force, require_fit=False))
     z = road.elevation if envelope_m is None else envelope(road.elevation, road.dx, envelope_m)
     info['envelope_m'] = envelope_m

@@ -1,5 +1,8 @@
-"""Sensitivity maps like the paper's Figures 6-7: seat a_w and RMS relative dynamic load over
-(k_f, k_r) at the optimum's damping, and over (c_f, c_r) at the optimum's stiffness."""
+"""Sensitivity maps like the paper's Figures 6-7.
+
+Seat a_w and RMS relative dynamic load over (k_f, k_r) at the optimum's damping, and over (c_f, c_r) at
+the optimum's stiffness.
+"""
 
 from __future__ import annotations
 
@@ -30,10 +33,12 @@ def _map(problem: Problem, kf, cf, kr, cr, x_name, y_name, x, y) -> dict:
 
 
 def sensitivity_maps(problem: Problem, kf, cf, kr, cr, points: int = MAP_POINTS) -> dict:
-    """Maps over the constraint-implied ranges: stiffness for 1.5-2.0 Hz (default), damping for
-    damping ratio 0.2-0.4 at the optimum's stiffness. Each map holds seat_aw, RMS RDL and RMS
-    deflection per axle on a points x points grid (rows: front, columns: rear) and whether the
-    deflection and dynamic-load constraints hold there."""
+    """Return the sensitivity maps over the constraint-implied ranges.
+
+    Stiffness for 1.5-2.0 Hz (default), damping for damping ratio 0.2-0.4 at the optimum's stiffness.
+    Each map holds seat_aw, RMS RDL and RMS deflection per axle on a points x points grid (rows: front,
+    columns: rear) and whether the deflection and dynamic-load constraints hold there.
+    """
     v = problem.vehicle
     ranges = {}
     for side, k in (('front', kf), ('rear', kr)):
@@ -41,7 +46,7 @@ def sensitivity_maps(problem: Problem, kf, cf, kr, cr, points: int = MAP_POINTS)
         f_range, z_range = search_box(problem, side)
         k_range = design_from_axle_properties(np.array(f_range), 0.0, m)[0]
         c_range = design_from_axle_properties(np.sqrt(k / m) / (2 * np.pi), np.array(z_range), m)[1]
-        ranges[side] = (np.linspace(*k_range, points), np.linspace(*c_range, points))
+        ranges[side] = (np.linspace(k_range[0], k_range[1], points), np.linspace(c_range[0], c_range[1], points))
     (kf_axis, cf_axis), (kr_axis, cr_axis) = ranges['front'], ranges['rear']
     return {
         'stiffness': _map(problem, kf_axis[:, None], cf, kr_axis[None, :], cr,

@@ -14,7 +14,7 @@ import dataclasses
 
 import numpy as np
 
-from comfort_eval.streaming import evaluate
+from comfort_eval.evaluator import evaluate
 from halfcar_model.ride import drive
 from ride_common.units import from_kmh
 from road_profile.measured import load_measured_road
@@ -22,7 +22,8 @@ from road_profile.roads import Road
 from road_profile.synthesis import generate
 
 from .evaluation import half_car_metrics
-from .problem import SWEEP_SPEEDS_KMH as SPEEDS_KMH, Problem
+from .problem import SWEEP_SPEEDS_KMH as SPEEDS_KMH
+from .problem import Problem
 
 #: Time-domain sample rate, Hz: the digital W_k is within 0.01 % of the standard there.
 TD_RATE = 500.0
@@ -47,7 +48,9 @@ def speed_sweep(problem: Problem, designs: dict[str, dict], speeds=SPEEDS_KMH, r
     synthetic = generate(problem.road, length, SYNTHETIC_DX, method='spectral', seed=SYNTHETIC_SEED)
     measured_road = Road(road.distance, road.elevation, {'source': road.source})
     synthetic_road = Road(synthetic.distance, synthetic.elevation, {'source': 'synthetic'})
-    fd, td_measured, td_iso = ({n: [] for n in names} for _ in range(3))
+    fd: dict[str, list] = {n: [] for n in names}
+    td_measured: dict[str, list] = {n: [] for n in names}
+    td_iso: dict[str, list] = {n: [] for n in names}
     for kmh in speeds:
         at_speed = dataclasses.replace(problem, speed_kmh=float(kmh))
         m = half_car_metrics(at_speed, params['front_suspension_stiffness'], params['front_suspension_damping'],

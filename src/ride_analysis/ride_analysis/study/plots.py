@@ -11,8 +11,8 @@ canvas, in the report's style and design colours.
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
+import re
 
 import numpy as np
 

@@ -16,7 +16,6 @@ from ..tables import write_table
 from .spec import StudySpec
 from .tasks import Task, plan_tasks
 
-
 #: The folder of the finished tasks, inside the study's directory.
 PARTS_DIR = 'parts'
 #: The cell table's columns and types, in order (the varied parameters follow ``vehicle``).
@@ -257,6 +256,7 @@ def design_summary(spec: StudySpec, rows: list[dict]) -> list[dict]:
 def write_outputs(spec: StudySpec, rows: list[dict], summary: dict, out: Path,
                   figures: bool = True) -> dict:
     from ride_common.jsonable import write_json
+
     from .plots import study_figures
     types = dict(CELL_COLUMNS)
     types = {name: types.get(name, float) for name in columns(spec)}

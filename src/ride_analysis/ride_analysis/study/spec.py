@@ -9,7 +9,6 @@ import math
 from pathlib import Path
 from typing import Any
 
-
 #: Keys of a SPEC.
 SPEC_KEYS = ('vehicles', 'roads', 'speeds_kmh', 'designs', 'method', 'seeds', 'optimizer', 'time',
              'name')

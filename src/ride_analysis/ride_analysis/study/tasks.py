@@ -13,7 +13,6 @@ from ride_common.constants import AXLES
 
 from .spec import StudyRoad, StudySpec, _plain, design_settings
 
-
 #: Bumped when a saved task's content changes meaning: old parts are then recomputed.
 PART_FORMAT = 1
 
@@ -64,6 +63,7 @@ def frequency_cells(vehicle, settings: dict, speeds, designs, point, reoptimized
     road): every design at every speed, all designs of a speed in one batched evaluation
     (the optimiser's own, so each value is what ``ridecomfort optimize`` reports)."""
     import numpy as np
+
     from comfort_eval.safety import gaussian_lift_off_fraction
     from suspension_optimizer.optimize import _assess, reference_metrics
     from suspension_optimizer.problem import problem_from_settings
@@ -104,6 +104,7 @@ def time_cells(vehicle, settings: dict, road_text: str, speed: float, designs, s
     from suspension_optimizer.evaluation import assess_half_car
     from suspension_optimizer.optimize import _with_bounds
     from suspension_optimizer.problem import problem_from_settings
+
     from ..summaries import simulate_ride
     road = parse_road(road_text)
     params = _design_parameters(vehicle, point, reoptimized, designs)

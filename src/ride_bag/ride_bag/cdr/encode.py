@@ -20,6 +20,7 @@ tests check both directions against ``rclpy.serialization``.
 from __future__ import annotations
 
 import numpy as np
+
 from ride_common.timestamps import split_nanoseconds
 
 ENCAPSULATION = b'\x00\x01\x00\x00'

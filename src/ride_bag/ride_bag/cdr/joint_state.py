@@ -17,6 +17,7 @@ import dataclasses
 import struct
 
 import numpy as np
+
 from ride_common.timestamps import join_nanoseconds
 
 from ..columns import field, rows

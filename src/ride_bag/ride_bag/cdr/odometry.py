@@ -24,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+
 from ride_common.timestamps import join_nanoseconds
 
 from ..columns import field, rows

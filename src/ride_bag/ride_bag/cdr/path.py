@@ -13,6 +13,7 @@ from __future__ import annotations
 import struct
 
 import numpy as np
+
 from ride_common.timestamps import join_nanoseconds
 
 #: Per byte order: (stamp: sec, nanosec, frame_id length; a uint32; a position x y z).

@@ -7,9 +7,15 @@ from __future__ import annotations
 from comfort_eval.safety import ALLOWABLE_TRAVEL
 from ride_common.constants import AXLES, NS_PER_S
 
+from ..arguments import (
+    add_cluster_options,
+    add_fleet_options,
+    add_json_option,
+    add_seat_options,
+    positive,
+    seat_options_from_args,
+)
 from . import VERBS
-from ..arguments import (add_cluster_options, add_fleet_options, add_json_option, add_seat_options, positive,
-                         seat_options_from_args)
 
 
 def stop_law_of(args):
@@ -83,6 +89,7 @@ def render_bag_analysis(r: dict) -> str:
 
 def cmd_bag_analyze_many(args) -> dict:
     import sys
+
     from ride_analysis.fleet import analyze_many
     return analyze_many(args.paths, args.glob, args.out, args.scheduler, args.workers,
                         args.imu_topic, args.axis, args.weighting, args.travel,

@@ -9,9 +9,9 @@ import math
 
 from comfort_eval.csv_evaluation import DEFAULT_COLUMN, SAFETY_COLUMNS
 
-from . import VERBS
 from ..arguments import add_json_option, add_seat_options, number, seat_options_from_args, shown
 from ..jsonio import fmt, table
+from . import VERBS
 
 
 def axis_factors(text: str) -> dict[str, float]:

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from halfcar_model.vehicle import SUSPENSION_NAMES
 
-from . import VERBS
 from ..arguments import (
     add_cluster_options,
     add_fleet_options,
@@ -15,6 +14,7 @@ from ..arguments import (
     linear_vehicle_from_args,
     number,
 )
+from . import VERBS
 from .identify import parameter_list
 
 

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from . import VERBS
+from ride_analysis.summaries import FRF_OUTPUTS, frf_table
+
 from ..arguments import add_json_option, add_vehicle_option, frequencies, speed_kmh, vehicle_from_args
 from ..jsonio import table
-from ride_analysis.summaries import FRF_OUTPUTS, frf_table
+from . import VERBS
 
 
 def cmd_frf(args) -> dict:

@@ -8,10 +8,19 @@ import sys
 
 from suspension_optimizer.problem import SETTING_BY_NAME
 
-from . import VERBS
+from ..arguments import (
+    add_json_option,
+    add_road_option,
+    add_vehicle_option,
+    number,
+    positive,
+    seed,
+    speed_kmh,
+    vehicle_from_args,
+    vehicle_label,
+)
 from ..graph.definition import namespace_of
-from ..arguments import (add_json_option, add_road_option, add_vehicle_option, number, positive, seed, speed_kmh,
-                         vehicle_from_args, vehicle_label)
+from . import VERBS
 
 #: Output rates the graph runs at, Hz: the seat's W_k needs 50 Hz or more (see arguments.MIN_RIDE_FS);
 #: above 10 kHz one message per sample is more than the nodes are meant for.

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from halfcar_model.vehicle import SUSPENSION_NAMES
 
-from . import VERBS
 from ..arguments import (
     add_drive_options,
     add_json_option,
@@ -23,6 +22,7 @@ from ..arguments import (
     vehicle_label,
 )
 from ..jsonio import fmt, table
+from . import VERBS
 
 
 def parameter_list(text: str) -> list[str]:

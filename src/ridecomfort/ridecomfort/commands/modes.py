@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from halfcar_model.modal import axles, modes
 
-from . import VERBS
 from ..arguments import add_json_option, add_vehicle_option, vehicle_from_args
 from ..jsonio import table
+from . import VERBS
 
 
 def cmd_modes(args) -> dict:

@@ -19,11 +19,21 @@ import sys
 from ride_common.constants import AXLES
 from suspension_optimizer.problem import MAX_CANDIDATES, SETTINGS, road_settings
 
-from . import VERBS
-from ..arguments import (add_json_option, add_road_option, add_setting_options, add_vehicle_option,
-                         number, positive, ride_rate, seed, settings_from_args, vehicle_label,
-                         vehicle_model_from_args)
+from ..arguments import (
+    add_json_option,
+    add_road_option,
+    add_setting_options,
+    add_vehicle_option,
+    number,
+    positive,
+    ride_rate,
+    seed,
+    settings_from_args,
+    vehicle_label,
+    vehicle_model_from_args,
+)
 from ..jsonio import table
+from . import VERBS
 
 DESIGNS = ('reference', 'quarter_car', 'optimum')
 
@@ -59,8 +69,8 @@ def constraint_list(text: str) -> tuple[str, ...]:
 
 
 def cmd_optimize(args):
-    from suspension_optimizer.nonlinear_check import CheckRide, check_and_constrain
     from suspension_optimizer.design_file import write_optimized_vehicle
+    from suspension_optimizer.nonlinear_check import CheckRide, check_and_constrain
     from suspension_optimizer.optimize import optimize
     from suspension_optimizer.problem import problem_from_settings
     model = vehicle_model_from_args(args)

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from halfcar_model.vehicle import PARAMETERS
 
-from . import VERBS
 from ..arguments import add_json_option, add_vehicle_option, vehicle_from_args
 from ..jsonio import fmt, table
+from . import VERBS
 
 
 def cmd_params(args) -> dict:

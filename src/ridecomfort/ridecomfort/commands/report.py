@@ -17,10 +17,20 @@ from road_profile.iso8608 import ROAD_CLASSES
 from road_profile.roads import DEFAULT_SEED
 from suspension_optimizer.problem import DEFAULT_ALPHA, SETTING_BY_NAME, SWEEP_SPEEDS_KMH
 
-from . import VERBS
-from ..arguments import (add_json_option, add_road_option, add_vehicle_option, float_list, number, positive,
-                         ride_rate, seed, shown, speed_kmh)
+from ..arguments import (
+    add_json_option,
+    add_road_option,
+    add_vehicle_option,
+    float_list,
+    number,
+    positive,
+    ride_rate,
+    seed,
+    shown,
+    speed_kmh,
+)
 from ..report import drive_validation
+from . import VERBS
 
 #: Speeds of the speed sweep (Table 3, Figure 15) when none are given, km/h.
 DEFAULT_SPEEDS_KMH = SWEEP_SPEEDS_KMH
@@ -116,7 +126,7 @@ def resolve_options(args):
 def cmd_report(args) -> dict:
     resolve_options(args)
     out = check_inputs(args)
-    from ..report.build import build_report        # matplotlib and the numerics: imported when used
+    from ..report.build import build_report  # matplotlib and the numerics: imported when used
     return build_report(args, out)
 
 

@@ -3,12 +3,21 @@
 from __future__ import annotations
 
 from halfcar_model import frequency
-
-from . import VERBS
-from ..arguments import (add_json_option, add_road_option, add_spectrum_options, add_vehicle_option, band,
-                         number, speed_kmh, spectrum_from_args, vehicle_from_args)
-from ..jsonio import fmt, table
 from ride_analysis.summaries import response_summary
+
+from ..arguments import (
+    add_json_option,
+    add_road_option,
+    add_spectrum_options,
+    add_vehicle_option,
+    band,
+    number,
+    spectrum_from_args,
+    speed_kmh,
+    vehicle_from_args,
+)
+from ..jsonio import fmt, table
+from . import VERBS
 
 UNITS = {'accel': 'm/s^2', 'deflection': 'm', 'tire_load': 'N', 'rdl': '1'}
 

@@ -14,10 +14,19 @@ import sys
 
 from road_profile.iso8608 import CLASSIFICATION_BAND, RoadSpectrum
 
-from . import VERBS
-from ..arguments import (add_envelope_option, add_json_option, add_processing_options, add_road_option,
-                         add_spectrum_options, iso_road_only, positive, seed, spatial_band)
+from ..arguments import (
+    add_envelope_option,
+    add_json_option,
+    add_processing_options,
+    add_road_option,
+    add_spectrum_options,
+    iso_road_only,
+    positive,
+    seed,
+    spatial_band,
+)
 from ..jsonio import fmt, table
+from . import VERBS
 
 #: synthesis.METHODS and psd.BANDS_PER_OCTAVE, spelled out so the parser imports neither.
 METHODS = ('spectral', 'harmonic')

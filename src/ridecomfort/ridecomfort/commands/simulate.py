@@ -14,15 +14,25 @@ from __future__ import annotations
 from pathlib import Path
 
 from halfcar_model.ride import DEFAULT_ISO_DURATION_S, write_drive
+from ride_analysis.summaries import simulate_ride
 from ride_common.constants import AXLES
 from road_profile.roads import DEFAULT_SEED
 
-from . import VERBS
-from ..arguments import (MODELS, add_envelope_option, add_json_option, add_processing_options,
-                         add_road_option, add_vehicle_option, positive, ride_rate, seed, speed_kmh,
-                         vehicle_model_from_args)
+from ..arguments import (
+    MODELS,
+    add_envelope_option,
+    add_json_option,
+    add_processing_options,
+    add_road_option,
+    add_vehicle_option,
+    positive,
+    ride_rate,
+    seed,
+    speed_kmh,
+    vehicle_model_from_args,
+)
 from ..jsonio import fmt, table, write_json
-from ride_analysis.summaries import simulate_ride
+from . import VERBS
 from .road import METHODS, warn
 
 

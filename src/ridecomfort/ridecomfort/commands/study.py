@@ -7,9 +7,9 @@ from pathlib import Path
 import shlex
 import sys
 
-from . import VERBS
 from ..arguments import add_cluster_options, add_json_option
 from ..jsonio import table
+from . import VERBS
 
 
 def command_line(args) -> str:
@@ -26,8 +26,8 @@ def command_line(args) -> str:
 
 
 def cmd_study(args) -> dict:
-    from ride_analysis.study.spec import load_spec
     from ride_analysis.study.run import run_study
+    from ride_analysis.study.spec import load_spec
     spec = load_spec(args.spec)
     try:
         return run_study(spec, args.out, args.scheduler, args.workers, args.resume,

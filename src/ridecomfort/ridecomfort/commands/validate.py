@@ -4,7 +4,6 @@ the bag has those IMUs). The work is :mod:`ride_analysis.validation`."""
 
 from __future__ import annotations
 
-from . import VERBS
 from ..arguments import (
     add_drive_options,
     add_json_option,
@@ -20,6 +19,7 @@ from ..arguments import (
     vehicle_label,
 )
 from ..jsonio import fmt, table
+from . import VERBS
 
 
 def cmd_validate(args) -> dict:

@@ -6,11 +6,20 @@ from __future__ import annotations
 
 import sys
 
-from . import VERBS
 from ..arguments import add_json_option, number, positive
-from ..view import (DEFAULT_BACKLOG, DEFAULT_HOST, DEFAULT_PORT, DEFAULT_SETTLE_S,
-                    LEGACY_SUBPROTOCOL, SUBPROTOCOL, ViewServer, layout_path, run_until_signal,
-                    serve_bag)
+from ..view import (
+    DEFAULT_BACKLOG,
+    DEFAULT_HOST,
+    DEFAULT_PORT,
+    DEFAULT_SETTLE_S,
+    LEGACY_SUBPROTOCOL,
+    SUBPROTOCOL,
+    ViewServer,
+    layout_path,
+    run_until_signal,
+    serve_bag,
+)
+from . import VERBS
 
 
 def _split_list(text: str) -> list[str]:

@@ -36,14 +36,14 @@ VEHICLE_FILE = 'emorv.yaml'
 #: role -> node
 NODES = {
     'road': NodeSpec('road_profile', 'road_profile_node', 'road_profile', ('road_profile.yaml',),
-                     'road_profile.road_node:RoadProfileNode'),
+                     'road_profile.road_profile_node:RoadProfileNode'),
     'vehicle': NodeSpec('halfcar_model', 'halfcar_model_node', 'halfcar_model', (VEHICLE_FILE, 'halfcar_model.yaml'),
-                        'halfcar_model.vehicle_node:HalfCarModelNode'),
+                        'halfcar_model.halfcar_model_node:HalfCarModelNode'),
     'comfort': NodeSpec('comfort_eval', 'comfort_eval_node', 'comfort_eval', ('comfort_eval.yaml',),
-                        'comfort_eval.comfort_node:ComfortEvalNode'),
+                        'comfort_eval.comfort_eval_node:ComfortEvalNode'),
     'optimizer': NodeSpec('suspension_optimizer', 'suspension_optimizer_node', 'suspension_optimizer',
                           (VEHICLE_FILE, 'suspension_optimizer.yaml'),
-                          'suspension_optimizer.optimizer_node:SuspensionOptimizerNode'),
+                          'suspension_optimizer.suspension_optimizer_node:SuspensionOptimizerNode'),
     'recorder': NodeSpec('ride_bag', 'bag_recorder_node', 'bag_recorder', ('bag_recorder.yaml',),
                          'ride_bag.bag_recorder_node:BagRecorderNode'),
 }
@@ -62,7 +62,7 @@ def handshake(record: bool) -> dict[str, dict]:
     ``road/profile`` and for the progress topics of the vehicle, the comfort monitor (and the
     recorder), which then pace the ride from its start; the vehicle holds the ride until the
     comfort monitor (and the recorder) subscribe to its seat IMU and axles, and the recorder to
-    its body IMUs. Counts only, no waits: see road_profile.road_node."""
+    its body IMUs. Counts only, no waits: see road_profile.road_profile_node."""
     listeners = 1 + int(bool(record))
     return {'road': {'wait_for_subscribers': listeners, 'wait_for_reporters': 1 + listeners},
             'vehicle': {'wait_for_subscribers': listeners, 'wait_for_body_subscribers': int(bool(record))}}

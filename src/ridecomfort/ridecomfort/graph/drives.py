@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
-import time
 from pathlib import Path
+import time
 from typing import Callable
 
 from halfcar_model.vehicle import Vehicle

@@ -26,6 +26,7 @@ from ridecomfort_ros.transport import configure_transport
 from ..config import config_dir
 from .definition import NODES, VEHICLE_FILE, namespace_of
 
+
 def executable(package: str, name: str) -> str:
     """A node's executable: beside this Python (a venv's console scripts), on PATH, or where
     ``ros2 run`` looks (``<prefix>/lib/<package>/`` of an ament prefix)."""

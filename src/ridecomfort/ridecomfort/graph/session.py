@@ -16,14 +16,14 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
-from ride_common import names
-from ridecomfort_ros import profiles
-from ridecomfort_ros.stamps import seconds
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
 
+from ride_common import names
 from ride_common.constants import AXLES
+from ridecomfort_ros import profiles
+from ridecomfort_ros.stamps import seconds
 from road_profile.wheel_inputs import TransportDelay, delay_samples
 
 from .processes import GraphError

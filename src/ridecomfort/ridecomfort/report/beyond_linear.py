@@ -41,9 +41,8 @@ def compute_nonlinear(run) -> None:
     (the ``simulate`` result, its command) and ``run.arrays['nonlinear']`` (the series drawn)."""
     from halfcar_model.elements import nonlinear_model_elements
     from halfcar_model.vehicle import load_vehicle_model
-    from road_profile.roads import parse_road
-
     from ride_analysis.summaries import simulate_ride
+    from road_profile.roads import parse_road
     t0 = time.perf_counter()
     a = run.args
     model = load_vehicle_model(a.vehicle, a.node, 'nonlinear')

@@ -201,7 +201,6 @@ class ReportRun:
     def frequency_domain(self):
         from comfort_eval.metrics import aw_from_psd
         from halfcar_model.frequency import frequency_grid, frequency_response, integrate_psd, response_psd
-
         from ride_analysis.summaries import frf_table
         p = self.problem
         f = frequency_grid(p.band_hz, p.lines)
@@ -253,7 +252,6 @@ class ReportRun:
     def time_histories(self):
         from comfort_eval.metrics import TAU, running_rms
         from comfort_eval.weighting import WeightingFilter
-
         from ride_analysis.summaries import simulate_ride
         a = self.args
         results, series = {}, {}
@@ -289,8 +287,8 @@ class ReportRun:
 
     def bags(self):
         from comfort_eval.bag_analysis import analyze_bag, read_ride
-        from comfort_eval.safety import ALLOWABLE_TRAVEL
         from comfort_eval.metrics import TAU, running_rms
+        from comfort_eval.safety import ALLOWABLE_TRAVEL
         from comfort_eval.weighting import WeightingFilter
         from ride_bag import BagReader
         results, series = {}, {}

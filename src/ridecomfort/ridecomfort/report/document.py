@@ -18,6 +18,7 @@ from ride_common.constants import AXLES
 from .designs import DESIGN_FILES, DESIGN_LABELS, DESIGNS, FRF_TABLE_HZ, TD_PLOTTED
 from .formatting import DASH, fmt, pct_change, within, yes_no
 
+
 class Document:
     def __init__(self):
         self.blocks: list[tuple] = []

@@ -85,11 +85,10 @@ def argv(args) -> list[str]:
 
 def compute(run):
     """``run.data['validation']``: the ``ridecomfort validate`` result of the report's drives."""
-    from road_profile.measured import default_measured_road
-    from road_profile.roads import parse_road, profile_road
-
     from ride_analysis.measured_drive import read_drive
     from ride_analysis.validation import validate
+    from road_profile.measured import default_measured_road
+    from road_profile.roads import parse_road, profile_road
 
     args = run.args
     bags = list(args.validate_bags)

@@ -14,10 +14,8 @@ layout ``config/foxglove/ride_comfort_layout.json`` (:func:`layout_path`).
 from __future__ import annotations
 
 from .bag_source import DEFAULT_SETTLE_S, BagViewServer, serve_bag
-from .handshake import (LEGACY_SUBPROTOCOL, SUBPROTOCOL, upgrade_answer_for_client,
-                        upgrade_request_for_sdk)
-from .server import (DEFAULT_BACKLOG, DEFAULT_HOST, DEFAULT_PORT, ViewServer, layout_path,
-                     ros2_schema, run_until_signal)
+from .handshake import LEGACY_SUBPROTOCOL, SUBPROTOCOL, upgrade_answer_for_client, upgrade_request_for_sdk
+from .server import DEFAULT_BACKLOG, DEFAULT_HOST, DEFAULT_PORT, ViewServer, layout_path, ros2_schema, run_until_signal
 
 __all__ = ['DEFAULT_BACKLOG', 'DEFAULT_HOST', 'DEFAULT_PORT', 'DEFAULT_SETTLE_S',
            'LEGACY_SUBPROTOCOL', 'SUBPROTOCOL', 'BagViewServer', 'GraphViewServer', 'ViewServer',

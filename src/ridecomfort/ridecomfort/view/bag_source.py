@@ -23,8 +23,17 @@ from foxglove.websocket import Capability, PlaybackCommand, PlaybackState, Playb
 from ride_bag import BagReader
 from ride_bag.errors import TopicNotFoundError
 
-from .server import (DEFAULT_BACKLOG, DEFAULT_HOST, DEFAULT_PORT, LATCHED_DEPTH, LATCHED_TOPICS,
-                     TIME_PERIOD_S, ViewServer, _Session, ros2_schema)
+from .server import (
+    DEFAULT_BACKLOG,
+    DEFAULT_HOST,
+    DEFAULT_PORT,
+    LATCHED_DEPTH,
+    LATCHED_TOPICS,
+    TIME_PERIOD_S,
+    ViewServer,
+    _Session,
+    ros2_schema,
+)
 
 log = logging.getLogger('ridecomfort.view')
 

@@ -29,8 +29,17 @@ from ridecomfort_ros.messages import message_class
 from ridecomfort_ros.queued import take_queued
 from ridecomfort_ros.transport import configure_transport
 
-from .server import (DEFAULT_BACKLOG, DEFAULT_HOST, DEFAULT_PORT, LATCHED_DEPTH, LATCHED_TOPICS,
-                     TIME_PERIOD_S, ViewServer, _Session, ros2_schema)
+from .server import (
+    DEFAULT_BACKLOG,
+    DEFAULT_HOST,
+    DEFAULT_PORT,
+    LATCHED_DEPTH,
+    LATCHED_TOPICS,
+    TIME_PERIOD_S,
+    ViewServer,
+    _Session,
+    ros2_schema,
+)
 
 log = logging.getLogger('ridecomfort.view')
 

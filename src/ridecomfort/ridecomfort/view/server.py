@@ -40,8 +40,14 @@ from foxglove.websocket import PlaybackState, ServerListener
 
 from ride_bag.definitions import message_definition, normalize_type_name
 
-from .handshake import (LEGACY_SUBPROTOCOL, SUBPROTOCOL, read_head, relay,
-                        upgrade_answer_for_client, upgrade_request_for_sdk)
+from .handshake import (
+    LEGACY_SUBPROTOCOL,
+    SUBPROTOCOL,
+    read_head,
+    relay,
+    upgrade_answer_for_client,
+    upgrade_request_for_sdk,
+)
 
 log = logging.getLogger('ridecomfort.view')
 
