@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import scipy.signal
 
+from comfort_eval import iir
 from comfort_eval import weighting
 from comfort_eval.metrics import aw_from_psd
 from comfort_eval.streaming import evaluate
@@ -77,11 +78,23 @@ def throughput():
     fs = 1000.0
     x = 9.80665 + np.random.default_rng(0).normal(size=3_600_000)
     evaluate(x[:5000], fs)
+    sos = weighting.weighting_sos('Wk', fs)
+    t_scipy = median_time(lambda: scipy.signal.sosfilt(sos, x), 5)
     t_filter = median_time(lambda: weighting.WeightingFilter('Wk', fs).process(x), 5)
     t_eval = median_time(lambda: evaluate(x, fs), 5)
-    print('\nOne hour at 1 kHz (3.6 M samples), median of 5:')
-    print(f'  weighting only (Wk, 4 SOS)           {t_filter:7.3f} s')
-    print(f'  evaluate (weighting + every metric)  {t_eval:7.3f} s')
+    batch_samples = iir.BATCH_SAMPLES
+    iir.BATCH_SAMPLES = 1 << 62                          # the numpy filter alone (the live path)
+    try:
+        t_numpy = median_time(lambda: weighting.WeightingFilter('Wk', fs).process(x), 5)
+        t_eval_numpy = median_time(lambda: evaluate(x, fs), 5)
+    finally:
+        iir.BATCH_SAMPLES = batch_samples
+    print('\nOne hour at 1 kHz (3.6 M samples), median of 5 (the batch path: scipy.signal.sosfilt '
+          'for a whole record; beside it the numpy filter of the live path):')
+    print(f'  weighting only (Wk, 4 SOS)           {t_filter:7.3f} s   numpy filter {t_numpy:7.3f} s '
+          f'({t_numpy / t_filter:.1f}x)   bare scipy.signal.sosfilt {t_scipy:7.3f} s')
+    print(f'  evaluate (weighting + every metric)  {t_eval:7.3f} s   numpy filter {t_eval_numpy:7.3f} s '
+          f'({t_eval_numpy / t_eval:.1f}x)')
 
     fs, block = 200.0, 200
     rng = np.random.default_rng(1)

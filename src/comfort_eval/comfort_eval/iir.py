@@ -16,6 +16,12 @@ kernel) and run on blocks of tens to thousands of samples, so they are computed 
   scipy.signal's signatures and state layout; :func:`first_order` (lfilter of one pole) and
   :func:`fir_filter` (an FIR through ``numpy.convolve``) with lfilter's state.
 
+A long block (a whole record: the batch evaluation, bag analysis, the report) goes through
+``scipy.signal.sosfilt`` instead, some 7x faster than the sub-block products, where
+scipy.signal is already imported (the batch paths import it for their PSDs and resampling) or
+the block is long enough to pay for its import (:func:`batch_sosfilt`); the live node's blocks
+are far shorter and never import it.
+
 The tests (``test_iir.py``) hold them to scipy.signal within 1e-12 of the output's scale over
 random blocks, splits and state carries; where scipy's own rounding is about that large (1 kHz,
 Wf's narrow band), to the exact recursion (extended precision) within 3x scipy's error of it.
@@ -24,6 +30,7 @@ Wf's narrow band), to the exact recursion (extended precision) within 3x scipy's
 from __future__ import annotations
 
 import functools
+import sys
 
 import numpy as np
 
@@ -32,6 +39,22 @@ import numpy as np
 SUB_BLOCK = 64
 #: Sub-blocks per group (the products of a group stay single-threaded in BLAS).
 GROUP = 64
+#: Shortest block that goes through scipy.signal.sosfilt when scipy.signal is already imported.
+BATCH_SAMPLES = 1 << 12
+#: Shortest block that imports scipy.signal for it (its import, about a second of CPU, then
+#: costs less than the numpy filter's extra time on the block).
+IMPORT_SAMPLES = 1 << 24
+
+
+def batch_sosfilt(n: int):
+    """``scipy.signal.sosfilt`` for a block of ``n`` samples where it is the faster (see
+    :data:`BATCH_SAMPLES`, :data:`IMPORT_SAMPLES`), else None (the numpy filter)."""
+    if n < BATCH_SAMPLES:
+        return None
+    signal = sys.modules.get('scipy.signal')
+    if signal is None and n >= IMPORT_SAMPLES:
+        import scipy.signal as signal
+    return getattr(signal, 'sosfilt', None)
 
 
 class BlockStateSpace:
@@ -190,8 +213,15 @@ class SosFilter:
         y = np.asarray(x, dtype=float).reshape(-1)
         if self._offset:
             y = y - self._offset
-        for k, (system, _, _) in enumerate(_sections(*self._key)):
-            y, self._states[k] = system.run(y, self._states[k])
+        sections = _sections(*self._key)
+        batch = batch_sosfilt(y.size)
+        if batch is not None:                          # the same recursion, compiled
+            zi = np.array([to_zi @ w for (_, to_zi, _), w in zip(sections, self._states)])
+            y, zf = batch(self.sos, y, zi=zi)
+            self._states = [from_zi @ z for (_, _, from_zi), z in zip(sections, zf)]
+        else:
+            for k, (system, _, _) in enumerate(sections):
+                y, self._states[k] = system.run(y, self._states[k])
         if self._offset and self._dc_gain:
             y = y + self._offset * self._dc_gain
         return y

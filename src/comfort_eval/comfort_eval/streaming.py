@@ -45,6 +45,11 @@ def _low_rate_warning(design, factor: int) -> list[str]:
                if factor > 1 else '')]
 
 
+def _sum_of_squares(x: np.ndarray) -> float:
+    """sum(x^2) without BLAS: on a long block ``np.dot`` wakes BLAS's threads, which on a loaded
+    machine cost a hundred times the sum itself."""
+    return float(np.einsum('i,i->', x, x))
+
 class BandLimitedInterpolator:
     """``factor`` x band-limited interpolation of a sampled signal, block by block.
 
@@ -116,7 +121,7 @@ class _FineStream:
         if not aw.size:
             return np.empty(0)
         a2 = aw * aw
-        self.sum_a4 += float(np.dot(a2, a2))
+        self.sum_a4 += _sum_of_squares(a2)
         self.peak = max(self.peak, float(np.max(np.abs(aw))))
         ms = self.ms.process(a2)
         if not np.all(np.isnan(ms)):
@@ -195,12 +200,12 @@ class StreamingEvaluator:
         for lo in range(0, x.size, self.CHUNK):
             chunk = x[lo:lo + self.CHUNK]
             aw = self.filter.process(chunk)
-            self._sum_a2 += float(np.dot(aw, aw))
+            self._sum_a2 += _sum_of_squares(aw)
             fine = aw if self.interpolator is None else self.interpolator.process(aw)
             ms = self._fine.process(fine)
             d = chunk - self._x0
             self._s1 += float(np.sum(d))
-            self._s2 += float(np.dot(d, d))
+            self._s2 += _sum_of_squares(d)
             self._xmax = max(self._xmax, float(np.max(chunk)))
             self._xmin = min(self._xmin, float(np.min(chunk)))
             self.samples += chunk.size

@@ -135,3 +135,31 @@ def test_fir_filter_equals_lfilter():
         ys.append(y)
     assert rel(np.concatenate(ys), ref) < 1e-12
     assert np.max(np.abs(z - zf)) < 1e-12 * np.max(np.abs(zf))
+
+
+@pytest.mark.parametrize('name,fs', [('Wk', 200.0), ('Wd', 400.0), ('We', 500.0), ('Wk', 1000.0)])
+def test_a_long_block_through_scipy_equals_the_numpy_filter(name, fs, monkeypatch):
+    """A whole record (the batch path: scipy.signal.sosfilt, scipy.signal imported here) on
+    gravity, then a second long block and a short one from the carried state: equal to the
+    numpy filter's sub-block products (BATCH_SAMPLES out of reach) within 1e-12 of the output's
+    scale, or, where both round more than that (poles crowding z = 1), as close to the exact
+    recursion as the numpy filter within 3x."""
+    rng = np.random.default_rng(11)
+    sos = weighting_sos(name, fs)
+    x = 9.80665 + rng.normal(size=3 * iir.BATCH_SAMPLES)
+    blocks = np.split(x, [2 * iir.BATCH_SAMPLES - 1, 3 * iir.BATCH_SAMPLES - 5])
+    assert iir.batch_sosfilt(blocks[0].size) is scipy.signal.sosfilt
+
+    def run():
+        f = iir.SosFilter(sos)
+        f.start(x[0])
+        return np.concatenate([f.process(b) for b in blocks]), f.zi
+
+    batch, zi_batch = run()
+    monkeypatch.setattr(iir, 'BATCH_SAMPLES', 1 << 62)
+    assert iir.batch_sosfilt(blocks[0].size) is None
+    numpy_only, zi_numpy = run()
+    assert np.max(np.abs(zi_batch - zi_numpy)) < 1e-9 * np.max(np.abs(zi_numpy))
+    if rel(batch, numpy_only) >= 1e-12:
+        exact = exact_sosfilt(sos, x - x[0]).astype(float)
+        assert rel(batch, exact) < 3 * max(rel(numpy_only, exact), 1e-13)
