@@ -360,15 +360,15 @@ def no_sleeps_env(tmp: Path, env: dict) -> dict:
     return {**env, 'PYTHONPATH': os.pathsep.join(p for p in (str(site), env.get('PYTHONPATH')) if p)}
 
 
-def bench_nodes(repeats: int, tmp: Path):
+def bench_nodes(repeats: int, tmp: Path, roles=ROLES):
     bag = tmp / 'bag'
     write_bag(bag)
     probe = Probe()
     sleeps = {role: sleep for role, sleep in ROLE_SLEEPS.items() if sleep_value(*sleep)}
-    times = {role: {'ours': [], 'twin': [], 'no sleep': [], 'before': []} for role in ROLES}
+    times = {role: {'ours': [], 'twin': [], 'no sleep': [], 'before': []} for role in roles}
     try:
         for run in range(repeats):
-            for role in ROLES:
+            for role in roles:
                 command = {label: node_commands(tmp, bag, f'{run}{label}')[role] for label in ('a', 'b', 'c')}
                 variants = [('ours', command['a'], node_env()),
                             ('twin', [PYTHON, str(HERE / 'minimal_nodes.py'), role], node_env())]
@@ -381,11 +381,11 @@ def bench_nodes(repeats: int, tmp: Path):
     finally:
         probe.close()
     modules = {role: (NODES[role].node_class.partition(':')[0] if role in NODES else 'ride_bag.player_node')
-               for role in ROLES}
+               for role in roles}
     print(f'nodes: exec -> ready over DDS (wall), and the CPU the process used (start-up, then stopped), '
           f'median of {repeats}; target {TARGET:g}x the minimal twin')
     print(f'  {"node":<28}{"ours s":>8}{"twin s":>8}{"ratio":>8}{"cpu s":>8}{"twin":>7}{"ratio":>8}{"import s":>10}')
-    for role in ROLES:
+    for role in roles:
         (ours, ours_cpu), (twin, twin_cpu) = (
             (statistics.median(t for t, _ in times[role][w]), statistics.median(c for _, c in times[role][w]))
             for w in ('ours', 'twin'))
@@ -538,12 +538,17 @@ def main():
                         help='comma-separated: nodes, graph, cli, first-run')
     parser.add_argument('--before', metavar='REV', help='also measure the sources of git revision REV (e.g. main), '
                         'side by side: the before figures of a change')
+    parser.add_argument('--roles', default=','.join(ROLES), help=f'the nodes of the nodes row (default: all, '
+                        f'{",".join(ROLES)})')
     args = parser.parse_args()
+    roles = tuple(r.strip() for r in args.roles.split(','))
+    if not set(roles) <= set(ROLES):
+        parser.error(f'--roles: one of {", ".join(ROLES)}, got {args.roles}')
     configure_transport()
     load = os.getloadavg()
     print(f'load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores; '
           f'ROS_DOMAIN_ID {os.environ["ROS_DOMAIN_ID"]}')
-    sections = {'nodes': bench_nodes, 'graph': bench_graph, 'cli': bench_cli, 'first-run': bench_first_run}
+    sections = {'nodes': lambda repeats, tmp: bench_nodes(repeats, tmp, roles), 'graph': bench_graph, 'cli': bench_cli, 'first-run': bench_first_run}
     with tempfile.TemporaryDirectory() as tmp:
         if args.before:
             prepare_before(args.before, Path(tmp))

@@ -48,6 +48,56 @@ from .vehicle import Vehicle
 MAX_EIGENVECTOR_CONDITION = 1e8
 
 
+#: Pade approximants of exp of degree m: numerator coefficients b_0..b_m (the denominator's are
+#: the same with alternating signs) and the 1-norm up to which each is exact in double
+#: precision after scaling (Higham 2005, "The scaling and squaring method for the matrix
+#: exponential revisited", Table 2.3).
+_PADE = {
+    3: (1.495585217958292e-2, (120.0, 60.0, 12.0, 1.0)),
+    5: (2.539398330063230e-1, (30240.0, 15120.0, 3360.0, 420.0, 30.0, 1.0)),
+    7: (9.504178996162932e-1, (17297280.0, 8648640.0, 1995840.0, 277200.0, 25200.0, 1512.0, 56.0, 1.0)),
+    9: (2.097847961257068, (17643225600.0, 8821612800.0, 2075673600.0, 302702400.0, 30270240.0,
+                            2162160.0, 110880.0, 3960.0, 90.0, 1.0)),
+    13: (5.371920351148152, (64764752532480000.0, 32382376266240000.0, 7771770303897600.0,
+                             1187353796428800.0, 129060195264000.0, 10559470521600.0, 670442572800.0,
+                             33522128640.0, 1323241920.0, 40840800.0, 960960.0, 16380.0, 182.0, 1.0)),
+}
+
+
+def expm(M: np.ndarray) -> np.ndarray:
+    """The matrix exponential by scaling and squaring with a Pade approximant (Higham 2005, as
+    scipy.linalg.expm before its 2009 refinements), in numpy: scipy.linalg takes most of a CPU
+    second to import, which the vehicle node paid before its first block."""
+    M = np.asarray(M, dtype=float)
+    ident = np.eye(M.shape[0])
+    norm = float(np.abs(M).sum(axis=0).max()) if M.size else 0.0
+    squarings = 0
+    for m in (3, 5, 7, 9):
+        if norm <= _PADE[m][0]:
+            break
+    else:
+        m = 13
+        squarings = max(0, int(np.ceil(np.log2(norm / _PADE[13][0])))) if norm > 0 else 0
+        M = M / 2.0 ** squarings
+    b = _PADE[m][1]
+    M2 = M @ M
+    if m == 13:
+        M4 = M2 @ M2
+        M6 = M4 @ M2
+        U = M @ (M6 @ (b[13] * M6 + b[11] * M4 + b[9] * M2) + b[7] * M6 + b[5] * M4 + b[3] * M2 + b[1] * ident)
+        V = M6 @ (b[12] * M6 + b[10] * M4 + b[8] * M2) + b[6] * M6 + b[4] * M4 + b[2] * M2 + b[0] * ident
+    else:
+        powers = [ident, M2]
+        while len(powers) <= m // 2:
+            powers.append(powers[-1] @ M2)
+        U = M @ sum(b[2 * k + 1] * powers[k] for k in range(m // 2 + 1))
+        V = sum(b[2 * k] * powers[k] for k in range(m // 2 + 1))
+    E = np.linalg.solve(V - U, V + U)
+    for _ in range(squarings):
+        E = E @ E
+    return E
+
+
 def discretize_foh(A: np.ndarray, B: np.ndarray, dt: float):
     """(Phi, Gamma0, Gamma1) of the exact first-order-hold discretisation with step dt (s)."""
     n, m = B.shape
@@ -55,8 +105,7 @@ def discretize_foh(A: np.ndarray, B: np.ndarray, dt: float):
     blk[:n, :n] = A * dt
     blk[:n, n:n + m] = B * dt
     blk[n:n + m, n + m:] = np.eye(m)
-    import scipy.linalg             # here: a node that imports this module needs it only for a ride
-    E = scipy.linalg.expm(blk)
+    E = expm(blk)
     return E[:n, :n], E[:n, n:n + m], E[:n, n + m:]
 
 

@@ -252,7 +252,6 @@ class HalfCarModelNode(Node):
         self.road_sub = self.create_subscription(Path, self.get_parameter('road_topic').value, self._on_road,
                                                  contract.ROAD_QOS, raw=True)
         self.create_service(Trigger, '~/reset', self._on_reset)
-        import scipy.linalg  # noqa: F401  the first block's discretisation: imported while discovery runs
 
         self.ride: StreamingRide | None = None
         self._next_ride = 'first block'      # why the next block starts a ride, while there is none
