@@ -92,6 +92,7 @@ BEFORE: dict[str, str] = {}
 
 def node_env(before: bool = False) -> dict:
     env = {**os.environ, 'PYTHONUNBUFFERED': '1', **(BEFORE if before else {})}
+    env.pop('PYTHONDONTWRITEBYTECODE', None)      # as a user's shell: the warm-up writes the .pyc
     configure_transport(env)
     return env
 
@@ -100,7 +101,7 @@ def shell_env(before: bool = False) -> dict:
     """The environment of a user's shell: without what the ROS wheels' bootstrap set for this
     interpreter (a fresh ``ridecomfort`` from a shell re-executes itself once to set it)."""
     env = {**os.environ, **(BEFORE if before else {})}
-    for name in ('_ROS_WHEELS_BOOTSTRAP_COMPLETE', 'LD_LIBRARY_PATH'):
+    for name in ('_ROS_WHEELS_BOOTSTRAP_COMPLETE', 'LD_LIBRARY_PATH', 'PYTHONDONTWRITEBYTECODE'):
         env.pop(name, None)
     return env
 
@@ -548,7 +549,8 @@ def main():
     load = os.getloadavg()
     print(f'load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores; '
           f'ROS_DOMAIN_ID {os.environ["ROS_DOMAIN_ID"]}')
-    sections = {'nodes': lambda repeats, tmp: bench_nodes(repeats, tmp, roles), 'graph': bench_graph, 'cli': bench_cli, 'first-run': bench_first_run}
+    sections = {'nodes': lambda repeats, tmp: bench_nodes(repeats, tmp, roles), 'graph': bench_graph,
+                'cli': bench_cli, 'first-run': bench_first_run}
     with tempfile.TemporaryDirectory() as tmp:
         if args.before:
             prepare_before(args.before, Path(tmp))

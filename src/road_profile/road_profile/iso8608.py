@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-from importlib import resources
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -32,7 +32,9 @@ class RoadClass:
 
 
 def _load_classes() -> dict[str, RoadClass]:
-    text = resources.files(__package__).joinpath('data/iso8608_road_classes.csv').read_text()
+    # beside the module (package data), read without importlib.resources: its import (zipfile
+    # and more) cost every command that touches a road class more than the read
+    text = (Path(__file__).parent / 'data' / 'iso8608_road_classes.csv').read_text()
     rows = csv.DictReader(line for line in text.splitlines() if not line.startswith('#'))
     classes = {}
     for row in rows:
