@@ -138,18 +138,22 @@ class Drives:
         t_start = time.time() if self.session.drives else self.started
         if self.record:
             self._start('recorder', {'output': str(bag), **RECORDER_PARAMETERS}, label=f'recorder_{label}')
-        self.session.call('comfort_eval/reset')
         length = road.road_length_m()
         expected = (ride_samples(length, from_kmh(road.speed_kmh), road.sample_rate_hz, vehicle.wheelbase)
                     if length else None)
-        # the vehicle is already riding for a second drive: its hold does not apply again, so
-        # wait here until discovery shows the comfort node (and the recorder) on its outputs
-        listeners = self._handshake['vehicle']['wait_for_subscribers']
-        node = self.session.node
-        if not wait_for(lambda: all(node.count_subscribers(node.resolve_topic_name(topic)) >= listeners
-                                    for topic in ('vehicle/seat/imu', 'vehicle/axles')),
-                        60, self.graph, self.session.spin):
-            raise GraphError(f'the graph did not connect within 60 s (logs: {self.graph.log_dir})')
+        # the first drive's road starts at once, beside the other nodes' start-up (its handshake,
+        # wait_for_subscribers and wait_for_reporters, and the vehicle's hold wait for them), and
+        # a fresh comfort node has nothing to forget
+        if self.session.drives:
+            self.session.call('comfort_eval/reset')
+            # the vehicle is already riding for a second drive: its hold does not apply again, so
+            # wait here until discovery shows the comfort node (and the recorder) on its outputs
+            listeners = self._handshake['vehicle']['wait_for_subscribers']
+            node = self.session.node
+            if not wait_for(lambda: all(node.count_subscribers(node.resolve_topic_name(topic)) >= listeners
+                                        for topic in ('vehicle/seat/imu', 'vehicle/axles')),
+                            60, self.graph, self.session.spin):
+                raise GraphError(f'the graph did not connect within 60 s (logs: {self.graph.log_dir})')
         clock = DriveClock(self.session, last_stamp_s=None if not length else
                            (road_samples(length, from_kmh(road.speed_kmh), road.sample_rate_hz) - 1)
                            / road.sample_rate_hz)
