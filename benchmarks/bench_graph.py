@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -50,51 +51,70 @@ CONFIGS = {
 }
 
 
-def run_graph(extra, length_m: float, out: Path) -> dict:
+def children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def run_graph(extra, length_m: float, out: Path) -> tuple[dict, float]:
+    """The drive's JSON and the CPU time the whole graph used (the command and every node
+    process it waited for), s: on a loaded machine the recorder's CPU, not its pacing, is what
+    the recorded drive pays."""
     cmd = [sys.executable, '-m', 'ridecomfort.cli', 'graph', '--road', 'iso:C', '--length-m', str(length_m),
            '--speed-kmh', '30', '--out', str(out), '--json', *extra]
+    cpu0 = children_cpu()
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
+    cpu = children_cpu() - cpu0
     if proc.returncode:
         raise SystemExit(f'graph failed: {proc.stderr.strip()[-400:]}')
-    return json.loads(proc.stdout)['drives']['drive']
+    return json.loads(proc.stdout)['drives']['drive'], cpu
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--repeats', type=int, default=3)
     parser.add_argument('--length-m', type=float, default=2000.0)
+    parser.add_argument('--only', help='comma-separated configurations (default: all): '
+                        + ', '.join(CONFIGS))
     args = parser.parse_args()
     configure_test_environment()
     expected = ride_samples(args.length_m, 30 / 3.6, 200.0, load_vehicle().wheelbase)
-    runs = {name: [] for name in CONFIGS}
+    configs = {name: extra for name, extra in CONFIGS.items()
+               if not args.only or name in {n.strip() for n in args.only.split(',')}}
     with tempfile.TemporaryDirectory() as tmp:
+        runs = {name: [] for name in configs}
         for i in range(args.repeats):
-            for name, extra in CONFIGS.items():
+            for name, extra in (configs.items() if i % 2 == 0 else reversed(configs.items())):
                 out = Path(tmp) / f'{i}-{name.replace(" ", "_").replace("+", "rec")}'
-                d = run_graph(extra, args.length_m, out)
+                d, cpu = run_graph(extra, args.length_m, out)
                 lost_bag = None
                 if d['drive']['bag']:
                     counts = {t['name']: t['count'] for t in analyze_bag(d['drive']['bag']).topics}
                     lost_bag = expected - counts.get('/vehicle/seat/imu', 0)
                 runs[name].append((d['drive']['real_time_factor'], d['drive']['startup_s'], expected - d['samples'],
-                                   lost_bag))
+                                   lost_bag, cpu))
     print(f'graph, {args.length_m:g} m of ISO class C at 30 km/h, 200 Hz ({expected} seat samples), '
           f'{args.repeats} runs each; target {TARGET:g}x real time')
     for name, rows in runs.items():
         rtf = statistics.median(r[0] for r in rows)
         startup = statistics.median(r[1] for r in rows)
+        cpu = statistics.median(r[4] for r in rows)
         lost = [r[2] for r in rows]
         bag = [r[3] for r in rows if r[3] is not None]
         print(f'  {name:<26} median {rtf:6.1f}x real time ({rtf / TARGET:.2f} of the target; runs '
-              f'{", ".join(f"{r[0]:.1f}" for r in rows)}), start-up {startup:5.1f} s, lost in comfort {lost}'
+              f'{", ".join(f"{r[0]:.1f}" for r in rows)}), start-up {startup:5.1f} s, CPU {cpu:6.1f} s, '
+              f'lost in comfort {lost}'
               + (f', lost in the bag {bag}' if bag else ''))
     for recorded, plain in (('processes + recorder', 'processes'),
                             ('single process + recorder', 'single process')):
+        if recorded not in runs or plain not in runs:
+            continue
         ratios = [a[0] / b[0] for a, b in zip(runs[recorded], runs[plain])]
         print(f'  {recorded} / {plain}: real-time factor ratio median '
               f'{statistics.median(ratios):.2f} (rounds {", ".join(f"{r:.2f}" for r in ratios)}; '
               f'target >= {RECORD_RATIO:g}, and >= {RECORD_TARGET:g}x real time recorded)')
-    print(realtime())
+    if not args.only:
+        print(realtime())
 
 
 def realtime(seconds: float = 20.0) -> str:

@@ -107,3 +107,15 @@ def test_the_comfort_monitor_evaluates_without_scipy_at_a_cached_rate(tmp_path):
     out = json.loads(done.stdout.strip().splitlines()[-1])
     assert out['fs'] == 200.0 and out['progress'] > 1.0
     assert out['constructed'] == [] and out['evaluated'] == []
+
+
+def test_the_vehicles_first_ride_loads_no_scipy():
+    """The vehicle node's physics from its module's import to its first block ridden (the
+    discretisation's matrix exponential is numpy's, halfcar_model.simulate.expm)."""
+    ride = ['import numpy as np',
+            'from halfcar_model.vehicle import load_vehicle',
+            'from halfcar_model.streaming import StreamingRide',
+            'ride = StreamingRide(load_vehicle(), 200.0, 30 / 3.6)',
+            'block = ride.push(np.arange(50) / 200.0, 0.01 * np.sin(np.arange(50) / 10.0))']
+    *_, loaded = loaded_after(['import halfcar_model.vehicle_node'] + ride)
+    assert 'scipy' not in loaded and 'numba' not in loaded, sorted(set(HEAVY) & set(loaded))
