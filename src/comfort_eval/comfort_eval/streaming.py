@@ -50,6 +50,7 @@ def _sum_of_squares(x: np.ndarray) -> float:
     machine cost a hundred times the sum itself."""
     return float(np.einsum('i,i->', x, x))
 
+
 class BandLimitedInterpolator:
     """``factor`` x band-limited interpolation of a sampled signal, block by block.
 
