@@ -139,6 +139,14 @@ class HalfCarReference:
         cf, cr = self._coords(t, y)
         return np.array(self.front.switches(*cf) + self.rear.switches(*cr))
 
+    def _switch(self, i, t, y):
+        """Switch ``i`` at (t, y): solve_ivp asks every event in turn at the same point, so
+        the switches are computed once per point (the same values as one by one)."""
+        key = (t, y.tobytes())
+        if self._last_key != key:
+            self._last_key, self._last_switches = key, self._switches(t, y)
+        return self._last_switches[i]
+
     def ride(self, t, q1, q2, y0, rtol=1e-10, atol=1e-13):
         """States (len(t), 10) at the times t, and the event times (kinks) met."""
         self._t, self._q = np.asarray(t, float), np.column_stack([q1, q2])
@@ -159,9 +167,10 @@ class HalfCarReference:
             while t0 < t_end:
                 s0 = self._switches(t0 + 1e-12 * (t_end - t0), y)
                 events = []
+                self._last_key = None                      # a new piece: the road changed
                 for i in range(s0.size):
                     def ev(tt, yy, i=i):
-                        return self._switches(tt, yy)[i]
+                        return self._switch(i, tt, yy)
                     ev.terminal, ev.direction = True, 0
                     events.append(ev)
                 sel = (self._t > t0) & (self._t <= t_end)
