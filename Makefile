@@ -24,9 +24,11 @@ $(STAMP): $(SETUP_INPUTS)
 demo: $(STAMP)
 	@$(ENV) $(VENV)/bin/python tools/demo.py
 
-# two workers (pytest-xdist), each test file on one of them, each worker on a DDS domain of its own
+# two workers (pytest-xdist), each test file on one of them, each worker on a DDS domain of its own;
+# the files in pytest.ini's order (the slowest first), not xdist's default (most tests first), which
+# left the long one-test process files to the end of the run, one worker idle beside them
 test: $(STAMP)
-	@$(ENV) $(VENV)/bin/python -m pytest -q -n 2 --dist loadfile
+	@$(ENV) $(VENV)/bin/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder
 
 bench: $(STAMP)
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(ENV) $(VENV)/bin/python $$b || exit 1; done
