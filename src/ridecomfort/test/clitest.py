@@ -1,20 +1,144 @@
-"""Running ``ridecomfort`` as a user would: a subprocess of this interpreter (``python -m
-ridecomfort.cli``, which is what the console script runs), so a test sees the exit status,
-stdout and stderr exactly, tracebacks included."""
+"""Running ``ridecomfort`` as a user would: a process of its own running ``python -m
+ridecomfort.cli`` (what the console script runs), so a test sees the exit status, stdout and
+stderr exactly, tracebacks included.
+
+Each command is a fresh process forked from a zygote: a ``python`` of this venv that has
+imported the CLI, its verbs and the numerical libraries once (what every command would import
+again), and forks a child per command. The child takes the command's environment, working
+directory, arguments and its own stdin (``/dev/null``), stdout and stderr, runs the module as
+``__main__`` as ``python -m`` does and exits as that interpreter exits (status of
+``SystemExit``, 1 and the traceback for an uncaught exception, ``-N`` for signal N). The suite
+runs a few hundred commands; importing scipy and the suite's packages was most of each one's
+CPU time.
+"""
 
 from __future__ import annotations
 
+import atexit
 import json
+import locale
 import os
 import subprocess
 import sys
+import tempfile
+import threading
 
 COMMAND = (sys.executable, '-m', 'ridecomfort.cli')
+
+#: What the commands import, loaded once by the zygote (a name that no longer exists is skipped:
+#: it only costs each child that import again).
+PRELOAD = ('numpy', 'scipy.linalg', 'scipy.signal', 'scipy.optimize', 'scipy.integrate', 'scipy.stats',
+           'halfcar_model.ride', 'halfcar_model.simulate', 'halfcar_model.vehicle', 'comfort_eval.assess',
+           'comfort_eval.bag_analysis', 'road_profile.synthesis', 'road_profile.measured',
+           'suspension_optimizer.optimize', 'ride_bag', 'ride_bag.reader')
+
+ZYGOTE = r'''
+import json, os, select, signal, sys
+from importlib import import_module
+
+# what ridecomfort.cli imports, not the module itself: the child runs it as __main__ (as
+# ``python -m`` does, which leaves ``ridecomfort.cli`` out of sys.modules)
+import ridecomfort.arguments
+from ridecomfort.commands import VERBS
+for name in [*(f'ridecomfort.commands.{verb}' for verb in VERBS), *json.loads(sys.argv[1])]:
+    try:
+        import_module(name)
+    except ImportError:
+        pass
+
+
+def serve():
+    """One command at a time: fork, wait (up to its timeout), answer its exit status; in the
+    child, return the request."""
+    for line in sys.stdin:
+        request = json.loads(line)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        pid = os.fork()
+        if pid == 0:
+            return request
+        done = os.pidfd_open(pid)
+        finished = bool(select.select([done], [], [], request['timeout'])[0])
+        if not finished:
+            os.kill(pid, signal.SIGKILL)
+        _, status = os.waitpid(pid, 0)
+        os.close(done)
+        print(json.dumps({'status': os.waitstatus_to_exitcode(status), 'timed_out': not finished}), flush=True)
+    raise SystemExit(0)
+
+
+request = serve()
+for fd, path, flags in ((0, os.devnull, os.O_RDONLY), (1, request['stdout'], os.O_WRONLY | os.O_TRUNC),
+                        (2, request['stderr'], os.O_WRONLY | os.O_TRUNC)):
+    opened = os.open(path, flags)
+    os.dup2(opened, fd)
+    os.close(opened)
+os.chdir(request['cwd'])
+os.environ.clear()
+os.environ.update(request['env'])
+sys.argv = [sys.argv[0], *request['argv']]
+del serve, request
+assert 'ridecomfort.cli' not in sys.modules
+import runpy
+runpy.run_module('ridecomfort.cli', run_name='__main__', alter_sys=True)
+'''
+
+
+class _Zygote:
+    """The forking server of this test process (started on first use, ended at exit)."""
+
+    def __init__(self):
+        self.proc: subprocess.Popen | None = None
+        self.lock = threading.Lock()
+        atexit.register(self.close)
+
+    def _start(self, env):
+        self.proc = subprocess.Popen([sys.executable, '-c', ZYGOTE, json.dumps(PRELOAD)], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env)
+
+    def run(self, argv, env, timeout):
+        with self.lock, tempfile.TemporaryDirectory(prefix='clitest-') as tmp:
+            paths = {name: os.path.join(tmp, name) for name in ('stdout', 'stderr')}
+            for path in paths.values():
+                open(path, 'wb').close()
+            if self.proc is None or self.proc.poll() is not None:
+                self._start(env)
+            request = {'argv': argv, 'env': env, 'cwd': os.getcwd(), 'timeout': timeout, **paths}
+            self.proc.stdin.write(json.dumps(request) + '\n')
+            self.proc.stdin.flush()
+            line = self.proc.stdout.readline()
+            if not line:
+                raise RuntimeError(f'the clitest zygote ended (status {self.proc.wait()})')
+            answer = json.loads(line)
+            out, err = (_text(paths[name]) for name in ('stdout', 'stderr'))
+        if answer['timed_out']:
+            raise subprocess.TimeoutExpired([*COMMAND, *argv], timeout, out, err)
+        return subprocess.CompletedProcess([*COMMAND, *argv], answer['status'], out, err)
+
+    def close(self):
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.stdin.close()
+            try:
+                self.proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+
+
+def _text(path) -> str:
+    """A captured stream as ``subprocess.run(text=True)`` reads it (locale encoding, universal
+    newlines)."""
+    with open(path, 'rb') as f:
+        data = f.read()
+    return data.decode(locale.getpreferredencoding(False)).replace('\r\n', '\n').replace('\r', '\n')
+
+
+_ZYGOTE = _Zygote()
 
 
 def run(*args, timeout: float = 300, check: bool = False) -> subprocess.CompletedProcess:
     env = {k: v for k, v in os.environ.items() if k != 'RIDECOMFORT_DEBUG'}
-    proc = subprocess.run([*COMMAND, *map(str, args)], capture_output=True, text=True, timeout=timeout, env=env)
+    proc = _ZYGOTE.run([str(a) for a in args], env, timeout)
     if check:
         assert proc.returncode == 0, proc.stderr
     return proc
