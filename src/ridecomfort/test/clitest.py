@@ -8,8 +8,8 @@ again), and forks a child per command. The child takes the command's environment
 directory, arguments and its own stdin (``/dev/null``), stdout and stderr, runs the module as
 ``__main__`` as ``python -m`` does and exits as that interpreter exits (status of
 ``SystemExit``, 1 and the traceback for an uncaught exception, ``-N`` for signal N). The suite
-runs a few hundred commands; importing scipy and the suite's packages was most of each one's
-CPU time.
+runs a few hundred commands; a short one spent most of its CPU time importing, a long one
+(a ride, an optimisation, a report) much less.
 """
 
 from __future__ import annotations
