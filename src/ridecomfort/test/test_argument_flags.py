@@ -25,6 +25,8 @@ def error_line(capsys, argv) -> str:
 
 def write_imu_bag(path, topics, stamped=True, n=400):
     from sensor_msgs.msg import Imu
+
+    from ridecomfort_ros.messages import write_message
     with BagWriter(path) as w:
         for topic in topics:
             w.add_topic(topic, IMU_TYPE, offered_qos=[qos.default_offer()])
@@ -36,7 +38,7 @@ def write_imu_bag(path, topics, stamped=True, n=400):
                     m.header.stamp.sec, m.header.stamp.nanosec = divmod(t, 10**9)
                 m.orientation_covariance[0] = -1.0
                 m.linear_acceleration.z = 9.81 + 0.1 * np.sin(i / 7)
-                w.write_message(topic, m, t)
+                write_message(w, topic, m, t)
     return path
 
 
