@@ -19,8 +19,7 @@ import numpy as np
 import scipy.signal
 from timing import median_time  # noqa: E402
 
-from comfort_eval import iir
-from comfort_eval import weighting
+from comfort_eval import iir, weighting
 from comfort_eval.evaluator import StreamingEvaluator, evaluate
 from comfort_eval.metrics import aw_from_psd
 

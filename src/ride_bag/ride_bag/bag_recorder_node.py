@@ -60,7 +60,8 @@ from .writer import DEFAULT_CHUNK_SIZE, BagWriter, WriteError
 
 #: RIDE_BAG_TAKE_LOOP=rclpy: take with rclpy even where the compiled take loop is built
 TAKE_LOOP_ENV = 'RIDE_BAG_TAKE_LOOP'
-try:     # the compiled take loop (built by make setup; rclpy's take without it)
+try:     # the compiled take loop (built by make setup; rclpy's take without it), after rclpy:
+    # the extension links against the librcl that importing rclpy loads
     from ._rcltake import Taker, Waiter
 except ImportError:
     Taker = Waiter = None
