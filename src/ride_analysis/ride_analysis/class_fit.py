@@ -1,6 +1,9 @@
-"""Identification when only the road's ISO 8608 class is known: response PSDs (Welch,
-sixth-octave band means) fitted in log magnitude to the model's |H|^2 G_q with one free road
-level shared by the drives (less accurate than a fit over the measured road; it says so)."""
+"""Identification when only the road's ISO 8608 class is known.
+
+Response PSDs (Welch, sixth-octave band means) fitted in log magnitude to the model's |H|^2 G_q with
+one free road level shared by the drives (less accurate than a fit over the measured road; it says
+so).
+"""
 
 from __future__ import annotations
 
@@ -30,8 +33,11 @@ CLASS_BANDS_PER_OCTAVE = 6
 
 
 class _ClassOnly:
-    """x = [log factors (p), log road level, log noise floor per channel]: residuals in dB of
-    band-mean PSDs, model (road level x |H|^2 G_q + a white noise floor) over test."""
+    """The class-only fit: residuals in dB of band-mean PSDs, model over test.
+
+    ``x`` = [log factors (p), log road level, log noise floor per channel]; the model is road level
+    x |H|^2 G_q + a white noise floor.
+    """
 
     def __init__(self, vehicle, names, spectrum, drives, band):
         import scipy.signal
@@ -76,8 +82,11 @@ class _ClassOnly:
         return self.p + 1 + len(self.channels)
 
     def start(self) -> np.ndarray:
-        """The initial point: the vehicle as given, the road level matching the mean band PSD,
-        each noise floor 30 dB under the channel's quietest band."""
+        """Return the initial point.
+
+        The vehicle as given, the road level matching the mean band PSD, each noise floor 30 dB
+        under the channel's quietest band.
+        """
         x = np.zeros(self.size)
         x[self.p + 1 :] = -60.0
         x[self.p] = -float(np.mean(self.residuals(x))) * math.log(10) / 10
@@ -129,7 +138,7 @@ class _ClassOnly:
 
 
 def _common_band(drives, band) -> tuple[tuple[float, float], list[str]]:
-    """The fit band every drive's sample rate carries, and the drives' warnings."""
+    """Return the fit band every drive's sample rate carries, and the drives' warnings."""
     warnings, bands = [], []
     for d in drives:
         b, notes = checked_band(d, band, 'fit band')
@@ -139,9 +148,12 @@ def _common_band(drives, band) -> tuple[tuple[float, float], list[str]]:
 
 
 def _drive_reports(problem: _ClassOnly, r, vehicles: dict, fitted) -> tuple[dict, list[dict]]:
-    """Per drive: the band residuals (dB) per channel, the seat a_w of the test and of each of
+    """Return the per-drive reports and the residuals of each channel over all drives.
+
+    Per drive: the band residuals (dB) per channel, the seat a_w of the test and of each of
     ``vehicles`` (frequency domain, on the ``fitted`` road spectrum); and the residuals of each
-    channel over all drives."""
+    channel over all drives.
+    """
     from comfort_eval.metrics import aw_from_psd
     from halfcar_model.frequency import frequency_grid
 
@@ -179,8 +191,10 @@ def identify_class_only(
     parameters=SUSPENSION_NAMES,
     band=FIT_BAND,
 ) -> ClassIdentification:
-    """Identify ``parameters`` when only the road's ISO 8608 class is known: a log-PSD fit with
-    one free road level (less accurate; see the module docstring)."""
+    """Identify ``parameters`` when only the road's ISO 8608 class is known.
+
+    A log-PSD fit with one free road level (less accurate; see the module docstring).
+    """
     from road_profile.iso8608 import RoadSpectrum
 
 

@@ -1,5 +1,7 @@
-"""Where a study's or a fleet's tasks run: serially here, on a Dask LocalCluster, or on an
-existing Dask cluster (dask.distributed; no process pool of our own).
+"""Where a study's or a fleet's tasks run.
+
+Serially here, on a Dask LocalCluster, or on an existing Dask cluster (dask.distributed; no process
+pool of our own).
 
 :func:`executor` gives one interface over the three: ``submit(key, fn, *args)`` (an argument
 may be the handle of an earlier task: its result is passed in, on the worker), then
@@ -36,14 +38,16 @@ LOCAL = 'local'
 
 
 def error_line(exc: BaseException) -> str:
-    """An exception as one line: its type and the first line of its message."""
+    """Return an exception as one line: its type and the first line of its message."""
     text = str(exc).strip()
     return f'{type(exc).__name__}: {text.splitlines()[0]}' if text else type(exc).__name__
 
 
 def default_workers() -> int:
-    """Worker processes of the LocalCluster when ``--workers`` is not given: the CPUs this
-    process may run on."""
+    """Return the LocalCluster's worker processes when ``--workers`` is not given.
+
+    The CPUs this process may run on.
+    """
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:                      # not on Linux
@@ -56,8 +60,11 @@ _OPENBLAS_SET = ('openblas_set_num_threads', 'openblas_set_num_threads64_',
 
 
 def _openblas_libraries() -> list:
-    """(set, get) thread-count functions of every OpenBLAS loaded in this process (Linux: from
-    /proc/self/maps; elsewhere none are found and the environment variables must do)."""
+    """Return the thread-count functions of every OpenBLAS loaded in this process.
+
+    Each is a (set, get) pair (Linux: from /proc/self/maps; elsewhere none are found and the
+    environment variables must do).
+    """
     import ctypes
     try:
         with open('/proc/self/maps', encoding='utf-8', errors='replace') as maps:
@@ -81,9 +88,11 @@ def _openblas_libraries() -> list:
 
 @contextlib.contextmanager
 def blas_threads(n: int = 1):
-    """Run the block with ``n`` BLAS threads in every loaded OpenBLAS (numpy's and scipy's),
-    then restore the counts: the same arithmetic here, in a nanny's worker (which sets
-    OMP_NUM_THREADS=1) and in a bare ``dask worker``."""
+    """Run the block with ``n`` BLAS threads in every loaded OpenBLAS, then restore the counts.
+
+    Every OpenBLAS is numpy's and scipy's; this gives the same arithmetic here, in a nanny's worker
+    (which sets OMP_NUM_THREADS=1) and in a bare ``dask worker``.
+    """
     # load the libraries before looking for them
     import numpy  # noqa: F401
     import scipy.linalg  # noqa: F401
@@ -123,6 +132,7 @@ class SerialExecutor:
         self.progress = progress
 
     def submit(self, key: str, fn: Callable, *args) -> SerialHandle:
+        """Queue ``fn(*args)`` under ``key``; it runs when :meth:`completed` reaches it."""
         return SerialHandle(key, fn, args)
 
     def _run(self, h: SerialHandle) -> None:
@@ -144,6 +154,7 @@ class SerialExecutor:
         h.done = True
 
     def completed(self, handles) -> Iterator[tuple[SerialHandle, Any, BaseException | None]]:
+        """Run the ``handles`` in order and yield ``(handle, result, error)`` for each."""
         handles = list(handles)
         bar = _TextBar(len(handles)) if self.progress else None
         if bar:
@@ -187,13 +198,16 @@ class DaskExecutor:
 
     @property
     def workers(self) -> int:
+        """Return the number of workers the cluster has now."""
         return len(self.client.scheduler_info(n_workers=-1).get('workers', {}))
 
     def submit(self, key: str, fn: Callable, *args):
+        """Submit ``fn(*args)`` under ``key`` (the caller's hash of the inputs) through :func:`call`."""
         # pure=False: the key is ours (a hash of the task's inputs), not dask's token
         return self.client.submit(call, fn, *args, key=key, pure=False, retries=0)
 
     def completed(self, handles):
+        """Yield ``(future, result, error)`` for the ``handles`` as they finish."""
         from distributed import as_completed
         handles = list(handles)
         bar = _start_progress_bar(self.client, handles) if self.progress and handles else None
@@ -218,8 +232,11 @@ class DaskExecutor:
 
 
 def _start_progress_bar(client, futures) -> threading.Thread:
-    """dask's text progress bar of ``futures``, drawn on stderr (stdout carries the result)
-    from a thread of its own while the caller persists results as they come."""
+    """Start dask's text progress bar of ``futures`` on stderr.
+
+    Stdout carries the result; the bar is drawn from a thread of its own while the caller persists
+    results as they come.
+    """
     from distributed.diagnostics.progress import format_time
     from distributed.diagnostics.progressbar import TextProgressBar
 
@@ -247,8 +264,10 @@ def _start_progress_bar(client, futures) -> threading.Thread:
 
 
 def _quiet_logs(debug: bool) -> contextlib.AbstractContextManager:
-    """distributed's log lines (connection retries, worker loss, shutdown) are for operators:
-    the command's own output is its result or one error line."""
+    """Quiet distributed's log lines (connection retries, worker loss, shutdown).
+
+    They are for operators: the command's own output is its result or one error line.
+    """
     if debug:
         return contextlib.nullcontext()
     logger = logging.getLogger('distributed')
@@ -265,6 +284,7 @@ def _quiet_logs(debug: bool) -> contextlib.AbstractContextManager:
 
 
 def check_scheduler_option(scheduler: str | None, workers: int | None) -> None:
+    """Raise RideArgumentError when ``workers`` is given with a scheduler other than the local cluster."""
     if workers is not None and scheduler not in (None, LOCAL):
         from halfcar_model.ride import RideArgumentError
 
@@ -275,7 +295,7 @@ def check_scheduler_option(scheduler: str | None, workers: int | None) -> None:
 
 @contextlib.contextmanager
 def executor(scheduler: str | None = None, workers: int | None = None, progress: bool = False):
-    """The executor of ``scheduler`` (see the module docstring), closed on exit."""
+    """Return the executor of ``scheduler`` (see the module docstring), closed on exit."""
     check_scheduler_option(scheduler, workers)
     if scheduler == SERIAL:
         yield SerialExecutor(progress)

@@ -1,5 +1,7 @@
-"""Simulated drives as an instrumented vehicle records them: for trying road-free ``identify`` and
-``fleet health`` without a vehicle, and for the tests, the benchmarks and the demo.
+"""Simulated drives as an instrumented vehicle records them.
+
+They are for trying road-free ``identify`` and ``fleet health`` without a vehicle, and for the
+tests, the benchmarks and the demo.
 
 :func:`simulated_drive` drives a vehicle over a synthetic ISO 8608 road and returns what its
 sensors read: the seat and body IMUs, the hub accelerometers, the suspension travel, with sensor
@@ -48,8 +50,11 @@ START_NS = 1_700_000_000 * NS_PER_S
 
 @dataclasses.dataclass(frozen=True)
 class SimulatedDrive:
-    """What the sensors read: ``stamps_ns`` (N,), ``channels`` name -> (N,) (accelerations in
-    m/s^2 without gravity, travel in m), ``speed`` m/s."""
+    """What the sensors read.
+
+    ``stamps_ns`` (N,), ``channels`` name -> (N,) (accelerations in m/s^2 without gravity, travel in
+    m), ``speed`` m/s.
+    """
 
     stamps_ns: np.ndarray
     channels: dict
@@ -70,12 +75,15 @@ def simulated_drive(
     start_ns: int = START_NS,
     elements=None,
 ) -> SimulatedDrive:
-    """``vehicle`` over a synthetic road of ISO 8608 class ``road`` (from ``seed``) at
-    ``speed_kmh``, its sensors sampled at ``fs`` for ``duration_s``: each channel through the
-    anti-alias filter of an IMU (zero-phase FIR, the same on every channel) from the ride at
-    ``oversample`` fs, times its gain (``gains``, default 1), plus white noise of the RMS in
-    ``noise`` (default :data:`NOISE`; 0 for none), from ``seed``. ``elements``: the vehicle's
-    nonlinear elements (:mod:`halfcar_model.elements`; None: the linear model)."""
+    """Simulate what the sensors of ``vehicle`` read on a synthetic ISO 8608 road.
+
+    The road is of class ``road`` (from ``seed``), driven at ``speed_kmh``, the sensors sampled at
+    ``fs`` for ``duration_s``: each channel through the anti-alias filter of an IMU (zero-phase FIR,
+    the same on every channel) from the ride at ``oversample`` fs, times its gain (``gains``,
+    default 1), plus white noise of the RMS in ``noise`` (default :data:`NOISE`; 0 for none), from
+    ``seed``. ``elements``: the vehicle's nonlinear elements (:mod:`halfcar_model.elements`; None:
+    the linear model).
+    """
     import scipy.signal
 
     from halfcar_model.ride import drive
@@ -103,10 +111,12 @@ def write_drive_bag(
     channels=tuple(IMU_CHANNELS) + tuple(TRAVEL_CHANNELS),
     vehicle_id: str | None = None,
 ) -> Path:
-    """Write ``sim`` as the suite's recorder stores a drive: the IMU ``channels`` as
-    sensor_msgs/Imu (specific force: gravity added), the travel ones as the suspension joints of
-    vehicle/axles, vehicle/state with the driving speed at 50 Hz; ``vehicle_id`` into
-    metadata.yaml custom_data."""
+    """Write ``sim`` as the suite's recorder stores a drive.
+
+    The IMU ``channels`` as sensor_msgs/Imu (specific force: gravity added), the travel ones as the
+    suspension joints of vehicle/axles, vehicle/state with the driving speed at 50 Hz;
+    ``vehicle_id`` into metadata.yaml custom_data.
+    """
     from ride_bag import BagWriter
     from ride_bag.cdr.encode import imu_messages, joint_state_messages
 
@@ -144,8 +154,11 @@ def write_drive_bag(
 
 
 def as_wheel_drive(sim: SimulatedDrive, sensors: str = 'imu', name: str = 'simulated'):
-    """``sim`` as :func:`ride_analysis.wheel_drive.read_wheel_drive` reads its bag (without writing
-    one): the body channels and per axle the hub IMU (``sensors`` 'imu') or the travel."""
+    """Return ``sim`` as :func:`ride_analysis.wheel_drive.read_wheel_drive` reads its bag.
+
+    Without writing one: the body channels and per axle the hub IMU (``sensors`` 'imu') or the
+    travel.
+    """
     from .measured_drive import MeasuredDrive
     from .wheel_drive import WheelDrive
 

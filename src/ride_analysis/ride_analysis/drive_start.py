@@ -1,6 +1,9 @@
-"""Where a measured drive starts on the road profile it went over: the one implementation that
-validation and the identification over the measured road share (simulate the whole road,
-cross-correlate, warn when the match is poor; a fit's refined start in the same terms)."""
+"""Where a measured drive starts on the road profile it went over.
+
+This is the one implementation that validation and the identification over the measured road share
+(simulate the whole road, cross-correlate, warn when the match is poor; a fit's refined start in the
+same terms).
+"""
 
 from __future__ import annotations
 
@@ -17,12 +20,14 @@ LOW_CORRELATION = 0.5
 
 @dataclasses.dataclass(frozen=True)
 class Start:
-    """Where a drive starts on the profile: the simulation over the whole road matches the drive
-    best ``lag`` samples (+ ``fraction``, parabolic refinement) after its own start.
-    ``front_start_m``: the front wheel's distance from the profile's first point at the drive's
-    first sample; ``start_offset_m``: the rear wheel's (0: the rear wheel on the profile's first
-    point, as the suite's drives start). ``correlation``: the mean normalised cross-correlation
-    of the channels at the lag (1 = identical shape)."""
+    """Where a drive starts on the profile.
+
+    The simulation over the whole road matches the drive best ``lag`` samples (+ ``fraction``,
+    parabolic refinement) after its own start. ``front_start_m``: the front wheel's distance from
+    the profile's first point at the drive's first sample; ``start_offset_m``: the rear wheel's (0:
+    the rear wheel on the profile's first point, as the suite's drives start). ``correlation``: the
+    mean normalised cross-correlation of the channels at the lag (1 = identical shape).
+    """
 
     lag: int
     fraction: float
@@ -32,15 +37,18 @@ class Start:
 
     @classmethod
     def at(cls, vehicle, speed: float, fs: float, lag: int, fraction: float, correlation: float) -> Start:
-        """The start ``lag + fraction`` samples after the drive's own (``speed`` m/s, ``fs`` Hz)."""
+        """Return the start ``lag + fraction`` samples after the drive's own (``speed`` m/s, ``fs`` Hz)."""
         from halfcar_model.ride import first_ride_index
 
         front = (first_ride_index(vehicle, speed, fs) + lag + fraction) * (speed / fs)
         return cls(lag, fraction, float(correlation), float(front), float(front - vehicle.wheelbase))
 
     def moved_to(self, vehicle, speed: float, fs: float, front_start_m: float) -> Start:
-        """This start with the front wheel at ``front_start_m`` (m; a fit's sub-sample
-        realignment): lag and fraction of a sample from there, the correlation as found."""
+        """Return the start moved to the front wheel at ``front_start_m`` (m).
+
+        This is a fit's sub-sample realignment: lag and fraction of a sample from there, the
+        correlation as found.
+        """
         from halfcar_model.ride import first_ride_index
 
         exact = front_start_m / (speed / fs) - first_ride_index(vehicle, speed, fs)
@@ -49,12 +57,16 @@ class Start:
                                    start_offset_m=front_start_m - float(vehicle.wheelbase))
 
     def as_dict(self) -> dict:
+        """Return the start's fields as a dict."""
         return dataclasses.asdict(self)
 
 
 def simulate_over(vehicle, road, drive: MeasuredDrive):
-    """The ride of ``vehicle`` over the whole ``road`` (a processed profile) at the drive's speed
-    and rate; raises ValueError (one line) when the road is shorter than the drive."""
+    """Return the ride of ``vehicle`` over the whole ``road`` at the drive's speed and rate.
+
+    ``road`` is a processed profile; raises ValueError (one line) when the road is shorter than the
+    drive.
+    """
     from halfcar_model.ride import drive as drive_over
 
     sim = drive_over(vehicle, road, drive.speed, drive.fs)
@@ -69,10 +81,12 @@ def simulate_over(vehicle, road, drive: MeasuredDrive):
 
 
 def find_start(drive: MeasuredDrive, simulated: dict, vehicle) -> Start:
-    """The offset of the drive on the profile: the lag that maximises the mean over the channels
-    of the normalised cross-correlation between the measured accelerations and the simulated
-    ones (``simulated``: model output name -> the ride over the whole road, see
-    :func:`simulate_over`)."""
+    """Return the offset of the drive on the profile.
+
+    It is the lag that maximises the mean over the channels of the normalised cross-correlation
+    between the measured accelerations and the simulated ones (``simulated``: model output name ->
+    the ride over the whole road, see :func:`simulate_over`).
+    """
     import scipy.signal
 
     n = drive.samples
@@ -97,10 +111,12 @@ def find_start(drive: MeasuredDrive, simulated: dict, vehicle) -> Start:
 
 
 def front_input(road, speed: float, fs: float, front_start_m: float, samples: int, history: int):
-    """The road under the front wheel for a drive starting with the front wheel at
-    ``front_start_m`` (m from the profile's first point): ``(q, K)``, ``q`` holding up to
-    ``history`` samples before the drive (as many as the road has, K) and the drive's
-    ``samples`` (m, :func:`road_profile.wheel_inputs.front_wheel_input`)."""
+    """Return the road under the front wheel for a drive starting at ``front_start_m``.
+
+    ``front_start_m`` is the front wheel's distance (m) from the profile's first point; the result
+    is ``(q, K)``, ``q`` holding up to ``history`` samples before the drive (as many as the road
+    has, K) and the drive's ``samples`` (m, :func:`road_profile.wheel_inputs.front_wheel_input`).
+    """
     from road_profile.wheel_inputs import front_wheel_input
 
     step = speed / fs
@@ -128,9 +144,11 @@ def front_input(road, speed: float, fs: float, front_start_m: float, samples: in
 
 
 def locate(drive: MeasuredDrive, vehicle, road) -> tuple[object, Start, list[str]]:
-    """Simulate ``vehicle`` over the whole ``road`` at the drive's speed and find where the drive
-    starts on it: (the simulated drive, the start, a warning when the drive matches the road
-    poorly: the wrong road, or a wrong speed)."""
+    """Simulate ``vehicle`` over the whole ``road`` and find where the drive starts on it.
+
+    The ride is at the drive's speed; the result is (the simulated drive, the start, a warning when
+    the drive matches the road poorly: the wrong road, or a wrong speed).
+    """
     sim = simulate_over(vehicle, road, drive)
     start = find_start(drive, sim.ride.outputs, vehicle)
     warnings = []

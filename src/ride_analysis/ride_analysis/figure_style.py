@@ -1,5 +1,7 @@
-"""The look every figure of the suite shares (the report's, the study's, the fleet's): one colour
-per design and one matplotlib style, so a design looks the same in every figure."""
+"""The look every figure of the suite shares (the report's, the study's, the fleet's).
+
+One colour per design and one matplotlib style, so a design looks the same in every figure.
+"""
 
 #: One colour per design in every figure (Okabe-Ito, colour-blind safe).
 COLORS = {'reference': '#222222', 'quarter_car': '#E69F00', 'optimum': '#0072B2'}

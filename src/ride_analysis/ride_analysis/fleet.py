@@ -43,8 +43,10 @@ FLEET_COLUMNS = (
 
 
 def bag_name(path: str) -> str:
-    """A drive's short name: the bag directory's (of a metadata.yaml or a directory), else the
-    file's stem."""
+    """Return a drive's short name.
+
+    The bag directory's (of a metadata.yaml or a directory), else the file's stem.
+    """
     p = Path(path)
     if p.name == 'metadata.yaml':
         return p.parent.name
@@ -52,7 +54,7 @@ def bag_name(path: str) -> str:
 
 
 def expand_glob(pattern: str) -> list[str]:
-    """The paths matching ``pattern`` (``**`` recursive), sorted; run where the bags are."""
+    """Return the paths matching ``pattern`` (``**`` recursive), sorted; run where the bags are."""
     return sorted(globbing.glob(pattern, recursive=True))
 
 
@@ -63,10 +65,12 @@ def _failed(path: str, reason: str) -> dict:
 
 def analyze_one(path: str, imu_topic: str | None = None, axis: str = 'z',
                 weighting: str | None = None, travel: float | None = None, options=None) -> dict:
-    """One bag's row of the fleet table (``options``: the seat's
-    :class:`comfort_eval.bag_analysis.SeatOptions`); a bag that cannot be analysed is a
-    'failed' row naming the reason (the task itself never fails, so one bad bag stops
-    nothing)."""
+    """Return one bag's row of the fleet table.
+
+    ``options`` is the seat's :class:`comfort_eval.bag_analysis.SeatOptions`; a bag that cannot be
+    analysed is a 'failed' row naming the reason (the task itself never fails, so one bad bag stops
+    nothing).
+    """
     from comfort_eval.bag_analysis import SeatOptions, analyze_bag
     from comfort_eval.safety import ALLOWABLE_TRAVEL
 
@@ -115,8 +119,11 @@ def _task_key(index: int, path: str) -> str:
 
 
 def bag_paths(ex, paths, pattern: str | None) -> list[str]:
-    """The bags of ``paths`` (made absolute here) and of ``pattern`` (expanded where the
-    executor ``ex`` runs its tasks), each once, in the order given."""
+    """Return the bags of ``paths`` and of ``pattern``, each once, in the order given.
+
+    ``paths`` are made absolute here, ``pattern`` is expanded where the executor ``ex`` runs its
+    tasks.
+    """
     bags = [os.path.abspath(p) for p in paths]
     if pattern:
         matched = ex.run(expand_glob, os.path.abspath(pattern))
@@ -129,8 +136,10 @@ def bag_paths(ex, paths, pattern: str | None) -> list[str]:
 
 
 def per_bag(ex, bags: list[str], failed, fn, *args) -> list:
-    """``fn(bag, *args)`` as one task per bag on ``ex``, the results in the bags' order; a task
-    that could not run (e.g. its worker) is ``failed(bag, reason)``."""
+    """Run ``fn(bag, *args)`` as one task per bag on ``ex``, the results in the bags' order.
+
+    A task that could not run (e.g. its worker) is ``failed(bag, reason)``.
+    """
     from .cluster import error_line
     handles = [ex.submit(_task_key(i, p), fn, p, *args) for i, p in enumerate(bags)]
     index = {h.key: i for i, h in enumerate(handles)}
@@ -146,9 +155,11 @@ def analyze_many(paths=(), pattern: str | None = None, out=None, scheduler: str 
                  workers: int | None = None, imu_topic: str | None = None, axis: str = 'z',
                  weighting: str | None = None, travel: float | None = None,
                  progress: bool = False, options=None) -> dict:
-    """Analyse every bag of ``paths`` (and of ``pattern``) as one task each (``options``: the
-    seat's :class:`comfort_eval.bag_analysis.SeatOptions`, as for ``bag analyze``); write
-    ``fleet.parquet``, ``fleet.csv`` and ``fleet.json`` into ``out``; the summary."""
+    """Analyse every bag of ``paths`` (and of ``pattern``) as one task each.
+
+    ``options`` is the seat's :class:`comfort_eval.bag_analysis.SeatOptions`, as for ``bag
+    analyze``; write ``fleet.parquet``, ``fleet.csv`` and ``fleet.json`` into ``out``; the summary.
+    """
     import dataclasses
 
     from comfort_eval.bag_analysis import SeatOptions
@@ -183,7 +194,7 @@ def analyze_many(paths=(), pattern: str | None = None, out=None, scheduler: str 
 
 
 def fleet_summary(rows: list[dict]) -> dict:
-    """Counts, the failures with their reasons, and the spread of the drives' results."""
+    """Return the counts, the failures with their reasons, and the spread of the drives' results."""
     ok = [r for r in rows if r['status'] == 'ok']
     summary = {'bags': len(rows), 'ok': len(ok), 'failed': len(rows) - len(ok),
                'failures': [{'bag': r['bag'], 'error': r['error']}
@@ -208,11 +219,13 @@ def fleet_summary(rows: list[dict]) -> dict:
 
 def synthetic_drive_bag(path, duration_s: float = 60.0, fs: float = 200.0, seed: int = 0,
                         aw_target: float = 0.5, axles: bool = True) -> Path:
-    """Write a synthetic drive as the recorder would (a rosbag2 directory): the seat
-    sensor_msgs/Imu (gravity + band-limited noise scaled so that the unweighted RMS is
-    ``aw_target`` m/s^2), and with ``axles`` the /vehicle/axles JointState (suspension deflection,
-    total tyre load) and the latched static tyre loads. For trying ``analyze-many`` and for the
-    benchmarks; no physics."""
+    """Write a synthetic drive as the recorder would (a rosbag2 directory).
+
+    It holds the seat sensor_msgs/Imu (gravity + band-limited noise scaled so that the unweighted
+    RMS is ``aw_target`` m/s^2), and with ``axles`` the /vehicle/axles JointState (suspension
+    deflection, total tyre load) and the latched static tyre loads. For trying ``analyze-many`` and
+    for the benchmarks; no physics.
+    """
     import numpy as np
 
     from comfort_eval.bag_analysis import AXLES_TOPIC, DEFAULT_IMU_TOPIC, STATIC_LOAD_TOPIC

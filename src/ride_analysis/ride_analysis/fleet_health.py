@@ -1,5 +1,6 @@
-"""Suspension health across a fleet (``ridecomfort fleet health``): every drive identified road-free,
-each vehicle against its own baseline.
+"""Suspension health across a fleet (``ridecomfort fleet health``).
+
+Every drive is identified road-free, each vehicle against its own baseline.
 
 Each bag is one Dask task (:mod:`ride_analysis.cluster`, as ``bag analyze-many``): road-free
 identification of that drive alone (:func:`ride_analysis.roadfree.identify_road_free`; the bag
@@ -61,8 +62,11 @@ BASELINE_DRIVES = 3
 
 
 def bag_location(path) -> Path:
-    """Where the bag is: the directory of a metadata.yaml or of a file of a bag directory, else
-    the path itself (a bag directory, or a bare .mcap)."""
+    """Return where the bag is.
+
+    It is the directory of a metadata.yaml or of a file of a bag directory, else the path itself (a
+    bag directory, or a bare .mcap).
+    """
     p = Path(path).absolute()
     if p.name == 'metadata.yaml' or (p.is_file() and (p.parent / 'metadata.yaml').is_file()):
         return p.parent
@@ -70,8 +74,11 @@ def bag_location(path) -> Path:
 
 
 def bag_identity(path, custom_data=None, start_ns=None) -> tuple[str, int | None]:
-    """(vehicle id, first message time in ns): metadata.yaml ``custom_data`` ``vehicle_id``, else
-    the folder the bag is in (read from the bag unless ``custom_data`` is given)."""
+    """Return a bag's (vehicle id, first message time in ns).
+
+    The vehicle id is metadata.yaml ``custom_data`` ``vehicle_id``, else the folder the bag is in
+    (read from the bag unless ``custom_data`` is given).
+    """
     if custom_data is None:
         from ride_bag import BagReader
 
@@ -96,9 +103,11 @@ def _failed(path: str, reason: str | None) -> dict:
 
 
 def identify_one(path: str, vehicle, parameters, band, sensors: str) -> dict:
-    """One bag's task: its vehicle, date and road-free identification. A bag that cannot be
-    identified is a failed result naming the reason (the task itself never fails, so one bad
-    bag stops nothing)."""
+    """Run one bag's task: its vehicle, date and road-free identification.
+
+    A bag that cannot be identified is a failed result naming the reason (the task itself never
+    fails, so one bad bag stops nothing).
+    """
     from .cluster import error_line
     from .roadfree import identify_road_free
     from .wheel_drive import read_wheel_drive
@@ -132,9 +141,11 @@ def identify_one(path: str, vehicle, parameters, band, sensors: str) -> dict:
 
 
 def baseline(values, log_sd) -> tuple[float, float]:
-    """(baseline, its log standard deviation) of a vehicle's baseline drives: the mean of the
-    logarithms weighted by 1 / sd^2; its uncertainty the larger of the weighted mean's and the
-    drives' own scatter about it (standard error)."""
+    """Return (baseline, its log standard deviation) of a vehicle's baseline drives.
+
+    The baseline is the mean of the logarithms weighted by 1 / sd^2; its uncertainty the larger of
+    the weighted mean's and the drives' own scatter about it (standard error).
+    """
     x, s = np.log(np.asarray(values, dtype=float)), np.maximum(np.asarray(log_sd, dtype=float), 1e-12)
     w = 1.0 / s**2
     mean = float(np.sum(w * x) / np.sum(w))
@@ -144,7 +155,7 @@ def baseline(values, log_sd) -> tuple[float, float]:
 
 
 def health_rows(results: list[dict], baseline_drives: int, tolerance: float):
-    """The health table, the alerts and the per-vehicle notes from the tasks' results."""
+    """Return the health table, the alerts and the per-vehicle notes from the tasks' results."""
     ok = [r for r in results if r['status'] == 'ok']
     vehicles = sorted({r['vehicle_id'] for r in ok})
     rows, alerts, notes = [], [], []
@@ -197,8 +208,11 @@ def _slug(text: str) -> str:
 
 
 def health_figures(rows: list[dict], alerts: list[dict], tolerance: float, out: Path) -> list[str]:
-    """One figure per vehicle: each parameter against date, its 95 % intervals, the baseline and
-    the tolerance band, the alerted drives in red."""
+    """Draw one figure per vehicle.
+
+    Each parameter against date, its 95 % intervals, the baseline and the tolerance band, the
+    alerted drives in red.
+    """
     import matplotlib
     from matplotlib.figure import Figure
 
@@ -250,8 +264,10 @@ def fleet_health(paths=(), pattern: str | None = None, out=None, vehicle=None,
                  baseline_drives: int = BASELINE_DRIVES, tolerance: float = TOLERANCE,
                  scheduler: str | None = None, workers: int | None = None,
                  progress: bool = False, figures: bool = True) -> dict:
-    """Identify every bag of ``paths`` (and of ``pattern``) as one task each and write the
-    health files into ``out`` (see the module docstring); the summary."""
+    """Identify every bag of ``paths`` (and of ``pattern``) and write the health files into ``out``.
+
+    Each bag is one task (see the module docstring); returns the summary.
+    """
     from halfcar_model.vehicle import default_vehicle
     from ride_common.jsonable import write_json
 

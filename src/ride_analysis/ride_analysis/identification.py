@@ -1,6 +1,8 @@
-"""Identifying vehicle parameters from measured drives: what each method finds (the typed results)
-and how the methods work: over the measured road (:mod:`.output_error`), from the road's class
-only (:mod:`.class_fit`), and road-free (:mod:`.roadfree`).
+"""Identifying vehicle parameters from measured drives.
+
+What each method finds (the typed results) and how the methods work: over the measured road
+(:mod:`.output_error`), from the road's class only (:mod:`.class_fit`), and road-free
+(:mod:`.roadfree`).
 
 **Over the measured road** (the profile the drive went over is known): the road is a known
 input. For each drive, where it starts on the profile is found by cross-correlation
@@ -61,9 +63,10 @@ FIT_BAND = (0.5, 30.0)
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class Identification:
-    """What every identification method finds; :meth:`as_dict` is the ``ridecomfort identify
-    --json`` document (before the verb's own keys), keys in the order of the fields, the
-    method's fields after these.
+    """What every identification method finds.
+
+    :meth:`as_dict` is the ``ridecomfort identify --json`` document (before the verb's own keys),
+    keys in the order of the fields, the method's fields after these.
 
     Attributes
     ----------
@@ -99,6 +102,7 @@ class Identification:
     identified_vehicle: Vehicle = dataclasses.field(repr=False, metadata={'json': False})
 
     def as_dict(self) -> dict:
+        """Return the ``--json`` document: the fields in order, without those marked ``json: False``."""
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.metadata.get('json', True)}
 
 
@@ -147,8 +151,9 @@ class RoadIdentification(Identification):
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class ClassIdentification(Identification):
-    """The fit of response PSDs with one free road level when only the road class is known
-    (:func:`~.class_fit.identify_class_only`).
+    """The fit of response PSDs with one free road level when only the road class is known.
+
+    See :func:`~.class_fit.identify_class_only`.
 
     Attributes
     ----------
@@ -196,8 +201,11 @@ class ClassIdentification(Identification):
 
 
 def result_head(vehicle, names, factors, estimate, interval, log_sd) -> dict:
-    """The fields every method's :class:`Identification` has, from the fit's log factors'
-    exponentials ``factors`` of the ``vehicle``'s initial values."""
+    """Return the fields every method's :class:`Identification` has.
+
+    They come from the fit's log factors' exponentials ``factors`` of the ``vehicle``'s initial
+    values.
+    """
     return {
         'parameters': list(names),
         'identified': estimate,
@@ -209,8 +217,10 @@ def result_head(vehicle, names, factors, estimate, interval, log_sd) -> dict:
 
 
 def seat_aw_summary(per_drive: list[dict]) -> dict:
-    """The seat a_w of ``test``, ``identified`` and ``initial`` from the drives' reports: the
-    values of one drive, else a list per key."""
+    """Return the seat a_w of ``test``, ``identified`` and ``initial`` from the drives' reports.
+
+    They are the values of one drive, else a list per key.
+    """
     one = len(per_drive) == 1
     return {
         key: (per_drive[0]['seat_aw'][key] if one else [d['seat_aw'][key] for d in per_drive])

@@ -1,6 +1,7 @@
-"""Identification from recorded drives as ``ridecomfort identify`` runs it: the method chosen by
-what is known of the road (its profile, its class, or nothing: road-free), and the vehicle file
-of the identified values.
+"""Identification from recorded drives as ``ridecomfort identify`` runs it.
+
+It is the method chosen by what is known of the road (its profile, its class, or nothing:
+road-free), and the vehicle file of the identified values.
 
 The methods are :mod:`.output_error` (over the road), :mod:`.class_fit` (its class only) and
 :mod:`ride_analysis.roadfree`; this module only picks one and reads the drives it needs.
@@ -19,13 +20,15 @@ ROAD_FREE_OVER = 'any road (road-free)'
 def identify_drives(vehicle, drives, road=None, parameters=SUSPENSION_NAMES, band=FIT_BAND,
                     processing: dict | None = None, wheel_sensors: str = 'auto', fit_gains: bool = True,
                     gain_tolerance: float | None = None) -> Identification:
-    """Identify ``parameters`` of ``vehicle`` (the initial values) from ``drives``, pairs of (bag
-    path, speed in km/h or None: from the bag). ``road`` (a :class:`road_profile.roads.RoadSource`):
-    a profile file (processed with the keyword arguments ``processing`` of
-    :func:`road_profile.roads.profile_road`) gives the output-error fit over it, ``iso:CLASS`` the
-    less accurate fit with a free road level, None the road-free fit from the wheels' sensors
-    (``wheel_sensors``, ``fit_gains``, ``gain_tolerance`` of
-    :func:`~ride_analysis.roadfree.identify_road_free`); ``band``: the fit band, Hz."""
+    """Identify ``parameters`` of ``vehicle`` (the initial values) from ``drives``.
+
+    ``drives`` are pairs of (bag path, speed in km/h or None: from the bag). ``road`` (a
+    :class:`road_profile.roads.RoadSource`): a profile file (processed with the keyword arguments
+    ``processing`` of :func:`road_profile.roads.profile_road`) gives the output-error fit over it,
+    ``iso:CLASS`` the less accurate fit with a free road level, None the road-free fit from the
+    wheels' sensors (``wheel_sensors``, ``fit_gains``, ``gain_tolerance`` of
+    :func:`~ride_analysis.roadfree.identify_road_free`); ``band``: the fit band, Hz.
+    """
     if road is None:
         from .roadfree import check_road_free_parameters, identify_road_free
         from .wheel_drive import read_wheel_drive
@@ -48,9 +51,11 @@ def identify_drives(vehicle, drives, road=None, parameters=SUSPENSION_NAMES, ban
 
 def write_identified_vehicle(path, result: Identification, road_source: str | None, based_on: str,
                              made_by: str = 'ridecomfort identify') -> str:
-    """Write ``result``'s identified vehicle as a vehicle file at ``path``, with a header that
-    says how it was made (``made_by``, over ``road_source``, the ``--road`` text, or any road
-    when None; ``based_on`` names the initial vehicle file) and the changes found."""
+    """Write ``result``'s identified vehicle as a vehicle file at ``path``.
+
+    The header says how it was made (``made_by``, over ``road_source``, the ``--road`` text, or any
+    road when None; ``based_on`` names the initial vehicle file) and the changes found.
+    """
     from halfcar_model.vehicle import vehicle_yaml
 
     changes = ', '.join(f'{n} {result.change_percent[n]:+.2f} %' for n in result.parameters)

@@ -1,6 +1,8 @@
-"""The least squares the identifications share: Levenberg-Marquardt with bounds, the sandwich
-covariance of Hann-windowed lines, 95 % intervals of log-fitted parameters, and the warning
-for parameters the channels cannot tell apart."""
+"""The least squares the identifications share.
+
+Levenberg-Marquardt with bounds, the sandwich covariance of Hann-windowed lines, 95 % intervals of
+log-fitted parameters, and the warning for parameters the channels cannot tell apart.
+"""
 
 from __future__ import annotations
 
@@ -19,9 +21,12 @@ Z_95 = 1.959963984540054
 def levenberg_marquardt(
     residuals, jacobian, x0, bounds, max_iterations: int = 60, tolerance: float = 1e-9
 ):
-    """Minimise ``|r(x)|^2``: ``residuals(x) -> r``, ``jacobian(x) -> (r, J)``; x clipped to
-    ``bounds`` (low, high arrays). Stops when a step is below ``tolerance`` or the linearised
-    model promises less than 1e-12 of the cost. Returns (x, r, J, iterations)."""
+    """Minimise ``|r(x)|^2`` by Levenberg-Marquardt with x clipped to ``bounds``.
+
+    ``residuals(x) -> r``, ``jacobian(x) -> (r, J)``; ``bounds`` are (low, high) arrays. Stops when
+    a step is below ``tolerance`` or the linearised model promises less than 1e-12 of the cost.
+    Returns (x, r, J, iterations).
+    """
     x = np.clip(np.asarray(x0, dtype=float), *bounds)
     r, J = jacobian(x)
     cost = float(r @ r)
@@ -56,8 +61,11 @@ def levenberg_marquardt(
 
 
 def sandwich_covariance(J, blocks, s2: float) -> np.ndarray:
-    """``s2 A^-1 B A^-1`` with A = J'J and B = J' C J, C the line correlation of a Hann window
-    within each block (``blocks``: (start, length) of consecutive lines in J's rows)."""
+    """Return the sandwich covariance ``s2 A^-1 B A^-1``.
+
+    A = J'J and B = J' C J, C the line correlation of a Hann window within each block (``blocks``:
+    (start, length) of consecutive lines in J's rows).
+    """
     A = J.T @ J
     B = A.copy()
     for start, length in blocks:
@@ -71,6 +79,7 @@ def sandwich_covariance(J, blocks, s2: float) -> np.ndarray:
 
 
 def intervals(names, estimate, covariance) -> tuple[dict, dict]:
+    """Return the 95 % intervals of the log-fitted ``names`` and their log standard deviations."""
     sd = np.sqrt(np.maximum(np.diag(covariance)[: len(names)], 0.0))
     interval = {
         n: [float(estimate[n] * math.exp(-Z_95 * s)), float(estimate[n] * math.exp(Z_95 * s))]
@@ -80,6 +89,7 @@ def intervals(names, estimate, covariance) -> tuple[dict, dict]:
 
 
 def correlation_warnings(names, covariance) -> list[str]:
+    """Return a warning for each pair of ``names`` whose estimates correlate beyond 0.99."""
     p = len(names)
     c = covariance[:p, :p]
     sd = np.sqrt(np.maximum(np.diag(c), 1e-300))

@@ -1,7 +1,9 @@
-"""A drive recorded on the vehicle, read from its bag: the seat's and the body's vertical
-accelerations on one uniform time grid (gravity and sensor offsets removed) and the driving
-speed (the ``road_travel`` velocity of ``/vehicle/state``, or given). Validation and both
-identifications read drives through :func:`read_drive`; no rclpy (:mod:`ride_bag`'s decoders).
+"""A drive recorded on the vehicle, read from its bag.
+
+It holds the seat's and the body's vertical accelerations on one uniform time grid (gravity and
+sensor offsets removed) and the driving speed (the ``road_travel`` velocity of ``/vehicle/state``,
+or given). Validation and both identifications read drives through :func:`read_drive`; no rclpy
+(:mod:`ride_bag`'s decoders).
 """
 
 from __future__ import annotations
@@ -28,10 +30,12 @@ SPEED_SPREAD_WARN = 0.02
 
 @dataclasses.dataclass(frozen=True)
 class MeasuredDrive:
-    """One recorded drive on a uniform time grid: ``accel`` channel -> vertical acceleration
-    (m/s^2, mean removed: gravity and the sensor offset), sampled at ``fs`` (Hz) from ``t0``
-    (s, the stamps' time base); ``speed`` in m/s and where it came from (``'bag'``: the
-    ``road_travel`` velocity of /vehicle/state, ``'given'``)."""
+    """One recorded drive on a uniform time grid.
+
+    ``accel`` channel -> vertical acceleration (m/s^2, mean removed: gravity and the sensor offset),
+    sampled at ``fs`` (Hz) from ``t0`` (s, the stamps' time base); ``speed`` in m/s and where it
+    came from (``'bag'``: the ``road_travel`` velocity of /vehicle/state, ``'given'``).
+    """
 
     path: str
     fs: float
@@ -43,21 +47,26 @@ class MeasuredDrive:
 
     @property
     def samples(self) -> int:
+        """Return the number of samples per channel."""
         return int(self.accel['seat'].size)
 
     @property
     def duration_s(self) -> float:
+        """Return the drive's duration in s."""
         return self.samples / self.fs
 
     @property
     def channels(self) -> tuple[str, ...]:
+        """Return the channels recorded, in :data:`CHANNELS` order."""
         return tuple(name for name in CHANNELS if name in self.accel)
 
     @property
     def speed_kmh(self) -> float:
+        """Return the driving speed in km/h."""
         return self.speed * 3.6
 
     def describe(self) -> dict:
+        """Return the drive's description for the JSON documents (bag, speed, rate, duration, channels)."""
         return {
             'bag': self.path,
             'speed_kmh': self.speed_kmh,
@@ -70,9 +79,11 @@ class MeasuredDrive:
 
 
 def _speed_from_state(bag, origin_ns: int, span) -> tuple[float | None, float]:
-    """Median driving speed (m/s) of /vehicle/state's road_travel velocity within the span (s
-    after ``origin_ns``) of the seat stamps, and its relative spread; None when the bag does
-    not have it."""
+    """Return the median driving speed (m/s) of /vehicle/state's road_travel velocity and its spread.
+
+    The median is taken within the span (s after ``origin_ns``) of the seat stamps, the spread is
+    relative; None when the bag does not have it.
+    """
     if STATE_TOPIC not in bag.topics or not bag.topics[STATE_TOPIC].message_count:
         return None, 0.0
     js = bag.read_joint_state(STATE_TOPIC)
@@ -91,9 +102,11 @@ def _speed_from_state(bag, origin_ns: int, span) -> tuple[float | None, float]:
 
 
 def vertical_series(bag, topic: str, what: str) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """Stamps (ns) and vertical specific force (m/s^2) of an Imu topic read as every recording
-    is (:func:`comfort_eval.bag_analysis.seat_record`: the vertical from the record's gravity,
-    the stamps' grid, gaps read across, the longest ride), with its warnings."""
+    """Return the stamps (ns) and vertical specific force (m/s^2) of an Imu topic, with its warnings.
+
+    The topic is read as every recording is (:func:`comfort_eval.bag_analysis.seat_record`: the
+    vertical from the record's gravity, the stamps' grid, gaps read across, the longest ride).
+    """
     from comfort_eval.bag_analysis import SeatOptions, seat_record
     record, vertical, _, origin, _, notes = seat_record(bag, topic, SeatOptions(gaps='bridged'), what)
     ride = record.ride
@@ -102,7 +115,7 @@ def vertical_series(bag, topic: str, what: str) -> tuple[np.ndarray, np.ndarray,
 
 
 def read_drive(path, speed_kmh: float | None = None, need_speed: bool = True) -> MeasuredDrive:
-    """The drive recorded in the bag at ``path`` (see the module docstring).
+    """Read the drive recorded in the bag at ``path`` (see the module docstring).
 
     Each channel is read as every recording is (:func:`comfort_eval.bag_analysis.seat_record`:
     header stamps, else log times; the vertical from the record's gravity, so that a y-up or
@@ -131,8 +144,11 @@ def read_drive(path, speed_kmh: float | None = None, need_speed: bool = True) ->
 
 
 def _seat_series(bag, path: str):
-    """The seat channel of a drive: ``series`` ({'seat': (times s, vertical m/s^2)}), its rate
-    (Hz), the stamps' origin (ns), the seat ride's span in log time (ns) and the warnings."""
+    """Return the seat channel of a drive.
+
+    ``series`` ({'seat': (times s, vertical m/s^2)}), its rate (Hz), the stamps' origin (ns), the
+    seat ride's span in log time (ns) and the warnings.
+    """
     from comfort_eval.bag_analysis import SeatOptions, seat_record
 
     seat_topic = CHANNELS['seat'][1]
@@ -153,8 +169,10 @@ def _seat_series(bag, path: str):
 
 
 def _body_series(bag, path: str, series: dict, origin: int, log_span) -> list[str]:
-    """Add to ``series`` each body channel's ride recorded with the seat's (times on the seat's
-    origin); the warnings."""
+    """Add to ``series`` each body channel's ride recorded with the seat's.
+
+    Times are on the seat's origin; returns the warnings.
+    """
     from comfort_eval.bag_analysis import SeatOptions, seat_record
     from comfort_eval.recording import matching_ride
 
@@ -174,8 +192,10 @@ def _body_series(bag, path: str, series: dict, origin: int, log_span) -> list[st
 
 
 def _drive_speed(path: str, found, spread: float, speed_kmh, need_speed: bool, warnings: list) -> tuple[float, str]:
-    """The drive's speed (m/s) and its source: given, the bag's, or none (NaN) when the caller
-    does not need it; appends to ``warnings``."""
+    """Return the drive's speed (m/s) and its source.
+
+    Given, the bag's, or none (NaN) when the caller does not need it; appends to ``warnings``.
+    """
     if speed_kmh is not None:
         speed, source = float(speed_kmh) / 3.6, 'given'
         if found is not None and abs(found / speed - 1) > 0.01:
@@ -203,9 +223,11 @@ def _drive_speed(path: str, found, spread: float, speed_kmh, need_speed: bool, w
 
 
 def _common_grid(path: str, series: dict, span, fs: float, warnings: list) -> tuple[float, dict]:
-    """The channels on the seat's grid over their common span (a body channel covering less than
-    90 % of the drive is left out, with a warning): (the grid's start s, channel -> the
-    acceleration, mean removed)."""
+    """Return the channels on the seat's grid over their common span.
+
+    A body channel covering less than 90 % of the drive is left out, with a warning; returns (the
+    grid's start s, channel -> the acceleration, mean removed).
+    """
     lo, hi = span
     for name in list(series):
         tb = series[name][0]
@@ -230,7 +252,7 @@ def _common_grid(path: str, series: dict, span, fs: float, warnings: list) -> tu
 
 
 def load_road(road_source, processing: dict | None = None):
-    """The processed profile of a ``--road FILE`` (None for ``iso:``)."""
+    """Return the processed profile of a ``--road FILE`` (None for ``iso:``)."""
     if road_source.kind == 'iso':
         return None
     from road_profile.roads import profile_road

@@ -1,6 +1,8 @@
-"""The model side of an identification: the sampled half-car's frequency response over a batch of
-candidate vehicles, the parameters that can be fitted, scaled vehicles, and the check of the
-identified one."""
+"""The model side of an identification.
+
+The sampled half-car's frequency response over a batch of candidate vehicles, the parameters that
+can be fitted, scaled vehicles, and the check of the identified one.
+"""
 
 from __future__ import annotations
 
@@ -23,13 +25,15 @@ IDENTIFIABLE_UNITS = ('kg', 'kg m^2', 'N/m', 'N s/m')
 def sampled_frequency_response(
     vehicle, freq_hz, speed: float, fs: float, outputs, images: int = IMAGES, orders=None
 ) -> dict:
-    """Frequency response (per metre of front-wheel road *samples*) of the outputs of a ride
-    sampled at ``fs`` (Hz), as the suite's simulation computes it: the road piecewise linear
-    between samples (first-order hold: the continuous response H(f + m fs) weighted by
-    sinc^2((f + m fs) / fs), summed over the images m = -``images`` ... ``images``, or over
-    ``orders``) and the rear wheel's input the front's delayed by D = L fs / v samples,
-    interpolated linearly between them. ``vehicle`` may hold arrays (a batch of candidates,
-    broadcasting against ``freq_hz``)."""
+    """Return the frequency response of the outputs of a ride sampled at ``fs`` (Hz).
+
+    Per metre of front-wheel road *samples*, as the suite's simulation computes it: the road
+    piecewise linear between samples (first-order hold: the continuous response H(f + m fs) weighted
+    by sinc^2((f + m fs) / fs), summed over the images m = -``images`` ... ``images``, or over
+    ``orders``) and the rear wheel's input the front's delayed by D = L fs / v samples, interpolated
+    linearly between them. ``vehicle`` may hold arrays (a batch of candidates, broadcasting against
+    ``freq_hz``).
+    """
     from road_profile.wheel_inputs import delay_samples
 
     f = np.asarray(freq_hz, dtype=float)
@@ -53,8 +57,11 @@ def sampled_frequency_response(
 
 
 def check_parameters(vehicle, names) -> tuple[str, ...]:
-    """The parameters to identify, checked: in the vehicle table, of an identifiable unit, and
-    with a positive initial value (they are fitted in logarithms)."""
+    """Return the parameters to identify, checked.
+
+    They must be in the vehicle table, of an identifiable unit, and with a positive initial value
+    (they are fitted in logarithms).
+    """
     names = tuple(dict.fromkeys(n.strip() for n in names if n.strip()))
     if not names:
         raise ValueError('no parameter to identify')
@@ -98,8 +105,10 @@ def vehicle_batch(vehicle, names, factors):
 
 
 def moving_mean(x, width: int) -> np.ndarray:
-    """Centred moving mean over ``width`` (odd) samples along the last axis, the ends padded
-    with the end values."""
+    """Return the centred moving mean over ``width`` (odd) samples along the last axis.
+
+    The ends are padded with the end values.
+    """
     half = width // 2
     padded = np.concatenate(
         (np.repeat(x[..., :1], half, axis=-1), x, np.repeat(x[..., -1:], half, axis=-1)), axis=-1
@@ -110,12 +119,14 @@ def moving_mean(x, width: int) -> np.ndarray:
 
 
 def aw_wk(x, fs) -> float:
+    """Return the ISO 2631-1 W_k-weighted RMS a_w (m/s^2) of ``x`` sampled at ``fs`` (Hz)."""
     from comfort_eval.evaluator import evaluate
 
     return float(evaluate(x, fs, 'Wk').aw)
 
 
 def checked_vehicle(vehicle, names, factors):
+    """Return ``vehicle`` with ``names`` scaled by ``factors``, checked admissible (ValueError else)."""
     values = {n: float(getattr(vehicle, n)) * float(f) for n, f in zip(names, factors)}
     for n, value in values.items():
         why = check_value(n, value)

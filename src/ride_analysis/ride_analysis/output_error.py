@@ -1,7 +1,10 @@
-"""Identification over the measured road: the output-error fit of the drives' time histories in
-the frequency domain (see :mod:`.identification`): each drive prepared as a :class:`DriveFit`,
-the joint problem over the parameters and one time shift per drive, the rounds of
-Levenberg-Marquardt with reweighting and realignment, and the per-drive report."""
+"""Identification over the measured road.
+
+The output-error fit of the drives' time histories in the frequency domain (see
+:mod:`.identification`): each drive prepared as a :class:`DriveFit`, the joint problem over the
+parameters and one time shift per drive, the rounds of Levenberg-Marquardt with reweighting and
+realignment, and the per-drive report.
+"""
 
 from __future__ import annotations
 
@@ -52,9 +55,10 @@ ROUND_TOLERANCE = 1e-4
 
 
 class DriveFit:
-    """A measured drive over a known road, prepared for the output-error fit: the road input's
-    spectrum over the fit band, the windowed measured spectra there, and the per-line noise
-    from the H1 coherence.
+    """A measured drive over a known road, prepared for the output-error fit.
+
+    It holds the road input's spectrum over the fit band, the windowed measured spectra there, and
+    the per-line noise from the H1 coherence.
 
     The model's windowed spectrum. With y = h * q (the sampled model's impulse response and the
     road under the front wheel, the linear convolution including the road before the drive),
@@ -120,10 +124,13 @@ class DriveFit:
         self.images = np.stack([np.broadcast_to(H[o], self.f_around.shape) for o in self.outputs])
 
     def _noise(self, y, segment, window_power):
-        """H1 = S_qy / S_qq and the coherence per channel (Welch, the first differences of input
-        and output: the same filter on both leaves H1 and gamma^2 as they are and whitens the
-        road's steep spectrum), and the noise std per fit line, sqrt(S_yy (1 - gamma^2) fs/2
-        sum w^2), the expected |DFT| of the unexplained part."""
+        """Return H1 = S_qy / S_qq, the coherence per channel and the noise std per fit line.
+
+        Both come from Welch over the first differences of input and output (the same filter on
+        both leaves H1 and gamma^2 as they are and whitens the road's steep spectrum); the noise std
+        per fit line is sqrt(S_yy (1 - gamma^2) fs/2 sum w^2), the expected |DFT| of the
+        unexplained part.
+        """
         import scipy.signal
 
         kw = dict(fs=self.fs, window='hann', nperseg=segment, detrend='constant')
@@ -156,9 +163,11 @@ class DriveFit:
         self.coherence = np.stack(coherence)[:, inside]
 
     def spectra(self, vehicle, shifts=None) -> np.ndarray:
-        """The model's windowed spectra over the fit lines for a vehicle batch (arrays (B, 1) or
-        scalars): (B, channels, lines), m/s^2 per DFT line; ``shifts`` (B,) delays the model by
-        that many samples."""
+        """Return the model's windowed spectra over the fit lines for a vehicle batch.
+
+        The vehicle's values are arrays (B, 1) or scalars; the result is (B, channels, lines), m/s^2
+        per DFT line; ``shifts`` (B,) delays the model by that many samples.
+        """
         if self.images is None:
             scalar = {
                 k: float(np.ravel(x)[0])
@@ -193,10 +202,13 @@ class DriveFit:
         return 0.5 * HQ[..., 1:-1] - 0.25 * (HQ[..., :-2] + HQ[..., 2:])
 
     def reweight(self, vehicle, shift: float = 0.0):
-        """Weights from the fit itself: the noise per line is the residual's power spectrum
-        against ``vehicle`` (scalar parameters), averaged over :data:`REWEIGHT_HZ` around each
-        line. It replaces the coherence estimate, whose Welch bias floor (its segments are short)
-        makes the strongest lines look noisier than they are."""
+        """Set the weights from the fit itself.
+
+        The noise per line is the residual's power spectrum against ``vehicle`` (scalar parameters),
+        averaged over :data:`REWEIGHT_HZ` around each line. It replaces the coherence estimate,
+        whose Welch bias floor (its segments are short) makes the strongest lines look noisier than
+        they are.
+        """
         E = self.Y - self.spectra(vehicle, [shift])[0]
         width = max(9, 2 * int(round(REWEIGHT_HZ * self.n / self.fs / 2)) + 1)
         power = moving_mean(np.abs(E) ** 2, width)
@@ -230,8 +242,10 @@ class _OutputError:
         )
 
     def jacobian(self, x):
-        """Residuals and their forward-difference Jacobian: per drive one batch of the base, the
-        p parameter steps and that drive's shift step."""
+        """Return the residuals and their forward-difference Jacobian.
+
+        Per drive one batch of the base, the p parameter steps and that drive's shift step.
+        """
         p, D = self.p, len(self.fits)
         steps = np.vstack([np.zeros(p), LOG_STEP * np.eye(p), np.zeros(p)])
         factors = np.exp(x[:p] + steps)
@@ -260,8 +274,10 @@ class _OutputError:
 
 
 def _prepare(vehicle, road, drives, band):
-    """Each drive located on the road and prepared for the fit: (fits, starts, the initial
-    vehicle's seat accelerations over the whole road, warnings)."""
+    """Locate each drive on the road and prepare it for the fit.
+
+    Returns (fits, starts, the initial vehicle's seat accelerations over the whole road, warnings).
+    """
     warnings, fits, starts, initial_seat = [], [], [], []
     for d in drives:
         b, notes = checked_band(d, band, 'fit band')
@@ -275,9 +291,11 @@ def _prepare(vehicle, road, drives, band):
 
 
 def _fit_rounds(problem: _OutputError, road, fits: list[DriveFit]):
-    """The rounds of the fit (the images' reference vehicle, the weights and the drives' starts
-    updated between them): (x, residuals, Jacobian, iterations, rounds); ``fits`` realigned in
-    place."""
+    """Run the rounds of the fit.
+
+    The images' reference vehicle, the weights and the drives' starts are updated between them;
+    returns (x, residuals, Jacobian, iterations, rounds); ``fits`` realigned in place.
+    """
     vehicle, names = problem.vehicle, problem.names
     p, D = len(names), len(fits)
     bounds = (
@@ -319,8 +337,10 @@ def _fit_rounds(problem: _OutputError, road, fits: list[DriveFit]):
 
 
 def _drive_report(fit: DriveFit, start, shift: float, vehicle, identified, v_id, road, initial_seat):
-    """One drive's part of the result, and its per-channel squared error and energy of the
-    identified model's spectra."""
+    """Return one drive's part of the result.
+
+    Also its per-channel squared error and energy of the identified model's spectra.
+    """
     Ym = fit.spectra(v_id, [shift])[0]
     sims = {
         'identified': simulate_over(identified, road, fit.drive).ride.outputs['seat_accel'],
@@ -366,8 +386,10 @@ def _drive_report(fit: DriveFit, start, shift: float, vehicle, identified, v_id,
 def identify(
     vehicle, road, drives: list[MeasuredDrive], parameters=SUSPENSION_NAMES, band=FIT_BAND
 ) -> RoadIdentification:
-    """Identify ``parameters`` of ``vehicle`` (the initial values) from ``drives`` over the
-    processed profile ``road`` (see :mod:`.identification`)."""
+    """Identify ``parameters`` of ``vehicle`` from ``drives`` over the processed profile ``road``.
+
+    ``vehicle`` holds the initial values; see :mod:`.identification`.
+    """
     t0 = time.perf_counter()
     names = check_parameters(vehicle, parameters)
     fits, starts, initial_seat, warnings = _prepare(vehicle, road, drives, band)

@@ -1,5 +1,8 @@
-"""Where a result came from: the suite's package versions and the checkout's git revision, which
-the study's ``provenance`` block and the report's both record."""
+"""Where a result came from.
+
+The suite's package versions and the checkout's git revision, which the study's ``provenance`` block
+and the report's both record.
+"""
 
 from __future__ import annotations
 
@@ -13,8 +16,11 @@ SUITE_PACKAGES = ('halfcar_model', 'road_profile', 'comfort_eval', 'suspension_o
 
 
 def git_revision(where: Path) -> dict | None:
-    """The checkout's commit and whether tracked files differ from it (read-only git calls;
-    GIT_OPTIONAL_LOCKS=0 keeps ``git status`` from touching the index). None outside git."""
+    """Return the checkout's commit and whether tracked files differ from it.
+
+    Read-only git calls (GIT_OPTIONAL_LOCKS=0 keeps ``git status`` from touching the index); None
+    outside git.
+    """
     env = {**os.environ, 'GIT_OPTIONAL_LOCKS': '0'}
     try:
         head = subprocess.run(['git', 'rev-parse', 'HEAD'], cwd=where, env=env, capture_output=True, text=True,

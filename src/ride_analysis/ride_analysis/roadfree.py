@@ -131,9 +131,12 @@ def band_starts(lines: int, width: int) -> np.ndarray:
 
 
 class RoadFreeFit:
-    """One drive prepared for the fit: the windowed body spectra and the unwindowed wheel
-    spectra over the fit band, its bands and their instrument covariances (see the module
-    docstring); evaluates the whitened moments of a batch of candidates."""
+    """One drive prepared for the fit.
+
+    It holds the windowed body spectra and the unwindowed wheel spectra over the fit band, its bands
+    and their instrument covariances (see the module docstring); evaluates the whitened moments of a
+    batch of candidates.
+    """
 
     def __init__(self, wd: WheelDrive, band):
         import scipy.fft
@@ -180,6 +183,7 @@ class RoadFreeFit:
 
     @property
     def bands(self) -> int:
+        """Return the number of bands of the fit."""
         return self.starts.size
 
     def _band_mean(self, x) -> np.ndarray:
@@ -187,8 +191,10 @@ class RoadFreeFit:
         return np.add.reduceat(x, self.starts, axis=-1) / self.sizes
 
     def _input_gains(self, gains: dict, batch: int) -> np.ndarray:
-        """(B, 2): the wheel channels' gains (``<axle>_wheel`` of a hub IMU, ``<axle>_travel``
-        of a travel sensor; absent = 1)."""
+        """Return the wheel channels' gains, (B, 2).
+
+        ``<axle>_wheel`` of a hub IMU, ``<axle>_travel`` of a travel sensor; absent = 1.
+        """
         out = np.ones((batch, 2))
         for a, (axle, kind) in enumerate(zip(AXLES, self.sensors)):
             name = f'{axle}_wheel' if kind == 'imu' else f'{axle}_travel'
@@ -197,9 +203,11 @@ class RoadFreeFit:
         return out
 
     def model(self, vehicle, gains: dict, batch: int = 1) -> np.ndarray:
-        """The model's windowed body spectra (B, channels, lines) for a vehicle batch and the
-        sensors' gains (name -> (B,): :data:`SENSOR_NAMES`, absent = 1): the Hann kernel on H U
-        over the unwindowed input spectra."""
+        """Return the model's windowed body spectra (B, channels, lines) for a vehicle batch and gains.
+
+        The sensors' gains are name -> (B,) (:data:`SENSOR_NAMES`, absent = 1); the spectra are the
+        Hann kernel on H U over the unwindowed input spectra.
+        """
         H = body_response(vehicle, self.f_around, self.sensors, self.outputs)
         U = self.U[None] / self._input_gains(gains, batch)[:, :, None]  # (B, 2, lines + 2)
         HU = np.stack([H[o][0] * U[:, 0] + H[o][1] * U[:, 1] for o in self.outputs], axis=1)
@@ -214,8 +222,10 @@ class RoadFreeFit:
         return scale[:, :, None] * self.Y[None] - self.model(vehicle, gains, batch)
 
     def _cholesky(self, S_e) -> np.ndarray:
-        """Cholesky factors (B, bands, pairs, pairs) of the moments' covariance for the output
-        error's band covariance ``S_e`` (B, channels, channels, bands)."""
+        """Return Cholesky factors of the moments' covariance for the output error's band covariance.
+
+        The factors are (B, bands, pairs, pairs), ``S_e`` is (B, channels, channels, bands).
+        """
         out, inst = self._I, self._J
         # E[M_a conj(M_b)] = nu S_e[out_a, out_b] conj(S_R[inst_a, inst_b]) (Isserlis; the
         # output error is independent of the instruments at the true parameters)
@@ -232,8 +242,11 @@ class RoadFreeFit:
         return d[..., :, None] * np.linalg.cholesky(corr)
 
     def freeze_weights(self) -> None:
-        """The start's weights: the output error's covariance taken as the outputs' own band
-        powers (consistent, not efficient; see the module docstring)."""
+        """Freeze the start's weights.
+
+        They are the output error's covariance taken as the outputs' own band powers (consistent,
+        not efficient; see the module docstring).
+        """
         power = self._band_mean(np.abs(self.Y) ** 2)  # (channels, bands)
         c = len(self.channels)
         S = np.zeros((1, c, c, self.bands), dtype=complex)
@@ -241,8 +254,11 @@ class RoadFreeFit:
         self.fixed = self._cholesky(S)
 
     def band_residuals(self, vehicle, gains: dict, batch: int = 1, fixed: bool = False) -> np.ndarray:
-        """Whitened moments (B, bands, 2 pairs): real parts, then imaginary parts, times sqrt 2
-        (unit variance each). ``fixed``: with the start's weights, else continuously updated."""
+        """Return the whitened moments (B, bands, 2 pairs).
+
+        Real parts, then imaginary parts, times sqrt 2 (unit variance each). ``fixed``: with the
+        start's weights, else continuously updated.
+        """
         E = self.errors(vehicle, gains, batch)
         moments = np.add.reduceat(
             E[:, self._I, :] * self.Y[None, self._J, :].conj(), self.starts, axis=-1
@@ -256,8 +272,10 @@ class RoadFreeFit:
         return math.sqrt(2.0) * np.concatenate((r.real, r.imag), axis=-1)
 
     def predicted_seat(self, vehicle, gains: dict) -> np.ndarray:
-        """The seat's acceleration (m/s^2, the drive's samples) that ``vehicle`` (scalar) gives on
-        the measured wheel channels (circular over the drive), as the seat IMU would read it."""
+        """Return the seat's acceleration that ``vehicle`` (scalar) gives on the measured wheel channels.
+
+        In m/s^2 over the drive's samples (circular over the drive), as the seat IMU would read it.
+        """
         f = np.fft.rfftfreq(self.n, 1.0 / self.fs)
         H = body_response(vehicle, f[1:], self.sensors, ('seat_accel',))['seat_accel']
         g = self._input_gains(gains, 1)[0]
@@ -270,8 +288,10 @@ class RoadFreeFit:
 
 
 class _Problem:
-    """x = [log factors of the parameters (p), log gains of the sensors ``gain_names``] over
-    all drives."""
+    """The road-free fit over all drives.
+
+    ``x`` = [log factors of the parameters (p), log gains of the sensors ``gain_names``].
+    """
 
     def __init__(self, vehicle, names, fits: list[RoadFreeFit], gain_names):
         self.vehicle, self.names, self.fits = vehicle, names, fits
@@ -281,8 +301,10 @@ class _Problem:
         self.fixed = False
 
     def split(self, X, offsets=None):
-        """Vehicle batch and gains (name -> (B,)) of the candidates X (B, size); ``offsets``
-        name -> (B,) log gains of sensors that are not fitted."""
+        """Return the vehicle batch and gains (name -> (B,)) of the candidates X (B, size).
+
+        ``offsets`` name -> (B,) log gains of sensors that are not fitted.
+        """
         X = np.atleast_2d(X)
         gains = {name: np.exp(X[:, self.p + k]) for k, name in enumerate(self.gain_names)}
         gains.update({name: np.exp(o) for name, o in (offsets or {}).items()})
@@ -314,15 +336,17 @@ class _Problem:
         )
 
     def covariances(self, x, J, unfitted=()) -> tuple[np.ndarray, np.ndarray]:
-        """The covariance of x and the derivatives of x with respect to the log gains of the
-        ``unfitted`` sensors, (q, q) and (q, len(unfitted)).
+        """Return the covariance of x and its derivatives with respect to the unfitted log gains.
+
+        They are (q, q) and (q, len(unfitted)); the gains are those of the ``unfitted`` sensors.
 
         Covariance: the sandwich A^-1 (sum_b s_b s_b') A^-1, A the Hessian of the objective and
         s_b the bands' gradients. Derivatives: -A^-1 d^2Q/dx dg (the estimate's implicit
         function). All by central differences in one batch of candidates, taken in the
         coordinates that whiten the Gauss-Newton approximation 2 J'J (``J`` the residuals'
         Jacobian at x) with steps of :data:`HESSIAN_SCALE` there: the parameters are strongly
-        correlated, and steps along the raw axes would mix large and small curvatures."""
+        correlated, and steps along the raw axes would mix large and small curvatures.
+        """
         q = x.size
         lam, V = np.linalg.eigh(2.0 * J.T @ J)
         T = V / np.sqrt(np.maximum(lam, 1e-12 * lam.max()))  # x = x_hat + T z
@@ -374,7 +398,7 @@ def check_road_free_parameters(vehicle, names) -> tuple[str, ...]:
 
 
 def _checked_gain_tolerance(gain_tolerance: float | None) -> float:
-    """The calibration of the gains not fitted (default :data:`GAIN_TOLERANCE`), 0 .. 0.5."""
+    """Return the calibration of the gains not fitted (default :data:`GAIN_TOLERANCE`), 0 .. 0.5."""
     gain_tolerance = GAIN_TOLERANCE if gain_tolerance is None else float(gain_tolerance)
     if not (0.0 <= gain_tolerance < 0.5):
         raise ValueError(f'the gain tolerance must be 0 .. 0.5, got {gain_tolerance!r}')
@@ -382,8 +406,10 @@ def _checked_gain_tolerance(gain_tolerance: float | None) -> float:
 
 
 def _prepare(vehicle, names, drives, band, fit_gains: bool) -> tuple[_Problem, set, list[str]]:
-    """The joint problem over the drives (each prepared as a :class:`RoadFreeFit` over the band
-    its rate carries), the sensors present and the drives' warnings."""
+    """Return the joint problem over the drives, the sensors present and the drives' warnings.
+
+    Each drive is prepared as a :class:`RoadFreeFit` over the band its rate carries.
+    """
     warnings, fits = [], []
     for wd in drives:
         b, notes = checked_band(wd.drive, band, 'fit band')
@@ -395,9 +421,11 @@ def _prepare(vehicle, names, drives, band, fit_gains: bool) -> tuple[_Problem, s
 
 
 def _fit(problem: _Problem):
-    """The start (weights frozen at the outputs' own band powers), then the estimate
-    (continuously updated weights), within the bounds of the factors and the gains:
-    (x, residuals, Jacobian, iterations of both)."""
+    """Fit the start, then the estimate, within the bounds of the factors and the gains.
+
+    The start has its weights frozen at the outputs' own band powers, the estimate continuously
+    updated weights; returns (x, residuals, Jacobian, iterations of both).
+    """
     p, q = problem.p, problem.size
     g_bound = math.log(MAX_GAIN)
     bounds = (
@@ -418,8 +446,10 @@ def _fit(problem: _Problem):
 
 
 def _fit_statistic(r, unknowns: int, warnings: list) -> float:
-    """The weighted residual sum of squares per degree of freedom; a warning above
-    :data:`FIT_STATISTIC_WARN`."""
+    """Return the weighted residual sum of squares per degree of freedom.
+
+    A warning above :data:`FIT_STATISTIC_WARN`.
+    """
     statistic = float(r @ r) / max(r.size - unknowns, 1)
     if statistic > FIT_STATISTIC_WARN:
         warnings.append(
@@ -432,8 +462,10 @@ def _fit_statistic(r, unknowns: int, warnings: list) -> float:
 
 
 def _sensor_gains(problem: _Problem, x, statistical, warnings: list) -> tuple[dict, dict]:
-    """The fitted sensor gains with their 95 % intervals, and the gains alone; a warning for
-    each sensor more than 5 % off the body IMUs."""
+    """Return the fitted sensor gains with their 95 % intervals, and the gains alone.
+
+    A warning for each sensor more than 5 % off the body IMUs.
+    """
     p = problem.p
     sensor_gain, gains = {}, {}
     for k, name in enumerate(problem.gain_names):
@@ -453,8 +485,11 @@ def _sensor_gains(problem: _Problem, x, statistical, warnings: list) -> tuple[di
 
 
 def _drive_reports(fits, r, vehicle, v_id, gains) -> tuple[dict, list[dict]]:
-    """The relative residual per channel over all drives, and per drive its lines, bands, fit
-    statistic, residual and the seat a_w of test, identified (``v_id``) and initial vehicle."""
+    """Return the relative residual per channel over all drives, and the per-drive reports.
+
+    Per drive its lines, bands, fit statistic, residual and the seat a_w of test, identified
+    (``v_id``) and initial vehicle.
+    """
     channels = tuple(dict.fromkeys(c for fit in fits for c in fit.channels))
     num = dict.fromkeys(channels, 0.0)
     den = dict.fromkeys(channels, 0.0)
@@ -496,12 +531,13 @@ def identify_road_free(
     fit_gains: bool = True,
     gain_tolerance: float | None = GAIN_TOLERANCE,
 ) -> RoadFreeIdentification:
-    """Identify ``parameters`` of ``vehicle`` (the initial values; its masses and geometry are
-    taken as given) from ``drives`` with their wheel channels, no road needed (see the module
-    docstring); ``method`` 'road-free'. ``fit_gains``:
-    fit the hub accelerometers' and the seat IMU's gains relative to the body IMUs.
-    ``gain_tolerance``: the calibration (95 %, relative) of the gains not fitted, which
-    ``interval_95`` includes (``interval_95_statistical`` does not)."""
+    """Identify ``parameters`` of ``vehicle`` from ``drives`` with their wheel channels, no road needed.
+
+    ``vehicle`` holds the initial values; its masses and geometry are taken as given (see the module
+    docstring); ``method`` 'road-free'. ``fit_gains``: fit the hub accelerometers' and the seat
+    IMU's gains relative to the body IMUs. ``gain_tolerance``: the calibration (95 %, relative) of
+    the gains not fitted, which ``interval_95`` includes (``interval_95_statistical`` does not).
+    """
     gain_tolerance = _checked_gain_tolerance(gain_tolerance)
     t0 = time.perf_counter()
     names = check_road_free_parameters(vehicle, parameters)

@@ -1,5 +1,8 @@
-"""The spectral analysis validation and identification share: Welch segments long enough for a
-band, a band limited to what the sample rate carries, third-octave bands and their means."""
+"""The spectral analysis validation and identification share.
+
+Welch segments long enough for a band, a band limited to what the sample rate carries, third-octave
+bands and their means.
+"""
 
 from __future__ import annotations
 
@@ -17,8 +20,10 @@ MIN_SEGMENTS = 3
 
 
 def welch_segment(drive: MeasuredDrive, band) -> int:
-    """Samples per Welch segment for ``band`` (Hz): :data:`SEGMENT_PERIODS` periods of its low
-    end. Raises ValueError (one line) for a drive too short for :data:`MIN_SEGMENTS` of them."""
+    """Return the samples per Welch segment for ``band`` (Hz): :data:`SEGMENT_PERIODS` periods of its low end.
+
+    Raises ValueError (one line) for a drive too short for :data:`MIN_SEGMENTS` of them.
+    """
     lo = float(band[0])
     segment = int(round(SEGMENT_PERIODS / lo * drive.fs))
     needed = (MIN_SEGMENTS + 1) * segment // 2
@@ -51,8 +56,10 @@ def checked_band(
 
 
 def third_octave_bands(band) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(centre, low, high) of the base-10 third-octave bands (IEC 61260: 10^(k/10) Hz) whose
-    centres lie within ``band`` (Hz)."""
+    """Return (centre, low, high) of the third-octave bands whose centres lie within ``band`` (Hz).
+
+    The bands are base 10 (IEC 61260: 10^(k/10) Hz).
+    """
     k = np.arange(
         math.ceil(10 * math.log10(band[0]) - 1e-9), math.floor(10 * math.log10(band[1]) + 1e-9) + 1
     )
@@ -71,8 +78,10 @@ def band_means(f, psd, low, high) -> np.ndarray:
 
 
 def deviating_bands(ratio_db, low, high, tolerance_db: float) -> dict:
-    """Runs of adjacent bands where the model is above (``over``) or below (``under``) the test
-    by more than ``tolerance_db``: each ``{'lo_hz', 'hi_hz', 'worst_db'}``."""
+    """Return the runs of adjacent bands where the model deviates from the test by more than ``tolerance_db``.
+
+    Above (``over``) or below (``under``): each ``{'lo_hz', 'hi_hz', 'worst_db'}``.
+    """
     out = {'over': [], 'under': []}
     for kind, sign in (('over', 1.0), ('under', -1.0)):
         run = None

@@ -1,5 +1,7 @@
-"""What the verbs compute, as library calls the CLI and the report share (the report prints the
-commands that reproduce its tables, so both must run exactly this code)."""
+"""What the verbs compute, as library calls the CLI and the report share.
+
+The report prints the commands that reproduce its tables, so both must run exactly this code.
+"""
 
 from __future__ import annotations
 
@@ -29,8 +31,10 @@ MAX_OUTPUTS = ('seat_accel', 'front_deflection', 'rear_deflection', 'front_rdl',
 
 
 def frf_table(vehicle, freq_hz, speed_kmh: float) -> dict:
-    """|H| of the FRF outputs at ``freq_hz`` (Hz) per metre of front-wheel road at ``speed_kmh``
-    (the rear wheel one wheelbase later): the ``ridecomfort frf`` result."""
+    """Return |H| of the FRF outputs at ``freq_hz`` (Hz) per metre of front-wheel road.
+
+    At ``speed_kmh``, the rear wheel one wheelbase later: the ``ridecomfort frf`` result.
+    """
     f = np.asarray(freq_hz, dtype=float)
     H = frequency.frequency_response(vehicle, f, speed=from_kmh(speed_kmh), outputs=tuple(FRF_OUTPUTS))
     result = {'freq_hz': f.tolist()}
@@ -41,9 +45,11 @@ def frf_table(vehicle, freq_hz, speed_kmh: float) -> dict:
 
 def response_summary(vehicle, model: str, speed_kmh: float, road, road_info: dict, band, lines: int,
                      weighting: str) -> dict:
-    """Frequency-domain response RMS (and the seat's or sprung mass's a_w) on an ISO 8608
-    spectrum ``road``: the ``ridecomfort response`` result. ``model`` 'halfcar',
-    'quarter-front' or 'quarter-rear'; ``weighting`` 'exact' (W_k) or 'paper'."""
+    """Return the frequency-domain response RMS on an ISO 8608 spectrum ``road``.
+
+    With the seat's or sprung mass's a_w; the ``ridecomfort response`` result. ``model`` 'halfcar',
+    'quarter-front' or 'quarter-rear'; ``weighting`` 'exact' (W_k) or 'paper'.
+    """
     from comfort_eval.metrics import aw_from_psd
     speed = from_kmh(speed_kmh)
     f = frequency.frequency_grid(band, lines)
@@ -67,13 +73,16 @@ def response_summary(vehicle, model: str, speed_kmh: float, road, road_info: dic
 
 
 def ride_safety(drive, vehicle, elements=None) -> dict:
-    """The ``safety`` block of the ``simulate`` result: the model, the elements present per axle
-    and, per axle, :func:`comfort_eval.events.axle_safety` of the ride -- lift-off fraction and
-    events, minimum tyre load, stop contact and peak stop force, and the RDL next to the linear
-    model's on the same road (``Drive.linear_ride``).
+    """Return the ``safety`` block of the ``simulate`` result.
+
+    It holds the model, the elements present per axle and, per axle,
+    :func:`comfort_eval.events.axle_safety` of the ride -- lift-off fraction and events, minimum
+    tyre load, stop contact and peak stop force, and the RDL next to the linear model's on the same
+    road (``Drive.linear_ride``).
 
     A linear ride counts its own tyre load G + dynamic load, which may pull (min_tire_load_N < 0;
-    lift-off = load <= 0, i.e. RDL <= -1) and has no stops."""
+    lift-off = load <= 0, i.e. RDL <= -1) and has no stops.
+    """
     from comfort_eval.events import axle_safety, event_statistics
     ride = drive.ride
     if drive.nonlinear:
@@ -95,8 +104,10 @@ def ride_safety(drive, vehicle, elements=None) -> dict:
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class SimulationResult:
-    """A time-domain ride and its evaluation (:func:`simulate_ride`); :meth:`as_dict` is the
-    ``ridecomfort simulate --json`` document (and its ``--out`` ``summary.json``).
+    """A time-domain ride and its evaluation (:func:`simulate_ride`).
+
+    :meth:`as_dict` is the ``ridecomfort simulate --json`` document (and its ``--out``
+    ``summary.json``).
 
     Attributes
     ----------
@@ -140,6 +151,7 @@ class SimulationResult:
     drive: Any = dataclasses.field(default=None, repr=False, compare=False)
 
     def as_dict(self) -> dict:
+        """Return the ``simulate --json`` document."""
         seat = self.seat
         out = {'fs_hz': self.fs_hz, 'duration_s': self.duration_s, 'samples': self.samples,
                'speed_kmh': self.speed_kmh, 'road': self.road}
@@ -155,10 +167,13 @@ class SimulationResult:
 
 
 def simulation_summary(drive, assessment, speed_kmh: float, safety: dict | None = None) -> SimulationResult:
-    """The result of a drive (:func:`halfcar_model.ride.drive`) and its assessment
-    (:func:`comfort_eval.assess.assess_ride`): RMS and max |x| of the outputs over the whole
-    ride, the seat's ISO 2631-1 evaluation (W_k), the ride-safety statistics (``safety``,
-    :func:`ride_safety`), and the road with its ISO 8608 fit."""
+    """Return the result of a drive and its assessment.
+
+    The drive is :func:`halfcar_model.ride.drive`'s, the assessment
+    :func:`comfort_eval.assess.assess_ride`'s: RMS and max |x| of the outputs over the whole ride,
+    the seat's ISO 2631-1 evaluation (W_k), the ride-safety statistics (``safety``,
+    :func:`ride_safety`), and the road with its ISO 8608 fit.
+    """
     ride = drive.ride
     y = ride.outputs
     return SimulationResult(
@@ -173,11 +188,12 @@ def simulation_summary(drive, assessment, speed_kmh: float, safety: dict | None 
 def simulate_ride(vehicle, road, speed_kmh_value: float, fs: float, duration_s=None,
                   seed_value: int = DEFAULT_SEED, method: str = 'spectral', envelope_m=None,
                   processing: dict | None = None, *, elements=None) -> SimulationResult:
-    """The ride over ``road`` (a RoadSource) and its evaluation (the drive is its ``drive``).
+    """Simulate the ride over ``road`` (a RoadSource) and evaluate it (the drive is its ``drive``).
 
     ``elements`` (:class:`halfcar_model.elements.NonlinearElements`): ride the nonlinear model
     when one is present, the linear one over the same road beside it (see :func:`ride_safety`);
-    otherwise the linear model, bit for bit."""
+    otherwise the linear model, bit for bit.
+    """
     from comfort_eval.assess import assess_ride
     from halfcar_model.ride import drive as drive_over
     from road_profile.roads import profile_road

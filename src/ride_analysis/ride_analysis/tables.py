@@ -1,5 +1,7 @@
-"""Tables of results as files: Parquet (typed columns) and CSV beside it, as studies and fleets
-write them."""
+"""Tables of results as files.
+
+Parquet (typed columns) and CSV beside it, as studies and fleets write them.
+"""
 
 from __future__ import annotations
 
@@ -7,8 +9,11 @@ from pathlib import Path
 
 
 def write_table(rows: list[dict], types: dict, out: Path, stem: str) -> dict:
-    """``stem.parquet`` (typed columns, nulls where a value does not apply) and ``stem.csv``
-    (numbers as Python's shortest round-trip repr, empty for null). Returns the file names."""
+    """Write ``rows`` as ``stem.parquet`` and ``stem.csv`` into ``out``.
+
+    The Parquet file has typed columns, nulls where a value does not apply; the CSV numbers as
+    Python's shortest round-trip repr, empty for null. Returns the file names.
+    """
     import csv
 
     import pyarrow as pa

@@ -40,11 +40,13 @@ def _error(model: float, test: float) -> float:
 def compare_channel(
     test, models: dict, fs: float, band, segment: int, tolerance_db: float
 ) -> dict:
-    """One channel of :func:`validate_drive`: test against each model signal (``models``: 'mr',
-    'sr' -> array or None). Over- and under-prediction is looked for in the *coherent* bands
-    only: where the test is coherent with MR (band-mean coherence at least :data:`COHERENT`;
-    all bands without MR), i.e. where the test is the road's response and not sensor noise or
-    what the model leaves out."""
+    """Validate one channel of :func:`validate_drive`.
+
+    Test against each model signal (``models``: 'mr', 'sr' -> array or None). Over- and
+    under-prediction is looked for in the *coherent* bands only: where the test is coherent with MR
+    (band-mean coherence at least :data:`COHERENT`; all bands without MR), i.e. where the test is
+    the road's response and not sensor noise or what the model leaves out.
+    """
     import scipy.signal
 
     kw = dict(fs=fs, window='hann', nperseg=segment, detrend='constant')
@@ -89,8 +91,11 @@ def compare_channel(
 
 
 def sr_class(road_source, road) -> str | None:
-    """The ISO 8608 class of the synthetic road (SR): the given class, or the class of the
-    measured road's fit with w = 2 (None when the profile could not be fitted)."""
+    """Return the ISO 8608 class of the synthetic road (SR).
+
+    The given class, or the class of the measured road's fit with w = 2 (None when the profile could
+    not be fitted).
+    """
     if road_source.kind == 'iso':
         return road_source.what
     return road.info.get('iso_class_w2') or road.info.get('iso_class')
@@ -105,9 +110,12 @@ def validate_drive(
     band=VALIDATION_BAND,
     tolerance_db: float = TOLERANCE_DB,
 ) -> dict:
-    """Test (the measured drive) against the model over the measured road (MR; ``road`` the
-    processed profile, None for an ``iso:`` road) and over a synthetic road of its class (SR,
-    from ``seed``), per channel (see the module docstring)."""
+    """Validate a measured drive against the model over the measured and a synthetic road.
+
+    Test (the measured drive) against the model over the measured road (MR; ``road`` the processed
+    profile, None for an ``iso:`` road) and over a synthetic road of its class (SR, from ``seed``),
+    per channel (see the module docstring).
+    """
     from halfcar_model.ride import drive as drive_over
 
     band, warnings = checked_band(drive, band)
@@ -180,8 +188,10 @@ def speed_table(drives: list[dict], channel: str = 'seat') -> dict:
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class ValidationResult:
-    """The result of :func:`validate`; :meth:`as_dict` is the ``ridecomfort validate --json``
-    document (before the verb's ``vehicle``), keys in the order of the fields.
+    """The result of :func:`validate`.
+
+    :meth:`as_dict` is the ``ridecomfort validate --json`` document (before the verb's ``vehicle``),
+    keys in the order of the fields.
 
     Attributes
     ----------
@@ -209,6 +219,7 @@ class ValidationResult:
     warnings: list[str]
 
     def as_dict(self) -> dict:
+        """Return the ``validate --json`` document, the fields in order."""
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
 
@@ -221,8 +232,11 @@ def validate(
     band=VALIDATION_BAND,
     tolerance_db: float = TOLERANCE_DB,
 ) -> ValidationResult:
-    """:func:`validate_drive` for each drive and the speed table; ``road`` the processed profile
-    of a FILE road (read with :func:`~.measured_drive.load_road` when not given)."""
+    """Validate each drive (:func:`validate_drive`) and make the speed table.
+
+    ``road`` the processed profile of a FILE road (read with :func:`~.measured_drive.load_road` when
+    not given).
+    """
     if road is None and road_source.kind != 'iso':
         road = load_road(road_source)
     results = [

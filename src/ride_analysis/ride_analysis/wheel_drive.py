@@ -1,6 +1,8 @@
-"""A drive with its wheel channels, for the road-free identification: the measured drive
-(:mod:`.measured_drive`) plus per axle the hub accelerometer or the suspension travel on the
-seat's grid, read from the bag with the checks of their stamps."""
+"""A drive with its wheel channels, for the road-free identification.
+
+It is the measured drive (:mod:`.measured_drive`) plus per axle the hub accelerometer or the
+suspension travel on the seat's grid, read from the bag with the checks of their stamps.
+"""
 
 from __future__ import annotations
 
@@ -28,10 +30,13 @@ SENSOR_CHOICES = ('auto',) + WHEEL_SENSORS
 
 @dataclasses.dataclass(frozen=True)
 class WheelDrive:
-    """A recorded drive with the motion of both axles: ``drive`` the body channels on their grid
-    (:func:`ride_analysis.measured_drive.read_drive`), ``inputs`` axle -> the wheel channel on the same
-    grid (mean removed; m/s^2 from a hub IMU, m of suspension travel), ``sensors`` axle -> its
-    kind (:data:`~halfcar_model.frequency.WHEEL_SENSORS`), ``topics`` axle -> where it came from."""
+    """A recorded drive with the motion of both axles.
+
+    ``drive`` the body channels on their grid (:func:`ride_analysis.measured_drive.read_drive`),
+    ``inputs`` axle -> the wheel channel on the same grid (mean removed; m/s^2 from a hub IMU, m of
+    suspension travel), ``sensors`` axle -> its kind
+    (:data:`~halfcar_model.frequency.WHEEL_SENSORS`), ``topics`` axle -> where it came from.
+    """
 
     drive: MeasuredDrive
     inputs: dict
@@ -44,9 +49,11 @@ class WheelDrive:
 
     @property
     def path(self) -> str:
+        """Return the bag path of the drive."""
         return self.drive.path
 
     def describe(self) -> dict:
+        """Return the body drive's description with the wheel sensors and their topics per axle."""
         return {
             **self.drive.describe(),
             'wheel_sensors': {
@@ -61,7 +68,7 @@ def _has(bag, topic: str) -> bool:
 
 
 def _travel(bag) -> dict:
-    """axle -> (stamps ns, deflection m) from the suspension joints of vehicle/axles."""
+    """Axle -> (stamps ns, deflection m) from the suspension joints of vehicle/axles."""
     if not _has(bag, AXLES_TOPIC):
         return {}
     js = bag.read_joint_state(AXLES_TOPIC)
@@ -94,9 +101,11 @@ def _missing(path, sensors: str) -> str:
 
 
 def _timing_notes(path, topic: str, t, fs: float) -> list[str]:
-    """Warnings for a wheel channel (stamps ``t``, s) that is not sampled as the body is: another
-    rate (read at the body's samples by interpolation, without the anti-alias filter the
-    channels must share) or gaps (read across by linear interpolation)."""
+    """Return warnings for a wheel channel (stamps ``t``, s) that is not sampled as the body is.
+
+    It may have another rate (read at the body's samples by interpolation, without the anti-alias
+    filter the channels must share) or gaps (read across by linear interpolation).
+    """
     dt = np.diff(t)
     rate = 1.0 / float(np.median(dt))
     notes = []
@@ -116,13 +125,15 @@ def _timing_notes(path, topic: str, t, fs: float) -> list[str]:
 
 
 def read_wheel_drive(path, speed_kmh: float | None = None, sensors: str = 'auto') -> WheelDrive:
-    """The drive in the bag at ``path`` with its wheel channels: the body channels as
-    :func:`~ride_analysis.measured_drive.read_drive` reads them (the speed is not needed), and per
-    axle the hub accelerometer (:data:`WHEEL_IMU_TOPICS`) or the suspension travel
-    (:data:`AXLES_TOPIC`), as ``sensors`` asks ('auto': the hub IMU where there is one), read
-    onto the body's grid by linear interpolation of its own stamps (header stamps, else log
-    times). The drive is cut to the span all channels cover. Raises ValueError (one line)
-    naming the missing topics for a bag without what the method needs."""
+    """Read the drive in the bag at ``path`` with its wheel channels.
+
+    The body channels as :func:`~ride_analysis.measured_drive.read_drive` reads them (the speed is
+    not needed), and per axle the hub accelerometer (:data:`WHEEL_IMU_TOPICS`) or the suspension
+    travel (:data:`AXLES_TOPIC`), as ``sensors`` asks ('auto': the hub IMU where there is one), read
+    onto the body's grid by linear interpolation of its own stamps (header stamps, else log times).
+    The drive is cut to the span all channels cover. Raises ValueError (one line) naming the missing
+    topics for a bag without what the method needs.
+    """
     from ride_bag import BagReader
 
     if sensors not in SENSOR_CHOICES:

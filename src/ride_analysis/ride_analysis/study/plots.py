@@ -1,5 +1,6 @@
-"""The figures of a design study (``ridecomfort study``): matplotlib's object API on the Agg
-canvas, in the report's style and design colours.
+"""The figures of a design study (``ridecomfort study``).
+
+They use matplotlib's object API on the Agg canvas, in the report's style and design colours.
 
 * ``aw_vs_speed_<road>.png``: seat a_w against speed on one road, a line per vehicle and design
   (time domain: the mean over the seeds);
@@ -26,7 +27,7 @@ DESIGN_LABELS = {'reference': 'reference', 'quarter_car': 'quarter-car route',
 
 
 def slug(text: str) -> str:
-    """A file-name part for a road or parameter label."""
+    """Return a file-name part for a road or parameter label."""
     name = Path(text).stem if not text.lower().startswith('iso:') else text.replace(':', '_')
     return re.sub(r'[^A-Za-z0-9_.-]+', '_', name).strip('_') or 'road'
 

@@ -1,5 +1,8 @@
-"""Running a design study: the plan's tasks on an executor (each finished one saved at once, for
-``resume``), the cell table, the summaries and the files of the study's directory."""
+"""Running a design study.
+
+It covers the plan's tasks on an executor (each finished one saved at once, for ``resume``), the
+cell table, the summaries and the files of the study's directory.
+"""
 
 from __future__ import annotations
 
@@ -58,8 +61,10 @@ def _load_parts(parts: Path, keys) -> dict:
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class StudyResult:
-    """The result of :func:`run_study`; :meth:`as_dict` is the ``ridecomfort study --json``
-    document and ``study.json``, keys in the order of the fields.
+    """The result of :func:`run_study`.
+
+    :meth:`as_dict` is the ``ridecomfort study --json`` document and ``study.json``, keys in the
+    order of the fields.
 
     Attributes
     ----------
@@ -112,18 +117,21 @@ class StudyResult:
     files: dict
 
     def as_dict(self) -> dict:
+        """Return the ``study --json`` document, the fields in order."""
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
 
 def run_study(spec: StudySpec, out, scheduler: str | None = None, workers: int | None = None,
               resume: bool = False, progress: bool = False, command: str | None = None,
               figures: bool = True) -> StudyResult:
-    """Run (or, with ``resume``, finish) the study into directory ``out``; its summary (what
-    study.json holds).
+    """Run (or, with ``resume``, finish) the study into directory ``out``.
+
+    Returns its summary (what study.json holds).
 
     Writes ``study.parquet``, ``study.csv`` (one row per cell, :data:`CELL_COLUMNS` plus the
     varied parameters), ``study.json``, ``spec.yaml`` (the SPEC as given), the figures (unless
-    ``figures`` is false), and ``parts/`` (each finished task, for ``--resume``)."""
+    ``figures`` is false), and ``parts/`` (each finished task, for ``--resume``).
+    """
     from ..cluster import error_line, executor
     out = Path(out)
     parts = out / PARTS_DIR
@@ -186,8 +194,11 @@ def run_study(spec: StudySpec, out, scheduler: str | None = None, workers: int |
 
 
 def cell_rows(spec: StudySpec, plan: list[Task], done: dict) -> list[dict]:
-    """The study's table: one row per cell (x seed), in SPEC order (vehicles, roads, speeds,
-    designs, seeds), whatever order the tasks finished in."""
+    """Return the study's table.
+
+    One row per cell (x seed), in SPEC order (vehicles, roads, speeds, designs, seeds), whatever
+    order the tasks finished in.
+    """
     design_speed = spec.design_speed_kmh
     rows = []
     for task in plan:
@@ -214,6 +225,7 @@ def cell_rows(spec: StudySpec, plan: list[Task], done: dict) -> list[dict]:
 
 
 def columns(spec: StudySpec) -> list[str]:
+    """Return the cell table's columns: the first, the varied parameters, then the rest."""
     names = [name for name, _ in CELL_COLUMNS]
     return names[:1] + list(spec.varied) + names[1:]
 
@@ -238,8 +250,10 @@ def optimization_summary(spec: StudySpec, plan: list[Task], done: dict) -> list[
 
 
 def design_summary(spec: StudySpec, rows: list[dict]) -> list[dict]:
-    """Per vehicle, road and design: seat a_w over the speeds (mean, max) and how many cells
-    meet every constraint."""
+    """Summarise per vehicle, road and design.
+
+    Seat a_w over the speeds (mean, max) and how many cells meet every constraint.
+    """
     groups: dict[tuple, list[dict]] = {}
     for r in rows:
         groups.setdefault((r['vehicle'], r['road'], r['design']), []).append(r)
@@ -255,6 +269,7 @@ def design_summary(spec: StudySpec, rows: list[dict]) -> list[dict]:
 
 def write_outputs(spec: StudySpec, rows: list[dict], summary: dict, out: Path,
                   figures: bool = True) -> dict:
+    """Write the table, the SPEC, ``study.json`` and (with ``figures``) the figures into ``out``; their file names."""
     from ride_common.jsonable import write_json
 
     from .plots import study_figures

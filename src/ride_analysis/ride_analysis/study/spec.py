@@ -1,5 +1,8 @@
-"""A study's SPEC (YAML): its keys read and checked into a :class:`StudySpec`, each error one line
-naming the key or value (:class:`SpecError`)."""
+"""A study's SPEC (YAML).
+
+It has its keys read and checked into a :class:`StudySpec`, each error one line naming the key or
+value (:class:`SpecError`).
+"""
 
 from __future__ import annotations
 
@@ -30,6 +33,8 @@ class SpecError(ValueError):
 
 @dataclasses.dataclass(frozen=True)
 class StudyVehicle:
+    """A vehicle of the SPEC: its label, the vehicle, its file and the parameters varied in it."""
+
     label: str
     vehicle: Any                        # halfcar_model.vehicle.Vehicle
     source: str                         # the file (absolute path)
@@ -38,8 +43,11 @@ class StudyVehicle:
 
 @dataclasses.dataclass(frozen=True)
 class StudyRoad:
-    """A road as the SPEC names it (``label``), its source (files absolute) and the optimiser
-    settings that describe its spectrum (a class, or the ISO 8608 fit of a file)."""
+    """A road as the SPEC names it, its source and the optimiser settings of its spectrum.
+
+    The name is ``label``, files are absolute, the settings describe its spectrum by a class or the
+    ISO 8608 fit of a file.
+    """
 
     label: str
     source: Any                         # road_profile.roads.RoadSource
@@ -49,6 +57,8 @@ class StudyRoad:
 
 @dataclasses.dataclass(frozen=True)
 class StudySpec:
+    """A study's SPEC as read and checked (see the module docstring)."""
+
     path: str
     text: str
     name: str
@@ -65,11 +75,12 @@ class StudySpec:
 
     @property
     def design_speed_kmh(self) -> float:
+        """Return the speed (km/h) of the design point: the optimiser's, else its default."""
         from suspension_optimizer.problem import DEFAULTS
         return self.optimizer.get('speed_kmh', DEFAULTS['speed_kmh'])
 
     def describe(self) -> dict:
-        """The resolved SPEC (what ran), for study.json."""
+        """Return the resolved SPEC (what ran), for study.json."""
         return {
             'spec_file': self.path, 'name': self.name, 'method': self.method,
             'vehicles': [{'label': v.label, 'file': v.source, 'varied': v.varied,
@@ -93,8 +104,10 @@ def _plain(value):
 
 
 def load_spec(path) -> StudySpec:
-    """Read and check a SPEC file (see the module docstring); :class:`SpecError` names the
-    first unknown key or bad value."""
+    """Read and check a SPEC file (see the module docstring).
+
+    :class:`SpecError` names the first unknown key or bad value.
+    """
     import yaml
     path = Path(path)
     try:
@@ -112,7 +125,7 @@ def load_spec(path) -> StudySpec:
 
 
 def parse_spec(data, base_dir, source: str = 'SPEC', text: str = '') -> StudySpec:
-    """A SPEC from its mapping ``data``; relative paths are taken from ``base_dir``."""
+    """Return a SPEC from its mapping ``data``; relative paths are taken from ``base_dir``."""
     base_dir = Path(base_dir)
 
     def fail(where: str, what: str):
@@ -354,7 +367,7 @@ def _parse_time(value, fail) -> dict:
 
 
 def _check_problem(spec: StudySpec, fail) -> None:
-    """The optimiser's own checks (e.g. grid x lines within one sweep) before any task runs."""
+    """Run the optimiser's own checks (e.g. grid x lines within one sweep) before any task runs."""
     from suspension_optimizer.problem import problem_from_settings
     try:
         problem_from_settings(spec.vehicles[0].vehicle, design_settings(spec, spec.design_road))
@@ -363,7 +376,7 @@ def _check_problem(spec: StudySpec, fail) -> None:
 
 
 def design_settings(spec: StudySpec, road: StudyRoad, speed_kmh: float | None = None) -> dict:
-    """The optimiser settings of a cell (or, without ``speed_kmh``, of the design speed)."""
+    """Return the optimiser settings of a cell (or, without ``speed_kmh``, of the design speed)."""
     s = {**spec.optimizer, **road.settings}
     if speed_kmh is not None:
         s['speed_kmh'] = speed_kmh

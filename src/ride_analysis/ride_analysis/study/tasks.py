@@ -1,6 +1,8 @@
-"""A study's tasks, plain functions of plain arguments that run on the workers (the optimisations
-and the cells of each design, in the frequency or the time domain), and the plan that makes
-them from a SPEC, each keyed by a hash of its inputs."""
+"""A study's tasks and the plan that makes them from a SPEC.
+
+The tasks are plain functions of plain arguments that run on the workers (the optimisations and the
+cells of each design, in the frequency or the time domain), each keyed by a hash of its inputs.
+"""
 
 from __future__ import annotations
 
@@ -18,9 +20,11 @@ PART_FORMAT = 1
 
 
 def optimize_task(vehicle, settings: dict) -> dict:
-    """The ``ridecomfort optimize`` designs of ``vehicle`` under ``settings``: the reference,
-    quarter-car and half-car optimum reports at that operating point, and why none is feasible
-    if so."""
+    """Return the ``ridecomfort optimize`` designs of ``vehicle`` under ``settings``.
+
+    They are the reference, quarter-car and half-car optimum reports at that operating point, and
+    why none is feasible if so.
+    """
     from suspension_optimizer.optimize import optimize
     from suspension_optimizer.problem import problem_from_settings
     result = optimize(problem_from_settings(vehicle, settings))
@@ -59,9 +63,12 @@ def _violated(margins: dict, i: int | None = None) -> list[str]:
 
 
 def frequency_cells(vehicle, settings: dict, speeds, designs, point, reoptimized) -> list[dict]:
-    """The cells of one vehicle on one road (``settings``: the optimiser settings with the
-    road): every design at every speed, all designs of a speed in one batched evaluation
-    (the optimiser's own, so each value is what ``ridecomfort optimize`` reports)."""
+    """Return the cells of one vehicle on one road in the frequency domain.
+
+    ``settings`` are the optimiser settings with the road: every design at every speed, all designs
+    of a speed in one batched evaluation (the optimiser's own, so each value is what ``ridecomfort
+    optimize`` reports).
+    """
     import numpy as np
 
     from comfort_eval.safety import gaussian_lift_off_fraction
@@ -97,9 +104,11 @@ def frequency_cells(vehicle, settings: dict, speeds, designs, point, reoptimized
 
 def time_cells(vehicle, settings: dict, road_text: str, speed: float, designs, seeds,
                timecfg: dict, point, reoptimized) -> list[dict]:
-    """The cells of one vehicle on one road at one speed in the time domain: a ride per design
-    and seed (a file road is driven whole, once), ``ridecomfort simulate`` for each, the
-    objective against the reference design's ride over the same road."""
+    """Return the cells of one vehicle on one road at one speed in the time domain.
+
+    A ride per design and seed (a file road is driven whole, once), ``ridecomfort simulate`` for
+    each, the objective against the reference design's ride over the same road.
+    """
     from road_profile.roads import parse_road
     from suspension_optimizer.evaluation import assess_half_car
     from suspension_optimizer.optimize import _with_bounds
@@ -145,9 +154,12 @@ def time_cells(vehicle, settings: dict, road_text: str, speed: float, designs, s
 
 @dataclasses.dataclass
 class Task:
-    """One task of the plan: ``fn(*args)`` where an argument that is a :class:`Task` stands for
-    its result. ``uses``: the (vehicle, road) indices of the SPEC whose cells it computes (road
-    None: the design point); more than one when vehicles or roads of the SPEC coincide."""
+    """One task of the plan.
+
+    ``fn(*args)`` where an argument that is a :class:`Task` stands for its result. ``uses``: the
+    (vehicle, road) indices of the SPEC whose cells it computes (road None: the design point); more
+    than one when vehicles or roads of the SPEC coincide.
+    """
 
     key: str
     kind: str                           # 'optimize' or 'cells'
@@ -158,6 +170,7 @@ class Task:
 
     @property
     def deps(self) -> list['Task']:
+        """Return the tasks whose results this task's arguments stand for."""
         return [a for a in self.args if isinstance(a, Task)]
 
 
