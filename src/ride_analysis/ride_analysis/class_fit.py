@@ -52,14 +52,14 @@ class _ClassOnly:
         for d in drives:
             segment = welch_segment(d, band)
             outputs = tuple(CHANNELS[c][0] for c in d.channels)
-            f, G = None, []
+            psds = []
             for c in d.channels:
                 f, g = scipy.signal.welch(
                     d.accel[c], fs=d.fs, window='hann', nperseg=segment, detrend='constant'
                 )
-                G.append(g)
+                psds.append(g)
             inside = (f >= edges[0]) & (f < edges[-1])
-            f, G = f[inside], np.stack(G)[:, inside]
+            f, G = f[inside], np.stack(psds)[:, inside]
             which = np.searchsorted(edges, f, side='right') - 1
             used = np.unique(which)
             measured = np.stack([[np.mean(g[which == k]) for k in used] for g in G])
@@ -158,7 +158,7 @@ def _drive_reports(problem: _ClassOnly, r, vehicles: dict, fitted) -> tuple[dict
     from halfcar_model.frequency import frequency_grid
 
     f = frequency_grid((0.5, 80.0), 256)
-    residual_sq = {}
+    residual_sq: dict[str, list[np.ndarray]] = {}
     per_drive = []
     offset = 0
     for it in problem.items:

@@ -119,7 +119,9 @@ class SerialHandle:
 
     def __init__(self, key: str, fn: Callable, args: tuple):
         self.key, self.fn, self.args = key, fn, args
-        self.done, self.result, self.error = False, None, None
+        self.done = False
+        self.result: Any = None
+        self.error: BaseException | None = None
 
 
 class SerialExecutor:
@@ -332,6 +334,8 @@ def executor(scheduler: str | None = None, workers: int | None = None, progress:
             raise ValueError(f'cannot reach the Dask scheduler at {address} within '
                              f'{CONNECT_TIMEOUT_S:g} s{reason}') from None
         try:
-            yield DaskExecutor(client, f'Dask scheduler {client.scheduler.address}', progress)
+            # a connected client has its scheduler's rpc (None only before it connects)
+            where = client.scheduler.address if client.scheduler is not None else address
+            yield DaskExecutor(client, f'Dask scheduler {where}', progress)
         finally:
             client.close()

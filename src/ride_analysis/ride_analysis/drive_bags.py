@@ -137,10 +137,10 @@ def write_drive_bag(
                         joint_state_messages(ns, joints, position=position,
                                              frame_id=names.BASE_FRAME), 1))
     every = max(1, int(round(sim.fs / 50)))
-    joints = names.STATE_JOINTS + (names.TRAVEL_JOINT,)
+    state_joints = names.STATE_JOINTS + (names.TRAVEL_JOINT,)
     m = ns[::every].size
     velocity = np.column_stack([np.zeros((m, 5)), np.full(m, sim.speed)])
-    state = joint_state_messages(ns[::every], joints, position=np.zeros((m, 6)), velocity=velocity)
+    state = joint_state_messages(ns[::every], state_joints, position=np.zeros((m, 6)), velocity=velocity)
     streams.append(('/' + names.STATE, 'sensor_msgs/msg/JointState', state, every))
     custom = {'vehicle_id': str(vehicle_id)} if vehicle_id is not None else None
     with BagWriter(path, custom_data=custom) as w:

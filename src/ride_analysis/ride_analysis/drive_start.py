@@ -9,10 +9,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .measured_drive import CHANNELS, MeasuredDrive
+
+if TYPE_CHECKING:
+    from halfcar_model.ride import Drive
 
 #: Below this mean normalised cross-correlation the drive hardly matches the road: reported.
 LOW_CORRELATION = 0.5
@@ -61,7 +65,7 @@ class Start:
         return dataclasses.asdict(self)
 
 
-def simulate_over(vehicle, road, drive: MeasuredDrive):
+def simulate_over(vehicle, road, drive: MeasuredDrive) -> Drive:
     """Return the ride of ``vehicle`` over the whole ``road`` at the drive's speed and rate.
 
     ``road`` is a processed profile; raises ValueError (one line) when the road is shorter than the
@@ -143,7 +147,7 @@ def front_input(road, speed: float, fs: float, front_start_m: float, samples: in
     return q, back
 
 
-def locate(drive: MeasuredDrive, vehicle, road) -> tuple[object, Start, list[str]]:
+def locate(drive: MeasuredDrive, vehicle, road) -> tuple[Drive, Start, list[str]]:
     """Simulate ``vehicle`` over the whole ``road`` and find where the drive starts on it.
 
     The ride is at the drive's speed; the result is (the simulated drive, the start, a warning when

@@ -3,10 +3,18 @@
 One colour per design and one matplotlib style, so a design looks the same in every figure.
 """
 
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from matplotlib.typing import RcKeyType
+
 #: One colour per design in every figure (Okabe-Ito, colour-blind safe).
 COLORS = {'reference': '#222222', 'quarter_car': '#E69F00', 'optimum': '#0072B2'}
 DPI = 120
-STYLE = {
+#: The matplotlib rc settings every figure is drawn with (``matplotlib.rc_context``).
+STYLE: dict[RcKeyType, Any] = {
     'font.size': 10, 'axes.titlesize': 11, 'axes.labelsize': 10, 'legend.fontsize': 9,
     'xtick.labelsize': 9, 'ytick.labelsize': 9, 'figure.titlesize': 12,
     'axes.grid': True, 'grid.alpha': 0.35, 'grid.linewidth': 0.6, 'axes.axisbelow': True,

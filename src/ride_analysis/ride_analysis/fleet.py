@@ -206,7 +206,7 @@ def fleet_summary(rows: list[dict]) -> dict:
                               'worst': [{'bag': r['bag'], 'seat_aw': r['seat_aw']} for r in worst]}
         summary['seat_vdv_max'] = max(r['seat_vdv'] for r in ok)
         summary['drive_hours'] = sum(r['duration_s'] for r in ok) / 3600
-        comfort = {}
+        comfort: dict[str, int] = {}
         for r in ok:
             comfort[r['comfort']] = comfort.get(r['comfort'], 0) + 1
         summary['comfort'] = comfort

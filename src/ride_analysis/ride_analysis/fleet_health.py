@@ -192,7 +192,7 @@ def health_rows(results: list[dict], baseline_drives: int, tolerance: float):
 
 def alert_summary(alerts: list[dict]) -> list[dict]:
     """Per vehicle and parameter alerted: the first and the latest alert, and how many drives."""
-    out = {}
+    out: dict[tuple[str, str], dict] = {}
     for a in alerts:
         key = (a['vehicle_id'], a['parameter'])
         s = out.setdefault(key, {'vehicle_id': a['vehicle_id'], 'parameter': a['parameter'],

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from halfcar_model.vehicle import SUSPENSION_NAMES
 
-from .identification import FIT_BAND, Identification
+from .identification import FIT_BAND, ClassIdentification, Identification, RoadFreeIdentification, RoadIdentification
 
 #: What the vehicle file's header says a road-free identification was made over.
 ROAD_FREE_OVER = 'any road (road-free)'
@@ -49,7 +49,8 @@ def identify_drives(vehicle, drives, road=None, parameters=SUSPENSION_NAMES, ban
     return identify(vehicle, profile, measured, names, band)
 
 
-def write_identified_vehicle(path, result: Identification, road_source: str | None, based_on: str,
+def write_identified_vehicle(path, result: RoadIdentification | ClassIdentification | RoadFreeIdentification,
+                             road_source: str | None, based_on: str,
                              made_by: str = 'ridecomfort identify') -> str:
     """Write ``result``'s identified vehicle as a vehicle file at ``path``.
 

@@ -111,7 +111,7 @@ class DriveFit:
             :, self.lines
         ]
         self._noise(y, welch_segment(drive, band), float(np.sum(window**2)))
-        self.images = None
+        self.images: np.ndarray | None = None
         if reference is not None:
             self.set_reference(reference)
 

@@ -39,7 +39,7 @@ def provenance(command: str | None = None) -> dict:
     """Software versions and the checkout, to reproduce the study."""
     from importlib.metadata import PackageNotFoundError, version
     import platform
-    versions = {'python': platform.python_version()}
+    versions: dict[str, str | None] = {'python': platform.python_version()}
     for name in ('numpy', 'scipy', 'numba', 'dask', 'distributed', 'pyarrow', 'matplotlib',
                  'PyYAML', *SUITE_PACKAGES):
         try:

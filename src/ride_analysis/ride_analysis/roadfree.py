@@ -179,7 +179,7 @@ class RoadFreeFit:
         self._J = np.array([j for _, j in self.pairs])
         # the instruments' band covariance (they are the measured body channels themselves)
         self.S_R = self._band_mean(self.Y[:, None, :] * self.Y[None, :, :].conj())
-        self.fixed = None
+        self.fixed: np.ndarray | None = None
 
     @property
     def bands(self) -> int:
@@ -264,6 +264,8 @@ class RoadFreeFit:
             E[:, self._I, :] * self.Y[None, self._J, :].conj(), self.starts, axis=-1
         )  # (B, pairs, bands)
         if fixed:
+            if self.fixed is None:
+                raise RuntimeError('the fixed weights are not set: call freeze_weights() first')
             L = self.fixed
         else:
             S_e = self._band_mean(E[:, :, None, :] * E[:, None, :, :].conj())

@@ -82,7 +82,7 @@ def deviating_bands(ratio_db, low, high, tolerance_db: float) -> dict:
 
     Above (``over``) or below (``under``): each ``{'lo_hz', 'hi_hz', 'worst_db'}``.
     """
-    out = {'over': [], 'under': []}
+    out: dict[str, list[dict]] = {'over': [], 'under': []}
     for kind, sign in (('over', 1.0), ('under', -1.0)):
         run = None
         for i, r in enumerate(ratio_db):

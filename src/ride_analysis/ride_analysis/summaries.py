@@ -53,7 +53,7 @@ def response_summary(vehicle, model: str, speed_kmh: float, road, road_info: dic
     from comfort_eval.metrics import aw_from_psd
     speed = from_kmh(speed_kmh)
     f = frequency.frequency_grid(band, lines)
-    result = {'band_hz': list(band)}
+    result: dict[str, Any] = {'band_hz': list(band)}
     if model == 'halfcar':
         psd = frequency.response_psd(vehicle, speed, road, f)
         result.update({f'{name}_rms': float(np.sqrt(frequency.integrate_psd(f, g))) for name, g in psd.items()})
@@ -95,7 +95,7 @@ def ride_safety(drive, vehicle, elements=None) -> dict:
     linear = drive.linear_ride or (None if drive.nonlinear else ride)
     linear = None if linear is None else linear.outputs
     stats = event_statistics(signals, ride.fs, linear)
-    result = {'model': 'nonlinear' if drive.nonlinear else 'linear'}
+    result: dict[str, Any] = {'model': 'nonlinear' if drive.nonlinear else 'linear'}
     result['elements'] = {axle: list(elements.axle(axle).present) if drive.nonlinear else []
                           for axle in stats}
     result.update({axle: axle_safety(s) for axle, s in stats.items()})

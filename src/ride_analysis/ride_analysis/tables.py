@@ -16,8 +16,8 @@ def write_table(rows: list[dict], types: dict, out: Path, stem: str) -> dict:
     """
     import csv
 
-    import pyarrow as pa
-    import pyarrow.parquet as pq
+    import pyarrow as pa  # type: ignore[import-untyped]  # pyarrow ships no type information
+    import pyarrow.parquet as pq  # type: ignore[import-untyped]
     arrow = {str: pa.string(), float: pa.float64(), int: pa.int64(), bool: pa.bool_()}
     names = list(types)
     schema = pa.schema([(name, arrow[types[name]]) for name in names])

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 
@@ -49,14 +50,14 @@ def compare_channel(
     """
     import scipy.signal
 
-    kw = dict(fs=fs, window='hann', nperseg=segment, detrend='constant')
+    kw: dict[str, Any] = dict(fs=fs, window='hann', nperseg=segment, detrend='constant')
     f, g_test = scipy.signal.welch(test, **kw)
     inside = (f >= band[0]) & (f <= band[1])
     center, low, high = third_octave_bands(band)
     test_bands = band_means(f, g_test, low, high)
-    result = {'test': _metrics(test, fs)}
-    psd = {'freq_hz': f[inside], 'test': g_test[inside]}
-    bands = {'centre_hz': center, 'lo_hz': low, 'hi_hz': high, 'test': test_bands}
+    result: dict[str, Any] = {'test': _metrics(test, fs)}
+    psd: dict[str, np.ndarray | None] = {'freq_hz': f[inside], 'test': g_test[inside]}
+    bands: dict[str, Any] = {'centre_hz': center, 'lo_hz': low, 'hi_hz': high, 'test': test_bands}
     coherent = np.ones(center.size, dtype=bool)
     if models.get('mr') is not None:
         _, coherence = scipy.signal.coherence(test, models['mr'], **kw)
@@ -64,7 +65,8 @@ def compare_channel(
         bands['coherence_mr'] = band_means(f, coherence, low, high)
         coherent = np.nan_to_num(bands['coherence_mr']) >= COHERENT
     bands['coherent'] = coherent
-    over, under = {}, {}
+    over: dict[str, dict | None] = {}
+    under: dict[str, dict | None] = {}
     for key, x in models.items():
         if x is None:
             result[key] = None

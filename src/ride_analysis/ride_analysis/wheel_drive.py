@@ -142,9 +142,9 @@ def read_wheel_drive(path, speed_kmh: float | None = None, sensors: str = 'auto'
     path = drive.path
     body = [c for c in drive.channels if c != 'seat']
     if not body:
-        topics = ', '.join(CHANNELS[c][1] for c in ('front_body', 'rear_body'))
+        wanted = ', '.join(CHANNELS[c][1] for c in ('front_body', 'rear_body'))
         raise ValueError(
-            f'{path}: road-free identification needs a body IMU besides the seat ({topics}, '
+            f'{path}: road-free identification needs a body IMU besides the seat ({wanted}, '
             'sensor_msgs/msg/Imu): the bag has neither'
         )
     with BagReader(path) as bag:
@@ -152,7 +152,9 @@ def read_wheel_drive(path, speed_kmh: float | None = None, sensors: str = 'auto'
         imu = {a: vertical_series(bag, t, f'{path}: {t}') for a, t in WHEEL_IMU_TOPICS.items()
                if _has(bag, t)}
         travel = _travel(bag) if sensors == 'travel' or (sensors == 'auto' and len(imu) < 2) else {}
-    series, kinds, topics = {}, {}, {}
+    series: dict[str, tuple] = {}
+    kinds: dict[str, str] = {}
+    topics: dict[str, str] = {}
     warnings = list(drive.warnings)
     for axle in AXLES:
         if sensors in ('auto', 'imu') and axle in imu:

@@ -75,7 +75,7 @@ def _aw_vs_speed(Figure, spec, rows, road: str, road_slug: str, out: Path) -> st
             mine = [r for r in rows if r['vehicle'] == sv.label and r['design'] == design]
             speeds = sorted({r['speed_kmh'] for r in mine})
             aw = [_mean([r['seat_aw'] for r in mine if r['speed_kmh'] == s]) for s in speeds]
-            label = DESIGN_LABELS[design]
+            label: str | None = DESIGN_LABELS[design]
             if many and k:
                 label = None
             elif not many and len(spec.vehicles) > 1:

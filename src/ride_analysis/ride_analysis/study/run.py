@@ -13,6 +13,7 @@ import os
 from pathlib import Path
 import shutil
 import time
+from typing import Any
 
 from ..provenance import provenance
 from ..tables import write_table
@@ -158,18 +159,18 @@ def run_study(spec: StudySpec, out, scheduler: str | None = None, workers: int |
     where, n_workers = 'nothing to compute (all resumed)', 0
     # no cluster is started when every task was resumed
     with executor(scheduler, workers, progress) if needed else contextlib.nullcontext() as ex:
-        handles = {}
-        for key, task in needed.items():
-            args = [a if not isinstance(a, Task) else handles[a.key] if a.key in handles
-                    else done[a.key] for a in task.args]
-            handles[key] = ex.submit(key, task.fn, *args)
-        for handle, result, error in ex.completed(list(handles.values())) if needed else ():
-            if error is not None:
-                failures.append((handle.key, error))
-                continue
-            _save_part(parts, handle.key, result)
-            done[handle.key] = result
-        if needed:
+        if ex is not None:
+            handles: dict[str, Any] = {}
+            for key, task in needed.items():
+                args = [a if not isinstance(a, Task) else handles[a.key] if a.key in handles
+                        else done[a.key] for a in task.args]
+                handles[key] = ex.submit(key, task.fn, *args)
+            for handle, result, error in ex.completed(list(handles.values())):
+                if error is not None:
+                    failures.append((handle.key, error))
+                    continue
+                _save_part(parts, handle.key, result)
+                done[handle.key] = result
             where, n_workers = ex.description, ex.workers
     elapsed = time.perf_counter() - t0
     if failures:
@@ -178,7 +179,7 @@ def run_study(spec: StudySpec, out, scheduler: str | None = None, workers: int |
                            f'{error_line(error)}); the finished ones are kept in {parts}: rerun '
                            'with --resume')
     rows = cell_rows(spec, plan, done)
-    summary = {
+    summary: dict[str, Any] = {
         'name': spec.name, 'out': str(out), 'method': spec.method,
         'cells': len(rows),
         'tasks': {'total': len(plan), 'computed': len(needed),

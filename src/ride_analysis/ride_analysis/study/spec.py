@@ -343,7 +343,7 @@ def _parse_time(value, fail) -> dict:
     from ride_common.constants import MAX_RIDE_FS, MIN_RIDE_FS
     if not isinstance(value, dict):
         fail('time', f'expected a mapping of {", ".join(TIME_KEYS)}, got {value!r}')
-    out = dict(TIME_DEFAULTS)
+    out: dict[str, Any] = dict(TIME_DEFAULTS)
     for key, v in value.items():
         if key not in TIME_KEYS:
             fail('time', f'unknown key {key!r} (known: {", ".join(TIME_KEYS)})')

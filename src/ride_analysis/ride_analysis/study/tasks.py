@@ -39,8 +39,10 @@ def _design_parameters(vehicle, point: dict | None, reoptimized: dict | None, de
         if name == 'reference':
             out[name] = {key: float(getattr(vehicle, key)) for key in SUSPENSION_NAMES}
         elif name == 'reoptimize':
+            assert reoptimized is not None, 'the plan gives a re-optimisation to every reoptimize design'
             out[name] = dict(reoptimized['optimum']['parameters'])
         else:
+            assert point is not None, 'the plan gives the design point to every optimised design'
             out[name] = dict(point[name]['parameters'])
     return out
 
@@ -210,7 +212,7 @@ def plan_tasks(spec: StudySpec) -> list[Task]:
             if spec.method == 'frequency':
                 speeds = spec.speeds_kmh
                 key = _key('cells', {**common, 'method': 'frequency', 'speeds': list(speeds)})
-                args = (v, settings, speeds, spec.designs, point, reopt)
+                args: tuple = (v, settings, speeds, spec.designs, point, reopt)
                 add(key, 'cells', frequency_cells, args, (i, j), speeds)
                 continue
             for speed in spec.speeds_kmh:
