@@ -48,10 +48,14 @@ class Collector:
         graph.probe.create_subscription(msg_type, topic, self.msgs.append, qos)
 
 
-def drive(graph, q, block=50, publisher=None):
+def drive(graph, q, block=50, publisher=None, heard=()):
+    """Publish the road ``q`` in blocks once the vehicle hears it and the probe hears each of the
+    vehicle's publishers ``heard`` (matched on the writer's side: a volatile sample written before
+    the match never reaches a late reader)."""
     pub = publisher or graph.probe.create_publisher(
         Path, '/road/profile', QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE))
-    graph.spin_until(lambda: pub.get_subscription_count() > 0, 5)
+    assert graph.spin_until(lambda: pub.get_subscription_count() > 0
+                            and all(p.get_subscription_count() > 0 for p in heard), 30)
     t = np.arange(q.size) / FS
     for lo in range(0, q.size, block):
         pub.publish(path_block(t[lo:lo + block], q[lo:lo + block]))
@@ -73,7 +77,7 @@ def test_seat_imu_equals_batch_simulation():
         static = Collector(g, '/vehicle/static_tire_load', JointState,
                            QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                       durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        drive(g, q, block=37)
+        drive(g, q, block=37, heard=(node.imu_pub, node.axles_pub))
         assert g.spin_until(lambda: len(imu.msgs) == ref.t.size and len(axles.msgs) == ref.t.size, 20)
         assert node.blocks == int(np.ceil(q.size / 37))
         np.testing.assert_allclose(seat_accel(imu.msgs), ref.outputs['seat_accel'], rtol=0, atol=1e-9)
@@ -107,7 +111,7 @@ def test_parameter_change_takes_effect_on_next_block_and_bad_values_are_refused(
         assert 'wheelbase' in g.call(client, geometry).results[0].reason
 
         imu = Collector(g, '/vehicle/seat/imu', Imu)
-        pub = drive(g, q[:600], block=100)
+        pub = drive(g, q[:600], block=100, heard=(node.imu_pub,))
         assert g.spin_until(lambda: node.blocks == 6, 10)
         soft = SetParameters.Request(
             parameters=[Parameter('vehicle.front_suspension_stiffness', value=25000.0).to_parameter_msg()])
@@ -149,7 +153,8 @@ def test_body_imus_tf_static_load_and_progress_in_ride_time():
     ref = simulate(v, q, FS, SPEED, states=True)
     delay = np.ceil(v.wheelbase * FS / SPEED) / FS                  # the seat's first stamp
     with ros_graph() as g:
-        g.add(HalfCarModelNode(context=g.context, parameter_overrides=[Parameter('state_rate_hz', value=20.0)]))
+        node = g.add(HalfCarModelNode(context=g.context,
+                                      parameter_overrides=[Parameter('state_rate_hz', value=20.0)]))
         front = Collector(g, '/vehicle/body/front/imu', Imu)
         rear = Collector(g, '/vehicle/body/rear/imu', Imu)
         wheels = {axle: Collector(g, f'/vehicle/wheel/{axle}/imu', Imu) for axle in ('front', 'rear')}
@@ -158,7 +163,7 @@ def test_body_imus_tf_static_load_and_progress_in_ride_time():
         static = Collector(g, '/vehicle/static_tire_load', JointState, LATCHED)
         progress = Collector(g, '/halfcar_model/progress', Header, LATCHED)
         assert g.spin_until(lambda: tf_static.msgs and static.msgs, 30)
-        drive(g, q)
+        drive(g, q, heard=(*node.body_pubs.values(), *node.wheel_pubs.values(), node.tf_pub))
         assert g.spin_until(lambda: all(len(c.msgs) == ref.t.size for c in (front, rear, *wheels.values())), 30)
         for msgs, axle in ((front.msgs, 'front'), (rear.msgs, 'rear')):
             np.testing.assert_allclose(seat_accel(msgs), ref.outputs[f'{axle}_body_accel'], atol=1e-9)
@@ -205,7 +210,7 @@ def test_a_road_going_back_within_the_ride_is_dropped_and_back_to_its_start_star
     with ros_graph() as g:
         node = g.add(HalfCarModelNode(context=g.context))
         imu = Collector(g, '/vehicle/seat/imu', Imu)
-        pub = drive(g, q)
+        pub = drive(g, q, heard=(node.imu_pub,))
         assert g.spin_until(lambda: len(imu.msgs) == ref.t.size, 20)
         t = np.arange(q.size) / FS
         for lo in (300, 550):                                   # back within the ride, a repeat
