@@ -1,5 +1,4 @@
-"""bag_player_node: republish a bag with its original timing (a small ``ros2 bag play``), losing
-nothing.
+"""bag_player_node: republish a bag with its original timing (a small ``ros2 bag play``), losing nothing.
 
 Parameters (table :data:`PARAMETERS`; checked at start-up and on every change):
 
@@ -148,9 +147,11 @@ PARAMETERS = (
 
 
 def playback_profile(offers, depth: int, keep_all: bool) -> QoSProfile:
-    """The publisher profile of a recorded topic: rosbag2's adaptation to the recorded offers,
-    KEEP_ALL when ``keep_all`` and the topic is reliable and volatile (a transient-local KEEP_ALL
-    writer would keep every sample for late joiners)."""
+    """Return the publisher profile of a recorded topic.
+
+    It is rosbag2's adaptation to the recorded offers, KEEP_ALL when ``keep_all`` and the topic is reliable and
+    volatile (a transient-local KEEP_ALL writer would keep every sample for late joiners).
+    """
     profile = profiles.profile_from_offer(qos_mod.adapted_offer(offers, depth))
     if keep_all and profile.reliability == ReliabilityPolicy.RELIABLE and \
             profile.durability == DurabilityPolicy.VOLATILE:
@@ -302,8 +303,10 @@ class BagPlayerNode(Node):
         self._clock_pub.publish(msg)
 
     def _publish(self, topic: str, data: bytes) -> bool:
-        """Publish one message exactly once (waiting out pauses and a full writer history);
-        False if the player is stopping."""
+        """Publish one message exactly once (waiting out pauses and a full writer history).
+
+        False if the player is stopping.
+        """
         pub = self._publishers_by_topic[topic]
         while not self._stop.is_set():
             with self._lock:
@@ -344,10 +347,11 @@ class BagPlayerNode(Node):
         return not first
 
     def _wait_subscribed(self) -> bool:
-        """Wait until every publisher has matched ``wait_for_subscribers`` subscriptions (the
-        writer's own match, not the graph: a subscriber that sees the player may not be seen by
-        it yet, and a volatile writer gives what it publishes before the match to nobody);
-        False if stopped."""
+        """Wait until every publisher has matched ``wait_for_subscribers`` subscriptions; False if stopped.
+
+        The match counted is the writer's own, not the graph's: a subscriber that sees the player may
+        not be seen by it yet, and a volatile writer gives what it publishes before the match to nobody.
+        """
         logged = False
         while not self._stop.is_set():
             waiting = [topic for topic, pub in self._publishers_by_topic.items()
@@ -362,9 +366,11 @@ class BagPlayerNode(Node):
         return False
 
     def _wait_all_acknowledged(self, timeout_s: float) -> bool:
-        """Wait until every matched subscriber has acknowledged everything (a subscriber that
-        leaves, or whose process died, is unmatched and no longer counts), at most ``timeout_s``
-        (0 = no limit); False if stopped or timed out."""
+        """Wait until every matched subscriber has acknowledged everything; False if stopped or timed out.
+
+        A subscriber that leaves, or whose process died, is unmatched and no longer counts. The wait
+        lasts at most ``timeout_s`` (0 = no limit).
+        """
         t0 = time.monotonic()
         logged = False
         while not self._stop.is_set():
@@ -414,23 +420,26 @@ class BagPlayerNode(Node):
             self._finished_gc.trigger()          # wake the executor to see it now
 
     def done(self) -> bool:
-        """True once playback has ended (not looping); raises what stopped the worker."""
+        """Return True once playback has ended (not looping); raises what stopped the worker."""
         if self.error is not None:
             raise self.error
         return self.finished.is_set()
 
     def stop(self) -> None:
+        """Stop playback: end the worker (waiting up to 5 s) and close the bag."""
         self._stop.set()
         if self._worker.is_alive():
             self._worker.join(timeout=5.0)
         self.reader.close()
 
     def destroy_node(self):
+        """Stop playback before the node's DDS teardown."""
         self.stop()
         return super().destroy_node()
 
 
 def main(args=None):
+    """Run the bag_player node until playback has ended (the console script)."""
     run(BagPlayerNode, 'bag_player', args, done=BagPlayerNode.done)
 
 

@@ -1,5 +1,6 @@
-"""bag_recorder_node: record the suite's topics to a rosbag2-compatible MCAP bag, losing nothing
-once a topic has delivered its first message.
+"""bag_recorder_node: record the suite's topics to a rosbag2-compatible MCAP bag.
+
+It loses nothing once a topic has delivered its first message.
 
 The parameters are the table :data:`PARAMETERS` (checked at start-up and on every change).
 Like ``ros2 bag record``: raw subscriptions, QoS adapted to the publishers' offers, the offers
@@ -125,8 +126,10 @@ PARAMETERS = (
 
 
 class BagRecorderNode(RecordingWriter, Node):
-    """Subscribes (raw) to the chosen topics, writes every message to a BagWriter and reports
-    its progress for the pacing of the graph."""
+    """Record the chosen topics to a bag and report the progress for the pacing of the graph.
+
+    It subscribes (raw) to the chosen topics and writes every message to a BagWriter.
+    """
 
     def __init__(self, **kwargs):
         super().__init__('bag_recorder', **kwargs)
@@ -224,8 +227,10 @@ class BagRecorderNode(RecordingWriter, Node):
 
     # -- discovery --------------------------------------------------------------------------
     def _resolve(self, name: str) -> str:
-        """A topic name or prefix fully qualified in this node's namespace (a trailing ``/``
-        kept: ``vehicle/`` -> ``/car1/vehicle/``)."""
+        """Return a topic name or prefix fully qualified in this node's namespace.
+
+        A trailing ``/`` is kept: ``vehicle/`` -> ``/car1/vehicle/``.
+        """
         base = name.rstrip('/')
         return self.resolve_topic_name(base) + name[len(base):] if base else name
 
@@ -308,9 +313,11 @@ class BagRecorderNode(RecordingWriter, Node):
             self.latest_clock = t
 
     def _take_loop(self) -> None:
-        """The take thread: waits on the recording subscriptions (its own rcl wait set, the GIL
-        released) and takes what is ready; an error ends it, and the next statistics heartbeat
-        raises it in the executor (the node stops, loudly)."""
+        """Run the take thread: wait on the recording subscriptions and take what is ready.
+
+        The thread has its own rcl wait set and waits with the GIL released; an error ends it, and the next
+        statistics heartbeat raises it in the executor (the node stops, loudly).
+        """
         states: list[TopicState] = []
         reported = time.monotonic()
         try:
@@ -343,8 +350,11 @@ class BagRecorderNode(RecordingWriter, Node):
             self._take_thread = None
 
     def take(self, ready: list[TopicState]) -> None:
-        """Take and write what waits on the ready subscriptions (at most drain_limit each, so
-        one busy topic cannot keep the others waiting), then report progress."""
+        """Take and write what waits on the ready subscriptions, then report progress.
+
+        At most drain_limit messages are taken from each, so one busy topic cannot keep the others
+        waiting.
+        """
         for state in ready:
             received = state.received
             try:
@@ -409,8 +419,11 @@ class BagRecorderNode(RecordingWriter, Node):
                     self.on_event(state, kind, info)
 
     def on_event(self, state: TopicState, kind: str, info) -> None:
-        """A recording subscription's event: DDS's message-lost total, or a publisher whose QoS
-        cannot match (warned, as rclpy's default callback does)."""
+        """Handle a recording subscription's event.
+
+        The event is DDS's message-lost total, or a publisher whose QoS cannot match (warned, as rclpy's
+        default callback does).
+        """
         if kind == 'lost':
             state.lost = info.total_count
         elif kind == 'incompatible_qos' and info.total_count_change:
@@ -421,8 +434,10 @@ class BagRecorderNode(RecordingWriter, Node):
 
     # -- statistics -------------------------------------------------------------------------
     def statistics(self) -> DiagnosticArray:
-        """~/statistics: one status for the bag, one per recorded topic; WARN where something
-        was lost or dropped."""
+        """Return ~/statistics: one status for the bag, one per recorded topic.
+
+        A status is WARN where something was lost or dropped.
+        """
         topics = self.loss()
         array = DiagnosticArray()
         array.header.stamp = self.get_clock().now().to_msg()
@@ -453,10 +468,13 @@ class BagRecorderNode(RecordingWriter, Node):
         return array
 
     def _publish_statistics(self) -> None:
-        """~/statistics within one progress_period of a loss counter changing (or of a topic
+        """Publish ~/statistics when a loss counter changed or a topic appeared, and as a heartbeat.
+
+        The statistics go out within one progress_period of a loss counter changing (or of a topic
         appearing), and every STATISTICS_HEARTBEAT_S with the counts in any case. A loss counter
         that changed also goes into the bag as a record that survives a crash (at most once
-        per flush period). Also where an error of the take thread surfaces."""
+        per flush period). Also where an error of the take thread surfaces.
+        """
         if self._take_error is not None:
             error, self._take_error = self._take_error, None
             raise RuntimeError(f'the take thread failed: {error}') from error
@@ -488,8 +506,10 @@ class BagRecorderNode(RecordingWriter, Node):
 
     # -- progress ---------------------------------------------------------------------------
     def progress(self) -> int | None:
-        """Ride time (ns) up to which every stream topic that has delivered has been written:
-        the minimum of their last stamps (None before the first)."""
+        """Ride time (ns) up to which every stream topic that has delivered has been written.
+
+        The minimum of their last stamps (None before the first).
+        """
         now = time.monotonic()
         stamps = [s.last_stamp for s in self._state.values()
                   if s.stream and s.last_stamp is not None and s.active
@@ -503,8 +523,10 @@ class BagRecorderNode(RecordingWriter, Node):
                    for s in self._state.values())
 
     def _report_progress(self) -> None:
-        """Report progress (on change, at most every progress_period; the reporter repeats it as
-        a heartbeat and says goodbye when the node is destroyed)."""
+        """Report progress on change, at most every progress_period.
+
+        The reporter repeats it as a heartbeat and says goodbye when the node is destroyed.
+        """
         t = self.progress()
         if t is not None:
             self._progress.report(t)
@@ -537,6 +559,7 @@ class BagRecorderNode(RecordingWriter, Node):
                 f'dropped {lost["dropped"]})')
 
     def destroy_node(self):
+        """Leave the pacing, close the bag, then tear the subscriptions and the node down."""
         self._progress.leave()          # the road stops pacing on this recorder before the bag closes
         self.close()
         if self._waiter is None:
@@ -553,6 +576,7 @@ class BagRecorderNode(RecordingWriter, Node):
 
 def main(args=None):
     # the bag is closed before the node's DDS teardown; the watchdog leaves its closing room
+    """Run the bag_recorder node (the console script); the bag is closed before the DDS teardown."""
     run(BagRecorderNode, 'bag_recorder', args, teardown_timeout_s=60.0)
 
 

@@ -38,6 +38,7 @@ def custom_data(entries) -> dict[str, str]:
 
 
 def custom_data_problem(entries) -> str | None:
+    """Return why ``entries`` are not ``KEY=VALUE`` custom_data entries, or None if they are."""
     for entry in entries or ():
         key, sep, _ = str(entry).partition('=')
         if not sep or not key.strip():
@@ -46,22 +47,26 @@ def custom_data_problem(entries) -> str | None:
 
 
 def split_size_problem(value) -> str | None:
+    """Return why ``value`` is not a split size in bytes (0 = off, else at least MIN_SPLIT_SIZE), or None."""
     if value and value < MIN_SPLIT_SIZE:
         return f'must be 0 (off) or >= {MIN_SPLIT_SIZE} bytes, got {value}'
     return None
 
 
 def default_output() -> str:
+    """Return the default output directory: ``bags/<UTC date and time>``."""
     return os.path.join('bags', datetime.datetime.now(datetime.timezone.utc)
                         .strftime('%Y_%m_%d-%H_%M_%S'))
 
 
 def cdr_stamp_ns(data: bytes, offset: int = 4) -> int | None:
-    """The time stamp (sec, nanosec) at ``offset`` of a CDR message in ns: 4 = just after the
-    encapsulation header (a type that starts with one, ``ridecomfort_ros.messages.starts_with_stamp``),
-    8 = in the first element of a leading sequence (``first_element_stamped``: after its length,
-    which must be > 0). None if the
-    encoding is not plain CDR, the message is too short or the stamp is negative."""
+    """Return the time stamp (sec, nanosec) at ``offset`` of a CDR message in ns.
+
+    Offset 4 = just after the encapsulation header (a type that starts with one,
+    ``ridecomfort_ros.messages.starts_with_stamp``), 8 = in the first element of a leading sequence
+    (``first_element_stamped``: after its length, which must be > 0). None if the encoding is not plain CDR, the
+    message is too short or the stamp is negative.
+    """
     if len(data) < offset + 8 or data[0] != 0 or data[1] not in _STAMP:
         return None
     if offset == 8 and _LENGTH[data[1]].unpack_from(data, 4)[0] == 0:
@@ -97,15 +102,18 @@ class TopicState:
         self.is_clock = False
 
     def loss(self, refused: int = 0) -> TopicLoss:
+        """Return the topic's counters, ``refused`` messages (lost in a refused chunk) moved to dropped."""
         return TopicLoss(received=self.received, written=self.count - refused, lost=self.lost,
                          gaps=self.gaps, dropped=self.dropped + refused)
 
 
 class RecordingWriter:
-    """The recorder's writing (a mixin of the node): the host sets ``writer`` (a BagWriter),
-    ``_log_time``, ``_sim_time``, ``_drain_limit``, ``_state`` (topic -> TopicState) and the
-    counters of :meth:`_init_writing`, and gives ``get_clock()`` (the node clock, for sim
-    time) and ``_warn_once``."""
+    """The recorder's writing (a mixin of the node).
+
+    The host sets ``writer`` (a BagWriter), ``_log_time``, ``_sim_time``, ``_drain_limit``, ``_state`` (topic ->
+    TopicState) and the counters of :meth:`_init_writing`, and gives ``get_clock()`` (the node clock, for sim
+    time) and ``_warn_once``.
+    """
 
     def _init_writing(self) -> None:
         #: messages taken from the subscriptions, and handed to the writer
@@ -121,10 +129,13 @@ class RecordingWriter:
         self._untimed: list = []
 
     def _take_records(self, state: TopicState) -> bool:
-        """The fast path: the compiled take loop writes the messages as MCAP records straight
-        into the open chunk (log time = receive time, or the header stamp with the bag's latest
-        time for an unstamped one); False where the log time needs the general path (sim time,
-        /clock, log_time clock, undated messages waiting, a split bag)."""
+        """Take on the fast path: the compiled take loop writes straight into the open chunk.
+
+        The compiled take loop writes the messages as MCAP records straight into the open chunk (log time =
+        receive time, or the header stamp with the bag's latest time for an unstamped one); False where the
+        log time needs the general path (sim time, /clock, log_time clock, undated messages waiting, a split
+        bag).
+        """
         taker = state.taker
         if taker is None or self._untimed or state.is_clock or self.writer.splits:
             return False
@@ -157,7 +168,7 @@ class RecordingWriter:
         return True
 
     def _log_time_ns(self, state: TopicState, data: bytes, received: int) -> int | None:
-        """The log time of a message (None: not to be written, no /clock yet)."""
+        """Return the log time of a message (None: not to be written, no /clock yet)."""
         mode = self._log_time
         if state.is_clock:
             t = cdr_stamp_ns(data)
@@ -195,9 +206,11 @@ class RecordingWriter:
         self._write_many(state, datas, logs, source)
 
     def _record_one_by_one(self, state: TopicState, datas, logs, received, source) -> None:
-        """A batch with undated messages (header mode before the first date, or before the
-        first /clock): those wait for the first date (header mode, up to UNTIMED_LIMIT) or are
-        dropped (counted)."""
+        """Record a batch that has undated messages one message at a time.
+
+        Undated: in header mode before the first date, or before the first /clock. Those wait for the
+        first date (header mode, up to UNTIMED_LIMIT) or are dropped (counted).
+        """
         for data, log_time, t_recv, t_src in zip(datas, logs, received, source):
             if log_time is None:
                 if self._log_time != 'header':
@@ -228,8 +241,11 @@ class RecordingWriter:
             self._latest_log = latest
 
     def _write_failed(self, error: WriteError) -> None:
-        """A chunk the file system refused (disk full, I/O error): its messages are counted as
-        dropped and the recording goes on (the file stays valid up to the chunk before)."""
+        """Count a chunk the file system refused (disk full, I/O error) and go on.
+
+        Its messages are counted as dropped and the recording goes on (the file stays valid up to the chunk
+        before).
+        """
         for topic, n in error.lost.items():
             self._refused[topic] = self._refused.get(topic, 0) + n
             self.drop_reasons['write_error'] += n
@@ -237,7 +253,7 @@ class RecordingWriter:
                                        'counted as dropped, recording goes on')
 
     def loss(self) -> dict[str, TopicLoss]:
-        """The counters of every recorded topic (see :mod:`ride_bag.loss`)."""
+        """Return the counters of every recorded topic (see :mod:`ride_bag.loss`)."""
         return {name: state.loss(self._refused.get(name, 0))
                 for name, state in self._state.items()}
 

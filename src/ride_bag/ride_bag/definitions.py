@@ -52,7 +52,7 @@ def split_type_name(type_name: str) -> tuple[str, str, str]:
 
 
 def normalize_type_name(type_name: str) -> str:
-    """The ``pkg/msg/Type`` form rosbag2 uses for topic types."""
+    """Return the ``pkg/msg/Type`` form rosbag2 uses for topic types."""
     pkg, ns, name = split_type_name(type_name)
     return f'{pkg}/{ns}/{name}'
 
@@ -74,6 +74,7 @@ def share_directories() -> list[Path]:
 
 def find_interface_file(pkg: str, ns: str, name: str, ext: str,
                         share_dirs: tuple[Path, ...] | None = None) -> Path | None:
+    """Return the path of interface file ``<pkg>/<ns>/<name>.<ext>`` in the share directories, or None."""
     for share in share_dirs if share_dirs is not None else share_directories():
         path = share / pkg / ns / f'{name}.{ext}'
         if path.is_file():
@@ -143,7 +144,7 @@ def _message_definition(type_name: str, share_dirs: tuple[Path, ...]) -> tuple[s
 
 
 def message_definition(type_name: str) -> tuple[str, str]:
-    """``(encoding, text)`` for an MCAP schema of ``type_name``, as rosbag2 writes it.
+    """Return ``(encoding, text)`` for an MCAP schema of ``type_name``, as rosbag2 writes it.
 
     ``encoding`` is ``'ros2msg'``, ``'ros2idl'`` (IDL fallback), or ``''`` with an empty text
     when the type's interface files are not installed.
@@ -173,14 +174,16 @@ def _type_hash(type_name: str, share_dirs: tuple[Path, ...]) -> str:
 
 
 def type_hash(type_name: str) -> str:
-    """The REP-2011 ``RIHS01_<hex>`` hash rosidl installed for ``type_name``, or ``''``."""
+    """Return the REP-2011 ``RIHS01_<hex>`` hash rosidl installed for ``type_name``, or ``''``."""
     return _type_hash(type_name, tuple(share_directories()))
 
 
 @functools.lru_cache(maxsize=None)
 def is_installed(type_name: str) -> bool:
-    """True if the interface file (``.msg`` or ``.idl``) of ``type_name`` is installed under a
-    share directory: the type can be decoded by an installed ROS 2 (found without importing it)."""
+    """Return True if the interface file (``.msg`` or ``.idl``) of ``type_name`` is installed under a share directory.
+
+    The type can be decoded by an installed ROS 2 (found without importing it).
+    """
     try:
         pkg, ns, name = split_type_name(type_name)
     except ValueError:

@@ -32,7 +32,9 @@ def _key(f: Path):
 
 class BagFiles:
     """The files of one bag and their storages; damage goes to ``problem`` (one line each).
-    After :meth:`paths`: ``metadata`` (None without a readable metadata.yaml) and ``kind``."""
+
+    After :meth:`paths`: ``metadata`` (None without a readable metadata.yaml) and ``kind``.
+    """
 
     def __init__(self, problem: Callable[[str], None]):
         self._problem = problem
@@ -42,7 +44,7 @@ class BagFiles:
         self._tmpdir: tempfile.TemporaryDirectory | None = None
 
     def paths(self, p: Path) -> list[Path]:
-        """The bag files of path ``p`` (a directory or one file), in order."""
+        """Return the bag files of path ``p`` (a directory or one file), in order."""
         if p.is_dir():
             return self.directory_files(p)
         self.kind = 'file'
@@ -55,8 +57,10 @@ class BagFiles:
             self._tmpdir = None
 
     def storage(self, f: Path, validate_crc: bool, compression_mode: str) -> Storage:
-        """The storage reading file ``f`` (its format told by its first bytes; a zstd file
-        decompressed first)."""
+        """Return the storage reading file ``f``.
+
+        Its format is told by its first bytes; a zstd file is decompressed first.
+        """
         found = sniff(f)
         if found.kind == 'zstd':
             inner = self._decompress(f)
@@ -79,7 +83,7 @@ class BagFiles:
         raise NotABagError(not_a_bag(f, found, _WHAT.get(suffix, 'not a bag')))
 
     def directory_files(self, d: Path) -> list[Path]:
-        """The bag files of directory ``d``: metadata.yaml's list, else the files found."""
+        """Return the bag files of directory ``d``: metadata.yaml's list, else the files found."""
         meta_path = d / 'metadata.yaml'
         if meta_path.is_file():
             try:

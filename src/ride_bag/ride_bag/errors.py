@@ -26,9 +26,11 @@ class TopicNotFoundError(BagError):
 
 
 class WriteError(BagError, OSError):
-    """The file system refused a chunk (disk full, I/O error). ``lost``: topic -> messages of
-    that chunk, which are not in the bag; the file is cut back to the chunk before, so that
-    what was written before stays readable and writing can go on."""
+    """The file system refused a chunk (disk full, I/O error).
+
+    ``lost``: topic -> messages of that chunk, which are not in the bag; the file is cut back to the chunk
+    before, so that what was written before stays readable and writing can go on.
+    """
 
     def __init__(self, message: str, lost: dict[str, int]):
         super().__init__(message)

@@ -57,11 +57,12 @@ class TopicLoss:
 
     @property
     def total_loss(self) -> int:
+        """Messages lost, missed in sequence gaps (unknown counts 0) and dropped, together."""
         return self.lost + (self.gaps or 0) + self.dropped
 
 
 def to_custom_data(topics: dict[str, TopicLoss], source: str = FINAL) -> dict[str, str]:
-    """The custom_data keys of the counters (see the module docstring)."""
+    """Return the custom_data keys of the counters (see the module docstring)."""
     out = {SOURCE_KEY: source}
     for counter in COUNTERS:
         values = [getattr(t, counter) for t in topics.values()]
@@ -76,8 +77,11 @@ def to_custom_data(topics: dict[str, TopicLoss], source: str = FINAL) -> dict[st
 
 
 def from_custom_data(data: dict | None) -> dict | None:
-    """The counters found in a bag's custom_data as ``{'source', 'total': {counter: n},
-    'topics': {topic: {counter: n}}}``; None if the bag has none (not recorded by ride_bag)."""
+    """Return the counters found in a bag's custom_data; None if the bag has none.
+
+    The counters come as ``{'source', 'total': {counter: n}, 'topics': {topic: {counter: n}}}``; a
+    bag has none when it was not recorded by ride_bag.
+    """
     if not data or SOURCE_KEY not in data:
         return None
     total: dict[str, int] = {}

@@ -36,6 +36,8 @@ class ChunkError(CorruptBagError):
 
 @dataclasses.dataclass
 class Schema:
+    """An MCAP Schema record."""
+
     id: int
     name: str
     encoding: str
@@ -44,6 +46,8 @@ class Schema:
 
 @dataclasses.dataclass
 class Channel:
+    """An MCAP Channel record (``metadata`` its string map)."""
+
     id: int
     schema_id: int
     topic: str
@@ -83,28 +87,36 @@ class Cursor:
         return p
 
     def u8(self):
+        """Read a uint8."""
         return self.buf[self._take(1)]
 
     def u16(self):
+        """Read a little-endian uint16."""
         return U16.unpack_from(self.buf, self._take(2))[0]
 
     def u32(self):
+        """Read a little-endian uint32."""
         return U32.unpack_from(self.buf, self._take(4))[0]
 
     def u64(self):
+        """Read a little-endian uint64."""
         return U64.unpack_from(self.buf, self._take(8))[0]
 
     def raw(self, n: int) -> bytes:
+        """Read ``n`` raw bytes."""
         p = self._take(n)
         return bytes(self.buf[p:p + n])
 
     def string(self) -> str:
+        """Read a uint32-prefixed UTF-8 string (undecodable bytes replaced)."""
         return self.raw(self.u32()).decode('utf-8', errors='replace')
 
     def bytes32(self) -> bytes:
+        """Read uint32-prefixed bytes."""
         return self.raw(self.u32())
 
     def string_map(self) -> dict:
+        """Read a uint32-prefixed map of strings to strings."""
         end = self.pos + self.u32()
         out = {}
         while self.pos < end:
@@ -114,15 +126,18 @@ class Cursor:
 
 
 def parse_schema(c: Cursor) -> Schema:
+    """Parse the content of a Schema record."""
     return Schema(id=c.u16(), name=c.string(), encoding=c.string(), data=c.bytes32())
 
 
 def parse_channel(c: Cursor) -> Channel:
+    """Parse the content of a Channel record."""
     return Channel(id=c.u16(), schema_id=c.u16(), topic=c.string(), message_encoding=c.string(),
                    metadata=c.string_map())
 
 
 def first_line_of(e: BaseException) -> str:
+    """Return the first line of an exception's message (its type's name if it has none)."""
     text = str(e).strip()
     return text.splitlines()[0] if text else type(e).__name__
 
@@ -146,6 +161,7 @@ def walk_records(buf, start: int = 0, end: int | None = None):
 
 
 def parse_chunk_index(c: Cursor) -> ChunkRef:
+    """Parse the content of a ChunkIndex record (with its message index offsets per channel)."""
     start, end, offset, length = c.u64(), c.u64(), c.u64(), c.u64()
     mi_end = c.pos + c.u32()
     offsets = {}
@@ -171,6 +187,7 @@ def parse_chunk_index(c: Cursor) -> ChunkRef:
                     uncompressed_size=uncompressed, uncompressed_crc=0, message_index=index)
 
 def parse_statistics(c: Cursor) -> dict:
+    """Parse the content of a Statistics record (with its message counts per channel)."""
     s = {'message_count': c.u64(), 'schema_count': c.u16(), 'channel_count': c.u32(),
          'attachment_count': c.u32(), 'metadata_count': c.u32(), 'chunk_count': c.u32(),
          'message_start_time': c.u64(), 'message_end_time': c.u64()}

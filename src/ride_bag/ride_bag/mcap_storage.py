@@ -1,10 +1,13 @@
-"""An MCAP file of a rosbag2 bag as a :class:`ride_bag.storage.Storage`: its channels as
-topics, its chunks merged into log-time order, and message positions for the vectorised
-decoders (from the message indexes, else by walking the chunk's records)."""
+"""An MCAP file of a rosbag2 bag as a :class:`ride_bag.storage.Storage`.
+
+Its channels as topics, its chunks merged into log-time order, and message positions for the vectorised decoders
+(from the message indexes, else by walking the chunk's records).
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import override
 
 import numpy as np
 
@@ -15,6 +18,8 @@ from .storage import FileTopic, RawBatch, Storage, merge_by_time
 
 
 class McapStorage(Storage):
+    """An MCAP file of a rosbag2 bag as a :class:`~ride_bag.storage.Storage`."""
+
     format = 'mcap'
 
     def __init__(self, path: Path, report, *, validate_crc: bool = True):
@@ -31,6 +36,7 @@ class McapStorage(Storage):
         schema = self.file.schemas.get(ch.schema_id)
         return schema.name if schema else ''
 
+    @override
     def topics(self) -> list[FileTopic]:
         out: dict[tuple[str, str], FileTopic] = {}
         mf = self.file
@@ -57,17 +63,21 @@ class McapStorage(Storage):
                 t.last_ns = span[1] if t.last_ns is None else max(t.last_ns, span[1])
         return list(out.values())
 
+    @override
     def describe(self) -> str:
         return f'MCAP, profile {self.file.profile or "none"}, library {self.file.library or "unknown"}'
 
+    @override
     def metadata_records(self) -> list[str]:
         return [data['serialized_metadata'] for name, data in self.file.metadata
                 if name == 'rosbag2' and 'serialized_metadata' in data]
 
     # -- chunks -----------------------------------------------------------------------------
     def _channels(self, selection: dict[str, str]) -> dict[int, str]:
-        """Channel id -> topic of the selected topics (a channel without a schema goes with
-        its topic whatever the type)."""
+        """Return channel id -> topic of the selected topics.
+
+        A channel without a schema goes with its topic whatever the type.
+        """
         out = {}
         for cid, ch in self.file.channels.items():
             want = selection.get(ch.topic)
@@ -76,7 +86,7 @@ class McapStorage(Storage):
         return out
 
     def _plan(self, cmap: dict[int, str]):
-        """The chunks that may hold the channels of ``cmap``, in file order."""
+        """Return the chunks that may hold the channels of ``cmap``, in file order."""
         if not cmap:
             return []
         return [ref for ref in self.file.chunks
@@ -91,8 +101,10 @@ class McapStorage(Storage):
             return None
 
     def verify(self) -> None:
-        """Read every chunk once (decompress it, check its CRC and its records): damage inside
-        a chunk cannot be told from the summary alone."""
+        """Read every chunk once (decompress it, check its CRC and its records).
+
+        Damage inside a chunk cannot be told from the summary alone.
+        """
         for ref in self.file.chunks:
             buf = self._records(ref)
             if buf is not None:
@@ -102,6 +114,7 @@ class McapStorage(Storage):
                 except ChunkError as e:
                     self.report(f'{e}; its messages are skipped')
 
+    @override
     def messages(self, selection, start_ns=None, end_ns=None):
         cmap = self._channels(selection)
         plan = sorted(self._plan(cmap), key=lambda r: (r.start_ns, r.offset))
@@ -125,9 +138,11 @@ class McapStorage(Storage):
         return merge_by_time(plan, lambda r: r.start_ns, items)
 
     def chunks_in_file_order(self, selection):
-        """Every readable chunk of the selected topics in file order, as a list of
-        ``(topic, log_time, publish_time, data)`` in record order (damaged ones reported and
-        skipped): what ``bag repair`` copies, file by file."""
+        """Yield every readable chunk of the selected topics in file order: what ``bag repair`` copies.
+
+        Each chunk is a list of ``(topic, log_time, publish_time, data)`` in record order; damaged ones
+        are reported and skipped.
+        """
         cmap = self._channels(selection)
         for ref in self.file.chunks:
             buf = self._records(ref)
@@ -139,6 +154,7 @@ class McapStorage(Storage):
             except ChunkError as e:
                 self.report(f'{e}; its messages are skipped')
 
+    @override
     def batches(self, selection):
         cmap = self._channels(selection)
         for ref in self._plan(cmap):
@@ -163,6 +179,7 @@ class McapStorage(Storage):
                     continue
                 yield batch
 
+    @override
     def close(self) -> None:
         self.file.close()
 
@@ -171,7 +188,7 @@ _MSG_HEAD = 31       # MCAP Message record: opcode 0, length 1, channel 9, seque
 
 
 def _message_records(topic: str, buf: bytes, arr: np.ndarray, pos: np.ndarray) -> RawBatch | None:
-    """The Message records at ``pos`` in a chunk's records, or None if one runs past the end."""
+    """Return the Message records at ``pos`` in a chunk's records, or None if one runs past the end."""
     if pos.size and (pos.min() < 0 or pos.max() + _MSG_HEAD > arr.size):
         return None
     head = rows(arr, pos, _MSG_HEAD)

@@ -105,6 +105,7 @@ class McapFile:
             raise
 
     def close(self) -> None:
+        """Close the file."""
         self._f.close()
 
     # -- opening ----------------------------------------------------------------------------
@@ -282,8 +283,10 @@ class McapFile:
             last_chunk.message_index = None
 
     def _scan_small_record(self, op: int, pos: int, end: int, loose: list[int] | None) -> list[int] | None:
-        """A Schema, Channel or unchunked Message record met by the scan (``pos`` to ``end``);
-        returns the open run of unchunked messages, ``[start, end, t0, t1]`` (None: none)."""
+        """Read a Schema, Channel or unchunked Message record met by the scan (``pos`` to ``end``).
+
+        Returns the open run of unchunked messages, ``[start, end, t0, t1]`` (None: none).
+        """
         content = self._read(pos + 9, end - pos - 9)
         try:
             if op == OP_SCHEMA:
@@ -394,7 +397,7 @@ class McapFile:
 
     # -- reading chunks ---------------------------------------------------------------------
     def chunk_records(self, ref: ChunkRef) -> bytes:
-        """The decompressed record bytes of a chunk (raises :class:`ChunkError`)."""
+        """Return the decompressed record bytes of a chunk (raises :class:`ChunkError`)."""
         where = f'{self.path.name}: chunk at byte {ref.offset}'
         try:
             if ref.loose:

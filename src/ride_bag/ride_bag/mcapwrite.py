@@ -69,8 +69,10 @@ def _record(op: int, content: bytes) -> bytes:
 
 
 class ChunkWriteError(OSError):
-    """A finished chunk could not be written; ``lost``: channel id -> its messages. The file
-    was cut back to where the chunk began (the writer can go on)."""
+    """A finished chunk could not be written; ``lost``: channel id -> its messages.
+
+    The file was cut back to where the chunk began (the writer can go on).
+    """
 
     def __init__(self, message: str, lost: dict[int, int]):
         super().__init__(message)
@@ -139,6 +141,7 @@ class McapWriter:
 
     # -- registration -----------------------------------------------------------------------
     def add_schema(self, name: str, encoding: str, data: bytes) -> int:
+        """Add a Schema record; return its id (from 1)."""
         sid = len(self._schemas) + 1
         rec = _record(OP_SCHEMA, _U16.pack(sid) + _string(name) + _string(encoding)
                       + _U32.pack(len(data)) + data)
@@ -148,6 +151,7 @@ class McapWriter:
 
     def add_channel(self, topic: str, message_encoding: str, schema_id: int,
                     metadata: dict) -> int:
+        """Add a Channel record; return its id (from 1)."""
         cid = len(self._channels) + 1
         rec = _record(OP_CHANNEL, _U16.pack(cid) + _U16.pack(schema_id) + _string(topic)
                       + _string(message_encoding) + _string_map(metadata))
@@ -158,9 +162,11 @@ class McapWriter:
     # -- messages ---------------------------------------------------------------------------
     @property
     def pending_bytes(self) -> int:
+        """Bytes of the open chunk's records not yet written."""
         return len(self._buf)
 
     def add_message(self, channel_id: int, log_time: int, publish_time: int, data) -> None:
+        """Append a Message record to the open chunk and index it."""
         buf = self._buf
         index = self._index.get(channel_id)
         if index is None:
@@ -188,10 +194,13 @@ class McapWriter:
         self.pending += len(datas)
 
     def extend(self, channel_id: int, fill):
-        """Let ``fill(channel_id, records, log_times, offsets)`` append Message records of one
-        channel to the open chunk's bytearray and its index entries to the two lists (what a
-        compiled take loop does: ``ride_bag._rcltake.Taker.take_records``); it returns a tuple
-        whose first item is the number of messages appended, which this returns whole."""
+        """Let ``fill`` append Message records of one channel to the open chunk; return what it returns.
+
+        ``fill(channel_id, records, log_times, offsets)`` appends the records to the open chunk's
+        bytearray and their index entries to the two lists (what a compiled take loop does:
+        ``ride_bag._rcltake.Taker.take_records``); it returns a tuple whose first item is the number of
+        messages appended, which this returns whole.
+        """
         index = self._index.get(channel_id)
         if index is None:
             index = self._index[channel_id] = ([], [])
@@ -215,13 +224,16 @@ class McapWriter:
         return dict(self._counts)
 
     def pending_counts(self) -> dict[int, int]:
+        """Return the number of messages of each channel in the open chunk."""
         return {cid: len(logs) for cid, (logs, _) in self._index.items() if logs}
 
     # -- chunks, metadata -------------------------------------------------------------------
     def finish_chunk(self) -> bool:
-        """Write the open chunk and its message indexes to the file (one write); False if the
-        chunk was empty. On a write error the file is cut back to the chunk's start and
-        :class:`ChunkWriteError` says which messages are lost."""
+        """Write the open chunk and its message indexes to the file (one write); False if the chunk was empty.
+
+        On a write error the file is cut back to the chunk's start and :class:`ChunkWriteError` says which
+        messages are lost.
+        """
         records = self._buf
         if not records:
             return False
@@ -288,7 +300,7 @@ class McapWriter:
             pass
 
     def add_metadata(self, name: str, data: dict) -> None:
-        """A Metadata record (the open chunk is finished first, so it lands between chunks)."""
+        """Write a Metadata record (the open chunk is finished first, so it lands between chunks)."""
         self.finish_chunk()
         offset = self.position
         rec = _record(OP_METADATA, _string(name) + _string_map(data))
@@ -301,7 +313,7 @@ class McapWriter:
             OP_METADATA_INDEX, struct.pack('<QQ', offset, len(rec)) + _string(name)))
 
     def finish(self) -> None:
-        """The open chunk, DataEnd, the summary, the footer and the closing magic."""
+        """Write the open chunk, DataEnd, the summary, the footer and the closing magic."""
         if self._finished:
             return
         self.finish_chunk()

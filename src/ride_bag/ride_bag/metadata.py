@@ -22,6 +22,8 @@ WRAPPER = 'rosbag2_bagfile_information'
 
 @dataclasses.dataclass
 class TopicMetadata:
+    """One topic of metadata.yaml's ``topics_with_message_count`` entry."""
+
     name: str
     type: str
     serialization_format: str = 'cdr'
@@ -32,6 +34,8 @@ class TopicMetadata:
 
 @dataclasses.dataclass
 class FileInformation:
+    """One entry of metadata.yaml's ``files``: a bag file's path, start, duration and count."""
+
     path: str
     starting_time_ns: int = INT64_MAX
     duration_ns: int = 0
@@ -57,6 +61,7 @@ class BagMetadata:
 
     # -- writing (always version 9) ---------------------------------------------------------
     def to_dict(self) -> dict:
+        """Return the ``rosbag2_bagfile_information`` mapping as rosbag2 writes it."""
         return {
             'version': VERSION,
             'storage_identifier': self.storage_identifier,
@@ -87,11 +92,11 @@ class BagMetadata:
         }
 
     def serialized(self) -> str:
-        """The ``serialized_metadata`` text of a ``rosbag2`` MCAP metadata record."""
+        """Return the ``serialized_metadata`` text of a ``rosbag2`` MCAP metadata record."""
         return _dump(self.to_dict())
 
     def yaml_text(self) -> str:
-        """The content of ``metadata.yaml``."""
+        """Return the content of ``metadata.yaml``."""
         return _dump({WRAPPER: self.to_dict()})
 
     def write(self, directory: Path | str) -> Path:

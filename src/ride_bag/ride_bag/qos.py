@@ -57,7 +57,7 @@ _FOXY_INFINITE = (2**31 - 1, 2**32 - 1)
 
 
 def default_offer(reliability: str = 'reliable', durability: str = 'volatile') -> dict:
-    """The offer Fast DDS reports for a default publisher (history unknown, infinite times)."""
+    """Return the offer Fast DDS reports for a default publisher (history unknown, infinite times)."""
     return {'history': 'unknown', 'depth': 0, 'reliability': reliability,
             'durability': durability, 'deadline': dict(INFINITE), 'lifespan': dict(INFINITE),
             'liveliness': 'automatic', 'liveliness_lease_duration': dict(INFINITE),
@@ -132,7 +132,7 @@ def offers_to_yaml_list(offers: Iterable[dict]) -> list[dict]:
 
 
 def dump_offers(offers: Iterable[dict]) -> str:
-    """The channel-metadata string: a version 9 YAML block sequence without trailing newline."""
+    """Return the channel-metadata string: a version 9 YAML block sequence without trailing newline."""
     items = offers_to_yaml_list(offers)
     if not items:
         return '[]'
@@ -164,7 +164,7 @@ def adapted_request(offers: Sequence[dict], depth: int) -> dict:
 
 
 def adapted_offer(offers: Sequence[dict], depth: int) -> dict:
-    """The publisher profile for playing a topic back (rosbag2's ``adapt_offer_to_recorded_offers``).
+    """Return the publisher profile for playing a topic back (rosbag2's ``adapt_offer_to_recorded_offers``).
 
     If all recorded offers agree on reliability and durability those are used, else rosbag2's
     default (reliable, volatile). Finite deadline/lifespan/liveliness lease are kept when all

@@ -72,11 +72,14 @@ class TopicInfo:
 
     @property
     def duration_ns(self) -> int:
+        """Last minus first message time in ns (0 for a topic with no times)."""
         return 0 if self.first_ns is None else self.last_ns - self.first_ns
 
 
 @dataclasses.dataclass
 class BagMessage:
+    """One message read from a bag: its topic, type, times in ns and CDR bytes."""
+
     topic: str
     type: str
     log_time_ns: int
@@ -234,6 +237,7 @@ class BagReader(SeriesReader):
                           f'its first message is at {start} ns (the files are used)')
 
     def close(self) -> None:
+        """Close every file of the bag."""
         for st in self._storages:
             st.close()
         self._storages = []
@@ -248,6 +252,7 @@ class BagReader(SeriesReader):
     # -- summary ----------------------------------------------------------------------------
     @property
     def files(self) -> list[Path]:
+        """The bag's files, in order."""
         return [st.path for st in self._storages]
 
     @property
@@ -276,24 +281,29 @@ class BagReader(SeriesReader):
 
     @property
     def message_count(self) -> int:
+        """Number of messages in the bag."""
         return sum(t.message_count for t in self.topics.values())
 
     @property
     def start_ns(self) -> int | None:
+        """Earliest message time in ns (None for a bag without messages)."""
         firsts = [t.first_ns for t in self.topics.values() if t.first_ns is not None]
         return min(firsts) if firsts else None
 
     @property
     def end_ns(self) -> int | None:
+        """Latest message time in ns (None for a bag without messages)."""
         lasts = [t.last_ns for t in self.topics.values() if t.last_ns is not None]
         return max(lasts) if lasts else None
 
     @property
     def duration_ns(self) -> int:
+        """Latest minus earliest message time in ns (0 for a bag without messages)."""
         return 0 if self.start_ns is None else self.end_ns - self.start_ns
 
     @property
     def ros_distro(self) -> str:
+        """The ROS distribution that recorded the bag (metadata, else the last ``rosbag2`` record)."""
         if self.metadata is not None and self.metadata.ros_distro:
             return self.metadata.ros_distro
         last = self._last_record()
@@ -303,6 +313,7 @@ class BagReader(SeriesReader):
 
     @property
     def custom_data(self) -> dict | None:
+        """The bag's custom_data (metadata, else the last ``rosbag2`` record); None if there is none."""
         if self.metadata is not None:
             return self.metadata.custom_data
         last = self._last_record()
@@ -322,8 +333,10 @@ class BagReader(SeriesReader):
 
     @property
     def cuts(self) -> list[dict]:
-        """Where unfinished MCAP files end inside a record: ``{'file', 'offset', 'bytes',
-        'record'}`` (the record a kill cut short, lost)."""
+        """Where unfinished MCAP files end inside a record.
+
+        ``{'file', 'offset', 'bytes', 'record'}`` (the record a kill cut short, lost).
+        """
         return [{'file': mf.path.name, **mf.cut} for mf in self._mcap_files() if mf.cut]
 
     @property
@@ -333,9 +346,11 @@ class BagReader(SeriesReader):
                      if not ref.loose), '')
 
     def loss(self) -> dict | None:
-        """What the recording lost, as the ride_bag recorder counted it (:mod:`ride_bag.loss`):
-        from custom_data (a closed bag), else from the last ``ride_bag.statistics`` record in
-        the files (a killed recording: the counters as of its last flush). None if neither."""
+        """Return what the recording lost, as the ride_bag recorder counted it (:mod:`ride_bag.loss`).
+
+        From custom_data (a closed bag), else from the last ``ride_bag.statistics`` record in the files (a
+        killed recording: the counters as of its last flush). None if neither.
+        """
         counted = loss_mod.from_custom_data(self.custom_data)
         if counted is not None and counted['source'] != loss_mod.RECORDING:
             return counted
@@ -351,10 +366,12 @@ class BagReader(SeriesReader):
         return counted
 
     def file_chunks(self) -> Iterator[tuple[int, list[tuple[str, int, int, memoryview]]]]:
-        """Every readable chunk (and run of unchunked messages) file by file, in file order:
-        ``(file index, [(topic, log_time, publish_time, data), ...])`` in record order. Damaged
-        chunks are skipped and reported in :attr:`problems` (what ``bag repair`` copies).
-        MCAP bags only: sqlite3 rows and ROS 1 chunks are read in place, not rewritten."""
+        """Every readable chunk (and run of unchunked messages) file by file, in file order.
+
+        ``(file index, [(topic, log_time, publish_time, data), ...])`` in record order. Damaged chunks are
+        skipped and reported in :attr:`problems` (what ``bag repair`` copies). MCAP bags only: sqlite3 rows
+        and ROS 1 chunks are read in place, not rewritten.
+        """
         other = sorted({st.format for st in self._storages if not isinstance(st, McapStorage)})
         if other:
             raise UnsupportedBagError(
@@ -365,7 +382,7 @@ class BagReader(SeriesReader):
                 yield i, items
 
     def info(self) -> dict:
-        """A JSON-friendly summary (like ``ros2 bag info``)."""
+        """Return a JSON-friendly summary (like ``ros2 bag info``)."""
         return {
             'path': str(self.path), 'kind': self.kind, 'complete': self.complete,
             'storage': self.storage, 'compression': self.compression,
@@ -397,9 +414,11 @@ class BagReader(SeriesReader):
         return {t: self._selection_all[t] for t in topics if t in self._selection_all}
 
     def verify(self) -> list[str]:
-        """Read every chunk, page or record once (decompress it, check it), so that damage
-        inside is in :attr:`problems` and the bag is not :attr:`complete`: what ``bag info``
-        reports (an index alone cannot tell). Returns the problems."""
+        """Read every chunk, page or record once (decompress it, check it); return the problems.
+
+        Damage inside is then in :attr:`problems` and the bag is not :attr:`complete`: what ``bag
+        info`` reports (an index alone cannot tell).
+        """
         for st in self._storages:
             st.verify()
         return list(self.problems)
@@ -462,8 +481,10 @@ class BagReader(SeriesReader):
                 yield st.wire, b
 
     def raw_batches(self, topics: Iterable[str] | str | None = None) -> Iterator[RawBatch]:
-        """Per block (chunk, page run) and topic, the CDR messages as arrays (file order, not
-        sorted). ROS 1 messages are converted one by one."""
+        """Per block (chunk, page run) and topic, the CDR messages as arrays (file order, not sorted).
+
+        ROS 1 messages are converted one by one.
+        """
         selection = self._select(topics)
         for st in self._storages:
             for b in st.batches(selection):

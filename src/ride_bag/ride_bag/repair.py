@@ -1,5 +1,6 @@
-"""Repair a bag that a crash, a kill or damage left incomplete: rewrite what can be read as a
-complete bag (``ridecomfort bag repair``).
+"""Repair a bag that a crash, a kill or damage left incomplete.
+
+Rewrite what can be read as a complete bag (``ridecomfort bag repair``).
 
 What ``ros2 bag reindex`` does for a bag without ``metadata.yaml`` (it rebuilds the YAML from the
 storage files, and keeps them as they are), plus what ``mcap recover`` does for an MCAP file
@@ -53,6 +54,7 @@ class RepairResult:
     cut: list = dataclasses.field(default_factory=list)        # truncated file tails
 
     def as_dict(self) -> dict:
+        """Return the report as a JSON-friendly dict."""
         return dataclasses.asdict(self)
 
 
@@ -63,15 +65,18 @@ def default_output(path: Path) -> Path:
 
 
 def needs_repair(reader: BagReader) -> bool:
-    """True unless every file is finished, nothing is damaged and a directory has its
-    metadata.yaml."""
+    """Return True unless the bag is whole.
+
+    Whole: every file is finished, nothing is damaged and a directory has its metadata.yaml.
+    """
     return not reader.complete or (reader.kind != 'file' and reader.metadata is None)
 
 
 def repair_bag(path: str | os.PathLike, out: str | os.PathLike | None = None, *,
                in_place: bool = False, force: bool = False) -> RepairResult:
-    """Rewrite the bag at ``path`` (a directory, its metadata.yaml or a bare ``.mcap``) as a
-    complete bag; see the module docstring.
+    """Rewrite the bag at ``path`` (a directory, its metadata.yaml or a bare ``.mcap``) as a complete bag.
+
+    See the module docstring.
 
     :param out: the new bag directory (must not exist); default ``<bag>-repaired``.
     :param in_place: the repaired bag replaces the original, which is moved to ``<bag>.orig``
@@ -167,7 +172,7 @@ def _copy(reader: BagReader, target: Path, source: Path, result: RepairResult) -
 
 
 def _counters(counted: dict, meta) -> dict[str, loss_mod.TopicLoss]:
-    """The recorded counters with ``written`` = the messages now in the bag."""
+    """Return the recorded counters with ``written`` = the messages now in the bag."""
     counters = {name: loss_mod.TopicLoss(**{k: v for k, v in c.items() if k in loss_mod.COUNTERS})
                 for name, c in counted['topics'].items()}
     for t in meta.topics:

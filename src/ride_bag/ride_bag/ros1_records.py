@@ -1,6 +1,7 @@
-"""ROS 1 bag records (format 2.0): the record header fields, connections, chunks, and the
-MSG_DATA records of a chunk gathered with numpy. The building blocks of
-:mod:`ride_bag.ros1_storage`; the layout is described there.
+"""ROS 1 bag records (format 2.0).
+
+The record header fields, connections, chunks, and the MSG_DATA records of a chunk gathered with numpy. The building
+blocks of :mod:`ride_bag.ros1_storage`; the layout is described there.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ class ChunkError(CorruptBagError):
 
 
 def parse_fields(buf, start: int = 0, end: int | None = None) -> dict[str, bytes]:
-    """The ``name=value`` fields of a record header (ValueError when malformed)."""
+    """Return the ``name=value`` fields of a record header (ValueError when malformed)."""
     end = len(buf) if end is None else end
     out = {}
     p = start
@@ -53,6 +54,7 @@ def parse_fields(buf, start: int = 0, end: int | None = None) -> dict[str, bytes
 
 
 def int_field(fields: dict, name: str, size: int) -> int:
+    """Return the little-endian integer header field ``name`` of ``size`` bytes (ValueError if not)."""
     v = fields.get(name)
     if v is None or len(v) != size:
         raise ValueError(f'header field {name} missing or of the wrong size')
@@ -60,6 +62,7 @@ def int_field(fields: dict, name: str, size: int) -> int:
 
 
 def time_field(fields: dict, name: str) -> int:
+    """Return the time header field ``name`` (uint32 sec, nsec) in ns (ValueError if it is not one)."""
     v = fields.get(name)
     if v is None or len(v) != 8:
         raise ValueError(f'header field {name} missing or of the wrong size')
@@ -67,11 +70,14 @@ def time_field(fields: dict, name: str) -> int:
 
 
 def text_field(fields: dict, name: str) -> str:
+    """Return the text header field ``name`` (empty if absent)."""
     return fields.get(name, b'').decode('utf-8', errors='replace')
 
 
 @dataclasses.dataclass
 class Connection:
+    """A ROS 1 connection: topic, ROS 1 and ROS 2 type names, md5sum and message definition."""
+
     id: int
     topic: str
     ros1_type: str
@@ -84,6 +90,8 @@ class Connection:
 
 @dataclasses.dataclass
 class Chunk:
+    """A CHUNK record: where it and its records are, its compression, size and message times."""
+
     pos: int                      # file offset of the CHUNK record
     data_pos: int                 # file offset of its (compressed) records
     data_len: int
@@ -98,6 +106,7 @@ class Chunk:
 
 
 def op_of(fields: dict) -> int:
+    """Return the ``op`` of a record header (ValueError without one)."""
     v = fields.get('op', b'')
     if len(v) != 1:
         raise ValueError('record without an op field')
@@ -126,8 +135,11 @@ def walk_chunk(buf, name: str, chunk_pos: int):
 
 
 def points_at(buf, arr: np.ndarray, pos: np.ndarray, cid: int) -> bool:
-    """True if every offset starts a plausible MSG_DATA record (header inside the chunk) and
-    the first, middle and last are MSG_DATA records of connection ``cid``."""
+    """Return True if the offsets ``pos`` point at the MSG_DATA records of connection ``cid``.
+
+    Every offset must start a plausible MSG_DATA record (header inside the chunk), and the first,
+    middle and last must be MSG_DATA records of connection ``cid``.
+    """
     if not pos.size:
         return True
     if pos.min() < 0 or pos.max() + 8 > arr.size:
@@ -146,7 +158,7 @@ def points_at(buf, arr: np.ndarray, pos: np.ndarray, cid: int) -> bool:
 
 
 def message_records(topic: str, buf: bytes, arr: np.ndarray, pos: np.ndarray) -> RawBatch:
-    """The MSG_DATA records at ``pos`` as a :class:`RawBatch` (payloads in ROS 1 wire format).
+    """Return the MSG_DATA records at ``pos`` as a :class:`RawBatch` (payloads in ROS 1 wire format).
 
     Records normally share one header layout (the same fields in the same order: ``conn``,
     ``op``, ``time`` for ros_comm, ``conn``, ``time``, ``op`` for rosbags), so the layout of the
@@ -193,8 +205,10 @@ def message_records(topic: str, buf: bytes, arr: np.ndarray, pos: np.ndarray) ->
 
 
 def header_layout(buf, pos: int):
-    """``(header_len, mask of its structural bytes, offset of the time value)`` of the MSG_DATA
-    record at ``pos``, or None if it is not one."""
+    """Return the layout of the MSG_DATA record at ``pos``, or None if it is not one.
+
+    The layout is ``(header_len, mask of its structural bytes, offset of the time value)``.
+    """
     try:
         (hl,) = U32.unpack_from(buf, pos)
         if hl > MAX_HEADER or pos + 8 + hl > len(buf):

@@ -28,6 +28,7 @@ import bz2
 import os
 from pathlib import Path
 import struct
+from typing import override
 
 import numpy as np
 
@@ -66,6 +67,8 @@ _RESYNC_BLOCK = 1 << 20
 
 
 class Ros1Storage(Storage):
+    """A ROS 1 bag (format 2.0) as a :class:`~ride_bag.storage.Storage`."""
+
     format = 'ros1'
     wire = 'ros1'
 
@@ -204,7 +207,7 @@ class Ros1Storage(Storage):
                      size=int_field(fields, 'size', 4)), nxt
 
     def _index_after(self, pos: int, stop: int) -> dict | None:
-        """The INDEX_DATA records right after a chunk (None if there are none or one is bad)."""
+        """Return the INDEX_DATA records right after a chunk (None if there are none or one is bad)."""
         out = {}
         while pos < stop:
             try:
@@ -270,7 +273,7 @@ class Ros1Storage(Storage):
             pos = nxt
 
     def _resync(self, pos: int) -> int | None:
-        """The position of the next plausible CHUNK record at or after ``pos``."""
+        """Return the position of the next plausible CHUNK record at or after ``pos``."""
         needle = b'op=\x05'
         while pos < self.size:
             block = self._read(pos, min(_RESYNC_BLOCK + 64, self.size - pos))
@@ -291,7 +294,7 @@ class Ros1Storage(Storage):
         return None
 
     def _index_chunk(self, chunk: Chunk) -> None:
-        """Connections, message times and offsets of a chunk from its records."""
+        """Return the connections, message times and offsets of a chunk from its records."""
         buf = self.chunk_bytes(chunk)
         per: dict[int, tuple[list, list]] = {}
         for op, p, fields, dpos, dl in walk_chunk(buf, self.path.name, chunk.pos):
@@ -321,8 +324,10 @@ class Ros1Storage(Storage):
 
     # -- what the file holds ----------------------------------------------------------------
     def type_status(self, type_name: str) -> str:
+        """Return how a ROS 1 type is converted (see :meth:`ride_bag.ros1_types.Ros1Types.status`)."""
         return self._types.status(type_name) if self._types is not None else 'unknown'
 
+    @override
     def topics(self) -> list[FileTopic]:
         out: dict[tuple[str, str], FileTopic] = {}
         for c in self.connections.values():
@@ -361,6 +366,7 @@ class Ros1Storage(Storage):
                         f'record is lost; left out')
         return list(out.values())
 
+    @override
     def describe(self) -> str:
         comp = sorted({c.compression for c in self.chunks})
         return (f'ROS 1 bag 2.0, {len(self.chunks)} chunks ({", ".join(comp) or "none"}), '
@@ -368,7 +374,7 @@ class Ros1Storage(Storage):
 
     # -- chunks -----------------------------------------------------------------------------
     def chunk_bytes(self, chunk: Chunk) -> bytes:
-        """The uncompressed records of a chunk (raises :class:`ChunkError`)."""
+        """Return the uncompressed records of a chunk (raises :class:`ChunkError`)."""
         where = f'{self.path.name}: the chunk at byte {chunk.pos}'
         if not 0 <= chunk.size <= MAX_DECOMPRESSED_BYTES:
             raise ChunkError(f'{where} claims {chunk.size:,} bytes')
@@ -452,12 +458,14 @@ class Ros1Storage(Storage):
                 out.append(batch)
         return out
 
+    @override
     def batches(self, selection):
         conns = self._conns(selection)
         if conns:
             for chunk in self._plan(conns):
                 yield from self._chunk_batches(chunk, conns)
 
+    @override
     def messages(self, selection, start_ns=None, end_ns=None):
         conns = self._conns(selection)
         plan = sorted(self._plan(conns), key=lambda c: (c.start_ns, c.pos))
@@ -475,6 +483,7 @@ class Ros1Storage(Storage):
 
         return merge_by_time(plan, lambda c: c.start_ns, items)
 
+    @override
     def verify(self) -> None:
         for chunk in self.chunks:
             buf = self._chunk(chunk)
@@ -492,6 +501,7 @@ class Ros1Storage(Storage):
                 return c.type
         return ''
 
+    @override
     def cdr_ready(self, topic: str) -> bool:
         return self.type_status(self._type_of(topic)) in ('ros2', 'custom')
 
@@ -499,6 +509,7 @@ class Ros1Storage(Storage):
         """ROS 1 bytes of ``topic`` as CDR (ValueError if they are not a valid message)."""
         return self._types.to_cdr(payload, self._type_of(topic))
 
+    @override
     def close(self) -> None:
         self._f.close()
 

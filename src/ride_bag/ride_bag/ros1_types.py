@@ -58,9 +58,11 @@ class Ros1Types:
         self._status: dict[str, str] = {}
 
     def status(self, name: str) -> str:
-        """``ros2`` (same wire format as the ROS 2 type), ``custom`` (no such ROS 2 type:
-        converted with the bag's definition), ``differs`` (left as ROS 1) or ``unknown`` (no
-        definition in the bag)."""
+        """Return how the ROS 1 type ``name`` is converted.
+
+        ``ros2`` (same wire format as the ROS 2 type), ``custom`` (no such ROS 2 type: converted with
+        the bag's definition), ``differs`` (left as ROS 1) or ``unknown`` (no definition in the bag).
+        """
         if name not in self._status:
             try:
                 if name not in self.store.fielddefs:
@@ -75,7 +77,7 @@ class Ros1Types:
         return self._status[name]
 
     def _complete(self, name: str, seen: set) -> bool:
-        """True if every type ``name`` refers to has a definition in the bag."""
+        """Return True if every type ``name`` refers to has a definition in the bag."""
         from rosbags.interfaces import Nodetype
         if name in seen:
             return True
@@ -122,7 +124,7 @@ class Ros1Types:
             raise ValueError(f'not a valid ROS 1 {name} ({first_line(e)})') from None
 
     def ros2_definition(self, name: str) -> str:
-        """The ROS 2 ``.msg`` text of ``name`` (with its dependencies), for a viewer."""
+        """Return the ROS 2 ``.msg`` text of ``name`` (with its dependencies), for a viewer."""
         try:
             return self.store.generate_msgdef(name, ros_version=2)[0]
         except Exception:                 # a type rosbags cannot render

@@ -23,8 +23,11 @@ if TYPE_CHECKING:
 
 
 class SeriesReader:
-    """The typed reads of a BagReader (a mixin: the reader gives ``topics``, ``decode_errors``,
-    ``_topic``, ``_problem`` and ``_native_batches``)."""
+    """The typed reads of a BagReader.
+
+    A mixin: the reader gives ``topics``, ``decode_errors``, ``_topic``, ``_problem`` and
+    ``_native_batches``.
+    """
 
     def _typed(self, topic: str, type_name: str) -> 'TopicInfo':
         info = self._topic(topic)
@@ -91,8 +94,10 @@ class SeriesReader:
         return js_mod.assemble(topic, groups)
 
     def read_odometry(self, topic: str) -> odom_mod.OdometrySeries:
-        """All messages of a nav_msgs/msg/Odometry topic as arrays, sorted by log time
-        (vectorised, see :mod:`ride_bag.cdr.odometry`)."""
+        """Read all messages of a nav_msgs/msg/Odometry topic as arrays, sorted by log time.
+
+        The decoding is vectorised, see :mod:`ride_bag.cdr.odometry`.
+        """
         self._typed(topic, odom_mod.ODOMETRY_TYPE)
         parts = []
         frames: set[str] = set()
@@ -121,8 +126,11 @@ class SeriesReader:
                                        child_frame_ids=sorted(children), slow_path_count=slow, **cat)
 
     def speed_topics(self) -> list[str]:
-        """Topics a drive's speed can come from: the suite's vehicle state (its road_travel
-        joint velocity) first, then every nav_msgs/msg/Odometry topic, most messages first."""
+        """Topics a drive's speed can come from.
+
+        The suite's vehicle state (its road_travel joint velocity) first, then every nav_msgs/msg/Odometry
+        topic, most messages first.
+        """
         from ride_common import names
         state = names.qualified(names.STATE)
         out = [state] if self.topics.get(state) and self.topics[state].type == js_mod.JOINT_STATE_TYPE \
@@ -131,10 +139,12 @@ class SeriesReader:
         return out + [t.name for t in sorted(odom, key=lambda t: (-t.message_count, t.name))]
 
     def read_speed(self, topic: str | None = None) -> odom_mod.SpeedSeries | None:
-        """The drive's speed over time, m/s: ``twist.twist.linear.x`` of an Odometry topic (the
-        forward speed in the body frame), or the ``road_travel`` joint velocity of the suite's
-        /vehicle/state. ``topic`` None: the first of :meth:`speed_topics`; None if there is
-        none (or the state has no road_travel joint)."""
+        """Return the drive's speed over time, m/s.
+
+        ``twist.twist.linear.x`` of an Odometry topic (the forward speed in the body frame), or the
+        ``road_travel`` joint velocity of the suite's /vehicle/state. ``topic`` None: the first of
+        :meth:`speed_topics`; None if there is none (or the state has no road_travel joint).
+        """
         from ride_common import names
         if topic is None:
             found = self.speed_topics()
@@ -159,7 +169,7 @@ class SeriesReader:
 
 
 def _sorted(cat: dict) -> dict:
-    """The arrays of ``cat`` in ``log_time_ns`` order (stable), untouched when already sorted."""
+    """Return the arrays of ``cat`` in ``log_time_ns`` order (stable), untouched when already sorted."""
     order = np.argsort(cat['log_time_ns'], kind='stable')
     if order.size and not np.all(order[1:] > order[:-1]):
         cat = {k: v[order] for k, v in cat.items()}

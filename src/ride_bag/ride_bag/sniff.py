@@ -1,5 +1,7 @@
-"""What a file is, from its first bytes: the bag formats the reader opens, and the formats a
-user may hand it by mistake (a compressed archive, a CSV, a phone's zip export).
+"""What a file is, from its first bytes.
+
+The bag formats the reader opens, and the formats a user may hand it by mistake (a compressed archive, a CSV, a
+phone's zip export).
 
 The name of a file says little (``x.bag.active`` is a ROS 1 bag, ``x.db3.zstd`` a compressed
 sqlite3 file, a phone export may be called anything), so the reader sniffs the magic bytes
@@ -39,8 +41,10 @@ _OTHER = (
 
 @dataclasses.dataclass(frozen=True)
 class Sniffed:
-    """What a file holds: ``kind`` (``mcap``, ``sqlite3``, ``ros1``, ``zstd``, ``csv`` ...) and a
-    description for messages."""
+    """What a file holds.
+
+    ``kind`` (``mcap``, ``sqlite3``, ``ros1``, ``zstd``, ``csv`` ...) and a description for messages.
+    """
 
     kind: str
     description: str
@@ -48,11 +52,12 @@ class Sniffed:
 
     @property
     def is_bag(self) -> bool:
+        """True for a bag format the reader opens."""
         return self.kind in BAG_KINDS
 
 
 def _numeric(cells: list[str]) -> bool:
-    """True when most cells of a row are numbers (a data row, not prose with commas)."""
+    """Return True when most cells of a row are numbers (a data row, not prose with commas)."""
     n = 0
     for c in cells:
         try:
@@ -64,7 +69,7 @@ def _numeric(cells: list[str]) -> bool:
 
 
 def _text_kind(head: bytes) -> Sniffed:
-    """A text file: a CSV (delimited columns), YAML/JSON, or other text."""
+    """Classify a text file: a CSV (delimited columns), YAML/JSON, or other text."""
     text = head.decode('utf-8', errors='replace')
     lines = [ln for ln in text.splitlines() if ln.strip()][:6]
     if not lines:
@@ -90,7 +95,7 @@ def _text_kind(head: bytes) -> Sniffed:
 
 
 def sniff_bytes(head: bytes, size: int | None = None) -> Sniffed:
-    """What a file starting with ``head`` (its first few hundred bytes) is."""
+    """Return what a file starting with ``head`` (its first few hundred bytes) is."""
     if not head:
         return Sniffed('empty', 'an empty file (0 bytes)', 'the recording wrote nothing; record again')
     if head.startswith(MCAP_MAGIC):
@@ -119,7 +124,7 @@ def sniff_bytes(head: bytes, size: int | None = None) -> Sniffed:
 
 
 def sniff(path: str | os.PathLike) -> Sniffed:
-    """What the file at ``path`` is (OSError if it cannot be read)."""
+    """Return what the file at ``path`` is (OSError if it cannot be read)."""
     p = Path(path)
     with open(p, 'rb') as f:
         head = f.read(4096)
@@ -127,6 +132,6 @@ def sniff(path: str | os.PathLike) -> Sniffed:
 
 
 def not_a_bag(path, found: Sniffed, what: str = 'not a bag') -> str:
-    """The one-line refusal of a file that is not a bag: what it is and what to do."""
+    """Return the one-line refusal of a file that is not a bag: what it is and what to do."""
     advice = f': {found.advice}' if found.advice else ''
     return f'{path}: {what}: {found.description}{advice}'

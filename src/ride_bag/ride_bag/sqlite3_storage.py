@@ -1,5 +1,6 @@
-"""A rosbag2 sqlite3 file (``.db3``) as a :class:`ride_bag.storage.Storage`, read with the
-standard library's :mod:`sqlite3`.
+"""A rosbag2 sqlite3 file (``.db3``) as a :class:`ride_bag.storage.Storage`.
+
+The file is read with the standard library's :mod:`sqlite3`.
 
 Every distribution's schema is read (``shared/ROS2_NOTES.md`` 10.1): ``messages(id, topic_id,
 timestamp, data)`` and ``topics(id, name, type, serialization_format[, offered_qos_profiles
@@ -25,6 +26,7 @@ from pathlib import Path
 import shutil
 import sqlite3
 import tempfile
+from typing import override
 import urllib.parse
 
 import numpy as np
@@ -50,6 +52,8 @@ def _is_busy(e: BaseException) -> bool:
 
 
 class Sqlite3Storage(Storage):
+    """A rosbag2 sqlite3 file as a :class:`~ride_bag.storage.Storage`."""
+
     format = 'sqlite3'
 
     def __init__(self, path: Path, report, *, compression_mode: str = ''):
@@ -181,7 +185,7 @@ class Sqlite3Storage(Storage):
         self._count()
 
     def _count(self) -> None:
-        """Counts and first/last times per topic, in SQL; around damage by scanning."""
+        """Return the counts and first/last times per topic, in SQL; around damage by scanning."""
         try:
             rows = self.db.execute('SELECT topic_id, count(*), min(timestamp), max(timestamp) '
                                    'FROM messages GROUP BY topic_id').fetchall()
@@ -220,18 +224,22 @@ class Sqlite3Storage(Storage):
         return bool(row) and isinstance(row[0], bytes) and row[0] == b'\x28\xb5\x2f\xfd'
 
     # -- what the file holds ----------------------------------------------------------------
+    @override
     def topics(self) -> list[FileTopic]:
         return list(self._topics.values())
 
+    @override
     def describe(self) -> str:
         era = _ERAS.get(self.schema_version, 'unknown')
         distro = f', recorded on {self.ros_distro_recorded}' if self.ros_distro_recorded else ''
         return f'rosbag2 sqlite3, schema {self.schema_version} ({era}){distro}'
 
     @property
+    @override
     def ros_distro(self) -> str:
         return self.ros_distro_recorded
 
+    @override
     def metadata_records(self) -> list[str]:
         return list(self.metadata_texts)
 
@@ -240,10 +248,12 @@ class Sqlite3Storage(Storage):
         return {tid: t.name for tid, t in self._topics.items() if selection.get(t.name) == t.type}
 
     def _scan(self, topic_ids, *, data: bool = True, ids: bool = False):
-        """Blocks ``{'id', 'topic_id', 'timestamp', 'data'}`` (the columns asked for; ``topic_id``
-        when more than one topic may come) of the messages of ``topic_ids`` (all if None), in id
-        order, one id window at a time. A window that fails is read again row by row, so that
-        only the rows on unreadable pages are lost, and those are reported."""
+        """Yield the messages of ``topic_ids`` (all if None) in blocks, in id order, one id window at a time.
+
+        A block is ``{'id', 'topic_id', 'timestamp', 'data'}`` (the columns asked for; ``topic_id``
+        when more than one topic may come). A window that fails is read again row by row, so that
+        only the rows on unreadable pages are lost, and those are reported.
+        """
         cols = (['id'] if ids else []) + (['topic_id'] if topic_ids is None or len(topic_ids) > 1 else []) + \
             ['timestamp'] + (['data'] if data else [])
         where = '' if topic_ids is None else \
@@ -304,6 +314,7 @@ class Sqlite3Storage(Storage):
                 return
             lo = max(int(nxt), hi)
 
+    @override
     def batches(self, selection):
         ids = self._ids(selection)
         if not ids or 'messages' not in self.tables:
@@ -342,6 +353,7 @@ class Sqlite3Storage(Storage):
                     f'be decompressed ({error}); left out')
         return batch_of(batch.topic, out, batch.log_time_ns[keep])
 
+    @override
     def messages(self, selection, start_ns=None, end_ns=None):
         ids = self._ids(selection)
         if not ids or 'messages' not in self.tables:
@@ -397,6 +409,7 @@ class Sqlite3Storage(Storage):
             self.report(f'{self.path.name}: {topic}: a message cannot be decompressed ({e}); left out')
             return None
 
+    @override
     def close(self) -> None:
         db = getattr(self, 'db', None)
         if db is not None:
@@ -412,8 +425,10 @@ def _row_ok(row, cols: list[str]) -> bool:
 
 
 def _block(rows, cols: list[str]):
-    """The columns of fetched rows as arrays (``data`` a list of bytes), or None when a value
-    has the wrong type (damage)."""
+    """Return the columns of fetched rows as arrays, or None when a value has the wrong type (damage).
+
+    ``data`` is a list of bytes.
+    """
     out = {}
     for c, values in zip(cols, zip(*rows)):
         if c == 'data':          # checked where the payloads are joined

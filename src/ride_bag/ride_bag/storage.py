@@ -1,5 +1,6 @@
-"""One file of a bag, whatever its storage: what :class:`ride_bag.reader.BagReader` asks of
-an MCAP file, a rosbag2 sqlite3 file and a ROS 1 bag.
+"""One file of a bag, whatever its storage.
+
+What :class:`ride_bag.reader.BagReader` asks of an MCAP file, a rosbag2 sqlite3 file and a ROS 1 bag.
 
 A storage lists its topics (:class:`FileTopic`, one per topic and type), yields its messages
 in log-time order (:meth:`Storage.messages`) and, for the vectorised decoders, the payloads
@@ -62,13 +63,13 @@ class RawBatch:
         return int(self.data_offset.size)
 
     def payloads(self) -> list[bytes]:
-        """The payloads one by one (for per-message conversions)."""
+        """Return the payloads one by one (for per-message conversions)."""
         mv = memoryview(self.buf)
         return [bytes(mv[o:o + n]) for o, n in zip(self.data_offset.tolist(), self.data_length.tolist())]
 
 
 def batch_of(topic: str, payloads: list[bytes], log_time_ns, publish_time_ns=None) -> RawBatch:
-    """A :class:`RawBatch` holding ``payloads`` back to back."""
+    """Return a :class:`RawBatch` holding ``payloads`` back to back."""
     lengths = np.fromiter(map(len, payloads), dtype=np.int64, count=len(payloads))
     offsets = np.concatenate(([0], np.cumsum(lengths)[:-1])).astype(np.int64) if lengths.size \
         else lengths.copy()
@@ -86,7 +87,7 @@ class Decompressor:
         self._dctx = zstandard.ZstdDecompressor()
 
     def __call__(self, data) -> bytes:
-        """``data`` decompressed if it is a zstd frame, else as it is. Raises ValueError."""
+        """Return ``data`` decompressed if it is a zstd frame, else as it is. Raises ValueError."""
         if bytes(data[:4]) != ZSTD_MAGIC:
             return bytes(data)
         try:
@@ -105,8 +106,10 @@ class Decompressor:
 
 
 def read_at(f, file_size: int, offset: int, size: int) -> bytes:
-    """``size`` bytes at ``offset`` of the open file ``f`` (ValueError if the file is shorter:
-    nothing is allocated for a claimed length past its end)."""
+    """Read ``size`` bytes at ``offset`` of the open file ``f``.
+
+    ValueError if the file is shorter: nothing is allocated for a claimed length past its end.
+    """
     if offset < 0 or size < 0 or offset + size > file_size:
         raise ValueError(f'file ends at {file_size}, expected {size} bytes at {offset}')
     f.seek(offset)
@@ -117,12 +120,13 @@ def read_at(f, file_size: int, offset: int, size: int) -> bytes:
 
 
 def merge_by_time(plan: list, start_of: Callable, items_of: Callable) -> Iterator[tuple]:
-    """The items of a file's chunks in time order: ``plan`` holds the chunks sorted by start
-    time, ``start_of(chunk)`` is its earliest time, ``items_of(chunk)`` yields its ``(time,
-    publish time, topic, payload)`` in any order. A chunk is opened only once every item
-    waiting is not earlier than its start (chunks overlap in time: MCAP and ROS 1 order chunks
-    by writing, not by time), so memory holds only the chunks that overlap. Ties keep chunk
-    order."""
+    """Return the items of a file's chunks in time order.
+
+    ``plan`` holds the chunks sorted by start time, ``start_of(chunk)`` is its earliest time,
+    ``items_of(chunk)`` yields its ``(time, publish time, topic, payload)`` in any order. A chunk is opened only
+    once every item waiting is not earlier than its start (chunks overlap in time: MCAP and ROS 1 order chunks
+    by writing, not by time), so memory holds only the chunks that overlap. Ties keep chunk order.
+    """
     heap: list = []
     seq = k = 0
     while k < len(plan) or heap:
@@ -137,6 +141,7 @@ def merge_by_time(plan: list, start_of: Callable, items_of: Callable) -> Iterato
 
 
 def first_line(e: BaseException) -> str:
+    """Return the first line of an exception's message (its type's name if it has none)."""
     text = str(e).strip()
     return text.splitlines()[0] if text else type(e).__name__
 
@@ -157,6 +162,7 @@ class Storage:
 
     # -- what the file holds ----------------------------------------------------------------
     def topics(self) -> list[FileTopic]:
+        """Return the topics of the file, one per (name, type)."""
         raise NotImplementedError
 
     def describe(self) -> str:
@@ -169,17 +175,21 @@ class Storage:
 
     @property
     def ros_distro(self) -> str:
+        """The ROS distribution that recorded the file ('' if unknown)."""
         return ''
 
     # -- reading ----------------------------------------------------------------------------
     def messages(self, selection: dict[str, str], start_ns: int | None = None,
                  end_ns: int | None = None) -> Iterator[tuple[int, int, str, object]]:
-        """``(log_time, publish_time, topic, payload)`` of the selected topics (topic -> type)
-        in log-time order (ties in file order), bounded by ``start_ns``/``end_ns`` inclusive."""
+        """Yield ``(log_time, publish_time, topic, payload)`` of the selected topics (topic -> type).
+
+        The messages come in log-time order (ties in file order), bounded by ``start_ns``/``end_ns``
+        inclusive.
+        """
         raise NotImplementedError
 
     def batches(self, selection: dict[str, str]) -> Iterator[RawBatch]:
-        """The selected topics' payloads as :class:`RawBatch` es, in file order."""
+        """Yield the selected topics' payloads as :class:`RawBatch` es, in file order."""
         raise NotImplementedError
 
     def verify(self) -> None:
@@ -188,16 +198,18 @@ class Storage:
             pass
 
     def to_cdr(self, topic: str, payload) -> bytes:
-        """A payload of ``topic`` as CDR (the identity for CDR storages)."""
+        """Return a payload of ``topic`` as CDR (the identity for CDR storages)."""
         return bytes(payload)
 
     def cdr_ready(self, topic: str) -> bool:
-        """False for a topic whose payloads cannot be given as CDR of their ROS 2 type."""
+        """Return False for a topic whose payloads cannot be given as CDR of their ROS 2 type."""
         return True
 
     def close(self) -> None:
+        """Close the file."""
         pass
 
 
 def selected(topics: Iterable[FileTopic], selection: dict[str, str]) -> list[FileTopic]:
+    """Return the topics of ``topics`` that ``selection`` (name -> type) selects."""
     return [t for t in topics if selection.get(t.name) == t.type]

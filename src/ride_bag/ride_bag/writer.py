@@ -141,14 +141,17 @@ class BagWriter:
     # -- public API -------------------------------------------------------------------------
     @property
     def files(self) -> list[Path]:
+        """The bag's files so far, in order."""
         return [self.path / p for p in self._meta.relative_file_paths]
 
     @property
     def closed(self) -> bool:
+        """True once the bag is closed."""
         return self._closed
 
     @property
     def message_count(self) -> int:
+        """Number of messages written so far (the open chunk's included)."""
         m = self._mcap
         open_file = m.message_count + m.pending if m is not None else 0
         return sum(f.message_count for f in self._closed_files) + open_file
@@ -162,17 +165,21 @@ class BagWriter:
 
     @property
     def custom_data(self) -> dict:
+        """A copy of the custom_data set so far."""
         return dict(self._meta.custom_data or {})
 
     def update_custom_data(self, values: dict) -> None:
-        """Set ``custom_data`` keys (str -> str), keeping the others; they go into the final
-        ``rosbag2`` record and metadata.yaml at close."""
+        """Set ``custom_data`` keys (str -> str), keeping the others.
+
+        They go into the final ``rosbag2`` record and metadata.yaml at close.
+        """
         with self._lock:
             data = dict(self._meta.custom_data or {})
             data.update({str(k): str(v) for k, v in values.items()})
             self._meta.custom_data = data
 
     def has_topic(self, name: str) -> bool:
+        """Return True if topic ``name`` has been added."""
         return name in self._topics
 
     def add_topic(self, name: str, type_name: str, *, offered_qos: Iterable[dict] = (),
@@ -221,8 +228,10 @@ class BagWriter:
             self._after_write(m)
 
     def write_many(self, topic: str, datas, log_times, publish_times) -> None:
-        """Append several messages of one topic (equal-length sequences; a publish time of 0 or
-        None is the log time): :meth:`write` in a loop, at a fraction of its cost."""
+        """Append several messages of one topic (equal-length sequences; a publish time of 0 or None is the log time).
+
+        :meth:`write` in a loop, at a fraction of its cost.
+        """
         t = self._topics.get(topic)
         if t is None or self._closed:
             self._check_open()
@@ -250,9 +259,11 @@ class BagWriter:
         return self._split
 
     def write_records(self, topic: str, fill):
-        """Let ``fill(channel_id, records, log_times, offsets)`` append Message records of
-        ``topic`` straight into the open chunk (see :meth:`McapWriter.extend`; the recorder's
-        compiled take loop); returns what ``fill`` returns. Not for a split bag."""
+        """Let ``fill`` append Message records of ``topic`` straight into the open chunk.
+
+        ``fill(channel_id, records, log_times, offsets)`` is the recorder's compiled take loop (see
+        :meth:`McapWriter.extend`); returns what ``fill`` returns. Not for a split bag.
+        """
         t = self._topics.get(topic)
         if t is None or self._closed:
             self._check_open()
@@ -271,9 +282,11 @@ class BagWriter:
             return result
 
     def add_metadata(self, name: str, data: dict) -> None:
-        """An MCAP Metadata record (str -> str) in the data section, between chunks (the open
-        chunk is written out first): state that must survive a crash, such as the recorder's
-        loss counters."""
+        """Write an MCAP Metadata record (str -> str) in the data section, between chunks.
+
+        The open chunk is written out first. It holds state that must survive a crash, such as the
+        recorder's loss counters.
+        """
         self._check_open()
         with self._lock:
             self._raise_deferred()
@@ -286,8 +299,10 @@ class BagWriter:
             self._flushed()
 
     def split(self) -> None:
-        """Close the open file and go on in the next one (``_1.mcap``, ...), as a size or
-        duration split does."""
+        """Close the open file and go on in the next one (``_1.mcap``, ...).
+
+        This is what a size or duration split does.
+        """
         self._check_open()
         with self._lock:
             self._raise_deferred()
@@ -359,8 +374,11 @@ class BagWriter:
             self._wake.notify()
 
     def _deadline_loop(self) -> None:
-        """The deadline thread: writes the open chunk out when its oldest message is
-        ``flush_period`` old, whether or not more writes come."""
+        """Run the deadline thread: write the open chunk out when it is due.
+
+        It writes the open chunk out when its oldest message is ``flush_period`` old, whether or not more
+        writes come.
+        """
         with self._lock:
             while not self._closed:
                 if self._deadline is None:
@@ -391,7 +409,7 @@ class BagWriter:
         self._flushed()
 
     def _raise_deferred(self) -> None:
-        """A chunk the deadline thread could not write: raised to the writer's user."""
+        """Raise to the writer's user what the deadline thread could not write (a chunk)."""
         if self._errors:
             errors, self._errors = self._errors, []
             lost: dict[str, int] = {}
@@ -418,7 +436,7 @@ class BagWriter:
             self._file_first = log_time_ns
 
     def _file_information(self) -> FileInformation:
-        """The open file's entry of metadata.yaml, from its chunks and the open one."""
+        """Return the open file's entry of metadata.yaml, from its chunks and the open one."""
         m = self._mcap
         info = FileInformation(path=self._meta.relative_file_paths[-1])
         lo, hi = m.start_ns, m.end_ns

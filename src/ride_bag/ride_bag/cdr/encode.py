@@ -43,7 +43,7 @@ def _string(offset: int, text: str) -> tuple[bytes, int]:
 
 
 def _header(frame_id: str) -> tuple[bytearray, int]:
-    """The template of a std_msgs/Header (stamp left 0) and the offset after it (relative)."""
+    """Return the template of a std_msgs/Header (stamp left 0) and the offset after it (relative)."""
     text, offset = _string(8, frame_id)
     return bytearray(8) + text, offset
 
@@ -70,10 +70,12 @@ def _split(block: np.ndarray) -> list[bytes]:
 
 def imu_messages(stamp_ns, linear_acceleration, angular_velocity=None, orientation=None,
                  frame_id: str = '', orientation_unknown: bool = True) -> list[bytes]:
-    """The CDR bytes of one sensor_msgs/Imu per row: stamps (N,) in ns, linear acceleration
-    (N, 3) m/s^2, angular velocity (N, 3) rad/s (default 0), orientation (N, 4) x y z w
-    (default the identity). ``orientation_unknown`` sets orientation_covariance[0] = -1 (REP
-    145: no orientation estimate); every other covariance is 0 (unknown)."""
+    """Return the CDR bytes of one sensor_msgs/Imu per row.
+
+    Stamps (N,) in ns, linear acceleration (N, 3) m/s^2, angular velocity (N, 3) rad/s (default 0), orientation
+    (N, 4) x y z w (default the identity). ``orientation_unknown`` sets orientation_covariance[0] = -1 (REP 145:
+    no orientation estimate); every other covariance is 0 (unknown).
+    """
     acc = np.asarray(linear_acceleration, dtype=float).reshape(-1, 3)
     n = acc.shape[0]
     head, offset = _header(frame_id)
@@ -96,8 +98,11 @@ def imu_messages(stamp_ns, linear_acceleration, angular_velocity=None, orientati
 
 def joint_state_messages(stamp_ns, names, position=None, velocity=None, effort=None,
                          frame_id: str = '') -> list[bytes]:
-    """The CDR bytes of one sensor_msgs/JointState per row: stamps (N,) ns, the joint ``names``
-    and (N, len(names)) arrays of position, velocity and effort (None: an empty sequence)."""
+    """Return the CDR bytes of one sensor_msgs/JointState per row.
+
+    Stamps (N,) ns, the joint ``names`` and (N, len(names)) arrays of position, velocity and effort (None: an
+    empty sequence).
+    """
     names = list(names)
     head, offset = _header(frame_id)
     parts = [bytes(head)]
@@ -130,7 +135,7 @@ def joint_state_messages(stamp_ns, names, position=None, velocity=None, effort=N
 
 
 def header_messages(stamp_ns, frame_id: str = '') -> list[bytes]:
-    """The CDR bytes of one std_msgs/Header per stamp (ns)."""
+    """Return the CDR bytes of one std_msgs/Header per stamp (ns)."""
     head, offset = _header(frame_id)
     block = _rows(ENCAPSULATION + bytes(head), np.asarray(stamp_ns).size)
     _set_stamps(block, stamp_ns)
@@ -138,13 +143,15 @@ def header_messages(stamp_ns, frame_id: str = '') -> list[bytes]:
 
 
 def path_message(stamp_ns, position, frame_id: str = '') -> bytes:
-    """The CDR bytes of one nav_msgs/Path: one PoseStamped per row, stamps (N,) ns, positions
-    (N, 3) m, identity orientations, every pose and the Path in ``frame_id``; the Path's own
-    stamp is its first pose's (0 for an empty path).
+    """Return the CDR bytes of one nav_msgs/Path.
+
+    One PoseStamped per row, stamps (N,) ns, positions (N, 3) m, identity orientations, every pose and the Path
+    in ``frame_id``; the Path's own stamp is its first pose's (0 for an empty path).
 
     A PoseStamped starts 4-aligned and ends with its doubles, 8-aligned; so every pose after
     the first starts 8-aligned and they all share one layout (one numpy template), while the
-    first may have its doubles padded differently."""
+    first may have its doubles padded differently.
+    """
     p = np.asarray(position, dtype=float).reshape(-1, 3)
     ns = np.asarray(stamp_ns, dtype=np.int64).reshape(-1)
     n = p.shape[0]
@@ -162,9 +169,11 @@ def path_message(stamp_ns, position, frame_id: str = '') -> bytes:
 
 
 def _poses(ns, p, frame_id: str, start: int) -> tuple[bytes, int]:
-    """PoseStamped elements from the 4-aligned ``start`` (relative to the encapsulation): one
-    element, or several from an 8-aligned start (then each has the same layout). Returns their
-    bytes and the offset after them."""
+    """Return the PoseStamped elements from the 4-aligned ``start`` (relative to the encapsulation).
+
+    One element, or several from an 8-aligned start (then each has the same layout). Returns their bytes and the
+    offset after them.
+    """
     text, after = _string(start + 8, frame_id)
     doubles_at = _align(after, 8)
     template = bytes(8) + text + bytes(doubles_at - after) + bytes(56)
@@ -183,10 +192,12 @@ def _poses(ns, p, frame_id: str, start: int) -> tuple[bytes, int]:
 
 
 def tf_messages(stamp_ns, frames, translation, rotation) -> list[bytes]:
-    """The CDR bytes of one tf2_msgs/TFMessage per row: stamps (N,) ns; ``frames`` the K
-    (parent, child) pairs of its transforms (the same in every message); translations (N, K, 3)
-    m and rotations (N, K, 4) x y z w. The layout is fixed by the frames, so one template
-    serves every message."""
+    """Return the CDR bytes of one tf2_msgs/TFMessage per row.
+
+    Stamps (N,) ns; ``frames`` the K (parent, child) pairs of its transforms (the same in every message);
+    translations (N, K, 3) m and rotations (N, K, 4) x y z w. The layout is fixed by the frames, so one template
+    serves every message.
+    """
     frames = list(frames)
     k = len(frames)
     tr = np.asarray(translation, dtype=float).reshape(-1, k, 3)

@@ -77,6 +77,7 @@ class ImuSeries:
 
     @classmethod
     def empty(cls, topic: str, covariances: bool = False) -> 'ImuSeries':
+        """Return a series of no messages (with empty covariances if ``covariances``)."""
         z = np.zeros(0, dtype=np.int64)
         cov = np.zeros((0, 9)) if covariances else None
         return cls(topic, z, z.copy(), z.copy(), np.zeros((0, 4)), np.zeros((0, 3)),
@@ -85,26 +86,31 @@ class ImuSeries:
 
 
 def decode_messages(messages, covariances: bool = False) -> dict:
-    """Decode a list of Imu CDR byte strings (e.g. what a raw subscription takes): the arrays
-    of :func:`decode_cdr` (``kept`` indexes the messages that decoded)."""
+    """Decode a list of Imu CDR byte strings (e.g. what a raw subscription takes).
+
+    The arrays of :func:`decode_cdr` (``kept`` indexes the messages that decoded).
+    """
     lengths = np.fromiter((len(m) for m in messages), dtype=np.int64, count=len(messages))
     starts = np.concatenate(([0], np.cumsum(lengths)[:-1])) if lengths.size else lengths
     return decode_cdr(np.frombuffer(b''.join(messages), dtype=np.uint8), starts, lengths, covariances)
 
 
 def decode_cdr(arr: np.ndarray, data: np.ndarray, data_len: np.ndarray, covariances: bool = False) -> dict:
-    """Decode the Imu CDR messages at byte offsets ``data`` (lengths ``data_len``) in ``arr``:
-    ``stamp_ns``, ``orientation``, ``angular_velocity``, ``linear_acceleration`` (and the
-    covariances), ``frame_ids`` (set), ``slow``, ``failed`` and ``kept`` (the indexes of the
-    messages decoded, in order)."""
+    """Decode the Imu CDR messages at byte offsets ``data`` (lengths ``data_len``) in ``arr``.
+
+    ``stamp_ns``, ``orientation``, ``angular_velocity``, ``linear_acceleration`` (and the covariances),
+    ``frame_ids`` (set), ``slow``, ``failed`` and ``kept`` (the indexes of the messages decoded, in order).
+    """
     return _decode(arr, data, data_len, covariances, ros1=False)
 
 
 def decode_ros1(arr: np.ndarray, data: np.ndarray, data_len: np.ndarray, covariances: bool = False) -> dict:
-    """The same for ROS 1 serialised Imu messages (a ROS 1 bag): ``header.seq`` (uint32), the
-    stamp (uint32 sec, nsec), ``frame_id`` (uint32 length without a NUL, then its bytes), and
-    the 37 float64 packed right after it, without alignment. The layout has no variants, so a
-    message that does not fit it is not an Imu (counted in ``failed``)."""
+    """Decode ROS 1 serialised Imu messages (a ROS 1 bag) as :func:`decode_cdr` does.
+
+    ``header.seq`` (uint32), the stamp (uint32 sec, nsec), ``frame_id`` (uint32 length without a NUL, then its
+    bytes), and the 37 float64 packed right after it, without alignment. The layout has no variants, so a
+    message that does not fit it is not an Imu (counted in ``failed``).
+    """
     return _decode(arr, data, data_len, covariances, ros1=True)
 
 
@@ -152,9 +158,11 @@ def _decode(arr, data, data_len, covariances: bool, ros1: bool) -> dict:
 
 
 def _gather(arr, data, start, chars, fits, order: str, covariances: bool, out: dict) -> set[str]:
-    """Fill ``out``'s rows of the messages ``fits`` (their doubles at ``data + start``, byte
-    ``order``); returns their frame ids (each message compared with the first of its group,
-    only the different ones decoded)."""
+    """Fill ``out``'s rows of the messages ``fits`` (their doubles at ``data + start``, byte ``order``).
+
+    Returns their frame ids (each message compared with the first of its group, only the different ones
+    decoded).
+    """
     wanted = ['orientation', 'angular_velocity', 'linear_acceleration']
     if covariances:
         wanted += list(COVARIANCES)

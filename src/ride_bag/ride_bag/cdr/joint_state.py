@@ -53,8 +53,10 @@ def _align(o: int, a: int) -> int:
 
 
 class Groups(list):
-    """The groups of :func:`decode_cdr` (a list), and ``failed``: how many messages are not a
-    JointState in any layout (left out)."""
+    """The groups of :func:`decode_cdr` (a list), and ``failed``.
+
+    How many messages are not a JointState in any layout (left out).
+    """
 
     failed: int = 0
 
@@ -116,8 +118,10 @@ def parse_layout(data: bytes, ros1: bool = False):
 
 
 def decode_messages(messages) -> Groups:
-    """Decode a list of JointState CDR byte strings (what a raw subscription takes): the groups
-    of :func:`decode_cdr`."""
+    """Decode a list of JointState CDR byte strings (what a raw subscription takes).
+
+    Returns the groups of :func:`decode_cdr`.
+    """
     lengths = np.fromiter((len(m) for m in messages), dtype=np.int64, count=len(messages))
     starts = np.concatenate(([0], np.cumsum(lengths)[:-1])) if lengths.size else lengths
     return decode_cdr(np.frombuffer(b''.join(messages), dtype=np.uint8), starts, lengths)
@@ -125,11 +129,12 @@ def decode_messages(messages) -> Groups:
 
 def decode_cdr(arr: np.ndarray, data_off: np.ndarray, data_len: np.ndarray,
                ros1: bool = False) -> Groups:
-    """Decode the JointState messages at byte offsets ``data_off`` (lengths ``data_len``) in
-    ``arr``: groups ``(row indexes, stamp ns, names, {field: (N, n) array}, slow)`` of messages
-    sharing a layout (``slow``: big endian or with trailing bytes). ``ros1``: the messages are
-    ROS 1 serialised (see :func:`parse_layout`). A message that does not parse is left out and
-    counted in the result's ``failed``."""
+    """Decode the JointState messages at byte offsets ``data_off`` (lengths ``data_len``) in ``arr``.
+
+    Groups ``(row indexes, stamp ns, names, {field: (N, n) array}, slow)`` of messages sharing a layout
+    (``slow``: big endian or with trailing bytes). ``ros1``: the messages are ROS 1 serialised (see
+    :func:`parse_layout`). A message that does not parse is left out and counted in the result's ``failed``.
+    """
     data_off = np.asarray(data_off, dtype=np.int64)
     data_len = np.asarray(data_len, dtype=np.int64)
     groups = Groups()

@@ -37,8 +37,10 @@ _FIELDS = {'position': (0, 3), 'orientation': (3, 4), 'linear': (43, 3), 'angula
 
 @dataclasses.dataclass
 class OdometrySeries:
-    """The messages of one Odometry topic as arrays, in log-time order (SI units; the twist in
-    the child frame, quaternions x, y, z, w)."""
+    """The messages of one Odometry topic as arrays, in log-time order.
+
+    SI units; the twist in the child frame, quaternions x, y, z, w.
+    """
 
     topic: str
     log_time_ns: np.ndarray
@@ -58,8 +60,11 @@ class OdometrySeries:
 
 @dataclasses.dataclass
 class SpeedSeries:
-    """A drive's speed over time: ``speed`` m/s at ``t_ns`` (header stamps, else log times),
-    and where it came from (``source``: e.g. ``nav_msgs/msg/Odometry twist.twist.linear.x``)."""
+    """A drive's speed over time.
+
+    ``speed`` m/s at ``t_ns`` (header stamps, else log times), and where it came from (``source``: e.g.
+    ``nav_msgs/msg/Odometry twist.twist.linear.x``).
+    """
 
     topic: str
     source: str
@@ -71,8 +76,10 @@ class SpeedSeries:
 
 
 def _strings(arr: np.ndarray, starts: np.ndarray, lengths: np.ndarray) -> set[str]:
-    """The distinct strings at ``starts`` (byte ``lengths``): rows compared with the first of
-    each length, only the differing ones decoded."""
+    """Return the distinct strings at ``starts`` (byte ``lengths``).
+
+    Rows compared with the first of each length, only the differing ones decoded.
+    """
     out: set[str] = set()
     for n in np.unique(lengths):
         idx = np.flatnonzero(lengths == n)
@@ -87,10 +94,11 @@ def _strings(arr: np.ndarray, starts: np.ndarray, lengths: np.ndarray) -> set[st
 
 
 def decode(arr: np.ndarray, data: np.ndarray, data_len: np.ndarray, ros1: bool = False) -> dict:
-    """Decode Odometry messages at byte offsets ``data`` (lengths ``data_len``) in ``arr``:
-    ``stamp_ns``, ``position``, ``orientation``, ``linear``, ``angular``, ``frame_ids``,
-    ``child_frame_ids`` (sets), ``slow`` (big endian or trailing bytes), ``failed`` and
-    ``kept`` (indexes decoded)."""
+    """Decode Odometry messages at byte offsets ``data`` (lengths ``data_len``) in ``arr``.
+
+    ``stamp_ns``, ``position``, ``orientation``, ``linear``, ``angular``, ``frame_ids``, ``child_frame_ids``
+    (sets), ``slow`` (big endian or trailing bytes), ``failed`` and ``kept`` (indexes decoded).
+    """
     data = np.asarray(data, dtype=np.int64)
     data_len = np.asarray(data_len, dtype=np.int64)
     n = data.size

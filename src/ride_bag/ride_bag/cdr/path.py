@@ -1,5 +1,7 @@
-"""nav_msgs/Path from its CDR bytes: the stamps and positions of its poses, without building a
-Python message per pose (rclpy's deserialisation of a 50-pose Path builds some 300 objects).
+"""nav_msgs/Path from its CDR bytes.
+
+The stamps and positions of its poses, without building a Python message per pose (rclpy's deserialisation of a
+50-pose Path builds some 300 objects).
 
 The layout is that of :func:`ride_bag.cdr.encode.path_message` (XCDR1 little endian, as
 rmw_fastrtps writes it, or big endian): the Path's header, a uint32 count, then per PoseStamped
@@ -27,7 +29,9 @@ def _align(offset: int, size: int) -> int:
 
 def decode_path(data) -> tuple[np.ndarray, np.ndarray]:
     """(stamps (N,) int64 ns, positions (N, 3) m) of the poses of one serialised nav_msgs/Path.
-    Raises ValueError for bytes that are not one (truncated, lengths out of range)."""
+
+    Raises ValueError for bytes that are not one (truncated, lengths out of range).
+    """
     buf = memoryview(data)
     body = len(buf) - 4
     try:
