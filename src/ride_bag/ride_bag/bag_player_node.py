@@ -300,7 +300,8 @@ class BagPlayerNode(Node):
     def _publish_clock(self, bag_ns: int) -> None:
         msg = Clock()
         msg.clock.sec, msg.clock.nanosec = split_nanoseconds(max(bag_ns, 0))
-        self._clock_pub.publish(msg)
+        if self._clock_pub is not None:          # called only when the player publishes /clock
+            self._clock_pub.publish(msg)
 
     def _publish(self, topic: str, data: bytes) -> bool:
         """Publish one message exactly once (waiting out pauses and a full writer history).
@@ -334,7 +335,7 @@ class BagPlayerNode(Node):
     def _play_once(self) -> bool:
         """One pass through the bag; False if stopped before its end."""
         first = True
-        for m in self.reader.messages(list(self._publishers_by_topic), decode=False):
+        for m in self.reader.messages(list(self._publishers_by_topic), decode=None):
             if first:
                 with self._lock:
                     self._bag0 = m.log_time_ns

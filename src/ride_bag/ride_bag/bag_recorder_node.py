@@ -17,6 +17,7 @@ import os
 import threading
 import time
 import traceback
+from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import rclpy
@@ -26,6 +27,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_policy_name_from_kind
+from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from ride_common import names
@@ -63,7 +65,7 @@ from .writer import DEFAULT_CHUNK_SIZE, BagWriter, WriteError
 TAKE_LOOP_ENV = 'RIDE_BAG_TAKE_LOOP'
 try:     # the compiled take loop (built by make setup; rclpy's take without it), after rclpy:
     # the extension links against the librcl that importing rclpy loads
-    from ._rcltake import Taker, Waiter
+    from ._rcltake import Taker, Waiter  # type: ignore[import-not-found]  # a C extension, no stubs
 except ImportError:
     Taker = Waiter = None
 if os.environ.get(TAKE_LOOP_ENV, '').strip().lower() == 'rclpy':
@@ -167,14 +169,20 @@ class BagRecorderNode(RecordingWriter, Node):
         self._recording = RawSubscriptions(self, self.take)         # the states; a waitable without the thread
         if not threaded:
             self.add_waitable(self._recording)
-        self._take_thread = self._waiter = self._wake = None
+        self._take_thread: threading.Thread | None = None
+        # the compiled wait set (ride_bag._rcltake.Waiter) and its guard condition (None: no take thread)
+        self._waiter: Any = None
+        self._wake: Any = None
         self._stop_taking = False
         self._take_error: BaseException | None = None
         self._statistics_lock = threading.Lock()
         if threaded:
-            with self.context.handle:
-                self._wake = _rclpy.GuardCondition(self.context.handle)
-            self._waiter = Waiter(self.context.handle.pointer, self._wake.pointer)
+            context = self.context.handle
+            if context is None:
+                raise RuntimeError('the node has no initialised context')
+            with context:
+                self._wake = _rclpy.GuardCondition(context)
+            self._waiter = Waiter(context.pointer, self._wake.pointer)  # type: ignore[attr-defined]  # the capsule
         self._warned: set[str] = set()
         self._init_writing()
         self._flush_period = p['flush_period']
@@ -194,8 +202,8 @@ class BagRecorderNode(RecordingWriter, Node):
         self._discover()
         self.create_timer(p['discovery_period'], self._discover, clock=steady)
         if self._waiter is None:
-            self._progress_timer = self.create_timer(self._progress_period,
-                                                     self._report_progress, clock=steady)
+            self._progress_timer: Timer | None = self.create_timer(
+                self._progress_period, self._report_progress, clock=steady)
         else:
             # the take thread reports every progress_period itself: an executor round trip per
             # timer call cost more CPU than the recording (docs/bag_format.md)
@@ -371,8 +379,9 @@ class BagRecorderNode(RecordingWriter, Node):
                             state.last_stamp = cdr_stamp_ns(state.last_data)
                             state.last_wall = time.monotonic()
                             self._report_progress()
+                    batch: tuple[list, list, list]
                     if self._take_records(state):
-                        batch = ([],)
+                        batch = ([], [], [])
                     else:
                         batch = self._take_raw(state, self._drain_limit)
             except InvalidHandle:        # destroyed while shutting down

@@ -9,15 +9,17 @@ owns the writer; ``docs/bag_format.md`` explains the log times.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 import datetime
 import os
 import struct
+from typing import Any
 
 from ride_common.constants import NS_PER_S
 from ride_common.timestamps import join_nanoseconds
 
 from .loss import TopicLoss
-from .writer import MIN_SPLIT_SIZE, WriteError
+from .writer import MIN_SPLIT_SIZE, BagWriter, WriteError
 
 LOG_TIMES = ('receive', 'clock', 'header')
 _STAMP = {0: struct.Struct('>iI'), 1: struct.Struct('<iI')}   # CDR big / little endian
@@ -88,7 +90,8 @@ class TopicState:
         self.name, self.stamped, self.stream = name, stamped, stream
         #: CDR offset of the stamp that dates a message in header mode (None: none)
         self.stamp_at = stamp_at if stamp_at is not None else (4 if stamped else None)
-        self.subscription = None
+        #: the node's RawSubscription (None until subscribed)
+        self.subscription: Any = None
         self.count = 0            # messages handed to the writer
         self.last_data = b''      # the last message written (its stamp is read lazily)
         self.last_stamp: int | None = None
@@ -98,7 +101,7 @@ class TopicState:
         self.lost = 0             # DDS's message-lost total for the subscription
         self.gaps: int | None = None   # missing publisher sequence numbers (compiled take only)
         self.dropped = 0          # received, not written (before /clock, untimed limit)
-        self.taker = None         # the compiled take loop of the subscription (None: rclpy's)
+        self.taker: Any = None    # the compiled take loop of the subscription (None: rclpy's)
         self.is_clock = False
 
     def loss(self, refused: int = 0) -> TopicLoss:
@@ -114,6 +117,15 @@ class RecordingWriter:
     TopicState) and the counters of :meth:`_init_writing`, and gives ``get_clock()`` (the node clock, for sim
     time) and ``_warn_once``.
     """
+
+    # set or given by the host (declared for the type checker; the host's definitions are the ones used)
+    writer: BagWriter
+    _log_time: str
+    _sim_time: bool
+    _drain_limit: int
+    _state: dict[str, TopicState]
+    get_clock: Callable[[], Any]
+    _warn_once: Callable[[str, str], None]
 
     def _init_writing(self) -> None:
         #: messages taken from the subscriptions, and handed to the writer
@@ -139,6 +151,7 @@ class RecordingWriter:
         taker = state.taker
         if taker is None or self._untimed or state.is_clock or self.writer.splits:
             return False
+        fallback: int | None
         if self._log_time == 'receive' and not self._sim_time:
             stamp_at, fallback = -1, 0
         elif self._log_time == 'header':

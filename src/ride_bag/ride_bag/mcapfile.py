@@ -251,14 +251,15 @@ class McapFile:
                     last_chunk = None    # the previous chunk's index run was complete
                 break
             if op == OP_MESSAGE_INDEX:
-                if last_chunk is not None:
+                if last_chunk is not None and last_chunk.message_index is not None:
                     cid = U16.unpack(self._read(pos + 9, 2))[0]
                     last_chunk.message_index[cid] = (pos, 9 + length)
                 pos = end
                 continue
             last_chunk = None
             if op == OP_CHUNK:
-                loose = self._close_loose(loose)
+                self._close_loose(loose)
+                loose = None
                 last_chunk = self._scan_chunk(pos, length)
             elif op in (OP_MESSAGE, OP_SCHEMA, OP_CHANNEL):
                 loose = self._scan_small_record(op, pos, end, loose)
@@ -275,7 +276,8 @@ class McapFile:
                                   'the data section was read in full')
                 break
             if op not in (OP_MESSAGE, OP_SCHEMA, OP_CHANNEL):
-                loose = self._close_loose(loose)
+                self._close_loose(loose)
+                loose = None
             pos = end
         self._close_loose(loose)
         if last_chunk is not None and not clean_end:
@@ -306,7 +308,8 @@ class McapFile:
                     loose[1] = end
                     loose[2], loose[3] = min(loose[2], log_time), max(loose[3], log_time)
                 if loose[1] - loose[0] >= _LOOSE_SEGMENT:
-                    loose = self._close_loose(loose)
+                    self._close_loose(loose)
+                    loose = None
         except (ValueError, struct.error):
             self._problem(f'damaged {RECORD_NAMES[op]} record at byte {pos} skipped')
         return loose
@@ -318,7 +321,6 @@ class McapFile:
                 offset=loose[0], start_ns=loose[2], end_ns=loose[3], compression='',
                 records_offset=loose[0], records_size=loose[1] - loose[0],
                 uncompressed_size=loose[1] - loose[0], uncompressed_crc=0, loose=True))
-        return None
 
     def _span(self, cid: int, t0: int, t1: int) -> None:
         sp = self.channel_spans.get(cid)
@@ -426,7 +428,7 @@ class McapFile:
                     data = zstandard.ZstdDecompressor().decompress(
                         data, max_output_size=ref.uncompressed_size)
                 elif comp == 'lz4':
-                    import lz4.frame
+                    import lz4.frame  # type: ignore[import-untyped]  # lz4 ships no type information
                     data = lz4.frame.LZ4FrameDecompressor().decompress(data, max_length=ref.uncompressed_size)
                 else:
                     raise ChunkError(f'{where}: unsupported compression {comp!r}')

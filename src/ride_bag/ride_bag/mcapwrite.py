@@ -90,6 +90,15 @@ def write_all(fd: int, data) -> None:
 class _ChunkIndex:
     __slots__ = ('start', 'end', 'offset', 'length', 'index_offsets', 'index_length',
                  'compression', 'stored_size', 'uncompressed_size')
+    start: int
+    end: int
+    offset: int
+    length: int
+    index_offsets: dict[int, int]
+    index_length: int
+    compression: str
+    stored_size: int
+    uncompressed_size: int
 
     def record(self) -> bytes:
         offsets = b''.join(_U16.pack(c) + _U64.pack(o) for c, o in self.index_offsets.items())
@@ -122,7 +131,7 @@ class McapWriter:
             import zstandard
             self._compressor = zstandard.ZstdCompressor().compress
         elif compression == 'lz4':
-            import lz4.frame
+            import lz4.frame  # type: ignore[import-untyped]  # lz4 ships no type information
             self._compressor = lz4.frame.compress
         self.position = 0                      # bytes written to the file so far
         self._schemas: list[bytes] = []        # Schema records, for the summary
@@ -210,13 +219,14 @@ class McapWriter:
 
     def pending_span(self) -> tuple[int, int] | None:
         """(first, last) log time of the open chunk's messages, None without messages."""
-        lo = hi = None
+        lo: int | None = None
+        hi: int | None = None
         for logs, _ in self._index.values():
             if logs:
                 a, b = min(logs), max(logs)
                 lo = a if lo is None else min(lo, a)
                 hi = b if hi is None else max(hi, b)
-        return None if lo is None else (lo, hi)
+        return None if lo is None or hi is None else (lo, hi)
 
     @property
     def channel_counts(self) -> dict[int, int]:

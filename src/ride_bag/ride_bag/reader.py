@@ -73,7 +73,7 @@ class TopicInfo:
     @property
     def duration_ns(self) -> int:
         """Last minus first message time in ns (0 for a topic with no times)."""
-        return 0 if self.first_ns is None else self.last_ns - self.first_ns
+        return 0 if self.first_ns is None or self.last_ns is None else self.last_ns - self.first_ns
 
 
 @dataclasses.dataclass
@@ -190,7 +190,7 @@ class BagReader(SeriesReader):
                 elif not t.type:
                     t.type = ft.type
                 t.message_count += ft.message_count
-                if ft.message_count and ft.first_ns is not None:
+                if ft.message_count and ft.first_ns is not None and ft.last_ns is not None:
                     t.first_ns = ft.first_ns if t.first_ns is None else min(t.first_ns, ft.first_ns)
                     t.last_ns = ft.last_ns if t.last_ns is None else max(t.last_ns, ft.last_ns)
                 if not t.offered_qos_profiles:
@@ -299,7 +299,8 @@ class BagReader(SeriesReader):
     @property
     def duration_ns(self) -> int:
         """Latest minus earliest message time in ns (0 for a bag without messages)."""
-        return 0 if self.start_ns is None else self.end_ns - self.start_ns
+        start, end = self.start_ns, self.end_ns
+        return 0 if start is None or end is None else end - start
 
     @property
     def ros_distro(self) -> str:
@@ -378,6 +379,7 @@ class BagReader(SeriesReader):
                 f'{self.path}: bag repair rewrites MCAP recordings; this bag is {", ".join(other)}, '
                 f'which every command here reads as it is (damage included)')
         for i, st in enumerate(self._storages):
+            assert isinstance(st, McapStorage)       # the others were refused above
             for items in st.chunks_in_file_order(self._selection_all):
                 yield i, items
 
@@ -434,7 +436,7 @@ class BagReader(SeriesReader):
         :attr:`decode_errors`). Without it, ``msg`` is None. Ties keep file order.
         ``start_ns``/``end_ns`` bound the log time (inclusive).
         """
-        if decode is True:
+        if decode is True:       # type: ignore[comparison-overlap]  # an untyped caller's decode=True
             raise TypeError('decode takes a decoder (ridecomfort_ros.messages.decoder), not True')
         selection = self._select(topics)
         streams = [_tagged(st.messages(selection, start_ns, end_ns), i)
@@ -473,7 +475,7 @@ class BagReader(SeriesReader):
             return None
 
     # -- fast paths -------------------------------------------------------------------------
-    def _native_batches(self, topics) -> Iterator[tuple[str, RawBatch]]:
+    def _native_batches(self, topics: Iterable[str] | str | None) -> Iterator[tuple[str, RawBatch]]:
         """``(wire, batch)`` per block of the chosen topics, payloads as the storage holds them."""
         selection = self._select(topics)
         for st in self._storages:

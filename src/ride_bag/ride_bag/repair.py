@@ -115,7 +115,7 @@ def repair_bag(path: str | os.PathLike, out: str | os.PathLike | None = None, *,
         except BaseException:
             shutil.rmtree(staging or target, ignore_errors=True)
             raise
-    if in_place:
+    if staging is not None:          # in place
         os.rename(path, original)
         os.rename(target, path)
         os.rmdir(staging)

@@ -177,9 +177,9 @@ class Ros1Storage(Storage):
             elif op == OP_CHUNK_INFO:
                 if int_field(fields, 'ver', 4) != 1:
                     raise ValueError('CHUNK_INFO version is not 1')
-                counts = np.frombuffer(data, dtype='<u4', count=2 * int_field(fields, 'count', 4)).reshape(-1, 2)
+                pairs = np.frombuffer(data, dtype='<u4', count=2 * int_field(fields, 'count', 4)).reshape(-1, 2)
                 infos.append((int_field(fields, 'chunk_pos', 8), time_field(fields, 'start_time'),
-                              time_field(fields, 'end_time'), {int(c): int(n) for c, n in counts}))
+                              time_field(fields, 'end_time'), {int(c): int(n) for c, n in pairs}))
             else:
                 raise ValueError(f'a {RECORD_NAMES.get(op, f"op {op}")} record in the index at byte {pos}')
         if len(self.connections) != conn_count or len(infos) != chunk_count:
@@ -208,7 +208,7 @@ class Ros1Storage(Storage):
 
     def _index_after(self, pos: int, stop: int) -> dict | None:
         """Return the INDEX_DATA records right after a chunk (None if there are none or one is bad)."""
-        out = {}
+        out: dict = {}
         while pos < stop:
             try:
                 op, fields, _, _, data, nxt = self._record(pos)
@@ -312,7 +312,7 @@ class Ros1Storage(Storage):
             chunk.end_ns = int(max(t.max() for t in times))
 
     def _types_of_connections(self) -> None:
-        definitions = {}
+        definitions: dict[str, str] = {}
         for c in self.connections.values():
             if c.definition:
                 definitions.setdefault(c.type, c.definition)
@@ -341,7 +341,8 @@ class Ros1Storage(Storage):
                     if c.latching else [],
                     serialization_format='ros1' if status in ('differs', 'unknown') else 'cdr',
                     schema_encoding='ros2msg' if status == 'custom' else '',
-                    definition=self._types.ros2_definition(c.type) if status == 'custom' else '')
+                    definition=self._types.ros2_definition(c.type)
+                    if status == 'custom' and self._types is not None else '')
                 if status == 'differs':
                     self.report(f'{self.path.name}: {c.topic}: the bag\'s ROS 1 {c.ros1_type} differs from '
                                 f'ROS 2\'s {c.type}; its messages are given as ROS 1 bytes')
@@ -353,10 +354,10 @@ class Ros1Storage(Storage):
             else:
                 spans = {cid: (n, chunk.start_ns, chunk.end_ns) for cid, n in chunk.counts.items() if n}
             for cid, (n, first, last) in spans.items():
-                c = self.connections.get(cid)
-                if c is None:
+                conn = self.connections.get(cid)
+                if conn is None:
                     continue
-                t = out[(c.topic, c.type)]
+                t = out[(conn.topic, conn.type)]
                 t.message_count += int(n)
                 t.first_ns = int(first) if t.first_ns is None else min(t.first_ns, int(first))
                 t.last_ns = int(last) if t.last_ns is None else max(t.last_ns, int(last))
@@ -389,7 +390,7 @@ class Ros1Storage(Storage):
             elif comp == 'bz2':
                 out = bz2.BZ2Decompressor().decompress(data, max_length=chunk.size + 1)
             elif comp == 'lz4':
-                import lz4.frame
+                import lz4.frame  # type: ignore[import-untyped]  # lz4 ships no type information
                 out = lz4.frame.LZ4FrameDecompressor().decompress(data, max_length=chunk.size + 1)
             else:
                 raise ChunkError(f'{where}: unknown compression {comp!r}')
@@ -507,6 +508,8 @@ class Ros1Storage(Storage):
 
     def to_cdr(self, topic: str, payload) -> bytes:
         """ROS 1 bytes of ``topic`` as CDR (ValueError if they are not a valid message)."""
+        if self._types is None:      # cdr_ready is False for every topic then
+            raise ValueError(f'{self.path.name}: {topic}: the bag has no usable message definitions')
         return self._types.to_cdr(payload, self._type_of(topic))
 
     @override

@@ -8,6 +8,7 @@ are not of the type are left out and counted in the reader's ``decode_errors``.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable, Iterator
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -20,6 +21,7 @@ from .storage import first_line
 
 if TYPE_CHECKING:
     from .reader import TopicInfo
+    from .storage import RawBatch
 
 
 class SeriesReader:
@@ -28,6 +30,13 @@ class SeriesReader:
     A mixin: the reader gives ``topics``, ``decode_errors``, ``_topic``, ``_problem`` and
     ``_native_batches``.
     """
+
+    # given by the reader (declared for the type checker; the reader's definitions are the ones used)
+    topics: dict[str, TopicInfo]
+    decode_errors: dict[str, str]
+    _topic: Callable[[str], TopicInfo]
+    _problem: Callable[[str], None]
+    _native_batches: Callable[[Iterable[str] | str | None], Iterator[tuple[str, RawBatch]]]
 
     def _typed(self, topic: str, type_name: str) -> 'TopicInfo':
         info = self._topic(topic)
@@ -76,7 +85,7 @@ class SeriesReader:
         :attr:`decode_errors`.
         """
         self._typed(topic, js_mod.JOINT_STATE_TYPE)
-        groups = []
+        groups: list[tuple] = []
         failed = 0
         for wire, b in self._native_batches(topic):
             try:

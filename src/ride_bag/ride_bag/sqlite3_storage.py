@@ -26,7 +26,7 @@ from pathlib import Path
 import shutil
 import sqlite3
 import tempfile
-from typing import override
+from typing import Any, override
 import urllib.parse
 
 import numpy as np
@@ -414,7 +414,7 @@ class Sqlite3Storage(Storage):
         db = getattr(self, 'db', None)
         if db is not None:
             db.close()
-            self.db = None
+            self.db = None       # type: ignore[assignment]  # closed: nothing is read after close()
         if self._tmp is not None:
             self._tmp.cleanup()
             self._tmp = None
@@ -429,7 +429,7 @@ def _block(rows, cols: list[str]):
 
     ``data`` is a list of bytes.
     """
-    out = {}
+    out: dict[str, Any] = {}
     for c, values in zip(cols, zip(*rows)):
         if c == 'data':          # checked where the payloads are joined
             out[c] = values

@@ -223,7 +223,7 @@ class BagWriter:
             self._raise_deferred()
             if self._split:
                 self._maybe_split(log_time_ns)
-            m = self._mcap
+            m = self._open_mcap()
             m.add_message(t.channel_id, log_time_ns, publish_time_ns or log_time_ns, data)
             self._after_write(m)
 
@@ -246,10 +246,11 @@ class BagWriter:
             if self._split:    # checked before each message, as rosbag2 does
                 for data, log, pub in zip(datas, log_times, publish_times):
                     self._maybe_split(log)
-                    self._mcap.add_message(t.channel_id, log, pub, data)
-                    self._after_write(self._mcap)
+                    m = self._open_mcap()     # a split opens the next file
+                    m.add_message(t.channel_id, log, pub, data)
+                    self._after_write(m)
                 return
-            m = self._mcap
+            m = self._open_mcap()
             m.add_messages(t.channel_id, datas, log_times, publish_times)
             self._after_write(m)
 
@@ -272,7 +273,7 @@ class BagWriter:
             raise BagError('write_records cannot split a bag before each message; use write_many')
         with self._lock:
             self._raise_deferred()
-            m = self._mcap
+            m = self._open_mcap()
             result = m.extend(t.channel_id, fill)
             if result[0]:
                 try:
@@ -292,7 +293,7 @@ class BagWriter:
             self._raise_deferred()
             self._flush_locked()         # the open chunk first (its own error, its messages)
             try:
-                self._mcap.add_metadata(name, {str(k): str(v) for k, v in data.items()})
+                self._open_mcap().add_metadata(name, {str(k): str(v) for k, v in data.items()})
             except OSError as e:
                 raise WriteError(f'{self.path.name}: a metadata record could not be written '
                                  f'({e.strerror or e})', {}) from None
@@ -390,9 +391,16 @@ class BagWriter:
                 else:
                     self._flush_locked()
 
+    def _open_mcap(self) -> McapWriter:
+        """Return the open file's MCAP writer (there is one from the constructor until :meth:`close`)."""
+        m = self._mcap
+        if m is None:
+            raise BagError(f'{self.path.name}: the bag is closed')
+        return m
+
     def _flush_locked(self) -> None:
         try:
-            self._mcap.finish_chunk()
+            self._open_mcap().finish_chunk()
             if self._fsync:
                 os.fsync(self._fd)
         except OSError as e:       # ChunkWriteError: the chunk is cut off; fsync: written, unsynced
@@ -426,10 +434,11 @@ class BagWriter:
         self.flushes += 1
 
     def _maybe_split(self, log_time_ns: int) -> None:
-        m = self._mcap
+        m = self._open_mcap()
         if m.message_count + m.pending:
             if (self._max_size and m.position + m.pending_bytes >= self._max_size) or \
-                    (self._max_duration and log_time_ns - self._file_first > self._max_duration):
+                    (self._max_duration and self._file_first is not None
+                     and log_time_ns - self._file_first > self._max_duration):
                 self._close_file()
                 self._open_file()
         if self._max_duration and (self._file_first is None or log_time_ns < self._file_first):
@@ -437,7 +446,7 @@ class BagWriter:
 
     def _file_information(self) -> FileInformation:
         """Return the open file's entry of metadata.yaml, from its chunks and the open one."""
-        m = self._mcap
+        m = self._open_mcap()
         info = FileInformation(path=self._meta.relative_file_paths[-1])
         lo, hi = m.start_ns, m.end_ns
         span = m.pending_span()
@@ -445,12 +454,12 @@ class BagWriter:
             lo = span[0] if lo is None else min(lo, span[0])
             hi = span[1] if hi is None else max(hi, span[1])
         info.message_count = m.message_count + m.pending
-        if lo is not None:
+        if lo is not None and hi is not None:
             info.starting_time_ns, info.duration_ns = lo, hi - lo
         return info
 
     def _topic_counts(self) -> dict[int, int]:
-        m = self._mcap
+        m = self._open_mcap()
         counts = dict(m.channel_counts)
         for cid, n in m.pending_counts().items():
             counts[cid] = counts.get(cid, 0) + n
@@ -479,11 +488,12 @@ class BagWriter:
             for t in self._topics.values()]
 
     def _register(self, t: _Topic) -> None:
+        m = self._open_mcap()
         schema_id = self._schema_ids.get(t.type)
         if schema_id is None:
-            schema_id = self._mcap.add_schema(t.type, t.encoding, t.definition.encode('utf-8'))
+            schema_id = m.add_schema(t.type, t.encoding, t.definition.encode('utf-8'))
             self._schema_ids[t.type] = schema_id
-        t.channel_id = self._mcap.add_channel(
+        t.channel_id = m.add_channel(
             t.name, 'cdr', schema_id,
             {'offered_qos_profiles': qos_mod.dump_offers(t.offers), 'topic_type_hash': t.type_hash})
 
@@ -491,25 +501,25 @@ class BagWriter:
         index = len(self._meta.relative_file_paths)
         name = f'{self.path.name}_{index}.mcap'
         self._fd = os.open(self.path / name, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-        self._mcap = McapWriter(self._fd, profile='ros2', library=_LIBRARY,
-                                compression=self._compression)
+        m = self._mcap = McapWriter(self._fd, profile='ros2', library=_LIBRARY,
+                                    compression=self._compression)
         self._meta.relative_file_paths.append(name)
         self._file_first = None
         self._update_meta()
         if index == 0:   # rosbag2's initial state: no topics, no messages
             initial = dataclasses.replace(self._meta, topics=[], files=[
                 FileInformation(path=name)])
-            self._mcap.add_metadata('rosbag2', {'serialized_metadata': initial.serialized()})
+            m.add_metadata('rosbag2', {'serialized_metadata': initial.serialized()})
         else:
-            self._mcap.add_metadata('rosbag2', {'serialized_metadata': self._meta.serialized()})
+            m.add_metadata('rosbag2', {'serialized_metadata': self._meta.serialized()})
         self._schema_ids = {}
         for t in self._topics.values():
             self._register(t)
-        self._mcap.finish_chunk()
+        m.finish_chunk()
         self._flushed()
 
     def _close_file(self) -> None:
-        m = self._mcap
+        m = self._open_mcap()
         m.finish_chunk()
         self._update_meta()
         m.add_metadata('rosbag2', {'serialized_metadata': self._meta.serialized()})

@@ -28,6 +28,7 @@ stamp at the same offsets, the frame_id without its NUL and the doubles right af
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 
@@ -124,7 +125,7 @@ def _decode(arr, data, data_len, covariances: bool, ros1: bool) -> dict:
     if n and data.max() + head_len > arr.size:        # a tiny last message: pad for the gather
         arr = np.concatenate((arr, np.zeros(head_len, dtype=np.uint8)))
     head = rows(arr, data, head_len)
-    out = {'stamp_ns': np.zeros(n, dtype=np.int64), 'orientation': np.zeros((n, 4)),
+    out: dict[str, Any] = {'stamp_ns': np.zeros(n, dtype=np.int64), 'orientation': np.zeros((n, 4)),
            'angular_velocity': np.zeros((n, 3)), 'linear_acceleration': np.zeros((n, 3))}
     if covariances:
         for name in COVARIANCES:

@@ -22,6 +22,7 @@ counted in ``slow``); a message that is no Odometry at all is left out and count
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 
@@ -104,7 +105,7 @@ def decode(arr: np.ndarray, data: np.ndarray, data_len: np.ndarray, ros1: bool =
     n = data.size
     pad = np.zeros(16, dtype=np.uint8)
     arr = np.concatenate((arr, pad))            # room for the fixed gathers of a short message
-    out = {'stamp_ns': np.zeros(n, dtype=np.int64), 'position': np.zeros((n, 3)),
+    out: dict[str, Any] = {'stamp_ns': np.zeros(n, dtype=np.int64), 'position': np.zeros((n, 3)),
            'orientation': np.zeros((n, 4)), 'linear': np.zeros((n, 3)), 'angular': np.zeros((n, 3))}
     inside = (data >= 0) & (data + 16 <= arr.size - pad.size) & (data_len >= 20)
     head = rows(arr, np.where(inside, data, 0), 16)
