@@ -114,10 +114,12 @@ _DEVNULL: list[int] = []
 
 
 def deserialize(data, cls):
-    """``rclpy.serialization.deserialize_message(data, cls)`` without the line that rosidl's C
-    typesupport writes to the process's stderr for every message it fails to read ("sequence
-    size exceeds remaining buffer"): a damaged bag would print one per message beside the
-    reader's own one-line report. The exception still comes, and callers report it."""
+    """Run ``rclpy.serialization.deserialize_message(data, cls)`` without rosidl's stderr line.
+
+    rosidl's C typesupport writes a line to the process's stderr for every message it fails to read
+    ("sequence size exceeds remaining buffer"): a damaged bag would print one per message beside the
+    reader's own one-line report. The exception still comes, and callers report it.
+    """
     from rclpy.serialization import deserialize_message
     with _STDERR_LOCK:
         try:
@@ -139,7 +141,7 @@ _CLASS_CACHE: dict[str, object] = {}
 
 
 def message_class(type_name: str):
-    """The rclpy message class of ``pkg/msg/Type`` (or ``pkg/Type``), or None if not installed."""
+    """Return the rclpy message class of ``pkg/msg/Type`` (or ``pkg/Type``), or None if not installed."""
     if type_name in _CLASS_CACHE:
         return _CLASS_CACHE[type_name]
     cls = None
@@ -155,8 +157,10 @@ def message_class(type_name: str):
 
 
 def decoder(type_name: str) -> Callable[[bytes], object] | None:
-    """The deserialiser of ``type_name``'s CDR bytes into its rclpy message, or None if the
-    type is not installed: what ``BagReader.messages(decode=decoder)`` takes."""
+    """Return the deserialiser of ``type_name``'s CDR bytes into its rclpy message.
+
+    None if the type is not installed. It is what ``BagReader.messages(decode=decoder)`` takes.
+    """
     cls = message_class(type_name)
     if cls is None:
         return None
@@ -169,8 +173,11 @@ def write_message(writer, topic: str, msg, log_time_ns: int, publish_time_ns: in
 
 
 def starts_with_stamp(cls) -> bool:
-    """True if a message class's CDR starts with a builtin_interfaces/Time: its first field is a
-    Time, or a message (not a sequence) whose first field is, recursively (std_msgs/Header)."""
+    """Return True if a message class's CDR starts with a builtin_interfaces/Time.
+
+    Its first field is a Time, or a message (not a sequence) whose first field is, recursively
+    (std_msgs/Header).
+    """
     from rosidl_parser.definition import NamespacedType
     for _ in range(8):
         slots = getattr(cls, 'SLOT_TYPES', ())
@@ -186,8 +193,10 @@ def starts_with_stamp(cls) -> bool:
 
 
 def first_element_stamped(cls) -> bool:
-    """True if a message's first field is a sequence of messages that start with a stamp
-    (tf2_msgs/TFMessage: its transforms' headers), whose first element's stamp then dates it."""
+    """Return True if a message's first field is a sequence of messages that start with a stamp.
+
+    E.g. tf2_msgs/TFMessage: its transforms' headers; the first element's stamp then dates the message.
+    """
     from rosidl_parser.definition import AbstractSequence, NamespacedType
     slots = getattr(cls, 'SLOT_TYPES', ())
     if not slots or not isinstance(slots[0], AbstractSequence) or \

@@ -1,5 +1,6 @@
-"""Node parameters from one table: declaration with descriptors, and the same checks at start-up
-and on every later change.
+"""Node parameters from one table.
+
+Declaration with descriptors, and the same checks at start-up and on every later change.
 
 rclpy enforces a descriptor's range and type, but not everything a parameter must satisfy: a
 NaN passes any range (every comparison with it is false), a choice among strings has no
@@ -26,11 +27,12 @@ _INT_LIMIT = 2 ** 62
 
 @dataclasses.dataclass(frozen=True)
 class NodeParameter:
-    """One node parameter: default (its type is the parameter's), meaning, unit and what a value
-    must satisfy. ``minimum``/``maximum`` are inclusive unless ``strict_minimum``; floats must
-    also be finite. ``choices`` restricts strings. ``check(value)`` returns why a value is
-    refused (or None) for rules a range cannot say. ``default`` may be a ``Parameter.Type``
-    for a parameter without a default (e.g. an optional string list)."""
+    """One node parameter: default (its type is the parameter's), meaning, unit and what a value must satisfy.
+
+    ``minimum``/``maximum`` are inclusive unless ``strict_minimum``; floats must also be finite. ``choices``
+    restricts strings. ``check(value)`` returns why a value is refused (or None) for rules a range cannot say.
+    ``default`` may be a ``Parameter.Type`` for a parameter without a default (e.g. an optional string list).
+    """
 
     name: str
     default: Any
@@ -44,6 +46,7 @@ class NodeParameter:
     check: Callable[[Any], str | None] | None = None
 
     def descriptor(self) -> ParameterDescriptor:
+        """Return the ParameterDescriptor: the description with unit and choices, the range, read-only."""
         text = self.description + (f' [{self.unit}]' if self.unit else '')
         if self.choices:
             text += ' (one of: ' + ', '.join(map(str, self.choices)) + ')'
@@ -90,8 +93,10 @@ class NodeParameter:
 
 
 def _given_type_error(node, spec: NodeParameter) -> str | None:
-    """A clear one-line reason when a start-up override has the wrong type (rclpy's own
-    exception names Python types and the declared type in its internal spelling)."""
+    """Return a clear one-line reason when a start-up override has the wrong type.
+
+    rclpy's own exception names Python types and the declared type in its internal spelling.
+    """
     given = getattr(node, '_parameter_overrides', {}).get(spec.name)
     if given is None or isinstance(spec.default, Parameter.Type):
         return None
@@ -106,8 +111,10 @@ def _given_type_error(node, spec: NodeParameter) -> str | None:
 
 
 def declare_parameters(node, table: Iterable[NodeParameter], prefix: str = '') -> None:
-    """Declare every row of ``table`` on ``node`` (names prefixed by ``prefix``), refusing
-    start-up overrides of the wrong type with one line (ValueError)."""
+    """Declare every row of ``table`` on ``node`` (names prefixed by ``prefix``).
+
+    Start-up overrides of the wrong type are refused with one line (ValueError).
+    """
     for spec in table:
         spec = dataclasses.replace(spec, name=prefix + spec.name) if prefix else spec
         why = _given_type_error(node, spec)
@@ -117,7 +124,7 @@ def declare_parameters(node, table: Iterable[NodeParameter], prefix: str = '') -
 
 
 def value(node, name: str):
-    """A parameter's value; an unset parameter without a default (a list) is []."""
+    """Return a parameter's value; an unset parameter without a default (a list) is []."""
     try:
         v = node.get_parameter(name).value
     except ParameterUninitializedException:
@@ -131,7 +138,7 @@ def values(node, table: Iterable[NodeParameter], prefix: str = '') -> dict[str, 
 
 
 def string_list(node, name: str) -> list[str]:
-    """A STRING_ARRAY parameter as a list without empty entries ([] when unset).
+    """Return a STRING_ARRAY parameter as a list without empty entries ([] when unset).
 
     Declared with ``Parameter.Type.STRING_ARRAY`` (no default) so that ``-p name:=[a,b]``
     type-checks; an empty list given on the command line leaves such a parameter unset.

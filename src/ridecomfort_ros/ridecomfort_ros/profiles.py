@@ -55,7 +55,7 @@ def __getattr__(name: str):
 
 # -- rclpy <-> rosbag2 offers ------------------------------------------------------------------
 def offer_from_profile(profile) -> dict:
-    """The offer of an ``rclpy.qos.QoSProfile`` (e.g. ``TopicEndpointInfo.qos_profile``)."""
+    """Return the offer of an ``rclpy.qos.QoSProfile`` (e.g. ``TopicEndpointInfo.qos_profile``)."""
     def dur(d):           # an rclpy Duration (int64 ns, at most rmw's infinite) as rosbag2 writes it
         sec, nsec = split_nanoseconds(max(int(d.nanoseconds), 0))
         return {'sec': sec, 'nsec': nsec}
@@ -74,8 +74,10 @@ def offer_from_profile(profile) -> dict:
 
 
 def profile_from_offer(offer: dict):
-    """The ``rclpy.qos.QoSProfile`` of a (partial) offer, e.g. ``ride_bag.qos.adapted_request``'s:
-    the policies it names set, the others left at the rmw default."""
+    """Return the ``rclpy.qos.QoSProfile`` of a (partial) offer.
+
+    E.g. ``ride_bag.qos.adapted_request``'s: the policies it names set, the others left at the rmw default.
+    """
     from rclpy.duration import Duration
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
     profile = QoSProfile(history=HistoryPolicy[offer['history'].upper()], depth=int(offer['depth']))

@@ -69,7 +69,7 @@ class ProgressReporter:
         self._announce(False)                # there from now on (latched: a later road hears it too)
 
     def report(self, t_ns: int) -> None:
-        """The consumer has processed everything up to ``t_ns`` (ride time, ns)."""
+        """Report that the consumer has processed everything up to ``t_ns`` (ride time, ns)."""
         with self._lock:
             t_ns = int(t_ns)
             if t_ns == self.sent_ns and self._pending is None:
@@ -86,7 +86,7 @@ class ProgressReporter:
                 self._send(self._pending)
 
     def reset(self) -> None:
-        """A new ride: stop repeating the old value (ready, or waiting, until the next report)."""
+        """Start a new ride: stop repeating the old value (ready, or waiting, until the next report)."""
         with self._lock:
             self.sent_ns, self._pending = None, None
 

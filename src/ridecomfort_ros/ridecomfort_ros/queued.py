@@ -14,8 +14,10 @@ DRAIN_LIMIT = 10_000
 
 
 def take_queued(subscription, limit: int = DRAIN_LIMIT):
-    """Yield ``(message, info)`` for the messages waiting on ``subscription`` (raw bytes for a
-    raw subscription), up to ``limit``."""
+    """Yield ``(message, info)`` for the messages waiting on ``subscription``, up to ``limit``.
+
+    A raw subscription gives raw bytes.
+    """
     for _ in range(limit):
         with subscription.handle:
             taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)

@@ -11,7 +11,7 @@ callback, hence ``rclpy.impl``.
 from __future__ import annotations
 
 from contextlib import ExitStack
-from typing import Callable
+from typing import Callable, override
 
 from rclpy.event_handler import QoSSubscriptionEventType, UnsupportedEventTypeError
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -22,11 +22,12 @@ from rclpy.waitable import NumberOfEntities, Waitable
 
 
 class RawSubscription:
-    """An rcl subscription and its events (message lost, incompatible QoS), without rclpy's
-    per-message callback. The events are read (polled) every
-    progress period, not waited on: in a wait set they woke their waiter on the subscription's
-    messages, so the executor woke, found no event and went back to waiting for each message
-    (docs/bag_format.md)."""
+    """An rcl subscription and its events (message lost, incompatible QoS), without rclpy's per-message callback.
+
+    The events are read (polled) every progress period, not waited on: in a wait set they woke their waiter on
+    the subscription's messages, so the executor woke, found no event and went back to waiting for each message
+    (docs/bag_format.md).
+    """
 
     EVENTS = {'lost': QoSSubscriptionEventType.RCL_SUBSCRIPTION_MESSAGE_LOST,
               'incompatible_qos': QoSSubscriptionEventType.RCL_SUBSCRIPTION_REQUESTED_INCOMPATIBLE_QOS}
@@ -46,24 +47,30 @@ class RawSubscription:
 
     @property
     def topic_name(self) -> str:
+        """Return the subscription's fully qualified topic name."""
         with self.handle:
             return self.handle.get_topic_name()
 
     def get_publisher_count(self) -> int:
+        """Return the number of publishers matched to the subscription."""
         with self.handle:
             return self.handle.get_publisher_count()
 
     def destroy(self) -> None:
+        """Destroy the events and the subscription once they are not in use."""
         for event in self.events.values():
             event.destroy_when_not_in_use()
         self.handle.destroy_when_not_in_use()
 
 
 class RawSubscriptions(Waitable):
-    """Every recording subscription as one waitable, where the executor takes (take_thread
-    false, or no compiled take loop): one execution takes what waits on each ready subscription.
+    """Every recording subscription as one waitable, where the executor takes.
+
+    That is with take_thread false, or without the compiled take loop: one execution takes what waits on
+    each ready subscription.
     No per-message callback, no rclpy take of the first message (so the compiled take sees every
-    message's publisher)."""
+    message's publisher).
+    """
 
     def __init__(self, node: Node, take: Callable[[list], None]):
         super().__init__(node.default_callback_group)
@@ -90,22 +97,27 @@ class RawSubscriptions(Waitable):
             self._stack.close()
             self._stack = None
 
+    @override
     def get_num_entities(self):
         return NumberOfEntities(num_subs=len(self.states))
 
+    @override
     def add_to_wait_set(self, wait_set):
         self._waited = list(self.states)
         self._indices = [wait_set.add_subscription(s.subscription.handle) for s in self._waited]
 
+    @override
     def is_ready(self, wait_set):
         self._ready = [s for s, i in zip(self._waited, self._indices)
                        if wait_set.is_ready('subscription', i)]
         return bool(self._ready)
 
+    @override
     def take_data(self):
         ready, self._ready = self._ready, []
         return ready
 
+    @override
     async def execute(self, ready):
         self._take(ready)
 

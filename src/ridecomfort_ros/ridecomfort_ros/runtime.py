@@ -59,7 +59,8 @@ def note_signals() -> list:
     A KeyboardInterrupt can land anywhere, even in the first line of the ``finally`` that tears
     the node down, and then escape with a traceback and status -2 (seen under load). Noted
     here, the spin loop sees it between two ``spin_once`` calls and ends as for any other
-    shutdown (:func:`wake_on_signals` makes an executor waiting in its wait set notice at once)."""
+    shutdown (:func:`wake_on_signals` makes an executor waiting in its wait set notice at once).
+    """
     seen = []
 
     def handler(signum, frame):
@@ -70,9 +71,11 @@ def note_signals() -> list:
 
 
 def wake_on_signals(executor) -> Callable[[], None]:
-    """Wake ``executor`` the moment a signal with a Python handler arrives (the interpreter
-    writes its number to a wake-up pipe; a daemon thread reading it triggers the executor's
-    guard condition). Returns the function that stops it."""
+    """Wake ``executor`` the moment a signal with a Python handler arrives; return the stop function.
+
+    The interpreter writes the signal's number to a wake-up pipe; a daemon thread reading it triggers
+    the executor's guard condition.
+    """
     read_fd, write_fd = os.pipe()
     os.set_blocking(write_fd, False)
     previous = signal.set_wakeup_fd(write_fd, warn_on_full_buffer=False)
@@ -94,7 +97,7 @@ def wake_on_signals(executor) -> Callable[[], None]:
 
 
 def one_line(exc: BaseException) -> str:
-    """The first line of an exception's message (rclpy's can be long)."""
+    """Return the first line of an exception's message (rclpy's can be long)."""
     text = str(exc).strip() or exc.__class__.__name__
     return text.splitlines()[0]
 
@@ -102,10 +105,11 @@ def one_line(exc: BaseException) -> str:
 def run(make_node: Callable, name: str, args=None, make_executor: Callable | None = None,
         errors: tuple[type[BaseException], ...] = USER_ERRORS,
         done: Callable | None = None, teardown_timeout_s: float = TEARDOWN_TIMEOUT_S) -> None:
-    """Run the node ``make_node()`` builds until a shutdown signal or ``done(node)`` is true
-    (``name`` labels errors). ``make_executor()`` (e.g. a MultiThreadedExecutor; default
-    single-threaded) spins it. Further SIGINT/SIGTERM are ignored while it tears down, so a
-    second Ctrl-C cannot cut a bag's closing short."""
+    """Run the node ``make_node()`` builds until a shutdown signal or ``done(node)`` is true (``name`` labels errors).
+
+    ``make_executor()`` (e.g. a MultiThreadedExecutor; default single-threaded) spins it. Further SIGINT/SIGTERM
+    are ignored while it tears down, so a second Ctrl-C cannot cut a bag's closing short.
+    """
     try:
         configure_transport()
     except ValueError as exc:                          # e.g. an unknown RIDECOMFORT_DDS

@@ -15,5 +15,5 @@ def set_stamp(msg_stamp, t: float) -> None:
 
 
 def seconds(msg_stamp) -> float:
-    """A builtin_interfaces/Time as float seconds."""
+    """Return a builtin_interfaces/Time as float seconds."""
     return msg_stamp.sec + msg_stamp.nanosec * 1e-9

@@ -25,15 +25,17 @@ BIN = Path(sys.executable).parent
 
 
 def configure_test_environment(environ=os.environ) -> None:
-    """DDS on this machine only, and a domain of this test run's own (unless one is set):
-    the loopback transport, the deprecated ROS_LOCALHOST_ONLY removed (it would override the
-    discovery range), and ROS_DOMAIN_ID from the process id, 1-100 (every Fast DDS port of
-    such a domain is valid on Linux), so parallel runs do not see each other.
+    """Keep DDS on this machine only, in a domain of this test run's own (unless one is set).
+
+    The loopback transport, the deprecated ROS_LOCALHOST_ONLY removed (it would override the discovery range),
+    and ROS_DOMAIN_ID from the process id, 1-100 (every Fast DDS port of such a domain is valid on Linux), so
+    parallel runs do not see each other.
 
     Under ``pytest -n N`` (pytest-xdist) each worker takes the next domain after the run's
     (worker ``gwK``: the run's domain + K, within 1-100; the run's is the one set, else the
     one of the pytest process that started the workers), so the workers' graphs do not mix
-    either; the processes a test starts inherit their worker's domain."""
+    either; the processes a test starts inherit their worker's domain.
+    """
     from .transport import configure_transport
     environ.pop('ROS_LOCALHOST_ONLY', None)
     configure_transport(environ)
@@ -56,6 +58,7 @@ class Graph:
         self.probe = self.add(Node('test_probe', context=context))
 
     def add(self, node: Node) -> Node:
+        """Add ``node`` to the graph's executor; return it."""
         self.nodes.append(node)
         self.executor.add_node(node)
         return node
@@ -70,6 +73,7 @@ class Graph:
         return bool(predicate())
 
     def spin_for(self, seconds: float):
+        """Spin the graph for ``seconds``."""
         self.spin_until(lambda: False, timeout=seconds)
 
     def call(self, client, request, timeout: float = 30.0):
@@ -80,6 +84,7 @@ class Graph:
         return future.result()
 
     def close(self):
+        """Remove and destroy every node, then shut the executor down."""
         for node in self.nodes:
             self.executor.remove_node(node)
             node.destroy_node()
@@ -88,6 +93,7 @@ class Graph:
 
 @contextlib.contextmanager
 def ros_graph():
+    """Yield a :class:`Graph` on a context of its own; shut down afterwards."""
     context = Context()
     rclpy.init(context=context)
     graph = Graph(context)

@@ -71,8 +71,10 @@ KEPT_RANGES = ('OFF', 'SYSTEM_DEFAULT')
 
 
 def loopback_profile_path(name: str = PROFILE_NAME) -> Path:
-    """A loopback profile (``name``: the default one, or :data:`UDP_PROFILE_NAME`): the
-    package's data file, else the installed ament share copy."""
+    """Return a loopback profile (``name``: the default one, or :data:`UDP_PROFILE_NAME`).
+
+    The package's data file, else the installed ament share copy.
+    """
     packaged = Path(__file__).resolve().parent / 'data' / name
     if packaged.is_file():
         return packaged
@@ -81,7 +83,7 @@ def loopback_profile_path(name: str = PROFILE_NAME) -> Path:
 
 
 def _is_loopback_profile(path: str) -> bool:
-    """True for one of this package's profiles (a child inheriting a parent's configuration)."""
+    """Return True for one of this package's profiles (a child inheriting a parent's configuration)."""
     name = Path(path).name
     if name not in PROFILES.values():
         return False
@@ -102,12 +104,14 @@ def transport_mode(environ: MutableMapping[str, str] = os.environ) -> str:
 
 
 def configure_transport(environ: MutableMapping[str, str] = os.environ) -> str | None:
-    """Set the DDS environment of this process (or of ``environ``, for a child) before
-    ``rclpy.init``; see the module docstring for what is chosen when.
+    """Set the DDS environment of this process (or of ``environ``, for a child) before ``rclpy.init``.
+
+    See the module docstring for what is chosen when.
 
     Returns the Fast DDS profile file in effect (this package's loopback profile, or the
     user's own), or None when Fast DDS runs on its defaults (network mode, another RMW).
-    Raises ValueError for an unknown ``RIDECOMFORT_DDS``."""
+    Raises ValueError for an unknown ``RIDECOMFORT_DDS``.
+    """
     mode = transport_mode(environ)
     user_profile = next((environ[k] for k in PROFILE_ENV_VARS if environ.get(k)), None)
     ours = user_profile is not None and _is_loopback_profile(user_profile)
