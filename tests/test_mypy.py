@@ -15,7 +15,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The packages the gate checks.
-GATED = ('ride_common', 'road_profile', 'halfcar_model', 'comfort_eval', 'suspension_optimizer', 'ride_bag')
+GATED = ('ride_common', 'road_profile', 'halfcar_model', 'comfort_eval', 'suspension_optimizer', 'ride_bag',
+         'ridecomfort_ros')
 
 
 def test_mypy_reports_nothing_on_the_libraries(monkeypatch):

@@ -54,7 +54,7 @@ def _string_size(offset: int, value, wide: bool) -> int:
 def _value_size(offset: int, slot, value) -> int:
     # rosidl_parser is imported here: the format code (and the CLI that reads bags) must not
     # pay its import (lark grammars) unless a message is really serialised in-process
-    from rosidl_parser.definition import (
+    from rosidl_parser.definition import (  # type: ignore[import-untyped]  # rosidl_parser ships no types
         AbstractSequence,
         AbstractString,
         AbstractWString,

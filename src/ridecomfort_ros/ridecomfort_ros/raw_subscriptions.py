@@ -11,7 +11,7 @@ callback, hence ``rclpy.impl``.
 from __future__ import annotations
 
 from contextlib import ExitStack
-from typing import Callable, override
+from typing import Any, Callable, override
 
 from rclpy.event_handler import QoSSubscriptionEventType, UnsupportedEventTypeError
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -37,7 +37,7 @@ class RawSubscription:
         with node.handle:
             self.handle = _rclpy.Subscription(node.handle, cls, topic, qos.get_c_qos_profile())
         self.msg_type, self.qos_profile, self.topic = cls, qos, topic
-        self.events: dict[str, object] = {}
+        self.events: dict[str, Any] = {}      # rclpy's EventHandle (its C extension carries no types)
         for kind, event_type in self.EVENTS.items():
             try:
                 with self.handle:
