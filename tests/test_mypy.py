@@ -1,10 +1,10 @@
-"""mypy passes on the numerical libraries (the type gate of issue 23), as ``demo_nodes_py``'s test_mypy.
+"""mypy passes on the libraries and the node runtime (issue 23), as ``demo_nodes_py``'s test_mypy.
 
 The configuration is ``mypy.ini`` at the top: the bodies of unannotated functions are checked
 too; numpy and numba ship their types, scipy's and PyYAML's come from scipy-stubs and
-types-PyYAML (pinned in requirements-test.txt); rclpy and the message packages carry none. The
-other workspace packages are read for their signatures but not reported on until they join
-``GATED``. The cache lives in ``.mypy_cache``, so a second run takes seconds.
+types-PyYAML (pinned in requirements-test.txt); rclpy and the message packages carry none.
+Every package but the application (``ridecomfort``) is in ``GATED``. The cache lives in
+``.mypy_cache``, so a second run takes seconds.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 #: The packages the gate checks.
 GATED = ('ride_common', 'road_profile', 'halfcar_model', 'comfort_eval', 'suspension_optimizer',
-         'ride_analysis')
+         'ride_analysis', 'ride_bag', 'ridecomfort_ros')
 
 
 def test_mypy_reports_nothing_on_the_libraries(monkeypatch):

@@ -69,8 +69,10 @@ def _record(op: int, content: bytes) -> bytes:
 
 
 class ChunkWriteError(OSError):
-    """A finished chunk could not be written; ``lost``: channel id -> its messages. The file
-    was cut back to where the chunk began (the writer can go on)."""
+    """A finished chunk could not be written; ``lost``: channel id -> its messages.
+
+    The file was cut back to where the chunk began (the writer can go on).
+    """
 
     def __init__(self, message: str, lost: dict[int, int]):
         super().__init__(message)
@@ -88,6 +90,15 @@ def write_all(fd: int, data) -> None:
 class _ChunkIndex:
     __slots__ = ('start', 'end', 'offset', 'length', 'index_offsets', 'index_length',
                  'compression', 'stored_size', 'uncompressed_size')
+    start: int
+    end: int
+    offset: int
+    length: int
+    index_offsets: dict[int, int]
+    index_length: int
+    compression: str
+    stored_size: int
+    uncompressed_size: int
 
     def record(self) -> bytes:
         offsets = b''.join(_U16.pack(c) + _U64.pack(o) for c, o in self.index_offsets.items())
@@ -120,7 +131,7 @@ class McapWriter:
             import zstandard
             self._compressor = zstandard.ZstdCompressor().compress
         elif compression == 'lz4':
-            import lz4.frame
+            import lz4.frame  # type: ignore[import-untyped]  # lz4 ships no type information
             self._compressor = lz4.frame.compress
         self.position = 0                      # bytes written to the file so far
         self._schemas: list[bytes] = []        # Schema records, for the summary
@@ -139,6 +150,7 @@ class McapWriter:
 
     # -- registration -----------------------------------------------------------------------
     def add_schema(self, name: str, encoding: str, data: bytes) -> int:
+        """Add a Schema record; return its id (from 1)."""
         sid = len(self._schemas) + 1
         rec = _record(OP_SCHEMA, _U16.pack(sid) + _string(name) + _string(encoding)
                       + _U32.pack(len(data)) + data)
@@ -148,6 +160,7 @@ class McapWriter:
 
     def add_channel(self, topic: str, message_encoding: str, schema_id: int,
                     metadata: dict) -> int:
+        """Add a Channel record; return its id (from 1)."""
         cid = len(self._channels) + 1
         rec = _record(OP_CHANNEL, _U16.pack(cid) + _U16.pack(schema_id) + _string(topic)
                       + _string(message_encoding) + _string_map(metadata))
@@ -158,9 +171,11 @@ class McapWriter:
     # -- messages ---------------------------------------------------------------------------
     @property
     def pending_bytes(self) -> int:
+        """Bytes of the open chunk's records not yet written."""
         return len(self._buf)
 
     def add_message(self, channel_id: int, log_time: int, publish_time: int, data) -> None:
+        """Append a Message record to the open chunk and index it."""
         buf = self._buf
         index = self._index.get(channel_id)
         if index is None:
@@ -188,10 +203,13 @@ class McapWriter:
         self.pending += len(datas)
 
     def extend(self, channel_id: int, fill):
-        """Let ``fill(channel_id, records, log_times, offsets)`` append Message records of one
-        channel to the open chunk's bytearray and its index entries to the two lists (what a
-        compiled take loop does: ``ride_bag._rcltake.Taker.take_records``); it returns a tuple
-        whose first item is the number of messages appended, which this returns whole."""
+        """Let ``fill`` append Message records of one channel to the open chunk; return what it returns.
+
+        ``fill(channel_id, records, log_times, offsets)`` appends the records to the open chunk's
+        bytearray and their index entries to the two lists (what a compiled take loop does:
+        ``ride_bag._rcltake.Taker.take_records``); it returns a tuple whose first item is the number of
+        messages appended, which this returns whole.
+        """
         index = self._index.get(channel_id)
         if index is None:
             index = self._index[channel_id] = ([], [])
@@ -201,13 +219,14 @@ class McapWriter:
 
     def pending_span(self) -> tuple[int, int] | None:
         """(first, last) log time of the open chunk's messages, None without messages."""
-        lo = hi = None
+        lo: int | None = None
+        hi: int | None = None
         for logs, _ in self._index.values():
             if logs:
                 a, b = min(logs), max(logs)
                 lo = a if lo is None else min(lo, a)
                 hi = b if hi is None else max(hi, b)
-        return None if lo is None else (lo, hi)
+        return None if lo is None or hi is None else (lo, hi)
 
     @property
     def channel_counts(self) -> dict[int, int]:
@@ -215,13 +234,16 @@ class McapWriter:
         return dict(self._counts)
 
     def pending_counts(self) -> dict[int, int]:
+        """Return the number of messages of each channel in the open chunk."""
         return {cid: len(logs) for cid, (logs, _) in self._index.items() if logs}
 
     # -- chunks, metadata -------------------------------------------------------------------
     def finish_chunk(self) -> bool:
-        """Write the open chunk and its message indexes to the file (one write); False if the
-        chunk was empty. On a write error the file is cut back to the chunk's start and
-        :class:`ChunkWriteError` says which messages are lost."""
+        """Write the open chunk and its message indexes to the file (one write); False if the chunk was empty.
+
+        On a write error the file is cut back to the chunk's start and :class:`ChunkWriteError` says which
+        messages are lost.
+        """
         records = self._buf
         if not records:
             return False
@@ -288,7 +310,7 @@ class McapWriter:
             pass
 
     def add_metadata(self, name: str, data: dict) -> None:
-        """A Metadata record (the open chunk is finished first, so it lands between chunks)."""
+        """Write a Metadata record (the open chunk is finished first, so it lands between chunks)."""
         self.finish_chunk()
         offset = self.position
         rec = _record(OP_METADATA, _string(name) + _string_map(data))
@@ -301,7 +323,7 @@ class McapWriter:
             OP_METADATA_INDEX, struct.pack('<QQ', offset, len(rec)) + _string(name)))
 
     def finish(self) -> None:
-        """The open chunk, DataEnd, the summary, the footer and the closing magic."""
+        """Write the open chunk, DataEnd, the summary, the footer and the closing magic."""
         if self._finished:
             return
         self.finish_chunk()

@@ -28,6 +28,7 @@ import bz2
 import os
 from pathlib import Path
 import struct
+from typing import override
 
 import numpy as np
 
@@ -66,6 +67,8 @@ _RESYNC_BLOCK = 1 << 20
 
 
 class Ros1Storage(Storage):
+    """A ROS 1 bag (format 2.0) as a :class:`~ride_bag.storage.Storage`."""
+
     format = 'ros1'
     wire = 'ros1'
 
@@ -174,9 +177,9 @@ class Ros1Storage(Storage):
             elif op == OP_CHUNK_INFO:
                 if int_field(fields, 'ver', 4) != 1:
                     raise ValueError('CHUNK_INFO version is not 1')
-                counts = np.frombuffer(data, dtype='<u4', count=2 * int_field(fields, 'count', 4)).reshape(-1, 2)
+                pairs = np.frombuffer(data, dtype='<u4', count=2 * int_field(fields, 'count', 4)).reshape(-1, 2)
                 infos.append((int_field(fields, 'chunk_pos', 8), time_field(fields, 'start_time'),
-                              time_field(fields, 'end_time'), {int(c): int(n) for c, n in counts}))
+                              time_field(fields, 'end_time'), {int(c): int(n) for c, n in pairs}))
             else:
                 raise ValueError(f'a {RECORD_NAMES.get(op, f"op {op}")} record in the index at byte {pos}')
         if len(self.connections) != conn_count or len(infos) != chunk_count:
@@ -204,8 +207,8 @@ class Ros1Storage(Storage):
                      size=int_field(fields, 'size', 4)), nxt
 
     def _index_after(self, pos: int, stop: int) -> dict | None:
-        """The INDEX_DATA records right after a chunk (None if there are none or one is bad)."""
-        out = {}
+        """Return the INDEX_DATA records right after a chunk (None if there are none or one is bad)."""
+        out: dict = {}
         while pos < stop:
             try:
                 op, fields, _, _, data, nxt = self._record(pos)
@@ -270,7 +273,7 @@ class Ros1Storage(Storage):
             pos = nxt
 
     def _resync(self, pos: int) -> int | None:
-        """The position of the next plausible CHUNK record at or after ``pos``."""
+        """Return the position of the next plausible CHUNK record at or after ``pos``."""
         needle = b'op=\x05'
         while pos < self.size:
             block = self._read(pos, min(_RESYNC_BLOCK + 64, self.size - pos))
@@ -291,7 +294,7 @@ class Ros1Storage(Storage):
         return None
 
     def _index_chunk(self, chunk: Chunk) -> None:
-        """Connections, message times and offsets of a chunk from its records."""
+        """Return the connections, message times and offsets of a chunk from its records."""
         buf = self.chunk_bytes(chunk)
         per: dict[int, tuple[list, list]] = {}
         for op, p, fields, dpos, dl in walk_chunk(buf, self.path.name, chunk.pos):
@@ -309,7 +312,7 @@ class Ros1Storage(Storage):
             chunk.end_ns = int(max(t.max() for t in times))
 
     def _types_of_connections(self) -> None:
-        definitions = {}
+        definitions: dict[str, str] = {}
         for c in self.connections.values():
             if c.definition:
                 definitions.setdefault(c.type, c.definition)
@@ -321,8 +324,10 @@ class Ros1Storage(Storage):
 
     # -- what the file holds ----------------------------------------------------------------
     def type_status(self, type_name: str) -> str:
+        """Return how a ROS 1 type is converted (see :meth:`ride_bag.ros1_types.Ros1Types.status`)."""
         return self._types.status(type_name) if self._types is not None else 'unknown'
 
+    @override
     def topics(self) -> list[FileTopic]:
         out: dict[tuple[str, str], FileTopic] = {}
         for c in self.connections.values():
@@ -336,7 +341,8 @@ class Ros1Storage(Storage):
                     if c.latching else [],
                     serialization_format='ros1' if status in ('differs', 'unknown') else 'cdr',
                     schema_encoding='ros2msg' if status == 'custom' else '',
-                    definition=self._types.ros2_definition(c.type) if status == 'custom' else '')
+                    definition=self._types.ros2_definition(c.type)
+                    if status == 'custom' and self._types is not None else '')
                 if status == 'differs':
                     self.report(f'{self.path.name}: {c.topic}: the bag\'s ROS 1 {c.ros1_type} differs from '
                                 f'ROS 2\'s {c.type}; its messages are given as ROS 1 bytes')
@@ -348,10 +354,10 @@ class Ros1Storage(Storage):
             else:
                 spans = {cid: (n, chunk.start_ns, chunk.end_ns) for cid, n in chunk.counts.items() if n}
             for cid, (n, first, last) in spans.items():
-                c = self.connections.get(cid)
-                if c is None:
+                conn = self.connections.get(cid)
+                if conn is None:
                     continue
-                t = out[(c.topic, c.type)]
+                t = out[(conn.topic, conn.type)]
                 t.message_count += int(n)
                 t.first_ns = int(first) if t.first_ns is None else min(t.first_ns, int(first))
                 t.last_ns = int(last) if t.last_ns is None else max(t.last_ns, int(last))
@@ -361,6 +367,7 @@ class Ros1Storage(Storage):
                         f'record is lost; left out')
         return list(out.values())
 
+    @override
     def describe(self) -> str:
         comp = sorted({c.compression for c in self.chunks})
         return (f'ROS 1 bag 2.0, {len(self.chunks)} chunks ({", ".join(comp) or "none"}), '
@@ -368,7 +375,7 @@ class Ros1Storage(Storage):
 
     # -- chunks -----------------------------------------------------------------------------
     def chunk_bytes(self, chunk: Chunk) -> bytes:
-        """The uncompressed records of a chunk (raises :class:`ChunkError`)."""
+        """Return the uncompressed records of a chunk (raises :class:`ChunkError`)."""
         where = f'{self.path.name}: the chunk at byte {chunk.pos}'
         if not 0 <= chunk.size <= MAX_DECOMPRESSED_BYTES:
             raise ChunkError(f'{where} claims {chunk.size:,} bytes')
@@ -383,7 +390,7 @@ class Ros1Storage(Storage):
             elif comp == 'bz2':
                 out = bz2.BZ2Decompressor().decompress(data, max_length=chunk.size + 1)
             elif comp == 'lz4':
-                import lz4.frame
+                import lz4.frame  # type: ignore[import-untyped]  # lz4 ships no type information
                 out = lz4.frame.LZ4FrameDecompressor().decompress(data, max_length=chunk.size + 1)
             else:
                 raise ChunkError(f'{where}: unknown compression {comp!r}')
@@ -452,12 +459,14 @@ class Ros1Storage(Storage):
                 out.append(batch)
         return out
 
+    @override
     def batches(self, selection):
         conns = self._conns(selection)
         if conns:
             for chunk in self._plan(conns):
                 yield from self._chunk_batches(chunk, conns)
 
+    @override
     def messages(self, selection, start_ns=None, end_ns=None):
         conns = self._conns(selection)
         plan = sorted(self._plan(conns), key=lambda c: (c.start_ns, c.pos))
@@ -475,6 +484,7 @@ class Ros1Storage(Storage):
 
         return merge_by_time(plan, lambda c: c.start_ns, items)
 
+    @override
     def verify(self) -> None:
         for chunk in self.chunks:
             buf = self._chunk(chunk)
@@ -492,13 +502,17 @@ class Ros1Storage(Storage):
                 return c.type
         return ''
 
+    @override
     def cdr_ready(self, topic: str) -> bool:
         return self.type_status(self._type_of(topic)) in ('ros2', 'custom')
 
     def to_cdr(self, topic: str, payload) -> bytes:
         """ROS 1 bytes of ``topic`` as CDR (ValueError if they are not a valid message)."""
+        if self._types is None:      # cdr_ready is False for every topic then
+            raise ValueError(f'{self.path.name}: {topic}: the bag has no usable message definitions')
         return self._types.to_cdr(payload, self._type_of(topic))
 
+    @override
     def close(self) -> None:
         self._f.close()
 
