@@ -69,12 +69,12 @@ from .least_squares import LOG_STEP, Z_95, correlation_warnings, intervals, leve
 from .measured_drive import CHANNELS
 from .model_response import (
     MAX_FACTOR,
-    aw_wk,
     check_parameters,
     checked_vehicle,
     scaled_vehicle,
     vehicle_batch,
 )
+from .roadfree_report import drive_reports, fit_statistic, sensor_gains
 from .spectra import checked_band
 from .wheel_drive import WheelDrive
 
@@ -115,8 +115,6 @@ TOLERANCE = 1e-7
 #: Steps of the finite-difference Hessian of the objective, in standard deviations of its
 #: Gauss-Newton approximation.
 HESSIAN_SCALE = 0.5
-#: Above this fit statistic (1 expected) the result warns that the model does not explain the drives.
-FIT_STATISTIC_WARN = 2.0
 
 
 # -- one drive, ready for the fit ---------------------------------------------------------------
@@ -447,84 +445,6 @@ def _fit(problem: _Problem):
     return x, r, J, start_iterations + iterations
 
 
-def _fit_statistic(r, unknowns: int, warnings: list) -> float:
-    """Return the weighted residual sum of squares per degree of freedom.
-
-    A warning above :data:`FIT_STATISTIC_WARN`.
-    """
-    statistic = float(r @ r) / max(r.size - unknowns, 1)
-    if statistic > FIT_STATISTIC_WARN:
-        warnings.append(
-            f'the fit statistic is {statistic:.3g} (1 when the model explains the drives to '
-            'within the sensor noise): what the linear model leaves out (a nonlinear suspension, '
-            'a tyre off the road, wrong masses or sensor positions, body modes of the frame) '
-            'biases the estimate beyond its interval'
-        )
-    return statistic
-
-
-def _sensor_gains(problem: _Problem, x, statistical, warnings: list) -> tuple[dict, dict]:
-    """Return the fitted sensor gains with their 95 % intervals, and the gains alone.
-
-    A warning for each sensor more than 5 % off the body IMUs.
-    """
-    p = problem.p
-    sensor_gain, gains = {}, {}
-    for k, name in enumerate(problem.gain_names):
-        g, sd = math.exp(x[p + k]), math.sqrt(max(statistical[p + k, p + k], 0.0))
-        gains[name] = g
-        sensor_gain[name] = {
-            'value': g,
-            'interval_95': [g * math.exp(-Z_95 * sd), g * math.exp(Z_95 * sd)],
-        }
-        if abs(g - 1.0) > 0.05:
-            what = 'seat IMU' if name == 'seat' else f'{name.split("_")[0]} hub accelerometer'
-            warnings.append(
-                f'the {what} reads {100 * (g - 1):+.1f} % against the body IMUs: check its '
-                'calibration and mounting'
-            )
-    return sensor_gain, gains
-
-
-def _drive_reports(fits, r, vehicle, v_id, gains) -> tuple[dict, list[dict]]:
-    """Return the relative residual per channel over all drives, and the per-drive reports.
-
-    Per drive its lines, bands, fit statistic, residual and the seat a_w of test, identified
-    (``v_id``) and initial vehicle.
-    """
-    channels = tuple(dict.fromkeys(c for fit in fits for c in fit.channels))
-    num = dict.fromkeys(channels, 0.0)
-    den = dict.fromkeys(channels, 0.0)
-    per_drive = []
-    offset = 0
-    for fit in fits:
-        E = fit.errors(v_id, gains)[0]
-        residual = {}
-        for i, c in enumerate(fit.channels):
-            e, m = float(np.sum(np.abs(E[i]) ** 2)), float(np.sum(np.abs(fit.Y[i]) ** 2))
-            num[c] += e
-            den[c] += m
-            residual[c] = math.sqrt(e / m) if m > 0 else math.nan
-        size = fit.bands * 2 * len(fit.pairs)
-        share = r[offset : offset + size]
-        offset += size
-        per_drive.append(
-            {
-                **fit.wd.describe(),
-                'fit_lines': int(fit.lines.size),
-                'bands': fit.bands,
-                'fit_statistic': float(share @ share) / max(size, 1),
-                'residual': residual,
-                'seat_aw': {
-                    'test': aw_wk(fit.wd.drive.accel['seat'], fit.fs),
-                    'identified': aw_wk(fit.predicted_seat(v_id, gains), fit.fs),
-                    'initial': aw_wk(fit.predicted_seat(vehicle, {}), fit.fs),
-                },
-            }
-        )
-    return {c: math.sqrt(num[c] / den[c]) if den[c] > 0 else math.nan for c in channels}, per_drive
-
-
 def identify_road_free(
     vehicle,
     drives: list[WheelDrive],
@@ -563,12 +483,12 @@ def identify_road_free(
     interval, log_sd = intervals(names, estimate, covariance)
     interval_statistical, log_sd_statistical = intervals(names, estimate, statistical)
     warnings += correlation_warnings(names, statistical)
-    statistic = _fit_statistic(r, q, warnings)
-    sensor_gain, gains = _sensor_gains(problem, x, statistical, warnings)
+    statistic = fit_statistic(r, q, warnings)
+    sensor_gain, gains = sensor_gains(problem, x, statistical, warnings)
 
     # per channel residual, per drive the seat a_w of test, identified and initial vehicle
     v_id = scaled_vehicle(vehicle, names, factors)
-    residual, per_drive = _drive_reports(fits, r, vehicle, v_id, gains)
+    residual, per_drive = drive_reports(fits, r, vehicle, v_id, gains)
     seat_aw = seat_aw_summary(per_drive)
     return RoadFreeIdentification(
         method='road-free',

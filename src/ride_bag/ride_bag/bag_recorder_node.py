@@ -170,19 +170,14 @@ class BagRecorderNode(RecordingWriter, Node):
         if not threaded:
             self.add_waitable(self._recording)
         self._take_thread: threading.Thread | None = None
-        # the compiled wait set (ride_bag._rcltake.Waiter) and its guard condition (None: no take thread)
-        self._waiter: Any = None
-        self._wake: Any = None
         self._stop_taking = False
         self._take_error: BaseException | None = None
         self._statistics_lock = threading.Lock()
+        # the compiled wait set (ride_bag._rcltake.Waiter) and its guard condition (None: no take thread)
+        self._waiter: Any = None
+        self._wake: Any = None
         if threaded:
-            context = self.context.handle
-            if context is None:
-                raise RuntimeError('the node has no initialised context')
-            with context:
-                self._wake = _rclpy.GuardCondition(context)
-            self._waiter = Waiter(context.pointer, self._wake.pointer)  # type: ignore[attr-defined]  # the capsule
+            self._waiter, self._wake = self._compiled_wait_set()
         self._warned: set[str] = set()
         self._init_writing()
         self._flush_period = p['flush_period']
@@ -215,6 +210,15 @@ class BagRecorderNode(RecordingWriter, Node):
         # while messages come, take() checks the counters every progress_period; this timer is
         # the heartbeat (a timer at the progress period would cost an executor round trip each)
         self.create_timer(STATISTICS_HEARTBEAT_S, self._publish_statistics, clock=steady)
+
+    def _compiled_wait_set(self) -> tuple[Any, Any]:
+        """Create the take thread's compiled wait set and the guard condition that wakes it."""
+        context = self.context.handle
+        if context is None:
+            raise RuntimeError('the node has no initialised context')
+        with context:
+            wake = _rclpy.GuardCondition(context)
+        return Waiter(context.pointer, wake.pointer), wake  # type: ignore[attr-defined]  # the capsule
 
     # -- parameters -------------------------------------------------------------------------
     def _on_set_parameters(self, params):
