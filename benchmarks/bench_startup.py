@@ -417,7 +417,10 @@ def run_graph(out: Path, env: dict | None = None) -> tuple[float, float]:
     wall = time.perf_counter() - t0
     if proc.returncode:
         raise SystemExit(f'graph failed: {proc.stderr.strip()[-400:]}')
-    return json.loads(proc.stdout)['drives']['drive']['drive']['startup_s'], wall
+    drive = json.loads(proc.stdout)["drives"]["drive"]["drive"]
+    if drive["startup_s"] is None:
+        raise SystemExit(f"graph without a start-up: {drive}\n{proc.stderr.strip()[-1500:]}")
+    return drive["startup_s"], wall
 
 
 def bench_graph(repeats: int, tmp: Path):

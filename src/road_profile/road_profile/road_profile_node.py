@@ -130,6 +130,9 @@ PARAMETERS = (
     NodeParameter('wait_for_reporters', 0, 'publish only once this many consumers have said on the pace_topics '
                   'that they are ready (e.g. the vehicle, the comfort monitor and a recorder), so each paces the '
                   'ride from its start', minimum=0, maximum=100),
+    NodeParameter('wait_for_clock_subscribers', 0, 'start only once this many subscribers are matched on /clock '
+                  '(e.g. the graph runner, which times the drive from the first /clock it hears), so the first '
+                  'stamps are heard', minimum=0, maximum=100),
     NodeParameter('publish_clock', True, 'publish /clock with the ride time'),
     NodeParameter('frame_id', names.ROAD_FRAME, 'frame of the road poses'),
 )
@@ -311,7 +314,9 @@ class RoadProfileNode(Node):
         if self.road_pub.get_subscription_count() < max(1, self.get_parameter('wait_for_subscribers').value):
             self._waiting_since = None
             return 0
-        if self.road.index == 0 and not self._may_start():
+        if self.road.index == 0 and (self.clock_pub.get_subscription_count()
+                                     < self.get_parameter('wait_for_clock_subscribers').value
+                                     or not self._may_start()):
             return 0
         block = self.get_parameter('block_size').value
         if self.get_parameter('mode').value == 'realtime':

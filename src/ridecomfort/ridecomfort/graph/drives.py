@@ -157,7 +157,9 @@ class Drives:
         clock = DriveClock(self.session, last_stamp_s=None if not length else
                            (road_samples(length, from_kmh(road.speed_kmh), road.sample_rate_hz) - 1)
                            / road.sample_rate_hz)
-        self._start('road', {**road.parameters(), **self._handshake['road']}, label=f'road_{label}')
+        # the drive is timed from the first /clock the session hears: the road starts once it is heard
+        self._start('road', {**road.parameters(), **self._handshake['road'], 'wait_for_clock_subscribers': 1},
+                    label=f'road_{label}')
         if expected is None:
             self._follow()
         elif not wait_for(lambda: self._samples() >= expected, timeout, self.graph, self.session.spin,
