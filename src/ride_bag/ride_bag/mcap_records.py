@@ -136,12 +136,6 @@ def parse_channel(c: Cursor) -> Channel:
                    metadata=c.string_map())
 
 
-def first_line_of(e: BaseException) -> str:
-    """Return the first line of an exception's message (its type's name if it has none)."""
-    text = str(e).strip()
-    return text.splitlines()[0] if text else type(e).__name__
-
-
 def walk_records(buf, start: int = 0, end: int | None = None):
     """Yield ``(opcode, position, length)`` of the records in ``buf[start:end]``.
 

@@ -56,14 +56,13 @@ from .mcap_records import (
     ChunkRef,
     Cursor,
     Schema,
-    first_line_of,
     parse_channel,
     parse_chunk_index,
     parse_schema,
     parse_statistics,
     walk_records,
 )
-from .storage import read_at
+from .storage import first_line, read_at
 
 _LOOSE_SEGMENT = 4 << 20                   # split runs of unchunked records at ~4 MiB
 
@@ -381,7 +380,7 @@ class McapFile:
                     ch = parse_channel(Cursor(buf, p + 9, p + 9 + ln))
                     channels[ch.id] = ch
         except (ValueError, struct.error, ChunkError) as e:
-            self._problem(f'chunk at byte {pos} is corrupt ({first_line_of(e)}); '
+            self._problem(f'chunk at byte {pos} is corrupt ({first_line(e)}); '
                           f'its messages are skipped')
             return None
         self.schemas.update(schemas)
@@ -435,7 +434,7 @@ class McapFile:
             except ChunkError:
                 raise
             except Exception as e:   # zstd/lz4 raise their own error types
-                raise ChunkError(f'{where}: cannot decompress {comp} data ({first_line_of(e)})'
+                raise ChunkError(f'{where}: cannot decompress {comp} data ({first_line(e)})'
                                  ) from None
         if not ref.loose and len(data) != ref.uncompressed_size:
             raise ChunkError(f'{where}: {len(data)} bytes of records, expected '
