@@ -62,9 +62,10 @@ from ride_common import names
 from ride_common.constants import AXLES
 from ride_common.jsonable import dumps
 from ride_common.names import suspension_joint, tire_joint
+from ride_common.parameter_spec import ParameterSpec
 from ride_common.timestamps import to_nanoseconds
 from ridecomfort_ros import profiles
-from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters
+from ridecomfort_ros.parameters import check_changes, check_startup, declare_parameters
 from ridecomfort_ros.progress import ProgressReporter
 from ridecomfort_ros.queued import take_queued
 from ridecomfort_ros.runtime import run
@@ -86,62 +87,62 @@ def _finite_list(n):
 
 
 PARAMETERS = (
-    NodeParameter('imu_topic', names.SEAT_IMU, 'sensor_msgs/Imu topic of the seat', read_only=True),
-    NodeParameter('axes', 'z', 'seat axes evaluated: one of x, y, z, or several (e.g. xyz: the vibration total '
+    ParameterSpec('imu_topic', names.SEAT_IMU, 'sensor_msgs/Imu topic of the seat', read_only=True),
+    ParameterSpec('axes', 'z', 'seat axes evaluated: one of x, y, z, or several (e.g. xyz: the vibration total '
                   'value with axis_factors)', read_only=True,
                   check=lambda v: None if v and set(v) <= set(AXES) and len(set(v)) == len(v) else
                   'must be distinct letters of xyz'),
-    NodeParameter('axis', '', 'deprecated: the single axis evaluated (use axes)', choices=('', 'x', 'y', 'z'),
+    ParameterSpec('axis', '', 'deprecated: the single axis evaluated (use axes)', choices=('', 'x', 'y', 'z'),
                   read_only=True),
-    NodeParameter('weighting', '', 'ISO 2631-1 weighting of a single axis: Wk (vertical), Wd, We, Wf; empty = '
+    ParameterSpec('weighting', '', 'ISO 2631-1 weighting of a single axis: Wk (vertical), Wd, We, Wf; empty = '
                   'Wk for z, Wd for x and y', choices=('',) + tuple(WEIGHTINGS), read_only=True),
-    NodeParameter('axis_factors', [SEATED_FACTORS[a] for a in AXES], 'multiplying factors k_x, k_y, k_z of '
+    ParameterSpec('axis_factors', [SEATED_FACTORS[a] for a in AXES], 'multiplying factors k_x, k_y, k_z of '
                   'several axes (default seated, ISO 2631-1 clause 7)', read_only=True,
                   check=lambda v: None if len(v) == 3 and all(math.isfinite(x) and 0 < x <= 100 for x in v)
                   else 'must be three factors 0 < k <= 100'),
-    NodeParameter('sample_rate_hz', 0.0, 'sample rate of the IMU; 0 = from the stamps (the grid they sit on over '
+    ParameterSpec('sample_rate_hz', 0.0, 'sample rate of the IMU; 0 = from the stamps (the grid they sit on over '
                   'rate_window steps, re-estimated on a lasting change)', 'Hz', minimum=0.0, maximum=100000.0,
                   read_only=True),
-    NodeParameter('rate_window', 200, 'stamp steps the rate estimate takes (and, with vertical auto, samples whose '
+    ParameterSpec('rate_window', 200, 'stamp steps the rate estimate takes (and, with vertical auto, samples whose '
                   'mean gravity gives the vertical)', minimum=4, maximum=100000, read_only=True),
-    NodeParameter('vertical', 'auto', 'which way is up: auto (the record\'s gravity: a y-up or tilted IMU is '
+    ParameterSpec('vertical', 'auto', 'which way is up: auto (the record\'s gravity: a y-up or tilted IMU is '
                   'rotated so that it is the seat\'s z), a sensor axis (+x, +y, +z, -x, -y, -z; a bare y reads as '
                   'true in YAML), orientation (as use_orientation) or mounting (mounting_rpy); a non-zero '
                   'mounting_rpy or use_orientation choose theirs', choices=VERTICAL_CHOICES, read_only=True),
-    NodeParameter('units', 'm/s2', 'units of linear_acceleration: m/s2 (REP 145) or g (converted with 9.80665)',
+    ParameterSpec('units', 'm/s2', 'units of linear_acceleration: m/s2 (REP 145) or g (converted with 9.80665)',
                   choices=UNITS, read_only=True),
-    NodeParameter('mounting_rpy', [0.0, 0.0, 0.0], 'roll, pitch, yaw of the IMU frame in the seat frame '
+    ParameterSpec('mounting_rpy', [0.0, 0.0, 0.0], 'roll, pitch, yaw of the IMU frame in the seat frame '
                   '(f_seat = R f_imu)', 'rad', read_only=True,
                   check=lambda v: _finite_list(3)(v) or (None if all(abs(x) <= 2 * math.pi for x in v)
                                                          else 'each angle within +-2 pi')),
-    NodeParameter('use_orientation', False, 'level the specific force with the IMU\'s own orientation (its '
+    ParameterSpec('use_orientation', False, 'level the specific force with the IMU\'s own orientation (its '
                   'roll and pitch; the yaw of mounting_rpy still applies)', read_only=True),
-    NodeParameter('reliability', 'auto', 'IMU subscription: auto (as the publishers offer), reliable or '
+    ParameterSpec('reliability', 'auto', 'IMU subscription: auto (as the publishers offer), reliable or '
                   'best_effort', choices=RELIABILITIES, read_only=True),
-    NodeParameter('reliable', True, 'deprecated: false = reliability best_effort', read_only=True),
-    NodeParameter('max_abs_acceleration', MAX_ABS_ACCELERATION, 'samples beyond this are counted and skipped',
+    ParameterSpec('reliable', True, 'deprecated: false = reliability best_effort', read_only=True),
+    ParameterSpec('max_abs_acceleration', MAX_ABS_ACCELERATION, 'samples beyond this are counted and skipped',
                   'm/s^2', minimum=1.0, maximum=MAX_ABS_ACCELERATION, read_only=True),
-    NodeParameter('axles_topic', names.AXLES, 'sensor_msgs/JointState with deflections and tyre loads; empty = '
+    ParameterSpec('axles_topic', names.AXLES, 'sensor_msgs/JointState with deflections and tyre loads; empty = '
                   'none', read_only=True),
-    NodeParameter('static_load_topic', names.STATIC_TIRE_LOAD, 'latched sensor_msgs/JointState with the static '
+    ParameterSpec('static_load_topic', names.STATIC_TIRE_LOAD, 'latched sensor_msgs/JointState with the static '
                   'tyre loads', read_only=True),
-    NodeParameter('front_static_load', 0.0, 'static front tyre load; 0 = from the topic', 'N', minimum=0.0,
+    ParameterSpec('front_static_load', 0.0, 'static front tyre load; 0 = from the topic', 'N', minimum=0.0,
                   maximum=1e7),
-    NodeParameter('rear_static_load', 0.0, 'static rear tyre load; 0 = from the topic', 'N', minimum=0.0,
+    ParameterSpec('rear_static_load', 0.0, 'static rear tyre load; 0 = from the topic', 'N', minimum=0.0,
                   maximum=1e7),
-    NodeParameter('publish_period_s', 1.0, 'data time between metrics messages', 's', minimum=0.0,
+    ParameterSpec('publish_period_s', 1.0, 'data time between metrics messages', 's', minimum=0.0,
                   strict_minimum=True, maximum=3600.0),
-    NodeParameter('allowable_travel_m', ALLOWABLE_TRAVEL, 'allowable suspension travel for 3 sigma', 'm', minimum=0.0,
+    ParameterSpec('allowable_travel_m', ALLOWABLE_TRAVEL, 'allowable suspension travel for 3 sigma', 'm', minimum=0.0,
                   strict_minimum=True, maximum=1.0, read_only=True),
-    NodeParameter('warn_aw', 0.8, 'a_w from which the seat status is WARN (Annex C: uncomfortable)', 'm/s^2',
+    ParameterSpec('warn_aw', 0.8, 'a_w from which the seat status is WARN (Annex C: uncomfortable)', 'm/s^2',
                   minimum=0.0, maximum=100.0),
-    NodeParameter('error_aw', 1.25, 'a_w from which it is ERROR (very uncomfortable)', 'm/s^2', minimum=0.0,
+    ParameterSpec('error_aw', 1.25, 'a_w from which it is ERROR (very uncomfortable)', 'm/s^2', minimum=0.0,
                   strict_minimum=True, maximum=100.0),
-    NodeParameter('lift_off_error_fraction', 0.01, 'fraction of samples with a wheel off the ground (RDL <= -1) '
+    ParameterSpec('lift_off_error_fraction', 0.01, 'fraction of samples with a wheel off the ground (RDL <= -1) '
                   'from which the ride-safety status is ERROR (any lift-off is WARN)', minimum=0.0, maximum=1.0),
-    NodeParameter('restart_threshold_s', 1.0, 'stamps going back further start a new evaluation', 's',
+    ParameterSpec('restart_threshold_s', 1.0, 'stamps going back further start a new evaluation', 's',
                   minimum=0.0, strict_minimum=True, maximum=1e6, read_only=True),
-    NodeParameter('gap_factor', 1.5, 'a run of missing grid slots spanning more than this many sample periods is a '
+    ParameterSpec('gap_factor', 1.5, 'a run of missing grid slots spanning more than this many sample periods is a '
                   'gap (1.5: one missing sample)', minimum=1.0, strict_minimum=True, maximum=1000.0, read_only=True),
 )
 

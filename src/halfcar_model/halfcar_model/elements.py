@@ -19,6 +19,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from ride_common.constants import AXLES
+from ride_common.parameter_spec import ParameterSpec
 
 from .errors import VehicleFileError
 
@@ -27,59 +28,47 @@ MODELS = ('linear', 'nonlinear')
 
 # -- the parameter table ------------------------------------------------------------------------
 
-@dataclasses.dataclass(frozen=True)
-class ElementSpec:
-    """One nonlinear-element key per axle (``<axle>_<name>``): kind, unit, meaning, range.
-
-    ``kind`` is the ROS 2 parameter type: ``'bool'``, ``'double'`` or ``'double_array'``.
-    ``neutral`` is the value meaning "absent" (a ROS node declares every key with it).
-    """
-
-    name: str
-    kind: str
-    unit: str
-    description: str
-    neutral: Any
-    minimum: float = 0.0        # doubles: admissible lower bound (>=); tables: see axle_problem
-
-
-#: The per-axle nonlinear elements, in file order (keys ``front_<name>``, ``rear_<name>``). The
-#: single source for validation, the vehicle file, and the ROS parameter descriptors.
-ELEMENT_PARAMETERS: tuple[ElementSpec, ...] = (
-    ElementSpec('tire_lift_off', 'bool', '-',
-                'the tyre cannot pull: total load >= 0, the wheel leaves the road when the '
-                'dynamic compression exceeds the static one in rebound', False),
-    ElementSpec('bump_stop_travel', 'double', 'm',
-                'compression from static equilibrium at which the bump stop touches', 0.0),
-    ElementSpec('bump_stop_stiffness', 'double', 'N/m',
-                'bump stop stiffness (0 = no bump stop)', 0.0),
-    ElementSpec('bump_stop_progression', 'double', 'N/m^2',
-                'bump stop quadratic term: force k e + p e^2 at stop compression e', 0.0),
-    ElementSpec('rebound_stop_travel', 'double', 'm',
-                'extension from static equilibrium at which the rebound stop touches', 0.0),
-    ElementSpec('rebound_stop_stiffness', 'double', 'N/m',
-                'rebound stop stiffness (0 = no rebound stop)', 0.0),
-    ElementSpec('rebound_stop_progression', 'double', 'N/m^2',
-                'rebound stop quadratic term: force k e + p e^2 at stop compression e', 0.0),
-    ElementSpec('damper_velocity', 'double_array', 'm/s',
-                'damper table: deflection rates, + = rebound, increasing, containing 0.0', ()),
-    ElementSpec('damper_force', 'double_array', 'N',
-                'damper table: forces at those rates, + = rebound (tension), non-decreasing, '
-                '0.0 at 0.0', ()),
-    ElementSpec('damper_bound', 'double', 'N s/m',
-                'damper coefficient in bound (compression), 0 = the linear one', 0.0),
-    ElementSpec('damper_rebound', 'double', 'N s/m',
-                'damper coefficient in rebound (extension), 0 = the linear one', 0.0),
-    ElementSpec('spring_deflection', 'double_array', 'm',
-                'spring table: deflections from static equilibrium, + = extension, increasing, '
-                'containing 0.0', ()),
-    ElementSpec('spring_force', 'double_array', 'N',
-                'spring table: dynamic spring force (change from the static preload), '
-                '+ = extension (tension), increasing, 0.0 at 0.0', ()),
+#: The per-axle nonlinear elements, in file order (keys ``front_<name>``, ``rear_<name>``). A
+#: row's default is the value meaning "absent" (a ROS node declares every key with it), its kind
+#: the ROS 2 parameter type (bool, double, double_array); doubles must be >= their minimum, the
+#: tables see :func:`axle_problem`. The single source for validation, the vehicle file, and the
+#: ROS parameter descriptors.
+ELEMENT_PARAMETERS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('tire_lift_off', False,
+                  'the tyre cannot pull: total load >= 0, the wheel leaves the road when the '
+                  'dynamic compression exceeds the static one in rebound', '-'),
+    ParameterSpec('bump_stop_travel', 0.0,
+                  'compression from static equilibrium at which the bump stop touches', 'm', minimum=0.0),
+    ParameterSpec('bump_stop_stiffness', 0.0,
+                  'bump stop stiffness (0 = no bump stop)', 'N/m', minimum=0.0),
+    ParameterSpec('bump_stop_progression', 0.0,
+                  'bump stop quadratic term: force k e + p e^2 at stop compression e', 'N/m^2', minimum=0.0),
+    ParameterSpec('rebound_stop_travel', 0.0,
+                  'extension from static equilibrium at which the rebound stop touches', 'm', minimum=0.0),
+    ParameterSpec('rebound_stop_stiffness', 0.0,
+                  'rebound stop stiffness (0 = no rebound stop)', 'N/m', minimum=0.0),
+    ParameterSpec('rebound_stop_progression', 0.0,
+                  'rebound stop quadratic term: force k e + p e^2 at stop compression e', 'N/m^2', minimum=0.0),
+    ParameterSpec('damper_velocity', (),
+                  'damper table: deflection rates, + = rebound, increasing, containing 0.0', 'm/s',
+                  kind='double_array'),
+    ParameterSpec('damper_force', (),
+                  'damper table: forces at those rates, + = rebound (tension), non-decreasing, '
+                  '0.0 at 0.0', 'N', kind='double_array'),
+    ParameterSpec('damper_bound', 0.0,
+                  'damper coefficient in bound (compression), 0 = the linear one', 'N s/m', minimum=0.0),
+    ParameterSpec('damper_rebound', 0.0,
+                  'damper coefficient in rebound (extension), 0 = the linear one', 'N s/m', minimum=0.0),
+    ParameterSpec('spring_deflection', (),
+                  'spring table: deflections from static equilibrium, + = extension, increasing, '
+                  'containing 0.0', 'm', kind='double_array'),
+    ParameterSpec('spring_force', (),
+                  'spring table: dynamic spring force (change from the static preload), '
+                  '+ = extension (tension), increasing, 0.0 at 0.0', 'N', kind='double_array'),
 )
 #: The model selector key: ``linear`` (default) or ``nonlinear`` (the elements apply).
 MODEL_KEY = 'model'
-#: The spec of every per-axle key, ``front_bump_stop_travel`` -> its ElementSpec.
+#: The spec of every per-axle key, ``front_bump_stop_travel`` -> its row.
 KEY_SPECS = {f'{axle}_{spec.name}': spec for axle in AXLES for spec in ELEMENT_PARAMETERS}
 #: Every key this module reads from a vehicle block (``vehicle_from_mapping`` must accept them).
 NONLINEAR_KEYS = (MODEL_KEY,) + tuple(KEY_SPECS)
@@ -296,7 +285,7 @@ def _looks_numeric(text: str) -> bool:
     return True
 
 
-def _check_key(spec: ElementSpec, key: str, value, source: str):
+def _check_key(spec: ParameterSpec, key: str, value, source: str):
     """Return the value of one key checked for its ROS type; VehicleFileError otherwise."""
     where = f'{source}: vehicle.{key}'
     if spec.kind == 'bool':
@@ -314,7 +303,7 @@ def _check_key(spec: ElementSpec, key: str, value, source: str):
                                    '(ROS 2 double parameters refuse integers)')
         if not math.isfinite(value):
             raise VehicleFileError(f'{where}: must be finite, got {value!r}')
-        if not value >= spec.minimum:
+        if spec.minimum is not None and not value >= spec.minimum:
             raise VehicleFileError(f'{where}: must be >= {spec.minimum:g}, got {value!r}')
         return float(value)
     # double_array

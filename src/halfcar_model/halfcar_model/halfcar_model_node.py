@@ -65,6 +65,7 @@ consumer hears the first sample.
 from __future__ import annotations
 
 import collections
+import dataclasses
 import math
 
 from geometry_msgs.msg import TransformStamped
@@ -82,10 +83,11 @@ from ride_bag.cdr.encode import imu_messages, joint_state_messages, tf_messages
 from ride_bag.cdr.path import decode_path
 from ride_common import names
 from ride_common.constants import GRAVITY
+from ride_common.parameter_spec import ParameterSpec
 from ride_common.timestamps import to_nanoseconds
 from ride_common.units import to_kmh
 from ridecomfort_ros import profiles
-from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters, value
+from ridecomfort_ros.parameters import check_changes, check_startup, declare_parameters, value
 from ridecomfort_ros.progress import ProgressReporter
 from ridecomfort_ros.runtime import run
 from ridecomfort_ros.stamps import set_stamp
@@ -99,27 +101,27 @@ from .vehicle import PREFIX, SPECS, SUSPENSION_NAMES, Vehicle, VehicleFileError,
 DROP_WARNING_PERIOD_S = 5.0
 
 PARAMETERS = (
-    NodeParameter('road_topic', names.ROAD_PROFILE, 'nav_msgs/Path topic with the road under the front '
+    ParameterSpec('road_topic', names.ROAD_PROFILE, 'nav_msgs/Path topic with the road under the front '
                   'wheel', read_only=True),
-    NodeParameter('frame_id', names.SEAT_FRAME, 'frame of the seat IMU'),
-    NodeParameter('frame_prefix', '', 'prefix of every TF frame and IMU frame (e.g. car1/ for several '
+    ParameterSpec('frame_id', names.SEAT_FRAME, 'frame of the seat IMU'),
+    ParameterSpec('frame_prefix', '', 'prefix of every TF frame and IMU frame (e.g. car1/ for several '
                   'vehicles in one TF tree)', read_only=True),
-    NodeParameter('state_rate_hz', 50.0, 'rate of vehicle/state and /tf in ride time (also sent at the end of '
+    ParameterSpec('state_rate_hz', 50.0, 'rate of vehicle/state and /tf in ride time (also sent at the end of '
                   'every block)', 'Hz', minimum=0.0, strict_minimum=True, maximum=1e6),
-    NodeParameter('publish_tf', True, 'publish the vehicle on /tf and /tf_static', read_only=True),
-    NodeParameter('publish_body_imus', True, 'publish the body IMUs above the axles', read_only=True),
-    NodeParameter('publish_wheel_imus', True, 'publish the hub accelerometers on the unsprung masses',
+    ParameterSpec('publish_tf', True, 'publish the vehicle on /tf and /tf_static', read_only=True),
+    ParameterSpec('publish_body_imus', True, 'publish the body IMUs above the axles', read_only=True),
+    ParameterSpec('publish_wheel_imus', True, 'publish the hub accelerometers on the unsprung masses',
                   read_only=True),
-    NodeParameter('wait_for_subscribers', 0, 'hold the ride until the seat IMU and the axles each have this '
+    ParameterSpec('wait_for_subscribers', 0, 'hold the ride until the seat IMU and the axles each have this '
                   'many matched subscribers (e.g. the comfort monitor and a recorder)', minimum=0,
                   maximum=100, read_only=True),
-    NodeParameter('wait_for_body_subscribers', 0, 'also hold it until each body and wheel IMU has this many '
+    ParameterSpec('wait_for_body_subscribers', 0, 'also hold it until each body and wheel IMU has this many '
                   '(e.g. a recorder: they are published only while someone listens)', minimum=0, maximum=100,
                   read_only=True),
-    NodeParameter('body_height_m', 0.55, 'TF: height of the body CG above the road at rest', 'm', minimum=0.0,
+    ParameterSpec('body_height_m', 0.55, 'TF: height of the body CG above the road at rest', 'm', minimum=0.0,
                   maximum=10.0),
-    NodeParameter('seat_height_m', 0.35, 'TF: seat above the body CG at rest', 'm', minimum=-10.0, maximum=10.0),
-    NodeParameter('wheel_radius_m', 0.28, 'TF: wheel centre above the road at rest', 'm', minimum=0.0,
+    ParameterSpec('seat_height_m', 0.35, 'TF: seat above the body CG at rest', 'm', minimum=-10.0, maximum=10.0),
+    ParameterSpec('wheel_radius_m', 0.28, 'TF: wheel centre above the road at rest', 'm', minimum=0.0,
                   maximum=10.0),
 )
 
@@ -131,17 +133,13 @@ PARAMETERS = (
 # empty table is an unset DOUBLE_ARRAY parameter).
 
 #: The table as node parameters (names without the ``vehicle.`` prefix).
-VEHICLE_PARAMETERS = tuple(
-    NodeParameter(spec.name, float(spec.default), f'{spec.symbol}: {spec.description}', spec.unit,
-                  minimum=spec.minimum, maximum=spec.maximum, strict_minimum=spec.strict)
-    for spec in vehicle_table.PARAMETERS)
-_ROS_DEFAULT = {'bool': False, 'double': 0.0, 'double_array': Parameter.Type.DOUBLE_ARRAY}
+VEHICLE_PARAMETERS = vehicle_table.PARAMETERS
 #: ``vehicle.model`` and the nonlinear elements as node parameters (validated as a whole by
-#: read_vehicle_block: a table's consistency is not a per-parameter rule).
-ELEMENT_NODE_PARAMETERS = (NodeParameter(MODEL_KEY, 'linear', 'vehicle model: linear or nonlinear (the elements '
+#: read_vehicle_block: a table's consistency is not a per-parameter rule, so their descriptors
+#: carry no range).
+ELEMENT_NODE_PARAMETERS = (ParameterSpec(MODEL_KEY, 'linear', 'vehicle model: linear or nonlinear (the elements '
                                          'below apply)', choices=MODELS),) + tuple(
-    NodeParameter(key, _ROS_DEFAULT[spec.kind], spec.description, spec.unit)
-    for key, spec in KEY_SPECS.items())
+    dataclasses.replace(spec, name=key, minimum=None) for key, spec in KEY_SPECS.items())
 
 
 def declare_vehicle_parameters(node: Node, nonlinear: bool = False) -> None:

@@ -15,13 +15,13 @@ wheels of the axle together.
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 from typing import Any, Iterable, Mapping, TypedDict
 
 import numpy as np
 
 from ride_common.constants import GRAVITY
+from ride_common.parameter_spec import ParameterSpec
 
 from .elements import KEY_SPECS, NONLINEAR_KEYS, NonlinearElements, elements_from_mapping
 from .errors import VehicleFileError
@@ -29,74 +29,59 @@ from .modal import modes
 from .parameter_file import ParameterFiles
 
 
-@dataclasses.dataclass(frozen=True)
-class ParameterSpec:
-    """One vehicle parameter: unit, symbol, meaning and the admissible range."""
-
-    name: str
-    unit: str
-    symbol: str
-    description: str
-    minimum: float          # admissible lower bound
-    strict: bool            # True: value must be > minimum, False: >= minimum
-    default: float          # the representative vehicle (config/emorv.yaml)
-    #: a value beyond this is refused as absurd (a unit slip, e.g. g for kg); the bounds are
-    #: orders of magnitude beyond any road vehicle, not design limits
-    maximum: float = 1e9
-
-
 #: Smallest admissible masses (kg), inertia (kg m^2), lengths (m) and stiffnesses (N/m): far
 #: below any vehicle, even a small robot, but refusing the 1e-9 kg slip that would put a mode
 #: at a megahertz. Dampings may be 0 one by one; a vehicle without damping is refused as a
-#: whole (:func:`check_damped`).
-class _Bound(TypedDict):
+#: whole (:func:`check_damped`). A value beyond a row's maximum is refused as absurd (a unit
+#: slip, e.g. g for kg): the maxima are orders of magnitude beyond any road vehicle, not design
+#: limits (:data:`_ABSURD` where nothing tighter is evident).
+class _Lower(TypedDict):
     minimum: float
-    strict: bool
 
 
-_MASS: _Bound = dict(minimum=0.01, strict=False)
-_INERTIA: _Bound = dict(minimum=1e-4, strict=False)
-_LENGTH: _Bound = dict(minimum=0.01, strict=False)
-_STIFF: _Bound = dict(minimum=1.0, strict=False)
-_NONNEG: _Bound = dict(minimum=0.0, strict=False)
+class _Range(TypedDict):
+    minimum: float
+    maximum: float
 
-#: The parameter table, in file order. The single source for validation, the ROS parameter
-#: descriptors of the vehicle node, the file writer's comments and the CLI.
+
+_ABSURD = 1e9
+_MASS: _Lower = dict(minimum=0.01)
+_INERTIA: _Lower = dict(minimum=1e-4)
+_LENGTH: _Lower = dict(minimum=0.01)
+_STIFF: _Range = dict(minimum=1.0, maximum=_ABSURD)
+_NONNEG: _Range = dict(minimum=0.0, maximum=_ABSURD)
+
+#: The parameter table, in file order (defaults: the representative vehicle, config/emorv.yaml).
+#: The single source for validation, the ROS parameter descriptors of the vehicle node, the file
+#: writer's comments and the CLI.
 PARAMETERS: tuple[ParameterSpec, ...] = (
-    ParameterSpec('body_mass', 'kg', 'm_b', 'sprung body mass (without seat and driver)', default=420.0,
-                  maximum=1e5, **_MASS),
-    ParameterSpec('pitch_inertia', 'kg m^2', 'I', 'body pitch moment of inertia about the CG', default=260.0,
-                  maximum=1e6, **_INERTIA),
-    ParameterSpec('cg_to_front_axle', 'm', 'a', 'body CG to front axle, horizontal', default=0.80,
-                  maximum=50.0, **_LENGTH),
-    ParameterSpec('cg_to_rear_axle', 'm', 'b', 'body CG to rear axle, horizontal', default=0.70,
-                  maximum=50.0, **_LENGTH),
-    ParameterSpec('seat_position', 'm', 'l_s', 'seat ahead of the body CG (negative = behind)', default=0.10,
-                  minimum=-50.0, strict=True, maximum=50.0),
-    ParameterSpec('seat_mass', 'kg', 'm_s', 'seat cushion mass plus driver', default=80.0, maximum=1e4,
-                  **_MASS),
-    ParameterSpec('seat_stiffness', 'N/m', 'k_s', 'seat cushion stiffness', default=30000.0, **_STIFF),
-    ParameterSpec('seat_damping', 'N s/m', 'c_s', 'seat cushion damping', default=900.0, **_NONNEG),
-    ParameterSpec('front_unsprung_mass', 'kg', 'm_1', 'front axle unsprung mass', default=60.0,
-                  maximum=1e4, **_MASS),
-    ParameterSpec('rear_unsprung_mass', 'kg', 'm_2', 'rear axle unsprung mass', default=60.0, maximum=1e4,
-                  **_MASS),
-    ParameterSpec('front_tire_stiffness', 'N/m', 'k_t1', 'front axle tyre vertical stiffness',
-                  default=180000.0, **_STIFF),
-    ParameterSpec('rear_tire_stiffness', 'N/m', 'k_t2', 'rear axle tyre vertical stiffness',
-                  default=180000.0, **_STIFF),
-    ParameterSpec('front_suspension_stiffness', 'N/m', 'k_1', 'front axle suspension stiffness',
-                  default=38000.0, **_STIFF),
-    ParameterSpec('rear_suspension_stiffness', 'N/m', 'k_2', 'rear axle suspension stiffness',
-                  default=42000.0, **_STIFF),
-    ParameterSpec('front_suspension_damping', 'N s/m', 'c_1', 'front axle suspension damping',
-                  default=1800.0, **_NONNEG),
-    ParameterSpec('rear_suspension_damping', 'N s/m', 'c_2', 'rear axle suspension damping',
-                  default=2000.0, **_NONNEG),
-    ParameterSpec('front_tire_damping', 'N s/m', 'c_t1', 'front axle tyre damping (optional)',
-                  default=0.0, **_NONNEG),
-    ParameterSpec('rear_tire_damping', 'N s/m', 'c_t2', 'rear axle tyre damping (optional)',
-                  default=0.0, **_NONNEG),
+    ParameterSpec('body_mass', 420.0, 'sprung body mass (without seat and driver)', 'kg',
+                  symbol='m_b', maximum=1e5, **_MASS),
+    ParameterSpec('pitch_inertia', 260.0, 'body pitch moment of inertia about the CG', 'kg m^2',
+                  symbol='I', maximum=1e6, **_INERTIA),
+    ParameterSpec('cg_to_front_axle', 0.80, 'body CG to front axle, horizontal', 'm',
+                  symbol='a', maximum=50.0, **_LENGTH),
+    ParameterSpec('cg_to_rear_axle', 0.70, 'body CG to rear axle, horizontal', 'm',
+                  symbol='b', maximum=50.0, **_LENGTH),
+    ParameterSpec('seat_position', 0.10, 'seat ahead of the body CG (negative = behind)', 'm',
+                  symbol='l_s', minimum=-50.0, strict_minimum=True, maximum=50.0),
+    ParameterSpec('seat_mass', 80.0, 'seat cushion mass plus driver', 'kg', symbol='m_s', maximum=1e4, **_MASS),
+    ParameterSpec('seat_stiffness', 30000.0, 'seat cushion stiffness', 'N/m', symbol='k_s', **_STIFF),
+    ParameterSpec('seat_damping', 900.0, 'seat cushion damping', 'N s/m', symbol='c_s', **_NONNEG),
+    ParameterSpec('front_unsprung_mass', 60.0, 'front axle unsprung mass', 'kg', symbol='m_1', maximum=1e4, **_MASS),
+    ParameterSpec('rear_unsprung_mass', 60.0, 'rear axle unsprung mass', 'kg', symbol='m_2', maximum=1e4, **_MASS),
+    ParameterSpec('front_tire_stiffness', 180000.0, 'front axle tyre vertical stiffness', 'N/m',
+                  symbol='k_t1', **_STIFF),
+    ParameterSpec('rear_tire_stiffness', 180000.0, 'rear axle tyre vertical stiffness', 'N/m', symbol='k_t2', **_STIFF),
+    ParameterSpec('front_suspension_stiffness', 38000.0, 'front axle suspension stiffness', 'N/m',
+                  symbol='k_1', **_STIFF),
+    ParameterSpec('rear_suspension_stiffness', 42000.0, 'rear axle suspension stiffness', 'N/m',
+                  symbol='k_2', **_STIFF),
+    ParameterSpec('front_suspension_damping', 1800.0, 'front axle suspension damping', 'N s/m',
+                  symbol='c_1', **_NONNEG),
+    ParameterSpec('rear_suspension_damping', 2000.0, 'rear axle suspension damping', 'N s/m', symbol='c_2', **_NONNEG),
+    ParameterSpec('front_tire_damping', 0.0, 'front axle tyre damping (optional)', 'N s/m', symbol='c_t1', **_NONNEG),
+    ParameterSpec('rear_tire_damping', 0.0, 'rear axle tyre damping (optional)', 'N s/m', symbol='c_t2', **_NONNEG),
 )
 PARAMETER_NAMES = tuple(p.name for p in PARAMETERS)
 SPECS = {p.name: p for p in PARAMETERS}
@@ -212,18 +197,7 @@ def default_vehicle() -> Vehicle:
 
 def check_value(name: str, value) -> str | None:
     """Why ``value`` is not admissible for parameter ``name``, or None if it is."""
-    spec = SPECS[name]
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return f'must be a number, got {value!r}'
-    if not math.isfinite(value):
-        return f'must be finite, got {value!r}'
-    if spec.strict and not value > spec.minimum:
-        return f'must be > {spec.minimum:g} {spec.unit}, got {value!r}'
-    if not spec.strict and not value >= spec.minimum:
-        return f'must be >= {spec.minimum:g} {spec.unit}, got {value!r}'
-    if not value <= spec.maximum:
-        return f'must be <= {spec.maximum:g} {spec.unit}, got {value!r}'
-    return None
+    return SPECS[name].reason(value)
 
 
 def check_geometry(values: Mapping[str, float]) -> str | None:

@@ -91,16 +91,15 @@ import time
 from rclpy.duration import Duration
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
+from ride_common.parameter_spec import ParameterSpec
 from ride_common.timestamps import split_nanoseconds
 from ridecomfort_ros import profiles
 from ridecomfort_ros.messages import message_class
 from ridecomfort_ros.parameters import (
-    NodeParameter,
     check_changes,
     check_startup,
     declare_parameters,
@@ -119,28 +118,27 @@ _POLL_S = 0.001
 _PAUSED_POLL_S = 0.02
 
 PARAMETERS = (
-    NodeParameter('bag', '', 'bag directory, metadata.yaml or bag file (.mcap, .db3, ROS 1 .bag) to play',
+    ParameterSpec('bag', '', 'bag directory, metadata.yaml or bag file (.mcap, .db3, ROS 1 .bag) to play',
                   read_only=True),
-    NodeParameter('rate', 1.0, 'playback speed factor (may be changed while playing)',
+    ParameterSpec('rate', 1.0, 'playback speed factor (may be changed while playing)',
                   minimum=0.001, maximum=1000.0),
-    NodeParameter('loop', False, 'play the bag again when it ends', read_only=True),
-    NodeParameter('passes', 0, 'with loop: stop after this many passes (0 = for ever)',
+    ParameterSpec('loop', False, 'play the bag again when it ends', read_only=True),
+    ParameterSpec('passes', 0, 'with loop: stop after this many passes (0 = for ever)',
                   minimum=0, read_only=True),
-    NodeParameter('topics', Parameter.Type.STRING_ARRAY, 'topics to play; empty = all',
-                  read_only=True),
-    NodeParameter('start_paused', False, 'wait for ~/resume before playing', read_only=True),
-    NodeParameter('clock', 0.0, 'publish /clock with the bag time at this rate (0 = off)',
+    ParameterSpec('topics', (), 'topics to play; empty = all', kind='string_array', read_only=True),
+    ParameterSpec('start_paused', False, 'wait for ~/resume before playing', read_only=True),
+    ParameterSpec('clock', 0.0, 'publish /clock with the bag time at this rate (0 = off)',
                   unit='Hz', minimum=0.0, maximum=10000.0, read_only=True),
-    NodeParameter('delay', 0.0, 'wait this long before playing', unit='s', minimum=0.0,
+    ParameterSpec('delay', 0.0, 'wait this long before playing', unit='s', minimum=0.0,
                   maximum=3600.0, read_only=True),
-    NodeParameter('wait_for_subscribers', 0, 'before the first message, wait until every played '
+    ParameterSpec('wait_for_subscribers', 0, 'before the first message, wait until every played '
                   "topic's publisher has matched this many subscriptions (0 = do not wait)",
                   minimum=0, maximum=100, read_only=True),
-    NodeParameter('keep_all', True, 'reliable volatile topics KEEP_ALL with flow control '
+    ParameterSpec('keep_all', True, 'reliable volatile topics KEEP_ALL with flow control '
                   '(false: KEEP_LAST queue_depth)', read_only=True),
-    NodeParameter('queue_depth', 1000, 'history depth of the KEEP_LAST publishers', minimum=1,
+    ParameterSpec('queue_depth', 1000, 'history depth of the KEEP_LAST publishers', minimum=1,
                   maximum=1_000_000, read_only=True),
-    NodeParameter('finish_timeout', 0.0, 'at the end, wait at most this long for the '
+    ParameterSpec('finish_timeout', 0.0, 'at the end, wait at most this long for the '
                   'subscribers to acknowledge everything (0 = as long as they are there)',
                   unit='s', minimum=0.0, maximum=1e6, read_only=True),
 )

@@ -25,18 +25,17 @@ from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidHandle
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_policy_name_from_kind
 from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from ride_common import names
 from ride_common.names import is_hidden, matches
+from ride_common.parameter_spec import ParameterSpec
 from ride_common.timestamps import to_nanoseconds
 from ridecomfort_ros import profiles
 from ridecomfort_ros.messages import first_element_stamped, message_class, starts_with_stamp
 from ridecomfort_ros.parameters import (
-    NodeParameter,
     check_changes,
     check_startup,
     declare_parameters,
@@ -83,45 +82,45 @@ TAKE_GATHER_S = 0.001
 
 
 PARAMETERS = (
-    NodeParameter('output', '', 'bag directory to create (must not exist); '
+    ParameterSpec('output', '', 'bag directory to create (must not exist); '
                   'default bags/<UTC time>', read_only=True),
-    NodeParameter('topics', Parameter.Type.STRING_ARRAY,
-                  'topics to record; empty = all discovered under topic_prefixes', read_only=True),
-    NodeParameter('topic_prefixes', DEFAULT_PREFIXES,
+    ParameterSpec('topics', (), 'topics to record; empty = all discovered under topic_prefixes',
+                  kind='string_array', read_only=True),
+    ParameterSpec('topic_prefixes', DEFAULT_PREFIXES,
                   'namespaces/topics recorded when topics is empty', read_only=True),
-    NodeParameter('include_hidden_topics', False, 'also record hidden topics (a name part starting '
+    ParameterSpec('include_hidden_topics', False, 'also record hidden topics (a name part starting '
                   'with _, e.g. actions\' _action/feedback) found under topic_prefixes, as '
                   'ros2 bag record --include-hidden-topics', read_only=True),
-    NodeParameter('max_bag_size', 0, 'split the bag when a file reaches this size (0 = off)',
+    ParameterSpec('max_bag_size', 0, 'split the bag when a file reaches this size (0 = off)',
                   unit='bytes', minimum=0, read_only=True, check=split_size_problem),
-    NodeParameter('max_bag_duration', 0.0, 'split the bag when a file spans this long (0 = off)',
+    ParameterSpec('max_bag_duration', 0.0, 'split the bag when a file spans this long (0 = off)',
                   unit='s', minimum=0.0, maximum=1e9, read_only=True),
-    NodeParameter('compression', '', 'chunk compression', choices=('', 'zstd', 'lz4', 'none'),
+    ParameterSpec('compression', '', 'chunk compression', choices=('', 'zstd', 'lz4', 'none'),
                   read_only=True),
-    NodeParameter('chunk_size', DEFAULT_CHUNK_SIZE, 'uncompressed MCAP chunk size',
+    ParameterSpec('chunk_size', DEFAULT_CHUNK_SIZE, 'uncompressed MCAP chunk size',
                   unit='bytes', minimum=1024, maximum=1 << 30, read_only=True),
-    NodeParameter('flush_period', 1.0, 'write the open chunk out at least this often '
+    ParameterSpec('flush_period', 1.0, 'write the open chunk out at least this often '
                   '(0 = only when full)', unit='s', minimum=0.0, maximum=3600.0, read_only=True),
-    NodeParameter('queue_depth', 10000, 'history depth of the recording subscriptions '
+    ParameterSpec('queue_depth', 10000, 'history depth of the recording subscriptions '
                   '(Fast DDS holds at most 5000)', minimum=1, maximum=1_000_000, read_only=True),
-    NodeParameter('discovery_period', 0.5, 'how often new topics are looked for (steady clock)',
+    ParameterSpec('discovery_period', 0.5, 'how often new topics are looked for (steady clock)',
                   unit='s', minimum=0.05, maximum=60.0, read_only=True),
-    NodeParameter('log_time', 'receive', 'MCAP log time of a message', choices=LOG_TIMES,
+    ParameterSpec('log_time', 'receive', 'MCAP log time of a message', choices=LOG_TIMES,
                   read_only=True),
-    NodeParameter('custom_data', Parameter.Type.STRING_ARRAY,
+    ParameterSpec('custom_data', (),
                   'KEY=VALUE entries recorded into metadata.yaml custom_data (e.g. vehicle_id=car7)',
-                  read_only=True, check=custom_data_problem),
-    NodeParameter('take_thread', True, 'take on a thread of its own (an rcl wait set of its own, '
+                  kind='string_array', read_only=True, check=custom_data_problem),
+    ParameterSpec('take_thread', True, 'take on a thread of its own (an rcl wait set of its own, '
                   'waited on without the GIL; with the compiled take loop) instead of in the '
                   'executor (false: only when the node is spun by a caller who decides when it '
                   'takes)', read_only=True),
-    NodeParameter('drain_limit', 500, 'most messages taken from one subscription at a time', minimum=1,
+    ParameterSpec('drain_limit', 500, 'most messages taken from one subscription at a time', minimum=1,
                   maximum=100_000),
-    NodeParameter('progress_period', 0.01, 'report progress on ~/progress at most this often',
+    ParameterSpec('progress_period', 0.01, 'report progress on ~/progress at most this often',
                   unit='s', minimum=0.001, maximum=10.0),
-    NodeParameter('progress_topics', Parameter.Type.STRING_ARRAY,
-                  'topics progress is computed over; empty = every recorded stream topic'),
-    NodeParameter('progress_stale_s', 2.0, 'a stream topic silent this long (wall time) no '
+    ParameterSpec('progress_topics', (), 'topics progress is computed over; empty = every recorded stream topic',
+                  kind='string_array'),
+    ParameterSpec('progress_stale_s', 2.0, 'a stream topic silent this long (wall time) no '
                   'longer holds progress back (0 = never)', unit='s', minimum=0.0,
                   maximum=3600.0),
 )

@@ -14,10 +14,11 @@ import threading
 
 from rclpy.node import Node
 
-from ridecomfort_ros.parameters import NodeParameter, check_startup, declare_parameters
+from ride_common.parameter_spec import ParameterSpec
+from ridecomfort_ros.parameters import check_startup, declare_parameters
 from ridecomfort_ros.runtime import run
 
-PARAMETERS = (NodeParameter('gain', 1.0, 'a gain', minimum=0.0),)
+PARAMETERS = (ParameterSpec('gain', 1.0, 'a gain', minimum=0.0),)
 
 
 class RuntimeChild(Node):

@@ -17,8 +17,8 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from ride_common.parameter_spec import ParameterSpec
 from ridecomfort_ros.parameters import (
-    NodeParameter,
     check_changes,
     check_startup,
     declare_parameters,
@@ -36,14 +36,14 @@ def even_count(v):
 
 
 TABLE = (
-    NodeParameter('gain', 1.5, 'controller gain', 'N/m', minimum=0.0, strict_minimum=True, maximum=10.0),
-    NodeParameter('offset', 0.0, 'offset without bounds', 'm'),
-    NodeParameter('count', 3, 'how many', minimum=1, maximum=8),
-    NodeParameter('mode', 'fast', 'how to run', choices=('fast', 'exact')),
-    NodeParameter('enabled', True, 'switch', minimum=0.0, maximum=1.0),
-    NodeParameter('pairs', [1.0, 2.0], 'breakpoints', 'm', minimum=0.0, check=even_count),
-    NodeParameter('topics', Parameter.Type.STRING_ARRAY, 'extra topics'),
-    NodeParameter('frame', 'base_link', 'frame id', read_only=True),
+    ParameterSpec('gain', 1.5, 'controller gain', 'N/m', minimum=0.0, strict_minimum=True, maximum=10.0),
+    ParameterSpec('offset', 0.0, 'offset without bounds', 'm'),
+    ParameterSpec('count', 3, 'how many', minimum=1, maximum=8),
+    ParameterSpec('mode', 'fast', 'how to run', choices=('fast', 'exact')),
+    ParameterSpec('enabled', True, 'switch', minimum=0.0, maximum=1.0),
+    ParameterSpec('pairs', [1.0, 2.0], 'breakpoints', 'm', minimum=0.0, check=even_count),
+    ParameterSpec('topics', (), 'extra topics', kind='string_array'),
+    ParameterSpec('frame', 'base_link', 'frame id', read_only=True),
 )
 ROWS = {spec.name: spec for spec in TABLE}
 
@@ -86,9 +86,9 @@ def test_a_bounded_double_has_its_range_unit_and_description(make_node):
 
 def test_an_integer_gets_an_integer_range_and_a_one_sided_bound_the_largest_finite_other_side(make_node):
     node = make_node()
-    declare_parameters(node, (NodeParameter('count', 3, 'how many', minimum=1, maximum=8),
-                              NodeParameter('depth', 10, 'queue depth', minimum=1),
-                              NodeParameter('level', 0.5, 'level', minimum=0.0)))
+    declare_parameters(node, (ParameterSpec('count', 3, 'how many', minimum=1, maximum=8),
+                              ParameterSpec('depth', 10, 'queue depth', minimum=1),
+                              ParameterSpec('level', 0.5, 'level', minimum=0.0)))
     (r,) = node.describe_parameter('count').integer_range
     assert (r.from_value, r.to_value, r.step) == (1, 8, 1)
     assert not node.describe_parameter('count').floating_point_range
@@ -100,7 +100,7 @@ def test_an_integer_gets_an_integer_range_and_a_one_sided_bound_the_largest_fini
 
 def test_no_range_for_infinite_bounds_nor_for_a_bool(make_node):
     node = make_node()
-    declare_parameters(node, TABLE + (NodeParameter('free', 1.0, 'unbounded', minimum=-math.inf,
+    declare_parameters(node, TABLE + (ParameterSpec('free', 1.0, 'unbounded', minimum=-math.inf,
                                                     maximum=math.inf),))
     for name in ('offset', 'free', 'enabled', 'mode'):
         d = node.describe_parameter(name)
@@ -145,15 +145,17 @@ def test_why_invalid_names_the_parameter_the_rule_and_the_value(name, given, rea
     ('gain', 1e-12), ('gain', 10.0), ('count', 1), ('count', 8), ('offset', -1e300), ('mode', 'exact'),
     ('pairs', []), ('pairs', [0.0, 0.0]),
     ('enabled', False),          # a bool is not the number 0, whatever the bounds say
-    ('count', True),
 ])
 def test_why_invalid_accepts_what_the_rules_allow(name, given):
     assert ROWS[name].why_invalid(given) is None
 
 
 def test_a_bool_is_not_taken_as_a_number():
-    row = NodeParameter('level', 5, 'level', minimum=2)
-    assert row.why_invalid(True) is None and row.why_invalid(1) == 'level must be >= 2, got 1'
+    # not as 1 (which the bound refuses with its own reason): refused as no number at all (rclpy's
+    # type check keeps a bool off an integer parameter before the table is asked)
+    row = ParameterSpec('level', 5, 'level', minimum=2)
+    assert row.why_invalid(True) == 'level must be a number, got True'
+    assert row.why_invalid(1) == 'level must be >= 2, got 1'
 
 
 def test_first_problem_is_the_first_broken_row_of_the_table():

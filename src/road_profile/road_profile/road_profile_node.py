@@ -73,10 +73,11 @@ from std_srvs.srv import Trigger
 
 from ride_bag.cdr.encode import path_message
 from ride_common import names
+from ride_common.parameter_spec import ParameterSpec
 from ride_common.timestamps import to_nanoseconds
 from ride_common.units import from_kmh
 from ridecomfort_ros import profiles
-from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters, string_list
+from ridecomfort_ros.parameters import check_changes, check_startup, declare_parameters, string_list
 from ridecomfort_ros.queued import take_queued
 from ridecomfort_ros.runtime import run
 from ridecomfort_ros.stamps import seconds, set_stamp
@@ -95,46 +96,46 @@ BLOCKS_PER_TICK = 8
 UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'
 
 PARAMETERS = (
-    NodeParameter('source', 'iso', '"iso" (synthetic ISO 8608) or "file" (measured)', choices=('iso', 'file'),
+    ParameterSpec('source', 'iso', '"iso" (synthetic ISO 8608) or "file" (measured)', choices=('iso', 'file'),
                   read_only=True),
-    NodeParameter('road_class', 'C', 'ISO 8608 class A-H (source iso)', choices=tuple(ROAD_CLASSES), read_only=True),
-    NodeParameter('gd_n0', 0.0, 'explicit G_d(n0), > 0 overrides road_class (0 = the class)', 'm^3', minimum=0.0,
+    ParameterSpec('road_class', 'C', 'ISO 8608 class A-H (source iso)', choices=tuple(ROAD_CLASSES), read_only=True),
+    ParameterSpec('gd_n0', 0.0, 'explicit G_d(n0), > 0 overrides road_class (0 = the class)', 'm^3', minimum=0.0,
                   maximum=1.0, read_only=True),
-    NodeParameter('w', 2.0, 'waviness w (source iso)', minimum=0.0, strict_minimum=True, maximum=10.0, read_only=True),
-    NodeParameter('seed', 0, 'random seed of the synthetic road', minimum=0, read_only=True),
-    NodeParameter('file', '', 'profile file (source file); empty = the shipped measured road', read_only=True),
-    NodeParameter('speed_kmh', 30.0, 'driving speed', 'km/h', minimum=0.1, maximum=400.0, read_only=True),
-    NodeParameter('sample_rate_hz', 200.0, 'road samples per second of ride', 'Hz', minimum=1.0, maximum=100000.0,
+    ParameterSpec('w', 2.0, 'waviness w (source iso)', minimum=0.0, strict_minimum=True, maximum=10.0, read_only=True),
+    ParameterSpec('seed', 0, 'random seed of the synthetic road', minimum=0, read_only=True),
+    ParameterSpec('file', '', 'profile file (source file); empty = the shipped measured road', read_only=True),
+    ParameterSpec('speed_kmh', 30.0, 'driving speed', 'km/h', minimum=0.1, maximum=400.0, read_only=True),
+    ParameterSpec('sample_rate_hz', 200.0, 'road samples per second of ride', 'Hz', minimum=1.0, maximum=100000.0,
                   read_only=True),
-    NodeParameter('block_size', 50, 'samples per road/profile message', minimum=2, maximum=100000),
-    NodeParameter('length_m', 0.0, 'road length; 0 = endless (iso) or the whole file', 'm', minimum=0.0,
+    ParameterSpec('block_size', 50, 'samples per road/profile message', minimum=2, maximum=100000),
+    ParameterSpec('length_m', 0.0, 'road length; 0 = endless (iso) or the whole file', 'm', minimum=0.0,
                   maximum=1e7, read_only=True),
-    NodeParameter('mode', 'fast', '"fast" (as fast as the graph consumes it) or "realtime" (ride time = wall '
+    ParameterSpec('mode', 'fast', '"fast" (as fast as the graph consumes it) or "realtime" (ride time = wall '
                   'time x rate_factor)', choices=('fast', 'realtime')),
-    NodeParameter('rate_factor', 1.0, 'realtime mode: ride seconds per wall second', minimum=0.01, maximum=1000.0),
-    NodeParameter('pace_topics', list(names.PACE_TOPICS), 'fast mode: the consumers\' progress topics '
+    ParameterSpec('rate_factor', 1.0, 'realtime mode: ride seconds per wall second', minimum=0.01, maximum=1000.0),
+    ParameterSpec('pace_topics', list(names.PACE_TOPICS), 'fast mode: the consumers\' progress topics '
                   '(std_msgs/Header) the road stays ahead of', read_only=True),
-    NodeParameter('max_lead_s', 2.0, 'fast mode: ride time published ahead of the slowest consumer', 's',
+    ParameterSpec('max_lead_s', 2.0, 'fast mode: ride time published ahead of the slowest consumer', 's',
                   minimum=0.0, strict_minimum=True, maximum=3600.0),
-    NodeParameter('max_lead_samples', 1000, 'fast mode: samples published ahead of the slowest consumer (bounds '
+    ParameterSpec('max_lead_samples', 1000, 'fast mode: samples published ahead of the slowest consumer (bounds '
                   'every queue of the graph)', minimum=1, maximum=1_000_000),
-    NodeParameter('report_timeout_s', 30.0, 'fast mode: a consumer there at the start of the ride that has '
+    ParameterSpec('report_timeout_s', 30.0, 'fast mode: a consumer there at the start of the ride that has '
                   'not reported this long (wall time) after the first block no longer holds the road', 's',
                   minimum=0.0, maximum=3600.0),
-    NodeParameter('liveliness_timeout_s', 3.0, 'fast mode: a consumer that has reported and then sends nothing '
+    ParameterSpec('liveliness_timeout_s', 3.0, 'fast mode: a consumer that has reported and then sends nothing '
                   '(no report, no heartbeat) this long (wall time) no longer holds the road: the longest stall on '
                   'one that was killed', 's', minimum=0.1, maximum=3600.0),
-    NodeParameter('wait_for_subscribers', 1, 'publish only once this many subscribers are matched on road/profile '
+    ParameterSpec('wait_for_subscribers', 1, 'publish only once this many subscribers are matched on road/profile '
                   '(e.g. the vehicle and a recorder), so nobody misses the start of the road', minimum=0,
                   maximum=100),
-    NodeParameter('wait_for_reporters', 0, 'publish only once this many consumers have said on the pace_topics '
+    ParameterSpec('wait_for_reporters', 0, 'publish only once this many consumers have said on the pace_topics '
                   'that they are ready (e.g. the vehicle, the comfort monitor and a recorder), so each paces the '
                   'ride from its start', minimum=0, maximum=100),
-    NodeParameter('wait_for_clock_subscribers', 0, 'start only once this many subscribers are matched on /clock '
+    ParameterSpec('wait_for_clock_subscribers', 0, 'start only once this many subscribers are matched on /clock '
                   '(e.g. the graph runner, which times the drive from the first /clock it hears), so the first '
                   'stamps are heard', minimum=0, maximum=100),
-    NodeParameter('publish_clock', True, 'publish /clock with the ride time'),
-    NodeParameter('frame_id', names.ROAD_FRAME, 'frame of the road poses'),
+    ParameterSpec('publish_clock', True, 'publish /clock with the ride time'),
+    ParameterSpec('frame_id', names.ROAD_FRAME, 'frame of the road poses'),
 )
 
 

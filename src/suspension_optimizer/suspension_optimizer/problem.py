@@ -14,13 +14,12 @@ declares its ROS parameters from it and the CLI generates its options from it.
 from __future__ import annotations
 
 import dataclasses
-import math
-from typing import Any
 
 from comfort_eval.safety import ALLOWABLE_TRAVEL
 from halfcar_model.frequency import DEFAULT_BAND, DEFAULT_LINES
 from halfcar_model.vehicle import Vehicle
 from ride_common.constants import AXLES
+from ride_common.parameter_spec import ParameterSpec, bounds_pair
 from ride_common.units import from_kmh
 from road_profile.iso8608 import ROAD_CLASSES, RoadSpectrum
 
@@ -38,118 +37,41 @@ MAX_SPEED_KMH = 400.0
 SWEEP_SPEEDS_KMH = (5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0)
 
 
-def _range(name, pair, lower=0.0, upper=math.inf):
-    try:
-        lo, hi = (float(x) for x in pair)
-    except (TypeError, ValueError):
-        raise ValueError(f'{name}: expected [low, high], got {pair!r}') from None
-    if not (math.isfinite(lo) and math.isfinite(hi)):
-        raise ValueError(f'{name}: bounds must be finite numbers, got {list(pair)!r}')
-    if not lo < hi:
-        raise ValueError(f'{name}: empty or inverted bounds [{lo:g}, {hi:g}] (need low < high)')
-    if lo < lower:
-        raise ValueError(f'{name}: lower bound {lo:g} is below {lower:g}')
-    if hi > upper:
-        raise ValueError(f'{name}: upper bound {hi:g} is above {upper:g}')
-    return lo, hi
-
-
-@dataclasses.dataclass(frozen=True)
-class Setting:
-    """One optimiser setting: default (its type is the setting's), unit, meaning and what a value must satisfy.
-
-    ``kind``: 'number' (``minimum``..``maximum``, finite), 'integer', 'choice' (one of ``choices``),
-    'pair' ([low, high] within ``minimum``..``maximum``) or 'bounds' (a pair, or [] / [0, 0] for none).
-    """
-
-    name: str
-    default: Any
-    unit: str
-    description: str
-    kind: str = 'number'
-    minimum: float = -math.inf
-    maximum: float = math.inf
-    strict_minimum: bool = False
-    choices: tuple = ()
-
-    def why_invalid(self, value) -> str | None:
-        """Why ``value`` is not admissible, or None."""
-        try:
-            self.normalize(value)
-        except ValueError as exc:
-            return str(exc)
-        return None
-
-    def normalize(self, value):
-        """Return the value checked and in its canonical form (float, int, str, tuple or None)."""
-        name = self.name
-        if self.kind == 'choice':
-            text = str(value).strip()
-            canon = {str(c).upper(): c for c in self.choices}
-            if text.upper() not in canon:
-                raise ValueError(f'{name} must be one of {", ".join(map(str, self.choices))}, got {value!r}')
-            return canon[text.upper()]
-        if self.kind in ('pair', 'bounds'):
-            if self.kind == 'bounds' and value is None:
-                return None
-            values = list(value) if isinstance(value, (list, tuple)) else value
-            if self.kind == 'bounds' and (values == [] or (isinstance(values, list) and len(values) == 2
-                                                           and all(v == 0 for v in values))):
-                return None
-            if not isinstance(values, list) or len(values) != 2:
-                raise ValueError(f'{name} must be [low, high], got {value!r}')
-            return _range(name, values, self.minimum, self.maximum)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f'{name} must be a number, got {value!r}')
-        if self.kind == 'integer':
-            if not (isinstance(value, int) or (math.isfinite(value) and float(value).is_integer())):
-                raise ValueError(f'{name} must be a whole number, got {value!r}')
-            value = int(value)
-        elif not math.isfinite(value):
-            raise ValueError(f'{name} must be a finite number, got {value!r}')
-        unit = f' {self.unit}' if self.unit else ''
-        if self.strict_minimum and not value > self.minimum:
-            raise ValueError(f'{name} must be > {self.minimum:g}{unit}, got {value!r}')
-        if not value >= self.minimum:
-            raise ValueError(f'{name} must be >= {self.minimum:g}{unit}, got {value!r}')
-        if not value <= self.maximum:
-            raise ValueError(f'{name} must be <= {self.maximum:g}{unit}, got {value!r}')
-        return value if self.kind == 'integer' else float(value)
-
-
 #: Every setting of the problem, in the order the CLI lists them.
-SETTINGS: tuple[Setting, ...] = (
-    Setting('speed_kmh', 30.0, 'km/h', 'operating speed', minimum=0.0, strict_minimum=True,
-            maximum=MAX_SPEED_KMH),
-    Setting('road_class', 'C', '', 'ISO 8608 road class A-H', kind='choice', choices=tuple(ROAD_CLASSES)),
-    Setting('road_gd_n0', 0.0, 'm^3', 'explicit road G_d(n0) at n0 = 0.1 cycles/m; > 0 overrides road_class '
-            '(0 = use the class)', minimum=0.0, maximum=1.0),
-    Setting('road_w', 2.0, '', 'road waviness w', minimum=0.0, strict_minimum=True, maximum=10.0),
-    Setting('alpha', DEFAULT_ALPHA, '', 'comfort weight alpha in F = alpha aw/aw0 + (1 - alpha)/2 '
-            '(RDL_f/RDL_f0 + RDL_r/RDL_r0)', minimum=0.0, maximum=1.0),
-    Setting('grid', 12, '', 'grid points per design variable (grid^4 designs)', kind='integer', minimum=2,
-            maximum=int(MAX_CANDIDATES ** 0.25)),
-    Setting('frequency_range_hz', (1.5, 2.0), 'Hz', 'axle natural frequency constraint, [low, high]',
-            kind='pair', minimum=1e-3, maximum=100.0),
-    Setting('damping_ratio_range', (0.2, 0.4), '', 'axle damping ratio constraint, [low, high]', kind='pair',
-            minimum=0.0, maximum=2.0),
-    Setting('allowable_travel_m', ALLOWABLE_TRAVEL, 'm', 'allowable suspension travel for 3 sigma deflection',
-            minimum=0.0, strict_minimum=True, maximum=1.0),
-    Setting('max_rdl_3sigma', 1.0, '', 'bound on 3 sigma relative dynamic load', minimum=0.0,
-            strict_minimum=True, maximum=10.0),
-    Setting('front_stiffness_bounds', None, 'N/m', 'narrow the front stiffness search, [low, high] '
-            '([] or [0, 0] = implied by the frequency range)', kind='bounds', minimum=0.0, maximum=1e9),
-    Setting('rear_stiffness_bounds', None, 'N/m', 'narrow the rear stiffness search, [low, high] '
-            '([] or [0, 0] = implied by the frequency range)', kind='bounds', minimum=0.0, maximum=1e9),
-    Setting('front_damping_bounds', None, 'N s/m', 'narrow the front damping search, [low, high] '
-            '([] or [0, 0] = implied by the damping-ratio range)', kind='bounds', minimum=0.0, maximum=1e9),
-    Setting('rear_damping_bounds', None, 'N s/m', 'narrow the rear damping search, [low, high] '
-            '([] or [0, 0] = implied by the damping-ratio range)', kind='bounds', minimum=0.0, maximum=1e9),
-    Setting('band_hz', DEFAULT_BAND, 'Hz', 'response band, [low, high]', kind='pair', minimum=1e-3,
-            maximum=1000.0),
-    Setting('lines', DEFAULT_LINES, '', 'log-spaced frequency lines', kind='integer', minimum=8, maximum=16384),
-    Setting('weighting', 'exact', '', 'seat a_w with the exact W_k or the paper\'s basic method',
-            kind='choice', choices=('exact', 'paper')),
+SETTINGS: tuple[ParameterSpec, ...] = (
+    ParameterSpec('speed_kmh', 30.0, 'operating speed', 'km/h', kind='number', minimum=0.0, strict_minimum=True,
+                  maximum=MAX_SPEED_KMH),
+    ParameterSpec('road_class', 'C', 'ISO 8608 road class A-H', kind='choice', choices=tuple(ROAD_CLASSES)),
+    ParameterSpec('road_gd_n0', 0.0, 'explicit road G_d(n0) at n0 = 0.1 cycles/m; > 0 overrides road_class '
+                  '(0 = use the class)', 'm^3', kind='number', minimum=0.0, maximum=1.0),
+    ParameterSpec('road_w', 2.0, 'road waviness w', kind='number', minimum=0.0, strict_minimum=True, maximum=10.0),
+    ParameterSpec('alpha', DEFAULT_ALPHA, 'comfort weight alpha in F = alpha aw/aw0 + (1 - alpha)/2 '
+                  '(RDL_f/RDL_f0 + RDL_r/RDL_r0)', kind='number', minimum=0.0, maximum=1.0),
+    ParameterSpec('grid', 12, 'grid points per design variable (grid^4 designs)', kind='integer', minimum=2,
+                  maximum=int(MAX_CANDIDATES ** 0.25)),
+    ParameterSpec('frequency_range_hz', (1.5, 2.0), 'axle natural frequency constraint, [low, high]', 'Hz',
+                  kind='pair', minimum=1e-3, maximum=100.0),
+    ParameterSpec('damping_ratio_range', (0.2, 0.4), 'axle damping ratio constraint, [low, high]', kind='pair',
+                  minimum=0.0, maximum=2.0),
+    ParameterSpec('allowable_travel_m', ALLOWABLE_TRAVEL, 'allowable suspension travel for 3 sigma deflection', 'm',
+                  kind='number', minimum=0.0, strict_minimum=True, maximum=1.0),
+    ParameterSpec('max_rdl_3sigma', 1.0, 'bound on 3 sigma relative dynamic load', kind='number', minimum=0.0,
+                  strict_minimum=True, maximum=10.0),
+    ParameterSpec('front_stiffness_bounds', None, 'narrow the front stiffness search, [low, high] '
+                  '([] or [0, 0] = implied by the frequency range)', 'N/m', kind='bounds', minimum=0.0, maximum=1e9),
+    ParameterSpec('rear_stiffness_bounds', None, 'narrow the rear stiffness search, [low, high] '
+                  '([] or [0, 0] = implied by the frequency range)', 'N/m', kind='bounds', minimum=0.0, maximum=1e9),
+    ParameterSpec('front_damping_bounds', None, 'narrow the front damping search, [low, high] '
+                  '([] or [0, 0] = implied by the damping-ratio range)', 'N s/m', kind='bounds', minimum=0.0,
+                  maximum=1e9),
+    ParameterSpec('rear_damping_bounds', None, 'narrow the rear damping search, [low, high] '
+                  '([] or [0, 0] = implied by the damping-ratio range)', 'N s/m', kind='bounds', minimum=0.0,
+                  maximum=1e9),
+    ParameterSpec('band_hz', DEFAULT_BAND, 'response band, [low, high]', 'Hz', kind='pair', minimum=1e-3,
+                  maximum=1000.0),
+    ParameterSpec('lines', DEFAULT_LINES, 'log-spaced frequency lines', kind='integer', minimum=8, maximum=16384),
+    ParameterSpec('weighting', 'exact', 'seat a_w with the exact W_k or the paper\'s basic method', kind='choice',
+                  choices=('exact', 'paper')),
 )
 SETTING_BY_NAME = {s.name: s for s in SETTINGS}
 DEFAULTS = {s.name: s.default for s in SETTINGS}
@@ -216,7 +138,7 @@ class Problem:
                 for axle, pair in bounds.items():
                     if axle not in AXLES:
                         raise ValueError(f'{field}: unknown axle {axle!r}')
-                    _range(f'{axle} {field.split("_")[0]} bounds', pair, 0.0)
+                    bounds_pair(f'{axle} {field.split("_")[0]} bounds', pair, 0.0)
 
     @property
     def speed(self) -> float:

@@ -52,15 +52,16 @@ from ride_comfort_interfaces.action import Optimize
 from ride_comfort_interfaces.msg import Design
 from ride_common import names
 from ride_common.jsonable import dumps
+from ride_common.parameter_spec import ParameterSpec
 from ridecomfort_ros import profiles
-from ridecomfort_ros.parameters import NodeParameter, check_changes, check_startup, declare_parameters, values
+from ridecomfort_ros.parameters import check_changes, check_startup, declare_parameters, values
 from ridecomfort_ros.runtime import run
 
 from .optimize import optimize
 from .problem import SETTINGS, problem_from_settings
 
 
-def _ros_default(setting):
+def _node_default(setting):
     """Return a setting's default as a typed ROS parameter value.
 
     "no bounds" is [0.0, 0.0] (a typed double array cannot be empty), pairs are lists of doubles.
@@ -72,20 +73,16 @@ def _ros_default(setting):
     return setting.default
 
 
-def _setting_rule(setting):
-    return lambda value: setting.why_invalid(value)
-
-
-#: The problem's settings as node parameters (one table: :data:`suspension_optimizer.problem.SETTINGS`),
-#: then the node's own.
-PARAMETERS = tuple(NodeParameter(s.name, _ros_default(s), s.description, s.unit, check=_setting_rule(s))
+#: The problem's settings as node parameters (one table: :data:`suspension_optimizer.problem.SETTINGS`;
+#: a value is checked by its setting's row), then the node's own.
+PARAMETERS = tuple(ParameterSpec(s.name, _node_default(s), s.description, s.unit, check=s.why_invalid)
                    for s in SETTINGS) + (
-    NodeParameter('apply_optimum', True, 'after a feasible optimum, set it on target_node'),
-    NodeParameter('target_node', 'halfcar_model', 'node whose vehicle.* suspension parameters receive the '
+    ParameterSpec('apply_optimum', True, 'after a feasible optimum, set it on target_node'),
+    ParameterSpec('target_node', 'halfcar_model', 'node whose vehicle.* suspension parameters receive the '
                   'optimum (relative: in the optimiser\'s namespace)',
                   check=lambda v: None if v.strip('/') else 'must name a node'),
-    NodeParameter('sensitivity', False, 'add sensitivity maps'),
-    NodeParameter('speed_sweep', False, 'add the speed sweep'),
+    ParameterSpec('sensitivity', False, 'add sensitivity maps'),
+    ParameterSpec('speed_sweep', False, 'add the speed sweep'),
 )
 SETTING_NAMES = tuple(s.name for s in SETTINGS)
 #: Optimize goal fields that override the setting of the same name when non-zero / non-empty.
