@@ -1,1 +1,1 @@
-"""The bottom of the suite: constants and conversions every package shares (numpy only, no ROS)."""
+"""The bottom of the suite: constants, conversions and the parameter row type every package shares (no ROS)."""
