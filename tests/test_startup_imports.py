@@ -17,11 +17,12 @@ HEAVY = ('scipy', 'numba', 'llvmlite', 'matplotlib', 'dask', 'distributed', 'pan
 NODE_MODULES = ('road_profile.road_profile_node', 'halfcar_model.halfcar_model_node',
                 'comfort_eval.comfort_eval_node', 'suspension_optimizer.suspension_optimizer_node',
                 'ride_bag.bag_recorder_node', 'ride_bag.bag_player_node')
-#: The verbs the issue calls light, and what each may not load.
+#: The verbs the issue calls light, and what each may not load (without a vehicle file, no YAML
+#: reader either).
 LIGHT = {
-    ('params', '--json'): HEAVY,
-    ('modes',): HEAVY,
-    ('frf', '--speed-kmh', '30', '--freqs', '1,2,5'): HEAVY,
+    ('params', '--json'): HEAVY + ('yaml',),
+    ('modes',): HEAVY + ('yaml',),
+    ('frf', '--speed-kmh', '30', '--freqs', '1,2,5'): HEAVY + ('yaml',),
     ('bag', 'info', '{bag}'): HEAVY,
     ('--help',): HEAVY + ('numpy',),
     ('optimize', '--json', '--grid', '4'): tuple(m for m in HEAVY if m != 'scipy'),

@@ -26,7 +26,6 @@ from ride_common.constants import GRAVITY
 from .elements import KEY_SPECS, NONLINEAR_KEYS, NonlinearElements, elements_from_mapping
 from .errors import VehicleFileError
 from .modal import modes
-from .parameter_file import ParameterFiles
 
 
 @dataclasses.dataclass(frozen=True)
@@ -338,6 +337,8 @@ def load_vehicle_model(paths: str | os.PathLike | Iterable | None = None,
         if model == 'nonlinear':
             return VehicleModel(default_vehicle(), NonlinearElements())
         return VehicleModel(default_vehicle())
+    from .parameter_file import ParameterFiles  # yaml and its reader: only for a file
+
     files = [paths] if isinstance(paths, (str, os.PathLike)) else list(paths)
     params = ParameterFiles(files).for_node(node)
     block = {name[len(PREFIX):]: v for name, v in params.items() if name.startswith(PREFIX)}
