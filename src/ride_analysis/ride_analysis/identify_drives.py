@@ -11,7 +11,10 @@ from __future__ import annotations
 
 from halfcar_model.vehicle import SUSPENSION_NAMES
 
-from .identification import FIT_BAND, ClassIdentification, Identification, RoadFreeIdentification, RoadIdentification
+from .identification import FIT_BAND, ClassIdentification, RoadFreeIdentification, RoadIdentification
+
+#: What :func:`identify_drives` returns: one result type per method.
+DriveIdentification = RoadIdentification | ClassIdentification | RoadFreeIdentification
 
 #: What the vehicle file's header says a road-free identification was made over.
 ROAD_FREE_OVER = 'any road (road-free)'
@@ -19,7 +22,7 @@ ROAD_FREE_OVER = 'any road (road-free)'
 
 def identify_drives(vehicle, drives, road=None, parameters=SUSPENSION_NAMES, band=FIT_BAND,
                     processing: dict | None = None, wheel_sensors: str = 'auto', fit_gains: bool = True,
-                    gain_tolerance: float | None = None) -> Identification:
+                    gain_tolerance: float | None = None) -> DriveIdentification:
     """Identify ``parameters`` of ``vehicle`` (the initial values) from ``drives``.
 
     ``drives`` are pairs of (bag path, speed in km/h or None: from the bag). ``road`` (a
@@ -49,7 +52,7 @@ def identify_drives(vehicle, drives, road=None, parameters=SUSPENSION_NAMES, ban
     return identify(vehicle, profile, measured, names, band)
 
 
-def write_identified_vehicle(path, result: RoadIdentification | ClassIdentification | RoadFreeIdentification,
+def write_identified_vehicle(path, result: DriveIdentification,
                              road_source: str | None, based_on: str,
                              made_by: str = 'ridecomfort identify') -> str:
     """Write ``result``'s identified vehicle as a vehicle file at ``path``.

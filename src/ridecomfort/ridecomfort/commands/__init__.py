@@ -1,5 +1,8 @@
-"""The ``ridecomfort`` verbs, one module each (``register(subparsers)`` adds the verb's parser;
-its handler is a thin call into the libraries)."""
+"""The ``ridecomfort`` verbs, one module each.
+
+Each module's ``register(subparsers)`` adds the verb's parser; its handler is a thin call into
+the libraries.
+"""
 
 #: The built-in verbs, name -> the one line ``ridecomfort --help`` shows (without importing
 #: the verbs' modules: a command imports its own verb only).

@@ -1,8 +1,13 @@
-"""``ridecomfort bag analyze`` and ``bag info``: ISO 2631 results from a recorded seat IMU, and
-what a bag holds; ``bag analyze-many``: a fleet of bags on a Dask cluster
-(:mod:`ride_analysis.fleet`)."""
+"""``ridecomfort bag``: ISO 2631 results from a recorded seat IMU, and what a bag holds.
+
+``bag analyze`` evaluates one bag, ``bag info`` lists it, ``bag repair`` rewrites an unfinished
+one as a complete bag, ``bag analyze-many`` runs a fleet of bags on a Dask cluster
+(:mod:`ride_analysis.fleet`).
+"""
 
 from __future__ import annotations
+
+from typing import TYPE_CHECKING
 
 from comfort_eval.safety import ALLOWABLE_TRAVEL
 from ride_common.constants import AXLES, NS_PER_S
@@ -17,10 +22,16 @@ from ..arguments import (
 )
 from . import VERBS
 
+if TYPE_CHECKING:
+    from comfort_eval.bag_analysis import BagAnalysis
+
 
 def stop_law_of(args):
-    """The stop force (axle, deflection) -> N of the ``--vehicle`` files' stops (none: 0), or
-    None without ``--vehicle`` (the bag does not record the stops)."""
+    """Return the stop force law (axle, deflection in m) -> N of the ``--vehicle`` files' stops.
+
+    A vehicle without stops gives 0 N; without ``--vehicle`` it is None (the bag does not record
+    the stops).
+    """
     if not args.vehicle:
         return None
     from halfcar_model.elements import stop_law
@@ -29,21 +40,22 @@ def stop_law_of(args):
 
 
 def seat_options(args):
-    """The :class:`comfort_eval.bag_analysis.SeatOptions` of the analysis options."""
+    """Return the :class:`comfort_eval.bag_analysis.SeatOptions` of the analysis options."""
     from comfort_eval.bag_analysis import SeatOptions
     seat = seat_options_from_args(args)
     return SeatOptions(vertical=seat['vertical'], mounting_rpy=seat['mounting_rpy'],
                        units=seat['units'] or 'm/s2', timing=args.timing)
 
 
-def cmd_bag_analyze(args) -> dict:
+def cmd_bag_analyze(args) -> BagAnalysis:
+    """Return the ISO 2631-1 analysis of the bag's seat IMU, with ride safety where recorded."""
     from comfort_eval.bag_analysis import analyze_bag
     return analyze_bag(args.path, args.imu_topic, args.axis, args.weighting, args.travel,
                        stop_force=stop_law_of(args), options=seat_options(args))
 
 
 def render_bag_analysis(r: dict) -> str:
-    """The analysis as a ride engineer reads it: topics, seat results, ride safety."""
+    """Render the analysis as a ride engineer reads it: topics, seat results, ride safety."""
     b = r['bag']
     lines = [f'bag {b["path"]} ({b["kind"]}{"" if b["complete"] else ", unfinished"}), '
              f'{b["message_count"]} messages over {b["duration_s"]:.2f} s, ros_distro {b["ros_distro"] or "?"}',
@@ -88,6 +100,7 @@ def render_bag_analysis(r: dict) -> str:
 
 
 def cmd_bag_analyze_many(args) -> dict:
+    """Analyse every bag as one Dask task, write the fleet table and return its summary."""
     import sys
 
     from ride_analysis.fleet import analyze_many
@@ -97,6 +110,7 @@ def cmd_bag_analyze_many(args) -> dict:
 
 
 def render_fleet(r: dict) -> str:
+    """Render the fleet's seat a_w range (m/s^2), comfort counts, failures and files."""
     lines = [f'{r["bags"]} bags on {r["executor"]} in {r["elapsed_s"]:.1f} s: {r["ok"]} analysed, '
              f'{r["failed"]} failed']
     if 'seat_aw' in r:
@@ -128,6 +142,7 @@ def _add_analysis_options(p):
 
 
 def cmd_bag_info(args) -> dict:
+    """Return what the bag holds, damage inside its chunks included (the bag then not complete)."""
     from ride_bag import BagReader
     with BagReader(args.path) as bag:
         bag.verify()                  # damage inside a chunk: listed, and the bag not complete
@@ -135,15 +150,15 @@ def cmd_bag_info(args) -> dict:
 
 
 def storage_text(info: dict) -> str:
-    """``sqlite3 (rosbag2 sqlite3, schema 4 ...), zstd per message``: the storage line."""
+    """Return the storage line, e.g. ``sqlite3 (rosbag2 sqlite3, schema 4 ...), zstd per message``."""
     c = info.get('compression') or {}
     how = {'file': 'zstd per file', 'message': 'zstd per message',
-           'chunk': f'{c.get("format", "")} chunks'}.get(c.get('mode'), 'uncompressed')
+           'chunk': f'{c.get("format", "")} chunks'}.get(c.get('mode', ''), 'uncompressed')
     return f"{info.get('storage', '?')} ({info.get('format', '')}), {how}"
 
 
 def render_bag_info(info: dict) -> str:
-    """What a bag holds, as ``ros2 bag info`` shows it."""
+    """Render what a bag holds, as ``ros2 bag info`` shows it."""
     lines = [f"Bag:        {info['path']} ({info['kind']}{'' if info['complete'] else ', incomplete'})",
              f"Storage:    {storage_text(info)}",
              f"Files:      {', '.join(info['files'])}",
@@ -163,7 +178,7 @@ def render_bag_info(info: dict) -> str:
 
 
 def _time(ns: int) -> str:
-    """A log time as UTC and as seconds since the epoch, to the nanosecond."""
+    """Format a log time (ns) as UTC and as seconds since the epoch, to the nanosecond."""
     import datetime
     sec, nsec = divmod(int(ns), NS_PER_S)
     utc = datetime.datetime.fromtimestamp(sec, datetime.timezone.utc)
@@ -171,7 +186,7 @@ def _time(ns: int) -> str:
 
 
 def _damage_and_loss_lines(info: dict) -> list[str]:
-    """bag info: the time range, what a kill cut off, what the recording lost."""
+    """Return ``bag info``'s lines on the time range, what a kill cut off, what the recording lost."""
     lines = []
     if info.get('start_ns') is not None:
         lines += [f"Start:      {_time(info['start_ns'])}", f"End:        {_time(info['end_ns'])}"]
@@ -195,11 +210,13 @@ def _damage_and_loss_lines(info: dict) -> list[str]:
 
 
 def cmd_bag_repair(args) -> dict:
+    """Rewrite the bag as a complete one (the original kept) and return what was written."""
     from ride_bag.repair import repair_bag
     return repair_bag(args.path, args.out, in_place=args.in_place, force=args.force).as_dict()
 
 
 def render_bag_repair(r: dict) -> str:
+    """Render the repaired bag's messages per topic and what was cut or left out."""
     if not r['repaired']:
         return (f"{r['path']}: complete ({r['message_count']} messages), nothing to repair "
                 f"(--force rewrites it anyway)")
@@ -218,6 +235,7 @@ BAG_PATH_HELP = 'bag directory, metadata.yaml or bag file (.mcap, .db3, .zstd of
 
 
 def register(sub):
+    """Add ``ridecomfort bag`` and its ``analyze``, ``analyze-many``, ``info``, ``repair`` to ``sub``."""
     p = sub.add_parser('bag', help=VERBS['bag'])
     bag = p.add_subparsers(dest='bag_command', metavar='SUBCOMMAND', required=True)
     a = bag.add_parser('analyze', help='ISO 2631-1 evaluation of the seat Imu in a bag, RDL and deflection',

@@ -1,5 +1,7 @@
-"""``ridecomfort evaluate``: ISO 2631-1 evaluation of an acceleration CSV; the work, with the
-ride-safety events of a record with tyre-load columns, is :func:`comfort_eval.csv_evaluation.evaluate_csv`.
+"""``ridecomfort evaluate``: ISO 2631-1 evaluation of an acceleration CSV.
+
+The work, with the ride-safety events of a record with tyre-load columns, is
+:func:`comfort_eval.csv_evaluation.evaluate_csv`.
 """
 
 from __future__ import annotations
@@ -26,8 +28,10 @@ def axis_factors(text: str) -> dict[str, float]:
 
 
 def columns_option(text: str) -> list[str]:
-    """``'TIME,X,Y,Z'`` or ``'TIME,A'``: the time column and the acceleration column(s), by
-    header name or 1-based number (argparse type)."""
+    """Parse ``'TIME,X,Y,Z'`` or ``'TIME,A'`` into column names (argparse type).
+
+    The time column and the acceleration column(s), by header name or 1-based number.
+    """
     names = [n.strip() for n in text.split(',')]
     if len(names) not in (2, 4) or not all(names):
         raise argparse.ArgumentTypeError(f'expected TIME,X,Y,Z or TIME,COLUMN (names or numbers), got {shown(text)}')
@@ -35,6 +39,7 @@ def columns_option(text: str) -> list[str]:
 
 
 def cmd_evaluate(args) -> dict:
+    """Return the ISO 2631-1 evaluation (and ride safety, where present) of the CSV record."""
     from comfort_eval.csv_evaluation import evaluate_csv
     seat = seat_options_from_args(args)
     return evaluate_csv(args.file, args.accel_column, args.columns, args.weighting, args.axis_factors,
@@ -42,6 +47,7 @@ def cmd_evaluate(args) -> dict:
 
 
 def render_evaluate(r) -> str:
+    """Render a_w, MTVV, VDV, the ratios and comfort as a table (m/s^2), then the warnings."""
     rows = [('a_w' + (' (total value)' if 'axes' in r else ''), fmt(r['aw'], '.4f'), 'm/s^2'),
             ('MTVV', fmt(r['mtvv'], '.4f'), 'm/s^2'), ('VDV', fmt(r['vdv'], '.4f'), 'm/s^1.75'),
             ('crest factor', fmt(r['crest_factor'], '.2f'), '')]
@@ -69,6 +75,7 @@ def render_evaluate(r) -> str:
 
 
 def register(sub):
+    """Add ``ridecomfort evaluate`` (ISO 2631-1 evaluation of an acceleration CSV) to ``sub``."""
     p = sub.add_parser('evaluate', help=VERBS['evaluate'],
                        description='a_w, MTVV, VDV, crest factor and the Annex C comfort reactions of an '
                                    'acceleration record: a CSV with header time_s,accel_m_s2 (or --column '

@@ -1,5 +1,8 @@
-"""``ridecomfort fleet health``: the suspension of every vehicle of a fleet over time, from the drives
-it makes anyway (road-free identification, one Dask task per bag; :mod:`ridecomfort.fleet_health`)."""
+"""``ridecomfort fleet health``: the suspension of every vehicle of a fleet over time.
+
+From the drives it makes anyway: road-free identification, one Dask task per bag
+(:mod:`ride_analysis.fleet_health`).
+"""
 
 from __future__ import annotations
 
@@ -19,6 +22,10 @@ from .identify import parameter_list
 
 
 def cmd_fleet_health(args) -> dict:
+    """Identify every bag's suspension, write the health files and return their summary.
+
+    The linear-model notes of ``--vehicle`` lead the summary's warnings.
+    """
     import sys
 
     from ride_analysis.fleet_health import fleet_health
@@ -32,6 +39,7 @@ def cmd_fleet_health(args) -> dict:
 
 
 def render_fleet_health(r: dict) -> str:
+    """Render the alerts (changes beyond the tolerance, in %), notes, failures and files."""
     lines = [f'{r["bags"]} bags of {len(r["vehicles"])} vehicle(s) on {r["executor"]} in '
              f'{r["elapsed_s"]:.1f} s: {r["ok"]} identified, {r["failed"]} failed']
     tol = 100 * r['options']['tolerance']
@@ -52,6 +60,7 @@ def render_fleet_health(r: dict) -> str:
 
 
 def register(sub):
+    """Add ``ridecomfort fleet`` and its ``health`` subcommand to ``sub``."""
     p = sub.add_parser('fleet', help=VERBS['fleet'])
     fleet = p.add_subparsers(dest='fleet_command', metavar='SUBCOMMAND', required=True)
     h = fleet.add_parser(

@@ -28,6 +28,7 @@ GRAPH_FS = (50.0, 10000.0)
 
 
 def namespace_argument(text: str) -> str:
+    """Parse ``--namespace`` into ROS's spelling, ``''`` or ``'/car1'`` (argparse type)."""
     try:
         return namespace_of(text)
     except ValueError as exc:
@@ -35,6 +36,12 @@ def namespace_argument(text: str) -> str:
 
 
 def cmd_graph(args) -> dict:
+    """Run the graph as processes, drive the road (and optimise, drive again); return the rides.
+
+    The vehicle is validated before any node starts; progress lines go to stdout, or to stderr
+    with ``--json``. The result holds each drive's comfort summary and, with ``--optimize``,
+    the optimisation and the before/after table.
+    """
     from ..graph.drives import Drives, RoadSpec
     from ..graph.processes import terminate_as_interrupt
     from ..graph.session import ride_table
@@ -64,6 +71,7 @@ def cmd_graph(args) -> dict:
 
 
 def render_graph(result) -> str:
+    """Render the before/after table, or the one drive's a_w, MTVV and VDV with units."""
     if 'table' in result:
         return ('\nRide over the same road, before and after optimisation (comfort_eval_node, time domain):\n'
                 + result['table'])
@@ -73,6 +81,7 @@ def render_graph(result) -> str:
 
 
 def register(sub):
+    """Add ``ridecomfort graph`` (the ROS graph as processes) to ``sub``."""
     p = sub.add_parser('graph', help=VERBS['graph'],
                        description='Starts halfcar_model_node, comfort_eval_node, suspension_optimizer_node and a '
                                    'road_profile_node (and bag_recorder_node with --record) as processes with the '

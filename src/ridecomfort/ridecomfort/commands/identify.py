@@ -1,8 +1,10 @@
-"""``ridecomfort identify``: vehicle parameters from recorded drives. Over the measured road the
-drive went over (``--road FILE``) an output-error fit with the road as known input; with only its
-class (``--road iso:C``) a fit of the response PSDs with a free road level, less accurate; with no
-road, from the wheels' measured motion (hub accelerometers or suspension travel) and the body's,
-on any road. The work is :mod:`ridecomfort.identify_drives`."""
+"""``ridecomfort identify``: vehicle parameters from recorded drives.
+
+Over the measured road the drive went over (``--road FILE``) an output-error fit with the road as
+known input; with only its class (``--road iso:C``) a fit of the response PSDs with a free road
+level, less accurate; with no road, from the wheels' measured motion (hub accelerometers or
+suspension travel) and the body's, on any road. The work is :mod:`ride_analysis.identify_drives`.
+"""
 
 from __future__ import annotations
 
@@ -26,10 +28,16 @@ from . import VERBS
 
 
 def parameter_list(text: str) -> list[str]:
+    """Parse ``'NAME,...'`` into the parameter names, blanks dropped (argparse type)."""
     return [name.strip() for name in text.split(',') if name.strip()]
 
 
 def cmd_identify(args) -> dict:
+    """Identify the parameters from the drives and return the fit with the verb's own keys.
+
+    The road-free flags are refused with ``--road``; ``--write-vehicle`` writes the identified
+    vehicle file and adds its path.
+    """
     from ride_analysis.identify_drives import identify_drives, write_identified_vehicle
 
     vehicle, notes = linear_vehicle_from_args(args, 'identify')
@@ -50,6 +58,7 @@ def cmd_identify(args) -> dict:
 
 
 def render_identify(result) -> str:
+    """Render the estimates with their 95 % intervals (SI), the residuals and the seat a_w."""
     rows = []
     for n in result['parameters']:
         lo, hi = result['interval_95'][n]
@@ -108,6 +117,7 @@ def render_identify(result) -> str:
 
 
 def register(sub):
+    """Add ``ridecomfort identify`` (vehicle parameters from recorded drives) to ``sub``."""
     p = sub.add_parser(
         'identify',
         help=VERBS['identify'],

@@ -39,7 +39,7 @@ DESIGNS = ('reference', 'quarter_car', 'optimum')
 
 
 def problem_settings(args) -> dict:
-    """The optimiser settings of the command line: the table's options, and the design road."""
+    """Return the optimiser settings of the command line: the table's options and the design road."""
     settings = settings_from_args(args, SETTINGS)
     if 'road_gd_n0' not in settings:
         settings.update(road_settings(args.road.kind, args.road.what, settings.get('road_w')))
@@ -69,6 +69,10 @@ def constraint_list(text: str) -> tuple[str, ...]:
 
 
 def cmd_optimize(args):
+    """Optimise the suspension and return the three designs (with the nonlinear check if asked).
+
+    ``--write-vehicle`` writes the optimum as a vehicle file and adds its path to the result.
+    """
     from suspension_optimizer.design_file import write_optimized_vehicle
     from suspension_optimizer.nonlinear_check import CheckRide, check_and_constrain
     from suspension_optimizer.optimize import optimize
@@ -91,7 +95,7 @@ def cmd_optimize(args):
 
 
 def render_designs(result) -> str:
-    """The three designs side by side (parameters, objective, metrics, axles, feasibility)."""
+    """Render the three designs side by side: parameters, objective, metrics, axles, feasibility."""
     rows = []
     for key, unit in (('front_suspension_stiffness', 'N/m'), ('rear_suspension_stiffness', 'N/m'),
                       ('front_suspension_damping', 'N s/m'), ('rear_suspension_damping', 'N s/m')):
@@ -110,6 +114,7 @@ def render_designs(result) -> str:
 
 
 def render_sensitivity(s: dict) -> list[str]:
+    """Render the sensitivity maps' ranges of seat a_w (m/s^2) and their feasible points."""
     lines = ['', 'Sensitivity (Figures 6-7): seat a_w [m/s^2] over the map corners and the optimum']
     for kind in ('stiffness', 'damping'):
         m = s[kind]
@@ -122,6 +127,7 @@ def render_sensitivity(s: dict) -> list[str]:
 
 
 def render_speed_sweep(s: dict) -> list[str]:
+    """Render the seat a_w (m/s^2) of each design against speed, frequency and time domain."""
     head = ['v [km/h]'] + [f'{d} {kind}' for d in s['designs'] for kind in ('FD', 'TD meas.', 'TD iso')]
     rows = []
     for i, v in enumerate(s['speeds_kmh']):
@@ -135,6 +141,7 @@ def render_speed_sweep(s: dict) -> list[str]:
 
 
 def render_check(c: dict) -> list[str]:
+    """Render the nonlinear check: lift-off and stop contact of each checked design."""
     head = ['design', 'objective', 'FD feasible', 'lift-off f/r [%]', 'events f/r', 'stop f/r [%]',
             'max stop force [N]', 'passes']
     rows = []
@@ -155,6 +162,7 @@ def render_check(c: dict) -> list[str]:
 
 
 def render_constrained(c: dict) -> list[str]:
+    """Render the constrained optimum (stiffness in N/m, damping in N s/m), or why there is none."""
     what = ', '.join(c['constraints'])
     if c['design'] is None:
         return [f'CONSTRAINED ({what}): no design found: {c["infeasible"]}']
@@ -168,6 +176,7 @@ def render_constrained(c: dict) -> list[str]:
 
 
 def render_optimize(result) -> str:
+    """Render the designs table and each optional part the result holds."""
     lines = [render_designs(result), f'\n{result["evaluations"]:,} evaluations in {result["elapsed_s"]:.2f} s']
     if 'infeasible' in result:
         lines.append('INFEASIBLE: ' + result['infeasible'])
@@ -185,6 +194,7 @@ def render_optimize(result) -> str:
 
 
 def register(sub):
+    """Add ``ridecomfort optimize`` (the suspension optimisation) to ``sub``."""
     p = sub.add_parser('optimize', help=VERBS['optimize'],
                        description=f'Grid sweep (grid^4 candidates, at most {MAX_CANDIDATES:,}) plus SLSQP '
                                    'refinement of k_f, k_r, c_f, c_r on the half car; the quarter-car route for '

@@ -10,15 +10,18 @@ from . import VERBS
 
 
 def cmd_params(args) -> dict:
+    """Return the vehicle's parameters (name -> SI value) read and validated as the node does."""
     return vehicle_from_args(args).as_dict()
 
 
 def render_params(result) -> str:
+    """Render the parameters as a table with their symbols, units and meanings."""
     rows = [(spec.name, spec.symbol, fmt(result[spec.name]), spec.unit, spec.description) for spec in PARAMETERS]
     return table(('parameter', 'symbol', 'value', 'unit', 'meaning'), rows, 'llrll')
 
 
 def register(sub):
+    """Add ``ridecomfort params`` (the vehicle parameters of the ``--vehicle`` files) to ``sub``."""
     p = sub.add_parser('params', help=VERBS['params'],
                        description='The 18 vehicle parameters that the node --node (default halfcar_model) '
                                    'gets from the --vehicle files, read with rcl\'s rules (/** and node-specific '

@@ -11,6 +11,7 @@ import argparse
 import os
 from pathlib import Path
 import re
+from typing import TypedDict
 
 from comfort_eval.safety import ALLOWABLE_TRAVEL
 from road_profile.iso8608 import ROAD_CLASSES
@@ -36,15 +37,26 @@ from . import VERBS
 DEFAULT_SPEEDS_KMH = SWEEP_SPEEDS_KMH
 DEFAULT_GRID = 12
 DEFAULT_FS = 1000.0
+
+
+class _Quick(TypedDict):
+    grid: int
+    speeds: tuple[float, ...]
+    duration_s: float
+
+
 #: What --quick sets (unless the option is given explicitly).
-QUICK = {'grid': 6, 'speeds': (10.0, 20.0, 30.0, 40.0), 'duration_s': 20.0}
+QUICK: _Quick = {'grid': 6, 'speeds': (10.0, 20.0, 30.0, 40.0), 'duration_s': 20.0}
 
 _LABEL = re.compile(r'^[A-Za-z0-9_.+-]{1,40}$')
 
 
 def bag_spec(text: str) -> tuple[str | None, str]:
-    """``LABEL=PATH`` or ``PATH`` (argparse type): (label or None, path). A ``=`` counts as a
-    label separator only when what precedes it is a plain label (no path separator)."""
+    """Parse ``LABEL=PATH`` or ``PATH`` into (label or None, path) (argparse type).
+
+    A ``=`` counts as a label separator only when what precedes it is a plain label (no path
+    separator).
+    """
     if '=' in text:
         label, path = text.split('=', 1)
         if _LABEL.match(label) and path:
@@ -59,6 +71,7 @@ MAX_SPEEDS = 100
 
 
 def speed_list(text: str) -> list[float]:
+    """Parse ``--speeds`` into speeds in km/h, each one a valid ``--speed-kmh`` (argparse type)."""
     values = float_list(text)
     if len(values) > MAX_SPEEDS:
         raise argparse.ArgumentTypeError(f'at most {MAX_SPEEDS} speeds, got {len(values)}')
@@ -68,6 +81,7 @@ def speed_list(text: str) -> list[float]:
 
 
 def design_class(text: str) -> str:
+    """Parse ``--design-class`` into an ISO 8608 class letter, A to H (argparse type)."""
     name = text.strip().upper()
     if name not in ROAD_CLASSES:
         raise argparse.ArgumentTypeError(f'unknown ISO 8608 class {shown(text)} (use A ... H)')
@@ -75,7 +89,7 @@ def design_class(text: str) -> str:
 
 
 def bag_labels(specs) -> list[tuple[str, str]]:
-    """Unique labels for the bags: the given label, else the bag's directory or file name."""
+    """Return (label, path) per bag, labels unique: the given one, else the bag's directory or file name."""
     out, seen = [], set()
     for label, path in specs or ():
         base = label or Path(os.path.normpath(path)).name or 'bag'
@@ -88,8 +102,10 @@ def bag_labels(specs) -> list[tuple[str, str]]:
 
 
 def check_inputs(args) -> Path:
-    """Refuse bad input before any computation: a missing road file or bag, an --out that
-    cannot be written. Returns the output directory (created)."""
+    """Refuse bad input before any computation and return the output directory (created).
+
+    Bad input is a missing road file or bag, or an ``--out`` that cannot be written.
+    """
     kind, what = args.road.kind, args.road.what
     if kind == 'file' and not os.path.isfile(what):
         raise ValueError(f'--road {what}: no such file')
@@ -124,6 +140,7 @@ def resolve_options(args):
 
 
 def cmd_report(args) -> dict:
+    """Check the inputs, make the report's files in ``--out`` and return where they are."""
     resolve_options(args)
     out = check_inputs(args)
     from ..report.build import build_report  # matplotlib and the numerics: imported when used
@@ -131,6 +148,7 @@ def cmd_report(args) -> dict:
 
 
 def render_report(result) -> str:
+    """Render the files written and the three designs' seat a_w (m/s^2)."""
     lines = [f'report      {result["report_md"]}',
              f'html        {result["report_html"]}',
              f'numbers     {result["report_json"]}',
@@ -146,6 +164,7 @@ def render_report(result) -> str:
 
 
 def register(sub):
+    """Add ``ridecomfort report`` (the paper's figures and tables in one command) to ``sub``."""
     p = sub.add_parser(
         'report', help=VERBS['report'],
         description='Runs the suite once (modes, road fit, optimize with sensitivity maps and speed sweep, '

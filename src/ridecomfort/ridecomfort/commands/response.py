@@ -23,6 +23,7 @@ UNITS = {'accel': 'm/s^2', 'deflection': 'm', 'tire_load': 'N', 'rdl': '1'}
 
 
 def cmd_response(args) -> dict:
+    """Return the frequency-domain response RMS and seat a_w on the road's ISO 8608 spectrum."""
     road, road_info = spectrum_from_args(args)
     return response_summary(vehicle_from_args(args), args.model, args.speed_kmh, road, road_info, args.band,
                             args.lines, args.weighting)
@@ -36,6 +37,7 @@ def _unit(key: str) -> str:
 
 
 def render_response(result) -> str:
+    """Render the RMS of each output with its unit, after a line naming model, speed and road."""
     road = result['road']
     where = f'class {road["iso_class"]}' if 'iso_class' in road else f'G_d(n0) = {road["Gd_n0"]:.4g} m^3, ' \
         f'w = {road["w"]:.3f}'
@@ -50,6 +52,7 @@ def render_response(result) -> str:
 
 
 def register(sub):
+    """Add ``ridecomfort response`` (response RMS on an ISO 8608 road) to ``sub``."""
     p = sub.add_parser('response', help=VERBS['response'])
     add_vehicle_option(p)
     p.add_argument('--model', choices=('halfcar', 'quarter-front', 'quarter-rear'), default='halfcar')

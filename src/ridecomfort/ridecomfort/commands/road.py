@@ -1,5 +1,4 @@
-"""``ridecomfort road generate`` and ``road fit``: synthetic ISO 8608 roads and the ISO 8608 fit
-of a profile.
+"""``ridecomfort road generate`` and ``road fit``: synthetic ISO 8608 roads, and a profile's fit.
 
 ``road generate`` writes a synthetic road as CSV ``distance_m,elevation_m``; ``road fit`` reads a
 measured (or generated) profile, processes it as ISO 8608 describes and fits the class (default
@@ -34,11 +33,13 @@ BANDS = ('third-octave', 'octave')
 
 
 def warn(command: str, warnings):
+    """Print each of a library's ``warnings`` to stderr as ``ridecomfort COMMAND: warning: ...``."""
     for w in warnings:
         print(f'ridecomfort {command}: warning: {w}', file=sys.stderr)
 
 
 def cmd_generate(args) -> dict:
+    """Synthesise the road of ``--road``/``--gd`` (default class C), write it, return its summary."""
     from road_profile.measured import write_profile
     from road_profile.synthesis import generate
     w = 2.0 if args.w is None else args.w
@@ -58,6 +59,7 @@ def cmd_generate(args) -> dict:
 
 
 def render_generate(result) -> str:
+    """Render the generated road's spectrum, size and elevation RMS (mm) as a table."""
     what = f'class {result["iso_class"]}' if 'iso_class' in result else f'G_d(n0) = {result["Gd_n0"]:.4g} m^3'
     rows = [('road', f'{what}, w = {result["w"]:g}', ''), ('method', f'{result["method"]} (seed {result["seed"]})', ''),
             ('length', fmt(result['length_m']), 'm'), ('spacing', fmt(result['spacing_m']), 'm'),
@@ -68,6 +70,7 @@ def render_generate(result) -> str:
 
 
 def cmd_fit(args) -> dict:
+    """Process the profile as ISO 8608 describes and return its fit (warnings to stderr)."""
     from road_profile.analysis import analyze_road_file
     _, result = analyze_road_file(args.file, args.elevation_unit, args.resample_dx, args.highpass_m,
                                   args.band, args.bands, args.segment_m, args.force)
@@ -76,6 +79,7 @@ def cmd_fit(args) -> dict:
 
 
 def render_fit(result) -> str:
+    """Render the three fits (G_d(n0) in m^3, w, class, R^2) after a line on the profile."""
     raw = result['raw_bins']
     rows = [('band fit (w free)', f'{result["Gd_n0"]:.4g}', f'{result["w"]:.3f}', result['iso_class'],
              f'{result["r2"]:.4f}'),
@@ -90,6 +94,7 @@ def render_fit(result) -> str:
 
 
 def register(sub):
+    """Add ``ridecomfort road`` and its ``generate`` and ``fit`` subcommands to ``sub``."""
     road = sub.add_parser('road', help=VERBS['road'])
     rsub = road.add_subparsers(dest='road_command', metavar='ROAD_COMMAND', required=True,
                                parser_class=type(road))

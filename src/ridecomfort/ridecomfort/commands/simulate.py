@@ -14,7 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from halfcar_model.ride import DEFAULT_ISO_DURATION_S, write_drive
-from ride_analysis.summaries import simulate_ride
+from ride_analysis.summaries import SimulationResult, simulate_ride
 from ride_common.constants import AXLES
 from road_profile.roads import DEFAULT_SEED
 
@@ -36,7 +36,12 @@ from . import VERBS
 from .road import METHODS, warn
 
 
-def cmd_simulate(args) -> dict:
+def cmd_simulate(args) -> SimulationResult | dict:
+    """Ride the half-car over ``--road`` and return the evaluated ride.
+
+    With ``--out`` the time series and ``summary.json`` are written there and the result's
+    dict gains ``out``; the road's processing warnings go to stderr.
+    """
     processing = {'elevation_unit': args.elevation_unit, 'resample_dx': args.resample_dx,
                   'highpass_m': args.highpass_m, 'force': args.force}
     model = vehicle_model_from_args(args, args.model)
@@ -51,6 +56,7 @@ def cmd_simulate(args) -> dict:
 
 
 def render_simulate(result) -> str:
+    """Render the seat, axle and ride-safety figures as a table with units."""
     road = result['road']
     fitted = f', ISO 8608 fit class {road["iso_class_w2"]}' if 'iso_class_w2' in road else ''
     rows = [('seat a_w (W_k)', fmt(result['seat_aw'], '.4f'), 'm/s^2'),
@@ -87,6 +93,7 @@ def render_simulate(result) -> str:
 
 
 def register(sub):
+    """Add ``ridecomfort simulate`` (the time-domain ride over a road) to ``sub``."""
     p = sub.add_parser(
         'simulate', help=VERBS['simulate'],
         description='Time-domain ride of the half-car over iso:CLASS (synthesised from --seed at spacing '

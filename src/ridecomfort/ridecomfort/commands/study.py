@@ -1,18 +1,26 @@
-"""``ridecomfort study SPEC.yaml --out DIR``: a design study (vehicles x roads x speeds x
-designs) as Dask tasks on a local or an existing cluster (:mod:`ride_analysis.study`)."""
+"""``ridecomfort study SPEC.yaml --out DIR``: a design study as Dask tasks.
+
+The cells are vehicles x roads x speeds x designs, run on a local or an existing cluster
+(:mod:`ride_analysis.study`).
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 import shlex
 import sys
+from typing import TYPE_CHECKING
 
 from ..arguments import add_cluster_options, add_json_option
 from ..jsonio import table
 from . import VERBS
 
+if TYPE_CHECKING:
+    from ride_analysis.study.run import StudyResult
+
 
 def command_line(args) -> str:
+    """Return the shell command line that reruns this study (kept in its results)."""
     parts = ['ridecomfort', 'study', args.spec, '--out', args.out]
     if args.scheduler:
         parts += ['--scheduler', args.scheduler]
@@ -25,7 +33,11 @@ def command_line(args) -> str:
     return shlex.join(parts)
 
 
-def cmd_study(args) -> dict:
+def cmd_study(args) -> StudyResult:
+    """Run the study of ``SPEC.yaml`` into ``--out`` and return its summary.
+
+    Failed tasks become one error line; the finished ones stay for ``--resume``.
+    """
     from ride_analysis.study.run import run_study
     from ride_analysis.study.spec import load_spec
     spec = load_spec(args.spec)
@@ -46,6 +58,7 @@ def _short(road: str) -> str:
 
 
 def render_study(r: dict) -> str:
+    """Render the study's designs as a table (grouped per road and design when large)."""
     s = r['spec']
     shape = ' x '.join(f'{len(s[k])} {k.removesuffix("_kmh")}'
                        for k in ('vehicles', 'roads', 'speeds_kmh', 'designs'))
@@ -63,7 +76,7 @@ def render_study(r: dict) -> str:
         head = ('vehicle', 'road', 'design', 'mean a_w [m/s^2]', 'max a_w', 'mean F', 'feasible')
         lines.append(table(head, rows, 'lllrrrr'))
     else:
-        groups = {}
+        groups: dict[tuple[str, str], list[dict]] = {}
         for d in designs:
             groups.setdefault((d['road'], d['design']), []).append(d)
         rows = []
@@ -88,6 +101,7 @@ def render_study(r: dict) -> str:
 
 
 def register(sub):
+    """Add ``ridecomfort study`` (a design study on a Dask cluster) to ``sub``."""
     p = sub.add_parser(
         'study', help=VERBS['study'],
         description='Runs the cells of SPEC.yaml (vehicles, or a base vehicle with parameter '

@@ -1,6 +1,8 @@
-"""``ridecomfort validate``: a recorded drive against the model over the measured road (MR) and
-over an ISO 8608 road of its class (SR), per channel (seat, and the body above each axle when
-the bag has those IMUs). The work is :mod:`ride_analysis.validation`."""
+"""``ridecomfort validate``: a recorded drive against the model over the measured and an ISO road.
+
+Over the measured road (MR) and over an ISO 8608 road of its class (SR), per channel (seat, and
+the body above each axle when the bag has those IMUs). The work is :mod:`ride_analysis.validation`.
+"""
 
 from __future__ import annotations
 
@@ -23,6 +25,7 @@ from . import VERBS
 
 
 def cmd_validate(args) -> dict:
+    """Return the drives' validation against the model (MR and SR) with the verb's own keys."""
     from ride_analysis.measured_drive import load_road, read_drive
     from ride_analysis.validation import validate
 
@@ -54,6 +57,7 @@ def _runs(runs) -> str:
 
 
 def render_validate(result) -> str:
+    """Render per drive the channels' a_w and RMS (m/s^2) with errors, then a_w against speed."""
     lines = []
     for d in result['drives']:
         start = d['start']
@@ -103,6 +107,7 @@ def render_validate(result) -> str:
 
 
 def register(sub):
+    """Add ``ridecomfort validate`` (a recorded drive against the model) to ``sub``."""
     p = sub.add_parser(
         'validate',
         help=VERBS['validate'],

@@ -1,6 +1,8 @@
-"""``ridecomfort view``: a bag, or the running ROS graph, served to Foxglove over WebSocket on
-this machine (the library is :mod:`ridecomfort.view`; its ROS source, which loads rclpy, only
-when the graph is served)."""
+"""``ridecomfort view``: a bag, or the running ROS graph, served to Foxglove over WebSocket.
+
+On this machine; the library is :mod:`ridecomfort.view`, its ROS source (which loads rclpy)
+imported only when the graph is served.
+"""
 
 from __future__ import annotations
 
@@ -27,7 +29,7 @@ def _split_list(text: str) -> list[str]:
 
 
 def add_arguments(p) -> None:
-    """The flags of ``ridecomfort view`` (an argparse parser)."""
+    """Add the flags of ``ridecomfort view`` to the argparse parser ``p``."""
     p.add_argument('bag', nargs='?', metavar='BAG',
                    help='bag directory, metadata.yaml or .mcap to play; without it the live '
                         'ROS graph is served')
@@ -66,7 +68,8 @@ def _announce(server: ViewServer) -> None:
 
 
 def cmd_view(args) -> dict:
-    """Handler of ``ridecomfort view``: serve until SIGINT/SIGTERM, return the summary."""
+    """Serve the bag (or the live graph) until SIGINT/SIGTERM and return the server's summary."""
+    server: ViewServer
     if args.bag:
         server = serve_bag(args.bag, host=args.host, port=args.port, rate=args.rate,
                            loop=args.loop, topics=args.topics, start_paused=args.start_paused,
