@@ -19,9 +19,11 @@ import dataclasses
 
 @dataclasses.dataclass(frozen=True)
 class NodeSpec:
-    """One node of the graph: its package, executable, node name, the parameter files of
-    ``config/`` it reads (in order; ``emorv.yaml`` stands for the vehicle file) and its Node
-    class (``module:Class``, for several nodes in one process)."""
+    """One node of the graph: its package, executable, node name, parameter files and Node class.
+
+    The parameter files are those of ``config/`` it reads, in order (``emorv.yaml`` stands for
+    the vehicle file); the Node class (``module:Class``) is for several nodes in one process.
+    """
 
     package: str
     executable: str
@@ -58,20 +60,25 @@ RECORDER_PARAMETERS = {'log_time': 'header'}
 
 
 def handshake(record: bool) -> dict[str, dict]:
-    """The start-up counts per role: the road waits for the vehicle (and the recorder) on
-    ``road/profile`` and for the progress topics of the vehicle, the comfort monitor (and the
-    recorder), which then pace the ride from its start; the vehicle holds the ride until the
-    comfort monitor (and the recorder) subscribe to its seat IMU and axles, and the recorder to
-    its body IMUs. Counts only, no waits: see road_profile.road_profile_node."""
+    """Return the start-up counts per role (road, vehicle) of a graph with or without a recorder.
+
+    The road waits for the vehicle (and the recorder) on ``road/profile`` and for the progress
+    topics of the vehicle, the comfort monitor (and the recorder), which then pace the ride from
+    its start; the vehicle holds the ride until the comfort monitor (and the recorder) subscribe
+    to its seat IMU and axles, and the recorder to its body IMUs. Counts only, no waits: see
+    road_profile.road_profile_node.
+    """
     listeners = 1 + int(bool(record))
     return {'road': {'wait_for_subscribers': listeners, 'wait_for_reporters': 1 + listeners},
             'vehicle': {'wait_for_subscribers': listeners, 'wait_for_body_subscribers': int(bool(record))}}
 
 
 def namespace_of(namespace: str) -> str:
-    """A namespace as ROS spells it: '' or '/car1' (from 'car1', '/car1/' ...). Raises
-    ValueError for a name ROS would refuse (tokens of letters, digits and underscores, not
-    starting with a digit)."""
+    """Return a namespace as ROS spells it: '' or '/car1' (from 'car1', '/car1/' ...).
+
+    Raises ValueError for a name ROS would refuse (tokens of letters, digits and underscores,
+    not starting with a digit).
+    """
     text = (namespace or '').strip().strip('/')
     if not text:
         return ''
@@ -84,7 +91,9 @@ def namespace_of(namespace: str) -> str:
 
 
 def frame_prefix(namespace: str) -> str:
-    """The TF frame prefix of a namespaced vehicle ('car1/' for /car1): several vehicles share
-    /tf, so their frames must differ."""
+    """Return the TF frame prefix of a namespaced vehicle ('car1/' for /car1, '' without one).
+
+    Several vehicles share /tf, so their frames must differ.
+    """
     ns = namespace_of(namespace)
     return ns.strip('/').replace('/', '_') + '/' if ns else ''

@@ -13,7 +13,7 @@ import dataclasses
 import importlib
 from pathlib import Path
 import time
-from typing import Callable
+from typing import TYPE_CHECKING, Callable, cast
 
 from halfcar_model.vehicle import Vehicle
 from ride_common.units import from_kmh
@@ -22,6 +22,11 @@ from road_profile.roads import RoadSource
 from .definition import NODES, RECORDER_PARAMETERS, frame_prefix, handshake
 from .processes import GraphError, RideGraph, wait_for
 from .session import DriveClock, RideSession, ride_samples, road_samples
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
+
+    from comfort_eval.comfort_eval_node import ComfortEvalNode
 
 
 @dataclasses.dataclass
@@ -40,12 +45,13 @@ class RoadSpec:
 
     @classmethod
     def from_source(cls, road: RoadSource, **settings) -> 'RoadSpec':
-        """The road node's settings for ``--road iso:CLASS|FILE``."""
+        """Return the road node's settings for ``--road iso:CLASS|FILE``."""
         if road.kind == 'iso':
             return cls(source='iso', road_class=road.what, **settings)
         return cls(source='file', file=road.what, **settings)
 
     def parameters(self) -> dict:
+        """Return the road node's ROS parameters (name -> value) for this drive."""
         return {'source': self.source, 'road_class': self.road_class, 'file': self.file, 'seed': self.seed,
                 'speed_kmh': self.speed_kmh, 'sample_rate_hz': self.sample_rate_hz, 'length_m': self.length_m,
                 'mode': self.mode, 'rate_factor': self.rate_factor}
@@ -60,6 +66,7 @@ class RoadSpec:
         return self.length_m if self.length_m > 0 else None
 
     def describe(self) -> str:
+        """Describe the road in a few words: class and seed or file, and its length in m."""
         what = (f'ISO 8608 class {self.road_class} (seed {self.seed})' if self.source == 'iso'
                 else f'measured road {self.file or "(shipped)"}')
         length = self.road_length_m()
@@ -69,20 +76,23 @@ class RoadSpec:
 class Drives:
     """The long-running nodes plus one road (and recorder) per drive."""
 
-    def __init__(self, out: Path, record: bool = False, log: Callable[[str], None] = print,
+    def __init__(self, out: str | Path, record: bool = False, log: Callable[[str], None] = print,
                  optimizer_parameters: dict | None = None, vehicle_files=None, namespace: str = '',
                  single_process: bool = False):
-        """``single_process``: the road, vehicle, comfort (and recorder) nodes run in this
+        """Start the optimiser, vehicle and comfort nodes, their logs and bags under ``out``.
+
+        ``single_process``: the road, vehicle, comfort (and recorder) nodes run in this
         process on the session's executor (separate nodes, one process: no process starts
         per drive); the optimiser stays a process of its own (its long service call would
-        hold up the nodes of a single-threaded executor)."""
+        hold up the nodes of a single-threaded executor).
+        """
         self.out, self.record, self.log = Path(out), record, log
         self.started = time.time()          # wall clock: compared with message source stamps
         self.graph = RideGraph(self.out / 'logs', vehicle_files=vehicle_files, namespace=namespace)
         self.namespace = self.graph.namespace
         self.session = RideSession('ridecomfort_graph', self.namespace)
         self.single_process = single_process
-        self.local: dict[str, object] = {}   # label -> Node, in single-process mode
+        self.local: dict[str, Node] = {}     # label -> Node, in single-process mode
         counts = handshake(record)
         self._handshake = counts
         self.graph.start('optimizer', {'apply_optimum': True, **(optimizer_parameters or {})})
@@ -111,11 +121,12 @@ class Drives:
     def _samples(self) -> int:
         """Seat samples the comfort node has evaluated in this drive."""
         if 'comfort' in self.local:
-            ev = self.local['comfort'].monitor.evaluation
+            ev = cast('ComfortEvalNode', self.local['comfort']).monitor.evaluation
             return ev.samples if ev is not None else 0
         return self.session.comfort_samples()
 
     def close(self):
+        """Stop the in-process nodes, the session and every node process."""
         try:
             for label in list(self.local):
                 self._stop(label)
@@ -130,10 +141,12 @@ class Drives:
         self.close()
 
     def drive(self, label: str, road: RoadSpec, vehicle: Vehicle, timeout: float = 600.0) -> dict:
-        """One drive; returns the comfort summary with the drive's facts: ``wall_s`` and
-        ``real_time_factor`` from the road's first published sample to the comfort node's last
-        evaluated one (source timestamps of the messages that say so), ``startup_s`` before that
-        (processes starting, discovery, the handshake), the bag."""
+        """Drive ``road`` once and return the comfort summary with the drive's facts.
+
+        The facts are ``wall_s`` and ``real_time_factor`` from the road's first published sample
+        to the comfort node's last evaluated one (source timestamps of the messages that say
+        so), ``startup_s`` before that (processes starting, discovery, the handshake), the bag.
+        """
         bag = self.out / f'bag_{label}'
         t_start = time.time() if self.session.drives else self.started
         if self.record:
@@ -174,6 +187,8 @@ class Drives:
             self._stop(f'recorder_{label}')
         clock.close()
         summary = self.session.comfort_summary()
+        if summary is None:
+            raise GraphError(f'the comfort node has no summary of the {label} drive (logs: {self.graph.log_dir})')
         wall = clock.wall_s
         summary['drive'] = {'label': label, 'road': road.describe(), 'wall_s': wall,
                             'ride_s': summary['duration_s'],
@@ -187,7 +202,7 @@ class Drives:
         return summary
 
     def _follow(self):
-        """An endless road: report once per second until Ctrl-C."""
+        """Follow an endless road: log the running comfort figures once per second until Ctrl-C."""
         try:
             while True:
                 self.graph.check()
@@ -200,6 +215,10 @@ class Drives:
             self.log('  stopped')
 
     def optimize(self) -> dict:
+        """Call the optimiser service (which applies the optimum to the vehicle) and return its result.
+
+        Raises GraphError when the optimum was not applied.
+        """
         self.log(f'optimising ({self.namespace}/suspension_optimizer/optimize, applied to '
                  f'{self.namespace}/halfcar_model) ...')
         result = self.session.optimize()

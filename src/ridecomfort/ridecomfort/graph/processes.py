@@ -28,8 +28,11 @@ from .definition import NODES, VEHICLE_FILE, namespace_of
 
 
 def executable(package: str, name: str) -> str:
-    """A node's executable: beside this Python (a venv's console scripts), on PATH, or where
-    ``ros2 run`` looks (``<prefix>/lib/<package>/`` of an ament prefix)."""
+    """Return the path of a node's executable; OSError when it is nowhere.
+
+    It is looked for beside this Python (a venv's console scripts), on PATH, and where ``ros2
+    run`` looks (``<prefix>/lib/<package>/`` of an ament prefix).
+    """
     beside = Path(sys.executable).with_name(name)
     if beside.is_file():
         return str(beside)
@@ -44,18 +47,23 @@ def executable(package: str, name: str) -> str:
 
 
 class GraphError(ValueError):
-    """The graph could not do what was asked (a node refused its parameters or died, a drive did
-    not finish): one line, reported as the CLI reports input errors."""
+    """The graph could not do what was asked: a node refused its parameters or died, a drive did not finish.
+
+    One line, reported as the CLI reports input errors.
+    """
 
 
 @dataclasses.dataclass
 class NodeProcess:
+    """A started node process: its label, command line, log file and process."""
+
     name: str
     argv: list[str]
     log: Path
     process: subprocess.Popen
 
     def running(self) -> bool:
+        """Return whether the process has not exited yet."""
         return self.process.poll() is None
 
 
@@ -71,14 +79,17 @@ class RideGraph:
         self.nodes: dict[str, NodeProcess] = {}
 
     def command(self, node: str, parameters: dict | None = None, label: str | None = None) -> list[str]:
-        """The node's command line: its parameter files from config/, then ``parameters`` in a
-        parameter file of their own keyed ``/**/<node>`` (later files win; ``-p`` would lose
-        against the node's entries in config/), and the namespace."""
+        """Return the node's command line: its executable and :meth:`ros_args`.
+
+        The parameter files from config/ come first, then ``parameters`` in a parameter file of
+        their own keyed ``/**/<node>`` (later files win; ``-p`` would lose against the node's
+        entries in config/), and the namespace.
+        """
         spec = NODES[node]
         return [executable(spec.package, spec.executable)] + self.ros_args(node, parameters, label)
 
     def ros_args(self, node: str, parameters: dict | None = None, label: str | None = None) -> list[str]:
-        """The ``--ros-args ...`` of :meth:`command` (also a Node's ``cli_args`` in one process)."""
+        """Return the ``--ros-args ...`` of :meth:`command` (also a Node's ``cli_args`` in one process)."""
         spec = NODES[node]
         argv = ['--ros-args']
         if self.namespace:
@@ -95,6 +106,7 @@ class RideGraph:
         return argv
 
     def start(self, node: str, parameters: dict | None = None, label: str | None = None) -> NodeProcess:
+        """Start the ``node`` role as a process named ``label``, its output into ``<label>.log``."""
         label = label or node
         if label in self.nodes and self.nodes[label].running():
             raise GraphError(f'{label} is already running')
@@ -128,6 +140,7 @@ class RideGraph:
                 raise GraphError(f'{node.name} exited with status {node.process.returncode}: ' + ' | '.join(said))
 
     def close(self):
+        """Stop every node process (SIGINT, then SIGKILL after the timeout)."""
         for label in list(self.nodes):
             self.stop(label)
 
@@ -140,9 +153,11 @@ class RideGraph:
 
 @contextlib.contextmanager
 def terminate_as_interrupt():
-    """SIGTERM raises KeyboardInterrupt in the main thread while inside (as SIGINT does), so a
-    runner stopped by ``kill`` or a service manager stops its node processes on the way out
-    instead of leaving them running."""
+    """Make SIGTERM raise KeyboardInterrupt in the main thread while inside, as SIGINT does.
+
+    So a runner stopped by ``kill`` or a service manager stops its node processes on the way out
+    instead of leaving them running.
+    """
     def interrupt(signum, frame):
         raise KeyboardInterrupt(f'signal {signum}')
     previous = signal.signal(signal.SIGTERM, interrupt)
@@ -153,8 +168,11 @@ def terminate_as_interrupt():
 
 
 def wait_for(predicate, timeout: float, graph: RideGraph | None = None, spin=None, step: float = 0.05) -> bool:
-    """Wait until ``predicate()``; ``spin(step)`` is called meanwhile (e.g. an executor's
-    spin_once), and the graph's processes are checked for crashes."""
+    """Wait up to ``timeout`` s until ``predicate()``; return whether it held.
+
+    ``spin(step)`` is called meanwhile (e.g. an executor's spin_once), and the graph's processes
+    are checked for crashes.
+    """
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if predicate():

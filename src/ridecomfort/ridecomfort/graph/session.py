@@ -11,11 +11,13 @@ import math
 import time
 
 import rclpy
+from rclpy.client import Client
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger
@@ -30,19 +32,23 @@ from .processes import GraphError
 
 
 def road_samples(length_m: float, speed: float, fs: float) -> int:
-    """Road samples over ``length_m`` at spacing v / fs (the first at distance 0)."""
+    """Return the road samples over ``length_m`` at spacing v / fs (the first at distance 0)."""
     return int(math.floor(length_m / (speed / fs) + 1e-9)) + 1
 
 
 def ride_samples(length_m: float, speed: float, fs: float, wheelbase: float) -> int:
-    """Seat samples of a ride over ``length_m`` of road: the road's samples at spacing v / fs
-    minus those that only feed the rear wheel."""
+    """Return the seat samples of a ride over ``length_m`` of road.
+
+    They are the road's samples at spacing v / fs minus those that only feed the rear wheel.
+    """
     return road_samples(length_m, speed, fs) - TransportDelay(delay_samples(wheelbase, speed, fs)).first_index
 
 
 class RideSession:
     """A probe node with clients for the graph's services (own context; close() when done).
-    Service names are relative: ``namespace`` is the graph's."""
+
+    Service names are relative: ``namespace`` is the graph's.
+    """
 
     def __init__(self, name: str = 'ride_session', namespace: str = ''):
         self.context = Context()
@@ -52,14 +58,16 @@ class RideSession:
         self.node = Node(name, namespace=namespace or None, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self._clients = {}
+        self._clients: dict[str, Client] = {}
         self.drives = 0
         self._recorder_progress = -math.inf
-        self._recorder_sub = None
+        self._recorder_sub: Subscription | None = None
 
     def recorder_reached(self, stamp_s: float | None) -> bool:
-        """True once the recorder's ~/progress says it has written the ride up to ``stamp_s``
-        (or ``stamp_s`` is None); subscribes on first use."""
+        """Return whether the recorder's ~/progress says it has written the ride up to ``stamp_s``.
+
+        True as well when ``stamp_s`` is None; subscribes on first use.
+        """
         if self._recorder_sub is None:
             self._recorder_sub = self.node.create_subscription(
                 Header, 'bag_recorder/progress', self._on_recorder, profiles.PROGRESS_QOS)
@@ -70,9 +78,11 @@ class RideSession:
             self._recorder_progress = max(self._recorder_progress, seconds(msg.stamp))
 
     def spin(self, seconds: float):
+        """Execute the session's callbacks ready within ``seconds``."""
         self.executor.spin_once(timeout_sec=seconds)
 
     def call(self, service: str, timeout: float = 60.0) -> Trigger.Response:
+        """Call the Trigger ``service`` and return its answer; TimeoutError after ``timeout`` s."""
         client = self._clients.get(service) or self._clients.setdefault(
             service, self.node.create_client(Trigger, service))
         deadline = time.monotonic() + timeout
@@ -88,20 +98,24 @@ class RideSession:
         return future.result()
 
     def comfort_summary(self) -> dict | None:
+        """Return the comfort node's summary of the ride so far (None before its first sample)."""
         answer = self.call('comfort_eval/summary')
         return json.loads(answer.message) if answer.success else None
 
     def comfort_samples(self) -> int:
+        """Return the seat samples the comfort node has evaluated."""
         summary = self.comfort_summary()
         return summary['samples'] if summary else 0
 
     def optimize(self, timeout: float = 300.0) -> dict:
+        """Call the optimiser service and return its result; GraphError when it failed."""
         answer = self.call('suspension_optimizer/optimize', timeout)
         if not answer.success:
             raise GraphError(f'optimisation failed: {answer.message}')
         return json.loads(answer.message)
 
     def close(self):
+        """Shut the executor, the probe node and the session's context down."""
         self.executor.shutdown()
         self.node.destroy_node()
         self.context.try_shutdown()
@@ -114,20 +128,26 @@ class RideSession:
 
 
 class DriveClock:
-    """When a drive really ran: the source timestamp (the publisher's wall clock) of the road's
-    first /clock message, i.e. its first published sample, and of the comfort node's
-    ``~/progress`` reaching ``last_stamp_s``, its last evaluated sample. Message source stamps
-    say when the nodes did it, not when this process got round to reading them."""
+    """When a drive really ran, from the source timestamps of the messages that say so.
+
+    The source timestamp (the publisher's wall clock) of the road's first /clock message, i.e.
+    its first published sample, and of the comfort node's ``~/progress`` reaching
+    ``last_stamp_s``, its last evaluated sample. Message source stamps say when the nodes did
+    it, not when this process got round to reading them.
+    """
 
     def __init__(self, session: RideSession, last_stamp_s: float | None):
         self.session, self.last_stamp_s = session, last_stamp_s
         self.first_wall: float | None = None
         self.last_wall: float | None = None
         node = session.node
+        # rclpy annotates the callback as taking the message only, but passes a two-parameter
+        # callback the MessageInfo too (Subscription.CallbackType.WithMessageInfo)
         self._subs = [
-            node.create_subscription(Clock, names.CLOCK, self._on_clock,
+            node.create_subscription(Clock, names.CLOCK, self._on_clock,  # type: ignore[arg-type]
                                      QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)),
-            node.create_subscription(Header, 'comfort_eval/progress', self._on_progress, profiles.PROGRESS_QOS)]
+            node.create_subscription(Header, 'comfort_eval/progress', self._on_progress,  # type: ignore[arg-type]
+                                     profiles.PROGRESS_QOS)]
 
     def _on_clock(self, msg: Clock, info):
         if self.first_wall is None:
@@ -145,19 +165,24 @@ class DriveClock:
 
     @property
     def done(self) -> bool:
+        """Whether both the first sample and the last evaluated one have been heard."""
         return self.first_wall is not None and self.last_wall is not None
 
     @property
     def wall_s(self) -> float | None:
-        return self.last_wall - self.first_wall if self.done else None
+        """The wall time from the first published to the last evaluated sample, s (None: not done)."""
+        if self.first_wall is None or self.last_wall is None:
+            return None
+        return self.last_wall - self.first_wall
 
     def close(self):
+        """Destroy the clock's two subscriptions."""
         for sub in self._subs:
             self.session.node.destroy_subscription(sub)
 
 
 def ride_table(before: dict, after: dict) -> str:
-    """The before/after comparison of two comfort summaries, as a text table."""
+    """Render the before/after comparison of two comfort summaries as a text table."""
     rows = [
         ('seat a_w (W_k)', 'm/s^2', lambda s: s['aw']),
         ('MTVV', 'm/s^2', lambda s: s['mtvv']),
