@@ -1,5 +1,4 @@
-"""The bag source of ``ridecomfort view``: a rosbag2/MCAP (or ROS 1, sqlite3) recording played
-to Foxglove.
+"""The bag source of ``ridecomfort view``: a rosbag2/MCAP (or ROS 1, sqlite3) recording to Foxglove.
 
 One channel per topic (message encoding ``cdr``, the bag's raw CDR bytes unchanged, schema
 ``pkg/msg/Type`` in ``ros2msg`` or ``ros2idl``: the definition stored in the bag, else the
@@ -130,8 +129,11 @@ class BagViewServer(ViewServer):
 
     # -- latched topics ----------------------------------------------------------------------
     def _read_latched(self) -> dict[str, tuple[list[int], list[bytes]]]:
-        """Log times and bytes of the latched topics' messages, to re-send after a seek and
-        to late subscribers (a bag holds /tf_static once, at its start)."""
+        """Return the log times and bytes of the latched topics' messages, per topic.
+
+        They are re-sent after a seek and to late subscribers (a bag holds /tf_static once, at
+        its start).
+        """
         out = {}
         for topic in self.topics:
             info = self.reader.topics[topic]
@@ -149,9 +151,11 @@ class BagViewServer(ViewServer):
         return out
 
     def _send_latched(self, sessions, topics: Iterable[str]) -> None:
-        """Send the last LATCHED_DEPTH played messages of latched ``topics`` again to
-        ``sessions`` (under the stream lock). All of them, not only the last: /tf_static has
-        one message per static broadcaster."""
+        """Send the last LATCHED_DEPTH played messages of latched ``topics`` again to ``sessions``.
+
+        Under the stream lock. All of them, not only the last: /tf_static has one message per
+        static broadcaster.
+        """
         for topic in topics:
             times, datas = self._latched[topic]
             n = self._latched_next[topic]
@@ -166,7 +170,7 @@ class BagViewServer(ViewServer):
 
     # -- playback state (any thread) -----------------------------------------------------------
     def bag_time(self) -> int:
-        """The playback position, bag log time in ns."""
+        """Return the playback position, bag log time in ns."""
         with self._lock:
             return self._bag_time()
 
@@ -219,22 +223,33 @@ class BagViewServer(ViewServer):
         return state
 
     def play(self) -> None:
+        """Play from the position (from the start again after the end)."""
         self._broadcast_state(self._control(self._play))
 
     def pause(self) -> None:
+        """Pause at the position."""
         self._broadcast_state(self._control(self._pause))
 
     def seek(self, t_ns: int) -> None:
-        """Jump to bag time ``t_ns`` (clamped to the bag); the latched topics' messages before
-        it are sent again."""
-        self._broadcast_state(self._control(lambda: self._seek(t_ns) or True))
+        """Jump to bag time ``t_ns`` (clamped to the bag).
+
+        The latched topics' messages before it are sent again.
+        """
+        def apply() -> bool:
+            self._seek(t_ns)
+            return True                 # the state says it was a seek
+        self._broadcast_state(self._control(apply))
 
     def set_rate(self, rate: float) -> None:
+        """Set the playback speed factor (at least MIN_RATE; not > 0 leaves it as it is)."""
         self._broadcast_state(self._control(self._set_rate, rate))
 
     def _on_playback_control(self, request, session: _Session):
-        """Foxglove's play/pause/seek/speed request; the state returned goes to the client
-        that asked (the SDK sends it), the same state to the others."""
+        """Carry out Foxglove's play/pause/seek/speed request and return the new state.
+
+        The state returned goes to the client that asked (the SDK sends it), the same state to
+        the others.
+        """
         def apply():
             did_seek = False
             self._autoplay = False          # the client has taken control of the start
@@ -274,8 +289,10 @@ class BagViewServer(ViewServer):
         self._broadcast_state(state)
 
     def _settle_left(self) -> float | None:
-        """Seconds until playback starts by itself (0: now), None if it is not waiting for
-        the subscriptions to settle or no client is subscribed."""
+        """Return the seconds until playback starts by itself (0: now).
+
+        None if it is not waiting for the subscriptions to settle or no client is subscribed.
+        """
         with self._lock:
             if not self._autoplay or self._last_subscribe is None or self._seek_to is not None:
                 return None
@@ -285,7 +302,7 @@ class BagViewServer(ViewServer):
         return max(left, 0.0)
 
     def _session_closed(self) -> None:
-        """The last client left a bag that has ended: rewind for the next one."""
+        """Rewind a bag that has ended for the next client once the last one has left."""
         if self.clients:
             return
         with self._lock:
@@ -367,6 +384,7 @@ class BagViewServer(ViewServer):
         self.reader.close()
 
     def info(self) -> dict:
+        """Return the summary with the bag, its time range (ns), passes and status."""
         return super().info() | {'bag': str(self.reader.path), 'start_ns': self.start_ns,
                                  'end_ns': self.end_ns, 'passes': self.passes,
                                  'status': self.status.name, 'skipped': dict(self.skipped)}

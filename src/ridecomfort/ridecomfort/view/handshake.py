@@ -22,7 +22,7 @@ MAX_HANDSHAKE_BYTES = 65536
 
 
 def read_head(sock: socket.socket) -> tuple[bytes, bytes]:
-    """An HTTP head (through its blank line) read from ``sock``, and the bytes after it."""
+    """Read an HTTP head (through its blank line) from ``sock``; return it and the bytes after it."""
     buf = b''
     while b'\r\n\r\n' not in buf:
         if len(buf) > MAX_HANDSHAKE_BYTES:
@@ -36,7 +36,7 @@ def read_head(sock: socket.socket) -> tuple[bytes, bytes]:
 
 
 def _protocol_lines(head: bytes) -> tuple[list[bytes], list[str]]:
-    """The head's lines, and the subprotocols offered in its Sec-WebSocket-Protocol headers."""
+    """Return the head's lines and the subprotocols offered in its Sec-WebSocket-Protocol headers."""
     lines = head[:-4].split(b'\r\n')
     offered = []
     for line in lines[1:]:
@@ -47,7 +47,7 @@ def _protocol_lines(head: bytes) -> tuple[list[bytes], list[str]]:
 
 
 def _with_protocol(lines: list[bytes], protocol: str) -> bytes:
-    """The head with its Sec-WebSocket-Protocol headers replaced by one naming ``protocol``."""
+    """Return the head with its Sec-WebSocket-Protocol headers replaced by one naming ``protocol``."""
     kept = [line for line in lines[1:]
             if line.partition(b':')[0].strip().lower() != b'sec-websocket-protocol']
     return b'\r\n'.join([lines[0], *kept, b'Sec-WebSocket-Protocol: ' + protocol.encode()]) + \
@@ -55,8 +55,10 @@ def _with_protocol(lines: list[bytes], protocol: str) -> bytes:
 
 
 def upgrade_request_for_sdk(head: bytes) -> tuple[bytes, bool]:
-    """The upgrade request as the SDK accepts it, and whether it offered only the older name
-    (then the answer must name that one again: :func:`upgrade_answer_for_client`)."""
+    """Return the upgrade request as the SDK accepts it, and whether it offered only the older name.
+
+    Then the answer must name that one again: :func:`upgrade_answer_for_client`.
+    """
     lines, offered = _protocol_lines(head)
     if SUBPROTOCOL in offered or LEGACY_SUBPROTOCOL not in offered:
         return head, False          # unchanged: accepted, or refused by the SDK itself
@@ -64,15 +66,17 @@ def upgrade_request_for_sdk(head: bytes) -> tuple[bytes, bool]:
 
 
 def upgrade_answer_for_client(head: bytes) -> bytes:
-    """The SDK's answer with the subprotocol it chose renamed to the older name."""
+    """Return the SDK's answer with the subprotocol it chose renamed to the older name."""
     lines, offered = _protocol_lines(head)
     return _with_protocol(lines, LEGACY_SUBPROTOCOL) if offered == [SUBPROTOCOL] else head
 
 
 def relay(src: socket.socket, dst: socket.socket, *, end_both: bool) -> None:
-    """Copy bytes from ``src`` to ``dst`` until ``src`` ends; then half-close ``dst`` (the
-    client's side: the SDK answers the close), or shut it down (``end_both``: the SDK's side
-    has ended the session)."""
+    """Copy bytes from ``src`` to ``dst`` until ``src`` ends, then end ``dst``.
+
+    ``dst`` is half-closed (the client's side: the SDK answers the close), or shut down with
+    ``end_both`` (the SDK's side has ended the session).
+    """
     try:
         while True:
             data = src.recv(65536)

@@ -1,5 +1,6 @@
-"""The ROS source of ``ridecomfort view``: a running ROS 2 graph forwarded to Foxglove; the
-view's only rclpy module, imported only when a graph is served.
+"""The ROS source of ``ridecomfort view``: a running ROS 2 graph forwarded to Foxglove.
+
+The view's only rclpy module, imported only when a graph is served.
 
 Raw subscriptions (the CDR bytes as received), QoS adapted to the publishers as
 ``bag_recorder_node`` does (reliable only if every publisher offers it, transient local only if
@@ -185,6 +186,7 @@ class GraphViewServer(ViewServer):
             self._ros_context.try_shutdown()
 
     def info(self) -> dict:
+        """Return the summary with the messages received per topic."""
         return super().info() | {'received': dict(self.received)}
 
 
@@ -193,8 +195,9 @@ def serve_graph(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
                 discovery_period: float = 0.5, queue_depth: int = 1000,
                 backlog: int = DEFAULT_BACKLOG, name: str | None = None,
                 context=None) -> GraphViewServer:
-    """Serve the topics of a running ROS 2 graph to Foxglove over WebSocket; returns the
-    running server (its rclpy node spins in a thread of its own).
+    """Serve the topics of a running ROS 2 graph to Foxglove over WebSocket; return the running server.
+
+    Its rclpy node spins in a thread of its own.
 
     :param topics: exact topic names to serve; empty/None = every topic discovered under
         ``prefixes`` (default :func:`default_prefixes`: /road, /vehicle, /comfort,

@@ -1,5 +1,7 @@
-"""The Foxglove WebSocket server of ``ridecomfort view``: one SDK server per client behind a
-listener of its own; the sources (:mod:`.bag_source`, :mod:`.ros_source`) feed it.
+"""The Foxglove WebSocket server of ``ridecomfort view``: one SDK server per client.
+
+The SDK servers sit behind a listener of its own; the sources (:mod:`.bag_source`,
+:mod:`.ros_source`) feed it.
 
 Joining: a client gets, from the moment its subscription to a channel is registered, every
 message of that channel from the stream's position on, none twice, plus what the source owes a
@@ -36,7 +38,7 @@ from urllib.parse import quote
 
 import foxglove
 from foxglove import Channel, Context, Schema
-from foxglove.websocket import PlaybackState, ServerListener
+from foxglove.websocket import PlaybackState, ServerListener, WebSocketServer
 
 from ride_bag.definitions import message_definition, normalize_type_name
 
@@ -72,9 +74,11 @@ _REPO = Path(__file__).resolve().parents[4]
 
 
 def layout_path() -> Path:
-    """The Foxglove layout of the suite (import it with Foxglove's "Import from file..."):
-    ``config/foxglove/ride_comfort_layout.json`` of the source tree, else of the installed
-    ``ridecomfort`` package's share directory."""
+    """Return the path of the suite's Foxglove layout (import it with Foxglove's "Import from file...").
+
+    It is ``config/foxglove/ride_comfort_layout.json`` of the source tree, else of the installed
+    ``ridecomfort`` package's share directory.
+    """
     rel = Path('config') / 'foxglove' / 'ride_comfort_layout.json'
     path = _REPO / rel
     if not path.is_file():
@@ -89,9 +93,11 @@ def layout_path() -> Path:
 
 
 def ros2_schema(type_name: str, encoding: str = '', text: str = '') -> Schema | None:
-    """The Foxglove schema of a ROS 2 type: ``(encoding, text)`` when given (a bag's stored
-    definition), else the installed definition; None if there is none (Foxglove cannot
-    decode CDR without it)."""
+    """Return the Foxglove schema of a ROS 2 type, None if it has no definition.
+
+    The definition is ``(encoding, text)`` when given (a bag's stored one), else the installed
+    one; without one Foxglove cannot decode CDR.
+    """
     name = normalize_type_name(type_name)
     if not text or encoding not in _SCHEMA_ENCODINGS:
         encoding, text = message_definition(name)
@@ -111,15 +117,17 @@ def _is_loopback(host: str) -> bool:
 
 
 class _Session:
-    """One client connection: an SDK server of its own over a Context of its own, so that
-    what is logged to a session's channels reaches that client only."""
+    """One client connection: an SDK server of its own over a Context of its own.
+
+    So what is logged to a session's channels reaches that client only.
+    """
 
     def __init__(self, number: int):
         self.number = number
         self.context = Context()
         self.channels: dict[str, Channel] = {}
         self.subscribed: set[str] = set()
-        self.server = None
+        self.server: WebSocketServer | None = None
         self.legacy = False
         self.closed = False
 
@@ -200,7 +208,7 @@ class ViewServer:
 
     # -- set-up ------------------------------------------------------------------------------
     def _add_channel(self, topic: str, schema: Schema) -> None:
-        """A topic to serve: advertised to the connected clients and to every later one."""
+        """Serve a topic: advertise it to the connected clients and to every later one."""
         with self._stream_lock:
             self._schemas[topic] = schema
             self.sent[topic] += 0
@@ -246,9 +254,12 @@ class ViewServer:
 
     # -- connections -------------------------------------------------------------------------
     def _accept(self) -> None:
+        listen = self._listen
+        if listen is None:               # started by _start_server, after it is bound
+            return
         while not self._stop.is_set():
             try:
-                conn, _ = self._listen.accept()
+                conn, _ = listen.accept()
             except TimeoutError:
                 continue
             except OSError:
@@ -270,13 +281,14 @@ class ViewServer:
 
     def _serve_connection(self, conn: socket.socket) -> None:
         """One client: the handshake through the shim to a session of its own, then relay."""
-        session = upstream = None
+        session: _Session | None = None
+        upstream: socket.socket | None = None
         try:
             conn.settimeout(HANDSHAKE_TIMEOUT_S)
             head, rest = read_head(conn)
             head, legacy = upgrade_request_for_sdk(head)
-            session = self._open_session(legacy)
-            upstream = socket.create_connection(('127.0.0.1', session.server.port),
+            session, server = self._open_session(legacy)
+            upstream = socket.create_connection(('127.0.0.1', server.port),
                                                 timeout=HANDSHAKE_TIMEOUT_S)
             with self._stream_lock:
                 if self._stop.is_set():
@@ -306,15 +318,18 @@ class ViewServer:
         finally:
             with self._stream_lock:
                 self._connections.pop(conn, None)
-            for s in (conn, upstream):
-                if s is not None:
-                    s.close()
+            for end in (conn, upstream):
+                if end is not None:
+                    end.close()
             if session is not None:
                 self._close_session(session)
 
-    def _open_session(self, legacy: bool = False) -> _Session:
-        """A client's own SDK server; for a client of the older subprotocol name without the
-        playback control (its protocol has no playback state message)."""
+    def _open_session(self, legacy: bool = False) -> tuple[_Session, WebSocketServer]:
+        """Open a client's session and start its own SDK server; return both.
+
+        For a client of the older subprotocol name the server has no playback control (its
+        protocol has no playback state message).
+        """
         options = {k: v for k, v in self._sdk_options.items()
                    if not (legacy and k == 'playback_time_range')}
         with self._stream_lock:
@@ -341,7 +356,7 @@ class ViewServer:
         if closed:
             server.stop()
             raise ConnectionError('the server is stopping')
-        return session
+        return session, server
 
     def _close_session(self, session: _Session) -> None:
         with self._stream_lock:
@@ -358,7 +373,7 @@ class ViewServer:
 
     # -- delivery (the sources call these) -----------------------------------------------------
     def _deliver(self, topic: str, data: bytes, t_ns: int) -> None:
-        """One message of the stream to every client subscribed to ``topic``."""
+        """Send one message of the stream to every client subscribed to ``topic``."""
         with self._stream_lock:
             for session in self._sessions.values():
                 if topic in session.subscribed:
@@ -378,19 +393,21 @@ class ViewServer:
             session.subscribed.discard(topic)
 
     def _connected(self) -> list[_Session]:
-        """The sessions now (their ``subscribed`` is only stable under the stream lock)."""
+        """Return the sessions now (their ``subscribed`` is only stable under the stream lock)."""
         with self._stream_lock:
             return list(self._sessions.values())
 
     def _servers(self, skip: _Session | None = None, legacy: bool = True):
-        """The SDK servers of the sessions (call them under the stream lock: a session's
-        server is stopped only once it is out of ``_sessions``, and pyo3 refuses a call on
-        it while its stop() runs)."""
+        """Return the SDK servers of the sessions, but ``skip``'s (and the older name's unless ``legacy``).
+
+        Call them under the stream lock: a session's server is stopped only once it is out of
+        ``_sessions``, and pyo3 refuses a call on it while its stop() runs.
+        """
         return [s.server for s in self._sessions.values()
                 if s.server is not None and s is not skip and (legacy or not s.legacy)]
 
     def _broadcast_state(self, state: PlaybackState, skip: _Session | None = None) -> None:
-        """A playback state to every client but ``skip`` (and those of the older name)."""
+        """Send a playback state to every client but ``skip`` (and those of the older name)."""
         if self._stopped:
             return
         with self._stream_lock:
@@ -415,11 +432,12 @@ class ViewServer:
 
     @property
     def url(self) -> str:
+        """The ``ws://host:port`` address clients connect to."""
         host = f'[{self.host}]' if ':' in self.host else self.host
         return f'ws://{host}:{self.port}'
 
     def app_url(self) -> str | None:
-        """The Foxglove web app's address with this server as data source."""
+        """Return the Foxglove web app's address with this server as data source (None: not listening)."""
         return f'{_FOXGLOVE_APP}?ds=foxglove-websocket&ds.url={quote(self.url, safe="")}' \
             if self._listen is not None else None
 
@@ -442,6 +460,7 @@ class ViewServer:
 
     @property
     def done(self) -> bool:
+        """Whether the worker thread has ended (on stop() or an error)."""
         return self._thread is not None and not self._thread.is_alive()
 
     def wait(self, timeout: float | None = None) -> bool:
@@ -485,7 +504,7 @@ class ViewServer:
             self._front.join(timeout)
 
     def info(self) -> dict:
-        """A JSON-friendly summary (the CLI prints it at the end)."""
+        """Return a JSON-friendly summary of what was served (the CLI prints it at the end)."""
         return {'mode': self.mode, 'url': self.url if self._listen else None,
                 'subprotocols': [SUBPROTOCOL, LEGACY_SUBPROTOCOL],
                 'clients_served': self.clients_served, 'legacy_clients': self.legacy_clients,
@@ -507,8 +526,10 @@ class ViewServer:
         pass
 
     def _joined(self, session: _Session, topic: str) -> None:
-        """``session`` subscribed to ``topic`` (called under the stream lock): send it what a
-        late joiner is owed (the latched messages)."""
+        """Send ``session``, just subscribed to ``topic``, what a late joiner is owed (the latched messages).
+
+        Called under the stream lock.
+        """
 
     def _after_subscribe(self, session: _Session) -> None:
         pass
