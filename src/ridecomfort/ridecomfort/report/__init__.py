@@ -11,7 +11,7 @@ library functions behind ``ridecomfort modes``, ``road fit``, ``optimize --sensi
 * ``DIR/vehicle_quarter_car.yaml``, ``DIR/vehicle_optimum.yaml``: the designs as vehicle files,
   so that ``ridecomfort simulate/frf --vehicle ...`` reproduces their rows.
 
-Modules: :mod:`.commands` (the parser and handler; imports nothing heavy), :mod:`.compute`
+Modules: :mod:`ridecomfort.commands.report` (the parser and handler; imports nothing heavy), :mod:`.compute`
 (calls the suite, collects the numbers), :mod:`.figures` (matplotlib, imported on use) and
 :mod:`.document` (Markdown and HTML from one list of blocks), beneath them :mod:`.designs` (the
 designs compared, their labels and files) and :mod:`.formatting` (how a number is written);

@@ -37,8 +37,11 @@ COLORS = {'nonlinear': '#0072B2', 'linear': '#E69F00', 'lift_off': '#D55E00'}
 
 
 def compute_nonlinear(run) -> None:
-    """Ride the reference design over the rough road with both models: ``run.data['nonlinear']``
-    (the ``simulate`` result, its command) and ``run.arrays['nonlinear']`` (the series drawn)."""
+    """Ride the reference design over the rough road with both models.
+
+    Into ``run.data['nonlinear']`` (the ``simulate`` result, its command) and
+    ``run.arrays['nonlinear']`` (the series drawn).
+    """
     from halfcar_model.elements import nonlinear_model_elements
     from halfcar_model.vehicle import load_vehicle_model
     from ride_analysis.summaries import simulate_ride
@@ -78,17 +81,17 @@ def compute_nonlinear(run) -> None:
 
 
 def _window(series: dict, fs: float) -> tuple[float, float]:
-    """The WINDOW_S window with the most lift-off samples on both axles (the first if none)."""
+    """Return the WINDOW_S window, s, with the most lift-off samples on both axles (the first if none)."""
     t = series['t']
     n = min(t.size, max(2, int(round(WINDOW_S * fs))))
-    lifted = sum(series[axle]['lifted'].astype(float) for axle in AXLES)
+    lifted = np.sum([series[axle]['lifted'] for axle in AXLES], axis=0, dtype=float)
     counts = np.convolve(lifted, np.ones(n), mode='valid')
     i = int(np.argmax(counts)) if counts.size else 0
     return float(t[i]), float(t[min(i + n - 1, t.size - 1)])
 
 
 def _intervals(mask: np.ndarray, t: np.ndarray):
-    """(start, end) times of the runs of True in ``mask`` (each sample covers dt)."""
+    """Return the (start, end) times of the runs of True in ``mask`` (each sample covers dt)."""
     edges = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
     dt = t[1] - t[0] if t.size > 1 else 0.0
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
@@ -96,8 +99,10 @@ def _intervals(mask: np.ndarray, t: np.ndarray):
 
 
 def draw_nonlinear(run, out: Path) -> dict:
-    """The figure (one row of tyre load and one of deflection per axle over the window), with
-    the report's style; the ``made`` entries (key -> (file, caption))."""
+    """Draw the figure in the report's style and return its ``made`` entries (key -> (file, caption)).
+
+    One row of tyre load and one of deflection per axle over the window.
+    """
     if 'nonlinear' not in run.arrays:
         return {}
     from .figures import STYLE, Figures
@@ -164,7 +169,7 @@ def _draw(figs, s: dict, info: dict):
 
 
 def section_nonlinear(d, run, made) -> None:
-    """The section, placed before the document's last section (its method section)."""
+    """Add the section to the document ``d``, before its last section (the method section)."""
     if 'nonlinear' not in run.data:
         return
     start = len(d.blocks)

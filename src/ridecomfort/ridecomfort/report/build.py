@@ -21,7 +21,7 @@ FIGURE_FILES = ('axles.png', 'road_profile.png', 'road_psd_synthetic.png', 'road
 
 
 def canonical_argv(args) -> list[str]:
-    """The ``ridecomfort report`` command line that makes this report (every option spelled out)."""
+    """Return the ``ridecomfort report`` command line that makes this report, every option spelled out."""
     kind = args.road.kind
     argv = ['report']
     for path in args.vehicle or ():
@@ -46,6 +46,11 @@ def canonical_argv(args) -> list[str]:
 
 
 def build_report(args, out: Path) -> dict:
+    """Compute, draw and write the report into ``out``; return the files and the summary.
+
+    Figures of an earlier run into the same directory are removed first; ``report.json`` holds
+    every number shown.
+    """
     t0 = time.perf_counter()
     args.argv = canonical_argv(args)
     run = ReportRun(args, out).run()

@@ -36,6 +36,7 @@ from .formatting import num
 
 
 def command_line(argv) -> str:
+    """Return the shell command line ``ridecomfort ARGV...``, each argument quoted as needed."""
     return 'ridecomfort ' + ' '.join(shlex.quote(str(a)) for a in argv)
 
 
@@ -49,6 +50,7 @@ class Progress:
         self._last = None
 
     def __call__(self, name: str):
+        """Start stage ``name``, keeping the time the last one took, s ('' ends the last one)."""
         now = time.perf_counter()
         if self._last:
             self.stages[self._last[0]] = now - self._last[1]
@@ -59,12 +61,16 @@ class Progress:
 
 
 def sha256(path) -> str:
+    """Return the SHA-256 of a file's bytes, hex (the report's provenance of its inputs)."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 class ReportRun:
-    """One report's computations: ``data`` (JSON-able numbers, shown in the document) and
-    ``arrays`` (the curves and time series the figures draw)."""
+    """One report's computations: ``data`` and ``arrays``.
+
+    ``data`` holds the JSON-able numbers shown in the document, ``arrays`` the curves and time
+    series the figures draw.
+    """
 
     def __init__(self, args, out: Path):
         self.args, self.out = args, out
@@ -84,17 +90,20 @@ class ReportRun:
         self.designs_vehicles = {'reference': self.vehicle}
 
     def vehicle_argv(self, design: str) -> list[str]:
+        """Return the ``--vehicle`` options that name ``design``'s vehicle on a command line."""
         if design == 'reference':
             argv = [a for path in self.vehicle_paths for a in ('--vehicle', path)]
             return argv + (['--node', self.args.node] if self.args.node != 'halfcar_model' else [])
         return ['--vehicle', str(self.out / DESIGN_FILES[design])]
 
     def command(self, key: str, argv):
+        """Record the ``ridecomfort`` command line that reproduces the ``key`` table."""
         self.data['commands'][key] = command_line(argv)
 
     # -- the stages ---------------------------------------------------------------------------
 
     def run(self):
+        """Run every stage in order (the bags first: an unreadable one fails early); return self."""
         if self.args.bags:              # first: a bag that cannot be read fails before the long part
             self.progress('bags')
             self.bags()
@@ -121,6 +130,7 @@ class ReportRun:
         return self
 
     def modes(self):
+        """Compute the modes, the axles and the vehicle's parameters with their units and symbols."""
         from halfcar_model.modal import axles, modes
         self.data['modes'] = {'modes': modes(self.vehicle), 'axles': axles(self.vehicle)}
         self.command('modes', ['modes', *self.vehicle_argv('reference'), '--json'])
@@ -131,8 +141,11 @@ class ReportRun:
         self.data['vehicle_symbols'] = {spec.name: spec.symbol for spec in PARAMETERS}
 
     def roads(self):
-        """The measured road (the file, or the shipped road beside an iso road): the ``road fit``
-        result and, for the figures, its processed profile and Welch estimate."""
+        """Fit the measured road and choose the design road.
+
+        The measured road is the file, or the shipped road beside an iso road: the ``road fit``
+        result and, for the figures, its processed profile and Welch estimate.
+        """
         from road_profile.analysis import analyze_road_file
         from road_profile.fit import fit_profile
         from road_profile.measured import default_measured_road
@@ -151,13 +164,14 @@ class ReportRun:
                                         'fit': profile_fit}
         if self.kind == 'file' and not self.args.design_class:
             self.design_road = {'kind': 'fit', 'Gd_n0': fit['Gd_n0'], 'w': fit['w'],
-                                'label': f'the spectrum fitted to {Path(path).name} '
+                                'label': f'the spectrum fitted to {Path(self.road_what).name} '
                                          f'(G_d(n0) = {fit["Gd_n0"]:.4g} m³, w = {fit["w"]:.3f})'}
         else:
             name = self.args.design_class or self.road_what
             self.design_road = {'kind': 'class', 'iso_class': name, 'label': f'ISO 8608 class {name}'}
 
     def optimize(self):
+        """Optimise for the design road (sensitivity maps included) and keep the three designs."""
         from suspension_optimizer.optimize import optimize
         from suspension_optimizer.problem import problem_from_settings
         a = self.args
@@ -181,6 +195,7 @@ class ReportRun:
         self.designs_vehicles.update({name: self.vehicle.replace(**self.designs[name]) for name in DESIGNS})
 
     def speed_sweep(self):
+        """Compute the designs' seat a_w over the report's speeds, frequency and time domain."""
         from suspension_optimizer.speed_sweep import SPEEDS_KMH, speed_sweep
         road_file = self.road_what if self.kind == 'file' else None
         sweep = speed_sweep(self.problem, self.designs, speeds=self.args.speeds, road_file=road_file)
@@ -189,6 +204,7 @@ class ReportRun:
         self.data['optimize']['speed_sweep'] = sweep
 
     def write_designs(self):
+        """Write the quarter-car and optimum designs as vehicle files beside the report."""
         for name, filename in DESIGN_FILES.items():
             result = self.data['optimize'][name]
             header = (f'{DESIGN_LABELS[name]} from ridecomfort report: alpha {self.problem.alpha}, '
@@ -199,6 +215,7 @@ class ReportRun:
                                      **{n: str(self.out / f) for n, f in DESIGN_FILES.items()}}
 
     def frequency_domain(self):
+        """Compute the designs' frequency responses and PSDs, and the |H| table, checked against the optimiser."""
         from comfort_eval.metrics import aw_from_psd
         from halfcar_model.frequency import frequency_grid, frequency_response, integrate_psd, response_psd
         from ride_analysis.summaries import frf_table
@@ -238,6 +255,7 @@ class ReportRun:
                        **{n: curves[n] for n in DESIGNS}}}
 
     def simulate_argv(self, design: str) -> list[str]:
+        """Return the ``ridecomfort simulate`` arguments that reproduce ``design``'s ride."""
         a = self.args
         argv = ['simulate', *self.vehicle_argv(design), *self.model_argv, '--road', self.road_text,
                 '--speed-kmh', num(a.speed_kmh), '--fs', num(a.fs)]
@@ -250,6 +268,7 @@ class ReportRun:
         return argv + ['--json']
 
     def time_histories(self):
+        """Ride every design over the road and keep the seat acceleration (m/s^2) and running RMS."""
         from comfort_eval.metrics import TAU, running_rms
         from comfort_eval.weighting import WeightingFilter
         from ride_analysis.summaries import simulate_ride
@@ -276,8 +295,10 @@ class ReportRun:
         self.arrays['time_domain'] = series
 
     def synthetic_road(self, info: dict, road):
-        """The iso road the rides drove, with its Welch estimate for the figures; the numbers are
-        ``simulate``'s."""
+        """Keep the iso road the rides drove, with its Welch estimate for the figures.
+
+        The numbers are ``simulate``'s.
+        """
         from road_profile.fit import fit_profile
         gen = info['generator']
         self.data['synthetic_road'] = info
@@ -286,6 +307,7 @@ class ReportRun:
                                          else None}
 
     def bags(self):
+        """Analyse each recorded bag and keep its seat acceleration and running RMS for the figures."""
         from comfort_eval.bag_analysis import analyze_bag, read_ride
         from comfort_eval.metrics import TAU, running_rms
         from comfort_eval.safety import ALLOWABLE_TRAVEL
@@ -315,9 +337,10 @@ class ReportRun:
         self.arrays['bags'] = series
 
     def provenance(self) -> dict:
+        """Return what made the report: command, inputs with their hashes, versions, git revision."""
         import matplotlib
         import scipy
-        suite = {}
+        suite: dict[str, str | None] = {}
         for name in SUITE_PACKAGES:
             try:
                 suite[name] = version(name)

@@ -20,35 +20,43 @@ from .formatting import DASH, fmt, pct_change, within, yes_no
 
 
 class Document:
+    """The report as a list of blocks, with the tables as shown kept for ``report.json``."""
+
     def __init__(self):
         self.blocks: list[tuple] = []
         self.tables: list[dict] = []
         self.figure_count = 0
 
     def h(self, level: int, text: str):
+        """Add a heading of ``level`` (1: the title, 2: a section)."""
         self.blocks.append(('h', level, text))
 
     def p(self, text: str):
+        """Add a paragraph (``code`` and **bold** inline)."""
         self.blocks.append(('p', text))
 
     def ul(self, items):
+        """Add a bullet list of ``items``."""
         self.blocks.append(('ul', list(items)))
 
     def code(self, text: str):
+        """Add a code block (shell commands)."""
         self.blocks.append(('code', text))
 
     def table(self, key: str, caption: str, headers, rows, note: str | None = None):
+        """Add table ``key``, numbered, its cells as strings; ``note`` goes below it."""
         n = len(self.tables) + 1
         rows = [[str(c) for c in r] for r in rows]
         self.tables.append({'key': key, 'number': n, 'caption': caption, 'headers': list(headers), 'rows': rows})
         self.blocks.append(('table', n, caption, list(headers), rows, note))
 
     def ref(self, *keys) -> str:
-        """'Table N' / 'Tables N, M' of tables already added (by key)."""
+        """Return 'Table N' / 'Tables N, M' naming tables already added (by key)."""
         numbers = [t['number'] for key in keys for t in self.tables if t['key'] == key]
         return ('Table ' if len(numbers) == 1 else 'Tables ') + ', '.join(map(str, numbers))
 
     def figure(self, made: dict, key: str):
+        """Add figure ``key`` of ``made`` (key -> (file, caption)), numbered; nothing if it was not drawn."""
         if key not in made:
             return
         self.figure_count += 1
@@ -58,6 +66,7 @@ class Document:
     # -- Markdown -------------------------------------------------------------------------------
 
     def markdown(self) -> str:
+        """Render the document as Markdown linking the figure files."""
         out = []
         for b in self.blocks:
             kind = b[0]
@@ -86,6 +95,7 @@ class Document:
     # -- HTML -------------------------------------------------------------------------------------
 
     def html(self, image_dir: Path, title: str) -> str:
+        """Render the document as one self-contained HTML page, the figures of ``image_dir`` embedded."""
         body = []
         for b in self.blocks:
             kind = b[0]
@@ -147,7 +157,7 @@ def _anchor(text: str) -> str:
 
 
 def _inline(text: str) -> str:
-    """Escaped text with `code` and **bold**."""
+    """Return ``text`` as escaped HTML with `code` and **bold**."""
     parts = re.split(r'(`[^`]+`)', str(text))
     out = []
     for part in parts:
@@ -162,6 +172,7 @@ def _inline(text: str) -> str:
 # -- the content ----------------------------------------------------------------------------------
 
 def build_document(run, made: dict) -> Document:
+    """Return the report's document from a finished run and the figures it drew (``made``)."""
     d = Document()
     data = run.data
     prov = data['provenance']
@@ -172,23 +183,23 @@ def build_document(run, made: dict) -> Document:
     d.p(f'Vehicle `{run.vehicle_file}`; road: {road}; speed {p.speed_kmh:g} km/h; designs optimised for '
         f'{run.design_road["label"]}. Made on {prov["created_utc"]} by')
     d.code(prov['command'])
-    summary(d, run)
+    _summary(d, run)
 
-    section_vehicle(d, run, made)
-    section_road(d, run, made)
-    section_frequency(d, run, made)
-    section_time(d, run, made)
-    section_sensitivity(d, run, made)
-    section_speed(d, run, made)
-    section_road_vs_seat(d, run, made)
-    section_bags(d, run, made)
+    _section_vehicle(d, run, made)
+    _section_road(d, run, made)
+    _section_frequency(d, run, made)
+    _section_time(d, run, made)
+    _section_sensitivity(d, run, made)
+    _section_speed(d, run, made)
+    _section_road_vs_seat(d, run, made)
+    _section_bags(d, run, made)
     from .drive_validation import section as section_validation
     section_validation(d, run, made)
-    section_method(d, run)
+    _section_method(d, run)
     return d
 
 
-def summary(d: Document, run):
+def _summary(d: Document, run):
     opt = run.data['optimize']
     aw = {n: opt[n]['metrics']['seat_aw'] for n in DESIGNS}
     td = run.data['time_domain']['designs']
@@ -217,7 +228,7 @@ def summary(d: Document, run):
     d.ul(items)
 
 
-def section_vehicle(d: Document, run, made):
+def _section_vehicle(d: Document, run, made):
     data = run.data
     d.h(2, '1. Vehicle and modes')
     d.p(f'Parameters from `{run.vehicle_file}` (`{data["commands"]["params"]}`); modes from the eigenvalues of the '
@@ -272,7 +283,7 @@ def _fit_rows(fits: dict) -> list[list[str]]:
     return [[label] + [fn(fits[k]) for k in keys] for label, fn in spec]
 
 
-def section_road(d: Document, run, made):
+def _section_road(d: Document, run, made):
     data = run.data
     m = data['measured_road']
     d.h(2, '2. Road')
@@ -307,7 +318,7 @@ def section_road(d: Document, run, made):
             f'w = {run.problem.road.w:g}), for the optimiser and the frequency-domain curves.')
 
 
-def section_frequency(d: Document, run, made):
+def _section_frequency(d: Document, run, made):
     data, opt = run.data, run.data['optimize']
     d.h(2, '3. Frequency response before and after optimisation')
     d.p(f'Three designs from one optimisation (`{data["commands"]["optimize"]}`): the reference (the vehicle file), '
@@ -358,7 +369,7 @@ def section_frequency(d: Document, run, made):
     d.figure(made, 'frequency_response')
 
 
-def section_time(d: Document, run, made):
+def _section_time(d: Document, run, made):
     td = run.data['time_domain']
     R = td['designs']
     ref = R['reference']
@@ -392,7 +403,7 @@ def section_time(d: Document, run, made):
     d.figure(made, 'time_histories')
 
 
-def section_sensitivity(d: Document, run, made):
+def _section_sensitivity(d: Document, run, made):
     s = run.data['optimize']['sensitivity']
     import numpy as np
     d.h(2, '5. Sensitivity maps')
@@ -419,7 +430,7 @@ def section_sensitivity(d: Document, run, made):
     d.figure(made, 'sensitivity_damping')
 
 
-def section_speed(d: Document, run, made):
+def _section_speed(d: Document, run, made):
     sw = run.data['optimize']['speed_sweep']
     v = sw['speeds_kmh']
     d.h(2, '6. Seat a_w against speed')
@@ -440,7 +451,7 @@ def section_speed(d: Document, run, made):
     d.figure(made, 'speed_sweep')
 
 
-def section_road_vs_seat(d: Document, run, made):
+def _section_road_vs_seat(d: Document, run, made):
     checks = run.data['frequency_domain']['checks']
     d.h(2, '7. Road acceleration against seat acceleration')
     d.p('The vertical acceleration PSD of the road under the front wheel, (2πf)⁴ G_q(f), against the seat '
@@ -450,7 +461,7 @@ def section_road_vs_seat(d: Document, run, made):
     d.figure(made, 'road_vs_seat_zoom')
 
 
-def section_bags(d: Document, run, made):
+def _section_bags(d: Document, run, made):
     d.h(2, '8. Recorded drives (bags)')
     bags = run.data.get('bags')
     if not bags:
@@ -501,7 +512,7 @@ def _mm(x):
     return None if x is None else 1e3 * x
 
 
-def section_method(d: Document, run):
+def _section_method(d: Document, run):
     data, opt, prov = run.data, run.data['optimize'], run.data['provenance']
     p = run.problem
     m = data['measured_road']

@@ -71,7 +71,7 @@ def check_inputs(args):
 
 
 def argv(args) -> list[str]:
-    """The options of this section for the report's canonical command line."""
+    """Return this section's options for the report's canonical command line."""
     out = []
     for path in getattr(args, 'validate_bags', None) or []:
         out += ['--validate-bag', path]
@@ -124,8 +124,11 @@ def compute(run):
 
 
 def draw(figures):
-    """The PSD overlay per channel and the speed curve, into ``figures`` (a
-    :class:`.figures.Figures`)."""
+    """Draw the PSD overlay per channel and the speed curve into ``figures``.
+
+    ``figures`` is a :class:`.figures.Figures`; this section's figures of an earlier run are
+    removed first.
+    """
     for stale in Path(figures.out).glob(f'{FIGURE_PREFIX}*.png'):
         stale.unlink()
     data = figures.data.get('validation')
@@ -139,7 +142,7 @@ def draw(figures):
 
 
 def _draw_psd(figures, data, channel: str) -> None:
-    """The PSD overlay of one channel: test, MR and SR, a panel per drive."""
+    """Draw the PSD overlay of one channel: test, MR and SR, a panel per drive."""
     shown = [d for d in data['drives'] if channel in d['channels']][:MAX_PANELS]
     fig = figures.new(4.2 * len(shown) + 1.0, 4.6)
     axes = fig.subplots(1, len(shown), squeeze=False)[0]
@@ -224,7 +227,7 @@ def _runs(runs) -> str:
 
 
 def section(d, run, made):
-    """The section's blocks in the document ``d`` (a :class:`.document.Document`)."""
+    """Add the section's blocks to the document ``d`` (a :class:`.document.Document`), if drives were validated."""
     data = run.data.get('validation')
     if not data:
         return
@@ -283,7 +286,7 @@ def section(d, run, made):
 
 
 def _aw_rows(data) -> list[list[str]]:
-    """The a_w table: a row per drive and channel (test, MR and SR with their errors)."""
+    """Return the a_w table's rows: one per drive and channel (test, MR and SR with their errors)."""
     rows = []
     for drive in data['drives']:
         name = Path(os.path.normpath(drive['bag'])).name

@@ -14,12 +14,17 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ride_analysis.figure_style import COLORS, DPI, STYLE
 
 from .designs import DESIGN_LABELS, DESIGNS, TD_PLOTTED
+
+if TYPE_CHECKING:
+    from matplotlib.artist import Artist
+    from matplotlib.typing import LineStyleType
 
 ROAD_COLORS = {'synthetic': '#009E73', 'measured': '#CC79A7', 'road_accel': '#8C564B'}
 BAG_PALETTE = ('#009E73', '#CC79A7', '#56B4E9', '#D55E00', '#F0E442', '#999999')
@@ -29,8 +34,10 @@ BAG_DESIGN = {'before': 'reference', 'reference': 'reference', 'ref': 'reference
               'quarter_car': 'quarter_car', 'quarter-car': 'quarter_car'}
 
 
-def bag_colors(labels) -> dict:
-    out, spare = {}, iter(BAG_PALETTE)
+def bag_colors(labels) -> dict[str, str]:
+    """Return a colour per bag label: its design's for a before/after label, else the next spare one."""
+    out: dict[str, str] = {}
+    spare = iter(BAG_PALETTE)
     for label in labels:
         design = BAG_DESIGN.get(label.lower())
         out[label] = COLORS[design] if design and COLORS[design] not in out.values() else next(spare, '#777777')
@@ -38,8 +45,10 @@ def bag_colors(labels) -> dict:
 
 
 class Figures:
-    """Draws the figures of a :class:`~.compute.ReportRun` into ``out``; ``made`` lists
-    (key, file name, caption) in document order."""
+    """Draws the figures of a :class:`~.compute.ReportRun` into ``out``.
+
+    ``made`` maps each figure's key to (file name, caption), in document order.
+    """
 
     def __init__(self, run, out: Path):
         import matplotlib
@@ -53,13 +62,16 @@ class Figures:
     # -- plumbing ---------------------------------------------------------------------------------
 
     def new(self, width, height):
+        """Return a new figure of ``width`` x ``height`` in at the report's dpi, constrained layout."""
         return self.Figure(figsize=(width, height), dpi=DPI, layout='constrained')
 
     def save(self, fig, key: str, filename: str, caption: str):
+        """Write ``fig`` as ``filename`` into the output directory and list it under ``key``."""
         fig.savefig(self.out / filename, dpi=DPI, facecolor='white')
         self.made[key] = (filename, caption)
 
     def draw_all(self) -> dict:
+        """Draw every figure the run has data for, in the report's style; return ``made``."""
         with self.matplotlib.rc_context(STYLE):
             self.axles()
             self.road_profiles()
@@ -82,6 +94,7 @@ class Figures:
     # -- section 1: axles against the constraint box --------------------------------------------------
 
     def axles(self):
+        """Draw the designs' axle frequencies (Hz) and damping ratios against the constraint box."""
         opt = self.data['optimize']
         (f_lo, f_hi), (z_lo, z_hi) = opt['constraints']['natural_frequency_hz'], opt['constraints']['damping_ratio']
         fig = self.new(10, 5)
@@ -116,6 +129,7 @@ class Figures:
     # -- section 2: roads -------------------------------------------------------------------------------
 
     def road_profiles(self):
+        """Draw the road profiles used (elevation in mm over distance in m), as processed."""
         roads = []
         if 'synthetic_road' in self.arrays:
             roads.append(('synthetic', self.arrays['synthetic_road'], self.synthetic_title()))
@@ -133,18 +147,21 @@ class Figures:
                   'The road profile(s) used, after de-averaging and detrending (paper Fig. 3).')
 
     def synthetic_title(self):
+        """Return the synthetic road's title: class, generator, seed, spacing, length."""
         info = self.data['synthetic_road']
         gen = info['generator']
         return (f'synthetic ISO 8608 class {info["nominal"]["iso_class"]} road ({gen["method"]}, seed {gen["seed"]}, '
                 f'spacing {1e3 * gen["spacing_m"]:.3g} mm, {info["length_m"]:.0f} m)')
 
     def measured_title(self):
+        """Return the measured road's title: file, length, spacing and what was removed."""
         m = self.data['measured_road']
         fit = m['fit']
         return (f'measured road {Path(m["file"]).name} ({m["length_m"]:.0f} m at {fit["spacing_m"]:g} m; mean '
                 f'{fit["mean_elevation_m"]:.3f} m and grade {fit["grade_percent"]:.3f} % removed)')
 
     def road_psd(self, kind: str):
+        """Draw the ``kind`` road's (synthetic or measured) displacement PSD against the ISO 8608 classes."""
         from road_profile.iso8608 import ROAD_CLASSES
         if kind == 'synthetic':
             info, arr = self.data['synthetic_road'], self.arrays['synthetic_road']
@@ -222,6 +239,7 @@ class Figures:
     # -- section 3: transfer function and PSDs ----------------------------------------------------------
 
     def frequency_response(self):
+        """Draw the designs' seat acceleration |H| and PSDs over the optimiser's frequency grid."""
         c = self.arrays['frequency_domain']
         f = c['freq_hz']
         m = {name: self.data['optimize'][name]['metrics'] for name in DESIGNS}
@@ -268,9 +286,12 @@ class Figures:
     ZOOM_S = 5.0
 
     def _history_panels(self, fig, series: dict, colors: dict, labels: dict, stats: dict, travel: float):
-        """Four rows (seat acceleration, running a_w, rear RDL, rear deflection): the whole ride on
+        """Draw four rows of time histories into ``fig`` and return the left column's axes.
+
+        The rows are seat acceleration, running a_w, rear RDL, rear deflection: the whole ride on
         the left, a ZOOM_S window around the first series' MTVV on the right (when the ride is long
-        enough). In each panel the trace with the larger RMS is drawn behind."""
+        enough). In each panel the trace with the larger RMS is drawn behind.
+        """
         from matplotlib.lines import Line2D
         order = list(series)
         t_end = max(series[k]['t'][-1] for k in order)
@@ -338,6 +359,7 @@ class Figures:
         return left
 
     def time_histories(self):
+        """Draw the plotted designs' time histories over the report's road (paper Fig. 10)."""
         td = self.data['time_domain']
         series = {n: self.arrays['time_domain'][n] for n in TD_PLOTTED}
         stats = {}
@@ -361,6 +383,7 @@ class Figures:
     # -- section 5: sensitivity maps ----------------------------------------------------------------------
 
     def sensitivity(self, which: str):
+        """Draw the seat a_w and front and rear RDL rms maps over (front, rear) ``which`` (stiffness or damping)."""
         s = self.data['optimize']['sensitivity'][which]
         best = self.data['optimize']['sensitivity']['optimum']
         xk, yk = s['x'], s['y']
@@ -393,7 +416,7 @@ class Figures:
             ax.set_title(label.split(' [')[0], loc='left')
             ax.grid(False)
         cons = self.data['optimize']['constraints']
-        handles = [Line2D([], [], marker='*', markersize=14, linestyle='none', color=COLORS['optimum'],
+        handles: list[Artist] = [Line2D([], [], marker='*', markersize=14, linestyle='none', color=COLORS['optimum'],
                           markeredgecolor='white',
                           label='half-car optimum' if self.data['optimize']['optimum']['feasible']
                           else 'half-car result: least-violating design (none is feasible)')]
@@ -423,11 +446,13 @@ class Figures:
     # -- section 6: speed sweep -------------------------------------------------------------------------
 
     def speed_sweep(self):
+        """Draw the designs' seat a_w (m/s^2) against speed, per road and method (paper Fig. 15)."""
         sw = self.data['optimize']['speed_sweep']
         v = sw['speeds_kmh']
         fig = self.new(9, 5.6)
         ax = fig.add_subplot()
-        styles = (('measured_time_domain', '-', 'o', 'measured road, time domain'),
+        styles: tuple[tuple[str, LineStyleType, str | None, str], ...] = (
+                  ('measured_time_domain', '-', 'o', 'measured road, time domain'),
                   ('iso_time_domain', '--', 's', 'synthetic road, time domain'),
                   ('iso_frequency_domain', ':', None, 'ISO spectrum, frequency domain'))
         for name in DESIGNS:
@@ -457,6 +482,7 @@ class Figures:
     # -- section 7: road against seat acceleration ----------------------------------------------------
 
     def road_vs_seat(self, zoom: bool):
+        """Draw the road's and the designs' seat acceleration PSDs together (``zoom``: the low frequencies only)."""
         c = self.arrays['frequency_domain']
         checks = self.data['frequency_domain']['checks']
         f = c['freq_hz']
@@ -498,6 +524,7 @@ class Figures:
     # -- section 8: bags --------------------------------------------------------------------------------
 
     def bag_histories(self):
+        """Draw the recorded bags' seat acceleration and running a_w time histories."""
         bags = self.data['bags']
         series = self.arrays['bags']
         colors = bag_colors(series)
