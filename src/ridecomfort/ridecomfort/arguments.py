@@ -31,10 +31,12 @@ MAX_SPEED_KMH = 400.0
 
 
 class OneLineParser(argparse.ArgumentParser):
-    """Usage errors as one line (with a pointer to --help) instead of the usage block. It
-    records the flag of each destination (``duration_s`` -> ``--duration-s``, in groups too)
+    """An argparse parser whose usage errors are one line (with a pointer to --help).
+
+    It records the flag of each destination (``duration_s`` -> ``--duration-s``, in groups too)
     in the parsed namespace as ``argument_flags``: the flags of the parser that parsed the
-    command (the verb's), with which the CLI names the library arguments an error names."""
+    command (the verb's), with which the CLI names the library arguments an error names.
+    """
 
     def __init__(self, *args, **kwargs):
         self.argument_flags: dict[str, str] = {}
@@ -50,19 +52,25 @@ class OneLineParser(argparse.ArgumentParser):
         return add_argument
 
     def add_argument(self, *args, **kwargs):
+        """Add an argument as argparse does, recording its flag in ``argument_flags``."""
         return self._recorded(super().add_argument)(*args, **kwargs)
 
+    # argparse has no hook for the actions a group adds: the group's own add_argument is wrapped
+
     def add_argument_group(self, *args, **kwargs):
+        """Add an argument group whose arguments' flags are recorded too."""
         group = super().add_argument_group(*args, **kwargs)
-        group.add_argument = self._recorded(group.add_argument)
+        group.add_argument = self._recorded(group.add_argument)  # type: ignore[method-assign]
         return group
 
     def add_mutually_exclusive_group(self, **kwargs):
+        """Add a mutually exclusive group whose arguments' flags are recorded too."""
         group = super().add_mutually_exclusive_group(**kwargs)
-        group.add_argument = self._recorded(group.add_argument)
+        group.add_argument = self._recorded(group.add_argument)  # type: ignore[method-assign]
         return group
 
     def error(self, message):
+        """Exit with status 2 and the one line ``PROG: error: MESSAGE (see PROG --help)``."""
         self.exit(EXIT_USAGE, f'{self.prog}: error: {message} (see {self.prog} --help)\n')
 
     #: A value that begins with a minus sign: a negative axis (``--vertical -z``) or a list that
@@ -89,8 +97,10 @@ def shown(text: str, limit: int = 40) -> str:
 
 def number(what: str, unit: str = '', *, minimum: float | None = None, maximum: float | None = None,
            strict: bool = False, integer: bool = False):
-    """An argparse type: a finite number (an integer with ``integer``) of ``unit`` within
-    [minimum, maximum] (``strict``: > minimum)."""
+    """Return an argparse type that parses a finite number of ``unit`` within [minimum, maximum].
+
+    An integer with ``integer``; ``strict``: > minimum. The error names ``what``.
+    """
     of = f' of {unit}' if unit else ''
     units = f' {unit}' if unit else ''
 
@@ -112,7 +122,7 @@ def number(what: str, unit: str = '', *, minimum: float | None = None, maximum: 
 
 
 def positive(what: str, unit: str, maximum: float | None = None):
-    """An argparse type: a finite number > 0 of ``unit`` (at most ``maximum``)."""
+    """Return an argparse type that parses a finite number > 0 of ``unit`` (at most ``maximum``)."""
     return number(what, unit, minimum=0.0, strict=True, maximum=maximum)
 
 
@@ -135,7 +145,7 @@ def float_list(text: str) -> list[float]:
 
 
 def pair(what: str, unit: str = '', minimum: float = -math.inf, maximum: float = math.inf):
-    """An argparse type: ``'low,high'`` with minimum <= low < high <= maximum."""
+    """Return an argparse type that parses ``'low,high'`` with minimum <= low < high <= maximum."""
     def parse(text: str) -> tuple[float, float]:
         values = float_list(text)
         if len(values) != 2 or not minimum <= values[0] < values[1] <= maximum:
@@ -185,10 +195,12 @@ def spatial_band(text: str) -> tuple[float, float | None]:
 # -- shared options ------------------------------------------------------------------------------
 
 def add_json_option(p: argparse.ArgumentParser):
+    """Add ``--json``: print the result as JSON instead of the table."""
     p.add_argument('--json', action='store_true', help='print the result as JSON')
 
 
 def add_vehicle_option(p: argparse.ArgumentParser):
+    """Add ``--vehicle FILE`` (repeatable, later files win) and ``--node NAME``, read as rcl reads them."""
     p.add_argument('--vehicle', metavar='FILE', action='append',
                    help='vehicle parameter file (a ROS 2 parameter file; repeat it as --params-file: later '
                         'files win); default: the shipped vehicle (config/emorv.yaml)')
@@ -198,6 +210,7 @@ def add_vehicle_option(p: argparse.ArgumentParser):
 
 
 def vehicle_from_args(args):
+    """Return the validated vehicle parameters of ``--vehicle``/``--node``."""
     from halfcar_model.vehicle import load_vehicle
     return load_vehicle(args.vehicle, args.node)
 
@@ -207,10 +220,12 @@ MODELS = ('linear', 'nonlinear')
 
 
 def vehicle_model_from_args(args, model: str | None = None):
-    """The :class:`~halfcar_model.vehicle.VehicleModel` of ``--vehicle``/``--node``: the
-    files' model, or ``model`` ('linear' | 'nonlinear') if given. Asked for the nonlinear model
-    of files that give no element, it is the model with tyres that cannot pull
-    (:data:`halfcar_model.elements.TIRE_LIFT_OFF_ONLY`)."""
+    """Return the :class:`~halfcar_model.vehicle.VehicleModel` of ``--vehicle``/``--node``.
+
+    It is the files' model, or ``model`` ('linear' | 'nonlinear') if given. Asked for the
+    nonlinear model of files that give no element, it is the model with tyres that cannot pull
+    (:data:`halfcar_model.elements.TIRE_LIFT_OFF_ONLY`).
+    """
     import dataclasses
 
     from halfcar_model.elements import nonlinear_model_elements
@@ -222,6 +237,7 @@ def vehicle_model_from_args(args, model: str | None = None):
 
 
 def vehicle_label(args) -> str:
+    """Name the vehicle files of ``--vehicle`` (the shipped file without it)."""
     return ' + '.join(args.vehicle) if args.vehicle else 'config/emorv.yaml'
 
 
@@ -255,7 +271,7 @@ class _DeprecatedRoadClass(argparse.Action):
 
 def add_road_option(p: argparse.ArgumentParser, default: str | None = 'iso:C', files: bool = True,
                     deprecated: tuple[str, ...] = ('--road-class',), required: bool = False):
-    """``--road iso:CLASS|FILE`` (and its deprecated spellings); ``args.road`` is a RoadSource."""
+    """Add ``--road iso:CLASS|FILE`` (and its deprecated spellings); ``args.road`` is a RoadSource."""
     what = 'iso:A ... iso:H (synthetic ISO 8608 class)' + (' or a profile FILE' if files else '')
     p.add_argument('--road', action=_Road, metavar='iso:CLASS|FILE' if files else 'iso:CLASS',
                    required=required, help=what + (f' (default {default})' if default else ''))
@@ -266,13 +282,14 @@ def add_road_option(p: argparse.ArgumentParser, default: str | None = 'iso:C', f
 
 
 def iso_road_only(road: RoadSource, command: str) -> str:
+    """Return the class of an ``iso:CLASS`` road; ValueError for a file (``command`` synthesises roads)."""
     if road.kind != 'iso':
         raise ValueError(f'{command} makes a synthetic road: give --road iso:CLASS, not a file')
     return road.what
 
 
 def add_spectrum_options(p: argparse.ArgumentParser):
-    """``--gd``/``--w``: an explicit ISO 8608 spectrum instead of the road's."""
+    """Add ``--gd``/``--w``: an explicit ISO 8608 spectrum instead of the road's."""
     p.add_argument('--gd', type=number('G_d(n0)', 'm^3', minimum=0.0, strict=True, maximum=1.0), metavar='M3',
                    help='explicit G_d(n0) in m^3 at n0 = 0.1 cycles/m instead of the road\'s')
     p.add_argument('--w', type=number('the waviness w', minimum=0.0, strict=True, maximum=10.0),
@@ -280,8 +297,11 @@ def add_spectrum_options(p: argparse.ArgumentParser):
 
 
 def spectrum_from_args(args) -> tuple[RoadSpectrum, dict]:
-    """The ISO 8608 spectrum of ``--gd``/``--w``, else of ``--road``: a class's nominal spectrum,
-    or the spectrum fitted to a profile FILE (free w). With its description."""
+    """Return the ISO 8608 spectrum of ``--gd``/``--w``, else of ``--road``, and its description.
+
+    For ``--road`` it is a class's nominal spectrum, or the spectrum fitted to a profile FILE
+    (free w).
+    """
     from road_profile.iso8608 import RoadSpectrum
     w = 2.0 if args.w is None else args.w
     if args.gd is not None:
@@ -299,7 +319,7 @@ def spectrum_from_args(args) -> tuple[RoadSpectrum, dict]:
 
 
 def add_processing_options(p: argparse.ArgumentParser):
-    """Options of reading and processing a profile file."""
+    """Add the options of reading and processing a profile file."""
     p.add_argument('--elevation-unit', choices=('m', 'mm'),
                    help='unit of a headerless file\'s elevations (default m; a header names its own)')
     p.add_argument('--resample-dx', type=positive('the spacing', 'm', maximum=1000.0), metavar='M',
@@ -313,6 +333,7 @@ def add_processing_options(p: argparse.ArgumentParser):
 
 
 def add_envelope_option(p: argparse.ArgumentParser):
+    """Add ``--envelope-m``: the tyre's enveloping of the road as a moving average over a length, m."""
     p.add_argument('--envelope-m', type=positive('the tyre contact length', 'm', maximum=10.0), metavar='M',
                    help='tyre enveloping: moving average of the road over this length, e.g. 0.25 (default off)')
 
@@ -331,8 +352,11 @@ SETTING_OPTIONS = {
 
 
 def add_setting_options(p: argparse.ArgumentParser, settings, skip=()):
-    """The CLI options of a settings table (:data:`suspension_optimizer.problem.SETTINGS`): each
-    row with an entry in :data:`SETTING_OPTIONS`, parsed and checked by the row itself."""
+    """Add the CLI options of a settings table (:data:`suspension_optimizer.problem.SETTINGS`).
+
+    One per row with an entry in :data:`SETTING_OPTIONS` (but those in ``skip``), parsed and
+    checked by the row itself.
+    """
     for s in settings:
         if s.name not in SETTING_OPTIONS or s.name in skip:
             continue
@@ -351,6 +375,7 @@ def add_setting_options(p: argparse.ArgumentParser, settings, skip=()):
 
 def _setting_type(setting):
     def parse(text: str):
+        value: list[float] | int | float
         try:
             if setting.kind in ('pair', 'bounds'):
                 value = float_list(text)
@@ -374,7 +399,7 @@ def _setting_type(setting):
 
 
 def settings_from_args(args, settings) -> dict:
-    """The settings given on the command line (by name)."""
+    """Return the settings given on the command line (name -> value)."""
     return {s.name: getattr(args, s.name) for s in settings if hasattr(args, s.name)}
 
 
@@ -386,7 +411,7 @@ def speeds_kmh(text: str) -> list[float]:
 
 
 def add_fleet_options(p: argparse.ArgumentParser, out_help: str):
-    """The bags of a fleet verb (``PATH ...`` and/or ``--glob``) and its output directory."""
+    """Add the bags of a fleet verb (``PATH ...`` and/or ``--glob``) and its output directory."""
     p.add_argument('paths', metavar='PATH', nargs='*',
                    help='bag directories, metadata.yaml or bag files (.mcap, .db3, ROS 1 .bag)')
     p.add_argument('--glob', metavar='PATTERN',
@@ -396,9 +421,11 @@ def add_fleet_options(p: argparse.ArgumentParser, out_help: str):
 
 
 def add_drive_options(p: argparse.ArgumentParser):
-    """``--bag PATH`` and/or ``--bags PATH ...`` (recorded drives), with ``--speed-kmh`` for one
-    drive or ``--speeds-kmh V1,V2,...`` for all of them in order (default: each bag's speed,
-    the road_travel velocity of /vehicle/state)."""
+    """Add ``--bag PATH`` and/or ``--bags PATH ...`` (recorded drives) with their speeds.
+
+    ``--speed-kmh`` for one drive or ``--speeds-kmh V1,V2,...`` for all of them in order
+    (default: each bag's speed, the road_travel velocity of /vehicle/state).
+    """
     p.add_argument('--bag', metavar='PATH',
                    help='a recorded drive: bag directory, metadata.yaml or .mcap')
     p.add_argument('--bags', metavar='PATH', nargs='+',
@@ -412,7 +439,7 @@ def add_drive_options(p: argparse.ArgumentParser):
 
 
 def drives_from_args(args) -> list[tuple[str, float | None]]:
-    """The drives of :func:`add_drive_options`: (path, speed in km/h or None = from the bag)."""
+    """Return the drives of :func:`add_drive_options`: (path, speed in km/h or None = from the bag)."""
     paths = ([args.bag] if args.bag else []) + list(args.bags or [])
     if not paths:
         raise ValueError('no drive given: --bag PATH or --bags PATH ...')
@@ -432,15 +459,20 @@ def drives_from_args(args) -> list[tuple[str, float | None]]:
 
 
 def processing_from_args(args) -> dict:
-    """The profile processing options (:func:`add_processing_options`) as keyword arguments of
-    :func:`road_profile.roads.profile_road`."""
+    """Return the profile processing options (:func:`add_processing_options`) as keyword arguments.
+
+    They are those of :func:`road_profile.roads.profile_road`.
+    """
     return {'elevation_unit': args.elevation_unit, 'resample_dx': args.resample_dx,
             'highpass_m': args.highpass_m, 'force': args.force}
 
 
 def linear_vehicle_from_args(args, verb: str):
-    """The vehicle of ``--vehicle`` for a verb that uses the linear model only, and a warning
-    when the file describes a nonlinear one (its elements are left out)."""
+    """Return the vehicle of ``--vehicle`` for a verb that uses the linear model only, and notes.
+
+    The notes hold a warning when the file describes a nonlinear vehicle (its elements are left
+    out).
+    """
     from halfcar_model.vehicle import load_vehicle_model
     model = load_vehicle_model(args.vehicle, args.node)
     notes = [] if model.elements is None else [
@@ -449,8 +481,10 @@ def linear_vehicle_from_args(args, verb: str):
 
 
 def add_cluster_options(p: argparse.ArgumentParser):
-    """``--scheduler ADDRESS|none`` and ``--workers N``: where the tasks run
-    (:mod:`ride_analysis.cluster`)."""
+    """Add ``--scheduler ADDRESS|none`` and ``--workers N``: where the tasks run.
+
+    See :mod:`ride_analysis.cluster`.
+    """
     p.add_argument('--scheduler', metavar='ADDRESS',
                    help='a running Dask scheduler, e.g. tcp://10.0.0.5:8786 (the workers must see '
                         'the same files and run this suite\'s version), or none: serially in this '
@@ -471,8 +505,10 @@ def mounting_rpy(text: str) -> tuple[float, float, float]:
 
 
 def add_seat_options(p: argparse.ArgumentParser, bags: bool = True):
-    """Which axis of a recorded IMU is vertical, its units and (bags) its time base: the
-    comfort node's ``vertical``, ``mounting_rpy``, ``use_orientation`` as options."""
+    """Add which axis of a recorded IMU is vertical, its units and (``bags``) its time base.
+
+    They are the comfort node's ``vertical``, ``mounting_rpy``, ``use_orientation`` as options.
+    """
     from comfort_eval.orientation import UNITS, VERTICAL_CHOICES
     choices = VERTICAL_CHOICES if bags else tuple(c for c in VERTICAL_CHOICES if c != 'orientation')
     p.add_argument('--vertical', choices=choices, metavar='|'.join(choices),
@@ -496,8 +532,10 @@ def add_seat_options(p: argparse.ArgumentParser, bags: bool = True):
 
 
 def seat_options_from_args(args) -> dict:
-    """``vertical``, ``mounting_rpy`` and ``units`` of :func:`add_seat_options`, checked:
-    --use-orientation is --vertical orientation, --mounting-rpy alone --vertical mounting."""
+    """Return ``vertical``, ``mounting_rpy`` and ``units`` of :func:`add_seat_options`, checked.
+
+    --use-orientation is --vertical orientation, --mounting-rpy alone --vertical mounting.
+    """
     vertical = args.vertical or 'auto'
     if getattr(args, 'use_orientation', False):
         if vertical not in ('auto', 'orientation'):

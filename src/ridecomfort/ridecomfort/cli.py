@@ -32,17 +32,22 @@ ENTRY_POINT_GROUP = 'ridecomfort.commands'
 
 
 def _plugin_registers() -> dict:
-    """Other packages' verbs (name -> register), built-in names excepted. Reading the installed
-    distributions' entry points takes a while: only a verb that is not built in, or the whole
-    parser, pays for it."""
+    """Return other packages' verbs (name -> register entry point), built-in names excepted.
+
+    Reading the installed distributions' entry points takes a while: only a verb that is not
+    built in, or the whole parser, pays for it.
+    """
     from importlib.metadata import entry_points
     return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP) if ep.name not in VERBS}
 
 
 def build_parser(only: str | None = None) -> OneLineParser:
-    """The parser of every verb; with ``only`` a built-in verb, that verb's full parser and a
-    one-line entry for each other one (a command imports its own verb's module only); with
-    ``only=''``, one-line entries for all built-in verbs beside the other packages' verbs."""
+    """Return the parser of every verb, or of the one a command line needs.
+
+    With ``only`` a built-in verb: that verb's full parser and a one-line entry for each other
+    one (a command imports its own verb's module only); with ``only=''``: one-line entries for
+    all built-in verbs beside the other packages' verbs.
+    """
     parser = OneLineParser(
         prog='ridecomfort',
         description='Ride comfort of a 5-DOF half-car with seat: model, roads, ISO 2631 evaluation, '
@@ -60,15 +65,19 @@ def build_parser(only: str | None = None) -> OneLineParser:
 
 
 def _verb(argv) -> str | None:
-    """The verb of a command line, if it names a built-in one (the top level has no options
-    but --help)."""
+    """Return the verb of a command line if it names a built-in one, else None.
+
+    The top level has no options but --help.
+    """
     first = next((arg for arg in argv if not arg.startswith('-')), None)
     return first if first in VERBS else None
 
 
 def with_flags(message: str, arguments, flags: dict) -> str:
-    """``message`` with each of the library ``arguments`` it names as the verb's flag for it
-    (``flags``: destination -> flag; an argument the verb has no flag for stays as it is)."""
+    """Return ``message`` with each of the library ``arguments`` it names as the verb's flag for it.
+
+    ``flags`` maps destination -> flag; an argument the verb has no flag for stays as it is.
+    """
     import re
     for name in arguments:
         if name in flags:      # the word itself, not part of a path, a file name or a flag
@@ -77,6 +86,10 @@ def with_flags(message: str, arguments, flags: dict) -> str:
 
 
 def main(argv=None) -> int:
+    """Run one ``ridecomfort`` command line and return its exit status.
+
+    Bad input is one line on stderr and status 2 (``RIDECOMFORT_DEBUG=1``: the traceback).
+    """
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(only=_verb(argv) or '')
     args = parser.parse_args(argv)

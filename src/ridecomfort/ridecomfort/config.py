@@ -1,5 +1,8 @@
-"""Where the suite's parameter files are: ``config/`` of the checkout (the source of truth), or
-where colcon or pip installed this package's share directory (``<prefix>/share/ridecomfort/config``)."""
+"""Where the suite's parameter files are: ``config/`` of the checkout, or the installed share directory.
+
+The checkout's ``config/`` is the source of truth; colcon or pip install it as this package's
+``<prefix>/share/ridecomfort/config``.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +12,7 @@ import sys
 
 
 def config_dir() -> Path:
-    """The directory of ``emorv.yaml`` and the nodes' parameter files."""
+    """Return the directory of ``emorv.yaml`` and the nodes' parameter files; OSError if there is none."""
     candidates = [Path(__file__).resolve().parents[3] / 'config']
     prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
     prefixes.append(sys.prefix)

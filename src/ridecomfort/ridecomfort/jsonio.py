@@ -1,5 +1,7 @@
-"""Printing and writing results: ``--json`` (one JSON helper for every verb) or a short human
-table with units."""
+"""Printing and writing results: ``--json`` or a short human table with units.
+
+One JSON helper serves every verb.
+"""
 
 from __future__ import annotations
 
@@ -20,7 +22,7 @@ def print_result(result, as_json: bool, render=None) -> int:
 
 
 def fmt(value, spec: str = '.6g') -> str:
-    """A number for a table (None: the JSON of a non-finite value, shown as n/a)."""
+    """Format a value for a table (None, the JSON of a non-finite number, as n/a)."""
     if value is None:
         return 'n/a'
     if isinstance(value, bool):
@@ -31,8 +33,11 @@ def fmt(value, spec: str = '.6g') -> str:
 
 
 def table(headers, rows, align: str | None = None) -> str:
-    """A plain text table: ``headers`` and ``rows`` of cells (already formatted or numbers),
-    columns padded to their widest cell; ``align`` per column 'l' or 'r' (default: first left)."""
+    """Render a plain text table of ``headers`` and ``rows`` of cells (already formatted or numbers).
+
+    Columns are padded to their widest cell; ``align`` per column 'l' or 'r' (default: the first
+    left, the others right).
+    """
     cells = [[fmt(c) for c in headers]] + [[fmt(c) for c in row] for row in rows]
     widths = [max(len(r[i]) for r in cells) for i in range(len(headers))]
     align = align or 'l' + 'r' * (len(headers) - 1)
@@ -45,7 +50,7 @@ def table(headers, rows, align: str | None = None) -> str:
 
 
 def render_plain(result, indent: int = 0) -> str:
-    """A readable key: value listing of a (nested) result, numbers to 6 significant digits."""
+    """Render a (nested) result as a readable key: value listing, numbers to 6 significant digits."""
     pad = '  ' * indent
     lines = []
     items = result.items() if isinstance(result, dict) else enumerate(result)
