@@ -1,9 +1,10 @@
-"""mypy passes on the libraries and the node runtime (issue 23), as ``demo_nodes_py``'s test_mypy.
+"""mypy passes on every package: the libraries, the node runtime and the application (issue 23).
 
-The configuration is ``mypy.ini`` at the top: the bodies of unannotated functions are checked
-too; numpy and numba ship their types, scipy's and PyYAML's come from scipy-stubs and
-types-PyYAML (pinned in requirements-test.txt); rclpy and the message packages carry none.
-Every package but the application (``ridecomfort``) is in ``GATED``. The cache lives in
+As ``demo_nodes_py``'s test_mypy. The configuration is ``mypy.ini`` at the top: the bodies of
+unannotated functions are checked too; numpy, numba, rclpy and foxglove ship their types,
+scipy's and PyYAML's come from scipy-stubs and types-PyYAML (pinned in requirements-test.txt);
+the message packages carry none. Every package is in ``GATED``, the application
+(``ridecomfort``: the CLI verbs, report, graph runner and live view) too. The cache lives in
 ``.mypy_cache``, so a second run takes seconds.
 """
 
@@ -16,10 +17,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 #: The packages the gate checks.
 GATED = ('ride_common', 'road_profile', 'halfcar_model', 'comfort_eval', 'suspension_optimizer',
-         'ride_analysis', 'ride_bag', 'ridecomfort_ros')
+         'ride_analysis', 'ride_bag', 'ridecomfort_ros', 'ridecomfort')
 
 
-def test_mypy_reports_nothing_on_the_libraries(monkeypatch):
+def test_mypy_reports_nothing_on_the_packages(monkeypatch):
     api = pytest.importorskip('mypy.api', reason='mypy is pinned in requirements-test.txt')
     monkeypatch.chdir(ROOT)
     # every package from its source tree, as colcon and the editable install lay them out
