@@ -78,7 +78,7 @@ class RideSession:
             self._recorder_progress = max(self._recorder_progress, seconds(msg.stamp))
 
     def spin(self, seconds: float):
-        """Execute the session's callbacks ready within ``seconds``."""
+        """Execute one ready callback of the session, waiting up to ``seconds`` s for one."""
         self.executor.spin_once(timeout_sec=seconds)
 
     def call(self, service: str, timeout: float = 60.0) -> Trigger.Response:
