@@ -51,6 +51,11 @@ def _is_busy(e: BaseException) -> bool:
     return 'locked' in text or 'busy' in text
 
 
+
+def _distinct(ids) -> list[int]:
+    """Return the distinct topic ids of a block, ascending (``np.unique`` would load ``numpy.ma``)."""
+    return sorted(set(ids.tolist()))
+
 class Sqlite3Storage(Storage):
     """A rosbag2 sqlite3 file as a :class:`~ride_bag.storage.Storage`."""
 
@@ -207,7 +212,7 @@ class Sqlite3Storage(Storage):
         counts: dict[int, list[int]] = {}
         for block in self._scan(None, data=False):
             tids, ts = block['topic_id'], block['timestamp']
-            for tid in np.unique(tids):
+            for tid in _distinct(tids):
                 sel = ts[tids == tid]
                 c = counts.setdefault(int(tid), [0, int(sel.min()), int(sel.max())])
                 c[0] += sel.size
@@ -323,7 +328,7 @@ class Sqlite3Storage(Storage):
             datas, ts = block['data'], block['timestamp']
             tids = block.get('topic_id')
             groups = [(next(iter(ids)), None)] if tids is None else \
-                [(int(t), tids == t) for t in np.unique(tids)]
+                [(t, tids == t) for t in _distinct(tids)]
             for tid, mask in groups:
                 payloads = datas if mask is None else [d for d, m in zip(datas, mask) if m]
                 times = ts if mask is None else ts[mask]
