@@ -28,7 +28,7 @@ import numpy as np
 
 from ride_bag import BagError, BagReader, TopicNotFoundError
 from ride_common import names
-from ride_common.argument_error import ArgumentError
+from ride_common.argument_error import ArgumentError, ArgumentNote
 from ride_common.constants import AXLES, GRAVITY
 from ride_common.names import suspension_joint, tire_joint
 
@@ -136,8 +136,8 @@ def stamps_of(stamp_ns, log_time_ns, timing: str = 'auto', what: str = 'the topi
         return log_time_ns, 'log_time', notes
     distinct = np.unique(stamp_ns).size
     if timing == 'auto' and distinct < 0.5 * stamp_ns.size:
-        notes.append(f'{what}: only {distinct} distinct header stamps in {stamp_ns.size} messages: the log '
-                     'times are used (give --timing header to use the stamps)')
+        notes.append(ArgumentNote(f'{what}: only {distinct} distinct header stamps in {stamp_ns.size} messages: the '
+                                  'log times are used (give ', 'timing', ' header to use the stamps)'))
         return log_time_ns, 'log_time', notes
     return stamp_ns, 'header', notes
 
@@ -403,8 +403,9 @@ def analyze_bag(path, imu_topic: str | None = None, axis: str = 'z', weighting: 
     seat = seat_results(seat_axes, ride.fs, axis, weighting)
     notes = list(ride.warnings)
     if axis != 'z' and vertical.method == 'auto' and vertical.axis[-1] == axis:
-        notes.append(f'--axis {axis} is the seat\'s {axis} (horizontal); the sensor\'s {vertical.axis} carries '
-                     'gravity and is the seat\'s z here: the vertical is --axis z (the default)')
+        notes.append(ArgumentNote('', 'axis', f' {axis} is the seat\'s {axis} (horizontal); the sensor\'s '
+                                  f'{vertical.axis} carries gravity and is the seat\'s z here: the vertical is ',
+                                  'axis', ' z (the default)'))
     deflection = rdl = static = None
     if ride.deflection:
         deflection = {axle: s.as_dict() for axle, s in

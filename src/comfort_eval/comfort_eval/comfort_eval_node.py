@@ -59,6 +59,7 @@ from ride_bag.cdr import imu as imu_codec
 from ride_bag.cdr import joint_state as js_codec
 from ride_comfort_interfaces.msg import AxleSafety, ComfortMetrics, RideSafety
 from ride_common import names
+from ride_common.argument_error import spelled
 from ride_common.constants import AXLES
 from ride_common.jsonable import dumps
 from ride_common.names import suspension_joint, tire_joint
@@ -145,6 +146,10 @@ PARAMETERS = (
     ParameterSpec('gap_factor', 1.5, 'a run of missing grid slots spanning more than this many sample periods is a '
                   'gap (1.5: one missing sample)', minimum=1.0, strict_minimum=True, maximum=1000.0, read_only=True),
 )
+
+#: The name of each parameter for the library argument it sets (the same word): the seat's notes
+#: name those arguments, and the node shows them in its log and summary as its parameters.
+PARAMETER_NAMES = {p.name: p.name for p in PARAMETERS}
 
 
 def _text(value) -> str:
@@ -273,7 +278,7 @@ class ComfortEvalNode(Node):
             response.success, response.message = False, 'no samples evaluated yet'
             return response
         response.success = True
-        response.message = dumps({**self.monitor.summary(), 'lost': self.lost})
+        response.message = dumps(spelled({**self.monitor.summary(), 'lost': self.lost}, PARAMETER_NAMES))
         return response
 
     def _on_imu_lost(self, info):
@@ -307,7 +312,7 @@ class ComfortEvalNode(Node):
         self.monitor.feed(d['stamp_ns'] * 1e-9, d['linear_acceleration'], d['orientation'], cov0)
         self.monitor.rejected += d['failed']
         for note in self.monitor.take_notes():
-            self.get_logger().warning(note)
+            self.get_logger().warning(spelled(note, PARAMETER_NAMES))
         self._after_data()
 
     def _on_axles(self, data: bytes):

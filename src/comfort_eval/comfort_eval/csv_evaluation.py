@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ride_common.argument_error import ArgumentError
+from ride_common.argument_error import ArgumentError, ArgumentNote
 from ride_common.constants import AXLES, GRAVITY
 
 DEFAULT_COLUMN = 'accel_m_s2'
@@ -77,8 +77,8 @@ def evaluate_csv(path, accel_column: str | None = None, columns=None, weighting:
     read = {'time': time, 'time_unit': time_unit, 'sample_rate': sample_rate}
     notes = []
     if unit == 'g' and not given:
-        notes.append(f'{path}: the header says the accelerations are in g: converted with '
-                     f'{GRAVITY:g} m/s^2 (--units m/s2 to read them as m/s^2)')
+        notes.append(ArgumentNote(f'{path}: the header says the accelerations are in g: converted with '
+                                  f'{GRAVITY:g} m/s^2 (', 'units', ' m/s2 to read them as m/s^2)'))
     scale = GRAVITY if units == 'g' else 1.0
     if axes:
         if weighting:

@@ -18,6 +18,7 @@ import dataclasses
 
 import numpy as np
 
+from ride_common.argument_error import ArgumentNote
 from ride_common.constants import GRAVITY
 
 
@@ -156,11 +157,11 @@ def _gravity_notes(acc: np.ndarray, units: str, what: str) -> tuple[list[str], b
     """Warnings on the record's gravity, and whether it carries gravity at all."""
     magnitude = float(np.median(np.linalg.norm(acc, axis=1)))
     mean = float(np.linalg.norm(acc.mean(axis=0)))
-    notes = []
+    notes: list[str] = []
     if units == 'm/s2' and 0.8 < magnitude < 1.25:
-        notes.append(f'{what}: the specific force is {magnitude:.3g} m/s^2 (median magnitude), about 1: the '
-                     f'record looks like it is in g, not m/s^2 (evaluated as m/s^2: {GRAVITY:.4g} times '
-                     'too low); give --units g (node: units g)')
+        notes.append(ArgumentNote(f'{what}: the specific force is {magnitude:.3g} m/s^2 (median magnitude), about '
+                                  f'1: the record looks like it is in g, not m/s^2 (evaluated as m/s^2: '
+                                  f'{GRAVITY:.4g} times too low); give ', 'units', ' g'))
         return notes, True
     if magnitude < 0.3 * GRAVITY:
         notes.append(f'{what}: no gravity in the record (median |specific force| {magnitude:.3g} m/s^2): linear '
@@ -171,10 +172,10 @@ def _gravity_notes(acc: np.ndarray, units: str, what: str) -> tuple[list[str], b
                      f'{100 * (magnitude / GRAVITY - 1):+.1f} % off {GRAVITY:.4g}: a scale or '
                      'unit error? (evaluated as recorded)')
     if mean < STEADY_FRACTION * magnitude:
-        notes.append(f'{what}: the mean specific force ({mean:.3g} m/s^2) is well below its typical magnitude '
-                     f'({magnitude:.3g} m/s^2): the sensor\'s attitude changes during the record; the vertical from '
-                     'the mean direction is an average (--use-orientation levels each sample with the IMU\'s '
-                     'orientation)')
+        notes.append(ArgumentNote(f'{what}: the mean specific force ({mean:.3g} m/s^2) is well below its typical '
+                                  f'magnitude ({magnitude:.3g} m/s^2): the sensor\'s attitude changes during the '
+                                  'record; the vertical from the mean direction is an average (', 'use_orientation',
+                                  ' levels each sample with the IMU\'s orientation)'))
     return notes, True
 
 
@@ -202,17 +203,18 @@ def find_vertical(acc, vertical: str = 'auto', mounting_rpy=None, levelled=None,
         level = np.asarray(levelled, dtype=float).reshape(-1, 3).mean(axis=0)
         residual = angle_deg(level, [0.0, 0.0, 1.0]) if has_gravity else 0.0
         if has_gravity and residual > AXIS_TILT_WARN_DEG:
-            notes.append(f'{what}: levelled by its own orientation, gravity is still {residual:.3g} deg from the '
-                         'seat\'s z: is the orientation that of this sensor? (--vertical auto levels by the record\'s '
-                         'gravity)')
+            notes.append(ArgumentNote(f'{what}: levelled by its own orientation, gravity is still {residual:.3g} deg '
+                                      'from the seat\'s z: is the orientation that of this sensor? (', 'vertical',
+                                      ' auto levels by the record\'s gravity)'))
         return Vertical('orientation', nearest, tilt, residual, float(np.linalg.norm(level)), None, True,
                         tuple(notes))
     if vertical == 'mounting':
         R = rotation_from_rpy(*(mounting_rpy if mounting_rpy is not None else (0.0, 0.0, 0.0)))
         residual = angle_deg(R @ mean, [0.0, 0.0, 1.0]) if has_gravity else 0.0
         if has_gravity and residual > AXIS_TILT_WARN_DEG:
-            notes.append(f'{what}: after the mounting rotation gravity is {residual:.3g} deg from the seat\'s z: '
-                         'check the angles (rad, f_seat = R f_imu; --vertical auto finds the tilt from the record)')
+            notes.append(ArgumentNote(f'{what}: after the mounting rotation gravity is {residual:.3g} deg from the '
+                                      'seat\'s z: check the angles (rad, f_seat = R f_imu; ', 'vertical',
+                                      ' auto finds the tilt from the record)'))
         return Vertical('mounting', nearest, tilt, residual, gravity, R, True, tuple(notes))
     if vertical != 'auto' or not has_gravity:
         axis = vertical if vertical != 'auto' else 'z'
@@ -220,12 +222,13 @@ def find_vertical(acc, vertical: str = 'auto', mounting_rpy=None, levelled=None,
         R = rotation_to_z(axis_vector(axis))
         given_tilt = angle_deg(mean, axis_vector(axis)) if has_gravity else 0.0
         if vertical == 'auto':
-            notes.append(f'{what}: the sensor\'s z is taken as vertical (give --vertical AXIS or --mounting-rpy)')
+            notes.append(ArgumentNote(f'{what}: the sensor\'s z is taken as vertical (give ', 'vertical', ' AXIS or ',
+                                      'mounting_rpy', ')'))
         elif has_gravity and given_tilt > AXIS_TILT_WARN_DEG:
             share = abs(float(mean @ axis_vector(axis))) / gravity
-            notes.append(f'{what}: the given vertical {axis} carries {100 * share:.3g} % of gravity '
-                         f'({given_tilt:.3g} deg from the record\'s gravity, which is nearest {nearest}): is it the '
-                         'vertical? (--vertical auto finds it from the record)')
+            notes.append(ArgumentNote(f'{what}: the given vertical {axis} carries {100 * share:.3g} % of gravity '
+                                      f'({given_tilt:.3g} deg from the record\'s gravity, which is nearest {nearest}): '
+                                      'is it the vertical? (', 'vertical', ' auto finds it from the record)'))
         return Vertical('axis', axis, given_tilt, given_tilt, gravity, R, False, tuple(notes))
     if tilt <= AXIS_SNAP_DEG:
         R = rotation_to_z(axis_vector(nearest))

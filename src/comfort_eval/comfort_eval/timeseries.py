@@ -24,7 +24,7 @@ import warnings
 
 import numpy as np
 
-from ride_common.argument_error import ArgumentError
+from ride_common.argument_error import ArgumentError, ArgumentNote
 
 from .recording import RESTART_THRESHOLD_S, Record, condition
 
@@ -294,8 +294,9 @@ def read_csv(path, columns: list[str] | None = None, *, time: str | None = None,
     else:
         tcol, name_unit = time_column(names)
     if tcol is None and sample_rate is None:
-        raise ValueError(f'{path}:{line}: the header has no {TIME_COLUMN} column or other time column '
-                         f'(found: {", ".join(names)}); name it with --columns TIME,... or give --sample-rate')
+        raise ArgumentError(f'{path}:{line}: the header has no {TIME_COLUMN} column or other time column '
+                            f'(found: {", ".join(names)}); name it with columns TIME,... or give sample_rate',
+                            ('columns', 'sample_rate'))
     if time_unit not in ('auto',) + tuple(TIME_UNITS):
         raise ValueError(f'time unit must be auto or one of {", ".join(TIME_UNITS)}, got {time_unit!r}')
     wanted = [n for n in names if n != tcol] if columns is None else [_column_index(c, names, path, line)
@@ -325,8 +326,9 @@ def read_csv(path, columns: list[str] | None = None, *, time: str | None = None,
             unit = guess_time_unit(raw)
             steps = np.diff(raw)
             median = float(np.median(steps[steps > 0])) if np.any(steps > 0) else float('nan')
-            notes.append(f'{path}: the time column {tcol} names no unit; its steps (median {median:.6g}) make '
-                         f'{1.0 / (median * TIME_UNITS[unit]):.4g} Hz in {unit}: read as {unit} (--time-unit says)')
+            notes.append(ArgumentNote(f'{path}: the time column {tcol} names no unit; its steps (median {median:.6g}) '
+                                      f'make {1.0 / (median * TIME_UNITS[unit]):.4g} Hz in {unit}: read as {unit} (',
+                                      'time_unit', ' says)'))
         elif unit not in TIME_UNITS:
             raise ArgumentError(f'{path}:{line}: the time column {tcol} is in {unit!r}, not a time unit '
                                 f'({", ".join(TIME_UNITS)}); give time_unit', ('time_unit',))

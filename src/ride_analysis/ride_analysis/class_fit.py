@@ -14,6 +14,7 @@ import numpy as np
 
 from halfcar_model.frequency import frequency_response
 from halfcar_model.vehicle import SUSPENSION_NAMES
+from ride_common.argument_error import ArgumentNote
 
 from .identification import FIT_BAND, ClassIdentification, result_head, seat_aw_summary
 from .least_squares import LOG_STEP, correlation_warnings, intervals, levenberg_marquardt
@@ -223,11 +224,11 @@ def identify_class_only(
     fitted = RoadSpectrum(spectrum.gd_n0 * level, spectrum.w)
     residual_sq, per_drive = _drive_reports(problem, r, {'identified': identified, 'initial': vehicle}, fitted)
     seat_aw = seat_aw_summary(per_drive)
-    warnings.append(
+    warnings.append(ArgumentNote(
         'only the road class is known: the parameters come from a fit of response PSD '
         'magnitudes with a free road level, less accurate than a fit over the measured road '
-        '(give --road FILE, the profile driven, when you have it)'
-    )
+        '(give ', 'road', ' FILE, the profile driven, when you have it)'
+    ))
     return ClassIdentification(
         method='road',
         method_description=f'road class only (iso:{road_class}): log-PSD fit with one free '

@@ -64,15 +64,18 @@ def _failed(path: str, reason: str) -> dict:
 
 
 def analyze_one(path: str, imu_topic: str | None = None, axis: str = 'z',
-                weighting: str | None = None, travel: float | None = None, options=None) -> dict:
+                weighting: str | None = None, travel: float | None = None, options=None,
+                spelling=None) -> dict:
     """Return one bag's row of the fleet table.
 
     ``options`` is the seat's :class:`comfort_eval.bag_analysis.SeatOptions`; a bag that cannot be
     analysed is a 'failed' row naming the reason (the task itself never fails, so one bad bag stops
-    nothing).
+    nothing). ``spelling`` (argument -> name) names the arguments in its warnings as the front end
+    does (:func:`ride_common.argument_error.spelled`).
     """
     from comfort_eval.bag_analysis import SeatOptions, analyze_bag
     from comfort_eval.safety import ALLOWABLE_TRAVEL
+    from ride_common.argument_error import spelled
 
     from .cluster import error_line
     try:
@@ -96,7 +99,7 @@ def analyze_one(path: str, imu_topic: str | None = None, axis: str = 'z',
         'stamp_jitter': float(st['jitter']), 'resample_method': st['resample_method'],
         'vertical_method': r['vertical']['method'], 'vertical_axis': r['vertical']['axis'],
         'tilt_deg': float(r['vertical']['tilt_deg']), 'total_value': float(r['total_value']),
-        'warnings': ' | '.join(r.get('warnings', [])),
+        'warnings': ' | '.join(spelled(r.get('warnings', []), spelling or {})),
         'problems': ' | '.join(r.get('problems', [])),
     }
     for axle in AXLES:
@@ -154,11 +157,12 @@ def per_bag(ex, bags: list[str], failed, fn, *args) -> list:
 def analyze_many(paths=(), pattern: str | None = None, out=None, scheduler: str | None = None,
                  workers: int | None = None, imu_topic: str | None = None, axis: str = 'z',
                  weighting: str | None = None, travel: float | None = None,
-                 progress: bool = False, options=None) -> dict:
+                 progress: bool = False, options=None, spelling=None) -> dict:
     """Analyse every bag of ``paths`` (and of ``pattern``) as one task each.
 
     ``options`` is the seat's :class:`comfort_eval.bag_analysis.SeatOptions`, as for ``bag
-    analyze``; write ``fleet.parquet``, ``fleet.csv`` and ``fleet.json`` into ``out``; the summary.
+    analyze``, ``spelling`` as for :func:`analyze_one`; write ``fleet.parquet``, ``fleet.csv`` and
+    ``fleet.json`` into ``out``; the summary.
     """
     import dataclasses
 
@@ -177,7 +181,8 @@ def analyze_many(paths=(), pattern: str | None = None, out=None, scheduler: str 
     t0 = time.perf_counter()
     with executor(scheduler, workers, progress) as ex:
         bags = bag_paths(ex, paths, pattern)
-        rows = per_bag(ex, bags, _failed, analyze_one, imu_topic, axis, weighting, travel, options)
+        rows = per_bag(ex, bags, _failed, analyze_one, imu_topic, axis, weighting, travel, options,
+                       spelling)
         where, n_workers = ex.description, ex.workers
     elapsed = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)

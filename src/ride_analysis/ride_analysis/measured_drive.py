@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ride_common import names
+from ride_common.argument_error import ArgumentError, ArgumentNote
 from ride_common.timestamps import to_nanoseconds
 
 #: Measured channels: name -> (model output, Imu topic). The seat is required, the body optional.
@@ -252,11 +253,11 @@ def _common_grid(path: str, series: dict, span, fs: float, warnings: list) -> tu
 
 
 def load_road(road_source, processing: dict | None = None):
-    """Return the processed profile of a ``--road FILE`` (None for ``iso:``)."""
+    """Return the processed profile of a FILE ``road_source`` (None for ``iso:``)."""
     if road_source.kind == 'iso':
         return None
     from road_profile.roads import profile_road
 
     if not Path(road_source.what).is_file():
-        raise ValueError(f'--road {road_source.what}: no such file')
+        raise ArgumentError(ArgumentNote('', 'road', f' {road_source.what}: no such file'))
     return profile_road(road_source.what, **(processing or {}))

@@ -31,6 +31,8 @@ import os
 from pathlib import Path
 import shutil
 
+from ride_common.argument_error import ArgumentNote
+
 from . import loss as loss_mod
 from .errors import BagError, BagExistsError
 from .reader import BagReader
@@ -88,10 +90,10 @@ def repair_bag(path: str | os.PathLike, out: str | os.PathLike | None = None, *,
     if path.is_file() and path.name == 'metadata.yaml':
         path = path.parent
     if in_place and out is not None:
-        raise BagError('--in-place and --out exclude each other')
+        raise BagError(ArgumentNote('', 'in_place', ' and ', 'out', ' exclude each other'))
     if in_place and not path.is_dir():
-        raise BagError(f'{path}: --in-place repairs a bag directory; a bare .mcap file is '
-                       f'repaired into a new bag directory (--out DIR)')
+        raise BagError(ArgumentNote(f'{path}: ', 'in_place', ' repairs a bag directory; a bare .mcap file is '
+                                    'repaired into a new bag directory (', 'out', ' DIR)'))
     with BagReader(path) as reader:
         result = RepairResult(path=str(path), repaired=False)
         reader.verify()              # damage inside a chunk: the summary alone cannot tell

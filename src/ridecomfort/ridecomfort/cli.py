@@ -12,8 +12,11 @@ a verb that is not built in, or for the list of all verbs (``--help``).
 
 Errors in the user's input (``ValueError``, ``OSError``) print one line and exit with status 2;
 where a library error names its own arguments (an ``arguments`` attribute, e.g.
-:class:`ride_common.argument_error.ArgumentError`), the line names the verb's flags for them instead;
-set ``RIDECOMFORT_DEBUG=1`` to see the traceback instead. Warnings of the numerical libraries
+:class:`ride_common.argument_error.ArgumentError`, or a message that marks them), the line names the
+verb's flags for them instead;
+the warnings and notes of a result are printed with the verb's flags the same way
+(:class:`ride_common.argument_error.ArgumentNote`); set ``RIDECOMFORT_DEBUG=1`` to see the traceback
+instead of the error line. Warnings of the numerical libraries
 never reach the terminal beside such a line (they are turned into the one-line error or dropped).
 """
 
@@ -23,6 +26,8 @@ from importlib import import_module
 import os
 import sys
 import warnings
+
+from ride_common.argument_error import ArgumentNote, spelled
 
 from .arguments import EXIT_USAGE, OneLineParser
 from .commands import VERBS
@@ -104,8 +109,10 @@ def main(argv=None) -> int:
     except (ValueError, OSError, MemoryError) as exc:
         if debug:
             raise
-        message = str(exc).strip().splitlines()[0] if str(exc).strip() else exc.__class__.__name__
-        message = with_flags(message, getattr(exc, 'arguments', ()), getattr(args, 'argument_flags', {}))
+        flags = getattr(args, 'argument_flags', {})
+        text = spelled(exc.args[0], flags) if exc.args and isinstance(exc.args[0], ArgumentNote) else str(exc)
+        message = text.strip().splitlines()[0] if text.strip() else exc.__class__.__name__
+        message = with_flags(message, getattr(exc, 'arguments', ()), flags)
         if isinstance(exc, MemoryError):
             message = 'not enough memory for this input (make it smaller)'
         print(f'ridecomfort {args.command}: error: {message}', file=sys.stderr)
@@ -115,7 +122,8 @@ def main(argv=None) -> int:
     if result is None:
         return 0
     from .jsonio import print_result  # numpy: not for --help
-    return print_result(result, getattr(args, 'json', False), getattr(args, 'render', None))
+    return print_result(result, getattr(args, 'json', False), getattr(args, 'render', None),
+                        getattr(args, 'argument_flags', {}))
 
 
 if __name__ == '__main__':

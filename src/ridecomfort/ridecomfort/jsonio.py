@@ -7,12 +7,17 @@ from __future__ import annotations
 
 import sys
 
+from ride_common.argument_error import spelled
 from ride_common.jsonable import dumps, to_jsonable, write_json  # noqa: F401 (the verbs write with it)
 
 
-def print_result(result, as_json: bool, render=None) -> int:
-    """Print a handler's result as JSON or through ``render`` (the verb's table); 0."""
-    plain = to_jsonable(result)
+def print_result(result, as_json: bool, render=None, flags=None) -> int:
+    """Print a handler's result as JSON or through ``render`` (the verb's table); 0.
+
+    Its warnings and notes name the library's arguments (:class:`~ride_common.argument_error.ArgumentNote`):
+    they are printed with the verb's ``flags`` (argument -> flag) for them.
+    """
+    plain = spelled(to_jsonable(result), flags or {})
     text = dumps(plain, indent=2) if as_json else (render or render_plain)(plain)
     try:
         print(text)

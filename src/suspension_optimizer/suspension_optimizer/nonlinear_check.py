@@ -42,6 +42,7 @@ from comfort_eval.events import RideEventStatistics, axle_safety
 from halfcar_model.elements import NonlinearElements, nonlinear_model_elements
 from halfcar_model.ride import DEFAULT_ISO_DURATION_S, front_road_input
 from halfcar_model.vehicle import Vehicle
+from ride_common.argument_error import ArgumentNote
 from ride_common.constants import AXLES
 from ride_common.units import from_kmh
 from road_profile.roads import DEFAULT_SEED, RoadSource, profile_road
@@ -294,8 +295,8 @@ def constrained_optimum(problem: Problem, result, checker: DesignChecker, constr
     if not candidates:
         why = 'no design satisfies the frequency-domain constraints'
     elif checked < len(candidates):
-        why += (f' (the search stopped at --check-limit {checked} of {len(candidates)} '
-                'candidates)')
+        why = ArgumentNote(f'{why} (the search stopped at ', 'check_limit', f' {checked} of {len(candidates)} '
+                           'candidates)')
     return {**out, 'checked': checked, 'rank': None, 'design': None, 'check': None,
             'infeasible': why}
 

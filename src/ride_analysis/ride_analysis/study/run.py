@@ -15,6 +15,8 @@ import shutil
 import time
 from typing import Any
 
+from ride_common.argument_error import ArgumentNote
+
 from ..provenance import provenance
 from ..tables import write_table
 from .spec import StudySpec
@@ -175,9 +177,9 @@ def run_study(spec: StudySpec, out, scheduler: str | None = None, workers: int |
     elapsed = time.perf_counter() - t0
     if failures:
         key, error = failures[0]
-        raise RuntimeError(f'{len(failures)} of {len(needed)} tasks failed (first: {key}: '
-                           f'{error_line(error)}); the finished ones are kept in {parts}: rerun '
-                           'with --resume')
+        raise RuntimeError(ArgumentNote(f'{len(failures)} of {len(needed)} tasks failed (first: {key}: '
+                                        f'{error_line(error)}); the finished ones are kept in {parts}: rerun '
+                                        'with ', 'resume'))
     rows = cell_rows(spec, plan, done)
     summary: dict[str, Any] = {
         'name': spec.name, 'out': str(out), 'method': spec.method,

@@ -106,7 +106,7 @@ def cmd_bag_analyze_many(args) -> dict:
     from ride_analysis.fleet import analyze_many
     return analyze_many(args.paths, args.glob, args.out, args.scheduler, args.workers,
                         args.imu_topic, args.axis, args.weighting, args.travel,
-                        progress=sys.stderr.isatty(), options=seat_options(args))
+                        progress=sys.stderr.isatty(), options=seat_options(args), spelling=args.argument_flags)
 
 
 def render_fleet(r: dict) -> str:

@@ -46,7 +46,7 @@ def cmd_study(args) -> StudyResult:
                          progress=sys.stderr.isatty(), command=command_line(args),
                          figures=not args.no_figures)
     except RuntimeError as exc:     # failed tasks: one line; the finished ones kept for --resume
-        raise ValueError(str(exc)) from None
+        raise ValueError(*exc.args) from None
 
 
 #: Most rows of the human table; a larger study shows each road and design over its vehicles.
