@@ -184,3 +184,23 @@ def test_errors_that_mark_their_arguments(capsys, tmp_path):
     with pytest.raises(ValueError) as exc:
         repair_bag(tmp_path, out=tmp_path / 'x', in_place=True)
     assert exc.value.args[0] == 'in_place and out exclude each other'
+
+
+@pytest.mark.parametrize('verb', ['validate', 'identify'])
+def test_a_missing_road_file_names_the_flag(capsys, tmp_path, verb):
+    bag = write_seat_bag(tmp_path / 'bag', n=10)
+    road = tmp_path / 'no road' / 'road.csv'
+    assert error_line(capsys, [verb, '--bag', bag, '--road', str(road)]) == (
+        f'ridecomfort {verb}: error: --road {road}: no such file')
+
+
+def test_optimize_check_limit_names_the_flag(capsys):
+    from pathlib import Path
+    vehicle = Path(__file__).resolve().parents[3] / 'config' / 'emorv_nonlinear.yaml'
+    r = run(capsys, ['optimize', '--vehicle', str(vehicle), '--check', 'nonlinear', '--road', 'iso:E',
+                     '--speed-kmh', '40', '--grid', '4', '--travel', '0.3', '--rdl-3sigma', '5',
+                     '--check-designs', '1', '--check-duration-s', '10', '--constrain', 'lift-off,stops',
+                     '--check-limit', '1'])
+    assert r['constrained']['infeasible'] == (
+        'every one of the 1 best designs that satisfy the frequency-domain constraints lifts off or touches a '
+        'stop on iso:E at 40 km/h (the search stopped at --check-limit 1 of 257 candidates)')
