@@ -30,11 +30,11 @@ from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from ride_common import names
-from ride_common.names import is_hidden, matches
 from ride_common.parameter_spec import ParameterSpec
 from ride_common.timestamps import to_nanoseconds
 from ridecomfort_ros import profiles
-from ridecomfort_ros.messages import first_element_stamped, message_class, starts_with_stamp
+from ridecomfort_ros.discovery import discover_topics
+from ridecomfort_ros.messages import first_element_stamped, starts_with_stamp
 from ridecomfort_ros.parameters import (
     check_changes,
     check_startup,
@@ -245,13 +245,6 @@ class BagRecorderNode(RecordingWriter, Node):
         base = name.rstrip('/')
         return self.resolve_topic_name(base) + name[len(base):] if base else name
 
-    def _wanted(self, topic: str) -> bool:
-        if topic in self._own_topics:
-            return False
-        if self._topics:
-            return topic in self._topics
-        return matches(topic, self._prefixes) and (self._hidden or not is_hidden(topic))
-
     def _warn_once(self, key: str, text: str) -> None:
         if key not in self._warned:
             self._warned.add(key)
@@ -269,26 +262,19 @@ class BagRecorderNode(RecordingWriter, Node):
         for state in self._state.values():
             state.active = self.count_publishers(state.name) > 0
         new = []
-        for topic, types in self.get_topic_names_and_types():
-            if topic in self._state or not self._wanted(topic):
-                continue
-            publishers = self.get_publishers_info_by_topic(topic)
-            if not publishers:
-                continue   # only subscribers so far: wait for a publisher and its QoS
-            type_name = types[0]
-            if len(types) > 1:
-                self._warn_once(topic, f'{topic} has several types {types}; recording {type_name}')
-            cls = message_class(type_name)
+        for found in discover_topics(self, self._state, topics=self._topics, prefixes=self._prefixes,
+                                     hidden=self._hidden, exclude=self._own_topics):
+            topic, type_name, cls = found.name, found.type_name, found.message_class
+            if len(found.types) > 1:
+                self._warn_once(topic, f'{topic} has several types {list(found.types)}; recording {type_name}')
             if cls is None:
                 self._warn_once(topic, f'cannot record {topic}: type {type_name} is not installed')
                 continue
-            offers = [profiles.offer_from_profile(p.qos_profile) for p in publishers
-                      if p.topic_type == type_name]
-            hashes = {str(p.topic_type_hash) for p in publishers if p.topic_type == type_name}
+            hashes = {str(p.topic_type_hash) for p in found.publishers}
             hashes.discard('INVALID')
-            self.writer.add_topic(topic, type_name, offered_qos=offers,
+            self.writer.add_topic(topic, type_name, offered_qos=found.offers,
                                   type_hash=hashes.pop() if len(hashes) == 1 else None)
-            qos = profiles.profile_from_offer(qos_mod.adapted_request(offers, self._depth))
+            qos = profiles.profile_from_offer(qos_mod.adapted_request(found.offers, self._depth))
             stamped = starts_with_stamp(cls)
             latched = qos.durability.short_key == 'transient_local'
             stamp_at = 8 if not stamped and first_element_stamped(cls) else None

@@ -24,9 +24,9 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from ride_bag import qos as qos_mod
-from ride_common.names import RECORDED_PREFIXES, matches, qualified
+from ride_common.names import RECORDED_PREFIXES, qualified
 from ridecomfort_ros import profiles
-from ridecomfort_ros.messages import message_class
+from ridecomfort_ros.discovery import discover_topics
 from ridecomfort_ros.queued import take_queued
 from ridecomfort_ros.transport import configure_transport
 
@@ -112,10 +112,6 @@ class GraphViewServer(ViewServer):
     def _tick(self) -> None:
         self._broadcast_time(time.time_ns())
 
-    def _wanted(self, topic: str) -> bool:
-        return topic in self._topics_wanted if self._topics_wanted else \
-            matches(topic, self._prefixes)
-
     def _warn_once(self, key: str, text: str) -> None:
         if key not in self._warned:
             self._warned.add(key)
@@ -129,24 +125,18 @@ class GraphViewServer(ViewServer):
                 raise
 
     def _discover_topics(self) -> None:
-        for topic, types in self.node.get_topic_names_and_types():
-            if topic in self._subscriptions or not self._wanted(topic):
-                continue
-            publishers = self.node.get_publishers_info_by_topic(topic)
-            if not publishers:
-                continue   # only subscribers so far: wait for a publisher and its QoS
-            type_name = types[0]
-            if len(types) > 1:
-                self._warn_once(topic, f'{topic} has several types {types}; serving {type_name}')
-            cls = message_class(type_name)
+        # hidden topics too: the view serves what it is asked for
+        for found in discover_topics(self.node, self._subscriptions, topics=self._topics_wanted,
+                                     prefixes=self._prefixes, hidden=True):
+            topic, type_name, cls = found.name, found.type_name, found.message_class
+            if len(found.types) > 1:
+                self._warn_once(topic, f'{topic} has several types {list(found.types)}; serving {type_name}')
             schema = ros2_schema(type_name) if cls is not None else None
             if schema is None:
                 self._warn_once(topic, f'cannot serve {topic}: type {type_name} is not '
                                        f'installed')
                 continue
-            offers = [profiles.offer_from_profile(p.qos_profile) for p in publishers
-                      if p.topic_type == type_name]
-            qos = profiles.profile_from_offer(qos_mod.adapted_request(offers, self._depth))
+            qos = profiles.profile_from_offer(qos_mod.adapted_request(found.offers, self._depth))
             latched = topic in LATCHED_TOPICS or qos.durability.short_key == 'transient_local'
             with self._stream_lock:
                 if latched:
