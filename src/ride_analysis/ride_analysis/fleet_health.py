@@ -263,12 +263,15 @@ def fleet_health(paths=(), pattern: str | None = None, out=None, vehicle=None,
                  parameters=SUSPENSION_NAMES, band=FIT_BAND, sensors: str = 'auto',
                  baseline_drives: int = BASELINE_DRIVES, tolerance: float = TOLERANCE,
                  scheduler: str | None = None, workers: int | None = None,
-                 progress: bool = False, figures: bool = True) -> dict:
+                 progress: bool = False, figures: bool = True, spelling=None) -> dict:
     """Identify every bag of ``paths`` (and of ``pattern``) and write the health files into ``out``.
 
-    Each bag is one task (see the module docstring); returns the summary.
+    Each bag is one task (see the module docstring); returns the summary. ``spelling`` (argument
+    -> name) names the arguments in the drives' warnings in ``health.json`` as the front end does
+    (:func:`ride_common.argument_error.spelled`).
     """
     from halfcar_model.vehicle import default_vehicle
+    from ride_common.argument_error import prefixed, spelled
     from ride_common.jsonable import write_json
 
     from .cluster import executor
@@ -307,7 +310,7 @@ def fleet_health(paths=(), pattern: str | None = None, out=None, vehicle=None,
         'failures': [{'bag': r['bag'], 'error': r['error']} for r in results if r['status'] != 'ok'],
         'alerts': alert_summary(alerts), 'alert_rows': len(alerts),
         'notes': notes,
-        'warnings': [f'{r["bag"]}: {w}' for r in ok for w in r['warnings']],
+        'warnings': [prefixed(f'{r["bag"]}: ', w) for r in ok for w in r['warnings']],
         'out': str(out), 'executor': where, 'workers': n_workers, 'elapsed_s': elapsed,
         'options': {'parameters': list(names), 'band_hz': list(band), 'wheel_sensors': sensors,
                     'baseline_drives': int(baseline_drives), 'tolerance': tolerance},
@@ -315,5 +318,5 @@ def fleet_health(paths=(), pattern: str | None = None, out=None, vehicle=None,
     }
     files['json'] = 'health.json'
     summary['files'] = files
-    write_json(out / 'health.json', {**summary, 'drives': results})
+    write_json(out / 'health.json', spelled({**summary, 'drives': results}, spelling or {}))
     return summary

@@ -41,20 +41,36 @@ class ArgumentNote(str):
         note.mentions = tuple(mentions)
         return note
 
+    @property
+    def parts(self) -> tuple[str, ...]:
+        """The parts it was made of: text, argument, text, ... (its ``ArgumentNote(*parts)``)."""
+        parts, end = [], 0
+        for at, name in self.mentions:
+            parts += [self[end:at], name]
+            end = at + len(name)
+        return (*parts, self[end:])
+
     def spelled(self, spelling: Mapping[str, str]) -> str:
         """Return the text with each argument named as ``spelling`` names it.
 
         ``spelling``: argument -> the front end's name (a flag, a parameter); an argument it does
         not name (a ``KeyError``) stays as it is.
         """
-        out, end = [], 0
-        for at, name in self.mentions:
+        parts = list(self.parts)
+        for i in range(1, len(parts), 2):
             try:
-                out += [self[end:at], spelling[name]]
+                parts[i] = spelling[parts[i]]
             except KeyError:
-                out += [self[end:at], name]
-            end = at + len(name)
-        return ''.join(out) + self[end:]
+                pass
+        return ''.join(parts)
+
+
+def prefixed(prefix: str, text: str) -> str:
+    """Return ``prefix + text``, a note still if ``text`` is one (an f-string or ``+`` makes plain text)."""
+    if isinstance(text, ArgumentNote):
+        first, *rest = text.parts
+        return ArgumentNote(prefix + first, *rest)
+    return prefix + text
 
 
 def spelled(value, spelling: Mapping[str, str]):

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from ride_bag import BagWriter, qos
-from ride_common.argument_error import ArgumentNote
+from ride_common.argument_error import ArgumentNote, prefixed
 from ridecomfort.cli import main
 
 FLAG = re.compile(r'(?<![\w-])--[a-z]')
@@ -171,6 +171,12 @@ def test_a_note_pickles_with_its_mentions_and_is_plain_json():
     assert pickle.loads(pickle.dumps(note)).mentions == note.mentions == ((29, 'vertical'), (46, 'mounting_rpy'))
     assert json.dumps([note]) == json.dumps([str(note)])
     assert note.spelled({'vertical': '--vertical'}) == 'z is taken as vertical (give --vertical AXIS or mounting_rpy)'
+    assert ArgumentNote(*note.parts) == note and ArgumentNote(*note.parts).mentions == note.mentions
+    # a prefix (fleet health names each drive's bag) keeps the marks where they are in the text
+    bag = prefixed('/bags/vertical/b: ', note)
+    assert bag.spelled({'vertical': '--vertical', 'mounting_rpy': '--mounting-rpy'}) == \
+        '/bags/vertical/b: z is taken as vertical (give --vertical AXIS or --mounting-rpy)'
+    assert prefixed('a: ', 'plain') == 'a: plain' and not isinstance(prefixed('a: ', 'plain'), ArgumentNote)
 
 
 def test_errors_that_mark_their_arguments(capsys, tmp_path):

@@ -33,7 +33,8 @@ def cmd_fleet_health(args) -> dict:
     vehicle, notes = linear_vehicle_from_args(args, 'fleet health')
     summary = fleet_health(args.paths, args.glob, args.out, vehicle, args.parameters, args.band,
                            args.wheel_sensors, args.baseline_drives, args.tolerance,
-                           args.scheduler, args.workers, progress=sys.stderr.isatty())
+                           args.scheduler, args.workers, progress=sys.stderr.isatty(),
+                           spelling=args.argument_flags)
     summary['warnings'] = notes + summary['warnings']
     return summary
 
