@@ -294,9 +294,9 @@ def read_csv(path, columns: list[str] | None = None, *, time: str | None = None,
     else:
         tcol, name_unit = time_column(names)
     if tcol is None and sample_rate is None:
-        raise ArgumentError(f'{path}:{line}: the header has no {TIME_COLUMN} column or other time column '
-                            f'(found: {", ".join(names)}); name it with columns TIME,... or give sample_rate',
-                            ('columns', 'sample_rate'))
+        raise ArgumentError(ArgumentNote(f'{path}:{line}: the header has no {TIME_COLUMN} column or other time '
+                                         f'column (found: {", ".join(names)}); name it with ', 'columns',
+                                         ' TIME,... or give ', 'sample_rate'))
     if time_unit not in ('auto',) + tuple(TIME_UNITS):
         raise ValueError(f'time unit must be auto or one of {", ".join(TIME_UNITS)}, got {time_unit!r}')
     wanted = [n for n in names if n != tcol] if columns is None else [_column_index(c, names, path, line)

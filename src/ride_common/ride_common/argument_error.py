@@ -14,7 +14,11 @@ from collections.abc import Iterable, Mapping
 
 
 class ArgumentError(ValueError):
-    """An input its arguments cannot make; ``arguments``: the argument names the message uses."""
+    """An input its arguments cannot make; ``arguments``: the argument names the message uses.
+
+    A message that is an :class:`ArgumentNote` marks them instead (its ``arguments`` are empty):
+    the front end spells it as it spells a note.
+    """
 
     def __init__(self, message: str, arguments: Iterable[str] = ()):
         super().__init__(message)

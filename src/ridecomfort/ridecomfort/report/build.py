@@ -56,6 +56,9 @@ def build_report(args, out: Path) -> dict:
     run = ReportRun(args, out).run()
     from .beyond_linear import compute_nonlinear, draw_nonlinear, section_nonlinear
     compute_nonlinear(run)
+    from ride_common.argument_error import spelled
+    # the libraries' notes (e.g. of the bags) name the verb's flags, or the suite's for an argument it has none for
+    run.data = spelled(run.data, getattr(args, 'argument_flags', {}))
     for name in FIGURE_FILES:
         stale = out / name
         if stale.exists():
