@@ -210,3 +210,14 @@ def test_optimize_check_limit_names_the_flag(capsys):
     assert r['constrained']['infeasible'] == (
         'every one of the 1 best designs that satisfy the frequency-domain constraints lifts off or touches a '
         'stop on iso:E at 40 km/h (the search stopped at --check-limit 1 of 257 candidates)')
+
+
+def test_identify_on_a_road_class_names_the_road_flag(capsys, tmp_path):
+    from halfcar_model.vehicle import default_vehicle
+    from ride_analysis.drive_bags import simulated_drive, write_drive_bag
+    bag = write_drive_bag(tmp_path / 'drive', simulated_drive(default_vehicle(), 'C', 30.0, 200.0, 20.0, seed=5))
+    r = run(capsys, ['identify', '--bag', str(bag), '--road', 'iso:C'])
+    assert r['warnings'][-1] == (
+        'only the road class is known: the parameters come from a fit of response PSD magnitudes with a free '
+        'road level, less accurate than a fit over the measured road (give --road FILE, the profile driven, '
+        'when you have it)')
