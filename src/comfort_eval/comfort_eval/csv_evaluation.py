@@ -125,7 +125,7 @@ def _evaluate_axes(path, axes: dict, safety: dict, read: dict, scale: float, ver
         raise ArgumentError('vertical orientation needs an orientation: a CSV record has none', ('vertical',))
     record = read_csv(path, list(dict.fromkeys([*axes.values(), *safety.values()])), **read)
     acc = scale * np.column_stack([record.columns[c] for c in axes.values()])
-    found = find_vertical(acc, vertical, mounting_rpy, units=units, what=path)
+    found = find_vertical(acc, vertical, mounting_rpy, units=units, what=path, has_orientation=False)
     rotation = found.rotation
     assert rotation is not None, 'only the orientation method leaves the rotation out'
     factors = axis_factors or metrics.SEATED_FACTORS

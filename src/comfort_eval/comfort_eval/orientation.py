@@ -153,8 +153,12 @@ class Vertical:
         return d
 
 
-def _gravity_notes(acc: np.ndarray, units: str, what: str) -> tuple[list[str], bool]:
-    """Warnings on the record's gravity, and whether it carries gravity at all."""
+def _gravity_notes(acc: np.ndarray, units: str, what: str, has_orientation: bool = True) -> tuple[list[str], bool]:
+    """Warnings on the record's gravity, and whether it carries gravity at all.
+
+    ``has_orientation``: whether the record carries the IMU's orientation (a bag's Imu messages);
+    only then is levelling each sample by it advice the user can follow.
+    """
     magnitude = float(np.median(np.linalg.norm(acc, axis=1)))
     mean = float(np.linalg.norm(acc.mean(axis=0)))
     notes: list[str] = []
@@ -172,15 +176,18 @@ def _gravity_notes(acc: np.ndarray, units: str, what: str) -> tuple[list[str], b
                      f'{100 * (magnitude / GRAVITY - 1):+.1f} % off {GRAVITY:.4g}: a scale or '
                      'unit error? (evaluated as recorded)')
     if mean < STEADY_FRACTION * magnitude:
-        notes.append(ArgumentNote(f'{what}: the mean specific force ({mean:.3g} m/s^2) is well below its typical '
-                                  f'magnitude ({magnitude:.3g} m/s^2): the sensor\'s attitude changes during the '
-                                  'record; the vertical from the mean direction is an average (', 'use_orientation',
-                                  ' levels each sample with the IMU\'s orientation)'))
+        changing = (f'{what}: the mean specific force ({mean:.3g} m/s^2) is well below its typical magnitude '
+                    f'({magnitude:.3g} m/s^2): the sensor\'s attitude changes during the record; the vertical from '
+                    'the mean direction is an average (')
+        notes.append(ArgumentNote(changing, 'use_orientation', ' levels each sample with the IMU\'s orientation)')
+                     if has_orientation else
+                     changing + 'the record has no orientation to level each sample with: a bag of the IMU\'s '
+                     'messages with their orientation has)')
     return notes, True
 
 
 def find_vertical(acc, vertical: str = 'auto', mounting_rpy=None, levelled=None, units: str = 'm/s2',
-                  what: str = 'the IMU') -> Vertical:
+                  what: str = 'the IMU', has_orientation: bool = True) -> Vertical:
     """Return the seat frame of a record's specific force ``acc`` (N, 3), m/s^2 (gravity included).
 
     ``vertical``: 'auto' (the mean specific force is the vertical: the sensor is rotated so
@@ -189,13 +196,15 @@ def find_vertical(acc, vertical: str = 'auto', mounting_rpy=None, levelled=None,
     (``mounting_rpy``, rad: f_seat = R(rpy) f_imu) or 'orientation' (``levelled``: the samples
     already levelled by the IMU's own orientation). Warnings (with figures) for units that
     look like g, no gravity, gravity off 9.81, a changing attitude, a given axis or mounting
-    far from the record's gravity, and every rotation applied.
+    far from the record's gravity, and every rotation applied. ``has_orientation``: whether the
+    record carries the IMU's orientation (False for a CSV record), which the advice on a changing
+    attitude depends on.
     """
     if vertical not in VERTICAL_CHOICES:
         raise ValueError(f'vertical must be one of {", ".join(VERTICAL_CHOICES)}, got {vertical!r}')
     acc = np.asarray(acc, dtype=float).reshape(-1, 3)
     mean = acc.mean(axis=0)
-    notes, has_gravity = _gravity_notes(acc, units, what)
+    notes, has_gravity = _gravity_notes(acc, units, what, has_orientation)
     gravity = float(np.linalg.norm(mean))
     nearest = nearest_axis(mean) if has_gravity else '+z'
     tilt = angle_deg(mean, axis_vector(nearest)) if has_gravity else 0.0

@@ -46,7 +46,8 @@ CSV_CASES = {
     'attitude': ('time_s,ax,ay,az', [T, 9.81 * np.sin(T), A, 9.81 * np.cos(T)], [], [
         '{f}: the mean specific force (1.88 m/s^2) is well below its typical magnitude (9.81 m/s^2): the '
         "sensor's attitude changes during the record; the vertical from the mean direction is an average "
-        "(--use-orientation levels each sample with the IMU's orientation)",
+        "(the record has no orientation to level each sample with: a bag of the IMU's messages with their "
+        'orientation has)',
         "{f}: gravity is 16.3 deg from the sensor's +x: rotated so that it is the seat's z (tilt compensated "
         "from the mean direction; the heading is the sensor's x, projected)"]),
 }
@@ -148,7 +149,7 @@ def test_library_notes_name_the_arguments_and_no_flag(csv_files):
     expected = {
         'time_without_unit': ['time_unit'], 'header_in_g': ['units'], 'looks_like_g': ['units'],
         'no_gravity': ['vertical', 'mounting_rpy'], 'given_axis': ['vertical'], 'mounting': ['vertical'],
-        'attitude': ['use_orientation'],
+        'attitude': [],
     }
     for case, arguments in expected.items():
         extra = CSV_CASES[case][2]
