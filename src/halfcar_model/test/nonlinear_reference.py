@@ -1,5 +1,5 @@
 """An independent reference for the nonlinear half-car: Newton's laws per body, the element laws
-written out again, integrated by ``scipy.integrate.solve_ivp`` (Radau, rtol 1e-10) from kink to
+written out again, integrated by ``scipy.integrate.solve_ivp`` (Radau, rtol 1e-8) from kink to
 kink (every contact, stop, table breakpoint and damper direction change is an event at which
 the integration stops and restarts, so each piece has a smooth right-hand side), and across
 the road's breakpoints.
@@ -147,8 +147,10 @@ class HalfCarReference:
             self._last_key, self._last_switches = key, self._switches(t, y)
         return self._last_switches[i]
 
-    def ride(self, t, q1, q2, y0, rtol=1e-10, atol=1e-13):
-        """States (len(t), 10) at the times t, and the event times (kinks) met."""
+    def ride(self, t, q1, q2, y0, rtol=1e-8, atol=1e-11):
+        """States (len(t), 10) at the times t, and the event times (kinks) met. The default
+        tolerances keep the reference's own error orders of magnitude below what the tests
+        assert against it; tighter ones cost CPU and change nothing a test can see."""
         self._t, self._q = np.asarray(t, float), np.column_stack([q1, q2])
         # pieces: between the road's slope changes
         slope = np.diff(self._q, axis=0)
