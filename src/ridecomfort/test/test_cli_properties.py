@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import io
 import json
 import math
@@ -20,6 +21,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 import pytest
 
+from ridecomfort import cli
 from ridecomfort.cli import build_parser, main
 
 SETTINGS = settings(max_examples=25, deadline=None,
@@ -76,6 +78,13 @@ def numeric_options():
 OPTIONS = numeric_options()
 
 
+@functools.cache
+def parser_once(only: str | None = None) -> argparse.ArgumentParser:
+    """``build_parser(only)``, built once: a parser is not changed by parsing, and building one
+    per value tried was most of these tests' CPU time."""
+    return build_parser(only)
+
+
 def run(argv):
     """(exit status, stdout, stderr) of ``ridecomfort argv`` in this process."""
     out, err = io.StringIO(), io.StringIO()
@@ -105,7 +114,8 @@ def test_every_verb_has_its_numeric_options_found():
 
 
 @pytest.mark.parametrize('path,option,is_list', OPTIONS, ids=[f'{" ".join(p)} {o}' for p, o, _ in OPTIONS])
-def test_numeric_option_refuses_nonsense(path, option, is_list):
+def test_numeric_option_refuses_nonsense(path, option, is_list, monkeypatch):
+    monkeypatch.setattr(cli, 'build_parser', parser_once)       # what main builds, once per verb
     for value in NONSENSE + (NONSENSE_LISTS if is_list else []):
         status, _, err = run([*path, *BASE[path], f'{option}={value}'])
         assert_one_line_error(status, err, option)
@@ -115,7 +125,7 @@ def test_numeric_option_refuses_nonsense(path, option, is_list):
 def test_numeric_option_at_zero_and_below_parses_or_refuses(path, option, is_list):
     """0 and negatives: a one-line refusal, or a value the parser accepts (run in full by
     tools/robustness.py)."""
-    parser = build_parser()
+    parser = parser_once()
     for value in (['0', '-1', '-0.0', '1e-300'] if not is_list else ['0,0', '-1,1', '1,0', '0,1e-300']):
         err = io.StringIO()
         with contextlib.redirect_stderr(err):
