@@ -7,9 +7,13 @@ imported the CLI, its verbs and the numerical libraries once (what every command
 again), and forks a child per command. The child takes the command's environment, working
 directory, arguments and its own stdin (``/dev/null``), stdout and stderr, runs the module as
 ``__main__`` as ``python -m`` does and exits as that interpreter exits (status of
-``SystemExit``, 1 and the traceback for an uncaught exception, ``-N`` for signal N). The suite
-runs a few hundred commands; a short one spent most of its CPU time importing, a long one
-(a ride, an optimisation, a report) much less.
+``SystemExit``, 1 and the traceback for an uncaught exception, ``-N`` for signal N): its
+non-daemon threads joined, its ``atexit`` handlers run, stdout and stderr flushed, then
+``os._exit`` with that status. Only the teardown of the interpreter's modules and objects is
+left out: in a forked child, freeing what it shares with the zygote writes to (and so copies)
+nearly every page, which cost a short command ten times its own CPU time. The suite runs a
+few hundred commands; a short one spent most of its CPU time importing, a long one (a ride,
+an optimisation, a report) much less.
 """
 
 from __future__ import annotations
@@ -79,8 +83,25 @@ os.environ.update(request['env'])
 sys.argv = [sys.argv[0], *request['argv']]
 del serve, request
 assert 'ridecomfort.cli' not in sys.modules
-import runpy
-runpy.run_module('ridecomfort.cli', run_name='__main__', alter_sys=True)
+import atexit, runpy, threading
+try:
+    runpy.run_module('ridecomfort.cli', run_name='__main__', alter_sys=True)
+    status = 0
+except SystemExit as exc:
+    if exc.code is not None and not isinstance(exc.code, int):
+        raise                                  # a message: the interpreter prints it, status 1
+    status = exc.code or 0
+except KeyboardInterrupt:
+    raise                                      # the interpreter ends itself by SIGINT
+except BaseException:
+    sys.excepthook(*sys.exc_info())
+    status = 1
+# what the interpreter does on exit before its teardown, in its order
+threading._shutdown()
+atexit._run_exitfuncs()
+for stream in (sys.stdout, sys.stderr):
+    stream.flush()
+os._exit(status)
 '''
 
 
