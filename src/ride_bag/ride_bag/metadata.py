@@ -14,6 +14,7 @@ from pathlib import Path
 import yaml
 
 from . import qos as qos_mod
+from .yaml_text import safe_load
 
 VERSION = 9
 INT64_MAX = 2**63 - 1
@@ -178,7 +179,7 @@ class BagMetadata:
     def from_yaml(cls, text: str) -> 'BagMetadata':
         """Parse a ``metadata.yaml`` text (wrapper key present) or a record's text (absent)."""
         try:
-            doc = yaml.safe_load(text)
+            doc = safe_load(text)
         except yaml.YAMLError as e:
             raise ValueError(f'not valid YAML ({str(e).splitlines()[0]})') from None
         if isinstance(doc, dict) and WRAPPER in doc:

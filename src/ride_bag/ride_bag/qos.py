@@ -24,6 +24,8 @@ import yaml
 
 from ride_common.timestamps import join_nanoseconds, split_nanoseconds
 
+from .yaml_text import safe_load
+
 #: rmw's RMW_DURATION_INFINITE (INT64_MAX ns) as rosbag2 writes it.
 INFINITE_NS = 2**63 - 1
 
@@ -115,7 +117,7 @@ def parse_offers(value) -> list[dict]:
         if not value.strip():
             return []
         try:
-            value = yaml.safe_load(value)
+            value = safe_load(value)
         except yaml.YAMLError as e:
             raise ValueError(f'offered_qos_profiles is not valid YAML: {e}'.splitlines()[0]) from None
         if value is None:
