@@ -482,8 +482,8 @@ class BagRecorderNode(RecordingWriter, Node):
 
     def _statistics_locked(self) -> None:
         now = self._statistics_checked_at = time.monotonic()
-        states = self._state.values()
-        losses = (len(self._state), sum(self._refused.values()),
+        states = tuple(self._state.values())     # a snapshot: discovery adds topics from the executor thread
+        losses = (len(states), sum(self._refused.values()),
                   *((s.lost, s.gaps, s.dropped) for s in states))
         if losses != self._statistics_key or now - self._statistics_sent_at >= STATISTICS_HEARTBEAT_S:
             try:
@@ -509,7 +509,7 @@ class BagRecorderNode(RecordingWriter, Node):
         The minimum of their last stamps (None before the first).
         """
         now = time.monotonic()
-        stamps = [s.last_stamp for s in self._state.values()
+        stamps = [s.last_stamp for s in tuple(self._state.values())     # a snapshot, as above
                   if s.stream and s.last_stamp is not None and s.active
                   and (not self._progress_topics or s.name in self._progress_topics)
                   and not (self._stale_s and now - s.last_wall > self._stale_s)]
@@ -518,7 +518,7 @@ class BagRecorderNode(RecordingWriter, Node):
     def _subscribed(self) -> bool:
         """Ready to pace a ride: a stream subscription has matched a publisher."""
         return any(s.stream and s.subscription is not None and s.subscription.get_publisher_count()
-                   for s in self._state.values())
+                   for s in tuple(self._state.values()))
 
     def _report_progress(self) -> None:
         """Report progress on change, at most every progress_period.

@@ -268,7 +268,7 @@ class RecordingWriter:
     def loss(self) -> dict[str, TopicLoss]:
         """Return the counters of every recorded topic (see :mod:`ride_bag.loss`)."""
         return {name: state.loss(self._refused.get(name, 0))
-                for name, state in self._state.items()}
+                for name, state in tuple(self._state.items())}   # a snapshot: topics come from another thread
 
     def _write_untimed(self) -> None:
         """At close: the messages never dated are written at their receive time."""
