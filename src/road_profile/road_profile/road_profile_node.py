@@ -88,8 +88,11 @@ from .pacing import PaceMembers
 from .synthesis import RoadStream, check_seed
 from .wheel_inputs import front_wheel_input
 
-#: Fast mode looks at the consumers' progress this often, s (steady clock).
+#: The road looks at its start conditions, and runs free or in real time, this often, s (steady clock).
 FAST_TICK = 0.002
+#: Fast mode, paced: each progress report publishes what it makes room for; the timer only looks
+#: this often, s (for the pacing's timeouts): a 2 ms poll cost more CPU than the road itself.
+PACED_TICK = 0.05
 #: Most blocks published in one tick (the executor serves the progress topics in between).
 BLOCKS_PER_TICK = 8
 #: What the ROS graph says of an endpoint whose node it does not know yet.
@@ -212,7 +215,7 @@ class RoadProfileNode(Node):
         self._pace_by_node = {}             # fully qualified node name -> its pace topic
         for topic in string_list(self, 'pace_topics'):
             self._pace_subs[topic] = self.create_subscription(
-                Header, topic, functools.partial(self._on_progress, topic), profiles.PROGRESS_WATCH_QOS)
+                Header, topic, functools.partial(self._on_report, topic), profiles.PROGRESS_WATCH_QOS)
             resolved = self.resolve_topic_name(topic)
             if resolved.endswith('/progress'):
                 self._pace_by_node[resolved[:-len('/progress')]] = topic
@@ -227,12 +230,20 @@ class RoadProfileNode(Node):
         self._warned_start = False
         self._announced_end = False
         # steady clock: the road is the source of ride time, it never waits for /clock
-        self.create_timer(FAST_TICK, self._tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
+        self._timer = self.create_timer(FAST_TICK, self._tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
+        self._tick_s = FAST_TICK
+        self._paced = False                 # the last tick was paced by a consumer (fast mode)
         self.get_logger().info(f'{self.road.description} at {p["speed_kmh"]:g} km/h, '
                                f'{p["sample_rate_hz"]:g} Hz, mode {self.get_parameter("mode").value}')
 
     def _on_progress(self, topic: str, msg: Header):
         self.members.report(topic, msg.frame_id, seconds(msg.stamp), self._published_t, time.monotonic())
+
+    def _on_report(self, topic: str, msg: Header):
+        """Count a progress report as it arrives; while paced, publish the blocks it makes room for."""
+        self._on_progress(topic, msg)
+        if self._paced:
+            self._tick()
 
     def _take_reports(self):
         """Take every progress report already received.
@@ -261,6 +272,7 @@ class RoadProfileNode(Node):
 
     def _on_restart(self, request, response):
         self.road.restart()
+        self._set_tick(FAST_TICK)
         self.members.restart()
         self._published_t = -np.inf
         self._first_block_wall = None
@@ -329,6 +341,7 @@ class RoadProfileNode(Node):
         if self._first_block_wall is None:
             self._start_ride()
         consumed = self._consumed()
+        self._paced = consumed is not None
         if consumed is None:
             return BLOCKS_PER_TICK                 # nobody to pace on: run free
         lead = min(self.get_parameter('max_lead_s').value,
@@ -353,15 +366,25 @@ class RoadProfileNode(Node):
         return -(-self.road.index // self.get_parameter('block_size').value)
 
     def _tick(self):
+        self._paced = False
         if self.road.finished:
             if not self._announced_end:
                 self._announced_end = True
                 self.get_logger().info(f'end of the road: {self.samples} samples in {self.blocks} blocks')
+            self._set_tick(PACED_TICK)
             return
-        for _ in range(self._blocks_due()):
+        due = self._blocks_due()
+        for _ in range(due):
             if self.road.finished:
                 break
             self._publish(*self.road.next_block(self.get_parameter('block_size').value))
+        # paced: the next report comes when a consumer has taken these (a full tick: more room, look soon)
+        self._set_tick(PACED_TICK if self._paced and due < BLOCKS_PER_TICK else FAST_TICK)
+
+    def _set_tick(self, period_s: float) -> None:
+        if period_s != self._tick_s:
+            self._timer.timer_period_ns = to_nanoseconds(period_s)
+            self._tick_s = period_s
 
     def _publish(self, t, x, z):
         # the Path's CDR bytes written by numpy for the whole block (a Path of message objects
