@@ -453,11 +453,12 @@ class HalfCarModelNode(Node):
         wheel = [(pub, imu_messages(stamps, specific_force(block.outputs[f'{axle}_unsprung_accel']),
                                     frame_id=self.frames[f'{axle}_wheel']))
                  for axle, pub in self.wheel_pubs.items() if pub.get_subscription_count()]
-        for i in range(n):
-            self.imu_pub.publish(seat[i])
-            self.axles_pub.publish(axles[i])
-            for pub, data in (*body.values(), *wheel):
-                pub.publish(data[i])
+        # stream by stream, each block in one burst: a consumer woken by a stream's first
+        # message then finds more of them waiting than when the streams take turns per sample
+        for pub, datas in ((self.imu_pub, seat), (self.axles_pub, axles), *body.values(), *wheel):
+            publish = pub.publish
+            for data in datas:
+                publish(data)
         self._publish_states(block, stamps)
 
     def _publish_states(self, block, stamps):
