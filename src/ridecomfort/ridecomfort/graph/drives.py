@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import math
 from pathlib import Path
 import time
 from typing import TYPE_CHECKING, Callable, cast
@@ -27,6 +28,10 @@ if TYPE_CHECKING:
     from rclpy.node import Node
 
     from comfort_eval.comfort_eval_node import ComfortEvalNode
+
+
+#: Before the comfort node's progress shows a drive's end, its summary is asked at most this often (s).
+SUMMARY_POLL_S = 1.0
 
 
 @dataclasses.dataclass
@@ -125,6 +130,25 @@ class Drives:
             return ev.samples if ev is not None else 0
         return self.session.comfort_samples()
 
+    def _finished(self, clock: DriveClock, expected: int) -> Callable[[], bool]:
+        """Whether the comfort node has evaluated ``expected`` seat samples.
+
+        Asked of the comfort node's summary service once its progress has reached the drive's
+        last stamp, or at most every ``SUMMARY_POLL_S`` before: the session's spin returns on
+        every /clock and progress message, and a summary per message cost the comfort node
+        and this process more CPU than the drive's pacing.
+        """
+        asked = -math.inf
+
+        def finished() -> bool:
+            nonlocal asked
+            now = time.monotonic()
+            if 'comfort' not in self.local and clock.last_wall is None and now - asked < SUMMARY_POLL_S:
+                return False
+            asked = now
+            return self._samples() >= expected
+        return finished
+
     def close(self):
         """Stop the in-process nodes, the session and every node process."""
         try:
@@ -175,7 +199,7 @@ class Drives:
                     label=f'road_{label}')
         if expected is None:
             self._follow()
-        elif not wait_for(lambda: self._samples() >= expected, timeout, self.graph, self.session.spin,
+        elif not wait_for(self._finished(clock, expected), timeout, self.graph, self.session.spin,
                           0.01 if self.single_process else 0.2):
             raise GraphError(f'the {label} drive did not finish within {timeout:g} s (logs: {self.graph.log_dir})')
         self.session.drives += 1
