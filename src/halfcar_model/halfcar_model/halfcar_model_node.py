@@ -75,6 +75,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
 from sensor_msgs.msg import Imu, JointState
 from std_srvs.srv import Trigger
 from tf2_msgs.msg import TFMessage
@@ -208,6 +209,19 @@ def road_samples(data: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t in s, distance in m, elevation in m) of a road block, from its CDR bytes."""
     stamps, position = decode_path(data)
     return stamps * 1e-9, position[:, 0], position[:, 2]
+
+
+def publish_all(publisher: Publisher, datas: list[bytes]) -> None:
+    """Publish serialised messages in order: what ``Publisher.publish`` does for ``bytes``.
+
+    The publisher's handle is held once for all of them: rclpy's per-call type checks and
+    handle context cost more than the publishing itself where nobody listens.
+    """
+    handle = publisher.handle
+    with handle:
+        publish = handle.publish_raw
+        for data in datas:
+            publish(data)
 
 
 def _transform(parent: str, child: str, x: float, z: float, pitch: float = 0.0) -> TransformStamped:
@@ -456,9 +470,7 @@ class HalfCarModelNode(Node):
         # stream by stream, each block in one burst: a consumer woken by a stream's first
         # message then finds more of them waiting than when the streams take turns per sample
         for pub, datas in ((self.imu_pub, seat), (self.axles_pub, axles), *body.values(), *wheel):
-            publish = pub.publish
-            for data in datas:
-                publish(data)
+            publish_all(pub, datas)
         self._publish_states(block, stamps)
 
     def _publish_states(self, block, stamps):
@@ -475,12 +487,10 @@ class HalfCarModelNode(Node):
         positions = np.column_stack([x[:, :5], block.distance[due]])
         assert self.ride is not None, 'states are published from a ride'
         velocities = np.column_stack([x[:, 5:], np.full(len(due), self.ride.speed)])
-        for data in joint_state_messages(stamps[due], names.STATE_JOINTS + (names.TRAVEL_JOINT,),
-                                         position=positions, velocity=velocities):
-            self.state_pub.publish(data)
+        publish_all(self.state_pub, joint_state_messages(stamps[due], names.STATE_JOINTS + (names.TRAVEL_JOINT,),
+                                                         position=positions, velocity=velocities))
         if self.tf_pub is not None and self.tf_pub.get_subscription_count():
-            for data in self._tf(block, due, stamps[due]):
-                self.tf_pub.publish(data)
+            publish_all(self.tf_pub, self._tf(block, due, stamps[due]))
 
     def _tf(self, block, due, stamps) -> list[bytes]:
         """Return the /tf messages of the body, the seat and the wheels at the samples ``due``.
