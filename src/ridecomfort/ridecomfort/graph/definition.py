@@ -54,6 +54,19 @@ NODES = {
 ROLES = ('vehicle', 'comfort', 'optimizer', 'road', 'recorder')
 
 
+#: The environment of the nodes that stream at the sample rate (unless the caller's sets it):
+#: numpy's OpenBLAS on one thread. Their short blocks gain nothing from a second one, and its
+#: worker, woken by each matrix product and then spinning for work, cost the comfort node as
+#: much CPU as its evaluation.
+STREAMING_ENVIRONMENT = {'OPENBLAS_NUM_THREADS': '1'}
+STREAMING_ROLES = frozenset({'road', 'vehicle', 'comfort', 'recorder'})
+
+
+def node_environment(role: str) -> dict[str, str]:
+    """The environment variables a role's process is started with, as defaults (see above)."""
+    return dict(STREAMING_ENVIRONMENT) if role in STREAMING_ROLES else {}
+
+
 #: The recorder of a graph logs each message at its header stamp (ride time, as /clock): the bag
 #: of a fast drive lasts as long as the ride, not as long as the wall time it took.
 RECORDER_PARAMETERS = {'log_time': 'header'}
