@@ -63,7 +63,7 @@ STREAMING_ROLES = frozenset({'road', 'vehicle', 'comfort', 'recorder'})
 
 
 def node_environment(role: str) -> dict[str, str]:
-    """The environment variables a role's process is started with, as defaults (see above)."""
+    """Return the environment variables a role's process is started with, as defaults (see above)."""
     return dict(STREAMING_ENVIRONMENT) if role in STREAMING_ROLES else {}
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import math
+import os
 from pathlib import Path
 import time
 from typing import TYPE_CHECKING, Callable, cast
@@ -78,6 +79,19 @@ class RoadSpec:
         return f'{what}, {length:g} m' if length else f'{what}, endless'
 
 
+def single_threaded_blas() -> None:
+    """Run this process's OpenBLAS on one thread, as the streaming nodes' processes do.
+
+    What ``definition.STREAMING_ENVIRONMENT`` gives a node process, for the nodes run in this
+    one (numpy is loaded already; a thread count in the caller's environment wins).
+    """
+    if 'OPENBLAS_NUM_THREADS' in os.environ:
+        return
+    from ride_analysis.cluster import _openblas_libraries
+    for set_threads, _ in _openblas_libraries():
+        set_threads(1)
+
+
 class Drives:
     """The long-running nodes plus one road (and recorder) per drive."""
 
@@ -98,6 +112,8 @@ class Drives:
         self.session = RideSession('ridecomfort_graph', self.namespace)
         self.single_process = single_process
         self.local: dict[str, Node] = {}     # label -> Node, in single-process mode
+        if single_process:
+            single_threaded_blas()
         counts = handshake(record)
         self._handshake = counts
         self.graph.start('optimizer', {'apply_optimum': True, **(optimizer_parameters or {})})
@@ -131,7 +147,7 @@ class Drives:
         return self.session.comfort_samples()
 
     def _finished(self, clock: DriveClock, expected: int) -> Callable[[], bool]:
-        """Whether the comfort node has evaluated ``expected`` seat samples.
+        """Return a predicate: whether the comfort node has evaluated ``expected`` seat samples.
 
         Asked of the comfort node's summary service once its progress has reached the drive's
         last stamp, or at most every ``SUMMARY_POLL_S`` before: the session's spin returns on
