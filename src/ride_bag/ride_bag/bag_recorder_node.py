@@ -76,9 +76,9 @@ STATISTICS_HEARTBEAT_S = 1.0
 #: the take thread's longest wait (ns): how soon it notices that it is to stop
 TAKE_WAIT_NS = 100_000_000
 #: after a wake-up, the take thread lets this long of messages gather before taking them (s):
-#: a wake-up per message would cost more than taking it, and a millisecond of latency costs the
-#: pacing nothing
-TAKE_GATHER_S = 0.001
+#: a wake-up per message would cost more than taking it, and a few milliseconds of latency cost
+#: the pacing nothing (the road's lead is far longer)
+TAKE_GATHER_S = 0.003
 
 
 PARAMETERS = (
