@@ -59,7 +59,7 @@ _OPENBLAS_SET = ('openblas_set_num_threads', 'openblas_set_num_threads64_',
                  'scipy_openblas_set_num_threads', 'scipy_openblas_set_num_threads64_')
 
 
-def _openblas_libraries() -> list:
+def openblas_libraries() -> list:
     """Return the thread-count functions of every OpenBLAS loaded in this process.
 
     Each is a (set, get) pair (Linux: from /proc/self/maps; elsewhere none are found and the
@@ -96,7 +96,7 @@ def blas_threads(n: int = 1):
     # load the libraries before looking for them
     import numpy  # noqa: F401
     import scipy.linalg  # noqa: F401
-    libs = _openblas_libraries()
+    libs = openblas_libraries()
     before = [get() if get is not None else None for _, get in libs]
     for set_threads, _ in libs:
         set_threads(n)

@@ -87,8 +87,8 @@ def single_threaded_blas() -> None:
     """
     if 'OPENBLAS_NUM_THREADS' in os.environ:
         return
-    from ride_analysis.cluster import _openblas_libraries
-    for set_threads, _ in _openblas_libraries():
+    from ride_analysis.cluster import openblas_libraries
+    for set_threads, _ in openblas_libraries():
         set_threads(1)
 
 
