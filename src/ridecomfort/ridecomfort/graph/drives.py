@@ -219,7 +219,8 @@ class Drives:
                           0.01 if self.single_process else 0.2):
             raise GraphError(f'the {label} drive did not finish within {timeout:g} s (logs: {self.graph.log_dir})')
         self.session.drives += 1
-        wait_for(lambda: clock.done, 10.0, self.graph, self.session.spin, 0.01)
+        if expected is not None:      # an endless road stopped by Ctrl-C has no last sample to wait for
+            wait_for(lambda: clock.done, 10.0, self.graph, self.session.spin, 0.01)
         self._stop(f'road_{label}')
         if self.record:
             recorder = self.session.recorder_reached
