@@ -61,6 +61,7 @@ from ride_comfort_interfaces.msg import AxleSafety, ComfortMetrics, RideSafety
 from ride_common import names
 from ride_common.argument_error import spelled
 from ride_common.constants import AXLES
+from ride_common.deprecations import ALIASES
 from ride_common.jsonable import dumps
 from ride_common.names import suspension_joint, tire_joint
 from ride_common.parameter_spec import ParameterSpec
@@ -184,8 +185,10 @@ class ComfortEvalNode(Node):
         self.add_on_set_parameters_callback(self._check_parameters)
         p = self.get_parameter
         axes = p('axis').value or p('axes').value
-        if p('axis').value:
-            self.get_logger().warning('axis is deprecated: use axes')
+        defaults = {spec.name: spec.default for spec in PARAMETERS}
+        for row in ALIASES:            # a deprecated parameter given: say what replaces it, and when it goes
+            if row.where == 'comfort_eval_node' and p(row.name).value != defaults[row.name]:
+                self.get_logger().warning(row.warning())
         self.settings = MonitorSettings(
             axes=axes, weighting=p('weighting').value, factors=tuple(p('axis_factors').value),
             sample_rate_hz=p('sample_rate_hz').value, rate_window=p('rate_window').value,

@@ -276,8 +276,10 @@ class _DeprecatedRoadClass(argparse.Action):
             source = _parse_road(f'iso:{values}')
         except ValueError as exc:
             parser.error(f'argument {option_string}: {exc}')
-        print(f'{parser.prog}: warning: {option_string} {values} is deprecated; use --road iso:{source.what}',
-              file=sys.stderr)
+        from ride_common.deprecations import alias
+        row = alias(str(option_string), 'ridecomfort')
+        print(f'{parser.prog}: warning: {option_string} {values} is deprecated and goes in {row.removal}; use '
+              f'--road iso:{source.what}', file=sys.stderr)
         setattr(namespace, 'road', source)
 
 
