@@ -30,18 +30,6 @@ EXIT_USAGE = 2
 MAX_SPEED_KMH = 400.0
 
 
-class ArgumentFlags(dict):
-    """A verb's flags by destination (``duration_s`` -> ``--duration-s``).
-
-    Looked up with ``[]``, an argument the verb has no flag for is spelled as the suite spells
-    its flags (``use_orientation`` -> ``--use-orientation``, another verb's): a note of a shared
-    library names the option where it exists; ``in`` and ``get`` see the verb's own flags only.
-    """
-
-    def __missing__(self, name: str) -> str:
-        return '--' + name.replace('_', '-')
-
-
 class OneLineParser(argparse.ArgumentParser):
     """An argparse parser whose usage errors are one line (with a pointer to --help).
 
@@ -51,7 +39,7 @@ class OneLineParser(argparse.ArgumentParser):
     """
 
     def __init__(self, *args, **kwargs):
-        self.argument_flags = ArgumentFlags()
+        self.argument_flags: dict[str, str] = {}
         super().__init__(*args, **kwargs)
         self.set_defaults(argument_flags=self.argument_flags)
 
