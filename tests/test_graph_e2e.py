@@ -11,7 +11,10 @@ import pytest
 
 from comfort_eval.bag_analysis import analyze_bag
 from halfcar_model.vehicle import load_vehicle
+from ride_common.units import from_kmh
+from ridecomfort.graph.definition import FAST_ROAD_PARAMETERS
 from ridecomfort.graph.drives import Drives, RoadSpec
+from ridecomfort.graph.session import road_samples
 
 
 def offline(vehicle, road: RoadSpec):
@@ -44,6 +47,9 @@ def test_drive_optimize_drive(tmp_path):
         bag = analyze_bag(tmp_path / f'bag_{label}')
         counts = {t['name']: t['count'] for t in bag.topics}
         assert counts['/vehicle/seat/imu'] == live['samples']        # recorded without loss
+        # a fast drive's road goes in the graph's larger blocks (the node's own default is 50)
+        samples = road_samples(road.length_m, from_kmh(road.speed_kmh), road.sample_rate_hz)
+        assert counts['/road/profile'] == -(-samples // FAST_ROAD_PARAMETERS['block_size'])
         assert bag.seat['aw'] == pytest.approx(live['aw'], rel=1e-9)
         for axle in ('front', 'rear'):                                 # the hub IMUs too
             assert counts[f'/vehicle/wheel/{axle}/imu'] == live['samples']

@@ -34,6 +34,7 @@ from ridecomfort.graph.definition import (
     handshake,
     namespace_of,
     node_environment,
+    road_parameters,
 )
 
 ARGUMENTS = (
@@ -83,7 +84,8 @@ def _nodes(context):
     sim_time = _typed(context, 'use_sim_time', bool)
     counts = handshake(record)
     extra = {
-        'road': {name: _typed(context, name, kind) for name, kind in ROAD_ARGUMENTS.items()} | counts['road'],
+        'road': {name: _typed(context, name, kind) for name, kind in ROAD_ARGUMENTS.items()} | counts['road']
+        | road_parameters(LaunchConfiguration('mode').perform(context)),
         'vehicle': {'frame_prefix': frame_prefix(namespace)} | counts['vehicle'],
         'optimizer': {'use_sim_time': sim_time},
         'recorder': {'output': LaunchConfiguration('output'), 'use_sim_time': sim_time} | RECORDER_PARAMETERS,

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import dataclasses
 
+from ride_common import names
+
 
 @dataclasses.dataclass(frozen=True)
 class NodeSpec:
@@ -67,9 +69,27 @@ def node_environment(role: str) -> dict[str, str]:
     return dict(STREAMING_ENVIRONMENT) if role in STREAMING_ROLES else {}
 
 
+#: The road of a fast drive (``mode: fast``): blocks of 200 samples (1 s of ride at 200 Hz), not
+#: the node's 50, which keep live consumers in real time within a quarter second. Every node of the
+#: graph pays a few milliseconds of Python per block whatever its size, more than the messages of
+#: the block cost; and 5 s of lead (the node's max_lead_samples, 1000, bounds it at 200 Hz), so
+#: that five blocks are in flight while the slowest consumer catches up.
+FAST_ROAD_PARAMETERS = {'block_size': 200, 'max_lead_s': 5.0}
+
+#: The topics sent once per sample (and the road, once per block): a graph's recorder reports its
+#: progress over these. The comfort node's outputs, once per second of ride and a block behind
+#: the samples they come from, would hold the road back by that much more.
+SAMPLE_TOPICS = (names.ROAD_PROFILE, names.SEAT_IMU, names.AXLES, names.BODY_FRONT_IMU, names.BODY_REAR_IMU,
+                 names.WHEEL_FRONT_IMU, names.WHEEL_REAR_IMU, names.STATE, names.TF)
+
 #: The recorder of a graph logs each message at its header stamp (ride time, as /clock): the bag
 #: of a fast drive lasts as long as the ride, not as long as the wall time it took.
-RECORDER_PARAMETERS = {'log_time': 'header'}
+RECORDER_PARAMETERS = {'log_time': 'header', 'progress_topics': list(SAMPLE_TOPICS)}
+
+
+def road_parameters(mode: str) -> dict:
+    """Return the road's parameters that a graph gives a drive in ``mode`` (fast or realtime)."""
+    return dict(FAST_ROAD_PARAMETERS) if mode == 'fast' else {}
 
 
 def handshake(record: bool) -> dict[str, dict]:

@@ -21,7 +21,7 @@ from halfcar_model.vehicle import Vehicle
 from ride_common.units import from_kmh
 from road_profile.roads import RoadSource
 
-from .definition import NODES, RECORDER_PARAMETERS, frame_prefix, handshake
+from .definition import NODES, RECORDER_PARAMETERS, frame_prefix, handshake, road_parameters
 from .processes import GraphError, RideGraph, wait_for
 from .session import DriveClock, RideSession, ride_samples, road_samples
 
@@ -60,7 +60,7 @@ class RoadSpec:
         """Return the road node's ROS parameters (name -> value) for this drive."""
         return {'source': self.source, 'road_class': self.road_class, 'file': self.file, 'seed': self.seed,
                 'speed_kmh': self.speed_kmh, 'sample_rate_hz': self.sample_rate_hz, 'length_m': self.length_m,
-                'mode': self.mode, 'rate_factor': self.rate_factor}
+                'mode': self.mode, 'rate_factor': self.rate_factor, **road_parameters(self.mode)}
 
     def road_length_m(self) -> float | None:
         """Length driven, m (None: endless)."""

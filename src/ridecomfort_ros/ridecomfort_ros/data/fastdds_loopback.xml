@@ -14,10 +14,20 @@
   <profiles>
     <transport_descriptors>
       <!-- Shared memory: data between processes of this host (Fast DDS picks it over UDP
-           for a peer on the same host when both sides have it). -->
+           for a peer on the same host when both sides have it). A reading participant's port
+           queues a descriptor per message until its receive thread takes it: Fast DDS's 512
+           dropped the rest of a fast graph's block (200 samples of six streams and more reach
+           the recorder at once) whenever that thread was not scheduled for the burst, and the
+           reliable writer sent them again only at its next periodic heartbeat: drives stalled
+           for 1.5 to 1.9 s, several times each (seen here, load 3). 16384 descriptors hold the
+           road's whole lead of every stream; the writer's 16 MiB segment holds their
+           messages (Fast DDS's 512 KiB holds about 1,500). Both are mapped files in /dev/shm,
+           of which only what is written takes memory. -->
       <transport_descriptor>
         <transport_id>ridecomfort_shm</transport_id>
         <type>SHM</type>
+        <segment_size>16777216</segment_size>
+        <port_queue_capacity>16384</port_queue_capacity>
       </transport_descriptor>
       <!-- UDPv4 on the loopback only: discovery, and data with peers without shared memory.
            The allow-list (Fast DDS 2.14's <interfaces>; <interfaceWhiteList> still works but
@@ -65,5 +75,20 @@
         </builtin>
       </rtps>
     </participant>
+    <!-- Every writer (rmw_fastrtps starts from the default profile and sets only the ROS QoS):
+         a reliable writer with unacknowledged messages announces them every 100 ms instead of
+         Fast DDS's 3 s, so that a message a reader missed (a port that overflowed anyway, an
+         old port file reopened with the capacity it was made with) comes again within about
+         that. A writer that keeps writing repairs sooner (each message can carry the
+         announcement); the fast graph's road waits for the reports of consumers that wait
+         for the repair, so nothing is written until it comes. -->
+    <data_writer profile_name="ridecomfort_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod>
+          <sec>0</sec>
+          <nanosec>100000000</nanosec>
+        </heartbeatPeriod>
+      </times>
+    </data_writer>
   </profiles>
 </dds>

@@ -63,5 +63,16 @@
         </builtin>
       </rtps>
     </participant>
+    <!-- As in fastdds_loopback.xml: a reliable writer announces unacknowledged messages every
+         100 ms (Fast DDS: 3 s), so that one a reader missed (a full socket buffer) comes again
+         within about that. -->
+    <data_writer profile_name="ridecomfort_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod>
+          <sec>0</sec>
+          <nanosec>100000000</nanosec>
+        </heartbeatPeriod>
+      </times>
+    </data_writer>
   </profiles>
 </dds>
