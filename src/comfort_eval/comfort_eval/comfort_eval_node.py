@@ -480,7 +480,7 @@ class ComfortEvalNode(Node):
 
 def main(args=None):
     """Run the comfort_eval node (the ``comfort_eval_node`` executable)."""
-    run(ComfortEvalNode, 'comfort_eval_node', args)
+    run(ComfortEvalNode, 'comfort_eval_node', args, blas_threads=1)
 
 
 if __name__ == '__main__':

@@ -524,7 +524,7 @@ class HalfCarModelNode(Node):
 
 def main(args=None):
     """Run the halfcar_model node (the ``halfcar_model_node`` executable)."""
-    run(HalfCarModelNode, 'halfcar_model_node', args)
+    run(HalfCarModelNode, 'halfcar_model_node', args, blas_threads=1)
 
 
 if __name__ == '__main__':

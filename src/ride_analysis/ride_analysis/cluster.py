@@ -29,6 +29,8 @@ import threading
 import time
 from typing import Any, Callable, Iterator
 
+from ride_common.blas import openblas_libraries
+
 #: Seconds to wait for a scheduler before giving up (the CLI's whole answer stays under 10 s).
 CONNECT_TIMEOUT_S = 5.0
 #: Most worker processes of a LocalCluster.
@@ -54,46 +56,14 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-#: OpenBLAS's thread-count functions, as numpy's and scipy's wheels name them.
-_OPENBLAS_SET = ('openblas_set_num_threads', 'openblas_set_num_threads64_',
-                 'scipy_openblas_set_num_threads', 'scipy_openblas_set_num_threads64_')
-
-
-def openblas_libraries() -> list:
-    """Return the thread-count functions of every OpenBLAS loaded in this process.
-
-    Each is a (set, get) pair (Linux: from /proc/self/maps; elsewhere none are found and the
-    environment variables must do).
-    """
-    import ctypes
-    try:
-        with open('/proc/self/maps', encoding='utf-8', errors='replace') as maps:
-            paths = sorted({line.split()[-1] for line in maps
-                            if 'openblas' in line.lower() and '/' in line})
-    except OSError:
-        return []
-    found = []
-    for path in paths:
-        try:
-            lib = ctypes.CDLL(path)
-        except OSError:
-            continue
-        for name in _OPENBLAS_SET:
-            if hasattr(lib, name):
-                getter = getattr(lib, name.replace('_set_', '_get_'), None)
-                found.append((getattr(lib, name), getter))
-                break
-    return found
-
-
 @contextlib.contextmanager
 def blas_threads(n: int = 1):
     """Run the block with ``n`` BLAS threads in every loaded OpenBLAS, then restore the counts.
 
-    Every OpenBLAS is numpy's and scipy's; this gives the same arithmetic here, in a nanny's worker
-    (which sets OMP_NUM_THREADS=1) and in a bare ``dask worker``.
+    numpy and scipy.linalg are loaded first, so that both of their libraries are set: a task
+    then does the same arithmetic in this process, in a Dask nanny's worker (which sets
+    OMP_NUM_THREADS=1) and in a bare ``dask worker``.
     """
-    # load the libraries before looking for them
     import numpy  # noqa: F401
     import scipy.linalg  # noqa: F401
     libs = openblas_libraries()

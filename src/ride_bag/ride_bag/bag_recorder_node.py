@@ -575,7 +575,7 @@ class BagRecorderNode(RecordingWriter, Node):
 def main(args=None):
     # the bag is closed before the node's DDS teardown; the watchdog leaves its closing room
     """Run the bag_recorder node (the console script); the bag is closed before the DDS teardown."""
-    run(BagRecorderNode, 'bag_recorder', args, teardown_timeout_s=60.0)
+    run(BagRecorderNode, 'bag_recorder', args, teardown_timeout_s=60.0, blas_threads=1)
 
 
 if __name__ == '__main__':

@@ -21,7 +21,7 @@ import os
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction, Shutdown
-from launch.substitutions import EnvironmentVariable, LaunchConfiguration
+from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 
@@ -33,7 +33,6 @@ from ridecomfort.graph.definition import (
     frame_prefix,
     handshake,
     namespace_of,
-    node_environment,
     road_parameters,
 )
 
@@ -100,8 +99,6 @@ def _nodes(context):
         nodes.append(Node(package=spec.package, executable=spec.executable, name=spec.name,
                           namespace=namespace or None, output='screen',
                           parameters=files + ([extra[role]] if role in extra else []),
-                          additional_env={name: EnvironmentVariable(name, default_value=value)
-                                          for name, value in node_environment(role).items()},
                           on_exit=Shutdown(reason=f'{spec.name} exited')))
     return nodes
 

@@ -42,6 +42,8 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from ride_common.blas import limit_blas_threads
+
 from .transport import configure_transport
 
 SPIN_WAKE_S = 0.5
@@ -104,12 +106,17 @@ def one_line(exc: BaseException) -> str:
 
 def run(make_node: Callable, name: str, args=None, make_executor: Callable | None = None,
         errors: tuple[type[BaseException], ...] = USER_ERRORS,
-        done: Callable | None = None, teardown_timeout_s: float = TEARDOWN_TIMEOUT_S) -> None:
+        done: Callable | None = None, teardown_timeout_s: float = TEARDOWN_TIMEOUT_S,
+        blas_threads: int | None = None) -> None:
     """Run the node ``make_node()`` builds until a shutdown signal or ``done(node)`` is true (``name`` labels errors).
 
     ``make_executor()`` (e.g. a MultiThreadedExecutor; default single-threaded) spins it. Further SIGINT/SIGTERM
     are ignored while it tears down, so a second Ctrl-C cannot cut a bag's closing short.
+    ``blas_threads``: run OpenBLAS on that many threads (the nodes that stream at the sample rate
+    give 1; :mod:`ride_common.blas`), unless the user's OPENBLAS_NUM_THREADS says otherwise.
     """
+    if blas_threads is not None:
+        limit_blas_threads(blas_threads)
     try:
         configure_transport()
     except ValueError as exc:                          # e.g. an unknown RIDECOMFORT_DDS

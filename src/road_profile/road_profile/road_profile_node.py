@@ -403,7 +403,7 @@ class RoadProfileNode(Node):
 
 def main(args=None):
     """Run the road_profile node (the ``road_profile_node`` executable)."""
-    run(RoadProfileNode, 'road_profile_node', args)   # a bad road file or parameter: one line, exit 2
+    run(RoadProfileNode, 'road_profile_node', args, blas_threads=1)   # a bad road file or parameter: one line, exit 2
 
 
 if __name__ == '__main__':

@@ -56,19 +56,6 @@ NODES = {
 ROLES = ('vehicle', 'comfort', 'optimizer', 'road', 'recorder')
 
 
-#: The environment of the nodes that stream at the sample rate (unless the caller's sets it):
-#: numpy's OpenBLAS on one thread. Their short blocks gain nothing from a second one, and its
-#: worker, woken by each matrix product and then spinning for work, cost the comfort node as
-#: much CPU as its evaluation.
-STREAMING_ENVIRONMENT = {'OPENBLAS_NUM_THREADS': '1'}
-STREAMING_ROLES = frozenset({'road', 'vehicle', 'comfort', 'recorder'})
-
-
-def node_environment(role: str) -> dict[str, str]:
-    """Return the environment variables a role's process is started with, as defaults (see above)."""
-    return dict(STREAMING_ENVIRONMENT) if role in STREAMING_ROLES else {}
-
-
 #: The road of a fast drive (``mode: fast``): blocks of 200 samples (1 s of ride at 200 Hz), not
 #: the node's 50, which keep live consumers in real time within a quarter second. Every node of the
 #: graph pays a few milliseconds of Python per block whatever its size, more than the messages of

@@ -12,12 +12,12 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import math
-import os
 from pathlib import Path
 import time
 from typing import TYPE_CHECKING, Callable, cast
 
 from halfcar_model.vehicle import Vehicle
+from ride_common.blas import limit_blas_threads
 from ride_common.units import from_kmh
 from road_profile.roads import RoadSource
 
@@ -79,19 +79,6 @@ class RoadSpec:
         return f'{what}, {length:g} m' if length else f'{what}, endless'
 
 
-def single_threaded_blas() -> None:
-    """Run this process's OpenBLAS on one thread, as the streaming nodes' processes do.
-
-    What ``definition.STREAMING_ENVIRONMENT`` gives a node process, for the nodes run in this
-    one (numpy is loaded already; a thread count in the caller's environment wins).
-    """
-    if 'OPENBLAS_NUM_THREADS' in os.environ:
-        return
-    from ride_analysis.cluster import openblas_libraries
-    for set_threads, _ in openblas_libraries():
-        set_threads(1)
-
-
 class Drives:
     """The long-running nodes plus one road (and recorder) per drive."""
 
@@ -113,7 +100,7 @@ class Drives:
         self.single_process = single_process
         self.local: dict[str, Node] = {}     # label -> Node, in single-process mode
         if single_process:
-            single_threaded_blas()
+            limit_blas_threads(1)        # as the streaming nodes' own processes do (ride_common.blas)
         counts = handshake(record)
         self._handshake = counts
         self.graph.start('optimizer', {'apply_optimum': True, **(optimizer_parameters or {})})

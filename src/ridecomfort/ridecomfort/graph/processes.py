@@ -24,7 +24,7 @@ import yaml
 from ridecomfort_ros.transport import configure_transport
 
 from ..config import config_dir
-from .definition import NODES, VEHICLE_FILE, namespace_of, node_environment
+from .definition import NODES, VEHICLE_FILE, namespace_of
 
 
 def executable(package: str, name: str) -> str:
@@ -112,7 +112,7 @@ class RideGraph:
             raise GraphError(f'{label} is already running')
         argv = self.command(node, parameters, label)
         log = self.log_dir / f'{label}.log'
-        env = {**node_environment(node), **os.environ, 'PYTHONUNBUFFERED': '1'}
+        env = {**os.environ, 'PYTHONUNBUFFERED': '1'}
         configure_transport(env)
         with open(log, 'ab') as out:
             process = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, env=env)
