@@ -101,3 +101,19 @@ def test_two_namespaced_vehicles_in_one_graph_do_not_mix():
         assert abs(a / b - 1) > 0.05                # class C and D: the two rides really differ
         assert g.spin_until(lambda: {f'{p}/{f}' for p, f in itertools.product(('car1', 'car2'), ('base_link', 'seat'))}
                             <= frames, TIMEOUT)
+
+
+def test_the_transport_holds_a_fast_drives_lead_of_every_sample_stream():
+    """A recorder whose receive thread is descheduled finds the whole lead of every stream in its
+    shared-memory port, not Fast DDS's 512 (ridecomfort_ros/data/fastdds_loopback.xml)."""
+    import re
+
+    from ridecomfort.graph.definition import FAST_ROAD_PARAMETERS, SAMPLE_TOPICS
+    from ridecomfort_ros.transport import loopback_profile_path
+    from road_profile.road_profile_node import PARAMETERS
+    lead = next(p.default for p in PARAMETERS if p.name == 'max_lead_samples')
+    lead = min(lead, int(FAST_ROAD_PARAMETERS['max_lead_s'] * FS))
+    burst = (lead + FAST_ROAD_PARAMETERS['block_size']) * len(SAMPLE_TOPICS)
+    capacity = int(re.search(r'<port_queue_capacity>(\d+)</port_queue_capacity>',
+                             loopback_profile_path().read_text()).group(1))
+    assert capacity >= burst
