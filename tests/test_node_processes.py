@@ -146,7 +146,10 @@ def test_graph_runner_stopped_by_sigterm_stops_its_nodes(tmp_path):
         assert len(_processes_naming(str(out))) >= 4          # vehicle, comfort, optimizer, road
         p.send_signal(signal.SIGTERM)
         assert p.wait(90) == 0
-        assert 'stopped' in p.stdout.read()
+        printed = p.stdout.read()
+        assert 'stopped' in printed
+        # an endless road has no last sample: no wall time (not "0.00 s wall")
+        assert 'wall time not measured' in printed and '0.00 s wall' not in printed, printed
         deadline = time.monotonic() + 30
         while _processes_naming(str(out)) and time.monotonic() < deadline:
             time.sleep(0.1)

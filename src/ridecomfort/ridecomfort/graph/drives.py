@@ -223,10 +223,14 @@ class Drives:
                             'real_time_factor': summary['duration_s'] / wall if wall else None,
                             'startup_s': clock.first_wall - t_start if clock.first_wall else None,
                             'bag': str(bag) if self.record else None}
-        rate = f'{summary["duration_s"] / wall:.0f}x real time' if wall else 'rate not measured'
-        self.log(f'  {label}: {summary["duration_s"]:.1f} s of ride in {wall or 0:.2f} s wall ({rate}; '
-                 f'start-up {summary["drive"]["startup_s"] or 0:.1f} s), a_w {summary["aw"]:.3f} m/s^2'
-                 + (f'; bag {bag}' if self.record else ''))
+        # no wall time without the road's first and last sample heard (an endless road stopped
+        # by Ctrl-C has no last one): said so, not printed as 0.00 s
+        timing = (f'in {wall:.2f} s wall ({summary["duration_s"] / wall:.0f}x real time; ' if wall
+                  else '(wall time not measured; ')
+        startup = summary['drive']['startup_s']
+        self.log(f'  {label}: {summary["duration_s"]:.1f} s of ride {timing}'
+                 + (f'start-up {startup:.1f} s' if startup is not None else 'start-up not measured')
+                 + f'), a_w {summary["aw"]:.3f} m/s^2' + (f'; bag {bag}' if self.record else ''))
         return summary
 
     def _follow(self):
