@@ -11,12 +11,15 @@
 5. `ridecomfort identify` without a road (road-free): the same perturbed vehicle over a
    synthetic class D road that nobody tells it, its body, seat and hub IMUs recorded with noise
    and 1 % gain errors: recovered against true.
-Everything goes to out/demo-<UTC time>/.
+Everything goes to out/demo-<UTC time>/. Steps 4 and 5 run beside step 3 (they do not use its
+output; the report is one process on one core), their output held until the report's is shown.
 """
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 import datetime
+import io
 import os
 from pathlib import Path
 import subprocess
@@ -83,21 +86,22 @@ def record_perturbed_drive(bag: Path) -> dict:
     return {name: float(getattr(truth, name)) for name in PERTURBATION}
 
 
-def identify_step(out: Path) -> None:
+def identify_step(out: Path, file) -> None:
     """Record a drive of a perturbed vehicle, identify it with `ridecomfort identify`, print
-    recovered against true."""
+    recovered against true to ``file``."""
     from road_profile.measured import default_measured_road
     bag = out / 'bag_perturbed'
     truth = record_perturbed_drive(bag)
     args = ['identify', '--bag', str(bag), '--road', str(default_measured_road()),
             '--write-vehicle', str(out / 'vehicle_identified.yaml')]
     print_identified(args, truth, f'a drive of a perturbed vehicle, {IDENTIFY_S:g} s at '
-                     f'{IDENTIFY_SPEED_KMH:g} km/h, noise {IDENTIFY_NOISE:g} m/s^2')
+                     f'{IDENTIFY_SPEED_KMH:g} km/h, noise {IDENTIFY_NOISE:g} m/s^2', file)
 
 
-def road_free_step(out: Path) -> None:
+def road_free_step(out: Path, file) -> None:
     """The perturbed vehicle over a synthetic road it is not told, body, seat and hub IMUs
-    recorded with noise and gain errors; `ridecomfort identify` without --road."""
+    recorded with noise and gain errors; `ridecomfort identify` without --road, printed to
+    ``file``."""
     from halfcar_model.vehicle import default_vehicle
     from ride_analysis.drive_bags import simulated_drive, write_drive_bag
     v = default_vehicle()
@@ -109,28 +113,28 @@ def road_free_step(out: Path) -> None:
                      {name: float(getattr(truth, name)) for name in PERTURBATION},
                      f'no road given: the perturbed vehicle over a class {ROAD_FREE_ROAD} road, '
                      f'{ROAD_FREE_S:g} s at {ROAD_FREE_SPEED_KMH:g} km/h, noise on every IMU, '
-                     'gains +-1 %')
+                     'gains +-1 %', file)
 
 
-def print_identified(args, truth: dict, what: str) -> None:
-    """Run `ridecomfort ARGS --json`, print the parameters recovered against true."""
+def print_identified(args, truth: dict, what: str, file) -> None:
+    """Run `ridecomfort ARGS --json`, print the parameters recovered against true to ``file``."""
     import json
-    print(f'\n$ ridecomfort {" ".join(args)} --json   # {what}', flush=True)
+    print(f'\n$ ridecomfort {" ".join(args)} --json   # {what}', file=file)
     result = json.loads(subprocess.run([str(BIN / 'ridecomfort'), *args, '--json'], check=True,
                                        capture_output=True, text=True).stdout)
     print(f'{"parameter":<30}{"initial":>10}{"true":>10}{"identified":>12}{"error":>9}'
-          '   95 % interval')
+          '   95 % interval', file=file)
     for name in result['parameters']:
         true = truth.get(name, result['initial'][name])
         lo, hi = result['interval_95'][name]
         found = result['identified'][name]
         print(f'{name:<30}{result["initial"][name]:>10.1f}{true:>10.1f}{found:>12.1f}'
-              f'{100 * (found / true - 1):>+8.2f}%   {lo:.1f} .. {hi:.1f}')
+              f'{100 * (found / true - 1):>+8.2f}%   {lo:.1f} .. {hi:.1f}', file=file)
     aw = result['seat_aw']
     written = f'; vehicle file {result["vehicle_file"]}' if result.get('vehicle_file') else ''
     print(f'seat a_w: test {aw["test"]:.4f}, identified {aw["identified"]:.4f}, initial '
           f'{aw["initial"]:.4f} m/s^2; {result["method"]}, identified in '
-          f'{result["elapsed_s"]:.2f} s{written}', flush=True)
+          f'{result["elapsed_s"]:.2f} s{written}', file=file)
 
 
 def main() -> int:
@@ -155,14 +159,22 @@ def main() -> int:
     report_args = ['report', '--road', 'iso:C', '--speed-kmh', '30', '--seed', '1', '--fs', '200',
                    '--out', str(out / 'report'),
                    '--bag', f'before={out / "bag_before"}', '--bag', f'after={bag}']
-    try:
-        ridecomfort(*report_args)
-    except subprocess.CalledProcessError:
-        print('(the report failed; see above)', flush=True)
-        return 1
-    print(f'\nreport: {out / "report" / "report.md"}  (and report.html)', flush=True)
-    identify_step(out)
-    road_free_step(out)
+    identified = io.StringIO()
+
+    def identify_both():
+        identify_step(out, identified)
+        road_free_step(out, identified)
+
+    with ThreadPoolExecutor(1) as beside:
+        identifying = beside.submit(identify_both)
+        try:
+            ridecomfort(*report_args)
+        except subprocess.CalledProcessError:
+            print('(the report failed; see above)', flush=True)
+            return 1
+        print(f'\nreport: {out / "report" / "report.md"}  (and report.html)', flush=True)
+        identifying.result()
+    print(identified.getvalue(), end='', flush=True)
     return 0
 
 
