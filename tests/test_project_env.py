@@ -95,3 +95,18 @@ def test_the_users_own_settings_are_kept(tmp_path, name, value):
     out = subprocess.run(['bash', str(ROOT / 'tools' / 'project_env.sh'), 'printenv', name], env=env,
                          capture_output=True, text=True, timeout=30, check=True).stdout
     assert out.strip() == value
+
+
+def test_the_suite_writes_bytecode_whatever_the_shell_says():
+    """``make test`` runs its interpreters with bytecode writing on even where the shell sets
+    PYTHONDONTWRITEBYTECODE (as container images often do): the test target's own command line,
+    its pytest run replaced by a look at the interpreter's flag and environment."""
+    dry = subprocess.run(['make', '-n', '-B', '--no-print-directory', 'test'], cwd=ROOT, capture_output=True,
+                         text=True, timeout=60, check=True).stdout
+    line = next(line for line in dry.splitlines() if '-m pytest' in line)
+    look = 'import os, sys; print(sys.flags.dont_write_bytecode, "PYTHONDONTWRITEBYTECODE" in os.environ)'
+    command = line.split('-m pytest')[0] + f"-c '{look}'"
+    env = {**os.environ, 'PYTHONDONTWRITEBYTECODE': '1'}
+    out = subprocess.run(['bash', '-c', command], cwd=ROOT, env=env, capture_output=True, text=True, timeout=60,
+                         check=True).stdout
+    assert out.split() == ['0', 'False'], (command, out)
