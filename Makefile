@@ -26,13 +26,9 @@ demo: $(STAMP)
 
 # two workers (pytest-xdist), each test file on one of them, each worker on a DDS domain of its own;
 # the files in pytest.ini's order (the slowest first), not xdist's default (most tests first), which
-# left the long one-test process files to the end of the run, one worker idle beside them.
-# Bytecode is written even where the shell sets PYTHONDONTWRITEBYTECODE (as container images often
-# do): the suite starts a few hundred interpreters (nodes, CLI commands, graph runners, both
-# workers), and without it each one compiles every module it imports that has no current .pyc
-# (the sources edited since the set-up, the tests with pytest's assertion rewriting) again.
+# left the long one-test process files to the end of the run, one worker idle beside them
 test: $(STAMP)
-	@$(ENV) env -u PYTHONDONTWRITEBYTECODE $(VENV)/bin/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder
+	@$(ENV) $(VENV)/bin/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder
 
 bench: $(STAMP)
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(ENV) $(VENV)/bin/python $$b || exit 1; done

@@ -99,8 +99,9 @@ def test_the_users_own_settings_are_kept(tmp_path, name, value):
 
 def test_the_suite_writes_bytecode_whatever_the_shell_says():
     """``make test`` runs its interpreters with bytecode writing on even where the shell sets
-    PYTHONDONTWRITEBYTECODE (as container images often do): the test target's own command line,
-    its pytest run replaced by a look at the interpreter's flag and environment."""
+    PYTHONDONTWRITEBYTECODE (as container images often do; tools/project_env.sh, as for every
+    target): the test target's own command line, its pytest run replaced by a look at the
+    interpreter's flag and environment."""
     dry = subprocess.run(['make', '-n', '-B', '--no-print-directory', 'test'], cwd=ROOT, capture_output=True,
                          text=True, timeout=60, check=True).stdout
     line = next(line for line in dry.splitlines() if '-m pytest' in line)

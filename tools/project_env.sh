@@ -25,6 +25,11 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 unset _ROS_WHEELS_BOOTSTRAP_COMPLETE LD_LIBRARY_PATH LD_PRELOAD
 # another Python or venv
 unset PYTHONPATH PYTHONHOME PYTHONSTARTUP PYTHONUSERBASE VIRTUAL_ENV VIRTUAL_ENV_PROMPT CONDA_PREFIX
+# bytecode is written even where the shell says not to (as container images often do): the demo
+# and the suite start hundreds of interpreters (nodes, CLI commands, graph runners, the test
+# workers), and each would compile again every module it imports that has no current .pyc (the
+# sources edited since the set-up, the tests with pytest's assertion rewriting)
+unset PYTHONDONTWRITEBYTECODE
 # a sourced ROS 2 install or colcon workspace
 unset AMENT_PREFIX_PATH CMAKE_PREFIX_PATH COLCON_PREFIX_PATH ROS_PACKAGE_PATH
 # another middleware, Fast DDS profile or transport (the suite's loopback profile applies)
