@@ -20,13 +20,16 @@
            the recorder at once) whenever that thread was not scheduled for the burst, and the
            reliable writer sent them again only at its next periodic heartbeat: drives stalled
            for 1.5 to 1.9 s, several times each (seen here, load 3). 16384 descriptors hold the
-           road's whole lead of every stream; the writer's 16 MiB segment holds their
-           messages (Fast DDS's 512 KiB holds about 1,500). Both are mapped files in /dev/shm,
-           of which only what is written takes memory. -->
+           road's whole lead of every stream (a port costs 20 bytes per descriptor); the
+           writer's segment holds the messages not yet taken from the ports. A reader stopped
+           during a burst got 2,000 of 2,000 messages, 5,080 of 6,000 (Fast DDS's sizes: 511),
+           with a 4 MiB segment as with 16 MiB: four blocks of every stream. Fast DDS fills
+           the segment when it makes it, so each process holds it in memory (16 MiB cost 16 MB
+           and 12 ms of CPU more per participant than Fast DDS's 512 KiB; 4 MiB, 4 MB). -->
       <transport_descriptor>
         <transport_id>ridecomfort_shm</transport_id>
         <type>SHM</type>
-        <segment_size>16777216</segment_size>
+        <segment_size>4194304</segment_size>
         <port_queue_capacity>16384</port_queue_capacity>
       </transport_descriptor>
       <!-- UDPv4 on the loopback only: discovery, and data with peers without shared memory.
