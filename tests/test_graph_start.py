@@ -104,8 +104,9 @@ def test_two_namespaced_vehicles_in_one_graph_do_not_mix():
 
 
 def test_the_transport_holds_a_fast_drives_lead_of_every_sample_stream():
-    """A recorder whose receive thread is descheduled finds the whole lead of every stream in its
-    shared-memory port, not Fast DDS's 512 (ridecomfort_ros/data/fastdds_loopback.xml)."""
+    """A recorder's shared-memory port has a descriptor for the whole lead of every stream, not
+    Fast DDS's 512 (ridecomfort_ros/data/fastdds_loopback.xml, which also says how many of a
+    burst's messages the writer's segment holds)."""
     import re
 
     from ridecomfort.graph.definition import FAST_ROAD_PARAMETERS, SAMPLE_TOPICS
