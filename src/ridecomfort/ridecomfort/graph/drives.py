@@ -197,9 +197,13 @@ class Drives:
         clock = DriveClock(self.session, last_stamp_s=None if not length else
                            (road_samples(length, from_kmh(road.speed_kmh), road.sample_rate_hz) - 1)
                            / road.sample_rate_hz)
-        # the drive is timed from the first /clock the session hears: the road starts once it is heard
-        self._start('road', {**road.parameters(), **self._handshake['road'], 'wait_for_clock_subscribers': 1},
-                    label=f'road_{label}')
+        # the drive is timed from the first /clock the session hears: the road starts once this
+        # session's subscription is matched, and the recorder's (which records /clock): counting
+        # one, the recorder's alone could start it, and a fast drive's 60 blocks of a 500 m road
+        # could all pass before the session's matched (seen: no wall time measured)
+        clock_listeners = 1 + int(bool(self.record))
+        self._start('road', {**road.parameters(), **self._handshake['road'],
+                             'wait_for_clock_subscribers': clock_listeners}, label=f'road_{label}')
         if expected is None:
             self._follow()
         elif not wait_for(self._finished(clock, expected), timeout, self.graph, self.session.spin,

@@ -15,7 +15,6 @@ from rclpy.client import Client
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock
@@ -144,8 +143,11 @@ class DriveClock:
         # rclpy annotates the callback as taking the message only, but passes a two-parameter
         # callback the MessageInfo too (Subscription.CallbackType.WithMessageInfo)
         self._subs = [
+            # reliable, as the road offers it: the road starts once it has matched this reader,
+            # and keeps what it sent until the reader has it, so the first /clock is heard even
+            # when this side matches the road a moment later (best effort lost it then)
             node.create_subscription(Clock, names.CLOCK, self._on_clock,  # type: ignore[arg-type]
-                                     QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)),
+                                     profiles.ROAD_QOS),
             node.create_subscription(Header, 'comfort_eval/progress', self._on_progress,  # type: ignore[arg-type]
                                      profiles.PROGRESS_QOS)]
 
