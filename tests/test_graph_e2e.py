@@ -42,9 +42,10 @@ def test_drive_optimize_drive(tmp_path):
     for label, live in (('before', before), ('after', after)):
         # each drive timed from its own first road sample to its own last evaluated one (the
         # second drive ends at the same stamp as the first: its latched report is not its end);
-        # None when the runner's /clock probe missed the road's first sample (the road may start on
-        # the recorder's /clock subscriptions before the runner's is matched)
-        assert live['drive']['wall_s'] is None or live['drive']['wall_s'] > 0, live['drive']
+        # None only when the runner had not yet discovered the comfort node when the drive ended
+        # (session.drive_end): not measured rather than a repeat's later time
+        wall = live['drive']['wall_s']
+        assert wall is None or (wall > 0 and live['drive']['real_time_factor'] > 0), live['drive']
         bag = analyze_bag(tmp_path / f'bag_{label}')
         counts = {t['name']: t['count'] for t in bag.topics}
         assert counts['/vehicle/seat/imu'] == live['samples']        # recorded without loss

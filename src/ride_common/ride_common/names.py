@@ -29,6 +29,13 @@ CLOCK = '/clock'
 DIAGNOSTICS = '/diagnostics'
 TF = '/tf'
 TF_STATIC = '/tf_static'
+#: The road node's ``~/started`` (std_msgs/Header, latched): sent once per ride, just before its
+#: first block; the stamp is the ride time of the first sample, the message's source timestamp
+#: when it went out. Latched, so a subscriber that matches after the start still gets it (a
+#: volatile /clock reader matched a moment late cannot: it is how the graph runner times a drive).
+ROAD_STARTED = '~/started'
+#: The same, as a node in the road's namespace names it (the road node is ``road_profile``).
+ROAD_STARTED_TOPIC = 'road_profile/started'
 #: Private topics and services of the optimiser node (``~/`` resolves under its name).
 OPTIMIZER_PROGRESS = '~/progress'
 OPTIMIZER_RESULT = '~/result'

@@ -6,6 +6,9 @@ Publishes
                   t = (x - x_start) / v (ride time, s); the Path's own stamp is its first pose's
   /clock          rosgraph_msgs/Clock, the ride time of the last published sample (with
                   ``publish_clock``), for tools running on sim time
+  ~/started       std_msgs/Header, latched: once per ride, just before its first block; stamp =
+                  the ride time of the first sample, frame ``road`` (the graph runner times a
+                  drive from its source timestamp, which a late subscriber still gets)
 Services
   ~/restart       std_srvs/Trigger  drive the road again from its start (same road, t = 0)
 
@@ -135,8 +138,8 @@ PARAMETERS = (
                   'that they are ready (e.g. the vehicle, the comfort monitor and a recorder), so each paces the '
                   'ride from its start', minimum=0, maximum=100),
     ParameterSpec('wait_for_clock_subscribers', 0, 'start only once this many subscribers are matched on /clock '
-                  '(e.g. the graph runner, which times the drive from the first /clock it hears), so the first '
-                  'stamps are heard', minimum=0, maximum=100),
+                  '(e.g. the graph runner and a recorder), so that they hear the first stamps', minimum=0,
+                  maximum=100),
     ParameterSpec('publish_clock', True, 'publish /clock with the ride time'),
     ParameterSpec('frame_id', names.ROAD_FRAME, 'frame of the road poses'),
 )
@@ -208,6 +211,7 @@ class RoadProfileNode(Node):
         self.road_pub = self.create_publisher(Path, names.ROAD_PROFILE, profiles.ROAD_QOS)
         # one per block, as deep as road/profile: a message missed in transit is re-sent from it
         self.clock_pub = self.create_publisher(Clock, names.CLOCK, profiles.ROAD_QOS)
+        self.started_pub = self.create_publisher(Header, names.ROAD_STARTED, profiles.LATCHED_QOS)
         self.members = PaceMembers(self.get_parameter('report_timeout_s').value,
                                    self.get_parameter('liveliness_timeout_s').value,
                                    info=self.get_logger().info, warn=self.get_logger().warning)
@@ -390,6 +394,10 @@ class RoadProfileNode(Node):
         # the Path's CDR bytes written by numpy for the whole block (a Path of message objects
         # costs some 300 Python objects per 50 poses, on both sides of the topic)
         stamps = to_nanoseconds(np.asarray(t))
+        if self._published_t == -np.inf:            # the ride's first block (again after ~/restart)
+            started = Header(frame_id=self.get_parameter('frame_id').value)
+            set_stamp(started.stamp, float(t[0]))
+            self.started_pub.publish(started)
         position = np.column_stack([x, np.zeros_like(x), z])
         self.road_pub.publish(path_message(stamps, position, self.get_parameter('frame_id').value))
         if self.get_parameter('publish_clock').value:

@@ -162,6 +162,37 @@ def test_nothing_is_published_before_the_subscribers_are_there():
         assert t[0] == 0.0 and x[0] == 0.0                            # both heard the first sample
 
 
+def test_the_rides_start_is_latched_for_a_subscriber_that_comes_after_it():
+    """~/started: once per ride, before its first block, with the first sample's ride time; a
+    subscriber matched after the whole ride still gets it (a volatile /clock reader cannot)."""
+    with ros_graph() as g:
+        early = []                    # /clock heard from the start: the reference source times
+        g.probe.create_subscription(Clock, '/clock', lambda m, info: early.append(info['source_timestamp']),
+                                    QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        msgs = collect(g)
+        node = node_with(g, source='iso', length_m=100.0, block_size=50, wait_for_clock_subscribers=1,
+                         pace_topics=['/nobody/publishes/this'])
+        assert g.spin_until(lambda: node.road.finished and len(early) == node.blocks == len(msgs), 30)
+        late_clock, started = [], []
+        g.probe.create_subscription(Clock, '/clock', late_clock.append,
+                                    QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        g.probe.create_subscription(Header, '/road_profile/started', lambda m, info: started.append((m, info)),
+                                    LATCHED)
+        assert g.spin_until(lambda: started, 30)
+        (msg, info), = started
+        t, _, _ = samples(msgs)
+        assert (msg.stamp.sec, msg.stamp.nanosec) == (0, 0) and t[0] == 0.0 and msg.frame_id == 'road'
+        assert 0 < info['source_timestamp'] <= early[0]              # sent just before the first block
+        assert not late_clock                                       # what the latched start is for
+
+        # ~/restart: a new ride, a new start, after every /clock of the first ride
+        n = len(early)
+        assert g.call(g.probe.create_client(Trigger, '/road_profile/restart'), Trigger.Request()).success
+        assert g.spin_until(lambda: len(started) == 2 and len(early) == 2 * n, 30)
+        assert early[n - 1] <= started[1][1]['source_timestamp'] <= early[n]
+        assert (started[1][0].stamp.sec, started[1][0].stamp.nanosec) == (0, 0)
+
+
 def _two_consumers(g, report_timeout_s):
     """A road paced on two consumers' progress topics, both there: (fast, silent, msgs, node)."""
     fast = g.probe.create_publisher(Header, '/bag_recorder/progress', LATCHED)

@@ -146,7 +146,7 @@ class Drives:
         def finished() -> bool:
             nonlocal asked
             now = time.monotonic()
-            if 'comfort' not in self.local and clock.last_wall is None and now - asked < SUMMARY_POLL_S:
+            if 'comfort' not in self.local and not clock.done and now - asked < SUMMARY_POLL_S:
                 return False
             asked = now
             return self._samples() >= expected
@@ -197,10 +197,10 @@ class Drives:
         clock = DriveClock(self.session, last_stamp_s=None if not length else
                            (road_samples(length, from_kmh(road.speed_kmh), road.sample_rate_hz) - 1)
                            / road.sample_rate_hz)
-        # the drive is timed from the first /clock the session hears: the road starts once this
-        # session's subscription is matched, and the recorder's (which records /clock): counting
-        # one, the recorder's alone could start it, and a fast drive's 60 blocks of a 500 m road
-        # could all pass before the session's matched (seen: no wall time measured)
+        # the drive is timed from the road's latched ~/started (DriveClock), which reaches the
+        # session however late its subscription matches; the road also waits for this session's
+        # /clock subscription and the recorder's (which records /clock), so both hear the first
+        # stamps
         clock_listeners = 1 + int(bool(self.record))
         self._start('road', {**road.parameters(), **self._handshake['road'],
                              'wait_for_clock_subscribers': clock_listeners}, label=f'road_{label}')

@@ -43,6 +43,10 @@ def ride_samples(length_m: float, speed: float, fs: float, wheelbase: float) -> 
     return road_samples(length_m, speed, fs) - TransportDelay(delay_samples(wheelbase, speed, fs)).first_index
 
 
+#: The comfort node's latest progress messages a session keeps (besides its first).
+PROGRESS_KEPT = 10_000
+
+
 class RideSession:
     """A probe node with clients for the graph's services (own context; close() when done).
 
@@ -61,6 +65,14 @@ class RideSession:
         self.drives = 0
         self._recorder_progress = -math.inf
         self._recorder_sub: Subscription | None = None
+        #: the comfort node's ~/progress messages, (source time s, stamp s, a report?): what
+        #: DriveClock times the drives' ends by. Subscribed for the session's life, from its
+        #: start, so that it has matched before a drive's end (deep, as the road's: no report is
+        #: displaced by the next before it is taken)
+        self.comfort_progress: list[tuple[float, float, bool]] = []
+        self.node.create_subscription(Header, 'comfort_eval/progress',
+                                      self._on_comfort_progress,  # type: ignore[arg-type]
+                                      profiles.PROGRESS_WATCH_QOS)
 
     def recorder_reached(self, stamp_s: float | None) -> bool:
         """Return whether the recorder's ~/progress says it has written the ride up to ``stamp_s``.
@@ -75,6 +87,14 @@ class RideSession:
     def _on_recorder(self, msg: Header):
         if not names.parse_progress_frame(msg.frame_id)[1]:           # a report (not ready, left)
             self._recorder_progress = max(self._recorder_progress, seconds(msg.stamp))
+
+    def _on_comfort_progress(self, msg: Header, info):
+        # rclpy annotates the callback as taking the message only, but passes a two-parameter
+        # callback the MessageInfo too (Subscription.CallbackType.WithMessageInfo)
+        report = not names.parse_progress_frame(msg.frame_id)[1]      # not ready, waiting or left
+        self.comfort_progress.append((info['source_timestamp'] * 1e-9, seconds(msg.stamp), report))
+        if len(self.comfort_progress) > 2 * PROGRESS_KEPT:    # an endless road: the first and the latest
+            del self.comfort_progress[1:-PROGRESS_KEPT]
 
     def spin(self, seconds: float):
         """Execute one ready callback of the session, waiting up to ``seconds`` s for one."""
@@ -126,59 +146,88 @@ class RideSession:
         self.close()
 
 
+def drive_end(progress: list[tuple[float, float, bool]], first_wall: float,
+              last_stamp_s: float) -> tuple[float | None, bool]:
+    """Return when a drive's last sample was evaluated, and whether that is known.
+
+    ``progress``: the comfort node's ``~/progress`` messages as heard, (source time s, stamp s,
+    a report?); ``first_wall``: the source time of the drive's first sample, s. The end is the
+    earliest report of ``last_stamp_s`` sent after ``first_wall`` (the latched report of the
+    drive before, on the same road, ends at the same stamp but was sent before). It is known if
+    some message was sent before it: then the subscription had matched before the report went
+    out; otherwise what was heard may be a heartbeat's later repeat of it. (None, False): no
+    such report yet.
+    """
+    ends = [t for t, stamp, report in progress if report and t >= first_wall and stamp >= last_stamp_s - 1e-6]
+    if not ends:
+        return None, False
+    end = min(ends)
+    return end, any(t < end for t, _, _ in progress)
+
+
 class DriveClock:
     """When a drive really ran, from the source timestamps of the messages that say so.
 
-    The source timestamp (the publisher's wall clock) of the road's first /clock message, i.e.
-    its first published sample, and of the comfort node's ``~/progress`` reaching
-    ``last_stamp_s``, its last evaluated sample. Message source stamps say when the nodes did
-    it, not when this process got round to reading them.
+    The start: the source timestamp (the publisher's wall clock) of the road's ``~/started``
+    (latched, sent just before its first block) or of its first /clock, whichever is earlier.
+    The end: that of the comfort node's first ``~/progress`` report reaching ``last_stamp_s``,
+    its last evaluated sample. Message source stamps say when the nodes did it, not when this
+    process got round to reading them, and the messages are kept, so the order in which they
+    arrive does not matter (the road's start can come after the end when its subscription
+    matched late).
+
+    The end is known only if the session's progress subscription (``RideSession.comfort_progress``)
+    matched before the report was sent (:func:`drive_end`); else the wall time is None: not
+    measured, rather than a heartbeat repeat's later time (a short drive looked as long as the
+    time to the next repeat).
     """
 
     def __init__(self, session: RideSession, last_stamp_s: float | None):
         self.session, self.last_stamp_s = session, last_stamp_s
-        self.first_wall: float | None = None
-        self.last_wall: float | None = None
+        self._starts: list[float] = []                    # source times of ~/started and /clock, s
         node = session.node
         # rclpy annotates the callback as taking the message only, but passes a two-parameter
         # callback the MessageInfo too (Subscription.CallbackType.WithMessageInfo)
         self._subs = [
-            # reliable, as the road offers it: the road starts once it has matched this reader,
-            # and keeps what it sent until the reader has it, so the first /clock is heard even
-            # when this side matches the road a moment later (best effort lost it then)
-            node.create_subscription(Clock, names.CLOCK, self._on_clock,  # type: ignore[arg-type]
-                                     profiles.ROAD_QOS),
-            node.create_subscription(Header, 'comfort_eval/progress', self._on_progress,  # type: ignore[arg-type]
-                                     profiles.PROGRESS_QOS)]
+            node.create_subscription(Header, names.ROAD_STARTED_TOPIC, self._on_start,  # type: ignore[arg-type]
+                                     profiles.LATCHED_QOS),
+            # reliable, as the road offers it: the road starts once it has matched this reader
+            node.create_subscription(Clock, names.CLOCK, self._on_start,  # type: ignore[arg-type]
+                                     profiles.ROAD_QOS)]
 
-    def _on_clock(self, msg: Clock, info):
-        if self.first_wall is None:
-            self.first_wall = info['source_timestamp'] * 1e-9
+    def _on_start(self, msg: Header | Clock, info):
+        self._starts.append(info['source_timestamp'] * 1e-9)
 
-    def _on_progress(self, msg: Header, info):
-        # the latched report of the drive before (the same road ends at the same stamp) was sent
-        # before this drive's first sample: it is not this drive's end
-        wall = info['source_timestamp'] * 1e-9
-        if names.parse_progress_frame(msg.frame_id)[1]:
-            return                                  # ready or left: not a report
-        if self.last_stamp_s is not None and self.last_wall is None and self.first_wall is not None \
-                and wall >= self.first_wall and seconds(msg.stamp) >= self.last_stamp_s - 1e-6:
-            self.last_wall = wall
+    @property
+    def first_wall(self) -> float | None:
+        """The source time of the road's first published sample, s (None: not heard yet)."""
+        return min(self._starts) if self._starts else None
+
+    def _end(self) -> tuple[float | None, bool]:
+        first = self.first_wall
+        if first is None or self.last_stamp_s is None:
+            return None, False
+        return drive_end(self.session.comfort_progress, first, self.last_stamp_s)
+
+    @property
+    def last_wall(self) -> float | None:
+        """The source time of the comfort node's report of the last sample, s (None: not known)."""
+        end, known = self._end()
+        return end if known else None
 
     @property
     def done(self) -> bool:
-        """Whether both the first sample and the last evaluated one have been heard."""
-        return self.first_wall is not None and self.last_wall is not None
+        """Whether both the first sample and the report of the last one have been heard."""
+        return self._end()[0] is not None
 
     @property
     def wall_s(self) -> float | None:
-        """The wall time from the first published to the last evaluated sample, s (None: not done)."""
-        if self.first_wall is None or self.last_wall is None:
-            return None
-        return self.last_wall - self.first_wall
+        """The wall time from the first published to the last evaluated sample, s (None: not measured)."""
+        first, last = self.first_wall, self.last_wall
+        return None if first is None or last is None else last - first
 
     def close(self):
-        """Destroy the clock's two subscriptions."""
+        """Destroy the clock's subscriptions."""
         for sub in self._subs:
             self.session.node.destroy_subscription(sub)
 
