@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 from pathlib import Path
 import resource
@@ -96,20 +97,25 @@ def main():
     print(f'graph, {args.length_m:g} m of ISO class C at 30 km/h, 200 Hz ({expected} seat samples), '
           f'{args.repeats} runs each; target {TARGET:g}x real time')
     for name, rows in runs.items():
-        rtf = statistics.median(r[0] for r in rows)
-        startup = statistics.median(r[1] for r in rows)
+        # a drive whose end the runner could not time (it discovered the comfort node after the
+        # drive's last report: ridecomfort.graph.session.drive_end) has no real-time factor
+        timed = [r for r in rows if r[0] is not None]
+        rtf = statistics.median(r[0] for r in timed) if timed else math.nan
+        startup = statistics.median(r[1] for r in timed) if timed else math.nan
         cpu = statistics.median(r[4] for r in rows)
         lost = [r[2] for r in rows]
         bag = [r[3] for r in rows if r[3] is not None]
         print(f'  {name:<26} median {rtf:6.1f}x real time ({rtf / TARGET:.2f} of the target; runs '
-              f'{", ".join(f"{r[0]:.1f}" for r in rows)}), start-up {startup:5.1f} s, CPU {cpu:6.1f} s, '
-              f'lost in comfort {lost}'
+              f'{", ".join(f"{r[0]:.1f}" if r[0] is not None else "not timed" for r in rows)}), '
+              f'start-up {startup:5.1f} s, CPU {cpu:6.1f} s, lost in comfort {lost}'
               + (f', lost in the bag {bag}' if bag else ''))
     for recorded, plain in (('processes + recorder', 'processes'),
                             ('single process + recorder', 'single process')):
         if recorded not in runs or plain not in runs:
             continue
-        ratios = [a[0] / b[0] for a, b in zip(runs[recorded], runs[plain])]
+        ratios = [a[0] / b[0] for a, b in zip(runs[recorded], runs[plain]) if a[0] and b[0]]
+        if not ratios:
+            continue
         print(f'  {recorded} / {plain}: real-time factor ratio median '
               f'{statistics.median(ratios):.2f} (rounds {", ".join(f"{r:.2f}" for r in ratios)}; '
               f'target >= {RECORD_RATIO:g}, and >= {RECORD_TARGET:g}x real time recorded)')
