@@ -24,11 +24,14 @@ $(STAMP): $(SETUP_INPUTS)
 demo: $(STAMP)
 	@$(ENV) $(VENV)/bin/python tools/demo.py
 
-# two workers (pytest-xdist), each test file on one of them, each worker on a DDS domain of its own;
-# the files in pytest.ini's order (the slowest first), not xdist's default (most tests first), which
-# left the long one-test process files to the end of the run, one worker idle beside them
+# three workers (pytest-xdist) on the two cores, each test file on one of them, each worker on a
+# DDS domain of its own: the process tests wait on discovery and on their nodes' start-up, and a
+# third worker fills those gaps (3 min 33-36 s quiet against 3 min 55 s - 4 min 2 s with two in
+# the same session; with two CPU-bound processes beside it, 6 min 7 s against 6 min 5 s); the
+# files in pytest.ini's order (the slowest first), not xdist's default (most tests first), which
+# left the long one-test process files to the end of the run, a worker idle beside them
 test: $(STAMP)
-	@$(ENV) $(VENV)/bin/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder
+	@$(ENV) $(VENV)/bin/python -m pytest -q -n 3 --dist loadfile --no-loadscope-reorder
 
 bench: $(STAMP)
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(ENV) $(VENV)/bin/python $$b || exit 1; done
