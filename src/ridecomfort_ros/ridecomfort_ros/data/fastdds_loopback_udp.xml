@@ -43,6 +43,19 @@
         <!-- No built-in SHM + UDPv4 (whose UDP listens on 0.0.0.0). -->
         <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
+          <!-- Each participant announces itself every second, not every 3 s (Fast DDS's): a
+               participant that missed another's first announcements (one started while the
+               other was busy starting, as every node of a graph is) otherwise found it only at
+               the next, 3 s later. `ridecomfort graph` started its road 3.7 s after the runner
+               in 5 drives of 7, 1.6-1.8 s in the rest; with 1 s, 1.6-1.9 s in 7 of 7 (and its
+               runner timed every drive: it had found the comfort node before the drive ended).
+               The cost: a participant sends its announcement to the 32 initial peer ports
+               every second instead of every 3 s, small datagrams on the loopback. -->
+          <discovery_config>
+            <leaseAnnouncement>
+              <sec>1</sec>
+            </leaseAnnouncement>
+          </discovery_config>
           <!-- A unicast discovery locator given explicitly means Fast DDS creates no
                multicast one (239.255.0.1), so no socket is bound to the multicast group. -->
           <metatrafficUnicastLocatorList>
