@@ -184,7 +184,8 @@ class DriveClock:
 
     def __init__(self, session: RideSession, last_stamp_s: float | None):
         self.session, self.last_stamp_s = session, last_stamp_s
-        self._starts: list[float] = []                    # source times of ~/started and /clock, s
+        #: the source time of the road's first published sample, s (None: not heard yet)
+        self.first_wall: float | None = None
         node = session.node
         # rclpy annotates the callback as taking the message only, but passes a two-parameter
         # callback the MessageInfo too (Subscription.CallbackType.WithMessageInfo)
@@ -196,12 +197,9 @@ class DriveClock:
                                      profiles.ROAD_QOS)]
 
     def _on_start(self, msg: Header | Clock, info):
-        self._starts.append(info['source_timestamp'] * 1e-9)
-
-    @property
-    def first_wall(self) -> float | None:
-        """The source time of the road's first published sample, s (None: not heard yet)."""
-        return min(self._starts) if self._starts else None
+        wall = info['source_timestamp'] * 1e-9
+        if self.first_wall is None or wall < self.first_wall:
+            self.first_wall = wall
 
     def _end(self) -> tuple[float | None, bool]:
         first = self.first_wall
