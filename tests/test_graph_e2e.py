@@ -46,6 +46,7 @@ def test_drive_optimize_drive(tmp_path):
         # (session.drive_end): not measured rather than a repeat's later time
         wall = live['drive']['wall_s']
         assert wall is None or (wall > 0 and live['drive']['real_time_factor'] > 0), live['drive']
+        assert (wall is None) == bool(live['drive']['warnings']), live['drive']    # untimed: said why
         bag = analyze_bag(tmp_path / f'bag_{label}')
         counts = {t['name']: t['count'] for t in bag.topics}
         assert counts['/vehicle/seat/imu'] == live['samples']        # recorded without loss

@@ -5,7 +5,7 @@ matches after the report of the last sample hears only the latest repeat, sent l
 times the end only when a message sent before it proves the earlier match, else says unknown.
 """
 
-from ridecomfort.graph.session import drive_end
+from ridecomfort.graph.session import drive_end, untimed_reason
 
 LAST = 12.0            # the drive's last stamp, s
 START = 100.0          # its first sample's source time, s
@@ -33,3 +33,15 @@ def test_the_latched_end_of_the_drive_before_proves_the_match_but_is_not_this_en
 def test_not_a_report_and_short_of_the_last_stamp_are_not_the_end():
     heard = [(99.0, 0.0, False), (100.2, 11.5, True), (100.4, 12.0, False)]   # 'left' at 12 s
     assert drive_end(heard, START, LAST) == (None, False)
+
+
+def test_a_drive_without_a_wall_time_says_why_with_its_figures():
+    late = [(101.9, 12.0, True), (102.15, 12.0, True)]
+    assert untimed_reason(late, START, LAST) == (
+        "no wall time: the comfort node's report of the last sample (t = 12 s) was heard only as its "
+        "latched value, sent 1.90 s after the first sample: this process had not yet matched the node's "
+        "~/progress when the report went out, so when the drive ended is unknown")
+    assert 'was not heard' in untimed_reason([(100.2, 11.5, True)], START, LAST)
+    assert 'endless road' in untimed_reason(late, START, None)
+    assert 'first sample was not heard' in untimed_reason(late, None, LAST)
+    assert untimed_reason([(99.5, 0.0, False), (100.3, 12.0, True)], START, LAST) is None

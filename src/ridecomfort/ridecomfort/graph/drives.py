@@ -226,7 +226,8 @@ class Drives:
                             'ride_s': summary['duration_s'],
                             'real_time_factor': summary['duration_s'] / wall if wall else None,
                             'startup_s': clock.first_wall - t_start if clock.first_wall else None,
-                            'bag': str(bag) if self.record else None}
+                            'bag': str(bag) if self.record else None,
+                            'warnings': [clock.untimed_reason] if wall is None and clock.untimed_reason else []}
         # no wall time without the road's first and last sample heard (an endless road stopped
         # by Ctrl-C has no last one): said so, not printed as 0.00 s
         timing = (f'in {wall:.2f} s wall ({summary["duration_s"] / wall:.0f}x real time; ' if wall
@@ -235,6 +236,8 @@ class Drives:
         self.log(f'  {label}: {summary["duration_s"]:.1f} s of ride {timing}'
                  + (f'start-up {startup:.1f} s' if startup is not None else 'start-up not measured')
                  + f'), a_w {summary["aw"]:.3f} m/s^2' + (f'; bag {bag}' if self.record else ''))
+        for warning in summary['drive']['warnings']:
+            self.log(f'  warning: {warning}')
         return summary
 
     def _follow(self):

@@ -165,6 +165,25 @@ def drive_end(progress: list[tuple[float, float, bool]], first_wall: float,
     return end, any(t < end for t, _, _ in progress)
 
 
+def untimed_reason(progress: list[tuple[float, float, bool]], first_wall: float | None,
+                   last_stamp_s: float | None) -> str | None:
+    """Say why a drive has no wall time, with the figures (None: it has one; see :func:`drive_end`)."""
+    if first_wall is None:
+        return 'no wall time: the road\'s first sample was not heard'
+    if last_stamp_s is None:
+        return 'no wall time: an endless road has no last sample'
+    end, known = drive_end(progress, first_wall, last_stamp_s)
+    if end is None:
+        return (f'no wall time: the comfort node\'s report of the last sample (t = {last_stamp_s:g} s) '
+                f'was not heard')
+    if not known:
+        return (f'no wall time: the comfort node\'s report of the last sample (t = {last_stamp_s:g} s) was '
+                f'heard only as its latched value, sent {end - first_wall:.2f} s after the first sample: this '
+                f'process had not yet matched the node\'s ~/progress when the report went out, so when the '
+                f'drive ended is unknown')
+    return None
+
+
 class DriveClock:
     """When a drive really ran, from the source timestamps of the messages that say so.
 
@@ -206,6 +225,11 @@ class DriveClock:
         if first is None or self.last_stamp_s is None:
             return None, False
         return drive_end(self.session.comfort_progress, first, self.last_stamp_s)
+
+    @property
+    def untimed_reason(self) -> str | None:
+        """Why the drive has no wall time, with the figures (None: it has one)."""
+        return untimed_reason(self.session.comfort_progress, self.first_wall, self.last_stamp_s)
 
     @property
     def last_wall(self) -> float | None:
