@@ -97,8 +97,11 @@ runtime.run(Wedged, 'wedged', teardown_timeout_s=1.0)
 
 
 def test_a_wedged_teardown_is_ended_by_the_watchdog():
+    # alone on DDS and without shared memory: the watchdog ends it abruptly, and a process that
+    # dies inside a shared-memory port's lock leaves that port locked for whoever uses it next
+    env = {**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'OFF', 'RIDECOMFORT_DDS': 'loopback-udp'}
     p = subprocess.Popen([sys.executable, '-c', WEDGED_TEARDOWN], stdout=subprocess.PIPE,
-                         stderr=subprocess.STDOUT, text=True)
+                         stderr=subprocess.STDOUT, text=True, env=env)
     try:
         assert p.stdout.readline().strip() == 'spinning'
         p.send_signal(signal.SIGTERM)

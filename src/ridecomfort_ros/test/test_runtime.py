@@ -12,6 +12,15 @@ most of the cost) and each test waits for its own child's lines, never a fixed t
   override, an unknown ``RIDECOMFORT_DDS``) is one line ``runtime_child: error: ...``, status 2;
 * an error of the code's (a callback raising) is not swallowed: a traceback, status 1;
 * ``--ros-args`` reaches the node (a remapped name and a parameter).
+
+Each child is alone on DDS (``ROS_AUTOMATIC_DISCOVERY_RANGE=OFF``: its participant discovers no
+other): what is tested here is the process's own life, and nine participants of one graph that
+start together and several of which leave within the same second are what, now and then under
+load, hangs one inside Fast DDS's teardown (``rmw_destroy_node``, below rclpy's ``destroy_node``;
+``tests/test_node_processes.py`` stops its graph one node at a time for the same reason). It hung
+the ``done`` child for its whole 30 s watchdog once, in CI. The ``hang`` child, which the watchdog
+ends abruptly, also has no shared memory (``RIDECOMFORT_DDS=loopback-udp``, as every process the
+suite kills): a process that dies inside a shared-memory port's lock leaves the port locked.
 """
 
 from __future__ import annotations
@@ -37,7 +46,7 @@ class Child:
     """A runtime_child.py process whose stdout and stderr lines are collected as they come."""
 
     def __init__(self, *args: str, **env: str):
-        environ = {**os.environ, **env}
+        environ = {**os.environ, 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'OFF', **env}
         self.proc = subprocess.Popen([sys.executable, str(CHILD), *args], env=environ, text=True,
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         self.out: list[str] = []
@@ -94,7 +103,7 @@ def children():
         'sigint': Child('spin', '--ros-args', '-r', '__node:=renamed_child', '-p', 'gain:=2.5'),
         'sigterm': Child('spin'),
         'done': Child('done'),
-        'hang': Child('hang'),
+        'hang': Child('hang', RIDECOMFORT_DDS='loopback-udp'),
         'raise': Child('raise'),
         'refuse': Child('refuse'),
         'wrong_type': Child('spin', '--ros-args', '-p', 'gain:=40'),
