@@ -56,6 +56,7 @@ from ride_common.parameter_spec import ParameterSpec
 from ridecomfort_ros import profiles
 from ridecomfort_ros.parameters import check_changes, check_startup, declare_parameters, values
 from ridecomfort_ros.runtime import run
+from ridecomfort_ros.services import call_idempotent, wait_for_future
 
 from .optimize import optimize
 from .problem import SETTINGS, problem_from_settings
@@ -265,12 +266,11 @@ class SuspensionOptimizerNode(Node):
                 return {'node': target, 'successful': False, 'reason': f'{target}/set_parameters is not available'}
             params = [Parameter(PREFIX + name, value=float(best.parameters[name])).to_parameter_msg()
                       for name in SUSPENSION_NAMES]
-            done = threading.Event()
-            future = client.call_async(SetParameters.Request(parameters=params))
-            future.add_done_callback(lambda _: done.set())
-            if not done.wait(10.0):
+            # setting the same values again changes nothing: sent again if the reply was lost
+            answer = call_idempotent(client, SetParameters.Request(parameters=params), wait_for_future, 10.0)
+            if answer is None:
                 return {'node': target, 'successful': False, 'reason': 'no answer from the parameter service'}
-            answers = future.result().results
+            answers = answer.results
             failed = [r.reason for r in answers if not r.successful]
             return {'node': target, 'successful': not failed, 'reason': '; '.join(failed),
                     'parameters': dict(best.parameters)}

@@ -185,7 +185,7 @@ class Drives:
         # wait_for_subscribers and wait_for_reporters, and the vehicle's hold wait for them), and
         # a fresh comfort node has nothing to forget
         if self.session.drives:
-            self.session.call('comfort_eval/reset')
+            self.session.call('comfort_eval/reset', idempotent=True)
             # the vehicle is already riding for a second drive: its hold does not apply again, so
             # wait here until discovery shows the comfort node (and the recorder) on its outputs
             listeners = self._handshake['vehicle']['wait_for_subscribers']

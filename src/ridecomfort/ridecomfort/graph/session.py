@@ -24,6 +24,7 @@ from std_srvs.srv import Trigger
 from ride_common import names
 from ride_common.constants import AXLES
 from ridecomfort_ros import profiles
+from ridecomfort_ros.services import RESEND_S, call_idempotent
 from ridecomfort_ros.stamps import seconds
 from road_profile.wheel_inputs import TransportDelay, delay_samples
 
@@ -100,8 +101,12 @@ class RideSession:
         """Execute one ready callback of the session, waiting up to ``seconds`` s for one."""
         self.executor.spin_once(timeout_sec=seconds)
 
-    def call(self, service: str, timeout: float = 60.0) -> Trigger.Response:
-        """Call the Trigger ``service`` and return its answer; TimeoutError after ``timeout`` s."""
+    def call(self, service: str, timeout: float = 60.0, idempotent: bool = False) -> Trigger.Response:
+        """Call the Trigger ``service`` and return its answer; TimeoutError after ``timeout`` s.
+
+        ``idempotent``: the request may be carried out twice (a summary, a reset), so it is sent
+        again when its reply may have been lost (:mod:`ridecomfort_ros.services`).
+        """
         client = self._clients.get(service) or self._clients.setdefault(
             service, self.node.create_client(Trigger, service))
         deadline = time.monotonic() + timeout
@@ -109,16 +114,23 @@ class RideSession:
             if time.monotonic() > deadline:
                 raise TimeoutError(f'{service} is not available')
             self.spin(0.05)
-        future = client.call_async(Trigger.Request())
-        while not future.done():
-            if time.monotonic() > deadline:
-                raise TimeoutError(f'no answer from {service} within {timeout:g} s')
-            self.spin(0.05)
-        return future.result()
+        left = max(0.0, deadline - time.monotonic())
+        answer = call_idempotent(client, Trigger.Request(), self._wait, left, resend_s=RESEND_S if idempotent
+                                 else math.inf)
+        if answer is None:
+            raise TimeoutError(f'no answer from {service} within {timeout:g} s')
+        return answer
+
+    def _wait(self, future, seconds: float) -> bool:
+        """Spin until ``future`` is done or ``seconds`` (s) pass; whether it is done."""
+        deadline = time.monotonic() + seconds
+        while not future.done() and time.monotonic() < deadline:
+            self.spin(min(0.05, max(0.0, deadline - time.monotonic())))
+        return future.done()
 
     def comfort_summary(self) -> dict | None:
         """Return the comfort node's summary of the ride so far (None before its first sample)."""
-        answer = self.call('comfort_eval/summary')
+        answer = self.call('comfort_eval/summary', idempotent=True)
         return json.loads(answer.message) if answer.success else None
 
     def comfort_samples(self) -> int:
