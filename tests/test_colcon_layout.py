@@ -115,7 +115,7 @@ def test_installed_cli_and_node_run(install):
         # into spin (it answers a service): a SIGINT inside rclpy's executor constructor is rclpy's own race
         with ros_graph() as g:
             client = g.probe.create_client(ListParameters, '/halfcar_model/list_parameters')
-            assert g.call(client, ListParameters.Request(), timeout=60) is not None
+            assert g.call(client, ListParameters.Request(), timeout=60, idempotent=True) is not None
         p.send_signal(signal.SIGINT)
         assert p.wait(timeout=15) == 0
         assert 'Traceback' not in p.stdout.read()

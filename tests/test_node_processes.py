@@ -42,7 +42,7 @@ def run_and_stop(procs, sig):
             assert g.spin_until(lambda: set(NAMES) <= set(g.probe.get_node_names()), 60), g.probe.get_node_names()
             for name in NAMES:
                 client = g.probe.create_client(ListParameters, f'/{name}/list_parameters')
-                assert g.call(client, ListParameters.Request(), timeout=60) is not None
+                assert g.call(client, ListParameters.Request(), timeout=60, idempotent=True) is not None
         for p in procs:
             assert p.poll() is None, p.stdout.read()
         results = {}

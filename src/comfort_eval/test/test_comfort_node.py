@@ -68,7 +68,7 @@ def vertical(a):
 
 def summary(g, node='/comfort_eval'):
     client = g.probe.create_client(Trigger, f'{node}/summary')
-    answer = g.call(client, Trigger.Request(), timeout=TIMEOUT)
+    answer = g.call(client, Trigger.Request(), timeout=TIMEOUT, idempotent=True)
     assert answer.success, answer.message
     return json.loads(answer.message)
 

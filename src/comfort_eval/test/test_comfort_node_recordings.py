@@ -81,7 +81,7 @@ def graph():
         summaries = {}
         for ns in streams:
             client = g.probe.create_client(Trigger, f'/{ns}/comfort_eval/summary')
-            answer = g.call(client, Trigger.Request(), timeout=TIMEOUT)
+            answer = g.call(client, Trigger.Request(), timeout=TIMEOUT, idempotent=True)
             assert answer.success, answer.message
             summaries[ns] = json.loads(answer.message)
         yield {'summaries': summaries, 'seat': seat, 'receipt': (rt, racc, rk)}

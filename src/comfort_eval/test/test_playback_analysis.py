@@ -30,7 +30,8 @@ def test_played_bag_equals_offline_analysis(tmp_path):
         assert g.spin_until(lambda: player.finished.is_set() and comfort.monitor.evaluation is not None
                             and comfort.monitor.evaluation.seat.samples == r.t.size
                             and comfort.monitor.evaluation.rdl['rear'].samples == r.t.size, 30)
-        live = json.loads(g.call(g.probe.create_client(Trigger, '/comfort_eval/summary'), Trigger.Request()).message)
+        live = json.loads(g.call(g.probe.create_client(Trigger, '/comfort_eval/summary'), Trigger.Request(),
+                                 idempotent=True).message)
     for key in ('aw', 'mtvv', 'vdv', 'crest_factor', 'duration_s', 'fs_hz'):
         assert live[key] == pytest.approx(offline.seat[key], rel=1e-9), key
     for axle in ('front', 'rear'):

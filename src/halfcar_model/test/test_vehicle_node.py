@@ -104,18 +104,18 @@ def test_parameter_change_takes_effect_on_next_block_and_bad_values_are_refused(
         client = g.probe.create_client(SetParameters, '/halfcar_model/set_parameters')
         bad = SetParameters.Request(
             parameters=[Parameter('vehicle.front_suspension_stiffness', value=-5.0).to_parameter_msg()])
-        result = g.call(client, bad).results[0]
+        result = g.call(client, bad, idempotent=True).results[0]
         assert not result.successful and 'front_suspension_stiffness' in result.reason
         assert node.get_parameter('vehicle.front_suspension_stiffness').value == v.front_suspension_stiffness
         geometry = SetParameters.Request(parameters=[Parameter('vehicle.seat_position', value=3.0).to_parameter_msg()])
-        assert 'wheelbase' in g.call(client, geometry).results[0].reason
+        assert 'wheelbase' in g.call(client, geometry, idempotent=True).results[0].reason
 
         imu = Collector(g, '/vehicle/seat/imu', Imu)
         pub = drive(g, q[:600], block=100, heard=(node.imu_pub,))
         assert g.spin_until(lambda: node.blocks == 6, 10)
         soft = SetParameters.Request(
             parameters=[Parameter('vehicle.front_suspension_stiffness', value=25000.0).to_parameter_msg()])
-        assert g.call(client, soft).results[0].successful
+        assert g.call(client, soft, idempotent=True).results[0].successful
         t = np.arange(q.size) / FS
         for lo in range(600, 1200, 100):
             pub.publish(path_block(t[lo:lo + 100], q[lo:lo + 100]))

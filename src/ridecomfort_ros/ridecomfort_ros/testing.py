@@ -9,6 +9,7 @@ anything initialises rclpy.
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 from pathlib import Path
 import signal
@@ -20,6 +21,8 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+
+from .services import RESEND_S, call_idempotent
 
 BIN = Path(sys.executable).parent
 
@@ -76,12 +79,17 @@ class Graph:
         """Spin the graph for ``seconds``."""
         self.spin_until(lambda: False, timeout=seconds)
 
-    def call(self, client, request, timeout: float = 30.0):
-        """Call a service from the probe and spin until the answer arrives."""
+    def call(self, client, request, timeout: float = 30.0, idempotent: bool = False):
+        """Call a service from the probe and spin until the answer arrives.
+
+        ``idempotent``: the request may be carried out twice (a query, parameters set to
+        values), so it is sent again if its reply was lost (:mod:`ridecomfort_ros.services`).
+        """
         assert self.spin_until(client.service_is_ready, timeout), f'service {client.srv_name} not available'
-        future = client.call_async(request)
-        assert self.spin_until(future.done, timeout), f'no answer from {client.srv_name}'
-        return future.result()
+        answer = call_idempotent(client, request, lambda future, seconds: self.spin_until(future.done, seconds),
+                                 timeout, resend_s=RESEND_S if idempotent else math.inf)
+        assert answer is not None, f'no answer from {client.srv_name}'
+        return answer
 
     def close(self):
         """Remove and destroy every node, then shut the executor down."""
