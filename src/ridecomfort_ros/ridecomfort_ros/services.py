@@ -23,12 +23,14 @@ import threading
 import time
 from typing import Callable
 
+from rclpy.task import Future
+
 #: Seconds without an answer before an idempotent request is sent again: many times the
 #: discovery time of a reply reader on a loaded machine, so a request normally goes once.
 RESEND_S = 2.0
 
 
-def call_idempotent(client, request, wait: Callable[[object, float], bool], timeout_s: float,
+def call_idempotent(client, request, wait: Callable[[Future, float], bool], timeout_s: float,
                     resend_s: float = RESEND_S):
     """Return the answer to ``request`` from ``client``'s service, or None after ``timeout_s``.
 
@@ -49,7 +51,7 @@ def call_idempotent(client, request, wait: Callable[[object, float], bool], time
             return None
 
 
-def wait_for_future(future, seconds: float) -> bool:
+def wait_for_future(future: Future, seconds: float) -> bool:
     """Wait up to ``seconds`` (s) for ``future``, which another thread's executor completes; whether it is done.
 
     The ``wait`` of :func:`call_idempotent` for a caller inside a callback of a
