@@ -52,6 +52,7 @@ STDLIB = set(sys.stdlib_module_names)
 #: graph runner's session and drives (its probe node), the live view's ROS source (the view
 #: imports it only when it serves a graph, so importing the view must not load rclpy).
 ROS_MODULES = ('_node', 'ridecomfort_ros.runtime', 'ridecomfort_ros.testing', 'ridecomfort_ros.progress',
+               'ridecomfort_ros.services',
                'ridecomfort_ros.raw_subscriptions', 'ridecomfort_ros.parameters', 'ridecomfort.graph.session',
                'ridecomfort.graph.drives', 'ridecomfort.view.ros_source')
 
