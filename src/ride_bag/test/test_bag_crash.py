@@ -14,12 +14,13 @@ import signal
 
 import numpy as np
 import pytest
-from test_bag_format import VENV_BIN, process, ros_context, rosbags_store, spin_until
+from test_bag_format import VENV_BIN, process, rosbags_store, spin_until
 import yaml
 
 from ride_bag import BagReader, BagWriter, WriteError, loss
 from ride_bag.repair import repair_bag
 from ridecomfort_ros.messages import write_message
+from ridecomfort_ros.testing import ros_context
 
 IMU = '/vehicle/seat/imu'
 AXLES = '/vehicle/axles'

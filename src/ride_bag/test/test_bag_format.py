@@ -143,18 +143,6 @@ def assert_same(ours, theirs, path='msg'):
     assert ours == theirs, f'{path}: {ours!r} != {theirs!r}'
 
 
-@contextlib.contextmanager
-def ros_context():
-    """A private rclpy Context (no signal handlers), always shut down."""
-    import rclpy
-    from rclpy.context import Context
-    ctx = Context()
-    rclpy.init(context=ctx)
-    try:
-        yield ctx
-    finally:
-        ctx.try_shutdown()
-
 
 def spin_until(executor, predicate, timeout: float) -> bool:
     deadline = time.monotonic() + timeout

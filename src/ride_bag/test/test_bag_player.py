@@ -15,12 +15,13 @@ import time
 
 import numpy as np
 import pytest
-from test_bag_format import VENV_BIN, process, ros_context, spin_until
+from test_bag_format import VENV_BIN, process, spin_until
 
 from ride_bag import BagWriter, qos
 from ride_bag.bag_player_node import BagPlayerNode
 from ridecomfort_ros.messages import write_message
 from ridecomfort_ros.queued import take_queued
+from ridecomfort_ros.testing import ros_context
 
 T0 = 1_700_000_000_000_000_000
 IMU_HZ, IMU_N = 400, 400          # 1 s of seat IMU

@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 import pytest
-from test_bag_format import VENV_BIN, assert_same, process, ros_context, rosbags_store, spin_until, stop
+from test_bag_format import VENV_BIN, assert_same, process, rosbags_store, spin_until, stop
 import yaml
 
 from ride_bag import BagReader, qos
@@ -26,6 +26,7 @@ from ride_bag.bag_recording import cdr_stamp_ns
 from ride_common.names import matches
 from ridecomfort_ros import profiles
 from ridecomfort_ros.messages import starts_with_stamp
+from ridecomfort_ros.testing import ros_context
 
 
 def _imu(i):

@@ -15,11 +15,12 @@ from pathlib import Path
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 
 from .services import RESEND_S, call_idempotent
@@ -100,16 +101,47 @@ class Graph:
 
 
 @contextlib.contextmanager
-def ros_graph():
-    """Yield a :class:`Graph` on a context of its own; shut down afterwards."""
+def spun_in_thread(node: Node, num_threads: int = 4):
+    """Spin ``node`` on a multi-threaded executor of its context, in a thread of its own.
+
+    As a node whose main() runs a MultiThreadedExecutor is served; on exit the executor is shut
+    down and the node destroyed.
+    """
+    executor = MultiThreadedExecutor(num_threads=num_threads, context=node.context)
+    executor.add_node(node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    try:
+        yield node
+    finally:
+        executor.shutdown()
+        thread.join(timeout=30)
+        node.destroy_node()
+
+
+@contextlib.contextmanager
+def ros_context():
+    """Yield an initialised rclpy Context of its own (its own participant); always shut down.
+
+    rclpy installs no signal handlers for a context other than its default one.
+    """
     context = Context()
     rclpy.init(context=context)
-    graph = Graph(context)
     try:
-        yield graph
+        yield context
     finally:
-        graph.close()
         context.try_shutdown()
+
+
+@contextlib.contextmanager
+def ros_graph():
+    """Yield a :class:`Graph` on a context of its own; shut down afterwards."""
+    with ros_context() as context:
+        graph = Graph(context)
+        try:
+            yield graph
+        finally:
+            graph.close()
 
 
 @contextlib.contextmanager

@@ -12,15 +12,13 @@ from __future__ import annotations
 import contextlib
 import threading
 
-import rclpy
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.context import Context
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from std_srvs.srv import Trigger
 
 from ridecomfort_ros.services import call_idempotent, wait_for_future
-from ridecomfort_ros.testing import ros_graph
+from ridecomfort_ros.testing import ros_context, ros_graph, spun_in_thread
 
 #: Generous bounds for a loaded machine; the calls end as soon as their answers come.
 TIMEOUT_S = 60.0
@@ -56,20 +54,10 @@ class NumberingServer:
 @contextlib.contextmanager
 def serving(name: str, hold_first: bool):
     """Yield a NumberingServer spun in a thread of its own, on a context of its own."""
-    context = Context()
-    rclpy.init(context=context)
-    executor = MultiThreadedExecutor(num_threads=3, context=context)
-    server = NumberingServer(context, name, hold_first)
-    executor.add_node(server.node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-    try:
-        yield server
-    finally:
-        executor.shutdown()
-        thread.join(TIMEOUT_S)
-        server.node.destroy_node()
-        context.try_shutdown()
+    with ros_context() as context:
+        server = NumberingServer(context, name, hold_first)
+        with spun_in_thread(server.node):
+            yield server
 
 
 def spinning_wait(graph):
@@ -102,21 +90,9 @@ def test_a_request_answered_in_time_is_sent_once():
 
 def test_a_caller_inside_a_multi_threaded_executor_waits_on_the_future():
     """wait_for_future: the optimizer's case, the client's answers taken by another thread."""
-    with serving('/numbered_threaded', hold_first=True) as server:
-        context = Context()
-        rclpy.init(context=context)
-        executor = MultiThreadedExecutor(num_threads=2, context=context)
-        node = Node('threaded_caller', context=context)
-        executor.add_node(node)
-        thread = threading.Thread(target=executor.spin, daemon=True)
-        thread.start()
-        try:
-            client = node.create_client(Trigger, '/numbered_threaded')
-            assert client.wait_for_service(timeout_sec=TIMEOUT_S)
-            answer = call_idempotent(client, Trigger.Request(), wait_for_future, TIMEOUT_S, resend_s=0.5)
-            assert answer is not None and answer.message == str(server.taken) and server.taken >= 2
-        finally:
-            executor.shutdown()
-            thread.join(TIMEOUT_S)
-            node.destroy_node()
-            context.try_shutdown()
+    with serving('/numbered_threaded', hold_first=True) as server, ros_context() as context, \
+            spun_in_thread(Node('threaded_caller', context=context), num_threads=2) as node:
+        client = node.create_client(Trigger, '/numbered_threaded')
+        assert client.wait_for_service(timeout_sec=TIMEOUT_S)
+        answer = call_idempotent(client, Trigger.Request(), wait_for_future, TIMEOUT_S, resend_s=0.5)
+        assert answer is not None and answer.message == str(server.taken) and server.taken >= 2

@@ -2,14 +2,11 @@
 optimiser's result, refuse a concurrent request, follow parameter changes, cancel, and apply the
 optimum."""
 
-import contextlib
 import json
-import threading
 
 from action_msgs.msg import GoalStatus
 import pytest
 from rclpy.action import ActionClient
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
@@ -18,31 +15,16 @@ from std_srvs.srv import Trigger
 from halfcar_model.halfcar_model_node import HalfCarModelNode
 from halfcar_model.vehicle import load_vehicle
 from ride_comfort_interfaces.action import Optimize
-from ridecomfort_ros.testing import ros_graph
+from ridecomfort_ros.testing import ros_graph, spun_in_thread
 from suspension_optimizer.optimize import optimize
 from suspension_optimizer.problem import problem_from_settings
 from suspension_optimizer.suspension_optimizer_node import SuspensionOptimizerNode
 
 
-@contextlib.contextmanager
-def served(graph, node):
-    """Spin ``node`` on its own multi-threaded executor, as its main() does."""
-    executor = MultiThreadedExecutor(num_threads=4, context=graph.context)
-    executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-    try:
-        yield node
-    finally:
-        executor.shutdown()
-        thread.join(timeout=5)
-        node.destroy_node()
-
-
 def test_service_returns_the_optimizers_result_and_follows_parameter_changes():
     with ros_graph() as g:
         node = SuspensionOptimizerNode(context=g.context, parameter_overrides=[Parameter('grid', value=7)])
-        with served(g, node):
+        with spun_in_thread(node):
             latched = []
             g.probe.create_subscription(String, '/suspension_optimizer/result', latched.append,
                                         QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -75,7 +57,7 @@ def test_applies_the_optimum_to_the_vehicle_node():
         vehicle = g.add(HalfCarModelNode(context=g.context))
         node = SuspensionOptimizerNode(context=g.context, parameter_overrides=[
             Parameter('grid', value=5), Parameter('apply_optimum', value=True)])
-        with served(g, node):
+        with spun_in_thread(node):
             client = g.probe.create_client(Trigger, '/suspension_optimizer/optimize')
             result = g.call(client, Trigger.Request(), timeout=60)
             got = json.loads(result.message)
@@ -95,7 +77,7 @@ def test_action_overrides_the_problem_gives_feedback_and_typed_designs():
     with ros_graph() as g:
         node = SuspensionOptimizerNode(context=g.context, parameter_overrides=[Parameter('grid', value=9),
                                                                                Parameter('apply_optimum', value=False)])
-        with served(g, node):
+        with spun_in_thread(node):
             client = ActionClient(g.probe, Optimize, '/suspension_optimizer/optimize')
             feedback = []
             handle = _send_goal(g, client, Optimize.Goal(speed_kmh=40.0, road_class='D', grid=6), feedback)
@@ -118,7 +100,7 @@ def test_action_overrides_the_problem_gives_feedback_and_typed_designs():
 def test_action_cancel_and_a_goal_while_busy_is_rejected():
     with ros_graph() as g:
         node = SuspensionOptimizerNode(context=g.context, parameter_overrides=[Parameter('apply_optimum', value=False)])
-        with served(g, node):
+        with spun_in_thread(node):
             client = ActionClient(g.probe, Optimize, '/suspension_optimizer/optimize')
             feedback = []
             handle = _send_goal(g, client, Optimize.Goal(grid=30), feedback)    # 810 000 designs: a while
