@@ -4,8 +4,8 @@ rmw_fastrtps (Jazzy) drops a service's reply when the server has not matched the
 reader within 100 ms of taking the request ("client will not receive response";
 ros2/rmw_fastrtps#390 and #467). ``Client.service_is_ready()`` sees only the client's own side of
 the matching, so a request sent as soon as it is true, by a client made just before (a graph's
-runner, an optimizer applying its optimum), can wait for an answer that never comes: seen here as
-a 60 s wait for a node that was up.
+runner, an optimizer applying its optimum), can wait for an answer that never comes (the likely
+cause of the one 60 s wait for a node that was up that ``bench_startup`` met here).
 
 A request that may be carried out twice with the same effect (a summary, a reset before a drive,
 parameters set to given values) is sent again when no answer came within ``resend_s``, and the
