@@ -12,8 +12,6 @@ import contextlib
 import math
 import os
 from pathlib import Path
-import signal
-import subprocess
 import sys
 import threading
 import time
@@ -142,25 +140,3 @@ def ros_graph():
             yield graph
         finally:
             graph.close()
-
-
-@contextlib.contextmanager
-def processes(*commands, cwd=None):
-    """Start node processes; on exit SIGINT them, then kill whatever is left."""
-    procs = []
-    try:
-        for cmd in commands:
-            procs.append(subprocess.Popen([str(BIN / cmd[0]), *cmd[1:]], cwd=cwd, env=os.environ.copy(),
-                                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True))
-        yield procs
-    finally:
-        for p in procs:
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        deadline = time.monotonic() + 10
-        for p in procs:
-            try:
-                p.wait(timeout=max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
