@@ -227,7 +227,7 @@ class Drives:
                             'real_time_factor': summary['duration_s'] / wall if wall else None,
                             'startup_s': clock.first_wall - t_start if clock.first_wall else None,
                             'bag': str(bag) if self.record else None,
-                            'warnings': [clock.untimed_reason] if wall is None and clock.untimed_reason else []}
+                            'warnings': [] if wall is not None else [clock.untimed_reason]}
         # no wall time without the road's first and last sample heard (an endless road stopped
         # by Ctrl-C has no last one): said so, not printed as 0.00 s
         timing = (f'in {wall:.2f} s wall ({summary["duration_s"] / wall:.0f}x real time; ' if wall

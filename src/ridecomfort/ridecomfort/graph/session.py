@@ -240,7 +240,7 @@ class DriveClock:
 
     @property
     def untimed_reason(self) -> str | None:
-        """Why the drive has no wall time, with the figures (None: it has one)."""
+        """Why the drive has no wall time, with the figures (None exactly when ``wall_s`` is known)."""
         return untimed_reason(self.session.comfort_progress, self.first_wall, self.last_stamp_s)
 
     @property
